@@ -1,0 +1,1 @@
+"""Diagram builders (simulation, hardware, the shared control stack), scenarios and the CLI."""
