@@ -1,0 +1,56 @@
+"""Rigid-body helpers and the water-tank drag of Eq. 24.
+
+Eq. 24: f = -(a v + c |v| v), tau = -(b w + d |w| w), with the coefficients the paper fitted on its
+rig (§5.1): a = 8.12e-3 N s/m, b = 1.13e-5 N m s/rad, c = 2.15 N s^2/m^2, d = 1.90e-4 N m s^2/rad^2.
+The tank only observes planar motion, so the planar simulator applies it to (vx, vy, wz).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DragCoefficients:
+    linear_translational: float = 8.12e-3  # a, N s / m
+    linear_rotational: float = 1.13e-5  # b, N m s / rad
+    quadratic_translational: float = 2.15  # c, N s^2 / m^2
+    quadratic_rotational: float = 1.90e-4  # d, N m s^2 / rad^2
+
+
+PAPER_DRAG = DragCoefficients()
+
+
+def drag_wrench(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.ndarray:
+    """Eq. 24 for spatial velocities (..., 6) = [v (3), w (3)]; returns the drag wrench (..., 6)."""
+    velocity = np.asarray(velocity, dtype=float)
+    linear = velocity[..., :3]
+    angular = velocity[..., 3:]
+    speed = np.linalg.norm(linear, axis=-1, keepdims=True)
+    spin = np.linalg.norm(angular, axis=-1, keepdims=True)
+    force = (
+        -(coefficients.linear_translational + coefficients.quadratic_translational * speed) * linear
+    )
+    torque = -(coefficients.linear_rotational + coefficients.quadratic_rotational * spin) * angular
+    return np.concatenate([force, torque], axis=-1)
+
+
+def drag_wrench_jacobian(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.ndarray:
+    """d(drag)/d(velocity), (..., 6, 6): -(k I + q (|v| I + v v^T / |v|)) per block."""
+    velocity = np.asarray(velocity, dtype=float)
+    jac = np.zeros(velocity.shape[:-1] + (6, 6))
+    for block, (k, q) in enumerate(
+        [
+            (coefficients.linear_translational, coefficients.quadratic_translational),
+            (coefficients.linear_rotational, coefficients.quadratic_rotational),
+        ]
+    ):
+        v = velocity[..., 3 * block : 3 * block + 3]
+        norm = np.linalg.norm(v, axis=-1)[..., None, None]
+        outer = v[..., :, None] * v[..., None, :] / np.maximum(norm, 1e-300)
+        jac[..., 3 * block : 3 * block + 3, 3 * block : 3 * block + 3] = -(
+            k * np.eye(3) + q * (norm * np.eye(3) + outer)
+        )
+    return jac

@@ -1,0 +1,57 @@
+"""Vector layouts shared by every port of the control stack (one place, so sim and rig agree).
+
+All vectors are plain float arrays; these index maps name their entries.  Quaternions are
+[w, x, y, z] (Drake's order), world frame; angular velocity is expressed in the world frame.
+
+``state`` (13): [x, y, z, qw, qx, qy, qz, vx, vy, vz, wx, wy, wz]
+    ``estimated_state`` of the PoseTracker; the 3-DOF tank uses the same layout with z = 0 and the
+    rotation about z only.
+``desired_state`` (19): [pose (7), velocity (6), acceleration (6)] from the reference trajectory.
+``pose_measurement`` (9): [time, valid, x, y, z, qw, qx, qy, qz] from a pose sensor or camera;
+    ``time`` is the capture time, ``valid`` is 1.0 for a detection and 0.0 for a miss (the pose
+    entries of a miss are meaningless).
+``command`` (6): [source_index, dipole_strength, psi, xi, valid, time] from the controller; psi and
+    xi are Eq. 8's angles of the rotation axis; ``time`` is when it was computed (the driver's watchdog).
+``dipole_commands`` (5 n): per source [m, omega_hat_x, omega_hat_y, omega_hat_z, frequency_hz].
+``object_parameters`` (2): [radius, conductivity].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+POSITION = slice(0, 3)
+QUATERNION = slice(3, 7)
+POSE = slice(0, 7)
+LINEAR_VELOCITY = slice(7, 10)
+ANGULAR_VELOCITY = slice(10, 13)
+VELOCITY = slice(7, 13)
+STATE_SIZE = 13
+
+DESIRED_POSE = slice(0, 7)
+DESIRED_VELOCITY = slice(7, 13)
+DESIRED_ACCELERATION = slice(13, 19)
+DESIRED_STATE_SIZE = 19
+
+MEASUREMENT_TIME = 0
+MEASUREMENT_VALID = 1
+MEASUREMENT_POSITION = slice(2, 5)
+MEASUREMENT_QUATERNION = slice(5, 9)
+MEASUREMENT_POSE = slice(2, 9)
+MEASUREMENT_SIZE = 9
+
+COMMAND_SOURCE = 0
+COMMAND_DIPOLE = 1
+COMMAND_PSI = 2
+COMMAND_XI = 3
+COMMAND_VALID = 4
+COMMAND_TIME = 5
+COMMAND_SIZE = 6
+
+DIPOLE_COMMAND_WIDTH = 5  # m, omega_hat (3), frequency_hz
+
+PARAMETER_RADIUS = 0
+PARAMETER_CONDUCTIVITY = 1
+PARAMETER_SIZE = 2
+
+IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
