@@ -1,0 +1,348 @@
+"""Typed scenario configuration, loaded with ``pydrake.common.yaml.yaml_load_typed``.
+
+One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
+estimator, trajectory, simulation).  Scenario files live in ``diagrams/scenarios/*.yaml``; a
+``--scenario-text`` override is merged on top, as in Drake's ``hardware_sim.py``.
+
+Loading first walks the raw YAML against the schema so that a bad field is reported with its full
+path and the allowed values ("controller.policy: must be one of [...]"), then ``validate`` checks
+ranges.  Every default below is a choice where the paper is silent; the shipped YAML files repeat
+them with comments.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load, yaml_load_typed
+
+from eddy_drake.objects import MATERIALS
+from eddy_drake.wrench_model import TABLE_1
+
+
+@dataclass
+class SphereConfig:
+    """One conductive sphere of a composite object, at ``offset`` in the body frame."""
+
+    radius: float = 0.01
+    material: str = "copper"
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class ObjectConfig:
+    """The manipulated object (the simulator's truth)."""
+
+    kind: str = "sphere"  # sphere | cuboid | composite
+    material: str = "copper"
+    radius: float = 0.02  # sphere
+    size: list[float] = field(default_factory=lambda: [0.03, 0.03, 0.03])  # cuboid, m
+    spheres_per_side: int = 2  # cuboid: lattice of isolated spheres standing in for the solid
+    spheres: list[SphereConfig] = field(default_factory=list)  # composite
+    in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
+    truth_model: str = "fea"  # fea | experiment | physics: what the simulated world obeys
+
+
+@dataclass
+class SourcesConfig:
+    layout: str = "tank"  # tank | equidistant | custom
+    count: int = 4  # equidistant: 2..6
+    distance: float = 0.10  # equidistant: m from the workspace centre
+    half_spacing: float = 0.10  # tank: sources at (+-h, +-h, depth)
+    depth: float = -0.08  # tank: m below the water surface z = 0
+    positions: list[list[float]] = field(default_factory=list)  # custom
+    max_dipole: float = 40.0  # A m^2, the paper's m_max
+    frequency_hz: float = 15.0  # the paper's fixed rotation frequency
+    watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
+    failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
+    controller_knows_failures: bool = True  # the controller's `active` mask excludes them
+
+
+@dataclass
+class TankConfig:
+    """The 3-DOF water tank (§5.1); its geometry is not in the paper."""
+
+    half_width_x: float = 0.15  # m; walls at x = +-half_width_x
+    half_width_y: float = 0.15
+    object_clearance: float = 0.04  # m; the raft's radius: touching a wall at this distance
+    drag: bool = True  # Eq. 24 with the paper's coefficients
+
+
+@dataclass
+class SensingConfig:
+    kind: str = "noisy_pose"  # noisy_pose | aruco_camera
+    rate_hz: float = 30.0  # camera frame rate
+    position_noise_m: float = 0.001
+    orientation_noise_rad: float = 0.01
+    dropout_probability: float = 0.02
+    camera_height_m: float = 0.5  # aruco_camera: above the water surface, looking down
+    focal_length_px: float = 600.0
+    image_noise_std: float = 2.0  # grey levels
+    marker_size_m: float = 0.05
+    tracker_window: int = 60  # samples in the smoothing-spline window
+    tracker_rate_hz: float = 10.0
+
+
+@dataclass
+class ControllerConfig:
+    policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
+    model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
+    coefficients: str = "experiment"  # the controller's Table 1 set (truth defaults to "fea")
+    period_s: float = 0.2  # control period; slow task, 5 Hz is ample (the paper is silent)
+    # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
+    # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
+    position_stiffness: float = 0.04
+    position_damping: float = 0.4
+    orientation_stiffness: float = 0.04
+    orientation_damping: float = 0.4
+    nominal_mass: float = 0.45  # kg, wrench policy only: raft + sphere, §5.1 / DESIGN.md
+    nominal_inertia: float = 7.2e-4  # kg m^2, wrench policy only
+    force_weight: float = 1.0  # Q for forces (wrench) or linear accelerations (inverse dynamics)
+    torque_weight: float = 100.0  # wrench policy: (1/0.1 m)^2 makes 1e-5 N m weigh like 1e-4 N
+    angular_acceleration_weight: float = 1e-3  # inverse dynamics: (0.03 m)^2
+    compensate_drag: bool = True  # feed forward the known drag (tank only)
+
+
+@dataclass
+class EstimatorConfig:
+    enabled: bool = False  # False: fixed parameters (the known-object baselines)
+    initial_radius: float = 0.02
+    initial_conductivity: float = 5.8e7
+    density: float = 8940.0  # fixed, the paper uses copper's even for aluminium
+    batch_size: int = 25
+    method: str = "momentum"  # momentum | gradient
+    use_prior: bool = True
+    prior_weight: float = 1.0
+    momentum: float = 0.9
+    initial_step: float = 1.0
+
+
+@dataclass
+class TrajectoryConfig:
+    kind: str = "square"  # square | block_u | regulate
+    half_size: float = 0.05  # square: m
+    duration_s: float = 2400.0  # square / block_u: the whole task; regulate: the move
+    scale: float = 0.05  # block_u: m
+    initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])  # regulate
+    initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+
+
+@dataclass
+class SimulationConfig:
+    duration_s: float = 2400.0
+    seed: int = 0
+    integrator: str = "runge_kutta3"
+    accuracy: float = 1e-4
+    max_step_s: float = 0.1
+    log_period_s: float = 1.0
+
+
+@dataclass
+class Scenario:
+    name: str = "square_copper_tank"
+    dof: int = 3  # 3: planar tank (x, y, yaw); 6: microgravity
+    object: ObjectConfig = field(default_factory=ObjectConfig)
+    sources: SourcesConfig = field(default_factory=SourcesConfig)
+    tank: TankConfig = field(default_factory=TankConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+
+
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "diagrams" / "scenarios"
+DEFAULT_SCENARIO = "square_copper_tank"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or is out of range; the message names the field."""
+
+
+def _check_against_schema(schema, data, path: str) -> None:
+    """Names unknown fields and wrongly typed values with their full dotted path."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{path or 'scenario'}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(schema)
+    known = {f.name for f in dataclasses.fields(schema)}
+    for key, value in data.items():
+        where = f"{path}.{key}" if path else key
+        if key not in known:
+            raise ScenarioError(f"{where}: unknown field (known: {sorted(known)})")
+        _check_value(hints[key], value, where)
+
+
+def _check_value(hint, value, where: str) -> None:
+    origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        _check_against_schema(hint, value, where)
+    elif origin is list:
+        if not isinstance(value, list):
+            raise ScenarioError(f"{where}: expected a list, got {value!r}")
+        (item_hint,) = typing.get_args(hint)
+        for index, item in enumerate(value):
+            _check_value(item_hint, item, f"{where}[{index}]")
+    elif hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
+    elif hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{where}: expected an integer, got {value!r}")
+    elif hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}: expected a number, got {value!r}")
+    elif hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: expected text, got {value!r}")
+
+
+def _one_of(where: str, value, allowed) -> None:
+    if value not in allowed:
+        raise ScenarioError(f"{where}: must be one of {sorted(allowed)} (got {value!r})")
+
+
+def _positive(where: str, value) -> None:
+    if not value > 0:
+        raise ScenarioError(f"{where}: must be > 0 (got {value!r})")
+
+
+def _in_range(where: str, value, low, high) -> None:
+    if not (low <= value <= high):
+        raise ScenarioError(f"{where}: must be in [{low}, {high}] (got {value!r})")
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Range checks with messages that name the field; returns the scenario."""
+    _one_of("dof", scenario.dof, {3, 6})
+    obj = scenario.object
+    _one_of("object.kind", obj.kind, {"sphere", "cuboid", "composite"})
+    _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
+    _one_of("object.truth_model", obj.truth_model, set(TABLE_1) | {"physics"})
+    _in_range("object.radius", obj.radius, 1e-4, 0.5)
+    if len(obj.size) != 3:
+        raise ScenarioError(f"object.size: expected 3 lengths, got {obj.size!r}")
+    for k, length in enumerate(obj.size):
+        _positive(f"object.size[{k}]", length)
+    _in_range("object.spheres_per_side", obj.spheres_per_side, 1, 6)
+    if obj.kind == "composite" and not obj.spheres:
+        raise ScenarioError("object.spheres: a composite object needs at least one sphere")
+    for k, sphere in enumerate(obj.spheres):
+        _in_range(f"object.spheres[{k}].radius", sphere.radius, 1e-4, 0.5)
+        _one_of(f"object.spheres[{k}].material", sphere.material, set(MATERIALS) | {"aluminium"})
+        if len(sphere.offset) != 3:
+            raise ScenarioError(f"object.spheres[{k}].offset: expected 3 numbers")
+    src = scenario.sources
+    _one_of("sources.layout", src.layout, {"tank", "equidistant", "custom"})
+    if src.layout == "equidistant":
+        _in_range("sources.count", src.count, 2, 6)
+    if src.layout == "custom":
+        if not src.positions or any(len(p) != 3 for p in src.positions):
+            raise ScenarioError("sources.positions: a custom layout needs a list of [x, y, z]")
+    _positive("sources.distance", src.distance)
+    _positive("sources.half_spacing", src.half_spacing)
+    _in_range("sources.max_dipole", src.max_dipole, 0.0, 1e4)
+    _in_range("sources.frequency_hz", src.frequency_hz, 0.1, 1000.0)
+    _positive("sources.watchdog_timeout_s", src.watchdog_timeout_s)
+    tank = scenario.tank
+    _positive("tank.half_width_x", tank.half_width_x)
+    _positive("tank.half_width_y", tank.half_width_y)
+    _in_range("tank.object_clearance", tank.object_clearance, 0.0, 1.0)
+    sensing = scenario.sensing
+    _one_of("sensing.kind", sensing.kind, {"noisy_pose", "aruco_camera"})
+    _in_range("sensing.rate_hz", sensing.rate_hz, 0.1, 1000.0)
+    _in_range("sensing.dropout_probability", sensing.dropout_probability, 0.0, 0.99)
+    _in_range("sensing.position_noise_m", sensing.position_noise_m, 0.0, 1.0)
+    _in_range("sensing.orientation_noise_rad", sensing.orientation_noise_rad, 0.0, 1.0)
+    _in_range("sensing.tracker_window", sensing.tracker_window, 4, 10000)
+    _in_range("sensing.tracker_rate_hz", sensing.tracker_rate_hz, 0.1, 1000.0)
+    _positive("sensing.camera_height_m", sensing.camera_height_m)
+    _positive("sensing.focal_length_px", sensing.focal_length_px)
+    _positive("sensing.marker_size_m", sensing.marker_size_m)
+    ctl = scenario.controller
+    _one_of("controller.policy", ctl.policy, {"wrench", "inverse_dynamics"})
+    _one_of("controller.model", ctl.model, {"continuous", "discrete"})
+    _one_of("controller.coefficients", ctl.coefficients, set(TABLE_1))
+    _in_range("controller.period_s", ctl.period_s, 1e-3, 10.0)
+    for name in (
+        "position_stiffness",
+        "position_damping",
+        "orientation_stiffness",
+        "orientation_damping",
+        "force_weight",
+        "torque_weight",
+        "angular_acceleration_weight",
+    ):
+        _in_range(f"controller.{name}", getattr(ctl, name), 0.0, 1e9)
+    _positive("controller.nominal_mass", ctl.nominal_mass)
+    _positive("controller.nominal_inertia", ctl.nominal_inertia)
+    est = scenario.estimator
+    _in_range("estimator.initial_radius", est.initial_radius, 0.001, 0.1)
+    _in_range("estimator.initial_conductivity", est.initial_conductivity, 2e6, 8e7)
+    _positive("estimator.density", est.density)
+    _in_range("estimator.batch_size", est.batch_size, 2, 10000)
+    _one_of("estimator.method", est.method, {"momentum", "gradient"})
+    _in_range("estimator.momentum", est.momentum, 0.0, 0.999)
+    _in_range("estimator.prior_weight", est.prior_weight, 0.0, 1e9)
+    _positive("estimator.initial_step", est.initial_step)
+    traj = scenario.trajectory
+    _one_of("trajectory.kind", traj.kind, {"square", "block_u", "regulate"})
+    _positive("trajectory.half_size", traj.half_size)
+    _positive("trajectory.duration_s", traj.duration_s)
+    _positive("trajectory.scale", traj.scale)
+    if len(traj.initial_position) != 3 or len(traj.initial_rotation_vector) != 3:
+        raise ScenarioError("trajectory.initial_position/initial_rotation_vector: 3 numbers each")
+    if scenario.dof == 3 and traj.kind == "regulate":
+        raise ScenarioError("trajectory.kind: 'regulate' is the 6-DOF task; use dof: 6")
+    sim = scenario.simulation
+    _positive("simulation.duration_s", sim.duration_s)
+    _one_of(
+        "simulation.integrator",
+        sim.integrator,
+        {"runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler"},
+    )
+    _in_range("simulation.accuracy", sim.accuracy, 1e-12, 1.0)
+    _positive("simulation.max_step_s", sim.max_step_s)
+    _positive("simulation.log_period_s", sim.log_period_s)
+    return scenario
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file: a path, or the name of one shipped in diagrams/scenarios."""
+    path = Path(name_or_path)
+    if path.exists():
+        return path
+    shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
+    if shipped.exists():
+        return shipped
+    available = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    raise ScenarioError(f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
+                        f"(shipped: {available})")
+
+
+def load_scenario(
+    filename: str | Path | None = None, *, scenario_text: str | None = None
+) -> Scenario:
+    """Loads a scenario file (default: the shipped default) with an optional YAML text override."""
+    scenario = Scenario()
+    sources = []
+    if filename is not None or scenario_text is None:
+        path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
+        sources.append((path.read_text(), str(path)))
+    if scenario_text:
+        sources.append((scenario_text, "--scenario-text"))
+    for text, origin in sources:
+        raw = yaml_load(data=text) if text.strip() else {}
+        raw = raw or {}
+        try:
+            _check_against_schema(Scenario, raw, "")
+        except ScenarioError as error:
+            raise ScenarioError(f"{origin}: {error}") from None
+        if raw:
+            scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+    try:
+        return validate(scenario)
+    except ScenarioError as error:
+        raise ScenarioError(f"{sources[-1][1]}: {error}") from None

@@ -1,0 +1,48 @@
+"""BodyStateReporter: one body's pose and spatial velocity from a MultibodyPlant as a 13-vector.
+
+A simulation-only "cheat" port (the true state), used for logging and by the noisy pose sensor; on
+the rig the state comes from the camera and the PoseTracker instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.framework import LeafSystem
+
+from eddy_drake.layouts import STATE_SIZE
+
+
+class BodyStateReporter(LeafSystem):
+    """Inputs ``body_poses``, ``body_spatial_velocities`` (from the plant); output ``state`` (13)."""
+
+    def __init__(self, body_index):
+        super().__init__()
+        self._body_index = int(body_index)
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
+        self.DeclareVectorOutputPort(
+            "state",
+            STATE_SIZE,
+            self._calc_state,
+            prerequisites_of_calc={
+                self._poses.ticket(),
+                self._velocities.ticket(),
+            },
+        )
+
+    def _calc_state(self, context, output):
+        pose = self._poses.Eval(context)[self._body_index]
+        velocity = self._velocities.Eval(context)[self._body_index]
+        state = np.empty(STATE_SIZE)
+        state[0:3] = pose.translation()
+        state[3:7] = pose.rotation().ToQuaternion().wxyz()
+        state[7:10] = velocity.translational()
+        state[10:13] = velocity.rotational()
+        output.SetFromVector(state)

@@ -1,0 +1,64 @@
+"""EddyWrenchPlant: the eddy-current wrench the dipole fields put on the object (the world's truth).
+
+Inputs ``body_poses`` and ``body_spatial_velocities`` from the MultibodyPlant and the driver's
+``dipole_commands`` (5 n, layouts.py); output ``spatial_forces`` (a list of
+ExternallyAppliedSpatialForce) for ``plant.get_applied_spatial_force_input_port()``, as Drake's
+wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.object_wrench``.
+The velocities are an input (unused by the quasistatic model of Eqs. 1-16) so that a motion-dependent
+model (the paper's §6, Allen et al. 2024) can be dropped in without rewiring.
+"""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
+from eddy_drake.object_wrench import ObjectWrenchModel
+
+
+class EddyWrenchPlant(LeafSystem):
+    def __init__(self, body_index, wrench_model: ObjectWrenchModel, planar: bool = False):
+        """Args:
+        body_index: the object's BodyIndex in the plant.
+        wrench_model: the object's spheres, the sources and the truth model.
+        planar: zero the out-of-plane components (fz, tau_x, tau_y); the PlanarJoint ignores them
+            anyway, this only keeps logs honest.
+        """
+        super().__init__()
+        self._model = wrench_model
+        self._planar = planar
+        self._body_index = body_index
+        count = len(wrench_model.source_positions)
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
+        self._commands = self.DeclareVectorInputPort(
+            "dipole_commands", DIPOLE_COMMAND_WIDTH * count
+        )
+        # One force object reused for every evaluation (PERF_NOTES: ~30% cheaper than rebuilding).
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial_forces,
+            prerequisites_of_calc={self._poses.ticket(), self._commands.ticket()},
+        )
+
+    def _calc_spatial_forces(self, context, output):
+        pose = self._poses.Eval(context)[int(self._body_index)]
+        wrench = self._model.wrench(
+            pose.translation(), pose.rotation().matrix(), self._commands.Eval(context)
+        )
+        if self._planar:
+            wrench[2:5] = 0.0
+        forces = output.get_mutable_value()
+        force = forces[0]
+        force.body_index = self._body_index
+        force.p_BoBq_B = [0.0, 0.0, 0.0]
+        force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])

@@ -1,0 +1,58 @@
+"""NoisyPoseSensor: a stand-in for the camera that measures the true pose with noise and dropouts.
+
+Inputs ``true_state`` (13) and ``noise`` (7 standard-normal + 1 uniform, from Drake RandomSources so
+that the randomness lives in the Context and is seeded by ``SetRandomContext``); output
+``measured_pose`` (9, layouts.py), sampled and held at the sensor rate like a camera.  Planar mode
+perturbs x, y and yaw only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import rotations
+from eddy_drake.layouts import MEASUREMENT_SIZE, STATE_SIZE
+
+NOISE_SIZE = 7  # 3 position + 3 rotation-vector standard normals, 1 uniform for the dropout
+
+
+class NoisyPoseSensor(LeafSystem):
+    def __init__(
+        self,
+        period_s: float,
+        position_noise_m: float,
+        orientation_noise_rad: float,
+        dropout_probability: float,
+        planar: bool,
+    ):
+        super().__init__()
+        self._position_noise = float(position_noise_m)
+        self._orientation_noise = float(orientation_noise_rad)
+        self._dropout = float(dropout_probability)
+        self._planar = planar
+        self._true_state = self.DeclareVectorInputPort("true_state", STATE_SIZE)
+        self._gaussian = self.DeclareVectorInputPort("gaussian_noise", 6)
+        self._uniform = self.DeclareVectorInputPort("uniform_noise", 1)
+        state_index = self.DeclareDiscreteState(BasicVector(np.zeros(MEASUREMENT_SIZE)))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._sample)
+        self.DeclareStateOutputPort("measured_pose", state_index)
+
+    def _sample(self, context, discrete_state):
+        truth = self._true_state.Eval(context)
+        gaussian = self._gaussian.Eval(context)
+        uniform = self._uniform.Eval(context)[0]
+        measurement = np.zeros(MEASUREMENT_SIZE)
+        measurement[0] = context.get_time()
+        valid = uniform >= self._dropout
+        measurement[1] = 1.0 if valid else 0.0
+        position_noise = self._position_noise * gaussian[0:3]
+        rotation_noise = self._orientation_noise * gaussian[3:6]
+        if self._planar:
+            position_noise[2] = 0.0
+            rotation_noise[0:2] = 0.0
+        measurement[2:5] = truth[0:3] + position_noise
+        measurement[5:9] = rotations.quaternion_multiply(
+            rotations.quaternion_from_rotation_vector(rotation_noise), truth[3:7]
+        )
+        discrete_state.set_value(measurement)

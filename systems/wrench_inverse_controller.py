@@ -1,0 +1,172 @@
+"""WrenchInverseController: PD on the reference, then invert the wrench model (Eq. 17 or Eq. 18).
+
+Inputs ``estimated_state`` (13), ``desired_state`` (19), ``object_parameters`` (2); outputs
+``command`` (6: source index, m, psi, xi, valid, time) and ``solver_cost`` (1), both held in
+discrete state and updated once per control period (sample-and-hold, like the rig).  The policy is
+``"wrench"`` (Eq. 17, desired wrench = nominal mass x PD acceleration) or ``"inverse_dynamics"``
+(Eq. 18 with M(lambda) of Eq. 19 plus the raft); the model ``"continuous"`` (Eqs. 2-16) or
+``"discrete"`` (the Pham-2021 baseline).  A state with NaN, or a solver error, yields an invalid
+command, which the driver turns into a zero field.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import inverse
+from eddy_drake.control import PdGains, pd_acceleration
+from eddy_drake.dynamics import DragCoefficients, drag_wrench
+from eddy_drake.layouts import (
+    COMMAND_SIZE,
+    DESIRED_STATE_SIZE,
+    PARAMETER_SIZE,
+    POSITION,
+    STATE_SIZE,
+    VELOCITY,
+)
+from eddy_drake.objects import sphere_mass_matrix_diagonal
+
+_SOLVERS = {
+    ("wrench", "continuous"): inverse.solve_wrench,
+    ("wrench", "discrete"): inverse.solve_wrench_discrete,
+    ("inverse_dynamics", "continuous"): inverse.solve_acceleration,
+    ("inverse_dynamics", "discrete"): inverse.solve_acceleration_discrete,
+}
+
+
+class WrenchInverseController(LeafSystem):
+    def __init__(
+        self,
+        source_positions,
+        *,
+        policy: str,
+        model: str,
+        gains: PdGains,
+        weights,
+        period_s: float,
+        max_dipole: float,
+        frequency_hz: float,
+        coefficients: str,
+        density: float,
+        added_mass_diagonal=None,
+        nominal_mass_diagonal=None,
+        active=None,
+        planar: bool = False,
+        drag: DragCoefficients | None = None,
+    ):
+        """Args:
+        source_positions: (n, 3) world positions of the field sources.
+        policy, model: see the module docstring.
+        gains: PD gains (accelerations).
+        weights: diagonal of Q (6).
+        period_s: control period.
+        max_dipole, frequency_hz, coefficients: the controller's model of the sources (Table 1 set).
+        density: the object's assumed density for Eq. 19 (inverse dynamics).
+        added_mass_diagonal: known extra mass (the raft), added to Eq. 19 (inverse dynamics).
+        nominal_mass_diagonal: the wrench policy's scaling of the PD acceleration.
+        active: boolean mask of usable sources (None: all).
+        planar: the 3-DOF tank (the object's z is the water surface).
+        drag: if given, the known drag (Eq. 24) is fed forward.
+        """
+        super().__init__()
+        if (policy, model) not in _SOLVERS:
+            raise ValueError(
+                f"policy/model: expected policy in ['inverse_dynamics', 'wrench'] and model in "
+                f"['continuous', 'discrete'] (got {policy!r}, {model!r})"
+            )
+        self._solve = _SOLVERS[(policy, model)]
+        self._policy = policy
+        self._sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        self._gains = gains
+        self._weights = np.asarray(weights, dtype=float)
+        self._max_dipole = float(max_dipole)
+        self._frequency = float(frequency_hz)
+        self._coefficients = coefficients
+        self._density = float(density)
+        self._added_mass = (
+            np.zeros(6)
+            if added_mass_diagonal is None
+            else np.asarray(added_mass_diagonal, dtype=float)
+        )
+        self._nominal_mass = (
+            np.ones(6) if nominal_mass_diagonal is None else np.asarray(nominal_mass_diagonal)
+        )
+        self._active = None if active is None else np.asarray(active, dtype=bool)
+        self._planar = planar
+        self._drag = drag
+
+        self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
+        self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
+        self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
+        command_index = self.DeclareDiscreteState(BasicVector(np.zeros(COMMAND_SIZE)))
+        cost_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
+        self._command_index = command_index
+        self._cost_index = cost_index
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("command", command_index)
+        self.DeclareStateOutputPort("solver_cost", cost_index)
+
+    def _update(self, context, discrete_state):
+        state = self._state.Eval(context)
+        desired = self._desired.Eval(context)
+        radius, conductivity = self._parameters.Eval(context)
+        command = np.zeros(COMMAND_SIZE)
+        command[5] = context.get_time()
+        cost = np.nan
+        if np.all(np.isfinite(state)) and np.all(np.isfinite(desired)):
+            acceleration = pd_acceleration(state, desired, self._gains, self._planar)
+            position = state[POSITION].copy()
+            velocity = state[VELOCITY]
+            drag = None if self._drag is None else drag_wrench(velocity, self._drag)
+            if self._planar:
+                position[2] = 0.0
+                if drag is not None:
+                    drag[2:5] = 0.0
+            common = dict(
+                max_dipole=self._max_dipole,
+                frequency_hz=self._frequency,
+                coefficients=self._coefficients,
+                active=self._active,
+            )
+            try:
+                if self._policy == "wrench":
+                    target = self._nominal_mass * acceleration
+                    if drag is not None:
+                        target = target - drag
+                    result = self._solve(
+                        self._sources,
+                        position,
+                        target,
+                        self._weights,
+                        radius,
+                        conductivity,
+                        **common,
+                    )
+                else:
+                    mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
+                    if drag is not None:
+                        acceleration = acceleration - drag / mass
+                    result = self._solve(
+                        self._sources,
+                        position,
+                        acceleration,
+                        self._weights,
+                        radius,
+                        conductivity,
+                        mass,
+                        **common,
+                    )
+                command[0:4] = (
+                    result.source_index,
+                    result.dipole_strength,
+                    result.psi,
+                    result.xi,
+                )
+                command[4] = 1.0
+                cost = result.cost
+            except ValueError:
+                # e.g. the object inside a source's radius: no safe command exists; hold none.
+                command[4] = 0.0
+        discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
+        discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
