@@ -31,6 +31,8 @@ Before the first waypoint and after the last the trajectory holds the end pose a
 
 from __future__ import annotations
 
+import bisect
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -154,6 +156,13 @@ class PoseTrajectory:
             if interpolation == "spline" and count >= 2
             else None
         )
+        # Python lists for the scalar path of evaluate().
+        self._time_list = times.tolist()
+        self._duration_list = self._durations.tolist()
+        self._position_list = positions.tolist()
+        self._quaternion_list = quaternions.tolist()
+        self._position_step_list = self._position_steps.tolist()
+        self._rotation_step_list = self._rotation_steps.tolist()
 
     @property
     def start_time(self) -> float:
@@ -187,8 +196,59 @@ class PoseTrajectory:
         return self._interpolation
 
     def evaluate(self, t: float) -> np.ndarray:
-        """``desired_state`` (19,) at time ``t``: [p, q, v, omega_world, a, alpha_world]."""
-        return self.evaluate_many(np.array([float(t)]))[0]
+        """``desired_state`` (19,) at time ``t``: [p, q, v, omega_world, a, alpha_world].
+
+        The same numbers as ``evaluate_many`` (to rounding) in scalar arithmetic: this is called
+        by the reference source on every evaluation, where numpy's per-call overhead dominates.
+        """
+        t = float(t)
+        times = self._time_list
+        if len(times) == 1 or t < times[0] or t >= times[-1]:
+            end = 0 if len(times) == 1 or t < times[0] else -1
+            result = np.zeros(DESIRED_STATE_SIZE)
+            result[POSITION] = self._positions[end]
+            result[QUATERNION] = self._quaternions[end]
+            return result
+        if self._spline is not None:
+            return self.evaluate_many(np.array([t]))[0]
+        segment = bisect.bisect_right(times, t) - 1
+        duration = self._duration_list[segment]
+        u = (t - times[segment]) / duration
+        s = u * u * (3.0 - 2.0 * u)
+        ds_dt = 6.0 * u * (1.0 - u) / duration
+        d2s_dt2 = (6.0 - 12.0 * u) / (duration * duration)
+        px, py, pz = self._position_list[segment]
+        dx, dy, dz = self._position_step_list[segment]
+        rx, ry, rz = self._rotation_step_list[segment]
+        w1, x1, y1, z1 = self._quaternion_list[segment]
+        # exp(s r) (as quaternion_from_rotation_vector), then times q_i (Hamilton product).
+        half_angle = 0.5 * s * math.sqrt(rx * rx + ry * ry + rz * rz)
+        w0 = math.cos(half_angle)
+        k = s * (math.sin(half_angle) / (2.0 * half_angle) if half_angle > 1e-12 else 0.5)
+        x0, y0, z0 = k * rx, k * ry, k * rz
+        return np.array(
+            [
+                px + s * dx,
+                py + s * dy,
+                pz + s * dz,
+                w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+                w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+                w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+                w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+                ds_dt * dx,
+                ds_dt * dy,
+                ds_dt * dz,
+                ds_dt * rx,
+                ds_dt * ry,
+                ds_dt * rz,
+                d2s_dt2 * dx,
+                d2s_dt2 * dy,
+                d2s_dt2 * dz,
+                d2s_dt2 * rx,
+                d2s_dt2 * ry,
+                d2s_dt2 * rz,
+            ]
+        )
 
     def evaluate_many(self, times) -> np.ndarray:
         """``desired_state`` rows (N, 19) at the times (N,) (any order)."""

@@ -135,12 +135,20 @@ def test_quaternions_stay_sign_continuous():
     )
 
 
-def test_evaluate_equals_evaluate_many_row():
-    trajectory = general_trajectory()
-    times = np.array([0.5, 2.0, 5.0, 9.0])
+@pytest.mark.parametrize("interpolation", ["rest_to_rest", "spline"])
+def test_scalar_and_vectorised_paths_agree(interpolation):
+    # evaluate() has its own scalar arithmetic; it must give evaluate_many's rows, including at the
+    # waypoints, the ends, and a zero-rotation segment.
+    trajectory = PoseTrajectory(
+        [0.0, 1.0, 2.5, 4.0],
+        [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.1, 0.2, -0.1], [0.0, 0.0, 0.0]],
+        quaternion_from_rotation_vector([[0.0, 0, 0], [0.0, 0, 0], [0.5, -1.0, 2.0], [0.0, 3, 0]]),
+        interpolation=interpolation,
+    )
+    times = np.concatenate([[-1.0, 0.0, 1.0, 2.5, 4.0, 7.0], np.linspace(0.01, 3.99, 37)])
     many = trajectory.evaluate_many(times)
     for row, t in zip(many, times, strict=True):
-        np.testing.assert_array_equal(trajectory.evaluate(t), row)
+        np.testing.assert_allclose(trajectory.evaluate(t), row, rtol=1e-13, atol=1e-15)
 
 
 def test_single_waypoint_is_a_setpoint():
