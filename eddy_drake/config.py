@@ -10,8 +10,6 @@ ranges.  Every default below is a choice where the paper is silent; the shipped 
 them with comments.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import typing
 from dataclasses import dataclass, field
@@ -115,7 +113,10 @@ class EstimatorConfig:
     batch_size: int = 25
     method: str = "momentum"  # momentum | gradient
     use_prior: bool = True
-    prior_weight: float = 1.0
+    prior_weight: float = 1.0  # Eq. 25 in the scaled variables (r, sigma * 1e-9)
+    prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
+    prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
+    angular_acceleration_weight: float = 1e-3  # Q of Eq. 20 on angular vs linear accelerations
     momentum: float = 0.9
     initial_step: float = 1.0
 
@@ -192,7 +193,13 @@ def _check_value(hint, value, where: str) -> None:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"{where}: expected an integer, got {value!r}")
     elif hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, str):
+            # YAML 1.1 reads "5.8e7" (no sign in the exponent) as text; Drake's loader accepts it.
+            try:
+                float(value)
+            except ValueError:
+                raise ScenarioError(f"{where}: expected a number, got {value!r}") from None
+        elif isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{where}: expected a number, got {value!r}")
     elif hint is str:
         if not isinstance(value, str):
@@ -287,6 +294,9 @@ def validate(scenario: Scenario) -> Scenario:
     _in_range("estimator.momentum", est.momentum, 0.0, 0.999)
     _in_range("estimator.prior_weight", est.prior_weight, 0.0, 1e9)
     _positive("estimator.initial_step", est.initial_step)
+    _in_range("estimator.prior_radius", est.prior_radius, 0.001, 0.1)
+    _in_range("estimator.prior_conductivity", est.prior_conductivity, 2e6, 8e7)
+    _in_range("estimator.angular_acceleration_weight", est.angular_acceleration_weight, 0.0, 1e9)
     traj = scenario.trajectory
     _one_of("trajectory.kind", traj.kind, {"square", "block_u", "regulate"})
     _positive("trajectory.half_size", traj.half_size)
@@ -318,8 +328,10 @@ def scenario_path(name_or_path: str | Path) -> Path:
     if shipped.exists():
         return shipped
     available = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
-    raise ScenarioError(f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
-                        f"(shipped: {available})")
+    raise ScenarioError(
+        f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
+        f"(shipped: {available})"
+    )
 
 
 def load_scenario(

@@ -10,6 +10,7 @@ model (the paper's §6, Allen et al. 2024) can be dropped in without rewiring.
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
@@ -21,18 +22,29 @@ from eddy_drake.object_wrench import ObjectWrenchModel
 
 
 class EddyWrenchPlant(LeafSystem):
-    def __init__(self, body_index, wrench_model: ObjectWrenchModel, planar: bool = False):
+    def __init__(
+        self,
+        body_index,
+        wrench_model: ObjectWrenchModel,
+        planar: bool = False,
+        failed_sources=None,
+    ):
         """Args:
         body_index: the object's BodyIndex in the plant.
         wrench_model: the object's spheres, the sources and the truth model.
         planar: zero the out-of-plane components (fz, tau_x, tau_y); the PlanarJoint ignores them
             anyway, this only keeps logs honest.
+        failed_sources: boolean mask (n,) of sources that produce no field whatever they are
+            commanded (a fault the controller may or may not know about).
         """
         super().__init__()
         self._model = wrench_model
         self._planar = planar
         self._body_index = body_index
         count = len(wrench_model.source_positions)
+        self._working = np.ones((count, 1))
+        if failed_sources is not None:
+            self._working[np.asarray(failed_sources, dtype=bool)] = 0.0
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
@@ -52,9 +64,8 @@ class EddyWrenchPlant(LeafSystem):
 
     def _calc_spatial_forces(self, context, output):
         pose = self._poses.Eval(context)[int(self._body_index)]
-        wrench = self._model.wrench(
-            pose.translation(), pose.rotation().matrix(), self._commands.Eval(context)
-        )
+        commands = self._commands.Eval(context).reshape(-1, DIPOLE_COMMAND_WIDTH) * self._working
+        wrench = self._model.wrench(pose.translation(), pose.rotation().matrix(), commands)
         if self._planar:
             wrench[2:5] = 0.0
         forces = output.get_mutable_value()

@@ -11,6 +11,8 @@ command, which the driver turns into a zero field.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -95,6 +97,9 @@ class WrenchInverseController(LeafSystem):
         self._active = None if active is None else np.asarray(active, dtype=bool)
         self._planar = planar
         self._drag = drag
+        # Instrumentation only (wall-clock solve times for the summary), not dynamic state: it is
+        # deliberately outside the Context and does not affect any output.
+        self._solve_times_ms: list[float] = []
 
         self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
@@ -106,6 +111,10 @@ class WrenchInverseController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("command", command_index)
         self.DeclareStateOutputPort("solver_cost", cost_index)
+
+    def solve_times_ms(self) -> np.ndarray:
+        """Wall-clock milliseconds of every solve so far (instrumentation)."""
+        return np.asarray(self._solve_times_ms)
 
     def _update(self, context, discrete_state):
         state = self._state.Eval(context)
@@ -129,6 +138,7 @@ class WrenchInverseController(LeafSystem):
                 coefficients=self._coefficients,
                 active=self._active,
             )
+            started = time.perf_counter()
             try:
                 if self._policy == "wrench":
                     target = self._nominal_mass * acceleration
@@ -165,6 +175,7 @@ class WrenchInverseController(LeafSystem):
                 )
                 command[4] = 1.0
                 cost = result.cost
+                self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
             except ValueError:
                 # e.g. the object inside a source's radius: no safe command exists; hold none.
                 command[4] = 0.0

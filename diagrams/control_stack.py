@@ -1,0 +1,147 @@
+"""The control stack shared, unchanged, by the simulation and the hardware diagrams.
+
+ReferenceTrajectorySource -> WrenchInverseController <- PoseTracker <- (measured_pose in)
+                                   |  ^                      |
+                                   v  |                      v
+                           OmnimagnetDriver      AdaptiveEstimator (object_parameters)
+                                   |
+                   (dipole_commands, coil_currents out)
+
+``add_control_stack(builder, scenario)`` adds and wires these systems and returns the two ends the
+caller connects: the tracker's ``measured_pose`` input and the driver's outputs.  Nothing here knows
+whether the other side is a MultibodyPlant or the rig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+
+from eddy_drake import scenario_build
+from eddy_drake.config import Scenario
+from eddy_drake.dynamics import PAPER_DRAG
+from eddy_drake.identification import IdentificationSpec, OnlineOptions
+from systems.adaptive_estimator import AdaptiveEstimator
+from systems.omnimagnet_driver import OmnimagnetDriver
+from systems.pose_tracker import PoseTracker
+from systems.reference_trajectory import ReferenceTrajectorySource
+from systems.wrench_inverse_controller import WrenchInverseController
+
+
+@dataclass
+class ControlStack:
+    reference: ReferenceTrajectorySource
+    tracker: PoseTracker
+    controller: WrenchInverseController
+    estimator: AdaptiveEstimator
+    driver: OmnimagnetDriver
+    measured_pose_input: InputPort
+    dipole_commands_output: OutputPort
+    coil_currents_output: OutputPort
+
+
+def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlStack:
+    """Adds the reference, tracker, controller, estimator and driver, wired; see the module doc."""
+    planar = scenario_build.is_planar(scenario)
+    layout = scenario_build.source_layout(scenario)
+    ctl = scenario.controller
+    est = scenario.estimator
+    sensing = scenario.sensing
+    src = scenario.sources
+    known_active = (
+        scenario_build.active_sources(scenario) if src.controller_knows_failures else None
+    )
+    added_mass = scenario_build.added_mass_for_controller(scenario)
+    tank_drag = PAPER_DRAG if (planar and scenario.tank.drag) else None
+
+    reference = builder.AddNamedSystem(
+        "reference_trajectory",
+        ReferenceTrajectorySource(scenario_build.reference_trajectory(scenario)),
+    )
+    tracker = builder.AddNamedSystem(
+        "pose_tracker",
+        PoseTracker(
+            period_s=1.0 / sensing.tracker_rate_hz,
+            window=sensing.tracker_window,
+            planar=planar,
+            position_noise_m=max(sensing.position_noise_m, 1e-4),
+            orientation_noise_rad=max(sensing.orientation_noise_rad, 1e-3),
+            initial_pose=scenario_build.initial_pose(scenario),
+        ),
+    )
+    controller = builder.AddNamedSystem(
+        "wrench_inverse_controller",
+        WrenchInverseController(
+            layout.positions,
+            policy=ctl.policy,
+            model=ctl.model,
+            gains=scenario_build.pd_gains(scenario),
+            weights=scenario_build.controller_weights(scenario),
+            period_s=ctl.period_s,
+            max_dipole=src.max_dipole,
+            frequency_hz=src.frequency_hz,
+            coefficients=ctl.coefficients,
+            density=est.density,
+            added_mass_diagonal=added_mass,
+            nominal_mass_diagonal=scenario_build.nominal_mass_diagonal(scenario),
+            active=known_active,
+            planar=planar,
+            drag=tank_drag if ctl.compensate_drag else None,
+        ),
+    )
+    spec = IdentificationSpec(
+        density=est.density,
+        frequency_hz=src.frequency_hz,
+        coefficients=ctl.coefficients,
+        added_mass_diagonal=added_mass,
+        drag=tank_drag,
+        weights=scenario_build.identification_weights(scenario),
+        prior_center=(est.prior_radius, est.prior_conductivity),
+        prior_weight=est.prior_weight if est.use_prior else 0.0,
+    )
+    options = OnlineOptions(method=est.method, momentum=est.momentum, initial_step=est.initial_step)
+    estimator = builder.AddNamedSystem(
+        "adaptive_estimator",
+        AdaptiveEstimator(
+            layout.positions,
+            spec,
+            options,
+            initial_parameters=(est.initial_radius, est.initial_conductivity),
+            period_s=ctl.period_s,
+            batch_size=est.batch_size,
+            enabled=est.enabled,
+        ),
+    )
+    driver = builder.AddNamedSystem(
+        "omnimagnet_driver",
+        OmnimagnetDriver(
+            layout,
+            scenario_build.omnimagnet_limits(scenario),
+            watchdog_timeout_s=src.watchdog_timeout_s,
+        ),
+    )
+    builder.Connect(
+        tracker.GetOutputPort("estimated_state"), controller.GetInputPort("estimated_state")
+    )
+    builder.Connect(
+        reference.GetOutputPort("desired_state"), controller.GetInputPort("desired_state")
+    )
+    builder.Connect(
+        estimator.GetOutputPort("object_parameters"), controller.GetInputPort("object_parameters")
+    )
+    builder.Connect(
+        tracker.GetOutputPort("estimated_state"), estimator.GetInputPort("estimated_state")
+    )
+    builder.Connect(controller.GetOutputPort("command"), estimator.GetInputPort("command"))
+    builder.Connect(controller.GetOutputPort("command"), driver.GetInputPort("command"))
+    return ControlStack(
+        reference=reference,
+        tracker=tracker,
+        controller=controller,
+        estimator=estimator,
+        driver=driver,
+        measured_pose_input=tracker.GetInputPort("measured_pose"),
+        dipole_commands_output=driver.GetOutputPort("dipole_commands"),
+        coil_currents_output=driver.GetOutputPort("coil_currents"),
+    )

@@ -1,0 +1,178 @@
+"""What a simulation run writes: ``summary.json``, ``log.npz``, ``trajectory.png``, ``errors.png``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from eddy_drake import metrics, rotations, scenario_build
+from eddy_drake.config import Scenario
+from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
+
+
+def collect_logs(run) -> dict[str, np.ndarray]:
+    """Logged signals as arrays: time (N,) and one (N, size) array per logger, on one time grid."""
+    logs = {}
+    times = None
+    for name, logger in run.sim.loggers.items():
+        log = logger.FindLog(run.context)
+        data = log.data().T.copy()
+        sample_times = log.sample_times().copy()
+        if times is None:
+            times = sample_times
+        count = min(len(times), len(sample_times))
+        times = times[:count]
+        logs[name] = data
+    logs = {name: data[: len(times)] for name, data in logs.items()}
+    logs["time"] = times
+    return logs
+
+
+def summarize(scenario: Scenario, run, logs) -> dict:
+    true_state = logs["true_state"]
+    desired = logs["desired_state"]
+    command = logs["command"]
+    # Tracking error of the truth (not the estimate) against the reference, as the paper reports.
+    tracking = metrics.tracking_summary(logs["time"], true_state, desired)
+    valid = command[:, COMMAND_VALID] > 0.5
+    dipoles = np.where(valid, command[:, COMMAND_DIPOLE], 0.0)
+    parameters = logs["object_parameters"][-1] if len(logs["time"]) else [np.nan, np.nan]
+    solve_ms = run.sim.stack.controller.solve_times_ms()
+    summary = {
+        "scenario": scenario.name,
+        "dof": scenario.dof,
+        "duration_s": float(run.end_time),
+        "completed": bool(run.completed),
+        "failure_reason": run.failure_reason,
+        "mean_position_error_m": float(tracking["mean_position_error_m"]),
+        "max_position_error_m": float(tracking["max_position_error_m"]),
+        "mean_orientation_error_rad": float(tracking["mean_orientation_error_rad"]),
+        "saturation_fraction": float(
+            metrics.saturation_fraction(dipoles[valid], scenario.sources.max_dipole)
+        )
+        if np.any(valid)
+        else 0.0,
+        "final_parameters": {"radius": float(parameters[0]), "conductivity": float(parameters[1])},
+        "wall_time_s": float(run.wall_time_s),
+        "real_time_factor": float(run.end_time / max(run.wall_time_s, 1e-9)),
+        "solve_ms_median": float(np.median(solve_ms)) if len(solve_ms) else None,
+        "source_use_fraction": _source_use(command, valid, scenario),
+    }
+    return summary
+
+
+def _source_use(command, valid, scenario):
+    count = scenario_build.source_layout(scenario).count
+    if not np.any(valid):
+        return [0.0] * count
+    used = command[valid, COMMAND_SOURCE].astype(int)
+    return [float(np.mean(used == k)) for k in range(count)]
+
+
+def write_outputs(scenario: Scenario, run, out_dir: str | Path) -> dict:
+    """Writes summary.json, log.npz and the two plots; returns the summary."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    logs = collect_logs(run)
+    summary = summarize(scenario, run, logs)
+    np.savez_compressed(out / "log.npz", **logs)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    plot_trajectory(scenario, logs, out / "trajectory.png", summary)
+    plot_errors(logs, out / "errors.png")
+    return summary
+
+
+def plot_trajectory(scenario: Scenario, logs, path, summary=None):
+    """Top view (the paper's Fig. 9 style): sources, tank walls, desired and actual paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    layout = scenario_build.source_layout(scenario)
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if scenario_build.is_planar(scenario):
+        tank = scenario.tank
+        ax.add_patch(
+            plt.Rectangle(
+                (-tank.half_width_x, -tank.half_width_y),
+                2 * tank.half_width_x,
+                2 * tank.half_width_y,
+                fill=False,
+                lw=2,
+                color="0.3",
+                label="tank wall",
+            )
+        )
+    ax.scatter(
+        layout.positions[:, 0],
+        layout.positions[:, 1],
+        marker="s",
+        s=120,
+        c="tab:orange",
+        edgecolors="k",
+        label="field sources",
+        zorder=3,
+    )
+    for k, p in enumerate(layout.positions):
+        ax.annotate(f"{k}", p[:2], textcoords="offset points", xytext=(8, 8))
+    desired = logs["desired_state"]
+    actual = logs["true_state"]
+    ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1.2, label="desired")
+    ax.plot(actual[:, 0], actual[:, 1], "tab:blue", lw=1.5, label="actual")
+    if len(actual):
+        step = max(1, len(actual) // 25)
+        heading = rotations.rotate(actual[::step, 3:7], np.array([1.0, 0.0, 0.0]))
+        ax.quiver(
+            actual[::step, 0],
+            actual[::step, 1],
+            heading[:, 0],
+            heading[:, 1],
+            color="tab:blue",
+            scale=25,
+            width=0.004,
+            alpha=0.7,
+        )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    title = scenario.name
+    if summary is not None:
+        title += f"\nmean position error {1e3 * summary['mean_position_error_m']:.1f} mm" + (
+            "" if summary["completed"] else "  (FAILED: wall)"
+        )
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_errors(logs, path):
+    """Position and orientation error of the truth against the reference over time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = logs["time"]
+    actual = logs["true_state"]
+    desired = logs["desired_state"]
+    position_error = metrics.position_error(actual[:, 0:3], desired[:, 0:3])
+    orientation_error = metrics.orientation_error_angle(actual[:, 3:7], desired[:, 3:7])
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    axes[0].plot(t, 1e3 * position_error)
+    axes[0].set_ylabel("position error (mm)")
+    axes[1].plot(t, np.degrees(orientation_error))
+    axes[1].set_ylabel("orientation error (deg)")
+    command = logs["command"]
+    axes[2].plot(t, command[:, COMMAND_DIPOLE], lw=0.8)
+    axes[2].set_ylabel("dipole m (A m$^2$)")
+    axes[2].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,26 @@
+# Figs. 1 and 20: a copper cuboid (nonspherical: the simulator models it as a 2x2x2 lattice of
+# isolated spheres, the controller as one adaptive sphere) traces the block U at a fixed heading.
+name: block_u_cuboid_tank
+dof: 3
+object:
+  kind: cuboid
+  material: copper
+  size: [0.03, 0.03, 0.03]   # (choice) a 30 mm copper cube
+  spheres_per_side: 2
+  in_raft: true
+  truth_model: fea
+controller:
+  policy: inverse_dynamics
+  period_s: 0.2
+estimator:
+  enabled: true
+  initial_radius: 0.01
+  initial_conductivity: 5.8e7
+  density: 8940.0
+  use_prior: true
+trajectory:
+  kind: block_u
+  scale: 0.05                # (choice) letter half-width
+  duration_s: 4320.0         # 72 min, Fig. 1
+simulation:
+  duration_s: 4320.0

@@ -1,0 +1,39 @@
+# §5.2 / §5.6: 6-DOF microgravity (no gravity, no drag), a copper sphere (r = 0.02 m) regulated from
+# an offset pose to the workspace frame with 4 sources equidistant from the centre, maximally separated.
+name: regulate_6dof_4_sources
+dof: 6
+object:
+  kind: sphere
+  material: copper
+  radius: 0.02
+  in_raft: false
+  truth_model: fea
+sources:
+  layout: equidistant
+  count: 4
+  distance: 0.10             # (choice) rho / r = 5 at the centre
+sensing:
+  kind: noisy_pose
+  position_noise_m: 0.0005   # (choice)
+  orientation_noise_rad: 0.005
+controller:
+  policy: inverse_dynamics
+  period_s: 0.2
+  position_stiffness: 0.04
+  position_damping: 0.4
+  orientation_stiffness: 0.04
+  orientation_damping: 0.4
+estimator:
+  enabled: true
+  initial_radius: 0.01
+  initial_conductivity: 5.8e7
+  density: 8940.0
+  use_prior: true
+  angular_acceleration_weight: 1.0e-3
+trajectory:
+  kind: regulate
+  initial_position: [0.02, -0.015, 0.01]
+  initial_rotation_vector: [0.3, -0.2, 0.4]
+  duration_s: 300.0          # (choice) a rest-to-rest move to the origin in 5 min
+simulation:
+  duration_s: 600.0

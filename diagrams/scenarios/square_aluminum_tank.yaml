@@ -1,0 +1,33 @@
+# §5.5: an aluminium sphere (r = 0.02 m) on the same square, adaptive inverse-dynamics control with the
+# prior, initialised as in the paper: r = 0.01 m, sigma and density of copper (even for aluminium).
+name: square_aluminum_tank
+dof: 3
+object:
+  kind: sphere
+  material: aluminum     # 2.5e7 S/m (6061), 2700 kg/m^3
+  radius: 0.02
+  in_raft: true
+  truth_model: fea
+sources:
+  layout: tank
+  half_spacing: 0.10
+  depth: -0.08
+controller:
+  policy: inverse_dynamics
+  model: continuous
+  coefficients: experiment
+  period_s: 0.2
+estimator:
+  enabled: true
+  initial_radius: 0.01
+  initial_conductivity: 5.8e7
+  density: 8940.0
+  batch_size: 25
+  method: momentum
+  use_prior: true
+trajectory:
+  kind: square
+  half_size: 0.05
+  duration_s: 2400.0
+simulation:
+  duration_s: 2400.0

@@ -1,0 +1,62 @@
+# The paper's task (§5.1, §5.5): a copper sphere (r = 0.02 m) in the raft on the water tank, four
+# Omnimagnets below, 15 Hz, m_max = 40 A m^2, drawing the square counter-clockwise in 2400 s.
+# Values marked (choice) are not in the paper; README lists them.
+name: square_copper_tank
+dof: 3
+object:
+  kind: sphere
+  material: copper
+  radius: 0.02
+  in_raft: true          # raft mass diag(0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4), §5.1
+  truth_model: fea       # the simulated world obeys Table 1's FEA set; the controller uses "experiment"
+sources:
+  layout: tank
+  half_spacing: 0.10     # (choice) sources at (+-0.10, +-0.10, -0.08) m: >= 1.9e-4 N at the centre
+  depth: -0.08           # (choice) below the water surface z = 0
+  max_dipole: 40.0
+  frequency_hz: 15.0
+  watchdog_timeout_s: 0.5  # (choice) 2.5 control periods without a fresh command -> zero field
+tank:
+  half_width_x: 0.15     # (choice) a 0.30 m x 0.30 m tank
+  half_width_y: 0.15
+  object_clearance: 0.04 # (choice) the raft's radius
+  drag: true             # Eq. 24 with the paper's fitted coefficients
+sensing:
+  kind: noisy_pose       # or aruco_camera (renders and detects a marker with OpenCV)
+  rate_hz: 30.0          # (choice) camera frame rate
+  position_noise_m: 0.001      # (choice) PERF_NOTES: ArUco at 0.5 m has ~1.5 mm median error
+  orientation_noise_rad: 0.01  # (choice) ~0.6 deg
+  dropout_probability: 0.02    # (choice) missed detections
+  tracker_window: 60     # (choice) 2 s of samples in the smoothing-spline window
+  tracker_rate_hz: 10.0
+controller:
+  policy: inverse_dynamics   # Eq. 18 (the paper's best); "wrench" is Eq. 17
+  model: continuous          # Eqs. 2-16; "discrete" is the Pham-2021 baseline
+  coefficients: experiment
+  period_s: 0.2              # (choice) 5 Hz: the task's time scale is minutes
+  position_stiffness: 0.04   # (choice) 1/s^2: natural frequency 0.2 rad/s, critically damped
+  position_damping: 0.4
+  orientation_stiffness: 0.04
+  orientation_damping: 0.4
+  nominal_mass: 0.45         # (choice) wrench policy only: raft + sphere
+  nominal_inertia: 7.2e-4
+  force_weight: 1.0
+  torque_weight: 100.0       # (choice) wrench policy: 1e-5 N m weighs like 1e-4 N
+  angular_acceleration_weight: 1.0e-3  # (choice) inverse dynamics: (0.03 m)^2
+  compensate_drag: false     # the paper uses the drag model only in identification
+estimator:
+  enabled: false             # the object is known here; the adaptive scenarios turn this on
+  initial_radius: 0.02
+  initial_conductivity: 5.8e7
+  density: 8940.0
+trajectory:
+  kind: square
+  half_size: 0.05            # (choice) a 0.10 m square centred between the sources
+  duration_s: 2400.0         # the paper's trial length
+simulation:
+  duration_s: 2400.0
+  seed: 0
+  integrator: runge_kutta3
+  accuracy: 1.0e-4
+  max_step_s: 0.1
+  log_period_s: 1.0

@@ -1,0 +1,144 @@
+"""Turns a ``config.Scenario`` into the core objects the systems are built from.
+
+Kept in the core (plain numpy, no systems) so that the simulation and hardware builders, the
+analysis scripts and the tests all interpret a scenario the same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from eddy_drake import rotations, trajectories
+from eddy_drake.config import Scenario
+from eddy_drake.control import PLANAR_MASK, PdGains, task_weights
+from eddy_drake.objects import (
+    RAFT_MASS_MATRIX_DIAGONAL,
+    RigidObject,
+    Sphere,
+    cuboid_of_spheres,
+    material,
+)
+from eddy_drake.sources import OmnimagnetLimits, SourceLayout, equidistant_layout, tank_layout
+
+# Share of a square or block-U task's duration per kind of segment (approach, 4 edges, 4 turns):
+# 360 s, 450 s and 60 s of a 2400 s trial.
+_SQUARE_SHARES = {"approach": 0.15, "edge": 0.1875, "turn": 0.025}
+
+
+def is_planar(scenario: Scenario) -> bool:
+    return scenario.dof == 3
+
+
+def source_layout(scenario: Scenario) -> SourceLayout:
+    src = scenario.sources
+    if src.layout == "tank":
+        return tank_layout(src.half_spacing, src.depth)
+    if src.layout == "equidistant":
+        return equidistant_layout(src.count, src.distance)
+    return SourceLayout("custom", np.asarray(src.positions, dtype=float))
+
+
+def omnimagnet_limits(scenario: Scenario) -> OmnimagnetLimits:
+    return OmnimagnetLimits(
+        max_dipole=scenario.sources.max_dipole, frequency_hz=scenario.sources.frequency_hz
+    )
+
+
+def active_sources(scenario: Scenario) -> np.ndarray:
+    """Which sources work (False for scenario.sources.failed), shape (n,)."""
+    count = source_layout(scenario).count
+    active = np.ones(count, dtype=bool)
+    for index in scenario.sources.failed:
+        if not 0 <= index < count:
+            raise ValueError(f"sources.failed: index {index} is not a source (0..{count - 1})")
+        active[index] = False
+    return active
+
+
+def rigid_object(scenario: Scenario) -> RigidObject:
+    """The simulated object, including the raft's mass in the tank (§5.1)."""
+    obj = scenario.object
+    if obj.kind == "sphere":
+        mat = material(obj.material)
+        body = RigidObject(
+            f"{mat.name}_sphere", (Sphere(obj.radius, mat.conductivity, mat.density),)
+        )
+    elif obj.kind == "cuboid":
+        body = cuboid_of_spheres(obj.material, obj.size, obj.spheres_per_side)
+    else:
+        spheres = tuple(Sphere.of(s.material, s.radius, s.offset) for s in obj.spheres)
+        body = RigidObject("composite", spheres)
+    if is_planar(scenario) and obj.in_raft:
+        body = body.with_added_mass(RAFT_MASS_MATRIX_DIAGONAL)
+    return body
+
+
+def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
+    """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
+    if is_planar(scenario) and scenario.object.in_raft:
+        return RAFT_MASS_MATRIX_DIAGONAL.copy()
+    return np.zeros(6)
+
+
+def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
+    traj = scenario.trajectory
+    if traj.kind == "square":
+        d = traj.duration_s
+        return trajectories.square_task(
+            half_size=traj.half_size,
+            edge_time=_SQUARE_SHARES["edge"] * d,
+            turn_time=_SQUARE_SHARES["turn"] * d,
+            approach_time=_SQUARE_SHARES["approach"] * d,
+        )
+    if traj.kind == "block_u":
+        # The letter's default timing is proportional to segment length; stretch it to duration_s.
+        return _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
+    return trajectories.regulation_task(initial_pose(scenario), duration=traj.duration_s)
+
+
+def _rescaled(trajectory: trajectories.PoseTrajectory, duration: float):
+    times = trajectory.times
+    scaled = times[0] + (times - times[0]) * (duration / (times[-1] - times[0]))
+    return trajectories.PoseTrajectory(scaled, trajectory.positions, trajectory.quaternions)
+
+
+def initial_pose(scenario: Scenario) -> np.ndarray:
+    """Where the object starts: the trajectory's first pose (regulate: the configured pose)."""
+    traj = scenario.trajectory
+    if traj.kind == "regulate":
+        q = rotations.quaternion_from_rotation_vector(np.asarray(traj.initial_rotation_vector))
+        return np.concatenate([np.asarray(traj.initial_position, dtype=float), q])
+    first = reference_trajectory(scenario)
+    return np.concatenate([first.positions[0], first.quaternions[0]])
+
+
+def pd_gains(scenario: Scenario) -> PdGains:
+    ctl = scenario.controller
+    return PdGains(
+        ctl.position_stiffness,
+        ctl.position_damping,
+        ctl.orientation_stiffness,
+        ctl.orientation_damping,
+    )
+
+
+def controller_weights(scenario: Scenario) -> np.ndarray:
+    ctl = scenario.controller
+    return task_weights(
+        ctl.policy,
+        is_planar(scenario),
+        ctl.force_weight,
+        ctl.torque_weight,
+        ctl.angular_acceleration_weight,
+    )
+
+
+def nominal_mass_diagonal(scenario: Scenario) -> np.ndarray:
+    ctl = scenario.controller
+    return np.repeat([ctl.nominal_mass, ctl.nominal_inertia], 3)
+
+
+def identification_weights(scenario: Scenario) -> np.ndarray:
+    """Q of Eq. 20: linear and angular accelerations; the tank observes x, y and yaw only."""
+    weights = np.repeat([1.0, scenario.estimator.angular_acceleration_weight], 3)
+    return weights * PLANAR_MASK if is_planar(scenario) else weights
