@@ -46,9 +46,9 @@ def summarize(scenario: Scenario, run, logs) -> dict:
         "duration_s": float(run.end_time),
         "completed": bool(run.completed),
         "failure_reason": run.failure_reason,
-        "mean_position_error_m": float(tracking["mean_position_error_m"]),
-        "max_position_error_m": float(tracking["max_position_error_m"]),
-        "mean_orientation_error_rad": float(tracking["mean_orientation_error_rad"]),
+        "mean_position_error_m": float(tracking["mean_position_error"]),
+        "max_position_error_m": float(tracking["max_position_error"]),
+        "mean_orientation_error_rad": float(tracking["mean_orientation_error"]),
         "saturation_fraction": float(
             metrics.saturation_fraction(dipoles[valid], scenario.sources.max_dipole)
         )

@@ -101,7 +101,7 @@ class ControllerConfig:
     force_weight: float = 1.0  # Q for forces (wrench) or linear accelerations (inverse dynamics)
     torque_weight: float = 100.0  # wrench policy: (1/0.1 m)^2 makes 1e-5 N m weigh like 1e-4 N
     angular_acceleration_weight: float = 1e-3  # inverse dynamics: (0.03 m)^2
-    compensate_drag: bool = True  # feed forward the known drag (tank only)
+    compensate_drag: bool = False  # feed forward the known drag (tank only); the paper does not
 
 
 @dataclass
