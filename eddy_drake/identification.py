@@ -1,0 +1,837 @@
+"""Identifying the sphere parameters lambda = (r, sigma) from observed motion (Sec. 4, §5.3-5.5).
+
+Implements, with the paper's numbering (Tabor et al.):
+
+* Eq. 19 with the raft (§5.1): M(lambda) = M_added + M_sphere(r, gamma), gamma fixed (the paper
+  uses copper's 8940 kg/m^3 even for aluminium).
+* Eq. 20, the acceleration (inverse-dynamics) loss
+  ``L_a = sum_k || (v[k+1] - v[k]) / dt - M(lambda)^-1 (w(x[k], lambda, eta[k]) + drag(v[k])) ||_Q^2``,
+  and Eq. 21, the wrench (forward-dynamics) loss
+  ``L_w = sum_k || M(lambda) (v[k+1] - v[k]) / dt - w(x[k], lambda, eta[k]) - drag(v[k]) ||_Q^2``,
+  with the drag of Eq. 24 (zero when the spec has none) and forward differences of the velocities.
+* Eq. 22, batch identification: projected Gauss-Newton (Levenberg-damped) with backtracking.
+* Eq. 23, the online update: one projected gradient step per control period on a mini-batch of the
+  latest k pairs, plain or with momentum (Qian 1999), step length by backtracking (Armijo).
+* Eq. 25, the prior L_p = ||lambda_p - lambda||^2, added with a weight.
+
+The optimiser works in the scaled variables z = (r, sigma * 1e-9) (§5.4), so both are O(0.01-0.1);
+every gradient and Hessian returned here is with respect to z.  Bounds (§5.4): r in [0.001, 0.1] m,
+sigma in [2e6, 8e7] S/m.
+
+Why this is fast: Eq. 1 depends on the distance only through the factor (rho/r)^-c4, so each of the
+five canonical magnitudes of sample k factors as ``m_k^2 d_k^-c4_j E_j(r, sigma)`` where E_j is the
+magnitude at unit distance and unit dipole.  The wrench is therefore ``w_k = G_k @ E(lambda)`` with
+a parameter-free (6, 5) matrix G_k (the Eqs. 2-16 basis scaled by m^2 d^-c4) built once per batch.
+A loss evaluation costs one Eq. 1 call on five numbers plus a (P, 6, 5) product, whatever the batch.
+E and dE/dlambda come from the model's own log-space Eq. 1, so the identification cannot drift from
+the simulator's wrench model (the tests check both against ``parameter_jacobian_unchecked``).
+
+Sample alignment (``record_sample``): row j of the estimator's buffer holds the state at t_j and the
+command that acted during [t_j, t_{j+1}); the pair (j, j+1) uses it.  The command's own time stamp
+decides which row a command belongs to, see ``record_sample``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from eddy_drake import wrench_model
+from eddy_drake.dynamics import DragCoefficients, drag_wrench
+from eddy_drake.objects import sphere_mass_matrix_diagonal, sphere_mass_matrix_diagonal_derivative
+from eddy_drake.validation import as_finite_array, as_positive_array
+
+#: sigma is optimised as sigma * SIGMA_SCALE so that both variables are O(0.01-0.1) (§5.4).
+SIGMA_SCALE = 1e-9
+#: The paper's bounds (§5.4): r in [0.001, 0.1] m, sigma in [2e6, 8e7] S/m.
+DEFAULT_RADIUS_BOUNDS = (0.001, 0.1)
+DEFAULT_CONDUCTIVITY_BOUNDS = (2e6, 8e7)
+LOSSES = ("acceleration", "wrench")
+METHODS = ("gradient", "momentum")
+# The online line search stops once the predicted decrease falls below this fraction of the loss.
+_NEGLIGIBLE_RELATIVE_DECREASE = 1e-12
+
+# ---------------------------------------------------------------------------------------------
+# Data and model specification.
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IdentificationData:
+    """K samples of observed motion and the commands that caused it.
+
+    Sample k holds the state at t_k and the command that acted during [t_k, t_k + dt).  The pair
+    (k, k+1) enters Eqs. 20-21 with the acceleration (v[k+1] - v[k]) / dt, the position of sample k
+    and the command of sample k; it is usable only if both samples are valid, the command of sample
+    k is valid, and all of those numbers are finite.  Entries of unusable samples may be garbage.
+
+    Attributes:
+        positions: (K, 3) object position (the sphere centre), world frame, m.
+        velocities: (K, 6) [v (3), omega (3)], world frame, m/s and rad/s.
+        source_positions: (K, 3) position of the source active during sample k.
+        omega_hats: (K, 3) unit rotation axis of that source's dipole (Eq. 8).
+        dipole_strengths: (K,) m, A m^2.
+        valid: (K,) bool, the state of sample k is a good observation.
+        dt: the sample period (the controller's update period of Eq. 20), s.
+        command_valid: (K,) bool, the command of sample k is known and was applied (None: all).
+    """
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    source_positions: np.ndarray
+    omega_hats: np.ndarray
+    dipole_strengths: np.ndarray
+    valid: np.ndarray
+    dt: float
+    command_valid: np.ndarray | None = None
+
+    def __post_init__(self):
+        positions = np.asarray(self.positions, dtype=float)
+        count = positions.shape[0] if positions.ndim == 2 else -1
+        expected = {
+            "positions": (positions, (count, 3)),
+            "velocities": (np.asarray(self.velocities, dtype=float), (count, 6)),
+            "source_positions": (np.asarray(self.source_positions, dtype=float), (count, 3)),
+            "omega_hats": (np.asarray(self.omega_hats, dtype=float), (count, 3)),
+            "dipole_strengths": (np.asarray(self.dipole_strengths, dtype=float), (count,)),
+            "valid": (np.asarray(self.valid, dtype=bool), (count,)),
+        }
+        if self.command_valid is None:
+            expected["command_valid"] = (np.ones(max(count, 0), dtype=bool), (count,))
+        else:
+            expected["command_valid"] = (np.asarray(self.command_valid, dtype=bool), (count,))
+        for name, (array, shape) in expected.items():
+            if count < 0 or array.shape != shape:
+                raise ValueError(
+                    f"{name}: expected shape {shape if count >= 0 else '(K, 3)'}, got {array.shape}"
+                )
+            object.__setattr__(self, name, array)
+        object.__setattr__(self, "dt", float(as_positive_array("dt", self.dt)))
+
+    @property
+    def size(self) -> int:
+        return len(self.positions)
+
+    def usable_pairs(self) -> np.ndarray:
+        """Indices k whose pair (k, k+1) enters the losses, ascending."""
+        if self.size < 2:
+            return np.zeros(0, dtype=int)
+        finite_state = np.isfinite(self.positions).all(axis=1) & np.isfinite(self.velocities).all(
+            axis=1
+        )
+        finite_command = (
+            np.isfinite(self.source_positions).all(axis=1)
+            & np.isfinite(self.omega_hats).all(axis=1)
+            & np.isfinite(self.dipole_strengths)
+        )
+        good_state = self.valid & finite_state
+        usable = good_state[:-1] & good_state[1:] & self.command_valid[:-1] & finite_command[:-1]
+        return np.flatnonzero(usable)
+
+    def accelerations(self) -> np.ndarray:
+        """(K-1, 6) forward differences (v[k+1] - v[k]) / dt of Eqs. 20-21 (garbage if unusable)."""
+        with np.errstate(invalid="ignore", over="ignore"):
+            return np.diff(self.velocities, axis=0) / self.dt
+
+    def latest(self, pair_count: int) -> IdentificationData:
+        """The last ``pair_count + 1`` samples: the mini-batch of the latest ``pair_count``."""
+        start = max(self.size - int(pair_count) - 1, 0)
+        return IdentificationData(
+            self.positions[start:],
+            self.velocities[start:],
+            self.source_positions[start:],
+            self.omega_hats[start:],
+            self.dipole_strengths[start:],
+            self.valid[start:],
+            self.dt,
+            self.command_valid[start:],
+        )
+
+
+def _bounds_pair(name: str, value) -> tuple[float, float]:
+    low, high = (float(v) for v in as_positive_array(name, value).reshape(2))
+    if not low < high:
+        raise ValueError(f"{name}: expected (low, high) with 0 < low < high (got {value!r})")
+    return low, high
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """What the identification assumes about the object and the world.
+
+    Attributes:
+        density: gamma of Eq. 19, kg/m^3 (fixed; the paper uses copper's even for aluminium).
+        frequency_hz: the dipoles' rotation frequency (Eq. 1).
+        coefficients: Table 1 set, "fea" or "experiment".
+        added_mass_diagonal: (6,) known mass added to Eq. 19, e.g. ``RAFT_MASS_MATRIX_DIAGONAL``.
+        drag: Eq. 24 coefficients if the world has drag (the tank), else None.
+        weights: (6,) diagonal of Q on [x, y, z, roll, pitch, yaw] residuals (accelerations for
+            L_a, wrenches for L_w).  The tank observes only (x, y, yaw): weight the others 0.
+        loss: "acceleration" (Eq. 20, the paper's choice, §5.3) or "wrench" (Eq. 21).
+        prior_center: (r, sigma) lambda_p of Eq. 25 in physical units (None: the middle of the
+            bounds, as in §5.4).
+        prior_weight: the weight of L_p (in scaled variables) when a prior is used.
+        radius_bounds, conductivity_bounds: the box of §5.4.
+    """
+
+    density: float = 8940.0
+    frequency_hz: float = 15.0
+    coefficients: str = "fea"
+    added_mass_diagonal: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    drag: DragCoefficients | None = None
+    weights: np.ndarray = field(default_factory=lambda: np.ones(6))
+    loss: str = "acceleration"
+    prior_center: tuple[float, float] | None = None
+    prior_weight: float = 1e-5
+    radius_bounds: tuple[float, float] = DEFAULT_RADIUS_BOUNDS
+    conductivity_bounds: tuple[float, float] = DEFAULT_CONDUCTIVITY_BOUNDS
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "density", float(as_positive_array("density", self.density)))
+        set_(self, "frequency_hz", float(as_positive_array("frequency_hz", self.frequency_hz)))
+        set_(self, "_table", wrench_model.coefficient_set(self.coefficients))
+        added = as_finite_array("added_mass_diagonal", self.added_mass_diagonal)
+        if added.shape != (6,) or np.any(added < 0.0):
+            raise ValueError(f"added_mass_diagonal: expected 6 values >= 0 (got {added!r})")
+        set_(self, "added_mass_diagonal", added)
+        if self.drag is not None and not isinstance(self.drag, DragCoefficients):
+            raise ValueError(f"drag: expected DragCoefficients or None (got {self.drag!r})")
+        weights = as_finite_array("weights", self.weights)
+        if weights.shape != (6,) or np.any(weights < 0.0) or not np.any(weights > 0.0):
+            raise ValueError(f"weights: expected 6 values >= 0, not all 0 (got {weights!r})")
+        set_(self, "weights", weights)
+        if self.loss not in LOSSES:
+            raise ValueError(f"loss: must be one of {list(LOSSES)} (got {self.loss!r})")
+        radius_bounds = _bounds_pair("radius_bounds", self.radius_bounds)
+        conductivity_bounds = _bounds_pair("conductivity_bounds", self.conductivity_bounds)
+        set_(self, "radius_bounds", radius_bounds)
+        set_(self, "conductivity_bounds", conductivity_bounds)
+        lower = to_scaled((radius_bounds[0], conductivity_bounds[0]))
+        upper = to_scaled((radius_bounds[1], conductivity_bounds[1]))
+        set_(self, "_lower", lower)
+        set_(self, "_upper", upper)
+        if self.prior_center is None:
+            center = 0.5 * (lower + upper)
+        else:
+            center = to_scaled(as_positive_array("prior_center", self.prior_center).reshape(2))
+            if np.any(center < lower) or np.any(center > upper):
+                raise ValueError(
+                    f"prior_center: must lie within the bounds (got {self.prior_center})"
+                )
+        set_(self, "_prior_center", center)
+        set_(self, "prior_center", tuple(float(v) for v in from_scaled(center)))
+        if not (np.isfinite(self.prior_weight) and self.prior_weight >= 0.0):
+            raise ValueError(f"prior_weight: must be finite and >= 0 (got {self.prior_weight!r})")
+        set_(self, "prior_weight", float(self.prior_weight))
+
+    @property
+    def table(self) -> wrench_model.CanonicalCoefficients:
+        return self._table  # type: ignore[attr-defined]
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds in scaled variables (r, sigma * 1e-9)."""
+        return self._lower  # type: ignore[attr-defined]
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds in scaled variables."""
+        return self._upper  # type: ignore[attr-defined]
+
+    @property
+    def scaled_prior_center(self) -> np.ndarray:
+        return self._prior_center  # type: ignore[attr-defined]
+
+    def with_frequency(self, frequency_hz: float) -> ModelSpec:
+        return dataclasses.replace(self, frequency_hz=frequency_hz)
+
+    def clip(self, params) -> np.ndarray:
+        """Physical (r, sigma) projected onto the bounds."""
+        return from_scaled(np.clip(to_scaled(params), self.lower, self.upper))
+
+
+def to_scaled(params) -> np.ndarray:
+    """(r, sigma) -> z = (r, sigma * 1e-9), the optimiser's variables (§5.4)."""
+    params = np.asarray(params, dtype=float)
+    return params * np.array([1.0, SIGMA_SCALE])
+
+
+def from_scaled(z) -> np.ndarray:
+    """z = (r, sigma * 1e-9) -> (r, sigma)."""
+    return np.asarray(z, dtype=float) / np.array([1.0, SIGMA_SCALE])
+
+
+# ---------------------------------------------------------------------------------------------
+# Losses (Eqs. 20, 21, 25) with gradients and Gauss-Newton Hessians.
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LossEvaluation:
+    """A loss, its gradient (2,) and Gauss-Newton Hessian (2, 2) w.r.t. z = (r, sigma * 1e-9)."""
+
+    value: float
+    gradient: np.ndarray
+    hessian: np.ndarray
+
+
+@dataclass(frozen=True)
+class PreparedBatch:
+    """Parameter-free arrays of the usable pairs of a batch (see the module docstring).
+
+    Attributes:
+        basis: (P, 6, 5) wrench per unit-distance magnitude E_j: w_p = basis[p] @ E(lambda).
+        accelerations: (P, 6) observed forward-difference accelerations.
+        drag: (P, 6) Eq. 24 drag at v[k] (zeros without drag).
+    """
+
+    basis: np.ndarray
+    accelerations: np.ndarray
+    drag: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.accelerations)
+
+
+def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
+    """Gathers the usable pairs of ``data`` into the arrays every loss evaluation reuses."""
+    pairs = data.usable_pairs()
+    rho = data.positions[pairs] - data.source_positions[pairs]
+    squared_distance = np.einsum("pi,pi->p", rho, rho)
+    rho_hat = rho / np.sqrt(squared_distance)[:, None]
+    omega = data.omega_hats[pairs]
+    omega_hat = omega / np.sqrt(np.einsum("pi,pi->p", omega, omega))[:, None]
+    # Eq. 1's (rho / r)^-c4 = d^-c4 r^c4: the d^-c4 part and m^2 go into the basis, r^c4 stays in E.
+    scale = np.square(data.dipole_strengths[pairs])[:, None] * np.exp(
+        np.multiply.outer(-0.5 * np.log(squared_distance), spec.table.c4)
+    )
+    basis = wrench_model.wrench_basis(rho_hat, omega_hat) * scale[:, None, :]
+    accelerations = (data.velocities[pairs + 1] - data.velocities[pairs]) / data.dt
+    velocities = data.velocities[pairs]
+    drag = np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
+    return PreparedBatch(basis, accelerations, drag)
+
+
+def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
+    """E(lambda) (5,): Eq. 1 at unit distance and unit dipole, and dE/dz (5, 2) if asked.
+
+    The sensitivities are those of ``wrench_model.sphere_wrench_parameter_jacobian``:
+    dlnE/dlnr = 2 G + c4 - c5 and dlnE/dlnsigma = G, with G = dlnE/dlnX from the model's own
+    log-space Eq. 1 (one call on five numbers instead of the full per-sample Jacobian).
+
+    Preconditions (not checked): z inside the bounds.
+    """
+    radius = z[0]
+    conductivity = z[1] / SIGMA_SCALE
+    # The model's private log-space core: it returns dlnE/dlnX alongside lnE, which the public
+    # functions only expose through the per-sample Jacobian (~8x slower here).
+    log_values, dlog_dlogx = wrench_model._log_magnitudes(
+        1.0, radius, conductivity, spec.frequency_hz, spec.table
+    )
+    values = np.exp(log_values)
+    if not derivatives:
+        return values, None
+    d_values = np.empty((5, 2))
+    d_values[:, 0] = values * (2.0 * dlog_dlogx + spec.table.c4 - spec.table.c5) / radius
+    d_values[:, 1] = values * dlog_dlogx / z[1]  # d/d(sigma * 1e-9)
+    return values, d_values
+
+
+def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: bool):
+    """Eq. 20 or 21 summed over the batch: (value, gradient, Gauss-Newton Hessian) or value only."""
+    if batch.count == 0:
+        return (0.0, np.zeros(2), np.zeros((2, 2))) if derivatives else 0.0
+    magnitudes, d_magnitudes = unit_magnitudes(z, spec, derivatives=derivatives)
+    wrench = batch.basis @ magnitudes
+    mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], spec.density)
+    total = wrench + batch.drag
+    if loss == "acceleration":
+        residual = batch.accelerations - total / mass
+    else:
+        residual = mass * batch.accelerations - total
+    weighted = residual * spec.weights
+    value = float(np.sum(weighted * residual))
+    if not derivatives:
+        return value
+    d_wrench = batch.basis @ d_magnitudes  # (P, 6, 2)
+    d_mass_dr = sphere_mass_matrix_diagonal_derivative(z[0], spec.density)
+    if loss == "acceleration":
+        d_residual = -d_wrench / mass[:, None]
+        d_residual[:, :, 0] += total * (d_mass_dr / mass**2)
+    else:
+        d_residual = -d_wrench
+        d_residual[:, :, 0] += batch.accelerations * d_mass_dr
+    flat_residual = d_residual.reshape(-1, 2)
+    gradient = 2.0 * (weighted.reshape(-1) @ flat_residual)
+    weighted_jacobian = (d_residual * spec.weights[:, None]).reshape(-1, 2)
+    hessian = 2.0 * (flat_residual.T @ weighted_jacobian)
+    return value, gradient, hessian
+
+
+def _as_batch(data, spec: ModelSpec) -> PreparedBatch:
+    return data if isinstance(data, PreparedBatch) else prepare_batch(data, spec)
+
+
+def _checked_scaled(params, spec: ModelSpec) -> np.ndarray:
+    z = to_scaled(as_positive_array("params", params).reshape(2))
+    if np.any(z < spec.lower) or np.any(z > spec.upper):
+        raise ValueError(
+            f"params: (r, sigma) must lie within r in {spec.radius_bounds}, sigma in "
+            f"{spec.conductivity_bounds} (got {tuple(from_scaled(z))})"
+        )
+    return z
+
+
+def acceleration_loss(params, data, spec: ModelSpec) -> LossEvaluation:
+    """L_a of Eq. 20 summed over the usable pairs of ``data`` (IdentificationData or PreparedBatch).
+
+    ``params`` is (r, sigma) in physical units; the derivatives are w.r.t. z = (r, sigma * 1e-9).
+    """
+    z = _checked_scaled(params, spec)
+    return LossEvaluation(*_evaluate(z, _as_batch(data, spec), spec, "acceleration", True))
+
+
+def wrench_loss(params, data, spec: ModelSpec) -> LossEvaluation:
+    """L_w of Eq. 21 summed over the usable pairs; derivatives w.r.t. z = (r, sigma * 1e-9)."""
+    z = _checked_scaled(params, spec)
+    return LossEvaluation(*_evaluate(z, _as_batch(data, spec), spec, "wrench", True))
+
+
+def prior_loss(params, spec: ModelSpec) -> LossEvaluation:
+    """L_p of Eq. 25, ||z_p - z||^2 in scaled variables (unweighted), with its derivatives."""
+    z = _checked_scaled(params, spec)
+    offset = z - spec.scaled_prior_center
+    return LossEvaluation(float(offset @ offset), 2.0 * offset, 2.0 * np.eye(2))
+
+
+def objective(params, data, spec: ModelSpec, *, prior_weight: float = 0.0) -> LossEvaluation:
+    """The spec's loss (Eq. 20 or 21) plus ``prior_weight`` times Eq. 25."""
+    z = _checked_scaled(params, spec)
+    return LossEvaluation(*_objective(z, _as_batch(data, spec), spec, prior_weight, True))
+
+
+def _objective(z, batch, spec: ModelSpec, prior_weight: float, derivatives: bool):
+    result = _evaluate(z, batch, spec, spec.loss, derivatives)
+    offset = z - spec.scaled_prior_center
+    prior = prior_weight * float(offset @ offset)
+    if not derivatives:
+        return result + prior
+    value, gradient, hessian = result
+    return (
+        value + prior,
+        gradient + 2.0 * prior_weight * offset,
+        hessian + 2.0 * prior_weight * np.eye(2),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. 22: batch identification.
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class BatchOptions:
+    """Projected Gauss-Newton settings for Eq. 22.
+
+    Attributes:
+        max_iterations: Newton iterations at most.
+        step_tolerance: stop when a step moves z by less than this (max norm, scaled units).
+        relative_tolerance: stop when the loss falls by less than this fraction in one iteration.
+        damping: initial Levenberg-Marquardt damping, relative to diag(H).
+        backtracking_factor, max_backtracks, armijo: the line search.
+    """
+
+    max_iterations: int = 200
+    step_tolerance: float = 1e-12
+    relative_tolerance: float = 1e-14
+    damping: float = 1e-6
+    backtracking_factor: float = 0.5
+    max_backtracks: int = 40
+    armijo: float = 1e-4
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of ``batch_identify``.
+
+    Attributes:
+        radius, conductivity: the identified lambda, m and S/m.
+        loss: the final objective (data loss plus weighted prior).
+        iterations: Newton iterations taken.
+        converged: a stopping test passed before ``max_iterations``.
+        history: (iterations + 1, 3) rows [r, sigma, objective] from the start.
+    """
+
+    radius: float
+    conductivity: float
+    loss: float
+    iterations: int
+    converged: bool
+    history: np.ndarray
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.array([self.radius, self.conductivity])
+
+
+def _free_variables(z, gradient, spec: ModelSpec) -> np.ndarray:
+    """Variables not held at a bound by a gradient pushing outward (the projected method's set)."""
+    span = spec.upper - spec.lower
+    at_lower = (z <= spec.lower + 1e-12 * span) & (gradient > 0.0)
+    at_upper = (z >= spec.upper - 1e-12 * span) & (gradient < 0.0)
+    return ~(at_lower | at_upper)
+
+
+def _damped_newton_trial(z, value, gradient, hessian, free, batch, spec, weight, options, damping):
+    """A Levenberg-Marquardt-damped projected Newton step with Armijo backtracking.
+
+    Returns (accepted z or None, updated damping).  The damping falls after a full step and rises
+    (x100) whenever the damped direction is not a descent direction or its line search fails.
+    """
+    sub_hessian = hessian[np.ix_(free, free)]
+    diagonal = np.diag(np.maximum(np.diag(sub_hessian), 1e-300))
+    for _ in range(8):
+        step = np.zeros(2)
+        step[free] = -np.linalg.solve(sub_hessian + damping * diagonal, gradient[free])
+        if np.all(np.isfinite(step)) and gradient @ step < 0.0:
+            scale = 1.0
+            for _ in range(options.max_backtracks + 1):
+                trial = np.clip(z + scale * step, spec.lower, spec.upper)
+                slope = gradient @ (trial - z)
+                if (
+                    slope < 0.0
+                    and _objective(trial, batch, spec, weight, False)
+                    <= value + options.armijo * slope
+                ):
+                    if scale == 1.0:
+                        damping = max(0.1 * damping, 1e-12)
+                    return trial, damping
+                scale *= options.backtracking_factor
+        damping *= 100.0
+    return None, damping
+
+
+def batch_identify(
+    data,
+    spec: ModelSpec,
+    initial_params,
+    *,
+    use_prior: bool = False,
+    prior_weight: float | None = None,
+    options: BatchOptions = BatchOptions(),
+) -> BatchResult:
+    """Eq. 22: lambda* = argmin over the box of sum_k L(lambda, k) (+ weighted Eq. 25).
+
+    Projected Newton with the Gauss-Newton Hessian and Levenberg-Marquardt damping: variables held
+    at a bound by the gradient are fixed, the others take the damped Newton step, and a
+    backtracking line search along the projected path enforces the Armijo decrease.
+
+    Args:
+        data: IdentificationData (or a PreparedBatch of it).
+        spec: the model; ``spec.loss`` picks Eq. 20 or 21.
+        initial_params: starting (r, sigma), inside the bounds.
+        use_prior: add ``prior_weight`` (default ``spec.prior_weight``) times Eq. 25.
+        options: iteration limits and tolerances.
+    """
+    batch = _as_batch(data, spec)
+    z = _checked_scaled(initial_params, spec)
+    weight = (spec.prior_weight if prior_weight is None else float(prior_weight)) * use_prior
+    value, gradient, hessian = _objective(z, batch, spec, weight, True)
+    history = [np.array([*from_scaled(z), value])]
+    damping = options.damping
+    converged = False
+    iterations = 0
+    while iterations < options.max_iterations:
+        free = _free_variables(z, gradient, spec)
+        if not np.any(gradient[free] != 0.0):
+            converged = True  # the projected gradient vanishes: a KKT point of the box
+            break
+        trial, damping = _damped_newton_trial(
+            z, value, gradient, hessian, free, batch, spec, weight, options, damping
+        )
+        if trial is None:
+            converged = True  # no decrease is possible within floating point: a minimum
+            break
+        iterations += 1
+        move = trial - z
+        previous = value
+        z = trial
+        value, gradient, hessian = _objective(z, batch, spec, weight, True)
+        history.append(np.array([*from_scaled(z), value]))
+        if np.max(np.abs(move)) < options.step_tolerance or (
+            previous - value <= options.relative_tolerance * abs(previous)
+        ):
+            converged = True
+            break
+    params = from_scaled(z)
+    return BatchResult(
+        float(params[0]), float(params[1]), float(value), iterations, converged, np.array(history)
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Eq. 23: the online update.
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class OnlineOptions:
+    """Settings of the single step per control period (Eq. 23).
+
+    Attributes:
+        method: "gradient" (plain projected gradient) or "momentum" (Qian 1999).
+        momentum: beta of the momentum update v <- beta v - alpha g.
+        initial_step: cap (max norm, scaled units: m for r, 1e9 S/m for sigma) on the gradient
+            part of the first trial.  The first trial's step length is the minimiser of the
+            Gauss-Newton model along -g (the Cauchy step), alpha_0 = g.g / g.H g, capped at
+            initial_step / |g|_inf: independent of the loss's units and of the batch size, and
+            accepted at once in almost every period.
+        backtracking_factor: the trial step is multiplied by this until Armijo holds.
+        max_backtracks: trials at most per direction (the search also stops once the predicted
+            decrease is below 1e-12 of the loss, where rounding decides).
+        armijo: sufficient-decrease constant c1.
+        use_prior: add the weighted Eq. 25 (the paper's final choice, §5.4-5.5).
+        prior_weight: the weight of Eq. 25 (None: ``spec.prior_weight``).
+    """
+
+    method: str = "momentum"
+    momentum: float = 0.9
+    initial_step: float = 0.002
+    backtracking_factor: float = 0.5
+    max_backtracks: int = 8
+    armijo: float = 1e-4
+    use_prior: bool = True
+    prior_weight: float | None = None
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise ValueError(f"method: must be one of {list(METHODS)} (got {self.method!r})")
+        if not 0.0 <= self.momentum < 1.0:
+            raise ValueError(f"momentum: must be in [0, 1) (got {self.momentum!r})")
+        as_positive_array("initial_step", self.initial_step)
+        if not 0.0 < self.backtracking_factor < 1.0:
+            raise ValueError(
+                f"backtracking_factor: must be in (0, 1) (got {self.backtracking_factor!r})"
+            )
+        if int(self.max_backtracks) < 0:
+            raise ValueError(f"max_backtracks: must be >= 0 (got {self.max_backtracks!r})")
+        if not 0.0 < self.armijo < 1.0:
+            raise ValueError(f"armijo: must be in (0, 1) (got {self.armijo!r})")
+        if self.prior_weight is not None and not (
+            np.isfinite(self.prior_weight) and self.prior_weight >= 0.0
+        ):
+            raise ValueError(f"prior_weight: must be finite and >= 0 (got {self.prior_weight!r})")
+
+
+@dataclass(frozen=True)
+class OnlineStepInfo:
+    """What one ``online_step`` did.
+
+    Attributes:
+        pairs: usable pairs in the mini-batch (0: no step was attempted).
+        loss_before, loss_after: the mini-batch objective at the old and new parameters.
+        step_scale: the accepted line-search factor t (0: no acceptable step).
+        evaluations: objective evaluations in the line search.
+        used_momentum: the accepted direction included the momentum term.
+    """
+
+    pairs: int
+    loss_before: float
+    loss_after: float
+    step_scale: float
+    evaluations: int
+    used_momentum: bool
+
+
+def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions):
+    """One projected (momentum) gradient step of Eq. 23 on a mini-batch; a pure function.
+
+    The momentum direction p = beta v - alpha_0 g (alpha_0: see ``OnlineOptions.initial_step``) is
+    tried first when it is a descent direction; if its line search fails, the plain gradient
+    direction -alpha_0 g is tried (momentum reset).
+    Each trial is projected onto the bounds and must satisfy Armijo,
+    L(z_new) <= L(z) + c1 g . (z_new - z), with g . (z_new - z) < 0.  The new momentum is the move
+    actually made (so a bound stops it).  Without usable pairs, nothing changes.
+
+    Preconditions (not checked, hot path): ``params`` (2,) physical (r, sigma) inside the bounds,
+    ``momentum`` (2,) in scaled units (zeros to start).
+
+    Args:
+        params: current (r, sigma).
+        momentum: the previous move v in scaled units.
+        batch: IdentificationData (e.g. the latest 25 pairs) or its PreparedBatch.
+        spec: the model.
+        options: the method and the line search.
+
+    Returns:
+        (new_params (2,) physical, new_momentum (2,) scaled, OnlineStepInfo).
+    """
+    batch = _as_batch(batch, spec)
+    params = np.asarray(params, dtype=float)
+    momentum = np.asarray(momentum, dtype=float)
+    if batch.count == 0:
+        return params.copy(), momentum.copy(), OnlineStepInfo(0, 0.0, 0.0, 0.0, 0, False)
+    weight = 0.0
+    if options.use_prior:
+        weight = spec.prior_weight if options.prior_weight is None else options.prior_weight
+    z = to_scaled(params)
+    value, gradient, hessian = _objective(z, batch, spec, weight, True)
+    gradient_size = np.max(np.abs(gradient))
+    if not gradient_size > 0.0:
+        return (
+            params.copy(),
+            momentum.copy(),
+            OnlineStepInfo(batch.count, value, value, 0.0, 0, False),
+        )
+    # First trial: the minimiser of the Gauss-Newton model along -g (Cauchy step), capped so that
+    # the gradient part moves no variable by more than initial_step.
+    curvature = gradient @ hessian @ gradient
+    step_length = options.initial_step / gradient_size
+    if curvature > 0.0:
+        step_length = min(step_length, (gradient @ gradient) / curvature)
+    gradient_part = -step_length * gradient
+    directions = []
+    if options.method == "momentum":
+        heavy_ball = options.momentum * momentum + gradient_part
+        if gradient @ heavy_ball < 0.0:
+            directions.append((heavy_ball, True))
+    directions.append((gradient_part, False))
+    evaluations = 0
+    # Below this first-order decrease, rounding in L decides Armijo: the step is converged.
+    negligible = _NEGLIGIBLE_RELATIVE_DECREASE * value
+    for direction, with_momentum in directions:
+        scale = 1.0
+        for _ in range(int(options.max_backtracks) + 1):
+            trial = np.clip(z + scale * direction, spec.lower, spec.upper)
+            move = trial - z
+            slope = gradient @ move
+            if -slope <= negligible:
+                break
+            if slope < 0.0:
+                trial_value = _objective(trial, batch, spec, weight, False)
+                evaluations += 1
+                if trial_value <= value + options.armijo * slope:
+                    new_momentum = move if options.method == "momentum" else np.zeros(2)
+                    return (
+                        from_scaled(trial),
+                        new_momentum,
+                        OnlineStepInfo(
+                            batch.count, value, trial_value, scale, evaluations, with_momentum
+                        ),
+                    )
+            scale *= options.backtracking_factor
+    return (
+        params.copy(),
+        np.zeros(2),
+        OnlineStepInfo(batch.count, value, value, 0.0, evaluations, False),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The estimator's sample buffer (pure functions on one array, so a Drake Context can hold it).
+# ---------------------------------------------------------------------------------------------
+
+#: Columns of one buffer row.
+ROW_POSITION = slice(0, 3)
+ROW_VELOCITY = slice(3, 9)
+ROW_SOURCE_POSITION = slice(9, 12)
+ROW_OMEGA_HAT = slice(12, 15)
+ROW_DIPOLE = 15
+ROW_STATE_VALID = 16
+ROW_COMMAND_VALID = 17
+ROW_WIDTH = 18
+
+
+def empty_sample_buffer(capacity: int) -> np.ndarray:
+    """A buffer of ``capacity`` rows, all invalid; rows are chronological, the newest last."""
+    if int(capacity) < 2:
+        raise ValueError(f"capacity: a buffer needs >= 2 samples for one pair (got {capacity})")
+    return np.zeros((int(capacity), ROW_WIDTH))
+
+
+def record_sample(
+    buffer,
+    *,
+    time: float,
+    previous_time: float,
+    position,
+    velocity,
+    command_source_position,
+    command_omega_hat,
+    command_dipole: float,
+    command_valid: bool,
+    command_time: float,
+    tolerance: float,
+) -> np.ndarray:
+    """Appends the sample at ``time`` and files the command where it acted; returns the new buffer.
+
+    Row j holds the state at t_j and the command held during [t_j, t_{j+1}).  A command stamped t_c
+    (when its controller computed it) and read at t_k has acted since t_c, so:
+
+    * t_c <= t_{k-1} + tol (a sample-and-hold controller updated at the same instants, as in
+      Drake's simultaneous discrete updates): it acted during [t_{k-1}, t_k), the previous row's.
+    * t_c >= t_k - tol (the command is already the one computed now): it acts from t_k, the new
+      row's (the next call confirms it or, if a newer one arrives, leaves it standing).
+    * in between: the command changed during [t_{k-1}, t_k), so the previous row's pair is mixed
+      and marked invalid; the new row waits for the next call.
+
+    The new row's command stays invalid until known.  A state with NaN or a command with NaN or
+    ``command_valid`` False is marked invalid (its pairs are skipped).
+
+    Preconditions (not checked, hot path): ``buffer`` from ``empty_sample_buffer``;
+    ``previous_time`` the time of the newest row (NaN if the buffer is empty).
+    """
+    buffer = np.asarray(buffer, dtype=float)
+    new = np.empty_like(buffer)
+    new[:-1] = buffer[1:]
+    row = new[-1]
+    row[:] = 0.0
+    position = np.asarray(position, dtype=float)
+    velocity = np.asarray(velocity, dtype=float)
+    state_ok = bool(np.isfinite(position).all() and np.isfinite(velocity).all())
+    row[ROW_POSITION] = position if state_ok else 0.0
+    row[ROW_VELOCITY] = velocity if state_ok else 0.0
+    row[ROW_STATE_VALID] = float(state_ok)
+
+    command = np.empty(ROW_STATE_VALID - ROW_SOURCE_POSITION.start)  # source (3), axis (3), m
+    command[0:3] = command_source_position
+    command[3:6] = command_omega_hat
+    command[6] = command_dipole
+    command_ok = bool(
+        command_valid
+        and np.isfinite(command).all()
+        and np.isfinite(command_time)
+        and command_dipole >= 0.0
+    )
+
+    def file_command(target):
+        target[ROW_SOURCE_POSITION.start : ROW_STATE_VALID] = command if command_ok else 0.0
+        target[ROW_COMMAND_VALID] = float(command_ok)
+
+    has_previous = np.isfinite(previous_time)
+    if has_previous and command_time <= previous_time + tolerance:
+        file_command(new[-2])
+    elif command_time >= time - tolerance:
+        file_command(row)
+    elif has_previous:
+        new[-2, ROW_COMMAND_VALID] = 0.0
+    return new
+
+
+def data_from_buffer(buffer, dt: float) -> IdentificationData:
+    """The buffer's rows as IdentificationData (invalid rows included, masked)."""
+    buffer = np.asarray(buffer, dtype=float)
+    return IdentificationData(
+        buffer[:, ROW_POSITION],
+        buffer[:, ROW_VELOCITY],
+        buffer[:, ROW_SOURCE_POSITION],
+        buffer[:, ROW_OMEGA_HAT],
+        buffer[:, ROW_DIPOLE],
+        buffer[:, ROW_STATE_VALID] > 0.5,
+        dt,
+        buffer[:, ROW_COMMAND_VALID] > 0.5,
+    )
