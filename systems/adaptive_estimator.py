@@ -1,0 +1,167 @@
+"""AdaptiveEstimator: online identification of the sphere parameters (Eq. 23, §5.4-5.5).
+
+Inputs ``estimated_state`` (13) and ``command`` (6: source index, m, psi, xi, valid, time; see
+``eddy_drake.layouts``); output ``object_parameters`` (2: radius, conductivity), a state output
+port of the discrete parameter state.  Once per ``period_s`` a periodic discrete update
+
+1. records the current sample: the state at t_k, and the command read at t_k filed under the row
+   whose interval it acted over (``identification.record_sample``: a sample-and-hold controller
+   updated at the same instants shows at t_k the command it computed at t_{k-1}, which drove the
+   motion from v[k-1] to v[k]; its time stamp says so);
+2. takes one ``identification.online_step`` (projected gradient or momentum, backtracking, optional
+   prior of Eq. 25) on the usable pairs of the latest ``batch_size`` intervals.
+
+Everything lives in the Context's discrete state: group 0 the parameters (r, sigma), group 1 the
+optimiser (momentum, sample count, last sample time, last mini-batch loss, accepted steps), group 2
+the sample buffer (``batch_size + 1`` rows of ``identification.ROW_WIDTH``).  With ``enabled=False``
+no event is declared and the output is the initial parameters (the fixed-parameter baselines).
+Samples with an invalid command (valid = 0, unknown source, NaN) or a state with NaN are kept out
+of the losses.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import identification
+from eddy_drake.layouts import (
+    COMMAND_DIPOLE,
+    COMMAND_PSI,
+    COMMAND_SIZE,
+    COMMAND_SOURCE,
+    COMMAND_TIME,
+    COMMAND_VALID,
+    COMMAND_XI,
+    POSITION,
+    STATE_SIZE,
+    VELOCITY,
+)
+from eddy_drake.validation import as_finite_array, as_positive_array
+from eddy_drake.wrench_model import omega_hat_from_angles
+
+# Layout of the optimiser's discrete state (group 1).
+MOMENTUM = slice(0, 2)  # scaled units (r, sigma * 1e-9)
+SAMPLE_COUNT = 2
+LAST_SAMPLE_TIME = 3
+LAST_LOSS = 4  # the mini-batch objective after the last step (NaN before any data)
+ACCEPTED_STEPS = 5
+OPTIMIZER_SIZE = 6
+
+
+class AdaptiveEstimator(LeafSystem):
+    def __init__(
+        self,
+        source_positions,
+        spec: identification.ModelSpec,
+        options: identification.OnlineOptions,
+        initial_parameters,
+        *,
+        period_s: float,
+        batch_size: int = 25,
+        enabled: bool = True,
+        frequency_hz: float | None = None,
+    ):
+        """Args:
+        source_positions: (n, 3) world positions of the field sources (the command's index).
+        spec: the identification model (density, raft, drag, Q, loss, prior, bounds).
+        options: the online step (method, momentum, line search, prior on/off).
+        initial_parameters: (r, sigma) to start from, inside ``spec``'s bounds.
+        period_s: update period; also the dt of the finite differences (Eqs. 20-21).
+        batch_size: mini-batch of the latest intervals (the paper's 25).
+        enabled: False outputs ``initial_parameters`` for ever.
+        frequency_hz: the dipoles' rotation frequency, if it differs from ``spec.frequency_hz``.
+        """
+        super().__init__()
+        self._sources = as_finite_array("source_positions", source_positions).reshape(-1, 3)
+        self._spec = spec if frequency_hz is None else spec.with_frequency(frequency_hz)
+        self._options = options
+        self._period = float(as_positive_array("period_s", period_s))
+        if int(batch_size) < 1:
+            raise ValueError(f"batch_size: must be >= 1 (got {batch_size})")
+        self._rows = int(batch_size) + 1
+        # Command stamps and sample times come from the same periodic clock; allow rounding only.
+        self._tolerance = 1e-3 * self._period
+        initial = as_positive_array("initial_parameters", initial_parameters).reshape(2)
+        if not np.allclose(spec.clip(initial), initial, rtol=1e-12, atol=0.0):
+            raise ValueError(
+                f"initial_parameters: (r, sigma) must lie within r in {spec.radius_bounds}, "
+                f"sigma in {spec.conductivity_bounds} (got {tuple(initial)})"
+            )
+
+        self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
+        self._command = self.DeclareVectorInputPort("command", COMMAND_SIZE)
+        self._parameters_index = self.DeclareDiscreteState(BasicVector(initial))
+        optimizer = np.zeros(OPTIMIZER_SIZE)
+        optimizer[LAST_LOSS] = np.nan
+        self._optimizer_index = self.DeclareDiscreteState(BasicVector(optimizer))
+        self._buffer_index = self.DeclareDiscreteState(
+            BasicVector(identification.empty_sample_buffer(self._rows).reshape(-1))
+        )
+        if enabled:
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareStateOutputPort("object_parameters", self._parameters_index)
+
+    @property
+    def spec(self) -> identification.ModelSpec:
+        return self._spec
+
+    def optimizer_state(self, context) -> np.ndarray:
+        """The optimiser's discrete state (see the module constants) for logging and tests."""
+        return context.get_discrete_state(self._optimizer_index).get_value().copy()
+
+    def sample_buffer(self, context) -> np.ndarray:
+        """The buffered samples, (batch_size + 1, ROW_WIDTH), oldest first."""
+        values = context.get_discrete_state(self._buffer_index).get_value()
+        return values.reshape(self._rows, identification.ROW_WIDTH).copy()
+
+    def _command_geometry(self, command):
+        """(source position, omega_hat, m, usable) of a command row (Eq. 8 for the axis)."""
+        index = command[COMMAND_SOURCE]
+        usable = (
+            command[COMMAND_VALID] > 0.5
+            and math.isfinite(index)
+            and index == round(index)
+            and 0 <= index < len(self._sources)
+        )
+        if not usable:
+            return np.zeros(3), np.zeros(3), 0.0, False
+        axis = omega_hat_from_angles(command[COMMAND_PSI], command[COMMAND_XI])
+        return self._sources[int(index)], axis, float(command[COMMAND_DIPOLE]), True
+
+    def _update(self, context, discrete_state):
+        time = context.get_time()
+        state = self._state.Eval(context)
+        command = self._command.Eval(context)
+        parameters = context.get_discrete_state(self._parameters_index).get_value()
+        optimizer = context.get_discrete_state(self._optimizer_index).get_value().copy()
+        buffer = context.get_discrete_state(self._buffer_index).get_value()
+        source_position, axis, dipole, command_ok = self._command_geometry(command)
+        buffer = identification.record_sample(
+            buffer.reshape(self._rows, identification.ROW_WIDTH),
+            time=time,
+            previous_time=optimizer[LAST_SAMPLE_TIME] if optimizer[SAMPLE_COUNT] > 0 else np.nan,
+            position=state[POSITION],
+            velocity=state[VELOCITY],
+            command_source_position=source_position,
+            command_omega_hat=axis,
+            command_dipole=dipole,
+            command_valid=command_ok,
+            command_time=command[COMMAND_TIME],
+            tolerance=self._tolerance,
+        )
+        batch = identification.data_from_buffer(buffer, self._period)
+        new_parameters, momentum, info = identification.online_step(
+            parameters, optimizer[MOMENTUM], batch, self._spec, self._options
+        )
+        optimizer[MOMENTUM] = momentum
+        optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1, self._rows)
+        optimizer[LAST_SAMPLE_TIME] = time
+        if info.pairs:
+            optimizer[LAST_LOSS] = info.loss_after
+            optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
+        discrete_state.get_mutable_vector(self._parameters_index).SetFromVector(new_parameters)
+        discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
+        discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
