@@ -439,6 +439,9 @@ class BatchOptions:
 
     Attributes:
         max_iterations: Newton iterations at most.
+        max_step: the longest Newton step (max norm, scaled units: 1 cm in r, 1e7 S/m in sigma).
+            Far from a fit the Gauss-Newton model is poor and a full step can jump over the
+            nearest basin to a bound (seen in the tank from the paper's start r = 0.01 m).
         step_tolerance: stop when a step moves z by less than this (max norm, scaled units).
         relative_tolerance: stop when the loss falls by less than this fraction in one iteration.
         damping: initial Levenberg-Marquardt damping, relative to diag(H).
@@ -446,6 +449,7 @@ class BatchOptions:
     """
 
     max_iterations: int = 200
+    max_step: float = 0.01
     step_tolerance: float = 1e-12
     relative_tolerance: float = 1e-14
     damping: float = 1e-6
@@ -497,6 +501,7 @@ def _damped_newton_trial(z, value, gradient, hessian, free, batch, spec, weight,
     for _ in range(8):
         step = np.zeros(2)
         step[free] = -np.linalg.solve(sub_hessian + damping * diagonal, gradient[free])
+        step *= min(1.0, options.max_step / max(np.max(np.abs(step)), 1e-300))
         if np.all(np.isfinite(step)) and gradient @ step < 0.0:
             scale = 1.0
             for _ in range(options.max_backtracks + 1):

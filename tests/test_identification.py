@@ -309,6 +309,9 @@ def test_batch_identification_in_the_tank_predicts_and_finds_r_when_sigma_is_kno
         for start in ([0.01, 5.8e7], [0.002, 3e6], [0.03, 7.9e7])
     ]
     assert all(r.converged for r in results)
+    # the paper's start (§5.5) reaches a fit as predictive as the truth; other starts may stop in
+    # another basin (several parameter sets are nearly equivalent in 3-DOF), so: the best of them
+    assert prediction_error(results[0].params, tank_data, spec) <= truth_error * (1 + 1e-6)
     best = min(results, key=lambda r: r.loss)
     assert prediction_error(best.params, tank_data, spec) <= truth_error * (1 + 1e-6)
     known_sigma = tank_spec(conductivity_bounds=(5.8e7 * (1 - 1e-9), 5.8e7 * (1 + 1e-9)))
