@@ -21,7 +21,7 @@ from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.dynamics import PAPER_DRAG
-from eddy_drake.identification import IdentificationSpec, OnlineOptions
+from eddy_drake.identification import ModelSpec, OnlineOptions
 from systems.adaptive_estimator import AdaptiveEstimator
 from systems.omnimagnet_driver import OmnimagnetDriver
 from systems.pose_tracker import PoseTracker
@@ -90,7 +90,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             drag=tank_drag if ctl.compensate_drag else None,
         ),
     )
-    spec = IdentificationSpec(
+    spec = ModelSpec(
         density=est.density,
         frequency_hz=src.frequency_hz,
         coefficients=ctl.coefficients,
@@ -98,9 +98,14 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         drag=tank_drag,
         weights=scenario_build.identification_weights(scenario),
         prior_center=(est.prior_radius, est.prior_conductivity),
-        prior_weight=est.prior_weight if est.use_prior else 0.0,
+        prior_weight=est.prior_weight,
     )
-    options = OnlineOptions(method=est.method, momentum=est.momentum, initial_step=est.initial_step)
+    options = OnlineOptions(
+        method=est.method,
+        momentum=est.momentum,
+        initial_step=est.initial_step,
+        use_prior=est.use_prior,
+    )
     estimator = builder.AddNamedSystem(
         "adaptive_estimator",
         AdaptiveEstimator(

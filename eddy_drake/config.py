@@ -113,12 +113,14 @@ class EstimatorConfig:
     batch_size: int = 25
     method: str = "momentum"  # momentum | gradient
     use_prior: bool = True
-    prior_weight: float = 1.0  # Eq. 25 in the scaled variables (r, sigma * 1e-9)
+    prior_weight: float = (
+        1e-5  # Eq. 25 in the scaled variables (r, sigma * 1e-9), vs Eq. 20's units
+    )
     prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
     prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
     angular_acceleration_weight: float = 1e-3  # Q of Eq. 20 on angular vs linear accelerations
     momentum: float = 0.9
-    initial_step: float = 1.0
+    initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
 
 
 @dataclass

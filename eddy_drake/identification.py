@@ -329,7 +329,7 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     conductivity = z[1] / SIGMA_SCALE
     # The model's private log-space core: it returns dlnE/dlnX alongside lnE, which the public
     # functions only expose through the per-sample Jacobian (~8x slower here).
-    log_values, dlog_dlogx = wrench_model._log_magnitudes(
+    log_values, dlog_dlogx = wrench_model.log_canonical_magnitudes(
         1.0, radius, conductivity, spec.frequency_hz, spec.table
     )
     values = np.exp(log_values)

@@ -125,7 +125,9 @@ def skin_parameter(radius, conductivity, frequency_hz):
 # ---------------------------------------------------------------------------------------------
 
 
-def _log_magnitudes(distance, radius, conductivity, frequency_hz, table: CanonicalCoefficients):
+def log_canonical_magnitudes(
+    distance, radius, conductivity, frequency_hz, table: CanonicalCoefficients
+):
     """Core of Eq. 1 in log space; see ``canonical_magnitudes_per_dipole_squared``."""
     log_radius = np.log(radius)[..., None]
     log_x = np.log(
@@ -153,7 +155,9 @@ def canonical_magnitudes_per_dipole_squared(
     Multiply by m^2 for a dipole of strength m.  Preconditions (not checked): positive, finite
     inputs that broadcast together; ``coefficients`` a ``CanonicalCoefficients``.
     """
-    log_magnitude, _ = _log_magnitudes(distance, radius, conductivity, frequency_hz, coefficients)
+    log_magnitude, _ = log_canonical_magnitudes(
+        distance, radius, conductivity, frequency_hz, coefficients
+    )
     return np.exp(log_magnitude)
 
 
@@ -226,6 +230,13 @@ def spherical_components(theta, magnitudes) -> np.ndarray:
     return np.stack([f_rho, f_theta, f_phi, tau_rho, tau_theta, tau_phi], axis=-1)
 
 
+def _cross(a, b):
+    """a x b over the last axis; explicit components are ~5x faster than np.cross on small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def wrench_basis(rho_hat, omega_hat) -> np.ndarray:
     """B of ``w = B @ M``: the wrench per unit of each canonical magnitude, shape (..., 6, 5).
 
@@ -240,7 +251,7 @@ def wrench_basis(rho_hat, omega_hat) -> np.ndarray:
     basis = np.zeros(rho_hat.shape[:-1] + (6, 5))
     basis[..., :3, F_RHO_0] = cos_theta**2 * rho_hat
     basis[..., :3, F_RHO_90] = (1.0 - cos_theta**2) * rho_hat
-    basis[..., :3, F_PHI_90] = np.cross(omega_hat, rho_hat)
+    basis[..., :3, F_PHI_90] = _cross(omega_hat, rho_hat)
     basis[..., 3:, TAU_RHO_0] = cos_theta * rho_hat
     basis[..., 3:, TAU_THETA_90] = cos_theta * rho_hat - omega_hat
     return basis
@@ -256,7 +267,7 @@ def wrench_from_magnitudes(rho_hat, omega_hat, magnitudes) -> np.ndarray:
     m = np.asarray(magnitudes, dtype=float)
     cos_theta = np.sum(rho_hat * omega_hat, axis=-1, keepdims=True)
     f0, t0, f90, fphi, ttheta = (m[..., k : k + 1] for k in range(5))
-    force = (f90 - (f90 - f0) * cos_theta**2) * rho_hat + fphi * np.cross(omega_hat, rho_hat)
+    force = (f90 - (f90 - f0) * cos_theta**2) * rho_hat + fphi * _cross(omega_hat, rho_hat)
     torque = (t0 + ttheta) * cos_theta * rho_hat - ttheta * omega_hat
     return np.concatenate(np.broadcast_arrays(force, torque), axis=-1)
 
@@ -443,7 +454,9 @@ def sphere_wrench_parameter_jacobian(
 def parameter_jacobian_unchecked(rho, omega_hat, m, radius, conductivity, frequency_hz, table):
     """Hot-path version of ``sphere_wrench_parameter_jacobian`` (no validation, unit omega_hat)."""
     rho_hat, distance = _unit_and_norm(np.asarray(rho, dtype=float))
-    log_magnitude, dlog_dlogx = _log_magnitudes(distance, radius, conductivity, frequency_hz, table)
+    log_magnitude, dlog_dlogx = log_canonical_magnitudes(
+        distance, radius, conductivity, frequency_hz, table
+    )
     m2 = np.square(np.asarray(m, dtype=float))[..., None]
     magnitudes = m2 * np.exp(log_magnitude)
     radius = np.asarray(radius, dtype=float)[..., None]
