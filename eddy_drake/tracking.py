@@ -1,0 +1,384 @@
+"""Online pose smoothing and velocity estimation from noisy, irregular, dropped pose samples.
+
+The paper (§5.1) fits "independent cubic splines (Dierckx, 1995) online to the measured 2D position
+and orientation variables" to decrease the influence of marker noise and estimate the object
+velocity that the controllers (Eqs. 17-18, 25) and the identification losses (Eqs. 20-23) need.
+This module holds that estimator as pure functions on arrays; the ``PoseTracker`` system keeps the
+sample window in its discrete state.
+
+Window: a (capacity, 9) array whose rows are ``pose_measurement`` vectors (``eddy_drake.layouts``:
+[time, valid, x, y, z, qw, qx, qy, qz]), oldest first, newest in the last row; empty rows have
+valid = 0.  ``append_measurement`` adds only valid samples newer than the newest one, so dropped
+frames never enter the window and timestamps may be irregular.
+
+Coordinates fitted:
+
+* planar mode: x, y and the yaw, unwrapped along the window (so a heading crossing +-pi is smooth);
+  z = 0, the orientation is a rotation about z.
+* 6-DOF mode: x, y, z and the orientation in a local chart: r_i = log(q_i q_N^-1), the world-frame
+  rotation vectors relative to the newest sample q_N (valid while the rotation within the window
+  stays below pi).  The fitted r(t) maps back as q = exp(r) q_N, and the world angular velocity is
+  omega = J_l(r) dr/dt with J_l the left Jacobian of SO(3).
+
+Methods (see analysis/bench_vision.py and notes/vision.md for the measured comparison):
+
+* ``"spline"`` (default): one FITPACK parametric smoothing spline (scipy ``splprep``, Dierckx's
+  parcur) through all coordinates at once, cubic, knots shared, each coordinate divided by its
+  noise standard deviation so that one smoothing factor fits all.  The smoothing factor is Dierckx's
+  s = m + margin sqrt(2 m) for m = (samples x coordinates) unit-variance residuals: margin 0 is the
+  expected residual s = n sigma^2; the default margin 1 is the upper end of the range Dierckx
+  recommends, m +- sqrt(2 m).  With margin 0 the fit adds knots whenever the noise happens to exceed
+  its mean (half of the time), and a spline with a short last knot interval has a noisy endpoint
+  slope: measured endpoint velocity error 2-3x larger.
+* ``"spline_per_coordinate"``: independent ``splrep`` per coordinate with s = n (sigma-normalised;
+  the paper's literal setup), slower (one FITPACK call per coordinate).
+* ``"quadratic"``: degree-2 least squares over the window (best for slow motion, biased for fast).
+* ``"finite_difference"``: the two newest samples (the baseline).
+
+Fewer samples than a method needs fall back gracefully: none -> no estimate (None); one -> that
+pose and zero velocity; two or three (splines need four) -> a straight-line least-squares fit.
+
+The estimate is evaluated at the newest sample's time (the end of the window) and extrapolated
+linearly to the query time, by at most ``max_extrapolation`` seconds (beyond that the pose is held;
+a smoothing fit extrapolated as a cubic diverges quickly).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import splprep, splrep
+
+from eddy_drake import layouts
+from eddy_drake.validation import as_finite_array, as_positive_array
+
+MODES = ("planar", "6dof")
+METHODS = ("spline", "spline_per_coordinate", "quadratic", "finite_difference")
+ROW_SIZE = layouts.MEASUREMENT_SIZE
+_TWO_PI = 2.0 * math.pi
+MIN_SAMPLE_SPACING = 1e-6  # s; a sample this close to the newest one is treated as a repeat
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    """Configuration of the pose tracker.
+
+    Attributes:
+        mode: "planar" (x, y, yaw; z = 0) or "6dof".
+        method: one of ``METHODS``.
+        window_duration: samples older than this (s) before the newest one are not fitted.
+        capacity: rows of the window array (>= the samples in ``window_duration`` at the camera
+            rate; older rows fall out first).
+        position_noise_std: measurement noise of each position coordinate, m.
+        angle_noise_std: measurement noise of each orientation coordinate (yaw or rotation-vector
+            component), rad.
+        smoothing_margin: FITPACK smoothing factor s = m + margin sqrt(2 m) (m unit-variance
+            residuals); 0 gives s = n sigma^2.
+        max_extrapolation: the longest extrapolation (s) from the newest sample to the query time.
+    """
+
+    mode: str = "planar"
+    method: str = "spline"
+    window_duration: float = 3.0
+    capacity: int = 128
+    position_noise_std: float = 1e-3
+    angle_noise_std: float = 0.01
+    smoothing_margin: float = 1.0
+    max_extrapolation: float = 0.2
+
+    def __post_init__(self):
+        if self.mode not in MODES:
+            raise ValueError(f"mode: must be one of {MODES} (got {self.mode!r})")
+        if self.method not in METHODS:
+            raise ValueError(f"method: must be one of {METHODS} (got {self.method!r})")
+        as_positive_array("window_duration", self.window_duration)
+        if int(self.capacity) < 2:
+            raise ValueError(f"capacity: must be >= 2 rows (got {self.capacity})")
+        object.__setattr__(self, "capacity", int(self.capacity))
+        as_positive_array("position_noise_std", self.position_noise_std)
+        as_positive_array("angle_noise_std", self.angle_noise_std)
+        margin = float(as_finite_array("smoothing_margin", self.smoothing_margin))
+        if margin < -1.0:
+            raise ValueError(f"smoothing_margin: must be >= -1 (got {margin})")
+        extrapolation = float(as_finite_array("max_extrapolation", self.max_extrapolation))
+        if extrapolation < 0.0:
+            raise ValueError(f"max_extrapolation: must be >= 0 (got {extrapolation})")
+
+
+def empty_window(capacity: int) -> np.ndarray:
+    """A window with no samples, shape (capacity, 9)."""
+    return np.zeros((int(capacity), ROW_SIZE))
+
+
+def newest_time(window: np.ndarray) -> float:
+    """Capture time of the newest valid sample, or -inf for an empty window."""
+    valid = window[:, layouts.MEASUREMENT_VALID] > 0.5
+    if not valid.any():
+        return -np.inf
+    return float(window[valid, layouts.MEASUREMENT_TIME].max())
+
+
+def append_measurement(window: np.ndarray, measurement) -> tuple[np.ndarray, bool]:
+    """Adds a pose measurement if it is valid, finite and newer than the newest sample.
+
+    Args:
+        window: (capacity, 9) window (not modified).
+        measurement: a 9-vector in the ``pose_measurement`` layout.
+
+    Returns:
+        (window, added): a new array with the oldest row dropped and the sample (with a normalised
+        quaternion) in the last row, or the same array and False when the sample was rejected.
+    """
+    measurement = np.asarray(measurement, dtype=float).reshape(ROW_SIZE)
+    if measurement[layouts.MEASUREMENT_VALID] <= 0.5 or not np.all(np.isfinite(measurement)):
+        return window, False
+    if measurement[layouts.MEASUREMENT_TIME] <= newest_time(window) + MIN_SAMPLE_SPACING:
+        return window, False
+    quaternion = measurement[layouts.MEASUREMENT_QUATERNION]
+    norm = float(np.linalg.norm(quaternion))
+    if norm < 1e-6:
+        return window, False
+    row = measurement.copy()
+    row[layouts.MEASUREMENT_VALID] = 1.0
+    row[layouts.MEASUREMENT_QUATERNION] = quaternion / norm
+    updated = np.empty_like(window)
+    updated[:-1] = window[1:]
+    updated[-1] = row
+    return updated, True
+
+
+def window_samples(window: np.ndarray, window_duration: float):
+    """(times (n,), positions (n, 3), quaternions (n, 4)) of the valid samples in the window.
+
+    Only samples within ``window_duration`` of the newest one are returned.  Precondition: the
+    valid rows are in time order (``append_measurement`` keeps them so).
+    """
+    rows = window[window[:, layouts.MEASUREMENT_VALID] > 0.5]
+    if len(rows) == 0:
+        return np.empty(0), np.empty((0, 3)), np.empty((0, 4))
+    times = rows[:, layouts.MEASUREMENT_TIME]
+    rows = rows[times >= times[-1] - window_duration]
+    return (
+        rows[:, layouts.MEASUREMENT_TIME],
+        rows[:, layouts.MEASUREMENT_POSITION],
+        rows[:, layouts.MEASUREMENT_QUATERNION],
+    )
+
+
+def _spline_endpoint(knots: np.ndarray, coefficients: np.ndarray, degree: int = 3):
+    """Value and first derivative at the right end of a clamped B-spline (FITPACK's tck).
+
+    With k + 1 coincident end knots the spline equals its last coefficient there and its slope is
+    k (c[N-1] - c[N-2]) / (t[N-1+k] - t[N-1]) (de Boor); ``coefficients`` is (N, d).
+    """
+    count = coefficients.shape[0]
+    value = coefficients[count - 1]
+    span = knots[count - 1 + degree] - knots[count - 1]
+    slope = degree * (coefficients[count - 1] - coefficients[count - 2]) / span
+    return value, slope
+
+
+def _line_endpoint(tau: np.ndarray, values: np.ndarray):
+    """Least-squares straight line through (tau, values (n, d)), evaluated at tau = 0."""
+    tau_mean = tau.mean()
+    centred = tau - tau_mean
+    slope = centred @ (values - values.mean(axis=0)) / max(float(centred @ centred), 1e-300)
+    return values.mean(axis=0) - slope * tau_mean, slope
+
+
+def _quadratic_endpoint(tau: np.ndarray, values: np.ndarray):
+    """Degree-2 least squares through (tau, values (n, d)) at tau = 0: (value, slope).
+
+    Normal equations on tau scaled to [-1, 0] (condition number ~1e2 for any spacing of >= 3
+    distinct times, so they lose nothing against a QR solve and are 4x faster here).
+    """
+    scale = max(float(-tau[0]), 1e-9)
+    scaled = tau / scale
+    basis = np.column_stack([np.ones_like(scaled), scaled, scaled * scaled])
+    coefficients = np.linalg.solve(basis.T @ basis, basis.T @ values)
+    return coefficients[0], coefficients[1] / scale
+
+
+def fit_endpoint(
+    tau: np.ndarray,
+    values: np.ndarray,
+    noise_std: np.ndarray,
+    method: str = "spline",
+    smoothing_margin: float = 1.0,
+):
+    """Smoothed value and time derivative at tau = 0 of samples (tau (n,) <= 0, values (n, d)).
+
+    Preconditions (hot path, not checked): tau strictly increasing with tau[-1] = 0, values finite,
+    noise_std (d,) positive, method in ``METHODS``.  n = 1 gives (values[0], 0).
+
+    Returns:
+        (value (d,), derivative (d,)).
+    """
+    count, dimension = values.shape
+    if count == 1:
+        return values[0].copy(), np.zeros(dimension)
+    if method == "finite_difference":
+        return values[-1].copy(), (values[-1] - values[-2]) / (tau[-1] - tau[-2])
+    if method == "quadratic":
+        if count == 2:
+            return _line_endpoint(tau, values)
+        return _quadratic_endpoint(tau, values)
+    if count < 4:  # a cubic spline needs more samples than its degree
+        return _line_endpoint(tau, values)
+    normalised = values / noise_std
+    try:
+        if method == "spline":
+            residuals = count * dimension
+            smoothing = residuals + smoothing_margin * np.sqrt(2.0 * residuals)
+            (knots, coefficient_list, _), _ = splprep(normalised.T, u=tau, k=3, s=smoothing)
+            fits = [(knots, np.column_stack(coefficient_list))]
+        else:  # "spline_per_coordinate": one FITPACK curfit per coordinate
+            smoothing = count + smoothing_margin * np.sqrt(2.0 * count)
+            fits = [
+                (knots, coefficients[:, None])
+                for knots, coefficients, _ in (
+                    splrep(tau, column, k=3, s=smoothing) for column in normalised.T
+                )
+            ]
+    except (ValueError, TypeError):  # degenerate data FITPACK refuses: fall back to a line
+        return _line_endpoint(tau, values)
+    # FITPACK pads the coefficients to the knots' length; the first len(knots) - 4 are the spline's.
+    ends = [_spline_endpoint(knots, coefficients[: len(knots) - 4]) for knots, coefficients in fits]
+    value = np.concatenate([end[0] for end in ends])
+    slope = np.concatenate([end[1] for end in ends])
+    return value * noise_std, slope * noise_std
+
+
+def _cross_matrix(vector: np.ndarray) -> np.ndarray:
+    x, y, z = vector
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def left_jacobian(rotation_vector) -> np.ndarray:
+    """J_l(r) of SO(3): omega_world = J_l(r) dr/dt for R = exp([r]x) R0 with R0 constant.
+
+    J_l = I + (1 - cos a)/a^2 [r]x + (a - sin a)/a^3 [r]x^2, a = |r|; series near a = 0.
+    """
+    r = np.asarray(rotation_vector, dtype=float)
+    angle = math.sqrt(float(r @ r))
+    skew = _cross_matrix(r)
+    if angle < 1e-4:
+        first, second = 0.5 - angle**2 / 24.0, 1.0 / 6.0 - angle**2 / 120.0
+    else:
+        first = (1.0 - math.cos(angle)) / angle**2
+        second = (angle - math.sin(angle)) / angle**3
+    return np.eye(3) + first * skew + second * (skew @ skew)
+
+
+# The hot path below inlines a few quaternion formulas of eddy_drake.rotations for speed (its
+# general, validated functions cost ~10 us per call; the whole update must stay below 0.1 ms).
+# tests/test_tracking.py checks these against eddy_drake.rotations.
+
+
+def _yaws(quaternions: np.ndarray) -> np.ndarray:
+    """Heading of each quaternion (n, 4), as ``rotations.yaw_from_quaternion``."""
+    w, x, y, z = quaternions.T
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _unwrap(angles: np.ndarray) -> np.ndarray:
+    """Removes 2 pi jumps between consecutive angles (as ``numpy.unwrap``, faster for small n)."""
+    steps = np.diff(angles)
+    steps -= _TWO_PI * np.floor(steps * (1.0 / _TWO_PI) + 0.5)
+    unwrapped = np.empty_like(angles)
+    unwrapped[0] = angles[0]
+    np.cumsum(steps, out=unwrapped[1:])
+    unwrapped[1:] += angles[0]
+    return unwrapped
+
+
+def _relative_rotation_vectors(quaternions: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """log(q_i conj(reference)) for q_i in (n, 4): world-frame rotation vectors (n, 3)."""
+    w, x, y, z = reference
+    # q conj(reference) = M q with M the right-multiplication matrix of conj(reference).
+    right_by_conjugate = np.array([[w, x, y, z], [-x, w, -z, y], [-y, z, w, -x], [-z, -y, x, w]])
+    relative = quaternions @ right_by_conjugate.T
+    scalar = np.abs(relative[:, 0])  # the shorter of q and -q: flip the vector part with w
+    vector = relative[:, 1:] * np.where(relative[:, :1] < 0.0, -1.0, 1.0)
+    sine = np.sqrt(np.einsum("ij,ij->i", vector, vector))
+    angle = 2.0 * np.arctan2(sine, scalar)
+    # angle / sine -> 2 / w as sine -> 0 (w ~ 1 there).
+    scale = np.where(
+        sine > 1e-9, angle / np.maximum(sine, 1e-300), 2.0 / np.maximum(scalar, 1e-300)
+    )
+    return vector * scale[:, None]
+
+
+def _exp_times(rotation_vector: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
+    """exp(rotation_vector) * quaternion, normalised, with w >= 0."""
+    angle = math.sqrt(float(rotation_vector @ rotation_vector))
+    half_sinc = 0.5 if angle < 1e-12 else math.sin(0.5 * angle) / angle
+    a0 = math.cos(0.5 * angle)
+    a1, a2, a3 = half_sinc * rotation_vector
+    b0, b1, b2, b3 = quaternion
+    product = np.array(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ]
+    )
+    product /= math.sqrt(float(product @ product))
+    return -product if product[0] < 0.0 else product
+
+
+def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSettings):
+    """Pose and velocity of the tracked body at ``query_time`` from the samples in ``window``.
+
+    Returns:
+        (pose7 [x, y, z, qw, qx, qy, qz] with qw >= 0, velocity6 [v world, omega world]), or None
+        when the window has no valid sample.
+    """
+    times, positions, quaternions = window_samples(window, settings.window_duration)
+    if len(times) == 0:
+        return None
+    tau = times - times[-1]
+    lead = min(max(float(query_time) - float(times[-1]), 0.0), settings.max_extrapolation)
+    if settings.mode == "planar":
+        yaw = _unwrap(_yaws(quaternions))
+        values = np.column_stack([positions[:, :2], yaw - yaw[-1]])
+        noise = np.array([settings.position_noise_std] * 2 + [settings.angle_noise_std])
+        value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)
+        heading = float(yaw[-1] + value[2] + lead * slope[2])
+        pose = np.array(
+            [
+                value[0] + lead * slope[0],
+                value[1] + lead * slope[1],
+                0.0,
+                math.cos(0.5 * heading),
+                0.0,
+                0.0,
+                math.sin(0.5 * heading),
+            ]
+        )
+        if pose[3] < 0.0:
+            pose[3:] = -pose[3:]
+        velocity = np.array([slope[0], slope[1], 0.0, 0.0, 0.0, slope[2]])
+        return pose, velocity
+    newest_quaternion = quaternions[-1]
+    chart = _relative_rotation_vectors(quaternions, newest_quaternion)
+    values = np.column_stack([positions, chart])
+    noise = np.array([settings.position_noise_std] * 3 + [settings.angle_noise_std] * 3)
+    value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)
+    angular_velocity = left_jacobian(value[3:]) @ slope[3:]
+    quaternion = _exp_times(value[3:], newest_quaternion)
+    if lead > 0.0:
+        quaternion = _exp_times(lead * angular_velocity, quaternion)
+    pose = np.concatenate([value[:3] + lead * slope[:3], quaternion])
+    return pose, np.concatenate([slope[:3], angular_velocity])
+
+
+def state_vector(pose7: np.ndarray, velocity6: np.ndarray) -> np.ndarray:
+    """The 13-vector ``state`` layout [pose7, velocity6]."""
+    state = np.empty(layouts.STATE_SIZE)
+    state[layouts.POSE] = pose7
+    state[layouts.VELOCITY] = velocity6
+    return state
