@@ -28,7 +28,7 @@ from pydrake.systems.analysis import (
     Simulator,
     SimulatorConfig,
 )
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, InputPort
 from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
 
 from diagrams.control_stack import ControlStack, add_control_stack
@@ -57,17 +57,31 @@ def _body_inertia(mass_matrix_diagonal: np.ndarray) -> SpatialInertia:
     return SpatialInertia(mass, np.zeros(3), UnitInertia(*inertia, 0.0, 0.0, 0.0))
 
 
-def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
-    """Builds the closed-loop simulation diagram of ``scenario`` (see the module docstring).
+@dataclass
+class ObjectPlant:
+    """The simulated world of a scenario: the body, its eddy-current wrench and (tank) drag.
 
-    ``meshcat``: reserved for a visualiser; the plant has no geometry yet, so it is unused.
+    ``dipole_commands_input`` is the EddyWrenchPlant's input (5 n, layouts.py); ``true_state`` is
+    the sim-only cheat port's system (13-vector ``state``).
     """
-    del meshcat
+
+    plant: MultibodyPlant
+    body: object
+    planar_joint: PlanarJoint | None
+    eddy_wrench_plant: EddyWrenchPlant
+    true_state: BodyStateReporter
+    dipole_commands_input: InputPort
+
+
+def add_object_plant(builder: DiagramBuilder, scenario: Scenario) -> ObjectPlant:
+    """Adds the MultibodyPlant body, EddyWrenchPlant, TankDrag (tank) and the true-state reporter.
+
+    Shared by ``make_simulation`` and the rig emulator, so both simulate the same world.
+    """
     planar = scenario_build.is_planar(scenario)
     layout = scenario_build.source_layout(scenario)
     body_model = scenario_build.rigid_object(scenario)
 
-    builder = DiagramBuilder()
     plant = builder.AddNamedSystem("plant", MultibodyPlant(0.0))
     body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
     planar_joint = None
@@ -110,9 +124,23 @@ def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
         plant.get_body_spatial_velocities_output_port(),
         true_state.GetInputPort("body_spatial_velocities"),
     )
+    return ObjectPlant(
+        plant, body, planar_joint, eddy, true_state, eddy.GetInputPort("dipole_commands")
+    )
+
+
+def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
+    """Builds the closed-loop simulation diagram of ``scenario`` (see the module docstring).
+
+    ``meshcat``: reserved for a visualiser; the plant has no geometry yet, so it is unused.
+    """
+    del meshcat
+    builder = DiagramBuilder()
+    parts = add_object_plant(builder, scenario)
+    plant, body, true_state = parts.plant, parts.body, parts.true_state
 
     stack = add_control_stack(builder, scenario)
-    builder.Connect(stack.dipole_commands_output, eddy.GetInputPort("dipole_commands"))
+    builder.Connect(stack.dipole_commands_output, parts.dipole_commands_input)
     _add_pose_sensing(builder, scenario, plant, body, true_state, stack)
 
     loggers = {}
@@ -129,7 +157,7 @@ def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
         loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"simulation_{scenario.name}")
-    return SimulationDiagram(diagram, plant, body.index(), stack, loggers, planar_joint)
+    return SimulationDiagram(diagram, plant, body.index(), stack, loggers, parts.planar_joint)
 
 
 def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
@@ -164,9 +192,12 @@ def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
     builder.Connect(pose_port, stack.measured_pose_input)
 
 
-def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario) -> None:
-    """Puts the object at the scenario's initial pose, at rest."""
-    pose = scenario_build.initial_pose(scenario)
+def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
+    """Puts the object at rest at ``pose`` (7: [p, q]; default: the scenario's initial pose).
+
+    ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
+    """
+    pose = scenario_build.initial_pose(scenario) if pose is None else np.asarray(pose, float)
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     if sim.planar_joint is not None:
         yaw = 2.0 * np.arctan2(pose[6], pose[3])
