@@ -1,0 +1,102 @@
+"""PoseTracker: online smoothing of pose measurements into a state estimate (§5.1).
+
+Input ``measured_pose`` (9, layouts.py); output ``estimated_state`` (13: [pose7, v world, omega
+world]).  A periodic discrete update appends the measurement to a window of samples (only when it
+is valid and its time stamp is newer than the newest sample, so a held or missed frame is never
+added twice) and evaluates ``eddy_drake.tracking.estimate_state`` at the present time: FITPACK
+cubic smoothing splines by default, planar (x, y, yaw) or 6-DOF.  Both the window (a
+``window`` x 9 array, flattened) and the estimate live in discrete state; the estimate is held
+between updates.  Until the first sample arrives the output is ``initial_pose`` at rest.
+
+Run it at the sensor's rate (or faster): it sees only the latest measurement at each update, so a
+tracker at 10 Hz behind a 30 Hz camera uses one frame in three.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import layouts
+from eddy_drake.tracking import (
+    TrackerSettings,
+    append_measurement,
+    empty_window,
+    estimate_state,
+    state_vector,
+)
+from eddy_drake.validation import as_finite_array, as_positive_array
+
+
+class PoseTracker(LeafSystem):
+    """Sliding-window smoothing-spline pose and velocity estimator.
+
+    Args:
+        period_s: update period (the sensor's frame period, see the module docstring).
+        window: capacity of the window in samples.
+        planar: True for the 3-DOF tank (x, y, yaw; z = 0), False for 6-DOF.
+        position_noise_m: measurement noise of a position coordinate (sets the smoothing).
+        orientation_noise_rad: measurement noise of an angle (sets the smoothing).
+        initial_pose: pose7 output before the first measurement (default: origin, identity).
+        method: one of ``eddy_drake.tracking.METHODS`` ("spline" default).
+        window_duration_s: samples older than this before the newest one are not fitted.
+        smoothing_margin: FITPACK smoothing s = m + margin sqrt(2 m) (see tracking.py).
+        max_extrapolation_s: longest extrapolation from the newest sample to the present.
+    """
+
+    def __init__(
+        self,
+        period_s: float = 1.0 / 30.0,
+        window: int = 90,
+        planar: bool = True,
+        position_noise_m: float = 1e-3,
+        orientation_noise_rad: float = 0.01,
+        initial_pose=None,
+        *,
+        method: str = "spline",
+        window_duration_s: float = 3.0,
+        smoothing_margin: float = 1.0,
+        max_extrapolation_s: float = 0.2,
+    ):
+        super().__init__()
+        period_s = float(as_positive_array("period_s", period_s))
+        self._settings = TrackerSettings(
+            mode="planar" if planar else "6dof",
+            method=method,
+            window_duration=window_duration_s,
+            capacity=window,
+            position_noise_std=position_noise_m,
+            angle_noise_std=orientation_noise_rad,
+            smoothing_margin=smoothing_margin,
+            max_extrapolation=max_extrapolation_s,
+        )
+        if initial_pose is None:
+            initial_pose = np.concatenate([np.zeros(3), layouts.IDENTITY_QUATERNION])
+        initial_pose = as_finite_array("initial_pose", initial_pose).reshape(7)
+        norm = np.linalg.norm(initial_pose[3:])
+        if norm < 1e-9:
+            raise ValueError("initial_pose: the quaternion must be nonzero")
+        initial_pose = np.concatenate([initial_pose[:3], initial_pose[3:] / norm])
+        self._measured_pose = self.DeclareVectorInputPort("measured_pose", layouts.MEASUREMENT_SIZE)
+        self._window_index = self.DeclareDiscreteState(
+            BasicVector(empty_window(self._settings.capacity).reshape(-1))
+        )
+        self._state_index = self.DeclareDiscreteState(
+            BasicVector(state_vector(initial_pose, np.zeros(6)))
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("estimated_state", self._state_index)
+
+    @property
+    def settings(self) -> TrackerSettings:
+        return self._settings
+
+    def _update(self, context, discrete_state):
+        window = context.get_discrete_state(self._window_index).value()
+        window = window.reshape(self._settings.capacity, layouts.MEASUREMENT_SIZE)
+        window, added = append_measurement(window, self._measured_pose.Eval(context))
+        if added:
+            discrete_state.set_value(int(self._window_index), window.reshape(-1))
+        estimate = estimate_state(window, context.get_time(), self._settings)
+        if estimate is not None:
+            discrete_state.set_value(int(self._state_index), state_vector(*estimate))
