@@ -20,7 +20,7 @@ Coordinates fitted:
   stays below pi).  The fitted r(t) maps back as q = exp(r) q_N, and the world angular velocity is
   omega = J_l(r) dr/dt with J_l the left Jacobian of SO(3).
 
-Methods (see analysis/bench_vision.py and notes/vision.md for the measured comparison):
+Methods (measured by analysis/bench_vision.py; numbers in notes/vision.md):
 
 * ``"spline"`` (default): one FITPACK parametric smoothing spline (scipy ``splprep``, Dierckx's
   parcur) through all coordinates at once, cubic, knots shared, each coordinate divided by its
@@ -28,11 +28,14 @@ Methods (see analysis/bench_vision.py and notes/vision.md for the measured compa
   s = m + margin sqrt(2 m) for m = (samples x coordinates) unit-variance residuals: margin 0 is the
   expected residual s = n sigma^2; the default margin 1 is the upper end of the range Dierckx
   recommends, m +- sqrt(2 m).  With margin 0 the fit adds knots whenever the noise happens to exceed
-  its mean (half of the time), and a spline with a short last knot interval has a noisy endpoint
-  slope: measured endpoint velocity error 2-3x larger.
-* ``"spline_per_coordinate"``: independent ``splrep`` per coordinate with s = n (sigma-normalised;
-  the paper's literal setup), slower (one FITPACK call per coordinate).
-* ``"quadratic"``: degree-2 least squares over the window (best for slow motion, biased for fast).
+  its mean (about half of the time), and a spline with a short last knot interval has a noisy
+  endpoint slope: the endpoint velocity error was 2-3x larger (30 Hz, 1 mm: 6-7 vs 2-3 mm/s).  One
+  FITPACK call for all coordinates is also what keeps an update below 0.1 ms.
+* ``"spline_per_coordinate"``: independent ``splrep`` per coordinate (the paper's "independent
+  cubic splines"), same smoothing rule per coordinate; 1.5-2.5x slower and 2x noisier at the end
+  (each coordinate's own chi-square decides its knots).
+* ``"quadratic"``: degree-2 least squares over the window: the best for slow motion with a long
+  window, biased for fast motion (the spline adapts its knots to the motion instead).
 * ``"finite_difference"``: the two newest samples (the baseline).
 
 Fewer samples than a method needs fall back gracefully: none -> no estimate (None); one -> that
@@ -155,11 +158,12 @@ def window_samples(window: np.ndarray, window_duration: float):
     Only samples within ``window_duration`` of the newest one are returned.  Precondition: the
     valid rows are in time order (``append_measurement`` keeps them so).
     """
-    rows = window[window[:, layouts.MEASUREMENT_VALID] > 0.5]
-    if len(rows) == 0:
+    valid = window[:, layouts.MEASUREMENT_VALID] > 0.5
+    if not valid.any():
         return np.empty(0), np.empty((0, 3)), np.empty((0, 4))
-    times = rows[:, layouts.MEASUREMENT_TIME]
-    rows = rows[times >= times[-1] - window_duration]
+    times = window[:, layouts.MEASUREMENT_TIME]
+    newest = times[valid][-1]
+    rows = window[valid & (times >= newest - window_duration)]
     return (
         rows[:, layouts.MEASUREMENT_TIME],
         rows[:, layouts.MEASUREMENT_POSITION],
@@ -231,23 +235,24 @@ def fit_endpoint(
     try:
         if method == "spline":
             residuals = count * dimension
-            smoothing = residuals + smoothing_margin * np.sqrt(2.0 * residuals)
+            smoothing = residuals + smoothing_margin * math.sqrt(2.0 * residuals)
             (knots, coefficient_list, _), _ = splprep(normalised.T, u=tau, k=3, s=smoothing)
-            fits = [(knots, np.column_stack(coefficient_list))]
+            coefficients = np.array(coefficient_list).T  # (N, d)
         else:  # "spline_per_coordinate": one FITPACK curfit per coordinate
-            smoothing = count + smoothing_margin * np.sqrt(2.0 * count)
-            fits = [
-                (knots, coefficients[:, None])
-                for knots, coefficients, _ in (
-                    splrep(tau, column, k=3, s=smoothing) for column in normalised.T
-                )
+            smoothing = count + smoothing_margin * math.sqrt(2.0 * count)
+            fits = [splrep(tau, column, k=3, s=smoothing) for column in normalised.T]
+            # With s > 0 the knots differ per coordinate: evaluate each fit on its own.
+            ends = [
+                _spline_endpoint(knots, coefficients[: len(knots) - 4, None])
+                for knots, coefficients, _ in fits
             ]
+            value = np.array([end[0][0] for end in ends])
+            slope = np.array([end[1][0] for end in ends])
+            return value * noise_std, slope * noise_std
     except (ValueError, TypeError):  # degenerate data FITPACK refuses: fall back to a line
         return _line_endpoint(tau, values)
     # FITPACK pads the coefficients to the knots' length; the first len(knots) - 4 are the spline's.
-    ends = [_spline_endpoint(knots, coefficients[: len(knots) - 4]) for knots, coefficients in fits]
-    value = np.concatenate([end[0] for end in ends])
-    slope = np.concatenate([end[1] for end in ends])
+    value, slope = _spline_endpoint(knots, coefficients[: len(knots) - 4])
     return value * noise_std, slope * noise_std
 
 
@@ -297,37 +302,53 @@ def _unwrap(angles: np.ndarray) -> np.ndarray:
 def _relative_rotation_vectors(quaternions: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """log(q_i conj(reference)) for q_i in (n, 4): world-frame rotation vectors (n, 3)."""
     w, x, y, z = reference
-    # q conj(reference) = M q with M the right-multiplication matrix of conj(reference).
-    right_by_conjugate = np.array([[w, x, y, z], [-x, w, -z, y], [-y, z, w, -x], [-z, -y, x, w]])
-    relative = quaternions @ right_by_conjugate.T
-    scalar = np.abs(relative[:, 0])  # the shorter of q and -q: flip the vector part with w
-    vector = relative[:, 1:] * np.where(relative[:, :1] < 0.0, -1.0, 1.0)
+    # q conj(reference) = M q with M the right-multiplication matrix of conj(reference); rows of
+    # quaternions times M^T (written out here).
+    right_by_conjugate = np.array([[w, -x, -y, -z], [x, w, z, -y], [y, -z, w, x], [z, y, -x, w]])
+    relative = quaternions @ right_by_conjugate
+    relative[relative[:, 0] < 0.0] *= -1.0  # the shorter of q and -q (w >= 0)
+    scalar = relative[:, 0]
+    vector = relative[:, 1:]
     sine = np.sqrt(np.einsum("ij,ij->i", vector, vector))
     angle = 2.0 * np.arctan2(sine, scalar)
-    # angle / sine -> 2 / w as sine -> 0 (w ~ 1 there).
-    scale = np.where(
-        sine > 1e-9, angle / np.maximum(sine, 1e-300), 2.0 / np.maximum(scalar, 1e-300)
-    )
+    # angle / sine -> 2 as sine -> 0 (w -> 1); exact to rounding for any sine > 0.
+    scale = np.divide(angle, sine, out=np.full_like(sine, 2.0), where=sine > 0.0)
     return vector * scale[:, None]
 
 
-def _exp_times(rotation_vector: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
-    """exp(rotation_vector) * quaternion, normalised, with w >= 0."""
-    angle = math.sqrt(float(rotation_vector @ rotation_vector))
+def _world_angular_velocity(rotation_vector, rate) -> tuple[float, float, float]:
+    """J_l(r) dr/dt = rdot + c1 r x rdot + c2 r x (r x rdot) (``left_jacobian`` without matrices)."""
+    rx, ry, rz = (float(value) for value in rotation_vector)
+    dx, dy, dz = (float(value) for value in rate)
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-4:
+        first, second = 0.5 - angle * angle / 24.0, 1.0 / 6.0 - angle * angle / 120.0
+    else:
+        first = (1.0 - math.cos(angle)) / (angle * angle)
+        second = (angle - math.sin(angle)) / (angle * angle * angle)
+    cx, cy, cz = ry * dz - rz * dy, rz * dx - rx * dz, rx * dy - ry * dx
+    ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx
+    return (
+        dx + first * cx + second * ccx,
+        dy + first * cy + second * ccy,
+        dz + first * cz + second * ccz,
+    )
+
+
+def _exp_times(rotation_vector, quaternion) -> tuple[float, float, float, float]:
+    """exp(rotation_vector) * quaternion, normalised, with w >= 0 (plain floats)."""
+    vx, vy, vz = (float(value) for value in rotation_vector)
+    angle = math.sqrt(vx * vx + vy * vy + vz * vz)
     half_sinc = 0.5 if angle < 1e-12 else math.sin(0.5 * angle) / angle
     a0 = math.cos(0.5 * angle)
-    a1, a2, a3 = half_sinc * rotation_vector
-    b0, b1, b2, b3 = quaternion
-    product = np.array(
-        [
-            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-        ]
-    )
-    product /= math.sqrt(float(product @ product))
-    return -product if product[0] < 0.0 else product
+    a1, a2, a3 = half_sinc * vx, half_sinc * vy, half_sinc * vz
+    b0, b1, b2, b3 = (float(value) for value in quaternion)
+    p0 = a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3
+    p1 = a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2
+    p2 = a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1
+    p3 = a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0
+    scale = math.copysign(1.0 / math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3), p0)
+    return p0 * scale, p1 * scale, p2 * scale, p3 * scale
 
 
 def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSettings):
@@ -368,12 +389,14 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
     values = np.column_stack([positions, chart])
     noise = np.array([settings.position_noise_std] * 3 + [settings.angle_noise_std] * 3)
     value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)
-    angular_velocity = left_jacobian(value[3:]) @ slope[3:]
+    omega = _world_angular_velocity(value[3:], slope[3:])
     quaternion = _exp_times(value[3:], newest_quaternion)
     if lead > 0.0:
-        quaternion = _exp_times(lead * angular_velocity, quaternion)
-    pose = np.concatenate([value[:3] + lead * slope[:3], quaternion])
-    return pose, np.concatenate([slope[:3], angular_velocity])
+        quaternion = _exp_times((lead * omega[0], lead * omega[1], lead * omega[2]), quaternion)
+    position = value[:3] + lead * slope[:3]
+    pose = np.array([position[0], position[1], position[2], *quaternion])
+    velocity = np.array([slope[0], slope[1], slope[2], *omega])
+    return pose, velocity
 
 
 def state_vector(pose7: np.ndarray, velocity6: np.ndarray) -> np.ndarray:

@@ -427,66 +427,86 @@ def refine_corners_by_edges(
         initial corners.
     """
     corners = np.asarray(corners, dtype=float)
-    following = np.roll(corners, -1, axis=0)
-    sides = following - corners
-    lengths = np.linalg.norm(sides, axis=1, keepdims=True)
-    if np.any(lengths < 4.0):
-        return None
-    tangents = sides / lengths
-    normals = np.column_stack([tangents[:, 1], -tangents[:, 0]])
-    midpoints = 0.5 * (corners + following)
-    outward = np.sum((midpoints - corners.mean(axis=0)) * normals, axis=1, keepdims=True) > 0.0
-    normals = np.where(outward, normals, -normals)
     half_length = 0.45 * float(module_pixels)
     if half_length < 1.0:
         return None
-    fractions = np.linspace(0.2, 0.8, points_per_side)
-    offsets = np.linspace(-half_length, half_length, samples_per_profile)
+    fractions, centred_fractions, unit_offsets = _profile_layout(
+        points_per_side, samples_per_profile
+    )
+    following = corners[_NEXT]
+    sides = following - corners
+    lengths = np.sqrt(np.einsum("ij,ij->i", sides, sides))[:, None]
+    if lengths.min() < 4.0:
+        return None
+    tangents = sides / lengths
+    # Outward normals: (t_y, -t_x) for corners clockwise on screen (positive signed area, y down).
+    signed_area = np.sum(corners[:, 0] * following[:, 1] - following[:, 0] * corners[:, 1])
+    normals = tangents[:, ::-1] * (np.array([1.0, -1.0]) if signed_area > 0.0 else [-1.0, 1.0])
+    offsets = half_length * unit_offsets
     bases = corners[:, None, :] + fractions[None, :, None] * sides[:, None, :]  # (4, K, 2)
     points = bases[:, :, None, :] + offsets[None, None, :, None] * normals[:, None, None, :]
-    height, width = image.shape[:2]
-    if (
-        points[..., 0].min() < 0.0
-        or points[..., 1].min() < 0.0
-        or points[..., 0].max() > width - 1.0
-        or points[..., 1].max() > height - 1.0
-    ):
-        return None
     map_x = points[..., 0].reshape(1, -1).astype(np.float32)
     map_y = points[..., 1].reshape(1, -1).astype(np.float32)
+    height, width = image.shape[:2]
+    if map_x.min() < 0 or map_y.min() < 0 or map_x.max() > width - 1 or map_y.max() > height - 1:
+        return None
     profiles = cv2.remap(image, map_x, map_y, cv2.INTER_LINEAR).astype(float)
     profiles = profiles.reshape(4, points_per_side, samples_per_profile)
     end = max(2, samples_per_profile // 6)
-    dark = profiles[..., :end].mean(axis=-1, keepdims=True)
-    bright = profiles[..., -end:].mean(axis=-1, keepdims=True)
+    dark = profiles[..., :end].sum(axis=-1) / end
+    bright = profiles[..., -end:].sum(axis=-1) / end
     contrast = bright - dark
-    if np.any(contrast < 20.0):
+    if contrast.min() < 20.0:
         return None
-    normalised = (profiles - dark) / contrast
+    # Trapezoid integral of the normalised profile over [-h, h].
     step = offsets[1] - offsets[0]
-    area = step * (normalised.sum(axis=-1) - 0.5 * (normalised[..., 0] + normalised[..., -1]))
+    trapezoid = profiles.sum(axis=-1) - 0.5 * (profiles[..., 0] + profiles[..., -1])
+    area = step * (trapezoid - (samples_per_profile - 1) * dark) / contrast
     edge_offsets = half_length - area  # (4, K), along the outward normal
     # Per side, edge offset = a + b s (s along the side); the line is corner + a n + s (t + b n).
-    along = fractions[None, :] * lengths  # (4, K)
-    along_mean = along.mean(axis=1, keepdims=True)
-    offset_mean = edge_offsets.mean(axis=1, keepdims=True)
-    slope = np.sum((along - along_mean) * (edge_offsets - offset_mean), axis=1, keepdims=True) / (
-        np.sum((along - along_mean) ** 2, axis=1, keepdims=True)
+    offset_mean = edge_offsets.mean(axis=1)
+    slope = (edge_offsets @ centred_fractions) / (
+        lengths[:, 0] * float(centred_fractions @ centred_fractions)
     )
-    intercept = offset_mean - slope * along_mean
-    line_points = corners + intercept * normals
-    line_directions = tangents + slope * normals
-    # Corner j is where side j-1 (ending at it) meets side j (starting at it).
-    previous_points = np.roll(line_points, 1, axis=0)
-    previous_directions = np.roll(line_directions, 1, axis=0)
-    system = np.stack([line_directions, -previous_directions], axis=-1)  # (4, 2, 2)
-    if np.any(np.abs(np.linalg.det(system)) < 1e-6):
+    intercept = offset_mean - slope * lengths[:, 0] * fractions.mean()
+    line_points = corners + intercept[:, None] * normals
+    line_directions = tangents + slope[:, None] * normals
+    # Corner j is where side j-1 (ending at it) meets side j (starting at it):
+    # P_j + u D_j = P_{j-1} + v D_{j-1}  ->  u = cross(P_{j-1} - P_j, D_{j-1}) / cross(D_j, D_{j-1}).
+    previous_points = line_points[_PREVIOUS]
+    previous_directions = line_directions[_PREVIOUS]
+    gap = previous_points - line_points
+    denominator = (
+        line_directions[:, 0] * previous_directions[:, 1]
+        - line_directions[:, 1] * previous_directions[:, 0]
+    )
+    if np.abs(denominator).min() < 1e-6:
         return None
-    solution = np.linalg.solve(system, (previous_points - line_points)[..., None])[..., 0]
-    refined = line_points + solution[:, :1] * line_directions
-    if not np.all(np.isfinite(refined)) or np.max(np.abs(refined - corners)) > 2.0:
+    along_line = (gap[:, 0] * previous_directions[:, 1] - gap[:, 1] * previous_directions[:, 0]) / (
+        denominator
+    )
+    refined = line_points + along_line[:, None] * line_directions
+    if not np.all(np.isfinite(refined)) or np.abs(refined - corners).max() > 2.0:
         return None
     return refined
+
+
+_NEXT = np.array([1, 2, 3, 0])
+_PREVIOUS = np.array([3, 0, 1, 2])
+_PROFILE_LAYOUTS: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _profile_layout(points_per_side: int, samples_per_profile: int):
+    """Cached (fractions along a side, the same centred, offsets across it in [-1, 1])."""
+    key = (points_per_side, samples_per_profile)
+    if key not in _PROFILE_LAYOUTS:
+        fractions = np.linspace(0.2, 0.8, points_per_side)
+        _PROFILE_LAYOUTS[key] = (
+            fractions,
+            fractions - fractions.mean(),
+            np.linspace(-1.0, 1.0, samples_per_profile),
+        )
+    return _PROFILE_LAYOUTS[key]
 
 
 class MarkerPoseEstimator:
