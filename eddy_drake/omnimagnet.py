@@ -39,8 +39,9 @@ which is the minimal rotation taking a to omega_hat applied to b.  It is smooth 
 everywhere except omega_hat = -a, and its sensitivity grows only like 1 / |omega_hat + a| near that
 point.  The pole a = (2, 3, 6) / 7 is deliberately oblique so that the singular axis -a is none of
 the axes that symmetric layouts and Pham-2021's canonical modes command (+-x, +-y, +-z, body
-diagonals); within 1e-6 of -a we use the Gram-Schmidt projection of b instead (continuous there
-only in the limit, but that axis is never hit by a smooth command path in practice).
+diagonals).  Within 1e-6 of -a (where 1 + a . omega_hat vanishes) the Gram-Schmidt projection of b
+keeps u well defined; u jumps there whatever we do, and only a command path through that one axis
+sees the jump (a jump of u is a jump of the rotation's phase, i.e. a step in the coil currents).
 
 Invalid inputs (NaN, Inf, negative or zero m, zero or non-finite axis, bad source index) give a
 zero dipole and zero currents, never a current over a limit.
