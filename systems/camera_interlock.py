@@ -1,0 +1,87 @@
+"""CameraInterlock: the rig's outputs go to zero when the camera stops seeing the marker.
+
+Inputs ``measured_pose`` (9, layouts.py), ``dipole_commands`` (5 n) and ``coil_currents`` (3 n)
+from the OmnimagnetDriver; outputs the same two vectors, passed through while a valid measurement is
+at most ``timeout_s`` old and zero otherwise (also before the first one), and ``camera_fresh`` (1:
+1.0 or 0.0).
+
+Why on the hardware side: the shared control stack keeps commanding from its last estimate when
+frames stop (the PoseTracker holds its pose after a short extrapolation, and the driver's watchdog
+only checks the command's age), which in simulation never happens but on the rig means pushing the
+object blind.  The interlock sits between the driver and the LCM publishers, so the rig receives
+zero dipoles however the stack behaves.
+
+A periodic discrete update (at the sensor's rate) records the newest valid measurement time; the
+outputs are direct feedthrough of the driver's and depend on time.  Measurement times must be on the
+diagram's clock (``LcmImageReceiver`` "arrival" stamps, ``VideoCaptureSource``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import layouts
+from eddy_drake.validation import as_positive_array
+
+
+class CameraInterlock(LeafSystem):
+    """Args:
+    source_count: n, the number of field sources.
+    timeout_s: the longest accepted age of the newest valid measurement, s.
+    period_s: how often the measurement is sampled (the camera's frame period).
+    """
+
+    def __init__(self, source_count: int, timeout_s: float, *, period_s: float = 1.0 / 30.0):
+        super().__init__()
+        count = int(source_count)
+        if count < 1:
+            raise ValueError(f"source_count: must be >= 1 (got {source_count})")
+        self._timeout = float(as_positive_array("timeout_s", timeout_s))
+        period_s = float(as_positive_array("period_s", period_s))
+        self._measurement = self.DeclareVectorInputPort("measured_pose", layouts.MEASUREMENT_SIZE)
+        self._dipoles = self.DeclareVectorInputPort(
+            "dipole_commands", layouts.DIPOLE_COMMAND_WIDTH * count
+        )
+        self._currents = self.DeclareVectorInputPort("coil_currents", 3 * count)
+        self._last_valid_index = self.DeclareDiscreteState(BasicVector([-np.inf]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._record)
+        fresh_prerequisites = {
+            self.discrete_state_ticket(self._last_valid_index),
+            self.time_ticket(),
+        }
+        self.DeclareVectorOutputPort(
+            "dipole_commands",
+            layouts.DIPOLE_COMMAND_WIDTH * count,
+            lambda context, output: self._gate(context, output, self._dipoles),
+            prerequisites_of_calc=fresh_prerequisites | {self._dipoles.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "coil_currents",
+            3 * count,
+            lambda context, output: self._gate(context, output, self._currents),
+            prerequisites_of_calc=fresh_prerequisites | {self._currents.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "camera_fresh",
+            1,
+            lambda context, output: output.SetAtIndex(0, float(self._fresh(context))),
+            prerequisites_of_calc=fresh_prerequisites,
+        )
+
+    def _record(self, context, discrete_state):
+        measurement = self._measurement.Eval(context)
+        last = context.get_discrete_state(self._last_valid_index).GetAtIndex(0)
+        time = measurement[layouts.MEASUREMENT_TIME]
+        if measurement[layouts.MEASUREMENT_VALID] > 0.5 and np.isfinite(time) and time > last:
+            discrete_state.set_value(int(self._last_valid_index), [time])
+
+    def _fresh(self, context) -> bool:
+        last = context.get_discrete_state(self._last_valid_index).GetAtIndex(0)
+        return context.get_time() - last <= self._timeout
+
+    def _gate(self, context, output, port):
+        if self._fresh(context):
+            output.SetFromVector(port.Eval(context))
+        else:
+            output.SetFromVector(np.zeros(output.size()))

@@ -1,0 +1,139 @@
+"""VideoCaptureSource: grey frames from a camera or a video file (``cv2.VideoCapture``), one per period.
+
+Outputs ``image`` (abstract ``pydrake.systems.sensors.ImageGrey8U``) and ``image_time`` (1: the
+context time at which the frame was grabbed; -inf before the first frame), the ports
+``ArucoPoseSensor`` reads.  A periodic unrestricted update grabs one frame and holds it in abstract
+state.  This is the hardware diagram's only camera I/O (STYLE.md habit 10).
+
+* A failed read (end of the file, a camera unplugged) keeps the previous frame and its time stamp,
+  so the pose sensor sees no new frame and the hardware's camera interlock times out: stale frames
+  are never passed on as fresh.
+* The ``cv2.VideoCapture`` handle is an external resource, deliberately outside the Context (like a
+  visualiser's window); the frames and time stamps live in the Context.  An initialization event
+  rewinds a video file, so each ``Simulator.Initialize`` replays it from the first frame.
+* A camera device is asked for a one-frame buffer (``CAP_PROP_BUFFERSIZE``, where the backend
+  supports it) so that a read returns the newest frame rather than a queued old one.  On a device
+  the read blocks until the next frame; run the Simulator in real time (target_realtime_rate 1).
+"""
+
+from __future__ import annotations
+
+import os
+
+import cv2
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.sensors import ImageGrey8U
+
+from eddy_drake.validation import as_positive_array
+
+
+def open_video_capture(source: int | str | os.PathLike) -> cv2.VideoCapture:
+    """``cv2.VideoCapture`` of a device index or a video file; ValueError if it does not open."""
+    if isinstance(source, (bool, np.bool_)):
+        raise ValueError(f"source: expected a device index or a file path (got {source!r})")
+    if isinstance(source, (int, np.integer)):
+        capture = cv2.VideoCapture(int(source))
+    else:
+        path = os.fspath(source)
+        if not os.path.exists(path):
+            raise ValueError(f"source: no video file {path!r}")
+        capture = cv2.VideoCapture(path)
+    if not capture.isOpened():
+        raise ValueError(f"source: cv2.VideoCapture cannot open {source!r}")
+    return capture
+
+
+def to_grey(frame: np.ndarray) -> np.ndarray:
+    """A (height, width) uint8 frame from OpenCV's BGR, BGRA or grey frames."""
+    if frame.ndim == 2:
+        return frame
+    if frame.shape[2] == 1:
+        return frame[:, :, 0]
+    code = cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4 else cv2.COLOR_BGR2GRAY
+    return cv2.cvtColor(frame, code)
+
+
+class VideoCaptureSource(LeafSystem):
+    """Periodic frame grabber.
+
+    Args:
+        source: camera device index (int) or video file path.
+        width, height: the frame size the camera model expects; a device is asked for it, and a
+            frame of another size raises ValueError (the intrinsics would not apply).
+        period_s: grab period (the camera's frame period).
+        offset_s: time of the first grab.
+    """
+
+    def __init__(
+        self,
+        source: int | str | os.PathLike,
+        width: int,
+        height: int,
+        *,
+        period_s: float = 1.0 / 30.0,
+        offset_s: float = 0.0,
+    ):
+        super().__init__()
+        self._source = source
+        self._width, self._height = int(width), int(height)
+        if self._width < 1 or self._height < 1:
+            raise ValueError(f"width, height: must be positive (got {width}x{height})")
+        period_s = float(as_positive_array("period_s", period_s))
+        self._is_file = not isinstance(source, (int, np.integer))
+        self._capture = open_video_capture(source)
+        if not self._is_file:
+            self._capture.set(cv2.CAP_PROP_FRAME_WIDTH, self._width)
+            self._capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self._height)
+            self._capture.set(cv2.CAP_PROP_BUFFERSIZE, 1)
+        self._image_index = self.DeclareAbstractState(
+            AbstractValue.Make(ImageGrey8U(self._width, self._height))
+        )
+        # [capture time of the held frame (-inf: none yet), frames grabbed, failed reads]
+        self._status_index = self.DeclareDiscreteState(BasicVector([-np.inf, 0.0, 0.0]))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._rewind)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, float(offset_s), self._grab)
+        self.DeclareVectorOutputPort(
+            "image_time",
+            1,
+            self._calc_image_time,
+            prerequisites_of_calc={self.discrete_state_ticket(self._status_index)},
+        )
+        self.DeclareStateOutputPort("image", self._image_index)
+
+    def frames_grabbed(self, context) -> int:
+        """Frames read successfully so far in ``context`` (this system's context)."""
+        return int(context.get_discrete_state(self._status_index).GetAtIndex(1))
+
+    def failed_reads(self, context) -> int:
+        return int(context.get_discrete_state(self._status_index).GetAtIndex(2))
+
+    def release(self) -> None:
+        """Releases the device or file (the system grabs nothing afterwards)."""
+        self._capture.release()
+
+    def _rewind(self, context, state):
+        if self._is_file:
+            self._capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
+        state.get_mutable_discrete_state(self._status_index).SetFromVector([-np.inf, 0.0, 0.0])
+
+    def _grab(self, context, state):
+        status = state.get_mutable_discrete_state(self._status_index)
+        ok, frame = self._capture.read() if self._capture.isOpened() else (False, None)
+        if not ok or frame is None:
+            status.SetAtIndex(2, status.GetAtIndex(2) + 1.0)
+            return
+        grey = to_grey(frame)
+        if grey.shape != (self._height, self._width):
+            raise ValueError(
+                f"source: {self._source!r} gives {grey.shape[1]}x{grey.shape[0]} frames, the "
+                f"camera model is {self._width}x{self._height}"
+            )
+        image = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
+        image.mutable_data[:, :, 0] = grey
+        status.SetAtIndex(0, context.get_time())
+        status.SetAtIndex(1, status.GetAtIndex(1) + 1.0)
+
+    def _calc_image_time(self, context, output):
+        output.SetAtIndex(0, context.get_discrete_state(self._status_index).GetAtIndex(0))
