@@ -1,0 +1,274 @@
+"""The rig emulator: the far side of the hardware diagram's LCM channels, and both in one process.
+
+``make_rig_emulator(scenario, lcm=...)``: subscribes to the dipole commands (``lcmt_drake_signal`` on
+EDDY_DIPOLE_COMMANDS), applies them to the simulated world of ``make_simulation`` (the same
+``add_object_plant``: MultibodyPlant body, EddyWrenchPlant with the scenario's truth model, TankDrag
+in the tank) and renders the marker with the simulated ``ArucoCamera``, publishing each frame as an
+``lcmt_image`` on EDDY_CAMERA_IMAGE.  Before the first command arrives the field is zero.
+
+``make_hardware_in_the_loop(scenario)``: the hardware diagram (``diagrams.hardware``) and the
+emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
+single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
+a message published at time t (a publish event, at the end of the step that reaches t) is dispatched
+when the Simulator next asks for the next update time, and the subscriber takes it in with an
+unrestricted update at that same t.  No threads, no wall clock, no network.
+
+Latency chain (30 Hz camera, frame period T): the emulator renders at kT and publishes at kT + 1 ms;
+the hardware's receiver takes the frame in at its (k+1)T poll, stamped on arrival; the pose sensor
+processes it at (k+2)T.  The dipole command computed at a control update reaches the emulator's
+field 1 ms later.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+from drake import lcmt_drake_signal, lcmt_image
+from pydrake.lcm import DrakeLcm, DrakeLcmInterface
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from diagrams.hardware import DEFAULT_PUBLISH_OFFSET_S, HardwareDiagram, make_hardware
+from diagrams.rig_interface import (
+    IN_PROCESS_LCM_URL,
+    LcmChannels,
+    scenario_camera,
+    scenario_marker,
+)
+from diagrams.simulation import add_object_plant, set_initial_conditions
+from eddy_drake import lcm_messages, scenario_build
+from eddy_drake.config import Scenario, load_scenario
+from systems.aruco_camera import ArucoCamera
+from systems.image_to_lcm_image import ImageToLcmImage
+from systems.lcm_signal_to_vector import LcmSignalToVector
+
+
+@dataclass
+class RigEmulatorDiagram:
+    """The emulator and its systems.  ``plant``, ``body_index`` and ``planar_joint`` are what
+    ``diagrams.simulation.set_initial_conditions`` needs."""
+
+    diagram: Diagram
+    plant: object
+    body_index: object
+    planar_joint: object
+    camera: ArucoCamera
+    dipole_command_subscriber: LcmSubscriberSystem
+    dipole_command_receiver: LcmSignalToVector
+    image_publisher: LcmPublisherSystem
+    lcm_interface: LcmInterfaceSystem | None
+    loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+
+
+def make_rig_emulator(
+    scenario: Scenario,
+    *,
+    lcm: DrakeLcmInterface,
+    channels: LcmChannels | None = None,
+    image_compression: str = "none",
+    publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
+    add_lcm_interface: bool = True,
+) -> RigEmulatorDiagram:
+    """Builds the emulator of the rig of ``scenario`` (see the module docstring).
+
+    Args:
+        scenario: the world (object, sources, tank, truth model) and the camera (``sensing``:
+            height, focal length, frame rate, image noise, marker side; noise seeded by
+            ``simulation.seed``).
+        lcm: the bus shared with the hardware diagram.
+        channels: LCM channel names (default ``LcmChannels()``).
+        image_compression: "none", "zlib", "png" or "jpeg" for the published frames.
+        publish_offset_s: the image publisher's offset after each camera frame (so that it sends
+            the frame just rendered); less than the frame period.
+        add_lcm_interface: add an ``LcmInterfaceSystem`` pumping ``lcm`` (False inside a diagram
+            that already has one).
+    """
+    channels = channels if channels is not None else LcmChannels()
+    sensing = scenario.sensing
+    frame_period = 1.0 / sensing.rate_hz
+    if not 0.0 < publish_offset_s < frame_period:
+        raise ValueError(
+            f"publish_offset_s: must be in (0, the frame period {frame_period:.4f} s) "
+            f"(got {publish_offset_s})"
+        )
+    source_count = scenario_build.source_layout(scenario).count
+    camera_model = scenario_camera(scenario)
+
+    builder = DiagramBuilder()
+    lcm_interface = None
+    if add_lcm_interface:
+        lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+    world = add_object_plant(builder, scenario)
+
+    subscriber = builder.AddNamedSystem(
+        "dipole_command_subscriber",
+        LcmSubscriberSystem.Make(channels.dipole_commands, lcmt_drake_signal, lcm),
+    )
+    receiver = builder.AddNamedSystem(
+        "dipole_command_receiver",
+        LcmSignalToVector(lcm_messages.dipole_command_size(source_count)),
+    )
+    builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
+    builder.Connect(receiver.GetOutputPort("signal"), world.dipole_commands_input)
+
+    camera = builder.AddNamedSystem(
+        "aruco_camera",
+        ArucoCamera(
+            world.body.index(),
+            camera_model,
+            scenario_marker(scenario),
+            frame_rate_hz=sensing.rate_hz,
+            noise_std=sensing.image_noise_std,
+            seed=scenario.simulation.seed,
+        ),
+    )
+    builder.Connect(world.plant.get_body_poses_output_port(), camera.GetInputPort("body_poses"))
+    to_message = builder.AddNamedSystem(
+        "image_to_lcm",
+        ImageToLcmImage(
+            camera_model.width,
+            camera_model.height,
+            frame_period_s=frame_period,
+            compression=image_compression,
+        ),
+    )
+    builder.Connect(camera.GetOutputPort("image"), to_message.GetInputPort("image"))
+    builder.Connect(camera.GetOutputPort("image_time"), to_message.GetInputPort("image_time"))
+    publisher = builder.AddNamedSystem(
+        "camera_image_publisher",
+        LcmPublisherSystem.Make(
+            channels.camera_image,
+            lcmt_image,
+            lcm,
+            publish_period=frame_period,
+            publish_offset=publish_offset_s,
+        ),
+    )
+    builder.Connect(to_message.GetOutputPort("lcmt_image"), publisher.get_input_port())
+
+    loggers = {}
+    for name, port in [
+        ("true_state", world.true_state.GetOutputPort("state")),
+        ("dipole_commands", receiver.GetOutputPort("signal")),
+    ]:
+        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
+        loggers[name].set_name(f"log_{name}")
+    diagram = builder.Build()
+    diagram.set_name(f"rig_emulator_{scenario.name}")
+    return RigEmulatorDiagram(
+        diagram=diagram,
+        plant=world.plant,
+        body_index=world.body.index(),
+        planar_joint=world.planar_joint,
+        camera=camera,
+        dipole_command_subscriber=subscriber,
+        dipole_command_receiver=receiver,
+        image_publisher=publisher,
+        lcm_interface=lcm_interface,
+        loggers=loggers,
+    )
+
+
+@dataclass
+class HardwareInTheLoop:
+    diagram: Diagram
+    hardware: HardwareDiagram
+    emulator: RigEmulatorDiagram
+    lcm: DrakeLcmInterface
+    lcm_interface: LcmInterfaceSystem
+
+
+def make_hardware_in_the_loop(
+    scenario: Scenario,
+    *,
+    lcm: DrakeLcmInterface | None = None,
+    channels: LcmChannels | None = None,
+    **hardware_options,
+) -> HardwareInTheLoop:
+    """The hardware diagram and the rig emulator in one diagram on one in-process LCM.
+
+    Args:
+        scenario: as for ``make_hardware`` and ``make_rig_emulator``.
+        lcm: default ``DrakeLcm("memq://")``.  Pass only an in-process URL: a network bus would
+            also carry (and deliver to this process) other processes' traffic.
+        channels: LCM channel names (default ``LcmChannels()``).
+        hardware_options: further keyword arguments of ``make_hardware`` (e.g. camera_timeout_s).
+    """
+    lcm = lcm if lcm is not None else DrakeLcm(IN_PROCESS_LCM_URL)
+    channels = channels if channels is not None else LcmChannels()
+    hardware = make_hardware(
+        scenario, lcm=lcm, channels=channels, add_lcm_interface=False, **hardware_options
+    )
+    emulator = make_rig_emulator(scenario, lcm=lcm, channels=channels, add_lcm_interface=False)
+    builder = DiagramBuilder()
+    lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+    builder.AddNamedSystem("hardware", hardware.diagram)
+    builder.AddNamedSystem("rig_emulator", emulator.diagram)
+    diagram = builder.Build()
+    diagram.set_name(f"hardware_in_the_loop_{scenario.name}")
+    return HardwareInTheLoop(diagram, hardware, emulator, lcm, lcm_interface)
+
+
+def simulator_for(diagram: Diagram, scenario: Scenario, *, realtime_rate: float = 0.0) -> Simulator:
+    """A Simulator configured by ``scenario.simulation`` (integrator, accuracy, max step)."""
+    simulator = Simulator(diagram)
+    config = SimulatorConfig()
+    config.integration_scheme = scenario.simulation.integrator
+    config.accuracy = scenario.simulation.accuracy
+    config.max_step_size = scenario.simulation.max_step_s
+    config.target_realtime_rate = realtime_rate
+    config.publish_every_time_step = False
+    ApplySimulatorConfig(config, simulator)
+    return simulator
+
+
+def initialise(
+    simulator: Simulator,
+    emulator: RigEmulatorDiagram,
+    scenario: Scenario,
+    initial_pose=None,
+) -> None:
+    """Puts the emulated object at ``initial_pose`` (default: the scenario's) and initialises."""
+    context = simulator.get_mutable_context()
+    set_initial_conditions(emulator, context, scenario, pose=initial_pose)
+    simulator.Initialize()
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m diagrams.rig_emulator",
+        description="Emulate the rig on an LCM bus for a separate hardware process.",
+    )
+    parser.add_argument("scenario")
+    parser.add_argument("--scenario-text", default=None)
+    parser.add_argument("--duration", type=float, required=True, help="s of wall-clock time")
+    parser.add_argument("--lcm-url", default=None)
+    parser.add_argument("--channel-prefix", default="")
+    parser.add_argument("--image-compression", default="none")
+    parser.add_argument(
+        "--offset", type=float, nargs=2, default=(0.0, 0.0), help="initial x, y offset, m"
+    )
+    args = parser.parse_args(argv)
+    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    emulator = make_rig_emulator(
+        scenario,
+        lcm=lcm,
+        channels=LcmChannels().prefixed(args.channel_prefix),
+        image_compression=args.image_compression,
+    )
+    pose = scenario_build.initial_pose(scenario)
+    pose[0:2] += np.asarray(args.offset)
+    simulator = simulator_for(emulator.diagram, scenario, realtime_rate=1.0)
+    initialise(simulator, emulator, scenario, pose)
+    simulator.AdvanceTo(args.duration)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
