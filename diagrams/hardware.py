@@ -225,7 +225,6 @@ def run_hardware(
     """Advances the hardware diagram for ``duration_s`` at ``realtime_rate`` (1: the wall clock)."""
     simulator = Simulator(hardware.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
-    simulator.set_publish_every_time_step(False)
     simulator.Initialize()
     simulator.AdvanceTo(duration_s)
     return simulator

@@ -4,7 +4,8 @@ Each frame goes through the rig's measurement chain: ArUco detection with sub-pi
 corner refinement and ``solvePnP`` (``eddy_drake.vision.MarkerPoseEstimator``), then the online
 smoothing-spline tracker (``eddy_drake.tracking``) configured exactly as the control stack
 configures its PoseTracker (the settings are read off the stack that ``add_control_stack`` builds
-for the scenario).  The tracker here sees every frame and is evaluated at each frame's time, so the
+for the scenario; only the window's capacity grows to hold the window's duration at the video's
+frame rate).  The tracker here sees every frame and is evaluated at each frame's time, so the
 smoothed pose and velocity are what an online tracker at the frame rate would have output then
 (causal: no frame after it is used).
 
@@ -28,6 +29,7 @@ FFV1 ``.avi``, for tests and for trying the pipeline without a rig.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,8 +55,9 @@ CSV_COLUMNS = (
 # The simulated camera's rendering (systems/aruco_camera.py defaults).
 CAMERA_BLUR_SIGMA = 0.7
 CAMERA_BACKGROUND_LEVEL = 90.0
-# FFV1 in an AVI container is lossless and ships with opencv-python-headless's FFmpeg; MJPG is the
-# fallback (lossy: it moves a marker corner by a few hundredths of a pixel at quality 95).
+# FFV1 in an AVI container is lossless (frames read back bit for bit) and ships with
+# opencv-python-headless's FFmpeg; MJPG is the fallback (lossy: up to 21 grey levels per pixel on
+# the simulated frames, 19x smaller, marker position unchanged to 0.002 mm).
 VIDEO_CODECS = ("FFV1", "MJPG")
 
 
@@ -97,6 +100,9 @@ def replay_video(
         raise ValueError(f"video_path: {error}") from None
     fps = capture.get(cv2.CAP_PROP_FPS)
     fps = fps if np.isfinite(fps) and fps > 0.0 else scenario.sensing.rate_hz
+    # The stack sizes the window for its pose rate; a video may have more frames per second.
+    capacity = int(np.ceil(settings.window_duration * fps)) + 4
+    settings = dataclasses.replace(settings, capacity=max(settings.capacity, capacity))
 
     window = tracking.empty_window(settings.capacity)
     measurements, states = [], []

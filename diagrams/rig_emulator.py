@@ -13,7 +13,7 @@ a message published at time t (a publish event, at the end of the step that reac
 when the Simulator next asks for the next update time, and the subscriber takes it in with an
 unrestricted update at that same t.  No threads, no wall clock, no network.
 
-Latency chain (30 Hz camera, frame period T): the emulator renders at kT and publishes at kT + 1 ms;
+Latency chain (camera frame period T): the emulator renders at kT and publishes at kT + 1 ms;
 the hardware's receiver takes the frame in at its (k+1)T poll, stamped on arrival; the pose sensor
 processes it at (k+2)T.  The dipole command computed at a control update reaches the emulator's
 field 1 ms later.
