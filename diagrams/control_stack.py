@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from eddy_drake import scenario_build
@@ -27,6 +28,9 @@ from systems.omnimagnet_driver import OmnimagnetDriver
 from systems.pose_tracker import PoseTracker
 from systems.reference_trajectory import ReferenceTrajectorySource
 from systems.wrench_inverse_controller import WrenchInverseController
+
+TRACKER_INGEST_DELAY_S = 1e-4  # after the sensor's sample, so the fresh sample is read
+TRACKER_FIT_LEAD_S = 2e-3  # before the control tick, so the controller reads a fresh estimate
 
 
 @dataclass
@@ -59,15 +63,25 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         "reference_trajectory",
         ReferenceTrajectorySource(scenario_build.reference_trajectory(scenario)),
     )
+    # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
+    # ingests each sample just after it is taken and fits just before the control tick, so the
+    # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
+    # after the tick (diagrams/simulation.py).
     tracker = builder.AddNamedSystem(
         "pose_tracker",
         PoseTracker(
-            period_s=1.0 / sensing.tracker_rate_hz,
-            window=sensing.tracker_window,
+            period_s=ctl.period_s,
+            window=int(np.ceil(sensing.tracker_window_s * sensing.rate_hz)) + 4,
             planar=planar,
             position_noise_m=max(sensing.position_noise_m, 1e-4),
             orientation_noise_rad=max(sensing.orientation_noise_rad, 1e-3),
             initial_pose=scenario_build.initial_pose(scenario),
+            window_duration_s=sensing.tracker_window_s,
+            method=sensing.tracker_method,
+            ingest_period_s=1.0 / sensing.rate_hz,
+            ingest_offset_s=TRACKER_INGEST_DELAY_S,
+            fit_offset_s=ctl.period_s - TRACKER_FIT_LEAD_S,
+            stale_timeout_s=sensing.stale_timeout_s,
         ),
     )
     controller = builder.AddNamedSystem(

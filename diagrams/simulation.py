@@ -40,6 +40,9 @@ from systems.eddy_wrench_plant import EddyWrenchPlant
 from systems.noisy_pose_sensor import NoisyPoseSensor
 from systems.tank_drag import TankDrag
 
+# The held wrench is sampled this long after each control tick, so a new command acts at once.
+_WRENCH_SAMPLE_DELAY_S = 1e-3
+
 
 @dataclass
 class SimulationDiagram:
@@ -96,7 +99,14 @@ def add_object_plant(builder: DiagramBuilder, scenario: Scenario) -> ObjectPlant
     failed = ~scenario_build.active_sources(scenario)
     eddy = builder.AddNamedSystem(
         "eddy_wrench_plant",
-        EddyWrenchPlant(body.index(), truth, planar=planar, failed_sources=failed),
+        EddyWrenchPlant(
+            body.index(),
+            truth,
+            planar=planar,
+            failed_sources=failed,
+            update_period_s=scenario.simulation.wrench_update_period_s or None,
+            update_offset_s=_WRENCH_SAMPLE_DELAY_S,
+        ),
     )
     builder.Connect(plant.get_body_poses_output_port(), eddy.GetInputPort("body_poses"))
     builder.Connect(
@@ -105,7 +115,14 @@ def add_object_plant(builder: DiagramBuilder, scenario: Scenario) -> ObjectPlant
     )
     force_sources = [eddy.GetOutputPort("spatial_forces")]
     if planar and scenario.tank.drag:
-        drag = builder.AddNamedSystem("tank_drag", TankDrag(body.index()))
+        drag = builder.AddNamedSystem(
+            "tank_drag",
+            TankDrag(
+                body.index(),
+                update_period_s=scenario.simulation.wrench_update_period_s or None,
+                update_offset_s=_WRENCH_SAMPLE_DELAY_S,
+            ),
+        )
         builder.Connect(
             plant.get_body_spatial_velocities_output_port(),
             drag.GetInputPort("body_spatial_velocities"),

@@ -72,16 +72,19 @@ class TankConfig:
 @dataclass
 class SensingConfig:
     kind: str = "noisy_pose"  # noisy_pose | aruco_camera
-    rate_hz: float = 30.0  # camera frame rate
-    position_noise_m: float = 0.001
-    orientation_noise_rad: float = 0.01
+    rate_hz: float = 10.0  # pose measurements per second (the tracker runs at the same rate)
+    position_noise_m: float = 0.0005
+    orientation_noise_rad: float = 0.005
     dropout_probability: float = 0.02
     camera_height_m: float = 0.5  # aruco_camera: above the water surface, looking down
     focal_length_px: float = 600.0
     image_noise_std: float = 2.0  # grey levels
     marker_size_m: float = 0.05
-    tracker_window: int = 60  # samples in the smoothing-spline window
-    tracker_rate_hz: float = 10.0
+    tracker_window_s: float = (
+        20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
+    )
+    stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
+    tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
 
 
 @dataclass
@@ -89,13 +92,13 @@ class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
     coefficients: str = "experiment"  # the controller's Table 1 set (truth defaults to "fea")
-    period_s: float = 0.2  # control period; slow task, 5 Hz is ample (the paper is silent)
+    period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
     # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
-    position_stiffness: float = 0.04
-    position_damping: float = 0.4
-    orientation_stiffness: float = 0.04
-    orientation_damping: float = 0.4
+    position_stiffness: float = 0.01
+    position_damping: float = 0.2
+    orientation_stiffness: float = 0.01
+    orientation_damping: float = 0.2
     nominal_mass: float = 0.45  # kg, wrench policy only: raft + sphere, §5.1 / DESIGN.md
     nominal_inertia: float = 7.2e-4  # kg m^2, wrench policy only
     force_weight: float = 1.0  # Q for forces (wrench) or linear accelerations (inverse dynamics)
@@ -139,8 +142,11 @@ class SimulationConfig:
     seed: int = 0
     integrator: str = "runge_kutta3"
     accuracy: float = 1e-4
-    max_step_s: float = 0.1
+    max_step_s: float = 0.25
     log_period_s: float = 1.0
+    # The world's wrench sampled and held at this period, 1 ms after each control tick (0: evaluated
+    # at every integrator step).  Error ~7 |dx| / rho per period: < 0.4 % in the tank at 0.25 s.
+    wrench_update_period_s: float = 0.25
 
 
 @dataclass
@@ -265,8 +271,13 @@ def validate(scenario: Scenario) -> Scenario:
     _in_range("sensing.dropout_probability", sensing.dropout_probability, 0.0, 0.99)
     _in_range("sensing.position_noise_m", sensing.position_noise_m, 0.0, 1.0)
     _in_range("sensing.orientation_noise_rad", sensing.orientation_noise_rad, 0.0, 1.0)
-    _in_range("sensing.tracker_window", sensing.tracker_window, 4, 10000)
-    _in_range("sensing.tracker_rate_hz", sensing.tracker_rate_hz, 0.1, 1000.0)
+    _in_range("sensing.tracker_window_s", sensing.tracker_window_s, 0.1, 600.0)
+    _in_range("sensing.stale_timeout_s", sensing.stale_timeout_s, 1e-3, 1e3)
+    _one_of(
+        "sensing.tracker_method",
+        sensing.tracker_method,
+        {"spline", "quadratic", "spline_per_coordinate", "finite_difference"},
+    )
     _positive("sensing.camera_height_m", sensing.camera_height_m)
     _positive("sensing.focal_length_px", sensing.focal_length_px)
     _positive("sensing.marker_size_m", sensing.marker_size_m)
@@ -318,6 +329,7 @@ def validate(scenario: Scenario) -> Scenario:
     _in_range("simulation.accuracy", sim.accuracy, 1e-12, 1.0)
     _positive("simulation.max_step_s", sim.max_step_s)
     _positive("simulation.log_period_s", sim.log_period_s)
+    _in_range("simulation.wrench_update_period_s", sim.wrench_update_period_s, 0.0, 10.0)
     return scenario
 
 

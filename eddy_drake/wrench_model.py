@@ -230,7 +230,7 @@ def spherical_components(theta, magnitudes) -> np.ndarray:
     return np.stack([f_rho, f_theta, f_phi, tau_rho, tau_theta, tau_phi], axis=-1)
 
 
-def _cross(a, b):
+def cross(a, b):
     """a x b over the last axis; explicit components are ~5x faster than np.cross on small arrays."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
@@ -251,7 +251,7 @@ def wrench_basis(rho_hat, omega_hat) -> np.ndarray:
     basis = np.zeros(rho_hat.shape[:-1] + (6, 5))
     basis[..., :3, F_RHO_0] = cos_theta**2 * rho_hat
     basis[..., :3, F_RHO_90] = (1.0 - cos_theta**2) * rho_hat
-    basis[..., :3, F_PHI_90] = _cross(omega_hat, rho_hat)
+    basis[..., :3, F_PHI_90] = cross(omega_hat, rho_hat)
     basis[..., 3:, TAU_RHO_0] = cos_theta * rho_hat
     basis[..., 3:, TAU_THETA_90] = cos_theta * rho_hat - omega_hat
     return basis
@@ -267,7 +267,7 @@ def wrench_from_magnitudes(rho_hat, omega_hat, magnitudes) -> np.ndarray:
     m = np.asarray(magnitudes, dtype=float)
     cos_theta = np.sum(rho_hat * omega_hat, axis=-1, keepdims=True)
     f0, t0, f90, fphi, ttheta = (m[..., k : k + 1] for k in range(5))
-    force = (f90 - (f90 - f0) * cos_theta**2) * rho_hat + fphi * _cross(omega_hat, rho_hat)
+    force = (f90 - (f90 - f0) * cos_theta**2) * rho_hat + fphi * cross(omega_hat, rho_hat)
     torque = (t0 + ttheta) * cos_theta * rho_hat - ttheta * omega_hat
     return np.concatenate(np.broadcast_arrays(force, torque), axis=-1)
 

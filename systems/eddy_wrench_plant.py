@@ -28,6 +28,8 @@ class EddyWrenchPlant(LeafSystem):
         wrench_model: ObjectWrenchModel,
         planar: bool = False,
         failed_sources=None,
+        update_period_s: float | None = None,
+        update_offset_s: float = 0.0,
     ):
         """Args:
         body_index: the object's BodyIndex in the plant.
@@ -36,6 +38,13 @@ class EddyWrenchPlant(LeafSystem):
             anyway, this only keeps logs honest.
         failed_sources: boolean mask (n,) of sources that produce no field whatever they are
             commanded (a fault the controller may or may not know about).
+        update_period_s: None evaluates the wrench at every integrator step (exact).  A period
+            samples it from the pose and the commands and holds it (zero-order hold): the
+            integrator then sees a piecewise-constant force and takes long steps.  The wrench
+            changes by ~c4 |dx| / rho over a period (c4 = 7): at the tank's 0.2 mm/s and 0.1 s that
+            is 0.01 % per period, far below the model's own uncertainty.
+        update_offset_s: phase of the samples (place them just after the controller's ticks, so a
+            new command acts at once rather than one period late).
         """
         super().__init__()
         self._model = wrench_model
@@ -54,22 +63,44 @@ class EddyWrenchPlant(LeafSystem):
         self._commands = self.DeclareVectorInputPort(
             "dipole_commands", DIPOLE_COMMAND_WIDTH * count
         )
-        # One force object reused for every evaluation (PERF_NOTES: ~30% cheaper than rebuilding).
+        # One force object and list reused for every evaluation (PERF_NOTES: ~30% cheaper than
+        # rebuilding them); a cache, not state: it is overwritten before every use.
+        self._force = ExternallyAppliedSpatialForce()
+        self._force.body_index = body_index
+        self._force.p_BoBq_B = np.zeros(3)
+        self._forces = [self._force]
+        if update_period_s is None:
+            self._held = None
+            prerequisites = {self._poses.ticket(), self._commands.ticket()}
+        else:
+            self._held = self.DeclareDiscreteState(6)
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                update_period_s, update_offset_s, self._sample_wrench
+            )
+            self.DeclareInitializationDiscreteUpdateEvent(self._sample_wrench)
+            prerequisites = {self.discrete_state_ticket(self._held)}
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_forces,
-            prerequisites_of_calc={self._poses.ticket(), self._commands.ticket()},
+            prerequisites_of_calc=prerequisites,
         )
 
-    def _calc_spatial_forces(self, context, output):
+    def _wrench(self, context):
         pose = self._poses.Eval(context)[int(self._body_index)]
         commands = self._commands.Eval(context).reshape(-1, DIPOLE_COMMAND_WIDTH) * self._working
         wrench = self._model.wrench(pose.translation(), pose.rotation().matrix(), commands)
         if self._planar:
             wrench[2:5] = 0.0
-        forces = output.get_mutable_value()
-        force = forces[0]
-        force.body_index = self._body_index
-        force.p_BoBq_B = [0.0, 0.0, 0.0]
-        force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])
+        return wrench
+
+    def _sample_wrench(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._held).SetFromVector(self._wrench(context))
+
+    def _calc_spatial_forces(self, context, output):
+        if self._held is None:
+            wrench = self._wrench(context)
+        else:
+            wrench = context.get_discrete_state(self._held).value()
+        self._force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])
+        output.set_value(self._forces)

@@ -8,13 +8,32 @@ perturbs x, y and yaw only.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import rotations
 from eddy_drake.layouts import MEASUREMENT_SIZE, STATE_SIZE
 
 NOISE_SIZE = 7  # 3 position + 3 rotation-vector standard normals, 1 uniform for the dropout
+
+
+def _perturbed(quaternion, rotation_vector) -> np.ndarray:
+    """exp(rotation_vector) * quaternion, written out: this runs at every sample (scalar math is
+    ~10x cheaper than the vectorised rotations module on one quaternion)."""
+    angle = math.sqrt(float(rotation_vector @ rotation_vector))
+    w1 = math.cos(0.5 * angle)
+    scale = 0.5 if angle < 1e-8 else math.sin(0.5 * angle) / angle
+    x1, y1, z1 = scale * rotation_vector
+    w2, x2, y2, z2 = quaternion
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 class NoisyPoseSensor(LeafSystem):
@@ -52,7 +71,5 @@ class NoisyPoseSensor(LeafSystem):
             position_noise[2] = 0.0
             rotation_noise[0:2] = 0.0
         measurement[2:5] = truth[0:3] + position_noise
-        measurement[5:9] = rotations.quaternion_multiply(
-            rotations.quaternion_from_rotation_vector(rotation_noise), truth[3:7]
-        )
+        measurement[5:9] = _perturbed(truth[3:7], rotation_noise)
         discrete_state.set_value(measurement)

@@ -16,6 +16,7 @@ phase); their declared prerequisites are exactly those two.
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake import layouts
@@ -45,6 +46,8 @@ class OmnimagnetDriver(LeafSystem):
         self._limits = limits if limits is not None else OmnimagnetLimits()
         self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
         count = layout.count
+        self._memo_key = None
+        self._memo_value = None
         self._command = self.DeclareVectorInputPort("command", layouts.COMMAND_SIZE)
         prerequisites = {self.input_port_ticket(self._command.get_index()), self.time_ticket()}
         self.DeclareVectorOutputPort(
@@ -78,7 +81,19 @@ class OmnimagnetDriver(LeafSystem):
         )
 
     def _calc_dipole_commands(self, context, output):
-        output.SetFromVector(self._outputs(context)[0])
+        # The dipole commands depend on time only through the watchdog, so the limit computation
+        # (the expensive part, evaluated at every integrator step in simulation) is memoised on the
+        # command: a cache of a pure function, not state.
+        command = self._command.Eval(context)
+        key = command.tobytes()
+        if key != self._memo_key:
+            self._memo_key = key
+            self._memo_value = drive_outputs(
+                command, command[layouts.COMMAND_TIME], self._layout, self._limits, self._timeout
+            )[0]
+        age = context.get_time() - command[layouts.COMMAND_TIME]
+        fresh = np.isfinite(age) and abs(age) <= self._timeout
+        output.SetFromVector(self._memo_value if fresh else np.zeros_like(self._memo_value))
 
     def _calc_coil_currents(self, context, output):
         output.SetFromVector(self._outputs(context)[1])

@@ -9,7 +9,14 @@ cubic smoothing splines by default, planar (x, y, yaw) or 6-DOF.  Both the windo
 between updates.  Until the first sample arrives the output is ``initial_pose`` at rest.
 
 Run it at the sensor's rate (or faster): it sees only the latest measurement at each update, so a
-tracker at 10 Hz behind a 30 Hz camera uses one frame in three.
+tracker at 10 Hz behind a 30 Hz camera uses one frame in three.  Or give ``ingest_period_s`` (the
+sensor's period): a cheap event then appends every measurement at that rate and the fit runs only
+every ``period_s`` (the controller's period), which is where the estimate is used.
+
+Stale measurements: with ``stale_timeout_s``, once the newest valid sample is older than that (or no
+sample has arrived by then) the estimate becomes NaN.  The controller turns a NaN state into an
+invalid command, and the driver turns that into a zero field: losing the camera stops the magnets
+instead of driving on a frozen pose.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from eddy_drake.tracking import (
     append_measurement,
     empty_window,
     estimate_state,
+    newest_time,
     state_vector,
 )
 from eddy_drake.validation import as_finite_array, as_positive_array
@@ -42,6 +50,10 @@ class PoseTracker(LeafSystem):
         window_duration_s: samples older than this before the newest one are not fitted.
         smoothing_margin: FITPACK smoothing s = m + margin sqrt(2 m) (see tracking.py).
         max_extrapolation_s: longest extrapolation from the newest sample to the present.
+        ingest_period_s: if given, measurements are appended at this rate and fitted at period_s.
+        stale_timeout_s: if given, a NaN estimate once the newest sample is older than this.
+        ingest_offset_s, fit_offset_s: phases of the two events (place the ingest just after the
+            sensor's sample and the fit just before the controller's tick).
     """
 
     def __init__(
@@ -57,6 +69,10 @@ class PoseTracker(LeafSystem):
         window_duration_s: float = 3.0,
         smoothing_margin: float = 1.0,
         max_extrapolation_s: float = 0.2,
+        ingest_period_s: float | None = None,
+        stale_timeout_s: float | None = None,
+        ingest_offset_s: float = 0.0,
+        fit_offset_s: float = 0.0,
     ):
         super().__init__()
         period_s = float(as_positive_array("period_s", period_s))
@@ -84,19 +100,40 @@ class PoseTracker(LeafSystem):
         self._state_index = self.DeclareDiscreteState(
             BasicVector(state_vector(initial_pose, np.zeros(6)))
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self._stale_timeout = None if stale_timeout_s is None else float(stale_timeout_s)
+        if ingest_period_s is not None:
+            ingest_period_s = float(as_positive_array("ingest_period_s", ingest_period_s))
+            self.DeclarePeriodicDiscreteUpdateEvent(ingest_period_s, ingest_offset_s, self._ingest)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, fit_offset_s, self._update)
         self.DeclareStateOutputPort("estimated_state", self._state_index)
 
     @property
     def settings(self) -> TrackerSettings:
         return self._settings
 
-    def _update(self, context, discrete_state):
+    def _appended_window(self, context):
         window = context.get_discrete_state(self._window_index).value()
         window = window.reshape(self._settings.capacity, layouts.MEASUREMENT_SIZE)
-        window, added = append_measurement(window, self._measured_pose.Eval(context))
+        return append_measurement(window, self._measured_pose.Eval(context))
+
+    def _ingest(self, context, discrete_state):
+        window, added = self._appended_window(context)
         if added:
             discrete_state.set_value(int(self._window_index), window.reshape(-1))
-        estimate = estimate_state(window, context.get_time(), self._settings)
+
+    def _update(self, context, discrete_state):
+        # Appending here too is idempotent (time stamps) and includes a sample that arrives at the
+        # same instant as the fit.
+        window, added = self._appended_window(context)
+        if added:
+            discrete_state.set_value(int(self._window_index), window.reshape(-1))
+        now = context.get_time()
+        if self._stale_timeout is not None and now - newest_time(window) > self._stale_timeout:
+            if now > self._stale_timeout or np.isfinite(newest_time(window)):
+                discrete_state.set_value(
+                    int(self._state_index), np.full(layouts.STATE_SIZE, np.nan)
+                )
+                return
+        estimate = estimate_state(window, now, self._settings)
         if estimate is not None:
             discrete_state.set_value(int(self._state_index), state_vector(*estimate))

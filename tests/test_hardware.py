@@ -277,10 +277,13 @@ def test_no_camera_frames_means_no_field_on_the_rig(scenario):
         message = lcm_messages.pack_grey_image(frame, time_s=last_frame, sequence=k)
         lcm.Publish(EDDY_CAMERA_IMAGE, message.encode())
         simulator.AdvanceTo(last_frame + 0.5 * period)
-    simulator.AdvanceTo(6.0)
+    # Long enough for six command messages after the latest possible zero, at any control period.
+    end = last_frame + 2 * period + scenario.sources.watchdog_timeout_s
+    end += 7 * scenario.controller.period_s
+    simulator.AdvanceTo(end)
     lcm.HandleSubscriptions(0)
     strengths = _received_strengths(received)
-    assert len(strengths) == _published_count(6.0, scenario.controller.period_s)
+    assert len(strengths) == _published_count(end, scenario.controller.period_s)
     assert np.all(strengths[strengths[:, 0] < 1.0, 1] == 0.0)
     # The first frame (1 s) is polled, processed and recorded by the interlock within 3 periods.
     first_field = 1.0 + 3 * period + scenario.controller.period_s

@@ -11,7 +11,7 @@ object:
   truth_model: fea
 controller:
   policy: inverse_dynamics
-  period_s: 0.2
+  period_s: 0.5
 estimator:
   enabled: true
   initial_radius: 0.01

@@ -18,11 +18,11 @@ sensing:
   orientation_noise_rad: 0.005
 controller:
   policy: inverse_dynamics
-  period_s: 0.2
-  position_stiffness: 0.04
-  position_damping: 0.4
-  orientation_stiffness: 0.04
-  orientation_damping: 0.4
+  period_s: 0.5
+  position_stiffness: 0.01
+  position_damping: 0.2
+  orientation_stiffness: 0.01
+  orientation_damping: 0.2
 estimator:
   enabled: true
   initial_radius: 0.01

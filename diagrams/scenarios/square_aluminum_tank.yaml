@@ -16,7 +16,7 @@ controller:
   policy: inverse_dynamics
   model: continuous
   coefficients: experiment
-  period_s: 0.2
+  period_s: 0.5
 estimator:
   enabled: true
   initial_radius: 0.01

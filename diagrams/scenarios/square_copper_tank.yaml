@@ -23,21 +23,21 @@ tank:
   drag: true             # Eq. 24 with the paper's fitted coefficients
 sensing:
   kind: noisy_pose       # or aruco_camera (renders and detects a marker with OpenCV)
-  rate_hz: 30.0          # (choice) camera frame rate
-  position_noise_m: 0.001      # (choice) PERF_NOTES: ArUco at 0.5 m has ~1.5 mm median error
-  orientation_noise_rad: 0.01  # (choice) ~0.6 deg
+  rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
+  position_noise_m: 0.0005     # (choice) frame-to-frame jitter; our rendered ArUco gives 0.07 mm, PERF_NOTES 1.5 mm bias
+  orientation_noise_rad: 0.005 # (choice) ~0.3 deg
   dropout_probability: 0.02    # (choice) missed detections
-  tracker_window: 60     # (choice) 2 s of samples in the smoothing-spline window
-  tracker_rate_hz: 10.0
+  tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/bench_vision.py)
+  stale_timeout_s: 1.0   # (choice) no pose for 1 s: NaN estimate, invalid command, zero field
 controller:
   policy: inverse_dynamics   # Eq. 18 (the paper's best); "wrench" is Eq. 17
   model: continuous          # Eqs. 2-16; "discrete" is the Pham-2021 baseline
   coefficients: experiment
-  period_s: 0.2              # (choice) 5 Hz: the task's time scale is minutes
-  position_stiffness: 0.04   # (choice) 1/s^2: natural frequency 0.2 rad/s, critically damped
-  position_damping: 0.4
-  orientation_stiffness: 0.04
-  orientation_damping: 0.4
+  period_s: 0.5              # (choice) 2 Hz: the PD bandwidth is 0.016 Hz
+  position_stiffness: 0.01   # (choice) 1/s^2: natural frequency 0.1 rad/s, critically damped;
+  position_damping: 0.2      #   faster gains turn the tracker's velocity noise into saturation
+  orientation_stiffness: 0.01
+  orientation_damping: 0.2
   nominal_mass: 0.45         # (choice) wrench policy only: raft + sphere
   nominal_inertia: 7.2e-4
   force_weight: 1.0
@@ -58,5 +58,6 @@ simulation:
   seed: 0
   integrator: runge_kutta3
   accuracy: 1.0e-4
-  max_step_s: 0.1
+  max_step_s: 0.25
   log_period_s: 1.0
+  wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (error < 0.4 %, see README)
