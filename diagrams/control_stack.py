@@ -113,6 +113,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         weights=scenario_build.identification_weights(scenario),
         prior_center=(est.prior_radius, est.prior_conductivity),
         prior_weight=est.prior_weight,
+        acceleration_horizon=est.acceleration_horizon,
     )
     options = OnlineOptions(
         method=est.method,
@@ -130,6 +131,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             period_s=ctl.period_s,
             batch_size=est.batch_size,
             enabled=est.enabled,
+            start_time_s=est.start_time_s,
         ),
     )
     driver = builder.AddNamedSystem(

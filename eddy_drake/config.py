@@ -122,7 +122,14 @@ class EstimatorConfig:
     prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
     prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
     angular_acceleration_weight: float = 1e-3  # Q of Eq. 20 on angular vs linear accelerations
-    momentum: float = 0.9
+    # Eq. 20's residuals are divided by this (m/s^2), so the loss counts squared "noise units" and
+    # the prior weight has a meaning independent of the task's scale (the paper gives no Q).
+    acceleration_scale: float = 1e-4
+    acceleration_horizon: int = (
+        10  # control periods per acceleration sample (1 = Eq. 20 as written)
+    )
+    start_time_s: float = 20.0  # no parameter step before the tracker's window has filled
+    momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
     initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
 
 
@@ -310,6 +317,9 @@ def validate(scenario: Scenario) -> Scenario:
     _in_range("estimator.prior_radius", est.prior_radius, 0.001, 0.1)
     _in_range("estimator.prior_conductivity", est.prior_conductivity, 2e6, 8e7)
     _in_range("estimator.angular_acceleration_weight", est.angular_acceleration_weight, 0.0, 1e9)
+    _in_range("estimator.acceleration_scale", est.acceleration_scale, 1e-12, 1e3)
+    _in_range("estimator.acceleration_horizon", est.acceleration_horizon, 1, 1000)
+    _in_range("estimator.start_time_s", est.start_time_s, 0.0, 1e6)
     traj = scenario.trajectory
     _one_of("trajectory.kind", traj.kind, {"square", "block_u", "regulate"})
     _positive("trajectory.half_size", traj.half_size)

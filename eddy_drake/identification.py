@@ -170,6 +170,7 @@ class ModelSpec:
         weights: (6,) diagonal of Q on [x, y, z, roll, pitch, yaw] residuals (accelerations for
             L_a, wrenches for L_w).  The tank observes only (x, y, yaw): weight the others 0.
         loss: "acceleration" (Eq. 20, the paper's choice, §5.3) or "wrench" (Eq. 21).
+        acceleration_horizon: pairs averaged into one sample (see ``prepare_batch``); 1 = Eq. 20.
         prior_center: (r, sigma) lambda_p of Eq. 25 in physical units (None: the middle of the
             bounds, as in §5.4).
         prior_weight: the weight of L_p (in scaled variables) when a prior is used.
@@ -183,6 +184,7 @@ class ModelSpec:
     drag: DragCoefficients | None = None
     weights: np.ndarray = field(default_factory=lambda: np.ones(6))
     loss: str = "acceleration"
+    acceleration_horizon: int = 1
     prior_center: tuple[float, float] | None = None
     prior_weight: float = 1e-5
     radius_bounds: tuple[float, float] = DEFAULT_RADIUS_BOUNDS
@@ -199,6 +201,11 @@ class ModelSpec:
         set_(self, "added_mass_diagonal", added)
         if self.drag is not None and not isinstance(self.drag, DragCoefficients):
             raise ValueError(f"drag: expected DragCoefficients or None (got {self.drag!r})")
+        if int(self.acceleration_horizon) < 1:
+            raise ValueError(
+                f"acceleration_horizon: must be >= 1 (got {self.acceleration_horizon!r})"
+            )
+        set_(self, "acceleration_horizon", int(self.acceleration_horizon))
         weights = as_finite_array("weights", self.weights)
         if weights.shape != (6,) or np.any(weights < 0.0) or not np.any(weights > 0.0):
             raise ValueError(f"weights: expected 6 values >= 0, not all 0 (got {weights!r})")
@@ -298,7 +305,35 @@ class PreparedBatch:
 
 
 def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
-    """Gathers the usable pairs of ``data`` into the arrays every loss evaluation reuses."""
+    """Gathers the usable pairs of ``data`` into the arrays every loss evaluation reuses.
+
+    With ``spec.acceleration_horizon`` n > 1, every run of n consecutive usable pairs becomes one
+    sample: the mean of their accelerations, (v[k+n] - v[k]) / (n dt), against the mean of their
+    predicted accelerations (exact, since the prediction is linear in the basis and the drag for
+    fixed lambda).  n = 1 is Eq. 20 as written.  A longer baseline raises the acceleration's
+    signal-to-noise ratio n-fold when velocities come from a smoothing tracker (beyond the paper).
+    """
+    batch = _prepare_pairs(data, spec)
+    horizon = int(spec.acceleration_horizon)
+    if horizon <= 1 or batch.count == 0:
+        return batch
+    pairs = data.usable_pairs()
+    # Windows of n pairs that are consecutive in time (no dropped pair inside).
+    starts = np.flatnonzero(pairs[horizon - 1 :] - pairs[: len(pairs) - horizon + 1] == horizon - 1)
+    if starts.size == 0:
+        return PreparedBatch(batch.basis[:0], batch.accelerations[:0], batch.drag[:0])
+
+    def window_mean(values):
+        cumulative = np.concatenate([np.zeros((1,) + values.shape[1:]), np.cumsum(values, axis=0)])
+        return (cumulative[starts + horizon] - cumulative[starts]) / horizon
+
+    return PreparedBatch(
+        window_mean(batch.basis), window_mean(batch.accelerations), window_mean(batch.drag)
+    )
+
+
+def _prepare_pairs(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
+    """One PreparedBatch row per usable pair (Eq. 20 as written)."""
     pairs = data.usable_pairs()
     rho = data.positions[pairs] - data.source_positions[pairs]
     squared_distance = np.einsum("pi,pi->p", rho, rho)

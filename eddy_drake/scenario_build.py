@@ -140,5 +140,6 @@ def nominal_mass_diagonal(scenario: Scenario) -> np.ndarray:
 
 def identification_weights(scenario: Scenario) -> np.ndarray:
     """Q of Eq. 20: linear and angular accelerations; the tank observes x, y and yaw only."""
-    weights = np.repeat([1.0, scenario.estimator.angular_acceleration_weight], 3)
+    est = scenario.estimator
+    weights = np.repeat([1.0, est.angular_acceleration_weight], 3) / est.acceleration_scale**2
     return weights * PLANAR_MASK if is_planar(scenario) else weights

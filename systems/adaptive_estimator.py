@@ -63,6 +63,7 @@ class AdaptiveEstimator(LeafSystem):
         batch_size: int = 25,
         enabled: bool = True,
         frequency_hz: float | None = None,
+        start_time_s: float = 0.0,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources (the command's index).
@@ -73,6 +74,7 @@ class AdaptiveEstimator(LeafSystem):
         batch_size: mini-batch of the latest intervals (the paper's 25).
         enabled: False outputs ``initial_parameters`` for ever.
         frequency_hz: the dipoles' rotation frequency, if it differs from ``spec.frequency_hz``.
+        start_time_s: no parameter step before this time (samples are still recorded).
         """
         super().__init__()
         self._sources = as_finite_array("source_positions", source_positions).reshape(-1, 3)
@@ -81,7 +83,9 @@ class AdaptiveEstimator(LeafSystem):
         self._period = float(as_positive_array("period_s", period_s))
         if int(batch_size) < 1:
             raise ValueError(f"batch_size: must be >= 1 (got {batch_size})")
-        self._rows = int(batch_size) + 1
+        # The latest batch_size samples, each spanning acceleration_horizon intervals.
+        self._start_time = float(start_time_s)
+        self._rows = int(batch_size) + spec.acceleration_horizon
         # Command stamps and sample times come from the same periodic clock; allow rounding only.
         self._tolerance = 1e-3 * self._period
         initial = as_positive_array("initial_parameters", initial_parameters).reshape(2)
@@ -152,13 +156,18 @@ class AdaptiveEstimator(LeafSystem):
             command_time=command[COMMAND_TIME],
             tolerance=self._tolerance,
         )
+        optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1, self._rows)
+        optimizer[LAST_SAMPLE_TIME] = time
+        if time < self._start_time:
+            # Warm-up: collect samples but take no step until the tracker's window has filled.
+            discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
+            discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
+            return
         batch = identification.data_from_buffer(buffer, self._period)
         new_parameters, momentum, info = identification.online_step(
             parameters, optimizer[MOMENTUM], batch, self._spec, self._options
         )
         optimizer[MOMENTUM] = momentum
-        optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1, self._rows)
-        optimizer[LAST_SAMPLE_TIME] = time
         if info.pairs:
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0

@@ -29,6 +29,8 @@ estimator:
   initial_conductivity: 5.8e7
   density: 8940.0
   use_prior: true
+  prior_weight: 4000.0      # (choice) no raft in 6-DOF: the mass is all estimate, a firmer prior keeps it stable
+  momentum: 0.5
   angular_acceleration_weight: 1.0e-3
 trajectory:
   kind: regulate
