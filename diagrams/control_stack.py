@@ -67,14 +67,21 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     # ingests each sample just after it is taken and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
     # after the tick (diagrams/simulation.py).
+    if sensing.kind == "aruco_camera":
+        position_noise = sensing.camera_position_noise_m
+        orientation_noise = sensing.camera_orientation_noise_rad
+    else:
+        # A noise-free sensor still needs a positive smoothing scale.
+        position_noise = max(sensing.position_noise_m, 1e-5)
+        orientation_noise = max(sensing.orientation_noise_rad, 1e-4)
     tracker = builder.AddNamedSystem(
         "pose_tracker",
         PoseTracker(
             period_s=ctl.period_s,
             window=int(np.ceil(sensing.tracker_window_s * sensing.rate_hz)) + 4,
             planar=planar,
-            position_noise_m=max(sensing.position_noise_m, 1e-4),
-            orientation_noise_rad=max(sensing.orientation_noise_rad, 1e-3),
+            position_noise_m=position_noise,
+            orientation_noise_rad=orientation_noise,
             initial_pose=scenario_build.initial_pose(scenario),
             window_duration_s=sensing.tracker_window_s,
             method=sensing.tracker_method,
@@ -102,6 +109,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             active=known_active,
             planar=planar,
             drag=tank_drag if ctl.compensate_drag else None,
+            orientation_mode=ctl.orientation_mode,
         ),
     )
     spec = ModelSpec(

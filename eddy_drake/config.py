@@ -79,6 +79,10 @@ class SensingConfig:
     camera_height_m: float = 0.5  # aruco_camera: above the water surface, looking down
     focal_length_px: float = 600.0
     image_noise_std: float = 2.0  # grey levels
+    # What the tracker assumes of the camera pipeline's pose noise (it sets the spline smoothing);
+    # bench_vision measures ~0.07 mm and ~0.01 deg for a rendered marker, a real lens does worse.
+    camera_position_noise_m: float = 2e-4
+    camera_orientation_noise_rad: float = 2e-3
     marker_size_m: float = 0.05
     tracker_window_s: float = (
         20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
@@ -105,6 +109,9 @@ class ControllerConfig:
     torque_weight: float = 100.0  # wrench policy: (1/0.1 m)^2 makes 1e-5 N m weigh like 1e-4 N
     angular_acceleration_weight: float = 1e-3  # inverse dynamics: (0.03 m)^2
     compensate_drag: bool = False  # feed forward the known drag (tank only); the paper does not
+    # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
+    # angular part of the PD law is -orientation_damping * omega (no orientation target).
+    orientation_mode: str = "track"
 
 
 @dataclass
@@ -141,6 +148,8 @@ class TrajectoryConfig:
     scale: float = 0.05  # block_u: m
     initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])  # regulate
     initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+    # regulate (6-DOF): world-frame angular velocity at t = 0, rad/s (a tumbling object; 0: at rest)
+    initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclass
@@ -288,10 +297,15 @@ def validate(scenario: Scenario) -> Scenario:
     _positive("sensing.camera_height_m", sensing.camera_height_m)
     _positive("sensing.focal_length_px", sensing.focal_length_px)
     _positive("sensing.marker_size_m", sensing.marker_size_m)
+    _in_range("sensing.camera_position_noise_m", sensing.camera_position_noise_m, 1e-6, 1.0)
+    _in_range(
+        "sensing.camera_orientation_noise_rad", sensing.camera_orientation_noise_rad, 1e-6, 1.0
+    )
     ctl = scenario.controller
     _one_of("controller.policy", ctl.policy, {"wrench", "inverse_dynamics"})
     _one_of("controller.model", ctl.model, {"continuous", "discrete"})
     _one_of("controller.coefficients", ctl.coefficients, set(TABLE_1))
+    _one_of("controller.orientation_mode", ctl.orientation_mode, {"track", "detumble"})
     _in_range("controller.period_s", ctl.period_s, 1e-3, 10.0)
     for name in (
         "position_stiffness",
@@ -323,10 +337,17 @@ def validate(scenario: Scenario) -> Scenario:
     traj = scenario.trajectory
     _one_of("trajectory.kind", traj.kind, {"square", "block_u", "regulate"})
     _positive("trajectory.half_size", traj.half_size)
-    _positive("trajectory.duration_s", traj.duration_s)
+    if traj.kind == "regulate":  # 0: a pure setpoint (the goal pose from t = 0)
+        _in_range("trajectory.duration_s", traj.duration_s, 0.0, 1e9)
+    else:
+        _positive("trajectory.duration_s", traj.duration_s)
     _positive("trajectory.scale", traj.scale)
     if len(traj.initial_position) != 3 or len(traj.initial_rotation_vector) != 3:
         raise ScenarioError("trajectory.initial_position/initial_rotation_vector: 3 numbers each")
+    if len(traj.initial_angular_velocity) != 3:
+        raise ScenarioError("trajectory.initial_angular_velocity: expected 3 numbers (rad/s)")
+    if scenario.dof == 3 and any(w != 0.0 for w in traj.initial_angular_velocity):
+        raise ScenarioError("trajectory.initial_angular_velocity: a 6-DOF knob; use dof: 6")
     if scenario.dof == 3 and traj.kind == "regulate":
         raise ScenarioError("trajectory.kind: 'regulate' is the 6-DOF task; use dof: 6")
     sim = scenario.simulation
