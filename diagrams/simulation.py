@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import (
     ExternallyAppliedSpatialForceMultiplexer,
     MultibodyPlant,
@@ -210,7 +211,8 @@ def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
 
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
-    """Puts the object at rest at ``pose`` (7: [p, q]; default: the scenario's initial pose).
+    """Puts the object at ``pose`` (7: [p, q]; default: the scenario's initial pose), at rest
+    unless the 6-DOF scenario sets ``trajectory.initial_angular_velocity``.
 
     ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
     """
@@ -223,6 +225,11 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
         body = sim.plant.get_body(sim.body_index)
         rotation = RotationMatrix(Quaternion(pose[3:7] / np.linalg.norm(pose[3:7])))
         sim.plant.SetFreeBodyPose(plant_context, body, RigidTransform(rotation, pose[0:3]))
+        spin = np.asarray(scenario.trajectory.initial_angular_velocity, dtype=float)
+        if np.any(spin != 0.0):  # a tumbling start (detumbling, §6); world-frame omega
+            sim.plant.SetFreeBodySpatialVelocity(
+                body, SpatialVelocity(spin, np.zeros(3)), plant_context
+            )
 
 
 def wall_violation(scenario: Scenario, position) -> str | None:

@@ -58,13 +58,32 @@ def pose_errors(state, desired_state) -> tuple[np.ndarray, np.ndarray]:
     return pose_error, velocity_error
 
 
-def pd_acceleration(state, desired_state, gains: PdGains, planar: bool) -> np.ndarray:
-    """Desired spatial acceleration (6) = feedforward + PD; planar zeroes z, roll and pitch."""
+#: ``orientation_mode`` values of ``pd_acceleration``.
+ORIENTATION_MODES = ("track", "detumble")
+
+
+def pd_acceleration(
+    state, desired_state, gains: PdGains, planar: bool, orientation_mode: str = "track"
+) -> np.ndarray:
+    """Desired spatial acceleration (6) = feedforward + PD; planar zeroes z, roll and pitch.
+
+    ``orientation_mode`` "track" (default) applies the PD law to the whole pose.  "detumble" (§6:
+    a position regulator plus a torque that opposes the angular velocity) keeps the linear part and
+    replaces the angular part by -orientation_damping * omega: no orientation target, no
+    orientation stiffness and no angular feedforward.
+    """
     pose_error, velocity_error = pose_errors(state, desired_state)
     stiffness = np.repeat([gains.position_stiffness, gains.orientation_stiffness], 3)
     damping = np.repeat([gains.position_damping, gains.orientation_damping], 3)
     feedforward = np.asarray(desired_state, dtype=float)[DESIRED_ACCELERATION]
     acceleration = feedforward + stiffness * pose_error + damping * velocity_error
+    if orientation_mode == "detumble":
+        omega = np.asarray(state, dtype=float)[ANGULAR_VELOCITY]
+        acceleration[3:6] = -gains.orientation_damping * omega
+    elif orientation_mode != "track":
+        raise ValueError(
+            f"orientation_mode: must be one of {list(ORIENTATION_MODES)} (got {orientation_mode!r})"
+        )
     return acceleration * PLANAR_MASK if planar else acceleration
 
 

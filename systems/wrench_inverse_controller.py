@@ -17,7 +17,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake import inverse
-from eddy_drake.control import PdGains, pd_acceleration
+from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration
 from eddy_drake.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.layouts import (
     COMMAND_SIZE,
@@ -56,6 +56,7 @@ class WrenchInverseController(LeafSystem):
         active=None,
         planar: bool = False,
         drag: DragCoefficients | None = None,
+        orientation_mode: str = "track",
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -70,6 +71,8 @@ class WrenchInverseController(LeafSystem):
         active: boolean mask of usable sources (None: all).
         planar: the 3-DOF tank (the object's z is the water surface).
         drag: if given, the known drag (Eq. 24) is fed forward.
+        orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
+            -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
         """
         super().__init__()
         if (policy, model) not in _SOLVERS:
@@ -77,6 +80,12 @@ class WrenchInverseController(LeafSystem):
                 f"policy/model: expected policy in ['inverse_dynamics', 'wrench'] and model in "
                 f"['continuous', 'discrete'] (got {policy!r}, {model!r})"
             )
+        if orientation_mode not in ORIENTATION_MODES:
+            raise ValueError(
+                f"orientation_mode: must be one of {list(ORIENTATION_MODES)} "
+                f"(got {orientation_mode!r})"
+            )
+        self._orientation_mode = orientation_mode
         self._solve = _SOLVERS[(policy, model)]
         self._policy = policy
         self._sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
@@ -124,7 +133,9 @@ class WrenchInverseController(LeafSystem):
         command[5] = context.get_time()
         cost = np.nan
         if np.all(np.isfinite(state)) and np.all(np.isfinite(desired)):
-            acceleration = pd_acceleration(state, desired, self._gains, self._planar)
+            acceleration = pd_acceleration(
+                state, desired, self._gains, self._planar, self._orientation_mode
+            )
             position = state[POSITION].copy()
             velocity = state[VELOCITY]
             drag = None if self._drag is None else drag_wrench(velocity, self._drag)
