@@ -15,10 +15,6 @@ from pathlib import Path
 
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
-# The demo is the default scenario shortened so it finishes in well under two minutes: the approach
-# and the first edge and corner of the square.
-DEMO_DURATION_S = 900.0
-
 
 def _simulate(scenario, out, duration=None):
     from diagrams.outputs import write_outputs
@@ -34,9 +30,9 @@ def _simulate(scenario, out, duration=None):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="eddy-drake", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="the default scenario (copper sphere, square, tank), short")
+    demo = sub.add_parser("demo", help="the default scenario: copper sphere, the square, the tank")
     demo.add_argument("--out", default="out/demo")
-    demo.add_argument("--duration", type=float, default=DEMO_DURATION_S)
+    demo.add_argument("--duration", type=float, default=None, help="override, s (default 2400)")
     simulate = sub.add_parser("simulate", help="run a scenario file")
     simulate.add_argument("scenario", help="a YAML file, or the name of a shipped scenario")
     simulate.add_argument("--scenario-text", default=None, help="YAML merged over the file")
