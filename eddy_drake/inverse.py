@@ -28,16 +28,19 @@ Algorithm (all sources in the same few array operations; in Python the time is c
 
 1. Seed: a fixed Fibonacci lattice of 512 directions, precomputed in the local frame so that it
    serves every source and every call; p and q on it are two small matrix products, s* and f follow.
-   The best direction of each source seeds that source.  (The paper's two fixed starts per source
-   end in a local minimum in ~5% of states; the grid puts every seed in the global basin.)
-2. Refine: the best of a 7 x 7 pattern of directions around each seed (half width 0.1 rad).
+   The best direction of each source seeds that source; a second seed is added where another
+   basin of a source comes within 0.02 of the best grid value (near-ties that the grid's coarse
+   ranking could get wrong).  (The paper's two fixed starts per source end in a local minimum in
+   ~5% of states; the grid puts a seed in the global basin.)
+2. Refine: the best of a 9 x 9 pattern of directions around each seed (half width 0.1 rad).
 3. Polish: Riemannian Newton steps on the sphere in tangent coordinates d, retraction
    v <- (v + T d)/|v + T d|, exact Hessian of the reduced cost (envelope term included), lifted to
    be positive definite (a trust region of 0.3 rad).  Each candidate also takes the Newton step of
    its saturated piece f(1, v) (near m = m_max the reduced cost is only C^1 and its Hessian
    misleads).  A backtracking line search evaluates step lengths 0, 1, 1/2, ..., 1/16 of both steps
-   at once and keeps the best, so the cost never increases.  At least two steps; then it stops when
-   every candidate that can still win has converged (a full step that lowered the cost by < 1e-6).
+   at once and keeps the best, so the cost never increases.  It stops when, for every candidate
+   that can still win, the cost is locally convex and the Newton model predicts a decrease below
+   1e-7 |y|^2 (typically after one or two steps).
 4. The source with the lowest cost wins.  psi and xi are read off its axis (no projection needed:
    the sphere has no bounds), and m's bound is exact through the clip.
 
@@ -69,12 +72,17 @@ from eddy_drake.wrench_model import (
 GRID_DIRECTIONS = 512
 #: Directions of the seeding grid on the equator of the discrete baseline.
 EQUATOR_DIRECTIONS = 48
-#: Most Newton iterations after seeding (two or three are typical: each squares the distance).
+#: Most Newton iterations after seeding (one or two are typical: each squares the distance).
 NEWTON_ITERATIONS = 6
 #: Step lengths tried at once by the line search (the current point, length 0, is always kept).
 _STEP_LENGTHS = np.array([1.0, 0.5, 0.25, 0.125, 0.0625])
 #: Longest tangent step, rad: beyond this the quadratic model is not trusted.
 _MAX_STEP = 0.3
+#: A second seed of a source is at least this far (rad) from its first, and no more than this
+#: (relative cost) above the best grid value.
+_SEPARATION = 0.4
+_SEPARATION_COS = math.cos(_SEPARATION)
+_SECOND_SEED_MARGIN = 0.02
 # Guards the closed form s = p / q where q vanishes (then p vanishes too, by Cauchy-Schwarz).
 _TINY = 1e-300
 
@@ -164,6 +172,10 @@ def orthonormal_frames(rho_hat: np.ndarray) -> np.ndarray:
     return frames
 
 
+# The 8 nearest lattice points of each lattice point (to recognise local minima of the grid), and
+# +inf for the pairs closer than _SEPARATION (to look for a second seed away from the first).
+_GRID_NEIGHBOURS = np.argsort(-(_GRID @ _GRID.T), axis=1)[:, 1:9]
+_NEAR_PENALTY = np.where(_GRID @ _GRID.T >= _SEPARATION_COS, np.inf, 0.0)
 _GRID_TANGENTS = np.ascontiguousarray(orthonormal_frames(_GRID)[:, :, :2])
 # The unit tangent of the local equator (the plane orthogonal to rho) at each of its grid points.
 _EQUATOR_TANGENTS = np.column_stack(
@@ -353,7 +365,7 @@ def _evaluate(stacked, v):
     phi = np.concatenate((v, v[..., 2:3] ** 2), axis=-1)  # (N, L, 4): features without the 1
     wp = phi @ stacked[:, :, :4].transpose(0, 2, 1) + stacked[:, None, :, 4]  # (N, L, 6)
     p = wp[..., 0]
-    q = np.sum(phi * wp[..., 1:5], axis=-1) + wp[..., 5]
+    q = (phi * wp[..., 1:5]).sum(axis=-1) + wp[..., 5]
     s = np.minimum(np.maximum(p / (q + _TINY), 0.0), 1.0)
     return 1.0 + s * (s * q - 2.0 * p), s
 
@@ -425,7 +437,8 @@ def _derivatives(stacked, v, tangents, phi, h_phi, q, ratio, s, free, zeros=None
 
 
 def _newton_steps(gradient, hessian):
-    """Trust-region Newton steps -(H + shift I)^-1 g, k = 1 or 2 tangent coordinates.
+    """Trust-region Newton steps -(H + shift I)^-1 g (k = 1 or 2 tangent coordinates) and the
+    lowest eigenvalue of H.
 
     The shift lifts the lowest eigenvalue of H to at least max(|g| / _MAX_STEP, a small fraction
     of the largest), which makes the step a descent direction no longer than about _MAX_STEP and
@@ -434,7 +447,7 @@ def _newton_steps(gradient, hessian):
     if gradient.shape[1] == 1:
         curvature = hessian[:, 0, 0]
         lowest = np.maximum(np.abs(gradient[:, 0]) / _MAX_STEP, 1e-3 * np.abs(curvature) + 1e-12)
-        return -gradient / np.maximum(curvature, lowest)[:, None]
+        return -gradient / np.maximum(curvature, lowest)[:, None], curvature
     a, b, c = hessian[:, 0, 0], hessian[:, 0, 1], hessian[:, 1, 1]
     g0, g1 = gradient[:, 0], gradient[:, 1]
     mean = 0.5 * (a + c)
@@ -447,7 +460,7 @@ def _newton_steps(gradient, hessian):
     step = np.empty_like(gradient)
     np.multiply(b * g1 - c * g0, inverse_determinant, out=step[:, 0])
     np.multiply(b * g0 - a * g1, inverse_determinant, out=step[:, 1])
-    return step
+    return step, mean - radius
 
 
 def _stencil(half_width: float, points_per_side: int, dimension: int) -> np.ndarray:
@@ -461,17 +474,16 @@ def _stencil(half_width: float, points_per_side: int, dimension: int) -> np.ndar
 
 # Local refinement of the seeds before Newton: the pattern covers the cell of a grid point (the
 # farthest point of the sphere from the 512-point lattice is ~0.09 rad away; the equator grid's
-# half spacing is 0.065 rad) and leaves each seed within ~0.02 rad of the minimum.
-_SPHERE_STENCIL_T = _stencil(0.1, 7, 2).T.copy()
+# half spacing is 0.065 rad) and leaves each seed within ~0.02 rad of the minimum, from where one
+# Newton step usually converges.
+_SPHERE_STENCIL_T = _stencil(0.1, 9, 2).T.copy()
 _EQUATOR_STENCIL_T = _stencil(0.07, 7, 1).T.copy()
-#: A full Newton step that lowers the (relative) cost by less than this ends the search.
-_CONVERGED_DECREASE = 1e-6
+#: The search ends when the Newton model predicts less than this (relative) decrease.
+_CONVERGED_DECREASE = 1e-7
 #: Candidates this much (relative cost) above the best one no longer hold up termination.
 _IRRELEVANT_MARGIN = 0.1
 # Step lengths of the line search per piece; 0 keeps the current point among the trials.
 _TRIAL_LENGTHS = np.concatenate(([0.0], _STEP_LENGTHS))
-# Per trial (two pieces x lengths): the decrease below which that trial counts as converged.
-_SETTLED_DECREASE = np.tile(np.where(_TRIAL_LENGTHS == 1.0, _CONVERGED_DECREASE, 1e-13), 2)
 
 
 def _row_constants(rows: int):
@@ -486,16 +498,16 @@ _ROW_CONSTANTS = _row_constants(64)
 
 
 def refine(stacked, v, seed_tangents, stencil_t):
-    """Best point of a pattern of directions around each seed (the seed included): (v, f)."""
+    """Best point of a pattern of directions around each seed (the seed included): (v, f, s)."""
     trial = v[:, None, :] + (seed_tangents @ stencil_t).transpose(0, 2, 1)
     trial = trial / np.sqrt((trial[..., None, :] @ trial[..., :, None])[..., 0])
-    trial_f, _ = _evaluate(stacked, trial)
-    best = np.argmin(trial_f, axis=1)
+    trial_f, trial_s = _evaluate(stacked, trial)
+    best = trial_f.argmin(axis=1)
     rows = np.arange(len(v))
-    return trial[rows, best], trial_f[rows, best]
+    return trial[rows, best], trial_f[rows, best], trial_s[rows, best]
 
 
-def polish(stacked, v, seed_tangents, f, iterations=NEWTON_ITERATIONS):
+def polish(stacked, v, seed_tangents, f, strength, iterations=NEWTON_ITERATIONS):
     """Batched Riemannian Newton with a parallel backtracking line search.
 
     Each candidate is searched twice per iteration: along the Newton step of the reduced cost and
@@ -511,9 +523,10 @@ def polish(stacked, v, seed_tangents, f, iterations=NEWTON_ITERATIONS):
         seed_tangents: (N, 3, k) tangent vectors at the starting directions; they are projected
             onto the tangent plane of each iterate (a valid, not orthonormal, basis nearby).
         f: (N,) reduced cost at the starting directions.
-        iterations: at most this many Newton steps (>= 1); after the second the loop ends once
-            every candidate that could still win has taken a full Newton step that lowered its
-            cost by less than ``_CONVERGED_DECREASE``, or cannot improve any more.
+        strength: (N,) optimal s = m^2 / m_max^2 there.
+        iterations: at most this many Newton steps; the loop ends earlier once every candidate
+            that could still win is converged (the Newton model predicts a decrease below
+            ``_CONVERGED_DECREASE`` where the cost is convex), or nothing moves any more.
 
     Returns:
         (v, f, s) at the end.
@@ -523,11 +536,11 @@ def polish(stacked, v, seed_tangents, f, iterations=NEWTON_ITERATIONS):
     constants = _ROW_CONSTANTS if 2 * count <= 64 else _row_constants(2 * count)
     pieces, free, ones = (constant[: 2 * count] for constant in constants)
     zeros = np.zeros((2 * count, 1, seed_tangents.shape[2]))
-    doubled = np.repeat(stacked, 2, axis=0)
-    tangents0 = np.repeat(seed_tangents, 2, axis=0)
+    doubled = stacked.repeat(2, axis=0)
+    tangents0 = seed_tangents.repeat(2, axis=0)
     trials = 2 * len(_TRIAL_LENGTHS)
-    for iteration in range(iterations):
-        both = np.repeat(v, 2, axis=0)
+    for _ in range(iterations):
+        both = v.repeat(2, axis=0)
         phi = np.concatenate((both, both[:, 2:3] ** 2, ones), axis=1)
         wp = (doubled @ phi[:, :, None])[:, :, 0]
         h_phi = wp[:, 1:]
@@ -538,52 +551,75 @@ def polish(stacked, v, seed_tangents, f, iterations=NEWTON_ITERATIONS):
         gradient, hessian = _derivatives(
             doubled, both, tangents, phi, h_phi, q, ratio, s, free, zeros
         )
-        step = (tangents @ _newton_steps(gradient, hessian)[:, :, None])[:, :, 0]
+        steps, lowest = _newton_steps(gradient, hessian)
+        # Converged: where the reduced cost is convex the Newton model predicts the decrease
+        # left, -g.d/2 for the (lifted) Newton step d; below _CONVERGED_DECREASE for every
+        # candidate that can still win, the current points are final.
+        predicted = -0.5 * (gradient[::2] * steps[::2]).sum(axis=1)
+        if (
+            ((predicted < _CONVERGED_DECREASE) & (lowest[::2] > -1e-12))
+            | (f > f.min() + _IRRELEVANT_MARGIN)
+        ).all():
+            break
+        step = (tangents @ steps[:, :, None])[:, :, 0]
         trial = both[:, None, :] + _TRIAL_LENGTHS[None, :, None] * step[:, None, :]
         trial = trial / np.sqrt((trial[..., None, :] @ trial[..., :, None])[..., 0])
         trial_f, trial_s = _evaluate(doubled, trial)
         trial_f = trial_f.reshape(count, trials)
-        best = np.argmin(trial_f, axis=1)
+        best = trial_f.argmin(axis=1)
         v = trial.reshape(count, trials, 3)[rows, best]
         f_before, f = f, trial_f[rows, best]
-        s_best = trial_s.reshape(count, trials)[rows, best]
-        # Settled: a full Newton step that lowered the cost by delta < 1e-6 leaves an error of
-        # order delta^2 / curvature (quadratic convergence); or no progress beyond rounding; or
-        # too far above the best candidate to matter.  Never before two steps.
-        if (
-            iteration
-            and (
-                (f_before - f < _SETTLED_DECREASE[best]) | (f > f.min() + _IRRELEVANT_MARGIN)
-            ).all()
-        ):
+        strength = trial_s.reshape(count, trials)[rows, best]
+        if (f_before - f < 1e-14).all():  # nothing moves any more
             break
-    return v, f, s_best
+    return v, f, strength
 
 
 def solve_continuous(problem: InverseProblem):
-    """Kernel of Eqs. 17-18: (position in ``problem.sources``, local direction, s, f per source)."""
+    """Kernel of Eqs. 17-18: (position in ``problem.sources``, local direction, s, f per source).
+
+    Seeds: the best grid direction of every source, plus, for a source whose best direction at
+    least _SEPARATION rad from its first is a local minimum of the grid within
+    _SECOND_SEED_MARGIN of the best grid value of all sources, that direction too.  A second
+    basin whose minimum is nearly as low (closer than the grid's discretisation error) is then
+    polished rather than lost to the grid's coarse ranking; there are rarely more than one or two.
+    """
+    count = len(problem.sources)
+    columns = np.arange(count)
     grid_f, _ = _grid_costs(problem.linear, problem.quadratic, _GRID_FEATURES, _GRID_PAIRS)
-    seeds = np.argmin(grid_f, axis=0)
+    first = grid_f.argmin(axis=0)
+    second = (_NEAR_PENALTY[first] + grid_f.T).argmin(axis=1)
+    second_f = grid_f[second, columns]
+    first_f = grid_f[first, columns]
+    extra = np.flatnonzero(
+        (second_f < first_f.min() + _SECOND_SEED_MARGIN)
+        & (second_f <= grid_f[_GRID_NEIGHBOURS[second], columns[:, None]].min(axis=1))
+    )
+    seeds = np.concatenate((first, second[extra]))
+    owners = np.concatenate((columns, extra))
+    stacked = problem.stacked[owners]
     tangents = _GRID_TANGENTS[seeds]
-    v, f = refine(problem.stacked, _GRID[seeds], tangents, _SPHERE_STENCIL_T)
-    v, f, s = polish(problem.stacked, v, tangents, f)
-    best = int(np.argmin(f))
-    return best, v[best], float(s[best]), f
+    v, f, s = refine(stacked, _GRID[seeds], tangents, _SPHERE_STENCIL_T)
+    v, f, s = polish(stacked, v, tangents, f, s)
+    best = int(f.argmin())
+    per_source = f[:count].copy()
+    np.minimum.at(per_source, extra, f[count:])
+    return int(owners[best]), v[best], float(s[best]), per_source
 
 
 def solve_discrete(problem: InverseProblem):
     """Kernel of the Pham-2021 restriction: theta in {0, 90, 180} degrees; same return as above."""
     equator_f, _ = _grid_costs(problem.linear, problem.quadratic, _EQUATOR_FEATURES, _EQUATOR_PAIRS)
-    seeds = np.argmin(equator_f, axis=0)
+    seeds = equator_f.argmin(axis=0)
     columns = np.arange(len(seeds))
     tangents = _EQUATOR_TANGENTS[seeds]
-    v, f = refine(problem.stacked, _EQUATOR[seeds], tangents, _EQUATOR_STENCIL_T)
-    v, f, s = polish(problem.stacked, v, tangents, f)
+    v, f, s = refine(problem.stacked, _EQUATOR[seeds], tangents, _EQUATOR_STENCIL_T)
+    v, f, s = polish(problem.stacked, v, tangents, f, s)
     pole_f, pole_s = _grid_costs(problem.linear, problem.quadratic, _POLE_FEATURES, _POLE_PAIRS)
     all_f = np.vstack([f[None], pole_f])  # (3, k): theta 90 (polished), theta 0, theta 180
-    mode = np.argmin(all_f, axis=0)
+    mode = all_f.argmin(axis=0)
     per_source = all_f[mode, columns]
-    best = int(np.argmin(per_source))
+    best = int(per_source.argmin())
     if mode[best] == 0:
         return best, v[best], float(s[best]), per_source
     return best, _POLES[mode[best] - 1], float(pole_s[mode[best] - 1, best]), per_source
@@ -758,7 +794,7 @@ def _prepare(
             raise ValueError("active: no usable source (every entry is False)")
         positions = positions[sources]
     rho = position - positions
-    distance = np.sqrt(np.sum(rho * rho, axis=1))
+    distance = np.sqrt((rho * rho).sum(axis=1))
     if (distance <= radius).any():
         inside = sources[distance <= radius].tolist()
         raise ValueError(

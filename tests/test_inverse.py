@@ -337,7 +337,8 @@ def test_target_from_a_known_command_comes_back_at_zero_cost(layout, policy):
     for _ in range(5):
         case = random_case(rng, layout, policy, "reachable")
         result = solve(case)
-        assert result.cost <= 1e-9 * result.target_cost
+        # the solver stops once its Newton model predicts < 1e-7 |y|^2 of further decrease
+        assert result.cost <= 1e-6 * result.target_cost
         # the reported command, run through the forward model, gives the reported cost
         assert command_cost(
             case, result.source_index, result.dipole_strength, result.omega_hat
@@ -469,12 +470,13 @@ def test_a_target_no_source_can_help_with_gives_zero_dipole():
 
 
 def test_discrete_baseline_never_beats_the_continuous_policy():
+    # "Never" up to the continuous solver's stopping tolerance (1e-7 of the target cost).
     rng = np.random.default_rng(8)
-    for _ in range(60):
+    for _ in range(100):
         case = random_case(rng)
         continuous = solve(case)
         discrete = solve(case, discrete=True)
-        assert continuous.cost <= discrete.cost + 1e-12 * continuous.target_cost
+        assert continuous.cost <= discrete.cost + 1e-6 * continuous.target_cost
         # the baseline's axis sits at theta = 0, 90 or 180 degrees from rho
         if discrete.dipole_strength > 0.0:
             rho = case["object_position"] - case["source_positions"][discrete.source_index]
