@@ -74,34 +74,3 @@ class ObjectWrenchModel:
                 axis=0
             )
         return total
-        lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
-        centres = np.asarray(body_position) + lever
-        for source in active:
-            m, ox, oy, oz, frequency = commands[source]
-            rho = centres - self.source_positions[source]  # (s, 3)
-            omega_hat = np.array([ox, oy, oz])
-            omega_hat = omega_hat / np.linalg.norm(omega_hat)
-            if self._table is None:
-                from eddy_drake import physics_model  # only the physics truth needs it
-
-                per_sphere = physics_model.sphere_wrench(
-                    rho, omega_hat, m, self.radii, self.conductivities, frequency_hz=frequency
-                )
-            else:
-                distance = np.linalg.norm(rho, axis=-1)
-                # Inside a sphere the model has no meaning; the walls of a real source prevent it.
-                distance = np.maximum(distance, 1.01 * self.radii)
-                magnitudes = (
-                    m
-                    * m
-                    * wrench_model.canonical_magnitudes_per_dipole_squared(
-                        distance, self.radii, self.conductivities, frequency, self._table
-                    )
-                )
-                per_sphere = wrench_model.wrench_from_magnitudes(
-                    rho / distance[:, None], omega_hat, magnitudes
-                )
-            force = per_sphere[:, :3]
-            total[:3] += force.sum(axis=0)
-            total[3:] += per_sphere[:, 3:].sum(axis=0) + np.cross(lever, force).sum(axis=0)
-        return total

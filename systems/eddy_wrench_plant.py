@@ -13,15 +13,14 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialForce, SpatialVelocity
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.multibody.math import SpatialVelocity
 
 from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.object_wrench import ObjectWrenchModel
+from systems.held_spatial_force import HeldSpatialForceSource
 
 
-class EddyWrenchPlant(LeafSystem):
+class EddyWrenchPlant(HeldSpatialForceSource):
     def __init__(
         self,
         body_index,
@@ -46,7 +45,7 @@ class EddyWrenchPlant(LeafSystem):
         update_offset_s: phase of the samples (place them just after the controller's ticks, so a
             new command acts at once rather than one period late).
         """
-        super().__init__()
+        super().__init__(body_index)
         self._model = wrench_model
         self._planar = planar
         self._body_index = body_index
@@ -63,44 +62,17 @@ class EddyWrenchPlant(LeafSystem):
         self._commands = self.DeclareVectorInputPort(
             "dipole_commands", DIPOLE_COMMAND_WIDTH * count
         )
-        # One force object and list reused for every evaluation (PERF_NOTES: ~30% cheaper than
-        # rebuilding them); a cache, not state: it is overwritten before every use.
-        self._force = ExternallyAppliedSpatialForce()
-        self._force.body_index = body_index
-        self._force.p_BoBq_B = np.zeros(3)
-        self._forces = [self._force]
-        if update_period_s is None:
-            self._held = None
-            prerequisites = {self._poses.ticket(), self._commands.ticket()}
-        else:
-            self._held = self.DeclareDiscreteState(6)
-            self.DeclarePeriodicDiscreteUpdateEvent(
-                update_period_s, update_offset_s, self._sample_wrench
-            )
-            self.DeclareInitializationDiscreteUpdateEvent(self._sample_wrench)
-            prerequisites = {self.discrete_state_ticket(self._held)}
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_forces,
-            prerequisites_of_calc=prerequisites,
+        self._declare_spatial_forces_output(
+            self._object_wrench,
+            {self._poses.ticket(), self._commands.ticket()},
+            update_period_s,
+            update_offset_s,
         )
 
-    def _wrench(self, context):
+    def _object_wrench(self, context):
         pose = self._poses.Eval(context)[int(self._body_index)]
         commands = self._commands.Eval(context).reshape(-1, DIPOLE_COMMAND_WIDTH) * self._working
         wrench = self._model.wrench(pose.translation(), pose.rotation().matrix(), commands)
         if self._planar:
             wrench[2:5] = 0.0
         return wrench
-
-    def _sample_wrench(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._held).SetFromVector(self._wrench(context))
-
-    def _calc_spatial_forces(self, context, output):
-        if self._held is None:
-            wrench = self._wrench(context)
-        else:
-            wrench = context.get_discrete_state(self._held).value()
-        self._force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])
-        output.set_value(self._forces)

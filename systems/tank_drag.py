@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce, SpatialVelocity
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.multibody.math import SpatialVelocity
 
 from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients, drag_wrench
+from systems.held_spatial_force import HeldSpatialForceSource
 
 
-class TankDrag(LeafSystem):
+class TankDrag(HeldSpatialForceSource):
     """Input ``body_spatial_velocities``; output ``spatial_forces`` (planar components only)."""
 
     def __init__(
@@ -28,33 +27,14 @@ class TankDrag(LeafSystem):
         update_period_s: float | None = None,
         update_offset_s: float = 0.0,
     ):
-        super().__init__()
+        super().__init__(body_index)
         self._body_index = body_index
         self._coefficients = coefficients
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
         )
-        # One force object and list reused for every evaluation (PERF_NOTES: ~30% cheaper than
-        # rebuilding them); a cache, not state: it is overwritten before every use.
-        self._force = ExternallyAppliedSpatialForce()
-        self._force.body_index = body_index
-        self._force.p_BoBq_B = np.zeros(3)
-        self._forces = [self._force]
-        if update_period_s is None:
-            self._held = None
-            prerequisites = {self._velocities.ticket()}
-        else:
-            self._held = self.DeclareDiscreteState(6)
-            self.DeclarePeriodicDiscreteUpdateEvent(
-                update_period_s, update_offset_s, self._sample_drag
-            )
-            self.DeclareInitializationDiscreteUpdateEvent(self._sample_drag)
-            prerequisites = {self.discrete_state_ticket(self._held)}
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_forces,
-            prerequisites_of_calc=prerequisites,
+        self._declare_spatial_forces_output(
+            self._drag, {self._velocities.ticket()}, update_period_s, update_offset_s
         )
 
     def _drag(self, context):
@@ -63,14 +43,3 @@ class TankDrag(LeafSystem):
         planar[0:2] = velocity.translational()[0:2]
         planar[5] = velocity.rotational()[2]
         return drag_wrench(planar, self._coefficients)
-
-    def _sample_drag(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._held).SetFromVector(self._drag(context))
-
-    def _calc_spatial_forces(self, context, output):
-        if self._held is None:
-            wrench = self._drag(context)
-        else:
-            wrench = context.get_discrete_state(self._held).value()
-        self._force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])
-        output.set_value(self._forces)

@@ -1,0 +1,127 @@
+"""EddyWrenchPlant and TankDrag against the core models, evaluated through Drake ports."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
+
+from eddy_drake import dynamics, objects, wrench_model
+from eddy_drake.object_wrench import ObjectWrenchModel
+from systems.eddy_wrench_plant import EddyWrenchPlant
+from systems.tank_drag import TankDrag
+
+SOURCES = np.array([[0.1, 0.1, -0.08], [-0.1, 0.1, -0.08]])
+BODY = BodyIndex(1)  # the object in a plant with only the world before it
+
+
+def _force_of(system, context):
+    (force,) = system.GetOutputPort("spatial_forces").Eval(context)
+    assert int(force.body_index) == BODY
+    np.testing.assert_array_equal(force.p_BoBq_B, np.zeros(3))
+    return np.concatenate([force.F_Bq_W.translational(), force.F_Bq_W.rotational()])
+
+
+def _fix(system, context, pose, velocity=np.zeros(6), commands=None):
+    poses = [RigidTransform(), pose if pose is not None else RigidTransform()]
+    velocities = [SpatialVelocity(), SpatialVelocity(velocity[3:], velocity[:3])]
+    if system.HasInputPort("body_poses"):
+        system.GetInputPort("body_poses").FixValue(context, AbstractValue.Make(poses))
+    system.GetInputPort("body_spatial_velocities").FixValue(context, AbstractValue.Make(velocities))
+    if commands is not None:
+        system.GetInputPort("dipole_commands").FixValue(context, commands)
+
+
+def test_single_sphere_wrench_equals_the_model_at_its_centre():
+    body = objects.single_sphere("copper", 0.02)
+    plant = EddyWrenchPlant(BODY, ObjectWrenchModel(body, SOURCES, "fea"))
+    context = plant.CreateDefaultContext()
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    commands = np.zeros(10)
+    commands[5:10] = [25.0, *axis, 15.0]  # source 1 active
+    position = np.array([0.01, -0.02, 0.0])
+    _fix(plant, context, RigidTransform(RollPitchYaw(0.1, 0.2, 0.3), position), commands=commands)
+    expected = wrench_model.sphere_wrench(position - SOURCES[1], axis, 25.0, 0.02, 5.8e7)
+    np.testing.assert_allclose(_force_of(plant, context), expected, rtol=1e-12)
+
+
+def test_composite_wrench_is_the_sum_moved_to_the_origin_and_follows_the_rotation():
+    spheres = (
+        objects.Sphere.of("aluminum", 0.01, (0.02, 0.0, 0.0)),
+        objects.Sphere.of("copper", 0.008, (-0.015, 0.01, 0.0)),
+    )
+    body = objects.RigidObject("pair", spheres)
+    plant = EddyWrenchPlant(BODY, ObjectWrenchModel(body, SOURCES, "experiment"))
+    context = plant.CreateDefaultContext()
+    commands = np.zeros(10)
+    commands[0:5] = [40.0, 0.0, 0.0, 1.0, 15.0]
+    rotation = RollPitchYaw(0.0, 0.0, 0.7)
+    origin = np.array([0.0, 0.01, 0.0])
+    _fix(plant, context, RigidTransform(rotation, origin), commands=commands)
+    expected = np.zeros(6)
+    for sphere in spheres:
+        lever = rotation.ToRotationMatrix().matrix() @ np.asarray(sphere.offset)
+        w = wrench_model.sphere_wrench(
+            origin + lever - SOURCES[0],
+            [0, 0, 1],
+            40.0,
+            sphere.radius,
+            sphere.conductivity,
+            coefficients="experiment",
+        )
+        expected[:3] += w[:3]
+        expected[3:] += w[3:] + np.cross(lever, w[:3])
+    np.testing.assert_allclose(_force_of(plant, context), expected, rtol=1e-12)
+
+
+def test_planar_mode_keeps_only_the_in_plane_components_and_zero_dipole_gives_zero():
+    body = objects.single_sphere("copper", 0.02)
+    plant = EddyWrenchPlant(BODY, ObjectWrenchModel(body, SOURCES, "fea"), planar=True)
+    context = plant.CreateDefaultContext()
+    commands = np.zeros(10)
+    commands[0:5] = [40.0, 1.0, 0.0, 0.0, 15.0]
+    _fix(plant, context, RigidTransform([0.0, 0.0, 0.0]), commands=commands)
+    wrench = _force_of(plant, context)
+    assert np.all(wrench[2:5] == 0.0) and np.any(wrench[[0, 1, 5]] != 0.0)
+    _fix(plant, context, RigidTransform([0.0, 0.0, 0.0]), commands=np.zeros(10))
+    assert np.all(_force_of(plant, context) == 0.0)
+
+
+def test_held_wrench_changes_only_at_its_samples():
+    body = objects.single_sphere("copper", 0.02)
+    plant = EddyWrenchPlant(
+        BODY, ObjectWrenchModel(body, SOURCES, "fea"), update_period_s=0.25, update_offset_s=1e-3
+    )
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    commands = np.zeros(10)
+    commands[0:5] = [40.0, 1.0, 0.0, 0.0, 15.0]
+    _fix(plant, context, RigidTransform([0.0, 0.0, 0.0]), commands=np.zeros(10))
+    simulator.Initialize()
+    simulator.AdvanceTo(0.1)  # past the first sample (t = 0.001), taken with no field
+    assert np.all(_force_of(plant, context) == 0.0)
+    plant.GetInputPort("dipole_commands").FixValue(context, commands)
+    simulator.AdvanceTo(0.2)  # before the next sample at 0.251: still the held zero
+    assert np.all(_force_of(plant, context) == 0.0)
+    simulator.AdvanceTo(0.26)
+    expected = wrench_model.sphere_wrench(-SOURCES[0], [1, 0, 0], 40.0, 0.02, 5.8e7)
+    np.testing.assert_allclose(_force_of(plant, context), expected, rtol=1e-12)
+
+
+@pytest.mark.parametrize("hold", [None, 0.1])
+def test_tank_drag_is_eq_24_on_the_planar_velocity(hold):
+    drag = TankDrag(BODY, update_period_s=hold)
+    context = drag.CreateDefaultContext()
+    velocity = np.array([0.004, -0.003, 0.002, 0.05, -0.04, 0.1])  # [v, w]
+    _fix(drag, context, None, velocity=velocity)
+    if hold is not None:
+        Simulator(drag, context).Initialize()
+    planar = np.array([0.004, -0.003, 0.0, 0.0, 0.0, 0.1])
+    speed, spin = 0.005, 0.1
+    expected = np.zeros(6)
+    expected[:2] = -(8.12e-3 + 2.15 * speed) * planar[:2]
+    expected[5] = -(1.13e-5 + 1.90e-4 * spin) * 0.1
+    np.testing.assert_allclose(_force_of(drag, context), expected, rtol=1e-12)
+    np.testing.assert_allclose(expected, dynamics.drag_wrench(planar), rtol=1e-12)
