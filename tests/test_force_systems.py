@@ -24,7 +24,8 @@ def _force_of(system, context):
     return np.concatenate([force.F_Bq_W.translational(), force.F_Bq_W.rotational()])
 
 
-def _fix(system, context, pose, velocity=np.zeros(6), commands=None):
+def _fix(system, context, pose, velocity=None, commands=None):
+    velocity = np.zeros(6) if velocity is None else velocity
     poses = [RigidTransform(), pose if pose is not None else RigidTransform()]
     velocities = [SpatialVelocity(), SpatialVelocity(velocity[3:], velocity[:3])]
     if system.HasInputPort("body_poses"):
