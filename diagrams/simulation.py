@@ -191,6 +191,15 @@ def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
                 sensing.orientation_noise_rad,
                 sensing.dropout_probability,
                 planar,
+                dropout_burst=(
+                    (
+                        sensing.dropout_burst_start_s,
+                        sensing.dropout_burst_duration_s,
+                        sensing.dropout_burst_probability,
+                    )
+                    if sensing.dropout_burst_duration_s > 0.0
+                    else None
+                ),
             ),
         )
         gaussian = builder.AddNamedSystem(
@@ -228,7 +237,7 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
         spin = np.asarray(scenario.trajectory.initial_angular_velocity, dtype=float)
         if np.any(spin != 0.0):  # a tumbling start (detumbling, §6); world-frame omega
             sim.plant.SetFreeBodySpatialVelocity(
-                body, SpatialVelocity(spin, np.zeros(3)), plant_context
+                plant_context, body, SpatialVelocity(spin, np.zeros(3))
             )
 
 
