@@ -191,6 +191,15 @@ def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
                 sensing.orientation_noise_rad,
                 sensing.dropout_probability,
                 planar,
+                dropout_burst=(
+                    (
+                        sensing.dropout_burst_start_s,
+                        sensing.dropout_burst_duration_s,
+                        sensing.dropout_burst_probability,
+                    )
+                    if sensing.dropout_burst_duration_s > 0.0
+                    else None
+                ),
             ),
         )
         gaussian = builder.AddNamedSystem(

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
+from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
 from eddy_drake.objects import MATERIALS
 from eddy_drake.wrench_model import TABLE_1
 
@@ -34,7 +35,9 @@ class SphereConfig:
 class ObjectConfig:
     """The manipulated object (the simulator's truth)."""
 
-    kind: str = "sphere"  # sphere | cuboid | composite
+    kind: str = "sphere"  # sphere | cuboid | composite | library
+    # library: one of object_library.LIBRARY_NAMES (the §5.7 objects), optionally + "_uncalibrated"
+    name: str = ""
     material: str = "copper"
     radius: float = 0.02  # sphere
     size: list[float] = field(default_factory=lambda: [0.03, 0.03, 0.03])  # cuboid, m
@@ -88,6 +91,11 @@ class SensingConfig:
         20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
     )
     stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
+    # Faults: a camera dropout burst, [start, start + duration) s with this dropout probability
+    # (noisy_pose only; duration 0: none).
+    dropout_burst_start_s: float = 0.0
+    dropout_burst_duration_s: float = 0.0
+    dropout_burst_probability: float = 1.0
     tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
 
 
@@ -148,6 +156,11 @@ class TrajectoryConfig:
     scale: float = 0.05  # block_u: m
     initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])  # regulate
     initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+    # §5.8's slower task: every segment's time multiplied by time_scale; skip_approach drops the
+    # first segment (square: centre -> first corner; block_u: centre -> first serif), so the task
+    # starts there.  square / block_u only.
+    time_scale: float = 1.0
+    skip_approach: bool = False
     # regulate (6-DOF): world-frame angular velocity at t = 0, rad/s (a tumbling object; 0: at rest)
     initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
@@ -249,7 +262,10 @@ def validate(scenario: Scenario) -> Scenario:
     """Range checks with messages that name the field; returns the scenario."""
     _one_of("dof", scenario.dof, {3, 6})
     obj = scenario.object
-    _one_of("object.kind", obj.kind, {"sphere", "cuboid", "composite"})
+    _one_of("object.kind", obj.kind, {"sphere", "cuboid", "composite", "library"})
+    if obj.kind == "library":
+        library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
+        _one_of("object.name", obj.name.replace("aluminium", "aluminum"), library)
     _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
     _one_of("object.truth_model", obj.truth_model, set(TABLE_1) | {"physics"})
     _in_range("object.radius", obj.radius, 1e-4, 0.5)
@@ -289,6 +305,11 @@ def validate(scenario: Scenario) -> Scenario:
     _in_range("sensing.orientation_noise_rad", sensing.orientation_noise_rad, 0.0, 1.0)
     _in_range("sensing.tracker_window_s", sensing.tracker_window_s, 0.1, 600.0)
     _in_range("sensing.stale_timeout_s", sensing.stale_timeout_s, 1e-3, 1e3)
+    _in_range("sensing.dropout_burst_start_s", sensing.dropout_burst_start_s, 0.0, 1e7)
+    _in_range("sensing.dropout_burst_duration_s", sensing.dropout_burst_duration_s, 0.0, 1e7)
+    _in_range("sensing.dropout_burst_probability", sensing.dropout_burst_probability, 0.0, 1.0)
+    if sensing.dropout_burst_duration_s > 0.0 and sensing.kind != "noisy_pose":
+        raise ScenarioError("sensing.dropout_burst_duration_s: a burst needs kind: noisy_pose")
     _one_of(
         "sensing.tracker_method",
         sensing.tracker_method,
@@ -342,6 +363,9 @@ def validate(scenario: Scenario) -> Scenario:
     else:
         _positive("trajectory.duration_s", traj.duration_s)
     _positive("trajectory.scale", traj.scale)
+    _in_range("trajectory.time_scale", traj.time_scale, 1e-3, 1e3)
+    if traj.kind == "regulate" and (traj.time_scale != 1.0 or traj.skip_approach):
+        raise ScenarioError("trajectory.time_scale/skip_approach: square and block_u only")
     if len(traj.initial_position) != 3 or len(traj.initial_rotation_vector) != 3:
         raise ScenarioError("trajectory.initial_position/initial_rotation_vector: 3 numbers each")
     if len(traj.initial_angular_velocity) != 3:

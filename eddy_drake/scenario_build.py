@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eddy_drake import rotations, trajectories
+from eddy_drake import object_library, rotations, trajectories
 from eddy_drake.config import Scenario
 from eddy_drake.control import PLANAR_MASK, PdGains, task_weights
 from eddy_drake.objects import (
@@ -65,6 +65,8 @@ def rigid_object(scenario: Scenario) -> RigidObject:
         )
     elif obj.kind == "cuboid":
         body = cuboid_of_spheres(obj.material, obj.size, obj.spheres_per_side)
+    elif obj.kind == "library":
+        body = object_library.library_object(obj.name)
     else:
         spheres = tuple(Sphere.of(s.material, s.radius, s.offset) for s in obj.spheres)
         body = RigidObject("composite", spheres)
@@ -84,16 +86,32 @@ def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
     traj = scenario.trajectory
     if traj.kind == "square":
         d = traj.duration_s
-        return trajectories.square_task(
+        task = trajectories.square_task(
             half_size=traj.half_size,
             edge_time=_SQUARE_SHARES["edge"] * d,
             turn_time=_SQUARE_SHARES["turn"] * d,
             approach_time=_SQUARE_SHARES["approach"] * d,
         )
-    if traj.kind == "block_u":
+    elif traj.kind == "block_u":
         # The letter's default timing is proportional to segment length; stretch it to duration_s.
-        return _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
-    return trajectories.regulation_task(initial_pose(scenario), duration=traj.duration_s)
+        task = _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
+    else:
+        return trajectories.regulation_task(initial_pose(scenario), duration=traj.duration_s)
+    return _slowed(task, traj.time_scale, traj.skip_approach)
+
+
+def _slowed(trajectory: trajectories.PoseTrajectory, time_scale: float, skip_approach: bool):
+    """§5.8: without the first segment (if asked), every segment time_scale times longer, from 0."""
+    if time_scale == 1.0 and not skip_approach:
+        return trajectory
+    first = 1 if skip_approach else 0
+    times = trajectory.times[first:]
+    return trajectories.PoseTrajectory(
+        (times - times[0]) * time_scale,
+        trajectory.positions[first:],
+        trajectory.quaternions[first:],
+        interpolation=trajectory.interpolation,
+    )
 
 
 def _rescaled(trajectory: trajectories.PoseTrajectory, duration: float):

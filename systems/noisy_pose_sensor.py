@@ -3,7 +3,8 @@
 Inputs ``true_state`` (13) and ``noise`` (7 standard-normal + 1 uniform, from Drake RandomSources so
 that the randomness lives in the Context and is seeded by ``SetRandomContext``); output
 ``measured_pose`` (9, layouts.py), sampled and held at the sensor rate like a camera.  Planar mode
-perturbs x, y and yaw only.
+perturbs x, y and yaw only.  An optional dropout burst (a fault: the camera blinded for a while) uses
+another dropout probability over a time window.
 """
 
 from __future__ import annotations
@@ -44,11 +45,15 @@ class NoisyPoseSensor(LeafSystem):
         orientation_noise_rad: float,
         dropout_probability: float,
         planar: bool,
+        dropout_burst: tuple[float, float, float] | None = None,
     ):
+        """Args: ``dropout_burst`` = (start_s, duration_s, probability): samples with time in
+        [start, start + duration) are dropped with that probability instead (None: no burst)."""
         super().__init__()
         self._position_noise = float(position_noise_m)
         self._orientation_noise = float(orientation_noise_rad)
         self._dropout = float(dropout_probability)
+        self._burst = None if dropout_burst is None else tuple(map(float, dropout_burst))
         self._planar = planar
         self._true_state = self.DeclareVectorInputPort("true_state", STATE_SIZE)
         self._gaussian = self.DeclareVectorInputPort("gaussian_noise", 6)
@@ -63,7 +68,12 @@ class NoisyPoseSensor(LeafSystem):
         uniform = self._uniform.Eval(context)[0]
         measurement = np.zeros(MEASUREMENT_SIZE)
         measurement[0] = context.get_time()
-        valid = uniform >= self._dropout
+        dropout = self._dropout
+        if self._burst is not None:
+            start, duration, probability = self._burst
+            if start <= measurement[0] < start + duration:
+                dropout = probability
+        valid = uniform >= dropout
         measurement[1] = 1.0 if valid else 0.0
         position_noise = self._position_noise * gaussian[0:3]
         rotation_noise = self._orientation_noise * gaussian[3:6]
