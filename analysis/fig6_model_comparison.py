@@ -130,9 +130,10 @@ def trial_metrics(times, states, hold_s: float = SETTLED_HOLD_S) -> dict:
         result["position_path_length"] = metrics.normalized_path_length(
             states[:, 0:3], index, position_error[0]
         )
-        result["orientation_path_length"] = metrics.normalized_angular_path_length(
-            states[:, 3:7], index, orientation_error[0]
-        )
+        if orientation_error[0] > 0.0:  # a position-only start has no orientation scale
+            result["orientation_path_length"] = metrics.normalized_angular_path_length(
+                states[:, 3:7], index, orientation_error[0]
+            )
     return result
 
 
