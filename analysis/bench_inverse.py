@@ -16,8 +16,9 @@ random states, every method solves the same problem (one source, m in [0, m_max]
 
 Each general-purpose method works on the same scaled problem (cost / |y|^2, m / m_max), so its
 tolerances mean the same thing everywhere; building that problem is included in its time.
-Times are per solve; methods under 5 ms are timed over five passes and each state keeps its
-fastest pass (scheduler noise would dominate a fraction of a millisecond), slower ones once.
+Times are per solve; methods under 5 ms run five times per state and keep the fastest run
+(scheduler noise and caches left cold by the previous method would dominate a fraction of a
+millisecond), slower ones once.  States are visited in turn, all methods on each.
 "Within 1e-4 of the best" compares each method's cost with the lowest cost any method found, in
 units of ||Q^1/2 y||^2 (the cost of doing nothing).
 
@@ -347,26 +348,29 @@ def run_group(name, layouts, count, rng, methods):
     cases = [random_case(rng, layouts[index % len(layouts)]) for index in range(count)]
     times = {method: [] for method in methods}
     costs = {method: [] for method in methods}
-    # Method by method over the same states, after one warm-up call.  Methods faster than
-    # FAST_METHOD_S per solve are timed over REPEATS passes and each state keeps its fastest
-    # pass: at a fraction of a millisecond, a scheduler hiccup would otherwise dominate.
-    runs = {}
+    # Warm-up on the first states (imports, first-call allocations) also tells the fast methods.
+    fast = {}
     for method, solve in methods.items():
-        solve(cases[0])
-        passes = []
-        for repeat in range(REPEATS):
-            elapsed = []
-            for case in cases:
+        elapsed = []
+        for case in cases[:3]:
+            start = time.perf_counter()
+            solve(case)
+            elapsed.append(time.perf_counter() - start)
+        fast[method] = float(np.median(elapsed)) < FAST_METHOD_S
+    # State by state, every method on it in turn (slow drifts of the host's load hit all methods
+    # alike).  Fast methods run REPEATS times and keep their fastest run: at a fraction of a
+    # millisecond a scheduler hiccup, or the caches left cold by the previous method, would
+    # otherwise dominate.
+    for case in cases:
+        for method, solve in methods.items():
+            best_time = math.inf
+            for repeat in range(REPEATS if fast[method] else 1):
                 start = time.perf_counter()
                 cost = solve(case)
-                elapsed.append(time.perf_counter() - start)
+                best_time = min(best_time, time.perf_counter() - start)
                 if repeat == 0:
                     costs[method].append(cost)
-            passes.append(elapsed)
-            if np.median(elapsed) > FAST_METHOD_S:
-                break
-        times[method] = list(np.min(passes, axis=0))
-        runs[method] = len(passes)
+            times[method].append(best_time)
     cost_matrix = np.array([costs[method] for method in methods])  # (methods, cases)
     best = cost_matrix.min(axis=0)
     scale = np.array([prepare(case).target_norm ** 2 for case in cases])
@@ -386,7 +390,19 @@ def run_group(name, layouts, count, rng, methods):
                 float(within[~reachable].mean()) if (~reachable).any() else None
             ),
             "worst_relative_gap": float(gap.max()),
-            "timing_passes": runs[method],
+            "timing_runs_per_state": REPEATS if fast[method] else 1,
+            "median_ms_by_layout": {
+                layout: float(
+                    np.median(
+                        [
+                            milliseconds[index]
+                            for index, case in enumerate(cases)
+                            if case["layout"] == layout
+                        ]
+                    )
+                )
+                for layout in layouts
+            },
         }
     return {
         "group": name,
@@ -434,6 +450,7 @@ def main(argv=None):
     import pydrake
 
     methods = method_table()
+    load_before = os.getloadavg() if hasattr(os, "getloadavg") else None
     rng = np.random.default_rng(options.seed)
     groups = [
         run_group("6-DOF, 4 sources (tetrahedron)", ["eq4"], count, rng, methods),
@@ -474,6 +491,11 @@ def main(argv=None):
         "tolerance": TOLERANCE,
         "seed": options.seed,
         "pinned_core": core,
+        # the host's 1-minute load average around the run (other processes share the cores)
+        "load_average_before_after": [
+            None if load_before is None else load_before[0],
+            os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+        ],
         "versions": {
             "python": platform.python_version(),
             "numpy": np.__version__,

@@ -40,7 +40,8 @@ Algorithm (all sources in the same few array operations; in Python the time is c
    misleads).  A backtracking line search evaluates step lengths 0, 1, 1/2, ..., 1/16 of both steps
    at once and keeps the best, so the cost never increases.  It stops when, for every candidate
    that can still win, the cost is locally convex and the Newton model predicts a decrease below
-   1e-7 |y|^2 (typically after one or two steps).
+   1e-7 |y|^2 (typically after one or two steps); after a step, |g|^2 / (2 lambda_min) with the
+   previous point's curvature is tried first, which saves the Hessian when it already suffices.
 4. The source with the lowest cost wins.  psi and xi are read off its axis (no projection needed:
    the sphere has no bounds), and m's bound is exact through the clip.
 
@@ -410,17 +411,28 @@ def reduced_cost_derivatives(stacked, v, tangents, saturated=None):
 
 def _derivatives(stacked, v, tangents, phi, h_phi, q, ratio, s, free, zeros=None):
     """Gradient (N, k) and Hessian (N, k, k) of ``reduced_cost_derivatives`` (its docstring)."""
+    gradient, partial = _gradient(stacked, v, tangents, h_phi, s, zeros)
+    return gradient, _hessian(stacked, phi, q, ratio, s, free, partial)
+
+
+def _gradient(stacked, v, tangents, h_phi, s, zeros=None):
+    """Gradient (N, k), and the terms that the Hessian reuses."""
     linear = stacked[:, 0]
     two_s = 2.0 * s
     r = two_s[:, None] * (s[:, None] * h_phi - linear)
-    u = linear - two_s[:, None] * h_phi
     # B = J T: rows u1, u2, c are T itself, c^2 gives 2 c T_z, the constant feature gives 0.
     t_z = tangents[:, 2:3, :]
     if zeros is None:
         zeros = np.zeros_like(t_z)
     b = np.concatenate((tangents, (2.0 * v[:, 2, None, None]) * t_z, zeros), axis=1)
-    b_t = b.transpose(0, 2, 1)
     gradient = (r[:, None, :] @ b)[:, 0]
+    return gradient, (b, r, two_s, h_phi, linear)
+
+
+def _hessian(stacked, phi, q, ratio, s, free, partial):
+    """Hessian (N, k, k) from the terms of ``_gradient``."""
+    b, r, two_s, h_phi, linear = partial
+    u = linear - two_s[:, None] * h_phi
     radial = ((phi * _RADIAL_WEIGHTS)[:, None, :] @ r[:, :, None])[:, :, 0]  # (N, 1)
     # The envelope term exists where s = p/q is not clipped (never on the saturated piece).
     envelope = np.where((ratio > 0.0) & (ratio < free), 2.0 / (q + _TINY), 0.0)
@@ -432,8 +444,7 @@ def _derivatives(stacked, v, tangents, phi, h_phi, q, ratio, s, free, zeros=None
     x[:, _DIAGONAL_3, _DIAGONAL_3] += np.concatenate(
         (-radial, -radial, 2.0 * r[:, 3:4] - radial), axis=1
     )
-    hessian = b_t @ x @ b
-    return gradient, hessian
+    return b.transpose(0, 2, 1) @ x @ b
 
 
 def _newton_steps(gradient, hessian):
@@ -539,6 +550,7 @@ def polish(stacked, v, seed_tangents, f, strength, iterations=NEWTON_ITERATIONS)
     doubled = stacked.repeat(2, axis=0)
     tangents0 = seed_tangents.repeat(2, axis=0)
     trials = 2 * len(_TRIAL_LENGTHS)
+    half_inverse_curvature = None  # 1 / (2 lambda_min) of the reduced Hessian at the last point
     for _ in range(iterations):
         both = v.repeat(2, axis=0)
         phi = np.concatenate((both, both[:, 2:3] ** 2, ones), axis=1)
@@ -548,18 +560,27 @@ def polish(stacked, v, seed_tangents, f, strength, iterations=NEWTON_ITERATIONS)
         ratio = wp[:, 0] / (q + _TINY)
         s = np.maximum(np.minimum(np.maximum(ratio, 0.0), 1.0), pieces)
         tangents = tangents0 - both[:, :, None] * (both[:, None, :] @ tangents0)
-        gradient, hessian = _derivatives(
-            doubled, both, tangents, phi, h_phi, q, ratio, s, free, zeros
-        )
+        gradient, partial = _gradient(doubled, both, tangents, h_phi, s, zeros)
+        relevant = f <= f.min() + _IRRELEVANT_MARGIN
+        if half_inverse_curvature is not None:
+            # Cheap test first: with the curvature of the previous point (a small step away),
+            # |g|^2 / (2 lambda) bounds the decrease left; a factor 4 covers its change.
+            bound = (gradient[::2] ** 2).sum(axis=1) * half_inverse_curvature
+            if ((bound < 0.25 * _CONVERGED_DECREASE) | ~relevant).all():
+                break
+        hessian = _hessian(doubled, phi, q, ratio, s, free, partial)
         steps, lowest = _newton_steps(gradient, hessian)
+        # The reduced cost's lowest curvature; near the kink at m_max (p/q close to 1) the lower
+        # of its two pieces' (the step may cross it); unknown (a huge bound) unless positive.
+        curvature = np.where(ratio[::2] > 0.9, np.minimum(lowest[::2], lowest[1::2]), lowest[::2])
+        half_inverse_curvature = np.where(
+            curvature > 1e-9, 0.5 / np.maximum(curvature, 1e-9), 1e300
+        )
         # Converged: where the reduced cost is convex the Newton model predicts the decrease
         # left, -g.d/2 for the (lifted) Newton step d; below _CONVERGED_DECREASE for every
         # candidate that can still win, the current points are final.
         predicted = -0.5 * (gradient[::2] * steps[::2]).sum(axis=1)
-        if (
-            ((predicted < _CONVERGED_DECREASE) & (lowest[::2] > -1e-12))
-            | (f > f.min() + _IRRELEVANT_MARGIN)
-        ).all():
+        if (((predicted < _CONVERGED_DECREASE) & (lowest[::2] > -1e-12)) | ~relevant).all():
             break
         step = (tangents @ steps[:, :, None])[:, :, 0]
         trial = both[:, None, :] + _TRIAL_LENGTHS[None, :, None] * step[:, None, :]
