@@ -68,23 +68,27 @@ def main(argv=None) -> int:
 
 
 def _diagram(scenario, out: Path) -> int:
+    import shutil
+
     from diagrams.simulation import make_simulation
 
-    dot = make_simulation(scenario).diagram.GetGraphvizString(max_depth=1)
+    diagram = make_simulation(scenario).diagram
+    dot = diagram.GetGraphvizString(max_depth=1)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".dot":
         out.write_text(dot)
-    else:
+    elif shutil.which("dot"):
         import pydot
 
         (graph,) = pydot.graph_from_dot_data(dot)
-        try:
-            graph.write(str(out), format=out.suffix.lstrip(".") or "png")
-        except (FileNotFoundError, OSError):
-            # Graphviz's `dot` binary is not installed: keep the graph as text.
-            out = out.with_suffix(".dot")
-            out.write_text(dot)
-            print("graphviz 'dot' not found: wrote the graph as DOT text", file=sys.stderr)
+        graph.write(str(out), format=out.suffix.lstrip(".") or "png")
+    else:
+        # No Graphviz on this machine: draw the wiring with matplotlib, and keep the DOT text.
+        from diagrams.diagram_plot import plot_diagram
+
+        plot_diagram(diagram, out)
+        out.with_suffix(".dot").write_text(dot)
+        print("graphviz 'dot' not found: drew the graph with matplotlib", file=sys.stderr)
     print(f"wrote {out}", file=sys.stderr)
     return 0
 

@@ -43,9 +43,7 @@ def _position_error_after(scenario, offset, duration):
 
 def test_tank_loop_pulls_the_raft_onto_the_reference():
     # Hold the reference at the centre (a very slow square), start 20 mm off in x and y.
-    scenario = load_scenario(
-        "square_copper_tank", scenario_text="trajectory: {duration_s: 1.0e6}"
-    )
+    scenario = load_scenario("square_copper_tank", scenario_text="trajectory: {duration_s: 1.0e6}")
     initial, final = _position_error_after(scenario, np.array([0.014, -0.014, 0.0]), 150.0)
     assert initial == pytest.approx(0.0198, abs=1e-4)
     assert final < 0.25 * initial
@@ -177,3 +175,24 @@ def test_cli_diagram_writes_the_graph(tmp_path):
     assert cli.main(["diagram", "regulate_6dof_2_sources", "--out", str(out)]) == 0
     text = out.read_text()
     assert "wrench_inverse_controller" in text and "eddy_wrench_plant" in text
+
+
+def test_diagram_layers_put_the_loop_in_order_and_break_only_feedback_edges():
+    from diagrams.diagram_plot import diagram_edges, layers
+
+    diagram = make_simulation(load_scenario("square_copper_tank")).diagram
+    names = [system.get_name() for system in diagram.GetSystems()]
+    layer, back = layers(names, diagram_edges(diagram))
+    chain = ["pose_tracker", "wrench_inverse_controller", "omnimagnet_driver", "eddy_wrench_plant"]
+    assert [layer[n] for n in chain] == sorted(layer[n] for n in chain)
+    assert len(set(layer[n] for n in chain)) == len(chain)
+    # Removing the back edges leaves no cycle: every remaining edge goes to a later layer.
+    for source, _, sink, _ in diagram_edges(diagram):
+        if (source, sink) not in back:
+            assert layer[sink] > layer[source]
+
+
+def test_cli_diagram_renders_an_image_without_graphviz(tmp_path):
+    out = tmp_path / "diagram.png"
+    assert cli.main(["diagram", "square_copper_tank", "--out", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
