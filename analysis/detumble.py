@@ -234,6 +234,17 @@ def plot(results: list[dict], damping: float, path: Path) -> None:
     plt.close(fig)
 
 
+def compact(value):
+    """``value`` with every float rounded to 5 significant digits (keeps the JSON small)."""
+    if isinstance(value, float):
+        return float(f"{value:.5g}")
+    if isinstance(value, dict):
+        return {key: compact(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [compact(item) for item in value]
+    return value
+
+
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -286,7 +297,7 @@ def main(argv=None) -> Path:
         "(the real one is larger, Allen et al. 2024)",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    (args.out / f"{NAME}.json").write_text(json.dumps(payload) + "\n")
+    (args.out / f"{NAME}.json").write_text(json.dumps(compact(payload)) + "\n")
     for configuration, block in summary.items():
         t90 = block["time_to_90_percent_s"]
         drift = block["max_position_drift_m"]

@@ -244,6 +244,17 @@ def plot(results: list[dict], counts, path: Path) -> None:
     plt.close(fig)
 
 
+def compact(value):
+    """``value`` with every float rounded to 5 significant digits (keeps the JSON small)."""
+    if isinstance(value, float):
+        return float(f"{value:.5g}")
+    if isinstance(value, dict):
+        return {key: compact(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [compact(item) for item in value]
+    return value
+
+
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -286,7 +297,7 @@ def main(argv=None) -> Path:
         "nominal": "PD on the reference, sample-and-hold at the control period, double integrator",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    (args.out / f"{NAME}.json").write_text(json.dumps(payload) + "\n")
+    (args.out / f"{NAME}.json").write_text(json.dumps(compact(payload)) + "\n")
     for count in counts:
         block = summary[f"{count}_sources"]
         print(
