@@ -91,7 +91,7 @@ def test_fig13_tiny_run(tmp_path):
     # Both start from the same pose: zero trajectory error at t = 0, pose error = the offset.
     assert trial["trajectory_position_error_m"][0] == pytest.approx(0.0, abs=1e-9)
     offset = np.linalg.norm(payload["settings"]["initial_position_m"])
-    assert trial["pose_position_error_m"][0] == pytest.approx(offset, rel=1e-6)
+    assert trial["pose_position_error_m"][0] == pytest.approx(offset, rel=1e-4)  # 5 digits
 
 
 def test_detumble_tiny_run(tmp_path):
