@@ -47,7 +47,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
-from scipy.stats import mannwhitneyu  # noqa: E402
+from scipy.stats import mannwhitneyu, wilcoxon  # noqa: E402
 
 from eddy_drake import metrics  # noqa: E402
 from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal  # noqa: E402
@@ -200,6 +200,35 @@ def _mann_whitney(a: np.ndarray, b: np.ndarray) -> dict:
     }
 
 
+def _paired(results, count: int, key: str) -> dict:
+    """Same pose, both models settled: Wilcoxon signed-rank test and the median of the differences.
+
+    Not the paper's test (Mann-Whitney, unpaired); the poses are shared, so a paired test is the
+    more powerful one and is given alongside.
+    """
+    by_pose = {}
+    for r in results:
+        if r["count"] == count and r["settled"] and r[key] is not None:
+            by_pose.setdefault(r["pose_index"], {})[r["model"]] = r[key]
+    pairs = np.array(
+        [(v["continuous"], v["discrete"]) for v in by_pose.values() if len(v) == 2], dtype=float
+    )
+    if len(pairs) == 0 or np.all(pairs[:, 0] == pairs[:, 1]):
+        return {
+            "n_pairs": int(len(pairs)),
+            "p_value": None,
+            "median_difference_continuous_minus_discrete": None,
+            "share_continuous_shorter": None,
+        }
+    difference = pairs[:, 0] - pairs[:, 1]
+    return {
+        "n_pairs": int(len(pairs)),
+        "p_value": float(wilcoxon(pairs[:, 0], pairs[:, 1]).pvalue),
+        "median_difference_continuous_minus_discrete": float(np.median(difference)),
+        "share_continuous_shorter": float(np.mean(difference < 0.0)),
+    }
+
+
 def _stats(values: np.ndarray) -> dict:
     if values.size == 0:
         return {"n": 0, "median": None, "q1": None, "q3": None, "mean": None}
@@ -230,10 +259,12 @@ def summarise(results: list[dict]) -> dict:
                     _values(results, count, model, "orientation_path_length")
                 ),
             }
+        block["wilcoxon_paired"] = {}
         for key in ("position_path_length", "orientation_path_length", "settling_time_s"):
             block["mann_whitney"][key] = _mann_whitney(
                 _values(results, count, "continuous", key), _values(results, count, "discrete", key)
             )
+            block["wilcoxon_paired"][key] = _paired(results, count, key)
         summary[f"{count}_sources"] = block
     return summary
 
@@ -304,6 +335,39 @@ def plot(results: list[dict], summary: dict, path: Path, trials: int) -> None:
     plt.close(fig)
 
 
+def replot(out: Path) -> Path:
+    """Recomputes the summary and the figure from the stored per-trial results."""
+    path = out / f"{NAME}.json"
+    payload = json.loads(path.read_text())
+    results = payload["trials"]
+    payload["summary"] = summarise(results)
+    png = out / f"{NAME}.png"
+    plot(results, payload["summary"], png, payload["settings"]["trials_per_configuration"])
+    path.write_text(json.dumps(payload, indent=1) + "\n")
+    report(payload["summary"])
+    print(f"wrote {png}")
+    return png
+
+
+def report(summary: dict) -> None:
+    for count in SOURCE_COUNTS:
+        block = summary[f"{count}_sources"]
+        for model in MODELS:
+            row = block["per_model"][model]
+            print(
+                f"{count} sources {model:10s}: never settled {row['never_settled']}/{row['trials']}"
+                f"  median path pos {row['position_path_length']['median']}"
+                f"  ori {row['orientation_path_length']['median']}"
+                f"  settle {row['settling_time_s']['median']} s"
+            )
+        for key, test in block["mann_whitney"].items():
+            paired = block["wilcoxon_paired"][key]
+            print(
+                f"  {key}: Mann-Whitney p = {test['p_value']}, paired Wilcoxon p = "
+                f"{paired['p_value']} ({paired.get('share_continuous_shorter')} shorter)"
+            )
+
+
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
@@ -312,7 +376,14 @@ def main(argv=None) -> Path:
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument(
+        "--replot",
+        action="store_true",
+        help="no simulation: re-summarise and re-plot the trials of an existing JSON in --out",
+    )
     args = parser.parse_args(argv)
+    if args.replot:
+        return replot(args.out)
     trials = args.trials or (3 if args.quick else 100)
     duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
     hold = min(SETTLED_HOLD_S, duration / 3.0)
@@ -362,18 +433,7 @@ def main(argv=None) -> Path:
         "trials": results,
     }
     (args.out / f"{NAME}.json").write_text(json.dumps(payload, indent=1) + "\n")
-    for count in SOURCE_COUNTS:
-        block = summary[f"{count}_sources"]
-        for model in MODELS:
-            row = block["per_model"][model]
-            print(
-                f"{count} sources {model:10s}: never settled {row['never_settled']}/{row['trials']}"
-                f"  median path pos {row['position_path_length']['median']}"
-                f"  ori {row['orientation_path_length']['median']}"
-                f"  settle {row['settling_time_s']['median']} s"
-            )
-        for key, test in block["mann_whitney"].items():
-            print(f"  Mann-Whitney {key}: p = {test['p_value']}")
+    report(summary)
     print(f"wrote {png}")
     return png
 
