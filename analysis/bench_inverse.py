@@ -361,15 +361,18 @@ def run_group(name, layouts, count, rng, methods):
     # alike).  Fast methods run REPEATS times and keep their fastest run: at a fraction of a
     # millisecond a scheduler hiccup, or the caches left cold by the previous method, would
     # otherwise dominate.
+    first_times = {method: [] for method in methods}
     for case in cases:
         for method, solve in methods.items():
             best_time = math.inf
             for repeat in range(REPEATS if fast[method] else 1):
                 start = time.perf_counter()
                 cost = solve(case)
-                best_time = min(best_time, time.perf_counter() - start)
+                elapsed = time.perf_counter() - start
+                best_time = min(best_time, elapsed)
                 if repeat == 0:
                     costs[method].append(cost)
+                    first_times[method].append(elapsed)
             times[method].append(best_time)
     cost_matrix = np.array([costs[method] for method in methods])  # (methods, cases)
     best = cost_matrix.min(axis=0)
@@ -384,6 +387,8 @@ def run_group(name, layouts, count, rng, methods):
         summary[method] = {
             "median_ms": float(np.median(milliseconds)),
             "p90_ms": float(np.percentile(milliseconds, 90)),
+            # the first run of each state only, as every slow method is timed
+            "median_ms_single_run": float(1e3 * np.median(first_times[method])),
             "within_1e-4_of_best": float(within.mean()),
             "within_1e-4_reachable": float(within[reachable].mean()) if reachable.any() else None,
             "within_1e-4_unreachable": (
@@ -414,10 +419,11 @@ def run_group(name, layouts, count, rng, methods):
 
 
 def print_group(group):
-    print(f"\n{group['group']}: {group['cases']} cases ({group['reachable_cases']} reachable), ")
-    print(f"layouts {', '.join(group['layouts'])}, both policies")
-    header = f"{'method':44s} {'median ms':>10s} {'p90 ms':>9s} {'within 1e-4':>12s}"
-    header += f" {'reach.':>8s} {'unreach.':>9s}"
+    print(f"\n{group['group']}: {group['cases']} cases ({group['reachable_cases']} reachable),")
+    print(f"layouts {', '.join(group['layouts'])}, both policies; median and p90 of the best of")
+    print(f"{REPEATS} runs for methods under {1e3 * FAST_METHOD_S:.0f} ms, '1 run' of the first")
+    header = f"{'method':44s} {'median ms':>10s} {'p90 ms':>9s} {'1 run ms':>9s}"
+    header += f" {'within 1e-4':>12s} {'reach.':>8s} {'unreach.':>9s}"
     print(header)
     for method, row in group["methods"].items():
 
@@ -426,7 +432,7 @@ def print_group(group):
 
         print(
             f"{method:44s} {row['median_ms']:10.3f} {row['p90_ms']:9.3f} "
-            f"{percent(row['within_1e-4_of_best']):>12s} "
+            f"{row['median_ms_single_run']:9.3f} {percent(row['within_1e-4_of_best']):>12s} "
             f"{percent(row['within_1e-4_reachable']):>8s} "
             f"{percent(row['within_1e-4_unreachable']):>9s}"
         )
@@ -472,6 +478,11 @@ def main(argv=None):
     speedup_limited = (
         None if limited_row is None else limited_row["median_ms"] / ours_row["median_ms"]
     )
+    speedup_single = (
+        None
+        if snopt_row is None
+        else snopt_row["median_ms_single_run"] / ours_row["median_ms_single_run"]
+    )
     goals = {
         "median_ms_at_most_0.5": ours_row["median_ms"] <= 0.5,
         "speedup_vs_snopt_at_least_40": speedup is not None and speedup >= 40.0,
@@ -485,6 +496,8 @@ def main(argv=None):
         f"{'n/a' if speedup is None else f'{speedup:.1f}x'} (default options), "
         f"{'n/a' if speedup_limited is None else f'{speedup_limited:.1f}x'} (step limit 0.1)"
     )
+    if speedup_single is not None:
+        print(f"the same on single runs of every method: {speedup_single:.1f}x (default options)")
     print(f"goals: {goals}")
     report = {
         "description": "Eqs. 17-18 solvers on the same random states; times per solve, one thread",
@@ -505,6 +518,7 @@ def main(argv=None):
         "groups": groups,
         "speedup_vs_snopt_median": speedup,
         "speedup_vs_snopt_step_limit_median": speedup_limited,
+        "speedup_vs_snopt_single_run_median": speedup_single,
         "goals": goals,
     }
     options.output.parent.mkdir(parents=True, exist_ok=True)
