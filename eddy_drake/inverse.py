@@ -45,8 +45,9 @@ Algorithm (all sources in the same few array operations; in Python the time is c
 4. The source with the lowest cost wins.  psi and xi are read off its axis (no projection needed:
    the sphere has no bounds), and m's bound is exact through the clip.
 
-Measured (analysis/bench_inverse.py): ~0.35 ms per solve with four sources; the returned cost is
-within 1e-4 |y|^2 of a dense-grid global optimum in every one of thousands of random states.
+Measured (analysis/bench_inverse.py, four sources): 0.3-0.4 ms per solve with warm caches, ~0.7 ms
+for a cold call; the returned cost was within 1e-7 |y|^2 of an independent dense-grid global
+optimum in each of 6000 random states (2-6 sources, tank and 6-DOF, both policies).
 
 The Pham-2021 baseline (``solve_*_discrete``) is the same problem with theta, the angle between
 omega_hat and rho_hat, restricted to 0, 90 or 180 degrees: the two poles of the local frame and a
