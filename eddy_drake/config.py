@@ -131,18 +131,18 @@ class EstimatorConfig:
     batch_size: int = 25
     method: str = "momentum"  # momentum | gradient
     use_prior: bool = True
-    prior_weight: float = (
-        1e-5  # Eq. 25 in the scaled variables (r, sigma * 1e-9), vs Eq. 20's units
-    )
+    # Eq. 25's weight in the scaled variables (r, sigma * 1e-9) against Eq. 20 in acceleration_scale
+    # units; 1e4 is a prior "std" of 0.01 (1 cm, 1e7 S/m), firm because the tracker's errors are
+    # correlated over its window (analysis/fig9_adaptive_spheres.py measured 1e-5 ... 1e4).
+    prior_weight: float = 1e4
     prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
     prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
     angular_acceleration_weight: float = 1e-3  # Q of Eq. 20 on angular vs linear accelerations
     # Eq. 20's residuals are divided by this (m/s^2), so the loss counts squared "noise units" and
     # the prior weight has a meaning independent of the task's scale (the paper gives no Q).
     acceleration_scale: float = 1e-4
-    acceleration_horizon: int = (
-        10  # control periods per acceleration sample (1 = Eq. 20 as written)
-    )
+    # Control periods per acceleration sample (1 = Eq. 20 as written).
+    acceleration_horizon: int = 10
     start_time_s: float = 20.0  # no parameter step before the tracker's window has filled
     momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
     initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma

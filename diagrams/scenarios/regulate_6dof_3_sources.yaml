@@ -23,6 +23,8 @@ controller:
   position_damping: 0.2
   orientation_stiffness: 0.01
   orientation_damping: 0.2
+  nominal_mass: 0.30         # wrench policy only: the copper sphere (no raft in 6-DOF)
+  nominal_inertia: 4.8e-5
 estimator:
   enabled: true
   initial_radius: 0.01
