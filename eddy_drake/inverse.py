@@ -53,12 +53,21 @@ The Pham-2021 baseline (``solve_*_discrete``) is the same problem with theta, th
 omega_hat and rho_hat, restricted to 0, 90 or 180 degrees: the two poles of the local frame and a
 one-dimensional search on its equator (any axis in the plane orthogonal to rho).
 
+Backends.  The public solvers take ``backend="numba" | "numpy" | None`` (None: ``DEFAULT_BACKEND``,
+"numba" when numba is installed).  "numba" runs the same steps as the numpy kernels below, with the
+same constants and stopping rule, as compiled scalar loops (``eddy_drake.inverse_kernels``); the
+problem preparation (validation, frames, h and H) stays here.  numba is imported and the kernels
+compiled on the first solve, not at import (a few seconds; ``cache=True`` keeps the machine code in
+``__pycache__`` for later processes).  Measured: ~0.1 ms per solve with four sources, of which the
+compiled kernel is ~0.03 ms and the numpy preparation and result ~0.07 ms.
+
 Public functions validate their inputs (ValueError naming the argument); the array kernels below them
 are the hot path and document their preconditions instead.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from dataclasses import dataclass
 
@@ -488,8 +497,10 @@ def _stencil(half_width: float, points_per_side: int, dimension: int) -> np.ndar
 # farthest point of the sphere from the 512-point lattice is ~0.09 rad away; the equator grid's
 # half spacing is 0.065 rad) and leaves each seed within ~0.02 rad of the minimum, from where one
 # Newton step usually converges.
-_SPHERE_STENCIL_T = _stencil(0.1, 9, 2).T.copy()
-_EQUATOR_STENCIL_T = _stencil(0.07, 7, 1).T.copy()
+_SPHERE_STENCIL = _stencil(0.1, 9, 2)
+_EQUATOR_STENCIL = _stencil(0.07, 7, 1)
+_SPHERE_STENCIL_T = _SPHERE_STENCIL.T.copy()
+_EQUATOR_STENCIL_T = _EQUATOR_STENCIL.T.copy()
 #: The search ends when the Newton model predicts less than this (relative) decrease.
 _CONVERGED_DECREASE = 1e-7
 #: Candidates this much (relative cost) above the best one no longer hold up termination.
@@ -843,6 +854,68 @@ def _prepare(
     )
 
 
+# ---------------------------------------------------------------------------------------------
+# Backends: the numpy kernels above, or the same algorithm compiled by numba.
+# ---------------------------------------------------------------------------------------------
+
+#: Backend names accepted by the public functions' ``backend`` keyword.
+BACKENDS = ("numba", "numpy")
+#: The default backend: "numba" where numba is installed (no import or compile happens here:
+#: ``eddy_drake.inverse_kernels`` is imported, and compiled, on the first solve that uses it).
+DEFAULT_BACKEND = "numba" if importlib.util.find_spec("numba") is not None else "numpy"
+
+
+def _compiled_continuous(problem: InverseProblem):
+    from eddy_drake import inverse_kernels
+
+    position, local_v, s, per_source = inverse_kernels.solve_continuous(
+        problem.stacked,
+        _GRID,
+        _GRID_FEATURES,
+        _GRID_PAIRS,
+        _GRID_TANGENTS,
+        _GRID_NEIGHBOURS,
+        _SEPARATION_COS,
+        _SECOND_SEED_MARGIN,
+        _SPHERE_STENCIL,
+    )
+    return int(position), local_v, float(s), per_source
+
+
+def _compiled_discrete(problem: InverseProblem):
+    from eddy_drake import inverse_kernels
+
+    position, local_v, s, per_source = inverse_kernels.solve_discrete(
+        problem.stacked,
+        _EQUATOR,
+        _EQUATOR_FEATURES,
+        _EQUATOR_PAIRS,
+        _EQUATOR_TANGENTS,
+        _POLES,
+        _POLE_FEATURES,
+        _POLE_PAIRS,
+        _EQUATOR_STENCIL,
+    )
+    return int(position), local_v, float(s), per_source
+
+
+_KERNELS = {
+    ("continuous", "numpy"): solve_continuous,
+    ("discrete", "numpy"): solve_discrete,
+    ("continuous", "numba"): _compiled_continuous,
+    ("discrete", "numba"): _compiled_discrete,
+}
+
+
+def _kernel(kind: str, backend: str | None):
+    backend = DEFAULT_BACKEND if backend is None else backend
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: expected one of {BACKENDS} or None, got {backend!r}")
+    if backend == "numba" and DEFAULT_BACKEND != "numba":
+        raise ValueError("backend: 'numba' requested but numba is not installed")
+    return _KERNELS[kind, backend]
+
+
 def _solve(problem: InverseProblem, kernel) -> InverseResult:
     if problem.target_norm == 0.0:
         return _zero_result(problem)
@@ -930,6 +1003,7 @@ def solve_wrench(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseResult:
     """Wrench control policy, Eq. 17: the single-source command closest to ``desired_wrench``.
 
@@ -945,6 +1019,8 @@ def solve_wrench(
         frequency_hz: dipole rotation frequency (Eq. 1), Hz.
         coefficients: Table 1 set, "experiment" or "fea".
         active: optional (n,) boolean mask of usable sources (a failed source is excluded).
+        backend: "numba" (compiled kernel), "numpy", or None for ``DEFAULT_BACKEND``; both run
+            the same algorithm and return the same result up to rounding.
 
     Returns:
         The InverseResult; its cost is the Q-weighted squared wrench error.
@@ -952,7 +1028,7 @@ def solve_wrench(
     Raises:
         ValueError: naming the argument, for non-finite values, wrong shapes, non-positive
             radius/conductivity/max_dipole/frequency_hz, negative weights, a source inside the
-            sphere, or an ``active`` mask with no usable source.
+            sphere, an ``active`` mask with no usable source, or an unknown ``backend``.
     """
     problem = _prepare(
         source_positions,
@@ -968,7 +1044,7 @@ def solve_wrench(
         coefficients,
         active,
     )
-    return _solve(problem, solve_continuous)
+    return _solve(problem, _kernel("continuous", backend))
 
 
 def solve_acceleration(
@@ -984,6 +1060,7 @@ def solve_acceleration(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseResult:
     """Inverse-dynamics control policy, Eq. 18: minimises ||a_des - M^-1 w||^2_Q.
 
@@ -1009,7 +1086,7 @@ def solve_acceleration(
         coefficients=coefficients,
         active=active,
     )
-    return _solve(problem, solve_continuous)
+    return _solve(problem, _kernel("continuous", backend))
 
 
 def solve_wrench_discrete(
@@ -1024,6 +1101,7 @@ def solve_wrench_discrete(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseResult:
     """Pham et al. (2021) baseline of Eq. 17: theta restricted to 0, 90 or 180 degrees.
 
@@ -1044,7 +1122,7 @@ def solve_wrench_discrete(
         coefficients,
         active,
     )
-    return _solve(problem, solve_discrete)
+    return _solve(problem, _kernel("discrete", backend))
 
 
 def solve_acceleration_discrete(
@@ -1060,6 +1138,7 @@ def solve_acceleration_discrete(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseResult:
     """Pham et al. (2021) baseline of Eq. 18: theta restricted to 0, 90 or 180 degrees."""
     problem = prepare_acceleration_problem(
@@ -1075,4 +1154,4 @@ def solve_acceleration_discrete(
         coefficients=coefficients,
         active=active,
     )
-    return _solve(problem, solve_discrete)
+    return _solve(problem, _kernel("discrete", backend))

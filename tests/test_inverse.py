@@ -7,6 +7,8 @@ so the cost is a quadratic in m^2), and zooms in around the best few grid axes o
 """
 
 import functools
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -586,22 +588,72 @@ def test_invalid_inputs_raise_value_error_naming_the_argument():
 # ---------------------------------------------------------------------------------------------
 
 
-def test_quality_against_dense_reference():
-    """>= 99% of random states within 1e-4 ||Q^1/2 y||^2 of the global optimum."""
+@functools.cache
+def quality_cases():
+    """200 random states (every layout x policy x (un)reachable) with their reference optima."""
     rng = np.random.default_rng(2024)
-    gaps, covered = [], set()
+    cases = []
     for index in range(200):
         case = random_case(
             rng,
             layout=LAYOUTS[index % len(LAYOUTS)],
             policy=("wrench", "acceleration")[(index // len(LAYOUTS)) % 2],
         )
+        cases.append((case, reference_optimum(case)))
+    return tuple(cases)
+
+
+@pytest.mark.parametrize("backend", inverse.BACKENDS)
+def test_quality_against_dense_reference(backend):
+    """>= 99% of random states within 1e-4 ||Q^1/2 y||^2 of the global optimum."""
+    if backend not in available_backends():
+        pytest.fail(f"backend {backend!r} not available here (is numba installed?)")
+    gaps, covered = [], set()
+    for case, reference in quality_cases():
         covered.add((case["layout"], case["policy"], case["kind"] == "reachable"))
-        result = solve(case)
-        reference = reference_optimum(case)
+        result = solve(case, backend=backend)
         gaps.append((result.cost - reference) / result.target_cost)
     gaps = np.array(gaps)
     assert len(covered) == 2 * 2 * len(LAYOUTS)  # every layout x policy x (un)reachable
     assert np.mean(gaps <= 1e-4) >= 0.99, np.sort(gaps)[-5:]
     # and the reference is a genuine optimum: the solver does not beat it by more than noise
     assert np.mean(gaps < -1e-4) <= 0.01
+
+
+# ---------------------------------------------------------------------------------------------
+# Backends.
+# ---------------------------------------------------------------------------------------------
+
+
+def available_backends():
+    return inverse.BACKENDS if inverse.DEFAULT_BACKEND == "numba" else ("numpy",)
+
+
+def test_default_backend_is_compiled_and_import_does_not_compile():
+    # numba is a dependency (pyproject.toml), so it is the default; importing the module must
+    # neither import numba nor compile (that happens on the first solve).
+    assert inverse.DEFAULT_BACKEND == "numba"
+    code = "import sys, eddy_drake.inverse; assert 'numba' not in sys.modules, 'numba imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_both_backends_meet_the_behavioural_checks_on_a_known_command(discrete):
+    # A reachable target from a hand-picked command: source 1 of a tetrahedron at m = 30 with the
+    # axis along x; both backends give back (nearly) zero cost; the discrete one whenever the
+    # axis is at theta = 90 degrees from rho, which it is here (object at the centre, rho = -P_1).
+    positions = equidistant_layout(4, 0.1).positions
+    rho = -positions[1]
+    axis = np.cross(rho, [0.0, 0.0, 1.0])
+    axis = axis / np.linalg.norm(axis)
+    target = sphere_wrench(rho, axis, 30.0, 0.02, 5.8e7, coefficients=COEFFICIENTS)
+    weights = np.ones(6)
+    solver = inverse.solve_wrench_discrete if discrete else inverse.solve_wrench
+    for backend in available_backends():
+        result = solver(positions, np.zeros(3), target, weights, 0.02, 5.8e7, backend=backend)
+        assert result.cost <= 1e-6 * result.target_cost
+        assert result.source_index == 1
+        assert result.dipole_strength == pytest.approx(30.0, rel=1e-3)
+        assert abs(result.omega_hat @ axis) == pytest.approx(1.0, abs=1e-3)
+    with pytest.raises(ValueError, match="backend"):
+        solver(positions, np.zeros(3), target, weights, 0.02, 5.8e7, backend="fortran")
