@@ -320,19 +320,36 @@ def _build_problem(
     table,
     sources,
     source_count,
+    compiled=False,
 ) -> InverseProblem:
-    """Precomputes everything of one call.  Preconditions: validated inputs, distance > radius."""
+    """Precomputes everything of one call.  Preconditions: validated inputs, distance > radius.
+
+    ``compiled``: the per-source products in one compiled call (``inverse_kernels``) instead of
+    numpy's ~15 small array calls; the same numbers up to rounding.
+    """
     rho_hat = rho / distance[:, None]
-    frames = orthonormal_frames(rho_hat)
     magnitudes = canonical_magnitudes_per_dipole_squared(
         distance, radius, conductivity, frequency_hz, table
     )
-    local = (magnitudes @ _LOCAL_BASIS).reshape(-1, 2, 3, 5)
-    wrench_basis = (frames[:, None] @ local).reshape(-1, 6, 5)
     target_norm = math.sqrt(float(target @ target))
+    if compiled and target_norm > 0.0:
+        from eddy_drake import inverse_kernels
+
+        matrix = np.diag(transform) if transform.ndim == 1 else transform
+        frames, wrench_basis, scaled, stacked, finite = inverse_kernels.build_problem(
+            rho_hat, magnitudes, _LOCAL_BASIS, matrix, target, target_norm, max_dipole
+        )
+        if not finite:
+            raise ValueError(
+                "radius/conductivity/frequency_hz: the model's wrench overflows float64 here"
+            )
+    else:
+        frames = orthonormal_frames(rho_hat)
+        local = (magnitudes @ _LOCAL_BASIS).reshape(-1, 2, 3, 5)
+        wrench_basis = (frames[:, None] @ local).reshape(-1, 6, 5)
     if target_norm == 0.0:
         scaled = stacked = np.zeros((len(sources), 6, 5))
-    else:
+    elif not compiled:
         scaled = _apply_transform(transform, wrench_basis) * (max_dipole**2 / target_norm)
         linear = (target / target_norm) @ scaled  # h = K^T y / |y|
         stacked = np.concatenate((linear[:, None, :], scaled.transpose(0, 2, 1) @ scaled), axis=1)
@@ -786,6 +803,7 @@ def _prepare(
     frequency_hz,
     coefficients,
     active,
+    backend=None,
 ) -> InverseProblem:
     """Validates the public arguments and builds the scaled problem (Eq. 17 or, with a mass
     matrix, Eq. 18)."""
@@ -851,6 +869,7 @@ def _prepare(
         table,
         sources,
         count,
+        _backend_name(backend) == "numba",
     )
 
 
@@ -871,8 +890,8 @@ def _compiled_continuous(problem: InverseProblem):
     position, local_v, s, per_source = inverse_kernels.solve_continuous(
         problem.stacked,
         _GRID,
-        _GRID_FEATURES,
-        _GRID_PAIRS,
+        _GRID_FEATURES_T,
+        _GRID_PAIRS_T,
         _GRID_TANGENTS,
         _GRID_NEIGHBOURS,
         _SEPARATION_COS,
@@ -888,16 +907,25 @@ def _compiled_discrete(problem: InverseProblem):
     position, local_v, s, per_source = inverse_kernels.solve_discrete(
         problem.stacked,
         _EQUATOR,
-        _EQUATOR_FEATURES,
-        _EQUATOR_PAIRS,
-        _EQUATOR_TANGENTS,
+        _EQUATOR_FEATURES_T,
+        _EQUATOR_PAIRS_T,
+        _EQUATOR_TANGENTS_C,
         _POLES,
-        _POLE_FEATURES,
-        _POLE_PAIRS,
+        _POLE_FEATURES_T,
+        _POLE_PAIRS_T,
         _EQUATOR_STENCIL,
     )
     return int(position), local_v, float(s), per_source
 
+
+# The grids transposed (feature-major) and contiguous, as the compiled kernels take them.
+_GRID_FEATURES_T = np.ascontiguousarray(_GRID_FEATURES.T)
+_GRID_PAIRS_T = np.ascontiguousarray(_GRID_PAIRS.T)
+_EQUATOR_FEATURES_T = np.ascontiguousarray(_EQUATOR_FEATURES.T)
+_EQUATOR_PAIRS_T = np.ascontiguousarray(_EQUATOR_PAIRS.T)
+_EQUATOR_TANGENTS_C = np.ascontiguousarray(_EQUATOR_TANGENTS)
+_POLE_FEATURES_T = np.ascontiguousarray(_POLE_FEATURES.T)
+_POLE_PAIRS_T = np.ascontiguousarray(_POLE_PAIRS.T)
 
 _KERNELS = {
     ("continuous", "numpy"): solve_continuous,
@@ -907,13 +935,17 @@ _KERNELS = {
 }
 
 
-def _kernel(kind: str, backend: str | None):
+def _backend_name(backend: str | None) -> str:
     backend = DEFAULT_BACKEND if backend is None else backend
     if backend not in BACKENDS:
         raise ValueError(f"backend: expected one of {BACKENDS} or None, got {backend!r}")
     if backend == "numba" and DEFAULT_BACKEND != "numba":
         raise ValueError("backend: 'numba' requested but numba is not installed")
-    return _KERNELS[kind, backend]
+    return backend
+
+
+def _kernel(kind: str, backend: str | None):
+    return _KERNELS[kind, _backend_name(backend)]
 
 
 def _solve(problem: InverseProblem, kernel) -> InverseResult:
@@ -940,8 +972,10 @@ def prepare_wrench_problem(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseProblem:
-    """The validated, scaled problem of Eq. 17 (for benchmarks and custom solvers)."""
+    """The validated, scaled problem of Eq. 17 (for benchmarks and custom solvers); ``backend``
+    picks who computes the per-source products (as in ``solve_wrench``)."""
     return _prepare(
         source_positions,
         object_position,
@@ -955,6 +989,7 @@ def prepare_wrench_problem(
         frequency_hz,
         coefficients,
         active,
+        backend,
     )
 
 
@@ -971,8 +1006,10 @@ def prepare_acceleration_problem(
     frequency_hz=15.0,
     coefficients="experiment",
     active=None,
+    backend=None,
 ) -> InverseProblem:
-    """The validated, scaled problem of Eq. 18 (for benchmarks and custom solvers)."""
+    """The validated, scaled problem of Eq. 18 (for benchmarks and custom solvers); ``backend``
+    as in ``solve_wrench``."""
     if mass_matrix is None:
         raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
     return _prepare(
@@ -988,6 +1025,7 @@ def prepare_acceleration_problem(
         frequency_hz,
         coefficients,
         active,
+        backend,
     )
 
 
@@ -1043,6 +1081,7 @@ def solve_wrench(
         frequency_hz,
         coefficients,
         active,
+        backend,
     )
     return _solve(problem, _kernel("continuous", backend))
 
@@ -1085,6 +1124,7 @@ def solve_acceleration(
         frequency_hz=frequency_hz,
         coefficients=coefficients,
         active=active,
+        backend=backend,
     )
     return _solve(problem, _kernel("continuous", backend))
 
@@ -1121,6 +1161,7 @@ def solve_wrench_discrete(
         frequency_hz,
         coefficients,
         active,
+        backend,
     )
     return _solve(problem, _kernel("discrete", backend))
 
@@ -1153,5 +1194,6 @@ def solve_acceleration_discrete(
         frequency_hz=frequency_hz,
         coefficients=coefficients,
         active=active,
+        backend=backend,
     )
     return _solve(problem, _kernel("discrete", backend))

@@ -39,7 +39,7 @@ _ITERATIONS = 6
 _LENGTHS = (0.0, 1.0, 0.5, 0.25, 0.125, 0.0625)
 
 
-@numba.njit(cache=True, fastmath=False)
+@numba.njit(cache=True)
 def _cost(stacked, j, x, y, z):
     """Reduced cost f and optimal s of source j at the unit local direction (x, y, z)."""
     c2 = z * z
@@ -55,35 +55,34 @@ def _cost(stacked, j, x, y, z):
     return 1.0 + s * (s * q - 2.0 * p), s
 
 
-@numba.njit(cache=True)
-def _grid_costs(stacked, grid_features, grid_pairs):
-    """f and s (G, k) of every source on a fixed grid (features (G, 5), pair products (G, 15))."""
+# fastmath (reassociation, no NaN/Inf semantics; inputs are finite) lets the loop over G vectorise.
+@numba.njit(cache=True, fastmath=True)
+def _grid_costs(stacked, features_t, pairs_t):
+    """f and s (k, G) of every source on a fixed grid, given its features (5, G) and pair
+    products phi_a phi_b, a <= b, (15, G) (transposed so that the loop over G vectorises)."""
     count = stacked.shape[0]
-    points = grid_features.shape[0]
-    linear = np.empty((count, 5))
-    quadratic = np.empty((count, 15))
+    points = features_t.shape[1]
+    grid_f = np.empty((count, points))
+    grid_s = np.empty((count, points))
+    quadratic = np.empty(15)
     for j in range(count):
-        for a in range(5):
-            linear[j, a] = stacked[j, 0, a]
         column = 0
         for a in range(5):
             for b in range(a, 5):
-                multiplicity = 1.0 if a == b else 2.0
-                quadratic[j, column] = multiplicity * stacked[j, 1 + a, b]
+                quadratic[column] = (1.0 if a == b else 2.0) * stacked[j, 1 + a, b]
                 column += 1
-    grid_f = np.empty((points, count))
-    grid_s = np.empty((points, count))
-    for g in range(points):
-        for j in range(count):
-            p = 0.0
-            for a in range(5):
-                p += grid_features[g, a] * linear[j, a]
+        l0, l1, l2, l3, l4 = (stacked[j, 0, 0], stacked[j, 0, 1], stacked[j, 0, 2],
+                              stacked[j, 0, 3], stacked[j, 0, 4])  # fmt: skip
+        for g in range(points):
+            p = (l0 * features_t[0, g] + l1 * features_t[1, g] + l2 * features_t[2, g]
+                 + l3 * features_t[3, g] + l4 * features_t[4, g])  # fmt: skip
             q = 0.0
             for a in range(15):
-                q += grid_pairs[g, a] * quadratic[j, a]
-            s = min(max(p / (q + _TINY), 0.0), 1.0)
-            grid_f[g, j] = 1.0 + s * (s * q - 2.0 * p)
-            grid_s[g, j] = s
+                q += quadratic[a] * pairs_t[a, g]
+            s = p / (q + _TINY)
+            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+            grid_f[j, g] = 1.0 + s * (s * q - 2.0 * p)
+            grid_s[j, g] = s
     return grid_f, grid_s
 
 
@@ -312,12 +311,12 @@ def solve_continuous(
     for j in range(count):
         best = 0
         for g in range(1, points):
-            if grid_f[g, j] < grid_f[best, j]:
+            if grid_f[j, g] < grid_f[j, best]:
                 best = g
         first[j] = best
     lowest_first = np.inf
     for j in range(count):
-        lowest_first = min(lowest_first, grid_f[first[j], j])
+        lowest_first = min(lowest_first, grid_f[j, first[j]])
     # Second seeds: the best grid point of a source away from its first, if it is a local
     # minimum of the grid and nearly as good as the best of all sources.
     extra = np.empty(count, dtype=np.int64)
@@ -331,16 +330,16 @@ def solve_continuous(
             dot += grid[g, 2] * grid[anchor, 2]
             if dot >= separation_cos:
                 continue
-            if second < 0 or grid_f[g, j] < grid_f[second, j]:
+            if second < 0 or grid_f[j, g] < grid_f[j, second]:
                 second = g
         if second < 0:
             continue
-        value = grid_f[second, j]
+        value = grid_f[j, second]
         if not value < lowest_first + second_seed_margin:
             continue
         is_local_minimum = True
         for n in range(grid_neighbours.shape[1]):
-            if grid_f[grid_neighbours[second, n], j] < value:
+            if grid_f[j, grid_neighbours[second, n]] < value:
                 is_local_minimum = False
         if is_local_minimum:
             extra[extras] = j
@@ -393,7 +392,7 @@ def solve_discrete(
     for j in range(count):
         seed = 0
         for g in range(1, equator.shape[0]):
-            if equator_f[g, j] < equator_f[seed, j]:
+            if equator_f[j, g] < equator_f[j, seed]:
                 seed = g
         v[j] = equator[seed]
         tangents[j] = equator_tangents[seed]
@@ -406,8 +405,8 @@ def solve_discrete(
         mode[j] = 0
         per_source[j] = f[j]
         for pole in range(2):  # theta = 0, then theta = 180 degrees
-            if pole_f[pole, j] < per_source[j]:
-                per_source[j] = pole_f[pole, j]
+            if pole_f[j, pole] < per_source[j]:
+                per_source[j] = pole_f[j, pole]
                 mode[j] = pole + 1
     best = 0
     for j in range(1, count):
@@ -416,4 +415,73 @@ def solve_discrete(
     if mode[best] == 0:
         return best, v[best].copy(), s[best], per_source
     pole = mode[best] - 1
-    return best, poles[pole].copy(), pole_s[pole, best], per_source
+    return best, poles[pole].copy(), pole_s[best, pole], per_source
+
+
+@numba.njit(cache=True)
+def build_problem(rho_hat, magnitudes, local_basis, transform, target, target_norm, max_dipole):
+    """Compiled per-source preparation of ``inverse._build_problem`` (target_norm > 0).
+
+    Args:
+        rho_hat: (k, 3) unit vectors from the sources to the object.
+        magnitudes: (k, 5) Eq. 1 magnitudes per A^2 m^4 (F0, T0, F90, Fphi, Ttheta).
+        local_basis: (5, 30) ``inverse._LOCAL_BASIS``.
+        transform: A as a (6, 6) matrix.
+        target: (6,) y.
+
+    Returns:
+        (frames (k, 3, 3), wrench_basis (k, 6, 5), scaled (k, 6, 5), stacked (k, 6, 5), finite):
+        as the fields of ``inverse.InverseProblem``; ``finite`` is False if anything overflowed.
+    """
+    count = rho_hat.shape[0]
+    frames = np.empty((count, 3, 3))
+    wrench_basis = np.empty((count, 6, 5))
+    scaled = np.empty((count, 6, 5))
+    stacked = np.empty((count, 6, 5))
+    local = np.empty((6, 5))
+    factor = max_dipole * max_dipole / target_norm
+    finite = True
+    for j in range(count):
+        # Householder frame of ``inverse.orthonormal_frames``: third column rho_hat.
+        sign = math.copysign(1.0, rho_hat[j, 2])
+        m0, m1, m2 = sign * rho_hat[j, 0], sign * rho_hat[j, 1], sign * rho_hat[j, 2]
+        w = (m0, m1, m2 + 1.0)
+        scale = 1.0 / (1.0 + m2)
+        for a in range(3):
+            for b in range(3):
+                value = w[a] * scale * w[b] - (1.0 if a == b else 0.0)
+                frames[j, a, b] = value * sign if b > 0 else value
+        for row in range(6):
+            for feature in range(5):
+                total = 0.0
+                for magnitude in range(5):
+                    total += magnitudes[j, magnitude] * local_basis[magnitude, 5 * row + feature]
+                local[row, feature] = total
+        for half in range(2):  # force, torque: rotate the local vectors into the world frame
+            for a in range(3):
+                for feature in range(5):
+                    total = 0.0
+                    for b in range(3):
+                        total += frames[j, a, b] * local[3 * half + b, feature]
+                    wrench_basis[j, 3 * half + a, feature] = total
+        for a in range(6):
+            for feature in range(5):
+                total = 0.0
+                for b in range(6):
+                    total += transform[a, b] * wrench_basis[j, b, feature]
+                scaled[j, a, feature] = total * factor
+        for feature in range(5):
+            total = 0.0
+            for a in range(6):
+                total += target[a] * scaled[j, a, feature]
+            stacked[j, 0, feature] = total / target_norm
+            for other in range(5):
+                total = 0.0
+                for a in range(6):
+                    total += scaled[j, a, feature] * scaled[j, a, other]
+                stacked[j, 1 + feature, other] = total
+        for a in range(6):
+            for feature in range(5):
+                if not math.isfinite(stacked[j, a, feature]):
+                    finite = False
+    return frames, wrench_basis, scaled, stacked, finite
