@@ -4,7 +4,9 @@ In one process, single-threaded (BLAS threads off; ``--pin`` also pins it to one
 random states, every method solves the same problem (one source, m in [0, m_max], axis (psi, xi) of Eq. 8, Q-weighted least squares):
 
 * ours: ``eddy_drake.inverse.solve_wrench`` / ``solve_acceleration`` (grid seeding, stencil,
-  batched Riemannian Newton; validation included in the time);
+  batched Riemannian Newton; validation included in the time), with the compiled (numba) backend
+  and with the numpy backend (the same algorithm); the first solve of a fresh process (numba
+  compiling, or loading its cache) is measured separately in subprocesses;
 * the Pham-2021 discrete baseline (``solve_*_discrete``): a restricted problem, timed for
   reference; its "within 1e-4" column measures what the restriction costs, not a solver failure;
 * scipy.optimize.minimize L-BFGS-B, scipy.optimize.least_squares (trf), Drake MathematicalProgram
@@ -61,6 +63,8 @@ COEFFICIENTS = "experiment"
 TOLERANCE = 1e-4
 REPEATS = 5
 FAST_METHOD_S = 5e-3
+OURS = "ours, numba (grid + stencil + Newton)"
+OURS_NUMPY = "ours, numpy (same algorithm)"
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_inverse.json"
 # Only m is a true bound: the axis angles are periodic, and boxing them (psi in [0, pi], xi in
 # [-pi, pi]) strands general-purpose solvers on the box edges (L-BFGS-B within 1e-4 of the best in
@@ -154,20 +158,56 @@ def prepare(case):
 # ---------------------------------------------------------------------------------------------
 
 
-def ours(case):
+def ours(case, backend=None):
     if case["policy"] == "wrench":
-        return inverse.solve_wrench(*case["args"], coefficients=COEFFICIENTS).cost
+        return inverse.solve_wrench(*case["args"], coefficients=COEFFICIENTS, backend=backend).cost
     return inverse.solve_acceleration(
-        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS
+        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS, backend=backend
     ).cost
 
 
-def discrete_baseline(case):
+def discrete_baseline(case, backend=None):
     if case["policy"] == "wrench":
-        return inverse.solve_wrench_discrete(*case["args"], coefficients=COEFFICIENTS).cost
+        return inverse.solve_wrench_discrete(
+            *case["args"], coefficients=COEFFICIENTS, backend=backend
+        ).cost
     return inverse.solve_acceleration_discrete(
-        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS
+        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS, backend=backend
     ).cost
+
+
+FIRST_CALL_SCRIPT = """
+import time
+import numpy as np
+from eddy_drake import inverse
+from eddy_drake.sources import equidistant_layout
+start = time.perf_counter()
+inverse.solve_wrench(equidistant_layout(4, 0.1).positions, np.zeros(3),
+                     [1e-4, 0, 0, 0, 0, 1e-6], np.ones(6), 0.02, 5.8e7, backend="numba")
+print(time.perf_counter() - start)
+"""
+
+
+def first_call_seconds():
+    """First solve in a fresh process: with an empty numba cache (compiles), then with it filled."""
+    import subprocess
+    import sys
+    import tempfile
+
+    seconds = {}
+    with tempfile.TemporaryDirectory() as cache:
+        environment = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("empty cache (compile)", "cache filled"):
+            output = subprocess.run(
+                [sys.executable, "-c", FIRST_CALL_SCRIPT],
+                env=environment,
+                check=True,
+                capture_output=True,
+                text=True,
+                cwd=Path(__file__).resolve().parent.parent,
+            ).stdout
+            seconds[label] = float(output.split()[-1])
+    return seconds
 
 
 def paper_starts(problem):
@@ -323,8 +363,10 @@ def method_table():
     from pydrake.solvers import IpoptSolver, SnoptSolver, SolverOptions
 
     methods = {
-        "ours (grid + stencil + Newton)": ours,
-        "discrete baseline (Pham 2021)": discrete_baseline,
+        OURS: ours,
+        OURS_NUMPY: lambda case: ours(case, "numpy"),
+        "discrete baseline (Pham 2021), numba": discrete_baseline,
+        "discrete baseline (Pham 2021), numpy": lambda case: discrete_baseline(case, "numpy"),
         "scipy L-BFGS-B, 2 starts/source": lbfgsb,
         "scipy least_squares trf, 2 starts/source": least_squares_trf,
     }
@@ -453,6 +495,7 @@ def main(argv=None):
     if options.pin and hasattr(os, "sched_setaffinity"):
         core = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {core})
+    import numba
     import pydrake
 
     methods = method_table()
@@ -471,7 +514,8 @@ def main(argv=None):
     for group in groups:
         print_group(group)
     headline = groups[0]["methods"]
-    ours_row = headline["ours (grid + stencil + Newton)"]
+    ours_row = headline[OURS]
+    numpy_row = headline[OURS_NUMPY]
     snopt_row = headline.get("Drake SNOPT, 2 starts/source")
     speedup = None if snopt_row is None else snopt_row["median_ms"] / ours_row["median_ms"]
     limited_row = headline.get("Drake SNOPT step limit 0.1, 2 starts/src")
@@ -487,15 +531,21 @@ def main(argv=None):
         "median_ms_at_most_0.5": ours_row["median_ms"] <= 0.5,
         "speedup_vs_snopt_at_least_40": speedup is not None and speedup >= 40.0,
         "quality_at_least_0.99": all(
-            group["methods"]["ours (grid + stencil + Newton)"]["within_1e-4_of_best"] >= 0.99
+            group["methods"][method]["within_1e-4_of_best"] >= 0.99
             for group in groups
+            for method in (OURS, OURS_NUMPY)
         ),
     }
+    speedup_numpy = None if snopt_row is None else snopt_row["median_ms"] / numpy_row["median_ms"]
     print(
         f"\nours vs SNOPT multistart (ratio of medians, 4 sources 6-DOF): "
         f"{'n/a' if speedup is None else f'{speedup:.1f}x'} (default options), "
         f"{'n/a' if speedup_limited is None else f'{speedup_limited:.1f}x'} (step limit 0.1)"
     )
+    if speedup_numpy is not None:
+        print(f"numpy backend vs SNOPT (ratio of medians): {speedup_numpy:.1f}x")
+    compile_seconds = first_call_seconds()
+    print(f"first solve in a fresh process, seconds: {compile_seconds}")
     if speedup_single is not None:
         print(f"the same on single runs of every method: {speedup_single:.1f}x (default options)")
     print(f"goals: {goals}")
@@ -514,11 +564,14 @@ def main(argv=None):
             "numpy": np.__version__,
             "scipy": scipy.__version__,
             "drake": getattr(pydrake, "__version__", "unknown"),
+            "numba": numba.__version__,
         },
         "groups": groups,
         "speedup_vs_snopt_median": speedup,
         "speedup_vs_snopt_step_limit_median": speedup_limited,
         "speedup_vs_snopt_single_run_median": speedup_single,
+        "speedup_numpy_backend_vs_snopt_median": speedup_numpy,
+        "first_solve_seconds_numba": compile_seconds,
         "goals": goals,
     }
     options.output.parent.mkdir(parents=True, exist_ok=True)
