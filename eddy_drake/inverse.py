@@ -45,8 +45,8 @@ Algorithm (all sources in the same few array operations; in Python the time is c
 4. The source with the lowest cost wins.  psi and xi are read off its axis (no projection needed:
    the sphere has no bounds), and m's bound is exact through the clip.
 
-Measured (analysis/bench_inverse.py, four sources): 0.3-0.4 ms per solve with warm caches, ~0.7 ms
-for a cold call; the returned cost was within 1e-7 |y|^2 of an independent dense-grid global
+Measured (analysis/bench_inverse.py, four sources, numpy backend): 0.3-0.4 ms per solve with warm
+caches, ~0.7 ms for a cold call (numba backend: below); the returned cost was within 1e-7 |y|^2 of an independent dense-grid global
 optimum in each of 6000 random states (2-6 sources, tank and 6-DOF, both policies).
 
 The Pham-2021 baseline (``solve_*_discrete``) is the same problem with theta, the angle between
@@ -55,11 +55,13 @@ one-dimensional search on its equator (any axis in the plane orthogonal to rho).
 
 Backends.  The public solvers take ``backend="numba" | "numpy" | None`` (None: ``DEFAULT_BACKEND``,
 "numba" when numba is installed).  "numba" runs the same steps as the numpy kernels below, with the
-same constants and stopping rule, as compiled scalar loops (``eddy_drake.inverse_kernels``); the
-problem preparation (validation, frames, h and H) stays here.  numba is imported and the kernels
-compiled on the first solve, not at import (a few seconds; ``cache=True`` keeps the machine code in
-``__pycache__`` for later processes).  Measured: ~0.1 ms per solve with four sources, of which the
-compiled kernel is ~0.03 ms and the numpy preparation and result ~0.07 ms.
+same constants and stopping rule, as compiled scalar loops (``eddy_drake.inverse_kernels``), and
+builds the per-source frames, K_i, h and H in one compiled call; validation stays here.  numba is
+imported and the kernels compiled on the first solve, not at import (``cache=True`` keeps the
+machine code in ``__pycache__`` for later processes: ~10 s to compile, ~0.5 s to load).
+Measured: 0.09 ms per solve with four sources (best of 5; 0.27 ms for a cold single call), 60x
+faster than Drake SNOPT multistart in the same run; the compiled parts take ~0.03 ms, the rest is
+validation, the Eq. 1 magnitudes and the result in numpy.
 
 Public functions validate their inputs (ValueError naming the argument); the array kernels below them
 are the hot path and document their preconditions instead.
