@@ -71,11 +71,21 @@ def _grid_costs(stacked, features_t, pairs_t):
             for b in range(a, 5):
                 quadratic[column] = (1.0 if a == b else 2.0) * stacked[j, 1 + a, b]
                 column += 1
-        l0, l1, l2, l3, l4 = (stacked[j, 0, 0], stacked[j, 0, 1], stacked[j, 0, 2],
-                              stacked[j, 0, 3], stacked[j, 0, 4])  # fmt: skip
+        l0, l1, l2, l3, l4 = (
+            stacked[j, 0, 0],
+            stacked[j, 0, 1],
+            stacked[j, 0, 2],
+            stacked[j, 0, 3],
+            stacked[j, 0, 4],
+        )
         for g in range(points):
-            p = (l0 * features_t[0, g] + l1 * features_t[1, g] + l2 * features_t[2, g]
-                 + l3 * features_t[3, g] + l4 * features_t[4, g])  # fmt: skip
+            p = (
+                l0 * features_t[0, g]
+                + l1 * features_t[1, g]
+                + l2 * features_t[2, g]
+                + l3 * features_t[3, g]
+                + l4 * features_t[4, g]
+            )
             q = 0.0
             for a in range(15):
                 q += quadratic[a] * pairs_t[a, g]
@@ -120,7 +130,9 @@ def _row(stacked, j, vx, vy, vz, tangents0, floor, with_hessian, gradient, hessi
     """Derivatives of one Newton row (``inverse.reduced_cost_derivatives``).
 
     Fills ``gradient`` (k,) and, if ``with_hessian``, ``hessian`` (k, k); ``tangents0`` (3, k) are
-    projected onto the tangent plane at v; ``work`` (5, 5) and ``b`` (5, k) are scratch.
+    projected onto the tangent plane at v; on return ``b`` (5, k) holds B = J T (its rows 0-2
+    are the projected tangents, which map tangent coordinates to a step in the local frame);
+    ``work`` (5, 5) is scratch.  ``floor`` is 0 (reduced cost) or 1 (saturated piece f(1, v)).
     Returns the ratio p / q (the unclipped optimal s).
     """
     dimension = tangents0.shape[1]
@@ -226,8 +238,20 @@ def _polish(stacked, owners, v, tangents0, f, strength):
             # Cheap test with the previous point's curvature (factor 4 for its change).
             converged = True
             for i in range(count):
-                _row(stacked, owners[i], v[i, 0], v[i, 1], v[i, 2], tangents0[i], 0.0, False,
-                     gradient, hessian, work, b)  # fmt: skip
+                _row(
+                    stacked,
+                    owners[i],
+                    v[i, 0],
+                    v[i, 1],
+                    v[i, 2],
+                    tangents0[i],
+                    0.0,
+                    False,
+                    gradient,
+                    hessian,
+                    work,
+                    b,
+                )
                 bound = 0.0
                 for d in range(dimension):
                     bound += gradient[d] * gradient[d]
@@ -244,8 +268,20 @@ def _polish(stacked, owners, v, tangents0, f, strength):
             ratio0 = 0.0
             predicted = 0.0
             for piece in range(2):
-                ratio = _row(stacked, owners[i], v[i, 0], v[i, 1], v[i, 2], tangents0[i],
-                             float(piece), True, gradient, hessian, work, b)  # fmt: skip
+                ratio = _row(
+                    stacked,
+                    owners[i],
+                    v[i, 0],
+                    v[i, 1],
+                    v[i, 2],
+                    tangents0[i],
+                    float(piece),
+                    True,
+                    gradient,
+                    hessian,
+                    work,
+                    b,
+                )
                 lowest_pieces[piece] = _newton_step(gradient, hessian, coordinates)
                 for axis in range(3):
                     total = 0.0
