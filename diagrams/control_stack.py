@@ -29,7 +29,10 @@ from systems.pose_tracker import PoseTracker
 from systems.reference_trajectory import ReferenceTrajectorySource
 from systems.wrench_inverse_controller import WrenchInverseController
 
-TRACKER_INGEST_DELAY_S = 1e-4  # after the sensor's sample, so the fresh sample is read
+# The ingest runs at the sensor's instants (so the integrator is interrupted once, not twice, per
+# sample) and so takes in the previous sample; the fit also appends the newest one, so no sample is
+# lost and the fit is not delayed.
+TRACKER_INGEST_DELAY_S = 0.0
 TRACKER_FIT_LEAD_S = 2e-3  # before the control tick, so the controller reads a fresh estimate
 
 
@@ -64,7 +67,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         ReferenceTrajectorySource(scenario_build.reference_trajectory(scenario)),
     )
     # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
-    # ingests each sample just after it is taken and fits just before the control tick, so the
+    # ingests samples at the same instants and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
     # after the tick (diagrams/simulation.py).
     if sensing.kind == "aruco_camera":

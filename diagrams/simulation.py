@@ -287,8 +287,15 @@ def run_simulation(
     body = sim.plant.get_body(sim.body_index)
     failure: list[str] = []
 
+    tank = scenario.tank
+    limit_x = tank.half_width_x - tank.object_clearance
+    limit_y = tank.half_width_y - tank.object_clearance
+
     def monitor(root_context):
         position = sim.plant.EvalBodyPoseInWorld(plant_context, body).translation()
+        # Plain float comparisons first: the monitor runs at every step.
+        if abs(position[0]) <= limit_x and abs(position[1]) <= limit_y:
+            return EventStatus.Succeeded()
         reason = wall_violation(scenario, position)
         if reason is not None:
             failure.append(f"{reason} at t = {root_context.get_time():.1f} s")

@@ -116,11 +116,15 @@ def empty_window(capacity: int) -> np.ndarray:
 
 
 def newest_time(window: np.ndarray) -> float:
-    """Capture time of the newest valid sample, or -inf for an empty window."""
-    valid = window[:, layouts.MEASUREMENT_VALID] > 0.5
-    if not valid.any():
+    """Capture time of the newest valid sample, or -inf for an empty window.
+
+    ``append_measurement`` only ever puts valid samples, in time order, into the last row, so the
+    newest sample is the last row whenever the window holds any (O(1): this runs at every sample).
+    """
+    last = window[-1]
+    if last[layouts.MEASUREMENT_VALID] <= 0.5:
         return -np.inf
-    return float(window[valid, layouts.MEASUREMENT_TIME].max())
+    return float(last[layouts.MEASUREMENT_TIME])
 
 
 def append_measurement(window: np.ndarray, measurement) -> tuple[np.ndarray, bool]:
