@@ -125,6 +125,11 @@ def nearest_two_fraction(positions, sources, used) -> float:
     return float(np.mean(np.any(nearest == used[:, None], axis=1)))
 
 
+def _share(mask) -> float:
+    """Share of True in ``mask``; 0 for none (a trial shorter than the estimator's start)."""
+    return float(np.mean(mask)) if np.size(mask) else 0.0
+
+
 def trial_record(scenario, run, logs) -> dict:
     """The numbers of one trial (summary, errors, sources, parameters, a decimated path)."""
     from diagrams.outputs import summarize
@@ -164,8 +169,8 @@ def trial_record(scenario, run, logs) -> dict:
         "nearest_two_sources_fraction": nearest_two_fraction(true[valid, 0:3], sources, used),
         "median_parameters": {"radius": float(median[0]), "conductivity": float(median[1])},
         # The §5.4 degenerate corner: at the lower bounds the model predicts (almost) no wrench.
-        "radius_at_lower_bound_fraction": float(np.mean(parameters[adapting, 0] <= 1.1e-3)),
-        "conductivity_at_lower_bound_fraction": float(np.mean(parameters[adapting, 1] <= 2.05e6)),
+        "radius_at_lower_bound_fraction": _share(parameters[adapting, 0] <= 1.1e-3),
+        "conductivity_at_lower_bound_fraction": _share(parameters[adapting, 1] <= 2.05e6),
         "time_of_max_position_error_s": float(t[int(np.argmax(position_error))]),
         "final_parameters": summary["final_parameters"],
         "wall_time_s": summary["wall_time_s"],
@@ -344,10 +349,20 @@ def plot_paths(grouped: dict, objects, path: Path) -> None:
         ax.set_ylim(-0.16, 0.16)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(fontsize=7, loc="upper right")
+    handles = [
+        plt.Line2D([], [], color="k", ls="--", label="desired"),
+        *(
+            plt.Line2D([], [], color=c, label=f"trial (seed {k})")
+            for k, c in enumerate(("tab:blue", "tab:cyan", "navy"))
+        ),
+        plt.Line2D([], [], color="r", marker="x", ls="", mew=2, label="wall hit"),
+        plt.Line2D([], [], color="tab:orange", marker="s", ls="", mec="k", label="field source"),
+        plt.Line2D([], [], color="tab:red", ls=":", label="wall limit of the centre"),
+    ]
+    fig.legend(handles=handles, loc="lower right", fontsize=10, bbox_to_anchor=(0.97, 0.12))
     fig.suptitle(
         "Fig. 14 (sim): adaptive inverse dynamics with the prior, square task, init r = 0.01 m, "
-        "copper sigma and density\n(red dotted: wall limit of the object centre; x: wall hit)",
+        "copper sigma and density",
         fontsize=11,
     )
     fig.tight_layout()
@@ -426,6 +441,16 @@ def plot_sources(trial: dict, name: str, path: Path) -> None:
     plt.close(fig)
 
 
+def plot_all(results: list[dict], objects, plain_results: dict, out: Path) -> None:
+    """The three figures from the trials (``results``: the adaptive ones, or all)."""
+    grouped = _per_object(results, "adaptive")
+    out.mkdir(parents=True, exist_ok=True)
+    plot_paths(grouped, objects, out / f"{NAME}.png")
+    plot_errors(grouped, objects, out / f"{NAME}_errors.png", plain_results or None)
+    cylinder = grouped.get("aluminum_cylinder") or grouped[objects[0]]
+    plot_sources(cylinder[0], cylinder[0]["object"], out / f"{NAME}_sources.png")
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 objects, 1 seed, 120 s")
@@ -435,7 +460,12 @@ def main(argv=None) -> dict:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--no-plain", action="store_true", help="skip the plain-lattice trials")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--replot", type=Path, default=None, help="redraw from this JSON only")
     args = parser.parse_args(argv)
+    if args.replot is not None:
+        report = json.loads(args.replot.read_text())
+        plot_all(report["trials"], list(report["objects"]), report["plain_lattice"], args.out)
+        return report
     quick = args.quick
     objects = args.objects or (["copper_cuboid", "aluminum_box"] if quick else list(OBJECTS))
     seeds = args.seeds or (1 if quick else 3)
@@ -469,12 +499,7 @@ def main(argv=None) -> dict:
     results = run_all(jobs, args.workers)
     grouped = _per_object(results, "adaptive")
     plain_results = {r["object"]: r for r in results if r["group"] == "plain_lattice"}
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    plot_paths(grouped, objects, args.out / f"{NAME}.png")
-    plot_errors(grouped, objects, args.out / f"{NAME}_errors.png", plain_results or None)
-    cylinder = grouped.get("aluminum_cylinder") or grouped[objects[0]]
-    plot_sources(cylinder[0], cylinder[0]["object"], args.out / f"{NAME}_sources.png")
+    plot_all(results, objects, plain_results, args.out)
 
     report = {
         "description": "§5.7 in simulation: adaptive inverse dynamics with the prior on "

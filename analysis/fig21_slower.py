@@ -191,7 +191,7 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
         ax.set_ylim(-0.16, 0.16)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
