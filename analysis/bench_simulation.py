@@ -39,6 +39,9 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     duration = 300.0 if args.quick else args.duration
     rows = []
+    # Warm-up, untimed: imports, numba's compiled-solver cache and first-call costs would otherwise
+    # land on whichever row runs first.
+    run_simulation(load_scenario(CASES[0][1]), duration_s=5.0)
     for label, name, text in CASES:
         scenario = load_scenario(name, scenario_text=text or None)
         trial = duration if scenario.dof == 3 else min(duration, scenario.simulation.duration_s)
