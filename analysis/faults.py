@@ -29,8 +29,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -39,6 +37,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from analysis.parallel import run_trials
 from eddy_drake import metrics  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
 
@@ -155,23 +154,17 @@ def run_trial(job: dict) -> dict:
 
 
 def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    started = time.perf_counter()
-    results = []
-    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
-    iterator = pool.map(run_trial, jobs) if pool else map(run_trial, jobs)
-    try:
-        for k, r in enumerate(iterator, 1):
-            results.append(r)
-            print(
-                f"  {k}/{len(jobs)} {case_label(r['case'])} seed {r['seed']}: "
-                f"{1e3 * r['mean_position_error_m']:.1f} mm, field off {r['field_off_s']:.0f} s, "
-                f"{'ok' if r['completed'] else 'WALL'} ({time.perf_counter() - started:.0f} s wall)",
-                flush=True,
-            )
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return results
+    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
+    return run_trials(
+        run_trial,
+        jobs,
+        workers,
+        lambda r: (
+            f"{case_label(r['case'])} seed {r['seed']}: "
+            f"{1e3 * r['mean_position_error_m']:.1f} mm, field off {r['field_off_s']:.0f} s, "
+            f"{'ok' if r['completed'] else 'WALL'}"
+        ),
+    )
 
 
 def case_label(case: dict) -> str:

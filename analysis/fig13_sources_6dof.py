@@ -28,8 +28,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -38,6 +36,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from analysis.parallel import run_trials  # noqa: E402
 from eddy_drake import metrics, rotations, scenario_build  # noqa: E402
 from eddy_drake.control import pd_acceleration  # noqa: E402
 from eddy_drake.layouts import (  # noqa: E402
@@ -147,22 +146,13 @@ def run_trial(job: dict) -> dict:
 
 
 def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    started = time.perf_counter()
-    results = []
-    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
-    iterator = pool.map(run_trial, jobs) if pool else map(run_trial, jobs)
-    try:
-        for k, result in enumerate(iterator, 1):
-            results.append(result)
-            print(
-                f"  {k}/{len(jobs)}: {result['count']} sources, seed {result['seed']} "
-                f"({time.perf_counter() - started:.0f} s wall)",
-                flush=True,
-            )
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return results
+    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
+    return run_trials(
+        run_trial,
+        jobs,
+        workers,
+        lambda r: f"{r['count']} sources, seed {r['seed']}",
+    )
 
 
 ERROR_KEYS = (

@@ -33,8 +33,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -43,6 +41,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from analysis.parallel import run_trials
 from eddy_drake import metrics, object_library, rotations  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
 from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
@@ -206,25 +205,16 @@ def run_trial(job: dict) -> dict:
 
 def run_all(jobs: list[dict], workers: int) -> list[dict]:
     """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
-    started = time.perf_counter()
-    results = []
-    pool = ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
-    iterator = pool.map(run_trial, jobs) if pool else map(run_trial, jobs)
-    try:
-        for k, result in enumerate(iterator, 1):
-            results.append(result)
-            status = "ok" if result["completed"] else "WALL"
-            print(
-                f"  {k}/{len(jobs)} {result['group']}: {result['object']} seed {result['seed']}: "
-                f"{1e3 * result['mean_position_error_m']:.1f} mm, "
-                f"sat {100 * result['saturation_fraction']:.0f} %, {status} "
-                f"({time.perf_counter() - started:.0f} s wall)",
-                flush=True,
-            )
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return results
+    return run_trials(
+        run_trial,
+        jobs,
+        workers,
+        lambda r: (
+            f"{r['group']}: {r['object']} seed {r['seed']}: "
+            f"{1e3 * r['mean_position_error_m']:.1f} mm, "
+            f"sat {100 * r['saturation_fraction']:.0f} %, {'ok' if r['completed'] else 'WALL'}"
+        ),
+    )
 
 
 def authority_table() -> dict:
