@@ -36,6 +36,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from analysis.compact_json import compact
 from analysis.parallel import run_trials
 from eddy_drake import metrics  # noqa: E402
 
@@ -222,17 +223,6 @@ def plot(results: list[dict], damping: float, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-
-
-def compact(value):
-    """``value`` with every float rounded to 5 significant digits (keeps the JSON small)."""
-    if isinstance(value, float):
-        return float(f"{value:.5g}")
-    if isinstance(value, dict):
-        return {key: compact(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [compact(item) for item in value]
-    return value
 
 
 def main(argv=None) -> Path:
