@@ -70,7 +70,7 @@ def scenario_text(configuration: str, spin, duration_s: float, seed: int) -> str
         f"simulation: {{duration_s: {duration_s}, seed: {seed}}}\n"
     )
     if configuration == "4_sources":
-        text += "sources: {count: 4}\n"
+        text += "sources: {layout: {count: 4}}\n"
     elif configuration == "uncontrolled":
         # Every source failed and the controller not told: it still runs, the world feels nothing.
         text += "sources: {failed: [0, 1, 2, 3, 4, 5], controller_knows_failures: false}\n"
@@ -269,8 +269,8 @@ def main(argv=None) -> Path:
         "controller_coefficients": scenario.controller.coefficients,
         "tracker_window_s": scenario.sensing.tracker_window_s,
         "sensing_noise": [
-            scenario.sensing.position_noise_m,
-            scenario.sensing.orientation_noise_rad,
+            scenario.sensing.sensor.position_noise_m,
+            scenario.sensing.sensor.orientation_noise_rad,
         ],
         "residual_window_s": RESIDUAL_WINDOW_S,
         "caveat": "quasistatic truth model: object rotation adds no braking torque "

@@ -8,7 +8,7 @@ Task: the copper sphere square (``square_copper_tank``: known object, inverse-dy
   the source is left out of Eq. 18's optimisation) or (b) it does not: it may keep choosing the dead
   source, and nothing happens while it does.
 * **Camera dropout burst**: every pose (or 90 % of them) dropped for a window on the second edge
-  (``sensing.dropout_burst_*``).  The stale-pose interlock: once the newest pose is older than
+  (``sensing.sensor.dropout_burst_*``, a ``!NoisyPose`` fault).  The stale-pose interlock: once the newest pose is older than
   ``sensing.stale_timeout_s`` (1 s) the PoseTracker outputs NaN, the controller emits invalid
   commands and the driver a zero field; the raft coasts under drag until the camera is back.
 
@@ -72,9 +72,11 @@ def overrides(case: dict, seed: int, duration_s: float) -> dict:
         }
     elif case["kind"] == "burst":
         blocks["sensing"] = {
-            "dropout_burst_start_s": float(case["start_s"]),
-            "dropout_burst_duration_s": float(case["duration_s"]),
-            "dropout_burst_probability": float(case["probability"]),
+            "sensor": {
+                "dropout_burst_start_s": float(case["start_s"]),
+                "dropout_burst_duration_s": float(case["duration_s"]),
+                "dropout_burst_probability": float(case["probability"]),
+            }
         }
     return blocks
 

@@ -4,7 +4,7 @@ An unknown copper sphere (r = 0.02 m; the estimator starts at r = 0.01 m, copper
 Eq. 25 prior) is moved from the shipped offset pose to the workspace origin frame by the
 inverse-dynamics policy (Eq. 18) with 2, 3, 4, 5 or 6 sources equidistant from the centre, maximally
 separated: the shipped ``regulate_6dof_{2,3,4,6}_sources`` scenarios, and 5 sources as
-``regulate_6dof_4_sources`` with ``sources: {count: 5}``.
+``regulate_6dof_4_sources`` with ``sources: {layout: {count: 5}}``.
 
 Two errors, as in the figure:
 
@@ -65,7 +65,7 @@ def load(count: int, seed: int, duration_s: float | None = None):
     else:
         text = f"simulation: {{seed: {seed}, duration_s: {duration_s}}}\n"
     if count == 5:
-        text += "name: regulate_6dof_5_sources\nsources: {count: 5}\n"
+        text += "name: regulate_6dof_5_sources\nsources: {layout: {count: 5}}\n"
         return load_scenario("regulate_6dof_4_sources", scenario_text=text)
     return load_scenario(f"regulate_6dof_{count}_sources", scenario_text=text)
 
@@ -273,7 +273,10 @@ def main(argv=None) -> Path:
             "initial_conductivity": scenario.estimator.initial_conductivity,
             "prior_weight": scenario.estimator.prior_weight,
         },
-        "truth": {"radius": scenario.object.radius, "material": scenario.object.material},
+        "truth": {
+            "radius": scenario.object.shape.radius,
+            "material": scenario.object.shape.material,
+        },
         "nominal": "PD on the reference, sample-and-hold at the control period, double integrator",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}

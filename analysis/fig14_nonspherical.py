@@ -78,9 +78,9 @@ LABELS = {
 def object_overrides(name: str) -> dict:
     """The scenario blocks that put object ``name`` on the square task (without the estimator)."""
     if name == "copper_sphere":
-        return {"object": {"kind": "sphere", "material": "copper", "radius": 0.02}}
+        return {"object": {"shape": {"_tag": "!Sphere", "material": "copper", "radius": 0.02}}}
     base = name.removesuffix(object_library.UNCALIBRATED_SUFFIX)
-    blocks = {"object": {"kind": "library", "name": name}}
+    blocks = {"object": {"shape": {"_tag": "!Library", "name": name}}}
     if base == "aluminum_box":
         blocks["object"]["in_raft"] = False
         blocks["tank"] = {"object_clearance": BOX_CLEARANCE}
@@ -101,7 +101,8 @@ def merged(*blocks: dict) -> dict:
 
 
 def load(overrides: dict):
-    """The base scenario with ``overrides`` (JSON is YAML flow style)."""
+    """The base scenario with ``overrides`` (JSON is YAML flow style; a ``"_tag"`` key picks a
+    variant, as Drake's ``yaml_load`` reports a YAML tag)."""
     from eddy_drake.config import load_scenario
 
     return load_scenario(BASE_SCENARIO, scenario_text=json.dumps(overrides))

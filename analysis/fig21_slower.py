@@ -45,7 +45,7 @@ NAME = "fig21_slower"
 SLOW_TRAJECTORY = {"skip_approach": True, "time_scale": 2.0}
 SQUARE_DURATION_S = 2400.0
 APPROACH_SHARE = 0.15  # scenario_build's square timing: 360 s of 2400 s
-BLOCK_U = {"kind": "block_u", "scale": 0.05, "duration_s": 4320.0}
+BLOCK_U = {"_tag": "!BlockU", "scale": 0.05, "duration_s": 4320.0}  # a trajectory variant
 STRONG_OBJECT = "aluminum_box"
 
 

@@ -14,7 +14,7 @@ Choices (the paper gives none of these):
 * Poses: position uniform in the cube [-0.02, 0.02]^3 m (the object stays well outside the sources'
   near field, rho / r >= 4), orientation uniform on SO(3) (scipy's ``Rotation.random``: rotation
   angles up to 180 deg, median ~126 deg).  One seeded set of poses serves all four configurations.
-* A pure setpoint (``trajectory: {kind: regulate, duration_s: 0}``): the PD law is told to go to the
+* A pure setpoint (``trajectory: !Regulate {duration_s: 0}``): the PD law is told to go to the
   origin frame at t = 0, as in "the object was then controlled to align with the workspace frame".
   The PD gains are the 6-DOF scenarios' (Kp = 0.01 1/s^2, Kd = 0.2 1/s: critically damped,
   omega_n = 0.1 rad/s, an ideal 1% settling time of ~66 s) times the true mass matrix.
@@ -84,9 +84,11 @@ def scenario_text(count: int, model: str, position, rotation_vector, duration_s:
     mass = sphere_mass_matrix_diagonal(SPHERE_RADIUS_M, copper.density)
     return f"""
 name: fig6_{model}_{count}_sources
-object: {{kind: sphere, material: copper, radius: {SPHERE_RADIUS_M}, truth_model: fea}}
-sources: {{layout: equidistant, count: {count}, distance: 0.10}}
-sensing: {{position_noise_m: 1.0e-5, orientation_noise_rad: 1.0e-4, dropout_probability: 0.0}}
+object: {{shape: !Sphere {{material: copper, radius: {SPHERE_RADIUS_M}}}, truth_model: fea}}
+sources: {{layout: !Equidistant {{count: {count}, distance: 0.10}}}}
+sensing:
+  sensor: !NoisyPose {{position_noise_m: 1.0e-5, orientation_noise_rad: 1.0e-4,
+    dropout_probability: 0.0}}
 controller:
   policy: wrench
   model: {model}
@@ -96,8 +98,7 @@ controller:
   torque_weight: {TORQUE_WEIGHT}
 estimator: {{enabled: false, initial_radius: {SPHERE_RADIUS_M},
   initial_conductivity: {copper.conductivity:.6g}, density: {copper.density}}}
-trajectory:
-  kind: regulate
+trajectory: !Regulate
   duration_s: 0.0
   initial_position: [{position[0]:.9g}, {position[1]:.9g}, {position[2]:.9g}]
   initial_rotation_vector: [{rotation_vector[0]:.9g}, {rotation_vector[1]:.9g}, {rotation_vector[2]:.9g}]

@@ -135,7 +135,8 @@ def identification_data_from_logs(
 
 def true_parameters(scenario: Scenario) -> tuple[float, float]:
     """(r, sigma) of the scenario's sphere."""
-    return float(scenario.object.radius), float(material(scenario.object.material).conductivity)
+    shape = scenario.object.shape
+    return float(shape.radius), float(material(shape.material).conductivity)
 
 
 def predicted_accelerations(params, batch: ident.PreparedBatch, spec: ident.ModelSpec):
@@ -168,13 +169,13 @@ def local_minima(radii, values, refine) -> list[dict]:
 def landscape_scenario(duration_s: float) -> Scenario:
     """The §5.3 trial: 6-DOF, six sources, wrench controller, known copper sphere."""
     base = load_scenario(SCENARIO)
-    sphere = material(base.object.material)
-    mass = sphere_mass_matrix_diagonal(base.object.radius, sphere.density)
+    sphere = material(base.object.shape.material)
+    mass = sphere_mass_matrix_diagonal(base.object.shape.radius, sphere.density)
     # The PD's nominal mass matrix is the known sphere's (the default is the tank's raft); the
     # logs are taken at the control period, Eq. 20's dt.
     text = f"""
 controller: {{policy: wrench, nominal_mass: {float(mass[0])!r}, nominal_inertia: {float(mass[3])!r}}}
-estimator: {{enabled: false, initial_radius: {float(base.object.radius)!r},
+estimator: {{enabled: false, initial_radius: {float(base.object.shape.radius)!r},
              initial_conductivity: {float(sphere.conductivity)!r}}}
 simulation: {{log_period_s: {base.controller.period_s!r}, duration_s: {duration_s!r}}}
 """

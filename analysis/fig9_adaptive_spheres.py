@@ -115,11 +115,11 @@ def scenario_text(
     else:
         truth = material(material_name)
         estimator = (
-            f"{{enabled: false, initial_radius: {float(base.object.radius)!r}, "
+            f"{{enabled: false, initial_radius: {float(base.object.shape.radius)!r}, "
             f"initial_conductivity: {float(truth.conductivity)!r}, density: {float(truth.density)!r}}}"
         )
     return f"""
-object: {{material: {material_name}}}
+object: {{shape: {{material: {material_name}}}}}
 controller: {{policy: {config.policy}, model: {config.model}}}
 estimator: {estimator}
 simulation: {{seed: {int(seed)}, duration_s: {float(duration_s)!r}, log_period_s: {float(base.controller.period_s)!r}}}
@@ -446,7 +446,7 @@ def main(argv=None) -> dict:
     reference = scenario_build.reference_trajectory(scenario)
     # The whole square, whatever the trial length, so short trials show where they were going.
     desired = reference.evaluate_many(np.linspace(0.0, reference.times[-1], 600))[:, 0:2]
-    truth = (float(scenario.object.radius), float(COPPER.conductivity))
+    truth = (float(scenario.object.shape.radius), float(COPPER.conductivity))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plot_paths(out / "fig9_paths.png", trials, scenario, desired)

@@ -1,7 +1,7 @@
 """The simulated camera path of ``make_simulation``: ArucoCamera -> ArucoPoseSensor.
 
-Selected by ``sensing.kind: aruco_camera``: the marker is rendered at the object's true pose (OpenCV,
-640x480, image noise from the scenario) and detected (ArucoDetector, sub-pixel corners, solvePnP
+Selected by ``sensing: {sensor: !ArucoCamera {...}}``: the marker is rendered at the object's true
+pose (OpenCV, the sensor's intrinsics and image size, image noise from the scenario) and detected (ArucoDetector, sub-pixel corners, solvePnP
 IPPE_SQUARE), so the control stack sees what it would see on the rig.  The camera and marker come
 from ``diagrams.rig_interface`` so the simulated and the rig's cameras are the same object.
 """
@@ -11,6 +11,7 @@ from __future__ import annotations
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 
 from diagrams.rig_interface import scenario_camera, scenario_marker
+from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
 from systems.aruco_camera import ArucoCamera
 from systems.aruco_pose_sensor import ArucoPoseSensor
@@ -23,6 +24,7 @@ _DETECTION_DELAY_S = 5e-5
 def add_simulated_camera(builder: DiagramBuilder, scenario: Scenario, plant, body) -> OutputPort:
     """Adds the camera and the pose sensor; returns the ``measured_pose`` output port."""
     sensing = scenario.sensing
+    sensor = scenario_build.camera_sensor(scenario)
     camera_model = scenario_camera(scenario)
     marker = scenario_marker(scenario)
     camera = builder.AddNamedSystem(
@@ -32,7 +34,7 @@ def add_simulated_camera(builder: DiagramBuilder, scenario: Scenario, plant, bod
             camera_model,
             marker,
             frame_rate_hz=sensing.rate_hz,
-            noise_std=sensing.image_noise_std,
+            noise_std=sensor.image_noise_std,
             seed=scenario.simulation.seed,
         ),
     )

@@ -3,7 +3,7 @@
 eddy-drake demo [--out DIR]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
 eddy-drake diagram SCENARIO.yaml --out FILE
-eddy-drake replay VIDEO --out DIR
+eddy-drake replay VIDEO [--scenario SCENARIO.yaml] [--scenario-text YAML] --out DIR
 """
 
 from __future__ import annotations
@@ -44,6 +44,13 @@ def main(argv=None) -> int:
     diagram.add_argument("--out", required=True, help="FILE.png, FILE.svg or FILE.dot")
     replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
     replay.add_argument("video")
+    replay.add_argument(
+        "--scenario",
+        default=None,
+        help="the camera and marker (sensing.sensor: !ArucoCamera); default: the default "
+        "scenario with the default camera",
+    )
+    replay.add_argument("--scenario-text", default=None, help="YAML merged over the scenario")
     replay.add_argument("--out", required=True)
     args = parser.parse_args(argv)
 
@@ -57,9 +64,12 @@ def main(argv=None) -> int:
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
             return _diagram(scenario, Path(args.out))
         if args.command == "replay":
-            from diagrams.replay import replay_video
+            from diagrams.replay import DEFAULT_CAMERA_TEXT, replay_video
 
-            replay_video(args.video, args.out)
+            texts = [] if args.scenario is not None else [DEFAULT_CAMERA_TEXT]
+            texts += [args.scenario_text] if args.scenario_text else []
+            scenario = load_scenario(args.scenario, scenario_text=texts)
+            replay_video(args.video, args.out, scenario=scenario)
             return 0
     except ScenarioError as error:
         print(f"eddy-drake: {error}", file=sys.stderr)

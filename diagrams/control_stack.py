@@ -70,13 +70,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     # ingests samples at the same instants and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
     # after the tick (diagrams/simulation.py).
-    if sensing.kind == "aruco_camera":
-        position_noise = sensing.camera_position_noise_m
-        orientation_noise = sensing.camera_orientation_noise_rad
-    else:
-        # A noise-free sensor still needs a positive smoothing scale.
-        position_noise = max(sensing.position_noise_m, 1e-5)
-        orientation_noise = max(sensing.orientation_noise_rad, 1e-4)
+    position_noise, orientation_noise = sensing.sensor.tracker_noise()
     tracker = builder.AddNamedSystem(
         "pose_tracker",
         PoseTracker(

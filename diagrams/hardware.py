@@ -35,7 +35,12 @@ from drake import lcmt_drake_signal, lcmt_image
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import (
+    ApplyLcmBusConfig,
+    LcmInterfaceSystem,
+    LcmPublisherSystem,
+    LcmSubscriberSystem,
+)
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
@@ -83,9 +88,10 @@ def make_hardware(
     """Builds the hardware diagram of ``scenario``.
 
     Args:
-        scenario: the same scenario a simulation runs; the ``sensing`` block gives the camera
-            (height, focal length, frame rate) and the marker side.
-        lcm: the LCM bus; default ``DrakeLcm()`` (the ``LCM_DEFAULT_URL``, the rig's network).
+        scenario: the same scenario a simulation runs; ``sensing`` gives the frame rate and the
+            camera (``sensing.sensor``, an ``!ArucoCamera``: height, intrinsics, marker).
+        lcm: the LCM bus; default: the scenario's ``lcm_buses["default"]`` (Drake's
+            ``ApplyLcmBusConfig``; its ``lcm_url: ""`` is ``LCM_DEFAULT_URL``, the rig's network).
             Tests pass ``DrakeLcm("memq://")``.
         camera_source: None: frames arrive as ``lcmt_image`` on ``channels.camera_image``; an int:
             a camera device index; a path: a video file (played one frame per frame period).
@@ -102,10 +108,9 @@ def make_hardware(
         ValueError: if ``camera_source`` cannot be opened or an argument is out of range.
     """
     channels = channels if channels is not None else LcmChannels()
-    lcm = lcm if lcm is not None else DrakeLcm()
     sensing = scenario.sensing
     frame_period = 1.0 / sensing.rate_hz
-    camera_model = scenario_camera(scenario)
+    camera_model = scenario_camera(scenario, "the rig's pose sensor")
     source_count = scenario_build.source_layout(scenario).count
     timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
     if not 0.0 < publish_offset_s < scenario.controller.period_s:
@@ -116,7 +121,14 @@ def make_hardware(
 
     builder = DiagramBuilder()
     lcm_interface = None
-    if add_lcm_interface:
+    if lcm is None and add_lcm_interface:
+        # The scenario's buses, each pumped by an LcmInterfaceSystem (which is the bus).
+        lcm = lcm_interface = ApplyLcmBusConfig(scenario.lcm_buses, builder).Find(
+            "make_hardware", "default"
+        )
+    elif lcm is None:
+        lcm = DrakeLcm(scenario.lcm_buses["default"])
+    elif add_lcm_interface:
         lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
 
     image_subscriber = None
@@ -239,9 +251,6 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario-text", default=None)
     parser.add_argument("--duration", type=float, required=True, help="s of wall-clock time")
     parser.add_argument(
-        "--lcm-url", default=None, help="LCM URL (default: LCM_DEFAULT_URL, or LCM's default)"
-    )
-    parser.add_argument(
         "--camera",
         default=None,
         help="a camera device index or a video file; default: frames on the LCM image channel",
@@ -252,10 +261,10 @@ def main(argv=None) -> int:
     camera = args.camera
     if camera is not None and camera.isdigit():
         camera = int(camera)
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    # The bus is the scenario's lcm_buses.default (e.g. --scenario-text
+    # "lcm_buses: {default: {lcm_url: 'udpm://239.255.76.67:7667?ttl=0'}}").
     hardware = make_hardware(
         scenario,
-        lcm=lcm,
         camera_source=camera,
         channels=LcmChannels().prefixed(args.channel_prefix),
     )

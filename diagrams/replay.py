@@ -18,8 +18,9 @@ Outputs in DIR:
 * ``tracked_trajectory.png``: the top view (x, y) of the raw and the smoothed path.
 
 Frame times are frame index / the file's frame rate (``CAP_PROP_FPS``; the scenario's camera rate
-if the file has none).  Camera intrinsics, height and marker side come from the scenario's
-``sensing`` block (default: the shipped default scenario).
+if the file has none).  The camera (height, intrinsics, image size) and the marker (dictionary, id,
+side) come from the scenario's ``sensing.sensor``, which must be an ``!ArucoCamera`` (default: the
+shipped default scenario with the default ``!ArucoCamera``, ``DEFAULT_CAMERA_TEXT``).
 
 ``record_simulated_video`` writes the simulated camera's view of the marker moving along given
 poses (the renderer of ``systems.aruco_camera.ArucoCamera``, with its noise and blur) to a lossless
@@ -40,7 +41,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import control_stack
 from diagrams.rig_interface import scenario_camera, scenario_marker
-from eddy_drake import layouts, tracking
+from eddy_drake import layouts, scenario_build, tracking
 from eddy_drake.config import Scenario, load_scenario
 from eddy_drake.vision import MarkerPoseEstimator, MarkerRenderer
 from systems.video_capture_source import open_video_capture, to_grey
@@ -59,6 +60,12 @@ CAMERA_BACKGROUND_LEVEL = 90.0
 # opencv-python-headless's FFmpeg; MJPG is the fallback (lossy: up to 21 grey levels per pixel on
 # the simulated frames, 19x smaller, marker position unchanged to 0.002 mm).
 VIDEO_CODECS = ("FFV1", "MJPG")
+#: The override that gives the default scenario a camera, for a replay without ``--scenario``.
+DEFAULT_CAMERA_TEXT = "sensing: {sensor: !ArucoCamera {}}"
+
+
+def _camera_scenario(scenario: Scenario | None) -> Scenario:
+    return scenario if scenario is not None else load_scenario(scenario_text=DEFAULT_CAMERA_TEXT)
 
 
 @dataclass
@@ -90,8 +97,8 @@ def replay_video(
         ValueError: if the video cannot be opened, has no frames, or its frames are not the size of
             the scenario's camera.
     """
-    scenario = scenario if scenario is not None else load_scenario()
-    camera = scenario_camera(scenario)
+    scenario = _camera_scenario(scenario)
+    camera = scenario_camera(scenario, "replay")
     estimator = MarkerPoseEstimator(camera, scenario_marker(scenario))
     settings = stack_tracker_settings(scenario)
     try:
@@ -213,7 +220,8 @@ def record_simulated_video(
         path: the video file (``.avi`` for FFV1 and MJPG).
         poses: (n, 7) body poses [x, y, z, qw, qx, qy, qz], one per frame.
         frame_rate_hz: the file's frame rate (frame k is at time k / frame_rate_hz).
-        scenario: camera, marker and image noise (``sensing``); default: the shipped default.
+        scenario: camera, marker and image noise (``sensing.sensor``, an ``!ArucoCamera``);
+            default: the shipped default with ``DEFAULT_CAMERA_TEXT``.
         seed: image noise seed; frame k's noise is drawn from ``default_rng((seed, k))``, as the
             ``ArucoCamera`` does.
         codec: a FourCC in ``VIDEO_CODECS``.
@@ -228,13 +236,13 @@ def record_simulated_video(
         raise ValueError(f"poses: expected (n, 7) body poses (got shape {poses.shape})")
     if not frame_rate_hz > 0.0:
         raise ValueError(f"frame_rate_hz: must be > 0 (got {frame_rate_hz})")
-    scenario = scenario if scenario is not None else load_scenario()
-    camera = scenario_camera(scenario)
+    scenario = _camera_scenario(scenario)
+    camera = scenario_camera(scenario, "recording a simulated video")
     renderer = MarkerRenderer(
         camera,
         scenario_marker(scenario),
         background_level=CAMERA_BACKGROUND_LEVEL,
-        noise_std=scenario.sensing.image_noise_std,
+        noise_std=scenario_build.camera_sensor(scenario).image_noise_std,
         blur_sigma=CAMERA_BLUR_SIGMA,
         seed=seed,
     )

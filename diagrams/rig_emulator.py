@@ -22,13 +22,14 @@ field 1 ms later.
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 from drake import lcmt_drake_signal, lcmt_image
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
@@ -97,7 +98,8 @@ def make_rig_emulator(
             f"(got {publish_offset_s})"
         )
     source_count = scenario_build.source_layout(scenario).count
-    camera_model = scenario_camera(scenario)
+    camera_model = scenario_camera(scenario, "the rig emulator's camera")
+    sensor = scenario_build.camera_sensor(scenario)
 
     builder = DiagramBuilder()
     lcm_interface = None
@@ -123,7 +125,7 @@ def make_rig_emulator(
             camera_model,
             scenario_marker(scenario),
             frame_rate_hz=sensing.rate_hz,
-            noise_std=sensing.image_noise_std,
+            noise_std=sensor.image_noise_std,
             seed=scenario.simulation.seed,
         ),
     )
@@ -215,14 +217,10 @@ def make_hardware_in_the_loop(
 
 
 def simulator_for(diagram: Diagram, scenario: Scenario, *, realtime_rate: float = 0.0) -> Simulator:
-    """A Simulator configured by ``scenario.simulation`` (integrator, accuracy, max step)."""
+    """A Simulator configured by ``scenario.simulator_config``, at ``realtime_rate``."""
     simulator = Simulator(diagram)
-    config = SimulatorConfig()
-    config.integration_scheme = scenario.simulation.integrator
-    config.accuracy = scenario.simulation.accuracy
-    config.max_step_size = scenario.simulation.max_step_s
+    config = copy.deepcopy(scenario.simulator_config)
     config.target_realtime_rate = realtime_rate
-    config.publish_every_time_step = False
     ApplySimulatorConfig(config, simulator)
     return simulator
 
@@ -247,7 +245,6 @@ def main(argv=None) -> int:
     parser.add_argument("scenario")
     parser.add_argument("--scenario-text", default=None)
     parser.add_argument("--duration", type=float, required=True, help="s of wall-clock time")
-    parser.add_argument("--lcm-url", default=None)
     parser.add_argument("--channel-prefix", default="")
     parser.add_argument("--image-compression", default="none")
     parser.add_argument(
@@ -255,7 +252,7 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
+    lcm = DrakeLcm(scenario.lcm_buses["default"])  # the scenario's bus (``lcm_buses``)
     emulator = make_rig_emulator(
         scenario,
         lcm=lcm,

@@ -9,9 +9,10 @@
 Message layouts: ``eddy_drake/lcm_messages.py``.  ``LcmChannels.prefixed`` puts a prefix on every
 name, to run several rigs, or tests, on one bus without crosstalk.
 
-``scenario_camera`` / ``scenario_marker`` read the scenario's ``sensing`` block (the camera height
-above the water surface, its focal length, the marker's side) so that the rig emulator's camera,
-the hardware's pose sensor and the video replay use the same model.
+``scenario_camera`` / ``scenario_marker`` read the scenario's ``!ArucoCamera`` sensor (the camera's
+height above the water surface, intrinsics and image size, the marker's dictionary, id and side;
+``scenario_build.pinhole_camera`` / ``aruco_marker``) so that the rig emulator's camera, the
+hardware's pose sensor and the video replay use the same model.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
-from eddy_drake.vision import ArucoMarker, PinholeCamera, top_down_camera
+from eddy_drake.vision import ArucoMarker, PinholeCamera
 
 EDDY_CAMERA_IMAGE = "EDDY_CAMERA_IMAGE"
 EDDY_DIPOLE_COMMANDS = "EDDY_DIPOLE_COMMANDS"
@@ -43,13 +45,12 @@ class LcmChannels:
         )
 
 
-def scenario_camera(scenario: Scenario) -> PinholeCamera:
-    """The tank camera: ``sensing.camera_height_m`` above the centre, looking down, f in px."""
-    sensing = scenario.sensing
-    return top_down_camera(sensing.camera_height_m, focal_length=sensing.focal_length_px)
+def scenario_camera(scenario: Scenario, purpose: str = "the camera pipeline") -> PinholeCamera:
+    """The tank camera of ``sensing.sensor`` (an ``!ArucoCamera``; ScenarioError otherwise)."""
+    return scenario_build.pinhole_camera(scenario, purpose)
 
 
-def scenario_marker(scenario: Scenario) -> ArucoMarker:
-    """The fiducial on the object: the default 4x4 dictionary, id 0, side ``sensing.marker_size_m``,
-    at the body origin with its face along body +z (up on the floating raft)."""
-    return ArucoMarker(side=scenario.sensing.marker_size_m)
+def scenario_marker(scenario: Scenario, purpose: str = "the camera pipeline") -> ArucoMarker:
+    """The fiducial on the object (``sensing.sensor.marker``), at the body origin with its face
+    along body +z (up on the floating raft)."""
+    return scenario_build.aruco_marker(scenario, purpose)

@@ -24,16 +24,12 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
 )
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
-from pydrake.systems.analysis import (
-    ApplySimulatorConfig,
-    Simulator,
-    SimulatorConfig,
-)
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, InputPort
 from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
 
 from diagrams.control_stack import ControlStack, add_control_stack
-from eddy_drake import scenario_build
+from eddy_drake import config, scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.object_wrench import ObjectWrenchModel
 from systems.body_state import BodyStateReporter
@@ -179,25 +175,25 @@ def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
 
 
 def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
-    sensing = scenario.sensing
+    noisy = scenario.sensing.sensor
     planar = scenario_build.is_planar(scenario)
-    period = 1.0 / sensing.rate_hz
-    if sensing.kind == "noisy_pose":
+    period = 1.0 / scenario.sensing.rate_hz
+    if isinstance(noisy, config.NoisyPose):
         sensor = builder.AddNamedSystem(
             "noisy_pose_sensor",
             NoisyPoseSensor(
                 period,
-                sensing.position_noise_m,
-                sensing.orientation_noise_rad,
-                sensing.dropout_probability,
+                noisy.position_noise_m,
+                noisy.orientation_noise_rad,
+                noisy.dropout_probability,
                 planar,
                 dropout_burst=(
                     (
-                        sensing.dropout_burst_start_s,
-                        sensing.dropout_burst_duration_s,
-                        sensing.dropout_burst_probability,
+                        noisy.dropout_burst_start_s,
+                        noisy.dropout_burst_duration_s,
+                        noisy.dropout_burst_probability,
                     )
-                    if sensing.dropout_burst_duration_s > 0.0
+                    if noisy.dropout_burst_duration_s > 0.0
                     else None
                 ),
             ),
@@ -221,7 +217,7 @@ def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
     """Puts the object at ``pose`` (7: [p, q]; default: the scenario's initial pose), at rest
-    unless the 6-DOF scenario sets ``trajectory.initial_angular_velocity``.
+    unless the 6-DOF ``!Regulate`` task sets ``trajectory.initial_angular_velocity``.
 
     ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
     """
@@ -234,7 +230,7 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
         body = sim.plant.get_body(sim.body_index)
         rotation = RotationMatrix(Quaternion(pose[3:7] / np.linalg.norm(pose[3:7])))
         sim.plant.SetFreeBodyPose(plant_context, body, RigidTransform(rotation, pose[0:3]))
-        spin = np.asarray(scenario.trajectory.initial_angular_velocity, dtype=float)
+        spin = scenario_build.initial_angular_velocity(scenario)
         if np.any(spin != 0.0):  # a tumbling start (detumbling, §6); world-frame omega
             sim.plant.SetFreeBodySpatialVelocity(
                 plant_context, body, SpatialVelocity(spin, np.zeros(3))
@@ -273,13 +269,7 @@ def run_simulation(
     """Builds, initialises (seeded) and advances the simulation; stops early at a wall."""
     sim = make_simulation(scenario)
     simulator = Simulator(sim.diagram)
-    config = SimulatorConfig()
-    config.integration_scheme = scenario.simulation.integrator
-    config.accuracy = scenario.simulation.accuracy
-    config.max_step_size = scenario.simulation.max_step_s
-    config.target_realtime_rate = 0.0
-    config.publish_every_time_step = False
-    ApplySimulatorConfig(config, simulator)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     sim.diagram.SetRandomContext(context, RandomGenerator(scenario.simulation.seed))
     set_initial_conditions(sim, context, scenario)

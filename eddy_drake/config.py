@@ -1,65 +1,367 @@
 """Typed scenario configuration, loaded with ``pydrake.common.yaml.yaml_load_typed``.
 
 One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
-estimator, trajectory, simulation).  Scenario files live in ``diagrams/scenarios/*.yaml``; a
-``--scenario-text`` override is merged on top, as in Drake's ``hardware_sim.py``.
+estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and ``lcm_buses`` (the
+``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig`` takes), as in Drake's
+``examples/hardware_sim/hardware_sim.py``.  Scenario files live in ``diagrams/scenarios/*.yaml``; a
+``--scenario-text`` override is merged on top.
+
+Where a block has alternatives, the alternatives are types (``typing.Union`` of dataclasses), chosen
+in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
+
+* ``object.shape``: ``!Sphere``, ``!Box``, ``!Cylinder``, ``!OpenBox``, ``!SquareFrame``,
+  ``!Assembly`` (parts at offsets), ``!Library`` (a §5.7 object by name);
+* ``sources.layout``: ``!TankCorners``, ``!Equidistant``, ``!CustomPositions``;
+* ``sensing.sensor``: ``!NoisyPose``, ``!ArucoCamera`` (intrinsics, image size, distortion, marker);
+* ``trajectory``: ``!Square``, ``!BlockU``, ``!Regulate``.
+
+Merging: a tag of another type replaces the variant (fields not given take that type's defaults);
+the same tag, or none, updates the variant already there (``sensing: {sensor: {height_m: 0.6}}``
+keeps the file's camera).  Drake's loader alone would switch an untagged mapping to the first type;
+``load_scenario`` adds the tag of the current variant before handing the text to Drake.  In every
+Union the first type is the default, so a file written by ``dump_scenario`` or ``yaml_dump_typed``
+(which omits the first type's tag) reads back the same.
 
 Loading first walks the raw YAML against the schema so that a bad field is reported with its full
 path and the allowed values ("controller.policy: must be one of [...]"), then ``validate`` checks
-ranges.  Every default below is a choice where the paper is silent; the shipped YAML files repeat
-them with comments.
+ranges (each dataclass's ``check``).  Every default below is a choice where the paper is silent; the
+shipped YAML files repeat them with comments.
 """
 
 import dataclasses
+import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+from pydrake.lcm import DrakeLcmParams
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
 from eddy_drake.objects import MATERIALS
 from eddy_drake.wrench_model import TABLE_1
 
 
-@dataclass
-class SphereConfig:
-    """One conductive sphere of a composite object, at ``offset`` in the body frame."""
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or is out of range; the message names the field."""
 
-    radius: float = 0.01
+
+def _one_of(where: str, value, allowed) -> None:
+    if value not in allowed:
+        raise ScenarioError(f"{where}: must be one of {sorted(allowed)} (got {value!r})")
+
+
+def _positive(where: str, value) -> None:
+    if not value > 0:
+        raise ScenarioError(f"{where}: must be > 0 (got {value!r})")
+
+
+def _in_range(where: str, value, low, high) -> None:
+    if not (low <= value <= high):
+        raise ScenarioError(f"{where}: must be in [{low}, {high}] (got {value!r})")
+
+
+def _vector3(where: str, value) -> None:
+    if len(value) != 3:
+        raise ScenarioError(f"{where}: expected 3 numbers (got {value!r})")
+
+
+_MATERIAL_NAMES = set(MATERIALS) | {"aluminium"}
+
+
+# ---------------------------------------------------------------------------------------------
+# object: the manipulated object (the simulator's truth)
+
+
+@dataclass
+class Sphere:
+    """A solid sphere of ``radius`` m."""
+
+    radius: float = 0.02
     material: str = "copper"
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "sphere", "radius": float(self.radius)}
+
+
+@dataclass
+class Box:
+    """A solid cuboid, side lengths ``size`` (m) along the body axes.
+
+    The sphere-based truth models see it as a lattice of ``spheres_per_side``^3 isolated spheres.
+    """
+
+    size: list[float] = field(default_factory=lambda: [0.03, 0.03, 0.03])
+    material: str = "copper"
+    spheres_per_side: int = 2
+
+    def check(self, where: str) -> None:
+        _vector3(f"{where}.size", self.size)
+        for k, length in enumerate(self.size):
+            _positive(f"{where}.size[{k}]", length)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        _in_range(f"{where}.spheres_per_side", self.spheres_per_side, 1, 6)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "box", "size": [float(s) for s in self.size]}
+
+
+@dataclass
+class Cylinder:
+    """A solid cylinder of ``radius`` and ``length`` (m), its axis along body z."""
+
+    radius: float = 0.015
+    length: float = 0.06
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
+        _in_range(f"{where}.length", self.length, 1e-4, 1.0)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "cylinder", "radius": float(self.radius), "length": float(self.length)}
+
+
+@dataclass
+class OpenBox:
+    """A thin-walled box open at its top (+z) face: outer ``size`` (m), walls ``wall_thickness``."""
+
+    size: list[float] = field(default_factory=lambda: [0.08, 0.08, 0.04])
+    wall_thickness: float = 0.001
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _vector3(f"{where}.size", self.size)
+        for k, length in enumerate(self.size):
+            _positive(f"{where}.size[{k}]", length)
+        _positive(f"{where}.wall_thickness", self.wall_thickness)
+        if 2.0 * self.wall_thickness >= min(self.size):
+            raise ScenarioError(
+                f"{where}.wall_thickness: must be less than half the smallest side "
+                f"{min(self.size)!r} (got {self.wall_thickness!r})"
+            )
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "kind": "open_box",
+            "size": [float(s) for s in self.size],
+            "wall_thickness": float(self.wall_thickness),
+        }
+
+
+@dataclass
+class SquareFrame:
+    """A square frame in the body x-y plane that is one closed loop: outer ``side``, bars
+    ``bar_width`` wide and ``thickness`` (z) thick, m."""
+
+    side: float = 0.08
+    bar_width: float = 0.01
+    thickness: float = 0.005
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.side", self.side)
+        _positive(f"{where}.thickness", self.thickness)
+        if not 0.0 < 2.0 * self.bar_width < self.side:
+            raise ScenarioError(
+                f"{where}.bar_width: must be in (0, side / 2 = {self.side / 2!r}) "
+                f"(got {self.bar_width!r})"
+            )
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "kind": "square_frame",
+            "side": float(self.side),
+            "bar_width": float(self.bar_width),
+            "thickness": float(self.thickness),
+        }
+
+
+#: The shapes an ``Assembly`` part may be.
+Solid = Sphere | Box | Cylinder | OpenBox | SquareFrame
+
+
+@dataclass
+class Part:
+    """One conductor of an ``Assembly``: ``shape`` with its centre at ``offset`` (body frame, m)."""
+
+    shape: Solid = field(default_factory=Sphere)
     offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _vector3(f"{where}.offset", self.offset)
+
+    def to_shape_spec(self) -> dict:
+        return {"shape": self.shape.to_shape_spec(), "offset": [float(v) for v in self.offset]}
+
+
+@dataclass
+class Assembly:
+    """Several conductors rigidly joined (the parts do not touch electrically unless they overlap)."""
+
+    parts: list[Part] = field(default_factory=list)
+
+    def check(self, where: str) -> None:
+        if not self.parts:
+            raise ScenarioError(f"{where}.parts: an assembly needs at least one part")
+        for k, part in enumerate(self.parts):
+            part.check(f"{where}.parts[{k}]")
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "union", "parts": [part.to_shape_spec() for part in self.parts]}
+
+
+@dataclass
+class Library:
+    """One of the §5.7 objects of ``eddy_drake.object_library`` by name (optionally with the
+    suffix ``_uncalibrated``: the plain sphere lattice)."""
+
+    name: str = "aluminum_extrusions"
+
+    def check(self, where: str) -> None:
+        library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
+        _one_of(f"{where}.name", self.name.replace("aluminium", "aluminum"), library)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "library", "name": self.name.replace("aluminium", "aluminum")}
+
+
+ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Library
+
+
+@dataclass
+class FerromagneticInsert:
+    """An iron piece inside the object (the paper's boxes with iron): ``shape`` at ``offset``."""
+
+    shape: Solid = field(default_factory=lambda: Sphere(radius=0.005))  # its material is unused
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    relative_permeability: float = 1000.0
+    mass: float = 0.012  # kg
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _vector3(f"{where}.offset", self.offset)
+        _in_range(f"{where}.relative_permeability", self.relative_permeability, 1.0, 1e6)
+        _positive(f"{where}.mass", self.mass)
+
+
+#: The truth models that know only spheres (Table 1 sets, the first-principles dipole model).
+SPHERE_TRUTH_MODELS = set(TABLE_1) | {"physics"}
+#: Every ``object.truth_model``.
+TRUTH_MODELS = set(SPHERE_TRUTH_MODELS)
 
 
 @dataclass
 class ObjectConfig:
     """The manipulated object (the simulator's truth)."""
 
-    kind: str = "sphere"  # sphere | cuboid | composite | library
-    # library: one of object_library.LIBRARY_NAMES (the §5.7 objects), optionally + "_uncalibrated"
-    name: str = ""
-    material: str = "copper"
-    radius: float = 0.02  # sphere
-    size: list[float] = field(default_factory=lambda: [0.03, 0.03, 0.03])  # cuboid, m
-    spheres_per_side: int = 2  # cuboid: lattice of isolated spheres standing in for the solid
-    spheres: list[SphereConfig] = field(default_factory=list)  # composite
+    shape: ObjectShape = field(default_factory=Sphere)
     in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
     truth_model: str = "fea"  # fea | experiment | physics: what the simulated world obeys
+    insert: FerromagneticInsert | None = None
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
+        if self.insert is not None:
+            self.insert.check(f"{where}.insert")
+        if self.insert is not None and self.truth_model in SPHERE_TRUTH_MODELS:
+            raise ScenarioError(
+                f"{where}.insert: the truth models {sorted(SPHERE_TRUTH_MODELS)} have no "
+                "magnetisation forces; a ferromagnetic insert needs a truth model that has"
+            )
+        if self.truth_model in SPHERE_TRUTH_MODELS and not _sphere_representable(self.shape):
+            raise ScenarioError(
+                f"{where}.shape: a !{type(self.shape).__name__} cannot be simulated by the "
+                f"sphere-based truth model {self.truth_model!r} (it represents !Sphere, !Box, "
+                "!Library and assemblies of spheres and boxes)"
+            )
+
+    def to_shape_spec(self) -> dict:
+        """The object's geometry as the plain dict the FEM helper reads (``kind`` + dimensions)."""
+        spec = self.shape.to_shape_spec()
+        if self.insert is not None:
+            spec["insert"] = {
+                "shape": self.insert.shape.to_shape_spec(),
+                "offset": [float(v) for v in self.insert.offset],
+                "relative_permeability": float(self.insert.relative_permeability),
+            }
+        return spec
+
+
+def _sphere_representable(shape) -> bool:
+    if isinstance(shape, Assembly):
+        return all(isinstance(part.shape, (Sphere, Box)) for part in shape.parts)
+    return isinstance(shape, (Sphere, Box, Library))
+
+
+# ---------------------------------------------------------------------------------------------
+# sources
+
+
+@dataclass
+class TankCorners:
+    """Four sources at (+-half_spacing, +-half_spacing, depth): under the water tank."""
+
+    half_spacing: float = 0.10
+    depth: float = -0.08  # m below the water surface z = 0
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.half_spacing", self.half_spacing)
+
+
+@dataclass
+class Equidistant:
+    """``count`` (2..6) sources ``distance`` m from the workspace centre, maximally separated."""
+
+    count: int = 4
+    distance: float = 0.10
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.count", self.count, 2, 6)
+        _positive(f"{where}.distance", self.distance)
+
+
+@dataclass
+class CustomPositions:
+    """Sources at the given world positions [x, y, z] (m)."""
+
+    positions: list[list[float]] = field(default_factory=lambda: [[0.1, 0.0, 0.0]])
+
+    def check(self, where: str) -> None:
+        if not self.positions:
+            raise ScenarioError(f"{where}.positions: needs a list of [x, y, z]")
+        for k, position in enumerate(self.positions):
+            _vector3(f"{where}.positions[{k}]", position)
+
+
+SourceLayoutConfig = TankCorners | Equidistant | CustomPositions
 
 
 @dataclass
 class SourcesConfig:
-    layout: str = "tank"  # tank | equidistant | custom
-    count: int = 4  # equidistant: 2..6
-    distance: float = 0.10  # equidistant: m from the workspace centre
-    half_spacing: float = 0.10  # tank: sources at (+-h, +-h, depth)
-    depth: float = -0.08  # tank: m below the water surface z = 0
-    positions: list[list[float]] = field(default_factory=list)  # custom
+    layout: SourceLayoutConfig = field(default_factory=TankCorners)
     max_dipole: float = 40.0  # A m^2, the paper's m_max
     frequency_hz: float = 15.0  # the paper's fixed rotation frequency
     watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
     failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
     controller_knows_failures: bool = True  # the controller's `active` mask excludes them
+
+    def check(self, where: str) -> None:
+        self.layout.check(f"{where}.layout")
+        _in_range(f"{where}.max_dipole", self.max_dipole, 0.0, 1e4)
+        _in_range(f"{where}.frequency_hz", self.frequency_hz, 0.1, 1000.0)
+        _positive(f"{where}.watchdog_timeout_s", self.watchdog_timeout_s)
 
 
 @dataclass
@@ -71,32 +373,138 @@ class TankConfig:
     object_clearance: float = 0.04  # m; the raft's radius: touching a wall at this distance
     drag: bool = True  # Eq. 24 with the paper's coefficients
 
+    def check(self, where: str) -> None:
+        _positive(f"{where}.half_width_x", self.half_width_x)
+        _positive(f"{where}.half_width_y", self.half_width_y)
+        _in_range(f"{where}.object_clearance", self.object_clearance, 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# sensing
+
 
 @dataclass
-class SensingConfig:
-    kind: str = "noisy_pose"  # noisy_pose | aruco_camera
-    rate_hz: float = 10.0  # pose measurements per second (the tracker runs at the same rate)
+class NoisyPose:
+    """The true pose plus Gaussian noise, with random dropouts (and an optional dropout burst)."""
+
     position_noise_m: float = 0.0005
     orientation_noise_rad: float = 0.005
     dropout_probability: float = 0.02
-    camera_height_m: float = 0.5  # aruco_camera: above the water surface, looking down
-    focal_length_px: float = 600.0
+    # Faults: a camera dropout burst, [start, start + duration) s with this dropout probability
+    # (duration 0: none).
+    dropout_burst_start_s: float = 0.0
+    dropout_burst_duration_s: float = 0.0
+    dropout_burst_probability: float = 1.0
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.dropout_probability", self.dropout_probability, 0.0, 0.99)
+        _in_range(f"{where}.position_noise_m", self.position_noise_m, 0.0, 1.0)
+        _in_range(f"{where}.orientation_noise_rad", self.orientation_noise_rad, 0.0, 1.0)
+        _in_range(f"{where}.dropout_burst_start_s", self.dropout_burst_start_s, 0.0, 1e7)
+        _in_range(f"{where}.dropout_burst_duration_s", self.dropout_burst_duration_s, 0.0, 1e7)
+        _in_range(f"{where}.dropout_burst_probability", self.dropout_burst_probability, 0.0, 1.0)
+
+    def tracker_noise(self) -> tuple[float, float]:
+        """The (position m, orientation rad) noise the tracker's smoothing assumes."""
+        # A noise-free sensor still needs a positive smoothing scale.
+        return max(self.position_noise_m, 1e-5), max(self.orientation_noise_rad, 1e-4)
+
+
+@dataclass
+class CameraIntrinsics:
+    """A pinhole camera, in pixels (OpenCV's conventions: pixel centres at integer coordinates)."""
+
+    width: int = 640  # px
+    height: int = 480  # px
+    focal_x: float = 600.0  # px
+    focal_y: float = 600.0  # px
+    center_x: float | None = None  # px; None: the image centre (width - 1) / 2
+    center_y: float | None = None  # px; None: (height - 1) / 2
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.width", self.width, 16, 20000)
+        _in_range(f"{where}.height", self.height, 16, 20000)
+        _positive(f"{where}.focal_x", self.focal_x)
+        _positive(f"{where}.focal_y", self.focal_y)
+        if self.center_x is not None:
+            _in_range(f"{where}.center_x", self.center_x, 0.0, self.width - 1.0)
+        if self.center_y is not None:
+            _in_range(f"{where}.center_y", self.center_y, 0.0, self.height - 1.0)
+
+
+@dataclass
+class MarkerConfig:
+    """The ArUco fiducial on the object, at the body origin, its face along body +z."""
+
+    dictionary: str = "DICT_4X4_50"  # a cv2.aruco predefined dictionary
+    id: int = 0
+    size_m: float = 0.05  # side of the black square
+
+    def check(self, where: str) -> None:
+        import cv2
+
+        names = {name for name in dir(cv2.aruco) if name.startswith("DICT_")}
+        _one_of(f"{where}.dictionary", self.dictionary, names)
+        count = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
+        _in_range(f"{where}.id", self.id, 0, count.bytesList.shape[0] - 1)
+        _positive(f"{where}.size_m", self.size_m)
+
+
+@dataclass
+class ArucoCamera:
+    """A camera above the tank looking down at an ArUco marker: rendered in simulation (with the
+    camera model), detected and solved by PnP with the same model."""
+
+    height_m: float = 0.5  # above the water surface, looking straight down
+    intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)
+    marker: MarkerConfig = field(default_factory=MarkerConfig)
     image_noise_std: float = 2.0  # grey levels
     # What the tracker assumes of the camera pipeline's pose noise (it sets the spline smoothing);
     # bench_vision measures ~0.07 mm and ~0.01 deg for a rendered marker, a real lens does worse.
-    camera_position_noise_m: float = 2e-4
-    camera_orientation_noise_rad: float = 2e-3
-    marker_size_m: float = 0.05
+    assumed_position_noise_m: float = 2e-4
+    assumed_orientation_noise_rad: float = 2e-3
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.height_m", self.height_m)
+        self.intrinsics.check(f"{where}.intrinsics")
+        self.marker.check(f"{where}.marker")
+        _in_range(f"{where}.image_noise_std", self.image_noise_std, 0.0, 100.0)
+        _in_range(f"{where}.assumed_position_noise_m", self.assumed_position_noise_m, 1e-6, 1.0)
+        _in_range(
+            f"{where}.assumed_orientation_noise_rad", self.assumed_orientation_noise_rad, 1e-6, 1.0
+        )
+
+    def tracker_noise(self) -> tuple[float, float]:
+        return self.assumed_position_noise_m, self.assumed_orientation_noise_rad
+
+
+SensorConfig = NoisyPose | ArucoCamera
+
+
+@dataclass
+class SensingConfig:
+    sensor: SensorConfig = field(default_factory=NoisyPose)
+    rate_hz: float = 10.0  # pose measurements (camera frames) per second; the tracker's rate
     tracker_window_s: float = (
         20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
     )
     stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
-    # Faults: a camera dropout burst, [start, start + duration) s with this dropout probability
-    # (noisy_pose only; duration 0: none).
-    dropout_burst_start_s: float = 0.0
-    dropout_burst_duration_s: float = 0.0
-    dropout_burst_probability: float = 1.0
     tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
+
+    def check(self, where: str) -> None:
+        self.sensor.check(f"{where}.sensor")
+        _in_range(f"{where}.rate_hz", self.rate_hz, 0.1, 1000.0)
+        _in_range(f"{where}.tracker_window_s", self.tracker_window_s, 0.1, 600.0)
+        _in_range(f"{where}.stale_timeout_s", self.stale_timeout_s, 1e-3, 1e3)
+        _one_of(
+            f"{where}.tracker_method",
+            self.tracker_method,
+            {"spline", "quadratic", "spline_per_coordinate", "finite_difference"},
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# controller, estimator
 
 
 @dataclass
@@ -120,6 +528,25 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+
+    def check(self, where: str) -> None:
+        _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
+        _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
+        _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))
+        _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
+        for name in (
+            "position_stiffness",
+            "position_damping",
+            "orientation_stiffness",
+            "orientation_damping",
+            "force_weight",
+            "torque_weight",
+            "angular_acceleration_weight",
+        ):
+            _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e9)
+        _positive(f"{where}.nominal_mass", self.nominal_mass)
+        _positive(f"{where}.nominal_inertia", self.nominal_inertia)
 
 
 @dataclass
@@ -147,35 +574,126 @@ class EstimatorConfig:
     momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
     initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
 
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.initial_radius", self.initial_radius, 0.001, 0.1)
+        _in_range(f"{where}.initial_conductivity", self.initial_conductivity, 2e6, 8e7)
+        _positive(f"{where}.density", self.density)
+        _in_range(f"{where}.batch_size", self.batch_size, 2, 10000)
+        _one_of(f"{where}.method", self.method, {"momentum", "gradient"})
+        _in_range(f"{where}.momentum", self.momentum, 0.0, 0.999)
+        _in_range(f"{where}.prior_weight", self.prior_weight, 0.0, 1e9)
+        _positive(f"{where}.initial_step", self.initial_step)
+        _in_range(f"{where}.prior_radius", self.prior_radius, 0.001, 0.1)
+        _in_range(f"{where}.prior_conductivity", self.prior_conductivity, 2e6, 8e7)
+        _in_range(
+            f"{where}.angular_acceleration_weight", self.angular_acceleration_weight, 0.0, 1e9
+        )
+        _in_range(f"{where}.acceleration_scale", self.acceleration_scale, 1e-12, 1e3)
+        _in_range(f"{where}.acceleration_horizon", self.acceleration_horizon, 1, 1000)
+        _in_range(f"{where}.start_time_s", self.start_time_s, 0.0, 1e6)
+
+
+# ---------------------------------------------------------------------------------------------
+# trajectory: the task
+
 
 @dataclass
-class TrajectoryConfig:
-    kind: str = "square"  # square | block_u | regulate
-    half_size: float = 0.05  # square: m
-    duration_s: float = 2400.0  # square / block_u: the whole task; regulate: the move
-    scale: float = 0.05  # block_u: m
-    initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])  # regulate
-    initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+class Square:
+    """The paper's square (§5.5), counter-clockwise, centred between the sources."""
+
+    half_size: float = 0.05  # m
+    duration_s: float = 2400.0  # the whole task
     # §5.8's slower task: every segment's time multiplied by time_scale; skip_approach drops the
-    # first segment (square: centre -> first corner; block_u: centre -> first serif), so the task
-    # starts there.  square / block_u only.
+    # first segment (centre -> first corner), so the task starts there.
     time_scale: float = 1.0
     skip_approach: bool = False
-    # regulate (6-DOF): world-frame angular velocity at t = 0, rad/s (a tumbling object; 0: at rest)
+
+    def check(self, where: str, dof: int) -> None:
+        _positive(f"{where}.half_size", self.half_size)
+        _positive(f"{where}.duration_s", self.duration_s)
+        _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
+
+
+@dataclass
+class BlockU:
+    """The block letter U of Figs. 1 and 20."""
+
+    scale: float = 0.05  # m, the letter's half-width
+    duration_s: float = 4320.0  # the whole task
+    # As for the square; skip_approach drops centre -> first serif.
+    time_scale: float = 1.0
+    skip_approach: bool = False
+
+    def check(self, where: str, dof: int) -> None:
+        _positive(f"{where}.scale", self.scale)
+        _positive(f"{where}.duration_s", self.duration_s)
+        _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
+
+
+@dataclass
+class Regulate:
+    """6-DOF: from an initial pose (and spin) to the workspace frame, rest to rest."""
+
+    initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])
+    initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+    duration_s: float = 300.0  # the move; 0: a pure setpoint (the goal pose from t = 0)
+    # World-frame angular velocity at t = 0, rad/s (a tumbling object; 0: at rest).
     initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def check(self, where: str, dof: int) -> None:
+        if dof != 6:
+            raise ScenarioError(f"{where}: !Regulate is the 6-DOF task; use dof: 6")
+        _in_range(f"{where}.duration_s", self.duration_s, 0.0, 1e9)
+        _vector3(f"{where}.initial_position", self.initial_position)
+        _vector3(f"{where}.initial_rotation_vector", self.initial_rotation_vector)
+        _vector3(f"{where}.initial_angular_velocity", self.initial_angular_velocity)
+
+
+TrajectoryConfig = Square | BlockU | Regulate
+
+
+# ---------------------------------------------------------------------------------------------
+# simulation, the scenario
 
 
 @dataclass
 class SimulationConfig:
+    """The trial; the integrator settings are Drake's ``Scenario.simulator_config``."""
+
     duration_s: float = 2400.0
     seed: int = 0
-    integrator: str = "runge_kutta3"
-    accuracy: float = 1e-4
-    max_step_s: float = 0.25
     log_period_s: float = 1.0
     # The world's wrench sampled and held at this period, 1 ms after each control tick (0: evaluated
     # at every integrator step).  Error ~7 |dx| / rho per period: < 0.4 % in the tank at 0.25 s.
     wrench_update_period_s: float = 0.25
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.duration_s", self.duration_s)
+        _positive(f"{where}.log_period_s", self.log_period_s)
+        _in_range(f"{where}.wrench_update_period_s", self.wrench_update_period_s, 0.0, 10.0)
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    return SimulatorConfig(
+        integration_scheme="runge_kutta3",
+        max_step_size=0.25,
+        accuracy=1e-4,
+        use_error_control=True,
+        target_realtime_rate=0.0,
+        publish_every_time_step=False,
+    )
+
+
+def _check_simulator_config(config: SimulatorConfig, where: str) -> None:
+    _one_of(f"{where}.integration_scheme", config.integration_scheme, set(GetIntegrationSchemes()))
+    _in_range(f"{where}.accuracy", config.accuracy, 1e-12, 1.0)
+    _positive(f"{where}.max_step_size", config.max_step_size)
+    _in_range(f"{where}.target_realtime_rate", config.target_realtime_rate, 0.0, 1e6)
+
+
+def _default_lcm_buses() -> dict[str, DrakeLcmParams]:
+    # lcm_url "": LCM_DEFAULT_URL or LCM's default (the rig's network); tests pass memq://.
+    return {"default": DrakeLcmParams()}
 
 
 @dataclass
@@ -188,42 +706,102 @@ class Scenario:
     sensing: SensingConfig = field(default_factory=SensingConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
-    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    trajectory: TrajectoryConfig = field(default_factory=Square)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
+    lcm_buses: dict[str, DrakeLcmParams] = field(default_factory=_default_lcm_buses)
 
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "diagrams" / "scenarios"
 DEFAULT_SCENARIO = "square_copper_tank"
 
 
-class ScenarioError(ValueError):
-    """A scenario that cannot be loaded or is out of range; the message names the field."""
+def validate(scenario: Scenario) -> Scenario:
+    """Range checks with messages that name the field; returns the scenario."""
+    _one_of("dof", scenario.dof, {3, 6})
+    scenario.object.check("object")
+    scenario.sources.check("sources")
+    scenario.tank.check("tank")
+    scenario.sensing.check("sensing")
+    scenario.controller.check("controller")
+    scenario.estimator.check("estimator")
+    scenario.trajectory.check("trajectory", scenario.dof)
+    scenario.simulation.check("simulation")
+    _check_simulator_config(scenario.simulator_config, "simulator_config")
+    if not scenario.lcm_buses:
+        raise ScenarioError("lcm_buses: needs at least the 'default' bus")
+    return scenario
 
 
-def _check_against_schema(schema, data, path: str) -> None:
-    """Names unknown fields and wrongly typed values with their full dotted path."""
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path or 'scenario'}: expected a mapping, got {data!r}")
-    hints = typing.get_type_hints(schema)
-    known = {f.name for f in dataclasses.fields(schema)}
-    for key, value in data.items():
-        where = f"{path}.{key}" if path else key
-        if key not in known:
-            raise ScenarioError(f"{where}: unknown field (known: {sorted(known)})")
-        _check_value(hints[key], value, where)
+# ---------------------------------------------------------------------------------------------
+# loading: a schema walk (names bad fields, resolves untagged variants), then Drake's loader
 
 
-def _check_value(hint, value, where: str) -> None:
+def _fields(schema) -> dict:
+    """Field name -> type of a dataclass or a Drake-bound config struct (``__fields__``)."""
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
+    return {f.name: f.type for f in schema.__fields__}
+
+
+def _is_struct(hint) -> bool:
+    return isinstance(hint, type) and (
+        dataclasses.is_dataclass(hint) or hasattr(hint, "__fields__")
+    )
+
+
+def _union_args(hint) -> tuple:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return typing.get_args(hint)
+    return ()
+
+
+def _tags(variants) -> str:
+    return ", ".join(f"!{v.__name__}" for v in variants)
+
+
+def _normalise(hint, value, current, where: str):
+    """``value`` (raw YAML) checked against ``hint``; returns it with numbers as numbers and every
+    variant mapping tagged (untagged: the variant of ``current``)."""
+    variants = _union_args(hint)
+    if type(None) in variants:
+        if value is None:
+            return None
+        (inner,) = [v for v in variants if v is not type(None)]
+        return _normalise(inner, value, current, where)
+    if variants:
+        return _normalise_variant(variants, value, current, where)
+    if _is_struct(hint):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where or 'scenario'}: expected a mapping, got {value!r}")
+        if "_tag" in value:
+            raise ScenarioError(f"{where}: a {hint.__name__} takes no type tag ({value['_tag']})")
+        known = _fields(hint)
+        base = current if isinstance(current, hint) else hint()
+        result = {}
+        for key, item in value.items():
+            item_where = f"{where}.{key}" if where else key
+            if key not in known:
+                raise ScenarioError(f"{item_where}: unknown field (known: {sorted(known)})")
+            result[key] = _normalise(known[key], item, getattr(base, key), item_where)
+        return result
     origin = typing.get_origin(hint)
-    if dataclasses.is_dataclass(hint):
-        _check_against_schema(hint, value, where)
-    elif origin is list:
+    if origin is list:
         if not isinstance(value, list):
             raise ScenarioError(f"{where}: expected a list, got {value!r}")
         (item_hint,) = typing.get_args(hint)
-        for index, item in enumerate(value):
-            _check_value(item_hint, item, f"{where}[{index}]")
-    elif hint is bool:
+        return [_normalise(item_hint, v, None, f"{where}[{k}]") for k, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
+        _, item_hint = typing.get_args(hint)
+        current = current or {}
+        return {
+            key: _normalise(item_hint, item, current.get(key), f"{where}.{key}")
+            for key, item in value.items()
+        }
+    if hint is bool:
         if not isinstance(value, bool):
             raise ScenarioError(f"{where}: expected true or false, got {value!r}")
     elif hint is int:
@@ -233,159 +811,60 @@ def _check_value(hint, value, where: str) -> None:
         if isinstance(value, str):
             # YAML 1.1 reads "5.8e7" (no sign in the exponent) as text; Drake's loader accepts it.
             try:
-                float(value)
+                return float(value)
             except ValueError:
                 raise ScenarioError(f"{where}: expected a number, got {value!r}") from None
-        elif isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(f"{where}: expected a number, got {value!r}")
     elif hint is str:
         if not isinstance(value, str):
             raise ScenarioError(f"{where}: expected text, got {value!r}")
+    return value
 
 
-def _one_of(where: str, value, allowed) -> None:
-    if value not in allowed:
-        raise ScenarioError(f"{where}: must be one of {sorted(allowed)} (got {value!r})")
-
-
-def _positive(where: str, value) -> None:
-    if not value > 0:
-        raise ScenarioError(f"{where}: must be > 0 (got {value!r})")
-
-
-def _in_range(where: str, value, low, high) -> None:
-    if not (low <= value <= high):
-        raise ScenarioError(f"{where}: must be in [{low}, {high}] (got {value!r})")
-
-
-def validate(scenario: Scenario) -> Scenario:
-    """Range checks with messages that name the field; returns the scenario."""
-    _one_of("dof", scenario.dof, {3, 6})
-    obj = scenario.object
-    _one_of("object.kind", obj.kind, {"sphere", "cuboid", "composite", "library"})
-    if obj.kind == "library":
-        library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
-        _one_of("object.name", obj.name.replace("aluminium", "aluminum"), library)
-    _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
-    _one_of("object.truth_model", obj.truth_model, set(TABLE_1) | {"physics"})
-    _in_range("object.radius", obj.radius, 1e-4, 0.5)
-    if len(obj.size) != 3:
-        raise ScenarioError(f"object.size: expected 3 lengths, got {obj.size!r}")
-    for k, length in enumerate(obj.size):
-        _positive(f"object.size[{k}]", length)
-    _in_range("object.spheres_per_side", obj.spheres_per_side, 1, 6)
-    if obj.kind == "composite" and not obj.spheres:
-        raise ScenarioError("object.spheres: a composite object needs at least one sphere")
-    for k, sphere in enumerate(obj.spheres):
-        _in_range(f"object.spheres[{k}].radius", sphere.radius, 1e-4, 0.5)
-        _one_of(f"object.spheres[{k}].material", sphere.material, set(MATERIALS) | {"aluminium"})
-        if len(sphere.offset) != 3:
-            raise ScenarioError(f"object.spheres[{k}].offset: expected 3 numbers")
-    src = scenario.sources
-    _one_of("sources.layout", src.layout, {"tank", "equidistant", "custom"})
-    if src.layout == "equidistant":
-        _in_range("sources.count", src.count, 2, 6)
-    if src.layout == "custom":
-        if not src.positions or any(len(p) != 3 for p in src.positions):
-            raise ScenarioError("sources.positions: a custom layout needs a list of [x, y, z]")
-    _positive("sources.distance", src.distance)
-    _positive("sources.half_spacing", src.half_spacing)
-    _in_range("sources.max_dipole", src.max_dipole, 0.0, 1e4)
-    _in_range("sources.frequency_hz", src.frequency_hz, 0.1, 1000.0)
-    _positive("sources.watchdog_timeout_s", src.watchdog_timeout_s)
-    tank = scenario.tank
-    _positive("tank.half_width_x", tank.half_width_x)
-    _positive("tank.half_width_y", tank.half_width_y)
-    _in_range("tank.object_clearance", tank.object_clearance, 0.0, 1.0)
-    sensing = scenario.sensing
-    _one_of("sensing.kind", sensing.kind, {"noisy_pose", "aruco_camera"})
-    _in_range("sensing.rate_hz", sensing.rate_hz, 0.1, 1000.0)
-    _in_range("sensing.dropout_probability", sensing.dropout_probability, 0.0, 0.99)
-    _in_range("sensing.position_noise_m", sensing.position_noise_m, 0.0, 1.0)
-    _in_range("sensing.orientation_noise_rad", sensing.orientation_noise_rad, 0.0, 1.0)
-    _in_range("sensing.tracker_window_s", sensing.tracker_window_s, 0.1, 600.0)
-    _in_range("sensing.stale_timeout_s", sensing.stale_timeout_s, 1e-3, 1e3)
-    _in_range("sensing.dropout_burst_start_s", sensing.dropout_burst_start_s, 0.0, 1e7)
-    _in_range("sensing.dropout_burst_duration_s", sensing.dropout_burst_duration_s, 0.0, 1e7)
-    _in_range("sensing.dropout_burst_probability", sensing.dropout_burst_probability, 0.0, 1.0)
-    if sensing.dropout_burst_duration_s > 0.0 and sensing.kind != "noisy_pose":
-        raise ScenarioError("sensing.dropout_burst_duration_s: a burst needs kind: noisy_pose")
-    _one_of(
-        "sensing.tracker_method",
-        sensing.tracker_method,
-        {"spline", "quadratic", "spline_per_coordinate", "finite_difference"},
-    )
-    _positive("sensing.camera_height_m", sensing.camera_height_m)
-    _positive("sensing.focal_length_px", sensing.focal_length_px)
-    _positive("sensing.marker_size_m", sensing.marker_size_m)
-    _in_range("sensing.camera_position_noise_m", sensing.camera_position_noise_m, 1e-6, 1.0)
-    _in_range(
-        "sensing.camera_orientation_noise_rad", sensing.camera_orientation_noise_rad, 1e-6, 1.0
-    )
-    ctl = scenario.controller
-    _one_of("controller.policy", ctl.policy, {"wrench", "inverse_dynamics"})
-    _one_of("controller.model", ctl.model, {"continuous", "discrete"})
-    _one_of("controller.coefficients", ctl.coefficients, set(TABLE_1))
-    _one_of("controller.orientation_mode", ctl.orientation_mode, {"track", "detumble"})
-    _in_range("controller.period_s", ctl.period_s, 1e-3, 10.0)
-    for name in (
-        "position_stiffness",
-        "position_damping",
-        "orientation_stiffness",
-        "orientation_damping",
-        "force_weight",
-        "torque_weight",
-        "angular_acceleration_weight",
-    ):
-        _in_range(f"controller.{name}", getattr(ctl, name), 0.0, 1e9)
-    _positive("controller.nominal_mass", ctl.nominal_mass)
-    _positive("controller.nominal_inertia", ctl.nominal_inertia)
-    est = scenario.estimator
-    _in_range("estimator.initial_radius", est.initial_radius, 0.001, 0.1)
-    _in_range("estimator.initial_conductivity", est.initial_conductivity, 2e6, 8e7)
-    _positive("estimator.density", est.density)
-    _in_range("estimator.batch_size", est.batch_size, 2, 10000)
-    _one_of("estimator.method", est.method, {"momentum", "gradient"})
-    _in_range("estimator.momentum", est.momentum, 0.0, 0.999)
-    _in_range("estimator.prior_weight", est.prior_weight, 0.0, 1e9)
-    _positive("estimator.initial_step", est.initial_step)
-    _in_range("estimator.prior_radius", est.prior_radius, 0.001, 0.1)
-    _in_range("estimator.prior_conductivity", est.prior_conductivity, 2e6, 8e7)
-    _in_range("estimator.angular_acceleration_weight", est.angular_acceleration_weight, 0.0, 1e9)
-    _in_range("estimator.acceleration_scale", est.acceleration_scale, 1e-12, 1e3)
-    _in_range("estimator.acceleration_horizon", est.acceleration_horizon, 1, 1000)
-    _in_range("estimator.start_time_s", est.start_time_s, 0.0, 1e6)
-    traj = scenario.trajectory
-    _one_of("trajectory.kind", traj.kind, {"square", "block_u", "regulate"})
-    _positive("trajectory.half_size", traj.half_size)
-    if traj.kind == "regulate":  # 0: a pure setpoint (the goal pose from t = 0)
-        _in_range("trajectory.duration_s", traj.duration_s, 0.0, 1e9)
+def _normalise_variant(variants, value, current, where: str):
+    if not isinstance(value, dict):
+        raise ScenarioError(
+            f"{where}: expected one of {_tags(variants)} with its fields, e.g. "
+            f"`!{variants[0].__name__} {{}}` (got {value!r})"
+        )
+    body = dict(value)
+    tag = body.pop("_tag", None)
+    if tag is None and "kind" in body:
+        raise ScenarioError(
+            f"{where}.kind: the alternatives are YAML type tags, not `kind`: write "
+            f"`{where.rsplit('.', 1)[-1]}: !{variants[0].__name__} {{...}}` "
+            f"(allowed: {_tags(variants)})"
+        )
+    if tag is None:
+        variant = type(current) if isinstance(current, variants) else variants[0]
     else:
-        _positive("trajectory.duration_s", traj.duration_s)
-    _positive("trajectory.scale", traj.scale)
-    _in_range("trajectory.time_scale", traj.time_scale, 1e-3, 1e3)
-    if traj.kind == "regulate" and (traj.time_scale != 1.0 or traj.skip_approach):
-        raise ScenarioError("trajectory.time_scale/skip_approach: square and block_u only")
-    if len(traj.initial_position) != 3 or len(traj.initial_rotation_vector) != 3:
-        raise ScenarioError("trajectory.initial_position/initial_rotation_vector: 3 numbers each")
-    if len(traj.initial_angular_velocity) != 3:
-        raise ScenarioError("trajectory.initial_angular_velocity: expected 3 numbers (rad/s)")
-    if scenario.dof == 3 and any(w != 0.0 for w in traj.initial_angular_velocity):
-        raise ScenarioError("trajectory.initial_angular_velocity: a 6-DOF knob; use dof: 6")
-    if scenario.dof == 3 and traj.kind == "regulate":
-        raise ScenarioError("trajectory.kind: 'regulate' is the 6-DOF task; use dof: 6")
-    sim = scenario.simulation
-    _positive("simulation.duration_s", sim.duration_s)
-    _one_of(
-        "simulation.integrator",
-        sim.integrator,
-        {"runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler"},
-    )
-    _in_range("simulation.accuracy", sim.accuracy, 1e-12, 1.0)
-    _positive("simulation.max_step_s", sim.max_step_s)
-    _positive("simulation.log_period_s", sim.log_period_s)
-    _in_range("simulation.wrench_update_period_s", sim.wrench_update_period_s, 0.0, 10.0)
-    return scenario
+        matches = [v for v in variants if f"!{v.__name__}" == tag]
+        if not matches:
+            raise ScenarioError(f"{where}: unknown type {tag} (allowed: {_tags(variants)})")
+        (variant,) = matches
+    base = current if isinstance(current, variant) else variant()
+    result = _normalise(variant, body, base, where)
+    result["_tag"] = f"!{variant.__name__}"
+    return result
+
+
+class _TaggedDumper(yaml.SafeDumper):
+    """Writes ``{"_tag": "!Name", ...}`` mappings as tagged YAML mappings, fields in order."""
+
+
+def _represent_tagged(dumper, data):
+    if "_tag" in data:
+        body = {k: v for k, v in data.items() if k != "_tag"}
+        return dumper.represent_mapping(data["_tag"], body)
+    return dumper.represent_dict(data)
+
+
+_TaggedDumper.add_representer(dict, _represent_tagged)
+
+
+def _to_text(tree) -> str:
+    return yaml.dump(tree, Dumper=_TaggedDumper, sort_keys=False, default_flow_style=False)
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -403,27 +882,69 @@ def scenario_path(name_or_path: str | Path) -> Path:
     )
 
 
+def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
+    """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
+    try:
+        raw = yaml_load(data=text) if text.strip() else {}
+    except yaml.YAMLError as error:
+        raise ScenarioError(
+            f"{origin}: not valid YAML ({error}); a type tag needs a mapping, e.g. `!ArucoCamera {{}}`"
+        ) from None
+    raw = raw or {}
+    try:
+        tree = _normalise(Scenario, raw, scenario, "")
+    except ScenarioError as error:
+        raise ScenarioError(f"{origin}: {error}") from None
+    if not tree:
+        return scenario
+    return yaml_load_typed(schema=Scenario, data=_to_text(tree), defaults=scenario)
+
+
 def load_scenario(
-    filename: str | Path | None = None, *, scenario_text: str | None = None
+    filename: str | Path | None = None, *, scenario_text: str | list[str] | None = None
 ) -> Scenario:
-    """Loads a scenario file (default: the shipped default) with an optional YAML text override."""
-    scenario = Scenario()
+    """Loads a scenario file (default: the shipped default) with optional YAML text overrides
+    (one text, or a list merged in order)."""
     sources = []
-    if filename is not None or scenario_text is None:
+    if filename is not None or not scenario_text:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
         sources.append((path.read_text(), str(path)))
-    if scenario_text:
-        sources.append((scenario_text, "--scenario-text"))
+    texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
+    sources += [(text, "--scenario-text") for text in texts]
+    scenario = Scenario()
     for text, origin in sources:
-        raw = yaml_load(data=text) if text.strip() else {}
-        raw = raw or {}
-        try:
-            _check_against_schema(Scenario, raw, "")
-        except ScenarioError as error:
-            raise ScenarioError(f"{origin}: {error}") from None
-        if raw:
-            scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+        scenario = merge_scenario_text(scenario, text, origin)
     try:
         return validate(scenario)
     except ScenarioError as error:
         raise ScenarioError(f"{sources[-1][1]}: {error}") from None
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The whole scenario as YAML, every variant tagged; ``load_scenario`` reads it back equal."""
+    tree = yaml_load(data=yaml_dump_typed(scenario))
+    return _to_text(_retag(Scenario, tree, scenario))
+
+
+def _retag(hint, tree, value):
+    """Adds the tags that ``yaml_dump_typed`` leaves out (a Union's first type)."""
+    variants = [v for v in _union_args(hint) if v is not type(None)]
+    if value is None or tree is None:
+        return tree
+    if len(variants) == 1:
+        return _retag(variants[0], tree, value)
+    if variants:
+        tree = dict(tree)
+        tree.pop("_tag", None)
+        tree = _retag(type(value), tree, value)
+        return {"_tag": f"!{type(value).__name__}", **tree}
+    if _is_struct(hint):
+        known = _fields(hint)
+        return {k: _retag(known[k], v, getattr(value, k)) for k, v in tree.items()}
+    if typing.get_origin(hint) is list:
+        (item_hint,) = typing.get_args(hint)
+        return [_retag(item_hint, t, v) for t, v in zip(tree, value, strict=True)]
+    if typing.get_origin(hint) is dict:
+        _, item_hint = typing.get_args(hint)
+        return {k: _retag(item_hint, t, value[k]) for k, t in tree.items()}
+    return tree

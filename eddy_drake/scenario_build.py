@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from eddy_drake import object_library, rotations, trajectories
-from eddy_drake.config import Scenario
+from eddy_drake import config, object_library, rotations, trajectories
+from eddy_drake.config import Scenario, ScenarioError
 from eddy_drake.control import PLANAR_MASK, PdGains, task_weights
 from eddy_drake.objects import (
     RAFT_MASS_MATRIX_DIAGONAL,
@@ -30,12 +30,12 @@ def is_planar(scenario: Scenario) -> bool:
 
 
 def source_layout(scenario: Scenario) -> SourceLayout:
-    src = scenario.sources
-    if src.layout == "tank":
-        return tank_layout(src.half_spacing, src.depth)
-    if src.layout == "equidistant":
-        return equidistant_layout(src.count, src.distance)
-    return SourceLayout("custom", np.asarray(src.positions, dtype=float))
+    layout = scenario.sources.layout
+    if isinstance(layout, config.TankCorners):
+        return tank_layout(layout.half_spacing, layout.depth)
+    if isinstance(layout, config.Equidistant):
+        return equidistant_layout(layout.count, layout.distance)
+    return SourceLayout("custom", np.asarray(layout.positions, dtype=float))
 
 
 def omnimagnet_limits(scenario: Scenario) -> OmnimagnetLimits:
@@ -58,21 +58,40 @@ def active_sources(scenario: Scenario) -> np.ndarray:
 def rigid_object(scenario: Scenario) -> RigidObject:
     """The simulated object, including the raft's mass in the tank (§5.1)."""
     obj = scenario.object
-    if obj.kind == "sphere":
-        mat = material(obj.material)
-        body = RigidObject(
-            f"{mat.name}_sphere", (Sphere(obj.radius, mat.conductivity, mat.density),)
-        )
-    elif obj.kind == "cuboid":
-        body = cuboid_of_spheres(obj.material, obj.size, obj.spheres_per_side)
-    elif obj.kind == "library":
-        body = object_library.library_object(obj.name)
-    else:
-        spheres = tuple(Sphere.of(s.material, s.radius, s.offset) for s in obj.spheres)
-        body = RigidObject("composite", spheres)
+    body = _sphere_model(obj.shape, "object.shape")
     if is_planar(scenario) and obj.in_raft:
         body = body.with_added_mass(RAFT_MASS_MATRIX_DIAGONAL)
     return body
+
+
+def _sphere_model(shape, where: str) -> RigidObject:
+    """``shape`` as the sphere-based truth models see it (module ``objects``)."""
+    if isinstance(shape, config.Sphere):
+        mat = material(shape.material)
+        return RigidObject(
+            f"{mat.name}_sphere", (Sphere(shape.radius, mat.conductivity, mat.density),)
+        )
+    if isinstance(shape, config.Box):
+        return cuboid_of_spheres(shape.material, shape.size, shape.spheres_per_side)
+    if isinstance(shape, config.Library):
+        return object_library.library_object(shape.name)
+    if isinstance(shape, config.Assembly):
+        spheres, diagonal = [], np.zeros(6)
+        for k, part in enumerate(shape.parts):
+            piece = _sphere_model(part.shape, f"{where}.parts[{k}].shape")
+            offset = np.asarray(part.offset, dtype=float)
+            spheres += [
+                Sphere(s.radius, s.conductivity, s.density, tuple(np.add(s.offset, offset)))
+                for s in piece.spheres
+            ]
+            mass = piece.mass_matrix_diagonal[0]
+            # Parallel-axis theorem; products of inertia dropped, as in objects.py.
+            shift = mass * (offset @ offset - offset**2)
+            diagonal += piece.mass_matrix_diagonal + np.concatenate([np.zeros(3), shift])
+        return RigidObject("assembly", tuple(spheres), diagonal)
+    raise ScenarioError(
+        f"{where}: the sphere-based truth models cannot represent a !{type(shape).__name__}"
+    )
 
 
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
@@ -84,7 +103,7 @@ def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
 
 def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
     traj = scenario.trajectory
-    if traj.kind == "square":
+    if isinstance(traj, config.Square):
         d = traj.duration_s
         task = trajectories.square_task(
             half_size=traj.half_size,
@@ -92,7 +111,7 @@ def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
             turn_time=_SQUARE_SHARES["turn"] * d,
             approach_time=_SQUARE_SHARES["approach"] * d,
         )
-    elif traj.kind == "block_u":
+    elif isinstance(traj, config.BlockU):
         # The letter's default timing is proportional to segment length; stretch it to duration_s.
         task = _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
     else:
@@ -123,11 +142,56 @@ def _rescaled(trajectory: trajectories.PoseTrajectory, duration: float):
 def initial_pose(scenario: Scenario) -> np.ndarray:
     """Where the object starts: the trajectory's first pose (regulate: the configured pose)."""
     traj = scenario.trajectory
-    if traj.kind == "regulate":
+    if isinstance(traj, config.Regulate):
         q = rotations.quaternion_from_rotation_vector(np.asarray(traj.initial_rotation_vector))
         return np.concatenate([np.asarray(traj.initial_position, dtype=float), q])
     first = reference_trajectory(scenario)
     return np.concatenate([first.positions[0], first.quaternions[0]])
+
+
+def initial_angular_velocity(scenario: Scenario) -> np.ndarray:
+    """World-frame angular velocity at t = 0 (rad/s): a tumbling start (!Regulate only)."""
+    traj = scenario.trajectory
+    if isinstance(traj, config.Regulate):
+        return np.asarray(traj.initial_angular_velocity, dtype=float)
+    return np.zeros(3)
+
+
+def camera_sensor(scenario: Scenario, purpose: str = "the camera pipeline") -> config.ArucoCamera:
+    """The scenario's ``!ArucoCamera`` sensor; ScenarioError if it senses otherwise."""
+    sensor = scenario.sensing.sensor
+    if not isinstance(sensor, config.ArucoCamera):
+        raise ScenarioError(
+            f"sensing.sensor: {purpose} needs a camera, `sensing: {{sensor: !ArucoCamera {{...}}}}` "
+            f"(got !{type(sensor).__name__})"
+        )
+    return sensor
+
+
+def pinhole_camera(scenario: Scenario, purpose: str = "the camera pipeline"):
+    """The tank camera (``vision.PinholeCamera``): ``height_m`` above the centre, looking down."""
+    from eddy_drake import vision  # OpenCV only when a camera is asked for
+
+    sensor = camera_sensor(scenario, purpose)
+    intrinsics = sensor.intrinsics
+    return vision.PinholeCamera(
+        width=intrinsics.width,
+        height=intrinsics.height,
+        fx=intrinsics.focal_x,
+        fy=intrinsics.focal_y,
+        cx=intrinsics.center_x,
+        cy=intrinsics.center_y,
+        world_p_camera=np.array([0.0, 0.0, sensor.height_m]),
+        world_R_camera=vision.TOP_DOWN_ROTATION.copy(),
+    )
+
+
+def aruco_marker(scenario: Scenario, purpose: str = "the camera pipeline"):
+    """The fiducial (``vision.ArucoMarker``) at the body origin, its face along body +z."""
+    from eddy_drake import vision
+
+    marker = camera_sensor(scenario, purpose).marker
+    return vision.ArucoMarker(dictionary=marker.dictionary, marker_id=marker.id, side=marker.size_m)
 
 
 def pd_gains(scenario: Scenario) -> PdGains:

@@ -83,9 +83,15 @@ def test_orientation_mode_is_validated():
         )
     with pytest.raises(ScenarioError, match="controller.orientation_mode"):
         load_scenario("detumble_6dof_6_sources", scenario_text="controller: {orientation_mode: x}")
-    with pytest.raises(ScenarioError, match="initial_angular_velocity"):
+    # A spin belongs to the 6-DOF !Regulate task: the square has no such field.
+    with pytest.raises(ScenarioError, match="trajectory.initial_angular_velocity: unknown field"):
         load_scenario(
             "square_copper_tank", scenario_text="trajectory: {initial_angular_velocity: [0, 0, 1]}"
+        )
+    with pytest.raises(ScenarioError, match="trajectory: !Regulate is the 6-DOF task"):
+        load_scenario(
+            "square_copper_tank",
+            scenario_text="trajectory: !Regulate {initial_angular_velocity: [0, 0, 1]}",
         )
 
 

@@ -83,8 +83,8 @@ def test_controller_that_knows_never_commands_the_failed_source():
 def test_camera_burst_trips_the_stale_pose_interlock_and_recovers():
     scenario = load_scenario(
         "square_copper_tank",
-        scenario_text="sensing: {dropout_burst_start_s: 10.0, dropout_burst_duration_s: 15.0,"
-        " dropout_burst_probability: 1.0}",
+        scenario_text="sensing: {sensor: {dropout_burst_start_s: 10.0,"
+        " dropout_burst_duration_s: 15.0, dropout_burst_probability: 1.0}}",
     )
     sim = make_simulation(scenario)
     simulator = Simulator(sim.diagram)
@@ -125,9 +125,12 @@ def test_camera_burst_trips_the_stale_pose_interlock_and_recovers():
 
 def test_burst_settings_are_validated():
     with pytest.raises(ScenarioError, match="dropout_burst_probability"):
-        load_scenario("square_copper_tank", scenario_text="sensing: {dropout_burst_probability: 2}")
-    with pytest.raises(ScenarioError, match="noisy_pose"):
+        load_scenario(
+            "square_copper_tank", scenario_text="sensing: {sensor: {dropout_burst_probability: 2}}"
+        )
+    # A burst is a !NoisyPose fault; the camera has no such field.
+    with pytest.raises(ScenarioError, match=r"sensing\.sensor\.dropout_burst_duration_s"):
         load_scenario(
             "square_copper_tank",
-            scenario_text="sensing: {kind: aruco_camera, dropout_burst_duration_s: 5.0}",
+            scenario_text="sensing: {sensor: !ArucoCamera {dropout_burst_duration_s: 5.0}}",
         )

@@ -44,7 +44,7 @@ PUBLISH_OFFSET_S = 1e-3  # diagrams.hardware / rig_emulator: publishers run 1 ms
 @pytest.fixture(scope="module")
 def scenario():
     """The shipped tank scenario on the rig: its camera rate, control period and watchdog."""
-    return load_scenario("square_copper_tank", scenario_text="sensing: {kind: aruco_camera}")
+    return load_scenario("square_copper_tank", scenario_text="sensing: {sensor: !ArucoCamera {}}")
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,7 @@ def regulation_scenario():
     stays at the tank centre (it moves 0.6 um): a pure regulation task from the start offset."""
     return load_scenario(
         "square_copper_tank",
-        scenario_text="sensing: {kind: aruco_camera}\ntrajectory: {duration_s: 240000.0}",
+        scenario_text="sensing: {sensor: !ArucoCamera {}}\ntrajectory: {duration_s: 240000.0}",
     )
 
 

@@ -268,9 +268,9 @@ def test_bad_arguments_are_named():
         lib.copper_scrap(radius_range=(0.01, 0.004))
 
 
-def test_scenario_kind_library_builds_the_object_with_the_raft():
+def test_scenario_library_shape_builds_the_object_with_the_raft():
     scenario = load_scenario(
-        "square_copper_tank", scenario_text="object: {kind: library, name: aluminum_extrusions}"
+        "square_copper_tank", scenario_text="object: {shape: !Library {name: aluminum_extrusions}}"
     )
     body = rigid_object(scenario)
     bars = lib.aluminum_extrusions()
@@ -281,9 +281,9 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
     box = rigid_object(
         load_scenario(
             "square_copper_tank",
-            scenario_text="object: {kind: library, name: aluminium_box, in_raft: false}",
+            scenario_text="object: {shape: !Library {name: aluminium_box}, in_raft: false}",
         )
     )
     assert len(box.spheres) == 148
-    with pytest.raises(ScenarioError, match="object.name"):
-        load_scenario("square_copper_tank", scenario_text="object: {kind: library, name: rock}")
+    with pytest.raises(ScenarioError, match=r"object\.shape\.name: must be one of"):
+        load_scenario("square_copper_tank", scenario_text="object: {shape: !Library {name: rock}}")

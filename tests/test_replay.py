@@ -10,7 +10,7 @@ from diagrams.replay import (
     record_simulated_video,
     replay_video,
 )
-from eddy_drake.config import load_scenario
+from eddy_drake.config import ScenarioError, load_scenario
 
 FRAME_RATE = 30.0
 FRAMES = 90  # 3 s
@@ -31,9 +31,12 @@ def known_path():
     return times, positions, quaternions, yaw, velocities
 
 
+CAMERA = "sensing: {sensor: !ArucoCamera {}}"
+
+
 @pytest.fixture(scope="module")
 def replayed(tmp_path_factory):
-    scenario = load_scenario("square_copper_tank")
+    scenario = load_scenario("square_copper_tank", scenario_text=CAMERA)
     times, positions, quaternions, yaw, velocities = known_path()
     poses = np.hstack([positions, quaternions])
     poses[MISSED, 0] = 1.0  # 1 m east: outside the 0.27 m half-width the camera sees at 0.5 m
@@ -108,6 +111,12 @@ def test_the_cli_replays_a_video(replayed, tmp_path):
     columns = read_tracked_csv(tmp_path / "cli" / "tracked_trajectory.csv")
     assert len(columns["time"]) == FRAMES
     assert (tmp_path / "cli" / "tracked_trajectory.png").exists()
+
+
+def test_replay_needs_a_camera_scenario(replayed, tmp_path):
+    _, _, video = replayed
+    with pytest.raises(ScenarioError, match=r"sensing\.sensor: replay needs a camera"):
+        replay_video(video, tmp_path / "out", scenario=load_scenario("square_copper_tank"))
 
 
 def test_bad_inputs_are_named(tmp_path):

@@ -3,10 +3,10 @@
 name: block_u_cuboid_tank
 dof: 3
 object:
-  kind: cuboid
-  material: copper
-  size: [0.03, 0.03, 0.03]   # (choice) a 30 mm copper cube
-  spheres_per_side: 2
+  shape: !Box
+    material: copper
+    size: [0.03, 0.03, 0.03] # (choice) a 30 mm copper cube
+    spheres_per_side: 2
   in_raft: true
   truth_model: fea
 controller:
@@ -18,8 +18,7 @@ estimator:
   initial_conductivity: 5.8e7
   density: 8940.0
   use_prior: true
-trajectory:
-  kind: block_u
+trajectory: !BlockU
   scale: 0.05                # (choice) letter half-width
   duration_s: 4320.0         # 72 min, Fig. 1
 simulation:

@@ -6,22 +6,23 @@
 name: detumble_6dof_6_sources
 dof: 6
 object:
-  kind: sphere
-  material: copper
-  radius: 0.02
+  shape: !Sphere
+    material: copper
+    radius: 0.02
   in_raft: false
   truth_model: fea           # (choice) the simulated world; the controller uses "experiment"
 sources:
-  layout: equidistant
-  count: 6                   # (choice) an octahedron around the object; 4 is the tetrahedron
-  distance: 0.10             # (choice) as the other 6-DOF scenarios: rho / r = 5 at the centre
+  layout: !Equidistant
+    count: 6                 # (choice) an octahedron around the object; 4 is the tetrahedron
+    distance: 0.10           # (choice) as the other 6-DOF scenarios: rho / r = 5 at the centre
 sensing:
-  kind: noisy_pose
-  # (choice) a good tracker (bench_vision's rendered marker: ~0.07 mm, ~0.2 mrad).  With the other
-  # 6-DOF scenarios' 0.5 mm / 5 mrad the first estimates (a few samples) carry cm/s velocity noise,
-  # the position PD asks for mN forces, and every force comes with a torque: it spun the sphere up.
-  position_noise_m: 0.0001
-  orientation_noise_rad: 0.001
+  sensor: !NoisyPose
+    # (choice) a good tracker (bench_vision's rendered marker: ~0.07 mm, ~0.2 mrad).  With the
+    # other 6-DOF scenarios' 0.5 mm / 5 mrad the first estimates (a few samples) carry cm/s
+    # velocity noise, the position PD asks for mN forces, and every force comes with a torque: it
+    # spun the sphere up.
+    position_noise_m: 0.0001
+    orientation_noise_rad: 0.001
   # (choice) the 6-DOF tracker charts orientations relative to the newest sample and wraps at
   # pi: the window must span well under pi / |omega| (15.7 s at 0.2 rad/s).  4 s spans <= 0.8 rad.
   tracker_window_s: 4.0
@@ -48,8 +49,7 @@ estimator:
   initial_radius: 0.02
   initial_conductivity: 5.8e7
   density: 8940.0
-trajectory:
-  kind: regulate
+trajectory: !Regulate
   duration_s: 0.0            # a pure setpoint: hold the centre from t = 0
   initial_position: [0.0, 0.0, 0.0]   # at the centre of the sources
   initial_rotation_vector: [0.0, 0.0, 0.0]  # irrelevant: no orientation target

@@ -3,19 +3,19 @@
 name: regulate_6dof_2_sources
 dof: 6
 object:
-  kind: sphere
-  material: copper
-  radius: 0.02
+  shape: !Sphere
+    material: copper
+    radius: 0.02
   in_raft: false
   truth_model: fea
 sources:
-  layout: equidistant
-  count: 2
-  distance: 0.10             # (choice) rho / r = 5 at the centre
+  layout: !Equidistant
+    count: 2
+    distance: 0.10           # (choice) rho / r = 5 at the centre
 sensing:
-  kind: noisy_pose
-  position_noise_m: 0.0005   # (choice)
-  orientation_noise_rad: 0.005
+  sensor: !NoisyPose
+    position_noise_m: 0.0005   # (choice)
+    orientation_noise_rad: 0.005
 controller:
   policy: inverse_dynamics
   period_s: 0.5
@@ -34,8 +34,7 @@ estimator:
   prior_weight: 4000.0      # (choice) no raft in 6-DOF: the mass is all estimate, a firmer prior keeps it stable
   momentum: 0.5
   angular_acceleration_weight: 1.0e-3
-trajectory:
-  kind: regulate
+trajectory: !Regulate
   initial_position: [0.02, -0.015, 0.01]
   initial_rotation_vector: [0.3, -0.2, 0.4]
   duration_s: 300.0          # (choice) a rest-to-rest move to the origin in 5 min

@@ -3,15 +3,15 @@
 name: square_aluminum_tank
 dof: 3
 object:
-  kind: sphere
-  material: aluminum     # 2.5e7 S/m (6061), 2700 kg/m^3
-  radius: 0.02
+  shape: !Sphere
+    material: aluminum   # 2.5e7 S/m (6061), 2700 kg/m^3
+    radius: 0.02
   in_raft: true
   truth_model: fea
 sources:
-  layout: tank
-  half_spacing: 0.10
-  depth: -0.08
+  layout: !TankCorners
+    half_spacing: 0.10
+    depth: -0.08
 controller:
   policy: inverse_dynamics
   model: continuous
@@ -25,8 +25,7 @@ estimator:
   batch_size: 25
   method: momentum
   use_prior: true
-trajectory:
-  kind: square
+trajectory: !Square
   half_size: 0.05
   duration_s: 2400.0
 simulation:

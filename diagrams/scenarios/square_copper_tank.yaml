@@ -4,15 +4,15 @@
 name: square_copper_tank
 dof: 3
 object:
-  kind: sphere
-  material: copper
-  radius: 0.02
+  shape: !Sphere         # or !Box, !Cylinder, !OpenBox, !SquareFrame, !Assembly, !Library
+    material: copper
+    radius: 0.02
   in_raft: true          # raft mass diag(0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4), §5.1
   truth_model: fea       # the simulated world obeys Table 1's FEA set; the controller uses "experiment"
 sources:
-  layout: tank
-  half_spacing: 0.10     # (choice) sources at (+-0.10, +-0.10, -0.08) m: >= 1.9e-4 N at the centre
-  depth: -0.08           # (choice) below the water surface z = 0
+  layout: !TankCorners   # or !Equidistant {count, distance}, !CustomPositions {positions}
+    half_spacing: 0.10   # (choice) sources at (+-0.10, +-0.10, -0.08) m: >= 1.9e-4 N at the centre
+    depth: -0.08         # (choice) below the water surface z = 0
   max_dipole: 40.0
   frequency_hz: 15.0
   watchdog_timeout_s: 0.5  # (choice) 2.5 control periods without a fresh command -> zero field
@@ -22,11 +22,11 @@ tank:
   object_clearance: 0.04 # (choice) the raft's radius
   drag: true             # Eq. 24 with the paper's fitted coefficients
 sensing:
-  kind: noisy_pose       # or aruco_camera (renders and detects a marker with OpenCV)
+  sensor: !NoisyPose     # or !ArucoCamera (renders and detects a marker with OpenCV; see README)
+    position_noise_m: 0.0005     # (choice) frame-to-frame jitter; our rendered ArUco gives 0.07 mm, PERF_NOTES 1.5 mm bias
+    orientation_noise_rad: 0.005 # (choice) ~0.3 deg
+    dropout_probability: 0.02    # (choice) missed detections
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
-  position_noise_m: 0.0005     # (choice) frame-to-frame jitter; our rendered ArUco gives 0.07 mm, PERF_NOTES 1.5 mm bias
-  orientation_noise_rad: 0.005 # (choice) ~0.3 deg
-  dropout_probability: 0.02    # (choice) missed detections
   tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/bench_vision.py)
   stale_timeout_s: 1.0   # (choice) no pose for 1 s: NaN estimate, invalid command, zero field
 controller:
@@ -49,15 +49,21 @@ estimator:
   initial_radius: 0.02
   initial_conductivity: 5.8e7
   density: 8940.0
-trajectory:
-  kind: square
+trajectory: !Square       # or !BlockU, !Regulate (6-DOF)
   half_size: 0.05            # (choice) a 0.10 m square centred between the sources
   duration_s: 2400.0         # the paper's trial length
 simulation:
   duration_s: 2400.0
   seed: 0
-  integrator: runge_kutta3
-  accuracy: 1.0e-4
-  max_step_s: 0.25
   log_period_s: 1.0
   wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (error < 0.4 %, see README)
+simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
+  integration_scheme: runge_kutta3
+  accuracy: 1.0e-4
+  max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
+  use_error_control: true
+  target_realtime_rate: 0.0  # as fast as possible
+  publish_every_time_step: false
+lcm_buses:                   # Drake's DrakeLcmParams per bus (pydrake.systems.lcm.ApplyLcmBusConfig)
+  default:
+    lcm_url: ""              # "": LCM_DEFAULT_URL or LCM's default, the rig's network (diagrams/hardware.py)
