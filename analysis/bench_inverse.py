@@ -485,11 +485,14 @@ def main(argv=None):
     parser.add_argument("--cases", type=int, default=200, help="random states per group")
     parser.add_argument("--quick", action="store_true", help="20 states per group")
     parser.add_argument("--seed", type=int, default=17)
-    parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument("--out", type=Path, default=RESULTS.parent, help="output folder")
+    parser.add_argument("--output", type=Path, default=None, help="the JSON file (default OUT/...)")
     parser.add_argument(
         "--pin", action="store_true", help="pin the process to one CPU (noisier on a shared host)"
     )
     options = parser.parse_args(argv)
+    if options.output is None:
+        options.output = options.out / RESULTS.name
     count = 20 if options.quick else options.cases
     core = None
     if options.pin and hasattr(os, "sched_setaffinity"):

@@ -14,6 +14,7 @@ import json
 import time
 from pathlib import Path
 
+from analysis.experiment import DEFAULT_OUT
 from diagrams.outputs import collect_logs, summarize
 from diagrams.simulation import run_simulation
 from eddy_drake.config import load_scenario
@@ -35,7 +36,7 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=2400.0)
     parser.add_argument("--quick", action="store_true", help="300 s trials")
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = 300.0 if args.quick else args.duration
     rows = []

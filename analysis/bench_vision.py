@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.experiment import DEFAULT_OUT
 from eddy_drake.rotations import (
     quaternion_from_rotation_vector,
     quaternion_from_yaw,
@@ -272,8 +273,11 @@ def chain_benchmark(seed: int = 2, duration: float = 30.0, period: float = 30.0)
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--quick", action="store_true", help="60 frames")
     args = parser.parse_args(argv)
+    if args.quick:
+        args.frames = min(args.frames, 60)
 
     vision = vision_benchmark(args.frames)
     print(

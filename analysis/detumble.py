@@ -37,10 +37,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
-from analysis.parallel import run_trials
+from analysis.experiment import Trial, add_arguments, run_trials
 from eddy_drake import metrics  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "detumble"
 SCENARIO = "detumble_6dof_6_sources"
 SPIN_RANGE_RAD_S = (0.05, 0.2)
@@ -108,37 +108,39 @@ def detumble_metrics(times, states, reduction: float = REDUCTION) -> dict:
     }
 
 
-def run_trial(job: dict) -> dict:
-    """One trial (runs in a worker process: the diagram is built here)."""
+def run_trial(scenario) -> dict:
+    """One trial (the sweep runner's trial function; runs in a worker process)."""
     from diagrams.outputs import collect_logs
     from diagrams.simulation import run_simulation
 
-    scenario = load(job["configuration"], job["spin"], job["duration_s"], job["seed"])
     run = run_simulation(scenario)
     logs = collect_logs(run)
     states = logs["true_state"]
     result = detumble_metrics(logs["time"], states)
     result.update(
-        configuration=job["configuration"],
-        trial=job["trial"],
         time=logs["time"].tolist(),
         spin_rad_s=np.linalg.norm(states[:, 10:13], axis=1).tolist(),
         position_drift_m=metrics.position_error(states[:, 0:3], states[0:1, 0:3]).tolist(),
-        wall_s=run.wall_time_s,
+        timing={"wall_s": run.wall_time_s},
     )
     del run, logs
     gc.collect()
     return result
 
 
-def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
-    return run_trials(
-        run_trial,
-        jobs,
-        workers,
-        lambda r: f"{r['configuration']}, trial {r['trial']}",
-    )
+def run_all(jobs: list[dict], args) -> list[dict]:
+    """Runs (or reuses) the jobs' trials through the sweep runner."""
+    trials = [
+        Trial(
+            SCENARIO,
+            scenario_text(job["configuration"], job["spin"], job["duration_s"], job["seed"]),
+            seed=job["seed"],
+            function=f"{__name__}:run_trial",
+            labels={"configuration": job["configuration"], "trial": job["trial"]},
+        )
+        for job in jobs
+    ]
+    return run_trials(NAME, trials, args)
 
 
 def _stats(values) -> dict:
@@ -227,11 +229,9 @@ def plot(results: list[dict], damping: float, path: Path) -> None:
 
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    parser.add_argument("--quick", action="store_true", help="2 tumbles, 40 s")
+    add_arguments(parser, "2 tumbles, 40 s")
     parser.add_argument("--trials", type=int, default=None, help="random tumbles")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args(argv)
     trials = args.trials or (2 if args.quick else 8)
@@ -249,7 +249,7 @@ def main(argv=None) -> Path:
         for k in range(trials)
     ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    results = run_all(jobs, args.workers)
+    results = run_all(jobs, args)
     summary = summarise(results)
     scenario = load("6_sources", spins[0], duration, 0)
     damping = scenario.controller.orientation_damping
@@ -277,7 +277,7 @@ def main(argv=None) -> Path:
         "(the real one is larger, Allen et al. 2024)",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    (args.out / f"{NAME}.json").write_text(json.dumps(compact(payload)) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
     for configuration, block in summary.items():
         t90 = block["time_to_90_percent_s"]
         drift = block["max_position_drift_m"]

@@ -37,11 +37,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.parallel import run_trials
+from analysis.experiment import Trial, add_arguments, run_trials
 from eddy_drake import metrics  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "faults"
 SCENARIO = "square_copper_tank"
 CONTROL_PERIOD_S = 0.5  # the scenario's controller.period_s; the log period is set to it
@@ -90,12 +90,11 @@ def field_off(command) -> np.ndarray:
     return (command[:, COMMAND_VALID] < 0.5) | (command[:, COMMAND_DIPOLE] <= 0.0)
 
 
-def run_trial(job: dict) -> dict:
-    """One trial in a worker process (the diagram is built here)."""
+def run_trial(scenario, case: dict) -> dict:
+    """One trial (the sweep runner's trial function; runs in a worker process)."""
     from diagrams.outputs import collect_logs, summarize
     from diagrams.simulation import run_simulation
 
-    scenario = load(job["overrides"])
     run = run_simulation(scenario)
     logs = collect_logs(run)
     summary = summarize(scenario, run, logs)
@@ -104,10 +103,7 @@ def run_trial(job: dict) -> dict:
     error = metrics.position_error(true[:, 0:3], desired[:, 0:3])
     off = field_off(command)
     nan_estimate = ~np.all(np.isfinite(logs["estimated_state"]), axis=1)
-    case = job["case"]
     record = {
-        "case": case,
-        "seed": job["seed"],
         "completed": summary["completed"],
         "failure_reason": summary["failure_reason"],
         "end_time_s": summary["duration_s"],
@@ -153,18 +149,27 @@ def run_trial(job: dict) -> dict:
     return record
 
 
-def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
-    return run_trials(
-        run_trial,
-        jobs,
-        workers,
-        lambda r: (
-            f"{case_label(r['case'])} seed {r['seed']}: "
+def run_all(jobs: list[dict], args) -> list[dict]:
+    """Runs (or reuses) the jobs' trials through the sweep runner."""
+    trials = [
+        Trial(
+            SCENARIO,
+            json.dumps(job["overrides"]),
+            seed=job["seed"],
+            function=f"{__name__}:run_trial",
+            kwargs={"case": job["case"]},
+            labels={"case": job["case"], "seed": job["seed"]},
+        )
+        for job in jobs
+    ]
+    results = run_trials(NAME, trials, args)
+    for r in results:
+        print(
+            f"  {case_label(r['case'])} seed {r['seed']}: "
             f"{1e3 * r['mean_position_error_m']:.1f} mm, field off {r['field_off_s']:.0f} s, "
             f"{'ok' if r['completed'] else 'WALL'}"
-        ),
-    )
+        )
+    return results
 
 
 def case_label(case: dict) -> str:
@@ -390,12 +395,10 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="source 0 and one burst, 1 seed")
+    add_arguments(parser, "source 0 and one burst, 1 seed")
     parser.add_argument("--seeds", type=int, default=None, help="trials per case (default 3)")
     parser.add_argument("--duration", type=float, default=None, help="s per trial (2400)")
     parser.add_argument("--burst-start", type=float, default=BURST_START_S, help="s")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     seeds = args.seeds or (1 if args.quick else 3)
     duration = args.duration or (1060.0 if args.quick else 2400.0)
@@ -420,7 +423,7 @@ def main(argv=None) -> dict:
         for seed in range(seeds)
     ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    results = run_all(jobs, args.workers)
+    results = run_all(jobs, args)
     add_recovery(results)
     table = summarise(results)
 
@@ -443,7 +446,7 @@ def main(argv=None) -> dict:
         "summary": table,
         "trials": [_decimated(r) for r in results],
     }
-    (args.out / f"{NAME}.json").write_text(json.dumps(report) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
     for label, row in table.items():
         extra = ""
         if row["failed_source_command_fraction"] is not None:

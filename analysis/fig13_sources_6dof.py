@@ -37,8 +37,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
-from analysis.parallel import run_trials  # noqa: E402
+from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
 from eddy_drake import metrics, rotations, scenario_build  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.control import pd_acceleration  # noqa: E402
 from eddy_drake.layouts import (  # noqa: E402
     ANGULAR_VELOCITY,
@@ -48,7 +49,6 @@ from eddy_drake.layouts import (  # noqa: E402
     STATE_SIZE,
 )
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "fig13_sources_6dof"
 FULL_COUNTS = (2, 3, 4, 5, 6)
 QUICK_COUNTS = (2, 6)
@@ -56,18 +56,24 @@ NOMINAL_STEP_S = 0.01
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
-def load(count: int, seed: int, duration_s: float | None = None):
-    """The §5.6 scenario with ``count`` sources and simulation seed ``seed``."""
-    from eddy_drake.config import load_scenario
-
+def base_and_text(count: int, seed: int, duration_s: float | None = None) -> tuple[str, str]:
+    """(base scenario, YAML override) of the §5.6 scenario with ``count`` sources and ``seed``."""
     if duration_s is None:
         text = f"simulation: {{seed: {seed}}}\n"
     else:
         text = f"simulation: {{seed: {seed}, duration_s: {duration_s}}}\n"
     if count == 5:
         text += "name: regulate_6dof_5_sources\nsources: {count: 5}\n"
-        return load_scenario("regulate_6dof_4_sources", scenario_text=text)
-    return load_scenario(f"regulate_6dof_{count}_sources", scenario_text=text)
+        return "regulate_6dof_4_sources", text
+    return f"regulate_6dof_{count}_sources", text
+
+
+def load(count: int, seed: int, duration_s: float | None = None):
+    """The §5.6 scenario with ``count`` sources and simulation seed ``seed``."""
+    from eddy_drake.config import load_scenario
+
+    base, text = base_and_text(count, seed, duration_s)
+    return load_scenario(base, scenario_text=text)
 
 
 def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP_S) -> np.ndarray:
@@ -112,20 +118,17 @@ def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP
     return samples[index]
 
 
-def run_trial(job: dict) -> dict:
-    """One closed-loop trial and its errors (runs in a worker process)."""
+def run_trial(scenario) -> dict:
+    """One closed-loop trial and its errors (the sweep runner's trial function)."""
     from diagrams.outputs import collect_logs
     from diagrams.simulation import run_simulation
 
-    scenario = load(job["count"], job["seed"], job["duration_s"])
     run = run_simulation(scenario)
     logs = collect_logs(run)
     times = logs["time"]
     actual = logs["true_state"]
     nominal = nominal_trajectory(scenario, times)
     result = {
-        "count": job["count"],
-        "seed": job["seed"],
         "time": times.tolist(),
         "pose_position_error_m": metrics.position_error(actual[:, 0:3], 0.0 * actual[:, 0:3]),
         "pose_orientation_error_rad": metrics.orientation_error_angle(actual[:, 3:7], IDENTITY),
@@ -136,7 +139,7 @@ def run_trial(job: dict) -> dict:
         "nominal_final_position_error_m": float(np.linalg.norm(nominal[-1, 0:3])),
         "tracking": metrics.tracking_summary(times, actual, logs["desired_state"]),
         "final_parameters": logs["object_parameters"][-1].tolist(),
-        "wall_s": run.wall_time_s,
+        "timing": {"wall_s": run.wall_time_s},
     }
     for key in list(result):
         if isinstance(result[key], np.ndarray):
@@ -146,14 +149,18 @@ def run_trial(job: dict) -> dict:
     return result
 
 
-def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
-    return run_trials(
-        run_trial,
-        jobs,
-        workers,
-        lambda r: f"{r['count']} sources, seed {r['seed']}",
-    )
+def run_all(jobs: list[dict], args) -> list[dict]:
+    """Runs (or reuses) the jobs' trials through the sweep runner."""
+    trials = [
+        Trial(
+            *base_and_text(job["count"], job["seed"], job["duration_s"]),
+            seed=job["seed"],
+            function=f"{__name__}:run_trial",
+            labels={"count": job["count"], "seed": job["seed"]},
+        )
+        for job in jobs
+    ]
+    return run_trials(NAME, trials, args)
 
 
 ERROR_KEYS = (
@@ -237,12 +244,10 @@ def plot(results: list[dict], counts, path: Path) -> None:
 
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    parser.add_argument("--quick", action="store_true", help="2 and 6 sources, 1 seed, 60 s")
+    add_arguments(parser, "2 and 6 sources, 1 seed, 60 s")
     parser.add_argument("--seeds", type=int, default=None, help="seeds per source count")
     parser.add_argument("--counts", type=int, nargs="+", default=None)
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
     counts = tuple(args.counts or (QUICK_COUNTS if args.quick else FULL_COUNTS))
     seeds = args.seeds or (1 if args.quick else 3)
@@ -253,7 +258,7 @@ def main(argv=None) -> Path:
         for seed in range(seeds)
     ]
     print(f"{NAME}: {len(jobs)} trials on {args.workers} workers", flush=True)
-    results = run_all(jobs, args.workers)
+    results = run_all(jobs, args)
     summary = summarise(results, counts)
     args.out.mkdir(parents=True, exist_ok=True)
     png = args.out / f"{NAME}.png"
@@ -277,7 +282,7 @@ def main(argv=None) -> Path:
         "nominal": "PD on the reference, sample-and-hold at the control period, double integrator",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    (args.out / f"{NAME}.json").write_text(json.dumps(compact(payload)) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
     for count in counts:
         block = summary[f"{count}_sources"]
         print(

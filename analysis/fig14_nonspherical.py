@@ -41,12 +41,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.parallel import run_trials
+from analysis.experiment import Trial, add_arguments, run_trials
 from eddy_drake import metrics, object_library, rotations  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
 from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "fig14_nonspherical"
 BASE_SCENARIO = "square_copper_tank"
 LEARNING_PERIOD_S = 600.0  # "nearly as good after an initial learning period" (§5.7)
@@ -188,33 +188,40 @@ def trial_record(scenario, run, logs) -> dict:
     }
 
 
-def run_trial(job: dict) -> dict:
-    """One trial (in a worker process: the diagram is built here)."""
+def run_trial(scenario) -> dict:
+    """One trial (the sweep runner's trial function; runs in a worker process)."""
     from diagrams.outputs import collect_logs
     from diagrams.simulation import run_simulation
 
-    scenario = load(job["overrides"])
     run = run_simulation(scenario)
     logs = collect_logs(run)
     record = trial_record(scenario, run, logs)
-    record.update({k: job[k] for k in ("object", "seed", "group")})
+    record["timing"] = {"wall_time_s": record.pop("wall_time_s")}  # kept beside the result
     del run, logs
     gc.collect()
     return record
 
 
-def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    """Runs the jobs on ``workers`` processes (1: in this process), printing progress."""
-    return run_trials(
-        run_trial,
-        jobs,
-        workers,
-        lambda r: (
-            f"{r['group']}: {r['object']} seed {r['seed']}: "
+def run_all(jobs: list[dict], args, name: str = NAME) -> list[dict]:
+    """Runs (or reuses) the jobs' trials through the sweep runner (results under ``name``)."""
+    trials = [
+        Trial(
+            BASE_SCENARIO,
+            json.dumps(job["overrides"]),
+            seed=job["seed"],
+            function=f"{__name__}:run_trial",
+            labels={k: job[k] for k in ("object", "seed", "group")},
+        )
+        for job in jobs
+    ]
+    results = run_trials(name, trials, args)
+    for r in results:
+        print(
+            f"  {r['group']}: {r['object']} seed {r['seed']}: "
             f"{1e3 * r['mean_position_error_m']:.1f} mm, "
             f"sat {100 * r['saturation_fraction']:.0f} %, {'ok' if r['completed'] else 'WALL'}"
-        ),
-    )
+        )
+    return results
 
 
 def authority_table() -> dict:
@@ -443,13 +450,11 @@ def plot_all(results: list[dict], objects, plain_results: dict, out: Path) -> No
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="2 objects, 1 seed, 120 s")
+    add_arguments(parser, "2 objects, 1 seed, 120 s")
     parser.add_argument("--seeds", type=int, default=None, help="trials per object (default 3)")
     parser.add_argument("--objects", nargs="+", default=None, choices=OBJECTS)
     parser.add_argument("--duration", type=float, default=None, help="s per trial (2400)")
-    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--no-plain", action="store_true", help="skip the plain-lattice trials")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--replot", type=Path, default=None, help="redraw from this JSON only")
     args = parser.parse_args(argv)
     if args.replot is not None:
@@ -486,7 +491,7 @@ def main(argv=None) -> dict:
             if name not in ("copper_sphere", "copper_scrap")
         ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    results = run_all(jobs, args.workers)
+    results = run_all(jobs, args)
     grouped = _per_object(results, "adaptive")
     plain_results = {r["object"]: r for r in results if r["group"] == "plain_lattice"}
     plot_all(results, objects, plain_results, args.out)
@@ -513,7 +518,7 @@ def main(argv=None) -> dict:
         },
         "trials": [r for r in results if r["group"] == "adaptive"],
     }
-    (args.out / f"{NAME}.json").write_text(json.dumps(report) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
     for name in objects:
         s = report["objects"][name]
         if s["mean_position_error_mm"] is None:

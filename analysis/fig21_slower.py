@@ -38,9 +38,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis import fig14_nonspherical as fig14  # noqa: E402
+from analysis.experiment import DEFAULT_OUT, add_arguments  # noqa: E402
 from eddy_drake import object_library  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "fig21_slower"
 SLOW_TRAJECTORY = {"skip_approach": True, "time_scale": 2.0}
 SQUARE_DURATION_S = 2400.0
@@ -199,13 +200,11 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="1 object, 1 seed, 120 s each")
+    add_arguments(parser, "1 object, 1 seed, 120 s each")
     parser.add_argument("--seeds", type=int, default=None, help="trials per case (default 3)")
     parser.add_argument("--original", type=Path, default=DEFAULT_OUT / f"{fig14.NAME}.json")
     parser.add_argument("--count", type=int, default=2, help="objects for the slower square")
     parser.add_argument("--duration", type=float, default=120.0, help="--quick: s per trial")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     seeds = args.seeds or (1 if args.quick else 3)
 
@@ -224,7 +223,7 @@ def main(argv=None) -> dict:
             for name in objects + [STRONG_OBJECT]
             for seed in range(seeds)
         ]
-        original_trials = fig14.run_all(original_jobs, args.workers)
+        original_trials = fig14.run_all(original_jobs, args, name=f"{NAME}_originals")
         original = {
             "objects": {
                 name: fig14.object_summary([t for t in original_trials if t["object"] == name])
@@ -243,7 +242,7 @@ def main(argv=None) -> dict:
 
     jobs = jobs_for(objects, seeds, strong, durations)
     print(f"{NAME}: {len(jobs)} trials on {args.workers} workers", flush=True)
-    results = fig14.run_all(jobs, args.workers)
+    results = fig14.run_all(jobs, args, name=NAME)
 
     def originals(name):
         return [t for t in original["trials"] if t["object"] == name and t["seed"] < seeds]
@@ -283,7 +282,7 @@ def main(argv=None) -> dict:
         "cases": report_cases,
         "trials": results,
     }
-    (args.out / f"{NAME}.json").write_text(json.dumps(report) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
     for key, case in report_cases.items():
         parts = []
         for which in ("original", "new"):

@@ -155,6 +155,7 @@ def main(argv=None) -> Path:
     """Writes the PNG and JSON into ``--out`` (default analysis/results); returns the PNG path."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
+    parser.add_argument("--quick", action="store_true", help="the same (the script takes seconds)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     components = spherical_components(THETAS_DEG)

@@ -37,8 +37,6 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -49,10 +47,11 @@ import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 from scipy.stats import mannwhitneyu, wilcoxon  # noqa: E402
 
+from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
 from eddy_drake import metrics  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal  # noqa: E402
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "fig6_model_comparison"
 SOURCE_COUNTS = (2, 4)
 MODELS = ("continuous", "discrete")
@@ -137,48 +136,36 @@ def trial_metrics(times, states, hold_s: float = SETTLED_HOLD_S) -> dict:
     return result
 
 
-def run_trial(job: dict) -> dict:
-    """One closed-loop trial (runs in a worker process: the diagram is built here)."""
+def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
+    """One closed-loop trial (the sweep runner's trial function: runs in a worker)."""
     from diagrams.outputs import collect_logs
     from diagrams.simulation import run_simulation
-    from eddy_drake.config import load_scenario
 
-    text = scenario_text(
-        job["count"], job["model"], job["position"], job["rotation_vector"], job["duration_s"]
-    )
-    scenario = load_scenario("regulate_6dof_4_sources", scenario_text=text)
     run = run_simulation(scenario)
     logs = collect_logs(run)
-    result = trial_metrics(logs["time"], logs["true_state"], job["hold_s"])
-    result.update(
-        count=job["count"], model=job["model"], pose_index=job["pose_index"], wall_s=run.wall_time_s
-    )
+    result = trial_metrics(logs["time"], logs["true_state"], hold_s)
+    result["timing"] = {"wall_s": run.wall_time_s}
     del run, logs
     gc.collect()
     return result
 
 
-def run_all(jobs: list[dict], workers: int) -> list[dict]:
-    started = time.perf_counter()
-    results = []
-    if workers <= 1:
-        iterator = map(run_trial, jobs)
-        pool = None
-    else:
-        pool = ProcessPoolExecutor(max_workers=workers)
-        iterator = pool.map(run_trial, jobs)
-    try:
-        for k, result in enumerate(iterator, 1):
-            results.append(result)
-            if k % max(1, len(jobs) // 20) == 0 or k == len(jobs):
-                print(
-                    f"  {k}/{len(jobs)} trials, {time.perf_counter() - started:.0f} s wall",
-                    flush=True,
-                )
-    finally:
-        if pool is not None:
-            pool.shutdown()
-    return results
+def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Trial]:
+    """Every (source count, model, pose) trial: one seeded set of poses for all configurations."""
+    positions, rotation_vectors = sample_poses(trials, seed)
+    return [
+        Trial(
+            "regulate_6dof_4_sources",
+            scenario_text(count, model, positions[k], rotation_vectors[k], duration),
+            seed=0,
+            function=f"{__name__}:trial",
+            kwargs={"hold_s": hold},
+            labels={"count": count, "model": model, "pose_index": k},
+        )
+        for count in SOURCE_COUNTS
+        for model in MODELS
+        for k in range(trials)
+    ]
 
 
 def _values(results, count, model, key) -> np.ndarray:
@@ -343,7 +330,7 @@ def replot(out: Path) -> Path:
     payload["summary"] = summarise(results)
     png = out / f"{NAME}.png"
     plot(results, payload["summary"], png, payload["settings"]["trials_per_configuration"])
-    path.write_text(json.dumps(payload, indent=1) + "\n")
+    atomic_write_text(path, json.dumps(payload, indent=1) + "\n")
     report(payload["summary"])
     print(f"wrote {png}")
     return png
@@ -370,11 +357,9 @@ def report(summary: dict) -> None:
 
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    parser.add_argument("--quick", action="store_true", help="3 poses, 200 s trials")
+    add_arguments(parser, "3 poses, 200 s trials")
     parser.add_argument("--trials", type=int, default=None, help="poses per configuration")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument(
         "--replot",
@@ -387,23 +372,9 @@ def main(argv=None) -> Path:
     trials = args.trials or (3 if args.quick else 100)
     duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
     hold = min(SETTLED_HOLD_S, duration / 3.0)
-    positions, rotation_vectors = sample_poses(trials, args.seed)
-    jobs = [
-        {
-            "count": count,
-            "model": model,
-            "pose_index": k,
-            "position": positions[k].tolist(),
-            "rotation_vector": rotation_vectors[k].tolist(),
-            "duration_s": duration,
-            "hold_s": hold,
-        }
-        for count in SOURCE_COUNTS
-        for model in MODELS
-        for k in range(trials)
-    ]
+    jobs = make_trials(trials, duration, args.seed, hold)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    results = run_all(jobs, args.workers)
+    results = run_trials(NAME, jobs, args)
     summary = summarise(results)
     args.out.mkdir(parents=True, exist_ok=True)
     png = args.out / f"{NAME}.png"
@@ -432,7 +403,7 @@ def main(argv=None) -> Path:
         "summary": summary,
         "trials": results,
     }
-    (args.out / f"{NAME}.json").write_text(json.dumps(payload, indent=1) + "\n")
+    atomic_write_text(args.out / f"{NAME}.json", json.dumps(payload, indent=1) + "\n")
     report(summary)
     print(f"wrote {png}")
     return png

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from analysis.experiment import DEFAULT_OUT
 from eddy_drake import identification as ident
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario, load_scenario
@@ -305,7 +306,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--quick", action="store_true", help="a 120 s trial and a coarse grid")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (120.0 if args.quick else 600.0)
     points = args.points or (61 if args.quick else 241)

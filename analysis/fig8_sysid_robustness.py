@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.experiment import DEFAULT_OUT
 from analysis.fig7_loss_landscape import (
     identification_data_from_logs,
     predicted_accelerations,
@@ -308,7 +309,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--minibatch-time", type=float, default=None, help="mini-batch start, s")
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     parser.add_argument("--seed", type=int, default=0, help="of the random starts")
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (300.0 if args.quick else 2400.0)
     starts_count = args.starts or (12 if args.quick else 100)

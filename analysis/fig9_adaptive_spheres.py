@@ -23,7 +23,7 @@ Trials differ by ``simulation.seed`` (sensor noise and dropouts).  The prior's w
 Outputs: fig9_paths.png (top views), fig10_errors.png (tracking errors), fig11_parameters.png
 (r and sigma against time, copper) and fig9_adaptive_spheres.json.
 
-    python -m analysis.fig9_adaptive_spheres [--quick] [--workers 2] [--out analysis/results]
+    python -m analysis.fig9_adaptive_spheres [--quick] [--workers 2] [--out DIR]
 """
 
 from __future__ import annotations
@@ -32,14 +32,15 @@ import argparse
 import gc
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from analysis.experiment import Trial, add_arguments, run_trials
 from analysis.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
 from eddy_drake import metrics, scenario_build
+from eddy_drake.atomic_io import atomic_write_text
 from eddy_drake.config import load_scenario
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_VALID
 from eddy_drake.objects import material
@@ -126,15 +127,21 @@ simulation: {{seed: {int(seed)}, duration_s: {float(duration_s)!r}, log_period_s
 """
 
 
-def run_trial(task) -> dict:
+def make_trial(key: str, material_name: str, seed: int, duration_s: float, prior_weight: float):
+    """The sweep runner's trial of one (configuration, material, seed)."""
+    return Trial(
+        SCENARIO,
+        scenario_text(BY_KEY[key], material_name, seed, duration_s, prior_weight),
+        seed=seed,
+        function=f"{__name__}:run_trial",
+        labels={"configuration": key, "material": material_name, "seed": seed},
+    )
+
+
+def run_trial(scenario) -> dict:
     """One trial in a worker process: metrics and down-sampled series (the diagram dies here)."""
-    key, material_name, seed, duration_s, prior_weight = task
     from analysis.fig7_loss_landscape import run_logged_trial
 
-    config = BY_KEY[key]
-    scenario = load_scenario(
-        SCENARIO, scenario_text=scenario_text(config, material_name, seed, duration_s, prior_weight)
-    )
     clock = time.perf_counter()
     run, logs = run_logged_trial(scenario)
     wall = time.perf_counter() - clock
@@ -156,13 +163,10 @@ def run_trial(task) -> dict:
     yaw = 2.0 * np.arctan2(true_state[:, 6], true_state[:, 3])
     step = slice(None, None, SERIES_STEP)
     result = {
-        "configuration": key,
-        "material": material_name,
-        "seed": seed,
         "completed": bool(run.completed),
         "failure_reason": run.failure_reason,
         "end_time_s": float(run.end_time),
-        "wall_time_s": wall,
+        "timing": {"wall_time_s": wall},
         "mean_position_error_m": tracking["mean_position_error"],
         "max_position_error_m": tracking["max_position_error"],
         "mean_orientation_error_rad": tracking["mean_orientation_error"],
@@ -404,14 +408,12 @@ def plot_parameters(path, trials, truth):
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="one seed, 200 s trials")
+    add_arguments(parser, "one seed, 200 s trials")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--seeds", type=int, default=None, help="trials per group")
     parser.add_argument("--configurations", default=",".join(BY_KEY), help="comma-separated keys")
     parser.add_argument("--materials", default=",".join(MATERIALS))
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", default="analysis/results")
     args = parser.parse_args(argv)
     duration = args.duration or (200.0 if args.quick else 2400.0)
     seeds = args.seeds or (1 if args.quick else 3)
@@ -427,20 +429,14 @@ def main(argv=None) -> dict:
         if material_name in wanted_materials
     ]
     tasks = [
-        (key, m, seed, duration, args.prior_weight) for key, m in groups for seed in range(seeds)
+        make_trial(key, m, seed, duration, args.prior_weight)
+        for key, m in groups
+        for seed in range(seeds)
     ]
     print(f"{len(tasks)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    clock = time.perf_counter()
-    trials = []
-    if args.workers > 1:
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            for trial in pool.map(run_trial, tasks):
-                trials.append(trial)
-                _progress(trial, len(trials), len(tasks), clock)
-    else:
-        for task in tasks:
-            trials.append(run_trial(task))
-            _progress(trials[-1], len(trials), len(tasks), clock)
+    trials = run_trials(NAME, tasks, args)
+    for done, trial in enumerate(trials, 1):
+        _progress(trial, done, len(trials))
 
     scenario = load_scenario(SCENARIO)
     reference = scenario_build.reference_trajectory(scenario)
@@ -486,17 +482,16 @@ def main(argv=None) -> dict:
         "groups": summary,
         "trials": trials,
     }
-    (out / f"{NAME}.json").write_text(json.dumps(result) + "\n")
+    atomic_write_text(out / f"{NAME}.json", json.dumps(result) + "\n")
     print(f"wrote {out}/fig9_paths.png, fig10_errors.png, fig11_parameters.png and {NAME}.json")
     return result
 
 
-def _progress(trial, done, total, clock):
+def _progress(trial, done, total):
     status = "ok" if trial["completed"] else f"FAILED at {trial['end_time_s']:.0f} s"
     print(
         f"[{done}/{total}] {trial['configuration']:24s} {trial['material']:9s} seed {trial['seed']}: "
-        f"{1e3 * trial['mean_position_error_m']:.2f} mm, {status} ({trial['wall_time_s']:.0f} s; "
-        f"{time.perf_counter() - clock:.0f} s elapsed)",
+        f"{1e3 * trial['mean_position_error_m']:.2f} mm, {status} ({trial['wall_time_s']:.0f} s)",
         flush=True,
     )
 

@@ -82,6 +82,7 @@ def markdown_table(ratios_by_x: np.ndarray, skin_parameters=SKIN_PARAMETERS) -> 
 def main(argv=None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
+    parser.add_argument("--quick", action="store_true", help="the same (the script takes seconds)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     grid = ratio_grid()

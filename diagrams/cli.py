@@ -4,6 +4,9 @@ eddy-drake demo [--out DIR]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
 eddy-drake diagram SCENARIO.yaml --out FILE
 eddy-drake replay VIDEO --out DIR
+eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
+eddy-drake sweep DIR --report
+eddy-drake reproduce [--quick] --out DIR
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from diagrams import sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -45,6 +49,7 @@ def main(argv=None) -> int:
     replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
     replay.add_argument("video")
     replay.add_argument("--out", required=True)
+    sweep_cli.add_parsers(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -61,6 +66,8 @@ def main(argv=None) -> int:
 
             replay_video(args.video, args.out)
             return 0
+        if args.command in ("sweep", "reproduce"):
+            return sweep_cli.run(args)
     except ScenarioError as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2

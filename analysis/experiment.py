@@ -1,0 +1,48 @@
+"""What every experiment script shares: the same command-line flags, and its trials run through the
+sweep runner (``diagrams.sweep``), so they are cached per trial, resumable, and can run on Dask or Ray.
+
+Every script takes ``--quick`` (a small version, minutes), ``--out DIR`` (default: this package's
+``results/``, wherever it is run from), ``--workers N``, ``--executor local|dask|ray`` and
+``--address``.  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
+trials already there (delete the folder to recompute).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from diagrams import sweep
+from eddy_drake.sweep_spec import Trial
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "results"
+
+__all__ = ["DEFAULT_OUT", "Trial", "add_arguments", "run_trials", "sweep_folder"]
+
+
+def add_arguments(parser: argparse.ArgumentParser, quick_help: str, executor: bool = True) -> None:
+    """Adds ``--quick`` and ``--out`` (and, for scripts with trials, the executor flags)."""
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    parser.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})"
+    )
+    if executor:
+        parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")
+        parser.add_argument("--executor", default="local", choices=list(sweep.EXECUTORS))
+        parser.add_argument("--address", default=None, help="a Dask scheduler or Ray cluster")
+
+
+def sweep_folder(out: Path, name: str) -> Path:
+    return Path(out) / "sweeps" / name
+
+
+def run_trials(name: str, trials: list[Trial], args: argparse.Namespace) -> list[dict]:
+    """The trials' ``labels | result`` in order, computed (or reused) through the sweep runner."""
+    return sweep.results(
+        trials,
+        sweep_folder(args.out, name),
+        executor=getattr(args, "executor", "local"),
+        workers=getattr(args, "workers", 1),
+        address=getattr(args, "address", None),
+        description=name,
+    )

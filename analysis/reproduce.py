@@ -1,0 +1,113 @@
+"""``eddy-drake reproduce [--quick] --out DIR``: every experiment script of analysis/, one after another.
+
+Each script writes its PNG and JSON into ``DIR`` and its trials into ``DIR/sweeps/<script>/`` (so a
+rerun resumes: finished trials are reused); ``DIR/reproduce.json`` lists each script's wall time and
+status.  A script that fails is reported and the others still run.  The benchmarks are not part of it
+(they time the machine, not the method).
+
+    python -m analysis.reproduce [--quick] --out DIR [--workers 2] [--executor local|dask|ray]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from eddy_drake.atomic_io import atomic_write_json
+
+#: (script, runs trials through the sweep runner, extra arguments of the full run).
+SCRIPTS = (
+    ("fig3_continuous_model", False, []),
+    ("model_comparison_table", False, []),
+    ("fig6_model_comparison", True, []),
+    ("fig7_loss_landscape", False, []),
+    ("fig8_sysid_robustness", False, []),
+    ("fig9_adaptive_spheres", True, []),
+    ("fig13_sources_6dof", True, []),
+    ("fig14_nonspherical", True, []),
+    # The full §5.8 run compares against the §5.7 run just made in the same folder.
+    ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
+    ("faults", True, []),
+    ("detumble", True, []),
+)
+NAMES = [name for name, _, _ in SCRIPTS]
+
+
+def reproduce(
+    out: Path,
+    *,
+    quick: bool = False,
+    only: list[str] | None = None,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+) -> int:
+    """Runs the scripts (``only`` a subset); returns 0 if all succeeded, else 1."""
+    from diagrams.sweep import SweepError
+
+    unknown = sorted(set(only or ()) - set(NAMES))
+    if unknown:
+        raise SweepError(f"--only: unknown experiment {unknown[0]!r} (known: {NAMES})")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = {"quick": quick, "executor": executor, "workers": workers, "scripts": {}}
+    for name, has_trials, full_extra in SCRIPTS:
+        if only and name not in only:
+            continue
+        argv = ["--out", str(out)]
+        if quick:
+            argv.append("--quick")
+        else:
+            argv += [a.format(out=out) for a in full_extra]
+        if has_trials:
+            argv += ["--workers", str(workers), "--executor", executor]
+            if address:
+                argv += ["--address", address]
+        print(f"== {name} {' '.join(argv)}", flush=True)
+        start = time.perf_counter()
+        try:
+            importlib.import_module(f"analysis.{name}").main(argv)
+            status = "ok"
+        except Exception:  # one broken experiment must not stop the others
+            traceback.print_exc()
+            status = "failed: " + traceback.format_exc().strip().splitlines()[-1]
+        wall = time.perf_counter() - start
+        record["scripts"][name] = {"status": status, "wall_s": round(wall, 1), "argv": argv}
+        print(f"== {name}: {status} in {wall:.0f} s", flush=True)
+        atomic_write_json(out / "reproduce.json", record | {"load_average": os.getloadavg()})
+    failed = [n for n, r in record["scripts"].items() if r["status"] != "ok"]
+    total = sum(r["wall_s"] for r in record["scripts"].values())
+    print(
+        f"reproduce: {len(record['scripts']) - len(failed)}/{len(record['scripts'])} experiments "
+        f"ok in {total:.0f} s; results in {out}" + (f"; FAILED: {failed}" if failed else ""),
+        file=sys.stderr,
+    )
+    return 1 if failed else 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="every script's --quick")
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--only", nargs="+", default=None, choices=NAMES)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--executor", default="local", choices=["local", "dask", "ray"])
+    parser.add_argument("--address", default=None)
+    args = parser.parse_args(argv)
+    return reproduce(
+        args.out,
+        quick=args.quick,
+        only=args.only,
+        executor=args.executor,
+        workers=args.workers,
+        address=args.address,
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,503 @@
+"""Resumable sweeps: run trials (``eddy_drake.sweep_spec.Trial``) on a local pool, Dask or Ray.
+
+Each finished trial is written atomically as ``OUT/trials/<key>.json`` (its trial, the resolved
+scenario, the result, timing and peak memory), where ``key`` hashes the resolved scenario, seed and
+trial function, so a rerun skips what is done and a killed sweep resumes where it stopped.  A trial
+that raised is written to ``OUT/failed/<key>.json`` (with its traceback) and retried by the next run.
+The results travel back to the process that runs the sweep, which alone writes files: workers on
+other machines need no shared file system.
+
+Executors: ``local`` (default), a process pool whose workers exit when the sweep's process dies
+(each watches its parent), so killing a sweep leaves no orphans; ``dask`` (``distributed``: a
+``LocalCluster`` on 127.0.0.1, or ``--address`` of a running scheduler); ``ray`` (a local Ray on
+127.0.0.1 with its own temporary folder, or ``--address`` of a cluster).  Dask and Ray are optional
+extras (``pip install eddy_drake[dask]`` / ``[ray]``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Iterator
+from pathlib import Path
+
+from eddy_drake.atomic_io import atomic_write_json
+from eddy_drake.config import ScenarioError
+from eddy_drake.sweep_spec import Trial
+
+EXECUTORS = ("local", "dask", "ray")
+#: A trial file's layout version (bump when its fields change meaning).
+FORMAT = 1
+
+
+class SweepError(ScenarioError):
+    """A sweep that cannot run (bad executor, an unreachable cluster); the message says which."""
+
+
+class TrialsFailed(RuntimeError):
+    """Raised by ``results`` when some trials failed; the finished ones are on disk."""
+
+
+# --- what runs in a worker -------------------------------------------------------------------
+
+
+def _peak_rss_reset() -> bool:
+    """Resets the kernel's peak-RSS counter of this process (Linux >= 4.0), so VmHWM is per trial."""
+    try:
+        with open("/proc/self/clear_refs", "w") as handle:
+            handle.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss_mb() -> float | None:
+    try:
+        with open("/proc/self/status") as handle:
+            for line in handle:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    try:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    except ImportError:
+        return None
+
+
+def _function(path: str):
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def execute(payload: dict) -> dict:
+    """Runs one trial (in whichever process the executor chose) and returns its record."""
+    trial = Trial.from_dict(payload["trial"])
+    per_trial = _peak_rss_reset()
+    start = time.perf_counter()
+    record = {"key": payload["key"], "result": None, "error": None}
+    try:
+        scenario = trial.resolve()[0]
+        result = _function(trial.function)(scenario, **trial.kwargs)
+        result = json.loads(json.dumps(result, default=_jsonable))
+        # Timings vary from run to run: kept beside the result, so results compare exactly.
+        extra_timing = result.pop("timing", {}) if isinstance(result, dict) else {}
+        record["result"] = result
+    except Exception:  # a failed trial is recorded and retried by the next run, not fatal
+        record["error"] = traceback.format_exc(limit=20)
+    import socket
+
+    record["timing"] = {
+        "wall_s": time.perf_counter() - start,
+        "peak_rss_mb": _peak_rss_mb(),
+        "peak_rss_is_per_trial": per_trial,
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+    }
+    if record["error"] is None:
+        record["timing"]["reported"] = extra_timing
+    return record
+
+
+def _jsonable(value):
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
+
+
+def summary_trial(scenario, log_step: int = 10) -> dict:
+    """The default trial: ``diagrams.outputs.summarize`` and a compact log (every ``log_step``-th
+    logged sample of the true and desired states, rounded to 10 um / 1e-4)."""
+    import numpy as np
+
+    from diagrams.outputs import collect_logs, summarize
+    from diagrams.simulation import run_simulation
+
+    run = run_simulation(scenario)
+    logs = collect_logs(run)
+    summary = summarize(scenario, run, logs)
+    step = slice(None, None, max(1, int(log_step)))
+    summary["log"] = {
+        "time_s": np.round(logs["time"][step], 6).tolist(),
+        "true_state": np.round(logs["true_state"][step, :7], 5).tolist(),
+        "desired_state": np.round(logs["desired_state"][step, :7], 5).tolist(),
+    }
+    summary["timing"] = {
+        name: summary.pop(name, None)
+        for name in ("wall_time_s", "real_time_factor", "solve_ms_median")
+    }
+    return summary
+
+
+# --- executors -------------------------------------------------------------------------------
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Worker initialiser: exit at once when the sweep's process is gone (killed, even -9)."""
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.2)
+
+    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
+
+
+class LocalExecutor:
+    """A process pool of ``workers`` spawned processes that die with their parent (1: in-process)."""
+
+    def __init__(self, workers: int):
+        self.workers = max(1, int(workers))
+        self.pool = None
+        if self.workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            # spawn, not fork: a fresh interpreter per worker (no inherited threads or locks).
+            self.pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_watch_parent,
+                initargs=(os.getpid(),),
+            )
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        if self.pool is None:
+            for payload in payloads:
+                yield execute(payload)
+            return
+        from concurrent.futures import as_completed
+
+        futures = [self.pool.submit(execute, p) for p in payloads]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor:
+    """``distributed``: a LocalCluster of single-threaded worker processes on 127.0.0.1, or the
+    scheduler at ``address``."""
+
+    def __init__(self, workers: int, address: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise SweepError(
+                "--executor dask: needs the 'distributed' package (pip install eddy_drake[dask])"
+            ) from None
+        self.cluster = None
+        if address:
+            self.client = Client(address)
+        else:
+            self.cluster = LocalCluster(
+                n_workers=max(1, int(workers)),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                worker_dashboard_address=None,
+            )
+            self.client = Client(self.cluster)
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        from distributed import as_completed
+
+        futures = self.client.map(execute, payloads, pure=False, retries=0)
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            self.client.cancel(futures)
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+class RayExecutor:
+    """Ray: a local instance (``workers`` CPUs, 127.0.0.1, no dashboard, its own temporary folder)
+    or the cluster at ``address``."""
+
+    def __init__(self, workers: int, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise SweepError(
+                "--executor ray: needs the 'ray' package (pip install eddy_drake[ray])"
+            ) from None
+        self.ray = ray
+        self.started = not ray.is_initialized()
+        self.temp_dir = None
+        if self.started:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                import tempfile
+
+                # Short: Ray's socket paths under it must fit in 107 characters.
+                self.temp_dir = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+                ray.init(
+                    num_cpus=max(1, int(workers)),
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                    _temp_dir=self.temp_dir,
+                    log_to_driver=False,
+                    runtime_env={"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}},
+                )
+        self.remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        pending = [self.remote.remote(p) for p in payloads]
+        try:
+            while pending:
+                done, pending = self.ray.wait(pending, num_returns=1)
+                yield self.ray.get(done[0])
+        finally:
+            for ref in pending:
+                self.ray.cancel(ref, force=True)
+
+    def close(self) -> None:
+        if self.started:
+            self.ray.shutdown()
+            if self.temp_dir is not None:
+                import shutil
+
+                shutil.rmtree(self.temp_dir, ignore_errors=True)
+
+
+def make_executor(executor: str, workers: int, address: str | None = None):
+    if executor == "local":
+        if address:
+            raise SweepError("--address: only for --executor dask or ray")
+        return LocalExecutor(workers)
+    if executor == "dask":
+        return DaskExecutor(workers, address)
+    if executor == "ray":
+        return RayExecutor(workers, address)
+    raise SweepError(f"--executor: must be one of {list(EXECUTORS)} (got {executor!r})")
+
+
+# --- the sweep -------------------------------------------------------------------------------
+
+
+def trial_path(out: Path, key: str) -> Path:
+    return out / "trials" / f"{key}.json"
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("eddy_drake")
+    except Exception:  # not installed (run from a source tree)
+        return "unknown"
+
+
+def prepare(trials: list[Trial], out: str | Path, spec: dict | None = None) -> list[dict]:
+    """Resolves every trial (ScenarioError on a bad one, before anything runs), writes the plan
+    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial", "scenario_yaml"}."""
+    out = Path(out)
+    entries = []
+    for index, trial in enumerate(trials):
+        try:
+            resolved = trial.resolve()[1]
+        except ScenarioError as error:
+            raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
+        entries.append(
+            {"key": trial.key(resolved), "trial": trial.as_dict(), "scenario_yaml": resolved}
+        )
+    (out / "trials").mkdir(parents=True, exist_ok=True)
+    plan = {
+        "format": FORMAT,
+        "spec": spec,
+        "trials": [{"key": e["key"], **e["trial"]} for e in entries],
+    }
+    atomic_write_json(out / "sweep.json", plan)
+    return entries
+
+
+def _describe(trial: Trial) -> str:
+    labels = {k: v for k, v in trial.labels.items()}
+    return ", ".join(f"{k}={v}" for k, v in labels.items()) or f"seed={trial.seed}"
+
+
+def run_sweep(
+    trials: list[Trial],
+    out: str | Path,
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    spec: dict | None = None,
+    progress: bool = True,
+    description: str = "sweep",
+) -> dict:
+    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "wall_s"}.
+
+    Interrupting (Ctrl-C, a kill) loses only the trials in flight; a rerun resumes.
+    """
+    out = Path(out)
+    entries = prepare(trials, out, spec)
+    unique = {e["key"]: e for e in entries}
+    todo = [e for key, e in unique.items() if not trial_path(out, key).exists()]
+    done_before = len(unique) - len(todo)
+    stats = {"trials": len(unique), "done_before": done_before, "ran": 0, "failed": 0}
+    if progress:
+        print(
+            f"{description}: {len(unique)} trials, {done_before} already done; "
+            f"{len(todo)} to run on {executor} ({workers} workers)",
+            file=sys.stderr,
+        )
+    start = time.perf_counter()
+    if todo:
+        bar = _bar(len(unique), done_before, description, progress)
+        runner = make_executor(executor, workers if len(todo) > 1 else 1, address)
+        try:
+            payloads = [{"key": e["key"], "trial": e["trial"]} for e in todo]
+            for record in runner.run(payloads):
+                _store(out, unique[record["key"]], record)
+                stats["ran"] += 1
+                stats["failed"] += record["error"] is not None
+                bar.update(1)
+                bar.set_postfix(failed=stats["failed"], refresh=False)
+        finally:
+            runner.close()
+            bar.close()
+    stats["wall_s"] = time.perf_counter() - start
+    stats["done"] = sum(trial_path(out, key).exists() for key in unique)
+    stats["keys"] = [e["key"] for e in entries]
+    return stats
+
+
+def _store(out: Path, entry: dict, record: dict) -> None:
+    payload = {
+        "format": FORMAT,
+        "key": entry["key"],
+        "trial": entry["trial"],
+        "scenario_yaml": entry["scenario_yaml"],
+        "result": record["result"],
+        "error": record["error"],
+        "timing": record["timing"],
+        "version": _version(),
+    }
+    failed = out / "failed" / f"{entry['key']}.json"
+    if record["error"] is None:
+        atomic_write_json(trial_path(out, entry["key"]), payload)
+        failed.unlink(missing_ok=True)
+    else:
+        failed.parent.mkdir(exist_ok=True)
+        atomic_write_json(failed, payload)
+        print(
+            f"trial {_describe(Trial.from_dict(entry['trial']))} failed: "
+            f"{record['error'].strip().splitlines()[-1]}",
+            file=sys.stderr,
+        )
+
+
+def _bar(total, initial, description, enabled):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=description,
+        unit="trial",
+        disable=not enabled,
+        smoothing=0.1,
+        dynamic_ncols=True,
+        file=sys.stderr,
+    )
+
+
+def load_records(out: str | Path) -> list[dict]:
+    """Every trial of the plan ``OUT/sweep.json`` in order, from the result files on disk:
+    {"key", "labels", "trial", "result", "error", "timing"}; a trial not run yet has
+    result None and error "not run"."""
+    out = Path(out)
+    plan_path = out / "sweep.json"
+    if not plan_path.exists():
+        raise SweepError(f"{out}: no sweep.json here (not a sweep's output folder)")
+    plan = json.loads(plan_path.read_text())
+    records = []
+    for entry in plan["trials"]:
+        key = entry["key"]
+        record = {"key": key, "labels": entry.get("labels", {}), "trial": entry}
+        for path in (trial_path(out, key), out / "failed" / f"{key}.json"):
+            if path.exists():
+                stored = json.loads(path.read_text())
+                record.update(
+                    result=stored["result"], error=stored["error"], timing=stored["timing"]
+                )
+                break
+        else:
+            record.update(result=None, error="not run", timing=None)
+        records.append(record)
+    return records
+
+
+def results(
+    trials: list[Trial],
+    out: str | Path,
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    description: str = "trials",
+    progress: bool = True,
+) -> list[dict]:
+    """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
+    timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
+
+    The analysis scripts' entry point.  Raises TrialsFailed if any trial failed (after running all
+    the others, so a rerun redoes only those).
+    """
+    stats = run_sweep(
+        trials,
+        out,
+        executor=executor,
+        workers=workers,
+        address=address,
+        progress=progress,
+        description=description,
+    )
+    entries = {}
+    for key in stats["keys"]:
+        path = trial_path(Path(out), key)
+        if key not in entries and path.exists():
+            entries[key] = json.loads(path.read_text())
+    missing = [t for t, key in zip(trials, stats["keys"], strict=True) if key not in entries]
+    if missing:
+        raise TrialsFailed(
+            f"{len(missing)} of {len(trials)} trials failed (tracebacks in {Path(out) / 'failed'}); "
+            f"the other results are kept and a rerun retries only these "
+            f"(first: {_describe(missing[0])})"
+        )
+    print(
+        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out} "
+        f"({stats['wall_s']:.0f} s wall)",
+        file=sys.stderr,
+    )
+    return [
+        trial.labels | entries[key]["result"] | entries[key]["timing"].get("reported", {})
+        for trial, key in zip(trials, stats["keys"], strict=True)
+    ]

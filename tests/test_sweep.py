@@ -1,0 +1,229 @@
+"""Sweeps: spec expansion, content keys, resuming after SIGKILL without orphans, Dask and Ray."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from diagrams import cli
+from diagrams.sweep import load_records, run_sweep, trial_path
+from eddy_drake.config import ScenarioError
+from eddy_drake.sweep_spec import Trial, aggregate, expand, merge_texts
+
+ROOT = Path(__file__).resolve().parent.parent
+#: Tiny trials: 8 s of the tank task (a few tenths of a second of wall time each).
+TINY = "simulation: {duration_s: 8.0, log_period_s: 0.5}"
+
+
+def _spec(**extra) -> dict:
+    spec = {
+        "name": "tiny",
+        "scenario": "square_copper_tank",
+        "scenario_text": TINY,
+        "seeds": 2,
+        "grid": {"controller.model": ["continuous", "discrete"]},
+    }
+    spec.update(extra)
+    return spec
+
+
+def _results(out: Path) -> dict:
+    """{key: result} of a sweep folder (the timing, which varies, is not part of a result)."""
+    return {r["key"]: r["result"] for r in load_records(out)}
+
+
+def test_expansion_is_grid_times_draws_times_seeds_and_seeded():
+    spec = _spec(
+        random={
+            "draws": 3,
+            "seed": 5,
+            "fields": {
+                "object.radius": {"uniform": [0.015, 0.025]},
+                "trajectory.half_size": {"log_uniform": [0.03, 0.06]},
+                "controller.coefficients": {"choice": ["fea", "experiment"]},
+            },
+        }
+    )
+    trials = expand(spec)
+    assert len(trials) == 2 * 3 * 2
+    radii = [t.labels["object.radius"] for t in trials]
+    assert all(0.015 <= r <= 0.025 for r in radii)
+    assert len(set(radii)) == 3  # one value per draw, shared by its seeds and grid points
+    assert [t.labels for t in expand(spec)] == [t.labels for t in trials]
+    scenario = trials[0].resolve()[0]
+    assert scenario.object.radius == radii[0]
+    assert scenario.simulation.duration_s == 8.0  # the spec's scenario_text under the axes
+    assert [t.seed for t in trials[:2]] == [0, 1]
+
+
+def test_rotation_draws_are_uniform_on_so3():
+    spec = _spec(
+        grid={},
+        seeds=1,
+        random={
+            "draws": 400,
+            "fields": {"trajectory.initial_rotation_vector": {"rotation": "uniform"}},
+        },
+    )
+    angles = np.array(
+        [np.linalg.norm(t.labels["trajectory.initial_rotation_vector"]) for t in expand(spec)]
+    )
+    # Haar measure on SO(3): the angle's density is (1 - cos a) / pi, whose mean is pi/2 + 2/pi.
+    assert abs(angles.mean() - (np.pi / 2 + 2 / np.pi)) < 0.08
+    assert angles.max() <= np.pi + 1e-9
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"grid": {"controller.modle": ["wrench"]}}, "controller.modle"),
+        ({"seeds": 0}, "seeds"),
+        ({"random": {"draws": 2, "fields": {"object.radius": {"gauss": [0, 1]}}}}, "object.radius"),
+        ({"scenario_text": "controller: {policy: telepathy}"}, "controller.policy"),
+        ({"trial": "no_colon"}, "trial"),
+        ({"sed": 1}, "sed"),
+    ],
+)
+def test_bad_specs_name_the_field(change, field, tmp_path):
+    with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
+        trials = expand(_spec(**change))
+        run_sweep(trials, tmp_path, progress=False)
+
+
+def test_overrides_merge_deeply_and_keep_tags():
+    text = merge_texts(
+        "controller: {policy: wrench, model: discrete}", {"controller": {"model": "continuous"}}
+    )
+    assert "policy: wrench" in text and "model: continuous" in text
+    tagged = merge_texts("a: !Sphere {radius: 1}", {"a": {"radius": 2}}, {"b": [1]})
+    assert "!Sphere" in tagged and "radius: 2" in tagged
+
+
+def test_key_follows_the_resolved_scenario_not_its_spelling():
+    a = Trial("square_copper_tank", "controller: {model: discrete}", seed=3)
+    b = Trial("square_copper_tank", "controller:\n  model: discrete\nsimulation: {seed: 3}", seed=3)
+    c = Trial("square_copper_tank", "controller: {model: discrete}", seed=4)
+    default = Trial("square_copper_tank", "controller: {model: continuous}", seed=3)
+    assert a.key() == b.key()
+    assert a.key() != c.key()
+    assert default.key() == Trial("square_copper_tank", "", seed=3).key()  # continuous is default
+
+
+def test_rerun_skips_finished_trials_and_the_report_is_rebuilt_from_files(tmp_path):
+    trials = expand(_spec(seeds=1))
+    first = run_sweep(trials, tmp_path, workers=1, progress=False)
+    assert first["ran"] == 2 and first["done"] == 2 and first["failed"] == 0
+    again = run_sweep(trials, tmp_path, workers=1, progress=False)
+    assert again["ran"] == 0 and again["done"] == 2
+    rows = aggregate(load_records(tmp_path), by=["controller.model"])
+    assert sorted(r["controller.model"] for r in rows) == ["continuous", "discrete"]
+    assert all(r["trials"] == 1 and r["failed"] == 0 for r in rows)
+    # The table and plots from the files alone, through the CLI.
+    assert cli.main(["sweep", str(tmp_path), "--report"]) == 0
+    for name in ("report.md", "report.csv", "trials.csv", "report.png", "trajectories.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    record = json.loads(trial_path(tmp_path, load_records(tmp_path)[0]["key"]).read_text())
+    assert record["timing"]["peak_rss_mb"] > 0 and "controller:" in record["scenario_yaml"]
+
+
+def test_a_failing_trial_is_recorded_and_retried(tmp_path):
+    trials = [Trial("square_copper_tank", TINY, 0, function=f"{__name__}:_raises")]
+    stats = run_sweep(trials, tmp_path, workers=1, progress=False)
+    assert stats["failed"] == 1 and stats["done"] == 0
+    (failed,) = (tmp_path / "failed").glob("*.json")
+    assert "deliberately" in json.loads(failed.read_text())["error"]
+    assert run_sweep(trials, tmp_path, workers=1, progress=False)["ran"] == 1  # retried
+
+
+def _raises(scenario):
+    raise RuntimeError("deliberately")
+
+
+def test_cli_user_errors_exit_2_with_one_line_naming_the_field(tmp_path, capsys):
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("scenario: square_copper_tank\ngrid: {controller.polcy: [wrench]}\n")
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o")]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "controller.polcy" in error
+    assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
+
+
+def _children(pid: int) -> list[int]:
+    children = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        children += [int(c) for c in (task / "children").read_text().split()]
+    return children
+
+
+def _alive(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "State:\tZ" not in status
+
+
+def test_sigkill_midway_leaves_no_orphans_and_resume_gives_identical_results(tmp_path):
+    spec = _spec(seeds=3)  # 6 trials
+    spec_path = tmp_path / "spec.yaml"
+    spec_path.write_text(json.dumps(spec))
+    killed = tmp_path / "killed"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    command = [sys.executable, "-m", "diagrams.cli", "sweep", str(spec_path), "--workers", "2"]
+    process = subprocess.Popen(
+        [*command, "--out", str(killed)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and len(list(killed.glob("trials/*.json"))) < 1:
+            time.sleep(0.05)
+        workers = _children(process.pid)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=10)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    finished = len(list(killed.glob("trials/*.json")))
+    assert 1 <= finished < 6, "the kill should land midway"
+    assert workers, "the pool's workers should have been running"
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers), "orphaned workers after the parent's SIGKILL"
+    resumed = subprocess.run([*command, "--out", str(killed)], env=env, capture_output=True)
+    assert resumed.returncode == 0, resumed.stderr.decode()[-2000:]
+    # An uninterrupted run in this process, for comparison.
+    stats = run_sweep(expand(spec), tmp_path / "whole", workers=1, progress=False)
+    assert stats["done"] == 6
+    assert _results(killed) == _results(tmp_path / "whole")
+
+
+def test_dask_local_cluster_gives_the_local_results(tmp_path):
+    pytest.importorskip("distributed")
+    trials = expand(_spec(seeds=1))
+    run_sweep(trials, tmp_path / "local", workers=1, progress=False)
+    stats = run_sweep(trials, tmp_path / "dask", executor="dask", workers=2, progress=False)
+    assert stats["done"] == 2 and stats["failed"] == 0
+    assert _results(tmp_path / "dask") == _results(tmp_path / "local")
+
+
+@pytest.mark.slow
+def test_ray_local_gives_the_local_results(tmp_path):
+    pytest.importorskip("ray")
+    trials = expand(_spec(seeds=1, grid={"controller.model": ["discrete"]}))
+    run_sweep(trials, tmp_path / "local", workers=1, progress=False)
+    stats = run_sweep(trials, tmp_path / "ray", executor="ray", workers=1, progress=False)
+    assert stats["done"] == 1 and stats["failed"] == 0
+    assert _results(tmp_path / "ray") == _results(tmp_path / "local")
