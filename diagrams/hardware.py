@@ -21,30 +21,54 @@ monitoring; the rig's current loop synthesises the 15 Hz rotation from the dipol
 
 ``run_hardware`` advances the diagram in real time; ``python -m diagrams.hardware --help`` runs it
 against a rig.  ``diagrams.rig_emulator`` is the far side of the same channels, for tests.
+
+Fail safe (issue 9; when in doubt, zero field):
+* every frame is validated where it enters (``LcmImageReceiver``, ``VideoCaptureSource``): a bad,
+  mis-stamped or frozen frame is dropped and counted, never raised out of ``AdvanceTo``; the
+  ``CameraInterlock`` zeroes the outputs once the newest valid detection is ``camera_timeout_s``
+  old, and for any non-finite command;
+* every way ``run_hardware`` ends (the duration reached, an exception, SIGINT, SIGTERM, SIGHUP)
+  publishes zero dipole commands and zero coil currents first (``publish_zero_commands``): a
+  signal sets a flag that the Simulator's monitor turns into a clean termination, and a
+  ``finally`` publishes the zeros.  Only SIGKILL or a power cut can skip that; the rig's own
+  watchdog (the emulator's ``command_timeout_s``) covers those;
+* a status line on stderr (every ``status_period_s`` and at the end) reports the frames received,
+  dropped, rejected (time stamp) and frozen, and the interlock's state;
+* ``record_commands``: every message seen on the two command channels, including the final
+  zeros, is appended to a JSON-lines file and fsynced (what the SIGTERM test reads: tests use
+  ``memq://`` only, so the test process cannot listen to a subprocess's bus).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
+import math
 import os
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
+import numpy as np
 from drake import lcmt_drake_signal, lcmt_image
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
 from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
 from eddy_drake import lcm_messages, scenario_build
-from eddy_drake.config import Scenario, load_scenario
+from eddy_drake.config import Scenario, ScenarioError, load_scenario
 from systems.aruco_pose_sensor import ArucoPoseSensor
 from systems.camera_interlock import CameraInterlock
 from systems.lcm_image_receiver import LcmImageReceiver
+from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 from systems.vector_to_lcm_signal import VectorToLcmSignal
 from systems.video_capture_source import VideoCaptureSource
 
@@ -123,7 +147,7 @@ def make_hardware(
     if camera_source is None:
         image_subscriber = builder.AddNamedSystem(
             "camera_image_subscriber",
-            LcmSubscriberSystem.Make(channels.camera_image, lcmt_image, lcm),
+            make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
         )
         camera = builder.AddNamedSystem(
             "camera_image_receiver",
@@ -132,6 +156,7 @@ def make_hardware(
                 camera_model.height,
                 period_s=frame_period,
                 time_stamp=image_time_stamp,
+                max_age_s=timeout,
             ),
         )
         builder.Connect(image_subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
@@ -219,15 +244,164 @@ def make_hardware(
     )
 
 
+STOP_SIGNALS = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
+@dataclass
+class HardwareRun:
+    simulator: Simulator
+    stopped_by_signal: int | None
+    status: dict
+
+
+def publish_zero_commands(hardware: HardwareDiagram, time_s: float = 0.0) -> None:
+    """Publishes zero dipole commands and zero coil currents on the rig's channels, now."""
+    count = hardware.stack.driver.layout.count
+    for channel, coordinates in [
+        (hardware.channels.dipole_commands, lcm_messages.dipole_command_coordinates(count)),
+        (hardware.channels.coil_currents, lcm_messages.coil_current_coordinates(count)),
+    ]:
+        message = lcm_messages.pack_signal(
+            np.zeros(len(coordinates)), coordinates, time_s=time_s if math.isfinite(time_s) else 0.0
+        )
+        hardware.lcm.Publish(channel, message.encode())
+
+
+class CommandRecorder:
+    """Appends every message on the command channels to a JSON-lines file, fsynced per line:
+    {"channel", "timestamp_us", "val"}.  Subscribes on the hardware's own bus, so it records what
+    was published (a memq:// bus delivers a process's messages to itself)."""
+
+    def __init__(self, lcm: DrakeLcmInterface, channels: LcmChannels, path: str | os.PathLike):
+        self._file = open(path, "w", encoding="utf-8")  # a log stream, not a result file
+        self._lcm = lcm
+        for channel in (channels.dipole_commands, channels.coil_currents):
+            lcm.Subscribe(channel, lambda data, channel=channel: self._write(channel, data))
+
+    def _write(self, channel: str, data: bytes) -> None:
+        message = lcmt_drake_signal.decode(data)
+        record = {"channel": channel, "timestamp_us": message.timestamp, "val": list(message.val)}
+        self._file.write(json.dumps(record) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def drain(self) -> None:
+        """Records what is still queued (the final zeros)."""
+        for _ in range(3):
+            self._lcm.HandleSubscriptions(10)
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def hardware_status(hardware: HardwareDiagram, root_context) -> dict:
+    """Frames by outcome (received, dropped, rejected, frozen, ...) and the interlock's state."""
+    camera_context = hardware.camera.GetMyContextFromRoot(root_context)
+    interlock_context = hardware.interlock.GetMyContextFromRoot(root_context)
+    fresh = hardware.interlock.GetOutputPort("camera_fresh").Eval(interlock_context)[0] > 0.5
+    return {
+        "time_s": root_context.get_time(),
+        "frames": hardware.camera.counts(camera_context),
+        "field_allowed": bool(fresh),
+    }
+
+
+def format_status(status: dict) -> str:
+    frames = ", ".join(f"{count} {name}" for name, count in status["frames"].items())
+    interlock = "field allowed" if status["field_allowed"] else "ZERO (no fresh valid detection)"
+    return f"hardware t={status['time_s']:.1f} s: frames {frames}; interlock {interlock}"
+
+
+@contextlib.contextmanager
+def _stop_on_signals(flag: dict):
+    """Turns SIGINT/SIGTERM/SIGHUP into flag["signal"] (main thread only; restored on exit)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {}
+
+    def handler(number, frame):
+        flag["signal"] = number
+
+    for number in STOP_SIGNALS:
+        previous[number] = signal.signal(number, handler)
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
+
+
 def run_hardware(
-    hardware: HardwareDiagram, duration_s: float, *, realtime_rate: float = 1.0
-) -> Simulator:
-    """Advances the hardware diagram for ``duration_s`` at ``realtime_rate`` (1: the wall clock)."""
-    simulator = Simulator(hardware.diagram)
+    hardware: HardwareDiagram,
+    duration_s: float,
+    *,
+    realtime_rate: float = 1.0,
+    simulator: Simulator | None = None,
+    status_period_s: float | None = 5.0,
+    record_commands: str | os.PathLike | None = None,
+    initialise=None,
+) -> HardwareRun:
+    """Advances the hardware diagram for ``duration_s`` at ``realtime_rate`` (1: the wall clock;
+    0: as fast as possible), and publishes zero commands however it ends (module docstring).
+
+    Args:
+        simulator: a Simulator of a diagram that contains ``hardware.diagram`` (the
+            hardware-in-the-loop diagram); default: one of ``hardware.diagram``.
+        status_period_s: the status line's period in diagram time (None: only at the end).
+        record_commands: a JSON-lines file for every command message (see ``CommandRecorder``).
+        initialise: called with the simulator instead of ``simulator.Initialize()``.
+
+    Returns:
+        a ``HardwareRun``: the simulator, the signal that stopped the run (None: the duration was
+        reached) and the final status.
+    """
+    if not (math.isfinite(duration_s) and duration_s > 0.0):
+        raise ValueError(f"duration_s: must be finite and > 0 (got {duration_s})")
+    recorder = (
+        CommandRecorder(hardware.lcm, hardware.channels, record_commands)
+        if (record_commands is not None)
+        else None
+    )
+    simulator = simulator if simulator is not None else Simulator(hardware.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
-    simulator.Initialize()
-    simulator.AdvanceTo(duration_s)
-    return simulator
+    flag = {"signal": None}
+    next_status = [status_period_s if status_period_s else math.inf]
+
+    def monitor(root_context):
+        if status_period_s and root_context.get_time() >= next_status[0]:
+            print(format_status(hardware_status(hardware, root_context)), file=sys.stderr)
+            next_status[0] += status_period_s
+        if flag["signal"] is not None:
+            return EventStatus.ReachedTermination(
+                hardware.diagram, f"stopped by signal {flag['signal']}"
+            )
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    try:
+        with _stop_on_signals(flag):
+            if initialise is not None:
+                initialise(simulator)
+            else:
+                simulator.Initialize()
+            if flag["signal"] is None:
+                simulator.AdvanceTo(duration_s)
+    finally:
+        publish_zero_commands(hardware, simulator.get_context().get_time())
+        if recorder is not None:
+            recorder.drain()
+            recorder.close()
+    status = hardware_status(hardware, simulator.get_context())
+    print(format_status(status), file=sys.stderr)
+    return HardwareRun(simulator, flag["signal"], status)
+
+
+def _error(message: str) -> int:
+    print(f"python -m diagrams.hardware: {message}", file=sys.stderr)
+    return 2
 
 
 def main(argv=None) -> int:
@@ -247,21 +421,80 @@ def main(argv=None) -> int:
         help="a camera device index or a video file; default: frames on the LCM image channel",
     )
     parser.add_argument("--channel-prefix", default="", help="prefix on every channel name")
+    parser.add_argument(
+        "--realtime-rate", type=float, default=1.0, help="1: the wall clock; 0: as fast as possible"
+    )
+    parser.add_argument(
+        "--status-period", type=float, default=5.0, help="s between status lines on stderr"
+    )
+    parser.add_argument(
+        "--record-commands",
+        default=None,
+        help="also append every command message to this JSON-lines file (fsynced)",
+    )
+    parser.add_argument(
+        "--rig-emulator",
+        action="store_true",
+        help="run against the rig emulator in this process, on memq:// (a dry run)",
+    )
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+    for name in ("duration", "realtime_rate", "status_period"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and (value > 0.0 or (name == "realtime_rate" and value == 0))):
+            return _error(f"--{name.replace('_', '-')}: must be a finite number > 0 (got {value})")
+    if args.record_commands is not None:
+        parent = Path(args.record_commands).resolve().parent
+        if not parent.is_dir() or Path(args.record_commands).is_dir():
+            return _error(f"--record-commands: cannot write {args.record_commands!r}")
+    try:
+        scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+    except ScenarioError as error:
+        return _error(str(error))
     camera = args.camera
     if camera is not None and camera.isdigit():
         camera = int(camera)
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
-    hardware = make_hardware(
-        scenario,
-        lcm=lcm,
-        camera_source=camera,
-        channels=LcmChannels().prefixed(args.channel_prefix),
-    )
+    channels = LcmChannels().prefixed(args.channel_prefix)
+    if args.rig_emulator and (args.lcm_url or camera is not None):
+        return _error(
+            "--rig-emulator: runs on memq:// with the emulator's camera (no --lcm-url, --camera)"
+        )
+    lcm_url = "memq://" if args.rig_emulator else args.lcm_url
+    try:
+        lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()
+    except Exception as error:  # pydrake raises RuntimeError for an URL LCM cannot open
+        return _error(f"--lcm-url: cannot open {lcm_url!r} ({error})")
+    simulator = initialise = None
+    try:
+        if args.rig_emulator:
+            from diagrams import rig_emulator
+
+            hil = rig_emulator.make_hardware_in_the_loop(scenario, lcm=lcm, channels=channels)
+            hardware = hil.hardware
+            simulator = rig_emulator.simulator_for(hil.diagram, scenario)
+
+            def initialise(sim):
+                rig_emulator.initialise(sim, hil.emulator, scenario)
+        else:
+            hardware = make_hardware(scenario, lcm=lcm, camera_source=camera, channels=channels)
+    except ValueError as error:
+        return _error(str(error))
     started = time.perf_counter()
-    run_hardware(hardware, args.duration)
-    print(f"ran {args.duration:.1f} s in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+    run = run_hardware(
+        hardware,
+        args.duration,
+        realtime_rate=args.realtime_rate,
+        simulator=simulator,
+        status_period_s=args.status_period,
+        record_commands=args.record_commands,
+        initialise=initialise,
+    )
+    print(
+        f"ran {run.simulator.get_context().get_time():.1f} s in "
+        f"{time.perf_counter() - started:.1f} s; published zero commands",
+        file=sys.stderr,
+    )
+    if run.stopped_by_signal is not None:
+        return 128 + int(run.stopped_by_signal)
     return 0
 
 

@@ -6,6 +6,13 @@ EDDY_DIPOLE_COMMANDS), applies them to the simulated world of ``make_simulation`
 in the tank) and renders the marker with the simulated ``ArucoCamera``, publishing each frame as an
 ``lcmt_image`` on EDDY_CAMERA_IMAGE.  Before the first command arrives the field is zero.
 
+Like the rig, the emulator protects itself (issue 9): a received command is clipped to the rig's
+limits (``lcm_messages.sanitize_dipole_commands``: the driver's own per-axis cap, so 1e6 A m^2
+becomes the cap); a command that does not unpack (wrong size, NaN, Inf) is dropped, counted and
+gives zero field; and its own watchdog zeroes the field once no new command has arrived for
+``command_timeout_s`` (default: one control period plus the scenario's watchdog timeout) on its
+own clock.
+
 ``make_hardware_in_the_loop(scenario)``: the hardware diagram (``diagrams.hardware``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
 single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
@@ -46,6 +53,7 @@ from eddy_drake.config import Scenario, load_scenario
 from systems.aruco_camera import ArucoCamera
 from systems.image_to_lcm_image import ImageToLcmImage
 from systems.lcm_signal_to_vector import LcmSignalToVector
+from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 
 
 @dataclass
@@ -73,6 +81,7 @@ def make_rig_emulator(
     image_compression: str = "none",
     publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
     add_lcm_interface: bool = True,
+    command_timeout_s: float | None = None,
 ) -> RigEmulatorDiagram:
     """Builds the emulator of the rig of ``scenario`` (see the module docstring).
 
@@ -87,6 +96,8 @@ def make_rig_emulator(
             the frame just rendered); less than the frame period.
         add_lcm_interface: add an ``LcmInterfaceSystem`` pumping ``lcm`` (False inside a diagram
             that already has one).
+        command_timeout_s: the emulator's watchdog: no new command for this long (s) zeroes the
+            field (default: ``controller.period_s + sources.watchdog_timeout_s``).
     """
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
@@ -96,8 +107,12 @@ def make_rig_emulator(
             f"publish_offset_s: must be in (0, the frame period {frame_period:.4f} s) "
             f"(got {publish_offset_s})"
         )
-    source_count = scenario_build.source_layout(scenario).count
+    layout = scenario_build.source_layout(scenario)
+    source_count = layout.count
+    limits = scenario_build.omnimagnet_limits(scenario)
     camera_model = scenario_camera(scenario)
+    if command_timeout_s is None:
+        command_timeout_s = scenario.controller.period_s + scenario.sources.watchdog_timeout_s
 
     builder = DiagramBuilder()
     lcm_interface = None
@@ -107,11 +122,16 @@ def make_rig_emulator(
 
     subscriber = builder.AddNamedSystem(
         "dipole_command_subscriber",
-        LcmSubscriberSystem.Make(channels.dipole_commands, lcmt_drake_signal, lcm),
+        make_untrusted_subscriber(channels.dipole_commands, lcmt_drake_signal, lcm),
     )
     receiver = builder.AddNamedSystem(
         "dipole_command_receiver",
-        LcmSignalToVector(lcm_messages.dipole_command_size(source_count)),
+        LcmSignalToVector(
+            lcm_messages.dipole_command_size(source_count),
+            sanitize=lambda values: lcm_messages.sanitize_dipole_commands(values, layout, limits),
+            timeout_s=command_timeout_s,
+            period_s=frame_period,
+        ),
     )
     builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
     builder.Connect(receiver.GetOutputPort("signal"), world.dipole_commands_input)

@@ -10,6 +10,11 @@ The hardware diagram and the rig (or its emulator) talk over three LCM channels 
   ``timestamp`` the sender's time in microseconds.
 
 Only the message layout lives here; the systems in ``systems/`` are thin adapters around it.
+
+Everything that arrives from the bus is untrusted: ``unpack_grey_image`` and ``unpack_signal``
+raise only ``ValueError`` (never a zlib or OpenCV error, never a decompression larger than the
+header's frame), so a receiver can drop and count a bad message with one ``except``;
+``sanitize_dipole_commands`` clips a received dipole command to the rig's limits.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ import numpy as np
 from drake import lcmt_drake_signal, lcmt_header, lcmt_image
 
 from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
+from eddy_drake.omnimagnet import limited_dipole_strength, sanitize_axis
+from eddy_drake.sources import OmnimagnetLimits, SourceLayout
 
 IMAGE_COMPRESSIONS = {
     "none": lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED,
@@ -112,18 +119,46 @@ def pack_grey_image(
     return message
 
 
+MAX_IMAGE_PIXELS = 1 << 26  # 67 M pixels: far above any camera here, bounds what we decompress
+
+
+def is_empty_image(message: lcmt_image) -> bool:
+    """True for the default message an LCM subscriber holds before the first frame arrives."""
+    return message.width == 0 and message.height == 0 and message.size == 0
+
+
 def unpack_grey_image(message: lcmt_image) -> np.ndarray | None:
     """The (height, width) uint8 grey frame of an ``lcmt_image``; None for an empty message.
 
-    An empty message (width or height 0) is what an LCM subscriber holds before the first frame
+    An empty message (``is_empty_image``) is what an LCM subscriber holds before the first frame
     arrives.  Colour frames are converted to grey (OpenCV's luma weights).
 
     Raises:
-        ValueError: for a channel type other than uint8, an unknown pixel format or compression,
-            or a data size that does not match the header.
+        ValueError: (only) for a negative or huge size, a channel type other than uint8, an
+            unknown pixel format or compression, a payload that does not decode, or a data size
+            that does not match the header.
     """
-    if message.width <= 0 or message.height <= 0:
+    if is_empty_image(message):
         return None
+    if not (0 < message.width and 0 < message.height):
+        raise ValueError(
+            f"message.width/height: must be > 0 (got {message.width}x{message.height})"
+        )
+    if message.width * message.height > MAX_IMAGE_PIXELS:
+        raise ValueError(
+            f"message.width/height: {message.width}x{message.height} is over {MAX_IMAGE_PIXELS} px"
+        )
+    if not 0 <= message.size <= len(message.data):
+        raise ValueError(f"message.size: {message.size} for {len(message.data)} bytes of data")
+    try:
+        return _unpack_grey_image(message)
+    except (zlib.error, cv2.error, OverflowError, MemoryError) as error:
+        raise ValueError(
+            f"message.data: does not decode ({type(error).__name__}: {error})"
+        ) from None
+
+
+def _unpack_grey_image(message: lcmt_image) -> np.ndarray:
     if message.channel_type != lcmt_image.CHANNEL_TYPE_UINT8:
         raise ValueError(f"message.channel_type: only uint8 frames (got {message.channel_type})")
     if message.pixel_format not in _TO_GREY:
@@ -137,7 +172,9 @@ def unpack_grey_image(message: lcmt_image) -> np.ndarray | None:
     if method == lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED:
         raw = np.frombuffer(data, dtype=np.uint8)
     elif method == lcmt_image.COMPRESSION_METHOD_ZLIB:
-        raw = np.frombuffer(zlib.decompress(data), dtype=np.uint8)
+        # Bounded: a corrupt or hostile payload cannot inflate past one frame of the header's size.
+        limit = message.height * max(message.row_stride, message.width * channels)
+        raw = np.frombuffer(zlib.decompressobj().decompress(data, limit), dtype=np.uint8)
     elif method in (lcmt_image.COMPRESSION_METHOD_PNG, lcmt_image.COMPRESSION_METHOD_JPEG):
         decoded = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
         if decoded is None:
@@ -218,4 +255,32 @@ def unpack_signal(message: lcmt_drake_signal, size: int) -> np.ndarray | None:
             f"message.dim: expected {size} entries (got dim {message.dim}, "
             f"{len(message.val)} values)"
         )
-    return np.asarray(message.val, dtype=float)
+    values = np.asarray(message.val, dtype=float)
+    if not np.all(np.isfinite(values)):
+        raise ValueError("message.val: NaN or Inf entries")
+    return values
+
+
+def sanitize_dipole_commands(
+    values, layout: SourceLayout, limits: OmnimagnetLimits
+) -> tuple[np.ndarray, bool]:
+    """A received 5 n dipole command within the rig's limits: (commands, unchanged).
+
+    Per source [m, omega_hat, f]: m is clipped to [0, the cap of ``omnimagnet.max_dipole_strength``
+    for that axis and frequency] (the same cap the driver applies, so a command from our own
+    driver passes unchanged); a non-finite entry, a zero axis, or a frequency outside
+    (0, 10 limits.frequency_hz] zeroes that source.  ``unchanged`` is False if anything was clipped.
+    """
+    commands = np.asarray(values, dtype=float).reshape(layout.count, DIPOLE_COMMAND_WIDTH)
+    safe = np.zeros_like(commands)
+    for k, (strength, *axis, frequency) in enumerate(commands):
+        unit, ok = sanitize_axis(axis)
+        if not (ok and np.isfinite(frequency) and 0.0 < frequency <= 10.0 * limits.frequency_hz):
+            continue
+        capped = limited_dipole_strength(strength, unit, layout.orientations[k], limits, frequency)
+        if capped > 0.0:
+            safe[k] = [capped, *unit, frequency]
+    unchanged = bool(np.all(np.isfinite(commands))) and np.allclose(
+        safe, commands, rtol=1e-9, atol=1e-12
+    )
+    return safe.reshape(-1), unchanged

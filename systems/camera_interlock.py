@@ -14,6 +14,11 @@ zero dipoles however the stack behaves.
 A periodic discrete update (at the sensor's rate) records the newest valid measurement time; the
 outputs are direct feedthrough of the driver's and depend on time.  Measurement times must be on the
 diagram's clock (``LcmImageReceiver`` "arrival" stamps, ``VideoCaptureSource``).
+
+Fail safe: a measurement stamped in the future (more than ``clock_tolerance_s`` ahead of the
+context time) or with a non-finite pose is not recorded, so one bad stamp cannot hold the field on;
+a command vector with any NaN or Inf entry is replaced by zeros (the whole vector: when in doubt,
+no field).
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake import layouts
-from eddy_drake.validation import as_positive_array
+from eddy_drake.validation import as_nonnegative_array, as_positive_array
 
 
 class CameraInterlock(LeafSystem):
@@ -32,13 +37,21 @@ class CameraInterlock(LeafSystem):
     period_s: how often the measurement is sampled (the camera's frame period).
     """
 
-    def __init__(self, source_count: int, timeout_s: float, *, period_s: float = 1.0 / 30.0):
+    def __init__(
+        self,
+        source_count: int,
+        timeout_s: float,
+        *,
+        period_s: float = 1.0 / 30.0,
+        clock_tolerance_s: float = 1e-3,
+    ):
         super().__init__()
         count = int(source_count)
         if count < 1:
             raise ValueError(f"source_count: must be >= 1 (got {source_count})")
         self._timeout = float(as_positive_array("timeout_s", timeout_s))
         period_s = float(as_positive_array("period_s", period_s))
+        self._tolerance = float(as_nonnegative_array("clock_tolerance_s", clock_tolerance_s))
         self._measurement = self.DeclareVectorInputPort("measured_pose", layouts.MEASUREMENT_SIZE)
         self._dipoles = self.DeclareVectorInputPort(
             "dipole_commands", layouts.DIPOLE_COMMAND_WIDTH * count
@@ -73,15 +86,21 @@ class CameraInterlock(LeafSystem):
         measurement = self._measurement.Eval(context)
         last = context.get_discrete_state(self._last_valid_index).GetAtIndex(0)
         time = measurement[layouts.MEASUREMENT_TIME]
-        if measurement[layouts.MEASUREMENT_VALID] > 0.5 and np.isfinite(time) and time > last:
+        if (
+            measurement[layouts.MEASUREMENT_VALID] > 0.5
+            and np.all(np.isfinite(measurement))
+            and last < time <= context.get_time() + self._tolerance
+        ):
             discrete_state.set_value(int(self._last_valid_index), [time])
 
     def _fresh(self, context) -> bool:
         last = context.get_discrete_state(self._last_valid_index).GetAtIndex(0)
-        return context.get_time() - last <= self._timeout
+        age = context.get_time() - last
+        return -self._tolerance <= age <= self._timeout
 
     def _gate(self, context, output, port):
-        if self._fresh(context):
-            output.SetFromVector(port.Eval(context))
+        values = port.Eval(context)
+        if self._fresh(context) and np.all(np.isfinite(values)):
+            output.SetFromVector(values)
         else:
             output.SetFromVector(np.zeros(output.size()))

@@ -15,6 +15,19 @@ Time stamps (``time_stamp``):
   most one poll period plus the transport.
 * ``"header"``: the sender's capture time, ``header.utime``.  Exact when the sender runs on the
   diagram's clock (the rig emulator in the same Simulator).
+
+Fail safe (the rig path, issue 9): every new message is validated where it enters, and a bad one
+is dropped and counted, never raised out of the Simulator:
+* ``dropped``: it does not decode (garbage bytes, bad compression, a size that does not match its
+  header; bytes that are no ``lcmt_image`` at all reach it as the marker of
+  ``systems.untrusted_lcm_subscriber``) or is not the camera model's size;
+* ``rejected``: its time stamp is in the receiver's future (more than ``clock_tolerance_s`` ahead),
+  older than ``max_age_s``, or not newer than the frame held (header stamps only; one
+  future-stamped frame must not make every later real frame look old);
+* ``frozen``: its pixels are identical to the frame held.  A real sensor's noise changes every
+  frame, so an identical frame under a new sequence number is a stuck camera or driver: it is not
+  passed on as a new frame, the pose sensor sees no detection, and the interlock times out.
+The counts are in the discrete state (``counts``) for the hardware's status line.
 """
 
 from __future__ import annotations
@@ -26,19 +39,27 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
 from eddy_drake import lcm_messages
-from eddy_drake.validation import as_positive_array
+from eddy_drake.validation import as_nonnegative_array, as_positive_array
 
 TIME_STAMPS = ("arrival", "header")
+
+# Discrete state: [stamp of the held frame (-inf: none), seq and utime of the newest message seen,
+# then the counts].
+_STAMP, _SEEN_SEQ, _SEEN_UTIME = 0, 1, 2
+COUNT_NAMES = ("received", "dropped", "rejected", "frozen")
+_COUNTS = slice(3, 3 + len(COUNT_NAMES))
 
 
 class LcmImageReceiver(LeafSystem):
     """Polls an image subscriber at the frame rate.
 
     Args:
-        width, height: the frame size the camera model expects (another size raises ValueError).
+        width, height: the frame size the camera model expects (other sizes are dropped).
         period_s: poll period (the camera's frame period, or shorter).
         offset_s: time of the first poll.
         time_stamp: "arrival" or "header" (see the module docstring).
+        max_age_s: header stamps: oldest accepted frame, s before the receiver's clock.
+        clock_tolerance_s: header stamps: largest accepted lead over the receiver's clock, s.
     """
 
     def __init__(
@@ -49,6 +70,8 @@ class LcmImageReceiver(LeafSystem):
         period_s: float = 1.0 / 30.0,
         offset_s: float = 0.0,
         time_stamp: str = "arrival",
+        max_age_s: float = 1.0,
+        clock_tolerance_s: float = 1e-3,
     ):
         super().__init__()
         if time_stamp not in TIME_STAMPS:
@@ -58,14 +81,17 @@ class LcmImageReceiver(LeafSystem):
             raise ValueError(f"width, height: must be positive (got {width}x{height})")
         self._use_header_time = time_stamp == "header"
         period_s = float(as_positive_array("period_s", period_s))
+        self._max_age = float(as_positive_array("max_age_s", max_age_s))
+        self._tolerance = float(as_nonnegative_array("clock_tolerance_s", clock_tolerance_s))
         self._message = self.DeclareAbstractInputPort(
             "lcmt_image", AbstractValue.Make(lcmt_image())
         )
         self._image_index = self.DeclareAbstractState(
             AbstractValue.Make(ImageGrey8U(self._width, self._height))
         )
-        # [time stamp of the held frame (-inf: none), its header seq, its header utime, frames]
-        self._status_index = self.DeclareDiscreteState(BasicVector([-np.inf, -1.0, -1.0, 0.0]))
+        initial = np.zeros(3 + len(COUNT_NAMES))
+        initial[[_STAMP, _SEEN_SEQ, _SEEN_UTIME]] = [-np.inf, np.nan, np.nan]
+        self._status_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, float(offset_s), self._poll)
         self.DeclareVectorOutputPort(
             "image_time",
@@ -75,33 +101,51 @@ class LcmImageReceiver(LeafSystem):
         )
         self.DeclareStateOutputPort("image", self._image_index)
 
+    def counts(self, context) -> dict[str, int]:
+        """Messages by outcome so far in ``context`` (this system's context): received (accepted
+        as new frames), dropped, rejected, frozen (see the module docstring)."""
+        values = context.get_discrete_state(self._status_index).value()[_COUNTS]
+        return dict(zip(COUNT_NAMES, (int(v) for v in values), strict=True))
+
     def frames_received(self, context) -> int:
-        """Distinct frames decoded so far in ``context`` (this system's context)."""
-        return int(context.get_discrete_state(self._status_index).GetAtIndex(3))
+        """Distinct frames accepted so far in ``context`` (this system's context)."""
+        return self.counts(context)["received"]
 
     def _poll(self, context, state):
         message = self._message.Eval(context)
-        status = context.get_discrete_state(self._status_index).value()
-        if message.width <= 0 or (
-            float(message.header.seq) == status[1] and float(message.header.utime) == status[2]
+        status = context.get_discrete_state(self._status_index).value().copy()
+        if lcm_messages.is_empty_image(message) or (
+            float(message.header.seq) == status[_SEEN_SEQ]
+            and float(message.header.utime) == status[_SEEN_UTIME]
         ):
-            return  # nothing yet, or the frame already held
-        grey = lcm_messages.unpack_grey_image(message)
-        if grey.shape != (self._height, self._width):
-            raise ValueError(
-                f"lcmt_image: {grey.shape[1]}x{grey.shape[0]} frame for a "
-                f"{self._width}x{self._height} camera model"
-            )
-        image = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
-        image.mutable_data[:, :, 0] = grey
-        stamp = (
-            lcm_messages.utime_to_seconds(message.header.utime)
-            if self._use_header_time
-            else context.get_time()
-        )
-        state.get_mutable_discrete_state(self._status_index).SetFromVector(
-            [stamp, float(message.header.seq), float(message.header.utime), status[3] + 1.0]
-        )
+            return  # nothing yet, or the message already seen
+        status[_SEEN_SEQ] = float(message.header.seq)
+        status[_SEEN_UTIME] = float(message.header.utime)
+        outcome, grey, stamp = self._classify(context, message, status[_STAMP])
+        held = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
+        if outcome == "received" and np.array_equal(held.data[:, :, 0], grey):
+            outcome = "frozen"
+        if outcome == "received":
+            held.mutable_data[:, :, 0] = grey
+            status[_STAMP] = stamp
+        status[3 + COUNT_NAMES.index(outcome)] += 1.0
+        state.get_mutable_discrete_state(self._status_index).SetFromVector(status)
+
+    def _classify(self, context, message, held_stamp):
+        try:
+            grey = lcm_messages.unpack_grey_image(message)
+        except ValueError:
+            return "dropped", None, None
+        if grey is None or grey.shape != (self._height, self._width):
+            return "dropped", None, None
+        now = context.get_time()
+        if self._use_header_time:
+            stamp = lcm_messages.utime_to_seconds(message.header.utime)
+            if not (now - self._max_age <= stamp <= now + self._tolerance and stamp > held_stamp):
+                return "rejected", None, None
+        else:
+            stamp = now
+        return "received", grey, stamp
 
     def _calc_image_time(self, context, output):
-        output.SetAtIndex(0, context.get_discrete_state(self._status_index).GetAtIndex(0))
+        output.SetAtIndex(0, context.get_discrete_state(self._status_index).GetAtIndex(_STAMP))

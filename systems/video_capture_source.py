@@ -8,6 +8,10 @@ state.  This is the hardware diagram's only camera I/O (STYLE.md habit 10).
 * A failed read (end of the file, a camera unplugged) keeps the previous frame and its time stamp,
   so the pose sensor sees no new frame and the hardware's camera interlock times out: stale frames
   are never passed on as fresh.
+* Fail safe (issue 9): a frame of the wrong size or type is dropped and counted (``dropped``), never
+  raised out of the Simulator; a frame whose pixels are identical to the held one (a stuck driver
+  resending its buffer: a real sensor's noise changes every frame) is counted ``frozen`` and not
+  passed on as new, so it counts as no detection.
 * The ``cv2.VideoCapture`` handle is an external resource, deliberately outside the Context (like a
   visualiser's window); the frames and time stamps live in the Context.  An initialization event
   rewinds a video file, so each ``Simulator.Initialize`` replays it from the first frame.
@@ -46,13 +50,24 @@ def open_video_capture(source: int | str | os.PathLike) -> cv2.VideoCapture:
 
 
 def to_grey(frame: np.ndarray) -> np.ndarray:
-    """A (height, width) uint8 frame from OpenCV's BGR, BGRA or grey frames."""
+    """A (height, width) uint8 frame from OpenCV's BGR, BGRA or grey frames.
+
+    Raises:
+        ValueError: for another dtype or channel count.
+    """
+    frame = np.asarray(frame)
+    if frame.dtype != np.uint8 or frame.ndim not in (2, 3):
+        raise ValueError(
+            f"frame: expected uint8 grey, BGR or BGRA (got {frame.dtype} {frame.shape})"
+        )
     if frame.ndim == 2:
         return frame
     if frame.shape[2] == 1:
         return frame[:, :, 0]
+    if frame.shape[2] not in (3, 4):
+        raise ValueError(f"frame: expected 1, 3 or 4 channels (got {frame.shape[2]})")
     code = cv2.COLOR_BGRA2GRAY if frame.shape[2] == 4 else cv2.COLOR_BGR2GRAY
-    return cv2.cvtColor(frame, code)
+    return cv2.cvtColor(np.ascontiguousarray(frame), code)
 
 
 class VideoCaptureSource(LeafSystem):
@@ -90,8 +105,9 @@ class VideoCaptureSource(LeafSystem):
         self._image_index = self.DeclareAbstractState(
             AbstractValue.Make(ImageGrey8U(self._width, self._height))
         )
-        # [capture time of the held frame (-inf: none yet), frames grabbed, failed reads]
-        self._status_index = self.DeclareDiscreteState(BasicVector([-np.inf, 0.0, 0.0]))
+        # [capture time of the held frame (-inf: none yet), frames grabbed, failed reads, dropped
+        # (wrong size or type), frozen (identical to the held frame)]
+        self._status_index = self.DeclareDiscreteState(BasicVector([-np.inf, 0.0, 0.0, 0.0, 0.0]))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._rewind)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, float(offset_s), self._grab)
         self.DeclareVectorOutputPort(
@@ -109,6 +125,13 @@ class VideoCaptureSource(LeafSystem):
     def failed_reads(self, context) -> int:
         return int(context.get_discrete_state(self._status_index).GetAtIndex(2))
 
+    def counts(self, context) -> dict[str, int]:
+        """Frames by outcome so far: received (grabbed), failed (reads), dropped, frozen."""
+        values = context.get_discrete_state(self._status_index).value()[1:]
+        return dict(
+            zip(("received", "failed", "dropped", "frozen"), (int(v) for v in values), strict=True)
+        )
+
     def release(self) -> None:
         """Releases the device or file (the system grabs nothing afterwards)."""
         self._capture.release()
@@ -116,7 +139,9 @@ class VideoCaptureSource(LeafSystem):
     def _rewind(self, context, state):
         if self._is_file:
             self._capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
-        state.get_mutable_discrete_state(self._status_index).SetFromVector([-np.inf, 0.0, 0.0])
+        state.get_mutable_discrete_state(self._status_index).SetFromVector(
+            [-np.inf, 0.0, 0.0, 0.0, 0.0]
+        )
 
     def _grab(self, context, state):
         status = state.get_mutable_discrete_state(self._status_index)
@@ -124,13 +149,17 @@ class VideoCaptureSource(LeafSystem):
         if not ok or frame is None:
             status.SetAtIndex(2, status.GetAtIndex(2) + 1.0)
             return
-        grey = to_grey(frame)
-        if grey.shape != (self._height, self._width):
-            raise ValueError(
-                f"source: {self._source!r} gives {grey.shape[1]}x{grey.shape[0]} frames, the "
-                f"camera model is {self._width}x{self._height}"
-            )
+        try:
+            grey = to_grey(frame)
+        except ValueError:
+            grey = None
+        if grey is None or grey.shape != (self._height, self._width):
+            status.SetAtIndex(3, status.GetAtIndex(3) + 1.0)
+            return
         image = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
+        if np.array_equal(image.data[:, :, 0], grey):
+            status.SetAtIndex(4, status.GetAtIndex(4) + 1.0)
+            return
         image.mutable_data[:, :, 0] = grey
         status.SetAtIndex(0, context.get_time())
         status.SetAtIndex(1, status.GetAtIndex(1) + 1.0)
