@@ -14,6 +14,10 @@ All vectors are plain float arrays; these index maps name their entries.  Quater
     xi are Eq. 8's angles of the rotation axis; ``time`` is when it was computed (the driver's watchdog).
 ``dipole_commands`` (5 n): per source [m, omega_hat_x, omega_hat_y, omega_hat_z, frequency_hz].
 ``object_parameters`` (2): [radius, conductivity].
+``phasor_command`` (6 n + 2): per source [Re M_x, Re M_y, Re M_z, Im M_x, Im M_y, Im M_z] (the
+    dipole phasor of ``eddy_drake.phasor_drive``, A m^2, world frame), then [valid, time]; every
+    source at once (superposition, §6).
+``dipole_phasors`` (6 n): the driver's limited phasors, per source the same 6 entries.
 """
 
 from __future__ import annotations
@@ -55,3 +59,32 @@ PARAMETER_CONDUCTIVITY = 1
 PARAMETER_SIZE = 2
 
 IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
+
+PHASOR_WIDTH = 6  # per source: Re M (3), Im M (3)
+
+
+def phasor_command_size(count: int) -> int:
+    """Length of a ``phasor_command`` for ``count`` sources: 6 n phasor entries, valid, time."""
+    return PHASOR_WIDTH * count + 2
+
+
+def phasor_command_valid(count: int) -> int:
+    """Index of the ``valid`` flag of a ``phasor_command``."""
+    return PHASOR_WIDTH * count
+
+
+def phasor_command_time(count: int) -> int:
+    """Index of the time stamp of a ``phasor_command``."""
+    return PHASOR_WIDTH * count + 1
+
+
+def pack_phasors(phasors) -> np.ndarray:
+    """(n, 3) complex -> (6 n,) [Re M_i, Im M_i] per source."""
+    m = np.asarray(phasors, dtype=complex).reshape(-1, 3)
+    return np.concatenate((m.real, m.imag), axis=1).reshape(-1)
+
+
+def unpack_phasors(vector) -> np.ndarray:
+    """(6 n,) -> (n, 3) complex; the inverse of ``pack_phasors``."""
+    entries = np.asarray(vector, dtype=float).reshape(-1, PHASOR_WIDTH)
+    return entries[:, :3] + 1j * entries[:, 3:]
