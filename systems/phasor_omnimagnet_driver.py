@@ -1,0 +1,99 @@
+"""PhasorOmnimagnetDriver: phasor commands for every source at once -> limited phasors and currents.
+
+Input ``phasor_command`` (6 n + 2, layouts.py: per source [Re M (3), Im M (3)], then [valid,
+time]); outputs ``dipole_phasors`` (6 n: the phasors scaled per source into every limit of
+``eddy_drake.phasor_drive``, packed as the command) and ``coil_currents`` (3 n: per source the
+instantaneous currents of its x, y, z coils at the context time, Re(R^T M e^{jwt}) / alpha).
+
+Watchdog and fail safe as ``OmnimagnetDriver``: an invalid flag, any non-finite entry, or a time
+stamp more than ``watchdog_timeout_s`` from the context time gives zero phasors and zero currents.
+The one-source rotating command is the special case of one nonzero, circular phasor
+(``superposition.rotating_phasor``): this driver then produces exactly the currents of
+``OmnimagnetDriver``.  Stateless; both outputs are direct feedthrough of the command and time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake import layouts
+from eddy_drake.phasor_drive import drive_phasor_outputs, limited_command_phasors
+from eddy_drake.sources import OmnimagnetLimits, SourceLayout
+from eddy_drake.validation import as_positive_array
+
+
+class PhasorOmnimagnetDriver(LeafSystem):
+    """Hardware-limited dipole phasors and coil currents for n Omnimagnets driven at once.
+
+    Args:
+        layout: the sources (their orientations world_R_magnet set the coil axes).
+        limits: Omnimagnet hardware limits.
+        watchdog_timeout_s: largest accepted |context time - command time|, s.
+    """
+
+    def __init__(
+        self,
+        layout: SourceLayout,
+        limits: OmnimagnetLimits | None = None,
+        *,
+        watchdog_timeout_s: float = 0.5,
+    ):
+        super().__init__()
+        self._layout = layout
+        self._limits = limits if limits is not None else OmnimagnetLimits()
+        self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
+        count = layout.count
+        self._memo_key = None
+        self._memo_value = None
+        self._command = self.DeclareVectorInputPort(
+            "phasor_command", layouts.phasor_command_size(count)
+        )
+        prerequisites = {self.input_port_ticket(self._command.get_index()), self.time_ticket()}
+        self.DeclareVectorOutputPort(
+            "dipole_phasors",
+            BasicVector(layouts.PHASOR_WIDTH * count),
+            self._calc_dipole_phasors,
+            prerequisites_of_calc=prerequisites,
+        )
+        self.DeclareVectorOutputPort(
+            "coil_currents",
+            BasicVector(3 * count),
+            self._calc_coil_currents,
+            prerequisites_of_calc=prerequisites,
+        )
+
+    @property
+    def layout(self) -> SourceLayout:
+        return self._layout
+
+    @property
+    def limits(self) -> OmnimagnetLimits:
+        return self._limits
+
+    def _calc_dipole_phasors(self, context, output):
+        # The limited phasors depend on time only through the watchdog: memoised on the command
+        # (a cache of a pure function, not state), evaluated at the command's own time stamp.
+        command = self._command.Eval(context)
+        count = self._layout.count
+        stamp = command[layouts.phasor_command_time(count)]
+        key = command.tobytes()
+        if key != self._memo_key:
+            self._memo_key = key
+            self._memo_value = layouts.pack_phasors(
+                limited_command_phasors(command, stamp, self._layout, self._limits, self._timeout)
+            )
+        age = context.get_time() - stamp
+        fresh = np.isfinite(age) and abs(age) <= self._timeout
+        output.SetFromVector(self._memo_value if fresh else np.zeros_like(self._memo_value))
+
+    def _calc_coil_currents(self, context, output):
+        output.SetFromVector(
+            drive_phasor_outputs(
+                self._command.Eval(context),
+                context.get_time(),
+                self._layout,
+                self._limits,
+                self._timeout,
+            )[1]
+        )
