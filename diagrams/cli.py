@@ -4,6 +4,9 @@ eddy-drake demo [--out DIR]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
 eddy-drake diagram SCENARIO.yaml --out FILE
 eddy-drake replay VIDEO [--scenario SCENARIO.yaml] [--scenario-text YAML] --out DIR
+eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
+eddy-drake sweep DIR --report
+eddy-drake reproduce [--quick] --out DIR
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from diagrams import sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -52,6 +56,7 @@ def main(argv=None) -> int:
     )
     replay.add_argument("--scenario-text", default=None, help="YAML merged over the scenario")
     replay.add_argument("--out", required=True)
+    sweep_cli.add_parsers(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -71,6 +76,8 @@ def main(argv=None) -> int:
             scenario = load_scenario(args.scenario, scenario_text=texts)
             replay_video(args.video, args.out, scenario=scenario)
             return 0
+        if args.command in ("sweep", "reproduce"):
+            return sweep_cli.run(args)
     except ScenarioError as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
