@@ -64,6 +64,7 @@ BOX_HALF_SIZE = 0.035  # (choice) the shrunk square for the box: 0.7 x 0.05 m
 BOX_CLEARANCE = 0.057  # (choice) the 80 mm box's half-diagonal
 
 OBJECTS = ("copper_sphere",) + object_library.LIBRARY_NAMES
+TRUTH = "fea"  # the world of every object here (see object_overrides)
 LABELS = {
     "copper_sphere": "Cu sphere (baseline)",
     "copper_cuboid": "Cu cuboid",
@@ -77,10 +78,14 @@ LABELS = {
 
 def object_overrides(name: str) -> dict:
     """The scenario blocks that put object ``name`` on the square task (without the estimator)."""
+    # One truth for every object of the comparison: the sphere lattices have no exact response
+    # until the FEM objects land (object_wrench.exact_unavailable_reason), so all use Table 1's fea.
     if name == "copper_sphere":
-        return {"object": {"kind": "sphere", "material": "copper", "radius": 0.02}}
+        return {
+            "object": {"kind": "sphere", "material": "copper", "radius": 0.02, "truth_model": TRUTH}
+        }
     base = name.removesuffix(object_library.UNCALIBRATED_SUFFIX)
-    blocks = {"object": {"kind": "library", "name": name}}
+    blocks = {"object": {"kind": "library", "name": name, "truth_model": TRUTH}}
     if base == "aluminum_box":
         blocks["object"]["in_raft"] = False
         blocks["tank"] = {"object_clearance": BOX_CLEARANCE}

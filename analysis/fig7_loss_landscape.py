@@ -172,7 +172,10 @@ def landscape_scenario(duration_s: float) -> Scenario:
     mass = sphere_mass_matrix_diagonal(base.object.radius, sphere.density)
     # The PD's nominal mass matrix is the known sphere's (the default is the tank's raft); the
     # logs are taken at the control period, Eq. 20's dt.
+    # The world is pinned to Table 1's fea set: the landscape compares the world's and the
+    # controller's member of the Eq. 1 family, which the exact sphere is not.
     text = f"""
+object: {{truth_model: fea}}
 controller: {{policy: wrench, nominal_mass: {float(mass[0])!r}, nominal_inertia: {float(mass[3])!r}}}
 estimator: {{enabled: false, initial_radius: {float(base.object.radius)!r},
              initial_conductivity: {float(sphere.conductivity)!r}}}

@@ -63,7 +63,10 @@ EQUIVALENT_PREDICTION = 0.05
 def robustness_scenario(duration_s: float) -> Scenario:
     base = load_scenario(SCENARIO)
     radius, conductivity = true_parameters(base)
+    # The world is pinned to Table 1's fea set: its "ideal check" identifies within the Eq. 1
+    # family, which the exact sphere is not a member of.
     text = f"""
+object: {{truth_model: fea}}
 controller: {{policy: wrench}}
 estimator: {{enabled: false, initial_radius: {radius!r}, initial_conductivity: {conductivity!r}}}
 simulation: {{log_period_s: {float(base.controller.period_s)!r}, duration_s: {duration_s!r}}}

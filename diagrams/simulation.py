@@ -3,7 +3,8 @@
 3-DOF tank: a PlanarJoint body on the water surface z = 0, the raft's mass added (§5.1), Eq. 24 drag,
 walls (leaving the tank ends the trial as a failure, reason recorded).  6-DOF: a free body, gravity
 off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth model, which by default
-differs from the controller's ("fea" vs "experiment"), as a rig would.
+is physics (the exact multipole sphere, ``eddy_drake.exact``) while the controller keeps the paper's
+fitted model (Table 1 "experiment"), as a rig would.
 
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
 ``diagrams.outputs``.

@@ -18,6 +18,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+from eddy_drake.object_wrench import TRUTH_MODELS, exact_unavailable_reason
 from eddy_drake.objects import MATERIALS
 from eddy_drake.wrench_model import TABLE_1
 
@@ -44,7 +45,9 @@ class ObjectConfig:
     spheres_per_side: int = 2  # cuboid: lattice of isolated spheres standing in for the solid
     spheres: list[SphereConfig] = field(default_factory=list)  # composite
     in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
-    truth_model: str = "fea"  # fea | experiment | physics: what the simulated world obeys
+    # exact (multipole solution of each sphere) | physics (its dipole order) | fea | experiment
+    # (Table 1): what the simulated world obeys; library objects need one of the last three.
+    truth_model: str = "exact"
 
 
 @dataclass
@@ -103,7 +106,7 @@ class SensingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    coefficients: str = "experiment"  # the controller's Table 1 set (truth defaults to "fea")
+    coefficients: str = "experiment"  # the controller's Table 1 set (the truth defaults to "exact")
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
     # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
@@ -267,7 +270,11 @@ def validate(scenario: Scenario) -> Scenario:
         library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
         _one_of("object.name", obj.name.replace("aluminium", "aluminum"), library)
     _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
-    _one_of("object.truth_model", obj.truth_model, set(TABLE_1) | {"physics"})
+    _one_of("object.truth_model", obj.truth_model, set(TRUTH_MODELS))
+    if obj.truth_model == "exact" and obj.kind == "library":
+        reason = exact_unavailable_reason(obj.name)
+        if reason is not None:
+            raise ScenarioError(f"object.truth_model: {reason}")
     _in_range("object.radius", obj.radius, 1e-4, 0.5)
     if len(obj.size) != 3:
         raise ScenarioError(f"object.size: expected 3 lengths, got {obj.size!r}")

@@ -29,8 +29,8 @@ centre equals that of a reference sphere of the same material:
   pieces are insulating (point contacts between scrap pieces have high resistance): a weak object.
 
 ``library_object(name, calibrated=False)`` gives the plain lattices (material conductivity, the box's
-walls at sigma t / (2 r)) for comparison.  The calibration uses the FEA coefficient set (the default
-truth); with ``truth_model: physics`` the magnitudes differ by the model's own ratio (<= 2x here).
+walls at sigma t / (2 r)) for comparison.  The calibration uses the FEA coefficient set (these objects'
+truth until their FEM responses exist: ``truth_model: exact`` refuses them); with ``truth_model: physics`` the magnitudes differ by the model's own ratio (<= 2x here).
 
 Ferromagnetic inserts (the paper's boxes with 12 g and 40 g of iron) are not modelled: the truth
 model has no magnetisation forces.  Those two objects are skipped.

@@ -1,35 +1,71 @@
 """The simulated world's wrench on a rigid object from per-source dipole commands.
 
-Each conductive sphere of the object feels Eqs. 1-16 (or the first-principles model) at its own
-centre; the spheres are electrically isolated, so their wrenches add, and each is moved to the body
-origin: tau_B = sum_i tau_i + (p_i - p_B) x f_i.  Sources superpose here only because the driver
-activates one at a time (the paper's §6: real wrenches from several sources do not superpose).
+Truth models (``object.truth_model``): ``exact`` (the default: each sphere's full multipole
+eddy-current solution, ``eddy_drake.exact``), ``physics`` (its dipole-order term,
+``physics_model``), or a Table 1 set ``fea`` / ``experiment`` (Eqs. 1-16, the paper's fitted model).
+Each conductive sphere of the object feels its model at its own centre; the spheres are
+electrically isolated, so their wrenches add, and each is moved to the body origin:
+tau_B = sum_i tau_i + (p_i - p_B) x f_i.  Sources superpose here only because the driver activates
+one at a time (the paper's §6: real wrenches from several sources do not superpose).
+
+``exact`` is exact for spheres and for composites of isolated spheres; the §5.7 library objects
+(``object_library``) are sphere lattices with a calibrated conductivity standing in for connected
+conductors, which no sum of exact spheres represents, so ``exact`` refuses them until their own
+(FEM) responses exist.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from eddy_drake import wrench_model
+from eddy_drake import exact, wrench_model
 from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.objects import RigidObject
 
-TRUTH_MODELS = ("fea", "experiment", "physics")
+TRUTH_MODELS = ("exact", "fea", "experiment", "physics")
+DEFAULT_TRUTH_MODEL = "exact"
+
+
+def exact_unavailable_reason(object_name: str) -> str | None:
+    """Why ``truth_model: exact`` cannot represent the object named ``object_name``, or None."""
+    from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+
+    base = str(object_name).replace("aluminium", "aluminum").removesuffix(UNCALIBRATED_SUFFIX)
+    if base in LIBRARY_NAMES:
+        return (
+            f"'exact' has no response for the library object {object_name!r} yet (its connected "
+            "conductor is not a sum of isolated spheres; the FEM responses will provide it); use "
+            "'fea', 'experiment' or 'physics' for library objects"
+        )
+    return None
 
 
 class ObjectWrenchModel:
     """Precomputes the per-sphere arrays of a ``RigidObject`` for fast repeated evaluation."""
 
-    def __init__(self, rigid_object: RigidObject, source_positions, truth_model: str = "fea"):
+    def __init__(
+        self, rigid_object: RigidObject, source_positions, truth_model: str = DEFAULT_TRUTH_MODEL
+    ):
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
+        if truth_model == "exact":
+            reason = exact_unavailable_reason(rigid_object.name)
+            if reason is not None:
+                raise ValueError(f"truth_model: {reason}")
         self.truth_model = truth_model
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
         self.radii = np.array([s.radius for s in rigid_object.spheres])
         self.conductivities = np.array([s.conductivity for s in rigid_object.spheres])
         self._table = (
-            None if truth_model == "physics" else wrench_model.coefficient_set(truth_model)
+            wrench_model.coefficient_set(truth_model)
+            if truth_model in ("fea", "experiment")
+            else None
+        )
+        self._exact = (
+            exact.RotatingSourceEvaluator(self.radii, self.conductivities)
+            if truth_model == "exact"
+            else None
         )
 
     def wrench(self, body_position, body_rotation, dipole_commands) -> np.ndarray:
@@ -52,7 +88,14 @@ class ObjectWrenchModel:
             rho = centres - self.source_positions[source]  # (s, 3)
             omega_hat = np.array([ox, oy, oz])
             omega_hat /= np.sqrt(omega_hat @ omega_hat)
-            if self._table is None:
+            if self._exact is not None:
+                distance = np.sqrt(np.einsum("ij,ij->i", rho, rho))
+                # Inside a sphere there is no solution; the walls of a real source prevent it.
+                floor = 1.01 * self.radii
+                if np.any(distance < floor):
+                    rho = rho * (np.maximum(distance, floor) / distance)[:, None]
+                per_sphere = self._exact.wrenches(rho, omega_hat, m, frequency)
+            elif self._table is None:
                 from eddy_drake import physics_model  # only the physics truth needs it
 
                 per_sphere = physics_model.sphere_wrench(

@@ -384,3 +384,29 @@ def test_world_evaluator_equals_sphere_wrench_and_grows_its_table_in_the_near_fi
         ours = evaluator.wrenches(rho, axis, 30.0, 15.0)
         reference = exact.sphere_wrench(rho, axis, 30.0, radii, conductivities)
         np.testing.assert_allclose(ours, reference, rtol=1e-7, atol=1e-9 * np.abs(reference).max())
+
+
+def test_world_truth_exact_sums_isolated_spheres_about_the_body_origin():
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.objects import RigidObject, Sphere
+
+    spheres = (
+        Sphere.of("copper", 0.02, (0.03, 0.0, 0.0)),
+        Sphere.of("aluminum", 0.015, (-0.02, 0.025, 0.01)),
+    )
+    body = RigidObject("pair", spheres)
+    sources = np.array([[0.1, 0.1, -0.08], [-0.1, 0.05, -0.08]])
+    model = ObjectWrenchModel(body, sources, "exact")
+    position = np.array([0.01, -0.02, 0.0])
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    axis = np.array([0.3, 0.4, 0.5])
+    commands = np.concatenate([[35.0, *axis, 15.0], [0.0, 0.0, 0.0, 1.0, 15.0]])
+    ours = model.wrench(position, rotation, commands)
+    expected = np.zeros(6)
+    for sphere in spheres:
+        lever = rotation @ np.asarray(sphere.offset)
+        w = exact.sphere_wrench(
+            position + lever - sources[0], axis, 35.0, sphere.radius, sphere.conductivity
+        )
+        expected += np.concatenate([w[:3], w[3:] + np.cross(lever, w[:3])])
+    np.testing.assert_allclose(ours, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())

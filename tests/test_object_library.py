@@ -270,7 +270,8 @@ def test_bad_arguments_are_named():
 
 def test_scenario_kind_library_builds_the_object_with_the_raft():
     scenario = load_scenario(
-        "square_copper_tank", scenario_text="object: {kind: library, name: aluminum_extrusions}"
+        "square_copper_tank",
+        scenario_text="object: {kind: library, name: aluminum_extrusions, truth_model: fea}",
     )
     body = rigid_object(scenario)
     bars = lib.aluminum_extrusions()
@@ -281,9 +282,17 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
     box = rigid_object(
         load_scenario(
             "square_copper_tank",
-            scenario_text="object: {kind: library, name: aluminium_box, in_raft: false}",
+            scenario_text="object: {kind: library, name: aluminium_box, in_raft: false, "
+            "truth_model: fea}",
         )
     )
     assert len(box.spheres) == 148
     with pytest.raises(ScenarioError, match="object.name"):
         load_scenario("square_copper_tank", scenario_text="object: {kind: library, name: rock}")
+    # the default (exact) truth has no response for the sphere lattices yet: a clear error
+    with pytest.raises(ScenarioError, match="object.truth_model: 'exact' has no response"):
+        load_scenario(
+            "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
+        )
+    with pytest.raises(ValueError, match="truth_model: 'exact'"):
+        ObjectWrenchModel(lib.library_object("copper_cuboid"), np.zeros((1, 3)), "exact")

@@ -55,8 +55,11 @@ def test_six_dof_loop_regulates_to_the_workspace_frame():
         scenario_text="estimator: {enabled: false, initial_radius: 0.02}\n"
         "trajectory: {duration_s: 0.0}",
     )
-    # The regulate scenario already starts off the origin; add nothing more.
-    initial, final = _position_error_after(scenario, np.zeros(3), 300.0)
+    # The regulate scenario already starts off the origin; add nothing more.  The world (exact
+    # sphere) pushes about half as hard at rho / r = 5 as the controller's Table 1 model expects,
+    # so the PD closes more slowly than against a Table 1 world (1.8 mm at 300 s there, 5.9 mm
+    # here; 1.1 mm at 450 s).
+    initial, final = _position_error_after(scenario, np.zeros(3), 450.0)
     start = np.asarray(scenario.trajectory.initial_position)
     assert np.linalg.norm(start) > 0.02
     assert final < 0.2 * np.linalg.norm(start)

@@ -8,7 +8,7 @@ object:
   size: [0.03, 0.03, 0.03]   # (choice) a 30 mm copper cube
   spheres_per_side: 2
   in_raft: true
-  truth_model: fea
+  truth_model: fea       # a lattice standing in for a solid block: its exact response comes with the FEM objects
 controller:
   policy: inverse_dynamics
   period_s: 0.5

@@ -10,7 +10,7 @@ object:
   material: copper
   radius: 0.02
   in_raft: false
-  truth_model: fea           # (choice) the simulated world; the controller uses "experiment"
+  truth_model: exact         # the simulated world: the sphere's multipole solution; the controller uses "experiment"
 sources:
   layout: equidistant
   count: 6                   # (choice) an octahedron around the object; 4 is the tetrahedron

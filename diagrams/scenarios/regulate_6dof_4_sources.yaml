@@ -7,7 +7,7 @@ object:
   material: copper
   radius: 0.02
   in_raft: false
-  truth_model: fea
+  truth_model: exact     # the multipole solution of the sphere (eddy_drake.exact); the controller keeps Table 1
 sources:
   layout: equidistant
   count: 4

@@ -7,7 +7,7 @@ object:
   material: aluminum     # 2.5e7 S/m (6061), 2700 kg/m^3
   radius: 0.02
   in_raft: true
-  truth_model: fea
+  truth_model: exact     # the multipole solution of the sphere (eddy_drake.exact); the controller keeps Table 1
 sources:
   layout: tank
   half_spacing: 0.10

@@ -8,7 +8,7 @@ object:
   material: copper
   radius: 0.02
   in_raft: true          # raft mass diag(0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4), §5.1
-  truth_model: fea       # the simulated world obeys Table 1's FEA set; the controller uses "experiment"
+  truth_model: exact     # the world: the sphere's exact multipole solution (eddy_drake.exact); the controller uses Table 1 "experiment"
 sources:
   layout: tank
   half_spacing: 0.10     # (choice) sources at (+-0.10, +-0.10, -0.08) m: >= 1.9e-4 N at the centre
