@@ -73,7 +73,7 @@ def _diagram(scenario, out: Path) -> int:
     from diagrams.simulation import make_simulation
 
     diagram = make_simulation(scenario).diagram
-    dot = diagram.GetGraphvizString(max_depth=1)
+    dot = diagram.GetGraphvizString(max_depth=2)  # the station's contents too
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".dot":
         out.write_text(dot)

@@ -8,8 +8,10 @@ ReferenceTrajectorySource -> WrenchInverseController <- PoseTracker <- (measured
                    (dipole_commands, coil_currents out)
 
 ``add_control_stack(builder, scenario)`` adds and wires these systems and returns the two ends the
-caller connects: the tracker's ``measured_pose`` input and the driver's outputs.  Nothing here knows
-whether the other side is a MultibodyPlant or the rig.
+caller connects: the tracker's ``measured_pose`` input and the driver's outputs.
+``connect_control_stack(builder, station, stack)`` connects them to the ports of a station
+(``diagrams.station.MakeEddyStation``), and to nothing else: nothing here knows whether the station
+simulates the world or talks to the rig.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
 
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
@@ -177,3 +179,11 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         dipole_commands_output=driver.GetOutputPort("dipole_commands"),
         coil_currents_output=driver.GetOutputPort("coil_currents"),
     )
+
+
+def connect_control_stack(builder: DiagramBuilder, station: Diagram, stack: ControlStack) -> None:
+    """Connects ``stack`` to the station's ports: measured pose in, dipole commands and coil
+    currents out.  The station's other ports stay free for the caller (loggers, visualisers)."""
+    builder.Connect(station.GetOutputPort("measured_pose"), stack.measured_pose_input)
+    builder.Connect(stack.dipole_commands_output, station.GetInputPort("dipole_commands"))
+    builder.Connect(stack.coil_currents_output, station.GetInputPort("coil_currents"))

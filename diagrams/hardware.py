@@ -1,5 +1,7 @@
-"""``make_hardware(scenario)``: the simulation's control stack, unchanged, wired to the rig's ports.
+"""``make_hardware(scenario)``: the rig's station (``MakeEddyStation(..., hardware=True)``) and the
+simulation's control stack, unchanged, on its ports.
 
+Inside the station:
     camera frames (cv2.VideoCapture, or lcmt_image on EDDY_CAMERA_IMAGE)
         -> ArucoPoseSensor (ArUco detection + solvePnP, §5.1) -> measured_pose
         -> add_control_stack(...)   [the very function make_simulation calls]
@@ -7,8 +9,9 @@
         -> CameraInterlock (zero when no valid frame for camera_timeout_s)
         -> lcmt_drake_signal on EDDY_DIPOLE_COMMANDS / EDDY_COIL_CURRENTS
 
-The MultibodyPlant, EddyWrenchPlant and TankDrag of ``make_simulation`` are replaced by these
-ports; everything between them is ``diagrams.control_stack.add_control_stack``.  Hardware I/O lives
+The simulated station's MultibodyPlant, EddyWrenchPlant and TankDrag are replaced by these
+systems behind the same station ports; everything outside the station is
+``diagrams.control_stack.add_control_stack``.  Hardware I/O lives
 only in dedicated systems: ``VideoCaptureSource`` (camera or video file), the LCM subscriber,
 publishers and the ``LcmInterfaceSystem`` that pumps the bus.  Channels and message layouts:
 ``diagrams/rig_interface.py``, ``eddy_drake/lcm_messages.py``.
@@ -31,7 +34,6 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from drake import lcmt_drake_signal, lcmt_image
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -39,16 +41,13 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
-from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
-from eddy_drake import lcm_messages, scenario_build
+from diagrams.rig_interface import LcmChannels
+from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake.config import Scenario, load_scenario
 from systems.aruco_pose_sensor import ArucoPoseSensor
 from systems.camera_interlock import CameraInterlock
 from systems.lcm_image_receiver import LcmImageReceiver
-from systems.vector_to_lcm_signal import VectorToLcmSignal
 from systems.video_capture_source import VideoCaptureSource
-
-DEFAULT_PUBLISH_OFFSET_S = 1e-3
 
 
 @dataclass
@@ -67,6 +66,7 @@ class HardwareDiagram:
     coil_current_publisher: LcmPublisherSystem
     lcm_interface: LcmInterfaceSystem | None
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+    station: Diagram | None = None
 
 
 def make_hardware(
@@ -103,119 +103,56 @@ def make_hardware(
     """
     channels = channels if channels is not None else LcmChannels()
     lcm = lcm if lcm is not None else DrakeLcm()
-    sensing = scenario.sensing
-    frame_period = 1.0 / sensing.rate_hz
-    camera_model = scenario_camera(scenario)
-    source_count = scenario_build.source_layout(scenario).count
-    timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
-    if not 0.0 < publish_offset_s < scenario.controller.period_s:
-        raise ValueError(
-            f"publish_offset_s: must be in (0, controller.period_s = "
-            f"{scenario.controller.period_s}) (got {publish_offset_s})"
-        )
-
     builder = DiagramBuilder()
-    lcm_interface = None
-    if add_lcm_interface:
-        lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-
-    image_subscriber = None
-    if camera_source is None:
-        image_subscriber = builder.AddNamedSystem(
-            "camera_image_subscriber",
-            LcmSubscriberSystem.Make(channels.camera_image, lcmt_image, lcm),
-        )
-        camera = builder.AddNamedSystem(
-            "camera_image_receiver",
-            LcmImageReceiver(
-                camera_model.width,
-                camera_model.height,
-                period_s=frame_period,
-                time_stamp=image_time_stamp,
-            ),
-        )
-        builder.Connect(image_subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
-    else:
-        camera = builder.AddNamedSystem(
-            "video_capture_source",
-            VideoCaptureSource(
-                camera_source, camera_model.width, camera_model.height, period_s=frame_period
-            ),
-        )
-    pose_sensor = builder.AddNamedSystem(
-        "aruco_pose_sensor",
-        ArucoPoseSensor(camera_model, scenario_marker(scenario), period_s=frame_period),
+    station = builder.AddNamedSystem(
+        "station",
+        MakeEddyStation(
+            scenario,
+            hardware=True,
+            lcm=lcm,
+            camera_source=camera_source,
+            channels=channels,
+            camera_timeout_s=camera_timeout_s,
+            image_time_stamp=image_time_stamp,
+            publish_offset_s=publish_offset_s,
+            add_lcm_interface=add_lcm_interface,
+        ),
     )
-    builder.Connect(camera.GetOutputPort("image"), pose_sensor.GetInputPort("image"))
-    builder.Connect(camera.GetOutputPort("image_time"), pose_sensor.GetInputPort("image_time"))
-
     # Looked up on the module at call time, so a test can spy on it.
     stack = control_stack.add_control_stack(builder, scenario)
-    builder.Connect(pose_sensor.GetOutputPort("measured_pose"), stack.measured_pose_input)
-
-    interlock = builder.AddNamedSystem(
-        "camera_interlock", CameraInterlock(source_count, timeout, period_s=frame_period)
-    )
-    builder.Connect(
-        pose_sensor.GetOutputPort("measured_pose"), interlock.GetInputPort("measured_pose")
-    )
-    builder.Connect(stack.dipole_commands_output, interlock.GetInputPort("dipole_commands"))
-    builder.Connect(stack.coil_currents_output, interlock.GetInputPort("coil_currents"))
-
-    publishers = {}
-    for name, coordinates, channel in [
-        (
-            "dipole_commands",
-            lcm_messages.dipole_command_coordinates(source_count),
-            channels.dipole_commands,
-        ),
-        (
-            "coil_currents",
-            lcm_messages.coil_current_coordinates(source_count),
-            channels.coil_currents,
-        ),
-    ]:
-        to_message = builder.AddNamedSystem(f"{name}_to_lcm", VectorToLcmSignal(coordinates))
-        publisher = builder.AddNamedSystem(
-            f"{name}_publisher",
-            LcmPublisherSystem.Make(
-                channel,
-                lcmt_drake_signal,
-                lcm,
-                publish_period=scenario.controller.period_s,
-                publish_offset=publish_offset_s,
-            ),
-        )
-        builder.Connect(interlock.GetOutputPort(name), to_message.GetInputPort("signal"))
-        builder.Connect(to_message.GetOutputPort("message"), publisher.get_input_port())
-        publishers[name] = publisher
+    control_stack.connect_control_stack(builder, station, stack)
 
     loggers = {}
     for name, port in [
-        ("measured_pose", pose_sensor.GetOutputPort("measured_pose")),
+        ("measured_pose", station.GetOutputPort("measured_pose")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
         ("desired_state", stack.reference.GetOutputPort("desired_state")),
         ("command", stack.controller.GetOutputPort("command")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
-        ("camera_fresh", interlock.GetOutputPort("camera_fresh")),
+        ("camera_fresh", station.GetOutputPort("camera_fresh")),
     ]:
         loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
         loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"hardware_{scenario.name}")
+
+    def part(name):
+        return station.GetSubsystemByName(name) if station.HasSubsystemNamed(name) else None
+
     return HardwareDiagram(
         diagram=diagram,
         stack=stack,
         lcm=lcm,
         channels=channels,
-        camera=camera,
-        image_subscriber=image_subscriber,
-        pose_sensor=pose_sensor,
-        interlock=interlock,
-        dipole_command_publisher=publishers["dipole_commands"],
-        coil_current_publisher=publishers["coil_currents"],
-        lcm_interface=lcm_interface,
+        camera=part("camera_image_receiver") or part("video_capture_source"),
+        image_subscriber=part("camera_image_subscriber"),
+        pose_sensor=part("aruco_pose_sensor"),
+        interlock=part("camera_interlock"),
+        dipole_command_publisher=part("dipole_commands_publisher"),
+        coil_current_publisher=part("coil_currents_publisher"),
+        lcm_interface=part("lcm_interface"),
         loggers=loggers,
+        station=station,
     )
 
 

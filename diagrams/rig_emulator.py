@@ -1,10 +1,11 @@
 """The rig emulator: the far side of the hardware diagram's LCM channels, and both in one process.
 
-``make_rig_emulator(scenario, lcm=...)``: subscribes to the dipole commands (``lcmt_drake_signal`` on
-EDDY_DIPOLE_COMMANDS), applies them to the simulated world of ``make_simulation`` (the same
-``add_object_plant``: MultibodyPlant body, EddyWrenchPlant with the scenario's truth model, TankDrag
-in the tank) and renders the marker with the simulated ``ArucoCamera``, publishing each frame as an
-``lcmt_image`` on EDDY_CAMERA_IMAGE.  Before the first command arrives the field is zero.
+``make_rig_emulator(scenario, lcm=...)``: the simulated station (``MakeEddyStation``, the very world
+``make_simulation`` runs: MultibodyPlant body, EddyWrenchPlant with the scenario's truth model,
+TankDrag in the tank, the rendered ``ArucoCamera``) plus LCM adapters: the dipole commands
+(``lcmt_drake_signal`` on EDDY_DIPOLE_COMMANDS) go into the station's ``dipole_commands`` port and
+its ``camera_image`` goes out as ``lcmt_image`` on EDDY_CAMERA_IMAGE.  Before the first command
+arrives the field is zero.
 
 ``make_hardware_in_the_loop(scenario)``: the hardware diagram (``diagrams.hardware``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
@@ -31,16 +32,16 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
-from diagrams.hardware import DEFAULT_PUBLISH_OFFSET_S, HardwareDiagram, make_hardware
+from diagrams.hardware import HardwareDiagram, make_hardware
 from diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
     scenario_camera,
-    scenario_marker,
 )
-from diagrams.simulation import add_object_plant, set_initial_conditions
+from diagrams.simulation import set_initial_conditions, station_handles
+from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake import lcm_messages, scenario_build
 from eddy_drake.config import Scenario, load_scenario
 from systems.aruco_camera import ArucoCamera
@@ -63,6 +64,7 @@ class RigEmulatorDiagram:
     image_publisher: LcmPublisherSystem
     lcm_interface: LcmInterfaceSystem | None
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
+    station: Diagram | None = None
 
 
 def make_rig_emulator(
@@ -73,6 +75,7 @@ def make_rig_emulator(
     image_compression: str = "none",
     publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
     add_lcm_interface: bool = True,
+    meshcat=None,
 ) -> RigEmulatorDiagram:
     """Builds the emulator of the rig of ``scenario`` (see the module docstring).
 
@@ -87,6 +90,7 @@ def make_rig_emulator(
             the frame just rendered); less than the frame period.
         add_lcm_interface: add an ``LcmInterfaceSystem`` pumping ``lcm`` (False inside a diagram
             that already has one).
+        meshcat: draw the emulated world in this Meshcat (as ``hardware_sim``'s visualisation).
     """
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
@@ -103,7 +107,10 @@ def make_rig_emulator(
     lcm_interface = None
     if add_lcm_interface:
         lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    world = add_object_plant(builder, scenario)
+    station = builder.AddNamedSystem(
+        "station", MakeEddyStation(scenario, meshcat, render_camera=True)
+    )
+    plant, body_index, planar_joint = station_handles(station)
 
     subscriber = builder.AddNamedSystem(
         "dipole_command_subscriber",
@@ -114,20 +121,13 @@ def make_rig_emulator(
         LcmSignalToVector(lcm_messages.dipole_command_size(source_count)),
     )
     builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
-    builder.Connect(receiver.GetOutputPort("signal"), world.dipole_commands_input)
-
-    camera = builder.AddNamedSystem(
-        "aruco_camera",
-        ArucoCamera(
-            world.body.index(),
-            camera_model,
-            scenario_marker(scenario),
-            frame_rate_hz=sensing.rate_hz,
-            noise_std=sensing.image_noise_std,
-            seed=scenario.simulation.seed,
-        ),
+    builder.Connect(receiver.GetOutputPort("signal"), station.GetInputPort("dipole_commands"))
+    # The rig does not report its coil currents back; the emulator's are zero.
+    no_currents = builder.AddNamedSystem(
+        "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
     )
-    builder.Connect(world.plant.get_body_poses_output_port(), camera.GetInputPort("body_poses"))
+    builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
+
     to_message = builder.AddNamedSystem(
         "image_to_lcm",
         ImageToLcmImage(
@@ -137,8 +137,10 @@ def make_rig_emulator(
             compression=image_compression,
         ),
     )
-    builder.Connect(camera.GetOutputPort("image"), to_message.GetInputPort("image"))
-    builder.Connect(camera.GetOutputPort("image_time"), to_message.GetInputPort("image_time"))
+    builder.Connect(station.GetOutputPort("camera_image"), to_message.GetInputPort("image"))
+    builder.Connect(
+        station.GetOutputPort("camera_image_time"), to_message.GetInputPort("image_time")
+    )
     publisher = builder.AddNamedSystem(
         "camera_image_publisher",
         LcmPublisherSystem.Make(
@@ -153,8 +155,8 @@ def make_rig_emulator(
 
     loggers = {}
     for name, port in [
-        ("true_state", world.true_state.GetOutputPort("state")),
-        ("dipole_commands", receiver.GetOutputPort("signal")),
+        ("true_state", station.GetOutputPort("true_state")),
+        ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
     ]:
         loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
         loggers[name].set_name(f"log_{name}")
@@ -162,15 +164,16 @@ def make_rig_emulator(
     diagram.set_name(f"rig_emulator_{scenario.name}")
     return RigEmulatorDiagram(
         diagram=diagram,
-        plant=world.plant,
-        body_index=world.body.index(),
-        planar_joint=world.planar_joint,
-        camera=camera,
+        plant=plant,
+        body_index=body_index,
+        planar_joint=planar_joint,
+        camera=station.GetSubsystemByName("aruco_camera"),
         dipole_command_subscriber=subscriber,
         dipole_command_receiver=receiver,
         image_publisher=publisher,
         lcm_interface=lcm_interface,
         loggers=loggers,
+        station=station,
     )
 
 

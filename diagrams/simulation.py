@@ -15,156 +15,81 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.common import RandomGenerator
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import (
-    ExternallyAppliedSpatialForceMultiplexer,
     MultibodyPlant,
 )
-from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     Simulator,
     SimulatorConfig,
 )
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, InputPort
-from pydrake.systems.primitives import LogVectorOutput, RandomSource, VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from diagrams.control_stack import ControlStack, add_control_stack
+from diagrams.control_stack import ControlStack, add_control_stack, connect_control_stack
+from diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
+from diagrams.visualization import add_meshcat_overlay
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
-from eddy_drake.object_wrench import ObjectWrenchModel
-from systems.body_state import BodyStateReporter
-from systems.eddy_wrench_plant import EddyWrenchPlant
-from systems.noisy_pose_sensor import NoisyPoseSensor
-from systems.tank_drag import TankDrag
-
-# The held wrench is sampled this long after each control tick, so a new command acts at once.
-_WRENCH_SAMPLE_DELAY_S = 1e-3
 
 
 @dataclass
 class SimulationDiagram:
+    """The closed loop: ``station`` (``diagrams.station.MakeEddyStation``) + the control stack.
+
+    ``plant``, ``body_index`` and ``planar_joint`` are the station's (for
+    ``set_initial_conditions`` and monitors); ``loggers`` the VectorLogSinks ``outputs`` reads.
+    """
+
     diagram: Diagram
     plant: MultibodyPlant
     body_index: object
     stack: ControlStack
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     planar_joint: PlanarJoint | None = None
+    station: Diagram | None = None
 
 
-def _body_inertia(mass_matrix_diagonal: np.ndarray) -> SpatialInertia:
-    mass = float(mass_matrix_diagonal[0])
-    inertia = mass_matrix_diagonal[3:] / mass
-    return SpatialInertia(mass, np.zeros(3), UnitInertia(*inertia, 0.0, 0.0, 0.0))
+def station_handles(station: Diagram) -> tuple[MultibodyPlant, object, PlanarJoint | None]:
+    """The simulated station's plant, the object's BodyIndex and its PlanarJoint (None in 6-DOF)."""
+    plant = station.GetSubsystemByName("plant")
+    body = plant.GetBodyByName("object")
+    joint = plant.GetJointByName("planar") if plant.HasJointNamed("planar") else None
+    return plant, body.index(), joint
 
 
-@dataclass
-class ObjectPlant:
-    """The simulated world of a scenario: the body, its eddy-current wrench and (tank) drag.
+def make_simulation(
+    scenario: Scenario, meshcat=None, *, meshcat_period_s: float | None = None
+) -> SimulationDiagram:
+    """Builds the closed loop of ``scenario``: the station and the control stack on its ports.
 
-    ``dipole_commands_input`` is the EddyWrenchPlant's input (5 n, layouts.py); ``true_state`` is
-    the sim-only cheat port's system (13-vector ``state``).
+    Args:
+        scenario: the scenario.
+        meshcat: a ``pydrake.geometry.Meshcat`` for the 3D view: the station's geometry plus the
+            reference pose as a ghost and each source's dipole axis (``systems.meshcat_overlay``).
+        meshcat_period_s: the view's update period, s of simulated time (default
+            ``diagrams.station.DEFAULT_MESHCAT_PERIOD_S``).
     """
-
-    plant: MultibodyPlant
-    body: object
-    planar_joint: PlanarJoint | None
-    eddy_wrench_plant: EddyWrenchPlant
-    true_state: BodyStateReporter
-    dipole_commands_input: InputPort
-
-
-def add_object_plant(builder: DiagramBuilder, scenario: Scenario) -> ObjectPlant:
-    """Adds the MultibodyPlant body, EddyWrenchPlant, TankDrag (tank) and the true-state reporter.
-
-    Shared by ``make_simulation`` and the rig emulator, so both simulate the same world.
-    """
-    planar = scenario_build.is_planar(scenario)
-    layout = scenario_build.source_layout(scenario)
-    body_model = scenario_build.rigid_object(scenario)
-
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(0.0))
-    body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
-    planar_joint = None
-    if planar:
-        planar_joint = plant.AddJoint(
-            PlanarJoint("planar", plant.world_frame(), body.body_frame(), damping=[0.0, 0.0, 0.0])
-        )
-    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-    plant.Finalize()
-
-    truth = ObjectWrenchModel(body_model, layout.positions, scenario.object.truth_model)
-    failed = ~scenario_build.active_sources(scenario)
-    eddy = builder.AddNamedSystem(
-        "eddy_wrench_plant",
-        EddyWrenchPlant(
-            body.index(),
-            truth,
-            planar=planar,
-            failed_sources=failed,
-            update_period_s=scenario.simulation.wrench_update_period_s or None,
-            update_offset_s=_WRENCH_SAMPLE_DELAY_S,
-        ),
-    )
-    builder.Connect(plant.get_body_poses_output_port(), eddy.GetInputPort("body_poses"))
-    builder.Connect(
-        plant.get_body_spatial_velocities_output_port(),
-        eddy.GetInputPort("body_spatial_velocities"),
-    )
-    force_sources = [eddy.GetOutputPort("spatial_forces")]
-    if planar and scenario.tank.drag:
-        drag = builder.AddNamedSystem(
-            "tank_drag",
-            TankDrag(
-                body.index(),
-                update_period_s=scenario.simulation.wrench_update_period_s or None,
-                update_offset_s=_WRENCH_SAMPLE_DELAY_S,
-            ),
-        )
-        builder.Connect(
-            plant.get_body_spatial_velocities_output_port(),
-            drag.GetInputPort("body_spatial_velocities"),
-        )
-        force_sources.append(drag.GetOutputPort("spatial_forces"))
-    mux = builder.AddNamedSystem(
-        "spatial_force_multiplexer", ExternallyAppliedSpatialForceMultiplexer(len(force_sources))
-    )
-    for k, port in enumerate(force_sources):
-        builder.Connect(port, mux.get_input_port(k))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
-
-    true_state = builder.AddNamedSystem("true_state", BodyStateReporter(body.index()))
-    builder.Connect(plant.get_body_poses_output_port(), true_state.GetInputPort("body_poses"))
-    builder.Connect(
-        plant.get_body_spatial_velocities_output_port(),
-        true_state.GetInputPort("body_spatial_velocities"),
-    )
-    return ObjectPlant(
-        plant, body, planar_joint, eddy, true_state, eddy.GetInputPort("dipole_commands")
-    )
-
-
-def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
-    """Builds the closed-loop simulation diagram of ``scenario`` (see the module docstring).
-
-    ``meshcat``: reserved for a visualiser; the plant has no geometry yet, so it is unused.
-    """
-    del meshcat
+    period_3d = DEFAULT_MESHCAT_PERIOD_S if meshcat_period_s is None else meshcat_period_s
     builder = DiagramBuilder()
-    parts = add_object_plant(builder, scenario)
-    plant, body, true_state = parts.plant, parts.body, parts.true_state
-
+    station = builder.AddNamedSystem(
+        "station", MakeEddyStation(scenario, meshcat, meshcat_period_s=period_3d)
+    )
+    plant, body_index, planar_joint = station_handles(station)
     stack = add_control_stack(builder, scenario)
-    builder.Connect(stack.dipole_commands_output, parts.dipole_commands_input)
-    _add_pose_sensing(builder, scenario, plant, body, true_state, stack)
+    connect_control_stack(builder, station, stack)
+    if meshcat is not None:
+        add_meshcat_overlay(builder, scenario, meshcat, station, stack, period_s=period_3d)
 
     loggers = {}
     period = scenario.simulation.log_period_s
     for name, port in [
-        ("true_state", true_state.GetOutputPort("state")),
+        ("true_state", station.GetOutputPort("true_state")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
         ("desired_state", stack.reference.GetOutputPort("desired_state")),
         ("command", stack.controller.GetOutputPort("command")),
@@ -175,48 +100,9 @@ def make_simulation(scenario: Scenario, meshcat=None) -> SimulationDiagram:
         loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"simulation_{scenario.name}")
-    return SimulationDiagram(diagram, plant, body.index(), stack, loggers, parts.planar_joint)
-
-
-def _add_pose_sensing(builder, scenario, plant, body, true_state, stack):
-    sensing = scenario.sensing
-    planar = scenario_build.is_planar(scenario)
-    period = 1.0 / sensing.rate_hz
-    if sensing.kind == "noisy_pose":
-        sensor = builder.AddNamedSystem(
-            "noisy_pose_sensor",
-            NoisyPoseSensor(
-                period,
-                sensing.position_noise_m,
-                sensing.orientation_noise_rad,
-                sensing.dropout_probability,
-                planar,
-                dropout_burst=(
-                    (
-                        sensing.dropout_burst_start_s,
-                        sensing.dropout_burst_duration_s,
-                        sensing.dropout_burst_probability,
-                    )
-                    if sensing.dropout_burst_duration_s > 0.0
-                    else None
-                ),
-            ),
-        )
-        gaussian = builder.AddNamedSystem(
-            "gaussian_noise", RandomSource(RandomDistribution.kGaussian, 6, period)
-        )
-        uniform = builder.AddNamedSystem(
-            "uniform_noise", RandomSource(RandomDistribution.kUniform, 1, period)
-        )
-        builder.Connect(true_state.GetOutputPort("state"), sensor.GetInputPort("true_state"))
-        builder.Connect(gaussian.get_output_port(0), sensor.GetInputPort("gaussian_noise"))
-        builder.Connect(uniform.get_output_port(0), sensor.GetInputPort("uniform_noise"))
-        builder.Connect(sensor.GetOutputPort("measured_pose"), stack.measured_pose_input)
-        return
-    from diagrams.camera import add_simulated_camera  # the OpenCV pipeline only when asked for
-
-    pose_port = add_simulated_camera(builder, scenario, plant, body)
-    builder.Connect(pose_port, stack.measured_pose_input)
+    return SimulationDiagram(
+        diagram, plant, body_index, stack, loggers, planar_joint, station=station
+    )
 
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:

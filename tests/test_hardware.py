@@ -132,7 +132,11 @@ def test_hardware_diagram_has_the_stack_and_the_ports_but_no_plant(scenario):
     hardware = make_hardware(scenario, lcm=_memq())
     diagram = hardware.diagram
     assert diagram.get_name() == "hardware_square_copper_tank"
-    for name in STACK_SYSTEMS + [
+    for name in STACK_SYSTEMS + ["station"]:
+        assert diagram.HasSubsystemNamed(name), name
+    # The rig's side lives in the station, behind the ports a simulated station has too.
+    station = hardware.station
+    for name in [
         "lcm_interface",
         "camera_image_subscriber",
         "camera_image_receiver",
@@ -143,11 +147,12 @@ def test_hardware_diagram_has_the_stack_and_the_ports_but_no_plant(scenario):
         "coil_currents_to_lcm",
         "coil_currents_publisher",
     ]:
-        assert diagram.HasSubsystemNamed(name), name
+        assert station.HasSubsystemNamed(name), name
     for name in ["plant", "eddy_wrench_plant", "tank_drag", "true_state"]:
-        assert not diagram.HasSubsystemNamed(name), name
+        assert not station.HasSubsystemNamed(name), name
     # Every system is named (Drake's default names are the address, "drake/...").
-    assert all(not s.get_name().startswith("drake/") for s in diagram.GetSystems())
+    for system in [diagram, station]:
+        assert all(not s.get_name().startswith("drake/") for s in system.GetSystems())
 
 
 def test_simulation_and_hardware_use_the_same_add_control_stack(scenario, monkeypatch):
@@ -180,8 +185,9 @@ def test_hardware_in_the_loop_nests_both_diagrams_on_one_lcm_pump(scenario):
         assert hil.diagram.HasSubsystemNamed(name)
     assert not hil.hardware.diagram.HasSubsystemNamed("lcm_interface")
     assert not hil.emulator.diagram.HasSubsystemNamed("lcm_interface")
+    assert hil.emulator.diagram.HasSubsystemNamed("station")
     for name in ["plant", "eddy_wrench_plant", "tank_drag", "aruco_camera"]:
-        assert hil.emulator.diagram.HasSubsystemNamed(name)
+        assert hil.emulator.station.HasSubsystemNamed(name)
 
 
 # --- closed loop over LCM ------------------------------------------------------------------------
@@ -309,8 +315,8 @@ def test_a_video_file_can_be_the_camera(scenario, tmp_path):
     )
     lcm = _memq()
     hardware = make_hardware(scenario, lcm=lcm, camera_source=video)
-    assert hardware.diagram.HasSubsystemNamed("video_capture_source")
-    assert not hardware.diagram.HasSubsystemNamed("camera_image_subscriber")
+    assert hardware.station.HasSubsystemNamed("video_capture_source")
+    assert not hardware.station.HasSubsystemNamed("camera_image_subscriber")
     received = []
     lcm.Subscribe(EDDY_COIL_CURRENTS, lambda data: received.append(lcmt_drake_signal.decode(data)))
     simulator = Simulator(hardware.diagram)

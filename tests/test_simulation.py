@@ -126,8 +126,9 @@ def test_ports_follow_the_design():
     assert stack.estimator.GetOutputPort("object_parameters").size() == 2
     assert stack.driver.GetOutputPort("dipole_commands").size() == 5 * 4
     assert stack.driver.GetOutputPort("coil_currents").size() == 3 * 4
+    assert sim.diagram.HasSubsystemNamed("station")
     for name in ("plant", "eddy_wrench_plant", "tank_drag", "noisy_pose_sensor", "true_state"):
-        assert sim.diagram.HasSubsystemNamed(name)
+        assert sim.station.HasSubsystemNamed(name)
 
 
 def test_cli_simulate_writes_the_outputs(tmp_path, capsys):
@@ -183,7 +184,7 @@ def test_diagram_layers_put_the_loop_in_order_and_break_only_feedback_edges():
     diagram = make_simulation(load_scenario("square_copper_tank")).diagram
     names = [system.get_name() for system in diagram.GetSystems()]
     layer, back = layers(names, diagram_edges(diagram))
-    chain = ["pose_tracker", "wrench_inverse_controller", "omnimagnet_driver", "eddy_wrench_plant"]
+    chain = ["pose_tracker", "wrench_inverse_controller", "omnimagnet_driver", "station"]
     assert [layer[n] for n in chain] == sorted(layer[n] for n in chain)
     assert len(set(layer[n] for n in chain)) == len(chain)
     # Removing the back edges leaves no cycle: every remaining edge goes to a later layer.

@@ -1,0 +1,126 @@
+"""What the 3D view draws: the object's shape, the raft, the tank walls and water, the sources.
+
+``object_primitives(scenario)`` are the object's visual shapes in its body frame (the raft in the
+tank); ``world_primitives(scenario)`` the fixed scene (tank walls and water surface in 3-DOF, one
+box per Omnimagnet).  The station registers both as SceneGraph illustration geometry on its
+MultibodyPlant, and ``systems.meshcat_overlay`` draws the same object shapes as the reference's
+ghost, so the two always agree.
+
+The tank's depth and wall thickness and the Omnimagnet's size are not in the paper; they only
+change the picture (the physics uses the tank's half-widths and the sources' positions).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, Rgba, Shape, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+
+from eddy_drake import scenario_build
+from eddy_drake.config import Scenario
+
+# Picture only (module docstring): the tank's depth below and rim above the water, its walls.
+TANK_DEPTH_M = 0.06
+TANK_RIM_M = 0.02
+TANK_WALL_M = 0.004
+OMNIMAGNET_SIDE_M = 0.05  # the cube drawn at each source (the paper's Omnimagnet is ~ this size)
+RAFT_THICKNESS_M = 0.006
+
+_MATERIAL_COLORS = {
+    "copper": Rgba(0.80, 0.45, 0.20, 1.0),
+    "aluminum": Rgba(0.78, 0.80, 0.83, 1.0),
+    "aluminium": Rgba(0.78, 0.80, 0.83, 1.0),
+}
+_DEFAULT_COLOR = Rgba(0.6, 0.6, 0.65, 1.0)
+RAFT_COLOR = Rgba(0.95, 0.95, 0.90, 1.0)
+WALL_COLOR = Rgba(0.45, 0.65, 0.90, 0.35)
+WATER_COLOR = Rgba(0.30, 0.55, 0.95, 0.15)
+SOURCE_COLOR = Rgba(0.35, 0.10, 0.10, 1.0)
+FAILED_SOURCE_COLOR = Rgba(0.40, 0.40, 0.40, 1.0)
+
+
+@dataclass(frozen=True)
+class VisualPrimitive:
+    """One shape at ``pose`` (in the body frame, or the world's) with a colour."""
+
+    name: str
+    shape: Shape
+    pose: RigidTransform
+    color: Rgba
+
+
+def _color(material_name: str) -> Rgba:
+    return _MATERIAL_COLORS.get(material_name, _DEFAULT_COLOR)
+
+
+def object_primitives(scenario: Scenario) -> list[VisualPrimitive]:
+    """The object's visual shapes in its body frame (plus the raft when it floats in one)."""
+    obj = scenario.object
+    prims: list[VisualPrimitive] = []
+    if obj.kind == "sphere":
+        prims.append(
+            VisualPrimitive("sphere", Sphere(obj.radius), RigidTransform(), _color(obj.material))
+        )
+    elif obj.kind == "cuboid":
+        prims.append(
+            VisualPrimitive("cuboid", Box(*obj.size), RigidTransform(), _color(obj.material))
+        )
+    else:
+        # composite / library: the conductive spheres the truth model uses.
+        body = scenario_build.rigid_object(scenario)
+        color = _color(obj.name.split("_")[0] if obj.kind == "library" else obj.material)
+        for k, sphere in enumerate(body.spheres):
+            prims.append(
+                VisualPrimitive(
+                    f"sphere_{k}",
+                    Sphere(float(sphere.radius)),
+                    RigidTransform(np.asarray(sphere.offset, float)),
+                    color,
+                )
+            )
+    if scenario_build.is_planar(scenario) and obj.in_raft:
+        raft = Cylinder(scenario.tank.object_clearance, RAFT_THICKNESS_M)
+        prims.append(VisualPrimitive("raft", raft, RigidTransform(), RAFT_COLOR))
+    return prims
+
+
+def world_primitives(scenario: Scenario) -> list[VisualPrimitive]:
+    """The fixed scene: one cube per source; in the tank also its walls and the water surface."""
+    prims: list[VisualPrimitive] = []
+    layout = scenario_build.source_layout(scenario)
+    active = scenario_build.active_sources(scenario)
+    side = OMNIMAGNET_SIDE_M
+    for k, position in enumerate(layout.positions):
+        rotation = RotationMatrix(np.asarray(layout.orientations[k], float))
+        prims.append(
+            VisualPrimitive(
+                f"source_{k}",
+                Box(side, side, side),
+                RigidTransform(rotation, np.asarray(position, float)),
+                SOURCE_COLOR if active[k] else FAILED_SOURCE_COLOR,
+            )
+        )
+    if scenario_build.is_planar(scenario):
+        tank = scenario.tank
+        hx, hy, t = tank.half_width_x, tank.half_width_y, TANK_WALL_M
+        height = TANK_DEPTH_M + TANK_RIM_M
+        z = 0.5 * (TANK_RIM_M - TANK_DEPTH_M)
+        for name, size, center in [
+            ("wall_px", (t, 2 * hy + 2 * t, height), (hx + t / 2, 0.0, z)),
+            ("wall_nx", (t, 2 * hy + 2 * t, height), (-hx - t / 2, 0.0, z)),
+            ("wall_py", (2 * hx, t, height), (0.0, hy + t / 2, z)),
+            ("wall_ny", (2 * hx, t, height), (0.0, -hy - t / 2, z)),
+            ("floor", (2 * hx + 2 * t, 2 * hy + 2 * t, t), (0.0, 0.0, -TANK_DEPTH_M - t / 2)),
+        ]:
+            prims.append(VisualPrimitive(name, Box(*size), RigidTransform(center), WALL_COLOR))
+        prims.append(
+            VisualPrimitive(
+                "water",
+                Box(2 * hx, 2 * hy, 1e-3),
+                RigidTransform([0.0, 0.0, -RAFT_THICKNESS_M / 2]),
+                WATER_COLOR,
+            )
+        )
+    return prims

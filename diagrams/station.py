@@ -1,0 +1,469 @@
+"""``MakeEddyStation(scenario, meshcat=None, *, hardware=False)``: the world, or the rig, as one Diagram.
+
+After manipulation's ``MakeHardwareStation``: a station is everything on the far side of the
+control stack, and it exports the same ports whether it simulates the world or talks to the rig,
+so the control stack (``diagrams.control_stack``) and a user's own systems connect to the station's
+ports only.
+
+Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
+
+| port                        | dir | size | units / content                                          | where      |
+|-----------------------------|-----|------|----------------------------------------------------------|------------|
+| ``dipole_commands``         | in  | 5 n  | per source [m (A m^2), omega_hat (3), frequency (Hz)]    | both       |
+| ``coil_currents``           | in  | 3 n  | per source coil x, y, z currents, A (monitoring)         | both       |
+| ``measured_pose``           | out | 9    | [capture time s, valid, p (m), q (w, x, y, z)]           | both       |
+| ``camera_image``            | out | abs. | ``ImageGrey8U`` frame (when the station has a camera)    | both (*)   |
+| ``camera_image_time``       | out | 1    | the frame's capture time, s                              | both (*)   |
+| ``applied_dipole_commands`` | out | 5 n  | what reaches the sources (rig: after the CameraInterlock)| both       |
+| ``applied_coil_currents``   | out | 3 n  | the same for the coil currents                           | both       |
+| ``true_state``              | out | 13   | the body's true [p, q, v, omega] (world frame)           | simulation |
+| ``body_poses``              | out | abs. | the plant's body poses (``RigidTransform`` list)         | simulation |
+| ``body_spatial_velocities`` | out | abs. | the plant's body spatial velocities                      | simulation |
+| ``spatial_forces``          | out | abs. | the applied ``ExternallyAppliedSpatialForce`` list       | simulation |
+| ``query_object``            | out | abs. | SceneGraph's ``QueryObject`` (the 3D geometry)           | simulation |
+| ``camera_fresh``            | out | 1    | 1.0 while the interlock sees fresh valid poses           | rig        |
+
+(*) In simulation the station has a camera when ``sensing.kind`` is ``aruco_camera`` (or
+``render_camera=True``, as the rig emulator asks); on the rig it always has one.
+
+The simulation-only ports are "cheat" ports, as in manipulation's station: they expose the truth a
+rig cannot measure, for logging and tests; a controller must not use them.  ``camera_fresh`` is
+the rig's interlock diagnostic.
+
+Simulation: a MultibodyPlant (continuous, gravity off) with the object's body on a PlanarJoint
+(3-DOF tank: x, y, yaw on the water surface z = 0) or free (6-DOF), its SceneGraph illustration
+geometry (``diagrams.scene_geometry``), the world's eddy-current wrench (``EddyWrenchPlant``, the
+scenario's truth model) and, in the tank, Eq. 24 drag (``TankDrag``), and the pose sensing
+(``NoisyPoseSensor`` fed by ``RandomSource``s, or ``ArucoCamera`` -> ``ArucoPoseSensor``).
+The plant's default state is the scenario's initial pose, so the station's default Context, and
+``SetRandomContext`` (the noise sources are the only random elements), start where the scenario
+starts; Drake's ``RandomSimulation`` / ``MonteCarloSimulation`` need nothing else.  (A 6-DOF
+``trajectory.initial_angular_velocity`` is not part of the default state: MultibodyPlant has no
+default velocities; ``diagrams.simulation.set_initial_conditions`` applies it.)
+
+Rig (``hardware=True``): the camera (``VideoCaptureSource``, or ``lcmt_image`` frames received by
+``LcmImageReceiver``) -> ``ArucoPoseSensor``; the commands pass the ``CameraInterlock`` (zero field
+when the marker has not been seen for ``camera_timeout_s``) and go out as ``lcmt_drake_signal``
+(``diagrams.rig_interface``).
+
+Adding a system or a logger from Python needs no private call: add the station to your builder,
+connect to its ports, e.g.::
+
+    builder = DiagramBuilder()
+    station = builder.AddNamedSystem("station", MakeEddyStation(scenario))
+    stack = add_control_stack(builder, scenario)
+    connect_control_stack(builder, station, stack)
+    logger = LogVectorOutput(station.GetOutputPort("true_state"), builder, 1.0)
+
+``examples/monte_carlo_station.py`` does this and runs a Monte Carlo study.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from drake import lcmt_drake_signal, lcmt_image
+from pydrake.common import RandomDistribution
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.lcm import DrakeLcmInterface
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    ExternallyAppliedSpatialForceMultiplexer,
+)
+from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.primitives import PassThrough, RandomSource
+
+from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
+from diagrams.scene_geometry import object_primitives, world_primitives
+from eddy_drake import layouts, lcm_messages, scenario_build
+from eddy_drake.config import Scenario
+from eddy_drake.object_wrench import ObjectWrenchModel
+from systems.aruco_camera import ArucoCamera
+from systems.aruco_pose_sensor import ArucoPoseSensor
+from systems.body_state import BodyStateReporter
+from systems.camera_interlock import CameraInterlock
+from systems.eddy_wrench_plant import EddyWrenchPlant
+from systems.lcm_image_receiver import LcmImageReceiver
+from systems.noisy_pose_sensor import NoisyPoseSensor
+from systems.tank_drag import TankDrag
+from systems.vector_to_lcm_signal import VectorToLcmSignal
+from systems.video_capture_source import VideoCaptureSource
+
+# The held wrench is sampled this long after each control tick, so a new command acts at once.
+WRENCH_SAMPLE_DELAY_S = 1e-3
+# The detector samples just after each frame (so it processes the frame of this instant, not the
+# previous one) and before the tracker ingests.
+DETECTION_DELAY_S = 5e-5
+DEFAULT_PUBLISH_OFFSET_S = 1e-3
+# 3D view: how often the live view and the recording are updated (s of simulated time).
+DEFAULT_MESHCAT_PERIOD_S = 0.1
+
+SIMULATION_ONLY_PORTS = (
+    "true_state",
+    "body_poses",
+    "body_spatial_velocities",
+    "spatial_forces",
+    "query_object",
+)
+RIG_ONLY_PORTS = ("camera_fresh",)
+
+
+def uses_camera(scenario: Scenario) -> bool:
+    """Whether the scenario's pose sensing is the simulated camera (else the noisy pose sensor)."""
+    return scenario.sensing.kind == "aruco_camera"
+
+
+def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this factory)
+    scenario: Scenario,
+    meshcat=None,
+    *,
+    hardware: bool = False,
+    render_camera: bool | None = None,
+    meshcat_period_s: float = DEFAULT_MESHCAT_PERIOD_S,
+    lcm: DrakeLcmInterface | None = None,
+    camera_source: int | str | os.PathLike | None = None,
+    channels: LcmChannels | None = None,
+    camera_timeout_s: float | None = None,
+    image_time_stamp: str = "arrival",
+    publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
+    add_lcm_interface: bool = True,
+) -> Diagram:
+    """Builds the station of ``scenario`` (ports and contents: the module docstring).
+
+    Args:
+        scenario: the scenario (object, sources, tank, sensing, truth model, seed).
+        meshcat: a ``pydrake.geometry.Meshcat``: the station's SceneGraph geometry is drawn in it
+            (simulation only; the rig has no plant).
+        hardware: False: the simulated world; True: the rig's LCM interface.
+        render_camera: simulation: also render the camera image with a noisy-pose sensing (the
+            rig emulator); default: only with ``sensing.kind: aruco_camera``.
+        meshcat_period_s: how often the 3D view is updated, s of simulated time.
+        lcm: rig only: the LCM bus (default ``DrakeLcm()``, the ``LCM_DEFAULT_URL``).
+        camera_source: rig only: None: frames arrive as ``lcmt_image``; an int: a camera device;
+            a path: a video file.
+        channels: rig only: LCM channel names (default ``LcmChannels()``).
+        camera_timeout_s: rig only: the interlock's limit on the age of the newest valid marker
+            detection, s (default ``sources.watchdog_timeout_s``).
+        image_time_stamp: rig, LCM frames only: "arrival" (this diagram's clock) or "header".
+        publish_offset_s: rig only: offset of the LCM publishers after each control update, s.
+        add_lcm_interface: rig only: add an ``LcmInterfaceSystem`` pumping ``lcm`` (False inside a
+            diagram that already pumps it).
+
+    Returns:
+        A Diagram named ``station`` with the ports of the module docstring.
+
+    Raises:
+        ValueError: a rig-only argument without ``hardware=True``, or an argument out of range.
+    """
+    if hardware:
+        return _make_rig_station(
+            scenario,
+            lcm=lcm,
+            camera_source=camera_source,
+            channels=channels,
+            camera_timeout_s=camera_timeout_s,
+            image_time_stamp=image_time_stamp,
+            publish_offset_s=publish_offset_s,
+            add_lcm_interface=add_lcm_interface,
+        )
+    for name, value in [
+        ("lcm", lcm),
+        ("camera_source", camera_source),
+        ("channels", channels),
+        ("camera_timeout_s", camera_timeout_s),
+    ]:
+        if value is not None:
+            raise ValueError(f"{name}: a rig argument; pass hardware=True")
+    return _make_simulated_station(
+        scenario, meshcat, render_camera=render_camera, meshcat_period_s=meshcat_period_s
+    )
+
+
+def _body_inertia(mass_matrix_diagonal: np.ndarray) -> SpatialInertia:
+    mass = float(mass_matrix_diagonal[0])
+    inertia = mass_matrix_diagonal[3:] / mass
+    return SpatialInertia(mass, np.zeros(3), UnitInertia(*inertia, 0.0, 0.0, 0.0))
+
+
+def initial_pose_transform(scenario: Scenario, pose=None) -> RigidTransform:
+    """The scenario's initial pose (or ``pose``, 7: [p, q]) as a RigidTransform."""
+    pose = scenario_build.initial_pose(scenario) if pose is None else np.asarray(pose, float)
+    rotation = RotationMatrix(Quaternion(pose[3:7] / np.linalg.norm(pose[3:7])))
+    return RigidTransform(rotation, pose[0:3])
+
+
+def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_s) -> Diagram:
+    planar = scenario_build.is_planar(scenario)
+    layout = scenario_build.source_layout(scenario)
+    body_model = scenario_build.rigid_object(scenario)
+    count = layout.count
+    builder = DiagramBuilder()
+
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
+    for prim in object_primitives(scenario):
+        plant.RegisterVisualGeometry(body, prim.pose, prim.shape, prim.name, prim.color.rgba)
+    for prim in world_primitives(scenario):
+        plant.RegisterVisualGeometry(
+            plant.world_body(), prim.pose, prim.shape, prim.name, prim.color.rgba
+        )
+    start = initial_pose_transform(scenario)
+    if planar:
+        joint = plant.AddJoint(
+            PlanarJoint("planar", plant.world_frame(), body.body_frame(), damping=[0.0, 0.0, 0.0])
+        )
+        yaw = float(RotationMatrix(start.rotation()).ToRollPitchYaw().yaw_angle())
+        joint.set_default_pose(start.translation()[0:2], yaw)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    plant.Finalize()
+    if not planar:
+        plant.SetDefaultFreeBodyPose(body, start)
+
+    truth = ObjectWrenchModel(body_model, layout.positions, scenario.object.truth_model)
+    hold = scenario.simulation.wrench_update_period_s or None
+    eddy = builder.AddNamedSystem(
+        "eddy_wrench_plant",
+        EddyWrenchPlant(
+            body.index(),
+            truth,
+            planar=planar,
+            failed_sources=~scenario_build.active_sources(scenario),
+            update_period_s=hold,
+            update_offset_s=WRENCH_SAMPLE_DELAY_S,
+        ),
+    )
+    builder.Connect(plant.get_body_poses_output_port(), eddy.GetInputPort("body_poses"))
+    builder.Connect(
+        plant.get_body_spatial_velocities_output_port(),
+        eddy.GetInputPort("body_spatial_velocities"),
+    )
+    force_sources = [eddy.GetOutputPort("spatial_forces")]
+    if planar and scenario.tank.drag:
+        drag = builder.AddNamedSystem(
+            "tank_drag",
+            TankDrag(body.index(), update_period_s=hold, update_offset_s=WRENCH_SAMPLE_DELAY_S),
+        )
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            drag.GetInputPort("body_spatial_velocities"),
+        )
+        force_sources.append(drag.GetOutputPort("spatial_forces"))
+    mux = builder.AddNamedSystem(
+        "spatial_force_multiplexer", ExternallyAppliedSpatialForceMultiplexer(len(force_sources))
+    )
+    for k, port in enumerate(force_sources):
+        builder.Connect(port, mux.get_input_port(k))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+
+    dipoles = builder.AddNamedSystem(
+        "dipole_commands", PassThrough(layouts.DIPOLE_COMMAND_WIDTH * count)
+    )
+    builder.Connect(dipoles.get_output_port(), eddy.GetInputPort("dipole_commands"))
+    currents = builder.AddNamedSystem("coil_currents", PassThrough(3 * count))
+    builder.ExportInput(dipoles.get_input_port(), "dipole_commands")
+    builder.ExportInput(currents.get_input_port(), "coil_currents")
+
+    true_state = builder.AddNamedSystem("true_state", BodyStateReporter(body.index()))
+    builder.Connect(plant.get_body_poses_output_port(), true_state.GetInputPort("body_poses"))
+    builder.Connect(
+        plant.get_body_spatial_velocities_output_port(),
+        true_state.GetInputPort("body_spatial_velocities"),
+    )
+
+    camera = None
+    if uses_camera(scenario) or render_camera:
+        camera = _add_simulated_camera(builder, scenario, plant, body)
+    if uses_camera(scenario):
+        measured_pose = _add_camera_pose_sensor(builder, scenario, camera)
+    else:
+        measured_pose = _add_noisy_pose_sensor(builder, scenario, true_state)
+
+    builder.ExportOutput(measured_pose, "measured_pose")
+    if camera is not None:
+        builder.ExportOutput(camera.GetOutputPort("image"), "camera_image")
+        builder.ExportOutput(camera.GetOutputPort("image_time"), "camera_image_time")
+    builder.ExportOutput(dipoles.get_output_port(), "applied_dipole_commands")
+    builder.ExportOutput(currents.get_output_port(), "applied_coil_currents")
+    builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
+    builder.ExportOutput(mux.get_output_port(), "spatial_forces")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+
+    if meshcat is not None:
+        params = MeshcatVisualizerParams()
+        params.publish_period = float(meshcat_period_s)
+        params.role = Role.kIllustration
+        params.prefix = "station"
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
+
+
+def _add_noisy_pose_sensor(builder, scenario, true_state):
+    sensing = scenario.sensing
+    period = 1.0 / sensing.rate_hz
+    burst = (
+        (
+            sensing.dropout_burst_start_s,
+            sensing.dropout_burst_duration_s,
+            sensing.dropout_burst_probability,
+        )
+        if sensing.dropout_burst_duration_s > 0.0
+        else None
+    )
+    sensor = builder.AddNamedSystem(
+        "noisy_pose_sensor",
+        NoisyPoseSensor(
+            period,
+            sensing.position_noise_m,
+            sensing.orientation_noise_rad,
+            sensing.dropout_probability,
+            scenario_build.is_planar(scenario),
+            dropout_burst=burst,
+        ),
+    )
+    gaussian = builder.AddNamedSystem(
+        "gaussian_noise", RandomSource(RandomDistribution.kGaussian, 6, period)
+    )
+    uniform = builder.AddNamedSystem(
+        "uniform_noise", RandomSource(RandomDistribution.kUniform, 1, period)
+    )
+    builder.Connect(true_state.GetOutputPort("state"), sensor.GetInputPort("true_state"))
+    builder.Connect(gaussian.get_output_port(0), sensor.GetInputPort("gaussian_noise"))
+    builder.Connect(uniform.get_output_port(0), sensor.GetInputPort("uniform_noise"))
+    return sensor.GetOutputPort("measured_pose")
+
+
+def _add_simulated_camera(builder, scenario, plant, body) -> ArucoCamera:
+    """The rendered marker camera (OpenCV, image noise from the scenario)."""
+    sensing = scenario.sensing
+    camera = builder.AddNamedSystem(
+        "aruco_camera",
+        ArucoCamera(
+            body.index(),
+            scenario_camera(scenario),
+            scenario_marker(scenario),
+            frame_rate_hz=sensing.rate_hz,
+            noise_std=sensing.image_noise_std,
+            seed=scenario.simulation.seed,
+        ),
+    )
+    builder.Connect(plant.get_body_poses_output_port(), camera.GetInputPort("body_poses"))
+    return camera
+
+
+def _add_camera_pose_sensor(builder, scenario, camera, *, offset_s=DETECTION_DELAY_S):
+    """ArUco detection + solvePnP on the camera's frames; returns ``measured_pose``."""
+    sensor = builder.AddNamedSystem(
+        "aruco_pose_sensor",
+        ArucoPoseSensor(
+            scenario_camera(scenario),
+            scenario_marker(scenario),
+            period_s=1.0 / scenario.sensing.rate_hz,
+            offset_s=offset_s,
+        ),
+    )
+    builder.Connect(camera.GetOutputPort("image"), sensor.GetInputPort("image"))
+    builder.Connect(camera.GetOutputPort("image_time"), sensor.GetInputPort("image_time"))
+    return sensor.GetOutputPort("measured_pose")
+
+
+def _make_rig_station(
+    scenario,
+    *,
+    lcm,
+    camera_source,
+    channels,
+    camera_timeout_s,
+    image_time_stamp,
+    publish_offset_s,
+    add_lcm_interface,
+) -> Diagram:
+    from pydrake.lcm import DrakeLcm
+
+    channels = channels if channels is not None else LcmChannels()
+    lcm = lcm if lcm is not None else DrakeLcm()
+    sensing = scenario.sensing
+    frame_period = 1.0 / sensing.rate_hz
+    camera_model = scenario_camera(scenario)
+    count = scenario_build.source_layout(scenario).count
+    timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
+    if not 0.0 < publish_offset_s < scenario.controller.period_s:
+        raise ValueError(
+            f"publish_offset_s: must be in (0, controller.period_s = "
+            f"{scenario.controller.period_s}) (got {publish_offset_s})"
+        )
+
+    builder = DiagramBuilder()
+    if add_lcm_interface:
+        builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+    if camera_source is None:
+        subscriber = builder.AddNamedSystem(
+            "camera_image_subscriber",
+            LcmSubscriberSystem.Make(channels.camera_image, lcmt_image, lcm),
+        )
+        camera = builder.AddNamedSystem(
+            "camera_image_receiver",
+            LcmImageReceiver(
+                camera_model.width,
+                camera_model.height,
+                period_s=frame_period,
+                time_stamp=image_time_stamp,
+            ),
+        )
+        builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
+    else:
+        camera = builder.AddNamedSystem(
+            "video_capture_source",
+            VideoCaptureSource(
+                camera_source, camera_model.width, camera_model.height, period_s=frame_period
+            ),
+        )
+    measured_pose = _add_camera_pose_sensor(builder, scenario, camera, offset_s=0.0)
+
+    interlock = builder.AddNamedSystem(
+        "camera_interlock", CameraInterlock(count, timeout, period_s=frame_period)
+    )
+    builder.Connect(measured_pose, interlock.GetInputPort("measured_pose"))
+    for name, coordinates, channel in [
+        (
+            "dipole_commands",
+            lcm_messages.dipole_command_coordinates(count),
+            channels.dipole_commands,
+        ),
+        ("coil_currents", lcm_messages.coil_current_coordinates(count), channels.coil_currents),
+    ]:
+        to_message = builder.AddNamedSystem(f"{name}_to_lcm", VectorToLcmSignal(coordinates))
+        publisher = builder.AddNamedSystem(
+            f"{name}_publisher",
+            LcmPublisherSystem.Make(
+                channel,
+                lcmt_drake_signal,
+                lcm,
+                publish_period=scenario.controller.period_s,
+                publish_offset=publish_offset_s,
+            ),
+        )
+        builder.Connect(interlock.GetOutputPort(name), to_message.GetInputPort("signal"))
+        builder.Connect(to_message.GetOutputPort("message"), publisher.get_input_port())
+        builder.ExportInput(interlock.GetInputPort(name), name)
+
+    builder.ExportOutput(measured_pose, "measured_pose")
+    builder.ExportOutput(camera.GetOutputPort("image"), "camera_image")
+    builder.ExportOutput(camera.GetOutputPort("image_time"), "camera_image_time")
+    builder.ExportOutput(interlock.GetOutputPort("dipole_commands"), "applied_dipole_commands")
+    builder.ExportOutput(interlock.GetOutputPort("coil_currents"), "applied_coil_currents")
+    builder.ExportOutput(interlock.GetOutputPort("camera_fresh"), "camera_fresh")
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
