@@ -224,7 +224,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
     plant.Finalize()
     if not planar:
-        plant.SetDefaultFreeBodyPose(body, start)
+        plant.SetDefaultFloatingBaseBodyPose(body, start)
 
     truth = ObjectWrenchModel(body_model, layout.positions, scenario.object.truth_model)
     hold = scenario.simulation.wrench_update_period_s or None

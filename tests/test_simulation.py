@@ -184,7 +184,8 @@ def test_diagram_layers_put_the_loop_in_order_and_break_only_feedback_edges():
     diagram = make_simulation(load_scenario("square_copper_tank")).diagram
     names = [system.get_name() for system in diagram.GetSystems()]
     layer, back = layers(names, diagram_edges(diagram))
-    chain = ["pose_tracker", "wrench_inverse_controller", "omnimagnet_driver", "station"]
+    # The station (added first) is where the search starts: the loop reads from its measurement.
+    chain = ["station", "pose_tracker", "wrench_inverse_controller", "omnimagnet_driver"]
     assert [layer[n] for n in chain] == sorted(layer[n] for n in chain)
     assert len(set(layer[n] for n in chain)) == len(chain)
     # Removing the back edges leaves no cycle: every remaining edge goes to a later layer.
