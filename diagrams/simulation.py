@@ -1,10 +1,12 @@
-"""``make_simulation(scenario)``: the control stack around a MultibodyPlant floating body.
+"""``make_simulation(scenario)``: the simulated station (``diagrams.station.MakeEddyStation``) and the
+control stack connected to its ports.
 
 3-DOF tank: a PlanarJoint body on the water surface z = 0, the raft's mass added (§5.1), Eq. 24 drag,
 walls (leaving the tank ends the trial as a failure, reason recorded).  6-DOF: a free body, gravity
 off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth model, which by default
 differs from the controller's ("fea" vs "experiment"), as a rig would.
 
+``meshcat`` adds the 3D view (the station's geometry, the reference ghost and the dipole axes).
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
 ``diagrams.outputs``.
 """
