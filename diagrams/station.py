@@ -75,7 +75,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
 from pydrake.systems.primitives import PassThrough, RandomSource
 
 from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
@@ -91,6 +91,7 @@ from systems.eddy_wrench_plant import EddyWrenchPlant
 from systems.lcm_image_receiver import LcmImageReceiver
 from systems.noisy_pose_sensor import NoisyPoseSensor
 from systems.tank_drag import TankDrag
+from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 from systems.vector_to_lcm_signal import VectorToLcmSignal
 from systems.video_capture_source import VideoCaptureSource
 
@@ -410,7 +411,7 @@ def _make_rig_station(
     if camera_source is None:
         subscriber = builder.AddNamedSystem(
             "camera_image_subscriber",
-            LcmSubscriberSystem.Make(channels.camera_image, lcmt_image, lcm),
+            make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
         )
         camera = builder.AddNamedSystem(
             "camera_image_receiver",
@@ -419,6 +420,7 @@ def _make_rig_station(
                 camera_model.height,
                 period_s=frame_period,
                 time_stamp=image_time_stamp,
+                max_age_s=timeout,
             ),
         )
         builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
