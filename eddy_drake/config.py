@@ -40,6 +40,8 @@ from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+from eddy_drake.object_wrench import TRUTH_MODELS as WORLD_TRUTH_MODELS
+from eddy_drake.object_wrench import exact_unavailable_reason
 from eddy_drake.objects import MATERIALS
 from eddy_drake.wrench_model import TABLE_1
 
@@ -73,6 +75,18 @@ _MATERIAL_NAMES = set(MATERIALS) | {"aluminium"}
 
 # ---------------------------------------------------------------------------------------------
 # object: the manipulated object (the simulator's truth)
+#
+# Each shape converts to the plain dict of ``eddy_drake.shapes`` (``to_shape_spec``), whose
+# ``normalize_shape`` checks the geometry; the dataclasses check the materials.
+
+
+def _check_geometry(where: str, spec: dict) -> None:
+    from eddy_drake import shapes
+
+    try:
+        shapes.normalize_shape(spec, where)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
 
 
 @dataclass
@@ -114,39 +128,38 @@ class Box:
 
 @dataclass
 class Cylinder:
-    """A solid cylinder of ``radius`` and ``length`` (m), its axis along body z."""
+    """A solid cylinder of ``radius`` and ``length`` (m) along body ``axis`` (x, y or z)."""
 
     radius: float = 0.015
     length: float = 0.06
+    axis: str = "z"
     material: str = "aluminum"
 
     def check(self, where: str) -> None:
-        _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
-        _in_range(f"{where}.length", self.length, 1e-4, 1.0)
+        _one_of(f"{where}.axis", self.axis, {"x", "y", "z"})
+        _check_geometry(where, self.to_shape_spec())
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "cylinder", "radius": float(self.radius), "length": float(self.length)}
+        return {
+            "kind": "cylinder",
+            "radius": float(self.radius),
+            "length": float(self.length),
+            "axis": self.axis,
+        }
 
 
 @dataclass
 class OpenBox:
-    """A thin-walled box open at its top (+z) face: outer ``size`` (m), walls ``wall_thickness``."""
+    """Five plates of ``wall_thickness`` filling the outer box ``size`` (m), open at +z."""
 
     size: list[float] = field(default_factory=lambda: [0.08, 0.08, 0.04])
-    wall_thickness: float = 0.001
+    wall_thickness: float = 0.0015
     material: str = "aluminum"
 
     def check(self, where: str) -> None:
         _vector3(f"{where}.size", self.size)
-        for k, length in enumerate(self.size):
-            _positive(f"{where}.size[{k}]", length)
-        _positive(f"{where}.wall_thickness", self.wall_thickness)
-        if 2.0 * self.wall_thickness >= min(self.size):
-            raise ScenarioError(
-                f"{where}.wall_thickness: must be less than half the smallest side "
-                f"{min(self.size)!r} (got {self.wall_thickness!r})"
-            )
+        _check_geometry(where, self.to_shape_spec())
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
 
     def to_shape_spec(self) -> dict:
@@ -159,55 +172,62 @@ class OpenBox:
 
 @dataclass
 class SquareFrame:
-    """A square frame in the body x-y plane that is one closed loop: outer ``side``, bars
-    ``bar_width`` wide and ``thickness`` (z) thick, m."""
+    """Four bars ``bar_width`` x ``bar_height`` on the centre-line square of ``side`` in the body
+    x-y plane: one closed conducting loop (m; ``bar_height`` None: ``bar_width``)."""
 
-    side: float = 0.08
+    side: float = 0.10
     bar_width: float = 0.01
-    thickness: float = 0.005
+    bar_height: float | None = None
     material: str = "aluminum"
 
     def check(self, where: str) -> None:
-        _positive(f"{where}.side", self.side)
-        _positive(f"{where}.thickness", self.thickness)
-        if not 0.0 < 2.0 * self.bar_width < self.side:
-            raise ScenarioError(
-                f"{where}.bar_width: must be in (0, side / 2 = {self.side / 2!r}) "
-                f"(got {self.bar_width!r})"
-            )
+        _check_geometry(where, self.to_shape_spec())
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
 
     def to_shape_spec(self) -> dict:
-        return {
+        spec = {
             "kind": "square_frame",
             "side": float(self.side),
             "bar_width": float(self.bar_width),
-            "thickness": float(self.thickness),
         }
+        if self.bar_height is not None:
+            spec["bar_height"] = float(self.bar_height)
+        return spec
 
 
-#: The shapes an ``Assembly`` part may be.
+#: The shapes an ``Assembly`` part (or an insert) may be.
 Solid = Sphere | Box | Cylinder | OpenBox | SquareFrame
+
+
+def _placement(where: str, offset, rpy_deg) -> None:
+    _vector3(f"{where}.offset", offset)
+    _vector3(f"{where}.rpy_deg", rpy_deg)
 
 
 @dataclass
 class Part:
-    """One conductor of an ``Assembly``: ``shape`` with its centre at ``offset`` (body frame, m)."""
+    """One conductor of an ``Assembly``: ``shape`` rotated by ``rpy_deg`` (roll-pitch-yaw, deg,
+    as Drake's RollPitchYaw) then centred at ``offset`` (body frame, m)."""
 
     shape: Solid = field(default_factory=Sphere)
     offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
-        _vector3(f"{where}.offset", self.offset)
+        _placement(where, self.offset, self.rpy_deg)
 
     def to_shape_spec(self) -> dict:
-        return {"shape": self.shape.to_shape_spec(), "offset": [float(v) for v in self.offset]}
+        return {
+            "shape": self.shape.to_shape_spec(),
+            "offset": [float(v) for v in self.offset],
+            "rpy_deg": [float(v) for v in self.rpy_deg],
+        }
 
 
 @dataclass
 class Assembly:
-    """Several conductors rigidly joined (the parts do not touch electrically unless they overlap)."""
+    """Conductors rigidly joined: parts that touch or overlap conduct into each other."""
 
     parts: list[Part] = field(default_factory=list)
 
@@ -233,7 +253,10 @@ class Library:
         _one_of(f"{where}.name", self.name.replace("aluminium", "aluminum"), library)
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "library", "name": self.name.replace("aluminium", "aluminum")}
+        """The object's real shape (``shapes.library_shape``), not the truth model's lattice."""
+        from eddy_drake import shapes
+
+        return shapes.library_shape(self.name)
 
 
 ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Library
@@ -241,24 +264,36 @@ ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Libra
 
 @dataclass
 class FerromagneticInsert:
-    """An iron piece inside the object (the paper's boxes with iron): ``shape`` at ``offset``."""
+    """An iron piece in the object (the paper's boxes with iron): ``shape`` (its material
+    unused) placed like an ``Assembly`` part, relative permeability ``mu_r``, non-conducting."""
 
-    shape: Solid = field(default_factory=lambda: Sphere(radius=0.005))  # its material is unused
+    shape: Solid = field(default_factory=lambda: Sphere(radius=0.005))
     offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    relative_permeability: float = 1000.0
-    mass: float = 0.012  # kg
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mu_r: float = 200.0  # unsaturated soft iron at low field (eddy_drake.shapes.IRON_MU_R)
+    density: float = 7870.0  # kg/m^3
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
-        _vector3(f"{where}.offset", self.offset)
-        _in_range(f"{where}.relative_permeability", self.relative_permeability, 1.0, 1e6)
-        _positive(f"{where}.mass", self.mass)
+        _placement(where, self.offset, self.rpy_deg)
+        _in_range(f"{where}.mu_r", self.mu_r, 1.0, 1e6)
+        _positive(f"{where}.density", self.density)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "shape": self.shape.to_shape_spec(),
+            "offset": [float(v) for v in self.offset],
+            "rpy_deg": [float(v) for v in self.rpy_deg],
+            "mu_r": float(self.mu_r),
+            "density": float(self.density),
+        }
 
 
-#: The truth models that know only spheres (Table 1 sets, the first-principles dipole model).
-SPHERE_TRUTH_MODELS = set(TABLE_1) | {"physics"}
-#: Every ``object.truth_model``.
-TRUTH_MODELS = set(SPHERE_TRUTH_MODELS)
+#: Every ``object.truth_model`` (``object_wrench``).
+TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
+#: The truth models that know only spheres: all of them so far (exact: each sphere's multipole
+#: solution; physics: its dipole order; fea, experiment: Table 1).
+SPHERE_TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
 
 
 @dataclass
@@ -267,41 +302,64 @@ class ObjectConfig:
 
     shape: ObjectShape = field(default_factory=Sphere)
     in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
-    truth_model: str = "fea"  # fea | experiment | physics: what the simulated world obeys
-    insert: FerromagneticInsert | None = None
+    # exact (multipole solution of each sphere) | physics (its dipole order) | fea | experiment
+    # (Table 1): what the simulated world obeys; library objects need one of the last three.
+    truth_model: str = "exact"
+    inserts: list[FerromagneticInsert] = field(default_factory=list)
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
-        if self.insert is not None:
-            self.insert.check(f"{where}.insert")
-        if self.insert is not None and self.truth_model in SPHERE_TRUTH_MODELS:
-            raise ScenarioError(
-                f"{where}.insert: the truth models {sorted(SPHERE_TRUTH_MODELS)} have no "
-                "magnetisation forces; a ferromagnetic insert needs a truth model that has"
-            )
+        if self.truth_model == "exact" and isinstance(self.shape, Library):
+            reason = exact_unavailable_reason(self.shape.name)
+            if reason is not None:
+                raise ScenarioError(f"{where}.truth_model: {reason}")
+        for k, insert in enumerate(self.inserts):
+            insert.check(f"{where}.inserts[{k}]")
+        if self.inserts:
+            _check_geometry(f"{where}.shape", self.to_shape_spec())
+            if self.truth_model in SPHERE_TRUTH_MODELS:
+                raise ScenarioError(
+                    f"{where}.inserts: the truth models {sorted(SPHERE_TRUTH_MODELS)} have no "
+                    "magnetisation forces; a ferromagnetic insert needs a truth model that has"
+                )
         if self.truth_model in SPHERE_TRUTH_MODELS and not _sphere_representable(self.shape):
             raise ScenarioError(
                 f"{where}.shape: a !{type(self.shape).__name__} cannot be simulated by the "
                 f"sphere-based truth model {self.truth_model!r} (it represents !Sphere, !Box, "
-                "!Library and assemblies of spheres and boxes)"
+                "!Library and assemblies of unrotated spheres and boxes)"
             )
 
     def to_shape_spec(self) -> dict:
-        """The object's geometry as the plain dict the FEM helper reads (``kind`` + dimensions)."""
+        """The object's geometry as ``eddy_drake.shapes``' dict (``kind`` + dimensions, inserts)."""
         spec = self.shape.to_shape_spec()
-        if self.insert is not None:
-            spec["insert"] = {
-                "shape": self.insert.shape.to_shape_spec(),
-                "offset": [float(v) for v in self.insert.offset],
-                "relative_permeability": float(self.insert.relative_permeability),
-            }
+        if self.inserts:
+            spec["inserts"] = [insert.to_shape_spec() for insert in self.inserts]
         return spec
+
+    def conductor_material(self) -> str:
+        """The conductor's material (one per object: the FEM response takes one conductivity)."""
+        from eddy_drake import shapes
+
+        if isinstance(self.shape, Library):
+            return shapes.library_material(self.shape.name)
+        if isinstance(self.shape, Assembly):
+            names = {p.shape.material.replace("aluminium", "aluminum") for p in self.shape.parts}
+            if len(names) != 1:
+                raise ScenarioError(
+                    f"object.shape.parts: one conductor material per object (got {sorted(names)})"
+                )
+            return names.pop()
+        return self.shape.material.replace("aluminium", "aluminum")
 
 
 def _sphere_representable(shape) -> bool:
     if isinstance(shape, Assembly):
-        return all(isinstance(part.shape, (Sphere, Box)) for part in shape.parts)
+        return all(
+            isinstance(part.shape, Sphere)
+            or (isinstance(part.shape, Box) and not any(part.rpy_deg))
+            for part in shape.parts
+        )
     return isinstance(shape, (Sphere, Box, Library))
 
 
@@ -511,7 +569,7 @@ class SensingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    coefficients: str = "experiment"  # the controller's Table 1 set (truth defaults to "fea")
+    coefficients: str = "experiment"  # the controller's Table 1 set (the truth defaults to "exact")
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
     # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.

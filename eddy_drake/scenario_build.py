@@ -6,6 +6,8 @@ analysis scripts and the tests all interpret a scenario the same way.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from eddy_drake import config, object_library, rotations, trajectories
@@ -80,6 +82,7 @@ def _sphere_model(shape, where: str) -> RigidObject:
         for k, part in enumerate(shape.parts):
             piece = _sphere_model(part.shape, f"{where}.parts[{k}].shape")
             offset = np.asarray(part.offset, dtype=float)
+            # Only rotation-invariant parts here (ObjectConfig.check): a sphere turns into itself.
             spheres += [
                 Sphere(s.radius, s.conductivity, s.density, tuple(np.add(s.offset, offset)))
                 for s in piece.spheres
@@ -166,6 +169,15 @@ def camera_sensor(scenario: Scenario, purpose: str = "the camera pipeline") -> c
             f"(got !{type(sensor).__name__})"
         )
     return sensor
+
+
+def with_camera(scenario: Scenario) -> Scenario:
+    """The scenario itself if it senses with a camera, else a copy whose sensor is the default
+    ``!ArucoCamera`` (for a simulation asked to render frames anyway, as the rig emulator)."""
+    if isinstance(scenario.sensing.sensor, config.ArucoCamera):
+        return scenario
+    sensing = dataclasses.replace(scenario.sensing, sensor=config.ArucoCamera())
+    return dataclasses.replace(scenario, sensing=sensing)
 
 
 def pinhole_camera(scenario: Scenario, purpose: str = "the camera pipeline"):

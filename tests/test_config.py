@@ -153,31 +153,67 @@ def test_assembly_of_spheres_is_their_composite():
     np.testing.assert_allclose(body.mass_matrix_diagonal, expected, rtol=1e-12)
 
 
-def test_object_variants_convert_to_shape_specs():
+def test_object_variants_convert_to_the_shape_specs_of_eddy_drake_shapes():
+    from eddy_drake import shapes
+
     assert config.Sphere(radius=0.02).to_shape_spec() == {"kind": "sphere", "radius": 0.02}
     assert config.Box(size=[0.04, 0.04, 0.02]).to_shape_spec() == {
         "kind": "box",
         "size": [0.04, 0.04, 0.02],
     }
-    assembly = config.Assembly(
-        parts=[
-            config.Part(config.SquareFrame(), [0.0, 0.0, 0.0]),
-            config.Part(config.Cylinder(radius=0.01, length=0.05), [0.0, 0.0, 0.01]),
-        ]
-    )
-    spec = assembly.to_shape_spec()
-    assert spec["kind"] == "union" and len(spec["parts"]) == 2
-    assert spec["parts"][0]["shape"]["kind"] == "square_frame"
-    assert spec["parts"][1] == {
-        "shape": {"kind": "cylinder", "radius": 0.01, "length": 0.05},
-        "offset": [0.0, 0.0, 0.01],
-    }
     obj = config.ObjectConfig(
-        shape=config.OpenBox(),
-        insert=config.FerromagneticInsert(relative_permeability=500.0),
+        shape=config.Assembly(
+            parts=[
+                config.Part(config.SquareFrame(side=0.1, bar_width=0.01, bar_height=0.005)),
+                config.Part(
+                    config.Cylinder(radius=0.01, length=0.05, axis="x"),
+                    offset=[0.0, 0.0, 0.01],
+                    rpy_deg=[0.0, 0.0, 90.0],
+                ),
+            ]
+        ),
+        inserts=[
+            config.FerromagneticInsert(
+                config.Box(size=[0.01, 0.01, 0.002]), offset=[0.03, 0.0, 0.0], mu_r=500.0
+            )
+        ],
     )
-    assert obj.to_shape_spec()["insert"]["relative_permeability"] == 500.0
-    assert config.Library(name="aluminium_box").to_shape_spec()["name"] == "aluminum_box"
+    spec = obj.to_shape_spec()
+    # The spec is what eddy_drake.shapes reads: its own validation accepts it unchanged.
+    assert shapes.normalize_shape(spec) == shapes.normalize_shape(shapes.normalize_shape(spec))
+    normal = shapes.normalize_shape(spec)
+    assert normal["kind"] == "union" and len(normal["parts"]) == 2
+    assert normal["parts"][0]["shape"] == {
+        "kind": "square_frame",
+        "side": 0.1,
+        "bar_width": 0.01,
+        "bar_height": 0.005,
+    }
+    assert normal["parts"][1]["shape"]["axis"] == "x"
+    assert normal["parts"][1]["rpy_deg"] == [0.0, 0.0, 90.0]
+    assert normal["inserts"][0]["mu_r"] == 500.0 and normal["inserts"][0]["conductivity"] == 0.0
+    assert obj.conductor_material() == "aluminum"
+    # Library objects keep their names and give their real shapes.
+    for name in ("aluminum_box", "aluminium_extrusions", "copper_scrap_uncalibrated"):
+        library = config.ObjectConfig(shape=config.Library(name=name))
+        assert library.to_shape_spec() == shapes.library_shape(name)
+    assert config.ObjectConfig(shape=config.Library("copper_cuboid")).conductor_material() == (
+        "copper"
+    )
+
+
+def test_every_object_variant_validates_its_geometry_with_the_field_path():
+    cases = {
+        "!Cylinder {radius: 0.01, length: 0.05, axis: w}": "object.shape.axis",
+        "!OpenBox {size: [0.04, 0.04, 0.02], wall_thickness: 0.03}": "object.shape.wall_thickness",
+        "!SquareFrame {side: 0.05, bar_width: 0.06}": "object.shape.bar_width",
+        "!Assembly {parts: [{shape: !Sphere {radius: 0.01}, rpy_deg: [0, 0]}]}": (
+            "object.shape.parts[0].rpy_deg"
+        ),
+    }
+    for shape, field in cases.items():
+        with pytest.raises(ScenarioError, match=_literal(field)):
+            load_scenario("square_copper_tank", scenario_text=f"object: {{shape: {shape}}}")
 
 
 @pytest.mark.parametrize(
@@ -190,7 +226,12 @@ def test_object_variants_convert_to_shape_specs():
         ("object: {shape: !Sphere {material: wood}}", "object.shape.material: must be one of"),
         ("object: {shape: !Potato {}}", "object.shape: unknown type !Potato (allowed: !Sphere"),
         ("object: {shape: !Cylinder {}}", "object.shape: a !Cylinder cannot be simulated"),
-        ("object: {insert: {}}", "object.insert: the truth models"),
+        ("object: {inserts: [{}]}", "object.inserts: the truth models"),
+        ("object: {inserts: [{mu_r: 0.5}]}", "object.inserts[0].mu_r"),
+        (
+            "object: {shape: !Library {name: copper_cuboid}}",
+            "object.truth_model: 'exact' has no response",
+        ),
         ("object: {shape: !Assembly {}}", "object.shape.parts: an assembly needs"),
         ("sources: {layout: !Equidistant {count: 9}}", "sources.layout.count"),
         ("sources: {layout: {count: 4}}", "sources.layout.count: unknown field"),
