@@ -44,12 +44,18 @@ class ObjectWrenchModel:
     """Precomputes the per-sphere arrays of a ``RigidObject`` for fast repeated evaluation."""
 
     def __init__(
-        self, rigid_object: RigidObject, source_positions, truth_model: str = DEFAULT_TRUTH_MODEL
+        self,
+        rigid_object: RigidObject,
+        source_positions,
+        truth_model: str = DEFAULT_TRUTH_MODEL,
+        *,
+        library_name: str | None = None,
     ):
+        """``library_name``: the ``object_library`` name when ``rigid_object`` stands in for one."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
-        if truth_model == "exact":
-            reason = exact_unavailable_reason(rigid_object.name)
+        if truth_model == "exact" and library_name is not None:
+            reason = exact_unavailable_reason(library_name)
             if reason is not None:
                 raise ValueError(f"truth_model: {reason}")
         self.truth_model = truth_model

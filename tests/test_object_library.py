@@ -295,4 +295,9 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
             "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
         )
     with pytest.raises(ValueError, match="truth_model: 'exact'"):
-        ObjectWrenchModel(lib.library_object("copper_cuboid"), np.zeros((1, 3)), "exact")
+        ObjectWrenchModel(
+            lib.library_object("copper_cuboid"),
+            np.zeros((1, 3)),
+            "exact",
+            library_name="copper_cuboid",
+        )

@@ -43,3 +43,24 @@ def test_model_comparison_table_ratios_depend_on_x_only(tmp_path):
     ratios = np.array(record["ratios"]["fea"])
     assert ratios.shape == (5, 5, 5) and np.all(ratios > 0)
     assert text.count("\n| ") == 6  # header + 5 rows of X (the separator starts with "|-")
+
+
+def test_exact_sphere_comparison_quick_run_and_its_limits(tmp_path):
+    from analysis import exact_sphere_comparison
+
+    record = exact_sphere_comparison.main(["--quick", "--out", str(tmp_path)])
+    assert (tmp_path / "exact_sphere_comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    on_disk = json.loads((tmp_path / "exact_sphere_comparison.json").read_text())
+    assert on_disk["components"] == record["components"]
+    over_distance = record["over_distance_ratio"]
+    ratios = np.array(over_distance["ratios"]["physics"])  # [rho/r][component]
+    distance_ratios = over_distance["distance_ratios"]
+    # the dipole-order model is the far-field limit of the exact sphere: within 1 % at rho/r = 20,
+    # with errors shrinking monotonically outwards ...
+    assert np.all(np.abs(ratios[distance_ratios.index(20.0)] - 1.0) < 0.01)
+    errors = np.abs(ratios - 1.0).max(axis=1)
+    assert np.all(np.diff(errors) < 0)
+    # ... and under-predicts every component in the near field (§2.1)
+    assert np.all(ratios[distance_ratios.index(1.5)] < 1.0)
+    # the exact magnitudes are positive (the Fig. 2 directions)
+    assert np.all(np.array(over_distance["exact_magnitudes"]) > 0)
