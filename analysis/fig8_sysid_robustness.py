@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.experiment import DEFAULT_OUT
 from analysis.fig7_loss_landscape import (
     identification_data_from_logs,
     predicted_accelerations,
@@ -63,7 +64,10 @@ EQUIVALENT_PREDICTION = 0.05
 def robustness_scenario(duration_s: float) -> Scenario:
     base = load_scenario(SCENARIO)
     radius, conductivity = true_parameters(base)
+    # The world is pinned to Table 1's fea set: its "ideal check" identifies within the Eq. 1
+    # family, which the exact sphere is not a member of.
     text = f"""
+object: {{truth_model: fea}}
 controller: {{policy: wrench}}
 estimator: {{enabled: false, initial_radius: {radius!r}, initial_conductivity: {conductivity!r}}}
 simulation: {{log_period_s: {float(base.controller.period_s)!r}, duration_s: {duration_s!r}}}
@@ -308,7 +312,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--minibatch-time", type=float, default=None, help="mini-batch start, s")
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     parser.add_argument("--seed", type=int, default=0, help="of the random starts")
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (300.0 if args.quick else 2400.0)
     starts_count = args.starts or (12 if args.quick else 100)

@@ -55,8 +55,11 @@ def test_six_dof_loop_regulates_to_the_workspace_frame():
         scenario_text="estimator: {enabled: false, initial_radius: 0.02}\n"
         "trajectory: {duration_s: 0.0}",
     )
-    # The regulate scenario already starts off the origin; add nothing more.
-    initial, final = _position_error_after(scenario, np.zeros(3), 300.0)
+    # The regulate scenario already starts off the origin; add nothing more.  The world (exact
+    # sphere) pushes about half as hard at rho / r = 5 as the controller's Table 1 model expects,
+    # so the PD closes more slowly than against a Table 1 world (1.8 mm at 300 s there, 5.9 mm
+    # here; 1.1 mm at 450 s).
+    initial, final = _position_error_after(scenario, np.zeros(3), 450.0)
     start = np.asarray(scenario.trajectory.initial_position)
     assert np.linalg.norm(start) > 0.02
     assert final < 0.2 * np.linalg.norm(start)
@@ -126,8 +129,9 @@ def test_ports_follow_the_design():
     assert stack.estimator.GetOutputPort("object_parameters").size() == 2
     assert stack.driver.GetOutputPort("dipole_commands").size() == 5 * 4
     assert stack.driver.GetOutputPort("coil_currents").size() == 3 * 4
+    assert sim.diagram.HasSubsystemNamed("station")
     for name in ("plant", "eddy_wrench_plant", "tank_drag", "noisy_pose_sensor", "true_state"):
-        assert sim.diagram.HasSubsystemNamed(name)
+        assert sim.station.HasSubsystemNamed(name)
 
 
 def test_cli_simulate_writes_the_outputs(tmp_path, capsys):
@@ -183,7 +187,8 @@ def test_diagram_layers_put_the_loop_in_order_and_break_only_feedback_edges():
     diagram = make_simulation(load_scenario("square_copper_tank")).diagram
     names = [system.get_name() for system in diagram.GetSystems()]
     layer, back = layers(names, diagram_edges(diagram))
-    chain = ["pose_tracker", "wrench_inverse_controller", "omnimagnet_driver", "eddy_wrench_plant"]
+    # The station (added first) is where the search starts: the loop reads from its measurement.
+    chain = ["station", "pose_tracker", "wrench_inverse_controller", "omnimagnet_driver"]
     assert [layer[n] for n in chain] == sorted(layer[n] for n in chain)
     assert len(set(layer[n] for n in chain)) == len(chain)
     # Removing the back edges leaves no cycle: every remaining edge goes to a later layer.
