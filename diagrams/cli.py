@@ -4,26 +4,70 @@ eddy-drake demo [--out DIR]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
 eddy-drake diagram SCENARIO.yaml --out FILE
 eddy-drake replay VIDEO --out DIR
+
+Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
+stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
+controller never produced a valid command: see summary.json's failure_reason).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
+class UserError(ValueError):
+    """A bad command-line argument or file; the message names it."""
+
+
+def _duration(value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise UserError(f"--duration: must be a finite number of seconds > 0 (got {value})")
+    return value
+
+
+def _out_dir(out: str) -> Path:
+    """``--out`` as a directory that exists (created) and is not a file."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out: {out!r} is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create {out!r} ({error.strerror})") from None
+    return path
+
+
+def _out_file(out: str) -> Path:
+    path = Path(out)
+    if path.is_dir():
+        raise UserError(f"--out: {out!r} is a directory, expected FILE.png, FILE.svg or FILE.dot")
+    if path.suffix not in (".png", ".svg", ".dot"):
+        raise UserError(f"--out: {out!r} must end in .png, .svg or .dot")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create the folder of {out!r} ({error.strerror})") from None
+    return path
+
+
 def _simulate(scenario, out, duration=None):
-    from diagrams.outputs import write_outputs
+    from diagrams.outputs import clear_outputs, write_outputs
     from diagrams.simulation import run_simulation
 
+    clear_outputs(out)  # a run killed from here on leaves no file that looks like a result
     run = run_simulation(scenario, duration_s=duration, progress=sys.stderr.isatty())
     summary = write_outputs(scenario, run, out)
     print(json.dumps(summary, indent=2))
-    print(f"wrote {out}/summary.json, log.npz, trajectory.png, errors.png", file=sys.stderr)
+    print(
+        f"wrote {out}/log.npz, scenario.yaml, trajectory.png, errors.png, summary.json",
+        file=sys.stderr,
+    )
     return 0 if summary["completed"] else 3
 
 
@@ -49,19 +93,25 @@ def main(argv=None) -> int:
 
     try:
         if args.command == "demo":
-            return _simulate(load_scenario(DEFAULT_SCENARIO), args.out, args.duration)
+            duration = _duration(args.duration)
+            return _simulate(load_scenario(DEFAULT_SCENARIO), _out_dir(args.out), duration)
         if args.command == "simulate":
+            duration = _duration(args.duration)
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _simulate(scenario, args.out, args.duration)
+            return _simulate(scenario, _out_dir(args.out), duration)
         if args.command == "diagram":
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _diagram(scenario, Path(args.out))
+            return _diagram(scenario, _out_file(args.out))
         if args.command == "replay":
             from diagrams.replay import replay_video
 
-            replay_video(args.video, args.out)
+            out = _out_dir(args.out)
+            try:
+                replay_video(args.video, out)
+            except ValueError as error:  # documented: the video cannot be used (names it)
+                raise UserError(str(error)) from None
             return 0
-    except ScenarioError as error:
+    except (ScenarioError, UserError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
     return 1

@@ -62,7 +62,7 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
-from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
+from diagrams.rig_interface import LcmChannels, check_lcm_url, scenario_camera, scenario_marker
 from eddy_drake import lcm_messages, scenario_build
 from eddy_drake.config import Scenario, ScenarioError, load_scenario
 from systems.aruco_pose_sensor import ArucoPoseSensor
@@ -460,9 +460,11 @@ def main(argv=None) -> int:
         )
     lcm_url = "memq://" if args.rig_emulator else args.lcm_url
     try:
-        lcm = DrakeLcm(lcm_url) if lcm_url else DrakeLcm()
-    except Exception as error:  # pydrake raises RuntimeError for an URL LCM cannot open
-        return _error(f"--lcm-url: cannot open {lcm_url!r} ({error})")
+        if lcm_url is None and os.environ.get("LCM_DEFAULT_URL"):
+            check_lcm_url(os.environ["LCM_DEFAULT_URL"])
+        lcm = DrakeLcm(check_lcm_url(lcm_url)) if lcm_url else DrakeLcm()
+    except ValueError as error:
+        return _error(f"--lcm-url (or LCM_DEFAULT_URL): {error}")
     simulator = initialise = None
     try:
         if args.rig_emulator:

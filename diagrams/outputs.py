@@ -1,15 +1,86 @@
-"""What a simulation run writes: ``summary.json``, ``log.npz``, ``trajectory.png``, ``errors.png``."""
+"""What a simulation run writes: ``summary.json``, ``log.npz``, ``scenario.yaml``, two plots.
+
+No lost or fake data (issue 9):
+* every file goes through ``eddy_drake.atomic_io`` (temporary file, fsync, rename): a reader sees
+  the old file or the whole new one, never a torn write;
+* ``clear_outputs`` removes a previous run's files before a run starts, and ``summary.json`` is
+  written last: a folder without ``summary.json`` holds no result (the run was killed or failed),
+  and a summary always sits beside the log, plots and scenario of the same run;
+* ``scenario.yaml`` is the resolved scenario (every default filled in, ``yaml_dump_typed``), and the
+  summary names the package version, so a result can be reproduced;
+* ``completed`` is true only if the run reached its duration without a failure *and* the
+  controller produced at least one valid command (otherwise ``failure_reason`` says why);
+* ``log.npz``: ``time`` and one (N, k) array per signal, each with its column names in
+  ``<signal>__columns`` (a string array; no pickle needed to load).
+"""
 
 from __future__ import annotations
 
-import json
+import contextlib
+import math
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 
-from eddy_drake import metrics, rotations, scenario_build
+from eddy_drake import atomic_io, metrics, rotations, scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
+
+OUTPUT_FILES = ("summary.json", "log.npz", "scenario.yaml", "trajectory.png", "errors.png")
+COLUMNS_SUFFIX = "__columns"
+
+_STATE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
+_DESIRED_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"] + [
+    "ax",
+    "ay",
+    "az",
+    "alpha_x",
+    "alpha_y",
+    "alpha_z",
+]
+SIGNAL_COLUMNS = {
+    "true_state": _STATE_COLUMNS,
+    "estimated_state": _STATE_COLUMNS,
+    "desired_state": _DESIRED_COLUMNS,
+    "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],
+    "object_parameters": ["radius", "conductivity"],
+    "measured_pose": ["time", "valid", "x", "y", "z", "qw", "qx", "qy", "qz"],
+}
+
+
+def package_version() -> str:
+    try:
+        return metadata.version("eddy_drake")
+    except metadata.PackageNotFoundError:  # run from a source tree that was not pip-installed
+        return "unknown"
+
+
+def column_names(name: str, width: int) -> list[str]:
+    """The column names of logged signal ``name`` (``name_0 ...`` for one without a layout)."""
+    names = SIGNAL_COLUMNS.get(name)
+    if names is not None and len(names) == width:
+        return list(names)
+    return [f"{name}_{k}" for k in range(width)]
+
+
+def clear_outputs(out_dir: str | Path) -> None:
+    """Removes a previous run's result files from ``out_dir`` (before a new run starts)."""
+    for name in OUTPUT_FILES:
+        with contextlib.suppress(FileNotFoundError):
+            (Path(out_dir) / name).unlink()
+
+
+def _json_safe(value):
+    """NaN and Inf as None (JSON has neither; atomic_write_json refuses them)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {key: _json_safe(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(item) for item in value]
+    return value
 
 
 def collect_logs(run) -> dict[str, np.ndarray]:
@@ -40,12 +111,17 @@ def summarize(scenario: Scenario, run, logs) -> dict:
     dipoles = np.where(valid, command[:, COMMAND_DIPOLE], 0.0)
     parameters = logs["object_parameters"][-1] if len(logs["time"]) else [np.nan, np.nan]
     solve_ms = run.sim.stack.controller.solve_times_ms()
+    completed, failure_reason = bool(run.completed), run.failure_reason
+    if completed and not np.any(valid):
+        completed = False
+        failure_reason = "the controller never produced a valid command"
     summary = {
         "scenario": scenario.name,
         "dof": scenario.dof,
+        "eddy_drake_version": package_version(),
         "duration_s": float(run.end_time),
-        "completed": bool(run.completed),
-        "failure_reason": run.failure_reason,
+        "completed": completed,
+        "failure_reason": failure_reason,
         "mean_position_error_m": float(tracking["mean_position_error"]),
         "max_position_error_m": float(tracking["max_position_error"]),
         "mean_orientation_error_rad": float(tracking["mean_orientation_error"]),
@@ -72,16 +148,31 @@ def _source_use(command, valid, scenario):
 
 
 def write_outputs(scenario: Scenario, run, out_dir: str | Path) -> dict:
-    """Writes summary.json, log.npz and the two plots; returns the summary."""
+    """Writes log.npz, scenario.yaml, the two plots and, last, summary.json; returns the summary
+    (NaN entries as None)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    with contextlib.suppress(FileNotFoundError):
+        (out / "summary.json").unlink()  # until the new one is written, the folder is no result
     logs = collect_logs(run)
-    summary = summarize(scenario, run, logs)
-    np.savez_compressed(out / "log.npz", **logs)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary = _json_safe(summarize(scenario, run, logs))
+    columns = {
+        f"{name}{COLUMNS_SUFFIX}": np.array(column_names(name, data.shape[1]))
+        for name, data in logs.items()
+        if name != "time"
+    }
+    atomic_io.atomic_save_npz(out / "log.npz", **logs, **columns)
+    atomic_io.atomic_write_text(out / "scenario.yaml", yaml_dump_typed(scenario))
     plot_trajectory(scenario, logs, out / "trajectory.png", summary)
     plot_errors(logs, out / "errors.png")
+    atomic_io.atomic_write_json(out / "summary.json", summary)
     return summary
+
+
+def _save_figure(fig, path, dpi) -> None:
+    path = Path(path)
+    with atomic_io.atomic_open(path, "wb") as handle:
+        fig.savefig(handle, dpi=dpi, format=path.suffix.lstrip(".") or "png")
 
 
 def plot_trajectory(scenario: Scenario, logs, path, summary=None):
@@ -140,13 +231,14 @@ def plot_trajectory(scenario: Scenario, logs, path, summary=None):
     ax.set_ylabel("y (m)")
     title = scenario.name
     if summary is not None:
-        title += f"\nmean position error {1e3 * summary['mean_position_error_m']:.1f} mm" + (
-            "" if summary["completed"] else "  (FAILED: wall)"
+        error = summary["mean_position_error_m"]
+        title += (f"\nmean position error {1e3 * error:.1f} mm" if error is not None else "") + (
+            "" if summary["completed"] else f"  (FAILED: {summary['failure_reason']})"
         )
     ax.set_title(title)
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    _save_figure(fig, path, 120)
     plt.close(fig)
 
 
@@ -174,5 +266,5 @@ def plot_errors(logs, path):
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save_figure(fig, path, 110)
     plt.close(fig)

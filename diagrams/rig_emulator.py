@@ -29,6 +29,8 @@ field 1 ms later.
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 from dataclasses import dataclass, field
 
@@ -44,6 +46,7 @@ from diagrams.hardware import DEFAULT_PUBLISH_OFFSET_S, HardwareDiagram, make_ha
 from diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
+    check_lcm_url,
     scenario_camera,
     scenario_marker,
 )
@@ -274,14 +277,33 @@ def main(argv=None) -> int:
         "--offset", type=float, nargs=2, default=(0.0, 0.0), help="initial x, y offset, m"
     )
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-    lcm = DrakeLcm(args.lcm_url) if args.lcm_url else DrakeLcm()
-    emulator = make_rig_emulator(
-        scenario,
-        lcm=lcm,
-        channels=LcmChannels().prefixed(args.channel_prefix),
-        image_compression=args.image_compression,
-    )
+
+    def error(message: str) -> int:
+        print(f"python -m diagrams.rig_emulator: {message}", file=sys.stderr)
+        return 2
+
+    if not (math.isfinite(args.duration) and args.duration > 0.0):
+        return error(f"--duration: must be a finite number of seconds > 0 (got {args.duration})")
+    if not all(math.isfinite(v) for v in args.offset):
+        return error(f"--offset: must be finite (got {list(args.offset)})")
+    if args.image_compression not in lcm_messages.IMAGE_COMPRESSIONS:
+        return error(
+            f"--image-compression: must be one of {sorted(lcm_messages.IMAGE_COMPRESSIONS)} "
+            f"(got {args.image_compression!r})"
+        )
+    try:
+        scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+        if args.lcm_url is None and os.environ.get("LCM_DEFAULT_URL"):
+            check_lcm_url(os.environ["LCM_DEFAULT_URL"])
+        lcm = DrakeLcm(check_lcm_url(args.lcm_url)) if args.lcm_url else DrakeLcm()
+        emulator = make_rig_emulator(
+            scenario,
+            lcm=lcm,
+            channels=LcmChannels().prefixed(args.channel_prefix),
+            image_compression=args.image_compression,
+        )
+    except ValueError as problem:  # ScenarioError, a bad URL or option: named in the message
+        return error(str(problem))
     pose = scenario_build.initial_pose(scenario)
     pose[0:2] += np.asarray(args.offset)
     simulator = simulator_for(emulator.diagram, scenario, realtime_rate=1.0)

@@ -385,12 +385,17 @@ def validate(scenario: Scenario) -> Scenario:
     _positive("simulation.max_step_s", sim.max_step_s)
     _positive("simulation.log_period_s", sim.log_period_s)
     _in_range("simulation.wrench_update_period_s", sim.wrench_update_period_s, 0.0, 10.0)
+    from eddy_drake import scenario_checks  # physical nonsense (issue 9); imports this module
+
+    scenario_checks.check_scenario(scenario)
     return scenario
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file: a path, or the name of one shipped in diagrams/scenarios."""
     path = Path(name_or_path)
+    if path.is_dir():
+        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
     if path.exists():
         return path
     shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
@@ -411,10 +416,16 @@ def load_scenario(
     sources = []
     if filename is not None or scenario_text is None:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        sources.append((path.read_text(), str(path)))
+        try:
+            sources.append((path.read_text(), str(path)))
+        except (OSError, UnicodeDecodeError) as error:
+            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
     if scenario_text:
         sources.append((scenario_text, "--scenario-text"))
     for text, origin in sources:
+        from eddy_drake import scenario_checks  # syntax and duplicate keys (issue 9)
+
+        scenario_checks.check_yaml_text(text, origin)
         raw = yaml_load(data=text) if text.strip() else {}
         raw = raw or {}
         try:
