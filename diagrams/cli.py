@@ -4,6 +4,9 @@ eddy-drake demo [--out DIR]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
 eddy-drake diagram SCENARIO.yaml --out FILE
 eddy-drake replay VIDEO --out DIR
+eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
+eddy-drake sweep DIR --report
+eddy-drake reproduce [--quick] --out DIR
 
 Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
 stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
@@ -18,6 +21,7 @@ import math
 import sys
 from pathlib import Path
 
+from diagrams import sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -89,6 +93,7 @@ def main(argv=None) -> int:
     replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
     replay.add_argument("video")
     replay.add_argument("--out", required=True)
+    sweep_cli.add_parsers(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -111,6 +116,8 @@ def main(argv=None) -> int:
             except ValueError as error:  # documented: the video cannot be used (names it)
                 raise UserError(str(error)) from None
             return 0
+        if args.command in ("sweep", "reproduce"):
+            return sweep_cli.run(args)
     except (ScenarioError, UserError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
@@ -123,7 +130,7 @@ def _diagram(scenario, out: Path) -> int:
     from diagrams.simulation import make_simulation
 
     diagram = make_simulation(scenario).diagram
-    dot = diagram.GetGraphvizString(max_depth=1)
+    dot = diagram.GetGraphvizString(max_depth=2)  # the station's contents too
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix == ".dot":
         out.write_text(dot)
