@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import copy
 import json
 import math
 import os
@@ -70,7 +69,7 @@ from pydrake.systems.lcm import (
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
-from diagrams.rig_interface import LcmChannels
+from diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
 from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake import lcm_messages
 from eddy_drake.config import Scenario, ScenarioError, load_scenario
@@ -398,13 +397,10 @@ def main(argv=None) -> int:
         return _error("--rig-emulator: runs on memq:// with the emulator's camera (no --camera)")
     # The bus is the scenario's lcm_buses.default, Drake's DrakeLcmParams (e.g. --scenario-text
     # "lcm_buses: {default: {lcm_url: 'udpm://239.255.76.67:7667?ttl=0'}}"); "": LCM's default.
-    params = copy.deepcopy(scenario.lcm_buses["default"])
-    if args.rig_emulator:
-        params.lcm_url = "memq://"
     try:
-        lcm = DrakeLcm(params)
-    except Exception as error:  # pydrake raises RuntimeError for an URL LCM cannot open
-        return _error(f"lcm_buses.default.lcm_url: cannot open {params.lcm_url!r} ({error})")
+        lcm = DrakeLcm(IN_PROCESS_LCM_URL) if args.rig_emulator else scenario_lcm(scenario)
+    except ValueError as error:
+        return _error(str(error))
     simulator = initialise = None
     try:
         if args.rig_emulator:

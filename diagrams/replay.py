@@ -19,8 +19,8 @@ Outputs in DIR:
 
 Frame times are frame index / the file's frame rate (``CAP_PROP_FPS``; the scenario's camera rate
 if the file has none).  The camera (height, intrinsics, image size) and the marker (dictionary, id,
-side) come from the scenario's ``sensing.sensor``, which must be an ``!ArucoCamera`` (default: the
-shipped default scenario with the default ``!ArucoCamera``, ``DEFAULT_CAMERA_TEXT``).
+side) come from the scenario's ``sensing.sensor`` ``!ArucoCamera`` (the default camera for a
+``!NoisyPose`` scenario; default scenario: the shipped default).
 
 ``record_simulated_video`` writes the simulated camera's view of the marker moving along given
 poses (the renderer of ``systems.aruco_camera.ArucoCamera``, with its noise and blur) to a lossless
@@ -60,12 +60,6 @@ CAMERA_BACKGROUND_LEVEL = 90.0
 # opencv-python-headless's FFmpeg; MJPG is the fallback (lossy: up to 21 grey levels per pixel on
 # the simulated frames, 19x smaller, marker position unchanged to 0.002 mm).
 VIDEO_CODECS = ("FFV1", "MJPG")
-#: The override that gives the default scenario a camera, for a replay without ``--scenario``.
-DEFAULT_CAMERA_TEXT = "sensing: {sensor: !ArucoCamera {}}"
-
-
-def _camera_scenario(scenario: Scenario | None) -> Scenario:
-    return scenario if scenario is not None else load_scenario(scenario_text=DEFAULT_CAMERA_TEXT)
 
 
 @dataclass
@@ -97,8 +91,8 @@ def replay_video(
         ValueError: if the video cannot be opened, has no frames, or its frames are not the size of
             the scenario's camera.
     """
-    scenario = _camera_scenario(scenario)
-    camera = scenario_camera(scenario, "replay")
+    scenario = scenario if scenario is not None else load_scenario()
+    camera = scenario_camera(scenario)
     estimator = MarkerPoseEstimator(camera, scenario_marker(scenario))
     settings = stack_tracker_settings(scenario)
     try:
@@ -221,7 +215,7 @@ def record_simulated_video(
         poses: (n, 7) body poses [x, y, z, qw, qx, qy, qz], one per frame.
         frame_rate_hz: the file's frame rate (frame k is at time k / frame_rate_hz).
         scenario: camera, marker and image noise (``sensing.sensor``, an ``!ArucoCamera``);
-            default: the shipped default with ``DEFAULT_CAMERA_TEXT``.
+            default: the shipped default.
         seed: image noise seed; frame k's noise is drawn from ``default_rng((seed, k))``, as the
             ``ArucoCamera`` does.
         codec: a FourCC in ``VIDEO_CODECS``.
@@ -236,8 +230,8 @@ def record_simulated_video(
         raise ValueError(f"poses: expected (n, 7) body poses (got shape {poses.shape})")
     if not frame_rate_hz > 0.0:
         raise ValueError(f"frame_rate_hz: must be > 0 (got {frame_rate_hz})")
-    scenario = _camera_scenario(scenario)
-    camera = scenario_camera(scenario, "recording a simulated video")
+    scenario = scenario if scenario is not None else load_scenario()
+    camera = scenario_camera(scenario)
     renderer = MarkerRenderer(
         camera,
         scenario_marker(scenario),

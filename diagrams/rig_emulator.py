@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import math
 import sys
 from dataclasses import dataclass, field
 
@@ -47,6 +48,7 @@ from diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
     scenario_camera,
+    scenario_lcm,
 )
 from diagrams.simulation import set_initial_conditions, station_handles
 from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
@@ -274,14 +276,31 @@ def main(argv=None) -> int:
         "--offset", type=float, nargs=2, default=(0.0, 0.0), help="initial x, y offset, m"
     )
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-    lcm = DrakeLcm(scenario.lcm_buses["default"])  # the scenario's bus (``lcm_buses``)
-    emulator = make_rig_emulator(
-        scenario,
-        lcm=lcm,
-        channels=LcmChannels().prefixed(args.channel_prefix),
-        image_compression=args.image_compression,
-    )
+
+    def error(message: str) -> int:
+        print(f"python -m diagrams.rig_emulator: {message}", file=sys.stderr)
+        return 2
+
+    if not (math.isfinite(args.duration) and args.duration > 0.0):
+        return error(f"--duration: must be a finite number of seconds > 0 (got {args.duration})")
+    if not all(math.isfinite(v) for v in args.offset):
+        return error(f"--offset: must be finite (got {list(args.offset)})")
+    if args.image_compression not in lcm_messages.IMAGE_COMPRESSIONS:
+        return error(
+            f"--image-compression: must be one of {sorted(lcm_messages.IMAGE_COMPRESSIONS)} "
+            f"(got {args.image_compression!r})"
+        )
+    try:
+        scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+        lcm = scenario_lcm(scenario)
+        emulator = make_rig_emulator(
+            scenario,
+            lcm=lcm,
+            channels=LcmChannels().prefixed(args.channel_prefix),
+            image_compression=args.image_compression,
+        )
+    except ValueError as problem:  # ScenarioError, a bad URL or option: named in the message
+        return error(str(problem))
     pose = scenario_build.initial_pose(scenario)
     pose[0:2] += np.asarray(args.offset)
     simulator = simulator_for(emulator.diagram, scenario, realtime_rate=1.0)

@@ -25,7 +25,7 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
 
 (*) In simulation the station has a camera when ``sensing.sensor`` is an ``!ArucoCamera`` (or
 ``render_camera=True``, as the rig emulator asks: with a ``!NoisyPose`` scenario, the default
-``!ArucoCamera``); on the rig it always has one, the scenario's ``!ArucoCamera`` (required).
+``!ArucoCamera``); on the rig it always has one (``scenario_build.camera_sensor``).
 
 The simulation-only ports are "cheat" ports, as in manipulation's station: they expose the truth a
 rig cannot measure, for logging and tests; a controller must not use them.  ``camera_fresh`` is
@@ -229,7 +229,12 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     if not planar:
         plant.SetDefaultFloatingBaseBodyPose(body, start)
 
-    truth = ObjectWrenchModel(body_model, layout.positions, scenario.object.truth_model)
+    truth = ObjectWrenchModel(
+        body_model,
+        layout.positions,
+        scenario.object.truth_model,
+        library_name=scenario_build.library_name(scenario),
+    )
     hold = scenario.simulation.wrench_update_period_s or None
     eddy = builder.AddNamedSystem(
         "eddy_wrench_plant",
@@ -396,7 +401,7 @@ def _make_rig_station(
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
     frame_period = 1.0 / sensing.rate_hz
-    camera_model = scenario_camera(scenario, "the rig's pose sensor")
+    camera_model = scenario_camera(scenario)
     count = scenario_build.source_layout(scenario).count
     timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
     if not 0.0 < publish_offset_s < scenario.controller.period_s:

@@ -754,8 +754,11 @@ def _default_lcm_buses() -> dict[str, DrakeLcmParams]:
     return {"default": DrakeLcmParams()}
 
 
-@dataclass
+@dataclass(eq=False)
 class Scenario:
+    """The whole scenario.  Equality compares the resolved YAML (``dump_scenario``): Drake's bound
+    config structs (``SimulatorConfig``, ``DrakeLcmParams``) have no ``==`` of their own."""
+
     name: str = "square_copper_tank"
     dof: int = 3  # 3: planar tank (x, y, yaw); 6: microgravity
     object: ObjectConfig = field(default_factory=ObjectConfig)
@@ -768,6 +771,11 @@ class Scenario:
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
     lcm_buses: dict[str, DrakeLcmParams] = field(default_factory=_default_lcm_buses)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return dump_scenario(self) == dump_scenario(other)
 
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "diagrams" / "scenarios"
@@ -786,8 +794,11 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.trajectory.check("trajectory", scenario.dof)
     scenario.simulation.check("simulation")
     _check_simulator_config(scenario.simulator_config, "simulator_config")
-    if not scenario.lcm_buses:
-        raise ScenarioError("lcm_buses: needs at least the 'default' bus")
+    if "default" not in scenario.lcm_buses:
+        raise ScenarioError("lcm_buses: needs the 'default' bus (the rig's)")
+    from eddy_drake import scenario_checks  # physical nonsense (issue 9); imports this module
+
+    scenario_checks.check_scenario(scenario)
     return scenario
 
 
@@ -928,6 +939,8 @@ def _to_text(tree) -> str:
 def scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file: a path, or the name of one shipped in diagrams/scenarios."""
     path = Path(name_or_path)
+    if path.is_dir():
+        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
     if path.exists():
         return path
     shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
@@ -942,6 +955,9 @@ def scenario_path(name_or_path: str | Path) -> Path:
 
 def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
     """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
+    from eddy_drake import scenario_checks  # syntax and duplicate keys (issue 9)
+
+    scenario_checks.check_yaml_text(text, origin)
     try:
         raw = yaml_load(data=text) if text.strip() else {}
     except yaml.YAMLError as error:
@@ -966,7 +982,10 @@ def load_scenario(
     sources = []
     if filename is not None or not scenario_text:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        sources.append((path.read_text(), str(path)))
+        try:
+            sources.append((path.read_text(), str(path)))
+        except (OSError, UnicodeDecodeError) as error:
+            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
     texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
     sources += [(text, "--scenario-text") for text in texts]
     scenario = Scenario()

@@ -97,6 +97,12 @@ def _sphere_model(shape, where: str) -> RigidObject:
     )
 
 
+def library_name(scenario: Scenario) -> str | None:
+    """The ``object_library`` name of a ``!Library`` object, else None."""
+    shape = scenario.object.shape
+    return shape.name if isinstance(shape, config.Library) else None
+
+
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
     """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
     if is_planar(scenario) and scenario.object.in_raft:
@@ -160,31 +166,30 @@ def initial_angular_velocity(scenario: Scenario) -> np.ndarray:
     return np.zeros(3)
 
 
-def camera_sensor(scenario: Scenario, purpose: str = "the camera pipeline") -> config.ArucoCamera:
-    """The scenario's ``!ArucoCamera`` sensor; ScenarioError if it senses otherwise."""
+def camera_sensor(scenario: Scenario) -> config.ArucoCamera:
+    """The scenario's ``!ArucoCamera``, or the default one when it senses with ``!NoisyPose``.
+
+    The rig, the rig emulator and a video replay always look through a camera; a ``!NoisyPose``
+    scenario does not describe one, so they use the default (README: choices).
+    """
     sensor = scenario.sensing.sensor
-    if not isinstance(sensor, config.ArucoCamera):
-        raise ScenarioError(
-            f"sensing.sensor: {purpose} needs a camera, `sensing: {{sensor: !ArucoCamera {{...}}}}` "
-            f"(got !{type(sensor).__name__})"
-        )
-    return sensor
+    return sensor if isinstance(sensor, config.ArucoCamera) else config.ArucoCamera()
 
 
 def with_camera(scenario: Scenario) -> Scenario:
-    """The scenario itself if it senses with a camera, else a copy whose sensor is the default
-    ``!ArucoCamera`` (for a simulation asked to render frames anyway, as the rig emulator)."""
+    """The scenario, its sensor ``camera_sensor(scenario)`` (for a simulation asked to render
+    frames although it senses with ``!NoisyPose``, as the rig emulator)."""
     if isinstance(scenario.sensing.sensor, config.ArucoCamera):
         return scenario
-    sensing = dataclasses.replace(scenario.sensing, sensor=config.ArucoCamera())
+    sensing = dataclasses.replace(scenario.sensing, sensor=camera_sensor(scenario))
     return dataclasses.replace(scenario, sensing=sensing)
 
 
-def pinhole_camera(scenario: Scenario, purpose: str = "the camera pipeline"):
+def pinhole_camera(scenario: Scenario):
     """The tank camera (``vision.PinholeCamera``): ``height_m`` above the centre, looking down."""
     from eddy_drake import vision  # OpenCV only when a camera is asked for
 
-    sensor = camera_sensor(scenario, purpose)
+    sensor = camera_sensor(scenario)
     intrinsics = sensor.intrinsics
     return vision.PinholeCamera(
         width=intrinsics.width,
@@ -198,11 +203,11 @@ def pinhole_camera(scenario: Scenario, purpose: str = "the camera pipeline"):
     )
 
 
-def aruco_marker(scenario: Scenario, purpose: str = "the camera pipeline"):
+def aruco_marker(scenario: Scenario):
     """The fiducial (``vision.ArucoMarker``) at the body origin, its face along body +z."""
     from eddy_drake import vision
 
-    marker = camera_sensor(scenario, purpose).marker
+    marker = camera_sensor(scenario).marker
     return vision.ArucoMarker(dictionary=marker.dictionary, marker_id=marker.id, side=marker.size_m)
 
 

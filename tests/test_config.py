@@ -60,9 +60,9 @@ def test_default_is_the_copper_square_and_matches_the_embedded_defaults():
     assert loaded.name == "square_copper_tank"
     assert loaded.object.shape == config.Sphere(radius=0.02, material="copper")
     assert loaded.sources.max_dipole == 40.0 and loaded.sources.frequency_hz == 15.0
-    # The YAML file and the dataclass defaults describe the same scenario (Drake's config structs
-    # have no __eq__, so compare the resolved YAML).
-    assert dump_scenario(loaded) == dump_scenario(Scenario())
+    # The YAML file and the dataclass defaults describe the same scenario.
+    assert loaded == Scenario()
+    assert loaded != load_scenario(scenario_text="simulator_config: {accuracy: 1.0e-5}")
 
 
 def _unions(schema, seen=None):
@@ -254,7 +254,8 @@ def test_every_object_variant_validates_its_geometry_with_the_field_path():
         ("simulator_config: {integration_scheme: magic}", "simulator_config.integration_scheme"),
         ("simulator_config: {max_step_s: 0.1}", "simulator_config.max_step_s: unknown field"),
         ("lcm_buses: {default: {url: x}}", "lcm_buses.default.url: unknown field"),
-        ("sensing: {sensor: !ArucoCamera}", "--scenario-text: not valid YAML"),
+        ("sensing: {sensor: !ArucoCamera}", "--scenario-text: line 1: not valid YAML"),
+        ("sensing: {sensor: !ArucoCamera 5}", "a type tag needs a mapping, e.g. `!ArucoCamera {}`"),
     ],
 )
 def test_bad_field_is_named(text, field):
@@ -286,5 +287,7 @@ def test_the_camera_variant_sets_the_camera_model_and_marker():
     np.testing.assert_allclose(camera.world_p_camera, [0.0, 0.0, 0.7])
     marker = scenario_build.aruco_marker(scenario)
     assert (marker.dictionary, marker.marker_id, marker.side) == ("DICT_5X5_100", 42, 0.04)
-    with pytest.raises(ScenarioError, match=r"sensing\.sensor: the rig needs a camera"):
-        scenario_build.pinhole_camera(load_scenario(), "the rig")
+    # A !NoisyPose scenario has no camera; the rig, its emulator and replay use the default one.
+    default = scenario_build.pinhole_camera(load_scenario())
+    assert (default.width, default.height, default.fx) == (640, 480, 600.0)
+    assert scenario_build.with_camera(load_scenario()).sensing.sensor == config.ArucoCamera()

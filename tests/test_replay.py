@@ -10,7 +10,7 @@ from diagrams.replay import (
     record_simulated_video,
     replay_video,
 )
-from eddy_drake.config import ScenarioError, load_scenario
+from eddy_drake.config import load_scenario
 
 FRAME_RATE = 30.0
 FRAMES = 90  # 3 s
@@ -113,10 +113,15 @@ def test_the_cli_replays_a_video(replayed, tmp_path):
     assert (tmp_path / "cli" / "tracked_trajectory.png").exists()
 
 
-def test_replay_needs_a_camera_scenario(replayed, tmp_path):
+def test_replay_uses_the_scenario_s_camera(replayed, tmp_path):
     _, _, video = replayed
-    with pytest.raises(ScenarioError, match=r"sensing\.sensor: replay needs a camera"):
-        replay_video(video, tmp_path / "out", scenario=load_scenario("square_copper_tank"))
+    # The video is 640 x 480; a scenario with another image size is refused, naming both.
+    other = load_scenario(
+        "square_copper_tank",
+        scenario_text="sensing: {sensor: !ArucoCamera {intrinsics: {width: 800, height: 600}}}",
+    )
+    with pytest.raises(ValueError, match="the scenario's camera is 800x600"):
+        replay_video(video, tmp_path / "out", scenario=other)
 
 
 def test_bad_inputs_are_named(tmp_path):
