@@ -3,18 +3,21 @@
 In one process, single-threaded (BLAS threads off; ``--pin`` also pins it to one CPU), on the same
 random states, every method solves the same problem (one source, m in [0, m_max], axis (psi, xi) of Eq. 8, Q-weighted least squares):
 
-* ours: ``eddy_drake.inverse.solve_wrench`` / ``solve_acceleration`` (grid seeding, stencil,
-  batched Riemannian Newton; validation included in the time), with the compiled (numba) backend
-  and with the numpy backend (the same algorithm); the first solve of a fresh process (numba
-  compiling, or loading its cache) is measured separately in subprocesses;
-* the Pham-2021 discrete baseline (``solve_*_discrete``): a restricted problem, timed for
-  reference; its "within 1e-4" column measures what the restriction costs, not a solver failure;
+* ours: ``eddy_drake.inverse.solve`` (grid seeding, stencil, batched Riemannian Newton, compiled;
+  per-call validation included in the time; the ``InverseModel`` is built once per state outside
+  the timing, as a controller builds it once);
+* the Pham-2021 discrete baseline (``InverseModel(discrete=True)``): a restricted problem, timed
+  for reference; its "within 1e-4" column measures what the restriction costs, not a solver
+  failure;
 * scipy.optimize.minimize L-BFGS-B, scipy.optimize.least_squares (trf), Drake MathematicalProgram
   with SNOPT and with IPOPT: the paper's multistart, two starts per source (axes at 60 degrees
   from rho and the opposite axis, m = m_max / 2), analytic gradients, m in [0, 1] m_max and
   free (periodic) angles;
 * a dense grid (20000 axes per source, best m in closed form) plus L-BFGS-B polish of the best
   few axes: the global-optimum reference.
+
+The first solve of a fresh process (compiling or loading the kernel) is measured by
+``analysis/bench_first_solve.py``.
 
 Each general-purpose method works on the same scaled problem (cost / |y|^2, m / m_max), so its
 tolerances mean the same thing everywhere; building that problem is included in its time.
@@ -37,7 +40,6 @@ for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
@@ -48,6 +50,7 @@ import scipy  # noqa: E402
 from scipy.optimize import least_squares, minimize  # noqa: E402
 
 from eddy_drake import inverse  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
 from eddy_drake.objects import (  # noqa: E402
     RAFT_MASS_MATRIX_DIAGONAL,
     sphere_mass_matrix_diagonal,
@@ -63,8 +66,8 @@ COEFFICIENTS = "experiment"
 TOLERANCE = 1e-4
 REPEATS = 5
 FAST_METHOD_S = 5e-3
-OURS = "ours, numba (grid + stencil + Newton)"
-OURS_NUMPY = "ours, numpy (same algorithm)"
+OURS = "ours (grid + stencil + Newton, compiled)"
+DISCRETE = "discrete baseline (Pham 2021), compiled"
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_inverse.json"
 # Only m is a true bound: the axis angles are periodic, and boxing them (psi in [0, pi], xi in
 # [-pi, pi]) strands general-purpose solvers on the box edges (L-BFGS-B within 1e-4 of the best in
@@ -136,9 +139,23 @@ def random_case(rng, layout):
         )
     else:
         target = wrench
+    mass_matrix = mass if policy == "acceleration" else None
+    models = {
+        discrete: inverse.InverseModel(
+            positions,
+            weights,
+            policy="wrench" if policy == "wrench" else "inverse_dynamics",
+            discrete=discrete,
+            max_dipole=MAX_DIPOLE,
+            coefficients=COEFFICIENTS,
+        )
+        for discrete in (False, True)
+    }
     return {
         "args": (positions, obj, target, weights, radius, conductivity),
-        "mass_matrix": mass if policy == "acceleration" else None,
+        "call": (obj, target, radius, conductivity, mass_matrix),
+        "models": models,
+        "mass_matrix": mass_matrix,
         "policy": policy,
         "layout": layout,
         "kind": kind,
@@ -146,11 +163,7 @@ def random_case(rng, layout):
 
 
 def prepare(case):
-    if case["policy"] == "wrench":
-        return inverse.prepare_wrench_problem(*case["args"], coefficients=COEFFICIENTS)
-    return inverse.prepare_acceleration_problem(
-        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS
-    )
+    return inverse.prepare(case["models"][False], *case["call"])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -158,56 +171,12 @@ def prepare(case):
 # ---------------------------------------------------------------------------------------------
 
 
-def ours(case, backend=None):
-    if case["policy"] == "wrench":
-        return inverse.solve_wrench(*case["args"], coefficients=COEFFICIENTS, backend=backend).cost
-    return inverse.solve_acceleration(
-        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS, backend=backend
-    ).cost
+def ours(case):
+    return inverse.solve(case["models"][False], *case["call"]).cost
 
 
-def discrete_baseline(case, backend=None):
-    if case["policy"] == "wrench":
-        return inverse.solve_wrench_discrete(
-            *case["args"], coefficients=COEFFICIENTS, backend=backend
-        ).cost
-    return inverse.solve_acceleration_discrete(
-        *case["args"], case["mass_matrix"], coefficients=COEFFICIENTS, backend=backend
-    ).cost
-
-
-FIRST_CALL_SCRIPT = """
-import time
-import numpy as np
-from eddy_drake import inverse
-from eddy_drake.sources import equidistant_layout
-start = time.perf_counter()
-inverse.solve_wrench(equidistant_layout(4, 0.1).positions, np.zeros(3),
-                     [1e-4, 0, 0, 0, 0, 1e-6], np.ones(6), 0.02, 5.8e7, backend="numba")
-print(time.perf_counter() - start)
-"""
-
-
-def first_call_seconds():
-    """First solve in a fresh process: with an empty numba cache (compiles), then with it filled."""
-    import subprocess
-    import sys
-    import tempfile
-
-    seconds = {}
-    with tempfile.TemporaryDirectory() as cache:
-        environment = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        for label in ("empty cache (compile)", "cache filled"):
-            output = subprocess.run(
-                [sys.executable, "-c", FIRST_CALL_SCRIPT],
-                env=environment,
-                check=True,
-                capture_output=True,
-                text=True,
-                cwd=Path(__file__).resolve().parent.parent,
-            ).stdout
-            seconds[label] = float(output.split()[-1])
-    return seconds
+def discrete_baseline(case):
+    return inverse.solve(case["models"][True], *case["call"]).cost
 
 
 def paper_starts(problem):
@@ -364,9 +333,7 @@ def method_table():
 
     methods = {
         OURS: ours,
-        OURS_NUMPY: lambda case: ours(case, "numpy"),
-        "discrete baseline (Pham 2021), numba": discrete_baseline,
-        "discrete baseline (Pham 2021), numpy": lambda case: discrete_baseline(case, "numpy"),
+        DISCRETE: discrete_baseline,
         "scipy L-BFGS-B, 2 starts/source": lbfgsb,
         "scipy least_squares trf, 2 starts/source": least_squares_trf,
     }
@@ -480,6 +447,14 @@ def print_group(group):
         )
 
 
+def _numba_version():
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba.__version__
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--cases", type=int, default=200, help="random states per group")
@@ -495,7 +470,6 @@ def main(argv=None):
     if options.pin and hasattr(os, "sched_setaffinity"):
         core = min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {core})
-    import numba
     import pydrake
 
     methods = method_table()
@@ -515,7 +489,6 @@ def main(argv=None):
         print_group(group)
     headline = groups[0]["methods"]
     ours_row = headline[OURS]
-    numpy_row = headline[OURS_NUMPY]
     snopt_row = headline.get("Drake SNOPT, 2 starts/source")
     speedup = None if snopt_row is None else snopt_row["median_ms"] / ours_row["median_ms"]
     limited_row = headline.get("Drake SNOPT step limit 0.1, 2 starts/src")
@@ -533,19 +506,14 @@ def main(argv=None):
         "quality_at_least_0.99": all(
             group["methods"][method]["within_1e-4_of_best"] >= 0.99
             for group in groups
-            for method in (OURS, OURS_NUMPY)
+            for method in (OURS,)
         ),
     }
-    speedup_numpy = None if snopt_row is None else snopt_row["median_ms"] / numpy_row["median_ms"]
     print(
         f"\nours vs SNOPT multistart (ratio of medians, 4 sources 6-DOF): "
         f"{'n/a' if speedup is None else f'{speedup:.1f}x'} (default options), "
         f"{'n/a' if speedup_limited is None else f'{speedup_limited:.1f}x'} (step limit 0.1)"
     )
-    if speedup_numpy is not None:
-        print(f"numpy backend vs SNOPT (ratio of medians): {speedup_numpy:.1f}x")
-    compile_seconds = first_call_seconds()
-    print(f"first solve in a fresh process, seconds: {compile_seconds}")
     if speedup_single is not None:
         print(f"the same on single runs of every method: {speedup_single:.1f}x (default options)")
     print(f"goals: {goals}")
@@ -564,18 +532,16 @@ def main(argv=None):
             "numpy": np.__version__,
             "scipy": scipy.__version__,
             "drake": getattr(pydrake, "__version__", "unknown"),
-            "numba": numba.__version__,
+            "numba": _numba_version(),
         },
         "groups": groups,
         "speedup_vs_snopt_median": speedup,
         "speedup_vs_snopt_step_limit_median": speedup_limited,
         "speedup_vs_snopt_single_run_median": speedup_single,
-        "speedup_numpy_backend_vs_snopt_median": speedup_numpy,
-        "first_solve_seconds_numba": compile_seconds,
         "goals": goals,
     }
     options.output.parent.mkdir(parents=True, exist_ok=True)
-    options.output.write_text(json.dumps(report, indent=2) + "\n")
+    atomic_write_json(options.output, report)
     print(f"wrote {options.output}")
 
 

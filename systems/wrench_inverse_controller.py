@@ -29,12 +29,8 @@ from eddy_drake.layouts import (
 )
 from eddy_drake.objects import sphere_mass_matrix_diagonal
 
-_SOLVERS = {
-    ("wrench", "continuous"): inverse.solve_wrench,
-    ("wrench", "discrete"): inverse.solve_wrench_discrete,
-    ("inverse_dynamics", "continuous"): inverse.solve_acceleration,
-    ("inverse_dynamics", "discrete"): inverse.solve_acceleration_discrete,
-}
+#: The models of the sources the controller can invert: Eqs. 2-16, or the Pham-2021 restriction.
+MODELS = ("continuous", "discrete")
 
 
 class WrenchInverseController(LeafSystem):
@@ -69,16 +65,16 @@ class WrenchInverseController(LeafSystem):
         added_mass_diagonal: known extra mass (the raft), added to Eq. 19 (inverse dynamics).
         nominal_mass_diagonal: the wrench policy's scaling of the PD acceleration.
         active: boolean mask of usable sources (None: all).
-        planar: the 3-DOF tank (the object's z is the water surface).
+        planar: the 3-DOF tank (the object's z is the water surface; ``inverse.InverseModel``).
         drag: if given, the known drag (Eq. 24) is fed forward.
         orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
             -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
         """
         super().__init__()
-        if (policy, model) not in _SOLVERS:
+        if policy not in inverse.POLICIES or model not in MODELS:
             raise ValueError(
-                f"policy/model: expected policy in ['inverse_dynamics', 'wrench'] and model in "
-                f"['continuous', 'discrete'] (got {policy!r}, {model!r})"
+                f"policy/model: expected policy in {sorted(inverse.POLICIES)} and model in "
+                f"{list(MODELS)} (got {policy!r}, {model!r})"
             )
         if orientation_mode not in ORIENTATION_MODES:
             raise ValueError(
@@ -86,14 +82,20 @@ class WrenchInverseController(LeafSystem):
                 f"(got {orientation_mode!r})"
             )
         self._orientation_mode = orientation_mode
-        self._solve = _SOLVERS[(policy, model)]
         self._policy = policy
-        self._sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        # Everything of Eq. 17/18 that does not change between control steps, validated once.
+        self._inverse_model = inverse.InverseModel(
+            np.asarray(source_positions, dtype=float).reshape(-1, 3),
+            weights,
+            policy=policy,
+            discrete=model == "discrete",
+            max_dipole=max_dipole,
+            frequency_hz=frequency_hz,
+            coefficients=coefficients,
+            active=None if active is None else np.asarray(active, dtype=bool),
+            planar=planar,
+        )
         self._gains = gains
-        self._weights = np.asarray(weights, dtype=float)
-        self._max_dipole = float(max_dipole)
-        self._frequency = float(frequency_hz)
-        self._coefficients = coefficients
         self._density = float(density)
         self._added_mass = (
             np.zeros(6)
@@ -103,7 +105,6 @@ class WrenchInverseController(LeafSystem):
         self._nominal_mass = (
             np.ones(6) if nominal_mass_diagonal is None else np.asarray(nominal_mass_diagonal)
         )
-        self._active = None if active is None else np.asarray(active, dtype=bool)
         self._planar = planar
         self._drag = drag
         # Instrumentation only (wall-clock solve times for the summary), not dynamic state: it is
@@ -136,47 +137,26 @@ class WrenchInverseController(LeafSystem):
             acceleration = pd_acceleration(
                 state, desired, self._gains, self._planar, self._orientation_mode
             )
-            position = state[POSITION].copy()
+            position = state[POSITION]
             velocity = state[VELOCITY]
             drag = None if self._drag is None else drag_wrench(velocity, self._drag)
-            if self._planar:
-                position[2] = 0.0
-                if drag is not None:
-                    drag[2:5] = 0.0
-            common = dict(
-                max_dipole=self._max_dipole,
-                frequency_hz=self._frequency,
-                coefficients=self._coefficients,
-                active=self._active,
-            )
+            if self._planar and drag is not None:
+                drag[2:5] = 0.0
             started = time.perf_counter()
             try:
                 if self._policy == "wrench":
                     target = self._nominal_mass * acceleration
                     if drag is not None:
                         target = target - drag
-                    result = self._solve(
-                        self._sources,
-                        position,
-                        target,
-                        self._weights,
-                        radius,
-                        conductivity,
-                        **common,
+                    result = inverse.solve(
+                        self._inverse_model, position, target, radius, conductivity
                     )
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
                     if drag is not None:
                         acceleration = acceleration - drag / mass
-                    result = self._solve(
-                        self._sources,
-                        position,
-                        acceleration,
-                        self._weights,
-                        radius,
-                        conductivity,
-                        mass,
-                        **common,
+                    result = inverse.solve(
+                        self._inverse_model, position, acceleration, radius, conductivity, mass
                     )
                 command[0:4] = (
                     result.source_index,

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from eddy_drake import inverse
+from eddy_drake import inverse, inverse_kernels
 from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL, sphere_mass_matrix_diagonal
 from eddy_drake.sources import equidistant_layout, tank_layout
 from eddy_drake.wrench_model import (
@@ -115,20 +115,27 @@ def random_case(rng, layout=None, policy=None, kind=None):
     }
 
 
-def solve(case, discrete=False, **options):
-    args = (
+def model_of(case, discrete=False, **options):
+    """The InverseModel of a case (options: InverseModel fields such as max_dipole, active)."""
+    return inverse.InverseModel(
         case["source_positions"],
+        case["weights"],
+        policy="wrench" if case["policy"] == "wrench" else "inverse_dynamics",
+        discrete=discrete,
+        coefficients=COEFFICIENTS,
+        **options,
+    )
+
+
+def solve(case, discrete=False, **options):
+    return inverse.solve(
+        model_of(case, discrete, **options),
         case["object_position"],
         case["target"],
-        case["weights"],
         case["radius"],
         case["conductivity"],
+        case["mass_matrix"],
     )
-    if case["policy"] == "wrench":
-        solver = inverse.solve_wrench_discrete if discrete else inverse.solve_wrench
-        return solver(*args, **options)
-    solver = inverse.solve_acceleration_discrete if discrete else inverse.solve_acceleration
-    return solver(*args, case["mass_matrix"], **options)
 
 
 def weighted_target(case):
@@ -228,17 +235,14 @@ def reference_optimum(case, grid=3000, starts=4, rounds=9):
 
 
 def prepare(case):
-    args = (
-        case["source_positions"],
+    return inverse.prepare(
+        model_of(case),
         case["object_position"],
         case["target"],
-        case["weights"],
         case["radius"],
         case["conductivity"],
+        case["mass_matrix"],
     )
-    if case["policy"] == "wrench":
-        return inverse.prepare_wrench_problem(*args)
-    return inverse.prepare_acceleration_problem(*args, case["mass_matrix"])
 
 
 def pulled_back_cost(case, problem, v, tangents, saturated, d):
@@ -262,8 +266,8 @@ def test_reduced_cost_derivatives_match_finite_differences():
         # a skewed (not orthonormal) tangent basis: the derivatives hold for any basis
         tangents = np.column_stack([first, 0.3 * first + 0.8 * second])
         for saturated in (0.0, 1.0):
-            f, s, gradient, hessian = inverse.reduced_cost_derivatives(
-                problem.stacked[:1], v[None], tangents[None], np.array([saturated])
+            f, s, gradient, hessian = inverse_kernels.reduced_cost_derivatives(
+                problem.stacked, 0, v, tangents, saturated
             )
 
             pulled_back = functools.partial(pulled_back_cost, case, problem, v, tangents, saturated)
@@ -288,18 +292,18 @@ def test_reduced_cost_derivatives_match_finite_differences():
                 ]
                 for i in range(2)
             ]
-            assert f[0] == pytest.approx(pulled_back(np.zeros(2)), rel=1e-9, abs=1e-12)
+            assert f == pytest.approx(pulled_back(np.zeros(2)), rel=1e-9, abs=1e-12)
             tolerance = 1e-5 * max(1e-2, np.abs(hessian).max())
-            np.testing.assert_allclose(gradient[0], numeric_gradient, atol=tolerance)
-            np.testing.assert_allclose(hessian[0], numeric_hessian, atol=tolerance)
+            np.testing.assert_allclose(gradient, numeric_gradient, atol=tolerance)
+            np.testing.assert_allclose(hessian, numeric_hessian, atol=tolerance)
             if saturated:
-                assert s[0] == 1.0
+                assert s == 1.0
             # one tangent (a great circle, as on the baseline's equator): the same numbers
-            _, _, gradient_1, hessian_1 = inverse.reduced_cost_derivatives(
-                problem.stacked[:1], v[None], tangents[None, :, :1], np.array([saturated])
+            _, _, gradient_1, hessian_1 = inverse_kernels.reduced_cost_derivatives(
+                problem.stacked, 0, v, tangents[:, :1], saturated
             )
-            assert gradient_1[0, 0] == pytest.approx(gradient[0, 0], rel=1e-12, abs=1e-15)
-            assert hessian_1[0, 0, 0] == pytest.approx(hessian[0, 0, 0], rel=1e-12, abs=1e-15)
+            assert gradient_1[0] == pytest.approx(gradient[0], rel=1e-12, abs=1e-15)
+            assert hessian_1[0, 0] == pytest.approx(hessian[0, 0], rel=1e-12, abs=1e-15)
 
 
 def test_scaled_residual_jacobian_matches_finite_differences():
@@ -384,11 +388,12 @@ def test_acceleration_policy_is_the_wrench_policy_with_transformed_weights():
         if mass is None:
             continue
         by_acceleration = solve(case)
-        by_wrench = inverse.solve_wrench(
-            case["source_positions"],
+        by_wrench = inverse.solve(
+            inverse.InverseModel(
+                case["source_positions"], case["weights"] / mass**2, coefficients=COEFFICIENTS
+            ),
             case["object_position"],
             mass * case["target"],
-            case["weights"] / mass**2,
             case["radius"],
             case["conductivity"],
         )
@@ -409,15 +414,8 @@ def test_bounds_are_respected_and_an_unreachable_target_saturates():
     # A force straight away from the only source, far beyond what it can do: full strength on
     # the axis that pushes hardest along rho.
     positions = np.array([[0.0, 0.0, -0.1], [0.3, 0.0, 0.0]])
-    result = inverse.solve_wrench(
-        positions,
-        np.zeros(3),
-        [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
-        [1, 1, 1, 0, 0, 0],
-        0.02,
-        5.8e7,
-        active=np.array([True, False]),
-    )
+    model = inverse.InverseModel(positions, [1, 1, 1, 0, 0, 0], active=np.array([True, False]))
+    result = inverse.solve(model, np.zeros(3), [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], 0.02, 5.8e7)
     assert result.saturated and result.dipole_strength == 40.0 and result.source_index == 0
     assert result.wrench[2] > 0.0 and result.source_costs[1] == np.inf
 
@@ -434,18 +432,24 @@ def test_active_mask_excludes_failed_sources():
         case["conductivity"],
         coefficients=COEFFICIENTS,
     )
-    args = (positions, case["object_position"], target, case["weights"], case["radius"])
-    assert inverse.solve_wrench(*args, case["conductivity"]).source_index == 2
+
+    def solve_with(active):
+        model = inverse.InverseModel(positions, case["weights"], active=active)
+        return inverse.solve(
+            model, case["object_position"], target, case["radius"], case["conductivity"]
+        )
+
+    assert solve_with(None).source_index == 2
     active = np.array([True, True, False, True])
-    result = inverse.solve_wrench(*args, case["conductivity"], active=active)
+    result = solve_with(active)
     assert result.source_index != 2 and np.isinf(result.source_costs[2])
     assert result.cost > 1e-6 * result.target_cost  # the exact producer is gone
     only = np.array([False, False, False, True])
-    assert inverse.solve_wrench(*args, case["conductivity"], active=only).source_index == 3
+    assert solve_with(only).source_index == 3
     with pytest.raises(ValueError, match="active"):
-        inverse.solve_wrench(*args, case["conductivity"], active=np.zeros(4, dtype=bool))
+        solve_with(np.zeros(4, dtype=bool))
     with pytest.raises(ValueError, match="active"):
-        inverse.solve_wrench(*args, case["conductivity"], active=[1, 0, 1, 1])
+        solve_with([1, 0, 1, 1])
 
 
 @pytest.mark.parametrize("discrete", [False, True])
@@ -464,9 +468,8 @@ def test_zero_target_or_zero_weights_give_zero_dipole(discrete):
 
 def test_a_target_no_source_can_help_with_gives_zero_dipole():
     # Every source repels: a pure pull towards a single source cannot be helped by any axis.
-    result = inverse.solve_wrench(
-        [[0.0, 0.0, -0.1]], np.zeros(3), [0.0, 0.0, -1.0, 0, 0, 0], [1, 1, 1, 0, 0, 0], 0.02, 5.8e7
-    )
+    model = inverse.InverseModel([[0.0, 0.0, -0.1]], [1, 1, 1, 0, 0, 0])
+    result = inverse.solve(model, np.zeros(3), [0.0, 0.0, -1.0, 0, 0, 0], 0.02, 5.8e7)
     assert result.dipole_strength == 0.0
     assert result.cost == pytest.approx(result.target_cost)
 
@@ -514,64 +517,71 @@ def test_discrete_baseline_finds_its_own_optimum():
 # ---------------------------------------------------------------------------------------------
 
 
+GOOD = {
+    "source_positions": equidistant_layout(4, 0.1).positions,
+    "weights": np.ones(6),
+    "object_position": np.array([0.01, 0.0, 0.0]),
+    "desired": np.array([1e-4, 0, 0, 0, 0, 1e-6]),
+    "radius": 0.02,
+    "conductivity": 5.8e7,
+    "mass_matrix": np.full(6, 0.3),
+}
+MODEL_FIELDS = ("source_positions", "weights")
+CALL_ARGUMENTS = ("object_position", "desired", "radius", "conductivity")
+
+
+def solve_arguments(arguments, policy="wrench", discrete=False, **model_options):
+    """inverse.solve on GOOD with some entries replaced (the model built inside, so that its
+    validation is exercised too)."""
+    model = inverse.InverseModel(
+        *[arguments[key] for key in MODEL_FIELDS],
+        policy=policy,
+        discrete=discrete,
+        **model_options,
+    )
+    mass = arguments["mass_matrix"] if policy == "inverse_dynamics" else None
+    return inverse.solve(model, *[arguments[key] for key in CALL_ARGUMENTS], mass)
+
+
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_inputs_raise_value_error_naming_the_argument(bad):
-    positions = equidistant_layout(4, 0.1).positions
-    good = {
-        "source_positions": positions,
-        "object_position": np.array([0.01, 0.0, 0.0]),
-        "desired": np.array([1e-4, 0, 0, 0, 0, 1e-6]),
-        "weights": np.ones(6),
-        "radius": 0.02,
-        "conductivity": 5.8e7,
-        "mass_matrix": np.full(6, 0.3),
-    }
-    for name in good:
-        for policy in ("wrench", "acceleration"):
+    for name in GOOD:
+        for policy in inverse.POLICIES:
             if name == "mass_matrix" and policy == "wrench":
                 continue
-            arguments = {key: np.array(value, dtype=float) for key, value in good.items()}
-            arguments[name] = np.array(arguments[name], dtype=float)
+            arguments = {key: np.array(value, dtype=float) for key, value in GOOD.items()}
             arguments[name].flat[0] = bad
-            expected = {"desired": f"desired_{policy}"}.get(name, name)
-            call_args = [arguments[key] for key in list(good)[:6]]
-            with pytest.raises(ValueError, match=expected):
-                if policy == "wrench":
-                    inverse.solve_wrench(*call_args)
-                else:
-                    inverse.solve_acceleration(*call_args, arguments["mass_matrix"])
-            with pytest.raises(ValueError, match=expected):
-                if policy == "wrench":
-                    inverse.solve_wrench_discrete(*call_args)
-                else:
-                    inverse.solve_acceleration_discrete(*call_args, arguments["mass_matrix"])
+            for discrete in (False, True):
+                with pytest.raises(ValueError, match=name):
+                    solve_arguments(arguments, policy, discrete)
     for option in ("max_dipole", "frequency_hz"):
         with pytest.raises(ValueError, match=option):
-            inverse.solve_wrench(*[good[key] for key in list(good)[:6]], **{option: bad})
+            solve_arguments(GOOD, **{option: bad})
 
 
 def test_invalid_inputs_raise_value_error_naming_the_argument():
     positions = equidistant_layout(3, 0.1).positions
-    obj, desired, weights = np.zeros(3), np.array([1e-4, 0, 0, 0, 0, 0]), np.ones(6)
     cases = [
-        ("radius", (positions, obj, desired, weights, -0.02, 5.8e7), {}),
-        ("radius", (positions, obj, desired, weights, 0.0, 5.8e7), {}),
-        ("conductivity", (positions, obj, desired, weights, 0.02, 0.0), {}),
-        ("weights", (positions, obj, desired, -weights, 0.02, 5.8e7), {}),
-        ("weights", (positions, obj, desired, weights[:5], 0.02, 5.8e7), {}),
-        ("desired_wrench", (positions, obj, desired[:3], weights, 0.02, 5.8e7), {}),
-        ("object_position", (positions, obj[:2], desired, weights, 0.02, 5.8e7), {}),
-        ("source_positions", (positions[:, :2], obj, desired, weights, 0.02, 5.8e7), {}),
-        ("source_positions", (positions, positions[0], desired, weights, 0.02, 5.8e7), {}),
-        ("source_positions", (positions, obj, desired, weights, 0.2, 5.8e7), {}),
-        ("max_dipole", (positions, obj, desired, weights, 0.02, 5.8e7), {"max_dipole": 0.0}),
-        ("coefficients", (positions, obj, desired, weights, 0.02, 5.8e7), {"coefficients": "x"}),
-        ("desired_wrench", (positions, obj, ["a"] * 6, weights, 0.02, 5.8e7), {}),
+        ("radius", {"radius": -0.02}, {}),
+        ("radius", {"radius": 0.0}, {}),
+        ("conductivity", {"conductivity": 0.0}, {}),
+        ("weights", {"weights": -np.ones(6)}, {}),
+        ("weights", {"weights": np.ones(5)}, {}),
+        ("desired", {"desired": np.zeros(3)}, {}),
+        ("desired", {"desired": ["a"] * 6}, {}),
+        ("object_position", {"object_position": np.zeros(2)}, {}),
+        ("source_positions", {"source_positions": positions[:, :2]}, {}),
+        ("source_positions", {"object_position": positions[0]}, {}),  # inside the sphere
+        ("source_positions", {"radius": 0.2}, {}),
+        ("max_dipole", {}, {"max_dipole": 0.0}),
+        ("coefficients", {}, {"coefficients": "x"}),
+        ("policy", {}, {"policy": "acceleration"}),
+        ("planar", {}, {"planar": "yes"}),
     ]
-    for name, args, options in cases:
+    for name, replaced, options in cases:
+        arguments = {**GOOD, "source_positions": positions, **replaced}
         with pytest.raises(ValueError, match=name):
-            inverse.solve_wrench(*args, **options)
-    base = (positions, obj, desired, weights, 0.02, 5.8e7)
+            solve_arguments(arguments, **options)
     for mass, message in [
         (np.full(6, -1.0), "mass_matrix"),
         (np.ones(5), "mass_matrix"),
@@ -580,7 +590,37 @@ def test_invalid_inputs_raise_value_error_naming_the_argument():
         (None, "mass_matrix"),
     ]:
         with pytest.raises(ValueError, match=message):
-            inverse.solve_acceleration(*base, mass)
+            solve_arguments(dict(GOOD, mass_matrix=mass), "inverse_dynamics")
+    # the wrench policy takes no mass matrix, and a model is required
+    model = inverse.InverseModel(GOOD["source_positions"], GOOD["weights"])
+    with pytest.raises(ValueError, match="mass_matrix"):
+        inverse.solve(model, *[GOOD[key] for key in CALL_ARGUMENTS], GOOD["mass_matrix"])
+    with pytest.raises(ValueError, match="model"):
+        inverse.solve(None, *[GOOD[key] for key in CALL_ARGUMENTS])
+
+
+def test_model_is_frozen_and_planar_weighs_the_plane_only():
+    rng = np.random.default_rng(12)
+    case = random_case(rng, "tank", "wrench", "random")
+    weights = np.ones(6)
+    model = inverse.InverseModel(case["source_positions"], weights, planar=True)
+    np.testing.assert_array_equal(model.weights, [1, 1, 0, 0, 0, 1])
+    with pytest.raises(ValueError):  # read-only copies
+        model.weights[0] = 2.0
+    weights[0] = 5.0  # the caller's array is not referenced
+    assert model.weights[0] == 1.0
+    with pytest.raises(AttributeError):
+        model.max_dipole = 1.0
+    # planar: the object's z is taken as 0 (the water surface) and only fx, fy, tau_z count
+    lifted = case["object_position"] + [0.0, 0.0, 0.004]
+    planar = inverse.solve(model, lifted, case["target"], case["radius"], case["conductivity"])
+    flat_model = inverse.InverseModel(case["source_positions"], [1, 1, 0, 0, 0, 1])
+    flat = inverse.solve(
+        flat_model, case["object_position"], case["target"], case["radius"], case["conductivity"]
+    )
+    assert planar.cost == pytest.approx(flat.cost, rel=1e-12)
+    assert planar.source_index == flat.source_index
+    np.testing.assert_allclose(planar.wrench, flat.wrench, rtol=1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -603,15 +643,12 @@ def quality_cases():
     return tuple(cases)
 
 
-@pytest.mark.parametrize("backend", inverse.BACKENDS)
-def test_quality_against_dense_reference(backend):
+def test_quality_against_dense_reference():
     """>= 99% of random states within 1e-4 ||Q^1/2 y||^2 of the global optimum."""
-    if backend not in available_backends():
-        pytest.fail(f"backend {backend!r} not available here (is numba installed?)")
     gaps, covered = [], set()
     for case, reference in quality_cases():
         covered.add((case["layout"], case["policy"], case["kind"] == "reachable"))
-        result = solve(case, backend=backend)
+        result = solve(case)
         gaps.append((result.cost - reference) / result.target_cost)
     gaps = np.array(gaps)
     assert len(covered) == 2 * 2 * len(LAYOUTS)  # every layout x policy x (un)reachable
@@ -621,39 +658,29 @@ def test_quality_against_dense_reference(backend):
 
 
 # ---------------------------------------------------------------------------------------------
-# Backends.
+# The compiled kernel.
 # ---------------------------------------------------------------------------------------------
 
 
-def available_backends():
-    return inverse.BACKENDS if inverse.DEFAULT_BACKEND == "numba" else ("numpy",)
-
-
-def test_default_backend_is_compiled_and_import_does_not_compile():
-    # numba is a dependency (pyproject.toml), so it is the default; importing the module must
-    # neither import numba nor compile (that happens on the first solve).
-    assert inverse.DEFAULT_BACKEND == "numba"
+def test_import_does_not_compile():
+    # numba is imported, and the kernel compiled or loaded, on the first solve, not at import.
     code = "import sys, eddy_drake.inverse; assert 'numba' not in sys.modules, 'numba imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 @pytest.mark.parametrize("discrete", [False, True])
-def test_both_backends_meet_the_behavioural_checks_on_a_known_command(discrete):
+def test_a_hand_picked_command_comes_back(discrete):
     # A reachable target from a hand-picked command: source 1 of a tetrahedron at m = 30 with the
-    # axis along x; both backends give back (nearly) zero cost; the discrete one whenever the
-    # axis is at theta = 90 degrees from rho, which it is here (object at the centre, rho = -P_1).
+    # axis along x; it comes back at (nearly) zero cost, for the discrete model too, because the
+    # axis is at theta = 90 degrees from rho (object at the centre, rho = -P_1).
     positions = equidistant_layout(4, 0.1).positions
     rho = -positions[1]
     axis = np.cross(rho, [0.0, 0.0, 1.0])
     axis = axis / np.linalg.norm(axis)
     target = sphere_wrench(rho, axis, 30.0, 0.02, 5.8e7, coefficients=COEFFICIENTS)
-    weights = np.ones(6)
-    solver = inverse.solve_wrench_discrete if discrete else inverse.solve_wrench
-    for backend in available_backends():
-        result = solver(positions, np.zeros(3), target, weights, 0.02, 5.8e7, backend=backend)
-        assert result.cost <= 1e-6 * result.target_cost
-        assert result.source_index == 1
-        assert result.dipole_strength == pytest.approx(30.0, rel=1e-3)
-        assert abs(result.omega_hat @ axis) == pytest.approx(1.0, abs=1e-3)
-    with pytest.raises(ValueError, match="backend"):
-        solver(positions, np.zeros(3), target, weights, 0.02, 5.8e7, backend="fortran")
+    model = inverse.InverseModel(positions, np.ones(6), discrete=discrete)
+    result = inverse.solve(model, np.zeros(3), target, 0.02, 5.8e7)
+    assert result.cost <= 1e-6 * result.target_cost
+    assert result.source_index == 1
+    assert result.dipole_strength == pytest.approx(30.0, rel=1e-3)
+    assert abs(result.omega_hat @ axis) == pytest.approx(1.0, abs=1e-3)
