@@ -30,7 +30,9 @@ def _inverse_kernel_extensions() -> list:
         from eddy_drake import inverse_kernels
         from eddy_drake.inverse import kernel_source_digest
     except Exception as error:  # noqa: BLE001 - any failure leaves the JIT, which always works
-        print(f"eddy_drake: not building the ahead-of-time inverse kernel ({error})", file=sys.stderr)
+        print(
+            f"eddy_drake: not building the ahead-of-time inverse kernel ({error})", file=sys.stderr
+        )
         return []
     compiler = CC("_inverse_aot", source_module="eddy_drake.inverse_kernels")
     compiler.export("solve", inverse_kernels.SIGNATURE)(inverse_kernels.solve_python)

@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -211,10 +212,16 @@ def kernel_source_digest() -> int:
 
 def _kernel():
     """The compiled ``inverse_kernels.solve``: the ahead-of-time build where it is present and
-    built from the current source, else numba's JIT (imported and compiled on first use)."""
+    built from the current source, else numba's JIT (imported and compiled on first use).
+    EDDY_DRAKE_INVERSE_KERNEL=jit forces the JIT (to compare the two)."""
     global _KERNEL, kernel_origin
     if _KERNEL is None:
+        choice = os.environ.get("EDDY_DRAKE_INVERSE_KERNEL", "auto")
+        if choice not in ("auto", "jit"):
+            raise ValueError(f"EDDY_DRAKE_INVERSE_KERNEL: 'auto' or 'jit' (got {choice!r})")
         try:
+            if choice == "jit":
+                raise ImportError("EDDY_DRAKE_INVERSE_KERNEL=jit")
             from eddy_drake import _inverse_aot
         except ImportError:  # not built (a plain checkout, or no compiler at install)
             _inverse_aot = None

@@ -7,8 +7,12 @@ so the cost is a quadratic in m^2), and zooms in around the best few grid axes o
 """
 
 import functools
+import json
+import os
 import subprocess
 import sys
+import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -684,3 +688,67 @@ def test_a_hand_picked_command_comes_back(discrete):
     assert result.source_index == 1
     assert result.dipole_strength == pytest.approx(30.0, rel=1e-3)
     assert abs(result.omega_hat @ axis) == pytest.approx(1.0, abs=1e-3)
+
+
+KERNEL_RUN = """
+import json, sys
+import numpy as np
+from eddy_drake import inverse
+from eddy_drake.sources import equidistant_layout, tank_layout
+rng = np.random.default_rng(3)
+rows = []
+for discrete in (False, True):
+    for positions in (equidistant_layout(5, 0.1).positions, tank_layout().positions):
+        model = inverse.InverseModel(positions, rng.uniform(0.5, 2.0, 6), discrete=discrete)
+        for _ in range(5):
+            target = rng.normal(size=6) * [1e-4, 1e-4, 1e-4, 1e-6, 1e-6, 1e-6]
+            result = inverse.solve(model, [0.01, -0.02, 0.0], target, 0.02, 5.8e7)
+            rows.append([result.source_index, result.dipole_strength, *result.omega_hat, result.cost])
+print(json.dumps({"origin": inverse.kernel_origin, "numba": "numba" in sys.modules, "rows": rows}))
+"""
+
+
+def run_kernel(**variables):
+    environment = dict(os.environ, **variables)
+    output = subprocess.run(
+        [sys.executable, "-c", KERNEL_RUN],
+        env=environment,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return json.loads(output.strip().splitlines()[-1])
+
+
+def test_the_ahead_of_time_module_is_used_where_built_and_agrees_with_the_jit():
+    # setup.py builds eddy_drake._inverse_aot at install; in a plain checkout there is none and
+    # both runs below use the JIT.  Either way the default must equal the forced JIT.
+    built = list(Path(inverse.__file__).parent.glob("_inverse_aot*"))
+    default = run_kernel()
+    jit = run_kernel(EDDY_DRAKE_INVERSE_KERNEL="jit")
+    assert jit["origin"] == "jit" and jit["numba"]
+    if built:
+        assert default["origin"] == "ahead-of-time", built
+        assert not default["numba"]  # the built module needs no numba at run time
+    else:
+        assert default["origin"] == "jit"
+    np.testing.assert_allclose(default["rows"], jit["rows"], rtol=1e-12, atol=1e-300)
+
+
+def test_a_stale_ahead_of_time_module_is_not_used(monkeypatch):
+    import eddy_drake
+
+    stale = types.ModuleType("eddy_drake._inverse_aot")
+    stale.source_digest = lambda: inverse.kernel_source_digest() ^ 1
+    stale.solve = None
+    monkeypatch.setitem(sys.modules, "eddy_drake._inverse_aot", stale)
+    monkeypatch.setattr(eddy_drake, "_inverse_aot", stale, raising=False)
+    monkeypatch.setattr(inverse, "_KERNEL", None)
+    monkeypatch.setattr(inverse, "kernel_origin", None)
+    with pytest.warns(RuntimeWarning, match="another version of inverse_kernels.py"):
+        kernel = inverse._kernel()
+    assert inverse.kernel_origin == "jit" and kernel is not None
+    monkeypatch.setenv("EDDY_DRAKE_INVERSE_KERNEL", "fortran")
+    monkeypatch.setattr(inverse, "_KERNEL", None)
+    with pytest.raises(ValueError, match="EDDY_DRAKE_INVERSE_KERNEL"):
+        inverse._kernel()
