@@ -287,7 +287,7 @@ class InverseModel:
         if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
             raise ValueError(f"source_positions: expected shape (n, 3), got {positions.shape}")
         _check_finite((("source_positions", positions),))
-        weights = _float_array("weights", self.weights, (6,))
+        weights = _float_array("weights", self.weights, (6,)).copy()
         _check_finite((("weights", weights),))
         if (weights < 0.0).any():
             raise ValueError(f"weights: the diagonal of Q must be >= 0 (got {weights!r})")

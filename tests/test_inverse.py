@@ -613,6 +613,9 @@ def test_model_is_frozen_and_planar_weighs_the_plane_only():
         model.weights[0] = 2.0
     weights[0] = 5.0  # the caller's array is not referenced
     assert model.weights[0] == 1.0
+    caller = np.ones(6)
+    inverse.InverseModel(case["source_positions"], caller).weights  # noqa: B018
+    caller[0] = 2.0  # and stays writable
     with pytest.raises(AttributeError):
         model.max_dipole = 1.0
     # planar: the object's z is taken as 0 (the water surface) and only fx, fy, tau_z count
