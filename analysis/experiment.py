@@ -36,8 +36,14 @@ def sweep_folder(out: Path, name: str) -> Path:
     return Path(out) / "sweeps" / name
 
 
-def run_trials(name: str, trials: list[Trial], args: argparse.Namespace) -> list[dict]:
-    """The trials' ``labels | result`` in order, computed (or reused) through the sweep runner."""
+def run_trials(
+    name: str, trials: list[Trial], args: argparse.Namespace, report: dict | None = None
+) -> list[dict]:
+    """The trials' ``labels | result`` in order, computed (or reused) through the sweep runner.
+
+    ``report`` ({"by": [labels], "metrics": [fields]}) is what ``eddy-drake sweep OUT/sweeps/NAME
+    --report`` tabulates, e.g. while a long run is under way.
+    """
     return sweep.results(
         trials,
         sweep_folder(args.out, name),
@@ -45,4 +51,5 @@ def run_trials(name: str, trials: list[Trial], args: argparse.Namespace) -> list
         workers=getattr(args, "workers", 1),
         address=getattr(args, "address", None),
         description=name,
+        spec={"name": name, "report": report} if report else None,
     )

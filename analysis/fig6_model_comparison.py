@@ -67,6 +67,7 @@ SETTLED_HOLD_S = 100.0
 TORQUE_WEIGHT = 1000.0
 LOG_PERIOD_S = 0.5
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+PATH_KEYS = ("position_path_length", "orientation_path_length")
 
 
 def sample_poses(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +152,8 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
 
 
 def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Trial]:
-    """Every (source count, model, pose) trial: one seeded set of poses for all configurations."""
+    """Every (pose, source count, model) trial: one seeded set of poses for all configurations,
+    pose-major, so that a partial run (a long sweep stopped midway) has all four per pose."""
     positions, rotation_vectors = sample_poses(trials, seed)
     return [
         Trial(
@@ -162,9 +164,9 @@ def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Tr
             kwargs={"hold_s": hold},
             labels={"count": count, "model": model, "pose_index": k},
         )
+        for k in range(trials)
         for count in SOURCE_COUNTS
         for model in MODELS
-        for k in range(trials)
     ]
 
 
@@ -374,7 +376,8 @@ def main(argv=None) -> Path:
     hold = min(SETTLED_HOLD_S, duration / 3.0)
     jobs = make_trials(trials, duration, args.seed, hold)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    results = run_trials(NAME, jobs, args)
+    table = {"by": ["count", "model"], "metrics": [*PATH_KEYS, "settling_time_s"]}
+    results = run_trials(NAME, jobs, args, report=table)
     summary = summarise(results)
     args.out.mkdir(parents=True, exist_ok=True)
     png = args.out / f"{NAME}.png"

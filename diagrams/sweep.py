@@ -464,6 +464,7 @@ def results(
     address: str | None = None,
     description: str = "trials",
     progress: bool = True,
+    spec: dict | None = None,
 ) -> list[dict]:
     """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
     timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
@@ -479,6 +480,7 @@ def results(
         address=address,
         progress=progress,
         description=description,
+        spec=spec,
     )
     entries = {}
     for key in stats["keys"]:
