@@ -49,6 +49,8 @@ zero dipole and zero currents, never a current over a limit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from eddy_drake import layouts
@@ -194,6 +196,47 @@ def limited_dipole_strength(
     return min(strength, cap)
 
 
+def _unit_basis_and_cap(axis, rotation, limits: OmnimagnetLimits, frequency_hz):
+    """Scalar fast path of ``rotation_plane_basis`` + ``max_dipole_strength`` for one unit axis:
+    (u, v, cap) with the same formulas in plain floats (the driver runs this at every command,
+    where numpy's per-call overhead on 3-vectors was most of its cost).  ``axis`` unit (3,)."""
+    w0, w1, w2 = float(axis[0]), float(axis[1]), float(axis[2])
+    a0, a1, a2 = (float(c) for c in PHASE_POLE)
+    b0, b1, b2 = (float(c) for c in PHASE_REFERENCE)
+    along = w0 * b0 + w1 * b1 + w2 * b2
+    denominator = 1.0 + (w0 * a0 + w1 * a1 + w2 * a2)
+    if denominator < 1e-6:  # Gram-Schmidt fallback next to the singular axis
+        u0, u1, u2 = b0 - along * w0, b1 - along * w1, b2 - along * w2
+    else:
+        scale = along / denominator
+        u0, u1, u2 = b0 - scale * (a0 + w0), b1 - scale * (a1 + w1), b2 - scale * (a2 + w2)
+    dot = u0 * w0 + u1 * w1 + u2 * w2
+    u0, u1, u2 = u0 - dot * w0, u1 - dot * w1, u2 - dot * w2
+    norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    u0, u1, u2 = u0 / norm, u1 / norm, u2 / norm
+    v0, v1, v2 = w1 * u2 - w2 * u1, w2 * u0 - w0 * u2, w0 * u1 - w1 * u0
+    r = rotation
+    # a = R^T u, b = R^T v: the basis in the magnet's frame.
+    ma = [r[0][k] * u0 + r[1][k] * u1 + r[2][k] * u2 for k in range(3)]
+    mb = [r[0][k] * v0 + r[1][k] * v1 + r[2][k] * v2 for k in range(3)]
+    alpha = limits.dipole_per_current
+    amplitude_limit = float(coil_amplitude_limit(limits, frequency_hz))
+    coil_cap = math.inf
+    for k in range(3):
+        unit = math.hypot(ma[k], mb[k]) / alpha
+        if unit > 0.0:
+            coil_cap = min(coil_cap, amplitude_limit / unit)
+    peak = 0.0
+    for s0, s1, s2 in _SUPPLY_SIGNS.tolist():
+        peak = max(
+            peak,
+            math.hypot(s0 * ma[0] + s1 * ma[1] + s2 * ma[2], s0 * mb[0] + s1 * mb[1] + s2 * mb[2]),
+        )
+    supply_cap = limits.max_supply_current / (peak / alpha) if peak > 0.0 else math.inf
+    cap = min(min(coil_cap, supply_cap) * _SAFETY, float(limits.max_dipole))
+    return np.array([u0, u1, u2]), np.array([v0, v1, v2]), cap
+
+
 def _enforce_instantaneous_limits(currents: np.ndarray, limits: OmnimagnetLimits) -> np.ndarray:
     """Last line of defence: scales a current vector down if any instantaneous limit is exceeded.
 
@@ -253,12 +296,16 @@ def drive_outputs(
         sin_psi = np.sin(psi)
         axis = np.array([sin_psi * np.cos(xi), sin_psi * np.sin(xi), np.cos(psi)])  # Eq. 8
         rotation = layout.orientations[index]
-        strength = limited_dipole_strength(
-            command[layouts.COMMAND_DIPOLE], axis, rotation, limits, limits.frequency_hz
-        )
+        requested = float(command[layouts.COMMAND_DIPOLE])
+        strength = 0.0
+        if requested > 0.0:  # finite: checked above; the axis is unit by construction (Eq. 8)
+            u, v, cap = _unit_basis_and_cap(axis, rotation.tolist(), limits, limits.frequency_hz)
+            strength = min(requested, cap)
         if strength > 0.0:
             dipole_commands[index] = [strength, *axis, limits.frequency_hz]
-            dipole = rotating_dipole(strength, axis, limits.frequency_hz, time)
+            # rotating_dipole's m (u cos 2 pi f t + v sin 2 pi f t) with the u, v above.
+            phase = 2.0 * math.pi * float(limits.frequency_hz) * float(time)
+            dipole = strength * (u * math.cos(phase) + v * math.sin(phase))
             currents[index] = _enforce_instantaneous_limits(
                 coil_currents(dipole, rotation, limits.dipole_per_current), limits
             )

@@ -1,0 +1,56 @@
+"""The hot paths' scalar shortcuts agree with the vectorised reference formulas they replace."""
+
+import numpy as np
+
+from eddy_drake import layouts, omnimagnet
+from eddy_drake.sources import OmnimagnetLimits, equidistant_layout, tank_layout
+
+
+def _reference_drive(command, time, layout, limits):
+    """drive_outputs' active-source result from the public vectorised functions."""
+    index = int(command[layouts.COMMAND_SOURCE])
+    psi, xi = command[layouts.COMMAND_PSI], command[layouts.COMMAND_XI]
+    axis = np.array([np.sin(psi) * np.cos(xi), np.sin(psi) * np.sin(xi), np.cos(psi)])
+    rotation = layout.orientations[index]
+    strength = omnimagnet.limited_dipole_strength(
+        command[layouts.COMMAND_DIPOLE], axis, rotation, limits, limits.frequency_hz
+    )
+    dipole = omnimagnet.rotating_dipole(strength, axis, limits.frequency_hz, time)
+    currents = omnimagnet.coil_currents(dipole, rotation, limits.dipole_per_current)
+    return strength, currents
+
+
+def test_driver_fast_path_matches_the_vectorised_formulas():
+    rng = np.random.default_rng(3)
+    limits = OmnimagnetLimits()
+    tight = OmnimagnetLimits(max_supply_current=3.0, max_coil_current=2.0)
+    for layout in (tank_layout(), equidistant_layout(6, 0.1)):
+        for _ in range(300):
+            command = np.zeros(layouts.COMMAND_SIZE)
+            time = rng.uniform(0.0, 100.0)
+            command[layouts.COMMAND_SOURCE] = rng.integers(layout.count)
+            command[layouts.COMMAND_DIPOLE] = rng.uniform(0.0, 80.0)
+            command[layouts.COMMAND_PSI] = rng.uniform(0.0, np.pi)
+            command[layouts.COMMAND_XI] = rng.uniform(-np.pi, np.pi)
+            command[layouts.COMMAND_VALID] = 1.0
+            command[layouts.COMMAND_TIME] = time
+            for lim in (limits, tight):
+                dipoles, currents = omnimagnet.drive_outputs(command, time, layout, lim, 0.5)
+                strength, expected = _reference_drive(command, time, layout, lim)
+                index = int(command[layouts.COMMAND_SOURCE])
+                got = dipoles.reshape(layout.count, -1)[index, 0]
+                np.testing.assert_allclose(got, strength, rtol=1e-12)
+                np.testing.assert_allclose(
+                    currents.reshape(layout.count, 3)[index], expected, rtol=1e-9, atol=1e-12
+                )
+
+
+def test_driver_fast_path_near_the_singular_axis():
+    # omega_hat = -pole: the Gram-Schmidt fallback, the same as rotation_plane_basis's.
+    axis = -omnimagnet.PHASE_POLE
+    u, v, cap = omnimagnet._unit_basis_and_cap(axis, np.eye(3).tolist(), OmnimagnetLimits(), 15.0)
+    u_ref, v_ref = omnimagnet.rotation_plane_basis(axis)
+    np.testing.assert_allclose(u, u_ref, atol=1e-14)
+    np.testing.assert_allclose(v, v_ref, atol=1e-14)
+    ref_cap = omnimagnet.max_dipole_strength(axis, np.eye(3), OmnimagnetLimits())
+    np.testing.assert_allclose(cap, ref_cap, rtol=1e-12)
