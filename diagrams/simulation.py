@@ -291,7 +291,14 @@ def run_simulation(
     limit_x = tank.half_width_x - tank.object_clearance
     limit_y = tank.half_width_y - tank.object_clearance
 
+    # The planar joint's q = [x, y, yaw] is the body's pose in the world exactly; reading it from
+    # the state costs a fraction of a pose evaluation, and the monitor runs at every step.
+    positions = plant_context.get_continuous_state_vector() if sim.planar_joint else None
+
     def monitor(root_context):
+        if positions is not None:
+            if abs(positions.GetAtIndex(0)) <= limit_x and abs(positions.GetAtIndex(1)) <= limit_y:
+                return EventStatus.Succeeded()
         position = sim.plant.EvalBodyPoseInWorld(plant_context, body).translation()
         # Plain float comparisons first: the monitor runs at every step.
         if abs(position[0]) <= limit_x and abs(position[1]) <= limit_y:
