@@ -81,6 +81,7 @@ def execute(payload: dict) -> dict:
     """Runs one trial (in whichever process the executor chose) and returns its record."""
     trial = Trial.from_dict(payload["trial"])
     per_trial = _peak_rss_reset()
+    started = time.time()
     start = time.perf_counter()
     record = {"key": payload["key"], "result": None, "error": None}
     try:
@@ -96,6 +97,7 @@ def execute(payload: dict) -> dict:
 
     record["timing"] = {
         "wall_s": time.perf_counter() - start,
+        "started": started,
         "peak_rss_mb": _peak_rss_mb(),
         "peak_rss_is_per_trial": per_trial,
         "pid": os.getpid(),

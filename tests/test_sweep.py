@@ -227,3 +227,17 @@ def test_ray_local_gives_the_local_results(tmp_path):
     stats = run_sweep(trials, tmp_path / "ray", executor="ray", workers=1, progress=False)
     assert stats["done"] == 1 and stats["failed"] == 0
     assert _results(tmp_path / "ray") == _results(tmp_path / "local")
+
+
+@pytest.mark.slow
+def test_bench_sweep_smoke(tmp_path):
+    from analysis import bench_sweep
+
+    result = bench_sweep.main(
+        ["--engines", "local", "--trials", "2", "--duration", "5", "--paper-trials", "1"]
+        + ["--out", str(tmp_path)]
+    )
+    assert [r["workers"] for r in result["rows"]] == [1, 2]
+    assert all(r["failed"] == 0 and r["trials"] == 2 for r in result["rows"])
+    assert 50.0 < result["rows"][0]["peak_rss_mb_max"] < 4000.0
+    assert (tmp_path / "bench_sweep.json").exists()
