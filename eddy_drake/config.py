@@ -18,6 +18,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+from eddy_drake.object_wrench import TRUTH_MODELS, exact_unavailable_reason
 from eddy_drake.objects import MATERIALS
 from eddy_drake.wrench_model import TABLE_1
 
@@ -44,7 +45,9 @@ class ObjectConfig:
     spheres_per_side: int = 2  # cuboid: lattice of isolated spheres standing in for the solid
     spheres: list[SphereConfig] = field(default_factory=list)  # composite
     in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
-    truth_model: str = "fea"  # fea | experiment | physics: what the simulated world obeys
+    # exact (multipole solution of each sphere) | physics (its dipole order) | fea | experiment
+    # (Table 1): what the simulated world obeys; library objects need one of the last three.
+    truth_model: str = "exact"
 
 
 @dataclass
@@ -103,7 +106,7 @@ class SensingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    coefficients: str = "experiment"  # the controller's Table 1 set (truth defaults to "fea")
+    coefficients: str = "experiment"  # the controller's Table 1 set (the truth defaults to "exact")
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
     # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
@@ -267,7 +270,11 @@ def validate(scenario: Scenario) -> Scenario:
         library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
         _one_of("object.name", obj.name.replace("aluminium", "aluminum"), library)
     _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
-    _one_of("object.truth_model", obj.truth_model, set(TABLE_1) | {"physics"})
+    _one_of("object.truth_model", obj.truth_model, set(TRUTH_MODELS))
+    if obj.truth_model == "exact" and obj.kind == "library":
+        reason = exact_unavailable_reason(obj.name)
+        if reason is not None:
+            raise ScenarioError(f"object.truth_model: {reason}")
     _in_range("object.radius", obj.radius, 1e-4, 0.5)
     if len(obj.size) != 3:
         raise ScenarioError(f"object.size: expected 3 lengths, got {obj.size!r}")
@@ -385,12 +392,17 @@ def validate(scenario: Scenario) -> Scenario:
     _positive("simulation.max_step_s", sim.max_step_s)
     _positive("simulation.log_period_s", sim.log_period_s)
     _in_range("simulation.wrench_update_period_s", sim.wrench_update_period_s, 0.0, 10.0)
+    from eddy_drake import scenario_checks  # physical nonsense (issue 9); imports this module
+
+    scenario_checks.check_scenario(scenario)
     return scenario
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
     """A scenario file: a path, or the name of one shipped in diagrams/scenarios."""
     path = Path(name_or_path)
+    if path.is_dir():
+        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
     if path.exists():
         return path
     shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
@@ -411,10 +423,16 @@ def load_scenario(
     sources = []
     if filename is not None or scenario_text is None:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        sources.append((path.read_text(), str(path)))
+        try:
+            sources.append((path.read_text(), str(path)))
+        except (OSError, UnicodeDecodeError) as error:
+            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
     if scenario_text:
         sources.append((scenario_text, "--scenario-text"))
     for text, origin in sources:
+        from eddy_drake import scenario_checks  # syntax and duplicate keys (issue 9)
+
+        scenario_checks.check_yaml_text(text, origin)
         raw = yaml_load(data=text) if text.strip() else {}
         raw = raw or {}
         try:
