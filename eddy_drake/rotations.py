@@ -14,6 +14,8 @@ document the rest (quaternions assumed unit, except where normalisation is the p
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -179,9 +181,31 @@ def orientation_error(q_desired, q_actual) -> np.ndarray:
     It is the shortest rotation that, applied after ``q_actual``, gives ``q_desired``; the PD
     feedback torque points along it.  Its norm is ``angle_between(q_desired, q_actual)``.
     """
+    if np.shape(q_desired) == (4,) and np.shape(q_actual) == (4,):
+        return _orientation_error_one(q_desired, q_actual)
     return rotation_vector_from_quaternion(
         quaternion_multiply(q_desired, quaternion_conjugate(q_actual))
     )
+
+
+def _orientation_error_one(q_desired, q_actual) -> np.ndarray:
+    """``orientation_error`` of one pair in plain floats: the controller calls it every period,
+    where numpy's per-call overhead on 4-vectors was most of its cost.  Same formulas."""
+    w1, x1, y1, z1 = (float(c) for c in q_desired)
+    w2, x2, y2, z2 = (float(c) for c in q_actual)
+    x2, y2, z2 = -x2, -y2, -z2  # conj(q_actual)
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    y = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    z = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    sine = math.sqrt(x * x + y * y + z * z)
+    if sine < 1e-6:
+        scale = 2.0 / w
+    else:
+        scale = 2.0 * math.atan2(sine, w) / sine
+    return np.array([scale * x, scale * y, scale * z])
 
 
 def angle_between(q1, q2) -> np.ndarray:

@@ -54,3 +54,16 @@ def test_driver_fast_path_near_the_singular_axis():
     np.testing.assert_allclose(v, v_ref, atol=1e-14)
     ref_cap = omnimagnet.max_dipole_strength(axis, np.eye(3), OmnimagnetLimits())
     np.testing.assert_allclose(cap, ref_cap, rtol=1e-12)
+
+
+def test_orientation_error_of_one_pair_matches_the_batch_formula():
+    from eddy_drake import rotations
+
+    rng = np.random.default_rng(5)
+    q1 = rng.normal(size=(500, 4))
+    q2 = q1 + rng.normal(size=(500, 4)) * 10.0 ** rng.uniform(-9, 0, size=(500, 1))
+    q1 /= np.linalg.norm(q1, axis=1, keepdims=True)
+    q2 /= np.linalg.norm(q2, axis=1, keepdims=True)
+    batch = rotations.orientation_error(q1, q2)  # the vectorised path
+    one = np.array([rotations.orientation_error(a, b) for a, b in zip(q1, q2, strict=True)])
+    np.testing.assert_allclose(one, batch, rtol=1e-12, atol=1e-15)
