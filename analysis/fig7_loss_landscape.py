@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from analysis.experiment import DEFAULT_OUT
 from eddy_drake import identification as ident
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario, load_scenario
@@ -172,7 +173,10 @@ def landscape_scenario(duration_s: float) -> Scenario:
     mass = sphere_mass_matrix_diagonal(base.object.radius, sphere.density)
     # The PD's nominal mass matrix is the known sphere's (the default is the tank's raft); the
     # logs are taken at the control period, Eq. 20's dt.
+    # The world is pinned to Table 1's fea set: the landscape compares the world's and the
+    # controller's member of the Eq. 1 family, which the exact sphere is not.
     text = f"""
+object: {{truth_model: fea}}
 controller: {{policy: wrench, nominal_mass: {float(mass[0])!r}, nominal_inertia: {float(mass[3])!r}}}
 estimator: {{enabled: false, initial_radius: {float(base.object.radius)!r},
              initial_conductivity: {float(sphere.conductivity)!r}}}
@@ -305,7 +309,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--quick", action="store_true", help="a 120 s trial and a coarse grid")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
-    parser.add_argument("--out", default="analysis/results")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (120.0 if args.quick else 600.0)
     points = args.points or (61 if args.quick else 241)
