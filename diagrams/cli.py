@@ -1,9 +1,9 @@
 """``eddy-drake``: run the default demo, simulate a scenario, draw a diagram, replay a video.
 
-eddy-drake demo [--out DIR]
-eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S]
+eddy-drake demo [--out DIR] [--meshcat] [--html FILE]
+eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S] [--meshcat] [--html FILE]
 eddy-drake diagram SCENARIO.yaml --out FILE
-eddy-drake replay VIDEO --out DIR
+eddy-drake replay VIDEO --out DIR [--meshcat] [--html FILE]
 eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
 eddy-drake sweep DIR --report
 eddy-drake reproduce [--quick] --out DIR
@@ -20,15 +20,78 @@ from diagrams import sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
-def _simulate(scenario, out, duration=None):
+def _add_view_arguments(parser) -> None:
+    parser.add_argument(
+        "--meshcat", action="store_true", help="a live 3D view in the browser (prints its URL)"
+    )
+    parser.add_argument(
+        "--html", default=None, help="write the 3D recording to FILE.html (self-contained page)"
+    )
+
+
+def _open_view(args, scenario, duration_s):
+    """(meshcat, recording, period) for --meshcat / --html, or (None, None, None)."""
+    if not (args.meshcat or args.html):
+        return None, None, None
+    from diagrams.visualization import MeshcatRecording, frame_camera, new_meshcat
+    from diagrams.visualization import recording_period_s as period_for
+
+    meshcat = new_meshcat()
+    frame_camera(meshcat, scenario)
+    if args.meshcat:
+        print(f"eddy-drake: the 3D view is at {meshcat.web_url()}", file=sys.stderr)
+    period = period_for(duration_s)
+    return meshcat, MeshcatRecording(meshcat, 1.0 / period, live=args.meshcat), period
+
+
+def _close_view(args, meshcat, recording) -> None:
+    if recording is None:
+        return
+    if args.html:
+        path = recording.save(args.html)
+        print(f"wrote {path} (open it in a browser)", file=sys.stderr)
+    else:
+        recording.publish()
+    if args.meshcat and sys.stdin.isatty():
+        input(f"the recording is in the 3D view at {meshcat.web_url()}; press Enter to quit ")
+
+
+def _simulate(scenario, out, duration=None, args=None):
     from diagrams.outputs import write_outputs
     from diagrams.simulation import run_simulation
 
-    run = run_simulation(scenario, duration_s=duration, progress=sys.stderr.isatty())
+    length = scenario.simulation.duration_s if duration is None else duration
+    meshcat, recording, period = _open_view(args, scenario, length)
+    run = run_simulation(
+        scenario,
+        duration_s=duration,
+        progress=sys.stderr.isatty(),
+        meshcat=meshcat,
+        meshcat_period_s=period,
+    )
     summary = write_outputs(scenario, run, out)
     print(json.dumps(summary, indent=2))
     print(f"wrote {out}/summary.json, log.npz, trajectory.png, errors.png", file=sys.stderr)
+    _close_view(args, meshcat, recording)
     return 0 if summary["completed"] else 3
+
+
+def _replay(args) -> int:
+    from diagrams.replay import replay_video
+
+    result = replay_video(args.video, args.out)
+    if args.meshcat or args.html:
+        from diagrams.visualization import record_poses
+
+        scenario = load_scenario(DEFAULT_SCENARIO)
+        times = result.times
+        meshcat, recording, _ = _open_view(args, scenario, float(times[-1]) if len(times) else 1.0)
+        measured = result.measurements[:, 2:9].copy()
+        measured[result.measurements[:, 1] < 0.5] = float("nan")
+        # The tracker's estimate is the object; the raw detections are its ghost.
+        record_poses(meshcat, scenario, times, result.smoothed_states[:, 0:7], ghost_poses=measured)
+        _close_view(args, meshcat, recording)
+    return 0
 
 
 def main(argv=None) -> int:
@@ -37,11 +100,13 @@ def main(argv=None) -> int:
     demo = sub.add_parser("demo", help="the default scenario: copper sphere, the square, the tank")
     demo.add_argument("--out", default="out/demo")
     demo.add_argument("--duration", type=float, default=None, help="override, s (default 2400)")
+    _add_view_arguments(demo)
     simulate = sub.add_parser("simulate", help="run a scenario file")
     simulate.add_argument("scenario", help="a YAML file, or the name of a shipped scenario")
     simulate.add_argument("--scenario-text", default=None, help="YAML merged over the file")
     simulate.add_argument("--out", required=True)
     simulate.add_argument("--duration", type=float, default=None, help="override, s")
+    _add_view_arguments(simulate)
     diagram = sub.add_parser("diagram", help="render the diagram's graph")
     diagram.add_argument("scenario")
     diagram.add_argument("--scenario-text", default=None)
@@ -49,23 +114,21 @@ def main(argv=None) -> int:
     replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
     replay.add_argument("video")
     replay.add_argument("--out", required=True)
+    _add_view_arguments(replay)
     sweep_cli.add_parsers(sub)
     args = parser.parse_args(argv)
 
     try:
         if args.command == "demo":
-            return _simulate(load_scenario(DEFAULT_SCENARIO), args.out, args.duration)
+            return _simulate(load_scenario(DEFAULT_SCENARIO), args.out, args.duration, args)
         if args.command == "simulate":
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _simulate(scenario, args.out, args.duration)
+            return _simulate(scenario, args.out, args.duration, args)
         if args.command == "diagram":
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
             return _diagram(scenario, Path(args.out))
         if args.command == "replay":
-            from diagrams.replay import replay_video
-
-            replay_video(args.video, args.out)
-            return 0
+            return _replay(args)
         if args.command in ("sweep", "reproduce"):
             return sweep_cli.run(args)
     except ScenarioError as error:

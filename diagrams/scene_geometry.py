@@ -1,6 +1,7 @@
 """What the 3D view draws: the object's shape, the raft, the tank walls and water, the sources.
 
-``object_primitives(scenario)`` are the object's visual shapes in its body frame (the raft in the
+``object_primitives(scenario)`` are the object's real shape (``eddy_drake.shapes``: the library's
+solids, not the sphere lattices the truth model integrates) in its body frame (the raft in the
 tank); ``world_primitives(scenario)`` the fixed scene (tank walls and water surface in 3-DOF, one
 box per Omnimagnet).  The station registers both as SceneGraph illustration geometry on its
 MultibodyPlant, and ``systems.meshcat_overlay`` draws the same object shapes as the reference's
@@ -18,11 +19,11 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Rgba, Shape, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from eddy_drake import scenario_build
+from eddy_drake import scenario_build, shapes
 from eddy_drake.config import Scenario
 
 # Picture only (module docstring): the tank's depth below and rim above the water, its walls.
-TANK_DEPTH_M = 0.06
+TANK_DEPTH_M = 0.05
 TANK_RIM_M = 0.02
 TANK_WALL_M = 0.004
 OMNIMAGNET_SIDE_M = 0.05  # the cube drawn at each source (the paper's Omnimagnet is ~ this size)
@@ -34,6 +35,7 @@ _MATERIAL_COLORS = {
     "aluminium": Rgba(0.78, 0.80, 0.83, 1.0),
 }
 _DEFAULT_COLOR = Rgba(0.6, 0.6, 0.65, 1.0)
+INSERT_COLOR = Rgba(0.25, 0.25, 0.28, 1.0)
 RAFT_COLOR = Rgba(0.95, 0.95, 0.90, 1.0)
 WALL_COLOR = Rgba(0.45, 0.65, 0.90, 0.35)
 WATER_COLOR = Rgba(0.30, 0.55, 0.95, 0.15)
@@ -55,31 +57,53 @@ def _color(material_name: str) -> Rgba:
     return _MATERIAL_COLORS.get(material_name, _DEFAULT_COLOR)
 
 
+def object_shape_spec(scenario: Scenario) -> dict:
+    """The object's real shape as an ``eddy_drake.shapes`` spec (body frame, origin at the com)."""
+    obj = scenario.object
+    if obj.kind == "sphere":
+        return {"kind": "sphere", "radius": float(obj.radius)}
+    if obj.kind == "cuboid":
+        return {"kind": "box", "size": [float(v) for v in obj.size]}
+    if obj.kind == "library":
+        return shapes.library_shape(obj.name)
+    # composite: the spheres are the object.
+    return {
+        "kind": "union",
+        "parts": [
+            {"shape": {"kind": "sphere", "radius": float(s.radius)}, "offset": list(s.offset)}
+            for s in obj.spheres
+        ],
+    }
+
+
+def _object_material(scenario: Scenario) -> str:
+    obj = scenario.object
+    return shapes.library_material(obj.name) if obj.kind == "library" else obj.material
+
+
+def _drake_shape(item: dict) -> Shape:
+    if item["kind"] == "sphere":
+        return Sphere(item["radius"])
+    if item["kind"] == "cylinder":
+        return Cylinder(item["radius"], item["length"])
+    return Box(*item["size"])
+
+
 def object_primitives(scenario: Scenario) -> list[VisualPrimitive]:
     """The object's visual shapes in its body frame (plus the raft when it floats in one)."""
-    obj = scenario.object
+    color = _color(_object_material(scenario))
     prims: list[VisualPrimitive] = []
-    if obj.kind == "sphere":
+    for k, item in enumerate(shapes.visual_primitives(object_shape_spec(scenario))):
+        pose = RigidTransform(RotationMatrix(np.asarray(item["rotation"])), item["position"])
         prims.append(
-            VisualPrimitive("sphere", Sphere(obj.radius), RigidTransform(), _color(obj.material))
-        )
-    elif obj.kind == "cuboid":
-        prims.append(
-            VisualPrimitive("cuboid", Box(*obj.size), RigidTransform(), _color(obj.material))
-        )
-    else:
-        # composite / library: the conductive spheres the truth model uses.
-        body = scenario_build.rigid_object(scenario)
-        color = _color(obj.name.split("_")[0] if obj.kind == "library" else obj.material)
-        for k, sphere in enumerate(body.spheres):
-            prims.append(
-                VisualPrimitive(
-                    f"sphere_{k}",
-                    Sphere(float(sphere.radius)),
-                    RigidTransform(np.asarray(sphere.offset, float)),
-                    color,
-                )
+            VisualPrimitive(
+                f"{item['kind']}_{k}",
+                _drake_shape(item),
+                pose,
+                INSERT_COLOR if item["role"] == "insert" else color,
             )
+        )
+    obj = scenario.object
     if scenario_build.is_planar(scenario) and obj.in_raft:
         raft = Cylinder(scenario.tank.object_clearance, RAFT_THICKNESS_M)
         prims.append(VisualPrimitive("raft", raft, RigidTransform(), RAFT_COLOR))

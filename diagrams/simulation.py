@@ -156,10 +156,18 @@ class SimulationRun:
 
 
 def run_simulation(
-    scenario: Scenario, *, duration_s: float | None = None, progress: bool = False
+    scenario: Scenario,
+    *,
+    duration_s: float | None = None,
+    progress: bool = False,
+    meshcat=None,
+    meshcat_period_s: float | None = None,
 ) -> SimulationRun:
-    """Builds, initialises (seeded) and advances the simulation; stops early at a wall."""
-    sim = make_simulation(scenario)
+    """Builds, initialises (seeded) and advances the simulation; stops early at a wall.
+
+    ``meshcat`` / ``meshcat_period_s``: the 3D view, as for ``make_simulation``.
+    """
+    sim = make_simulation(scenario, meshcat, meshcat_period_s=meshcat_period_s)
     simulator = Simulator(sim.diagram)
     config = SimulatorConfig()
     config.integration_scheme = scenario.simulation.integrator

@@ -15,9 +15,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import Meshcat, Rgba
+from pydrake.math import RigidTransform, RotationMatrix
 
-from diagrams.scene_geometry import object_primitives
+from diagrams.scene_geometry import object_primitives, world_primitives
 from eddy_drake import scenario_build
 from eddy_drake.atomic_io import atomic_write_text
 from eddy_drake.config import Scenario
@@ -59,21 +61,62 @@ def new_meshcat() -> Meshcat:
 
 
 def frame_camera(meshcat: Meshcat, scenario: Scenario) -> None:
-    """Points the default camera at the workspace from above and to the side."""
-    extent = 0.3 if scenario_build.is_planar(scenario) else 0.25
-    meshcat.SetCameraPose(np.array([0.9, -1.1, 0.9]) * extent * 1.6, np.array([0.0, 0.0, -0.02]))
+    """Points the default camera at the workspace from above and to the side, and hides the
+    1 m grid and axes (the workspace is a few cm)."""
+    extent = 2 * scenario.tank.half_width_x if scenario_build.is_planar(scenario) else 0.25
+    meshcat.SetCameraPose(np.array([0.55, -0.75, 0.75]) * extent, np.array([0.0, 0.0, -0.03]))
+    meshcat.SetProperty("/Grid", "visible", False)
+    meshcat.SetProperty("/Axes", "visible", False)
+
+
+def record_poses(
+    meshcat: Meshcat, scenario: Scenario, times, poses, ghost_poses=None, *, prefix="replay"
+) -> None:
+    """Draws the scene (``world_primitives``) and the object at ``poses`` (n, 7: [p, q]) at
+    ``times`` (n,) s into the recording (the video replay has no plant to visualise); rows with a
+    NaN are skipped.  ``ghost_poses`` (n, 7), if given, are drawn as a translucent copy."""
+    for prim in world_primitives(scenario):
+        meshcat.SetObject(f"/{prefix}/world/{prim.name}", prim.shape, prim.color)
+        meshcat.SetTransform(f"/{prefix}/world/{prim.name}", prim.pose)
+    layers = [("object", poses, 1.0)]
+    if ghost_poses is not None:
+        layers.append(("ghost", ghost_poses, 0.3))
+    for layer, _, alpha in layers:
+        for prim in object_primitives(scenario):
+            c = prim.color
+            path = f"/{prefix}/{layer}/{prim.name}"
+            meshcat.SetObject(path, prim.shape, Rgba(c.r(), c.g(), c.b(), c.a() * alpha))
+            meshcat.SetTransform(path, prim.pose)
+    for layer, values, _ in layers:
+        values = np.asarray(values, dtype=float)
+        for time, pose in zip(np.asarray(times, dtype=float), values, strict=True):
+            if not np.all(np.isfinite(pose)):
+                continue
+            rotation = RotationMatrix(Quaternion(pose[3:7] / np.linalg.norm(pose[3:7])))
+            meshcat.SetTransform(
+                f"/{prefix}/{layer}",
+                RigidTransform(rotation, pose[0:3]),
+                time_in_recording=float(time),
+            )
 
 
 class MeshcatRecording:
     """Records everything drawn in ``meshcat`` while active; ``save(path)`` writes the HTML."""
 
-    def __init__(self, meshcat: Meshcat, frames_per_second: float):
+    def __init__(self, meshcat: Meshcat, frames_per_second: float, *, live: bool = True):
         self.meshcat = meshcat
-        meshcat.StartRecording(frames_per_second=float(frames_per_second))
+        meshcat.StartRecording(
+            frames_per_second=float(frames_per_second), set_visualizations_while_recording=live
+        )
 
-    def save(self, path) -> Path:
+    def publish(self) -> None:
+        """Stops recording and sends the animation to the open browsers (the player controls)."""
         self.meshcat.StopRecording()
         self.meshcat.PublishRecording()
+
+    def save(self, path) -> Path:
+        """Publishes the recording and writes the self-contained page to ``path``."""
+        self.publish()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, self.meshcat.StaticHtml())
