@@ -7,17 +7,57 @@ eddy-drake replay VIDEO --out DIR [--meshcat] [--html FILE]
 eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
 eddy-drake sweep DIR --report
 eddy-drake reproduce [--quick] --out DIR
+
+Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
+stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
+controller never produced a valid command: see summary.json's failure_reason).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from diagrams import sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
+
+
+class UserError(ValueError):
+    """A bad command-line argument or file; the message names it."""
+
+
+def _duration(value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise UserError(f"--duration: must be a finite number of seconds > 0 (got {value})")
+    return value
+
+
+def _out_dir(out: str) -> Path:
+    """``--out`` as a directory that exists (created) and is not a file."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out: {out!r} is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create {out!r} ({error.strerror})") from None
+    return path
+
+
+def _out_file(out: str) -> Path:
+    path = Path(out)
+    if path.is_dir():
+        raise UserError(f"--out: {out!r} is a directory, expected FILE.png, FILE.svg or FILE.dot")
+    if path.suffix not in (".png", ".svg", ".dot"):
+        raise UserError(f"--out: {out!r} must end in .png, .svg or .dot")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create the folder of {out!r} ({error.strerror})") from None
+    return path
 
 
 def _add_view_arguments(parser) -> None:
@@ -33,6 +73,8 @@ def _open_view(args, scenario, duration_s):
     """(meshcat, recording, period) for --meshcat / --html, or (None, None, None)."""
     if not (args.meshcat or args.html):
         return None, None, None
+    if args.html and Path(args.html).is_dir():
+        raise UserError(f"--html: {args.html!r} is a directory, expected FILE.html")
     from diagrams.visualization import MeshcatRecording, frame_camera, new_meshcat
     from diagrams.visualization import recording_period_s as period_for
 
@@ -57,9 +99,10 @@ def _close_view(args, meshcat, recording) -> None:
 
 
 def _simulate(scenario, out, duration=None, args=None):
-    from diagrams.outputs import write_outputs
+    from diagrams.outputs import clear_outputs, write_outputs
     from diagrams.simulation import run_simulation
 
+    clear_outputs(out)  # a run killed from here on leaves no file that looks like a result
     length = scenario.simulation.duration_s if duration is None else duration
     meshcat, recording, period = _open_view(args, scenario, length)
     run = run_simulation(
@@ -71,7 +114,10 @@ def _simulate(scenario, out, duration=None, args=None):
     )
     summary = write_outputs(scenario, run, out)
     print(json.dumps(summary, indent=2))
-    print(f"wrote {out}/summary.json, log.npz, trajectory.png, errors.png", file=sys.stderr)
+    print(
+        f"wrote {out}/log.npz, scenario.yaml, trajectory.png, errors.png, summary.json",
+        file=sys.stderr,
+    )
     _close_view(args, meshcat, recording)
     return 0 if summary["completed"] else 3
 
@@ -79,7 +125,11 @@ def _simulate(scenario, out, duration=None, args=None):
 def _replay(args) -> int:
     from diagrams.replay import replay_video
 
-    result = replay_video(args.video, args.out)
+    out = _out_dir(args.out)
+    try:
+        result = replay_video(args.video, out)
+    except ValueError as error:  # documented: the video cannot be used (names it)
+        raise UserError(str(error)) from None
     if args.meshcat or args.html:
         from diagrams.visualization import record_poses
 
@@ -120,18 +170,21 @@ def main(argv=None) -> int:
 
     try:
         if args.command == "demo":
-            return _simulate(load_scenario(DEFAULT_SCENARIO), args.out, args.duration, args)
+            duration = _duration(args.duration)
+            scenario = load_scenario(DEFAULT_SCENARIO)
+            return _simulate(scenario, _out_dir(args.out), duration, args)
         if args.command == "simulate":
+            duration = _duration(args.duration)
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _simulate(scenario, args.out, args.duration, args)
+            return _simulate(scenario, _out_dir(args.out), duration, args)
         if args.command == "diagram":
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _diagram(scenario, Path(args.out))
+            return _diagram(scenario, _out_file(args.out))
         if args.command == "replay":
             return _replay(args)
         if args.command in ("sweep", "reproduce"):
             return sweep_cli.run(args)
-    except ScenarioError as error:
+    except (ScenarioError, UserError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
     return 1

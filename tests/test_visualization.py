@@ -78,7 +78,8 @@ def test_the_station_registers_the_object_tank_and_sources_as_scene_graph_geomet
 
 def test_a_library_object_is_drawn_as_its_real_shape_not_its_sphere_lattice():
     scenario = load_scenario(
-        "square_copper_tank", scenario_text="object: {kind: library, name: aluminum_box}"
+        "square_copper_tank",
+        scenario_text="object: {kind: library, name: aluminum_box, truth_model: fea}",
     )
     prims = [p for p in object_primitives(scenario) if p.name != "raft"]
     lattice = scenario_build.rigid_object(scenario).spheres
