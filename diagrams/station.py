@@ -74,9 +74,9 @@ from pydrake.multibody.plant import (
     ExternallyAppliedSpatialForceMultiplexer,
 )
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
-from pydrake.systems.primitives import PassThrough, RandomSource
+from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 
 from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
 from diagrams.scene_geometry import object_primitives, world_primitives
@@ -241,8 +241,6 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
             truth,
             planar=planar,
             failed_sources=~scenario_build.active_sources(scenario),
-            update_period_s=hold,
-            update_offset_s=WRENCH_SAMPLE_DELAY_S,
         ),
     )
     builder.Connect(plant.get_body_poses_output_port(), eddy.GetInputPort("body_poses"))
@@ -254,7 +252,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     if planar and scenario.tank.drag:
         drag = builder.AddNamedSystem(
             "tank_drag",
-            TankDrag(body.index(), update_period_s=hold, update_offset_s=WRENCH_SAMPLE_DELAY_S),
+            TankDrag(body.index()),
         )
         builder.Connect(
             plant.get_body_spatial_velocities_output_port(),
@@ -266,7 +264,8 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     )
     for k, port in enumerate(force_sources):
         builder.Connect(port, mux.get_input_port(k))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    applied_forces = add_wrench_hold(builder, mux.get_output_port(), hold)
+    builder.Connect(applied_forces, plant.get_applied_spatial_force_input_port())
 
     dipoles = builder.AddNamedSystem(
         "dipole_commands", PassThrough(layouts.DIPOLE_COMMAND_WIDTH * count)
@@ -300,7 +299,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
-    builder.ExportOutput(mux.get_output_port(), "spatial_forces")
+    builder.ExportOutput(applied_forces, "spatial_forces")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
 
     if meshcat is not None:
@@ -313,6 +312,26 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     diagram = builder.Build()
     diagram.set_name("station")
     return diagram
+
+
+def add_wrench_hold(builder, spatial_forces: OutputPort, period_s: float | None) -> OutputPort:
+    """Samples and holds ``spatial_forces`` (a list of ExternallyAppliedSpatialForce) with Drake's
+    ``ZeroOrderHold`` every ``period_s``, ``WRENCH_SAMPLE_DELAY_S`` after each control tick, so the
+    integrator sees a piecewise-constant force and takes long steps (None or 0: no hold, the
+    forces are evaluated at every integrator step).  Returns the port the plant should read.
+
+    Why it is accurate: the wrench changes by ~c4 |dx| / rho over a period (c4 = 7), at the tank's
+    speeds a small fraction of a percent per period, far below the model's own uncertainty.
+    Before the first sample (the first ``WRENCH_SAMPLE_DELAY_S``) the held force list is empty.
+    """
+    if not period_s:
+        return spatial_forces
+    hold = builder.AddNamedSystem(
+        "wrench_hold",
+        ZeroOrderHold(float(period_s), spatial_forces.Allocate(), WRENCH_SAMPLE_DELAY_S),
+    )
+    builder.Connect(spatial_forces, hold.get_input_port())
+    return hold.get_output_port()
 
 
 def _add_noisy_pose_sensor(builder, scenario, true_state):

@@ -3,7 +3,8 @@
 Inputs ``body_poses`` and ``body_spatial_velocities`` from the MultibodyPlant and the driver's
 ``dipole_commands`` (5 n, layouts.py); output ``spatial_forces`` (a list of
 ExternallyAppliedSpatialForce) for ``plant.get_applied_spatial_force_input_port()``, as Drake's
-wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.object_wrench``.
+wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.object_wrench``.  The
+station samples and holds it with a ``ZeroOrderHold`` (``simulation.wrench_update_period_s``).
 The velocities are an input (unused by the quasistatic model of Eqs. 1-16) so that a motion-dependent
 model (the paper's §6, Allen et al. 2024) can be dropped in without rewiring.
 """
@@ -17,18 +18,28 @@ from pydrake.multibody.math import SpatialVelocity
 
 from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.object_wrench import ObjectWrenchModel
-from systems.held_spatial_force import HeldSpatialForceSource
+from systems.spatial_force_source import SpatialForceSource
 
 
-class EddyWrenchPlant(HeldSpatialForceSource):
+class EddyWrenchPlant(SpatialForceSource):
+    """The eddy-current wrench on one body.
+
+    Input ports:
+        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
+        body_spatial_velocities: abstract list of SpatialVelocity (m/s, rad/s); unused by the
+            quasistatic model.
+        dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
+    Output ports:
+        spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
+            at the body origin).
+    """
+
     def __init__(
         self,
         body_index,
         wrench_model: ObjectWrenchModel,
         planar: bool = False,
         failed_sources=None,
-        update_period_s: float | None = None,
-        update_offset_s: float = 0.0,
     ):
         """Args:
         body_index: the object's BodyIndex in the plant.
@@ -37,13 +48,6 @@ class EddyWrenchPlant(HeldSpatialForceSource):
             anyway, this only keeps logs honest.
         failed_sources: boolean mask (n,) of sources that produce no field whatever they are
             commanded (a fault the controller may or may not know about).
-        update_period_s: None evaluates the wrench at every integrator step (exact).  A period
-            samples it from the pose and the commands and holds it (zero-order hold): the
-            integrator then sees a piecewise-constant force and takes long steps.  The wrench
-            changes by ~c4 |dx| / rho over a period (c4 = 7): at the tank's 0.2 mm/s and 0.1 s that
-            is 0.01 % per period, far below the model's own uncertainty.
-        update_offset_s: phase of the samples (place them just after the controller's ticks, so a
-            new command acts at once rather than one period late).
         """
         super().__init__(body_index)
         self._model = wrench_model
@@ -63,10 +67,7 @@ class EddyWrenchPlant(HeldSpatialForceSource):
             "dipole_commands", DIPOLE_COMMAND_WIDTH * count
         )
         self._declare_spatial_forces_output(
-            self._object_wrench,
-            {self._poses.ticket(), self._commands.ticket()},
-            update_period_s,
-            update_offset_s,
+            self._object_wrench, {self._poses.ticket(), self._commands.ticket()}
         )
 
     def _object_wrench(self, context):

@@ -1,13 +1,14 @@
 """EddyWrenchPlant and TankDrag against the core models, evaluated through Drake ports."""
 
 import numpy as np
-import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.station import add_wrench_hold
 from eddy_drake import dynamics, objects, wrench_model
 from eddy_drake.object_wrench import ObjectWrenchModel
 from systems.eddy_wrench_plant import EddyWrenchPlant
@@ -91,34 +92,38 @@ def test_planar_mode_keeps_only_the_in_plane_components_and_zero_dipole_gives_ze
 
 
 def test_held_wrench_changes_only_at_its_samples():
+    """The station's hold (Drake's ZeroOrderHold on the force list), 1 ms after each 0.25 s tick."""
     body = objects.single_sphere("copper", 0.02)
-    plant = EddyWrenchPlant(
-        BODY, ObjectWrenchModel(body, SOURCES, "fea"), update_period_s=0.25, update_offset_s=1e-3
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem(
+        "eddy_wrench_plant", EddyWrenchPlant(BODY, ObjectWrenchModel(body, SOURCES, "fea"))
     )
-    simulator = Simulator(plant)
+    held = add_wrench_hold(builder, plant.GetOutputPort("spatial_forces"), 0.25)
+    builder.ExportOutput(held, "spatial_forces")
+    for name in ("body_poses", "body_spatial_velocities", "dipole_commands"):
+        builder.ExportInput(plant.GetInputPort(name), name)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     commands = np.zeros(10)
     commands[0:5] = [40.0, 1.0, 0.0, 0.0, 15.0]
-    _fix(plant, context, RigidTransform([0.0, 0.0, 0.0]), commands=np.zeros(10))
+    _fix(diagram, context, RigidTransform([0.0, 0.0, 0.0]), commands=np.zeros(10))
     simulator.Initialize()
     simulator.AdvanceTo(0.1)  # past the first sample (t = 0.001), taken with no field
-    assert np.all(_force_of(plant, context) == 0.0)
-    plant.GetInputPort("dipole_commands").FixValue(context, commands)
+    assert np.all(_force_of(diagram, context) == 0.0)
+    diagram.GetInputPort("dipole_commands").FixValue(context, commands)
     simulator.AdvanceTo(0.2)  # before the next sample at 0.251: still the held zero
-    assert np.all(_force_of(plant, context) == 0.0)
+    assert np.all(_force_of(diagram, context) == 0.0)
     simulator.AdvanceTo(0.26)
     expected = wrench_model.sphere_wrench(-SOURCES[0], [1, 0, 0], 40.0, 0.02, 5.8e7)
-    np.testing.assert_allclose(_force_of(plant, context), expected, rtol=1e-12)
+    np.testing.assert_allclose(_force_of(diagram, context), expected, rtol=1e-12)
 
 
-@pytest.mark.parametrize("hold", [None, 0.1])
-def test_tank_drag_is_eq_24_on_the_planar_velocity(hold):
-    drag = TankDrag(BODY, update_period_s=hold)
+def test_tank_drag_is_eq_24_on_the_planar_velocity():
+    drag = TankDrag(BODY)
     context = drag.CreateDefaultContext()
     velocity = np.array([0.004, -0.003, 0.002, 0.05, -0.04, 0.1])  # [v, w]
     _fix(drag, context, None, velocity=velocity)
-    if hold is not None:
-        Simulator(drag, context).Initialize()
     planar = np.array([0.004, -0.003, 0.0, 0.0, 0.0, 0.1])
     speed, spin = 0.005, 0.1
     expected = np.zeros(6)
