@@ -11,13 +11,17 @@ Watchdog: an invalid command, a non-finite one, a bad source index, or one whose
 more than ``watchdog_timeout_s`` from the context time gives zero dipoles and zero currents.
 
 Stateless: both outputs are direct feedthrough of ``command`` and depend on time (the rotating
-phase); their declared prerequisites are exactly those two.
+phase); their declared prerequisites are exactly those two.  The limited dipoles depend on the
+command alone (time enters only through the watchdog), so they are a Drake cache entry
+(``DeclareCacheEntry``, prerequisite: the command input) computed once per new command however
+often the integrator evaluates the output.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from eddy_drake import layouts
 from eddy_drake.omnimagnet import drive_outputs
@@ -27,6 +31,12 @@ from eddy_drake.validation import as_positive_array
 
 class OmnimagnetDriver(LeafSystem):
     """Hardware-limited dipole commands and coil currents for n Omnimagnets.
+
+    Input ports:
+        command (6): [source_index, dipole_strength A m^2, psi rad, xi rad, valid, time s].
+    Output ports:
+        dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
+        coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
 
     Args:
         layout: the sources (their orientations world_R_magnet set the coil axes).
@@ -46,10 +56,16 @@ class OmnimagnetDriver(LeafSystem):
         self._limits = limits if limits is not None else OmnimagnetLimits()
         self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
         count = layout.count
-        self._memo_key = None
-        self._memo_value = None
         self._command = self.DeclareVectorInputPort("command", layouts.COMMAND_SIZE)
-        prerequisites = {self.input_port_ticket(self._command.get_index()), self.time_ticket()}
+        self._limited_dipoles = self.DeclareCacheEntry(
+            "the command's dipoles within the hardware limits (before the watchdog)",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(layouts.DIPOLE_COMMAND_WIDTH * count)),
+                calc=self._calc_limited_dipoles,
+            ),
+            {self._command.ticket()},
+        )
+        prerequisites = {self._command.ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort(
             "dipole_commands",
             BasicVector(layouts.DIPOLE_COMMAND_WIDTH * count),
@@ -80,20 +96,24 @@ class OmnimagnetDriver(LeafSystem):
             self._timeout,
         )
 
-    def _calc_dipole_commands(self, context, output):
-        # The dipole commands depend on time only through the watchdog, so the limit computation
-        # (the expensive part, evaluated at every integrator step in simulation) is memoised on the
-        # command: a cache of a pure function, not state.
+    def _calc_limited_dipoles(self, context, value):
+        # Evaluated at the command's own time stamp, so the watchdog passes a valid command here
+        # and the output applies it against the context time.
         command = self._command.Eval(context)
-        key = command.tobytes()
-        if key != self._memo_key:
-            self._memo_key = key
-            self._memo_value = drive_outputs(
+        value.set_value(
+            drive_outputs(
                 command, command[layouts.COMMAND_TIME], self._layout, self._limits, self._timeout
             )[0]
+        )
+
+    def _calc_dipole_commands(self, context, output):
+        command = self._command.Eval(context)
         age = context.get_time() - command[layouts.COMMAND_TIME]
         fresh = np.isfinite(age) and abs(age) <= self._timeout
-        output.SetFromVector(self._memo_value if fresh else np.zeros_like(self._memo_value))
+        if fresh:
+            output.SetFromVector(self._limited_dipoles.Eval(context))
+        else:
+            output.SetFromVector(np.zeros(output.size()))
 
     def _calc_coil_currents(self, context, output):
         output.SetFromVector(self._outputs(context)[1])
