@@ -23,6 +23,7 @@ All vectors are plain float arrays; these index maps name their entries.  Quater
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.containers import namedview
 
 POSITION = slice(0, 3)
 QUATERNION = slice(3, 7)
@@ -59,6 +60,35 @@ PARAMETER_CONDUCTIVITY = 1
 PARAMETER_SIZE = 2
 
 IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
+
+# Named views (Drake's ``namedview``) of the same layouts: ``StateView(vector).qw`` reads and
+# writes entry 3 of ``vector`` in place.  The slices above address blocks, the views single
+# entries; tests/test_layouts.py checks that both describe the same layout.
+_POSE_FIELDS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
+StateView = namedview("StateView", _POSE_FIELDS + ["vx", "vy", "vz", "wx", "wy", "wz"])
+DesiredStateView = namedview(
+    "DesiredStateView",
+    _POSE_FIELDS
+    + ["vx", "vy", "vz", "wx", "wy", "wz", "ax", "ay", "az", "alpha_x", "alpha_y", "alpha_z"],
+)
+PoseMeasurementView = namedview("PoseMeasurementView", ["time", "valid", *_POSE_FIELDS])
+CommandView = namedview(
+    "CommandView", ["source_index", "dipole_strength", "psi", "xi", "valid", "time"]
+)
+DipoleCommandView = namedview(
+    "DipoleCommandView", ["dipole_strength", "axis_x", "axis_y", "axis_z", "frequency_hz"]
+)
+ParametersView = namedview("ParametersView", ["radius", "conductivity"])
+
+
+def dipole_command_views(vector) -> list:
+    """One ``DipoleCommandView`` per source of a ``dipole_commands`` vector (views, in place)."""
+    array = np.asarray(vector)
+    return [
+        DipoleCommandView(array[k : k + DIPOLE_COMMAND_WIDTH])
+        for k in range(0, len(array), DIPOLE_COMMAND_WIDTH)
+    ]
+
 
 PHASOR_WIDTH = 6  # per source: Re M (3), Im M (3)
 

@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
+from eddy_drake import layouts
 from eddy_drake.layouts import STATE_SIZE
 
 
@@ -41,8 +42,8 @@ class BodyStateReporter(LeafSystem):
         pose = self._poses.Eval(context)[self._body_index]
         velocity = self._velocities.Eval(context)[self._body_index]
         state = np.empty(STATE_SIZE)
-        state[0:3] = pose.translation()
-        state[3:7] = pose.rotation().ToQuaternion().wxyz()
-        state[7:10] = velocity.translational()
-        state[10:13] = velocity.rotational()
+        state[layouts.POSITION] = pose.translation()
+        state[layouts.QUATERNION] = pose.rotation().ToQuaternion().wxyz()
+        state[layouts.LINEAR_VELOCITY] = velocity.translational()
+        state[layouts.ANGULAR_VELOCITY] = velocity.rotational()
         output.SetFromVector(state)

@@ -14,7 +14,15 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake.layouts import MEASUREMENT_SIZE, STATE_SIZE
+from eddy_drake.layouts import (
+    MEASUREMENT_POSITION,
+    MEASUREMENT_QUATERNION,
+    MEASUREMENT_SIZE,
+    POSITION,
+    QUATERNION,
+    STATE_SIZE,
+    PoseMeasurementView,
+)
 
 NOISE_SIZE = 7  # 3 position + 3 rotation-vector standard normals, 1 uniform for the dropout
 
@@ -67,19 +75,19 @@ class NoisyPoseSensor(LeafSystem):
         gaussian = self._gaussian.Eval(context)
         uniform = self._uniform.Eval(context)[0]
         measurement = np.zeros(MEASUREMENT_SIZE)
-        measurement[0] = context.get_time()
+        view = PoseMeasurementView(measurement)
+        view.time = context.get_time()
         dropout = self._dropout
         if self._burst is not None:
             start, duration, probability = self._burst
-            if start <= measurement[0] < start + duration:
+            if start <= view.time < start + duration:
                 dropout = probability
-        valid = uniform >= dropout
-        measurement[1] = 1.0 if valid else 0.0
+        view.valid = 1.0 if uniform >= dropout else 0.0
         position_noise = self._position_noise * gaussian[0:3]
         rotation_noise = self._orientation_noise * gaussian[3:6]
         if self._planar:
             position_noise[2] = 0.0
             rotation_noise[0:2] = 0.0
-        measurement[2:5] = truth[0:3] + position_noise
-        measurement[5:9] = _perturbed(truth[3:7], rotation_noise)
+        measurement[MEASUREMENT_POSITION] = truth[POSITION] + position_noise
+        measurement[MEASUREMENT_QUATERNION] = _perturbed(truth[QUATERNION], rotation_noise)
         discrete_state.set_value(measurement)
