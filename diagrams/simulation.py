@@ -157,10 +157,18 @@ class SimulationRun:
 
 
 def run_simulation(
-    scenario: Scenario, *, duration_s: float | None = None, progress: bool = False
+    scenario: Scenario,
+    *,
+    duration_s: float | None = None,
+    progress: bool = False,
+    meshcat=None,
+    meshcat_period_s: float | None = None,
 ) -> SimulationRun:
-    """Builds, initialises (seeded) and advances the simulation; stops early at a wall."""
-    sim = make_simulation(scenario)
+    """Builds, initialises (seeded) and advances the simulation; stops early at a wall.
+
+    ``meshcat`` / ``meshcat_period_s``: the 3D view, as for ``make_simulation``.
+    """
+    sim = make_simulation(scenario, meshcat, meshcat_period_s=meshcat_period_s)
     simulator = Simulator(sim.diagram)
     config = SimulatorConfig()
     config.integration_scheme = scenario.simulation.integrator
@@ -180,7 +188,14 @@ def run_simulation(
     limit_x = tank.half_width_x - tank.object_clearance
     limit_y = tank.half_width_y - tank.object_clearance
 
+    # The planar joint's q = [x, y, yaw] is the body's pose in the world exactly; reading it from
+    # the state costs a fraction of a pose evaluation, and the monitor runs at every step.
+    positions = plant_context.get_continuous_state_vector() if sim.planar_joint else None
+
     def monitor(root_context):
+        if positions is not None:
+            if abs(positions.GetAtIndex(0)) <= limit_x and abs(positions.GetAtIndex(1)) <= limit_y:
+                return EventStatus.Succeeded()
         position = sim.plant.EvalBodyPoseInWorld(plant_context, body).translation()
         # Plain float comparisons first: the monitor runs at every step.
         if abs(position[0]) <= limit_x and abs(position[1]) <= limit_y:

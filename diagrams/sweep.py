@@ -81,6 +81,7 @@ def execute(payload: dict) -> dict:
     """Runs one trial (in whichever process the executor chose) and returns its record."""
     trial = Trial.from_dict(payload["trial"])
     per_trial = _peak_rss_reset()
+    started = time.time()
     start = time.perf_counter()
     record = {"key": payload["key"], "result": None, "error": None}
     try:
@@ -96,6 +97,7 @@ def execute(payload: dict) -> dict:
 
     record["timing"] = {
         "wall_s": time.perf_counter() - start,
+        "started": started,
         "peak_rss_mb": _peak_rss_mb(),
         "peak_rss_is_per_trial": per_trial,
         "pid": os.getpid(),
@@ -464,6 +466,7 @@ def results(
     address: str | None = None,
     description: str = "trials",
     progress: bool = True,
+    spec: dict | None = None,
 ) -> list[dict]:
     """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
     timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
@@ -479,6 +482,7 @@ def results(
         address=address,
         progress=progress,
         description=description,
+        spec=spec,
     )
     entries = {}
     for key in stats["keys"]:
