@@ -7,6 +7,10 @@ px, 2 grey levels of noise, 0.7 px blur); per frame the time to render, to detec
 with CORNER_REFINE_SUBPIX), to refine the corners from the edges, and to solve PnP (IPPE_SQUARE),
 and the pose errors, with and without the edge refinement.
 
+Lens distortion: the same random poses through a barrel lens (OpenCV's k1 = -0.25, k2 = 0.08, p1 =
+0.001, p2 = -0.0005): the pose error and the time per frame (the detector's undistortion included)
+for an ideal lens, for the lens with the detector knowing its coefficients, and not knowing them.
+
 Tracker: 30 Hz samples with sigma = 1 mm and 0.01 rad (hardware-like; the simulated camera is ~10x
 better) along a circle of radius 5 cm at three speeds (periods 120 s, 30 s, 10 s: 2.6, 10, 31 mm/s;
 the paper's trajectories are at the slow end), 2% dropped frames, +-20% timestamp jitter; for each
@@ -270,6 +274,51 @@ def chain_benchmark(seed: int = 2, duration: float = 30.0, period: float = 30.0)
     return result
 
 
+#: A moderate barrel lens, like a webcam's (OpenCV's k1, k2, p1, p2, k3).
+BENCH_DISTORTION = (-0.25, 0.08, 0.001, -0.0005, 0.0)
+
+
+def distortion_benchmark(frames: int, seed: int = 3) -> list[dict]:
+    """Pose errors and the estimator's time per frame with and without lens distortion."""
+    marker = ArucoMarker()
+    ideal = top_down_camera(0.5)
+    lens = top_down_camera(0.5, distortion=BENCH_DISTORTION)
+    cases = [
+        ("ideal lens", ideal, ideal),
+        ("lens, known", lens, lens),
+        ("lens, unknown", lens, ideal),
+    ]
+    rows = []
+    for label, recording, assumed in cases:
+        renderer = MarkerRenderer(recording, marker, noise_std=2.0, blur_sigma=0.7, seed=seed)
+        estimator = MarkerPoseEstimator(assumed, marker)
+        rng = np.random.default_rng(seed)
+        errors, times, misses = [], [], 0
+        for _ in range(frames):
+            position = np.array([rng.uniform(-0.15, 0.15), rng.uniform(-0.1, 0.1), 0.0])
+            pose = np.concatenate([position, quaternion_from_yaw(rng.uniform(-np.pi, np.pi))])
+            image = renderer.render(pose, rng)
+            start = time.perf_counter()
+            estimate = estimator.estimate(image)
+            times.append(time.perf_counter() - start)
+            if estimate is None:
+                misses += 1
+                continue
+            errors.append(1e3 * np.linalg.norm(estimate[:3] - position))
+        rows.append(
+            {
+                "case": label,
+                "frames": frames,
+                "misses": misses,
+                "estimate_ms_median": median_ms(times),
+                "translation_mm_median": float(np.median(errors)),
+                "translation_mm_p95": float(np.percentile(errors, 95)),
+                "translation_mm_max": float(np.max(errors)),
+            }
+        )
+    return rows
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
@@ -295,6 +344,16 @@ def main(argv=None) -> dict:
         print(
             f"  {label:<14}{stats['translation_mm_median']:>10.3f}{stats['translation_mm_p95']:>8.3f}"
             f"{stats['translation_mm_max']:>8.3f}   {stats['yaw_deg_median']:>10.3f}{stats['yaw_deg_max']:>8.3f}"
+        )
+
+    distortion = distortion_benchmark(args.frames)
+    print(f"\nLens distortion {list(BENCH_DISTORTION)}, {args.frames} frames")
+    print(f"  {'case':<16}{'estimate ms':>12}{'trans med':>10}{'p95':>8}{'max':>8} mm{'misses':>8}")
+    for row in distortion:
+        print(
+            f"  {row['case']:<16}{row['estimate_ms_median']:>12.2f}"
+            f"{row['translation_mm_median']:>10.3f}{row['translation_mm_p95']:>8.3f}"
+            f"{row['translation_mm_max']:>8.3f}   {row['misses']:>8d}"
         )
 
     tracker = tracker_benchmark()
@@ -329,6 +388,7 @@ def main(argv=None) -> dict:
     results = {
         "goals": {"detect_and_pnp_ms": DETECTION_GOAL_MS, "tracker_update_ms": TRACKER_GOAL_MS},
         "vision": vision,
+        "distortion": {"coefficients": list(BENCH_DISTORTION), "cases": distortion},
         "tracker": tracker,
         "chain": chain,
     }

@@ -470,7 +470,8 @@ class NoisyPose:
 
 @dataclass
 class CameraIntrinsics:
-    """A pinhole camera, in pixels (OpenCV's conventions: pixel centres at integer coordinates)."""
+    """A pinhole camera with OpenCV's lens distortion, in pixels (OpenCV's conventions: pixel
+    centres at integer coordinates; the coefficients of ``cv2.calibrateCamera``)."""
 
     width: int = 640  # px
     height: int = 480  # px
@@ -478,6 +479,8 @@ class CameraIntrinsics:
     focal_y: float = 600.0  # px
     center_x: float | None = None  # px; None: the image centre (width - 1) / 2
     center_y: float | None = None  # px; None: (height - 1) / 2
+    # OpenCV's [k1, k2, p1, p2, k3] (radial k, tangential p); all zero: an ideal lens.
+    distortion: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.0])
 
     def check(self, where: str) -> None:
         _in_range(f"{where}.width", self.width, 16, 20000)
@@ -488,6 +491,13 @@ class CameraIntrinsics:
             _in_range(f"{where}.center_x", self.center_x, 0.0, self.width - 1.0)
         if self.center_y is not None:
             _in_range(f"{where}.center_y", self.center_y, 0.0, self.height - 1.0)
+        if len(self.distortion) != 5:
+            raise ScenarioError(
+                f"{where}.distortion: expected OpenCV's 5 coefficients [k1, k2, p1, p2, k3] "
+                f"(got {self.distortion!r})"
+            )
+        for k, value in enumerate(self.distortion):
+            _in_range(f"{where}.distortion[{k}]", value, -10.0, 10.0)
 
 
 @dataclass
@@ -510,8 +520,8 @@ class MarkerConfig:
 
 @dataclass
 class ArucoCamera:
-    """A camera above the tank looking down at an ArUco marker: rendered in simulation (with the
-    camera model), detected and solved by PnP with the same model."""
+    """A camera above the tank looking down at an ArUco marker: rendered in simulation through
+    the lens (its distortion), undistorted with the same coefficients, detected, solved by PnP."""
 
     height_m: float = 0.5  # above the water surface, looking straight down
     intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)

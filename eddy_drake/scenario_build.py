@@ -200,6 +200,7 @@ def pinhole_camera(scenario: Scenario):
         cy=intrinsics.center_y,
         world_p_camera=np.array([0.0, 0.0, sensor.height_m]),
         world_R_camera=vision.TOP_DOWN_ROTATION.copy(),
+        distortion=np.asarray(intrinsics.distortion, dtype=float),
     )
 
 

@@ -5,17 +5,23 @@ fiducial marker rigidly attached to an object of interest".  This module is that
 usable both in simulation (render the marker at the true pose, add image noise) and on the rig
 (detect in a camera frame):
 
-* ``PinholeCamera``: intrinsics fx, fy, cx, cy (640 x 480, f = 600 px by default) and the camera's
-  pose in the world; ``top_down_camera`` looks straight down (-z) at a given height.  The camera
-  frame is OpenCV's: x right, y down in the image, z along the optical axis.
+* ``PinholeCamera``: intrinsics fx, fy, cx, cy (640 x 480, f = 600 px by default), OpenCV's lens
+  distortion [k1, k2, p1, p2, k3] (Brown-Conrady: radial k, tangential p; zero by default) and the
+  camera's pose in the world; ``top_down_camera`` looks straight down (-z) at a given height.  The
+  camera frame is OpenCV's: x right, y down in the image, z along the optical axis.
 * ``ArucoMarker``: a predefined ``cv2.aruco`` dictionary marker of a given side, fixed to the body
   at ``body_p_marker`` / ``body_q_marker``.  The marker frame is OpenCV's (``SOLVEPNP_IPPE_SQUARE``):
   origin at the centre, x to the right of the printed image, y up, z out of the printed face.
 * ``MarkerRenderer``: draws the marker (with a white quiet zone) into a grey frame with one
   ``warpPerspective`` of a small region of interest, blurs it (lens) and adds seeded Gaussian noise.
-* ``MarkerPoseEstimator``: ``cv2.aruco.ArucoDetector`` with ``CORNER_REFINE_SUBPIX``, then
-  ``refine_corners_by_edges``, then ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``; returns the body's
-  world pose7 [p, q], or None for a missed detection.
+  With lens distortion the region is rendered as the ideal pinhole sees it and resampled
+  (``cv2.remap``) at the undistorted position of every distorted pixel (OpenCV's model, inverted
+  once per camera by OpenCV's iterative undistortion), so the image is what that lens would record.
+* ``MarkerPoseEstimator``: undistorts the frame with the camera's coefficients (``cv2.remap`` with
+  ``cv2.initUndistortRectifyMap``, same K) when it has any, then ``cv2.aruco.ArucoDetector`` with
+  ``CORNER_REFINE_SUBPIX``, ``refine_corners_by_edges`` (which needs straight sides: the reason to
+  undistort the image, not only the corners), then ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``;
+  returns the body's world pose7 [p, q], or None for a missed detection.
 
 Choices (measured in analysis/bench_vision.py, see notes/vision.md):
 
@@ -57,10 +63,12 @@ TOP_DOWN_ROTATION = np.diag([1.0, -1.0, -1.0])
 
 @dataclass(frozen=True)
 class PinholeCamera:
-    """An ideal (distortion-free) pinhole camera and its pose in the world.
+    """A pinhole camera with OpenCV's lens distortion, and its pose in the world.
 
     Pixel centres are at integer coordinates (OpenCV's convention); the default principal point is
-    the image centre ((width - 1) / 2, (height - 1) / 2).
+    the image centre ((width - 1) / 2, (height - 1) / 2).  ``distortion`` is OpenCV's
+    [k1, k2, p1, p2, k3]: a normalised image point (x, y), r^2 = x^2 + y^2, is seen at
+    x (1 + k1 r^2 + k2 r^4 + k3 r^6) + 2 p1 x y + p2 (r^2 + 2 x^2) (and y alike, p1 and p2 swapped).
     """
 
     width: int = 640
@@ -71,6 +79,7 @@ class PinholeCamera:
     cy: float | None = None
     world_p_camera: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.5]))
     world_R_camera: np.ndarray = field(default_factory=lambda: TOP_DOWN_ROTATION.copy())
+    distortion: np.ndarray = field(default_factory=lambda: np.zeros(5))
 
     def __post_init__(self):
         if int(self.width) < 16 or int(self.height) < 16:
@@ -92,6 +101,34 @@ class PinholeCamera:
             raise ValueError(f"world_R_camera: must be a rotation matrix (got {rotation!r})")
         object.__setattr__(self, "world_p_camera", position)
         object.__setattr__(self, "world_R_camera", rotation)
+        distortion = as_finite_array("distortion", self.distortion).reshape(-1)
+        if distortion.shape != (5,):
+            raise ValueError(
+                f"distortion: expected OpenCV's 5 coefficients [k1, k2, p1, p2, k3] "
+                f"(got {distortion.tolist()})"
+            )
+        object.__setattr__(self, "distortion", distortion)
+
+    @property
+    def distorted(self) -> bool:
+        """Whether the lens has any distortion."""
+        return bool(np.any(self.distortion != 0.0))
+
+    def distort_normalized(self, points) -> np.ndarray:
+        """Normalised image points (..., 2) (x/z, y/z) -> where the lens puts them (..., 2)."""
+        points = np.asarray(points, dtype=float)
+        k1, k2, p1, p2, k3 = self.distortion
+        x, y = points[..., 0], points[..., 1]
+        r2 = x * x + y * y
+        radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+        xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        return np.stack([xd, yd], axis=-1)
+
+    def pixels_of_normalized(self, points) -> np.ndarray:
+        """Pixel coordinates (..., 2) of normalised image points (..., 2), through the lens."""
+        distorted = self.distort_normalized(points)
+        return distorted * np.array([self.fx, self.fy]) + np.array([self.cx, self.cy])
 
     @property
     def intrinsic_matrix(self) -> np.ndarray:
@@ -104,11 +141,37 @@ class PinholeCamera:
         return (points - self.world_p_camera) @ self.world_R_camera
 
     def project(self, points_world) -> np.ndarray:
-        """Pixel coordinates (..., 2) of world points (assumed in front of the camera)."""
+        """Pixel coordinates (..., 2) of world points (assumed in front of the camera), through
+        the lens."""
         camera_points = self.world_to_camera(points_world)
         depth = camera_points[..., 2:3]
-        normalised = camera_points[..., :2] / depth
-        return normalised * np.array([self.fx, self.fy]) + np.array([self.cx, self.cy])
+        return self.pixels_of_normalized(camera_points[..., :2] / depth)
+
+    def undistorted_pixel_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """For every pixel (row, column) of the recorded image, where the ideal pinhole would have
+        seen that ray: (map_x, map_y), (height, width) float32, NaN where the inversion of the
+        lens model does not converge (far outside a plausible field of view)."""
+        rows, columns = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
+        pixels = np.stack([columns.ravel(), rows.ravel()], axis=-1).reshape(-1, 1, 2)
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+        if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4
+            normalised = cv2.undistortPointsIter(
+                pixels, self.intrinsic_matrix, self.distortion, None, None, criteria
+            )
+        else:  # OpenCV 5: undistortPoints takes the termination criteria
+            normalised = cv2.undistortPoints(
+                pixels, self.intrinsic_matrix, self.distortion, R=None, P=None, criteria=criteria
+            )
+        normalised = normalised.reshape(-1, 2)
+        # Keep only where the model maps the solution back onto the pixel.
+        residual = np.linalg.norm(
+            self.pixels_of_normalized(normalised) - pixels.reshape(-1, 2), axis=1
+        )
+        ideal = normalised * np.array([self.fx, self.fy]) + np.array([self.cx, self.cy])
+        ideal[residual > 1e-3] = np.nan
+        map_x = ideal[:, 0].reshape(self.height, self.width).astype(np.float32)
+        map_y = ideal[:, 1].reshape(self.height, self.width).astype(np.float32)
+        return map_x, map_y
 
 
 def top_down_camera(
@@ -118,6 +181,7 @@ def top_down_camera(
     width: int = 640,
     image_height: int = 480,
     focal_length: float = 600.0,
+    distortion=(0.0, 0.0, 0.0, 0.0, 0.0),
 ) -> PinholeCamera:
     """A camera ``height`` m above (center_xy, 0) looking straight down -z (the tank camera).
 
@@ -133,6 +197,7 @@ def top_down_camera(
         fy=focal_length,
         world_p_camera=np.array([center[0], center[1], height]),
         world_R_camera=TOP_DOWN_ROTATION.copy(),
+        distortion=np.asarray(distortion, dtype=float),
     )
 
 
@@ -308,6 +373,8 @@ class MarkerRenderer:
         self._texture_outline = np.array(
             [[-0.5, -0.5, 1.0], [edge, -0.5, 1.0], [edge, edge, 1.0], [-0.5, edge, 1.0]]
         ).T
+        # With a distorting lens: where each recorded pixel looks in the ideal image (once).
+        self._ideal_maps = camera.undistorted_pixel_maps() if camera.distorted else None
         self._noise_field = None
         if self.noise_std > 0.0 and not self.fresh_noise:
             field_rng = np.random.default_rng(seed)
@@ -347,12 +414,69 @@ class MarkerRenderer:
             return  # part of the marker is behind (or at) the camera
         outline_pixels = outline[:2] / outline[2]
         margin = 1 + self._blur_margin  # background pixels the blur spreads into
-        x0 = max(int(np.floor(outline_pixels[0].min())) - margin, 0)
-        x1 = min(int(np.ceil(outline_pixels[0].max())) + margin + 1, camera.width)
-        y0 = max(int(np.floor(outline_pixels[1].min())) - margin, 0)
-        y1 = min(int(np.ceil(outline_pixels[1].max())) + margin + 1, camera.height)
+        if self._ideal_maps is None:
+            bounds = self._bounds(outline_pixels, margin)
+            if bounds is None:
+                return  # out of view
+            x0, x1, y0, y1 = bounds
+            roi = self._warp_region(homography, outline_pixels, x0, x1, y0, y1)
+        else:
+            # Where the lens puts the marker: the outline's edges (straight in the ideal image)
+            # through the distortion, densely sampled.
+            corners = outline_pixels.T
+            steps = np.linspace(0.0, 1.0, 33)[:-1, None]
+            edges = np.concatenate(
+                [
+                    a + steps * (b - a)
+                    for a, b in zip(corners, np.roll(corners, -1, axis=0), strict=True)
+                ]
+            )
+            centre = np.array([camera.cx, camera.cy])
+            focal = np.array([camera.fx, camera.fy])
+            bounds = self._bounds(
+                camera.pixels_of_normalized((edges - centre) / focal).T, margin + 1
+            )
+            if bounds is None:
+                return
+            x0, x1, y0, y1 = bounds
+            map_x = self._ideal_maps[0][y0:y1, x0:x1]
+            map_y = self._ideal_maps[1][y0:y1, x0:x1]
+            if not np.any(np.isfinite(map_x)):
+                return
+            # Render the ideal pinhole's view of that part, then resample it through the lens.
+            u0 = int(np.floor(np.nanmin(map_x))) - 2
+            u1 = int(np.ceil(np.nanmax(map_x))) + 3
+            v0 = int(np.floor(np.nanmin(map_y))) - 2
+            v1 = int(np.ceil(np.nanmax(map_y))) + 3
+            if (u1 - u0) * (v1 - v0) > 4 * camera.width * camera.height:
+                return  # the lens model folds over out here: nothing sensible to draw
+            ideal = self._warp_region(homography, outline_pixels, u0, u1, v0, v1)
+            roi = cv2.remap(
+                ideal,
+                np.nan_to_num(map_x - u0, nan=-10.0),
+                np.nan_to_num(map_y - v0, nan=-10.0),
+                cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_CONSTANT,
+                borderValue=self.background_level,
+            )
+        if self.blur_sigma > 0.0:
+            roi = cv2.GaussianBlur(roi, (0, 0), self.blur_sigma, borderType=cv2.BORDER_REPLICATE)
+        image[y0:y1, x0:x1] = roi
+
+    def _bounds(self, pixels: np.ndarray, margin: int):
+        """(x0, x1, y0, y1): the pixels' bounding box (2, k) plus ``margin``, clipped to the
+        image, or None if nothing is in view."""
+        camera = self.camera
+        x0 = max(int(np.floor(pixels[0].min())) - margin, 0)
+        x1 = min(int(np.ceil(pixels[0].max())) + margin + 1, camera.width)
+        y0 = max(int(np.floor(pixels[1].min())) - margin, 0)
+        y1 = min(int(np.ceil(pixels[1].max())) + margin + 1, camera.height)
         if x1 <= x0 or y1 <= y0:
-            return  # out of view
+            return None
+        return x0, x1, y0, y1
+
+    def _warp_region(self, homography, outline_pixels, x0: int, x1: int, y0: int, y1: int):
+        """The ideal pinhole's view of pixels [x0, x1) x [y0, y1) (uint8, pixel-area averaged)."""
         # Supersample so that the texture is never minified (point samples of a minified texture
         # alias: edges snap to the pixel grid by up to 0.3 px), then area-average back.
         sides = np.diff(outline_pixels, axis=1, append=outline_pixels[:, :1])
@@ -378,9 +502,7 @@ class MarkerRenderer:
         )
         if supersample > 1:
             roi = cv2.resize(roi, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
-        if self.blur_sigma > 0.0:
-            roi = cv2.GaussianBlur(roi, (0, 0), self.blur_sigma, borderType=cv2.BORDER_REPLICATE)
-        image[y0:y1, x0:x1] = roi
+        return roi
 
     def _add_noise(self, image: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         if self.noise_std <= 0.0:
@@ -549,6 +671,27 @@ class MarkerPoseEstimator:
         self._object_points = marker.corner_points
         self._camera_matrix = camera.intrinsic_matrix
         self._no_distortion = np.zeros(5)
+        # A distorting lens: frames are undistorted first (same K), so the marker's sides are
+        # straight again for refine_corners_by_edges and PnP sees an ideal pinhole.
+        self._undistort_maps = None
+        if camera.distorted:
+            self._undistort_maps = cv2.initUndistortRectifyMap(
+                self._camera_matrix,
+                camera.distortion,
+                None,
+                self._camera_matrix,
+                (camera.width, camera.height),
+                cv2.CV_32FC1,
+            )
+
+    def undistort(self, image: np.ndarray) -> np.ndarray:
+        """The frame as the ideal pinhole (same K) would have recorded it; unchanged without
+        distortion."""
+        if self._undistort_maps is None:
+            return image
+        return cv2.remap(
+            image, *self._undistort_maps, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )
 
     def detect_aruco_corners(self, image: np.ndarray) -> np.ndarray | None:
         """ArUco's corners (4, 2) of the marker (IPPE_SQUARE order), or None if it is not seen."""
@@ -595,7 +738,7 @@ class MarkerPoseEstimator:
 
     def estimate(self, image: np.ndarray) -> np.ndarray | None:
         """World pose7 [x, y, z, qw, qx, qy, qz] of the body, or None for a missed detection."""
-        corners = self.detect_corners(image)
+        corners = self.detect_corners(self.undistort(image))
         if corners is None:
             return None
         camera_pose = self.camera_pose_from_corners(corners)

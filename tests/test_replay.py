@@ -133,3 +133,28 @@ def test_bad_inputs_are_named(tmp_path):
         record_simulated_video(
             tmp_path / "x.avi", np.zeros((3, 7)), frame_rate_hz=30.0, codec="XVID"
         )
+
+
+LENS = (
+    "sensing: {sensor: !ArucoCamera {intrinsics: {distortion: [-0.25, 0.08, 0.001, -0.0005, 0.0]}}}"
+)
+
+
+def test_replay_with_the_scenario_s_lens(tmp_path):
+    # A lens with barrel distortion records the marker off the optical axis; replaying with the
+    # scenario that knows the lens (--scenario-text) undistorts it, the ideal camera does not
+    # (it sees the marker shrunk towards the image centre: ~1 cm too far away, along the ray).
+    positions = np.array([[0.12, 0.07, 0.0], [0.12, 0.08, 0.0], [-0.13, -0.06, 0.0]])
+    poses = np.hstack([positions, np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1))])
+    lens = load_scenario("square_copper_tank", scenario_text=LENS)
+    video = record_simulated_video(tmp_path / "lens.avi", poses, frame_rate_hz=10.0, scenario=lens)
+    errors = {}
+    for name, texts in (("knows", ["--scenario-text", LENS]), ("ideal", [])):
+        out = tmp_path / name
+        argv = ["replay", str(video), "--scenario", "square_copper_tank", *texts, "--out", str(out)]
+        assert cli.main(argv) == 0
+        columns = read_tracked_csv(out / "tracked_trajectory.csv")
+        measured = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
+        errors[name] = np.linalg.norm(measured - positions, axis=1)
+    assert errors["knows"].max() < 1e-3  # single frames: ~0.1 mm rms in depth, as an ideal lens
+    assert errors["ideal"].min() > 5e-3

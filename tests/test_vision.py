@@ -1,5 +1,6 @@
 """Camera model, marker rendering, detection and PnP: round trips against the true pose."""
 
+import cv2
 import numpy as np
 import pytest
 
@@ -193,6 +194,87 @@ def test_seeded_noise_is_deterministic_and_has_the_right_spread(fresh_noise):
         first.render(pose)
 
 
+# --- lens distortion ----------------------------------------------------------------------------
+
+# A moderate barrel lens, like a webcam's (OpenCV's k1, k2, p1, p2, k3).
+DISTORTION = [-0.25, 0.08, 0.001, -0.0005, 0.0]
+DISTORTED_CAMERA = top_down_camera(0.5, distortion=DISTORTION)
+
+
+def test_projection_through_the_lens_is_opencv_s():
+    points = np.array([[0.1, 0.06, 0.0], [-0.15, -0.1, 0.02], [0.0, 0.0, 0.0], [0.2, 0.0, -0.01]])
+    expected, _ = cv2.projectPoints(
+        DISTORTED_CAMERA.world_to_camera(points),
+        np.zeros(3),
+        np.zeros(3),
+        DISTORTED_CAMERA.intrinsic_matrix,
+        np.array(DISTORTION),
+    )
+    np.testing.assert_allclose(DISTORTED_CAMERA.project(points), expected.reshape(-1, 2), atol=1e-9)
+    # The renderer's inverse map sends every pixel's ray back through the lens onto that pixel.
+    map_x, map_y = DISTORTED_CAMERA.undistorted_pixel_maps()
+    ideal = np.stack([map_x, map_y], axis=-1).astype(float)
+    normalised = (ideal - [DISTORTED_CAMERA.cx, DISTORTED_CAMERA.cy]) / DISTORTED_CAMERA.fx
+    rows, columns = np.mgrid[0:480, 0:640]
+    seen = DISTORTED_CAMERA.pixels_of_normalized(normalised)
+    np.testing.assert_allclose(seen, np.stack([columns, rows], axis=-1), atol=2e-3)
+
+
+@pytest.fixture(scope="module")
+def distorted_frames():
+    """Frames of the marker through the barrel lens, off the optical axis (where it bends most)."""
+    renderer = MarkerRenderer(DISTORTED_CAMERA, MARKER, seed=4)
+    rng = np.random.default_rng(9)
+    poses = [
+        pose7(position, quaternion_from_yaw(yaw))
+        for position, yaw in [
+            ([0.10, 0.06, 0.0], 0.4),
+            ([-0.12, -0.08, 0.0], -1.0),
+            ([0.15, -0.1, 0.0], 2.0),
+        ]
+    ]
+    return poses, [renderer.render(pose, rng) for pose in poses]
+
+
+def test_the_rendered_corners_are_where_the_lens_puts_them(distorted_frames):
+    poses, frames = distorted_frames
+    # Detected on the raw frame, the marker's corners are where OpenCV's model projects them
+    # (cornerSubPix's own bias is 0.1-0.3 px), px away from where an ideal pinhole would.
+    detector = MarkerPoseEstimator(CAMERA, MARKER)
+    shifts = []
+    for pose, frame in zip(poses, frames, strict=True):
+        corners = detector.detect_aruco_corners(frame)
+        world = true_world_corners(pose)
+        np.testing.assert_allclose(corners, DISTORTED_CAMERA.project(world), atol=0.5)
+        shifts.append(np.linalg.norm(corners - CAMERA.project(world), axis=1))
+    assert np.min(np.mean(shifts, axis=1)) > 1.0 and np.max(shifts) > 3.0
+
+
+def test_pose_error_stays_small_when_the_detector_knows_the_distortion(distorted_frames):
+    poses, frames = distorted_frames
+    knows = MarkerPoseEstimator(DISTORTED_CAMERA, MARKER)
+    blind = MarkerPoseEstimator(CAMERA, MARKER)  # the same lens, assumed ideal
+    known_errors, blind_errors = [], []
+    for pose, frame in zip(poses, frames, strict=True):
+        known, unknown = knows.estimate(frame), blind.estimate(frame)
+        known_errors.append(np.linalg.norm(known[:3] - pose[:3]))
+        blind_errors.append(np.linalg.norm(unknown[:3] - pose[:3]))
+        assert angle_between(known[3:], pose[3:]) < np.radians(1.0)
+    # Undistorting with the lens' own coefficients: as accurate as an ideal lens (~0.1 mm rms).
+    assert max(known_errors) < 1e-3
+    # Ignoring them: the marker looks shrunk towards the image centre, so PnP puts it mm to cm
+    # too far away along the ray.
+    assert min(blind_errors) > 5e-3 and min(blind_errors) > 5 * max(known_errors)
+
+
+def true_world_corners(pose):
+    """The marker's corners (4, 3) in the world for a body at ``pose`` (marker at the origin)."""
+    from eddy_drake.vision import pose7_to_matrix
+
+    rotation, position = pose7_to_matrix(pose)
+    return MARKER.corner_points @ rotation.T + position
+
+
 # --- validation ---------------------------------------------------------------------------------
 
 
@@ -211,3 +293,5 @@ def test_configuration_errors_name_the_field():
         top_down_camera(0.0)
     with pytest.raises(ValueError, match="noise_std"):
         MarkerRenderer(CAMERA, MARKER, noise_std=-1.0)
+    with pytest.raises(ValueError, match="distortion"):
+        PinholeCamera(distortion=[0.1, 0.0])

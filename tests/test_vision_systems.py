@@ -189,3 +189,42 @@ def test_driver_outputs_and_watchdog_in_a_context():
     assert not np.any(driver.GetOutputPort("coil_currents").Eval(context))
     driver.GetInputPort("command").FixValue(context, [3.0, 30.0, 0.0, 0.0, 0.0, 2.35])  # invalid
     assert not np.any(driver.GetOutputPort("coil_currents").Eval(context))
+
+
+def test_the_systems_render_and_measure_through_the_scenario_s_lens():
+    # ArucoCamera renders with the scenario's distortion, ArucoPoseSensor undistorts with it; a
+    # sensor assuming an ideal lens is cm off there.
+    from eddy_drake import scenario_build
+    from eddy_drake.config import load_scenario
+
+    lens = load_scenario(
+        "square_copper_tank",
+        scenario_text="sensing: {sensor: !ArucoCamera {intrinsics: "
+        "{distortion: [-0.25, 0.08, 0.001, -0.0005, 0.0]}}}",
+    )
+    camera_model = scenario_build.pinhole_camera(lens)
+    ideal_model = scenario_build.pinhole_camera(load_scenario())
+    builder = DiagramBuilder()
+    plant, raft = plant_with_a_raft(builder)
+    camera = builder.AddNamedSystem("camera", ArucoCamera(raft.index(), camera_model, seed=1))
+    sensors = {
+        name: builder.AddNamedSystem(name, ArucoPoseSensor(model))
+        for name, model in (("knows", camera_model), ("ideal", ideal_model))
+    }
+    builder.Connect(plant.get_body_poses_output_port(), camera.GetInputPort("body_poses"))
+    for sensor in sensors.values():
+        builder.Connect(camera.GetOutputPort("image"), sensor.GetInputPort("image"))
+        builder.Connect(camera.GetOutputPort("image_time"), sensor.GetInputPort("image_time"))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    position = [0.13, -0.08, 0.0]
+    plant.SetFreeBodyPose(
+        plant.GetMyContextFromRoot(context), raft, RigidTransform(RollPitchYaw(0, 0, 0.3), position)
+    )
+    Simulator(diagram, context).AdvanceTo(0.01)
+    errors = {}
+    for name, sensor in sensors.items():
+        measured = sensor.GetOutputPort("measured_pose").Eval(sensor.GetMyContextFromRoot(context))
+        assert measured[layouts.MEASUREMENT_VALID] == 1.0
+        errors[name] = np.linalg.norm(measured[layouts.MEASUREMENT_POSITION] - position)
+    assert errors["knows"] < 1e-3 and errors["ideal"] > 5e-3
