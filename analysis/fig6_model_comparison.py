@@ -39,18 +39,16 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from scipy.spatial.transform import Rotation
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy.spatial.transform import Rotation  # noqa: E402
-from scipy.stats import mannwhitneyu, wilcoxon  # noqa: E402
+from analysis.experiment import Trial, add_arguments, run_trials
+from eddy_drake import metrics
+from eddy_drake.atomic_io import atomic_write_text
+from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal
 
-from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
-from eddy_drake import metrics  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal  # noqa: E402
+# matplotlib and scipy.stats are imported where they are used: a sweep's workers import this
+# module for ``trial`` only, and each of those imports costs ~25 MB of every worker's memory.
 
 NAME = "fig6_model_comparison"
 SOURCE_COUNTS = (2, 4)
@@ -180,6 +178,8 @@ def _values(results, count, model, key) -> np.ndarray:
 def _mann_whitney(a: np.ndarray, b: np.ndarray) -> dict:
     if a.size == 0 or b.size == 0:
         return {"U": None, "p_value": None, "n_continuous": int(a.size), "n_discrete": int(b.size)}
+    from scipy.stats import mannwhitneyu
+
     test = mannwhitneyu(a, b, alternative="two-sided")
     return {
         "U": float(test.statistic),
@@ -209,6 +209,8 @@ def _paired(results, count: int, key: str) -> dict:
             "median_difference_continuous_minus_discrete": None,
             "share_continuous_shorter": None,
         }
+    from scipy.stats import wilcoxon
+
     difference = pairs[:, 0] - pairs[:, 1]
     return {
         "n_pairs": int(len(pairs)),
@@ -259,6 +261,11 @@ def summarise(results: list[dict]) -> dict:
 
 
 def plot(results: list[dict], summary: dict, path: Path, trials: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(SOURCE_COUNTS), figsize=(11, 4.8), sharey=True)
     colours = {"continuous": "tab:blue", "discrete": "tab:orange"}
     for ax, count in zip(axes, SOURCE_COUNTS, strict=True):

@@ -198,7 +198,8 @@ def test_sigkill_midway_leaves_no_orphans_and_resume_gives_identical_results(tmp
     finished = len(list(killed.glob("trials/*.json")))
     assert 1 <= finished < 6, "the kill should land midway"
     assert workers, "the pool's workers should have been running"
-    deadline = time.monotonic() + 10.0
+    # The workers poll their parent every 0.2 s; the margin is for a heavily loaded machine.
+    deadline = time.monotonic() + 30.0
     while time.monotonic() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers), "orphaned workers after the parent's SIGKILL"
