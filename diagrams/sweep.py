@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import signal
 import sys
 import threading
 import time
@@ -37,6 +38,14 @@ FORMAT = 1
 
 class SweepError(ScenarioError):
     """A sweep that cannot run (bad executor, an unreachable cluster); the message says which."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """SIGTERM (or Ctrl-C) during a sweep: the finished trials are on disk; a rerun resumes."""
+
+
+def _raise_interrupted(signum, frame):
+    raise SweepInterrupted(f"signal {signum}")
 
 
 class TrialsFailed(RuntimeError):
@@ -190,9 +199,13 @@ class LocalExecutor:
             for future in futures:
                 future.cancel()
 
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, abort: bool = False) -> None:
+        if self.pool is None:
+            return
+        if abort:  # interrupted: the trials in flight are lost anyway, so do not wait for them
+            for process in list(getattr(self.pool, "_processes", {}).values()):
+                process.terminate()
+        self.pool.shutdown(wait=not abort, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -230,7 +243,7 @@ class DaskExecutor:
         finally:
             self.client.cancel(futures)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
@@ -278,7 +291,7 @@ class RayExecutor:
             for ref in pending:
                 self.ray.cancel(ref, force=True)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         if self.started:
             self.ray.shutdown()
             if self.temp_dir is not None:
@@ -374,6 +387,11 @@ def run_sweep(
     if todo:
         bar = _bar(len(unique), done_before, description, progress)
         runner = make_executor(executor, workers if len(todo) > 1 else 1, address)
+        # SIGTERM stops the sweep cleanly (finished trials stay, workers are stopped), as Ctrl-C does.
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+        aborted = True
         try:
             payloads = [{"key": e["key"], "trial": e["trial"]} for e in todo]
             for record in runner.run(payloads):
@@ -382,8 +400,11 @@ def run_sweep(
                 stats["failed"] += record["error"] is not None
                 bar.update(1)
                 bar.set_postfix(failed=stats["failed"], refresh=False)
+            aborted = False
         finally:
-            runner.close()
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+            runner.close(abort=aborted)
             bar.close()
     stats["wall_s"] = time.perf_counter() - start
     stats["done"] = sum(trial_path(out, key).exists() for key in unique)

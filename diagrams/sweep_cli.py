@@ -79,21 +79,28 @@ def run(args) -> int:
 
 
 def run_spec(spec_path: Path, out: Path, executor="local", workers=2, address=None) -> int:
-    from diagrams.sweep import run_sweep
+    from diagrams.sweep import SweepInterrupted, run_sweep
 
     spec = load_spec(spec_path)
     trials = expand(spec)
     name = spec.get("name") or spec_path.stem
-    stats = run_sweep(
-        trials,
-        out,
-        executor=executor,
-        workers=workers,
-        address=address,
-        spec=spec,
-        progress=True,
-        description=name,
-    )
+    try:
+        stats = run_sweep(
+            trials,
+            out,
+            executor=executor,
+            workers=workers,
+            address=address,
+            spec=spec,
+            progress=True,
+            description=name,
+        )
+    except SweepInterrupted:
+        print(
+            f"{name}: interrupted; the finished trials are in {out}, rerun to resume",
+            file=sys.stderr,
+        )
+        return 130
     print(report(out))
     print(
         f"{stats['done']}/{stats['trials']} trials done ({stats['ran']} run now, "

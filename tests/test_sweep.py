@@ -172,42 +172,48 @@ def _alive(pid: int) -> bool:
     return "State:\tZ" not in status
 
 
-def test_sigkill_midway_leaves_no_orphans_and_resume_gives_identical_results(tmp_path):
-    spec = _spec(seeds=3)  # 6 trials
+def _interrupt_midway(command, out, env, sig, at_least: int):
+    """Starts the sweep, sends ``sig`` once ``at_least`` trials are on disk; returns (return code,
+    the pool's worker pids, trials on disk)."""
+    process = subprocess.Popen(
+        [*command, "--out", str(out)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and len(list(out.glob("trials/*.json"))) < at_least:
+            time.sleep(0.05)
+        workers = _children(process.pid)
+        process.send_signal(sig)
+        code = process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    # The workers poll their parent every 0.2 s; the margin is for a heavily loaded machine.
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers), f"orphaned workers after signal {sig}"
+    return code, workers, len(list(out.glob("trials/*.json")))
+
+
+def test_sigterm_and_sigkill_midway_leave_no_orphans_and_resume_gives_identical_results(tmp_path):
+    spec = _spec(seeds=4)  # 8 trials
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(json.dumps(spec))
     killed = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     command = [sys.executable, "-m", "diagrams.cli", "sweep", str(spec_path), "--workers", "2"]
-    process = subprocess.Popen(
-        [*command, "--out", str(killed)],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and len(list(killed.glob("trials/*.json"))) < 1:
-            time.sleep(0.05)
-        workers = _children(process.pid)
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=10)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    finished = len(list(killed.glob("trials/*.json")))
-    assert 1 <= finished < 6, "the kill should land midway"
-    assert workers, "the pool's workers should have been running"
-    # The workers poll their parent every 0.2 s; the margin is for a heavily loaded machine.
-    deadline = time.monotonic() + 30.0
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
-        time.sleep(0.1)
-    assert not any(_alive(w) for w in workers), "orphaned workers after the parent's SIGKILL"
+    # SIGTERM: a clean stop (exit 130), the pool's workers stopped.
+    code, workers, first = _interrupt_midway(command, killed, env, signal.SIGTERM, 1)
+    assert code == 130 and workers and 1 <= first < 8, (code, workers, first)
+    # SIGKILL of the resumed run: the workers notice their parent is gone and exit.
+    code, workers, second = _interrupt_midway(command, killed, env, signal.SIGKILL, first + 1)
+    assert code == -signal.SIGKILL and second >= first
     resumed = subprocess.run([*command, "--out", str(killed)], env=env, capture_output=True)
     assert resumed.returncode == 0, resumed.stderr.decode()[-2000:]
     # An uninterrupted run in this process, for comparison.
     stats = run_sweep(expand(spec), tmp_path / "whole", workers=1, progress=False)
-    assert stats["done"] == 6
+    assert stats["done"] == 8
     assert _results(killed) == _results(tmp_path / "whole")
 
 
