@@ -51,7 +51,7 @@ def engine_row(engine: str, workers: int, trials, folder: Path) -> dict:
     stats = run_sweep(trials, folder, executor=engine, workers=workers, progress=False)
     wall = time.perf_counter() - start
     records = load_records(folder)
-    timings = [r["timing"] for r in records if r["timing"]]
+    timings = [r["timing"] for r in records if r["timing"] and r["timing"]["wall_s"] is not None]
     compute = np.array([t["wall_s"] for t in timings])
     peaks = np.array([t["peak_rss_mb"] for t in timings], dtype=float)
     count = len(records)

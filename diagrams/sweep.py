@@ -117,6 +117,18 @@ def execute(payload: dict) -> dict:
     return record
 
 
+def _lost(payload: dict, error: BaseException) -> dict:
+    """The record of a trial whose worker died or whose result could not be fetched (an engine's
+    error, e.g. a worker killed for memory): failed, so the next run retries it."""
+    message = "".join(traceback.format_exception_only(type(error), error)).strip()
+    return {
+        "key": payload["key"],
+        "result": None,
+        "error": f"the engine lost this trial: {message}",
+        "timing": {"wall_s": None, "peak_rss_mb": None, "pid": None, "host": None},
+    }
+
+
 def _jsonable(value):
     import numpy as np
 
@@ -190,11 +202,15 @@ class LocalExecutor:
                 yield execute(payload)
             return
         from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
 
-        futures = [self.pool.submit(execute, p) for p in payloads]
+        futures = {self.pool.submit(execute, p): p for p in payloads}
         try:
             for future in as_completed(futures):
-                yield future.result()
+                try:
+                    yield future.result()
+                except (BrokenProcessPool, OSError) as error:  # a worker died (OOM killer, kill)
+                    yield _lost(futures[future], error)
         finally:
             for future in futures:
                 future.cancel()
@@ -237,9 +253,13 @@ class DaskExecutor:
         from distributed import as_completed
 
         futures = self.client.map(execute, payloads, pure=False, retries=0)
+        by_key = {future.key: payload for future, payload in zip(futures, payloads, strict=True)}
         try:
             for future in as_completed(futures):
-                yield future.result()
+                try:
+                    yield future.result()
+                except Exception as error:  # a worker died (KilledWorker) or the result was lost
+                    yield _lost(by_key[future.key], error)
         finally:
             self.client.cancel(futures)
 
@@ -282,11 +302,15 @@ class RayExecutor:
         self.remote = ray.remote(num_cpus=1, max_retries=0)(execute)
 
     def run(self, payloads: list[dict]) -> Iterator[dict]:
-        pending = [self.remote.remote(p) for p in payloads]
+        refs = {self.remote.remote(p): p for p in payloads}
+        pending = list(refs)
         try:
             while pending:
                 done, pending = self.ray.wait(pending, num_returns=1)
-                yield self.ray.get(done[0])
+                try:
+                    yield self.ray.get(done[0])
+                except self.ray.exceptions.RayError as error:  # e.g. a worker killed for memory
+                    yield _lost(refs[done[0]], error)
         finally:
             for ref in pending:
                 self.ray.cancel(ref, force=True)

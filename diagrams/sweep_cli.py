@@ -187,7 +187,7 @@ def _markdown(rows, columns, records) -> str:
     done = sum(r["error"] is None for r in records)
     failed = sum(r["error"] not in (None, "not run") for r in records)
     head = f"{done}/{len(records)} trials done, {failed} failed, {len(records) - done - failed} not run"
-    walls = [r["timing"]["wall_s"] for r in records if r.get("timing")]
+    walls = [r["timing"]["wall_s"] for r in records if (r.get("timing") or {}).get("wall_s")]
     peaks = [r["timing"]["peak_rss_mb"] for r in records if r.get("timing")]
     if walls:
         head += f"; wall per trial median {sorted(walls)[len(walls) // 2]:.1f} s"

@@ -147,6 +147,18 @@ def _raises(scenario):
     raise RuntimeError("deliberately")
 
 
+def _dies(scenario):
+    os._exit(3)  # as a worker killed by the OOM killer would
+
+
+def test_a_dead_worker_fails_its_trials_without_stopping_the_sweep(tmp_path):
+    trials = [Trial("square_copper_tank", TINY, s, function=f"{__name__}:_dies") for s in (0, 1)]
+    stats = run_sweep(trials, tmp_path, workers=2, progress=False)
+    assert stats["failed"] == 2 and stats["done"] == 0
+    errors = [json.loads(p.read_text())["error"] for p in (tmp_path / "failed").glob("*.json")]
+    assert len(errors) == 2 and all("lost this trial" in e for e in errors)
+
+
 def test_cli_user_errors_exit_2_with_one_line_naming_the_field(tmp_path, capsys):
     spec = tmp_path / "bad.yaml"
     spec.write_text("scenario: square_copper_tank\ngrid: {controller.polcy: [wrench]}\n")
