@@ -94,7 +94,7 @@ def execute(payload: dict) -> dict:
     start = time.perf_counter()
     record = {"key": payload["key"], "result": None, "error": None}
     try:
-        scenario = trial.resolve()[0]
+        scenario, record["scenario_yaml"] = trial.resolve()
         result = _function(trial.function)(scenario, **trial.kwargs)
         result = json.loads(json.dumps(result, default=_jsonable))
         # Timings vary from run to run: kept beside the result, so results compare exactly.
@@ -352,26 +352,63 @@ def _version() -> str:
         return "unknown"
 
 
+def _fingerprint(trials: list[Trial]) -> str:
+    """What a trial's resolved scenario depends on besides its own fields: the schema's defaults
+    and the base scenario files.  Equal fingerprints let a rerun reuse the plan's keys."""
+    import hashlib
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from eddy_drake.config import Scenario, scenario_path
+
+    digest = hashlib.sha256(yaml_dump_typed(Scenario()).encode())
+    for name in sorted({t.scenario for t in trials}):
+        try:
+            digest.update(scenario_path(name).read_bytes())
+        except (ScenarioError, OSError):
+            digest.update(f"missing {name}".encode())
+    return digest.hexdigest()[:20]
+
+
 def prepare(trials: list[Trial], out: str | Path, spec: dict | None = None) -> list[dict]:
     """Resolves every trial (ScenarioError on a bad one, before anything runs), writes the plan
-    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial", "scenario_yaml"}."""
+    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial"}.
+
+    A rerun whose plan has the same fingerprint (schema defaults, base files) reuses the plan's key
+    of every trial it lists unchanged, so resuming a long sweep does not resolve it all again.
+    """
     out = Path(out)
+    fingerprint = _fingerprint(trials)
+    known = {}
+    plan_path = out / "sweep.json"
+    if plan_path.exists():
+        try:
+            old = json.loads(plan_path.read_text())
+        except ValueError:  # unreadable: resolve everything
+            old = {}
+        if old.get("fingerprint") == fingerprint:
+            for entry in old.get("trials", []):
+                entry = dict(entry)
+                key = entry.pop("key")
+                known[json.dumps(entry, sort_keys=True, default=_jsonable)] = key
     entries = []
     for index, trial in enumerate(trials):
-        try:
-            resolved = trial.resolve()[1]
-        except ScenarioError as error:
-            raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
-        entries.append(
-            {"key": trial.key(resolved), "trial": trial.as_dict(), "scenario_yaml": resolved}
-        )
+        data = trial.as_dict()
+        key = known.get(json.dumps(data, sort_keys=True, default=_jsonable))
+        if key is None:
+            try:
+                key = trial.key(trial.resolve()[1])
+            except ScenarioError as error:
+                raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
+        entries.append({"key": key, "trial": data})
     (out / "trials").mkdir(parents=True, exist_ok=True)
     plan = {
         "format": FORMAT,
+        "fingerprint": fingerprint,
         "spec": spec,
         "trials": [{"key": e["key"], **e["trial"]} for e in entries],
     }
-    atomic_write_json(out / "sweep.json", plan)
+    atomic_write_json(plan_path, plan)
     return entries
 
 
@@ -441,7 +478,7 @@ def _store(out: Path, entry: dict, record: dict) -> None:
         "format": FORMAT,
         "key": entry["key"],
         "trial": entry["trial"],
-        "scenario_yaml": entry["scenario_yaml"],
+        "scenario_yaml": record.get("scenario_yaml"),
         "result": record["result"],
         "error": record["error"],
         "timing": record["timing"],

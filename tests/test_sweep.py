@@ -134,6 +134,28 @@ def test_rerun_skips_finished_trials_and_the_report_is_rebuilt_from_files(tmp_pa
     assert record["timing"]["peak_rss_mb"] > 0 and "controller:" in record["scenario_yaml"]
 
 
+def test_a_rerun_reuses_the_plan_keys_unless_a_base_scenario_changed(tmp_path, monkeypatch):
+    base = tmp_path / "base.yaml"
+    base.write_text((ROOT / "diagrams/scenarios/square_copper_tank.yaml").read_text())
+    trials = [Trial(str(base), TINY, seed) for seed in (0, 1)]
+    out = tmp_path / "out"
+    run_sweep(trials, out, workers=1, progress=False)
+
+    def no_resolving(self):
+        raise AssertionError("resolved again")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(Trial, "resolve", no_resolving)
+        assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 0
+    # The base file edited: keys recomputed; a comment leaves the scenarios (and keys) as they were,
+    # a longer square is another scenario.
+    base.write_text(base.read_text() + "\n# a comment\n")
+    assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 0
+    text = base.read_text()
+    base.write_text(text.replace("duration_s: 2400.0         # the paper", "duration_s: 2000.0  #"))
+    assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 2
+
+
 def test_a_failing_trial_is_recorded_and_retried(tmp_path):
     trials = [Trial("square_copper_tank", TINY, 0, function=f"{__name__}:_raises")]
     stats = run_sweep(trials, tmp_path, workers=1, progress=False)
