@@ -24,6 +24,7 @@ from eddy_drake.atomic_io import atomic_write_json
 SCRIPTS = (
     ("fig3_continuous_model", False, []),
     ("model_comparison_table", False, []),
+    ("exact_sphere_comparison", False, []),
     ("fig6_model_comparison", True, []),
     ("fig7_loss_landscape", False, []),
     ("fig8_sysid_robustness", False, []),
