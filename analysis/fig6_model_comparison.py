@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from analysis.experiment import Trial, add_arguments, run_trials
+from analysis.experiment import Trial, add_arguments, run_trials, sweep_folder
 from eddy_drake import metrics
 from eddy_drake.atomic_io import atomic_write_text
 from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal
@@ -345,6 +345,40 @@ def replot(out: Path) -> Path:
     return png
 
 
+def partial(out: Path) -> Path:
+    """No simulation: the summary and figure of the trials finished so far in ``OUT/sweeps/`` (a
+    long run under way or stopped), over the poses whose four configurations are all done (so the
+    comparison stays paired as in a full run); writes ``fig6_model_comparison_partial.{json,png}``."""
+    from diagrams.sweep import load_records
+
+    records = load_records(sweep_folder(out, NAME))
+    by_pose: dict[int, list[dict]] = {}
+    for record in records:
+        if record["error"] is None:
+            by_pose.setdefault(record["labels"]["pose_index"], []).append(record)
+    per_pose = len(SOURCE_COUNTS) * len(MODELS)
+    complete = sorted(k for k, done in by_pose.items() if len(done) == per_pose)
+    results = [r["labels"] | r["result"] for k in complete for r in by_pose[k]]
+    if not results:
+        raise SystemExit(f"{NAME} --partial: no pose of {out} has all four trials done yet")
+    summary = summarise(results)
+    png = out / f"{NAME}_partial.png"
+    plot(results, summary, png, len(complete))
+    payload = {
+        "name": NAME,
+        "partial": True,
+        "complete_poses": len(complete),
+        "planned_poses": len(records) // per_pose,
+        "trials_done": sum(r["error"] is None for r in records),
+        "summary": summary,
+        "trials": results,
+    }
+    atomic_write_text(out / f"{NAME}_partial.json", json.dumps(payload, indent=1) + "\n")
+    report(summary)
+    print(f"{len(complete)} complete poses of {payload['planned_poses']}; wrote {png}")
+    return png
+
+
 def report(summary: dict) -> None:
     for count in SOURCE_COUNTS:
         block = summary[f"{count}_sources"]
@@ -375,9 +409,16 @@ def main(argv=None) -> Path:
         action="store_true",
         help="no simulation: re-summarise and re-plot the trials of an existing JSON in --out",
     )
+    parser.add_argument(
+        "--partial",
+        action="store_true",
+        help="no simulation: summarise the trials finished so far in --out (a run under way)",
+    )
     args = parser.parse_args(argv)
     if args.replot:
         return replot(args.out)
+    if args.partial:
+        return partial(args.out)
     trials = args.trials or (3 if args.quick else 100)
     duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
     hold = min(SETTLED_HOLD_S, duration / 3.0)

@@ -282,3 +282,21 @@ def test_bench_sweep_smoke(tmp_path):
     assert all(r["failed"] == 0 and r["trials"] == 2 for r in result["rows"])
     assert 50.0 < result["rows"][0]["peak_rss_mb_max"] < 4000.0
     assert (tmp_path / "bench_sweep.json").exists()
+
+
+def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
+    from analysis import fig6_model_comparison as fig6
+
+    argv = ["--trials", "2", "--duration", "20", "--workers", "1", "--out", str(tmp_path)]
+    trials = fig6.make_trials(2, 20.0, 2024, 20.0 / 3)
+    run_sweep(trials[:6], fig6_folder := tmp_path / "sweeps" / fig6.NAME, workers=1, progress=False)
+    # The plan lists all 8 trials (as a run stopped midway would): pose 0 complete, pose 1 not.
+    from diagrams.sweep import prepare
+
+    prepare(trials, fig6_folder)
+    fig6.main([*argv[:-2], "--partial", "--out", str(tmp_path)])
+    payload = json.loads((tmp_path / f"{fig6.NAME}_partial.json").read_text())
+    assert payload["complete_poses"] == 1 and payload["planned_poses"] == 2
+    assert payload["trials_done"] == 6 and len(payload["trials"]) == 4
+    assert {t["pose_index"] for t in payload["trials"]} == {0}
+    assert (tmp_path / f"{fig6.NAME}_partial.png").stat().st_size > 0
