@@ -44,12 +44,17 @@ def run_trials(
     ``report`` ({"by": [labels], "metrics": [fields]}) is what ``eddy-drake sweep OUT/sweeps/NAME
     --report`` tabulates, e.g. while a long run is under way.
     """
-    return sweep.results(
-        trials,
-        sweep_folder(args.out, name),
-        executor=getattr(args, "executor", "local"),
-        workers=getattr(args, "workers", 1),
-        address=getattr(args, "address", None),
-        description=name,
-        spec={"name": name, "report": report} if report else None,
-    )
+    folder = sweep_folder(args.out, name)
+    try:
+        return sweep.results(
+            trials,
+            folder,
+            executor=getattr(args, "executor", "local"),
+            workers=getattr(args, "workers", 1),
+            address=getattr(args, "address", None),
+            description=name,
+            spec={"name": name, "report": report} if report else None,
+        )
+    except sweep.SweepInterrupted:
+        print(f"{name}: interrupted; finished trials are in {folder}, rerun to resume", flush=True)
+        raise SystemExit(130) from None
