@@ -410,3 +410,33 @@ def test_world_truth_exact_sums_isolated_spheres_about_the_body_origin():
         )
         expected += np.concatenate([w[:3], w[3:] + np.cross(lever, w[:3])])
     np.testing.assert_allclose(ours, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+
+
+def test_perfect_conductor_force_is_the_gradient_of_the_coenergy_and_feels_no_torque():
+    """Lossless limit (a >> delta): f = d<W'>/dc with W' = (1/2) sum_j m_j . B_ind(x_j) at fixed
+    source currents (central differences in the sphere position), and a sphere twists not at all."""
+    frequency = 1e12  # a / delta ~ 3e5: Im chi_l / Re chi_l ~ 1e-5
+    sources = np.array([[0.05, 0.01, -0.02], [-0.01, 0.045, 0.03]])
+    phasors = np.stack(
+        [exact.rotating_phasor(40.0, [0, 1, 1]), exact.rotating_phasor(20.0, [1, 0, 0])]
+    )
+
+    def coenergy(centre):
+        field = exact.induced_field(
+            sources, centre, sources, phasors, RADIUS, COPPER, frequency_hz=frequency
+        )
+        return 0.25 * np.real(np.sum(np.conj(phasors) * field))
+
+    centre = np.array([0.002, -0.001, 0.0])
+    step = 1e-6
+    gradient = np.array(
+        [
+            (coenergy(centre + step * e) - coenergy(centre - step * e)) / (2 * step)
+            for e in np.eye(3)
+        ]
+    )
+    w = exact.sphere_wrench_from_phasors(
+        centre, sources, phasors, RADIUS, COPPER, frequency_hz=frequency
+    )
+    np.testing.assert_allclose(w[:3], gradient, rtol=1e-4, atol=1e-6 * np.abs(gradient).max())
+    assert np.abs(w[3:]).max() < 1e-4 * RADIUS * np.abs(w[:3]).max()
