@@ -75,6 +75,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.validation import (
+    CONDUCTIVITY_RANGE,
+    FREQUENCY_RANGE,
+    LENGTH_RANGE,
+    MAX_DIPOLE_STRENGTH,
+    MAX_WEIGHT,
+    MAX_WRENCH,
+    check_magnitude,
+)
 from eddy_drake.wrench_model import (
     CanonicalCoefficients,
     canonical_magnitudes_per_dipole_squared,
@@ -772,6 +781,16 @@ def _check_finite(named_arrays) -> None:
             raise ValueError(f"{name}: must be finite (got NaN or Inf in {array!r})")
 
 
+def _check_ranges(positions, position, desired, desired_name, weights, max_dipole) -> None:
+    """Finite but overflowing inputs (a wrench of 1e154, a position 1e62 m away) gave silent NaN;
+    ``validation``'s ranges keep every product of the solver finite (issue 9)."""
+    check_magnitude("source_positions", positions, LENGTH_RANGE[1])
+    check_magnitude("object_position", position, LENGTH_RANGE[1])
+    check_magnitude(desired_name, desired, MAX_WRENCH)
+    check_magnitude("weights", weights, MAX_WEIGHT)
+    check_magnitude("max_dipole", max_dipole, MAX_DIPOLE_STRENGTH)
+
+
 def _mass_transform(weights_sqrt: np.ndarray, mass_matrix) -> np.ndarray:
     """A = Q^1/2 M^-1 for a diagonal (6,) or full (6, 6) mass matrix, validated."""
     mass = _float_array("mass_matrix", mass_matrix, None)
@@ -831,6 +850,10 @@ def _prepare(
     conductivity = _positive_scalar("conductivity", conductivity)
     max_dipole = _positive_scalar("max_dipole", max_dipole)
     frequency_hz = _positive_scalar("frequency_hz", frequency_hz)
+    _check_ranges(positions, position, desired, desired_name, weights, max_dipole)
+    check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
+    check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1])
+    check_magnitude("frequency_hz", frequency_hz, FREQUENCY_RANGE[1])
     table: CanonicalCoefficients = coefficient_set(coefficients)
     count = len(positions)
     if active is None:

@@ -37,8 +37,13 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import bernoulli
 
-from eddy_drake.validation import as_nonnegative_array, as_positive_array
-from eddy_drake.wrench_model import MU0, _validated_inputs, perpendicular_basis
+from eddy_drake.validation import LENGTH_RANGE, as_positive_array, check_magnitude
+from eddy_drake.wrench_model import (
+    MU0,
+    _checked_parameters,
+    _validated_inputs,
+    perpendicular_basis,
+)
 
 # Below this |ka| the closed form loses digits to cancellation (1 - 3/z^2 + 3/z^2 - 1 + ...), so the
 # Taylor series is used instead; it converges for |z| < pi and 20 terms reach ~(1/pi)^40 there.
@@ -122,11 +127,10 @@ def polarizability(radius, conductivity, frequency_hz) -> np.ndarray:
     Raises:
         ValueError: naming the argument, for non-finite or non-positive values.
     """
-    return polarizability_unchecked(
-        as_positive_array("radius", radius),
-        as_positive_array("conductivity", conductivity),
-        as_positive_array("frequency_hz", frequency_hz),
+    _, radius, conductivity, frequency_hz = _checked_parameters(
+        0.0, radius, conductivity, frequency_hz
     )
+    return polarizability_unchecked(radius, conductivity, frequency_hz)
 
 
 def dipole_field_and_gradient(moment, position) -> tuple[np.ndarray, np.ndarray]:
@@ -241,9 +245,12 @@ def canonical_magnitudes(dipole_strength, distance, radius, conductivity, *, fre
     Eqs. 2, 4, 5 and 6 exactly in theta, tau_phi = 0, and f_theta = 0.75 Re(alpha) b^2 sin(2 theta)
     / (mu0 rho) (towards the axis in the upper half), which Eq. 3 neglects.
     """
-    dipole_strength = as_nonnegative_array("dipole_strength", dipole_strength)
+    dipole_strength, radius, conductivity, frequency_hz = _checked_parameters(
+        dipole_strength, radius, conductivity, frequency_hz
+    )
     distance = as_positive_array("distance", distance)
-    alpha = polarizability(radius, conductivity, frequency_hz)
+    check_magnitude("distance", distance, LENGTH_RANGE[1], LENGTH_RANGE[0])
+    alpha = polarizability_unchecked(radius, conductivity, frequency_hz)
     field_squared = np.square(MU0 * dipole_strength / (4.0 * np.pi * distance**3))
     force_scale = field_squared / (MU0 * distance)
     torque_scale = field_squared / MU0

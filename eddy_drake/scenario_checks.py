@@ -115,6 +115,10 @@ def check_sources(scenario) -> None:
         count = scenario_build.source_layout(scenario).count
     except ValueError as error:
         raise _error(f"sources: {error}") from None
+    try:
+        scenario_build.omnimagnet_limits(scenario)
+    except ValueError as error:  # e.g. max_dipole 0: the limits must be > 0
+        raise _error(f"sources.{error}") from None
     failed = list(scenario.sources.failed)
     for k, index in enumerate(failed):
         if not 0 <= index < count:

@@ -11,11 +11,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from eddy_drake.validation import as_finite_array, as_positive_array
+from eddy_drake.validation import (
+    MAX_DIPOLE_STRENGTH,
+    as_finite_array,
+    as_positive_array,
+    check_magnitude,
+)
 
 
 @dataclass(frozen=True)
@@ -35,6 +41,14 @@ class OmnimagnetLimits:
     dipole_per_current: float = 7.00  # alpha, m^2: m = alpha * i (Petruska & Abbott 2014)
     coil_resistance_ohm: float = 3.0
     coil_inductance_h: float = 0.14
+
+    def __post_init__(self):
+        # Every limit finite and > 0: max_dipole=nan used to be accepted and gave 1000 A m^2.
+        for f in dataclasses.fields(self):
+            value = float(as_positive_array(f.name, getattr(self, f.name)))
+            if f.name == "max_dipole":
+                check_magnitude("max_dipole", value, MAX_DIPOLE_STRENGTH)
+            object.__setattr__(self, f.name, value)
 
 
 @dataclass(frozen=True)

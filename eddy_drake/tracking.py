@@ -80,6 +80,8 @@ class TrackerSettings:
         smoothing_margin: FITPACK smoothing factor s = m + margin sqrt(2 m) (m unit-variance
             residuals); 0 gives s = n sigma^2.
         max_extrapolation: the longest extrapolation (s) from the newest sample to the query time.
+        outlier_gate_m: a sample farther than this (m) from the median position of the 5 samples
+            around it (itself included) is not fitted (``position_outliers``); None: all are.
     """
 
     mode: str = "planar"
@@ -90,6 +92,9 @@ class TrackerSettings:
     angle_noise_std: float = 0.01
     smoothing_margin: float = 1.0
     max_extrapolation: float = 0.2
+    # 2 cm: 100x the camera pipeline's position noise, and more than any object here moves in the
+    # half second the 5 samples span (the tank's tasks move at about 1 mm/s).
+    outlier_gate_m: float | None = 0.02
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -108,6 +113,29 @@ class TrackerSettings:
         extrapolation = float(as_finite_array("max_extrapolation", self.max_extrapolation))
         if extrapolation < 0.0:
             raise ValueError(f"max_extrapolation: must be >= 0 (got {extrapolation})")
+        if self.outlier_gate_m is not None:
+            as_positive_array("outlier_gate_m", self.outlier_gate_m)
+
+
+OUTLIER_NEIGHBOURHOOD = 5
+
+
+def position_outliers(positions: np.ndarray, gate: float) -> np.ndarray:
+    """Mask (n,) of samples farther than ``gate`` from the median of the 5 samples around them.
+
+    The 5 (3 for a window of 3 or 4) consecutive samples containing sample i are centred on it
+    where the window allows and shifted inwards at its ends, so the newest sample is judged by its
+    4 predecessors and itself: one or two wild samples (a 1e6 m glitch, a mis-detected marker) never
+    carry the median, and are dropped instead of turning the whole fit into NaN.
+    """
+    count = len(positions)
+    if count < 3:
+        return np.zeros(count, dtype=bool)
+    width = min(OUTLIER_NEIGHBOURHOOD, count if count % 2 else count - 1)
+    start = np.clip(np.arange(count) - width // 2, 0, count - width)
+    neighbourhoods = positions[start[:, None] + np.arange(width)]
+    median = np.median(neighbourhoods, axis=1)
+    return np.linalg.norm(positions - median, axis=1) > gate
 
 
 def empty_window(capacity: int) -> np.ndarray:
@@ -363,6 +391,9 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
         when the window has no valid sample.
     """
     times, positions, quaternions = window_samples(window, settings.window_duration)
+    if settings.outlier_gate_m is not None and len(times) >= 3:
+        keep = ~position_outliers(positions, settings.outlier_gate_m)
+        times, positions, quaternions = times[keep], positions[keep], quaternions[keep]
     if len(times) == 0:
         return None
     tau = times - times[-1]

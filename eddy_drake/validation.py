@@ -60,3 +60,37 @@ def check_in_range(name: str, value: float, low: float, high: float) -> float:
     if not (low <= value <= high):
         raise ValueError(f"{name}: must be in [{low}, {high}] (got {value})")
     return value
+
+
+# Ranges of the validated core entry points (issue 9): far beyond any object or rig here, and
+# narrow enough that the products and powers in the models (m^2, rho^-7, r^3, ...) stay finite in
+# float64.  A finite value outside them (dipole 1e154, |rho| 1e62) used to give silent NaN or Inf;
+# now it is a ValueError naming the argument.  tests/test_core_properties.py checks the promise.
+MAX_DIPOLE_STRENGTH = 1e6  # A m^2 (the Omnimagnet's m_max is 40)
+LENGTH_RANGE = (1e-6, 1e3)  # m: radii, distances, |positions|
+CONDUCTIVITY_RANGE = (None, 1e10)  # S/m (copper 5.8e7); no lower bound: Eq. 1 is in log space
+FREQUENCY_RANGE = (None, 1e12)  # Hz
+MAX_WRENCH = 1e6  # |entries| of a desired wrench (N, N m) or acceleration (m/s^2, rad/s^2)
+MAX_WEIGHT = 1e12  # diagonal entries of a weight matrix Q
+
+
+def check_magnitude(name: str, value, high: float, low: float | None = None) -> np.ndarray:
+    """Finite, with every |entry| <= ``high`` (and >= ``low`` if given), else ValueError."""
+    array = as_finite_array(name, value)
+    magnitude = np.abs(array)
+    if np.any(magnitude > high):
+        raise ValueError(f"{name}: |value| must be <= {high:g} (got {np.max(magnitude):g})")
+    if low is not None and np.any(magnitude < low):
+        raise ValueError(f"{name}: |value| must be >= {low:g} (got {np.min(magnitude):g})")
+    return array
+
+
+def check_vector_lengths(name: str, value, low: float | None, high: float) -> np.ndarray:
+    """(..., 3) vectors whose lengths lie in [low, high] (low None: no lower bound)."""
+    array = as_vectors(name, value)
+    check_magnitude(name, array, high)
+    lengths = np.linalg.norm(array, axis=-1)
+    if np.any(lengths > high) or (low is not None and np.any(lengths < low)):
+        bounds = f"[{low:g}, {high:g}]" if low is not None else f"<= {high:g}"
+        raise ValueError(f"{name}: vector lengths must be in {bounds} m (got {lengths!r})")
+    return array

@@ -509,6 +509,26 @@ def _profile_layout(points_per_side: int, samples_per_profile: int):
     return _PROFILE_LAYOUTS[key]
 
 
+def grey_frame(image) -> np.ndarray:
+    """A C-contiguous (height, width) uint8 grey frame; BGR or BGRA uint8 frames are converted.
+
+    Raises:
+        ValueError: naming ``image`` for another dtype, shape or an empty frame (OpenCV would
+            raise a raw ``cv2.error`` deep inside the detector).
+    """
+    frame = np.asarray(image)
+    if frame.dtype != np.uint8:
+        raise ValueError(f"image: expected uint8 pixels (got {frame.dtype})")
+    if frame.ndim == 3 and frame.shape[2] == 1:
+        frame = frame[:, :, 0]
+    if frame.ndim == 3 and frame.shape[2] in (3, 4):
+        code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        frame = cv2.cvtColor(np.ascontiguousarray(frame), code)
+    if frame.ndim != 2 or min(frame.shape) < 1:
+        raise ValueError(f"image: expected a (height, width) grey frame (got shape {frame.shape})")
+    return np.ascontiguousarray(frame)
+
+
 class MarkerPoseEstimator:
     """Detects the marker in a grey frame and returns the body's world pose.
 
@@ -562,6 +582,7 @@ class MarkerPoseEstimator:
 
     def detect_corners(self, image: np.ndarray) -> np.ndarray | None:
         """Final image corners (4, 2): ArUco's, then edge-refined when enabled and trustworthy."""
+        image = grey_frame(image)
         corners = self.detect_aruco_corners(image)
         if corners is None or not self.edge_refinement:
             return corners
@@ -594,7 +615,12 @@ class MarkerPoseEstimator:
         return rotation, translation
 
     def estimate(self, image: np.ndarray) -> np.ndarray | None:
-        """World pose7 [x, y, z, qw, qx, qy, qz] of the body, or None for a missed detection."""
+        """World pose7 [x, y, z, qw, qx, qy, qz] of the body, or None for a missed detection.
+
+        Raises:
+            ValueError: for a frame that is not (height, width) uint8 grey or (h, w, 3|4) BGR(A)
+                uint8 (``grey_frame``), instead of a raw ``cv2.error``.
+        """
         corners = self.detect_corners(image)
         if corners is None:
             return None

@@ -35,11 +35,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.validation import (
+    CONDUCTIVITY_RANGE,
+    FREQUENCY_RANGE,
+    LENGTH_RANGE,
+    MAX_DIPOLE_STRENGTH,
     as_finite_array,
     as_nonnegative_array,
     as_positive_array,
     as_unit_vectors,
     as_vectors,
+    check_magnitude,
+    check_vector_lengths,
 )
 
 MU0 = 4e-7 * np.pi  # permeability of free space, N/A^2 (the paper's value)
@@ -172,11 +178,11 @@ def canonical_magnitudes(
 ) -> np.ndarray:
     """Eq. 1 for all five Table 1 rows, validated, shape (..., 5) in ``COMPONENTS`` order (N, N m)."""
     table = coefficient_set(coefficients)
-    dipole_strength = as_nonnegative_array("dipole_strength", dipole_strength)
+    dipole_strength, radius, conductivity, frequency_hz = _checked_parameters(
+        dipole_strength, radius, conductivity, frequency_hz
+    )
     distance = as_positive_array("distance", distance)
-    radius = as_positive_array("radius", radius)
-    conductivity = as_positive_array("conductivity", conductivity)
-    frequency_hz = as_positive_array("frequency_hz", frequency_hz)
+    check_magnitude("distance", distance, LENGTH_RANGE[1], LENGTH_RANGE[0])
     per_m2 = canonical_magnitudes_per_dipole_squared(
         distance, radius, conductivity, frequency_hz, table
     )
@@ -277,13 +283,25 @@ def _unit_and_norm(rho):
     return rho / distance[..., None], distance
 
 
-def _validated_inputs(rho, omega_hat, dipole_strength, radius, conductivity, frequency_hz):
-    rho = as_vectors("rho", rho)
-    omega_hat = as_unit_vectors("omega_hat", omega_hat)
+def _checked_parameters(dipole_strength, radius, conductivity, frequency_hz):
+    """The scalar inputs, finite and within ``validation``'s ranges (else ValueError naming them)."""
     dipole_strength = as_nonnegative_array("dipole_strength", dipole_strength)
+    check_magnitude("dipole_strength", dipole_strength, MAX_DIPOLE_STRENGTH)
     radius = as_positive_array("radius", radius)
+    check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
     conductivity = as_positive_array("conductivity", conductivity)
+    check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1], CONDUCTIVITY_RANGE[0])
     frequency_hz = as_positive_array("frequency_hz", frequency_hz)
+    check_magnitude("frequency_hz", frequency_hz, FREQUENCY_RANGE[1], FREQUENCY_RANGE[0])
+    return dipole_strength, radius, conductivity, frequency_hz
+
+
+def _validated_inputs(rho, omega_hat, dipole_strength, radius, conductivity, frequency_hz):
+    rho = check_vector_lengths("rho", rho, None, LENGTH_RANGE[1])
+    omega_hat = as_unit_vectors("omega_hat", omega_hat)
+    dipole_strength, radius, conductivity, frequency_hz = _checked_parameters(
+        dipole_strength, radius, conductivity, frequency_hz
+    )
     distance = np.linalg.norm(rho, axis=-1)
     if np.any(distance <= 0.0):
         raise ValueError("rho: the sphere centre coincides with the source (distance 0)")
