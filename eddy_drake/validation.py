@@ -68,10 +68,10 @@ def check_in_range(name: str, value: float, low: float, high: float) -> float:
 # now it is a ValueError naming the argument.  tests/test_core_properties.py checks the promise.
 MAX_DIPOLE_STRENGTH = 1e6  # A m^2 (the Omnimagnet's m_max is 40)
 LENGTH_RANGE = (1e-6, 1e3)  # m: radii, distances, |positions|
-CONDUCTIVITY_RANGE = (None, 1e10)  # S/m (copper 5.8e7); no lower bound: Eq. 1 is in log space
+CONDUCTIVITY_RANGE = (None, 1e14)  # S/m (copper 5.8e7; fitted library objects reach 4e10)
 FREQUENCY_RANGE = (None, 1e12)  # Hz
 MAX_WRENCH = 1e6  # |entries| of a desired wrench (N, N m) or acceleration (m/s^2, rad/s^2)
-MAX_WEIGHT = 1e12  # diagonal entries of a weight matrix Q
+MAX_WEIGHT = 1e24  # diagonal entries of a weight matrix Q
 
 
 def check_magnitude(name: str, value, high: float, low: float | None = None) -> np.ndarray:

@@ -70,7 +70,7 @@ def _vector(element, size=3):
 
 # Plausible physical inputs, widely spread (log-uniform over many decades).
 radius = _log_uniform(1e-4, 1.0)
-conductivity = _log_uniform(1e3, 1e9)
+conductivity = _log_uniform(1e3, 1e11)
 frequency = _log_uniform(1e-2, 1e5)
 dipole = st.one_of(st.just(0.0), _log_uniform(1e-6, MAX_DIPOLE_STRENGTH))
 unit_axis = _vector(st.floats(-1.0, 1.0)).filter(lambda v: np.linalg.norm(v) > 1e-3)
