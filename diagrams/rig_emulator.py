@@ -312,6 +312,12 @@ def main(argv=None) -> int:
     simulator = simulator_for(emulator.diagram, scenario, realtime_rate=1.0)
     initialise(simulator, emulator, scenario, pose)
     simulator.AdvanceTo(args.duration)
+    receiver = emulator.dipole_command_receiver
+    counts = receiver.counts(receiver.GetMyContextFromRoot(simulator.get_context()))
+    print(
+        "rig emulator: commands " + ", ".join(f"{n} {name}" for name, n in counts.items()),
+        file=sys.stderr,
+    )
     return 0
 
 

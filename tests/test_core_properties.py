@@ -380,3 +380,22 @@ def test_the_issue_examples_are_named_errors():
         physics_model.sphere_wrench([1e62, 0, 0], [0, 0, 1], 40.0, 0.02, 5.8e7)
     with pytest.raises(ValueError, match="desired_wrench"):
         inverse.solve_wrench(SOURCES, np.zeros(3), np.full(6, 1e154), np.ones(6), 0.02, 5.8e7)
+
+
+def test_the_issue_examples_of_frames_and_tracker_outliers():
+    from eddy_drake.vision import ArucoMarker, MarkerPoseEstimator, top_down_camera
+
+    estimator = MarkerPoseEstimator(top_down_camera(0.5), ArucoMarker())
+    with pytest.raises(ValueError, match="image: expected uint8"):
+        estimator.estimate(np.zeros((480, 640), np.float32))
+    assert estimator.estimate(np.zeros((480, 640, 3), np.uint8)) is None  # colour: converted
+    settings_ = tracking.TrackerSettings(window_duration=5.0, capacity=64, position_noise_std=2e-4)
+    window = tracking.empty_window(64)
+    for k in range(40):
+        measurement = np.array([0.1 * k, 1.0, 0.01, -0.02, 0.0, 1.0, 0.0, 0.0, 0.0])
+        if k == 20:
+            measurement[2] = 1e6  # the issue's one 1e6 m outlier
+        window, _ = tracking.append_measurement(window, measurement)
+    pose, velocity = tracking.estimate_state(window, 3.9, settings_)
+    np.testing.assert_allclose(pose[:2], [0.01, -0.02], atol=1e-9)
+    np.testing.assert_allclose(velocity, 0.0, atol=1e-9)
