@@ -174,16 +174,18 @@ def check_geometry(scenario) -> None:
                 f"(tank.half_width_x/y = {tank.half_width_x}, {tank.half_width_y} m)"
             )
     positions = scenario_build.source_layout(scenario).positions
-    for pose in _reference_poses(scenario):
-        centres = pose[:3] + rotate(pose[3:7], offsets)
-        gaps = np.linalg.norm(centres[:, None, :] - positions[None, :, :], axis=2) - radii[:, None]
-        if np.min(gaps) <= 0.0:
-            sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
-            raise _error(
-                f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) encloses field "
-                f"source {source} at {np.round(positions[source], 4).tolist()} with the object at "
-                f"{np.round(pose[:3], 4).tolist()} (sources.positions / object size)"
-            )
+    poses = _reference_poses(scenario)
+    # (poses, spheres, 3) centres, then (poses, spheres, sources) gaps between surface and source.
+    centres = poses[:, None, :3] + rotate(poses[:, None, 3:7], offsets[None, :, :])
+    gaps = np.linalg.norm(centres[:, :, None, :] - positions[None, None], axis=3)
+    gaps -= radii[None, :, None]
+    if np.min(gaps) <= 0.0:
+        at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
+        raise _error(
+            f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) encloses field "
+            f"source {source} at {np.round(positions[source], 4).tolist()} with the object at "
+            f"{np.round(poses[at, :3], 4).tolist()} (sources.positions / object size)"
+        )
 
 
 def check_scenario(scenario) -> None:
