@@ -40,7 +40,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import control_stack
 from diagrams.rig_interface import scenario_camera, scenario_marker
-from eddy_drake import layouts, tracking
+from eddy_drake import atomic_io, layouts, tracking
 from eddy_drake.config import Scenario, load_scenario
 from eddy_drake.vision import MarkerPoseEstimator, MarkerRenderer
 from systems.video_capture_source import open_video_capture, to_grey
@@ -154,7 +154,7 @@ def _write_csv(path: Path, measurements: np.ndarray, states: np.ndarray) -> None
     def cell(value):
         return "" if not np.isfinite(value) else repr(float(value))
 
-    with path.open("w", newline="") as stream:
+    with atomic_io.atomic_open(path, "w") as stream:  # temp file, fsync, rename (issue 9)
         writer = csv.writer(stream)
         writer.writerow(CSV_COLUMNS)
         for measurement, state in zip(measurements, states, strict=True):
@@ -194,7 +194,8 @@ def _plot_top_view(path: Path, measurements, states, title: str) -> None:
     axes.grid(True, alpha=0.3)
     axes.legend()
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    with atomic_io.atomic_open(path, "wb") as stream:
+        figure.savefig(stream, dpi=120, format="png")
     plt.close(figure)
 
 
