@@ -193,23 +193,12 @@ def test_the_inverse_solver_is_finite_within_its_dipole_limit_or_a_named_error(
     offset, desired, weights, r, max_dipole, acceleration
 ):
     position = np.asarray(offset, dtype=float) * [1.0, 1.0, 0.0]
-    common = dict(max_dipole=max_dipole, backend="numpy")
-    if acceleration:
-        result = _call(
-            inverse.solve_acceleration,
-            SOURCES,
-            position,
-            desired,
-            weights,
-            r,
-            5.8e7,
-            np.full(6, 0.5),
-            **common,
-        )
-    else:
-        result = _call(
-            inverse.solve_wrench, SOURCES, position, desired, weights, r, 5.8e7, **common
-        )
+    policy = "inverse_dynamics" if acceleration else "wrench"
+    model = _call(inverse.InverseModel, SOURCES, weights, policy=policy, max_dipole=max_dipole)
+    if model is None:
+        return
+    mass = np.full(6, 0.5) if acceleration else None
+    result = _call(inverse.solve, model, position, desired, r, 5.8e7, mass)
     if result is None:
         return
     for name in ("dipole_strength", "psi", "xi", "omega_hat", "cost", "wrench", "target_cost"):
@@ -378,8 +367,10 @@ def test_the_issue_examples_are_named_errors():
         wrench_model.sphere_wrench([0.1, 0, 0], [0, 0, 1], 1e154, 0.02, 5.8e7)
     with pytest.raises(ValueError, match="rho"):
         physics_model.sphere_wrench([1e62, 0, 0], [0, 0, 1], 40.0, 0.02, 5.8e7)
-    with pytest.raises(ValueError, match="desired_wrench"):
-        inverse.solve_wrench(SOURCES, np.zeros(3), np.full(6, 1e154), np.ones(6), 0.02, 5.8e7)
+    with pytest.raises(ValueError, match="desired"):
+        inverse.solve(
+            inverse.InverseModel(SOURCES, np.ones(6)), np.zeros(3), np.full(6, 1e154), 0.02, 5.8e7
+        )
 
 
 def test_the_issue_examples_of_frames_and_tracker_outliers():
