@@ -537,6 +537,8 @@ def main(argv=None):
             "drake": getattr(pydrake, "__version__", "unknown"),
             "numba": _numba_version(),
         },
+        # "ahead-of-time" (eddy_drake._inverse_aot, built at install) or "jit" (numba)
+        "kernel_origin": inverse.kernel_origin,
         "groups": groups,
         "speedup_vs_snopt_median": speedup,
         "speedup_vs_snopt_step_limit_median": speedup_limited,
