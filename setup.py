@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 
 from setuptools import setup
 
@@ -20,6 +21,8 @@ def _inverse_kernel_extensions() -> list:
     if os.environ.get("EDDY_DRAKE_NO_AOT"):
         return []
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    # The helpers' JIT cache of this build (a build environment's numba) belongs nowhere.
+    os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="eddy_drake_build_")
     try:
         import warnings
 
