@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import signal
 import sys
 import threading
 import time
@@ -37,6 +38,14 @@ FORMAT = 1
 
 class SweepError(ScenarioError):
     """A sweep that cannot run (bad executor, an unreachable cluster); the message says which."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """SIGTERM (or Ctrl-C) during a sweep: the finished trials are on disk; a rerun resumes."""
+
+
+def _raise_interrupted(signum, frame):
+    raise SweepInterrupted(f"signal {signum}")
 
 
 class TrialsFailed(RuntimeError):
@@ -85,7 +94,7 @@ def execute(payload: dict) -> dict:
     start = time.perf_counter()
     record = {"key": payload["key"], "result": None, "error": None}
     try:
-        scenario = trial.resolve()[0]
+        scenario, record["scenario_yaml"] = trial.resolve()
         result = _function(trial.function)(scenario, **trial.kwargs)
         result = json.loads(json.dumps(result, default=_jsonable))
         # Timings vary from run to run: kept beside the result, so results compare exactly.
@@ -106,6 +115,18 @@ def execute(payload: dict) -> dict:
     if record["error"] is None:
         record["timing"]["reported"] = extra_timing
     return record
+
+
+def _lost(payload: dict, error: BaseException) -> dict:
+    """The record of a trial whose worker died or whose result could not be fetched (an engine's
+    error, e.g. a worker killed for memory): failed, so the next run retries it."""
+    message = "".join(traceback.format_exception_only(type(error), error)).strip()
+    return {
+        "key": payload["key"],
+        "result": None,
+        "error": f"the engine lost this trial: {message}",
+        "timing": {"wall_s": None, "peak_rss_mb": None, "pid": None, "host": None},
+    }
 
 
 def _jsonable(value):
@@ -181,18 +202,26 @@ class LocalExecutor:
                 yield execute(payload)
             return
         from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
 
-        futures = [self.pool.submit(execute, p) for p in payloads]
+        futures = {self.pool.submit(execute, p): p for p in payloads}
         try:
             for future in as_completed(futures):
-                yield future.result()
+                try:
+                    yield future.result()
+                except (BrokenProcessPool, OSError) as error:  # a worker died (OOM killer, kill)
+                    yield _lost(futures[future], error)
         finally:
             for future in futures:
                 future.cancel()
 
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
+    def close(self, abort: bool = False) -> None:
+        if self.pool is None:
+            return
+        if abort:  # interrupted: the trials in flight are lost anyway, so do not wait for them
+            for process in list(getattr(self.pool, "_processes", {}).values()):
+                process.terminate()
+        self.pool.shutdown(wait=not abort, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -224,13 +253,17 @@ class DaskExecutor:
         from distributed import as_completed
 
         futures = self.client.map(execute, payloads, pure=False, retries=0)
+        by_key = {future.key: payload for future, payload in zip(futures, payloads, strict=True)}
         try:
             for future in as_completed(futures):
-                yield future.result()
+                try:
+                    yield future.result()
+                except Exception as error:  # a worker died (KilledWorker) or the result was lost
+                    yield _lost(by_key[future.key], error)
         finally:
             self.client.cancel(futures)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
@@ -269,16 +302,20 @@ class RayExecutor:
         self.remote = ray.remote(num_cpus=1, max_retries=0)(execute)
 
     def run(self, payloads: list[dict]) -> Iterator[dict]:
-        pending = [self.remote.remote(p) for p in payloads]
+        refs = {self.remote.remote(p): p for p in payloads}
+        pending = list(refs)
         try:
             while pending:
                 done, pending = self.ray.wait(pending, num_returns=1)
-                yield self.ray.get(done[0])
+                try:
+                    yield self.ray.get(done[0])
+                except self.ray.exceptions.RayError as error:  # e.g. a worker killed for memory
+                    yield _lost(refs[done[0]], error)
         finally:
             for ref in pending:
                 self.ray.cancel(ref, force=True)
 
-    def close(self) -> None:
+    def close(self, abort: bool = False) -> None:
         if self.started:
             self.ray.shutdown()
             if self.temp_dir is not None:
@@ -315,26 +352,63 @@ def _version() -> str:
         return "unknown"
 
 
+def _fingerprint(trials: list[Trial]) -> str:
+    """What a trial's resolved scenario depends on besides its own fields: the schema's defaults
+    and the base scenario files.  Equal fingerprints let a rerun reuse the plan's keys."""
+    import hashlib
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from eddy_drake.config import Scenario, scenario_path
+
+    digest = hashlib.sha256(yaml_dump_typed(Scenario()).encode())
+    for name in sorted({t.scenario for t in trials}):
+        try:
+            digest.update(scenario_path(name).read_bytes())
+        except (ScenarioError, OSError):
+            digest.update(f"missing {name}".encode())
+    return digest.hexdigest()[:20]
+
+
 def prepare(trials: list[Trial], out: str | Path, spec: dict | None = None) -> list[dict]:
     """Resolves every trial (ScenarioError on a bad one, before anything runs), writes the plan
-    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial", "scenario_yaml"}."""
+    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial"}.
+
+    A rerun whose plan has the same fingerprint (schema defaults, base files) reuses the plan's key
+    of every trial it lists unchanged, so resuming a long sweep does not resolve it all again.
+    """
     out = Path(out)
+    fingerprint = _fingerprint(trials)
+    known = {}
+    plan_path = out / "sweep.json"
+    if plan_path.exists():
+        try:
+            old = json.loads(plan_path.read_text())
+        except ValueError:  # unreadable: resolve everything
+            old = {}
+        if old.get("fingerprint") == fingerprint:
+            for entry in old.get("trials", []):
+                entry = dict(entry)
+                key = entry.pop("key")
+                known[json.dumps(entry, sort_keys=True, default=_jsonable)] = key
     entries = []
     for index, trial in enumerate(trials):
-        try:
-            resolved = trial.resolve()[1]
-        except ScenarioError as error:
-            raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
-        entries.append(
-            {"key": trial.key(resolved), "trial": trial.as_dict(), "scenario_yaml": resolved}
-        )
+        data = trial.as_dict()
+        key = known.get(json.dumps(data, sort_keys=True, default=_jsonable))
+        if key is None:
+            try:
+                key = trial.key(trial.resolve()[1])
+            except ScenarioError as error:
+                raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
+        entries.append({"key": key, "trial": data})
     (out / "trials").mkdir(parents=True, exist_ok=True)
     plan = {
         "format": FORMAT,
+        "fingerprint": fingerprint,
         "spec": spec,
         "trials": [{"key": e["key"], **e["trial"]} for e in entries],
     }
-    atomic_write_json(out / "sweep.json", plan)
+    atomic_write_json(plan_path, plan)
     return entries
 
 
@@ -374,6 +448,11 @@ def run_sweep(
     if todo:
         bar = _bar(len(unique), done_before, description, progress)
         runner = make_executor(executor, workers if len(todo) > 1 else 1, address)
+        # SIGTERM stops the sweep cleanly (finished trials stay, workers are stopped), as Ctrl-C does.
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+        aborted = True
         try:
             payloads = [{"key": e["key"], "trial": e["trial"]} for e in todo]
             for record in runner.run(payloads):
@@ -382,8 +461,11 @@ def run_sweep(
                 stats["failed"] += record["error"] is not None
                 bar.update(1)
                 bar.set_postfix(failed=stats["failed"], refresh=False)
+            aborted = False
         finally:
-            runner.close()
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+            runner.close(abort=aborted)
             bar.close()
     stats["wall_s"] = time.perf_counter() - start
     stats["done"] = sum(trial_path(out, key).exists() for key in unique)
@@ -396,7 +478,7 @@ def _store(out: Path, entry: dict, record: dict) -> None:
         "format": FORMAT,
         "key": entry["key"],
         "trial": entry["trial"],
-        "scenario_yaml": entry["scenario_yaml"],
+        "scenario_yaml": record.get("scenario_yaml"),
         "result": record["result"],
         "error": record["error"],
         "timing": record["timing"],

@@ -79,21 +79,28 @@ def run(args) -> int:
 
 
 def run_spec(spec_path: Path, out: Path, executor="local", workers=2, address=None) -> int:
-    from diagrams.sweep import run_sweep
+    from diagrams.sweep import SweepInterrupted, run_sweep
 
     spec = load_spec(spec_path)
     trials = expand(spec)
     name = spec.get("name") or spec_path.stem
-    stats = run_sweep(
-        trials,
-        out,
-        executor=executor,
-        workers=workers,
-        address=address,
-        spec=spec,
-        progress=True,
-        description=name,
-    )
+    try:
+        stats = run_sweep(
+            trials,
+            out,
+            executor=executor,
+            workers=workers,
+            address=address,
+            spec=spec,
+            progress=True,
+            description=name,
+        )
+    except SweepInterrupted:
+        print(
+            f"{name}: interrupted; the finished trials are in {out}, rerun to resume",
+            file=sys.stderr,
+        )
+        return 130
     print(report(out))
     print(
         f"{stats['done']}/{stats['trials']} trials done ({stats['ran']} run now, "
@@ -180,7 +187,7 @@ def _markdown(rows, columns, records) -> str:
     done = sum(r["error"] is None for r in records)
     failed = sum(r["error"] not in (None, "not run") for r in records)
     head = f"{done}/{len(records)} trials done, {failed} failed, {len(records) - done - failed} not run"
-    walls = [r["timing"]["wall_s"] for r in records if r.get("timing")]
+    walls = [r["timing"]["wall_s"] for r in records if (r.get("timing") or {}).get("wall_s")]
     peaks = [r["timing"]["peak_rss_mb"] for r in records if r.get("timing")]
     if walls:
         head += f"; wall per trial median {sorted(walls)[len(walls) // 2]:.1f} s"
