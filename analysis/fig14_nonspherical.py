@@ -3,9 +3,10 @@
 Three trials (simulation seeds: sensor noise and dropouts) per object of the adaptive
 inverse-dynamics controller with the prior (Eq. 18 + Eqs. 20, 23, 25) along the square task,
 initialised as the paper: r = 0.01 m, copper's conductivity 5.8e7 S/m and density 8940 kg/m^3.
-The objects are ``eddy_drake.object_library`` (what each approximates, and how, is in its
-docstring and in the JSON); the paper's two boxes with iron inserts are not modelled (the truth
-model has no ferromagnetism).  The copper sphere (r = 0.02 m, the same adaptive controller) is the
+The world is ``truth_model: exact``: every object's real shape (``eddy_drake.shapes``) by its FEM
+response (``eddy_drake.fem``, shipped), including the paper's two boxes with 12 g and 40 g iron
+inserts (Fig. 14(g, h)); the bodies' mass matrices are those of ``eddy_drake.object_library``
+(the iron boxes': ``shapes.library_mass_matrix_diagonal``).  The copper sphere (r = 0.02 m, the same adaptive controller) is the
 baseline, as in the paper's comparison with Fig. 10.
 
 The thin-walled box floats without the raft and is larger than it, so (as the paper did) its square
@@ -24,7 +25,7 @@ Figures: ``fig14_nonspherical.png`` (paths, Fig. 14), ``fig14_nonspherical_error
 source).
 
 Usage: ``python -m analysis.fig14_nonspherical [--quick] [--seeds N] [--objects A B]
-[--duration S] [--workers W] [--out DIR]``.  Full mode: 7 objects x 3 seeds x 2400 s (~8 min on 2
+[--duration S] [--workers W] [--out DIR]``.  Full mode: 9 objects x 3 seeds x 2400 s (on 2
 cores), plus one trial of each plain (uncalibrated) lattice.
 """
 
@@ -42,7 +43,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.experiment import Trial, add_arguments, run_trials
-from eddy_drake import metrics, object_library, rotations  # noqa: E402
+from eddy_drake import metrics, object_library, rotations, shapes  # noqa: E402
 from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
 from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
@@ -63,8 +64,8 @@ PAPER_INITIALISATION = {
 BOX_HALF_SIZE = 0.035  # (choice) the shrunk square for the box: 0.7 x 0.05 m
 BOX_CLEARANCE = 0.057  # (choice) the 80 mm box's half-diagonal
 
-OBJECTS = ("copper_sphere",) + object_library.LIBRARY_NAMES
-TRUTH = "fea"  # the world of every object here (see object_overrides)
+OBJECTS = ("copper_sphere",) + object_library.LIBRARY_NAMES + tuple(shapes.IRON_INSERT_NAMES)
+TRUTH = "exact"  # the world of every object here: analytic sphere, FEM objects
 LABELS = {
     "copper_sphere": "Cu sphere (baseline)",
     "copper_cuboid": "Cu cuboid",
@@ -73,20 +74,21 @@ LABELS = {
     "aluminum_structure": "Al structure",
     "aluminum_extrusions": "Al extrusions",
     "aluminum_box": "Al box (no iron)",
+    "aluminum_box_iron_12g": "Al box + 12 g iron",
+    "aluminum_box_iron_40g": "Al box + 40 g iron",
 }
 
 
 def object_overrides(name: str) -> dict:
     """The scenario blocks that put object ``name`` on the square task (without the estimator)."""
-    # One truth for every object of the comparison: the sphere lattices have no exact response
-    # until the FEM objects land (object_wrench.exact_unavailable_reason), so all use Table 1's fea.
+    # One truth for every object of the comparison (the plain lattices: their isolated spheres).
     if name == "copper_sphere":
         return {
             "object": {"kind": "sphere", "material": "copper", "radius": 0.02, "truth_model": TRUTH}
         }
     base = name.removesuffix(object_library.UNCALIBRATED_SUFFIX)
     blocks = {"object": {"kind": "library", "name": name, "truth_model": TRUTH}}
-    if base == "aluminum_box":
+    if base.startswith("aluminum_box"):
         blocks["object"]["in_raft"] = False
         blocks["tank"] = {"object_clearance": BOX_CLEARANCE}
         blocks["trajectory"] = {"half_size": BOX_HALF_SIZE}
@@ -494,6 +496,7 @@ def main(argv=None) -> dict:
             }
             for name in objects
             if name not in ("copper_sphere", "copper_scrap")
+            and name not in shapes.IRON_INSERT_NAMES
         ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
     results = run_all(jobs, args)
@@ -512,8 +515,8 @@ def main(argv=None) -> dict:
             "overrides": {name: object_overrides(name) for name in objects},
             "learning_period_s": LEARNING_PERIOD_S,
             "approximations": object_library.APPROXIMATIONS,
-            "not_modelled": "aluminium box + 12 g iron and + 40 g iron (no ferromagnetism in the "
-            "truth model)",
+            "world": "truth_model exact: the FEM response of each object's real shape "
+            "(eddy_drake.shapes.library_shape); iron inserts mu_r 200, non-conducting",
             "quick": quick,
         },
         "authority_relative_to_copper_sphere": authority_table(),

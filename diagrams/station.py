@@ -227,7 +227,12 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     if not planar:
         plant.SetDefaultFloatingBaseBodyPose(body, start)
 
-    truth = ObjectWrenchModel(body_model, layout.positions, scenario.object.truth_model)
+    truth = ObjectWrenchModel(
+        body_model,
+        layout.positions,
+        scenario.object.truth_model,
+        conductor=scenario_build.world_conductor(scenario),
+    )
     hold = scenario.simulation.wrench_update_period_s or None
     eddy = builder.AddNamedSystem(
         "eddy_wrench_plant",

@@ -18,8 +18,9 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_load, yaml_load_typed
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
-from eddy_drake.object_wrench import TRUTH_MODELS, exact_unavailable_reason
+from eddy_drake.object_wrench import TRUTH_MODELS, exact_unavailable_reason, fem_only_reason
 from eddy_drake.objects import MATERIALS
+from eddy_drake.shapes import IRON_INSERT_NAMES
 from eddy_drake.wrench_model import TABLE_1
 
 
@@ -268,11 +269,16 @@ def validate(scenario: Scenario) -> Scenario:
     _one_of("object.kind", obj.kind, {"sphere", "cuboid", "composite", "library"})
     if obj.kind == "library":
         library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
+        library |= set(IRON_INSERT_NAMES)
         _one_of("object.name", obj.name.replace("aluminium", "aluminum"), library)
     _one_of("object.material", obj.material, set(MATERIALS) | {"aluminium"})
     _one_of("object.truth_model", obj.truth_model, set(TRUTH_MODELS))
     if obj.truth_model == "exact" and obj.kind == "library":
         reason = exact_unavailable_reason(obj.name)
+        if reason is not None:
+            raise ScenarioError(f"object.truth_model: {reason}")
+    if obj.kind == "library":
+        reason = fem_only_reason(obj.name, obj.truth_model)
         if reason is not None:
             raise ScenarioError(f"object.truth_model: {reason}")
     _in_range("object.radius", obj.radius, 1e-4, 0.5)

@@ -76,11 +76,12 @@ class MeshParameters:
 
     order: int = 2
     body_h: float = 0.25
-    feature_h: float = 2.0
+    feature_h: float = 1.0
     air_h: float = 1.5
-    box: float = 6.0
+    box: float = 5.0
     shell: tuple[float, float] = (1.25, 2.0)
     curve: int = 3
+    grading: float = 0.7
 
     def key(self) -> dict:
         return {
@@ -91,6 +92,7 @@ class MeshParameters:
             "box": float(self.box),
             "shell": [float(v) for v in self.shell],
             "curve": int(self.curve),
+            "grading": float(self.grading),
         }
 
 
@@ -212,18 +214,24 @@ def dipole_coefficients(source_positions, dipole_phasors, degree: int, scale: fl
     distance = np.sqrt(np.einsum("ij,ij->i", s, s))
     if np.any(distance <= 0.0):
         raise ValueError("source_positions: a source sits at the expansion centre")
-    points, weights = sphere_quadrature()
+    points, weighted, degrees = _projection_table(degree)
     radius = 0.25 * distance  # the degree-n alias is (radius / distance)^(2 n_theta - n)
     x = radius[:, None, None] * points[None, :, :]  # (S, Q, 3)
     d = x - s[:, None, :]
     r2 = np.einsum("sqi,sqi->sq", d, d)
     phi = -MU0 / (4.0 * np.pi) * np.einsum("si,sqi->sq", m, d) / (r2 * np.sqrt(r2))
-    out = []
-    for n in range(1, degree + 1):
-        h = _monomial_values(n, points) @ harmonic_basis(n).T  # (Q, 2n+1)
-        factor = scale ** (n - 1) / radius**n  # (S,)
-        out.append(np.einsum("s,sq,q,qk->k", factor, phi, weights, h))
-    return np.concatenate(out)
+    factor = scale ** (degrees - 1.0)[None, :] / radius[:, None] ** degrees[None, :]  # (S, N)
+    # einsum, not @: a BLAS call on arrays this small costs more than the work (thread start-up).
+    return np.einsum("sn,sn->n", factor, np.einsum("sq,qn->sn", phi, weighted))
+
+
+@functools.lru_cache(maxsize=8)
+def _projection_table(degree: int):
+    """Quadrature points (Q, 3), weights x basis values (Q, N) and each field's degree (N,)."""
+    points, weights = sphere_quadrature()
+    tables = [_monomial_values(n, points) @ harmonic_basis(n).T for n in range(1, degree + 1)]
+    degrees = np.concatenate([np.full(2 * n + 1, float(n)) for n in range(1, degree + 1)])
+    return points, weights[:, None] * np.concatenate(tables, axis=1), degrees
 
 
 # ---------------------------------------------------------------------------------------------
@@ -274,11 +282,14 @@ class Response:
     def wrench(self, body_position, body_rotation, source_positions, dipole_phasors) -> np.ndarray:
         """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame)."""
         rotation = np.asarray(body_rotation, dtype=float).reshape(3, 3)
-        s = (np.asarray(source_positions, dtype=float).reshape(-1, 3) - body_position) @ rotation
-        m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3) @ rotation
+        lever = np.asarray(source_positions, dtype=float).reshape(-1, 3) - body_position
+        s = np.einsum("si,ij->sj", lever, rotation)
+        m = np.einsum(
+            "si,ij->sj", np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3), rotation
+        )
         c = dipole_coefficients(s, m, self.degree + 1, self.scale)
-        body = self.wrench_from_coefficients(c)
-        return np.concatenate([rotation @ body[:3], rotation @ body[3:]])
+        body = self.wrench_from_coefficients(c).reshape(2, 3)
+        return np.einsum("ij,kj->ki", rotation, body).reshape(6)
 
 
 def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) -> str:
@@ -474,7 +485,9 @@ def _thinnest_feature(spec: dict) -> float:
     if kind == "cylinder":
         return min(2.0 * spec["radius"], spec["length"])
     if kind == "open_box":
-        return spec["wall_thickness"]
+        # Thin walls carry in-plane currents: flat elements of about six thicknesses resolve them
+        # (a finer rule fills the cavity with small elements: 387k dofs for the library box).
+        return 6.0 * spec["wall_thickness"]
     if kind == "square_frame":
         return min(spec["bar_width"], spec["bar_height"])
     return min(_thinnest_feature(p["shape"]) for p in spec["parts"])
@@ -524,7 +537,7 @@ class Solver:
         air.mat("air")
         air.maxh = mesh.air_h * ell
         geometry = occ.OCCGeometry(occ.Glue([air, body, *inserts]))
-        ngmesh = geometry.GenerateMesh(maxh=mesh.air_h * ell, grading=0.4)
+        ngmesh = geometry.GenerateMesh(maxh=mesh.air_h * ell, grading=mesh.grading)
         self.mesh = ng.Mesh(ngmesh)
         self.mesh.Curve(mesh.curve)
         self.iron = "|".join(f"iron{k}" for k in range(len(inserts)))
@@ -739,3 +752,90 @@ class Solver:
                     order=2 * self.params.order + 2,
                 )
         return 0.5 * np.real(np.asarray(values, dtype=complex))
+
+
+# ---------------------------------------------------------------------------------------------
+# The shipped world objects
+
+#: Multipole order of the shipped responses (error against L: analysis/fem_responses.py): L = 4
+#: for compact objects, L = 6 for those whose bounding radius exceeds ``LARGE_OBJECT_RADIUS``
+#: (the expansion about the body origin converges as (ell / rho)^L).
+LIBRARY_DEGREE = 4
+LARGE_OBJECT_DEGREE = 6
+LARGE_OBJECT_RADIUS = 0.04
+
+
+def world_degree(shape) -> int:
+    """The multipole order the world uses for ``shape`` (module constants above)."""
+    large = shapes.bounding_radius(shape) > LARGE_OBJECT_RADIUS
+    return LARGE_OBJECT_DEGREE if large else LIBRARY_DEGREE
+
+
+def library_conductor(name: str):
+    """(shape, conductivity) of a library object (``shapes.library_shape_names()``), or None."""
+    from eddy_drake import objects
+
+    key = str(name).replace("aluminium", "aluminum")
+    if key not in shapes.library_shape_names():
+        return None
+    return shapes.library_shape(key), objects.material(shapes.library_material(key)).conductivity
+
+
+def is_shipped(shape, conductivity, frequency_hz: float = 15.0) -> bool:
+    """Whether the package ships the world's response of this object at this frequency."""
+    degree = world_degree(shape)
+    return response_path_for_shipping(
+        shape, conductivity, frequency_hz, degree, DEFAULT_MESH
+    ).exists()
+
+
+class WorldObject:
+    """The simulated world's wrench on one FEM object from rotating-dipole commands.
+
+    Responses are loaded (shipped files, then the cache) per frequency on first use; a frequency
+    without a response is computed with NGSolve (an error says how to install it when missing).
+    """
+
+    def __init__(self, shape, conductivity: float, *, degree: int | None = None, mesh=DEFAULT_MESH):
+        self.shape = shapes.normalize_shape(shape)
+        degree = world_degree(self.shape) if degree is None else degree
+        self.conductivity, _, self.degree = _check_inputs(conductivity, 15.0, degree)
+        self.mesh = mesh
+        self.scale = shapes.bounding_radius(self.shape)
+        self._responses: dict[float, Response] = {}
+
+    def response_at(self, frequency_hz: float) -> Response:
+        key = round(float(frequency_hz), 9)
+        if key not in self._responses:
+            try:
+                self._responses[key] = response(
+                    self.shape,
+                    self.conductivity,
+                    frequency_hz=key,
+                    degree=self.degree,
+                    mesh=self.mesh,
+                )
+            except ImportError as error:
+                raise RuntimeError(
+                    f"frequency_hz: no FEM response of this object at {key} Hz is shipped or "
+                    "cached, and computing one needs ngsolve (pip install -e '.[fem]')"
+                ) from error
+        return self._responses[key]
+
+    def wrench(self, body_position, body_rotation, source_positions, dipole_phasors, frequency_hz):
+        """(6,) world-frame [f, tau] about the body origin from phasors at one frequency.
+
+        A source closer to the body origin than 1.05 x its bounding radius (inside the body's
+        expansion sphere, where no real source fits) is moved out radially to that distance.
+        """
+        position = np.asarray(body_position, dtype=float)
+        sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        lever = sources - position
+        distance = np.sqrt(np.einsum("ij,ij->i", lever, lever))
+        floor = 1.05 * self.scale
+        if np.any(distance < floor):
+            stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
+            sources = position + lever * stretch[:, None]
+        return self.response_at(frequency_hz).wrench(
+            position, body_rotation, sources, dipole_phasors
+        )

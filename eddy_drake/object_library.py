@@ -32,8 +32,11 @@ centre equals that of a reference sphere of the same material:
 walls at sigma t / (2 r)) for comparison.  The calibration uses the FEA coefficient set (these objects'
 truth until their FEM responses exist: ``truth_model: exact`` refuses them); with ``truth_model: physics`` the magnitudes differ by the model's own ratio (<= 2x here).
 
-Ferromagnetic inserts (the paper's boxes with 12 g and 40 g of iron) are not modelled: the truth
-model has no magnetisation forces.  Those two objects are skipped.
+Ferromagnetic inserts (the paper's boxes with 12 g and 40 g of iron) exist only in the exact world
+(``shapes.library_shape``, ``fem``: the FEM response includes the magnetisation force);
+``library_object`` gives them the plain box's spheres and the mass matrix of box plus iron, and
+the sphere truths refuse them.  Under ``truth_model: exact`` every calibrated object here is its
+real shape by FEM; these lattices remain the other truths' models.
 
 All public functions are pure numpy and validate their arguments (ValueError naming the argument).
 """
@@ -557,7 +560,13 @@ def library_object(name: str, *, calibrated: bool = True) -> RigidObject:
     ``calibrated=False``, or the name with the suffix ``"_uncalibrated"``: the plain lattices of
     isolated spheres (module doc); the scrap is the same either way.
     """
+    from eddy_drake import shapes
+
     key = str(name).replace("aluminium", "aluminum")
+    if key in shapes.IRON_INSERT_NAMES:
+        # Only the exact (FEM) world models the iron; the body here carries its mass matrix.
+        box = aluminum_box(calibrated=calibrated)
+        return RigidObject(key, box.spheres, shapes.library_mass_matrix_diagonal(key))
     if key.endswith(UNCALIBRATED_SUFFIX):
         key, calibrated = key[: -len(UNCALIBRATED_SUFFIX)], False
     if key not in LIBRARY_NAMES:

@@ -8,10 +8,12 @@ electrically isolated, so their wrenches add, and each is moved to the body orig
 tau_B = sum_i tau_i + (p_i - p_B) x f_i.  Sources superpose here only because the driver activates
 one at a time (the paper's §6: real wrenches from several sources do not superpose).
 
-``exact`` is exact for spheres and for composites of isolated spheres; the §5.7 library objects
-(``object_library``) are sphere lattices with a calibrated conductivity standing in for connected
-conductors, which no sum of exact spheres represents, so ``exact`` refuses them until their own
-(FEM) responses exist.
+``exact`` is exact for spheres and for composites of isolated spheres.  For connected conductors
+(the §5.7 library objects, the iron-insert boxes, a solid cuboid) it uses the object's real shape
+(``shapes``) and its finite-element response (``fem``: the wrench as a quadratic form in the
+field's multipole coefficients at the body origin, shipped precomputed): each active source's
+rotating dipole M = m (u - j v) is expanded about the body origin in the body frame.  The sphere
+lattices of ``object_library`` stay the bodies of the other truth models and of the dynamics.
 """
 
 from __future__ import annotations
@@ -27,31 +29,73 @@ DEFAULT_TRUTH_MODEL = "exact"
 
 
 def exact_unavailable_reason(object_name: str) -> str | None:
-    """Why ``truth_model: exact`` cannot represent the object named ``object_name``, or None."""
-    from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+    """Why ``truth_model: exact`` cannot represent the object named ``object_name``, or None.
 
-    base = str(object_name).replace("aluminium", "aluminum").removesuffix(UNCALIBRATED_SUFFIX)
-    if base in LIBRARY_NAMES:
+    A library object needs its shipped FEM response (computing one takes minutes and ngsolve).
+    """
+    conductor = library_conductor(object_name)
+    if conductor is None:
+        return None
+    from eddy_drake import fem
+
+    if fem.is_shipped(*conductor):
+        return None
+    return (
+        f"'exact' has no shipped FEM response for {object_name!r} yet (compute it with "
+        f"'python -m analysis.fem_responses {object_name}'); use 'fea', 'experiment' or 'physics'"
+    )
+
+
+def fem_only_reason(object_name: str, truth_model: str) -> str | None:
+    """Why a truth model other than ``exact`` cannot represent ``object_name`` (iron inserts)."""
+    from eddy_drake.shapes import IRON_INSERT_NAMES
+
+    key = str(object_name).replace("aluminium", "aluminum")
+    if key in IRON_INSERT_NAMES and truth_model != "exact":
         return (
-            f"'exact' has no response for the library object {object_name!r} yet (its connected "
-            "conductor is not a sum of isolated spheres; the FEM responses will provide it); use "
-            "'fea', 'experiment' or 'physics' for library objects"
+            f"the object {object_name!r} has an iron insert; only 'exact' (its FEM response) "
+            f"models the magnetisation force, {truth_model!r} does not"
         )
     return None
+
+
+def library_conductor(object_name: str):
+    """(shape, conductivity) of the FEM conductor the ``exact`` world uses for a library object
+    (not for the ``_uncalibrated`` lattices, which are isolated spheres), or None."""
+    from eddy_drake import fem
+
+    return fem.library_conductor(object_name)
 
 
 class ObjectWrenchModel:
     """Precomputes the per-sphere arrays of a ``RigidObject`` for fast repeated evaluation."""
 
     def __init__(
-        self, rigid_object: RigidObject, source_positions, truth_model: str = DEFAULT_TRUTH_MODEL
+        self,
+        rigid_object: RigidObject,
+        source_positions,
+        truth_model: str = DEFAULT_TRUTH_MODEL,
+        *,
+        conductor=None,
     ):
+        """``conductor``: optional (shape dict, conductivity) the ``exact`` world solves by FEM
+        instead of the object's spheres (library objects get theirs by name)."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
+        reason = fem_only_reason(rigid_object.name, truth_model)
+        if reason is not None:
+            raise ValueError(f"truth_model: {reason}")
+        self._fem = None
         if truth_model == "exact":
-            reason = exact_unavailable_reason(rigid_object.name)
-            if reason is not None:
-                raise ValueError(f"truth_model: {reason}")
+            if conductor is None:
+                reason = exact_unavailable_reason(rigid_object.name)
+                if reason is not None:
+                    raise ValueError(f"truth_model: {reason}")
+                conductor = library_conductor(rigid_object.name)
+            if conductor is not None:
+                from eddy_drake import fem
+
+                self._fem = fem.WorldObject(*conductor)
         self.truth_model = truth_model
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
@@ -81,6 +125,8 @@ class ObjectWrenchModel:
         total = np.zeros(6)
         if active.size == 0:
             return total
+        if self._fem is not None:
+            return self._fem_wrench(body_position, body_rotation, commands, active)
         lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
         centres = np.asarray(body_position) + lever
         for source in active:
@@ -115,5 +161,21 @@ class ObjectWrenchModel:
             total[:3] += force.sum(axis=0)
             total[3:] += per_sphere[:, 3:].sum(axis=0) + wrench_model.cross(lever, force).sum(
                 axis=0
+            )
+        return total
+
+    def _fem_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray:
+        from eddy_drake import fem
+
+        total = np.zeros(6)
+        for source in active:  # one source at a time, as the driver activates them (module doc)
+            m, ox, oy, oz, frequency = commands[source]
+            phasor = fem.phasors_from_rotating([ox, oy, oz], m)
+            total += self._fem.wrench(
+                body_position,
+                body_rotation,
+                self.source_positions[source : source + 1],
+                phasor,
+                frequency,
             )
         return total

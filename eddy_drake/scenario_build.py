@@ -75,6 +75,20 @@ def rigid_object(scenario: Scenario) -> RigidObject:
     return body
 
 
+def world_conductor(scenario: Scenario):
+    """(shape, conductivity) the ``exact`` world solves by FEM for this object, or None.
+
+    A cuboid is one solid block (its sphere lattice stays the other truths' model); library
+    objects get their real shapes by name inside ``ObjectWrenchModel``; spheres are analytic.
+    """
+    obj = scenario.object
+    if obj.truth_model != "exact" or obj.kind != "cuboid":
+        return None
+    return {"kind": "box", "size": [float(s) for s in obj.size]}, material(
+        obj.material
+    ).conductivity
+
+
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
     """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
     if is_planar(scenario) and scenario.object.in_raft:

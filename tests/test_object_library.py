@@ -289,10 +289,16 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
     assert len(box.spheres) == 148
     with pytest.raises(ScenarioError, match="object.name"):
         load_scenario("square_copper_tank", scenario_text="object: {kind: library, name: rock}")
-    # the default (exact) truth has no response for the sphere lattices yet: a clear error
-    with pytest.raises(ScenarioError, match="object.truth_model: 'exact' has no response"):
+    # the default (exact) truth solves the real shape by its shipped FEM response
+    exact_scenario = load_scenario(
+        "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
+    )
+    assert exact_scenario.object.truth_model == "exact"
+    world = ObjectWrenchModel(lib.library_object("copper_cuboid"), [[0.1, 0.1, -0.08]], "exact")
+    assert np.linalg.norm(world.wrench(np.zeros(3), np.eye(3), [40.0, 0, 0, 1, 15.0])) > 0
+    # an iron insert exists only in the exact world: the other truths refuse it by name
+    with pytest.raises(ScenarioError, match="object.truth_model: .*iron insert"):
         load_scenario(
-            "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
+            "square_copper_tank",
+            scenario_text="object: {kind: library, name: aluminum_box_iron_40g, truth_model: fea}",
         )
-    with pytest.raises(ValueError, match="truth_model: 'exact'"):
-        ObjectWrenchModel(lib.library_object("copper_cuboid"), np.zeros((1, 3)), "exact")

@@ -1,5 +1,5 @@
-# Figs. 1 and 20: a copper cuboid (nonspherical: the simulator models it as a 2x2x2 lattice of
-# isolated spheres, the controller as one adaptive sphere) traces the block U at a fixed heading.
+# Figs. 1 and 20: a copper cuboid (nonspherical: the simulated world is the solid block by its FEM
+# response, the controller one adaptive sphere) traces the block U at a fixed heading.
 name: block_u_cuboid_tank
 dof: 3
 object:
@@ -8,7 +8,7 @@ object:
   size: [0.03, 0.03, 0.03]   # (choice) a 30 mm copper cube
   spheres_per_side: 2
   in_raft: true
-  truth_model: fea       # a lattice standing in for a solid block: its exact response comes with the FEM objects
+  truth_model: exact     # the solid 30 mm copper block by its FEM response (eddy_drake.fem); the controller keeps one adaptive sphere
 controller:
   policy: inverse_dynamics
   period_s: 0.5
