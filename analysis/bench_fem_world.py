@@ -47,7 +47,9 @@ def main(argv=None) -> dict:
     rows["copper_sphere exact"] = _time(ObjectWrenchModel(sphere, SOURCES, "exact"), args.repeats)
     for name in object_library.LIBRARY_NAMES:
         body = object_library.library_object(name)
-        rows[f"{name} exact (FEM)"] = _time(ObjectWrenchModel(body, SOURCES, "exact"), args.repeats)
+        rows[f"{name} exact (FEM)"] = _time(
+            ObjectWrenchModel(body, SOURCES, "exact", library_name=name), args.repeats
+        )
         rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
     print(f"{'world model':40s} {'us / evaluation':>16s}")
     for key, seconds in rows.items():

@@ -531,12 +531,27 @@ class Solver:
         half = mesh.box * ell
         box = occ.Box(occ.Pnt(-half, -half, -half), occ.Pnt(half, half, half))
         box.faces.name = "outer"
-        air = box - body
+        solids = []
+        if inserts:
+            # The Maxwell-stress shell as its own region, so its integrals skip the rest.
+            r1, r2 = (factor * ell for factor in mesh.shell)
+            inner = occ.Sphere(occ.Pnt(0, 0, 0), r1)
+            outer = occ.Sphere(occ.Pnt(0, 0, 0), r2)
+            shell = outer - inner
+            shell.mat("shell")
+            shell.maxh = 0.5 * (r2 - r1)
+            far = box - outer
+            far.mat("air")
+            far.maxh = mesh.air_h * ell
+            air = inner - body
+            solids += [far, shell]
+        else:
+            air = box - body
         for piece in inserts:
             air = air - piece
         air.mat("air")
         air.maxh = mesh.air_h * ell
-        geometry = occ.OCCGeometry(occ.Glue([air, body, *inserts]))
+        geometry = occ.OCCGeometry(occ.Glue([*solids, air, body, *inserts]))
         ngmesh = geometry.GenerateMesh(maxh=mesh.air_h * ell, grading=mesh.grading)
         self.mesh = ng.Mesh(ngmesh)
         self.mesh.Curve(mesh.curve)
@@ -637,6 +652,13 @@ class Solver:
         normal = ng.CF((ng.x, ng.y, ng.z)) / r
         return normal, weight
 
+    def _shell_region(self) -> dict:
+        """Integrate's keywords for the stress shell: its own region when the mesh has one."""
+        keywords = {"order": 2 * self.params.order + 2}
+        if "shell" in self.mesh.GetMaterials():
+            keywords["definedon"] = self.mesh.Materials("shell")
+        return keywords
+
     def use_stress(self) -> bool:
         return bool(self.iron)
 
@@ -669,7 +691,7 @@ class Solver:
             cf = ng.CF(tuple(parts))
             with ng.TaskManager():
                 if stress:
-                    values = ng.Integrate(cf, self.mesh, order=2 * self.params.order + 4)
+                    values = ng.Integrate(cf, self.mesh, **self._shell_region())
                 else:
                     values = ng.Integrate(
                         cf, self.mesh, definedon=body, order=2 * self.params.order + 2
@@ -739,7 +761,7 @@ class Solver:
             t = (br * (b_conj * normal) + b_conj * (br * normal) - (br * b_conj) * normal) / MU0
             cf = ng.CF((weight * t, weight * ng.Cross(X, t)))
             with ng.TaskManager():
-                values = ng.Integrate(cf, self.mesh, order=2 * self.params.order + 4)
+                values = ng.Integrate(cf, self.mesh, **self._shell_region())
         else:
             current = -1j * self.omega * self.sigma * (gf + a_ext)
             jxb = ng.Cross(current, b_conj)

@@ -77,21 +77,25 @@ class ObjectWrenchModel:
         truth_model: str = DEFAULT_TRUTH_MODEL,
         *,
         conductor=None,
+        library_name: str | None = None,
     ):
-        """``conductor``: optional (shape dict, conductivity) the ``exact`` world solves by FEM
-        instead of the object's spheres (library objects get theirs by name)."""
+        """``library_name``: the ``object_library`` name when ``rigid_object`` stands in for one
+        (the exact world then solves its real shape by FEM; the cuboid lattice shares the name
+        copper_cuboid, so the name is passed, not read); ``conductor``: optional (shape dict,
+        conductivity) the exact world solves by FEM instead of the object's spheres."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
-        reason = fem_only_reason(rigid_object.name, truth_model)
-        if reason is not None:
-            raise ValueError(f"truth_model: {reason}")
+        if library_name is not None:
+            reason = fem_only_reason(library_name, truth_model)
+            if reason is not None:
+                raise ValueError(f"truth_model: {reason}")
         self._fem = None
         if truth_model == "exact":
-            if conductor is None:
-                reason = exact_unavailable_reason(rigid_object.name)
+            if conductor is None and library_name is not None:
+                reason = exact_unavailable_reason(library_name)
                 if reason is not None:
                     raise ValueError(f"truth_model: {reason}")
-                conductor = library_conductor(rigid_object.name)
+                conductor = library_conductor(library_name)
             if conductor is not None:
                 from eddy_drake import fem
 

@@ -79,26 +79,39 @@ def test_frame_loop_current_answers_only_the_normal_field():
 def test_iron_insert_adds_a_magnetic_attraction():
     source = [[0.0, 0.0, -0.10]]
     command = [40.0, 1.0, 0.0, 0.0, 15.0]
-    plain = ObjectWrenchModel(object_library.library_object("aluminum_box"), source, "exact")
+    plain = ObjectWrenchModel(
+        object_library.library_object("aluminum_box"), source, "exact", library_name="aluminum_box"
+    )
     iron = ObjectWrenchModel(
-        object_library.library_object("aluminum_box_iron_40g"), source, "exact"
+        object_library.library_object("aluminum_box_iron_40g"),
+        source,
+        "exact",
+        library_name="aluminum_box_iron_40g",
     )
     f_plain = plain.wrench(np.zeros(3), np.eye(3), command)[2]
     f_iron = iron.wrench(np.zeros(3), np.eye(3), command)[2]
     assert f_plain > 0  # eddy currents: repelled
     assert f_iron < f_plain  # the iron is pulled towards the source
     light = ObjectWrenchModel(
-        object_library.library_object("aluminum_box_iron_12g"), source, "exact"
+        object_library.library_object("aluminum_box_iron_12g"),
+        source,
+        "exact",
+        library_name="aluminum_box_iron_12g",
     )
     assert f_iron < light.wrench(np.zeros(3), np.eye(3), command)[2] < f_plain
     with pytest.raises(ValueError, match="truth_model"):
-        ObjectWrenchModel(object_library.library_object("aluminum_box_iron_40g"), source, "fea")
+        ObjectWrenchModel(
+            object_library.library_object("aluminum_box_iron_40g"),
+            source,
+            "fea",
+            library_name="aluminum_box_iron_40g",
+        )
 
 
 def test_world_follows_the_body_pose_and_sums_sources():
     body = object_library.library_object("aluminum_cylinder")
     sources = np.array([[0.10, 0.10, -0.08], [-0.10, 0.10, -0.08]])
-    model = ObjectWrenchModel(body, sources, "exact")
+    model = ObjectWrenchModel(body, sources, "exact", library_name="aluminum_cylinder")
     commands = np.array([[40.0, 0.0, 0.0, 1.0, 15.0], [30.0, 1.0, 0.0, 0.0, 15.0]])
     q = rotations.quaternion_from_yaw(0.4)
     rotation = rotations.quaternion_to_matrix(q)

@@ -294,7 +294,12 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
         "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
     )
     assert exact_scenario.object.truth_model == "exact"
-    world = ObjectWrenchModel(lib.library_object("copper_cuboid"), [[0.1, 0.1, -0.08]], "exact")
+    world = ObjectWrenchModel(
+        lib.library_object("copper_cuboid"),
+        [[0.1, 0.1, -0.08]],
+        "exact",
+        library_name="copper_cuboid",
+    )
     assert np.linalg.norm(world.wrench(np.zeros(3), np.eye(3), [40.0, 0, 0, 1, 15.0])) > 0
     # an iron insert exists only in the exact world: the other truths refuse it by name
     with pytest.raises(ScenarioError, match="object.truth_model: .*iron insert"):
