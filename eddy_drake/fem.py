@@ -789,7 +789,11 @@ LARGE_OBJECT_RADIUS = 0.04
 
 def world_degree(shape) -> int:
     """The multipole order the world uses for ``shape`` (module constants above)."""
-    large = shapes.bounding_radius(shape) > LARGE_OBJECT_RADIUS
+    spec = shapes.normalize_shape(shape)
+    if spec.get("inserts"):
+        # The Maxwell-stress integrals cost several times J x B's: the iron boxes stay at L = 4.
+        return LIBRARY_DEGREE
+    large = shapes.bounding_radius(spec) > LARGE_OBJECT_RADIUS
     return LARGE_OBJECT_DEGREE if large else LIBRARY_DEGREE
 
 

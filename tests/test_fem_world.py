@@ -12,7 +12,7 @@ import pytest
 from eddy_drake import config, fem, object_library, rotations, scenario_build, shapes
 from eddy_drake.object_wrench import ObjectWrenchModel
 
-SHIPPED = [n for n in shapes.library_shape_names() if fem.is_shipped(*fem.library_conductor(n))]
+SHIPPED = list(shapes.library_shape_names())  # every library object ships its response
 
 
 @pytest.fixture(autouse=True)
@@ -40,6 +40,7 @@ def _uniform_coefficients(result, field):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_responses_balance_energy(name):
+    assert fem.is_shipped(*fem.library_conductor(name))
     result = _world_response(name)
     omega = 2 * np.pi * 15.0
     for axis in np.eye(3):
@@ -72,10 +73,6 @@ def test_frame_loop_current_answers_only_the_normal_field():
     assert tilt > 10.0 * yaw > 0
 
 
-@pytest.mark.skipif(
-    not {"aluminum_box", "aluminum_box_iron_12g", "aluminum_box_iron_40g"} <= set(SHIPPED),
-    reason="the box responses are still being computed (analysis.fem_responses)",
-)
 def test_iron_insert_adds_a_magnetic_attraction():
     source = [[0.0, 0.0, -0.10]]
     command = [40.0, 1.0, 0.0, 0.0, 15.0]
