@@ -13,7 +13,7 @@
 
 Writes analysis/results/fem_validation.json and fem_validation.png.  Run niced; ngsolve required.
 
-    python -m analysis.fem_validation [--quick]
+    python -m analysis.fem_validation [--quick] [--replot]
 """
 
 from __future__ import annotations
@@ -115,6 +115,8 @@ def plot(spheres: dict, objects_table: dict, path: Path) -> None:
         (axes[2], "sixdof", "6-DOF layout (sources at 0.10 m)"),
     ):
         for name, data in objects_table.items():
+            if data.get("stress"):  # sources inside the stress shell: no valid direct check here
+                continue
             errors = data["truncation"][layout]["force_error_max"]
             ax.semilogy(range(1, len(errors) + 1), errors, "-o", label=name)
         ax.axhline(0.03, color="k", lw=0.8, ls=":")
@@ -130,7 +132,17 @@ def plot(spheres: dict, objects_table: dict, path: Path) -> None:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="copper only, three distances")
+    parser.add_argument(
+        "--replot", action="store_true", help="keep the sphere rows, refresh the objects and plot"
+    )
     args = parser.parse_args(argv)
+    if args.replot:
+        summary = json.loads((RESULTS / "fem_validation.json").read_text())
+        table_path = RESULTS / "fem_responses.json"
+        summary["objects"] = json.loads(table_path.read_text())
+        atomic_write_json(RESULTS / "fem_validation.json", summary)
+        plot(summary["spheres"], summary["objects"], RESULTS / "fem_validation.png")
+        return summary
     ratios = (1.5, 2.0, 5.0) if args.quick else RATIOS
     materials = ("copper",) if args.quick else MATERIALS
     spheres = sphere_against_exact(ratios, materials)
