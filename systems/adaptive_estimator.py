@@ -52,6 +52,15 @@ OPTIMIZER_SIZE = 6
 
 
 class AdaptiveEstimator(LeafSystem):
+    """AdaptiveEstimator.
+
+    Input ports:
+        estimated_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
+        command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
+    Output ports:
+        object_parameters (2): [radius m, conductivity S/m]
+    """
+
     def __init__(
         self,
         source_positions,

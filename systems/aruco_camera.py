@@ -27,6 +27,12 @@ from eddy_drake.vision import ArucoMarker, MarkerRenderer, PinholeCamera, top_do
 class ArucoCamera(LeafSystem):
     """A grey camera that sees one ArUco marker fixed to one body of a MultibodyPlant.
 
+    Input ports:
+        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m
+    Output ports:
+        image: abstract ``ImageGrey8U`` (width x height, grey levels 0-255)
+        image_time (1): the frame's capture time, s
+
     Args:
         body_index: BodyIndex (or int) of the body carrying the marker.
         camera: the camera model; default ``top_down_camera(0.5)``.

@@ -38,6 +38,12 @@ def _invalid_measurement(time: float) -> np.ndarray:
 class ArucoPoseSensor(LeafSystem):
     """Marker detection and PnP as a periodic sensor.
 
+    Input ports:
+        image: abstract ``ImageGrey8U`` (width x height, grey levels 0-255)
+        image_time (1): the frame's capture time, s
+    Output ports:
+        measured_pose (9): [capture time s, valid (1.0 / 0.0), p (3) m, q (4) w x y z]
+
     Args:
         camera: the camera model (must match the images' size); default ``top_down_camera(0.5)``.
         marker: the marker and its offset on the body; default ``ArucoMarker()``.

@@ -17,7 +17,14 @@ from eddy_drake.layouts import STATE_SIZE
 
 
 class BodyStateReporter(LeafSystem):
-    """Inputs ``body_poses``, ``body_spatial_velocities`` (from the plant); output ``state`` (13)."""
+    """One body's state from the plant's outputs.
+
+    Input ports:
+        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
+        body_spatial_velocities: abstract list of SpatialVelocity, m/s and rad/s.
+    Output ports:
+        state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame.
+    """
 
     def __init__(self, body_index):
         super().__init__()

@@ -31,7 +31,18 @@ from eddy_drake.validation import as_nonnegative_array, as_positive_array
 
 
 class CameraInterlock(LeafSystem):
-    """Args:
+    """Zeroes the rig's outputs when the camera has not seen the marker recently.
+
+    Input ports:
+        measured_pose (9): [capture time s, valid (1.0 / 0.0), p (3) m, q (4) w x y z]
+        dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz]
+        coil_currents (3 n): per source coil x, y, z currents, A
+    Output ports:
+        dipole_commands (5 n): the input, or zeros
+        coil_currents (3 n): the input, or zeros, A
+        camera_fresh (1): 1.0 while a valid detection is at most timeout_s old, else 0.0
+
+    Args:
     source_count: n, the number of field sources.
     timeout_s: the longest accepted age of the newest valid measurement, s.
     period_s: how often the measurement is sampled (the camera's frame period).

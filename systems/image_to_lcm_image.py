@@ -22,7 +22,15 @@ _INT32_RANGE = 1 << 31
 
 
 class ImageToLcmImage(LeafSystem):
-    """Args:
+    """A grey frame as an ``lcmt_image`` message.
+
+    Input ports:
+        image: abstract ``ImageGrey8U`` (width x height, grey levels 0-255)
+        image_time (1): the frame's capture time, s
+    Output ports:
+        lcmt_image: abstract ``drake.lcmt_image`` (header utime in microseconds)
+
+    Args:
     width, height: the frame size.
     frame_period_s: the camera's frame period (numbers the frames in ``header.seq``).
     compression: "none", "zlib", "png" or "jpeg" (``lcm_messages.pack_grey_image``).

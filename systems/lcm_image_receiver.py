@@ -53,6 +53,12 @@ _COUNTS = slice(3, 3 + len(COUNT_NAMES))
 class LcmImageReceiver(LeafSystem):
     """Polls an image subscriber at the frame rate.
 
+    Input ports:
+        lcmt_image: abstract ``drake.lcmt_image`` from an LcmSubscriberSystem
+    Output ports:
+        image: abstract ``ImageGrey8U`` (width x height, grey levels 0-255)
+        image_time (1): the accepted frame's time stamp, s
+
     Args:
         width, height: the frame size the camera model expects (other sizes are dropped).
         period_s: poll period (the camera's frame period, or shorter).

@@ -37,6 +37,15 @@ _COUNTS = slice(2, 2 + len(COUNT_NAMES))
 
 
 class LcmSignalToVector(LeafSystem):
+    """LcmSignalToVector.
+
+    Input ports:
+        message: abstract ``drake.lcmt_drake_signal``
+    Output ports:
+        signal (size): the message's values, in the units of its coordinates
+        message_time (1): the accepted message's time, s
+    """
+
     def __init__(
         self,
         size: int,

@@ -46,6 +46,16 @@ def _perturbed(quaternion, rotation_vector) -> np.ndarray:
 
 
 class NoisyPoseSensor(LeafSystem):
+    """NoisyPoseSensor.
+
+    Input ports:
+        true_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
+        gaussian_noise (6): standard normal samples (position, rotation vector)
+        uniform_noise (1): a U[0, 1) sample (the dropout draw)
+    Output ports:
+        measured_pose (9): [capture time s, valid (1.0 / 0.0), p (3) m, q (4) w x y z]
+    """
+
     def __init__(
         self,
         period_s: float,

@@ -26,6 +26,12 @@ from eddy_drake.validation import as_positive_array
 class PhasorOmnimagnetDriver(LeafSystem):
     """Hardware-limited dipole phasors and coil currents for n Omnimagnets driven at once.
 
+    Input ports:
+        phasor_command (6 n + 2): per source [Re M (3), Im M (3)] A m^2, then valid, time s
+    Output ports:
+        dipole_phasors (6 n): the limited phasors, A m^2
+        coil_currents (3 n): per source coil x, y, z currents at the context time, A
+
     Args:
         layout: the sources (their orientations world_R_magnet set the coil axes).
         limits: Omnimagnet hardware limits.

@@ -39,6 +39,11 @@ from eddy_drake.validation import as_finite_array, as_positive_array
 class PoseTracker(LeafSystem):
     """Sliding-window smoothing-spline pose and velocity estimator.
 
+    Input ports:
+        measured_pose (9): [capture time s, valid (1.0 / 0.0), p (3) m, q (4) w x y z]
+    Output ports:
+        estimated_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
+
     Args:
         period_s: update period (the sensor's frame period, see the module docstring).
         window: capacity of the window in samples.

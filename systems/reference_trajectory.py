@@ -12,6 +12,13 @@ from eddy_drake.layouts import DESIRED_STATE_SIZE
 
 
 class ReferenceTrajectorySource(LeafSystem):
+    """The reference trajectory as a vector source (Drake's TrajectorySource with our layout).
+
+    Output ports:
+        desired_state (19): [pose (7: m, quaternion w x y z), velocity (6: m/s, rad/s),
+            acceleration (6: m/s^2, rad/s^2)], world frame
+    """
+
     def __init__(self, trajectory):
         """``trajectory`` has ``evaluate(t) -> (19,)`` (an ``eddy_drake.trajectories.PoseTrajectory``)."""
         super().__init__()

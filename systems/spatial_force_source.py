@@ -17,8 +17,12 @@ from pydrake.systems.framework import LeafSystem
 
 
 class SpatialForceSource(LeafSystem):
-    """Output ``spatial_forces``: a one-element list of ExternallyAppliedSpatialForce on
-    ``body_index`` (N and N m, world frame, applied at the body origin)."""
+    """The base of the force systems.
+
+    Output ports:
+        spatial_forces: abstract one-element list of ExternallyAppliedSpatialForce on
+            ``body_index`` (N and N m, world frame, applied at the body origin).
+    """
 
     def __init__(self, body_index):
         super().__init__()

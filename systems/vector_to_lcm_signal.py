@@ -16,6 +16,14 @@ from eddy_drake import lcm_messages
 
 
 class VectorToLcmSignal(LeafSystem):
+    """VectorToLcmSignal.
+
+    Input ports:
+        signal (len(coordinates)): values in the coordinates' units
+    Output ports:
+        message: abstract ``drake.lcmt_drake_signal`` (the coordinate names, timestamp in microseconds)
+    """
+
     def __init__(self, coordinates: list[str]):
         """Args:
         coordinates: one name per vector entry (``lcm_messages.dipole_command_coordinates``).

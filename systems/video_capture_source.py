@@ -73,6 +73,10 @@ def to_grey(frame: np.ndarray) -> np.ndarray:
 class VideoCaptureSource(LeafSystem):
     """Periodic frame grabber.
 
+    Output ports:
+        image: abstract ``ImageGrey8U`` (width x height, grey levels 0-255)
+        image_time (1): the grabbed frame's time on the diagram's clock, s
+
     Args:
         source: camera device index (int) or video file path.
         width, height: the frame size the camera model expects; a device is asked for it, and a

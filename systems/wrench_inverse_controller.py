@@ -34,6 +34,17 @@ MODELS = ("continuous", "discrete")
 
 
 class WrenchInverseController(LeafSystem):
+    """WrenchInverseController.
+
+    Input ports:
+        estimated_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
+        desired_state (19): [pose (7), velocity (6), acceleration (6)], m, m/s, m/s^2 (rad for angles)
+        object_parameters (2): [radius m, conductivity S/m]
+    Output ports:
+        command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
+        solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
+    """
+
     def __init__(
         self,
         source_positions,
