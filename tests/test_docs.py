@@ -30,3 +30,22 @@ def test_every_leaf_system_docstring_lists_its_ports(cls):
         assert "ports" in doc.lower(), f"{cls.__name__}: no port section in the class docstring"
     missing = sorted(p for p in ports if not re.search(rf"\b{p}\b", doc))
     assert not missing, f"{cls.__name__}: ports not documented: {missing}"
+
+
+def test_the_api_page_covers_every_module_and_the_station(tmp_path):
+    from diagrams import api_docs
+
+    out = tmp_path / "api.md"
+    assert api_docs.main(["--out", str(out)]) == 0
+    text = out.read_text()
+    for package in api_docs.PACKAGES:
+        module = importlib.import_module(package)
+        for info in pkgutil.iter_modules(module.__path__):
+            if not info.name.startswith("_"):
+                assert f"## `{package}.{info.name}`" in text, f"{package}.{info.name}"
+    assert (
+        "### `MakeEddyStation(scenario: 'Scenario', meshcat=None, *, hardware: 'bool' = False"
+        in text
+    )
+    # A LeafSystem's ports reach the page, and no pybind boilerplate of the base class does.
+    assert "Input ports:" in text and "Overloaded function" not in text
