@@ -49,3 +49,26 @@ def test_the_api_page_covers_every_module_and_the_station(tmp_path):
     )
     # A LeafSystem's ports reach the page, and no pybind boilerplate of the base class does.
     assert "Input ports:" in text and "Overloaded function" not in text
+
+
+def test_the_monte_carlo_example_runs_from_any_directory(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "examples" / "monte_carlo_station.py"
+    out = tmp_path / "mc"
+    subprocess.run(
+        [sys.executable, str(script), "--samples", "2", "--duration", "10", "--out", str(out)],
+        check=True,
+        cwd=tmp_path,
+        env=os.environ.copy(),
+        timeout=300,
+        capture_output=True,
+    )
+    result = json.loads((out / "monte_carlo.json").read_text())
+    errors = [row["final_position_error_m"] for row in result["samples"]]
+    assert len(errors) == 2 and errors[0] != errors[1]  # independent noise per sample
+    assert all(0.0 <= e < 0.03 for e in errors)  # inside the tank's clearance
