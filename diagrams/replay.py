@@ -56,8 +56,8 @@ CSV_COLUMNS = (
 CAMERA_BLUR_SIGMA = 0.7
 CAMERA_BACKGROUND_LEVEL = 90.0
 # FFV1 in an AVI container is lossless (frames read back bit for bit) and ships with
-# opencv-python-headless's FFmpeg; MJPG is the fallback (lossy: up to 21 grey levels per pixel on
-# the simulated frames, 19x smaller, marker position unchanged to 0.002 mm).
+# opencv-python-headless's FFmpeg; MJPG is the fallback (lossy, much smaller, the marker position
+# practically unchanged; analysis/notes/implementation_measurements.md).
 VIDEO_CODECS = ("FFV1", "MJPG")
 
 

@@ -363,7 +363,7 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     radius = z[0]
     conductivity = z[1] / SIGMA_SCALE
     # The model's private log-space core: it returns dlnE/dlnX alongside lnE, which the public
-    # functions only expose through the per-sample Jacobian (~8x slower here).
+    # functions only expose through the per-sample Jacobian (slower here).
     log_values, dlog_dlogx = wrench_model.log_canonical_magnitudes(
         1.0, radius, conductivity, spec.frequency_hz, spec.table
     )

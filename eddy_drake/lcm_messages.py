@@ -74,11 +74,10 @@ def pack_grey_image(
         time_s: capture time, s (stored as ``header.utime``).
         sequence: frame counter (``header.seq``).
         frame_name: the camera's frame name (``header.frame_name``).
-        compression: "none" (raw: 307 kB per 640 x 480 frame, 0.1 ms; what the in-process
-            emulator uses), "zlib" or "png" (lossless; a frame with 2 grey levels of sensor noise
-            only halves, for 4-6 ms), or "jpeg" (lossy, 63 kB, 0.8 ms; on the simulated tank
-            frames the marker's PnP position moved by no measurable amount, median 0.009 mm
-            either way).
+        compression: "none" (raw, the fastest; what the in-process emulator uses), "zlib" or
+            "png" (lossless; a noisy frame barely shrinks), or "jpeg" (lossy, smallest; the
+            marker's PnP position is not measurably moved on the simulated frames).  Sizes and
+            times: analysis/notes/implementation_measurements.md.
         jpeg_quality: 0-100, "jpeg" only.
 
     Raises:

@@ -29,11 +29,11 @@ Methods (measured by analysis/bench_vision.py; numbers in notes/vision.md):
   expected residual s = n sigma^2; the default margin 1 is the upper end of the range Dierckx
   recommends, m +- sqrt(2 m).  With margin 0 the fit adds knots whenever the noise happens to exceed
   its mean (about half of the time), and a spline with a short last knot interval has a noisy
-  endpoint slope: the endpoint velocity error was 2-3x larger (30 Hz, 1 mm: 6-7 vs 2-3 mm/s).  One
-  FITPACK call for all coordinates is also what keeps an update below 0.1 ms.
+  endpoint slope: the endpoint velocity error was several times larger (notes/vision.md).  One
+  FITPACK call for all coordinates is also what keeps an update cheap.
 * ``"spline_per_coordinate"``: independent ``splrep`` per coordinate (the paper's "independent
-  cubic splines"), same smoothing rule per coordinate; 1.5-2.5x slower and 2x noisier at the end
-  (each coordinate's own chi-square decides its knots).
+  cubic splines"), same smoothing rule per coordinate; slower and noisier at the end (each
+  coordinate's own chi-square decides its knots; notes/vision.md).
 * ``"quadratic"``: degree-2 least squares over the window: the best for slow motion with a long
   window, biased for fast motion (the spline adapts its knots to the motion instead).
 * ``"finite_difference"``: the two newest samples (the baseline).
@@ -200,7 +200,7 @@ def _quadratic_endpoint(tau: np.ndarray, values: np.ndarray):
     """Degree-2 least squares through (tau, values (n, d)) at tau = 0: (value, slope).
 
     Normal equations on tau scaled to [-1, 0] (condition number ~1e2 for any spacing of >= 3
-    distinct times, so they lose nothing against a QR solve and are 4x faster here).
+    distinct times, so they lose nothing against a QR solve and are faster here).
     """
     scale = max(float(-tau[0]), 1e-9)
     scaled = tau / scale
@@ -282,7 +282,7 @@ def left_jacobian(rotation_vector) -> np.ndarray:
 
 
 # The hot path below inlines a few quaternion formulas of eddy_drake.rotations for speed (its
-# general, validated functions cost ~10 us per call; the whole update must stay below 0.1 ms).
+# general, validated functions cost more per call than the whole update may; notes/vision.md).
 # tests/test_tracking.py checks these against eddy_drake.rotations.
 
 

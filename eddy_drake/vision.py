@@ -27,7 +27,8 @@ Choices (measured in analysis/bench_vision.py, see notes/vision.md):
   frame adds a window of it at an offset drawn from the caller's ``numpy.random.Generator``.  Rounding
   before adding is exact for integer images, so a frame is exactly "true image + Gaussian noise,
   rounded, saturated".  Windows at different offsets are pixelwise uncorrelated (white noise) but not
-  independent; ``fresh_noise=True`` draws a new field per frame instead (20x slower: ~4 ms a frame).
+  independent; ``fresh_noise=True`` draws a new field per frame instead (much slower; the cost is
+  in notes/implementation_measurements.md).
 * ``cornerSubPix`` (CORNER_REFINE_SUBPIX) is biased towards the inside of the blurred L-shaped
   corners of a marker by 0.1-0.3 px, which shrinks the marker and puts it ~1.5-2 mm too far away at
   0.5 m.  ``refine_corners_by_edges`` re-estimates each corner as the intersection of straight lines
@@ -518,7 +519,7 @@ class MarkerPoseEstimator:
         subpixel: refine corners with ``CORNER_REFINE_SUBPIX`` (without it the depth is biased by
             ~6 mm at 0.5 m, PERF_NOTES).
         edge_refinement: then re-estimate the corners from lines fitted to the marker's sides
-            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, ~10x smaller errors).
+            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, notes/vision.md).
         max_reprojection_error: a detection whose PnP solution reprojects the corners worse than
             this (px, RMS) is rejected as a miss.
     """

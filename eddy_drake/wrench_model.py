@@ -231,7 +231,7 @@ def spherical_components(theta, magnitudes) -> np.ndarray:
 
 
 def cross(a, b):
-    """a x b over the last axis; explicit components are ~5x faster than np.cross on small arrays."""
+    """a x b over the last axis; explicit components are faster than np.cross on small arrays."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)

@@ -29,7 +29,7 @@ NOISE_SIZE = 7  # 3 position + 3 rotation-vector standard normals, 1 uniform for
 
 def _perturbed(quaternion, rotation_vector) -> np.ndarray:
     """exp(rotation_vector) * quaternion, written out: this runs at every sample (scalar math is
-    ~10x cheaper than the vectorised rotations module on one quaternion)."""
+    cheaper than the vectorised rotations module on one quaternion)."""
     angle = math.sqrt(float(rotation_vector @ rotation_vector))
     w1 = math.cos(0.5 * angle)
     scale = 0.5 if angle < 1e-8 else math.sin(0.5 * angle) / angle
