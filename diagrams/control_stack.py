@@ -71,7 +71,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
     # ingests samples at the same instants and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
-    # after the tick (diagrams/simulation.py).
+    # after the tick (diagrams/station.py).
     if sensing.kind == "aruco_camera":
         position_noise = sensing.camera_position_noise_m
         orientation_noise = sensing.camera_orientation_noise_rad
