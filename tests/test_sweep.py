@@ -134,6 +134,28 @@ def test_rerun_skips_finished_trials_and_the_report_is_rebuilt_from_files(tmp_pa
     assert record["timing"]["peak_rss_mb"] > 0 and "controller:" in record["scenario_yaml"]
 
 
+def test_a_rerun_reuses_the_plan_keys_unless_a_base_scenario_changed(tmp_path, monkeypatch):
+    base = tmp_path / "base.yaml"
+    base.write_text((ROOT / "diagrams/scenarios/square_copper_tank.yaml").read_text())
+    trials = [Trial(str(base), TINY, seed) for seed in (0, 1)]
+    out = tmp_path / "out"
+    run_sweep(trials, out, workers=1, progress=False)
+
+    def no_resolving(self):
+        raise AssertionError("resolved again")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(Trial, "resolve", no_resolving)
+        assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 0
+    # The base file edited: keys recomputed; a comment leaves the scenarios (and keys) as they were,
+    # a longer square is another scenario.
+    base.write_text(base.read_text() + "\n# a comment\n")
+    assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 0
+    text = base.read_text()
+    base.write_text(text.replace("duration_s: 2400.0         # the paper", "duration_s: 2000.0  #"))
+    assert run_sweep(trials, out, workers=1, progress=False)["ran"] == 2
+
+
 def test_a_failing_trial_is_recorded_and_retried(tmp_path):
     trials = [Trial("square_copper_tank", TINY, 0, function=f"{__name__}:_raises")]
     stats = run_sweep(trials, tmp_path, workers=1, progress=False)
@@ -145,6 +167,18 @@ def test_a_failing_trial_is_recorded_and_retried(tmp_path):
 
 def _raises(scenario):
     raise RuntimeError("deliberately")
+
+
+def _dies(scenario):
+    os._exit(3)  # as a worker killed by the OOM killer would
+
+
+def test_a_dead_worker_fails_its_trials_without_stopping_the_sweep(tmp_path):
+    trials = [Trial("square_copper_tank", TINY, s, function=f"{__name__}:_dies") for s in (0, 1)]
+    stats = run_sweep(trials, tmp_path, workers=2, progress=False)
+    assert stats["failed"] == 2 and stats["done"] == 0
+    errors = [json.loads(p.read_text())["error"] for p in (tmp_path / "failed").glob("*.json")]
+    assert len(errors) == 2 and all("lost this trial" in e for e in errors)
 
 
 def test_cli_user_errors_exit_2_with_one_line_naming_the_field(tmp_path, capsys):
@@ -172,41 +206,48 @@ def _alive(pid: int) -> bool:
     return "State:\tZ" not in status
 
 
-def test_sigkill_midway_leaves_no_orphans_and_resume_gives_identical_results(tmp_path):
-    spec = _spec(seeds=3)  # 6 trials
+def _interrupt_midway(command, out, env, sig, at_least: int):
+    """Starts the sweep, sends ``sig`` once ``at_least`` trials are on disk; returns (return code,
+    the pool's worker pids, trials on disk)."""
+    process = subprocess.Popen(
+        [*command, "--out", str(out)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and len(list(out.glob("trials/*.json"))) < at_least:
+            time.sleep(0.05)
+        workers = _children(process.pid)
+        process.send_signal(sig)
+        code = process.wait(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    # The workers poll their parent every 0.2 s; the margin is for a heavily loaded machine.
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers), f"orphaned workers after signal {sig}"
+    return code, workers, len(list(out.glob("trials/*.json")))
+
+
+def test_sigterm_and_sigkill_midway_leave_no_orphans_and_resume_gives_identical_results(tmp_path):
+    spec = _spec(seeds=4)  # 8 trials
     spec_path = tmp_path / "spec.yaml"
     spec_path.write_text(json.dumps(spec))
     killed = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     command = [sys.executable, "-m", "diagrams.cli", "sweep", str(spec_path), "--workers", "2"]
-    process = subprocess.Popen(
-        [*command, "--out", str(killed)],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and len(list(killed.glob("trials/*.json"))) < 1:
-            time.sleep(0.05)
-        workers = _children(process.pid)
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=10)
-    finally:
-        if process.poll() is None:
-            process.kill()
-    finished = len(list(killed.glob("trials/*.json")))
-    assert 1 <= finished < 6, "the kill should land midway"
-    assert workers, "the pool's workers should have been running"
-    deadline = time.monotonic() + 10.0
-    while time.monotonic() < deadline and any(_alive(w) for w in workers):
-        time.sleep(0.1)
-    assert not any(_alive(w) for w in workers), "orphaned workers after the parent's SIGKILL"
+    # SIGTERM: a clean stop (exit 130), the pool's workers stopped.
+    code, workers, first = _interrupt_midway(command, killed, env, signal.SIGTERM, 1)
+    assert code == 130 and workers and 1 <= first < 8, (code, workers, first)
+    # SIGKILL of the resumed run: the workers notice their parent is gone and exit.
+    code, workers, second = _interrupt_midway(command, killed, env, signal.SIGKILL, first + 1)
+    assert code == -signal.SIGKILL and second >= first
     resumed = subprocess.run([*command, "--out", str(killed)], env=env, capture_output=True)
     assert resumed.returncode == 0, resumed.stderr.decode()[-2000:]
     # An uninterrupted run in this process, for comparison.
     stats = run_sweep(expand(spec), tmp_path / "whole", workers=1, progress=False)
-    assert stats["done"] == 6
+    assert stats["done"] == 8
     assert _results(killed) == _results(tmp_path / "whole")
 
 
@@ -241,3 +282,21 @@ def test_bench_sweep_smoke(tmp_path):
     assert all(r["failed"] == 0 and r["trials"] == 2 for r in result["rows"])
     assert 50.0 < result["rows"][0]["peak_rss_mb_max"] < 4000.0
     assert (tmp_path / "bench_sweep.json").exists()
+
+
+def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
+    from analysis import fig6_model_comparison as fig6
+
+    argv = ["--trials", "2", "--duration", "20", "--workers", "1", "--out", str(tmp_path)]
+    trials = fig6.make_trials(2, 20.0, 2024, 20.0 / 3)
+    run_sweep(trials[:6], fig6_folder := tmp_path / "sweeps" / fig6.NAME, workers=1, progress=False)
+    # The plan lists all 8 trials (as a run stopped midway would): pose 0 complete, pose 1 not.
+    from diagrams.sweep import prepare
+
+    prepare(trials, fig6_folder)
+    fig6.main([*argv[:-2], "--partial", "--out", str(tmp_path)])
+    payload = json.loads((tmp_path / f"{fig6.NAME}_partial.json").read_text())
+    assert payload["complete_poses"] == 1 and payload["planned_poses"] == 2
+    assert payload["trials_done"] == 6 and len(payload["trials"]) == 4
+    assert {t["pose_index"] for t in payload["trials"]} == {0}
+    assert (tmp_path / f"{fig6.NAME}_partial.png").stat().st_size > 0
