@@ -41,8 +41,9 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from eddy_drake.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
 from eddy_drake.object_wrench import TRUTH_MODELS as WORLD_TRUTH_MODELS
-from eddy_drake.object_wrench import exact_unavailable_reason
+from eddy_drake.object_wrench import exact_unavailable_reason, fem_only_reason
 from eddy_drake.objects import MATERIALS
+from eddy_drake.shapes import IRON_INSERT_NAMES
 from eddy_drake.wrench_model import TABLE_1
 
 
@@ -250,6 +251,7 @@ class Library:
 
     def check(self, where: str) -> None:
         library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
+        library |= set(IRON_INSERT_NAMES)
         _one_of(f"{where}.name", self.name.replace("aluminium", "aluminum"), library)
 
     def to_shape_spec(self) -> dict:
@@ -291,9 +293,6 @@ class FerromagneticInsert:
 
 #: Every ``object.truth_model`` (``object_wrench``).
 TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
-#: The truth models that know only spheres: all of them so far (exact: each sphere's multipole
-#: solution; physics: its dipole order; fea, experiment: Table 1).
-SPHERE_TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
 
 
 @dataclass
@@ -310,24 +309,27 @@ class ObjectConfig:
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
-        if self.truth_model == "exact" and isinstance(self.shape, Library):
-            reason = exact_unavailable_reason(self.shape.name)
+        if isinstance(self.shape, Library):
+            reason = fem_only_reason(self.shape.name, self.truth_model)
+            if reason is None and self.truth_model == "exact":
+                reason = exact_unavailable_reason(self.shape.name)
             if reason is not None:
                 raise ScenarioError(f"{where}.truth_model: {reason}")
         for k, insert in enumerate(self.inserts):
             insert.check(f"{where}.inserts[{k}]")
         if self.inserts:
             _check_geometry(f"{where}.shape", self.to_shape_spec())
-            if self.truth_model in SPHERE_TRUTH_MODELS:
-                raise ScenarioError(
-                    f"{where}.inserts: the truth models {sorted(SPHERE_TRUTH_MODELS)} have no "
-                    "magnetisation forces; a ferromagnetic insert needs a truth model that has"
-                )
-        if self.truth_model in SPHERE_TRUTH_MODELS and not _sphere_representable(self.shape):
+            # The world models iron only in the library's iron-insert boxes (shipped FEM
+            # responses); a new object's response is not computed on the fly.
             raise ScenarioError(
-                f"{where}.shape: a !{type(self.shape).__name__} cannot be simulated by the "
-                f"sphere-based truth model {self.truth_model!r} (it represents !Sphere, !Box, "
-                "!Library and assemblies of unrotated spheres and boxes)"
+                f"{where}.inserts: no truth model simulates a new iron insert yet; the library's "
+                f"{sorted(IRON_INSERT_NAMES)} have theirs (truth_model: exact)"
+            )
+        if not _sphere_representable(self.shape):
+            raise ScenarioError(
+                f"{where}.shape: a !{type(self.shape).__name__} has no world model yet: the truth "
+                "models simulate !Sphere, !Box, !Library and assemblies of unrotated spheres and "
+                "boxes (the others load, convert to_shape_spec and draw)"
             )
 
     def to_shape_spec(self) -> dict:

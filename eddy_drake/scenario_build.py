@@ -103,6 +103,18 @@ def library_name(scenario: Scenario) -> str | None:
     return shape.name if isinstance(shape, config.Library) else None
 
 
+def world_conductor(scenario: Scenario):
+    """(shape, conductivity) the ``exact`` world solves by FEM for this object, or None.
+
+    A ``!Box`` is one solid block (its sphere lattice stays the other truths' model); library
+    objects get their real shapes by name inside ``ObjectWrenchModel``; spheres are analytic.
+    """
+    obj = scenario.object
+    if obj.truth_model != "exact" or not isinstance(obj.shape, config.Box):
+        return None
+    return obj.shape.to_shape_spec(), material(obj.shape.material).conductivity
+
+
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
     """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
     if is_planar(scenario) and scenario.object.in_raft:

@@ -152,6 +152,7 @@ def test_object_wrench_uses_the_cache_and_rotates(sphere, monkeypatch):
         fem.object_wrench(shape, -1.0, position, [1, 0, 0, 0], sources, phasors)
 
 
+@pytest.mark.slow  # its own mesh and factorisation (tens of seconds on a loaded machine)
 def test_iron_sphere_force_matches_the_magnetisable_sphere():
     # A non-conducting permeable sphere (the insert) next to a tiny weak conductor: the Maxwell
     # stress gives the force on the magnetisation, F = alpha/(4 mu0) grad |B|^2,
