@@ -268,3 +268,25 @@ def test_phasor_watchdog_and_invalid_give_zero(valid, stamp, poison):
     phasors, currents = phasor_drive.drive_phasor_outputs(command, 0.0, layout, LIMITS, 0.5)
     np.testing.assert_array_equal(phasors, 0)
     np.testing.assert_array_equal(currents, 0)
+
+
+def test_dipole_order_matches_the_exact_world_in_the_far_field():
+    # The dipole-order model keeps only the sphere's induced dipole; the neglected multipoles are
+    # smaller by (r / rho)^2, so the difference must fall ~4x per doubling of the distance.
+    sources = np.array([[0.0, 0.0, -1.0], [0.8, 0.3, 0.1], [-0.5, 0.7, 0.4]])
+    rng = np.random.default_rng(11)
+    phasors = sp.stack(random_phasors(rng, 3))
+    errors = []
+    for scale in (0.2, 0.4):
+        positions = sources * scale
+        dipole = sp.DipoleOrderModel(positions, 0.01, COPPER).wrench_matrices(np.zeros(3))
+        exact = sp.make_model("exact", positions, 0.01, COPPER).wrench_matrices(np.zeros(3))
+        np.testing.assert_allclose(
+            exact, np.conj(np.swapaxes(exact, 1, 2)), atol=1e-14 * np.abs(exact).max()
+        )
+        want = sp.quadratic_wrench(exact, phasors)
+        errors.append(
+            np.abs(sp.quadratic_wrench(dipole, phasors) - want).max() / np.abs(want).max()
+        )
+    assert errors[1] < 2e-3
+    assert 2.5 < errors[0] / errors[1] < 6.0
