@@ -1,0 +1,62 @@
+"""PhasorWrenchPlant: the wrench of every source's dipole phasor at once on a sphere (the truth).
+
+Inputs ``body_poses`` (from the MultibodyPlant) and the phasor driver's ``dipole_phasors`` (6 n,
+layouts.py); output ``spatial_forces`` (one ExternallyAppliedSpatialForce at the body origin, world
+frame) with the wrench w_k = Re(M^H H_k M) of a superposition model
+(``eddy_drake.superposition``: the dipole-order model or the exact world) at the body's position.
+Stateless, direct feedthrough of the pose and the phasors (or sampled and held, as
+``EddyWrenchPlant``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+
+from eddy_drake import layouts
+from eddy_drake import superposition as sp
+from systems.held_spatial_force import HeldSpatialForceSource
+
+
+class PhasorWrenchPlant(HeldSpatialForceSource):
+    def __init__(
+        self,
+        body_index,
+        model,
+        planar: bool = False,
+        update_period_s: float | None = None,
+        update_offset_s: float = 0.0,
+    ):
+        """Args:
+        body_index: the sphere's BodyIndex in the plant.
+        model: a superposition model (``wrench_matrices(position)``, ``source_count``).
+        planar: zero fz, tau_x, tau_y (the tank's PlanarJoint ignores them anyway).
+        update_period_s, update_offset_s: as ``EddyWrenchPlant`` (None: every step).
+        """
+        super().__init__(body_index)
+        self._model = model
+        self._planar = planar
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        self._phasors = self.DeclareVectorInputPort(
+            "dipole_phasors", layouts.PHASOR_WIDTH * model.source_count
+        )
+        self._declare_spatial_forces_output(
+            self._phasor_wrench,
+            {self._poses.ticket(), self._phasors.ticket()},
+            update_period_s,
+            update_offset_s,
+        )
+
+    def _phasor_wrench(self, context):
+        pose = self._poses.Eval(context)[int(self._body_index)]
+        phasors = layouts.unpack_phasors(self._phasors.Eval(context))
+        if not np.any(phasors):
+            return np.zeros(6)
+        matrices = self._model.wrench_matrices(pose.translation())
+        wrench = sp.quadratic_wrench(matrices, sp.stack(phasors))
+        if self._planar:
+            wrench[2:5] = 0.0
+        return wrench
