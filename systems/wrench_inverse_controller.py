@@ -7,6 +7,12 @@ discrete state and updated once per control period (sample-and-hold, like the ri
 (Eq. 18 with M(lambda) of Eq. 19 plus the raft); the model ``"continuous"`` (Eqs. 2-16) or
 ``"discrete"`` (the Pham-2021 baseline).  A state with NaN, or a solver error, yields an invalid
 command, which the driver turns into a zero field.
+
+``actuation="superposition"`` (the paper's §6) solves the same Eq. 17 / Eq. 18 over every source's
+dipole phasor at once (``eddy_drake.superposition_inverse``, the dipole-order model with the
+estimated radius and conductivity) and writes an extra output ``phasor_command`` (6 n + 2,
+layouts.py) for ``PhasorOmnimagnetDriver``; ``command`` then stays invalid (zero field from the
+one-source driver), so a diagram wired for one source at a time stays safe.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import time
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import inverse
+from eddy_drake import inverse, layouts, superposition, superposition_inverse
 from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration
 from eddy_drake.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.layouts import (
@@ -28,9 +34,12 @@ from eddy_drake.layouts import (
     VELOCITY,
 )
 from eddy_drake.objects import sphere_mass_matrix_diagonal
+from eddy_drake.sources import OmnimagnetLimits
 
 #: The models of the sources the controller can invert: Eqs. 2-16, or the Pham-2021 restriction.
 MODELS = ("continuous", "discrete")
+#: How the sources are driven: one at a time (the paper) or every phasor at once (§6).
+ACTUATIONS = ("one_at_a_time", "superposition")
 
 
 class WrenchInverseController(LeafSystem):
@@ -53,6 +62,7 @@ class WrenchInverseController(LeafSystem):
         planar: bool = False,
         drag: DragCoefficients | None = None,
         orientation_mode: str = "track",
+        actuation: str = "one_at_a_time",
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -69,8 +79,18 @@ class WrenchInverseController(LeafSystem):
         drag: if given, the known drag (Eq. 24) is fed forward.
         orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
             -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
+        actuation: "one_at_a_time" or "superposition" (module docstring).
         """
         super().__init__()
+        if actuation not in ACTUATIONS:
+            raise ValueError(f"actuation: must be one of {list(ACTUATIONS)} (got {actuation!r})")
+        self._actuation = actuation
+        self._source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        self._frequency_hz = float(frequency_hz)
+        self._active = None if active is None else np.asarray(active, dtype=bool)
+        self._limits = OmnimagnetLimits(
+            max_dipole=float(max_dipole), frequency_hz=float(frequency_hz)
+        )
         if policy not in inverse.POLICIES or model not in MODELS:
             raise ValueError(
                 f"policy/model: expected policy in {sorted(inverse.POLICIES)} and model in "
@@ -121,6 +141,13 @@ class WrenchInverseController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("command", command_index)
         self.DeclareStateOutputPort("solver_cost", cost_index)
+        self._phasor_index = None
+        if actuation == "superposition":
+            count = len(self._source_positions)
+            self._phasor_index = self.DeclareDiscreteState(
+                BasicVector(np.zeros(layouts.phasor_command_size(count)))
+            )
+            self.DeclareStateOutputPort("phasor_command", self._phasor_index)
 
     def solve_times_ms(self) -> np.ndarray:
         """Wall-clock milliseconds of every solve so far (instrumentation)."""
@@ -143,6 +170,12 @@ class WrenchInverseController(LeafSystem):
             if self._planar and drag is not None:
                 drag[2:5] = 0.0
             started = time.perf_counter()
+            if self._actuation == "superposition":
+                self._update_superposition(
+                    context, discrete_state, position, acceleration, drag, radius, conductivity
+                )
+                discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
+                return
             try:
                 if self._policy == "wrench":
                     target = self._nominal_mass * acceleration
@@ -171,4 +204,46 @@ class WrenchInverseController(LeafSystem):
                 # e.g. the object inside a source's radius: no safe command exists; hold none.
                 command[4] = 0.0
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
+        discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
+
+    def _update_superposition(
+        self, context, discrete_state, position, acceleration, drag, radius, conductivity
+    ):
+        count = len(self._source_positions)
+        phasor_command = np.zeros(layouts.phasor_command_size(count))
+        phasor_command[layouts.phasor_command_time(count)] = context.get_time()
+        cost = np.nan
+        started = time.perf_counter()
+        try:
+            model = superposition.DipoleOrderModel(
+                self._source_positions, radius, conductivity, self._frequency_hz
+            )
+            weights = self._inverse_model.weights
+            if self._policy == "wrench":
+                target = self._nominal_mass * acceleration
+                if drag is not None:
+                    target = target - drag
+                result = superposition_inverse.solve_wrench(
+                    model, position, target, weights, active=self._active, limits=self._limits
+                )
+            else:
+                mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
+                if drag is not None:
+                    acceleration = acceleration - drag / mass
+                result = superposition_inverse.solve_acceleration(
+                    model,
+                    position,
+                    acceleration,
+                    weights,
+                    mass,
+                    active=self._active,
+                    limits=self._limits,
+                )
+            phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
+            phasor_command[layouts.phasor_command_valid(count)] = 1.0
+            cost = result.cost
+            self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
+        except ValueError:
+            phasor_command[layouts.phasor_command_valid(count)] = 0.0
+        discrete_state.get_mutable_vector(self._phasor_index).SetFromVector(phasor_command)
         discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
