@@ -15,7 +15,8 @@ The one-source rotating command is the special case of one nonzero, circular pha
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from eddy_drake import layouts
 from eddy_drake.phasor_drive import drive_phasor_outputs, limited_command_phasors
@@ -44,12 +45,20 @@ class PhasorOmnimagnetDriver(LeafSystem):
         self._limits = limits if limits is not None else OmnimagnetLimits()
         self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
         count = layout.count
-        self._memo_key = None
-        self._memo_value = None
         self._command = self.DeclareVectorInputPort(
             "phasor_command", layouts.phasor_command_size(count)
         )
-        prerequisites = {self.input_port_ticket(self._command.get_index()), self.time_ticket()}
+        # The limited phasors depend on the command alone (time enters only through the
+        # watchdog): a cache entry computed once per new command, as in OmnimagnetDriver.
+        self._limited = self.DeclareCacheEntry(
+            "the command's phasors within the hardware limits (before the watchdog)",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(layouts.PHASOR_WIDTH * count)),
+                calc=self._calc_limited,
+            ),
+            {self._command.ticket()},
+        )
+        prerequisites = {self._command.ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort(
             "dipole_phasors",
             BasicVector(layouts.PHASOR_WIDTH * count),
@@ -71,21 +80,23 @@ class PhasorOmnimagnetDriver(LeafSystem):
     def limits(self) -> OmnimagnetLimits:
         return self._limits
 
-    def _calc_dipole_phasors(self, context, output):
-        # The limited phasors depend on time only through the watchdog: memoised on the command
-        # (a cache of a pure function, not state), evaluated at the command's own time stamp.
+    def _calc_limited(self, context, value):
+        # Evaluated at the command's own time stamp, so the watchdog passes a valid command here
+        # and the output applies it against the context time.
         command = self._command.Eval(context)
-        count = self._layout.count
-        stamp = command[layouts.phasor_command_time(count)]
-        key = command.tobytes()
-        if key != self._memo_key:
-            self._memo_key = key
-            self._memo_value = layouts.pack_phasors(
+        stamp = command[layouts.phasor_command_time(self._layout.count)]
+        value.set_value(
+            layouts.pack_phasors(
                 limited_command_phasors(command, stamp, self._layout, self._limits, self._timeout)
             )
-        age = context.get_time() - stamp
+        )
+
+    def _calc_dipole_phasors(self, context, output):
+        command = self._command.Eval(context)
+        age = context.get_time() - command[layouts.phasor_command_time(self._layout.count)]
+        limited = self._limited.Eval(context)
         fresh = np.isfinite(age) and abs(age) <= self._timeout
-        output.SetFromVector(self._memo_value if fresh else np.zeros_like(self._memo_value))
+        output.SetFromVector(limited if fresh else np.zeros_like(limited))
 
     def _calc_coil_currents(self, context, output):
         output.SetFromVector(

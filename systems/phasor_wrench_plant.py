@@ -4,8 +4,8 @@ Inputs ``body_poses`` (from the MultibodyPlant) and the phasor driver's ``dipole
 layouts.py); output ``spatial_forces`` (one ExternallyAppliedSpatialForce at the body origin, world
 frame) with the wrench w_k = Re(M^H H_k M) of a superposition model
 (``eddy_drake.superposition``: the dipole-order model or the exact world) at the body's position.
-Stateless, direct feedthrough of the pose and the phasors (or sampled and held, as
-``EddyWrenchPlant``).
+Stateless, direct feedthrough of the pose and the phasors (a sample-and-hold is the station's
+``ZeroOrderHold``, as for ``EddyWrenchPlant``).
 """
 
 from __future__ import annotations
@@ -16,23 +16,20 @@ from pydrake.math import RigidTransform
 
 from eddy_drake import layouts
 from eddy_drake import superposition as sp
-from systems.held_spatial_force import HeldSpatialForceSource
+from systems.spatial_force_source import SpatialForceSource
 
 
-class PhasorWrenchPlant(HeldSpatialForceSource):
+class PhasorWrenchPlant(SpatialForceSource):
     def __init__(
         self,
         body_index,
         model,
         planar: bool = False,
-        update_period_s: float | None = None,
-        update_offset_s: float = 0.0,
     ):
         """Args:
         body_index: the sphere's BodyIndex in the plant.
         model: a superposition model (``wrench_matrices(position)``, ``source_count``).
         planar: zero fz, tau_x, tau_y (the tank's PlanarJoint ignores them anyway).
-        update_period_s, update_offset_s: as ``EddyWrenchPlant`` (None: every step).
         """
         super().__init__(body_index)
         self._model = model
@@ -44,10 +41,7 @@ class PhasorWrenchPlant(HeldSpatialForceSource):
             "dipole_phasors", layouts.PHASOR_WIDTH * model.source_count
         )
         self._declare_spatial_forces_output(
-            self._phasor_wrench,
-            {self._poses.ticket(), self._phasors.ticket()},
-            update_period_s,
-            update_offset_s,
+            self._phasor_wrench, {self._poses.ticket(), self._phasors.ticket()}
         )
 
     def _phasor_wrench(self, context):
