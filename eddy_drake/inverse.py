@@ -71,6 +71,15 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.validation import (
+    CONDUCTIVITY_RANGE,
+    FREQUENCY_RANGE,
+    LENGTH_RANGE,
+    MAX_DIPOLE_STRENGTH,
+    MAX_WEIGHT,
+    MAX_WRENCH,
+    check_magnitude,
+)
 from eddy_drake.wrench_model import (
     CanonicalCoefficients,
     canonical_magnitudes_per_dipole_squared,
@@ -287,8 +296,10 @@ class InverseModel:
         if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
             raise ValueError(f"source_positions: expected shape (n, 3), got {positions.shape}")
         _check_finite((("source_positions", positions),))
+        check_magnitude("source_positions", positions, LENGTH_RANGE[1])
         weights = _float_array("weights", self.weights, (6,)).copy()
         _check_finite((("weights", weights),))
+        check_magnitude("weights", weights, MAX_WEIGHT)
         if (weights < 0.0).any():
             raise ValueError(f"weights: the diagonal of Q must be >= 0 (got {weights!r})")
         if self.policy not in POLICIES:
@@ -323,8 +334,12 @@ class InverseModel:
         set_field(self, "active", active)
         set_field(self, "discrete", bool(self.discrete))
         set_field(self, "planar", bool(self.planar))
-        set_field(self, "max_dipole", _positive_scalar("max_dipole", self.max_dipole))
-        set_field(self, "frequency_hz", _positive_scalar("frequency_hz", self.frequency_hz))
+        max_dipole = _positive_scalar("max_dipole", self.max_dipole)
+        frequency_hz = _positive_scalar("frequency_hz", self.frequency_hz)
+        check_magnitude("max_dipole", max_dipole, MAX_DIPOLE_STRENGTH)
+        check_magnitude("frequency_hz", frequency_hz, FREQUENCY_RANGE[1])
+        set_field(self, "max_dipole", max_dipole)
+        set_field(self, "frequency_hz", frequency_hz)
         # Derived once here, used on every solve.
         set_field(self, "_table", coefficient_set(self.coefficients))
         set_field(self, "_sources", sources)
@@ -550,6 +565,12 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
     _check_finite((("object_position", position), ("desired", desired)))
     radius = _positive_scalar("radius", radius)
     conductivity = _positive_scalar("conductivity", conductivity)
+    # Finite but overflowing inputs (a wrench of 1e154, a position 1e62 m away) gave silent NaN:
+    # ``validation``'s ranges keep the kernel's products finite (issue 9).
+    check_magnitude("object_position", position, LENGTH_RANGE[1])
+    check_magnitude("desired", desired, MAX_WRENCH)
+    check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
+    check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1])
     if model.planar:
         position = np.array([position[0], position[1], 0.0])
     rho = position - model._usable_positions

@@ -29,11 +29,11 @@ Methods (measured by analysis/bench_vision.py; numbers in notes/vision.md):
   expected residual s = n sigma^2; the default margin 1 is the upper end of the range Dierckx
   recommends, m +- sqrt(2 m).  With margin 0 the fit adds knots whenever the noise happens to exceed
   its mean (about half of the time), and a spline with a short last knot interval has a noisy
-  endpoint slope: the endpoint velocity error was 2-3x larger (30 Hz, 1 mm: 6-7 vs 2-3 mm/s).  One
-  FITPACK call for all coordinates is also what keeps an update below 0.1 ms.
+  endpoint slope: the endpoint velocity error was several times larger (notes/vision.md).  One
+  FITPACK call for all coordinates is also what keeps an update cheap.
 * ``"spline_per_coordinate"``: independent ``splrep`` per coordinate (the paper's "independent
-  cubic splines"), same smoothing rule per coordinate; 1.5-2.5x slower and 2x noisier at the end
-  (each coordinate's own chi-square decides its knots).
+  cubic splines"), same smoothing rule per coordinate; slower and noisier at the end (each
+  coordinate's own chi-square decides its knots; notes/vision.md).
 * ``"quadratic"``: degree-2 least squares over the window: the best for slow motion with a long
   window, biased for fast motion (the spline adapts its knots to the motion instead).
 * ``"finite_difference"``: the two newest samples (the baseline).
@@ -80,6 +80,8 @@ class TrackerSettings:
         smoothing_margin: FITPACK smoothing factor s = m + margin sqrt(2 m) (m unit-variance
             residuals); 0 gives s = n sigma^2.
         max_extrapolation: the longest extrapolation (s) from the newest sample to the query time.
+        outlier_gate_m: a sample farther than this (m) from the median position of the 5 samples
+            around it (itself included) is not fitted (``position_outliers``); None: all are.
     """
 
     mode: str = "planar"
@@ -90,6 +92,9 @@ class TrackerSettings:
     angle_noise_std: float = 0.01
     smoothing_margin: float = 1.0
     max_extrapolation: float = 0.2
+    # 2 cm: 100x the camera pipeline's position noise, and more than any object here moves in the
+    # half second the 5 samples span (the tank's tasks move at about 1 mm/s).
+    outlier_gate_m: float | None = 0.02
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -108,6 +113,29 @@ class TrackerSettings:
         extrapolation = float(as_finite_array("max_extrapolation", self.max_extrapolation))
         if extrapolation < 0.0:
             raise ValueError(f"max_extrapolation: must be >= 0 (got {extrapolation})")
+        if self.outlier_gate_m is not None:
+            as_positive_array("outlier_gate_m", self.outlier_gate_m)
+
+
+OUTLIER_NEIGHBOURHOOD = 5
+
+
+def position_outliers(positions: np.ndarray, gate: float) -> np.ndarray:
+    """Mask (n,) of samples farther than ``gate`` from the median of the 5 samples around them.
+
+    The 5 (3 for a window of 3 or 4) consecutive samples containing sample i are centred on it
+    where the window allows and shifted inwards at its ends, so the newest sample is judged by its
+    4 predecessors and itself: one or two wild samples (a 1e6 m glitch, a mis-detected marker) never
+    carry the median, and are dropped instead of turning the whole fit into NaN.
+    """
+    count = len(positions)
+    if count < 3:
+        return np.zeros(count, dtype=bool)
+    width = min(OUTLIER_NEIGHBOURHOOD, count if count % 2 else count - 1)
+    start = np.clip(np.arange(count) - width // 2, 0, count - width)
+    neighbourhoods = positions[start[:, None] + np.arange(width)]
+    median = np.median(neighbourhoods, axis=1)
+    return np.linalg.norm(positions - median, axis=1) > gate
 
 
 def empty_window(capacity: int) -> np.ndarray:
@@ -200,7 +228,7 @@ def _quadratic_endpoint(tau: np.ndarray, values: np.ndarray):
     """Degree-2 least squares through (tau, values (n, d)) at tau = 0: (value, slope).
 
     Normal equations on tau scaled to [-1, 0] (condition number ~1e2 for any spacing of >= 3
-    distinct times, so they lose nothing against a QR solve and are 4x faster here).
+    distinct times, so they lose nothing against a QR solve and are faster here).
     """
     scale = max(float(-tau[0]), 1e-9)
     scaled = tau / scale
@@ -282,7 +310,7 @@ def left_jacobian(rotation_vector) -> np.ndarray:
 
 
 # The hot path below inlines a few quaternion formulas of eddy_drake.rotations for speed (its
-# general, validated functions cost ~10 us per call; the whole update must stay below 0.1 ms).
+# general, validated functions cost more per call than the whole update may; notes/vision.md).
 # tests/test_tracking.py checks these against eddy_drake.rotations.
 
 
@@ -363,6 +391,9 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
         when the window has no valid sample.
     """
     times, positions, quaternions = window_samples(window, settings.window_duration)
+    if settings.outlier_gate_m is not None and len(times) >= 3:
+        keep = ~position_outliers(positions, settings.outlier_gate_m)
+        times, positions, quaternions = times[keep], positions[keep], quaternions[keep]
     if len(times) == 0:
         return None
     tau = times - times[-1]

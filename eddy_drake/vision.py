@@ -27,7 +27,8 @@ Choices (measured in analysis/bench_vision.py, see notes/vision.md):
   frame adds a window of it at an offset drawn from the caller's ``numpy.random.Generator``.  Rounding
   before adding is exact for integer images, so a frame is exactly "true image + Gaussian noise,
   rounded, saturated".  Windows at different offsets are pixelwise uncorrelated (white noise) but not
-  independent; ``fresh_noise=True`` draws a new field per frame instead (20x slower: ~4 ms a frame).
+  independent; ``fresh_noise=True`` draws a new field per frame instead (much slower; the cost is
+  in notes/implementation_measurements.md).
 * ``cornerSubPix`` (CORNER_REFINE_SUBPIX) is biased towards the inside of the blurred L-shaped
   corners of a marker by 0.1-0.3 px, which shrinks the marker and puts it ~1.5-2 mm too far away at
   0.5 m.  ``refine_corners_by_edges`` re-estimates each corner as the intersection of straight lines
@@ -509,6 +510,26 @@ def _profile_layout(points_per_side: int, samples_per_profile: int):
     return _PROFILE_LAYOUTS[key]
 
 
+def grey_frame(image) -> np.ndarray:
+    """A C-contiguous (height, width) uint8 grey frame; BGR or BGRA uint8 frames are converted.
+
+    Raises:
+        ValueError: naming ``image`` for another dtype, shape or an empty frame (OpenCV would
+            raise a raw ``cv2.error`` deep inside the detector).
+    """
+    frame = np.asarray(image)
+    if frame.dtype != np.uint8:
+        raise ValueError(f"image: expected uint8 pixels (got {frame.dtype})")
+    if frame.ndim == 3 and frame.shape[2] == 1:
+        frame = frame[:, :, 0]
+    if frame.ndim == 3 and frame.shape[2] in (3, 4):
+        code = cv2.COLOR_BGR2GRAY if frame.shape[2] == 3 else cv2.COLOR_BGRA2GRAY
+        frame = cv2.cvtColor(np.ascontiguousarray(frame), code)
+    if frame.ndim != 2 or min(frame.shape) < 1:
+        raise ValueError(f"image: expected a (height, width) grey frame (got shape {frame.shape})")
+    return np.ascontiguousarray(frame)
+
+
 class MarkerPoseEstimator:
     """Detects the marker in a grey frame and returns the body's world pose.
 
@@ -518,7 +539,7 @@ class MarkerPoseEstimator:
         subpixel: refine corners with ``CORNER_REFINE_SUBPIX`` (without it the depth is biased by
             ~6 mm at 0.5 m, PERF_NOTES).
         edge_refinement: then re-estimate the corners from lines fitted to the marker's sides
-            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, ~10x smaller errors).
+            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, notes/vision.md).
         max_reprojection_error: a detection whose PnP solution reprojects the corners worse than
             this (px, RMS) is rejected as a miss.
     """
@@ -562,6 +583,7 @@ class MarkerPoseEstimator:
 
     def detect_corners(self, image: np.ndarray) -> np.ndarray | None:
         """Final image corners (4, 2): ArUco's, then edge-refined when enabled and trustworthy."""
+        image = grey_frame(image)
         corners = self.detect_aruco_corners(image)
         if corners is None or not self.edge_refinement:
             return corners
@@ -594,7 +616,12 @@ class MarkerPoseEstimator:
         return rotation, translation
 
     def estimate(self, image: np.ndarray) -> np.ndarray | None:
-        """World pose7 [x, y, z, qw, qx, qy, qz] of the body, or None for a missed detection."""
+        """World pose7 [x, y, z, qw, qx, qy, qz] of the body, or None for a missed detection.
+
+        Raises:
+            ValueError: for a frame that is not (height, width) uint8 grey or (h, w, 3|4) BGR(A)
+                uint8 (``grey_frame``), instead of a raw ``cv2.error``.
+        """
         corners = self.detect_corners(image)
         if corners is None:
             return None
