@@ -28,6 +28,12 @@ class PhasorOmnimagnetDriver(LeafSystem):
     """Hardware-limited dipole phasors and coil currents for n Omnimagnets driven at once.
 
     Input ports:
+        phasor_command (6 n + 2): per source [Re M (3), Im M (3)] A m^2, then [valid, time s].
+    Output ports:
+        dipole_phasors (6 n): the phasors scaled per source into every limit, A m^2.
+        coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
+
+    Input ports:
         phasor_command (6 n + 2): per source [Re M (3), Im M (3)] A m^2, then valid, time s
     Output ports:
         dipole_phasors (6 n): the limited phasors, A m^2

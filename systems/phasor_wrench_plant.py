@@ -20,6 +20,16 @@ from systems.spatial_force_source import SpatialForceSource
 
 
 class PhasorWrenchPlant(SpatialForceSource):
+    """The superposed eddy-current wrench of every source's phasor on one sphere.
+
+    Input ports:
+        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
+        dipole_phasors (6 n): per source [Re M (3), Im M (3)], A m^2 (the phasor driver's output).
+    Output ports:
+        spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
+            at the body origin).
+    """
+
     def __init__(
         self,
         body_index,

@@ -52,6 +52,8 @@ class WrenchInverseController(LeafSystem):
     Output ports:
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
         solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
+        phasor_command (6 n + 2, only with actuation="superposition"): per source [Re M (3),
+            Im M (3)] A m^2, then [valid, time s] (layouts.py)
     """
 
     def __init__(
