@@ -139,7 +139,7 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
     Args:
         scenario: the scenario (object, sources, tank, sensing, truth model, seed).
         meshcat: a ``pydrake.geometry.Meshcat``: the station's SceneGraph geometry is drawn in it
-            (simulation only; the rig has no plant).
+            (simulation only; with ``hardware=True`` it is an error, the rig has no plant).
         hardware: False: the simulated world; True: the rig's LCM interface.
         render_camera: simulation: also render the camera image with a noisy-pose sensing (the
             rig emulator); default: only with ``sensing.kind: aruco_camera``.
@@ -159,9 +159,15 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
         A Diagram named ``station`` with the ports of the module docstring.
 
     Raises:
-        ValueError: a rig-only argument without ``hardware=True``, or an argument out of range.
+        ValueError: a rig-only argument without ``hardware=True``, ``meshcat`` with it, or an
+            argument out of range.
     """
     if hardware:
+        if meshcat is not None:
+            raise ValueError(
+                "meshcat: the rig station has no plant or SceneGraph to draw; draw the rig "
+                "emulator's world (make_rig_emulator(..., meshcat=...)) or a simulated station"
+            )
         return _make_rig_station(
             scenario,
             lcm=lcm,

@@ -57,6 +57,16 @@ def test_port_sizes_follow_the_layouts():
 def test_rig_arguments_without_hardware_are_an_error():
     with pytest.raises(ValueError, match="camera_source"):
         MakeEddyStation(load_scenario("square_copper_tank"), camera_source=0)
+    # The rig has no geometry to draw: an error, not a silently ignored view.
+    from pydrake.geometry import Meshcat
+
+    with pytest.raises(ValueError, match="meshcat"):
+        MakeEddyStation(
+            load_scenario("square_copper_tank"),
+            Meshcat(),
+            hardware=True,
+            lcm=DrakeLcm(IN_PROCESS_LCM_URL),
+        )
 
 
 @pytest.mark.parametrize(
