@@ -237,6 +237,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         body_model,
         layout.positions,
         scenario.object.truth_model,
+        conductor=scenario_build.world_conductor(scenario),
         library_name=scenario.object.name if scenario.object.kind == "library" else None,
     )
     hold = scenario.simulation.wrench_update_period_s or None
