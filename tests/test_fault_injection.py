@@ -119,14 +119,14 @@ def test_nominal_baseline():
 
 
 def test_twenty_percent_dropped_frames():
-    times, err, command, est, _, _ = run("sensing: {dropout_probability: 0.2}")
+    times, err, command, est, _, _ = run("sensing: {sensor: {dropout_probability: 0.2}}")
     _common_checks(times, err, command, est)
     assert _at(times, err, 90.0) < 3e-3  # measured 0.8 mm
     assert est[5:].max() < 3e-3  # estimate vs truth, measured max 1.4 mm
 
 
 def test_two_millimetre_position_noise():
-    noise = "sensing: {position_noise_m: 0.002, camera_position_noise_m: 0.002}"
+    noise = "sensing: {sensor: {position_noise_m: 0.002}}"
     times, err, command, est, _, _ = run(noise)
     _common_checks(times, err, command, est)
     assert _at(times, err, 90.0) < 5e-3  # measured 1.2 mm
@@ -154,7 +154,7 @@ def test_a_source_dying_mid_trial_gives_no_field_and_a_bounded_error(source):
 
 
 def test_all_four_faults_at_once_stay_bounded():
-    text = "sensing: {dropout_probability: 0.2, position_noise_m: 0.002, camera_position_noise_m: 0.002}"
+    text = "sensing: {sensor: {dropout_probability: 0.2, position_noise_m: 0.002}}"
     times, err, command, est, _, _ = run(text, fail=(2, 20.0), latency=0.1)
     _common_checks(times, err, command, est)
     assert err.max() < 0.030  # measured 26.6 mm
