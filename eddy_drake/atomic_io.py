@@ -31,6 +31,8 @@ def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]
     descriptor, temporary = tempfile.mkstemp(
         dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"
     )
+    # mkstemp creates the file 0600; a result file should get the ordinary permissions (umask).
+    os.fchmod(descriptor, 0o666 & ~_current_umask())
     try:
         with os.fdopen(
             descriptor, mode, **({"encoding": "utf-8"} if mode == "w" else {})
@@ -44,6 +46,17 @@ def atomic_open(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]
             os.unlink(temporary)
         raise
     _fsync_directory(target.parent)
+
+
+def _current_umask() -> int:
+    # Linux reports it without changing it; os.umask's set-and-restore is a (brief) race with threads.
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _fsync_directory(directory: Path) -> None:

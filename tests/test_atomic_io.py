@@ -32,3 +32,12 @@ def test_json_and_npz_round_trip_and_nan_is_refused(tmp_path):
 def test_mode_is_checked(tmp_path):
     with pytest.raises(ValueError, match="mode"), atomic_open(tmp_path / "x", "a"):
         pass
+
+
+def test_a_result_file_gets_the_umask_permissions_not_mkstemps_0600(tmp_path):
+    previous = os.umask(0o022)
+    try:
+        atomic_write_text(tmp_path / "view.html", "<html></html>")
+    finally:
+        os.umask(previous)
+    assert (tmp_path / "view.html").stat().st_mode & 0o777 == 0o644
