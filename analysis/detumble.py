@@ -37,7 +37,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
-from analysis.experiment import Trial, add_arguments, run_trials
+from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from eddy_drake import metrics  # noqa: E402
 from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 
@@ -135,7 +135,7 @@ def run_all(jobs: list[dict], args) -> list[dict]:
             SCENARIO,
             scenario_text(job["configuration"], job["spin"], job["duration_s"], job["seed"]),
             seed=job["seed"],
-            function=f"{__name__}:run_trial",
+            function=trial_function(__name__, "run_trial"),
             labels={"configuration": job["configuration"], "trial": job["trial"]},
         )
         for job in jobs

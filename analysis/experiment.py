@@ -10,6 +10,7 @@ trials already there (delete the folder to recompute).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from diagrams import sweep
@@ -17,7 +18,19 @@ from eddy_drake.sweep_spec import Trial
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 
-__all__ = ["DEFAULT_OUT", "Trial", "add_arguments", "run_trials", "sweep_folder"]
+__all__ = ["DEFAULT_OUT", "Trial", "add_arguments", "run_trials", "sweep_folder", "trial_function"]
+
+
+def trial_function(module: str, name: str) -> str:
+    """``"module:name"`` that any worker can import: the module's real name also when the script
+    runs as ``python -m analysis.X`` (where ``__name__`` is ``"__main__"``, which a Dask or Ray
+    worker would resolve to its own main module, and which would give other trial keys than the
+    same trials run through ``eddy-drake reproduce``)."""
+    if module == "__main__":
+        spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+        if spec is not None and spec.name:
+            module = spec.name
+    return f"{module}:{name}"
 
 
 def add_arguments(parser: argparse.ArgumentParser, quick_help: str, executor: bool = True) -> None:

@@ -37,7 +37,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.experiment import Trial, add_arguments, run_trials
+from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from eddy_drake import metrics  # noqa: E402
 from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
@@ -156,7 +156,7 @@ def run_all(jobs: list[dict], args) -> list[dict]:
             SCENARIO,
             json.dumps(job["overrides"]),
             seed=job["seed"],
-            function=f"{__name__}:run_trial",
+            function=trial_function(__name__, "run_trial"),
             kwargs={"case": job["case"]},
             labels={"case": job["case"], "seed": job["seed"]},
         )

@@ -37,7 +37,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
-from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
+from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
 from eddy_drake import metrics, rotations, scenario_build  # noqa: E402
 from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.control import pd_acceleration  # noqa: E402
@@ -155,7 +155,7 @@ def run_all(jobs: list[dict], args) -> list[dict]:
         Trial(
             *base_and_text(job["count"], job["seed"], job["duration_s"]),
             seed=job["seed"],
-            function=f"{__name__}:run_trial",
+            function=trial_function(__name__, "run_trial"),
             labels={"count": job["count"], "seed": job["seed"]},
         )
         for job in jobs

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from analysis.experiment import Trial, add_arguments, run_trials, sweep_folder
+from analysis.experiment import Trial, add_arguments, run_trials, sweep_folder, trial_function
 from eddy_drake import metrics
 from eddy_drake.atomic_io import atomic_write_text
 from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal
@@ -158,7 +158,7 @@ def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Tr
             "regulate_6dof_4_sources",
             scenario_text(count, model, positions[k], rotation_vectors[k], duration),
             seed=0,
-            function=f"{__name__}:trial",
+            function=trial_function(__name__, "trial"),
             kwargs={"hold_s": hold},
             labels={"count": count, "model": model, "pose_index": k},
         )

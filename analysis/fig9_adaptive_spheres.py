@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.experiment import Trial, add_arguments, run_trials
+from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from analysis.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
 from eddy_drake import metrics, scenario_build
 from eddy_drake.atomic_io import atomic_write_text
@@ -133,7 +133,7 @@ def make_trial(key: str, material_name: str, seed: int, duration_s: float, prior
         SCENARIO,
         scenario_text(BY_KEY[key], material_name, seed, duration_s, prior_weight),
         seed=seed,
-        function=f"{__name__}:run_trial",
+        function=trial_function(__name__, "run_trial"),
         labels={"configuration": key, "material": material_name, "seed": seed},
     )
 

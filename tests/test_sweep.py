@@ -300,3 +300,15 @@ def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
     assert payload["trials_done"] == 6 and len(payload["trials"]) == 4
     assert {t["pose_index"] for t in payload["trials"]} == {0}
     assert (tmp_path / f"{fig6.NAME}_partial.png").stat().st_size > 0
+
+
+def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
+    import types
+
+    from analysis.experiment import trial_function
+
+    main = types.ModuleType("__main__")
+    main.__spec__ = types.SimpleNamespace(name="analysis.fig6_model_comparison")
+    monkeypatch.setitem(sys.modules, "__main__", main)
+    assert trial_function("__main__", "trial") == "analysis.fig6_model_comparison:trial"
+    assert trial_function("analysis.faults", "run_trial") == "analysis.faults:run_trial"
