@@ -84,10 +84,13 @@ def object_overrides(name: str) -> dict:
     # One truth for every object of the comparison (the plain lattices: their isolated spheres).
     if name == "copper_sphere":
         return {
-            "object": {"kind": "sphere", "material": "copper", "radius": 0.02, "truth_model": TRUTH}
+            "object": {
+                "shape": {"_tag": "!Sphere", "material": "copper", "radius": 0.02},
+                "truth_model": TRUTH,
+            }
         }
     base = name.removesuffix(object_library.UNCALIBRATED_SUFFIX)
-    blocks = {"object": {"kind": "library", "name": name, "truth_model": TRUTH}}
+    blocks = {"object": {"shape": {"_tag": "!Library", "name": name}, "truth_model": TRUTH}}
     if base.startswith("aluminum_box"):
         blocks["object"]["in_raft"] = False
         blocks["tank"] = {"object_clearance": BOX_CLEARANCE}
@@ -108,7 +111,8 @@ def merged(*blocks: dict) -> dict:
 
 
 def load(overrides: dict):
-    """The base scenario with ``overrides`` (JSON is YAML flow style)."""
+    """The base scenario with ``overrides`` (JSON is YAML flow style; a ``"_tag"`` key picks a
+    variant, as Drake's ``yaml_load`` reports a YAML tag)."""
     from eddy_drake.config import load_scenario
 
     return load_scenario(BASE_SCENARIO, scenario_text=json.dumps(overrides))

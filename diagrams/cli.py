@@ -3,7 +3,7 @@
 eddy-drake demo [--out DIR] [--meshcat] [--html FILE]
 eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S] [--meshcat] [--html FILE]
 eddy-drake diagram SCENARIO.yaml --out FILE
-eddy-drake replay VIDEO --out DIR [--meshcat] [--html FILE]
+eddy-drake replay VIDEO [--scenario S] [--scenario-text YAML] --out DIR [--meshcat] [--html FILE]
 eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
 eddy-drake sweep DIR --report
 eddy-drake reproduce [--quick] --out DIR
@@ -126,14 +126,14 @@ def _replay(args) -> int:
     from diagrams.replay import replay_video
 
     out = _out_dir(args.out)
+    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
     try:
-        result = replay_video(args.video, out)
+        result = replay_video(args.video, out, scenario=scenario)
     except ValueError as error:  # documented: the video cannot be used (names it)
         raise UserError(str(error)) from None
     if args.meshcat or args.html:
         from diagrams.visualization import record_poses
 
-        scenario = load_scenario(DEFAULT_SCENARIO)
         times = result.times
         meshcat, recording, _ = _open_view(args, scenario, float(times[-1]) if len(times) else 1.0)
         measured = result.measurements[:, 2:9].copy()
@@ -163,6 +163,13 @@ def main(argv=None) -> int:
     diagram.add_argument("--out", required=True, help="FILE.png, FILE.svg or FILE.dot")
     replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
     replay.add_argument("video")
+    replay.add_argument(
+        "--scenario",
+        default=None,
+        help="the camera and marker (sensing.sensor: !ArucoCamera; with !NoisyPose the default "
+        "camera); default: the default scenario",
+    )
+    replay.add_argument("--scenario-text", default=None, help="YAML merged over the scenario")
     replay.add_argument("--out", required=True)
     _add_view_arguments(replay)
     sweep_cli.add_parsers(sub)

@@ -61,11 +61,15 @@ from drake import lcmt_drake_signal
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import (
+    LcmInterfaceSystem,
+    LcmPublisherSystem,
+    LcmSubscriberSystem,
+)
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from diagrams import control_stack
-from diagrams.rig_interface import LcmChannels, check_lcm_url
+from diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
 from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake import lcm_messages
 from eddy_drake.config import Scenario, ScenarioError, load_scenario
@@ -108,9 +112,10 @@ def make_hardware(
     """Builds the hardware diagram of ``scenario``.
 
     Args:
-        scenario: the same scenario a simulation runs; the ``sensing`` block gives the camera
-            (height, focal length, frame rate) and the marker side.
-        lcm: the LCM bus; default ``DrakeLcm()`` (the ``LCM_DEFAULT_URL``, the rig's network).
+        scenario: the same scenario a simulation runs; ``sensing`` gives the frame rate and the
+            camera (``sensing.sensor``, an ``!ArucoCamera``: height, intrinsics, marker).
+        lcm: the LCM bus; default: the scenario's ``lcm_buses["default"]`` (Drake's
+            ``ApplyLcmBusConfig``; its ``lcm_url: ""`` is ``LCM_DEFAULT_URL``, the rig's network).
             Tests pass ``DrakeLcm("memq://")``.
         camera_source: None: frames arrive as ``lcmt_image`` on ``channels.camera_image``; an int:
             a camera device index; a path: a video file (played one frame per frame period).
@@ -350,9 +355,6 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario-text", default=None)
     parser.add_argument("--duration", type=float, required=True, help="s of wall-clock time")
     parser.add_argument(
-        "--lcm-url", default=None, help="LCM URL (default: LCM_DEFAULT_URL, or LCM's default)"
-    )
-    parser.add_argument(
         "--camera",
         default=None,
         help="a camera device index or a video file; default: frames on the LCM image channel",
@@ -391,17 +393,14 @@ def main(argv=None) -> int:
     if camera is not None and camera.isdigit():
         camera = int(camera)
     channels = LcmChannels().prefixed(args.channel_prefix)
-    if args.rig_emulator and (args.lcm_url or camera is not None):
-        return _error(
-            "--rig-emulator: runs on memq:// with the emulator's camera (no --lcm-url, --camera)"
-        )
-    lcm_url = "memq://" if args.rig_emulator else args.lcm_url
+    if args.rig_emulator and camera is not None:
+        return _error("--rig-emulator: runs on memq:// with the emulator's camera (no --camera)")
+    # The bus is the scenario's lcm_buses.default, Drake's DrakeLcmParams (e.g. --scenario-text
+    # "lcm_buses: {default: {lcm_url: 'udpm://239.255.76.67:7667?ttl=0'}}"); "": LCM's default.
     try:
-        if lcm_url is None and os.environ.get("LCM_DEFAULT_URL"):
-            check_lcm_url(os.environ["LCM_DEFAULT_URL"])
-        lcm = DrakeLcm(check_lcm_url(lcm_url)) if lcm_url else DrakeLcm()
+        lcm = DrakeLcm(IN_PROCESS_LCM_URL) if args.rig_emulator else scenario_lcm(scenario)
     except ValueError as error:
-        return _error(f"--lcm-url (or LCM_DEFAULT_URL): {error}")
+        return _error(str(error))
     simulator = initialise = None
     try:
         if args.rig_emulator:

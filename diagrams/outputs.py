@@ -6,8 +6,9 @@ No lost or fake data (issue 9):
 * ``clear_outputs`` removes a previous run's files before a run starts, and ``summary.json`` is
   written last: a folder without ``summary.json`` holds no result (the run was killed or failed),
   and a summary always sits beside the log, plots and scenario of the same run;
-* ``scenario.yaml`` is the resolved scenario (every default filled in, ``yaml_dump_typed``), and the
-  summary names the package version, so a result can be reproduced;
+* ``scenario.yaml`` is the resolved scenario (every default filled in, every variant tagged:
+  ``config.dump_scenario``), and the summary names the package version, so a result can be
+  reproduced;
 * ``completed`` is true only if the run reached its duration without a failure *and* the
   controller produced at least one valid command (otherwise ``failure_reason`` says why);
 * ``log.npz``: ``time`` and one (N, k) array per signal, each with its column names in
@@ -22,10 +23,9 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump_typed
 
 from eddy_drake import atomic_io, metrics, rotations, scenario_build
-from eddy_drake.config import Scenario
+from eddy_drake.config import Scenario, dump_scenario
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 
 OUTPUT_FILES = ("summary.json", "log.npz", "scenario.yaml", "trajectory.png", "errors.png")
@@ -162,7 +162,7 @@ def write_outputs(scenario: Scenario, run, out_dir: str | Path) -> dict:
         if name != "time"
     }
     atomic_io.atomic_save_npz(out / "log.npz", **logs, **columns)
-    atomic_io.atomic_write_text(out / "scenario.yaml", yaml_dump_typed(scenario))
+    atomic_io.atomic_write_text(out / "scenario.yaml", dump_scenario(scenario))
     plot_trajectory(scenario, logs, out / "trajectory.png", summary)
     plot_errors(logs, out / "errors.png")
     atomic_io.atomic_write_json(out / "summary.json", summary)

@@ -18,8 +18,9 @@ Outputs in DIR:
 * ``tracked_trajectory.png``: the top view (x, y) of the raw and the smoothed path.
 
 Frame times are frame index / the file's frame rate (``CAP_PROP_FPS``; the scenario's camera rate
-if the file has none).  Camera intrinsics, height and marker side come from the scenario's
-``sensing`` block (default: the shipped default scenario).
+if the file has none).  The camera (height, intrinsics, image size) and the marker (dictionary, id,
+side) come from the scenario's ``sensing.sensor`` ``!ArucoCamera`` (the default camera for a
+``!NoisyPose`` scenario; default scenario: the shipped default).
 
 ``record_simulated_video`` writes the simulated camera's view of the marker moving along given
 poses (the renderer of ``systems.aruco_camera.ArucoCamera``, with its noise and blur) to a lossless
@@ -40,7 +41,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from diagrams import control_stack
 from diagrams.rig_interface import scenario_camera, scenario_marker
-from eddy_drake import atomic_io, layouts, tracking
+from eddy_drake import atomic_io, layouts, scenario_build, tracking
 from eddy_drake.config import Scenario, load_scenario
 from eddy_drake.vision import MarkerPoseEstimator, MarkerRenderer
 from systems.video_capture_source import open_video_capture, to_grey
@@ -214,7 +215,8 @@ def record_simulated_video(
         path: the video file (``.avi`` for FFV1 and MJPG).
         poses: (n, 7) body poses [x, y, z, qw, qx, qy, qz], one per frame.
         frame_rate_hz: the file's frame rate (frame k is at time k / frame_rate_hz).
-        scenario: camera, marker and image noise (``sensing``); default: the shipped default.
+        scenario: camera, marker and image noise (``sensing.sensor``, an ``!ArucoCamera``);
+            default: the shipped default.
         seed: image noise seed; frame k's noise is drawn from ``default_rng((seed, k))``, as the
             ``ArucoCamera`` does.
         codec: a FourCC in ``VIDEO_CODECS``.
@@ -235,7 +237,7 @@ def record_simulated_video(
         camera,
         scenario_marker(scenario),
         background_level=CAMERA_BACKGROUND_LEVEL,
-        noise_std=scenario.sensing.image_noise_std,
+        noise_std=scenario_build.camera_sensor(scenario).image_noise_std,
         blur_sigma=CAMERA_BLUR_SIGMA,
         seed=seed,
     )

@@ -30,15 +30,15 @@ field 1 ms later.
 from __future__ import annotations
 
 import argparse
+import copy
 import math
-import os
 import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 from drake import lcmt_drake_signal, lcmt_image
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
@@ -47,8 +47,8 @@ from diagrams.hardware import HardwareDiagram, make_hardware
 from diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
-    check_lcm_url,
     scenario_camera,
+    scenario_lcm,
 )
 from diagrams.simulation import set_initial_conditions, station_handles
 from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
@@ -117,7 +117,8 @@ def make_rig_emulator(
     layout = scenario_build.source_layout(scenario)
     source_count = layout.count
     limits = scenario_build.omnimagnet_limits(scenario)
-    camera_model = scenario_camera(scenario)
+    # The station renders the scenario's !ArucoCamera (the default one for a !NoisyPose scenario).
+    camera_model = scenario_camera(scenario_build.with_camera(scenario))
     if command_timeout_s is None:
         command_timeout_s = scenario.controller.period_s + scenario.sources.watchdog_timeout_s
 
@@ -241,14 +242,10 @@ def make_hardware_in_the_loop(
 
 
 def simulator_for(diagram: Diagram, scenario: Scenario, *, realtime_rate: float = 0.0) -> Simulator:
-    """A Simulator configured by ``scenario.simulation`` (integrator, accuracy, max step)."""
+    """A Simulator configured by ``scenario.simulator_config``, at ``realtime_rate``."""
     simulator = Simulator(diagram)
-    config = SimulatorConfig()
-    config.integration_scheme = scenario.simulation.integrator
-    config.accuracy = scenario.simulation.accuracy
-    config.max_step_size = scenario.simulation.max_step_s
+    config = copy.deepcopy(scenario.simulator_config)
     config.target_realtime_rate = realtime_rate
-    config.publish_every_time_step = False
     ApplySimulatorConfig(config, simulator)
     return simulator
 
@@ -273,7 +270,6 @@ def main(argv=None) -> int:
     parser.add_argument("scenario")
     parser.add_argument("--scenario-text", default=None)
     parser.add_argument("--duration", type=float, required=True, help="s of wall-clock time")
-    parser.add_argument("--lcm-url", default=None)
     parser.add_argument("--channel-prefix", default="")
     parser.add_argument("--image-compression", default="none")
     parser.add_argument(
@@ -296,9 +292,7 @@ def main(argv=None) -> int:
         )
     try:
         scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-        if args.lcm_url is None and os.environ.get("LCM_DEFAULT_URL"):
-            check_lcm_url(os.environ["LCM_DEFAULT_URL"])
-        lcm = DrakeLcm(check_lcm_url(args.lcm_url)) if args.lcm_url else DrakeLcm()
+        lcm = scenario_lcm(scenario)
         emulator = make_rig_emulator(
             scenario,
             lcm=lcm,

@@ -58,27 +58,13 @@ def _color(material_name: str) -> Rgba:
 
 
 def object_shape_spec(scenario: Scenario) -> dict:
-    """The object's real shape as an ``eddy_drake.shapes`` spec (body frame, origin at the com)."""
-    obj = scenario.object
-    if obj.kind == "sphere":
-        return {"kind": "sphere", "radius": float(obj.radius)}
-    if obj.kind == "cuboid":
-        return {"kind": "box", "size": [float(v) for v in obj.size]}
-    if obj.kind == "library":
-        return shapes.library_shape(obj.name)
-    # composite: the spheres are the object.
-    return {
-        "kind": "union",
-        "parts": [
-            {"shape": {"kind": "sphere", "radius": float(s.radius)}, "offset": list(s.offset)}
-            for s in obj.spheres
-        ],
-    }
+    """The object's real shape as an ``eddy_drake.shapes`` spec (body frame, origin at the com):
+    ``ObjectConfig.to_shape_spec``, not the sphere lattice a truth model may stand in for it."""
+    return scenario.object.to_shape_spec()
 
 
 def _object_material(scenario: Scenario) -> str:
-    obj = scenario.object
-    return shapes.library_material(obj.name) if obj.kind == "library" else obj.material
+    return scenario.object.conductor_material()
 
 
 def _drake_shape(item: dict) -> Shape:

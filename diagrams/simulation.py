@@ -29,7 +29,6 @@ from pydrake.multibody.tree import PlanarJoint
 from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     Simulator,
-    SimulatorConfig,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
@@ -110,7 +109,7 @@ def make_simulation(
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
     """Puts the object at ``pose`` (7: [p, q]; default: the scenario's initial pose), at rest
-    unless the 6-DOF scenario sets ``trajectory.initial_angular_velocity``.
+    unless the 6-DOF ``!Regulate`` task sets ``trajectory.initial_angular_velocity``.
 
     ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
     """
@@ -123,7 +122,7 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
         body = sim.plant.get_body(sim.body_index)
         rotation = RotationMatrix(Quaternion(pose[3:7] / np.linalg.norm(pose[3:7])))
         sim.plant.SetFreeBodyPose(plant_context, body, RigidTransform(rotation, pose[0:3]))
-        spin = np.asarray(scenario.trajectory.initial_angular_velocity, dtype=float)
+        spin = scenario_build.initial_angular_velocity(scenario)
         if np.any(spin != 0.0):  # a tumbling start (detumbling, §6); world-frame omega
             sim.plant.SetFreeBodySpatialVelocity(
                 plant_context, body, SpatialVelocity(spin, np.zeros(3))
@@ -170,13 +169,7 @@ def run_simulation(
     """
     sim = make_simulation(scenario, meshcat, meshcat_period_s=meshcat_period_s)
     simulator = Simulator(sim.diagram)
-    config = SimulatorConfig()
-    config.integration_scheme = scenario.simulation.integrator
-    config.accuracy = scenario.simulation.accuracy
-    config.max_step_size = scenario.simulation.max_step_s
-    config.target_realtime_rate = 0.0
-    config.publish_every_time_step = False
-    ApplySimulatorConfig(config, simulator)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()
     sim.diagram.SetRandomContext(context, RandomGenerator(scenario.simulation.seed))
     set_initial_conditions(sim, context, scenario)

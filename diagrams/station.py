@@ -23,8 +23,9 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
 | ``query_object``            | out | abs. | SceneGraph's ``QueryObject`` (the 3D geometry)           | simulation |
 | ``camera_fresh``            | out | 1    | 1.0 while the interlock sees fresh valid poses           | rig        |
 
-(*) In simulation the station has a camera when ``sensing.kind`` is ``aruco_camera`` (or
-``render_camera=True``, as the rig emulator asks); on the rig it always has one.
+(*) In simulation the station has a camera when ``sensing.sensor`` is an ``!ArucoCamera`` (or
+``render_camera=True``, as the rig emulator asks: with a ``!NoisyPose`` scenario, the default
+``!ArucoCamera``); on the rig it always has one (``scenario_build.camera_sensor``).
 
 The simulation-only ports are "cheat" ports, as in manipulation's station: they expose the truth a
 rig cannot measure, for logging and tests; a controller must not use them.  ``camera_fresh`` is
@@ -75,12 +76,12 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
+from pydrake.systems.lcm import ApplyLcmBusConfig, LcmInterfaceSystem, LcmPublisherSystem
 from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 
 from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
 from diagrams.scene_geometry import object_primitives, world_primitives
-from eddy_drake import layouts, lcm_messages, scenario_build
+from eddy_drake import config, layouts, lcm_messages, scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.object_wrench import ObjectWrenchModel
 from systems.aruco_camera import ArucoCamera
@@ -116,7 +117,7 @@ RIG_ONLY_PORTS = ("camera_fresh",)
 
 def uses_camera(scenario: Scenario) -> bool:
     """Whether the scenario's pose sensing is the simulated camera (else the noisy pose sensor)."""
-    return scenario.sensing.kind == "aruco_camera"
+    return isinstance(scenario.sensing.sensor, config.ArucoCamera)
 
 
 def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this factory)
@@ -142,9 +143,10 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
             (simulation only; with ``hardware=True`` it is an error, the rig has no plant).
         hardware: False: the simulated world; True: the rig's LCM interface.
         render_camera: simulation: also render the camera image with a noisy-pose sensing (the
-            rig emulator); default: only with ``sensing.kind: aruco_camera``.
+            rig emulator); default: only with ``sensing.sensor: !ArucoCamera``.
         meshcat_period_s: how often the 3D view is updated, s of simulated time.
-        lcm: rig only: the LCM bus (default ``DrakeLcm()``, the ``LCM_DEFAULT_URL``).
+        lcm: rig only: the LCM bus (default: the scenario's ``lcm_buses["default"]``, Drake's
+            ``ApplyLcmBusConfig``; ``lcm_url: ""`` is the ``LCM_DEFAULT_URL``).
         camera_source: rig only: None: frames arrive as ``lcmt_image``; an int: a camera device;
             a path: a video file.
         channels: rig only: LCM channel names (default ``LcmChannels()``).
@@ -238,7 +240,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         layout.positions,
         scenario.object.truth_model,
         conductor=scenario_build.world_conductor(scenario),
-        library_name=scenario.object.name if scenario.object.kind == "library" else None,
+        library_name=scenario_build.library_name(scenario),
     )
     hold = scenario.simulation.wrench_update_period_s or None
     eddy = builder.AddNamedSystem(
@@ -291,7 +293,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
 
     camera = None
     if uses_camera(scenario) or render_camera:
-        camera = _add_simulated_camera(builder, scenario, plant, body)
+        camera = _add_simulated_camera(builder, scenario_build.with_camera(scenario), plant, body)
     if uses_camera(scenario):
         measured_pose = _add_camera_pose_sensor(builder, scenario, camera)
     else:
@@ -342,8 +344,8 @@ def add_wrench_hold(builder, spatial_forces: OutputPort, period_s: float | None)
 
 
 def _add_noisy_pose_sensor(builder, scenario, true_state):
-    sensing = scenario.sensing
-    period = 1.0 / sensing.rate_hz
+    sensing = scenario.sensing.sensor
+    period = 1.0 / scenario.sensing.rate_hz
     burst = (
         (
             sensing.dropout_burst_start_s,
@@ -378,15 +380,14 @@ def _add_noisy_pose_sensor(builder, scenario, true_state):
 
 def _add_simulated_camera(builder, scenario, plant, body) -> ArucoCamera:
     """The rendered marker camera (OpenCV, image noise from the scenario)."""
-    sensing = scenario.sensing
     camera = builder.AddNamedSystem(
         "aruco_camera",
         ArucoCamera(
             body.index(),
             scenario_camera(scenario),
             scenario_marker(scenario),
-            frame_rate_hz=sensing.rate_hz,
-            noise_std=sensing.image_noise_std,
+            frame_rate_hz=scenario.sensing.rate_hz,
+            noise_std=scenario_build.camera_sensor(scenario).image_noise_std,
             seed=scenario.simulation.seed,
         ),
     )
@@ -424,7 +425,6 @@ def _make_rig_station(
     from pydrake.lcm import DrakeLcm
 
     channels = channels if channels is not None else LcmChannels()
-    lcm = lcm if lcm is not None else DrakeLcm()
     sensing = scenario.sensing
     frame_period = 1.0 / sensing.rate_hz
     camera_model = scenario_camera(scenario)
@@ -437,7 +437,12 @@ def _make_rig_station(
         )
 
     builder = DiagramBuilder()
-    if add_lcm_interface:
+    if lcm is None and add_lcm_interface:
+        # The scenario's buses (Drake's LcmBuses), each pumped by its LcmInterfaceSystem.
+        lcm = ApplyLcmBusConfig(scenario.lcm_buses, builder).Find("the rig station", "default")
+    elif lcm is None:
+        lcm = DrakeLcm(scenario.lcm_buses["default"])
+    elif add_lcm_interface:
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
     if camera_source is None:
         subscriber = builder.AddNamedSystem(

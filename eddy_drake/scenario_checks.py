@@ -60,6 +60,15 @@ def check_yaml_text(text: str, origin: str) -> None:
     _UniqueKeyLoader.add_constructor(
         yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping
     )
+
+    def construct_tagged(loader, suffix, node):
+        # Drake's type tags (``!ArucoCamera {...}``) select a scenario variant; config names a
+        # tag that is unknown or not on a mapping.
+        if isinstance(node, yaml.MappingNode):
+            return construct_mapping(loader, node)
+        return None
+
+    _UniqueKeyLoader.add_multi_constructor("!", construct_tagged)
     try:
         yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as error:
@@ -73,6 +82,12 @@ def _walk_numbers(value, path: str):
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         for f in dataclasses.fields(value):
             yield from _walk_numbers(getattr(value, f.name), f"{path}.{f.name}" if path else f.name)
+    elif hasattr(type(value), "__fields__"):  # Drake's bound config structs (SimulatorConfig)
+        for f in type(value).__fields__:
+            yield from _walk_numbers(getattr(value, f.name), f"{path}.{f.name}" if path else f.name)
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _walk_numbers(item, f"{path}.{key}")
     elif isinstance(value, (list, tuple)):
         for index, item in enumerate(value):
             yield from _walk_numbers(item, f"{path}[{index}]")
@@ -102,7 +117,7 @@ def check_times(scenario) -> None:
             f"simulation.log_period_s: {log_period} s is longer than the run "
             f"(simulation.duration_s = {duration} s): nothing would be logged after t = 0"
         )
-    _positive_finite("simulation.max_step_s", sim.max_step_s)
+    _positive_finite("simulator_config.max_step_size", scenario.simulator_config.max_step_size)
     _positive_finite("controller.period_s", scenario.controller.period_s)
     _positive_finite("sensing.rate_hz", scenario.sensing.rate_hz)
     _positive_finite("sources.watchdog_timeout_s", scenario.sources.watchdog_timeout_s)

@@ -22,8 +22,8 @@ Spec (YAML; every block but ``scenario`` optional)::
       fields:
         trajectory.initial_position: {uniform: [[-0.02, -0.02, -0.02], [0.02, 0.02, 0.02]]}
         trajectory.initial_rotation_vector: {rotation: uniform}   # uniform on SO(3)
-        object.radius: {log_uniform: [0.01, 0.03]}
-        sources.count: {choice: [2, 4]}
+        object.shape.radius: {log_uniform: [0.01, 0.03]}
+        sources.layout.count: {choice: [2, 4]}
         controller.force_weight: {normal: [1.0, 0.1]}
     trial: diagrams.sweep:summary_trial  # module:function(scenario, **trial_kwargs) -> dict
     trial_kwargs: {}

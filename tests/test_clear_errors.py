@@ -62,8 +62,10 @@ CLI_ERRORS = [
     (_simulate("--scenario-text", "sources: {failed: [0, 1, 2, 3]}"), "all 4 sources failed"),
     (_simulate("--scenario-text", "sources: {failed: [1, 1]}"), "listed twice"),
     (
-        _simulate("--scenario-text", "sources: {layout: custom, positions: [[.nan, 0, -0.1]]}"),
-        "sources.positions[0][0]: must be finite",
+        _simulate(
+            "--scenario-text", "sources: {layout: !CustomPositions {positions: [[.nan, 0, -0.1]]}}"
+        ),
+        "sources.layout.positions[0][0]: must be finite",
     ),
     (_simulate("--scenario-text", "controller: {nominal_mass: .inf}"), "controller.nominal_mass"),
     (_simulate("--scenario-text", "sensing: {rate_hz: .inf}"), "sensing.rate_hz"),
@@ -72,11 +74,20 @@ CLI_ERRORS = [
         _simulate("--scenario-text", "simulation: {duration_s: 10, log_period_s: 20}"),
         "longer than the run",
     ),
-    (_simulate("--scenario-text", "object: {radius: 0.3}"), "does not fit in the tank"),
+    (_simulate("--scenario-text", "object: {shape: {radius: 0.3}}"), "does not fit in the tank"),
     (
-        _simulate("--scenario-text", "object: {radius: 0.3}", scenario="regulate_6dof_4_sources"),
+        _simulate(
+            "--scenario-text",
+            "object: {shape: {radius: 0.3}}",
+            scenario="regulate_6dof_4_sources",
+        ),
         "encloses field source",
     ),
+    (
+        _simulate("--scenario-text", "simulator_config: {accuracy: .nan}"),
+        "simulator_config.accuracy",
+    ),
+    (_simulate("--scenario-text", "sensing: {sensor: !Lidar {}}"), "unknown type !Lidar"),
     (_simulate("--scenario-text", "controller: {period_s: -1}"), "controller.period_s"),
     (_simulate("--scenario-text", "name: [1"), "--scenario-text: line 1: not valid YAML"),
     (["replay", "missing.avi", "--out", "OUT"], "no video file 'missing.avi'"),
@@ -101,18 +112,27 @@ def test_every_cli_user_error_exits_2_with_one_line(argv, expected, files, tmp_p
     assert expected in err, err
 
 
+# The rig's bus is Drake's DrakeLcmParams in the scenario (lcm_buses), not a flag.
+BUS = "lcm_buses: {{default: {{lcm_url: '{}'}}}}"
+
 ENTRY_POINT_ERRORS = [
     (hardware_module.main, ["square_copper_tank", "--duration", "nan"], "--duration"),
     (hardware_module.main, ["square_copper_tank", "--duration", "-1"], "--duration"),
     (hardware_module.main, ["@broken@", "--duration", "1"], "not valid YAML"),
     (
         hardware_module.main,
-        ["square_copper_tank", "--duration", "1", "--lcm-url", "bogus"],
-        "bogus",
+        ["square_copper_tank", "--duration", "1", "--scenario-text", BUS.format("bogus")],
+        "lcm_buses.default.lcm_url: lcm url 'bogus'",
     ),
     (
         hardware_module.main,
-        ["square_copper_tank", "--duration", "1", "--lcm-url", "udpm://10.0.0.1:7667"],
+        [
+            "square_copper_tank",
+            "--duration",
+            "1",
+            "--scenario-text",
+            BUS.format("udpm://10.0.0.1:7667"),
+        ],
         "not a multicast address",
     ),
     (
@@ -127,7 +147,11 @@ ENTRY_POINT_ERRORS = [
     ),
     (rig_emulator.main, ["square_copper_tank", "--duration", "inf"], "--duration"),
     (rig_emulator.main, ["@duplicate@", "--duration", "1"], "duplicate key"),
-    (rig_emulator.main, ["square_copper_tank", "--duration", "1", "--lcm-url", "x://"], "x://"),
+    (
+        rig_emulator.main,
+        ["square_copper_tank", "--duration", "1", "--scenario-text", BUS.format("x://")],
+        "x://",
+    ),
     (
         rig_emulator.main,
         ["square_copper_tank", "--duration", "1", "--image-compression", "gif"],

@@ -268,10 +268,10 @@ def test_bad_arguments_are_named():
         lib.copper_scrap(radius_range=(0.01, 0.004))
 
 
-def test_scenario_kind_library_builds_the_object_with_the_raft():
+def test_scenario_library_shape_builds_the_object_with_the_raft():
     scenario = load_scenario(
         "square_copper_tank",
-        scenario_text="object: {kind: library, name: aluminum_extrusions, truth_model: fea}",
+        scenario_text="object: {shape: !Library {name: aluminum_extrusions}, truth_model: fea}",
     )
     body = rigid_object(scenario)
     bars = lib.aluminum_extrusions()
@@ -282,16 +282,16 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
     box = rigid_object(
         load_scenario(
             "square_copper_tank",
-            scenario_text="object: {kind: library, name: aluminium_box, in_raft: false, "
+            scenario_text="object: {shape: !Library {name: aluminium_box}, in_raft: false, "
             "truth_model: fea}",
         )
     )
     assert len(box.spheres) == 148
-    with pytest.raises(ScenarioError, match="object.name"):
-        load_scenario("square_copper_tank", scenario_text="object: {kind: library, name: rock}")
+    with pytest.raises(ScenarioError, match=r"object\.shape\.name: must be one of"):
+        load_scenario("square_copper_tank", scenario_text="object: {shape: !Library {name: rock}}")
     # the default (exact) truth solves the real shape by its shipped FEM response
     exact_scenario = load_scenario(
-        "square_copper_tank", scenario_text="object: {kind: library, name: copper_cuboid}"
+        "square_copper_tank", scenario_text="object: {shape: !Library {name: copper_cuboid}}"
     )
     assert exact_scenario.object.truth_model == "exact"
     world = ObjectWrenchModel(
@@ -305,5 +305,6 @@ def test_scenario_kind_library_builds_the_object_with_the_raft():
     with pytest.raises(ScenarioError, match="object.truth_model: .*iron insert"):
         load_scenario(
             "square_copper_tank",
-            scenario_text="object: {kind: library, name: aluminum_box_iron_40g, truth_model: fea}",
+            scenario_text="object: {shape: !Library {name: aluminum_box_iron_40g}, "
+            "truth_model: fea}",
         )

@@ -31,9 +31,12 @@ def known_path():
     return times, positions, quaternions, yaw, velocities
 
 
+CAMERA = "sensing: {sensor: !ArucoCamera {}}"
+
+
 @pytest.fixture(scope="module")
 def replayed(tmp_path_factory):
-    scenario = load_scenario("square_copper_tank")
+    scenario = load_scenario("square_copper_tank", scenario_text=CAMERA)
     times, positions, quaternions, yaw, velocities = known_path()
     poses = np.hstack([positions, quaternions])
     poses[MISSED, 0] = 1.0  # 1 m east: outside the 0.27 m half-width the camera sees at 0.5 m
@@ -110,6 +113,17 @@ def test_the_cli_replays_a_video(replayed, tmp_path):
     assert (tmp_path / "cli" / "tracked_trajectory.png").exists()
 
 
+def test_replay_uses_the_scenario_s_camera(replayed, tmp_path):
+    _, _, video = replayed
+    # The video is 640 x 480; a scenario with another image size is refused, naming both.
+    other = load_scenario(
+        "square_copper_tank",
+        scenario_text="sensing: {sensor: !ArucoCamera {intrinsics: {width: 800, height: 600}}}",
+    )
+    with pytest.raises(ValueError, match="the scenario's camera is 800x600"):
+        replay_video(video, tmp_path / "out", scenario=other)
+
+
 def test_bad_inputs_are_named(tmp_path):
     with pytest.raises(ValueError, match="video_path"):
         replay_video(tmp_path / "missing.avi", tmp_path / "out")
@@ -119,3 +133,28 @@ def test_bad_inputs_are_named(tmp_path):
         record_simulated_video(
             tmp_path / "x.avi", np.zeros((3, 7)), frame_rate_hz=30.0, codec="XVID"
         )
+
+
+LENS = (
+    "sensing: {sensor: !ArucoCamera {intrinsics: {distortion: [-0.25, 0.08, 0.001, -0.0005, 0.0]}}}"
+)
+
+
+def test_replay_with_the_scenario_s_lens(tmp_path):
+    # A lens with barrel distortion records the marker off the optical axis; replaying with the
+    # scenario that knows the lens (--scenario-text) undistorts it, the ideal camera does not
+    # (it sees the marker shrunk towards the image centre: ~1 cm too far away, along the ray).
+    positions = np.array([[0.12, 0.07, 0.0], [0.12, 0.08, 0.0], [-0.13, -0.06, 0.0]])
+    poses = np.hstack([positions, np.tile([1.0, 0.0, 0.0, 0.0], (len(positions), 1))])
+    lens = load_scenario("square_copper_tank", scenario_text=LENS)
+    video = record_simulated_video(tmp_path / "lens.avi", poses, frame_rate_hz=10.0, scenario=lens)
+    errors = {}
+    for name, texts in (("knows", ["--scenario-text", LENS]), ("ideal", [])):
+        out = tmp_path / name
+        argv = ["replay", str(video), "--scenario", "square_copper_tank", *texts, "--out", str(out)]
+        assert cli.main(argv) == 0
+        columns = read_tracked_csv(out / "tracked_trajectory.csv")
+        measured = np.stack([columns["x"], columns["y"], columns["z"]], axis=1)
+        errors[name] = np.linalg.norm(measured - positions, axis=1)
+    assert errors["knows"].max() < 1e-3  # single frames: ~0.1 mm rms in depth, as an ideal lens
+    assert errors["ideal"].min() > 5e-3

@@ -41,7 +41,7 @@ START_OFFSET = np.array([0.02, -0.015])  # off the reference: the controller ask
 
 @pytest.fixture(scope="module")
 def scenario():
-    return load_scenario("square_copper_tank", scenario_text="sensing: {kind: aruco_camera}")
+    return load_scenario("square_copper_tank", scenario_text="sensing: {sensor: !ArucoCamera {}}")
 
 
 def _memq():
@@ -356,7 +356,7 @@ def test_a_hardware_subprocess_killed_with_sigterm_publishes_zeros(tmp_path):
         "diagrams.hardware",
         "square_copper_tank",
         "--scenario-text",
-        "sensing: {kind: aruco_camera}",
+        "sensing: {sensor: !ArucoCamera {}}",
         "--duration",
         "100000",
         "--rig-emulator",

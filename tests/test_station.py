@@ -15,7 +15,7 @@ from diagrams.station import RIG_ONLY_PORTS, SIMULATION_ONLY_PORTS, MakeEddyStat
 from eddy_drake import layouts, scenario_build
 from eddy_drake.config import load_scenario
 
-CAMERA = "sensing: {kind: aruco_camera}"
+CAMERA = "sensing: {sensor: !ArucoCamera {}}"
 
 
 def _port_names(system):
@@ -117,7 +117,7 @@ def test_a_user_adds_loggers_and_systems_from_python():
     assert np.all(np.count_nonzero(strengths, axis=1) <= 1) and strengths.max() > 0.0
     valid = measured[:, layouts.MEASUREMENT_VALID] > 0.5
     error = measured[valid][:, layouts.MEASUREMENT_POSITION] - true_states[valid, 0:3]
-    assert np.abs(error).max() < 10 * scenario.sensing.position_noise_m
+    assert np.abs(error).max() < 10 * scenario.sensing.sensor.position_noise_m
 
 
 def test_an_open_loop_user_command_pushes_the_object_away_from_the_source():

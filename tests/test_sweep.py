@@ -46,7 +46,7 @@ def test_expansion_is_grid_times_draws_times_seeds_and_seeded():
             "draws": 3,
             "seed": 5,
             "fields": {
-                "object.radius": {"uniform": [0.015, 0.025]},
+                "object.shape.radius": {"uniform": [0.015, 0.025]},
                 "trajectory.half_size": {"log_uniform": [0.03, 0.06]},
                 "controller.coefficients": {"choice": ["fea", "experiment"]},
             },
@@ -54,12 +54,12 @@ def test_expansion_is_grid_times_draws_times_seeds_and_seeded():
     )
     trials = expand(spec)
     assert len(trials) == 2 * 3 * 2
-    radii = [t.labels["object.radius"] for t in trials]
+    radii = [t.labels["object.shape.radius"] for t in trials]
     assert all(0.015 <= r <= 0.025 for r in radii)
     assert len(set(radii)) == 3  # one value per draw, shared by its seeds and grid points
     assert [t.labels for t in expand(spec)] == [t.labels for t in trials]
     scenario = trials[0].resolve()[0]
-    assert scenario.object.radius == radii[0]
+    assert scenario.object.shape.radius == radii[0]
     assert scenario.simulation.duration_s == 8.0  # the spec's scenario_text under the axes
     assert [t.seed for t in trials[:2]] == [0, 1]
 
@@ -86,7 +86,10 @@ def test_rotation_draws_are_uniform_on_so3():
     [
         ({"grid": {"controller.modle": ["wrench"]}}, "controller.modle"),
         ({"seeds": 0}, "seeds"),
-        ({"random": {"draws": 2, "fields": {"object.radius": {"gauss": [0, 1]}}}}, "object.radius"),
+        (
+            {"random": {"draws": 2, "fields": {"object.shape.radius": {"gauss": [0, 1]}}}},
+            "object.shape.radius",
+        ),
         ({"scenario_text": "controller: {policy: telepathy}"}, "controller.policy"),
         ({"trial": "no_colon"}, "trial"),
         ({"sed": 1}, "sed"),
