@@ -1,0 +1,390 @@
+"""Findings of §5.2 (Fig. 6), §5.6-5.8 (Figs. 13-21), detumbling and faults, against the paper.
+
+Read by ``analysis.results_against_paper`` (the format is in its docstring).  Every number below is
+read from the result JSON named in the row's ``sources``; a row whose JSON is missing (e.g. a quick
+reproduce run that did not make it) is left out.  ``analysis/results/earlier_world/`` holds the same
+experiments' JSON as committed before the exact world became every scenario's truth (the world was
+then Table 1's "fea" set, the controller on "experiment"): the world is one of the unstated choices.
+The sensitivity studies are in ``analysis/reexam_objects.py`` (JSON ``reexam_objects.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+RESULTS = Path("analysis") / "results"
+EARLIER = "earlier_world"
+
+__all__ = ["findings"]
+
+
+def _load(results_dir: Path, name: str):
+    path = Path(results_dir) / name
+    if not path.is_file():
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def _src(name: str) -> str:
+    return str(RESULTS / name)
+
+
+def _mm(value_m: float) -> str:
+    return f"{1e3 * value_m:.1f} mm"
+
+
+def _p(value: float) -> str:
+    return f"{value:.2g}"
+
+
+def _pct(fraction: float) -> str:
+    return f"{100 * fraction:.0f} %"
+
+
+def _fig6_file(results_dir: Path) -> tuple[str, dict] | None:
+    """The exact-world §5.2 JSON with the most poses, else the largest earlier run."""
+    candidates = []
+    for name in (
+        "fig6_1000_exact.json",
+        "fig6_1000_exact_partial.json",
+        "fig6_model_comparison.json",
+        "fig6_1000_partial.json",
+    ):
+        data = _load(results_dir, name)
+        if data is None:
+            continue
+        settings = data.get("settings") or {}
+        exact = settings.get("truth_model") == "exact" or settings.get("world") == "exact"
+        candidates.append((exact, _fig6_poses(data), name, data))
+    if not candidates:
+        return None
+    _, _, name, data = max(candidates, key=lambda c: (c[0], c[1]))
+    return name, data
+
+
+def _fig6_poses(data: dict) -> int:
+    if data.get("partial"):
+        return int(data["complete_poses"])
+    return int(data["settings"]["trials_per_configuration"])
+
+
+def _fig6_world(data: dict) -> str:
+    settings = data.get("settings") or {}
+    truth = settings.get("truth_model") or settings.get("truth_and_controller_coefficients")
+    controller = settings.get("controller_coefficients") or settings.get(
+        "truth_and_controller_coefficients"
+    )
+    if truth is None:
+        return "world not recorded in the JSON (the pre-`--world` fea run)"
+    return f"{truth} world, controller on {controller}"
+
+
+def _fig6(results_dir: Path) -> list[dict]:
+    found = _fig6_file(results_dir)
+    if found is None:
+        return []
+    name, data = found
+    parts = []
+    for key, label in (("2_sources", "2 sources"), ("4_sources", "4 sources")):
+        s = data["summary"].get(key)
+        if s is None:
+            continue
+        mw, paired = s["mann_whitney"], s["wilcoxon_paired"]
+        parts.append(
+            f"{label}: orientation p = {_p(mw['orientation_path_length']['p_value'])} "
+            f"(continuous shorter for {_pct(paired['orientation_path_length']['share_continuous_shorter'])}"
+            f" of poses), position p = {_p(mw['position_path_length']['p_value'])}"
+        )
+    ours = (
+        f"{_fig6_poses(data)} poses ({'partial run' if data.get('partial') else 'full run'}), "
+        f"{_fig6_world(data)}; " + "; ".join(parts)
+    )
+    sources = [_src(name)]
+    study = _load(results_dir, "reexam_objects.json")
+    if study and "fig6_model_sets" in study:
+        rows = study["fig6_model_sets"]["by_controller_set"]
+        ours += "; sensitivity (" + str(study["fig6_model_sets"]["poses"]) + " poses, 4 sources): "
+        ours += ", ".join(
+            f"controller on {k}: continuous shorter in orientation for {_pct(v['share_continuous_shorter'])}"
+            for k, v in rows.items()
+        )
+        sources.append(_src("reexam_objects.json"))
+    return [
+        {
+            "section": "5.2 / Fig. 6",
+            "paper": "1000 random 6-DOF poses, 2 and 4 sources: the continuous model gives "
+            "significantly shorter paths (α = 0.05) than Pham et al. 2021",
+            "ours": ours,
+            "verdict": "partly",
+            "why": "orientation agrees; position paths do not differ: our Pham baseline is the same "
+            "model restricted to three angles, so for force it has the same authority",
+            "sources": sources,
+        }
+    ]
+
+
+def _fig13(results_dir: Path) -> list[dict]:
+    data = _load(results_dir, "fig13_sources_6dof.json")
+    if data is None:
+        return []
+    s = data["summary"]
+    counts = sorted(int(k.split("_")[0]) for k in s)
+    lo, hi = s[f"{counts[0]}_sources"], s[f"{counts[-1]}_sources"]
+    radii = [p[0] for p in hi["final_parameters_per_seed"]]
+    ours = (
+        f"{data['settings']['seeds']} seeds × {data['settings']['trial_length_s']:.0f} s: trajectory "
+        f"error {_mm(lo['trajectory_position_error_m']['time_mean_mean'])} ({counts[0]} sources) → "
+        f"{_mm(hi['trajectory_position_error_m']['time_mean_mean'])} ({counts[-1]}), "
+        f"{math.degrees(hi['trajectory_orientation_error_rad']['time_mean_mean']):.1f}° with "
+        f"{counts[-1]}; final radius estimates {1e3 * min(radii):.0f}–{1e3 * max(radii):.0f} mm "
+        f"(true {1e3 * data['settings']['truth']['radius']:.0f})"
+    )
+    sources = [_src("fig13_sources_6dof.json")]
+    old = _load(results_dir, f"{EARLIER}/fig13_sources_6dof.json")
+    if old is not None:
+        so = old["summary"]
+        ours += (
+            f"; earlier fea world: {_mm(so[f'{counts[0]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
+            f" → {_mm(so[f'{counts[-1]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
+        )
+        sources.append(_src(f"{EARLIER}/fig13_sources_6dof.json"))
+    return [
+        {
+            "section": "5.6 / Fig. 13",
+            "paper": "6-DOF with 2–6 sources: error falls with the number of sources, negligible "
+            "with six; two sources complete the task",
+            "ours": ours,
+            "verdict": "partly",
+            "why": "the trend and the 2-source task agree; six sources are not negligible because "
+            "the radius estimate keeps wandering (an estimator limit, not authority)",
+            "sources": sources,
+        }
+    ]
+
+
+def _object(data: dict, name: str) -> dict | None:
+    return data["objects"].get(name)
+
+
+def _obj_text(o: dict) -> str:
+    fails = f", {o['failures']}/{o['trials']} hit the wall" if o["failures"] else ""
+    return (
+        f"{o['mean_position_error_mm']['mean']:.1f} mm at {_pct(o['saturation_fraction']['mean'])} "
+        f"saturation{fails}"
+    )
+
+
+def _fig14(results_dir: Path) -> list[dict]:
+    data = _load(results_dir, "fig14_nonspherical.json")
+    if data is None:
+        return []
+    old = _load(results_dir, f"{EARLIER}/fig14_nonspherical.json")
+    study = _load(results_dir, "reexam_objects.json")
+    src = [_src("fig14_nonspherical.json")] + (
+        [_src(f"{EARLIER}/fig14_nonspherical.json")] if old else []
+    )
+    seeds = data["settings"]["seeds"]
+    sphere = _object(data, "copper_sphere")
+    rows = []
+    solid = [
+        n for n in ("copper_cuboid", "aluminum_cylinder", "aluminum_extrusions") if _object(data, n)
+    ]
+    errs = [_object(data, n)["mean_position_error_mm"]["mean"] for n in solid]
+    rows.append(
+        {
+            "section": "5.7 / Figs. 14–15",
+            "paper": "solid cuboid and cylinder track like the spheres; the isolated extrusions "
+            "nearly as well",
+            "ours": f"exact (FEM) world, {seeds} seed(s) × {data['settings']['duration_s']:.0f} s: "
+            f"cuboid, cylinder, extrusions {min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
+            f"{sphere['mean_position_error_mm']['mean']:.1f} mm",
+            "verdict": "agrees",
+            "why": "a compact conductor's response is close to a sphere's; the adaptive radius and "
+            "conductivity absorb the rest",
+            "sources": src[:1],
+        }
+    )
+    scrap = _object(data, "copper_scrap")
+    if scrap:
+        ours = f"exact (FEM) world: {_obj_text(scrap)} (sphere {_pct(sphere['saturation_fraction']['mean'])})"
+        if old and "copper_scrap" in old["objects"]:
+            ours += f"; earlier fea world: {_obj_text(old['objects']['copper_scrap'])}"
+        sources = list(src)
+        if study and "scrap" in study:
+            ours += "; " + study["scrap"]["summary_text"]
+            sources.append(_src("reexam_objects.json"))
+        rows.append(
+            {
+                "section": "5.7–5.8 / Figs. 14c, 18",
+                "paper": "copper scrap failed all three trials (hit the wall), saturated 95 % of "
+                "the time (sphere 5 %)",
+                "ours": ours,
+                "verdict": "differs",
+                "why": (study or {})
+                .get("scrap", {})
+                .get(
+                    "why",
+                    "our scrap has the authority to track: its simulated response is far stronger "
+                    "than the paper's hardware's",
+                ),
+                "sources": sources,
+            }
+        )
+    frame = _object(data, "aluminum_structure")
+    if frame:
+        ours = f"exact (FEM) world: {_obj_text(frame)}"
+        fail = [
+            t for t in data["trials"] if t["object"] == "aluminum_structure" and not t["completed"]
+        ]
+        if fail:
+            ours += f" (first at {min(t['end_time_s'] for t in fail):.0f} s)"
+        if old and "aluminum_structure" in old["objects"]:
+            ours += f"; earlier fea world (sphere lattice): {_obj_text(old['objects']['aluminum_structure'])}"
+        rows.append(
+            {
+                "section": "5.7 / Fig. 14d",
+                "paper": "aluminium frame: position error about double, orientation error ~10× "
+                "the other objects', saturated 75 % of the time",
+                "ours": ours,
+                "verdict": "differs",
+                "why": "on the FEM world the frame is one closed conducting loop, whose response "
+                "no sphere model fits; on the sphere-lattice world it tracked",
+                "sources": src,
+            }
+        )
+    box = _object(data, "aluminum_box")
+    irons = [n for n in ("aluminum_box_iron_12g", "aluminum_box_iron_40g") if _object(data, n)]
+    if box:
+        ours = f"exact (FEM) world: box {_obj_text(box)}" + "".join(
+            f"; {n.split('_')[-1]} iron: {_obj_text(_object(data, n))}" for n in irons
+        )
+        rows.append(
+            {
+                "section": "5.7 / Figs. 14f–h",
+                "paper": "thin box poor only at the start; 12 g and 40 g of iron have no major "
+                "effect (net-zero periodic forces)",
+                "ours": ours,
+                "verdict": "differs",
+                "why": "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, "
+                "a time-averaged pull the controller does not model",
+                "sources": src[:1],
+            }
+        )
+    return rows
+
+
+def _case_text(name: str, case: dict) -> str:
+    o, n = case["original"], case["new"]
+    fails = f", {n['failures']}/{n['trials']} hit the wall" if n["failures"] else ""
+    return f"{name}: {o['position_error_mm']['mean']:.1f} → {n['position_error_mm']['mean']:.1f} mm{fails}"
+
+
+def _fig21(results_dir: Path) -> list[dict]:
+    data = _load(results_dir, "fig21_slower.json")
+    if data is None:
+        return []
+    parts = [_case_text(k, v) for k, v in data["cases"].items()]
+    ours = f"exact world, {data['settings']['seeds']} seeds: " + "; ".join(parts)
+    sources = [_src("fig21_slower.json")]
+    old = _load(results_dir, f"{EARLIER}/fig21_slower.json")
+    if old is not None:
+        ours += "; earlier fea world: " + "; ".join(
+            _case_text(k, v) for k, v in old["cases"].items()
+        )
+        sources.append(_src(f"{EARLIER}/fig21_slower.json"))
+    return [
+        {
+            "section": "5.8 / Figs. 18–21",
+            "paper": "the slower square (no approach, 2× slower) and strong initialisation: "
+            '"drastically improved performance in all cases"',
+            "ours": ours,
+            "verdict": "differs",
+            "why": "slowing down helps only objects limited by authority (the cuboid on the fea "
+            "world); the iron boxes fail in the first seconds, before speed matters",
+            "sources": sources,
+        }
+    ]
+
+
+def _detumble(results_dir: Path) -> list[dict]:
+    data = _load(results_dir, "detumble.json")
+    if data is None:
+        return []
+    st, s = data["settings"], data["summary"]
+    ours = (
+        f"{st['truth_model']} world, controller on {st['controller_coefficients']}, {st['trials']} "
+        f"tumbles: 90 % of the spin gone in {s['6_sources']['time_to_90_percent_s']['mean']:.1f} s "
+        f"(6 sources) / {s['4_sources']['time_to_90_percent_s']['mean']:.1f} s (4) against the "
+        f"damping law's ln 10 / K_ω = {st['ideal_time_to_90_percent_s']:.1f} s"
+    )
+    sources = [_src("detumble.json")]
+    old = _load(results_dir, f"{EARLIER}/detumble.json")
+    if old is not None:
+        ours += f"; earlier fea world: {old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
+        sources.append(_src(f"{EARLIER}/detumble.json"))
+    study = _load(results_dir, "reexam_objects.json")
+    why = "the world gives more torque than the controller's model, so the commanded damping is exceeded"
+    if study and "detumble_torque" in study:
+        ours += "; " + study["detumble_torque"]["summary_text"]
+        why = study["detumble_torque"]["why"]
+        sources.append(_src("reexam_objects.json"))
+    return [
+        {
+            "section": "§6 (beyond) / detumbling",
+            "paper": "(not in the paper) detumbling by a commanded damping torque −K_ω ω",
+            "ours": ours,
+            "verdict": "partly",
+            "why": why,
+            "sources": sources,
+        }
+    ]
+
+
+def _faults(results_dir: Path) -> list[dict]:
+    data = _load(results_dir, "faults.json")
+    if data is None:
+        return []
+    s = data["summary"]
+    knows = [v["mean_position_error_mm"] for k, v in s.items() if k.endswith("controller knows")]
+    unaware = [
+        v["mean_position_error_mm"] for k, v in s.items() if k.endswith("controller unaware")
+    ]
+    ours = (
+        f"{data['settings']['seeds']} seeds × {data['settings']['duration_s']:.0f} s: one dead "
+        f"source {min(knows):.1f}–{max(knows):.1f} mm if the controller knows (no fault "
+        f"{s['no fault']['mean_position_error_mm']:.1f} mm), {min(unaware):.0f}–{max(unaware):.0f} mm if not"
+    )
+    sources = [_src("faults.json")]
+    study = _load(results_dir, "reexam_objects.json")
+    if study and "blackout_recovery" in study:
+        ours += "; camera blackouts: " + study["blackout_recovery"]["summary_text"]
+        sources.append(_src("reexam_objects.json"))
+    else:
+        ours += "; camera blackouts: mean recovery " + ", ".join(
+            f"{v['recovery_time_s']:.0f} s ({k.split(': ')[1]})"
+            for k, v in s.items()
+            if k.startswith("camera") and v["recovery_time_s"] is not None
+        )
+    return [
+        {
+            "section": "beyond / faults",
+            "paper": "(not in the paper) a failed source; camera blackouts with the stale-pose interlock",
+            "ours": ours,
+            "verdict": "partly",
+            "why": "a dead source costs little only when the controller leaves it out of Eq. 18; "
+            "after a blackout the field is off and the raft coasts, so recovery scales with the drift",
+            "sources": sources,
+        }
+    ]
+
+
+def findings(results_dir: Path) -> list[dict]:
+    """The rows of README's "Results against the paper" that this module owns."""
+    results_dir = Path(results_dir)
+    rows = []
+    for part in (_fig6, _fig13, _fig14, _fig21, _detumble, _faults):
+        rows += part(results_dir)
+    return rows
