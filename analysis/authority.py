@@ -1,17 +1,15 @@
 """Actuation authority: one source at a time versus superposition (the paper's §6 expectation).
 
 For a sphere at each point of a map and each direction e, the authority is the largest wrench
-component e . w any command within the limits produces (the other components free):
+component e . w any command within the limits produces (the other components free); the numerics
+are ``eddy_drake.authority`` (its docstring has the method):
 
-* one at a time (the paper): one source, one rotating dipole of strength <= m_max.  Under the
-  dipole-order model its wrench is m^2 g_i(omega_hat), so the largest e . w is
-  m_max^2 max_i max_omega e . g_i(omega), found on a Fibonacci grid of ``AXES`` axes per source;
-* superposition: every source's phasor at once within every limit (``phasor_drive``; with the
-  default hardware the per-source dipole cap), the largest e . w = max x^T S_e x over the bounds,
-  S_e = sum_k e_k P_k: solved by ``superposition_kernels.solve_hybrid`` as the least-squares
-  problem of an unreachable target along e alone.  (Maximising an indefinite quadratic form is
-  itself nonconvex; the solver's result is a lower bound of the true authority, so the ratios below
-  are conservative.)
+* one at a time (the paper): one source, one rotating dipole of strength <= m_max, under the
+  dipole-order model, the axis maximum on a Fibonacci grid of ``authority.AXES`` axes per source;
+* superposition: every source's phasor at once within the per-source dipole cap, solved by
+  ``superposition_kernels.solve_hybrid``.  (Maximising an indefinite quadratic form is itself
+  nonconvex; the solver's result is a lower bound of the true authority, so the ratios below are
+  conservative.)
 
 Maps: the tank (4 sources under the plane z = 0 at ``tank_layout``, the sphere in the plane) and the
 6-DOF workspace (2, 4, 6 equidistant sources at 0.1 m, the sphere in the plane z = 0 within 3 cm of
@@ -38,100 +36,44 @@ from pathlib import Path
 import numpy as np
 
 from analysis.compact_json import compact
-from eddy_drake import physics_model, superposition_kernels
+from eddy_drake import authority
 from eddy_drake import superposition as sp
 from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.inverse import fibonacci_sphere
 from eddy_drake.sources import OmnimagnetLimits, equidistant_layout, tank_layout
-from eddy_drake.superposition_inverse import _real_block_form
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LIMITS = OmnimagnetLimits()
 RADIUS = 0.02
 CONDUCTIVITY = 5.8e7
-AXES = 2000
-DIRECTIONS = 12
-_GRID_AXES = fibonacci_sphere(AXES)
-
-
-def one_at_a_time(source_positions, sphere, directions):
-    """Largest e . w over one rotating source at m_max, (d,) for wrench directions e (d, 6)."""
-    best = np.full(len(directions), -np.inf)
-    for source in source_positions:
-        unit = physics_model.sphere_wrench(sphere - source, _GRID_AXES, 1.0, RADIUS, CONDUCTIVITY)
-        best = np.maximum(best, (unit @ directions.T).max(axis=0))
-    return LIMITS.max_dipole**2 * best
-
-
-def superposition_authority(matrices, directions, starts):
-    """Largest e . w over every source's phasor within the bounds, (d,) (a lower bound)."""
-    count = matrices.shape[1] // 3
-    cap = LIMITS.max_dipole
-    values = []
-    for e in directions:
-        form = np.einsum("k,kab->ab", e, matrices) * cap * cap
-        real = _real_block_form(np.concatenate([form[None], np.zeros((5, *form.shape))], axis=0))
-        scale = float(np.abs(np.linalg.eigvalsh(real[0])).max())
-        if scale == 0.0:
-            values.append(0.0)
-            continue
-        p = np.ascontiguousarray(real / scale)
-        target = np.zeros(6)
-        target[0] = 10.0 * 2 * count  # beyond x^T S x <= |S| |x|^2 <= 2 n: unreachable
-        seeds = starts(p[0], count)
-        x, _ = superposition_kernels.solve_hybrid(p, target, seeds, count, 8, 4, 60, 30, 1e-10)
-        x = superposition_kernels.project(x, count)
-        values.append(float(x @ p[0] @ x) * scale)
-    return np.array(values)
-
-
-def seed_maker(rng):
-    def starts(s, count):
-        _, vectors = np.linalg.eigh(s)
-        seeds = [vectors[:, -1], vectors[:, -3]]
-        leading = vectors[:, -1].reshape(count, 6)
-        norms = np.linalg.norm(leading, axis=1, keepdims=True)
-        seeds.append((leading / np.where(norms > 0, norms, 1)).reshape(-1))
-        for i in range(count):
-            _, local = np.linalg.eigh(s[6 * i : 6 * i + 6, 6 * i : 6 * i + 6])
-            seed = np.zeros(6 * count)
-            seed[6 * i : 6 * i + 6] = local[:, -1]
-            seeds.append(seed)
-        seeds.extend(rng.normal(size=(2, 6 * count)))
-        return np.ascontiguousarray(np.array(seeds))
-
-    return starts
-
-
-def directions_for(setting):
-    angles = 2 * np.pi * np.arange(DIRECTIONS) / DIRECTIONS
-    force = np.zeros((DIRECTIONS, 6))
-    force[:, 0], force[:, 1] = np.cos(angles), np.sin(angles)
-    if setting == "tank":
-        torque = np.zeros((2, 6))
-        torque[0, 5], torque[1, 5] = 1.0, -1.0
-    else:
-        torque = np.zeros((6, 6))
-        for axis in range(3):
-            torque[2 * axis, 3 + axis] = 1.0
-            torque[2 * axis + 1, 3 + axis] = -1.0
-    return force, torque
+DIRECTIONS = authority.PLANAR_DIRECTIONS
 
 
 def run_map(name, layout, extent, grid, rng):
     xs = np.linspace(-extent, extent, grid)
-    force_dirs, torque_dirs = directions_for("tank" if name == "tank" else "6dof")
+    force_dirs, torque_dirs = authority.wrench_directions("tank" if name == "tank" else "6dof")
     directions = np.vstack([force_dirs, torque_dirs])
     model = sp.DipoleOrderModel(layout.positions, RADIUS, CONDUCTIVITY, LIMITS.frequency_hz)
-    starts = seed_maker(rng)
-    one = np.zeros((grid, grid, len(directions)))
+    starts = authority.seed_maker(rng)
+    spheres = np.stack(np.meshgrid(xs, xs, [0.0], indexing="xy"), axis=-1)[
+        :, :, 0
+    ]  # [row=y, col=x]
+    one = authority.one_at_a_time(
+        layout.positions,
+        spheres,
+        directions,
+        radius=RADIUS,
+        conductivity=CONDUCTIVITY,
+        max_dipole=LIMITS.max_dipole,
+        frequency_hz=LIMITS.frequency_hz,
+    )
     sup = np.zeros((grid, grid, len(directions)))
-    for row, y in enumerate(xs):
-        for col, x in enumerate(xs):
-            sphere = np.array([x, y, 0.0])
-            one[row, col] = one_at_a_time(layout.positions, sphere, directions)
-            sup[row, col] = superposition_authority(
-                model.wrench_matrices(sphere), directions, starts
+    for row in range(grid):
+        for col in range(grid):
+            sup[row, col] = authority.superposition_authority(
+                model.wrench_matrices(spheres[row, col]),
+                directions,
+                starts,
+                max_dipole=LIMITS.max_dipole,
             )
     nf = len(force_dirs)
     result = {
@@ -245,7 +187,7 @@ def main(argv=None):
                 "maps": serialisable,
                 "radius_m": RADIUS,
                 "conductivity_S_per_m": CONDUCTIVITY,
-                "axes_per_source": AXES,
+                "axes_per_source": authority.AXES,
                 "planar_directions": DIRECTIONS,
             }
         ),
