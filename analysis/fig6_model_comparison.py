@@ -18,9 +18,13 @@ Choices (the paper gives none of these):
   origin frame at t = 0, as in "the object was then controlled to align with the workspace frame".
   The PD gains are the 6-DOF scenarios' (Kp = 0.01 1/s^2, Kd = 0.2 1/s: critically damped,
   omega_n = 0.1 rad/s, an ideal 1% settling time of ~66 s) times the true mass matrix.
-* Known object, no model mismatch: estimator off with the true r and sigma, and the controller's
-  Table-1 set equal to the truth's ("fea"), so the comparison is about control authority, not about
-  model error.  Near-perfect sensing (10 um, 0.1 mrad, no dropouts) so that the 1% band (~0.2 mm,
+* The world (``--world``, default ``exact``): the simulated truth is the sphere's exact multipole
+  solution (``truth_model: exact``, the physical world of every shipped scenario) and the controller
+  keeps the shipped 6-DOF scenarios' Table-1 set, so both models are compared as they would run on
+  a real sphere: with the model error the paper's own controller had.  ``--world fea`` is the
+  earlier idealised study: truth and controller both on Table 1's "fea" set (no model mismatch),
+  a comparison of control authority alone.  Either way the object is known: estimator off with the
+  true r and sigma.  Near-perfect sensing (10 um, 0.1 mrad, no dropouts) so that the 1% band (~0.2 mm,
   ~1 deg) measures control, not noise.
 * Q of Eq. 17: forces 1, torques 1000 = (1 / 0.0316 m)^2.  A pilot (one pose, 300 s) with the tank's
   default 100 left the orientation ringing at 1-3 deg (the 1% band is ~1 deg) and never settled;
@@ -29,7 +33,8 @@ Choices (the paper gives none of these):
 * Trial length 600 s (full), logged every 0.5 s; a trial that is not inside the band for good by the
   end, and then for at least 100 s, "never settles" and is counted, not plotted.
 
-Usage: ``python -m analysis.fig6_model_comparison [--quick] [--trials N] [--out DIR]``.
+Usage: ``python -m analysis.fig6_model_comparison [--quick] [--trials N] [--world exact|fea]
+[--out DIR]``.
 """
 
 from __future__ import annotations
@@ -66,6 +71,8 @@ TORQUE_WEIGHT = 1000.0
 LOG_PERIOD_S = 0.5
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 PATH_KEYS = ("position_path_length", "orientation_path_length")
+#: ``--world``: the truth model, and the controller's Table-1 set (None: the base scenario's).
+WORLDS = {"exact": ("exact", None), "fea": ("fea", "fea")}
 
 
 def sample_poses(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -76,21 +83,24 @@ def sample_poses(count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return positions, rotation_vectors
 
 
-def scenario_text(count: int, model: str, position, rotation_vector, duration_s: float) -> str:
+def scenario_text(
+    count: int, model: str, position, rotation_vector, duration_s: float, world: str = "exact"
+) -> str:
     """The YAML override of ``regulate_6dof_4_sources`` for one trial (see the module docstring)."""
     copper = MATERIALS["copper"]
+    truth, coefficients = WORLDS[world]
+    coefficients_line = f"\n  coefficients: {coefficients}" if coefficients else ""
     mass = sphere_mass_matrix_diagonal(SPHERE_RADIUS_M, copper.density)
     return f"""
 name: fig6_{model}_{count}_sources
-object: {{shape: !Sphere {{material: copper, radius: {SPHERE_RADIUS_M}}}, truth_model: fea}}
+object: {{shape: !Sphere {{material: copper, radius: {SPHERE_RADIUS_M}}}, truth_model: {truth}}}
 sources: {{layout: !Equidistant {{count: {count}, distance: 0.10}}}}
 sensing:
   sensor: !NoisyPose {{position_noise_m: 1.0e-5, orientation_noise_rad: 1.0e-4,
     dropout_probability: 0.0}}
 controller:
   policy: wrench
-  model: {model}
-  coefficients: fea
+  model: {model}{coefficients_line}
   nominal_mass: {mass[0]:.10g}
   nominal_inertia: {mass[3]:.10g}
   torque_weight: {TORQUE_WEIGHT}
@@ -150,14 +160,16 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     return result
 
 
-def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Trial]:
+def make_trials(
+    trials: int, duration: float, seed: int, hold: float, world: str = "exact"
+) -> list[Trial]:
     """Every (pose, source count, model) trial: one seeded set of poses for all configurations,
     pose-major, so that a partial run (a long sweep stopped midway) has all four per pose."""
     positions, rotation_vectors = sample_poses(trials, seed)
     return [
         Trial(
             "regulate_6dof_4_sources",
-            scenario_text(count, model, positions[k], rotation_vectors[k], duration),
+            scenario_text(count, model, positions[k], rotation_vectors[k], duration, world),
             seed=0,
             function=trial_function(__name__, "trial"),
             kwargs={"hold_s": hold},
@@ -167,6 +179,15 @@ def make_trials(trials: int, duration: float, seed: int, hold: float) -> list[Tr
         for count in SOURCE_COUNTS
         for model in MODELS
     ]
+
+
+def world_settings(trial: Trial) -> dict:
+    """The truth model and the controller's Table-1 set as the trials resolve them."""
+    scenario, _ = trial.resolve()
+    return {
+        "truth_model": scenario.object.truth_model,
+        "controller_coefficients": scenario.controller.coefficients,
+    }
 
 
 def _values(results, count, model, key) -> np.ndarray:
@@ -365,12 +386,23 @@ def partial(out: Path) -> Path:
     summary = summarise(results)
     png = out / f"{NAME}_partial.png"
     plot(results, summary, png, len(complete))
+    done = [r for r in records if r["error"] is None]
+    walls = [r["timing"]["wall_s"] for r in done if r["timing"].get("wall_s") is not None]
+    commits: dict[str, int] = {}
+    for r in done:
+        commit = (r.get("code") or {}).get("commit") or "unknown"
+        commits[commit] = commits.get(commit, 0) + 1
     payload = {
         "name": NAME,
         "partial": True,
+        "settings": world_settings(Trial.from_dict(records[0]["trial"])),
         "complete_poses": len(complete),
         "planned_poses": len(records) // per_pose,
-        "trials_done": sum(r["error"] is None for r in records),
+        "trials_done": len(done),
+        "trial_wall_s": {"median": float(np.median(walls)), "mean": float(np.mean(walls))}
+        if walls
+        else None,
+        "trials_per_commit": commits,
         "summary": summary,
         "trials": results,
     }
@@ -406,6 +438,13 @@ def main(argv=None) -> Path:
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument(
+        "--world",
+        choices=sorted(WORLDS),
+        default="exact",
+        help="exact (default): exact-sphere truth, the controller on the shipped Table-1 set; "
+        "fea: truth and controller both on Table 1's fea set (no model mismatch)",
+    )
+    parser.add_argument(
         "--replot",
         action="store_true",
         help="no simulation: re-summarise and re-plot the trials of an existing JSON in --out",
@@ -423,7 +462,7 @@ def main(argv=None) -> Path:
     trials = args.trials or (3 if args.quick else 100)
     duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
     hold = min(SETTLED_HOLD_S, duration / 3.0)
-    jobs = make_trials(trials, duration, args.seed, hold)
+    jobs = make_trials(trials, duration, args.seed, hold, args.world)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
     table = {"by": ["count", "model"], "metrics": [*PATH_KEYS, "settling_time_s"]}
     results = run_trials(NAME, jobs, args, report=table)
@@ -443,7 +482,8 @@ def main(argv=None) -> Path:
         "pd_gains": {"Kp": 0.01, "Kd": 0.2},
         "source_distance_m": 0.10,
         "object": "copper sphere r = 0.02 m, known (estimator off)",
-        "truth_and_controller_coefficients": "fea",
+        "world": args.world,
+        **world_settings(jobs[0]),
         "sensing": "10 um, 0.1 mrad, no dropouts, 10 Hz",
         "settling_fraction": metrics.SETTLING_FRACTION,
         "settled_hold_s": hold,

@@ -81,6 +81,31 @@ def _peak_rss_mb() -> float | None:
         return None
 
 
+_CODE: dict | None = None
+
+
+def code_revision() -> dict:
+    """The source tree that runs the trials: its git commit and whether it had uncommitted changes
+    (``dirty``), found once per process from this package's folder; None for either when that
+    folder is no git checkout (an installed wheel, a worker on another machine without git)."""
+    global _CODE
+    if _CODE is None:
+        import subprocess
+
+        folder = Path(__file__).resolve().parent.parent
+        _CODE = {"commit": None, "dirty": None, "source": str(folder)}
+        try:
+            run = dict(cwd=folder, capture_output=True, text=True, timeout=20, check=True)
+            _CODE["commit"] = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
+            status = subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"], **run
+            ).stdout
+            _CODE["dirty"] = bool(status.strip())
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return dict(_CODE)
+
+
 def _function(path: str):
     module, _, name = path.partition(":")
     return getattr(importlib.import_module(module), name)
@@ -114,6 +139,7 @@ def execute(payload: dict) -> dict:
     }
     if record["error"] is None:
         record["timing"]["reported"] = extra_timing
+    record["code"] = code_revision()
     return record
 
 
@@ -483,6 +509,7 @@ def _store(out: Path, entry: dict, record: dict) -> None:
         "error": record["error"],
         "timing": record["timing"],
         "version": _version(),
+        "code": record.get("code"),
     }
     failed = out / "failed" / f"{entry['key']}.json"
     if record["error"] is None:
@@ -515,8 +542,8 @@ def _bar(total, initial, description, enabled):
 
 def load_records(out: str | Path) -> list[dict]:
     """Every trial of the plan ``OUT/sweep.json`` in order, from the result files on disk:
-    {"key", "labels", "trial", "result", "error", "timing"}; a trial not run yet has
-    result None and error "not run"."""
+    {"key", "labels", "trial", "result", "error", "timing", "code"} (``code``: the commit that
+    computed it, ``code_revision``); a trial not run yet has result None and error "not run"."""
     out = Path(out)
     plan_path = out / "sweep.json"
     if not plan_path.exists():
@@ -530,11 +557,14 @@ def load_records(out: str | Path) -> list[dict]:
             if path.exists():
                 stored = json.loads(path.read_text())
                 record.update(
-                    result=stored["result"], error=stored["error"], timing=stored["timing"]
+                    result=stored["result"],
+                    error=stored["error"],
+                    timing=stored["timing"],
+                    code=stored.get("code"),
                 )
                 break
         else:
-            record.update(result=None, error="not run", timing=None)
+            record.update(result=None, error="not run", timing=None, code=None)
         records.append(record)
     return records
 

@@ -15,7 +15,7 @@ import pytest
 
 from diagrams import cli
 from diagrams.sweep import load_records, run_sweep, trial_path
-from eddy_drake.config import ScenarioError
+from eddy_drake.config import ScenarioError, load_scenario
 from eddy_drake.sweep_spec import Trial, aggregate, expand, merge_texts
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -303,6 +303,29 @@ def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
     assert payload["trials_done"] == 6 and len(payload["trials"]) == 4
     assert {t["pose_index"] for t in payload["trials"]} == {0}
     assert (tmp_path / f"{fig6.NAME}_partial.png").stat().st_size > 0
+    assert payload["settings"] == {"truth_model": "exact", "controller_coefficients": "experiment"}
+    # Every record names the commit that computed it (this test runs from a git checkout).
+    assert sum(payload["trials_per_commit"].values()) == 6
+    commit = next(iter(payload["trials_per_commit"]))
+    assert len(commit) == 40 and int(commit, 16) >= 0
+
+
+def test_fig6_world_option_sets_the_truth_and_the_controllers_table_1_set():
+    from analysis import fig6_model_comparison as fig6
+
+    worlds = {
+        world: fig6.world_settings(fig6.make_trials(1, 20.0, 2024, 5.0, world)[0])
+        for world in ("exact", "fea")
+    }
+    # exact: the physical world, the controller on the shipped scenario's own set (model error).
+    base = load_scenario("regulate_6dof_4_sources")
+    assert worlds["exact"] == {
+        "truth_model": "exact",
+        "controller_coefficients": base.controller.coefficients,
+    }
+    assert worlds["fea"] == {"truth_model": "fea", "controller_coefficients": "fea"}
+    with pytest.raises(SystemExit):  # argparse names the bad choice
+        fig6.main(["--world", "nonsense", "--quick"])
 
 
 def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
