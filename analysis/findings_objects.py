@@ -50,6 +50,7 @@ def _fig6_file(results_dir: Path) -> tuple[str, dict] | None:
     for name in (
         "fig6_1000_exact.json",
         "fig6_1000_exact_partial.json",
+        "fig6_model_comparison_partial.json",
         "fig6_model_comparison.json",
         "fig6_1000_partial.json",
     ):
@@ -105,13 +106,20 @@ def _fig6(results_dir: Path) -> list[dict]:
     sources = [_src(name)]
     study = _load(results_dir, "reexam_objects.json")
     if study and "fig6_model_sets" in study:
-        rows = study["fig6_model_sets"]["by_controller_set"]
-        ours += "; sensitivity (" + str(study["fig6_model_sets"]["poses"]) + " poses, 4 sources): "
-        ours += ", ".join(
-            f"controller on {k}: continuous shorter in orientation for {_pct(v['share_continuous_shorter'])}"
-            for k, v in rows.items()
-        )
-        sources.append(_src("reexam_objects.json"))
+        s = study["fig6_model_sets"]
+        parts = [
+            f"controller on {k}: continuous shorter in orientation for "
+            f"{_pct(v['share_continuous_shorter'])} (p = {_p(v['orientation_p'])}), in position "
+            f"for {_pct(v['position_share_continuous_shorter'])}"
+            for k, v in s["by_controller_set"].items()
+            if v["share_continuous_shorter"] is not None
+        ]
+        if parts:
+            ours += (
+                f"; sensitivity ({s['poses']} poses, {s['sources']} sources, {s['world']} world, "
+                f"{s['duration_s']:.0f} s): " + "; ".join(parts)
+            )
+            sources.append(_src("reexam_objects.json"))
     return [
         {
             "section": "5.2 / Fig. 6",
@@ -198,7 +206,7 @@ def _fig14(results_dir: Path) -> list[dict]:
             "section": "5.7 / Figs. 14–15",
             "paper": "solid cuboid and cylinder track like the spheres; the isolated extrusions "
             "nearly as well",
-            "ours": f"exact (FEM) world, {seeds} seed(s) × {data['settings']['duration_s']:.0f} s: "
+            "ours": f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''} × {data['settings']['duration_s']:.0f} s: "
             f"cuboid, cylinder, extrusions {min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
             f"{sphere['mean_position_error_mm']['mean']:.1f} mm",
             "verdict": "agrees",
@@ -207,6 +215,22 @@ def _fig14(results_dir: Path) -> list[dict]:
             "sources": src[:1],
         }
     )
+    near = {n: o["nearest_two_sources_fraction"]["mean"] for n, o in data["objects"].items()}
+    completed = [n for n, o in data["objects"].items() if not o["failures"]]
+    if "aluminum_cylinder" in near and completed:
+        rows.append(
+            {
+                "section": "5.7 / Fig. 17",
+                "paper": "mostly the two sources nearest the object; occasionally the farthest",
+                "ours": f"one of the nearest two is used {_pct(near['aluminum_cylinder'])} of the "
+                f"time for the cylinder, {_pct(min(near[n] for n in completed))}–"
+                f"{_pct(max(near[n] for n in completed))} over the objects that completed",
+                "verdict": "agrees",
+                "why": "the wrench falls as ρ⁻⁷ (force) / ρ⁻⁶ (torque): the near sources have "
+                "the authority; a far one is chosen for a direction the near ones cannot give",
+                "sources": src[:1],
+            }
+        )
     scrap = _object(data, "copper_scrap")
     if scrap:
         ours = f"exact (FEM) world: {_obj_text(scrap)} (sphere {_pct(sphere['saturation_fraction']['mean'])})"
@@ -261,6 +285,20 @@ def _fig14(results_dir: Path) -> list[dict]:
         ours = f"exact (FEM) world: box {_obj_text(box)}" + "".join(
             f"; {n.split('_')[-1]} iron: {_obj_text(_object(data, n))}" for n in irons
         )
+        box_sources = src[:1]
+        why = (
+            "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, a "
+            "time-averaged pull the controller does not model"
+        )
+        if study and "iron_pull" in study:
+            ours += "; " + study["iron_pull"]["summary_text"]
+            box_sources = box_sources + [_src("reexam_objects.json")]
+            why = (
+                "a soft-magnetic insert feels ∇⟨B²⟩, always toward the source: not net-zero. It "
+                "grows as m² like the eddy force, so neither slower paths nor distance change the "
+                "ratio; decided by the world's choice of a non-conducting iron (a conducting one, "
+                "skin depth ~3 mm at 15 Hz, would screen part of it; not solved here)"
+            )
         rows.append(
             {
                 "section": "5.7 / Figs. 14f–h",
@@ -268,9 +306,8 @@ def _fig14(results_dir: Path) -> list[dict]:
                 "effect (net-zero periodic forces)",
                 "ours": ours,
                 "verdict": "differs",
-                "why": "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, "
-                "a time-averaged pull the controller does not model",
-                "sources": src[:1],
+                "why": why,
+                "sources": box_sources,
             }
         )
     return rows
@@ -302,8 +339,9 @@ def _fig21(results_dir: Path) -> list[dict]:
             '"drastically improved performance in all cases"',
             "ours": ours,
             "verdict": "differs",
-            "why": "slowing down helps only objects limited by authority (the cuboid on the fea "
-            "world); the iron boxes fail in the first seconds, before speed matters",
+            "why": "slowing down helps only objects limited by authority along the path (the "
+            "cuboid on the fea world); the iron boxes are pulled into the wall within seconds by "
+            "the iron's own attraction (row above), which no trajectory timing changes",
             "sources": sources,
         }
     ]
@@ -371,11 +409,14 @@ def _faults(results_dir: Path) -> list[dict]:
     return [
         {
             "section": "beyond / faults",
-            "paper": "(not in the paper) a failed source; camera blackouts with the stale-pose interlock",
+            "paper": "(not in the paper) expected: a known dead source costs little; a blackout "
+            "turns the field off (interlock) and the loop recovers",
             "ours": ours,
-            "verdict": "partly",
+            "verdict": "agrees",
             "why": "a dead source costs little only when the controller leaves it out of Eq. 18; "
-            "after a blackout the field is off and the raft coasts, so recovery scales with the drift",
+            "after a blackout the field is off and the raft coasts, so recovery scales with the "
+            "drift; a 90 % dropout burst barely leaves the normal band, so its 'recovery time' "
+            "measures noise (hence the single long seed)",
             "sources": sources,
         }
     ]

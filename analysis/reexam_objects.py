@@ -1,0 +1,637 @@
+"""Sensitivity studies (issue 13) behind the findings of §5.2, §5.7-5.8, detumbling and faults.
+
+Each part varies one unstated choice at a time, with short trials, and writes its numbers into
+``reexam_objects.json`` (read by ``analysis/findings_objects.py``) and one figure per part into
+``reexam_objects.png`` (the paper's number, ours and the spread).
+
+* **Detumbling torque ratio** (a measurement, not an inference): every control step of a detumble
+  trial, the commanded dipole (the driver's own ``drive_outputs``) is applied once to the world's
+  wrench model (``ObjectWrenchModel`` with the scenario's truth, as ``EddyWrenchPlant`` does) and
+  once to the controller's model (the same class on the controller's Table-1 set, at the true r and
+  sigma the known-object controller uses).  Ratio = tau_world . tau_model / |tau_model|^2 over the
+  steps of the decay (|omega| above 10 % of its start).  If the world gives k times the modelled
+  torque, |omega| decays as exp(-k K_w t): 90 % gone in ln 10 / (k K_w); the trials check that.
+  Factors: the controller's set (experiment, the scenario's; fea) and K_w (0.1, 0.2, 0.4).
+* **§5.2 orientation result vs the controller's model set**: a subset of Fig. 6's poses (4 sources,
+  the exact world, 300 s trials: the 4-source trials settle in ~110 s), the controller on
+  "experiment" (the scenarios') or "fea"; share of poses whose orientation path is shorter with the
+  continuous model, and the paired Wilcoxon p.
+* **§5.7 copper scrap**: what would make it fail as in the paper (95 % saturation, the wall): a
+  weaker supply (``sources.max_dipole``; force ~ m^2, so halving m is a 4x weaker object) or a
+  faster square (``trajectory.time_scale``), one factor at a time, one seed, 900 s (the approach,
+  where the paper's scrap was farthest from the sources, and the first edge).
+* **Iron-insert boxes** (a measurement, no trials): the FEM world's time-averaged force on each
+  iron box minus that on the same box without iron, for the full dipole of each source about 40
+  axes, at the trial's start and at the square's first corner: the iron's own pull, against the
+  box's whole eddy force.
+* **Camera blackouts**: recovery redefined robustly from ``faults.json``'s stored error series (no
+  new trials): the time after the burst until the centred moving-window mean of the position
+  error is back inside the same trial's pre-fault band (the largest moving-window mean over the
+  300 s before the burst) and stays there for a hold time; window 10/30/60 s and hold 30/60 s.
+  The same definition applied to the fault-free trial of the same seed (same times, same band)
+  gives its noise floor: what it reports when nothing happened.
+
+Usage: ``python -m analysis.reexam_objects [--quick] [--out DIR] [--only PART ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from analysis import detumble, fig6_model_comparison, fig14_nonspherical  # noqa: E402
+from analysis.experiment import DEFAULT_OUT, Trial, add_arguments, run_trials, trial_function  # noqa: E402
+from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+
+NAME = "reexam_objects"
+PARTS = ("detumble_torque", "fig6_model_sets", "scrap", "iron_pull", "blackout_recovery")
+DECAY_FRACTION = 0.1  # the decay phase: |omega| above this share of its start
+
+# Detumbling: (controller set, K_w, tumbles) of the full run; the quick run keeps one tumble each.
+DETUMBLE_LEVELS = (
+    ("experiment", 0.2, 8),
+    ("fea", 0.2, 8),
+    ("experiment", 0.1, 4),
+    ("experiment", 0.4, 4),
+)
+DETUMBLE_DURATION_S = 60.0  # t90 <= ~25 s at K_w = 0.1 with either set; 30 s residual window
+DETUMBLE_SEED = 7  # detumble.py's default: the same tumbles as detumble.json
+
+FIG6_POSES = 20
+FIG6_SOURCES = 4
+FIG6_DURATION_S = 300.0
+FIG6_SETS = ("experiment", "fea")
+
+SCRAP_DURATION_S = 900.0
+SCRAP_LEVELS = (  # (label, overrides) one factor at a time
+    ("as Fig. 14 (m_max 40 A m^2)", {}),
+    ("m_max 20 A m^2 (1/4 the force)", {"sources": {"max_dipole": 20.0}}),
+    ("m_max 10 A m^2 (1/16)", {"sources": {"max_dipole": 10.0}}),
+    ("square 2x faster", {"trajectory": {"time_scale": 0.5}}),
+)
+PAPER_SCRAP_SATURATION = 0.95  # §5.8: "saturated at full power 95% of the time"
+
+RECOVERY_WINDOWS_S = (10.0, 30.0, 60.0)
+RECOVERY_HOLDS_S = (30.0, 60.0)
+PRE_FAULT_S = 300.0
+MAIN_WINDOW_S, MAIN_HOLD_S = 30.0, 60.0
+
+
+# ------------------------------------------------------------------------------------------
+# Detumbling: the world's torque over the controller's, step by step.
+
+
+def torque_ratios(scenario, logs) -> dict:
+    """World / controller-model torque (and force) for every valid command of a trial."""
+    from eddy_drake import scenario_build
+    from eddy_drake.layouts import COMMAND_TIME, COMMAND_VALID
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.omnimagnet import drive_outputs
+    from eddy_drake.rotations import quaternion_to_matrix
+
+    layout = scenario_build.source_layout(scenario)
+    limits = scenario_build.omnimagnet_limits(scenario)
+    body = scenario_build.rigid_object(scenario)
+    world = ObjectWrenchModel(
+        body,
+        layout.positions,
+        scenario.object.truth_model,
+        conductor=scenario_build.world_conductor(scenario),
+        library_name=scenario_build.library_name(scenario),
+    )
+    model = ObjectWrenchModel(body, layout.positions, scenario.controller.coefficients)
+    states, commands, t = logs["true_state"], logs["command"], logs["time"]
+    spin = np.linalg.norm(states[:, 10:13], axis=1)
+    torque, force, along_spin, times = [], [], [], []
+    for k in range(len(t)):
+        command = commands[k]
+        if not (np.all(np.isfinite(command)) and command[COMMAND_VALID] > 0.5):
+            continue
+        dipoles = drive_outputs(
+            command, command[COMMAND_TIME], layout, limits, scenario.sources.watchdog_timeout_s
+        )[0].reshape(-1)
+        rotation = quaternion_to_matrix(states[k, 3:7])
+        w = world.wrench(states[k, 0:3], rotation, dipoles)
+        c = model.wrench(states[k, 0:3], rotation, dipoles)
+        if not np.any(c[3:]):
+            continue
+        torque.append(float(w[3:] @ c[3:] / (c[3:] @ c[3:])))
+        force.append(float(w[:3] @ c[:3] / (c[:3] @ c[:3])) if np.any(c[:3]) else math.nan)
+        omega = states[k, 10:13]
+        along = c[3:] @ omega
+        along_spin.append(float(w[3:] @ omega / along) if abs(along) > 0 else math.nan)
+        times.append(float(t[k]))
+    times = np.array(times)
+    decay = np.interp(times, t, spin) > DECAY_FRACTION * spin[0]
+    out = {}
+    for key, values in (("torque", torque), ("force", force), ("torque_along_spin", along_spin)):
+        v = np.array(values)[decay]
+        v = v[np.isfinite(v)]
+        out[key] = _quartiles(v)
+    out["decay_steps"] = int(decay.sum())
+    return out
+
+
+def _quartiles(values) -> dict:
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return {"n": 0, "median": None, "q1": None, "q3": None}
+    q1, median, q3 = np.percentile(values, [25, 50, 75])
+    return {"n": int(values.size), "median": float(median), "q1": float(q1), "q3": float(q3)}
+
+
+def detumble_trial(scenario) -> dict:
+    """One detumble trial: decay metrics and the torque ratios (sweep trial function)."""
+    from diagrams.outputs import collect_logs
+    from diagrams.simulation import run_simulation
+
+    run = run_simulation(scenario)
+    logs = collect_logs(run)
+    result = detumble.detumble_metrics(logs["time"], logs["true_state"])
+    result["ratios"] = torque_ratios(scenario, logs)
+    result["wall_s"] = run.wall_time_s
+    del run, logs
+    gc.collect()
+    return result
+
+
+def detumble_study(args) -> dict:
+    levels = [(s, k, 1) for s, k, _ in DETUMBLE_LEVELS[:2]] if args.quick else DETUMBLE_LEVELS
+    duration = 20.0 if args.quick else DETUMBLE_DURATION_S
+    spins = detumble.sample_spins(max(n for *_, n in levels), DETUMBLE_SEED)
+    trials = []
+    for coefficients, gain, count in levels:
+        for k in range(count):
+            text = detumble.scenario_text("6_sources", spins[k], duration, k)
+            text += f"controller: {{coefficients: {coefficients}, orientation_damping: {gain}}}\n"
+            trials.append(
+                Trial(
+                    detumble.SCENARIO,
+                    text,
+                    seed=k,
+                    function=trial_function(__name__, "detumble_trial"),
+                    labels={"coefficients": coefficients, "gain": gain, "tumble": k},
+                )
+            )
+    results = run_trials(f"{NAME}_detumble", trials, args)
+    levels_out = {}
+    for coefficients, gain, _ in levels:
+        rows = [r for r in results if r["coefficients"] == coefficients and r["gain"] == gain]
+        ratio = [r["ratios"]["torque"]["median"] for r in rows if r["ratios"]["torque"]["n"]]
+        t90 = [r["time_to_90_percent_s"] for r in rows if r["time_to_90_percent_s"] is not None]
+        k = float(np.median(ratio)) if ratio else None
+        levels_out[f"{coefficients}, K_w {gain}"] = {
+            "controller_coefficients": coefficients,
+            "orientation_damping": gain,
+            "tumbles": len(rows),
+            "torque_ratio_median_per_tumble": ratio,
+            "torque_ratio": k,
+            "torque_ratio_range": [min(ratio), max(ratio)] if ratio else None,
+            "force_ratio": float(np.median([r["ratios"]["force"]["median"] for r in rows])),
+            "torque_along_spin_ratio": float(
+                np.median([r["ratios"]["torque_along_spin"]["median"] for r in rows])
+            ),
+            "ideal_t90_s": math.log(10.0) / gain,
+            "predicted_t90_s": math.log(10.0) / (gain * k) if k else None,
+            "measured_t90_s": float(np.mean(t90)) if t90 else None,
+            "measured_t90_range_s": [min(t90), max(t90)] if t90 else None,
+            "never_reached_90_percent": len(rows) - len(t90),
+        }
+    base = levels_out.get("experiment, K_w 0.2")
+    fea = levels_out.get("fea, K_w 0.2")
+    text = (
+        f"measured world/controller torque ratio {base['torque_ratio']:.2f} "
+        f"(tumbles {base['torque_ratio_range'][0]:.2f}–{base['torque_ratio_range'][1]:.2f}) with the "
+        f"controller on experiment, predicting 90 % in {base['predicted_t90_s']:.1f} s "
+        f"(measured {base['measured_t90_s']:.1f} s, {base['tumbles']} tumbles × {duration:.0f} s); "
+        f"controller on fea: ratio {fea['torque_ratio']:.2f}, {fea['measured_t90_s']:.1f} s"
+    )
+    others = [v for key, v in levels_out.items() if v["orientation_damping"] != 0.2]
+    if others:
+        text += "; K_w " + ", ".join(
+            f"{v['orientation_damping']}: ratio {v['torque_ratio']:.2f}, "
+            f"{v['measured_t90_s']:.1f} s (law {v['ideal_t90_s']:.1f} s)"
+            for v in others
+        )
+    return {
+        "duration_s": duration,
+        "decay_fraction": DECAY_FRACTION,
+        "levels": levels_out,
+        "summary_text": text,
+        "why": "measured: for the commands it sends, the exact world gives the torque the "
+        "controller's Table-1 set predicts times the ratio shown, so the spin decays at ratio × K_ω; "
+        "which set the controller holds decides whether detumbling beats the damping law",
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# §5.2: the orientation result under the controller's other Table-1 set.
+
+
+def fig6_trials(poses: int, duration: float, sets) -> list[Trial]:
+    positions, rotation_vectors = fig6_model_comparison.sample_poses(poses, 2024)
+    hold = min(fig6_model_comparison.SETTLED_HOLD_S, duration / 3.0)
+    trials = []
+    for k in range(poses):
+        for coefficients in sets:
+            for model in fig6_model_comparison.MODELS:
+                text = fig6_model_comparison.scenario_text(
+                    FIG6_SOURCES, model, positions[k], rotation_vectors[k], duration, "exact"
+                )
+                marker = f"  model: {model}\n"
+                if marker not in text:
+                    raise RuntimeError(f"fig6 scenario text lacks {marker!r}")
+                text = text.replace(marker, marker + f"  coefficients: {coefficients}\n", 1)
+                trials.append(
+                    Trial(
+                        "regulate_6dof_4_sources",
+                        text,
+                        seed=0,
+                        function=trial_function(fig6_model_comparison.__name__, "trial"),
+                        kwargs={"hold_s": hold},
+                        labels={
+                            "count": FIG6_SOURCES,
+                            "model": model,
+                            "pose_index": k,
+                            "coefficients": coefficients,
+                        },
+                    )
+                )
+    return trials
+
+
+def fig6_study(args) -> dict:
+    poses = 2 if args.quick else FIG6_POSES
+    duration = 100.0 if args.quick else FIG6_DURATION_S
+    sets = FIG6_SETS[:1] if args.quick else FIG6_SETS
+    results = run_trials(f"{NAME}_fig6", fig6_trials(poses, duration, sets), args)
+    by_set = {}
+    for coefficients in sets:
+        rows = [r for r in results if r["coefficients"] == coefficients]
+        orientation = fig6_model_comparison._paired(rows, FIG6_SOURCES, "orientation_path_length")
+        position = fig6_model_comparison._paired(rows, FIG6_SOURCES, "position_path_length")
+        by_set[coefficients] = {
+            "pairs": orientation["n_pairs"],
+            "share_continuous_shorter": orientation["share_continuous_shorter"],
+            "orientation_p": orientation["p_value"],
+            "position_share_continuous_shorter": position["share_continuous_shorter"],
+            "position_p": position["p_value"],
+            "never_settled": sum(not r["settled"] for r in rows),
+        }
+    return {
+        "poses": poses,
+        "sources": FIG6_SOURCES,
+        "duration_s": duration,
+        "world": "exact",
+        "by_controller_set": by_set,
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# §5.7: what would make the copper scrap fail as the paper's did.
+
+
+def scrap_study(args) -> dict:
+    duration = 60.0 if args.quick else SCRAP_DURATION_S
+    levels = SCRAP_LEVELS[:1] if args.quick else SCRAP_LEVELS
+    trials = [
+        Trial(
+            fig14_nonspherical.BASE_SCENARIO,
+            json.dumps(
+                fig14_nonspherical.merged(
+                    fig14_nonspherical.trial_overrides("copper_scrap", 0, duration), extra
+                )
+            ),
+            seed=0,
+            function=trial_function(fig14_nonspherical.__name__, "run_trial"),
+            labels={"level": label},
+        )
+        for label, extra in levels
+    ]
+    results = run_trials(f"{NAME}_scrap", trials, args)
+    rows = {}
+    for r in results:
+        rows[r["level"]] = {
+            "completed": r["completed"],
+            "failure_reason": r["failure_reason"],
+            "end_time_s": r["end_time_s"],
+            "mean_position_error_mm": 1e3 * r["mean_position_error_m"],
+            "saturation_fraction": r["saturation_fraction"],
+        }
+    parts = [
+        f"{label}: {v['mean_position_error_mm']:.1f} mm at {100 * v['saturation_fraction']:.0f} %"
+        + ("" if v["completed"] else f", wall at {v['end_time_s']:.0f} s")
+        for label, v in rows.items()
+    ]
+    failing = [label for label, v in rows.items() if not v["completed"]]
+    saturated = [label for label, v in rows.items() if v["saturation_fraction"] >= 0.5]
+    if failing:
+        why = (
+            f"the paper's failure returns only with {', '.join(failing)}: our FEM scrap has "
+            "more authority than the paper's scrap had on its rig"
+        )
+    elif saturated:
+        why = (
+            f"saturation approaches the paper's only with {', '.join(saturated)}, and still no "
+            "wall: the adaptive controller copes with a weak object"
+        )
+    else:
+        why = "none of the one-at-a-time changes tried makes the scrap saturate or fail"
+    return {
+        "duration_s": duration,
+        "seed": 0,
+        "paper_saturation_fraction": PAPER_SCRAP_SATURATION,
+        "levels": rows,
+        "summary_text": f"sensitivity (1 seed × {duration:.0f} s): " + "; ".join(parts),
+        "why": why,
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# §5.7-5.8: the iron inserts' pull in the FEM world.
+
+IRON_AXES = 40
+IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
+
+
+def iron_pull_study() -> dict:
+    from eddy_drake import fem, scenario_build
+    from eddy_drake.inverse import fibonacci_sphere
+    from eddy_drake.rotations import quaternion_to_matrix
+
+    axes = fibonacci_sphere(IRON_AXES)
+    plain = fem.WorldObject(*fem.library_conductor("aluminum_box"))
+    boxes = {}
+    for name in IRON_BOXES:
+        scenario = fig14_nonspherical.load(fig14_nonspherical.trial_overrides(name, 0, 2400.0))
+        pose = scenario_build.initial_pose(scenario)
+        half = scenario.trajectory.half_size
+        poses = {"start": pose[:3], "first corner": np.array([-half, -half, pose[2]])}
+        rotation = quaternion_to_matrix(pose[3:7])
+        sources = scenario_build.source_layout(scenario).positions
+        iron = fem.WorldObject(*fem.library_conductor(name))
+        phasors = fem.phasors_from_rotating(axes, scenario.sources.max_dipole)
+        frequency = scenario.sources.frequency_hz
+        out = {}
+        for where, position in poses.items():
+            ratio, toward_share, pull = [], [], []
+            for s in range(len(sources)):
+                toward = (sources[s] - position) / np.linalg.norm(sources[s] - position)
+                for k in range(len(axes)):
+                    args = (position, rotation, sources[s : s + 1], phasors[k : k + 1], frequency)
+                    f_iron = iron.wrench(*args)[:3]
+                    f_box = plain.wrench(*args)[:3]
+                    extra = f_iron - f_box
+                    ratio.append(np.linalg.norm(extra) / np.linalg.norm(f_box))
+                    toward_share.append(float(extra @ toward > 0.0))
+                    pull.append(float(extra @ toward))
+            out[where] = {
+                "position_m": [round(float(x), 4) for x in position],
+                "iron_over_eddy_force": _quartiles(ratio),
+                "share_of_commands_pulling_toward_the_source": float(np.mean(toward_share)),
+                "pull_toward_source_N": _quartiles(pull),
+            }
+        boxes[name] = out
+    parts = [
+        f"{name.split('_')[-1]} iron: its pull {v['start']['iron_over_eddy_force']['median']:.2f}× "
+        f"the box's eddy force at the start, {v['first corner']['iron_over_eddy_force']['median']:.2f}× "
+        f"at the first corner (toward the active source for "
+        f"{100 * v['start']['share_of_commands_pulling_toward_the_source']:.0f} % of commands)"
+        for name, v in boxes.items()
+    ]
+    return {
+        "axes": IRON_AXES,
+        "world": "FEM responses of the shipped shapes (iron mu_r 200, non-conducting)",
+        "boxes": boxes,
+        "summary_text": "measured in the FEM world (full dipole, every source, "
+        f"{IRON_AXES} axes): " + "; ".join(parts),
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# Camera blackouts: recovery, defined robustly, from the stored series.
+
+
+def centred_mean(t: np.ndarray, values: np.ndarray, window_s: float) -> np.ndarray:
+    """Mean of ``values`` over [t - window_s / 2, t + window_s / 2] at every sample."""
+    cumulative = np.concatenate(([0.0], np.cumsum(values)))
+    lo = np.searchsorted(t, t - 0.5 * window_s, side="left")
+    hi = np.searchsorted(t, t + 0.5 * window_s, side="right")
+    return (cumulative[hi] - cumulative[lo]) / (hi - lo)
+
+
+def recovery_time(t, error, start_s, end_s, window_s, hold_s, band=None, pre_s=PRE_FAULT_S):
+    """(seconds after ``end_s`` until the centred ``window_s`` mean of ``error`` is inside the
+    band and stays there ``hold_s``, or None; the band; the post-burst peak over the band).
+
+    The band (unless given): the largest windowed mean over the ``pre_s`` before the burst.
+    """
+    t, error = np.asarray(t, float), np.asarray(error, float)
+    smooth = centred_mean(t, error, window_s)
+    if band is None:
+        pre = (t >= start_s - pre_s) & (t < start_s - 0.5 * window_s)
+        band = float(smooth[pre].max())
+    after = np.flatnonzero((t >= end_s) & (t <= end_s + PRE_FAULT_S))
+    peak = float(smooth[after].max() / band) if after.size else None
+    for k in after:
+        if smooth[k] > band:
+            continue
+        if t[k] + hold_s > t[-1]:
+            return None, band, peak
+        stop = np.searchsorted(t, t[k] + hold_s, side="right")
+        if np.all(smooth[k:stop] <= band):
+            return float(t[k] - end_s), band, peak
+    return None, band, peak
+
+
+def blackout_study(out: Path) -> dict:
+    path = out / "faults.json"
+    if not path.is_file():
+        path = DEFAULT_OUT / "faults.json"
+    with open(path) as f:
+        data = json.load(f)
+    twins = {t["seed"]: t for t in data["trials"] if t["case"]["kind"] == "none"}
+    bursts = {}
+    for trial in data["trials"]:
+        case = trial["case"]
+        if case["kind"] != "burst":
+            continue
+        start, end = case["start_s"], case["start_s"] + case["duration_s"]
+        entry = bursts.setdefault(
+            case["label"], {"seeds": [], "old_definition_s": [], "by_definition": {}}
+        )
+        entry["seeds"].append(trial["seed"])
+        entry["old_definition_s"].append(trial.get("recovery_time_s"))
+        twin = twins.get(trial["seed"])
+        for window in RECOVERY_WINDOWS_S:
+            for hold in RECOVERY_HOLDS_S:
+                value, band, peak = recovery_time(
+                    trial["time"], trial["position_error_m"], start, end, window, hold
+                )
+                key = f"window {window:.0f} s, hold {hold:.0f} s"
+                row = entry["by_definition"].setdefault(
+                    key,
+                    {"recovery_s": [], "band_mm": [], "peak_over_band": [], "no_fault_twin_s": []},
+                )
+                row["recovery_s"].append(value)
+                row["band_mm"].append(round(1e3 * band, 3))
+                row["peak_over_band"].append(None if peak is None else round(peak, 3))
+                # The same definition on the no-fault trial of the same seed, same times and band:
+                # what the definition reports when nothing happened (its noise floor).
+                if twin is not None:
+                    row["no_fault_twin_s"].append(
+                        recovery_time(
+                            twin["time"], twin["position_error_m"], start, end, window, hold, band
+                        )[0]
+                    )
+    main = f"window {MAIN_WINDOW_S:.0f} s, hold {MAIN_HOLD_S:.0f} s"
+    parts = []
+    for label, entry in bursts.items():
+        row = entry["by_definition"][main]
+        values = [v for v in row["recovery_s"] if v is not None]
+        spread = [
+            v for d in entry["by_definition"].values() for v in d["recovery_s"] if v is not None
+        ]
+        twin = [v for v in row["no_fault_twin_s"] if v is not None]
+        entry["main"] = {
+            "median_s": float(np.median(values)) if values else None,
+            "range_s": [min(values), max(values)] if values else None,
+            "never": len(entry["seeds"]) - len(values),
+            "all_definitions_range_s": [min(spread), max(spread)] if spread else None,
+            "peak_over_band_median": float(np.median(row["peak_over_band"])),
+            "no_fault_twin_max_s": max(twin) if twin else None,
+        }
+        m = entry["main"]
+        text = f"{label}: " + (
+            f"median {m['median_s']:.0f} s (seeds {m['range_s'][0]:.0f}–{m['range_s'][1]:.0f} s; "
+            f"every window/hold {m['all_definitions_range_s'][0]:.0f}–"
+            f"{m['all_definitions_range_s'][1]:.0f} s)"
+            if values
+            else "not back in the band"
+        )
+        text += f", peak {m['peak_over_band_median']:.1f}× the band"
+        if m["no_fault_twin_max_s"]:
+            text += f", the fault-free twin itself {m['no_fault_twin_max_s']:.0f} s"
+        parts.append(text)
+    return {
+        "source": str(path.name),
+        "definition": f"time after the burst until the centred {MAIN_WINDOW_S:.0f} s mean of the "
+        f"position error is inside the same trial's pre-fault band (its largest {MAIN_WINDOW_S:.0f} s "
+        f"mean over the {PRE_FAULT_S:.0f} s before the burst) and stays there {MAIN_HOLD_S:.0f} s",
+        "windows_s": list(RECOVERY_WINDOWS_S),
+        "holds_s": list(RECOVERY_HOLDS_S),
+        "bursts": bursts,
+        "summary_text": f"recovery (centred {MAIN_WINDOW_S:.0f} s mean back in the pre-fault band "
+        f"for {MAIN_HOLD_S:.0f} s, {len(next(iter(bursts.values()))['seeds'])} seeds) "
+        + "; ".join(parts),
+    }
+
+
+# ------------------------------------------------------------------------------------------
+
+
+def plot(study: dict, path: Path) -> None:
+    panels = [p for p in PARTS if p in study and p != "iron_pull"]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
+    for ax, part in zip(axes[0], panels, strict=True):
+        s = study[part]
+        if part == "detumble_torque":
+            names = list(s["levels"])
+            measured = [s["levels"][n]["measured_t90_s"] or np.nan for n in names]
+            predicted = [s["levels"][n]["predicted_t90_s"] or np.nan for n in names]
+            ideal = [s["levels"][n]["ideal_t90_s"] for n in names]
+            x = np.arange(len(names))
+            ax.bar(x - 0.25, ideal, 0.25, label="damping law ln10/K_ω (the design)")
+            ax.bar(x, predicted, 0.25, label="law / measured torque ratio")
+            ax.bar(x + 0.25, measured, 0.25, label="measured (ours)")
+            ax.set_xticks(x, [n.replace(", ", "\n") for n in names], fontsize=7)
+            ax.set_ylabel("time to 90 % spin reduction, s")
+            ax.set_title("detumbling vs the controller's model", fontsize=9)
+        elif part == "fig6_model_sets":
+            names = list(s["by_controller_set"])
+            share = [s["by_controller_set"][n]["share_continuous_shorter"] or np.nan for n in names]
+            ax.bar(names, share, color="tab:blue", label="ours (continuous shorter)")
+            ax.axhline(0.5, color="k", ls=":", label="no difference")
+            ax.set_ylim(0, 1)
+            ax.set_ylabel("share of poses, orientation path")
+            ax.set_title(
+                f"§5.2: {s['poses']} poses, {s['sources']} sources, exact world", fontsize=9
+            )
+        elif part == "scrap":
+            names = list(s["levels"])
+            sat = [s["levels"][n]["saturation_fraction"] for n in names]
+            colours = ["tab:green" if s["levels"][n]["completed"] else "tab:red" for n in names]
+            ax.bar(range(len(names)), sat, color=colours, label="ours (red: hit the wall)")
+            ax.axhline(s["paper_saturation_fraction"], color="k", ls="--", label="paper 95 %")
+            ax.set_xticks(range(len(names)), [n[:22] for n in names], rotation=20, fontsize=7)
+            ax.set_ylim(0, 1)
+            ax.set_ylabel("saturation fraction")
+            ax.set_title("§5.7 copper scrap", fontsize=9)
+        else:
+            labels = list(s["bursts"])
+            for i, label in enumerate(labels):
+                entry = s["bursts"][label]
+                spread = [
+                    v
+                    for d in entry["by_definition"].values()
+                    for v in d["recovery_s"]
+                    if v is not None
+                ]
+                ax.scatter([i] * len(spread), spread, color="0.6", s=10)
+                old = [v for v in entry["old_definition_s"] if v is not None]
+                ax.scatter([i + 0.15] * len(old), old, color="tab:red", marker="x")
+                if entry["main"]["median_s"] is not None:
+                    ax.scatter(
+                        [i - 0.15], [entry["main"]["median_s"]], color="tab:blue", marker="D"
+                    )
+            ax.set_xticks(range(len(labels)), labels, rotation=15, fontsize=7)
+            ax.set_ylabel("recovery time, s")
+            ax.set_title("blackouts: grey all definitions, ◆ median, × faults.py", fontsize=8)
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser, "one tumble, two poses, one scrap trial, all short")
+    parser.add_argument("--only", nargs="+", choices=PARTS, default=None)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    target = args.out / f"{NAME}.json"
+    study = {}
+    if target.is_file() and args.only:  # keep the other parts of an earlier run
+        with open(target) as f:
+            study = json.load(f)
+    parts = args.only or PARTS
+    runners = {
+        "detumble_torque": lambda: detumble_study(args),
+        "fig6_model_sets": lambda: fig6_study(args),
+        "scrap": lambda: scrap_study(args),
+        "iron_pull": iron_pull_study,
+        "blackout_recovery": lambda: blackout_study(args.out),
+    }
+    for part in parts:
+        print(f"{NAME}: {part}", flush=True)
+        study[part] = runners[part]()
+        if "summary_text" in study[part]:
+            print(f"  {study[part]['summary_text']}", flush=True)
+    study["quick"] = args.quick
+    atomic_write_json(target, study)
+    plot(study, args.out / f"{NAME}.png")
+    print(f"{NAME}: wrote {target}", flush=True)
+    return study
+
+
+if __name__ == "__main__":
+    main()
