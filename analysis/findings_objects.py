@@ -110,7 +110,7 @@ def _fig6(results_dir: Path) -> list[dict]:
         parts = [
             f"controller on {k}: continuous shorter in orientation for "
             f"{_pct(v['share_continuous_shorter'])} (p = {_p(v['orientation_p'])}), in position "
-            f"for {_pct(v['position_share_continuous_shorter'])}"
+            f"for {_pct(v['position_share_continuous_shorter'])} (p = {_p(v['position_p'])})"
             for k, v in s["by_controller_set"].items()
             if v["share_continuous_shorter"] is not None
         ]
@@ -127,8 +127,10 @@ def _fig6(results_dir: Path) -> list[dict]:
             "significantly shorter paths (α = 0.05) than Pham et al. 2021",
             "ours": ours,
             "verdict": "partly",
-            "why": "orientation agrees; position paths do not differ: our Pham baseline is the same "
-            "model restricted to three angles, so for force it has the same authority",
+            "why": "orientation agrees in every world and controller set tried; position does not "
+            "differ when the controller's model matches the world (our Pham baseline is the same "
+            "model restricted to three angles: the same force authority) and leans to the "
+            "continuous model only under the mismatched experiment set",
             "sources": sources,
         }
     ]
@@ -361,7 +363,12 @@ def _detumble(results_dir: Path) -> list[dict]:
     sources = [_src("detumble.json")]
     old = _load(results_dir, f"{EARLIER}/detumble.json")
     if old is not None:
-        ours += f"; earlier fea world: {old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
+        ow = old["settings"]
+        ours += (
+            f"; earlier {ow.get('truth_model', 'fea')} world (controller on "
+            f"{ow.get('controller_coefficients', 'experiment')}): "
+            f"{old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
+        )
         sources.append(_src(f"{EARLIER}/detumble.json"))
     study = _load(results_dir, "reexam_objects.json")
     why = "the world gives more torque than the controller's model, so the commanded damping is exceeded"

@@ -76,7 +76,9 @@ SCRAP_LEVELS = (  # (label, overrides) one factor at a time
     ("as Fig. 14 (m_max 40 A m^2)", {}),
     ("m_max 20 A m^2 (1/4 the force)", {"sources": {"max_dipole": 20.0}}),
     ("m_max 10 A m^2 (1/16)", {"sources": {"max_dipole": 10.0}}),
+    ("m_max 6 A m^2 (1/44)", {"sources": {"max_dipole": 6.0}}),
     ("square 2x faster", {"trajectory": {"time_scale": 0.5}}),
+    ("square 4x faster", {"trajectory": {"time_scale": 0.25}}),
 )
 PAPER_SCRAP_SATURATION = 0.95  # §5.8: "saturated at full power 95% of the time"
 
@@ -333,19 +335,22 @@ def scrap_study(args) -> dict:
         for label, v in rows.items()
     ]
     failing = [label for label, v in rows.items() if not v["completed"]]
-    saturated = [label for label, v in rows.items() if v["saturation_fraction"] >= 0.5]
-    if failing:
-        why = (
-            f"the paper's failure returns only with {', '.join(failing)}: our FEM scrap has "
-            "more authority than the paper's scrap had on its rig"
+    saturated = [label for label, v in rows.items() if v["saturation_fraction"] >= 0.8]
+    faster = [v["saturation_fraction"] for label, v in rows.items() if "faster" in label]
+    why = "our FEM scrap (ten isolated copper pieces) has the authority to track"
+    if saturated:
+        errors = [rows[label]["mean_position_error_mm"] for label in saturated]
+        why += (
+            f"; saturation near the paper's 95 % returns only with {', '.join(saturated)}, and "
+            + (
+                f"then it hits the wall ({', '.join(failing)})"
+                if failing
+                else f"even then it lags ({min(errors):.0f}–{max(errors):.0f} mm) rather than "
+                "hitting the wall"
+            )
         )
-    elif saturated:
-        why = (
-            f"saturation approaches the paper's only with {', '.join(saturated)}, and still no "
-            "wall: the adaptive controller copes with a weak object"
-        )
-    else:
-        why = "none of the one-at-a-time changes tried makes the scrap saturate or fail"
+    if faster:
+        why += f"; faster squares leave saturation at {100 * min(faster):.0f}–{100 * max(faster):.0f} %"
     return {
         "duration_s": duration,
         "seed": 0,
@@ -558,13 +563,22 @@ def plot(study: dict, path: Path) -> None:
             ax.set_title("detumbling vs the controller's model", fontsize=9)
         elif part == "fig6_model_sets":
             names = list(s["by_controller_set"])
-            share = [s["by_controller_set"][n]["share_continuous_shorter"] or np.nan for n in names]
-            ax.bar(names, share, color="tab:blue", label="ours (continuous shorter)")
+            rows = [s["by_controller_set"][n] for n in names]
+            x = np.arange(len(names))
+            for offset, key, colour, label in (
+                (-0.2, "share_continuous_shorter", "tab:blue", "orientation"),
+                (0.2, "position_share_continuous_shorter", "tab:orange", "position"),
+            ):
+                share = [r[key] if r[key] is not None else np.nan for r in rows]
+                ax.bar(x + offset, share, 0.4, color=colour, label=f"ours: {label}")
             ax.axhline(0.5, color="k", ls=":", label="no difference")
+            ax.set_xticks(x, [f"controller on {n}" for n in names], fontsize=8)
             ax.set_ylim(0, 1)
-            ax.set_ylabel("share of poses, orientation path")
+            ax.set_ylabel("share of poses, continuous path shorter")
             ax.set_title(
-                f"§5.2: {s['poses']} poses, {s['sources']} sources, exact world", fontsize=9
+                f"§5.2: {s['poses']} poses, {s['sources']} sources, exact world\n"
+                "(paper: continuous shorter, p < 0.05, both)",
+                fontsize=9,
             )
         elif part == "scrap":
             names = list(s["levels"])
@@ -596,7 +610,8 @@ def plot(study: dict, path: Path) -> None:
             ax.set_xticks(range(len(labels)), labels, rotation=15, fontsize=7)
             ax.set_ylabel("recovery time, s")
             ax.set_title("blackouts: grey all definitions, ◆ median, × faults.py", fontsize=8)
-        ax.legend(fontsize=6)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
