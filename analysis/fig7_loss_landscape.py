@@ -16,7 +16,8 @@ logger at t_{j+1} shows the command held during [t_j, t_{j+1})).
 Two data sources: the simulator's true state (noise-free, Eq. 20 as written, horizon 1) and the
 pose tracker's estimate as the adaptive estimator sees it (after the tracker's window has filled,
 with the scenario's acceleration horizon).  The model is the world's Table 1 set (so the "true"
-radius is the truth of the data); the controller's set is evaluated too and reported.
+radius is the truth of the data; for the exact world, the default, Eq. 1 fitted to physics); the
+controller's set is evaluated too and reported.
 
 This module also holds the helpers the other identification scripts (fig8, fig9) share.
 
@@ -167,17 +168,25 @@ def local_minima(radii, values, refine) -> list[dict]:
 # ---------------------------------------------------------------------------------------------
 
 
-def landscape_scenario(duration_s: float) -> Scenario:
+#: The world's member of the Eq. 1 family: the Table 1 set it obeys, or, for a physical world
+#: (the exact sphere, or its dipole order), Eq. 1 fitted to physics (``wrench_model``).
+WORLD_MODEL_SET = {
+    "exact": "physics_fit",
+    "physics": "physics_fit",
+    "fea": "fea",
+    "experiment": "experiment",
+}
+
+
+def landscape_scenario(duration_s: float, world: str = "exact") -> Scenario:
     """The §5.3 trial: 6-DOF, six sources, wrench controller, known copper sphere."""
     base = load_scenario(SCENARIO)
     sphere = material(base.object.shape.material)
     mass = sphere_mass_matrix_diagonal(base.object.shape.radius, sphere.density)
     # The PD's nominal mass matrix is the known sphere's (the default is the tank's raft); the
     # logs are taken at the control period, Eq. 20's dt.
-    # The world is pinned to Table 1's fea set: the landscape compares the world's and the
-    # controller's member of the Eq. 1 family, which the exact sphere is not.
     text = f"""
-object: {{truth_model: fea}}
+object: {{truth_model: {world}}}
 controller: {{policy: wrench, nominal_mass: {float(mass[0])!r}, nominal_inertia: {float(mass[3])!r}}}
 estimator: {{enabled: false, initial_radius: {float(base.object.shape.radius)!r},
              initial_conductivity: {float(sphere.conductivity)!r}}}
@@ -264,14 +273,14 @@ def plot(path, radii, cases, true_radius):
         ):
             ax = axes[row, column]
             main, other = case["world"], case["controller"]
-            ax.plot(radii, np.log(main[key]), color="tab:blue", lw=2, label="world's Table 1 set")
+            ax.plot(radii, np.log(main[key]), color="tab:blue", lw=2, label="world's Eq. 1 set")
             ax.plot(
                 radii,
                 np.log(other[key]),
                 color="0.55",
                 lw=1,
                 ls="--",
-                label="controller's Table 1 set",
+                label="controller's Eq. 1 set",
             )
             minima = main["acceleration_minima" if row == 0 else "wrench_minima"]
             best = min(minima, key=lambda m: m["loss"])
@@ -310,11 +319,14 @@ def main(argv=None) -> dict:
     parser.add_argument("--quick", action="store_true", help="a 120 s trial and a coarse grid")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
+    parser.add_argument(
+        "--world", default="exact", choices=sorted(WORLD_MODEL_SET), help="object.truth_model"
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (120.0 if args.quick else 600.0)
     points = args.points or (61 if args.quick else 241)
-    scenario = landscape_scenario(duration)
+    scenario = landscape_scenario(duration, args.world)
     true_radius, conductivity = true_parameters(scenario)
     start = time.perf_counter()
     run, logs = run_logged_trial(scenario)
@@ -326,7 +338,7 @@ def main(argv=None) -> dict:
     trial = summarize(scenario, run, logs)
     base_spec = run.sim.stack.estimator.spec
     radii = np.geomspace(*base_spec.radius_bounds, points)
-    world_set = scenario.object.truth_model
+    world_set = WORLD_MODEL_SET[scenario.object.truth_model]
     sources = [
         ("true_state", "simulator's true state, horizon 1 (Eq. 20)", "true_state", 0.0, 1),
         (
@@ -386,6 +398,8 @@ def main(argv=None) -> dict:
             "overrides": "controller.policy wrench, nominal mass = the sphere's, estimator off at the truth",
             "duration_s": duration,
             "control_period_s": scenario.controller.period_s,
+            "world_truth_model": scenario.object.truth_model,
+            "world_model_set": world_set,
             "true_radius_m": true_radius,
             "known_conductivity": conductivity,
             "radii_m": radii.tolist(),

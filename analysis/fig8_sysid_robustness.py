@@ -12,8 +12,9 @@ Here: ``square_copper_tank`` with ``controller.policy: wrench`` and the estimato
 truth, logged at the control period; the data are the pose tracker's estimates (as the estimator
 sees them; rows before the tracker's window has filled are dropped) and the model is the estimator's
 own ``ModelSpec`` (the controller's Table 1 set, raft, drag, Q normalised by the acceleration
-scale, the acceleration horizon).  The world obeys the other Table 1 set, so, as on the rig, the
-model is imperfect.  Newton's method is ``identification.batch_identify`` (projected Gauss-Newton).
+scale, the acceleration horizon).  The world is the exact sphere (``--world``), so, as on the rig,
+the model is imperfect; the "ideal" case fits the noise-free state with the world's member of the
+Eq. 1 family (Eq. 1 fitted to physics for a physical world, ``fig7_loss_landscape.WORLD_MODEL_SET``).  Newton's method is ``identification.batch_identify`` (projected Gauss-Newton).
 The mini-batch is what the estimator holds at ``--minibatch-time``: batch_size windows of the
 acceleration horizon.  The heat maps show ln(ln(loss)) as in the paper.
 
@@ -37,6 +38,7 @@ import numpy as np
 
 from analysis.experiment import DEFAULT_OUT
 from analysis.fig7_loss_landscape import (
+    WORLD_MODEL_SET,
     identification_data_from_logs,
     predicted_accelerations,
     run_logged_trial,
@@ -61,13 +63,11 @@ DEFAULT_PRIOR_WEIGHT = 1e4
 EQUIVALENT_PREDICTION = 0.05
 
 
-def robustness_scenario(duration_s: float) -> Scenario:
+def robustness_scenario(duration_s: float, world: str = "exact") -> Scenario:
     base = load_scenario(SCENARIO)
     radius, conductivity = true_parameters(base)
-    # The world is pinned to Table 1's fea set: its "ideal check" identifies within the Eq. 1
-    # family, which the exact sphere is not a member of.
     text = f"""
-object: {{truth_model: fea}}
+object: {{truth_model: {world}}}
 controller: {{policy: wrench}}
 estimator: {{enabled: false, initial_radius: {radius!r}, initial_conductivity: {conductivity!r}}}
 simulation: {{log_period_s: {float(base.controller.period_s)!r}, duration_s: {duration_s!r}}}
@@ -312,6 +312,9 @@ def main(argv=None) -> dict:
     parser.add_argument("--minibatch-time", type=float, default=None, help="mini-batch start, s")
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     parser.add_argument("--seed", type=int, default=0, help="of the random starts")
+    parser.add_argument(
+        "--world", default="exact", choices=sorted(WORLD_MODEL_SET), help="object.truth_model"
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (300.0 if args.quick else 2400.0)
@@ -321,7 +324,7 @@ def main(argv=None) -> dict:
         args.minibatch_time if args.minibatch_time is not None else min(1200.0, 0.5 * duration)
     )
 
-    scenario = robustness_scenario(duration)
+    scenario = robustness_scenario(duration, args.world)
     truth = true_parameters(scenario)
     clock = time.perf_counter()
     run, logs = run_logged_trial(scenario)
@@ -329,7 +332,9 @@ def main(argv=None) -> dict:
         f"trial: {run.end_time:.0f} s simulated in {time.perf_counter() - clock:.1f} s", flush=True
     )
     spec = run.sim.stack.estimator.spec
-    world_spec = dataclasses.replace(spec, coefficients=scenario.object.truth_model)
+    world_spec = dataclasses.replace(
+        spec, coefficients=WORLD_MODEL_SET[scenario.object.truth_model]
+    )
     warm_up = max(scenario.sensing.tracker_window_s, scenario.estimator.start_time_s)
     tracked = identification_data_from_logs(logs, scenario, start_time_s=warm_up)
     clean = identification_data_from_logs(

@@ -29,6 +29,7 @@ SCRIPTS = (
     ("fig7_loss_landscape", False, []),
     ("fig8_sysid_robustness", False, []),
     ("fig9_adaptive_spheres", True, []),
+    ("reexamine_identification", True, []),
     ("fig13_sources_6dof", True, []),
     ("fig14_nonspherical", True, []),
     # The full §5.8 run compares against the §5.7 run just made in the same folder.

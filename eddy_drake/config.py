@@ -44,7 +44,7 @@ from eddy_drake.object_wrench import TRUTH_MODELS as WORLD_TRUTH_MODELS
 from eddy_drake.object_wrench import exact_unavailable_reason, fem_only_reason
 from eddy_drake.objects import MATERIALS
 from eddy_drake.shapes import IRON_INSERT_NAMES
-from eddy_drake.wrench_model import TABLE_1
+from eddy_drake.wrench_model import COEFFICIENT_SETS
 
 
 class ScenarioError(ValueError):
@@ -581,7 +581,8 @@ class SensingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    coefficients: str = "experiment"  # the controller's Table 1 set (the truth defaults to "exact")
+    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact")
+    coefficients: str = "experiment"
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
     # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
@@ -602,7 +603,7 @@ class ControllerConfig:
     def check(self, where: str) -> None:
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
-        _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))
+        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS))
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
         _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
         for name in (

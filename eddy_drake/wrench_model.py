@@ -30,6 +30,7 @@ sense of rotation (i_theta = -omega_hat at 90 deg).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,15 +110,60 @@ _MAX_LOG_MAGNITUDE = 700.0
 _MIN_SKIN_PARAMETER = 1e-300
 
 
+#: X range of the ``physics_fit`` set: the tank's 2 cm spheres (titanium X = 0.018 ... copper 0.44)
+#: with margin.  Eq. 1's form cannot follow physics over decades (it tends to 0 faster than X^2
+#: below, and rises without bound above), so a wider range fits the tank's objects worse.
+PHYSICS_FIT_SKIN_RANGE = (0.01, 3.0)
+#: Every name ``coefficient_set`` accepts: Table 1's two sets and Eq. 1 fitted to physics.
+COEFFICIENT_SETS = (*TABLE_1, "physics_fit")
+
+
+@functools.cache
+def physics_fit_coefficients() -> CanonicalCoefficients:
+    """Eq. 1's c0..c3 fitted (least squares in log magnitude) to the dipole-order physics model.
+
+    The physics model's canonical magnitudes scale exactly as (rho/r)^-7 r^-4 (forces) and
+    (rho/r)^-6 r^-3 (torques), Table 1's c4 and c5, so they depend on X alone after that scaling;
+    c0..c3 of each component are fitted to ln of the scaled magnitude over 61 log-spaced X in
+    ``PHYSICS_FIT_SKIN_RANGE``, starting from the experiment set.  A controller or estimator with
+    this set is "matched" to a physical world in the way the paper's models are to theirs.
+    """
+    from scipy.optimize import least_squares
+
+    from eddy_drake import physics_model  # imports this module
+
+    radius, frequency, ratio = 0.02, 15.0, 5.0
+    skin = np.geomspace(*PHYSICS_FIT_SKIN_RANGE, 61)
+    physics = physics_model.canonical_magnitudes(
+        1.0, ratio * radius, radius, skin / (MU0 * frequency * radius**2), frequency_hz=frequency
+    )
+    start = TABLE_1["experiment"]
+    rows = []
+    for k in range(len(COMPONENTS)):
+        c4, c5 = float(start.c4[k]), float(start.c5[k])
+        target = np.log(physics[:, k] / MU0) + c4 * np.log(ratio) + c5 * np.log(radius)
+
+        def residual(p, target=target):
+            return p[1] * skin ** p[2] * np.log(p[0] * skin) + p[3] * LN10 - target
+
+        guess = np.array([start.c0[k], start.c1[k], start.c2[k], start.c3[k]])
+        fit = least_squares(residual, guess, x_scale=np.abs(guess))
+        rows.append((*fit.x, c4, c5))
+    return _table("physics_fit", rows)
+
+
 def coefficient_set(coefficients: str | CanonicalCoefficients) -> CanonicalCoefficients:
-    """Looks up a Table 1 set by name ("fea" or "experiment"); ValueError names the field."""
+    """Looks up a set by name (Table 1's "fea" or "experiment", or "physics_fit",
+    ``physics_fit_coefficients``); ValueError names the field."""
     if isinstance(coefficients, CanonicalCoefficients):
         return coefficients
+    if coefficients == "physics_fit":
+        return physics_fit_coefficients()
     try:
         return TABLE_1[coefficients]
     except (KeyError, TypeError):
         raise ValueError(
-            f"coefficients: must be one of {sorted(TABLE_1)} (got {coefficients!r})"
+            f"coefficients: must be one of {sorted(COEFFICIENT_SETS)} (got {coefficients!r})"
         ) from None
 
 
