@@ -9,6 +9,7 @@ A row whose JSON is missing is left out.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 RESULTS = Path("analysis") / "results"
@@ -36,6 +37,15 @@ def _pct(fraction: float) -> str:
 
 def _mm(metres: float) -> str:
     return f"{1e3 * metres:.1f} mm"
+
+
+def _weight(value) -> str:
+    """A prior weight: 0 as "none", a power of ten as 1eN."""
+    value = float(value)
+    if value == 0.0:
+        return "none"
+    exponent = round(math.log10(value))
+    return f"1e{exponent}" if math.isclose(value, 10.0**exponent) else f"{value:g}"
 
 
 def _range(values, fmt) -> str:
@@ -82,7 +92,8 @@ def _fig7(results_dir: Path) -> list[dict]:
         else ""
     )
     ours = (
-        f"true r = {_mm(truth)}; exact world, the controller's experiment set: L_a's minimum at "
+        f"true r = {_mm(truth)}; {fig7['settings']['world_truth_model']} world, the controller's "
+        f"{controller['coefficients']} set: L_a's minimum at "
         f"{_mm(controller['acceleration_global_minimum_m'])} on the true state "
         f"({len(controller['acceleration_minima'])} minimum) and "
         f"{_mm(tracker['acceleration_global_minimum_m'])} on the tracker's data; L_w's at "
@@ -157,12 +168,20 @@ def _fig8(results_dir: Path) -> list[dict]:
         else ""
     )
     ours = (
-        f"exact world, 100 starts, 2400 s: {_pct(estimator['fraction_in_global_minimum_region'])} "
+        f"{fig8['settings']['world_truth_model']} world, {len(fig8['settings']['starts'])} starts, "
+        f"{fig8['settings']['duration_s']:.0f} s: {_pct(estimator['fraction_in_global_minimum_region'])} "
         f"reach the optimum's region with the tracker's data and the estimator's model, "
         f"{_pct(ideal['fraction_in_global_minimum_region'])} "
         f"with noise-free data and Eq. 1 fitted to physics. Sensitivity ({starts} starts, 1200 s): "
         f"default {_pct(default['default']['fraction_in_optimum_region'])}; {spread}; 100 % in "
         f"{len(full)}/{len(every)} settings{basin}"
+    )
+    prior = fig8["cases"]["estimator"]["panels"]["minibatch_prior"]["clusters"]
+    ours += (
+        f"; on the mini-batch with the {_weight(fig8['settings']['prior_weight_used'])} prior "
+        f"(Fig. 8c) the {len(fig8['settings']['starts'])} starts end in {len(prior)} cluster{'s' if len(prior) > 1 else ''}, as the paper's"
+        if len(prior) == 1
+        else f"; with the prior (Fig. 8c) {len(prior)} clusters remain"
     )
     reproduced = estimator["fraction_in_global_minimum_region"] >= 1.0
     return [
@@ -171,11 +190,16 @@ def _fig8(results_dir: Path) -> list[dict]:
             "paper": study["paper"],
             "ours": ours,
             "verdict": "agrees" if reproduced else "differs",
-            "why": "a genuine second basin of L_a at large r, low σ, on the same X = σμ0ωr² as the "
-            "optimum: at fixed X the force and the sphere's mass both scale as r³, so without the "
-            "raft linear acceleration fixes X alone (a valley, every start equivalent); the raft's "
-            "fixed mass and the angular term (inertia ∝ r⁵) split the valley into two basins. The "
-            "paper's 'all converge' is reproduced with angular weight 0 or without the raft",
+            "why": "a genuine second basin of L_a at large r, low σ, at nearly the optimum's "
+            "X = σμ0ωr²: at fixed X the force and the sphere's mass both scale as r³, so without "
+            "the raft linear acceleration fixes X alone (a valley: every start equivalent); the "
+            "raft's fixed mass and the angular term (inertia ∝ r⁵) split the valley into two "
+            "basins. The paper's 'all converge' is reproduced without the raft "
+            f"({_pct(share('default', 'no_raft_in_model'))}) and nearly with angular weight 0 "
+            f"({_pct(share('default', 'angular_weight_0'))}); the world and the noise level do not "
+            "remove the basin, but a noise-free sensor gives a different (smoother) trial whose "
+            f"data have none ({_pct(share('noise_free_sensor', 'clean_physics_fit'))} even "
+            "noise-free): the basin is a property of the trial's excitation",
             "sources": [_source("fig8_sysid_robustness.json"), _source("reexam_basin.json")],
         }
     ]
@@ -211,7 +235,7 @@ def _fig9(results_dir: Path) -> list[dict]:
             "lowest position and orientation errors; the no-prior wrench controller failed all 3 "
             "copper trials",
             "ours": f"exact world, 3 seeds × {fig9['settings']['duration_s']:.0f} s, prior weight "
-            f"{fig9['settings']['prior_weight']:g}: copper inverse dynamics + prior "
+            f"{_weight(fig9['settings']['prior_weight'])}: copper inverse dynamics + prior "
             f"{_cell(g['inverse_dynamics_prior/copper'])}, wrench + prior "
             f"{_cell(g['wrench_prior/copper'])}, wrench without prior "
             f"{_cell(g['wrench_no_prior/copper'])}; aluminium "
@@ -261,6 +285,19 @@ def _fig10(results_dir: Path) -> list[dict]:
         f"leads in position in {len(pos_lead)}/{len(cases)} settings, in orientation in "
         f"{len(ori_lead)}/{len(cases)}"
     )
+    fea_world = cases.get("world_fea")
+    reversal = (
+        f" (this study's fea-world row: {pair('world_fea')})" if fea_world is not None else ""
+    )
+    why = (
+        "the earlier reversal came from a fea world against an experiment controller"
+        f"{reversal}: Table 1's two sets disagree more "
+        "with each other than the experiment set does with physics. On a physical world Pham's "
+        f"discrete model keeps a small position lead ({len(cases) - len(pos_lead)}/{len(cases)} "
+        "settings), the continuous model leads in orientation "
+        f"({len(ori_lead)}/{len(cases)}), with less saturation; a controller set matched to "
+        "physics (physics_fit) helps both"
+    )
     position = cont["mean_position_error_mm"] < pham["mean_position_error_mm"]
     orientation = cont["mean_orientation_error_deg"] < pham["mean_orientation_error_deg"]
     verdict = "agrees" if position and orientation else ("partly" if orientation else "differs")
@@ -270,10 +307,7 @@ def _fig10(results_dir: Path) -> list[dict]:
             "paper": study["paper"],
             "ours": ours,
             "verdict": verdict,
-            "why": "the earlier 3.3 vs 1.2 mm reversal came from a fea world against an experiment "
-            "controller (Table 1's sets disagree more with each other than experiment does with "
-            "physics); on a physical world the two models are within ~10 % in position, and the "
-            "continuous model's orientation lead holds in every world, set and gain tried",
+            "why": why,
             "sources": [_source("fig9_adaptive_spheres.json"), _source("reexam_known.json")],
         }
     ]
@@ -288,7 +322,7 @@ def _prior(results_dir: Path) -> list[dict]:
     def series(policy):
         entries = sorted(cases.get(policy, {}).items(), key=lambda kv: float(kv[0]))
         return ", ".join(
-            f"{'none' if float(w) == 0 else w} {m['mean_position_error_mm']:.1f}"
+            f"{_weight(w)} {m['mean_position_error_mm']:.1f}"
             + ("" if m["completed"] else " (wall)")
             for w, m in entries
         )
@@ -302,6 +336,12 @@ def _prior(results_dir: Path) -> list[dict]:
         firm["mean_position_error_mm"] < none["mean_position_error_mm"]
     )
     no_prior_fails = not none["completed"]
+    inverse = cases.get("inverse_dynamics", {})
+    best_id = (
+        _weight(min(inverse, key=lambda w: inverse[w]["mean_position_error_mm"]))
+        if inverse
+        else "–"
+    )
     ours = (
         f"exact world, copper, 1 seed × {study['settings']['duration_s']:.0f} s; position error "
         f"(mm) by prior weight: wrench {series('wrench')}; inverse dynamics "
@@ -318,10 +358,13 @@ def _prior(results_dir: Path) -> list[dict]:
             "paper": study["paper"],
             "ours": ours,
             "verdict": verdict,
-            "why": "Eq. 25's weight is unstated. A firm prior holds r near λ_p = 0.05 m, where the "
-            "wrench policy (Eq. 17, w(λ) only) over-predicts the wrench and under-commands; the "
-            "inverse-dynamics policy needs only w/M, right along the ridge, so the same prior "
-            "helps it. Our no-prior fits wander but the PD and drag keep the raft off the walls",
+            "why": "Eq. 25's weight is unstated and decides the order. A firm prior holds r near "
+            "λ_p = 0.05 m, where the wrench policy (Eq. 17, w(λ) only) over-predicts the wrench "
+            f"and under-commands (saturation {_pct(none['saturation_fraction'])} without the "
+            f"prior, {_pct(firm['saturation_fraction']) if firm else '–'} at weight 1e4); the "
+            "inverse-dynamics policy needs only w/M, right along the (r, σ) ridge, so the same "
+            f"prior helps it (best weight {best_id}). Our no-prior fits wander, but the PD and the "
+            "water's drag keep the raft off the walls",
             "sources": [_source("reexam_prior.json")],
         }
     ]
@@ -349,16 +392,39 @@ def _low_x(results_dir: Path) -> list[dict]:
         f"{study['settings']['duration_s']:.0f} s: exact world {cell(default)}; {listed}; "
         f"spread {min(errors):.1f}–{max(errors):.1f} mm"
     )
+    matched = cases.get("controller_physics_fit")
+    remedy = (
+        f"; a controller set fitted to physics (physics_fit) drops it to "
+        f"{_pct(matched['saturation_fraction'])} and tracks at "
+        f"{matched['mean_position_error_mm']:.1f} mm"
+        if matched
+        else ""
+    )
+    physical = [cases[k] for k in ("default", "world_physics") if k in cases]
+    empirical = [cases[k] for k in ("world_fea", "world_experiment") if k in cases]
+    tracks = (
+        max(m["mean_position_error_mm"] for m in physical)
+        < min(m["mean_position_error_mm"] for m in empirical)
+        if physical and empirical
+        else False
+    )
     return [
         {
             "section": "5.4–5.5 / low-X object (titanium)",
             "paper": study["paper"],
             "ours": ours,
             "verdict": "partly",
-            "why": "below X ≈ 0.03 Eq. 1 collapses far faster than physics (f ∝ X², τ ∝ X), so "
-            "the controller's set under-predicts the physical wrench and the world decides the "
-            "result: a world obeying Eq. 1 itself (fea, experiment) barely moves the sphere, a "
-            "physical one does",
+            "why": "below X ≈ 0.03 Eq. 1 (both Table 1 sets) collapses far faster than physics "
+            "(f ∝ X², τ ∝ X), so the experiment-set controller under-predicts the wrench and "
+            f"saturates ({_pct(default['saturation_fraction'])} on the exact world); whether it "
+            "still tracks is the world's choice: "
+            + (
+                "a physical world (exact, physics) delivers the wrench, a world obeying Eq. 1 "
+                "(fea, experiment) does not"
+                if tracks
+                else "the worlds do not split into physical and Eq. 1 ones"
+            )
+            + remedy,
             "sources": [_source("reexam_low_x.json")],
         }
     ]
