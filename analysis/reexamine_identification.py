@@ -547,14 +547,14 @@ def summarize(study: str, trials: list[dict]) -> dict:
 #: What the paper states for each study (its numbers; no measured value of ours is typed here).
 PAPER = {
     "landscape": "L_a has a single minimum, at the true radius r = 0.02 m; L_w's global minimum is "
-    "at r -> 0 (Fig. 7)",
+    "at r → 0, its gradient pointing there over a wide region (Fig. 7)",
     "basin": "all 100 random starts reach the global minimum (Fig. 8a)",
     "known": "the continuous model (Cu known object, wrench) tracks better than Pham 2021's "
     "discrete model (Fig. 10)",
-    "prior": "without the prior the wrench controller's r or sigma reach a lower bound and all three "
+    "prior": "without the prior the wrench controller's r or σ reach a lower bound and all three "
     "copper trials hit a wall; the prior improves the wrench controller (§5.5)",
-    "low_x": "the identification box sigma in [2e6, 8e7] S/m spans common metals (§5.4); no "
-    "low-X object is manipulated",
+    "low_x": "the identification box σ ∈ [2e6, 8e7] S/m spans common metals (§5.4); no low-X "
+    "object (X = σμ0ωr² < 0.03) is manipulated",
 }
 
 
@@ -763,6 +763,13 @@ def main(argv=None) -> dict:
                 "quick": bool(args.quick),
                 "trials": len(trials),
                 "wall_time_s": time.perf_counter() - clock,
+                # the trials' own wall times (this run may have reused them from the sweep folder)
+                "trial_wall_time_s_total": float(
+                    sum(
+                        t.get("wall_time_s") or t.get("timing", {}).get("wall_time_s") or 0.0
+                        for t in results
+                    )
+                ),
             },
             "paper": PAPER[study],
             **summarize(study, results),

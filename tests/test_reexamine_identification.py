@@ -175,3 +175,16 @@ def test_findings_rows_are_well_formed_and_follow_the_json(tmp_path):
     assert "5.4–5.5 / low-X object (titanium)" not in {
         r["section"] for r in findings_identification.findings(tmp_path)
     }
+
+
+def test_fig7_and_fig8_scenarios_take_the_world_and_default_to_the_exact_sphere():
+    from analysis import fig7_loss_landscape, fig8_sysid_robustness
+
+    assert fig7_loss_landscape.landscape_scenario(10.0).object.truth_model == "exact"
+    assert fig7_loss_landscape.landscape_scenario(10.0, "fea").object.truth_model == "fea"
+    assert (
+        fig8_sysid_robustness.robustness_scenario(10.0, "physics").object.truth_model == "physics"
+    )
+    # The "ideal" identification of a physical world uses Eq. 1 fitted to physics.
+    assert fig7_loss_landscape.WORLD_MODEL_SET["exact"] == "physics_fit"
+    assert fig7_loss_landscape.WORLD_MODEL_SET["fea"] == "fea"
