@@ -7,6 +7,7 @@ eddy-drake replay VIDEO [--scenario S] [--scenario-text YAML] --out DIR [--meshc
 eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
 eddy-drake sweep DIR --report
 eddy-drake reproduce [--quick] --out DIR
+eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
 
 Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
 stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
@@ -21,7 +22,7 @@ import math
 import sys
 from pathlib import Path
 
-from diagrams import sweep_cli
+from diagrams import place, sweep_cli
 from eddy_drake.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -173,6 +174,7 @@ def main(argv=None) -> int:
     replay.add_argument("--out", required=True)
     _add_view_arguments(replay)
     sweep_cli.add_parsers(sub)
+    place.add_parser(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -191,6 +193,8 @@ def main(argv=None) -> int:
             return _replay(args)
         if args.command in ("sweep", "reproduce"):
             return sweep_cli.run(args)
+        if args.command == "place":
+            return place.run(args)
     except (ScenarioError, UserError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2

@@ -14,7 +14,7 @@ command within the limits produces (the other components free):
   the maximum over the sphere is a trust-region problem with no duality gap:
   max_|w|=1 w^T Q w + b . w = min_{l >= lambda_max(Q)} l + b^T (l I - Q)^-1 b / 4, a convex 1-D
   minimisation solved by bisection (the hard case, b orthogonal to Q's top eigenvector, included).
-  The quadratic is fitted exactly from the model at 18 axes.
+  The quadratic is fitted exactly from the model at the icosahedron's 12 vertices.
 * superposition (the paper's §6): every source's phasor at once within the per-source dipole cap,
   the largest e . w = max x^T S_e x over the bounds, S_e = sum_k e_k P_k (``superposition``'s real
   block form): solved by ``superposition_kernels.solve_hybrid`` as the least-squares problem of an
@@ -28,6 +28,9 @@ smallest over its directions.
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 
 from eddy_drake import physics_model, superposition_kernels, wrench_model
@@ -150,15 +153,16 @@ def one_at_a_time(
     return (max_dipole**2 * best).reshape(spheres.shape[:-1] + (len(directions),))
 
 
-# The 18 axes +-e_i and +-(e_i +- e_j)/sqrt 2 determine a quadratic on the sphere exactly.
+# The 12 vertices of the icosahedron determine a quadratic on the sphere exactly: their 6 axes are
+# equiangular lines (unisolvent for the quadratic form), the antipodal pairs give the linear part.
 def _fit_axes() -> np.ndarray:
-    axes = [np.eye(3), -np.eye(3)]
-    for i, j in ((0, 1), (0, 2), (1, 2)):
-        for s in (1.0, -1.0):
-            v = np.zeros(3)
-            v[i], v[j] = 1.0, s
-            axes += [v[None] / np.sqrt(2), -v[None] / np.sqrt(2)]
-    return np.vstack(axes)
+    phi = 0.5 * (1 + np.sqrt(5.0))
+    vertices = []
+    for a in (1.0, -1.0):
+        for b in (phi, -phi):
+            vertices += [(0.0, a, b), (a, b, 0.0), (b, 0.0, a)]
+    vertices = np.array(vertices)
+    return vertices / np.linalg.norm(vertices, axis=1, keepdims=True)
 
 
 _FIT_AXES = _fit_axes()
@@ -172,7 +176,7 @@ def _quadratic_features(w):
     return np.stack([one, x, y, z, x * x - z * z, y * y - z * z, x * y, x * z, y * z], axis=-1)
 
 
-_FIT = np.linalg.pinv(_quadratic_features(_FIT_AXES))  # (9, 18)
+_FIT = np.linalg.pinv(_quadratic_features(_FIT_AXES))  # (9, 12)
 
 
 def _quadratic_of(coefficients):
@@ -187,7 +191,75 @@ def _quadratic_of(coefficients):
     return q, np.stack([bx, by, bz], axis=-1), c0
 
 
-def sphere_maximum(q, b, c=0.0, *, iterations: int = 100) -> np.ndarray:
+@numba.njit(cache=True)
+def _sphere_maxima(q, b, iterations, out):
+    """max over unit w of w^T Q w + b . w per row (``sphere_maximum``): a cyclic Jacobi
+    eigensolver of the 3 x 3 Q, then the trust-region dual by bisection, in units of the row's own
+    scale (unit-dipole wrenches are ~1e-10: their squares would underflow)."""
+    a = np.empty((3, 3))
+    v = np.empty((3, 3))
+    lam = np.empty(3)
+    c2 = np.empty(3)
+    for n in range(q.shape[0]):
+        scale = 0.0
+        for i in range(3):
+            scale = max(scale, abs(b[n, i]))
+            for j in range(3):
+                scale = max(scale, abs(q[n, i, j]))
+        if scale == 0.0:
+            out[n] = 0.0
+            continue
+        for i in range(3):
+            for j in range(3):
+                a[i, j] = 0.5 * (q[n, i, j] + q[n, j, i]) / scale
+                v[i, j] = 1.0 if i == j else 0.0
+        for _ in range(20):
+            off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+            if off < 1e-30:
+                break
+            for p, r in ((0, 1), (0, 2), (1, 2)):
+                if a[p, r] == 0.0:
+                    continue
+                theta = 0.5 * (a[r, r] - a[p, p]) / a[p, r]
+                t = (1.0 if theta >= 0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(3):  # A <- J^T A J, V <- V J
+                    akp, akr = a[k, p], a[k, r]
+                    a[k, p], a[k, r] = c * akp - s * akr, s * akp + c * akr
+                for k in range(3):
+                    apk, ark = a[p, k], a[r, k]
+                    a[p, k], a[r, k] = c * apk - s * ark, s * apk + c * ark
+                for k in range(3):
+                    vkp, vkr = v[k, p], v[k, r]
+                    v[k, p], v[k, r] = c * vkp - s * vkr, s * vkp + c * vkr
+        top = max(a[0, 0], max(a[1, 1], a[2, 2]))
+        total = 0.0
+        for i in range(3):
+            lam[i] = top - a[i, i]  # the gaps, >= 0
+            projection = (v[0, i] * b[n, 0] + v[1, i] * b[n, 1] + v[2, i] * b[n, 2]) / scale
+            c2[i] = 0.25 * projection * projection
+            total += c2[i]
+        lo, hi = 0.0, math.sqrt(total) + 1e-12
+        for _ in range(iterations):
+            t = 0.5 * (lo + hi)
+            slope = 1.0
+            for i in range(3):
+                if c2[i] > 0.0:
+                    d = t + lam[i]
+                    slope -= c2[i] / (d * d)
+            if slope > 0.0:
+                hi = t
+            else:
+                lo = t
+        value = top + hi
+        for i in range(3):
+            if c2[i] > 0.0:
+                value += c2[i] / (hi + lam[i])
+        out[n] = value * scale
+
+
+def sphere_maximum(q, b, c=0.0, *, iterations: int = 64) -> np.ndarray:
     """max over unit w of c + w^T Q w + b . w, broadcasting over leading axes (exact, no gap).
 
     The trust-region dual: min over l >= lambda_max(Q) of l + sum_i b_i'^2 / (4 (l - q_i)) in Q's
@@ -197,24 +269,16 @@ def sphere_maximum(q, b, c=0.0, *, iterations: int = 100) -> np.ndarray:
     """
     q = np.asarray(q, dtype=float)
     b = np.asarray(b, dtype=float)
-    eigenvalues, vectors = np.linalg.eigh(q)
-    top = eigenvalues[..., -1:]
-    gap = top - eigenvalues  # >= 0
-    b2 = np.square(np.einsum("...ji,...j->...i", vectors, b)) / 4.0
-    lo = np.zeros(top.shape)
-    hi = np.sqrt(b2.sum(axis=-1, keepdims=True)) + 1e-300
-    for _ in range(iterations):
-        t = 0.5 * (lo + hi)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            ratio = np.where(b2 > 0, b2 / np.square(t + gap), 0.0)
-        slope = 1.0 - ratio.sum(axis=-1, keepdims=True)
-        rising = slope > 0
-        hi = np.where(rising, t, hi)
-        lo = np.where(rising, lo, t)
-    t = hi
-    denominator = t + gap
-    terms = np.where(b2 > 0, b2 / np.where(denominator > 0, denominator, 1.0), 0.0)
-    return (top + t + terms.sum(axis=-1, keepdims=True))[..., 0] + c
+    shape = np.broadcast_shapes(q.shape[:-2], b.shape[:-1])
+    rows = int(np.prod(shape, dtype=int))
+    out = np.empty(rows)
+    _sphere_maxima(
+        np.require(np.broadcast_to(q, shape + (3, 3)).reshape(rows, 3, 3), float, ["C", "W"]),
+        np.require(np.broadcast_to(b, shape + (3,)).reshape(rows, 3), float, ["C", "W"]),
+        int(iterations),
+        out,
+    )
+    return out.reshape(shape) + c
 
 
 def one_source_quadratics(
@@ -229,7 +293,7 @@ def one_source_quadratics(
     )
     rho = spheres[..., None, None, :] - sources[:, None, :]  # (..., n, 1, 3)
     unit = _one_source_wrench(model, rho, _FIT_AXES, radius, conductivity, frequency_hz)
-    values = unit @ directions.T  # (..., n, 18, d)
+    values = unit @ directions.T  # (..., n, 12, d)
     coefficients = np.einsum("fa,...ad->...df", _FIT, values)  # (..., n, d, 9)
     return _quadratic_of(coefficients)
 
@@ -292,6 +356,22 @@ def superposition_authority(matrices, directions, starts, *, max_dipole) -> np.n
         x = superposition_kernels.project(x, count)
         values.append(float(x @ p[0] @ x) * scale)
     return np.array(values)
+
+
+def superposition_lower_bound(matrices, directions, *, max_dipole) -> np.ndarray:
+    """A cheap lower bound of the superposition authority, (d,): the leading eigenvector x of each
+    S_e scaled into the per-source cap (every 3 x 2 block [Re M_i, Im M_i] of spectral norm <= 1,
+    the peak dipole over the cycle <= m_max), cap^2 x^T S_e x.  It is one feasible command, so it
+    never exceeds the true authority; ``one_at_a_time_exact`` is another, take the larger."""
+    cap = float(as_positive_array("max_dipole", max_dipole))
+    count = matrices.shape[1] // 3
+    real = _real_block_form(np.asarray(matrices))  # (6, 6n, 6n)
+    forms = np.einsum("dk,kab->dab", np.asarray(directions, dtype=float), real)
+    eigenvalues, vectors = np.linalg.eigh(forms)
+    top, vector = eigenvalues[:, -1], vectors[:, :, -1]  # (d,), (d, 6n)
+    blocks = vector.reshape(len(forms), count, 2, 3).transpose(0, 1, 3, 2)  # (d, n, 3, 2)
+    peak = np.linalg.norm(blocks, ord=2, axis=(-2, -1)).max(axis=1)
+    return cap * cap * top / np.square(peak)
 
 
 def seed_maker(rng):

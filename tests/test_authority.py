@@ -101,3 +101,25 @@ def test_errors_name_the_argument():
         authority.torque_directions("tank3")
     with pytest.raises(ValueError, match="spheres"):
         authority.one_at_a_time(np.zeros((1, 3)), np.ones(2), np.eye(6), **KW)
+
+
+def test_superposition_lower_bound_is_a_feasible_commands_wrench():
+    """The bound is the wrench of a phasor command within the cap: rebuild that command from the
+    eigenvector, check its peak dipole over the cycle, and its e . w by the model's quadratic form."""
+    positions = np.array([[0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0.02]])
+    sphere = np.array([0.01, -0.005, 0.0])
+    matrices = sp.DipoleOrderModel(positions, RADIUS, CONDUCTIVITY).wrench_matrices(sphere)
+    force, torque = authority.wrench_directions("6dof")
+    directions = np.vstack([force[::3], torque[::2]])
+    bound = authority.superposition_lower_bound(matrices, directions, max_dipole=M_MAX)
+    real = np.einsum("dk,kab->dab", directions, authority._real_block_form(matrices))
+    times = np.linspace(0, 1, 721)[:, None]
+    for e, form, value in zip(directions, real, bound, strict=True):
+        x = np.linalg.eigh(form)[1][:, -1].reshape(3, 2, 3)
+        phasors = x[:, 0] + 1j * x[:, 1]
+        dipoles = np.real(phasors[None] * np.exp(2j * np.pi * times)[..., None])  # (t, n, 3)
+        phasors *= M_MAX / np.linalg.norm(dipoles, axis=-1).max()
+        wrench = sp.quadratic_wrench(matrices, phasors.reshape(-1))
+        assert e @ wrench == pytest.approx(value, rel=1e-4)
+    one = authority.one_at_a_time_exact(positions, sphere, directions, **KW)
+    assert np.any(bound > one)  # coherent fields beat one source somewhere
