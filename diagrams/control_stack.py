@@ -12,6 +12,12 @@ caller connects: the tracker's ``measured_pose`` input and the driver's outputs.
 ``connect_control_stack(builder, station, stack)`` connects them to the ports of a station
 (``diagrams.station.MakeEddyStation``), and to nothing else: nothing here knows whether the station
 simulates the world or talks to the rig.
+
+``controller.actuation: superposition`` (§6): the controller solves over every source's phasor and
+writes ``phasor_command``, which a ``PhasorOmnimagnetDriver`` turns into limited ``dipole_phasors``
+(to the station's port of that name) and the coil currents; the estimator identifies from the same
+phasors.  The one-source driver stays wired to the controller's ``command``, which is then always
+invalid, so the station's ``dipole_commands`` carry zero field.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from eddy_drake.dynamics import PAPER_DRAG
 from eddy_drake.identification import ModelSpec, OnlineOptions
 from systems.adaptive_estimator import AdaptiveEstimator
 from systems.omnimagnet_driver import OmnimagnetDriver
+from systems.phasor_omnimagnet_driver import PhasorOmnimagnetDriver
 from systems.pose_tracker import PoseTracker
 from systems.reference_trajectory import ReferenceTrajectorySource
 from systems.wrench_inverse_controller import WrenchInverseController
@@ -48,6 +55,8 @@ class ControlStack:
     measured_pose_input: InputPort
     dipole_commands_output: OutputPort
     coil_currents_output: OutputPort
+    phasor_driver: PhasorOmnimagnetDriver | None = None
+    dipole_phasors_output: OutputPort | None = None
 
 
 def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlStack:
@@ -55,6 +64,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     planar = scenario_build.is_planar(scenario)
     layout = scenario_build.source_layout(scenario)
     ctl = scenario.controller
+    superposed = ctl.actuation == "superposition"
     est = scenario.estimator
     sensing = scenario.sensing
     src = scenario.sources
@@ -109,6 +119,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             planar=planar,
             drag=tank_drag if ctl.compensate_drag else None,
             orientation_mode=ctl.orientation_mode,
+            actuation=ctl.actuation,
         ),
     )
     spec = ModelSpec(
@@ -139,6 +150,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             batch_size=est.batch_size,
             enabled=est.enabled,
             start_time_s=est.start_time_s,
+            phasor_sources=superposed,
+            frequency_hz=src.frequency_hz,
         ),
     )
     driver = builder.AddNamedSystem(
@@ -163,6 +176,24 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     )
     builder.Connect(controller.GetOutputPort("command"), estimator.GetInputPort("command"))
     builder.Connect(controller.GetOutputPort("command"), driver.GetInputPort("command"))
+    phasor_driver = None
+    currents = driver.GetOutputPort("coil_currents")
+    if superposed:
+        phasor_driver = builder.AddNamedSystem(
+            "phasor_omnimagnet_driver",
+            PhasorOmnimagnetDriver(
+                layout,
+                scenario_build.omnimagnet_limits(scenario),
+                watchdog_timeout_s=src.watchdog_timeout_s,
+            ),
+        )
+        builder.Connect(
+            controller.GetOutputPort("phasor_command"), phasor_driver.GetInputPort("phasor_command")
+        )
+        builder.Connect(
+            controller.GetOutputPort("phasor_command"), estimator.GetInputPort("phasor_command")
+        )
+        currents = phasor_driver.GetOutputPort("coil_currents")
     return ControlStack(
         reference=reference,
         tracker=tracker,
@@ -171,7 +202,11 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         driver=driver,
         measured_pose_input=tracker.GetInputPort("measured_pose"),
         dipole_commands_output=driver.GetOutputPort("dipole_commands"),
-        coil_currents_output=driver.GetOutputPort("coil_currents"),
+        coil_currents_output=currents,
+        phasor_driver=phasor_driver,
+        dipole_phasors_output=(
+            None if phasor_driver is None else phasor_driver.GetOutputPort("dipole_phasors")
+        ),
     )
 
 
@@ -181,3 +216,10 @@ def connect_control_stack(builder: DiagramBuilder, station: Diagram, stack: Cont
     builder.Connect(station.GetOutputPort("measured_pose"), stack.measured_pose_input)
     builder.Connect(stack.dipole_commands_output, station.GetInputPort("dipole_commands"))
     builder.Connect(stack.coil_currents_output, station.GetInputPort("coil_currents"))
+    if stack.dipole_phasors_output is not None:
+        if not station.HasInputPort("dipole_phasors"):
+            raise ValueError(
+                "controller.actuation: the control stack drives phasors (superposition) but the "
+                "station has no dipole_phasors port (build both from the same scenario)"
+            )
+        builder.Connect(stack.dipole_phasors_output, station.GetInputPort("dipole_phasors"))

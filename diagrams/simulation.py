@@ -7,6 +7,10 @@ off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth mo
 is physics (the exact multipole sphere, ``eddy_drake.exact``) while the controller keeps the paper's
 fitted model (Table 1 "experiment"), as a rig would.
 
+With ``controller.actuation: superposition`` the station's world superposes every source's
+phasor and the stack drives it through the phasor driver (``diagrams.control_stack``); the logs then
+also hold ``phasor_command`` and the applied ``dipole_phasors``.
+
 ``meshcat`` adds the 3D view (the station's geometry, the reference ghost and the dipole axes).
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
 ``diagrams.outputs``.
@@ -100,6 +104,13 @@ def make_simulation(
     ]:
         loggers[name] = LogVectorOutput(port, builder, period)
         loggers[name].set_name(f"log_{name}")
+    if stack.phasor_driver is not None:  # controller.actuation: superposition
+        for name, port in [
+            ("phasor_command", stack.controller.GetOutputPort("phasor_command")),
+            ("dipole_phasors", station.GetOutputPort("applied_dipole_phasors")),
+        ]:
+            loggers[name] = LogVectorOutput(port, builder, period)
+            loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name(f"simulation_{scenario.name}")
     return SimulationDiagram(

@@ -22,6 +22,12 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
 | ``spatial_forces``          | out | abs. | the applied ``ExternallyAppliedSpatialForce`` list       | simulation |
 | ``query_object``            | out | abs. | SceneGraph's ``QueryObject`` (the 3D geometry)           | simulation |
 | ``camera_fresh``            | out | 1    | 1.0 while the interlock sees fresh valid poses           | rig        |
+| ``dipole_phasors``          | in  | 6 n  | per source [Re M (3), Im M (3)], A m^2 (superposition)   | both (**)  |
+| ``applied_dipole_phasors``  | out | 6 n  | what reaches the sources (rig: after the interlock)      | both (**)  |
+
+(**) Only with ``controller.actuation: superposition`` (§6): the simulated world is then a
+``PhasorWrenchPlant`` (the fields of every source superpose; ``dipole_commands`` still works, as
+rotating phasors), and the rig publishes the phasors (``diagrams.hardware``).
 
 (*) In simulation the station has a camera when ``sensing.sensor`` is an ``!ArucoCamera`` (or
 ``render_camera=True``, as the rig emulator asks: with a ``!NoisyPose`` scenario, the default
@@ -91,6 +97,7 @@ from systems.camera_interlock import CameraInterlock
 from systems.eddy_wrench_plant import EddyWrenchPlant
 from systems.lcm_image_receiver import LcmImageReceiver
 from systems.noisy_pose_sensor import NoisyPoseSensor
+from systems.phasor_wrench_plant import PhasorWrenchPlant
 from systems.tank_drag import TankDrag
 from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 from systems.vector_to_lcm_signal import VectorToLcmSignal
@@ -113,6 +120,11 @@ SIMULATION_ONLY_PORTS = (
     "query_object",
 )
 RIG_ONLY_PORTS = ("camera_fresh",)
+
+
+def uses_superposition(scenario: Scenario) -> bool:
+    """Whether the scenario drives every source's phasor at once (``controller.actuation``)."""
+    return scenario.controller.actuation == "superposition"
 
 
 def uses_camera(scenario: Scenario) -> bool:
@@ -243,20 +255,36 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         library_name=scenario_build.library_name(scenario),
     )
     hold = scenario.simulation.wrench_update_period_s or None
-    eddy = builder.AddNamedSystem(
-        "eddy_wrench_plant",
-        EddyWrenchPlant(
-            body.index(),
-            truth,
-            planar=planar,
-            failed_sources=~scenario_build.active_sources(scenario),
-        ),
-    )
+    superposed = uses_superposition(scenario)
+    if superposed:
+        # Every source at once (§6): the fields superpose before the wrench is taken; the
+        # one-source commands enter the same world as their rotating phasors.
+        eddy = builder.AddNamedSystem(
+            "phasor_wrench_plant",
+            PhasorWrenchPlant(
+                body.index(),
+                truth,
+                planar=planar,
+                frequency_hz=scenario.sources.frequency_hz,
+                rotating_input=True,
+                failed_sources=~scenario_build.active_sources(scenario),
+            ),
+        )
+    else:
+        eddy = builder.AddNamedSystem(
+            "eddy_wrench_plant",
+            EddyWrenchPlant(
+                body.index(),
+                truth,
+                planar=planar,
+                failed_sources=~scenario_build.active_sources(scenario),
+            ),
+        )
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            eddy.GetInputPort("body_spatial_velocities"),
+        )
     builder.Connect(plant.get_body_poses_output_port(), eddy.GetInputPort("body_poses"))
-    builder.Connect(
-        plant.get_body_spatial_velocities_output_port(),
-        eddy.GetInputPort("body_spatial_velocities"),
-    )
     force_sources = [eddy.GetOutputPort("spatial_forces")]
     if planar and scenario.tank.drag:
         drag = builder.AddNamedSystem(
@@ -283,6 +311,13 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     currents = builder.AddNamedSystem("coil_currents", PassThrough(3 * count))
     builder.ExportInput(dipoles.get_input_port(), "dipole_commands")
     builder.ExportInput(currents.get_input_port(), "coil_currents")
+    if superposed:
+        phasors = builder.AddNamedSystem(
+            "dipole_phasors", PassThrough(layouts.PHASOR_WIDTH * count)
+        )
+        builder.Connect(phasors.get_output_port(), eddy.GetInputPort("dipole_phasors"))
+        builder.ExportInput(phasors.get_input_port(), "dipole_phasors")
+        builder.ExportOutput(phasors.get_output_port(), "applied_dipole_phasors")
 
     true_state = builder.AddNamedSystem("true_state", BodyStateReporter(body.index()))
     builder.Connect(plant.get_body_poses_output_port(), true_state.GetInputPort("body_poses"))

@@ -598,9 +598,14 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+    # one_at_a_time: one rotating source per period (the paper); superposition (§6, issue 12): every
+    # source's dipole phasor at once (eddy_drake.superposition_inverse, the dipole-order model with
+    # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
+    actuation: str = "one_at_a_time"
 
     def check(self, where: str) -> None:
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
+        _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
         _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
@@ -802,6 +807,15 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.tank.check("tank")
     scenario.sensing.check("sensing")
     scenario.controller.check("controller")
+    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
+        "exact",
+        "physics",
+    ):
+        raise ScenarioError(
+            f"controller.actuation: superposition needs a world in which the sources' fields "
+            f"superpose (object.truth_model exact or physics), got "
+            f"object.truth_model {scenario.object.truth_model!r}"
+        )
     scenario.estimator.check("estimator")
     scenario.trajectory.check("trajectory", scenario.dof)
     scenario.simulation.check("simulation")

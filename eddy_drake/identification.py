@@ -26,6 +26,12 @@ A loss evaluation costs one Eq. 1 call on five numbers plus a (P, 6, 5) product,
 E and dE/dlambda come from the model's own log-space Eq. 1, so the identification cannot drift from
 the simulator's wrench model (the tests check both against ``parameter_jacobian_unchecked``).
 
+Superposed commands (§6, issue 12): with every source's dipole phasor at once the model is the
+dipole-order one (``superposition.DipoleOrderModel``, the model the superposition controller inverts),
+whose wrench is w = G_k (Re a, Im a) with a(r, sigma) the sphere's polarizability and G_k the
+parameter-free basis of ``superposition.polarizability_basis``: the same factoring, with two
+magnitudes instead of five (``phasor_magnitudes``).  ``IdentificationData.phasors`` selects it.
+
 Sample alignment (``record_sample``): row j of the estimator's buffer holds the state at t_j and the
 command that acted during [t_j, t_{j+1}); the pair (j, j+1) uses it.  The command's own time stamp
 decides which row a command belongs to, see ``record_sample``.
@@ -76,6 +82,10 @@ class IdentificationData:
         valid: (K,) bool, the state of sample k is a good observation.
         dt: the sample period (the controller's update period of Eq. 20), s.
         command_valid: (K,) bool, the command of sample k is known and was applied (None: all).
+        phasors: optional (K, n, 3) complex: every source's dipole phasor during sample k
+            (superposition); the wrench model is then the dipole-order one and
+            ``source_positions``, ``omega_hats``, ``dipole_strengths`` are unused.
+        phasor_sources: (n, 3) source positions, required with ``phasors``.
     """
 
     positions: np.ndarray
@@ -86,9 +96,23 @@ class IdentificationData:
     valid: np.ndarray
     dt: float
     command_valid: np.ndarray | None = None
+    phasors: np.ndarray | None = None
+    phasor_sources: np.ndarray | None = None
 
     def __post_init__(self):
         positions = np.asarray(self.positions, dtype=float)
+        if self.phasors is not None:
+            phasors = np.asarray(self.phasors, dtype=complex)
+            if self.phasor_sources is None:
+                raise ValueError("phasor_sources: required with phasors")
+            sources = as_finite_array("phasor_sources", self.phasor_sources).reshape(-1, 3)
+            if phasors.shape != (len(positions), len(sources), 3):
+                raise ValueError(
+                    f"phasors: expected shape {(len(positions), len(sources), 3)}, "
+                    f"got {phasors.shape}"
+                )
+            object.__setattr__(self, "phasors", phasors)
+            object.__setattr__(self, "phasor_sources", sources)
         count = positions.shape[0] if positions.ndim == 2 else -1
         expected = {
             "positions": (positions, (count, 3)),
@@ -126,6 +150,10 @@ class IdentificationData:
             & np.isfinite(self.omega_hats).all(axis=1)
             & np.isfinite(self.dipole_strengths)
         )
+        if self.phasors is not None:
+            finite_command &= np.isfinite(self.phasors.real).all(axis=(1, 2)) & np.isfinite(
+                self.phasors.imag
+            ).all(axis=(1, 2))
         good_state = self.valid & finite_state
         usable = good_state[:-1] & good_state[1:] & self.command_valid[:-1] & finite_command[:-1]
         return np.flatnonzero(usable)
@@ -147,6 +175,8 @@ class IdentificationData:
             self.valid[start:],
             self.dt,
             self.command_valid[start:],
+            None if self.phasors is None else self.phasors[start:],
+            self.phasor_sources,
         )
 
 
@@ -293,11 +323,14 @@ class PreparedBatch:
         basis: (P, 6, 5) wrench per unit-distance magnitude E_j: w_p = basis[p] @ E(lambda).
         accelerations: (P, 6) observed forward-difference accelerations.
         drag: (P, 6) Eq. 24 drag at v[k] (zeros without drag).
+        superposed: the basis is ``superposition.polarizability_basis`` (P, 6, 2) of phasor
+            commands, against (Re a, Im a), instead of Eq. 1's (P, 6, 5).
     """
 
     basis: np.ndarray
     accelerations: np.ndarray
     drag: np.ndarray
+    superposed: bool = False
 
     @property
     def count(self) -> int:
@@ -321,20 +354,37 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     # Windows of n pairs that are consecutive in time (no dropped pair inside).
     starts = np.flatnonzero(pairs[horizon - 1 :] - pairs[: len(pairs) - horizon + 1] == horizon - 1)
     if starts.size == 0:
-        return PreparedBatch(batch.basis[:0], batch.accelerations[:0], batch.drag[:0])
+        return PreparedBatch(
+            batch.basis[:0], batch.accelerations[:0], batch.drag[:0], batch.superposed
+        )
 
     def window_mean(values):
         cumulative = np.concatenate([np.zeros((1,) + values.shape[1:]), np.cumsum(values, axis=0)])
         return (cumulative[starts + horizon] - cumulative[starts]) / horizon
 
     return PreparedBatch(
-        window_mean(batch.basis), window_mean(batch.accelerations), window_mean(batch.drag)
+        window_mean(batch.basis),
+        window_mean(batch.accelerations),
+        window_mean(batch.drag),
+        batch.superposed,
     )
 
 
 def _prepare_pairs(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     """One PreparedBatch row per usable pair (Eq. 20 as written)."""
     pairs = data.usable_pairs()
+    if data.phasors is not None:
+        from eddy_drake.superposition import polarizability_basis
+
+        basis = polarizability_basis(
+            data.phasor_sources, data.positions[pairs], data.phasors[pairs]
+        )
+        accelerations = (data.velocities[pairs + 1] - data.velocities[pairs]) / data.dt
+        velocities = data.velocities[pairs]
+        drag = (
+            np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
+        )
+        return PreparedBatch(basis, accelerations, drag, superposed=True)
     rho = data.positions[pairs] - data.source_positions[pairs]
     squared_distance = np.einsum("pi,pi->p", rho, rho)
     rho_hat = rho / np.sqrt(squared_distance)[:, None]
@@ -376,11 +426,40 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     return values, d_values
 
 
+def phasor_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
+    """(Re a, Im a) (2,) of the sphere's polarizability (``physics_model.polarizability``) and its
+    derivatives (2, 2) w.r.t. z, the magnitudes of a superposed batch.
+
+    a = -2 pi r^3 S(ka) with ka proportional to r sqrt(sigma), so with s = dlnS/dln(ka):
+    dln a/dln r = 3 + s and dln a/dln sigma = s / 2; s by a central difference in ln(ka)
+    (S is analytic; the error is ~1e-10 relative).
+
+    Preconditions (not checked): z inside the bounds.
+    """
+    from eddy_drake import physics_model
+
+    radius = z[0]
+    conductivity = z[1] / SIGMA_SCALE
+    alpha = complex(physics_model.polarizability_unchecked(radius, conductivity, spec.frequency_hz))
+    values = np.array([alpha.real, alpha.imag])
+    if not derivatives:
+        return values, None
+    ka = (1.0 + 1.0j) * radius / physics_model.skin_depth(conductivity, spec.frequency_hz)
+    step = 1e-5
+    up, down = physics_model.screening_function(ka * np.exp(np.array([step, -step])))
+    slope = (np.log(up) - np.log(down)) / (2.0 * step)
+    d_alpha_dr = alpha * (3.0 + slope) / radius
+    d_alpha_dz1 = alpha * slope / (2.0 * z[1])
+    d_values = np.array([[d_alpha_dr.real, d_alpha_dz1.real], [d_alpha_dr.imag, d_alpha_dz1.imag]])
+    return values, d_values
+
+
 def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: bool):
     """Eq. 20 or 21 summed over the batch: (value, gradient, Gauss-Newton Hessian) or value only."""
     if batch.count == 0:
         return (0.0, np.zeros(2), np.zeros((2, 2))) if derivatives else 0.0
-    magnitudes, d_magnitudes = unit_magnitudes(z, spec, derivatives=derivatives)
+    magnitude_function = phasor_magnitudes if batch.superposed else unit_magnitudes
+    magnitudes, d_magnitudes = magnitude_function(z, spec, derivatives=derivatives)
     wrench = batch.basis @ magnitudes
     mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], spec.density)
     total = wrench + batch.drag
@@ -786,11 +865,13 @@ ROW_COMMAND_VALID = 17
 ROW_WIDTH = 18
 
 
-def empty_sample_buffer(capacity: int) -> np.ndarray:
-    """A buffer of ``capacity`` rows, all invalid; rows are chronological, the newest last."""
+def empty_sample_buffer(capacity: int, *, source_count: int = 0) -> np.ndarray:
+    """A buffer of ``capacity`` rows, all invalid; rows are chronological, the newest last.
+
+    ``source_count`` > 0: rows with room for every source's phasor (superposed commands)."""
     if int(capacity) < 2:
         raise ValueError(f"capacity: a buffer needs >= 2 samples for one pair (got {capacity})")
-    return np.zeros((int(capacity), ROW_WIDTH))
+    return np.zeros((int(capacity), ROW_WIDTH + 6 * int(source_count)))
 
 
 def record_sample(
@@ -806,8 +887,14 @@ def record_sample(
     command_valid: bool,
     command_time: float,
     tolerance: float,
+    command_phasors=None,
 ) -> np.ndarray:
     """Appends the sample at ``time`` and files the command where it acted; returns the new buffer.
+
+    ``command_phasors`` (n, 3) complex: a superposed command (every source's phasor); the buffer
+    then has ``ROW_WIDTH + 6 n`` columns (``empty_sample_buffer(capacity, source_count=n)``), the
+    phasors packed as ``layouts.pack_phasors`` after the ``ROW_WIDTH`` columns, and the one-source
+    fields are ignored (pass zeros).
 
     Row j holds the state at t_j and the command held during [t_j, t_{j+1}).  A command stamped t_c
     (when its controller computed it) and read at t_k has acted since t_c, so:
@@ -841,15 +928,26 @@ def record_sample(
     command[0:3] = command_source_position
     command[3:6] = command_omega_hat
     command[6] = command_dipole
+    extra = np.zeros(buffer.shape[1] - ROW_WIDTH)
+    if command_phasors is not None:
+        m = np.asarray(command_phasors, dtype=complex).reshape(-1, 3)
+        extra = np.concatenate((m.real, m.imag), axis=1).reshape(-1)
+        if extra.size != buffer.shape[1] - ROW_WIDTH:
+            raise ValueError(
+                f"command_phasors: {m.shape[0]} sources for a buffer of "
+                f"{(buffer.shape[1] - ROW_WIDTH) // 6}"
+            )
     command_ok = bool(
         command_valid
         and np.isfinite(command).all()
+        and np.isfinite(extra).all()
         and np.isfinite(command_time)
         and command_dipole >= 0.0
     )
 
     def file_command(target):
         target[ROW_SOURCE_POSITION.start : ROW_STATE_VALID] = command if command_ok else 0.0
+        target[ROW_WIDTH:] = extra if command_ok else 0.0
         target[ROW_COMMAND_VALID] = float(command_ok)
 
     has_previous = np.isfinite(previous_time)
@@ -862,9 +960,14 @@ def record_sample(
     return new
 
 
-def data_from_buffer(buffer, dt: float) -> IdentificationData:
-    """The buffer's rows as IdentificationData (invalid rows included, masked)."""
+def data_from_buffer(buffer, dt: float, phasor_sources=None) -> IdentificationData:
+    """The buffer's rows as IdentificationData (invalid rows included, masked); with
+    ``phasor_sources`` (n, 3) the rows' phasor columns are the commands (superposition)."""
     buffer = np.asarray(buffer, dtype=float)
+    phasors = None
+    if phasor_sources is not None:
+        packed = buffer[:, ROW_WIDTH:].reshape(len(buffer), -1, 6)
+        phasors = packed[:, :, :3] + 1j * packed[:, :, 3:]
     return IdentificationData(
         buffer[:, ROW_POSITION],
         buffer[:, ROW_VELOCITY],
@@ -874,4 +977,6 @@ def data_from_buffer(buffer, dt: float) -> IdentificationData:
         buffer[:, ROW_STATE_VALID] > 0.5,
         dt,
         buffer[:, ROW_COMMAND_VALID] > 0.5,
+        phasors,
+        phasor_sources,
     )

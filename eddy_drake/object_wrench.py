@@ -8,6 +8,12 @@ electrically isolated, so their wrenches add, and each is moved to the body orig
 tau_B = sum_i tau_i + (p_i - p_B) x f_i.  Sources superpose here only because the driver activates
 one at a time (the paper's §6: real wrenches from several sources do not superpose).
 
+``phasor_wrench`` is the world of superposition (§6, issue 12): every source's dipole phasor at once
+(m_i(t) = Re[M_i e^{jwt}]), the fields summed before the wrench is taken, w_k = Re(M^H H_k M) per
+sphere (``exact.phasor_wrench_matrices``, or ``superposition.DipoleOrderModel`` for ``physics``)
+or the FEM object's quadratic form in the field's coefficients (``fem.WorldObject.wrench``).  The
+Table 1 sets (``fea``, ``experiment``) are fits of one rotating source and have no such form.
+
 ``exact`` is exact for spheres and for composites of isolated spheres.  For connected conductors
 (the §5.7 library objects, the iron-insert boxes, a solid cuboid) it uses the object's real shape
 (``shapes``) and its finite-element response (``fem``: the wrench as a quadratic form in the
@@ -26,6 +32,8 @@ from eddy_drake.objects import RigidObject
 
 TRUTH_MODELS = ("exact", "fea", "experiment", "physics")
 DEFAULT_TRUTH_MODEL = "exact"
+#: The truth models in which the fields of several sources superpose (``phasor_wrench``).
+SUPERPOSING_TRUTH_MODELS = ("exact", "physics")
 
 
 def exact_unavailable_reason(object_name: str) -> str | None:
@@ -166,6 +174,61 @@ class ObjectWrenchModel:
             total[3:] += per_sphere[:, 3:].sum(axis=0) + wrench_model.cross(lever, force).sum(
                 axis=0
             )
+        return total
+
+    def phasor_wrench(self, body_position, body_rotation, phasors, frequency_hz) -> np.ndarray:
+        """[f (3), tau (3)] on the body, about its origin, world frame, from every source at once.
+
+        Args:
+            body_position: (3,) world position of the body origin.
+            body_rotation: (3, 3) world_R_body.
+            phasors: (n, 3) complex dipole phasors, A m^2, world frame (zero: source off).
+            frequency_hz: the common frequency, Hz.
+
+        Raises:
+            ValueError: for a truth model whose fields do not superpose (Table 1 sets).
+        """
+        if self.truth_model not in SUPERPOSING_TRUTH_MODELS:
+            raise ValueError(
+                f"truth_model: {self.truth_model!r} is a fit of one rotating source and does not "
+                f"superpose; use one of {list(SUPERPOSING_TRUTH_MODELS)}"
+            )
+        m = np.asarray(phasors, dtype=complex).reshape(-1, 3)
+        on = np.flatnonzero(np.any(m != 0.0, axis=1))
+        total = np.zeros(6)
+        if on.size == 0:
+            return total
+        sources, m = self.source_positions[on], m[on]
+        if self._fem is not None:
+            return self._fem.wrench(body_position, body_rotation, sources, m, frequency_hz)
+        from eddy_drake import superposition
+
+        lever = self.offsets @ np.asarray(body_rotation).T
+        centres = np.asarray(body_position) + lever
+        stacked = m.reshape(-1)
+        for k, centre in enumerate(centres):
+            rho = centre - sources
+            distance = np.sqrt(np.einsum("ij,ij->i", rho, rho))
+            # Inside a sphere there is no solution; the walls of a real source prevent it.
+            floor = 1.01 * self.radii[k]
+            placed = sources
+            if np.any(distance < floor):
+                placed = centre - rho * (np.maximum(distance, floor) / distance)[:, None]
+            if self.truth_model == "exact":
+                matrices = exact.phasor_wrench_matrices(
+                    centre,
+                    placed,
+                    self.radii[k],
+                    self.conductivities[k],
+                    frequency_hz=frequency_hz,
+                )
+            else:
+                matrices = superposition.DipoleOrderModel(
+                    placed, self.radii[k], self.conductivities[k], frequency_hz
+                ).wrench_matrices(centre)
+            wrench = superposition.quadratic_wrench(matrices, stacked)
+            total[:3] += wrench[:3]
+            total[3:] += wrench[3:] + np.cross(lever[k], wrench[:3])
         return total
 
     def _fem_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray:

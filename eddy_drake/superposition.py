@@ -207,6 +207,29 @@ class ExactSphereModel:
         )
 
 
+def polarizability_basis(source_positions, sphere_positions, phasors) -> np.ndarray:
+    """(P, 6, 2) basis of the dipole-order wrench in the polarizability: w = basis @ (Re a, Im a).
+
+    For the sphere at ``sphere_positions[p]`` (P, 3) and the sources' phasors ``phasors[p]``
+    (P, n, 3) the wrench of ``DipoleOrderModel`` is w_k = Re(conj(a) z_k), a the polarizability of
+    ``physics_model.polarizability`` (e^{-iwt}), with z_k = (E_k M)^H (D M) / (2 mu0) (force) and
+    z_k = (B x conj(B))_k / (2 mu0) (torque), B = D M the field phasor: linear in (Re a, Im a),
+    so identification (Section 4) can factor the parameters out of a batch of superposed commands.
+    """
+    sources = _positions("source_positions", source_positions)
+    centres = np.asarray(sphere_positions, dtype=float).reshape(-1, 3)
+    m = np.asarray(phasors, dtype=complex).reshape(len(centres), len(sources), 3)
+    rho = centres[:, None, :] - sources[None, :, :]
+    field_re, gradient_re = dipole_field_and_gradient(m.real, rho)
+    field_im, gradient_im = dipole_field_and_gradient(m.imag, rho)
+    field = (field_re + 1j * field_im).sum(axis=1)  # (P, j)
+    gradient = (gradient_re + 1j * gradient_im).sum(axis=1)  # (P, k, j): d_k B_j
+    force = np.einsum("pkj,pj->pk", gradient.conj(), field)
+    torque = np.cross(field, field.conj())
+    z = np.concatenate((force, torque), axis=1) / (2.0 * MU0)
+    return np.stack((z.real, z.imag), axis=-1)
+
+
 MODELS = {"dipole_order": DipoleOrderModel, "exact": ExactSphereModel}
 
 

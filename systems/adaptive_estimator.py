@@ -17,6 +17,11 @@ the sample buffer (``batch_size + 1`` rows of ``identification.ROW_WIDTH``).  Wi
 no event is declared and the output is the initial parameters (the fixed-parameter baselines).
 Samples with an invalid command (valid = 0, unknown source, NaN) or a state with NaN are kept out
 of the losses.
+
+``phasor_sources=True`` (superposition, §6): an extra input ``phasor_command`` (6 n + 2,
+layouts.py) is the command instead of ``command``; every source's phasor is recorded with the
+sample and the losses use the dipole-order model of the superposed field
+(``identification.phasor_magnitudes``), the model the superposition controller inverts.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import identification
+from eddy_drake import identification, layouts
 from eddy_drake.layouts import (
     COMMAND_DIPOLE,
     COMMAND_PSI,
@@ -57,6 +62,8 @@ class AdaptiveEstimator(LeafSystem):
     Input ports:
         estimated_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
+        phasor_command (6 n + 2, only with phasor_sources=True): per source [Re M (3), Im M (3)]
+            A m^2, then [valid, time s]; used instead of ``command``
     Output ports:
         object_parameters (2): [radius m, conductivity S/m]
     """
@@ -73,6 +80,7 @@ class AdaptiveEstimator(LeafSystem):
         enabled: bool = True,
         frequency_hz: float | None = None,
         start_time_s: float = 0.0,
+        phasor_sources: bool = False,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources (the command's index).
@@ -84,6 +92,7 @@ class AdaptiveEstimator(LeafSystem):
         enabled: False outputs ``initial_parameters`` for ever.
         frequency_hz: the dipoles' rotation frequency, if it differs from ``spec.frequency_hz``.
         start_time_s: no parameter step before this time (samples are still recorded).
+        phasor_sources: identify from ``phasor_command`` (every source at once; module docstring).
         """
         super().__init__()
         self._sources = as_finite_array("source_positions", source_positions).reshape(-1, 3)
@@ -110,9 +119,19 @@ class AdaptiveEstimator(LeafSystem):
         optimizer = np.zeros(OPTIMIZER_SIZE)
         optimizer[LAST_LOSS] = np.nan
         self._optimizer_index = self.DeclareDiscreteState(BasicVector(optimizer))
+        self._superposed = bool(phasor_sources)
+        count = len(self._sources) if self._superposed else 0
+        self._row_width = identification.ROW_WIDTH + 6 * count
         self._buffer_index = self.DeclareDiscreteState(
-            BasicVector(identification.empty_sample_buffer(self._rows).reshape(-1))
+            BasicVector(
+                identification.empty_sample_buffer(self._rows, source_count=count).reshape(-1)
+            )
         )
+        self._phasor_command = None
+        if self._superposed:
+            self._phasor_command = self.DeclareVectorInputPort(
+                "phasor_command", layouts.phasor_command_size(count)
+            )
         if enabled:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("object_parameters", self._parameters_index)
@@ -128,7 +147,7 @@ class AdaptiveEstimator(LeafSystem):
     def sample_buffer(self, context) -> np.ndarray:
         """The buffered samples, (batch_size + 1, ROW_WIDTH), oldest first."""
         values = context.get_discrete_state(self._buffer_index).get_value()
-        return values.reshape(self._rows, identification.ROW_WIDTH).copy()
+        return values.reshape(self._rows, self._row_width).copy()
 
     def _command_geometry(self, command):
         """(source position, omega_hat, m, usable) of a command row (Eq. 8 for the axis)."""
@@ -152,8 +171,17 @@ class AdaptiveEstimator(LeafSystem):
         optimizer = context.get_discrete_state(self._optimizer_index).get_value().copy()
         buffer = context.get_discrete_state(self._buffer_index).get_value()
         source_position, axis, dipole, command_ok = self._command_geometry(command)
+        command_time = command[COMMAND_TIME]
+        phasors = None
+        if self._superposed:
+            count = len(self._sources)
+            phasor_command = self._phasor_command.Eval(context)
+            phasors = layouts.unpack_phasors(phasor_command[: layouts.PHASOR_WIDTH * count])
+            command_ok = bool(phasor_command[layouts.phasor_command_valid(count)] > 0.5)
+            command_time = phasor_command[layouts.phasor_command_time(count)]
+            source_position, axis, dipole = np.zeros(3), np.zeros(3), 0.0
         buffer = identification.record_sample(
-            buffer.reshape(self._rows, identification.ROW_WIDTH),
+            buffer.reshape(self._rows, self._row_width),
             time=time,
             previous_time=optimizer[LAST_SAMPLE_TIME] if optimizer[SAMPLE_COUNT] > 0 else np.nan,
             position=state[POSITION],
@@ -162,8 +190,9 @@ class AdaptiveEstimator(LeafSystem):
             command_omega_hat=axis,
             command_dipole=dipole,
             command_valid=command_ok,
-            command_time=command[COMMAND_TIME],
+            command_time=command_time,
             tolerance=self._tolerance,
+            command_phasors=phasors,
         )
         optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1, self._rows)
         optimizer[LAST_SAMPLE_TIME] = time
@@ -172,7 +201,9 @@ class AdaptiveEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
             discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
             return
-        batch = identification.data_from_buffer(buffer, self._period)
+        batch = identification.data_from_buffer(
+            buffer, self._period, self._sources if self._superposed else None
+        )
         new_parameters, momentum, info = identification.online_step(
             parameters, optimizer[MOMENTUM], batch, self._spec, self._options
         )

@@ -1,10 +1,20 @@
-"""PhasorWrenchPlant: the wrench of every source's dipole phasor at once on a sphere (the truth).
+"""PhasorWrenchPlant: the wrench of every source's dipole phasor at once on the object (the truth).
 
 Inputs ``body_poses`` (from the MultibodyPlant) and the phasor driver's ``dipole_phasors`` (6 n,
-layouts.py); output ``spatial_forces`` (one ExternallyAppliedSpatialForce at the body origin, world
-frame) with the wrench w_k = Re(M^H H_k M) of a superposition model
-(``eddy_drake.superposition``: the dipole-order model or the exact world) at the body's position.
-Stateless, direct feedthrough of the pose and the phasors (a sample-and-hold is the station's
+layouts.py), optionally also ``dipole_commands`` (5 n: one-source rotating commands, each turned
+into its phasor ``superposition.rotating_phasor`` and added to the same source's phasor, so a
+station that superposes serves both drivers); output ``spatial_forces`` (one
+ExternallyAppliedSpatialForce at the body origin, world frame).  The wrench is w_k = Re(M^H H_k M)
+of either
+
+* a sphere model of ``eddy_drake.superposition`` (``wrench_matrices(position)``: the dipole-order
+  model or the exact sphere), at the body's position; or
+* an ``eddy_drake.object_wrench.ObjectWrenchModel`` (``phasor_wrench``: the exact spheres, the
+  FEM objects, or the dipole-order spheres), at the body's pose.
+
+Rotating commands at a frequency other than the common one do not interfere with it on average
+(the cross terms of two frequencies average to zero), so their wrench is added separately.
+Stateless, direct feedthrough of the pose and the inputs (a sample-and-hold is the station's
 ``ZeroOrderHold``, as for ``EddyWrenchPlant``).
 """
 
@@ -20,11 +30,13 @@ from systems.spatial_force_source import SpatialForceSource
 
 
 class PhasorWrenchPlant(SpatialForceSource):
-    """The superposed eddy-current wrench of every source's phasor on one sphere.
+    """The superposed eddy-current wrench of every source's phasor on one body.
 
     Input ports:
         body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
         dipole_phasors (6 n): per source [Re M (3), Im M (3)], A m^2 (the phasor driver's output).
+        dipole_commands (5 n, only with ``rotating_input``): per source [m A m^2, omega_hat (3),
+            frequency Hz].
     Output ports:
         spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
             at the body origin).
@@ -35,32 +47,78 @@ class PhasorWrenchPlant(SpatialForceSource):
         body_index,
         model,
         planar: bool = False,
+        *,
+        frequency_hz: float | None = None,
+        rotating_input: bool = False,
+        failed_sources=None,
     ):
         """Args:
-        body_index: the sphere's BodyIndex in the plant.
-        model: a superposition model (``wrench_matrices(position)``, ``source_count``).
+        body_index: the body's BodyIndex in the plant.
+        model: a superposition sphere model (``wrench_matrices``, ``source_count``,
+            ``frequency_hz``) or an ``ObjectWrenchModel`` (``phasor_wrench``).
         planar: zero fz, tau_x, tau_y (the tank's PlanarJoint ignores them anyway).
+        frequency_hz: the common frequency (required for an ``ObjectWrenchModel``).
+        rotating_input: also declare ``dipole_commands`` (see the module docstring).
+        failed_sources: (n,) mask of sources that produce no field whatever they are commanded.
         """
         super().__init__(body_index)
         self._model = model
         self._planar = planar
+        self._object = hasattr(model, "phasor_wrench")
+        if self._object:
+            if frequency_hz is None:
+                raise ValueError("frequency_hz: required with an ObjectWrenchModel")
+            count = len(model.source_positions)
+        else:
+            count = model.source_count
+            frequency_hz = model.frequency_hz if frequency_hz is None else frequency_hz
+        self._count = count
+        self._frequency = float(frequency_hz)
+        self._working = np.ones((count, 1))
+        if failed_sources is not None:
+            self._working[np.asarray(failed_sources, dtype=bool)] = 0.0
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
-        self._phasors = self.DeclareVectorInputPort(
-            "dipole_phasors", layouts.PHASOR_WIDTH * model.source_count
-        )
-        self._declare_spatial_forces_output(
-            self._phasor_wrench, {self._poses.ticket(), self._phasors.ticket()}
-        )
+        self._phasors = self.DeclareVectorInputPort("dipole_phasors", layouts.PHASOR_WIDTH * count)
+        tickets = {self._poses.ticket(), self._phasors.ticket()}
+        self._commands = None
+        if rotating_input:
+            self._commands = self.DeclareVectorInputPort(
+                "dipole_commands", layouts.DIPOLE_COMMAND_WIDTH * count
+            )
+            tickets.add(self._commands.ticket())
+        self._declare_spatial_forces_output(self._phasor_wrench, tickets)
+
+    def _superposed_wrench(self, pose, phasors, frequency_hz):
+        if not np.any(phasors):
+            return np.zeros(6)
+        if self._object:
+            return self._model.phasor_wrench(
+                pose.translation(), pose.rotation().matrix(), phasors, frequency_hz
+            )
+        matrices = self._model.wrench_matrices(pose.translation())
+        return sp.quadratic_wrench(matrices, sp.stack(phasors))
 
     def _phasor_wrench(self, context):
         pose = self._poses.Eval(context)[int(self._body_index)]
         phasors = layouts.unpack_phasors(self._phasors.Eval(context))
-        if not np.any(phasors):
-            return np.zeros(6)
-        matrices = self._model.wrench_matrices(pose.translation())
-        wrench = sp.quadratic_wrench(matrices, sp.stack(phasors))
+        others = {}
+        if self._commands is not None:
+            commands = self._commands.Eval(context).reshape(-1, layouts.DIPOLE_COMMAND_WIDTH)
+            for k, (strength, ox, oy, oz, frequency) in enumerate(commands):
+                if not strength > 0.0:
+                    continue
+                rotating = sp.rotating_phasor(strength, [ox, oy, oz])
+                if abs(frequency - self._frequency) <= 1e-9 * self._frequency:
+                    phasors[k] = phasors[k] + rotating
+                else:
+                    group = others.setdefault(float(frequency), np.zeros_like(phasors))
+                    group[k] = rotating
+        phasors = phasors * self._working
+        wrench = self._superposed_wrench(pose, phasors, self._frequency)
+        for frequency, group in others.items():
+            wrench = wrench + self._superposed_wrench(pose, group * self._working, frequency)
         if self._planar:
             wrench[2:5] = 0.0
         return wrench
