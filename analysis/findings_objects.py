@@ -104,6 +104,16 @@ def _fig6(results_dir: Path) -> list[dict]:
         f"{_fig6_world(data)}; " + "; ".join(parts)
     )
     sources = [_src(name)]
+    reference = _load(results_dir, "fig6_model_comparison.json")
+    if name != "fig6_model_comparison.json" and reference is not None:
+        s4 = reference["summary"].get("4_sources")
+        if s4 is not None:
+            ours += (
+                f"; the {_fig6_poses(reference)}-pose run ({_fig6_world(reference)}), 4 sources: "
+                f"orientation p = {_p(s4['mann_whitney']['orientation_path_length']['p_value'])}, "
+                f"position p = {_p(s4['mann_whitney']['position_path_length']['p_value'])}"
+            )
+            sources.append(_src("fig6_model_comparison.json"))
     study = _load(results_dir, "reexam_objects.json")
     if study and "fig6_model_sets" in study:
         s = study["fig6_model_sets"]
