@@ -120,6 +120,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             drag=tank_drag if ctl.compensate_drag else None,
             orientation_mode=ctl.orientation_mode,
             actuation=ctl.actuation,
+            superposition_model=ctl.superposition_model,
         ),
     )
     spec = ModelSpec(

@@ -22,6 +22,12 @@ controller's update would see the previous command: Drake handles publishes befo
 updates).  The coil currents are an instantaneous sample of the rotating field's currents for
 monitoring; the rig's current loop synthesises the 15 Hz rotation from the dipole command.
 
+Superposition (``controller.actuation: superposition``, §6): the phasor driver's ``dipole_phasors``
+(6 n) pass the same interlock and go out on EDDY_DIPOLE_PHASORS (``lcm_messages``: per source
+Re M, Im M); the one-source channel then carries zeros.  A rig that takes one source at a time
+(``rig_takes_phasors=False``, ``--one-source-rig``) is sent the phasor command as a rotating
+command on EDDY_DIPOLE_COMMANDS when it is one (one circular source), else zero field.
+
 ``run_hardware`` advances the diagram in real time; ``python -m diagrams.hardware --help`` runs it
 against a rig.  ``diagrams.rig_emulator`` is the far side of the same channels, for tests.
 
@@ -96,6 +102,7 @@ class HardwareDiagram:
     lcm_interface: LcmInterfaceSystem | None
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     station: Diagram | None = None
+    dipole_phasor_publisher: LcmPublisherSystem | None = None
 
 
 def make_hardware(
@@ -108,6 +115,7 @@ def make_hardware(
     image_time_stamp: str = "arrival",
     publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
     add_lcm_interface: bool = True,
+    rig_takes_phasors: bool = True,
 ) -> HardwareDiagram:
     """Builds the hardware diagram of ``scenario``.
 
@@ -127,6 +135,8 @@ def make_hardware(
         publish_offset_s: offset of the LCM publishers after each control update.
         add_lcm_interface: add an ``LcmInterfaceSystem`` that pumps ``lcm`` while the diagram is
             simulated.  False when the diagram is a subsystem of one that already pumps ``lcm``.
+        rig_takes_phasors: superposition only: False for a rig that takes one source at a time
+            (module docstring).
 
     Raises:
         ValueError: if ``camera_source`` cannot be opened or an argument is out of range.
@@ -146,6 +156,7 @@ def make_hardware(
             image_time_stamp=image_time_stamp,
             publish_offset_s=publish_offset_s,
             add_lcm_interface=add_lcm_interface,
+            rig_takes_phasors=rig_takes_phasors,
         ),
     )
     # Looked up on the module at call time, so a test can spy on it.
@@ -161,6 +172,11 @@ def make_hardware(
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
         ("camera_fresh", station.GetOutputPort("camera_fresh")),
     ]:
+        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
+        loggers[name].set_name(f"log_{name}")
+    if stack.phasor_driver is not None:
+        name = "phasor_command"
+        port = stack.controller.GetOutputPort(name)
         loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
         loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
@@ -183,6 +199,7 @@ def make_hardware(
         lcm_interface=part("lcm_interface"),
         loggers=loggers,
         station=station,
+        dipole_phasor_publisher=part("dipole_phasors_publisher"),
     )
 
 
@@ -201,10 +218,15 @@ class HardwareRun:
 def publish_zero_commands(hardware: HardwareDiagram, time_s: float = 0.0) -> None:
     """Publishes zero dipole commands and zero coil currents on the rig's channels, now."""
     count = hardware.stack.driver.layout.count
-    for channel, coordinates in [
+    outgoing = [
         (hardware.channels.dipole_commands, lcm_messages.dipole_command_coordinates(count)),
         (hardware.channels.coil_currents, lcm_messages.coil_current_coordinates(count)),
-    ]:
+    ]
+    if hardware.dipole_phasor_publisher is not None:
+        outgoing.append(
+            (hardware.channels.dipole_phasors, lcm_messages.dipole_phasor_coordinates(count))
+        )
+    for channel, coordinates in outgoing:
         message = lcm_messages.pack_signal(
             np.zeros(len(coordinates)), coordinates, time_s=time_s if math.isfinite(time_s) else 0.0
         )
@@ -219,7 +241,7 @@ class CommandRecorder:
     def __init__(self, lcm: DrakeLcmInterface, channels: LcmChannels, path: str | os.PathLike):
         self._file = open(path, "w", encoding="utf-8")  # a log stream, not a result file
         self._lcm = lcm
-        for channel in (channels.dipole_commands, channels.coil_currents):
+        for channel in (channels.dipole_commands, channels.coil_currents, channels.dipole_phasors):
             lcm.Subscribe(channel, lambda data, channel=channel: self._write(channel, data))
 
     def _write(self, channel: str, data: bytes) -> None:
@@ -372,6 +394,12 @@ def main(argv=None) -> int:
         help="also append every command message to this JSON-lines file (fsynced)",
     )
     parser.add_argument(
+        "--one-source-rig",
+        action="store_true",
+        help="superposition only: the rig takes one source at a time (rotating commands); a "
+        "phasor command that is not one rotating source is sent as zero field",
+    )
+    parser.add_argument(
         "--rig-emulator",
         action="store_true",
         help="run against the rig emulator in this process, on memq:// (a dry run)",
@@ -406,14 +434,25 @@ def main(argv=None) -> int:
         if args.rig_emulator:
             from diagrams import rig_emulator
 
-            hil = rig_emulator.make_hardware_in_the_loop(scenario, lcm=lcm, channels=channels)
+            hil = rig_emulator.make_hardware_in_the_loop(
+                scenario,
+                lcm=lcm,
+                channels=channels,
+                rig_takes_phasors=not args.one_source_rig,
+            )
             hardware = hil.hardware
             simulator = rig_emulator.simulator_for(hil.diagram, scenario)
 
             def initialise(sim):
                 rig_emulator.initialise(sim, hil.emulator, scenario)
         else:
-            hardware = make_hardware(scenario, lcm=lcm, camera_source=camera, channels=channels)
+            hardware = make_hardware(
+                scenario,
+                lcm=lcm,
+                camera_source=camera,
+                channels=channels,
+                rig_takes_phasors=not args.one_source_rig,
+            )
     except ValueError as error:
         return _error(str(error))
     started = time.perf_counter()

@@ -14,6 +14,13 @@ gives zero field; and its own watchdog zeroes the field once no new command has 
 ``command_timeout_s`` (default: one control period plus the scenario's watchdog timeout) on its
 own clock.
 
+Superposition (``controller.actuation: superposition``): the emulator also takes every source's
+phasor (6 n on EDDY_DIPOLE_PHASORS) into the station's ``dipole_phasors`` port, with the same
+protection: each source scaled into the rig's limits (``lcm_messages.sanitize_dipole_phasors``),
+a bad message dropped and counted (zero field), and the same watchdog.  ``rig_takes_phasors=False``
+emulates a rig that takes one source at a time: no phasor channel, and a world driven one source
+at a time.
+
 ``make_hardware_in_the_loop(scenario)``: the hardware diagram (``diagrams.hardware``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
 single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
@@ -76,6 +83,7 @@ class RigEmulatorDiagram:
     lcm_interface: LcmInterfaceSystem | None
     loggers: dict[str, VectorLogSink] = field(default_factory=dict)
     station: Diagram | None = None
+    dipole_phasor_receiver: LcmSignalToVector | None = None
 
 
 def make_rig_emulator(
@@ -88,6 +96,7 @@ def make_rig_emulator(
     add_lcm_interface: bool = True,
     command_timeout_s: float | None = None,
     meshcat=None,
+    rig_takes_phasors: bool = True,
 ) -> RigEmulatorDiagram:
     """Builds the emulator of the rig of ``scenario`` (see the module docstring).
 
@@ -105,6 +114,8 @@ def make_rig_emulator(
         command_timeout_s: the emulator's watchdog: no new command for this long (s) zeroes the
             field (default: ``controller.period_s + sources.watchdog_timeout_s``).
         meshcat: draw the emulated world in this Meshcat (as ``hardware_sim``'s visualisation).
+        rig_takes_phasors: superposition only: False emulates a rig that takes one source at a
+            time (module docstring).
     """
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
@@ -122,13 +133,16 @@ def make_rig_emulator(
     if command_timeout_s is None:
         command_timeout_s = scenario.controller.period_s + scenario.sources.watchdog_timeout_s
 
+    superposed = scenario.controller.actuation == "superposition" and rig_takes_phasors
+    world = scenario
+    if scenario.controller.actuation == "superposition" and not rig_takes_phasors:
+        world = copy.deepcopy(scenario)
+        world.controller.actuation = "one_at_a_time"  # the rig's world: one source at a time
     builder = DiagramBuilder()
     lcm_interface = None
     if add_lcm_interface:
         lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    station = builder.AddNamedSystem(
-        "station", MakeEddyStation(scenario, meshcat, render_camera=True)
-    )
+    station = builder.AddNamedSystem("station", MakeEddyStation(world, meshcat, render_camera=True))
     plant, body_index, planar_joint = station_handles(station)
 
     subscriber = builder.AddNamedSystem(
@@ -146,6 +160,29 @@ def make_rig_emulator(
     )
     builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
     builder.Connect(receiver.GetOutputPort("signal"), station.GetInputPort("dipole_commands"))
+    phasor_receiver = None
+    if superposed:
+        phasor_subscriber = builder.AddNamedSystem(
+            "dipole_phasor_subscriber",
+            make_untrusted_subscriber(channels.dipole_phasors, lcmt_drake_signal, lcm),
+        )
+        phasor_receiver = builder.AddNamedSystem(
+            "dipole_phasor_receiver",
+            LcmSignalToVector(
+                lcm_messages.dipole_phasor_size(source_count),
+                sanitize=lambda values: lcm_messages.sanitize_dipole_phasors(
+                    values, layout, limits
+                ),
+                timeout_s=command_timeout_s,
+                period_s=frame_period,
+            ),
+        )
+        builder.Connect(
+            phasor_subscriber.get_output_port(), phasor_receiver.GetInputPort("message")
+        )
+        builder.Connect(
+            phasor_receiver.GetOutputPort("signal"), station.GetInputPort("dipole_phasors")
+        )
     # The rig does not report its coil currents back; the emulator's are zero.
     no_currents = builder.AddNamedSystem(
         "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
@@ -181,7 +218,9 @@ def make_rig_emulator(
     for name, port in [
         ("true_state", station.GetOutputPort("true_state")),
         ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
-    ]:
+    ] + (
+        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
+    ):
         loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
         loggers[name].set_name(f"log_{name}")
     diagram = builder.Build()
@@ -198,6 +237,7 @@ def make_rig_emulator(
         lcm_interface=lcm_interface,
         loggers=loggers,
         station=station,
+        dipole_phasor_receiver=phasor_receiver,
     )
 
 
@@ -215,6 +255,7 @@ def make_hardware_in_the_loop(
     *,
     lcm: DrakeLcmInterface | None = None,
     channels: LcmChannels | None = None,
+    rig_takes_phasors: bool = True,
     **hardware_options,
 ) -> HardwareInTheLoop:
     """The hardware diagram and the rig emulator in one diagram on one in-process LCM.
@@ -224,14 +265,26 @@ def make_hardware_in_the_loop(
         lcm: default ``DrakeLcm("memq://")``.  Pass only an in-process URL: a network bus would
             also carry (and deliver to this process) other processes' traffic.
         channels: LCM channel names (default ``LcmChannels()``).
+        rig_takes_phasors: superposition only: False for a rig that takes one source at a time.
         hardware_options: further keyword arguments of ``make_hardware`` (e.g. camera_timeout_s).
     """
     lcm = lcm if lcm is not None else DrakeLcm(IN_PROCESS_LCM_URL)
     channels = channels if channels is not None else LcmChannels()
     hardware = make_hardware(
-        scenario, lcm=lcm, channels=channels, add_lcm_interface=False, **hardware_options
+        scenario,
+        lcm=lcm,
+        channels=channels,
+        add_lcm_interface=False,
+        rig_takes_phasors=rig_takes_phasors,
+        **hardware_options,
     )
-    emulator = make_rig_emulator(scenario, lcm=lcm, channels=channels, add_lcm_interface=False)
+    emulator = make_rig_emulator(
+        scenario,
+        lcm=lcm,
+        channels=channels,
+        add_lcm_interface=False,
+        rig_takes_phasors=rig_takes_phasors,
+    )
     builder = DiagramBuilder()
     lcm_interface = builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
     builder.AddNamedSystem("hardware", hardware.diagram)

@@ -5,6 +5,11 @@
 | ``EDDY_CAMERA_IMAGE``    | ``drake.lcmt_image``        | rig -> control | grey camera frames               |
 | ``EDDY_DIPOLE_COMMANDS`` | ``drake.lcmt_drake_signal`` | control -> rig | 5 n: per source m, omega_hat, f  |
 | ``EDDY_COIL_CURRENTS``   | ``drake.lcmt_drake_signal`` | control -> rig | 3 n: per source coil x, y, z, A  |
+| ``EDDY_DIPOLE_PHASORS``  | ``drake.lcmt_drake_signal`` | control -> rig | 6 n: per source Re M, Im M (**)  |
+
+(**) Only with ``controller.actuation: superposition`` and a rig that takes phasors (every source
+at once, §6); a rig that takes one source at a time gets the phasor command as a rotating
+``EDDY_DIPOLE_COMMANDS`` message when it is one (``phasor_drive.as_rotating_command``), else zero.
 
 Message layouts: ``eddy_drake/lcm_messages.py``.  ``LcmChannels.prefixed`` puts a prefix on every
 name, to run several rigs, or tests, on one bus without crosstalk.
@@ -27,6 +32,7 @@ from eddy_drake.vision import ArucoMarker, PinholeCamera
 EDDY_CAMERA_IMAGE = "EDDY_CAMERA_IMAGE"
 EDDY_DIPOLE_COMMANDS = "EDDY_DIPOLE_COMMANDS"
 EDDY_COIL_CURRENTS = "EDDY_COIL_CURRENTS"
+EDDY_DIPOLE_PHASORS = "EDDY_DIPOLE_PHASORS"
 
 IN_PROCESS_LCM_URL = "memq://"
 """In-process delivery: nothing leaves the process.  The only URL the tests use."""
@@ -37,6 +43,7 @@ class LcmChannels:
     camera_image: str = EDDY_CAMERA_IMAGE
     dipole_commands: str = EDDY_DIPOLE_COMMANDS
     coil_currents: str = EDDY_COIL_CURRENTS
+    dipole_phasors: str = EDDY_DIPOLE_PHASORS
 
     def prefixed(self, prefix: str) -> LcmChannels:
         """The same channels with ``prefix`` in front of every name."""

@@ -27,7 +27,10 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
 
 (**) Only with ``controller.actuation: superposition`` (§6): the simulated world is then a
 ``PhasorWrenchPlant`` (the fields of every source superpose; ``dipole_commands`` still works, as
-rotating phasors), and the rig publishes the phasors (``diagrams.hardware``).
+rotating phasors), and the rig publishes the phasors after the interlock on
+``EDDY_DIPOLE_PHASORS``; with ``rig_takes_phasors=False`` (a rig that takes one source at a time)
+the phasors become a rotating ``dipole_commands`` message when they are one
+(``PhasorToRotatingCommand``), else zero field, and there is no ``applied_dipole_phasors``.
 
 (*) In simulation the station has a camera when ``sensing.sensor`` is an ``!ArucoCamera`` (or
 ``render_camera=True``, as the rig emulator asks: with a ``!NoisyPose`` scenario, the default
@@ -97,6 +100,7 @@ from systems.camera_interlock import CameraInterlock
 from systems.eddy_wrench_plant import EddyWrenchPlant
 from systems.lcm_image_receiver import LcmImageReceiver
 from systems.noisy_pose_sensor import NoisyPoseSensor
+from systems.phasor_to_rotating_command import PhasorToRotatingCommand
 from systems.phasor_wrench_plant import PhasorWrenchPlant
 from systems.tank_drag import TankDrag
 from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
@@ -146,6 +150,7 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
     image_time_stamp: str = "arrival",
     publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
     add_lcm_interface: bool = True,
+    rig_takes_phasors: bool = True,
 ) -> Diagram:
     """Builds the station of ``scenario`` (ports and contents: the module docstring).
 
@@ -168,6 +173,10 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
         publish_offset_s: rig only: offset of the LCM publishers after each control update, s.
         add_lcm_interface: rig only: add an ``LcmInterfaceSystem`` pumping ``lcm`` (False inside a
             diagram that already pumps it).
+        rig_takes_phasors: rig with ``controller.actuation: superposition`` only: True publishes
+            every source's phasor on ``channels.dipole_phasors``; False serves a rig that takes
+            one source at a time (``PhasorToRotatingCommand``: the phasor command as a rotating
+            dipole command when it is one, else zero field).
 
     Returns:
         A Diagram named ``station`` with the ports of the module docstring.
@@ -191,6 +200,7 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
             image_time_stamp=image_time_stamp,
             publish_offset_s=publish_offset_s,
             add_lcm_interface=add_lcm_interface,
+            rig_takes_phasors=rig_takes_phasors,
         )
     for name, value in [
         ("lcm", lcm),
@@ -456,6 +466,7 @@ def _make_rig_station(
     image_time_stamp,
     publish_offset_s,
     add_lcm_interface,
+    rig_takes_phasors,
 ) -> Diagram:
     from pydrake.lcm import DrakeLcm
 
@@ -504,18 +515,30 @@ def _make_rig_station(
         )
     measured_pose = _add_camera_pose_sensor(builder, scenario, camera, offset_s=0.0)
 
+    superposed = uses_superposition(scenario)
+    publishes_phasors = superposed and rig_takes_phasors
     interlock = builder.AddNamedSystem(
-        "camera_interlock", CameraInterlock(count, timeout, period_s=frame_period)
+        "camera_interlock",
+        CameraInterlock(count, timeout, period_s=frame_period, phasors=publishes_phasors),
     )
     builder.Connect(measured_pose, interlock.GetInputPort("measured_pose"))
-    for name, coordinates, channel in [
+    outgoing = [
         (
             "dipole_commands",
             lcm_messages.dipole_command_coordinates(count),
             channels.dipole_commands,
         ),
         ("coil_currents", lcm_messages.coil_current_coordinates(count), channels.coil_currents),
-    ]:
+    ]
+    if publishes_phasors:
+        outgoing.append(
+            (
+                "dipole_phasors",
+                lcm_messages.dipole_phasor_coordinates(count),
+                channels.dipole_phasors,
+            )
+        )
+    for name, coordinates, channel in outgoing:
         to_message = builder.AddNamedSystem(f"{name}_to_lcm", VectorToLcmSignal(coordinates))
         publisher = builder.AddNamedSystem(
             f"{name}_publisher",
@@ -529,7 +552,20 @@ def _make_rig_station(
         )
         builder.Connect(interlock.GetOutputPort(name), to_message.GetInputPort("signal"))
         builder.Connect(to_message.GetOutputPort("message"), publisher.get_input_port())
-        builder.ExportInput(interlock.GetInputPort(name), name)
+        if name == "dipole_commands" and superposed and not rig_takes_phasors:
+            # A rig that takes one source at a time: the phasor command as a rotating command
+            # when it is one, else zero (systems/phasor_to_rotating_command.py).
+            serve = builder.AddNamedSystem(
+                "phasor_to_rotating_command",
+                PhasorToRotatingCommand(count, scenario.sources.frequency_hz),
+            )
+            builder.Connect(serve.GetOutputPort("dipole_commands"), interlock.GetInputPort(name))
+            builder.ExportInput(serve.GetInputPort("dipole_commands"), name)
+            builder.ExportInput(serve.GetInputPort("dipole_phasors"), "dipole_phasors")
+        else:
+            builder.ExportInput(interlock.GetInputPort(name), name)
+    if publishes_phasors:
+        builder.ExportOutput(interlock.GetOutputPort("dipole_phasors"), "applied_dipole_phasors")
 
     builder.ExportOutput(measured_pose, "measured_pose")
     builder.ExportOutput(camera.GetOutputPort("image"), "camera_image")

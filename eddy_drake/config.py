@@ -602,10 +602,16 @@ class ControllerConfig:
     # source's dipole phasor at once (eddy_drake.superposition_inverse, the dipole-order model with
     # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
     actuation: str = "one_at_a_time"
+    # superposition only: the controller's model of the superposed wrench with the estimated r,
+    # sigma: exact (the sphere's multipole solution, eddy_drake.exact) or dipole_order (its leading
+    # term).  Many phasor sets give one wrench; the dipole-order model's choice can rely on
+    # cancellations the real field does not make (torque errors ~100 % at rho / r = 5).
+    superposition_model: str = "exact"
 
     def check(self, where: str) -> None:
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
         _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
+        _one_of(f"{where}.superposition_model", self.superposition_model, {"exact", "dipole_order"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
         _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})

@@ -7,7 +7,11 @@ The hardware diagram and the rig (or its emulator) talk over three LCM channels 
   converted to grey on arrival), raw, zlib, PNG or JPEG;
 * the driver's per-source dipole commands (5 n, ``layouts.py``: m, omega_hat, frequency) and the coil
   currents (3 n) as ``drake.lcmt_drake_signal``: ``val`` the vector, ``coord`` a name per entry,
-  ``timestamp`` the sender's time in microseconds.
+  ``timestamp`` the sender's time in microseconds;
+* with superposition (§6), every source's dipole phasor (6 n: per source Re M_x, Re M_y, Re M_z,
+  Im M_x, Im M_y, Im M_z, A m^2, world frame; m_i(t) = Re[M_i e^{jwt}] at the scenario's common
+  frequency) as ``drake.lcmt_drake_signal`` too; ``sanitize_dipole_phasors`` scales each source
+  of a received phasor command into the rig's limits.
 
 Only the message layout lives here; the systems in ``systems/`` are thin adapters around it.
 
@@ -25,6 +29,7 @@ import cv2
 import numpy as np
 from drake import lcmt_drake_signal, lcmt_header, lcmt_image
 
+from eddy_drake import layouts
 from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.omnimagnet import limited_dipole_strength, sanitize_axis
 from eddy_drake.sources import OmnimagnetLimits, SourceLayout
@@ -47,6 +52,7 @@ _TO_GREY = {
 
 DIPOLE_COMMAND_FIELDS = ("dipole_strength", "axis_x", "axis_y", "axis_z", "frequency_hz")
 COIL_NAMES = ("coil_x", "coil_y", "coil_z")
+PHASOR_FIELDS = ("re_x", "re_y", "re_z", "im_x", "im_y", "im_z")
 
 
 def seconds_to_utime(seconds: float) -> int:
@@ -221,6 +227,15 @@ def dipole_command_size(source_count: int) -> int:
     return DIPOLE_COMMAND_WIDTH * int(source_count)
 
 
+def dipole_phasor_coordinates(source_count: int) -> list[str]:
+    """``coord`` names of the 6 n dipole-phasor vector: "source0_re_x", ..., "source0_im_z", ..."""
+    return [f"source{k}_{name}" for k in range(source_count) for name in PHASOR_FIELDS]
+
+
+def dipole_phasor_size(source_count: int) -> int:
+    return len(PHASOR_FIELDS) * int(source_count)
+
+
 def pack_signal(values, coordinates, *, time_s: float) -> lcmt_drake_signal:
     """An ``lcmt_drake_signal`` of a vector with a name per entry, stamped ``time_s``.
 
@@ -283,3 +298,23 @@ def sanitize_dipole_commands(
         safe, commands, rtol=1e-9, atol=1e-12
     )
     return safe.reshape(-1), unchanged
+
+
+def sanitize_dipole_phasors(
+    values, layout: SourceLayout, limits: OmnimagnetLimits
+) -> tuple[np.ndarray, bool]:
+    """A received 6 n phasor vector within the rig's limits: (phasors, unchanged).
+
+    Each source is scaled into every limit over the cycle (coil current, supply, voltage, dipole
+    peak; ``phasor_drive.limit_phasors``, the driver's own, so a command from our driver passes
+    unchanged); any non-finite entry zeroes the whole vector (when in doubt, no field).
+    ``unchanged`` is False if anything was scaled or zeroed.
+    """
+    from eddy_drake.phasor_drive import limit_phasors
+
+    vector = np.asarray(values, dtype=float).reshape(-1)
+    if vector.size != dipole_phasor_size(layout.count) or not np.all(np.isfinite(vector)):
+        return np.zeros(dipole_phasor_size(layout.count)), False
+    phasors = layouts.unpack_phasors(vector)
+    safe = layouts.pack_phasors(limit_phasors(phasors, layout.orientations, limits))
+    return safe, bool(np.allclose(safe, vector, rtol=1e-9, atol=1e-12))

@@ -36,6 +36,13 @@ Algorithm (``superposition_kernels``, compiled):
    onto them (polar factor) and optimised as rotations (3 dof each, exact Riemannian Hessian), the
    others freely; a source that would rather shrink is released and the polish repeated once.
    The best point of all wins (the polish may not beat its LM start; then the start is kept).
+4. Interior-point polish (unless the target is met, f < 1e-12): from the best point pulled
+   inside the caps (``BARRIER_PULL``), a log-barrier path f(x) - mu sum_i log det(I - X_i^T X_i),
+   mu from ``BARRIER_START`` to ``BARRIER_END``, each stage by Newton with the exact Hessians of
+   the cost and of the barrier.  The misses of steps 1-3 against a dense multistart reference
+   were saturated states whose optimum has a source on a face of its cap (sigma_1 = 1 > sigma_2)
+   or that the active-set LM stalls short of; the barrier sees the cap's curvature and reaches
+   them from the best point found.  The better of the two points wins.
 
 Measured numbers (time, agreement with a dense multistart reference) are in README and
 analysis/notes/superposition.md (analysis/bench_superposition.py).
@@ -60,6 +67,15 @@ TOLERANCE = 1e-9
 #: Most Newton steps of the polish with the saturated sources on circular dipoles at the cap.
 NEWTON_ITERATIONS = 30
 RANDOM_SEEDS = 4
+#: Interior-point polish (step 4): start pulled to this fraction of the best point, the barrier
+#: weight from START down by SHRINK per stage to END, at most ITERATIONS Newton steps per stage,
+#: a stage ends when the predicted decrease is below STAGE_TOLERANCE (units of |y|^2).
+BARRIER_PULL = 0.95
+BARRIER_START = 1e-3
+BARRIER_END = 1e-9
+BARRIER_SHRINK = 1e-2
+BARRIER_ITERATIONS = 20
+BARRIER_STAGE_TOLERANCE = 1e-8
 
 
 @dataclass(frozen=True)
@@ -267,6 +283,23 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
             TOLERANCE,
         )
         x = kernels.project(x, count)  # exact feasibility (the kernel's points already are)
+        y = problem.target / problem.target_norm
+        f = problem.scaled_cost(x)
+        if f > 1e-12:
+            polished, _ = kernels.barrier_newton(
+                problem.real_matrices,
+                y,
+                BARRIER_PULL * x,
+                count,
+                BARRIER_START,
+                BARRIER_END,
+                BARRIER_SHRINK,
+                BARRIER_ITERATIONS,
+                BARRIER_STAGE_TOLERANCE,
+            )
+            polished = kernels.project(polished, count)
+            if problem.scaled_cost(polished) < f:
+                x = polished
     phasors = problem.phasors(x)
     m = phasors
     norm_squared = np.sum(np.abs(m) ** 2, axis=1)

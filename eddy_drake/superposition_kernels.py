@@ -479,3 +479,129 @@ def solve_hybrid(
                 break
             x = xp
     return best_x, best_f
+
+
+# ---------------------------------------------------------------------------------------------
+# Interior-point polish: a log barrier on the caps.
+# ---------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _barrier_parts(x, count, want_hessian, grad, hess):
+    """phi(x) = -sum_i log det(I - X_i^T X_i) (inf outside the bounds); adds its gradient (and, if
+    ``want_hessian``, its block-diagonal Hessian) into ``grad`` and ``hess``.
+
+    With A = I - X^T X: grad_X phi = 2 X A^-1 and the Hessian applied to dX is
+    2 dX A^-1 + 2 X A^-1 (dX^T X + X^T dX) A^-1.  phi is convex: -log det of the Schur complement
+    of [[I, X], [X^T, I]], affine in X."""
+    total = 0.0
+    for i in range(count):
+        a = x[6 * i : 6 * i + 3]
+        b = x[6 * i + 3 : 6 * i + 6]
+        g00 = np.dot(a, a)
+        g11 = np.dot(b, b)
+        g01 = np.dot(a, b)
+        a00 = 1.0 - g00
+        a11 = 1.0 - g11
+        a01 = -g01
+        det = a00 * a11 - a01 * a01
+        if a00 <= 0.0 or det <= 0.0:
+            return np.inf
+        total -= np.log(det)
+        # Ainv
+        i00 = a11 / det
+        i11 = a00 / det
+        i01 = -a01 / det
+        # grad = 2 X Ainv: columns: col0 = 2 (a i00 + b i01), col1 = 2 (a i01 + b i11)
+        for r in range(3):
+            grad[6 * i + r] += 2.0 * (a[r] * i00 + b[r] * i01)
+            grad[6 * i + 3 + r] += 2.0 * (a[r] * i01 + b[r] * i11)
+        if want_hessian:
+            # H[dX] = 2 dX Ainv + 2 X Ainv (dX^T X + X^T dX) Ainv
+            xa0 = np.empty(3)
+            xa1 = np.empty(3)
+            for r in range(3):
+                xa0[r] = a[r] * i00 + b[r] * i01  # (X Ainv) col 0
+                xa1[r] = a[r] * i01 + b[r] * i11
+            for c in range(6):
+                da = np.zeros(3)
+                db = np.zeros(3)
+                if c < 3:
+                    da[c] = 1.0
+                else:
+                    db[c - 3] = 1.0
+                # dG = dX^T X + X^T dX (2x2)
+                d00 = 2.0 * np.dot(da, a)
+                d11 = 2.0 * np.dot(db, b)
+                d01 = np.dot(da, b) + np.dot(a, db)
+                # S = dG Ainv... we need Ainv dG Ainv: M = Ainv dG Ainv
+                # t = dG Ainv
+                t00 = d00 * i00 + d01 * i01
+                t01 = d00 * i01 + d01 * i11
+                t10 = d01 * i00 + d11 * i01
+                t11 = d01 * i01 + d11 * i11
+                m00 = i00 * t00 + i01 * t10
+                m01 = i00 * t01 + i01 * t11
+                m10 = i01 * t00 + i11 * t10
+                m11 = i01 * t01 + i11 * t11
+                for r in range(3):
+                    col0 = 2.0 * (da[r] * i00 + db[r] * i01) + 2.0 * (a[r] * m00 + b[r] * m10)
+                    col1 = 2.0 * (da[r] * i01 + db[r] * i11) + 2.0 * (a[r] * m01 + b[r] * m11)
+                    hess[6 * i + r, 6 * i + c] += col0
+                    hess[6 * i + 3 + r, 6 * i + c] += col1
+    return total
+
+
+@njit(cache=True)
+def barrier_newton(p, y, x, count, mu_start, mu_end, shrink, iterations, stage_tolerance):
+    """Log-barrier path f(x) + mu phi(x), mu from ``mu_start`` down by ``shrink`` to ``mu_end``,
+    each stage by Newton with the exact Hessian (eigenvalues replaced by their absolute values,
+    a trust in the curvature of the cap that the active-set LM lacks) and a backtracking line
+    search that stays strictly inside the bounds.  Returns (x, f(x)); x strictly feasible."""
+    size = x.shape[0]
+    mu = mu_start
+    while True:
+        for _ in range(iterations):
+            q, px = evaluate(p, x)
+            e = y - q
+            grad = np.zeros(size)
+            hess = np.zeros((size, size))
+            phi = _barrier_parts(x, count, True, grad, hess)
+            grad *= mu
+            hess *= mu
+            f = _cost(y, q)
+            value = f + mu * phi
+            for k in range(6):
+                for a in range(size):
+                    grad[a] -= 4.0 * e[k] * px[k, a]
+                    for b in range(size):
+                        hess[a, b] += 8.0 * px[k, a] * px[k, b] - 4.0 * e[k] * p[k, a, b]
+            w, v = np.linalg.eigh(hess)
+            floor = 1e-10 * max(1.0, abs(w[-1]))
+            coeff = -(v.T @ grad) / np.maximum(np.abs(w), floor)
+            step = v @ coeff
+            slope = np.dot(grad, step)
+            if -slope < (stage_tolerance if mu > mu_end else 1e-14):
+                break
+            t = 1.0
+            accepted = False
+            for _ls in range(30):
+                cand = x + t * step
+                dummy_g = np.zeros(size)
+                dummy_h = np.zeros((1, 1))
+                phi_c = _barrier_parts(cand, count, False, dummy_g, dummy_h)
+                if np.isfinite(phi_c):
+                    qc, _ = evaluate(p, cand)
+                    vc = _cost(y, qc) + mu * phi_c
+                    if vc <= value + 1e-4 * t * slope:
+                        x = cand
+                        accepted = True
+                        break
+                t *= 0.5
+            if not accepted:
+                break
+        if mu <= mu_end:
+            break
+        mu = mu * shrink
+    q, _ = evaluate(p, x)
+    return x, _cost(y, q)

@@ -3,7 +3,8 @@
 Inputs ``measured_pose`` (9, layouts.py), ``dipole_commands`` (5 n) and ``coil_currents`` (3 n)
 from the OmnimagnetDriver; outputs the same two vectors, passed through while a valid measurement is
 at most ``timeout_s`` old and zero otherwise (also before the first one), and ``camera_fresh`` (1:
-1.0 or 0.0).
+1.0 or 0.0).  With ``phasors=True`` (superposition, §6) a third pair, ``dipole_phasors`` (6 n), is
+gated the same way.
 
 Why on the hardware side: the shared control stack keeps commanding from its last estimate when
 frames stop (the PoseTracker holds its pose after a short extrapolation, and the driver's watchdog
@@ -37,15 +38,18 @@ class CameraInterlock(LeafSystem):
         measured_pose (9): [capture time s, valid (1.0 / 0.0), p (3) m, q (4) w x y z]
         dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz]
         coil_currents (3 n): per source coil x, y, z currents, A
+        dipole_phasors (6 n, only with phasors=True): per source [Re M (3), Im M (3)], A m^2
     Output ports:
         dipole_commands (5 n): the input, or zeros
         coil_currents (3 n): the input, or zeros, A
         camera_fresh (1): 1.0 while a valid detection is at most timeout_s old, else 0.0
+        dipole_phasors (6 n, only with phasors=True): the input, or zeros
 
     Args:
     source_count: n, the number of field sources.
     timeout_s: the longest accepted age of the newest valid measurement, s.
     period_s: how often the measurement is sampled (the camera's frame period).
+    phasors: also gate every source's dipole phasor (superposition).
     """
 
     def __init__(
@@ -55,6 +59,7 @@ class CameraInterlock(LeafSystem):
         *,
         period_s: float = 1.0 / 30.0,
         clock_tolerance_s: float = 1e-3,
+        phasors: bool = False,
     ):
         super().__init__()
         count = int(source_count)
@@ -92,6 +97,16 @@ class CameraInterlock(LeafSystem):
             lambda context, output: output.SetAtIndex(0, float(self._fresh(context))),
             prerequisites_of_calc=fresh_prerequisites,
         )
+        if phasors:
+            self._phasors = self.DeclareVectorInputPort(
+                "dipole_phasors", layouts.PHASOR_WIDTH * count
+            )
+            self.DeclareVectorOutputPort(
+                "dipole_phasors",
+                layouts.PHASOR_WIDTH * count,
+                lambda context, output: self._gate(context, output, self._phasors),
+                prerequisites_of_calc=fresh_prerequisites | {self._phasors.ticket()},
+            )
 
     def _record(self, context, discrete_state):
         measurement = self._measurement.Eval(context)

@@ -9,8 +9,9 @@ discrete state and updated once per control period (sample-and-hold, like the ri
 command, which the driver turns into a zero field.
 
 ``actuation="superposition"`` (the paper's §6) solves the same Eq. 17 / Eq. 18 over every source's
-dipole phasor at once (``eddy_drake.superposition_inverse``, the dipole-order model with the
-estimated radius and conductivity) and writes an extra output ``phasor_command`` (6 n + 2,
+dipole phasor at once (``eddy_drake.superposition_inverse`` on ``superposition_model``: the exact
+sphere, ``superposition.ExactSphereModel``, or the dipole-order model, with the estimated radius
+and conductivity) and writes an extra output ``phasor_command`` (6 n + 2,
 layouts.py) for ``PhasorOmnimagnetDriver``; ``command`` then stays invalid (zero field from the
 one-source driver), so a diagram wired for one source at a time stays safe.
 """
@@ -76,6 +77,7 @@ class WrenchInverseController(LeafSystem):
         drag: DragCoefficients | None = None,
         orientation_mode: str = "track",
         actuation: str = "one_at_a_time",
+        superposition_model: str = "exact",
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -93,11 +95,18 @@ class WrenchInverseController(LeafSystem):
         orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
             -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
         actuation: "one_at_a_time" or "superposition" (module docstring).
+        superposition_model: "exact" or "dipole_order" (``superposition.MODELS``).
         """
         super().__init__()
         if actuation not in ACTUATIONS:
             raise ValueError(f"actuation: must be one of {list(ACTUATIONS)} (got {actuation!r})")
         self._actuation = actuation
+        if superposition_model not in superposition.MODELS:
+            raise ValueError(
+                f"superposition_model: must be one of {sorted(superposition.MODELS)} "
+                f"(got {superposition_model!r})"
+            )
+        self._superposition_model = superposition_model
         self._source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self._frequency_hz = float(frequency_hz)
         self._active = None if active is None else np.asarray(active, dtype=bool)
@@ -228,8 +237,12 @@ class WrenchInverseController(LeafSystem):
         cost = np.nan
         started = time.perf_counter()
         try:
-            model = superposition.DipoleOrderModel(
-                self._source_positions, radius, conductivity, self._frequency_hz
+            model = superposition.make_model(
+                self._superposition_model,
+                self._source_positions,
+                radius,
+                conductivity,
+                frequency_hz=self._frequency_hz,
             )
             weights = self._inverse_model.weights
             if self._policy == "wrench":

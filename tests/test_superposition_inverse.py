@@ -13,6 +13,7 @@ import pytest
 from eddy_drake import phasor_drive, physics_model
 from eddy_drake import superposition as sp
 from eddy_drake import superposition_inverse as si
+from eddy_drake import superposition_kernels as kernels
 from eddy_drake.inverse import fibonacci_sphere
 from eddy_drake.sources import OmnimagnetLimits, equidistant_layout
 
@@ -102,3 +103,44 @@ def test_acceleration_policy_inactive_sources_and_zero_target():
         si.solve_wrench(model, sphere, target, -np.ones(6))
     with pytest.raises(ValueError, match="active"):
         si.solve_wrench(model, sphere, target, np.ones(6), active=np.zeros(4, bool))
+
+
+def test_cap_barrier_derivatives_match_central_differences():
+    rng = np.random.default_rng(4)
+    x = 0.35 * rng.normal(size=12)
+    size = x.size
+
+    def parts(z):
+        grad, hess = np.zeros(size), np.zeros((size, size))
+        value = kernels._barrier_parts(z, 2, True, grad, hess)
+        return value, grad, hess
+
+    value, grad, hess = parts(x)
+    blocks = x.reshape(2, 2, 3)
+    expected = -sum(np.log(np.linalg.det(np.eye(2) - b @ b.T)) for b in blocks)
+    assert value == pytest.approx(expected, rel=1e-12)
+    step = 1e-6
+    for i in range(size):
+        up, down = parts(x + step * np.eye(size)[i]), parts(x - step * np.eye(size)[i])
+        assert (up[0] - down[0]) / (2 * step) == pytest.approx(grad[i], abs=1e-7)
+        np.testing.assert_allclose((up[1] - down[1]) / (2 * step), hess[:, i], atol=1e-6)
+    outside = x.copy()
+    outside[:3] *= 5.0 / np.linalg.norm(outside[:3])
+    assert parts(outside)[0] == np.inf
+
+
+@pytest.mark.slow  # ~50 SLSQP runs
+def test_saturated_states_match_a_dense_multistart_reference():
+    # Independent reference: scipy's SLSQP from 12 random starts on the smooth form of the caps.
+    from analysis import bench_superposition as bench
+
+    rng = np.random.default_rng(2024)
+    checked = 0
+    while checked < 4:
+        case = bench.random_case(rng, 4)
+        if case["kind"] != "random":
+            continue
+        ours = bench.ours(case)
+        reference = bench.slsqp(case, 12, 99 + checked)
+        assert ours <= reference + 1e-4
+        checked += 1

@@ -45,6 +45,7 @@ controller:
   angular_acceleration_weight: 1.0e-3  # (choice) inverse dynamics: (0.03 m)^2
   compensate_drag: false     # the paper uses the drag model only in identification
   actuation: one_at_a_time   # the paper; "superposition" (§6): every source's phasor at once (README)
+  superposition_model: exact # (choice) superposition's model: the exact sphere; or dipole_order
 estimator:
   enabled: false             # the object is known here; the adaptive scenarios turn this on
   initial_radius: 0.02
