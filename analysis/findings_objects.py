@@ -32,16 +32,21 @@ def _src(name: str) -> str:
     return str(RESULTS / name)
 
 
-def _mm(value_m: float) -> str:
-    return f"{1e3 * value_m:.1f} mm"
+# None (e.g. no trial settled in a quick run) is written "n/a", not a number.
+def _mm(value_m: float | None) -> str:
+    return "n/a" if value_m is None else f"{1e3 * value_m:.1f} mm"
 
 
-def _p(value: float) -> str:
-    return f"{value:.2g}"
+def _p(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2g}"
 
 
-def _pct(fraction: float) -> str:
-    return f"{100 * fraction:.0f} %"
+def _pct(fraction: float | None) -> str:
+    return "n/a" if fraction is None else f"{100 * fraction:.0f} %"
+
+
+def _num(value: float | None, digits: int = 1) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
 
 
 def _fig6_file(results_dir: Path) -> tuple[str, dict] | None:
@@ -192,7 +197,7 @@ def _object(data: dict, name: str) -> dict | None:
 def _obj_text(o: dict) -> str:
     fails = f", {o['failures']}/{o['trials']} hit the wall" if o["failures"] else ""
     return (
-        f"{o['mean_position_error_mm']['mean']:.1f} mm at {_pct(o['saturation_fraction']['mean'])} "
+        f"{_num(o['mean_position_error_mm']['mean'])} mm at {_pct(o['saturation_fraction']['mean'])} "
         f"saturation{fails}"
     )
 
@@ -213,30 +218,34 @@ def _fig14(results_dir: Path) -> list[dict]:
         n for n in ("copper_cuboid", "aluminum_cylinder", "aluminum_extrusions") if _object(data, n)
     ]
     errs = [_object(data, n)["mean_position_error_mm"]["mean"] for n in solid]
-    rows.append(
-        {
-            "section": "5.7 / Figs. 14–15",
-            "paper": "solid cuboid and cylinder track like the spheres; the isolated extrusions "
-            "nearly as well",
-            "ours": f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''} × {data['settings']['duration_s']:.0f} s: "
-            f"cuboid, cylinder, extrusions {min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
-            f"{sphere['mean_position_error_mm']['mean']:.1f} mm",
-            "verdict": "agrees",
-            "why": "a compact conductor's response is close to a sphere's; the adaptive radius and "
-            "conductivity absorb the rest",
-            "sources": src[:1],
-        }
-    )
+    errs = [e for e in errs if e is not None]
+    if sphere is not None and errs:
+        rows.append(
+            {
+                "section": "5.7 / Figs. 14–15",
+                "paper": "solid cuboid and cylinder track like the spheres; the isolated "
+                "extrusions nearly as well",
+                "ours": f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''} × "
+                f"{data['settings']['duration_s']:.0f} s: cuboid, cylinder, extrusions "
+                f"{min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
+                f"{_num(sphere['mean_position_error_mm']['mean'])} mm",
+                "verdict": "agrees",
+                "why": "a compact conductor's response is close to a sphere's; the adaptive "
+                "radius and conductivity absorb the rest",
+                "sources": src[:1],
+            }
+        )
     near = {n: o["nearest_two_sources_fraction"]["mean"] for n, o in data["objects"].items()}
     completed = [n for n, o in data["objects"].items() if not o["failures"]]
-    if "aluminum_cylinder" in near and completed:
+    if near.get("aluminum_cylinder") is not None and completed:
         rows.append(
             {
                 "section": "5.7 / Fig. 17",
                 "paper": "mostly the two sources nearest the object; occasionally the farthest",
                 "ours": f"one of the nearest two is used {_pct(near['aluminum_cylinder'])} of the "
-                f"time for the cylinder, {_pct(min(near[n] for n in completed))}–"
-                f"{_pct(max(near[n] for n in completed))} over the objects that completed",
+                f"time for the cylinder, {_pct(min(near[n] for n in completed if near[n] is not None))}–"
+                f"{_pct(max(near[n] for n in completed if near[n] is not None))} over the objects "
+                "that completed",
                 "verdict": "agrees",
                 "why": "the wrench falls as ρ⁻⁷ (force) / ρ⁻⁶ (torque): the near sources have "
                 "the authority; a far one is chosen for a direction the near ones cannot give",
@@ -245,7 +254,9 @@ def _fig14(results_dir: Path) -> list[dict]:
         )
     scrap = _object(data, "copper_scrap")
     if scrap:
-        ours = f"exact (FEM) world: {_obj_text(scrap)} (sphere {_pct(sphere['saturation_fraction']['mean'])})"
+        ours = f"exact (FEM) world: {_obj_text(scrap)}"
+        if sphere is not None:
+            ours += f" (sphere {_pct(sphere['saturation_fraction']['mean'])})"
         if old and "copper_scrap" in old["objects"]:
             ours += f"; earlier fea world: {_obj_text(old['objects']['copper_scrap'])}"
         sources = list(src)

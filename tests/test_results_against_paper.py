@@ -153,3 +153,21 @@ def test_fig6_reads_the_exact_world_run_with_the_most_poses(tmp_path):
         "analysis/results/fig6_1000_exact.json",
         "analysis/results/fig6_model_comparison.json",
     ]
+
+
+def test_a_module_failing_on_another_runs_json_is_named_not_fatal(tmp_path, monkeypatch):
+    def broken(results_dir):
+        raise KeyError("summary")
+
+    module = types.ModuleType("fake_broken")
+    module.findings = broken
+    monkeypatch.setitem(sys.modules, "fake_broken", module)
+    monkeypatch.setattr(
+        rap, "finding_modules", lambda: ["fake_broken", "analysis.findings_objects"]
+    )
+    shutil.copy(rap.RESULTS / "detumble.json", tmp_path / "detumble.json")
+    assert rap.main(["--out", str(tmp_path)]) == 0
+    text = (tmp_path / "results_against_paper.md").read_text()
+    assert "`fake_broken`: KeyError" in text and "detumbling" in text
+    with pytest.raises(KeyError):  # on the committed JSON (README) a failing module is an error
+        rap.collect(modules=["fake_broken"])
