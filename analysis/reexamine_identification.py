@@ -590,8 +590,18 @@ def _dot_panel(ax, rows, xlabel, paper=None, paper_label=None, log=False):
     ax.grid(alpha=0.3, axis="x")
 
 
+def _reference(path: Path, name: str):
+    """Another script's JSON next to this figure (the 3-seed, full-length runs), or None."""
+    import json
+
+    source = path.parent / name
+    return json.loads(source.read_text()) if source.is_file() else None
+
+
 def plot(study: str, record: dict, path: Path) -> None:
     plt = _pyplot()
+    fig9 = _reference(path, "fig9_adaptive_spheres.json")
+    fig9_groups = fig9["groups"] if fig9 else {}
     if study == "landscape":
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
         for ax, data in zip(axes, ("true_state", "tracker"), strict=True):
@@ -623,6 +633,20 @@ def plot(study: str, record: dict, path: Path) -> None:
                 )
         fig, ax = plt.subplots(figsize=(8.5, 0.28 * len(rows) + 1.8))
         _dot_panel(ax, rows, "starts reaching the optimum's region (%)", 100.0, "paper: 100 %")
+        fig8 = _reference(path, "fig8_sysid_robustness.json")
+        if fig8:
+            share = fig8["cases"]["estimator"]["panels"]["full"][
+                "fraction_in_global_minimum_region"
+            ]
+            ax.axvline(
+                100.0 * share,
+                color="0.3",
+                ls=":",
+                lw=1.4,
+                label=f"fig8: {len(fig8['settings']['starts'])} starts × "
+                f"{fig8['settings']['duration_s']:.0f} s",
+            )
+            ax.legend(fontsize=8, loc="lower right")
         ax.set_title(
             "Fig. 8 (a) on the exact world: blue tracker data, green noise-free", fontsize=10
         )
@@ -653,6 +677,21 @@ def plot(study: str, record: dict, path: Path) -> None:
         ):
             rows = [(name, scale * m[key], colour) for name, m, colour in entries]
             _dot_panel(ax, rows, label)
+            if study == "known" and key != "saturation_fraction":
+                for group, colour in (
+                    ("continuous_known/copper", "tab:blue"),
+                    ("pham_discrete_known/copper", "tab:orange"),
+                ):
+                    if group in fig9_groups:
+                        value = fig9_groups[group][key]
+                        ax.axvline(
+                            value,
+                            color=colour,
+                            ls="--",
+                            lw=1.0,
+                            label=f"{group.split('/')[0]}: 3 seeds × 2400 s (fig9)",
+                        )
+                ax.legend(fontsize=7, loc="upper right")
         fig.suptitle(title + f"; {record['settings']['duration_s']:.0f} s trials", fontsize=10)
     elif study == "prior":
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
@@ -681,14 +720,23 @@ def plot(study: str, record: dict, path: Path) -> None:
                 for w, x, v in zip(cases, shown, values, strict=True):
                     if not cases[w]["completed"]:
                         ax.plot(x, v, "x", color="tab:red", ms=11, mew=2)
+                # fig9's 3 seeds × 2400 s at no prior and its prior weight, hollow
+                weight = fig9["settings"]["prior_weight"] if fig9 else None
+                for group, x in (
+                    (f"{policy}_no_prior/copper", 10.0),
+                    (f"{policy}_prior/copper", weight),
+                ):
+                    if group in fig9_groups and x:
+                        value = fig9_groups[group][key]
+                        ax.plot(x, value, "o", mfc="none", mec=colour, ms=11, mew=1.5)
             ax.set_xscale("log")
             ax.set_xlabel("Eq. 25 prior weight (10 = no prior)")
             ax.set_ylabel(label)
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=8)
         fig.suptitle(
-            "§5.5 prior weight, adaptive copper (red x: wall hit; the paper: without the prior "
-            "all 3 wrench trials hit a wall)",
+            "§5.5 prior weight, adaptive copper, 1 seed × 1200 s (hollow: fig9, 3 seeds × 2400 s; "
+            "red x: wall hit; the paper: without the prior all 3 wrench trials hit a wall)",
             fontsize=10,
         )
     else:
@@ -742,10 +790,24 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_arguments(parser, "80 s trials, 4 starts, the default setting only")
     parser.add_argument("--only", nargs="+", default=list(STUDIES), choices=STUDIES)
+    parser.add_argument(
+        "--replot", action="store_true", help="redraw the PNGs from OUT's JSON, run nothing"
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     records = {}
+    if args.replot:
+        import json
+
+        for study in args.only:
+            source = out / f"reexam_{study}.json"
+            if not source.is_file():
+                raise SystemExit(f"--replot: {source} does not exist (run the study first)")
+            records[study] = json.loads(source.read_text())
+            plot(study, records[study], out / f"reexam_{study}.png")
+            print(f"redrew {out / f'reexam_{study}.png'}", flush=True)
+        return records
     for study in args.only:
         trials = TRIALS[study](args.quick)
         print(f"{study}: {len(trials)} trials on {args.workers} workers", flush=True)

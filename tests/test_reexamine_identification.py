@@ -188,3 +188,23 @@ def test_fig7_and_fig8_scenarios_take_the_world_and_default_to_the_exact_sphere(
     # The "ideal" identification of a physical world uses Eq. 1 fitted to physics.
     assert fig7_loss_landscape.WORLD_MODEL_SET["exact"] == "physics_fit"
     assert fig7_loss_landscape.WORLD_MODEL_SET["fea"] == "fea"
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_quick_study_writes_json_and_png_and_replot_needs_only_the_json(tmp_path):
+    records = reexamine_identification.main(
+        ["--quick", "--only", "low_x", "--workers", "1", "--out", str(tmp_path)]
+    )
+    saved = json.loads((tmp_path / "reexam_low_x.json").read_text())
+    assert saved["settings"]["quick"] and saved["settings"]["trials"] == 1
+    default = saved["cases"]["default"]
+    assert default["completed"] and 0.0 <= default["saturation_fraction"] <= 1.0
+    assert default["final_parameters"] == pytest.approx([0.02, 2.38e6])  # known titanium
+    assert records["low_x"]["cases"]["default"] == default
+    png = tmp_path / "reexam_low_x.png"
+    png.unlink()
+    shutil.rmtree(tmp_path / "sweeps")  # --replot runs nothing
+    reexamine_identification.main(["--replot", "--only", "low_x", "--out", str(tmp_path)])
+    assert png.stat().st_size > 0
+    with pytest.raises(SystemExit, match="reexam_prior.json"):
+        reexamine_identification.main(["--replot", "--only", "prior", "--out", str(tmp_path)])
