@@ -176,6 +176,19 @@ def _fig13(results_dir: Path) -> list[dict]:
             f" → {_mm(so[f'{counts[-1]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
         )
         sources.append(_src(f"{EARLIER}/fig13_sources_6dof.json"))
+    why = (
+        "the trend and the 2-source task agree; six sources are not negligible because the "
+        "radius estimate keeps wandering (an estimator limit, not authority)"
+    )
+    study = _load(results_dir, "reexam_objects.json")
+    if study and "fig13_known" in study:
+        ours += "; " + study["fig13_known"]["summary_text"]
+        sources.append(_src("reexam_objects.json"))
+        why = (
+            "the trend and the 2-source task agree; six sources are not negligible: the "
+            "estimator's wandering radius and the sensing noise (the scenarios' 0.5 mm / 5 mrad, "
+            "a choice) each hold a share of the error, as the known-object and low-noise trials show"
+        )
     return [
         {
             "section": "5.6 / Fig. 13",
@@ -183,8 +196,7 @@ def _fig13(results_dir: Path) -> list[dict]:
             "with six; two sources complete the task",
             "ours": ours,
             "verdict": "partly",
-            "why": "the trend and the 2-source task agree; six sources are not negligible because "
-            "the radius estimate keeps wandering (an estimator limit, not authority)",
+            "why": why,
             "sources": sources,
         }
     ]

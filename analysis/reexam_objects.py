@@ -16,6 +16,9 @@ Each part varies one unstated choice at a time, with short trials, and writes it
   the exact world, 300 s trials: the 4-source trials settle in ~110 s), the controller on
   "experiment" (the scenarios') or "fea"; share of poses whose orientation path is shorter with the
   continuous model, and the paired Wilcoxon p.
+* **§5.6 six sources not negligible**: Fig. 13's trial with 2 and 6 sources, adaptive (as Fig. 13)
+  or the object known (estimator off at the true r, sigma), one seed: is the residual error the
+  estimator's (the radius estimate wanders) or the sources' authority?
 * **§5.7 copper scrap**: what would make it fail as in the paper (95 % saturation, the wall): a
   weaker supply (``sources.max_dipole``; force ~ m^2, so halving m is a 4x weaker object) or a
   faster square (``trajectory.time_scale``), one factor at a time, one seed, 900 s (the approach,
@@ -48,12 +51,24 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis import detumble, fig6_model_comparison, fig14_nonspherical  # noqa: E402
+from analysis import (  # noqa: E402
+    detumble,
+    fig6_model_comparison,
+    fig13_sources_6dof,
+    fig14_nonspherical,
+)
 from analysis.experiment import DEFAULT_OUT, Trial, add_arguments, run_trials, trial_function  # noqa: E402
 from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
 
 NAME = "reexam_objects"
-PARTS = ("detumble_torque", "fig6_model_sets", "scrap", "iron_pull", "blackout_recovery")
+PARTS = (
+    "detumble_torque",
+    "fig6_model_sets",
+    "fig13_known",
+    "scrap",
+    "iron_pull",
+    "blackout_recovery",
+)
 DECAY_FRACTION = 0.1  # the decay phase: |omega| above this share of its start
 
 # Detumbling: (controller set, K_w, tumbles) of the full run; the quick run keeps one tumble each.
@@ -295,6 +310,74 @@ def fig6_study(args) -> dict:
         "duration_s": duration,
         "world": "exact",
         "by_controller_set": by_set,
+    }
+
+
+# ------------------------------------------------------------------------------------------
+# §5.6: adaptive vs known object with 2 and 6 sources.
+
+FIG13_COUNTS = (2, 6)
+KNOWN_ESTIMATOR = "estimator: {enabled: false, initial_radius: 0.02, initial_conductivity: 5.8e7}\n"
+#: With 6 sources, the known object again with one more factor changed at a time.
+FIG13_EXTRA = {
+    "known, controller on fea": KNOWN_ESTIMATOR + "controller: {coefficients: fea}\n",
+    "known, 10x less sensing noise": KNOWN_ESTIMATOR
+    + "sensing: {sensor: {position_noise_m: 5.0e-5, orientation_noise_rad: 5.0e-4}}\n",
+}
+
+
+def fig13_study(args) -> dict:
+    duration = 60.0 if args.quick else None  # None: the scenarios' 600 s
+    counts = FIG13_COUNTS[:1] if args.quick else FIG13_COUNTS
+    trials = []
+    for count in counts:
+        for variant in ("adaptive", "known"):
+            base, text = fig13_sources_6dof.base_and_text(count, 0, duration)
+            if variant == "known":
+                text += KNOWN_ESTIMATOR
+            trials.append(
+                Trial(
+                    base,
+                    text,
+                    seed=0,
+                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
+                    labels={"count": count, "variant": variant},
+                )
+            )
+    if not args.quick:
+        for variant, extra in FIG13_EXTRA.items():
+            base, text = fig13_sources_6dof.base_and_text(6, 0, duration)
+            trials.append(
+                Trial(
+                    base,
+                    text + extra,
+                    seed=0,
+                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
+                    labels={"count": 6, "variant": variant},
+                )
+            )
+    results = run_trials(f"{NAME}_fig13", trials, args)
+    rows = {}
+    for r in results:
+        rows[f"{r['count']}_sources/{r['variant']}"] = {
+            "trajectory_position_error_mm": 1e3
+            * fig13_sources_6dof._time_mean(r["time"], r["trajectory_position_error_m"]),
+            "trajectory_orientation_error_deg": math.degrees(
+                fig13_sources_6dof._time_mean(r["time"], r["trajectory_orientation_error_rad"])
+            ),
+            "final_radius_m": r["final_parameters"][0],
+        }
+    parts = [
+        f"{key.replace('_sources/', ' sources, ')}: {v['trajectory_position_error_mm']:.1f} mm / "
+        f"{v['trajectory_orientation_error_deg']:.1f}°"
+        for key, v in rows.items()
+    ]
+    return {
+        "seed": 0,
+        "duration_s": duration or 600.0,
+        "known_estimator": KNOWN_ESTIMATOR.strip(),
+        "cases": rows,
+        "summary_text": "sensitivity (seed 0, trajectory error): " + "; ".join(parts),
     }
 
 
@@ -545,7 +628,7 @@ def blackout_study(out: Path) -> dict:
 
 
 def plot(study: dict, path: Path) -> None:
-    panels = [p for p in PARTS if p in study and p != "iron_pull"]
+    panels = [p for p in PARTS if p in study and p not in ("iron_pull", "fig13_known")]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     for ax, part in zip(axes[0], panels, strict=True):
         s = study[part]
@@ -632,6 +715,7 @@ def main(argv=None) -> dict:
     runners = {
         "detumble_torque": lambda: detumble_study(args),
         "fig6_model_sets": lambda: fig6_study(args),
+        "fig13_known": lambda: fig13_study(args),
         "scrap": lambda: scrap_study(args),
         "iron_pull": iron_pull_study,
         "blackout_recovery": lambda: blackout_study(args.out),
