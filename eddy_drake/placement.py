@@ -48,7 +48,6 @@ from eddy_drake.validation import as_finite_array
 DEFAULT_MIN_SEPARATION = 0.08
 #: Path samples along the arc length (the waypoints are added to them).
 DEFAULT_PATH_POINTS = 40
-#: Directions of the 6-DOF force set: the 26 of the cube (faces, edges, corners), symmetric.
 ACTUATIONS = ("one_at_a_time", "superposition")
 MODEL_CHOICES = ("world", "controller")
 _TAUS = (0.1, 0.02)

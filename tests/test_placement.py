@@ -130,3 +130,13 @@ def test_a_shell_inside_the_path_is_refused(tmp_path, capsys):
     argv = ["place", "regulate_6dof_4_sources", "--out", str(tmp_path), "--radii", "0.02", "0.1"]
     assert cli.main(argv) == 2
     assert "--radii" in capsys.readouterr().err
+
+
+def test_superposition_actuation_never_has_less_authority():
+    """Every one-source command is a superposition command (the others at zero)."""
+    scenario = load_scenario("regulate_6dof_4_sources")
+    one = placement.problem_from_scenario(scenario, path_count=3)
+    both = placement.problem_from_scenario(scenario, path_count=3, actuation="superposition")
+    assert both.actuation == "superposition" and one.actuation == "one_at_a_time"
+    a, b = one.table(one.default_positions), both.table(both.default_positions)
+    assert np.all(b >= a) and np.any(b > 1.5 * a)
