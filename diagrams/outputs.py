@@ -10,7 +10,10 @@ No lost or fake data (issue 9):
   ``config.dump_scenario``), and the summary names the package version, so a result can be
   reproduced;
 * ``completed`` is true only if the run reached its duration without a failure *and* the
-  controller produced at least one valid command (otherwise ``failure_reason`` says why);
+  controller produced at least one valid command (otherwise ``failure_reason`` says why); with
+  ``controller.actuation: superposition`` the command is the phasor command, the saturation a
+  source's peak dipole over the cycle at m_max, and the source use the share of commands in which
+  each source is on;
 * ``log.npz``: ``time`` and one (N, k) array per signal, each with its column names in
   ``<signal>__columns`` (a string array; no pickle needed to load).
 """
@@ -24,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from eddy_drake import atomic_io, metrics, rotations, scenario_build
+from eddy_drake import atomic_io, layouts, metrics, rotations, scenario_build
 from eddy_drake.config import Scenario, dump_scenario
 from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 
@@ -109,6 +112,17 @@ def summarize(scenario: Scenario, run, logs) -> dict:
     tracking = metrics.tracking_summary(logs["time"], true_state, desired)
     valid = command[:, COMMAND_VALID] > 0.5
     dipoles = np.where(valid, command[:, COMMAND_DIPOLE], 0.0)
+    superposed = "phasor_command" in logs  # controller.actuation: superposition
+    if superposed:
+        count = scenario_build.source_layout(scenario).count
+        phasor_command = logs["phasor_command"]
+        valid = phasor_command[:, layouts.phasor_command_valid(count)] > 0.5
+        phasors = np.array([layouts.unpack_phasors(row) for row in phasor_command[:, : 6 * count]])
+        # Each source's peak dipole over the cycle (superposition.phasor_drive's dipole peak).
+        dipoles = np.sqrt(
+            0.5 * (np.sum(np.abs(phasors) ** 2, axis=2) + np.abs(np.sum(phasors * phasors, axis=2)))
+        )
+        dipoles = np.where(valid[:, None], dipoles, 0.0)
     parameters = logs["object_parameters"][-1] if len(logs["time"]) else [np.nan, np.nan]
     solve_ms = run.sim.stack.controller.solve_times_ms()
     completed, failure_reason = bool(run.completed), run.failure_reason
@@ -134,7 +148,12 @@ def summarize(scenario: Scenario, run, logs) -> dict:
         "wall_time_s": float(run.wall_time_s),
         "real_time_factor": float(run.end_time / max(run.wall_time_s, 1e-9)),
         "solve_ms_median": float(np.median(solve_ms)) if len(solve_ms) else None,
-        "source_use_fraction": _source_use(command, valid, scenario),
+        "source_use_fraction": (
+            [float(v) for v in np.mean(dipoles[valid] > 0.0, axis=0)]
+            if superposed and np.any(valid)
+            else _source_use(command, valid, scenario)
+        ),
+        "actuation": scenario.controller.actuation,
     }
     return summary
 

@@ -12,6 +12,7 @@ error falling to a fraction of the start and every coil within its limit.
 import numpy as np
 import pytest
 
+from diagrams.outputs import write_outputs
 from diagrams.simulation import run_simulation
 from eddy_drake import identification, layouts, omnimagnet, scenario_build
 from eddy_drake import superposition as sp
@@ -98,10 +99,13 @@ simulation: {duration_s: 10.0, wrench_update_period_s: 0.05, log_period_s: 0.1}
 """
 
 
-def test_closed_loop_regulation_with_every_source_at_once_converges_within_limits():
+def test_closed_loop_regulation_with_every_source_at_once_converges_within_limits(tmp_path):
     scenario = load_scenario("regulate_6dof_4_sources", scenario_text=REGULATION)
     run = run_simulation(scenario)
     assert run.completed
+    summary = write_outputs(scenario, run, tmp_path)  # the phasor command counts as the command
+    assert summary["completed"] and summary["actuation"] == "superposition"
+    assert summary["source_use_fraction"] == [1.0] * 4
     logs = {name: log.FindLog(run.context).data().T for name, log in run.sim.loggers.items()}
     positions = logs["true_state"][:, 0:3]
     assert np.all(np.isfinite(logs["true_state"]))
