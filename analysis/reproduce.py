@@ -36,6 +36,8 @@ SCRIPTS = (
     ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
     ("faults", True, []),
     ("detumble", True, []),
+    # Issue 13's sensitivity studies (reads the faults.json written just above).
+    ("reexam_objects", True, []),
     ("superposition_closed_loop", True, []),
     ("authority_supply", False, []),
     # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
