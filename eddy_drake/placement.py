@@ -645,7 +645,15 @@ def problem_from_scenario(
     mat = material(shape.material)
     radius = float(shape.radius)
     clearance = 1.5 * radius  # the paper's far-field limit: rho > 1.5 r
-    if scenario_build.is_planar(scenario):
+    planar = scenario_build.is_planar(scenario)
+    if planar and radii is not None:
+        raise PlacementError(
+            "--radii: a 6-DOF shell; the tank's mount is a plane (--margin, --depth)"
+        )
+    if not planar and (margin != 0.0 or depth is not None):
+        flag = "--depth" if depth is not None else "--margin"
+        raise PlacementError(f"{flag}: the tank's plane; the 6-DOF mount is a shell (--radii)")
+    if planar:
         tank = scenario.tank
         if not np.isfinite(margin):
             raise PlacementError(f"--margin: must be a finite number of metres (got {margin})")

@@ -126,10 +126,17 @@ def test_clear_errors_name_the_flag_or_field(tmp_path, capsys, extra, field):
     assert field in capsys.readouterr().err
 
 
-def test_a_shell_inside_the_path_is_refused(tmp_path, capsys):
-    argv = ["place", "regulate_6dof_4_sources", "--out", str(tmp_path), "--radii", "0.02", "0.1"]
-    assert cli.main(argv) == 2
-    assert "--radii" in capsys.readouterr().err
+@pytest.mark.parametrize(
+    "scenario, extra, flag",
+    [
+        ("regulate_6dof_4_sources", ["--radii", "0.02", "0.1"], "--radii"),  # inside the path
+        ("regulate_6dof_4_sources", ["--margin", "0.01"], "--margin"),  # a tank flag
+        ("square_copper_tank", ["--radii", "0.1", "0.2"], "--radii"),  # a 6-DOF flag
+    ],
+)
+def test_a_mount_flag_that_does_not_fit_is_refused(tmp_path, capsys, scenario, extra, flag):
+    assert cli.main(["place", scenario, "--out", str(tmp_path)] + extra) == 2
+    assert flag in capsys.readouterr().err
 
 
 def test_superposition_actuation_never_has_less_authority():
@@ -140,3 +147,16 @@ def test_superposition_actuation_never_has_less_authority():
     assert both.actuation == "superposition" and one.actuation == "one_at_a_time"
     a, b = one.table(one.default_positions), both.table(both.default_positions)
     assert np.all(b >= a) and np.any(b > 1.5 * a)
+
+
+def test_another_count_and_the_controllers_model():
+    """--count 3 under the tank (no default start: rings and random ones) and --model controller
+    (the scenario's Table 1 set): the result has 3 sources within the mount."""
+    scenario = load_scenario("square_copper_tank")
+    problem = placement.problem_from_scenario(scenario, count=3, model="controller", **FAST)
+    assert problem.model == scenario.controller.coefficients == "experiment"
+    result = placement.optimise(problem, total_starts=2, max_iterations=3)
+    assert result.positions.shape == (3, 3)
+    assert problem.mount.violation(result.positions) <= placement.FEASIBILITY_TOLERANCE
+    assert result.score == pytest.approx(placement.score(problem, result.positions))
+    assert all(s["start"] != "default" for s in result.starts)
