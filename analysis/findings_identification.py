@@ -12,6 +12,8 @@ import json
 import math
 from pathlib import Path
 
+from eddy_drake.config import EstimatorConfig
+
 RESULTS = Path("analysis") / "results"
 #: A minimum of L_a "at the truth": within this relative distance of the true radius.
 AT_TRUTH = 0.02
@@ -104,6 +106,7 @@ def _fig7(results_dir: Path) -> list[dict]:
         f"{'every' if wrench_at_bound else 'not every'} case"
     )
     verdict = "agrees" if len(at_truth) == len(cases) and wrench_at_bound else "partly"
+    exact_experiment = study["worlds"]["exact"]["cases"]["true_state/experiment"]
     return [
         {
             "section": "5.3 / Fig. 7",
@@ -112,10 +115,11 @@ def _fig7(results_dir: Path) -> list[dict]:
             "verdict": verdict,
             "why": "L_w agrees (wrench and mass both vanish as r → 0). L_a's minimum sits at the "
             "truth only when the model is the world's own member of Eq. 1's family, which no "
-            "physical world is: on the exact world every Eq. 1 set moves it (experiment −10 %), and "
-            "Eq. 1 fitted to physics gives a second, spurious minimum at small r (its X-shape "
-            "error; Eq. 1 has no f_θ). Sensitivity: world × model set × data "
-            "(reexamine_identification landscape)",
+            "physical world is: on the exact world every Eq. 1 set moves it (experiment "
+            f"{100 * exact_experiment['acceleration_global_minimum_error']:+.0f} %), and Eq. 1 "
+            "fitted to physics gives a second, spurious minimum at small r (its X-shape error; "
+            "Eq. 1 has no f_θ). Sensitivity: world × model set × data (reexamine_identification "
+            "landscape)",
             "sources": [_source("fig7_loss_landscape.json"), _source("reexam_landscape.json")],
         }
     ]
@@ -359,7 +363,7 @@ def _prior(results_dir: Path) -> list[dict]:
             "ours": ours,
             "verdict": verdict,
             "why": "Eq. 25's weight is unstated and decides the order. A firm prior holds r near "
-            "λ_p = 0.05 m, where the wrench policy (Eq. 17, w(λ) only) over-predicts the wrench "
+            f"λ_p = {EstimatorConfig().prior_radius:.2f} m, where the wrench policy (Eq. 17, w(λ) only) over-predicts the wrench "
             f"and under-commands (saturation {_pct(none['saturation_fraction'])} without the "
             f"prior, {_pct(firm['saturation_fraction']) if firm else '–'} at weight 1e4); the "
             "inverse-dynamics policy needs only w/M, right along the (r, σ) ridge, so the same "
