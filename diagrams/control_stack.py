@@ -25,10 +25,11 @@ from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.dynamics import PAPER_DRAG
 from eddy_drake.identification import ModelSpec, OnlineOptions
+from eddy_drake.trajectories import TimeScalingOptions
 from systems.adaptive_estimator import AdaptiveEstimator
 from systems.omnimagnet_driver import OmnimagnetDriver
 from systems.pose_tracker import PoseTracker
-from systems.reference_trajectory import ReferenceTrajectorySource
+from systems.reference_trajectory import ReferenceTrajectorySource, TimeScaledReferenceSource
 from systems.wrench_inverse_controller import WrenchInverseController
 
 # The ingest runs at the sensor's instants (so the integrator is interrupted once, not twice, per
@@ -40,7 +41,7 @@ TRACKER_FIT_LEAD_S = 2e-3  # before the control tick, so the controller reads a 
 
 @dataclass
 class ControlStack:
-    reference: ReferenceTrajectorySource
+    reference: ReferenceTrajectorySource | TimeScaledReferenceSource
     tracker: PoseTracker
     controller: WrenchInverseController
     estimator: AdaptiveEstimator
@@ -64,10 +65,22 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     added_mass = scenario_build.added_mass_for_controller(scenario)
     tank_drag = PAPER_DRAG if (planar and scenario.tank.drag) else None
 
-    reference = builder.AddNamedSystem(
-        "reference_trajectory",
-        ReferenceTrajectorySource(scenario_build.reference_trajectory(scenario)),
-    )
+    trajectory = scenario_build.reference_trajectory(scenario)
+    scaling = ctl.time_scaling
+    if scaling.enabled:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory",
+            TimeScaledReferenceSource(
+                trajectory,
+                TimeScalingOptions(scaling.min_rate, scaling.slow_down_s, scaling.speed_up_s),
+                period_s=ctl.period_s,
+                max_dipole=src.max_dipole,
+            ),
+        )
+    else:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory", ReferenceTrajectorySource(trajectory)
+        )
     # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
     # ingests samples at the same instants and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
@@ -163,6 +176,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     )
     builder.Connect(controller.GetOutputPort("command"), estimator.GetInputPort("command"))
     builder.Connect(controller.GetOutputPort("command"), driver.GetInputPort("command"))
+    if scaling.enabled:
+        builder.Connect(controller.GetOutputPort("command"), reference.GetInputPort("command"))
     return ControlStack(
         reference=reference,
         tracker=tracker,

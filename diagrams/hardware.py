@@ -157,6 +157,7 @@ def make_hardware(
         ("measured_pose", station.GetOutputPort("measured_pose")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
         ("desired_state", stack.reference.GetOutputPort("desired_state")),
+        ("reference_time", stack.reference.GetOutputPort("reference_time")),
         ("command", stack.controller.GetOutputPort("command")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
         ("camera_fresh", station.GetOutputPort("camera_fresh")),

@@ -46,6 +46,7 @@ SIGNAL_COLUMNS = {
     "desired_state": _DESIRED_COLUMNS,
     "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],
     "object_parameters": ["radius", "conductivity"],
+    "reference_time": ["tau", "rate"],
     "measured_pose": ["time", "valid", "x", "y", "z", "qw", "qx", "qy", "qz"],
 }
 

@@ -94,6 +94,7 @@ def make_simulation(
         ("true_state", station.GetOutputPort("true_state")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
         ("desired_state", stack.reference.GetOutputPort("desired_state")),
+        ("reference_time", stack.reference.GetOutputPort("reference_time")),
         ("command", stack.controller.GetOutputPort("command")),
         ("solver_cost", stack.controller.GetOutputPort("solver_cost")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),

@@ -578,6 +578,23 @@ class SensingConfig:
 
 
 @dataclass
+class TimeScalingConfig:
+    """§6: the reference slows while the command saturates (``trajectories.TimeScalingOptions``)."""
+
+    enabled: bool = False  # (choice) off: the paper's fixed-speed reference
+    # (choice) floor on the clock rate s_dot: the task ends within 1 / min_rate of its nominal time
+    # even if the saturation never clears.
+    min_rate: float = 0.1
+    slow_down_s: float = 10.0  # (choice) time constant of s_dot -> min_rate while saturated
+    speed_up_s: float = 30.0  # (choice) time constant of s_dot -> 1 while not (PD's ~60 s scale)
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.min_rate", self.min_rate, 0.0, 0.999)
+        _in_range(f"{where}.slow_down_s", self.slow_down_s, 1e-3, 1e6)
+        _in_range(f"{where}.speed_up_s", self.speed_up_s, 1e-3, 1e6)
+
+
+@dataclass
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
@@ -598,8 +615,12 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+    # §6 saturation-aware reference (default off): the same path on a clock that slows while the
+    # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
+    time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
 
     def check(self, where: str) -> None:
+        self.time_scaling.check(f"{where}.time_scaling")
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
         _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))

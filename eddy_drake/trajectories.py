@@ -484,3 +484,65 @@ def regulation_task(
         np.vstack([initial[:3], final[:3]]),
         np.vstack([initial[3:7], final[3:7]]),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Saturation-aware time scaling (§6: "the reference slows while the commanded wrench saturates").
+# ---------------------------------------------------------------------------------------------
+
+
+class TimeScalingOptions:
+    """How the reference's clock rate s_dot reacts to saturation (``time_scaling_rate``).
+
+    The reference is the nominal trajectory evaluated at its own time tau, with d tau / dt = s_dot
+    in [min_rate, 1]: the same geometric path, never ahead of the nominal timing (tau <= t).
+
+    Args:
+        min_rate: floor on s_dot (> 0 guarantees progress when the saturation never clears).
+        slow_down_s: time constant of s_dot towards ``min_rate`` while the command saturates, s.
+        speed_up_s: time constant of s_dot back towards 1 while it does not, s.
+
+    Raises:
+        ValueError: naming the field when min_rate is outside [0, 1) or a time constant <= 0.
+    """
+
+    def __init__(self, min_rate: float = 0.1, slow_down_s: float = 10.0, speed_up_s: float = 30.0):
+        min_rate = float(as_finite_array("min_rate", min_rate))
+        if not 0.0 <= min_rate < 1.0:
+            raise ValueError(f"min_rate: must be in [0, 1) (got {min_rate!r})")
+        self.min_rate = min_rate
+        self.slow_down_s = float(as_positive_array("slow_down_s", slow_down_s))
+        self.speed_up_s = float(as_positive_array("speed_up_s", speed_up_s))
+
+    def __repr__(self) -> str:
+        return (
+            f"TimeScalingOptions(min_rate={self.min_rate}, slow_down_s={self.slow_down_s}, "
+            f"speed_up_s={self.speed_up_s})"
+        )
+
+
+def time_scaling_rate(
+    rate: float, saturated: bool, period_s: float, options: TimeScalingOptions
+) -> float:
+    """The clock rate s_dot after one period: a first-order approach to ``min_rate`` while the
+    command saturates and to 1 while it does not (exact discretisation, so any period is stable);
+    always within [min_rate, 1]."""
+    target, time_constant = (
+        (options.min_rate, options.slow_down_s) if saturated else (1.0, options.speed_up_s)
+    )
+    blend = -math.expm1(-float(period_s) / time_constant)
+    rate = float(rate) + blend * (target - float(rate))
+    return min(max(rate, options.min_rate), 1.0)
+
+
+def time_scaled_state(trajectory: PoseTrajectory, tau: float, rate: float) -> np.ndarray:
+    """``desired_state`` (19,) of ``trajectory`` at its own time ``tau`` advancing at ``rate``.
+
+    Pose: the nominal pose at tau (the same path).  With tau = tau_k + rate (t - t_k) on a period,
+    d/dt = rate d/dtau, so the velocities scale by rate and the accelerations by rate^2 (rate is
+    held over the period, so no d rate / dt term).
+    """
+    desired = trajectory.evaluate(tau)
+    desired[DESIRED_VELOCITY] *= rate
+    desired[DESIRED_ACCELERATION] *= rate * rate
+    return desired

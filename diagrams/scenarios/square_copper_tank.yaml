@@ -44,6 +44,11 @@ controller:
   torque_weight: 100.0       # (choice) wrench policy: 1e-5 N m weighs like 1e-4 N
   angular_acceleration_weight: 1.0e-3  # (choice) inverse dynamics: (0.03 m)^2
   compensate_drag: false     # the paper uses the drag model only in identification
+  time_scaling:              # §6: the reference slows while the dipole is at m_max (same path, never ahead)
+    enabled: false           # (choice) off: the paper's fixed-speed reference
+    min_rate: 0.1            # (choice) floor on the clock rate: the task takes at most 10x its nominal time
+    slow_down_s: 10.0        # (choice) time constant of the slow-down while saturated
+    speed_up_s: 30.0         # (choice) time constant of the return to nominal speed (PD scale ~60 s)
 estimator:
   enabled: false             # the object is known here; the adaptive scenarios turn this on
   initial_radius: 0.02
