@@ -27,6 +27,7 @@ from eddy_drake.dynamics import PAPER_DRAG
 from eddy_drake.identification import ModelSpec, OnlineOptions
 from eddy_drake.trajectories import TimeScalingOptions
 from systems.adaptive_estimator import AdaptiveEstimator
+from systems.excitation_dither import ExcitationDither
 from systems.omnimagnet_driver import OmnimagnetDriver
 from systems.pose_tracker import PoseTracker
 from systems.reference_trajectory import ReferenceTrajectorySource, TimeScaledReferenceSource
@@ -49,6 +50,10 @@ class ControlStack:
     measured_pose_input: InputPort
     dipole_commands_output: OutputPort
     coil_currents_output: OutputPort
+    #: The reference the controller follows: ``reference``'s, or the dither's when
+    #: ``estimator.excitation`` is on (§6).
+    desired_state_output: OutputPort | None = None
+    dither: ExcitationDither | None = None
 
 
 def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlStack:
@@ -134,6 +139,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         prior_center=(est.prior_radius, est.prior_conductivity),
         prior_weight=est.prior_weight,
         acceleration_horizon=est.acceleration_horizon,
+        density_bounds=tuple(est.density_bounds) if est.estimate_density else None,
     )
     options = OnlineOptions(
         method=est.method,
@@ -165,8 +171,28 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     builder.Connect(
         tracker.GetOutputPort("estimated_state"), controller.GetInputPort("estimated_state")
     )
+    desired_state = reference.GetOutputPort("desired_state")
+    dither = None
+    excitation = est.excitation
+    if excitation.enabled:
+        dither = builder.AddNamedSystem(
+            "excitation_dither",
+            ExcitationDither(
+                period_s=ctl.period_s,
+                threshold=excitation.threshold,
+                recover_factor=excitation.recover_factor,
+                amplitude_m=excitation.amplitude_m,
+                angle_rad=excitation.angle_rad,
+                dither_period_s=excitation.period_s,
+                planar=planar,
+            ),
+        )
+        builder.Connect(desired_state, dither.GetInputPort("desired_state"))
+        builder.Connect(estimator.GetOutputPort("information"), dither.GetInputPort("information"))
+        desired_state = dither.GetOutputPort("desired_state")
+    builder.Connect(desired_state, controller.GetInputPort("desired_state"))
     builder.Connect(
-        reference.GetOutputPort("desired_state"), controller.GetInputPort("desired_state")
+        estimator.GetOutputPort("object_density"), controller.GetInputPort("object_density")
     )
     builder.Connect(
         estimator.GetOutputPort("object_parameters"), controller.GetInputPort("object_parameters")
@@ -187,6 +213,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         measured_pose_input=tracker.GetInputPort("measured_pose"),
         dipole_commands_output=driver.GetOutputPort("dipole_commands"),
         coil_currents_output=driver.GetOutputPort("coil_currents"),
+        desired_state_output=desired_state,
+        dither=dither,
     )
 
 

@@ -156,8 +156,10 @@ def make_hardware(
     for name, port in [
         ("measured_pose", station.GetOutputPort("measured_pose")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
-        ("desired_state", stack.reference.GetOutputPort("desired_state")),
+        ("desired_state", stack.desired_state_output),
         ("reference_time", stack.reference.GetOutputPort("reference_time")),
+        ("object_density", stack.estimator.GetOutputPort("object_density")),
+        ("information", stack.estimator.GetOutputPort("information")),
         ("command", stack.controller.GetOutputPort("command")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
         ("camera_fresh", station.GetOutputPort("camera_fresh")),

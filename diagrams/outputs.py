@@ -47,6 +47,15 @@ SIGNAL_COLUMNS = {
     "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],
     "object_parameters": ["radius", "conductivity"],
     "reference_time": ["tau", "rate"],
+    "object_density": ["density"],
+    "information": [
+        "smallest_eigenvalue",
+        "largest_eigenvalue",
+        "condition",
+        "relative_std_radius",
+        "relative_std_conductivity",
+        "relative_std_density",
+    ],
     "measured_pose": ["time", "valid", "x", "y", "z", "qw", "qx", "qy", "qz"],
 }
 

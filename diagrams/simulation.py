@@ -93,14 +93,21 @@ def make_simulation(
     for name, port in [
         ("true_state", station.GetOutputPort("true_state")),
         ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
-        ("desired_state", stack.reference.GetOutputPort("desired_state")),
+        ("desired_state", stack.desired_state_output),
         ("reference_time", stack.reference.GetOutputPort("reference_time")),
+        ("object_density", stack.estimator.GetOutputPort("object_density")),
+        ("information", stack.estimator.GetOutputPort("information")),
         ("command", stack.controller.GetOutputPort("command")),
         ("solver_cost", stack.controller.GetOutputPort("solver_cost")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
     ]:
         loggers[name] = LogVectorOutput(port, builder, period)
         loggers[name].set_name(f"log_{name}")
+    if stack.dither is not None:
+        loggers["excitation_active"] = LogVectorOutput(
+            stack.dither.GetOutputPort("excitation_active"), builder, period
+        )
+        loggers["excitation_active"].set_name("log_excitation_active")
     diagram = builder.Build()
     diagram.set_name(f"simulation_{scenario.name}")
     return SimulationDiagram(

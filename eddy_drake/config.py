@@ -641,6 +641,30 @@ class ControllerConfig:
 
 
 @dataclass
+class ExcitationConfig:
+    """§6 persistent excitation: a small dither added to the reference while the estimator's
+    information is poor (``systems.excitation_dither``).  The dither is a circle of
+    ``amplitude_m`` in x-y plus a yaw of ``angle_rad``, one turn per ``period_s``, run in whole
+    turns (so the reference is continuous when it stops)."""
+
+    enabled: bool = False  # (choice) off: the paper's reference
+    # (choice) switch on below this smallest eigenvalue of the relative information
+    # (identification.Information: squared loss units per squared relative change of a parameter)
+    threshold: float = 1.0
+    recover_factor: float = 4.0  # (choice) switch off above recover_factor x threshold (hysteresis)
+    amplitude_m: float = 0.003  # (choice) a few mm: ~1 % of the sources' spacing
+    angle_rad: float = 0.1  # (choice) ~6 degrees of yaw dither
+    period_s: float = 60.0  # (choice) one turn a minute: within the PD's 0.016 Hz bandwidth
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.threshold", self.threshold, 0.0, 1e30)
+        _in_range(f"{where}.recover_factor", self.recover_factor, 1.0, 1e6)
+        _in_range(f"{where}.amplitude_m", self.amplitude_m, 0.0, 0.05)
+        _in_range(f"{where}.angle_rad", self.angle_rad, 0.0, 1.0)
+        _in_range(f"{where}.period_s", self.period_s, 1.0, 1e5)
+
+
+@dataclass
 class EstimatorConfig:
     enabled: bool = False  # False: fixed parameters (the known-object baselines)
     initial_radius: float = 0.02
@@ -664,8 +688,25 @@ class EstimatorConfig:
     start_time_s: float = 20.0  # no parameter step before the tracker's window has filled
     momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
     initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
+    # §6 identifiability: the density as a third adaptive parameter (default off: fixed, the
+    # paper), started at ``density`` and pulled there by Eq. 25 (its prior centre), within bounds.
+    estimate_density: bool = False
+    # (choice) aluminium 2700 ... tungsten 19300 kg/m^3
+    density_bounds: list[float] = field(default_factory=lambda: [2000.0, 20000.0])
+    excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
 
     def check(self, where: str) -> None:
+        self.excitation.check(f"{where}.excitation")
+        if (
+            len(self.density_bounds) != 2
+            or not 0.0 < self.density_bounds[0] < self.density_bounds[1]
+        ):
+            raise ScenarioError(
+                f"{where}.density_bounds: expected [low, high] with 0 < low < high "
+                f"(got {self.density_bounds!r})"
+            )
+        if self.estimate_density:
+            _in_range(f"{where}.density", self.density, *self.density_bounds)
         _in_range(f"{where}.initial_radius", self.initial_radius, 0.001, 0.1)
         _in_range(f"{where}.initial_conductivity", self.initial_conductivity, 2e6, 8e7)
         _positive(f"{where}.density", self.density)

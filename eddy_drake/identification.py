@@ -18,6 +18,13 @@ The optimiser works in the scaled variables z = (r, sigma * 1e-9) (§5.4), so bo
 every gradient and Hessian returned here is with respect to z.  Bounds (§5.4): r in [0.001, 0.1] m,
 sigma in [2e6, 8e7] S/m.
 
+Beyond the paper (§6, identifiability): with ``ModelSpec.density_bounds`` set, the density gamma of
+Eq. 19 is a third parameter, lambda = (r, sigma, gamma), z = (r, sigma * 1e-9, gamma * 1e-5), bounded
+and with its own prior centre (``prior_density``) in Eq. 25.  The wrench does not depend on gamma,
+only M(lambda) does.  ``information`` returns the Gauss-Newton information J^T W J of the loss over a
+batch (half its Hessian), with its eigenvalues in relative units (d ln lambda), the measure of
+excitation the estimator outputs.
+
 Why this is fast: Eq. 1 depends on the distance only through the factor (rho/r)^-c4, so each of the
 five canonical magnitudes of sample k factors as ``m_k^2 d_k^-c4_j E_j(r, sigma)`` where E_j is the
 magnitude at unit distance and unit dipole.  The wrench is therefore ``w_k = G_k @ E(lambda)`` with
@@ -34,6 +41,7 @@ decides which row a command belongs to, see ``record_sample``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -45,6 +53,11 @@ from eddy_drake.validation import as_finite_array, as_positive_array
 
 #: sigma is optimised as sigma * SIGMA_SCALE so that both variables are O(0.01-0.1) (§5.4).
 SIGMA_SCALE = 1e-9
+#: gamma (when estimated) as gamma * DENSITY_SCALE: copper's 8940 kg/m^3 is 0.0894.
+DENSITY_SCALE = 1e-5
+_SCALES = np.array([1.0, SIGMA_SCALE, DENSITY_SCALE])
+#: (choice) gamma in [2000, 20000] kg/m^3 when estimated: aluminium (2700) to tungsten (19300).
+DEFAULT_DENSITY_BOUNDS = (2000.0, 20000.0)
 #: The paper's bounds (§5.4): r in [0.001, 0.1] m, sigma in [2e6, 8e7] S/m.
 DEFAULT_RADIUS_BOUNDS = (0.001, 0.1)
 DEFAULT_CONDUCTIVITY_BOUNDS = (2e6, 8e7)
@@ -175,6 +188,9 @@ class ModelSpec:
             bounds, as in §5.4).
         prior_weight: the weight of L_p (in scaled variables) when a prior is used.
         radius_bounds, conductivity_bounds: the box of §5.4.
+        density_bounds: None (gamma fixed at ``density``, the paper) or (low, high) kg/m^3: gamma is
+            then the third parameter (§6), started and pulled by Eq. 25 towards ``prior_density``.
+        prior_density: Eq. 25's centre for gamma (None: ``density``); only with density_bounds.
     """
 
     density: float = 8940.0
@@ -189,6 +205,8 @@ class ModelSpec:
     prior_weight: float = 1e-5
     radius_bounds: tuple[float, float] = DEFAULT_RADIUS_BOUNDS
     conductivity_bounds: tuple[float, float] = DEFAULT_CONDUCTIVITY_BOUNDS
+    density_bounds: tuple[float, float] | None = None
+    prior_density: float | None = None
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -218,8 +236,6 @@ class ModelSpec:
         set_(self, "conductivity_bounds", conductivity_bounds)
         lower = to_scaled((radius_bounds[0], conductivity_bounds[0]))
         upper = to_scaled((radius_bounds[1], conductivity_bounds[1]))
-        set_(self, "_lower", lower)
-        set_(self, "_upper", upper)
         if self.prior_center is None:
             center = 0.5 * (lower + upper)
         else:
@@ -228,8 +244,26 @@ class ModelSpec:
                 raise ValueError(
                     f"prior_center: must lie within the bounds (got {self.prior_center})"
                 )
-        set_(self, "_prior_center", center)
         set_(self, "prior_center", tuple(float(v) for v in from_scaled(center)))
+        if self.density_bounds is not None:
+            density_bounds = _bounds_pair("density_bounds", self.density_bounds)
+            set_(self, "density_bounds", density_bounds)
+            prior_density = self.density if self.prior_density is None else self.prior_density
+            prior_density = float(as_positive_array("prior_density", prior_density))
+            if not density_bounds[0] <= prior_density <= density_bounds[1]:
+                raise ValueError(
+                    f"prior_density: must lie within density_bounds {density_bounds} "
+                    f"(got {prior_density})"
+                )
+            set_(self, "prior_density", prior_density)
+            lower = np.append(lower, density_bounds[0] * DENSITY_SCALE)
+            upper = np.append(upper, density_bounds[1] * DENSITY_SCALE)
+            center = np.append(center, prior_density * DENSITY_SCALE)
+        elif self.prior_density is not None:
+            raise ValueError("prior_density: only with density_bounds (gamma estimated)")
+        set_(self, "_lower", lower)
+        set_(self, "_upper", upper)
+        set_(self, "_prior_center", center)
         if not (np.isfinite(self.prior_weight) and self.prior_weight >= 0.0):
             raise ValueError(f"prior_weight: must be finite and >= 0 (got {self.prior_weight!r})")
         set_(self, "prior_weight", float(self.prior_weight))
@@ -239,8 +273,22 @@ class ModelSpec:
         return self._table  # type: ignore[attr-defined]
 
     @property
+    def estimates_density(self) -> bool:
+        return self.density_bounds is not None
+
+    @property
+    def parameter_count(self) -> int:
+        """2: (r, sigma); 3: (r, sigma, gamma) when the density is estimated."""
+        return 3 if self.density_bounds is not None else 2
+
+    def full_parameters(self, params) -> np.ndarray:
+        """(r, sigma, gamma) physical: the spec's fixed density appended to a 2-vector."""
+        params = np.asarray(params, dtype=float).reshape(-1)
+        return params.copy() if params.size == 3 else np.append(params, self.density)
+
+    @property
     def lower(self) -> np.ndarray:
-        """Lower bounds in scaled variables (r, sigma * 1e-9)."""
+        """Lower bounds in scaled variables (r, sigma * 1e-9[, gamma * 1e-5])."""
         return self._lower  # type: ignore[attr-defined]
 
     @property
@@ -256,19 +304,20 @@ class ModelSpec:
         return dataclasses.replace(self, frequency_hz=frequency_hz)
 
     def clip(self, params) -> np.ndarray:
-        """Physical (r, sigma) projected onto the bounds."""
+        """Physical (r, sigma[, gamma]) projected onto the bounds."""
         return from_scaled(np.clip(to_scaled(params), self.lower, self.upper))
 
 
 def to_scaled(params) -> np.ndarray:
-    """(r, sigma) -> z = (r, sigma * 1e-9), the optimiser's variables (§5.4)."""
+    """(r, sigma[, gamma]) -> z = (r, sigma * 1e-9[, gamma * 1e-5]), the optimiser's variables."""
     params = np.asarray(params, dtype=float)
-    return params * np.array([1.0, SIGMA_SCALE])
+    return params * _SCALES[: params.shape[-1]]
 
 
 def from_scaled(z) -> np.ndarray:
-    """z = (r, sigma * 1e-9) -> (r, sigma)."""
-    return np.asarray(z, dtype=float) / np.array([1.0, SIGMA_SCALE])
+    """z = (r, sigma * 1e-9[, gamma * 1e-5]) -> (r, sigma[, gamma])."""
+    z = np.asarray(z, dtype=float)
+    return z / _SCALES[: z.shape[-1]]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -278,7 +327,7 @@ def from_scaled(z) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LossEvaluation:
-    """A loss, its gradient (2,) and Gauss-Newton Hessian (2, 2) w.r.t. z = (r, sigma * 1e-9)."""
+    """A loss, its gradient (n,) and Gauss-Newton Hessian (n, n) w.r.t. z (n = 2 or 3)."""
 
     value: float
     gradient: np.ndarray
@@ -370,7 +419,7 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     values = np.exp(log_values)
     if not derivatives:
         return values, None
-    d_values = np.empty((5, 2))
+    d_values = np.zeros((5, len(z)))  # the wrench does not depend on gamma (column 2, if any)
     d_values[:, 0] = values * (2.0 * dlog_dlogx + spec.table.c4 - spec.table.c5) / radius
     d_values[:, 1] = values * dlog_dlogx / z[1]  # d/d(sigma * 1e-9)
     return values, d_values
@@ -378,11 +427,13 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
 
 def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: bool):
     """Eq. 20 or 21 summed over the batch: (value, gradient, Gauss-Newton Hessian) or value only."""
+    n = len(z)
     if batch.count == 0:
-        return (0.0, np.zeros(2), np.zeros((2, 2))) if derivatives else 0.0
+        return (0.0, np.zeros(n), np.zeros((n, n))) if derivatives else 0.0
     magnitudes, d_magnitudes = unit_magnitudes(z, spec, derivatives=derivatives)
     wrench = batch.basis @ magnitudes
-    mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], spec.density)
+    density = z[2] / DENSITY_SCALE if n == 3 else spec.density
+    mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], density)
     total = wrench + batch.drag
     if loss == "acceleration":
         residual = batch.accelerations - total / mass
@@ -392,17 +443,21 @@ def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: 
     value = float(np.sum(weighted * residual))
     if not derivatives:
         return value
-    d_wrench = batch.basis @ d_magnitudes  # (P, 6, 2)
-    d_mass_dr = sphere_mass_matrix_diagonal_derivative(z[0], spec.density)
+    d_wrench = batch.basis @ d_magnitudes  # (P, 6, n)
+    d_mass = [sphere_mass_matrix_diagonal_derivative(z[0], density)]  # d M / d r
+    if n == 3:  # M_sphere is linear in gamma: d M / d(gamma * 1e-5) = M_sphere(r, 1) / 1e-5
+        d_mass.append(sphere_mass_matrix_diagonal(z[0], 1.0) / DENSITY_SCALE)
     if loss == "acceleration":
         d_residual = -d_wrench / mass[:, None]
-        d_residual[:, :, 0] += total * (d_mass_dr / mass**2)
+        for k, d_mass_k in enumerate(d_mass):
+            d_residual[:, :, 2 * k] += total * (d_mass_k / mass**2)
     else:
         d_residual = -d_wrench
-        d_residual[:, :, 0] += batch.accelerations * d_mass_dr
-    flat_residual = d_residual.reshape(-1, 2)
+        for k, d_mass_k in enumerate(d_mass):
+            d_residual[:, :, 2 * k] += batch.accelerations * d_mass_k
+    flat_residual = d_residual.reshape(-1, n)
     gradient = 2.0 * (weighted.reshape(-1) @ flat_residual)
-    weighted_jacobian = (d_residual * spec.weights[:, None]).reshape(-1, 2)
+    weighted_jacobian = (d_residual * spec.weights[:, None]).reshape(-1, n)
     hessian = 2.0 * (flat_residual.T @ weighted_jacobian)
     return value, gradient, hessian
 
@@ -412,11 +467,16 @@ def _as_batch(data, spec: ModelSpec) -> PreparedBatch:
 
 
 def _checked_scaled(params, spec: ModelSpec) -> np.ndarray:
-    z = to_scaled(as_positive_array("params", params).reshape(2))
+    params = as_positive_array("params", params).reshape(-1)
+    if params.size != spec.parameter_count:
+        names = "(r, sigma, gamma)" if spec.estimates_density else "(r, sigma)"
+        raise ValueError(f"params: expected {names} (got {tuple(params)})")
+    z = to_scaled(params)
     if np.any(z < spec.lower) or np.any(z > spec.upper):
+        density = f", gamma in {spec.density_bounds}" if spec.estimates_density else ""
         raise ValueError(
-            f"params: (r, sigma) must lie within r in {spec.radius_bounds}, sigma in "
-            f"{spec.conductivity_bounds} (got {tuple(from_scaled(z))})"
+            f"params: must lie within r in {spec.radius_bounds}, sigma in "
+            f"{spec.conductivity_bounds}{density} (got {tuple(from_scaled(z))})"
         )
     return z
 
@@ -440,13 +500,68 @@ def prior_loss(params, spec: ModelSpec) -> LossEvaluation:
     """L_p of Eq. 25, ||z_p - z||^2 in scaled variables (unweighted), with its derivatives."""
     z = _checked_scaled(params, spec)
     offset = z - spec.scaled_prior_center
-    return LossEvaluation(float(offset @ offset), 2.0 * offset, 2.0 * np.eye(2))
+    return LossEvaluation(float(offset @ offset), 2.0 * offset, 2.0 * np.eye(len(z)))
 
 
 def objective(params, data, spec: ModelSpec, *, prior_weight: float = 0.0) -> LossEvaluation:
     """The spec's loss (Eq. 20 or 21) plus ``prior_weight`` times Eq. 25."""
     z = _checked_scaled(params, spec)
     return LossEvaluation(*_objective(z, _as_batch(data, spec), spec, prior_weight, True))
+
+
+@dataclass(frozen=True)
+class Information:
+    """How much a batch says about lambda: the Gauss-Newton information of the loss (§6).
+
+    Attributes:
+        matrix: (n, n) J^T W J of the loss's residuals w.r.t. z (half the Gauss-Newton Hessian of
+            Eq. 20 or 21, without the prior).
+        relative: (n, n) the same w.r.t. ln lambda (diag(z) matrix diag(z)): each parameter in its
+            own scale, so the entries compare across r, sigma and gamma.
+        eigenvalues: (n,) of ``relative``, ascending.
+        relative_std: (n,) sqrt(diag(relative^-1)): the relative standard error of each parameter
+            if the residuals were independent with unit variance in the loss's units (Cramer-Rao;
+            inf where ``relative`` is singular).  The tracker's errors are correlated, so read it
+            as a scale, not as a confidence interval.
+    """
+
+    matrix: np.ndarray
+    relative: np.ndarray
+    eigenvalues: np.ndarray
+    relative_std: np.ndarray
+
+    @property
+    def smallest(self) -> float:
+        """The smallest eigenvalue of ``relative``: the information of the worst direction."""
+        return float(self.eigenvalues[0])
+
+    @property
+    def condition(self) -> float:
+        """Largest over smallest eigenvalue of ``relative`` (inf when singular)."""
+        smallest = self.eigenvalues[0]
+        return float(self.eigenvalues[-1] / smallest) if smallest > 0.0 else math.inf
+
+
+def information_from_hessian(z, hessian) -> Information:
+    """``Information`` of a data loss's Gauss-Newton Hessian (w.r.t. z) at z."""
+    matrix = 0.5 * np.asarray(hessian, dtype=float)
+    scale = np.asarray(z, dtype=float)
+    relative = matrix * np.multiply.outer(scale, scale)
+    relative = 0.5 * (relative + relative.T)
+    eigenvalues = np.linalg.eigvalsh(relative)
+    if eigenvalues[0] > 1e-12 * max(eigenvalues[-1], 1e-300):
+        relative_std = np.sqrt(np.maximum(np.diag(np.linalg.inv(relative)), 0.0))
+    else:
+        relative_std = np.full(len(scale), math.inf)
+    return Information(matrix, relative, eigenvalues, relative_std)
+
+
+def information(params, data, spec: ModelSpec) -> Information:
+    """The Gauss-Newton information of ``spec``'s loss (Eq. 20 or 21) over the usable pairs of
+    ``data`` (IdentificationData or PreparedBatch) at ``params``, without the prior (§6)."""
+    z = _checked_scaled(params, spec)
+    _, _, hessian = _evaluate(z, _as_batch(data, spec), spec, spec.loss, True)
+    return information_from_hessian(z, hessian)
 
 
 def _objective(z, batch, spec: ModelSpec, prior_weight: float, derivatives: bool):
@@ -459,7 +574,7 @@ def _objective(z, batch, spec: ModelSpec, prior_weight: float, derivatives: bool
     return (
         value + prior,
         gradient + 2.0 * prior_weight * offset,
-        hessian + 2.0 * prior_weight * np.eye(2),
+        hessian + 2.0 * prior_weight * np.eye(len(z)),
     )
 
 
@@ -502,7 +617,8 @@ class BatchResult:
         loss: the final objective (data loss plus weighted prior).
         iterations: Newton iterations taken.
         converged: a stopping test passed before ``max_iterations``.
-        history: (iterations + 1, 3) rows [r, sigma, objective] from the start.
+        history: (iterations + 1, n + 1) rows [r, sigma, (gamma,) objective] from the start.
+        density: the identified gamma when it is estimated, else None.
     """
 
     radius: float
@@ -511,10 +627,14 @@ class BatchResult:
     iterations: int
     converged: bool
     history: np.ndarray
+    density: float | None = None
 
     @property
     def params(self) -> np.ndarray:
-        return np.array([self.radius, self.conductivity])
+        """(r, sigma), or (r, sigma, gamma) when the density is estimated."""
+        if self.density is None:
+            return np.array([self.radius, self.conductivity])
+        return np.array([self.radius, self.conductivity, self.density])
 
 
 def _free_variables(z, gradient, spec: ModelSpec) -> np.ndarray:
@@ -534,7 +654,7 @@ def _damped_newton_trial(z, value, gradient, hessian, free, batch, spec, weight,
     sub_hessian = hessian[np.ix_(free, free)]
     diagonal = np.diag(np.maximum(np.diag(sub_hessian), 1e-300))
     for _ in range(8):
-        step = np.zeros(2)
+        step = np.zeros(len(z))
         step[free] = -np.linalg.solve(sub_hessian + damping * diagonal, gradient[free])
         step *= min(1.0, options.max_step / max(np.max(np.abs(step)), 1e-300))
         if np.all(np.isfinite(step)) and gradient @ step < 0.0:
@@ -573,7 +693,7 @@ def batch_identify(
     Args:
         data: IdentificationData (or a PreparedBatch of it).
         spec: the model; ``spec.loss`` picks Eq. 20 or 21.
-        initial_params: starting (r, sigma), inside the bounds.
+        initial_params: starting (r, sigma) (with gamma: (r, sigma, gamma)), inside the bounds.
         use_prior: add ``prior_weight`` (default ``spec.prior_weight``) times Eq. 25.
         options: iteration limits and tolerances.
     """
@@ -609,7 +729,13 @@ def batch_identify(
             break
     params = from_scaled(z)
     return BatchResult(
-        float(params[0]), float(params[1]), float(value), iterations, converged, np.array(history)
+        float(params[0]),
+        float(params[1]),
+        float(value),
+        iterations,
+        converged,
+        np.array(history),
+        float(params[2]) if len(params) == 3 else None,
     )
 
 
@@ -697,8 +823,8 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
     L(z_new) <= L(z) + c1 g . (z_new - z), with g . (z_new - z) < 0.  The new momentum is the move
     actually made (so a bound stops it).  Without usable pairs, nothing changes.
 
-    Preconditions (not checked, hot path): ``params`` (2,) physical (r, sigma) inside the bounds,
-    ``momentum`` (2,) in scaled units (zeros to start).
+    Preconditions (not checked, hot path): ``params`` (n,) physical (r, sigma[, gamma]) inside
+    the bounds, ``momentum`` (n,) in scaled units (zeros to start).
 
     Args:
         params: current (r, sigma).
@@ -755,7 +881,7 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
                 trial_value = _objective(trial, batch, spec, weight, False)
                 evaluations += 1
                 if trial_value <= value + options.armijo * slope:
-                    new_momentum = move if options.method == "momentum" else np.zeros(2)
+                    new_momentum = move if options.method == "momentum" else np.zeros(len(z))
                     return (
                         from_scaled(trial),
                         new_momentum,
@@ -766,7 +892,7 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
             scale *= options.backtracking_factor
     return (
         params.copy(),
-        np.zeros(2),
+        np.zeros(len(z)),
         OnlineStepInfo(batch.count, value, value, 0.0, evaluations, False),
     )
 

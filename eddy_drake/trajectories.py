@@ -546,3 +546,86 @@ def time_scaled_state(trajectory: PoseTrajectory, tau: float, rate: float) -> np
     desired[DESIRED_VELOCITY] *= rate
     desired[DESIRED_ACCELERATION] *= rate * rate
     return desired
+
+
+# ---------------------------------------------------------------------------------------------
+# Persistent excitation (§6): a small dither on the reference while the information is poor.
+# ---------------------------------------------------------------------------------------------
+
+
+def with_dither(
+    desired_state,
+    elapsed: float,
+    *,
+    amplitude_m: float,
+    angle_rad: float,
+    period_s: float,
+    planar: bool,
+) -> np.ndarray:
+    """``desired_state`` (19,) plus the dither ``elapsed`` seconds into it (consistent derivatives).
+
+    Position: a circle through the reference point, A (sin wt, 1 - cos wt, 0) with w = 2 pi / period
+    (in 6-DOF also z = A/2 sin 2wt); orientation: a yaw theta = angle sin wt applied in the world
+    frame, q' = q_z(theta) q, so omega' = theta_dot z + R_z omega and
+    alpha' = theta_ddot z + R_z alpha + theta_dot z x (R_z omega).  Zero offset (not zero velocity)
+    at every whole turn.
+    """
+    desired = np.array(desired_state, dtype=float)
+    w = 2.0 * math.pi / float(period_s)
+    sine, cosine = math.sin(w * elapsed), math.cos(w * elapsed)
+    a = float(amplitude_m)
+    desired[POSITION] += a * np.array([sine, 1.0 - cosine, 0.0])
+    desired[_LINEAR_VELOCITY] += a * w * np.array([cosine, sine, 0.0])
+    desired[_LINEAR_ACCELERATION] += a * w * w * np.array([-sine, cosine, 0.0])
+    if not planar:
+        desired[2] += 0.5 * a * math.sin(2.0 * w * elapsed)
+        desired[_LINEAR_VELOCITY.start + 2] += a * w * math.cos(2.0 * w * elapsed)
+        desired[_LINEAR_ACCELERATION.start + 2] -= 2.0 * a * w * w * math.sin(2.0 * w * elapsed)
+    theta = float(angle_rad) * sine
+    theta_dot = float(angle_rad) * w * cosine
+    theta_ddot = -float(angle_rad) * w * w * sine
+    turn = quaternion_from_yaw(theta)
+    desired[QUATERNION] = quaternion_multiply(turn, desired[QUATERNION])
+    z_axis = np.array([0.0, 0.0, 1.0])
+    omega = _rotate_about_z(desired[_ANGULAR_VELOCITY], theta)
+    desired[_ANGULAR_ACCELERATION] = (
+        theta_ddot * z_axis
+        + _rotate_about_z(desired[_ANGULAR_ACCELERATION], theta)
+        + theta_dot * np.cross(z_axis, omega)
+    )
+    desired[_ANGULAR_VELOCITY] = theta_dot * z_axis + omega
+    return desired
+
+
+def _rotate_about_z(vector, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = vector
+    return np.array([c * x - s * y, s * x + c * y, z])
+
+
+def excitation_switch(
+    state, time: float, smallest: float, *, threshold: float, recover_factor: float, period_s: float
+) -> np.ndarray:
+    """The dither's on/off state [active, start, stop] after a look at the information at ``time``.
+
+    Off -> on when ``smallest`` (the information's smallest relative eigenvalue) < threshold:
+    start = time, stop = inf.  On: once smallest > recover_factor x threshold, stop is set to the end
+    of the current turn (start + k period), so the reference is back on its path when the dither
+    ends; a relapse below the threshold before then cancels the stop; at time >= stop, off.  A NaN
+    (no information yet) changes nothing.
+    """
+    active, start, stop = (float(v) for v in state)
+    if active > 0.5 and time >= stop:
+        return np.array([0.0, start, math.inf])
+    if not math.isfinite(smallest):
+        return np.array([active, start, stop])
+    if active < 0.5:
+        if smallest < threshold:
+            return np.array([1.0, float(time), math.inf])
+        return np.array([0.0, start, math.inf])
+    if math.isinf(stop) and smallest > recover_factor * threshold:
+        turns = math.ceil((time - start) / period_s - 1e-9)
+        return np.array([1.0, start, start + max(turns, 1) * period_s])
+    if math.isfinite(stop) and smallest < threshold:
+        return np.array([1.0, start, math.inf])
+    return np.array([active, start, stop])

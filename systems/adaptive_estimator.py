@@ -1,8 +1,11 @@
 """AdaptiveEstimator: online identification of the sphere parameters (Eq. 23, §5.4-5.5).
 
 Inputs ``estimated_state`` (13) and ``command`` (6: source index, m, psi, xi, valid, time; see
-``eddy_drake.layouts``); output ``object_parameters`` (2: radius, conductivity), a state output
-port of the discrete parameter state.  Once per ``period_s`` a periodic discrete update
+``eddy_drake.layouts``); outputs ``object_parameters`` (2: radius, conductivity), ``object_density``
+(1: the estimate when ``spec.density_bounds`` makes gamma a third parameter (§6), else the spec's
+fixed density) and ``information`` (6, ``INFORMATION_*``: the excitation of the latest mini-batch,
+``identification.information`` at the new parameters; NaN before the first usable batch).  Once per
+``period_s`` a periodic discrete update
 
 1. records the current sample: the state at t_k, and the command read at t_k filed under the row
    whose interval it acted over (``identification.record_sample``: a sample-and-hold controller
@@ -11,9 +14,10 @@ port of the discrete parameter state.  Once per ``period_s`` a periodic discrete
 2. takes one ``identification.online_step`` (projected gradient or momentum, backtracking, optional
    prior of Eq. 25) on the usable pairs of the latest ``batch_size`` intervals.
 
-Everything lives in the Context's discrete state: group 0 the parameters (r, sigma), group 1 the
-optimiser (momentum, sample count, last sample time, last mini-batch loss, accepted steps), group 2
-the sample buffer (``batch_size + 1`` rows of ``identification.ROW_WIDTH``).  With ``enabled=False``
+Everything lives in the Context's discrete state: group 0 the parameters (r, sigma[, gamma]), group 1
+the optimiser (momentum, sample count, last sample time, last mini-batch loss, accepted steps),
+group 2 the sample buffer (``batch_size + 1`` rows of ``identification.ROW_WIDTH``), group 3 the
+information summary.  With ``enabled=False``
 no event is declared and the output is the initial parameters (the fixed-parameter baselines).
 Samples with an invalid command (valid = 0, unknown source, NaN) or a state with NaN are kept out
 of the losses.
@@ -43,12 +47,29 @@ from eddy_drake.validation import as_finite_array, as_positive_array
 from eddy_drake.wrench_model import omega_hat_from_angles
 
 # Layout of the optimiser's discrete state (group 1).
-MOMENTUM = slice(0, 2)  # scaled units (r, sigma * 1e-9)
-SAMPLE_COUNT = 2
-LAST_SAMPLE_TIME = 3
-LAST_LOSS = 4  # the mini-batch objective after the last step (NaN before any data)
-ACCEPTED_STEPS = 5
-OPTIMIZER_SIZE = 6
+MOMENTUM = slice(0, 3)  # scaled units (r, sigma * 1e-9[, gamma * 1e-5]); the first n are used
+SAMPLE_COUNT = 3
+LAST_SAMPLE_TIME = 4
+LAST_LOSS = 5  # the mini-batch objective after the last step (NaN before any data)
+ACCEPTED_STEPS = 6
+OPTIMIZER_SIZE = 7
+
+# Layout of the ``information`` output (identification.Information of the latest mini-batch).
+INFORMATION_SMALLEST = 0  # smallest eigenvalue of the relative (d ln lambda) information
+INFORMATION_LARGEST = 1
+INFORMATION_CONDITION = 2
+INFORMATION_RELATIVE_STD = slice(3, 6)  # r, sigma, gamma (NaN when gamma is fixed)
+INFORMATION_SIZE = 6
+
+
+def information_vector(info) -> np.ndarray:
+    """The ``information`` port's 6 numbers of an ``identification.Information``."""
+    vector = np.full(INFORMATION_SIZE, np.nan)
+    vector[INFORMATION_SMALLEST] = info.smallest
+    vector[INFORMATION_LARGEST] = info.eigenvalues[-1]
+    vector[INFORMATION_CONDITION] = info.condition
+    vector[3 : 3 + len(info.relative_std)] = info.relative_std
+    return vector
 
 
 class AdaptiveEstimator(LeafSystem):
@@ -59,6 +80,9 @@ class AdaptiveEstimator(LeafSystem):
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
     Output ports:
         object_parameters (2): [radius m, conductivity S/m]
+        object_density (1): kg/m^3 (estimated or fixed)
+        information (6): [smallest and largest eigenvalue, condition number of the relative
+            information, relative standard errors of r, sigma, gamma]
     """
 
     def __init__(
@@ -78,7 +102,8 @@ class AdaptiveEstimator(LeafSystem):
         source_positions: (n, 3) world positions of the field sources (the command's index).
         spec: the identification model (density, raft, drag, Q, loss, prior, bounds).
         options: the online step (method, momentum, line search, prior on/off).
-        initial_parameters: (r, sigma) to start from, inside ``spec``'s bounds.
+        initial_parameters: (r, sigma) to start from, inside ``spec``'s bounds (with gamma
+            estimated, (r, sigma, gamma); a pair starts gamma at ``spec.density``).
         period_s: update period; also the dt of the finite differences (Eqs. 20-21).
         batch_size: mini-batch of the latest intervals (the paper's 25).
         enabled: False outputs ``initial_parameters`` for ever.
@@ -97,12 +122,19 @@ class AdaptiveEstimator(LeafSystem):
         self._rows = int(batch_size) + spec.acceleration_horizon
         # Command stamps and sample times come from the same periodic clock; allow rounding only.
         self._tolerance = 1e-3 * self._period
-        initial = as_positive_array("initial_parameters", initial_parameters).reshape(2)
+        initial = as_positive_array("initial_parameters", initial_parameters).reshape(-1)
+        count = spec.parameter_count
+        if initial.size == 2 and count == 3:
+            initial = spec.full_parameters(initial)
+        if initial.size != count:
+            raise ValueError(f"initial_parameters: expected {count} values (got {tuple(initial)})")
         if not np.allclose(spec.clip(initial), initial, rtol=1e-12, atol=0.0):
+            density = f", gamma in {spec.density_bounds}" if count == 3 else ""
             raise ValueError(
                 f"initial_parameters: (r, sigma) must lie within r in {spec.radius_bounds}, "
-                f"sigma in {spec.conductivity_bounds} (got {tuple(initial)})"
+                f"sigma in {spec.conductivity_bounds}{density} (got {tuple(initial)})"
             )
+        self._count = count
 
         self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
         self._command = self.DeclareVectorInputPort("command", COMMAND_SIZE)
@@ -113,9 +145,29 @@ class AdaptiveEstimator(LeafSystem):
         self._buffer_index = self.DeclareDiscreteState(
             BasicVector(identification.empty_sample_buffer(self._rows).reshape(-1))
         )
+        self._information_index = self.DeclareDiscreteState(
+            BasicVector(np.full(INFORMATION_SIZE, np.nan))
+        )
         if enabled:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareStateOutputPort("object_parameters", self._parameters_index)
+        self.DeclareVectorOutputPort(
+            "object_parameters",
+            2,
+            lambda context, output: output.SetFromVector(self._parameters(context)[:2]),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "object_density",
+            1,
+            lambda context, output: output.SetFromVector(
+                [self._spec.full_parameters(self._parameters(context))[2]]
+            ),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.DeclareStateOutputPort("information", self._information_index)
+
+    def _parameters(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._parameters_index).get_value()
 
     @property
     def spec(self) -> identification.ModelSpec:
@@ -173,13 +225,19 @@ class AdaptiveEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
             return
         batch = identification.data_from_buffer(buffer, self._period)
+        momentum_slice = slice(MOMENTUM.start, MOMENTUM.start + self._count)
+        prepared = identification.prepare_batch(batch, self._spec)
         new_parameters, momentum, info = identification.online_step(
-            parameters, optimizer[MOMENTUM], batch, self._spec, self._options
+            parameters, optimizer[momentum_slice], prepared, self._spec, self._options
         )
-        optimizer[MOMENTUM] = momentum
+        optimizer[momentum_slice] = momentum
         if info.pairs:
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
+            excitation = identification.information(new_parameters, prepared, self._spec)
+            discrete_state.get_mutable_vector(self._information_index).SetFromVector(
+                information_vector(excitation)
+            )
         discrete_state.get_mutable_vector(self._parameters_index).SetFromVector(new_parameters)
         discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
         discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))

@@ -49,6 +49,8 @@ class WrenchInverseController(LeafSystem):
         estimated_state (13): [p (3) m, q (4) w x y z, v (3) m/s, omega (3) rad/s], world frame
         desired_state (19): [pose (7), velocity (6), acceleration (6)], m, m/s, m/s^2 (rad for angles)
         object_parameters (2): [radius m, conductivity S/m]
+        object_density (1, optional): kg/m^3 for Eq. 19 (the estimator's, §6); unconnected: the
+            fixed ``density``
     Output ports:
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
         solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
@@ -147,6 +149,7 @@ class WrenchInverseController(LeafSystem):
         self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
         self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
+        self._density_input = self.DeclareVectorInputPort("object_density", 1)
         command_index = self.DeclareDiscreteState(BasicVector(np.zeros(COMMAND_SIZE)))
         cost_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
         self._command_index = command_index
@@ -170,6 +173,11 @@ class WrenchInverseController(LeafSystem):
         state = self._state.Eval(context)
         desired = self._desired.Eval(context)
         radius, conductivity = self._parameters.Eval(context)
+        density = (
+            float(self._density_input.Eval(context)[0])
+            if self._density_input.HasValue(context)
+            else self._density
+        )
         command = np.zeros(COMMAND_SIZE)
         command[5] = context.get_time()
         cost = np.nan
@@ -185,7 +193,14 @@ class WrenchInverseController(LeafSystem):
             started = time.perf_counter()
             if self._actuation == "superposition":
                 self._update_superposition(
-                    context, discrete_state, position, acceleration, drag, radius, conductivity
+                    context,
+                    discrete_state,
+                    position,
+                    acceleration,
+                    drag,
+                    radius,
+                    conductivity,
+                    density,
                 )
                 discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
                 return
@@ -198,7 +213,7 @@ class WrenchInverseController(LeafSystem):
                         self._inverse_model, position, target, radius, conductivity
                     )
                 else:
-                    mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
+                    mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                     if drag is not None:
                         acceleration = acceleration - drag / mass
                     result = inverse.solve(
@@ -220,7 +235,7 @@ class WrenchInverseController(LeafSystem):
         discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
 
     def _update_superposition(
-        self, context, discrete_state, position, acceleration, drag, radius, conductivity
+        self, context, discrete_state, position, acceleration, drag, radius, conductivity, density
     ):
         count = len(self._source_positions)
         phasor_command = np.zeros(layouts.phasor_command_size(count))
@@ -240,7 +255,7 @@ class WrenchInverseController(LeafSystem):
                     model, position, target, weights, active=self._active, limits=self._limits
                 )
             else:
-                mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
+                mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 if drag is not None:
                     acceleration = acceleration - drag / mass
                 result = superposition_inverse.solve_acceleration(

@@ -54,6 +54,15 @@ estimator:
   initial_radius: 0.02
   initial_conductivity: 5.8e7
   density: 8940.0
+  estimate_density: false    # §6: density as a third adaptive parameter, started at `density`, Eq. 25 prior centre there
+  density_bounds: [2000.0, 20000.0]  # (choice) kg/m^3: aluminium 2700 ... tungsten 19300
+  excitation:                # §6 persistent excitation: dither the reference while the information is poor
+    enabled: false           # (choice) off: the paper's reference
+    threshold: 1.0           # (choice) on below this smallest eigenvalue of the relative information (a worst-direction relative std ~1)
+    recover_factor: 4.0      # (choice) off at the end of the turn once above 4x the threshold
+    amplitude_m: 0.003       # (choice) a 3 mm circle
+    angle_rad: 0.1           # (choice) and +-0.1 rad of yaw
+    period_s: 60.0           # (choice) one turn a minute, inside the PD's bandwidth
 trajectory: !Square       # or !BlockU, !Regulate (6-DOF)
   half_size: 0.05            # (choice) a 0.10 m square centred between the sources
   duration_s: 2400.0         # the paper's trial length
