@@ -35,6 +35,8 @@ SCRIPTS = (
     ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
     ("faults", True, []),
     ("detumble", True, []),
+    ("identifiability", True, []),
+    ("time_scaling", True, []),
 )
 NAMES = [name for name, _, _ in SCRIPTS]
 

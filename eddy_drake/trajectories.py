@@ -612,13 +612,13 @@ def excitation_switch(
     start = time, stop = inf.  On: once smallest > recover_factor x threshold, stop is set to the end
     of the current turn (start + k period), so the reference is back on its path when the dither
     ends; a relapse below the threshold before then cancels the stop; at time >= stop, off.  A NaN
-    (no information yet) changes nothing.
+    (no usable batch yet, or no estimator) counts as no information: below any threshold.
     """
     active, start, stop = (float(v) for v in state)
     if active > 0.5 and time >= stop:
         return np.array([0.0, start, math.inf])
-    if not math.isfinite(smallest):
-        return np.array([active, start, stop])
+    if math.isnan(smallest):
+        smallest = -math.inf
     if active < 0.5:
         if smallest < threshold:
             return np.array([1.0, float(time), math.inf])

@@ -5,7 +5,8 @@ entry 0 is the smallest eigenvalue of the relative information of its mini-batch
 ``desired_state`` (19: the reference plus the dither, ``eddy_drake.trajectories.with_dither``) and
 ``excitation_active`` (1).  Once per period a discrete update applies
 ``trajectories.excitation_switch`` (on below the threshold, off at the end of the turn during which
-the information recovered above recover_factor x threshold), held as [active, start, stop].
+the information recovered above recover_factor x threshold; NaN, no information yet or no
+estimator, counts as poor), held as [active, start, stop].
 """
 
 from __future__ import annotations

@@ -297,7 +297,7 @@ def test_dither_returns_to_the_reference_at_every_whole_turn():
 def test_excitation_switch_turns_on_below_and_off_at_the_end_of_a_turn():
     kw = dict(threshold=1.0, recover_factor=4.0, period_s=60.0)
     off = np.array([0.0, 0.0, math.inf])
-    assert np.array_equal(excitation_switch(off, 10.0, np.nan, **kw), off)
+    np.testing.assert_array_equal(excitation_switch(off, 3.0, np.nan, **kw), [1.0, 3.0, math.inf])
     assert excitation_switch(off, 10.0, 2.0, **kw)[0] == 0.0
     on = excitation_switch(off, 10.0, 0.5, **kw)
     np.testing.assert_array_equal(on, [1.0, 10.0, math.inf])
@@ -327,7 +327,7 @@ def test_scenario_knobs_run_density_and_excitation():
     run = run_simulation(scenario)
     logs = collect_logs(run)
     active = logs["excitation_active"][:, 0]
-    assert active[logs["time"] > 10.0].min() == 1.0 and active[0] == 0.0
+    assert active[logs["time"] > 0.0].min() == 1.0  # no information yet counts as poor
     nominal = run.sim.stack.reference.trajectory.evaluate_many(logs["time"])
     offset = np.linalg.norm(logs["desired_state"][:, :2] - nominal[:, :2], axis=1)
     assert 0.0 < offset.max() <= 2 * 0.003 + 1e-9
