@@ -37,6 +37,9 @@ SCRIPTS = (
     ("detumble", True, []),
     ("identifiability", True, []),
     ("time_scaling", True, []),
+    # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
+    # rendered from the JSON the scripts above just wrote.
+    ("results_against_paper", False, []),
 )
 NAMES = [name for name, _, _ in SCRIPTS]
 
