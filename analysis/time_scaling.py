@@ -114,8 +114,10 @@ def distance_to_path(trajectory, positions) -> np.ndarray:
 #: The task is complete once the reference has reached the path's end and the object has covered
 #: this share of the path's length (its nearest path point, ``object_progress``).
 COMPLETION_SHARE = 0.95
-#: Per log sample, the object's place on the path may move by at most this share of its length.
-PROGRESS_WINDOW = 0.02
+#: Per log sample, the object's place on the path may move by at most this share of its length (an
+#: object well off the path still finds its projection; the end, where the square closes, stays
+#: out of reach of the start).
+PROGRESS_WINDOW = 0.25
 
 
 def object_progress(trajectory, positions) -> np.ndarray:
@@ -139,48 +141,68 @@ def object_progress(trajectory, positions) -> np.ndarray:
 
 
 def run_trial(scenario) -> dict:
-    """One trial (the sweep runner's trial function; runs in a worker process)."""
+    """One trial (the sweep runner's trial function; runs in a worker process): the log's
+    numbers that ``trial_metrics`` needs, at the log period."""
     from diagrams.outputs import collect_logs, summarize
     from diagrams.simulation import run_simulation
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
     summary = summarize(scenario, run, logs)
-    trajectory = run.sim.stack.reference.trajectory
-    t = logs["time"]
     tau, rate = logs["reference_time"].T
-    covered = object_progress(trajectory, logs["true_state"][:, 0:3])
-    done = np.flatnonzero((tau >= trajectory.end_time - 1e-9) & (covered >= COMPLETION_SHARE))
-    completion = float(t[done[0]]) if summary["completed"] and done.size else None
-    until = t <= (completion if completion is not None else t[-1])
-    path_error = distance_to_path(trajectory, logs["true_state"][:, 0:3])
-    step = max(1, int(round(5.0 / scenario.simulation.log_period_s)))
     record = {
         "completed": summary["completed"],
         "failure_reason": summary["failure_reason"],
         "end_time_s": summary["duration_s"],
-        "nominal_duration_s": trajectory.duration,
-        "completion_time_s": completion,
-        "reference_progress": float(min(tau[-1], trajectory.end_time) / trajectory.end_time),
-        "object_progress": float(covered[-1]),
-        "mean_path_error_m": float(np.mean(path_error[until])),
-        "max_path_error_m": float(np.max(path_error[until])),
         "mean_position_error_m": summary["mean_position_error_m"],
         "mean_orientation_error_rad": summary["mean_orientation_error_rad"],
         "saturation_fraction": summary["saturation_fraction"],
-        "mean_rate": float(np.mean(rate[until])),
-        "min_rate": float(np.min(rate)),
         "final_parameters": summary["final_parameters"],
-        "series": {
-            "time": t[::step].round(2).tolist(),
-            "rate": rate[::step].round(4).tolist(),
-            "path_error_mm": (1e3 * path_error[::step]).round(3).tolist(),
+        "log": {  # 0.01 mm, 1e-4 s: below anything measured here
+            "time": logs["time"].round(4).tolist(),
+            "tau": tau.round(4).tolist(),
+            "rate": rate.round(5).tolist(),
+            "x": logs["true_state"][:, 0].round(8).tolist(),
+            "y": logs["true_state"][:, 1].round(8).tolist(),
         },
         "timing": {"wall_time_s": summary["wall_time_s"]},
     }
     del run, logs
     gc.collect()
     return record
+
+
+def trial_metrics(record: dict, trajectory) -> dict:
+    """Path error, progress and completion of one trial against the nominal ``trajectory``."""
+    log = record["log"]
+    t, tau, rate = (np.asarray(log[k]) for k in ("time", "tau", "rate"))
+    positions = np.column_stack([log["x"], log["y"], np.zeros(len(t))])
+    covered = object_progress(trajectory, positions)
+    done = np.flatnonzero((tau >= trajectory.end_time - 1e-6) & (covered >= COMPLETION_SHARE))
+    completion = float(t[done[0]]) if record["completed"] and done.size else None
+    until = t <= (completion if completion is not None else t[-1])
+    path_error = distance_to_path(trajectory, positions)
+    step = max(1, int(round(5.0 / max(t[1] - t[0], 1e-9)))) if len(t) > 1 else 1
+    result = {k: v for k, v in record.items() if k != "log"}
+    result.update(
+        {
+            "nominal_duration_s": trajectory.duration,
+            "completion_time_s": completion,
+            "reference_progress": float(min(tau[-1], trajectory.end_time) / trajectory.end_time),
+            "object_progress": float(covered[-1]),
+            "mean_path_error_m": float(np.mean(path_error[until])),
+            "max_path_error_m": float(np.max(path_error[until])),
+            "mean_rate": float(np.mean(rate[until])),
+            "min_rate": float(np.min(rate)),
+            "series": {
+                "time": t[::step].round(1).tolist(),
+                "rate": rate[::step].round(4).tolist(),
+                "path_error_mm": (1e3 * path_error[::step]).round(3).tolist(),
+                "progress": covered[::step].round(4).tolist(),
+            },
+        }
+    )
+    return result
 
 
 def summary_table(results) -> dict:
@@ -294,15 +316,22 @@ def main(argv=None) -> dict:
                         labels={"object": name, "timing": timing, "seed": seed},
                     )
                 )
-    results = run_trials(
+    raw = run_trials(
         NAME,
         trials,
         args,
         report={
             "by": ["object", "timing"],
-            "metrics": ["mean_path_error_m", "completion_time_s", "saturation_fraction"],
+            "metrics": ["mean_position_error_m", "saturation_fraction"],
         },
     )
+    from eddy_drake import scenario_build
+    from eddy_drake.config import load_scenario
+
+    results = []
+    for trial, record in zip(trials, raw, strict=True):
+        scenario = load_scenario(trial.scenario, scenario_text=trial.overrides)
+        results.append(trial_metrics(record, scenario_build.reference_trajectory(scenario)))
     table = summary_table(results)
     for name, rows in table.items():
         for timing, row in rows.items():
