@@ -558,7 +558,18 @@ def information_from_hessian(z, hessian) -> Information:
 
 def information(params, data, spec: ModelSpec) -> Information:
     """The Gauss-Newton information of ``spec``'s loss (Eq. 20 or 21) over the usable pairs of
-    ``data`` (IdentificationData or PreparedBatch) at ``params``, without the prior (§6)."""
+    ``data`` (IdentificationData or PreparedBatch) at ``params``, without the prior (§6).
+
+    ``params`` on a bound to rounding (an optimiser's projected step, converted back and forth
+    between scaled and physical units) is accepted and clipped onto it.
+    """
+    params = as_positive_array("params", params).reshape(-1)
+    span = spec.upper - spec.lower
+    if params.size == spec.parameter_count:
+        z = to_scaled(params)
+        inside = (z >= spec.lower - 1e-12 * span) & (z <= spec.upper + 1e-12 * span)
+        if np.all(inside):
+            params = from_scaled(np.clip(z, spec.lower, spec.upper))
     z = _checked_scaled(params, spec)
     _, _, hessian = _evaluate(z, _as_batch(data, spec), spec, spec.loss, True)
     return information_from_hessian(z, hessian)

@@ -128,6 +128,14 @@ def test_density_is_identified_in_free_space(space_data):
     )  # the data's own integration error (semi-implicit Euler) limits the fit to ~0.2 %
 
 
+def test_information_accepts_a_bound_to_rounding(space_data):
+    spec = with_density(space_spec())
+    upper = ident.from_scaled(spec.upper) * (1.0 + 1e-15)
+    assert np.isfinite(ident.information(upper, space_data, spec).smallest)
+    with pytest.raises(ValueError, match="params"):
+        ident.information(ident.from_scaled(spec.upper) * 1.01, space_data, spec)
+
+
 def test_spec_validates_the_density_fields():
     with pytest.raises(ValueError, match="prior_density"):
         ident.ModelSpec(density_bounds=(2000.0, 20000.0), prior_density=30000.0)
