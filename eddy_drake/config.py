@@ -618,10 +618,21 @@ class ControllerConfig:
     # §6 saturation-aware reference (default off): the same path on a clock that slows while the
     # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
     time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
+    # one_at_a_time: one rotating source per period (the paper); superposition (§6, issue 12): every
+    # source's dipole phasor at once (eddy_drake.superposition_inverse, the dipole-order model with
+    # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
+    actuation: str = "one_at_a_time"
 
     def check(self, where: str) -> None:
         self.time_scaling.check(f"{where}.time_scaling")
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
+        _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
+        if self.time_scaling.enabled and self.actuation == "superposition":
+            # The clock reads the one-source command's dipole; a superposed command has none.
+            raise ScenarioError(
+                f"{where}.time_scaling: needs actuation one_at_a_time (it watches the one-source "
+                f"command's dipole for saturation)"
+            )
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
         _one_of(f"{where}.coefficients", self.coefficients, set(TABLE_1))
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
@@ -864,6 +875,15 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.tank.check("tank")
     scenario.sensing.check("sensing")
     scenario.controller.check("controller")
+    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
+        "exact",
+        "physics",
+    ):
+        raise ScenarioError(
+            f"controller.actuation: superposition needs a world in which the sources' fields "
+            f"superpose (object.truth_model exact or physics), got "
+            f"object.truth_model {scenario.object.truth_model!r}"
+        )
     scenario.estimator.check("estimator")
     scenario.trajectory.check("trajectory", scenario.dof)
     scenario.simulation.check("simulation")

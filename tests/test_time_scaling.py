@@ -166,6 +166,13 @@ def test_scenario_knob_wires_the_time_scaled_reference():
     tau, rate = logs["reference_time"].T
     assert np.all(tau <= logs["time"] + 1e-9) and np.all(np.diff(tau) >= 0.0)
     assert np.all((rate >= 0.2 - 1e-12) & (rate <= 1.0))
+    with pytest.raises(ScenarioError, match="controller.time_scaling: needs actuation"):
+        load_scenario(
+            "square_copper_tank",
+            scenario_text=json.dumps(
+                {"controller": {"actuation": "superposition", "time_scaling": {"enabled": True}}}
+            ),
+        )
     with pytest.raises(ScenarioError, match="controller.time_scaling.min_rate"):
         load_scenario(
             "square_copper_tank",

@@ -49,6 +49,7 @@ controller:
     min_rate: 0.1            # (choice) floor on the clock rate: the task takes at most 10x its nominal time
     slow_down_s: 10.0        # (choice) time constant of the slow-down while saturated
     speed_up_s: 30.0         # (choice) time constant of the return to nominal speed (PD scale ~60 s)
+  actuation: one_at_a_time   # the paper; "superposition" (§6): every source's phasor at once (README)
 estimator:
   enabled: false             # the object is known here; the adaptive scenarios turn this on
   initial_radius: 0.02
