@@ -373,14 +373,14 @@ def plot(path: Path, basins: list[dict], adaptive: list[dict]) -> None:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_arguments(parser, "a 120 s record, 8 starts, no adaptive trials of the box, 150 s trials")
+    add_arguments(parser, "an 80 s record, 6 starts, 80 s adaptive trials of the sphere only")
     parser.add_argument("--record", type=float, default=None, help="basin record length, s")
     parser.add_argument("--duration", type=float, default=None, help="adaptive trial length, s")
     parser.add_argument("--starts", type=int, default=None, help="random starts per panel")
     args = parser.parse_args(argv)
-    record_s = args.record or (120.0 if args.quick else 400.0)
-    duration = args.duration or (150.0 if args.quick else 600.0)
-    starts = args.starts or (8 if args.quick else 40)
+    record_s = args.record or (80.0 if args.quick else 400.0)
+    duration = args.duration or (80.0 if args.quick else 600.0)
+    starts = args.starts or (6 if args.quick else 40)
     minibatch_start = 0.5 * record_s
     trials = [
         Trial(
