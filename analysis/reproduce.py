@@ -42,6 +42,7 @@ SCRIPTS = (
     ("reexam_objects", True, []),
     ("superposition_closed_loop", True, []),
     ("authority_supply", False, []),
+    ("placement", True, []),
     # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
     # rendered from the JSON the scripts above just wrote.
     ("results_against_paper", False, []),
