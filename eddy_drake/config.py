@@ -578,6 +578,23 @@ class SensingConfig:
 
 
 @dataclass
+class TimeScalingConfig:
+    """§6: the reference slows while the command saturates (``trajectories.TimeScalingOptions``)."""
+
+    enabled: bool = False  # (choice) off: the paper's fixed-speed reference
+    # (choice) floor on the clock rate s_dot: the task ends within 1 / min_rate of its nominal time
+    # even if the saturation never clears.
+    min_rate: float = 0.1
+    slow_down_s: float = 10.0  # (choice) time constant of s_dot -> min_rate while saturated
+    speed_up_s: float = 30.0  # (choice) time constant of s_dot -> 1 while not (PD's ~60 s scale)
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.min_rate", self.min_rate, 0.0, 0.999)
+        _in_range(f"{where}.slow_down_s", self.slow_down_s, 1e-3, 1e6)
+        _in_range(f"{where}.speed_up_s", self.speed_up_s, 1e-3, 1e6)
+
+
+@dataclass
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
@@ -599,6 +616,9 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+    # §6 saturation-aware reference (default off): the same path on a clock that slows while the
+    # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
+    time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
     # one_at_a_time: one rotating source per period (the paper); superposition (§6, issue 12): every
     # source's dipole phasor at once (eddy_drake.superposition_inverse, the dipole-order model with
     # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
@@ -610,8 +630,15 @@ class ControllerConfig:
     superposition_model: str = "exact"
 
     def check(self, where: str) -> None:
+        self.time_scaling.check(f"{where}.time_scaling")
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
         _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
+        if self.time_scaling.enabled and self.actuation == "superposition":
+            # The clock reads the one-source command's dipole; a superposed command has none.
+            raise ScenarioError(
+                f"{where}.time_scaling: needs actuation one_at_a_time (it watches the one-source "
+                f"command's dipole for saturation)"
+            )
         _one_of(f"{where}.superposition_model", self.superposition_model, {"exact", "dipole_order"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
         _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS))
@@ -629,6 +656,30 @@ class ControllerConfig:
             _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e9)
         _positive(f"{where}.nominal_mass", self.nominal_mass)
         _positive(f"{where}.nominal_inertia", self.nominal_inertia)
+
+
+@dataclass
+class ExcitationConfig:
+    """§6 persistent excitation: a small dither added to the reference while the estimator's
+    information is poor (``systems.excitation_dither``).  The dither is a circle of
+    ``amplitude_m`` in x-y plus a yaw of ``angle_rad``, one turn per ``period_s``, run in whole
+    turns (so the reference is continuous when it stops)."""
+
+    enabled: bool = False  # (choice) off: the paper's reference
+    # (choice) switch on below this smallest eigenvalue of the relative information
+    # (identification.Information: squared loss units per squared relative change of a parameter)
+    threshold: float = 1.0
+    recover_factor: float = 4.0  # (choice) switch off above recover_factor x threshold (hysteresis)
+    amplitude_m: float = 0.003  # (choice) a few mm: ~1 % of the sources' spacing
+    angle_rad: float = 0.1  # (choice) ~6 degrees of yaw dither
+    period_s: float = 60.0  # (choice) one turn a minute: within the PD's 0.016 Hz bandwidth
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.threshold", self.threshold, 0.0, 1e30)
+        _in_range(f"{where}.recover_factor", self.recover_factor, 1.0, 1e6)
+        _in_range(f"{where}.amplitude_m", self.amplitude_m, 0.0, 0.05)
+        _in_range(f"{where}.angle_rad", self.angle_rad, 0.0, 1.0)
+        _in_range(f"{where}.period_s", self.period_s, 1.0, 1e5)
 
 
 @dataclass
@@ -655,8 +706,25 @@ class EstimatorConfig:
     start_time_s: float = 20.0  # no parameter step before the tracker's window has filled
     momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
     initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
+    # §6 identifiability: the density as a third adaptive parameter (default off: fixed, the
+    # paper), started at ``density`` and pulled there by Eq. 25 (its prior centre), within bounds.
+    estimate_density: bool = False
+    # (choice) aluminium 2700 ... tungsten 19300 kg/m^3
+    density_bounds: list[float] = field(default_factory=lambda: [2000.0, 20000.0])
+    excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
 
     def check(self, where: str) -> None:
+        self.excitation.check(f"{where}.excitation")
+        if (
+            len(self.density_bounds) != 2
+            or not 0.0 < self.density_bounds[0] < self.density_bounds[1]
+        ):
+            raise ScenarioError(
+                f"{where}.density_bounds: expected [low, high] with 0 < low < high "
+                f"(got {self.density_bounds!r})"
+            )
+        if self.estimate_density:
+            _in_range(f"{where}.density", self.density, *self.density_bounds)
         _in_range(f"{where}.initial_radius", self.initial_radius, 0.001, 0.1)
         _in_range(f"{where}.initial_conductivity", self.initial_conductivity, 2e6, 8e7)
         _positive(f"{where}.density", self.density)
