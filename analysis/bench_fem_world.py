@@ -1,8 +1,10 @@
 """Benchmark: cost of one world-wrench evaluation per truth model and object (one active source).
 
 Peers in the same run: the FEM objects of the exact world (``fem.WorldObject`` through
-``ObjectWrenchModel``), the exact copper sphere, and the same library objects as Table 1 "fea"
-sphere lattices.  Prints a table and writes analysis/results/bench_fem_world.json.
+``ObjectWrenchModel``: sample the dipole's field at the fit points, project on the modes, evaluate
+the quadratic forms), the exact copper sphere, and the same library objects as Table 1 "fea"
+sphere lattices.  One evaluation = one object-source pair.  Prints a table (with each FEM object's
+modes K and fit points Q, which set its cost) and writes analysis/results/bench_fem_world.json.
 
     python -m analysis.bench_fem_world [--repeats N]
 """
@@ -10,6 +12,7 @@ sphere lattices.  Prints a table and writes analysis/results/bench_fem_world.jso
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -43,18 +46,26 @@ def main(argv=None) -> dict:
     parser.add_argument("--repeats", type=int, default=500)
     args = parser.parse_args(argv)
     rows = {}
+    sizes = {}
     sphere = objects.single_sphere("copper", 0.02)
     rows["copper_sphere exact"] = _time(ObjectWrenchModel(sphere, SOURCES, "exact"), args.repeats)
     for name in object_library.LIBRARY_NAMES:
         body = object_library.library_object(name)
-        rows[f"{name} exact (FEM)"] = _time(
-            ObjectWrenchModel(body, SOURCES, "exact", library_name=name), args.repeats
-        )
+        model = ObjectWrenchModel(body, SOURCES, "exact", library_name=name)
+        rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
+        result = model._fem.response_at(15.0)
+        sizes[name] = {"modes": int(result.force.shape[1]), "fit_points": len(result.fit_points)}
         rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
     print(f"{'world model':40s} {'us / evaluation':>16s}")
     for key, seconds in rows.items():
         print(f"{key:40s} {seconds * 1e6:16.1f}")
-    result = {"microseconds_per_evaluation": {k: round(v * 1e6, 2) for k, v in rows.items()}}
+    for name, size in sizes.items():
+        print(f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}")
+    result = {
+        "microseconds_per_evaluation": {k: round(v * 1e6, 2) for k, v in rows.items()},
+        "fem_sizes": sizes,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
     atomic_write_json(RESULTS, result)
     return result
 

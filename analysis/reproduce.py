@@ -25,6 +25,8 @@ SCRIPTS = (
     ("fig3_continuous_model", False, []),
     ("model_comparison_table", False, []),
     ("exact_sphere_comparison", False, []),
+    ("exact_validation", False, []),
+    ("frame_loop_study", False, []),
     ("fig6_model_comparison", True, []),
     ("fig7_loss_landscape", False, []),
     ("fig8_sysid_robustness", False, []),

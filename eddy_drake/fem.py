@@ -2,37 +2,46 @@
 
 The object (``shapes`` spec + conductivity, optionally ferromagnetic inserts) sits in a
 quasi-static external field that is source-free near it, so B_ext = grad Phi with Phi harmonic.
-Near the body origin Phi is expanded in regular solid harmonics, B_ext(x) = sum_l c_l b_l(x) with
-b_l(x) = (grad h_l)(x / ell), h_l real harmonic homogeneous polynomials of degree n = 1..L+1
-(orthonormal on the unit sphere), ell the body's bounding radius: n = 1 is the uniform field.
-Its vector potential is a_l = b_l x x / (n + 1) (Poincare gauge; curl a_l = b_l for a divergence-free
-field homogeneous of degree n - 1).
+Over the conductor the field is represented by real harmonic polynomial fields about the body
+origin, b_l(x) = (grad h_l)(x / ell), h_l of degree n = 1..L (orthonormal on the unit sphere; ell
+the bounding radius; n = 1 is the uniform field), with vector potentials a_l = b_l x x / (n + 1)
+(Poincare gauge; curl a_l = b_l for a divergence-free field homogeneous of degree n - 1).
 
-Per basis field k of degree <= L the reduced-potential eddy-current problem (time-harmonic
-e^{j w t}, unknown A_r in H(curl) on a box around the body, A_r = 0 on its faces) is solved:
+Per basis field k the reduced-potential eddy-current problem (time-harmonic e^{j w t}, unknown
+A_r in H(curl) on a box around the body, A_r = 0 on its faces) is solved once (one factorisation,
+one back-substitution per field):
 
     int nu curl A_r . curl v + j w int_body sigma A_r . v + eps int_air A_r . v
         = -j w int_body sigma a_k . v - int_iron (nu_iron - nu_0) b_k . curl v,
 
 J_k = -j w sigma (A_r + a_k) in the conductor (the gradient part of the space in the conductor
-carries the electric scalar potential; eps = 1e-6 / mu0 regularises the air).  The time-averaged
-wrench of the field with coefficients c (phasors, m(t) = Re[M e^{j w t}]) is the quadratic form
+carries the electric scalar potential; eps = 1e-6 / mu0 regularises the air), and in an insert the
+magnetisation M_k = (nu_0 - nu_iron)(b_k + curl A_r).  The time-averaged wrench of the field
+sum_k c_k b_k (phasors, m(t) = Re[M e^{j w t}]) is the external field's force on the body's free
+and bound currents (the self-field exerts no net force or torque):
 
-    f   = 1/2 Re sum_kl c_k conj(c_l) F_kl,   F_kl = int J_k x b_l dV,
-    tau = 1/2 Re sum_kl c_k conj(c_l) T_kl,   T_kl = int x x (J_k x b_l) dV   (about the origin),
+    f   = 1/2 Re sum_kl c_k conj(c_l) F_kl,   F_kl = int_body J_k x b_l + int_iron (grad b_l) M_k,
+    tau = 1/2 Re sum_kl c_k conj(c_l) T_kl,
+    T_kl = int_body x x (J_k x b_l) + int_iron [x x ((grad b_l) M_k) + M_k x b_l]   (about the origin),
 
-with l running one degree higher than k (a force needs the field's gradient; at L = 1 this is
-exactly the induced-dipole force (m . grad) B).  The self-field exerts no net force.  With an
-iron insert J x B misses the force on the magnetisation, so the wrench is taken from the Maxwell
-stress of the total field on a spherical shell in air around the body, written as a volume
-integral with a smooth cutoff chi (f = -int T grad chi dV, tau = -int x x (T grad chi) dV): only the
-cross term between the reaction field B_r,k = curl A_r,k and b_l remains,
-T_kl = (1/mu0) [B_r,k (b_l . n) + b_l (B_r,k . n) - (B_r,k . b_l) n].
+the Kelvin force (M . grad) B on the magnetisation (curl b_l = 0); only the Hermitian part of
+F_kl and T_kl enters, and is stored.  (A Maxwell-stress shell in air, the earlier method, stays
+available in ``direct_wrench`` as a cross-check.)
 
-A point dipole M at s has Phi = -mu0/(4 pi) M . d / |d|^3, d = x - s; its coefficients are the
-projection of Phi on a sphere of radius a < |s| (Gauss product quadrature; Phi's harmonic of degree
-n scales as a^n, so c_n = ell^{n-1} a^{-n} <Phi h_n>).  ``direct_wrench`` solves the same problem in
-the dipoles' actual field (no expansion) on the same mesh, to measure the truncation.
+Evaluation (the fit): the sources' field is sampled at fixed points spread over the conductor,
+its inserts and the holes of closed loops (a loop's current answers the flux through its hole),
+and fitted by least squares in the basis (truncated SVD: the modes W = V S^-1 with singular value
+above ``FIT_RCOND`` of the largest; the stored forms are in these orthonormal modes).  The fit's
+relative residual over the points, not a series' convergence radius, bounds the error, and every
+evaluation returns it; ``WorldObject`` refuses fields it cannot fit (``FitError``).  The points
+inside a loop's hole matter: the flux there drives the loop current.  A harmonic
+polynomial of degree n about any centre is one of degree n about the origin, so more expansion
+centres would add no field the basis lacks; least squares over the conductor instead of a
+projection on a sphere about the origin is what reaches large, flat or hollow bodies (a thin
+frame's fit converges in the distance to its bars, not to its bounding sphere).
+
+``direct_wrench`` solves the same problem in the dipoles' actual field (no fit) on the same mesh,
+with the same quadrature, to measure the fit's error alone.
 
 Responses are cached as .npz under a hash of (shape, sigma, frequency, L, mesh parameters, code
 version): first the files shipped in ``eddy_drake/fem_responses``, then the user cache directory
@@ -46,7 +55,7 @@ import hashlib
 import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -56,13 +65,22 @@ from eddy_drake.atomic_io import atomic_save_npz
 
 MU0 = 4e-7 * np.pi
 #: Bumped whenever the computation changes what a cached response means.
-CODE_VERSION = "fem-1"
+CODE_VERSION = "fem-2"
 SHIPPED_DIR = Path(__file__).with_name("fem_responses")
 
-#: Default mesh parameters (see ``MeshParameters``); the tests use a coarser set.
+#: Gauss-Legendre nodes in cos(theta) of the sphere rule that orthonormalises the harmonics.
 _QUADRATURE_THETA = 16
 #: The linear solver: BDDC-preconditioned CG (complex symmetric), or an ngsolve direct solver name.
 SPARSE_SOLVER = "sparsecholesky"
+#: Fit: sample points per basis field (at least ``FIT_POINTS_MIN``), and the truncated SVD's
+#: relative singular-value floor (the basis is nearly dependent on thin or flat bodies).
+FIT_POINTS_PER_FIELD = 3
+FIT_POINTS_MIN = 400
+FIT_RCOND = 1e-6
+#: Evaluation points per element (tetrahedral rule of this order) for the wrench integrals.
+QUADRATURE_ORDER = 6
+#: Integration-point chunk for the quadratic forms (memory ~ N x chunk x 3 complex).
+_CHUNK = 20000
 
 
 @dataclass(frozen=True)
@@ -71,7 +89,8 @@ class MeshParameters:
 
     ``body_h``: max element size in the conductor and inserts (x ell, capped by ``feature_h`` x the
     thinnest feature), ``air_h``: in the air (x ell), ``box``: the outer box's half-size (x ell),
-    ``shell``: the Maxwell-stress shell's radii (x ell).
+    ``shell``: the radii (x ell) of the Maxwell-stress shell of ``direct_wrench(method="stress")``,
+    its own mesh region only when ``stress_shell``.
     """
 
     order: int = 2
@@ -82,6 +101,7 @@ class MeshParameters:
     shell: tuple[float, float] = (1.25, 2.0)
     curve: int = 3
     grading: float = 0.7
+    stress_shell: bool = False
 
     def key(self) -> dict:
         return {
@@ -93,6 +113,7 @@ class MeshParameters:
             "shell": [float(v) for v in self.shell],
             "curve": int(self.curve),
             "grading": float(self.grading),
+            "stress_shell": bool(self.stress_shell),
         }
 
 
@@ -100,11 +121,25 @@ DEFAULT_MESH = MeshParameters()
 COARSE_MESH = MeshParameters(order=2, body_h=0.3, feature_h=3.0, air_h=2.5, box=5.0, curve=2)
 
 
+def _tasks(ng):
+    """NGSolve's TaskManager (threads), unless ``EDDY_DRAKE_FEM_THREADS=0``: on a machine loaded
+    well beyond its cores the threads spin at barriers and cost more CPU than they save."""
+    import contextlib
+
+    if os.environ.get("EDDY_DRAKE_FEM_THREADS", "1") == "0":
+        return contextlib.nullcontext()
+    return ng.TaskManager()
+
+
+class FitError(ValueError):
+    """The sources' field cannot be fitted over the conductor to the world's tolerance."""
+
+
 # ---------------------------------------------------------------------------------------------
 # Harmonic basis (numpy)
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=32)
 def _monomials(n: int) -> tuple[tuple[int, int, int], ...]:
     return tuple((i, j, n - i - j) for i in range(n, -1, -1) for j in range(n - i, -1, -1))
 
@@ -124,11 +159,13 @@ def sphere_quadrature(n_theta: int = _QUADRATURE_THETA) -> tuple[np.ndarray, np.
 
 def _monomial_values(n: int, points: np.ndarray) -> np.ndarray:
     """(P, M_n) values of the degree-n monomials at points (P, 3)."""
+    if n == 0:
+        return np.ones((len(points), 1))
     exps = np.array(_monomials(n))
     return np.prod(points[:, None, :] ** exps[None, :, :], axis=-1)
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=32)
 def harmonic_basis(n: int) -> np.ndarray:
     """(2n+1, M_n) monomial coefficients of real harmonic polynomials of degree n, orthonormal in
     the mean over the unit sphere; canonical: Gram-Schmidt of the monomials' harmonic projections
@@ -151,7 +188,7 @@ def harmonic_basis(n: int) -> np.ndarray:
         null = vt[len(lower) :].T  # (M_n, 2n+1)
     else:
         null = np.eye(size)
-    points, weights = sphere_quadrature()
+    points, weights = sphere_quadrature(max(_QUADRATURE_THETA, n + 2))
     values = _monomial_values(n, points)
     gram = values.T @ (weights[:, None] * values)  # monomials' sphere inner products
     # Orthogonal projection (sphere inner product) onto the harmonic subspace.
@@ -174,18 +211,35 @@ def basis_size(degree: int) -> int:
     return (int(degree) + 1) ** 2 - 1
 
 
-def _gradient_coefficients(n: int) -> np.ndarray:
-    """(2n+1, 3, M_{n-1}) monomial coefficients of grad h_nm."""
-    basis = harmonic_basis(n)
+def basis_degrees(degree: int) -> np.ndarray:
+    """(N,) the polynomial degree n of each basis field (its field is of degree n - 1)."""
+    return np.concatenate([np.full(2 * n + 1, n) for n in range(1, int(degree) + 1)])
+
+
+def _differentiate(coefficients: np.ndarray, n: int) -> np.ndarray:
+    """(..., 3, M_{n-1}) monomial coefficients of the three partial derivatives of polynomials of
+    degree n given by coefficients (..., M_n)."""
     lower = {e: k for k, e in enumerate(_monomials(n - 1))}
-    out = np.zeros((basis.shape[0], 3, len(lower)))
+    out = np.zeros((*coefficients.shape[:-1], 3, len(lower)))
     for k, (i, j, m) in enumerate(_monomials(n)):
         for axis, p in enumerate((i, j, m)):
             if p >= 1:
                 e = [i, j, m]
                 e[axis] -= 1
-                out[:, axis, lower[tuple(e)]] += p * basis[:, k]
+                out[..., axis, lower[tuple(e)]] += p * coefficients[..., k]
     return out
+
+
+@functools.lru_cache(maxsize=32)
+def _gradient_coefficients(n: int) -> np.ndarray:
+    """(2n+1, 3, M_{n-1}) monomial coefficients of grad h_nm."""
+    return _differentiate(harmonic_basis(n), n)
+
+
+@functools.lru_cache(maxsize=32)
+def _hessian_coefficients(n: int) -> np.ndarray:
+    """(2n+1, 3, 3, M_{n-2}) monomial coefficients of d_j d_i h_nm (n >= 2)."""
+    return _differentiate(_gradient_coefficients(n), n - 1)
 
 
 def basis_fields(points, degree: int, scale: float) -> np.ndarray:
@@ -193,45 +247,139 @@ def basis_fields(points, degree: int, scale: float) -> np.ndarray:
     x = np.asarray(points, dtype=float).reshape(-1, 3) / scale
     out = []
     for n in range(1, degree + 1):
-        grad = _gradient_coefficients(n)
         values = _monomial_values(n - 1, x)  # (P, M)
-        out.append(np.einsum("pm,kam->pka", values, grad))
+        out.append(np.einsum("pm,kam->pka", values, _gradient_coefficients(n)))
     return np.concatenate(out, axis=1)
 
 
-def dipole_coefficients(source_positions, dipole_phasors, degree: int, scale: float) -> np.ndarray:
-    """(N,) complex coefficients c of the point dipoles' field B = sum c_l b_l about the origin.
+def basis_potentials(points, degree: int, scale: float, fields=None) -> np.ndarray:
+    """(P, N, 3) vector potentials a_l = b_l x x / (n + 1) at points (P, 3)."""
+    x = np.asarray(points, dtype=float).reshape(-1, 3)
+    b = basis_fields(x, degree, scale) if fields is None else fields
+    return np.cross(b, x[:, None, :]) / (basis_degrees(degree) + 1.0)[None, :, None]
 
-    Sources at ``source_positions`` (S, 3) with phasors ``dipole_phasors`` (S, 3) complex, both in
-    the frame of the expansion; every source must be away from the origin.
-    """
+
+def basis_gradients(points, degree: int, scale: float) -> np.ndarray:
+    """(P, N, 3, 3) field gradients d_j b_{l,i} at points (P, 3) (symmetric: curl b = 0)."""
+    x = np.asarray(points, dtype=float).reshape(-1, 3) / scale
+    out = [np.zeros((len(x), 3, 3, 3))]  # the uniform fields
+    for n in range(2, degree + 1):
+        values = _monomial_values(n - 2, x)
+        out.append(np.einsum("pm,kijm->pkij", values, _hessian_coefficients(n)) / scale)
+    return np.concatenate(out, axis=1)
+
+
+def dipole_fields(points, source_positions, dipole_phasors, *, gradient: bool = False):
+    """Point dipoles' summed B (P, 3) and vector potential A (P, 3) at points, complex phasors;
+    with ``gradient`` also dB_i/dx_j (P, 3, 3)."""
+    x = np.asarray(points, dtype=float).reshape(-1, 3)
     s = np.asarray(source_positions, dtype=float).reshape(-1, 3)
     m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3)
     if s.shape != m.shape:
         raise ValueError(
             f"dipole_phasors: expected one phasor per source {s.shape} (got {m.shape})"
         )
-    distance = np.sqrt(np.einsum("ij,ij->i", s, s))
-    if np.any(distance <= 0.0):
-        raise ValueError("source_positions: a source sits at the expansion centre")
-    points, weighted, degrees = _projection_table(degree)
-    radius = 0.25 * distance  # the degree-n alias is (radius / distance)^(2 n_theta - n)
-    x = radius[:, None, None] * points[None, :, :]  # (S, Q, 3)
-    d = x - s[:, None, :]
-    r2 = np.einsum("sqi,sqi->sq", d, d)
-    phi = -MU0 / (4.0 * np.pi) * np.einsum("si,sqi->sq", m, d) / (r2 * np.sqrt(r2))
-    factor = scale ** (degrees - 1.0)[None, :] / radius[:, None] ** degrees[None, :]  # (S, N)
-    # einsum, not @: a BLAS call on arrays this small costs more than the work (thread start-up).
-    return np.einsum("sn,sn->n", factor, np.einsum("sq,qn->sn", phi, weighted))
+    k = MU0 / (4.0 * np.pi)
+    d = x[None, :, :] - s[:, None, :]  # (S, P, 3)
+    r2 = np.einsum("spi,spi->sp", d, d)
+    inv_r3 = 1.0 / (r2 * np.sqrt(r2))
+    md = np.einsum("si,spi->sp", m, d)
+    b = k * (3.0 * d * (md * inv_r3 / r2)[..., None] - m[:, None, :] * inv_r3[..., None])
+    a = k * np.cross(m[:, None, :], d) * inv_r3[..., None]
+    if not gradient:
+        return b.sum(axis=0), a.sum(axis=0)
+    inv_r5 = inv_r3 / r2
+    eye = np.eye(3)
+    g = (
+        3.0
+        * (
+            md[..., None, None] * eye
+            + d[..., :, None] * m[:, None, None, :]
+            + m[:, None, :, None] * d[..., None, :]
+        )
+        * inv_r5[..., None, None]
+    )
+    g -= 15.0 * (md * inv_r5 / r2)[..., None, None] * d[..., :, None] * d[..., None, :]
+    return b.sum(axis=0), a.sum(axis=0), k * g.sum(axis=0)
 
 
-@functools.lru_cache(maxsize=8)
-def _projection_table(degree: int):
-    """Quadrature points (Q, 3), weights x basis values (Q, N) and each field's degree (N,)."""
-    points, weights = sphere_quadrature()
-    tables = [_monomial_values(n, points) @ harmonic_basis(n).T for n in range(1, degree + 1)]
-    degrees = np.concatenate([np.full(2 * n + 1, float(n)) for n in range(1, degree + 1)])
-    return points, weights[:, None] * np.concatenate(tables, axis=1), degrees
+#: Fit points in a closed loop's hole per point in the conductor: the hole carries the flux that
+#: drives the loop current (without it a frame's wrench is off by order one), but only its mean
+#: normal field matters there, so the conductor gets most of the points (the frame at the 6-DOF
+#: layout: 5.7 % worst error with the hole sampled like the bars, 1.7 % at this share).
+HOLE_SHARE = 0.25
+
+
+def _has_loops(spec: dict) -> bool:
+    if spec["kind"] == "square_frame":
+        return True
+    return spec["kind"] == "union" and any(_has_loops(p["shape"]) for p in spec["parts"])
+
+
+def _halton_points(spec: dict, count: int, keep, seed: int) -> np.ndarray:
+    from scipy.stats import qmc
+
+    ell = shapes.bounding_radius(spec)
+    sampler = qmc.Halton(3, scramble=True, seed=seed)
+    found, total = [], 0
+    for _ in range(2000):
+        trial = (2.0 * sampler.random(4096) - 1.0) * ell
+        chosen = trial[keep(trial)]
+        found.append(chosen)
+        total += len(chosen)
+        if total >= count:
+            return np.concatenate(found)[:count]
+    raise ValueError("shape: too thin to sample fit points (its volume is ~0)")
+
+
+def fit_points(shape, count: int) -> np.ndarray:
+    """Quasi-random points (Halton, fixed seeds) where the fitted field must hold: ``count``
+    spread uniformly over the conductor and its inserts, and ``HOLE_SHARE`` x count over the holes
+    of closed loops."""
+    spec = shapes.normalize_shape(shape)
+    points = _halton_points(
+        spec, count, lambda x: shapes.contains(spec, x, include_inserts=True), seed=0
+    )
+    if not _has_loops(spec):
+        return points
+
+    def in_hole(x):
+        filled = shapes.contains(spec, x, include_inserts=True, fill_loops=True)
+        return filled & ~shapes.contains(spec, x, include_inserts=True)
+
+    holes = _halton_points(spec, int(round(HOLE_SHARE * count)), in_hole, seed=1)
+    return np.concatenate([points, holes])
+
+
+def fit_count(degree: int) -> int:
+    return max(FIT_POINTS_MIN, FIT_POINTS_PER_FIELD * basis_size(degree))
+
+
+def fit_modes(points, degree: int, scale: float, rcond: float = FIT_RCOND) -> np.ndarray:
+    """(N, K) W = V S^-1 of the truncated SVD of the basis sampled at the fit points: the fields
+    b W are orthonormal over the points (so a sampled field's least-squares coefficients are its
+    inner products with them)."""
+    samples = basis_fields(points, degree, scale).transpose(0, 2, 1).reshape(-1, basis_size(degree))
+    _, s, vt = np.linalg.svd(samples, full_matrices=False)
+    keep = s > rcond * s[0]
+    return vt[keep].T / s[keep]
+
+
+def _pack_hermitian(h: np.ndarray) -> np.ndarray:
+    """Hermitian (..., K, K) -> real (..., K, K): Re on and above the diagonal, Im below."""
+    upper = np.triu(np.ones(h.shape[-2:], dtype=bool))
+    return np.where(upper, h.real, h.imag)
+
+
+def _unpack_hermitian(p: np.ndarray) -> np.ndarray:
+    upper = np.triu(p)
+    lower = np.tril(p, -1)
+    real = upper + np.swapaxes(np.triu(p, 1), -1, -2)
+    return real + 1j * (lower - np.swapaxes(lower, -1, -2))
+
+
+def _hermitian_part(f: np.ndarray) -> np.ndarray:
+    return 0.5 * (f + np.conj(np.swapaxes(f, -1, -2)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -240,56 +388,87 @@ def _projection_table(degree: int):
 
 @dataclass
 class Response:
-    """The linear response of one object at one frequency: wrench quadratic forms (body frame)."""
+    """The linear response of one object at one frequency, in the fit's orthonormal modes.
 
-    force: np.ndarray  # (3, N_L, N_{L+1}) complex, F_kl
-    torque: np.ndarray  # (3, N_L, N_{L+1}) complex, T_kl about the body origin
-    loss: np.ndarray  # (N_L, N_L) complex, int J_k . conj(J_l) / sigma (Joule loss 1/2 c^T Q c*)
-    degree: int  # L
-    scale: float  # ell, m
+    ``force`` / ``torque`` (3, K, K) and ``loss`` (K, K): Hermitian quadratic forms (body frame;
+    f = 1/2 Re d^T F d*, the Joule loss 1/2 d^T Q d*), ``fit_points`` (Q, 3) and ``modes`` (N, K)
+    the fit (module docstring), ``degree`` L, ``scale`` ell in m.
+    """
+
+    force: np.ndarray
+    torque: np.ndarray
+    loss: np.ndarray
+    degree: int
+    scale: float
     frequency_hz: float
     metadata: dict
+    fit_points: np.ndarray
+    modes: np.ndarray
+    _projector: np.ndarray | None = field(default=None, repr=False)
+    _forms: np.ndarray | None = field(default=None, repr=False)
 
-    def wrench_from_coefficients(self, c) -> np.ndarray:
-        """(6,) body-frame [f, tau] for expansion coefficients c (N_{L+1},) complex."""
-        c = np.asarray(c, dtype=complex)
-        n = self.force.shape[1]
-        a, b = c[:n], np.conj(c[: self.force.shape[2]])
-        f = 0.5 * np.real(np.einsum("ikl,k,l->i", self.force, a, b))
-        t = 0.5 * np.real(np.einsum("ikl,k,l->i", self.torque, a, b))
-        return np.concatenate([f, t])
+    @property
+    def projector(self) -> np.ndarray:
+        """(K, 3Q) the modes sampled at the fit points (orthonormal rows)."""
+        if self._projector is None:
+            samples = basis_fields(self.fit_points, self.degree, self.scale)
+            u = samples.transpose(0, 2, 1).reshape(-1, samples.shape[1]) @ self.modes
+            self._projector = np.ascontiguousarray(u.T)
+        return self._projector
 
-    def joule_loss(self, c) -> float:
-        """Time-averaged Joule loss, W, for coefficients c."""
-        a = np.asarray(c, dtype=complex)[: self.loss.shape[0]]
-        return float(0.5 * np.real(a @ self.loss @ np.conj(a)))
+    def fit(self, field_at_points) -> tuple[np.ndarray, float]:
+        """Mode coefficients d (K,) complex of a field sampled at ``fit_points`` (Q, 3), and the
+        fit's relative residual over the points."""
+        values = np.asarray(field_at_points, dtype=complex).reshape(-1)
+        # One (K, 3Q) x (3Q, 2) product for the real and imaginary parts (measured faster than
+        # einsum here, also on the loaded machine).
+        parts = self.projector.dot(np.stack([values.real, values.imag], axis=1))
+        d = parts[:, 0] + 1j * parts[:, 1]
+        total = np.vdot(values, values).real
+        residual = np.sqrt(max(total - np.vdot(d, d).real, 0.0) / total) if total > 0 else 0.0
+        return d, float(residual)
 
-    def truncated(self, degree: int) -> Response:
-        """The same response kept to multipole order ``degree`` <= L."""
-        if not 1 <= degree <= self.degree:
-            raise ValueError(f"degree: must be in 1..{self.degree} (got {degree})")
-        n, n1 = basis_size(degree), basis_size(degree + 1)
-        return Response(
-            self.force[:, :n, :n1],
-            self.torque[:, :n, :n1],
-            self.loss[:n, :n],
-            degree,
-            self.scale,
-            self.frequency_hz,
-            dict(self.metadata),
-        )
+    def wrench_from_coefficients(self, d) -> np.ndarray:
+        """(6,) body-frame [f, tau] for mode coefficients d (K,) complex."""
+        d = np.asarray(d, dtype=complex)
+        if self._forms is None:
+            self._forms = np.ascontiguousarray(np.concatenate([self.force, self.torque]))
+        # Two two-operand einsums: a three-operand one does not contract pairwise (4x slower).
+        return 0.5 * np.real(np.einsum("ik,k->i", np.einsum("ikl,l->ik", self._forms, d.conj()), d))
 
-    def wrench(self, body_position, body_rotation, source_positions, dipole_phasors) -> np.ndarray:
-        """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame)."""
+    def joule_loss(self, d) -> float:
+        """Time-averaged Joule loss, W, for mode coefficients d."""
+        d = np.asarray(d, dtype=complex)
+        return float(0.5 * np.real(d @ self.loss @ np.conj(d)))
+
+    def uniform_field_coefficients(self, field) -> np.ndarray:
+        """Mode coefficients of the uniform field ``field`` (3,) complex, T."""
+        values = np.broadcast_to(np.asarray(field, dtype=complex), self.fit_points.shape)
+        return self.fit(values)[0]
+
+    def body_wrench(self, body_sources, body_phasors) -> tuple[np.ndarray, float]:
+        """(6,) body-frame wrench and the fit residual, sources and phasors in the body frame."""
+        b, _ = dipole_fields(self.fit_points, body_sources, body_phasors)
+        d, residual = self.fit(b)
+        return self.wrench_from_coefficients(d), residual
+
+    def wrench_and_residual(self, body_position, body_rotation, source_positions, dipole_phasors):
+        """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame), and
+        the fit's relative residual."""
         rotation = np.asarray(body_rotation, dtype=float).reshape(3, 3)
         lever = np.asarray(source_positions, dtype=float).reshape(-1, 3) - body_position
         s = np.einsum("si,ij->sj", lever, rotation)
         m = np.einsum(
             "si,ij->sj", np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3), rotation
         )
-        c = dipole_coefficients(s, m, self.degree + 1, self.scale)
-        body = self.wrench_from_coefficients(c).reshape(2, 3)
-        return np.einsum("ij,kj->ki", rotation, body).reshape(6)
+        body, residual = self.body_wrench(s, m)
+        return np.einsum("ij,kj->ki", rotation, body.reshape(2, 3)).reshape(6), residual
+
+    def wrench(self, body_position, body_rotation, source_positions, dipole_phasors) -> np.ndarray:
+        """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame)."""
+        return self.wrench_and_residual(
+            body_position, body_rotation, source_positions, dipole_phasors
+        )[0]
 
 
 def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) -> str:
@@ -314,26 +493,32 @@ def cache_dir() -> Path:
 def _save(path: Path, response: Response) -> None:
     atomic_save_npz(
         path,
-        force=response.force,
-        torque=response.torque,
-        loss=response.loss,
+        # float32: the modes are orthonormal over the fit points, so d is of the field's size and
+        # the forms' entries need no more than single precision (the files stay small).
+        force=_pack_hermitian(response.force).astype(np.float32),
+        torque=_pack_hermitian(response.torque).astype(np.float32),
+        loss=_pack_hermitian(response.loss).astype(np.float32),
         degree=np.array(response.degree),
         scale=np.array(response.scale),
         frequency_hz=np.array(response.frequency_hz),
         metadata=np.array(json.dumps(response.metadata, sort_keys=True)),
+        fit_points=response.fit_points,
+        modes=response.modes.astype(np.float32),
     )
 
 
 def load_response(path) -> Response:
     with np.load(path, allow_pickle=False) as data:
         return Response(
-            data["force"],
-            data["torque"],
-            data["loss"],
+            _unpack_hermitian(data["force"].astype(float)),
+            _unpack_hermitian(data["torque"].astype(float)),
+            _unpack_hermitian(data["loss"].astype(float)),
             int(data["degree"]),
             float(data["scale"]),
             float(data["frequency_hz"]),
             json.loads(str(data["metadata"])),
+            data["fit_points"].astype(float),
+            data["modes"].astype(float),
         )
 
 
@@ -344,9 +529,12 @@ def _check_inputs(conductivity, frequency_hz, degree):
     f = float(frequency_hz)
     if not np.isfinite(f) or f <= 0.0:
         raise ValueError(f"frequency_hz: must be a positive number (got {frequency_hz!r})")
-    if int(degree) != degree or not 1 <= int(degree) <= 6:
-        raise ValueError(f"degree: must be an integer in 1..6 (got {degree!r})")
+    if int(degree) != degree or not 1 <= int(degree) <= MAX_DEGREE:
+        raise ValueError(f"degree: must be an integer in 1..{MAX_DEGREE} (got {degree!r})")
     return sigma, f, int(degree)
+
+
+MAX_DEGREE = 14
 
 
 def response(
@@ -354,7 +542,7 @@ def response(
     conductivity: float,
     *,
     frequency_hz: float = 15.0,
-    degree: int = 3,
+    degree: int = 4,
     mesh: MeshParameters = DEFAULT_MESH,
     cache: bool = True,
     progress=None,
@@ -405,7 +593,7 @@ def object_wrench(
     dipole_phasors,
     *,
     frequency_hz: float = 15.0,
-    degree: int = 3,
+    degree: int = 4,
     mesh: MeshParameters = DEFAULT_MESH,
 ) -> np.ndarray:
     """(6,) time-averaged [f, tau about the body origin], world frame, on the object ``shape``.
@@ -532,7 +720,7 @@ class Solver:
         box = occ.Box(occ.Pnt(-half, -half, -half), occ.Pnt(half, half, half))
         box.faces.name = "outer"
         solids = []
-        if inserts:
+        if mesh.stress_shell:
             # The Maxwell-stress shell as its own region, so its integrals skip the rest.
             r1, r2 = (factor * ell for factor in mesh.shell)
             inner = occ.Sphere(occ.Pnt(0, 0, 0), r1)
@@ -583,7 +771,7 @@ class Solver:
         inverse = inverse or SPARSE_SOLVER
         if inverse == "bddc":
             pre = ng.Preconditioner(a, "bddc")
-        with ng.TaskManager():
+        with _tasks(ng):
             a.Assemble()
             if inverse == "bddc":
                 self._inverse = ng.solvers.CGSolver(
@@ -604,13 +792,16 @@ class Solver:
         X = ng.CF((ng.x, ng.y, ng.z))
         xs = (ng.x / self.scale, ng.y / self.scale, ng.z / self.scale)
         fields, potentials = [], []
+        powers = [[ng.CF(1.0)] for _ in range(3)]
         for n in range(1, degree + 1):
-            grad = _gradient_coefficients(n)
+            for axis in range(3):
+                while len(powers[axis]) < n:
+                    powers[axis].append(powers[axis][-1] * xs[axis])
             monos = [
-                xs[0] ** i * xs[1] ** j * xs[2] ** k if n > 1 else ng.CF(1.0)
+                powers[0][i] * powers[1][j] * powers[2][k] if n > 1 else ng.CF(1.0)
                 for (i, j, k) in _monomials(n - 1)
             ]
-            for row in grad:
+            for row in _gradient_coefficients(n):
                 comps = []
                 for axis in range(3):
                     terms = [c * mono for c, mono in zip(row[axis], monos, strict=True) if c != 0.0]
@@ -636,10 +827,134 @@ class Solver:
                 * ng.dx(definedon=self.mesh.Materials(self.iron))
             )
         gf = ng.GridFunction(self.fes)
-        with ng.TaskManager():
+        with _tasks(ng):
             f.Assemble()
             gf.vec.data = self._inverse * f.vec
         return gf
+
+    @functools.cached_property
+    def _quadrature(self) -> dict:
+        """Integration points (mapped, positions (P, 3), weights (P,)) of the conductor and of the
+        inserts: the wrench integrals are sums over them (numpy)."""
+        ng = self._ng
+        rule = ng.IntegrationRule(ng.ET.TET, QUADRATURE_ORDER)
+        reference = np.array(rule.weights)
+        jacobian = ng.specialcf.JacobianMatrix(3)
+        X = ng.CF((ng.x, ng.y, ng.z))
+        out = {}
+        for name, region in (("body", "body"), ("iron", self.iron)):
+            if not region:
+                continue
+            mips = self.mesh.MapToAllElements(rule, self.mesh.Materials(region))
+            det = np.abs(np.linalg.det(np.asarray(jacobian(mips)).reshape(-1, 3, 3)))
+            weights = np.tile(reference, len(mips) // len(reference)) * det
+            out[name] = (mips, np.asarray(X(mips)), weights)
+        if self.iron:
+            mips = out["iron"][0]
+            out["nu_iron"] = np.asarray(self._nu(mips)).reshape(-1)
+        return out
+
+    def _fields_at(self, gf, region: str, chunk: slice):
+        """The reaction at a chunk of integration points: A_r (conductor) or curl A_r (iron)."""
+        ng = self._ng
+        mips = self._quadrature[region][0][chunk]
+        cf = gf if region == "body" else ng.curl(gf)
+        return np.asarray(cf(mips)).reshape(-1, 3)
+
+    @staticmethod
+    def _chunks(count: int):
+        return [slice(i, min(i + _CHUNK, count)) for i in range(0, count, _CHUNK)]
+
+    def basis_forms(self, degree: int):
+        """(force (3, N, N), torque (3, N, N), loss (N, N)) of the polynomial basis, F_kl of the
+        module docstring (not yet Hermitian), one back-substitution per field."""
+        ng = self._ng
+        fields, potentials = self._basis_cf(degree)
+        n = len(fields)
+        gf = ng.GridFunction(self.fes)
+        solutions = np.zeros((n, self.fes.ndof), dtype=complex)
+        for k in range(n):
+            solutions[k] = self._solve(potentials[k], fields[k]).vec.FV().NumPy()
+            self._progress(f"basis field {k + 1}/{n} solved")
+        force = np.zeros((3, n, n), dtype=complex)
+        torque = np.zeros_like(force)
+        loss = np.zeros((n, n), dtype=complex)
+        quadrature = self._quadrature
+        _, points, weights = quadrature["body"]
+        for chunk in self._chunks(len(points)):
+            x, w = points[chunk], weights[chunk]
+            b = basis_fields(x, degree, self.scale)  # (C, N, 3)
+            a = basis_potentials(x, degree, self.scale, fields=b)
+            current = np.empty((n, len(x), 3), dtype=complex)
+            for k in range(n):
+                gf.vec.FV().NumPy()[:] = solutions[k]
+                current[k] = (
+                    -1j * self.omega * self.sigma * (self._fields_at(gf, "body", chunk) + a[:, k])
+                )
+            f, t, q = _current_forms(current, b, x, w)
+            force += f
+            torque += t
+            loss += q / self.sigma
+        if self.iron:
+            _, points, weights = quadrature["iron"]
+            for chunk in self._chunks(len(points)):
+                x, w = points[chunk], weights[chunk]
+                b = basis_fields(x, degree, self.scale)
+                grad = basis_gradients(x, degree, self.scale)
+                factor = (self._nu0 - quadrature["nu_iron"][chunk])[None, :, None]
+                magnetisation = np.empty((n, len(x), 3), dtype=complex)
+                for k in range(n):
+                    gf.vec.FV().NumPy()[:] = solutions[k]
+                    magnetisation[k] = factor[0] * (self._fields_at(gf, "iron", chunk) + b[:, k])
+                f, t = _magnetisation_forms(magnetisation, b, grad, x, w)
+                force += f
+                torque += t
+        self._progress(f"quadratic forms of {n} basis fields integrated")
+        return force, torque, loss
+
+    def response(self, degree: int, *, forms=None, fit_points_=None) -> Response:
+        """The response to fields of degree <= L, fitted over the object (module docstring).
+
+        ``forms``: the ``basis_forms`` of a degree >= L (the lower-degree blocks are reused).
+        """
+        ng = self._ng
+        t0 = time.perf_counter()
+        forms = self.basis_forms(degree) if forms is None else forms
+        n = basis_size(degree)
+        force, torque, loss = (
+            forms[0][:, :n, :n],
+            forms[1][:, :n, :n],
+            forms[2][:n, :n],
+        )
+        points = fit_points(self.shape, fit_count(degree)) if fit_points_ is None else fit_points_
+        modes = fit_modes(points, degree, self.scale)
+        transform = lambda f: _hermitian_part(modes.T @ f @ modes)  # noqa: E731
+        seconds = time.perf_counter() - t0
+        metadata = {
+            "shape": self.shape,
+            "conductivity": self.sigma,
+            "mesh": self.params.key(),
+            "elements": int(self.mesh.ne),
+            "dofs": int(self.fes.ndof),
+            "setup_seconds": round(self.setup_seconds, 2),
+            "solve_seconds": round(seconds, 2),
+            "basis_fields": n,
+            "modes": int(modes.shape[1]),
+            "fit_points": len(points),
+            "code": CODE_VERSION,
+            "ngsolve": ng.__version__,
+        }
+        return Response(
+            np.stack([transform(f) for f in force]),
+            np.stack([transform(f) for f in torque]),
+            transform(loss),
+            degree,
+            self.scale,
+            self.frequency_hz,
+            metadata,
+            points,
+            modes,
+        )
 
     def _shell_weight(self):
         """(n_hat CF, |grad chi| CF): the smooth cutoff's gradient on the stress shell."""
@@ -659,142 +974,120 @@ class Solver:
             keywords["definedon"] = self.mesh.Materials("shell")
         return keywords
 
-    def use_stress(self) -> bool:
-        return bool(self.iron)
-
-    def response(self, degree: int, *, stress: bool | None = None) -> Response:
-        """Solve for each basis field of degree <= L and integrate the quadratic forms."""
+    def _dipole_cf(self, source_positions, dipole_phasors):
+        """ngsolve CFs (A, B, conj B) of point dipoles (body frame)."""
         ng = self._ng
-        stress = self.use_stress() if stress is None else stress
-        t0 = time.perf_counter()
-        fields, potentials = self._basis_cf(degree + 1)
-        n_resp = basis_size(degree)
-        X = ng.CF((ng.x, ng.y, ng.z))
-        body = self.mesh.Materials("body")
-        force = np.zeros((3, n_resp, len(fields)), dtype=complex)
-        torque = np.zeros_like(force)
-        currents = []
-        normal, weight = self._shell_weight()
-        for k in range(n_resp):
-            gf = self._solve(potentials[k], fields[k])
-            current = -1j * self.omega * self.sigma * (gf + potentials[k])
-            currents.append(current)
-            parts = []
-            for b in fields:
-                if stress:
-                    br = ng.curl(gf)
-                    t = (br * (b * normal) + b * (br * normal) - (br * b) * normal) / MU0
-                    parts += [weight * t, weight * ng.Cross(X, t)]
-                else:
-                    jxb = ng.Cross(current, b)
-                    parts += [jxb, ng.Cross(X, jxb)]
-            cf = ng.CF(tuple(parts))
-            with ng.TaskManager():
-                if stress:
-                    values = ng.Integrate(cf, self.mesh, **self._shell_region())
-                else:
-                    values = ng.Integrate(
-                        cf, self.mesh, definedon=body, order=2 * self.params.order + 2
-                    )
-            values = np.asarray(values, dtype=complex).reshape(len(fields), 2, 3)
-            force[:, k, :] = values[:, 0, :].T
-            torque[:, k, :] = values[:, 1, :].T
-            self._progress(f"basis field {k + 1}/{n_resp} solved")
-        loss = np.zeros((n_resp, n_resp), dtype=complex)
-        for k in range(n_resp):
-            parts = [currents[k] * ng.Conj(currents[l]) for l in range(n_resp)]
-            with ng.TaskManager():
-                values = ng.Integrate(
-                    ng.CF(tuple(parts)), self.mesh, definedon=body, order=2 * self.params.order + 2
-                )
-            loss[k] = np.asarray(values, dtype=complex) / self.sigma
-        seconds = time.perf_counter() - t0
-        metadata = {
-            "shape": self.shape,
-            "conductivity": self.sigma,
-            "mesh": self.params.key(),
-            "elements": int(self.mesh.ne),
-            "dofs": int(self.fes.ndof),
-            "setup_seconds": round(self.setup_seconds, 2),
-            "solve_seconds": round(seconds, 2),
-            "stress": bool(stress),
-            "code": CODE_VERSION,
-            "ngsolve": ng.__version__,
-        }
-        return Response(force, torque, loss, degree, self.scale, self.frequency_hz, metadata)
-
-    def direct_wrench(
-        self, source_positions, dipole_phasors, *, stress: bool | None = None
-    ) -> np.ndarray:
-        """(6,) body-frame [f, tau about the origin] in the point dipoles' actual field (no expansion).
-
-        Sources and phasors in the body frame; the sources must lie outside the stress shell when
-        ``stress`` (the default with inserts).
-        """
-        ng = self._ng
-        stress = self.use_stress() if stress is None else stress
-        s = np.asarray(source_positions, dtype=float).reshape(-1, 3)
-        m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3)
         X = ng.CF((ng.x, ng.y, ng.z))
         a_ext = ng.CF((0.0, 0.0, 0.0))
         b_re = ng.CF((0.0, 0.0, 0.0))
         b_im = ng.CF((0.0, 0.0, 0.0))
-        for position, moment in zip(s, m, strict=True):
+        for position, moment in zip(source_positions, dipole_phasors, strict=True):
             d = X - ng.CF(tuple(position))
             r2 = d * d
             r3 = r2 * ng.sqrt(r2)
             for part, sink in ((moment.real, "re"), (moment.imag, "im")):
                 mm = ng.CF(tuple(part))
-                field = MU0 / (4 * np.pi) * (3.0 * d * (mm * d) / (r2 * r3) - mm / r3)
+                field_cf = MU0 / (4 * np.pi) * (3.0 * d * (mm * d) / (r2 * r3) - mm / r3)
                 if sink == "re":
-                    b_re = b_re + field
+                    b_re = b_re + field_cf
                     a_ext = a_ext + MU0 / (4 * np.pi) * ng.Cross(mm, d) / r3
                 else:
-                    b_im = b_im + field
+                    b_im = b_im + field_cf
                     a_ext = a_ext + 1j * MU0 / (4 * np.pi) * ng.Cross(mm, d) / r3
-        b_ext = b_re + 1j * b_im
-        b_conj = b_re - 1j * b_im
+        return a_ext, b_re + 1j * b_im, b_re - 1j * b_im
+
+    def direct_wrench(
+        self, source_positions, dipole_phasors, *, method: str = "volume"
+    ) -> np.ndarray:
+        """(6,) body-frame [f, tau about the origin] in the point dipoles' actual field (no fit).
+
+        ``method``: "volume" (J x B in the conductor + the Kelvin force on the magnetisation, the
+        same integrals and points as the response) or "stress" (the Maxwell stress of the total
+        field on a shell 1.25-2 ell in air; the sources must lie outside it).
+        """
+        ng = self._ng
+        s = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3)
+        a_ext, b_ext, b_conj = self._dipole_cf(s, m)
         gf = self._solve(a_ext, b_ext)
-        if stress:
+        if method == "stress":
+            X = ng.CF((ng.x, ng.y, ng.z))
             normal, weight = self._shell_weight()
             br = ng.curl(gf)
             t = (br * (b_conj * normal) + b_conj * (br * normal) - (br * b_conj) * normal) / MU0
             cf = ng.CF((weight * t, weight * ng.Cross(X, t)))
-            with ng.TaskManager():
+            with _tasks(ng):
                 values = ng.Integrate(cf, self.mesh, **self._shell_region())
-        else:
-            current = -1j * self.omega * self.sigma * (gf + a_ext)
-            jxb = ng.Cross(current, b_conj)
-            cf = ng.CF((jxb, ng.Cross(X, jxb)))
-            with ng.TaskManager():
-                values = ng.Integrate(
-                    cf,
-                    self.mesh,
-                    definedon=self.mesh.Materials("body"),
-                    order=2 * self.params.order + 2,
-                )
-        return 0.5 * np.real(np.asarray(values, dtype=complex))
+            return 0.5 * np.real(np.asarray(values, dtype=complex))
+        if method != "volume":
+            raise ValueError(f"method: must be 'volume' or 'stress' (got {method!r})")
+        quadrature = self._quadrature
+        total = np.zeros(6)
+        _, points, weights = quadrature["body"]
+        for chunk in self._chunks(len(points)):
+            x, w = points[chunk], weights[chunk]
+            b, a = dipole_fields(x, s, m)
+            current = -1j * self.omega * self.sigma * (self._fields_at(gf, "body", chunk) + a)
+            f, t, _ = _current_forms(current[None], b[:, None, :], x, w)
+            total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
+        if self.iron:
+            _, points, weights = quadrature["iron"]
+            for chunk in self._chunks(len(points)):
+                x, w = points[chunk], weights[chunk]
+                b, _, grad = dipole_fields(x, s, m, gradient=True)
+                factor = (self._nu0 - quadrature["nu_iron"][chunk])[:, None]
+                magnetisation = factor * (self._fields_at(gf, "iron", chunk) + b)
+                f, t = _magnetisation_forms(magnetisation[None], b[:, None], grad[:, None], x, w)
+                total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
+        return total
+
+
+def _current_forms(current, fields, x, w):
+    """Sums over points of J_k x conj(b_l), x x (J_k x conj(b_l)) (3, K, L) and J_k . conj(J_l)
+    (K, K): current (K, P, 3) complex, fields (P, L, 3) (complex for a direct solve), x (P, 3)."""
+    jw = current * w[None, :, None]
+    bc = np.conj(np.moveaxis(fields, 1, 0))  # (L, P, 3)
+    force = np.empty((3, current.shape[0], bc.shape[0]), dtype=complex)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        force[i] = jw[:, :, j] @ bc[:, :, k].T - jw[:, :, k] @ bc[:, :, j].T
+    # x x (J x b) = J (x . b) - b (x . J)
+    xb = np.einsum("pi,lpi->lp", x, bc)
+    xj = np.einsum("pi,kpi->kp", x, jw)
+    torque = np.stack([jw[:, :, i] @ xb.T - xj @ bc[:, :, i].T for i in range(3)])
+    loss = sum(jw[:, :, i] @ np.conj(current[:, :, i]).T for i in range(3))
+    return force, torque, loss
+
+
+def _magnetisation_forms(magnetisation, fields, gradients, x, w):
+    """Sums over points of conj(grad b_l) M_k and x x (conj(grad b_l) M_k) + M_k x conj(b_l),
+    (3, K, L): magnetisation (K, P, 3), fields (P, L, 3), gradients (P, L, 3, 3) d_j b_i."""
+    mw = magnetisation * w[None, :, None]
+    g = np.conj(gradients)
+    bc = np.conj(fields)
+    force = np.einsum("kpj,plij->ikl", mw, g)
+    # x x (G M): (x x G)_{i j} = eps_ipq x_p G_qj
+    xg = np.cross(x[:, None, :, None], g, axis=2)
+    torque = np.einsum("kpj,plij->ikl", mw, xg)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        torque[i] += mw[:, :, j] @ bc[:, :, k] - mw[:, :, k] @ bc[:, :, j]
+    return force, torque
 
 
 # ---------------------------------------------------------------------------------------------
 # The shipped world objects
 
-#: Multipole order of the shipped responses (error against L: analysis/fem_responses.py): L = 4
-#: for compact objects, L = 6 for those whose bounding radius exceeds ``LARGE_OBJECT_RADIUS``
-#: (the expansion about the body origin converges as (ell / rho)^L).
-LIBRARY_DEGREE = 4
-LARGE_OBJECT_DEGREE = 6
-LARGE_OBJECT_RADIUS = 0.04
+#: Basis degree L of the shipped responses by bounding radius ell (error against L:
+#: analysis/fem_responses.py): the fit over the conductor must hold for sources ~0.1 m away.
+WORLD_DEGREES = ((0.035, 6), (0.055, 8), (0.072, 10), (float("inf"), 12))
+#: The world refuses a field whose fit residual over the conductor exceeds this (``FitError``):
+#: beyond it the wrench error exceeds ~3 % (analysis/fem_responses.py, residual against error).
+FIT_RESIDUAL_LIMIT = 0.02
 
 
 def world_degree(shape) -> int:
-    """The multipole order the world uses for ``shape`` (module constants above)."""
-    spec = shapes.normalize_shape(shape)
-    if spec.get("inserts"):
-        # The Maxwell-stress integrals cost several times J x B's: the iron boxes stay at L = 4.
-        return LIBRARY_DEGREE
-    large = shapes.bounding_radius(spec) > LARGE_OBJECT_RADIUS
-    return LARGE_OBJECT_DEGREE if large else LIBRARY_DEGREE
+    """The basis degree the world uses for ``shape`` (``WORLD_DEGREES``)."""
+    radius = shapes.bounding_radius(shapes.normalize_shape(shape))
+    return next(degree for limit, degree in WORLD_DEGREES if radius <= limit)
 
 
 def library_conductor(name: str):
@@ -822,12 +1115,24 @@ class WorldObject:
     without a response is computed with NGSolve (an error says how to install it when missing).
     """
 
-    def __init__(self, shape, conductivity: float, *, degree: int | None = None, mesh=DEFAULT_MESH):
+    def __init__(
+        self,
+        shape,
+        conductivity: float,
+        *,
+        degree: int | None = None,
+        mesh=DEFAULT_MESH,
+        name: str | None = None,
+        residual_limit: float | None = None,
+    ):
         self.shape = shapes.normalize_shape(shape)
         degree = world_degree(self.shape) if degree is None else degree
         self.conductivity, _, self.degree = _check_inputs(conductivity, 15.0, degree)
         self.mesh = mesh
         self.scale = shapes.bounding_radius(self.shape)
+        self.name = name or f"{self.shape['kind']} (sigma {self.conductivity:.3g} S/m)"
+        self.residual_limit = FIT_RESIDUAL_LIMIT if residual_limit is None else residual_limit
+        self.last_residual = 0.0
         self._responses: dict[float, Response] = {}
 
     def response_at(self, frequency_hz: float) -> Response:
@@ -851,8 +1156,12 @@ class WorldObject:
     def wrench(self, body_position, body_rotation, source_positions, dipole_phasors, frequency_hz):
         """(6,) world-frame [f, tau] about the body origin from phasors at one frequency.
 
-        A source closer to the body origin than 1.05 x its bounding radius (inside the body's
-        expansion sphere, where no real source fits) is moved out radially to that distance.
+        A source closer to the body origin than 1.05 x its bounding radius (where no real source
+        fits) is moved out radially to that distance.  Raises ``FitError`` (naming the object and
+        the source's distance) when the sources' field cannot be fitted over the conductor within
+        ``FIT_RESIDUAL_LIMIT``: a point dipole that close to the body is outside what the
+        response represents (and, within centimetres of a real coil, outside what a point dipole
+        means).
         """
         position = np.asarray(body_position, dtype=float)
         sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
@@ -862,6 +1171,16 @@ class WorldObject:
         if np.any(distance < floor):
             stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
             sources = position + lever * stretch[:, None]
-        return self.response_at(frequency_hz).wrench(
+        result, residual = self.response_at(frequency_hz).wrench_and_residual(
             position, body_rotation, sources, dipole_phasors
         )
+        self.last_residual = residual
+        if residual > self.residual_limit:
+            raise FitError(
+                f"object {self.name}: a source {distance.min():.3f} m from the body origin "
+                f"(bounding radius {self.scale:.3f} m) makes a field the FEM response fits only to "
+                f"{100 * residual:.1f} % over the conductor (limit "
+                f"{100 * self.residual_limit:.0f} %): the world's wrench would be wrong; keep the "
+                "object farther from the sources (or raise fem.FIT_RESIDUAL_LIMIT knowingly)"
+            )
+        return result

@@ -11,8 +11,9 @@ one at a time (the paper's §6: real wrenches from several sources do not superp
 ``exact`` is exact for spheres and for composites of isolated spheres.  For connected conductors
 (the §5.7 library objects, the iron-insert boxes, a solid cuboid) it uses the object's real shape
 (``shapes``) and its finite-element response (``fem``: the wrench as a quadratic form in the
-field's multipole coefficients at the body origin, shipped precomputed): each active source's
-rotating dipole M = m (u - j v) is expanded about the body origin in the body frame.  The sphere
+coefficients of the field's least-squares fit over the conductor, shipped precomputed): each active
+source's rotating dipole M = m (u - j v) is fitted in the body frame; a source too close for the
+fit raises ``fem.FitError`` naming the object and the distance.  The sphere
 lattices of ``object_library`` stay the bodies of the other truth models and of the dynamics.
 """
 
@@ -99,7 +100,7 @@ class ObjectWrenchModel:
             if conductor is not None:
                 from eddy_drake import fem
 
-                self._fem = fem.WorldObject(*conductor)
+                self._fem = fem.WorldObject(*conductor, name=library_name)
         self.truth_model = truth_model
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)

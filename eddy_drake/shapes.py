@@ -339,6 +339,51 @@ def bounding_radius(spec) -> float:
     return radius
 
 
+def _filled(shape: dict) -> dict:
+    """``shape`` with every square frame's hole filled (a loop's flux lives in its hole)."""
+    kind = shape["kind"]
+    if kind == "square_frame":
+        s, w, h = shape["side"], shape["bar_width"], shape["bar_height"]
+        return {"kind": "box", "size": [s + w, s + w, h]}
+    if kind == "union":
+        parts = [{**part, "shape": _filled(part["shape"])} for part in shape["parts"]]
+        return {**shape, "parts": parts}
+    return shape
+
+
+def _inside_primitive(item: dict, points: np.ndarray) -> np.ndarray:
+    local = (points - item["position"]) @ item["rotation"]
+    if item["kind"] == "box":
+        return np.all(np.abs(local) <= 0.5 * np.asarray(item["size"]), axis=1)
+    if item["kind"] == "cylinder":
+        radial = local[:, 0] ** 2 + local[:, 1] ** 2 <= item["radius"] ** 2
+        return radial & (np.abs(local[:, 2]) <= 0.5 * item["length"])
+    return np.einsum("ij,ij->i", local, local) <= item["radius"] ** 2
+
+
+def contains(
+    spec, points, *, include_inserts: bool = False, fill_loops: bool = False
+) -> np.ndarray:
+    """(P,) bool: which ``points`` (P, 3), body frame, lie in the conductor (or in an insert, with
+    ``include_inserts``; or in a square frame's hole, with ``fill_loops``)."""
+    shape = normalize_shape(spec)
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    conductor = _filled(shape) if fill_loops else shape
+    count = np.zeros(len(points))
+    for item in _primitives(conductor, np.eye(3), np.zeros(3), "conductor"):
+        count += item["sign"] * _inside_primitive(item, points)
+    inside = count > 0.5
+    if include_inserts:
+        counts: dict[int, np.ndarray] = {}
+        for item in signed_primitives(shape, include_inserts=True):
+            if item["role"] == "insert":
+                k = item["insert_index"]
+                counts[k] = counts.get(k, 0.0) + item["sign"] * _inside_primitive(item, points)
+        for value in counts.values():
+            inside |= value > 0.5
+    return inside
+
+
 def visual_primitives(spec) -> list[dict]:
     """Solid boxes, cylinders and spheres that draw the shape (no boolean subtraction needed).
 

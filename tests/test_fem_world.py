@@ -32,10 +32,7 @@ def _world_response(name):
 
 
 def _uniform_coefficients(result, field):
-    uniform = fem.basis_fields(np.zeros((1, 3)), 1, result.scale)[0]
-    c = np.zeros(fem.basis_size(result.degree + 1), dtype=complex)
-    c[:3] = np.linalg.solve(uniform.T.astype(complex), field)
-    return c
+    return result.uniform_field_coefficients(field)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -129,6 +126,20 @@ def test_world_follows_the_body_pose_and_sums_sources():
         degree=fem.world_degree(shape),
     )
     np.testing.assert_allclose(first, direct, rtol=1e-12)
+
+
+def test_world_refuses_a_source_too_close_to_fit():
+    # The frame (bounding radius 78 mm) turned so that a corner points at a source 85 mm from its
+    # centre: the corner is 7 mm from the point dipole; the response cannot fit that field.
+    body = object_library.library_object("aluminum_structure")
+    model = ObjectWrenchModel(body, [[0.085, 0.0, 0.0]], "exact", library_name="aluminum_structure")
+    corner = rotations.quaternion_to_matrix(rotations.quaternion_from_yaw(np.pi / 4))
+    with pytest.raises(fem.FitError, match=r"aluminum_structure.*0\.085 m"):
+        model.wrench(np.zeros(3), corner, [40.0, 0.0, 0.0, 1.0, 15.0])
+    # Farther away the same pose is fine, and the residual is reported.
+    far = ObjectWrenchModel(body, [[0.16, 0.0, 0.0]], "exact", library_name="aluminum_structure")
+    assert np.all(np.isfinite(far.wrench(np.zeros(3), corner, [40.0, 0.0, 0.0, 1.0, 15.0])))
+    assert far._fem.last_residual < fem.FIT_RESIDUAL_LIMIT
 
 
 def test_block_u_scenario_uses_the_solid_cube():

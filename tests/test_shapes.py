@@ -125,3 +125,19 @@ def test_shape_hash_is_stable_and_sensitive():
     a = shapes.shape_hash({"kind": "box", "size": [0.01, 0.02, 0.03]})
     assert a == shapes.shape_hash({"kind": "box", "size": (0.01, 0.02, 0.03)})
     assert a != shapes.shape_hash({"kind": "box", "size": [0.01, 0.02, 0.031]})
+
+
+def test_contains_knows_walls_holes_and_inserts():
+    frame = {"kind": "square_frame", "side": 0.1, "bar_width": 0.01}
+    points = np.array([[0.05, 0.0, 0.0], [0.0, 0.0, 0.0], [0.07, 0.0, 0.0], [0.05, 0.0, 0.006]])
+    np.testing.assert_array_equal(shapes.contains(frame, points), [True, False, False, False])
+    np.testing.assert_array_equal(
+        shapes.contains(frame, points, fill_loops=True), [True, True, False, False]
+    )
+    cup = {"kind": "open_box", "size": [0.08, 0.08, 0.04], "wall_thickness": 0.002}
+    inside = np.array([[0.0, 0.0, -0.0195], [0.0395, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.03]])
+    np.testing.assert_array_equal(shapes.contains(cup, inside), [True, True, False, False])
+    iron = shapes.library_shape("aluminum_box_iron_40g")
+    slab = np.array([iron["inserts"][0]["offset"]])
+    assert not shapes.contains(iron, slab)[0]
+    assert shapes.contains(iron, slab, include_inserts=True)[0]
