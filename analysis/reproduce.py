@@ -31,12 +31,16 @@ SCRIPTS = (
     ("fig7_loss_landscape", False, []),
     ("fig8_sysid_robustness", False, []),
     ("fig9_adaptive_spheres", True, []),
+    ("reexamine_identification", True, []),
     ("fig13_sources_6dof", True, []),
     ("fig14_nonspherical", True, []),
     # The full §5.8 run compares against the §5.7 run just made in the same folder.
     ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
     ("faults", True, []),
     ("detumble", True, []),
+    # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
+    # rendered from the JSON the scripts above just wrote.
+    ("results_against_paper", False, []),
 )
 NAMES = [name for name, _, _ in SCRIPTS]
 
