@@ -32,16 +32,21 @@ def _src(name: str) -> str:
     return str(RESULTS / name)
 
 
-def _mm(value_m: float) -> str:
-    return f"{1e3 * value_m:.1f} mm"
+# None (e.g. no trial settled in a quick run) is written "n/a", not a number.
+def _mm(value_m: float | None) -> str:
+    return "n/a" if value_m is None else f"{1e3 * value_m:.1f} mm"
 
 
-def _p(value: float) -> str:
-    return f"{value:.2g}"
+def _p(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2g}"
 
 
-def _pct(fraction: float) -> str:
-    return f"{100 * fraction:.0f} %"
+def _pct(fraction: float | None) -> str:
+    return "n/a" if fraction is None else f"{100 * fraction:.0f} %"
+
+
+def _num(value: float | None, digits: int = 1) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
 
 
 def _fig6_file(results_dir: Path) -> tuple[str, dict] | None:
@@ -50,6 +55,7 @@ def _fig6_file(results_dir: Path) -> tuple[str, dict] | None:
     for name in (
         "fig6_1000_exact.json",
         "fig6_1000_exact_partial.json",
+        "fig6_model_comparison_partial.json",
         "fig6_model_comparison.json",
         "fig6_1000_partial.json",
     ):
@@ -103,15 +109,32 @@ def _fig6(results_dir: Path) -> list[dict]:
         f"{_fig6_world(data)}; " + "; ".join(parts)
     )
     sources = [_src(name)]
+    reference = _load(results_dir, "fig6_model_comparison.json")
+    if name != "fig6_model_comparison.json" and reference is not None:
+        s4 = reference["summary"].get("4_sources")
+        if s4 is not None:
+            ours += (
+                f"; the {_fig6_poses(reference)}-pose run ({_fig6_world(reference)}), 4 sources: "
+                f"orientation p = {_p(s4['mann_whitney']['orientation_path_length']['p_value'])}, "
+                f"position p = {_p(s4['mann_whitney']['position_path_length']['p_value'])}"
+            )
+            sources.append(_src("fig6_model_comparison.json"))
     study = _load(results_dir, "reexam_objects.json")
     if study and "fig6_model_sets" in study:
-        rows = study["fig6_model_sets"]["by_controller_set"]
-        ours += "; sensitivity (" + str(study["fig6_model_sets"]["poses"]) + " poses, 4 sources): "
-        ours += ", ".join(
-            f"controller on {k}: continuous shorter in orientation for {_pct(v['share_continuous_shorter'])}"
-            for k, v in rows.items()
-        )
-        sources.append(_src("reexam_objects.json"))
+        s = study["fig6_model_sets"]
+        parts = [
+            f"controller on {k}: continuous shorter in orientation for "
+            f"{_pct(v['share_continuous_shorter'])} (p = {_p(v['orientation_p'])}), in position "
+            f"for {_pct(v['position_share_continuous_shorter'])} (p = {_p(v['position_p'])})"
+            for k, v in s["by_controller_set"].items()
+            if v["share_continuous_shorter"] is not None
+        ]
+        if parts:
+            ours += (
+                f"; sensitivity ({s['poses']} poses, {s['sources']} sources, {s['world']} world, "
+                f"{s['duration_s']:.0f} s): " + "; ".join(parts)
+            )
+            sources.append(_src("reexam_objects.json"))
     return [
         {
             "section": "5.2 / Fig. 6",
@@ -119,8 +142,10 @@ def _fig6(results_dir: Path) -> list[dict]:
             "significantly shorter paths (α = 0.05) than Pham et al. 2021",
             "ours": ours,
             "verdict": "partly",
-            "why": "orientation agrees; position paths do not differ: our Pham baseline is the same "
-            "model restricted to three angles, so for force it has the same authority",
+            "why": "orientation agrees in every world and controller set tried; position does not "
+            "differ when the controller's model matches the world (our Pham baseline is the same "
+            "model restricted to three angles: the same force authority) and leans to the "
+            "continuous model only under the mismatched experiment set",
             "sources": sources,
         }
     ]
@@ -172,7 +197,7 @@ def _object(data: dict, name: str) -> dict | None:
 def _obj_text(o: dict) -> str:
     fails = f", {o['failures']}/{o['trials']} hit the wall" if o["failures"] else ""
     return (
-        f"{o['mean_position_error_mm']['mean']:.1f} mm at {_pct(o['saturation_fraction']['mean'])} "
+        f"{_num(o['mean_position_error_mm']['mean'])} mm at {_pct(o['saturation_fraction']['mean'])} "
         f"saturation{fails}"
     )
 
@@ -193,23 +218,45 @@ def _fig14(results_dir: Path) -> list[dict]:
         n for n in ("copper_cuboid", "aluminum_cylinder", "aluminum_extrusions") if _object(data, n)
     ]
     errs = [_object(data, n)["mean_position_error_mm"]["mean"] for n in solid]
-    rows.append(
-        {
-            "section": "5.7 / Figs. 14–15",
-            "paper": "solid cuboid and cylinder track like the spheres; the isolated extrusions "
-            "nearly as well",
-            "ours": f"exact (FEM) world, {seeds} seed(s) × {data['settings']['duration_s']:.0f} s: "
-            f"cuboid, cylinder, extrusions {min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
-            f"{sphere['mean_position_error_mm']['mean']:.1f} mm",
-            "verdict": "agrees",
-            "why": "a compact conductor's response is close to a sphere's; the adaptive radius and "
-            "conductivity absorb the rest",
-            "sources": src[:1],
-        }
-    )
+    errs = [e for e in errs if e is not None]
+    if sphere is not None and errs:
+        rows.append(
+            {
+                "section": "5.7 / Figs. 14–15",
+                "paper": "solid cuboid and cylinder track like the spheres; the isolated "
+                "extrusions nearly as well",
+                "ours": f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''} × "
+                f"{data['settings']['duration_s']:.0f} s: cuboid, cylinder, extrusions "
+                f"{min(errs):.1f}–{max(errs):.1f} mm against the sphere's "
+                f"{_num(sphere['mean_position_error_mm']['mean'])} mm",
+                "verdict": "agrees",
+                "why": "a compact conductor's response is close to a sphere's; the adaptive "
+                "radius and conductivity absorb the rest",
+                "sources": src[:1],
+            }
+        )
+    near = {n: o["nearest_two_sources_fraction"]["mean"] for n, o in data["objects"].items()}
+    completed = [n for n, o in data["objects"].items() if not o["failures"]]
+    if near.get("aluminum_cylinder") is not None and completed:
+        rows.append(
+            {
+                "section": "5.7 / Fig. 17",
+                "paper": "mostly the two sources nearest the object; occasionally the farthest",
+                "ours": f"one of the nearest two is used {_pct(near['aluminum_cylinder'])} of the "
+                f"time for the cylinder, {_pct(min(near[n] for n in completed if near[n] is not None))}–"
+                f"{_pct(max(near[n] for n in completed if near[n] is not None))} over the objects "
+                "that completed",
+                "verdict": "agrees",
+                "why": "the wrench falls as ρ⁻⁷ (force) / ρ⁻⁶ (torque): the near sources have "
+                "the authority; a far one is chosen for a direction the near ones cannot give",
+                "sources": src[:1],
+            }
+        )
     scrap = _object(data, "copper_scrap")
     if scrap:
-        ours = f"exact (FEM) world: {_obj_text(scrap)} (sphere {_pct(sphere['saturation_fraction']['mean'])})"
+        ours = f"exact (FEM) world: {_obj_text(scrap)}"
+        if sphere is not None:
+            ours += f" (sphere {_pct(sphere['saturation_fraction']['mean'])})"
         if old and "copper_scrap" in old["objects"]:
             ours += f"; earlier fea world: {_obj_text(old['objects']['copper_scrap'])}"
         sources = list(src)
@@ -261,6 +308,20 @@ def _fig14(results_dir: Path) -> list[dict]:
         ours = f"exact (FEM) world: box {_obj_text(box)}" + "".join(
             f"; {n.split('_')[-1]} iron: {_obj_text(_object(data, n))}" for n in irons
         )
+        box_sources = src[:1]
+        why = (
+            "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, a "
+            "time-averaged pull the controller does not model"
+        )
+        if study and "iron_pull" in study:
+            ours += "; " + study["iron_pull"]["summary_text"]
+            box_sources = box_sources + [_src("reexam_objects.json")]
+            why = (
+                "a soft-magnetic insert feels ∇⟨B²⟩, always toward the source: not net-zero. It "
+                "grows as m² like the eddy force, so neither slower paths nor distance change the "
+                "ratio; decided by the world's choice of a non-conducting iron (a conducting one, "
+                "skin depth ~3 mm at 15 Hz, would screen part of it; not solved here)"
+            )
         rows.append(
             {
                 "section": "5.7 / Figs. 14f–h",
@@ -268,9 +329,8 @@ def _fig14(results_dir: Path) -> list[dict]:
                 "effect (net-zero periodic forces)",
                 "ours": ours,
                 "verdict": "differs",
-                "why": "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, "
-                "a time-averaged pull the controller does not model",
-                "sources": src[:1],
+                "why": why,
+                "sources": box_sources,
             }
         )
     return rows
@@ -302,8 +362,9 @@ def _fig21(results_dir: Path) -> list[dict]:
             '"drastically improved performance in all cases"',
             "ours": ours,
             "verdict": "differs",
-            "why": "slowing down helps only objects limited by authority (the cuboid on the fea "
-            "world); the iron boxes fail in the first seconds, before speed matters",
+            "why": "slowing down helps only objects limited by authority along the path (the "
+            "cuboid on the fea world); the iron boxes are pulled into the wall within seconds by "
+            "the iron's own attraction (row above), which no trajectory timing changes",
             "sources": sources,
         }
     ]
@@ -323,7 +384,12 @@ def _detumble(results_dir: Path) -> list[dict]:
     sources = [_src("detumble.json")]
     old = _load(results_dir, f"{EARLIER}/detumble.json")
     if old is not None:
-        ours += f"; earlier fea world: {old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
+        ow = old["settings"]
+        ours += (
+            f"; earlier {ow.get('truth_model', 'fea')} world (controller on "
+            f"{ow.get('controller_coefficients', 'experiment')}): "
+            f"{old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
+        )
         sources.append(_src(f"{EARLIER}/detumble.json"))
     study = _load(results_dir, "reexam_objects.json")
     why = "the world gives more torque than the controller's model, so the commanded damping is exceeded"
@@ -371,11 +437,14 @@ def _faults(results_dir: Path) -> list[dict]:
     return [
         {
             "section": "beyond / faults",
-            "paper": "(not in the paper) a failed source; camera blackouts with the stale-pose interlock",
+            "paper": "(not in the paper) expected: a known dead source costs little; a blackout "
+            "turns the field off (interlock) and the loop recovers",
             "ours": ours,
-            "verdict": "partly",
+            "verdict": "agrees",
             "why": "a dead source costs little only when the controller leaves it out of Eq. 18; "
-            "after a blackout the field is off and the raft coasts, so recovery scales with the drift",
+            "after a blackout the field is off and the raft coasts, so recovery scales with the "
+            "drift; a 90 % dropout burst barely leaves the normal band, so its 'recovery time' "
+            "measures noise (hence the single long seed)",
             "sources": sources,
         }
     ]

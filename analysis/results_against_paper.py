@@ -98,15 +98,26 @@ def _validate(row: object, module: str, results_dir: Path) -> dict:
     return {k: row[k] for k in KEYS} | {"module": module, "fallback": bool(row.get("fallback"))}
 
 
-def collect(results_dir: Path = RESULTS, modules: list[str] | None = None) -> list[dict]:
-    """Every findings module's rows, validated, sorted by section number (stable within a section)."""
+def collect(
+    results_dir: Path = RESULTS, modules: list[str] | None = None, errors: list | None = None
+) -> list[dict]:
+    """Every findings module's rows, validated, sorted by section number (stable within a section).
+
+    ``errors``: if given, a module that raises is left out and ``(module, message)`` appended
+    (for a run whose JSON a module cannot read, e.g. a quick one); else the error propagates.
+    """
     results_dir = Path(results_dir)
     rows = []
     for name in finding_modules() if modules is None else modules:
-        module = importlib.import_module(name)
-        if not callable(getattr(module, "findings", None)):
-            raise FindingError(f"{name}: defines no findings(results_dir)")
-        rows += [_validate(row, name, results_dir) for row in module.findings(results_dir)]
+        try:
+            module = importlib.import_module(name)
+            if not callable(getattr(module, "findings", None)):
+                raise FindingError(f"{name}: defines no findings(results_dir)")
+            rows += [_validate(row, name, results_dir) for row in module.findings(results_dir)]
+        except Exception as error:
+            if errors is None:
+                raise
+            errors.append((name, f"{type(error).__name__}: {error}"))
     owned = {_section_key(r) for r in rows if not r["fallback"]}
     rows = [r for r in rows if not (r["fallback"] and _section_key(r) in owned)]
     return sorted(rows, key=_section_key)
@@ -192,18 +203,32 @@ def main(argv=None) -> int:
             return 1
         print(f"{args.readme}: results against the paper up to date")
         return 0
-    rows = collect(args.out)
-    section = render(rows)
     if Path(args.out).resolve() == RESULTS.resolve():
+        rows = collect(args.out)
+        section = render(rows)
         text = args.readme.read_text()
         new = replace_section(text, section)
         if new != text:
             atomic_write_text(args.readme, new)
         print(f"{args.readme}: {len(rows)} findings ({'changed' if new != text else 'unchanged'})")
     else:
+        # Another run's JSON (e.g. a quick reproduce): a module that cannot read it is named in
+        # the file, and the others' rows are still written.
+        errors: list = []
+        rows = collect(args.out, errors=errors)
+        section = render(rows)
+        if errors:
+            section += "\nNot rendered (the module raised on this run's JSON):\n\n" + "".join(
+                f"- `{name}`: {message}\n" for name, message in errors
+            )
         target = Path(args.out) / "results_against_paper.md"
         atomic_write_text(target, "# Results against the paper\n\n" + section)
-        print(f"{target}: {len(rows)} findings")
+        print(
+            f"{target}: {len(rows)} findings"
+            + (f"; {len(errors)} module(s) failed" if errors else "")
+        )
+        for name, message in errors:
+            print(f"  {name}: {message}", file=sys.stderr)
     return 0
 
 
