@@ -219,7 +219,7 @@ def iron_sensitivity(mesh) -> dict:
                 "torque_change_max": max(
                     _relative(w[3:], r[3:]) for w, r in zip(wrenches[mu_r], reference, strict=True)
                 ),
-                # The sources' mean force along the line to the source (attraction < 0).
+                # The mean force along the line from the body to the source (> 0: attracted).
                 "mean_force_towards_source_N": float(
                     np.mean(
                         [
