@@ -109,6 +109,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             planar=planar,
             drag=tank_drag if ctl.compensate_drag else None,
             orientation_mode=ctl.orientation_mode,
+            motion_induced=ctl.motion_induced,
         ),
     )
     spec = ModelSpec(

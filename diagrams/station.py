@@ -241,6 +241,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         scenario.object.truth_model,
         conductor=scenario_build.world_conductor(scenario),
         library_name=scenario_build.library_name(scenario),
+        motion_induced=scenario.object.motion_induced,
     )
     hold = scenario.simulation.wrench_update_period_s or None
     eddy = builder.AddNamedSystem(

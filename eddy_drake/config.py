@@ -305,6 +305,11 @@ class ObjectConfig:
     # (Table 1): what the simulated world obeys; library objects need one of the last three.
     truth_model: str = "exact"
     inserts: list[FerromagneticInsert] = field(default_factory=list)
+    # exact world only: the body's spin enters each sphere's response (each azimuthal component
+    # of the field about the spin axis answers at w + m Omega, ``exact``); false: the response of
+    # a sphere at rest (the quasistatic model, for comparison).  FEM conductors are not
+    # rotationally symmetric: their spin response is not modelled (always at rest).
+    motion_induced: bool = True
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
@@ -598,6 +603,10 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+    # The controller's model sees the object's estimated spin |omega|: Eqs. 2-16 evaluated at the
+    # shifted frequency f + |omega| / (2 pi), at which a spinning sphere sees a field turning
+    # against its spin (the braking axis of detumble).  false: the paper's quasistatic model.
+    motion_induced: bool = False
 
     def check(self, where: str) -> None:
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})

@@ -43,6 +43,27 @@ K is a function of u = r.s and w = |r|^2 |s|^2, its degree-l term w^-(l+1)/2 P_l
 the Legendre derivatives P_l', P_l'', P_l''' follow P^(n)_(l+1) = P^(n)_(l-1) + (2l+1) P^(n-1)_l
 (valid at cos gamma = +-1, the one-source case).
 
+A spinning sphere (the paper's §6: rotation raises the braking torque).  In the frame of a sphere
+spinning at Omega about Omega_hat the conductor is at rest, and the term A_lm r^l Y_lm e^{j w t} of
+the applied potential (Y_lm ~ e^{j m phi}, phi right-handed about Omega_hat) reads
+A_lm r^l Y_lm e^{j (w + m Omega) t}: each azimuthal component is seen at its own shifted frequency
+w + m Omega and answers with chi_l(w + m Omega) (chi_l(0) = 0: a field at rest in the body induces
+nothing; chi_l(-w) = conj chi_l(w), the real field's -w part).  Back in the world frame the
+induced term is still at w, so the response stays linear and time-invariant with the factor
+chi_lm = chi_l(w + m Omega) in place of chi_l.  A field co-rotating with the body (m = -1 at
+w = Omega) induces nothing; a static field (w = 0) on a spinning sphere is seen at +-m Omega, so
+a sphere spinning in a static uniform field B0 feels the torque of a uniform field of strength
+B0 turning at Omega the other way (Batygin & Toptygin; Landau-Lifshitz §59).  The m-dependent
+kernel is evaluated with the isotropic one: with alpha_k = 2 pi k / N, N = 2L + 1 > 2l and R_k the
+rotation by alpha_k about Omega_hat, P_l(r^.R_k s^) = (4 pi / (2l+1)) sum_m e^{-j m alpha_k}
+Y_lm(r^) Y_lm^*(s^), so
+
+    K_Omega(r, s) = sum_k K[chi~_k](r, R_k s),   chi~_lk = (1/N) sum_{|m|<=l} chi_l(w + m Omega) e^{j m alpha_k}
+
+(a discrete Fourier transform over m), and a source's block is sum_k A[chi~_k](x_j, R_k x_i) R_k:
+the source position and moment are turned, the field point is not.  With w = 0 the phasors are
+the static moments themselves (no 1/2 of the time average): the matrices are doubled.
+
 Truncation.  The degree-l term of every derivative is chi_l q^l times a polynomial of degree <= 6 in
 l, q = a^2 / (|r||s|) < 1 (so the series converges for every source outside the sphere and, at a
 source distance rho, like (r/rho)^(2l)).  The sum stops at the first degree past the polynomial's
@@ -57,11 +78,19 @@ import math
 import numba
 import numpy as np
 
-from eddy_drake.validation import as_finite_array, as_positive_array, as_vectors
+from eddy_drake.validation import (
+    as_finite_array,
+    as_nonnegative_array,
+    as_positive_array,
+    as_vectors,
+)
 from eddy_drake.wrench_model import MU0, _validated_inputs, perpendicular_basis
 
 #: Default relative truncation tolerance of the multipole series.
 DEFAULT_TOLERANCE = 1e-9
+#: The world's hot path takes a spin as slow when L Omega <= SLOW_SPIN w (a third-order expansion
+#: in m Omega, error ~ SLOW_SPIN^4 / 24); faster spins take the exact 2L + 1 turned kernels.
+SLOW_SPIN = 1e-2
 #: Hard cap on the degree (rho / r = 1.001 needs ~2e4 at 1e-9; nothing physical is closer).
 MAX_DEGREE = 50_000
 _FORCE_SCALE = MU0 / (8.0 * np.pi)
@@ -447,12 +476,19 @@ class RotatingSourceEvaluator:
             self._tables[frequency_hz] = table
         return table
 
-    def wrenches(self, rho, omega_hat, dipole_strength, frequency_hz) -> np.ndarray:
+    def wrenches(
+        self, rho, omega_hat, dipole_strength, frequency_hz, angular_velocity=None
+    ) -> np.ndarray:
         """(s, 6) wrench on each sphere from one rotating source; rho (s, 3) source -> sphere.
 
+        ``angular_velocity`` (3,): the spheres' common spin, rad/s (a rigid body's), or None.
         Preconditions (not checked): |rho| > radius, unit omega_hat (3,), m >= 0.
         """
         rho = np.asarray(rho, dtype=float)
+        if angular_velocity is not None and np.any(np.asarray(angular_velocity) != 0.0):
+            return self._spinning_wrenches(
+                rho, omega_hat, dipole_strength, frequency_hz, angular_velocity
+            )
         sources = np.ascontiguousarray(-rho)
         axes = np.ascontiguousarray(np.broadcast_to(omega_hat, rho.shape), dtype=float)
         strengths = np.full(rho.shape[0], float(dipole_strength))
@@ -467,6 +503,306 @@ class RotatingSourceEvaluator:
             if self._degree >= MAX_DEGREE:
                 _not_converged()
             self._degree = min(2 * self._degree, MAX_DEGREE)
+
+    def _spinning_wrenches(self, rho, omega_hat, dipole_strength, frequency_hz, angular_velocity):
+        spin = np.ascontiguousarray(angular_velocity, dtype=float).reshape(3)
+        sources = np.ascontiguousarray(-rho)
+        out = np.empty((rho.shape[0], 6))
+        caps = np.array(
+            [
+                _degree_cap(float(a * a / (x @ x)), self.tolerance)
+                for a, x in zip(self.radii, sources, strict=True)
+            ],
+            dtype=np.int64,
+        )
+        _spinning_self_wrenches(
+            sources,
+            np.ascontiguousarray(omega_hat, dtype=float),
+            float(dipole_strength),
+            self.radii,
+            self.conductivities,
+            float(frequency_hz),
+            spin,
+            caps,
+            self.tolerance,
+            out,
+        )
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The spinning sphere: chi_l(w + m Omega) through rotated isotropic kernels (module docstring).
+# ---------------------------------------------------------------------------------------------
+
+
+def _shifted_factors(max_degree, radius, conductivity, frequency_hz, spin_rate):
+    """(2L+1, L+1) chi_l(w + m Omega) for m = -L..L (rows) and l = 0..L (columns)."""
+    count = 2 * max_degree + 1
+    out = np.zeros((count, max_degree + 1), dtype=np.complex128)
+    shifted = frequency_hz + np.arange(-max_degree, max_degree + 1) * spin_rate / (2.0 * np.pi)
+    row = np.empty(max_degree + 1, dtype=np.complex128)
+    for index, f in enumerate(shifted):
+        if abs(f) <= 1e-12 * max(abs(frequency_hz), spin_rate / (2.0 * np.pi)):
+            continue  # a field at rest in the body: no eddy current
+        _response_factors_into(complex(wavenumber_radius(radius, conductivity, abs(f))), row)
+        out[index] = row if f > 0.0 else np.conj(row)
+    return out
+
+
+def _rodrigues(axis, angles) -> np.ndarray:
+    """(N, 3, 3) rotations by ``angles`` about the unit ``axis``."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    c, s = np.cos(angles)[:, None, None], np.sin(angles)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def spin_kernel_weights(max_degree, radius, conductivity, frequency_hz, angular_velocity):
+    """The rotated kernels of a spinning sphere: (chi~ (N, L+1), R (N, 3, 3)).
+
+    sum_k K[chi~_k](r, R_k s) is the reflected kernel with chi_l(w + m Omega) (module docstring);
+    a sphere at rest (or Omega = 0) gives N = 1, chi~_0 = chi_l, R_0 = I.
+    """
+    max_degree = int(max_degree)
+    omega = np.asarray(angular_velocity, dtype=float).reshape(3)
+    rate = float(np.sqrt(omega @ omega))
+    if rate == 0.0:
+        chi = np.zeros((1, max_degree + 1), dtype=np.complex128)
+        if frequency_hz > 0.0:
+            _response_factors_into(
+                complex(wavenumber_radius(radius, conductivity, frequency_hz)), chi[0]
+            )
+        return chi, np.eye(3)[None]
+    count = 2 * max_degree + 1
+    shifted = _shifted_factors(max_degree, radius, conductivity, frequency_hz, rate)
+    m = np.arange(-max_degree, max_degree + 1)
+    shifted[np.abs(m)[:, None] > np.arange(max_degree + 1)[None, :]] = 0.0  # |m| <= l
+    alphas = 2.0 * np.pi * np.arange(count) / count
+    weights = np.exp(1.0j * np.outer(alphas, m)) @ shifted / count
+    return np.ascontiguousarray(weights), _rodrigues(omega / rate, alphas)
+
+
+@numba.njit(cache=True)
+def _spinning_blocks(field_points, sources, radius, weights, rotations, max_degree, out):
+    """out[k, 3j+a, 3i+c] = sum_q A[weights_q](x_j, R_q x_i)[k, a, d] R_q[d, c] (fixed degree)."""
+    block = np.empty((6, 3, 3), dtype=np.complex128)
+    d2 = np.empty((3, 3), dtype=np.complex128)
+    d3 = np.empty((3, 3, 3), dtype=np.complex128)
+    turned = np.empty(3)
+    out[:] = 0.0
+    for q in range(weights.shape[0]):
+        if np.max(np.abs(weights[q])) == 0.0:
+            continue
+        rotation = rotations[q]
+        for i in range(sources.shape[0]):
+            for a in range(3):
+                turned[a] = (
+                    rotation[a, 0] * sources[i, 0]
+                    + rotation[a, 1] * sources[i, 1]
+                    + rotation[a, 2] * sources[i, 2]
+                )
+            for j in range(field_points.shape[0]):
+                _pair_block(
+                    field_points[j], turned, radius, weights[q], max_degree, 0.0, block, d2, d3
+                )
+                for k in range(6):
+                    for a in range(3):
+                        for cc in range(3):
+                            acc = 0.0j
+                            for d in range(3):
+                                acc += block[k, a, d] * rotation[d, cc]
+                            out[k, 3 * j + a, 3 * i + cc] += acc
+
+
+@numba.njit(cache=True)
+def _spinning_d2(field_points, sources, radius, weights, rotations, max_degree, out):
+    """out[p, i] = sum_q D2[weights_q](r_p, R_q s_i) R_q (fixed degree): B_ind's kernel."""
+    d2 = np.empty((3, 3), dtype=np.complex128)
+    d3 = np.empty((3, 3, 3), dtype=np.complex128)
+    turned = np.empty(3)
+    out[:] = 0.0
+    for q in range(weights.shape[0]):
+        rotation = rotations[q]
+        for i in range(sources.shape[0]):
+            for a in range(3):
+                turned[a] = (
+                    rotation[a, 0] * sources[i, 0]
+                    + rotation[a, 1] * sources[i, 1]
+                    + rotation[a, 2] * sources[i, 2]
+                )
+            for p in range(field_points.shape[0]):
+                _kernel_derivatives(
+                    field_points[p], turned, radius, weights[q], max_degree, 0.0, d2, d3
+                )
+                for a in range(3):
+                    for cc in range(3):
+                        acc = 0.0j
+                        for d in range(3):
+                            acc += d2[a, d] * rotation[d, cc]
+                        out[p, i, a, cc] += acc
+
+
+@numba.njit(cache=True)
+def _spin_weights_into(max_degree, radius, conductivity, frequency_hz, spin, weights, rotations):
+    """``spin_kernel_weights`` compiled, for Omega > 0: chi~ (2L+1, L+1) and R (2L+1, 3, 3)."""
+    count = 2 * max_degree + 1
+    rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
+    axis = spin / rate
+    phases = np.empty((count, count), dtype=np.complex128)
+    for k in range(count):
+        alpha = 2.0 * math.pi * k / count
+        for mi in range(count):
+            phases[k, mi] = complex(math.cos((mi - max_degree) * alpha), 0.0)
+            phases[k, mi] += 1.0j * math.sin((mi - max_degree) * alpha)
+        c, s_ = math.cos(alpha), math.sin(alpha)
+        x, y, z = axis[0], axis[1], axis[2]
+        rotations[k, 0, 0] = c + x * x * (1 - c)
+        rotations[k, 0, 1] = x * y * (1 - c) - z * s_
+        rotations[k, 0, 2] = x * z * (1 - c) + y * s_
+        rotations[k, 1, 0] = y * x * (1 - c) + z * s_
+        rotations[k, 1, 1] = c + y * y * (1 - c)
+        rotations[k, 1, 2] = y * z * (1 - c) - x * s_
+        rotations[k, 2, 0] = z * x * (1 - c) - y * s_
+        rotations[k, 2, 1] = z * y * (1 - c) + x * s_
+        rotations[k, 2, 2] = c + z * z * (1 - c)
+    weights[:] = 0.0
+    row = np.empty(max_degree + 1, dtype=np.complex128)
+    floor = 1e-12 * max(abs(frequency_hz), rate / (2.0 * math.pi))
+    for mi in range(count):
+        m = mi - max_degree
+        f = frequency_hz + m * rate / (2.0 * math.pi)
+        if abs(f) <= floor:
+            continue
+        delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * abs(f)))
+        _response_factors_into((1.0 - 1.0j) * radius / delta, row)
+        for l in range(abs(m), max_degree + 1):
+            chi = row[l] if f > 0.0 else row[l].conjugate()
+            for k in range(count):
+                weights[k, l] += chi * phases[k, mi] / count
+
+
+@numba.njit(cache=True)
+def _rotation_into(axis, alpha, out):
+    c, s_ = math.cos(alpha), math.sin(alpha)
+    x, y, z = axis[0], axis[1], axis[2]
+    out[0, 0] = c + x * x * (1 - c)
+    out[0, 1] = x * y * (1 - c) - z * s_
+    out[0, 2] = x * z * (1 - c) + y * s_
+    out[1, 0] = y * x * (1 - c) + z * s_
+    out[1, 1] = c + y * y * (1 - c)
+    out[1, 2] = y * z * (1 - c) - x * s_
+    out[2, 0] = z * x * (1 - c) - y * s_
+    out[2, 1] = z * y * (1 - c) + x * s_
+    out[2, 2] = c + z * z * (1 - c)
+
+
+@numba.njit(cache=True)
+def _slow_spin_weights_into(
+    max_degree, radius, conductivity, frequency_hz, spin, weights, rotations
+):
+    """A slow spin (L Omega <= SLOW_SPIN w): chi_l(w + m Omega) to third order in m Omega, and
+    m^p as (j d/d alpha)^p of the turned kernel by five-point differences (module docstring's
+    identity): five turned kernels instead of 2L + 1.  Truncation ~ (L Omega / w)^4 / 24."""
+    rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
+    axis = spin / rate
+    omega = 2.0 * math.pi * frequency_hz
+    eta = 1e-3
+    chis = np.empty((5, max_degree + 1), dtype=np.complex128)
+    for k in range(5):
+        f = frequency_hz * (1.0 + (k - 2) * eta)
+        delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * f))
+        _response_factors_into((1.0 - 1.0j) * radius / delta, chis[k])
+    step = 1e-2 / max_degree  # L h small: the differences of P_l(alpha) are accurate
+    d1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
+    d2 = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
+    d3 = np.array([-1.0, 2.0, 0.0, -2.0, 1.0]) / 2.0
+    x = rate / (omega * eta)  # Omega in units of the frequency step
+    for s_ in range(5):
+        _rotation_into(axis, (s_ - 2) * step, rotations[s_])
+    for l in range(max_degree + 1):
+        c0 = chis[2, l]
+        c1 = (chis[0, l] - 8.0 * chis[1, l] + 8.0 * chis[3, l] - chis[4, l]) / 12.0
+        c2 = (-chis[0, l] + 16.0 * chis[1, l] - 30.0 * chis[2, l] + 16.0 * chis[3, l]) / 12.0
+        c2 -= chis[4, l] / 12.0
+        c3 = (-chis[0, l] + 2.0 * chis[1, l] - 2.0 * chis[3, l] + chis[4, l]) / 2.0
+        # sum_p (Omega^p / p!) chi^(p) (j d/d alpha)^p, chi^(p) = c_p / (w eta)^p
+        t1 = 1.0j * x * c1 / step
+        t2 = -0.5 * x * x * c2 / (step * step)
+        t3 = -1.0j * x * x * x * c3 / (6.0 * step * step * step)
+        for s_ in range(5):
+            weights[s_, l] = t1 * d1[s_] + t2 * d2[s_] + t3 * d3[s_]
+        weights[2, l] += c0
+
+
+@numba.njit(cache=True)
+def _spinning_self_wrenches(
+    sources, axis, strength, radii, conductivities, frequency_hz, spin, caps, tolerance, out
+):
+    """The world's hot path with spin: sphere n at the origin, the source rotating about the
+    unit ``axis`` at sources[n]; the degree is where the sphere at rest converges (same q^l)."""
+    x, y, z = axis[0], axis[1], axis[2]
+    # u, v as wrench_model.perpendicular_basis (see _rotating_wrenches_table)
+    if abs(x) <= abs(y) and abs(x) <= abs(z):
+        ux, uy, uz = 0.0, -z, y
+    elif abs(y) <= abs(z):
+        ux, uy, uz = z, 0.0, -x
+    else:
+        ux, uy, uz = -y, x, 0.0
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / norm, uy / norm, uz / norm
+    vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
+    moment = np.empty(3, dtype=np.complex128)
+    moment[0] = strength * (ux - 1.0j * vx)
+    moment[1] = strength * (uy - 1.0j * vy)
+    moment[2] = strength * (uz - 1.0j * vz)
+    d2 = np.empty((3, 3), dtype=np.complex128)
+    d3 = np.empty((3, 3, 3), dtype=np.complex128)
+    spins = np.empty((6, 3, 3), dtype=np.complex128)
+    one = np.empty((1, 3))
+    for n in range(sources.shape[0]):
+        rest = np.empty(caps[n] + 2, dtype=np.complex128)
+        delta = math.sqrt(2.0 / (MU0 * conductivities[n] * 2.0 * math.pi * frequency_hz))
+        _response_factors_into((1.0 - 1.0j) * radii[n] / delta, rest)
+        used = _kernel_derivatives(
+            sources[n], sources[n], radii[n], rest, caps[n], tolerance, d2, d3
+        )
+        degree = caps[n] if used < 0 else max(used, 2)
+        rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
+        if degree * rate <= SLOW_SPIN * 2.0 * math.pi * frequency_hz:
+            weights = np.empty((5, degree + 1), dtype=np.complex128)
+            rotations = np.empty((5, 3, 3))
+            _slow_spin_weights_into(
+                degree, radii[n], conductivities[n], frequency_hz, spin, weights, rotations
+            )
+        else:
+            count = 2 * degree + 1
+            weights = np.empty((count, degree + 1), dtype=np.complex128)
+            rotations = np.empty((count, 3, 3))
+            _spin_weights_into(
+                degree, radii[n], conductivities[n], frequency_hz, spin, weights, rotations
+            )
+        for a in range(3):
+            one[0, a] = sources[n, a]
+        _spinning_blocks(one, one, radii[n], weights, rotations, degree, spins)
+        for k in range(6):
+            acc = 0.0j
+            for f in range(3):
+                row = 0.0j
+                for cc in range(3):
+                    row += spins[k, f, cc] * moment[cc]
+                acc += moment[f].conjugate() * row
+            out[n, k] = acc.real
+
+
+def _spinning_matrices(relative, radius, conductivity, frequency_hz, angular_velocity, cap):
+    """Unsymmetrised (6, 3n, 3n) blocks of a spinning sphere; doubled for a static field."""
+    weights, rotations = spin_kernel_weights(
+        cap, radius, conductivity, frequency_hz, angular_velocity
+    )
+    n = relative.shape[0]
+    out = np.empty((6, 3 * n, 3 * n), dtype=np.complex128)
+    points = np.ascontiguousarray(relative)
+    _spinning_blocks(points, points, radius, weights, rotations, cap, out)
+    return 2.0 * out if frequency_hz == 0.0 else out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -484,6 +820,12 @@ def _check_tolerance(tolerance, degree):
     if not (0.0 < tolerance < 1.0):
         raise ValueError(f"tolerance: must be in (0, 1) (got {tolerance})")
     return tolerance, None
+
+
+def _angular_velocity(angular_velocity):
+    if angular_velocity is None:
+        return None
+    return as_vectors("angular_velocity", angular_velocity).reshape(3).astype(float)
 
 
 def _not_converged():
@@ -566,12 +908,17 @@ def sphere_wrench(
     return out.reshape(leading + (6,))
 
 
-def _phasor_inputs(sphere_position, source_positions, radius, conductivity, frequency_hz):
+def _phasor_inputs(
+    sphere_position, source_positions, radius, conductivity, frequency_hz, angular_velocity=None
+):
     centre = as_vectors("sphere_position", sphere_position).reshape(3)
     sources = as_vectors("source_positions", source_positions).reshape(-1, 3)
     radius = float(as_positive_array("radius", radius))
     conductivity = float(as_positive_array("conductivity", conductivity))
-    frequency_hz = float(as_positive_array("frequency_hz", frequency_hz))
+    if angular_velocity is None:
+        frequency_hz = float(as_positive_array("frequency_hz", frequency_hz))
+    else:  # a static field (0 Hz) acts on a spinning sphere
+        frequency_hz = float(as_nonnegative_array("frequency_hz", frequency_hz))
     relative = sources - centre
     distance = np.sqrt(np.einsum("ij,ij->i", relative, relative))
     if np.any(distance <= radius):
@@ -592,6 +939,7 @@ def phasor_wrench_matrices(
     frequency_hz=15.0,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
+    angular_velocity=None,
 ) -> np.ndarray:
     """The quadratic form of the wrench in the sources' dipole phasors: complex (6, 3n, 3n).
 
@@ -611,19 +959,26 @@ def phasor_wrench_matrices(
         radius, conductivity: the sphere's r (m) and sigma (S/m).
         frequency_hz: the common drive frequency, Hz.
         tolerance, degree: as in ``sphere_wrench``.
+        angular_velocity: (3,) the sphere's spin, rad/s, same frame (None: at rest).  Each
+            azimuthal component about it answers at w + m Omega (module docstring).  With it,
+            frequency_hz may be 0: then M are the static moments and w = M^H H M exactly.
 
     Raises:
         ValueError: naming the argument, for bad values or a source inside the sphere.
     """
     tolerance, degree = _check_tolerance(tolerance, degree)
+    spin = _angular_velocity(angular_velocity)
     relative, radius, conductivity, frequency_hz, distance = _phasor_inputs(
-        sphere_position, source_positions, radius, conductivity, frequency_hz
+        sphere_position, source_positions, radius, conductivity, frequency_hz, spin
     )
     n = relative.shape[0]
     if degree is None:
         cap = _degree_cap(float((radius / distance.min()) ** 2), tolerance)
     else:
         cap = degree
+    if spin is not None:
+        matrices = _spinning_matrices(relative, radius, conductivity, frequency_hz, spin, cap)
+        return 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
     chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
     matrices = np.empty((6, 3 * n, 3 * n), dtype=np.complex128)
     if _all_blocks(np.ascontiguousarray(relative), radius, chi, cap, tolerance, matrices) < 0:
@@ -641,12 +996,14 @@ def sphere_wrench_from_phasors(
     frequency_hz=15.0,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
+    angular_velocity=None,
 ) -> np.ndarray:
     """Exact time-averaged wrench (6,) [f, tau] on a sphere from several sources driven at once.
 
     ``dipole_phasors`` (n, 3) complex: m_i(t) = Re[M_i e^{j w t}] (see ``phasor_wrench_matrices``,
     whose quadratic form this evaluates: w_k = Re(M^H H_k M)).  The fields superpose; the wrench,
     quadratic in them, does not.  About the sphere centre, world frame, N and N m.
+    ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``).
     """
     phasors = np.asarray(dipole_phasors, dtype=complex)
     if not np.all(np.isfinite(phasors)):
@@ -665,6 +1022,7 @@ def sphere_wrench_from_phasors(
         frequency_hz=frequency_hz,
         tolerance=tolerance,
         degree=degree,
+        angular_velocity=angular_velocity,
     )
     stacked = phasors.reshape(-1)
     return np.einsum("i,kij,j->k", np.conj(stacked), matrices, stacked).real
@@ -715,15 +1073,19 @@ def induced_field(
     frequency_hz=15.0,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
+    angular_velocity=None,
 ) -> np.ndarray:
     """Phasor B_ind (P, 3) of the sphere's eddy currents at field points outside it, T.
 
     B_ind(r) = -(mu0 / 4 pi) sum_i D2(r - c, x_i) M_i (module docstring); add the sources' own
     (point-dipole) field for the total.  Each point must lie outside the sphere.
+    ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``; at 0 Hz the
+    field is the static one).
     """
     tolerance, degree = _check_tolerance(tolerance, degree)
+    spin = _angular_velocity(angular_velocity)
     relative, radius, conductivity, frequency_hz, distance = _phasor_inputs(
-        sphere_position, source_positions, radius, conductivity, frequency_hz
+        sphere_position, source_positions, radius, conductivity, frequency_hz, spin
     )
     centre = np.asarray(sphere_position, dtype=float).reshape(3)
     field_points = as_vectors("points", points).reshape(-1, 3) - centre
@@ -736,6 +1098,19 @@ def induced_field(
         cap = _degree_cap(q_max, tolerance)
     else:
         cap = degree
+    if spin is not None:
+        weights, rotations = spin_kernel_weights(cap, radius, conductivity, frequency_hz, spin)
+        d2 = np.empty((len(field_points), len(relative), 3, 3), dtype=np.complex128)
+        _spinning_d2(
+            np.ascontiguousarray(field_points),
+            np.ascontiguousarray(relative),
+            radius,
+            weights,
+            rotations,
+            cap,
+            d2,
+        )
+        return -MU0 / (4.0 * np.pi) * np.einsum("piac,ic->pa", d2, phasors)
     chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
     out = np.empty(field_points.shape, dtype=np.complex128)
     if _induced_fields(field_points, relative, phasors, radius, chi, cap, tolerance, out) < 0:

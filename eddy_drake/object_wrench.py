@@ -78,11 +78,14 @@ class ObjectWrenchModel:
         *,
         conductor=None,
         library_name: str | None = None,
+        motion_induced: bool = False,
     ):
         """``library_name``: the ``object_library`` name when ``rigid_object`` stands in for one
         (the exact world then solves its real shape by FEM; the cuboid lattice shares the name
         copper_cuboid, so the name is passed, not read); ``conductor``: optional (shape dict,
-        conductivity) the exact world solves by FEM instead of the object's spheres."""
+        conductivity) the exact world solves by FEM instead of the object's spheres;
+        ``motion_induced``: the exact spheres respond to the body's spin (``wrench``'s
+        ``angular_velocity``; ``exact`` module docstring), the other truths ignore it."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
         if library_name is not None:
@@ -101,6 +104,7 @@ class ObjectWrenchModel:
 
                 self._fem = fem.WorldObject(*conductor)
         self.truth_model = truth_model
+        self.motion_induced = bool(motion_induced) and truth_model == "exact" and self._fem is None
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
         self.radii = np.array([s.radius for s in rigid_object.spheres])
@@ -116,14 +120,20 @@ class ObjectWrenchModel:
             else None
         )
 
-    def wrench(self, body_position, body_rotation, dipole_commands) -> np.ndarray:
+    def wrench(
+        self, body_position, body_rotation, dipole_commands, angular_velocity=None
+    ) -> np.ndarray:
         """[f (3), tau (3)] on the body, about its origin, in the world frame.
 
         Args:
             body_position: (3,) world position of the body origin.
             body_rotation: (3, 3) world_R_body.
             dipole_commands: (n * 5,) per source [m, omega_hat (3), frequency_hz] (layouts.py).
+            angular_velocity: (3,) the body's world-frame angular velocity, rad/s; used when
+                ``motion_induced`` (every sphere spins about its own centre at it; the spheres'
+                translation, omega x offset, is left out: v / (rho w) is tiny, notes).
         """
+        spin = angular_velocity if self.motion_induced else None
         commands = np.asarray(dipole_commands, dtype=float).reshape(-1, DIPOLE_COMMAND_WIDTH)
         active = np.flatnonzero(commands[:, 0] > 0.0)
         total = np.zeros(6)
@@ -144,7 +154,7 @@ class ObjectWrenchModel:
                 floor = 1.01 * self.radii
                 if np.any(distance < floor):
                     rho = rho * (np.maximum(distance, floor) / distance)[:, None]
-                per_sphere = self._exact.wrenches(rho, omega_hat, m, frequency)
+                per_sphere = self._exact.wrenches(rho, omega_hat, m, frequency, spin)
             elif self._table is None:
                 from eddy_drake import physics_model  # only the physics truth needs it
 

@@ -5,8 +5,9 @@ Inputs ``body_poses`` and ``body_spatial_velocities`` from the MultibodyPlant an
 ExternallyAppliedSpatialForce) for ``plant.get_applied_spatial_force_input_port()``, as Drake's
 wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.object_wrench``.  The
 station samples and holds it with a ``ZeroOrderHold`` (``simulation.wrench_update_period_s``).
-The velocities are an input (unused by the quasistatic model of Eqs. 1-16) so that a motion-dependent
-model (the paper's §6, Allen et al. 2024) can be dropped in without rewiring.
+The velocities are an input: the exact world with ``motion_induced`` feeds the body's angular
+velocity to each sphere's response (the paper's §6: rotation raises the braking torque;
+``eddy_drake.exact``); the quasistatic models ignore it.
 """
 
 from __future__ import annotations
@@ -26,8 +27,8 @@ class EddyWrenchPlant(SpatialForceSource):
 
     Input ports:
         body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
-        body_spatial_velocities: abstract list of SpatialVelocity (m/s, rad/s); unused by the
-            quasistatic model.
+        body_spatial_velocities: abstract list of SpatialVelocity (m/s, rad/s); the spin enters
+            the exact world's response (``ObjectWrenchModel.motion_induced``), else unused.
         dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
     Output ports:
         spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
@@ -66,14 +67,20 @@ class EddyWrenchPlant(SpatialForceSource):
         self._commands = self.DeclareVectorInputPort(
             "dipole_commands", DIPOLE_COMMAND_WIDTH * count
         )
-        self._declare_spatial_forces_output(
-            self._object_wrench, {self._poses.ticket(), self._commands.ticket()}
-        )
+        tickets = {self._poses.ticket(), self._commands.ticket()}
+        if wrench_model.motion_induced:
+            tickets.add(self._velocities.ticket())
+        self._declare_spatial_forces_output(self._object_wrench, tickets)
 
     def _object_wrench(self, context):
         pose = self._poses.Eval(context)[int(self._body_index)]
         commands = self._commands.Eval(context).reshape(-1, DIPOLE_COMMAND_WIDTH) * self._working
-        wrench = self._model.wrench(pose.translation(), pose.rotation().matrix(), commands)
+        spin = None
+        if self._model.motion_induced:
+            spin = self._velocities.Eval(context)[int(self._body_index)].rotational()
+        wrench = self._model.wrench(
+            pose.translation(), pose.rotation().matrix(), commands, angular_velocity=spin
+        )
         if self._planar:
             wrench[2:5] = 0.0
         return wrench

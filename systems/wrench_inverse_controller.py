@@ -17,6 +17,7 @@ one-source driver), so a diagram wired for one source at a time stays safe.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -26,6 +27,7 @@ from eddy_drake import inverse, layouts, superposition, superposition_inverse
 from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration
 from eddy_drake.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.layouts import (
+    ANGULAR_VELOCITY,
     COMMAND_SIZE,
     DESIRED_STATE_SIZE,
     PARAMETER_SIZE,
@@ -76,6 +78,7 @@ class WrenchInverseController(LeafSystem):
         drag: DragCoefficients | None = None,
         orientation_mode: str = "track",
         actuation: str = "one_at_a_time",
+        motion_induced: bool = False,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -93,6 +96,10 @@ class WrenchInverseController(LeafSystem):
         orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
             -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
         actuation: "one_at_a_time" or "superposition" (module docstring).
+        motion_induced: the one-source model is evaluated at the spin-shifted frequency
+            f + |omega| / (2 pi) of the estimated spin: a sphere spinning at omega sees a field
+            turning against its spin at that frequency (``eddy_drake.exact``), the braking axis
+            of detumble; other axes see shifts between -|omega| and +|omega|.
         """
         super().__init__()
         if actuation not in ACTUATIONS:
@@ -115,6 +122,7 @@ class WrenchInverseController(LeafSystem):
                 f"(got {orientation_mode!r})"
             )
         self._orientation_mode = orientation_mode
+        self._motion_induced = bool(motion_induced)
         self._policy = policy
         # Everything of Eq. 17/18 that does not change between control steps, validated once.
         self._inverse_model = inverse.InverseModel(
@@ -183,6 +191,12 @@ class WrenchInverseController(LeafSystem):
             if self._planar and drag is not None:
                 drag[2:5] = 0.0
             started = time.perf_counter()
+            inverse_model = self._inverse_model
+            if self._motion_induced:
+                spin = float(np.linalg.norm(state[ANGULAR_VELOCITY]))
+                inverse_model = dataclasses.replace(
+                    inverse_model, frequency_hz=self._frequency_hz + spin / (2.0 * np.pi)
+                )
             if self._actuation == "superposition":
                 self._update_superposition(
                     context, discrete_state, position, acceleration, drag, radius, conductivity
@@ -194,15 +208,13 @@ class WrenchInverseController(LeafSystem):
                     target = self._nominal_mass * acceleration
                     if drag is not None:
                         target = target - drag
-                    result = inverse.solve(
-                        self._inverse_model, position, target, radius, conductivity
-                    )
+                    result = inverse.solve(inverse_model, position, target, radius, conductivity)
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, self._density) + self._added_mass
                     if drag is not None:
                         acceleration = acceleration - drag / mass
                     result = inverse.solve(
-                        self._inverse_model, position, acceleration, radius, conductivity, mass
+                        inverse_model, position, acceleration, radius, conductivity, mass
                     )
                 command[0:4] = (
                     result.source_index,

@@ -131,3 +131,40 @@ def test_tank_drag_is_eq_24_on_the_planar_velocity():
     expected[5] = -(1.13e-5 + 1.90e-4 * spin) * 0.1
     np.testing.assert_allclose(_force_of(drag, context), expected, rtol=1e-12)
     np.testing.assert_allclose(expected, dynamics.drag_wrench(planar), rtol=1e-12)
+
+
+def test_exact_world_feeds_the_body_spin_to_the_sphere_response():
+    from eddy_drake import exact
+
+    body = objects.single_sphere("copper", 0.02)
+    commands = np.zeros(10)
+    commands[0:5] = [30.0, 0.0, 0.6, 0.8, 15.0]
+    position = np.array([0.02, -0.01, 0.0])
+    spin = np.array([0.5, -1.0, 4.0])
+    forces = {}
+    for motion in (True, False):
+        plant = EddyWrenchPlant(
+            BODY, ObjectWrenchModel(body, SOURCES, "exact", motion_induced=motion)
+        )
+        context = plant.CreateDefaultContext()
+        _fix(
+            plant,
+            context,
+            RigidTransform(position),
+            velocity=np.concatenate([[0.01, 0.0, 0.0], spin]),
+            commands=commands,
+        )
+        forces[motion] = _force_of(plant, context)
+    expected = exact.sphere_wrench_from_phasors(
+        position,
+        SOURCES[:1],
+        exact.rotating_phasor(30.0, [0.0, 0.6, 0.8])[None],
+        0.02,
+        5.8e7,
+        angular_velocity=spin,
+    )
+    np.testing.assert_allclose(
+        forces[True], expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max()
+    )
+    at_rest = exact.sphere_wrench(position - SOURCES[0], [0.0, 0.6, 0.8], 30.0, 0.02, 5.8e7)
+    np.testing.assert_allclose(forces[False], at_rest, rtol=1e-8)

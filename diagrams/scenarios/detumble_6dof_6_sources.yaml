@@ -1,8 +1,8 @@
 # Beyond the paper (§1, §6): detumbling.  A tumbling copper sphere at the centre of 6 sources is
 # held in place by a 3-DOF position regulator while the commanded torque opposes its angular
-# velocity (controller.orientation_mode: detumble, no orientation target).  The truth model is the
-# quasistatic one (Table 1 "fea"): object rotation would raise the braking torque beyond it
-# (Allen et al. 2024, the paper's §6 caveat), so this is a conservative model of the brake.
+# velocity (controller.orientation_mode: detumble, no orientation target).  The world is the exact
+# sphere, spin included (object.motion_induced); analysis/detumble_fast.py measures what the spin
+# adds at 0.5-5 rad/s (at these 0.05-0.2 rad/s it is < 0.3 % of the torque).
 name: detumble_6dof_6_sources
 dof: 6
 object:
@@ -11,6 +11,9 @@ object:
     radius: 0.02
   in_raft: false
   truth_model: exact         # the simulated world: the sphere's multipole solution; the controller uses "experiment"
+  # (choice, default) the sphere's spin enters its response: each azimuthal component of the field
+  # about the spin axis is seen at w + m Omega (eddy_drake.exact); false = a sphere at rest.
+  motion_induced: true
 sources:
   layout: !Equidistant
     count: 6                 # (choice) an octahedron around the object; 4 is the tetrahedron
