@@ -37,7 +37,25 @@ def test_tank_linearisation_has_the_kinematics_drag_and_quadratic_dipole_depende
     np.testing.assert_allclose(
         lin.A[3, 3], -PAPER_DRAG.linear_translational / diagonal[0], rtol=1e-3
     )
-    np.testing.assert_allclose(lin.A[5, 5], -PAPER_DRAG.linear_rotational / diagonal[5], rtol=1e-3)
+    # ... plus the sphere's own spin damping in the field (the exact world's motion-induced term,
+    # object.motion_induced): d tau_z / d omega_z of the exact spinning sphere, by differences.
+    from eddy_drake import exact
+
+    start = scenario_build.initial_pose(scenario)[:3]
+    source = scenario_build.source_layout(scenario).positions[0:1]
+    phasor = exact.rotating_phasor(20.0, [0.0, 0.0, 1.0])[None]
+    h = 1e-3
+    spin_torque = [
+        exact.sphere_wrench_from_phasors(
+            start, source, phasor, 0.02, 5.8e7, angular_velocity=[0.0, 0.0, s]
+        )[5]
+        for s in (h, -h)
+    ]
+    spin_damping = (spin_torque[0] - spin_torque[1]) / (2 * h)
+    assert spin_damping < 0.0  # it brakes
+    np.testing.assert_allclose(
+        lin.A[5, 5], (-PAPER_DRAG.linear_rotational + spin_damping) / diagonal[5], rtol=1e-3
+    )
     # Eq. 1: every magnitude is proportional to m^2, so d(accel)/dm = 2 accel / m.
     assert np.linalg.norm(lin.f0[3:6]) > 0.0
     np.testing.assert_allclose(lin.B[3:6, 0], 2.0 * lin.f0[3:6] / 20.0, rtol=1e-6)
