@@ -36,6 +36,8 @@ SCRIPTS = (
     ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
     ("faults", True, []),
     ("detumble", True, []),
+    ("detumble_fast", True, []),
+    ("near_field", True, []),
     # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
     # rendered from the JSON the scripts above just wrote.
     ("results_against_paper", False, []),

@@ -126,7 +126,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     spec = ModelSpec(
         density=est.density,
         frequency_hz=src.frequency_hz,
-        coefficients=ctl.coefficients,
+        # "exact" has no identification model (scenario_checks: the estimator is then off)
+        coefficients="experiment" if ctl.coefficients == "exact" else ctl.coefficients,
         added_mass_diagonal=added_mass,
         drag=tank_drag,
         weights=scenario_build.identification_weights(scenario),

@@ -281,6 +281,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
                 failed_sources=~scenario_build.active_sources(scenario),
             ),
         )
+    if eddy.HasInputPort("body_spatial_velocities"):
         builder.Connect(
             plant.get_body_spatial_velocities_output_port(),
             eddy.GetInputPort("body_spatial_velocities"),

@@ -421,9 +421,14 @@ class SourcesConfig:
     watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
     failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
     controller_knows_failures: bool = True  # the controller's `active` mask excludes them
+    # Each source's housing: a sphere of this radius around its dipole centre that the object must
+    # not touch (0: only that no source lies inside the object).  Closer than 1.5 r (the near
+    # field, the paper's §6) only the exact world is valid; the Table 1 truths refuse it.
+    housing_radius: float = 0.0
 
     def check(self, where: str) -> None:
         self.layout.check(f"{where}.layout")
+        _in_range(f"{where}.housing_radius", self.housing_radius, 0.0, 10.0)
         _in_range(f"{where}.max_dipole", self.max_dipole, 0.0, 1e4)
         _in_range(f"{where}.frequency_hz", self.frequency_hz, 0.1, 1000.0)
         _positive(f"{where}.watchdog_timeout_s", self.watchdog_timeout_s)
@@ -586,7 +591,8 @@ class SensingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact")
+    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact"),
+    # or exact: Eqs. 2-16 with the exact sphere's magnitudes (the near field; estimator off)
     coefficients: str = "experiment"
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
@@ -617,7 +623,7 @@ class ControllerConfig:
         _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
         _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
-        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS))
+        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS) | {"exact"})
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
         _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
         for name in (

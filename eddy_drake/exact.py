@@ -908,6 +908,32 @@ def sphere_wrench(
     return out.reshape(leading + (6,))
 
 
+def canonical_magnitudes_per_dipole_squared(
+    distance, radius, conductivity, frequency_hz=15.0, *, tolerance: float = DEFAULT_TOLERANCE
+) -> np.ndarray:
+    """The exact sphere's values of Eq. 1's five magnitudes for m = 1 A m^2, (..., 5).
+
+    In ``wrench_model.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
+    f_phi(90), tau_theta(90) (axis perpendicular to rho), read off the exact wrench as Eqs. 2-16
+    define them.  Eqs. 2-16 with these magnitudes are exact at theta = 0 and 90 degrees; in
+    between the exact wrench has terms Eqs. 2-16 lack (notes: motion_nearfield.md).
+    Preconditions (not checked): positive, finite inputs, distance > radius.
+    """
+    distance = np.asarray(distance, dtype=float)
+    along = np.zeros(distance.shape + (3,))
+    along[..., 2] = distance
+    e3 = np.array([0.0, 0.0, 1.0])
+    e1 = np.array([1.0, 0.0, 0.0])
+    w0 = sphere_wrench(
+        along, e3, 1.0, radius, conductivity, frequency_hz=frequency_hz, tolerance=tolerance
+    )
+    w90 = sphere_wrench(
+        along, e1, 1.0, radius, conductivity, frequency_hz=frequency_hz, tolerance=tolerance
+    )
+    # axis e1 _|_ rho_hat = e3: force f90 rho_hat + fphi (e1 x e3 = -e2), torque -ttheta e1
+    return np.stack([w0[..., 2], w0[..., 5], w90[..., 2], -w90[..., 1], -w90[..., 3]], axis=-1)
+
+
 def _phasor_inputs(
     sphere_position, source_positions, radius, conductivity, frequency_hz, angular_velocity=None
 ):

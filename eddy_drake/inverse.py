@@ -273,7 +273,9 @@ class InverseModel:
             axis is rho_hat, -rho_hat or any axis in the plane orthogonal to rho).
         max_dipole: m_max, A m^2 (> 0).
         frequency_hz: dipole rotation frequency (Eq. 1), Hz (> 0).
-        coefficients: the Table 1 set, "experiment" or "fea" (or a ``CanonicalCoefficients``).
+        coefficients: the Table 1 set, "experiment" or "fea" (or a ``CanonicalCoefficients``),
+            or "exact": Eqs. 2-16 with the exact sphere's five magnitudes at each distance
+            (``exact.canonical_magnitudes_per_dipole_squared``; valid in the near field).
         active: optional (n,) boolean mask of usable sources (a failed source is excluded).
         planar: the 3-DOF tank: the object floats on the plane z = 0 (the water surface; its z is
             taken as 0) and only fx, fy and tau_z are weighed.
@@ -341,7 +343,8 @@ class InverseModel:
         set_field(self, "max_dipole", max_dipole)
         set_field(self, "frequency_hz", frequency_hz)
         # Derived once here, used on every solve.
-        set_field(self, "_table", coefficient_set(self.coefficients))
+        exact_magnitudes = isinstance(self.coefficients, str) and self.coefficients == "exact"
+        set_field(self, "_table", None if exact_magnitudes else coefficient_set(self.coefficients))
         set_field(self, "_sources", sources)
         set_field(self, "_usable_positions", np.ascontiguousarray(positions[sources]))
         set_field(self, "_weights_sqrt", np.sqrt(weights))
@@ -592,9 +595,16 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
         if mass_matrix is None:
             raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
         transform = _mass_transform(weights_sqrt, mass_matrix)
-    magnitudes = canonical_magnitudes_per_dipole_squared(
-        distance, radius, conductivity, model.frequency_hz, model._table
-    )
+    if model._table is None:  # "exact": the sphere's multipole solution
+        from eddy_drake import exact
+
+        magnitudes = exact.canonical_magnitudes_per_dipole_squared(
+            distance, radius, conductivity, model.frequency_hz
+        )
+    else:
+        magnitudes = canonical_magnitudes_per_dipole_squared(
+            distance, radius, conductivity, model.frequency_hz, model._table
+        )
     return (
         rho / distance[:, None],
         np.ascontiguousarray(magnitudes),

@@ -186,7 +186,9 @@ class ObjectWrenchModel:
             )
         return total
 
-    def phasor_wrench(self, body_position, body_rotation, phasors, frequency_hz) -> np.ndarray:
+    def phasor_wrench(
+        self, body_position, body_rotation, phasors, frequency_hz, angular_velocity=None
+    ) -> np.ndarray:
         """[f (3), tau (3)] on the body, about its origin, world frame, from every source at once.
 
         Args:
@@ -194,6 +196,8 @@ class ObjectWrenchModel:
             body_rotation: (3, 3) world_R_body.
             phasors: (n, 3) complex dipole phasors, A m^2, world frame (zero: source off).
             frequency_hz: the common frequency, Hz.
+            angular_velocity: (3,) the body's angular velocity, rad/s (used when
+                ``motion_induced``, as in ``wrench``).
 
         Raises:
             ValueError: for a truth model whose fields do not superpose (Table 1 sets).
@@ -231,6 +235,7 @@ class ObjectWrenchModel:
                     self.radii[k],
                     self.conductivities[k],
                     frequency_hz=frequency_hz,
+                    angular_velocity=angular_velocity if self.motion_induced else None,
                 )
             else:
                 matrices = superposition.DipoleOrderModel(

@@ -14,8 +14,11 @@ from ``config.validate`` (``check_scenario`` after the range checks).  Every fai
   (unless ``controller_knows_failures: false``: the deliberate zero-field baseline of
   ``analysis/detumble.py``, where the controller commands sources that give no field);
 * the object fits: in the tank, its bounding circle (spheres' offsets + radii) plus nothing else is
-  inside the tank walls; it never encloses a field source, at its initial pose or anywhere along
-  the reference (the dipole model has no meaning for a source inside the conductor).
+  inside the tank walls; it never encloses a field source, nor touches a source's housing
+  (``sources.housing_radius``), at its initial pose or anywhere along the reference (the dipole
+  model has no meaning for a source inside the conductor); closer than 1.5 r to a source (the near
+  field, the paper's §3 and §6) only the exact world is valid: the other truth models refuse it;
+* ``controller.coefficients: exact`` has no identification model: the estimator must be off.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from eddy_drake.rotations import rotate
 # Reference poses sampled for the enclosure check (the tasks' paths are straight segments and
 # smooth turns between a few waypoints; 400 samples resolve them to well under a sphere radius).
 _REFERENCE_SAMPLES = 400
+#: rho / r below which the Table 1 fits (and the dipole-order model) are not valid (the paper, §3).
+NEAR_FIELD = 1.5
 
 
 def _error(message: str):
@@ -193,13 +198,39 @@ def check_geometry(scenario) -> None:
     # (poses, spheres, 3) centres, then (poses, spheres, sources) gaps between surface and source.
     centres = poses[:, None, :3] + rotate(poses[:, None, 3:7], offsets[None, :, :])
     gaps = np.linalg.norm(centres[:, :, None, :] - positions[None, None], axis=3)
+    centre_distances = gaps.copy()
     gaps -= radii[None, :, None]
+    housing = float(scenario.sources.housing_radius)
+    if housing > 0.0 and np.min(gaps) <= housing:
+        at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
+        raise _error(
+            f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) touches the housing of "
+            f"source {source} (sources.housing_radius = {housing:.3g} m; surface gap "
+            f"{gaps[at, sphere, source]:.3g} m) with the object at "
+            f"{np.round(poses[at, :3], 4).tolist()}"
+        )
     if np.min(gaps) <= 0.0:
         at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
         raise _error(
             f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) encloses field "
             f"source {source} at {np.round(positions[source], 4).tolist()} with the object at "
             f"{np.round(poses[at, :3], 4).tolist()} (sources.positions / object size)"
+        )
+    ratios = centre_distances / radii[None, :, None]
+    if scenario.object.truth_model != "exact" and np.min(ratios) < NEAR_FIELD:
+        at, sphere, source = np.unravel_index(np.argmin(ratios), ratios.shape)
+        raise _error(
+            f"object.truth_model: {scenario.object.truth_model!r} is not valid closer than "
+            f"{NEAR_FIELD} r to a source (the near field; sphere {sphere} comes to "
+            f"{ratios[at, sphere, source]:.3g} r of source {source}); use truth_model: exact"
+        )
+
+
+def check_controller(scenario) -> None:
+    if scenario.controller.coefficients == "exact" and scenario.estimator.enabled:
+        raise _error(
+            "controller.coefficients: 'exact' has no identification model (the estimator fits "
+            "Eq. 1's Table 1 form); set estimator.enabled: false or use 'fea' / 'experiment'"
         )
 
 
@@ -209,3 +240,4 @@ def check_scenario(scenario) -> None:
     check_times(scenario)
     check_sources(scenario)
     check_geometry(scenario)
+    check_controller(scenario)

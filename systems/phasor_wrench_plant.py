@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
 
 from eddy_drake import layouts
 from eddy_drake import superposition as sp
@@ -37,6 +38,8 @@ class PhasorWrenchPlant(SpatialForceSource):
         dipole_phasors (6 n): per source [Re M (3), Im M (3)], A m^2 (the phasor driver's output).
         dipole_commands (5 n, only with ``rotating_input``): per source [m A m^2, omega_hat (3),
             frequency Hz].
+        body_spatial_velocities (only for an ``ObjectWrenchModel`` with ``motion_induced``):
+            abstract list of SpatialVelocity; the spin enters the exact spheres' response.
     Output ports:
         spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
             at the body origin).
@@ -82,6 +85,12 @@ class PhasorWrenchPlant(SpatialForceSource):
         )
         self._phasors = self.DeclareVectorInputPort("dipole_phasors", layouts.PHASOR_WIDTH * count)
         tickets = {self._poses.ticket(), self._phasors.ticket()}
+        self._velocities = None
+        if self._object and model.motion_induced:
+            self._velocities = self.DeclareAbstractInputPort(
+                "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+            )
+            tickets.add(self._velocities.ticket())
         self._commands = None
         if rotating_input:
             self._commands = self.DeclareVectorInputPort(
@@ -90,12 +99,12 @@ class PhasorWrenchPlant(SpatialForceSource):
             tickets.add(self._commands.ticket())
         self._declare_spatial_forces_output(self._phasor_wrench, tickets)
 
-    def _superposed_wrench(self, pose, phasors, frequency_hz):
+    def _superposed_wrench(self, pose, phasors, frequency_hz, spin=None):
         if not np.any(phasors):
             return np.zeros(6)
         if self._object:
             return self._model.phasor_wrench(
-                pose.translation(), pose.rotation().matrix(), phasors, frequency_hz
+                pose.translation(), pose.rotation().matrix(), phasors, frequency_hz, spin
             )
         matrices = self._model.wrench_matrices(pose.translation())
         return sp.quadratic_wrench(matrices, sp.stack(phasors))
@@ -116,9 +125,12 @@ class PhasorWrenchPlant(SpatialForceSource):
                     group = others.setdefault(float(frequency), np.zeros_like(phasors))
                     group[k] = rotating
         phasors = phasors * self._working
-        wrench = self._superposed_wrench(pose, phasors, self._frequency)
+        spin = None
+        if self._velocities is not None:
+            spin = self._velocities.Eval(context)[int(self._body_index)].rotational()
+        wrench = self._superposed_wrench(pose, phasors, self._frequency, spin)
         for frequency, group in others.items():
-            wrench = wrench + self._superposed_wrench(pose, group * self._working, frequency)
+            wrench = wrench + self._superposed_wrench(pose, group * self._working, frequency, spin)
         if self._planar:
             wrench[2:5] = 0.0
         return wrench

@@ -329,3 +329,52 @@ def test_object_wrench_model_feeds_the_spin_only_when_asked():
     assert np.abs(w_spin - w_rest).max() > 1e-3 * np.abs(w_rest).max()
     # the quasistatic truths have no spin response
     assert not ObjectWrenchModel(sphere, sources, "fea", motion_induced=True).motion_induced
+
+
+def test_phasor_plant_feeds_the_body_spin_to_the_exact_spheres():
+    from pydrake.common.value import AbstractValue
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.tree import BodyIndex
+
+    from eddy_drake import layouts
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.objects import single_sphere
+    from systems.phasor_wrench_plant import PhasorWrenchPlant
+
+    sources, phasors = _near_sources()
+    spin = np.array([1.0, -2.0, 4.0])
+    position = np.array([0.004, -0.002, 0.001])
+    model = ObjectWrenchModel(single_sphere("copper", 0.02), sources, "exact", motion_induced=True)
+    plant = PhasorWrenchPlant(BodyIndex(1), model, frequency_hz=15.0)
+    context = plant.CreateDefaultContext()
+    plant.GetInputPort("body_poses").FixValue(
+        context, AbstractValue.Make([RigidTransform(), RigidTransform(position)])
+    )
+    plant.GetInputPort("body_spatial_velocities").FixValue(
+        context, AbstractValue.Make([SpatialVelocity(), SpatialVelocity(spin, np.zeros(3))])
+    )
+    plant.GetInputPort("dipole_phasors").FixValue(context, layouts.pack_phasors(phasors))
+    (force,) = plant.GetOutputPort("spatial_forces").Eval(context)
+    ours = np.concatenate([force.F_Bq_W.translational(), force.F_Bq_W.rotational()])
+    expected = exact.sphere_wrench_from_phasors(
+        position, sources, phasors, RADIUS, COPPER, angular_velocity=spin
+    )
+    np.testing.assert_allclose(ours, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+    at_rest = ObjectWrenchModel(single_sphere("copper", 0.02), sources, "exact")
+    assert not PhasorWrenchPlant(BodyIndex(1), at_rest, frequency_hz=15.0).HasInputPort(
+        "body_spatial_velocities"
+    )
+
+
+def test_detumble_fast_helpers_against_closed_forms():
+    from analysis import detumble_fast
+
+    times = np.linspace(0.0, 10.0, 41)
+    decay = 3.0 * np.exp(-0.5 * times)
+    assert detumble_fast.crossing_time(times, decay) == pytest.approx(np.log(10) / 0.5, rel=1e-12)
+    ratios = detumble_fast.braking_torque_ratios([0.0, 2.0, 5.0])
+    assert ratios["exact_spinning_over_at_rest"][0] == pytest.approx(1.0, rel=1e-8)
+    # the field turning against the spin is seen at w + Omega: more braking (Im chi rises here)
+    assert 1.0 < ratios["exact_spinning_over_at_rest"][1] < ratios["exact_spinning_over_at_rest"][2]
+    assert ratios["perpendicular_field_braking_over_counter_rotating_at_rest"][2] > 0.0
