@@ -38,6 +38,8 @@ SCRIPTS = (
     ("detumble", True, []),
     ("detumble_fast", True, []),
     ("near_field", True, []),
+    ("superposition_closed_loop", True, []),
+    ("authority_supply", False, []),
     # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
     # rendered from the JSON the scripts above just wrote.
     ("results_against_paper", False, []),

@@ -121,6 +121,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             orientation_mode=ctl.orientation_mode,
             motion_induced=ctl.motion_induced,
             actuation=ctl.actuation,
+            superposition_model=ctl.superposition_model,
         ),
     )
     spec = ModelSpec(
