@@ -36,6 +36,8 @@ SCRIPTS = (
     ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
     ("faults", True, []),
     ("detumble", True, []),
+    # Issue 13's sensitivity studies (reads the faults.json written just above).
+    ("reexam_objects", True, []),
     ("detumble_fast", True, []),
     ("near_field", True, []),
     ("superposition_closed_loop", True, []),

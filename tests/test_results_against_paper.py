@@ -134,3 +134,40 @@ def test_reproduce_renders_the_table_last(tmp_path):
     assert reproduce.main(["--only", "results_against_paper", "--out", str(tmp_path)]) == 0
     text = (tmp_path / "results_against_paper.md").read_text()
     assert "detumbling" in text and "| 5.2" not in text
+
+
+def test_fig6_reads_the_exact_world_run_with_the_most_poses(tmp_path):
+    """A partial exact-world run outranks a complete fea one; the row says how many poses."""
+    fea = json.loads((rap.RESULTS / "fig6_model_comparison.json").read_text())
+    (tmp_path / "fig6_model_comparison.json").write_text(json.dumps(fea))
+    partial = dict(fea, partial=True, complete_poses=37)
+    partial["settings"] = {"truth_model": "exact", "controller_coefficients": "experiment"}
+    (tmp_path / "fig6_1000_exact.json").write_text(json.dumps(partial))
+    row = next(
+        r
+        for r in rap.collect(tmp_path, modules=["analysis.findings_objects"])
+        if "Fig. 6" in r["section"]
+    )
+    assert row["ours"].startswith("37 poses (partial run), exact world, controller on experiment")
+    assert row["sources"][:2] == [
+        "analysis/results/fig6_1000_exact.json",
+        "analysis/results/fig6_model_comparison.json",
+    ]
+
+
+def test_a_module_failing_on_another_runs_json_is_named_not_fatal(tmp_path, monkeypatch):
+    def broken(results_dir):
+        raise KeyError("summary")
+
+    module = types.ModuleType("fake_broken")
+    module.findings = broken
+    monkeypatch.setitem(sys.modules, "fake_broken", module)
+    monkeypatch.setattr(
+        rap, "finding_modules", lambda: ["fake_broken", "analysis.findings_objects"]
+    )
+    shutil.copy(rap.RESULTS / "detumble.json", tmp_path / "detumble.json")
+    assert rap.main(["--out", str(tmp_path)]) == 0
+    text = (tmp_path / "results_against_paper.md").read_text()
+    assert "`fake_broken`: KeyError" in text and "detumbling" in text
+    with pytest.raises(KeyError):  # on the committed JSON (README) a failing module is an error
+        rap.collect(modules=["fake_broken"])
