@@ -48,7 +48,6 @@ from eddy_drake.validation import as_finite_array
 DEFAULT_MIN_SEPARATION = 0.08
 #: Path samples along the arc length (the waypoints are added to them).
 DEFAULT_PATH_POINTS = 40
-#: Directions of the 6-DOF force set: the 26 of the cube (faces, edges, corners), symmetric.
 ACTUATIONS = ("one_at_a_time", "superposition")
 MODEL_CHOICES = ("world", "controller")
 _TAUS = (0.1, 0.02)
@@ -646,7 +645,15 @@ def problem_from_scenario(
     mat = material(shape.material)
     radius = float(shape.radius)
     clearance = 1.5 * radius  # the paper's far-field limit: rho > 1.5 r
-    if scenario_build.is_planar(scenario):
+    planar = scenario_build.is_planar(scenario)
+    if planar and radii is not None:
+        raise PlacementError(
+            "--radii: a 6-DOF shell; the tank's mount is a plane (--margin, --depth)"
+        )
+    if not planar and (margin != 0.0 or depth is not None):
+        flag = "--depth" if depth is not None else "--margin"
+        raise PlacementError(f"{flag}: the tank's plane; the 6-DOF mount is a shell (--radii)")
+    if planar:
         tank = scenario.tank
         if not np.isfinite(margin):
             raise PlacementError(f"--margin: must be a finite number of metres (got {margin})")
