@@ -422,6 +422,83 @@ def _rotating_wrenches_table(sources, axes, strengths, chi_table, radii, toleran
     return worst
 
 
+@numba.njit(cache=True)
+def _object_wrench_from_source(
+    position, rotation, offsets, radii, source, axis, strength, chi_table, tolerance, out
+):
+    """The world's hot path fused: the wrench [f, tau] about the body origin (world frame) on
+    spheres at ``offsets`` (s, 3, body frame) of a body at (position, rotation) from one rotating
+    source at ``source`` (axis (3,), normalised here), into out (6,) (overwritten).
+
+    The same steps as ``ObjectWrenchModel.wrench`` with ``RotatingSourceEvaluator.wrenches`` (the
+    floor at 1.01 r, the Eq. 8 basis, the block of ``_pair_block``), without numpy's per-call
+    overhead on 3-vectors.  Returns -1 if some series needs more degrees than the table holds.
+    """
+    block = np.empty((6, 3, 3), dtype=np.complex128)
+    d2 = np.empty((3, 3), dtype=np.complex128)
+    d3 = np.empty((3, 3, 3), dtype=np.complex128)
+    moment = np.empty(3, dtype=np.complex128)
+    relative = np.empty(3)
+    lever = np.empty(3)
+    sphere = np.empty(6)
+    max_degree = chi_table.shape[1] - 1
+    norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    x, y, z = axis[0] / norm, axis[1] / norm, axis[2] / norm
+    ax, ay, az = abs(x), abs(y), abs(z)
+    if ax <= ay and ax <= az:
+        ux, uy, uz = 0.0, -z, y
+    elif ay <= az:
+        ux, uy, uz = z, 0.0, -x
+    else:
+        ux, uy, uz = -y, x, 0.0
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / norm, uy / norm, uz / norm
+    vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
+    moment[0] = ux - 1.0j * vx
+    moment[1] = uy - 1.0j * vy
+    moment[2] = uz - 1.0j * vz
+    m2 = strength * strength
+    for k in range(6):
+        out[k] = 0.0
+    worst = 0
+    for n in range(offsets.shape[0]):
+        for a in range(3):
+            lever[a] = (
+                rotation[a, 0] * offsets[n, 0]
+                + rotation[a, 1] * offsets[n, 1]
+                + rotation[a, 2] * offsets[n, 2]
+            )
+            relative[a] = position[a] + lever[a] - source[a]  # rho: source -> sphere
+        distance = math.sqrt(
+            relative[0] * relative[0] + relative[1] * relative[1] + relative[2] * relative[2]
+        )
+        floor = 1.01 * radii[n]  # inside a sphere there is no solution (the source's walls)
+        scale = floor / distance if distance < floor else 1.0
+        for a in range(3):
+            relative[a] = -(relative[a] * scale)  # the source seen from the sphere's centre
+        if (
+            _pair_block(
+                relative, relative, radii[n], chi_table[n], max_degree, tolerance, block, d2, d3
+            )
+            < 0
+        ):
+            worst = -1
+        for k in range(6):
+            acc = 0.0j
+            for f in range(3):
+                row = 0.0j
+                for cc in range(3):
+                    row += block[k, f, cc] * moment[cc]
+                acc += moment[f].conjugate() * row
+            sphere[k] = m2 * acc.real
+        for k in range(3):
+            out[k] += sphere[k]
+        out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
+        out[4] += sphere[4] + (lever[2] * sphere[0] - lever[0] * sphere[2])
+        out[5] += sphere[5] + (lever[0] * sphere[1] - lever[1] * sphere[0])
+    return worst
+
+
 class RotatingSourceEvaluator:
     """Fast repeated evaluation for fixed spheres (the simulated world's hot path, no validation).
 
@@ -446,6 +523,27 @@ class RotatingSourceEvaluator:
                 _response_factors_into(complex(wavenumber_radius(a, sigma, frequency_hz)), table[n])
             self._tables[frequency_hz] = table
         return table
+
+    def object_wrench(
+        self, position, rotation, offsets, source, axis, dipole_strength, frequency_hz, out
+    ) -> bool:
+        """The fused ``_object_wrench_from_source`` into out (6,); False (out undefined) when the
+        table is too short for this distance (then use ``wrenches``, which grows it)."""
+        return (
+            _object_wrench_from_source(
+                position,
+                rotation,
+                offsets,
+                self.radii,
+                source,
+                axis,
+                float(dipole_strength),
+                self._table(float(frequency_hz)),
+                self.tolerance,
+                out,
+            )
+            == 0
+        )
 
     def wrenches(self, rho, omega_hat, dipole_strength, frequency_hz) -> np.ndarray:
         """(s, 6) wrench on each sphere from one rotating source; rho (s, 3) source -> sphere.

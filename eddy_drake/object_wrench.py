@@ -131,6 +131,10 @@ class ObjectWrenchModel:
             return total
         if self._fem is not None:
             return self._fem_wrench(body_position, body_rotation, commands, active)
+        if self._exact is not None:
+            fused = self._exact_wrench(body_position, body_rotation, commands, active)
+            if fused is not None:
+                return fused
         lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
         centres = np.asarray(body_position) + lever
         for source in active:
@@ -166,6 +170,30 @@ class ObjectWrenchModel:
             total[3:] += per_sphere[:, 3:].sum(axis=0) + wrench_model.cross(lever, force).sum(
                 axis=0
             )
+        return total
+
+    def _exact_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray | None:
+        """The exact world's fused path (``exact.RotatingSourceEvaluator.object_wrench``), or None
+        when a source is so close that the series needs a longer table (the general loop below
+        grows it)."""
+        position = np.ascontiguousarray(body_position, dtype=float)
+        rotation = np.ascontiguousarray(body_rotation, dtype=float)
+        total = np.zeros(6)
+        part = np.empty(6)
+        for source in active:
+            row = commands[source]
+            if not self._exact.object_wrench(
+                position,
+                rotation,
+                self.offsets,
+                self.source_positions[source],
+                row[1:4],
+                row[0],
+                row[4],
+                part,
+            ):
+                return None
+            total += part
         return total
 
     def _fem_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray:

@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.interpolate import splprep, splrep
 
@@ -383,6 +384,79 @@ def _exp_times(rotation_vector, quaternion) -> tuple[float, float, float, float]
     return p0 * scale, p1 * scale, p2 * scale, p3 * scale
 
 
+@numba.njit(cache=True)
+def _gated_samples(window, window_duration, gate, planar):
+    """``window_samples`` then ``position_outliers`` (gate <= 0: none) in one pass, for the hot
+    path: (times (n,), positions (n, 3), quaternions (n, 4), unwrapped yaws (n,), planar only).
+
+    The same arithmetic as the numpy functions (the median of 5 is the middle of the sorted 5;
+    the norm sqrt of the sum of squares in index order); tests/test_tracking.py compares them.
+    """
+    rows = window.shape[0]
+    newest = -np.inf
+    for i in range(rows):
+        if window[i, 1] > 0.5:
+            newest = window[i, 0]
+    selected = np.empty(rows, dtype=np.int64)
+    count = 0
+    if newest > -np.inf:
+        for i in range(rows):
+            if window[i, 1] > 0.5 and window[i, 0] >= newest - window_duration:
+                selected[count] = i
+                count += 1
+    keep = np.ones(count, dtype=np.bool_)
+    if gate > 0.0 and count >= 3:
+        width = min(5, count if count % 2 else count - 1)
+        neighbourhood = np.empty(width)
+        for i in range(count):
+            start = min(max(i - width // 2, 0), count - width)
+            squared = 0.0
+            for a in range(3):
+                for j in range(width):  # insertion sort: at most 5 values
+                    value = window[selected[start + j], 2 + a]
+                    slot = j
+                    while slot > 0 and neighbourhood[slot - 1] > value:
+                        neighbourhood[slot] = neighbourhood[slot - 1]
+                        slot -= 1
+                    neighbourhood[slot] = value
+                delta = window[selected[i], 2 + a] - neighbourhood[width // 2]
+                squared += delta * delta
+            keep[i] = not math.sqrt(squared) > gate
+    kept = 0
+    for i in range(count):
+        if keep[i]:
+            kept += 1
+    times = np.empty(kept)
+    positions = np.empty((kept, 3))
+    quaternions = np.empty((kept, 4))
+    k = 0
+    for i in range(count):
+        if keep[i]:
+            row = selected[i]
+            times[k] = window[row, 0]
+            for a in range(3):
+                positions[k, a] = window[row, 2 + a]
+            for a in range(4):
+                quaternions[k, a] = window[row, 5 + a]
+            k += 1
+    yaws = np.empty(kept if planar else 0)
+    if planar and kept > 0:
+        previous = 0.0
+        total = 0.0
+        for k in range(kept):
+            w, x, y, z = quaternions[k, 0], quaternions[k, 1], quaternions[k, 2], quaternions[k, 3]
+            angle = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            if k == 0:
+                yaws[0] = angle
+            else:  # as _unwrap: cumulative wrapped steps, added to the first angle
+                step = angle - previous
+                step -= _TWO_PI * np.floor(step * (1.0 / _TWO_PI) + 0.5)
+                total += step
+                yaws[k] = total + yaws[0]
+            previous = angle
+    return times, positions, quaternions, yaws
+
+
 def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSettings):
     """Pose and velocity of the tracked body at ``query_time`` from the samples in ``window``.
 
@@ -390,16 +464,19 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
         (pose7 [x, y, z, qw, qx, qy, qz] with qw >= 0, velocity6 [v world, omega world]), or None
         when the window has no valid sample.
     """
-    times, positions, quaternions = window_samples(window, settings.window_duration)
-    if settings.outlier_gate_m is not None and len(times) >= 3:
-        keep = ~position_outliers(positions, settings.outlier_gate_m)
-        times, positions, quaternions = times[keep], positions[keep], quaternions[keep]
+    planar = settings.mode == "planar"
+    gate = settings.outlier_gate_m
+    times, positions, quaternions, yaw = _gated_samples(
+        np.ascontiguousarray(window, dtype=float),
+        float(settings.window_duration),
+        -1.0 if gate is None else float(gate),
+        planar,
+    )
     if len(times) == 0:
         return None
     tau = times - times[-1]
     lead = min(max(float(query_time) - float(times[-1]), 0.0), settings.max_extrapolation)
-    if settings.mode == "planar":
-        yaw = _unwrap(_yaws(quaternions))
+    if planar:
         values = np.column_stack([positions[:, :2], yaw - yaw[-1]])
         noise = np.array([settings.position_noise_std] * 2 + [settings.angle_noise_std])
         value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)

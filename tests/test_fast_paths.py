@@ -67,3 +67,50 @@ def test_orientation_error_of_one_pair_matches_the_batch_formula():
     batch = rotations.orientation_error(q1, q2)  # the vectorised path
     one = np.array([rotations.orientation_error(a, b) for a, b in zip(q1, q2, strict=True)])
     np.testing.assert_allclose(one, batch, rtol=1e-12, atol=1e-15)
+
+
+def _rotation(rotation_vector):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(rotation_vector).as_matrix()
+
+
+def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
+    """ObjectWrenchModel's fused exact path against exact.sphere_wrench summed over the spheres,
+    torques about the body origin including the lever arms (r x f), several active sources."""
+    from eddy_drake import exact
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.objects import cuboid_of_spheres, single_sphere
+
+    rng = np.random.default_rng(11)
+    layout = equidistant_layout(4, 0.1)
+    for body in (single_sphere("copper", 0.02), cuboid_of_spheres("aluminum", (0.03, 0.02, 0.02))):
+        model = ObjectWrenchModel(body, layout.positions, "exact")
+        for _ in range(20):
+            position = rng.uniform(-0.02, 0.02, 3)
+            rotation = _rotation(rng.normal(size=3))
+            commands = np.zeros((layout.count, layouts.DIPOLE_COMMAND_WIDTH))
+            for source in rng.choice(layout.count, size=2, replace=False):
+                commands[source] = [rng.uniform(1, 60), *rng.normal(size=3), 15.0]
+            expected = np.zeros(6)
+            for sphere in body.spheres:
+                lever = rotation @ np.asarray(sphere.offset)
+                for m, ox, oy, oz, frequency in commands[commands[:, 0] > 0]:
+                    rho = (
+                        position
+                        + lever
+                        - layout.positions[np.flatnonzero((commands[:, 0] == m))[0]]
+                    )
+                    w = exact.sphere_wrench(
+                        rho,
+                        [ox, oy, oz],
+                        m,
+                        sphere.radius,
+                        sphere.conductivity,
+                        frequency_hz=frequency,
+                    )
+                    expected[:3] += w[:3]
+                    expected[3:] += w[3:] + np.cross(lever, w[:3])
+            got = model.wrench(position, rotation, commands.reshape(-1))
+            scale = np.abs(expected).max()
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * scale)

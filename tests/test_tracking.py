@@ -327,3 +327,38 @@ def test_settings_validation_names_the_field():
         TrackerSettings(position_noise_std=0.0)
     with pytest.raises(ValueError, match="capacity"):
         TrackerSettings(capacity=1)
+
+
+def test_fused_sample_gate_matches_the_numpy_functions():
+    """``_gated_samples`` (the hot path) = window_samples + position_outliers + _unwrap(_yaws)."""
+    from eddy_drake import tracking
+
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        capacity = int(rng.integers(2, 40))
+        window = tracking.empty_window(capacity)
+        filled = int(rng.integers(0, capacity + 1))
+        t = np.cumsum(rng.uniform(0.05, 0.2, filled))
+        for k in range(filled):
+            row = window[capacity - filled + k]
+            row[0], row[1] = t[k], 1.0 if rng.uniform() > 0.15 else 0.0
+            row[2:5] = rng.normal(scale=0.01, size=3)
+            if rng.uniform() < 0.1:  # a wild sample the gate must drop
+                row[2:5] += rng.normal(scale=1.0, size=3)
+            yaw = rng.uniform(-np.pi, np.pi) if trial % 2 else 0.3 * k  # wraps past pi
+            row[5:9] = [np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+        duration = float(rng.uniform(0.2, 5.0))
+        times, positions, quaternions = tracking.window_samples(window, duration)
+        if len(times) >= 3:
+            keep = ~tracking.position_outliers(positions, 0.02)
+            times, positions, quaternions = times[keep], positions[keep], quaternions[keep]
+        got = tracking._gated_samples(window, duration, 0.02, True)
+        np.testing.assert_array_equal(got[0], times)
+        np.testing.assert_array_equal(got[1], positions)
+        np.testing.assert_array_equal(got[2], quaternions)
+        if len(times):
+            np.testing.assert_allclose(
+                got[3], tracking._unwrap(tracking._yaws(quaternions)), rtol=0, atol=1e-12
+            )
+        ungated = tracking._gated_samples(window, duration, -1.0, False)
+        np.testing.assert_array_equal(ungated[0], tracking.window_samples(window, duration)[0])
