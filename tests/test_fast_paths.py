@@ -99,7 +99,7 @@ def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
                     rho = (
                         position
                         + lever
-                        - layout.positions[np.flatnonzero((commands[:, 0] == m))[0]]
+                        - layout.positions[np.flatnonzero(commands[:, 0] == m)[0]]
                     )
                     w = exact.sphere_wrench(
                         rho,
