@@ -95,12 +95,9 @@ def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
             expected = np.zeros(6)
             for sphere in body.spheres:
                 lever = rotation @ np.asarray(sphere.offset)
-                for m, ox, oy, oz, frequency in commands[commands[:, 0] > 0]:
-                    rho = (
-                        position
-                        + lever
-                        - layout.positions[np.flatnonzero(commands[:, 0] == m)[0]]
-                    )
+                for source in np.flatnonzero(commands[:, 0] > 0):
+                    m, ox, oy, oz, frequency = commands[source]
+                    rho = position + lever - layout.positions[source]
                     w = exact.sphere_wrench(
                         rho,
                         [ox, oy, oz],
