@@ -131,7 +131,9 @@ class ObjectWrenchModel:
             return total
         if self._fem is not None:
             return self._fem_wrench(body_position, body_rotation, commands, active)
-        if self._exact is not None:
+        # The fused path covers the quasistatic exact spheres; a truth with more inputs than the
+        # pose (e.g. a spinning sphere's motion-induced response) takes the general loop below.
+        if self._exact is not None and not getattr(self, "motion_induced", False):
             fused = self._exact_wrench(body_position, body_rotation, commands, active)
             if fused is not None:
                 return fused
