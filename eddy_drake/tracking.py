@@ -156,6 +156,34 @@ def newest_time(window: np.ndarray) -> float:
     return float(last[layouts.MEASUREMENT_TIME])
 
 
+def accepted_row(window: np.ndarray, measurement) -> np.ndarray | None:
+    """The row ``append_measurement`` would add (valid, finite, newer than the newest sample, its
+    quaternion normalised), or None when it would reject the measurement."""
+    measurement = np.asarray(measurement, dtype=float).reshape(ROW_SIZE)
+    if measurement[layouts.MEASUREMENT_VALID] <= 0.5 or not np.all(np.isfinite(measurement)):
+        return None
+    if measurement[layouts.MEASUREMENT_TIME] <= newest_time(window) + MIN_SAMPLE_SPACING:
+        return None
+    quaternion = measurement[layouts.MEASUREMENT_QUATERNION]
+    norm = float(np.linalg.norm(quaternion))
+    if norm < 1e-6:
+        return None
+    row = measurement.copy()
+    row[layouts.MEASUREMENT_VALID] = 1.0
+    row[layouts.MEASUREMENT_QUATERNION] = quaternion / norm
+    return row
+
+
+def append_in_place(window: np.ndarray, measurement) -> bool:
+    """``append_measurement`` into ``window`` itself (the oldest row dropped); True if added."""
+    row = accepted_row(window, measurement)
+    if row is None:
+        return False
+    window[:-1] = window[1:]
+    window[-1] = row
+    return True
+
+
 def append_measurement(window: np.ndarray, measurement) -> tuple[np.ndarray, bool]:
     """Adds a pose measurement if it is valid, finite and newer than the newest sample.
 
@@ -167,18 +195,9 @@ def append_measurement(window: np.ndarray, measurement) -> tuple[np.ndarray, boo
         (window, added): a new array with the oldest row dropped and the sample (with a normalised
         quaternion) in the last row, or the same array and False when the sample was rejected.
     """
-    measurement = np.asarray(measurement, dtype=float).reshape(ROW_SIZE)
-    if measurement[layouts.MEASUREMENT_VALID] <= 0.5 or not np.all(np.isfinite(measurement)):
+    row = accepted_row(window, measurement)
+    if row is None:
         return window, False
-    if measurement[layouts.MEASUREMENT_TIME] <= newest_time(window) + MIN_SAMPLE_SPACING:
-        return window, False
-    quaternion = measurement[layouts.MEASUREMENT_QUATERNION]
-    norm = float(np.linalg.norm(quaternion))
-    if norm < 1e-6:
-        return window, False
-    row = measurement.copy()
-    row[layouts.MEASUREMENT_VALID] = 1.0
-    row[layouts.MEASUREMENT_QUATERNION] = quaternion / norm
     updated = np.empty_like(window)
     updated[:-1] = window[1:]
     updated[-1] = row

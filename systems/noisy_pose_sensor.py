@@ -15,34 +15,11 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake.layouts import (
-    MEASUREMENT_POSITION,
-    MEASUREMENT_QUATERNION,
     MEASUREMENT_SIZE,
-    POSITION,
-    QUATERNION,
     STATE_SIZE,
-    PoseMeasurementView,
 )
 
 NOISE_SIZE = 7  # 3 position + 3 rotation-vector standard normals, 1 uniform for the dropout
-
-
-def _perturbed(quaternion, rotation_vector) -> np.ndarray:
-    """exp(rotation_vector) * quaternion, written out: this runs at every sample (scalar math is
-    cheaper than the vectorised rotations module on one quaternion)."""
-    angle = math.sqrt(float(rotation_vector @ rotation_vector))
-    w1 = math.cos(0.5 * angle)
-    scale = 0.5 if angle < 1e-8 else math.sin(0.5 * angle) / angle
-    x1, y1, z1 = scale * rotation_vector
-    w2, x2, y2, z2 = quaternion
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
 
 
 class NoisyPoseSensor(LeafSystem):
@@ -81,23 +58,37 @@ class NoisyPoseSensor(LeafSystem):
         self.DeclareStateOutputPort("measured_pose", state_index)
 
     def _sample(self, context, discrete_state):
-        truth = self._true_state.Eval(context)
-        gaussian = self._gaussian.Eval(context)
-        uniform = self._uniform.Eval(context)[0]
-        measurement = np.zeros(MEASUREMENT_SIZE)
-        view = PoseMeasurementView(measurement)
-        view.time = context.get_time()
+        # Plain floats: this runs at every frame, where numpy's per-call cost on 3- and 4-vectors
+        # was most of the sample's; the noise is exp(rotation_vector) * q
+        # (tests/test_fast_paths.py checks it against eddy_drake.rotations).
+        x, y, z, qw, qx, qy, qz = self._true_state.Eval(context)[0:7].tolist()
+        g = self._gaussian.Eval(context).tolist()
+        uniform = float(self._uniform.Eval(context)[0])
+        now = context.get_time()
         dropout = self._dropout
         if self._burst is not None:
             start, duration, probability = self._burst
-            if start <= view.time < start + duration:
+            if start <= now < start + duration:
                 dropout = probability
-        view.valid = 1.0 if uniform >= dropout else 0.0
-        position_noise = self._position_noise * gaussian[0:3]
-        rotation_noise = self._orientation_noise * gaussian[3:6]
+        p, o = self._position_noise, self._orientation_noise
+        nx, ny, nz = p * g[0], p * g[1], p * g[2]
+        rx, ry, rz = o * g[3], o * g[4], o * g[5]
         if self._planar:
-            position_noise[2] = 0.0
-            rotation_noise[0:2] = 0.0
-        measurement[MEASUREMENT_POSITION] = truth[POSITION] + position_noise
-        measurement[MEASUREMENT_QUATERNION] = _perturbed(truth[QUATERNION], rotation_noise)
-        discrete_state.set_value(measurement)
+            nz, rx, ry = 0.0, 0.0, 0.0
+        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+        w1 = math.cos(0.5 * angle)
+        scale = 0.5 if angle < 1e-8 else math.sin(0.5 * angle) / angle
+        x1, y1, z1 = scale * rx, scale * ry, scale * rz
+        discrete_state.set_value(
+            [
+                now,
+                1.0 if uniform >= dropout else 0.0,
+                x + nx,
+                y + ny,
+                z + nz,
+                w1 * qw - x1 * qx - y1 * qy - z1 * qz,
+                w1 * qx + x1 * qw + y1 * qz - z1 * qy,
+                w1 * qy - x1 * qz + y1 * qw + z1 * qx,
+                w1 * qz + x1 * qy - y1 * qx + z1 * qw,
+            ]
+        )

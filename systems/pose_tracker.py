@@ -27,7 +27,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from eddy_drake import layouts
 from eddy_drake.tracking import (
     TrackerSettings,
-    append_measurement,
+    append_in_place,
     empty_window,
     estimate_state,
     newest_time,
@@ -116,22 +116,22 @@ class PoseTracker(LeafSystem):
     def settings(self) -> TrackerSettings:
         return self._settings
 
-    def _appended_window(self, context):
-        window = context.get_discrete_state(self._window_index).value()
-        window = window.reshape(self._settings.capacity, layouts.MEASUREMENT_SIZE)
-        return append_measurement(window, self._measured_pose.Eval(context))
+    def _appended_window(self, discrete_state, context):
+        """The window in ``discrete_state`` (Drake pre-fills it with the present values) as a
+        (capacity, 9) view, the present measurement appended in place: no copies of the window
+        at every frame."""
+        buffer = discrete_state.get_mutable_vector(int(self._window_index)).get_mutable_value()
+        window = buffer.reshape(self._settings.capacity, layouts.MEASUREMENT_SIZE)
+        append_in_place(window, self._measured_pose.Eval(context))
+        return window
 
     def _ingest(self, context, discrete_state):
-        window, added = self._appended_window(context)
-        if added:
-            discrete_state.set_value(int(self._window_index), window.reshape(-1))
+        self._appended_window(discrete_state, context)
 
     def _update(self, context, discrete_state):
         # Appending here too is idempotent (time stamps) and includes a sample that arrives at the
         # same instant as the fit.
-        window, added = self._appended_window(context)
-        if added:
-            discrete_state.set_value(int(self._window_index), window.reshape(-1))
+        window = self._appended_window(discrete_state, context)
         now = context.get_time()
         if self._stale_timeout is not None and now - newest_time(window) > self._stale_timeout:
             if now > self._stale_timeout or np.isfinite(newest_time(window)):

@@ -7,11 +7,13 @@ Stateless, direct feedthrough.  The station samples and holds it with the EddyWr
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialVelocity
 
-from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients, drag_wrench
+from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients
 from systems.spatial_force_source import SpatialForceSource
 
 
@@ -35,8 +37,13 @@ class TankDrag(SpatialForceSource):
         self._declare_spatial_forces_output(self._drag, {self._velocities.ticket()})
 
     def _drag(self, context):
-        velocity = self._velocities.Eval(context)[int(self._body_index)]
-        planar = np.zeros(6)
-        planar[0:2] = velocity.translational()[0:2]
-        planar[5] = velocity.rotational()[2]
-        return drag_wrench(planar, self._coefficients)
+        # Eq. 24 (``dynamics.drag_wrench``) of the planar velocity in plain floats: this runs at
+        # every wrench sample (tests/test_fast_paths.py compares the two).
+        velocity = self._velocities.Eval(context)[int(self._body_index)].get_coeffs()
+        wz, vx, vy = float(velocity[2]), float(velocity[3]), float(velocity[4])
+        c = self._coefficients
+        linear = -(
+            c.linear_translational + c.quadratic_translational * math.sqrt(vx * vx + vy * vy)
+        )
+        angular = -(c.linear_rotational + c.quadratic_rotational * math.sqrt(wz * wz))
+        return np.array([linear * vx, linear * vy, 0.0, 0.0, 0.0, angular * wz])

@@ -111,3 +111,57 @@ def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
             got = model.wrench(position, rotation, commands.reshape(-1))
             scale = np.abs(expected).max()
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * scale)
+
+
+def test_noisy_pose_sensor_sample_is_truth_plus_noise_by_the_rotations_module():
+    from eddy_drake import rotations
+    from systems.noisy_pose_sensor import NoisyPoseSensor
+
+    rng = np.random.default_rng(2)
+    for planar in (False, True):
+        sensor = NoisyPoseSensor(0.1, 1e-3, 2e-2, 0.3, planar)
+        context = sensor.CreateDefaultContext()
+        for _ in range(20):
+            truth = np.zeros(layouts.STATE_SIZE)
+            truth[0:3] = rng.normal(size=3)
+            truth[3:7] = rotations.quaternion_normalize(rng.normal(size=4))
+            gaussian, uniform = rng.normal(size=6), rng.uniform()
+            sensor.GetInputPort("true_state").FixValue(context, truth)
+            sensor.GetInputPort("gaussian_noise").FixValue(context, gaussian)
+            sensor.GetInputPort("uniform_noise").FixValue(context, [uniform])
+            context.SetTime(rng.uniform(0, 100))
+            state = context.get_mutable_discrete_state()
+            sensor._sample(context, state)
+            got = state.get_vector(0).CopyToVector()
+            noise = gaussian.copy()
+            noise[0:3] *= 1e-3
+            noise[3:6] *= 2e-2
+            if planar:
+                noise[[2, 3, 4]] = 0.0
+            expected_q = rotations.quaternion_multiply(
+                rotations.quaternion_from_rotation_vector(noise[3:6]), truth[3:7]
+            )
+            assert got[0] == context.get_time() and got[1] == (1.0 if uniform >= 0.3 else 0.0)
+            np.testing.assert_allclose(got[2:5], truth[0:3] + noise[0:3], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(got[5:9], expected_q, rtol=0, atol=1e-14)
+
+
+def test_tank_drag_scalar_path_matches_eq_24():
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.tree import BodyIndex
+
+    from eddy_drake.dynamics import PAPER_DRAG, drag_wrench
+    from systems.tank_drag import TankDrag
+
+    rng = np.random.default_rng(4)
+    drag = TankDrag(BodyIndex(1))
+    context = drag.CreateDefaultContext()
+    for _ in range(50):
+        w, v = rng.normal(scale=0.05, size=3), rng.normal(scale=0.02, size=3)
+        drag.GetInputPort("body_spatial_velocities").FixValue(
+            context, [SpatialVelocity(), SpatialVelocity(w, v)]
+        )
+        planar = np.array([v[0], v[1], 0.0, 0.0, 0.0, w[2]])
+        np.testing.assert_allclose(
+            drag._drag(context), drag_wrench(planar, PAPER_DRAG), rtol=1e-15, atol=1e-20
+        )
