@@ -5,20 +5,46 @@ Every script takes ``--quick`` (a small version, minutes), ``--out DIR`` (defaul
 ``results/``, wherever it is run from), ``--workers N``, ``--executor local|dask|ray`` and
 ``--address``.  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
 trials already there (delete the folder to recompute).
+
+Scripts whose trials all analyse one closed-loop run (Figs. 7 and 8: a landscape or 100 random
+identification starts on one logged trial) run that trial through the runner too (``trial_logs``:
+a one-trial sweep ``OUT/sweeps/<script>_trial/`` whose record carries the logs, so a rerun does
+not simulate again) and their analysis trials read the logs with ``cached_logs``: from this
+machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``),
+else, on a worker that lacks it (another machine), by running the trial once there.
 """
 
 from __future__ import annotations
 
 import argparse
+import base64
+import gc
+import io
+import os
 import sys
+import warnings
 from pathlib import Path
 
+import numpy as np
+
 from diagrams import sweep
-from eddy_drake.sweep_spec import Trial
+from eddy_drake.atomic_io import atomic_save_npz
+from eddy_drake.sweep_spec import Trial, trial_key
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 
-__all__ = ["DEFAULT_OUT", "Trial", "add_arguments", "run_trials", "sweep_folder", "trial_function"]
+__all__ = [
+    "DEFAULT_OUT",
+    "Trial",
+    "add_arguments",
+    "cached_logs",
+    "run_trials",
+    "scenario_trial",
+    "sweep_folder",
+    "trial_function",
+    "trial_logs",
+]
+LOGGED_TRIAL = "analysis.experiment:logged_trial"
 
 
 def trial_function(module: str, name: str) -> str:
@@ -71,3 +97,95 @@ def run_trials(
     except sweep.SweepInterrupted:
         print(f"{name}: interrupted; finished trials are in {folder}, rerun to resume", flush=True)
         raise SystemExit(130) from None
+
+
+def encode_arrays(arrays: dict) -> str:
+    """Arrays as text for a JSON record: a compressed ``.npz``, base64 (exact, NaN-safe)."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def decode_arrays(text: str) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(base64.b64decode(text))) as data:
+        return {name: data[name] for name in data.files}
+
+
+def log_cache_folder() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "eddy_drake" / "trial_logs"
+
+
+def logs_key(scenario) -> str:
+    """The key of ``scenario``'s logged trial (the runner's key of a ``logged_trial`` trial)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return trial_key(yaml_dump_typed(scenario), scenario.simulation.seed, LOGGED_TRIAL, {})
+
+
+def _simulate_logs(scenario):
+    from diagrams.outputs import _json_safe, collect_logs, summarize
+    from diagrams.simulation import run_simulation
+
+    # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
+    # is expected on slow motion.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        run = run_simulation(scenario)
+    logs = collect_logs(run)
+    summary = _json_safe(summarize(scenario, run, logs))
+    summary["simulated_s"] = float(run.end_time)
+    wall = run.wall_time_s
+    del run
+    gc.collect()  # Drake objects are invisible to the GC's heuristics (PERF_NOTES)
+    return logs, summary, wall
+
+
+def logged_trial(scenario) -> dict:
+    """Trial function: the closed-loop trial's logs (``encode_arrays``) and its summary."""
+    logs, summary, wall = _simulate_logs(scenario)
+    return {"logs": encode_arrays(logs), "summary": summary, "timing": {"trial_wall_s": wall}}
+
+
+def scenario_trial(base: str, scenario) -> Trial:
+    """A Trial that resolves to ``scenario`` exactly: its whole typed YAML as the override of the
+    base scenario file ``base`` (so a script's own scenario builder stays as it is)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return Trial(base, yaml_dump_typed(scenario), seed=int(scenario.simulation.seed))
+
+
+def trial_logs(name: str, trial: Trial, args: argparse.Namespace) -> tuple[dict, dict]:
+    """(logs, summary) of one closed-loop trial run through the runner as the sweep
+    ``OUT/sweeps/<name>_trial/`` (a rerun reuses it), also put in this machine's log cache for
+    the analysis trials (``cached_logs``).  ``trial.function`` is set to ``logged_trial``."""
+    trial = Trial(trial.scenario, trial.overrides, trial.seed, LOGGED_TRIAL, {}, trial.labels)
+    (record,) = run_trials(f"{name}_trial", [trial], args)
+    logs = decode_arrays(record["logs"])
+    path = log_cache_folder() / f"{logs_key(trial.resolve()[0])}.npz"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_save_npz(path, **logs)
+    return logs, record["summary"]
+
+
+_LOGS: dict[str, dict] = {}
+
+
+def cached_logs(scenario) -> dict[str, np.ndarray]:
+    """For an analysis trial function: ``scenario``'s logs from this machine's cache (kept in
+    the process for the next trials), or simulated once here if the cache lacks them."""
+    key = logs_key(scenario)
+    logs = _LOGS.get(key)
+    if logs is None:
+        path = log_cache_folder() / f"{key}.npz"
+        if path.exists():
+            with np.load(path) as data:
+                logs = {name: data[name] for name in data.files}
+        else:
+            logs, _, _ = _simulate_logs(scenario)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_save_npz(path, **logs)
+        _LOGS.clear()  # one trial's logs at a time (they are MBs)
+        _LOGS[key] = logs
+    return logs

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from analysis.experiment import DEFAULT_OUT
+from analysis.experiment import add_arguments, scenario_trial, trial_logs
 from eddy_drake import identification as ident
 from eddy_drake import scenario_build
 from eddy_drake.config import Scenario, load_scenario
@@ -186,6 +186,16 @@ simulation: {{log_period_s: {base.controller.period_s!r}, duration_s: {duration_
     return load_scenario(SCENARIO, scenario_text=text)
 
 
+def estimator_spec(scenario: Scenario) -> ident.ModelSpec:
+    """The adaptive estimator's ``ModelSpec`` of ``scenario`` (the control stack's, built without
+    simulating)."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from diagrams.control_stack import add_control_stack
+
+    return add_control_stack(DiagramBuilder(), scenario).estimator.spec
+
+
 def sweep(data, spec, radii, conductivity) -> dict:
     """Both losses over ``radii`` at fixed sigma, their minima and L_w's gradient sign."""
     batch = ident.prepare_batch(data, spec)
@@ -307,24 +317,23 @@ def plot(path, radii, cases, true_radius):
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a 120 s trial and a coarse grid")
+    add_arguments(parser, "a 120 s trial and a coarse grid")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (120.0 if args.quick else 600.0)
     points = args.points or (61 if args.quick else 241)
     scenario = landscape_scenario(duration)
     true_radius, conductivity = true_parameters(scenario)
     start = time.perf_counter()
-    run, logs = run_logged_trial(scenario)
+    # The closed-loop trial through the runner (analysis.experiment.trial_logs): a rerun reuses it.
+    logs, trial = trial_logs(NAME, scenario_trial(SCENARIO, scenario), args)
     print(
-        f"trial: {run.end_time:.0f} s simulated in {time.perf_counter() - start:.1f} s", flush=True
+        f"trial: {trial['simulated_s']:.0f} s simulated (or reused) in "
+        f"{time.perf_counter() - start:.1f} s",
+        flush=True,
     )
-    from diagrams.outputs import summarize
-
-    trial = summarize(scenario, run, logs)
-    base_spec = run.sim.stack.estimator.spec
+    base_spec = estimator_spec(scenario)
     radii = np.geomspace(*base_spec.radius_bounds, points)
     world_set = scenario.object.truth_model
     sources = [

@@ -23,6 +23,13 @@ trajectory, and its relative error against the noise-free accelerations of the s
 state.
 
     python -m analysis.fig8_sysid_robustness [--quick] [--starts 100] [--out analysis/results]
+        [--workers N] [--executor local|dask|ray]
+
+Execution (``analysis.experiment``): the closed-loop trial is a one-trial sweep
+(``OUT/sweeps/fig8_sysid_robustness_trial/``, its record carries the logs), and every random start
+of every panel is a trial of the sweep ``OUT/sweeps/fig8_sysid_robustness/`` (``start_trial``), so
+the 600 identifications run in parallel, on Dask or Ray too, and a rerun or an interrupted run
+reuses what is done; the heat maps and the reports are computed in the script's process.
 """
 
 from __future__ import annotations
@@ -35,11 +42,19 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.experiment import DEFAULT_OUT
+from analysis.experiment import (
+    Trial,
+    add_arguments,
+    cached_logs,
+    run_trials,
+    scenario_trial,
+    trial_function,
+    trial_logs,
+)
 from analysis.fig7_loss_landscape import (
+    estimator_spec,
     identification_data_from_logs,
     predicted_accelerations,
-    run_logged_trial,
     true_parameters,
 )
 from eddy_drake import identification as ident
@@ -73,6 +88,109 @@ estimator: {{enabled: false, initial_radius: {radius!r}, initial_conductivity: {
 simulation: {{log_period_s: {float(base.controller.period_s)!r}, duration_s: {duration_s!r}}}
 """
     return load_scenario(SCENARIO, scenario_text=text)
+
+
+#: The three panels of a case: (key, batch, whether the prior of Eq. 25 is on).
+PANELS = (("full", "full", False), ("minibatch", "mini", False), ("minibatch_prior", "mini", True))
+
+
+def identification_inputs(scenario: Scenario, logs: dict, minibatch_time: float) -> dict:
+    """What every panel needs from the logged trial: the estimator's spec, the two cases' data
+    and models, the mini-batch rows, prepared batches per case."""
+    spec = estimator_spec(scenario)
+    world_spec = dataclasses.replace(spec, coefficients=scenario.object.truth_model)
+    warm_up = max(scenario.sensing.tracker_window_s, scenario.estimator.start_time_s)
+    tracked = identification_data_from_logs(logs, scenario, start_time_s=warm_up)
+    clean = identification_data_from_logs(
+        logs, scenario, state_log="true_state", start_time_s=warm_up
+    )
+    rows = scenario.estimator.batch_size + spec.acceleration_horizon
+    start_row = int(round(minibatch_time / tracked.dt))
+    definitions = [
+        (
+            "estimator",
+            f"tracker data, estimator's model ({spec.coefficients} set)",
+            tracked,
+            spec,
+        ),
+        (
+            "ideal",
+            f"noise-free true state, world's model ({world_spec.coefficients} set)",
+            clean,
+            world_spec,
+        ),
+    ]
+    batches = {
+        key: {
+            "full": ident.prepare_batch(data, case_spec),
+            "mini": ident.prepare_batch(minibatch(data, start_row, rows), case_spec),
+            "spec": case_spec,
+        }
+        for key, _, data, case_spec in definitions
+    }
+    return {
+        "spec": spec,
+        "warm_up": warm_up,
+        "tracked": tracked,
+        "clean": clean,
+        "rows": rows,
+        "start_row": start_row,
+        "definitions": definitions,
+        "batches": batches,
+    }
+
+
+_INPUTS: dict = {}
+
+
+def start_trial(
+    scenario: Scenario, *, case: str, panel: str, start, prior_weight: float, minibatch_time: float
+) -> dict:
+    """One random start of one panel (the sweep's trial function; runs in a worker): Eq. 22 by
+    ``identification.batch_identify`` on the logged trial's data (``cached_logs``)."""
+    from analysis.experiment import logs_key
+
+    memo = (logs_key(scenario), float(minibatch_time))
+    if memo not in _INPUTS:
+        _INPUTS.clear()
+        _INPUTS[memo] = identification_inputs(scenario, cached_logs(scenario), minibatch_time)
+    batches = _INPUTS[memo]["batches"][case]
+    _, batch_key, prior = dict((p[0], p) for p in PANELS)[panel]
+    weight = float(prior_weight) if prior else 0.0
+    result = ident.batch_identify(
+        batches[batch_key],
+        batches["spec"],
+        tuple(start),
+        use_prior=weight > 0.0,
+        prior_weight=weight,
+    )
+    return {
+        "radius": float(result.radius),
+        "conductivity": float(result.conductivity),
+        "loss": _finite_or_none(result.loss),
+        "iterations": int(result.iterations),
+        "converged": bool(result.converged),
+        "history": [[_finite_or_none(v) for v in row] for row in np.asarray(result.history)],
+    }
+
+
+def _finite_or_none(value):
+    value = float(value)
+    return value if np.isfinite(value) else None
+
+
+def _batch_result(record: dict) -> ident.BatchResult:
+    history = np.array(
+        [[np.nan if v is None else v for v in row] for row in record["history"]], dtype=float
+    )
+    return ident.BatchResult(
+        radius=record["radius"],
+        conductivity=record["conductivity"],
+        loss=np.nan if record["loss"] is None else record["loss"],
+        iterations=record["iterations"],
+        converged=record["converged"],
+        history=history,
+    )
 
 
 def minibatch(
@@ -251,15 +369,17 @@ def plot(path, cases, radii, conductivities, truth):
     plt.close(fig)
 
 
-def identification_case(full_data, clean_data, spec, starts, grid_axes, minibatch_rows, weight):
-    """Panels (a) full batch, (b) mini-batch, (c) mini-batch + prior for one data/model choice."""
+def identification_case(batches, clean_data, grid_axes, weight, panel_results):
+    """Panels (a) full batch, (b) mini-batch, (c) mini-batch + prior for one data/model choice;
+    ``panel_results``: each panel's ``BatchResult`` per start (the sweep's trials)."""
     radii, conductivities = grid_axes
-    full_batch = ident.prepare_batch(full_data, spec)
+    spec = batches["spec"]
+    full_batch = batches["full"]
     clean_batch = ident.prepare_batch(clean_data, spec)
     if full_batch.count != clean_batch.count:
         raise RuntimeError("the tracker's and the true state's windows differ")
-    mini = ident.prepare_batch(minibatch(full_data, *minibatch_rows), spec)
-    full_results = run_starts(full_batch, spec, starts, 0.0)
+    mini = batches["mini"]
+    full_results = panel_results["full"]
     full_map = heat_map(full_batch, spec, radii, conductivities, 0.0)
     # The optimum: the best of the runs and of a run from the best grid point.
     i, j = np.unravel_index(np.argmin(full_map), full_map.shape)
@@ -273,7 +393,7 @@ def identification_case(full_data, clean_data, spec, starts, grid_axes, minibatc
         ("minibatch_prior", f"(c) mini-batch, L_a + {weight:g} L_p", mini, weight, None, None),
     ]:
         if results is None:
-            results = run_starts(batch, spec, starts, prior)
+            results = panel_results[key]
             values = heat_map(batch, spec, radii, conductivities, prior)
         report = panel_report(results, full_batch, clean_batch, spec, best, best_result.loss)
         panels.append(
@@ -305,14 +425,13 @@ def _grid_minimum(values, grid_axes) -> dict:
 
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a 300 s trial, 12 starts, coarse map")
+    add_arguments(parser, "a 300 s trial, 12 starts, coarse map")
     parser.add_argument("--duration", type=float, default=None, help="trial length, s")
     parser.add_argument("--starts", type=int, default=None, help="random initialisations")
     parser.add_argument("--grid", type=int, default=None, help="heat-map points per axis")
     parser.add_argument("--minibatch-time", type=float, default=None, help="mini-batch start, s")
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     parser.add_argument("--seed", type=int, default=0, help="of the random starts")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     duration = args.duration or (300.0 if args.quick else 2400.0)
     starts_count = args.starts or (12 if args.quick else 100)
@@ -322,21 +441,18 @@ def main(argv=None) -> dict:
     )
 
     scenario = robustness_scenario(duration)
+    trial = scenario_trial(SCENARIO, scenario)
     truth = true_parameters(scenario)
     clock = time.perf_counter()
-    run, logs = run_logged_trial(scenario)
+    logs, summary = trial_logs(NAME, trial, args)
     print(
-        f"trial: {run.end_time:.0f} s simulated in {time.perf_counter() - clock:.1f} s", flush=True
+        f"trial: {summary['simulated_s']:.0f} s simulated (or reused) in "
+        f"{time.perf_counter() - clock:.1f} s",
+        flush=True,
     )
-    spec = run.sim.stack.estimator.spec
-    world_spec = dataclasses.replace(spec, coefficients=scenario.object.truth_model)
-    warm_up = max(scenario.sensing.tracker_window_s, scenario.estimator.start_time_s)
-    tracked = identification_data_from_logs(logs, scenario, start_time_s=warm_up)
-    clean = identification_data_from_logs(
-        logs, scenario, state_log="true_state", start_time_s=warm_up
-    )
-    rows = scenario.estimator.batch_size + spec.acceleration_horizon
-    start_row = int(round(minibatch_time / tracked.dt))
+    inputs = identification_inputs(scenario, logs, minibatch_time)
+    spec, warm_up, tracked = inputs["spec"], inputs["warm_up"], inputs["tracked"]
+    clean, rows, start_row = inputs["clean"], inputs["rows"], inputs["start_row"]
 
     rng = np.random.default_rng(args.seed)
     low = np.array([spec.radius_bounds[0], spec.conductivity_bounds[0]])
@@ -344,25 +460,37 @@ def main(argv=None) -> dict:
     starts = low + (high - low) * rng.uniform(size=(starts_count, 2))
     grid_axes = (np.linspace(low[0], high[0], grid), np.linspace(low[1], high[1], grid))
 
-    definitions = [
-        (
-            "estimator",
-            f"tracker data, estimator's model ({spec.coefficients} set)",
-            tracked,
-            spec,
-        ),
-        (
-            "ideal",
-            f"noise-free true state, world's model ({world_spec.coefficients} set)",
-            clean,
-            world_spec,
-        ),
+    definitions = inputs["definitions"]
+    jobs = [
+        Trial(
+            trial.scenario,
+            trial.overrides,
+            trial.seed,
+            function=trial_function(__name__, "start_trial"),
+            kwargs={
+                "case": key,
+                "panel": panel,
+                "start": [float(start[0]), float(start[1])],
+                "prior_weight": float(args.prior_weight),
+                "minibatch_time": float(minibatch_time),
+            },
+            labels={"case": key, "panel": panel, "start_index": k},
+        )
+        for key, *_ in definitions
+        for panel, *_ in PANELS
+        for k, start in enumerate(starts)
     ]
+    print(f"{NAME}: {len(jobs)} identification starts on {args.workers} workers", flush=True)
+    finished = run_trials(NAME, jobs, args)
+    panel_results: dict = {}
+    for record in finished:
+        by_panel = panel_results.setdefault(record["case"], {})
+        by_panel.setdefault(record["panel"], []).append(_batch_result(record))
     cases, report = [], {}
-    for key, title, data, case_spec in definitions:
+    for key, title, _data, case_spec in definitions:
         clock = time.perf_counter()
         case = identification_case(
-            data, clean, case_spec, starts, grid_axes, (start_row, rows), args.prior_weight
+            inputs["batches"][key], clean, grid_axes, args.prior_weight, panel_results[key]
         )
         case["title"] = title
         cases.append(case)

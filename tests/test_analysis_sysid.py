@@ -12,9 +12,15 @@ from analysis import fig7_loss_landscape, fig8_sysid_robustness, fig9_adaptive_s
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
 
+@pytest.fixture(autouse=True)
+def _log_cache(tmp_path, monkeypatch):
+    """The logged trials' machine-wide cache (analysis.experiment.cached_logs) in a temp folder."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+
+
 def test_fig7_quick_finds_the_wrench_loss_degenerate_minimum(tmp_path):
     result = fig7_loss_landscape.main(
-        ["--quick", "--duration", "60", "--points", "25", "--out", str(tmp_path)]
+        ["--quick", "--duration", "60", "--points", "25", "--workers", "1", "--out", str(tmp_path)]
     )
     assert (tmp_path / "fig7_loss_landscape.png").stat().st_size > 0
     saved = json.loads((tmp_path / "fig7_loss_landscape.json").read_text())
@@ -31,22 +37,39 @@ def test_fig7_quick_finds_the_wrench_loss_degenerate_minimum(tmp_path):
     assert result["settings"]["duration_s"] == 60.0
 
 
-def test_fig8_quick_the_prior_pulls_the_fits_toward_its_centre(tmp_path):
-    fig8_sysid_robustness.main(
-        [
-            "--quick",
-            "--duration",
-            "80",
-            "--starts",
-            "6",
-            "--grid",
-            "6",
-            "--minibatch-time",
-            "30",
-            "--out",
-            str(tmp_path),
-        ]
-    )
+def test_fig8_quick_the_prior_pulls_the_fits_toward_its_centre(tmp_path, monkeypatch):
+    argv = ["--quick", "--duration", "80", "--starts", "6", "--grid", "6", "--minibatch-time"]
+    argv += ["30", "--workers", "1", "--out", str(tmp_path)]
+    fig8_sysid_robustness.main(argv)
+    # Through the runner: one logged trial, 2 cases x 3 panels x 6 starts identification trials.
+    sweeps = tmp_path / "sweeps"
+    assert len(list((sweeps / "fig8_sysid_robustness_trial" / "trials").glob("*.json"))) == 1
+    assert len(list((sweeps / "fig8_sysid_robustness" / "trials").glob("*.json"))) == 36
+    first = (tmp_path / "fig8_sysid_robustness.json").read_text()
+
+    def never(*args, **kwargs):
+        raise AssertionError("a rerun must reuse the finished trials")
+
+    from analysis import experiment
+
+    monkeypatch.setattr(experiment, "_simulate_logs", never)
+    monkeypatch.setattr(fig8_sysid_robustness, "start_trial", never)
+    fig8_sysid_robustness.main(argv)
+    assert (tmp_path / "fig8_sysid_robustness.json").read_text() == first
+    monkeypatch.undo()
+    # A worker's trial reads the logs from the machine's cache, not by simulating again, and
+    # gives the stored result.
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(experiment, "_simulate_logs", never)
+    experiment._LOGS.clear()
+    fig8_sysid_robustness._INPUTS.clear()
+    from diagrams.sweep import load_records
+    from eddy_drake.sweep_spec import Trial
+
+    record = load_records(sweeps / "fig8_sysid_robustness")[7]
+    trial = Trial.from_dict(record["trial"])
+    again = fig8_sysid_robustness.start_trial(trial.resolve()[0], **trial.kwargs)
+    assert again == record["result"]
     assert (tmp_path / "fig8_sysid_robustness.png").stat().st_size > 0
     saved = json.loads((tmp_path / "fig8_sysid_robustness.json").read_text())
     centre = np.array(saved["settings"]["estimator_spec"]["prior_center"]) * [1.0, 1e-9]
