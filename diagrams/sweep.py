@@ -204,42 +204,58 @@ def _watch_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, daemon=True, name="watch-parent").start()
 
 
+#: The local pool replaces its workers after this many trials each: pydrake keeps a closed-loop
+#: diagram with Python systems alive after its run (its reference cycles pass through C++), ~2 MB
+#: per trial, so a worker that ran 2000 trials of a long sweep would hold GBs (notes/sweeps.md).
+TRIALS_PER_WORKER = 25
+
+
 class LocalExecutor:
-    """A process pool of ``workers`` spawned processes that die with their parent (1: in-process)."""
+    """A process pool of ``workers`` spawned processes that die with their parent (1: in-process),
+    replaced by fresh ones after ``trials_per_worker`` trials each (a new pool per block of
+    ``workers * trials_per_worker`` trials; ``ProcessPoolExecutor``'s own ``max_tasks_per_child``
+    deadlocks on Python 3.11, cpython gh-115634)."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, trials_per_worker: int = TRIALS_PER_WORKER):
         self.workers = max(1, int(workers))
+        self.trials_per_worker = max(1, int(trials_per_worker))
         self.pool = None
-        if self.workers > 1:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
 
-            # spawn, not fork: a fresh interpreter per worker (no inherited threads or locks).
-            self.pool = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=_watch_parent,
-                initargs=(os.getpid(),),
-            )
+    def _new_pool(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawn, not fork: a fresh interpreter per worker (no inherited threads or locks).
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_watch_parent,
+            initargs=(os.getpid(),),
+        )
 
     def run(self, payloads: list[dict]) -> Iterator[dict]:
-        if self.pool is None:
+        if self.workers == 1:
             for payload in payloads:
                 yield execute(payload)
             return
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        futures = {self.pool.submit(execute, p): p for p in payloads}
-        try:
-            for future in as_completed(futures):
-                try:
-                    yield future.result()
-                except (BrokenProcessPool, OSError) as error:  # a worker died (OOM killer, kill)
-                    yield _lost(futures[future], error)
-        finally:
-            for future in futures:
-                future.cancel()
+        block = self.workers * self.trials_per_worker
+        for first in range(0, len(payloads), block):
+            self.pool = self._new_pool()
+            futures = {self.pool.submit(execute, p): p for p in payloads[first : first + block]}
+            try:
+                for future in as_completed(futures):
+                    try:
+                        yield future.result()
+                    except (BrokenProcessPool, OSError) as error:  # a worker died (OOM, kill)
+                        yield _lost(futures[future], error)
+            finally:
+                for future in futures:
+                    future.cancel()
+            self.pool.shutdown(wait=True)
+            self.pool = None
 
     def close(self, abort: bool = False) -> None:
         if self.pool is None:
@@ -248,6 +264,7 @@ class LocalExecutor:
             for process in list(getattr(self.pool, "_processes", {}).values()):
                 process.terminate()
         self.pool.shutdown(wait=not abort, cancel_futures=True)
+        self.pool = None
 
 
 class DaskExecutor:
@@ -325,7 +342,8 @@ class RayExecutor:
                     log_to_driver=False,
                     runtime_env={"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}},
                 )
-        self.remote = ray.remote(num_cpus=1, max_retries=0)(execute)
+        # max_calls: Ray replaces a worker process after that many trials (see TRIALS_PER_WORKER).
+        self.remote = ray.remote(num_cpus=1, max_retries=0, max_calls=TRIALS_PER_WORKER)(execute)
 
     def run(self, payloads: list[dict]) -> Iterator[dict]:
         refs = {self.remote.remote(p): p for p in payloads}

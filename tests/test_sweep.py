@@ -338,3 +338,21 @@ def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
     monkeypatch.setitem(sys.modules, "__main__", main)
     assert trial_function("__main__", "trial") == "analysis.fig6_model_comparison:trial"
     assert trial_function("analysis.faults", "run_trial") == "analysis.faults:run_trial"
+
+
+def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
+    """pydrake keeps each trial's diagram alive in its worker (~2 MB): the pool is renewed after
+    trials_per_worker trials per worker, and every trial still completes."""
+    from diagrams.sweep import LocalExecutor, prepare
+
+    trials = [
+        Trial("square_copper_tank", "simulation: {duration_s: 1.0}", seed=s) for s in range(4)
+    ]
+    entries = prepare(trials, tmp_path)
+    executor = LocalExecutor(2, trials_per_worker=1)
+    try:
+        records = list(executor.run(entries))
+    finally:
+        executor.close()
+    assert all(r["error"] is None for r in records) and len(records) == 4
+    assert len({r["timing"]["pid"] for r in records}) == 4  # two pools of two fresh workers
