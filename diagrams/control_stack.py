@@ -31,11 +31,13 @@ from eddy_drake import scenario_build
 from eddy_drake.config import Scenario
 from eddy_drake.dynamics import PAPER_DRAG
 from eddy_drake.identification import ModelSpec, OnlineOptions
+from eddy_drake.trajectories import TimeScalingOptions
 from systems.adaptive_estimator import AdaptiveEstimator
+from systems.excitation_dither import ExcitationDither
 from systems.omnimagnet_driver import OmnimagnetDriver
 from systems.phasor_omnimagnet_driver import PhasorOmnimagnetDriver
 from systems.pose_tracker import PoseTracker
-from systems.reference_trajectory import ReferenceTrajectorySource
+from systems.reference_trajectory import ReferenceTrajectorySource, TimeScaledReferenceSource
 from systems.wrench_inverse_controller import WrenchInverseController
 
 # The ingest runs at the sensor's instants (so the integrator is interrupted once, not twice, per
@@ -47,7 +49,7 @@ TRACKER_FIT_LEAD_S = 2e-3  # before the control tick, so the controller reads a 
 
 @dataclass
 class ControlStack:
-    reference: ReferenceTrajectorySource
+    reference: ReferenceTrajectorySource | TimeScaledReferenceSource
     tracker: PoseTracker
     controller: WrenchInverseController
     estimator: AdaptiveEstimator
@@ -55,6 +57,10 @@ class ControlStack:
     measured_pose_input: InputPort
     dipole_commands_output: OutputPort
     coil_currents_output: OutputPort
+    #: The reference the controller follows: ``reference``'s, or the dither's when
+    #: ``estimator.excitation`` is on (§6).
+    desired_state_output: OutputPort | None = None
+    dither: ExcitationDither | None = None
     phasor_driver: PhasorOmnimagnetDriver | None = None
     dipole_phasors_output: OutputPort | None = None
 
@@ -74,10 +80,22 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     added_mass = scenario_build.added_mass_for_controller(scenario)
     tank_drag = PAPER_DRAG if (planar and scenario.tank.drag) else None
 
-    reference = builder.AddNamedSystem(
-        "reference_trajectory",
-        ReferenceTrajectorySource(scenario_build.reference_trajectory(scenario)),
-    )
+    trajectory = scenario_build.reference_trajectory(scenario)
+    scaling = ctl.time_scaling
+    if scaling.enabled:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory",
+            TimeScaledReferenceSource(
+                trajectory,
+                TimeScalingOptions(scaling.min_rate, scaling.slow_down_s, scaling.speed_up_s),
+                period_s=ctl.period_s,
+                max_dipole=src.max_dipole,
+            ),
+        )
+    else:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory", ReferenceTrajectorySource(trajectory)
+        )
     # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
     # ingests samples at the same instants and fits just before the control tick, so the
     # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
@@ -133,6 +151,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         prior_center=(est.prior_radius, est.prior_conductivity),
         prior_weight=est.prior_weight,
         acceleration_horizon=est.acceleration_horizon,
+        density_bounds=tuple(est.density_bounds) if est.estimate_density else None,
     )
     options = OnlineOptions(
         method=est.method,
@@ -166,8 +185,28 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     builder.Connect(
         tracker.GetOutputPort("estimated_state"), controller.GetInputPort("estimated_state")
     )
+    desired_state = reference.GetOutputPort("desired_state")
+    dither = None
+    excitation = est.excitation
+    if excitation.enabled:
+        dither = builder.AddNamedSystem(
+            "excitation_dither",
+            ExcitationDither(
+                period_s=ctl.period_s,
+                threshold=excitation.threshold,
+                recover_factor=excitation.recover_factor,
+                amplitude_m=excitation.amplitude_m,
+                angle_rad=excitation.angle_rad,
+                dither_period_s=excitation.period_s,
+                planar=planar,
+            ),
+        )
+        builder.Connect(desired_state, dither.GetInputPort("desired_state"))
+        builder.Connect(estimator.GetOutputPort("information"), dither.GetInputPort("information"))
+        desired_state = dither.GetOutputPort("desired_state")
+    builder.Connect(desired_state, controller.GetInputPort("desired_state"))
     builder.Connect(
-        reference.GetOutputPort("desired_state"), controller.GetInputPort("desired_state")
+        estimator.GetOutputPort("object_density"), controller.GetInputPort("object_density")
     )
     builder.Connect(
         estimator.GetOutputPort("object_parameters"), controller.GetInputPort("object_parameters")
@@ -177,6 +216,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     )
     builder.Connect(controller.GetOutputPort("command"), estimator.GetInputPort("command"))
     builder.Connect(controller.GetOutputPort("command"), driver.GetInputPort("command"))
+    if scaling.enabled:
+        builder.Connect(controller.GetOutputPort("command"), reference.GetInputPort("command"))
     phasor_driver = None
     currents = driver.GetOutputPort("coil_currents")
     if superposed:
@@ -204,6 +245,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         measured_pose_input=tracker.GetInputPort("measured_pose"),
         dipole_commands_output=driver.GetOutputPort("dipole_commands"),
         coil_currents_output=currents,
+        desired_state_output=desired_state,
+        dither=dither,
         phasor_driver=phasor_driver,
         dipole_phasors_output=(
             None if phasor_driver is None else phasor_driver.GetOutputPort("dipole_phasors")

@@ -484,3 +484,148 @@ def regulation_task(
         np.vstack([initial[:3], final[:3]]),
         np.vstack([initial[3:7], final[3:7]]),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Saturation-aware time scaling (§6: "the reference slows while the commanded wrench saturates").
+# ---------------------------------------------------------------------------------------------
+
+
+class TimeScalingOptions:
+    """How the reference's clock rate s_dot reacts to saturation (``time_scaling_rate``).
+
+    The reference is the nominal trajectory evaluated at its own time tau, with d tau / dt = s_dot
+    in [min_rate, 1]: the same geometric path, never ahead of the nominal timing (tau <= t).
+
+    Args:
+        min_rate: floor on s_dot (> 0 guarantees progress when the saturation never clears).
+        slow_down_s: time constant of s_dot towards ``min_rate`` while the command saturates, s.
+        speed_up_s: time constant of s_dot back towards 1 while it does not, s.
+
+    Raises:
+        ValueError: naming the field when min_rate is outside [0, 1) or a time constant <= 0.
+    """
+
+    def __init__(self, min_rate: float = 0.1, slow_down_s: float = 10.0, speed_up_s: float = 30.0):
+        min_rate = float(as_finite_array("min_rate", min_rate))
+        if not 0.0 <= min_rate < 1.0:
+            raise ValueError(f"min_rate: must be in [0, 1) (got {min_rate!r})")
+        self.min_rate = min_rate
+        self.slow_down_s = float(as_positive_array("slow_down_s", slow_down_s))
+        self.speed_up_s = float(as_positive_array("speed_up_s", speed_up_s))
+
+    def __repr__(self) -> str:
+        return (
+            f"TimeScalingOptions(min_rate={self.min_rate}, slow_down_s={self.slow_down_s}, "
+            f"speed_up_s={self.speed_up_s})"
+        )
+
+
+def time_scaling_rate(
+    rate: float, saturated: bool, period_s: float, options: TimeScalingOptions
+) -> float:
+    """The clock rate s_dot after one period: a first-order approach to ``min_rate`` while the
+    command saturates and to 1 while it does not (exact discretisation, so any period is stable);
+    always within [min_rate, 1]."""
+    target, time_constant = (
+        (options.min_rate, options.slow_down_s) if saturated else (1.0, options.speed_up_s)
+    )
+    blend = -math.expm1(-float(period_s) / time_constant)
+    rate = float(rate) + blend * (target - float(rate))
+    return min(max(rate, options.min_rate), 1.0)
+
+
+def time_scaled_state(trajectory: PoseTrajectory, tau: float, rate: float) -> np.ndarray:
+    """``desired_state`` (19,) of ``trajectory`` at its own time ``tau`` advancing at ``rate``.
+
+    Pose: the nominal pose at tau (the same path).  With tau = tau_k + rate (t - t_k) on a period,
+    d/dt = rate d/dtau, so the velocities scale by rate and the accelerations by rate^2 (rate is
+    held over the period, so no d rate / dt term).
+    """
+    desired = trajectory.evaluate(tau)
+    desired[DESIRED_VELOCITY] *= rate
+    desired[DESIRED_ACCELERATION] *= rate * rate
+    return desired
+
+
+# ---------------------------------------------------------------------------------------------
+# Persistent excitation (§6): a small dither on the reference while the information is poor.
+# ---------------------------------------------------------------------------------------------
+
+
+def with_dither(
+    desired_state,
+    elapsed: float,
+    *,
+    amplitude_m: float,
+    angle_rad: float,
+    period_s: float,
+    planar: bool,
+) -> np.ndarray:
+    """``desired_state`` (19,) plus the dither ``elapsed`` seconds into it (consistent derivatives).
+
+    Position: a circle through the reference point, A (sin wt, 1 - cos wt, 0) with w = 2 pi / period
+    (in 6-DOF also z = A/2 sin 2wt); orientation: a yaw theta = angle sin wt applied in the world
+    frame, q' = q_z(theta) q, so omega' = theta_dot z + R_z omega and
+    alpha' = theta_ddot z + R_z alpha + theta_dot z x (R_z omega).  Zero offset (not zero velocity)
+    at every whole turn.
+    """
+    desired = np.array(desired_state, dtype=float)
+    w = 2.0 * math.pi / float(period_s)
+    sine, cosine = math.sin(w * elapsed), math.cos(w * elapsed)
+    a = float(amplitude_m)
+    desired[POSITION] += a * np.array([sine, 1.0 - cosine, 0.0])
+    desired[_LINEAR_VELOCITY] += a * w * np.array([cosine, sine, 0.0])
+    desired[_LINEAR_ACCELERATION] += a * w * w * np.array([-sine, cosine, 0.0])
+    if not planar:
+        desired[2] += 0.5 * a * math.sin(2.0 * w * elapsed)
+        desired[_LINEAR_VELOCITY.start + 2] += a * w * math.cos(2.0 * w * elapsed)
+        desired[_LINEAR_ACCELERATION.start + 2] -= 2.0 * a * w * w * math.sin(2.0 * w * elapsed)
+    theta = float(angle_rad) * sine
+    theta_dot = float(angle_rad) * w * cosine
+    theta_ddot = -float(angle_rad) * w * w * sine
+    turn = quaternion_from_yaw(theta)
+    desired[QUATERNION] = quaternion_multiply(turn, desired[QUATERNION])
+    z_axis = np.array([0.0, 0.0, 1.0])
+    omega = _rotate_about_z(desired[_ANGULAR_VELOCITY], theta)
+    desired[_ANGULAR_ACCELERATION] = (
+        theta_ddot * z_axis
+        + _rotate_about_z(desired[_ANGULAR_ACCELERATION], theta)
+        + theta_dot * np.cross(z_axis, omega)
+    )
+    desired[_ANGULAR_VELOCITY] = theta_dot * z_axis + omega
+    return desired
+
+
+def _rotate_about_z(vector, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    x, y, z = vector
+    return np.array([c * x - s * y, s * x + c * y, z])
+
+
+def excitation_switch(
+    state, time: float, smallest: float, *, threshold: float, recover_factor: float, period_s: float
+) -> np.ndarray:
+    """The dither's on/off state [active, start, stop] after a look at the information at ``time``.
+
+    Off -> on when ``smallest`` (the information's smallest relative eigenvalue) < threshold:
+    start = time, stop = inf.  On: once smallest > recover_factor x threshold, stop is set to the end
+    of the current turn (start + k period), so the reference is back on its path when the dither
+    ends; a relapse below the threshold before then cancels the stop; at time >= stop, off.  A NaN
+    (no usable batch yet, or no estimator) counts as no information: below any threshold.
+    """
+    active, start, stop = (float(v) for v in state)
+    if active > 0.5 and time >= stop:
+        return np.array([0.0, start, math.inf])
+    if math.isnan(smallest):
+        smallest = -math.inf
+    if active < 0.5:
+        if smallest < threshold:
+            return np.array([1.0, float(time), math.inf])
+        return np.array([0.0, start, math.inf])
+    if math.isinf(stop) and smallest > recover_factor * threshold:
+        turns = math.ceil((time - start) / period_s - 1e-9)
+        return np.array([1.0, start, start + max(turns, 1) * period_s])
+    if math.isfinite(stop) and smallest < threshold:
+        return np.array([1.0, start, math.inf])
+    return np.array([active, start, stop])

@@ -44,6 +44,11 @@ controller:
   torque_weight: 100.0       # (choice) wrench policy: 1e-5 N m weighs like 1e-4 N
   angular_acceleration_weight: 1.0e-3  # (choice) inverse dynamics: (0.03 m)^2
   compensate_drag: false     # the paper uses the drag model only in identification
+  time_scaling:              # §6: the reference slows while the dipole is at m_max (same path, never ahead)
+    enabled: false           # (choice) off: the paper's fixed-speed reference
+    min_rate: 0.1            # (choice) floor on the clock rate: the task takes at most 10x its nominal time
+    slow_down_s: 10.0        # (choice) time constant of the slow-down while saturated
+    speed_up_s: 30.0         # (choice) time constant of the return to nominal speed (PD scale ~60 s)
   actuation: one_at_a_time   # the paper; "superposition" (§6): every source's phasor at once (README)
   superposition_model: exact # (choice) superposition's model: the exact sphere; or dipole_order
 estimator:
@@ -51,6 +56,15 @@ estimator:
   initial_radius: 0.02
   initial_conductivity: 5.8e7
   density: 8940.0
+  estimate_density: false    # §6: density as a third adaptive parameter, started at `density`, Eq. 25 prior centre there
+  density_bounds: [2000.0, 20000.0]  # (choice) kg/m^3: aluminium 2700 ... tungsten 19300
+  excitation:                # §6 persistent excitation: dither the reference while the information is poor
+    enabled: false           # (choice) off: the paper's reference
+    threshold: 1.0           # (choice) on below this smallest eigenvalue of the relative information (a worst-direction relative std ~1)
+    recover_factor: 4.0      # (choice) off at the end of the turn once above 4x the threshold
+    amplitude_m: 0.003       # (choice) a 3 mm circle
+    angle_rad: 0.1           # (choice) and +-0.1 rad of yaw
+    period_s: 60.0           # (choice) one turn a minute, inside the PD's bandwidth
 trajectory: !Square       # or !BlockU, !Regulate (6-DOF)
   half_size: 0.05            # (choice) a 0.10 m square centred between the sources
   duration_s: 2400.0         # the paper's trial length
