@@ -17,8 +17,9 @@ Table 1 sets (``fea``, ``experiment``) are fits of one rotating source and have 
 ``exact`` is exact for spheres and for composites of isolated spheres.  For connected conductors
 (the §5.7 library objects, the iron-insert boxes, a solid cuboid) it uses the object's real shape
 (``shapes``) and its finite-element response (``fem``: the wrench as a quadratic form in the
-field's multipole coefficients at the body origin, shipped precomputed): each active source's
-rotating dipole M = m (u - j v) is expanded about the body origin in the body frame.  The sphere
+coefficients of the field's least-squares fit over the conductor, shipped precomputed): each active
+source's rotating dipole M = m (u - j v) is fitted in the body frame; a source too close for the
+fit raises ``fem.FitError`` naming the object and the distance.  The sphere
 lattices of ``object_library`` stay the bodies of the other truth models and of the dynamics.
 """
 
@@ -107,7 +108,7 @@ class ObjectWrenchModel:
             if conductor is not None:
                 from eddy_drake import fem
 
-                self._fem = fem.WorldObject(*conductor)
+                self._fem = fem.WorldObject(*conductor, name=library_name)
         self.truth_model = truth_model
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
@@ -139,6 +140,12 @@ class ObjectWrenchModel:
             return total
         if self._fem is not None:
             return self._fem_wrench(body_position, body_rotation, commands, active)
+        # The fused path covers the quasistatic exact spheres; a truth with more inputs than the
+        # pose (e.g. a spinning sphere's motion-induced response) takes the general loop below.
+        if self._exact is not None and not getattr(self, "motion_induced", False):
+            fused = self._exact_wrench(body_position, body_rotation, commands, active)
+            if fused is not None:
+                return fused
         lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
         centres = np.asarray(body_position) + lever
         for source in active:
@@ -174,6 +181,30 @@ class ObjectWrenchModel:
             total[3:] += per_sphere[:, 3:].sum(axis=0) + wrench_model.cross(lever, force).sum(
                 axis=0
             )
+        return total
+
+    def _exact_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray | None:
+        """The exact world's fused path (``exact.RotatingSourceEvaluator.object_wrench``), or None
+        when a source is so close that the series needs a longer table (the general loop below
+        grows it)."""
+        position = np.ascontiguousarray(body_position, dtype=float)
+        rotation = np.ascontiguousarray(body_rotation, dtype=float)
+        total = np.zeros(6)
+        part = np.empty(6)
+        for source in active:
+            row = commands[source]
+            if not self._exact.object_wrench(
+                position,
+                rotation,
+                self.offsets,
+                self.source_positions[source],
+                row[1:4],
+                row[0],
+                row[4],
+                part,
+            ):
+                return None
+            total += part
         return total
 
     def phasor_wrench(self, body_position, body_rotation, phasors, frequency_hz) -> np.ndarray:

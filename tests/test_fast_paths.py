@@ -67,3 +67,101 @@ def test_orientation_error_of_one_pair_matches_the_batch_formula():
     batch = rotations.orientation_error(q1, q2)  # the vectorised path
     one = np.array([rotations.orientation_error(a, b) for a, b in zip(q1, q2, strict=True)])
     np.testing.assert_allclose(one, batch, rtol=1e-12, atol=1e-15)
+
+
+def _rotation(rotation_vector):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(rotation_vector).as_matrix()
+
+
+def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
+    """ObjectWrenchModel's fused exact path against exact.sphere_wrench summed over the spheres,
+    torques about the body origin including the lever arms (r x f), several active sources."""
+    from eddy_drake import exact
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.objects import cuboid_of_spheres, single_sphere
+
+    rng = np.random.default_rng(11)
+    layout = equidistant_layout(4, 0.1)
+    for body in (single_sphere("copper", 0.02), cuboid_of_spheres("aluminum", (0.03, 0.02, 0.02))):
+        model = ObjectWrenchModel(body, layout.positions, "exact")
+        for _ in range(20):
+            position = rng.uniform(-0.02, 0.02, 3)
+            rotation = _rotation(rng.normal(size=3))
+            commands = np.zeros((layout.count, layouts.DIPOLE_COMMAND_WIDTH))
+            for source in rng.choice(layout.count, size=2, replace=False):
+                commands[source] = [rng.uniform(1, 60), *rng.normal(size=3), 15.0]
+            expected = np.zeros(6)
+            for sphere in body.spheres:
+                lever = rotation @ np.asarray(sphere.offset)
+                for source in np.flatnonzero(commands[:, 0] > 0):
+                    m, ox, oy, oz, frequency = commands[source]
+                    rho = position + lever - layout.positions[source]
+                    w = exact.sphere_wrench(
+                        rho,
+                        [ox, oy, oz],
+                        m,
+                        sphere.radius,
+                        sphere.conductivity,
+                        frequency_hz=frequency,
+                    )
+                    expected[:3] += w[:3]
+                    expected[3:] += w[3:] + np.cross(lever, w[:3])
+            got = model.wrench(position, rotation, commands.reshape(-1))
+            scale = np.abs(expected).max()
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * scale)
+
+
+def test_noisy_pose_sensor_sample_is_truth_plus_noise_by_the_rotations_module():
+    from eddy_drake import rotations
+    from systems.noisy_pose_sensor import NoisyPoseSensor
+
+    rng = np.random.default_rng(2)
+    for planar in (False, True):
+        sensor = NoisyPoseSensor(0.1, 1e-3, 2e-2, 0.3, planar)
+        context = sensor.CreateDefaultContext()
+        for _ in range(20):
+            truth = np.zeros(layouts.STATE_SIZE)
+            truth[0:3] = rng.normal(size=3)
+            truth[3:7] = rotations.quaternion_normalize(rng.normal(size=4))
+            gaussian, uniform = rng.normal(size=6), rng.uniform()
+            sensor.GetInputPort("true_state").FixValue(context, truth)
+            sensor.GetInputPort("gaussian_noise").FixValue(context, gaussian)
+            sensor.GetInputPort("uniform_noise").FixValue(context, [uniform])
+            context.SetTime(rng.uniform(0, 100))
+            state = context.get_mutable_discrete_state()
+            sensor._sample(context, state)
+            got = state.get_vector(0).CopyToVector()
+            noise = gaussian.copy()
+            noise[0:3] *= 1e-3
+            noise[3:6] *= 2e-2
+            if planar:
+                noise[[2, 3, 4]] = 0.0
+            expected_q = rotations.quaternion_multiply(
+                rotations.quaternion_from_rotation_vector(noise[3:6]), truth[3:7]
+            )
+            assert got[0] == context.get_time() and got[1] == (1.0 if uniform >= 0.3 else 0.0)
+            np.testing.assert_allclose(got[2:5], truth[0:3] + noise[0:3], rtol=0, atol=1e-15)
+            np.testing.assert_allclose(got[5:9], expected_q, rtol=0, atol=1e-14)
+
+
+def test_tank_drag_scalar_path_matches_eq_24():
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.tree import BodyIndex
+
+    from eddy_drake.dynamics import PAPER_DRAG, drag_wrench
+    from systems.tank_drag import TankDrag
+
+    rng = np.random.default_rng(4)
+    drag = TankDrag(BodyIndex(1))
+    context = drag.CreateDefaultContext()
+    for _ in range(50):
+        w, v = rng.normal(scale=0.05, size=3), rng.normal(scale=0.02, size=3)
+        drag.GetInputPort("body_spatial_velocities").FixValue(
+            context, [SpatialVelocity(), SpatialVelocity(w, v)]
+        )
+        planar = np.array([v[0], v[1], 0.0, 0.0, 0.0, w[2]])
+        np.testing.assert_allclose(
+            drag._drag(context), drag_wrench(planar, PAPER_DRAG), rtol=1e-15, atol=1e-20
+        )
