@@ -14,11 +14,11 @@ Per trial: the time to reduce |omega| by 90% (first time |omega| <= 0.1 |omega_0
 time it is above that), the residual |omega| over the last 30 s, and the position drift (largest
 and final distance from the centre).  The ideal decay exp(-K_w t) is drawn for reference.
 
-Caveat (the paper's §6, Allen et al. 2024): rotation of the object increases the braking torque
-beyond the quasistatic model, which is what the simulated world obeys here (Table 1 "fea", a rotating
-dipole field acting on a sphere at rest); the object's own spin adds nothing to the torque.  The
-real brake on a fast-spinning object would be stronger; these numbers are conservative in that
-respect (the controller closes the loop on omega, so a stronger brake mostly shortens the decay).
+The paper's §6 (Allen et al. 2024): rotation of the object increases the braking torque beyond the
+quasistatic model.  The exact world includes it (``object.motion_induced``, default on: each
+azimuthal component of the field about the spin axis is seen at w + m Omega); at these slow
+tumbles it is a fraction of a percent of the torque.  Fast tumblers (0.5-5 rad/s) and a controller
+that models the spin: ``analysis/detumble_fast.py``.
 
 Usage: ``python -m analysis.detumble [--quick] [--trials N] [--out DIR]``.
 """
@@ -273,8 +273,7 @@ def main(argv=None) -> Path:
             scenario.sensing.sensor.orientation_noise_rad,
         ],
         "residual_window_s": RESIDUAL_WINDOW_S,
-        "caveat": "quasistatic truth model: object rotation adds no braking torque "
-        "(the real one is larger, Allen et al. 2024)",
+        "motion_induced_world": scenario.object.motion_induced,
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
     atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")

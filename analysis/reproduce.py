@@ -42,6 +42,8 @@ SCRIPTS = (
     ("time_scaling", True, []),
     # Issue 13's sensitivity studies (reads the faults.json written just above).
     ("reexam_objects", True, []),
+    ("detumble_fast", True, []),
+    ("near_field", True, []),
     ("superposition_closed_loop", True, []),
     ("authority_supply", False, []),
     ("placement", True, []),

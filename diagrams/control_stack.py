@@ -137,6 +137,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             planar=planar,
             drag=tank_drag if ctl.compensate_drag else None,
             orientation_mode=ctl.orientation_mode,
+            motion_induced=ctl.motion_induced,
             actuation=ctl.actuation,
             superposition_model=ctl.superposition_model,
         ),
@@ -144,7 +145,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     spec = ModelSpec(
         density=est.density,
         frequency_hz=src.frequency_hz,
-        coefficients=ctl.coefficients,
+        # "exact" has no identification model (scenario_checks: the estimator is then off)
+        coefficients="experiment" if ctl.coefficients == "exact" else ctl.coefficients,
         added_mass_diagonal=added_mass,
         drag=tank_drag,
         weights=scenario_build.identification_weights(scenario),

@@ -263,6 +263,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         scenario.object.truth_model,
         conductor=scenario_build.world_conductor(scenario),
         library_name=scenario_build.library_name(scenario),
+        motion_induced=scenario.object.motion_induced,
     )
     hold = scenario.simulation.wrench_update_period_s or None
     superposed = uses_superposition(scenario)
@@ -290,6 +291,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
                 failed_sources=~scenario_build.active_sources(scenario),
             ),
         )
+    if eddy.HasInputPort("body_spatial_velocities"):
         builder.Connect(
             plant.get_body_spatial_velocities_output_port(),
             eddy.GetInputPort("body_spatial_velocities"),

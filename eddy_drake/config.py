@@ -305,6 +305,11 @@ class ObjectConfig:
     # (Table 1): what the simulated world obeys; library objects need one of the last three.
     truth_model: str = "exact"
     inserts: list[FerromagneticInsert] = field(default_factory=list)
+    # exact world only: the body's spin enters each sphere's response (each azimuthal component
+    # of the field about the spin axis answers at w + m Omega, ``exact``); false: the response of
+    # a sphere at rest (the quasistatic model, for comparison).  FEM conductors are not
+    # rotationally symmetric: their spin response is not modelled (always at rest).
+    motion_induced: bool = True
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
@@ -416,9 +421,14 @@ class SourcesConfig:
     watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
     failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
     controller_knows_failures: bool = True  # the controller's `active` mask excludes them
+    # Each source's housing: a sphere of this radius around its dipole centre that the object must
+    # not touch (0: only that no source lies inside the object).  Closer than 1.5 r (the near
+    # field, the paper's §6) only the exact world is valid; the Table 1 truths refuse it.
+    housing_radius: float = 0.0
 
     def check(self, where: str) -> None:
         self.layout.check(f"{where}.layout")
+        _in_range(f"{where}.housing_radius", self.housing_radius, 0.0, 10.0)
         _in_range(f"{where}.max_dipole", self.max_dipole, 0.0, 1e4)
         _in_range(f"{where}.frequency_hz", self.frequency_hz, 0.1, 1000.0)
         _positive(f"{where}.watchdog_timeout_s", self.watchdog_timeout_s)
@@ -598,7 +608,8 @@ class TimeScalingConfig:
 class ControllerConfig:
     policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
     model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
-    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact")
+    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact"),
+    # or exact: Eqs. 2-16 with the exact sphere's magnitudes (the near field; estimator off)
     coefficients: str = "experiment"
     period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
     # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
@@ -616,6 +627,10 @@ class ControllerConfig:
     # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
     # angular part of the PD law is -orientation_damping * omega (no orientation target).
     orientation_mode: str = "track"
+    # The controller's model sees the object's estimated spin |omega|: Eqs. 2-16 evaluated at the
+    # shifted frequency f + |omega| / (2 pi), at which a spinning sphere sees a field turning
+    # against its spin (the braking axis of detumble).  false: the paper's quasistatic model.
+    motion_induced: bool = False
     # §6 saturation-aware reference (default off): the same path on a clock that slows while the
     # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
     time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
@@ -641,7 +656,7 @@ class ControllerConfig:
             )
         _one_of(f"{where}.superposition_model", self.superposition_model, {"exact", "dipole_order"})
         _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
-        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS))
+        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS) | {"exact"})
         _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
         _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
         for name in (

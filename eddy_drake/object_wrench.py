@@ -87,11 +87,14 @@ class ObjectWrenchModel:
         *,
         conductor=None,
         library_name: str | None = None,
+        motion_induced: bool = False,
     ):
         """``library_name``: the ``object_library`` name when ``rigid_object`` stands in for one
         (the exact world then solves its real shape by FEM; the cuboid lattice shares the name
         copper_cuboid, so the name is passed, not read); ``conductor``: optional (shape dict,
-        conductivity) the exact world solves by FEM instead of the object's spheres."""
+        conductivity) the exact world solves by FEM instead of the object's spheres;
+        ``motion_induced``: the exact spheres respond to the body's spin (``wrench``'s
+        ``angular_velocity``; ``exact`` module docstring), the other truths ignore it."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
         if library_name is not None:
@@ -110,6 +113,7 @@ class ObjectWrenchModel:
 
                 self._fem = fem.WorldObject(*conductor, name=library_name)
         self.truth_model = truth_model
+        self.motion_induced = bool(motion_induced) and truth_model == "exact" and self._fem is None
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
         self.radii = np.array([s.radius for s in rigid_object.spheres])
@@ -125,14 +129,20 @@ class ObjectWrenchModel:
             else None
         )
 
-    def wrench(self, body_position, body_rotation, dipole_commands) -> np.ndarray:
+    def wrench(
+        self, body_position, body_rotation, dipole_commands, angular_velocity=None
+    ) -> np.ndarray:
         """[f (3), tau (3)] on the body, about its origin, in the world frame.
 
         Args:
             body_position: (3,) world position of the body origin.
             body_rotation: (3, 3) world_R_body.
             dipole_commands: (n * 5,) per source [m, omega_hat (3), frequency_hz] (layouts.py).
+            angular_velocity: (3,) the body's world-frame angular velocity, rad/s; used when
+                ``motion_induced`` (every sphere spins about its own centre at it; the spheres'
+                translation, omega x offset, is left out: v / (rho w) is tiny, notes).
         """
+        spin = angular_velocity if self.motion_induced else None
         commands = np.asarray(dipole_commands, dtype=float).reshape(-1, DIPOLE_COMMAND_WIDTH)
         active = np.flatnonzero(commands[:, 0] > 0.0)
         total = np.zeros(6)
@@ -140,6 +150,12 @@ class ObjectWrenchModel:
             return total
         if self._fem is not None:
             return self._fem_wrench(body_position, body_rotation, commands, active)
+        # The fused path covers the quasistatic exact spheres; a truth with more inputs than the
+        # pose (e.g. a spinning sphere's motion-induced response) takes the general loop below.
+        if self._exact is not None and (spin is None or not np.any(np.asarray(spin) != 0.0)):
+            fused = self._exact_wrench(body_position, body_rotation, commands, active)
+            if fused is not None:
+                return fused
         lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
         centres = np.asarray(body_position) + lever
         for source in active:
@@ -153,7 +169,7 @@ class ObjectWrenchModel:
                 floor = 1.01 * self.radii
                 if np.any(distance < floor):
                     rho = rho * (np.maximum(distance, floor) / distance)[:, None]
-                per_sphere = self._exact.wrenches(rho, omega_hat, m, frequency)
+                per_sphere = self._exact.wrenches(rho, omega_hat, m, frequency, spin)
             elif self._table is None:
                 from eddy_drake import physics_model  # only the physics truth needs it
 
@@ -177,7 +193,33 @@ class ObjectWrenchModel:
             )
         return total
 
-    def phasor_wrench(self, body_position, body_rotation, phasors, frequency_hz) -> np.ndarray:
+    def _exact_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray | None:
+        """The exact world's fused path (``exact.RotatingSourceEvaluator.object_wrench``), or None
+        when a source is so close that the series needs a longer table (the general loop below
+        grows it)."""
+        position = np.ascontiguousarray(body_position, dtype=float)
+        rotation = np.ascontiguousarray(body_rotation, dtype=float)
+        total = np.zeros(6)
+        part = np.empty(6)
+        for source in active:
+            row = commands[source]
+            if not self._exact.object_wrench(
+                position,
+                rotation,
+                self.offsets,
+                self.source_positions[source],
+                row[1:4],
+                row[0],
+                row[4],
+                part,
+            ):
+                return None
+            total += part
+        return total
+
+    def phasor_wrench(
+        self, body_position, body_rotation, phasors, frequency_hz, angular_velocity=None
+    ) -> np.ndarray:
         """[f (3), tau (3)] on the body, about its origin, world frame, from every source at once.
 
         Args:
@@ -185,6 +227,8 @@ class ObjectWrenchModel:
             body_rotation: (3, 3) world_R_body.
             phasors: (n, 3) complex dipole phasors, A m^2, world frame (zero: source off).
             frequency_hz: the common frequency, Hz.
+            angular_velocity: (3,) the body's angular velocity, rad/s (used when
+                ``motion_induced``, as in ``wrench``).
 
         Raises:
             ValueError: for a truth model whose fields do not superpose (Table 1 sets).
@@ -222,6 +266,7 @@ class ObjectWrenchModel:
                     self.radii[k],
                     self.conductivities[k],
                     frequency_hz=frequency_hz,
+                    angular_velocity=angular_velocity if self.motion_induced else None,
                 )
             else:
                 matrices = superposition.DipoleOrderModel(
