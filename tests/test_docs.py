@@ -51,7 +51,9 @@ def test_the_api_page_covers_every_module_and_the_station(tmp_path):
     assert "Input ports:" in text and "Overloaded function" not in text
     # The committed page is the generated one: a public docstring changed without regenerating
     # the page fails here (regenerate with `python -m diagrams.api_docs`).
-    assert api_docs.DEFAULT_OUT.read_text() == text, "docs/api.md is stale: python -m diagrams.api_docs"
+    assert api_docs.DEFAULT_OUT.read_text() == text, (
+        "docs/api.md is stale: python -m diagrams.api_docs"
+    )
 
 
 def test_the_monte_carlo_example_runs_from_any_directory(tmp_path):
