@@ -143,8 +143,8 @@ NEEDED = (
 
 def _committed():
     folder = Path(__file__).resolve().parents[1] / RESULTS
-    if not all((folder / n).is_file() for n in NEEDED):
-        pytest.skip("the committed study JSON is not there")
+    missing = [n for n in NEEDED if not (folder / n).is_file()]
+    assert not missing, f"committed study JSON missing from {folder}: {missing}"
     return folder
 
 
