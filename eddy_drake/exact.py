@@ -339,6 +339,38 @@ def _pair_block(x_j, x_i, radius, chi, max_degree, tolerance, block, d2, d3):
 
 
 @numba.njit(cache=True)
+def _rotating_moment_into(x, y, z, strength, moment):
+    """moment (3,) <- strength (u - j v): the phasor of a dipole rotating about the unit axis
+    (x, y, z), with u, v as ``wrench_model.perpendicular_basis`` (helper = least aligned world
+    axis, u = helper x axis, v = axis x u)."""
+    ax, ay, az = abs(x), abs(y), abs(z)
+    if ax <= ay and ax <= az:
+        ux, uy, uz = 0.0, -z, y
+    elif ay <= az:
+        ux, uy, uz = z, 0.0, -x
+    else:
+        ux, uy, uz = -y, x, 0.0
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / norm, uy / norm, uz / norm
+    vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
+    moment[0] = strength * (ux - 1.0j * vx)
+    moment[1] = strength * (uy - 1.0j * vy)
+    moment[2] = strength * (uz - 1.0j * vz)
+
+
+@numba.njit(cache=True)
+def _moment_form(block, k, moment):
+    """Re(moment^H block[k] moment): wrench component k of a (6, 3, 3) block."""
+    acc = 0.0j
+    for f in range(3):
+        row = 0.0j
+        for cc in range(3):
+            row += block[k, f, cc] * moment[cc]
+        acc += moment[f].conjugate() * row
+    return acc.real
+
+
+@numba.njit(cache=True)
 def _rotating_wrenches(sources, axes_u, axes_v, strengths, kas, radii, max_degrees, tolerance, out):
     """One rotating source per row: the wrench on a sphere at the origin from a source at x."""
     count = sources.shape[0]
@@ -368,13 +400,7 @@ def _rotating_wrenches(sources, axes_u, axes_v, strengths, kas, radii, max_degre
             moment[a] = axes_u[n, a] - 1.0j * axes_v[n, a]
         m2 = strengths[n] * strengths[n]
         for k in range(6):
-            acc = 0.0j
-            for f in range(3):
-                row = 0.0j
-                for cc in range(3):
-                    row += block[k, f, cc] * moment[cc]
-                acc += moment[f].conjugate() * row
-            out[n, k] = m2 * acc.real
+            out[n, k] = m2 * _moment_form(block, k, moment)
     return worst
 
 
@@ -418,20 +444,7 @@ def _rotating_wrenches_table(sources, axes, strengths, chi_table, radii, toleran
     worst = 0
     for n in range(count):
         x, y, z = axes[n, 0], axes[n, 1], axes[n, 2]
-        # u, v as wrench_model.perpendicular_basis: helper = least aligned world axis, u = helper x axis
-        ax, ay, az = abs(x), abs(y), abs(z)
-        if ax <= ay and ax <= az:
-            ux, uy, uz = 0.0, -z, y
-        elif ay <= az:
-            ux, uy, uz = z, 0.0, -x
-        else:
-            ux, uy, uz = -y, x, 0.0
-        norm = math.sqrt(ux * ux + uy * uy + uz * uz)
-        ux, uy, uz = ux / norm, uy / norm, uz / norm
-        vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
-        moment[0] = ux - 1.0j * vx
-        moment[1] = uy - 1.0j * vy
-        moment[2] = uz - 1.0j * vz
+        _rotating_moment_into(x, y, z, 1.0, moment)
         if (
             _pair_block(
                 sources[n], sources[n], radii[n], chi_table[n], max_degree, tolerance, block, d2, d3
@@ -441,13 +454,7 @@ def _rotating_wrenches_table(sources, axes, strengths, chi_table, radii, toleran
             worst = -1
         m2 = strengths[n] * strengths[n]
         for k in range(6):
-            acc = 0.0j
-            for f in range(3):
-                row = 0.0j
-                for cc in range(3):
-                    row += block[k, f, cc] * moment[cc]
-                acc += moment[f].conjugate() * row
-            out[n, k] = m2 * acc.real
+            out[n, k] = m2 * _moment_form(block, k, moment)
     return worst
 
 
@@ -473,19 +480,7 @@ def _object_wrench_from_source(
     max_degree = chi_table.shape[1] - 1
     norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
     x, y, z = axis[0] / norm, axis[1] / norm, axis[2] / norm
-    ax, ay, az = abs(x), abs(y), abs(z)
-    if ax <= ay and ax <= az:
-        ux, uy, uz = 0.0, -z, y
-    elif ay <= az:
-        ux, uy, uz = z, 0.0, -x
-    else:
-        ux, uy, uz = -y, x, 0.0
-    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
-    ux, uy, uz = ux / norm, uy / norm, uz / norm
-    vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
-    moment[0] = ux - 1.0j * vx
-    moment[1] = uy - 1.0j * vy
-    moment[2] = uz - 1.0j * vz
+    _rotating_moment_into(x, y, z, 1.0, moment)
     m2 = strength * strength
     for k in range(6):
         out[k] = 0.0
@@ -513,13 +508,7 @@ def _object_wrench_from_source(
         ):
             worst = -1
         for k in range(6):
-            acc = 0.0j
-            for f in range(3):
-                row = 0.0j
-                for cc in range(3):
-                    row += block[k, f, cc] * moment[cc]
-                acc += moment[f].conjugate() * row
-            sphere[k] = m2 * acc.real
+            sphere[k] = m2 * _moment_form(block, k, moment)
         for k in range(3):
             out[k] += sphere[k]
         out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
@@ -838,20 +827,8 @@ def _spinning_self_wrenches(
     """The world's hot path with spin: sphere n at the origin, the source rotating about the
     unit ``axis`` at sources[n]; the degree is where the sphere at rest converges (same q^l)."""
     x, y, z = axis[0], axis[1], axis[2]
-    # u, v as wrench_model.perpendicular_basis (see _rotating_wrenches_table)
-    if abs(x) <= abs(y) and abs(x) <= abs(z):
-        ux, uy, uz = 0.0, -z, y
-    elif abs(y) <= abs(z):
-        ux, uy, uz = z, 0.0, -x
-    else:
-        ux, uy, uz = -y, x, 0.0
-    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
-    ux, uy, uz = ux / norm, uy / norm, uz / norm
-    vx, vy, vz = y * uz - z * uy, z * ux - x * uz, x * uy - y * ux
     moment = np.empty(3, dtype=np.complex128)
-    moment[0] = strength * (ux - 1.0j * vx)
-    moment[1] = strength * (uy - 1.0j * vy)
-    moment[2] = strength * (uz - 1.0j * vz)
+    _rotating_moment_into(x, y, z, strength, moment)
     d2 = np.empty((3, 3), dtype=np.complex128)
     d3 = np.empty((3, 3, 3), dtype=np.complex128)
     spins = np.empty((6, 3, 3), dtype=np.complex128)
@@ -882,13 +859,7 @@ def _spinning_self_wrenches(
             one[0, a] = sources[n, a]
         _spinning_blocks(one, one, radii[n], weights, rotations, degree, spins)
         for k in range(6):
-            acc = 0.0j
-            for f in range(3):
-                row = 0.0j
-                for cc in range(3):
-                    row += spins[k, f, cc] * moment[cc]
-                acc += moment[f].conjugate() * row
-            out[n, k] = acc.real
+            out[n, k] = _moment_form(spins, k, moment)
 
 
 def _spinning_matrices(relative, radius, conductivity, frequency_hz, angular_velocity, cap):
