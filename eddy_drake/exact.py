@@ -148,6 +148,7 @@ def response_factors(max_degree: int, radius, conductivity, frequency_hz=15.0) -
     return out
 
 
+@numba.njit(cache=True)
 def _degree_cap(q_max: float, tolerance: float) -> int:
     """A priori bound on the degree the series needs: (l+1)^6 q^(l-1) / (1 - q) < tolerance / 1e3."""
     if q_max <= 0.0:
@@ -532,6 +533,7 @@ class RotatingSourceEvaluator:
         self.tolerance = float(tolerance)
         self._degree = int(degree)
         self._tables: dict[float, np.ndarray] = {}
+        self._five_tables: dict[float, np.ndarray] = {}
 
     def _table(self, frequency_hz: float) -> np.ndarray:
         table = self._tables.get(frequency_hz)
@@ -542,11 +544,60 @@ class RotatingSourceEvaluator:
             self._tables[frequency_hz] = table
         return table
 
+    def _five_table(self, frequency_hz: float) -> np.ndarray:
+        """(s, 5, L + 2): each sphere's ``_five_frequency_factors_into`` (a slow spin's chi_l)."""
+        table = self._five_tables.get(frequency_hz)
+        if table is None or table.shape[2] < self._degree + 2:
+            table = np.empty((self.radii.size, 5, self._degree + 2), dtype=np.complex128)
+            for n, (a, sigma) in enumerate(zip(self.radii, self.conductivities, strict=True)):
+                _five_frequency_factors_into(float(a), float(sigma), frequency_hz, table[n])
+            self._five_tables[frequency_hz] = table
+        return table
+
     def object_wrench(
-        self, position, rotation, offsets, source, axis, dipole_strength, frequency_hz, out
+        self,
+        position,
+        rotation,
+        offsets,
+        source,
+        axis,
+        dipole_strength,
+        frequency_hz,
+        out,
+        angular_velocity=None,
     ) -> bool:
         """The fused ``_object_wrench_from_source`` into out (6,); False (out undefined) when the
-        table is too short for this distance (then use ``wrenches``, which grows it)."""
+        table is too short for this distance (then use ``wrenches``, which grows it).  With a
+        nonzero ``angular_velocity`` (3,), rad/s: ``_object_wrench_spinning_from_source``, which
+        grows the tables itself (its degree cap is known before the sum), always True."""
+        if angular_velocity is not None and (
+            angular_velocity[0] != 0.0 or angular_velocity[1] != 0.0 or angular_velocity[2] != 0.0
+        ):
+            frequency_hz = float(frequency_hz)
+            spin = np.ascontiguousarray(angular_velocity, dtype=float)
+            while (
+                _object_wrench_spinning_from_source(
+                    position,
+                    rotation,
+                    offsets,
+                    self.radii,
+                    self.conductivities,
+                    source,
+                    axis,
+                    float(dipole_strength),
+                    frequency_hz,
+                    spin,
+                    self._table(frequency_hz),
+                    self._five_table(frequency_hz),
+                    self.tolerance,
+                    out,
+                )
+                < 0
+            ):
+                if self._degree >= MAX_DEGREE:
+                    _not_converged()
+                self._degree = min(2 * self._degree, MAX_DEGREE)
+            return True
         return (
             _object_wrench_from_source(
                 position,
@@ -782,22 +833,30 @@ def _rotation_into(axis, alpha, out):
     out[2, 2] = c + z * z * (1 - c)
 
 
+#: The relative frequency step of the slow-spin expansion's differences in w.
+_SLOW_SPIN_ETA = 1e-3
+
+
 @numba.njit(cache=True)
-def _slow_spin_weights_into(
-    max_degree, radius, conductivity, frequency_hz, spin, weights, rotations
-):
+def _five_frequency_factors_into(radius, conductivity, frequency_hz, chis):
+    """chis (5, L+1) <- chi_l at w (1 + (k - 2) eta), k = 0..4: the slow-spin expansion's
+    differences in w (they depend on the sphere and the frequency only, so the world caches them)."""
+    for k in range(5):
+        f = frequency_hz * (1.0 + (k - 2) * _SLOW_SPIN_ETA)
+        delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * f))
+        _response_factors_into((1.0 - 1.0j) * radius / delta, chis[k])
+
+
+@numba.njit(cache=True)
+def _slow_spin_weights_into(max_degree, frequency_hz, spin, chis, weights, rotations):
     """A slow spin (L Omega <= SLOW_SPIN w): chi_l(w + m Omega) to third order in m Omega, and
     m^p as (j d/d alpha)^p of the turned kernel by five-point differences (module docstring's
-    identity): five turned kernels instead of 2L + 1.  Truncation ~ (L Omega / w)^4 / 24."""
+    identity): five turned kernels instead of 2L + 1.  Truncation ~ (L Omega / w)^4 / 24.
+    ``chis`` (5, >= L+1): ``_five_frequency_factors_into``."""
     rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
     axis = spin / rate
     omega = 2.0 * math.pi * frequency_hz
-    eta = 1e-3
-    chis = np.empty((5, max_degree + 1), dtype=np.complex128)
-    for k in range(5):
-        f = frequency_hz * (1.0 + (k - 2) * eta)
-        delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * f))
-        _response_factors_into((1.0 - 1.0j) * radius / delta, chis[k])
+    eta = _SLOW_SPIN_ETA
     step = 1e-2 / max_degree  # L h small: the differences of P_l(alpha) are accurate
     d1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
     d2 = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
@@ -821,45 +880,136 @@ def _slow_spin_weights_into(
 
 
 @numba.njit(cache=True)
-def _spinning_self_wrenches(
-    sources, axis, strength, radii, conductivities, frequency_hz, spin, caps, tolerance, out
+def _spinning_sphere_wrench_into(
+    x, moment, radius, conductivity, frequency_hz, spin, cap, tolerance, rest, five, out
 ):
-    """The world's hot path with spin: sphere n at the origin, the source rotating about the
-    unit ``axis`` at sources[n]; the degree is where the sphere at rest converges (same q^l)."""
-    x, y, z = axis[0], axis[1], axis[2]
-    moment = np.empty(3, dtype=np.complex128)
-    _rotating_moment_into(x, y, z, strength, moment)
+    """out (6,) <- the wrench on a sphere at the origin spinning at ``spin`` from a source at x
+    with phasor ``moment``; the degree is where the sphere at rest converges (same q^l), at most
+    ``cap``.  rest (>= cap + 2): chi_l at w; five (5, >= cap + 1) ``_five_frequency_factors_into``
+    or (5, 0) to compute it here."""
     d2 = np.empty((3, 3), dtype=np.complex128)
     d3 = np.empty((3, 3, 3), dtype=np.complex128)
     spins = np.empty((6, 3, 3), dtype=np.complex128)
     one = np.empty((1, 3))
+    used = _kernel_derivatives(x, x, radius, rest, cap, tolerance, d2, d3)
+    degree = cap if used < 0 else max(used, 2)
+    rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
+    if degree * rate <= SLOW_SPIN * 2.0 * math.pi * frequency_hz:
+        if five.shape[1] == 0:
+            five = np.empty((5, degree + 1), dtype=np.complex128)
+            _five_frequency_factors_into(radius, conductivity, frequency_hz, five)
+        weights = np.empty((5, degree + 1), dtype=np.complex128)
+        rotations = np.empty((5, 3, 3))
+        _slow_spin_weights_into(degree, frequency_hz, spin, five, weights, rotations)
+    else:
+        count = 2 * degree + 1
+        weights = np.empty((count, degree + 1), dtype=np.complex128)
+        rotations = np.empty((count, 3, 3))
+        _spin_weights_into(degree, radius, conductivity, frequency_hz, spin, weights, rotations)
+    for a in range(3):
+        one[0, a] = x[a]
+    _spinning_blocks(one, one, radius, weights, rotations, degree, spins)
+    for k in range(6):
+        out[k] = _moment_form(spins, k, moment)
+
+
+@numba.njit(cache=True)
+def _spinning_self_wrenches(
+    sources, axis, strength, radii, conductivities, frequency_hz, spin, caps, tolerance, out
+):
+    """The world's general path with spin: sphere n at the origin, the source rotating about the
+    unit ``axis`` at sources[n] (``_spinning_sphere_wrench_into`` per sphere)."""
+    moment = np.empty(3, dtype=np.complex128)
+    _rotating_moment_into(axis[0], axis[1], axis[2], strength, moment)
+    none = np.empty((5, 0), dtype=np.complex128)
     for n in range(sources.shape[0]):
         rest = np.empty(caps[n] + 2, dtype=np.complex128)
         delta = math.sqrt(2.0 / (MU0 * conductivities[n] * 2.0 * math.pi * frequency_hz))
         _response_factors_into((1.0 - 1.0j) * radii[n] / delta, rest)
-        used = _kernel_derivatives(
-            sources[n], sources[n], radii[n], rest, caps[n], tolerance, d2, d3
+        _spinning_sphere_wrench_into(
+            sources[n],
+            moment,
+            radii[n],
+            conductivities[n],
+            frequency_hz,
+            spin,
+            caps[n],
+            tolerance,
+            rest,
+            none,
+            out[n],
         )
-        degree = caps[n] if used < 0 else max(used, 2)
-        rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
-        if degree * rate <= SLOW_SPIN * 2.0 * math.pi * frequency_hz:
-            weights = np.empty((5, degree + 1), dtype=np.complex128)
-            rotations = np.empty((5, 3, 3))
-            _slow_spin_weights_into(
-                degree, radii[n], conductivities[n], frequency_hz, spin, weights, rotations
-            )
-        else:
-            count = 2 * degree + 1
-            weights = np.empty((count, degree + 1), dtype=np.complex128)
-            rotations = np.empty((count, 3, 3))
-            _spin_weights_into(
-                degree, radii[n], conductivities[n], frequency_hz, spin, weights, rotations
-            )
+
+
+@numba.njit(cache=True)
+def _object_wrench_spinning_from_source(
+    position,
+    rotation,
+    offsets,
+    radii,
+    conductivities,
+    source,
+    axis,
+    strength,
+    frequency_hz,
+    spin,
+    rest_table,
+    five_table,
+    tolerance,
+    out,
+):
+    """``_object_wrench_from_source`` for a spinning body: the same lever arms and 1.01 r floor,
+    each sphere by ``_spinning_sphere_wrench_into`` with the cached chi_l tables (rest_table
+    (s, Lt) at w, five_table (s, 5, Lt) the slow-spin differences).  Returns -1 (out undefined)
+    when a sphere's degree cap needs more than the tables hold."""
+    moment = np.empty(3, dtype=np.complex128)
+    relative = np.empty(3)
+    lever = np.empty(3)
+    sphere = np.empty(6)
+    norm = math.sqrt(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2])
+    _rotating_moment_into(axis[0] / norm, axis[1] / norm, axis[2] / norm, strength, moment)
+    for k in range(6):
+        out[k] = 0.0
+    for n in range(offsets.shape[0]):
         for a in range(3):
-            one[0, a] = sources[n, a]
-        _spinning_blocks(one, one, radii[n], weights, rotations, degree, spins)
-        for k in range(6):
-            out[n, k] = _moment_form(spins, k, moment)
+            lever[a] = (
+                rotation[a, 0] * offsets[n, 0]
+                + rotation[a, 1] * offsets[n, 1]
+                + rotation[a, 2] * offsets[n, 2]
+            )
+            relative[a] = position[a] + lever[a] - source[a]  # rho: source -> sphere
+        distance = math.sqrt(
+            relative[0] * relative[0] + relative[1] * relative[1] + relative[2] * relative[2]
+        )
+        floor = 1.01 * radii[n]  # inside a sphere there is no solution (the source's walls)
+        if distance < floor:
+            for a in range(3):
+                relative[a] *= floor / distance
+            distance = floor
+        for a in range(3):
+            relative[a] = -relative[a]  # the source seen from the sphere's centre
+        cap = _degree_cap(radii[n] * radii[n] / (distance * distance), tolerance)
+        if cap + 2 > rest_table.shape[1]:
+            return -1
+        _spinning_sphere_wrench_into(
+            relative,
+            moment,
+            radii[n],
+            conductivities[n],
+            frequency_hz,
+            spin,
+            cap,
+            tolerance,
+            rest_table[n, : cap + 2],
+            five_table[n],
+            sphere,
+        )
+        for k in range(3):
+            out[k] += sphere[k]
+        out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
+        out[4] += sphere[4] + (lever[2] * sphere[0] - lever[0] * sphere[2])
+        out[5] += sphere[5] + (lever[0] * sphere[1] - lever[1] * sphere[0])
+    return 0
 
 
 def _spinning_matrices(relative, radius, conductivity, frequency_hz, angular_velocity, cap):

@@ -50,6 +50,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from eddy_drake import wrench_model
@@ -459,6 +460,21 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
 
     Preconditions (not checked): z inside the bounds.
     """
+    key = (float(z[0]), float(z[1]), len(z))
+    last = _LAST_UNIT_MAGNITUDES
+    if last[0] is not spec or last[1] != key:
+        # An online step evaluates its accepted trial twice (the line search, then the
+        # information at the new parameters): one slot of cache, ``spec`` compared by identity.
+        last[:] = [spec, key, _unit_magnitudes(z, spec)]
+    values, d_values = last[2]
+    return values.copy(), (d_values.copy() if derivatives else None)
+
+
+#: [spec, (z0, z1, n), (E, dE/dz)] of the last ``unit_magnitudes`` call.
+_LAST_UNIT_MAGNITUDES: list = [None, None, None]
+
+
+def _unit_magnitudes(z, spec: ModelSpec):
     radius = z[0]
     conductivity = z[1] / SIGMA_SCALE
     # The model's private log-space core: it returns dlnE/dlnX alongside lnE, which the public
@@ -467,8 +483,6 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
         1.0, radius, conductivity, spec.frequency_hz, spec.table
     )
     values = np.exp(log_values)
-    if not derivatives:
-        return values, None
     d_values = np.zeros((5, len(z)))  # the wrench does not depend on gamma (column 2, if any)
     d_values[:, 0] = values * (2.0 * dlog_dlogx + spec.table.c4 - spec.table.c5) / radius
     d_values[:, 1] = values * dlog_dlogx / z[1]  # d/d(sigma * 1e-9)
@@ -512,35 +526,119 @@ def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: 
     magnitudes, d_magnitudes = magnitude_function(z, spec, derivatives=derivatives)
     if d_magnitudes is not None and d_magnitudes.shape[1] < n:  # the wrench ignores gamma
         d_magnitudes = np.pad(d_magnitudes, ((0, 0), (0, n - d_magnitudes.shape[1])))
-    wrench = batch.basis @ magnitudes
     density = z[2] / DENSITY_SCALE if n == 3 else spec.density
     mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], density)
-    total = wrench + batch.drag
-    if loss == "acceleration":
-        residual = batch.accelerations - total / mass
-    else:
-        residual = mass * batch.accelerations - total
-    weighted = residual * spec.weights
-    value = float(np.sum(weighted * residual))
+    acceleration_loss = loss == "acceleration"
     if not derivatives:
-        return value
-    d_wrench = batch.basis @ d_magnitudes  # (P, 6, n)
-    d_mass = [sphere_mass_matrix_diagonal_derivative(z[0], density)]  # d M / d r
+        return _loss_value(
+            batch.basis,
+            batch.accelerations,
+            batch.drag,
+            spec.weights,
+            magnitudes,
+            mass,
+            acceleration_loss,
+        )
+    d_mass = np.zeros((n, 6))  # d M / d z: r (column 0) and, with n == 3, gamma (column 2)
+    d_mass[0] = sphere_mass_matrix_diagonal_derivative(z[0], density)
     if n == 3:  # M_sphere is linear in gamma: d M / d(gamma * 1e-5) = M_sphere(r, 1) / 1e-5
-        d_mass.append(sphere_mass_matrix_diagonal(z[0], 1.0) / DENSITY_SCALE)
-    if loss == "acceleration":
-        d_residual = -d_wrench / mass[:, None]
-        for k, d_mass_k in enumerate(d_mass):
-            d_residual[:, :, 2 * k] += total * (d_mass_k / mass**2)
-    else:
-        d_residual = -d_wrench
-        for k, d_mass_k in enumerate(d_mass):
-            d_residual[:, :, 2 * k] += batch.accelerations * d_mass_k
-    flat_residual = d_residual.reshape(-1, n)
-    gradient = 2.0 * (weighted.reshape(-1) @ flat_residual)
-    weighted_jacobian = (d_residual * spec.weights[:, None]).reshape(-1, n)
-    hessian = 2.0 * (flat_residual.T @ weighted_jacobian)
+        d_mass[2] = sphere_mass_matrix_diagonal(z[0], 1.0) / DENSITY_SCALE
+    gradient = np.empty(n)
+    hessian = np.empty((n, n))
+    value = _loss_derivatives(
+        batch.basis,
+        batch.accelerations,
+        batch.drag,
+        spec.weights,
+        magnitudes,
+        np.ascontiguousarray(d_magnitudes),
+        mass,
+        d_mass,
+        acceleration_loss,
+        gradient,
+        hessian,
+    )
     return value, gradient, hessian
+
+
+@numba.njit(cache=True)
+def _residual_row(
+    basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
+):
+    """residual (6,) of pair p (Eq. 20: a - (w + drag) / M; Eq. 21: M a - (w + drag)) and
+    total (6,) = w + drag, with w = basis[p] @ magnitudes."""
+    for i in range(6):
+        wrench = 0.0
+        for j in range(basis.shape[2]):
+            wrench += basis[p, i, j] * magnitudes[j]
+        total[i] = wrench + drag[p, i]
+        if acceleration_loss:
+            residual[i] = accelerations[p, i] - total[i] / mass[i]
+        else:
+            residual[i] = mass[i] * accelerations[p, i] - total[i]
+
+
+@numba.njit(cache=True)
+def _loss_value(basis, accelerations, drag, weights, magnitudes, mass, acceleration_loss):
+    """sum_p residual_p^T W residual_p (``_residual_row``)."""
+    residual = np.empty(6)
+    total = np.empty(6)
+    value = 0.0
+    for p in range(basis.shape[0]):
+        _residual_row(
+            basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
+        )
+        for i in range(6):
+            value += weights[i] * residual[i] * residual[i]
+    return value
+
+
+@numba.njit(cache=True)
+def _loss_derivatives(
+    basis,
+    accelerations,
+    drag,
+    weights,
+    magnitudes,
+    d_magnitudes,
+    mass,
+    d_mass,
+    acceleration_loss,
+    gradient,
+    hessian,
+):
+    """The loss, its gradient (n,) and Gauss-Newton Hessian (n, n) w.r.t. z into the outputs:
+    d residual / d z = -(basis @ dE/dz) (/ M) plus the mass's own dependence (d_mass (n, 6), rows
+    of zeros for the parameters M does not depend on)."""
+    n = gradient.shape[0]
+    residual = np.empty(6)
+    total = np.empty(6)
+    d_residual = np.empty((6, n))
+    gradient[:] = 0.0
+    hessian[:] = 0.0
+    value = 0.0
+    for p in range(basis.shape[0]):
+        _residual_row(
+            basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
+        )
+        for i in range(6):
+            for c in range(n):
+                d_wrench = 0.0
+                for j in range(basis.shape[2]):
+                    d_wrench += basis[p, i, j] * d_magnitudes[j, c]
+                if acceleration_loss:
+                    d_residual[i, c] = -d_wrench / mass[i] + total[i] * d_mass[c, i] / (
+                        mass[i] * mass[i]
+                    )
+                else:
+                    d_residual[i, c] = -d_wrench + accelerations[p, i] * d_mass[c, i]
+            weighted = weights[i] * residual[i]
+            value += weighted * residual[i]
+            for c in range(n):
+                gradient[c] += 2.0 * weighted * d_residual[i, c]
+                for d in range(n):
+                    hessian[c, d] += 2.0 * weights[i] * d_residual[i, c] * d_residual[i, d]
+    return value
 
 
 def _as_batch(data, spec: ModelSpec) -> PreparedBatch:

@@ -82,8 +82,9 @@ from eddy_drake.validation import (
 )
 from eddy_drake.wrench_model import (
     CanonicalCoefficients,
-    canonical_magnitudes_per_dipole_squared,
     coefficient_set,
+    log_magnitude_offsets,
+    magnitudes_from_log_offsets,
 )
 
 #: The control policies: Eq. 17 (the wanted quantity is a wrench) and Eq. 18 (an acceleration).
@@ -348,6 +349,8 @@ class InverseModel:
         set_field(self, "_sources", sources)
         set_field(self, "_usable_positions", np.ascontiguousarray(positions[sources]))
         set_field(self, "_weights_sqrt", np.sqrt(weights))
+        # (radius, conductivity) -> Eq. 1's distance-free log magnitudes (solve's cache).
+        set_field(self, "_log_offsets", {})
 
     @property
     def source_count(self) -> int:
@@ -565,15 +568,17 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
         raise ValueError(f"model: expected an InverseModel, got {type(model).__name__}")
     position = _float_array("object_position", object_position, (3,))
     desired = _float_array("desired", desired, (6,))
-    _check_finite((("object_position", position), ("desired", desired)))
     radius = _positive_scalar("radius", radius)
     conductivity = _positive_scalar("conductivity", conductivity)
-    # Finite but overflowing inputs (a wrench of 1e154, a position 1e62 m away) gave silent NaN:
-    # ``validation``'s ranges keep the kernel's products finite (issue 9).
-    check_magnitude("object_position", position, LENGTH_RANGE[1])
-    check_magnitude("desired", desired, MAX_WRENCH)
-    check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
-    check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1])
+    if not _within_ranges(position, desired, radius, conductivity):
+        # Finite but overflowing inputs (a wrench of 1e154, a position 1e62 m away) gave silent
+        # NaN: ``validation``'s ranges keep the kernel's products finite (issue 9).  These name
+        # the culprit; ``_within_ranges`` is the same test in one pass (every solve passes it).
+        _check_finite((("object_position", position), ("desired", desired)))
+        check_magnitude("object_position", position, LENGTH_RANGE[1])
+        check_magnitude("desired", desired, MAX_WRENCH)
+        check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
+        check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1])
     if model.planar:
         position = np.array([position[0], position[1], 0.0])
     rho = position - model._usable_positions
@@ -602,15 +607,34 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
             distance, radius, conductivity, model.frequency_hz
         )
     else:
-        magnitudes = canonical_magnitudes_per_dipole_squared(
-            distance, radius, conductivity, model.frequency_hz, model._table
-        )
+        # Eq. 1's distance-free part, once per sphere: r and sigma change only when estimated.
+        key = (radius, conductivity)
+        offsets = model._log_offsets.get(key)
+        if offsets is None:
+            if len(model._log_offsets) >= 64:
+                model._log_offsets.clear()
+            offsets = log_magnitude_offsets(radius, conductivity, model.frequency_hz, model._table)[
+                0
+            ]
+            model._log_offsets[key] = offsets
+        magnitudes = magnitudes_from_log_offsets(offsets, distance, model._table)
     return (
         rho / distance[:, None],
         np.ascontiguousarray(magnitudes),
         _LOCAL_BASIS,
         transform,
         weights_sqrt * desired,
+    )
+
+
+def _within_ranges(position, desired, radius: float, conductivity: float) -> bool:
+    """Every check of ``_kernel_arguments``'s ranges at once (NaN fails every comparison)."""
+    high = LENGTH_RANGE[1]
+    return (
+        all(abs(value) <= high for value in position.tolist())
+        and all(abs(value) <= MAX_WRENCH for value in desired.tolist())
+        and LENGTH_RANGE[0] <= radius <= high
+        and conductivity <= CONDUCTIVITY_RANGE[1]
     )
 
 

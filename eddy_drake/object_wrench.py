@@ -150,10 +150,10 @@ class ObjectWrenchModel:
             return total
         if self._fem is not None:
             return self._fem_wrench(body_position, body_rotation, commands, active)
-        # The fused path covers the quasistatic exact spheres; a truth with more inputs than the
-        # pose (e.g. a spinning sphere's motion-induced response) takes the general loop below.
-        if self._exact is not None and (spin is None or not np.any(np.asarray(spin) != 0.0)):
-            fused = self._exact_wrench(body_position, body_rotation, commands, active)
+        # The fused path covers the exact spheres, at rest or spinning; the general loop below
+        # grows the chi_l tables when a source comes closer than they resolve.
+        if self._exact is not None:
+            fused = self._exact_wrench(body_position, body_rotation, commands, active, spin)
             if fused is not None:
                 return fused
         lever = self.offsets @ np.asarray(body_rotation).T  # (s, 3) world offsets of the spheres
@@ -193,12 +193,16 @@ class ObjectWrenchModel:
             )
         return total
 
-    def _exact_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray | None:
+    def _exact_wrench(
+        self, body_position, body_rotation, commands, active, spin=None
+    ) -> np.ndarray | None:
         """The exact world's fused path (``exact.RotatingSourceEvaluator.object_wrench``), or None
         when a source is so close that the series needs a longer table (the general loop below
         grows it)."""
         position = np.ascontiguousarray(body_position, dtype=float)
         rotation = np.ascontiguousarray(body_rotation, dtype=float)
+        if spin is not None:
+            spin = np.ascontiguousarray(spin, dtype=float).reshape(3)
         total = np.zeros(6)
         part = np.empty(6)
         for source in active:
@@ -212,6 +216,7 @@ class ObjectWrenchModel:
                 row[0],
                 row[4],
                 part,
+                spin,
             ):
                 return None
             total += part

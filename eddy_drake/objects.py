@@ -8,6 +8,7 @@ nonspherical objects (a cuboid is a lattice of spheres); the controller still mo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,6 +50,10 @@ def sphere_mass_matrix_diagonal(radius, density) -> np.ndarray:
 
     Preconditions (not checked): positive radius and density (this is on the estimator's hot path).
     """
+    if np.ndim(radius) == 0 and np.ndim(density) == 0:  # one sphere: plain floats, no broadcasting
+        volume = math.pi * float(radius) ** 3 * float(density)
+        mass, inertia = (4.0 / 3.0) * volume, (8.0 / 15.0) * volume * float(radius) ** 2
+        return np.array([mass, mass, mass, inertia, inertia, inertia])
     radius = np.asarray(radius, dtype=float)[..., None]
     density = np.asarray(density, dtype=float)[..., None]
     mass = (4.0 / 3.0) * np.pi * radius**3 * density
@@ -58,6 +63,10 @@ def sphere_mass_matrix_diagonal(radius, density) -> np.ndarray:
 
 def sphere_mass_matrix_diagonal_derivative(radius, density) -> np.ndarray:
     """d/dr of ``sphere_mass_matrix_diagonal``, (..., 6)."""
+    if np.ndim(radius) == 0 and np.ndim(density) == 0:
+        area = math.pi * float(radius) ** 2 * float(density)
+        mass, inertia = 4.0 * area, (8.0 / 3.0) * area * float(radius) ** 2
+        return np.array([mass, mass, mass, inertia, inertia, inertia])
     radius = np.asarray(radius, dtype=float)[..., None]
     density = np.asarray(density, dtype=float)[..., None]
     mass = 4.0 * np.pi * radius**2 * density

@@ -156,32 +156,62 @@ def newest_time(window: np.ndarray) -> float:
     return float(last[layouts.MEASUREMENT_TIME])
 
 
+@numba.njit(cache=True)
+def _accepted_into(window, measurement, min_spacing, row) -> bool:
+    """row (9,) <- the row ``append_measurement`` would add; False when it rejects the sample
+    (invalid, not finite, not newer than the newest sample by ``min_spacing``, a zero quaternion).
+    One compiled pass: this runs at every frame."""
+    if not measurement[1] > 0.5:  # MEASUREMENT_VALID (NaN rejected too)
+        return False
+    for value in measurement:
+        if not math.isfinite(value):
+            return False
+    last = window.shape[0] - 1
+    newest = window[last, 0] if window[last, 1] > 0.5 else -np.inf  # ``newest_time``
+    if measurement[0] <= newest + min_spacing:
+        return False
+    norm = math.sqrt(
+        measurement[5] * measurement[5]
+        + measurement[6] * measurement[6]
+        + measurement[7] * measurement[7]
+        + measurement[8] * measurement[8]
+    )
+    if norm < 1e-6:
+        return False
+    for index in range(5):
+        row[index] = measurement[index]
+    row[1] = 1.0
+    for index in range(5, 9):
+        row[index] = measurement[index] / norm
+    return True
+
+
+@numba.njit(cache=True)
+def _append_in_place(window, measurement, min_spacing) -> bool:
+    row = np.empty(9)
+    if not _accepted_into(window, measurement, min_spacing, row):
+        return False
+    for index in range(window.shape[0] - 1):
+        window[index] = window[index + 1]
+    window[window.shape[0] - 1] = row
+    return True
+
+
 def accepted_row(window: np.ndarray, measurement) -> np.ndarray | None:
     """The row ``append_measurement`` would add (valid, finite, newer than the newest sample, its
     quaternion normalised), or None when it would reject the measurement."""
-    measurement = np.asarray(measurement, dtype=float).reshape(ROW_SIZE)
-    if measurement[layouts.MEASUREMENT_VALID] <= 0.5 or not np.all(np.isfinite(measurement)):
+    measurement = np.ascontiguousarray(measurement, dtype=float).reshape(ROW_SIZE)
+    row = np.empty(ROW_SIZE)
+    if not _accepted_into(window, measurement, MIN_SAMPLE_SPACING, row):
         return None
-    if measurement[layouts.MEASUREMENT_TIME] <= newest_time(window) + MIN_SAMPLE_SPACING:
-        return None
-    quaternion = measurement[layouts.MEASUREMENT_QUATERNION]
-    norm = float(np.linalg.norm(quaternion))
-    if norm < 1e-6:
-        return None
-    row = measurement.copy()
-    row[layouts.MEASUREMENT_VALID] = 1.0
-    row[layouts.MEASUREMENT_QUATERNION] = quaternion / norm
     return row
 
 
 def append_in_place(window: np.ndarray, measurement) -> bool:
     """``append_measurement`` into ``window`` itself (the oldest row dropped); True if added."""
-    row = accepted_row(window, measurement)
-    if row is None:
-        return False
-    window[:-1] = window[1:]
-    window[-1] = row
-    return True
+    return _append_in_place(
+        window, np.ascontiguousarray(measurement, dtype=float).reshape(ROW_SIZE), MIN_SAMPLE_SPACING
+    )
 
 
 def append_measurement(window: np.ndarray, measurement) -> tuple[np.ndarray, bool]:

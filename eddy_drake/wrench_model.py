@@ -177,25 +177,40 @@ def skin_parameter(radius, conductivity, frequency_hz):
 # ---------------------------------------------------------------------------------------------
 
 
-def log_canonical_magnitudes(
-    distance, radius, conductivity, frequency_hz, table: CanonicalCoefficients
-):
-    """Core of Eq. 1 in log space; see ``canonical_magnitudes_per_dipole_squared``."""
+def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCoefficients):
+    """Eq. 1's log magnitudes split off the distance: log m(d) = offset - c4 ln d.
+
+    Returns (offset (..., 5), d log m / d ln X (..., 5)); the solver caches the offset per sphere.
+    """
     log_radius = np.log(radius)[..., None]
     log_x = np.log(
         np.maximum(skin_parameter(radius, conductivity, frequency_hz), _MIN_SKIN_PARAMETER)
     )[..., None]
     x_pow_c2 = np.exp(table.c2 * log_x)
     log_c0_x = np.log(table.c0) + log_x
-    log_magnitude = (
+    offset = (
         table.c1 * x_pow_c2 * log_c0_x
         + table.c3 * LN10
         + np.log(MU0)
-        - table.c4 * (np.log(distance)[..., None] - log_radius)
-        - table.c5 * log_radius
+        + (table.c4 - table.c5) * log_radius
     )
     # d/dlnX of c1 X^c2 ln(c0 X) = c1 X^c2 (c2 ln(c0 X) + 1)
-    dlog_dlogx = table.c1 * x_pow_c2 * (table.c2 * log_c0_x + 1.0)
+    return offset, table.c1 * x_pow_c2 * (table.c2 * log_c0_x + 1.0)
+
+
+def magnitudes_from_log_offsets(offset, distance, table: CanonicalCoefficients) -> np.ndarray:
+    """exp(offset - c4 ln d) for one sphere's offset (5,), capped as ``log_canonical_magnitudes``:
+    shape (len(d), 5)."""
+    log_magnitude = offset - table.c4 * np.log(distance)[:, None]
+    return np.exp(np.minimum(log_magnitude, _MAX_LOG_MAGNITUDE))
+
+
+def log_canonical_magnitudes(
+    distance, radius, conductivity, frequency_hz, table: CanonicalCoefficients
+):
+    """Core of Eq. 1 in log space; see ``canonical_magnitudes_per_dipole_squared``."""
+    offset, dlog_dlogx = log_magnitude_offsets(radius, conductivity, frequency_hz, table)
+    log_magnitude = offset - table.c4 * np.log(distance)[..., None]
     return np.minimum(log_magnitude, _MAX_LOG_MAGNITUDE), dlog_dlogx
 
 
