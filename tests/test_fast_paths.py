@@ -1,6 +1,7 @@
 """The hot paths' scalar shortcuts agree with the vectorised reference formulas they replace."""
 
 import numpy as np
+import pytest
 
 from eddy_drake import layouts, omnimagnet
 from eddy_drake.sources import OmnimagnetLimits, equidistant_layout, tank_layout
@@ -165,3 +166,101 @@ def test_tank_drag_scalar_path_matches_eq_24():
         np.testing.assert_allclose(
             drag._drag(context), drag_wrench(planar, PAPER_DRAG), rtol=1e-15, atol=1e-20
         )
+
+
+def test_exact_world_fused_wrench_of_a_spinning_body_matches_the_turned_kernels():
+    """The fused spinning path (slow spins by the five-point expansion, fast ones by 2L + 1 turned
+    kernels, a close source growing the tables) against exact.sphere_wrench_from_phasors, whose
+    spinning sphere always sums the 2L + 1 turned kernels, per sphere with the lever arms."""
+    from eddy_drake import exact
+    from eddy_drake.object_wrench import ObjectWrenchModel
+    from eddy_drake.objects import cuboid_of_spheres, single_sphere
+
+    rng = np.random.default_rng(5)
+    layout = equidistant_layout(4, 0.1)
+    for body in (single_sphere("copper", 0.02), cuboid_of_spheres("aluminum", (0.03, 0.02, 0.02))):
+        model = ObjectWrenchModel(body, layout.positions, "exact", motion_induced=True)
+        for trial in range(16):
+            # the last trials put the body next to a source (long series: the tables grow)
+            reach = 0.02 if trial < 12 else 0.06
+            position = rng.uniform(-reach, reach, 3)
+            rotation = _rotation(rng.normal(size=3))
+            spin = rng.normal(size=3) * 10.0 ** rng.uniform(-4.0, 1.5)
+            commands = np.zeros((layout.count, layouts.DIPOLE_COMMAND_WIDTH))
+            source = int(rng.integers(layout.count))
+            axis = rng.normal(size=3)
+            commands[source] = [rng.uniform(1, 60), *axis, 15.0]
+            phasor = exact.rotating_phasor(commands[source, 0], axis / np.linalg.norm(axis))
+            expected = np.zeros(6)
+            for sphere in body.spheres:
+                lever = rotation @ np.asarray(sphere.offset)
+                w = exact.sphere_wrench_from_phasors(
+                    position + lever,
+                    layout.positions[source : source + 1],
+                    phasor[None],
+                    sphere.radius,
+                    sphere.conductivity,
+                    frequency_hz=15.0,
+                    angular_velocity=spin,
+                )
+                expected[:3] += w[:3]
+                expected[3:] += w[3:] + np.cross(lever, w[:3])
+            got = model.wrench(position, rotation, commands.reshape(-1), angular_velocity=spin)
+            scale = np.abs(expected).max()
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-7 * scale)
+
+
+def test_estimator_loss_gradient_and_hessian_match_finite_differences():
+    """The compiled loss sums: the gradient is the central difference of the value, and the
+    Gauss-Newton Hessian is J^T W J of the residuals differenced independently here."""
+    from eddy_drake import identification as idn
+
+    rng = np.random.default_rng(2)
+    pairs = 30
+    basis = rng.normal(size=(pairs, 6, 5)) * 1e-4
+    accelerations = rng.normal(size=(pairs, 6)) * 1e-3
+    drag = rng.normal(size=(pairs, 6)) * 1e-5
+    batch = idn.PreparedBatch(basis, accelerations, drag)
+    for loss in ("acceleration", "wrench"):
+        for estimates_density in (False, True):
+            spec = idn.ModelSpec(
+                loss=loss,
+                added_mass_diagonal=np.array([0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4]),
+                weights=np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.3]),
+                density_bounds=(2000.0, 20000.0) if estimates_density else None,
+            )
+            params = [0.02, 3e7] + ([7000.0] if estimates_density else [])
+            z = idn.to_scaled(np.array(params))
+            value, gradient, hessian = idn._evaluate(z, batch, spec, loss, True)
+            assert idn._evaluate(z, batch, spec, loss, False) == value
+
+            def residuals(zz, spec=spec, loss=loss):
+                magnitudes, _ = idn.unit_magnitudes(zz, spec, derivatives=False)
+                density = zz[2] / idn.DENSITY_SCALE if len(zz) == 3 else spec.density
+                from eddy_drake.objects import sphere_mass_matrix_diagonal
+
+                mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(zz[0], density)
+                total = basis @ magnitudes + drag
+                if loss == "acceleration":
+                    return (accelerations - total / mass) * np.sqrt(spec.weights)
+                return (mass * accelerations - total) * np.sqrt(spec.weights)
+
+            assert value == pytest.approx(float(np.sum(residuals(z) ** 2)), rel=1e-12)
+            steps = 1e-6 * np.abs(z)
+            jacobian = np.empty((residuals(z).size, len(z)))
+            fd_gradient = np.empty(len(z))
+            for c in range(len(z)):
+                up, down = z.copy(), z.copy()
+                up[c] += steps[c]
+                down[c] -= steps[c]
+                jacobian[:, c] = (residuals(up) - residuals(down)).ravel() / (2 * steps[c])
+                fd_gradient[c] = (
+                    idn._evaluate(up, batch, spec, loss, False)
+                    - idn._evaluate(down, batch, spec, loss, False)
+                ) / (2 * steps[c])
+            np.testing.assert_allclose(
+                gradient, fd_gradient, rtol=1e-5, atol=1e-9 * np.abs(gradient).max()
+            )
+            np.testing.assert_allclose(
+                hessian, 2.0 * jacobian.T @ jacobian, rtol=1e-5, atol=1e-9 * np.abs(hessian).max()
+            )
