@@ -839,11 +839,14 @@ class SimulationConfig:
 
 
 def _default_simulator_config() -> SimulatorConfig:
+    # The default scenario is the tank: there the held forces make the planar motion piecewise
+    # quadratic, which the fixed-step RK2 integrates exactly (tests/test_integrator_choice.py).
+    # The 6-DOF scenarios' rotation is not polynomial: their YAML sets the error-controlled RK3.
     return SimulatorConfig(
-        integration_scheme="runge_kutta3",
+        integration_scheme="runge_kutta2",
         max_step_size=0.25,
         accuracy=1e-4,
-        use_error_control=True,
+        use_error_control=False,
         target_realtime_rate=0.0,
         publish_every_time_step=False,
     )

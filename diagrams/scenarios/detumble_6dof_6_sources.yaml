@@ -60,3 +60,8 @@ trajectory: !Regulate
 simulation:
   duration_s: 120.0
   log_period_s: 0.5
+simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
+  integration_scheme: runge_kutta3  # error-controlled: the 6-DOF rotation is not polynomial between events
+  accuracy: 1.0e-4
+  max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
+  use_error_control: true

@@ -40,3 +40,8 @@ trajectory: !Regulate
   duration_s: 300.0          # (choice) a rest-to-rest move to the origin in 5 min
 simulation:
   duration_s: 600.0
+simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
+  integration_scheme: runge_kutta3  # error-controlled: the 6-DOF rotation is not polynomial between events
+  accuracy: 1.0e-4
+  max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
+  use_error_control: true

@@ -74,10 +74,10 @@ simulation:
   log_period_s: 1.0
   wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (error < 0.4 %, see README)
 simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
-  integration_scheme: runge_kutta3
-  accuracy: 1.0e-4
+  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; README)
+  accuracy: 1.0e-4           # unused by the fixed-step RK2
   max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
-  use_error_control: true
+  use_error_control: false
   target_realtime_rate: 0.0  # as fast as possible
   publish_every_time_step: false
 lcm_buses:                   # Drake's DrakeLcmParams per bus (pydrake.systems.lcm.ApplyLcmBusConfig)
