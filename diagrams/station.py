@@ -95,9 +95,9 @@ from eddy_drake.config import Scenario
 from eddy_drake.object_wrench import ObjectWrenchModel
 from systems.aruco_camera import ArucoCamera
 from systems.aruco_pose_sensor import ArucoPoseSensor
-from systems.body_state import BodyStateReporter
 from systems.camera_interlock import CameraInterlock
 from systems.eddy_wrench_plant import EddyWrenchPlant
+from systems.joint_state import JointStateReporter
 from systems.lcm_image_receiver import LcmImageReceiver
 from systems.noisy_pose_sensor import NoisyPoseSensor
 from systems.phasor_to_rotating_command import PhasorToRotatingCommand
@@ -331,12 +331,12 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         builder.ExportInput(phasors.get_input_port(), "dipole_phasors")
         builder.ExportOutput(phasors.get_output_port(), "applied_dipole_phasors")
 
-    true_state = builder.AddNamedSystem("true_state", BodyStateReporter(body.index()))
-    builder.Connect(plant.get_body_poses_output_port(), true_state.GetInputPort("body_poses"))
-    builder.Connect(
-        plant.get_body_spatial_velocities_output_port(),
-        true_state.GetInputPort("body_spatial_velocities"),
+    # The object's joint coordinates are its world pose and velocity: read them from the plant's
+    # state (no kinematics, no lists of poses; BodyStateReporter is the general form).
+    true_state = builder.AddNamedSystem(
+        "true_state", JointStateReporter(plant, body, joint if planar else None)
     )
+    builder.Connect(plant.get_state_output_port(), true_state.GetInputPort("plant_state"))
 
     camera = None
     if uses_camera(scenario) or render_camera:

@@ -264,3 +264,47 @@ def test_estimator_loss_gradient_and_hessian_match_finite_differences():
             np.testing.assert_allclose(
                 hessian, 2.0 * jacobian.T @ jacobian, rtol=1e-5, atol=1e-9 * np.abs(hessian).max()
             )
+
+
+def test_joint_state_reporter_matches_the_kinematics_of_body_state_reporter():
+    """The station's true state read from the joint coordinates equals the general reporter's
+    (the plant's kinematics: poses, spatial velocities, RotationMatrix.ToQuaternion), for a
+    planar body (yaws beyond +-pi too) and a floating one (quaternions with w < 0, unnormalised)."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+    from pydrake.systems.framework import DiagramBuilder
+
+    from systems.body_state import BodyStateReporter
+    from systems.joint_state import JointStateReporter
+
+    rng = np.random.default_rng(8)
+    for planar in (True, False):
+        builder = DiagramBuilder()
+        plant = builder.AddSystem(MultibodyPlant(0.0))
+        body = plant.AddRigidBody("object", SpatialInertia(0.3, np.zeros(3), UnitInertia(1, 1, 1)))
+        joint = None
+        if planar:
+            joint = plant.AddJoint(PlanarJoint("planar", plant.world_frame(), body.body_frame()))
+        plant.Finalize()
+        general = builder.AddSystem(BodyStateReporter(body.index()))
+        builder.Connect(plant.get_body_poses_output_port(), general.GetInputPort("body_poses"))
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            general.GetInputPort("body_spatial_velocities"),
+        )
+        fast = builder.AddSystem(JointStateReporter(plant, body, joint))
+        builder.Connect(plant.get_state_output_port(), fast.GetInputPort("plant_state"))
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        plant_context = plant.GetMyContextFromRoot(context)
+        for _ in range(40):
+            if planar:
+                q = [*rng.uniform(-0.1, 0.1, 2), rng.uniform(-12.0, 12.0)]
+            else:
+                quaternion = rng.normal(size=4) * rng.uniform(0.5, 2.0)
+                q = [*quaternion, *rng.uniform(-0.1, 0.1, 3)]
+            plant.SetPositions(plant_context, q)
+            plant.SetVelocities(plant_context, rng.normal(size=plant.num_velocities()))
+            expected = general.get_output_port().Eval(general.GetMyContextFromRoot(context))
+            got = fast.get_output_port().Eval(fast.GetMyContextFromRoot(context))
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
