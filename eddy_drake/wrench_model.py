@@ -31,8 +31,10 @@ sense of rotation (i_theta = -omega_hat at 90 deg).
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from eddy_drake.validation import (
@@ -257,6 +259,11 @@ def canonical_magnitudes(
 
 def omega_hat_from_angles(psi, xi) -> np.ndarray:
     """Eq. 8: rotation axis from polar angle psi (from +z) and azimuth xi (about z, from +x)."""
+    if np.ndim(psi) == 0 and np.ndim(xi) == 0:  # one axis (every control step): plain floats
+        sin_psi = math.sin(float(psi))
+        return np.array(
+            [sin_psi * math.cos(float(xi)), sin_psi * math.sin(float(xi)), math.cos(float(psi))]
+        )
     psi = np.asarray(psi, dtype=float)
     xi = np.asarray(xi, dtype=float)
     sin_psi = np.sin(psi)
@@ -314,14 +321,32 @@ def wrench_basis(rho_hat, omega_hat) -> np.ndarray:
     rho_hat, omega_hat = np.broadcast_arrays(
         np.asarray(rho_hat, dtype=float), np.asarray(omega_hat, dtype=float)
     )
-    cos_theta = np.sum(rho_hat * omega_hat, axis=-1, keepdims=True)
-    basis = np.zeros(rho_hat.shape[:-1] + (6, 5))
-    basis[..., :3, F_RHO_0] = cos_theta**2 * rho_hat
-    basis[..., :3, F_RHO_90] = (1.0 - cos_theta**2) * rho_hat
-    basis[..., :3, F_PHI_90] = cross(omega_hat, rho_hat)
-    basis[..., 3:, TAU_RHO_0] = cos_theta * rho_hat
-    basis[..., 3:, TAU_THETA_90] = cos_theta * rho_hat - omega_hat
+    basis = np.empty(rho_hat.shape[:-1] + (6, 5))
+    _wrench_basis_rows(
+        np.ascontiguousarray(rho_hat.reshape(-1, 3)),
+        np.ascontiguousarray(omega_hat.reshape(-1, 3)),
+        basis.reshape(-1, 6, 5),
+    )
     return basis
+
+
+@numba.njit(cache=True)
+def _wrench_basis_rows(rho_hat, omega_hat, out):
+    """``wrench_basis`` of (N, 3) unit vectors into out (N, 6, 5), one compiled pass (the
+    estimator rebuilds its batch's basis at every step)."""
+    for p in range(rho_hat.shape[0]):
+        r0, r1, r2 = rho_hat[p, 0], rho_hat[p, 1], rho_hat[p, 2]
+        w0, w1, w2 = omega_hat[p, 0], omega_hat[p, 1], omega_hat[p, 2]
+        c = r0 * w0 + r1 * w1 + r2 * w2
+        out[p] = 0.0
+        for a, r, w in ((0, r0, w0), (1, r1, w1), (2, r2, w2)):
+            out[p, a, F_RHO_0] = c * c * r
+            out[p, a, F_RHO_90] = (1.0 - c * c) * r
+            out[p, 3 + a, TAU_RHO_0] = c * r
+            out[p, 3 + a, TAU_THETA_90] = c * r - w
+        out[p, 0, F_PHI_90] = w1 * r2 - w2 * r1
+        out[p, 1, F_PHI_90] = w2 * r0 - w0 * r2
+        out[p, 2, F_PHI_90] = w0 * r1 - w1 * r0
 
 
 def wrench_from_magnitudes(rho_hat, omega_hat, magnitudes) -> np.ndarray:
