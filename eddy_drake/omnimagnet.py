@@ -49,6 +49,7 @@ zero dipole and zero currents, never a current over a limit.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -196,6 +197,12 @@ def limited_dipole_strength(
     return min(strength, cap)
 
 
+@functools.lru_cache(maxsize=32)
+def _coil_amplitude_limit_of(limits: OmnimagnetLimits, frequency_hz: float) -> float:
+    """``coil_amplitude_limit`` of one (frozen) limits and frequency, computed once."""
+    return float(coil_amplitude_limit(limits, frequency_hz))
+
+
 def _unit_basis_and_cap(axis, rotation, limits: OmnimagnetLimits, frequency_hz):
     """Scalar fast path of ``rotation_plane_basis`` + ``max_dipole_strength`` for one unit axis:
     (u, v, cap) with the same formulas in plain floats (the driver runs this at every command,
@@ -220,7 +227,7 @@ def _unit_basis_and_cap(axis, rotation, limits: OmnimagnetLimits, frequency_hz):
     ma = [r[0][k] * u0 + r[1][k] * u1 + r[2][k] * u2 for k in range(3)]
     mb = [r[0][k] * v0 + r[1][k] * v1 + r[2][k] * v2 for k in range(3)]
     alpha = limits.dipole_per_current
-    amplitude_limit = float(coil_amplitude_limit(limits, frequency_hz))
+    amplitude_limit = _coil_amplitude_limit_of(limits, float(frequency_hz))
     coil_cap = math.inf
     for k in range(3):
         unit = math.hypot(ma[k], mb[k]) / alpha
@@ -261,6 +268,8 @@ def drive_outputs(
     layout: SourceLayout,
     limits: OmnimagnetLimits,
     watchdog_timeout_s: float,
+    *,
+    with_currents: bool = True,
 ):
     """The driver's two outputs for a ``command`` vector at ``time``.
 
@@ -271,6 +280,8 @@ def drive_outputs(
         limits: hardware limits (frequency, currents, voltage, m_max, alpha, coil R and L).
         watchdog_timeout_s: a command whose time stamp differs from ``time`` by more than this
             (older, or from the future) is ignored.
+        with_currents: False leaves the coil currents zero (for a caller that uses only the
+            dipoles: the driver's cache of the limited dipoles).
 
     Returns:
         (dipole_commands (5 n,): per source [m, omega_hat (3), frequency_hz], only the active source
@@ -291,10 +302,10 @@ def drive_outputs(
     )
     if active:
         index = int(round(source))
-        psi = command[layouts.COMMAND_PSI]
-        xi = command[layouts.COMMAND_XI]
-        sin_psi = np.sin(psi)
-        axis = np.array([sin_psi * np.cos(xi), sin_psi * np.sin(xi), np.cos(psi)])  # Eq. 8
+        psi = float(command[layouts.COMMAND_PSI])
+        xi = float(command[layouts.COMMAND_XI])
+        sin_psi = math.sin(psi)
+        axis = np.array([sin_psi * math.cos(xi), sin_psi * math.sin(xi), math.cos(psi)])  # Eq. 8
         rotation = layout.orientations[index]
         requested = float(command[layouts.COMMAND_DIPOLE])
         strength = 0.0
@@ -303,6 +314,7 @@ def drive_outputs(
             strength = min(requested, cap)
         if strength > 0.0:
             dipole_commands[index] = [strength, *axis, limits.frequency_hz]
+        if strength > 0.0 and with_currents:
             # rotating_dipole's m (u cos 2 pi f t + v sin 2 pi f t) with the u, v above.
             phase = 2.0 * math.pi * float(limits.frequency_hz) * float(time)
             dipole = strength * (u * math.cos(phase) + v * math.sin(phase))

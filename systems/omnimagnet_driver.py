@@ -102,7 +102,12 @@ class OmnimagnetDriver(LeafSystem):
         command = self._command.Eval(context)
         value.set_value(
             drive_outputs(
-                command, command[layouts.COMMAND_TIME], self._layout, self._limits, self._timeout
+                command,
+                command[layouts.COMMAND_TIME],
+                self._layout,
+                self._limits,
+                self._timeout,
+                with_currents=False,
             )[0]
         )
 
