@@ -29,6 +29,7 @@ import sys
 import time
 from pathlib import Path
 
+from analysis import fig6_model_comparison as fig6
 from analysis.experiment import DEFAULT_OUT
 from diagrams.outputs import collect_logs, summarize
 from diagrams.simulation import run_simulation
@@ -50,6 +51,13 @@ CASES = [
         "object: {truth_model: fea}",
     ),
     ("6-DOF regulation, 4 sources, adaptive", "regulate_6dof_4_sources", ""),
+    # One trial of §5.2 (Fig. 6: known sphere, 4 sources, continuous model, one fixed pose): the
+    # unit of the 1000-pose sweep (analysis/fig6_model_comparison.py).
+    (
+        "6-DOF §5.2 trial (Fig. 6), 4 sources, continuous",
+        "regulate_6dof_4_sources",
+        fig6.scenario_text(4, "continuous", [0.02, -0.015, 0.01], [0.3, -0.2, 0.4], 600.0),
+    ),
 ]
 
 
