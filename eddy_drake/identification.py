@@ -396,11 +396,11 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     fixed lambda).  n = 1 is Eq. 20 as written.  A longer baseline raises the acceleration's
     signal-to-noise ratio n-fold when velocities come from a smoothing tracker (beyond the paper).
     """
-    batch = _prepare_pairs(data, spec)
+    pairs = data.usable_pairs()
+    batch = _prepare_pairs(data, spec, pairs)
     horizon = int(spec.acceleration_horizon)
     if horizon <= 1 or batch.count == 0:
         return batch
-    pairs = data.usable_pairs()
     # Windows of n pairs that are consecutive in time (no dropped pair inside).
     starts = np.flatnonzero(pairs[horizon - 1 :] - pairs[: len(pairs) - horizon + 1] == horizon - 1)
     if starts.size == 0:
@@ -409,8 +409,14 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
         )
 
     def window_mean(values):
-        cumulative = np.concatenate([np.zeros((1,) + values.shape[1:]), np.cumsum(values, axis=0)])
-        return (cumulative[starts + horizon] - cumulative[starts]) / horizon
+        out = np.empty((starts.size,) + values.shape[1:])
+        _window_means(
+            np.ascontiguousarray(values).reshape(len(values), -1),
+            starts,
+            horizon,
+            out.reshape(starts.size, -1),
+        )
+        return out
 
     return PreparedBatch(
         window_mean(batch.basis),
@@ -420,9 +426,49 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     )
 
 
-def _prepare_pairs(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
-    """One PreparedBatch row per usable pair (Eq. 20 as written)."""
-    pairs = data.usable_pairs()
+@numba.njit(cache=True)
+def _window_means(values, starts, horizon, out):
+    """out[s] = mean of values[starts[s] : starts[s] + horizon] (rows of (P, m))."""
+    for s in range(starts.shape[0]):
+        for c in range(values.shape[1]):
+            total = 0.0
+            for k in range(starts[s], starts[s] + horizon):
+                total += values[k, c]
+            out[s, c] = total / horizon
+
+
+@numba.njit(cache=True)
+def _pair_rows(positions, velocities, sources, axes, dipoles, pairs, c4, dt, basis, accelerations):
+    """Per usable pair k: Eq. 2-16's basis (``wrench_model._wrench_basis_rows``) times m^2 d^-c4
+    (Eq. 1's distance and dipole part) into basis (P, 6, 5), and (v[k+1] - v[k]) / dt into
+    accelerations (P, 6)."""
+    rho_hat = np.empty((1, 3))
+    omega_hat = np.empty((1, 3))
+    row = np.empty((1, 6, 5))
+    for p in range(pairs.shape[0]):
+        k = pairs[p]
+        squared_distance = 0.0
+        squared_axis = 0.0
+        for a in range(3):
+            rho_hat[0, a] = positions[k, a] - sources[k, a]
+            squared_distance += rho_hat[0, a] * rho_hat[0, a]
+            squared_axis += axes[k, a] * axes[k, a]
+        distance, axis_norm = math.sqrt(squared_distance), math.sqrt(squared_axis)
+        for a in range(3):
+            rho_hat[0, a] /= distance
+            omega_hat[0, a] = axes[k, a] / axis_norm
+        wrench_model._wrench_basis_rows(rho_hat, omega_hat, row)
+        log_inverse_distance = -0.5 * math.log(squared_distance)
+        for j in range(5):
+            scale = dipoles[k] * dipoles[k] * math.exp(log_inverse_distance * c4[j])
+            for i in range(6):
+                basis[p, i, j] = row[0, i, j] * scale
+        for i in range(6):
+            accelerations[p, i] = (velocities[k + 1, i] - velocities[k, i]) / dt
+
+
+def _prepare_pairs(data: IdentificationData, spec: ModelSpec, pairs) -> PreparedBatch:
+    """One PreparedBatch row per usable pair (Eq. 20 as written); ``pairs``: data.usable_pairs()."""
     if data.phasors is not None:
         from eddy_drake.superposition import polarizability_basis
 
@@ -435,17 +481,21 @@ def _prepare_pairs(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
             np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
         )
         return PreparedBatch(basis, accelerations, drag, superposed=True)
-    rho = data.positions[pairs] - data.source_positions[pairs]
-    squared_distance = np.einsum("pi,pi->p", rho, rho)
-    rho_hat = rho / np.sqrt(squared_distance)[:, None]
-    omega = data.omega_hats[pairs]
-    omega_hat = omega / np.sqrt(np.einsum("pi,pi->p", omega, omega))[:, None]
     # Eq. 1's (rho / r)^-c4 = d^-c4 r^c4: the d^-c4 part and m^2 go into the basis, r^c4 stays in E.
-    scale = np.square(data.dipole_strengths[pairs])[:, None] * np.exp(
-        np.multiply.outer(-0.5 * np.log(squared_distance), spec.table.c4)
+    basis = np.empty((pairs.size, 6, 5))
+    accelerations = np.empty((pairs.size, 6))
+    _pair_rows(
+        data.positions,
+        data.velocities,
+        data.source_positions,
+        data.omega_hats,
+        data.dipole_strengths,
+        pairs,
+        np.ascontiguousarray(spec.table.c4, dtype=float),
+        float(data.dt),
+        basis,
+        accelerations,
     )
-    basis = wrench_model.wrench_basis(rho_hat, omega_hat) * scale[:, None, :]
-    accelerations = (data.velocities[pairs + 1] - data.velocities[pairs]) / data.dt
     velocities = data.velocities[pairs]
     drag = np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
     return PreparedBatch(basis, accelerations, drag)

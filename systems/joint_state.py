@@ -70,7 +70,7 @@ class JointStateReporter(LeafSystem):
                 [x[q], x[q + 1], 0.0, w, 0.0, 0.0, z, x[v], x[v + 1], 0.0, 0.0, 0.0, x[v + 2]]
             )
             return
-        qw, qx, qy, qz = (float(value) for value in x[q : q + 4])
+        qw, qx, qy, qz = x[q : q + 4].tolist()
         norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         if qw < 0.0:
             norm = -norm
