@@ -57,6 +57,7 @@ from eddy_drake import wrench_model
 from eddy_drake.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.objects import sphere_mass_matrix_diagonal, sphere_mass_matrix_diagonal_derivative
 from eddy_drake.validation import as_finite_array, as_positive_array
+from eddy_drake.wrench_kernels import wrench_basis_rows
 
 #: sigma is optimised as sigma * SIGMA_SCALE so that both variables are O(0.01-0.1) (§5.4).
 SIGMA_SCALE = 1e-9
@@ -457,7 +458,7 @@ def _pair_rows(positions, velocities, sources, axes, dipoles, pairs, c4, dt, bas
         for a in range(3):
             rho_hat[0, a] /= distance
             omega_hat[0, a] = axes[k, a] / axis_norm
-        wrench_model._wrench_basis_rows(rho_hat, omega_hat, row)
+        wrench_basis_rows(rho_hat, omega_hat, row)
         log_inverse_distance = -0.5 * math.log(squared_distance)
         for j in range(5):
             scale = dipoles[k] * dipoles[k] * math.exp(log_inverse_distance * c4[j])

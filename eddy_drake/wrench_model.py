@@ -34,7 +34,6 @@ import functools
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from eddy_drake.validation import (
@@ -321,32 +320,15 @@ def wrench_basis(rho_hat, omega_hat) -> np.ndarray:
     rho_hat, omega_hat = np.broadcast_arrays(
         np.asarray(rho_hat, dtype=float), np.asarray(omega_hat, dtype=float)
     )
+    from eddy_drake.wrench_kernels import wrench_basis_rows  # numba, on first use only
+
     basis = np.empty(rho_hat.shape[:-1] + (6, 5))
-    _wrench_basis_rows(
+    wrench_basis_rows(
         np.ascontiguousarray(rho_hat.reshape(-1, 3)),
         np.ascontiguousarray(omega_hat.reshape(-1, 3)),
         basis.reshape(-1, 6, 5),
     )
     return basis
-
-
-@numba.njit(cache=True)
-def _wrench_basis_rows(rho_hat, omega_hat, out):
-    """``wrench_basis`` of (N, 3) unit vectors into out (N, 6, 5), one compiled pass (the
-    estimator rebuilds its batch's basis at every step)."""
-    for p in range(rho_hat.shape[0]):
-        r0, r1, r2 = rho_hat[p, 0], rho_hat[p, 1], rho_hat[p, 2]
-        w0, w1, w2 = omega_hat[p, 0], omega_hat[p, 1], omega_hat[p, 2]
-        c = r0 * w0 + r1 * w1 + r2 * w2
-        out[p] = 0.0
-        for a, r, w in ((0, r0, w0), (1, r1, w1), (2, r2, w2)):
-            out[p, a, F_RHO_0] = c * c * r
-            out[p, a, F_RHO_90] = (1.0 - c * c) * r
-            out[p, 3 + a, TAU_RHO_0] = c * r
-            out[p, 3 + a, TAU_THETA_90] = c * r - w
-        out[p, 0, F_PHI_90] = w1 * r2 - w2 * r1
-        out[p, 1, F_PHI_90] = w2 * r0 - w0 * r2
-        out[p, 2, F_PHI_90] = w0 * r1 - w1 * r0
 
 
 def wrench_from_magnitudes(rho_hat, omega_hat, magnitudes) -> np.ndarray:
