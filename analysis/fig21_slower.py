@@ -13,16 +13,19 @@ The paper's remedies for its worst §5.7 results:
   block U from the weak initialisation, which the paper did not, to separate the initialisation's
   effect from the trajectory's.
 
-Errors (Fig. 21) are compared with the original §5.7 runs of the same objects, read from
-``fig14_nonspherical.json`` (``--original``); ``--quick`` runs short originals itself.  Which objects
-are selected: ranked by wall hits, then by saturation fraction, over the §5.7 library objects other
-than the box (``--count``, default 2).
+Errors (Fig. 21) are compared with the original §5.7 runs of the same objects and seeds, read from
+``fig14_nonspherical.json`` (``--original``; by default as many seeds as it holds); ``--quick`` runs
+short originals itself.  Which objects get the slower square: the paper's two (the copper scrap,
+Fig. 18, and the aluminium structure, Fig. 19), the copper cuboid (the object the slower square
+helped most on the earlier fea world), and the ``--count`` (default 2) §5.7 library objects other
+than the box ranked worst by wall hits, then by saturation fraction; ``--objects`` replaces the
+first three.
 
 Figures: ``fig21_slower.png`` (Fig. 21: original vs new errors per trial), ``fig21_slower_paths.png``
 (the new trials' paths, Figs. 18-20).  JSON: every trial's numbers, the selection and the settings.
 
-Usage: ``python -m analysis.fig21_slower [--quick] [--seeds N] [--original PATH] [--count K]
-[--workers W] [--out DIR]``.
+Usage: ``python -m analysis.fig21_slower [--quick] [--seeds N] [--original PATH] [--objects A B]
+[--count K] [--workers W] [--out DIR]``.
 """
 
 from __future__ import annotations
@@ -48,6 +51,8 @@ SQUARE_DURATION_S = 2400.0
 APPROACH_SHARE = 0.15  # scenario_build's square timing: 360 s of 2400 s
 BLOCK_U = {"_tag": "!BlockU", "scale": 0.05, "duration_s": 4320.0}  # a trajectory variant
 STRONG_OBJECT = "aluminum_box"
+#: Always slowed: the paper's §5.8 objects (Figs. 18, 19) and the cuboid (see the docstring).
+FIXED_OBJECTS = ("copper_scrap", "aluminum_structure", "copper_cuboid")
 
 
 def slow_duration(square_duration_s: float = SQUARE_DURATION_S) -> float:
@@ -55,15 +60,25 @@ def slow_duration(square_duration_s: float = SQUARE_DURATION_S) -> float:
     return (1.0 - APPROACH_SHARE) * square_duration_s * SLOW_TRAJECTORY["time_scale"]
 
 
-def select_objects(original: dict, count: int) -> list[str]:
-    """The ``count`` library objects (not the box) with the most wall hits, then saturation."""
+def select_objects(original: dict, count: int, fixed=()) -> list[str]:
+    """``fixed`` (those the original holds), then the ``count`` other library objects (not the
+    box) with the most wall hits, then the highest saturation."""
+    chosen = [name for name in fixed if name in original["objects"]]
     candidates = []
     for name, summary in original["objects"].items():
-        if name in ("copper_sphere", STRONG_OBJECT) or summary["saturation_fraction"] is None:
+        if name in ("copper_sphere", STRONG_OBJECT, *chosen):
+            continue
+        if summary["saturation_fraction"] is None:
             continue
         candidates.append((summary["failures"], summary["saturation_fraction"]["mean"], name))
     candidates.sort(reverse=True)
-    return [name for _, _, name in candidates[:count]]
+    return chosen + [name for _, _, name in candidates[:count]]
+
+
+def original_seeds(original: dict) -> int:
+    """How many seeds the original run holds (its settings, else its trials)."""
+    seeds = original.get("settings", {}).get("seeds")
+    return int(seeds) if seeds else 1 + max(t["seed"] for t in original["trials"])
 
 
 def median_parameters(original: dict, name: str, seed: int = 0) -> dict:
@@ -201,14 +216,24 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_arguments(parser, "1 object, 1 seed, 120 s each")
-    parser.add_argument("--seeds", type=int, default=None, help="trials per case (default 3)")
+    parser.add_argument(
+        "--seeds", type=int, default=None, help="trials per case (default: the original's seeds)"
+    )
     parser.add_argument("--original", type=Path, default=DEFAULT_OUT / f"{fig14.NAME}.json")
-    parser.add_argument("--count", type=int, default=2, help="objects for the slower square")
+    parser.add_argument(
+        "--objects",
+        nargs="+",
+        default=list(FIXED_OBJECTS),
+        help="objects always slowed (default: scrap, structure, cuboid)",
+    )
+    parser.add_argument(
+        "--count", type=int, default=2, help="worst-ranked objects slowed besides --objects"
+    )
     parser.add_argument("--duration", type=float, default=120.0, help="--quick: s per trial")
     args = parser.parse_args(argv)
-    seeds = args.seeds or (1 if args.quick else 3)
 
     if args.quick:
+        seeds = args.seeds or 1
         # Short originals of our own, so that the comparison is like for like in duration.
         durations = dict.fromkeys(("original", "slow", "block_u"), args.duration)
         objects = ["copper_scrap"]
@@ -235,7 +260,8 @@ def main(argv=None) -> dict:
     else:
         durations = {"original": SQUARE_DURATION_S, "slow": slow_duration(), "block_u": 4320.0}
         original = json.loads(args.original.read_text())
-        objects = select_objects(original, args.count)
+        seeds = args.seeds or original_seeds(original)
+        objects = select_objects(original, args.count, args.objects)
         source = str(args.original)
     strong = median_parameters(original, STRONG_OBJECT, 0)
     print(f"{NAME}: slower square for {objects}; box strong init {strong}", flush=True)

@@ -114,3 +114,38 @@ def test_faults_quick_structure(tmp_path):
     assert summary["no fault"]["field_off_s"] < 1.0
     knows = [t for t in report["trials"] if t["case"].get("knows") is True]
     assert knows[0]["failed_source_command_fraction"] == 0.0
+
+
+def test_fig21_slows_the_papers_objects_then_the_worst_others():
+    """The paper's §5.8 objects (scrap, structure) and the cuboid always; then the two worst of
+    the rest by wall hits, then saturation; never the sphere or the box (it gets the block U)."""
+
+    def summary(failures, saturation):
+        return {"failures": failures, "saturation_fraction": {"mean": saturation}}
+
+    original = {
+        "settings": {"seeds": 1},
+        "objects": {
+            "copper_sphere": summary(3, 1.0),
+            "aluminum_box": summary(3, 1.0),
+            "copper_scrap": summary(0, 0.1),
+            "aluminum_structure": summary(0, 0.35),
+            "copper_cuboid": summary(0, 0.05),
+            "aluminum_cylinder": summary(0, 0.06),
+            "aluminum_extrusions": summary(0, 0.07),
+            "aluminum_box_iron_12g": summary(1, 0.9),
+            "aluminum_box_iron_40g": summary(1, 1.0),
+        },
+        "trials": [{"seed": 0}],
+    }
+    chosen = fig21_slower.select_objects(original, 2, fig21_slower.FIXED_OBJECTS)
+    assert chosen == [
+        "copper_scrap",
+        "aluminum_structure",
+        "copper_cuboid",
+        "aluminum_box_iron_40g",
+        "aluminum_box_iron_12g",
+    ]
+    assert fig21_slower.select_objects(original, 1) == ["aluminum_box_iron_40g"]
+    assert fig21_slower.original_seeds(original) == 1
+    assert fig21_slower.original_seeds({"trials": [{"seed": 0}, {"seed": 2}]}) == 3
