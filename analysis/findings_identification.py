@@ -20,6 +20,9 @@ AT_TRUTH = 0.02
 
 __all__ = ["findings"]
 
+#: The same experiments' JSON from before the exact world (Table 1's "fea" set was the world).
+EARLIER = "earlier_world"
+
 
 def _load(results_dir: Path, name: str):
     path = Path(results_dir) / name
@@ -105,6 +108,19 @@ def _fig7(results_dir: Path) -> list[dict]:
         f"{len(at_truth)}/{len(cases)}{matched_text}; L_w's minimum at r → 0 in "
         f"{'every' if wrench_at_bound else 'not every'} case"
     )
+    sources = [_source("fig7_loss_landscape.json"), _source("reexam_landscape.json")]
+    old = _load(results_dir, f"{EARLIER}/fig7_loss_landscape.json")
+    if old is not None:
+        world_set = old["data"]["true_state"]["world_table_1_set"]
+        old_controller = old["data"]["true_state"]["controller_table_1_set"]
+        ours += (
+            f"; earlier {old['earlier_world']['truth_model']} world (Fig. 7's run before the exact "
+            f"one): L_a's minimum at {_mm(old_controller['acceleration_global_minimum_m'])} with "
+            f"the controller's {old_controller['coefficients']} set, "
+            f"{_mm(world_set['acceleration_global_minimum_m'])} with the world's own "
+            f"{world_set['coefficients']} set ({len(world_set['acceleration_minima'])} minima)"
+        )
+        sources.append(_source(f"{EARLIER}/fig7_loss_landscape.json"))
     verdict = "agrees" if len(at_truth) == len(cases) and wrench_at_bound else "partly"
     exact_experiment = study["worlds"]["exact"]["cases"]["true_state/experiment"]
     return [
@@ -120,7 +136,7 @@ def _fig7(results_dir: Path) -> list[dict]:
             "fitted to physics gives a second, spurious minimum at small r (its X-shape error; "
             "Eq. 1 has no f_θ). Sensitivity: world × model set × data (reexamine_identification "
             "landscape)",
-            "sources": [_source("fig7_loss_landscape.json"), _source("reexam_landscape.json")],
+            "sources": sources,
         }
     ]
 
@@ -187,6 +203,18 @@ def _fig8(results_dir: Path) -> list[dict]:
         if len(prior) == 1
         else f"; with the prior (Fig. 8c) {len(prior)} clusters remain"
     )
+    sources = [_source("fig8_sysid_robustness.json"), _source("reexam_basin.json")]
+    old = _load(results_dir, f"{EARLIER}/fig8_sysid_robustness.json")
+    if old is not None:
+        panels = {k: v["panels"] for k, v in old["cases"].items()}
+        ours += (
+            f"; earlier {old['earlier_world']['truth_model']} world (Fig. 8's run before the exact "
+            f"one): {_pct(panels['estimator']['full']['fraction_in_global_minimum_region'])} "
+            f"(tracker), {_pct(panels['ideal']['full']['fraction_in_global_minimum_region'])} "
+            f"(noise-free, the world's own {old['cases']['ideal']['coefficients']} set), "
+            f"{len(panels['estimator']['minibatch_prior']['clusters'])} clusters with the prior"
+        )
+        sources.append(_source(f"{EARLIER}/fig8_sysid_robustness.json"))
     reproduced = estimator["fraction_in_global_minimum_region"] >= 1.0
     return [
         {
@@ -204,7 +232,7 @@ def _fig8(results_dir: Path) -> list[dict]:
             "remove the basin, but a noise-free sensor gives a different (smoother) trial whose "
             f"data have none ({_pct(share('noise_free_sensor', 'clean_physics_fit'))} even "
             "noise-free): the basin is a property of the trial's excitation",
-            "sources": [_source("fig8_sysid_robustness.json"), _source("reexam_basin.json")],
+            "sources": sources,
         }
     ]
 

@@ -354,29 +354,86 @@ def _case_text(name: str, case: dict) -> str:
     return f"{name}: {o['position_error_mm']['mean']:.1f} → {n['position_error_mm']['mean']:.1f} mm{fails}"
 
 
+#: "Drastically improved" read as: the new mean position error at most this share of the
+#: original's (and no new wall hit); within +-IMPROVED of it counts as "about the same".
+IMPROVED = 0.8
+
+
+def _change(case: dict) -> tuple[str, float]:
+    """("wall" | "better" | "same" | "worse", new / original mean position error)."""
+    o, n = case["original"], case["new"]
+    ratio = n["position_error_mm"]["mean"] / o["position_error_mm"]["mean"]
+    if n["failures"]:
+        return "wall", ratio
+    if ratio <= IMPROVED:
+        return "better", ratio
+    return ("worse" if ratio >= 1.0 / IMPROVED else "same"), ratio
+
+
 def _fig21(results_dir: Path) -> list[dict]:
     data = _load(results_dir, "fig21_slower.json")
     if data is None:
         return []
-    parts = [_case_text(k, v) for k, v in data["cases"].items()]
-    ours = f"exact world, {data['settings']['seeds']} seeds: " + "; ".join(parts)
+    cases = data["cases"]
+    parts = [_case_text(k, v) for k, v in cases.items()]
+    seeds = data["settings"]["seeds"]
+    ours = f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''}: " + "; ".join(parts)
     sources = [_src("fig21_slower.json")]
     old = _load(results_dir, f"{EARLIER}/fig21_slower.json")
     if old is not None:
-        ours += "; earlier fea world: " + "; ".join(
+        ours += f"; earlier fea world ({old['settings']['seeds']} seeds): " + "; ".join(
             _case_text(k, v) for k, v in old["cases"].items()
         )
         sources.append(_src(f"{EARLIER}/fig21_slower.json"))
+    change = {k: _change(v) for k, v in cases.items()}
+    slow = {k.split("/", 1)[1]: c for k, c in change.items() if k.startswith("slow/")}
+
+    def names(label):
+        return ", ".join(
+            f"{name} ({100 * (ratio - 1):+.0f} %)"
+            for name, (c, ratio) in slow.items()
+            if c == label
+        )
+
+    why = (
+        f"reading 'drastically improved' as the error down to ≤ {IMPROVED:.0%} of the original "
+        f"with no wall hit: the slower square improves {names('better') or 'no object'}"
+        + (f"; about the same (within that band): {names('same')}" if names("same") else "")
+        + (f"; worse: {names('worse')}" if names("worse") else "")
+        + (
+            f"; {', '.join(n for n, (c, _) in slow.items() if c == 'wall')} still hit the wall "
+            "(the iron's own pull, row above, which no timing changes)"
+            if names("wall")
+            else ""
+        )
+    )
+    strong, weak = cases.get("block_u_strong/aluminum_box"), cases.get("block_u_weak/aluminum_box")
+    if strong and weak:
+        s_mm = strong["new"]["position_error_mm"]["mean"]
+        w_mm = weak["new"]["position_error_mm"]["mean"]
+        why += (
+            f". The box's strong initialisation gives {s_mm:.1f} mm on the block U against "
+            f"{w_mm:.1f} mm from the weak one (the control the paper did not run)"
+            + (
+                f", and {strong['new']['failures']}/{strong['new']['trials']} hit the wall"
+                if strong["new"]["failures"]
+                else ""
+            )
+            + ": the initialisation is not what limits the box. On the FEM world the objects "
+            "that track poorly do so for their model (the frame's closed loop, the iron's "
+            "pull), which neither a slower path nor a start nearer the fit changes (one seed "
+            "per case, as the refitted Fig. 14 run it compares with)"
+        )
+    better = [k for k, (c, _) in change.items() if c == "better"]
+    verdict = "agrees" if len(better) == len(change) else ("partly" if better else "differs")
     return [
         {
             "section": "5.8 / Figs. 18–21",
             "paper": "the slower square (no approach, 2× slower) and strong initialisation: "
             '"drastically improved performance in all cases"',
             "ours": ours,
-            "verdict": "differs",
-            "why": "slowing down helps only objects limited by authority along the path (the "
-            "cuboid on the fea world); the iron boxes are pulled into the wall within seconds by "
-            "the iron's own attraction (row above), which no trajectory timing changes",
+            "verdict": verdict,
+            "why": why,
             "sources": sources,
         }
     ]
@@ -462,10 +519,157 @@ def _faults(results_dir: Path) -> list[dict]:
     ]
 
 
+# The "choices" sensitivity study (reexam_objects): per README row, the section, the paper's claim,
+# and the findings it reports, each with what the finding says in words.
+_CHOICE_ROWS = (
+    (
+        "5.6 / Fig. 13: noise, gains",
+        "error negligible with six sources; two sources complete the task, 'very similar' to six",
+        (
+            ("six_sources", "six sources are not negligible"),
+            ("two_sources", "two sources complete the task (as the paper)"),
+        ),
+    ),
+    (
+        "5.7 / Fig. 14c: raft, noise, gains",
+        "copper scrap failed all three trials at 95 % saturation",
+        (("scrap", "the scrap tracks with low saturation"),),
+    ),
+    (
+        "5.7 / Fig. 14d: raft, noise, gains",
+        "aluminium frame: position error about double the other objects'",
+        (("structure", "the frame's error is far more than double the sphere's"),),
+    ),
+    (
+        "5.7 / Fig. 14g: noise, gains",
+        "12 g of iron has no major effect",
+        (("iron_12g", "the iron pulls the box into the wall"),),
+    ),
+    (
+        "5.8 / Fig. 21: raft, noise, gains",
+        "the slower square: drastically improved performance",
+        (
+            ("slower_copper_cuboid", "slowing down does not drastically improve the cuboid"),
+            ("slower_aluminum_structure", "nor does it improve the frame"),
+        ),
+    ),
+    (
+        "beyond / low X: raft, noise, gains",
+        "(no low-X object in the paper)",
+        (("titanium", "a known titanium sphere saturates > 90 % yet tracks on the exact world"),),
+    ),
+)
+
+
+_CHOICE_LABELS = {
+    "6dof_6_sources": "6-DOF regulation",
+    "copper_scrap": "Cu scrap",
+    "aluminum_structure": "Al structure",
+    "aluminum_box_iron_12g": "Al box + 12 g iron",
+    "copper_cuboid": "Cu cuboid",
+    "titanium_sphere": "known Ti sphere (r 20 mm)",
+}
+
+
+def _choice_metric(finding: str, study: dict, level: str) -> str:
+    cases = study["cases"]
+    entry = study["findings"][finding]
+    row = cases[entry["case"]][level]
+    ref = cases[entry["reference"]][level] if entry.get("reference") else None
+    if finding in ("six_sources", "two_sources"):
+        six, two = (row, ref) if finding == "six_sources" else (ref, row)
+        return (
+            f"{six['trajectory_position_error_mm']:.1f} mm (6 sources), "
+            f"{two['trajectory_position_error_mm']:.1f} mm (2)"
+        )
+    text = f"{row['mean_position_error_mm']:.1f} mm at {_pct(row['saturation_fraction'])}"
+    if finding.startswith("slower_"):
+        text = (
+            f"{ref['mean_position_error_mm']:.1f} → {row['mean_position_error_mm']:.1f} mm "
+            f"(×{row['mean_position_error_mm'] / ref['mean_position_error_mm']:.2f})"
+        )
+    if finding == "structure":
+        text += (
+            f", {row['mean_position_error_mm'] / ref['mean_position_error_mm']:.1f}× the sphere's"
+        )
+    if not row["completed"]:
+        text += f", wall at {row['end_time_s']:.0f} s"
+    return text
+
+
+def _choices(results_dir: Path) -> list[dict]:
+    study = (_load(results_dir, "reexam_objects.json") or {}).get("choices")
+    if not study:
+        return []
+    rows = []
+    for section, paper, parts in _CHOICE_ROWS:
+        parts = [(f, claim) for f, claim in parts if f in study["findings"]]
+        if not parts:
+            continue
+        ours, why, failed = [], [], False
+        for finding, claim in parts:
+            entry = study["findings"][finding]
+            levels = list(entry["survives_at"])
+            if finding.startswith("slower_"):
+                length = (
+                    f"{study['slow_durations_s']['square']:.0f} s square vs "
+                    f"{study['slow_durations_s']['slow']:.0f} s slower"
+                )
+            elif finding in ("six_sources", "two_sources"):
+                length = f"{study['six_dof_duration_s']:.0f} s"
+            else:
+                length = f"{study['duration_s']:.0f} s"
+            name = _CHOICE_LABELS.get(entry["case"].split("/")[0], entry["case"])
+            text = f"{name}, 1 seed × {length}: " + "; ".join(
+                f"{level}: {_choice_metric(finding, study, level)}" for level in levels
+            )
+            # Six- and two-source errors are listed once (under six_sources).
+            if not (finding == "two_sources" and "six_sources" in dict(parts)):
+                ours.append(text)
+            fails = entry["fails_at"]
+            failed = failed or bool(fails)
+            # A finding that differs from the paper fails toward it; one that agrees (or has
+            # no paper claim) just fails.
+            one = len(fails) == 1
+            toward = (
+                f"break{'s' if one else ''} it (and the paper's claim)"
+                if finding == "two_sources"
+                else f"break{'s' if one else ''} it"
+                if finding == "titanium"
+                else f"move{'s' if one else ''} it toward the paper"
+            )
+            why.append(
+                f"{claim} at every level"
+                if not fails
+                else f"{claim} except at {', '.join(fails)}, which {toward}"
+            )
+        tests = "; ".join(study["findings"][f]["test"] for f, _ in parts)
+        # The low-X row has no paper claim: "partly" as findings_identification's low-X row.
+        low_x = parts[0][0] == "titanium"
+        verdict = "partly" if failed or low_x else "differs"
+        rows.append(
+            {
+                "section": section,
+                "paper": paper,
+                "ours": " / ".join(ours),
+                "verdict": verdict,
+                "why": "; ".join(why)
+                + (
+                    ": the raft's mass, the sensing noise and the PD gains do not decide it"
+                    if not failed
+                    else ""
+                )
+                + f" (tests: {tests})",
+                "sources": [_src("reexam_objects.json")],
+            }
+        )
+    return rows
+
+
 def findings(results_dir: Path) -> list[dict]:
     """The rows of README's "Results against the paper" that this module owns."""
     results_dir = Path(results_dir)
     rows = []
-    for part in (_fig6, _fig13, _fig14, _fig21, _detumble, _faults):
+    for part in (_fig6, _fig13, _fig14, _fig21, _choices, _detumble, _faults):
         rows += part(results_dir)
     return rows

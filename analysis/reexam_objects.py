@@ -27,6 +27,15 @@ Each part varies one unstated choice at a time, with short trials, and writes it
   iron box minus that on the same box without iron, for the full dipole of each source about 40
   axes, at the trial's start and at the square's first corner: the iron's own pull, against the
   box's whole eddy force.
+* **The object findings against the raft's mass, the sensing noise and the PD gains**
+  (``choices``): one factor at a time around the shipped scenarios (raft mass x0.5 / x2, sensing
+  noise x0.1 / x3, the PD gains a quarter / four times the stiffness at critical damping, i.e.
+  half / twice the bandwidth), one seed, 900 s tank trials (the approach and the first edge) and
+  the scenarios' 600 s 6-DOF trials: the copper scrap and the aluminium structure (§5.7) beside
+  the copper sphere at every level (the "other objects" of the paper's comparison), the 12 g iron
+  box (§5.7-5.8; it floats without the raft, so no raft levels), the known titanium sphere
+  (low X), and Fig. 13's 2- and 6-source trials (§5.6; no raft in 6-DOF).  Each finding's test
+  (``CHOICE_FINDINGS``) is applied at every level: does it survive?
 * **Camera blackouts**: recovery redefined robustly from ``faults.json``'s stored error series (no
   new trials): the time after the burst until the centred moving-window mean of the position
   error is back inside the same trial's pre-fault band (the largest moving-window mean over the
@@ -56,8 +65,11 @@ from analysis import (  # noqa: E402
     fig6_model_comparison,
     fig13_sources_6dof,
     fig14_nonspherical,
+    fig21_slower,
+    reexamine_identification,
 )
 from analysis.experiment import DEFAULT_OUT, Trial, add_arguments, run_trials, trial_function  # noqa: E402
+from analysis.findings_objects import IMPROVED  # noqa: E402 - §5.8's "drastically improved"
 from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
 
 NAME = "reexam_objects"
@@ -68,6 +80,7 @@ PARTS = (
     "scrap",
     "iron_pull",
     "blackout_recovery",
+    "choices",
 )
 DECAY_FRACTION = 0.1  # the decay phase: |omega| above this share of its start
 
@@ -506,6 +519,351 @@ def iron_pull_study() -> dict:
 
 
 # ------------------------------------------------------------------------------------------
+# The object findings against the raft's mass, the sensing noise and the PD gains.
+
+CHOICE_DURATION_S = 900.0
+CHOICE_QUICK_DURATION_S = 30.0
+#: The shipped scenarios' sensing noise (tank and 6-DOF alike): position m, orientation rad.
+DEFAULT_NOISE = (0.0005, 0.005)
+GAINS = reexamine_identification.GAINS  # soft / default / stiff: (stiffness, damping)
+
+
+def _gains(pair) -> dict:
+    k, d = pair
+    return {
+        "controller": {
+            "position_stiffness": k,
+            "position_damping": d,
+            "orientation_stiffness": k,
+            "orientation_damping": d,
+        }
+    }
+
+
+def _noise(factor: float) -> dict:
+    return {
+        "sensing": {
+            "sensor": {
+                "position_noise_m": factor * DEFAULT_NOISE[0],
+                "orientation_noise_rad": factor * DEFAULT_NOISE[1],
+            }
+        }
+    }
+
+
+#: (label, choice, the scenario overrides of the level); "raft" levels apply to the raft only.
+CHOICE_LEVELS = (
+    ("default", "default", {}),
+    ("raft mass x0.5", "raft", {"object": {"raft_mass_scale": 0.5}}),
+    ("raft mass x2", "raft", {"object": {"raft_mass_scale": 2.0}}),
+    ("sensing noise x0.1", "noise", _noise(0.1)),
+    ("sensing noise x3", "noise", _noise(3.0)),
+    ("gains soft (k/4, d/2)", "gains", _gains(GAINS["soft"])),
+    ("gains stiff (4k, 2d)", "gains", _gains(GAINS["stiff"])),
+)
+#: The tank objects of the study (fig14's trials; the titanium sphere is reexamine_identification's).
+CHOICE_TANK_OBJECTS = (
+    "copper_sphere",
+    "copper_scrap",
+    "aluminum_structure",
+    "aluminum_box_iron_12g",
+)
+NO_RAFT = ("aluminum_box_iron_12g",)  # floats without the raft (fig14.object_overrides)
+CHOICE_SIX_DOF_COUNTS = (2, 6)
+#: §5.8's pairs (the §5.7 square, 2400 s, and the slower one, 4080 s): full length, so only these
+#: objects and levels (not in --quick).
+CHOICE_SLOW_OBJECTS = ("copper_cuboid", "aluminum_structure")
+CHOICE_SLOW_LEVELS = ("default", "raft mass x2", "sensing noise x0.1", "gains stiff (4k, 2d)")
+SQUARE_S = fig21_slower.SQUARE_DURATION_S
+
+
+CHOICE_QUICK_TANK_OBJECTS = ("copper_sphere", "copper_scrap")  # --quick: two levels of these,
+# the default of the titanium sphere and of the 6-DOF trials, all 30 s
+
+
+def choice_levels(quick: bool, raft: bool = True, count: int = 2) -> list[tuple[str, str, dict]]:
+    levels = [level for level in CHOICE_LEVELS if raft or level[1] != "raft"]
+    return levels[:count] if quick else levels
+
+
+def _titanium_text(duration_s: float, level: dict) -> str:
+    """The low-X study's trial (a known titanium sphere, inverse dynamics) at ``level``."""
+    options = {}
+    if "object" in level:
+        options["raft_mass_scale"] = level["object"]["raft_mass_scale"]
+    if "controller" in level:
+        c = level["controller"]
+        options["gains"] = (c["position_stiffness"], c["position_damping"])
+    text = reexamine_identification.tank_text(
+        duration_s=duration_s, policy="inverse_dynamics", material_name="titanium", **options
+    )
+    if "sensing" in level:
+        sensor = level["sensing"]["sensor"]
+        text += (
+            f"sensing: {{sensor: {{position_noise_m: {sensor['position_noise_m']!r}, "
+            f"orientation_noise_rad: {sensor['orientation_noise_rad']!r}}}}}\n"
+        )
+    return text
+
+
+def _six_dof_text(count: int, duration_s: float | None, level: dict) -> tuple[str, str]:
+    base, text = fig13_sources_6dof.base_and_text(count, 0, duration_s)
+    for block in ("sensing", "controller"):
+        if block in level:
+            text += f"{block}: {json.dumps(level[block])}\n"
+    return base, text
+
+
+def choice_trials(quick: bool) -> list[Trial]:
+    duration = CHOICE_QUICK_DURATION_S if quick else CHOICE_DURATION_S
+    trials = []
+    for name in CHOICE_QUICK_TANK_OBJECTS if quick else CHOICE_TANK_OBJECTS:
+        for label, choice, level in choice_levels(quick, raft=name not in NO_RAFT):
+            overrides = fig14_nonspherical.merged(
+                fig14_nonspherical.trial_overrides(name, 0, duration), level
+            )
+            trials.append(
+                Trial(
+                    fig14_nonspherical.BASE_SCENARIO,
+                    json.dumps(overrides),
+                    seed=0,
+                    function=trial_function(fig14_nonspherical.__name__, "run_trial"),
+                    labels={"case": name, "level": label, "choice": choice},
+                )
+            )
+    for label, choice, level in choice_levels(quick, count=1):
+        trials.append(
+            Trial(
+                reexamine_identification.TANK,
+                _titanium_text(duration, level),
+                seed=0,
+                function=trial_function(reexamine_identification.__name__, "control_trial"),
+                labels={"case": "titanium_sphere", "level": label, "choice": choice},
+            )
+        )
+    if not quick:  # §5.8: the §5.7 square and the slower one, full length, at a few levels
+        for name in CHOICE_SLOW_OBJECTS:
+            for label, choice, level in CHOICE_LEVELS:
+                if label not in CHOICE_SLOW_LEVELS:
+                    continue
+                for group, duration_s, extra in (
+                    ("square", SQUARE_S, {}),
+                    (
+                        "slow",
+                        fig21_slower.slow_duration(),
+                        {"trajectory": fig21_slower.SLOW_TRAJECTORY},
+                    ),
+                ):
+                    overrides = fig14_nonspherical.merged(
+                        fig14_nonspherical.trial_overrides(name, 0, duration_s), extra, level
+                    )
+                    trials.append(
+                        Trial(
+                            fig14_nonspherical.BASE_SCENARIO,
+                            json.dumps(overrides),
+                            seed=0,
+                            function=trial_function(fig14_nonspherical.__name__, "run_trial"),
+                            labels={"case": f"{name}/{group}", "level": label, "choice": choice},
+                        )
+                    )
+    six_dof_duration = CHOICE_QUICK_DURATION_S if quick else None  # None: the scenarios' 600 s
+    for count in CHOICE_SIX_DOF_COUNTS:
+        for label, choice, level in choice_levels(quick, raft=False, count=1):
+            base, text = _six_dof_text(count, six_dof_duration, level)
+            trials.append(
+                Trial(
+                    base,
+                    text,
+                    seed=0,
+                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
+                    labels={"case": f"6dof_{count}_sources", "level": label, "choice": choice},
+                )
+            )
+    return trials
+
+
+def _tank_row(r: dict) -> dict:
+    return {
+        "completed": bool(r["completed"]),
+        "end_time_s": float(r["end_time_s"]),
+        "mean_position_error_mm": 1e3 * float(r["mean_position_error_m"]),
+        "mean_orientation_error_deg": math.degrees(float(r["mean_orientation_error_rad"])),
+        "saturation_fraction": float(r["saturation_fraction"]),
+    }
+
+
+def _six_dof_row(r: dict) -> dict:
+    t = r["time"]
+    return {
+        "completed": True,
+        "trajectory_position_error_mm": 1e3
+        * fig13_sources_6dof._time_mean(t, r["trajectory_position_error_m"]),
+        "trajectory_orientation_error_deg": math.degrees(
+            fig13_sources_6dof._time_mean(t, r["trajectory_orientation_error_rad"])
+        ),
+    }
+
+
+PAPER_STRUCTURE_SATURATION = 0.75  # §5.7: "saturated at full power 75% of the time"
+PAPER_STRUCTURE_ERROR_RATIO = 2.0  # §5.7: "the position error is only double"
+#: Our structure finding's line: 5x the sphere's error lies between the paper's 2x and the ~16x of
+#: our default (log middle), so a level that brings it near the paper's fails the finding.
+STRUCTURE_RATIO_LINE = 5.0
+NEGLIGIBLE_MM = 0.5  # "negligible": below half a millimetre (the default sensing noise)
+TWO_SOURCES_RATIO = 3.0  # "two sources ... very similar": within 3x the six sources' error
+
+#: Each finding as a test applied at every level: (case, reference case at the same level or None,
+#: the test in words).  The numbers are the study's own trials.
+CHOICE_FINDINGS = {
+    "scrap": (
+        "copper_scrap",
+        "copper_sphere",
+        "the copper scrap tracks: no wall hit, saturation under half the paper's 95 %, position "
+        "error within 3x the copper sphere's at the same level",
+    ),
+    "structure": (
+        "aluminum_structure",
+        "copper_sphere",
+        f"the aluminium structure's position error is at least {STRUCTURE_RATIO_LINE:g}x the "
+        "copper sphere's at the same level, or it hits the wall (the paper: 'double')",
+    ),
+    "iron_12g": (
+        "aluminum_box_iron_12g",
+        None,
+        "the 12 g iron box is pulled into the wall (the paper: no major effect)",
+    ),
+    "titanium": (
+        "titanium_sphere",
+        None,
+        "the known titanium sphere saturates more than 90 % of the time yet tracks (no wall, "
+        "position error under 5 mm) on the exact world",
+    ),
+    "six_sources": (
+        "6dof_6_sources",
+        "6dof_2_sources",
+        f"six sources are not negligible: the 6-source trajectory error is above {NEGLIGIBLE_MM} "
+        "mm and below the 2-source error",
+    ),
+    "two_sources": (
+        "6dof_2_sources",
+        "6dof_6_sources",
+        f"two sources complete the 6-DOF task: trajectory error within {TWO_SOURCES_RATIO:g}x the "
+        "six sources' (the paper: 'very similar')",
+    ),
+    **{
+        f"slower_{name}": (
+            f"{name}/slow",
+            f"{name}/square",
+            f"the slower square (§5.8) does not drastically improve the {name.replace('_', ' ')}:"
+            f" it hits the wall, or its error stays above {IMPROVED:.0%} of the §5.7 square's at "
+            "the same level",
+        )
+        for name in ("copper_cuboid", "aluminum_structure")
+    },
+}
+
+
+def _survives(finding: str, row: dict, ref: dict | None) -> bool:
+    """Whether ``finding`` holds for the trial ``row`` given its reference trial ``ref``."""
+    if finding == "scrap":
+        return (
+            row["completed"]
+            and row["saturation_fraction"] < 0.5 * PAPER_SCRAP_SATURATION
+            and row["mean_position_error_mm"] < 3.0 * ref["mean_position_error_mm"]
+        )
+    if finding == "structure":
+        ratio = row["mean_position_error_mm"] / ref["mean_position_error_mm"]
+        return (not row["completed"]) or ratio >= STRUCTURE_RATIO_LINE
+    if finding == "iron_12g":
+        return not row["completed"]
+    if finding == "titanium":
+        return (
+            row["completed"]
+            and row["saturation_fraction"] > 0.9
+            and row["mean_position_error_mm"] < 5.0
+        )
+    if finding == "six_sources":
+        six, two = row["trajectory_position_error_mm"], ref["trajectory_position_error_mm"]
+        return NEGLIGIBLE_MM < six < two
+    if finding == "two_sources":
+        two, six = row["trajectory_position_error_mm"], ref["trajectory_position_error_mm"]
+        return two <= TWO_SOURCES_RATIO * six
+    if finding.startswith("slower_"):
+        improved = row["completed"] and (
+            not ref["completed"]
+            or row["mean_position_error_mm"] <= IMPROVED * ref["mean_position_error_mm"]
+        )
+        return not improved
+    raise ValueError(f"unknown finding {finding!r}")
+
+
+def summarize_choices(results: list[dict], duration_s: float) -> dict:
+    cases: dict[str, dict] = {}
+    order = [label for label, _, _ in CHOICE_LEVELS]
+    results = sorted(results, key=lambda r: order.index(r["level"]) if r["level"] in order else 99)
+    for r in results:
+        row = _six_dof_row(r) if r["case"].startswith("6dof") else _tank_row(r)
+        row["choice"] = r["choice"]
+        cases.setdefault(r["case"], {})[r["level"]] = row
+    findings = {}
+    for finding, (case, reference, test) in CHOICE_FINDINGS.items():
+        if case not in cases:
+            continue
+        levels = {}
+        for label, row in cases[case].items():
+            ref = cases.get(reference, {}).get(label) if reference else None
+            if reference and ref is None:
+                continue  # its reference did not run at this level (quick)
+            levels[label] = _survives(finding, row, ref)
+        findings[finding] = {
+            "test": test,
+            "case": case,
+            "reference": reference,
+            "survives_at": levels,
+            "survives_everywhere": all(levels.values()),
+            "fails_at": [label for label, ok in levels.items() if not ok],
+        }
+    return {
+        "duration_s": duration_s,
+        "six_dof_duration_s": 600.0 if duration_s >= 600.0 else duration_s,
+        "slow_durations_s": {"square": SQUARE_S, "slow": fig21_slower.slow_duration()},
+        "seed": 0,
+        "levels": {label: {"choice": c, "overrides": o} for label, c, o in CHOICE_LEVELS},
+        "cases": cases,
+        "findings": findings,
+        "paper": {
+            "scrap_saturation_fraction": PAPER_SCRAP_SATURATION,
+            "structure_saturation_fraction": PAPER_STRUCTURE_SATURATION,
+            "structure_error_over_others": PAPER_STRUCTURE_ERROR_RATIO,
+        },
+        "lines": {
+            "structure_ratio": STRUCTURE_RATIO_LINE,
+            "negligible_mm": NEGLIGIBLE_MM,
+            "two_sources_ratio": TWO_SOURCES_RATIO,
+            "improved_ratio": IMPROVED,
+        },
+    }
+
+
+def choices_study(args) -> dict:
+    duration = CHOICE_QUICK_DURATION_S if args.quick else CHOICE_DURATION_S
+    results = run_trials(f"{NAME}_choices", choice_trials(args.quick), args)
+    study = summarize_choices(results, duration)
+    parts = []
+    for finding, entry in study["findings"].items():
+        fails = entry["fails_at"]
+        parts.append(
+            f"{finding.replace('_', ' ')}: "
+            + ("survives every level" if not fails else f"fails at {', '.join(fails)}")
+        )
+    study["summary_text"] = (
+        f"raft mass x0.5/x2, sensing noise x0.1/x3, PD gains soft/stiff (1 seed, {duration:.0f} s "
+        f"tank trials, {study['six_dof_duration_s']:.0f} s 6-DOF): " + "; ".join(parts)
+    )
+    return study
+
+
+# ------------------------------------------------------------------------------------------
 # Camera blackouts: recovery, defined robustly, from the stored series.
 
 
@@ -628,7 +986,9 @@ def blackout_study(out: Path) -> dict:
 
 
 def plot(study: dict, path: Path) -> None:
-    panels = [p for p in PARTS if p in study and p not in ("iron_pull", "fig13_known")]
+    panels = [p for p in PARTS if p in study and p not in ("iron_pull", "fig13_known", "choices")]
+    if not panels:
+        return
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.8), squeeze=False)
     for ax, part in zip(axes[0], panels, strict=True):
         s = study[part]
@@ -700,6 +1060,144 @@ def plot(study: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def _choice_panel(ax, finding: dict, labels: list[str], values: list, ylabel: str, rows=None):
+    """One finding: its metric per level (large dot: the default), green where it survives; a
+    black x marks a trial that hit the wall (``rows``: the trials, for their ``completed``)."""
+    for i, (label, value) in enumerate(zip(labels, values, strict=True)):
+        if value is None:
+            continue
+        ok = finding["survives_at"].get(label)
+        colour = "0.6" if ok is None else ("tab:green" if ok else "tab:red")
+        ax.scatter([i], [value], s=90 if label == "default" else 30, color=colour, zorder=3)
+        if rows is not None and not rows[label].get("completed", True):
+            ax.scatter([i], [value], marker="x", s=60, color="k", zorder=4)
+    finite = [v for v in values if v is not None]
+    if finite:
+        ax.hlines(
+            [min(finite), max(finite)], -0.4, len(labels) - 0.6, color="0.8", lw=0.8, zorder=1
+        )
+    ax.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=6)
+    ax.set_xlim(-0.5, len(labels) - 0.5)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def plot_choices(study: dict, path: Path, low_x: dict | None = None) -> None:
+    """Per finding: the paper's number (dashed), ours at every level (green: the finding
+    survives, red: it does not; large: the default) and the spread (grey lines)."""
+    cases, findings = study["cases"], study["findings"]
+    paper = study["paper"]
+    order = ("scrap", "structure", "iron_12g", "titanium", "six_sources", "slower")
+    shown = [f for f in order if f in findings]
+    slower = [f for f in findings if f.startswith("slower_")]
+    if slower:
+        shown.append("slower")
+    if not shown:
+        return
+    columns = min(3, len(shown))
+    lines = -(-len(shown) // columns)
+    fig, axes = plt.subplots(lines, columns, figsize=(4.6 * columns, 3.9 * lines), squeeze=False)
+    for ax in axes.flat[len(shown) :]:
+        ax.set_visible(False)
+    for ax, name in zip(axes.flat, shown, strict=False):
+        if name == "slower":
+            for k, key in enumerate(slower):
+                finding = findings[key]
+                rows, square = cases[finding["case"]], cases[finding["reference"]]
+                labels = list(rows)
+                values = [
+                    rows[k2]["mean_position_error_mm"] / square[k2]["mean_position_error_mm"]
+                    for k2 in labels
+                ]
+                for i, (label, value) in enumerate(zip(labels, values, strict=True)):
+                    ok = finding["survives_at"].get(label)
+                    ax.scatter(
+                        [i + 0.15 * k],
+                        [value],
+                        s=90 if label == "default" else 30,
+                        marker="os"[k % 2],
+                        color="tab:green" if ok else "tab:red",
+                        label=key.removeprefix("slower_").replace("_", " ") if i == 0 else None,
+                        zorder=3,
+                    )
+                ax.set_xticks(range(len(labels)), labels, rotation=35, ha="right", fontsize=6)
+            ax.axhline(study["lines"]["improved_ratio"], color="k", ls="--", label="'drastic': 0.8")
+            ax.axhline(1.0, color="0.7", ls=":")
+            ax.set_ylabel("slower square / §5.7 square error", fontsize=8)
+            ax.set_title("§5.8 slower square (paper: drastically better)", fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=6)
+            continue
+        finding = findings[name]
+        rows = cases[finding["case"]]
+        labels = list(rows)
+        if name == "scrap":
+            values = [rows[k]["saturation_fraction"] for k in labels]
+            _choice_panel(ax, finding, labels, values, "saturation fraction", rows)
+            ax.axhline(paper["scrap_saturation_fraction"], color="k", ls="--", label="paper 95 %")
+            ax.set_ylim(0, 1)
+            ax.set_title("§5.7 Cu scrap: tracks?", fontsize=9)
+        elif name == "structure":
+            sphere = cases.get("copper_sphere", {})
+            values = [
+                rows[k]["mean_position_error_mm"] / sphere[k]["mean_position_error_mm"]
+                if k in sphere
+                else None
+                for k in labels
+            ]
+            _choice_panel(ax, finding, labels, values, "position error / Cu sphere's", rows)
+            ax.axhline(
+                study["lines"]["structure_ratio"], color="tab:green", ls=":", label="finding's line"
+            )
+            ax.axhline(
+                paper["structure_error_over_others"], color="k", ls="--", label="paper: double"
+            )
+            ax.set_yscale("log")
+            ax.set_title("§5.7 Al structure: error ratio", fontsize=9)
+        elif name == "iron_12g":
+            values = [rows[k]["end_time_s"] for k in labels]
+            _choice_panel(ax, finding, labels, values, "time to the wall (s; = trial: none)")
+            ax.axhline(study["duration_s"], color="k", ls="--", label="paper: tracked")
+            ax.set_yscale("log")
+            ax.set_title("§5.7–5.8 box + 12 g iron", fontsize=9)
+        elif name == "titanium":
+            values = [rows[k]["mean_position_error_mm"] for k in labels]
+            _choice_panel(ax, finding, labels, values, "position error (mm)", rows)
+            if low_x and "world_fea" in low_x.get("cases", {}):
+                ax.axhline(
+                    low_x["cases"]["world_fea"]["mean_position_error_mm"],
+                    color="tab:purple",
+                    ls=":",
+                    label="fea world (reexam_low_x)",
+                )
+            ax.set_title("low X: known Ti sphere (paper: none)", fontsize=9)
+        else:
+            two = cases.get("6dof_2_sources", {})
+            values = [rows[k]["trajectory_position_error_mm"] for k in labels]
+            _choice_panel(ax, finding, labels, values, "trajectory position error (mm)")
+            two_ok = findings.get("two_sources", {}).get("survives_at", {})
+            ax.scatter(
+                [i for i, k in enumerate(labels) if k in two],
+                [two[k]["trajectory_position_error_mm"] for k in labels if k in two],
+                marker="x",
+                color=["k" if two_ok.get(k, True) else "tab:red" for k in labels if k in two],
+                label="2 sources (red: not within 3x)",
+            )
+            ax.axhline(study["lines"]["negligible_mm"], color="k", ls="--", label="'negligible'")
+            ax.set_yscale("log")
+            ax.set_title("§5.6: 6 sources (dots) vs 2 (x)", fontsize=9)
+        ax.legend(fontsize=6)
+    fig.suptitle(
+        f"object findings vs raft mass, sensing noise, PD gains (1 seed, "
+        f"{study['duration_s']:.0f} s tank / {study['six_dof_duration_s']:.0f} s 6-DOF; green: "
+        "the finding survives)",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_arguments(parser, "one tumble, two poses, one scrap trial, all short")
@@ -719,6 +1217,7 @@ def main(argv=None) -> dict:
         "scrap": lambda: scrap_study(args),
         "iron_pull": iron_pull_study,
         "blackout_recovery": lambda: blackout_study(args.out),
+        "choices": lambda: choices_study(args),
     }
     for part in parts:
         print(f"{NAME}: {part}", flush=True)
@@ -728,6 +1227,14 @@ def main(argv=None) -> dict:
     study["quick"] = args.quick
     atomic_write_json(target, study)
     plot(study, args.out / f"{NAME}.png")
+    if "choices" in study:
+        low_x = args.out / "reexam_low_x.json"
+        low_x = low_x if low_x.is_file() else DEFAULT_OUT / "reexam_low_x.json"
+        plot_choices(
+            study["choices"],
+            args.out / f"{NAME}_choices.png",
+            json.loads(low_x.read_text()) if low_x.is_file() else None,
+        )
     print(f"{NAME}: wrote {target}", flush=True)
     return study
 

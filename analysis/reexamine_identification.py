@@ -86,6 +86,7 @@ def tank_text(
     position_noise_m: float | None = None,
     material_name: str = "copper",
     estimator: str | None = None,
+    raft_mass_scale: float = 1.0,
 ) -> str:
     """The override of ``square_copper_tank`` for one study trial."""
     truth = material(material_name)
@@ -111,7 +112,8 @@ def tank_text(
             f"dropout_probability: {dropout!r}}}}}"
         )
     return f"""
-object: {{shape: {{material: {material_name}}}, in_raft: {str(in_raft).lower()}, truth_model: {world}}}
+object: {{shape: {{material: {material_name}}}, in_raft: {str(in_raft).lower()}, truth_model: {world},
+  raft_mass_scale: {float(raft_mass_scale)!r}}}
 controller: {{policy: {policy}, model: {model}, coefficients: {coefficients},
   position_stiffness: {stiffness!r}, position_damping: {damping!r},
   orientation_stiffness: {stiffness!r}, orientation_damping: {damping!r}{extra}}}

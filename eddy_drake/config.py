@@ -301,6 +301,10 @@ class ObjectConfig:
 
     shape: ObjectShape = field(default_factory=Sphere)
     in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
+    # tank only: the raft's mass matrix over §5.1's diag(0.15, 0.15, 0.15 kg, 3.7e-4, 3.7e-4,
+    # 6.7e-4 kg m^2); the world's body and the inverse-dynamics controller's and the estimator's
+    # known raft both scale (the wrench policy's nominal_mass does not).
+    raft_mass_scale: float = 1.0
     # exact (multipole solution of each sphere) | physics (its dipole order) | fea | experiment
     # (Table 1): what the simulated world obeys; library objects need one of the last three.
     truth_model: str = "exact"
@@ -314,6 +318,7 @@ class ObjectConfig:
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
+        _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
         if isinstance(self.shape, Library):
             reason = fem_only_reason(self.shape.name, self.truth_model)
             if reason is None and self.truth_model == "exact":

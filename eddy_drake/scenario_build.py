@@ -62,7 +62,7 @@ def rigid_object(scenario: Scenario) -> RigidObject:
     obj = scenario.object
     body = _sphere_model(obj.shape, "object.shape")
     if is_planar(scenario) and obj.in_raft:
-        body = body.with_added_mass(RAFT_MASS_MATRIX_DIAGONAL)
+        body = body.with_added_mass(obj.raft_mass_scale * RAFT_MASS_MATRIX_DIAGONAL)
     return body
 
 
@@ -118,7 +118,7 @@ def world_conductor(scenario: Scenario):
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
     """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
     if is_planar(scenario) and scenario.object.in_raft:
-        return RAFT_MASS_MATRIX_DIAGONAL.copy()
+        return scenario.object.raft_mass_scale * RAFT_MASS_MATRIX_DIAGONAL
     return np.zeros(6)
 
 

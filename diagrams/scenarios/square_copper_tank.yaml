@@ -8,6 +8,7 @@ object:
     material: copper
     radius: 0.02
   in_raft: true          # raft mass diag(0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4), §5.1
+  raft_mass_scale: 1.0   # the raft's mass over §5.1's (world and controller alike); reexam_objects varies it
   truth_model: exact     # the world: the sphere's exact multipole solution (eddy_drake.exact); the controller uses Table 1 "experiment"
 sources:
   layout: !TankCorners   # or !Equidistant {count, distance}, !CustomPositions {positions}
