@@ -23,8 +23,8 @@ ratio superposition / one-at-a-time against n.  Coherent fields from n sources g
 the field and so up to n^2 times the force (a quadratic form), while one at a time cannot grow with
 n at a point that one source dominates.
 
-Usage: python analysis/authority.py [--grid N] [--quick]
-Writes analysis/results/authority.json and authority_maps.png.
+Usage: python -m analysis.authority [--grid N] [--quick] [--out DIR]
+Writes authority.json and authority_maps.png into DIR (default analysis/results/).
 """
 
 from __future__ import annotations
@@ -149,7 +149,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", type=int, default=9)
     parser.add_argument("--quick", action="store_true", help="a 3 x 3 grid, 2 and 4 sources")
-    parser.add_argument("--output-dir", type=Path, default=RESULTS)
+    # --output-dir: the flag's earlier name; --out is every experiment script's (analysis.reproduce)
+    parser.add_argument("--out", "--output-dir", dest="output_dir", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     grid = 3 if args.quick else args.grid
     rng = np.random.default_rng(7)

@@ -1,9 +1,11 @@
 """``eddy-drake reproduce [--quick] --out DIR``: every experiment script of analysis/, one after another.
 
 Each script writes its PNG and JSON into ``DIR`` and its trials into ``DIR/sweeps/<script>/`` (so a
-rerun resumes: finished trials are reused); ``DIR/reproduce.json`` lists each script's wall time and
-status.  A script that fails is reported and the others still run.  The benchmarks are not part of it
-(they time the machine, not the method).
+rerun resumes: finished trials are reused); ``DIR/reproduce.json`` lists each script's status, wall
+time, CPU time (user + system of this process and of its finished worker processes: on a shared
+machine the wall time says little, the CPU time is what an idle machine would need) and the load
+average before and after it.  A script that fails is reported and the others still run.  The
+benchmarks are not part of it (they time the machine, not the method).
 
     python -m analysis.reproduce [--quick] --out DIR [--workers 2] [--executor local|dask|ray]
 """
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import resource
 import sys
 import time
 import traceback
@@ -45,6 +48,7 @@ SCRIPTS = (
     ("detumble_fast", True, []),
     ("near_field", True, []),
     ("superposition_closed_loop", True, []),
+    ("authority", False, []),
     ("authority_supply", False, []),
     ("placement", True, []),
     # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
@@ -52,6 +56,27 @@ SCRIPTS = (
     ("results_against_paper", False, []),
 )
 NAMES = [name for name, _, _ in SCRIPTS]
+
+#: The modules of analysis/ with a ``main`` that are not run, and why (``bench_*``: the benchmarks,
+#: which time the machine; ``findings_*``: read by ``results_against_paper``; the rest are helpers).
+NOT_RUN = {
+    "reproduce": "this runner",
+    "fem_responses": "computes the shipped FEM data (eddy_drake/fem_responses/) that the exact world "
+    "of every script above loads (~30 min on the default mesh); its FEM path is exercised by "
+    "exact_validation --quick",
+}
+
+
+def cpu_seconds() -> float:
+    """User + system CPU time of this process and of its children that have been waited for (the
+    local pool's workers are joined when its sweep ends; Dask's and Ray's workers are not counted)."""
+    return sum(
+        usage.ru_utime + usage.ru_stime
+        for usage in (
+            resource.getrusage(resource.RUSAGE_SELF),
+            resource.getrusage(resource.RUSAGE_CHILDREN),
+        )
+    )
 
 
 def reproduce(
@@ -71,7 +96,13 @@ def reproduce(
         raise SweepError(f"--only: unknown experiment {unknown[0]!r} (known: {NAMES})")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    record = {"quick": quick, "executor": executor, "workers": workers, "scripts": {}}
+    record = {
+        "quick": quick,
+        "executor": executor,
+        "workers": workers,
+        "cpu_count": os.cpu_count(),
+        "scripts": {},
+    }
     for name, has_trials, full_extra in SCRIPTS:
         if only and name not in only:
             continue
@@ -85,6 +116,8 @@ def reproduce(
             if address:
                 argv += ["--address", address]
         print(f"== {name} {' '.join(argv)}", flush=True)
+        load_before = os.getloadavg()[0]
+        cpu_start = cpu_seconds()
         start = time.perf_counter()
         try:
             importlib.import_module(f"analysis.{name}").main(argv)
@@ -93,14 +126,24 @@ def reproduce(
             traceback.print_exc()
             status = "failed: " + traceback.format_exc().strip().splitlines()[-1]
         wall = time.perf_counter() - start
-        record["scripts"][name] = {"status": status, "wall_s": round(wall, 1), "argv": argv}
-        print(f"== {name}: {status} in {wall:.0f} s", flush=True)
+        cpu = cpu_seconds() - cpu_start
+        record["scripts"][name] = {
+            "status": status,
+            "wall_s": round(wall, 1),
+            "cpu_s": round(cpu, 1),
+            # 1-minute load average before and after: what else the machine was running
+            "load_1min": [round(load_before, 1), round(os.getloadavg()[0], 1)],
+            "argv": argv,
+        }
+        print(f"== {name}: {status} in {wall:.0f} s ({cpu:.0f} s CPU)", flush=True)
         atomic_write_json(out / "reproduce.json", record | {"load_average": os.getloadavg()})
     failed = [n for n, r in record["scripts"].items() if r["status"] != "ok"]
     total = sum(r["wall_s"] for r in record["scripts"].values())
+    cpu = sum(r["cpu_s"] for r in record["scripts"].values())
     print(
         f"reproduce: {len(record['scripts']) - len(failed)}/{len(record['scripts'])} experiments "
-        f"ok in {total:.0f} s; results in {out}" + (f"; FAILED: {failed}" if failed else ""),
+        f"ok in {total:.0f} s ({cpu:.0f} s CPU); results in {out}"
+        + (f"; FAILED: {failed}" if failed else ""),
         file=sys.stderr,
     )
     return 1 if failed else 0
