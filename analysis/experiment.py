@@ -4,7 +4,9 @@ sweep runner (``diagrams.sweep``), so they are cached per trial, resumable, and 
 Every script takes ``--quick`` (a small version, minutes), ``--out DIR`` (default: this package's
 ``results/``, wherever it is run from), ``--workers N``, ``--executor local|dask|ray`` and
 ``--address``.  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
-trials already there (delete the folder to recompute).
+trials already there (delete the folder to recompute), and a trial that another script of the same
+``OUT`` has already run (the same key: resolved scenario, seed, function and arguments) is copied
+from that script's folder instead of being run again.
 
 Scripts whose trials all analyse one closed-loop run (Figs. 7 and 8: a landscape or 100 random
 identification starts on one logged trial) run that trial through the runner too (``trial_logs``:
@@ -84,6 +86,8 @@ def run_trials(
     --report`` tabulates, e.g. while a long run is under way.
     """
     folder = sweep_folder(args.out, name)
+    # The other scripts' sweeps in this OUT: their trials of the same key are copied, not rerun.
+    siblings = sorted(p for p in folder.parent.glob("*") if p.is_dir() and p != folder)
     try:
         return sweep.results(
             trials,
@@ -93,6 +97,7 @@ def run_trials(
             address=getattr(args, "address", None),
             description=name,
             spec={"name": name, "report": report} if report else None,
+            reuse_from=siblings,
         )
     except sweep.SweepInterrupted:
         print(f"{name}: interrupted; finished trials are in {folder}, rerun to resume", flush=True)

@@ -2,7 +2,9 @@
 
 Each finished trial is written atomically as ``OUT/trials/<key>.json`` (its trial, the resolved
 scenario, the result, timing and peak memory), where ``key`` hashes the resolved scenario, seed and
-trial function, so a rerun skips what is done and a killed sweep resumes where it stopped.  A trial
+trial function, so a rerun skips what is done and a killed sweep resumes where it stopped (and a
+sweep given other sweeps' folders, ``reuse_from``, copies their records of the same keys instead of
+running those trials: the analysis scripts of one output folder share their common trials).  A trial
 that raised is written to ``OUT/failed/<key>.json`` (with its traceback) and retried by the next run.
 The results travel back to the process that runs the sweep, which alone writes files: workers on
 other machines need no shared file system.
@@ -24,7 +26,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from eddy_drake.atomic_io import atomic_write_json
@@ -471,8 +473,11 @@ def run_sweep(
     spec: dict | None = None,
     progress: bool = True,
     description: str = "sweep",
+    reuse_from: Iterable[str | Path] = (),
 ) -> dict:
-    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "wall_s"}.
+    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "reused",
+    "wall_s", ...}.  A trial whose key has a finished record in one of the sweep folders
+    ``reuse_from`` is copied from there (``_reuse``), not run.
 
     Interrupting (Ctrl-C, a kill) loses only the trials in flight; a rerun resumes.
     """
@@ -481,11 +486,20 @@ def run_sweep(
     unique = {e["key"]: e for e in entries}
     todo = [e for key, e in unique.items() if not trial_path(out, key).exists()]
     done_before = len(unique) - len(todo)
-    stats = {"trials": len(unique), "done_before": done_before, "ran": 0, "failed": 0}
+    reused = _reuse(out, todo, reuse_from)
+    todo = [e for e in todo if e["key"] not in reused]
+    stats = {
+        "trials": len(unique),
+        "done_before": done_before,
+        "reused": len(reused),
+        "ran": 0,
+        "failed": 0,
+    }
     if progress:
         print(
-            f"{description}: {len(unique)} trials, {done_before} already done; "
-            f"{len(todo)} to run on {executor} ({workers} workers)",
+            f"{description}: {len(unique)} trials, {done_before} already done"
+            + (f", {len(reused)} copied from other sweeps" if reused else "")
+            + f"; {len(todo)} to run on {executor} ({workers} workers)",
             file=sys.stderr,
         )
     start = time.perf_counter()
@@ -515,6 +529,36 @@ def run_sweep(
     stats["done"] = sum(trial_path(out, key).exists() for key in unique)
     stats["keys"] = [e["key"] for e in entries]
     return stats
+
+
+def _reuse(out: Path, todo: list[dict], folders: Iterable[str | Path]) -> set[str]:
+    """Copies into ``out`` the finished records of ``todo``'s keys found in the sweep folders
+    ``folders`` (with this sweep's own trial entry, i.e. its labels, and ``reused_from``); returns
+    their keys.  The key hashes everything a result depends on (resolved scenario, seed, function,
+    kwargs), so the record is the one this sweep would compute."""
+    wanted = {e["key"]: e for e in todo}
+    reused: set[str] = set()
+    for folder in folders:
+        folder = Path(folder)
+        if not wanted.keys() - reused:
+            break
+        if not (folder / "trials").is_dir() or folder.resolve() == out.resolve():
+            continue
+        for key in sorted(wanted.keys() - reused):
+            path = trial_path(folder, key)
+            if not path.exists():
+                continue
+            try:
+                stored = json.loads(path.read_text())
+            except (OSError, ValueError):  # unreadable: run the trial instead
+                continue
+            if stored.get("key") != key or stored.get("error") is not None:
+                continue
+            stored["trial"] = wanted[key]["trial"]
+            stored["reused_from"] = str(folder)
+            atomic_write_json(trial_path(out, key), stored)
+            reused.add(key)
+    return reused
 
 
 def _store(out: Path, entry: dict, record: dict) -> None:
@@ -597,6 +641,7 @@ def results(
     description: str = "trials",
     progress: bool = True,
     spec: dict | None = None,
+    reuse_from: Iterable[str | Path] = (),
 ) -> list[dict]:
     """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
     timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
@@ -613,6 +658,7 @@ def results(
         progress=progress,
         description=description,
         spec=spec,
+        reuse_from=reuse_from,
     )
     entries = {}
     for key in stats["keys"]:
@@ -627,8 +673,9 @@ def results(
             f"(first: {_describe(missing[0])})"
         )
     print(
-        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out} "
-        f"({stats['wall_s']:.0f} s wall)",
+        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out}"
+        + (f", {stats['reused']} copied from other sweeps" if stats["reused"] else "")
+        + f" ({stats['wall_s']:.0f} s wall)",
         file=sys.stderr,
     )
     return [

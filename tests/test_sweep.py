@@ -356,3 +356,26 @@ def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
         executor.close()
     assert all(r["error"] is None for r in records) and len(records) == 4
     assert len({r["timing"]["pid"] for r in records}) == 4  # two pools of two fresh workers
+
+
+def test_a_sweep_copies_the_trials_another_sweep_already_ran_instead_of_running_them(tmp_path):
+    """Two scripts of one output folder with a trial in common: the second copies its record
+    (same key, so the same result), keeps its own labels, and runs only the other trial."""
+    shared = Trial("square_copper_tank", TINY, seed=0, labels={"script": "a"})
+    first = run_sweep([shared], tmp_path / "a", workers=1, progress=False)
+    assert first["ran"] == 1
+    mine = [
+        Trial("square_copper_tank", TINY, seed=0, labels={"script": "b"}),
+        Trial("square_copper_tank", TINY, seed=1, labels={"script": "b"}),
+    ]
+    second = run_sweep(
+        mine, tmp_path / "b", workers=1, progress=False, reuse_from=[tmp_path / "a", tmp_path / "x"]
+    )
+    assert second["ran"] == 1 and second["reused"] == 1 and second["done"] == 2
+    (key,) = first["keys"]
+    copied = json.loads(trial_path(tmp_path / "b", key).read_text())
+    original = json.loads(trial_path(tmp_path / "a", key).read_text())
+    assert copied["result"] == original["result"] and copied["reused_from"] == str(tmp_path / "a")
+    assert {r["labels"]["script"] for r in load_records(tmp_path / "b")} == {"b"}
+    again = run_sweep(mine, tmp_path / "b", workers=1, progress=False, reuse_from=[tmp_path / "a"])
+    assert again["ran"] == 0 and again["reused"] == 0 and again["done_before"] == 2
