@@ -23,7 +23,10 @@ from pathlib import Path
 
 from eddy_drake.atomic_io import atomic_write_json
 
-#: (script, runs trials through the sweep runner, extra arguments of the full run).
+#: (script, runs trials through the sweep runner (so it gets reproduce's --workers, --executor and
+#: --address), extra arguments of the full run).  A script's trials that an earlier script of the same
+#: OUT already ran (the same key) are copied from its sweep folder, not run again
+#: (``analysis.experiment.run_trials``).
 SCRIPTS = (
     ("fig3_continuous_model", False, []),
     ("model_comparison_table", False, []),
@@ -31,8 +34,8 @@ SCRIPTS = (
     ("exact_validation", False, []),
     ("frame_loop_study", False, []),
     ("fig6_model_comparison", True, []),
-    ("fig7_loss_landscape", False, []),
-    ("fig8_sysid_robustness", False, []),
+    ("fig7_loss_landscape", True, []),
+    ("fig8_sysid_robustness", True, []),
     ("fig9_adaptive_spheres", True, []),
     ("reexamine_identification", True, []),
     ("fig13_sources_6dof", True, []),
@@ -89,7 +92,7 @@ def reproduce(
     address: str | None = None,
 ) -> int:
     """Runs the scripts (``only`` a subset); returns 0 if all succeeded, else 1."""
-    from diagrams.sweep import SweepError
+    from diagrams.sweep import SweepError, code_revision
 
     unknown = sorted(set(only or ()) - set(NAMES))
     if unknown:
@@ -101,6 +104,7 @@ def reproduce(
         "executor": executor,
         "workers": workers,
         "cpu_count": os.cpu_count(),
+        "code": code_revision(),
         "scripts": {},
     }
     for name, has_trials, full_extra in SCRIPTS:
@@ -136,6 +140,9 @@ def reproduce(
             "argv": argv,
         }
         print(f"== {name}: {status} in {wall:.0f} s ({cpu:.0f} s CPU)", flush=True)
+        total = sum(r["wall_s"] for r in record["scripts"].values())
+        cpu = sum(r["cpu_s"] for r in record["scripts"].values())
+        record |= {"total_wall_s": round(total, 1), "total_cpu_s": round(cpu, 1)}
         atomic_write_json(out / "reproduce.json", record | {"load_average": os.getloadavg()})
     failed = [n for n, r in record["scripts"].items() if r["status"] != "ok"]
     total = sum(r["wall_s"] for r in record["scripts"].values())

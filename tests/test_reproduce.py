@@ -61,7 +61,10 @@ def test_the_record_has_wall_and_cpu_time_and_load_and_a_failure_does_not_stop_t
     monkeypatch.setattr(reproduce, "NAMES", [n for n, _, _ in scripts])
     assert reproduce.main(["--quick", "--out", str(tmp_path)]) == 1
     record = json.loads((tmp_path / "reproduce.json").read_text())
-    assert record["quick"] is True and record["cpu_count"] >= 1
+    assert record["quick"] is True and record["cpu_count"] >= 1 and "commit" in record["code"]
+    assert record["total_cpu_s"] == pytest.approx(
+        sum(r["cpu_s"] for r in record["scripts"].values())
+    )
     failed, ok = (
         record["scripts"]["no_such_experiment"],
         record["scripts"]["model_comparison_table"],
