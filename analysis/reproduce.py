@@ -2,9 +2,9 @@
 
 Each script writes its PNG and JSON into ``DIR`` and its trials into ``DIR/sweeps/<script>/`` (so a
 rerun resumes: finished trials are reused); ``DIR/reproduce.json`` lists each script's status, wall
-time, CPU time (user + system of this process and of its finished worker processes: on a shared
-machine the wall time says little, the CPU time is what an idle machine would need) and the load
-average before and after it.  A script that fails is reported and the others still run.  The
+time, CPU time (user + system of this process and of its finished worker processes, and the
+workers' part of it: on a shared machine the wall time says little, the CPU time is what an idle
+machine would need) and the load average before and after it.  A script that fails is reported and the others still run.  The
 benchmarks are not part of it (they time the machine, not the method).
 
     python -m analysis.reproduce [--quick] --out DIR [--workers 2] [--executor local|dask|ray]
@@ -70,10 +70,10 @@ NOT_RUN = {
 }
 
 
-def cpu_seconds() -> float:
-    """User + system CPU time of this process and of its children that have been waited for (the
+def cpu_seconds() -> tuple[float, float]:
+    """User + system CPU time of this process, and of its children that have been waited for (the
     local pool's workers are joined when its sweep ends; Dask's and Ray's workers are not counted)."""
-    return sum(
+    return tuple(
         usage.ru_utime + usage.ru_stime
         for usage in (
             resource.getrusage(resource.RUSAGE_SELF),
@@ -130,11 +130,14 @@ def reproduce(
             traceback.print_exc()
             status = "failed: " + traceback.format_exc().strip().splitlines()[-1]
         wall = time.perf_counter() - start
-        cpu = cpu_seconds() - cpu_start
+        own, workers_cpu = (b - a for a, b in zip(cpu_start, cpu_seconds(), strict=True))
+        cpu = own + workers_cpu
         record["scripts"][name] = {
             "status": status,
             "wall_s": round(wall, 1),
             "cpu_s": round(cpu, 1),
+            # of which the local pool's workers (in parallel), the rest this process (serial)
+            "cpu_workers_s": round(workers_cpu, 1),
             # 1-minute load average before and after: what else the machine was running
             "load_1min": [round(load_before, 1), round(os.getloadavg()[0], 1)],
             "argv": argv,

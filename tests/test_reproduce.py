@@ -72,5 +72,8 @@ def test_the_record_has_wall_and_cpu_time_and_load_and_a_failure_does_not_stop_t
     assert failed["status"].startswith("failed") and "no_such_experiment" in failed["status"]
     assert ok["status"] == "ok" and ok["argv"] == ["--out", str(tmp_path), "--quick"]
     for entry in (failed, ok):
-        assert set(entry) >= {"wall_s", "cpu_s", "load_1min"} and len(entry["load_1min"]) == 2
+        assert (
+            set(entry) >= {"wall_s", "cpu_s", "cpu_workers_s", "load_1min"}
+            and len(entry["load_1min"]) == 2
+        )
     assert (tmp_path / "model_comparison_table.json").exists()
