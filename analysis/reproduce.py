@@ -13,6 +13,7 @@ benchmarks are not part of it (they time the machine, not the method).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import resource
@@ -70,16 +71,25 @@ NOT_RUN = {
 }
 
 
+def _process_cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a live process (Linux ``/proc``; 0 where there is none)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def cpu_seconds() -> tuple[float, float]:
-    """User + system CPU time of this process, and of its children that have been waited for (the
-    local pool's workers are joined when its sweep ends; Dask's and Ray's workers are not counted)."""
-    return tuple(
-        usage.ru_utime + usage.ru_stime
-        for usage in (
-            resource.getrusage(resource.RUSAGE_SELF),
-            resource.getrusage(resource.RUSAGE_CHILDREN),
-        )
-    )
+    """User + system CPU time of this process, and of its worker processes: those joined already
+    (``RUSAGE_CHILDREN``) and the shared local pool's live ones (``sweep.shared_pool_pids``).
+    Dask's and Ray's workers are not counted."""
+    from diagrams.sweep import shared_pool_pids
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    joined = resource.getrusage(resource.RUSAGE_CHILDREN)
+    live = sum(_process_cpu_seconds(pid) for pid in shared_pool_pids())
+    return own.ru_utime + own.ru_stime, joined.ru_utime + joined.ru_stime + live
 
 
 def reproduce(
@@ -92,7 +102,7 @@ def reproduce(
     address: str | None = None,
 ) -> int:
     """Runs the scripts (``only`` a subset); returns 0 if all succeeded, else 1."""
-    from diagrams.sweep import SweepError, code_revision
+    from diagrams.sweep import SweepError, code_revision, shared_local_pool
 
     unknown = sorted(set(only or ()) - set(NAMES))
     if unknown:
@@ -107,46 +117,50 @@ def reproduce(
         "code": code_revision(),
         "scripts": {},
     }
-    for name, has_trials, full_extra in SCRIPTS:
-        if only and name not in only:
-            continue
-        argv = ["--out", str(out)]
-        if quick:
-            argv.append("--quick")
-        else:
-            argv += [a.format(out=out) for a in full_extra]
-        if has_trials:
-            argv += ["--workers", str(workers), "--executor", executor]
-            if address:
-                argv += ["--address", address]
-        print(f"== {name} {' '.join(argv)}", flush=True)
-        load_before = os.getloadavg()[0]
-        cpu_start = cpu_seconds()
-        start = time.perf_counter()
-        try:
-            importlib.import_module(f"analysis.{name}").main(argv)
-            status = "ok"
-        except Exception:  # one broken experiment must not stop the others
-            traceback.print_exc()
-            status = "failed: " + traceback.format_exc().strip().splitlines()[-1]
-        wall = time.perf_counter() - start
-        own, workers_cpu = (b - a for a, b in zip(cpu_start, cpu_seconds(), strict=True))
-        cpu = own + workers_cpu
-        record["scripts"][name] = {
-            "status": status,
-            "wall_s": round(wall, 1),
-            "cpu_s": round(cpu, 1),
-            # of which the local pool's workers (in parallel), the rest this process (serial)
-            "cpu_workers_s": round(workers_cpu, 1),
-            # 1-minute load average before and after: what else the machine was running
-            "load_1min": [round(load_before, 1), round(os.getloadavg()[0], 1)],
-            "argv": argv,
-        }
-        print(f"== {name}: {status} in {wall:.0f} s ({cpu:.0f} s CPU)", flush=True)
-        total = sum(r["wall_s"] for r in record["scripts"].values())
-        cpu = sum(r["cpu_s"] for r in record["scripts"].values())
-        record |= {"total_wall_s": round(total, 1), "total_cpu_s": round(cpu, 1)}
-        atomic_write_json(out / "reproduce.json", record | {"load_average": os.getloadavg()})
+    # The scripts' local sweeps share one pool of workers (renewed every few trials as before):
+    # each sweep starting its own would cost the workers' start-up once per sweep.
+    shared = shared_local_pool() if executor == "local" else contextlib.nullcontext()
+    with shared:
+        for name, has_trials, full_extra in SCRIPTS:
+            if only and name not in only:
+                continue
+            argv = ["--out", str(out)]
+            if quick:
+                argv.append("--quick")
+            else:
+                argv += [a.format(out=out) for a in full_extra]
+            if has_trials:
+                argv += ["--workers", str(workers), "--executor", executor]
+                if address:
+                    argv += ["--address", address]
+            print(f"== {name} {' '.join(argv)}", flush=True)
+            load_before = os.getloadavg()[0]
+            cpu_start = cpu_seconds()
+            start = time.perf_counter()
+            try:
+                importlib.import_module(f"analysis.{name}").main(argv)
+                status = "ok"
+            except Exception:  # one broken experiment must not stop the others
+                traceback.print_exc()
+                status = "failed: " + traceback.format_exc().strip().splitlines()[-1]
+            wall = time.perf_counter() - start
+            own, workers_cpu = (b - a for a, b in zip(cpu_start, cpu_seconds(), strict=True))
+            cpu = own + workers_cpu
+            record["scripts"][name] = {
+                "status": status,
+                "wall_s": round(wall, 1),
+                "cpu_s": round(cpu, 1),
+                # of which the local pool's workers (in parallel), the rest this process (serial)
+                "cpu_workers_s": round(workers_cpu, 1),
+                # 1-minute load average before and after: what else the machine was running
+                "load_1min": [round(load_before, 1), round(os.getloadavg()[0], 1)],
+                "argv": argv,
+            }
+            print(f"== {name}: {status} in {wall:.0f} s ({cpu:.0f} s CPU)", flush=True)
+            total = sum(r["wall_s"] for r in record["scripts"].values())
+            cpu = sum(r["cpu_s"] for r in record["scripts"].values())
+            record |= {"total_wall_s": round(total, 1), "total_cpu_s": round(cpu, 1)}
+            atomic_write_json(out / "reproduce.json", record | {"load_average": os.getloadavg()})
     failed = [n for n, r in record["scripts"].items() if r["status"] != "ok"]
     total = sum(r["wall_s"] for r in record["scripts"].values())
     cpu = sum(r["cpu_s"] for r in record["scripts"].values())

@@ -18,6 +18,7 @@ extras (``pip install eddy_drake[dask]`` / ``[ray]``).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -212,11 +213,43 @@ def _watch_parent(parent_pid: int) -> None:
 TRIALS_PER_WORKER = 25
 
 
+#: Set inside ``shared_local_pool``: {(workers, trials_per_worker): {"pool", "taken"}}.
+_SHARED_POOLS: dict | None = None
+
+
+@contextlib.contextmanager
+def shared_local_pool():
+    """Inside it, the local sweeps share their process pool (one per worker count), still renewed
+    after ``trials_per_worker`` trials per worker, instead of each sweep starting and stopping its
+    own: a run of many small sweeps (``eddy-drake reproduce``) pays the workers' start (imports,
+    the first trial's warm-up) once per block instead of once per sweep.  Its pools are shut down
+    (their workers joined) when it ends."""
+    global _SHARED_POOLS
+    outer, _SHARED_POOLS = _SHARED_POOLS, {}
+    try:
+        yield
+    finally:
+        pools, _SHARED_POOLS = _SHARED_POOLS, outer
+        for entry in pools.values():
+            entry["pool"].shutdown(wait=True)
+
+
+def shared_pool_pids() -> list[int]:
+    """The live worker processes of ``shared_local_pool``'s pools (not joined yet, so not in
+    ``getrusage(RUSAGE_CHILDREN)``)."""
+    return [
+        pid
+        for entry in (_SHARED_POOLS or {}).values()
+        for pid in list(getattr(entry["pool"], "_processes", None) or {})
+    ]
+
+
 class LocalExecutor:
     """A process pool of ``workers`` spawned processes that die with their parent (1: in-process),
     replaced by fresh ones after ``trials_per_worker`` trials each (a new pool per block of
     ``workers * trials_per_worker`` trials; ``ProcessPoolExecutor``'s own ``max_tasks_per_child``
-    deadlocks on Python 3.11, cpython gh-115634)."""
+    deadlocks on Python 3.11, cpython gh-115634); inside ``shared_local_pool`` the pool outlives
+    the sweep and serves the next one."""
 
     def __init__(self, workers: int, trials_per_worker: int = TRIALS_PER_WORKER):
         self.workers = max(1, int(workers))
@@ -235,6 +268,38 @@ class LocalExecutor:
             initargs=(os.getpid(),),
         )
 
+    def _shared(self) -> dict | None:
+        if _SHARED_POOLS is None:
+            return None
+        return _SHARED_POOLS.get((self.workers, self.trials_per_worker))
+
+    def _acquire(self) -> int:
+        """Sets ``self.pool``; returns how many more trials it may take."""
+        capacity = self.workers * self.trials_per_worker
+        if _SHARED_POOLS is None:
+            self.pool = self._new_pool()
+            return capacity
+        entry = self._shared()
+        if entry is not None and entry["taken"] >= capacity:  # used up: renew
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
+            entry["pool"].shutdown(wait=True)
+            entry = None
+        if entry is None:
+            entry = {"pool": self._new_pool(), "taken": 0}
+            _SHARED_POOLS[(self.workers, self.trials_per_worker)] = entry
+        self.pool = entry["pool"]
+        return capacity - entry["taken"]
+
+    def _release(self, taken: int, broken: bool) -> None:
+        pool, self.pool = self.pool, None
+        entry = self._shared()
+        if entry is not None and entry["pool"] is pool:
+            if not broken:
+                entry["taken"] += taken
+                return
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]  # a worker died
+        pool.shutdown(wait=True)
+
     def run(self, payloads: list[dict]) -> Iterator[dict]:
         if self.workers == 1:
             for payload in payloads:
@@ -243,25 +308,31 @@ class LocalExecutor:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        block = self.workers * self.trials_per_worker
-        for first in range(0, len(payloads), block):
-            self.pool = self._new_pool()
-            futures = {self.pool.submit(execute, p): p for p in payloads[first : first + block]}
+        position = 0
+        while position < len(payloads):
+            room = self._acquire()
+            block = payloads[position : position + room]
+            position += len(block)
+            futures = {self.pool.submit(execute, p): p for p in block}
+            broken = False
             try:
                 for future in as_completed(futures):
                     try:
                         yield future.result()
                     except (BrokenProcessPool, OSError) as error:  # a worker died (OOM, kill)
+                        broken = True
                         yield _lost(futures[future], error)
             finally:
                 for future in futures:
                     future.cancel()
-            self.pool.shutdown(wait=True)
-            self.pool = None
+            self._release(len(block), broken)
 
     def close(self, abort: bool = False) -> None:
         if self.pool is None:
             return
+        entry = self._shared()
+        if entry is not None and entry["pool"] is self.pool:  # stopped mid-sweep: not reusable
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
         if abort:  # interrupted: the trials in flight are lost anyway, so do not wait for them
             for process in list(getattr(self.pool, "_processes", {}).values()):
                 process.terminate()

@@ -379,3 +379,32 @@ def test_a_sweep_copies_the_trials_another_sweep_already_ran_instead_of_running_
     assert {r["labels"]["script"] for r in load_records(tmp_path / "b")} == {"b"}
     again = run_sweep(mine, tmp_path / "b", workers=1, progress=False, reuse_from=[tmp_path / "a"])
     assert again["ran"] == 0 and again["reused"] == 0 and again["done_before"] == 2
+
+
+def test_sweeps_in_a_shared_local_pool_reuse_its_workers_renew_them_and_leave_none(tmp_path):
+    """Inside ``shared_local_pool`` (``eddy-drake reproduce``) a second sweep runs on the first
+    one's workers until they have taken their trials_per_worker, then on fresh ones; none is left
+    when the block ends."""
+    from diagrams.sweep import LocalExecutor, prepare, shared_local_pool, shared_pool_pids
+
+    def run(seeds, folder):
+        trials = [Trial("square_copper_tank", "simulation: {duration_s: 1.0}", s) for s in seeds]
+        executor = LocalExecutor(2, trials_per_worker=2)  # a pool takes 4 trials
+        try:
+            records = list(executor.run(prepare(trials, tmp_path / folder)))
+        finally:
+            executor.close()
+        assert all(r["error"] is None for r in records)
+        return [r["timing"]["pid"] for r in records]
+
+    with shared_local_pool():
+        first = run([0, 1], "a")
+        workers = set(shared_pool_pids())
+        assert set(first) <= workers and len(workers) == 2  # the pool outlives its sweep
+        second = run([2, 3, 4], "b")  # 2 more on the same pool, then a fresh one
+        assert len(set(second) & workers) >= 1 and set(second) - workers
+        assert not set(shared_pool_pids()) & workers
+        last = set(shared_pool_pids())
+    assert shared_pool_pids() == []
+    for pid in workers | last:
+        assert not _alive(pid)
