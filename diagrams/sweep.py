@@ -2,7 +2,9 @@
 
 Each finished trial is written atomically as ``OUT/trials/<key>.json`` (its trial, the resolved
 scenario, the result, timing and peak memory), where ``key`` hashes the resolved scenario, seed and
-trial function, so a rerun skips what is done and a killed sweep resumes where it stopped.  A trial
+trial function, so a rerun skips what is done and a killed sweep resumes where it stopped (and a
+sweep given other sweeps' folders, ``reuse_from``, copies their records of the same keys instead of
+running those trials: the analysis scripts of one output folder share their common trials).  A trial
 that raised is written to ``OUT/failed/<key>.json`` (with its traceback) and retried by the next run.
 The results travel back to the process that runs the sweep, which alone writes files: workers on
 other machines need no shared file system.
@@ -16,6 +18,7 @@ extras (``pip install eddy_drake[dask]`` / ``[ray]``).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
@@ -24,7 +27,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from eddy_drake.atomic_io import atomic_write_json
@@ -210,11 +213,43 @@ def _watch_parent(parent_pid: int) -> None:
 TRIALS_PER_WORKER = 25
 
 
+#: Set inside ``shared_local_pool``: {(workers, trials_per_worker): {"pool", "taken"}}.
+_SHARED_POOLS: dict | None = None
+
+
+@contextlib.contextmanager
+def shared_local_pool():
+    """Inside it, the local sweeps share their process pool (one per worker count), still renewed
+    after ``trials_per_worker`` trials per worker, instead of each sweep starting and stopping its
+    own: a run of many small sweeps (``eddy-drake reproduce``) pays the workers' start (imports,
+    the first trial's warm-up) once per block instead of once per sweep.  Its pools are shut down
+    (their workers joined) when it ends."""
+    global _SHARED_POOLS
+    outer, _SHARED_POOLS = _SHARED_POOLS, {}
+    try:
+        yield
+    finally:
+        pools, _SHARED_POOLS = _SHARED_POOLS, outer
+        for entry in pools.values():
+            entry["pool"].shutdown(wait=True)
+
+
+def shared_pool_pids() -> list[int]:
+    """The live worker processes of ``shared_local_pool``'s pools (not joined yet, so not in
+    ``getrusage(RUSAGE_CHILDREN)``)."""
+    return [
+        pid
+        for entry in (_SHARED_POOLS or {}).values()
+        for pid in list(getattr(entry["pool"], "_processes", None) or {})
+    ]
+
+
 class LocalExecutor:
     """A process pool of ``workers`` spawned processes that die with their parent (1: in-process),
     replaced by fresh ones after ``trials_per_worker`` trials each (a new pool per block of
     ``workers * trials_per_worker`` trials; ``ProcessPoolExecutor``'s own ``max_tasks_per_child``
-    deadlocks on Python 3.11, cpython gh-115634)."""
+    deadlocks on Python 3.11, cpython gh-115634); inside ``shared_local_pool`` the pool outlives
+    the sweep and serves the next one."""
 
     def __init__(self, workers: int, trials_per_worker: int = TRIALS_PER_WORKER):
         self.workers = max(1, int(workers))
@@ -233,6 +268,38 @@ class LocalExecutor:
             initargs=(os.getpid(),),
         )
 
+    def _shared(self) -> dict | None:
+        if _SHARED_POOLS is None:
+            return None
+        return _SHARED_POOLS.get((self.workers, self.trials_per_worker))
+
+    def _acquire(self) -> int:
+        """Sets ``self.pool``; returns how many more trials it may take."""
+        capacity = self.workers * self.trials_per_worker
+        if _SHARED_POOLS is None:
+            self.pool = self._new_pool()
+            return capacity
+        entry = self._shared()
+        if entry is not None and entry["taken"] >= capacity:  # used up: renew
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
+            entry["pool"].shutdown(wait=True)
+            entry = None
+        if entry is None:
+            entry = {"pool": self._new_pool(), "taken": 0}
+            _SHARED_POOLS[(self.workers, self.trials_per_worker)] = entry
+        self.pool = entry["pool"]
+        return capacity - entry["taken"]
+
+    def _release(self, taken: int, broken: bool) -> None:
+        pool, self.pool = self.pool, None
+        entry = self._shared()
+        if entry is not None and entry["pool"] is pool:
+            if not broken:
+                entry["taken"] += taken
+                return
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]  # a worker died
+        pool.shutdown(wait=True)
+
     def run(self, payloads: list[dict]) -> Iterator[dict]:
         if self.workers == 1:
             for payload in payloads:
@@ -241,25 +308,31 @@ class LocalExecutor:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        block = self.workers * self.trials_per_worker
-        for first in range(0, len(payloads), block):
-            self.pool = self._new_pool()
-            futures = {self.pool.submit(execute, p): p for p in payloads[first : first + block]}
+        position = 0
+        while position < len(payloads):
+            room = self._acquire()
+            block = payloads[position : position + room]
+            position += len(block)
+            futures = {self.pool.submit(execute, p): p for p in block}
+            broken = False
             try:
                 for future in as_completed(futures):
                     try:
                         yield future.result()
                     except (BrokenProcessPool, OSError) as error:  # a worker died (OOM, kill)
+                        broken = True
                         yield _lost(futures[future], error)
             finally:
                 for future in futures:
                     future.cancel()
-            self.pool.shutdown(wait=True)
-            self.pool = None
+            self._release(len(block), broken)
 
     def close(self, abort: bool = False) -> None:
         if self.pool is None:
             return
+        entry = self._shared()
+        if entry is not None and entry["pool"] is self.pool:  # stopped mid-sweep: not reusable
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
         if abort:  # interrupted: the trials in flight are lost anyway, so do not wait for them
             for process in list(getattr(self.pool, "_processes", {}).values()):
                 process.terminate()
@@ -471,8 +544,11 @@ def run_sweep(
     spec: dict | None = None,
     progress: bool = True,
     description: str = "sweep",
+    reuse_from: Iterable[str | Path] = (),
 ) -> dict:
-    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "wall_s"}.
+    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "reused",
+    "wall_s", ...}.  A trial whose key has a finished record in one of the sweep folders
+    ``reuse_from`` is copied from there (``_reuse``), not run.
 
     Interrupting (Ctrl-C, a kill) loses only the trials in flight; a rerun resumes.
     """
@@ -481,11 +557,20 @@ def run_sweep(
     unique = {e["key"]: e for e in entries}
     todo = [e for key, e in unique.items() if not trial_path(out, key).exists()]
     done_before = len(unique) - len(todo)
-    stats = {"trials": len(unique), "done_before": done_before, "ran": 0, "failed": 0}
+    reused = _reuse(out, todo, reuse_from)
+    todo = [e for e in todo if e["key"] not in reused]
+    stats = {
+        "trials": len(unique),
+        "done_before": done_before,
+        "reused": len(reused),
+        "ran": 0,
+        "failed": 0,
+    }
     if progress:
         print(
-            f"{description}: {len(unique)} trials, {done_before} already done; "
-            f"{len(todo)} to run on {executor} ({workers} workers)",
+            f"{description}: {len(unique)} trials, {done_before} already done"
+            + (f", {len(reused)} copied from other sweeps" if reused else "")
+            + f"; {len(todo)} to run on {executor} ({workers} workers)",
             file=sys.stderr,
         )
     start = time.perf_counter()
@@ -515,6 +600,36 @@ def run_sweep(
     stats["done"] = sum(trial_path(out, key).exists() for key in unique)
     stats["keys"] = [e["key"] for e in entries]
     return stats
+
+
+def _reuse(out: Path, todo: list[dict], folders: Iterable[str | Path]) -> set[str]:
+    """Copies into ``out`` the finished records of ``todo``'s keys found in the sweep folders
+    ``folders`` (with this sweep's own trial entry, i.e. its labels, and ``reused_from``); returns
+    their keys.  The key hashes everything a result depends on (resolved scenario, seed, function,
+    kwargs), so the record is the one this sweep would compute."""
+    wanted = {e["key"]: e for e in todo}
+    reused: set[str] = set()
+    for folder in folders:
+        folder = Path(folder)
+        if not wanted.keys() - reused:
+            break
+        if not (folder / "trials").is_dir() or folder.resolve() == out.resolve():
+            continue
+        for key in sorted(wanted.keys() - reused):
+            path = trial_path(folder, key)
+            if not path.exists():
+                continue
+            try:
+                stored = json.loads(path.read_text())
+            except (OSError, ValueError):  # unreadable: run the trial instead
+                continue
+            if stored.get("key") != key or stored.get("error") is not None:
+                continue
+            stored["trial"] = wanted[key]["trial"]
+            stored["reused_from"] = str(folder)
+            atomic_write_json(trial_path(out, key), stored)
+            reused.add(key)
+    return reused
 
 
 def _store(out: Path, entry: dict, record: dict) -> None:
@@ -597,6 +712,7 @@ def results(
     description: str = "trials",
     progress: bool = True,
     spec: dict | None = None,
+    reuse_from: Iterable[str | Path] = (),
 ) -> list[dict]:
     """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
     timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
@@ -613,6 +729,7 @@ def results(
         progress=progress,
         description=description,
         spec=spec,
+        reuse_from=reuse_from,
     )
     entries = {}
     for key in stats["keys"]:
@@ -627,8 +744,9 @@ def results(
             f"(first: {_describe(missing[0])})"
         )
     print(
-        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out} "
-        f"({stats['wall_s']:.0f} s wall)",
+        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out}"
+        + (f", {stats['reused']} copied from other sweeps" if stats["reused"] else "")
+        + f" ({stats['wall_s']:.0f} s wall)",
         file=sys.stderr,
     )
     return [

@@ -356,3 +356,55 @@ def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
         executor.close()
     assert all(r["error"] is None for r in records) and len(records) == 4
     assert len({r["timing"]["pid"] for r in records}) == 4  # two pools of two fresh workers
+
+
+def test_a_sweep_copies_the_trials_another_sweep_already_ran_instead_of_running_them(tmp_path):
+    """Two scripts of one output folder with a trial in common: the second copies its record
+    (same key, so the same result), keeps its own labels, and runs only the other trial."""
+    shared = Trial("square_copper_tank", TINY, seed=0, labels={"script": "a"})
+    first = run_sweep([shared], tmp_path / "a", workers=1, progress=False)
+    assert first["ran"] == 1
+    mine = [
+        Trial("square_copper_tank", TINY, seed=0, labels={"script": "b"}),
+        Trial("square_copper_tank", TINY, seed=1, labels={"script": "b"}),
+    ]
+    second = run_sweep(
+        mine, tmp_path / "b", workers=1, progress=False, reuse_from=[tmp_path / "a", tmp_path / "x"]
+    )
+    assert second["ran"] == 1 and second["reused"] == 1 and second["done"] == 2
+    (key,) = first["keys"]
+    copied = json.loads(trial_path(tmp_path / "b", key).read_text())
+    original = json.loads(trial_path(tmp_path / "a", key).read_text())
+    assert copied["result"] == original["result"] and copied["reused_from"] == str(tmp_path / "a")
+    assert {r["labels"]["script"] for r in load_records(tmp_path / "b")} == {"b"}
+    again = run_sweep(mine, tmp_path / "b", workers=1, progress=False, reuse_from=[tmp_path / "a"])
+    assert again["ran"] == 0 and again["reused"] == 0 and again["done_before"] == 2
+
+
+def test_sweeps_in_a_shared_local_pool_reuse_its_workers_renew_them_and_leave_none(tmp_path):
+    """Inside ``shared_local_pool`` (``eddy-drake reproduce``) a second sweep runs on the first
+    one's workers until they have taken their trials_per_worker, then on fresh ones; none is left
+    when the block ends."""
+    from diagrams.sweep import LocalExecutor, prepare, shared_local_pool, shared_pool_pids
+
+    def run(seeds, folder):
+        trials = [Trial("square_copper_tank", "simulation: {duration_s: 1.0}", s) for s in seeds]
+        executor = LocalExecutor(2, trials_per_worker=2)  # a pool takes 4 trials
+        try:
+            records = list(executor.run(prepare(trials, tmp_path / folder)))
+        finally:
+            executor.close()
+        assert all(r["error"] is None for r in records)
+        return [r["timing"]["pid"] for r in records]
+
+    with shared_local_pool():
+        first = run([0, 1], "a")
+        workers = set(shared_pool_pids())
+        assert set(first) <= workers and len(workers) == 2  # the pool outlives its sweep
+        second = run([2, 3, 4], "b")  # 2 more on the same pool, then a fresh one
+        assert len(set(second) & workers) >= 1 and set(second) - workers
+        assert not set(shared_pool_pids()) & workers
+        last = set(shared_pool_pids())
+    assert shared_pool_pids() == []
+    for pid in workers | last:
+        assert not _alive(pid)
