@@ -807,15 +807,21 @@ def information(params, data, spec: ModelSpec) -> Information:
 
 def _objective(z, batch, spec: ModelSpec, prior_weight: float, derivatives: bool):
     result = _evaluate(z, batch, spec, spec.loss, derivatives)
-    offset = z - spec.scaled_prior_center
-    prior = prior_weight * float(offset @ offset)
     if not derivatives:
-        return result + prior
-    value, gradient, hessian = result
+        offset = z - spec.scaled_prior_center
+        return result + prior_weight * float(offset @ offset)
+    return _with_prior(z, *result, spec, prior_weight)
+
+
+def _with_prior(z, value, gradient, hessian, spec: ModelSpec, prior_weight: float):
+    """A data loss's (value, gradient, Hessian) plus ``prior_weight`` times Eq. 25's."""
+    offset = z - spec.scaled_prior_center
+    hessian = hessian.copy()
+    hessian.flat[:: len(z) + 1] += 2.0 * prior_weight
     return (
-        value + prior,
+        value + prior_weight * float(offset @ offset),
         gradient + 2.0 * prior_weight * offset,
-        hessian + 2.0 * prior_weight * np.eye(len(z)),
+        hessian,
     )
 
 
@@ -1052,6 +1058,10 @@ class OnlineStepInfo:
     step_scale: float
     evaluations: int
     used_momentum: bool
+    #: The data loss's Gauss-Newton Hessian (w.r.t. z, without the prior) at the new parameters:
+    #: ``information_from_hessian(to_scaled(new_params), data_hessian)`` is ``information`` there
+    #: (None when no step was attempted).
+    data_hessian: np.ndarray | None = field(default=None, compare=False)
 
 
 def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions):
@@ -1086,13 +1096,14 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
     if options.use_prior:
         weight = spec.prior_weight if options.prior_weight is None else options.prior_weight
     z = to_scaled(params)
-    value, gradient, hessian = _objective(z, batch, spec, weight, True)
+    data_value, data_gradient, data_hessian = _evaluate(z, batch, spec, spec.loss, True)
+    value, gradient, hessian = _with_prior(z, data_value, data_gradient, data_hessian, spec, weight)
     gradient_size = np.max(np.abs(gradient))
     if not gradient_size > 0.0:
         return (
             params.copy(),
             momentum.copy(),
-            OnlineStepInfo(batch.count, value, value, 0.0, 0, False),
+            OnlineStepInfo(batch.count, value, value, 0.0, 0, False, data_hessian),
         )
     # First trial: the minimiser of the Gauss-Newton model along -g (Cauchy step), capped so that
     # the gradient part moves no variable by more than initial_step.
@@ -1119,7 +1130,9 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
             if -slope <= negligible:
                 break
             if slope < 0.0:
-                trial_value = _objective(trial, batch, spec, weight, False)
+                # With derivatives: the accepted trial's Hessian is the information there.
+                trial_data = _evaluate(trial, batch, spec, spec.loss, True)
+                trial_value = _with_prior(trial, *trial_data, spec, weight)[0]
                 evaluations += 1
                 if trial_value <= value + options.armijo * slope:
                     new_momentum = move if options.method == "momentum" else np.zeros(len(z))
@@ -1127,14 +1140,20 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
                         from_scaled(trial),
                         new_momentum,
                         OnlineStepInfo(
-                            batch.count, value, trial_value, scale, evaluations, with_momentum
+                            batch.count,
+                            value,
+                            trial_value,
+                            scale,
+                            evaluations,
+                            with_momentum,
+                            trial_data[2],
                         ),
                     )
             scale *= options.backtracking_factor
     return (
         params.copy(),
         np.zeros(len(z)),
-        OnlineStepInfo(batch.count, value, value, 0.0, evaluations, False),
+        OnlineStepInfo(batch.count, value, value, 0.0, evaluations, False, data_hessian),
     )
 
 

@@ -265,7 +265,9 @@ class AdaptiveEstimator(LeafSystem):
         if info.pairs:
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
-            excitation = identification.information(new_parameters, prepared, self._spec)
+            excitation = identification.information_from_hessian(
+                identification.to_scaled(new_parameters), info.data_hessian
+            )
             discrete_state.get_mutable_vector(self._information_index).SetFromVector(
                 information_vector(excitation)
             )

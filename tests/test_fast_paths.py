@@ -308,3 +308,28 @@ def test_joint_state_reporter_matches_the_kinematics_of_body_state_reporter():
             expected = general.get_output_port().Eval(general.GetMyContextFromRoot(context))
             got = fast.get_output_port().Eval(fast.GetMyContextFromRoot(context))
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+
+
+def test_online_step_returns_the_information_at_its_new_parameters():
+    """The estimator logs the information from the online step's own accepted evaluation; it must
+    be ``identification.information`` evaluated afresh at the new parameters, accepted or not."""
+    from eddy_drake import identification as idn
+
+    rng = np.random.default_rng(4)
+    basis = rng.normal(size=(25, 6, 5)) * 1e-4
+    accelerations = rng.normal(size=(25, 6)) * 1e-3
+    batch = idn.PreparedBatch(basis, accelerations, np.zeros((25, 6)))
+    spec = idn.ModelSpec(weights=np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.3]))
+    options = idn.OnlineOptions()
+    moved = 0
+    for params in ([0.01, 5.8e7], [0.03, 2e7], [0.05, 7e7]):
+        momentum = np.zeros(2)
+        for _ in range(6):
+            new, momentum, info = idn.online_step(params, momentum, batch, spec, options)
+            moved += info.step_scale > 0.0
+            expected = idn.information(new, batch, spec)
+            got = idn.information_from_hessian(idn.to_scaled(new), info.data_hessian)
+            np.testing.assert_allclose(got.matrix, expected.matrix, rtol=1e-12)
+            np.testing.assert_allclose(got.relative_std, expected.relative_std, rtol=1e-10)
+            params = new
+    assert moved > 0  # both branches: accepted steps and (at a bound or converged) none
