@@ -7,6 +7,7 @@ The tank only observes planar motion, so the planar simulator applies it to (vx,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,19 @@ PAPER_DRAG = DragCoefficients()
 def drag_wrench(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.ndarray:
     """Eq. 24 for spatial velocities (..., 6) = [v (3), w (3)]; returns the drag wrench (..., 6)."""
     velocity = np.asarray(velocity, dtype=float)
+    if velocity.shape == (6,):  # one velocity (the controller, every step): plain floats
+        vx, vy, vz, wx, wy, wz = velocity.tolist()
+        c = coefficients
+        linear = -(
+            c.linear_translational
+            + c.quadratic_translational * math.sqrt(vx * vx + vy * vy + vz * vz)
+        )
+        angular = -(
+            c.linear_rotational + c.quadratic_rotational * math.sqrt(wx * wx + wy * wy + wz * wz)
+        )
+        return np.array(
+            [linear * vx, linear * vy, linear * vz, angular * wx, angular * wy, angular * wz]
+        )
     linear = velocity[..., :3]
     angular = velocity[..., 3:]
     speed = np.linalg.norm(linear, axis=-1, keepdims=True)
