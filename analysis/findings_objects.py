@@ -77,6 +77,11 @@ def _fig6_poses(data: dict) -> int:
     return int(data["settings"]["trials_per_configuration"])
 
 
+def _fig6_unfinished(data: dict) -> bool:
+    """A ``--partial`` summary is of a finished run when every planned pose is complete."""
+    return bool(data.get("partial")) and data.get("complete_poses") != data.get("planned_poses")
+
+
 def _fig6_world(data: dict) -> str:
     settings = data.get("settings") or {}
     truth = settings.get("truth_model") or settings.get("truth_and_controller_coefficients")
@@ -105,7 +110,7 @@ def _fig6(results_dir: Path) -> list[dict]:
             f" of poses), position p = {_p(mw['position_path_length']['p_value'])}"
         )
     ours = (
-        f"{_fig6_poses(data)} poses ({'partial run' if data.get('partial') else 'full run'}), "
+        f"{_fig6_poses(data)} poses ({'partial run' if _fig6_unfinished(data) else 'full run'}), "
         f"{_fig6_world(data)}; " + "; ".join(parts)
     )
     sources = [_src(name)]
