@@ -487,20 +487,7 @@ def _object_wrench_from_source(
         out[k] = 0.0
     worst = 0
     for n in range(offsets.shape[0]):
-        for a in range(3):
-            lever[a] = (
-                rotation[a, 0] * offsets[n, 0]
-                + rotation[a, 1] * offsets[n, 1]
-                + rotation[a, 2] * offsets[n, 2]
-            )
-            relative[a] = position[a] + lever[a] - source[a]  # rho: source -> sphere
-        distance = math.sqrt(
-            relative[0] * relative[0] + relative[1] * relative[1] + relative[2] * relative[2]
-        )
-        floor = 1.01 * radii[n]  # inside a sphere there is no solution (the source's walls)
-        scale = floor / distance if distance < floor else 1.0
-        for a in range(3):
-            relative[a] = -(relative[a] * scale)  # the source seen from the sphere's centre
+        _source_seen_from_sphere(position, rotation, offsets[n], source, radii[n], lever, relative)
         if (
             _pair_block(
                 relative, relative, radii[n], chi_table[n], max_degree, tolerance, block, d2, d3
@@ -510,12 +497,38 @@ def _object_wrench_from_source(
             worst = -1
         for k in range(6):
             sphere[k] = m2 * _moment_form(block, k, moment)
-        for k in range(3):
-            out[k] += sphere[k]
-        out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
-        out[4] += sphere[4] + (lever[2] * sphere[0] - lever[0] * sphere[2])
-        out[5] += sphere[5] + (lever[0] * sphere[1] - lever[1] * sphere[0])
+        _add_about_body_origin(out, sphere, lever)
     return worst
+
+
+@numba.njit(cache=True)
+def _source_seen_from_sphere(position, rotation, offset, source, radius, lever, relative):
+    """lever (3,) <- the sphere's world offset R offset; relative (3,) <- the source seen from the
+    sphere's centre, -rho, with |rho| floored at 1.01 r (inside a sphere there is no solution; the
+    source's walls prevent it).  Returns the floored |rho|."""
+    for a in range(3):
+        lever[a] = (
+            rotation[a, 0] * offset[0] + rotation[a, 1] * offset[1] + rotation[a, 2] * offset[2]
+        )
+        relative[a] = position[a] + lever[a] - source[a]  # rho: source -> sphere
+    distance = math.sqrt(
+        relative[0] * relative[0] + relative[1] * relative[1] + relative[2] * relative[2]
+    )
+    floor = 1.01 * radius
+    scale = floor / distance if distance < floor else 1.0
+    for a in range(3):
+        relative[a] = -(relative[a] * scale)
+    return floor if distance < floor else distance
+
+
+@numba.njit(cache=True)
+def _add_about_body_origin(out, sphere, lever):
+    """out (6,) += a sphere's wrench (about its centre) moved to the body origin: tau += lever x f."""
+    for k in range(3):
+        out[k] += sphere[k]
+    out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
+    out[4] += sphere[4] + (lever[2] * sphere[0] - lever[0] * sphere[2])
+    out[5] += sphere[5] + (lever[0] * sphere[1] - lever[1] * sphere[0])
 
 
 class RotatingSourceEvaluator:
@@ -971,23 +984,9 @@ def _object_wrench_spinning_from_source(
     for k in range(6):
         out[k] = 0.0
     for n in range(offsets.shape[0]):
-        for a in range(3):
-            lever[a] = (
-                rotation[a, 0] * offsets[n, 0]
-                + rotation[a, 1] * offsets[n, 1]
-                + rotation[a, 2] * offsets[n, 2]
-            )
-            relative[a] = position[a] + lever[a] - source[a]  # rho: source -> sphere
-        distance = math.sqrt(
-            relative[0] * relative[0] + relative[1] * relative[1] + relative[2] * relative[2]
+        distance = _source_seen_from_sphere(
+            position, rotation, offsets[n], source, radii[n], lever, relative
         )
-        floor = 1.01 * radii[n]  # inside a sphere there is no solution (the source's walls)
-        if distance < floor:
-            for a in range(3):
-                relative[a] *= floor / distance
-            distance = floor
-        for a in range(3):
-            relative[a] = -relative[a]  # the source seen from the sphere's centre
         cap = _degree_cap(radii[n] * radii[n] / (distance * distance), tolerance)
         if cap + 2 > rest_table.shape[1]:
             return -1
@@ -1004,11 +1003,7 @@ def _object_wrench_spinning_from_source(
             five_table[n],
             sphere,
         )
-        for k in range(3):
-            out[k] += sphere[k]
-        out[3] += sphere[3] + (lever[1] * sphere[2] - lever[2] * sphere[1])
-        out[4] += sphere[4] + (lever[2] * sphere[0] - lever[0] * sphere[2])
-        out[5] += sphere[5] + (lever[0] * sphere[1] - lever[1] * sphere[0])
+        _add_about_body_origin(out, sphere, lever)
     return 0
 
 
