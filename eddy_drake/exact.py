@@ -733,6 +733,15 @@ def spin_kernel_weights(max_degree, radius, conductivity, frequency_hz, angular_
 
 
 @numba.njit(cache=True)
+def _turned_into(rotation, vector, out):
+    """out (3,) <- rotation (3, 3) @ vector (3,)."""
+    for a in range(3):
+        out[a] = (
+            rotation[a, 0] * vector[0] + rotation[a, 1] * vector[1] + rotation[a, 2] * vector[2]
+        )
+
+
+@numba.njit(cache=True)
 def _spinning_blocks(field_points, sources, radius, weights, rotations, max_degree, out):
     """out[k, 3j+a, 3i+c] = sum_q A[weights_q](x_j, R_q x_i)[k, a, d] R_q[d, c] (fixed degree)."""
     block = np.empty((6, 3, 3), dtype=np.complex128)
@@ -745,12 +754,7 @@ def _spinning_blocks(field_points, sources, radius, weights, rotations, max_degr
             continue
         rotation = rotations[q]
         for i in range(sources.shape[0]):
-            for a in range(3):
-                turned[a] = (
-                    rotation[a, 0] * sources[i, 0]
-                    + rotation[a, 1] * sources[i, 1]
-                    + rotation[a, 2] * sources[i, 2]
-                )
+            _turned_into(rotation, sources[i], turned)
             for j in range(field_points.shape[0]):
                 _pair_block(
                     field_points[j], turned, radius, weights[q], max_degree, 0.0, block, d2, d3
@@ -774,12 +778,7 @@ def _spinning_d2(field_points, sources, radius, weights, rotations, max_degree, 
     for q in range(weights.shape[0]):
         rotation = rotations[q]
         for i in range(sources.shape[0]):
-            for a in range(3):
-                turned[a] = (
-                    rotation[a, 0] * sources[i, 0]
-                    + rotation[a, 1] * sources[i, 1]
-                    + rotation[a, 2] * sources[i, 2]
-                )
+            _turned_into(rotation, sources[i], turned)
             for p in range(field_points.shape[0]):
                 _kernel_derivatives(
                     field_points[p], turned, radius, weights[q], max_degree, 0.0, d2, d3
@@ -804,17 +803,7 @@ def _spin_weights_into(max_degree, radius, conductivity, frequency_hz, spin, wei
         for mi in range(count):
             phases[k, mi] = complex(math.cos((mi - max_degree) * alpha), 0.0)
             phases[k, mi] += 1.0j * math.sin((mi - max_degree) * alpha)
-        c, s_ = math.cos(alpha), math.sin(alpha)
-        x, y, z = axis[0], axis[1], axis[2]
-        rotations[k, 0, 0] = c + x * x * (1 - c)
-        rotations[k, 0, 1] = x * y * (1 - c) - z * s_
-        rotations[k, 0, 2] = x * z * (1 - c) + y * s_
-        rotations[k, 1, 0] = y * x * (1 - c) + z * s_
-        rotations[k, 1, 1] = c + y * y * (1 - c)
-        rotations[k, 1, 2] = y * z * (1 - c) - x * s_
-        rotations[k, 2, 0] = z * x * (1 - c) - y * s_
-        rotations[k, 2, 1] = z * y * (1 - c) + x * s_
-        rotations[k, 2, 2] = c + z * z * (1 - c)
+        _rotation_into(axis, alpha, rotations[k])
     weights[:] = 0.0
     row = np.empty(max_degree + 1, dtype=np.complex128)
     floor = 1e-12 * max(abs(frequency_hz), rate / (2.0 * math.pi))

@@ -514,8 +514,8 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     key = (float(z[0]), float(z[1]), len(z))
     last = _LAST_UNIT_MAGNITUDES
     if last[0] is not spec or last[1] != key:
-        # An online step evaluates its accepted trial twice (the line search, then the
-        # information at the new parameters): one slot of cache, ``spec`` compared by identity.
+        # The estimator's next step starts where this one's accepted trial ended: one slot of
+        # cache, ``spec`` compared by identity.
         last[:] = [spec, key, _unit_magnitudes(z, spec)]
     values, d_values = last[2]
     return values.copy(), (d_values.copy() if derivatives else None)

@@ -56,6 +56,7 @@ import numpy as np
 
 from eddy_drake import layouts
 from eddy_drake.sources import OmnimagnetLimits, SourceLayout
+from eddy_drake.wrench_model import omega_hat_from_angles
 
 PHASE_POLE = np.array([2.0, 3.0, 6.0]) / 7.0
 """a: the pole of the phase-reference construction (its antipode is the singular axis)."""
@@ -302,10 +303,9 @@ def drive_outputs(
     )
     if active:
         index = int(round(source))
-        psi = float(command[layouts.COMMAND_PSI])
-        xi = float(command[layouts.COMMAND_XI])
-        sin_psi = math.sin(psi)
-        axis = np.array([sin_psi * math.cos(xi), sin_psi * math.sin(xi), math.cos(psi)])  # Eq. 8
+        axis = omega_hat_from_angles(
+            float(command[layouts.COMMAND_PSI]), float(command[layouts.COMMAND_XI])
+        )
         rotation = layout.orientations[index]
         requested = float(command[layouts.COMMAND_DIPOLE])
         strength = 0.0

@@ -184,13 +184,15 @@ def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCo
     Returns (offset (..., 5), d log m / d ln X (..., 5)); the solver caches the offset per sphere.
     """
     if np.ndim(radius) == 0 and np.ndim(conductivity) == 0 and np.ndim(frequency_hz) == 0:
-        return _one_sphere_log_magnitude_offsets(
-            float(radius), float(conductivity), float(frequency_hz), table
-        )
-    log_radius = np.log(radius)[..., None]
-    log_x = np.log(
-        np.maximum(skin_parameter(radius, conductivity, frequency_hz), _MIN_SKIN_PARAMETER)
-    )[..., None]
+        # One sphere (the controller and the estimator, every step): its two logs in plain floats.
+        radius = float(radius)
+        skin = float(conductivity) * MU0 * float(frequency_hz) * radius * radius
+        log_radius, log_x = math.log(radius), math.log(max(skin, _MIN_SKIN_PARAMETER))
+    else:
+        log_radius = np.log(radius)[..., None]
+        log_x = np.log(
+            np.maximum(skin_parameter(radius, conductivity, frequency_hz), _MIN_SKIN_PARAMETER)
+        )[..., None]
     x_pow_c2 = np.exp(table.c2 * log_x)
     log_c0_x = np.log(table.c0) + log_x
     offset = (
@@ -201,38 +203,6 @@ def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCo
     )
     # d/dlnX of c1 X^c2 ln(c0 X) = c1 X^c2 (c2 ln(c0 X) + 1)
     return offset, table.c1 * x_pow_c2 * (table.c2 * log_c0_x + 1.0)
-
-
-#: id(table) -> (table, its rows as floats): the one-sphere path's coefficients (a table is kept
-#: alive here, so its id is not reused).
-_TABLE_ROWS: dict[int, tuple] = {}
-
-
-def _one_sphere_log_magnitude_offsets(radius, conductivity, frequency_hz, table):
-    """``log_magnitude_offsets`` of one sphere in plain floats (the controller and the estimator
-    call it at every step, where numpy's per-call cost on 5-vectors was most of it)."""
-    entry = _TABLE_ROWS.get(id(table))
-    if entry is None or entry[0] is not table:
-        rows = list(
-            zip(
-                *(c.tolist() for c in (table.c0, table.c1, table.c2, table.c3, table.c4, table.c5)),
-                strict=True,
-            )
-        )
-        entry = _TABLE_ROWS[id(table)] = (table, rows)
-    log_radius = math.log(radius)
-    log_x = math.log(max(conductivity * MU0 * frequency_hz * radius * radius, _MIN_SKIN_PARAMETER))
-    offsets, slopes = [], []
-    for c0, c1, c2, c3, c4, c5 in entry[1]:
-        x_pow_c2 = math.exp(c2 * log_x)
-        log_c0_x = math.log(c0) + log_x
-        offsets.append(c1 * x_pow_c2 * log_c0_x + c3 * _LN10 + _LOG_MU0 + (c4 - c5) * log_radius)
-        slopes.append(c1 * x_pow_c2 * (c2 * log_c0_x + 1.0))
-    return np.array(offsets), np.array(slopes)
-
-
-_LN10 = math.log(10.0)
-_LOG_MU0 = math.log(MU0)
 
 
 def magnitudes_from_log_offsets(offset, distance, table: CanonicalCoefficients) -> np.ndarray:

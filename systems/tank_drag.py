@@ -7,13 +7,11 @@ Stateless, direct feedthrough.  The station samples and holds it with the EddyWr
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialVelocity
 
-from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients
+from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients, drag_wrench
 from systems.spatial_force_source import SpatialForceSource
 
 
@@ -37,13 +35,8 @@ class TankDrag(SpatialForceSource):
         self._declare_spatial_forces_output(self._drag, {self._velocities.ticket()})
 
     def _drag(self, context):
-        # Eq. 24 (``dynamics.drag_wrench``) of the planar velocity in plain floats: this runs at
-        # every wrench sample (tests/test_fast_paths.py compares the two).
+        # Eq. 24 of the planar velocity (its one-velocity path is plain floats: this runs at every
+        # wrench sample); SpatialVelocity's coefficients are [w, v], Eq. 24's order [v, w].
         velocity = self._velocities.Eval(context)[int(self._body_index)].get_coeffs()
-        wz, vx, vy = float(velocity[2]), float(velocity[3]), float(velocity[4])
-        c = self._coefficients
-        linear = -(
-            c.linear_translational + c.quadratic_translational * math.sqrt(vx * vx + vy * vy)
-        )
-        angular = -(c.linear_rotational + c.quadratic_rotational * math.sqrt(wz * wz))
-        return np.array([linear * vx, linear * vy, 0.0, 0.0, 0.0, angular * wz])
+        planar = np.array([velocity[3], velocity[4], 0.0, 0.0, 0.0, velocity[2]])
+        return drag_wrench(planar, self._coefficients)
