@@ -27,6 +27,7 @@ from eddy_drake.layouts import (
 
 #: Components a planar (3-DOF tank) controller acts on: fx, fy, tau_z.
 PLANAR_MASK = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+_PLANAR_MASK_FLOATS = PLANAR_MASK.tolist()
 
 
 @dataclass(frozen=True)
@@ -39,22 +40,26 @@ class PdGains:
 
 def pose_errors(state, desired_state) -> tuple[np.ndarray, np.ndarray]:
     """(pose error (6), velocity error (6)): [position, rotation vector], [linear, angular]."""
-    state = np.asarray(state, dtype=float)
-    desired = np.asarray(desired_state, dtype=float)
-    desired_pose = desired[DESIRED_POSE]
-    desired_velocity = desired[DESIRED_VELOCITY]
-    pose_error = np.concatenate(
-        [
-            desired_pose[0:3] - state[POSITION],
-            rotations.orientation_error(desired_pose[3:7], state[QUATERNION]),
-        ]
-    )
-    velocity_error = np.concatenate(
-        [
-            desired_velocity[0:3] - state[LINEAR_VELOCITY],
-            desired_velocity[3:6] - state[ANGULAR_VELOCITY],
-        ]
-    )
+    pose_error, velocity_error = _pose_errors_floats(_floats(state), _floats(desired_state))
+    return np.array(pose_error), np.array(velocity_error)
+
+
+def _floats(vector) -> list[float]:
+    return np.asarray(vector, dtype=float).tolist()
+
+
+def _pose_errors_floats(state: list, desired: list) -> tuple[list, list]:
+    # Plain floats: one state per control period, where numpy's per-call overhead on 3- and
+    # 6-vectors was most of the cost.
+    pose = desired[DESIRED_POSE]
+    velocity = desired[DESIRED_VELOCITY]
+    position = state[POSITION]
+    pose_error = [pose[0] - position[0], pose[1] - position[1], pose[2] - position[2]]
+    pose_error.extend(rotations.orientation_error_floats(pose[3:7], state[QUATERNION]))
+    actual = state[LINEAR_VELOCITY] + state[ANGULAR_VELOCITY]
+    velocity_error = [
+        desired_v - actual_v for desired_v, actual_v in zip(velocity, actual, strict=True)
+    ]
     return pose_error, velocity_error
 
 
@@ -72,19 +77,37 @@ def pd_acceleration(
     replaces the angular part by -orientation_damping * omega: no orientation target, no
     orientation stiffness and no angular feedforward.
     """
-    pose_error, velocity_error = pose_errors(state, desired_state)
-    stiffness = np.repeat([gains.position_stiffness, gains.orientation_stiffness], 3)
-    damping = np.repeat([gains.position_damping, gains.orientation_damping], 3)
-    feedforward = np.asarray(desired_state, dtype=float)[DESIRED_ACCELERATION]
-    acceleration = feedforward + stiffness * pose_error + damping * velocity_error
-    if orientation_mode == "detumble":
-        omega = np.asarray(state, dtype=float)[ANGULAR_VELOCITY]
-        acceleration[3:6] = -gains.orientation_damping * omega
-    elif orientation_mode != "track":
+    return np.array(
+        pd_acceleration_floats(
+            _floats(state), _floats(desired_state), gains, planar, orientation_mode
+        )
+    )
+
+
+def pd_acceleration_floats(
+    state: list, desired_state: list, gains: PdGains, planar: bool, orientation_mode: str = "track"
+) -> list[float]:
+    """``pd_acceleration`` on lists of floats (13 and 19), returning a list (6): the controller's
+    form (it has its inputs as floats already)."""
+    pose_error, velocity_error = _pose_errors_floats(state, desired_state)
+    feedforward = desired_state[DESIRED_ACCELERATION]
+    kp, kd = gains.position_stiffness, gains.position_damping
+    acceleration = [feedforward[i] + kp * pose_error[i] + kd * velocity_error[i] for i in range(3)]
+    if orientation_mode == "track":
+        kp, kd = gains.orientation_stiffness, gains.orientation_damping
+        acceleration.extend(
+            feedforward[i] + kp * pose_error[i] + kd * velocity_error[i] for i in range(3, 6)
+        )
+    elif orientation_mode == "detumble":
+        damping = -gains.orientation_damping
+        acceleration.extend(damping * omega for omega in state[ANGULAR_VELOCITY])
+    else:
         raise ValueError(
             f"orientation_mode: must be one of {list(ORIENTATION_MODES)} (got {orientation_mode!r})"
         )
-    return acceleration * PLANAR_MASK if planar else acceleration
+    if planar:  # a * 0.0 keeps the sign of zero, as the mask's product did
+        return [a * mask for a, mask in zip(acceleration, _PLANAR_MASK_FLOATS, strict=True)]
+    return acceleration
 
 
 def task_weights(

@@ -62,6 +62,7 @@ measured times are in analysis/notes/inverse.md.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
@@ -348,8 +349,12 @@ class InverseModel:
         set_field(self, "_table", None if exact_magnitudes else coefficient_set(self.coefficients))
         set_field(self, "_sources", sources)
         set_field(self, "_usable_positions", np.ascontiguousarray(positions[sources]))
-        set_field(self, "_weights_sqrt", np.sqrt(weights))
-        # (radius, conductivity) -> Eq. 1's distance-free log magnitudes (solve's cache).
+        weights_sqrt = np.sqrt(weights)
+        set_field(self, "_weights_sqrt", weights_sqrt)
+        # A of Eq. 17, shared by every solve: the kernel only reads it (it stays writeable
+        # because the JIT kernel's signature takes writeable arrays).
+        set_field(self, "_wrench_transform", np.diag(weights_sqrt))
+        # (radius, conductivity, frequency) -> Eq. 1's distance-free log magnitudes (solve's cache).
         set_field(self, "_log_offsets", {})
 
     @property
@@ -501,22 +506,17 @@ def solve(
     arguments = _kernel_arguments(
         model, object_position, desired, radius, conductivity, mass_matrix
     )
-    mode = 2 if model.discrete else 1  # inverse_kernels.DISCRETE / CONTINUOUS
-    finite, position, s, cost, omega_hat, wrench, per_source, *_ = _kernel()(
-        *arguments, model.max_dipole, mode, *_FIXED
-    )
-    if not finite:
-        raise _overflow_error()
+    position, s, cost, omega_hat, wrench, per_source = _solve_kernel(model, arguments)
     target = arguments[4]
     target_cost = float(target @ target)
     source_costs = np.full(model.source_count, np.inf)
     source_costs[model._sources] = per_source * target_cost
-    x, y, z = float(omega_hat[0]), float(omega_hat[1]), float(omega_hat[2])
+    psi, xi = _axis_angles(omega_hat)
     return InverseResult(
         source_index=int(model._sources[position]),
         dipole_strength=model.max_dipole * math.sqrt(s),
-        psi=math.atan2(math.hypot(x, y), z),
-        xi=math.atan2(y, x),
+        psi=psi,
+        xi=xi,
         omega_hat=omega_hat,
         cost=float(cost),
         saturated=s >= 1.0,
@@ -524,6 +524,86 @@ def solve(
         target_cost=target_cost,
         source_costs=source_costs,
     )
+
+
+def solve_command(
+    model: InverseModel,
+    object_position,
+    desired,
+    radius: float,
+    conductivity: float,
+    mass_diagonal=None,
+    frequency_hz: float | None = None,
+) -> tuple[int, float, float, float, float]:
+    """``solve``'s command alone, (source_index, dipole_strength, psi, xi, cost), for a caller
+    that has checked its inputs: the controller, every control period.
+
+    Preconditions: ``object_position`` (3) and ``desired`` (6) finite floats (sequences or
+    arrays), ``radius`` and ``conductivity`` floats, ``mass_diagonal`` None (policy "wrench") or a
+    (6,) diagonal of Eq. 19 with positive entries (policy "inverse_dynamics").  What ``solve``
+    would reject (a value out of ``validation``'s ranges, a source inside the sphere, an
+    overflowing wrench) raises the same ValueError, through ``solve`` where it checks.
+
+    ``frequency_hz`` (default ``model.frequency_hz``) evaluates the model at another rotation
+    frequency (the controller's motion-induced shift) without building another model; the
+    result is that of ``solve`` on ``dataclasses.replace(model, frequency_hz=...)``.
+    """
+    if frequency_hz is None:
+        frequency_hz = model.frequency_hz
+    if (
+        (mass_diagonal is None) != (model.policy == "wrench")
+        or not _within_ranges(object_position, desired, radius, conductivity)
+        or not conductivity > 0.0
+        or not 0.0 < frequency_hz <= FREQUENCY_RANGE[1]
+        or (mass_diagonal is not None and not all(0.0 < m < math.inf for m in mass_diagonal))
+    ):
+        # Not the controller's case: solve's checks name the culprit (or it solves).
+        if frequency_hz != model.frequency_hz:
+            model = dataclasses.replace(model, frequency_hz=frequency_hz)
+        result = solve(model, object_position, desired, radius, conductivity, mass_diagonal)
+        return (result.source_index, result.dipole_strength, result.psi, result.xi, result.cost)
+    if mass_diagonal is None:
+        transform = model._wrench_transform
+    else:
+        transform = _diagonal_mass_transform(
+            model._weights_sqrt, np.asarray(mass_diagonal, dtype=float)
+        )
+    arguments = _unchecked_arguments(
+        model,
+        np.asarray(object_position, dtype=float),
+        np.asarray(desired, dtype=float),
+        radius,
+        conductivity,
+        transform,
+        frequency_hz,
+    )
+    position, s, cost, omega_hat, _, _ = _solve_kernel(model, arguments)
+    psi, xi = _axis_angles(omega_hat)
+    return (
+        int(model._sources[position]),
+        model.max_dipole * math.sqrt(s),
+        psi,
+        xi,
+        float(cost),
+    )
+
+
+def _solve_kernel(model: InverseModel, arguments) -> tuple:
+    """The kernel on ``_kernel_arguments``' tuple: (position among the usable sources, s, cost,
+    omega_hat, wrench, per-source relative costs); ValueError where the wrench overflows."""
+    mode = 2 if model.discrete else 1  # inverse_kernels.DISCRETE / CONTINUOUS
+    finite, position, s, cost, omega_hat, wrench, per_source, *_ = _kernel()(
+        *arguments, model.max_dipole, mode, *_FIXED
+    )
+    if not finite:
+        raise _overflow_error()
+    return position, s, cost, omega_hat, wrench, per_source
+
+
+def _axis_angles(omega_hat) -> tuple[float, float]:
+    """(psi, xi) of Eq. 8 of a unit axis."""
+    x, y, z = float(omega_hat[0]), float(omega_hat[1]), float(omega_hat[2])
+    return math.atan2(math.hypot(x, y), z), math.atan2(y, x)
 
 
 def prepare(
@@ -579,6 +659,25 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
         check_magnitude("desired", desired, MAX_WRENCH)
         check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
         check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1])
+    weights_sqrt = model._weights_sqrt
+    if model.policy == "wrench":
+        if mass_matrix is not None:
+            raise ValueError(
+                "mass_matrix: only the inverse-dynamics policy (Eq. 18) takes a mass matrix"
+            )
+        transform = model._wrench_transform
+    else:
+        if mass_matrix is None:
+            raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
+        transform = _mass_transform(weights_sqrt, mass_matrix)
+    return _unchecked_arguments(
+        model, position, desired, radius, conductivity, transform, model.frequency_hz
+    )
+
+
+def _unchecked_arguments(model, position, desired, radius, conductivity, transform, frequency_hz):
+    """``_kernel_arguments`` after its checks (floats and (3,), (6,) arrays in range, A given);
+    still raises where a source lies inside the sphere."""
     if model.planar:
         position = np.array([position[0], position[1], 0.0])
     rho = position - model._usable_positions
@@ -589,33 +688,20 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
             f"source_positions: sources {inside} lie inside the sphere (|rho| <= radius = "
             f"{radius}); the model needs |rho| > r and is trustworthy for |rho| > 1.5 r"
         )
-    weights_sqrt = model._weights_sqrt
-    if model.policy == "wrench":
-        if mass_matrix is not None:
-            raise ValueError(
-                "mass_matrix: only the inverse-dynamics policy (Eq. 18) takes a mass matrix"
-            )
-        transform = np.diag(weights_sqrt)
-    else:
-        if mass_matrix is None:
-            raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
-        transform = _mass_transform(weights_sqrt, mass_matrix)
     if model._table is None:  # "exact": the sphere's multipole solution
         from eddy_drake import exact
 
         magnitudes = exact.canonical_magnitudes_per_dipole_squared(
-            distance, radius, conductivity, model.frequency_hz
+            distance, radius, conductivity, frequency_hz
         )
     else:
         # Eq. 1's distance-free part, once per sphere: r and sigma change only when estimated.
-        key = (radius, conductivity)
+        key = (radius, conductivity, frequency_hz)
         offsets = model._log_offsets.get(key)
         if offsets is None:
             if len(model._log_offsets) >= 64:
                 model._log_offsets.clear()
-            offsets = log_magnitude_offsets(radius, conductivity, model.frequency_hz, model._table)[
-                0
-            ]
+            offsets = log_magnitude_offsets(radius, conductivity, frequency_hz, model._table)[0]
             model._log_offsets[key] = offsets
         magnitudes = magnitudes_from_log_offsets(offsets, distance, model._table)
     return (
@@ -623,7 +709,7 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
         np.ascontiguousarray(magnitudes),
         _LOCAL_BASIS,
         transform,
-        weights_sqrt * desired,
+        model._weights_sqrt * desired,
     )
 
 
@@ -631,11 +717,15 @@ def _within_ranges(position, desired, radius: float, conductivity: float) -> boo
     """Every check of ``_kernel_arguments``'s ranges at once (NaN fails every comparison)."""
     high = LENGTH_RANGE[1]
     return (
-        all(abs(value) <= high for value in position.tolist())
-        and all(abs(value) <= MAX_WRENCH for value in desired.tolist())
+        all(abs(value) <= high for value in _floats(position))
+        and all(abs(value) <= MAX_WRENCH for value in _floats(desired))
         and LENGTH_RANGE[0] <= radius <= high
         and conductivity <= CONDUCTIVITY_RANGE[1]
     )
+
+
+def _floats(values) -> list:
+    return values.tolist() if isinstance(values, np.ndarray) else values
 
 
 def _overflow_error() -> ValueError:
@@ -677,7 +767,7 @@ def _mass_transform(weights_sqrt: np.ndarray, mass_matrix) -> np.ndarray:
     if mass.shape == (6,):
         if not (np.isfinite(mass).all() and (mass > 0.0).all()):
             raise ValueError(f"mass_matrix: diagonal entries must be finite and > 0 (got {mass!r})")
-        return np.diag(weights_sqrt / mass)
+        return _diagonal_mass_transform(weights_sqrt, mass)
     if mass.shape != (6, 6):
         raise ValueError(f"mass_matrix: expected shape (6,) or (6, 6), got {mass.shape}")
     if not np.isfinite(mass).all():
@@ -689,3 +779,8 @@ def _mass_transform(weights_sqrt: np.ndarray, mass_matrix) -> np.ndarray:
     except np.linalg.LinAlgError:
         raise ValueError("mass_matrix: must be positive definite") from None
     return np.ascontiguousarray(weights_sqrt[:, None] * np.linalg.inv(mass))
+
+
+def _diagonal_mass_transform(weights_sqrt: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """A = Q^1/2 M^-1 for a diagonal M (6,) (unchecked)."""
+    return np.diag(weights_sqrt / mass)

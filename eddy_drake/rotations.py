@@ -189,8 +189,13 @@ def orientation_error(q_desired, q_actual) -> np.ndarray:
 
 
 def _orientation_error_one(q_desired, q_actual) -> np.ndarray:
-    """``orientation_error`` of one pair in plain floats: the controller calls it every period,
-    where numpy's per-call overhead on 4-vectors was most of its cost.  Same formulas."""
+    return np.array(orientation_error_floats(q_desired, q_actual))
+
+
+def orientation_error_floats(q_desired, q_actual) -> tuple[float, float, float]:
+    """``orientation_error`` of one pair (two 4-sequences of floats) in plain floats: the
+    controller calls it every period, where numpy's per-call overhead on 4-vectors was most of
+    its cost.  Same formulas."""
     w1, x1, y1, z1 = (float(c) for c in q_desired)
     w2, x2, y2, z2 = (float(c) for c in q_actual)
     x2, y2, z2 = -x2, -y2, -z2  # conj(q_actual)
@@ -205,7 +210,7 @@ def _orientation_error_one(q_desired, q_actual) -> np.ndarray:
         scale = 2.0 / w
     else:
         scale = 2.0 * math.atan2(sine, w) / sine
-    return np.array([scale * x, scale * y, scale * z])
+    return scale * x, scale * y, scale * z
 
 
 def angle_between(q1, q2) -> np.ndarray:

@@ -18,14 +18,14 @@ one-source driver), so a diagram wired for one source at a time stays safe.
 
 from __future__ import annotations
 
-import dataclasses
+import math
 import time
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake import inverse, layouts, superposition, superposition_inverse
-from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration
+from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration_floats
 from eddy_drake.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.layouts import (
     ANGULAR_VELOCITY,
@@ -157,6 +157,7 @@ class WrenchInverseController(LeafSystem):
         self._nominal_mass = (
             np.ones(6) if nominal_mass_diagonal is None else np.asarray(nominal_mass_diagonal)
         )
+        self._nominal_mass_floats = self._nominal_mass.astype(float).tolist()
         self._planar = planar
         self._drag = drag
         # Instrumentation only (wall-clock solve times for the summary), not dynamic state: it is
@@ -187,40 +188,41 @@ class WrenchInverseController(LeafSystem):
         return np.asarray(self._solve_times_ms)
 
     def _update(self, context, discrete_state):
-        state = self._state.Eval(context)
-        desired = self._desired.Eval(context)
-        radius, conductivity = self._parameters.Eval(context)
+        # Plain floats and inverse.solve_command on this path (every period): numpy's per-call
+        # overhead on 3- and 6-vectors and solve's re-validation of checked inputs were most of
+        # the update's cost around the compiled solve.
+        state = self._state.Eval(context).tolist()
+        desired = self._desired.Eval(context).tolist()
+        radius, conductivity = self._parameters.Eval(context).tolist()
         density = (
             float(self._density_input.Eval(context)[0])
             if self._density_input.HasValue(context)
             else self._density
         )
-        command = np.zeros(COMMAND_SIZE)
-        command[5] = context.get_time()
-        cost = np.nan
-        if np.all(np.isfinite(state)) and np.all(np.isfinite(desired)):
-            acceleration = pd_acceleration(
+        command = [0.0, 0.0, 0.0, 0.0, 0.0, context.get_time()]
+        cost = math.nan
+        if all(map(math.isfinite, state)) and all(map(math.isfinite, desired)):
+            acceleration = pd_acceleration_floats(
                 state, desired, self._gains, self._planar, self._orientation_mode
             )
             position = state[POSITION]
             velocity = state[VELOCITY]
-            drag = None if self._drag is None else drag_wrench(velocity, self._drag)
+            drag = None if self._drag is None else drag_wrench(velocity, self._drag).tolist()
             if self._planar and drag is not None:
-                drag[2:5] = 0.0
+                drag[2:5] = [0.0, 0.0, 0.0]
             started = time.perf_counter()
-            inverse_model = self._inverse_model
+            frequency_hz = self._frequency_hz
             if self._motion_induced:
-                spin = float(np.linalg.norm(state[ANGULAR_VELOCITY]))
-                inverse_model = dataclasses.replace(
-                    inverse_model, frequency_hz=self._frequency_hz + spin / (2.0 * np.pi)
-                )
+                wx, wy, wz = state[ANGULAR_VELOCITY]
+                spin = math.sqrt(wx * wx + wy * wy + wz * wz)
+                frequency_hz = self._frequency_hz + spin / (2.0 * math.pi)
             if self._actuation == "superposition":
                 self._update_superposition(
                     context,
                     discrete_state,
-                    position,
-                    acceleration,
-                    drag,
+                    np.array(position),
+                    np.array(acceleration),
+                    None if drag is None else np.array(drag),
                     radius,
                     conductivity,
                     density,
@@ -229,29 +231,32 @@ class WrenchInverseController(LeafSystem):
                 return
             try:
                 if self._policy == "wrench":
-                    target = self._nominal_mass * acceleration
+                    target = [
+                        n * a for n, a in zip(self._nominal_mass_floats, acceleration, strict=True)
+                    ]
                     if drag is not None:
-                        target = target - drag
-                    result = inverse.solve(inverse_model, position, target, radius, conductivity)
+                        target = [t - d for t, d in zip(target, drag, strict=True)]
+                    mass = None
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
+                    target = acceleration
                     if drag is not None:
-                        acceleration = acceleration - drag / mass
-                    result = inverse.solve(
-                        inverse_model, position, acceleration, radius, conductivity, mass
-                    )
-                command[0:4] = (
-                    result.source_index,
-                    result.dipole_strength,
-                    result.psi,
-                    result.xi,
+                        target = (np.array(acceleration) - np.array(drag) / mass).tolist()
+                source, dipole, psi, xi, cost = inverse.solve_command(
+                    self._inverse_model,
+                    position,
+                    target,
+                    radius,
+                    conductivity,
+                    mass,
+                    frequency_hz,
                 )
-                command[4] = 1.0
-                cost = result.cost
+                command[0:5] = (source, dipole, psi, xi, 1.0)
                 self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
             except ValueError:
                 # e.g. the object inside a source's radius: no safe command exists; hold none.
                 command[4] = 0.0
+                cost = math.nan
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
         discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
 

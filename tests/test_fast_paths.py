@@ -333,3 +333,143 @@ def test_online_step_returns_the_information_at_its_new_parameters():
             np.testing.assert_allclose(got.relative_std, expected.relative_std, rtol=1e-10)
             params = new
     assert moved > 0  # both branches: accepted steps and (at a bound or converged) none
+
+
+def _random_inverse_case(rng, policy, planar):
+    from eddy_drake.sources import equidistant_layout, tank_layout
+
+    layout = tank_layout() if planar else equidistant_layout(int(rng.integers(2, 7)), 0.1)
+    position = rng.uniform(-0.03, 0.03, size=3)
+    scale = 10.0 ** rng.uniform(-6, -2)
+    desired = rng.normal(size=6) * scale * np.array([1, 1, 1, 0.02, 0.02, 0.02])
+    radius = rng.uniform(0.01, 0.03)
+    conductivity = rng.uniform(1e7, 6e7)
+    mass = None
+    if policy == "inverse_dynamics":
+        mass = np.concatenate(
+            [np.full(3, rng.uniform(0.05, 2.0)), np.full(3, 10 ** rng.uniform(-6, -4))]
+        )
+    return layout, position, desired, radius, conductivity, mass
+
+
+@pytest.mark.parametrize("planar", [True, False])
+def test_solve_command_is_solves_command(planar):
+    """inverse.solve_command (the controller's path: no re-validation, no InverseResult) returns
+    solve's command, also at a shifted frequency (against a model built at that frequency)."""
+    import dataclasses
+
+    from eddy_drake import inverse
+
+    rng = np.random.default_rng(17)
+    for trial in range(60):
+        policy = ("wrench", "inverse_dynamics")[trial % 2]
+        layout, position, desired, radius, conductivity, mass = _random_inverse_case(
+            rng, policy, planar
+        )
+        active = None
+        if trial % 5 == 4:
+            active = np.ones(layout.count, dtype=bool)
+            active[rng.integers(layout.count)] = False
+        model = inverse.InverseModel(
+            layout.positions,
+            rng.uniform(0.5, 2.0, size=6),
+            policy=policy,
+            discrete=bool(trial % 3 == 0),
+            coefficients=("experiment", "fea")[trial % 2],
+            active=active,
+            planar=planar,
+        )
+        expected = inverse.solve(model, position, desired, radius, conductivity, mass)
+        got = inverse.solve_command(
+            model, position.tolist(), desired.tolist(), radius, conductivity, mass
+        )
+        assert got[0] == expected.source_index
+        np.testing.assert_allclose(
+            got[1:],
+            [expected.dipole_strength, expected.psi, expected.xi, expected.cost],
+            rtol=1e-12,
+            atol=1e-300,
+        )
+        shifted = 15.0 + rng.uniform(0.0, 3.0)
+        reference = inverse.solve(
+            dataclasses.replace(model, frequency_hz=shifted),
+            position,
+            desired,
+            radius,
+            conductivity,
+            mass,
+        )
+        got = inverse.solve_command(
+            model, position, desired, radius, conductivity, mass, frequency_hz=shifted
+        )
+        assert got[0] == reference.source_index
+        np.testing.assert_allclose(
+            got[1:],
+            [reference.dipole_strength, reference.psi, reference.xi, reference.cost],
+            rtol=1e-12,
+            atol=1e-300,
+        )
+
+
+def test_solve_command_raises_what_solve_raises():
+    from eddy_drake import inverse
+    from eddy_drake.sources import tank_layout
+
+    layout = tank_layout()
+    model = inverse.InverseModel(layout.positions, np.ones(6), policy="inverse_dynamics")
+    good = dict(
+        object_position=[0.0, 0.0, 0.0],
+        desired=[1e-3, 0.0, 0.0, 0.0, 0.0, 1e-3],
+        radius=0.02,
+        conductivity=5.8e7,
+        mass_diagonal=np.array([0.3, 0.3, 0.3, 5e-5, 5e-5, 5e-5]),
+    )
+    bad_cases = [
+        ("desired", dict(desired=[2e6, 0, 0, 0, 0, 0])),
+        ("object_position", dict(object_position=[1e4, 0.0, 0.0])),
+        ("radius", dict(radius=1e-9)),
+        ("conductivity", dict(conductivity=-1.0)),
+        ("mass_matrix", dict(mass_diagonal=np.array([0.3, 0.3, 0.0, 5e-5, 5e-5, 5e-5]))),
+        ("mass_matrix", dict(mass_diagonal=None)),
+        ("source_positions", dict(object_position=layout.positions[0].tolist(), radius=0.05)),
+    ]
+    for name, change in bad_cases:
+        arguments = {**good, **change}
+        with pytest.raises(ValueError, match=name):
+            inverse.solve_command(model, *arguments.values())
+        with pytest.raises(ValueError, match=name):
+            inverse.solve(model, *arguments.values())
+    with pytest.raises(ValueError, match="frequency_hz"):
+        inverse.solve_command(model, *good.values(), frequency_hz=-1.0)
+
+
+def test_pd_acceleration_matches_the_pd_law_with_scipy_rotations():
+    """The plain-float PD law (the controller's) against the same law from scipy's rotations."""
+    from scipy.spatial.transform import Rotation
+
+    from eddy_drake.control import PdGains, pd_acceleration
+
+    rng = np.random.default_rng(23)
+    gains = PdGains(0.01, 0.2, 0.03, 0.4)
+    for _ in range(200):
+        q_actual = Rotation.random(random_state=rng)
+        q_desired = Rotation.from_rotvec(rng.normal(size=3) * rng.uniform(0, 3)) * q_actual
+        state = np.concatenate(
+            [rng.normal(size=3), np.roll(q_actual.as_quat(), 1), rng.normal(size=6)]
+        )
+        desired = np.concatenate(
+            [rng.normal(size=3), np.roll(q_desired.as_quat(), 1), rng.normal(size=12)]
+        )
+        rotation_error = (q_desired * q_actual.inv()).as_rotvec()
+        stiffness = np.repeat([gains.position_stiffness, gains.orientation_stiffness], 3)
+        damping = np.repeat([gains.position_damping, gains.orientation_damping], 3)
+        pose_error = np.concatenate([desired[0:3] - state[0:3], rotation_error])
+        expected = desired[13:19] + stiffness * pose_error + damping * (desired[7:13] - state[7:13])
+        np.testing.assert_allclose(
+            pd_acceleration(state, desired, gains, False), expected, rtol=1e-9, atol=1e-12
+        )
+        planar = pd_acceleration(state, desired, gains, True)
+        np.testing.assert_allclose(planar, expected * [1, 1, 0, 0, 0, 1], rtol=1e-9, atol=1e-12)
+        detumble = pd_acceleration(state, desired, gains, False, "detumble")
+        np.testing.assert_allclose(detumble[0:3], expected[0:3], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(detumble[3:6], -gains.orientation_damping * state[10:13])
