@@ -152,7 +152,7 @@ def record(path: Path, cases: list[int]) -> None:
 
 #: Replays a record in a fresh process of either tree: only APIs both trees have.
 _REPLAY = """
-import json, sys
+import json, sys, time
 import numpy as np
 from diagrams.simulation import make_simulation
 from eddy_drake.config import load_scenario
@@ -165,17 +165,23 @@ for key in records.files:
     discrete = context.get_discrete_state().Clone()
     rows = records[key]
     outputs = []
-    for row in rows:
-        controller.get_input_port(0).FixValue(context, row[0:13])
-        controller.get_input_port(1).FixValue(context, row[13:32])
-        controller.get_input_port(2).FixValue(context, row[32:34])
-        if row[36] == 1.0:
-            controller.get_input_port(3).FixValue(context, row[34:35])
-        context.SetTime(row[35])
-        controller._update(context, discrete)
-        outputs.append(np.concatenate([discrete.get_vector(0).CopyToVector(),
-                                       discrete.get_vector(1).CopyToVector()]))
+    seconds = 0.0
+    for warm_up in (True, False):  # the first calls load compiled code: not timed
+        for row in rows[:5] if warm_up else rows:
+            controller.get_input_port(0).FixValue(context, row[0:13])
+            controller.get_input_port(1).FixValue(context, row[13:32])
+            controller.get_input_port(2).FixValue(context, row[32:34])
+            if row[36] == 1.0:
+                controller.get_input_port(3).FixValue(context, row[34:35])
+            context.SetTime(row[35])
+            start = time.perf_counter()
+            controller._update(context, discrete)
+            if not warm_up:
+                seconds += time.perf_counter() - start
+                outputs.append(np.concatenate([discrete.get_vector(0).CopyToVector(),
+                                               discrete.get_vector(1).CopyToVector()]))
     results[key] = np.array(outputs)
+    results[key + "_seconds"] = np.array(seconds)
 np.savez(out, **results)
 """
 
@@ -222,12 +228,18 @@ def replay(path: Path, baseline: Path, out: Path) -> dict:
             # max |a - b| / max(|b|, 1) over m, psi, xi, time and the cost
             "worst_difference": worst(this[:, [1, 2, 3, 5, 6]], base[:, [1, 2, 3, 5, 6]]),
             "baseline_vs_recorded": worst(base[:, [1, 2, 3, 5, 6]], recorded[:, [1, 2, 3, 5, 6]]),
+            # mean wall time of one _update over the recorded states (inputs fixed, no upstream)
+            "us_per_update_this": 1e6 * float(outputs["this"][key + "_seconds"]) / len(base),
+            "us_per_update_baseline": 1e6
+            * float(outputs["baseline"][key + "_seconds"])
+            / len(base),
         }
         rows.append(row)
         print(
             f"{row['case']:48s} {row['updates']:5d} updates, same source/validity: "
             f"{row['same_source_and_validity']}, worst difference {row['worst_difference']:.2e} "
-            f"(baseline vs the recorded run {row['baseline_vs_recorded']:.2e})"
+            f"(baseline vs the recorded run {row['baseline_vs_recorded']:.2e}); "
+            f"{row['us_per_update_baseline']:.0f} -> {row['us_per_update_this']:.0f} us per update"
         )
     return {"baseline": str(Path(baseline).resolve()), "cases": rows}
 

@@ -208,6 +208,8 @@ def _fixed_data() -> tuple:
 _FIXED = _fixed_data()
 _LOCAL_BASIS = _local_basis_tensor()
 _KERNEL = None
+_COMMAND_ARGUMENTS = None  # inverse_setup.command_arguments, imported on the first solve_command
+_NO_MASS = np.empty(0)
 #: Where the kernel came from, once a solve has run: "ahead-of-time" (the extension module
 #: ``eddy_drake._inverse_aot`` built at install from ``inverse_kernels.py``) or "jit" (numba
 #: compiles ``inverse_kernels.solve_python`` in this process, or loads it from numba's cache).
@@ -354,6 +356,13 @@ class InverseModel:
         # A of Eq. 17, shared by every solve: the kernel only reads it (it stays writeable
         # because the JIT kernel's signature takes writeable arrays).
         set_field(self, "_wrench_transform", np.diag(weights_sqrt))
+        # solve_command's set-up writes here: rho_hat, |rho|, y, A of Eq. 18 (off-diagonal 0).
+        usable = len(sources)
+        set_field(
+            self,
+            "_buffers",
+            (np.empty((usable, 3)), np.empty(usable), np.empty(6), np.zeros((6, 6))),
+        )
         # (radius, conductivity, frequency) -> Eq. 1's distance-free log magnitudes (solve's cache).
         set_field(self, "_log_offsets", {})
 
@@ -539,14 +548,15 @@ def solve_command(
     that has checked its inputs: the controller, every control period.
 
     Preconditions: ``object_position`` (3) and ``desired`` (6) finite floats (sequences or
-    arrays), ``radius`` and ``conductivity`` floats, ``mass_diagonal`` None (policy "wrench") or a
-    (6,) diagonal of Eq. 19 with positive entries (policy "inverse_dynamics").  What ``solve``
-    would reject (a value out of ``validation``'s ranges, a source inside the sphere, an
-    overflowing wrench) raises the same ValueError, through ``solve`` where it checks.
+    arrays), ``radius`` and ``conductivity`` floats, ``mass_diagonal`` None (policy "wrench") or
+    the (6,) diagonal of M (policy "inverse_dynamics").  What ``solve`` rejects (a value out of
+    ``validation``'s ranges, a mass entry not > 0, a source inside the sphere, an overflowing
+    wrench) raises the same ValueError, through ``solve``.  It writes buffers the model keeps:
+    not for concurrent calls on one model from several threads (the controller owns its model).
 
     ``frequency_hz`` (default ``model.frequency_hz``) evaluates the model at another rotation
-    frequency (the controller's motion-induced shift) without building another model; the
-    result is that of ``solve`` on ``dataclasses.replace(model, frequency_hz=...)``.
+    frequency (the controller's motion-induced shift) without building another model: the
+    result of ``solve`` on ``dataclasses.replace(model, frequency_hz=...)``.
     """
     if frequency_hz is None:
         frequency_hz = model.frequency_hz
@@ -555,28 +565,60 @@ def solve_command(
         or not _within_ranges(object_position, desired, radius, conductivity)
         or not conductivity > 0.0
         or not 0.0 < frequency_hz <= FREQUENCY_RANGE[1]
-        or (mass_diagonal is not None and not all(0.0 < m < math.inf for m in mass_diagonal))
     ):
         # Not the controller's case: solve's checks name the culprit (or it solves).
-        if frequency_hz != model.frequency_hz:
-            model = dataclasses.replace(model, frequency_hz=frequency_hz)
-        result = solve(model, object_position, desired, radius, conductivity, mass_diagonal)
-        return (result.source_index, result.dipole_strength, result.psi, result.xi, result.cost)
-    if mass_diagonal is None:
-        transform = model._wrench_transform
-    else:
-        transform = _diagonal_mass_transform(
-            model._weights_sqrt, np.asarray(mass_diagonal, dtype=float)
+        return _solve_checked(
+            model, frequency_hz, object_position, desired, radius, conductivity, mass_diagonal
         )
-    arguments = _unchecked_arguments(
-        model,
-        np.asarray(object_position, dtype=float),
-        np.asarray(desired, dtype=float),
-        radius,
-        conductivity,
-        transform,
-        frequency_hz,
-    )
+    if model._table is None:  # "exact" magnitudes: the general set-up
+        if mass_diagonal is not None and not all(0.0 < m < math.inf for m in mass_diagonal):
+            return _solve_checked(
+                model, frequency_hz, object_position, desired, radius, conductivity, mass_diagonal
+            )
+        if mass_diagonal is None:
+            transform = model._wrench_transform
+        else:
+            transform = _diagonal_mass_transform(
+                model._weights_sqrt, np.asarray(mass_diagonal, dtype=float)
+            )
+        arguments = _unchecked_arguments(
+            model,
+            np.asarray(object_position, dtype=float),
+            np.asarray(desired, dtype=float),
+            radius,
+            conductivity,
+            transform,
+            frequency_hz,
+        )
+    else:
+        global _COMMAND_ARGUMENTS
+        if _COMMAND_ARGUMENTS is None:
+            from eddy_drake.inverse_setup import command_arguments as _COMMAND_ARGUMENTS
+        rho_hat, distances, target, transform = model._buffers
+        if mass_diagonal is None:
+            mass_diagonal, transform = _NO_MASS, model._wrench_transform
+        x, y, z = _floats(object_position)
+        if not _COMMAND_ARGUMENTS(
+            x,
+            y,
+            0.0 if model.planar else z,
+            model._usable_positions,
+            radius,
+            np.asarray(desired, dtype=float),
+            model._weights_sqrt,
+            np.asarray(mass_diagonal, dtype=float),
+            rho_hat,
+            distances,
+            target,
+            transform,
+        ):
+            # A source inside the sphere, or a mass entry not > 0: solve names it.
+            return _solve_checked(
+                model, frequency_hz, object_position, desired, radius, conductivity, mass_diagonal
+            )
+        offsets = _log_offsets(model, radius, conductivity, frequency_hz)
+        magnitudes = magnitudes_from_log_offsets(offsets, distances, model._table)
+        arguments = (rho_hat, magnitudes, _LOCAL_BASIS, transform, target)
     position, s, cost, omega_hat, _, _ = _solve_kernel(model, arguments)
     psi, xi = _axis_angles(omega_hat)
     return (
@@ -586,6 +628,16 @@ def solve_command(
         xi,
         float(cost),
     )
+
+
+def _solve_checked(
+    model, frequency_hz, object_position, desired, radius, conductivity, mass_diagonal
+) -> tuple[int, float, float, float, float]:
+    """``solve_command`` through ``solve`` (its checks and errors)."""
+    if frequency_hz != model.frequency_hz:
+        model = dataclasses.replace(model, frequency_hz=frequency_hz)
+    result = solve(model, object_position, desired, radius, conductivity, mass_diagonal)
+    return (result.source_index, result.dipole_strength, result.psi, result.xi, result.cost)
 
 
 def _solve_kernel(model: InverseModel, arguments) -> tuple:
@@ -628,7 +680,7 @@ def prepare(
         frames=frames,
         wrench_basis=wrench_basis,
         target=target,
-        transform=transform,
+        transform=np.array(transform),  # the model's own for Eq. 17: the caller gets a copy
         target_norm=math.sqrt(float(target @ target)),
         scaled=scaled,
         stacked=stacked,
@@ -695,14 +747,7 @@ def _unchecked_arguments(model, position, desired, radius, conductivity, transfo
             distance, radius, conductivity, frequency_hz
         )
     else:
-        # Eq. 1's distance-free part, once per sphere: r and sigma change only when estimated.
-        key = (radius, conductivity, frequency_hz)
-        offsets = model._log_offsets.get(key)
-        if offsets is None:
-            if len(model._log_offsets) >= 64:
-                model._log_offsets.clear()
-            offsets = log_magnitude_offsets(radius, conductivity, frequency_hz, model._table)[0]
-            model._log_offsets[key] = offsets
+        offsets = _log_offsets(model, radius, conductivity, frequency_hz)
         magnitudes = magnitudes_from_log_offsets(offsets, distance, model._table)
     return (
         rho / distance[:, None],
@@ -711,6 +756,18 @@ def _unchecked_arguments(model, position, desired, radius, conductivity, transfo
         transform,
         model._weights_sqrt * desired,
     )
+
+
+def _log_offsets(model, radius: float, conductivity: float, frequency_hz: float) -> np.ndarray:
+    """Eq. 1's distance-free part (5,), once per sphere: r and sigma change only when estimated."""
+    key = (radius, conductivity, frequency_hz)
+    offsets = model._log_offsets.get(key)
+    if offsets is None:
+        if len(model._log_offsets) >= 64:
+            model._log_offsets.clear()
+        offsets = log_magnitude_offsets(radius, conductivity, frequency_hz, model._table)[0]
+        model._log_offsets[key] = offsets
+    return offsets
 
 
 def _within_ranges(position, desired, radius: float, conductivity: float) -> bool:

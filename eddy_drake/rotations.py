@@ -189,15 +189,19 @@ def orientation_error(q_desired, q_actual) -> np.ndarray:
 
 
 def _orientation_error_one(q_desired, q_actual) -> np.ndarray:
-    return np.array(orientation_error_floats(q_desired, q_actual))
+    return np.array(
+        orientation_error_floats(
+            np.asarray(q_desired, dtype=float).tolist(), np.asarray(q_actual, dtype=float).tolist()
+        )
+    )
 
 
 def orientation_error_floats(q_desired, q_actual) -> tuple[float, float, float]:
-    """``orientation_error`` of one pair (two 4-sequences of floats) in plain floats: the
+    """``orientation_error`` of one pair (two 4-sequences of Python floats) in plain floats: the
     controller calls it every period, where numpy's per-call overhead on 4-vectors was most of
     its cost.  Same formulas."""
-    w1, x1, y1, z1 = (float(c) for c in q_desired)
-    w2, x2, y2, z2 = (float(c) for c in q_actual)
+    w1, x1, y1, z1 = q_desired
+    w2, x2, y2, z2 = q_actual
     x2, y2, z2 = -x2, -y2, -z2  # conj(q_actual)
     w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
     x = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2

@@ -163,6 +163,9 @@ class WrenchInverseController(LeafSystem):
         # Instrumentation only (wall-clock solve times for the summary), not dynamic state: it is
         # deliberately outside the Context and does not affect any output.
         self._solve_times_ms: list[float] = []
+        # Eq. 19 (+ the raft) of the last (radius, density): a memo of the inputs, not state.
+        self._mass_key = None
+        self._mass = self._mass_floats = None
 
         self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
@@ -238,10 +241,17 @@ class WrenchInverseController(LeafSystem):
                         target = [t - d for t, d in zip(target, drag, strict=True)]
                     mass = None
                 else:
-                    mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
+                    if (radius, density) != self._mass_key:  # Eq. 19 changes only when estimated
+                        self._mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
+                        self._mass_floats = self._mass.tolist()
+                        self._mass_key = (radius, density)
+                    mass = self._mass
                     target = acceleration
                     if drag is not None:
-                        target = (np.array(acceleration) - np.array(drag) / mass).tolist()
+                        target = [
+                            a - d / m
+                            for a, d, m in zip(acceleration, drag, self._mass_floats, strict=True)
+                        ]
                 source, dipole, psi, xi, cost = inverse.solve_command(
                     self._inverse_model,
                     position,
@@ -257,8 +267,8 @@ class WrenchInverseController(LeafSystem):
                 # e.g. the object inside a source's radius: no safe command exists; hold none.
                 command[4] = 0.0
                 cost = math.nan
-        discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
-        discrete_state.get_mutable_vector(self._cost_index).SetFromVector([cost])
+        discrete_state.set_value(self._command_index, np.array(command))
+        discrete_state.set_value(self._cost_index, np.array([cost]))
 
     def _update_superposition(
         self, context, discrete_state, position, acceleration, drag, radius, conductivity, density
