@@ -25,7 +25,8 @@ Choices (the paper gives none of these):
   earlier idealised study: truth and controller both on Table 1's "fea" set (no model mismatch),
   a comparison of control authority alone.  Either way the object is known: estimator off with the
   true r and sigma.  Near-perfect sensing (10 um, 0.1 mrad, no dropouts) so that the 1% band (~0.2 mm,
-  ~1 deg) measures control, not noise.
+  ~1 deg) measures control, not noise, and the tracker's smoothing window sized for that noise:
+  5 s (``TRACKER_WINDOW_S``; runs before this session used the base scenario's 20 s).
 * Q of Eq. 17: forces 1, torques 1000 = (1 / 0.0316 m)^2.  A pilot (one pose, 300 s) with the tank's
   default 100 left the orientation ringing at 1-3 deg (the 1% band is ~1 deg) and never settled;
   with m / I = 6250 (the sphere's radius of gyration) the position wandered by several mm; 1000
@@ -66,6 +67,10 @@ QUICK_TRIAL_S = 200.0
 #: end (a brief visit of the band in the last samples is not evidence of "never again"); quick
 #: trials use a third of their length.
 SETTLED_HOLD_S = 100.0
+#: (choice) The tracker's window for this near-perfect sensor (10 um, 1e-4 rad): 5 s, the most
+#: accurate of 3 / 5 / 10 / 20 s on a recorded trial and a seventh of the 20 s fit's cost (the
+#: base scenario's 20 s suits its 0.5 mm noise; analysis/tracker_window_study.py).
+TRACKER_WINDOW_S = 5.0
 #: Eq. 17's Q on torques relative to forces, (1 / 0.0316 m)^2 (see the module docstring).
 TORQUE_WEIGHT = 1000.0
 LOG_PERIOD_S = 0.5
@@ -98,6 +103,7 @@ sources: {{layout: !Equidistant {{count: {count}, distance: 0.10}}}}
 sensing:
   sensor: !NoisyPose {{position_noise_m: 1.0e-5, orientation_noise_rad: 1.0e-4,
     dropout_probability: 0.0}}
+  tracker_window_s: {TRACKER_WINDOW_S}
 controller:
   policy: wrench
   model: {model}{coefficients_line}

@@ -116,6 +116,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             ingest_offset_s=TRACKER_INGEST_DELAY_S,
             fit_offset_s=ctl.period_s - TRACKER_FIT_LEAD_S,
             stale_timeout_s=sensing.stale_timeout_s,
+            warm_start=sensing.tracker_warm_start,
         ),
     )
     controller = builder.AddNamedSystem(

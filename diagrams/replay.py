@@ -106,6 +106,7 @@ def replay_video(
     settings = dataclasses.replace(settings, capacity=max(settings.capacity, capacity))
 
     window = tracking.empty_window(settings.capacity)
+    knots = tracking.empty_knots(settings.capacity) if settings.warm_start else None
     measurements, states = [], []
     try:
         while True:
@@ -126,7 +127,7 @@ def replay_video(
             if pose is not None:
                 measurement[layouts.MEASUREMENT_POSE] = pose
             window, _ = tracking.append_measurement(window, measurement)
-            estimate = tracking.estimate_state(window, time_s, settings)
+            estimate = tracking.estimate_state(window, time_s, settings, knots)
             states.append(
                 np.full(layouts.STATE_SIZE, np.nan)
                 if estimate is None

@@ -31,6 +31,15 @@ Methods (measured by analysis/bench_vision.py; numbers in notes/vision.md):
   its mean (about half of the time), and a spline with a short last knot interval has a noisy
   endpoint slope: the endpoint velocity error was several times larger (notes/vision.md).  One
   FITPACK call for all coordinates is also what keeps an update cheap.
+  Warm start (``estimate_state(..., knots=...)``, the ``PoseTracker``'s default): the fit continues
+  from the previous fit's knots, as Dierckx's parcur does with iopt = 1 ("continue with the knots
+  found at the last call"): the interior knots still inside the new window (at least one sample
+  strictly between neighbours) are the start, parcur adds knots only if their least-squares fit
+  leaves more than s, then finds the smoothing parameter p with f(p) = s as always.  The result is a
+  smoothing spline of the same criterion (residual s, minimal k-th derivative jumps) on a knot set
+  that drifts with the window instead of being searched from none at every fit; the knot search is
+  most of a cold fit's cost.  Without a knot memory (``knots=None``) every fit is a cold start
+  (iopt = 0), as before.
 * ``"spline_per_coordinate"``: independent ``splrep`` per coordinate (the paper's "independent
   cubic splines"), same smoothing rule per coordinate; slower and noisier at the end (each
   coordinate's own chi-square decides its knots; notes/vision.md).
@@ -54,6 +63,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from scipy.interpolate import splprep, splrep
+
+try:  # parcur itself (splprep's own call): splprep cannot continue from given knots (task=1)
+    from scipy.interpolate import _fitpack as _scipy_fitpack
+    from scipy.interpolate._fitpack_impl import dfitpack_int as _FITPACK_INT
+except ImportError:  # another scipy: every fit is a cold start
+    _scipy_fitpack = None
 
 from eddy_drake import layouts
 from eddy_drake.validation import as_finite_array, as_positive_array
@@ -83,6 +98,9 @@ class TrackerSettings:
         max_extrapolation: the longest extrapolation (s) from the newest sample to the query time.
         outlier_gate_m: a sample farther than this (m) from the median position of the 5 samples
             around it (itself included) is not fitted (``position_outliers``); None: all are.
+        warm_start: the caller keeps a knot memory (``empty_knots``) and passes it to every
+            ``estimate_state``, so each spline fit continues from the previous fit's knots
+            (the module docstring); False: every fit is a cold start.
     """
 
     mode: str = "planar"
@@ -96,6 +114,7 @@ class TrackerSettings:
     # 2 cm: 100x the camera pipeline's position noise, and more than any object here moves in the
     # half second the 5 samples span (the tank's tasks move at about 1 mm/s).
     outlier_gate_m: float | None = 0.02
+    warm_start: bool = False
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -142,6 +161,15 @@ def position_outliers(positions: np.ndarray, gate: float) -> np.ndarray:
 def empty_window(capacity: int) -> np.ndarray:
     """A window with no samples, shape (capacity, 9)."""
     return np.zeros((int(capacity), ROW_SIZE))
+
+
+def empty_knots(capacity: int) -> np.ndarray:
+    """A knot memory for ``estimate_state``'s warm start holding no knots (all NaN).
+
+    Layout: the previous fit's interior knots in absolute time (s), ascending, NaN-padded; a
+    window of ``capacity`` rows never needs more than ``capacity`` interior knots.
+    """
+    return np.full(int(capacity), np.nan)
 
 
 def newest_time(window: np.ndarray) -> float:
@@ -287,22 +315,147 @@ def _quadratic_endpoint(tau: np.ndarray, values: np.ndarray):
     return coefficients[0], coefficients[1] / scale
 
 
+#: A start knot within this of a sample's parameter value is taken to sit on that sample (s).
+_KNOT_ON_SAMPLE = 1e-9
+
+
+@numba.njit(cache=True)
+def _usable_knots(tau, candidates):
+    """The candidates (ascending) that can start parcur on samples ``tau`` (ascending), and the
+    number of samples strictly inside each knot interval (parcur's nrdata).
+
+    Dierckx's knot placement puts every knot on a sample and counts samples per interval with
+    that assumption, so a start knot must sit on one of these samples (a knot on a sample that has
+    since left the window, or was gated out, is dropped), strictly inside (tau[0], tau[-1]), with
+    at least one sample strictly between it and its kept neighbours and the ends (every B-spline
+    then has data inside its support: Schoenberg-Whitney).
+    """
+    kept = np.empty(candidates.size)
+    inside = np.empty(candidates.size + 1, dtype=np.int64)
+    count = 0
+    previous = 0  # index of the sample under the previous kept knot (tau[0]: the first)
+    last = tau.size - 1
+    for knot in candidates:
+        index = np.searchsorted(tau, knot)
+        if index > last:
+            continue
+        if index > 0 and abs(tau[index - 1] - knot) < abs(tau[index] - knot):
+            index -= 1
+        if abs(tau[index] - knot) > _KNOT_ON_SAMPLE or index - previous < 2 or last - index < 2:
+            continue
+        kept[count] = tau[index]
+        inside[count] = index - previous - 1
+        previous = index
+        count += 1
+    inside[count] = last - previous - 1
+    return kept[:count], inside[: count + 1]
+
+
+@numba.njit(cache=True)
+def _cubic_residual(tau, values):
+    """Sum of squared residuals of the least-squares cubic polynomial through (tau, values (n, d))
+    (each column its own cubic): FITPACK's fp0, the p = 0 end of parcur's search.  Normal
+    equations on tau scaled to [-1, 0] (well conditioned for a cubic), residuals summed directly."""
+    count, dimension = values.shape
+    scale = max(-tau[0], 1e-300)
+    gram = np.zeros((4, 4))
+    right = np.zeros((4, dimension))
+    for i in range(count):
+        x = tau[i] / scale
+        powers = (1.0, x, x * x, x * x * x)
+        for a in range(4):
+            for b in range(4):
+                gram[a, b] += powers[a] * powers[b]
+            for j in range(dimension):
+                right[a, j] += powers[a] * values[i, j]
+    coefficients = np.linalg.solve(gram, right)
+    total = 0.0
+    for i in range(count):
+        x = tau[i] / scale
+        for j in range(dimension):
+            fitted = coefficients[0, j] + x * (
+                coefficients[1, j] + x * (coefficients[2, j] + x * coefficients[3, j])
+            )
+            residual = values[i, j] - fitted
+            total += residual * residual
+    return total
+
+
+def _continued_spline(tau, normalised, smoothing, interior, inside):
+    """Dierckx's parcur (cubic, parameter values ``tau``) continued from the interior knots
+    ``interior`` with ``inside`` samples strictly inside each knot interval (iopt = 1):
+    (knots, coefficients (N, d)), or None where it cannot continue (no usable knots, the
+    polynomial already fits within s, or parcur reports a failure)."""
+    if _scipy_fitpack is None or interior.size == 0:
+        return None
+    count, dimension = normalised.shape
+    points = normalised.ravel()
+    weights = np.ones(count)
+    nest = count + 6
+    # fp0 on these data: parcur's p = 0 end of its search for p (with iopt = 1 it would read it
+    # from the previous call, which was on other data).
+    fp0 = _cubic_residual(tau, normalised)
+    if not fp0 > smoothing:
+        return None
+    size = interior.size + 8
+    knots = np.empty(size)
+    knots[:4] = tau[0]
+    knots[4 : size - 4] = interior
+    knots[size - 4 :] = tau[-1]
+    # parcur's memory of the last call (iopt = 1): fpint(n) = fp0, fpint(n - 1) = the previous
+    # residual (fp0: nothing better is known), nrdata(n) = knots added per step (start with one),
+    # nrdata(1..intervals) = the samples strictly inside each knot interval (where it splits one).
+    work = np.zeros(size)
+    work[size - 1] = work[size - 2] = fp0
+    integer_work = np.zeros(size, dtype=_FITPACK_INT)
+    integer_work[: inside.size] = inside
+    integer_work[size - 1] = 1
+    knots, coefficients, out = _scipy_fitpack._parcur(
+        points, weights, tau, tau[0], tau[-1], 3, 1, 1, smoothing, knots, nest,
+        work, integer_work, 0,
+    )  # fmt: skip
+    if out["ier"] > 0:
+        return None
+    return knots, coefficients.reshape(dimension, knots.size - 4).T
+
+
+def _smoothing_spline(tau, normalised, smoothing, start=None):
+    """(knots, coefficients (N, d)) of the parametric smoothing spline (see the module docstring),
+    continued from the interior knots ``start`` (tau coordinates) where possible, else cold."""
+    if start is not None:
+        fit = _continued_spline(tau, normalised, smoothing, *_usable_knots(tau, start))
+        if fit is not None:
+            return fit
+    (knots, coefficient_list, _), _ = splprep(normalised.T, u=tau, k=3, s=smoothing)
+    # FITPACK pads the coefficients to the knots' length; the first len(knots) - 4 are the spline's.
+    return knots, np.array(coefficient_list).T[: len(knots) - 4]
+
+
 def fit_endpoint(
     tau: np.ndarray,
     values: np.ndarray,
     noise_std: np.ndarray,
     method: str = "spline",
     smoothing_margin: float = 1.0,
+    knots: np.ndarray | None = None,
 ):
     """Smoothed value and time derivative at tau = 0 of samples (tau (n,) <= 0, values (n, d)).
 
     Preconditions (hot path, not checked): tau strictly increasing with tau[-1] = 0, values finite,
     noise_std (d,) positive, method in ``METHODS``.  n = 1 gives (values[0], 0).
 
+    ``knots`` (method "spline" only): a warm start's memory in tau coordinates, read and written:
+    on entry the previous fit's interior knots (NaN-padded, ascending; all NaN: none), on return
+    this fit's (NaN where the fit was not a spline).  None: a cold start, nothing kept.
+
     Returns:
         (value (d,), derivative (d,)).
     """
     count, dimension = values.shape
+    start = None
+    if knots is not None:
+        start = knots[np.isfinite(knots)]
+        knots[:] = np.nan
     if count == 1:
         return values[0].copy(), np.zeros(dimension)
     if method == "finite_difference":
@@ -318,8 +471,10 @@ def fit_endpoint(
         if method == "spline":
             residuals = count * dimension
             smoothing = residuals + smoothing_margin * math.sqrt(2.0 * residuals)
-            (knots, coefficient_list, _), _ = splprep(normalised.T, u=tau, k=3, s=smoothing)
-            coefficients = np.array(coefficient_list).T  # (N, d)
+            spline_knots, coefficients = _smoothing_spline(tau, normalised, smoothing, start)
+            if knots is not None:
+                interior = spline_knots[4:-4]
+                knots[: interior.size] = interior
         else:  # "spline_per_coordinate": one FITPACK curfit per coordinate
             smoothing = count + smoothing_margin * math.sqrt(2.0 * count)
             fits = [splrep(tau, column, k=3, s=smoothing) for column in normalised.T]
@@ -333,8 +488,7 @@ def fit_endpoint(
             return value * noise_std, slope * noise_std
     except (ValueError, TypeError):  # degenerate data FITPACK refuses: fall back to a line
         return _line_endpoint(tau, values)
-    # FITPACK pads the coefficients to the knots' length; the first len(knots) - 4 are the spline's.
-    value, slope = _spline_endpoint(knots, coefficients[: len(knots) - 4])
+    value, slope = _spline_endpoint(spline_knots, coefficients)
     return value * noise_std, slope * noise_std
 
 
@@ -506,8 +660,16 @@ def _gated_samples(window, window_duration, gate, planar):
     return times, positions, quaternions, yaws
 
 
-def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSettings):
+def estimate_state(
+    window: np.ndarray,
+    query_time: float,
+    settings: TrackerSettings,
+    knots: np.ndarray | None = None,
+):
     """Pose and velocity of the tracked body at ``query_time`` from the samples in ``window``.
+
+    ``knots``: the warm start's memory (``empty_knots``; absolute times), read and overwritten with
+    this fit's knots; None: a cold start.
 
     Returns:
         (pose7 [x, y, z, qw, qx, qy, qz] with qw >= 0, velocity6 [v world, omega world]), or None
@@ -525,10 +687,15 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
         return None
     tau = times - times[-1]
     lead = min(max(float(query_time) - float(times[-1]), 0.0), settings.max_extrapolation)
+    relative = None if knots is None else knots - times[-1]
     if planar:
         values = np.column_stack([positions[:, :2], yaw - yaw[-1]])
         noise = np.array([settings.position_noise_std] * 2 + [settings.angle_noise_std])
-        value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)
+        value, slope = fit_endpoint(
+            tau, values, noise, settings.method, settings.smoothing_margin, relative
+        )
+        if knots is not None:
+            knots[:] = relative + times[-1]
         heading = float(yaw[-1] + value[2] + lead * slope[2])
         pose = np.array(
             [
@@ -549,7 +716,11 @@ def estimate_state(window: np.ndarray, query_time: float, settings: TrackerSetti
     chart = _relative_rotation_vectors(quaternions, newest_quaternion)
     values = np.column_stack([positions, chart])
     noise = np.array([settings.position_noise_std] * 3 + [settings.angle_noise_std] * 3)
-    value, slope = fit_endpoint(tau, values, noise, settings.method, settings.smoothing_margin)
+    value, slope = fit_endpoint(
+        tau, values, noise, settings.method, settings.smoothing_margin, relative
+    )
+    if knots is not None:
+        knots[:] = relative + times[-1]
     omega = _world_angular_velocity(value[3:], slope[3:])
     quaternion = _exp_times(value[3:], newest_quaternion)
     if lead > 0.0:

@@ -4,9 +4,11 @@ Input ``measured_pose`` (9, layouts.py); output ``estimated_state`` (13: [pose7,
 world]).  A periodic discrete update appends the measurement to a window of samples (only when it
 is valid and its time stamp is newer than the newest sample, so a held or missed frame is never
 added twice) and evaluates ``eddy_drake.tracking.estimate_state`` at the present time: FITPACK
-cubic smoothing splines by default, planar (x, y, yaw) or 6-DOF.  Both the window (a
-``window`` x 9 array, flattened) and the estimate live in discrete state; the estimate is held
-between updates.  Until the first sample arrives the output is ``initial_pose`` at rest.
+cubic smoothing splines by default, planar (x, y, yaw) or 6-DOF.  The window (a ``window`` x 9
+array, flattened), the estimate and, with ``warm_start``, the last fit's spline knots (each fit
+continues from them: ``eddy_drake.tracking``) live in discrete state, so the estimate is a function
+of the state alone; it is held between updates.  Until the first sample arrives the output is
+``initial_pose`` at rest.
 
 Run it at the sensor's rate (or faster): it sees only the latest measurement at each update, so a
 tracker at 10 Hz behind a 30 Hz camera uses one frame in three.  Or give ``ingest_period_s`` (the
@@ -28,6 +30,7 @@ from eddy_drake import layouts
 from eddy_drake.tracking import (
     TrackerSettings,
     append_in_place,
+    empty_knots,
     empty_window,
     estimate_state,
     newest_time,
@@ -57,6 +60,8 @@ class PoseTracker(LeafSystem):
         max_extrapolation_s: longest extrapolation from the newest sample to the present.
         ingest_period_s: if given, measurements are appended at this rate and fitted at period_s.
         stale_timeout_s: if given, a NaN estimate once the newest sample is older than this.
+        warm_start: each spline fit continues from the previous fit's knots (kept in discrete
+            state) instead of searching them from none (``eddy_drake.tracking``).
         ingest_offset_s, fit_offset_s: phases of the two events (place the ingest just after the
             sensor's sample and the fit just before the controller's tick).
     """
@@ -78,6 +83,7 @@ class PoseTracker(LeafSystem):
         stale_timeout_s: float | None = None,
         ingest_offset_s: float = 0.0,
         fit_offset_s: float = 0.0,
+        warm_start: bool = False,
     ):
         super().__init__()
         period_s = float(as_positive_array("period_s", period_s))
@@ -90,6 +96,7 @@ class PoseTracker(LeafSystem):
             angle_noise_std=orientation_noise_rad,
             smoothing_margin=smoothing_margin,
             max_extrapolation=max_extrapolation_s,
+            warm_start=bool(warm_start),
         )
         if initial_pose is None:
             initial_pose = np.concatenate([np.zeros(3), layouts.IDENTITY_QUATERNION])
@@ -105,6 +112,11 @@ class PoseTracker(LeafSystem):
         self._state_index = self.DeclareDiscreteState(
             BasicVector(state_vector(initial_pose, np.zeros(6)))
         )
+        self._knots_index = None
+        if self._settings.warm_start:
+            self._knots_index = self.DeclareDiscreteState(
+                BasicVector(empty_knots(self._settings.capacity))
+            )
         self._stale_timeout = None if stale_timeout_s is None else float(stale_timeout_s)
         if ingest_period_s is not None:
             ingest_period_s = float(as_positive_array("ingest_period_s", ingest_period_s))
@@ -139,6 +151,9 @@ class PoseTracker(LeafSystem):
                     int(self._state_index), np.full(layouts.STATE_SIZE, np.nan)
                 )
                 return
-        estimate = estimate_state(window, now, self._settings)
+        knots = None
+        if self._knots_index is not None:  # Drake pre-fills it with the last fit's knots
+            knots = discrete_state.get_mutable_vector(int(self._knots_index)).get_mutable_value()
+        estimate = estimate_state(window, now, self._settings, knots)
         if estimate is not None:
             discrete_state.set_value(int(self._state_index), state_vector(*estimate))

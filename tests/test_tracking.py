@@ -16,12 +16,15 @@ from eddy_drake.rotations import (
 from eddy_drake.tracking import (
     METHODS,
     TrackerSettings,
+    _continued_spline,
     _exp_times,
     _relative_rotation_vectors,
     _spline_endpoint,
     _unwrap,
+    _usable_knots,
     _yaws,
     append_measurement,
+    empty_knots,
     empty_window,
     estimate_state,
     left_jacobian,
@@ -50,16 +53,22 @@ def circle(times, radius=0.05, period=20.0, yaw_rate=0.2):
     return positions, velocities, yaw_rate * times
 
 
-def run_tracker(settings, times, positions, yaws, valid=None, query_lag=0.0):
-    """Feeds the samples one by one; returns the estimates after each (times, poses, velocities)."""
+def run_tracker(settings, times, positions, yaws, valid=None, query_lag=0.0, fit_every=1):
+    """Feeds the samples one by one; returns the estimates after every ``fit_every``-th (poses,
+    velocities), with a knot memory if ``settings.warm_start``."""
     window = empty_window(settings.capacity)
+    knots = empty_knots(settings.capacity) if settings.warm_start else None
     valid = np.ones(len(times), dtype=bool) if valid is None else valid
     poses, velocities = [], []
-    for time, position, yaw, ok in zip(times, positions, yaws, valid, strict=True):
+    for index, (time, position, yaw, ok) in enumerate(
+        zip(times, positions, yaws, valid, strict=True)
+    ):
         window, _ = append_measurement(
             window, measurement(time, position, quaternion_from_yaw(yaw), float(ok))
         )
-        pose, velocity = estimate_state(window, time + query_lag, settings)
+        if index % fit_every:
+            continue
+        pose, velocity = estimate_state(window, time + query_lag, settings, knots)
         poses.append(pose)
         velocities.append(velocity)
     return np.array(poses), np.array(velocities)
@@ -362,3 +371,158 @@ def test_fused_sample_gate_matches_the_numpy_functions():
             )
         ungated = tracking._gated_samples(window, duration, -1.0, False)
         np.testing.assert_array_equal(ungated[0], tracking.window_samples(window, duration)[0])
+
+
+# --- the warm start (each fit continues from the last fit's knots) ------------------------------
+
+
+def noisy_spline_data(seed, count=200, dimension=6):
+    rng = np.random.default_rng(seed)
+    tau = np.linspace(-20.0, 0.0, count)
+    clean = np.column_stack([np.sin(0.3 * (j + 1) * tau + j) * 50.0 for j in range(dimension)])
+    return tau, clean + rng.standard_normal(clean.shape)
+
+
+def test_a_warm_start_on_the_same_data_is_fitpacks_own_fit():
+    # Given the knots FITPACK's cold search found, the continued fit takes the same road to p:
+    # splprep's result (an independent reference) to rounding.
+    from scipy.interpolate import splprep
+
+    tau, values = noisy_spline_data(3)
+    smoothing = values.size + np.sqrt(2.0 * values.size)
+    (knots, coefficients, _), _ = splprep(values.T, u=tau, k=3, s=smoothing)
+    cold = np.array(coefficients).T[: len(knots) - 4]
+    assert len(knots) > 12  # a real knot search happened
+    fit = _continued_spline(tau, values, smoothing, *_usable_knots(tau, knots[4:-4]))
+    assert fit is not None
+    assert np.array_equal(fit[0], knots)
+    assert np.allclose(fit[1], cold, rtol=1e-9, atol=1e-9 * np.abs(cold).max())
+
+
+def test_a_warm_start_adds_knots_where_the_old_ones_do_not_fit():
+    # Too few start knots for the data: parcur adds knots until the residual is within s.
+    tau, values = noisy_spline_data(4)
+    smoothing = values.size + np.sqrt(2.0 * values.size)
+    start = tau[[50, 150]]
+    knots, coefficients = _continued_spline(tau, values, smoothing, *_usable_knots(tau, start))
+    assert len(knots) - 8 > 2 and set(start) <= set(knots)
+    samples = np.array([np.interp(tau, tau, values[:, 0])])  # shape check only
+    assert coefficients.shape == (len(knots) - 4, values.shape[1]) and samples.size == tau.size
+    fitted = np.column_stack(
+        [splev(tau, (knots, np.r_[coefficients[:, j], np.zeros(4)], 3)) for j in range(6)]
+    )
+    residual = float(np.sum((fitted - values) ** 2))
+    assert abs(residual - smoothing) < 2e-3 * smoothing  # f(p) = s within FITPACK's tolerance
+
+
+def test_usable_knots_keep_only_knots_on_samples_with_data_between():
+    tau = np.arange(-2.0, 0.01, 0.1)  # 21 samples, -2.0 .. 0.0
+    tau[-1] = 0.0
+    candidates = np.array([-2.5, -2.0, -1.9, -1.5, -1.45, -1.4, -1.0 + 1e-12, -0.1, 0.0, 0.3])
+    kept, inside = _usable_knots(tau, candidates)
+    # -2.5, -2.0 (the end), 0.0 and 0.3: outside; -1.9: no sample between it and tau[0]; -1.45:
+    # not on a sample; -1.4: next to -1.5 with none between; -0.1: none between it and the end.
+    assert np.allclose(kept, [-1.5, -1.0])
+    assert list(inside) == [4, 4, 9]  # samples strictly inside each interval
+    assert inside.sum() + kept.size + 2 == tau.size
+
+
+@pytest.mark.parametrize("mode", ["planar", "6dof"])
+def test_a_warm_started_tracker_is_as_accurate_as_a_cold_one_in_slow_motion(mode):
+    # A 20 s window at 10 Hz, a fit every 0.5 s, 0.1 mm noise, 3 mm/s: the knots matter (the cold
+    # fits have 1-3), and the warm start's velocity errors against the truth stay the cold ones'
+    # (analysis/tracker_window_study.py shows where they do not: fast motion, tiny noise).
+    errors = {}
+    for warm in (False, True):
+        squared = []
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            times = np.arange(0.0, 60.0, 0.1)
+            positions, true_velocities, yaws = circle(times, radius=0.02, period=40.0)
+            noisy = positions + 1e-4 * rng.standard_normal(positions.shape)
+            noisy[:, 2] = 0.0 if mode == "planar" else noisy[:, 2]
+            noisy_yaws = yaws + 1e-3 * rng.standard_normal(len(times))
+            settings = TrackerSettings(
+                mode=mode,
+                window_duration=20.0,
+                capacity=204,
+                position_noise_std=1e-4,
+                angle_noise_std=1e-3,
+                warm_start=warm,
+            )
+            _, velocities = run_tracker(settings, times, noisy, noisy_yaws, fit_every=5)
+            settled = times[::5] > 20.0
+            squared.append(
+                np.mean((velocities[settled, :2] - true_velocities[::5][settled, :2]) ** 2)
+            )
+        errors[warm] = np.sqrt(np.mean(squared))
+    # a 0.1 mm, 10 Hz two-sample difference: ~1.4 mm/s; both splines are several times better
+    assert errors[False] < 5e-4 and errors[True] < 5e-4
+    assert errors[True] < 1.2 * errors[False]
+
+
+def test_the_tracker_system_keeps_its_knots_in_discrete_state():
+    # The PoseTracker's estimate with warm_start equals estimate_state fed the same windows with a
+    # knot memory of its own: the memory lives in the context, not in the system.
+    from pydrake.systems.analysis import Simulator
+
+    from systems.pose_tracker import PoseTracker
+
+    rng = np.random.default_rng(5)
+    tracker = PoseTracker(
+        period_s=0.5,
+        window=64,
+        position_noise_m=1e-5,
+        orientation_noise_rad=1e-4,
+        window_duration_s=5.0,
+        ingest_period_s=0.1,
+        fit_offset_s=0.5 - 2e-3,
+        warm_start=True,
+    )
+    settings = tracker.settings
+    simulator = Simulator(tracker)
+    context = simulator.get_mutable_context()
+    window, knots, expected = empty_window(settings.capacity), empty_knots(settings.capacity), None
+    for step in range(120):
+        time = 0.1 * step
+        fit = (
+            0.5 * np.ceil(time / 0.5) - 2e-3
+        )  # the fit before this sample, if in (time - 0.1, time)
+        if step > 0 and time - 0.1 < fit < time:
+            simulator.AdvanceTo(fit + 1e-4)  # the fit sees the samples up to the previous one
+            expected = estimate_state(window, fit, settings, knots)
+        row = measurement(
+            time,
+            [0.02 * np.sin(0.5 * time), 0.01 * time, 0.0] + 1e-5 * rng.standard_normal(3),
+            quaternion_from_yaw(0.05 * time),
+        )
+        tracker.get_input_port().FixValue(context, row)
+        window, _ = append_measurement(window, row)
+        simulator.AdvanceTo(time + 1e-4)
+    state = tracker.get_output_port().Eval(context)
+    assert np.isfinite(knots).sum() > 0
+    assert np.allclose(state[:7], expected[0], atol=1e-12)
+    assert np.allclose(state[7:], expected[1], atol=1e-12)
+
+
+def test_a_warm_start_survives_dropouts_outliers_and_gaps():
+    rng = np.random.default_rng(12)
+    settings = TrackerSettings(window_duration=5.0, capacity=64, warm_start=True)
+    times = np.cumsum(rng.uniform(0.02, 0.2, 400))
+    positions, _, yaws = circle(times, radius=0.03, period=15.0)
+    noisy = positions + 5e-4 * rng.standard_normal(positions.shape)
+    noisy[rng.random(len(times)) < 0.03] += 0.1  # outliers the gate removes
+    valid = rng.random(len(times)) > 0.2
+    valid[150:190] = False  # a long gap: the window thins to a few samples, then refills
+    window = empty_window(settings.capacity)
+    knots = empty_knots(settings.capacity)
+    for time, position, yaw, ok in zip(times, noisy, yaws, valid, strict=True):
+        window, _ = append_measurement(
+            window, measurement(time, position, quaternion_from_yaw(yaw), float(ok))
+        )
+        estimate = estimate_state(window, time, settings, knots)
+        seen = np.any(window[:, layouts.MEASUREMENT_VALID] > 0.5)
+        assert (estimate is not None) == seen
+        assert estimate is None or all(np.all(np.isfinite(part)) for part in estimate)
+        held = knots[np.isfinite(knots)]
+        assert np.all(np.diff(held) > 0.0) and np.all(held <= time)
