@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -40,15 +41,29 @@ def drag_wrench(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.nda
         return np.array(
             [linear * vx, linear * vy, linear * vz, angular * wx, angular * wy, angular * wz]
         )
-    linear = velocity[..., :3]
-    angular = velocity[..., 3:]
-    speed = np.linalg.norm(linear, axis=-1, keepdims=True)
-    spin = np.linalg.norm(angular, axis=-1, keepdims=True)
-    force = (
-        -(coefficients.linear_translational + coefficients.quadratic_translational * speed) * linear
+    out = np.empty(velocity.shape)
+    c = coefficients
+    _drag_rows(
+        velocity.reshape(-1, 6),
+        c.linear_translational,
+        c.quadratic_translational,
+        c.linear_rotational,
+        c.quadratic_rotational,
+        out.reshape(-1, 6),
     )
-    torque = -(coefficients.linear_rotational + coefficients.quadratic_rotational * spin) * angular
-    return np.concatenate([force, torque], axis=-1)
+    return out
+
+
+@numba.njit(cache=True)
+def _drag_rows(velocities, linear_t, quadratic_t, linear_r, quadratic_r, out):
+    """Eq. 24 per row of velocities (N, 6) into out (N, 6); callable from the estimator's kernels."""
+    for k in range(velocities.shape[0]):
+        vx, vy, vz = velocities[k, 0], velocities[k, 1], velocities[k, 2]
+        wx, wy, wz = velocities[k, 3], velocities[k, 4], velocities[k, 5]
+        linear = -(linear_t + quadratic_t * math.sqrt(vx * vx + vy * vy + vz * vz))
+        angular = -(linear_r + quadratic_r * math.sqrt(wx * wx + wy * wy + wz * wz))
+        out[k, 0], out[k, 1], out[k, 2] = linear * vx, linear * vy, linear * vz
+        out[k, 3], out[k, 4], out[k, 5] = angular * wx, angular * wy, angular * wz
 
 
 def drag_wrench_jacobian(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.ndarray:

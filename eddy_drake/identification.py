@@ -54,8 +54,8 @@ import numba
 import numpy as np
 
 from eddy_drake import wrench_model
-from eddy_drake.dynamics import DragCoefficients, drag_wrench
-from eddy_drake.objects import sphere_mass_matrix_diagonal, sphere_mass_matrix_diagonal_derivative
+from eddy_drake.dynamics import DragCoefficients, _drag_rows, drag_wrench
+from eddy_drake.objects import sphere_mass_diagonal_one
 from eddy_drake.validation import as_finite_array, as_positive_array
 from eddy_drake.wrench_kernels import wrench_basis_rows
 
@@ -157,21 +157,25 @@ class IdentificationData:
         """Indices k whose pair (k, k+1) enters the losses, ascending."""
         if self.size < 2:
             return np.zeros(0, dtype=int)
-        finite_state = np.isfinite(self.positions).all(axis=1) & np.isfinite(self.velocities).all(
-            axis=1
-        )
-        finite_command = (
-            np.isfinite(self.source_positions).all(axis=1)
-            & np.isfinite(self.omega_hats).all(axis=1)
-            & np.isfinite(self.dipole_strengths)
-        )
-        if self.phasors is not None:
-            finite_command &= np.isfinite(self.phasors.real).all(axis=(1, 2)) & np.isfinite(
+        if self.phasors is None:
+            finite_phasors = np.ones(self.size, dtype=bool)
+        else:
+            finite_phasors = np.isfinite(self.phasors.real).all(axis=(1, 2)) & np.isfinite(
                 self.phasors.imag
             ).all(axis=(1, 2))
-        good_state = self.valid & finite_state
-        usable = good_state[:-1] & good_state[1:] & self.command_valid[:-1] & finite_command[:-1]
-        return np.flatnonzero(usable)
+        pairs = np.empty(self.size - 1, dtype=np.int64)
+        count = _usable_pair_indices(
+            self.positions,
+            self.velocities,
+            self.source_positions,
+            self.omega_hats,
+            self.dipole_strengths,
+            self.valid,
+            self.command_valid,
+            finite_phasors,
+            pairs,
+        )
+        return pairs[:count]
 
     def accelerations(self) -> np.ndarray:
         """(K-1, 6) forward differences (v[k+1] - v[k]) / dt of Eqs. 20-21 (garbage if unusable)."""
@@ -245,6 +249,7 @@ class ModelSpec:
         set_(self, "density", float(as_positive_array("density", self.density)))
         set_(self, "frequency_hz", float(as_positive_array("frequency_hz", self.frequency_hz)))
         set_(self, "_table", wrench_model.coefficient_set(self.coefficients))
+        set_(self, "_unit_rows", wrench_model.unit_log_magnitude_rows(self._table))
         added = as_finite_array("added_mass_diagonal", self.added_mass_diagonal)
         if added.shape != (6,) or np.any(added < 0.0):
             raise ValueError(f"added_mass_diagonal: expected 6 values >= 0 (got {added!r})")
@@ -397,17 +402,39 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     fixed lambda).  n = 1 is Eq. 20 as written.  A longer baseline raises the acceleration's
     signal-to-noise ratio n-fold when velocities come from a smoothing tracker (beyond the paper).
     """
-    pairs = data.usable_pairs()
-    batch = _prepare_pairs(data, spec, pairs)
     horizon = int(spec.acceleration_horizon)
+    if data.phasors is None:
+        rows = max(data.size - 1, 0)
+        basis, accelerations, drag = (
+            np.empty((rows, 6, 5)),
+            np.empty((rows, 6)),
+            np.empty((rows, 6)),
+        )
+        count = _prepare_rows(
+            data.positions,
+            data.velocities,
+            data.source_positions,
+            data.omega_hats,
+            data.dipole_strengths,
+            data.valid,
+            data.command_valid,
+            np.ones(data.size, dtype=bool),
+            np.ascontiguousarray(spec.table.c4, dtype=float),
+            float(data.dt),
+            _drag_parameters(spec),
+            horizon,
+            np.empty(rows, dtype=np.int64),
+            basis,
+            accelerations,
+            drag,
+        )
+        return PreparedBatch(basis[:count], accelerations[:count], drag[:count])
+    pairs = data.usable_pairs()
+    batch = _prepare_phasor_pairs(data, spec, pairs)
     if horizon <= 1 or batch.count == 0:
         return batch
-    # Windows of n pairs that are consecutive in time (no dropped pair inside).
-    starts = np.flatnonzero(pairs[horizon - 1 :] - pairs[: len(pairs) - horizon + 1] == horizon - 1)
-    if starts.size == 0:
-        return PreparedBatch(
-            batch.basis[:0], batch.accelerations[:0], batch.drag[:0], batch.superposed
-        )
+    starts = np.empty(len(pairs), dtype=np.int64)
+    starts = starts[: _horizon_starts(pairs, horizon, starts)]
 
     def window_mean(values):
         out = np.empty((starts.size,) + values.shape[1:])
@@ -427,9 +454,119 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     )
 
 
+def _drag_parameters(spec: ModelSpec) -> np.ndarray:
+    """[has drag, a, c, b, d] of Eq. 24 for the compiled batch (zeros without drag)."""
+    c = spec.drag
+    if c is None:
+        return np.zeros(5)
+    return np.array(
+        [
+            1.0,
+            c.linear_translational,
+            c.quadratic_translational,
+            c.linear_rotational,
+            c.quadratic_rotational,
+        ]
+    )
+
+
+@numba.njit(cache=True)
+def _usable_pair_indices(
+    positions, velocities, sources, axes, dipoles, valid, command_valid, finite_extra, out
+):
+    """The usable pairs (``IdentificationData.usable_pairs``) into out, ascending; returns their
+    count.  ``valid`` and ``command_valid`` are flags compared with 0.5 (bools, or a buffer's 0/1
+    columns); ``finite_extra`` (K,) bool, a command's further numbers are finite (phasors)."""
+    count = 0
+    previous_good = False
+    for k in range(positions.shape[0]):
+        good = valid[k] > 0.5
+        for a in range(3):
+            good = good and math.isfinite(positions[k, a])
+        for a in range(6):
+            good = good and math.isfinite(velocities[k, a])
+        if k > 0 and previous_good and good:
+            j = k - 1
+            command_ok = command_valid[j] > 0.5 and finite_extra[j] and math.isfinite(dipoles[j])
+            for a in range(3):
+                command_ok = (
+                    command_ok and math.isfinite(sources[j, a]) and math.isfinite(axes[j, a])
+                )
+            if command_ok:
+                out[count] = j
+                count += 1
+        previous_good = good
+    return count
+
+
+@numba.njit(cache=True)
+def _horizon_starts(pairs, horizon, out):
+    """Windows of ``horizon`` consecutive pairs with no dropped pair inside: their first indices
+    into ``pairs`` into out; returns their count."""
+    count = 0
+    for s in range(pairs.shape[0] - horizon + 1):
+        if pairs[s + horizon - 1] - pairs[s] == horizon - 1:
+            out[count] = s
+            count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _prepare_rows(
+    positions,
+    velocities,
+    sources,
+    axes,
+    dipoles,
+    valid,
+    command_valid,
+    finite_extra,
+    c4,
+    dt,
+    drag_parameters,
+    horizon,
+    pairs,
+    basis,
+    accelerations,
+    drag,
+):
+    """``prepare_batch`` of one-source commands into basis (>= P, 6, 5), accelerations and drag
+    (>= P, 6); returns P, the rows filled (pairs: scratch of K - 1 indices)."""
+    count = _usable_pair_indices(
+        positions, velocities, sources, axes, dipoles, valid, command_valid, finite_extra, pairs
+    )
+    _pair_rows(
+        positions, velocities, sources, axes, dipoles, pairs[:count], c4, dt, basis, accelerations
+    )
+    for p in range(count):
+        if drag_parameters[0] > 0.0:
+            k = pairs[p]
+            _drag_rows(
+                velocities[k : k + 1],
+                drag_parameters[1],
+                drag_parameters[2],
+                drag_parameters[3],
+                drag_parameters[4],
+                drag[p : p + 1],
+            )
+        else:
+            drag[p, :] = 0.0
+    if horizon <= 1 or count == 0:
+        return count
+    # In place: window s reads rows starts[s] >= s onwards and is written to row s.
+    starts = np.empty(count, dtype=np.int64)
+    windows = _horizon_starts(pairs[:count], horizon, starts)
+    flat_basis = basis.reshape(basis.shape[0], -1)
+    _window_means(flat_basis, starts[:windows], horizon, flat_basis)
+    _window_means(accelerations, starts[:windows], horizon, accelerations)
+    _window_means(drag, starts[:windows], horizon, drag)
+    return windows
+
+
 @numba.njit(cache=True)
 def _window_means(values, starts, horizon, out):
-    """out[s] = mean of values[starts[s] : starts[s] + horizon] (rows of (P, m))."""
+    """out[s] = mean of values[starts[s] : starts[s] + horizon] (rows of (P, m)); out may be
+    values itself (row s is written after every window reading it)."""
     for s in range(starts.shape[0]):
         for c in range(values.shape[1]):
             total = 0.0
@@ -468,38 +605,15 @@ def _pair_rows(positions, velocities, sources, axes, dipoles, pairs, c4, dt, bas
             accelerations[p, i] = (velocities[k + 1, i] - velocities[k, i]) / dt
 
 
-def _prepare_pairs(data: IdentificationData, spec: ModelSpec, pairs) -> PreparedBatch:
-    """One PreparedBatch row per usable pair (Eq. 20 as written); ``pairs``: data.usable_pairs()."""
-    if data.phasors is not None:
-        from eddy_drake.superposition import polarizability_basis
+def _prepare_phasor_pairs(data: IdentificationData, spec: ModelSpec, pairs) -> PreparedBatch:
+    """One PreparedBatch row per usable pair of superposed commands (``pairs``: usable_pairs())."""
+    from eddy_drake.superposition import polarizability_basis
 
-        basis = polarizability_basis(
-            data.phasor_sources, data.positions[pairs], data.phasors[pairs]
-        )
-        accelerations = (data.velocities[pairs + 1] - data.velocities[pairs]) / data.dt
-        velocities = data.velocities[pairs]
-        drag = (
-            np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
-        )
-        return PreparedBatch(basis, accelerations, drag, superposed=True)
-    # Eq. 1's (rho / r)^-c4 = d^-c4 r^c4: the d^-c4 part and m^2 go into the basis, r^c4 stays in E.
-    basis = np.empty((pairs.size, 6, 5))
-    accelerations = np.empty((pairs.size, 6))
-    _pair_rows(
-        data.positions,
-        data.velocities,
-        data.source_positions,
-        data.omega_hats,
-        data.dipole_strengths,
-        pairs,
-        np.ascontiguousarray(spec.table.c4, dtype=float),
-        float(data.dt),
-        basis,
-        accelerations,
-    )
+    basis = polarizability_basis(data.phasor_sources, data.positions[pairs], data.phasors[pairs])
+    accelerations = (data.velocities[pairs + 1] - data.velocities[pairs]) / data.dt
     velocities = data.velocities[pairs]
     drag = np.zeros_like(velocities) if spec.drag is None else drag_wrench(velocities, spec.drag)
-    return PreparedBatch(basis, accelerations, drag)
+    return PreparedBatch(basis, accelerations, drag, superposed=True)
 
 
 def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
@@ -511,33 +625,87 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
 
     Preconditions (not checked): z inside the bounds.
     """
-    key = (float(z[0]), float(z[1]), len(z))
-    last = _LAST_UNIT_MAGNITUDES
-    if last[0] is not spec or last[1] != key:
-        # The estimator's next step starts where this one's accepted trial ended: one slot of
-        # cache, ``spec`` compared by identity.
-        last[:] = [spec, key, _unit_magnitudes(z, spec)]
-    values, d_values = last[2]
-    return values.copy(), (d_values.copy() if derivatives else None)
+    z = np.asarray(z, dtype=float)
+    values, d_values = np.empty(5), np.empty((5, len(z)))
+    _unit_magnitudes_into(z, spec._unit_rows, spec.frequency_hz, values, d_values)
+    return values, (d_values if derivatives else None)
 
 
-#: [spec, (z0, z1, n), (E, dE/dz)] of the last ``unit_magnitudes`` call.
-_LAST_UNIT_MAGNITUDES: list = [None, None, None]
-
-
-def _unit_magnitudes(z, spec: ModelSpec):
+@numba.njit(cache=True)
+def _unit_magnitudes_into(z, rows, frequency_hz, values, d_values):
+    """``unit_magnitudes`` into values (5,) and d_values (5, n) (zeros in the gamma column: the
+    wrench does not depend on it); rows: ``wrench_model.unit_log_magnitude_rows``."""
     radius = z[0]
-    conductivity = z[1] / SIGMA_SCALE
-    # The model's private log-space core: it returns dlnE/dlnX alongside lnE, which the public
-    # functions only expose through the per-sample Jacobian (slower here).
-    log_values, dlog_dlogx = wrench_model.log_canonical_magnitudes(
-        1.0, radius, conductivity, spec.frequency_hz, spec.table
+    log_values, dlog_dlogx = np.empty(5), np.empty(5)
+    # The model's log-space core returns dlnE/dlnX alongside lnE, which the public functions only
+    # expose through the per-sample Jacobian (slower here).
+    wrench_model.unit_log_magnitudes_one(
+        radius, z[1] / SIGMA_SCALE, frequency_hz, rows, log_values, dlog_dlogx
     )
-    values = np.exp(log_values)
-    d_values = np.zeros((5, len(z)))  # the wrench does not depend on gamma (column 2, if any)
-    d_values[:, 0] = values * (2.0 * dlog_dlogx + spec.table.c4 - spec.table.c5) / radius
-    d_values[:, 1] = values * dlog_dlogx / z[1]  # d/d(sigma * 1e-9)
-    return values, d_values
+    for j in range(5):
+        values[j] = math.exp(log_values[j])
+        d_values[j, 0] = values[j] * (2.0 * dlog_dlogx[j] + rows[4, j] - rows[5, j]) / radius
+        d_values[j, 1] = values[j] * dlog_dlogx[j] / z[1]  # d/d(sigma * 1e-9)
+        for c in range(2, d_values.shape[1]):
+            d_values[j, c] = 0.0
+
+
+@numba.njit(cache=True)
+def _mass_diagonal(z, added_mass, fixed_density, mass, d_mass):
+    """Eq. 19's M(lambda) (6,) with the added mass, and d M / d z (n, 6) into the outputs: r (row
+    0) and, with n == 3, gamma (row 2; M_sphere is linear in gamma)."""
+    n = z.shape[0]
+    density = z[2] / DENSITY_SCALE if n == 3 else fixed_density
+    sphere, d_sphere = np.empty(6), np.empty(6)
+    sphere_mass_diagonal_one(z[0], density, sphere, d_sphere)
+    d_mass[:] = 0.0
+    for i in range(6):
+        mass[i] = added_mass[i] + sphere[i]
+        d_mass[0, i] = d_sphere[i]
+    if n == 3:  # d M / d(gamma * 1e-5) = M_sphere(r, 1) / 1e-5
+        sphere_mass_diagonal_one(z[0], 1.0, sphere, d_sphere)
+        for i in range(6):
+            d_mass[2, i] = sphere[i] / DENSITY_SCALE
+
+
+@numba.njit(cache=True)
+def _unit_loss(
+    z,
+    basis,
+    accelerations,
+    drag,
+    weights,
+    added_mass,
+    fixed_density,
+    rows,
+    frequency_hz,
+    acceleration_loss,
+    derivatives,
+    gradient,
+    hessian,
+):
+    """``_evaluate`` of a one-source batch in one compiled call: the value, and with
+    ``derivatives`` the gradient and Gauss-Newton Hessian into the outputs."""
+    n = z.shape[0]
+    magnitudes, d_magnitudes = np.empty(5), np.empty((5, n))
+    _unit_magnitudes_into(z, rows, frequency_hz, magnitudes, d_magnitudes)
+    mass, d_mass = np.empty(6), np.empty((n, 6))
+    _mass_diagonal(z, added_mass, fixed_density, mass, d_mass)
+    if not derivatives:
+        return _loss_value(basis, accelerations, drag, weights, magnitudes, mass, acceleration_loss)
+    return _loss_derivatives(
+        basis,
+        accelerations,
+        drag,
+        weights,
+        magnitudes,
+        d_magnitudes,
+        mass,
+        d_mass,
+        acceleration_loss,
+        gradient,
+        hessian,
+    )
 
 
 def phasor_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
@@ -573,13 +741,30 @@ def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: 
     n = len(z)
     if batch.count == 0:
         return (0.0, np.zeros(n), np.zeros((n, n))) if derivatives else 0.0
-    magnitude_function = phasor_magnitudes if batch.superposed else unit_magnitudes
-    magnitudes, d_magnitudes = magnitude_function(z, spec, derivatives=derivatives)
+    acceleration_loss = loss == "acceleration"
+    gradient, hessian = np.empty(n), np.empty((n, n))
+    if not batch.superposed:
+        value = _unit_loss(
+            np.asarray(z, dtype=float),
+            batch.basis,
+            batch.accelerations,
+            batch.drag,
+            spec.weights,
+            spec.added_mass_diagonal,
+            spec.density,
+            spec._unit_rows,
+            spec.frequency_hz,
+            acceleration_loss,
+            derivatives,
+            gradient,
+            hessian,
+        )
+        return (value, gradient, hessian) if derivatives else value
+    magnitudes, d_magnitudes = phasor_magnitudes(z, spec, derivatives=derivatives)
     if d_magnitudes is not None and d_magnitudes.shape[1] < n:  # the wrench ignores gamma
         d_magnitudes = np.pad(d_magnitudes, ((0, 0), (0, n - d_magnitudes.shape[1])))
-    density = z[2] / DENSITY_SCALE if n == 3 else spec.density
-    mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(z[0], density)
-    acceleration_loss = loss == "acceleration"
+    mass, d_mass = np.empty(6), np.empty((n, 6))
+    _mass_diagonal(np.asarray(z, dtype=float), spec.added_mass_diagonal, spec.density, mass, d_mass)
     if not derivatives:
         return _loss_value(
             batch.basis,
@@ -590,12 +775,6 @@ def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: 
             mass,
             acceleration_loss,
         )
-    d_mass = np.zeros((n, 6))  # d M / d z: r (column 0) and, with n == 3, gamma (column 2)
-    d_mass[0] = sphere_mass_matrix_diagonal_derivative(z[0], density)
-    if n == 3:  # M_sphere is linear in gamma: d M / d(gamma * 1e-5) = M_sphere(r, 1) / 1e-5
-        d_mass[2] = sphere_mass_matrix_diagonal(z[0], 1.0) / DENSITY_SCALE
-    gradient = np.empty(n)
-    hessian = np.empty((n, n))
     value = _loss_derivatives(
         batch.basis,
         batch.accelerations,
@@ -1265,6 +1444,45 @@ def record_sample(
     elif has_previous:
         new[-2, ROW_COMMAND_VALID] = 0.0
     return new
+
+
+class BufferBatch:
+    """``prepare_batch(data_from_buffer(buffer, dt), spec)`` for a buffer of one-source commands,
+    in one compiled pass into arrays allocated once (the estimator's step, every period).
+
+    The PreparedBatch that ``prepare`` returns views those arrays: the next call overwrites it.
+    """
+
+    def __init__(self, capacity: int, spec: ModelSpec):
+        rows = int(capacity) - 1
+        self._basis, self._accelerations = np.empty((rows, 6, 5)), np.empty((rows, 6))
+        self._drag, self._pairs = np.empty((rows, 6)), np.empty(rows, dtype=np.int64)
+        self._finite = np.ones(int(capacity), dtype=bool)
+        self._c4 = np.ascontiguousarray(spec.table.c4, dtype=float)
+        self._drag_parameters = _drag_parameters(spec)
+        self._horizon = int(spec.acceleration_horizon)
+
+    def prepare(self, buffer: np.ndarray, dt: float) -> PreparedBatch:
+        """``buffer``: (capacity, ROW_WIDTH) from ``record_sample``; ``dt`` > 0 (not checked)."""
+        count = _prepare_rows(
+            buffer[:, ROW_POSITION],
+            buffer[:, ROW_VELOCITY],
+            buffer[:, ROW_SOURCE_POSITION],
+            buffer[:, ROW_OMEGA_HAT],
+            buffer[:, ROW_DIPOLE],
+            buffer[:, ROW_STATE_VALID],
+            buffer[:, ROW_COMMAND_VALID],
+            self._finite,
+            self._c4,
+            dt,
+            self._drag_parameters,
+            self._horizon,
+            self._pairs,
+            self._basis,
+            self._accelerations,
+            self._drag,
+        )
+        return PreparedBatch(self._basis[:count], self._accelerations[:count], self._drag[:count])
 
 
 def data_from_buffer(buffer, dt: float, phasor_sources=None) -> IdentificationData:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from eddy_drake.validation import as_finite_array, as_positive_array
@@ -72,6 +73,19 @@ def sphere_mass_matrix_diagonal_derivative(radius, density) -> np.ndarray:
     mass = 4.0 * np.pi * radius**2 * density
     inertia = (8.0 / 3.0) * np.pi * radius**4 * density
     return np.concatenate(np.broadcast_arrays(mass, mass, mass, inertia, inertia, inertia), axis=-1)
+
+
+@numba.njit(cache=True)
+def sphere_mass_diagonal_one(radius, density, mass_out, derivative_out):
+    """One sphere's ``sphere_mass_matrix_diagonal`` and its d/dr into (6,) outputs, compiled (the
+    estimator's loss kernel); a scalar fast path, tests/test_fast_paths.py checks that it agrees."""
+    volume = math.pi * radius**3 * density
+    mass, inertia = (4.0 / 3.0) * volume, (8.0 / 15.0) * volume * radius**2
+    area = math.pi * radius**2 * density
+    d_mass, d_inertia = 4.0 * area, (8.0 / 3.0) * area * radius**2
+    for i in range(3):
+        mass_out[i], mass_out[3 + i] = mass, inertia
+        derivative_out[i], derivative_out[3 + i] = d_mass, d_inertia
 
 
 def sphere_mass_matrix(radius: float, density: float) -> np.ndarray:

@@ -159,6 +159,10 @@ class AdaptiveEstimator(LeafSystem):
                 identification.empty_sample_buffer(self._rows, source_count=count).reshape(-1)
             )
         )
+        # One-source commands: the batch in one compiled pass into arrays allocated once.
+        self._buffer_batch = (
+            None if self._superposed else identification.BufferBatch(self._rows, self._spec)
+        )
         self._information_index = self.DeclareDiscreteState(
             BasicVector(np.full(INFORMATION_SIZE, np.nan))
         )
@@ -253,11 +257,12 @@ class AdaptiveEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
             discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
             return
-        batch = identification.data_from_buffer(
-            buffer, self._period, self._sources if self._superposed else None
-        )
+        if self._buffer_batch is not None:
+            prepared = self._buffer_batch.prepare(buffer, self._period)
+        else:
+            batch = identification.data_from_buffer(buffer, self._period, self._sources)
+            prepared = identification.prepare_batch(batch, self._spec)
         momentum_slice = slice(MOMENTUM.start, MOMENTUM.start + self._count)
-        prepared = identification.prepare_batch(batch, self._spec)
         new_parameters, momentum, info = identification.online_step(
             parameters, optimizer[momentum_slice], prepared, self._spec, self._options
         )

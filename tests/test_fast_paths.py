@@ -333,3 +333,128 @@ def test_online_step_returns_the_information_at_its_new_parameters():
             np.testing.assert_allclose(got.relative_std, expected.relative_std, rtol=1e-10)
             params = new
     assert moved > 0  # both branches: accepted steps and (at a bound or converged) none
+
+
+def test_one_sphere_unit_log_magnitudes_compiled_match_the_array_formula():
+    """wrench_model.unit_log_magnitudes_one (the estimator's compiled Eq. 1 at unit distance)
+    against log_canonical_magnitudes' array path (numpy broadcasting over the five rows)."""
+    from eddy_drake import wrench_model
+
+    rng = np.random.default_rng(11)
+    for name in ("fea", "experiment"):
+        table = wrench_model.coefficient_set(name)
+        rows = wrench_model.unit_log_magnitude_rows(table)
+        for _ in range(200):
+            radius = np.exp(rng.uniform(np.log(1e-3), np.log(0.1)))
+            conductivity = np.exp(rng.uniform(np.log(2e6), np.log(8e7)))
+            frequency = rng.uniform(1.0, 50.0)
+            log_values, dlog = np.empty(5), np.empty(5)
+            wrench_model.unit_log_magnitudes_one(
+                radius, conductivity, frequency, rows, log_values, dlog
+            )
+            expected, expected_dlog = wrench_model.log_canonical_magnitudes(
+                np.ones(1), np.array([radius]), np.array([conductivity]), frequency, table
+            )
+            np.testing.assert_allclose(log_values, expected[0], rtol=1e-14, atol=1e-13)
+            np.testing.assert_allclose(dlog, expected_dlog[0], rtol=1e-13, atol=1e-15)
+
+
+def test_one_sphere_mass_diagonal_compiled_matches_eq_19():
+    from eddy_drake.objects import (
+        sphere_mass_diagonal_one,
+        sphere_mass_matrix_diagonal,
+        sphere_mass_matrix_diagonal_derivative,
+    )
+
+    rng = np.random.default_rng(12)
+    for _ in range(100):
+        radius, density = rng.uniform(1e-3, 0.1), rng.uniform(1.0, 2e4)
+        mass, derivative = np.empty(6), np.empty(6)
+        sphere_mass_diagonal_one(radius, density, mass, derivative)
+        m, i = 4 / 3 * np.pi * radius**3 * density, 8 / 15 * np.pi * radius**5 * density
+        dm, di = 4 * np.pi * radius**2 * density, 8 / 3 * np.pi * radius**4 * density
+        np.testing.assert_allclose(mass, [m, m, m, i, i, i], rtol=1e-14)
+        np.testing.assert_allclose(derivative, [dm, dm, dm, di, di, di], rtol=1e-14)
+        radii = np.array([radius, 0.5 * radius])
+        np.testing.assert_allclose(mass, sphere_mass_matrix_diagonal(radii, density)[0], rtol=1e-14)
+        np.testing.assert_allclose(
+            derivative, sphere_mass_matrix_diagonal_derivative(radii, density)[0], rtol=1e-14
+        )
+
+
+def test_drag_rows_compiled_match_eq_24_and_the_scalar_path():
+    from eddy_drake.dynamics import PAPER_DRAG, drag_wrench
+
+    rng = np.random.default_rng(13)
+    velocities = rng.normal(scale=[0.02, 0.02, 0.02, 0.1, 0.1, 0.1], size=(4, 5, 6))
+    got = drag_wrench(velocities, PAPER_DRAG)
+    c = PAPER_DRAG
+    v, w = velocities[..., :3], velocities[..., 3:]
+    speed = np.sqrt(np.sum(v**2, axis=-1, keepdims=True))
+    spin = np.sqrt(np.sum(w**2, axis=-1, keepdims=True))
+    expected = np.concatenate(
+        [
+            -c.linear_translational * v - c.quadratic_translational * speed * v,
+            -c.linear_rotational * w - c.quadratic_rotational * spin * w,
+        ],
+        axis=-1,
+    )
+    np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-20)
+    for row in velocities.reshape(-1, 6):
+        np.testing.assert_allclose(
+            drag_wrench(row, PAPER_DRAG), drag_wrench(row[None])[0], rtol=1e-15
+        )
+
+
+def test_buffer_batch_matches_the_batch_of_the_buffers_data():
+    """identification.BufferBatch (the estimator's compiled batch straight from its buffer) against
+    prepare_batch(data_from_buffer(...)) and, for the usable pairs and the horizon's window means
+    of the accelerations and drag, against the definitions computed here with numpy."""
+    from eddy_drake import identification as idn
+    from eddy_drake.dynamics import PAPER_DRAG, drag_wrench
+    from eddy_drake.sources import tank_layout
+
+    rng = np.random.default_rng(14)
+    sources = tank_layout().positions
+    for horizon in (1, 3, 10):
+        spec = idn.ModelSpec(drag=PAPER_DRAG, acceleration_horizon=horizon)
+        rows, dt = 35, 0.5
+        batcher = idn.BufferBatch(rows, spec)
+        for trial in range(30):
+            buffer = np.zeros((rows, idn.ROW_WIDTH))
+            buffer[:, idn.ROW_POSITION] = rng.uniform(-0.05, 0.05, (rows, 3)) * [1, 1, 0]
+            buffer[:, idn.ROW_VELOCITY] = rng.normal(scale=0.01, size=(rows, 6))
+            buffer[:, idn.ROW_SOURCE_POSITION] = sources[rng.integers(4, size=rows)]
+            axes = rng.normal(size=(rows, 3))
+            buffer[:, idn.ROW_OMEGA_HAT] = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+            buffer[:, idn.ROW_DIPOLE] = rng.uniform(0.0, 40.0, rows)
+            buffer[:, idn.ROW_STATE_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
+            buffer[:, idn.ROW_COMMAND_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
+            if trial % 4 == 1:
+                buffer[rng.integers(rows), rng.integers(idn.ROW_DIPOLE + 1)] = np.nan
+            got = batcher.prepare(buffer, dt)
+            expected = idn.prepare_batch(idn.data_from_buffer(buffer, dt), spec)
+            for name in ("basis", "accelerations", "drag"):
+                np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
+            # The definitions: both samples valid and finite, the first's command valid and finite.
+            state_ok = (buffer[:, idn.ROW_STATE_VALID] > 0.5) & np.isfinite(buffer[:, :9]).all(
+                axis=1
+            )
+            command_ok = (buffer[:, idn.ROW_COMMAND_VALID] > 0.5) & np.isfinite(
+                buffer[:, 9:16]
+            ).all(axis=1)
+            pairs = np.flatnonzero(state_ok[:-1] & state_ok[1:] & command_ok[:-1])
+            velocities = buffer[:, idn.ROW_VELOCITY]
+            windows = [
+                s
+                for s in range(len(pairs) - horizon + 1)
+                if pairs[s + horizon - 1] - pairs[s] == horizon - 1
+            ]
+            acc = (velocities[pairs + 1] - velocities[pairs]) / dt
+            drag = drag_wrench(velocities[pairs], PAPER_DRAG)
+            mean_acc = np.array([acc[s : s + horizon].mean(axis=0) for s in windows]).reshape(-1, 6)
+            mean_drag = np.array([drag[s : s + horizon].mean(axis=0) for s in windows]).reshape(
+                -1, 6
+            )
+            np.testing.assert_allclose(got.accelerations, mean_acc, rtol=1e-12, atol=1e-18)
+            np.testing.assert_allclose(got.drag, mean_drag, rtol=1e-12, atol=1e-20)
