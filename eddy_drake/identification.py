@@ -249,7 +249,7 @@ class ModelSpec:
         set_(self, "density", float(as_positive_array("density", self.density)))
         set_(self, "frequency_hz", float(as_positive_array("frequency_hz", self.frequency_hz)))
         set_(self, "_table", wrench_model.coefficient_set(self.coefficients))
-        set_(self, "_unit_rows", wrench_model.unit_log_magnitude_rows(self._table))
+        set_(self, "_unit_rows", _unit_log_magnitude_rows(self._table))
         added = as_finite_array("added_mass_diagonal", self.added_mass_diagonal)
         if added.shape != (6,) or np.any(added < 0.0):
             raise ValueError(f"added_mass_diagonal: expected 6 values >= 0 (got {added!r})")
@@ -616,6 +616,42 @@ def _prepare_phasor_pairs(data: IdentificationData, spec: ModelSpec, pairs) -> P
     return PreparedBatch(basis, accelerations, drag, superposed=True)
 
 
+def _unit_log_magnitude_rows(table: wrench_model.CanonicalCoefficients) -> np.ndarray:
+    """(6, 5) rows [ln c0, c1, c2, c3, c4, c5] of ``table`` for ``_unit_log_magnitudes_one``."""
+    return np.ascontiguousarray(
+        np.stack([np.log(table.c0), table.c1, table.c2, table.c3, table.c4, table.c5])
+    )
+
+
+_LOG_MU0 = float(np.log(wrench_model.MU0))
+_LN10 = float(wrench_model.LN10)
+_MU0 = float(wrench_model.MU0)
+_MIN_SKIN_PARAMETER = wrench_model._MIN_SKIN_PARAMETER
+_MAX_LOG_MAGNITUDE = wrench_model._MAX_LOG_MAGNITUDE
+
+
+@numba.njit(cache=True)
+def _unit_log_magnitudes_one(radius, conductivity, frequency_hz, rows, log_out, dlog_out):
+    """``wrench_model.log_canonical_magnitudes(1.0, radius, conductivity, frequency_hz, table)``
+    of one sphere, compiled, into log_out (5,) and dlog_out (5,); ``rows`` from
+    ``_unit_log_magnitude_rows``.  The formula of ``wrench_model.log_magnitude_offsets`` (a scalar
+    fast path here because wrench_model stays free of numba; tests/test_fast_paths.py checks that
+    they agree)."""
+    skin = conductivity * _MU0 * frequency_hz * radius * radius
+    log_radius, log_x = math.log(radius), math.log(max(skin, _MIN_SKIN_PARAMETER))
+    for j in range(5):
+        x_pow_c2 = math.exp(rows[2, j] * log_x)
+        log_c0_x = rows[0, j] + log_x
+        offset = (
+            rows[1, j] * x_pow_c2 * log_c0_x
+            + rows[3, j] * _LN10
+            + _LOG_MU0
+            + (rows[4, j] - rows[5, j]) * log_radius
+        )
+        log_out[j] = min(offset, _MAX_LOG_MAGNITUDE)  # ln d = 0 at unit distance
+        dlog_out[j] = rows[1, j] * x_pow_c2 * (rows[2, j] * log_c0_x + 1.0)
+
+
 def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     """E(lambda) (5,): Eq. 1 at unit distance and unit dipole, and dE/dz (5, 2) if asked.
 
@@ -634,14 +670,12 @@ def unit_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
 @numba.njit(cache=True)
 def _unit_magnitudes_into(z, rows, frequency_hz, values, d_values):
     """``unit_magnitudes`` into values (5,) and d_values (5, n) (zeros in the gamma column: the
-    wrench does not depend on it); rows: ``wrench_model.unit_log_magnitude_rows``."""
+    wrench does not depend on it); rows: ``_unit_log_magnitude_rows``."""
     radius = z[0]
     log_values, dlog_dlogx = np.empty(5), np.empty(5)
     # The model's log-space core returns dlnE/dlnX alongside lnE, which the public functions only
     # expose through the per-sample Jacobian (slower here).
-    wrench_model.unit_log_magnitudes_one(
-        radius, z[1] / SIGMA_SCALE, frequency_hz, rows, log_values, dlog_dlogx
-    )
+    _unit_log_magnitudes_one(radius, z[1] / SIGMA_SCALE, frequency_hz, rows, log_values, dlog_dlogx)
     for j in range(5):
         values[j] = math.exp(log_values[j])
         d_values[j, 0] = values[j] * (2.0 * dlog_dlogx[j] + rows[4, j] - rows[5, j]) / radius

@@ -34,7 +34,6 @@ import functools
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from eddy_drake.validation import (
@@ -204,37 +203,6 @@ def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCo
     )
     # d/dlnX of c1 X^c2 ln(c0 X) = c1 X^c2 (c2 ln(c0 X) + 1)
     return offset, table.c1 * x_pow_c2 * (table.c2 * log_c0_x + 1.0)
-
-
-def unit_log_magnitude_rows(table: CanonicalCoefficients) -> np.ndarray:
-    """(6, 5) rows [ln c0, c1, c2, c3, c4, c5] of ``table`` for ``unit_log_magnitudes_one``."""
-    return np.ascontiguousarray(
-        np.stack([np.log(table.c0), table.c1, table.c2, table.c3, table.c4, table.c5])
-    )
-
-
-_LOG_MU0 = float(np.log(MU0))
-
-
-@numba.njit(cache=True)
-def unit_log_magnitudes_one(radius, conductivity, frequency_hz, rows, log_out, dlog_out):
-    """``log_canonical_magnitudes(1.0, radius, conductivity, frequency_hz, table)`` of one sphere,
-    compiled, into log_out (5,) and dlog_out (5,) (the estimator's loss kernel); ``rows`` from
-    ``unit_log_magnitude_rows``.  The same formula as ``log_magnitude_offsets`` (a scalar fast
-    path; tests/test_fast_paths.py checks that they agree)."""
-    skin = conductivity * MU0 * frequency_hz * radius * radius
-    log_radius, log_x = math.log(radius), math.log(max(skin, _MIN_SKIN_PARAMETER))
-    for j in range(5):
-        x_pow_c2 = math.exp(rows[2, j] * log_x)
-        log_c0_x = rows[0, j] + log_x
-        offset = (
-            rows[1, j] * x_pow_c2 * log_c0_x
-            + rows[3, j] * LN10
-            + _LOG_MU0
-            + (rows[4, j] - rows[5, j]) * log_radius
-        )
-        log_out[j] = min(offset, _MAX_LOG_MAGNITUDE)  # ln d = 0 at unit distance
-        dlog_out[j] = rows[1, j] * x_pow_c2 * (rows[2, j] * log_c0_x + 1.0)
 
 
 def magnitudes_from_log_offsets(offset, distance, table: CanonicalCoefficients) -> np.ndarray:

@@ -336,20 +336,20 @@ def test_online_step_returns_the_information_at_its_new_parameters():
 
 
 def test_one_sphere_unit_log_magnitudes_compiled_match_the_array_formula():
-    """wrench_model.unit_log_magnitudes_one (the estimator's compiled Eq. 1 at unit distance)
-    against log_canonical_magnitudes' array path (numpy broadcasting over the five rows)."""
-    from eddy_drake import wrench_model
+    """identification._unit_log_magnitudes_one (the estimator's compiled Eq. 1 at unit distance)
+    against wrench_model.log_canonical_magnitudes' array path (numpy over the five rows)."""
+    from eddy_drake import identification, wrench_model
 
     rng = np.random.default_rng(11)
     for name in ("fea", "experiment"):
         table = wrench_model.coefficient_set(name)
-        rows = wrench_model.unit_log_magnitude_rows(table)
+        rows = identification._unit_log_magnitude_rows(table)
         for _ in range(200):
             radius = np.exp(rng.uniform(np.log(1e-3), np.log(0.1)))
             conductivity = np.exp(rng.uniform(np.log(2e6), np.log(8e7)))
             frequency = rng.uniform(1.0, 50.0)
             log_values, dlog = np.empty(5), np.empty(5)
-            wrench_model.unit_log_magnitudes_one(
+            identification._unit_log_magnitudes_one(
                 radius, conductivity, frequency, rows, log_values, dlog
             )
             expected, expected_dlog = wrench_model.log_canonical_magnitudes(
