@@ -765,7 +765,9 @@ def _log_offsets(model, radius: float, conductivity: float, frequency_hz: float)
     if offsets is None:
         if len(model._log_offsets) >= 64:
             model._log_offsets.clear()
-        offsets = log_magnitude_offsets(radius, conductivity, frequency_hz, model._table)[0]
+        offsets = log_magnitude_offsets(
+            radius, conductivity, frequency_hz, model._table, derivative=False
+        )[0]
         model._log_offsets[key] = offsets
     return offsets
 

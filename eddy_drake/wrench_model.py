@@ -178,12 +178,19 @@ def skin_parameter(radius, conductivity, frequency_hz):
 # ---------------------------------------------------------------------------------------------
 
 
-def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCoefficients):
+def log_magnitude_offsets(
+    radius, conductivity, frequency_hz, table: CanonicalCoefficients, derivative: bool = True
+):
     """Eq. 1's log magnitudes split off the distance: log m(d) = offset - c4 ln d.
 
-    Returns (offset (..., 5), d log m / d ln X (..., 5)); the solver caches the offset per sphere.
+    Returns (offset (..., 5), d log m / d ln X (..., 5)), the second None unless ``derivative``;
+    the solver caches the offset per sphere.
     """
-    if np.ndim(radius) == 0 and np.ndim(conductivity) == 0 and np.ndim(frequency_hz) == 0:
+    if (
+        isinstance(radius, float)
+        and isinstance(conductivity, float)
+        and isinstance(frequency_hz, float)
+    ) or (np.ndim(radius) == 0 and np.ndim(conductivity) == 0 and np.ndim(frequency_hz) == 0):
         # One sphere (the controller and the estimator, every step): its two logs in plain floats.
         radius = float(radius)
         skin = float(conductivity) * MU0 * float(frequency_hz) * radius * radius
@@ -193,16 +200,29 @@ def log_magnitude_offsets(radius, conductivity, frequency_hz, table: CanonicalCo
         log_x = np.log(
             np.maximum(skin_parameter(radius, conductivity, frequency_hz), _MIN_SKIN_PARAMETER)
         )[..., None]
+    log_c0, c3_ln10, c4_minus_c5 = _table_constants(table)
     x_pow_c2 = np.exp(table.c2 * log_x)
-    log_c0_x = np.log(table.c0) + log_x
-    offset = (
-        table.c1 * x_pow_c2 * log_c0_x
-        + table.c3 * LN10
-        + np.log(MU0)
-        + (table.c4 - table.c5) * log_radius
-    )
+    log_c0_x = log_c0 + log_x
+    offset = table.c1 * x_pow_c2 * log_c0_x + c3_ln10 + _LOG_MU0 + c4_minus_c5 * log_radius
+    if not derivative:
+        return offset, None
     # d/dlnX of c1 X^c2 ln(c0 X) = c1 X^c2 (c2 ln(c0 X) + 1)
     return offset, table.c1 * x_pow_c2 * (table.c2 * log_c0_x + 1.0)
+
+
+_LOG_MU0 = np.log(MU0)
+_TABLE_CONSTANTS: dict[int, tuple] = {}
+
+
+def _table_constants(table: CanonicalCoefficients) -> tuple:
+    """ln c0, c3 ln 10 and c4 - c5 of a set (the same numbers as computed in place, once)."""
+    entry = _TABLE_CONSTANTS.get(id(table))
+    if entry is None or entry[0] is not table:
+        if len(_TABLE_CONSTANTS) >= 64:
+            _TABLE_CONSTANTS.clear()
+        entry = (table, (np.log(table.c0), table.c3 * LN10, table.c4 - table.c5))
+        _TABLE_CONSTANTS[id(table)] = entry
+    return entry[1]
 
 
 def magnitudes_from_log_offsets(offset, distance, table: CanonicalCoefficients) -> np.ndarray:

@@ -598,3 +598,38 @@ def test_pd_acceleration_matches_the_pd_law_with_scipy_rotations():
         detumble = pd_acceleration(state, desired, gains, False, "detumble")
         np.testing.assert_allclose(detumble[0:3], expected[0:3], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(detumble[3:6], -gains.orientation_damping * state[10:13])
+
+
+def test_log_magnitude_offsets_with_cached_table_constants():
+    """The offsets of Eq. 1 (cached ln c0, c3 ln 10, c4 - c5 per set) against the formula written
+    out, for sets made one after another (a new set reusing a freed set's id included), and
+    without the derivative (the inverse's call)."""
+    import gc
+    import math
+
+    from eddy_drake.wrench_model import MU0, CanonicalCoefficients, log_magnitude_offsets
+
+    rng = np.random.default_rng(29)
+    for _ in range(20):
+        rows = rng.uniform(0.5, 2.0, size=(6, 5)) * np.array(
+            [[1e3], [3.0], [-0.1], [-12], [6], [3]]
+        )
+        table = CanonicalCoefficients("random", *rows)
+        radius, conductivity, frequency = rng.uniform(0.005, 0.05), 10 ** rng.uniform(6, 8), 15.0
+        x = conductivity * MU0 * frequency * radius**2
+        c0, c1, c2, c3, c4, c5 = rows
+        expected = (
+            c1 * x**c2 * np.log(c0 * x)
+            + c3 * math.log(10)
+            + math.log(MU0)
+            + (c4 - c5) * math.log(radius)
+        )
+        offset, derivative = log_magnitude_offsets(radius, conductivity, frequency, table)
+        np.testing.assert_allclose(offset, expected, rtol=1e-12)
+        np.testing.assert_allclose(derivative, c1 * x**c2 * (c2 * np.log(c0 * x) + 1.0), rtol=1e-12)
+        alone, none = log_magnitude_offsets(
+            radius, conductivity, frequency, table, derivative=False
+        )
+        assert none is None and np.array_equal(alone, offset)
+        del table
+        gc.collect()
