@@ -67,7 +67,10 @@ from scipy.interpolate import splprep, splrep
 try:  # parcur itself (splprep's own call): splprep cannot continue from given knots (task=1)
     from scipy.interpolate import _fitpack as _scipy_fitpack
     from scipy.interpolate._fitpack_impl import dfitpack_int as _FITPACK_INT
-except ImportError:  # another scipy: every fit is a cold start
+
+    _NO_KNOTS = np.zeros(0)
+    _NO_INTEGER_WORK = np.zeros(0, dtype=_FITPACK_INT)
+except ImportError:  # another scipy: splprep, and every fit is a cold start
     _scipy_fitpack = None
 
 from eddy_drake import layouts
@@ -421,11 +424,21 @@ def _continued_spline(tau, normalised, smoothing, interior, inside):
 
 def _smoothing_spline(tau, normalised, smoothing, start=None):
     """(knots, coefficients (N, d)) of the parametric smoothing spline (see the module docstring),
-    continued from the interior knots ``start`` (tau coordinates) where possible, else cold."""
+    continued from the interior knots ``start`` (tau coordinates) where possible, else cold.
+
+    The cold fit is splprep's own parcur call without splprep's argument handling (the same
+    numbers; tests/test_tracking.py).  Raises ValueError where parcur rejects the data."""
     if start is not None:
         fit = _continued_spline(tau, normalised, smoothing, *_usable_knots(tau, start))
         if fit is not None:
             return fit
+    if _scipy_fitpack is not None:
+        count, dimension = normalised.shape
+        knots, coefficients, _ = _scipy_fitpack._parcur(
+            normalised.ravel(), np.ones(count), tau, tau[0], tau[-1], 3, 0, 1, smoothing,
+            _NO_KNOTS, count + 6, _NO_KNOTS, _NO_INTEGER_WORK, 0,
+        )  # fmt: skip
+        return knots, coefficients.reshape(dimension, knots.size - 4).T
     (knots, coefficient_list, _), _ = splprep(normalised.T, u=tau, k=3, s=smoothing)
     # FITPACK pads the coefficients to the knots' length; the first len(knots) - 4 are the spline's.
     return knots, np.array(coefficient_list).T[: len(knots) - 4]

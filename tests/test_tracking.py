@@ -526,3 +526,17 @@ def test_a_warm_start_survives_dropouts_outliers_and_gaps():
         assert estimate is None or all(np.all(np.isfinite(part)) for part in estimate)
         held = knots[np.isfinite(knots)]
         assert np.all(np.diff(held) > 0.0) and np.all(held <= time)
+
+
+def test_the_cold_fit_is_splprep_exactly():
+    from scipy.interpolate import splprep
+
+    from eddy_drake.tracking import _smoothing_spline
+
+    for seed, (count, dimension) in enumerate([(200, 6), (50, 3), (12, 6)]):
+        tau, values = noisy_spline_data(seed, count, dimension)
+        smoothing = values.size + np.sqrt(2.0 * values.size)
+        (knots, coefficients, _), _ = splprep(values.T, u=tau, k=3, s=smoothing)
+        ours = _smoothing_spline(tau, values, smoothing)
+        assert np.array_equal(ours[0], knots)
+        assert np.array_equal(ours[1], np.array(coefficients).T[: len(knots) - 4])
