@@ -987,16 +987,34 @@ class Information:
 
 def information_from_hessian(z, hessian) -> Information:
     """``Information`` of a data loss's Gauss-Newton Hessian (w.r.t. z) at z."""
-    matrix = 0.5 * np.asarray(hessian, dtype=float)
-    scale = np.asarray(z, dtype=float)
-    relative = matrix * np.multiply.outer(scale, scale)
-    relative = 0.5 * (relative + relative.T)
-    eigenvalues = np.linalg.eigvalsh(relative)
-    if eigenvalues[0] > 1e-12 * max(eigenvalues[-1], 1e-300):
-        relative_std = np.sqrt(np.maximum(np.diag(np.linalg.inv(relative)), 0.0))
-    else:
-        relative_std = np.full(len(scale), math.inf)
+    hessian = np.asarray(hessian, dtype=float)
+    n = len(hessian)
+    matrix, relative = np.empty((n, n)), np.empty((n, n))
+    eigenvalues, relative_std = np.empty(n), np.empty(n)
+    _information_into(
+        np.asarray(z, dtype=float), hessian, matrix, relative, eigenvalues, relative_std
+    )
     return Information(matrix, relative, eigenvalues, relative_std)
+
+
+@numba.njit(cache=True)
+def _information_into(z, hessian, matrix, relative, eigenvalues, relative_std):
+    """``information_from_hessian``'s arrays into the outputs (LAPACK's symmetric eigenvalues and
+    a solve against the identity, as numpy's eigvalsh and inv)."""
+    n = z.shape[0]
+    for i in range(n):
+        for j in range(n):
+            matrix[i, j] = 0.5 * hessian[i, j]
+    for i in range(n):
+        for j in range(n):
+            relative[i, j] = 0.5 * (matrix[i, j] * (z[i] * z[j]) + matrix[j, i] * (z[j] * z[i]))
+    eigenvalues[:] = np.linalg.eigvalsh(relative)
+    if eigenvalues[0] > 1e-12 * max(eigenvalues[n - 1], 1e-300):
+        inverse = np.linalg.solve(relative, np.eye(n))
+        for i in range(n):
+            relative_std[i] = math.sqrt(max(inverse[i, i], 0.0))
+    else:
+        relative_std[:] = math.inf
 
 
 def information(params, data, spec: ModelSpec) -> Information:
@@ -1021,21 +1039,109 @@ def information(params, data, spec: ModelSpec) -> Information:
 def _objective(z, batch, spec: ModelSpec, prior_weight: float, derivatives: bool):
     result = _evaluate(z, batch, spec, spec.loss, derivatives)
     if not derivatives:
-        offset = z - spec.scaled_prior_center
-        return result + prior_weight * float(offset @ offset)
+        return result + _prior_term(z, spec, prior_weight)
     return _with_prior(z, *result, spec, prior_weight)
+
+
+def _prior_term(z, spec: ModelSpec, prior_weight: float):
+    """``prior_weight`` times Eq. 25 at z."""
+    return _prior_value(np.asarray(z, dtype=float), spec.scaled_prior_center, prior_weight)
 
 
 def _with_prior(z, value, gradient, hessian, spec: ModelSpec, prior_weight: float):
     """A data loss's (value, gradient, Hessian) plus ``prior_weight`` times Eq. 25's."""
-    offset = z - spec.scaled_prior_center
-    hessian = hessian.copy()
-    hessian.flat[:: len(z) + 1] += 2.0 * prior_weight
-    return (
-        value + prior_weight * float(offset @ offset),
-        gradient + 2.0 * prior_weight * offset,
-        hessian,
+    gradient, hessian = np.array(gradient, dtype=float), np.array(hessian, dtype=float)
+    value = _add_prior(
+        np.asarray(z, dtype=float), spec.scaled_prior_center, prior_weight, value, gradient, hessian
     )
+    return value, gradient, hessian
+
+
+@numba.njit(cache=True)
+def _prior_value(z, center, weight):
+    """weight ||z - z_p||^2 (Eq. 25, scaled variables)."""
+    total = 0.0
+    for i in range(z.shape[0]):
+        total += (z[i] - center[i]) * (z[i] - center[i])
+    return weight * total
+
+
+@numba.njit(cache=True)
+def _add_prior(z, center, weight, value, gradient, hessian):
+    """Adds weight times Eq. 25 to the gradient and Hessian in place; returns value plus it."""
+    for i in range(z.shape[0]):
+        gradient[i] += 2.0 * weight * (z[i] - center[i])
+        hessian[i, i] += 2.0 * weight
+    return value + _prior_value(z, center, weight)
+
+
+def _objective_terms(z, batch: PreparedBatch, spec: ModelSpec, prior_weight: float):
+    """The objective with the weighted prior (value, gradient, Hessian) and the data loss's
+    Hessian alone, at z (n,) float, for a non-empty batch (one compiled call for one source)."""
+    n = len(z)
+    gradient, hessian, data_hessian = np.empty(n), np.empty((n, n)), np.empty((n, n))
+    if batch.superposed:
+        data_value, data_gradient, data_hessian = _evaluate(z, batch, spec, spec.loss, True)
+        return (
+            *_with_prior(z, data_value, data_gradient, data_hessian, spec, prior_weight),
+            data_hessian,
+        )
+    value = _unit_objective(
+        z,
+        batch.basis,
+        batch.accelerations,
+        batch.drag,
+        spec.weights,
+        spec.added_mass_diagonal,
+        spec.density,
+        spec._unit_rows,
+        spec.frequency_hz,
+        spec.loss == "acceleration",
+        spec.scaled_prior_center,
+        prior_weight,
+        gradient,
+        hessian,
+        data_hessian,
+    )
+    return value, gradient, hessian, data_hessian
+
+
+@numba.njit(cache=True)
+def _unit_objective(
+    z,
+    basis,
+    accelerations,
+    drag,
+    weights,
+    added_mass,
+    fixed_density,
+    rows,
+    frequency_hz,
+    acceleration_loss,
+    center,
+    prior_weight,
+    gradient,
+    hessian,
+    data_hessian,
+):
+    """``_objective_terms`` of a one-source batch: the data loss (``_unit_loss``) plus the prior."""
+    value = _unit_loss(
+        z,
+        basis,
+        accelerations,
+        drag,
+        weights,
+        added_mass,
+        fixed_density,
+        rows,
+        frequency_hz,
+        acceleration_loss,
+        True,
+        gradient,
+        data_hessian,
+    )
+    hessian[:, :] = data_hessian
+    return _add_prior(z, center, prior_weight, value, gradient, hessian)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1309,9 +1415,10 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
     if options.use_prior:
         weight = spec.prior_weight if options.prior_weight is None else options.prior_weight
     z = to_scaled(params)
-    data_value, data_gradient, data_hessian = _evaluate(z, batch, spec, spec.loss, True)
-    value, gradient, hessian = _with_prior(z, data_value, data_gradient, data_hessian, spec, weight)
-    gradient_size = np.max(np.abs(gradient))
+    value, gradient, hessian, data_hessian = _objective_terms(z, batch, spec, weight)
+    # The n = 2 or 3 vectors in plain floats from here: numpy's per-call cost would dominate.
+    g, n = gradient.tolist(), len(z)
+    gradient_size = max(abs(v) for v in g)
     if not gradient_size > 0.0:
         return (
             params.copy(),
@@ -1320,37 +1427,43 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
         )
     # First trial: the minimiser of the Gauss-Newton model along -g (Cauchy step), capped so that
     # the gradient part moves no variable by more than initial_step.
-    curvature = gradient @ hessian @ gradient
+    h = hessian.tolist()
+    curvature = sum(sum(g[i] * h[i][j] for i in range(n)) * g[j] for j in range(n))
     step_length = options.initial_step / gradient_size
     if curvature > 0.0:
-        step_length = min(step_length, (gradient @ gradient) / curvature)
-    gradient_part = -step_length * gradient
+        step_length = min(step_length, sum(v * v for v in g) / curvature)
+    gradient_part = [-step_length * v for v in g]
     directions = []
     if options.method == "momentum":
-        heavy_ball = options.momentum * momentum + gradient_part
-        if gradient @ heavy_ball < 0.0:
+        heavy_ball = [
+            options.momentum * m + p for m, p in zip(momentum.tolist(), gradient_part, strict=True)
+        ]
+        if sum(a * b for a, b in zip(g, heavy_ball, strict=True)) < 0.0:
             directions.append((heavy_ball, True))
     directions.append((gradient_part, False))
     evaluations = 0
+    start, lower, upper = z.tolist(), spec.lower.tolist(), spec.upper.tolist()
     # Below this first-order decrease, rounding in L decides Armijo: the step is converged.
     negligible = _NEGLIGIBLE_RELATIVE_DECREASE * value
     for direction, with_momentum in directions:
         scale = 1.0
         for _ in range(int(options.max_backtracks) + 1):
-            trial = np.clip(z + scale * direction, spec.lower, spec.upper)
-            move = trial - z
-            slope = gradient @ move
+            trial = [
+                min(max(start[i] + scale * direction[i], lower[i]), upper[i]) for i in range(n)
+            ]
+            move = [trial[i] - start[i] for i in range(n)]
+            slope = sum(g[i] * move[i] for i in range(n))
             if -slope <= negligible:
                 break
             if slope < 0.0:
                 # With derivatives: the accepted trial's Hessian is the information there.
-                trial_data = _evaluate(trial, batch, spec, spec.loss, True)
-                trial_value = _with_prior(trial, *trial_data, spec, weight)[0]
+                trial_z = np.array(trial)
+                trial_value, _, _, trial_hessian = _objective_terms(trial_z, batch, spec, weight)
                 evaluations += 1
                 if trial_value <= value + options.armijo * slope:
-                    new_momentum = move if options.method == "momentum" else np.zeros(len(z))
+                    new_momentum = np.array(move) if options.method == "momentum" else np.zeros(n)
                     return (
-                        from_scaled(trial),
+                        from_scaled(trial_z),
                         new_momentum,
                         OnlineStepInfo(
                             batch.count,
@@ -1359,13 +1472,13 @@ def online_step(params, momentum, batch, spec: ModelSpec, options: OnlineOptions
                             scale,
                             evaluations,
                             with_momentum,
-                            trial_data[2],
+                            trial_hessian,
                         ),
                     )
             scale *= options.backtracking_factor
     return (
         params.copy(),
-        np.zeros(len(z)),
+        np.zeros(n),
         OnlineStepInfo(batch.count, value, value, 0.0, evaluations, False, data_hessian),
     )
 
@@ -1383,6 +1496,8 @@ ROW_DIPOLE = 15
 ROW_STATE_VALID = 16
 ROW_COMMAND_VALID = 17
 ROW_WIDTH = 18
+# Integer starts of the slices above, for the compiled kernels.
+ROW_POSITION_START, ROW_VELOCITY_START, ROW_COMMAND_START = 0, 3, 9
 
 
 def empty_sample_buffer(capacity: int, *, source_count: int = 0) -> np.ndarray:
@@ -1434,16 +1549,6 @@ def record_sample(
     """
     buffer = np.asarray(buffer, dtype=float)
     new = np.empty_like(buffer)
-    new[:-1] = buffer[1:]
-    row = new[-1]
-    row[:] = 0.0
-    position = np.asarray(position, dtype=float)
-    velocity = np.asarray(velocity, dtype=float)
-    state_ok = bool(np.isfinite(position).all() and np.isfinite(velocity).all())
-    row[ROW_POSITION] = position if state_ok else 0.0
-    row[ROW_VELOCITY] = velocity if state_ok else 0.0
-    row[ROW_STATE_VALID] = float(state_ok)
-
     command = np.empty(ROW_STATE_VALID - ROW_SOURCE_POSITION.start)  # source (3), axis (3), m
     command[0:3] = command_source_position
     command[3:6] = command_omega_hat
@@ -1457,27 +1562,71 @@ def record_sample(
                 f"command_phasors: {m.shape[0]} sources for a buffer of "
                 f"{(buffer.shape[1] - ROW_WIDTH) // 6}"
             )
-    command_ok = bool(
-        command_valid
-        and np.isfinite(command).all()
-        and np.isfinite(extra).all()
-        and np.isfinite(command_time)
-        and command_dipole >= 0.0
+    _record_into(
+        buffer,
+        new,
+        float(time),
+        float(previous_time),
+        np.asarray(position, dtype=float),
+        np.asarray(velocity, dtype=float),
+        command,
+        extra,
+        bool(command_valid),
+        float(command_time),
+        float(tolerance),
     )
-
-    def file_command(target):
-        target[ROW_SOURCE_POSITION.start : ROW_STATE_VALID] = command if command_ok else 0.0
-        target[ROW_WIDTH:] = extra if command_ok else 0.0
-        target[ROW_COMMAND_VALID] = float(command_ok)
-
-    has_previous = np.isfinite(previous_time)
-    if has_previous and command_time <= previous_time + tolerance:
-        file_command(new[-2])
-    elif command_time >= time - tolerance:
-        file_command(row)
-    elif has_previous:
-        new[-2, ROW_COMMAND_VALID] = 0.0
     return new
+
+
+@numba.njit(cache=True)
+def _record_into(
+    buffer,
+    new,
+    time,
+    previous_time,
+    position,
+    velocity,
+    command,
+    extra,
+    command_valid,
+    command_time,
+    tolerance,
+):
+    """``record_sample`` into ``new`` (the buffer's shape): command (7) = source (3), axis (3),
+    m; extra = the packed phasors (empty for one-source commands)."""
+    rows = buffer.shape[0]
+    for r in range(rows - 1):
+        new[r, :] = buffer[r + 1, :]
+    row = new[rows - 1]
+    row[:] = 0.0
+    state_ok = True
+    for a in range(3):
+        state_ok = state_ok and math.isfinite(position[a])
+    for a in range(6):
+        state_ok = state_ok and math.isfinite(velocity[a])
+    if state_ok:
+        row[ROW_POSITION_START : ROW_POSITION_START + 3] = position
+        row[ROW_VELOCITY_START : ROW_VELOCITY_START + 6] = velocity
+    row[ROW_STATE_VALID] = 1.0 if state_ok else 0.0
+    command_ok = command_valid and math.isfinite(command_time) and command[6] >= 0.0
+    for value in command:
+        command_ok = command_ok and math.isfinite(value)
+    for value in extra:
+        command_ok = command_ok and math.isfinite(value)
+    has_previous = math.isfinite(previous_time)
+    target = -1
+    if has_previous and command_time <= previous_time + tolerance:
+        target = rows - 2  # it acted during [t_{k-1}, t_k): the previous row's
+    elif command_time >= time - tolerance:
+        target = rows - 1  # it acts from t_k: the new row's
+    elif has_previous:
+        new[rows - 2, ROW_COMMAND_VALID] = 0.0  # it changed during [t_{k-1}, t_k): a mixed pair
+    if target >= 0:
+        for c in range(command.shape[0]):
+            new[target, ROW_COMMAND_START + c] = command[c] if command_ok else 0.0
+        for c in range(extra.shape[0]):
+            new[target, ROW_WIDTH + c] = extra[c] if command_ok else 0.0
+        new[target, ROW_COMMAND_VALID] = 1.0 if command_ok else 0.0
 
 
 class BufferBatch:
@@ -1498,14 +1647,8 @@ class BufferBatch:
 
     def prepare(self, buffer: np.ndarray, dt: float) -> PreparedBatch:
         """``buffer``: (capacity, ROW_WIDTH) from ``record_sample``; ``dt`` > 0 (not checked)."""
-        count = _prepare_rows(
-            buffer[:, ROW_POSITION],
-            buffer[:, ROW_VELOCITY],
-            buffer[:, ROW_SOURCE_POSITION],
-            buffer[:, ROW_OMEGA_HAT],
-            buffer[:, ROW_DIPOLE],
-            buffer[:, ROW_STATE_VALID],
-            buffer[:, ROW_COMMAND_VALID],
+        count = _prepare_buffer_rows(
+            buffer,
             self._finite,
             self._c4,
             dt,
@@ -1517,6 +1660,32 @@ class BufferBatch:
             self._drag,
         )
         return PreparedBatch(self._basis[:count], self._accelerations[:count], self._drag[:count])
+
+
+@numba.njit(cache=True)
+def _prepare_buffer_rows(
+    buffer, finite, c4, dt, drag_parameters, horizon, pairs, basis, accelerations, drag
+):
+    """``_prepare_rows`` of a buffer's columns (one dispatch from Python instead of seven views)."""
+    p, v, c = ROW_POSITION_START, ROW_VELOCITY_START, ROW_COMMAND_START
+    return _prepare_rows(
+        buffer[:, p : p + 3],
+        buffer[:, v : v + 6],
+        buffer[:, c : c + 3],
+        buffer[:, c + 3 : c + 6],
+        buffer[:, ROW_DIPOLE],
+        buffer[:, ROW_STATE_VALID],
+        buffer[:, ROW_COMMAND_VALID],
+        finite,
+        c4,
+        dt,
+        drag_parameters,
+        horizon,
+        pairs,
+        basis,
+        accelerations,
+        drag,
+    )
 
 
 def data_from_buffer(buffer, dt: float, phasor_sources=None) -> IdentificationData:
