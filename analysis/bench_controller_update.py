@@ -12,7 +12,9 @@ Replay (a speed-up must not change the commands): ``--record FILE`` runs each ca
 stores the controller's inputs (estimated state, desired state, object parameters, density, time)
 at every one of its updates, and the command and cost it wrote; ``--replay FILE --baseline TREE``
 feeds those inputs to the controller of this tree and of ``TREE`` (each in its own process with
-``PYTHONPATH`` = that tree) and reports the largest difference of their commands and costs.
+``PYTHONPATH`` = that tree), reports whether their commands and costs are identical (and the
+largest difference), and the mean time of one ``_update`` on those states in either tree; writes
+``bench_controller_replay.json``.
 """
 
 from __future__ import annotations
@@ -158,8 +160,7 @@ from diagrams.simulation import make_simulation
 from eddy_drake.config import load_scenario
 records, out, cases = np.load(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
 results = {}
-for key in records.files:
-    name, text = cases[key]
+for key, (name, text) in cases.items():
     controller = make_simulation(load_scenario(name, scenario_text=text or None)).stack.controller
     context = controller.CreateDefaultContext()
     discrete = context.get_discrete_state().Clone()
@@ -191,21 +192,25 @@ def replay(path: Path, baseline: Path, out: Path) -> dict:
     here = Path(__file__).resolve().parent.parent
     records = np.load(path)
     cases = {key: CASES[int(key.split("_")[1])][1:3] for key in records.files}
-    outputs = {}
-    for tree_name, tree in (("this", here), ("baseline", Path(baseline).resolve())):
-        target = out / f"replay_{tree_name}.npz"
-        env = dict(os.environ, PYTHONPATH=str(tree))
-        done = subprocess.run(
-            [sys.executable, "-c", _REPLAY, str(path), str(target), json.dumps(cases)],
-            env=env,
-            cwd=tree,
-            capture_output=True,
-            text=True,
-            check=False,
-        )
-        if done.returncode != 0:
-            raise RuntimeError(f"replay in {tree} failed:\n{done.stderr[-3000:]}")
-        outputs[tree_name] = np.load(target)
+    trees = {"this": here, "baseline": Path(baseline).resolve()}
+    outputs = {"this": {}, "baseline": {}}
+    for number, (key, case) in enumerate(cases.items()):
+        # One process per tree and case, the trees alternating (a change of load hits both).
+        for tree_name in ("this", "baseline") if number % 2 == 0 else ("baseline", "this"):
+            tree = trees[tree_name]
+            target = out / f"replay_{tree_name}.npz"
+            done = subprocess.run(
+                [sys.executable, "-c", _REPLAY, str(path), str(target), json.dumps({key: case})],
+                env=dict(os.environ, PYTHONPATH=str(tree)),
+                cwd=tree,
+                capture_output=True,
+                text=True,
+                check=False,
+            )
+            if done.returncode != 0:
+                raise RuntimeError(f"replay in {tree} failed:\n{done.stderr[-3000:]}")
+            with np.load(target) as replayed:
+                outputs[tree_name].update({name: replayed[name] for name in replayed.files})
     rows = []
     for key in records.files:
         index = int(key.split("_")[1])
@@ -224,6 +229,7 @@ def replay(path: Path, baseline: Path, out: Path) -> dict:
             "case": CASES[index][0],
             "updates": len(base),
             "valid_updates": int(valid.sum()),
+            "identical": bool(np.array_equal(this, base, equal_nan=True)),
             "same_source_and_validity": bool(np.array_equal(this[:, [0, 4]], base[:, [0, 4]])),
             # max |a - b| / max(|b|, 1) over m, psi, xi, time and the cost
             "worst_difference": worst(this[:, [1, 2, 3, 5, 6]], base[:, [1, 2, 3, 5, 6]]),
@@ -236,8 +242,8 @@ def replay(path: Path, baseline: Path, out: Path) -> dict:
         }
         rows.append(row)
         print(
-            f"{row['case']:48s} {row['updates']:5d} updates, same source/validity: "
-            f"{row['same_source_and_validity']}, worst difference {row['worst_difference']:.2e} "
+            f"{row['case']:48s} {row['updates']:5d} updates, identical: {row['identical']}, "
+            f"worst difference {row['worst_difference']:.2e} "
             f"(baseline vs the recorded run {row['baseline_vs_recorded']:.2e}); "
             f"{row['us_per_update_baseline']:.0f} -> {row['us_per_update_this']:.0f} us per update"
         )
@@ -263,7 +269,9 @@ def main(argv=None) -> dict:
         if args.baseline is None:
             parser.error("--replay needs --baseline")
         result = replay(args.replay, args.baseline, args.out)
-        atomic_write_text(args.out / "controller_replay.json", json.dumps(result, indent=2) + "\n")
+        atomic_write_text(
+            args.out / "bench_controller_replay.json", json.dumps(result, indent=2) + "\n"
+        )
         return result
     calls, repeats = (100, 3) if args.quick else (400, 7)
     rows = []
