@@ -1017,6 +1017,29 @@ def _information_into(z, hessian, matrix, relative, eigenvalues, relative_std):
         relative_std[:] = math.inf
 
 
+def information_summary_into(params, hessian, out) -> None:
+    """``information_from_hessian(to_scaled(params), hessian)`` summarised into out[: 3 + n]: the
+    smallest and largest eigenvalue of ``relative``, its ``condition`` and ``relative_std`` (the
+    estimator's ``information`` port, every period, without the intermediate arrays)."""
+    _information_summary(np.asarray(params, dtype=float), _SCALES, hessian, out)
+
+
+@numba.njit(cache=True)
+def _information_summary(params, scales, hessian, out):
+    n = params.shape[0]
+    z = np.empty(n)
+    for i in range(n):
+        z[i] = params[i] * scales[i]  # to_scaled
+    matrix, relative = np.empty((n, n)), np.empty((n, n))
+    eigenvalues, relative_std = np.empty(n), np.empty(n)
+    _information_into(z, hessian, matrix, relative, eigenvalues, relative_std)
+    smallest = eigenvalues[0]
+    out[0], out[1] = smallest, eigenvalues[n - 1]
+    out[2] = eigenvalues[n - 1] / smallest if smallest > 0.0 else math.inf  # Information.condition
+    for i in range(n):
+        out[3 + i] = relative_std[i]
+
+
 def information(params, data, spec: ModelSpec) -> Information:
     """The Gauss-Newton information of ``spec``'s loss (Eq. 20 or 21) over the usable pairs of
     ``data`` (IdentificationData or PreparedBatch) at ``params``, without the prior (§6).

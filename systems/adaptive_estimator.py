@@ -163,6 +163,7 @@ class AdaptiveEstimator(LeafSystem):
         self._buffer_batch = (
             None if self._superposed else identification.BufferBatch(self._rows, self._spec)
         )
+        self._information_vector = np.full(INFORMATION_SIZE, np.nan)
         self._information_index = self.DeclareDiscreteState(
             BasicVector(np.full(INFORMATION_SIZE, np.nan))
         )
@@ -222,7 +223,7 @@ class AdaptiveEstimator(LeafSystem):
     def _update(self, context, discrete_state):
         time = context.get_time()
         state = self._state.Eval(context)
-        command = self._command.Eval(context)
+        command = self._command.Eval(context).tolist()  # plain floats: cheaper scalar tests
         parameters = context.get_discrete_state(self._parameters_index).get_value()
         optimizer = context.get_discrete_state(self._optimizer_index).get_value().copy()
         buffer = context.get_discrete_state(self._buffer_index).get_value()
@@ -270,12 +271,9 @@ class AdaptiveEstimator(LeafSystem):
         if info.pairs:
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
-            excitation = identification.information_from_hessian(
-                identification.to_scaled(new_parameters), info.data_hessian
-            )
-            discrete_state.get_mutable_vector(self._information_index).SetFromVector(
-                information_vector(excitation)
-            )
+            information = self._information_vector  # NaN after the n relative errors
+            identification.information_summary_into(new_parameters, info.data_hessian, information)
+            discrete_state.get_mutable_vector(self._information_index).SetFromVector(information)
         discrete_state.get_mutable_vector(self._parameters_index).SetFromVector(new_parameters)
         discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
         discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))

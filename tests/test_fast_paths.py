@@ -598,3 +598,39 @@ def test_pd_acceleration_matches_the_pd_law_with_scipy_rotations():
         detumble = pd_acceleration(state, desired, gains, False, "detumble")
         np.testing.assert_allclose(detumble[0:3], expected[0:3], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(detumble[3:6], -gains.orientation_damping * state[10:13])
+
+
+def test_information_summary_matches_the_information_of_the_hessian():
+    """identification.information_summary_into (the estimator's port, one compiled call) against
+    information_from_hessian's Information (and the estimator's general information_vector), for
+    2 and 3 parameters, well and badly conditioned and singular Hessians."""
+    from eddy_drake import identification as idn
+    from systems.adaptive_estimator import INFORMATION_SIZE, information_vector
+
+    rng = np.random.default_rng(15)
+    for n in (2, 3):
+        for case in range(60):
+            jacobian = rng.normal(size=(20, n)) * np.array([1e2, 1e-1, 1e1])[:n]
+            if case % 5 == 4:
+                jacobian[:, -1] = jacobian[:, 0] * 3.0  # singular
+            elif case % 5 == 3:
+                jacobian[:, 1] = jacobian[:, 0] + 1e-4 * jacobian[:, 1]  # ill-conditioned
+            hessian = 2.0 * jacobian.T @ jacobian
+            params = np.array([0.02, 3e7, 7000.0])[:n] * rng.uniform(0.5, 2.0, n)
+            info = idn.information_from_hessian(idn.to_scaled(params), hessian)
+            # Independent of the compiled path: numpy's own eigvalsh of the relative information.
+            relative = (
+                0.5 * hessian * np.multiply.outer(idn.to_scaled(params), idn.to_scaled(params))
+            )
+            np.testing.assert_allclose(
+                info.eigenvalues,
+                np.linalg.eigvalsh(relative),
+                rtol=1e-9,
+                atol=1e-12 * np.abs(relative).max(),
+            )
+            out = np.full(INFORMATION_SIZE, np.nan)
+            idn.information_summary_into(params, hessian, out)
+            np.testing.assert_array_equal(out, information_vector(info))
+            if info.smallest > 1e-6 * info.eigenvalues[-1]:
+                std = np.sqrt(np.diag(np.linalg.inv(relative)))
+                np.testing.assert_allclose(out[3 : 3 + n], std, rtol=1e-8)
