@@ -1532,6 +1532,9 @@ def empty_sample_buffer(capacity: int, *, source_count: int = 0) -> np.ndarray:
     return np.zeros((int(capacity), ROW_WIDTH + 6 * int(source_count)))
 
 
+_NO_PHASORS = np.zeros(0)
+
+
 def record_sample(
     buffer,
     *,
@@ -1572,11 +1575,7 @@ def record_sample(
     """
     buffer = np.asarray(buffer, dtype=float)
     new = np.empty_like(buffer)
-    command = np.empty(ROW_STATE_VALID - ROW_SOURCE_POSITION.start)  # source (3), axis (3), m
-    command[0:3] = command_source_position
-    command[3:6] = command_omega_hat
-    command[6] = command_dipole
-    extra = np.zeros(buffer.shape[1] - ROW_WIDTH)
+    extra = _NO_PHASORS
     if command_phasors is not None:
         m = np.asarray(command_phasors, dtype=complex).reshape(-1, 3)
         extra = np.concatenate((m.real, m.imag), axis=1).reshape(-1)
@@ -1592,7 +1591,9 @@ def record_sample(
         float(previous_time),
         np.asarray(position, dtype=float),
         np.asarray(velocity, dtype=float),
-        command,
+        np.asarray(command_source_position, dtype=float),
+        np.asarray(command_omega_hat, dtype=float),
+        float(command_dipole),
         extra,
         bool(command_valid),
         float(command_time),
@@ -1609,14 +1610,16 @@ def _record_into(
     previous_time,
     position,
     velocity,
-    command,
+    source,
+    axis,
+    dipole,
     extra,
     command_valid,
     command_time,
     tolerance,
 ):
-    """``record_sample`` into ``new`` (the buffer's shape): command (7) = source (3), axis (3),
-    m; extra = the packed phasors (empty for one-source commands)."""
+    """``record_sample`` into ``new`` (the buffer's shape); extra = the packed phasors (empty for
+    one-source commands)."""
     rows = buffer.shape[0]
     for r in range(rows - 1):
         new[r, :] = buffer[r + 1, :]
@@ -1631,7 +1634,9 @@ def _record_into(
         row[ROW_POSITION_START : ROW_POSITION_START + 3] = position
         row[ROW_VELOCITY_START : ROW_VELOCITY_START + 6] = velocity
     row[ROW_STATE_VALID] = 1.0 if state_ok else 0.0
-    command_ok = command_valid and math.isfinite(command_time) and command[6] >= 0.0
+    command = np.empty(7)  # the row's source (3), axis (3), m
+    command[0:3], command[3:6], command[6] = source, axis, dipole
+    command_ok = command_valid and math.isfinite(command_time) and dipole >= 0.0
     for value in command:
         command_ok = command_ok and math.isfinite(value)
     for value in extra:
