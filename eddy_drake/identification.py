@@ -1549,6 +1549,7 @@ def record_sample(
     command_time: float,
     tolerance: float,
     command_phasors=None,
+    out=None,
 ) -> np.ndarray:
     """Appends the sample at ``time`` and files the command where it acted; returns the new buffer.
 
@@ -1570,11 +1571,14 @@ def record_sample(
     The new row's command stays invalid until known.  A state with NaN or a command with NaN or
     ``command_valid`` False is marked invalid (its pairs are skipped).
 
+    ``out``: an array of the buffer's shape (not the buffer itself) to write the new buffer into
+    (returned); None allocates it.
+
     Preconditions (not checked, hot path): ``buffer`` from ``empty_sample_buffer``;
     ``previous_time`` the time of the newest row (NaN if the buffer is empty).
     """
     buffer = np.asarray(buffer, dtype=float)
-    new = np.empty_like(buffer)
+    new = np.empty_like(buffer) if out is None else out
     extra = _NO_PHASORS
     if command_phasors is not None:
         m = np.asarray(command_phasors, dtype=complex).reshape(-1, 3)

@@ -225,7 +225,7 @@ class AdaptiveEstimator(LeafSystem):
         state = self._state.Eval(context)
         command = self._command.Eval(context).tolist()  # plain floats: cheaper scalar tests
         parameters = context.get_discrete_state(self._parameters_index).get_value()
-        optimizer = context.get_discrete_state(self._optimizer_index).get_value().copy()
+        optimizer = context.get_discrete_state(self._optimizer_index).get_value().tolist()
         buffer = context.get_discrete_state(self._buffer_index).get_value()
         source_position, axis, dipole, command_ok = self._command_geometry(command)
         command_time = command[COMMAND_TIME]
@@ -237,10 +237,14 @@ class AdaptiveEstimator(LeafSystem):
             command_ok = bool(phasor_command[layouts.phasor_command_valid(count)] > 0.5)
             command_time = phasor_command[layouts.phasor_command_time(count)]
             source_position, axis, dipole = np.zeros(3), np.zeros(3), 0.0
-        buffer = identification.record_sample(
+        # The new buffer straight into the update's output (Drake's copy of the state).
+        new_buffer = discrete_state.get_mutable_value(self._buffer_index).reshape(
+            self._rows, self._row_width
+        )
+        identification.record_sample(
             buffer.reshape(self._rows, self._row_width),
             time=time,
-            previous_time=optimizer[LAST_SAMPLE_TIME] if optimizer[SAMPLE_COUNT] > 0 else np.nan,
+            previous_time=optimizer[LAST_SAMPLE_TIME] if optimizer[SAMPLE_COUNT] > 0 else math.nan,
             position=state[POSITION],
             velocity=state[VELOCITY],
             command_source_position=source_position,
@@ -250,24 +254,24 @@ class AdaptiveEstimator(LeafSystem):
             command_time=command_time,
             tolerance=self._tolerance,
             command_phasors=phasors,
+            out=new_buffer,
         )
-        optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1, self._rows)
+        optimizer[SAMPLE_COUNT] = min(optimizer[SAMPLE_COUNT] + 1.0, float(self._rows))
         optimizer[LAST_SAMPLE_TIME] = time
         if time < self._start_time:
             # Warm-up: collect samples but take no step until the tracker's window has filled.
             discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
-            discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
             return
         if self._buffer_batch is not None:
-            prepared = self._buffer_batch.prepare(buffer, self._period)
+            prepared = self._buffer_batch.prepare(new_buffer, self._period)
         else:
-            batch = identification.data_from_buffer(buffer, self._period, self._sources)
+            batch = identification.data_from_buffer(new_buffer, self._period, self._sources)
             prepared = identification.prepare_batch(batch, self._spec)
         momentum_slice = slice(MOMENTUM.start, MOMENTUM.start + self._count)
         new_parameters, momentum, info = identification.online_step(
             parameters, optimizer[momentum_slice], prepared, self._spec, self._options
         )
-        optimizer[momentum_slice] = momentum
+        optimizer[momentum_slice] = momentum.tolist()
         if info.pairs:
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
@@ -276,4 +280,3 @@ class AdaptiveEstimator(LeafSystem):
             discrete_state.get_mutable_vector(self._information_index).SetFromVector(information)
         discrete_state.get_mutable_vector(self._parameters_index).SetFromVector(new_parameters)
         discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)
-        discrete_state.get_mutable_vector(self._buffer_index).SetFromVector(buffer.reshape(-1))
