@@ -17,7 +17,7 @@ Two measurements of ``AdaptiveEstimator._update`` in the adaptive tank trial
 
     python -m analysis.bench_estimator [--baseline OTHER_TREE] [--steps 1200] [--quick] [--out DIR]
 
-Writes ``bench_estimator.json`` (and the recorded inputs ``bench_estimator_replay.npz``) to OUT.
+Writes ``bench_estimator.json`` to OUT (the recorded steps live in a temporary directory).
 The worker half of this file imports only APIs both trees have (``load_scenario``,
 ``make_simulation``, the estimator's ``_update`` and its ports), so any earlier commit can be the
 baseline.
@@ -29,6 +29,7 @@ import argparse
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -180,14 +181,15 @@ def main(argv=None) -> None:
         args.steps, args.calls = 200, 100
     out = DEFAULT_OUT if args.out is None else args.out
     out.mkdir(parents=True, exist_ok=True)
-    inputs = out / "bench_estimator_replay.npz"
-    record(args.steps, inputs)
     here = str(Path(__file__).resolve().parents[1])
     trees = {"this": here} if args.baseline is None else {"baseline": args.baseline, "this": here}
-    results = {
-        label: _run_tree(tree, inputs, out / f"bench_estimator_{label}.npz", args)
-        for label, tree in trees.items()
-    }
+    with tempfile.TemporaryDirectory() as work:  # the recorded steps: MBs, not kept
+        inputs = Path(work) / "replay_inputs.npz"
+        record(args.steps, inputs)
+        results = {
+            label: _run_tree(tree, inputs, Path(work) / f"replay_{label}.npz", args)
+            for label, tree in trees.items()
+        }
     report = {
         "scenario": SCENARIO,
         "override": OVERRIDE,
@@ -196,6 +198,7 @@ def main(argv=None) -> None:
         "timing_best_us": {k: float(v["timing_best_us"]) for k, v in results.items()},
         "timing_rounds_us": {k: v["timing_rounds_us"].tolist() for k, v in results.items()},
         "replay_us_per_step": {k: float(v["replay_us_per_step"]) for k, v in results.items()},
+        "load_average": os.getloadavg()[0],
     }
     print(f"{'tree':10s} {'_update, live (us)':>20s} {'replay (us/step)':>18s}")
     for label in results:
