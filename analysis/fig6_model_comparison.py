@@ -41,7 +41,6 @@ Usage: ``python -m analysis.fig6_model_comparison [--quick] [--trials N] [--worl
 from __future__ import annotations
 
 import argparse
-import gc
 import json
 from pathlib import Path
 
@@ -161,8 +160,8 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     logs = collect_logs(run)
     result = trial_metrics(logs["time"], logs["true_state"], hold_s)
     result["timing"] = {"wall_s": run.wall_time_s}
-    del run, logs
-    gc.collect()
+    # No gc.collect() here: it freed nothing (the same RSS after 20 trials with and without) and a
+    # full collection of a worker's heap cost ~70 ms, 5 % of a trial (notes/sweeps.md).
     return result
 
 
