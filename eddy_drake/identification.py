@@ -1017,6 +1017,29 @@ def _information_into(z, hessian, matrix, relative, eigenvalues, relative_std):
         relative_std[:] = math.inf
 
 
+def information_summary_into(params, hessian, out) -> None:
+    """``information_from_hessian(to_scaled(params), hessian)`` summarised into out[: 3 + n]: the
+    smallest and largest eigenvalue of ``relative``, its ``condition`` and ``relative_std`` (the
+    estimator's ``information`` port, every period, without the intermediate arrays)."""
+    _information_summary(np.asarray(params, dtype=float), _SCALES, hessian, out)
+
+
+@numba.njit(cache=True)
+def _information_summary(params, scales, hessian, out):
+    n = params.shape[0]
+    z = np.empty(n)
+    for i in range(n):
+        z[i] = params[i] * scales[i]  # to_scaled
+    matrix, relative = np.empty((n, n)), np.empty((n, n))
+    eigenvalues, relative_std = np.empty(n), np.empty(n)
+    _information_into(z, hessian, matrix, relative, eigenvalues, relative_std)
+    smallest = eigenvalues[0]
+    out[0], out[1] = smallest, eigenvalues[n - 1]
+    out[2] = eigenvalues[n - 1] / smallest if smallest > 0.0 else math.inf  # Information.condition
+    for i in range(n):
+        out[3 + i] = relative_std[i]
+
+
 def information(params, data, spec: ModelSpec) -> Information:
     """The Gauss-Newton information of ``spec``'s loss (Eq. 20 or 21) over the usable pairs of
     ``data`` (IdentificationData or PreparedBatch) at ``params``, without the prior (§6).
@@ -1509,6 +1532,9 @@ def empty_sample_buffer(capacity: int, *, source_count: int = 0) -> np.ndarray:
     return np.zeros((int(capacity), ROW_WIDTH + 6 * int(source_count)))
 
 
+_NO_PHASORS = np.zeros(0)
+
+
 def record_sample(
     buffer,
     *,
@@ -1523,6 +1549,7 @@ def record_sample(
     command_time: float,
     tolerance: float,
     command_phasors=None,
+    out=None,
 ) -> np.ndarray:
     """Appends the sample at ``time`` and files the command where it acted; returns the new buffer.
 
@@ -1544,16 +1571,15 @@ def record_sample(
     The new row's command stays invalid until known.  A state with NaN or a command with NaN or
     ``command_valid`` False is marked invalid (its pairs are skipped).
 
+    ``out``: an array of the buffer's shape (not the buffer itself) to write the new buffer into
+    (returned); None allocates it.
+
     Preconditions (not checked, hot path): ``buffer`` from ``empty_sample_buffer``;
     ``previous_time`` the time of the newest row (NaN if the buffer is empty).
     """
     buffer = np.asarray(buffer, dtype=float)
-    new = np.empty_like(buffer)
-    command = np.empty(ROW_STATE_VALID - ROW_SOURCE_POSITION.start)  # source (3), axis (3), m
-    command[0:3] = command_source_position
-    command[3:6] = command_omega_hat
-    command[6] = command_dipole
-    extra = np.zeros(buffer.shape[1] - ROW_WIDTH)
+    new = np.empty_like(buffer) if out is None else out
+    extra = _NO_PHASORS
     if command_phasors is not None:
         m = np.asarray(command_phasors, dtype=complex).reshape(-1, 3)
         extra = np.concatenate((m.real, m.imag), axis=1).reshape(-1)
@@ -1569,7 +1595,9 @@ def record_sample(
         float(previous_time),
         np.asarray(position, dtype=float),
         np.asarray(velocity, dtype=float),
-        command,
+        np.asarray(command_source_position, dtype=float),
+        np.asarray(command_omega_hat, dtype=float),
+        float(command_dipole),
         extra,
         bool(command_valid),
         float(command_time),
@@ -1586,14 +1614,16 @@ def _record_into(
     previous_time,
     position,
     velocity,
-    command,
+    source,
+    axis,
+    dipole,
     extra,
     command_valid,
     command_time,
     tolerance,
 ):
-    """``record_sample`` into ``new`` (the buffer's shape): command (7) = source (3), axis (3),
-    m; extra = the packed phasors (empty for one-source commands)."""
+    """``record_sample`` into ``new`` (the buffer's shape); extra = the packed phasors (empty for
+    one-source commands)."""
     rows = buffer.shape[0]
     for r in range(rows - 1):
         new[r, :] = buffer[r + 1, :]
@@ -1608,7 +1638,9 @@ def _record_into(
         row[ROW_POSITION_START : ROW_POSITION_START + 3] = position
         row[ROW_VELOCITY_START : ROW_VELOCITY_START + 6] = velocity
     row[ROW_STATE_VALID] = 1.0 if state_ok else 0.0
-    command_ok = command_valid and math.isfinite(command_time) and command[6] >= 0.0
+    command = np.empty(7)  # the row's source (3), axis (3), m
+    command[0:3], command[3:6], command[6] = source, axis, dipole
+    command_ok = command_valid and math.isfinite(command_time) and dipole >= 0.0
     for value in command:
         command_ok = command_ok and math.isfinite(value)
     for value in extra:
