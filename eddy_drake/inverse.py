@@ -9,8 +9,10 @@ m in [0, m_max] and a rotation axis (psi, xi) of Eq. 8 that minimise
 where Q = diag(weights).  One entry point: ``solve(model, object_position, desired, radius,
 conductivity, mass_matrix=None)``, where the ``InverseModel`` holds what stays fixed between control
 steps (sources, Table 1 set, Q, m_max, frequency, policy, the discrete restriction, planar or
-6-DOF) and the arguments what the state and the estimator supply every step.  ``prepare`` returns
-the scaled problem for general-purpose solvers (the benchmark's scipy and Drake peers).
+6-DOF) and the arguments what the state and the estimator supply every step.  ``solve_command``
+is the controller's form of the same solve (the command alone, for inputs it has checked; its
+per-call set-up compiled in ``inverse_setup``).  ``prepare`` returns the scaled problem for
+general-purpose solvers (the benchmark's scipy and Drake peers).
 
 The paper solves this with two Newton starts per source; those miss the global optimum in ~5% of
 states (PERF_NOTES.md).  This module uses the structure of the model instead.
