@@ -32,6 +32,12 @@ a parameter-free (6, 5) matrix G_k (the Eqs. 2-16 basis scaled by m^2 d^-c4) bui
 A loss evaluation costs one Eq. 1 call on five numbers plus a (P, 6, 5) product, whatever the batch.
 E and dE/dlambda come from the model's own log-space Eq. 1, so the identification cannot drift from
 the simulator's wrench model (the tests check both against ``parameter_jacobian_unchecked``).
+The estimator's step runs in compiled kernels that the general functions share: ``BufferBatch``
+(the batch straight from the sample buffer, the kernels of ``prepare_batch``), one call per
+objective evaluation (``_unit_objective``: Eq. 1 at unit distance, Eq. 19, the loss sums, Eq. 25),
+``record_sample`` and ``information_summary_into``; Eq. 1 and Eq. 19 of one sphere are compiled
+copies of ``wrench_model``'s and ``objects``' formulas, checked against them in
+tests/test_fast_paths.py.
 
 Superposed commands (§6, issue 12): with every source's dipole phasor at once the model is the
 dipole-order one (``superposition.DipoleOrderModel``, the model the superposition controller inverts),
