@@ -490,6 +490,7 @@ def main(argv=None) -> Path:
         "world": args.world,
         **world_settings(jobs[0]),
         "sensing": "10 um, 0.1 mrad, no dropouts, 10 Hz",
+        "tracker_window_s": TRACKER_WINDOW_S,
         "settling_fraction": metrics.SETTLING_FRACTION,
         "settled_hold_s": hold,
         "torque_weight": TORQUE_WEIGHT,

@@ -93,11 +93,11 @@ def _fig6_world(data: dict) -> str:
     return f"{truth} world, controller on {controller}"
 
 
-def _fig6(results_dir: Path) -> list[dict]:
-    found = _fig6_file(results_dir)
-    if found is None:
-        return []
-    name, data = found
+#: The exact-world 1000-pose run with the tracker's 20 s window (before Fig. 6 used 5 s).
+FIG6_WINDOW20 = "fig6_1000_exact_window20.json"
+
+
+def _fig6_parts(data: dict) -> list[str]:
     parts = []
     for key, label in (("2_sources", "2 sources"), ("4_sources", "4 sources")):
         s = data["summary"].get(key)
@@ -109,11 +109,26 @@ def _fig6(results_dir: Path) -> list[dict]:
             f"(continuous shorter for {_pct(paired['orientation_path_length']['share_continuous_shorter'])}"
             f" of poses), position p = {_p(mw['position_path_length']['p_value'])}"
         )
+    return parts
+
+
+def _fig6(results_dir: Path) -> list[dict]:
+    found = _fig6_file(results_dir)
+    if found is None:
+        return []
+    name, data = found
     ours = (
         f"{_fig6_poses(data)} poses ({'partial run' if _fig6_unfinished(data) else 'full run'}), "
-        f"{_fig6_world(data)}; " + "; ".join(parts)
+        f"{_fig6_world(data)}; " + "; ".join(_fig6_parts(data))
     )
     sources = [_src(name)]
+    earlier = _load(results_dir, FIG6_WINDOW20)
+    if earlier is not None and name != FIG6_WINDOW20:
+        ours += (
+            f"; the same {_fig6_poses(earlier)} poses with the tracker's earlier 20 s window "
+            "(code of 20e77eb): " + "; ".join(_fig6_parts(earlier))
+        )
+        sources.append(_src(FIG6_WINDOW20))
     reference = _load(results_dir, "fig6_model_comparison.json")
     if name != "fig6_model_comparison.json" and reference is not None:
         s4 = reference["summary"].get("4_sources")
@@ -150,7 +165,10 @@ def _fig6(results_dir: Path) -> list[dict]:
             "why": "orientation agrees in every world and controller set tried; position does not "
             "differ when the controller's model matches the world (our Pham baseline is the same "
             "model restricted to three angles: the same force authority) and leans to the "
-            "continuous model only under the mismatched experiment set",
+            "continuous model only under the mismatched experiment set, at α = 0.05 with 4 sources "
+            "but not 2 in the 5 s-window run. The tracker's window (a choice) moves position's "
+            "p-values across α and decides how many trials settle: the 20 s window, too long for "
+            "the 10 µm sensor, left ~10x more trials unsettled",
             "sources": sources,
         }
     ]
