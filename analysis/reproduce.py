@@ -34,7 +34,7 @@ SCRIPTS = (
     ("exact_sphere_comparison", False, []),
     ("exact_validation", False, []),
     ("frame_loop_study", False, []),
-    ("tracker_window_study", False, []),
+    ("tracker_window_study", True, []),
     ("fig6_model_comparison", True, []),
     ("fig7_loss_landscape", True, []),
     ("fig8_sysid_robustness", True, []),

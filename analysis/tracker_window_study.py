@@ -12,7 +12,10 @@ with the truth at the fit times.  Cases: one Fig. 6 trial (4 sources, continuous
 ``bench_simulation``), the default tank trial, and synthetic circles (noisy samples of a known
 planar or 6-DOF motion, 8 seeds) that show where a warm start differs from a cold one.
 
-    python -m analysis.tracker_window_study [--quick] [--out DIR]
+    python -m analysis.tracker_window_study [--quick] [--out DIR] [--workers N] [--executor E]
+
+Its two recorded trials run through the sweep runner (``OUT/sweeps/tracker_window_study/``; a rerun
+reuses them); the circles run in this process.
 
 Writes tracker_window_study.{json,png}.
 """
@@ -27,28 +30,26 @@ from pathlib import Path
 import numpy as np
 
 from analysis.compact_json import compact
+from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from eddy_drake import layouts, tracking
 from eddy_drake.atomic_io import atomic_write_json
 from eddy_drake.rotations import quaternion_from_yaw
 
-DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "tracker_window_study"
 WINDOWS_S = (3.0, 5.0, 10.0, 20.0)
 #: The first fits are skipped: the recorded window (20 s) is filling.
 SKIP_S = 20.0
 
 
-def record_trial(name: str, text: str | None, duration_s: float) -> dict:
-    """Runs one closed-loop trial and returns, at every tracker fit, the window the tracker saw,
-    the fit time and the true state then (arrays), with the tracker's settings."""
+def record_trial(scenario) -> dict:
+    """Runs one closed-loop trial of ``scenario`` and returns, at every tracker fit, the window the
+    tracker saw, the fit time and the true state then (arrays), with the tracker's settings."""
     from pydrake.common import RandomGenerator
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
     from diagrams.simulation import make_simulation, set_initial_conditions
-    from eddy_drake.config import load_scenario
     from systems.pose_tracker import PoseTracker
 
-    scenario = load_scenario(name, scenario_text=text)
     windows, times, truths = [], [], []
     root = {}
     original = PoseTracker._update
@@ -74,13 +75,28 @@ def record_trial(name: str, text: str | None, duration_s: float) -> dict:
     sim.diagram.SetRandomContext(root["context"], RandomGenerator(scenario.simulation.seed))
     set_initial_conditions(sim, root["context"], scenario)
     simulator.Initialize()
-    simulator.AdvanceTo(duration_s)
+    simulator.AdvanceTo(scenario.simulation.duration_s)
     settings = sim.diagram.GetSubsystemByName("pose_tracker").settings
     return {
         "windows": np.array(windows),
         "times": np.array(times),
         "truth": np.array(truths),
         "settings": settings,
+    }
+
+
+def trial(scenario) -> dict:
+    """One recorded trial replayed through every window, cold and warm (the sweep runner's trial
+    function: the windows stay in the worker; only the table comes back)."""
+    recorded = record_trial(scenario)
+    return {
+        "scenario": scenario.name,
+        "duration_s": scenario.simulation.duration_s,
+        "fits": int(len(recorded["times"])),
+        "recorded_window_s": recorded["settings"].window_duration,
+        "replays": [
+            replay(recorded, window, warm) for window in WINDOWS_S for warm in (False, True)
+        ],
     }
 
 
@@ -207,38 +223,43 @@ def plot(result: dict, path: Path) -> None:
 
 def main(argv=None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="shorter trials, 2 seeds")
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    add_arguments(parser, "200 s trials, 2 seeds")
     args = parser.parse_args(argv)
     from analysis import fig6_model_comparison as fig6
 
-    fig6_text = fig6.scenario_text(
-        4, "continuous", [0.02, -0.015, 0.01], [0.3, -0.2, 0.4], 600.0
-    ).replace(f"tracker_window_s: {fig6.TRACKER_WINDOW_S}", "tracker_window_s: 20.0")
-    trials = {
-        "§5.2 trial (Fig. 6; 10 um, 0.1 mrad)": ("regulate_6dof_4_sources", fig6_text, 600.0),
-        "default tank trial (0.5 mm, 5 mrad)": ("square_copper_tank", None, 1200.0),
-    }
+    trials = []
+    for label, name, full_s in (
+        ("§5.2 trial (Fig. 6; 10 um, 0.1 mrad)", "regulate_6dof_4_sources", 600.0),
+        ("default tank trial (0.5 mm, 5 mrad)", "square_copper_tank", 1200.0),
+    ):
+        duration = 200.0 if args.quick else full_s
+        if name == "regulate_6dof_4_sources":  # recorded with the 20 s window it had before
+            text = fig6.scenario_text(
+                4, "continuous", [0.02, -0.015, 0.01], [0.3, -0.2, 0.4], duration
+            ).replace(f"tracker_window_s: {fig6.TRACKER_WINDOW_S}", "tracker_window_s: 20.0")
+        else:
+            text = f"simulation: {{duration_s: {duration}}}"
+        trials.append(
+            Trial(
+                name,
+                text,
+                seed=0,
+                function=trial_function(__name__, "trial"),
+                labels={"case": label},
+            )
+        )
     result = {"windows_s": list(WINDOWS_S), "skip_s": SKIP_S, "trials": {}, "circles": []}
-    for label, (name, text, duration) in trials.items():
-        duration = 200.0 if args.quick else duration
-        recorded = record_trial(name, text, duration)
-        replays = [replay(recorded, window, warm) for window in WINDOWS_S for warm in (False, True)]
-        result["trials"][label] = {
-            "scenario": name,
-            "duration_s": duration,
-            "fits": int(len(recorded["times"])),
-            "recorded_window_s": recorded["settings"].window_duration,
-            "replays": replays,
-        }
-        print(f"\n{label}: {len(recorded['times'])} fits")
+    for row in run_trials(NAME, trials, args):
+        label = row.pop("case")
+        result["trials"][label] = row
+        print(f"\n{label}: {row['fits']} fits")
         print("window s | start | fit us | position RMS um | velocity RMS um/s | omega RMS mrad/s")
-        for row in replays:
+        for replayed in row["replays"]:
             print(
-                f"{row['window_s']:8.0f} | {'warm' if row['warm_start'] else 'cold':5s} | "
-                f"{row['fit_us']:6.0f} | {1e6 * row['position_rms_m']:15.1f} | "
-                f"{1e6 * row['velocity_rms_m_s']:17.1f} | "
-                f"{1e3 * row['angular_velocity_rms_rad_s']:16.2f}"
+                f"{replayed['window_s']:8.0f} | {'warm' if replayed['warm_start'] else 'cold':5s} | "
+                f"{replayed['fit_us']:6.0f} | {1e6 * replayed['position_rms_m']:15.1f} | "
+                f"{1e6 * replayed['velocity_rms_m_s']:17.1f} | "
+                f"{1e3 * replayed['angular_velocity_rms_rad_s']:16.2f}"
             )
     seeds = 2 if args.quick else 8
     print("\nsynthetic circles, 20 s window: velocity RMS, cold vs warm start")
