@@ -36,8 +36,9 @@ def _source(name: str) -> str:
     return str(RESULTS / name)
 
 
-def _pct(fraction: float) -> str:
-    return f"{100 * fraction:.0f} %"
+def _pct(fraction: float | None) -> str:
+    # None: a setting the run did not include (a --quick run has fewer of them)
+    return "n/a" if fraction is None else f"{100 * fraction:.0f} %"
 
 
 def _mm(metres: float) -> str:
