@@ -26,7 +26,7 @@ Choices (the paper gives none of these):
   a comparison of control authority alone.  Either way the object is known: estimator off with the
   true r and sigma.  Near-perfect sensing (10 um, 0.1 mrad, no dropouts) so that the 1% band (~0.2 mm,
   ~1 deg) measures control, not noise, and the tracker's smoothing window sized for that noise:
-  5 s (``TRACKER_WINDOW_S``; runs before this session used the base scenario's 20 s).
+  5 s (``TRACKER_WINDOW_S``; the runs before it used the base scenario's 20 s: fig6_1000_exact_window20.json).
 * Q of Eq. 17: forces 1, torques 1000 = (1 / 0.0316 m)^2.  A pilot (one pose, 300 s) with the tank's
   default 100 left the orientation ringing at 1-3 deg (the 1% band is ~1 deg) and never settled;
   with m / I = 6250 (the sphere's radius of gyration) the position wandered by several mm; 1000
@@ -67,8 +67,8 @@ QUICK_TRIAL_S = 200.0
 #: trials use a third of their length.
 SETTLED_HOLD_S = 100.0
 #: (choice) The tracker's window for this near-perfect sensor (10 um, 1e-4 rad): 5 s, the most
-#: accurate of 3 / 5 / 10 / 20 s on a recorded trial and a seventh of the 20 s fit's cost (the
-#: base scenario's 20 s suits its 0.5 mm noise; analysis/tracker_window_study.py).
+#: accurate of the windows tried on a recorded trial and far cheaper than the base scenario's 20 s,
+#: which suits its 0.5 mm noise (analysis/tracker_window_study.py; numbers in notes/sweeps.md).
 TRACKER_WINDOW_S = 5.0
 #: Eq. 17's Q on torques relative to forces, (1 / 0.0316 m)^2 (see the module docstring).
 TORQUE_WEIGHT = 1000.0
@@ -160,8 +160,8 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     logs = collect_logs(run)
     result = trial_metrics(logs["time"], logs["true_state"], hold_s)
     result["timing"] = {"wall_s": run.wall_time_s}
-    # No gc.collect() here: it freed nothing (the same RSS after 20 trials with and without) and a
-    # full collection of a worker's heap cost ~70 ms, 5 % of a trial (notes/sweeps.md).
+    # No gc.collect() here: it freed nothing and a full collection of a worker's heap is a
+    # noticeable part of a trial (notes/sweeps.md).
     return result
 
 

@@ -3,7 +3,7 @@
 The tracker (``eddy_drake.tracking``, §5.1's smoothing splines) fits the last ``window`` seconds of
 samples at every control tick.  Its window trades noise against lag, and its cost grows with the
 samples and knots in it: the 6-DOF §5.2 trials (Fig. 6) sense at 10 um / 0.1 mrad but had inherited
-the base scenario's 20 s window, chosen for 0.5 mm; those fits were ~40 % of a trial's time.  This
+the base scenario's 20 s window, chosen for 0.5 mm; those fits were the largest part of a trial.  This
 study records the tracker's inputs over one closed-loop trial (the sample window and the true state
 at every fit; the loop runs with the scenario's own tracker), then replays the same windows through
 trackers of other windows, cold (FITPACK's knot search from none at every fit) and warm (each fit

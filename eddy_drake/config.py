@@ -576,9 +576,9 @@ class SensingConfig:
     stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
     tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
     # (choice) off: every spline fit searches its knots from none (FITPACK's iopt = 0).  On: each
-    # fit continues from the last fit's knots (iopt = 1), 1.5-3x cheaper per fit; as accurate in
-    # the slow motion of the shipped scenarios, up to ~1.6x the velocity error in fast motion
-    # (analysis/tracker_window_study.py, notes/sweeps.md)
+    # fit continues from the last fit's knots (iopt = 1): cheaper per fit and as accurate in the
+    # slow motion of the shipped scenarios, less accurate in fast motion (measured in
+    # analysis/tracker_window_study.py; numbers in notes/sweeps.md)
     tracker_warm_start: bool = False
 
     def check(self, where: str) -> None:

@@ -406,8 +406,7 @@ def test_a_warm_start_adds_knots_where_the_old_ones_do_not_fit():
     start = tau[[50, 150]]
     knots, coefficients = _continued_spline(tau, values, smoothing, *_usable_knots(tau, start))
     assert len(knots) - 8 > 2 and set(start) <= set(knots)
-    samples = np.array([np.interp(tau, tau, values[:, 0])])  # shape check only
-    assert coefficients.shape == (len(knots) - 4, values.shape[1]) and samples.size == tau.size
+    assert coefficients.shape == (len(knots) - 4, values.shape[1])
     fitted = np.column_stack(
         [splev(tau, (knots, np.r_[coefficients[:, j], np.zeros(4)], 3)) for j in range(6)]
     )
