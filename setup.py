@@ -1,9 +1,9 @@
 """Build hook (the metadata is in pyproject.toml): the inverse solver's kernel, ahead of time.
 
-``eddy_drake/inverse_kernels.py`` is compiled with numba.pycc into the extension module
-``eddy_drake._inverse_aot`` at install, so that the first solve of a new process loads machine
+``eddy_drake/control/inverse_kernels.py`` is compiled with numba.pycc into the extension module
+``eddy_drake.control._inverse_aot`` at install, so that the first solve of a new process loads machine
 code instead of waiting for numba's JIT (and does not even import numba).  The module records the
-digest of the source it was built from; ``eddy_drake.inverse`` uses it only when that matches, and
+digest of the source it was built from; ``eddy_drake.control.inverse`` uses it only when that matches, and
 otherwise, or when this build is skipped or fails (no C compiler, numba without pycc), compiles the
 same source with numba's JIT on the first solve.  EDDY_DRAKE_NO_AOT=1 skips it.
 """
@@ -30,14 +30,14 @@ def _inverse_kernel_extensions() -> list:
             warnings.simplefilter("ignore")  # pycc is "pending deprecation" since numba 0.57
             from numba.pycc import CC
 
-        from eddy_drake import inverse_kernels
-        from eddy_drake.inverse import kernel_source_digest
+        from eddy_drake.control import inverse_kernels
+        from eddy_drake.control.inverse import kernel_source_digest
     except Exception as error:  # noqa: BLE001 - any failure leaves the JIT, which always works
         print(
             f"eddy_drake: not building the ahead-of-time inverse kernel ({error})", file=sys.stderr
         )
         return []
-    compiler = CC("_inverse_aot", source_module="eddy_drake.inverse_kernels")
+    compiler = CC("_inverse_aot", source_module="eddy_drake.control.inverse_kernels")
     compiler.export("solve", inverse_kernels.SIGNATURE)(inverse_kernels.solve_python)
     namespace: dict = {}
     exec(f"def source_digest():\n    return {kernel_source_digest()}\n", namespace)

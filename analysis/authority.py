@@ -2,7 +2,7 @@
 
 For a sphere at each point of a map and each direction e, the authority is the largest wrench
 component e . w any command within the limits produces (the other components free); the numerics
-are ``eddy_drake.authority`` (its docstring has the method):
+are ``eddy_drake.control.authority`` (its docstring has the method):
 
 * one at a time (the paper): one source, one rotating dipole of strength <= m_max, under the
   dipole-order model, the axis maximum on a Fibonacci grid of ``authority.AXES`` axes per source;
@@ -36,10 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from analysis.compact_json import compact
-from eddy_drake import authority
-from eddy_drake import superposition as sp
-from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.sources import OmnimagnetLimits, equidistant_layout, tank_layout
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.control import authority
+from eddy_drake.physics import superposition as sp
+from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LIMITS = OmnimagnetLimits()

@@ -3,7 +3,7 @@ power-supply limits than the default one 10 A supply per Omnimagnet.
 
 The paper is silent on how the supplies would be shared when several Omnimagnets run at once (its
 rig drives one at a time).  The authority maps (``analysis/authority.py``) assume one 10 A supply
-per Omnimagnet; here the same guaranteed planar force and torque (``eddy_drake.authority``: the
+per Omnimagnet; here the same guaranteed planar force and torque (``eddy_drake.control.authority``: the
 smallest over 12 planar force directions, and over +-tau_z in the tank or +-tau_x,y,z in 6-DOF) on
 a coarser grid, for three supply limits:
 
@@ -44,10 +44,11 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import add_arguments  # noqa: E402
-from eddy_drake import authority, phasor_drive  # noqa: E402
-from eddy_drake import superposition as sp  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.sources import OmnimagnetLimits, equidistant_layout, tank_layout  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.control import authority  # noqa: E402
+from eddy_drake.physics import superposition as sp  # noqa: E402
+from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout  # noqa: E402
+from eddy_drake.rig import phasor_drive  # noqa: E402
 
 NAME = "authority_supply"
 LIMITS = OmnimagnetLimits()

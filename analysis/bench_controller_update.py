@@ -1,6 +1,6 @@
 """Benchmark: the controller's discrete update (``WrenchInverseController._update``) per call.
 
-Micro-benchmark in a live context: the scenario's diagram (``diagrams.simulation.make_simulation``)
+Micro-benchmark in a live context: the scenario's diagram (``eddy_drake.diagrams.simulation.make_simulation``)
 is advanced ``--warm-up`` simulated seconds in a Simulator, then ``_update`` is called repeatedly on
 a copy of the controller's discrete state (the inputs are those of that instant).  Prints a table
 of microseconds per call (best of a few repeats, the least disturbed by other load) and writes
@@ -31,7 +31,7 @@ import numpy as np
 
 from analysis import fig6_model_comparison as fig6
 from analysis.experiment import DEFAULT_OUT
-from eddy_drake.atomic_io import atomic_save_npz, atomic_write_text
+from eddy_drake.common.atomic_io import atomic_save_npz, atomic_write_text
 
 #: (label, scenario, override text, trial duration s for --record).
 CASES = [
@@ -67,7 +67,7 @@ CASES = [
 
 
 def _load(index: int):
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario.config import load_scenario
 
     _, name, text, _ = CASES[index]
     return load_scenario(name, scenario_text=text or None)
@@ -78,7 +78,7 @@ def time_update(index: int, warm_up_s: float, calls: int, repeats: int) -> dict:
     from pydrake.common import RandomGenerator
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-    from diagrams.simulation import make_simulation, set_initial_conditions
+    from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
 
     scenario = _load(index)
     sim = make_simulation(scenario)
@@ -111,8 +111,8 @@ def time_update(index: int, warm_up_s: float, calls: int, repeats: int) -> dict:
 
 def record(path: Path, cases: list[int]) -> None:
     """Runs each case's trial and stores the controller's inputs and outputs at every update."""
-    from diagrams.simulation import run_simulation
-    from systems.wrench_inverse_controller import WrenchInverseController
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.systems.wrench_inverse_controller import WrenchInverseController
 
     rows: dict[int, list] = {}
     original = WrenchInverseController._update
@@ -156,8 +156,8 @@ def record(path: Path, cases: list[int]) -> None:
 _REPLAY = """
 import json, sys, time
 import numpy as np
-from diagrams.simulation import make_simulation
-from eddy_drake.config import load_scenario
+from eddy_drake.diagrams.simulation import make_simulation
+from eddy_drake.scenario.config import load_scenario
 records, out, cases = np.load(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
 results = {}
 for key, (name, text) in cases.items():
@@ -283,7 +283,7 @@ def main(argv=None) -> dict:
             f"{row['us_per_call_median']:7.1f} (median)",
             flush=True,
         )
-    from eddy_drake import inverse
+    from eddy_drake.control import inverse
 
     result = {
         "calls": calls,

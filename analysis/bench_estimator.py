@@ -44,8 +44,8 @@ def _simulation(seed: int = 0):
     from pydrake.common import RandomGenerator
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-    from diagrams.simulation import make_simulation, set_initial_conditions
-    from eddy_drake.config import load_scenario
+    from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
+    from eddy_drake.scenario.config import load_scenario
 
     scenario = load_scenario(SCENARIO, scenario_text=OVERRIDE)
     scenario.simulation.seed = seed
@@ -81,7 +81,7 @@ def time_update(warmup_s: float, calls: int, repeats: int) -> dict:
 
 def record(steps: int, path: Path) -> None:
     """Runs the trial and stores the inputs of its first ``steps`` estimator updates."""
-    from systems.adaptive_estimator import AdaptiveEstimator
+    from eddy_drake.systems.adaptive_estimator import AdaptiveEstimator
 
     rows: dict[str, list] = {name: [] for name in ("time", "state", "command", *GROUPS)}
     original = AdaptiveEstimator._update
@@ -175,7 +175,7 @@ def main(argv=None) -> None:
         _worker(args)
         return
     from analysis.experiment import DEFAULT_OUT
-    from eddy_drake.atomic_io import atomic_write_json
+    from eddy_drake.common.atomic_io import atomic_write_json
 
     if args.quick:
         args.steps, args.calls = 200, 100

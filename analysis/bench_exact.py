@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from analysis.experiment import DEFAULT_OUT
-from eddy_drake import exact, physics_model, wrench_model
-from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.object_wrench import TRUTH_MODELS, ObjectWrenchModel
-from eddy_drake.objects import cuboid_of_spheres, single_sphere
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import exact, physics_model, wrench_model
+from eddy_drake.physics.objects import cuboid_of_spheres, single_sphere
+from eddy_drake.physics.world import TRUTH_MODELS, ObjectWrenchModel
 
 RADIUS = 0.02
 COPPER = 5.8e7
@@ -121,9 +121,9 @@ def rows_world(repeats: int) -> list[dict]:
 
 
 def rows_trials(duration: float) -> list[dict]:
-    from diagrams.outputs import collect_logs, summarize
-    from diagrams.simulation import run_simulation
-    from eddy_drake.config import load_scenario
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.scenario.config import load_scenario
 
     run_simulation(load_scenario("square_copper_tank"), duration_s=5.0)  # warm-up
     rows = []

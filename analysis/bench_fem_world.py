@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from eddy_drake import object_library, objects
-from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.object_wrench import ObjectWrenchModel
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import object_library, objects
+from eddy_drake.physics.world import ObjectWrenchModel
 
 RESULTS = Path(__file__).with_name("results") / "bench_fem_world.json"
 SOURCES = np.array(

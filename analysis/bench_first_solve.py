@@ -1,10 +1,10 @@
 """Benchmark: the first Eqs. 17-18 solve of a fresh process (issue 15's goal: <= 2 s).
 
-Each row is a new Python process that imports ``eddy_drake.inverse``, builds a model and times its
+Each row is a new Python process that imports ``eddy_drake.control.inverse``, builds a model and times its
 first ``solve`` (and, separately, the import); rows in the same run share the host's load:
 
 * the default kernel (``kernel_origin`` "ahead-of-time" when the install built
-  ``eddy_drake._inverse_aot``, else "jit");
+  ``eddy_drake.control._inverse_aot``, else "jit");
 * numba's JIT with an empty cache (``NUMBA_CACHE_DIR`` a new directory): what a fresh install
   costs without the ahead-of-time module;
 * numba's JIT again with that cache filled;
@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from eddy_drake.atomic_io import atomic_write_json
+from eddy_drake.common.atomic_io import atomic_write_json
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "analysis" / "results"
@@ -40,8 +40,8 @@ FIRST_SOLVE = """
 import json, sys, time
 started = time.perf_counter()
 import numpy as np
-from eddy_drake import inverse
-from eddy_drake.sources import equidistant_layout
+from eddy_drake.control import inverse
+from eddy_drake.physics.sources import equidistant_layout
 model = inverse.InverseModel(equidistant_layout(4, 0.1).positions, np.ones(6))
 imported = time.perf_counter()
 result = inverse.solve(model, np.zeros(3), [1e-4, 0, 0, 0, 0, 1e-6], 0.02, 5.8e7)
@@ -85,7 +85,7 @@ def demo_seconds(python: str, cwd: Path, environment: dict) -> float:
     with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         subprocess.run(
-            [python, "-m", "diagrams.cli", "demo", "--duration", "10", "--out", out],
+            [python, "-m", "eddy_drake.cli.main", "demo", "--duration", "10", "--out", out],
             env=environment,
             cwd=cwd,
             check=True,

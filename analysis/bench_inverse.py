@@ -3,7 +3,7 @@
 In one process, single-threaded (BLAS threads off; ``--pin`` also pins it to one CPU), on the same
 random states, every method solves the same problem (one source, m in [0, m_max], axis (psi, xi) of Eq. 8, Q-weighted least squares):
 
-* ours: ``eddy_drake.inverse.solve`` (grid seeding, stencil, batched Riemannian Newton, compiled;
+* ours: ``eddy_drake.control.inverse.solve`` (grid seeding, stencil, batched Riemannian Newton, compiled;
   per-call validation included in the time; the ``InverseModel`` is built once per state outside
   the timing, as a controller builds it once);
 * the Pham-2021 discrete baseline (``InverseModel(discrete=True)``): a restricted problem, timed
@@ -49,14 +49,14 @@ import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 from scipy.optimize import least_squares, minimize  # noqa: E402
 
-from eddy_drake import inverse  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.objects import (  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.control import inverse  # noqa: E402
+from eddy_drake.physics.objects import (  # noqa: E402
     RAFT_MASS_MATRIX_DIAGONAL,
     sphere_mass_matrix_diagonal,
 )
-from eddy_drake.sources import equidistant_layout, tank_layout  # noqa: E402
-from eddy_drake.wrench_model import (  # noqa: E402
+from eddy_drake.physics.sources import equidistant_layout, tank_layout  # noqa: E402
+from eddy_drake.physics.wrench_model import (  # noqa: E402
     canonical_magnitudes,
     sphere_wrench,
 )
@@ -537,7 +537,7 @@ def main(argv=None):
             "drake": getattr(pydrake, "__version__", "unknown"),
             "numba": _numba_version(),
         },
-        # "ahead-of-time" (eddy_drake._inverse_aot, built at install) or "jit" (numba)
+        # "ahead-of-time" (eddy_drake.control._inverse_aot, built at install) or "jit" (numba)
         "kernel_origin": inverse.kernel_origin,
         "groups": groups,
         "speedup_vs_snopt_median": speedup,

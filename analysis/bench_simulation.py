@@ -31,10 +31,10 @@ from pathlib import Path
 
 from analysis import fig6_model_comparison as fig6
 from analysis.experiment import DEFAULT_OUT
-from diagrams.outputs import collect_logs, summarize
-from diagrams.simulation import run_simulation
-from eddy_drake.atomic_io import atomic_write_text
-from eddy_drake.config import load_scenario
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.diagrams.simulation import run_simulation
+from eddy_drake.runs.outputs import collect_logs, summarize
+from eddy_drake.scenario.config import load_scenario
 
 CASES = [
     ("tank, inverse dynamics (goal)", "square_copper_tank", ""),
@@ -65,9 +65,9 @@ CASES = [
 #: summarize), so any earlier commit can be the baseline.  Prints one JSON line.
 _ONE_TRIAL = """
 import json, sys, time
-from diagrams.outputs import collect_logs, summarize
-from diagrams.simulation import run_simulation
-from eddy_drake.config import load_scenario
+from eddy_drake.runs.outputs import collect_logs, summarize
+from eddy_drake.diagrams.simulation import run_simulation
+from eddy_drake.scenario.config import load_scenario
 name, text, duration, seed = sys.argv[1], sys.argv[2] or None, float(sys.argv[3]), int(sys.argv[4])
 run_simulation(load_scenario(name), duration_s=5.0)  # warm-up: imports, numba caches
 scenario = load_scenario(name, scenario_text=text)

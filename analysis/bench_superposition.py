@@ -2,9 +2,9 @@
 
 In one process, single-threaded, on the same random states (6-DOF, n equidistant sources at 0.1 m,
 the sphere within 3 cm of the centre, copper or aluminium, r in [1, 3] cm, wrench or acceleration
-policy), every method solves the same scaled problem of ``eddy_drake.superposition_inverse``
+policy), every method solves the same scaled problem of ``eddy_drake.control.superposition_inverse``
 (x in R^{6n}, cost |yhat - q(x)|^2, per source ||X_i||_2 <= 1, the dipole-order model of
-``eddy_drake.superposition``):
+``eddy_drake.physics.superposition``):
 
 * ours: ``superposition_inverse.solve`` (numba; preparation and validation included in the time,
   best of three runs per state);
@@ -39,12 +39,13 @@ import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
-from eddy_drake import phasor_drive, superposition_kernels  # noqa: E402
-from eddy_drake import superposition as sp  # noqa: E402
-from eddy_drake import superposition_inverse as si  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.objects import sphere_mass_matrix_diagonal  # noqa: E402
-from eddy_drake.sources import OmnimagnetLimits, equidistant_layout  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.control import superposition_inverse as si  # noqa: E402
+from eddy_drake.control import superposition_kernels  # noqa: E402
+from eddy_drake.physics import superposition as sp  # noqa: E402
+from eddy_drake.physics.objects import sphere_mass_matrix_diagonal  # noqa: E402
+from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout  # noqa: E402
+from eddy_drake.rig import phasor_drive  # noqa: E402
 
 TOLERANCE = 1e-4
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_superposition.json"

@@ -26,8 +26,8 @@ import numpy as np
 
 from analysis import fig6_model_comparison as fig6
 from analysis.experiment import DEFAULT_OUT
-from diagrams.sweep import load_records, make_executor, run_sweep
-from eddy_drake.atomic_io import atomic_write_json
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.runs.sweep import load_records, make_executor, run_sweep
 
 NAME = "bench_sweep"
 ENGINES = ("local", "dask", "ray")

@@ -31,13 +31,18 @@ from pathlib import Path
 import numpy as np
 
 from analysis.experiment import DEFAULT_OUT
-from eddy_drake.rotations import (
+from eddy_drake.common.rotations import (
     quaternion_from_rotation_vector,
     quaternion_from_yaw,
     yaw_from_quaternion,
 )
-from eddy_drake.tracking import TrackerSettings, append_measurement, empty_window, estimate_state
-from eddy_drake.vision import (
+from eddy_drake.sensing.tracking import (
+    TrackerSettings,
+    append_measurement,
+    empty_window,
+    estimate_state,
+)
+from eddy_drake.sensing.vision import (
     ArucoMarker,
     MarkerPoseEstimator,
     MarkerRenderer,

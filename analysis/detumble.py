@@ -4,7 +4,7 @@
 torque is chosen to oppose, and thus reduce, the angular velocity of the object."  Here that is
 ``controller.orientation_mode: detumble``: the PD law keeps its position part and its angular part
 becomes -K_w omega (K_w = ``orientation_damping``), inverted by the wrench policy (Eq. 17) one
-source at a time.  The scenario is ``diagrams/scenarios/detumble_6dof_6_sources.yaml`` (a known
+source at a time.  The scenario is ``eddy_drake/scenario/scenarios/detumble_6dof_6_sources.yaml`` (a known
 copper sphere r = 0.02 m at the centre of 6 sources at 0.1 m; every choice is commented there).
 
 Trials: seeded random tumbles, |omega_0| uniform in [0.05, 0.2] rad/s about a uniformly random
@@ -38,8 +38,8 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
-from eddy_drake import metrics  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
 
 NAME = "detumble"
 SCENARIO = "detumble_6dof_6_sources"
@@ -78,7 +78,7 @@ def scenario_text(configuration: str, spin, duration_s: float, seed: int) -> str
 
 
 def load(configuration: str, spin, duration_s: float, seed: int):
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario.config import load_scenario
 
     return load_scenario(
         SCENARIO, scenario_text=scenario_text(configuration, spin, duration_s, seed)
@@ -110,8 +110,8 @@ def detumble_metrics(times, states, reduction: float = REDUCTION) -> dict:
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -1,7 +1,7 @@
 """Detumbling fast tumblers (0.5-5 rad/s) with the motion-induced response (the paper's §6).
 
 The paper's model is quasistatic; §6 notes that rotation raises the braking torque.  The exact world
-(``eddy_drake.exact``) feeds the sphere's spin to its response: each azimuthal component of the field
+(``eddy_drake.physics.exact``) feeds the sphere's spin to its response: each azimuthal component of the field
 about the spin axis is seen at w + m Omega.  Here, on ``detumble_6dof_6_sources`` (copper sphere
 r = 2 cm at the centre of 6 sources at 0.1 m, ``controller.orientation_mode: detumble``), three ways:
 
@@ -40,8 +40,9 @@ import numpy as np  # noqa: E402
 from analysis.compact_json import compact  # noqa: E402
 from analysis.detumble import detumble_metrics  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
-from eddy_drake import exact, metrics, wrench_model  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.physics import exact, wrench_model  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
 
 NAME = "detumble_fast"
 SCENARIO = "detumble_6dof_6_sources"
@@ -96,8 +97,8 @@ def scenario_text(
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -200,8 +201,8 @@ def braking_torque_ratios(spins, frequency_hz: float = FREQUENCY_HZ) -> dict:
 def translation_term() -> dict:
     """The motion-induced part of a translating sphere's wrench, ~ s * v / (rho w), s = d ln|w| /
     d ln f (a field varying on the scale rho, crossed at v, is seen to change at v / rho)."""
-    from eddy_drake import scenario_build
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario import build as scenario_build
+    from eddy_drake.scenario.config import load_scenario
 
     rows = []
     for name in (

@@ -1,6 +1,6 @@
 """The exact sphere against the paper's models: Table 1 (both sets) and the dipole-order model.
 
-The exact time-averaged wrench (``eddy_drake.exact``: every multipole degree, converged to 1e-9) on a
+The exact time-averaged wrench (``eddy_drake.physics.exact``: every multipole degree, converged to 1e-9) on a
 conducting sphere in the field of a rotating point dipole is projected on the five canonical
 magnitudes of Table 1 (f_rho(0), tau_rho(0), f_rho(90), f_phi(90), tau_theta(90)) and compared
 with Eq. 1 ("fea" and "experiment" sets) and ``physics_model`` (the exact solution's degree-1
@@ -32,9 +32,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
-from eddy_drake import exact, physics_model, wrench_model  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.objects import MATERIALS  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.physics import exact, physics_model, wrench_model  # noqa: E402
+from eddy_drake.physics.objects import MATERIALS  # noqa: E402
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "exact_sphere_comparison"

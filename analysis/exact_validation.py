@@ -29,8 +29,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from analysis import exact_sphere_comparison, fem_validation  # noqa: E402
 from analysis.compact_json import compact  # noqa: E402
-from eddy_drake import fem  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.physics import fem  # noqa: E402
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 RESPONSES = DEFAULT_OUT / "fem_responses.json"

@@ -1,5 +1,5 @@
 """What every experiment script shares: the same command-line flags, and its trials run through the
-sweep runner (``diagrams.sweep``), so they are cached per trial, resumable, and can run on Dask or Ray.
+sweep runner (``eddy_drake.runs.sweep``), so they are cached per trial, resumable, and can run on Dask or Ray.
 
 Every script takes ``--quick`` (a small version, minutes), ``--out DIR`` (default: this package's
 ``results/``, wherever it is run from), ``--workers N``, ``--executor local|dask|ray`` and
@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from diagrams import sweep
-from eddy_drake.atomic_io import atomic_save_npz
-from eddy_drake.sweep_spec import Trial, trial_key
+from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.runs import sweep
+from eddy_drake.runs.sweep_spec import Trial, trial_key
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 
@@ -129,8 +129,8 @@ def logs_key(scenario) -> str:
 
 
 def _simulate_logs(scenario):
-    from diagrams.outputs import _json_safe, collect_logs, summarize
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import _json_safe, collect_logs, summarize
 
     # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
     # is expected on slow motion.

@@ -38,9 +38,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
-from eddy_drake import metrics  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
 
 NAME = "faults"
 SCENARIO = "square_copper_tank"
@@ -82,7 +82,7 @@ def overrides(case: dict, seed: int, duration_s: float) -> dict:
 
 
 def load(blocks: dict):
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario.config import load_scenario
 
     return load_scenario(SCENARIO, scenario_text=json.dumps(blocks))
 
@@ -94,8 +94,8 @@ def field_off(command) -> np.ndarray:
 
 def run_trial(scenario, case: dict) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from diagrams.outputs import collect_logs, summarize
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -301,7 +301,7 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
                     ax.plot(r["x"], r["y"], color=colour, lw=1.2, label=label)
     if base:
         ax.plot(base[0]["desired_x"], base[0]["desired_y"], "k--", lw=1, label="desired")
-    from eddy_drake.scenario_build import source_layout
+    from eddy_drake.scenario.build import source_layout
 
     layout = source_layout(load({})).positions
     for k, p in enumerate(layout):

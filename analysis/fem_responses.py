@@ -1,8 +1,8 @@
-"""Computes the FEM responses of the world's shipped objects into eddy_drake/fem_responses/.
+"""Computes the FEM responses of the world's shipped objects into eddy_drake/physics/fem_responses/.
 
 For each library object (``shapes.library_shape_names()``) and the block-U scenario's 30 mm copper
 cube: its response to fields of basis degree ``fem.world_degree`` (the least-squares fit over the
-conductor, ``eddy_drake.fem``) at 15 Hz on ``fem.DEFAULT_MESH`` (the files the exact world loads),
+conductor, ``eddy_drake.physics.fem``) at 15 Hz on ``fem.DEFAULT_MESH`` (the files the exact world loads),
 with the wall-clock and CPU times (process CPU, all threads; the load average beside them: the
 machine is shared) and mesh sizes, and on the same mesh (so only the fit differs) the validation:
 
@@ -37,13 +37,14 @@ from pathlib import Path
 import numpy as np
 
 from analysis.compact_json import compact
-from eddy_drake import fem, objects, rotations, shapes
-from eddy_drake.atomic_io import atomic_write_json
+from eddy_drake.common import rotations
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import fem, objects, shapes
 
 RESULTS = Path(__file__).with_name("results")
 FREQUENCY_HZ = 15.0
 
-#: The block-U scenario's cube (diagrams/scenarios/block_u_cuboid_tank.yaml).
+#: The block-U scenario's cube (eddy_drake/scenario/scenarios/block_u_cuboid_tank.yaml).
 EXTRA = {"copper_cube_30mm": ({"kind": "box", "size": [0.03, 0.03, 0.03]}, "copper")}
 
 

@@ -1,6 +1,6 @@
 """The FEM sphere against independent numbers (used by ``analysis.exact_validation``).
 
-1. The FEM sphere against the exact multipole solution (``eddy_drake.exact``): an r = 20 mm sphere
+1. The FEM sphere against the exact multipole solution (``eddy_drake.physics.exact``): an r = 20 mm sphere
    of copper, aluminium and titanium (three values of X = sigma mu0 f r^2) in one rotating point
    dipole's field at rho / r = 1.5 ... 20, direct FEM solve (no fit) on the given mesh; relative
    error of the force and torque vectors (issue 10's target: 1 % at rho / r >= 2, 3 % at 1.5).
@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from eddy_drake import exact, fem, objects, physics_model
+from eddy_drake.physics import exact, fem, objects, physics_model
 
 RADIUS = 0.02
 STRENGTH = 40.0

@@ -11,7 +11,7 @@ Two errors, as in the figure:
 * pose error: position distance and orientation angle of the true object from the origin frame
   (the goal);
 * trajectory error: the same distances from a nominal trajectory in which the PD controller's
-  requested acceleration is exactly induced: the PD law of ``eddy_drake.control.pd_acceleration``
+  requested acceleration is exactly induced: the PD law of ``eddy_drake.control.feedback.pd_acceleration``
   on the same reference, sampled and held at the controller's period (0.5 s) like the controller,
   integrated on a 6-DOF double integrator (world-frame angular velocity, q <- exp(omega dt) q, 10 ms
   steps) from the same initial pose at rest: the ideal closed loop.
@@ -38,16 +38,18 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
-from eddy_drake import metrics, rotations, scenario_build  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.control import pd_acceleration  # noqa: E402
-from eddy_drake.layouts import (  # noqa: E402
+from eddy_drake.common import rotations  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.layouts import (  # noqa: E402
     ANGULAR_VELOCITY,
     LINEAR_VELOCITY,
     POSITION,
     QUATERNION,
     STATE_SIZE,
 )
+from eddy_drake.control.feedback import pd_acceleration  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
+from eddy_drake.scenario import build as scenario_build  # noqa: E402
 
 NAME = "fig13_sources_6dof"
 FULL_COUNTS = (2, 3, 4, 5, 6)
@@ -70,7 +72,7 @@ def base_and_text(count: int, seed: int, duration_s: float | None = None) -> tup
 
 def load(count: int, seed: int, duration_s: float | None = None):
     """The §5.6 scenario with ``count`` sources and simulation seed ``seed``."""
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario.config import load_scenario
 
     base, text = base_and_text(count, seed, duration_s)
     return load_scenario(base, scenario_text=text)
@@ -120,8 +122,8 @@ def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP
 
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its errors (the sweep runner's trial function)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -3,9 +3,9 @@
 Three trials (simulation seeds: sensor noise and dropouts) per object of the adaptive
 inverse-dynamics controller with the prior (Eq. 18 + Eqs. 20, 23, 25) along the square task,
 initialised as the paper: r = 0.01 m, copper's conductivity 5.8e7 S/m and density 8940 kg/m^3.
-The world is ``truth_model: exact``: every object's real shape (``eddy_drake.shapes``) by its FEM
-response (``eddy_drake.fem``, shipped), including the paper's two boxes with 12 g and 40 g iron
-inserts (Fig. 14(g, h)); the bodies' mass matrices are those of ``eddy_drake.object_library``
+The world is ``truth_model: exact``: every object's real shape (``eddy_drake.physics.shapes``) by its FEM
+response (``eddy_drake.physics.fem``, shipped), including the paper's two boxes with 12 g and 40 g iron
+inserts (Fig. 14(g, h)); the bodies' mass matrices are those of ``eddy_drake.physics.object_library``
 (the iron boxes': ``shapes.library_mass_matrix_diagonal``).  The copper sphere (r = 0.02 m, the same adaptive controller) is the
 baseline, as in the paper's comparison with Fig. 10.
 
@@ -43,10 +43,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
-from eddy_drake import metrics, object_library, rotations, shapes  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
-from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
+from eddy_drake.common import rotations  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
+from eddy_drake.physics import object_library, shapes  # noqa: E402
+from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
 
 NAME = "fig14_nonspherical"
 BASE_SCENARIO = "square_copper_tank"
@@ -113,7 +115,7 @@ def merged(*blocks: dict) -> dict:
 def load(overrides: dict):
     """The base scenario with ``overrides`` (JSON is YAML flow style; a ``"_tag"`` key picks a
     variant, as Drake's ``yaml_load`` reports a YAML tag)."""
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario.config import load_scenario
 
     return load_scenario(BASE_SCENARIO, scenario_text=json.dumps(overrides))
 
@@ -142,8 +144,8 @@ def _share(mask) -> float:
 
 def trial_record(scenario, run, logs) -> dict:
     """The numbers of one trial (summary, errors, sources, parameters, a decimated path)."""
-    from diagrams.outputs import summarize
-    from eddy_drake import scenario_build
+    from eddy_drake.runs.outputs import summarize
+    from eddy_drake.scenario import build as scenario_build
 
     summary = summarize(scenario, run, logs)
     t = logs["time"]
@@ -201,8 +203,8 @@ def trial_record(scenario, run, logs) -> dict:
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -305,7 +307,7 @@ def object_summary(trials: list[dict]) -> dict:
 
 
 def _draw_tank(ax, scenario):
-    from eddy_drake import scenario_build
+    from eddy_drake.scenario import build as scenario_build
 
     tank = scenario.tank
     ax.add_patch(
@@ -520,7 +522,7 @@ def main(argv=None) -> dict:
             "learning_period_s": LEARNING_PERIOD_S,
             "approximations": object_library.APPROXIMATIONS,
             "world": "truth_model exact: the FEM response of each object's real shape "
-            "(eddy_drake.shapes.library_shape); iron inserts mu_r 200, non-conducting",
+            "(eddy_drake.physics.shapes.library_shape); iron inserts mu_r 200, non-conducting",
             "quick": quick,
         },
         "authority_relative_to_copper_sphere": authority_table(),

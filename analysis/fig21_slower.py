@@ -42,8 +42,8 @@ import numpy as np  # noqa: E402
 
 from analysis import fig14_nonspherical as fig14  # noqa: E402
 from analysis.experiment import DEFAULT_OUT, add_arguments  # noqa: E402
-from eddy_drake import object_library  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.physics import object_library  # noqa: E402
 
 NAME = "fig21_slower"
 SLOW_TRAJECTORY = {"skip_approach": True, "time_scale": 2.0}

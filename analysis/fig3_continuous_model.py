@@ -1,7 +1,7 @@
 """Fig. 3-style plot: the six wrench components over theta for the paper's FEA setup (§2.2).
 
 The continuous-in-position model (Eqs. 2-7 on Eq. 1 with either Table 1 set) and the far-field
-physics model (``eddy_drake.physics_model``) are evaluated through their world-frame
+physics model (``eddy_drake.physics.physics_model``) are evaluated through their world-frame
 ``sphere_wrench`` and projected on the spherical basis of Eqs. 10, 13, 14, for theta = 0..180 deg in
 15 deg steps (the FEA positions of Fig. 3) with m = 200 A m^2, 10 Hz, r = 50 mm, rho = 500 mm, copper.
 
@@ -22,8 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from eddy_drake import physics_model, wrench_model  # noqa: E402
-from eddy_drake.objects import MATERIALS  # noqa: E402
+from eddy_drake.physics import physics_model, wrench_model  # noqa: E402
+from eddy_drake.physics.objects import MATERIALS  # noqa: E402
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "fig3_continuous_model"

@@ -5,7 +5,7 @@ Random initial 6-DOF poses are regulated to the workspace origin frame with the 
 al. 2021 (theta restricted to 0, 90 or 180 deg), each with 2 sources and with 4 sources (a
 tetrahedron), all at 0.1 m from the centre.  Per trial: the settling time of §5.2 (both errors
 within 1% of their initial values for good) and the normalised path lengths, position and
-orientation, up to the settling time (``eddy_drake.metrics``).  The figure is the paper's: notched
+orientation, up to the settling time (``eddy_drake.runs.metrics``).  The figure is the paper's: notched
 box plots (notch = 95% CI of the median, outliers omitted), with a two-sided Mann-Whitney U p-value
 per continuous/discrete pair in the JSON.
 
@@ -48,9 +48,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from analysis.experiment import Trial, add_arguments, run_trials, sweep_folder, trial_function
-from eddy_drake import metrics
-from eddy_drake.atomic_io import atomic_write_text
-from eddy_drake.objects import MATERIALS, sphere_mass_matrix_diagonal
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.physics.objects import MATERIALS, sphere_mass_matrix_diagonal
+from eddy_drake.runs import metrics
 
 # matplotlib and scipy.stats are imported where they are used: a sweep's workers import this
 # module for ``trial`` only, and each of those imports costs ~25 MB of every worker's memory.
@@ -153,8 +153,8 @@ def trial_metrics(times, states, hold_s: float = SETTLED_HOLD_S) -> dict:
 
 def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     """One closed-loop trial (the sweep runner's trial function: runs in a worker)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -376,7 +376,7 @@ def partial(out: Path) -> Path:
     """No simulation: the summary and figure of the trials finished so far in ``OUT/sweeps/`` (a
     long run under way or stopped), over the poses whose four configurations are all done (so the
     comparison stays paired as in a full run); writes ``fig6_model_comparison_partial.{json,png}``."""
-    from diagrams.sweep import load_records
+    from eddy_drake.runs.sweep import load_records
 
     records = load_records(sweep_folder(out, NAME))
     by_pose: dict[int, list[dict]] = {}

@@ -38,10 +38,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from analysis.experiment import add_arguments, scenario_trial, trial_logs
-from eddy_drake import identification as ident
-from eddy_drake import scenario_build
-from eddy_drake.config import Scenario, load_scenario
-from eddy_drake.layouts import (
+from eddy_drake.common.layouts import (
     COMMAND_DIPOLE,
     COMMAND_PSI,
     COMMAND_SOURCE,
@@ -51,8 +48,11 @@ from eddy_drake.layouts import (
     POSITION,
     VELOCITY,
 )
-from eddy_drake.objects import material, sphere_mass_matrix_diagonal
-from eddy_drake.wrench_model import omega_hat_from_angles
+from eddy_drake.estimation import identification as ident
+from eddy_drake.physics.objects import material, sphere_mass_matrix_diagonal
+from eddy_drake.physics.wrench_model import omega_hat_from_angles
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario, load_scenario
 
 NAME = "fig7_loss_landscape"
 SCENARIO = "regulate_6dof_6_sources"
@@ -64,13 +64,13 @@ SCENARIO = "regulate_6dof_6_sources"
 
 
 def run_logged_trial(scenario: Scenario, duration_s: float | None = None):
-    """Runs ``scenario`` and returns (run, logs) with the logs as arrays (diagrams.outputs).
+    """Runs ``scenario`` and returns (run, logs) with the logs as arrays (eddy_drake.runs.outputs).
 
     The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that is
     expected on slow motion and is silenced here.
     """
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -200,7 +200,7 @@ def estimator_spec(scenario: Scenario) -> ident.ModelSpec:
     simulating)."""
     from pydrake.systems.framework import DiagramBuilder
 
-    from diagrams.control_stack import add_control_stack
+    from eddy_drake.diagrams.control_stack import add_control_stack
 
     return add_control_stack(DiagramBuilder(), scenario).estimator.spec
 

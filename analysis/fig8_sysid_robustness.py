@@ -59,8 +59,8 @@ from analysis.fig7_loss_landscape import (
     predicted_accelerations,
     true_parameters,
 )
-from eddy_drake import identification as ident
-from eddy_drake.config import Scenario, load_scenario
+from eddy_drake.estimation import identification as ident
+from eddy_drake.scenario.config import Scenario, load_scenario
 
 NAME = "fig8_sysid_robustness"
 SCENARIO = "square_copper_tank"

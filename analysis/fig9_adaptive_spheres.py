@@ -39,11 +39,12 @@ import numpy as np
 
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from analysis.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
-from eddy_drake import metrics, scenario_build
-from eddy_drake.atomic_io import atomic_write_text
-from eddy_drake.config import load_scenario
-from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_VALID
-from eddy_drake.objects import material
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_VALID
+from eddy_drake.physics.objects import material
+from eddy_drake.runs import metrics
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import load_scenario
 
 NAME = "fig9_adaptive_spheres"
 SCENARIO = "square_copper_tank"

@@ -31,9 +31,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
-from eddy_drake import object_library, objects, rotations, wrench_model  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.object_wrench import ObjectWrenchModel  # noqa: E402
+from eddy_drake.common import rotations  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.physics import object_library, objects, wrench_model  # noqa: E402
+from eddy_drake.physics.world import ObjectWrenchModel  # noqa: E402
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "frame_loop_study"

@@ -51,7 +51,7 @@ import numpy as np  # noqa: E402
 
 from analysis import fig14_nonspherical as fig14  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
 
 NAME = "identifiability"
 SCENARIO = "square_copper_tank"
@@ -88,8 +88,8 @@ def record_overrides(dither: bool, record_s: float) -> dict:
 
 
 def _predicted(params, batch, spec):
-    from eddy_drake import identification as ident
-    from eddy_drake.objects import sphere_mass_matrix_diagonal
+    from eddy_drake.estimation import identification as ident
+    from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 
     params = np.asarray(params, dtype=float)
     magnitudes, _ = ident.unit_magnitudes(ident.to_scaled(params), spec, derivatives=False)
@@ -136,7 +136,7 @@ def run_basin_trial(
     """Logs a trial and runs the random-start identifications on it (sweep trial function)."""
     from analysis.fig7_loss_landscape import identification_data_from_logs, run_logged_trial
     from analysis.fig8_sysid_robustness import minibatch
-    from eddy_drake import identification as ident
+    from eddy_drake.estimation import identification as ident
 
     run, logs = run_logged_trial(scenario)
     base = run.sim.stack.estimator.spec
@@ -218,16 +218,16 @@ def adaptive_overrides(
 
 
 def true_translational_mass(scenario) -> float:
-    from eddy_drake import scenario_build
+    from eddy_drake.scenario import build as scenario_build
 
     return float(scenario_build.rigid_object(scenario).mass_matrix_diagonal[0])
 
 
 def run_adaptive_trial(scenario, *, sphere: bool) -> dict:
-    from diagrams.outputs import collect_logs, summarize
-    from diagrams.simulation import run_simulation
-    from eddy_drake import scenario_build
-    from eddy_drake.objects import sphere_mass_matrix_diagonal
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
+    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.scenario import build as scenario_build
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

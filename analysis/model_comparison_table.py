@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from eddy_drake import physics_model, wrench_model
-from eddy_drake.objects import MATERIALS
+from eddy_drake.physics import physics_model, wrench_model
+from eddy_drake.physics.objects import MATERIALS
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results"
 NAME = "model_comparison_table"

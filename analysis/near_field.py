@@ -2,12 +2,12 @@
 
 The paper keeps the object farther than 1.5 r from every source because Eq. 1 "underpredicts the
 force-torque magnitude" closer; §6 expects more control authority there.  The exact world
-(``eddy_drake.exact``) is valid at any rho > r, so the near field is allowed where the world is
+(``eddy_drake.physics.exact``) is valid at any rho > r, so the near field is allowed where the world is
 exact (``scenario_checks``: the object must not touch a source's housing, ``sources.housing_radius``).
 
 1. Authority against rho / r (1.1 to 3): one source below a copper sphere (r = 2 cm, 15 Hz,
    per (A m^2)^2 of dipole: every wrench scales as m^2), the largest force guaranteed in every planar direction (the smallest over 12
-   directions of the largest e . f, ``eddy_drake.authority.one_at_a_time_exact``) and the largest
+   directions of the largest e . f, ``eddy_drake.control.authority.one_at_a_time_exact``) and the largest
    torque guaranteed about every axis (+-x, +-y, +-z), by the exact sphere and by the paper's models
    (Table 1 "experiment" and "fea", the dipole-order model): how much each misjudges it there.
 2. Tracking: the square (§5.5) four times faster (600 s) on the tank, with the default layout
@@ -34,8 +34,8 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
-from eddy_drake import authority  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
+from eddy_drake.control import authority  # noqa: E402
 
 NAME = "near_field"
 RADIUS, COPPER, FREQUENCY_HZ = 0.02, 5.8e7, 15.0
@@ -88,7 +88,7 @@ def authority_curves(ratios) -> dict:
 def structure_error(ratios, samples: int = 200) -> list[float]:
     """How far Eqs. 2-16 with the exact sphere's five magnitudes (the controller's "exact" model)
     are from the exact wrench over random axes: max |w_model - w_exact| / max |w_exact|."""
-    from eddy_drake import exact, wrench_model
+    from eddy_drake.physics import exact, wrench_model
 
     rng = np.random.default_rng(0)
     axes = rng.normal(size=(samples, 3))
@@ -114,9 +114,9 @@ def scenario_text(controller: str, seed: int, duration_s: float) -> str:
 
 
 def run_trial(scenario) -> dict:
-    """One tracking trial: the summary of ``diagrams.outputs`` and the path."""
-    from diagrams.outputs import collect_logs, summarize
-    from diagrams.simulation import run_simulation
+    """One tracking trial: the summary of ``eddy_drake.runs.outputs`` and the path."""
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

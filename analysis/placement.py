@@ -8,7 +8,7 @@ forces in 26 directions and +-tau about every axis along the straight move).  Th
 world's (``object.truth_model: exact``), one source at a time (the controller's actuation), minimum
 source separation 0.08 m (our choice).  Per task:
 
-* placement: ``eddy_drake.placement.optimise`` (multistart, the default first); the worst-case
+* placement: ``eddy_drake.control.placement.optimise`` (multistart, the default first); the worst-case
   force and torque along the path of both layouts, and every start's refined value (the spread
   says how nonconvex the problem is);
 * closed loop: the shipped scenario and the same with the placed sources, ``seeds`` sensor-noise
@@ -38,9 +38,9 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
-from eddy_drake import placement  # noqa: E402
-from eddy_drake.atomic_io import atomic_open, atomic_write_json, atomic_write_text  # noqa: E402
-from eddy_drake.config import load_scenario  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text  # noqa: E402
+from eddy_drake.control import placement  # noqa: E402
+from eddy_drake.scenario.config import load_scenario  # noqa: E402
 
 NAME = "placement"
 TASKS = {"tank_square": "square_copper_tank", "6dof_regulate": "regulate_6dof_4_sources"}

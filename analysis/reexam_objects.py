@@ -70,7 +70,7 @@ from analysis import (  # noqa: E402
 )
 from analysis.experiment import DEFAULT_OUT, Trial, add_arguments, run_trials, trial_function  # noqa: E402
 from analysis.findings_objects import IMPROVED  # noqa: E402 - §5.8's "drastically improved"
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
 
 NAME = "reexam_objects"
 PARTS = (
@@ -122,11 +122,11 @@ MAIN_WINDOW_S, MAIN_HOLD_S = 30.0, 60.0
 
 def torque_ratios(scenario, logs) -> dict:
     """World / controller-model torque (and force) for every valid command of a trial."""
-    from eddy_drake import scenario_build
-    from eddy_drake.layouts import COMMAND_TIME, COMMAND_VALID
-    from eddy_drake.object_wrench import ObjectWrenchModel
-    from eddy_drake.omnimagnet import drive_outputs
-    from eddy_drake.rotations import quaternion_to_matrix
+    from eddy_drake.common.layouts import COMMAND_TIME, COMMAND_VALID
+    from eddy_drake.common.rotations import quaternion_to_matrix
+    from eddy_drake.physics.world import ObjectWrenchModel
+    from eddy_drake.rig.omnimagnet import drive_outputs
+    from eddy_drake.scenario import build as scenario_build
 
     layout = scenario_build.source_layout(scenario)
     limits = scenario_build.omnimagnet_limits(scenario)
@@ -181,8 +181,8 @@ def _quartiles(values) -> dict:
 
 def detumble_trial(scenario) -> dict:
     """One detumble trial: decay metrics and the torque ratios (sweep trial function)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -465,9 +465,10 @@ IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
 
 
 def iron_pull_study() -> dict:
-    from eddy_drake import fem, scenario_build
-    from eddy_drake.inverse import fibonacci_sphere
-    from eddy_drake.rotations import quaternion_to_matrix
+    from eddy_drake.common.rotations import quaternion_to_matrix
+    from eddy_drake.control.inverse import fibonacci_sphere
+    from eddy_drake.physics import fem
+    from eddy_drake.scenario import build as scenario_build
 
     axes = fibonacci_sphere(IRON_AXES)
     plain = fem.WorldObject(*fem.library_conductor("aluminum_box"))

@@ -41,8 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
-from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.objects import material, sphere_mass_matrix_diagonal
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics.objects import material, sphere_mass_matrix_diagonal
 
 NAME = "reexamine_identification"
 STUDIES = ("landscape", "basin", "known", "prior", "low_x")
@@ -249,8 +249,8 @@ def _basin_spec(base, variant: BasinVariant, raft_diagonal):
 def _fit_starts(data, clean, spec, starts) -> dict:
     from analysis.fig7_loss_landscape import predicted_accelerations
     from analysis.fig8_sysid_robustness import clusters
-    from eddy_drake import identification as ident
-    from eddy_drake.wrench_model import skin_parameter
+    from eddy_drake.estimation import identification as ident
+    from eddy_drake.physics.wrench_model import skin_parameter
 
     batch = ident.prepare_batch(data, spec)
     fits = [ident.batch_identify(batch, spec, start) for start in starts]
@@ -313,8 +313,8 @@ def _fit_starts(data, clean, spec, starts) -> dict:
 def basin_trial(scenario, starts: list, variants: list[str]) -> dict:
     """Fig. 8's random starts on one trial's data, for each named ``BasinVariant``."""
     from analysis.fig7_loss_landscape import identification_data_from_logs, run_logged_trial
-    from eddy_drake import metrics
-    from eddy_drake.objects import RAFT_MASS_MATRIX_DIAGONAL
+    from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
+    from eddy_drake.runs import metrics
 
     clock = time.perf_counter()
     run, logs = run_logged_trial(scenario)

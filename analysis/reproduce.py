@@ -22,7 +22,7 @@ import time
 import traceback
 from pathlib import Path
 
-from eddy_drake.atomic_io import atomic_write_json
+from eddy_drake.common.atomic_io import atomic_write_json
 
 #: (script, runs trials through the sweep runner (so it gets reproduce's --workers, --executor and
 #: --address), extra arguments of the full run).  A script's trials that an earlier script of the same
@@ -66,7 +66,7 @@ NAMES = [name for name, _, _ in SCRIPTS]
 #: which time the machine; ``findings_*``: read by ``results_against_paper``; the rest are helpers).
 NOT_RUN = {
     "reproduce": "this runner",
-    "fem_responses": "computes the shipped FEM data (eddy_drake/fem_responses/) that the exact world "
+    "fem_responses": "computes the shipped FEM data (eddy_drake/physics/fem_responses/) that the exact world "
     "of every script above loads (~30 min on the default mesh); its FEM path is exercised by "
     "exact_validation --quick",
 }
@@ -85,7 +85,7 @@ def cpu_seconds() -> tuple[float, float]:
     """User + system CPU time of this process, and of its worker processes: those joined already
     (``RUSAGE_CHILDREN``) and the shared local pool's live ones (``sweep.shared_pool_pids``).
     Dask's and Ray's workers are not counted."""
-    from diagrams.sweep import shared_pool_pids
+    from eddy_drake.runs.sweep import shared_pool_pids
 
     own = resource.getrusage(resource.RUSAGE_SELF)
     joined = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -103,7 +103,7 @@ def reproduce(
     address: str | None = None,
 ) -> int:
     """Runs the scripts (``only`` a subset); returns 0 if all succeeded, else 1."""
-    from diagrams.sweep import SweepError, code_revision, shared_local_pool
+    from eddy_drake.runs.sweep import SweepError, code_revision, shared_local_pool
 
     unknown = sorted(set(only or ()) - set(NAMES))
     if unknown:

@@ -30,7 +30,7 @@ import re
 import sys
 from pathlib import Path
 
-from eddy_drake.atomic_io import atomic_write_text
+from eddy_drake.common.atomic_io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "analysis" / "results"

@@ -47,8 +47,10 @@ import numpy as np  # noqa: E402
 
 from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
-from eddy_drake import layouts, metrics, scenario_build  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.common import layouts  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.runs import metrics  # noqa: E402
+from eddy_drake.scenario import build as scenario_build  # noqa: E402
 
 NAME = "superposition_closed_loop"
 ACTUATIONS = ("one_at_a_time", "superposition")
@@ -128,8 +130,8 @@ def phasor_peaks(phasors: np.ndarray) -> np.ndarray:
 
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its metrics (the sweep runner's trial function)."""
-    from diagrams.outputs import collect_logs
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

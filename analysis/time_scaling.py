@@ -9,7 +9,7 @@ three timings of the same path:
 
 * ``fixed``: the nominal speed (time_scale 1), the paper's fixed-speed reference;
 * ``time_scaled``: the same nominal timing on the saturation-aware clock
-  (``controller.time_scaling``, ``systems.reference_trajectory.TimeScaledReferenceSource``), run
+  (``controller.time_scaling``, ``eddy_drake.systems.reference_trajectory.TimeScaledReferenceSource``), run
   for up to ``TIME_SCALED_ALLOWANCE`` times the nominal time;
 * ``hand_slowed``: §5.8's hand-slowed square, every segment twice as long (``fig21_slower``'s
   ``SLOW_TRAJECTORY``).
@@ -47,7 +47,7 @@ import numpy as np  # noqa: E402
 from analysis import fig14_nonspherical as fig14  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function  # noqa: E402
 from analysis.fig21_slower import APPROACH_SHARE, SLOW_TRAJECTORY  # noqa: E402
-from eddy_drake.atomic_io import atomic_write_json  # noqa: E402
+from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
 
 NAME = "time_scaling"
 OBJECTS = ("aluminum_box", "copper_cuboid", "titanium_sphere")
@@ -143,8 +143,8 @@ def object_progress(trajectory, positions) -> np.ndarray:
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process): the log's
     numbers that ``trial_metrics`` needs, at the log period."""
-    from diagrams.outputs import collect_logs, summarize
-    from diagrams.simulation import run_simulation
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -325,8 +325,8 @@ def main(argv=None) -> dict:
             "metrics": ["mean_position_error_m", "saturation_fraction"],
         },
     )
-    from eddy_drake import scenario_build
-    from eddy_drake.config import load_scenario
+    from eddy_drake.scenario import build as scenario_build
+    from eddy_drake.scenario.config import load_scenario
 
     results = []
     for trial, record in zip(trials, raw, strict=True):

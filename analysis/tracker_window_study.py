@@ -1,6 +1,6 @@
 """The pose tracker's window and warm start against the truth: accuracy and cost per fit.
 
-The tracker (``eddy_drake.tracking``, §5.1's smoothing splines) fits the last ``window`` seconds of
+The tracker (``eddy_drake.sensing.tracking``, §5.1's smoothing splines) fits the last ``window`` seconds of
 samples at every control tick.  Its window trades noise against lag, and its cost grows with the
 samples and knots in it: the 6-DOF §5.2 trials (Fig. 6) sense at 10 um / 0.1 mrad but had inherited
 the base scenario's 20 s window, chosen for 0.5 mm; those fits were the largest part of a trial.  This
@@ -31,9 +31,10 @@ import numpy as np
 
 from analysis.compact_json import compact
 from analysis.experiment import Trial, add_arguments, run_trials, trial_function
-from eddy_drake import layouts, tracking
-from eddy_drake.atomic_io import atomic_write_json
-from eddy_drake.rotations import quaternion_from_yaw
+from eddy_drake.common import layouts
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.common.rotations import quaternion_from_yaw
+from eddy_drake.sensing import tracking
 
 NAME = "tracker_window_study"
 WINDOWS_S = (3.0, 5.0, 10.0, 20.0)
@@ -47,8 +48,8 @@ def record_trial(scenario) -> dict:
     from pydrake.common import RandomGenerator
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-    from diagrams.simulation import make_simulation, set_initial_conditions
-    from systems.pose_tracker import PoseTracker
+    from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
+    from eddy_drake.systems.pose_tracker import PoseTracker
 
     windows, times, truths = [], [], []
     root = {}

@@ -1,1 +1,1 @@
-"""Diagram builders (simulation, hardware, the shared control stack), scenarios and the CLI."""
+"""Diagram builders: the station (world or rig), the shared control stack, simulation, hardware, emulator, replay."""

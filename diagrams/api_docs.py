@@ -1,4 +1,4 @@
-"""``python -m diagrams.api_docs [--out docs/api.md]``: the API reference page, from the docstrings.
+"""``python -m eddy_drake.diagrams.api_docs [--out docs/api.md]``: the API reference page, from the docstrings.
 
 One Markdown page for the three packages (``eddy_drake`` the numpy core, ``systems`` the
 LeafSystems, ``diagrams`` the wiring and the CLI): per module its docstring, then its public
@@ -19,7 +19,7 @@ import pkgutil
 import sys
 from pathlib import Path
 
-from eddy_drake.atomic_io import atomic_write_text
+from eddy_drake.common.atomic_io import atomic_write_text
 
 PACKAGES = ("eddy_drake", "systems", "diagrams")
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "docs" / "api.md"
@@ -102,14 +102,16 @@ def api_markdown(packages=PACKAGES) -> str:
     header = [
         "# eddy_drake API",
         "",
-        "Generated from the docstrings by `python -m diagrams.api_docs` (do not edit by hand).",
+        "Generated from the docstrings by `python -m eddy_drake.diagrams.api_docs` (do not edit by hand).",
         "",
     ]
     return "\n".join(header + index + [""] + sections) + "\n"
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m diagrams.api_docs", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m eddy_drake.diagrams.api_docs", description=__doc__
+    )
     parser.add_argument("--out", default=str(DEFAULT_OUT), help="the Markdown file to write")
     args = parser.parse_args(argv)
     out = Path(args.out)

@@ -10,7 +10,7 @@ ReferenceTrajectorySource -> WrenchInverseController <- PoseTracker <- (measured
 ``add_control_stack(builder, scenario)`` adds and wires these systems and returns the two ends the
 caller connects: the tracker's ``measured_pose`` input and the driver's outputs.
 ``connect_control_stack(builder, station, stack)`` connects them to the ports of a station
-(``diagrams.station.MakeEddyStation``), and to nothing else: nothing here knows whether the station
+(``eddy_drake.diagrams.station.MakeEddyStation``), and to nothing else: nothing here knows whether the station
 simulates the world or talks to the rig.
 
 ``controller.actuation: superposition`` (§6): the controller solves over every source's phasor and
@@ -27,18 +27,21 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
 
-from eddy_drake import scenario_build
-from eddy_drake.config import Scenario
-from eddy_drake.dynamics import PAPER_DRAG
-from eddy_drake.identification import ModelSpec, OnlineOptions
-from eddy_drake.trajectories import TimeScalingOptions
-from systems.adaptive_estimator import AdaptiveEstimator
-from systems.excitation_dither import ExcitationDither
-from systems.omnimagnet_driver import OmnimagnetDriver
-from systems.phasor_omnimagnet_driver import PhasorOmnimagnetDriver
-from systems.pose_tracker import PoseTracker
-from systems.reference_trajectory import ReferenceTrajectorySource, TimeScaledReferenceSource
-from systems.wrench_inverse_controller import WrenchInverseController
+from eddy_drake.control.trajectories import TimeScalingOptions
+from eddy_drake.estimation.identification import ModelSpec, OnlineOptions
+from eddy_drake.physics.dynamics import PAPER_DRAG
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario
+from eddy_drake.systems.adaptive_estimator import AdaptiveEstimator
+from eddy_drake.systems.excitation_dither import ExcitationDither
+from eddy_drake.systems.omnimagnet_driver import OmnimagnetDriver
+from eddy_drake.systems.phasor_omnimagnet_driver import PhasorOmnimagnetDriver
+from eddy_drake.systems.pose_tracker import PoseTracker
+from eddy_drake.systems.reference_trajectory import (
+    ReferenceTrajectorySource,
+    TimeScaledReferenceSource,
+)
+from eddy_drake.systems.wrench_inverse_controller import WrenchInverseController
 
 # The ingest runs at the sensor's instants (so the integrator is interrupted once, not twice, per
 # sample) and so takes in the previous sample; the fit also appends the newest one, so no sample is

@@ -11,10 +11,10 @@ Inside the station:
 
 The simulated station's MultibodyPlant, EddyWrenchPlant and TankDrag are replaced by these
 systems behind the same station ports; everything outside the station is
-``diagrams.control_stack.add_control_stack``.  Hardware I/O lives
+``eddy_drake.diagrams.control_stack.add_control_stack``.  Hardware I/O lives
 only in dedicated systems: ``VideoCaptureSource`` (camera or video file), the LCM subscriber,
 publishers and the ``LcmInterfaceSystem`` that pumps the bus.  Channels and message layouts:
-``diagrams/rig_interface.py``, ``eddy_drake/lcm_messages.py``.
+``diagrams/rig_interface.py``, ``eddy_drake/rig/lcm_messages.py``.
 
 Timing: the publishers run at the control period, offset by ``publish_offset_s`` (1 ms) so that each
 message carries the command computed at that period's start (a publish at the same instant as the
@@ -28,8 +28,8 @@ Re M, Im M); the one-source channel then carries zeros.  A rig that takes one so
 (``rig_takes_phasors=False``, ``--one-source-rig``) is sent the phasor command as a rotating
 command on EDDY_DIPOLE_COMMANDS when it is one (one circular source), else zero field.
 
-``run_hardware`` advances the diagram in real time; ``python -m diagrams.hardware --help`` runs it
-against a rig.  ``diagrams.rig_emulator`` is the far side of the same channels, for tests.
+``run_hardware`` advances the diagram in real time; ``python -m eddy_drake.diagrams.hardware --help`` runs it
+against a rig.  ``eddy_drake.diagrams.rig_emulator`` is the far side of the same channels, for tests.
 
 Fail safe (issue 9; when in doubt, zero field):
 * every frame is validated where it enters (``LcmImageReceiver``, ``VideoCaptureSource``): a bad,
@@ -74,15 +74,15 @@ from pydrake.systems.lcm import (
 )
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from diagrams import control_stack
-from diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
-from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
-from eddy_drake import lcm_messages
-from eddy_drake.config import Scenario, ScenarioError, load_scenario
-from systems.aruco_pose_sensor import ArucoPoseSensor
-from systems.camera_interlock import CameraInterlock
-from systems.lcm_image_receiver import LcmImageReceiver
-from systems.video_capture_source import VideoCaptureSource
+from eddy_drake.diagrams import control_stack
+from eddy_drake.diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
+from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
+from eddy_drake.rig import lcm_messages
+from eddy_drake.scenario.config import Scenario, ScenarioError, load_scenario
+from eddy_drake.systems.aruco_pose_sensor import ArucoPoseSensor
+from eddy_drake.systems.camera_interlock import CameraInterlock
+from eddy_drake.systems.lcm_image_receiver import LcmImageReceiver
+from eddy_drake.systems.video_capture_source import VideoCaptureSource
 
 
 @dataclass
@@ -367,13 +367,13 @@ def run_hardware(
 
 
 def _error(message: str) -> int:
-    print(f"python -m diagrams.hardware: {message}", file=sys.stderr)
+    print(f"python -m eddy_drake.diagrams.hardware: {message}", file=sys.stderr)
     return 2
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m diagrams.hardware",
+        prog="python -m eddy_drake.diagrams.hardware",
         description="Run the control stack against the rig over LCM (see notes/hardware.md).",
     )
     parser.add_argument("scenario", help="a YAML file, or the name of a shipped scenario")
@@ -435,7 +435,7 @@ def main(argv=None) -> int:
     simulator = initialise = None
     try:
         if args.rig_emulator:
-            from diagrams import rig_emulator
+            from eddy_drake.diagrams import rig_emulator
 
             hil = rig_emulator.make_hardware_in_the_loop(
                 scenario,

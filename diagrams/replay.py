@@ -1,8 +1,8 @@
 """``eddy-drake replay VIDEO --out DIR``: the pose pipeline of §5.1 on a recorded video.
 
 Each frame goes through the rig's measurement chain: ArUco detection with sub-pixel and edge-line
-corner refinement and ``solvePnP`` (``eddy_drake.vision.MarkerPoseEstimator``), then the online
-smoothing-spline tracker (``eddy_drake.tracking``) configured exactly as the control stack
+corner refinement and ``solvePnP`` (``eddy_drake.sensing.vision.MarkerPoseEstimator``), then the online
+smoothing-spline tracker (``eddy_drake.sensing.tracking``) configured exactly as the control stack
 configures its PoseTracker (the settings are read off the stack that ``add_control_stack`` builds
 for the scenario; only the window's capacity grows to hold the window's duration at the video's
 frame rate).  The tracker here sees every frame and is evaluated at each frame's time, so the
@@ -23,7 +23,7 @@ side) come from the scenario's ``sensing.sensor`` ``!ArucoCamera`` (the default 
 ``!NoisyPose`` scenario; default scenario: the shipped default).
 
 ``record_simulated_video`` writes the simulated camera's view of the marker moving along given
-poses (the renderer of ``systems.aruco_camera.ArucoCamera``, with its noise and blur) to a lossless
+poses (the renderer of ``eddy_drake.systems.aruco_camera.ArucoCamera``, with its noise and blur) to a lossless
 FFV1 ``.avi``, for tests and for trying the pipeline without a rig.
 """
 
@@ -39,12 +39,14 @@ import cv2
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams import control_stack
-from diagrams.rig_interface import scenario_camera, scenario_marker
-from eddy_drake import atomic_io, layouts, scenario_build, tracking
-from eddy_drake.config import Scenario, load_scenario
-from eddy_drake.vision import MarkerPoseEstimator, MarkerRenderer
-from systems.video_capture_source import open_video_capture, to_grey
+from eddy_drake.common import atomic_io, layouts
+from eddy_drake.diagrams import control_stack
+from eddy_drake.diagrams.rig_interface import scenario_camera, scenario_marker
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.sensing import tracking
+from eddy_drake.sensing.vision import MarkerPoseEstimator, MarkerRenderer
+from eddy_drake.systems.video_capture_source import open_video_capture, to_grey
 
 CSV_NAME = "tracked_trajectory.csv"
 PNG_NAME = "tracked_trajectory.png"

@@ -21,7 +21,7 @@ a bad message dropped and counted (zero field), and the same watchdog.  ``rig_ta
 emulates a rig that takes one source at a time: no phasor channel, and a world driven one source
 at a time.
 
-``make_hardware_in_the_loop(scenario)``: the hardware diagram (``diagrams.hardware``) and the
+``make_hardware_in_the_loop(scenario)``: the hardware diagram (``eddy_drake.diagrams.hardware``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
 single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
 a message published at time t (a publish event, at the end of the step that reaches t) is dispatched
@@ -50,27 +50,28 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
-from diagrams.hardware import HardwareDiagram, make_hardware
-from diagrams.rig_interface import (
+from eddy_drake.diagrams.hardware import HardwareDiagram, make_hardware
+from eddy_drake.diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
     scenario_camera,
     scenario_lcm,
 )
-from diagrams.simulation import set_initial_conditions, station_handles
-from diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
-from eddy_drake import lcm_messages, scenario_build
-from eddy_drake.config import Scenario, load_scenario
-from systems.aruco_camera import ArucoCamera
-from systems.image_to_lcm_image import ImageToLcmImage
-from systems.lcm_signal_to_vector import LcmSignalToVector
-from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
+from eddy_drake.diagrams.simulation import set_initial_conditions, station_handles
+from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
+from eddy_drake.rig import lcm_messages
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.systems.aruco_camera import ArucoCamera
+from eddy_drake.systems.image_to_lcm_image import ImageToLcmImage
+from eddy_drake.systems.lcm_signal_to_vector import LcmSignalToVector
+from eddy_drake.systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 
 
 @dataclass
 class RigEmulatorDiagram:
     """The emulator and its systems.  ``plant``, ``body_index`` and ``planar_joint`` are what
-    ``diagrams.simulation.set_initial_conditions`` needs."""
+    ``eddy_drake.diagrams.simulation.set_initial_conditions`` needs."""
 
     diagram: Diagram
     plant: object
@@ -317,7 +318,7 @@ def initialise(
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m diagrams.rig_emulator",
+        prog="python -m eddy_drake.diagrams.rig_emulator",
         description="Emulate the rig on an LCM bus for a separate hardware process.",
     )
     parser.add_argument("scenario")
@@ -331,7 +332,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     def error(message: str) -> int:
-        print(f"python -m diagrams.rig_emulator: {message}", file=sys.stderr)
+        print(f"python -m eddy_drake.diagrams.rig_emulator: {message}", file=sys.stderr)
         return 2
 
     if not (math.isfinite(args.duration) and args.duration > 0.0):

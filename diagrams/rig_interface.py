@@ -11,7 +11,7 @@
 at once, §6); a rig that takes one source at a time gets the phasor command as a rotating
 ``EDDY_DIPOLE_COMMANDS`` message when it is one (``phasor_drive.as_rotating_command``), else zero.
 
-Message layouts: ``eddy_drake/lcm_messages.py``.  ``LcmChannels.prefixed`` puts a prefix on every
+Message layouts: ``eddy_drake/rig/lcm_messages.py``.  ``LcmChannels.prefixed`` puts a prefix on every
 name, to run several rigs, or tests, on one bus without crosstalk.
 
 ``scenario_camera`` / ``scenario_marker`` read the scenario's ``!ArucoCamera`` sensor (the camera's
@@ -25,9 +25,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from eddy_drake import scenario_build
-from eddy_drake.config import Scenario
-from eddy_drake.vision import ArucoMarker, PinholeCamera
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario
+from eddy_drake.sensing.vision import ArucoMarker, PinholeCamera
 
 EDDY_CAMERA_IMAGE = "EDDY_CAMERA_IMAGE"
 EDDY_DIPOLE_COMMANDS = "EDDY_DIPOLE_COMMANDS"

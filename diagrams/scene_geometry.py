@@ -1,10 +1,10 @@
 """What the 3D view draws: the object's shape, the raft, the tank walls and water, the sources.
 
-``object_primitives(scenario)`` are the object's real shape (``eddy_drake.shapes``: the library's
+``object_primitives(scenario)`` are the object's real shape (``eddy_drake.physics.shapes``: the library's
 solids, not the sphere lattices the truth model integrates) in its body frame (the raft in the
 tank); ``world_primitives(scenario)`` the fixed scene (tank walls and water surface in 3-DOF, one
 box per Omnimagnet).  The station registers both as SceneGraph illustration geometry on its
-MultibodyPlant, and ``systems.meshcat_overlay`` draws the same object shapes as the reference's
+MultibodyPlant, and ``eddy_drake.systems.meshcat_overlay`` draws the same object shapes as the reference's
 ghost, so the two always agree.
 
 The tank's depth and wall thickness and the Omnimagnet's size are not in the paper; they only
@@ -19,8 +19,9 @@ import numpy as np
 from pydrake.geometry import Box, Cylinder, Rgba, Shape, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from eddy_drake import scenario_build, shapes
-from eddy_drake.config import Scenario
+from eddy_drake.physics import shapes
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario
 
 # Picture only (module docstring): the tank's depth below and rim above the water, its walls.
 TANK_DEPTH_M = 0.05
@@ -58,7 +59,7 @@ def _color(material_name: str) -> Rgba:
 
 
 def object_shape_spec(scenario: Scenario) -> dict:
-    """The object's real shape as an ``eddy_drake.shapes`` spec (body frame, origin at the com):
+    """The object's real shape as an ``eddy_drake.physics.shapes`` spec (body frame, origin at the com):
     ``ObjectConfig.to_shape_spec``, not the sphere lattice a truth model may stand in for it."""
     return scenario.object.to_shape_spec()
 

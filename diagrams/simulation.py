@@ -1,19 +1,19 @@
-"""``make_simulation(scenario)``: the simulated station (``diagrams.station.MakeEddyStation``) and the
+"""``make_simulation(scenario)``: the simulated station (``eddy_drake.diagrams.station.MakeEddyStation``) and the
 control stack connected to its ports.
 
 3-DOF tank: a PlanarJoint body on the water surface z = 0, the raft's mass added (§5.1), Eq. 24 drag,
 walls (leaving the tank ends the trial as a failure, reason recorded).  6-DOF: a free body, gravity
 off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth model, which by default
-is physics (the exact multipole sphere, ``eddy_drake.exact``) while the controller keeps the paper's
+is physics (the exact multipole sphere, ``eddy_drake.physics.exact``) while the controller keeps the paper's
 fitted model (Table 1 "experiment"), as a rig would.
 
 With ``controller.actuation: superposition`` the station's world superposes every source's
-phasor and the stack drives it through the phasor driver (``diagrams.control_stack``); the logs then
+phasor and the stack drives it through the phasor driver (``eddy_drake.diagrams.control_stack``); the logs then
 also hold ``phasor_command`` and the applied ``dipole_phasors``.
 
 ``meshcat`` adds the 3D view (the station's geometry, the reference ghost and the dipole axes).
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
-``diagrams.outputs``.
+``eddy_drake.runs.outputs``.
 """
 
 from __future__ import annotations
@@ -37,16 +37,16 @@ from pydrake.systems.analysis import (
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from diagrams.control_stack import ControlStack, add_control_stack, connect_control_stack
-from diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
-from diagrams.visualization import add_meshcat_overlay
-from eddy_drake import scenario_build
-from eddy_drake.config import Scenario
+from eddy_drake.diagrams.control_stack import ControlStack, add_control_stack, connect_control_stack
+from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
+from eddy_drake.diagrams.visualization import add_meshcat_overlay
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.config import Scenario
 
 
 @dataclass
 class SimulationDiagram:
-    """The closed loop: ``station`` (``diagrams.station.MakeEddyStation``) + the control stack.
+    """The closed loop: ``station`` (``eddy_drake.diagrams.station.MakeEddyStation``) + the control stack.
 
     ``plant``, ``body_index`` and ``planar_joint`` are the station's (for
     ``set_initial_conditions`` and monitors); ``loggers`` the VectorLogSinks ``outputs`` reads.
@@ -77,9 +77,9 @@ def make_simulation(
     Args:
         scenario: the scenario.
         meshcat: a ``pydrake.geometry.Meshcat`` for the 3D view: the station's geometry plus the
-            reference pose as a ghost and each source's dipole axis (``systems.meshcat_overlay``).
+            reference pose as a ghost and each source's dipole axis (``eddy_drake.systems.meshcat_overlay``).
         meshcat_period_s: the view's update period, s of simulated time (default
-            ``diagrams.station.DEFAULT_MESHCAT_PERIOD_S``).
+            ``eddy_drake.diagrams.station.DEFAULT_MESHCAT_PERIOD_S``).
     """
     period_3d = DEFAULT_MESHCAT_PERIOD_S if meshcat_period_s is None else meshcat_period_s
     builder = DiagramBuilder()

@@ -2,10 +2,10 @@
 
 After manipulation's ``MakeHardwareStation``: a station is everything on the far side of the
 control stack, and it exports the same ports whether it simulates the world or talks to the rig,
-so the control stack (``diagrams.control_stack``) and a user's own systems connect to the station's
+so the control stack (``eddy_drake.diagrams.control_stack``) and a user's own systems connect to the station's
 ports only.
 
-Exported ports (n = number of sources; layouts in ``eddy_drake/layouts.py``):
+Exported ports (n = number of sources; layouts in ``eddy_drake/common/layouts.py``):
 
 | port                        | dir | size | units / content                                          | where      |
 |-----------------------------|-----|------|----------------------------------------------------------|------------|
@@ -42,19 +42,19 @@ the rig's interlock diagnostic.
 
 Simulation: a MultibodyPlant (continuous, gravity off) with the object's body on a PlanarJoint
 (3-DOF tank: x, y, yaw on the water surface z = 0) or free (6-DOF), its SceneGraph illustration
-geometry (``diagrams.scene_geometry``), the world's eddy-current wrench (``EddyWrenchPlant``, the
+geometry (``eddy_drake.diagrams.scene_geometry``), the world's eddy-current wrench (``EddyWrenchPlant``, the
 scenario's truth model) and, in the tank, Eq. 24 drag (``TankDrag``), and the pose sensing
 (``NoisyPoseSensor`` fed by ``RandomSource``s, or ``ArucoCamera`` -> ``ArucoPoseSensor``).
 The plant's default state is the scenario's initial pose, so the station's default Context, and
 ``SetRandomContext`` (the noise sources are the only random elements), start where the scenario
 starts; Drake's ``RandomSimulation`` / ``MonteCarloSimulation`` need nothing else.  (A 6-DOF
 ``trajectory.initial_angular_velocity`` is not part of the default state: MultibodyPlant has no
-default velocities; ``diagrams.simulation.set_initial_conditions`` applies it.)
+default velocities; ``eddy_drake.diagrams.simulation.set_initial_conditions`` applies it.)
 
 Rig (``hardware=True``): the camera (``VideoCaptureSource``, or ``lcmt_image`` frames received by
 ``LcmImageReceiver``) -> ``ArucoPoseSensor``; the commands pass the ``CameraInterlock`` (zero field
 when the marker has not been seen for ``camera_timeout_s``) and go out as ``lcmt_drake_signal``
-(``diagrams.rig_interface``).
+(``eddy_drake.diagrams.rig_interface``).
 
 Adding a system or a logger from Python needs no private call: add the station to your builder,
 connect to its ports, e.g.::
@@ -88,24 +88,27 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmInterfaceSystem, LcmPublisherSystem
 from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 
-from diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
-from diagrams.scene_geometry import object_primitives, world_primitives
-from eddy_drake import config, layouts, lcm_messages, scenario_build
-from eddy_drake.config import Scenario
-from eddy_drake.object_wrench import ObjectWrenchModel
-from systems.aruco_camera import ArucoCamera
-from systems.aruco_pose_sensor import ArucoPoseSensor
-from systems.camera_interlock import CameraInterlock
-from systems.eddy_wrench_plant import EddyWrenchPlant
-from systems.joint_state import JointStateReporter
-from systems.lcm_image_receiver import LcmImageReceiver
-from systems.noisy_pose_sensor import NoisyPoseSensor
-from systems.phasor_to_rotating_command import PhasorToRotatingCommand
-from systems.phasor_wrench_plant import PhasorWrenchPlant
-from systems.tank_drag import TankDrag
-from systems.untrusted_lcm_subscriber import make_untrusted_subscriber
-from systems.vector_to_lcm_signal import VectorToLcmSignal
-from systems.video_capture_source import VideoCaptureSource
+from eddy_drake.common import layouts
+from eddy_drake.diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
+from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
+from eddy_drake.physics.world import ObjectWrenchModel
+from eddy_drake.rig import lcm_messages
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario import config
+from eddy_drake.scenario.config import Scenario
+from eddy_drake.systems.aruco_camera import ArucoCamera
+from eddy_drake.systems.aruco_pose_sensor import ArucoPoseSensor
+from eddy_drake.systems.camera_interlock import CameraInterlock
+from eddy_drake.systems.eddy_wrench_plant import EddyWrenchPlant
+from eddy_drake.systems.joint_state import JointStateReporter
+from eddy_drake.systems.lcm_image_receiver import LcmImageReceiver
+from eddy_drake.systems.noisy_pose_sensor import NoisyPoseSensor
+from eddy_drake.systems.phasor_to_rotating_command import PhasorToRotatingCommand
+from eddy_drake.systems.phasor_wrench_plant import PhasorWrenchPlant
+from eddy_drake.systems.tank_drag import TankDrag
+from eddy_drake.systems.untrusted_lcm_subscriber import make_untrusted_subscriber
+from eddy_drake.systems.vector_to_lcm_signal import VectorToLcmSignal
+from eddy_drake.systems.video_capture_source import VideoCaptureSource
 
 # The held wrench is sampled this long after each control tick, so a new command acts at once.
 WRENCH_SAMPLE_DELAY_S = 1e-3

@@ -1,7 +1,7 @@
 """AdaptiveEstimator: online identification of the sphere parameters (Eq. 23, §5.4-5.5).
 
 Inputs ``estimated_state`` (13) and ``command`` (6: source index, m, psi, xi, valid, time; see
-``eddy_drake.layouts``); outputs ``object_parameters`` (2: radius, conductivity), ``object_density``
+``eddy_drake.common.layouts``); outputs ``object_parameters`` (2: radius, conductivity), ``object_density``
 (1: the estimate when ``spec.density_bounds`` makes gamma a third parameter (§6), else the spec's
 fixed density) and ``information`` (6, ``INFORMATION_*``: the excitation of the latest mini-batch,
 ``identification.information`` at the new parameters; NaN before the first usable batch).  Once per
@@ -35,8 +35,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import identification, layouts
-from eddy_drake.layouts import (
+from eddy_drake.common import layouts
+from eddy_drake.common.layouts import (
     COMMAND_DIPOLE,
     COMMAND_PSI,
     COMMAND_SIZE,
@@ -48,8 +48,9 @@ from eddy_drake.layouts import (
     STATE_SIZE,
     VELOCITY,
 )
-from eddy_drake.validation import as_finite_array, as_positive_array
-from eddy_drake.wrench_model import omega_hat_from_angles
+from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.estimation import identification
+from eddy_drake.physics.wrench_model import omega_hat_from_angles
 
 # Layout of the optimiser's discrete state (group 1).
 MOMENTUM = slice(0, 3)  # scaled units (r, sigma * 1e-9[, gamma * 1e-5]); the first n are used

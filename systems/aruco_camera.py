@@ -3,7 +3,7 @@
 Input ``body_poses`` (abstract: the list of RigidTransform, indexed by BodyIndex, from
 ``MultibodyPlant.get_body_poses_output_port()``); outputs ``image`` (abstract
 ``pydrake.systems.sensors.ImageGrey8U``) and ``image_time`` (1: the capture time, s).  A periodic
-unrestricted update at the frame rate renders a frame with ``eddy_drake.vision.MarkerRenderer`` and
+unrestricted update at the frame rate renders a frame with ``eddy_drake.sensing.vision.MarkerRenderer`` and
 holds it in abstract state, so the image is sample-and-hold like a real camera's; an initialization
 event captures the first frame.
 
@@ -20,8 +20,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
-from eddy_drake.validation import as_positive_array
-from eddy_drake.vision import ArucoMarker, MarkerRenderer, PinholeCamera, top_down_camera
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.sensing.vision import ArucoMarker, MarkerRenderer, PinholeCamera, top_down_camera
 
 
 class ArucoCamera(LeafSystem):

@@ -7,7 +7,7 @@ frame is processed once: an event that finds the same ``image_time`` as the last
 keeps the previous measurement.  A missed detection gives valid = 0 (with the frame's time and the
 identity pose, which mean nothing).
 
-The pipeline is ``eddy_drake.vision.MarkerPoseEstimator``: ArucoDetector with sub-pixel corners,
+The pipeline is ``eddy_drake.sensing.vision.MarkerPoseEstimator``: ArucoDetector with sub-pixel corners,
 edge-line refinement, solvePnP (IPPE_SQUARE), camera-to-world transform, marker-to-body offset.
 
 With the ArucoCamera and the sensor periodic at the same rate and offset, the sensor processes the
@@ -23,9 +23,14 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
-from eddy_drake import layouts
-from eddy_drake.validation import as_positive_array
-from eddy_drake.vision import ArucoMarker, MarkerPoseEstimator, PinholeCamera, top_down_camera
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.sensing.vision import (
+    ArucoMarker,
+    MarkerPoseEstimator,
+    PinholeCamera,
+    top_down_camera,
+)
 
 
 def _invalid_measurement(time: float) -> np.ndarray:

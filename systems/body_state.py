@@ -12,8 +12,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
-from eddy_drake import layouts
-from eddy_drake.layouts import STATE_SIZE
+from eddy_drake.common import layouts
+from eddy_drake.common.layouts import STATE_SIZE
 
 
 class BodyStateReporter(LeafSystem):

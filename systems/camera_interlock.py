@@ -27,8 +27,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import layouts
-from eddy_drake.validation import as_nonnegative_array, as_positive_array
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_nonnegative_array, as_positive_array
 
 
 class CameraInterlock(LeafSystem):

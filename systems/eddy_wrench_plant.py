@@ -3,11 +3,11 @@
 Inputs ``body_poses`` and ``body_spatial_velocities`` from the MultibodyPlant and the driver's
 ``dipole_commands`` (5 n, layouts.py); output ``spatial_forces`` (a list of
 ExternallyAppliedSpatialForce) for ``plant.get_applied_spatial_force_input_port()``, as Drake's
-wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.object_wrench``.  The
+wing.cc does.  Stateless, direct feedthrough; the numerics are ``eddy_drake.physics.world``.  The
 station samples and holds it with a ``ZeroOrderHold`` (``simulation.wrench_update_period_s``).
 The velocities are an input: the exact world with ``motion_induced`` feeds the body's angular
 velocity to each sphere's response (the paper's §6: rotation raises the braking torque;
-``eddy_drake.exact``); the quasistatic models ignore it.
+``eddy_drake.physics.exact``); the quasistatic models ignore it.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 
-from eddy_drake.layouts import DIPOLE_COMMAND_WIDTH
-from eddy_drake.object_wrench import ObjectWrenchModel
-from systems.spatial_force_source import SpatialForceSource
+from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
+from eddy_drake.physics.world import ObjectWrenchModel
+from eddy_drake.systems.spatial_force_source import SpatialForceSource
 
 
 class EddyWrenchPlant(SpatialForceSource):

@@ -2,7 +2,7 @@
 
 Inputs ``desired_state`` (19, the reference) and ``information`` (6, the AdaptiveEstimator's:
 entry 0 is the smallest eigenvalue of the relative information of its mini-batch); outputs
-``desired_state`` (19: the reference plus the dither, ``eddy_drake.trajectories.with_dither``) and
+``desired_state`` (19: the reference plus the dither, ``eddy_drake.control.trajectories.with_dither``) and
 ``excitation_active`` (1).  Once per period a discrete update applies
 ``trajectories.excitation_switch`` (on below the threshold, off at the end of the turn during which
 the information recovered above recover_factor x threshold; NaN, no information yet or no
@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import trajectories
-from eddy_drake.layouts import DESIRED_STATE_SIZE
+from eddy_drake.common.layouts import DESIRED_STATE_SIZE
+from eddy_drake.control import trajectories
 
-INFORMATION_INPUT_SIZE = 6  # systems.adaptive_estimator.INFORMATION_SIZE
+INFORMATION_INPUT_SIZE = 6  # eddy_drake.systems.adaptive_estimator.INFORMATION_SIZE
 
 
 class ExcitationDither(LeafSystem):

@@ -3,7 +3,7 @@
 Inputs ``image`` (abstract ``ImageGrey8U``) and ``image_time`` (1: the capture time, s), the
 ``ArucoCamera``'s outputs; output ``lcmt_image`` (abstract ``drake.lcmt_image``) with the capture
 time as ``header.utime`` and the frame number (capture time / frame period) as ``header.seq``.
-Stateless, direct feedthrough; the packing is ``eddy_drake.lcm_messages.pack_grey_image``.  The rig
+Stateless, direct feedthrough; the packing is ``eddy_drake.rig.lcm_messages.pack_grey_image``.  The rig
 emulator publishes its rendered frames with it; a real rig's camera process would do the same.
 """
 
@@ -15,8 +15,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
-from eddy_drake import lcm_messages
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.rig import lcm_messages
 
 _INT32_RANGE = 1 << 31
 

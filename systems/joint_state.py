@@ -15,7 +15,7 @@ import math
 
 from pydrake.systems.framework import LeafSystem
 
-from eddy_drake.layouts import STATE_SIZE
+from eddy_drake.common.layouts import STATE_SIZE
 
 
 class JointStateReporter(LeafSystem):

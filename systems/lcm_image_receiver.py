@@ -5,7 +5,7 @@ channel); outputs ``image`` (abstract ``ImageGrey8U``) and ``image_time`` (1, s;
 first frame), the ports ``ArucoPoseSensor`` reads, like the simulated ``ArucoCamera``'s.
 
 A periodic unrestricted update polls the subscriber's newest message; a message it has not seen
-(a new ``header.seq`` or ``header.utime``) is decoded (``eddy_drake.lcm_messages``: raw, zlib, PNG
+(a new ``header.seq`` or ``header.utime``) is decoded (``eddy_drake.rig.lcm_messages``: raw, zlib, PNG
 or JPEG; colour converted to grey) and held in abstract state.  No new message: the frame and its
 time stay, so the sensor does not process it again and the camera interlock can time out.
 
@@ -20,7 +20,7 @@ Fail safe (the rig path, issue 9): every new message is validated where it enter
 is dropped and counted, never raised out of the Simulator:
 * ``dropped``: it does not decode (garbage bytes, bad compression, a size that does not match its
   header; bytes that are no ``lcmt_image`` at all reach it as the marker of
-  ``systems.untrusted_lcm_subscriber``) or is not the camera model's size;
+  ``eddy_drake.systems.untrusted_lcm_subscriber``) or is not the camera model's size;
 * ``rejected``: its time stamp is in the receiver's future (more than ``clock_tolerance_s`` ahead),
   older than ``max_age_s``, or not newer than the frame held (header stamps only; one
   future-stamped frame must not make every later real frame look old);
@@ -38,8 +38,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
-from eddy_drake import lcm_messages
-from eddy_drake.validation import as_nonnegative_array, as_positive_array
+from eddy_drake.common.validation import as_nonnegative_array, as_positive_array
+from eddy_drake.rig import lcm_messages
 
 TIME_STAMPS = ("arrival", "header")
 

@@ -2,7 +2,7 @@
 
 Input ``message`` (abstract ``drake.lcmt_drake_signal``, from an LcmSubscriberSystem); outputs
 ``signal`` (``size``) and ``message_time`` (1: the sender's timestamp, s; NaN before the first
-message).  The unpacking is ``eddy_drake.lcm_messages``.
+message).  The unpacking is ``eddy_drake.rig.lcm_messages``.
 
 What comes off the bus is untrusted (issue 9); the output is ``default`` (zeros: for the dipole
 commands, no field) whenever there is doubt:
@@ -27,8 +27,8 @@ from drake import lcmt_drake_signal
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import lcm_messages
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.rig import lcm_messages
 
 COUNT_NAMES = ("received", "dropped", "clipped")
 # Discrete state: [timestamp of the newest message seen (NaN: none), its arrival time, counts].

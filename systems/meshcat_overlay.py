@@ -17,8 +17,8 @@ from pydrake.geometry import Cylinder, Meshcat, MeshcatCone, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from eddy_drake import layouts
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_positive_array
 
 ARROW_BASE_M = 0.03  # an arrow of m = 0+ still reaches out of the drawn Omnimagnet cube
 ARROW_SPAN_M = 0.07  # added at m = m_max

@@ -5,7 +5,7 @@ Input ``command`` (6, layouts.py: [source_index, dipole_strength, psi, xi, valid
 nonzero, one source at a time as in the paper) and ``coil_currents`` (3 n: per source the
 instantaneous currents of its x, y, z coils at the context time, i = R^T m(t) / alpha).
 
-The dipole strength is capped by ``eddy_drake.omnimagnet.max_dipole_strength`` (8 A per coil, 10 A
+The dipole strength is capped by ``eddy_drake.rig.omnimagnet.max_dipole_strength`` (8 A per coil, 10 A
 supply, 80 V at the rotation frequency, m_max), so no current over a full rotation exceeds a limit.
 Watchdog: an invalid command, a non-finite one, a bad source index, or one whose time stamp is
 more than ``watchdog_timeout_s`` from the context time gives zero dipoles and zero currents.
@@ -23,10 +23,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from eddy_drake import layouts
-from eddy_drake.omnimagnet import drive_outputs
-from eddy_drake.sources import OmnimagnetLimits, SourceLayout
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
+from eddy_drake.rig.omnimagnet import drive_outputs
 
 
 class OmnimagnetDriver(LeafSystem):

@@ -2,7 +2,7 @@
 
 Input ``phasor_command`` (6 n + 2, layouts.py: per source [Re M (3), Im M (3)], then [valid,
 time]); outputs ``dipole_phasors`` (6 n: the phasors scaled per source into every limit of
-``eddy_drake.phasor_drive``, packed as the command) and ``coil_currents`` (3 n: per source the
+``eddy_drake.rig.phasor_drive``, packed as the command) and ``coil_currents`` (3 n: per source the
 instantaneous currents of its x, y, z coils at the context time, Re(R^T M e^{jwt}) / alpha).
 
 Watchdog and fail safe as ``OmnimagnetDriver``: an invalid flag, any non-finite entry, or a time
@@ -18,10 +18,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from eddy_drake import layouts
-from eddy_drake.phasor_drive import drive_phasor_outputs, limited_command_phasors
-from eddy_drake.sources import OmnimagnetLimits, SourceLayout
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
+from eddy_drake.rig.phasor_drive import drive_phasor_outputs, limited_command_phasors
 
 
 class PhasorOmnimagnetDriver(LeafSystem):

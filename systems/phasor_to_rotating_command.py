@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import layouts
-from eddy_drake.phasor_drive import as_rotating_command
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.rig.phasor_drive import as_rotating_command
 
 
 class PhasorToRotatingCommand(LeafSystem):

@@ -7,9 +7,9 @@ station that superposes serves both drivers); output ``spatial_forces`` (one
 ExternallyAppliedSpatialForce at the body origin, world frame).  The wrench is w_k = Re(M^H H_k M)
 of either
 
-* a sphere model of ``eddy_drake.superposition`` (``wrench_matrices(position)``: the dipole-order
+* a sphere model of ``eddy_drake.physics.superposition`` (``wrench_matrices(position)``: the dipole-order
   model or the exact sphere), at the body's position; or
-* an ``eddy_drake.object_wrench.ObjectWrenchModel`` (``phasor_wrench``: the exact spheres, the
+* an ``eddy_drake.physics.world.ObjectWrenchModel`` (``phasor_wrench``: the exact spheres, the
   FEM objects, or the dipole-order spheres), at the body's pose.
 
 Rotating commands at a frequency other than the common one do not interfere with it on average
@@ -25,9 +25,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 
-from eddy_drake import layouts
-from eddy_drake import superposition as sp
-from systems.spatial_force_source import SpatialForceSource
+from eddy_drake.common import layouts
+from eddy_drake.physics import superposition as sp
+from eddy_drake.systems.spatial_force_source import SpatialForceSource
 
 
 class PhasorWrenchPlant(SpatialForceSource):

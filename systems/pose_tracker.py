@@ -3,10 +3,10 @@
 Input ``measured_pose`` (9, layouts.py); output ``estimated_state`` (13: [pose7, v world, omega
 world]).  A periodic discrete update appends the measurement to a window of samples (only when it
 is valid and its time stamp is newer than the newest sample, so a held or missed frame is never
-added twice) and evaluates ``eddy_drake.tracking.estimate_state`` at the present time: FITPACK
+added twice) and evaluates ``eddy_drake.sensing.tracking.estimate_state`` at the present time: FITPACK
 cubic smoothing splines by default, planar (x, y, yaw) or 6-DOF.  The window (a ``window`` x 9
 array, flattened), the estimate and, with ``warm_start``, the last fit's spline knots (each fit
-continues from them: ``eddy_drake.tracking``) live in discrete state, so the estimate is a function
+continues from them: ``eddy_drake.sensing.tracking``) live in discrete state, so the estimate is a function
 of the state alone; it is held between updates.  Until the first sample arrives the output is
 ``initial_pose`` at rest.
 
@@ -26,8 +26,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import layouts
-from eddy_drake.tracking import (
+from eddy_drake.common import layouts
+from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.sensing.tracking import (
     TrackerSettings,
     append_in_place,
     empty_knots,
@@ -36,7 +37,6 @@ from eddy_drake.tracking import (
     newest_time,
     state_vector,
 )
-from eddy_drake.validation import as_finite_array, as_positive_array
 
 
 class PoseTracker(LeafSystem):
@@ -54,14 +54,14 @@ class PoseTracker(LeafSystem):
         position_noise_m: measurement noise of a position coordinate (sets the smoothing).
         orientation_noise_rad: measurement noise of an angle (sets the smoothing).
         initial_pose: pose7 output before the first measurement (default: origin, identity).
-        method: one of ``eddy_drake.tracking.METHODS`` ("spline" default).
+        method: one of ``eddy_drake.sensing.tracking.METHODS`` ("spline" default).
         window_duration_s: samples older than this before the newest one are not fitted.
         smoothing_margin: FITPACK smoothing s = m + margin sqrt(2 m) (see tracking.py).
         max_extrapolation_s: longest extrapolation from the newest sample to the present.
         ingest_period_s: if given, measurements are appended at this rate and fitted at period_s.
         stale_timeout_s: if given, a NaN estimate once the newest sample is older than this.
         warm_start: each spline fit continues from the previous fit's knots (kept in discrete
-            state) instead of searching them from none (``eddy_drake.tracking``).
+            state) instead of searching them from none (``eddy_drake.sensing.tracking``).
         ingest_offset_s, fit_offset_s: phases of the two events (place the ingest just after the
             sensor's sample and the fit just before the controller's tick).
     """

@@ -2,14 +2,14 @@
 TimeScaledReferenceSource: the same path on a clock that slows while the command saturates (§6).
 
 Named so as not to clash with pydrake's TrajectorySource.  Output ``desired_state`` (19, layouts.py);
-the spline itself is ``eddy_drake.trajectories.PoseTrajectory``.  Both also output
+the spline itself is ``eddy_drake.control.trajectories.PoseTrajectory``.  Both also output
 ``reference_time`` (2: [tau, s_dot]), the reference's own time and clock rate (t and 1 for the
 fixed-speed source), so the logs of both look alike.
 
 The time-scaled source keeps [tau_k, s_dot_k, t_k] in discrete state and, once per control period,
 reads the controller's ``command``: when it is valid with the dipole at ``max_dipole`` (saturated)
 s_dot decays towards ``min_rate``, otherwise it recovers towards 1
-(``eddy_drake.trajectories.time_scaling_rate``); between updates tau = tau_k + s_dot_k (t - t_k) and
+(``eddy_drake.control.trajectories.time_scaling_rate``); between updates tau = tau_k + s_dot_k (t - t_k) and
 the output is ``trajectories.time_scaled_state``.  tau never decreases and never exceeds t.
 """
 
@@ -18,8 +18,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import trajectories
-from eddy_drake.layouts import COMMAND_DIPOLE, COMMAND_SIZE, COMMAND_VALID, DESIRED_STATE_SIZE
+from eddy_drake.common.layouts import (
+    COMMAND_DIPOLE,
+    COMMAND_SIZE,
+    COMMAND_VALID,
+    DESIRED_STATE_SIZE,
+)
+from eddy_drake.control import trajectories
 
 #: A command counts as saturated at m >= (1 - this) m_max (as ``metrics.saturation_fraction``).
 SATURATION_TOLERANCE = 1e-6
@@ -36,7 +41,7 @@ class ReferenceTrajectorySource(LeafSystem):
     """
 
     def __init__(self, trajectory):
-        """``trajectory`` has ``evaluate(t) -> (19,)`` (an ``eddy_drake.trajectories.PoseTrajectory``)."""
+        """``trajectory`` has ``evaluate(t) -> (19,)`` (an ``eddy_drake.control.trajectories.PoseTrajectory``)."""
         super().__init__()
         self._trajectory = trajectory
         self.DeclareVectorOutputPort(

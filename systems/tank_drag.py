@@ -11,8 +11,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialVelocity
 
-from eddy_drake.dynamics import PAPER_DRAG, DragCoefficients, drag_wrench
-from systems.spatial_force_source import SpatialForceSource
+from eddy_drake.physics.dynamics import PAPER_DRAG, DragCoefficients, drag_wrench
+from eddy_drake.systems.spatial_force_source import SpatialForceSource
 
 
 class TankDrag(SpatialForceSource):

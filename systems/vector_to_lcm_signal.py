@@ -2,7 +2,7 @@
 
 Input ``signal`` (len(coordinates)); output ``message`` (abstract ``drake.lcmt_drake_signal``) with a
 name per entry and the context time as ``timestamp`` (microseconds).  Stateless, direct feedthrough;
-the packing is ``eddy_drake.lcm_messages.pack_signal``.  Used for the driver's dipole commands and
+the packing is ``eddy_drake.rig.lcm_messages.pack_signal``.  Used for the driver's dipole commands and
 coil currents on their way to the rig.
 """
 
@@ -12,7 +12,7 @@ from drake import lcmt_drake_signal
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from eddy_drake import lcm_messages
+from eddy_drake.rig import lcm_messages
 
 
 class VectorToLcmSignal(LeafSystem):

@@ -30,7 +30,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
-from eddy_drake.validation import as_positive_array
+from eddy_drake.common.validation import as_positive_array
 
 
 def open_video_capture(source: int | str | os.PathLike) -> cv2.VideoCapture:

@@ -9,7 +9,7 @@ discrete state and updated once per control period (sample-and-hold, like the ri
 command, which the driver turns into a zero field.
 
 ``actuation="superposition"`` (the paper's §6) solves the same Eq. 17 / Eq. 18 over every source's
-dipole phasor at once (``eddy_drake.superposition_inverse`` on ``superposition_model``: the exact
+dipole phasor at once (``eddy_drake.control.superposition_inverse`` on ``superposition_model``: the exact
 sphere, ``superposition.ExactSphereModel``, or the dipole-order model, with the estimated radius
 and conductivity) and writes an extra output ``phasor_command`` (6 n + 2,
 layouts.py) for ``PhasorOmnimagnetDriver``; ``command`` then stays invalid (zero field from the
@@ -24,10 +24,8 @@ import time
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake import inverse, layouts, superposition, superposition_inverse
-from eddy_drake.control import ORIENTATION_MODES, PdGains, pd_acceleration_floats
-from eddy_drake.dynamics import DragCoefficients, drag_wrench
-from eddy_drake.layouts import (
+from eddy_drake.common import layouts
+from eddy_drake.common.layouts import (
     ANGULAR_VELOCITY,
     COMMAND_SIZE,
     DESIRED_STATE_SIZE,
@@ -36,8 +34,12 @@ from eddy_drake.layouts import (
     STATE_SIZE,
     VELOCITY,
 )
-from eddy_drake.objects import sphere_mass_matrix_diagonal
-from eddy_drake.sources import OmnimagnetLimits
+from eddy_drake.control import inverse, superposition_inverse
+from eddy_drake.control.feedback import ORIENTATION_MODES, PdGains, pd_acceleration_floats
+from eddy_drake.physics import superposition
+from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
+from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
+from eddy_drake.physics.sources import OmnimagnetLimits
 
 #: The models of the sources the controller can invert: Eqs. 2-16, or the Pham-2021 restriction.
 MODELS = ("continuous", "discrete")
@@ -98,11 +100,11 @@ class WrenchInverseController(LeafSystem):
         planar: the 3-DOF tank (the object's z is the water surface; ``inverse.InverseModel``).
         drag: if given, the known drag (Eq. 24) is fed forward.
         orientation_mode: "track" (PD on the pose) or "detumble" (position PD, angular part
-            -orientation_damping * omega; see ``eddy_drake.control.pd_acceleration``).
+            -orientation_damping * omega; see ``eddy_drake.control.feedback.pd_acceleration``).
         actuation: "one_at_a_time" or "superposition" (module docstring).
         motion_induced: the one-source model is evaluated at the spin-shifted frequency
             f + |omega| / (2 pi) of the estimated spin: a sphere spinning at omega sees a field
-            turning against its spin at that frequency (``eddy_drake.exact``), the braking axis
+            turning against its spin at that frequency (``eddy_drake.physics.exact``), the braking axis
             of detumble; other axes see shifts between -|omega| and +|omega|.
         superposition_model: "exact" or "dipole_order" (``superposition.MODELS``).
         """

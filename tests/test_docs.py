@@ -9,14 +9,14 @@ import re
 import pytest
 from pydrake.systems.framework import LeafSystem
 
-import systems
+import eddy_drake.systems as systems
 
 _PORT = re.compile(r'Declare(?:Vector|Abstract|State)(?:Input|Output)Port\(\s*"([a-z_0-9]+)"')
 
 
 def _leaf_systems():
     for info in pkgutil.iter_modules(systems.__path__):
-        module = importlib.import_module(f"systems.{info.name}")
+        module = importlib.import_module(f"eddy_drake.systems.{info.name}")
         for _, cls in inspect.getmembers(module, inspect.isclass):
             if cls.__module__ == module.__name__ and issubclass(cls, LeafSystem):
                 yield cls
@@ -33,7 +33,7 @@ def test_every_leaf_system_docstring_lists_its_ports(cls):
 
 
 def test_the_api_page_covers_every_module_and_the_station(tmp_path):
-    from diagrams import api_docs
+    from eddy_drake.diagrams import api_docs
 
     out = tmp_path / "api.md"
     assert api_docs.main(["--out", str(out)]) == 0
@@ -50,9 +50,9 @@ def test_the_api_page_covers_every_module_and_the_station(tmp_path):
     # A LeafSystem's ports reach the page, and no pybind boilerplate of the base class does.
     assert "Input ports:" in text and "Overloaded function" not in text
     # The committed page is the generated one: a public docstring changed without regenerating
-    # the page fails here (regenerate with `python -m diagrams.api_docs`).
+    # the page fails here (regenerate with `python -m eddy_drake.diagrams.api_docs`).
     assert api_docs.DEFAULT_OUT.read_text() == text, (
-        "docs/api.md is stale: python -m diagrams.api_docs"
+        "docs/api.md is stale: python -m eddy_drake.diagrams.api_docs"
     )
 
 
@@ -63,7 +63,7 @@ def test_the_monte_carlo_example_runs_from_any_directory(tmp_path):
     import sys
     from pathlib import Path
 
-    script = Path(__file__).resolve().parent.parent / "examples" / "monte_carlo_station.py"
+    script = Path(__file__).resolve().parents[1] / "examples" / "monte_carlo_station.py"
     out = tmp_path / "mc"
     subprocess.run(
         [sys.executable, str(script), "--samples", "2", "--duration", "10", "--out", str(out)],

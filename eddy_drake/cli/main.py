@@ -1,0 +1,232 @@
+"""``eddy-drake``: run the default demo, simulate a scenario, draw a diagram, replay a video.
+
+eddy-drake demo [--out DIR] [--meshcat] [--html FILE]
+eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S] [--meshcat] [--html FILE]
+eddy-drake diagram SCENARIO.yaml --out FILE
+eddy-drake replay VIDEO [--scenario S] [--scenario-text YAML] --out DIR [--meshcat] [--html FILE]
+eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
+eddy-drake sweep DIR --report
+eddy-drake reproduce [--quick] --out DIR
+eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
+
+Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
+stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
+controller never produced a valid command: see summary.json's failure_reason).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from eddy_drake.cli import place
+from eddy_drake.cli import sweep as sweep_cli
+from eddy_drake.scenario.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
+
+
+class UserError(ValueError):
+    """A bad command-line argument or file; the message names it."""
+
+
+def _duration(value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise UserError(f"--duration: must be a finite number of seconds > 0 (got {value})")
+    return value
+
+
+def _out_dir(out: str) -> Path:
+    """``--out`` as a directory that exists (created) and is not a file."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out: {out!r} is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create {out!r} ({error.strerror})") from None
+    return path
+
+
+def _out_file(out: str) -> Path:
+    path = Path(out)
+    if path.is_dir():
+        raise UserError(f"--out: {out!r} is a directory, expected FILE.png, FILE.svg or FILE.dot")
+    if path.suffix not in (".png", ".svg", ".dot"):
+        raise UserError(f"--out: {out!r} must end in .png, .svg or .dot")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out: cannot create the folder of {out!r} ({error.strerror})") from None
+    return path
+
+
+def _add_view_arguments(parser) -> None:
+    parser.add_argument(
+        "--meshcat", action="store_true", help="a live 3D view in the browser (prints its URL)"
+    )
+    parser.add_argument(
+        "--html", default=None, help="write the 3D recording to FILE.html (self-contained page)"
+    )
+
+
+def _open_view(args, scenario, duration_s):
+    """(meshcat, recording, period) for --meshcat / --html, or (None, None, None)."""
+    if not (args.meshcat or args.html):
+        return None, None, None
+    if args.html and Path(args.html).is_dir():
+        raise UserError(f"--html: {args.html!r} is a directory, expected FILE.html")
+    from eddy_drake.diagrams.visualization import MeshcatRecording, frame_camera, new_meshcat
+    from eddy_drake.diagrams.visualization import recording_period_s as period_for
+
+    meshcat = new_meshcat()
+    frame_camera(meshcat, scenario)
+    if args.meshcat:
+        print(f"eddy-drake: the 3D view is at {meshcat.web_url()}", file=sys.stderr)
+    period = period_for(duration_s)
+    return meshcat, MeshcatRecording(meshcat, 1.0 / period, live=args.meshcat), period
+
+
+def _close_view(args, meshcat, recording) -> None:
+    if recording is None:
+        return
+    if args.html:
+        path = recording.save(args.html)
+        print(f"wrote {path} (open it in a browser)", file=sys.stderr)
+    else:
+        recording.publish()
+    if args.meshcat and sys.stdin.isatty():
+        input(f"the recording is in the 3D view at {meshcat.web_url()}; press Enter to quit ")
+
+
+def _simulate(scenario, out, duration=None, args=None):
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import clear_outputs, write_outputs
+
+    clear_outputs(out)  # a run killed from here on leaves no file that looks like a result
+    length = scenario.simulation.duration_s if duration is None else duration
+    meshcat, recording, period = _open_view(args, scenario, length)
+    run = run_simulation(
+        scenario,
+        duration_s=duration,
+        progress=sys.stderr.isatty(),
+        meshcat=meshcat,
+        meshcat_period_s=period,
+    )
+    summary = write_outputs(scenario, run, out)
+    print(json.dumps(summary, indent=2))
+    print(
+        f"wrote {out}/log.npz, scenario.yaml, trajectory.png, errors.png, summary.json",
+        file=sys.stderr,
+    )
+    _close_view(args, meshcat, recording)
+    return 0 if summary["completed"] else 3
+
+
+def _replay(args) -> int:
+    from eddy_drake.diagrams.replay import replay_video
+
+    out = _out_dir(args.out)
+    scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+    try:
+        result = replay_video(args.video, out, scenario=scenario)
+    except ValueError as error:  # documented: the video cannot be used (names it)
+        raise UserError(str(error)) from None
+    if args.meshcat or args.html:
+        from eddy_drake.diagrams.visualization import record_poses
+
+        times = result.times
+        meshcat, recording, _ = _open_view(args, scenario, float(times[-1]) if len(times) else 1.0)
+        measured = result.measurements[:, 2:9].copy()
+        measured[result.measurements[:, 1] < 0.5] = float("nan")
+        # The tracker's estimate is the object; the raw detections are its ghost.
+        record_poses(meshcat, scenario, times, result.smoothed_states[:, 0:7], ghost_poses=measured)
+        _close_view(args, meshcat, recording)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="eddy-drake", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="the default scenario: copper sphere, the square, the tank")
+    demo.add_argument("--out", default="out/demo")
+    demo.add_argument("--duration", type=float, default=None, help="override, s (default 2400)")
+    _add_view_arguments(demo)
+    simulate = sub.add_parser("simulate", help="run a scenario file")
+    simulate.add_argument("scenario", help="a YAML file, or the name of a shipped scenario")
+    simulate.add_argument("--scenario-text", default=None, help="YAML merged over the file")
+    simulate.add_argument("--out", required=True)
+    simulate.add_argument("--duration", type=float, default=None, help="override, s")
+    _add_view_arguments(simulate)
+    diagram = sub.add_parser("diagram", help="render the diagram's graph")
+    diagram.add_argument("scenario")
+    diagram.add_argument("--scenario-text", default=None)
+    diagram.add_argument("--out", required=True, help="FILE.png, FILE.svg or FILE.dot")
+    replay = sub.add_parser("replay", help="track the fiducial in a recorded video")
+    replay.add_argument("video")
+    replay.add_argument(
+        "--scenario",
+        default=None,
+        help="the camera and marker (sensing.sensor: !ArucoCamera; with !NoisyPose the default "
+        "camera); default: the default scenario",
+    )
+    replay.add_argument("--scenario-text", default=None, help="YAML merged over the scenario")
+    replay.add_argument("--out", required=True)
+    _add_view_arguments(replay)
+    sweep_cli.add_parsers(sub)
+    place.add_parser(sub)
+    args = parser.parse_args(argv)
+
+    try:
+        if args.command == "demo":
+            duration = _duration(args.duration)
+            scenario = load_scenario(DEFAULT_SCENARIO)
+            return _simulate(scenario, _out_dir(args.out), duration, args)
+        if args.command == "simulate":
+            duration = _duration(args.duration)
+            scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+            return _simulate(scenario, _out_dir(args.out), duration, args)
+        if args.command == "diagram":
+            scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+            return _diagram(scenario, _out_file(args.out))
+        if args.command == "replay":
+            return _replay(args)
+        if args.command in ("sweep", "reproduce"):
+            return sweep_cli.run(args)
+        if args.command == "place":
+            return place.run(args)
+    except (ScenarioError, UserError) as error:
+        print(f"eddy-drake: {error}", file=sys.stderr)
+        return 2
+    return 1
+
+
+def _diagram(scenario, out: Path) -> int:
+    import shutil
+
+    from eddy_drake.diagrams.simulation import make_simulation
+
+    diagram = make_simulation(scenario).diagram
+    dot = diagram.GetGraphvizString(max_depth=2)  # the station's contents too
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix == ".dot":
+        out.write_text(dot)
+    elif shutil.which("dot"):
+        import pydot
+
+        (graph,) = pydot.graph_from_dot_data(dot)
+        graph.write(str(out), format=out.suffix.lstrip(".") or "png")
+    else:
+        # No Graphviz on this machine: draw the wiring with matplotlib, and keep the DOT text.
+        from eddy_drake.diagrams.diagram_plot import plot_diagram
+
+        plot_diagram(diagram, out)
+        out.with_suffix(".dot").write_text(dot)
+        print("graphviz 'dot' not found: drew the graph with matplotlib", file=sys.stderr)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,338 @@
+"""Eqs. 17-18 over every source at once: the superposition inverse (the paper's §6).
+
+The command is the stacked phasor M in C^{3n} (``eddy_drake.physics.superposition``), the wrench
+w_k = Re(M^H H_k M) for the Hermitian H_k of a wrench model at the object's pose, and the policy
+minimises, as Eq. 17 (wrench) or Eq. 18 (inverse dynamics),
+
+    ||y - A w(M)||^2,   y = Q^1/2 w_des, A = Q^1/2   or   y = Q^1/2 a_des, A = Q^1/2 M_b^-1,
+
+subject to every hardware limit (``eddy_drake.rig.phasor_drive``).  With the default hardware the dipole
+cap implies the others, so the limits are exactly ||[Re M_i, Im M_i]||_2 <= m_max per source (the
+peak dipole over the cycle; the largest singular value of the 3 x 2 block): a convex, compact set.
+With other limits the cap is replaced by ``phasor_drive.effective_dipole_cap``, a conservative inner
+bound, and the driver's ``limit_phasors`` stays the authority.  The cost is a quartic in M (a
+quadratic form of quadratic forms): a nonconvex QCQP.
+
+Scaled problem.  x = (per source Re M_i, Im M_i) / c in R^{6n} (c the cap), the scaled wrench
+q_k(x) = x^T P_k x with P_k the real form of (c^2 / |y|) sum_l A_kl H_l, and f(x) = |y/|y| - q(x)|^2,
+the cost in units of |y|^2 (the cost of M = 0); the bound is ||X_i||_2 <= 1.
+
+Algorithm (``superposition_kernels``, compiled):
+
+1. Seeds: with S = sum_k yhat_k P_k, yhat . q(x) = x^T S x is the wrench component along the
+   target, so the leading eigenvectors of S are the shapes that push hardest towards it.  Seeds are
+   the three leading eigenvectors of S (one of each phase-rotated pair), the leading eigenvector of
+   each source's own block S_ii (the one-at-a-time commands), the first eigenvector with every
+   source scaled to its bound, and ``RANDOM_SEEDS`` fixed pseudo-random points; each is projected
+   and scaled.
+2. Every seed takes a few projected Levenberg-Marquardt steps (6 x 6 solves: six residuals, 6n
+   unknowns); the best few continue.  Each step holds the sources at their bound whose outward
+   normal the step pushes against (an active set), projects onto the bounds, and then sets the
+   common scale in closed form: q(t x) = t^2 q(x), so s = t^2 is linear and its best value is
+   clip(yhat . q / q . q, 0, 1 / max_i sigma_1(X_i)^2), as in the one-source solver.
+3. Newton polish with the exact Hessian.  The extreme points of a source's bound are the circular
+   dipoles at the cap (X_i^T X_i = I), and that is where a saturated source's optimum sat in every
+   dense multistart solution we inspected; so the sources the LM point has at the bound are moved
+   onto them (polar factor) and optimised as rotations (3 dof each, exact Riemannian Hessian), the
+   others freely; a source that would rather shrink is released and the polish repeated once.
+   The best point of all wins (the polish may not beat its LM start; then the start is kept).
+4. Interior-point polish (unless the target is met, f < 1e-12): from the best point pulled
+   inside the caps (``BARRIER_PULL``), a log-barrier path f(x) - mu sum_i log det(I - X_i^T X_i),
+   mu from ``BARRIER_START`` to ``BARRIER_END``, each stage by Newton with the exact Hessians of
+   the cost and of the barrier.  The misses of steps 1-3 against a dense multistart reference
+   were saturated states whose optimum has a source on a face of its cap (sigma_1 = 1 > sigma_2)
+   or that the active-set LM stalls short of; the barrier sees the cap's curvature and reaches
+   them from the best point found.  The better of the two points wins.
+
+Measured numbers (time, agreement with a dense multistart reference) are in README and
+analysis/notes/superposition.md (analysis/bench_superposition.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from eddy_drake.common.validation import as_finite_array
+from eddy_drake.physics.sources import OmnimagnetLimits
+from eddy_drake.rig.phasor_drive import effective_dipole_cap
+
+#: Seeds raced for ``RACE_ITERATIONS`` steps each; the best ``KEEP`` continue.
+RACE_ITERATIONS = 8
+KEEP = 4
+#: Most LM steps of a kept start, and its relative stopping decrease (two steps in a row).
+ITERATIONS = 60
+TOLERANCE = 1e-9
+#: Most Newton steps of the polish with the saturated sources on circular dipoles at the cap.
+NEWTON_ITERATIONS = 30
+RANDOM_SEEDS = 4
+#: Interior-point polish (step 4): start pulled to this fraction of the best point, the barrier
+#: weight from START down by SHRINK per stage to END, at most ITERATIONS Newton steps per stage,
+#: a stage ends when the predicted decrease is below STAGE_TOLERANCE (units of |y|^2).
+BARRIER_PULL = 0.95
+BARRIER_START = 1e-3
+BARRIER_END = 1e-9
+BARRIER_SHRINK = 1e-2
+BARRIER_ITERATIONS = 20
+BARRIER_STAGE_TOLERANCE = 1e-8
+
+
+@dataclass(frozen=True)
+class SuperpositionProblem:
+    """One state's scaled problem (module docstring).
+
+    Attributes:
+        real_matrices: (6, 6k, 6k) P_k of the scaled problem over the k active sources.
+        target: (6,) y.  transform: A, (6,) diagonal or (6, 6).
+        target_norm: |y|.  cap: c, A m^2.  sources: (k,) active source indices.
+        source_count: n.  matrices: (6, 3n, 3n) H_k of the model (all sources).
+    """
+
+    real_matrices: np.ndarray
+    target: np.ndarray
+    transform: np.ndarray
+    target_norm: float
+    cap: float
+    sources: np.ndarray
+    source_count: int
+    matrices: np.ndarray
+
+    def phasors(self, x) -> np.ndarray:
+        """Scaled variables (6k,) -> phasors (n, 3) complex (zero for inactive sources)."""
+        blocks = np.asarray(x, dtype=float).reshape(-1, 6) * self.cap
+        out = np.zeros((self.source_count, 3), dtype=complex)
+        out[self.sources] = blocks[:, :3] + 1j * blocks[:, 3:]
+        return out
+
+    def variables(self, phasors) -> np.ndarray:
+        """Phasors (n, 3) -> scaled variables (6k,) of the active sources."""
+        m = np.asarray(phasors, dtype=complex).reshape(-1, 3)[self.sources] / self.cap
+        return np.concatenate((m.real, m.imag), axis=1).reshape(-1)
+
+    def wrench(self, phasors) -> np.ndarray:
+        m = np.asarray(phasors, dtype=complex).reshape(-1)
+        return np.real(np.einsum("a,kab,b->k", m.conj(), self.matrices, m))
+
+    def cost(self, phasors) -> float:
+        """||y - A w||^2 in original units."""
+        w = self.wrench(phasors)
+        applied = self.transform * w if self.transform.ndim == 1 else self.transform @ w
+        residual = self.target - applied
+        return float(residual @ residual)
+
+    def scaled_cost(self, x) -> float:
+        """f(x) = cost / |y|^2 (no feasibility check)."""
+        x = np.asarray(x, dtype=float)
+        q = np.einsum("a,kab,b->k", x, self.real_matrices, x)
+        residual = self.target / self.target_norm - q
+        return float(residual @ residual)
+
+
+@dataclass(frozen=True)
+class SuperpositionResult:
+    """The phasor command of Eq. 17/18 over every source, and how good it is.
+
+    Attributes:
+        phasors: (n, 3) complex dipole phasors, A m^2 (world frame; zero for inactive sources).
+        wrench: (6,) the wrench they produce under the model, N and N m.
+        cost: ||y - A w||^2.  target_cost: ||y||^2 (the cost of doing nothing).
+        dipole_peaks: (n,) peak |m_i(t)| over the cycle, A m^2.
+        saturated: (n,) True where a source is at its cap.
+    """
+
+    phasors: np.ndarray
+    wrench: np.ndarray
+    cost: float
+    target_cost: float
+    dipole_peaks: np.ndarray
+    saturated: np.ndarray
+
+
+def _real_block_form(matrices: np.ndarray) -> np.ndarray:
+    """Real P (6, 6n, 6n) with Re(M^H H M) = x^T P x, x = per source (Re M_i, Im M_i)."""
+    h = 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
+    count = h.shape[-1] // 3
+    blocks = h.reshape(6, count, 3, count, 3)
+    re, im = blocks.real, blocks.imag
+    top = np.concatenate((re, -im), axis=4)
+    bottom = np.concatenate((im, re), axis=4)
+    return np.concatenate((top, bottom), axis=2).reshape(6, 6 * count, 6 * count)
+
+
+def _transform(weights, mass_matrix):
+    weights = as_finite_array("weights", weights).reshape(-1)
+    if weights.shape != (6,) or (weights < 0.0).any():
+        raise ValueError(f"weights: expected 6 entries >= 0, got {weights!r}")
+    root = np.sqrt(weights)
+    if mass_matrix is None:
+        return root
+    mass = as_finite_array("mass_matrix", mass_matrix)
+    if mass.shape == (6,):
+        if (mass <= 0.0).any():
+            raise ValueError(f"mass_matrix: diagonal entries must be > 0 (got {mass!r})")
+        return root / mass
+    if mass.shape != (6, 6):
+        raise ValueError(f"mass_matrix: expected shape (6,) or (6, 6), got {mass.shape}")
+    return root[:, None] * np.linalg.inv(mass)
+
+
+def prepare(
+    matrices,
+    desired,
+    weights,
+    *,
+    mass_matrix=None,
+    limits: OmnimagnetLimits | None = None,
+    active=None,
+) -> SuperpositionProblem:
+    """The validated, scaled problem for model matrices H (6, 3n, 3n) at the object's pose.
+
+    Args:
+        matrices: H_k from a model's ``wrench_matrices``.
+        desired: (6,) desired wrench (Eq. 17) or, with ``mass_matrix``, acceleration (Eq. 18).
+        weights: (6,) diagonal of Q (>= 0).
+        mass_matrix: (6,) or (6, 6) for Eq. 18, None for Eq. 17.
+        limits: hardware limits (default ``OmnimagnetLimits()``).
+        active: optional (n,) boolean mask of usable sources.
+    """
+    matrices = np.asarray(matrices, dtype=complex)
+    if matrices.ndim != 3 or matrices.shape[0] != 6 or matrices.shape[1] != matrices.shape[2]:
+        raise ValueError(f"matrices: expected shape (6, 3n, 3n), got {matrices.shape}")
+    if matrices.shape[1] % 3 or not np.all(np.isfinite(matrices)):
+        raise ValueError("matrices: expected finite (6, 3n, 3n)")
+    count = matrices.shape[1] // 3
+    desired = as_finite_array("desired", desired).reshape(-1)
+    if desired.shape != (6,):
+        raise ValueError(f"desired: expected 6 entries, got {desired.shape}")
+    transform = _transform(weights, mass_matrix)
+    limits = limits if limits is not None else OmnimagnetLimits()
+    cap = effective_dipole_cap(limits)
+    if active is None:
+        sources = np.arange(count)
+    else:
+        mask = np.asarray(active)
+        if mask.shape != (count,) or mask.dtype != bool:
+            raise ValueError(f"active: expected a boolean mask of shape ({count},)")
+        sources = np.flatnonzero(mask)
+        if len(sources) == 0:
+            raise ValueError("active: no usable source (every entry is False)")
+    target = np.sqrt(as_finite_array("weights", weights).reshape(6)) * desired
+    target_norm = float(np.linalg.norm(target))
+    index = (3 * sources[:, None] + np.arange(3)).reshape(-1)
+    reduced = matrices[:, index][:, :, index]
+    applied = (
+        transform[:, None, None] * reduced
+        if transform.ndim == 1
+        else np.einsum("kl,lab->kab", transform, reduced)
+    )
+    scale = cap * cap / target_norm if target_norm > 0.0 else 0.0
+    return SuperpositionProblem(
+        real_matrices=np.ascontiguousarray(_real_block_form(applied * scale)),
+        target=target,
+        transform=transform,
+        target_norm=target_norm,
+        cap=cap,
+        sources=sources,
+        source_count=count,
+        matrices=matrices,
+    )
+
+
+def seeds(problem: SuperpositionProblem) -> np.ndarray:
+    """The starts of step 1 of the module docstring, (s, 6k)."""
+    p = problem.real_matrices
+    count = p.shape[1] // 6
+    yhat = problem.target / problem.target_norm
+    s = np.einsum("k,kab->ab", yhat, p)
+    _, vectors = np.linalg.eigh(s)
+    starts = [vectors[:, -1], vectors[:, -3]]
+    if vectors.shape[1] >= 6:
+        starts.append(vectors[:, -5])
+    leading = vectors[:, -1].reshape(count, 6)
+    norms = np.linalg.norm(leading, axis=1, keepdims=True)
+    starts.append((leading / np.where(norms > 0.0, norms, 1.0)).reshape(-1))
+    for i in range(count):
+        block = s[6 * i : 6 * i + 6, 6 * i : 6 * i + 6]
+        _, local = np.linalg.eigh(block)
+        start = np.zeros(6 * count)
+        start[6 * i : 6 * i + 6] = local[:, -1]
+        starts.append(start)
+    rng = np.random.default_rng(12345)
+    starts.extend(rng.normal(size=(RANDOM_SEEDS, 6 * count)))
+    return np.ascontiguousarray(np.array(starts))
+
+
+def solve(problem: SuperpositionProblem) -> SuperpositionResult:
+    """The best phasors found for the problem (compiled multistart, module docstring)."""
+    from eddy_drake.control import superposition_kernels as kernels  # compiled on the first solve
+
+    count = len(problem.sources)
+    if problem.target_norm == 0.0:
+        x = np.zeros(6 * count)
+    else:
+        x, _ = kernels.solve_hybrid(
+            problem.real_matrices,
+            problem.target / problem.target_norm,
+            seeds(problem),
+            count,
+            RACE_ITERATIONS,
+            KEEP,
+            ITERATIONS,
+            NEWTON_ITERATIONS,
+            TOLERANCE,
+        )
+        x = kernels.project(x, count)  # exact feasibility (the kernel's points already are)
+        y = problem.target / problem.target_norm
+        f = problem.scaled_cost(x)
+        if f > 1e-12:
+            polished, _ = kernels.barrier_newton(
+                problem.real_matrices,
+                y,
+                BARRIER_PULL * x,
+                count,
+                BARRIER_START,
+                BARRIER_END,
+                BARRIER_SHRINK,
+                BARRIER_ITERATIONS,
+                BARRIER_STAGE_TOLERANCE,
+            )
+            polished = kernels.project(polished, count)
+            if problem.scaled_cost(polished) < f:
+                x = polished
+    phasors = problem.phasors(x)
+    m = phasors
+    norm_squared = np.sum(np.abs(m) ** 2, axis=1)
+    peaks = np.sqrt(0.5 * (norm_squared + np.abs(np.sum(m * m, axis=1))))
+    return SuperpositionResult(
+        phasors=phasors,
+        wrench=problem.wrench(phasors),
+        cost=problem.cost(phasors),
+        target_cost=problem.target_norm**2,
+        dipole_peaks=peaks,
+        saturated=peaks >= problem.cap * (1.0 - 1e-6),
+    )
+
+
+def solve_wrench(model, object_position, desired_wrench, weights, **options):
+    """Eq. 17 over every source at once for a wrench model at ``object_position``."""
+    return solve(
+        prepare(model.wrench_matrices(object_position), desired_wrench, weights, **options)
+    )
+
+
+def solve_acceleration(
+    model, object_position, desired_acceleration, weights, mass_matrix, **options
+):
+    """Eq. 18 over every source at once for a wrench model at ``object_position``."""
+    if mass_matrix is None:
+        raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
+    return solve(
+        prepare(
+            model.wrench_matrices(object_position),
+            desired_acceleration,
+            weights,
+            mass_matrix=mass_matrix,
+            **options,
+        )
+    )

@@ -1,0 +1,755 @@
+"""Resumable sweeps: run trials (``eddy_drake.runs.sweep_spec.Trial``) on a local pool, Dask or Ray.
+
+Each finished trial is written atomically as ``OUT/trials/<key>.json`` (its trial, the resolved
+scenario, the result, timing and peak memory), where ``key`` hashes the resolved scenario, seed and
+trial function, so a rerun skips what is done and a killed sweep resumes where it stopped (and a
+sweep given other sweeps' folders, ``reuse_from``, copies their records of the same keys instead of
+running those trials: the analysis scripts of one output folder share their common trials).  A trial
+that raised is written to ``OUT/failed/<key>.json`` (with its traceback) and retried by the next run.
+The results travel back to the process that runs the sweep, which alone writes files: workers on
+other machines need no shared file system.
+
+Executors: ``local`` (default), a process pool whose workers exit when the sweep's process dies
+(each watches its parent), so killing a sweep leaves no orphans; ``dask`` (``distributed``: a
+``LocalCluster`` on 127.0.0.1, or ``--address`` of a running scheduler); ``ray`` (a local Ray on
+127.0.0.1 with its own temporary folder, or ``--address`` of a cluster).  Dask and Ray are optional
+extras (``pip install eddy_drake[dask]`` / ``[ray]``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import json
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.runs.sweep_spec import Trial
+from eddy_drake.scenario.config import ScenarioError
+
+EXECUTORS = ("local", "dask", "ray")
+#: A trial file's layout version (bump when its fields change meaning).
+FORMAT = 1
+
+
+class SweepError(ScenarioError):
+    """A sweep that cannot run (bad executor, an unreachable cluster); the message says which."""
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """SIGTERM (or Ctrl-C) during a sweep: the finished trials are on disk; a rerun resumes."""
+
+
+def _raise_interrupted(signum, frame):
+    raise SweepInterrupted(f"signal {signum}")
+
+
+class TrialsFailed(RuntimeError):
+    """Raised by ``results`` when some trials failed; the finished ones are on disk."""
+
+
+# --- what runs in a worker -------------------------------------------------------------------
+
+
+def _peak_rss_reset() -> bool:
+    """Resets the kernel's peak-RSS counter of this process (Linux >= 4.0), so VmHWM is per trial."""
+    try:
+        with open("/proc/self/clear_refs", "w") as handle:
+            handle.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _peak_rss_mb() -> float | None:
+    try:
+        with open("/proc/self/status") as handle:
+            for line in handle:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    try:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    except ImportError:
+        return None
+
+
+_CODE: dict | None = None
+
+
+def code_revision() -> dict:
+    """The source tree that runs the trials: its git commit and whether it had uncommitted changes
+    (``dirty``), found once per process from this package's folder; None for either when that
+    folder is no git checkout (an installed wheel, a worker on another machine without git)."""
+    global _CODE
+    if _CODE is None:
+        import subprocess
+
+        folder = Path(__file__).resolve().parent.parent
+        _CODE = {"commit": None, "dirty": None, "source": str(folder)}
+        try:
+            run = dict(cwd=folder, capture_output=True, text=True, timeout=20, check=True)
+            _CODE["commit"] = subprocess.run(["git", "rev-parse", "HEAD"], **run).stdout.strip()
+            status = subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"], **run
+            ).stdout
+            _CODE["dirty"] = bool(status.strip())
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return dict(_CODE)
+
+
+def _function(path: str):
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def execute(payload: dict) -> dict:
+    """Runs one trial (in whichever process the executor chose) and returns its record."""
+    trial = Trial.from_dict(payload["trial"])
+    per_trial = _peak_rss_reset()
+    started = time.time()
+    start = time.perf_counter()
+    record = {"key": payload["key"], "result": None, "error": None}
+    try:
+        scenario, record["scenario_yaml"] = trial.resolve()
+        result = _function(trial.function)(scenario, **trial.kwargs)
+        result = json.loads(json.dumps(result, default=_jsonable))
+        # Timings vary from run to run: kept beside the result, so results compare exactly.
+        extra_timing = result.pop("timing", {}) if isinstance(result, dict) else {}
+        record["result"] = result
+    except Exception:  # a failed trial is recorded and retried by the next run, not fatal
+        record["error"] = traceback.format_exc(limit=20)
+    import socket
+
+    record["timing"] = {
+        "wall_s": time.perf_counter() - start,
+        "started": started,
+        "peak_rss_mb": _peak_rss_mb(),
+        "peak_rss_is_per_trial": per_trial,
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+    }
+    if record["error"] is None:
+        record["timing"]["reported"] = extra_timing
+    record["code"] = code_revision()
+    return record
+
+
+def _lost(payload: dict, error: BaseException) -> dict:
+    """The record of a trial whose worker died or whose result could not be fetched (an engine's
+    error, e.g. a worker killed for memory): failed, so the next run retries it."""
+    message = "".join(traceback.format_exception_only(type(error), error)).strip()
+    return {
+        "key": payload["key"],
+        "result": None,
+        "error": f"the engine lost this trial: {message}",
+        "timing": {"wall_s": None, "peak_rss_mb": None, "pid": None, "host": None},
+    }
+
+
+def _jsonable(value):
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
+
+
+def summary_trial(scenario, log_step: int = 10) -> dict:
+    """The default trial: ``eddy_drake.runs.outputs.summarize`` and a compact log (every ``log_step``-th
+    logged sample of the true and desired states, rounded to 10 um / 1e-4)."""
+    import numpy as np
+
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import collect_logs, summarize
+
+    run = run_simulation(scenario)
+    logs = collect_logs(run)
+    summary = summarize(scenario, run, logs)
+    step = slice(None, None, max(1, int(log_step)))
+    summary["log"] = {
+        "time_s": np.round(logs["time"][step], 6).tolist(),
+        "true_state": np.round(logs["true_state"][step, :7], 5).tolist(),
+        "desired_state": np.round(logs["desired_state"][step, :7], 5).tolist(),
+    }
+    summary["timing"] = {
+        name: summary.pop(name, None)
+        for name in ("wall_time_s", "real_time_factor", "solve_ms_median")
+    }
+    return summary
+
+
+# --- executors -------------------------------------------------------------------------------
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Worker initialiser: exit at once when the sweep's process is gone (killed, even -9)."""
+
+    def watch():
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(0.2)
+
+    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
+
+
+#: The local pool replaces its workers after this many trials each: pydrake keeps a closed-loop
+#: diagram with Python systems alive after its run (its reference cycles pass through C++), ~2 MB
+#: per trial, so a worker that ran 2000 trials of a long sweep would hold GBs (notes/sweeps.md).
+TRIALS_PER_WORKER = 25
+
+
+#: Set inside ``shared_local_pool``: {(workers, trials_per_worker): {"pool", "taken"}}.
+_SHARED_POOLS: dict | None = None
+
+
+@contextlib.contextmanager
+def shared_local_pool():
+    """Inside it, the local sweeps share their process pool (one per worker count), still renewed
+    after ``trials_per_worker`` trials per worker, instead of each sweep starting and stopping its
+    own: a run of many small sweeps (``eddy-drake reproduce``) pays the workers' start (imports,
+    the first trial's warm-up) once per block instead of once per sweep.  Its pools are shut down
+    (their workers joined) when it ends."""
+    global _SHARED_POOLS
+    outer, _SHARED_POOLS = _SHARED_POOLS, {}
+    try:
+        yield
+    finally:
+        pools, _SHARED_POOLS = _SHARED_POOLS, outer
+        for entry in pools.values():
+            entry["pool"].shutdown(wait=True)
+
+
+def shared_pool_pids() -> list[int]:
+    """The live worker processes of ``shared_local_pool``'s pools (not joined yet, so not in
+    ``getrusage(RUSAGE_CHILDREN)``)."""
+    return [
+        pid
+        for entry in (_SHARED_POOLS or {}).values()
+        for pid in list(getattr(entry["pool"], "_processes", None) or {})
+    ]
+
+
+class LocalExecutor:
+    """A process pool of ``workers`` spawned processes that die with their parent (1: in-process),
+    replaced by fresh ones after ``trials_per_worker`` trials each (a new pool per block of
+    ``workers * trials_per_worker`` trials; ``ProcessPoolExecutor``'s own ``max_tasks_per_child``
+    deadlocks on Python 3.11, cpython gh-115634); inside ``shared_local_pool`` the pool outlives
+    the sweep and serves the next one."""
+
+    def __init__(self, workers: int, trials_per_worker: int = TRIALS_PER_WORKER):
+        self.workers = max(1, int(workers))
+        self.trials_per_worker = max(1, int(trials_per_worker))
+        self.pool = None
+
+    def _new_pool(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawn, not fork: a fresh interpreter per worker (no inherited threads or locks).
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_watch_parent,
+            initargs=(os.getpid(),),
+        )
+
+    def _shared(self) -> dict | None:
+        if _SHARED_POOLS is None:
+            return None
+        return _SHARED_POOLS.get((self.workers, self.trials_per_worker))
+
+    def _acquire(self) -> int:
+        """Sets ``self.pool``; returns how many more trials it may take."""
+        capacity = self.workers * self.trials_per_worker
+        if _SHARED_POOLS is None:
+            self.pool = self._new_pool()
+            return capacity
+        entry = self._shared()
+        if entry is not None and entry["taken"] >= capacity:  # used up: renew
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
+            entry["pool"].shutdown(wait=True)
+            entry = None
+        if entry is None:
+            entry = {"pool": self._new_pool(), "taken": 0}
+            _SHARED_POOLS[(self.workers, self.trials_per_worker)] = entry
+        self.pool = entry["pool"]
+        return capacity - entry["taken"]
+
+    def _release(self, taken: int, broken: bool) -> None:
+        pool, self.pool = self.pool, None
+        entry = self._shared()
+        if entry is not None and entry["pool"] is pool:
+            if not broken:
+                entry["taken"] += taken
+                return
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]  # a worker died
+        pool.shutdown(wait=True)
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        if self.workers == 1:
+            for payload in payloads:
+                yield execute(payload)
+            return
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        position = 0
+        while position < len(payloads):
+            room = self._acquire()
+            block = payloads[position : position + room]
+            position += len(block)
+            futures = {self.pool.submit(execute, p): p for p in block}
+            broken = False
+            try:
+                for future in as_completed(futures):
+                    try:
+                        yield future.result()
+                    except (BrokenProcessPool, OSError) as error:  # a worker died (OOM, kill)
+                        broken = True
+                        yield _lost(futures[future], error)
+            finally:
+                for future in futures:
+                    future.cancel()
+            self._release(len(block), broken)
+
+    def close(self, abort: bool = False) -> None:
+        if self.pool is None:
+            return
+        entry = self._shared()
+        if entry is not None and entry["pool"] is self.pool:  # stopped mid-sweep: not reusable
+            del _SHARED_POOLS[(self.workers, self.trials_per_worker)]
+        if abort:  # interrupted: the trials in flight are lost anyway, so do not wait for them
+            for process in list(getattr(self.pool, "_processes", {}).values()):
+                process.terminate()
+        self.pool.shutdown(wait=not abort, cancel_futures=True)
+        self.pool = None
+
+
+class DaskExecutor:
+    """``distributed``: a LocalCluster of single-threaded worker processes on 127.0.0.1, or the
+    scheduler at ``address``."""
+
+    def __init__(self, workers: int, address: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise SweepError(
+                "--executor dask: needs the 'distributed' package (pip install eddy_drake[dask])"
+            ) from None
+        self.cluster = None
+        if address:
+            self.client = Client(address)
+        else:
+            self.cluster = LocalCluster(
+                n_workers=max(1, int(workers)),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                worker_dashboard_address=None,
+            )
+            self.client = Client(self.cluster)
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        from distributed import as_completed
+
+        futures = self.client.map(execute, payloads, pure=False, retries=0)
+        by_key = {future.key: payload for future, payload in zip(futures, payloads, strict=True)}
+        try:
+            for future in as_completed(futures):
+                try:
+                    yield future.result()
+                except Exception as error:  # a worker died (KilledWorker) or the result was lost
+                    yield _lost(by_key[future.key], error)
+        finally:
+            self.client.cancel(futures)
+
+    def close(self, abort: bool = False) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+class RayExecutor:
+    """Ray: a local instance (``workers`` CPUs, 127.0.0.1, no dashboard, its own temporary folder)
+    or the cluster at ``address``."""
+
+    def __init__(self, workers: int, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise SweepError(
+                "--executor ray: needs the 'ray' package (pip install eddy_drake[ray])"
+            ) from None
+        self.ray = ray
+        self.started = not ray.is_initialized()
+        self.temp_dir = None
+        if self.started:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                import tempfile
+
+                # Short: Ray's socket paths under it must fit in 107 characters.
+                self.temp_dir = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+                ray.init(
+                    num_cpus=max(1, int(workers)),
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                    _temp_dir=self.temp_dir,
+                    log_to_driver=False,
+                    runtime_env={"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}},
+                )
+        # max_calls: Ray replaces a worker process after that many trials (see TRIALS_PER_WORKER).
+        self.remote = ray.remote(num_cpus=1, max_retries=0, max_calls=TRIALS_PER_WORKER)(execute)
+
+    def run(self, payloads: list[dict]) -> Iterator[dict]:
+        refs = {self.remote.remote(p): p for p in payloads}
+        pending = list(refs)
+        try:
+            while pending:
+                done, pending = self.ray.wait(pending, num_returns=1)
+                try:
+                    yield self.ray.get(done[0])
+                except self.ray.exceptions.RayError as error:  # e.g. a worker killed for memory
+                    yield _lost(refs[done[0]], error)
+        finally:
+            for ref in pending:
+                self.ray.cancel(ref, force=True)
+
+    def close(self, abort: bool = False) -> None:
+        if self.started:
+            self.ray.shutdown()
+            if self.temp_dir is not None:
+                import shutil
+
+                shutil.rmtree(self.temp_dir, ignore_errors=True)
+
+
+def make_executor(executor: str, workers: int, address: str | None = None):
+    if executor == "local":
+        if address:
+            raise SweepError("--address: only for --executor dask or ray")
+        return LocalExecutor(workers)
+    if executor == "dask":
+        return DaskExecutor(workers, address)
+    if executor == "ray":
+        return RayExecutor(workers, address)
+    raise SweepError(f"--executor: must be one of {list(EXECUTORS)} (got {executor!r})")
+
+
+# --- the sweep -------------------------------------------------------------------------------
+
+
+def trial_path(out: Path, key: str) -> Path:
+    return out / "trials" / f"{key}.json"
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("eddy_drake")
+    except Exception:  # not installed (run from a source tree)
+        return "unknown"
+
+
+def _fingerprint(trials: list[Trial]) -> str:
+    """What a trial's resolved scenario depends on besides its own fields: the schema's defaults
+    and the base scenario files.  Equal fingerprints let a rerun reuse the plan's keys."""
+    import hashlib
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    from eddy_drake.scenario.config import Scenario, scenario_path
+
+    digest = hashlib.sha256(yaml_dump_typed(Scenario()).encode())
+    for name in sorted({t.scenario for t in trials}):
+        try:
+            digest.update(scenario_path(name).read_bytes())
+        except (ScenarioError, OSError):
+            digest.update(f"missing {name}".encode())
+    return digest.hexdigest()[:20]
+
+
+def prepare(trials: list[Trial], out: str | Path, spec: dict | None = None) -> list[dict]:
+    """Resolves every trial (ScenarioError on a bad one, before anything runs), writes the plan
+    ``OUT/sweep.json``, and returns one entry per trial: {"key", "trial"}.
+
+    A rerun whose plan has the same fingerprint (schema defaults, base files) reuses the plan's key
+    of every trial it lists unchanged, so resuming a long sweep does not resolve it all again.
+    """
+    out = Path(out)
+    fingerprint = _fingerprint(trials)
+    known = {}
+    plan_path = out / "sweep.json"
+    if plan_path.exists():
+        try:
+            old = json.loads(plan_path.read_text())
+        except ValueError:  # unreadable: resolve everything
+            old = {}
+        if old.get("fingerprint") == fingerprint:
+            for entry in old.get("trials", []):
+                entry = dict(entry)
+                key = entry.pop("key")
+                known[json.dumps(entry, sort_keys=True, default=_jsonable)] = key
+    entries = []
+    for index, trial in enumerate(trials):
+        data = trial.as_dict()
+        key = known.get(json.dumps(data, sort_keys=True, default=_jsonable))
+        if key is None:
+            try:
+                key = trial.key(trial.resolve()[1])
+            except ScenarioError as error:
+                raise ScenarioError(f"trial {index} ({_describe(trial)}): {error}") from None
+        entries.append({"key": key, "trial": data})
+    (out / "trials").mkdir(parents=True, exist_ok=True)
+    plan = {
+        "format": FORMAT,
+        "fingerprint": fingerprint,
+        "spec": spec,
+        "trials": [{"key": e["key"], **e["trial"]} for e in entries],
+    }
+    atomic_write_json(plan_path, plan)
+    return entries
+
+
+def _describe(trial: Trial) -> str:
+    labels = {k: v for k, v in trial.labels.items()}
+    return ", ".join(f"{k}={v}" for k, v in labels.items()) or f"seed={trial.seed}"
+
+
+def run_sweep(
+    trials: list[Trial],
+    out: str | Path,
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    spec: dict | None = None,
+    progress: bool = True,
+    description: str = "sweep",
+    reuse_from: Iterable[str | Path] = (),
+) -> dict:
+    """Runs the trials not yet on disk under ``out``; returns {"done", "ran", "failed", "reused",
+    "wall_s", ...}.  A trial whose key has a finished record in one of the sweep folders
+    ``reuse_from`` is copied from there (``_reuse``), not run.
+
+    Interrupting (Ctrl-C, a kill) loses only the trials in flight; a rerun resumes.
+    """
+    out = Path(out)
+    entries = prepare(trials, out, spec)
+    unique = {e["key"]: e for e in entries}
+    todo = [e for key, e in unique.items() if not trial_path(out, key).exists()]
+    done_before = len(unique) - len(todo)
+    reused = _reuse(out, todo, reuse_from)
+    todo = [e for e in todo if e["key"] not in reused]
+    stats = {
+        "trials": len(unique),
+        "done_before": done_before,
+        "reused": len(reused),
+        "ran": 0,
+        "failed": 0,
+    }
+    if progress:
+        print(
+            f"{description}: {len(unique)} trials, {done_before} already done"
+            + (f", {len(reused)} copied from other sweeps" if reused else "")
+            + f"; {len(todo)} to run on {executor} ({workers} workers)",
+            file=sys.stderr,
+        )
+    start = time.perf_counter()
+    if todo:
+        bar = _bar(len(unique), done_before, description, progress)
+        runner = make_executor(executor, workers if len(todo) > 1 else 1, address)
+        # SIGTERM stops the sweep cleanly (finished trials stay, workers are stopped), as Ctrl-C does.
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGTERM, _raise_interrupted)
+        aborted = True
+        try:
+            payloads = [{"key": e["key"], "trial": e["trial"]} for e in todo]
+            for record in runner.run(payloads):
+                _store(out, unique[record["key"]], record)
+                stats["ran"] += 1
+                stats["failed"] += record["error"] is not None
+                bar.update(1)
+                bar.set_postfix(failed=stats["failed"], refresh=False)
+            aborted = False
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+            runner.close(abort=aborted)
+            bar.close()
+    stats["wall_s"] = time.perf_counter() - start
+    stats["done"] = sum(trial_path(out, key).exists() for key in unique)
+    stats["keys"] = [e["key"] for e in entries]
+    return stats
+
+
+def _reuse(out: Path, todo: list[dict], folders: Iterable[str | Path]) -> set[str]:
+    """Copies into ``out`` the finished records of ``todo``'s keys found in the sweep folders
+    ``folders`` (with this sweep's own trial entry, i.e. its labels, and ``reused_from``); returns
+    their keys.  The key hashes everything a result depends on (resolved scenario, seed, function,
+    kwargs), so the record is the one this sweep would compute."""
+    wanted = {e["key"]: e for e in todo}
+    reused: set[str] = set()
+    for folder in folders:
+        folder = Path(folder)
+        if not wanted.keys() - reused:
+            break
+        if not (folder / "trials").is_dir() or folder.resolve() == out.resolve():
+            continue
+        for key in sorted(wanted.keys() - reused):
+            path = trial_path(folder, key)
+            if not path.exists():
+                continue
+            try:
+                stored = json.loads(path.read_text())
+            except (OSError, ValueError):  # unreadable: run the trial instead
+                continue
+            if stored.get("key") != key or stored.get("error") is not None:
+                continue
+            stored["trial"] = wanted[key]["trial"]
+            stored["reused_from"] = str(folder)
+            atomic_write_json(trial_path(out, key), stored)
+            reused.add(key)
+    return reused
+
+
+def _store(out: Path, entry: dict, record: dict) -> None:
+    payload = {
+        "format": FORMAT,
+        "key": entry["key"],
+        "trial": entry["trial"],
+        "scenario_yaml": record.get("scenario_yaml"),
+        "result": record["result"],
+        "error": record["error"],
+        "timing": record["timing"],
+        "version": _version(),
+        "code": record.get("code"),
+    }
+    failed = out / "failed" / f"{entry['key']}.json"
+    if record["error"] is None:
+        atomic_write_json(trial_path(out, entry["key"]), payload)
+        failed.unlink(missing_ok=True)
+    else:
+        failed.parent.mkdir(exist_ok=True)
+        atomic_write_json(failed, payload)
+        print(
+            f"trial {_describe(Trial.from_dict(entry['trial']))} failed: "
+            f"{record['error'].strip().splitlines()[-1]}",
+            file=sys.stderr,
+        )
+
+
+def _bar(total, initial, description, enabled):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc=description,
+        unit="trial",
+        disable=not enabled,
+        smoothing=0.1,
+        dynamic_ncols=True,
+        file=sys.stderr,
+    )
+
+
+def load_records(out: str | Path) -> list[dict]:
+    """Every trial of the plan ``OUT/sweep.json`` in order, from the result files on disk:
+    {"key", "labels", "trial", "result", "error", "timing", "code"} (``code``: the commit that
+    computed it, ``code_revision``); a trial not run yet has result None and error "not run"."""
+    out = Path(out)
+    plan_path = out / "sweep.json"
+    if not plan_path.exists():
+        raise SweepError(f"{out}: no sweep.json here (not a sweep's output folder)")
+    plan = json.loads(plan_path.read_text())
+    records = []
+    for entry in plan["trials"]:
+        key = entry["key"]
+        record = {"key": key, "labels": entry.get("labels", {}), "trial": entry}
+        for path in (trial_path(out, key), out / "failed" / f"{key}.json"):
+            if path.exists():
+                stored = json.loads(path.read_text())
+                record.update(
+                    result=stored["result"],
+                    error=stored["error"],
+                    timing=stored["timing"],
+                    code=stored.get("code"),
+                )
+                break
+        else:
+            record.update(result=None, error="not run", timing=None, code=None)
+        records.append(record)
+    return records
+
+
+def results(
+    trials: list[Trial],
+    out: str | Path,
+    *,
+    executor: str = "local",
+    workers: int = 2,
+    address: str | None = None,
+    description: str = "trials",
+    progress: bool = True,
+    spec: dict | None = None,
+    reuse_from: Iterable[str | Path] = (),
+) -> list[dict]:
+    """Runs (or resumes) the trials and returns each one's ``labels | result`` in order, with the
+    timings the trial function reported (its result's ``"timing"`` mapping) merged back in.
+
+    The analysis scripts' entry point.  Raises TrialsFailed if any trial failed (after running all
+    the others, so a rerun redoes only those).
+    """
+    stats = run_sweep(
+        trials,
+        out,
+        executor=executor,
+        workers=workers,
+        address=address,
+        progress=progress,
+        description=description,
+        spec=spec,
+        reuse_from=reuse_from,
+    )
+    entries = {}
+    for key in stats["keys"]:
+        path = trial_path(Path(out), key)
+        if key not in entries and path.exists():
+            entries[key] = json.loads(path.read_text())
+    missing = [t for t, key in zip(trials, stats["keys"], strict=True) if key not in entries]
+    if missing:
+        raise TrialsFailed(
+            f"{len(missing)} of {len(trials)} trials failed (tracebacks in {Path(out) / 'failed'}); "
+            f"the other results are kept and a rerun retries only these "
+            f"(first: {_describe(missing[0])})"
+        )
+    print(
+        f"{description}: {stats['ran']} trials run, {stats['done_before']} reused from {out}"
+        + (f", {stats['reused']} copied from other sweeps" if stats["reused"] else "")
+        + f" ({stats['wall_s']:.0f} s wall)",
+        file=sys.stderr,
+    )
+    return [
+        trial.labels | entries[key]["result"] | entries[key]["timing"].get("reported", {})
+        for trial, key in zip(trials, stats["keys"], strict=True)
+    ]

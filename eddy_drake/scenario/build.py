@@ -1,0 +1,265 @@
+"""Turns a ``config.Scenario`` into the core objects the systems are built from.
+
+Kept in the core (plain numpy, no systems) so that the simulation and hardware builders, the
+analysis scripts and the tests all interpret a scenario the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from eddy_drake.common import rotations
+from eddy_drake.control import trajectories
+from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
+from eddy_drake.physics import object_library
+from eddy_drake.physics.objects import (
+    RAFT_MASS_MATRIX_DIAGONAL,
+    RigidObject,
+    Sphere,
+    cuboid_of_spheres,
+    material,
+)
+from eddy_drake.physics.sources import (
+    OmnimagnetLimits,
+    SourceLayout,
+    equidistant_layout,
+    tank_layout,
+)
+from eddy_drake.scenario import config
+from eddy_drake.scenario.config import Scenario, ScenarioError
+
+# Share of a square or block-U task's duration per kind of segment (approach, 4 edges, 4 turns):
+# 360 s, 450 s and 60 s of a 2400 s trial.
+_SQUARE_SHARES = {"approach": 0.15, "edge": 0.1875, "turn": 0.025}
+
+
+def is_planar(scenario: Scenario) -> bool:
+    return scenario.dof == 3
+
+
+def source_layout(scenario: Scenario) -> SourceLayout:
+    layout = scenario.sources.layout
+    if isinstance(layout, config.TankCorners):
+        return tank_layout(layout.half_spacing, layout.depth)
+    if isinstance(layout, config.Equidistant):
+        return equidistant_layout(layout.count, layout.distance)
+    return SourceLayout("custom", np.asarray(layout.positions, dtype=float))
+
+
+def omnimagnet_limits(scenario: Scenario) -> OmnimagnetLimits:
+    return OmnimagnetLimits(
+        max_dipole=scenario.sources.max_dipole, frequency_hz=scenario.sources.frequency_hz
+    )
+
+
+def active_sources(scenario: Scenario) -> np.ndarray:
+    """Which sources work (False for scenario.sources.failed), shape (n,)."""
+    count = source_layout(scenario).count
+    active = np.ones(count, dtype=bool)
+    for index in scenario.sources.failed:
+        if not 0 <= index < count:
+            raise ValueError(f"sources.failed: index {index} is not a source (0..{count - 1})")
+        active[index] = False
+    return active
+
+
+def rigid_object(scenario: Scenario) -> RigidObject:
+    """The simulated object, including the raft's mass in the tank (§5.1)."""
+    obj = scenario.object
+    body = _sphere_model(obj.shape, "object.shape")
+    if is_planar(scenario) and obj.in_raft:
+        body = body.with_added_mass(obj.raft_mass_scale * RAFT_MASS_MATRIX_DIAGONAL)
+    return body
+
+
+def _sphere_model(shape, where: str) -> RigidObject:
+    """``shape`` as the sphere-based truth models see it (module ``objects``)."""
+    if isinstance(shape, config.Sphere):
+        mat = material(shape.material)
+        return RigidObject(
+            f"{mat.name}_sphere", (Sphere(shape.radius, mat.conductivity, mat.density),)
+        )
+    if isinstance(shape, config.Box):
+        return cuboid_of_spheres(shape.material, shape.size, shape.spheres_per_side)
+    if isinstance(shape, config.Library):
+        return object_library.library_object(shape.name)
+    if isinstance(shape, config.Assembly):
+        spheres, diagonal = [], np.zeros(6)
+        for k, part in enumerate(shape.parts):
+            piece = _sphere_model(part.shape, f"{where}.parts[{k}].shape")
+            offset = np.asarray(part.offset, dtype=float)
+            # Only rotation-invariant parts here (ObjectConfig.check): a sphere turns into itself.
+            spheres += [
+                Sphere(s.radius, s.conductivity, s.density, tuple(np.add(s.offset, offset)))
+                for s in piece.spheres
+            ]
+            mass = piece.mass_matrix_diagonal[0]
+            # Parallel-axis theorem; products of inertia dropped, as in objects.py.
+            shift = mass * (offset @ offset - offset**2)
+            diagonal += piece.mass_matrix_diagonal + np.concatenate([np.zeros(3), shift])
+        return RigidObject("assembly", tuple(spheres), diagonal)
+    raise ScenarioError(
+        f"{where}: the sphere-based truth models cannot represent a !{type(shape).__name__}"
+    )
+
+
+def library_name(scenario: Scenario) -> str | None:
+    """The ``object_library`` name of a ``!Library`` object, else None."""
+    shape = scenario.object.shape
+    return shape.name if isinstance(shape, config.Library) else None
+
+
+def world_conductor(scenario: Scenario):
+    """(shape, conductivity) the ``exact`` world solves by FEM for this object, or None.
+
+    A ``!Box`` is one solid block (its sphere lattice stays the other truths' model); library
+    objects get their real shapes by name inside ``ObjectWrenchModel``; spheres are analytic.
+    """
+    obj = scenario.object
+    if obj.truth_model != "exact" or not isinstance(obj.shape, config.Box):
+        return None
+    return obj.shape.to_shape_spec(), material(obj.shape.material).conductivity
+
+
+def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
+    """The known raft mass the inverse-dynamics controller and the estimator add to Eq. 19."""
+    if is_planar(scenario) and scenario.object.in_raft:
+        return scenario.object.raft_mass_scale * RAFT_MASS_MATRIX_DIAGONAL
+    return np.zeros(6)
+
+
+def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
+    traj = scenario.trajectory
+    if isinstance(traj, config.Square):
+        d = traj.duration_s
+        task = trajectories.square_task(
+            half_size=traj.half_size,
+            edge_time=_SQUARE_SHARES["edge"] * d,
+            turn_time=_SQUARE_SHARES["turn"] * d,
+            approach_time=_SQUARE_SHARES["approach"] * d,
+        )
+    elif isinstance(traj, config.BlockU):
+        # The letter's default timing is proportional to segment length; stretch it to duration_s.
+        task = _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
+    else:
+        return trajectories.regulation_task(initial_pose(scenario), duration=traj.duration_s)
+    return _slowed(task, traj.time_scale, traj.skip_approach)
+
+
+def _slowed(trajectory: trajectories.PoseTrajectory, time_scale: float, skip_approach: bool):
+    """§5.8: without the first segment (if asked), every segment time_scale times longer, from 0."""
+    if time_scale == 1.0 and not skip_approach:
+        return trajectory
+    first = 1 if skip_approach else 0
+    times = trajectory.times[first:]
+    return trajectories.PoseTrajectory(
+        (times - times[0]) * time_scale,
+        trajectory.positions[first:],
+        trajectory.quaternions[first:],
+        interpolation=trajectory.interpolation,
+    )
+
+
+def _rescaled(trajectory: trajectories.PoseTrajectory, duration: float):
+    times = trajectory.times
+    scaled = times[0] + (times - times[0]) * (duration / (times[-1] - times[0]))
+    return trajectories.PoseTrajectory(scaled, trajectory.positions, trajectory.quaternions)
+
+
+def initial_pose(scenario: Scenario) -> np.ndarray:
+    """Where the object starts: the trajectory's first pose (regulate: the configured pose)."""
+    traj = scenario.trajectory
+    if isinstance(traj, config.Regulate):
+        q = rotations.quaternion_from_rotation_vector(np.asarray(traj.initial_rotation_vector))
+        return np.concatenate([np.asarray(traj.initial_position, dtype=float), q])
+    first = reference_trajectory(scenario)
+    return np.concatenate([first.positions[0], first.quaternions[0]])
+
+
+def initial_angular_velocity(scenario: Scenario) -> np.ndarray:
+    """World-frame angular velocity at t = 0 (rad/s): a tumbling start (!Regulate only)."""
+    traj = scenario.trajectory
+    if isinstance(traj, config.Regulate):
+        return np.asarray(traj.initial_angular_velocity, dtype=float)
+    return np.zeros(3)
+
+
+def camera_sensor(scenario: Scenario) -> config.ArucoCamera:
+    """The scenario's ``!ArucoCamera``, or the default one when it senses with ``!NoisyPose``.
+
+    The rig, the rig emulator and a video replay always look through a camera; a ``!NoisyPose``
+    scenario does not describe one, so they use the default (README: choices).
+    """
+    sensor = scenario.sensing.sensor
+    return sensor if isinstance(sensor, config.ArucoCamera) else config.ArucoCamera()
+
+
+def with_camera(scenario: Scenario) -> Scenario:
+    """The scenario, its sensor ``camera_sensor(scenario)`` (for a simulation asked to render
+    frames although it senses with ``!NoisyPose``, as the rig emulator)."""
+    if isinstance(scenario.sensing.sensor, config.ArucoCamera):
+        return scenario
+    sensing = dataclasses.replace(scenario.sensing, sensor=camera_sensor(scenario))
+    return dataclasses.replace(scenario, sensing=sensing)
+
+
+def pinhole_camera(scenario: Scenario):
+    """The tank camera (``vision.PinholeCamera``): ``height_m`` above the centre, looking down."""
+    from eddy_drake.sensing import vision  # OpenCV only when a camera is asked for
+
+    sensor = camera_sensor(scenario)
+    intrinsics = sensor.intrinsics
+    return vision.PinholeCamera(
+        width=intrinsics.width,
+        height=intrinsics.height,
+        fx=intrinsics.focal_x,
+        fy=intrinsics.focal_y,
+        cx=intrinsics.center_x,
+        cy=intrinsics.center_y,
+        world_p_camera=np.array([0.0, 0.0, sensor.height_m]),
+        world_R_camera=vision.TOP_DOWN_ROTATION.copy(),
+        distortion=np.asarray(intrinsics.distortion, dtype=float),
+    )
+
+
+def aruco_marker(scenario: Scenario):
+    """The fiducial (``vision.ArucoMarker``) at the body origin, its face along body +z."""
+    from eddy_drake.sensing import vision
+
+    marker = camera_sensor(scenario).marker
+    return vision.ArucoMarker(dictionary=marker.dictionary, marker_id=marker.id, side=marker.size_m)
+
+
+def pd_gains(scenario: Scenario) -> PdGains:
+    ctl = scenario.controller
+    return PdGains(
+        ctl.position_stiffness,
+        ctl.position_damping,
+        ctl.orientation_stiffness,
+        ctl.orientation_damping,
+    )
+
+
+def controller_weights(scenario: Scenario) -> np.ndarray:
+    ctl = scenario.controller
+    return task_weights(
+        ctl.policy,
+        is_planar(scenario),
+        ctl.force_weight,
+        ctl.torque_weight,
+        ctl.angular_acceleration_weight,
+    )
+
+
+def nominal_mass_diagonal(scenario: Scenario) -> np.ndarray:
+    ctl = scenario.controller
+    return np.repeat([ctl.nominal_mass, ctl.nominal_inertia], 3)
+
+
+def identification_weights(scenario: Scenario) -> np.ndarray:
+    """Q of Eq. 20: linear and angular accelerations; the tank observes x, y and yaw only."""
+    est = scenario.estimator
+    weights = np.repeat([1.0, est.angular_acceleration_weight], 3) / est.acceleration_scale**2
+    return weights * PLANAR_MASK if is_planar(scenario) else weights

@@ -1,0 +1,243 @@
+"""Scenario checks beyond field ranges: the YAML text itself, and physical nonsense (issue 9).
+
+Called from ``config.load_scenario`` (``check_yaml_text`` on every text before it is parsed) and
+from ``config.validate`` (``check_scenario`` after the range checks).  Every failure is a
+``ScenarioError`` naming the field:
+
+* the YAML text: a syntax error (with its line), a key given twice in one mapping (YAML parsers
+  silently keep the last one, so a user's first setting would vanish);
+* every number in the scenario is finite (``.inf`` and ``.nan`` are YAML numbers; a range check
+  with only a lower bound would let ``.inf`` through);
+* durations and periods are finite and > 0, the log period no longer than the run (a log period
+  of ``.inf`` logged one sample and reported 0.0 mm error);
+* ``sources.failed``: indices of existing sources, each once, and at least one source working
+  (unless ``controller_knows_failures: false``: the deliberate zero-field baseline of
+  ``analysis/detumble.py``, where the controller commands sources that give no field);
+* the object fits: in the tank, its bounding circle (spheres' offsets + radii) plus nothing else is
+  inside the tank walls; it never encloses a field source, nor touches a source's housing
+  (``sources.housing_radius``), at its initial pose or anywhere along the reference (the dipole
+  model has no meaning for a source inside the conductor); closer than 1.5 r to a source (the near
+  field, the paper's §3 and §6) only the exact world is valid: the other truth models refuse it;
+* ``controller.coefficients: exact`` has no identification model: the estimator must be off.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from eddy_drake.common.rotations import rotate
+
+# Reference poses sampled for the enclosure check (the tasks' paths are straight segments and
+# smooth turns between a few waypoints; 400 samples resolve them to well under a sphere radius).
+_REFERENCE_SAMPLES = 400
+#: rho / r below which the Table 1 fits (and the dipole-order model) are not valid (the paper, §3).
+NEAR_FIELD = 1.5
+
+
+def _error(message: str):
+    from eddy_drake.scenario.config import ScenarioError
+
+    return ScenarioError(message)
+
+
+def check_yaml_text(text: str, origin: str) -> None:
+    """Raises ScenarioError for a YAML syntax error or a key repeated within one mapping."""
+    import yaml
+
+    class _UniqueKeyLoader(yaml.SafeLoader):
+        pass
+
+    def construct_mapping(loader, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = loader.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise _error(
+                    f"{origin}: line {key_node.start_mark.line + 1}: duplicate key {key!r} "
+                    f"(first on line {seen[key] + 1})"
+                )
+            seen[key] = key_node.start_mark.line
+        return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+    _UniqueKeyLoader.add_constructor(
+        yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping
+    )
+
+    def construct_tagged(loader, suffix, node):
+        # Drake's type tags (``!ArucoCamera {...}``) select a scenario variant; config names a
+        # tag that is unknown or not on a mapping.
+        if isinstance(node, yaml.MappingNode):
+            return construct_mapping(loader, node)
+        return None
+
+    _UniqueKeyLoader.add_multi_constructor("!", construct_tagged)
+    try:
+        yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}: " if mark is not None else ""
+        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+        raise _error(f"{origin}: {where}not valid YAML ({problem})") from None
+
+
+def _walk_numbers(value, path: str):
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for f in dataclasses.fields(value):
+            yield from _walk_numbers(getattr(value, f.name), f"{path}.{f.name}" if path else f.name)
+    elif hasattr(type(value), "__fields__"):  # Drake's bound config structs (SimulatorConfig)
+        for f in type(value).__fields__:
+            yield from _walk_numbers(getattr(value, f.name), f"{path}.{f.name}" if path else f.name)
+    elif isinstance(value, dict):
+        for key, item in value.items():
+            yield from _walk_numbers(item, f"{path}.{key}")
+    elif isinstance(value, (list, tuple)):
+        for index, item in enumerate(value):
+            yield from _walk_numbers(item, f"{path}[{index}]")
+    elif isinstance(value, float):
+        yield path, value
+
+
+def check_finite(scenario) -> None:
+    """Every float field of the scenario (nested, in lists) is finite."""
+    for path, value in _walk_numbers(scenario, ""):
+        if not math.isfinite(value):
+            raise _error(f"{path}: must be finite (got {value})")
+
+
+def _positive_finite(where: str, value) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise _error(f"{where}: must be finite and > 0 (got {value!r})")
+    return float(value)
+
+
+def check_times(scenario) -> None:
+    sim = scenario.simulation
+    duration = _positive_finite("simulation.duration_s", sim.duration_s)
+    log_period = _positive_finite("simulation.log_period_s", sim.log_period_s)
+    if log_period > duration:
+        raise _error(
+            f"simulation.log_period_s: {log_period} s is longer than the run "
+            f"(simulation.duration_s = {duration} s): nothing would be logged after t = 0"
+        )
+    _positive_finite("simulator_config.max_step_size", scenario.simulator_config.max_step_size)
+    _positive_finite("controller.period_s", scenario.controller.period_s)
+    _positive_finite("sensing.rate_hz", scenario.sensing.rate_hz)
+    _positive_finite("sources.watchdog_timeout_s", scenario.sources.watchdog_timeout_s)
+
+
+def check_sources(scenario) -> None:
+    from eddy_drake.scenario import build as scenario_build
+
+    try:
+        count = scenario_build.source_layout(scenario).count
+    except ValueError as error:
+        raise _error(f"sources: {error}") from None
+    try:
+        scenario_build.omnimagnet_limits(scenario)
+    except ValueError as error:  # e.g. max_dipole 0: the limits must be > 0
+        raise _error(f"sources.{error}") from None
+    failed = list(scenario.sources.failed)
+    for k, index in enumerate(failed):
+        if not 0 <= index < count:
+            raise _error(
+                f"sources.failed[{k}]: {index} is not a source (this layout has 0..{count - 1})"
+            )
+    if len(set(failed)) != len(failed):
+        raise _error(f"sources.failed: a source is listed twice ({failed})")
+    if len(set(failed)) >= count and scenario.sources.controller_knows_failures:
+        raise _error(
+            f"sources.failed: all {count} sources failed and the controller knows it: it has "
+            "nothing to command (for an uncontrolled zero-field baseline set "
+            "sources.controller_knows_failures: false)"
+        )
+
+
+def _object_spheres(scenario):
+    """(offsets (k, 3) in the body frame, radii (k,)) of the object's conductive spheres."""
+    from eddy_drake.scenario import build as scenario_build
+
+    try:
+        body = scenario_build.rigid_object(scenario)
+    except ValueError as error:
+        raise _error(f"object: {error}") from None
+    return body.offsets, np.array([s.radius for s in body.spheres])
+
+
+def _reference_poses(scenario) -> np.ndarray:
+    from eddy_drake.scenario import build as scenario_build
+
+    try:
+        poses = [scenario_build.initial_pose(scenario)]
+        trajectory = scenario_build.reference_trajectory(scenario)
+    except ValueError as error:
+        raise _error(f"trajectory: {error}") from None
+    times = np.linspace(trajectory.start_time, trajectory.end_time, _REFERENCE_SAMPLES)
+    poses += [trajectory.evaluate(t)[:7] for t in times]
+    return np.array(poses)
+
+
+def check_geometry(scenario) -> None:
+    """The object fits in the tank and never encloses a field source."""
+    from eddy_drake.scenario import build as scenario_build
+
+    offsets, radii = _object_spheres(scenario)
+    extent = float(np.max(np.linalg.norm(offsets, axis=1) + radii))
+    if scenario_build.is_planar(scenario):
+        tank = scenario.tank
+        half_width = min(tank.half_width_x, tank.half_width_y)
+        if extent >= half_width:
+            raise _error(
+                f"object: {extent:.3g} m from its centre to its far edge does not fit in the tank "
+                f"(tank.half_width_x/y = {tank.half_width_x}, {tank.half_width_y} m)"
+            )
+    positions = scenario_build.source_layout(scenario).positions
+    poses = _reference_poses(scenario)
+    # (poses, spheres, 3) centres, then (poses, spheres, sources) gaps between surface and source.
+    centres = poses[:, None, :3] + rotate(poses[:, None, 3:7], offsets[None, :, :])
+    gaps = np.linalg.norm(centres[:, :, None, :] - positions[None, None], axis=3)
+    centre_distances = gaps.copy()
+    gaps -= radii[None, :, None]
+    housing = float(scenario.sources.housing_radius)
+    if housing > 0.0 and np.min(gaps) <= housing:
+        at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
+        raise _error(
+            f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) touches the housing of "
+            f"source {source} (sources.housing_radius = {housing:.3g} m; surface gap "
+            f"{gaps[at, sphere, source]:.3g} m) with the object at "
+            f"{np.round(poses[at, :3], 4).tolist()}"
+        )
+    if np.min(gaps) <= 0.0:
+        at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
+        raise _error(
+            f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) encloses field "
+            f"source {source} at {np.round(positions[source], 4).tolist()} with the object at "
+            f"{np.round(poses[at, :3], 4).tolist()} (sources.positions / object size)"
+        )
+    ratios = centre_distances / radii[None, :, None]
+    if scenario.object.truth_model != "exact" and np.min(ratios) < NEAR_FIELD:
+        at, sphere, source = np.unravel_index(np.argmin(ratios), ratios.shape)
+        raise _error(
+            f"object.truth_model: {scenario.object.truth_model!r} is not valid closer than "
+            f"{NEAR_FIELD} r to a source (the near field; sphere {sphere} comes to "
+            f"{ratios[at, sphere, source]:.3g} r of source {source}); use truth_model: exact"
+        )
+
+
+def check_controller(scenario) -> None:
+    if scenario.controller.coefficients == "exact" and scenario.estimator.enabled:
+        raise _error(
+            "controller.coefficients: 'exact' has no identification model (the estimator fits "
+            "Eq. 1's Table 1 form); set estimator.enabled: false or use 'fea' / 'experiment'"
+        )
+
+
+def check_scenario(scenario) -> None:
+    """All checks of this module on a range-checked scenario (see the module docstring)."""
+    check_finite(scenario)
+    check_times(scenario)
+    check_sources(scenario)
+    check_geometry(scenario)
+    check_controller(scenario)

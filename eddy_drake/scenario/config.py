@@ -1,0 +1,1158 @@
+"""Typed scenario configuration, loaded with ``pydrake.common.yaml.yaml_load_typed``.
+
+One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
+estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and ``lcm_buses`` (the
+``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig`` takes), as in Drake's
+``examples/hardware_sim/hardware_sim.py``.  Scenario files live in ``eddy_drake/scenario/scenarios/*.yaml``; a
+``--scenario-text`` override is merged on top.
+
+Where a block has alternatives, the alternatives are types (``typing.Union`` of dataclasses), chosen
+in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
+
+* ``object.shape``: ``!Sphere``, ``!Box``, ``!Cylinder``, ``!OpenBox``, ``!SquareFrame``,
+  ``!Assembly`` (parts at offsets), ``!Library`` (a §5.7 object by name);
+* ``sources.layout``: ``!TankCorners``, ``!Equidistant``, ``!CustomPositions``;
+* ``sensing.sensor``: ``!NoisyPose``, ``!ArucoCamera`` (intrinsics, image size, distortion, marker);
+* ``trajectory``: ``!Square``, ``!BlockU``, ``!Regulate``.
+
+Merging: a tag of another type replaces the variant (fields not given take that type's defaults);
+the same tag, or none, updates the variant already there (``sensing: {sensor: {height_m: 0.6}}``
+keeps the file's camera).  Drake's loader alone would switch an untagged mapping to the first type;
+``load_scenario`` adds the tag of the current variant before handing the text to Drake.  In every
+Union the first type is the default, so a file written by ``dump_scenario`` or ``yaml_dump_typed``
+(which omits the first type's tag) reads back the same.
+
+Loading first walks the raw YAML against the schema so that a bad field is reported with its full
+path and the allowed values ("controller.policy: must be one of [...]"), then ``validate`` checks
+ranges (each dataclass's ``check``).  Every default below is a choice where the paper is silent; the
+shipped YAML files repeat them with comments.
+"""
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+from pydrake.lcm import DrakeLcmParams
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+
+from eddy_drake.physics.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+from eddy_drake.physics.objects import MATERIALS
+from eddy_drake.physics.shapes import IRON_INSERT_NAMES
+from eddy_drake.physics.world import TRUTH_MODELS as WORLD_TRUTH_MODELS
+from eddy_drake.physics.world import exact_unavailable_reason, fem_only_reason
+from eddy_drake.physics.wrench_model import COEFFICIENT_SETS
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or is out of range; the message names the field."""
+
+
+def _one_of(where: str, value, allowed) -> None:
+    if value not in allowed:
+        raise ScenarioError(f"{where}: must be one of {sorted(allowed)} (got {value!r})")
+
+
+def _positive(where: str, value) -> None:
+    if not value > 0:
+        raise ScenarioError(f"{where}: must be > 0 (got {value!r})")
+
+
+def _in_range(where: str, value, low, high) -> None:
+    if not (low <= value <= high):
+        raise ScenarioError(f"{where}: must be in [{low}, {high}] (got {value!r})")
+
+
+def _vector3(where: str, value) -> None:
+    if len(value) != 3:
+        raise ScenarioError(f"{where}: expected 3 numbers (got {value!r})")
+
+
+_MATERIAL_NAMES = set(MATERIALS) | {"aluminium"}
+
+
+# ---------------------------------------------------------------------------------------------
+# object: the manipulated object (the simulator's truth)
+#
+# Each shape converts to the plain dict of ``eddy_drake.physics.shapes`` (``to_shape_spec``), whose
+# ``normalize_shape`` checks the geometry; the dataclasses check the materials.
+
+
+def _check_geometry(where: str, spec: dict) -> None:
+    from eddy_drake.physics import shapes
+
+    try:
+        shapes.normalize_shape(spec, where)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+
+
+@dataclass
+class Sphere:
+    """A solid sphere of ``radius`` m."""
+
+    radius: float = 0.02
+    material: str = "copper"
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "sphere", "radius": float(self.radius)}
+
+
+@dataclass
+class Box:
+    """A solid cuboid, side lengths ``size`` (m) along the body axes.
+
+    The sphere-based truth models see it as a lattice of ``spheres_per_side``^3 isolated spheres.
+    """
+
+    size: list[float] = field(default_factory=lambda: [0.03, 0.03, 0.03])
+    material: str = "copper"
+    spheres_per_side: int = 2
+
+    def check(self, where: str) -> None:
+        _vector3(f"{where}.size", self.size)
+        for k, length in enumerate(self.size):
+            _positive(f"{where}.size[{k}]", length)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        _in_range(f"{where}.spheres_per_side", self.spheres_per_side, 1, 6)
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "box", "size": [float(s) for s in self.size]}
+
+
+@dataclass
+class Cylinder:
+    """A solid cylinder of ``radius`` and ``length`` (m) along body ``axis`` (x, y or z)."""
+
+    radius: float = 0.015
+    length: float = 0.06
+    axis: str = "z"
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _one_of(f"{where}.axis", self.axis, {"x", "y", "z"})
+        _check_geometry(where, self.to_shape_spec())
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "kind": "cylinder",
+            "radius": float(self.radius),
+            "length": float(self.length),
+            "axis": self.axis,
+        }
+
+
+@dataclass
+class OpenBox:
+    """Five plates of ``wall_thickness`` filling the outer box ``size`` (m), open at +z."""
+
+    size: list[float] = field(default_factory=lambda: [0.08, 0.08, 0.04])
+    wall_thickness: float = 0.0015
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _vector3(f"{where}.size", self.size)
+        _check_geometry(where, self.to_shape_spec())
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "kind": "open_box",
+            "size": [float(s) for s in self.size],
+            "wall_thickness": float(self.wall_thickness),
+        }
+
+
+@dataclass
+class SquareFrame:
+    """Four bars ``bar_width`` x ``bar_height`` on the centre-line square of ``side`` in the body
+    x-y plane: one closed conducting loop (m; ``bar_height`` None: ``bar_width``)."""
+
+    side: float = 0.10
+    bar_width: float = 0.01
+    bar_height: float | None = None
+    material: str = "aluminum"
+
+    def check(self, where: str) -> None:
+        _check_geometry(where, self.to_shape_spec())
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+
+    def to_shape_spec(self) -> dict:
+        spec = {
+            "kind": "square_frame",
+            "side": float(self.side),
+            "bar_width": float(self.bar_width),
+        }
+        if self.bar_height is not None:
+            spec["bar_height"] = float(self.bar_height)
+        return spec
+
+
+#: The shapes an ``Assembly`` part (or an insert) may be.
+Solid = Sphere | Box | Cylinder | OpenBox | SquareFrame
+
+
+def _placement(where: str, offset, rpy_deg) -> None:
+    _vector3(f"{where}.offset", offset)
+    _vector3(f"{where}.rpy_deg", rpy_deg)
+
+
+@dataclass
+class Part:
+    """One conductor of an ``Assembly``: ``shape`` rotated by ``rpy_deg`` (roll-pitch-yaw, deg,
+    as Drake's RollPitchYaw) then centred at ``offset`` (body frame, m)."""
+
+    shape: Solid = field(default_factory=Sphere)
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _placement(where, self.offset, self.rpy_deg)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "shape": self.shape.to_shape_spec(),
+            "offset": [float(v) for v in self.offset],
+            "rpy_deg": [float(v) for v in self.rpy_deg],
+        }
+
+
+@dataclass
+class Assembly:
+    """Conductors rigidly joined: parts that touch or overlap conduct into each other."""
+
+    parts: list[Part] = field(default_factory=list)
+
+    def check(self, where: str) -> None:
+        if not self.parts:
+            raise ScenarioError(f"{where}.parts: an assembly needs at least one part")
+        for k, part in enumerate(self.parts):
+            part.check(f"{where}.parts[{k}]")
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "union", "parts": [part.to_shape_spec() for part in self.parts]}
+
+
+@dataclass
+class Library:
+    """One of the §5.7 objects of ``eddy_drake.physics.object_library`` by name (optionally with the
+    suffix ``_uncalibrated``: the plain sphere lattice)."""
+
+    name: str = "aluminum_extrusions"
+
+    def check(self, where: str) -> None:
+        library = set(LIBRARY_NAMES) | {n + UNCALIBRATED_SUFFIX for n in LIBRARY_NAMES}
+        library |= set(IRON_INSERT_NAMES)
+        _one_of(f"{where}.name", self.name.replace("aluminium", "aluminum"), library)
+
+    def to_shape_spec(self) -> dict:
+        """The object's real shape (``shapes.library_shape``), not the truth model's lattice."""
+        from eddy_drake.physics import shapes
+
+        return shapes.library_shape(self.name)
+
+
+ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Library
+
+
+@dataclass
+class FerromagneticInsert:
+    """An iron piece in the object (the paper's boxes with iron): ``shape`` (its material
+    unused) placed like an ``Assembly`` part, relative permeability ``mu_r``, non-conducting."""
+
+    shape: Solid = field(default_factory=lambda: Sphere(radius=0.005))
+    offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    mu_r: float = 200.0  # unsaturated soft iron at low field (eddy_drake.physics.shapes.IRON_MU_R)
+    density: float = 7870.0  # kg/m^3
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _placement(where, self.offset, self.rpy_deg)
+        _in_range(f"{where}.mu_r", self.mu_r, 1.0, 1e6)
+        _positive(f"{where}.density", self.density)
+
+    def to_shape_spec(self) -> dict:
+        return {
+            "shape": self.shape.to_shape_spec(),
+            "offset": [float(v) for v in self.offset],
+            "rpy_deg": [float(v) for v in self.rpy_deg],
+            "mu_r": float(self.mu_r),
+            "density": float(self.density),
+        }
+
+
+#: Every ``object.truth_model`` (``object_wrench``).
+TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
+
+
+@dataclass
+class ObjectConfig:
+    """The manipulated object (the simulator's truth)."""
+
+    shape: ObjectShape = field(default_factory=Sphere)
+    in_raft: bool = True  # tank only: the raft's mass (§5.1) is added to the body
+    # tank only: the raft's mass matrix over §5.1's diag(0.15, 0.15, 0.15 kg, 3.7e-4, 3.7e-4,
+    # 6.7e-4 kg m^2); the world's body and the inverse-dynamics controller's and the estimator's
+    # known raft both scale (the wrench policy's nominal_mass does not).
+    raft_mass_scale: float = 1.0
+    # exact (multipole solution of each sphere) | physics (its dipole order) | fea | experiment
+    # (Table 1): what the simulated world obeys; library objects need one of the last three.
+    truth_model: str = "exact"
+    inserts: list[FerromagneticInsert] = field(default_factory=list)
+    # exact world only: the body's spin enters each sphere's response (each azimuthal component
+    # of the field about the spin axis answers at w + m Omega, ``exact``); false: the response of
+    # a sphere at rest (the quasistatic model, for comparison).  FEM conductors are not
+    # rotationally symmetric: their spin response is not modelled (always at rest).
+    motion_induced: bool = True
+
+    def check(self, where: str) -> None:
+        self.shape.check(f"{where}.shape")
+        _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
+        _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
+        if isinstance(self.shape, Library):
+            reason = fem_only_reason(self.shape.name, self.truth_model)
+            if reason is None and self.truth_model == "exact":
+                reason = exact_unavailable_reason(self.shape.name)
+            if reason is not None:
+                raise ScenarioError(f"{where}.truth_model: {reason}")
+        for k, insert in enumerate(self.inserts):
+            insert.check(f"{where}.inserts[{k}]")
+        if self.inserts:
+            _check_geometry(f"{where}.shape", self.to_shape_spec())
+            # The world models iron only in the library's iron-insert boxes (shipped FEM
+            # responses); a new object's response is not computed on the fly.
+            raise ScenarioError(
+                f"{where}.inserts: no truth model simulates a new iron insert yet; the library's "
+                f"{sorted(IRON_INSERT_NAMES)} have theirs (truth_model: exact)"
+            )
+        if not _sphere_representable(self.shape):
+            raise ScenarioError(
+                f"{where}.shape: a !{type(self.shape).__name__} has no world model yet: the truth "
+                "models simulate !Sphere, !Box, !Library and assemblies of unrotated spheres and "
+                "boxes (the others load, convert to_shape_spec and draw)"
+            )
+
+    def to_shape_spec(self) -> dict:
+        """The object's geometry as ``eddy_drake.physics.shapes``' dict (``kind`` + dimensions, inserts)."""
+        spec = self.shape.to_shape_spec()
+        if self.inserts:
+            spec["inserts"] = [insert.to_shape_spec() for insert in self.inserts]
+        return spec
+
+    def conductor_material(self) -> str:
+        """The conductor's material (one per object: the FEM response takes one conductivity)."""
+        from eddy_drake.physics import shapes
+
+        if isinstance(self.shape, Library):
+            return shapes.library_material(self.shape.name)
+        if isinstance(self.shape, Assembly):
+            names = {p.shape.material.replace("aluminium", "aluminum") for p in self.shape.parts}
+            if len(names) != 1:
+                raise ScenarioError(
+                    f"object.shape.parts: one conductor material per object (got {sorted(names)})"
+                )
+            return names.pop()
+        return self.shape.material.replace("aluminium", "aluminum")
+
+
+def _sphere_representable(shape) -> bool:
+    if isinstance(shape, Assembly):
+        return all(
+            isinstance(part.shape, Sphere)
+            or (isinstance(part.shape, Box) and not any(part.rpy_deg))
+            for part in shape.parts
+        )
+    return isinstance(shape, (Sphere, Box, Library))
+
+
+# ---------------------------------------------------------------------------------------------
+# sources
+
+
+@dataclass
+class TankCorners:
+    """Four sources at (+-half_spacing, +-half_spacing, depth): under the water tank."""
+
+    half_spacing: float = 0.10
+    depth: float = -0.08  # m below the water surface z = 0
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.half_spacing", self.half_spacing)
+
+
+@dataclass
+class Equidistant:
+    """``count`` (2..6) sources ``distance`` m from the workspace centre, maximally separated."""
+
+    count: int = 4
+    distance: float = 0.10
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.count", self.count, 2, 6)
+        _positive(f"{where}.distance", self.distance)
+
+
+@dataclass
+class CustomPositions:
+    """Sources at the given world positions [x, y, z] (m)."""
+
+    positions: list[list[float]] = field(default_factory=lambda: [[0.1, 0.0, 0.0]])
+
+    def check(self, where: str) -> None:
+        if not self.positions:
+            raise ScenarioError(f"{where}.positions: needs a list of [x, y, z]")
+        for k, position in enumerate(self.positions):
+            _vector3(f"{where}.positions[{k}]", position)
+
+
+SourceLayoutConfig = TankCorners | Equidistant | CustomPositions
+
+
+@dataclass
+class SourcesConfig:
+    layout: SourceLayoutConfig = field(default_factory=TankCorners)
+    max_dipole: float = 40.0  # A m^2, the paper's m_max
+    frequency_hz: float = 15.0  # the paper's fixed rotation frequency
+    watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
+    failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
+    controller_knows_failures: bool = True  # the controller's `active` mask excludes them
+    # Each source's housing: a sphere of this radius around its dipole centre that the object must
+    # not touch (0: only that no source lies inside the object).  Closer than 1.5 r (the near
+    # field, the paper's §6) only the exact world is valid; the Table 1 truths refuse it.
+    housing_radius: float = 0.0
+
+    def check(self, where: str) -> None:
+        self.layout.check(f"{where}.layout")
+        _in_range(f"{where}.housing_radius", self.housing_radius, 0.0, 10.0)
+        _in_range(f"{where}.max_dipole", self.max_dipole, 0.0, 1e4)
+        _in_range(f"{where}.frequency_hz", self.frequency_hz, 0.1, 1000.0)
+        _positive(f"{where}.watchdog_timeout_s", self.watchdog_timeout_s)
+
+
+@dataclass
+class TankConfig:
+    """The 3-DOF water tank (§5.1); its geometry is not in the paper."""
+
+    half_width_x: float = 0.15  # m; walls at x = +-half_width_x
+    half_width_y: float = 0.15
+    object_clearance: float = 0.04  # m; the raft's radius: touching a wall at this distance
+    drag: bool = True  # Eq. 24 with the paper's coefficients
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.half_width_x", self.half_width_x)
+        _positive(f"{where}.half_width_y", self.half_width_y)
+        _in_range(f"{where}.object_clearance", self.object_clearance, 0.0, 1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# sensing
+
+
+@dataclass
+class NoisyPose:
+    """The true pose plus Gaussian noise, with random dropouts (and an optional dropout burst)."""
+
+    position_noise_m: float = 0.0005
+    orientation_noise_rad: float = 0.005
+    dropout_probability: float = 0.02
+    # Faults: a camera dropout burst, [start, start + duration) s with this dropout probability
+    # (duration 0: none).
+    dropout_burst_start_s: float = 0.0
+    dropout_burst_duration_s: float = 0.0
+    dropout_burst_probability: float = 1.0
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.dropout_probability", self.dropout_probability, 0.0, 0.99)
+        _in_range(f"{where}.position_noise_m", self.position_noise_m, 0.0, 1.0)
+        _in_range(f"{where}.orientation_noise_rad", self.orientation_noise_rad, 0.0, 1.0)
+        _in_range(f"{where}.dropout_burst_start_s", self.dropout_burst_start_s, 0.0, 1e7)
+        _in_range(f"{where}.dropout_burst_duration_s", self.dropout_burst_duration_s, 0.0, 1e7)
+        _in_range(f"{where}.dropout_burst_probability", self.dropout_burst_probability, 0.0, 1.0)
+
+    def tracker_noise(self) -> tuple[float, float]:
+        """The (position m, orientation rad) noise the tracker's smoothing assumes."""
+        # A noise-free sensor still needs a positive smoothing scale.
+        return max(self.position_noise_m, 1e-5), max(self.orientation_noise_rad, 1e-4)
+
+
+@dataclass
+class CameraIntrinsics:
+    """A pinhole camera with OpenCV's lens distortion, in pixels (OpenCV's conventions: pixel
+    centres at integer coordinates; the coefficients of ``cv2.calibrateCamera``)."""
+
+    width: int = 640  # px
+    height: int = 480  # px
+    focal_x: float = 600.0  # px
+    focal_y: float = 600.0  # px
+    center_x: float | None = None  # px; None: the image centre (width - 1) / 2
+    center_y: float | None = None  # px; None: (height - 1) / 2
+    # OpenCV's [k1, k2, p1, p2, k3] (radial k, tangential p); all zero: an ideal lens.
+    distortion: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.0])
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.width", self.width, 16, 20000)
+        _in_range(f"{where}.height", self.height, 16, 20000)
+        _positive(f"{where}.focal_x", self.focal_x)
+        _positive(f"{where}.focal_y", self.focal_y)
+        if self.center_x is not None:
+            _in_range(f"{where}.center_x", self.center_x, 0.0, self.width - 1.0)
+        if self.center_y is not None:
+            _in_range(f"{where}.center_y", self.center_y, 0.0, self.height - 1.0)
+        if len(self.distortion) != 5:
+            raise ScenarioError(
+                f"{where}.distortion: expected OpenCV's 5 coefficients [k1, k2, p1, p2, k3] "
+                f"(got {self.distortion!r})"
+            )
+        for k, value in enumerate(self.distortion):
+            _in_range(f"{where}.distortion[{k}]", value, -10.0, 10.0)
+
+
+@dataclass
+class MarkerConfig:
+    """The ArUco fiducial on the object, at the body origin, its face along body +z."""
+
+    dictionary: str = "DICT_4X4_50"  # a cv2.aruco predefined dictionary
+    id: int = 0
+    size_m: float = 0.05  # side of the black square
+
+    def check(self, where: str) -> None:
+        import cv2
+
+        names = {name for name in dir(cv2.aruco) if name.startswith("DICT_")}
+        _one_of(f"{where}.dictionary", self.dictionary, names)
+        count = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, self.dictionary))
+        _in_range(f"{where}.id", self.id, 0, count.bytesList.shape[0] - 1)
+        _positive(f"{where}.size_m", self.size_m)
+
+
+@dataclass
+class ArucoCamera:
+    """A camera above the tank looking down at an ArUco marker: rendered in simulation through
+    the lens (its distortion), undistorted with the same coefficients, detected, solved by PnP."""
+
+    height_m: float = 0.5  # above the water surface, looking straight down
+    intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)
+    marker: MarkerConfig = field(default_factory=MarkerConfig)
+    image_noise_std: float = 2.0  # grey levels
+    # What the tracker assumes of the camera pipeline's pose noise (it sets the spline smoothing);
+    # bench_vision measures ~0.07 mm and ~0.01 deg for a rendered marker, a real lens does worse.
+    assumed_position_noise_m: float = 2e-4
+    assumed_orientation_noise_rad: float = 2e-3
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.height_m", self.height_m)
+        self.intrinsics.check(f"{where}.intrinsics")
+        self.marker.check(f"{where}.marker")
+        _in_range(f"{where}.image_noise_std", self.image_noise_std, 0.0, 100.0)
+        _in_range(f"{where}.assumed_position_noise_m", self.assumed_position_noise_m, 1e-6, 1.0)
+        _in_range(
+            f"{where}.assumed_orientation_noise_rad", self.assumed_orientation_noise_rad, 1e-6, 1.0
+        )
+
+    def tracker_noise(self) -> tuple[float, float]:
+        return self.assumed_position_noise_m, self.assumed_orientation_noise_rad
+
+
+SensorConfig = NoisyPose | ArucoCamera
+
+
+@dataclass
+class SensingConfig:
+    sensor: SensorConfig = field(default_factory=NoisyPose)
+    rate_hz: float = 10.0  # pose measurements (camera frames) per second; the tracker's rate
+    tracker_window_s: float = (
+        20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
+    )
+    stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
+    tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
+    # (choice) off: every spline fit searches its knots from none (FITPACK's iopt = 0).  On: each
+    # fit continues from the last fit's knots (iopt = 1): cheaper per fit and as accurate in the
+    # slow motion of the shipped scenarios, less accurate in fast motion (measured in
+    # analysis/tracker_window_study.py; numbers in notes/sweeps.md)
+    tracker_warm_start: bool = False
+
+    def check(self, where: str) -> None:
+        self.sensor.check(f"{where}.sensor")
+        _in_range(f"{where}.rate_hz", self.rate_hz, 0.1, 1000.0)
+        _in_range(f"{where}.tracker_window_s", self.tracker_window_s, 0.1, 600.0)
+        _in_range(f"{where}.stale_timeout_s", self.stale_timeout_s, 1e-3, 1e3)
+        _one_of(
+            f"{where}.tracker_method",
+            self.tracker_method,
+            {"spline", "quadratic", "spline_per_coordinate", "finite_difference"},
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# controller, estimator
+
+
+@dataclass
+class TimeScalingConfig:
+    """§6: the reference slows while the command saturates (``trajectories.TimeScalingOptions``)."""
+
+    enabled: bool = False  # (choice) off: the paper's fixed-speed reference
+    # (choice) floor on the clock rate s_dot: the task ends within 1 / min_rate of its nominal time
+    # even if the saturation never clears.
+    min_rate: float = 0.1
+    slow_down_s: float = 10.0  # (choice) time constant of s_dot -> min_rate while saturated
+    speed_up_s: float = 30.0  # (choice) time constant of s_dot -> 1 while not (PD's ~60 s scale)
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.min_rate", self.min_rate, 0.0, 0.999)
+        _in_range(f"{where}.slow_down_s", self.slow_down_s, 1e-3, 1e6)
+        _in_range(f"{where}.speed_up_s", self.speed_up_s, 1e-3, 1e6)
+
+
+@dataclass
+class ControllerConfig:
+    policy: str = "inverse_dynamics"  # wrench (Eq. 17) | inverse_dynamics (Eq. 18)
+    model: str = "continuous"  # continuous (Eqs. 2-16) | discrete (Pham et al. 2021)
+    # Table 1 set (fea | experiment) or physics_fit (Eq. 1 fitted to physics; the truth is "exact"),
+    # or exact: Eqs. 2-16 with the exact sphere's magnitudes (the near field; estimator off)
+    coefficients: str = "experiment"
+    period_s: float = 0.5  # control period; the PD's bandwidth is 0.016 Hz, 2 Hz is ample
+    # PD on pose error.  inverse_dynamics: accelerations (1/s^2, 1/s); wrench: the same gains times
+    # the nominal mass matrix below (N/m, N s/m), since Eq. 17 needs a wrench.
+    position_stiffness: float = 0.01
+    position_damping: float = 0.2
+    orientation_stiffness: float = 0.01
+    orientation_damping: float = 0.2
+    nominal_mass: float = 0.45  # kg, wrench policy only: raft + sphere, §5.1 / DESIGN.md
+    nominal_inertia: float = 7.2e-4  # kg m^2, wrench policy only
+    force_weight: float = 1.0  # Q for forces (wrench) or linear accelerations (inverse dynamics)
+    torque_weight: float = 100.0  # wrench policy: (1/0.1 m)^2 makes 1e-5 N m weigh like 1e-4 N
+    angular_acceleration_weight: float = 1e-3  # inverse dynamics: (0.03 m)^2
+    compensate_drag: bool = False  # feed forward the known drag (tank only); the paper does not
+    # track: PD on the full pose (the paper's tasks).  detumble (§6): PD on position only, and the
+    # angular part of the PD law is -orientation_damping * omega (no orientation target).
+    orientation_mode: str = "track"
+    # The controller's model sees the object's estimated spin |omega|: Eqs. 2-16 evaluated at the
+    # shifted frequency f + |omega| / (2 pi), at which a spinning sphere sees a field turning
+    # against its spin (the braking axis of detumble).  false: the paper's quasistatic model.
+    motion_induced: bool = False
+    # §6 saturation-aware reference (default off): the same path on a clock that slows while the
+    # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
+    time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
+    # one_at_a_time: one rotating source per period (the paper); superposition (§6, issue 12): every
+    # source's dipole phasor at once (eddy_drake.control.superposition_inverse, the dipole-order model with
+    # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
+    actuation: str = "one_at_a_time"
+    # superposition only: the controller's model of the superposed wrench with the estimated r,
+    # sigma: exact (the sphere's multipole solution, eddy_drake.physics.exact) or dipole_order (its leading
+    # term).  Many phasor sets give one wrench; the dipole-order model's choice can rely on
+    # cancellations the real field does not make (torque errors ~100 % at rho / r = 5).
+    superposition_model: str = "exact"
+
+    def check(self, where: str) -> None:
+        self.time_scaling.check(f"{where}.time_scaling")
+        _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
+        _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
+        if self.time_scaling.enabled and self.actuation == "superposition":
+            # The clock reads the one-source command's dipole; a superposed command has none.
+            raise ScenarioError(
+                f"{where}.time_scaling: needs actuation one_at_a_time (it watches the one-source "
+                f"command's dipole for saturation)"
+            )
+        _one_of(f"{where}.superposition_model", self.superposition_model, {"exact", "dipole_order"})
+        _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
+        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS) | {"exact"})
+        _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
+        for name in (
+            "position_stiffness",
+            "position_damping",
+            "orientation_stiffness",
+            "orientation_damping",
+            "force_weight",
+            "torque_weight",
+            "angular_acceleration_weight",
+        ):
+            _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e9)
+        _positive(f"{where}.nominal_mass", self.nominal_mass)
+        _positive(f"{where}.nominal_inertia", self.nominal_inertia)
+
+
+@dataclass
+class ExcitationConfig:
+    """§6 persistent excitation: a small dither added to the reference while the estimator's
+    information is poor (``eddy_drake.systems.excitation_dither``).  The dither is a circle of
+    ``amplitude_m`` in x-y plus a yaw of ``angle_rad``, one turn per ``period_s``, run in whole
+    turns (so the reference is continuous when it stops)."""
+
+    enabled: bool = False  # (choice) off: the paper's reference
+    # (choice) switch on below this smallest eigenvalue of the relative information
+    # (identification.Information: squared loss units per squared relative change of a parameter)
+    threshold: float = 1.0
+    recover_factor: float = 4.0  # (choice) switch off above recover_factor x threshold (hysteresis)
+    amplitude_m: float = 0.003  # (choice) a few mm: ~1 % of the sources' spacing
+    angle_rad: float = 0.1  # (choice) ~6 degrees of yaw dither
+    period_s: float = 60.0  # (choice) one turn a minute: within the PD's 0.016 Hz bandwidth
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.threshold", self.threshold, 0.0, 1e30)
+        _in_range(f"{where}.recover_factor", self.recover_factor, 1.0, 1e6)
+        _in_range(f"{where}.amplitude_m", self.amplitude_m, 0.0, 0.05)
+        _in_range(f"{where}.angle_rad", self.angle_rad, 0.0, 1.0)
+        _in_range(f"{where}.period_s", self.period_s, 1.0, 1e5)
+
+
+@dataclass
+class EstimatorConfig:
+    enabled: bool = False  # False: fixed parameters (the known-object baselines)
+    initial_radius: float = 0.02
+    initial_conductivity: float = 5.8e7
+    density: float = 8940.0  # fixed, the paper uses copper's even for aluminium
+    batch_size: int = 25
+    method: str = "momentum"  # momentum | gradient
+    use_prior: bool = True
+    # Eq. 25's weight in the scaled variables (r, sigma * 1e-9) against Eq. 20 in acceleration_scale
+    # units; 1e4 is a prior "std" of 0.01 (1 cm, 1e7 S/m), firm because the tracker's errors are
+    # correlated over its window (analysis/fig9_adaptive_spheres.py measured 1e-5 ... 1e4).
+    prior_weight: float = 1e4
+    prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
+    prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
+    angular_acceleration_weight: float = 1e-3  # Q of Eq. 20 on angular vs linear accelerations
+    # Eq. 20's residuals are divided by this (m/s^2), so the loss counts squared "noise units" and
+    # the prior weight has a meaning independent of the task's scale (the paper gives no Q).
+    acceleration_scale: float = 1e-4
+    # Control periods per acceleration sample (1 = Eq. 20 as written).
+    acceleration_horizon: int = 10
+    start_time_s: float = 20.0  # no parameter step before the tracker's window has filled
+    momentum: float = 0.5  # Qian 1999; 0.9 overshoots along the (r, sigma) ridge in 6-DOF
+    initial_step: float = 0.002  # cap on the first trial step: 2 mm in r, 2e6 S/m in sigma
+    # §6 identifiability: the density as a third adaptive parameter (default off: fixed, the
+    # paper), started at ``density`` and pulled there by Eq. 25 (its prior centre), within bounds.
+    estimate_density: bool = False
+    # (choice) aluminium 2700 ... tungsten 19300 kg/m^3
+    density_bounds: list[float] = field(default_factory=lambda: [2000.0, 20000.0])
+    excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
+
+    def check(self, where: str) -> None:
+        self.excitation.check(f"{where}.excitation")
+        if (
+            len(self.density_bounds) != 2
+            or not 0.0 < self.density_bounds[0] < self.density_bounds[1]
+        ):
+            raise ScenarioError(
+                f"{where}.density_bounds: expected [low, high] with 0 < low < high "
+                f"(got {self.density_bounds!r})"
+            )
+        if self.estimate_density:
+            _in_range(f"{where}.density", self.density, *self.density_bounds)
+        _in_range(f"{where}.initial_radius", self.initial_radius, 0.001, 0.1)
+        _in_range(f"{where}.initial_conductivity", self.initial_conductivity, 2e6, 8e7)
+        _positive(f"{where}.density", self.density)
+        _in_range(f"{where}.batch_size", self.batch_size, 2, 10000)
+        _one_of(f"{where}.method", self.method, {"momentum", "gradient"})
+        _in_range(f"{where}.momentum", self.momentum, 0.0, 0.999)
+        _in_range(f"{where}.prior_weight", self.prior_weight, 0.0, 1e9)
+        _positive(f"{where}.initial_step", self.initial_step)
+        _in_range(f"{where}.prior_radius", self.prior_radius, 0.001, 0.1)
+        _in_range(f"{where}.prior_conductivity", self.prior_conductivity, 2e6, 8e7)
+        _in_range(
+            f"{where}.angular_acceleration_weight", self.angular_acceleration_weight, 0.0, 1e9
+        )
+        _in_range(f"{where}.acceleration_scale", self.acceleration_scale, 1e-12, 1e3)
+        _in_range(f"{where}.acceleration_horizon", self.acceleration_horizon, 1, 1000)
+        _in_range(f"{where}.start_time_s", self.start_time_s, 0.0, 1e6)
+
+
+# ---------------------------------------------------------------------------------------------
+# trajectory: the task
+
+
+@dataclass
+class Square:
+    """The paper's square (§5.5), counter-clockwise, centred between the sources."""
+
+    half_size: float = 0.05  # m
+    duration_s: float = 2400.0  # the whole task
+    # §5.8's slower task: every segment's time multiplied by time_scale; skip_approach drops the
+    # first segment (centre -> first corner), so the task starts there.
+    time_scale: float = 1.0
+    skip_approach: bool = False
+
+    def check(self, where: str, dof: int) -> None:
+        _positive(f"{where}.half_size", self.half_size)
+        _positive(f"{where}.duration_s", self.duration_s)
+        _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
+
+
+@dataclass
+class BlockU:
+    """The block letter U of Figs. 1 and 20."""
+
+    scale: float = 0.05  # m, the letter's half-width
+    duration_s: float = 4320.0  # the whole task
+    # As for the square; skip_approach drops centre -> first serif.
+    time_scale: float = 1.0
+    skip_approach: bool = False
+
+    def check(self, where: str, dof: int) -> None:
+        _positive(f"{where}.scale", self.scale)
+        _positive(f"{where}.duration_s", self.duration_s)
+        _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
+
+
+@dataclass
+class Regulate:
+    """6-DOF: from an initial pose (and spin) to the workspace frame, rest to rest."""
+
+    initial_position: list[float] = field(default_factory=lambda: [0.03, -0.02, 0.02])
+    initial_rotation_vector: list[float] = field(default_factory=lambda: [0.3, -0.2, 0.4])
+    duration_s: float = 300.0  # the move; 0: a pure setpoint (the goal pose from t = 0)
+    # World-frame angular velocity at t = 0, rad/s (a tumbling object; 0: at rest).
+    initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def check(self, where: str, dof: int) -> None:
+        if dof != 6:
+            raise ScenarioError(f"{where}: !Regulate is the 6-DOF task; use dof: 6")
+        _in_range(f"{where}.duration_s", self.duration_s, 0.0, 1e9)
+        _vector3(f"{where}.initial_position", self.initial_position)
+        _vector3(f"{where}.initial_rotation_vector", self.initial_rotation_vector)
+        _vector3(f"{where}.initial_angular_velocity", self.initial_angular_velocity)
+
+
+TrajectoryConfig = Square | BlockU | Regulate
+
+
+# ---------------------------------------------------------------------------------------------
+# simulation, the scenario
+
+
+@dataclass
+class SimulationConfig:
+    """The trial; the integrator settings are Drake's ``Scenario.simulator_config``."""
+
+    duration_s: float = 2400.0
+    seed: int = 0
+    log_period_s: float = 1.0
+    # The world's wrench sampled and held at this period, 1 ms after each control tick (0: evaluated
+    # at every integrator step).  Error ~7 |dx| / rho per period: < 0.4 % in the tank at 0.25 s.
+    wrench_update_period_s: float = 0.25
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.duration_s", self.duration_s)
+        _positive(f"{where}.log_period_s", self.log_period_s)
+        _in_range(f"{where}.wrench_update_period_s", self.wrench_update_period_s, 0.0, 10.0)
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    # The default scenario is the tank: there the held forces make the planar motion piecewise
+    # quadratic, which the fixed-step RK2 integrates exactly (tests/test_integrator_choice.py).
+    # The 6-DOF scenarios' rotation is not polynomial: their YAML sets the error-controlled RK3.
+    return SimulatorConfig(
+        integration_scheme="runge_kutta2",
+        max_step_size=0.25,
+        accuracy=1e-4,
+        use_error_control=False,
+        target_realtime_rate=0.0,
+        publish_every_time_step=False,
+    )
+
+
+def _check_simulator_config(config: SimulatorConfig, where: str) -> None:
+    _one_of(f"{where}.integration_scheme", config.integration_scheme, set(GetIntegrationSchemes()))
+    _in_range(f"{where}.accuracy", config.accuracy, 1e-12, 1.0)
+    _positive(f"{where}.max_step_size", config.max_step_size)
+    _in_range(f"{where}.target_realtime_rate", config.target_realtime_rate, 0.0, 1e6)
+
+
+def _default_lcm_buses() -> dict[str, DrakeLcmParams]:
+    # lcm_url "": LCM_DEFAULT_URL or LCM's default (the rig's network); tests pass memq://.
+    return {"default": DrakeLcmParams()}
+
+
+@dataclass(eq=False)
+class Scenario:
+    """The whole scenario.  Equality compares the resolved YAML (``dump_scenario``): Drake's bound
+    config structs (``SimulatorConfig``, ``DrakeLcmParams``) have no ``==`` of their own."""
+
+    name: str = "square_copper_tank"
+    dof: int = 3  # 3: planar tank (x, y, yaw); 6: microgravity
+    object: ObjectConfig = field(default_factory=ObjectConfig)
+    sources: SourcesConfig = field(default_factory=SourcesConfig)
+    tank: TankConfig = field(default_factory=TankConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    trajectory: TrajectoryConfig = field(default_factory=Square)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    simulator_config: SimulatorConfig = field(default_factory=_default_simulator_config)
+    lcm_buses: dict[str, DrakeLcmParams] = field(default_factory=_default_lcm_buses)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Scenario):
+            return NotImplemented
+        return dump_scenario(self) == dump_scenario(other)
+
+
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+DEFAULT_SCENARIO = "square_copper_tank"
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Range checks with messages that name the field; returns the scenario."""
+    _one_of("dof", scenario.dof, {3, 6})
+    scenario.object.check("object")
+    scenario.sources.check("sources")
+    scenario.tank.check("tank")
+    scenario.sensing.check("sensing")
+    scenario.controller.check("controller")
+    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
+        "exact",
+        "physics",
+    ):
+        raise ScenarioError(
+            f"controller.actuation: superposition needs a world in which the sources' fields "
+            f"superpose (object.truth_model exact or physics), got "
+            f"object.truth_model {scenario.object.truth_model!r}"
+        )
+    scenario.estimator.check("estimator")
+    scenario.trajectory.check("trajectory", scenario.dof)
+    scenario.simulation.check("simulation")
+    _check_simulator_config(scenario.simulator_config, "simulator_config")
+    if "default" not in scenario.lcm_buses:
+        raise ScenarioError("lcm_buses: needs the 'default' bus (the rig's)")
+    from eddy_drake.scenario import (
+        checks as scenario_checks,
+    )  # physical nonsense (issue 9); imports this module
+
+    scenario_checks.check_scenario(scenario)
+    return scenario
+
+
+# ---------------------------------------------------------------------------------------------
+# loading: a schema walk (names bad fields, resolves untagged variants), then Drake's loader
+
+
+def _fields(schema) -> dict:
+    """Field name -> type of a dataclass or a Drake-bound config struct (``__fields__``)."""
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
+    return {f.name: f.type for f in schema.__fields__}
+
+
+def _is_struct(hint) -> bool:
+    return isinstance(hint, type) and (
+        dataclasses.is_dataclass(hint) or hasattr(hint, "__fields__")
+    )
+
+
+def _union_args(hint) -> tuple:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return typing.get_args(hint)
+    return ()
+
+
+def _tags(variants) -> str:
+    return ", ".join(f"!{v.__name__}" for v in variants)
+
+
+def _normalise(hint, value, current, where: str):
+    """``value`` (raw YAML) checked against ``hint``; returns it with numbers as numbers and every
+    variant mapping tagged (untagged: the variant of ``current``)."""
+    variants = _union_args(hint)
+    if type(None) in variants:
+        if value is None:
+            return None
+        (inner,) = [v for v in variants if v is not type(None)]
+        return _normalise(inner, value, current, where)
+    if variants:
+        return _normalise_variant(variants, value, current, where)
+    if _is_struct(hint):
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where or 'scenario'}: expected a mapping, got {value!r}")
+        if "_tag" in value:
+            raise ScenarioError(f"{where}: a {hint.__name__} takes no type tag ({value['_tag']})")
+        known = _fields(hint)
+        base = current if isinstance(current, hint) else hint()
+        result = {}
+        for key, item in value.items():
+            item_where = f"{where}.{key}" if where else key
+            if key not in known:
+                raise ScenarioError(f"{item_where}: unknown field (known: {sorted(known)})")
+            result[key] = _normalise(known[key], item, getattr(base, key), item_where)
+        return result
+    origin = typing.get_origin(hint)
+    if origin is list:
+        if not isinstance(value, list):
+            raise ScenarioError(f"{where}: expected a list, got {value!r}")
+        (item_hint,) = typing.get_args(hint)
+        return [_normalise(item_hint, v, None, f"{where}[{k}]") for k, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
+        _, item_hint = typing.get_args(hint)
+        current = current or {}
+        return {
+            key: _normalise(item_hint, item, current.get(key), f"{where}.{key}")
+            for key, item in value.items()
+        }
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
+    elif hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{where}: expected an integer, got {value!r}")
+    elif hint is float:
+        if isinstance(value, str):
+            # YAML 1.1 reads "5.8e7" (no sign in the exponent) as text; Drake's loader accepts it.
+            try:
+                return float(value)
+            except ValueError:
+                raise ScenarioError(f"{where}: expected a number, got {value!r}") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}: expected a number, got {value!r}")
+    elif hint is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: expected text, got {value!r}")
+    return value
+
+
+def _normalise_variant(variants, value, current, where: str):
+    if not isinstance(value, dict):
+        raise ScenarioError(
+            f"{where}: expected one of {_tags(variants)} with its fields, e.g. "
+            f"`!{variants[0].__name__} {{}}` (got {value!r})"
+        )
+    body = dict(value)
+    tag = body.pop("_tag", None)
+    if tag is None and "kind" in body:
+        raise ScenarioError(
+            f"{where}.kind: the alternatives are YAML type tags, not `kind`: write "
+            f"`{where.rsplit('.', 1)[-1]}: !{variants[0].__name__} {{...}}` "
+            f"(allowed: {_tags(variants)})"
+        )
+    if tag is None:
+        variant = type(current) if isinstance(current, variants) else variants[0]
+    else:
+        matches = [v for v in variants if f"!{v.__name__}" == tag]
+        if not matches:
+            raise ScenarioError(f"{where}: unknown type {tag} (allowed: {_tags(variants)})")
+        (variant,) = matches
+    base = current if isinstance(current, variant) else variant()
+    result = _normalise(variant, body, base, where)
+    result["_tag"] = f"!{variant.__name__}"
+    return result
+
+
+class _TaggedDumper(yaml.SafeDumper):
+    """Writes ``{"_tag": "!Name", ...}`` mappings as tagged YAML mappings, fields in order."""
+
+
+def _represent_tagged(dumper, data):
+    if "_tag" in data:
+        body = {k: v for k, v in data.items() if k != "_tag"}
+        return dumper.represent_mapping(data["_tag"], body)
+    return dumper.represent_dict(data)
+
+
+_TaggedDumper.add_representer(dict, _represent_tagged)
+
+
+def _to_text(tree) -> str:
+    return yaml.dump(tree, Dumper=_TaggedDumper, sort_keys=False, default_flow_style=False)
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file: a path, or the name of one shipped in eddy_drake/scenario/scenarios."""
+    path = Path(name_or_path)
+    if path.is_dir():
+        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
+    if path.exists():
+        return path
+    shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
+    if shipped.exists():
+        return shipped
+    available = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    raise ScenarioError(
+        f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
+        f"(shipped: {available})"
+    )
+
+
+def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
+    """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
+    from eddy_drake.scenario import checks as scenario_checks  # syntax and duplicate keys (issue 9)
+
+    scenario_checks.check_yaml_text(text, origin)
+    try:
+        raw = yaml_load(data=text) if text.strip() else {}
+    except yaml.YAMLError as error:
+        raise ScenarioError(
+            f"{origin}: not valid YAML ({error}); a type tag needs a mapping, e.g. `!ArucoCamera {{}}`"
+        ) from None
+    raw = raw or {}
+    try:
+        tree = _normalise(Scenario, raw, scenario, "")
+    except ScenarioError as error:
+        raise ScenarioError(f"{origin}: {error}") from None
+    if not tree:
+        return scenario
+    return yaml_load_typed(schema=Scenario, data=_to_text(tree), defaults=scenario)
+
+
+def load_scenario(
+    filename: str | Path | None = None, *, scenario_text: str | list[str] | None = None
+) -> Scenario:
+    """Loads a scenario file (default: the shipped default) with optional YAML text overrides
+    (one text, or a list merged in order)."""
+    sources = []
+    if filename is not None or not scenario_text:
+        path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
+        try:
+            sources.append((path.read_text(), str(path)))
+        except (OSError, UnicodeDecodeError) as error:
+            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
+    texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
+    sources += [(text, "--scenario-text") for text in texts]
+    scenario = Scenario()
+    for text, origin in sources:
+        scenario = merge_scenario_text(scenario, text, origin)
+    try:
+        return validate(scenario)
+    except ScenarioError as error:
+        raise ScenarioError(f"{sources[-1][1]}: {error}") from None
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The whole scenario as YAML, every variant tagged; ``load_scenario`` reads it back equal."""
+    tree = yaml_load(data=yaml_dump_typed(scenario))
+    return _to_text(_retag(Scenario, tree, scenario))
+
+
+def _retag(hint, tree, value):
+    """Adds the tags that ``yaml_dump_typed`` leaves out (a Union's first type)."""
+    variants = [v for v in _union_args(hint) if v is not type(None)]
+    if value is None or tree is None:
+        return tree
+    if len(variants) == 1:
+        return _retag(variants[0], tree, value)
+    if variants:
+        tree = dict(tree)
+        tree.pop("_tag", None)
+        tree = _retag(type(value), tree, value)
+        return {"_tag": f"!{type(value).__name__}", **tree}
+    if _is_struct(hint):
+        known = _fields(hint)
+        return {k: _retag(known[k], v, getattr(value, k)) for k, v in tree.items()}
+    if typing.get_origin(hint) is list:
+        (item_hint,) = typing.get_args(hint)
+        return [_retag(item_hint, t, v) for t, v in zip(tree, value, strict=True)]
+    if typing.get_origin(hint) is dict:
+        _, item_hint = typing.get_args(hint)
+        return {k: _retag(item_hint, t, value[k]) for k, t in tree.items()}
+    return tree
