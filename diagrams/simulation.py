@@ -1,15 +1,17 @@
-"""``make_simulation(scenario)``: the simulated station (``eddy_drake.diagrams.station.MakeEddyStation``) and the
-control stack connected to its ports.
+"""``make_simulation(scenario)``: the simulated station (``eddy_drake.diagrams.station.MakeEddyStation``)
+and the control stack connected to its ports; ``simulator_for`` sets up its Simulator exactly as
+``eddy-drake simulate`` does; ``run_simulation`` is that command's run.
 
 3-DOF tank: a PlanarJoint body on the water surface z = 0, the raft's mass added (§5.1), Eq. 24 drag,
 walls (leaving the tank ends the trial as a failure, reason recorded).  6-DOF: a free body, gravity
-off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth model, which by default
-is physics (the exact multipole sphere, ``eddy_drake.physics.exact``) while the controller keeps the paper's
-fitted model (Table 1 "experiment"), as a rig would.
+off, no drag.  The world's wrench (EddyWrenchPlant) uses the scenario's truth model, by default
+``exact`` (the sphere's multipole solution, ``eddy_drake.physics.exact``, and the FEM responses of
+connected conductors), while the controller keeps the paper's fitted model (Table 1 "experiment"),
+as a rig would.
 
 With ``controller.actuation: superposition`` the station's world superposes every source's
-phasor and the stack drives it through the phasor driver (``eddy_drake.diagrams.control_stack``); the logs then
-also hold ``phasor_command`` and the applied ``dipole_phasors``.
+phasor and the stack drives it through the phasor driver (``eddy_drake.diagrams.control_stack``); the
+logs then also hold ``phasor_command`` and the applied ``dipole_phasors``.
 
 ``meshcat`` adds the 3D view (the station's geometry, the reference ghost and the dipole axes).
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -61,12 +64,20 @@ class SimulationDiagram:
     station: Diagram | None = None
 
 
-def station_handles(station: Diagram) -> tuple[MultibodyPlant, object, PlanarJoint | None]:
+class StationHandles(NamedTuple):
+    """What ``set_initial_conditions`` needs of a simulated station."""
+
+    plant: MultibodyPlant
+    body_index: object
+    planar_joint: PlanarJoint | None
+
+
+def station_handles(station: Diagram) -> StationHandles:
     """The simulated station's plant, the object's BodyIndex and its PlanarJoint (None in 6-DOF)."""
     plant = station.GetSubsystemByName("plant")
     body = plant.GetBodyByName("object")
     joint = plant.GetJointByName("planar") if plant.HasJointNamed("planar") else None
-    return plant, body.index(), joint
+    return StationHandles(plant, body.index(), joint)
 
 
 def make_simulation(
@@ -148,6 +159,40 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
             )
 
 
+def simulator_for(
+    scenario: Scenario,
+    diagram: Diagram,
+    *,
+    station: Diagram | None = None,
+    randomize: bool = True,
+) -> Simulator:
+    """A Simulator of ``diagram`` set up exactly as ``eddy-drake simulate`` sets up its own.
+
+    The scenario's ``simulator_config`` (integrator, accuracy, step) is applied, the context is
+    drawn with ``SetRandomContext`` from a generator seeded with ``simulation.seed`` (the sensor
+    noise lives in the context), and the object is put at the scenario's initial pose
+    (``set_initial_conditions``).  So a diagram of your own around the station, advanced with
+    ``AdvanceTo``, reproduces the command line's trajectory to the last digit.
+
+    Args:
+        scenario: the scenario the diagram was built from.
+        diagram: ``make_simulation(scenario).diagram``, or any Diagram that holds the simulated
+            station (``MakeEddyStation``) as a subsystem named ``station``.
+        station: the station, when it is not ``diagram``'s subsystem named ``station``.
+        randomize: False leaves the context's random draws to the caller (Drake's
+            ``MonteCarloSimulation`` calls ``SetRandomContext`` with its own generator).
+    """
+    if station is None:
+        station = diagram.GetSubsystemByName("station")
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    context = simulator.get_mutable_context()
+    if randomize:
+        diagram.SetRandomContext(context, RandomGenerator(scenario.simulation.seed))
+    set_initial_conditions(station_handles(station), context, scenario)
+    return simulator
+
+
 def wall_violation(scenario: Scenario, position) -> str | None:
     """The reason a tank trial fails at ``position``, or None (6-DOF has no walls)."""
     if not scenario_build.is_planar(scenario):
@@ -187,11 +232,8 @@ def run_simulation(
     ``meshcat`` / ``meshcat_period_s``: the 3D view, as for ``make_simulation``.
     """
     sim = make_simulation(scenario, meshcat, meshcat_period_s=meshcat_period_s)
-    simulator = Simulator(sim.diagram)
-    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    simulator = simulator_for(scenario, sim.diagram, station=sim.station)
     context = simulator.get_mutable_context()
-    sim.diagram.SetRandomContext(context, RandomGenerator(scenario.simulation.seed))
-    set_initial_conditions(sim, context, scenario)
     plant_context = sim.plant.GetMyContextFromRoot(context)
     body = sim.plant.get_body(sim.body_index)
     failure: list[str] = []

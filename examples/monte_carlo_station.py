@@ -5,9 +5,10 @@
 
 Everything here is public API: ``MakeEddyStation`` (the simulated world behind the ports the rig
 also has), ``add_control_stack`` + ``connect_control_stack`` (the controller on those ports), a
-``LogVectorOutput`` on the station's ``true_state`` port, and ``MonteCarloSimulation``: each sample
-starts at the scenario's initial pose (the station's default context) and draws new sensor noise
-from the generator.  It prints the tracking error per sample and writes ``monte_carlo.json``
+``LogVectorOutput`` on the station's ``true_state`` port, ``simulator_for`` (the scenario's
+integrator settings and initial pose, as ``eddy-drake simulate`` sets them) and
+``MonteCarloSimulation``: each sample starts at the scenario's initial pose (the station's default
+context) and draws new sensor noise from the generator.  It prints the tracking error per sample and writes ``monte_carlo.json``
 (per sample: the final and the mean position error against the reference, m).
 """
 
@@ -19,12 +20,13 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomGenerator
-from pydrake.systems.analysis import MonteCarloSimulation, Simulator
+from pydrake.systems.analysis import MonteCarloSimulation
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.diagrams.control_stack import add_control_stack, connect_control_stack
+from eddy_drake.diagrams.simulation import simulator_for
 from eddy_drake.diagrams.station import MakeEddyStation
 from eddy_drake.scenario.config import load_scenario
 
@@ -66,7 +68,9 @@ def main(argv=None) -> int:
     means = []
 
     def make_simulator(generator):
-        return Simulator(build_closed_loop(scenario))
+        # MonteCarloSimulation draws each sample's context from its own generator, so the
+        # scenario's seed is not applied here (randomize=False).
+        return simulator_for(scenario, build_closed_loop(scenario), randomize=False)
 
     def output(diagram, context):
         errors = position_errors(diagram, context)
