@@ -158,7 +158,7 @@ def _write_csv(path: Path, measurements: np.ndarray, states: np.ndarray) -> None
     def cell(value):
         return "" if not np.isfinite(value) else repr(float(value))
 
-    with atomic_io.atomic_open(path, "w") as stream:  # temp file, fsync, rename (issue 9)
+    with atomic_io.atomic_open(path, "w") as stream:  # temp file, fsync, rename
         writer = csv.writer(stream)
         writer.writerow(CSV_COLUMNS)
         for measurement, state in zip(measurements, states, strict=True):

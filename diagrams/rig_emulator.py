@@ -7,7 +7,7 @@ TankDrag in the tank, the rendered ``ArucoCamera``) plus LCM adapters: the dipol
 its ``camera_image`` goes out as ``lcmt_image`` on EDDY_CAMERA_IMAGE.  Before the first command
 arrives the field is zero.
 
-Like the rig, the emulator protects itself (issue 9): a received command is clipped to the rig's
+Like the rig, the emulator protects itself: a received command is clipped to the rig's
 limits (``lcm_messages.sanitize_dipole_commands``: the driver's own per-axis cap, so 1e6 A m^2
 becomes the cap); a command that does not unpack (wrong size, NaN, Inf) is dropped, counted and
 gives zero field; and its own watchdog zeroes the field once no new command has arrived for

@@ -16,7 +16,7 @@ Time stamps (``time_stamp``):
 * ``"header"``: the sender's capture time, ``header.utime``.  Exact when the sender runs on the
   diagram's clock (the rig emulator in the same Simulator).
 
-Fail safe (the rig path, issue 9): every new message is validated where it enters, and a bad one
+Fail safe (the rig path): every new message is validated where it enters, and a bad one
 is dropped and counted, never raised out of the Simulator:
 * ``dropped``: it does not decode (garbage bytes, bad compression, a size that does not match its
   header; bytes that are no ``lcmt_image`` at all reach it as the marker of

@@ -4,7 +4,7 @@ Input ``message`` (abstract ``drake.lcmt_drake_signal``, from an LcmSubscriberSy
 ``signal`` (``size``) and ``message_time`` (1: the sender's timestamp, s; NaN before the first
 message).  The unpacking is ``eddy_drake.rig.lcm_messages``.
 
-What comes off the bus is untrusted (issue 9); the output is ``default`` (zeros: for the dipole
+What comes off the bus is untrusted; the output is ``default`` (zeros: for the dipole
 commands, no field) whenever there is doubt:
 * before the first message (the subscriber holds an empty message);
 * for a message that does not unpack: wrong size (the two ends disagree on the number of sources),

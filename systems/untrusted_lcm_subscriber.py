@@ -2,7 +2,7 @@
 
 Drake's ``LcmSubscriberSystem.Make`` decodes every message with the type's ``decode``; bytes that
 are not a message of that type (a truncated packet, another program on the channel) raise out of
-``Simulator.AdvanceTo`` (issue 9).  ``TolerantSerializer`` catches that and stores a *malformed*
+``Simulator.AdvanceTo``.  ``TolerantSerializer`` catches that and stores a *malformed*
 marker message instead: one that the receivers (``LcmImageReceiver``, ``LcmSignalToVector``) see
 as new and reject, so the undecodable packet is dropped and counted like any other bad message.
 

@@ -8,7 +8,7 @@ state.  This is the hardware diagram's only camera I/O (STYLE.md habit 10).
 * A failed read (end of the file, a camera unplugged) keeps the previous frame and its time stamp,
   so the pose sensor sees no new frame and the hardware's camera interlock times out: stale frames
   are never passed on as fresh.
-* Fail safe (issue 9): a frame of the wrong size or type is dropped and counted (``dropped``), never
+* Fail safe: a frame of the wrong size or type is dropped and counted (``dropped``), never
   raised out of the Simulator; a frame whose pixels are identical to the held one (a stuck driver
   resending its buffer: a real sensor's noise changes every frame) is counted ``frozen`` and not
   passed on as new, so it counts as no detection.

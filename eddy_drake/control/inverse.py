@@ -14,8 +14,9 @@ is the controller's form of the same solve (the command alone, for inputs it has
 per-call set-up compiled in ``inverse_setup``).  ``prepare`` returns the scaled problem for
 general-purpose solvers (the benchmark's scipy and Drake peers).
 
-The paper solves this with two Newton starts per source; those miss the global optimum in ~5% of
-states (PERF_NOTES.md).  This module uses the structure of the model instead.
+The paper solves this with two Newton starts per source; those miss the global optimum in some
+states (the docs' benchmark page has the share).  This module uses the structure of the model
+instead.
 
 Structure.  In a frame of source i with rho_hat = e3 and omega_hat = v = (u1, u2, c) on the unit
 sphere, the wrench of Eqs. 2-16 is m^2 times
@@ -706,7 +707,7 @@ def _kernel_arguments(model, object_position, desired, radius, conductivity, mas
     conductivity = _positive_scalar("conductivity", conductivity)
     if not _within_ranges(position, desired, radius, conductivity):
         # Finite but overflowing inputs (a wrench of 1e154, a position 1e62 m away) gave silent
-        # NaN: ``validation``'s ranges keep the kernel's products finite (issue 9).  These name
+        # NaN: ``validation``'s ranges keep the kernel's products finite.  These name
         # the culprit; ``_within_ranges`` is the same test in one pass (every solve passes it).
         _check_finite((("object_position", position), ("desired", desired)))
         check_magnitude("object_position", position, LENGTH_RANGE[1])

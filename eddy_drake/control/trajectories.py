@@ -366,7 +366,7 @@ def square_task(
     4 x 60 s turns + 4 x 450 s edges.  The 0.1 m edges then peak at 3.3e-4 m/s (1.5 x length / time)
     and 3.0e-6 m/s^2, the turns at 0.039 rad/s and 2.6e-3 rad/s^2: for the 0.45 kg raft with its
     6.7e-4 kg m^2 yaw inertia that asks ~1.4e-6 N and ~1.8e-6 N m plus drag (Eq. 24), well inside the
-    tank rig's ~1.9e-4 N / 1.2e-5 N m at the centre (DESIGN.md); the paper does not give its timing.
+    tank rig's ~1.9e-4 N / 1.2e-5 N m at the centre (docs: Choices); the paper does not give its timing.
 
     Raises:
         ValueError: naming a nonpositive size or time, or a center that is not (x, y).

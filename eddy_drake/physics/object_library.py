@@ -93,7 +93,7 @@ APPROXIMATIONS = {
     "mass; floats without the raft; no iron inserts.",
 }
 
-# Calibration geometry: the tank's four sources (DESIGN.md: (+-0.10, +-0.10, -0.08) m) seen from a
+# Calibration geometry: the tank's four sources (the default tank layout, (+-0.10, +-0.10, -0.08) m) seen from a
 # piece at the workspace centre, and dipole axes spread over the sphere (Fibonacci lattice).
 _CALIBRATION_SOURCES = np.array(
     [[0.10, 0.10, -0.08], [-0.10, 0.10, -0.08], [-0.10, -0.10, -0.08], [0.10, -0.10, -0.08]]

@@ -34,7 +34,7 @@ KINDS = ("sphere", "box", "cylinder", "open_box", "square_frame", "union")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 #: Iron (a soft steel) for the inserts: density kg/m^3.  Its relative permeability is a choice
-#: (unsaturated soft iron at low field; README lists it) and its conductivity is set to 0 in the
+#: (unsaturated soft iron at low field; the docs' Choices page lists it) and its conductivity is set to 0 in the
 #: library's inserts: the eddy currents in iron at 15 Hz live in a ~1 mm skin the coarse FEM mesh
 #: does not resolve, so the inserts act by magnetisation only.
 IRON_DENSITY = 7870.0

@@ -1,8 +1,8 @@
 """Field-source layouts and Omnimagnet hardware limits (the paper's §5.1 and §5.6).
 
 * ``tank_layout``: the 4-source rig under the water tank (the paper gives no geometry; the default
-  (+-0.10, +-0.10, -0.08) m is our choice, see DESIGN.md and README: with Eq. 1 it pushes a copper
-  sphere of r = 0.02 m at the centre in every planar direction with >= 1.9e-4 N).
+  (+-0.10, +-0.10, -0.08) m is our choice, listed with its reason on the docs' "Choices" page: with
+  Eq. 1 it can push a copper sphere of r = 0.02 m at the centre in every planar direction).
 * ``equidistant_layout``: n = 2..6 sources at one distance from the workspace centre with maximal
   separation: antipodal pair, equilateral triangle, tetrahedron, triangular bipyramid, octahedron.
 * ``OmnimagnetLimits``: m_max = 40 A m^2 at 15 Hz, 8 A per coil, 10 A shared supply, 80 V amplifiers,

@@ -8,7 +8,7 @@ electrically isolated, so their wrenches add, and each is moved to the body orig
 tau_B = sum_i tau_i + (p_i - p_B) x f_i.  Sources superpose here only because the driver activates
 one at a time (the paper's §6: real wrenches from several sources do not superpose).
 
-``phasor_wrench`` is the world of superposition (§6, issue 12): every source's dipole phasor at once
+``phasor_wrench`` is the world of superposition (§6): every source's dipole phasor at once
 (m_i(t) = Re[M_i e^{jwt}]), the fields summed before the wrench is taken, w_k = Re(M^H H_k M) per
 sphere (``exact.phasor_wrench_matrices``, or ``superposition.DipoleOrderModel`` for ``physics``)
 or the FEM object's quadratic form in the field's coefficients (``fem.WorldObject.wrench``).  The

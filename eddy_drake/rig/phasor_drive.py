@@ -11,7 +11,7 @@ cycle (no sampling):
   |R_coil + j w L| |I_c| <= 80 V (together: |I_c| <= ``omnimagnet.coil_amplitude_limit``);
 * supply: max_t sum_c |Re(I_c e^{jwt})| = max_t max_s s . Re(I e^{jwt}) = max_s |s . I| over the
   four sign vectors s in {+-1}^3 up to sign, <= 10 A.  We give each Omnimagnet its own supply
-  (README, "Superposition"): the paper's rig drove one magnet at a time, so it never had to say;
+  (docs: "Control", superposition): the paper's rig drove one magnet at a time, so it never had to say;
 * dipole cap: max_t |m(t)|^2 = (|M|^2 + |M^T M|) / 2 (the largest eigenvalue of the Gram matrix of
   Re M and Im M), <= m_max^2.  For M = m (u - j v) this is m^2: the paper's m_max.
 

@@ -190,7 +190,7 @@ def camera_sensor(scenario: Scenario) -> config.ArucoCamera:
     """The scenario's ``!ArucoCamera``, or the default one when it senses with ``!NoisyPose``.
 
     The rig, the rig emulator and a video replay always look through a camera; a ``!NoisyPose``
-    scenario does not describe one, so they use the default (README: choices).
+    scenario does not describe one, so they use the default (docs: Choices).
     """
     sensor = scenario.sensing.sensor
     return sensor if isinstance(sensor, config.ArucoCamera) else config.ArucoCamera()

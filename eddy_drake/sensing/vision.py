@@ -659,7 +659,7 @@ class MarkerPoseEstimator:
         camera: the camera model (intrinsics and pose in the world).
         marker: the marker and where it sits on the body.
         subpixel: refine corners with ``CORNER_REFINE_SUBPIX`` (without it the depth is biased by
-            ~6 mm at 0.5 m, PERF_NOTES).
+            millimetres at 0.5 m; the docs' benchmark page has the numbers).
         edge_refinement: then re-estimate the corners from lines fitted to the marker's sides
             (``refine_corners_by_edges``; removes cornerSubPix's inward bias, notes/vision.md).
         max_reprojection_error: a detection whose PnP solution reprojects the corners worse than

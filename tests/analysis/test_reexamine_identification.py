@@ -1,4 +1,4 @@
-"""The identification re-examination (issue 13): the physics_fit coefficient set against the
+"""The identification re-examination: the physics_fit coefficient set against the
 independent physics model, the study's scenario options, the Fig. 8 mechanism (at fixed X force and
 mass both scale as r^3), and the findings module's rows against its JSON."""
 

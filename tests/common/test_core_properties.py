@@ -1,4 +1,4 @@
-"""Issue 9, property-based tests of the core (hypothesis): over about 12,000 generated inputs in
+"""Reliability, property-based tests of the core (hypothesis): over about 12,000 generated inputs in
 all, from the documented ranges and far outside them (NaN, Inf, 1e300, garbage bytes), every
 validated entry point either raises ValueError or returns finite numbers, and no output exceeds
 a limit.

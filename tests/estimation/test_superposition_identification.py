@@ -1,4 +1,4 @@
-"""Identification (Section 4) on the superposed model (issue 12): every source's phasor at once.
+"""Identification (Section 4) on the superposed model: every source's phasor at once.
 
 Independent checks: the factored basis reproduces the dipole-order model's quadratic form; the
 parameter derivatives match central differences; batch identification (Eq. 22) recovers the true

@@ -1,4 +1,4 @@
-"""Issue 9, fault injection in the closed loop (the simulation's station and control stack, with
+"""Reliability, fault injection in the closed loop (the simulation's station and control stack, with
 faults wired between them): a source dying mid-trial, 20 % dropped frames, 2 mm position noise,
 100 ms latency, and all four at once.
 

@@ -1,4 +1,4 @@
-"""Issue 9, the rig path fails safe: bad frames and commands are dropped and counted (never raised
+"""Reliability, the rig path fails safe: bad frames and commands are dropped and counted (never raised
 out of the Simulator), time stamps are checked against the receiver's clock, a frozen image counts
 as no detection, the emulator clamps and has its own watchdog, and every way the hardware process
 ends publishes zero commands (including a real subprocess killed with SIGTERM).

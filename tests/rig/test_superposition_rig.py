@@ -1,4 +1,4 @@
-"""The rig path of superposition (issue 12): the phasor LCM message, the emulator's protection, and
+"""The rig path of superposition: the phasor LCM message, the emulator's protection, and
 how a rig that takes one source at a time is served.  ``memq://`` (in-process) LCM only.
 
 Independent checks: the published phasors keep every limit over the cycle (the peaks written out

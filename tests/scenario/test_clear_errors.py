@@ -1,4 +1,4 @@
-"""Issue 9, clear errors and no lost or fake data: every user error of the CLI and the ``python -m``
+"""Reliability, clear errors and no lost or fake data: every user error of the CLI and the ``python -m``
 entry points exits 2 with one line naming the field or file; scenarios that are physical nonsense
 are refused; outputs are atomic, come with the resolved scenario and the version, and a run that
 did not finish (or never commanded) leaves nothing that looks like a result."""

@@ -1,4 +1,4 @@
-"""The scenario knob ``controller.actuation`` (issue 12): validation, the superposing world, and a
+"""The scenario knob ``controller.actuation``: validation, the superposing world, and a
 short closed loop through the simulation diagram with every source at once.
 
 Independent checks: the world's superposed wrench of one rotating source equals the one-source

@@ -31,6 +31,6 @@ trajectory: !Square
 simulation:
   duration_s: 2400.0
 simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
-  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; README)
+  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; docs: Choices)
   max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
   use_error_control: false

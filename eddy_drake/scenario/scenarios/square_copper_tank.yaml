@@ -1,6 +1,6 @@
 # The paper's task (§5.1, §5.5): a copper sphere (r = 0.02 m) in the raft on the water tank, four
 # Omnimagnets below, 15 Hz, m_max = 40 A m^2, drawing the square counter-clockwise in 2400 s.
-# Values marked (choice) are not in the paper; README lists them.
+# Values marked (choice) are not in the paper; the docs' Choices page lists them.
 name: square_copper_tank
 dof: 3
 object:
@@ -23,8 +23,8 @@ tank:
   object_clearance: 0.04 # (choice) the raft's radius
   drag: true             # Eq. 24 with the paper's fitted coefficients
 sensing:
-  sensor: !NoisyPose     # or !ArucoCamera (renders and detects a marker with OpenCV; see README)
-    position_noise_m: 0.0005     # (choice) frame-to-frame jitter; our rendered ArUco gives 0.07 mm, PERF_NOTES 1.5 mm bias
+  sensor: !NoisyPose     # or !ArucoCamera (renders and detects a marker with OpenCV; docs: Scenarios)
+    position_noise_m: 0.0005     # (choice) frame-to-frame jitter; the rendered ArUco path is cleaner (docs: Choices)
     orientation_noise_rad: 0.005 # (choice) ~0.3 deg
     dropout_probability: 0.02    # (choice) missed detections
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
@@ -50,7 +50,7 @@ controller:
     min_rate: 0.1            # (choice) floor on the clock rate: the task takes at most 10x its nominal time
     slow_down_s: 10.0        # (choice) time constant of the slow-down while saturated
     speed_up_s: 30.0         # (choice) time constant of the return to nominal speed (PD scale ~60 s)
-  actuation: one_at_a_time   # the paper; "superposition" (§6): every source's phasor at once (README)
+  actuation: one_at_a_time   # the paper; "superposition" (§6): every source's phasor at once (docs: Control)
   superposition_model: exact # (choice) superposition's model: the exact sphere; or dipole_order
 estimator:
   enabled: false             # the object is known here; the adaptive scenarios turn this on
@@ -73,9 +73,9 @@ simulation:
   duration_s: 2400.0
   seed: 0
   log_period_s: 1.0
-  wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (error < 0.4 %, see README)
+  wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (docs: Station)
 simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
-  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; README)
+  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; docs: Choices)
   accuracy: 1.0e-4           # unused by the fixed-step RK2
   max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
   use_error_control: false

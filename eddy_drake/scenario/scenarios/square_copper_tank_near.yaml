@@ -28,8 +28,8 @@ tank:
   object_clearance: 0.04 # (choice) the raft's radius
   drag: true             # Eq. 24 with the paper's fitted coefficients
 sensing:
-  sensor: !NoisyPose     # or !ArucoCamera (renders and detects a marker with OpenCV; see README)
-    position_noise_m: 0.0005     # (choice) frame-to-frame jitter; our rendered ArUco gives 0.07 mm, PERF_NOTES 1.5 mm bias
+  sensor: !NoisyPose     # or !ArucoCamera (renders and detects a marker with OpenCV; docs: Scenarios)
+    position_noise_m: 0.0005     # (choice) frame-to-frame jitter; the rendered ArUco path is cleaner (docs: Choices)
     orientation_noise_rad: 0.005 # (choice) ~0.3 deg
     dropout_probability: 0.02    # (choice) missed detections
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
@@ -64,9 +64,9 @@ simulation:
   duration_s: 2400.0
   seed: 0
   log_period_s: 1.0
-  wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (error < 0.4 %, see README)
+  wrench_update_period_s: 0.25 # (choice) world wrench and drag sampled and held at 4 Hz (docs: Station)
 simulator_config:            # Drake's SimulatorConfig (pydrake.systems.analysis)
-  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; README)
+  integration_scheme: runge_kutta2  # (choice) exact here: the held forces make the planar motion piecewise quadratic (RK3 agrees to rounding; docs: Choices)
   accuracy: 1.0e-4           # unused by the fixed-step RK2
   max_step_size: 0.25        # (choice) s; the world's wrench is held for 0.25 s anyway
   use_error_control: false
