@@ -1,5 +1,6 @@
 """Documentation that code can check: every LeafSystem lists its ports (with units) in its class
-docstring, the API page generator covers every module, and the example script runs."""
+docstring (the API reference shows them), and the example script runs.  The site itself:
+tests/docs/test_docs_site.py."""
 
 import importlib
 import inspect
@@ -30,30 +31,6 @@ def test_every_leaf_system_docstring_lists_its_ports(cls):
         assert "ports" in doc.lower(), f"{cls.__name__}: no port section in the class docstring"
     missing = sorted(p for p in ports if not re.search(rf"\b{p}\b", doc))
     assert not missing, f"{cls.__name__}: ports not documented: {missing}"
-
-
-def test_the_api_page_covers_every_module_and_the_station(tmp_path):
-    from eddy_drake.diagrams import api_docs
-
-    out = tmp_path / "api.md"
-    assert api_docs.main(["--out", str(out)]) == 0
-    text = out.read_text()
-    for package in api_docs.PACKAGES:
-        module = importlib.import_module(package)
-        for info in pkgutil.iter_modules(module.__path__):
-            if not info.name.startswith("_"):
-                assert f"## `{package}.{info.name}`" in text, f"{package}.{info.name}"
-    assert (
-        "### `MakeEddyStation(scenario: 'Scenario', meshcat=None, *, hardware: 'bool' = False"
-        in text
-    )
-    # A LeafSystem's ports reach the page, and no pybind boilerplate of the base class does.
-    assert "Input ports:" in text and "Overloaded function" not in text
-    # The committed page is the generated one: a public docstring changed without regenerating
-    # the page fails here (regenerate with `python -m eddy_drake.diagrams.api_docs`).
-    assert api_docs.DEFAULT_OUT.read_text() == text, (
-        "docs/api.md is stale: python -m eddy_drake.diagrams.api_docs"
-    )
 
 
 def test_the_monte_carlo_example_runs_from_any_directory(tmp_path):

@@ -1,13 +1,13 @@
 """``eddy-drake``: run the default demo, simulate a scenario, draw a diagram, replay a video.
 
-eddy-drake demo [--out DIR] [--meshcat] [--html FILE]
-eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S] [--meshcat] [--html FILE]
-eddy-drake diagram SCENARIO.yaml --out FILE
-eddy-drake replay VIDEO [--scenario S] [--scenario-text YAML] --out DIR [--meshcat] [--html FILE]
-eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
-eddy-drake sweep DIR --report
-eddy-drake reproduce [--quick] --out DIR
-eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
+    eddy-drake demo [--out DIR] [--meshcat] [--html FILE]
+    eddy-drake simulate SCENARIO.yaml [--scenario-text YAML] --out DIR [--duration S] [--meshcat] [--html FILE]
+    eddy-drake diagram SCENARIO.yaml --out FILE
+    eddy-drake replay VIDEO [--scenario S] [--scenario-text YAML] --out DIR [--meshcat] [--html FILE]
+    eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address A] [--workers N]
+    eddy-drake sweep DIR --report
+    eddy-drake reproduce [--quick] --out DIR
+    eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
 
 Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
 stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the

@@ -1,10 +1,10 @@
 """``eddy-drake place SCENARIO``: fixed source positions that maximise the worst-case authority over
 the scenario's path (``eddy_drake.control.placement``), and what to look at.
 
-eddy-drake place SCENARIO [--scenario-text YAML] [--out DIR] [--count N] [--starts S] [--seed K]
-                 [--margin M] [--depth Z] [--radii RMIN RMAX] [--min-separation S]
-                 [--path-points K] [--torque auto|yes|no] [--model world|controller]
-                 [--actuation one_at_a_time|superposition] [--iterations I]
+    eddy-drake place SCENARIO [--scenario-text YAML] [--out DIR] [--count N] [--starts S] [--seed K]
+                     [--margin M] [--depth Z] [--radii RMIN RMAX] [--min-separation S]
+                     [--path-points K] [--torque auto|yes|no] [--model world|controller]
+                     [--actuation one_at_a_time|superposition] [--iterations I]
 
 Writes into DIR:
 

@@ -60,7 +60,7 @@ Y_lm(r^) Y_lm^*(s^), so
 
     K_Omega(r, s) = sum_k K[chi~_k](r, R_k s),   chi~_lk = (1/N) sum_{|m|<=l} chi_l(w + m Omega) e^{j m alpha_k}
 
-(a discrete Fourier transform over m), and a source's block is sum_k A[chi~_k](x_j, R_k x_i) R_k:
+(a discrete Fourier transform over m), and a source's block is `sum_k A[chi~_k](x_j, R_k x_i) R_k`:
 the source position and moment are turned, the field point is not.  With w = 0 the phasors are
 the static moments themselves (no 1/2 of the time average): the matrices are doubled.
 
@@ -710,7 +710,7 @@ def _rodrigues(axis, angles) -> np.ndarray:
 def spin_kernel_weights(max_degree, radius, conductivity, frequency_hz, angular_velocity):
     """The rotated kernels of a spinning sphere: (chi~ (N, L+1), R (N, 3, 3)).
 
-    sum_k K[chi~_k](r, R_k s) is the reflected kernel with chi_l(w + m Omega) (module docstring);
+    `sum_k K[chi~_k](r, R_k s)` is the reflected kernel with chi_l(w + m Omega) (module docstring);
     a sphere at rest (or Omega = 0) gives N = 1, chi~_0 = chi_l, R_0 = I.
     """
     max_degree = int(max_degree)
