@@ -44,7 +44,9 @@ frame's fit converges in the distance to its bars, not to its bounding sphere).
 with the same quadrature, to measure the fit's error alone.
 
 Responses are cached as .npz under a hash of (shape, sigma, frequency, L, mesh parameters, code
-version): first the files shipped in ``eddy_drake/physics/fem_responses``, then the user cache directory
+version), its floats rounded to ``content_keys.KEY_DIGITS`` significant digits so that the key is
+the same on every machine (a computed shape's last bits depend on the BLAS kernel): first the
+files shipped in ``eddy_drake/physics/fem_responses``, then the user cache directory
 (``EDDY_DRAKE_FEM_CACHE`` or ~/.cache/eddy_drake/fem).  ngsolve is imported only to compute.
 """
 
@@ -60,6 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
 from eddy_drake.physics import shapes
 
@@ -472,15 +475,23 @@ class Response:
 
 
 def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) -> str:
-    payload = {
-        "shape": shapes.normalize_shape(shape),
-        "conductivity": float(conductivity),
-        "frequency_hz": float(frequency_hz),
-        "degree": int(degree),
-        "mesh": mesh.key(),
-        "code": CODE_VERSION,
-    }
-    text = json.dumps(payload, sort_keys=True, separators=(",", ":"))
+    return key_of_inputs(
+        {
+            "shape": shapes.normalize_shape(shape),
+            "conductivity": float(conductivity),
+            "frequency_hz": float(frequency_hz),
+            "degree": int(degree),
+            "mesh": mesh.key(),
+            "code": CODE_VERSION,
+        }
+    )
+
+
+def key_of_inputs(inputs: dict) -> str:
+    """The 20-hex-digit file key of a response's inputs (shape, conductivity, frequency_hz, degree,
+    mesh, code), its floats rounded first (``content_keys``): a computed shape such as the scrap's
+    principal-frame offsets differs in its last bits between BLAS kernels, its key does not."""
+    text = json.dumps(content_keys.key_data(inputs), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
