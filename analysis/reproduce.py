@@ -69,6 +69,8 @@ NOT_RUN = {
     "fem_responses": "computes the shipped FEM data (eddy_drake/physics/fem_responses/) that the exact world "
     "of every script above loads (~30 min on the default mesh); its FEM path is exercised by "
     "exact_validation --quick",
+    "rekey_fem_responses": "renames the shipped FEM files when the definition of their key changes "
+    "(the numbers stay); it computes nothing",
 }
 
 
