@@ -59,6 +59,7 @@ plugins:
 
 nav:
   - Home: index.md
+  - Architecture: architecture.md
   - Getting started: getting-started.md
   - Scenarios:
       - scenarios/index.md

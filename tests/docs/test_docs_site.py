@@ -52,11 +52,13 @@ def built_site(tmp_path_factory):
     return site
 
 
+@pytest.mark.slow  # builds the site (mkdocs) or runs the CLI for 60 s
 def test_the_site_builds_with_warnings_as_errors(built_site):
     assert (built_site / "index.html").is_file()
     assert (built_site / "scenarios" / "reference" / "index.html").is_file()
 
 
+@pytest.mark.slow  # builds the site (mkdocs) or runs the CLI for 60 s
 @pytest.mark.parametrize("package", ["common", "physics", "control", "systems", "diagrams", "cli"])
 def test_the_api_pages_cover_every_module(built_site, package):
     page = (built_site / "api" / package / "index.html").read_text()
@@ -66,6 +68,7 @@ def test_the_api_pages_cover_every_module(built_site, package):
             assert f'id="eddy_drake.{package}.{info.name}"' in page, info.name
 
 
+@pytest.mark.slow  # builds the site (mkdocs) or runs the CLI for 60 s
 def test_the_api_reference_shows_the_station_and_the_ports(built_site):
     diagrams = (built_site / "api" / "diagrams" / "index.html").read_text()
     assert 'id="eddy_drake.diagrams.station.MakeEddyStation"' in diagrams
@@ -91,6 +94,7 @@ def test_every_runnable_docs_example_runs(example, tmp_path, monkeypatch):
     exec(compile(example, "docs example", "exec"), {"__name__": "docs_example"})
 
 
+@pytest.mark.slow  # builds the site (mkdocs) or runs the CLI for 60 s
 def test_the_readme_snippet_ends_where_the_cli_does_to_the_last_digit(tmp_path):
     (snippet,) = runnable_blocks(README)
     namespace: dict = {}
