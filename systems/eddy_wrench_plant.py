@@ -12,17 +12,12 @@ velocity to each sphere's response (the paper's §6: rotation raises the braking
 
 from __future__ import annotations
 
-import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialVelocity
-
 from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.physics.world import ObjectWrenchModel
-from eddy_drake.systems.spatial_force_source import SpatialForceSource
+from eddy_drake.systems.wrench_plant_base import WrenchPlantBase
 
 
-class EddyWrenchPlant(SpatialForceSource):
+class EddyWrenchPlant(WrenchPlantBase):
     """The eddy-current wrench on one body.
 
     Input ports:
@@ -50,37 +45,23 @@ class EddyWrenchPlant(SpatialForceSource):
         failed_sources: boolean mask (n,) of sources that produce no field whatever they are
             commanded (a fault the controller may or may not know about).
         """
-        super().__init__(body_index)
-        self._model = wrench_model
-        self._planar = planar
-        self._body_index = body_index
         count = len(wrench_model.source_positions)
-        self._working = np.ones((count, 1))
-        if failed_sources is not None:
-            self._working[np.asarray(failed_sources, dtype=bool)] = 0.0
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
-        self._velocities = self.DeclareAbstractInputPort(
-            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
-        )
+        super().__init__(body_index, count, planar, failed_sources)
+        self._model = wrench_model
+        self._declare_body_poses_input()
+        self._declare_body_velocities_input()
         self._commands = self.DeclareVectorInputPort(
             "dipole_commands", DIPOLE_COMMAND_WIDTH * count
         )
         tickets = {self._poses.ticket(), self._commands.ticket()}
         if wrench_model.motion_induced:
             tickets.add(self._velocities.ticket())
-        self._declare_spatial_forces_output(self._object_wrench, tickets)
+        self._declare_wrench_output(self._object_wrench, tickets)
 
     def _object_wrench(self, context):
-        pose = self._poses.Eval(context)[int(self._body_index)]
+        pose = self._body_pose(context)
         commands = self._commands.Eval(context).reshape(-1, DIPOLE_COMMAND_WIDTH) * self._working
-        spin = None
-        if self._model.motion_induced:
-            spin = self._velocities.Eval(context)[int(self._body_index)].rotational()
-        wrench = self._model.wrench(
+        spin = self._body_spin(context) if self._model.motion_induced else None
+        return self._model.wrench(
             pose.translation(), pose.rotation().matrix(), commands, angular_velocity=spin
         )
-        if self._planar:
-            wrench[2:5] = 0.0
-        return wrench

@@ -21,16 +21,13 @@ Stateless, direct feedthrough of the pose and the inputs (a sample-and-hold is t
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialVelocity
 
 from eddy_drake.common import layouts
 from eddy_drake.physics import superposition as sp
-from eddy_drake.systems.spatial_force_source import SpatialForceSource
+from eddy_drake.systems.wrench_plant_base import WrenchPlantBase
 
 
-class PhasorWrenchPlant(SpatialForceSource):
+class PhasorWrenchPlant(WrenchPlantBase):
     """The superposed eddy-current wrench of every source's phasor on one body.
 
     Input ports:
@@ -64,40 +61,31 @@ class PhasorWrenchPlant(SpatialForceSource):
         rotating_input: also declare ``dipole_commands`` (see the module docstring).
         failed_sources: (n,) mask of sources that produce no field whatever they are commanded.
         """
-        super().__init__(body_index)
-        self._model = model
-        self._planar = planar
-        self._object = hasattr(model, "phasor_wrench")
-        if self._object:
+        is_object = hasattr(model, "phasor_wrench")
+        if is_object:
             if frequency_hz is None:
                 raise ValueError("frequency_hz: required with an ObjectWrenchModel")
             count = len(model.source_positions)
         else:
             count = model.source_count
             frequency_hz = model.frequency_hz if frequency_hz is None else frequency_hz
+        super().__init__(body_index, count, planar, failed_sources)
+        self._model = model
+        self._object = is_object
         self._count = count
         self._frequency = float(frequency_hz)
-        self._working = np.ones((count, 1))
-        if failed_sources is not None:
-            self._working[np.asarray(failed_sources, dtype=bool)] = 0.0
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
+        self._declare_body_poses_input()
         self._phasors = self.DeclareVectorInputPort("dipole_phasors", layouts.PHASOR_WIDTH * count)
         tickets = {self._poses.ticket(), self._phasors.ticket()}
-        self._velocities = None
         if self._object and model.motion_induced:
-            self._velocities = self.DeclareAbstractInputPort(
-                "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
-            )
-            tickets.add(self._velocities.ticket())
+            tickets.add(self._declare_body_velocities_input().ticket())
         self._commands = None
         if rotating_input:
             self._commands = self.DeclareVectorInputPort(
                 "dipole_commands", layouts.DIPOLE_COMMAND_WIDTH * count
             )
             tickets.add(self._commands.ticket())
-        self._declare_spatial_forces_output(self._phasor_wrench, tickets)
+        self._declare_wrench_output(self._phasor_wrench, tickets)
 
     def _superposed_wrench(self, pose, phasors, frequency_hz, spin=None):
         if not np.any(phasors):
@@ -110,7 +98,7 @@ class PhasorWrenchPlant(SpatialForceSource):
         return sp.quadratic_wrench(matrices, sp.stack(phasors))
 
     def _phasor_wrench(self, context):
-        pose = self._poses.Eval(context)[int(self._body_index)]
+        pose = self._body_pose(context)
         phasors = layouts.unpack_phasors(self._phasors.Eval(context))
         others = {}
         if self._commands is not None:
@@ -125,12 +113,8 @@ class PhasorWrenchPlant(SpatialForceSource):
                     group = others.setdefault(float(frequency), np.zeros_like(phasors))
                     group[k] = rotating
         phasors = phasors * self._working
-        spin = None
-        if self._velocities is not None:
-            spin = self._velocities.Eval(context)[int(self._body_index)].rotational()
+        spin = None if self._velocities is None else self._body_spin(context)
         wrench = self._superposed_wrench(pose, phasors, self._frequency, spin)
         for frequency, group in others.items():
             wrench = wrench + self._superposed_wrench(pose, group * self._working, frequency, spin)
-        if self._planar:
-            wrench[2:5] = 0.0
         return wrench

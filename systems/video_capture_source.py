@@ -3,7 +3,7 @@
 Outputs ``image`` (abstract ``pydrake.systems.sensors.ImageGrey8U``) and ``image_time`` (1: the
 context time at which the frame was grabbed; -inf before the first frame), the ports
 ``ArucoPoseSensor`` reads.  A periodic unrestricted update grabs one frame and holds it in abstract
-state.  This is the hardware diagram's only camera I/O (STYLE.md habit 10).
+state.  This is the hardware diagram's only camera I/O (hardware I/O lives only in dedicated systems).
 
 * A failed read (end of the file, a camera unplugged) keeps the previous frame and its time stamp,
   so the pose sensor sees no new frame and the hardware's camera interlock times out: stale frames

@@ -1,0 +1,119 @@
+"""OmnimagnetDriverBase: what the two Omnimagnet drivers share (ports, limits cache, watchdog).
+
+``OmnimagnetDriver`` (one rotating dipole at a time) and ``PhasorOmnimagnetDriver`` (a phasor per
+source, superposed) both take one command vector stamped with its time, scale it into every
+hardware limit of ``eddy_drake.rig`` and give the limited command and the instantaneous coil
+currents i = R^T m(t) / alpha.  What differs is the command's layout and the limiting numerics: a
+subclass names its ports and passes two functions of ``(command, time)``.
+
+Stateless: both outputs are direct feedthrough of the command and depend on time (the rotating
+phase); their declared prerequisites are exactly those two.  The limited command depends on the
+command alone (time enters only through the watchdog), so it is a Drake cache entry
+(``DeclareCacheEntry``, prerequisite: the command input) computed once per new command however
+often the integrator evaluates the output.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from eddy_drake.common.validation import as_positive_array
+from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
+
+
+class OmnimagnetDriverBase(LeafSystem):
+    """The base of the Omnimagnet drivers: a limited command and coil currents for n sources.
+
+    Input ports:
+        the command (named by the subclass): a vector whose entry ``command_time_index`` is its
+            time stamp, s.
+    Output ports:
+        the limited command (named by the subclass), zero when the command is stale.
+        coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
+
+    Args:
+        layout: the sources (their orientations world_R_magnet set the coil axes).
+        limits: Omnimagnet hardware limits (None: the defaults).
+        watchdog_timeout_s: largest accepted |context time - command time|, s.
+        command_port: the input's name and size.
+        limited_port: the limited output's name and size.
+        command_time_index: where the command holds its time stamp.
+        limited_noun: what the command holds ("dipoles", "phasors"), for the cache entry's name.
+    """
+
+    def __init__(
+        self,
+        layout: SourceLayout,
+        limits: OmnimagnetLimits | None,
+        watchdog_timeout_s: float,
+        *,
+        command_port: tuple[str, int],
+        limited_port: tuple[str, int],
+        command_time_index: int,
+        limited_noun: str,
+    ):
+        super().__init__()
+        self._layout = layout
+        self._limits = limits if limits is not None else OmnimagnetLimits()
+        self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
+        self._command_time_index = command_time_index
+        command_name, command_size = command_port
+        limited_name, limited_size = limited_port
+        self._command = self.DeclareVectorInputPort(command_name, command_size)
+        self._limited = self.DeclareCacheEntry(
+            f"the command's {limited_noun} within the hardware limits (before the watchdog)",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(limited_size)),
+                calc=self._calc_limited,
+            ),
+            {self._command.ticket()},
+        )
+        prerequisites = {self._command.ticket(), self.time_ticket()}
+        self.DeclareVectorOutputPort(
+            limited_name,
+            BasicVector(limited_size),
+            self._calc_limited_output,
+            prerequisites_of_calc=prerequisites,
+        )
+        self.DeclareVectorOutputPort(
+            "coil_currents",
+            BasicVector(3 * layout.count),
+            self._calc_coil_currents,
+            prerequisites_of_calc=prerequisites,
+        )
+
+    @property
+    def layout(self) -> SourceLayout:
+        return self._layout
+
+    @property
+    def limits(self) -> OmnimagnetLimits:
+        return self._limits
+
+    def _limited_command(self, command, time):
+        """The limited output for ``command`` at ``time`` (zeros when the watchdog rejects it)."""
+        raise NotImplementedError
+
+    def _coil_currents(self, command, time):
+        """The 3 n coil currents for ``command`` at ``time`` (zeros when rejected)."""
+        raise NotImplementedError
+
+    def _calc_limited(self, context, value):
+        # Evaluated at the command's own time stamp, so the watchdog passes a valid command here
+        # and the output applies it against the context time.
+        command = self._command.Eval(context)
+        value.set_value(self._limited_command(command, command[self._command_time_index]))
+
+    def _calc_limited_output(self, context, output):
+        command = self._command.Eval(context)
+        age = context.get_time() - command[self._command_time_index]
+        fresh = np.isfinite(age) and abs(age) <= self._timeout
+        if fresh:
+            output.SetFromVector(self._limited.Eval(context))
+        else:
+            output.SetFromVector(np.zeros(output.size()))
+
+    def _calc_coil_currents(self, context, output):
+        output.SetFromVector(self._coil_currents(self._command.Eval(context), context.get_time()))
