@@ -74,6 +74,7 @@ from pydrake.systems.lcm import (
 )
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
+from eddy_drake.common import layouts
 from eddy_drake.diagrams import control_stack
 from eddy_drake.diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
 from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
@@ -267,7 +268,9 @@ def hardware_status(hardware: HardwareDiagram, root_context) -> dict:
     """Frames by outcome (received, dropped, rejected, frozen, ...) and the interlock's state."""
     camera_context = hardware.camera.GetMyContextFromRoot(root_context)
     interlock_context = hardware.interlock.GetMyContextFromRoot(root_context)
-    fresh = hardware.interlock.GetOutputPort("camera_fresh").Eval(interlock_context)[0] > 0.5
+    fresh = layouts.is_valid(
+        hardware.interlock.GetOutputPort("camera_fresh").Eval(interlock_context)[0]
+    )
     return {
         "time_s": root_context.get_time(),
         "frames": hardware.camera.counts(camera_context),

@@ -76,7 +76,7 @@ class ReplayResult:
 
     @property
     def detection_rate(self) -> float:
-        return float(np.mean(self.measurements[:, layouts.MEASUREMENT_VALID] > 0.5))
+        return float(np.mean(layouts.is_valid(self.measurements[:, layouts.MEASUREMENT_VALID])))
 
 
 def stack_tracker_settings(scenario: Scenario) -> tracking.TrackerSettings:
@@ -185,7 +185,7 @@ def _plot_top_view(path: Path, measurements, states, title: str) -> None:
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    valid = measurements[:, layouts.MEASUREMENT_VALID] > 0.5
+    valid = layouts.is_valid(measurements[:, layouts.MEASUREMENT_VALID])
     raw = measurements[valid][:, layouts.MEASUREMENT_POSITION] * 1e3
     smooth = states[:, layouts.POSITION] * 1e3
     figure, axes = plt.subplots(figsize=(6, 6))

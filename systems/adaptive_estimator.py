@@ -211,7 +211,7 @@ class AdaptiveEstimator(LeafSystem):
         """(source position, omega_hat, m, usable) of a command row (Eq. 8 for the axis)."""
         index = command[COMMAND_SOURCE]
         usable = (
-            command[COMMAND_VALID] > 0.5
+            layouts.is_valid(command[COMMAND_VALID])
             and math.isfinite(index)
             and index == round(index)
             and 0 <= index < len(self._sources)
@@ -235,7 +235,7 @@ class AdaptiveEstimator(LeafSystem):
             count = len(self._sources)
             phasor_command = self._phasor_command.Eval(context)
             phasors = layouts.unpack_phasors(phasor_command[: layouts.PHASOR_WIDTH * count])
-            command_ok = bool(phasor_command[layouts.phasor_command_valid(count)] > 0.5)
+            command_ok = bool(layouts.is_valid(phasor_command[layouts.phasor_command_valid(count)]))
             command_time = phasor_command[layouts.phasor_command_time(count)]
             source_position, axis, dipole = np.zeros(3), np.zeros(3), 0.0
         # The new buffer straight into the update's output (Drake's copy of the state).

@@ -113,7 +113,7 @@ class CameraInterlock(LeafSystem):
         last = context.get_discrete_state(self._last_valid_index).GetAtIndex(0)
         time = measurement[layouts.MEASUREMENT_TIME]
         if (
-            measurement[layouts.MEASUREMENT_VALID] > 0.5
+            layouts.is_valid(measurement[layouts.MEASUREMENT_VALID])
             and np.all(np.isfinite(measurement))
             and last < time <= context.get_time() + self._tolerance
         ):

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake.common.layouts import DESIRED_STATE_SIZE
+from eddy_drake.common.layouts import DESIRED_STATE_SIZE, FLAG_THRESHOLD
 from eddy_drake.control import trajectories
 
 INFORMATION_INPUT_SIZE = 6  # eddy_drake.systems.adaptive_estimator.INFORMATION_SIZE
@@ -93,7 +93,7 @@ class ExcitationDither(LeafSystem):
         """Seconds into the dither if it runs at this time, else None."""
         active, start, stop = context.get_discrete_state(self._state).get_value()
         time = context.get_time()
-        if active < 0.5 or time >= stop:
+        if active < FLAG_THRESHOLD or time >= stop:
             return None
         return time - start
 

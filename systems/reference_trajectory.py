@@ -23,6 +23,7 @@ from eddy_drake.common.layouts import (
     COMMAND_SIZE,
     COMMAND_VALID,
     DESIRED_STATE_SIZE,
+    is_valid,
 )
 from eddy_drake.control import trajectories
 
@@ -128,7 +129,7 @@ class TimeScaledReferenceSource(LeafSystem):
         tau, rate = self._tau(context)
         command = self._command.Eval(context)
         saturated = bool(
-            command[COMMAND_VALID] > 0.5 and command[COMMAND_DIPOLE] >= self._threshold
+            is_valid(command[COMMAND_VALID]) and command[COMMAND_DIPOLE] >= self._threshold
         )
         rate = trajectories.time_scaling_rate(rate, saturated, self._period, self._options)
         discrete_state.get_mutable_vector(self._clock).SetFromVector(

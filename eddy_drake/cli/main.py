@@ -24,6 +24,7 @@ from pathlib import Path
 
 from eddy_drake.cli import place
 from eddy_drake.cli import sweep as sweep_cli
+from eddy_drake.common.layouts import FLAG_THRESHOLD, MEASUREMENT_VALID
 from eddy_drake.scenario.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
 
 
@@ -139,7 +140,7 @@ def _replay(args) -> int:
         times = result.times
         meshcat, recording, _ = _open_view(args, scenario, float(times[-1]) if len(times) else 1.0)
         measured = result.measurements[:, 2:9].copy()
-        measured[result.measurements[:, 1] < 0.5] = float("nan")
+        measured[result.measurements[:, MEASUREMENT_VALID] < FLAG_THRESHOLD] = float("nan")
         # The tracker's estimate is the object; the raw detections are its ghost.
         record_poses(meshcat, scenario, times, result.smoothed_states[:, 0:7], ghost_poses=measured)
         _close_view(args, meshcat, recording)

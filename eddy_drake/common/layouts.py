@@ -61,6 +61,19 @@ PARAMETER_SIZE = 2
 
 IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
 
+#: Flags (``valid`` of a measurement or a command, ``active`` of a dither) are written as 1.0 or
+#: 0.0 into float vectors; a flag is set above this threshold (halfway, so rounding cannot flip it).
+FLAG_THRESHOLD = 0.5
+
+
+def is_valid(flag):
+    """Whether a flag entry is set (elementwise on arrays); NaN is not.
+
+    Compiled kernels compare with ``FLAG_THRESHOLD`` directly (numba cannot call this).
+    """
+    return flag > FLAG_THRESHOLD
+
+
 # Named views (Drake's ``namedview``) of the same layouts: ``StateView(vector).qw`` reads and
 # writes entry 3 of ``vector`` in place.  The slices above address blocks, the views single
 # entries; tests/test_layouts.py checks that both describe the same layout.

@@ -38,6 +38,7 @@ from eddy_drake.control import superposition_kernels
 from eddy_drake.control.inverse import fibonacci_sphere
 from eddy_drake.control.superposition_inverse import _real_block_form
 from eddy_drake.physics import physics_model, wrench_model
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 #: Axes of the Fibonacci grid per source of ``one_at_a_time``.
 AXES = 2000
@@ -123,7 +124,7 @@ def one_at_a_time(
     radius,
     conductivity,
     max_dipole,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     model: str = "dipole_order",
     axes=None,
 ) -> np.ndarray:
@@ -283,7 +284,14 @@ def sphere_maximum(q, b, c=0.0, *, iterations: int = 64) -> np.ndarray:
 
 
 def one_source_quadratics(
-    source_positions, spheres, directions, *, radius, conductivity, frequency_hz=15.0, model
+    source_positions,
+    spheres,
+    directions,
+    *,
+    radius,
+    conductivity,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    model,
 ):
     """e . g_i(w) = c + w^T Q w + b . w per (point, source, direction) for unit dipoles.
 
@@ -307,7 +315,7 @@ def one_at_a_time_exact(
     radius,
     conductivity,
     max_dipole,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     model: str = "dipole_order",
     per_source: bool = False,
 ) -> np.ndarray:

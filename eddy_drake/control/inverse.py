@@ -83,6 +83,7 @@ from eddy_drake.common.validation import (
     MAX_WRENCH,
     check_magnitude,
 )
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
 from eddy_drake.physics.wrench_model import (
     CanonicalCoefficients,
     coefficient_set,
@@ -291,8 +292,8 @@ class InverseModel:
     weights: np.ndarray
     policy: str = "wrench"
     discrete: bool = False
-    max_dipole: float = 40.0
-    frequency_hz: float = 15.0
+    max_dipole: float = DEFAULT_MAX_DIPOLE
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
     coefficients: str | CanonicalCoefficients = "experiment"
     active: np.ndarray | None = None
     planar: bool = False

@@ -41,6 +41,7 @@ from scipy.optimize import minimize
 
 from eddy_drake.common.validation import as_finite_array
 from eddy_drake.control import authority
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
 from eddy_drake.physics.objects import material
 from eddy_drake.physics.sources import equidistant_layout
 from eddy_drake.scenario import build as scenario_build
@@ -234,8 +235,8 @@ class PlacementProblem:
     default_positions: np.ndarray
     radius: float
     conductivity: float
-    max_dipole: float = 40.0
-    frequency_hz: float = 15.0
+    max_dipole: float = DEFAULT_MAX_DIPOLE
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
     model: str = "exact"
     actuation: str = "one_at_a_time"
     arc: np.ndarray | None = None  # (k,) arc length of each path point, m (for plots)

@@ -42,6 +42,7 @@ from eddy_drake.common.layouts import (
     DESIRED_ACCELERATION,
     DESIRED_STATE_SIZE,
     DESIRED_VELOCITY,
+    FLAG_THRESHOLD,
     IDENTITY_QUATERNION,
     POSITION,
     QUATERNION,
@@ -615,11 +616,11 @@ def excitation_switch(
     (no usable batch yet, or no estimator) counts as no information: below any threshold.
     """
     active, start, stop = (float(v) for v in state)
-    if active > 0.5 and time >= stop:
+    if active > FLAG_THRESHOLD and time >= stop:
         return np.array([0.0, start, math.inf])
     if math.isnan(smallest):
         smallest = -math.inf
-    if active < 0.5:
+    if active < FLAG_THRESHOLD:
         if smallest < threshold:
             return np.array([1.0, float(time), math.inf])
         return np.array([0.0, start, math.inf])

@@ -84,6 +84,7 @@ from eddy_drake.common.validation import (
     as_positive_array,
     as_vectors,
 )
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.wrench_model import MU0, _validated_inputs, perpendicular_basis
 
 #: Default relative truncation tolerance of the multipole series.
@@ -128,7 +129,9 @@ def wavenumber_radius(radius, conductivity, frequency_hz):
     return (1.0 - 1.0j) * np.asarray(radius) / delta
 
 
-def response_factors(max_degree: int, radius, conductivity, frequency_hz=15.0) -> np.ndarray:
+def response_factors(
+    max_degree: int, radius, conductivity, frequency_hz=DEFAULT_FREQUENCY_HZ
+) -> np.ndarray:
     """chi_l, l = 0 .. max_degree (chi_0 = 0), of a sphere; complex, e^{+j w t} convention.
 
     The induced potential of the degree-l external term A r^l Y_lm is chi_l A a^(2l+1) r^-(l+1) Y_lm.
@@ -1045,7 +1048,7 @@ def sphere_wrench(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
 ) -> np.ndarray:
@@ -1112,7 +1115,12 @@ def sphere_wrench(
 
 
 def canonical_magnitudes_per_dipole_squared(
-    distance, radius, conductivity, frequency_hz=15.0, *, tolerance: float = DEFAULT_TOLERANCE
+    distance,
+    radius,
+    conductivity,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    *,
+    tolerance: float = DEFAULT_TOLERANCE,
 ) -> np.ndarray:
     """The exact sphere's values of Eq. 1's five magnitudes for m = 1 A m^2, (..., 5).
 
@@ -1165,7 +1173,7 @@ def phasor_wrench_matrices(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,
@@ -1222,7 +1230,7 @@ def sphere_wrench_from_phasors(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,
@@ -1299,7 +1307,7 @@ def induced_field(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,

@@ -62,6 +62,7 @@ import numpy as np
 
 from eddy_drake.common.atomic_io import atomic_save_npz
 from eddy_drake.physics import shapes
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 MU0 = 4e-7 * np.pi
 #: Bumped whenever the computation changes what a cached response means.
@@ -541,7 +542,7 @@ def response(
     shape,
     conductivity: float,
     *,
-    frequency_hz: float = 15.0,
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ,
     degree: int = 4,
     mesh: MeshParameters = DEFAULT_MESH,
     cache: bool = True,
@@ -592,7 +593,7 @@ def object_wrench(
     source_positions,
     dipole_phasors,
     *,
-    frequency_hz: float = 15.0,
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ,
     degree: int = 4,
     mesh: MeshParameters = DEFAULT_MESH,
 ) -> np.ndarray:
@@ -1100,7 +1101,7 @@ def library_conductor(name: str):
     return shapes.library_shape(key), objects.material(shapes.library_material(key)).conductivity
 
 
-def is_shipped(shape, conductivity, frequency_hz: float = 15.0) -> bool:
+def is_shipped(shape, conductivity, frequency_hz: float = DEFAULT_FREQUENCY_HZ) -> bool:
     """Whether the package ships the world's response of this object at this frequency."""
     degree = world_degree(shape)
     return response_path_for_shipping(
@@ -1127,7 +1128,10 @@ class WorldObject:
     ):
         self.shape = shapes.normalize_shape(shape)
         degree = world_degree(self.shape) if degree is None else degree
-        self.conductivity, _, self.degree = _check_inputs(conductivity, 15.0, degree)
+        # The frequency comes with each query (``response_at``): only sigma and the degree are checked.
+        self.conductivity, _, self.degree = _check_inputs(
+            conductivity, DEFAULT_FREQUENCY_HZ, degree
+        )
         self.mesh = mesh
         self.scale = shapes.bounding_radius(self.shape)
         self.name = name or f"{self.shape['kind']} (sigma {self.conductivity:.3g} S/m)"

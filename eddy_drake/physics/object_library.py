@@ -50,6 +50,7 @@ import numpy as np
 
 from eddy_drake.common.validation import as_positive_array
 from eddy_drake.physics import wrench_model
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.objects import (
     RigidObject,
     Sphere,
@@ -99,7 +100,6 @@ _CALIBRATION_SOURCES = np.array(
     [[0.10, 0.10, -0.08], [-0.10, 0.10, -0.08], [-0.10, -0.10, -0.08], [0.10, -0.10, -0.08]]
 )
 _CALIBRATION_AXES = 32
-_FREQUENCY_HZ = 15.0
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,13 @@ def wrench_scale(offsets, radii, conductivities) -> float:
     rho = np.broadcast_to(rho, (len(_CALIBRATION_SOURCES), len(axes), len(radii), 3))
     omega = np.broadcast_to(axes[None, :, None, :], rho.shape)
     per_sphere = wrench_model.sphere_wrench(
-        rho, omega, 1.0, radii, conductivities, frequency_hz=_FREQUENCY_HZ, coefficients="fea"
+        rho,
+        omega,
+        1.0,
+        radii,
+        conductivities,
+        frequency_hz=DEFAULT_FREQUENCY_HZ,
+        coefficients="fea",
     )
     force = per_sphere[..., :3].sum(axis=-2)
     torque = per_sphere[..., 3:].sum(axis=-2) + np.cross(lever, per_sphere[..., :3]).sum(axis=-2)
@@ -176,7 +182,9 @@ def _calibration_factor_cached(offsets, radii, conductivity, reference_radius, r
         return np.log(scale) - target
 
     # Eq. 1 increases with sigma while X = sigma mu0 f r^2 < ~46 (where it peaks); stay below.
-    high = np.log(40.0 / (wrench_model.MU0 * _FREQUENCY_HZ * radii.max() ** 2 * conductivity))
+    high = np.log(
+        40.0 / (wrench_model.MU0 * DEFAULT_FREQUENCY_HZ * radii.max() ** 2 * conductivity)
+    )
     low = np.log(1e-3)
     if mismatch(high) < 0.0:
         raise ValueError("reference_radius: the lattice cannot match this reference sphere")

@@ -38,6 +38,7 @@ import numpy as np
 from scipy.special import bernoulli
 
 from eddy_drake.common.validation import LENGTH_RANGE, as_positive_array, check_magnitude
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.wrench_model import (
     MU0,
     _checked_parameters,
@@ -194,7 +195,7 @@ def sphere_wrench(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
 ) -> np.ndarray:
     """Far-field first-principles wrench on a sphere from one rotating dipole, broadcasting.
 
@@ -227,7 +228,9 @@ def sphere_wrench(
     return np.square(m)[..., None] * unit_wrench
 
 
-def canonical_magnitudes(dipole_strength, distance, radius, conductivity, *, frequency_hz=15.0):
+def canonical_magnitudes(
+    dipole_strength, distance, radius, conductivity, *, frequency_hz=DEFAULT_FREQUENCY_HZ
+):
     """The five Table 1 quantities predicted by the physics model, (..., 5) in ``COMPONENTS`` order.
 
     Closed forms of ``sphere_wrench`` at the canonical positions, with b = mu0 m / (4 pi rho^3) the

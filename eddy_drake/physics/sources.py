@@ -22,6 +22,7 @@ from eddy_drake.common.validation import (
     as_positive_array,
     check_magnitude,
 )
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,8 @@ class OmnimagnetLimits:
     al. (2021) found the largest wrenches for this hardware.
     """
 
-    max_dipole: float = 40.0  # A m^2, the paper's m_max
-    frequency_hz: float = 15.0  # fixed rotation frequency
+    max_dipole: float = DEFAULT_MAX_DIPOLE  # A m^2, the paper's m_max
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ  # the fixed rotation frequency
     max_coil_current: float = 8.0  # A, AMC16A8 amplifier
     max_supply_current: float = 10.0  # A, PS16L80 shared supply
     max_voltage: float = 80.0  # V, amplifier and supply

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
 from eddy_drake.physics.wrench_model import MU0
 from eddy_drake.rig.omnimagnet import rotation_plane_basis
@@ -144,7 +145,7 @@ class DipoleOrderModel:
     source_positions: np.ndarray
     radius: float
     conductivity: float
-    frequency_hz: float = 15.0
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
 
     def __post_init__(self):
         object.__setattr__(
@@ -181,7 +182,7 @@ class ExactSphereModel:
     source_positions: np.ndarray
     radius: float
     conductivity: float
-    frequency_hz: float = 15.0
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
 
     def __post_init__(self):
         object.__setattr__(
@@ -233,7 +234,9 @@ def polarizability_basis(source_positions, sphere_positions, phasors) -> np.ndar
 MODELS = {"dipole_order": DipoleOrderModel, "exact": ExactSphereModel}
 
 
-def make_model(name: str, source_positions, radius, conductivity, *, frequency_hz=15.0):
+def make_model(
+    name: str, source_positions, radius, conductivity, *, frequency_hz=DEFAULT_FREQUENCY_HZ
+):
     """A wrench model by name ("dipole_order" or "exact")."""
     if name not in MODELS:
         raise ValueError(f"model: expected one of {sorted(MODELS)}, got {name!r}")

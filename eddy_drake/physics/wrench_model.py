@@ -49,6 +49,7 @@ from eddy_drake.common.validation import (
     check_magnitude,
     check_vector_lengths,
 )
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 MU0 = 4e-7 * np.pi  # permeability of free space, N/A^2 (the paper's value)
 LN10 = np.log(10.0)
@@ -133,7 +134,7 @@ def physics_fit_coefficients() -> CanonicalCoefficients:
 
     from eddy_drake.physics import physics_model  # imports this module
 
-    radius, frequency, ratio = 0.02, 15.0, 5.0
+    radius, frequency, ratio = 0.02, DEFAULT_FREQUENCY_HZ, 5.0
     skin = np.geomspace(*PHYSICS_FIT_SKIN_RANGE, 61)
     physics = physics_model.canonical_magnitudes(
         1.0, ratio * radius, radius, skin / (MU0 * frequency * radius**2), frequency_hz=frequency
@@ -261,7 +262,7 @@ def canonical_magnitudes(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     coefficients: str | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eq. 1 for all five Table 1 rows, validated, shape (..., 5) in ``COMPONENTS`` order (N, N m)."""
@@ -416,7 +417,7 @@ def sphere_wrench(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     coefficients: str | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eddy-current wrench on a sphere from one rotating dipole (Eqs. 1-16), broadcasting.
@@ -500,7 +501,7 @@ def sphere_wrench_control_jacobian(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     coefficients: str | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the controls (m, psi, xi) of Eq. 8.
@@ -543,7 +544,7 @@ def sphere_wrench_parameter_jacobian(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     coefficients: str | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the object parameters (r, sigma).
@@ -639,7 +640,7 @@ def sphere_wrench_discrete(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
     coefficients: str | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Wrench of the Pham-2021 model: ``sphere_wrench`` with theta restricted to 0, 90 or 180 deg.

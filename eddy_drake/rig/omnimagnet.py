@@ -296,7 +296,7 @@ def drive_outputs(
     age = float(time) - command[layouts.COMMAND_TIME]
     active = (
         bool(np.all(np.isfinite(command)))
-        and command[layouts.COMMAND_VALID] > 0.5
+        and layouts.is_valid(command[layouts.COMMAND_VALID])
         and abs(age) <= watchdog_timeout_s
         and abs(source - round(source)) < 1e-6
         and 0 <= round(source) < count

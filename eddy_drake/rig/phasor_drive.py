@@ -145,7 +145,7 @@ def limited_command_phasors(command, time, layout: SourceLayout, limits, watchdo
     age = float(time) - command[layouts.phasor_command_time(count)]
     active = (
         bool(np.all(np.isfinite(command)))
-        and command[layouts.phasor_command_valid(count)] > 0.5
+        and layouts.is_valid(command[layouts.phasor_command_valid(count)])
         and abs(age) <= watchdog_timeout_s
     )
     if not active:

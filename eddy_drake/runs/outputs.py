@@ -122,13 +122,13 @@ def summarize(scenario: Scenario, run, logs) -> dict:
     command = logs["command"]
     # Tracking error of the truth (not the estimate) against the reference, as the paper reports.
     tracking = metrics.tracking_summary(logs["time"], true_state, desired)
-    valid = command[:, COMMAND_VALID] > 0.5
+    valid = layouts.is_valid(command[:, COMMAND_VALID])
     dipoles = np.where(valid, command[:, COMMAND_DIPOLE], 0.0)
     superposed = "phasor_command" in logs  # controller.actuation: superposition
     if superposed:
         count = scenario_build.source_layout(scenario).count
         phasor_command = logs["phasor_command"]
-        valid = phasor_command[:, layouts.phasor_command_valid(count)] > 0.5
+        valid = layouts.is_valid(phasor_command[:, layouts.phasor_command_valid(count)])
         phasors = np.array([layouts.unpack_phasors(row) for row in phasor_command[:, : 6 * count]])
         # Each source's peak dipole over the cycle (superposition.phasor_drive's dipole peak).
         dipoles = np.sqrt(

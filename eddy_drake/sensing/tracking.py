@@ -74,6 +74,7 @@ except ImportError:  # another scipy: splprep, and every fit is a cold start
     _scipy_fitpack = None
 
 from eddy_drake.common import layouts
+from eddy_drake.common.layouts import FLAG_THRESHOLD
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 
 MODES = ("planar", "6dof")
@@ -182,7 +183,7 @@ def newest_time(window: np.ndarray) -> float:
     newest sample is the last row whenever the window holds any (O(1): this runs at every sample).
     """
     last = window[-1]
-    if last[layouts.MEASUREMENT_VALID] <= 0.5:
+    if last[layouts.MEASUREMENT_VALID] <= layouts.FLAG_THRESHOLD:
         return -np.inf
     return float(last[layouts.MEASUREMENT_TIME])
 
@@ -192,13 +193,13 @@ def _accepted_into(window, measurement, min_spacing, row) -> bool:
     """row (9,) <- the row ``append_measurement`` would add; False when it rejects the sample
     (invalid, not finite, not newer than the newest sample by ``min_spacing``, a zero quaternion).
     One compiled pass: this runs at every frame."""
-    if not measurement[1] > 0.5:  # MEASUREMENT_VALID (NaN rejected too)
+    if not measurement[1] > FLAG_THRESHOLD:  # MEASUREMENT_VALID (NaN rejected too)
         return False
     for value in measurement:
         if not math.isfinite(value):
             return False
     last = window.shape[0] - 1
-    newest = window[last, 0] if window[last, 1] > 0.5 else -np.inf  # ``newest_time``
+    newest = window[last, 0] if window[last, 1] > FLAG_THRESHOLD else -np.inf  # ``newest_time``
     if measurement[0] <= newest + min_spacing:
         return False
     norm = math.sqrt(
@@ -271,7 +272,7 @@ def window_samples(window: np.ndarray, window_duration: float):
     Only samples within ``window_duration`` of the newest one are returned.  Precondition: the
     valid rows are in time order (``append_measurement`` keeps them so).
     """
-    valid = window[:, layouts.MEASUREMENT_VALID] > 0.5
+    valid = layouts.is_valid(window[:, layouts.MEASUREMENT_VALID])
     if not valid.any():
         return np.empty(0), np.empty((0, 3)), np.empty((0, 4))
     times = window[:, layouts.MEASUREMENT_TIME]
@@ -611,7 +612,7 @@ def _gated_samples(window, window_duration, gate, planar):
     rows = window.shape[0]
     newest = -np.inf
     for i in range(rows):
-        if window[i, 1] > 0.5:
+        if window[i, 1] > FLAG_THRESHOLD:
             newest = window[i, 0]
     selected = np.empty(rows, dtype=np.int64)
     count = 0
