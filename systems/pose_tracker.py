@@ -27,6 +27,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake.common import layouts
+from eddy_drake.common.options import TrackerMethod
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.sensing.tracking import (
     TrackerSettings,
@@ -75,7 +76,7 @@ class PoseTracker(LeafSystem):
         orientation_noise_rad: float = 0.01,
         initial_pose=None,
         *,
-        method: str = "spline",
+        method: TrackerMethod = "spline",
         window_duration_s: float = 3.0,
         smoothing_margin: float = 1.0,
         max_extrapolation_s: float = 0.2,

@@ -34,17 +34,21 @@ from eddy_drake.common.layouts import (
     STATE_SIZE,
     VELOCITY,
 )
+from eddy_drake.common.options import (
+    Actuation,
+    ControllerCoefficients,
+    ControllerModel,
+    OrientationMode,
+    Policy,
+    SuperpositionModel,
+    choices,
+)
 from eddy_drake.control import inverse, superposition_inverse
-from eddy_drake.control.feedback import ORIENTATION_MODES, PdGains, pd_acceleration_floats
+from eddy_drake.control.feedback import PdGains, pd_acceleration_floats
 from eddy_drake.physics import superposition
 from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import OmnimagnetLimits
-
-#: The models of the sources the controller can invert: Eqs. 2-16, or the Pham-2021 restriction.
-MODELS = ("continuous", "discrete")
-#: How the sources are driven: one at a time (the paper) or every phasor at once (§6).
-ACTUATIONS = ("one_at_a_time", "superposition")
 
 
 class WrenchInverseController(LeafSystem):
@@ -67,24 +71,24 @@ class WrenchInverseController(LeafSystem):
         self,
         source_positions,
         *,
-        policy: str,
-        model: str,
+        policy: Policy,
+        model: ControllerModel,
         gains: PdGains,
         weights,
         period_s: float,
         max_dipole: float,
         frequency_hz: float,
-        coefficients: str,
+        coefficients: ControllerCoefficients,
         density: float,
         added_mass_diagonal=None,
         nominal_mass_diagonal=None,
         active=None,
         planar: bool = False,
         drag: DragCoefficients | None = None,
-        orientation_mode: str = "track",
-        actuation: str = "one_at_a_time",
+        orientation_mode: OrientationMode = "track",
+        actuation: Actuation = "one_at_a_time",
         motion_induced: bool = False,
-        superposition_model: str = "exact",
+        superposition_model: SuperpositionModel = "exact",
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -106,15 +110,17 @@ class WrenchInverseController(LeafSystem):
             f + |omega| / (2 pi) of the estimated spin: a sphere spinning at omega sees a field
             turning against its spin at that frequency (``eddy_drake.physics.exact``), the braking axis
             of detumble; other axes see shifts between -|omega| and +|omega|.
-        superposition_model: "exact" or "dipole_order" (``superposition.MODELS``).
+        superposition_model: "exact" or "dipole_order" (``eddy_drake.physics.superposition``).
         """
         super().__init__()
-        if actuation not in ACTUATIONS:
-            raise ValueError(f"actuation: must be one of {list(ACTUATIONS)} (got {actuation!r})")
-        self._actuation = actuation
-        if superposition_model not in superposition.MODELS:
+        if actuation not in choices(Actuation):
             raise ValueError(
-                f"superposition_model: must be one of {sorted(superposition.MODELS)} "
+                f"actuation: must be one of {list(choices(Actuation))} (got {actuation!r})"
+            )
+        self._actuation = actuation
+        if superposition_model not in choices(SuperpositionModel):
+            raise ValueError(
+                f"superposition_model: must be one of {sorted(choices(SuperpositionModel))} "
                 f"(got {superposition_model!r})"
             )
         self._superposition_model = superposition_model
@@ -124,14 +130,14 @@ class WrenchInverseController(LeafSystem):
         self._limits = OmnimagnetLimits(
             max_dipole=float(max_dipole), frequency_hz=float(frequency_hz)
         )
-        if policy not in inverse.POLICIES or model not in MODELS:
+        if policy not in choices(Policy) or model not in choices(ControllerModel):
             raise ValueError(
-                f"policy/model: expected policy in {sorted(inverse.POLICIES)} and model in "
-                f"{list(MODELS)} (got {policy!r}, {model!r})"
+                f"policy/model: expected policy in {sorted(choices(Policy))} and model in "
+                f"{list(choices(ControllerModel))} (got {policy!r}, {model!r})"
             )
-        if orientation_mode not in ORIENTATION_MODES:
+        if orientation_mode not in choices(OrientationMode):
             raise ValueError(
-                f"orientation_mode: must be one of {list(ORIENTATION_MODES)} "
+                f"orientation_mode: must be one of {list(choices(OrientationMode))} "
                 f"(got {orientation_mode!r})"
             )
         self._orientation_mode = orientation_mode

@@ -33,6 +33,7 @@ import math
 import numba
 import numpy as np
 
+from eddy_drake.common.options import OneSourceModel, Table1Set, choices
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.control import superposition_kernels
 from eddy_drake.control.inverse import fibonacci_sphere
@@ -45,7 +46,7 @@ AXES = 2000
 #: Planar force directions per point (every 30 degrees).
 PLANAR_DIRECTIONS = 12
 #: One-source wrench models: the dipole-order model, the exact world, Table 1's sets (Eq. 1).
-ONE_SOURCE_MODELS = ("dipole_order", "exact", "fea", "experiment")
+ONE_SOURCE_MODELS = choices(OneSourceModel)
 SETTINGS = ("tank", "6dof")
 
 _GRID_AXES = fibonacci_sphere(AXES)
@@ -95,7 +96,7 @@ def _one_source_wrench(model, rho, axes, radius, conductivity, frequency_hz):
 
         rho, axes = np.broadcast_arrays(rho, axes)  # its leading shape is rho's
         return exact.sphere_wrench(rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz)
-    if model in ("fea", "experiment"):
+    if model in choices(Table1Set):
         return wrench_model.sphere_wrench(
             rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz, coefficients=model
         )
@@ -125,7 +126,7 @@ def one_at_a_time(
     conductivity,
     max_dipole,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    model: str = "dipole_order",
+    model: OneSourceModel = "dipole_order",
     axes=None,
 ) -> np.ndarray:
     """Largest e . w over one rotating source at m_max on a grid of axes, (..., d).
@@ -316,7 +317,7 @@ def one_at_a_time_exact(
     conductivity,
     max_dipole,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    model: str = "dipole_order",
+    model: OneSourceModel = "dipole_order",
     per_source: bool = False,
 ) -> np.ndarray:
     """Largest e . w over one rotating source at m_max, the axis maximum exact, (..., d).

@@ -24,6 +24,7 @@ from eddy_drake.common.layouts import (
     POSITION,
     QUATERNION,
 )
+from eddy_drake.common.options import OrientationMode, Policy, choices
 
 #: Components a planar (3-DOF tank) controller acts on: fx, fy, tau_z.
 PLANAR_MASK = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 1.0])
@@ -64,11 +65,11 @@ def _pose_errors_floats(state: list, desired: list) -> tuple[list, list]:
 
 
 #: ``orientation_mode`` values of ``pd_acceleration``.
-ORIENTATION_MODES = ("track", "detumble")
+ORIENTATION_MODES = choices(OrientationMode)
 
 
 def pd_acceleration(
-    state, desired_state, gains: PdGains, planar: bool, orientation_mode: str = "track"
+    state, desired_state, gains: PdGains, planar: bool, orientation_mode: OrientationMode = "track"
 ) -> np.ndarray:
     """Desired spatial acceleration (6) = feedforward + PD; planar zeroes z, roll and pitch.
 
@@ -85,7 +86,11 @@ def pd_acceleration(
 
 
 def pd_acceleration_floats(
-    state: list, desired_state: list, gains: PdGains, planar: bool, orientation_mode: str = "track"
+    state: list,
+    desired_state: list,
+    gains: PdGains,
+    planar: bool,
+    orientation_mode: OrientationMode = "track",
 ) -> list[float]:
     """``pd_acceleration`` on lists of floats (13 and 19), returning a list (6): the controller's
     form (it has its inputs as floats already)."""
@@ -111,7 +116,7 @@ def pd_acceleration_floats(
 
 
 def task_weights(
-    policy: str,
+    policy: Policy,
     planar: bool,
     force_weight: float,
     torque_weight: float,

@@ -74,6 +74,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.common.options import ControllerCoefficients, Policy, choices
 from eddy_drake.common.validation import (
     CONDUCTIVITY_RANGE,
     FREQUENCY_RANGE,
@@ -92,7 +93,7 @@ from eddy_drake.physics.wrench_model import (
 )
 
 #: The control policies: Eq. 17 (the wanted quantity is a wrench) and Eq. 18 (an acceleration).
-POLICIES = ("wrench", "inverse_dynamics")
+POLICIES = choices(Policy)
 #: Directions of the seeding grid per source (Fibonacci lattice, mean spacing ~0.16 rad).
 GRID_DIRECTIONS = 512
 #: Directions of the seeding grid on the equator of the discrete baseline.
@@ -290,11 +291,11 @@ class InverseModel:
 
     source_positions: np.ndarray
     weights: np.ndarray
-    policy: str = "wrench"
+    policy: Policy = "wrench"
     discrete: bool = False
     max_dipole: float = DEFAULT_MAX_DIPOLE
     frequency_hz: float = DEFAULT_FREQUENCY_HZ
-    coefficients: str | CanonicalCoefficients = "experiment"
+    coefficients: ControllerCoefficients | CanonicalCoefficients = "experiment"
     active: np.ndarray | None = None
     planar: bool = False
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from eddy_drake.common.options import Actuation, OneSourceModel, choices
 from eddy_drake.common.validation import as_finite_array
 from eddy_drake.control import authority
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
@@ -51,7 +52,7 @@ from eddy_drake.scenario import config
 DEFAULT_MIN_SEPARATION = 0.08
 #: Path samples along the arc length (the waypoints are added to them).
 DEFAULT_PATH_POINTS = 40
-ACTUATIONS = ("one_at_a_time", "superposition")
+ACTUATIONS = choices(Actuation)
 MODEL_CHOICES = ("world", "controller")
 _TAUS = (0.1, 0.02)
 #: A layout is within the mount when no limit is exceeded by more than this, m.
@@ -237,8 +238,8 @@ class PlacementProblem:
     conductivity: float
     max_dipole: float = DEFAULT_MAX_DIPOLE
     frequency_hz: float = DEFAULT_FREQUENCY_HZ
-    model: str = "exact"
-    actuation: str = "one_at_a_time"
+    model: OneSourceModel = "exact"
+    actuation: Actuation = "one_at_a_time"
     arc: np.ndarray | None = None  # (k,) arc length of each path point, m (for plots)
     notes: dict = field(default_factory=dict)
 
@@ -603,7 +604,7 @@ def problem_from_scenario(
     path_count: int = DEFAULT_PATH_POINTS,
     torque: str = "auto",
     model: str = "world",
-    actuation: str | None = None,
+    actuation: Actuation | None = None,
 ) -> PlacementProblem:
     """The placement problem of a scenario (its object, layout, limits, trajectory, controller).
 

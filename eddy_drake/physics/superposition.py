@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.common.options import SuperpositionModel
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
@@ -231,11 +232,19 @@ def polarizability_basis(source_positions, sphere_positions, phasors) -> np.ndar
     return np.stack((z.real, z.imag), axis=-1)
 
 
-MODELS = {"dipole_order": DipoleOrderModel, "exact": ExactSphereModel}
+MODELS: dict[SuperpositionModel, type] = {
+    "dipole_order": DipoleOrderModel,
+    "exact": ExactSphereModel,
+}
 
 
 def make_model(
-    name: str, source_positions, radius, conductivity, *, frequency_hz=DEFAULT_FREQUENCY_HZ
+    name: SuperpositionModel,
+    source_positions,
+    radius,
+    conductivity,
+    *,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
 ):
     """A wrench model by name ("dipole_order" or "exact")."""
     if name not in MODELS:

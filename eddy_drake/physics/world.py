@@ -28,13 +28,14 @@ from __future__ import annotations
 import numpy as np
 
 from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
+from eddy_drake.common.options import SuperposingTruthModel, TruthModel, choices
 from eddy_drake.physics import exact, wrench_model
 from eddy_drake.physics.objects import RigidObject
 
-TRUTH_MODELS = ("exact", "fea", "experiment", "physics")
-DEFAULT_TRUTH_MODEL = "exact"
+TRUTH_MODELS = choices(TruthModel)
+DEFAULT_TRUTH_MODEL: TruthModel = "exact"
 #: The truth models in which the fields of several sources superpose (``phasor_wrench``).
-SUPERPOSING_TRUTH_MODELS = ("exact", "physics")
+SUPERPOSING_TRUTH_MODELS = choices(SuperposingTruthModel)
 
 
 def exact_unavailable_reason(object_name: str) -> str | None:
@@ -83,7 +84,7 @@ class ObjectWrenchModel:
         self,
         rigid_object: RigidObject,
         source_positions,
-        truth_model: str = DEFAULT_TRUTH_MODEL,
+        truth_model: TruthModel = DEFAULT_TRUTH_MODEL,
         *,
         conductor=None,
         library_name: str | None = None,

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.common.options import CoefficientSet, Table1Set, choices
 from eddy_drake.common.validation import (
     CONDUCTIVITY_RANGE,
     FREQUENCY_RANGE,
@@ -83,7 +84,7 @@ def _table(name: str, rows: list[tuple[float, ...]]) -> CanonicalCoefficients:
 
 #: Table 1 of the paper (Pham et al. 2021 recast in spherical coordinates).
 #: Rows: f_rho(0), tau_rho(0), f_rho(90), f_phi(90), tau_theta(90); columns c0..c5.
-TABLE_1: dict[str, CanonicalCoefficients] = {
+TABLE_1: dict[Table1Set, CanonicalCoefficients] = {
     "fea": _table(
         "fea",
         [
@@ -117,7 +118,7 @@ _MIN_SKIN_PARAMETER = 1e-300
 #: below, and rises without bound above), so a wider range fits the tank's objects worse.
 PHYSICS_FIT_SKIN_RANGE = (0.01, 3.0)
 #: Every name ``coefficient_set`` accepts: Table 1's two sets and Eq. 1 fitted to physics.
-COEFFICIENT_SETS = (*TABLE_1, "physics_fit")
+COEFFICIENT_SETS = choices(CoefficientSet)
 
 
 @functools.cache
@@ -154,7 +155,7 @@ def physics_fit_coefficients() -> CanonicalCoefficients:
     return _table("physics_fit", rows)
 
 
-def coefficient_set(coefficients: str | CanonicalCoefficients) -> CanonicalCoefficients:
+def coefficient_set(coefficients: CoefficientSet | CanonicalCoefficients) -> CanonicalCoefficients:
     """Looks up a set by name (Table 1's "fea" or "experiment", or "physics_fit",
     ``physics_fit_coefficients``); ValueError names the field."""
     if isinstance(coefficients, CanonicalCoefficients):
@@ -263,7 +264,7 @@ def canonical_magnitudes(
     conductivity,
     *,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    coefficients: str | CanonicalCoefficients = "fea",
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eq. 1 for all five Table 1 rows, validated, shape (..., 5) in ``COMPONENTS`` order (N, N m)."""
     table = coefficient_set(coefficients)
@@ -418,7 +419,7 @@ def sphere_wrench(
     conductivity,
     *,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    coefficients: str | CanonicalCoefficients = "fea",
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eddy-current wrench on a sphere from one rotating dipole (Eqs. 1-16), broadcasting.
 
@@ -502,7 +503,7 @@ def sphere_wrench_control_jacobian(
     conductivity,
     *,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    coefficients: str | CanonicalCoefficients = "fea",
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the controls (m, psi, xi) of Eq. 8.
 
@@ -545,7 +546,7 @@ def sphere_wrench_parameter_jacobian(
     conductivity,
     *,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    coefficients: str | CanonicalCoefficients = "fea",
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the object parameters (r, sigma).
 
@@ -641,7 +642,7 @@ def sphere_wrench_discrete(
     conductivity,
     *,
     frequency_hz=DEFAULT_FREQUENCY_HZ,
-    coefficients: str | CanonicalCoefficients = "fea",
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Wrench of the Pham-2021 model: ``sphere_wrench`` with theta restricted to 0, 90 or 180 deg.
 

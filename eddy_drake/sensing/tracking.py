@@ -75,10 +75,11 @@ except ImportError:  # another scipy: splprep, and every fit is a cold start
 
 from eddy_drake.common import layouts
 from eddy_drake.common.layouts import FLAG_THRESHOLD
+from eddy_drake.common.options import TrackerMethod, choices
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 
 MODES = ("planar", "6dof")
-METHODS = ("spline", "spline_per_coordinate", "quadratic", "finite_difference")
+METHODS = choices(TrackerMethod)
 ROW_SIZE = layouts.MEASUREMENT_SIZE
 _TWO_PI = 2.0 * math.pi
 MIN_SAMPLE_SPACING = 1e-6  # s; a sample this close to the newest one is treated as a repeat
@@ -108,7 +109,7 @@ class TrackerSettings:
     """
 
     mode: str = "planar"
-    method: str = "spline"
+    method: TrackerMethod = "spline"
     window_duration: float = 3.0
     capacity: int = 128
     position_noise_std: float = 1e-3
@@ -449,7 +450,7 @@ def fit_endpoint(
     tau: np.ndarray,
     values: np.ndarray,
     noise_std: np.ndarray,
-    method: str = "spline",
+    method: TrackerMethod = "spline",
     smoothing_margin: float = 1.0,
     knots: np.ndarray | None = None,
 ):
