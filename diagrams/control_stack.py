@@ -68,6 +68,18 @@ class ControlStack:
     dipole_phasors_output: OutputPort | None = None
 
 
+def _add_driver(builder: DiagramBuilder, name: str, driver_class, layout, scenario: Scenario):
+    """One Omnimagnet driver (either kind) within the scenario's limits and watchdog."""
+    return builder.AddNamedSystem(
+        name,
+        driver_class(
+            layout,
+            scenario_build.omnimagnet_limits(scenario),
+            watchdog_timeout_s=scenario.sources.watchdog_timeout_s,
+        ),
+    )
+
+
 def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlStack:
     """Adds the reference, tracker, controller, estimator and driver, wired; see the module doc."""
     planar = scenario_build.is_planar(scenario)
@@ -180,14 +192,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
             frequency_hz=src.frequency_hz,
         ),
     )
-    driver = builder.AddNamedSystem(
-        "omnimagnet_driver",
-        OmnimagnetDriver(
-            layout,
-            scenario_build.omnimagnet_limits(scenario),
-            watchdog_timeout_s=src.watchdog_timeout_s,
-        ),
-    )
+    driver = _add_driver(builder, "omnimagnet_driver", OmnimagnetDriver, layout, scenario)
     builder.Connect(
         tracker.GetOutputPort("estimated_state"), controller.GetInputPort("estimated_state")
     )
@@ -227,13 +232,8 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     phasor_driver = None
     currents = driver.GetOutputPort("coil_currents")
     if superposed:
-        phasor_driver = builder.AddNamedSystem(
-            "phasor_omnimagnet_driver",
-            PhasorOmnimagnetDriver(
-                layout,
-                scenario_build.omnimagnet_limits(scenario),
-                watchdog_timeout_s=src.watchdog_timeout_s,
-            ),
+        phasor_driver = _add_driver(
+            builder, "phasor_omnimagnet_driver", PhasorOmnimagnetDriver, layout, scenario
         )
         builder.Connect(
             controller.GetOutputPort("phasor_command"), phasor_driver.GetInputPort("phasor_command")

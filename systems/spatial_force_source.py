@@ -27,8 +27,8 @@ class SpatialForceSource(LeafSystem):
     def __init__(self, body_index):
         super().__init__()
         self._body_index = body_index
-        # One force object and list reused for every evaluation (cheaper than rebuilding them at
-        # every wrench sample); a cache, not state: it is overwritten before every use.
+        # One force object and list reused for every evaluation (cheaper than rebuilding them
+        # at every integrator step); a cache, not state: it is overwritten before every use.
         self._force = ExternallyAppliedSpatialForce()
         self._force.body_index = body_index
         self._force.p_BoBq_B = np.zeros(3)

@@ -133,8 +133,8 @@ def field_matrices(source_positions, sphere_position) -> tuple[np.ndarray, np.nd
 
 
 @dataclass(frozen=True)
-class DipoleOrderModel:
-    """H_k of the far-field dipole-order model (``physics_model``): valid for rho >> radius.
+class _SphereModel:
+    """The sources and the sphere of a wrench model, validated (the two models' shared part).
 
     Args:
         source_positions: (n, 3) source centres, m.
@@ -154,12 +154,27 @@ class DipoleOrderModel:
         )
         for name in ("radius", "conductivity", "frequency_hz"):
             object.__setattr__(self, name, float(as_positive_array(name, getattr(self, name))))
-        alpha = complex(polarizability(self.radius, self.conductivity, self.frequency_hz))
-        object.__setattr__(self, "_scale", np.conj(alpha) / (2.0 * MU0))
 
     @property
     def source_count(self) -> int:
         return len(self.source_positions)
+
+
+@dataclass(frozen=True)
+class DipoleOrderModel(_SphereModel):
+    """H_k of the far-field dipole-order model (``physics_model``): valid for rho >> radius.
+
+    Args:
+        source_positions: (n, 3) source centres, m.
+        radius: sphere radius, m.
+        conductivity: S/m.
+        frequency_hz: the common frequency, Hz.
+    """
+
+    def __post_init__(self):
+        super().__post_init__()
+        alpha = complex(polarizability(self.radius, self.conductivity, self.frequency_hz))
+        object.__setattr__(self, "_scale", np.conj(alpha) / (2.0 * MU0))
 
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         """Hermitian H (6, 3n, 3n) at the sphere centre (world frame, wrench about the centre)."""
@@ -177,24 +192,11 @@ class DipoleOrderModel:
 
 
 @dataclass(frozen=True)
-class ExactSphereModel:
-    """H_k of the sphere's exact multipole response (``eddy_drake.physics.exact``), the physical world."""
+class ExactSphereModel(_SphereModel):
+    """H_k of the sphere's exact multipole response (``eddy_drake.physics.exact``), the physical world.
 
-    source_positions: np.ndarray
-    radius: float
-    conductivity: float
-    frequency_hz: float = DEFAULT_FREQUENCY_HZ
-
-    def __post_init__(self):
-        object.__setattr__(
-            self, "source_positions", _positions("source_positions", self.source_positions)
-        )
-        for name in ("radius", "conductivity", "frequency_hz"):
-            object.__setattr__(self, name, float(as_positive_array(name, getattr(self, name))))
-
-    @property
-    def source_count(self) -> int:
-        return len(self.source_positions)
+    Args: as ``DipoleOrderModel``.
+    """
 
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         from eddy_drake.physics import exact  # the exact world is optional for this module

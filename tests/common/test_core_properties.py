@@ -1,4 +1,4 @@
-"""Issue 9, property-based tests of the core (hypothesis): over about 12,000 generated inputs in
+"""Reliability, property-based tests of the core (hypothesis): over about 12,000 generated inputs in
 all, from the documented ranges and far outside them (NaN, Inf, 1e300, garbage bytes), every
 validated entry point either raises ValueError or returns finite numbers, and no output exceeds
 a limit.
@@ -114,6 +114,18 @@ def _batch(element):
     return st.lists(element, min_size=BATCH, max_size=BATCH)
 
 
+# The in-range model tests' inputs: a batch each of directions, axes, dipoles, radii,
+# conductivities and frequencies, cut to the models' documented ranges by ``_in_range_inputs``.
+_given_in_range_batches = given(
+    directions=_batch(direction_and_scale),
+    omegas=_batch(unit_axis),
+    ms=_batch(dipole),
+    rs=_batch(radius),
+    sigmas=_batch(conductivity),
+    fs=_batch(frequency),
+)
+
+
 def _in_range_inputs(directions, omegas, ms, rs, sigmas, fs):
     axes = np.array([a for a, _ in directions])
     ratios = np.array([ratio for _, ratio in directions])
@@ -131,14 +143,7 @@ def _in_range_inputs(directions, omegas, ms, rs, sigmas, fs):
 
 
 @_settings("wrench_in_range")
-@given(
-    directions=_batch(direction_and_scale),
-    omegas=_batch(unit_axis),
-    ms=_batch(dipole),
-    rs=_batch(radius),
-    sigmas=_batch(conductivity),
-    fs=_batch(frequency),
-)
+@_given_in_range_batches
 def test_the_empirical_model_in_range_is_finite_with_its_jacobians(
     directions, omegas, ms, rs, sigmas, fs
 ):
@@ -155,14 +160,7 @@ def test_the_empirical_model_in_range_is_finite_with_its_jacobians(
 
 
 @_settings("physics_in_range")
-@given(
-    directions=_batch(direction_and_scale),
-    omegas=_batch(unit_axis),
-    ms=_batch(dipole),
-    rs=_batch(radius),
-    sigmas=_batch(conductivity),
-    fs=_batch(frequency),
-)
+@_given_in_range_batches
 def test_the_physics_model_in_range_is_finite(directions, omegas, ms, rs, sigmas, fs):
     rho, omega, m, r, sigma, f = _in_range_inputs(directions, omegas, ms, rs, sigmas, fs)
     wrench = physics_model.sphere_wrench(rho, omega, m, r, sigma, frequency_hz=f)

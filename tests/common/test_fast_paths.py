@@ -479,6 +479,17 @@ def _random_inverse_case(rng, policy, planar):
     return layout, position, desired, radius, conductivity, mass
 
 
+def _assert_same_command(got, result):
+    """solve_command's (source, m, psi, xi, cost) is the InverseResult's command."""
+    assert got[0] == result.source_index
+    np.testing.assert_allclose(
+        got[1:],
+        [result.dipole_strength, result.psi, result.xi, result.cost],
+        rtol=1e-12,
+        atol=1e-300,
+    )
+
+
 @pytest.mark.parametrize("planar", [True, False])
 def test_solve_command_is_solves_command(planar):
     """inverse.solve_command (the controller's path: no re-validation, no InverseResult) returns
@@ -510,13 +521,7 @@ def test_solve_command_is_solves_command(planar):
         got = inverse.solve_command(
             model, position.tolist(), desired.tolist(), radius, conductivity, mass
         )
-        assert got[0] == expected.source_index
-        np.testing.assert_allclose(
-            got[1:],
-            [expected.dipole_strength, expected.psi, expected.xi, expected.cost],
-            rtol=1e-12,
-            atol=1e-300,
-        )
+        _assert_same_command(got, expected)
         shifted = 15.0 + rng.uniform(0.0, 3.0)
         reference = inverse.solve(
             dataclasses.replace(model, frequency_hz=shifted),
@@ -529,13 +534,7 @@ def test_solve_command_is_solves_command(planar):
         got = inverse.solve_command(
             model, position, desired, radius, conductivity, mass, frequency_hz=shifted
         )
-        assert got[0] == reference.source_index
-        np.testing.assert_allclose(
-            got[1:],
-            [reference.dipole_strength, reference.psi, reference.xi, reference.cost],
-            rtol=1e-12,
-            atol=1e-300,
-        )
+        _assert_same_command(got, reference)
 
 
 def test_solve_command_raises_what_solve_raises():

@@ -146,9 +146,9 @@ def weighted_target(case):
     return np.sqrt(case["weights"]) * case["target"]
 
 
-def command_cost(case, source, dipole_strength, omega_hat):
-    """Eq. 17 or Eq. 18 cost of a command, straight from the forward model."""
-    wrench = sphere_wrench(
+def _case_wrench(case, source, omega_hat, dipole_strength):
+    """The forward model's wrench of one source of a case, (..., 6)."""
+    return sphere_wrench(
         case["object_position"] - case["source_positions"][source],
         omega_hat,
         dipole_strength,
@@ -156,9 +156,21 @@ def command_cost(case, source, dipole_strength, omega_hat):
         case["conductivity"],
         coefficients=COEFFICIENTS,
     )
-    if case["mass_matrix"] is not None:
-        matrix = case["mass_matrix"]
-        matrix = matrix if np.ndim(matrix) == 2 else np.diag(matrix)
+
+
+def _case_mass_matrix(case):
+    """The case's M of Eq. 18 as a (6, 6) matrix, or None for the wrench policy."""
+    matrix = case["mass_matrix"]
+    if matrix is None:
+        return None
+    return matrix if np.ndim(matrix) == 2 else np.diag(matrix)
+
+
+def command_cost(case, source, dipole_strength, omega_hat):
+    """Eq. 17 or Eq. 18 cost of a command, straight from the forward model."""
+    wrench = _case_wrench(case, source, omega_hat, dipole_strength)
+    matrix = _case_mass_matrix(case)
+    if matrix is not None:
         wrench = np.linalg.solve(matrix, wrench[..., None])[..., 0]
     residual = np.sqrt(case["weights"]) * (case["target"] - wrench)
     return np.sum(residual * residual, axis=-1)
@@ -174,17 +186,9 @@ def fibonacci_directions(count):
 
 def best_over_strength(case, source, axes):
     """Cost of each axis (G, 3) with its best m, by the closed form in s = m^2 (clipped)."""
-    wrench = sphere_wrench(
-        case["object_position"] - case["source_positions"][source],
-        axes,
-        1.0,
-        case["radius"],
-        case["conductivity"],
-        coefficients=COEFFICIENTS,
-    )
-    if case["mass_matrix"] is not None:
-        matrix = case["mass_matrix"]
-        matrix = matrix if np.ndim(matrix) == 2 else np.diag(matrix)
+    wrench = _case_wrench(case, source, axes, 1.0)
+    matrix = _case_mass_matrix(case)
+    if matrix is not None:
         wrench = np.linalg.solve(matrix, wrench.T).T
     g = np.sqrt(case["weights"]) * wrench
     y = weighted_target(case)

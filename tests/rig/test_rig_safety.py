@@ -22,7 +22,6 @@ from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.hardware import make_hardware, publish_zero_commands, run_hardware
-from eddy_drake.diagrams.rig_emulator import make_rig_emulator
 from eddy_drake.diagrams.rig_interface import (
     EDDY_CAMERA_IMAGE,
     EDDY_COIL_CURRENTS,
@@ -242,15 +241,9 @@ def _command(values, time_s):
     return message
 
 
-def test_the_emulator_clamps_drops_bad_commands_and_has_its_own_watchdog(scenario):
+def test_the_emulator_clamps_drops_bad_commands_and_has_its_own_watchdog(scenario, start_emulator):
     lcm = _memq()
-    emulator = make_rig_emulator(scenario, lcm=lcm)
-    simulator = Simulator(emulator.diagram)
-    context = simulator.get_mutable_context()
-    from eddy_drake.diagrams.simulation import set_initial_conditions
-
-    set_initial_conditions(emulator, context, scenario)
-    simulator.Initialize()
+    emulator, simulator, context = start_emulator(scenario, lcm)
     receiver = emulator.dipole_command_receiver
     receiver_context = receiver.GetMyContextFromRoot(context)
     layout = scenario_build.source_layout(scenario)

@@ -11,17 +11,14 @@ import numpy as np
 import pytest
 from drake import lcmt_drake_signal
 from pydrake.lcm import DrakeLcm
-from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.rig_emulator import (
     initialise,
     make_hardware_in_the_loop,
-    make_rig_emulator,
     simulator_for,
 )
 from eddy_drake.diagrams.rig_interface import EDDY_DIPOLE_PHASORS, IN_PROCESS_LCM_URL, LcmChannels
-from eddy_drake.diagrams.simulation import set_initial_conditions
 from eddy_drake.physics import superposition as sp
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
@@ -82,13 +79,9 @@ def test_hardware_in_the_loop_sends_every_phasor_over_lcm_within_limits(scenario
     assert np.abs(applied[-1]).max() > 1.0
 
 
-def test_the_emulator_scales_drops_and_times_out_phasor_commands(scenario):
+def test_the_emulator_scales_drops_and_times_out_phasor_commands(scenario, start_emulator):
     lcm = DrakeLcm(IN_PROCESS_LCM_URL)
-    emulator = make_rig_emulator(scenario, lcm=lcm)
-    simulator = Simulator(emulator.diagram)
-    context = simulator.get_mutable_context()
-    set_initial_conditions(emulator, context, scenario)
-    simulator.Initialize()
+    emulator, simulator, context = start_emulator(scenario, lcm)
     receiver = emulator.dipole_phasor_receiver
     receiver_context = receiver.GetMyContextFromRoot(context)
     limits = scenario_build.omnimagnet_limits(scenario)

@@ -262,23 +262,26 @@ def test_sigterm_and_sigkill_midway_leave_no_orphans_and_resume_gives_identical_
     assert _results(killed) == _results(tmp_path / "whole")
 
 
+def _check_engine_gives_the_local_results(tmp_path, trials, executor, workers, done):
+    run_sweep(trials, tmp_path / "local", workers=1, progress=False)
+    stats = run_sweep(
+        trials, tmp_path / executor, executor=executor, workers=workers, progress=False
+    )
+    assert stats["done"] == done and stats["failed"] == 0
+    assert _results(tmp_path / executor) == _results(tmp_path / "local")
+
+
 def test_dask_local_cluster_gives_the_local_results(tmp_path):
     pytest.importorskip("distributed")
     trials = expand(_spec(seeds=1))
-    run_sweep(trials, tmp_path / "local", workers=1, progress=False)
-    stats = run_sweep(trials, tmp_path / "dask", executor="dask", workers=2, progress=False)
-    assert stats["done"] == 2 and stats["failed"] == 0
-    assert _results(tmp_path / "dask") == _results(tmp_path / "local")
+    _check_engine_gives_the_local_results(tmp_path, trials, "dask", workers=2, done=2)
 
 
 @pytest.mark.slow
 def test_ray_local_gives_the_local_results(tmp_path):
     pytest.importorskip("ray")
     trials = expand(_spec(seeds=1, grid={"controller.model": ["discrete"]}))
-    run_sweep(trials, tmp_path / "local", workers=1, progress=False)
-    stats = run_sweep(trials, tmp_path / "ray", executor="ray", workers=1, progress=False)
-    assert stats["done"] == 1 and stats["failed"] == 0
-    assert _results(tmp_path / "ray") == _results(tmp_path / "local")
+    _check_engine_gives_the_local_results(tmp_path, trials, "ray", workers=1, done=1)
 
 
 @pytest.mark.slow
