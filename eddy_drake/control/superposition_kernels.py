@@ -258,24 +258,17 @@ def levenberg_marquardt(p, y, x, count, iterations, tolerance):
 
 
 @njit(cache=True)
-def _race(p, y, seeds, count, race_iterations, tolerance):
-    """Every seed for ``race_iterations`` of LM: the ends (starts, size), their costs and the
-    order of the costs (the multistart solvers' first stage)."""
+def solve_multistart(p, y, seeds, count, race_iterations, keep, iterations, tolerance):
+    """Every seed for ``race_iterations``, then the best ``keep`` to convergence; best (x, f)."""
     starts = seeds.shape[0]
-    raced = np.empty((starts, seeds.shape[1]))
+    size = seeds.shape[1]
+    raced = np.empty((starts, size))
     costs = np.empty(starts)
     for s in range(starts):
         x, f, _ = levenberg_marquardt(p, y, seeds[s], count, race_iterations, tolerance)
         raced[s] = x
         costs[s] = f
-    return raced, costs, np.argsort(costs)
-
-
-@njit(cache=True)
-def solve_multistart(p, y, seeds, count, race_iterations, keep, iterations, tolerance):
-    """Every seed for ``race_iterations``, then the best ``keep`` to convergence; best (x, f)."""
-    raced, costs, order = _race(p, y, seeds, count, race_iterations, tolerance)
-    starts = seeds.shape[0]
+    order = np.argsort(costs)
     best_x = raced[order[0]].copy()
     best_f = costs[order[0]]
     for r in range(min(keep, starts)):
@@ -445,8 +438,15 @@ def solve_hybrid(
     """Race the seeds with LM; the best ``keep`` continue with LM, then each is polished by Newton
     with its saturated sources on circular dipoles at the cap (and once more after releasing the
     sources that would rather shrink).  Returns the best (x, f)."""
-    raced, costs, order = _race(p, y, seeds, count, race_iterations, tolerance)
     starts = seeds.shape[0]
+    size = seeds.shape[1]
+    raced = np.empty((starts, size))
+    costs = np.empty(starts)
+    for s in range(starts):
+        x, f, _ = levenberg_marquardt(p, y, seeds[s], count, race_iterations, tolerance)
+        raced[s] = x
+        costs[s] = f
+    order = np.argsort(costs)
     best_x = raced[order[0]].copy()
     best_f = costs[order[0]]
     for r in range(min(keep, starts)):
