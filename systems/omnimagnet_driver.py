@@ -16,7 +16,6 @@ Stateless, with the ports, the limits cache and the watchdog of ``OmnimagnetDriv
 from __future__ import annotations
 
 from eddy_drake.common import layouts
-from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
 from eddy_drake.rig.omnimagnet import drive_outputs
 from eddy_drake.systems.omnimagnet_driver_base import OmnimagnetDriverBase
 
@@ -30,28 +29,16 @@ class OmnimagnetDriver(OmnimagnetDriverBase):
         dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
 
-    Args:
-        layout: the sources (their orientations world_R_magnet set the coil axes).
-        limits: Omnimagnet hardware limits.
-        watchdog_timeout_s: largest accepted |context time - command time|, s.
+    Args: as ``OmnimagnetDriverBase`` (layout, limits, watchdog_timeout_s).
     """
 
-    def __init__(
-        self,
-        layout: SourceLayout,
-        limits: OmnimagnetLimits | None = None,
-        *,
-        watchdog_timeout_s: float = 0.5,
-    ):
-        super().__init__(
-            layout,
-            limits,
-            watchdog_timeout_s,
-            command_port=("command", layouts.COMMAND_SIZE),
-            limited_port=("dipole_commands", layouts.DIPOLE_COMMAND_WIDTH * layout.count),
-            command_time_index=layouts.COMMAND_TIME,
-            limited_noun="dipoles",
-        )
+    _COMMAND_PORT = "command"
+    _LIMITED_PORT = "dipole_commands"
+    _LIMITED_NOUN = "dipoles"
+
+    @staticmethod
+    def _sizes(count):
+        return layouts.COMMAND_SIZE, layouts.DIPOLE_COMMAND_WIDTH * count, layouts.COMMAND_TIME
 
     def _drive(self, command, time, *, with_currents):
         return drive_outputs(

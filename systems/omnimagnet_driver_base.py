@@ -4,7 +4,7 @@
 source, superposed) both take one command vector stamped with its time, scale it into every
 hardware limit of ``eddy_drake.rig`` and give the limited command and the instantaneous coil
 currents i = R^T m(t) / alpha.  What differs is the command's layout and the limiting numerics: a
-subclass names its ports and passes two functions of ``(command, time)``.
+subclass names its ports and gives their sizes and two functions of ``(command, time)``.
 
 Stateless: both outputs are direct feedthrough of the command and depend on time (the rotating
 phase); their declared prerequisites are exactly those two.  The limited command depends on the
@@ -27,43 +27,41 @@ class OmnimagnetDriverBase(LeafSystem):
     """The base of the Omnimagnet drivers: a limited command and coil currents for n sources.
 
     Input ports:
-        the command (named by the subclass): a vector whose entry ``command_time_index`` is its
+        the command (named by the subclass): a vector whose entry ``_command_time_index`` is its
             time stamp, s.
     Output ports:
         the limited command (named by the subclass), zero when the command is stale.
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
 
+    A subclass sets ``_COMMAND_PORT``, ``_LIMITED_PORT`` (the two names) and ``_LIMITED_NOUN``
+    (what the command holds, for the cache entry's name) and defines ``_sizes``,
+    ``_limited_command`` and ``_coil_currents``.
+
     Args:
         layout: the sources (their orientations world_R_magnet set the coil axes).
         limits: Omnimagnet hardware limits (None: the defaults).
         watchdog_timeout_s: largest accepted |context time - command time|, s.
-        command_port: the input's name and size.
-        limited_port: the limited output's name and size.
-        command_time_index: where the command holds its time stamp.
-        limited_noun: what the command holds ("dipoles", "phasors"), for the cache entry's name.
     """
+
+    _COMMAND_PORT: str
+    _LIMITED_PORT: str
+    _LIMITED_NOUN: str
 
     def __init__(
         self,
         layout: SourceLayout,
-        limits: OmnimagnetLimits | None,
-        watchdog_timeout_s: float,
+        limits: OmnimagnetLimits | None = None,
         *,
-        command_port: tuple[str, int],
-        limited_port: tuple[str, int],
-        command_time_index: int,
-        limited_noun: str,
+        watchdog_timeout_s: float = 0.5,
     ):
         super().__init__()
         self._layout = layout
         self._limits = limits if limits is not None else OmnimagnetLimits()
         self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
-        self._command_time_index = command_time_index
-        command_name, command_size = command_port
-        limited_name, limited_size = limited_port
-        self._command = self.DeclareVectorInputPort(command_name, command_size)
+        command_size, limited_size, self._command_time_index = self._sizes(layout.count)
+        self._command = self.DeclareVectorInputPort(self._COMMAND_PORT, command_size)
         self._limited = self.DeclareCacheEntry(
-            f"the command's {limited_noun} within the hardware limits (before the watchdog)",
+            f"the command's {self._LIMITED_NOUN} within the hardware limits (before the watchdog)",
             ValueProducer(
                 allocate=lambda: AbstractValue.Make(np.zeros(limited_size)),
                 calc=self._calc_limited,
@@ -72,7 +70,7 @@ class OmnimagnetDriverBase(LeafSystem):
         )
         prerequisites = {self._command.ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort(
-            limited_name,
+            self._LIMITED_PORT,
             BasicVector(limited_size),
             self._calc_limited_output,
             prerequisites_of_calc=prerequisites,
@@ -91,6 +89,11 @@ class OmnimagnetDriverBase(LeafSystem):
     @property
     def limits(self) -> OmnimagnetLimits:
         return self._limits
+
+    @staticmethod
+    def _sizes(count: int) -> tuple[int, int, int]:
+        """(command size, limited output size, index of the command's time stamp) for n sources."""
+        raise NotImplementedError
 
     def _limited_command(self, command, time):
         """The limited output for ``command`` at ``time`` (zeros when the watchdog rejects it)."""

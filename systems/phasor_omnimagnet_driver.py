@@ -16,7 +16,6 @@ the ports, the limits cache and the watchdog of ``OmnimagnetDriverBase``.
 from __future__ import annotations
 
 from eddy_drake.common import layouts
-from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
 from eddy_drake.rig.phasor_drive import drive_phasor_outputs, limited_command_phasors
 from eddy_drake.systems.omnimagnet_driver_base import OmnimagnetDriverBase
 
@@ -30,29 +29,17 @@ class PhasorOmnimagnetDriver(OmnimagnetDriverBase):
         dipole_phasors (6 n): the phasors scaled per source into every limit, A m^2.
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
 
-    Args:
-        layout: the sources (their orientations world_R_magnet set the coil axes).
-        limits: Omnimagnet hardware limits.
-        watchdog_timeout_s: largest accepted |context time - command time|, s.
+    Args: as ``OmnimagnetDriverBase`` (layout, limits, watchdog_timeout_s).
     """
 
-    def __init__(
-        self,
-        layout: SourceLayout,
-        limits: OmnimagnetLimits | None = None,
-        *,
-        watchdog_timeout_s: float = 0.5,
-    ):
-        count = layout.count
-        super().__init__(
-            layout,
-            limits,
-            watchdog_timeout_s,
-            command_port=("phasor_command", layouts.phasor_command_size(count)),
-            limited_port=("dipole_phasors", layouts.PHASOR_WIDTH * count),
-            command_time_index=layouts.phasor_command_time(count),
-            limited_noun="phasors",
-        )
+    _COMMAND_PORT = "phasor_command"
+    _LIMITED_PORT = "dipole_phasors"
+    _LIMITED_NOUN = "phasors"
+
+    @staticmethod
+    def _sizes(count):
+        sizes = layouts.phasor_command_size(count), layouts.PHASOR_WIDTH * count
+        return (*sizes, layouts.phasor_command_time(count))
 
     def _limited_command(self, command, time):
         return layouts.pack_phasors(
