@@ -1,4 +1,4 @@
-"""SpatialForceSource: the shared base of the force systems (EddyWrenchPlant, TankDrag).
+"""SpatialForceSource: the shared base of the force systems (the wrench plants, TankDrag).
 
 One body, one ExternallyAppliedSpatialForce at its origin, world frame, as Drake's wing.cc: a
 subclass passes its wrench function ``(context) -> [f (3), tau (3)]`` and the tickets it depends on

@@ -39,8 +39,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize
 
+from eddy_drake.common.options import Actuation, OneSourceModel, choices
 from eddy_drake.common.validation import as_finite_array
 from eddy_drake.control import authority
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
 from eddy_drake.physics.objects import material
 from eddy_drake.physics.sources import equidistant_layout
 from eddy_drake.scenario import build as scenario_build
@@ -50,7 +52,7 @@ from eddy_drake.scenario import config
 DEFAULT_MIN_SEPARATION = 0.08
 #: Path samples along the arc length (the waypoints are added to them).
 DEFAULT_PATH_POINTS = 40
-ACTUATIONS = ("one_at_a_time", "superposition")
+ACTUATIONS = choices(Actuation)
 MODEL_CHOICES = ("world", "controller")
 _TAUS = (0.1, 0.02)
 #: A layout is within the mount when no limit is exceeded by more than this, m.
@@ -234,10 +236,10 @@ class PlacementProblem:
     default_positions: np.ndarray
     radius: float
     conductivity: float
-    max_dipole: float = 40.0
-    frequency_hz: float = 15.0
-    model: str = "exact"
-    actuation: str = "one_at_a_time"
+    max_dipole: float = DEFAULT_MAX_DIPOLE
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
+    model: OneSourceModel = "exact"
+    actuation: Actuation = "one_at_a_time"
     arc: np.ndarray | None = None  # (k,) arc length of each path point, m (for plots)
     notes: dict = field(default_factory=dict)
 
@@ -602,7 +604,7 @@ def problem_from_scenario(
     path_count: int = DEFAULT_PATH_POINTS,
     torque: str = "auto",
     model: str = "world",
-    actuation: str | None = None,
+    actuation: Actuation | None = None,
 ) -> PlacementProblem:
     """The placement problem of a scenario (its object, layout, limits, trajectory, controller).
 
