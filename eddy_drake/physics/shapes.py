@@ -30,6 +30,8 @@ import json
 
 import numpy as np
 
+from eddy_drake.common import content_keys
+
 KINDS = ("sphere", "box", "cylinder", "open_box", "square_frame", "union")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -168,8 +170,11 @@ def _normalize_insert(name: str, insert) -> dict:
 
 
 def shape_hash(spec) -> str:
-    """A stable hex digest of the normalised shape (for cache keys)."""
-    text = json.dumps(normalize_shape(spec), sort_keys=True, separators=(",", ":"))
+    """A stable hex digest of the normalised shape (for cache keys), its floats rounded first
+    (``content_keys``) so that a computed shape has the same digest on every machine."""
+    text = json.dumps(
+        content_keys.key_data(normalize_shape(spec)), sort_keys=True, separators=(",", ":")
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 

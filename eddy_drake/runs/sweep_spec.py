@@ -5,7 +5,8 @@ labels).  The override is merged onto the scenario exactly as ``--scenario-text`
 (``config.load_scenario``), so a sweep works with whatever the scenario schema is; the seed is merged
 last as ``simulation.seed``.  A trial's key is a hash of the *resolved* scenario (the typed scenario
 dumped back to YAML, so two spellings of the same scenario share a key), the seed, the function and
-its arguments; labels (what the trial is called in a table) are not part of it.
+its arguments, floats rounded to 12 significant digits so that the key is the same on every machine;
+labels (what the trial is called in a table) are not part of it.
 
 Spec (YAML; every block but ``scenario`` optional)::
 
@@ -45,6 +46,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load
 
+from eddy_drake.common import content_keys
 from eddy_drake.scenario.config import ScenarioError, load_scenario
 
 DEFAULT_TRIAL = "eddy_drake.runs.sweep:summary_trial"
@@ -107,9 +109,19 @@ class Trial:
 
 
 def trial_key(resolved_yaml: str, seed: int, function: str, kwargs: dict) -> str:
-    """A short content hash (20 hex digits) of what determines a trial's result."""
+    """A short content hash (20 hex digits) of what determines a trial's result.
+
+    Its floats are rounded first (``content_keys``): a value computed on the way into an override
+    (a random rotation's vector, a pose from trigonometry) may differ in its last bits between
+    machines, its key does not; a float of at most 12 significant digits keeps the key it had.
+    """
     payload = json.dumps(
-        {"scenario": resolved_yaml, "seed": int(seed), "function": function, "kwargs": kwargs},
+        {
+            "scenario": content_keys.key_text(resolved_yaml),
+            "seed": int(seed),
+            "function": function,
+            "kwargs": content_keys.key_data(kwargs),
+        },
         sort_keys=True,
         default=_jsonable,
     )
