@@ -6,23 +6,39 @@ code instead of waiting for numba's JIT (and does not even import numba).  The m
 digest of the source it was built from; ``eddy_drake.control.inverse`` uses it only when that matches, and
 otherwise, or when this build is skipped or fails (no C compiler, numba without pycc), compiles the
 same source with numba's JIT on the first solve.  EDDY_DRAKE_NO_AOT=1 skips it.
+
+Why ``numba.pycc`` stays although numba deprecates it: from the ahead-of-time module a fresh
+process's first solve is immediate, while numba's JIT compiles the kernel for far longer than the
+solve itself from an empty cache, and still takes noticeably long to load it from a filled one (the docs' choices page has
+the measurement, ``analysis/bench_first_solve.py`` repeats it).  A new user's first run is exactly
+the empty-cache case.  pycc is optional here: once a numba without it arrives, this build says why
+it skipped and the install works through the JIT, with only the first solve slower.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import tempfile
 
 from setuptools import setup
 
 
-def _inverse_kernel_extensions() -> list:
-    if os.environ.get("EDDY_DRAKE_NO_AOT"):
-        return []
+def _inverse_kernel_extensions(scratch: str) -> list:
+    """The extension to build, or none; numba's temporary files of its setup go in ``scratch``."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    # The helpers' JIT cache of this build (a build environment's numba) belongs nowhere.
-    os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="eddy_drake_build_")
+    # numba's compiler probe (run when a CC is made) leaves a new temporary folder with its test
+    # files each time: point the process's temporary folder at the scratch folder meanwhile.
+    default_tempdir = tempfile.tempdir
+    tempfile.tempdir = scratch
+    try:
+        return _make_extensions()
+    finally:
+        tempfile.tempdir = default_tempdir
+
+
+def _make_extensions() -> list:
     try:
         import warnings
 
@@ -47,4 +63,24 @@ def _inverse_kernel_extensions() -> list:
     return [extension]
 
 
-setup(ext_modules=_inverse_kernel_extensions())
+def main() -> None:
+    if os.environ.get("EDDY_DRAKE_NO_AOT"):
+        setup()
+        return
+    # Everything the hook makes outside the build tree lives in one temporary folder, removed when
+    # the build (which compiles the extension) has finished: the helpers' JIT cache of this build
+    # environment's numba belongs nowhere, and numba's compiler probe leaves files behind.
+    scratch = tempfile.mkdtemp(prefix="eddy_drake_build_")
+    previous = os.environ.get("NUMBA_CACHE_DIR")
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(scratch, "numba_cache")
+    try:
+        setup(ext_modules=_inverse_kernel_extensions(scratch))
+    finally:
+        if previous is None:
+            os.environ.pop("NUMBA_CACHE_DIR", None)
+        else:
+            os.environ["NUMBA_CACHE_DIR"] = previous
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+main()
