@@ -33,18 +33,20 @@ import math
 import numba
 import numpy as np
 
+from eddy_drake.common.options import OneSourceModel, Table1Set, choices
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.control import superposition_kernels
 from eddy_drake.control.inverse import fibonacci_sphere
 from eddy_drake.control.superposition_inverse import _real_block_form
 from eddy_drake.physics import physics_model, wrench_model
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 #: Axes of the Fibonacci grid per source of ``one_at_a_time``.
 AXES = 2000
 #: Planar force directions per point (every 30 degrees).
 PLANAR_DIRECTIONS = 12
 #: One-source wrench models: the dipole-order model, the exact world, Table 1's sets (Eq. 1).
-ONE_SOURCE_MODELS = ("dipole_order", "exact", "fea", "experiment")
+ONE_SOURCE_MODELS = choices(OneSourceModel)
 SETTINGS = ("tank", "6dof")
 
 _GRID_AXES = fibonacci_sphere(AXES)
@@ -94,7 +96,7 @@ def _one_source_wrench(model, rho, axes, radius, conductivity, frequency_hz):
 
         rho, axes = np.broadcast_arrays(rho, axes)  # its leading shape is rho's
         return exact.sphere_wrench(rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz)
-    if model in ("fea", "experiment"):
+    if model in choices(Table1Set):
         return wrench_model.sphere_wrench(
             rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz, coefficients=model
         )
@@ -123,8 +125,8 @@ def one_at_a_time(
     radius,
     conductivity,
     max_dipole,
-    frequency_hz=15.0,
-    model: str = "dipole_order",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    model: OneSourceModel = "dipole_order",
     axes=None,
 ) -> np.ndarray:
     """Largest e . w over one rotating source at m_max on a grid of axes, (..., d).
@@ -283,7 +285,14 @@ def sphere_maximum(q, b, c=0.0, *, iterations: int = 64) -> np.ndarray:
 
 
 def one_source_quadratics(
-    source_positions, spheres, directions, *, radius, conductivity, frequency_hz=15.0, model
+    source_positions,
+    spheres,
+    directions,
+    *,
+    radius,
+    conductivity,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    model,
 ):
     """e . g_i(w) = c + w^T Q w + b . w per (point, source, direction) for unit dipoles.
 
@@ -307,8 +316,8 @@ def one_at_a_time_exact(
     radius,
     conductivity,
     max_dipole,
-    frequency_hz=15.0,
-    model: str = "dipole_order",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    model: OneSourceModel = "dipole_order",
     per_source: bool = False,
 ) -> np.ndarray:
     """Largest e . w over one rotating source at m_max, the axis maximum exact, (..., d).

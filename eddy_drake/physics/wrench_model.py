@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.common.options import CoefficientSet, Table1Set, choices
 from eddy_drake.common.validation import (
     CONDUCTIVITY_RANGE,
     FREQUENCY_RANGE,
@@ -49,6 +50,7 @@ from eddy_drake.common.validation import (
     check_magnitude,
     check_vector_lengths,
 )
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 MU0 = 4e-7 * np.pi  # permeability of free space, N/A^2 (the paper's value)
 LN10 = np.log(10.0)
@@ -82,7 +84,7 @@ def _table(name: str, rows: list[tuple[float, ...]]) -> CanonicalCoefficients:
 
 #: Table 1 of the paper (Pham et al. 2021 recast in spherical coordinates).
 #: Rows: f_rho(0), tau_rho(0), f_rho(90), f_phi(90), tau_theta(90); columns c0..c5.
-TABLE_1: dict[str, CanonicalCoefficients] = {
+TABLE_1: dict[Table1Set, CanonicalCoefficients] = {
     "fea": _table(
         "fea",
         [
@@ -116,7 +118,7 @@ _MIN_SKIN_PARAMETER = 1e-300
 #: below, and rises without bound above), so a wider range fits the tank's objects worse.
 PHYSICS_FIT_SKIN_RANGE = (0.01, 3.0)
 #: Every name ``coefficient_set`` accepts: Table 1's two sets and Eq. 1 fitted to physics.
-COEFFICIENT_SETS = (*TABLE_1, "physics_fit")
+COEFFICIENT_SETS = choices(CoefficientSet)
 
 
 @functools.cache
@@ -133,7 +135,7 @@ def physics_fit_coefficients() -> CanonicalCoefficients:
 
     from eddy_drake.physics import physics_model  # imports this module
 
-    radius, frequency, ratio = 0.02, 15.0, 5.0
+    radius, frequency, ratio = 0.02, DEFAULT_FREQUENCY_HZ, 5.0
     skin = np.geomspace(*PHYSICS_FIT_SKIN_RANGE, 61)
     physics = physics_model.canonical_magnitudes(
         1.0, ratio * radius, radius, skin / (MU0 * frequency * radius**2), frequency_hz=frequency
@@ -153,7 +155,7 @@ def physics_fit_coefficients() -> CanonicalCoefficients:
     return _table("physics_fit", rows)
 
 
-def coefficient_set(coefficients: str | CanonicalCoefficients) -> CanonicalCoefficients:
+def coefficient_set(coefficients: CoefficientSet | CanonicalCoefficients) -> CanonicalCoefficients:
     """Looks up a set by name (Table 1's "fea" or "experiment", or "physics_fit",
     ``physics_fit_coefficients``); ValueError names the field."""
     if isinstance(coefficients, CanonicalCoefficients):
@@ -261,8 +263,8 @@ def canonical_magnitudes(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
-    coefficients: str | CanonicalCoefficients = "fea",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eq. 1 for all five Table 1 rows, validated, shape (..., 5) in ``COMPONENTS`` order (N, N m)."""
     table = coefficient_set(coefficients)
@@ -416,8 +418,8 @@ def sphere_wrench(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
-    coefficients: str | CanonicalCoefficients = "fea",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Eddy-current wrench on a sphere from one rotating dipole (Eqs. 1-16), broadcasting.
 
@@ -500,8 +502,8 @@ def sphere_wrench_control_jacobian(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
-    coefficients: str | CanonicalCoefficients = "fea",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the controls (m, psi, xi) of Eq. 8.
 
@@ -543,8 +545,8 @@ def sphere_wrench_parameter_jacobian(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
-    coefficients: str | CanonicalCoefficients = "fea",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Wrench and its Jacobian with respect to the object parameters (r, sigma).
 
@@ -639,8 +641,8 @@ def sphere_wrench_discrete(
     radius,
     conductivity,
     *,
-    frequency_hz=15.0,
-    coefficients: str | CanonicalCoefficients = "fea",
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    coefficients: CoefficientSet | CanonicalCoefficients = "fea",
 ) -> np.ndarray:
     """Wrench of the Pham-2021 model: ``sphere_wrench`` with theta restricted to 0, 90 or 180 deg.
 
