@@ -1,8 +1,8 @@
 """The ``sweep`` and ``reproduce`` commands of ``eddy-drake``, and a sweep's report.
 
-    eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address ADDR] [--workers N]
-    eddy-drake sweep DIR --report
-    eddy-drake reproduce [--quick] --out DIR [--executor ...] [--workers N]
+eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address ADDR] [--workers N]
+eddy-drake sweep DIR --report
+eddy-drake reproduce [--quick] --out DIR [--executor ...] [--workers N]
 
 The report (``report.md``, ``report.csv``, ``trials.csv``, ``report.png`` and, for trials with a
 compact log, ``trajectories.png``) is rebuilt from the result files alone, so it can be made at any

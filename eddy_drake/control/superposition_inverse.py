@@ -44,8 +44,8 @@ Algorithm (``superposition_kernels``, compiled):
    or that the active-set LM stalls short of; the barrier sees the cap's curvature and reaches
    them from the best point found.  The better of the two points wins.
 
-Measured numbers (time, agreement with a dense multistart reference) are on the docs' benchmark
-page and in analysis/notes/superposition.md (the benchmark ``bench_superposition``).
+Measured numbers (time, agreement with a dense multistart reference) are in README and
+analysis/notes/superposition.md (analysis/bench_superposition.py).
 """
 
 from __future__ import annotations
