@@ -4,6 +4,7 @@ repo_name: eddy_drake
 docs_dir: docs
 exclude_docs: |
   hooks/
+  api.md
 strict: true
 validation:
   nav:

@@ -31,7 +31,7 @@ command on EDDY_DIPOLE_COMMANDS when it is one (one circular source), else zero 
 ``run_hardware`` advances the diagram in real time; ``python -m eddy_drake.diagrams.hardware --help`` runs it
 against a rig.  ``eddy_drake.diagrams.rig_emulator`` is the far side of the same channels, for tests.
 
-Fail safe (when in doubt, zero field):
+Fail safe (issue 9; when in doubt, zero field):
 * every frame is validated where it enters (``LcmImageReceiver``, ``VideoCaptureSource``): a bad,
   mis-stamped or frozen frame is dropped and counted, never raised out of ``AdvanceTo``; the
   ``CameraInterlock`` zeroes the outputs once the newest valid detection is ``camera_timeout_s``

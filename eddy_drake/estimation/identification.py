@@ -39,7 +39,7 @@ objective evaluation (``_unit_objective``: Eq. 1 at unit distance, Eq. 19, the l
 copies of ``wrench_model``'s and ``objects``' formulas, checked against them in
 tests/test_fast_paths.py.
 
-Superposed commands (§6): with every source's dipole phasor at once the model is the
+Superposed commands (§6, issue 12): with every source's dipole phasor at once the model is the
 dipole-order one (``superposition.DipoleOrderModel``, the model the superposition controller inverts),
 whose wrench is w = G_k (Re a, Im a) with a(r, sigma) the sphere's polarizability and G_k the
 parameter-free basis of ``superposition.polarizability_basis``: the same factoring, with two

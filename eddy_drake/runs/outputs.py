@@ -1,6 +1,6 @@
 """What a simulation run writes: ``summary.json``, ``log.npz``, ``scenario.yaml``, two plots.
 
-No lost or fake data:
+No lost or fake data (issue 9):
 * every file goes through ``eddy_drake.common.atomic_io`` (temporary file, fsync, rename): a reader sees
   the old file or the whole new one, never a torn write;
 * ``clear_outputs`` removes a previous run's files before a run starts, and ``summary.json`` is

@@ -1,4 +1,4 @@
-"""Scenario checks beyond field ranges: the YAML text itself, and physical nonsense.
+"""Scenario checks beyond field ranges: the YAML text itself, and physical nonsense (issue 9).
 
 Called from ``config.load_scenario`` (``check_yaml_text`` on every text before it is parsed) and
 from ``config.validate`` (``check_scenario`` after the range checks).  Every failure is a
