@@ -1,11 +1,12 @@
 """``eddy-drake reproduce [--quick] --out DIR``: every experiment script of analysis/, one after another.
 
-Each script writes its PNG and JSON into ``DIR`` and its trials into ``DIR/sweeps/<script>/`` (so a
+The scripts of ``paper/``, ``beyond/`` and ``sensitivity/`` run in the order of ``SCRIPTS`` (a later
+one may read an earlier one's JSON), the table against the paper (``findings/``) last.  Each script writes its PNG and JSON into ``DIR`` and its trials into ``DIR/sweeps/<script>/`` (so a
 rerun resumes: finished trials are reused); ``DIR/reproduce.json`` lists each script's status, wall
 time, CPU time (user + system of this process and of its finished worker processes, and the
 workers' part of it: on a shared machine the wall time says little, the CPU time is what an idle
 machine would need) and the load average before and after it.  A script that fails is reported and the others still run.  The
-benchmarks are not part of it (they time the machine, not the method).
+benchmarks (``benchmarks/``) are not part of it (they time the machine, not the method).
 
     python -m analysis.reproduce [--quick] --out DIR [--workers 2] [--executor local|dask|ray]
 """
@@ -24,51 +25,53 @@ from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_json
 
-#: (script, runs trials through the sweep runner (so it gets reproduce's --workers, --executor and
+#: (script's module below analysis/, runs trials through the sweep runner (so it gets reproduce's --workers, --executor and
 #: --address), extra arguments of the full run).  A script's trials that an earlier script of the same
 #: OUT already ran (the same key) are copied from its sweep folder, not run again
-#: (``analysis.experiment.run_trials``).
+#: (``analysis.common.runner.run_trials``).
 SCRIPTS = (
-    ("fig3_continuous_model", False, []),
-    ("model_comparison_table", False, []),
-    ("exact_sphere_comparison", False, []),
-    ("exact_validation", False, []),
-    ("frame_loop_study", False, []),
-    ("tracker_window_study", True, []),
-    ("fig6_model_comparison", True, []),
-    ("fig7_loss_landscape", True, []),
-    ("fig8_sysid_robustness", True, []),
-    ("fig9_adaptive_spheres", True, []),
-    ("reexamine_identification", True, []),
-    ("fig13_sources_6dof", True, []),
-    ("fig14_nonspherical", True, []),
+    ("paper.fig3_continuous_model", False, []),
+    ("paper.model_comparison_table", False, []),
+    ("beyond.exact_sphere_comparison", False, []),
+    ("beyond.exact_validation", False, []),
+    ("sensitivity.frame_loop_study", False, []),
+    ("sensitivity.tracker_window_study", True, []),
+    ("paper.fig6_model_comparison", True, []),
+    ("paper.fig7_loss_landscape", True, []),
+    ("paper.fig8_sysid_robustness", True, []),
+    ("paper.fig9_adaptive_spheres", True, []),
+    ("sensitivity.reexamine_identification", True, []),
+    ("paper.fig13_sources_6dof", True, []),
+    ("paper.fig14_nonspherical", True, []),
     # The full §5.8 run compares against the §5.7 run just made in the same folder.
-    ("fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
-    ("faults", True, []),
-    ("detumble", True, []),
-    ("identifiability", True, []),
-    ("time_scaling", True, []),
-    # Issue 13's sensitivity studies (reads the faults.json written just above).
-    ("reexam_objects", True, []),
-    ("detumble_fast", True, []),
-    ("near_field", True, []),
-    ("superposition_closed_loop", True, []),
-    ("authority", False, []),
-    ("authority_supply", False, []),
-    ("placement", True, []),
-    # Last: README's "Results against the paper" (or, for another --out, OUT/results_against_paper.md)
-    # rendered from the JSON the scripts above just wrote.
-    ("results_against_paper", False, []),
+    ("paper.fig21_slower", True, ["--original", "{out}/fig14_nonspherical.json"]),
+    ("beyond.faults", True, []),
+    ("beyond.detumble", True, []),
+    ("sensitivity.identifiability", True, []),
+    ("sensitivity.time_scaling", True, []),
+    # The sensitivity studies of the objects (read the faults.json written just above).
+    ("sensitivity.reexam_objects", True, []),
+    ("beyond.detumble_fast", True, []),
+    ("beyond.near_field", True, []),
+    ("beyond.superposition_closed_loop", True, []),
+    ("beyond.authority", False, []),
+    ("beyond.authority_supply", False, []),
+    ("beyond.placement", True, []),
+    # Last: the table against the paper rendered from the JSON the scripts above just wrote
+    # (OUT/results_against_paper.md), and the docs page regenerated from the committed JSON.
+    ("findings.results_against_paper", False, []),
 )
-NAMES = [name for name, _, _ in SCRIPTS]
+#: The scripts' names (``--only``, the keys of ``reproduce.json``) and their modules.
+MODULES = {module.rsplit(".", 1)[-1]: module for module, _, _ in SCRIPTS}
+NAMES = list(MODULES)
 
-#: The modules of analysis/ with a ``main`` that are not run, and why (``bench_*``: the benchmarks,
-#: which time the machine; ``findings_*``: read by ``results_against_paper``; the rest are helpers).
+#: The modules of analysis/ with a ``main`` that are not run, and why (besides ``benchmarks/``,
+#: which time the machine, and the findings modules, read by ``results_against_paper``).
 NOT_RUN = {
     "reproduce": "this runner",
-    "fem_responses": "computes the shipped FEM data (eddy_drake/physics/fem_responses/) that the exact world "
-    "of every script above loads (~30 min on the default mesh); its FEM path is exercised by "
-    "exact_validation --quick",
+    "beyond.fem_responses": "computes the shipped FEM data (eddy_drake/physics/fem_responses/) "
+    "that the exact world of every script above loads (a long FEM solve per object); its FEM "
+    "path is exercised by exact_validation --quick",
 }
 
 
@@ -122,7 +125,8 @@ def reproduce(
     # each sweep starting its own would cost the workers' start-up once per sweep.
     shared = shared_local_pool() if executor == "local" else contextlib.nullcontext()
     with shared:
-        for name, has_trials, full_extra in SCRIPTS:
+        for module, has_trials, full_extra in SCRIPTS:
+            name = module.rsplit(".", 1)[-1]
             if only and name not in only:
                 continue
             argv = ["--out", str(out)]
@@ -139,7 +143,7 @@ def reproduce(
             cpu_start = cpu_seconds()
             start = time.perf_counter()
             try:
-                importlib.import_module(f"analysis.{name}").main(argv)
+                importlib.import_module(f"analysis.{module}").main(argv)
                 status = "ok"
             except Exception:  # one broken experiment must not stop the others
                 traceback.print_exc()

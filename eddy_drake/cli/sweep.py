@@ -2,11 +2,12 @@
 
 eddy-drake sweep SPEC.yaml --out DIR [--executor local|dask|ray] [--address ADDR] [--workers N]
 eddy-drake sweep DIR --report
-eddy-drake reproduce [--quick] --out DIR [--executor ...] [--workers N]
+eddy-drake reproduce [--quick] --out DIR [--executor ...] [--workers N]   (from a checkout)
 
 The report (``report.md``, ``report.csv``, ``trials.csv``, ``report.png`` and, for trials with a
 compact log, ``trajectories.png``) is rebuilt from the result files alone, so it can be made at any
-time, also while the sweep runs elsewhere.
+time, also while the sweep runs elsewhere.  ``reproduce`` runs the experiments of the repository's
+``analysis/`` folder (not installed) as ``python -m analysis.reproduce`` in the checkout.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -59,16 +61,7 @@ def run(args) -> int:
     if args.workers < 1:
         raise SweepError(f"--workers: must be >= 1 (got {args.workers})")
     if args.command == "reproduce":
-        from analysis.reproduce import reproduce
-
-        return reproduce(
-            Path(args.out),
-            quick=args.quick,
-            only=args.only,
-            executor=args.executor,
-            workers=args.workers,
-            address=args.address,
-        )
+        return reproduce(args)
     if args.report:
         folder = Path(args.target if args.out is None else args.out)
         print(report(folder))
@@ -279,3 +272,31 @@ def _plot_trajectories(records, path: Path) -> None:
     fig.tight_layout()
     atomic_write_bytes(path, _png(fig))
     plt.close(fig)
+
+
+def find_checkout(cwd: Path | None = None) -> Path | None:
+    """The checkout whose ``analysis/`` experiments ``reproduce`` runs: the current directory, else
+    the repository holding this package (an editable install); None when neither has them."""
+    package_root = Path(__file__).resolve().parents[2]
+    for folder in (Path.cwd() if cwd is None else Path(cwd), package_root):
+        if (folder / "analysis" / "reproduce.py").is_file():
+            return folder.resolve()
+    return None
+
+
+def reproduce(args) -> int:
+    """Runs the checkout's experiment runner (``python -m analysis.reproduce``) in a subprocess: the
+    experiments live in the repository, outside the install, and the package never imports them."""
+    checkout = find_checkout()
+    if checkout is None:
+        print(
+            "eddy-drake reproduce: no analysis/ here; run it from a checkout of the repository",
+            file=sys.stderr,
+        )
+        return 2
+    command = [sys.executable, "-m", "analysis.reproduce", "--out", str(Path(args.out).resolve())]
+    command += ["--quick"] if args.quick else []
+    command += ["--only", *args.only] if args.only else []
+    command += ["--workers", str(args.workers), "--executor", args.executor]
+    command += ["--address", args.address] if args.address else []
+    return subprocess.run(command, cwd=checkout).returncode

@@ -45,7 +45,7 @@ Algorithm (``superposition_kernels``, compiled):
    them from the best point found.  The better of the two points wins.
 
 Measured numbers (time, agreement with a dense multistart reference) are in README and
-analysis/notes/superposition.md (analysis/bench_superposition.py).
+analysis/notes/superposition.md (analysis/benchmarks/bench_superposition.py).
 """
 
 from __future__ import annotations

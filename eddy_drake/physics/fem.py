@@ -1077,10 +1077,10 @@ def _magnetisation_forms(magnetisation, fields, gradients, x, w):
 # The shipped world objects
 
 #: Basis degree L of the shipped responses by bounding radius ell (error against L:
-#: analysis/fem_responses.py): the fit over the conductor must hold for sources ~0.1 m away.
+#: analysis/beyond/fem_responses.py): the fit over the conductor must hold for sources ~0.1 m away.
 WORLD_DEGREES = ((0.035, 6), (0.055, 8), (0.065, 10), (float("inf"), 12))
 #: The world refuses a field whose fit residual over the conductor exceeds this (``FitError``):
-#: beyond it the wrench error exceeds ~3 % (analysis/fem_responses.py, residual against error).
+#: beyond it the wrench error exceeds ~3 % (analysis/beyond/fem_responses.py, residual against error).
 FIT_RESIDUAL_LIMIT = 0.02
 
 

@@ -51,7 +51,7 @@ def exact_unavailable_reason(object_name: str) -> str | None:
         return None
     return (
         f"'exact' has no shipped FEM response for {object_name!r} yet (compute it with "
-        f"'python -m analysis.fem_responses {object_name}'); use 'fea', 'experiment' or 'physics'"
+        f"'python -m analysis.beyond.fem_responses {object_name}'); use 'fea', 'experiment' or 'physics'"
     )
 
 

@@ -12,7 +12,7 @@ from ``config.validate`` (``check_scenario`` after the range checks).  Every fai
   of ``.inf`` logged one sample and reported 0.0 mm error);
 * ``sources.failed``: indices of existing sources, each once, and at least one source working
   (unless ``controller_knows_failures: false``: the deliberate zero-field baseline of
-  ``analysis/detumble.py``, where the controller commands sources that give no field);
+  ``analysis/beyond/detumble.py``, where the controller commands sources that give no field);
 * the object fits: in the tank, its bounding circle (spheres' offsets + radii) plus nothing else is
   inside the tank walls; it never encloses a field source, nor touches a source's housing
   (``sources.housing_radius``), at its initial pose or anywhere along the reference (the dipole

@@ -20,7 +20,7 @@ Coordinates fitted:
   stays below pi).  The fitted r(t) maps back as q = exp(r) q_N, and the world angular velocity is
   omega = J_l(r) dr/dt with J_l the left Jacobian of SO(3).
 
-Methods (measured by analysis/bench_vision.py; numbers in notes/vision.md):
+Methods (measured by analysis/benchmarks/bench_vision.py; numbers in notes/vision.md):
 
 * ``"spline"`` (default): one FITPACK parametric smoothing spline (scipy ``splprep``, Dierckx's
   parcur) through all coordinates at once, cubic, knots shared, each coordinate divided by its

@@ -23,7 +23,7 @@ usable both in simulation (render the marker at the true pose, add image noise) 
   undistort the image, not only the corners), then ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``;
   returns the body's world pose7 [p, q], or None for a missed detection.
 
-Choices (measured in analysis/bench_vision.py, see notes/vision.md):
+Choices (measured in analysis/benchmarks/bench_vision.py, see notes/vision.md):
 
 * Rendering warps only the marker's bounding box, supersampled so that the texture is never
   minified (point samples of a minified texture alias: edges snap to the pixel grid by up to

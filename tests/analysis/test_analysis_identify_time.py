@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from analysis import identifiability, time_scaling
+from analysis.sensitivity import identifiability, time_scaling
 
 pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::RuntimeWarning")]
 

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from analysis import faults, fig14_nonspherical, fig21_slower
+from analysis.beyond import faults
+from analysis.paper import fig14_nonspherical, fig21_slower
 from eddy_drake.scenario.build import initial_pose, reference_trajectory
 from eddy_drake.scenario.config import ScenarioError, load_scenario
 

@@ -11,7 +11,8 @@ import json
 import numpy as np
 import pytest
 
-from analysis import detumble, fig6_model_comparison, fig13_sources_6dof
+from analysis.beyond import detumble
+from analysis.paper import fig6_model_comparison, fig13_sources_6dof
 from eddy_drake.scenario.config import load_scenario
 
 

@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from analysis import fig7_loss_landscape, fig8_sysid_robustness, fig9_adaptive_spheres
+from analysis.paper import fig7_loss_landscape, fig8_sysid_robustness, fig9_adaptive_spheres
 
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
 
 
 @pytest.fixture(autouse=True)
 def _log_cache(tmp_path, monkeypatch):
-    """The logged trials' machine-wide cache (analysis.experiment.cached_logs) in a temp folder."""
+    """The logged trials' machine-wide cache (analysis.common.runner.cached_logs) in a temp folder."""
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
 
 
@@ -50,7 +50,7 @@ def test_fig8_quick_the_prior_pulls_the_fits_toward_its_centre(tmp_path, monkeyp
     def never(*args, **kwargs):
         raise AssertionError("a rerun must reuse the finished trials")
 
-    from analysis import experiment
+    from analysis.common import runner as experiment
 
     monkeypatch.setattr(experiment, "_simulate_logs", never)
     monkeypatch.setattr(fig8_sysid_robustness, "start_trial", never)

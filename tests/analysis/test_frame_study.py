@@ -1,9 +1,9 @@
-"""The frame study (analysis/frame_loop_study.py, quick): one Table 1 sphere explains a sphere's
+"""The frame study (analysis/sensitivity/frame_loop_study.py, quick): one Table 1 sphere explains a sphere's
 wrench over the tank task but not the closed loop's (shipped FEM response, no FEM run)."""
 
 import json
 
-from analysis import frame_loop_study
+from analysis.sensitivity import frame_loop_study
 
 
 def test_one_sphere_explains_a_sphere_but_not_the_loop(tmp_path):

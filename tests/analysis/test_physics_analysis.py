@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
+ANALYSIS = Path(__file__).resolve().parents[2] / "analysis" / "paper"
 MU0 = 4e-7 * math.pi
 
 
@@ -46,7 +46,7 @@ def test_model_comparison_table_ratios_depend_on_x_only(tmp_path):
 
 
 def test_exact_sphere_comparison_quick_run_and_its_limits(tmp_path):
-    from analysis import exact_sphere_comparison
+    from analysis.beyond import exact_sphere_comparison
 
     record = exact_sphere_comparison.main(["--quick", "--out", str(tmp_path)])
     assert (tmp_path / "exact_sphere_comparison.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,11 +1,12 @@
-"""The sensitivity studies' measurements (analysis/reexam_objects.py) against independent numbers."""
+"""The sensitivity studies' measurements (analysis/sensitivity/reexam_objects.py) against independent numbers."""
 
 import math
 
 import numpy as np
 import pytest
 
-from analysis import detumble, reexam_objects
+from analysis.beyond import detumble
+from analysis.sensitivity import reexam_objects
 
 
 def test_centred_mean_of_a_ramp_is_the_ramp_inside_and_the_half_window_mean_at_the_edge():

@@ -5,12 +5,13 @@ mass both scale as r^3), and the findings module's rows against its JSON."""
 import copy
 import json
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from analysis import findings_identification, reexamine_identification
+from analysis.common.results import ANALYSIS, ROOT, committed_path
+from analysis.findings import identification as findings_identification
+from analysis.sensitivity import reexamine_identification
 from eddy_drake.estimation import identification as ident
 from eddy_drake.physics import physics_model, wrench_model
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
@@ -105,7 +106,7 @@ def _batch(spec, rows=12):
 
 
 def test_fig8_mechanism_at_fixed_x_linear_acceleration_is_r_free_only_without_the_raft():
-    from analysis.fig7_loss_landscape import predicted_accelerations
+    from analysis.paper.fig7_loss_landscape import predicted_accelerations
 
     variants = {v.key: v for v in reexamine_identification.BASIN_VARIANTS}
     base = _tank_spec()
@@ -132,7 +133,6 @@ def test_fig8_mechanism_at_fixed_x_linear_acceleration_is_r_free_only_without_th
     np.testing.assert_allclose(yaw[1], yaw[0] / 4.0, rtol=1e-9)
 
 
-RESULTS = findings_identification.RESULTS
 NEEDED = (
     "fig7_loss_landscape.json",
     "fig8_sysid_robustness.json",
@@ -142,8 +142,8 @@ NEEDED = (
 
 
 def _committed():
-    folder = Path(__file__).resolve().parents[2] / RESULTS
-    missing = [n for n in NEEDED if not (folder / n).is_file()]
+    folder = ANALYSIS  # the committed results, in analysis/*/results/
+    missing = [n for n in NEEDED if not committed_path(n).is_file()]
     assert not missing, f"committed study JSON missing from {folder}: {missing}"
     return folder
 
@@ -155,16 +155,16 @@ def test_findings_rows_are_well_formed_and_follow_the_json(tmp_path):
     for row in rows:
         assert set(row) == {"section", "paper", "ours", "verdict", "why", "sources"}
         assert row["verdict"] in ("agrees", "partly", "differs")
-        assert all((folder / p.split("/")[-1]).is_file() for p in row["sources"])
+        assert all((ROOT / p).is_file() for p in row["sources"])
     for name in NEEDED:
-        shutil.copy(folder / name, tmp_path / name)
+        shutil.copy(committed_path(name), tmp_path / name)
     # A number changed in the JSON changes the row's text (nothing is typed in).
-    prior = json.loads((folder / "reexam_prior.json").read_text())
+    prior = json.loads(committed_path("reexam_prior.json").read_text())
     changed = copy.deepcopy(prior)
     changed["cases"]["wrench"]["0"]["mean_position_error_mm"] = 77.7
     changed["cases"]["wrench"]["0"]["completed"] = False
     (tmp_path / "reexam_prior.json").write_text(json.dumps(changed))
-    fig8 = json.loads((folder / "fig8_sysid_robustness.json").read_text())
+    fig8 = json.loads(committed_path("fig8_sysid_robustness.json").read_text())
     fig8["cases"]["estimator"]["panels"]["full"]["fraction_in_global_minimum_region"] = 1.0
     (tmp_path / "fig8_sysid_robustness.json").write_text(json.dumps(fig8))
     rows = {r["section"]: r for r in findings_identification.findings(tmp_path)}
@@ -178,7 +178,7 @@ def test_findings_rows_are_well_formed_and_follow_the_json(tmp_path):
 
 
 def test_fig7_and_fig8_scenarios_take_the_world_and_default_to_the_exact_sphere():
-    from analysis import fig7_loss_landscape, fig8_sysid_robustness
+    from analysis.paper import fig7_loss_landscape, fig8_sysid_robustness
 
     assert fig7_loss_landscape.landscape_scenario(10.0).object.truth_model == "exact"
     assert fig7_loss_landscape.landscape_scenario(10.0, "fea").object.truth_model == "fea"

@@ -133,7 +133,7 @@ def test_cap_barrier_derivatives_match_central_differences():
 @pytest.mark.slow  # ~50 SLSQP runs
 def test_saturated_states_match_a_dense_multistart_reference():
     # Independent reference: scipy's SLSQP from 12 random starts on the smooth form of the caps.
-    from analysis import bench_superposition as bench
+    from analysis.benchmarks import bench_superposition as bench
 
     rng = np.random.default_rng(2024)
     checked = 0

@@ -368,7 +368,7 @@ def test_phasor_plant_feeds_the_body_spin_to_the_exact_spheres():
 
 
 def test_detumble_fast_helpers_against_closed_forms():
-    from analysis import detumble_fast
+    from analysis.beyond import detumble_fast
 
     times = np.linspace(0.0, 10.0, 41)
     decay = 3.0 * np.exp(-0.5 * times)

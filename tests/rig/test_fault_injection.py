@@ -150,7 +150,7 @@ def test_a_source_dying_mid_trial_gives_no_field_and_a_bounded_error(source):
     loop keeps commanding (finite, valid), and the object never strays beyond 30 mm of the
     centre (it started 25 mm off).  Convergence is not promised: with source 0 dead the unaware
     controller keeps asking it and the error grows back (measured 17.6 mm at 90 s; with source 2,
-    1.9 mm); analysis/faults.py measures the known-failure case."""
+    1.9 mm); analysis/beyond/faults.py measures the known-failure case."""
     times, err, command, est, _, dipoles = run("", fail=(source, 20.0))
     _common_checks(times, err, command, est)
     dead = dipoles.reshape(4, 5, -1)[source]

@@ -283,7 +283,7 @@ def test_ray_local_gives_the_local_results(tmp_path):
 
 @pytest.mark.slow
 def test_bench_sweep_smoke(tmp_path):
-    from analysis import bench_sweep
+    from analysis.benchmarks import bench_sweep
 
     result = bench_sweep.main(
         ["--engines", "local", "--trials", "2", "--duration", "5", "--paper-trials", "1"]
@@ -296,7 +296,7 @@ def test_bench_sweep_smoke(tmp_path):
 
 
 def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
-    from analysis import fig6_model_comparison as fig6
+    from analysis.paper import fig6_model_comparison as fig6
 
     argv = ["--trials", "2", "--duration", "20", "--workers", "1", "--out", str(tmp_path)]
     trials = fig6.make_trials(2, 20.0, 2024, 20.0 / 3)
@@ -319,7 +319,7 @@ def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
 
 
 def test_fig6_world_option_sets_the_truth_and_the_controllers_table_1_set():
-    from analysis import fig6_model_comparison as fig6
+    from analysis.paper import fig6_model_comparison as fig6
 
     worlds = {
         world: fig6.world_settings(fig6.make_trials(1, 20.0, 2024, 5.0, world)[0])
@@ -339,13 +339,15 @@ def test_fig6_world_option_sets_the_truth_and_the_controllers_table_1_set():
 def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
     import types
 
-    from analysis.experiment import trial_function
+    from analysis.common.runner import trial_function
 
     main = types.ModuleType("__main__")
-    main.__spec__ = types.SimpleNamespace(name="analysis.fig6_model_comparison")
+    main.__spec__ = types.SimpleNamespace(name="analysis.paper.fig6_model_comparison")
     monkeypatch.setitem(sys.modules, "__main__", main)
-    assert trial_function("__main__", "trial") == "analysis.fig6_model_comparison:trial"
-    assert trial_function("analysis.faults", "run_trial") == "analysis.faults:run_trial"
+    assert trial_function("__main__", "trial") == "analysis.paper.fig6_model_comparison:trial"
+    assert (
+        trial_function("analysis.beyond.faults", "run_trial") == "analysis.beyond.faults:run_trial"
+    )
 
 
 def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):

@@ -430,7 +430,7 @@ def test_usable_knots_keep_only_knots_on_samples_with_data_between():
 def test_a_warm_started_tracker_is_as_accurate_as_a_cold_one_in_slow_motion(mode):
     # A 20 s window at 10 Hz, a fit every 0.5 s, 0.1 mm noise, 3 mm/s: the knots matter (the cold
     # fits have 1-3), and the warm start's velocity errors against the truth stay the cold ones'
-    # (analysis/tracker_window_study.py shows where they do not: fast motion, tiny noise).
+    # (analysis/sensitivity/tracker_window_study.py shows where they do not: fast motion, tiny noise).
     errors = {}
     for warm in (False, True):
         squared = []

@@ -1,7 +1,7 @@
 # Beyond the paper (§1, §6): detumbling.  A tumbling copper sphere at the centre of 6 sources is
 # held in place by a 3-DOF position regulator while the commanded torque opposes its angular
 # velocity (controller.orientation_mode: detumble, no orientation target).  The world is the exact
-# sphere, spin included (object.motion_induced); analysis/detumble_fast.py measures what the spin
+# sphere, spin included (object.motion_induced); analysis/beyond/detumble_fast.py measures what the spin
 # adds at 0.5-5 rad/s (at these 0.05-0.2 rad/s ~0.1 %: analysis/notes/motion_nearfield.md).
 name: detumble_6dof_6_sources
 dof: 6

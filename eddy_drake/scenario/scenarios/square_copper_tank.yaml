@@ -28,7 +28,7 @@ sensing:
     orientation_noise_rad: 0.005 # (choice) ~0.3 deg
     dropout_probability: 0.02    # (choice) missed detections
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
-  tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/bench_vision.py)
+  tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/benchmarks/bench_vision.py)
   stale_timeout_s: 1.0   # (choice) no pose for 1 s: NaN estimate, invalid command, zero field
 controller:
   policy: inverse_dynamics   # Eq. 18 (the paper's best); "wrench" is Eq. 17

@@ -1,7 +1,7 @@
 # The near field (the paper's §6): the square of square_copper_tank with compact sources close under
 # the corners of the path, so that the sphere passes at rho / r = 1.3 over each (the paper stays
 # beyond 1.5 r, where Eq. 1 holds).  Only the exact world is valid there (scenario_checks refuse the
-# Table 1 truths closer than 1.5 r).  analysis/near_field.py runs it with the controller on Table 1
+# Table 1 truths closer than 1.5 r).  analysis/beyond/near_field.py runs it with the controller on Table 1
 # and on the exact sphere's magnitudes (controller.coefficients: exact).
 name: square_copper_tank_near
 dof: 3
@@ -33,7 +33,7 @@ sensing:
     orientation_noise_rad: 0.005 # (choice) ~0.3 deg
     dropout_probability: 0.02    # (choice) missed detections
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
-  tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/bench_vision.py)
+  tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/benchmarks/bench_vision.py)
   stale_timeout_s: 1.0   # (choice) no pose for 1 s: NaN estimate, invalid command, zero field
 controller:
   policy: inverse_dynamics   # Eq. 18 (the paper's best); "wrench" is Eq. 17

@@ -1,0 +1,2 @@
+"""Benchmarks: they time the machine, not the method (not run by ``reproduce``); results in
+``results/``."""

@@ -1,0 +1,59 @@
+"""What the findings modules (``analysis/findings/``) share: reading a result JSON of a results
+folder (the committed tree or a run's flat folder, ``analysis.common.results``), naming it as a
+row's source, and writing numbers the same way in every row (a missing value as "n/a")."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from analysis.common.results import ROOT, committed_path, result_path
+
+__all__ = ["load", "mm", "num", "p_value", "pct", "source", "span", "weight"]
+
+
+def load(results_dir: Path, name: str):
+    """The JSON ``name`` of ``results_dir``, or None where the folder does not hold it."""
+    path = result_path(results_dir, name)
+    if not path.is_file():
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
+def source(name: str) -> str:
+    """A row's source: the committed file ``name`` relative to the repository root."""
+    return str(committed_path(name).relative_to(ROOT))
+
+
+# None (e.g. a setting or a settled trial that a --quick run does not have) is written "n/a".
+def mm(value_m: float | None) -> str:
+    return "n/a" if value_m is None else f"{1e3 * value_m:.1f} mm"
+
+
+def p_value(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2g}"
+
+
+def pct(fraction: float | None) -> str:
+    return "n/a" if fraction is None else f"{100 * fraction:.0f} %"
+
+
+def num(value: float | None, digits: int = 1) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}"
+
+
+def weight(value) -> str:
+    """A prior weight: 0 as "none", a power of ten as 1eN."""
+    value = float(value)
+    if value == 0.0:
+        return "none"
+    exponent = round(math.log10(value))
+    return f"1e{exponent}" if math.isclose(value, 10.0**exponent) else f"{value:g}"
+
+
+def span(values, fmt) -> str:
+    """``min–max`` of the values that are not None, each written by ``fmt``."""
+    values = [v for v in values if v is not None]
+    return f"{fmt(min(values))}–{fmt(max(values))}"

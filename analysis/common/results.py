@@ -1,0 +1,73 @@
+"""The results files: where the committed ones live, and how a script writes its JSON.
+
+Each folder of experiments keeps its committed results beside it (``analysis/paper/results/``,
+``analysis/beyond/results/``, ...); a run with ``--out DIR`` (e.g. ``eddy-drake reproduce``) writes
+every script's files flat into ``DIR``.  A results folder is therefore either ``ANALYSIS`` (the
+committed tree: a file is looked up in ``analysis/*/results/``) or any other folder (flat).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from eddy_drake.common.atomic_io import atomic_write_text
+
+#: The analysis/ folder, and the checkout holding it.
+ANALYSIS = Path(__file__).resolve().parents[1]
+ROOT = ANALYSIS.parent
+#: The folders of experiments, each with its committed ``results/``.
+FOLDERS = ("paper", "beyond", "sensitivity", "findings", "benchmarks")
+
+__all__ = [
+    "ANALYSIS",
+    "FOLDERS",
+    "ROOT",
+    "committed_path",
+    "compact",
+    "is_committed",
+    "result_path",
+    "write_json",
+]
+
+
+def compact(value):
+    """``value`` with every float rounded to 5 significant digits, through dicts, lists, tuples:
+    it keeps the results JSON files small."""
+    if isinstance(value, float):
+        return float(f"{value:.5g}")
+    if isinstance(value, dict):
+        return {key: compact(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [compact(item) for item in value]
+    return value
+
+
+def committed_path(name: str) -> Path:
+    """The committed results file ``name`` (e.g. ``"fig7_loss_landscape.json"`` or
+    ``"earlier_world/faults.json"``) in whichever folder's ``results/`` holds it; a name that none
+    holds is placed in ``analysis/results/`` (where it does not exist either)."""
+    for folder in FOLDERS:
+        path = ANALYSIS / folder / "results" / name
+        if path.exists():
+            return path
+    return ANALYSIS / "results" / name
+
+
+def is_committed(results_dir: Path) -> bool:
+    return Path(results_dir).resolve() == ANALYSIS
+
+
+def result_path(results_dir: Path, name: str) -> Path:
+    """The file ``name`` of a results folder: committed (``ANALYSIS``) or flat (any other)."""
+    return committed_path(name) if is_committed(results_dir) else Path(results_dir) / name
+
+
+def write_json(path: Path, payload, *, indent: int | None = None, rounded: bool = False) -> Path:
+    """Writes ``payload`` to ``path`` atomically (``compact``-ed if ``rounded``), newline-ended."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(
+        path, json.dumps(compact(payload) if rounded else payload, indent=indent) + "\n"
+    )
+    return path

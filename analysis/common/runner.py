@@ -1,0 +1,238 @@
+"""What every experiment script shares: the same command line (``experiment_parser``), and its
+trials run through the sweep runner (``eddy_drake.runs.sweep``), so they are cached per trial,
+resumable, and can run on Dask or Ray.
+
+Every script takes ``--quick`` (a small version, minutes), ``--out DIR``, ``--workers N``,
+``--executor local|dask|ray`` and ``--address``.  Without ``--out`` a full run writes into the
+script's folder's committed ``results/`` and a ``--quick`` run into the scratch folder
+``out/<script>-quick/`` of the checkout, so that a quick run never overwrites the committed full-size
+results.  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
+trials already there (delete the folder to recompute), and a trial that another script of the same
+``OUT`` has already run (the same key: resolved scenario, seed, function and arguments) is copied
+from that script's folder instead of being run again.
+
+Scripts whose trials all analyse one closed-loop run (Figs. 7 and 8: a landscape or 100 random
+identification starts on one logged trial) run that trial through the runner too (``trial_logs``:
+a one-trial sweep ``OUT/sweeps/<script>_trial/`` whose record carries the logs, so a rerun does
+not simulate again) and their analysis trials read the logs with ``cached_logs``: from this
+machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``),
+else, on a worker that lacks it (another machine), by running the trial once there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import gc
+import io
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from analysis.common.results import ROOT
+from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.runs import sweep
+from eddy_drake.runs.sweep_spec import Trial, trial_key
+
+__all__ = [
+    "Trial",
+    "add_arguments",
+    "default_out",
+    "experiment_parser",
+    "cached_logs",
+    "run_trials",
+    "scenario_trial",
+    "sweep_folder",
+    "trial_function",
+    "trial_logs",
+]
+LOGGED_TRIAL = "analysis.common.runner:logged_trial"
+
+
+def trial_function(module: str, name: str) -> str:
+    """``"module:name"`` that any worker can import: the module's real name also when the script
+    runs as ``python -m analysis.X`` (where ``__name__`` is ``"__main__"``, which a Dask or Ray
+    worker would resolve to its own main module, and which would give other trial keys than the
+    same trials run through ``eddy-drake reproduce``)."""
+    if module == "__main__":
+        spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+        if spec is not None and spec.name:
+            module = spec.name
+    return f"{module}:{name}"
+
+
+def default_out(script: str | Path, quick: bool) -> Path:
+    """Where a script writes without ``--out``: its folder's committed ``results/``, or for a
+    ``--quick`` run the scratch folder ``out/<script>-quick/`` of the checkout."""
+    script = Path(script).resolve()
+    return ROOT / "out" / f"{script.stem}-quick" if quick else script.parent / "results"
+
+
+class ExperimentParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose ``--out``, when not given, is ``default_out`` of its script."""
+
+    def __init__(self, script: str | Path, **kwargs):
+        super().__init__(**kwargs)
+        self.script = Path(script)
+
+    def parse_known_args(self, args=None, namespace=None):
+        namespace, extra = super().parse_known_args(args, namespace)
+        if getattr(namespace, "out", False) is None:
+            namespace.out = default_out(self.script, bool(getattr(namespace, "quick", False)))
+        return namespace, extra
+
+
+def experiment_parser(
+    script: str | Path, doc: str, quick_help: str | None, executor: bool = True
+) -> ExperimentParser:
+    """The parser of an experiment script (``script``: its ``__file__``; ``doc``: its docstring,
+    whose first paragraph is the description) with ``--quick`` (unless ``quick_help`` is None) and
+    ``--out``, and, for scripts with trials, the executor flags."""
+    parser = ExperimentParser(script, description=doc.splitlines()[0])
+    if quick_help is not None:
+        parser.add_argument("--quick", action="store_true", help=quick_help)
+    add_arguments(parser, executor)
+    return parser
+
+
+def add_arguments(parser: ExperimentParser, executor: bool = True) -> None:
+    """Adds ``--out`` (and, for scripts with trials, the executor flags)."""
+    results = default_out(parser.script, quick=False).relative_to(ROOT)
+    quick = default_out(parser.script, quick=True).relative_to(ROOT)
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help=f"output folder (default {results}/; with --quick {quick}/, so that a quick run "
+        "does not overwrite the committed results)",
+    )
+    if executor:
+        parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")
+        parser.add_argument("--executor", default="local", choices=list(sweep.EXECUTORS))
+        parser.add_argument("--address", default=None, help="a Dask scheduler or Ray cluster")
+
+
+def sweep_folder(out: Path, name: str) -> Path:
+    return Path(out) / "sweeps" / name
+
+
+def run_trials(
+    name: str, trials: list[Trial], args: argparse.Namespace, report: dict | None = None
+) -> list[dict]:
+    """The trials' ``labels | result`` in order, computed (or reused) through the sweep runner.
+
+    ``report`` ({"by": [labels], "metrics": [fields]}) is what ``eddy-drake sweep OUT/sweeps/NAME
+    --report`` tabulates, e.g. while a long run is under way.
+    """
+    folder = sweep_folder(args.out, name)
+    # The other scripts' sweeps in this OUT: their trials of the same key are copied, not rerun.
+    siblings = sorted(p for p in folder.parent.glob("*") if p.is_dir() and p != folder)
+    try:
+        return sweep.results(
+            trials,
+            folder,
+            executor=getattr(args, "executor", "local"),
+            workers=getattr(args, "workers", 1),
+            address=getattr(args, "address", None),
+            description=name,
+            spec={"name": name, "report": report} if report else None,
+            reuse_from=siblings,
+        )
+    except sweep.SweepInterrupted:
+        print(f"{name}: interrupted; finished trials are in {folder}, rerun to resume", flush=True)
+        raise SystemExit(130) from None
+
+
+def encode_arrays(arrays: dict) -> str:
+    """Arrays as text for a JSON record: a compressed ``.npz``, base64 (exact, NaN-safe)."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def decode_arrays(text: str) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(base64.b64decode(text))) as data:
+        return {name: data[name] for name in data.files}
+
+
+def log_cache_folder() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "eddy_drake" / "trial_logs"
+
+
+def logs_key(scenario) -> str:
+    """The key of ``scenario``'s logged trial (the runner's key of a ``logged_trial`` trial)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return trial_key(yaml_dump_typed(scenario), scenario.simulation.seed, LOGGED_TRIAL, {})
+
+
+def _simulate_logs(scenario):
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.outputs import _json_safe, collect_logs, summarize
+
+    # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
+    # is expected on slow motion.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        run = run_simulation(scenario)
+    logs = collect_logs(run)
+    summary = _json_safe(summarize(scenario, run, logs))
+    summary["simulated_s"] = float(run.end_time)
+    wall = run.wall_time_s
+    del run
+    gc.collect()  # Drake objects are invisible to the GC's heuristics (PERF_NOTES)
+    return logs, summary, wall
+
+
+def logged_trial(scenario) -> dict:
+    """Trial function: the closed-loop trial's logs (``encode_arrays``) and its summary."""
+    logs, summary, wall = _simulate_logs(scenario)
+    return {"logs": encode_arrays(logs), "summary": summary, "timing": {"trial_wall_s": wall}}
+
+
+def scenario_trial(base: str, scenario) -> Trial:
+    """A Trial that resolves to ``scenario`` exactly: its whole typed YAML as the override of the
+    base scenario file ``base`` (so a script's own scenario builder stays as it is)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return Trial(base, yaml_dump_typed(scenario), seed=int(scenario.simulation.seed))
+
+
+def trial_logs(name: str, trial: Trial, args: argparse.Namespace) -> tuple[dict, dict]:
+    """(logs, summary) of one closed-loop trial run through the runner as the sweep
+    ``OUT/sweeps/<name>_trial/`` (a rerun reuses it), also put in this machine's log cache for
+    the analysis trials (``cached_logs``).  ``trial.function`` is set to ``logged_trial``."""
+    trial = Trial(trial.scenario, trial.overrides, trial.seed, LOGGED_TRIAL, {}, trial.labels)
+    (record,) = run_trials(f"{name}_trial", [trial], args)
+    logs = decode_arrays(record["logs"])
+    path = log_cache_folder() / f"{logs_key(trial.resolve()[0])}.npz"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_save_npz(path, **logs)
+    return logs, record["summary"]
+
+
+_LOGS: dict[str, dict] = {}
+
+
+def cached_logs(scenario) -> dict[str, np.ndarray]:
+    """For an analysis trial function: ``scenario``'s logs from this machine's cache (kept in
+    the process for the next trials), or simulated once here if the cache lacks them."""
+    key = logs_key(scenario)
+    logs = _LOGS.get(key)
+    if logs is None:
+        path = log_cache_folder() / f"{key}.npz"
+        if path.exists():
+            with np.load(path) as data:
+                logs = {name: data[name] for name in data.files}
+        else:
+            logs, _, _ = _simulate_logs(scenario)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_save_npz(path, **logs)
+        _LOGS.clear()  # one trial's logs at a time (they are MBs)
+        _LOGS[key] = logs
+    return logs
