@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 
+from analysis.common.figures import save_figure
 from analysis.common.results import compact
 from analysis.common.runner import experiment_parser
 from eddy_drake.common.atomic_io import atomic_write_json
@@ -138,9 +139,7 @@ def plot(maps, path):
         "Guaranteed authority in every direction (copper, r = 2 cm, m_max = 40 A m$^2$)",
         fontsize=10,
     )
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, dpi=110)
 
 
 def main(argv=None):

@@ -35,19 +35,16 @@ import dataclasses
 import time
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import experiment_parser  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.control import authority  # noqa: E402
-from eddy_drake.physics import superposition as sp  # noqa: E402
-from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout  # noqa: E402
-from eddy_drake.rig import phasor_drive  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import compact
+from analysis.common.runner import experiment_parser
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.control import authority
+from eddy_drake.physics import superposition as sp
+from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout
+from eddy_drake.rig import phasor_drive
 
 NAME = "authority_supply"
 LIMITS = OmnimagnetLimits()
@@ -177,9 +174,7 @@ def plot(summary: dict, path: Path) -> None:
         ax.set_title(f"{label}: superposition / one at a time (median)", fontsize=10)
     axes[0].legend(fontsize=8)
     figure.suptitle("Supply limit sensitivity (copper r = 2 cm, dipole-order model)", fontsize=11)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, dpi=110)
 
 
 def main(argv=None) -> Path:

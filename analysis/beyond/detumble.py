@@ -29,16 +29,13 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
+from analysis.common.figures import plt, save_figure
 from analysis.common.results import compact
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
+from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.runs import metrics
 
 NAME = "detumble"
 SCENARIO = "detumble_6dof_6_sources"
@@ -109,11 +106,7 @@ def detumble_metrics(times, states, reduction: float = REDUCTION) -> dict:
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     states = logs["true_state"]
     result = detumble_metrics(logs["time"], states)
     result.update(
@@ -129,17 +122,17 @@ def run_trial(scenario) -> dict:
 
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    trials = [
-        Trial(
-            SCENARIO,
-            scenario_text(job["configuration"], job["spin"], job["duration_s"], job["seed"]),
-            seed=job["seed"],
-            function=trial_function(__name__, "run_trial"),
-            labels={"configuration": job["configuration"], "trial": job["trial"]},
-        )
-        for job in jobs
-    ]
-    return run_trials(NAME, trials, args)
+    return scenario_trials(
+        NAME,
+        __name__,
+        jobs,
+        args,
+        scenario=SCENARIO,
+        overrides=lambda j: scenario_text(
+            j["configuration"], j["spin"], j["duration_s"], j["seed"]
+        ),
+        labels=("configuration", "trial"),
+    )
 
 
 def _stats(values) -> dict:
@@ -221,9 +214,7 @@ def plot(results: list[dict], damping: float, path: Path) -> None:
         "quasistatic wrench model",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None) -> Path:

@@ -30,18 +30,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.beyond.detumble import detumble_metrics  # noqa: E402
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.physics import exact, wrench_model  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
+from analysis.beyond.detumble import detumble_metrics
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import compact
+from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.physics import exact, wrench_model
+from eddy_drake.runs import metrics
 
 NAME = "detumble_fast"
 SCENARIO = "detumble_6dof_6_sources"
@@ -96,11 +93,7 @@ def scenario_text(
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     states = logs["true_state"]
     result = detumble_metrics(logs["time"], states)
     result["time_to_90_percent_interpolated_s"] = crossing_time(
@@ -369,9 +362,7 @@ def plot(results, ratios, damping, path: Path) -> None:
     fig.suptitle(
         "Detumbling fast tumblers with the motion-induced response (copper r = 2 cm, 6 sources)"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> Path:

@@ -22,17 +22,14 @@ Usage: ``python -m analysis.beyond.exact_sphere_comparison [--quick] [--out DIR]
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import experiment_parser  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.physics import exact, physics_model, wrench_model  # noqa: E402
-from eddy_drake.physics.objects import MATERIALS  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import compact
+from analysis.common.runner import experiment_parser
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import exact, physics_model, wrench_model
+from eddy_drake.physics.objects import MATERIALS
 
 NAME = "exact_sphere_comparison"
 RADIUS = 0.02
@@ -212,9 +209,7 @@ def plot(path, x_values, x_ratios, distance_ratios, near_ratios, thetas, sweeps)
         "Exact conducting sphere (all multipoles) vs Table 1 and the dipole-order model; "
         f"copper r = {RADIUS * 1e3:g} mm, m = {DIPOLE:g} A m²"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

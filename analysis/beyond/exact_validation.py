@@ -21,19 +21,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from analysis.beyond import (
-    exact_sphere_comparison,  # noqa: E402
-    fem_validation,  # noqa: E402
-)
-from analysis.common.results import committed_path, compact  # noqa: E402
-from analysis.common.runner import experiment_parser  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.physics import fem  # noqa: E402
+from analysis.beyond import exact_sphere_comparison, fem_validation
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import committed_path, compact
+from analysis.common.runner import experiment_parser
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import fem
 
 RESPONSES = committed_path("fem_responses.json")
 LAYOUTS = {
@@ -149,9 +142,7 @@ def plot(path: Path, spheres: dict, table: dict, comparison: dict) -> None:
     ax.set_ylabel("model / exact")
     ax.set_title("(d) Table 1 (-- fea, : experiment) and dipole order (-) vs exact")
     ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

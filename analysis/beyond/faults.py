@@ -30,16 +30,13 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
+from eddy_drake.runs import metrics
 
 NAME = "faults"
 SCENARIO = "square_copper_tank"
@@ -93,11 +90,9 @@ def field_off(command) -> np.ndarray:
 
 def run_trial(scenario, case: dict) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.outputs import summarize
 
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)
     t = logs["time"]
     true, desired, command = logs["true_state"], logs["desired_state"], logs["command"]
@@ -152,18 +147,16 @@ def run_trial(scenario, case: dict) -> dict:
 
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    trials = [
-        Trial(
-            SCENARIO,
-            json.dumps(job["overrides"]),
-            seed=job["seed"],
-            function=trial_function(__name__, "run_trial"),
-            kwargs={"case": job["case"]},
-            labels={"case": job["case"], "seed": job["seed"]},
-        )
-        for job in jobs
-    ]
-    results = run_trials(NAME, trials, args)
+    results = scenario_trials(
+        NAME,
+        __name__,
+        jobs,
+        args,
+        scenario=SCENARIO,
+        overrides=lambda job: json.dumps(job["overrides"]),
+        kwargs=lambda job: {"case": job["case"]},
+        labels=("case", "seed"),
+    )
     for r in results:
         print(
             f"  {case_label(r['case'])} seed {r['seed']}: "
@@ -389,9 +382,7 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.suptitle("Faults (beyond the paper): copper sphere, square task, known object")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

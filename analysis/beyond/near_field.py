@@ -25,16 +25,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.control import authority  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import compact
+from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.control import authority
 
 NAME = "near_field"
 RADIUS, COPPER, FREQUENCY_HZ = 0.02, 5.8e7, 15.0
@@ -114,11 +111,9 @@ def scenario_text(controller: str, seed: int, duration_s: float) -> str:
 
 def run_trial(scenario) -> dict:
     """One tracking trial: the summary of ``eddy_drake.runs.outputs`` and the path."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.outputs import summarize
 
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)
     every = max(1, len(logs["time"]) // 400)
     summary.update(
@@ -187,9 +182,7 @@ def plot(ratios, curves, results, path: Path) -> None:
     axes[3].legend(fontsize=7, loc="center")
     axes[3].grid(alpha=0.3)
     fig.suptitle("The near field: authority by model, and tracking with sources close to the path")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> Path:

@@ -29,17 +29,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import Trial, experiment_parser, run_trials  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text  # noqa: E402
-from eddy_drake.control import placement  # noqa: E402
-from eddy_drake.scenario.config import load_scenario  # noqa: E402
+from analysis.common.figures import plt
+from analysis.common.results import compact
+from analysis.common.runner import Trial, experiment_parser, run_trials
+from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
+from eddy_drake.control import placement
+from eddy_drake.scenario.config import load_scenario
 
 NAME = "placement"
 TASKS = {"tank_square": "square_copper_tank", "6dof_regulate": "regulate_6dof_4_sources"}

@@ -38,18 +38,15 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from eddy_drake.common import layouts  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
-from eddy_drake.scenario import build as scenario_build  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import compact
+from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from eddy_drake.common import layouts
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.runs import metrics
+from eddy_drake.scenario import build as scenario_build
 
 NAME = "superposition_closed_loop"
 ACTUATIONS = ("one_at_a_time", "superposition")
@@ -129,11 +126,7 @@ def phasor_peaks(phasors: np.ndarray) -> np.ndarray:
 
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its metrics (the sweep runner's trial function)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     times = logs["time"]
     tracking = metrics.tracking_summary(times, logs["true_state"], logs["desired_state"])
     limits = scenario_build.omnimagnet_limits(scenario)
@@ -211,9 +204,7 @@ def plot(summary: dict, path: Path) -> None:
     figure.suptitle(
         "One source at a time vs superposition, exact world (1 seed per trial)", fontsize=11
     )
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(figure, path, dpi=110)
 
 
 def main(argv=None) -> Path:

@@ -40,11 +40,13 @@ from eddy_drake.runs.sweep_spec import Trial, trial_key
 __all__ = [
     "Trial",
     "add_arguments",
+    "closed_loop",
     "default_out",
     "experiment_parser",
     "cached_logs",
     "run_trials",
     "scenario_trial",
+    "scenario_trials",
     "sweep_folder",
     "trial_function",
     "trial_logs",
@@ -170,16 +172,53 @@ def logs_key(scenario) -> str:
     return trial_key(yaml_dump_typed(scenario), scenario.simulation.seed, LOGGED_TRIAL, {})
 
 
-def _simulate_logs(scenario):
+def closed_loop(scenario):
+    """``(run, logs)``: one closed-loop simulation of ``scenario`` and its logs (a trial function's
+    first step; the run holds the diagram, so a trial drops it before it returns)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import _json_safe, collect_logs, summarize
+    from eddy_drake.runs.outputs import collect_logs
+
+    run = run_simulation(scenario)
+    return run, collect_logs(run)
+
+
+def scenario_trials(
+    name: str,
+    module: str,
+    jobs: list[dict],
+    args: argparse.Namespace,
+    *,
+    scenario,
+    overrides,
+    labels: tuple[str, ...],
+    kwargs=None,
+    report: dict | None = None,
+) -> list[dict]:
+    """``run_trials`` of one trial per job (a dict with a ``"seed"``): the base scenario file
+    ``scenario`` (or ``scenario(job)``) with the YAML text ``overrides(job)``, ``module``'s
+    ``run_trial`` with ``kwargs(job)``, labelled by the job's ``labels`` keys."""
+    trials = [
+        Trial(
+            scenario(job) if callable(scenario) else scenario,
+            overrides(job),
+            seed=job["seed"],
+            function=trial_function(module, "run_trial"),
+            kwargs={} if kwargs is None else kwargs(job),
+            labels={key: job[key] for key in labels},
+        )
+        for job in jobs
+    ]
+    return run_trials(name, trials, args, report)
+
+
+def _simulate_logs(scenario):
+    from eddy_drake.runs.outputs import _json_safe, summarize
 
     # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
     # is expected on slow motion.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        run = run_simulation(scenario)
-    logs = collect_logs(run)
+        run, logs = closed_loop(scenario)
     summary = _json_safe(summarize(scenario, run, logs))
     summary["simulated_s"] = float(run.end_time)
     wall = run.wall_time_s

@@ -29,26 +29,23 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
+from analysis.common.figures import plt, save_figure
 from analysis.common.results import compact
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from eddy_drake.common import rotations  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.common.layouts import (  # noqa: E402
+from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from eddy_drake.common import rotations
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.common.layouts import (
     ANGULAR_VELOCITY,
     LINEAR_VELOCITY,
     POSITION,
     QUATERNION,
     STATE_SIZE,
 )
-from eddy_drake.control.feedback import pd_acceleration  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
-from eddy_drake.scenario import build as scenario_build  # noqa: E402
+from eddy_drake.control.feedback import pd_acceleration
+from eddy_drake.runs import metrics
+from eddy_drake.scenario import build as scenario_build
 
 NAME = "fig13_sources_6dof"
 FULL_COUNTS = (2, 3, 4, 5, 6)
@@ -121,11 +118,7 @@ def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP
 
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its errors (the sweep runner's trial function)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     times = logs["time"]
     actual = logs["true_state"]
     nominal = nominal_trajectory(scenario, times)
@@ -152,16 +145,15 @@ def run_trial(scenario) -> dict:
 
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    trials = [
-        Trial(
-            *base_and_text(job["count"], job["seed"], job["duration_s"]),
-            seed=job["seed"],
-            function=trial_function(__name__, "run_trial"),
-            labels={"count": job["count"], "seed": job["seed"]},
-        )
-        for job in jobs
-    ]
-    return run_trials(NAME, trials, args)
+    return scenario_trials(
+        NAME,
+        __name__,
+        jobs,
+        args,
+        scenario=lambda job: base_and_text(job["count"], job["seed"], job["duration_s"])[0],
+        overrides=lambda job: base_and_text(job["count"], job["seed"], job["duration_s"])[1],
+        labels=("count", "seed"),
+    )
 
 
 ERROR_KEYS = (
@@ -238,9 +230,7 @@ def plot(results: list[dict], counts, path: Path) -> None:
         f"mean and range over {seeds} seed(s)",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None) -> Path:

@@ -35,19 +35,16 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
-from eddy_drake.common import rotations  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
-from eddy_drake.physics import object_library, shapes  # noqa: E402
-from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
-from eddy_drake.runs import metrics  # noqa: E402
+from analysis.common.figures import draw_tank, plt, save_figure
+from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from eddy_drake.common import rotations
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
+from eddy_drake.physics import object_library, shapes
+from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere
+from eddy_drake.runs import metrics
 
 NAME = "fig14_nonspherical"
 BASE_SCENARIO = "square_copper_tank"
@@ -202,11 +199,7 @@ def trial_record(scenario, run, logs) -> dict:
 
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     record = trial_record(scenario, run, logs)
     record["timing"] = {"wall_time_s": record.pop("wall_time_s")}  # kept beside the result
     del run, logs
@@ -216,17 +209,15 @@ def run_trial(scenario) -> dict:
 
 def run_all(jobs: list[dict], args, name: str = NAME) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner (results under ``name``)."""
-    trials = [
-        Trial(
-            BASE_SCENARIO,
-            json.dumps(job["overrides"]),
-            seed=job["seed"],
-            function=trial_function(__name__, "run_trial"),
-            labels={k: job[k] for k in ("object", "seed", "group")},
-        )
-        for job in jobs
-    ]
-    results = run_trials(name, trials, args)
+    results = scenario_trials(
+        name,
+        __name__,
+        jobs,
+        args,
+        scenario=BASE_SCENARIO,
+        overrides=lambda job: json.dumps(job["overrides"]),
+        labels=("object", "seed", "group"),
+    )
     for r in results:
         print(
             f"  {r['group']}: {r['object']} seed {r['seed']}: "
@@ -308,21 +299,7 @@ def object_summary(trials: list[dict]) -> dict:
 def _draw_tank(ax, scenario):
     from eddy_drake.scenario import build as scenario_build
 
-    tank = scenario.tank
-    ax.add_patch(
-        plt.Rectangle(
-            (-tank.half_width_x, -tank.half_width_y),
-            2 * tank.half_width_x,
-            2 * tank.half_width_y,
-            fill=False,
-            lw=1.5,
-            color="0.3",
-        )
-    )
-    lx, ly = tank.half_width_x - tank.object_clearance, tank.half_width_y - tank.object_clearance
-    ax.add_patch(
-        plt.Rectangle((-lx, -ly), 2 * lx, 2 * ly, fill=False, lw=0.8, ls=":", color="tab:red")
-    )
+    draw_tank(ax, scenario.tank, lw=1.5)
     positions = scenario_build.source_layout(scenario).positions
     return positions
 
@@ -374,9 +351,7 @@ def plot_paths(grouped: dict, objects, path: Path) -> None:
         "copper sigma and density",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_errors(grouped: dict, objects, path: Path, extra: dict | None = None) -> None:
@@ -413,9 +388,7 @@ def plot_errors(grouped: dict, objects, path: Path, extra: dict | None = None) -
         )
     axes[0].legend(handles=handles, fontsize=8)
     fig.suptitle("Fig. 15 (sim): tracking error per trial (to the end or the wall hit)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_sources(trial: dict, name: str, path: Path) -> None:
@@ -445,9 +418,7 @@ def plot_sources(trial: dict, name: str, path: Path) -> None:
         fontsize=10,
     )
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_all(results: list[dict], objects, plain_results: dict, out: Path) -> None:

@@ -33,17 +33,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import committed_path  # noqa: E402
-from analysis.common.runner import experiment_parser  # noqa: E402
-from analysis.paper import fig14_nonspherical as fig14  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
-from eddy_drake.physics import object_library  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import committed_path
+from analysis.common.runner import experiment_parser
+from analysis.paper import fig14_nonspherical as fig14
+from eddy_drake.common.atomic_io import atomic_write_text
+from eddy_drake.physics import object_library
 
 NAME = "fig21_slower"
 SLOW_TRAJECTORY = {"skip_approach": True, "time_scale": 2.0}
@@ -178,9 +175,7 @@ def plot_comparison(cases: list[tuple[str, list, list]], path: Path) -> None:
     ]
     axes[0].legend(handles=handles, fontsize=8)
     fig.suptitle("Fig. 21 (sim): tracking error, original §5.7 runs vs the §5.8 remedies")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_paths(new_results: list[dict], path: Path) -> None:
@@ -208,9 +203,7 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.legend(fontsize=7, loc="center")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

@@ -14,16 +14,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.lines import Line2D
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.lines import Line2D  # noqa: E402
-
-from analysis.common.runner import experiment_parser  # noqa: E402
-from eddy_drake.physics import physics_model, wrench_model  # noqa: E402
-from eddy_drake.physics.objects import MATERIALS  # noqa: E402
+from analysis.common.figures import plt
+from analysis.common.runner import experiment_parser
+from eddy_drake.physics import physics_model, wrench_model
+from eddy_drake.physics.objects import MATERIALS
 
 NAME = "fig3_continuous_model"
 

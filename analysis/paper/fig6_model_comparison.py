@@ -46,8 +46,10 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from analysis.common.figures import save_figure
 from analysis.common.runner import (
     Trial,
+    closed_loop,
     experiment_parser,
     run_trials,
     sweep_folder,
@@ -158,11 +160,7 @@ def trial_metrics(times, states, hold_s: float = SETTLED_HOLD_S) -> dict:
 
 def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     """One closed-loop trial (the sweep runner's trial function: runs in a worker)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     result = trial_metrics(logs["time"], logs["true_state"], hold_s)
     result["timing"] = {"wall_s": run.wall_time_s}
     # No gc.collect() here: it freed nothing and a full collection of a worker's heap is a
@@ -358,9 +356,7 @@ def plot(results: list[dict], summary: dict, path: Path, trials: int) -> None:
         "6-DOF regulation to the origin frame, wrench policy (Eq. 17): path length to settling",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    save_figure(fig, path, dpi=130)
 
 
 def replot(out: Path) -> Path:

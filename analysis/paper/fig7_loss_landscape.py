@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from analysis.common.figures import save_figure
 from analysis.common.runner import experiment_parser, scenario_trial, trial_logs
 from eddy_drake.common.layouts import (
     COMMAND_DIPOLE,
@@ -318,9 +319,7 @@ def plot(path, radii, cases, true_radius):
         "filled red: global minimum, hollow: other local minima",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv=None) -> dict:

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.common.figures import save_figure
 from analysis.common.runner import (
     Trial,
     cached_logs,
@@ -365,9 +366,7 @@ def plot(path, cases, radii, conductivities, truth):
         "(r = 0.02 m, sigma = 5.8e7 S/m)",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)
 
 
 def identification_case(batches, clean_data, grid_axes, weight, panel_results):

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.common.figures import save_figure
 from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
 from analysis.paper.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
 from eddy_drake.common.atomic_io import atomic_write_text
@@ -230,24 +231,9 @@ def _pyplot():
 
 
 def _draw_tank(ax, scenario):
-    plt = _pyplot()
-    tank = scenario.tank
-    ax.add_patch(
-        plt.Rectangle(
-            (-tank.half_width_x, -tank.half_width_y),
-            2 * tank.half_width_x,
-            2 * tank.half_width_y,
-            fill=False,
-            lw=2,
-            color="0.3",
-        )
-    )
-    limit = np.array([tank.half_width_x, tank.half_width_y]) - tank.object_clearance
-    ax.add_patch(
-        plt.Rectangle(
-            -limit, *(2 * limit), fill=False, lw=0.8, ls=":", color="tab:red", label="wall contact"
-        )
-    )
+    from analysis.common.figures import draw_tank
+
+    draw_tank(ax, scenario.tank, contact_label="wall contact")
     sources = scenario_build.source_layout(scenario).positions
     ax.scatter(
         sources[:, 0],
@@ -304,9 +290,7 @@ def plot_paths(path, trials, scenario, desired):
     fig.suptitle(
         "Fig. 9: adaptive control along the square (top view, true positions)", fontsize=11
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_errors(path, trials, groups):
@@ -354,9 +338,7 @@ def plot_errors(path, trials, groups):
     )
     axes[0].legend(fontsize=8, loc="upper left")
     fig.suptitle("Fig. 10: tracking error per trial (points) and range (bars)", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def plot_parameters(path, trials, truth):
@@ -401,9 +383,7 @@ def plot_parameters(path, trials, truth):
     fig.suptitle(
         "Fig. 11: adapted parameters, copper sphere (dashed: truth; red x: wall hit)", fontsize=11
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

@@ -21,18 +21,15 @@ Writes frame_loop_study.{json,png}.  numpy only (the frame's shipped response).
 
 from __future__ import annotations
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.results import compact  # noqa: E402
-from analysis.common.runner import experiment_parser  # noqa: E402
-from eddy_drake.common import rotations  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.physics import object_library, objects, wrench_model  # noqa: E402
-from eddy_drake.physics.world import ObjectWrenchModel  # noqa: E402
+from analysis.common.figures import plt
+from analysis.common.results import compact
+from analysis.common.runner import experiment_parser
+from eddy_drake.common import rotations
+from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.physics import object_library, objects, wrench_model
+from eddy_drake.physics.world import ObjectWrenchModel
 
 NAME = "frame_loop_study"
 SOURCES = np.array(

@@ -42,15 +42,12 @@ import math
 import warnings
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from analysis.paper import fig14_nonspherical as fig14  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
+from analysis.paper import fig14_nonspherical as fig14
+from eddy_drake.common.atomic_io import atomic_write_json
 
 NAME = "identifiability"
 SCENARIO = "square_copper_tank"
@@ -365,9 +362,7 @@ def plot(path: Path, basins: list[dict], adaptive: list[dict]) -> None:
         "excitation (3 mm, 0.1 rad, 60 s dither)",
         fontsize=11,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)
 
 
 def main(argv=None) -> dict:

@@ -53,24 +53,21 @@ import json
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.beyond import detumble  # noqa: E402
-from analysis.common.results import committed_path  # noqa: E402
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from analysis.findings.objects import IMPROVED  # noqa: E402 - §5.8's "drastically improved"
-from analysis.paper import (  # noqa: E402
+from analysis.beyond import detumble
+from analysis.common.figures import plt, save_figure
+from analysis.common.results import committed_path
+from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from analysis.findings.objects import IMPROVED
+from analysis.paper import (
     fig6_model_comparison,
     fig13_sources_6dof,
     fig14_nonspherical,
     fig21_slower,
 )
-from analysis.sensitivity import reexamine_identification  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from analysis.sensitivity import reexamine_identification
+from eddy_drake.common.atomic_io import atomic_write_json
 
 NAME = "reexam_objects"
 PARTS = (
@@ -181,11 +178,7 @@ def _quartiles(values) -> dict:
 
 def detumble_trial(scenario) -> dict:
     """One detumble trial: decay metrics and the torque ratios (sweep trial function)."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
-
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     result = detumble.detumble_metrics(logs["time"], logs["true_state"])
     result["ratios"] = torque_ratios(scenario, logs)
     result["wall_s"] = run.wall_time_s
@@ -1056,9 +1049,7 @@ def plot(study: dict, path: Path) -> None:
             ax.set_title("blackouts: grey all definitions, ◆ median, × faults.py", fontsize=8)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def _choice_panel(ax, finding: dict, labels: list[str], values: list, ylabel: str, rows=None):
@@ -1194,9 +1185,7 @@ def plot_choices(study: dict, path: Path, low_x: dict | None = None) -> None:
         "the finding survives)",
         fontsize=9,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

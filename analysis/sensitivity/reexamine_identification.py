@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.common.figures import save_figure
 from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.physics.objects import material, sphere_mass_matrix_diagonal
@@ -742,9 +743,7 @@ def plot(study: str, record: dict, path: Path) -> None:
         )
     else:
         raise ValueError(f"study: unknown {study!r}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def _print(study: str, record: dict) -> None:

@@ -37,16 +37,13 @@ import gc
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function  # noqa: E402
-from analysis.paper import fig14_nonspherical as fig14  # noqa: E402
-from analysis.paper.fig21_slower import APPROACH_SHARE, SLOW_TRAJECTORY  # noqa: E402
-from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
+from analysis.common.figures import plt, save_figure
+from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from analysis.paper import fig14_nonspherical as fig14
+from analysis.paper.fig21_slower import APPROACH_SHARE, SLOW_TRAJECTORY
+from eddy_drake.common.atomic_io import atomic_write_json
 
 NAME = "time_scaling"
 OBJECTS = ("aluminum_box", "copper_cuboid", "titanium_sphere")
@@ -142,11 +139,9 @@ def object_progress(trajectory, positions) -> np.ndarray:
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process): the log's
     numbers that ``trial_metrics`` needs, at the log period."""
-    from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.outputs import summarize
 
-    run = run_simulation(scenario)
-    logs = collect_logs(run)
+    run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)
     tau, rate = logs["reference_time"].T
     record = {
@@ -288,9 +283,7 @@ def plot(path: Path, results, table) -> None:
         "square without the approach",
         fontsize=10,
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)
 
 
 def main(argv=None) -> dict:

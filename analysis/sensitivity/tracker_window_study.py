@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from analysis.common.figures import save_figure
 from analysis.common.results import compact
 from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
 from eddy_drake.common import layouts
@@ -216,9 +217,7 @@ def plot(result: dict, path: Path) -> None:
         )
         twin.set_ylabel("time per fit, cold (us)")
         axis.legend(loc="upper left", fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    save_figure(figure, path)
 
 
 def main(argv=None) -> Path:

@@ -1,0 +1,59 @@
+"""The figures' shared pieces: the Agg backend, writing a figure, the tank seen from above (its
+walls, where the object touches them, the axes in metres)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, no display
+import matplotlib.pyplot as plt
+
+__all__ = ["draw_tank", "plt", "save_figure", "tank_axes"]
+
+
+def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> Path:
+    """Lays ``fig`` out (``tight``), writes it to ``path`` and closes it."""
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
+def draw_tank(ax, tank, *, lw: float = 2.0, contact_label: str | None = None) -> None:
+    """The tank's walls and, dotted, the wall contact: where the object's centre touches a wall
+    (the walls less the object's clearance)."""
+    ax.add_patch(
+        plt.Rectangle(
+            (-tank.half_width_x, -tank.half_width_y),
+            2 * tank.half_width_x,
+            2 * tank.half_width_y,
+            fill=False,
+            lw=lw,
+            color="0.3",
+        )
+    )
+    lx, ly = tank.half_width_x - tank.object_clearance, tank.half_width_y - tank.object_clearance
+    ax.add_patch(
+        plt.Rectangle(
+            (-lx, -ly),
+            2 * lx,
+            2 * ly,
+            fill=False,
+            lw=0.8,
+            ls=":",
+            color="tab:red",
+            label=contact_label,
+        )
+    )
+
+
+def tank_axes(ax, limit: float = 0.16) -> None:
+    """Equal axes over +-``limit`` m in x and y: the tank seen from above."""
+    ax.set_aspect("equal")
+    ax.set_xlim(-limit, limit)
+    ax.set_ylim(-limit, limit)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
