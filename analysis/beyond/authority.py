@@ -142,20 +142,28 @@ def plot(maps, path):
     save_figure(figure, path, dpi=110)
 
 
-def main(argv=None):
-    parser = experiment_parser(__file__, __doc__, "a 3 x 3 grid, 2 and 4 sources", executor=False)
-    parser.add_argument("--grid", type=int, default=9)
-    args = parser.parse_args(argv)
-    grid = 3 if args.quick else args.grid
+def run_maps(run_map, grid: int, quick: bool) -> dict:
+    """``run_map(name, layout, extent, grid, rng)`` of each layout, timed: the tank's sources over
+    +-6 cm, and 2 (quick) or 2, 4, 6 equidistant sources 0.1 m away over +-3 cm; one seeded
+    random stream for all, in this order."""
     rng = np.random.default_rng(7)
     settings = [("tank", tank_layout(), 0.06)]
-    for count in (2,) if args.quick else (2, 4, 6):
+    for count in (2,) if quick else (2, 4, 6):
         settings.append((f"6dof_{count}", equidistant_layout(count, 0.1), 0.03))
     maps = {}
     for name, layout, extent in settings:
         start = time.perf_counter()
         maps[name] = run_map(name, layout, extent, grid, rng)
         print(f"{name}: {time.perf_counter() - start:.1f} s", flush=True)
+    return maps
+
+
+def main(argv=None):
+    parser = experiment_parser(__file__, __doc__, "a 3 x 3 grid, 2 and 4 sources", executor=False)
+    parser.add_argument("--grid", type=int, default=9)
+    args = parser.parse_args(argv)
+    grid = 3 if args.quick else args.grid
+    maps = run_maps(run_map, grid, args.quick)
     summary = summarise(maps)
     print(
         f"\n{'map':10s} {'n':>2s} {'F one mN':>9s} {'F sup mN':>9s} {'F ratio':>8s} {'T ratio':>8s}"

@@ -32,18 +32,17 @@ Writes ``authority_supply.json`` and ``authority_supply.png``.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 
 import numpy as np
 
+from analysis.beyond import authority as authority_maps
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
+from analysis.common.results import write_json
 from analysis.common.runner import experiment_parser
-from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.control import authority
 from eddy_drake.physics import superposition as sp
-from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout
+from eddy_drake.physics.sources import OmnimagnetLimits
 from eddy_drake.rig import phasor_drive
 
 NAME = "authority_supply"
@@ -184,15 +183,7 @@ def main(argv=None) -> Path:
     parser.add_argument("--grid", type=int, default=5)
     args = parser.parse_args(argv)
     grid = 2 if args.quick else args.grid
-    rng = np.random.default_rng(7)
-    settings = [("tank", tank_layout(), 0.06)]
-    for count in (2,) if args.quick else (2, 4, 6):
-        settings.append((f"6dof_{count}", equidistant_layout(count, 0.1), 0.03))
-    summary = {}
-    for name, layout, extent in settings:
-        start = time.perf_counter()
-        summary[name] = run_map(name, layout, extent, grid, rng)
-        print(f"{name}: {time.perf_counter() - start:.1f} s", flush=True)
+    summary = authority_maps.run_maps(run_map, grid, args.quick)
     print(f"\n{'map':8s} {'supply':20s} {'force ratio':>11s} {'torque ratio':>12s}")
     for name, block in summary.items():
         for supply in SUPPLIES:
@@ -201,23 +192,16 @@ def main(argv=None) -> Path:
                 f"{name:8s} {supply:20s} {row['guaranteed_force_ratio_median']:11.3g} "
                 f"{row['guaranteed_torque_ratio_median']:12.3g}"
             )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{NAME}.json"
-    atomic_write_json(
-        path,
-        compact(
-            {
-                "quick": bool(args.quick),
-                "radius_m": RADIUS,
-                "conductivity_S_per_m": CONDUCTIVITY,
-                "supplies": list(SUPPLIES),
-                "shared_supply_splits": list(SPLITS),
-                "maps": summary,
-            }
-        ),
-    )
-    plot(summary, out / f"{NAME}.png")
+    record = {
+        "quick": bool(args.quick),
+        "radius_m": RADIUS,
+        "conductivity_S_per_m": CONDUCTIVITY,
+        "supplies": list(SUPPLIES),
+        "shared_supply_splits": list(SPLITS),
+        "maps": summary,
+    }
+    path = write_json(args.out / f"{NAME}.json", record, rounded=True, indent=2, strict=True)
+    plot(summary, args.out / f"{NAME}.png")
     print(f"wrote {path} and {NAME}.png", flush=True)
     return path
 

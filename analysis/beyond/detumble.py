@@ -122,17 +122,9 @@ def run_trial(scenario) -> dict:
 
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    return scenario_trials(
-        NAME,
-        __name__,
-        jobs,
-        args,
-        scenario=SCENARIO,
-        overrides=lambda j: scenario_text(
-            j["configuration"], j["spin"], j["duration_s"], j["seed"]
-        ),
-        labels=("configuration", "trial"),
-    )
+    for j in jobs:
+        j["overrides"] = scenario_text(j["configuration"], j["spin"], j["duration_s"], j["seed"])
+    return scenario_trials(NAME, __name__, jobs, args, SCENARIO, ("configuration", "trial"))
 
 
 def _stats(values) -> dict:

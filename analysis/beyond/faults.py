@@ -145,18 +145,13 @@ def run_trial(scenario, case: dict) -> dict:
     return record
 
 
+def _case_of(job: dict) -> dict:
+    return {"case": job["case"]}
+
+
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    results = scenario_trials(
-        NAME,
-        __name__,
-        jobs,
-        args,
-        scenario=SCENARIO,
-        overrides=lambda job: json.dumps(job["overrides"]),
-        kwargs=lambda job: {"case": job["case"]},
-        labels=("case", "seed"),
-    )
+    results = scenario_trials(NAME, __name__, jobs, args, SCENARIO, ("case", "seed"), _case_of)
     for r in results:
         print(
             f"  {case_label(r['case'])} seed {r['seed']}: "

@@ -41,10 +41,9 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
+from analysis.common.results import write_json
 from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
 from eddy_drake.common import layouts
-from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.runs import metrics
 from eddy_drake.scenario import build as scenario_build
 
@@ -262,28 +261,21 @@ def main(argv=None) -> Path:
                 f"{100 * r['saturation_fraction']:6.1f} {r['mean_active_sources']:7.2f} "
                 f"{r['energy_A2s']:9.3g}"
             )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{NAME}.json"
-    atomic_write_json(
-        path,
-        compact(
-            {
-                "quick": bool(args.quick),
-                "seed": args.seed,
-                "duration_s": duration,
-                "square_duration_s": None if args.quick else SQUARE_DURATION_S,
-                "log_period_s": LOG_PERIOD_S,
-                "world": "truth_model exact (sphere multipoles; the box's FEM response)",
-                "controllers": {
-                    "one_at_a_time": "Table 1 'experiment' model, one rotating source per period",
-                    "superposition": "dipole-order model, every source's phasor at once",
-                },
-                "cases": summary,
-            }
-        ),
-    )
-    plot(summary, out / f"{NAME}.png")
+    record = {
+        "quick": bool(args.quick),
+        "seed": args.seed,
+        "duration_s": duration,
+        "square_duration_s": None if args.quick else SQUARE_DURATION_S,
+        "log_period_s": LOG_PERIOD_S,
+        "world": "truth_model exact (sphere multipoles; the box's FEM response)",
+        "controllers": {
+            "one_at_a_time": "Table 1 'experiment' model, one rotating source per period",
+            "superposition": "dipole-order model, every source's phasor at once",
+        },
+        "cases": summary,
+    }
+    path = write_json(args.out / f"{NAME}.json", record, rounded=True, indent=2, strict=True)
+    plot(summary, args.out / f"{NAME}.png")
     print(f"wrote {path} and {NAME}.png", flush=True)
     return path
 

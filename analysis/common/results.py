@@ -26,6 +26,7 @@ __all__ = [
     "committed_path",
     "compact",
     "is_committed",
+    "output_folder",
     "result_path",
     "write_json",
 ]
@@ -63,11 +64,19 @@ def result_path(results_dir: Path, name: str) -> Path:
     return committed_path(name) if is_committed(results_dir) else Path(results_dir) / name
 
 
-def write_json(path: Path, payload, *, indent: int | None = None, rounded: bool = False) -> Path:
-    """Writes ``payload`` to ``path`` atomically (``compact``-ed if ``rounded``), newline-ended."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(
-        path, json.dumps(compact(payload) if rounded else payload, indent=indent) + "\n"
-    )
-    return path
+def output_folder(out) -> Path:
+    """The output folder ``out``, made if missing."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def write_json(
+    path: Path, payload, *, rounded: bool = False, indent: int | None = None, strict: bool = False
+) -> Path:
+    """Writes ``payload`` (``compact``-ed if ``rounded``) as JSON to ``path`` atomically, one line
+    unless ``indent``; ``strict``: NaN and Inf raise instead of being written as such."""
+    value = compact(payload) if rounded else payload
+    text = json.dumps(value, indent=indent, allow_nan=not strict) + "\n"
+    atomic_write_text(output_folder(Path(path).parent) / Path(path).name, text)
+    return Path(path)

@@ -25,6 +25,7 @@ import argparse
 import base64
 import gc
 import io
+import json
 import os
 import sys
 import warnings
@@ -187,27 +188,28 @@ def scenario_trials(
     module: str,
     jobs: list[dict],
     args: argparse.Namespace,
-    *,
-    scenario,
-    overrides,
-    labels: tuple[str, ...],
+    scenario: str | None = None,
+    labels: tuple[str, ...] = (),
     kwargs=None,
     report: dict | None = None,
 ) -> list[dict]:
-    """``run_trials`` of one trial per job (a dict with a ``"seed"``): the base scenario file
-    ``scenario`` (or ``scenario(job)``) with the YAML text ``overrides(job)``, ``module``'s
-    ``run_trial`` with ``kwargs(job)``, labelled by the job's ``labels`` keys."""
-    trials = [
-        Trial(
-            scenario(job) if callable(scenario) else scenario,
-            overrides(job),
-            seed=job["seed"],
-            function=trial_function(module, "run_trial"),
-            kwargs={} if kwargs is None else kwargs(job),
-            labels={key: job[key] for key in labels},
+    """``run_trials`` of one trial of ``module``'s ``run_trial`` per job, a dict with the trial's
+    ``"seed"``, its ``"overrides"`` of the base scenario file (YAML text, or a mapping written as
+    JSON) and, unless ``scenario`` names the base for all, its ``"scenario"``; ``labels`` are the
+    job's keys that label the trial, ``kwargs(job)`` the trial function's keyword arguments."""
+    trials = []
+    for job in jobs:
+        overrides = job["overrides"]
+        trials.append(
+            Trial(
+                job["scenario"] if scenario is None else scenario,
+                overrides if isinstance(overrides, str) else json.dumps(overrides),
+                seed=job["seed"],
+                function=trial_function(module, "run_trial"),
+                kwargs={} if kwargs is None else kwargs(job),
+                labels={key: job[key] for key in labels},
+            )
         )
-        for job in jobs
-    ]
     return run_trials(name, trials, args, report)
 
 

@@ -145,15 +145,11 @@ def run_trial(scenario) -> dict:
 
 def run_all(jobs: list[dict], args) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner."""
-    return scenario_trials(
-        NAME,
-        __name__,
-        jobs,
-        args,
-        scenario=lambda job: base_and_text(job["count"], job["seed"], job["duration_s"])[0],
-        overrides=lambda job: base_and_text(job["count"], job["seed"], job["duration_s"])[1],
-        labels=("count", "seed"),
-    )
+    for job in jobs:
+        job["scenario"], job["overrides"] = base_and_text(
+            job["count"], job["seed"], job["duration_s"]
+        )
+    return scenario_trials(NAME, __name__, jobs, args, labels=("count", "seed"))
 
 
 ERROR_KEYS = (

@@ -210,13 +210,7 @@ def run_trial(scenario) -> dict:
 def run_all(jobs: list[dict], args, name: str = NAME) -> list[dict]:
     """Runs (or reuses) the jobs' trials through the sweep runner (results under ``name``)."""
     results = scenario_trials(
-        name,
-        __name__,
-        jobs,
-        args,
-        scenario=BASE_SCENARIO,
-        overrides=lambda job: json.dumps(job["overrides"]),
-        labels=("object", "seed", "group"),
+        name, __name__, jobs, args, BASE_SCENARIO, ("object", "seed", "group")
     )
     for r in results:
         print(
