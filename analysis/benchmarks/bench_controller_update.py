@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.results import ROOT
+from analysis.common.results import ROOT, write_json
 from analysis.common.runner import experiment_parser
 from analysis.paper import fig6_model_comparison as fig6
-from eddy_drake.common.atomic_io import atomic_save_npz, atomic_write_text
+from eddy_drake.common.atomic_io import atomic_save_npz
 
 #: (label, scenario, override text, trial duration s for --record).
 CASES = [
@@ -268,9 +268,7 @@ def main(argv=None) -> dict:
         if args.baseline is None:
             parser.error("--replay needs --baseline")
         result = replay(args.replay, args.baseline, args.out)
-        atomic_write_text(
-            args.out / "bench_controller_replay.json", json.dumps(result, indent=2) + "\n"
-        )
+        write_json(args.out / "bench_controller_replay.json", result, indent=2)
         return result
     calls, repeats = (100, 3) if args.quick else (400, 7)
     rows = []
@@ -292,9 +290,7 @@ def main(argv=None) -> dict:
         "load_average": os.getloadavg(),
         "rows": rows,
     }
-    atomic_write_text(
-        args.out / "bench_controller_update.json", json.dumps(result, indent=2) + "\n"
-    )
+    write_json(args.out / "bench_controller_update.json", result, indent=2)
     return result
 
 

@@ -28,10 +28,9 @@ import sys
 import time
 from pathlib import Path
 
-from analysis.common.results import ROOT
+from analysis.common.results import ROOT, write_json
 from analysis.common.runner import experiment_parser
 from analysis.paper import fig6_model_comparison as fig6
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.diagrams.simulation import run_simulation
 from eddy_drake.runs.outputs import collect_logs, summarize
 from eddy_drake.scenario.config import load_scenario
@@ -161,7 +160,7 @@ def compare(baseline: Path, duration: float, seeds: int, cases: list[int], out: 
         "load_average_after": os.getloadavg(),
     }
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "bench_simulation_ab.json", json.dumps(result, indent=2) + "\n")
+    write_json(out / "bench_simulation_ab.json", result, indent=2)
     print(f"wrote {out / 'bench_simulation_ab.json'} (load average {load_before[0]:.1f})")
     return result
 
@@ -237,7 +236,7 @@ def main(argv=None) -> dict:
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),
     }
-    atomic_write_text(out / "bench_simulation.json", json.dumps(result, indent=2) + "\n")
+    write_json(out / "bench_simulation.json", result, indent=2)
     print(f"\nwrote {out / 'bench_simulation.json'} (load average {load_before[0]:.1f})")
     for label, row, target in [
         ("issue 4, first row >= 200x", rows[0], 200),

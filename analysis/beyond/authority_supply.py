@@ -32,13 +32,14 @@ Writes ``authority_supply.json`` and ``authority_supply.png``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import numpy as np
 
 from analysis.beyond import authority as authority_maps
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import write_json
+from analysis.common.results import write_outputs
 from analysis.common.runner import experiment_parser
 from eddy_drake.control import authority
 from eddy_drake.physics import superposition as sp
@@ -176,7 +177,7 @@ def plot(summary: dict, path: Path) -> None:
     save_figure(figure, path, dpi=110)
 
 
-def main(argv=None) -> Path:
+def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "a 2 x 2 grid, the tank and 2 sources", executor=False
     )
@@ -200,10 +201,8 @@ def main(argv=None) -> Path:
         "shared_supply_splits": list(SPLITS),
         "maps": summary,
     }
-    path = write_json(args.out / f"{NAME}.json", record, rounded=True, indent=2, strict=True)
-    plot(summary, args.out / f"{NAME}.png")
-    print(f"wrote {path} and {NAME}.png", flush=True)
-    return path
+    draw = functools.partial(plot, summary)
+    return write_outputs(args.out, NAME, record, draw, rounded=True, indent=2, strict=True)
 
 
 if __name__ == "__main__":

@@ -26,15 +26,13 @@ Usage: ``python -m analysis.beyond.detumble [--quick] [--trials N] [--out DIR]``
 from __future__ import annotations
 
 import gc
-import json
 from pathlib import Path
 
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
+from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.runs import metrics
 
 NAME = "detumble"
@@ -257,7 +255,7 @@ def main(argv=None) -> Path:
         "motion_induced_world": scenario.object.motion_induced,
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
+    write_json(args.out / f"{NAME}.json", payload, rounded=True)
     for configuration, block in summary.items():
         t90 = block["time_to_90_percent_s"]
         drift = block["max_position_drift_m"]

@@ -27,16 +27,14 @@ Usage: ``python -m analysis.beyond.detumble_fast [--quick] [--out DIR]``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from analysis.beyond.detumble import detumble_metrics
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
-from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
-from eddy_drake.common.atomic_io import atomic_write_text
+from analysis.common.results import write_json
+from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
 from eddy_drake.physics import exact, wrench_model
 from eddy_drake.runs import metrics
 
@@ -396,12 +394,12 @@ def main(argv=None) -> Path:
         flush=True,
     )
     trials = [
-        Trial(
+        module_trial(
+            __name__,
             SCENARIO,
             scenario_text(configuration, spin, duration, k, frequency),
-            seed=k,
-            function=trial_function(__name__, "run_trial"),
-            labels={
+            k,
+            {
                 "configuration": configuration,
                 "trial": k,
                 "spin_magnitude": magnitude,
@@ -435,7 +433,7 @@ def main(argv=None) -> Path:
         "translation": translation,
         "trials": results,
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
+    write_json(args.out / f"{NAME}.json", payload, rounded=True)
     for frequency, by_configuration in summary.items():
         for configuration, block in by_configuration.items():
             for spin, row in block.items():

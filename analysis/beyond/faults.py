@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import plt, save_figure
+from analysis.common.figures import plt, save_figure, tank_axes
+from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.runs import metrics
 
@@ -309,11 +309,7 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
         )
     ax.add_patch(plt.Rectangle((-0.15, -0.15), 0.3, 0.3, fill=False, color="0.3", lw=1.5))
     ax.add_patch(plt.Rectangle((-0.11, -0.11), 0.22, 0.22, fill=False, color="tab:red", ls=":"))
-    ax.set_aspect("equal")
-    ax.set_xlim(-0.16, 0.16)
-    ax.set_ylim(-0.16, 0.16)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    tank_axes(ax)
     ax.set_title(f"(b) source {shown} failed, seed 0")
     ax.legend(fontsize=7, loc="upper center")
     # (c) error around the bursts
@@ -432,7 +428,7 @@ def main(argv=None) -> dict:
         "summary": table,
         "trials": [_decimated(r) for r in results],
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
+    write_json(args.out / f"{NAME}.json", report)
     for label, row in table.items():
         extra = ""
         if row["failed_source_command_fraction"] is not None:

@@ -22,15 +22,13 @@ Usage: ``python -m analysis.beyond.near_field [--quick] [--out DIR]``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
-from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
-from eddy_drake.common.atomic_io import atomic_write_text
+from analysis.common.results import write_json
+from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
 from eddy_drake.control import authority
 
 NAME = "near_field"
@@ -195,12 +193,12 @@ def main(argv=None) -> Path:
     jobs = [(layout, controller) for layout in layouts for controller in CONTROLLERS]
     print(f"{NAME}: {len(jobs)} tracking trials of {duration:g} s", flush=True)
     trials = [
-        Trial(
+        module_trial(
+            __name__,
             LAYOUTS[layout],
             scenario_text(controller, 0, duration),
-            seed=0,
-            function=trial_function(__name__, "run_trial"),
-            labels={"layout": layout, "controller": controller},
+            0,
+            {"layout": layout, "controller": controller},
         )
         for layout, controller in jobs
     ]
@@ -271,7 +269,7 @@ def main(argv=None) -> Path:
         "tracking": tracking,
         "trials": results,
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
+    write_json(args.out / f"{NAME}.json", payload, rounded=True)
     print(
         f"exact authority at rho/r = {gain['rho_over_r']:.2f} over {gain['reference_rho_over_r']:.2f}:"
         f" force x{gain['planar_force']:.2f}, torque x{gain['torque']:.2f}"

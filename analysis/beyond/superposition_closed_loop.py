@@ -34,6 +34,7 @@ Writes ``superposition_closed_loop.json`` and ``.png``.
 
 from __future__ import annotations
 
+import functools
 import gc
 import json
 from pathlib import Path
@@ -41,8 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import write_json
-from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from analysis.common.results import write_outputs
+from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
 from eddy_drake.common import layouts
 from eddy_drake.runs import metrics
 from eddy_drake.scenario import build as scenario_build
@@ -206,7 +207,7 @@ def plot(summary: dict, path: Path) -> None:
     save_figure(figure, path, dpi=110)
 
 
-def main(argv=None) -> Path:
+def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "the copper square and the 4-source regulation, 120 s each"
     )
@@ -224,12 +225,8 @@ def main(argv=None) -> Path:
         for actuation in ACTUATIONS:
             base, text = overrides(case, actuation, args.seed, length)
             trials.append(
-                Trial(
-                    base,
-                    text,
-                    seed=args.seed,
-                    function=trial_function(__name__, "run_trial"),
-                    labels={"case": case, "actuation": actuation},
+                module_trial(
+                    __name__, base, text, args.seed, {"case": case, "actuation": actuation}
                 )
             )
     print(f"{NAME}: {len(trials)} trials on {args.workers} workers", flush=True)
@@ -274,10 +271,8 @@ def main(argv=None) -> Path:
         },
         "cases": summary,
     }
-    path = write_json(args.out / f"{NAME}.json", record, rounded=True, indent=2, strict=True)
-    plot(summary, args.out / f"{NAME}.png")
-    print(f"wrote {path} and {NAME}.png", flush=True)
-    return path
+    draw = functools.partial(plot, summary)
+    return write_outputs(args.out, NAME, record, draw, rounded=True, indent=2, strict=True)
 
 
 if __name__ == "__main__":

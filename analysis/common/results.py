@@ -29,6 +29,7 @@ __all__ = [
     "output_folder",
     "result_path",
     "write_json",
+    "write_outputs",
 ]
 
 
@@ -80,3 +81,13 @@ def write_json(
     text = json.dumps(value, indent=indent, allow_nan=not strict) + "\n"
     atomic_write_text(output_folder(Path(path).parent) / Path(path).name, text)
     return Path(path)
+
+
+def write_outputs(out, name: str, record, plot=None, **json_options):
+    """Writes ``record`` to ``OUT/NAME.json`` (``write_json`` with ``json_options``) and, given
+    ``plot``, the figure ``plot(OUT/NAME.png)``; says what it wrote and returns ``record``."""
+    path = write_json(Path(out) / f"{name}.json", record, **json_options)
+    if plot is not None:
+        plot(Path(out) / f"{name}.png")
+    print(f"wrote {path}" + (f" and {name}.png" if plot is not None else ""), flush=True)
+    return record

@@ -44,6 +44,7 @@ __all__ = [
     "closed_loop",
     "default_out",
     "experiment_parser",
+    "module_trial",
     "cached_logs",
     "run_trials",
     "scenario_trial",
@@ -183,6 +184,17 @@ def closed_loop(scenario):
     return run, collect_logs(run)
 
 
+def module_trial(
+    module: str, scenario: str, overrides: str, seed: int, labels: dict, kwargs: dict | None = None
+) -> Trial:
+    """The Trial of ``module``'s ``run_trial`` on the base scenario file ``scenario`` with the YAML
+    text ``overrides`` (any worker can import the function: ``trial_function``)."""
+    function = trial_function(module, "run_trial")
+    return Trial(
+        scenario, overrides, seed=seed, function=function, kwargs=kwargs or {}, labels=labels
+    )
+
+
 def scenario_trials(
     name: str,
     module: str,
@@ -201,13 +213,13 @@ def scenario_trials(
     for job in jobs:
         overrides = job["overrides"]
         trials.append(
-            Trial(
+            module_trial(
+                module,
                 job["scenario"] if scenario is None else scenario,
                 overrides if isinstance(overrides, str) else json.dumps(overrides),
-                seed=job["seed"],
-                function=trial_function(module, "run_trial"),
-                kwargs={} if kwargs is None else kwargs(job),
-                labels={key: job[key] for key in labels},
+                job["seed"],
+                {key: job[key] for key in labels},
+                None if kwargs is None else kwargs(job),
             )
         )
     return run_trials(name, trials, args, report)

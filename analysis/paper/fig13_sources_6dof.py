@@ -26,16 +26,14 @@ Usage: ``python -m analysis.paper.fig13_sources_6dof [--quick] [--seeds K] [--ou
 from __future__ import annotations
 
 import gc
-import json
 from pathlib import Path
 
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.results import compact
+from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
 from eddy_drake.common import rotations
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.common.layouts import (
     ANGULAR_VELOCITY,
     LINEAR_VELOCITY,
@@ -271,7 +269,7 @@ def main(argv=None) -> Path:
         "nominal": "PD on the reference, sample-and-hold at the control period, double integrator",
     }
     payload = {"name": NAME, "settings": settings, "summary": summary, "trials": results}
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(compact(payload)) + "\n")
+    write_json(args.out / f"{NAME}.json", payload, rounded=True)
     for count in counts:
         block = summary[f"{count}_sources"]
         print(

@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import draw_tank, plt, save_figure
+from analysis.common.figures import draw_tank, plt, save_figure, tank_axes
+from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
 from eddy_drake.common import rotations
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.physics import object_library, shapes
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere
@@ -324,11 +324,7 @@ def plot_paths(grouped: dict, objects, path: Path) -> None:
                 ax.plot(p["x"][-1], p["y"][-1], "rx", ms=10, mew=2)
         failures = sum(not t["completed"] for t in trials)
         ax.set_title(f"{LABELS.get(name, name)}\n{failures}/{len(trials)} hit a wall", fontsize=10)
-        ax.set_aspect("equal")
-        ax.set_xlim(-0.16, 0.16)
-        ax.set_ylim(-0.16, 0.16)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        tank_axes(ax)
     handles = [
         plt.Line2D([], [], color="k", ls="--", label="desired"),
         *(
@@ -401,11 +397,7 @@ def plot_sources(trial: dict, name: str, path: Path) -> None:
         mask = used == k
         ax.scatter(x[mask], y[mask], s=9, color=colour, label=f"source {k} active ({share:.0f} %)")
     ax.scatter(x[used < 0], y[used < 0], s=9, color="k", label="field off")
-    ax.set_aspect("equal")
-    ax.set_xlim(-0.16, 0.16)
-    ax.set_ylim(-0.16, 0.16)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    tank_axes(ax)
     ax.set_title(
         f"Fig. 17 (sim): {LABELS.get(name, name)}, seed {trial['seed']}: active source\n"
         f"one of the two nearest {100 * trial['nearest_two_sources_fraction']:.0f} % of the time",
@@ -495,7 +487,7 @@ def main(argv=None) -> dict:
         },
         "trials": [r for r in results if r["group"] == "adaptive"],
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
+    write_json(args.out / f"{NAME}.json", report)
     for name in objects:
         s = report["objects"][name]
         if s["mean_position_error_mm"] is None:

@@ -35,11 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import plt, save_figure
-from analysis.common.results import committed_path
+from analysis.common.figures import plt, save_figure, tank_axes
+from analysis.common.results import committed_path, write_json
 from analysis.common.runner import experiment_parser
 from analysis.paper import fig14_nonspherical as fig14
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.physics import object_library
 
 NAME = "fig21_slower"
@@ -197,11 +196,7 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
             if not trial["completed"]:
                 ax.plot(p["x"][-1], p["y"][-1], "rx", ms=10, mew=2)
         ax.set_title(f"{fig14.LABELS.get(name, name)}\n{CASE_LABELS[group]}", fontsize=10)
-        ax.set_aspect("equal")
-        ax.set_xlim(-0.16, 0.16)
-        ax.set_ylim(-0.16, 0.16)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        tank_axes(ax)
         ax.legend(fontsize=7, loc="center")
     save_figure(fig, path, dpi=110)
 
@@ -300,7 +295,7 @@ def main(argv=None) -> dict:
         "cases": report_cases,
         "trials": results,
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(report) + "\n")
+    write_json(args.out / f"{NAME}.json", report)
     for key, case in report_cases.items():
         parts = []
         for which in ("original", "new"):

@@ -47,6 +47,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from analysis.common.figures import save_figure
+from analysis.common.results import write_json
 from analysis.common.runner import (
     Trial,
     closed_loop,
@@ -55,7 +56,6 @@ from analysis.common.runner import (
     sweep_folder,
     trial_function,
 )
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.physics.objects import MATERIALS, sphere_mass_matrix_diagonal
 from eddy_drake.runs import metrics
 
@@ -367,7 +367,7 @@ def replot(out: Path) -> Path:
     payload["summary"] = summarise(results)
     png = out / f"{NAME}.png"
     plot(results, payload["summary"], png, payload["settings"]["trials_per_configuration"])
-    atomic_write_text(path, json.dumps(payload, indent=1) + "\n")
+    write_json(path, payload, indent=1)
     report(payload["summary"])
     print(f"wrote {png}")
     return png
@@ -412,7 +412,7 @@ def partial(out: Path) -> Path:
         "summary": summary,
         "trials": results,
     }
-    atomic_write_text(out / f"{NAME}_partial.json", json.dumps(payload, indent=1) + "\n")
+    write_json(out / f"{NAME}_partial.json", payload, indent=1)
     report(summary)
     print(f"{len(complete)} complete poses of {payload['planned_poses']}; wrote {png}")
     return png
@@ -501,7 +501,7 @@ def main(argv=None) -> Path:
         "summary": summary,
         "trials": results,
     }
-    atomic_write_text(args.out / f"{NAME}.json", json.dumps(payload, indent=1) + "\n")
+    write_json(args.out / f"{NAME}.json", payload, indent=1)
     report(summary)
     print(f"wrote {png}")
     return png

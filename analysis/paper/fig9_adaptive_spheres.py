@@ -29,7 +29,6 @@ Outputs: fig9_paths.png (top views), fig10_errors.png (tracking errors), fig11_p
 from __future__ import annotations
 
 import gc
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,9 +36,9 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.figures import save_figure
-from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
+from analysis.common.results import write_json
+from analysis.common.runner import experiment_parser, module_trial, run_trials
 from analysis.paper.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
-from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_VALID
 from eddy_drake.physics.objects import material
 from eddy_drake.runs import metrics
@@ -130,12 +129,12 @@ simulation: {{seed: {int(seed)}, duration_s: {float(duration_s)!r}, log_period_s
 
 def make_trial(key: str, material_name: str, seed: int, duration_s: float, prior_weight: float):
     """The sweep runner's trial of one (configuration, material, seed)."""
-    return Trial(
+    return module_trial(
+        __name__,
         SCENARIO,
         scenario_text(BY_KEY[key], material_name, seed, duration_s, prior_weight),
-        seed=seed,
-        function=trial_function(__name__, "run_trial"),
-        labels={"configuration": key, "material": material_name, "seed": seed},
+        seed,
+        {"configuration": key, "material": material_name, "seed": seed},
     )
 
 
@@ -461,7 +460,7 @@ def main(argv=None) -> dict:
         "groups": summary,
         "trials": trials,
     }
-    atomic_write_text(out / f"{NAME}.json", json.dumps(result) + "\n")
+    write_json(out / f"{NAME}.json", result)
     print(f"wrote {out}/fig9_paths.png, fig10_errors.png, fig11_parameters.png and {NAME}.json")
     return result
 

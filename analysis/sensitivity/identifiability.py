@@ -36,6 +36,7 @@ Usage: ``python -m analysis.sensitivity.identifiability [--quick] [--record S] [
 from __future__ import annotations
 
 import dataclasses
+import functools
 import gc
 import json
 import math
@@ -45,9 +46,9 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
+from analysis.common.results import write_outputs
 from analysis.common.runner import Trial, experiment_parser, run_trials, trial_function
 from analysis.paper import fig14_nonspherical as fig14
-from eddy_drake.common.atomic_io import atomic_write_json
 
 NAME = "identifiability"
 SCENARIO = "square_copper_tank"
@@ -430,9 +431,6 @@ def main(argv=None) -> dict:
             + f", dither {100 * r['excitation_share']:.0f} %"
             + ("" if r["completed"] else " WALL")
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(out / f"{NAME}.png", basins, adaptive)
     result = {
         "description": "§6 identifiability: density as a third parameter, information, "
         "persistent excitation; Fig. 8 basins and adaptive parameter error (exact world)",
@@ -451,9 +449,8 @@ def main(argv=None) -> dict:
         "basins": basins,
         "adaptive": adaptive,
     }
-    atomic_write_json(out / f"{NAME}.json", result)
-    print(f"wrote {out / NAME}.png and .json")
-    return result
+    draw = functools.partial(plot, basins=basins, adaptive=adaptive)
+    return write_outputs(args.out, NAME, result, draw, indent=2, strict=True)
 
 
 if __name__ == "__main__":

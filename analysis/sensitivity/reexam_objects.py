@@ -58,7 +58,14 @@ import numpy as np
 from analysis.beyond import detumble
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import committed_path
-from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from analysis.common.runner import (
+    Trial,
+    closed_loop,
+    experiment_parser,
+    module_trial,
+    run_trials,
+    trial_function,
+)
 from analysis.findings.objects import IMPROVED
 from analysis.paper import (
     fig6_model_comparison,
@@ -342,24 +349,20 @@ def fig13_study(args) -> dict:
             if variant == "known":
                 text += KNOWN_ESTIMATOR
             trials.append(
-                Trial(
-                    base,
-                    text,
-                    seed=0,
-                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
-                    labels={"count": count, "variant": variant},
+                module_trial(
+                    fig13_sources_6dof.__name__, base, text, 0, {"count": count, "variant": variant}
                 )
             )
     if not args.quick:
         for variant, extra in FIG13_EXTRA.items():
             base, text = fig13_sources_6dof.base_and_text(6, 0, duration)
             trials.append(
-                Trial(
+                module_trial(
+                    fig13_sources_6dof.__name__,
                     base,
                     text + extra,
-                    seed=0,
-                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
-                    labels={"count": 6, "variant": variant},
+                    0,
+                    {"count": 6, "variant": variant},
                 )
             )
     results = run_trials(f"{NAME}_fig13", trials, args)
@@ -395,16 +398,16 @@ def scrap_study(args) -> dict:
     duration = 60.0 if args.quick else SCRAP_DURATION_S
     levels = SCRAP_LEVELS[:1] if args.quick else SCRAP_LEVELS
     trials = [
-        Trial(
+        module_trial(
+            fig14_nonspherical.__name__,
             fig14_nonspherical.BASE_SCENARIO,
             json.dumps(
                 fig14_nonspherical.merged(
                     fig14_nonspherical.trial_overrides("copper_scrap", 0, duration), extra
                 )
             ),
-            seed=0,
-            function=trial_function(fig14_nonspherical.__name__, "run_trial"),
-            labels={"level": label},
+            0,
+            {"level": label},
         )
         for label, extra in levels
     ]
@@ -617,12 +620,12 @@ def choice_trials(quick: bool) -> list[Trial]:
                 fig14_nonspherical.trial_overrides(name, 0, duration), level
             )
             trials.append(
-                Trial(
+                module_trial(
+                    fig14_nonspherical.__name__,
                     fig14_nonspherical.BASE_SCENARIO,
                     json.dumps(overrides),
-                    seed=0,
-                    function=trial_function(fig14_nonspherical.__name__, "run_trial"),
-                    labels={"case": name, "level": label, "choice": choice},
+                    0,
+                    {"case": name, "level": label, "choice": choice},
                 )
             )
     for label, choice, level in choice_levels(quick, count=1):
@@ -652,12 +655,12 @@ def choice_trials(quick: bool) -> list[Trial]:
                         fig14_nonspherical.trial_overrides(name, 0, duration_s), extra, level
                     )
                     trials.append(
-                        Trial(
+                        module_trial(
+                            fig14_nonspherical.__name__,
                             fig14_nonspherical.BASE_SCENARIO,
                             json.dumps(overrides),
-                            seed=0,
-                            function=trial_function(fig14_nonspherical.__name__, "run_trial"),
-                            labels={"case": f"{name}/{group}", "level": label, "choice": choice},
+                            0,
+                            {"case": f"{name}/{group}", "level": label, "choice": choice},
                         )
                     )
     six_dof_duration = CHOICE_QUICK_DURATION_S if quick else None  # None: the scenarios' 600 s
@@ -665,12 +668,12 @@ def choice_trials(quick: bool) -> list[Trial]:
         for label, choice, level in choice_levels(quick, raft=False, count=1):
             base, text = _six_dof_text(count, six_dof_duration, level)
             trials.append(
-                Trial(
+                module_trial(
+                    fig13_sources_6dof.__name__,
                     base,
                     text,
-                    seed=0,
-                    function=trial_function(fig13_sources_6dof.__name__, "run_trial"),
-                    labels={"case": f"6dof_{count}_sources", "level": label, "choice": choice},
+                    0,
+                    {"case": f"6dof_{count}_sources", "level": label, "choice": choice},
                 )
             )
     return trials

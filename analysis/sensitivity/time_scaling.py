@@ -40,10 +40,10 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.figures import plt, save_figure
-from analysis.common.runner import Trial, closed_loop, experiment_parser, run_trials, trial_function
+from analysis.common.results import write_outputs
+from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
 from analysis.paper import fig14_nonspherical as fig14
 from analysis.paper.fig21_slower import APPROACH_SHARE, SLOW_TRAJECTORY
-from eddy_drake.common.atomic_io import atomic_write_json
 
 NAME = "time_scaling"
 OBJECTS = ("aluminum_box", "copper_cuboid", "titanium_sphere")
@@ -299,12 +299,12 @@ def main(argv=None) -> dict:
         for timing in TIMINGS:
             for seed in range(args.seeds):
                 trials.append(
-                    Trial(
+                    module_trial(
+                        __name__,
                         "square_copper_tank",
                         json.dumps(trial_overrides(name, timing, seed, square_s)),
-                        seed=seed,
-                        function=trial_function(__name__, "run_trial"),
-                        labels={"object": name, "timing": timing, "seed": seed},
+                        seed,
+                        {"object": name, "timing": timing, "seed": seed},
                     )
                 )
     raw = run_trials(
@@ -335,9 +335,6 @@ def main(argv=None) -> dict:
                 f"  covered {100 * row['object_progress']:.0f} % (reference "
                 f"{100 * row['reference_progress']:.0f} %)"
             )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(out / f"{NAME}.png", results, table)
     result = {
         "description": "§6 saturation-aware time scaling against the fixed-speed and the §5.8 "
         "hand-slowed reference (exact world, adaptive control, weak initialisation)",
@@ -355,9 +352,9 @@ def main(argv=None) -> dict:
         "summary": table,
         "trials": results,
     }
-    atomic_write_json(out / f"{NAME}.json", result)
-    print(f"wrote {out / NAME}.png and .json")
-    return result
+    return write_outputs(
+        args.out, NAME, result, lambda png: plot(png, results, table), indent=2, strict=True
+    )
 
 
 if __name__ == "__main__":
