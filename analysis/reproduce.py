@@ -72,6 +72,8 @@ NOT_RUN = {
     "beyond.fem_responses": "computes the shipped FEM data (eddy_drake/physics/fem_responses/) "
     "that the exact world of every script above loads (a long FEM solve per object); its FEM "
     "path is exercised by exact_validation --quick",
+    "beyond.rekey_fem_responses": "renames the shipped FEM files when the definition of their "
+    "key changes (the numbers stay); it computes nothing",
 }
 
 
