@@ -27,6 +27,7 @@ import numpy as np
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import compact
 from analysis.common.runner import experiment_parser
+from analysis.paper.model_comparison_table import SHORT
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.physics import exact, physics_model, wrench_model
 from eddy_drake.physics.objects import MATERIALS
@@ -40,13 +41,6 @@ DISTANCE_RATIOS = (1.05, 1.2, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0)
 TABLE_RATIOS = (1.2, 1.5, 2.0, 3.0, 5.0, 10.0, 20.0)
 X_RATIOS = (1.5, 3.0, 5.0, 20.0)
 MODELS = ("physics", "fea", "experiment")
-SHORT = {
-    "f_rho_0": "f_ρ(0)",
-    "tau_rho_0": "τ_ρ(0)",
-    "f_rho_90": "f_ρ(90)",
-    "f_phi_90": "f_φ(90)",
-    "tau_theta_90": "τ_θ(90)",
-}
 SPHERICAL = ("f_rho", "f_theta", "f_phi", "tau_rho", "tau_theta", "tau_phi")
 
 

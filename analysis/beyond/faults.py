@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import plt, save_figure, tank_axes
+from analysis.common.figures import plt, save_figure, tank_axes, trials_range
 from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
@@ -254,18 +254,8 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
                 and r["case"]["source"] == s
                 and r["case"]["knows"] == knows
             ]
-            values = 1e3 * np.array([r["mean_position_error_m"] for r in trials])
-            if values.size == 0:
-                continue
-            failed = np.array([not r["completed"] for r in trials])
-            ax.vlines(s + shift, values.min(), values.max(), color=colour, lw=2)
-            ax.scatter(
-                np.full(values.size, s + shift),
-                values,
-                c=np.where(failed, "k", colour),
-                marker="o",
-                zorder=3,
-            )
+            key = "mean_position_error_m"
+            trials_range(ax, s + shift, trials, key, 1e3, colour, "k", marker="o", zorder=3)
         ax.scatter([], [], c=colour, label="controller knows" if knows else "controller unaware")
     ax.scatter([], [], c="k", label="hit a wall")
     ax.set_xticks(sources)

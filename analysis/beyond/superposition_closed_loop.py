@@ -44,6 +44,11 @@ import numpy as np
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import write_outputs
 from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
+from analysis.paper.fig14_nonspherical import (
+    BOX_CLEARANCE,
+    BOX_HALF_SIZE,
+    PAPER_INITIALISATION,
+)
 from eddy_drake.common import layouts
 from eddy_drake.runs import metrics
 from eddy_drake.scenario import build as scenario_build
@@ -52,16 +57,8 @@ NAME = "superposition_closed_loop"
 ACTUATIONS = ("one_at_a_time", "superposition")
 LOG_PERIOD_S = 0.5  # the control period: every held command is logged once
 SATURATION_TOLERANCE = 1e-6
-BOX_HALF_SIZE = 0.035  # fig14_nonspherical's shrunk square and clearance for the 80 mm box
-BOX_CLEARANCE = 0.057
-#: The paper's initialisation (§5.5, §5.7) for the adaptive box.
-PAPER_INITIALISATION = {
-    "enabled": True,
-    "initial_radius": 0.01,
-    "initial_conductivity": 5.8e7,
-    "density": 8940.0,
-    "use_prior": True,
-}
+# Fig. 14's shrunk square and clearance for the 80 mm box, and the paper's initialisation
+# (§5.5, §5.7) for the adaptive box: BOX_HALF_SIZE, BOX_CLEARANCE, PAPER_INITIALISATION.
 
 
 def _known(radius, conductivity, density):

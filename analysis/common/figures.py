@@ -6,11 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 
-__all__ = ["draw_tank", "plt", "save_figure", "tank_axes"]
+__all__ = ["draw_tank", "plt", "point_handle", "save_figure", "tank_axes", "trials_range"]
 
 
 def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> Path:
@@ -57,3 +58,21 @@ def tank_axes(ax, limit: float = 0.16) -> None:
     ax.set_ylim(-limit, limit)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+
+
+def trials_range(
+    ax, x, trials, key, scale=1.0, colour="tab:blue", wall="tab:red", bar=None, **points
+) -> np.ndarray:
+    """At ``x``: ``key`` of every trial (times ``scale``) as a point, ``wall`` for a trial that hit
+    a wall, over a bar (colour ``bar``, default ``colour``) spanning their range; the values."""
+    values = np.array([t[key] for t in trials]) * scale
+    if values.size:
+        failed = np.array([not t["completed"] for t in trials])
+        ax.vlines(x, values.min(), values.max(), color=bar or colour, lw=2)
+        ax.scatter(np.full(values.size, x), values, c=np.where(failed, wall, colour), **points)
+    return values
+
+
+def point_handle(colour, label: str, marker: str = "o"):
+    """A legend entry: one marker of ``colour``."""
+    return plt.Line2D([], [], marker=marker, ls="", color=colour, label=label)

@@ -10,7 +10,11 @@ from pathlib import Path
 
 from analysis.common.results import ROOT, committed_path, result_path
 
-__all__ = ["load", "mm", "num", "p_value", "pct", "source", "span", "weight"]
+__all__ = ["EARLIER", "earlier", "load", "mm", "num", "p_value", "pct", "source", "span", "weight"]
+
+#: The folder of the same experiments' JSON from before the exact world (Table 1's "fea" set
+#: was the world then), in each results folder.
+EARLIER = "earlier_world"
 
 
 def load(results_dir: Path, name: str):
@@ -20,6 +24,14 @@ def load(results_dir: Path, name: str):
         return None
     with open(path) as f:
         return json.load(f)
+
+
+def earlier(results_dir: Path, name: str, sources: list[str]):
+    """The earlier world's run of ``name`` (or None); its source is added to ``sources``."""
+    data = load(results_dir, f"{EARLIER}/{name}")
+    if data is not None:
+        sources.append(source(f"{EARLIER}/{name}"))
+    return data
 
 
 def source(name: str) -> str:

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from analysis.common.findings import load, mm, pct, source, span, weight
+from analysis.common.findings import earlier, load, mm, pct, source, span, weight
 from eddy_drake.scenario.config import EstimatorConfig
 
 #: A minimum of L_a "at the truth": within this relative distance of the true radius.
 AT_TRUTH = 0.02
 
 __all__ = ["findings"]
-
-#: The same experiments' JSON from before the exact world (Table 1's "fea" set was the world).
-EARLIER = "earlier_world"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -73,7 +70,7 @@ def _fig7(results_dir: Path) -> list[dict]:
         f"{'every' if wrench_at_bound else 'not every'} case"
     )
     sources = [source("fig7_loss_landscape.json"), source("reexam_landscape.json")]
-    old = load(results_dir, f"{EARLIER}/fig7_loss_landscape.json")
+    old = earlier(results_dir, "fig7_loss_landscape.json", sources)
     if old is not None:
         world_set = old["data"]["true_state"]["world_table_1_set"]
         old_controller = old["data"]["true_state"]["controller_table_1_set"]
@@ -84,7 +81,6 @@ def _fig7(results_dir: Path) -> list[dict]:
             f"{mm(world_set['acceleration_global_minimum_m'])} with the world's own "
             f"{world_set['coefficients']} set ({len(world_set['acceleration_minima'])} minima)"
         )
-        sources.append(source(f"{EARLIER}/fig7_loss_landscape.json"))
     verdict = "agrees" if len(at_truth) == len(cases) and wrench_at_bound else "partly"
     exact_experiment = study["worlds"]["exact"]["cases"]["true_state/experiment"]
     return [
@@ -168,7 +164,7 @@ def _fig8(results_dir: Path) -> list[dict]:
         else f"; with the prior (Fig. 8c) {len(prior)} clusters remain"
     )
     sources = [source("fig8_sysid_robustness.json"), source("reexam_basin.json")]
-    old = load(results_dir, f"{EARLIER}/fig8_sysid_robustness.json")
+    old = earlier(results_dir, "fig8_sysid_robustness.json", sources)
     if old is not None:
         panels = {k: v["panels"] for k, v in old["cases"].items()}
         ours += (
@@ -178,7 +174,6 @@ def _fig8(results_dir: Path) -> list[dict]:
             f"(noise-free, the world's own {old['cases']['ideal']['coefficients']} set), "
             f"{len(panels['estimator']['minibatch_prior']['clusters'])} clusters with the prior"
         )
-        sources.append(source(f"{EARLIER}/fig8_sysid_robustness.json"))
     reproduced = estimator["fraction_in_global_minimum_region"] >= 1.0
     return [
         {

@@ -13,9 +13,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from analysis.common.findings import load, mm, num, p_value, pct, source
-
-EARLIER = "earlier_world"
+from analysis.common.findings import earlier, load, mm, num, p_value, pct, source
 
 __all__ = ["findings"]
 
@@ -162,14 +160,13 @@ def _fig13(results_dir: Path) -> list[dict]:
         f"(true {1e3 * data['settings']['truth']['radius']:.0f})"
     )
     sources = [source("fig13_sources_6dof.json")]
-    old = load(results_dir, f"{EARLIER}/fig13_sources_6dof.json")
+    old = earlier(results_dir, "fig13_sources_6dof.json", sources)
     if old is not None:
         so = old["summary"]
         ours += (
             f"; earlier fea world: {mm(so[f'{counts[0]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
             f" → {mm(so[f'{counts[-1]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
         )
-        sources.append(source(f"{EARLIER}/fig13_sources_6dof.json"))
     why = (
         "the trend and the 2-source task agree; six sources are not negligible because the "
         "radius estimate keeps wandering (an estimator limit, not authority)"
@@ -212,11 +209,9 @@ def _fig14(results_dir: Path) -> list[dict]:
     data = load(results_dir, "fig14_nonspherical.json")
     if data is None:
         return []
-    old = load(results_dir, f"{EARLIER}/fig14_nonspherical.json")
+    src = [source("fig14_nonspherical.json")]
+    old = earlier(results_dir, "fig14_nonspherical.json", src)
     study = load(results_dir, "reexam_objects.json")
-    src = [source("fig14_nonspherical.json")] + (
-        [source(f"{EARLIER}/fig14_nonspherical.json")] if old else []
-    )
     seeds = data["settings"]["seeds"]
     sphere = _object(data, "copper_sphere")
     rows = []
@@ -373,12 +368,11 @@ def _fig21(results_dir: Path) -> list[dict]:
     seeds = data["settings"]["seeds"]
     ours = f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''}: " + "; ".join(parts)
     sources = [source("fig21_slower.json")]
-    old = load(results_dir, f"{EARLIER}/fig21_slower.json")
+    old = earlier(results_dir, "fig21_slower.json", sources)
     if old is not None:
         ours += f"; earlier fea world ({old['settings']['seeds']} seeds): " + "; ".join(
             _case_text(k, v) for k, v in old["cases"].items()
         )
-        sources.append(source(f"{EARLIER}/fig21_slower.json"))
     change = {k: _change(v) for k, v in cases.items()}
     slow = {k.split("/", 1)[1]: c for k, c in change.items() if k.startswith("slow/")}
 
@@ -445,7 +439,7 @@ def _detumble(results_dir: Path) -> list[dict]:
         f"damping law's ln 10 / K_ω = {st['ideal_time_to_90_percent_s']:.1f} s"
     )
     sources = [source("detumble.json")]
-    old = load(results_dir, f"{EARLIER}/detumble.json")
+    old = earlier(results_dir, "detumble.json", sources)
     if old is not None:
         ow = old["settings"]
         ours += (
@@ -453,7 +447,6 @@ def _detumble(results_dir: Path) -> list[dict]:
             f"{ow.get('controller_coefficients', 'experiment')}): "
             f"{old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
         )
-        sources.append(source(f"{EARLIER}/detumble.json"))
     study = load(results_dir, "reexam_objects.json")
     why = "the world gives more torque than the controller's model, so the commanded damping is exceeded"
     if study and "detumble_torque" in study:

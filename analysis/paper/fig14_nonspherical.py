@@ -37,7 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import draw_tank, plt, save_figure, tank_axes
+from analysis.common.figures import (
+    draw_tank,
+    plt,
+    point_handle,
+    save_figure,
+    tank_axes,
+    trials_range,
+)
 from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
 from eddy_drake.common import rotations
@@ -351,12 +358,8 @@ def plot_errors(grouped: dict, objects, path: Path, extra: dict | None = None) -
     keys += (("mean_orientation_error_rad", np.degrees(1.0), "mean orientation error (deg)"),)
     for ax, (key, scale, label) in zip(axes, keys, strict=True):
         for i, name in enumerate(objects):
-            values = np.array([t[key] for t in grouped.get(name, [])]) * scale
-            if values.size == 0:
+            if not trials_range(ax, i, grouped.get(name, []), key, scale, bar="0.4").size:
                 continue
-            failed = np.array([not t["completed"] for t in grouped[name]])
-            ax.vlines(i, values.min(), values.max(), color="0.4", lw=2)
-            ax.scatter(np.full(values.size, i), values, c=np.where(failed, "tab:red", "tab:blue"))
             if extra and name in extra:
                 value = extra[name][key] * scale
                 ax.scatter([i + 0.2], [value], marker="D", c="tab:olive", s=30)
@@ -366,8 +369,8 @@ def plot_errors(grouped: dict, objects, path: Path, extra: dict | None = None) -
         ax.set_yscale("log")
         ax.grid(alpha=0.3, which="both")
     handles = [
-        plt.Line2D([], [], marker="o", ls="", color="tab:blue", label="trial"),
-        plt.Line2D([], [], marker="o", ls="", color="tab:red", label="trial, hit a wall"),
+        point_handle("tab:blue", "trial"),
+        point_handle("tab:red", "trial, hit a wall"),
         plt.Line2D([], [], color="0.4", lw=2, label="range"),
     ]
     if extra:

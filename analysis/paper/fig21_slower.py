@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import plt, save_figure, tank_axes
+from analysis.common.figures import plt, point_handle, save_figure, tank_axes, trials_range
 from analysis.common.results import committed_path, write_json
 from analysis.common.runner import experiment_parser
 from analysis.paper import fig14_nonspherical as fig14
@@ -151,26 +151,16 @@ def plot_comparison(cases: list[tuple[str, list, list]], path: Path) -> None:
     for ax, (key, scale, label) in zip(axes, keys, strict=True):
         for i, (_, original, new) in enumerate(cases):
             for offset, trials, colour in ((-0.15, original, "0.5"), (0.15, new, "tab:blue")):
-                if not trials:
-                    continue
-                values = np.array([t[key] for t in trials]) * scale
-                failed = np.array([not t["completed"] for t in trials])
-                ax.vlines(i + offset, values.min(), values.max(), color=colour, lw=2)
-                ax.scatter(
-                    np.full(values.size, i + offset),
-                    values,
-                    c=np.where(failed, "tab:red", colour),
-                    zorder=3,
-                )
+                trials_range(ax, i + offset, trials, key, scale, colour, zorder=3)
         ax.set_xticks(range(len(cases)))
         ax.set_xticklabels([c[0] for c in cases], rotation=20, ha="right", fontsize=8)
         ax.set_ylabel(label)
         ax.set_yscale("log")
         ax.grid(alpha=0.3, which="both")
     handles = [
-        plt.Line2D([], [], marker="o", ls="", color="0.5", label="original (§5.7 square)"),
-        plt.Line2D([], [], marker="o", ls="", color="tab:blue", label="new (§5.8)"),
-        plt.Line2D([], [], marker="o", ls="", color="tab:red", label="hit a wall"),
+        point_handle("0.5", "original (§5.7 square)"),
+        point_handle("tab:blue", "new (§5.8)"),
+        point_handle("tab:red", "hit a wall"),
     ]
     axes[0].legend(handles=handles, fontsize=8)
     fig.suptitle("Fig. 21 (sim): tracking error, original §5.7 runs vs the §5.8 remedies")
