@@ -21,15 +21,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from analysis.common.results import ROOT, write_json
-from analysis.common.runner import experiment_parser
+from analysis.common.runner import experiment_parser, run_in_tree
 from analysis.paper import fig6_model_comparison as fig6
 from eddy_drake.common.atomic_io import atomic_save_npz
 
@@ -199,16 +197,8 @@ def replay(path: Path, baseline: Path, out: Path) -> dict:
         for tree_name in ("this", "baseline") if number % 2 == 0 else ("baseline", "this"):
             tree = trees[tree_name]
             target = out / f"replay_{tree_name}.npz"
-            done = subprocess.run(
-                [sys.executable, "-c", _REPLAY, str(path), str(target), json.dumps({key: case})],
-                env=dict(os.environ, PYTHONPATH=str(tree)),
-                cwd=tree,
-                capture_output=True,
-                text=True,
-                check=False,
-            )
-            if done.returncode != 0:
-                raise RuntimeError(f"replay in {tree} failed:\n{done.stderr[-3000:]}")
+            arguments = (str(path), str(target), json.dumps({key: case}))
+            run_in_tree(tree, _REPLAY, *arguments, what="replay")
             with np.load(target) as replayed:
                 outputs[tree_name].update({name: replayed[name] for name in replayed.files})
     rows = []

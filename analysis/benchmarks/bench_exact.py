@@ -1,6 +1,6 @@
 """Benchmark: the exact sphere's cost per sphere-source pair, against its peers in the same run.
 
-Issue 10's goal: the exact world costs <= 20 us per sphere-source pair per evaluation, so that the
+The goal: the exact world costs <= 20 us per sphere-source pair per evaluation, so that the
 default trial stays >= 200x real time.  Rows (median of repeated calls, after an untimed warm-up that
 compiles the numba kernels):
 

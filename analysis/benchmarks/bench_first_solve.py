@@ -1,4 +1,4 @@
-"""Benchmark: the first Eqs. 17-18 solve of a fresh process (issue 15's goal: <= 2 s).
+"""Benchmark: the first Eqs. 17-18 solve of a fresh process (the goal: <= 2 s).
 
 Each row is a new Python process that imports ``eddy_drake.control.inverse``, builds a model and times its
 first ``solve`` (and, separately, the import); rows in the same run share the host's load:

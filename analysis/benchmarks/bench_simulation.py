@@ -1,7 +1,7 @@
-"""Benchmark: simulated seconds per wall second of whole closed-loop trials (issue 4's goal).
+"""Benchmark: simulated seconds per wall second of whole closed-loop trials (the speed goal).
 
 The goals: a 2400 s square trial in the tank with the inverse-dynamics controller at >= 200x real
-time on one core (issue 4), >= 400x and the adaptive one >= 300x (issue 11).  Peers in the same run:
+time on one core, then >= 400x and the adaptive one >= 300x.  Peers in the same run:
 the wrench policy, the Pham-2021 discrete baseline, the adaptive estimator on, the Table-1 ("fea")
 world instead of the exact sphere, and a 6-DOF regulation with 4 sources, so that a regression shows
 against its neighbours.  Each row reports wall and CPU (process) time: on a shared machine the CPU
@@ -24,12 +24,11 @@ import json
 import os
 import statistics
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 from analysis.common.results import ROOT, write_json
-from analysis.common.runner import experiment_parser
+from analysis.common.runner import experiment_parser, run_in_tree
 from analysis.paper import fig6_model_comparison as fig6
 from eddy_drake.diagrams.simulation import run_simulation
 from eddy_drake.runs.outputs import collect_logs, summarize
@@ -84,18 +83,10 @@ METRICS = ("mean_position_error_m", "max_position_error_m", "mean_orientation_er
 
 
 def _one_trial(tree: Path, name: str, text: str, duration: float, seed: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    done = subprocess.run(
-        [sys.executable, "-c", _ONE_TRIAL, name, text, str(duration), str(seed)],
-        env=env,
-        capture_output=True,
-        text=True,
-        cwd=tree,
-        check=False,
+    output = run_in_tree(
+        tree, _ONE_TRIAL, name, text, str(duration), str(seed), what=f"trial {name}"
     )
-    if done.returncode != 0:
-        raise RuntimeError(f"trial {name} in {tree} failed:\n{done.stderr[-3000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return json.loads(output.strip().splitlines()[-1])
 
 
 def _spread(values) -> dict:
@@ -239,9 +230,9 @@ def main(argv=None) -> dict:
     write_json(out / "bench_simulation.json", result, indent=2)
     print(f"\nwrote {out / 'bench_simulation.json'} (load average {load_before[0]:.1f})")
     for label, row, target in [
-        ("issue 4, first row >= 200x", rows[0], 200),
-        ("issue 11, first row >= 400x", rows[0], 400),
-        ("issue 11, adaptive row >= 300x", rows[3], 300),
+        ("first goal: first row >= 200x", rows[0], 200),
+        ("second goal: first row >= 400x", rows[0], 400),
+        ("second goal: adaptive row >= 300x", rows[3], 300),
     ]:
         best = max(row["real_time_factor"], row["cpu_real_time_factor"])
         print(

@@ -1,4 +1,4 @@
-"""Benchmark: the camera pipeline per 640x480 frame, and the pose tracker per update (issue 6).
+"""Benchmark: the camera pipeline per 640x480 frame, and the pose tracker per update.
 
 Goals: detection + PnP <= 2 ms per frame; tracker update <= 0.1 ms.
 
@@ -207,13 +207,9 @@ def tracker_benchmark(seed: int = 1, duration: float = 60.0) -> list[dict]:
     for label, overrides in TRACKER_CASES:
         entry = {"method": label, "settings": overrides}
         planar_update, spatial_update = [], []
+        noise = {"position_noise_std": POSITION_NOISE, "angle_noise_std": ANGLE_NOISE}
         for period, velocities, planar_rows, spatial_rows in datasets:
-            settings = TrackerSettings(
-                mode="planar",
-                position_noise_std=POSITION_NOISE,
-                angle_noise_std=ANGLE_NOISE,
-                **overrides,
-            )
+            settings = TrackerSettings(mode="planar", **noise, **overrides)
             updates, estimates, used = run_tracker(settings, planar_rows)
             planar_update.append(updates)
             error = np.linalg.norm(estimates[:, :2] - velocities[used, :2], axis=1)
@@ -221,12 +217,7 @@ def tracker_benchmark(seed: int = 1, duration: float = 60.0) -> list[dict]:
             entry[f"yaw_rate_rms_mrad_s_period_{period:g}s"] = 1e3 * float(
                 np.sqrt(np.mean((estimates[:, 5] - YAW_RATE) ** 2))
             )
-            spatial = TrackerSettings(
-                mode="6dof",
-                position_noise_std=POSITION_NOISE,
-                angle_noise_std=ANGLE_NOISE,
-                **overrides,
-            )
+            spatial = TrackerSettings(mode="6dof", **noise, **overrides)
             updates, _, _ = run_tracker(spatial, spatial_rows)
             spatial_update.append(updates)
         entry["update_ms_planar"] = median_ms(np.concatenate(planar_update))

@@ -1,4 +1,4 @@
-"""Supply sensitivity of the authority ratio (issue 12): superposition / one at a time under other
+"""Supply sensitivity of the authority ratio: superposition / one at a time under other
 power-supply limits than the default one 10 A supply per Omnimagnet.
 
 The paper is silent on how the supplies would be shared when several Omnimagnets run at once (its

@@ -11,7 +11,7 @@ term, Landau-Lifshitz):
   §2.1 claim that the dipole-order model under-predicts in the near field;
 * the Fig. 3 analogue: the six spherical components over theta at rho / r = 1.5 and 5, where
   Eq. 3 sets f_theta = 0 and the exact solution does not;
-* the issue's check: at rho / r = 5 (copper, 20 mm, 15 Hz, 40 A m^2), Table 1's fea f_rho(0)
+* the check: at rho / r = 5 (copper, 20 mm, 15 Hz, 40 A m^2), Table 1's fea f_rho(0)
   relative to exact, and the dipole-order model's error per component.
 
 Only ratios of magnitudes are plotted, so m cancels (m = 40 A m^2 in the JSON's absolute values).

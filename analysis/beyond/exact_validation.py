@@ -1,4 +1,4 @@
-"""Validation of the exact world (issue 10, item 3): one PNG + JSON.
+"""Validation of the exact world: one PNG + JSON.
 
 1. The FEM sphere against the exact multipole solution for rho / r = 1.5 ... 20 and three
    materials (``analysis.beyond.fem_validation.sphere_against_exact``: direct FEM solves, no fit);

@@ -34,7 +34,13 @@ import numpy as np
 
 from analysis.common.figures import plt, save_figure, tank_axes, trials_range
 from analysis.common.results import write_json
-from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from analysis.common.runner import (
+    ERRORS,
+    closed_loop,
+    experiment_parser,
+    scenario_trials,
+    summary_record,
+)
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.runs import metrics
 
@@ -100,14 +106,7 @@ def run_trial(scenario, case: dict) -> dict:
     off = field_off(command)
     nan_estimate = ~np.all(np.isfinite(logs["estimated_state"]), axis=1)
     record = {
-        "completed": summary["completed"],
-        "failure_reason": summary["failure_reason"],
-        "end_time_s": summary["duration_s"],
-        "mean_position_error_m": summary["mean_position_error_m"],
-        "max_position_error_m": summary["max_position_error_m"],
-        "mean_orientation_error_rad": summary["mean_orientation_error_rad"],
-        "saturation_fraction": summary["saturation_fraction"],
-        "source_use_fraction": summary["source_use_fraction"],
+        **summary_record(summary, ERRORS + ("saturation_fraction", "source_use_fraction")),
         # t = 0 holds the controller's initial (invalid) command; count from the first tick on.
         "field_off_s": float(CONTROL_PERIOD_S * np.sum(off[1:])),
         "estimate_nan_s": float(CONTROL_PERIOD_S * np.sum(nan_estimate)),

@@ -3,7 +3,7 @@
 1. The FEM sphere against the exact multipole solution (``eddy_drake.physics.exact``): an r = 20 mm sphere
    of copper, aluminium and titanium (three values of X = sigma mu0 f r^2) in one rotating point
    dipole's field at rho / r = 1.5 ... 20, direct FEM solve (no fit) on the given mesh; relative
-   error of the force and torque vectors (issue 10's target: 1 % at rho / r >= 2, 3 % at 1.5).
+   error of the force and torque vectors (the target: 1 % at rho / r >= 2, 3 % at 1.5).
 2. The FEM sphere's degree-2 response (a uniform field and its gradient) against the analytic
    polarizability (``physics_model``, the induced-dipole model) far away (rho = 20 r).
 """

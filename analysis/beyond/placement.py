@@ -1,4 +1,4 @@
-"""Source placement (§6, issue 14 item 4): the default layouts against ``eddy-drake place``'s, in
+"""Source placement (§6): the default layouts against ``eddy-drake place``'s, in
 worst-case authority over the task's path and in closed-loop error, on the exact world.
 
 Tasks: the square in the tank (``square_copper_tank``: 4 sources on the plane z = -0.08 m under the

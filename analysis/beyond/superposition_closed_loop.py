@@ -1,4 +1,4 @@
-"""Closed loop, one source at a time against superposition (issue 12 item 4; the paper's §6).
+"""Closed loop, one source at a time against superposition (the paper's §6).
 
 The same scenarios run twice, ``controller.actuation: one_at_a_time`` (the paper: one rotating
 source per control period, the controller's Table 1 "experiment" model, the one-source driver)

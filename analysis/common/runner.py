@@ -41,14 +41,17 @@ from eddy_drake.runs.sweep_spec import Trial, trial_key
 __all__ = [
     "Trial",
     "add_arguments",
+    "ERRORS",
     "closed_loop",
     "default_out",
     "experiment_parser",
     "module_trial",
     "cached_logs",
+    "run_in_tree",
     "run_trials",
     "scenario_trial",
     "scenario_trials",
+    "summary_record",
     "sweep_folder",
     "trial_function",
     "trial_logs",
@@ -66,6 +69,25 @@ def trial_function(module: str, name: str) -> str:
         if spec is not None and spec.name:
             module = spec.name
     return f"{module}:{name}"
+
+
+def run_in_tree(tree, code: str, *arguments: str, what: str = "run") -> str:
+    """Runs ``python -c code arguments`` in another checkout ``tree`` (its code first on the path:
+    the benchmarks' before/after comparisons); its standard output, or RuntimeError with the end
+    of its error output."""
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", code, *arguments],
+        env=dict(os.environ, PYTHONPATH=str(tree)),
+        cwd=tree,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"{what} in {tree} failed:\n{done.stderr[-3000:]}")
+    return done.stdout
 
 
 def default_out(script: str | Path, quick: bool) -> Path:
@@ -174,6 +196,21 @@ def logs_key(scenario) -> str:
     return trial_key(yaml_dump_typed(scenario), scenario.simulation.seed, LOGGED_TRIAL, {})
 
 
+#: The errors a trial's record carries from ``eddy_drake.runs.outputs.summarize``'s summary.
+ERRORS = ("mean_position_error_m", "max_position_error_m", "mean_orientation_error_rad")
+
+
+def summary_record(summary: dict, fields: tuple[str, ...] = ERRORS) -> dict:
+    """The standard trial summary: whether the trial completed (else why not), its end time and
+    ``fields`` of ``summarize``'s summary."""
+    record = {
+        "completed": summary["completed"],
+        "failure_reason": summary["failure_reason"],
+        "end_time_s": summary["duration_s"],
+    }
+    return record | {field: summary[field] for field in fields}
+
+
 def closed_loop(scenario):
     """``(run, logs)``: one closed-loop simulation of ``scenario`` and its logs (a trial function's
     first step; the run holds the diagram, so a trial drops it before it returns)."""
@@ -237,7 +274,7 @@ def _simulate_logs(scenario):
     summary["simulated_s"] = float(run.end_time)
     wall = run.wall_time_s
     del run
-    gc.collect()  # Drake objects are invisible to the GC's heuristics (PERF_NOTES)
+    gc.collect()  # Drake objects are invisible to the GC's heuristics
     return logs, summary, wall
 
 

@@ -46,7 +46,7 @@ from analysis.common.figures import (
     trials_range,
 )
 from analysis.common.results import write_json
-from analysis.common.runner import closed_loop, experiment_parser, scenario_trials
+from analysis.common.runner import closed_loop, experiment_parser, scenario_trials, summary_record
 from eddy_drake.common import rotations
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.physics import object_library, shapes
@@ -167,12 +167,7 @@ def trial_record(scenario, run, logs) -> dict:
     step = max(1, int(round(PATH_STEP_S / max(scenario.simulation.log_period_s, 1e-9))))
     yaw = rotations.yaw_from_quaternion(true[:, 3:7])
     return {
-        "completed": summary["completed"],
-        "failure_reason": summary["failure_reason"],
-        "end_time_s": summary["duration_s"],
-        "mean_position_error_m": summary["mean_position_error_m"],
-        "max_position_error_m": summary["max_position_error_m"],
-        "mean_orientation_error_rad": summary["mean_orientation_error_rad"],
+        **summary_record(summary),
         "mean_position_error_after_learning_m": (
             float(np.mean(position_error[late])) if late.any() else None
         ),

@@ -76,7 +76,7 @@ def run_logged_trial(scenario: Scenario, duration_s: float | None = None):
         warnings.simplefilter("ignore", RuntimeWarning)
         run = run_simulation(scenario, duration_s=duration_s)
     logs = collect_logs(run)
-    gc.collect()  # Drake objects are invisible to the GC's heuristics (PERF_NOTES)
+    gc.collect()  # Drake objects are invisible to the GC's heuristics
     return run, logs
 
 

@@ -26,7 +26,7 @@ Two studies on the exact world (``truth_model: exact``, the default truth):
    sensitivity run gives the box gamma's bounds down to 200 kg/m^3 (a hollow object's equivalent
    density is below any metal's).
 
-Shrunk to fit the session's CPU budget: records of ``--record`` s (default 400 s, the paper's
+Shrunk to fit a CPU budget: records of ``--record`` s (default 400 s, the paper's
 2400 s), 40 random starts (the paper's 100), adaptive trials of ``--duration`` s (default 600 s),
 one seed.  Figures ``identifiability.png``; JSON ``identifiability.json``.
 

@@ -1,4 +1,4 @@
-"""Sensitivity studies (issue 13) behind the findings of §5.2, §5.7-5.8, detumbling and faults.
+"""Sensitivity studies behind the findings of §5.2, §5.7-5.8, detumbling and faults.
 
 Each part varies one unstated choice at a time, with short trials, and writes its numbers into
 ``reexam_objects.json`` (read by ``analysis/findings/objects.py``) and one figure per part into

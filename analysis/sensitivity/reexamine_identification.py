@@ -20,7 +20,7 @@ Five studies, each one-factor-at-a-time around the shipped defaults (the world i
 * ``low_x`` (X = sigma mu0 omega r^2 < 0.03): a known 2 cm titanium sphere (X = 0.018) under the
   inverse-dynamics controller, over the world and the controller's set.
 
-What was shrunk to fit the session's CPU budget (~25 CPU-minutes for all five): one seed (0),
+What was shrunk to fit a CPU budget: one seed (0),
 1200 s of the 2400 s square (the approach and the first 1.6 edges), 24 random starts instead of
 100, 61 radii.  The 3-seed, 2400 s numbers of the default setting are fig9_adaptive_spheres' and
 fig8_sysid_robustness' (read from their JSON by ``findings_identification``).

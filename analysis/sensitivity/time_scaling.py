@@ -20,7 +20,7 @@ reference, the completion time (the reference at the path's end and the object p
 path's length; a wall hit or a lagging object: none), how much of the path the object and the
 reference covered, the saturation fraction and the clock's mean rate.
 
-Shrunk to fit the session's CPU budget (PERF_NOTES: the FEM objects run 5-15x real time): the
+Shrunk to fit a CPU budget (the FEM objects run several times slower than the spheres): the
 square's nominal length is ``--square`` (default 400 s, a sixth of the paper's 2400 s, so 6x the
 paper's speed: more saturation, which is where time scaling matters), one seed; the time-scaled
 trial may take up to 2.5x the nominal time.
@@ -41,7 +41,13 @@ import numpy as np
 
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import write_outputs
-from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
+from analysis.common.runner import (
+    closed_loop,
+    experiment_parser,
+    module_trial,
+    run_trials,
+    summary_record,
+)
 from analysis.paper import fig14_nonspherical as fig14
 from analysis.paper.fig21_slower import APPROACH_SHARE, SLOW_TRAJECTORY
 
@@ -144,14 +150,9 @@ def run_trial(scenario) -> dict:
     run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)
     tau, rate = logs["reference_time"].T
+    fields = ("mean_position_error_m", "mean_orientation_error_rad", "saturation_fraction")
     record = {
-        "completed": summary["completed"],
-        "failure_reason": summary["failure_reason"],
-        "end_time_s": summary["duration_s"],
-        "mean_position_error_m": summary["mean_position_error_m"],
-        "mean_orientation_error_rad": summary["mean_orientation_error_rad"],
-        "saturation_fraction": summary["saturation_fraction"],
-        "final_parameters": summary["final_parameters"],
+        **summary_record(summary, fields + ("final_parameters",)),
         "log": {  # 0.01 mm, 1e-4 s: below anything measured here
             "time": logs["time"].round(4).tolist(),
             "tau": tau.round(4).tolist(),
