@@ -2,4 +2,5 @@
 
 from eddy_drake.cli.main import main
 
-raise SystemExit(main())
+if __name__ == "__main__":  # importing the module (a docs or API tool walking the package) runs nothing
+    raise SystemExit(main())
