@@ -31,6 +31,7 @@ def test_slower_trajectory_skips_the_approach_and_doubles_every_segment():
         load_scenario("square_copper_tank", scenario_text="trajectory: {time_scale: 0}")
 
 
+@pytest.mark.slow
 def test_fig14_quick_structure(tmp_path):
     report = fig14_nonspherical.main(
         [
@@ -61,6 +62,7 @@ def test_fig14_quick_structure(tmp_path):
         assert row["calibrated"]["per_kg_ratio"] >= row["plain_lattice"]["per_kg_ratio"]
 
 
+@pytest.mark.slow
 def test_fig21_quick_structure(tmp_path):
     report = fig21_slower.main(
         ["--quick", "--duration", "15", "--workers", "1", "--out", str(tmp_path)]
@@ -86,6 +88,7 @@ def test_fig21_quick_structure(tmp_path):
     assert trials[("block_u_weak", "aluminum_box")]["path"]["radius"][0] == pytest.approx(0.01)
 
 
+@pytest.mark.slow
 def test_faults_quick_structure(tmp_path):
     report = faults.main(
         [

@@ -15,6 +15,7 @@ from analysis import detumble, fig6_model_comparison, fig13_sources_6dof
 from eddy_drake.scenario.config import load_scenario
 
 
+@pytest.mark.slow
 def test_fig6_tiny_run(tmp_path):
     fig6_model_comparison.main(
         ["--trials", "1", "--duration", "60", "--workers", "1", "--out", str(tmp_path)]
@@ -67,6 +68,7 @@ def test_fig13_nominal_matches_the_critically_damped_response():
     np.testing.assert_allclose(angle, 0.3 * (1 + 0.1 * times) * np.exp(-0.1 * times), atol=0.01)
 
 
+@pytest.mark.slow
 def test_fig13_tiny_run(tmp_path):
     fig13_sources_6dof.main(
         [
@@ -94,6 +96,7 @@ def test_fig13_tiny_run(tmp_path):
     assert trial["pose_position_error_m"][0] == pytest.approx(offset, rel=1e-4)  # 5 digits
 
 
+@pytest.mark.slow
 def test_detumble_tiny_run(tmp_path):
     detumble.main(["--trials", "1", "--duration", "25", "--workers", "1", "--out", str(tmp_path)])
     payload = json.loads((tmp_path / "detumble.json").read_text())

@@ -9,7 +9,7 @@ import pytest
 
 from analysis import fig7_loss_landscape, fig8_sysid_robustness, fig9_adaptive_spheres
 
-pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
+pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::RuntimeWarning")]
 
 
 @pytest.fixture(autouse=True)

@@ -3,9 +3,12 @@ wrench over the tank task but not the closed loop's (shipped FEM response, no FE
 
 import json
 
+import pytest
+
 from analysis import frame_loop_study
 
 
+@pytest.mark.slow
 def test_one_sphere_explains_a_sphere_but_not_the_loop(tmp_path):
     record = frame_loop_study.main(["--quick", "--out", str(tmp_path)])
     on_disk = json.loads((tmp_path / "frame_loop_study_quick.json").read_text())

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 ANALYSIS = Path(__file__).resolve().parents[2] / "analysis"
 MU0 = 4e-7 * math.pi
@@ -45,6 +46,7 @@ def test_model_comparison_table_ratios_depend_on_x_only(tmp_path):
     assert text.count("\n| ") == 6  # header + 5 rows of X (the separator starts with "|-")
 
 
+@pytest.mark.slow
 def test_exact_sphere_comparison_quick_run_and_its_limits(tmp_path):
     from analysis import exact_sphere_comparison
 

@@ -29,6 +29,7 @@ def test_recovery_time_of_a_step_excursion():
     assert reexam_objects.recovery_time(t, error, 300.0, 320.0, 10.0, 300.0)[0] is None
 
 
+@pytest.mark.slow
 def test_world_equal_to_the_controllers_model_gives_torque_ratio_one():
     """With the world on the controller's own Table-1 set, every command's torque ratio is 1, and
     the spin then decays at the commanded rate (90 % near ln 10 / K_w)."""
@@ -273,6 +274,7 @@ def test_choice_findings_are_judged_per_level():
     )
 
 
+@pytest.mark.slow
 def test_choices_quick_run_writes_the_study_and_its_figure(tmp_path):
     study = reexam_objects.main(
         ["--quick", "--only", "choices", "--workers", "1", "--out", str(tmp_path)]

@@ -190,6 +190,7 @@ def test_fig7_and_fig8_scenarios_take_the_world_and_default_to_the_exact_sphere(
     assert fig7_loss_landscape.WORLD_MODEL_SET["fea"] == "fea"
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_quick_study_writes_json_and_png_and_replot_needs_only_the_json(tmp_path):
     records = reexamine_identification.main(

@@ -340,6 +340,7 @@ def test_a_normal_end_and_an_exception_both_publish_zeros(scenario, monkeypatch)
     assert seen[EDDY_DIPOLE_COMMANDS][-1].timestamp == 2_000_000
 
 
+@pytest.mark.slow
 def test_a_hardware_subprocess_killed_with_sigterm_publishes_zeros(tmp_path):
     """``python -m eddy_drake.diagrams.hardware --rig-emulator`` (the hardware diagram against the emulator on
     memq:// in that process) records every command message it publishes; once it sends a field,

@@ -120,6 +120,7 @@ def test_key_follows_the_resolved_scenario_not_its_spelling():
     assert default.key() == Trial("square_copper_tank", "", seed=3).key()  # continuous is default
 
 
+@pytest.mark.slow
 def test_rerun_skips_finished_trials_and_the_report_is_rebuilt_from_files(tmp_path):
     trials = expand(_spec(seeds=1))
     first = run_sweep(trials, tmp_path, workers=1, progress=False)
@@ -176,6 +177,7 @@ def _dies(scenario):
     os._exit(3)  # as a worker killed by the OOM killer would
 
 
+@pytest.mark.slow
 def test_a_dead_worker_fails_its_trials_without_stopping_the_sweep(tmp_path):
     trials = [Trial("square_copper_tank", TINY, s, function=f"{__name__}:_dies") for s in (0, 1)]
     stats = run_sweep(trials, tmp_path, workers=2, progress=False)
@@ -233,6 +235,7 @@ def _interrupt_midway(command, out, env, sig, at_least: int):
     return code, workers, len(list(out.glob("trials/*.json")))
 
 
+@pytest.mark.slow
 def test_sigterm_and_sigkill_midway_leave_no_orphans_and_resume_gives_identical_results(tmp_path):
     spec = _spec(seeds=4)  # 8 trials
     spec_path = tmp_path / "spec.yaml"
@@ -271,6 +274,7 @@ def _check_engine_gives_the_local_results(tmp_path, trials, executor, workers, d
     assert _results(tmp_path / executor) == _results(tmp_path / "local")
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_results(tmp_path):
     pytest.importorskip("distributed")
     trials = expand(_spec(seeds=1))
@@ -298,6 +302,7 @@ def test_bench_sweep_smoke(tmp_path):
     assert (tmp_path / "bench_sweep.json").exists()
 
 
+@pytest.mark.slow
 def test_fig6_partial_summary_is_rebuilt_from_the_finished_trials(tmp_path):
     from analysis import fig6_model_comparison as fig6
 
@@ -351,6 +356,7 @@ def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
     assert trial_function("analysis.faults", "run_trial") == "analysis.faults:run_trial"
 
 
+@pytest.mark.slow
 def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
     """pydrake keeps each trial's diagram alive in its worker (~2 MB): the pool is renewed after
     trials_per_worker trials per worker, and every trial still completes."""
@@ -392,6 +398,7 @@ def test_a_sweep_copies_the_trials_another_sweep_already_ran_instead_of_running_
     assert again["ran"] == 0 and again["reused"] == 0 and again["done_before"] == 2
 
 
+@pytest.mark.slow
 def test_sweeps_in_a_shared_local_pool_reuse_its_workers_renew_them_and_leave_none(tmp_path):
     """Inside ``shared_local_pool`` (``eddy-drake reproduce``) a second sweep runs on the first
     one's workers until they have taken their trials_per_worker, then on fresh ones; none is left
