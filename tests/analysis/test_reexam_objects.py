@@ -109,6 +109,7 @@ EXPECTED_CHANGES = {
 }
 
 
+@pytest.mark.slow
 def test_choice_levels_change_exactly_the_field_they_claim():
     """Every case's level differs from the same case's default in the claimed fields only, to the
     claimed values; the default is the shipped scenario's (0.5 mm, 5 mrad, k 0.01, d 0.2, raft 1)."""
@@ -173,6 +174,7 @@ def test_choice_levels_change_exactly_the_field_they_claim():
         assert d**2 == pytest.approx(4.0 * k)
 
 
+@pytest.mark.slow
 def test_raft_mass_level_scales_the_worlds_and_the_controllers_raft():
     """At raft mass x2 the world's body is the object plus twice §5.1's raft
     diag(0.15, 0.15, 0.15 kg, 3.7e-4, 3.7e-4, 6.7e-4 kg m^2), and the controller adds the same."""

@@ -104,6 +104,7 @@ def _batch(spec, rows=12):
     return ident.prepare_batch(data, spec)
 
 
+@pytest.mark.slow
 def test_fig8_mechanism_at_fixed_x_linear_acceleration_is_r_free_only_without_the_raft():
     from analysis.fig7_loss_landscape import predicted_accelerations
 

@@ -93,6 +93,7 @@ def _finite_or_named_error(function, *args, **kwargs):
     return value
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", [wrench_model, physics_model], ids=["empirical", "physics"])
 def test_sphere_wrench_is_finite_or_a_named_error_for_any_input(model):
     @_settings("wrench_model" if model is wrench_model else "physics_model")
@@ -142,6 +143,7 @@ def _in_range_inputs(directions, omegas, ms, rs, sigmas, fs):
     )
 
 
+@pytest.mark.slow
 @_settings("wrench_in_range")
 @_given_in_range_batches
 def test_the_empirical_model_in_range_is_finite_with_its_jacobians(
@@ -159,6 +161,7 @@ def test_the_empirical_model_in_range_is_finite_with_its_jacobians(
     assert np.all(np.isfinite(control)) and np.all(np.isfinite(parameters))
 
 
+@pytest.mark.slow
 @_settings("physics_in_range")
 @_given_in_range_batches
 def test_the_physics_model_in_range_is_finite(directions, omegas, ms, rs, sigmas, fs):
@@ -181,6 +184,7 @@ def test_canonical_magnitudes_are_finite_and_nonnegative_or_a_named_error(m, dis
 SOURCES = tank_layout().positions
 
 
+@pytest.mark.slow
 @_settings("inverse")
 @given(
     offset=_vector(st.one_of(st.floats(-0.08, 0.08), any_float)),
@@ -220,6 +224,7 @@ LIMITS = OmnimagnetLimits()
 LAYOUT = tank_layout()
 
 
+@pytest.mark.slow
 @_settings("drive")
 @given(command=_vector(any_float, 6), time=any_float, source=st.integers(-2, 5))
 def test_the_driver_never_exceeds_a_limit_for_any_command(command, time, source):
@@ -242,6 +247,7 @@ def test_the_driver_never_exceeds_a_limit_for_any_command(command, time, source)
     assert np.all(np.abs(per_source).sum(axis=1) <= LIMITS.max_supply_current * (1 + 1e-12))
 
 
+@pytest.mark.slow
 @_settings("sanitize")
 @given(values=_vector(st.one_of(any_float, st.floats(0.0, 1e7)), 20))
 def test_received_dipole_commands_are_clipped_to_the_rig(values):
@@ -284,6 +290,7 @@ def _image_message(draw):
     return message
 
 
+@pytest.mark.slow
 @_settings("image")
 @given(st.data())
 def test_any_image_message_decodes_to_a_grey_frame_or_a_value_error(data):
@@ -307,6 +314,7 @@ def test_any_signal_message_unpacks_to_a_finite_vector_or_a_value_error(values, 
         assert vector.shape == (20,) and np.all(np.isfinite(vector))
 
 
+@pytest.mark.slow
 @_settings("tracker")
 @given(
     outliers=st.lists(st.tuples(st.integers(0, 59), _vector(any_float)), max_size=2),
@@ -336,6 +344,7 @@ def test_the_tracker_estimate_stays_finite_and_near_the_truth_with_outliers(outl
     assert np.linalg.norm(pose[:2] - truth) < 2e-3
 
 
+@pytest.mark.slow
 @_settings("limits")
 @given(values=_vector(any_float, 8))
 def test_omnimagnet_limits_are_positive_and_finite_or_rejected(values):

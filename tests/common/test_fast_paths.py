@@ -169,6 +169,7 @@ def test_tank_drag_scalar_path_matches_eq_24():
         )
 
 
+@pytest.mark.slow
 def test_exact_world_fused_wrench_of_a_spinning_body_matches_the_turned_kernels():
     """The fused spinning path (slow spins by the five-point expansion, fast ones by 2L + 1 turned
     kernels, a close source growing the tables) against exact.sphere_wrench_from_phasors, whose
@@ -637,6 +638,7 @@ def test_information_summary_matches_the_information_of_the_hessian():
                 np.testing.assert_allclose(out[3 : 3 + n], std, rtol=1e-8)
 
 
+@pytest.mark.slow
 def test_log_magnitude_offsets_with_cached_table_constants():
     """The offsets of Eq. 1 (cached ln c0, c3 ln 10, c4 - c5 per set) against the formula written
     out, for sets made one after another (a new set reusing a freed set's id included), and

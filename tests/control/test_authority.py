@@ -57,6 +57,7 @@ def test_sphere_maximum_against_brute_force():
         assert exact - brute < 1e-4 * (1 + abs(exact))
 
 
+@pytest.mark.slow
 def test_sphere_maximum_hard_case():
     """b orthogonal to the top eigenvector with |b| small: the maximiser is not unique (l = q_max)."""
     q = np.diag([1.0, 0.0, -1.0])
@@ -65,6 +66,7 @@ def test_sphere_maximum_hard_case():
     assert abs(authority.sphere_maximum(q, b) - 1.01) < 1e-9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", authority.ONE_SOURCE_MODELS)
 def test_exact_axis_maximum_bounds_the_grid(model):
     rng = np.random.default_rng(1)
@@ -80,6 +82,7 @@ def test_exact_axis_maximum_bounds_the_grid(model):
     assert np.all(exact - grid <= 5e-3 * scale)  # 2000 axes: within a fraction of a percent
 
 
+@pytest.mark.slow
 def test_superposition_authority_contains_one_at_a_time():
     rng = np.random.default_rng(0)
     layout_positions = np.array([[0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0.02]])

@@ -262,6 +262,7 @@ def pulled_back_cost(case, problem, v, tangents, saturated, d):
     return best_over_strength(case, 0, omega[None])[0] / problem.target_norm**2
 
 
+@pytest.mark.slow
 def test_reduced_cost_derivatives_match_finite_differences():
     rng = np.random.default_rng(1)
     for _ in range(40):
@@ -654,6 +655,7 @@ def quality_cases():
     return tuple(cases)
 
 
+@pytest.mark.slow
 def test_quality_against_dense_reference():
     """>= 99% of random states within 1e-4 ||Q^1/2 y||^2 of the global optimum."""
     gaps, covered = [], set()
@@ -727,6 +729,7 @@ def run_kernel(**variables):
     return json.loads(output.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_the_ahead_of_time_module_is_used_where_built_and_agrees_with_the_jit():
     # setup.py builds eddy_drake.control._inverse_aot at install; in a plain checkout there is none and
     # both runs below use the JIT.  Either way the default must equal the forced JIT.

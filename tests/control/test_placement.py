@@ -32,6 +32,7 @@ def test_path_points_follow_the_path_and_keep_its_corners():
     assert np.all(steps <= np.diff(arc) + 1e-12)
 
 
+@pytest.mark.slow
 def test_never_worse_than_the_default_and_within_the_mount():
     problem = _tank_problem(margin=-0.02)
     result = placement.optimise(problem, total_starts=3, max_iterations=4, seed=1)
@@ -58,6 +59,7 @@ def test_shell_layouts_stay_on_the_shell():
     assert result.score >= placement.score(problem, problem.default_positions)
 
 
+@pytest.mark.slow
 def test_a_mirror_symmetric_task_scores_the_mirror_image_alike():
     """The square task with every path point's image under x <-> y added (the square maps onto
     itself, its approach runs along the diagonal); the 12 planar directions and +-tau_z map onto
@@ -97,6 +99,7 @@ def test_the_objective_is_the_min_over_path_and_directions():
     np.testing.assert_allclose(problem.worst_cases(layout), worst, rtol=5e-3)
 
 
+@pytest.mark.slow
 def test_the_cli_writes_a_yaml_that_loads(tmp_path, capsys):
     out = tmp_path / "place"
     argv = ["place", "square_copper_tank", "--out", str(out), "--starts", "1"]

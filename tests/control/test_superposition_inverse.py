@@ -66,6 +66,7 @@ def test_reachable_targets_are_met_within_the_limits():
         assert phasor_drive.within_limits(result.phasors, np.stack([np.eye(3)] * 4), LIMITS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_never_worse_than_the_best_single_source_and_always_feasible(seed):
     rng = np.random.default_rng(seed)

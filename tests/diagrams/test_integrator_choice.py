@@ -12,6 +12,7 @@ from eddy_drake.scenario.config import load_scenario
 RK3 = "simulator_config: {integration_scheme: runge_kutta3, use_error_control: true, accuracy: 1.0e-4}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, extra",
     [

@@ -48,6 +48,7 @@ def replayed(tmp_path_factory):
     return result, folder, video
 
 
+@pytest.mark.slow
 def test_every_frame_is_replayed_at_the_file_s_frame_rate(replayed):
     result, _, _ = replayed
     times, *_ = known_path()

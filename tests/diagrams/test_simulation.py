@@ -49,6 +49,7 @@ def test_tank_loop_pulls_the_raft_onto_the_reference():
     assert final < 0.25 * initial
 
 
+@pytest.mark.slow
 def test_six_dof_loop_regulates_to_the_workspace_frame():
     scenario = load_scenario(
         "regulate_6dof_4_sources",

@@ -132,6 +132,7 @@ def test_the_html_recording_is_self_contained_and_holds_the_frames(recorded_page
     assert visible.sum(axis=0).max() == 1
 
 
+@pytest.mark.slow
 def test_the_recording_renders_in_headless_chromium(recorded_page, tmp_path):
     browser = _chromium()
     if browser is None:

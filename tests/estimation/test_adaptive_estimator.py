@@ -204,6 +204,7 @@ def test_the_buffer_pairs_each_interval_with_the_command_that_drove_it():
     assert estimator.optimizer_state(context)[SAMPLE_COUNT] == 6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["gradient", "momentum"])
 def test_on_a_known_sphere_the_parameters_move_toward_a_predictive_fit(method):
     states, commands, axes = tank_trajectory(11, 150)

@@ -197,6 +197,7 @@ def test_information_scales_with_the_fourth_power_of_the_dipole_and_adds_over_ba
     np.testing.assert_allclose(first + second, base.matrix, rtol=1e-10)
 
 
+@pytest.mark.slow
 def test_estimator_adapts_the_density_and_reports_information():
     states, commands, _ = tank_trajectory(4, 120)
     spec = with_density(tank_spec())

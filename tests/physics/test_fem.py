@@ -123,6 +123,7 @@ def _source(rho_over_r):
     return rho, omega_hat, -rho[None, :], fem.phasors_from_rotating(omega_hat, 40.0)
 
 
+@pytest.mark.slow
 def test_dipole_order_equals_the_analytic_polarizability(sphere):
     # Degree 2 (a uniform field and its gradient) is the induced-dipole model's field; the fit
     # averages the field over the sphere rather than taking it at the centre (a relative
@@ -160,6 +161,7 @@ def test_fit_converges_to_the_direct_solve(sphere):
     )
 
 
+@pytest.mark.slow
 def test_two_piece_union_fits_where_a_single_centre_expansion_cannot():
     # Two 12 mm cubes 50 mm apart (isolated); the source sits between them, 31 mm from the body
     # origin, inside the bounding sphere (35 mm): a harmonic series about the origin diverges

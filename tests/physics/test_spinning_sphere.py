@@ -158,6 +158,7 @@ def _joule_loss(coefficients, frequency_hz, spin_rate):
     return 2.0 * total if frequency_hz == 0.0 else total
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spin_rate", [5.0, 60.0, -200.0])
 def test_energy_balance_joule_loss_is_source_work_plus_mechanical_power(spin_rate):
     sources, phasors = _near_sources()

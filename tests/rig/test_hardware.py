@@ -196,6 +196,7 @@ def test_hardware_in_the_loop_nests_both_diagrams_on_one_lcm_pump(scenario):
 # --- closed loop over LCM ------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_loop_closes_over_lcm_and_drives_the_object_to_the_reference(regulation_scenario):
     """60 s with the object starting 25 mm off the reference; the camera is the emulator's
     rendered frames, the field the emulator's response to the commands published over LCM."""

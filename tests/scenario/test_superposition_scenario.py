@@ -102,6 +102,7 @@ simulation: {duration_s: 10.0, wrench_update_period_s: 0.05, log_period_s: 0.1}
 """
 
 
+@pytest.mark.slow
 def test_closed_loop_regulation_with_every_source_at_once_converges_within_limits(tmp_path):
     scenario = load_scenario("regulate_6dof_4_sources", scenario_text=REGULATION)
     run = run_simulation(scenario)

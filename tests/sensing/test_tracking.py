@@ -383,6 +383,7 @@ def noisy_spline_data(seed, count=200, dimension=6):
     return tau, clean + rng.standard_normal(clean.shape)
 
 
+@pytest.mark.slow
 def test_a_warm_start_on_the_same_data_is_fitpacks_own_fit():
     # Given the knots FITPACK's cold search found, the continued fit takes the same road to p:
     # splprep's result (an independent reference) to rounding.
