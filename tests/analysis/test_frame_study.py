@@ -1,11 +1,11 @@
-"""The frame study (analysis/frame_loop_study.py, quick): one Table 1 sphere explains a sphere's
+"""The frame study (analysis/sensitivity/frame_loop_study.py, quick): one Table 1 sphere explains a sphere's
 wrench over the tank task but not the closed loop's (shipped FEM response, no FEM run)."""
 
 import json
 
 import pytest
 
-from analysis import frame_loop_study
+from analysis.sensitivity import frame_loop_study
 
 
 @pytest.mark.slow

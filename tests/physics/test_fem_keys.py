@@ -17,7 +17,7 @@ import sys
 import numpy as np
 import pytest
 
-from analysis import rekey_fem_responses
+from analysis.beyond import rekey_fem_responses
 from eddy_drake.physics import fem, shapes
 
 SHIPPED_FILES = sorted(fem.SHIPPED_DIR.glob("*.npz"))
