@@ -30,6 +30,7 @@ def test_recovery_time_of_a_step_excursion():
     assert reexam_objects.recovery_time(t, error, 300.0, 320.0, 10.0, 300.0)[0] is None
 
 
+@pytest.mark.slow
 def test_world_equal_to_the_controllers_model_gives_torque_ratio_one():
     """With the world on the controller's own Table-1 set, every command's torque ratio is 1, and
     the spin then decays at the commanded rate (90 % near ln 10 / K_w)."""
@@ -109,6 +110,7 @@ EXPECTED_CHANGES = {
 }
 
 
+@pytest.mark.slow
 def test_choice_levels_change_exactly_the_field_they_claim():
     """Every case's level differs from the same case's default in the claimed fields only, to the
     claimed values; the default is the shipped scenario's (0.5 mm, 5 mrad, k 0.01, d 0.2, raft 1)."""
@@ -173,6 +175,7 @@ def test_choice_levels_change_exactly_the_field_they_claim():
         assert d**2 == pytest.approx(4.0 * k)
 
 
+@pytest.mark.slow
 def test_raft_mass_level_scales_the_worlds_and_the_controllers_raft():
     """At raft mass x2 the world's body is the object plus twice §5.1's raft
     diag(0.15, 0.15, 0.15 kg, 3.7e-4, 3.7e-4, 6.7e-4 kg m^2), and the controller adds the same."""
@@ -274,6 +277,7 @@ def test_choice_findings_are_judged_per_level():
     )
 
 
+@pytest.mark.slow
 def test_choices_quick_run_writes_the_study_and_its_figure(tmp_path):
     study = reexam_objects.main(
         ["--quick", "--only", "choices", "--workers", "1", "--out", str(tmp_path)]

@@ -105,6 +105,7 @@ def _batch(spec, rows=12):
     return ident.prepare_batch(data, spec)
 
 
+@pytest.mark.slow
 def test_fig8_mechanism_at_fixed_x_linear_acceleration_is_r_free_only_without_the_raft():
     from analysis.paper.fig7_loss_landscape import predicted_accelerations
 
@@ -190,6 +191,7 @@ def test_fig7_and_fig8_scenarios_take_the_world_and_default_to_the_exact_sphere(
     assert fig7_loss_landscape.WORLD_MODEL_SET["fea"] == "fea"
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_quick_study_writes_json_and_png_and_replot_needs_only_the_json(tmp_path):
     records = reexamine_identification.main(
