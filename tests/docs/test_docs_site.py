@@ -110,3 +110,20 @@ def test_the_readme_snippet_ends_where_the_cli_does_to_the_last_digit(tmp_path):
     assert log["time"][-1] == 60.0
     cli_x, cli_y = log["true_state"][-1, 0:2]
     assert (namespace["x"], namespace["y"]) == (cli_x, cli_y)
+
+
+def test_the_readme_is_short_and_its_commands_table_matches_the_cli():
+    text = README.read_text()
+    assert len(text.splitlines()) <= 150
+    first_block = text.split("```bash\n", 1)[1].split("```", 1)[0].strip().splitlines()
+    assert len(first_block) == 2  # the two set-up commands: the demo, the tests
+    assert "eddy-drake demo" in first_block[0] and "pytest" in first_block[1]
+    usage = subprocess.run(
+        [sys.executable, "-m", "eddy_drake.cli", "--help"], capture_output=True, text=True
+    ).stdout
+    commands = re.search(r"\{([a-z,]+)\}", usage).group(1).split(",")
+    assert commands, usage
+    for command in commands:
+        assert f"| `eddy-drake {command}" in text, command
+    for module in ("hardware", "rig_emulator"):
+        assert f"| `python -m eddy_drake.diagrams.{module} " in text, module
