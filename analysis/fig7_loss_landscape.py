@@ -48,7 +48,14 @@ from eddy_drake.common.layouts import (
     POSITION,
     VELOCITY,
 )
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.data import IdentificationData, ModelSpec, to_scaled
+from eddy_drake.estimation.losses import (
+    PreparedBatch,
+    acceleration_loss,
+    prepare_batch,
+    unit_magnitudes,
+    wrench_loss,
+)
 from eddy_drake.physics.objects import material, sphere_mass_matrix_diagonal
 from eddy_drake.physics.wrench_model import omega_hat_from_angles
 from eddy_drake.scenario import build as scenario_build
@@ -82,7 +89,7 @@ def run_logged_trial(scenario: Scenario, duration_s: float | None = None):
 
 def identification_data_from_logs(
     logs: dict, scenario: Scenario, *, state_log: str = "estimated_state", start_time_s: float = 0.0
-) -> ident.IdentificationData:
+) -> IdentificationData:
     """The (state, command) samples of a trial logged at the control period, Eq. 20's rows.
 
     Row j holds the state ``logs[state_log]`` at t_j and the command computed at t_j (the logged
@@ -123,7 +130,7 @@ def identification_data_from_logs(
         np.nan_to_num(rows[:, COMMAND_PSI]), np.nan_to_num(rows[:, COMMAND_XI])
     )
     state_valid = np.isfinite(states).all(axis=1) & (times >= start_time_s - 1e-9)
-    return ident.IdentificationData(
+    return IdentificationData(
         positions=states[:, POSITION],
         velocities=states[:, VELOCITY],
         source_positions=sources[source_index],
@@ -141,9 +148,9 @@ def true_parameters(scenario: Scenario) -> tuple[float, float]:
     return float(shape.radius), float(material(shape.material).conductivity)
 
 
-def predicted_accelerations(params, batch: ident.PreparedBatch, spec: ident.ModelSpec):
+def predicted_accelerations(params, batch: PreparedBatch, spec: ModelSpec):
     """M(lambda)^-1 (w + drag) for every row of a prepared batch, (P, 6) (Eqs. 19-20)."""
-    magnitudes, _ = ident.unit_magnitudes(ident.to_scaled(params), spec, derivatives=False)
+    magnitudes, _ = unit_magnitudes(to_scaled(params), spec, derivatives=False)
     mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(params[0], spec.density)
     return (batch.basis @ magnitudes + batch.drag) / mass
 
@@ -195,7 +202,7 @@ simulation: {{log_period_s: {base.controller.period_s!r}, duration_s: {duration_
     return load_scenario(SCENARIO, scenario_text=text)
 
 
-def estimator_spec(scenario: Scenario) -> ident.ModelSpec:
+def estimator_spec(scenario: Scenario) -> ModelSpec:
     """The adaptive estimator's ``ModelSpec`` of ``scenario`` (the control stack's, built without
     simulating)."""
     from pydrake.systems.framework import DiagramBuilder
@@ -207,14 +214,14 @@ def estimator_spec(scenario: Scenario) -> ident.ModelSpec:
 
 def sweep(data, spec, radii, conductivity) -> dict:
     """Both losses over ``radii`` at fixed sigma, their minima and L_w's gradient sign."""
-    batch = ident.prepare_batch(data, spec)
+    batch = prepare_batch(data, spec)
     wrench_spec = dataclasses.replace(spec, loss="wrench")
 
     def losses(radius):
         params = (radius, conductivity)
         return (
-            ident.acceleration_loss(params, batch, spec),
-            ident.wrench_loss(params, batch, wrench_spec),
+            acceleration_loss(params, batch, spec),
+            wrench_loss(params, batch, wrench_spec),
         )
 
     evaluations = [losses(r) for r in radii]
@@ -241,10 +248,8 @@ def sweep(data, spec, radii, conductivity) -> dict:
         "pairs": batch.count,
         "acceleration_loss": acceleration,
         "wrench_loss": wrench,
-        "acceleration_minima": local_minima(
-            radii, acceleration, refiner(ident.acceleration_loss, spec)
-        ),
-        "wrench_minima": local_minima(radii, wrench, refiner(ident.wrench_loss, wrench_spec)),
+        "acceleration_minima": local_minima(radii, acceleration, refiner(acceleration_loss, spec)),
+        "wrench_minima": local_minima(radii, wrench, refiner(wrench_loss, wrench_spec)),
         "wrench_gradient_toward_zero_up_to_m": float(radii[span - 1]) if span else None,
     }
 

@@ -14,7 +14,7 @@ sees them; rows before the tracker's window has filled are dropped) and the mode
 own ``ModelSpec`` (the controller's Table 1 set, raft, drag, Q normalised by the acceleration
 scale, the acceleration horizon).  The world is the exact sphere (``--world``), so, as on the rig,
 the model is imperfect; the "ideal" case fits the noise-free state with the world's member of the
-Eq. 1 family (Eq. 1 fitted to physics for a physical world, ``fig7_loss_landscape.WORLD_MODEL_SET``).  Newton's method is ``identification.batch_identify`` (projected Gauss-Newton).
+Eq. 1 family (Eq. 1 fitted to physics for a physical world, ``fig7_loss_landscape.WORLD_MODEL_SET``).  Newton's method is ``batch.batch_identify`` (projected Gauss-Newton).
 The mini-batch is what the estimator holds at ``--minibatch-time``: batch_size windows of the
 acceleration horizon.  The heat maps show ln(ln(loss)) as in the paper.
 
@@ -59,7 +59,9 @@ from analysis.fig7_loss_landscape import (
     predicted_accelerations,
     true_parameters,
 )
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.batch import BatchResult, batch_identify
+from eddy_drake.estimation.data import IdentificationData
+from eddy_drake.estimation.losses import acceleration_loss, objective, prepare_batch
 from eddy_drake.scenario.config import Scenario, load_scenario
 
 NAME = "fig8_sysid_robustness"
@@ -124,8 +126,8 @@ def identification_inputs(scenario: Scenario, logs: dict, minibatch_time: float)
     ]
     batches = {
         key: {
-            "full": ident.prepare_batch(data, case_spec),
-            "mini": ident.prepare_batch(minibatch(data, start_row, rows), case_spec),
+            "full": prepare_batch(data, case_spec),
+            "mini": prepare_batch(minibatch(data, start_row, rows), case_spec),
             "spec": case_spec,
         }
         for key, _, data, case_spec in definitions
@@ -149,7 +151,7 @@ def start_trial(
     scenario: Scenario, *, case: str, panel: str, start, prior_weight: float, minibatch_time: float
 ) -> dict:
     """One random start of one panel (the sweep's trial function; runs in a worker): Eq. 22 by
-    ``identification.batch_identify`` on the logged trial's data (``cached_logs``)."""
+    ``batch.batch_identify`` on the logged trial's data (``cached_logs``)."""
     from analysis.experiment import logs_key
 
     memo = (logs_key(scenario), float(minibatch_time))
@@ -159,7 +161,7 @@ def start_trial(
     batches = _INPUTS[memo]["batches"][case]
     _, batch_key, prior = dict((p[0], p) for p in PANELS)[panel]
     weight = float(prior_weight) if prior else 0.0
-    result = ident.batch_identify(
+    result = batch_identify(
         batches[batch_key],
         batches["spec"],
         tuple(start),
@@ -181,11 +183,11 @@ def _finite_or_none(value):
     return value if np.isfinite(value) else None
 
 
-def _batch_result(record: dict) -> ident.BatchResult:
+def _batch_result(record: dict) -> BatchResult:
     history = np.array(
         [[np.nan if v is None else v for v in row] for row in record["history"]], dtype=float
     )
-    return ident.BatchResult(
+    return BatchResult(
         radius=record["radius"],
         conductivity=record["conductivity"],
         loss=np.nan if record["loss"] is None else record["loss"],
@@ -195,12 +197,10 @@ def _batch_result(record: dict) -> ident.BatchResult:
     )
 
 
-def minibatch(
-    data: ident.IdentificationData, start_row: int, rows: int
-) -> ident.IdentificationData:
+def minibatch(data: IdentificationData, start_row: int, rows: int) -> IdentificationData:
     """Rows [start_row, start_row + rows) of ``data``."""
     window = slice(start_row, start_row + rows)
-    return ident.IdentificationData(
+    return IdentificationData(
         data.positions[window],
         data.velocities[window],
         data.source_positions[window],
@@ -217,7 +217,7 @@ def heat_map(batch, spec, radii, conductivities, prior_weight) -> np.ndarray:
     values = np.empty((len(conductivities), len(radii)))
     for i, conductivity in enumerate(conductivities):
         for j, radius in enumerate(radii):
-            values[i, j] = ident.objective(
+            values[i, j] = objective(
                 (radius, conductivity), batch, spec, prior_weight=prior_weight
             ).value
     return values
@@ -240,7 +240,7 @@ def run_starts(batch, spec, starts, prior_weight):
     results = []
     for start in starts:
         results.append(
-            ident.batch_identify(
+            batch_identify(
                 batch, spec, start, use_prior=prior_weight > 0.0, prior_weight=prior_weight
             )
         )
@@ -271,7 +271,7 @@ def clusters(final, r_tol=1e-3, sigma_tol=2e6) -> list[dict]:
 
 def panel_report(results, full_batch, clean_batch, spec, reference, full_best_loss) -> dict:
     final = np.array([r.params for r in results])
-    full_loss = np.array([ident.acceleration_loss(p, full_batch, spec).value for p in final])
+    full_loss = np.array([acceleration_loss(p, full_batch, spec).value for p in final])
     metrics = np.array(
         [prediction_metrics(p, reference, full_batch, clean_batch, spec) for p in final]
     )
@@ -377,7 +377,7 @@ def identification_case(batches, clean_data, grid_axes, weight, panel_results):
     radii, conductivities = grid_axes
     spec = batches["spec"]
     full_batch = batches["full"]
-    clean_batch = ident.prepare_batch(clean_data, spec)
+    clean_batch = prepare_batch(clean_data, spec)
     if full_batch.count != clean_batch.count:
         raise RuntimeError("the tracker's and the true state's windows differ")
     mini = batches["mini"]
@@ -385,7 +385,7 @@ def identification_case(batches, clean_data, grid_axes, weight, panel_results):
     full_map = heat_map(full_batch, spec, radii, conductivities, 0.0)
     # The optimum: the best of the runs and of a run from the best grid point.
     i, j = np.unravel_index(np.argmin(full_map), full_map.shape)
-    seeded = ident.batch_identify(full_batch, spec, (radii[j], conductivities[i]))
+    seeded = batch_identify(full_batch, spec, (radii[j], conductivities[i]))
     best_result = min([*full_results, seeded], key=lambda r: r.loss)
     best = best_result.params
     panels = []
@@ -499,7 +499,7 @@ def main(argv=None) -> dict:
         )
         case["title"] = title
         cases.append(case)
-        truth_loss = ident.acceleration_loss(truth, case["full_batch"], case_spec).value
+        truth_loss = acceleration_loss(truth, case["full_batch"], case_spec).value
         truth_metrics = prediction_metrics(
             truth, case["best"], case["full_batch"], case["clean_batch"], case_spec
         )

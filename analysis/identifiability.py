@@ -7,13 +7,13 @@ Two studies on the exact world (``truth_model: exact``, the default truth):
    wrench controller (Eq. 17, as in Fig. 8), estimator off, logged at the control period, once on
    the nominal reference and once with the persistent-excitation dither running throughout
    (``estimator.excitation`` with an infinite threshold: 3 mm circle, 0.1 rad yaw, 60 s a turn).
-   On each record the batch problem (Eq. 22, ``identification.batch_identify``) starts from random
+   On each record the batch problem (Eq. 22, ``batch.batch_identify``) starts from random
    points of the box, with the density fixed (the paper's two parameters) and free (three), on the
    full batch, on a mini-batch of the estimator's 25 windows, and on the mini-batch with Eq. 25's
    prior.  A start "reaches the global minimum" when its predicted accelerations differ from those
    of the full-batch optimum by less than ``fig8_sysid_robustness.EQUIVALENT_PREDICTION`` (5 %,
    relative Q-norm over the whole record), Fig. 8's criterion.  The information
-   (``identification.information``) of the full batch and of the mini-batch at the optimum is
+   (``information.information``) of the full batch and of the mini-batch at the optimum is
    reported with it.
 2. **Adaptive trials.**  The adaptive inverse-dynamics controller with the paper's weak
    initialisation (r = 0.01 m, copper sigma and density, prior) on the copper sphere and on the
@@ -88,11 +88,12 @@ def record_overrides(dither: bool, record_s: float) -> dict:
 
 
 def _predicted(params, batch, spec):
-    from eddy_drake.estimation import identification as ident
+    from eddy_drake.estimation.data import to_scaled
+    from eddy_drake.estimation.losses import unit_magnitudes
     from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 
     params = np.asarray(params, dtype=float)
-    magnitudes, _ = ident.unit_magnitudes(ident.to_scaled(params), spec, derivatives=False)
+    magnitudes, _ = unit_magnitudes(to_scaled(params), spec, derivatives=False)
     density = params[2] if params.size == 3 else spec.density
     mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(params[0], density)
     return (batch.basis @ magnitudes + batch.drag) / mass * np.sqrt(spec.weights)
@@ -136,7 +137,10 @@ def run_basin_trial(
     """Logs a trial and runs the random-start identifications on it (sweep trial function)."""
     from analysis.fig7_loss_landscape import identification_data_from_logs, run_logged_trial
     from analysis.fig8_sysid_robustness import minibatch
-    from eddy_drake.estimation import identification as ident
+    from eddy_drake.estimation.batch import batch_identify
+    from eddy_drake.estimation.data import DEFAULT_DENSITY_BOUNDS, from_scaled
+    from eddy_drake.estimation.information import information
+    from eddy_drake.estimation.losses import prepare_batch
 
     run, logs = run_logged_trial(scenario)
     base = run.sim.stack.estimator.spec
@@ -165,14 +169,14 @@ def run_basin_trial(
     }
     for model in ("fixed", "density"):
         spec = (
-            dataclasses.replace(base, density_bounds=ident.DEFAULT_DENSITY_BOUNDS)
+            dataclasses.replace(base, density_bounds=DEFAULT_DENSITY_BOUNDS)
             if model == "density"
             else base
         )
         n = spec.parameter_count
-        initial = ident.from_scaled(spec.lower + (spec.upper - spec.lower) * unit[:, :n])
-        full = ident.prepare_batch(data, spec)
-        mini = ident.prepare_batch(mini_data, spec)
+        initial = from_scaled(spec.lower + (spec.upper - spec.lower) * unit[:, :n])
+        full = prepare_batch(data, spec)
+        mini = prepare_batch(mini_data, spec)
         results = {}
         for panel, batch, prior in (
             ("full", full, 0.0),
@@ -180,7 +184,7 @@ def run_basin_trial(
             ("minibatch_prior", mini, spec.prior_weight),
         ):
             results[panel] = [
-                ident.batch_identify(batch, spec, p, use_prior=prior > 0.0, prior_weight=prior)
+                batch_identify(batch, spec, p, use_prior=prior > 0.0, prior_weight=prior)
                 for p in initial
             ]
         best = min(results["full"], key=lambda r: r.loss).params
@@ -188,8 +192,8 @@ def run_basin_trial(
             "full_batch_optimum": best.tolist(),
             "full_batch_windows": full.count,
             "minibatch_windows": mini.count,
-            "information_full": _information_summary(ident.information(best, full, spec)),
-            "information_minibatch": _information_summary(ident.information(best, mini, spec)),
+            "information_full": _information_summary(information(best, full, spec)),
+            "information_minibatch": _information_summary(information(best, mini, spec)),
             "panels": {p: basin_panel(results[p], full, spec, best) for p in PANELS},
         }
     del run, logs

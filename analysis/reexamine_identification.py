@@ -249,11 +249,12 @@ def _basin_spec(base, variant: BasinVariant, raft_diagonal):
 def _fit_starts(data, clean, spec, starts) -> dict:
     from analysis.fig7_loss_landscape import predicted_accelerations
     from analysis.fig8_sysid_robustness import clusters
-    from eddy_drake.estimation import identification as ident
+    from eddy_drake.estimation.batch import batch_identify
+    from eddy_drake.estimation.losses import prepare_batch
     from eddy_drake.physics.wrench_model import skin_parameter
 
-    batch = ident.prepare_batch(data, spec)
-    fits = [ident.batch_identify(batch, spec, start) for start in starts]
+    batch = prepare_batch(data, spec)
+    fits = [batch_identify(batch, spec, start) for start in starts]
     final = np.array([f.params for f in fits])
     losses = np.array([f.loss for f in fits])
     best = final[int(np.argmin(losses))]
@@ -287,7 +288,7 @@ def _fit_starts(data, clean, spec, starts) -> dict:
             ),
             "loss_over_best": float(np.median(losses[others][near]) / losses.min()),
         }
-    clean_batch = ident.prepare_batch(clean, spec)
+    clean_batch = prepare_batch(clean, spec)
     truth_error = None
     if clean_batch.count:
         predicted = predicted_accelerations(best, clean_batch, spec) * w

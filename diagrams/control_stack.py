@@ -28,7 +28,8 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
 
 from eddy_drake.control.trajectories import TimeScalingOptions
-from eddy_drake.estimation.identification import ModelSpec, OnlineOptions
+from eddy_drake.estimation.data import ModelSpec
+from eddy_drake.estimation.online import OnlineOptions
 from eddy_drake.physics.dynamics import PAPER_DRAG
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.config import Scenario

@@ -4,19 +4,19 @@ Inputs ``estimated_state`` (13) and ``command`` (6: source index, m, psi, xi, va
 ``eddy_drake.common.layouts``); outputs ``object_parameters`` (2: radius, conductivity), ``object_density``
 (1: the estimate when ``spec.density_bounds`` makes gamma a third parameter (§6), else the spec's
 fixed density) and ``information`` (6, ``INFORMATION_*``: the excitation of the latest mini-batch,
-``identification.information`` at the new parameters; NaN before the first usable batch).  Once per
+``information.information`` at the new parameters; NaN before the first usable batch).  Once per
 ``period_s`` a periodic discrete update
 
 1. records the current sample: the state at t_k, and the command read at t_k filed under the row
-   whose interval it acted over (``identification.record_sample``: a sample-and-hold controller
+   whose interval it acted over (``buffers.record_sample``: a sample-and-hold controller
    updated at the same instants shows at t_k the command it computed at t_{k-1}, which drove the
    motion from v[k-1] to v[k]; its time stamp says so);
-2. takes one ``identification.online_step`` (projected gradient or momentum, backtracking, optional
+2. takes one ``online.online_step`` (projected gradient or momentum, backtracking, optional
    prior of Eq. 25) on the usable pairs of the latest ``batch_size`` intervals.
 
 Everything lives in the Context's discrete state: group 0 the parameters (r, sigma[, gamma]), group 1
 the optimiser (momentum, sample count, last sample time, last mini-batch loss, accepted steps),
-group 2 the sample buffer (``batch_size + 1`` rows of ``identification.ROW_WIDTH``), group 3 the
+group 2 the sample buffer (``batch_size + 1`` rows of ``buffers.ROW_WIDTH``), group 3 the
 information summary.  With ``enabled=False``
 no event is declared and the output is the initial parameters (the fixed-parameter baselines).
 Samples with an invalid command (valid = 0, unknown source, NaN) or a state with NaN are kept out
@@ -25,7 +25,7 @@ of the losses.
 ``phasor_sources=True`` (superposition, §6): an extra input ``phasor_command`` (6 n + 2,
 layouts.py) is the command instead of ``command``; every source's phasor is recorded with the
 sample and the losses use the dipole-order model of the superposed field
-(``identification.phasor_magnitudes``), the model the superposition controller inverts.
+(``losses.phasor_magnitudes``), the model the superposition controller inverts.
 """
 
 from __future__ import annotations
@@ -49,7 +49,17 @@ from eddy_drake.common.layouts import (
     VELOCITY,
 )
 from eddy_drake.common.validation import as_finite_array, as_positive_array
-from eddy_drake.estimation import identification
+from eddy_drake.estimation.buffers import (
+    ROW_WIDTH,
+    BufferBatch,
+    data_from_buffer,
+    empty_sample_buffer,
+    record_sample,
+)
+from eddy_drake.estimation.data import ModelSpec
+from eddy_drake.estimation.information import information_summary_into
+from eddy_drake.estimation.losses import prepare_batch
+from eddy_drake.estimation.online import OnlineOptions, online_step
 from eddy_drake.physics.wrench_model import omega_hat_from_angles
 
 # Layout of the optimiser's discrete state (group 1).
@@ -60,7 +70,7 @@ LAST_LOSS = 5  # the mini-batch objective after the last step (NaN before any da
 ACCEPTED_STEPS = 6
 OPTIMIZER_SIZE = 7
 
-# Layout of the ``information`` output (identification.Information of the latest mini-batch).
+# Layout of the ``information`` output (information.Information of the latest mini-batch).
 INFORMATION_SMALLEST = 0  # smallest eigenvalue of the relative (d ln lambda) information
 INFORMATION_LARGEST = 1
 INFORMATION_CONDITION = 2
@@ -69,7 +79,7 @@ INFORMATION_SIZE = 6
 
 
 def information_vector(info) -> np.ndarray:
-    """The ``information`` port's 6 numbers of an ``identification.Information``."""
+    """The ``information`` port's 6 numbers of an ``information.Information``."""
     vector = np.full(INFORMATION_SIZE, np.nan)
     vector[INFORMATION_SMALLEST] = info.smallest
     vector[INFORMATION_LARGEST] = info.eigenvalues[-1]
@@ -96,8 +106,8 @@ class AdaptiveEstimator(LeafSystem):
     def __init__(
         self,
         source_positions,
-        spec: identification.ModelSpec,
-        options: identification.OnlineOptions,
+        spec: ModelSpec,
+        options: OnlineOptions,
         initial_parameters,
         *,
         period_s: float,
@@ -154,16 +164,12 @@ class AdaptiveEstimator(LeafSystem):
         self._optimizer_index = self.DeclareDiscreteState(BasicVector(optimizer))
         self._superposed = bool(phasor_sources)
         count = len(self._sources) if self._superposed else 0
-        self._row_width = identification.ROW_WIDTH + 6 * count
+        self._row_width = ROW_WIDTH + 6 * count
         self._buffer_index = self.DeclareDiscreteState(
-            BasicVector(
-                identification.empty_sample_buffer(self._rows, source_count=count).reshape(-1)
-            )
+            BasicVector(empty_sample_buffer(self._rows, source_count=count).reshape(-1))
         )
         # One-source commands: the batch in one compiled pass into arrays allocated once.
-        self._buffer_batch = (
-            None if self._superposed else identification.BufferBatch(self._rows, self._spec)
-        )
+        self._buffer_batch = None if self._superposed else BufferBatch(self._rows, self._spec)
         self._information_vector = np.full(INFORMATION_SIZE, np.nan)
         self._information_index = self.DeclareDiscreteState(
             BasicVector(np.full(INFORMATION_SIZE, np.nan))
@@ -195,7 +201,7 @@ class AdaptiveEstimator(LeafSystem):
         return context.get_discrete_state(self._parameters_index).get_value()
 
     @property
-    def spec(self) -> identification.ModelSpec:
+    def spec(self) -> ModelSpec:
         return self._spec
 
     def optimizer_state(self, context) -> np.ndarray:
@@ -242,7 +248,7 @@ class AdaptiveEstimator(LeafSystem):
         new_buffer = discrete_state.get_mutable_value(self._buffer_index).reshape(
             self._rows, self._row_width
         )
-        identification.record_sample(
+        record_sample(
             buffer.reshape(self._rows, self._row_width),
             time=time,
             previous_time=optimizer[LAST_SAMPLE_TIME] if optimizer[SAMPLE_COUNT] > 0 else math.nan,
@@ -266,10 +272,10 @@ class AdaptiveEstimator(LeafSystem):
         if self._buffer_batch is not None:
             prepared = self._buffer_batch.prepare(new_buffer, self._period)
         else:
-            batch = identification.data_from_buffer(new_buffer, self._period, self._sources)
-            prepared = identification.prepare_batch(batch, self._spec)
+            batch = data_from_buffer(new_buffer, self._period, self._sources)
+            prepared = prepare_batch(batch, self._spec)
         momentum_slice = slice(MOMENTUM.start, MOMENTUM.start + self._count)
-        new_parameters, momentum, info = identification.online_step(
+        new_parameters, momentum, info = online_step(
             parameters, optimizer[momentum_slice], prepared, self._spec, self._options
         )
         optimizer[momentum_slice] = momentum.tolist()
@@ -277,7 +283,7 @@ class AdaptiveEstimator(LeafSystem):
             optimizer[LAST_LOSS] = info.loss_after
             optimizer[ACCEPTED_STEPS] += info.step_scale > 0.0
             information = self._information_vector  # NaN after the n relative errors
-            identification.information_summary_into(new_parameters, info.data_hessian, information)
+            information_summary_into(new_parameters, info.data_hessian, information)
             discrete_state.get_mutable_vector(self._information_index).SetFromVector(information)
         discrete_state.get_mutable_vector(self._parameters_index).SetFromVector(new_parameters)
         discrete_state.get_mutable_vector(self._optimizer_index).SetFromVector(optimizer)

@@ -692,7 +692,7 @@ class ExcitationConfig:
 
     enabled: bool = False  # (choice) off: the paper's reference
     # (choice) switch on below this smallest eigenvalue of the relative information
-    # (identification.Information: squared loss units per squared relative change of a parameter)
+    # (estimation.information.Information: squared loss units per squared relative change of a parameter)
     threshold: float = 1.0
     recover_factor: float = 4.0  # (choice) switch off above recover_factor x threshold (hysteresis)
     amplitude_m: float = 0.003  # (choice) a few mm: ~1 % of the sources' spacing

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from analysis import findings_identification, reexamine_identification
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.data import IdentificationData, ModelSpec
+from eddy_drake.estimation.losses import prepare_batch
 from eddy_drake.physics import physics_model, wrench_model
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
 from eddy_drake.scenario.config import ScenarioError, load_scenario
@@ -49,7 +50,7 @@ def test_physics_fit_is_a_controller_and_estimator_choice_and_bad_names_name_the
         "square_copper_tank", scenario_text="controller: {coefficients: physics_fit}"
     )
     assert scenario.controller.coefficients == "physics_fit"
-    assert ident.ModelSpec(coefficients="physics_fit").table.name == "physics_fit"
+    assert ModelSpec(coefficients="physics_fit").table.name == "physics_fit"
     with pytest.raises(ScenarioError, match="controller.coefficients"):
         load_scenario("square_copper_tank", scenario_text="controller: {coefficients: physic}")
 
@@ -80,7 +81,7 @@ def test_study_scenario_options_change_the_world_raft_noise_and_gains():
 
 def _tank_spec():
     weights = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 1e-3]) / 1e-8
-    return ident.ModelSpec(
+    return ModelSpec(
         coefficients="experiment", added_mass_diagonal=RAFT_MASS_MATRIX_DIAGONAL, weights=weights
     )
 
@@ -91,7 +92,7 @@ def _batch(spec, rows=12):
     sources = np.array([[0.1, 0.1, -0.08], [-0.1, 0.1, -0.08]])[rng.integers(0, 2, rows)]
     axes = rng.normal(size=(rows, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    data = ident.IdentificationData(
+    data = IdentificationData(
         positions=positions,
         velocities=np.zeros((rows, 6)),
         source_positions=sources,
@@ -101,7 +102,7 @@ def _batch(spec, rows=12):
         dt=0.5,
         command_valid=np.ones(rows, bool),
     )
-    return ident.prepare_batch(data, spec)
+    return prepare_batch(data, spec)
 
 
 def test_fig8_mechanism_at_fixed_x_linear_acceleration_is_r_free_only_without_the_raft():

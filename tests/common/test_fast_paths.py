@@ -214,30 +214,31 @@ def test_exact_world_fused_wrench_of_a_spinning_body_matches_the_turned_kernels(
 def test_estimator_loss_gradient_and_hessian_match_finite_differences():
     """The compiled loss sums: the gradient is the central difference of the value, and the
     Gauss-Newton Hessian is J^T W J of the residuals differenced independently here."""
-    from eddy_drake.estimation import identification as idn
+    from eddy_drake.estimation.data import DENSITY_SCALE, ModelSpec, to_scaled
+    from eddy_drake.estimation.losses import PreparedBatch, _evaluate, unit_magnitudes
 
     rng = np.random.default_rng(2)
     pairs = 30
     basis = rng.normal(size=(pairs, 6, 5)) * 1e-4
     accelerations = rng.normal(size=(pairs, 6)) * 1e-3
     drag = rng.normal(size=(pairs, 6)) * 1e-5
-    batch = idn.PreparedBatch(basis, accelerations, drag)
+    batch = PreparedBatch(basis, accelerations, drag)
     for loss in ("acceleration", "wrench"):
         for estimates_density in (False, True):
-            spec = idn.ModelSpec(
+            spec = ModelSpec(
                 loss=loss,
                 added_mass_diagonal=np.array([0.15, 0.15, 0.15, 3.7e-4, 3.7e-4, 6.7e-4]),
                 weights=np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.3]),
                 density_bounds=(2000.0, 20000.0) if estimates_density else None,
             )
             params = [0.02, 3e7] + ([7000.0] if estimates_density else [])
-            z = idn.to_scaled(np.array(params))
-            value, gradient, hessian = idn._evaluate(z, batch, spec, loss, True)
-            assert idn._evaluate(z, batch, spec, loss, False) == value
+            z = to_scaled(np.array(params))
+            value, gradient, hessian = _evaluate(z, batch, spec, loss, True)
+            assert _evaluate(z, batch, spec, loss, False) == value
 
             def residuals(zz, spec=spec, loss=loss):
-                magnitudes, _ = idn.unit_magnitudes(zz, spec, derivatives=False)
-                density = zz[2] / idn.DENSITY_SCALE if len(zz) == 3 else spec.density
+                magnitudes, _ = unit_magnitudes(zz, spec, derivatives=False)
+                density = zz[2] / DENSITY_SCALE if len(zz) == 3 else spec.density
                 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 
                 mass = spec.added_mass_diagonal + sphere_mass_matrix_diagonal(zz[0], density)
@@ -256,8 +257,8 @@ def test_estimator_loss_gradient_and_hessian_match_finite_differences():
                 down[c] -= steps[c]
                 jacobian[:, c] = (residuals(up) - residuals(down)).ravel() / (2 * steps[c])
                 fd_gradient[c] = (
-                    idn._evaluate(up, batch, spec, loss, False)
-                    - idn._evaluate(down, batch, spec, loss, False)
+                    _evaluate(up, batch, spec, loss, False)
+                    - _evaluate(down, batch, spec, loss, False)
                 ) / (2 * steps[c])
             np.testing.assert_allclose(
                 gradient, fd_gradient, rtol=1e-5, atol=1e-9 * np.abs(gradient).max()
@@ -313,23 +314,26 @@ def test_joint_state_reporter_matches_the_kinematics_of_body_state_reporter():
 
 def test_online_step_returns_the_information_at_its_new_parameters():
     """The estimator logs the information from the online step's own accepted evaluation; it must
-    be ``identification.information`` evaluated afresh at the new parameters, accepted or not."""
-    from eddy_drake.estimation import identification as idn
+    be ``information.information`` evaluated afresh at the new parameters, accepted or not."""
+    from eddy_drake.estimation.data import ModelSpec, to_scaled
+    from eddy_drake.estimation.information import information, information_from_hessian
+    from eddy_drake.estimation.losses import PreparedBatch
+    from eddy_drake.estimation.online import OnlineOptions, online_step
 
     rng = np.random.default_rng(4)
     basis = rng.normal(size=(25, 6, 5)) * 1e-4
     accelerations = rng.normal(size=(25, 6)) * 1e-3
-    batch = idn.PreparedBatch(basis, accelerations, np.zeros((25, 6)))
-    spec = idn.ModelSpec(weights=np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.3]))
-    options = idn.OnlineOptions()
+    batch = PreparedBatch(basis, accelerations, np.zeros((25, 6)))
+    spec = ModelSpec(weights=np.array([1.0, 1.0, 0.0, 0.0, 0.0, 0.3]))
+    options = OnlineOptions()
     moved = 0
     for params in ([0.01, 5.8e7], [0.03, 2e7], [0.05, 7e7]):
         momentum = np.zeros(2)
         for _ in range(6):
-            new, momentum, info = idn.online_step(params, momentum, batch, spec, options)
+            new, momentum, info = online_step(params, momentum, batch, spec, options)
             moved += info.step_scale > 0.0
-            expected = idn.information(new, batch, spec)
-            got = idn.information_from_hessian(idn.to_scaled(new), info.data_hessian)
+            expected = information(new, batch, spec)
+            got = information_from_hessian(to_scaled(new), info.data_hessian)
             np.testing.assert_allclose(got.matrix, expected.matrix, rtol=1e-12)
             np.testing.assert_allclose(got.relative_std, expected.relative_std, rtol=1e-10)
             params = new
@@ -337,23 +341,22 @@ def test_online_step_returns_the_information_at_its_new_parameters():
 
 
 def test_one_sphere_unit_log_magnitudes_compiled_match_the_array_formula():
-    """identification._unit_log_magnitudes_one (the estimator's compiled Eq. 1 at unit distance)
+    """kernels._unit_log_magnitudes_one (the estimator's compiled Eq. 1 at unit distance)
     against wrench_model.log_canonical_magnitudes' array path (numpy over the five rows)."""
-    from eddy_drake.estimation import identification
+    from eddy_drake.estimation.data import _unit_log_magnitude_rows
+    from eddy_drake.estimation.kernels import _unit_log_magnitudes_one
     from eddy_drake.physics import wrench_model
 
     rng = np.random.default_rng(11)
     for name in ("fea", "experiment"):
         table = wrench_model.coefficient_set(name)
-        rows = identification._unit_log_magnitude_rows(table)
+        rows = _unit_log_magnitude_rows(table)
         for _ in range(200):
             radius = np.exp(rng.uniform(np.log(1e-3), np.log(0.1)))
             conductivity = np.exp(rng.uniform(np.log(2e6), np.log(8e7)))
             frequency = rng.uniform(1.0, 50.0)
             log_values, dlog = np.empty(5), np.empty(5)
-            identification._unit_log_magnitudes_one(
-                radius, conductivity, frequency, rows, log_values, dlog
-            )
+            _unit_log_magnitudes_one(radius, conductivity, frequency, rows, log_values, dlog)
             expected, expected_dlog = wrench_model.log_canonical_magnitudes(
                 np.ones(1), np.array([radius]), np.array([conductivity]), frequency, table
             )
@@ -409,44 +412,55 @@ def test_drag_rows_compiled_match_eq_24_and_the_scalar_path():
 
 
 def test_buffer_batch_matches_the_batch_of_the_buffers_data():
-    """identification.BufferBatch (the estimator's compiled batch straight from its buffer) against
+    """buffers.BufferBatch (the estimator's compiled batch straight from its buffer) against
     prepare_batch(data_from_buffer(...)) and, for the usable pairs and the horizon's window means
     of the accelerations and drag, against the definitions computed here with numpy."""
-    from eddy_drake.estimation import identification as idn
+    from eddy_drake.estimation.buffers import (
+        ROW_COMMAND_VALID,
+        ROW_DIPOLE,
+        ROW_OMEGA_HAT,
+        ROW_POSITION,
+        ROW_SOURCE_POSITION,
+        ROW_STATE_VALID,
+        ROW_VELOCITY,
+        ROW_WIDTH,
+        BufferBatch,
+        data_from_buffer,
+    )
+    from eddy_drake.estimation.data import ModelSpec
+    from eddy_drake.estimation.losses import prepare_batch
     from eddy_drake.physics.dynamics import PAPER_DRAG, drag_wrench
     from eddy_drake.physics.sources import tank_layout
 
     rng = np.random.default_rng(14)
     sources = tank_layout().positions
     for horizon in (1, 3, 10):
-        spec = idn.ModelSpec(drag=PAPER_DRAG, acceleration_horizon=horizon)
+        spec = ModelSpec(drag=PAPER_DRAG, acceleration_horizon=horizon)
         rows, dt = 35, 0.5
-        batcher = idn.BufferBatch(rows, spec)
+        batcher = BufferBatch(rows, spec)
         for trial in range(30):
-            buffer = np.zeros((rows, idn.ROW_WIDTH))
-            buffer[:, idn.ROW_POSITION] = rng.uniform(-0.05, 0.05, (rows, 3)) * [1, 1, 0]
-            buffer[:, idn.ROW_VELOCITY] = rng.normal(scale=0.01, size=(rows, 6))
-            buffer[:, idn.ROW_SOURCE_POSITION] = sources[rng.integers(4, size=rows)]
+            buffer = np.zeros((rows, ROW_WIDTH))
+            buffer[:, ROW_POSITION] = rng.uniform(-0.05, 0.05, (rows, 3)) * [1, 1, 0]
+            buffer[:, ROW_VELOCITY] = rng.normal(scale=0.01, size=(rows, 6))
+            buffer[:, ROW_SOURCE_POSITION] = sources[rng.integers(4, size=rows)]
             axes = rng.normal(size=(rows, 3))
-            buffer[:, idn.ROW_OMEGA_HAT] = axes / np.linalg.norm(axes, axis=1, keepdims=True)
-            buffer[:, idn.ROW_DIPOLE] = rng.uniform(0.0, 40.0, rows)
-            buffer[:, idn.ROW_STATE_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
-            buffer[:, idn.ROW_COMMAND_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
+            buffer[:, ROW_OMEGA_HAT] = axes / np.linalg.norm(axes, axis=1, keepdims=True)
+            buffer[:, ROW_DIPOLE] = rng.uniform(0.0, 40.0, rows)
+            buffer[:, ROW_STATE_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
+            buffer[:, ROW_COMMAND_VALID] = rng.uniform(size=rows) > 0.05 * (trial % 3)
             if trial % 4 == 1:
-                buffer[rng.integers(rows), rng.integers(idn.ROW_DIPOLE + 1)] = np.nan
+                buffer[rng.integers(rows), rng.integers(ROW_DIPOLE + 1)] = np.nan
             got = batcher.prepare(buffer, dt)
-            expected = idn.prepare_batch(idn.data_from_buffer(buffer, dt), spec)
+            expected = prepare_batch(data_from_buffer(buffer, dt), spec)
             for name in ("basis", "accelerations", "drag"):
                 np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
             # The definitions: both samples valid and finite, the first's command valid and finite.
-            state_ok = (buffer[:, idn.ROW_STATE_VALID] > 0.5) & np.isfinite(buffer[:, :9]).all(
+            state_ok = (buffer[:, ROW_STATE_VALID] > 0.5) & np.isfinite(buffer[:, :9]).all(axis=1)
+            command_ok = (buffer[:, ROW_COMMAND_VALID] > 0.5) & np.isfinite(buffer[:, 9:16]).all(
                 axis=1
             )
-            command_ok = (buffer[:, idn.ROW_COMMAND_VALID] > 0.5) & np.isfinite(
-                buffer[:, 9:16]
-            ).all(axis=1)
             pairs = np.flatnonzero(state_ok[:-1] & state_ok[1:] & command_ok[:-1])
-            velocities = buffer[:, idn.ROW_VELOCITY]
+            velocities = buffer[:, ROW_VELOCITY]
             windows = [
                 s
                 for s in range(len(pairs) - horizon + 1)
@@ -603,10 +617,11 @@ def test_pd_acceleration_matches_the_pd_law_with_scipy_rotations():
 
 
 def test_information_summary_matches_the_information_of_the_hessian():
-    """identification.information_summary_into (the estimator's port, one compiled call) against
+    """information.information_summary_into (the estimator's port, one compiled call) against
     information_from_hessian's Information (and the estimator's general information_vector), for
     2 and 3 parameters, well and badly conditioned and singular Hessians."""
-    from eddy_drake.estimation import identification as idn
+    from eddy_drake.estimation.data import to_scaled
+    from eddy_drake.estimation.information import information_from_hessian, information_summary_into
     from eddy_drake.systems.adaptive_estimator import INFORMATION_SIZE, information_vector
 
     rng = np.random.default_rng(15)
@@ -619,11 +634,9 @@ def test_information_summary_matches_the_information_of_the_hessian():
                 jacobian[:, 1] = jacobian[:, 0] + 1e-4 * jacobian[:, 1]  # ill-conditioned
             hessian = 2.0 * jacobian.T @ jacobian
             params = np.array([0.02, 3e7, 7000.0])[:n] * rng.uniform(0.5, 2.0, n)
-            info = idn.information_from_hessian(idn.to_scaled(params), hessian)
+            info = information_from_hessian(to_scaled(params), hessian)
             # Independent of the compiled path: numpy's own eigvalsh of the relative information.
-            relative = (
-                0.5 * hessian * np.multiply.outer(idn.to_scaled(params), idn.to_scaled(params))
-            )
+            relative = 0.5 * hessian * np.multiply.outer(to_scaled(params), to_scaled(params))
             np.testing.assert_allclose(
                 info.eigenvalues,
                 np.linalg.eigvalsh(relative),
@@ -631,7 +644,7 @@ def test_information_summary_matches_the_information_of_the_hessian():
                 atol=1e-12 * np.abs(relative).max(),
             )
             out = np.full(INFORMATION_SIZE, np.nan)
-            idn.information_summary_into(params, hessian, out)
+            information_summary_into(params, hessian, out)
             np.testing.assert_array_equal(out, information_vector(info))
             if info.smallest > 1e-6 * info.eigenvalues[-1]:
                 std = np.sqrt(np.diag(np.linalg.inv(relative)))

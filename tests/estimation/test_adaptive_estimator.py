@@ -6,7 +6,10 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common.layouts import COMMAND_SIZE, STATE_SIZE
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.buffers import data_from_buffer
+from eddy_drake.estimation.data import IdentificationData, ModelSpec
+from eddy_drake.estimation.losses import acceleration_loss, prepare_batch
+from eddy_drake.estimation.online import OnlineOptions
 from eddy_drake.physics.dynamics import PAPER_DRAG, drag_wrench
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
 from eddy_drake.physics.sources import tank_layout
@@ -26,7 +29,7 @@ PLANAR = np.array([1.0, 1.0, 0.0, 0.0, 0.0, 1.0])
 
 
 def tank_spec():
-    return ident.ModelSpec(
+    return ModelSpec(
         density=8940.0,
         added_mass_diagonal=RAFT_MASS_MATRIX_DIAGONAL,
         drag=PAPER_DRAG,
@@ -38,7 +41,7 @@ def make_estimator(enabled=True, initial=(0.01, 5.8e7), options=None):
     return AdaptiveEstimator(
         SOURCES,
         tank_spec(),
-        options or ident.OnlineOptions(),
+        options or OnlineOptions(),
         initial,
         period_s=PERIOD,
         batch_size=25,
@@ -137,8 +140,8 @@ def test_with_fixed_inputs_the_output_stays_in_the_bounds():
     # command pushes, which drives the fit out of the box; without the prior it must stop on a face
     command = command_vector(0, 40.0, [0.0, 0.0, 1.0], True, 0.0)
     for options, duration in [
-        (ident.OnlineOptions(), 3.0),
-        (ident.OnlineOptions(use_prior=False), 30.0),
+        (OnlineOptions(), 3.0),
+        (OnlineOptions(use_prior=False), 30.0),
     ]:
         parameters, _ = fixed_inputs_run(make_estimator(options=options), duration, command)
         assert 0.001 <= parameters[0] <= 0.1
@@ -192,7 +195,7 @@ def test_the_buffer_pairs_each_interval_with_the_command_that_drove_it():
     estimator = make_estimator()
     _, context = replay(estimator, states, commands)
     rows = estimator.sample_buffer(context)[-6:]
-    data = ident.data_from_buffer(rows, PERIOD)
+    data = data_from_buffer(rows, PERIOD)
     np.testing.assert_allclose(data.positions, states[:, 0:3])
     np.testing.assert_allclose(data.velocities, states[:, 7:13])
     # row k holds commands[k] (computed at t_k, read by the estimator at t_k+1)
@@ -208,9 +211,9 @@ def test_the_buffer_pairs_each_interval_with_the_command_that_drove_it():
 def test_on_a_known_sphere_the_parameters_move_toward_a_predictive_fit(method):
     states, commands, axes = tank_trajectory(11, 150)
     spec = tank_spec()
-    estimator = make_estimator(options=ident.OnlineOptions(method=method))
+    estimator = make_estimator(options=OnlineOptions(method=method))
     history, _ = replay(estimator, states, commands)
-    data = ident.IdentificationData(
+    data = IdentificationData(
         states[:, 0:3],
         states[:, 7:13],
         SOURCES[commands[:, 0].astype(int)],
@@ -219,11 +222,11 @@ def test_on_a_known_sphere_the_parameters_move_toward_a_predictive_fit(method):
         np.ones(len(states), bool),
         PERIOD,
     )
-    batch = ident.prepare_batch(data, spec)
+    batch = prepare_batch(data, spec)
     energy = np.sum(spec.weights * batch.accelerations**2)
 
     def error(params):
-        return np.sqrt(ident.acceleration_loss(params, batch, spec).value / energy)
+        return np.sqrt(acceleration_loss(params, batch, spec).value / energy)
 
     assert error([TRUE_RADIUS, TRUE_CONDUCTIVITY]) < 1e-3
     assert error(history[0]) > 0.5  # r = 0.01 m: the initial model explains little
@@ -235,8 +238,8 @@ def test_configuration_errors_name_the_argument():
     with pytest.raises(ValueError, match="initial_parameters"):
         make_estimator(initial=(0.5, 5.8e7))
     with pytest.raises(ValueError, match="period_s"):
-        AdaptiveEstimator(SOURCES, tank_spec(), ident.OnlineOptions(), (0.01, 5.8e7), period_s=0.0)
+        AdaptiveEstimator(SOURCES, tank_spec(), OnlineOptions(), (0.01, 5.8e7), period_s=0.0)
     with pytest.raises(ValueError, match="batch_size"):
         AdaptiveEstimator(
-            SOURCES, tank_spec(), ident.OnlineOptions(), (0.01, 5.8e7), period_s=0.1, batch_size=0
+            SOURCES, tank_spec(), OnlineOptions(), (0.01, 5.8e7), period_s=0.1, batch_size=0
         )

@@ -26,7 +26,12 @@ from eddy_drake.common.rotations import (
     yaw_from_quaternion,
 )
 from eddy_drake.control.trajectories import excitation_switch, square_task, with_dither
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.batch import batch_identify
+from eddy_drake.estimation.buffers import data_from_buffer
+from eddy_drake.estimation.data import IdentificationData, ModelSpec, from_scaled, to_scaled
+from eddy_drake.estimation.information import information
+from eddy_drake.estimation.losses import acceleration_loss, objective
+from eddy_drake.estimation.online import OnlineOptions
 from eddy_drake.systems.adaptive_estimator import (
     INFORMATION_CONDITION,
     INFORMATION_RELATIVE_STD,
@@ -48,7 +53,7 @@ def tank_data():
 
 
 def with_density(spec, **overrides):
-    return ident.ModelSpec(
+    return ModelSpec(
         **{
             **{f: getattr(spec, f) for f in ("frequency_hz", "coefficients", "drag", "loss")},
             "density": spec.density,
@@ -62,7 +67,7 @@ def with_density(spec, **overrides):
 
 def hand_residuals3(params, data, spec, loss):
     radius, conductivity, density = params
-    fixed = ident.ModelSpec(
+    fixed = ModelSpec(
         density=density,
         frequency_hz=spec.frequency_hz,
         coefficients=spec.coefficients,
@@ -80,16 +85,16 @@ def test_three_parameter_loss_gradient_and_information(loss, world, space_data, 
     spec = with_density(base, loss=loss)
     params = np.array([0.023, 4.1e7, 6100.0])
     residuals = hand_residuals3(params, data, spec, loss)
-    evaluation = ident.objective(params, data, spec)
+    evaluation = objective(params, data, spec)
     assert evaluation.value == pytest.approx(np.sum(spec.weights * residuals**2), rel=1e-10)
     # Central differences in the scaled variables.
-    z = ident.to_scaled(params)
+    z = to_scaled(params)
     jacobian = []
     for k in range(3):
         e = np.zeros(3)
         e[k] = 1e-6 * z[k]
-        plus = hand_residuals3(ident.from_scaled(z + e), data, spec, loss)
-        minus = hand_residuals3(ident.from_scaled(z - e), data, spec, loss)
+        plus = hand_residuals3(from_scaled(z + e), data, spec, loss)
+        minus = hand_residuals3(from_scaled(z - e), data, spec, loss)
         jacobian.append(((plus - minus) / (2 * e[k])).reshape(-1))
     jacobian = np.array(jacobian).T  # (P * 6, 3)
     weights = np.tile(spec.weights, len(residuals))
@@ -98,7 +103,7 @@ def test_three_parameter_loss_gradient_and_information(loss, world, space_data, 
         evaluation.gradient, gradient, rtol=1e-5, atol=1e-12 * abs(gradient).max()
     )
     expected = jacobian.T @ (weights[:, None] * jacobian)
-    info = ident.information(params, data, spec)
+    info = information(params, data, spec)
     np.testing.assert_allclose(info.matrix, expected, rtol=1e-5, atol=1e-9 * abs(expected).max())
     np.testing.assert_allclose(
         info.relative,
@@ -109,7 +114,7 @@ def test_three_parameter_loss_gradient_and_information(loss, world, space_data, 
     np.testing.assert_allclose(info.eigenvalues, np.linalg.eigvalsh(info.relative))
     np.testing.assert_allclose(info.relative_std, np.sqrt(np.diag(np.linalg.inv(info.relative))))
     # With gamma fixed at 6100 the information is the (r, sigma) block of the three-parameter one.
-    fixed = ident.ModelSpec(
+    fixed = ModelSpec(
         density=6100.0,
         frequency_hz=spec.frequency_hz,
         coefficients=spec.coefficients,
@@ -118,14 +123,14 @@ def test_three_parameter_loss_gradient_and_information(loss, world, space_data, 
         weights=spec.weights,
         loss=loss,
     )
-    block = ident.information(params[:2], data, fixed).matrix
+    block = information(params[:2], data, fixed).matrix
     np.testing.assert_allclose(block, info.matrix[:2, :2], rtol=1e-10)
 
 
 def test_density_is_identified_in_free_space(space_data):
     """Free space has no added mass: the force/torque ratio separates gamma from (r, sigma)."""
     spec = with_density(space_spec())
-    result = ident.batch_identify(space_data, spec, (0.03, 4e7, 5000.0))
+    result = batch_identify(space_data, spec, (0.03, 4e7, 5000.0))
     assert result.density is not None and result.params.shape == (3,)
     np.testing.assert_allclose(
         result.params, (TRUE_RADIUS, TRUE_CONDUCTIVITY, COPPER_DENSITY), rtol=5e-3
@@ -134,23 +139,23 @@ def test_density_is_identified_in_free_space(space_data):
 
 def test_information_accepts_a_bound_to_rounding(space_data):
     spec = with_density(space_spec())
-    upper = ident.from_scaled(spec.upper) * (1.0 + 1e-15)
-    assert np.isfinite(ident.information(upper, space_data, spec).smallest)
+    upper = from_scaled(spec.upper) * (1.0 + 1e-15)
+    assert np.isfinite(information(upper, space_data, spec).smallest)
     with pytest.raises(ValueError, match="params"):
-        ident.information(ident.from_scaled(spec.upper) * 1.01, space_data, spec)
+        information(from_scaled(spec.upper) * 1.01, space_data, spec)
 
 
 def test_spec_validates_the_density_fields():
     with pytest.raises(ValueError, match="prior_density"):
-        ident.ModelSpec(density_bounds=(2000.0, 20000.0), prior_density=30000.0)
+        ModelSpec(density_bounds=(2000.0, 20000.0), prior_density=30000.0)
     with pytest.raises(ValueError, match="prior_density"):
-        ident.ModelSpec(prior_density=5000.0)
+        ModelSpec(prior_density=5000.0)
     with pytest.raises(ValueError, match="density_bounds"):
-        ident.ModelSpec(density_bounds=(5000.0, 3000.0))
-    spec = ident.ModelSpec(density_bounds=(2000.0, 20000.0))
+        ModelSpec(density_bounds=(5000.0, 3000.0))
+    spec = ModelSpec(density_bounds=(2000.0, 20000.0))
     assert spec.parameter_count == 3
     with pytest.raises(ValueError, match=r"\(r, sigma, gamma\)"):
-        ident.acceleration_loss((0.02, 5.8e7), simulate(3, 5, planar=False), spec)
+        acceleration_loss((0.02, 5.8e7), simulate(3, 5, planar=False), spec)
 
 
 def test_information_scales_with_the_fourth_power_of_the_dipole_and_adds_over_batches(
@@ -160,10 +165,10 @@ def test_information_scales_with_the_fourth_power_of_the_dipole_and_adds_over_ba
     of two batches is the sum of theirs."""
     spec = with_density(space_spec())
     params = (0.02, 5.8e7, 8940.0)
-    base = ident.information(params, space_data, spec)
+    base = information(params, space_data, spec)
 
     def scaled(data, factor):
-        return ident.IdentificationData(
+        return IdentificationData(
             data.positions,
             data.velocities,
             data.source_positions,
@@ -174,12 +179,12 @@ def test_information_scales_with_the_fourth_power_of_the_dipole_and_adds_over_ba
         )
 
     np.testing.assert_allclose(
-        ident.information(params, scaled(space_data, 2.0), spec).matrix,
+        information(params, scaled(space_data, 2.0), spec).matrix,
         16.0 * base.matrix,
         rtol=1e-10,
     )
-    first = ident.information(params, space_data.latest(20), spec).matrix
-    head = ident.IdentificationData(
+    first = information(params, space_data.latest(20), spec).matrix
+    head = IdentificationData(
         *(
             getattr(space_data, f)[: space_data.size - 20]
             for f in (
@@ -193,7 +198,7 @@ def test_information_scales_with_the_fourth_power_of_the_dipole_and_adds_over_ba
         ),
         space_data.dt,
     )
-    second = ident.information(params, head, spec).matrix
+    second = information(params, head, spec).matrix
     np.testing.assert_allclose(first + second, base.matrix, rtol=1e-10)
 
 
@@ -201,7 +206,7 @@ def test_estimator_adapts_the_density_and_reports_information():
     states, commands, _ = tank_trajectory(4, 120)
     spec = with_density(tank_spec())
     estimator = AdaptiveEstimator(
-        SOURCES, spec, ident.OnlineOptions(use_prior=False), (0.015, 5e7), period_s=0.1
+        SOURCES, spec, OnlineOptions(use_prior=False), (0.015, 5e7), period_s=0.1
     )
     history, context = replay(estimator, states, commands)
     density = estimator.GetOutputPort("object_density").Eval(context)[0]
@@ -213,17 +218,15 @@ def test_estimator_adapts_the_density_and_reports_information():
     # The same number as the core's information on the estimator's own buffer.
     buffer = estimator.sample_buffer(context)
     params = np.append(history[-1], density)
-    expected = ident.information(params, ident.data_from_buffer(buffer, 0.1), estimator.spec)
+    expected = information(params, data_from_buffer(buffer, 0.1), estimator.spec)
     assert info[INFORMATION_SMALLEST] == pytest.approx(expected.smallest, rel=1e-9)
     # Fixed density: the output is the spec's and the density's standard error is NaN.
-    fixed = AdaptiveEstimator(
-        SOURCES, tank_spec(), ident.OnlineOptions(), (0.015, 5e7), period_s=0.1
-    )
+    fixed = AdaptiveEstimator(SOURCES, tank_spec(), OnlineOptions(), (0.015, 5e7), period_s=0.1)
     _, fixed_context = replay(fixed, states[:40], commands[:40])
     assert fixed.GetOutputPort("object_density").Eval(fixed_context)[0] == COPPER_DENSITY
     assert np.isnan(fixed.GetOutputPort("information").Eval(fixed_context)[5])
     with pytest.raises(ValueError, match="initial_parameters"):
-        AdaptiveEstimator(SOURCES, spec, ident.OnlineOptions(), (0.015, 5e7, 1e5), period_s=0.1)
+        AdaptiveEstimator(SOURCES, spec, OnlineOptions(), (0.015, 5e7, 1e5), period_s=0.1)
 
 
 def test_controller_uses_the_density_input():

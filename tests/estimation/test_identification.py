@@ -8,7 +8,18 @@ identification's factored wrench is checked against the model itself, not agains
 import numpy as np
 import pytest
 
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.batch import batch_identify
+from eddy_drake.estimation.buffers import data_from_buffer, empty_sample_buffer, record_sample
+from eddy_drake.estimation.data import IdentificationData, ModelSpec, from_scaled, to_scaled
+from eddy_drake.estimation.losses import (
+    acceleration_loss,
+    objective,
+    prepare_batch,
+    prior_loss,
+    unit_magnitudes,
+    wrench_loss,
+)
+from eddy_drake.estimation.online import OnlineOptions, online_step
 from eddy_drake.physics.dynamics import PAPER_DRAG, drag_wrench
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import equidistant_layout, tank_layout
@@ -61,7 +72,7 @@ def simulate(seed, samples, *, planar, substeps=20, velocity_noise=0.0):
     if velocity_noise:
         scale = np.array([1.0, 1.0, 1.0, 100.0, 100.0, 100.0]) * (mask if planar else 1.0)
         velocities = velocities + velocity_noise * scale * rng.normal(size=velocities.shape)
-    return ident.IdentificationData(
+    return IdentificationData(
         positions, velocities, source_positions, axes, dipoles, np.ones(samples, bool), PERIOD
     )
 
@@ -74,13 +85,13 @@ def tank_spec(**overrides):
         weights=PLANAR_WEIGHTS,
     )
     settings.update(overrides)
-    return ident.ModelSpec(**settings)
+    return ModelSpec(**settings)
 
 
 def space_spec(**overrides):
     settings = dict(density=COPPER_DENSITY, weights=SPATIAL_WEIGHTS)
     settings.update(overrides)
-    return ident.ModelSpec(**settings)
+    return ModelSpec(**settings)
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +138,7 @@ def hand_loss(params, data, spec, loss):
     return float(np.sum(spec.weights * residuals**2))
 
 
-LOSS_FUNCTIONS = {"acceleration": ident.acceleration_loss, "wrench": ident.wrench_loss}
+LOSS_FUNCTIONS = {"acceleration": acceleration_loss, "wrench": wrench_loss}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -159,7 +170,7 @@ def test_unit_magnitudes_and_their_derivatives_match_the_models_parameter_jacobi
         spec.table,
     )
     rows, components, signs = [0, 0, 1, 1, 1], [2, 5, 2, 1, 3], np.array([1, 1, 1, -1, -1])
-    values, d_values = ident.unit_magnitudes(ident.to_scaled(params), spec, derivatives=True)
+    values, d_values = unit_magnitudes(to_scaled(params), spec, derivatives=True)
     np.testing.assert_allclose(values, signs * wrench[rows, components], rtol=1e-12)
     expected = signs[:, None] * jacobian[rows, components] * np.array([1.0, 1e9])  # d/d(1e-9 sigma)
     np.testing.assert_allclose(d_values, expected, rtol=1e-10)
@@ -168,7 +179,7 @@ def test_unit_magnitudes_and_their_derivatives_match_the_models_parameter_jacobi
 def test_prior_is_the_squared_distance_in_scaled_variables():
     spec = space_spec(prior_center=(0.05, 4e7))
     # (0.02 - 0.05)^2 + (0.058 - 0.040)^2 = 9e-4 + 3.24e-4
-    evaluation = ident.prior_loss([0.02, 5.8e7], spec)
+    evaluation = prior_loss([0.02, 5.8e7], spec)
     assert evaluation.value == pytest.approx(1.224e-3, rel=1e-12)
     np.testing.assert_allclose(evaluation.gradient, [2 * (0.02 - 0.05), 2 * (0.058 - 0.04)])
     np.testing.assert_allclose(evaluation.hessian, 2 * np.eye(2))
@@ -190,11 +201,11 @@ def central_difference(function, z, step=1e-7):
 @pytest.mark.parametrize("params", [(0.015, 4e7), (0.03, 1e7), (0.004, 7e7)])
 def test_gradients_match_finite_differences(loss, world, params, space_data, tank_data):
     data, spec = (space_data, space_spec()) if world == "space" else (tank_data, tank_spec())
-    batch = ident.prepare_batch(data, spec)
-    z = ident.to_scaled(params)
+    batch = prepare_batch(data, spec)
+    z = to_scaled(params)
     function = LOSS_FUNCTIONS[loss]
     analytic = function(params, batch, spec).gradient
-    numeric = central_difference(lambda zz: function(ident.from_scaled(zz), batch, spec).value, z)
+    numeric = central_difference(lambda zz: function(from_scaled(zz), batch, spec).value, z)
     np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-9 * np.abs(numeric).max())
 
 
@@ -202,13 +213,13 @@ def test_gradients_match_finite_differences(loss, world, params, space_data, tan
 def test_gauss_newton_hessian_is_two_jt_q_j_of_the_hand_residuals(loss, tank_data):
     spec = tank_spec()
     params = np.array([0.015, 4e7])
-    z = ident.to_scaled(params)
+    z = to_scaled(params)
     step = 1e-7
     jacobian = np.stack(
         [
             (
-                hand_residuals(ident.from_scaled(z + e), tank_data, spec, loss)
-                - hand_residuals(ident.from_scaled(z - e), tank_data, spec, loss)
+                hand_residuals(from_scaled(z + e), tank_data, spec, loss)
+                - hand_residuals(from_scaled(z - e), tank_data, spec, loss)
             ).reshape(-1)
             / (2 * step)
             for e in np.eye(2) * step
@@ -224,21 +235,21 @@ def test_gauss_newton_hessian_is_two_jt_q_j_of_the_hand_residuals(loss, tank_dat
 def test_objective_adds_the_weighted_prior_and_its_gradient(space_data):
     spec = space_spec()
     params = [0.015, 4e7]
-    data_part = ident.acceleration_loss(params, space_data, spec)
-    prior = ident.prior_loss(params, spec)
-    total = ident.objective(params, space_data, spec, prior_weight=0.3)
+    data_part = acceleration_loss(params, space_data, spec)
+    prior = prior_loss(params, spec)
+    total = objective(params, space_data, spec, prior_weight=0.3)
     assert total.value == pytest.approx(data_part.value + 0.3 * prior.value, rel=1e-12)
     np.testing.assert_allclose(total.gradient, data_part.gradient + 0.3 * prior.gradient)
     numeric = central_difference(
-        lambda zz: ident.objective(ident.from_scaled(zz), space_data, spec, prior_weight=0.3).value,
-        ident.to_scaled(params),
+        lambda zz: objective(from_scaled(zz), space_data, spec, prior_weight=0.3).value,
+        to_scaled(params),
     )
     np.testing.assert_allclose(total.gradient, numeric, rtol=1e-5)
 
 
 def test_an_empty_batch_has_zero_loss(space_data):
     spec = space_spec()
-    data = ident.IdentificationData(
+    data = IdentificationData(
         space_data.positions,
         space_data.velocities,
         space_data.source_positions,
@@ -247,7 +258,7 @@ def test_an_empty_batch_has_zero_loss(space_data):
         np.zeros(space_data.size, bool),
         PERIOD,
     )
-    evaluation = ident.acceleration_loss([0.02, 5.8e7], data, spec)
+    evaluation = acceleration_loss([0.02, 5.8e7], data, spec)
     assert evaluation.value == 0.0
     np.testing.assert_array_equal(evaluation.gradient, 0.0)
 
@@ -258,10 +269,10 @@ def test_wrench_loss_prefers_a_vanishing_sphere_while_acceleration_loss_does_not
     and has its minimum at the true radius (sigma known)."""
     data = simulate(3, 40, planar=False, velocity_noise=1e-5)
     spec = space_spec()
-    batch = ident.prepare_batch(data, spec)
+    batch = prepare_batch(data, spec)
     radii = np.array([0.001, 0.002, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.05, 0.1])
-    l_a = np.array([ident.acceleration_loss([r, 5.8e7], batch, spec).value for r in radii])
-    l_w = np.array([ident.wrench_loss([r, 5.8e7], batch, spec).value for r in radii])
+    l_a = np.array([acceleration_loss([r, 5.8e7], batch, spec).value for r in radii])
+    l_w = np.array([wrench_loss([r, 5.8e7], batch, spec).value for r in radii])
     true_index = 5
     assert radii[np.argmin(l_a)] == TRUE_RADIUS
     assert np.all(np.diff(l_a[: true_index + 1]) < 0.0)  # L_a falls all the way to the truth
@@ -269,7 +280,7 @@ def test_wrench_loss_prefers_a_vanishing_sphere_while_acceleration_loss_does_not
     assert l_w[0] < l_w[true_index]  # the degenerate global minimum of L_w
     assert np.argmin(l_w) == 0
     below = radii[radii < 0.015]
-    slopes = [ident.wrench_loss([r, 5.8e7], batch, spec).gradient[0] for r in below]
+    slopes = [wrench_loss([r, 5.8e7], batch, spec).gradient[0] for r in below]
     assert np.all(np.array(slopes) > 0.0)  # descent on L_w drives r to 0 from anywhere below
 
 
@@ -280,8 +291,8 @@ def test_wrench_loss_prefers_a_vanishing_sphere_while_acceleration_loss_does_not
 
 def prediction_error(params, data, spec):
     """Q-weighted RMS of the acceleration residual relative to the observed accelerations."""
-    batch = ident.prepare_batch(data, spec)
-    loss = ident.acceleration_loss(params, batch, spec).value
+    batch = prepare_batch(data, spec)
+    loss = acceleration_loss(params, batch, spec).value
     return np.sqrt(loss / np.sum(spec.weights * batch.accelerations**2))
 
 
@@ -291,7 +302,7 @@ def test_batch_identification_predicts_the_observed_accelerations_in_space(space
     # the truth is imperfect only because the object moves within a period (Eq. 20 uses x[k])
     assert truth_error < 1e-2
     for start in ([0.01, 5.8e7], [0.05, 2e7], [0.09, 7e7], [0.002, 3e6]):
-        result = ident.batch_identify(space_data, spec, start)
+        result = batch_identify(space_data, spec, start)
         assert result.converged
         assert prediction_error(result.params, space_data, spec) <= truth_error * (1 + 1e-6)
         # in 6-DOF all six components pin both parameters
@@ -305,7 +316,7 @@ def test_batch_identification_in_the_tank_predicts_and_finds_r_when_sigma_is_kno
     spec = tank_spec()
     truth_error = prediction_error([TRUE_RADIUS, TRUE_CONDUCTIVITY], tank_data, spec)
     results = [
-        ident.batch_identify(tank_data, spec, start)
+        batch_identify(tank_data, spec, start)
         for start in ([0.01, 5.8e7], [0.002, 3e6], [0.03, 7.9e7])
     ]
     assert all(r.converged for r in results)
@@ -315,37 +326,35 @@ def test_batch_identification_in_the_tank_predicts_and_finds_r_when_sigma_is_kno
     best = min(results, key=lambda r: r.loss)
     assert prediction_error(best.params, tank_data, spec) <= truth_error * (1 + 1e-6)
     known_sigma = tank_spec(conductivity_bounds=(5.8e7 * (1 - 1e-9), 5.8e7 * (1 + 1e-9)))
-    result = ident.batch_identify(tank_data, known_sigma, [0.01, 5.8e7])
+    result = batch_identify(tank_data, known_sigma, [0.01, 5.8e7])
     assert result.radius == pytest.approx(TRUE_RADIUS, rel=1e-3)
 
 
 def test_batch_identification_never_leaves_the_bounds(space_data):
     # the true r = 0.02 lies above this box: the optimum is on its upper face
     spec = space_spec(radius_bounds=(0.001, 0.015))
-    result = ident.batch_identify(space_data, spec, [0.015, 5.8e7])
+    result = batch_identify(space_data, spec, [0.015, 5.8e7])
     assert np.all(result.history[:, 0] <= 0.015)
     assert np.all(result.history[:, 0] >= 0.001)
     assert np.all(result.history[:, 1] >= 2e6) and np.all(result.history[:, 1] <= 8e7)
     assert result.radius == 0.015
     # and the lower face of sigma, pushed outward by data of a better conductor than allowed
     spec = space_spec(conductivity_bounds=(2e6, 1e7), radius_bounds=(0.0199, 0.0201))
-    result = ident.batch_identify(space_data, spec, [0.02, 1e7])
+    result = batch_identify(space_data, spec, [0.02, 1e7])
     assert np.all(result.history[:, 1] <= 1e7)
     assert result.conductivity == pytest.approx(1e7, rel=1e-12)
 
 
 def test_the_prior_pulls_batch_identification_toward_its_centre(tank_data):
     spec = tank_spec(prior_center=(0.05, 4e7))
-    plain = ident.batch_identify(tank_data, spec, [0.02, 5.8e7])
+    plain = batch_identify(tank_data, spec, [0.02, 5.8e7])
     weight = 100.0  # far heavier than the data (L_a ~ 1e-6 here)
-    strong = ident.batch_identify(
-        tank_data, spec, [0.02, 5.8e7], use_prior=True, prior_weight=weight
-    )
+    strong = batch_identify(tank_data, spec, [0.02, 5.8e7], use_prior=True, prior_weight=weight)
     np.testing.assert_allclose(strong.params, (0.05, 4e7), rtol=1e-3)
     assert abs(plain.radius - 0.05) > abs(strong.radius - 0.05)
     # the optimum is stationary: the data's pull balances the prior's, g_data = -2 w (z - z_p)
-    data_gradient = ident.acceleration_loss(strong.params, tank_data, spec).gradient
-    offset = ident.to_scaled(strong.params) - ident.to_scaled((0.05, 4e7))
+    data_gradient = acceleration_loss(strong.params, tank_data, spec).gradient
+    offset = to_scaled(strong.params) - to_scaled((0.05, 4e7))
     np.testing.assert_allclose(data_gradient, -2.0 * weight * offset, rtol=1e-3)
 
 
@@ -364,7 +373,7 @@ def test_invalid_samples_are_skipped(corruption, tank_data):
         positions[17] = value
         dipoles = tank_data.dipole_strengths.copy()
         dipoles[30] = value
-        return ident.IdentificationData(
+        return IdentificationData(
             positions,
             velocities,
             tank_data.source_positions,
@@ -380,9 +389,9 @@ def test_invalid_samples_are_skipped(corruption, tank_data):
     assert len(corrupted.usable_pairs()) == 46
     assert 16 not in corrupted.usable_pairs() and 17 not in corrupted.usable_pairs()
     expected = hand_loss([0.015, 4e7], clean, spec, "acceleration")
-    assert ident.acceleration_loss([0.015, 4e7], corrupted, spec).value == pytest.approx(expected)
-    clean_result = ident.batch_identify(clean, spec, [0.01, 5.8e7])
-    corrupted_result = ident.batch_identify(corrupted, spec, [0.01, 5.8e7])
+    assert acceleration_loss([0.015, 4e7], corrupted, spec).value == pytest.approx(expected)
+    clean_result = batch_identify(clean, spec, [0.01, 5.8e7])
+    corrupted_result = batch_identify(corrupted, spec, [0.01, 5.8e7])
     np.testing.assert_array_equal(clean_result.history, corrupted_result.history)
 
 
@@ -396,8 +405,8 @@ def test_online_step_is_deterministic_and_pure(tank_data):
     batch = tank_data.latest(25)
     params = np.array([0.01, 5.8e7])
     momentum = np.array([1e-4, -2e-4])
-    first = ident.online_step(params, momentum, batch, spec, ident.OnlineOptions())
-    second = ident.online_step(params, momentum, batch, spec, ident.OnlineOptions())
+    first = online_step(params, momentum, batch, spec, OnlineOptions())
+    second = online_step(params, momentum, batch, spec, OnlineOptions())
     np.testing.assert_array_equal(first[0], second[0])
     np.testing.assert_array_equal(first[1], second[1])
     assert first[2] == second[2]
@@ -410,14 +419,14 @@ def test_online_step_is_deterministic_and_pure(tank_data):
 def test_online_steps_from_r_001_descend_and_approach_a_predictive_fit(method, use_prior):
     data = simulate(4, 160, planar=True)
     spec = tank_spec()
-    options = ident.OnlineOptions(method=method, use_prior=use_prior)
+    options = OnlineOptions(method=method, use_prior=use_prior)
     params = np.array([0.01, 5.8e7])  # the paper's initialisation (§5.5)
     momentum = np.zeros(2)
     initial_error = prediction_error(params, data, spec)
     truth_error = prediction_error([TRUE_RADIUS, TRUE_CONDUCTIVITY], data, spec)
     weight = spec.prior_weight if use_prior else 0.0
     for k in range(26, data.size + 1):
-        window = ident.IdentificationData(
+        window = IdentificationData(
             data.positions[k - 26 : k],
             data.velocities[k - 26 : k],
             data.source_positions[k - 26 : k],
@@ -426,9 +435,9 @@ def test_online_steps_from_r_001_descend_and_approach_a_predictive_fit(method, u
             data.valid[k - 26 : k],
             PERIOD,
         )
-        before = ident.objective(params, window, spec, prior_weight=weight).value
-        params, momentum, info = ident.online_step(params, momentum, window, spec, options)
-        after = ident.objective(params, window, spec, prior_weight=weight).value
+        before = objective(params, window, spec, prior_weight=weight).value
+        params, momentum, info = online_step(params, momentum, window, spec, options)
+        after = objective(params, window, spec, prior_weight=weight).value
         assert info.pairs == 25
         assert info.loss_before == pytest.approx(before, rel=1e-12)
         assert after <= before  # every accepted step satisfies Armijo on its mini-batch
@@ -444,18 +453,16 @@ def test_online_step_stays_in_the_bounds_when_pushed_outward(space_data):
     spec = space_spec(radius_bounds=(0.001, 0.015))  # the data want r = 0.02
     params = np.array([0.015, 5.8e7])
     momentum = np.array([0.01, 0.0])  # momentum pushing out of the box as well
-    options = ident.OnlineOptions(method="momentum", use_prior=False)
+    options = OnlineOptions(method="momentum", use_prior=False)
     for _ in range(5):
-        params, momentum, _ = ident.online_step(
-            params, momentum, space_data.latest(25), spec, options
-        )
+        params, momentum, _ = online_step(params, momentum, space_data.latest(25), spec, options)
         assert 0.001 <= params[0] <= 0.015
         assert 2e6 <= params[1] <= 8e7
 
 
 def test_online_step_without_usable_pairs_changes_nothing(space_data):
     spec = space_spec()
-    blind = ident.IdentificationData(
+    blind = IdentificationData(
         space_data.positions,
         space_data.velocities,
         space_data.source_positions,
@@ -465,9 +472,7 @@ def test_online_step_without_usable_pairs_changes_nothing(space_data):
         PERIOD,
         np.zeros(space_data.size, bool),  # no command known
     )
-    params, momentum, info = ident.online_step(
-        [0.01, 5.8e7], [1e-3, 0.0], blind, spec, ident.OnlineOptions()
-    )
+    params, momentum, info = online_step([0.01, 5.8e7], [1e-3, 0.0], blind, spec, OnlineOptions())
     np.testing.assert_array_equal(params, [0.01, 5.8e7])
     np.testing.assert_array_equal(momentum, [1e-3, 0.0])
     assert info.pairs == 0
@@ -479,7 +484,7 @@ def test_online_step_without_usable_pairs_changes_nothing(space_data):
 
 
 def record(buffer, time, previous_time, command_time, dipole, *, valid=True, velocity_x=0.0):
-    return ident.record_sample(
+    return record_sample(
         buffer,
         time=time,
         previous_time=previous_time,
@@ -496,11 +501,11 @@ def record(buffer, time, previous_time, command_time, dipole, *, valid=True, vel
 
 def test_a_held_command_stamped_at_the_previous_sample_belongs_to_the_previous_row():
     # Drake's simultaneous updates: at t_k the estimator sees the command computed at t_{k-1}
-    buffer = ident.empty_sample_buffer(4)
+    buffer = empty_sample_buffer(4)
     buffer = record(buffer, 0.0, np.nan, 0.0, 11.0)  # the command computed now acts from now
     buffer = record(buffer, 0.1, 0.0, 0.0, 11.0)  # read again, still stamped 0.0: confirmed
     buffer = record(buffer, 0.2, 0.1, 0.1, 22.0)  # stamped 0.1: it acted during [0.1, 0.2)
-    data = ident.data_from_buffer(buffer, PERIOD)
+    data = data_from_buffer(buffer, PERIOD)
     np.testing.assert_allclose(data.positions[1:, 0], [0.0, 0.1, 0.2])
     np.testing.assert_allclose(data.dipole_strengths[1:], [11.0, 22.0, 0.0])
     np.testing.assert_array_equal(data.command_valid, [False, True, True, False])
@@ -509,26 +514,26 @@ def test_a_held_command_stamped_at_the_previous_sample_belongs_to_the_previous_r
 
 
 def test_a_fresh_command_belongs_to_the_new_row_and_a_mid_period_change_voids_the_pair():
-    buffer = ident.empty_sample_buffer(4)
+    buffer = empty_sample_buffer(4)
     buffer = record(buffer, 0.0, np.nan, 0.0, 11.0)
     buffer = record(buffer, 0.1, 0.0, 0.1, 22.0)  # feedthrough controller: stamped now
     buffer = record(buffer, 0.2, 0.1, 0.15, 33.0)  # changed at 0.15, inside [0.1, 0.2)
-    data = ident.data_from_buffer(buffer, PERIOD)
+    data = data_from_buffer(buffer, PERIOD)
     np.testing.assert_allclose(data.dipole_strengths[1:2], [11.0])
     np.testing.assert_array_equal(data.command_valid, [False, True, False, False])
     np.testing.assert_array_equal(data.usable_pairs(), [1])
     buffer = record(buffer, 0.3, 0.2, 0.15, 33.0)  # 0.15 <= 0.2: it held over [0.2, 0.3)
-    data = ident.data_from_buffer(buffer, PERIOD)
+    data = data_from_buffer(buffer, PERIOD)
     np.testing.assert_array_equal(data.command_valid, [True, False, True, False])
     assert data.dipole_strengths[2] == 33.0
 
 
 def test_invalid_commands_and_nan_states_are_marked_invalid():
-    buffer = ident.empty_sample_buffer(3)
+    buffer = empty_sample_buffer(3)
     buffer = record(buffer, 0.0, np.nan, 0.0, 11.0, valid=False)
     buffer = record(buffer, 0.1, 0.0, 0.0, 11.0, valid=False, velocity_x=np.nan)
     buffer = record(buffer, 0.2, 0.1, 0.1, np.nan)
-    data = ident.data_from_buffer(buffer, PERIOD)
+    data = data_from_buffer(buffer, PERIOD)
     np.testing.assert_array_equal(data.valid, [True, False, True])
     np.testing.assert_array_equal(data.command_valid, [False, False, False])
     assert np.all(np.isfinite(buffer))  # garbage never enters the buffer
@@ -554,14 +559,14 @@ def test_invalid_commands_and_nan_states_are_marked_invalid():
 )
 def test_model_spec_errors_name_the_field(settings, name):
     with pytest.raises(ValueError, match=name):
-        ident.ModelSpec(**settings)
+        ModelSpec(**settings)
 
 
 def test_other_errors_name_the_argument(space_data):
     with pytest.raises(ValueError, match="params"):
-        ident.acceleration_loss([0.2, 5.8e7], space_data, space_spec())
+        acceleration_loss([0.2, 5.8e7], space_data, space_spec())
     with pytest.raises(ValueError, match="velocities"):
-        ident.IdentificationData(
+        IdentificationData(
             np.zeros((4, 3)),
             np.zeros((3, 6)),
             np.zeros((4, 3)),
@@ -571,6 +576,6 @@ def test_other_errors_name_the_argument(space_data):
             0.1,
         )
     with pytest.raises(ValueError, match="method"):
-        ident.OnlineOptions(method="adam")
+        OnlineOptions(method="adam")
     with pytest.raises(ValueError, match="momentum"):
-        ident.OnlineOptions(momentum=1.0)
+        OnlineOptions(momentum=1.0)

@@ -13,7 +13,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common.layouts import STATE_SIZE
-from eddy_drake.estimation import identification as ident
+from eddy_drake.estimation.data import IdentificationData, ModelSpec, from_scaled, to_scaled
+from eddy_drake.estimation.losses import acceleration_loss, prepare_batch, wrench_loss
+from eddy_drake.estimation.online import OnlineOptions, online_step
 from eddy_drake.physics.dynamics import PAPER_DRAG, drag_wrench
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
 from eddy_drake.physics.sources import tank_layout
@@ -38,7 +40,7 @@ def hand_data(samples=16, seed=3):
     )
     axes = rng.normal(size=(samples, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    return ident.IdentificationData(
+    return IdentificationData(
         positions,
         velocities,
         SOURCES[rng.integers(len(SOURCES), size=samples)],
@@ -50,7 +52,7 @@ def hand_data(samples=16, seed=3):
 
 
 def spec(horizon, loss="acceleration"):
-    return ident.ModelSpec(
+    return ModelSpec(
         density=DENSITY,
         added_mass_diagonal=RAFT_MASS_MATRIX_DIAGONAL,
         drag=PAPER_DRAG,
@@ -94,7 +96,7 @@ def hand_loss(data, params, horizon, starts, loss="acceleration"):
 @pytest.mark.parametrize("horizon", [2, 3, 5])
 def test_window_accelerations_are_the_long_differences(horizon):
     data = hand_data()
-    batch = ident.prepare_batch(data, spec(horizon))
+    batch = prepare_batch(data, spec(horizon))
     starts = range(data.size - horizon)  # every sample valid: windows start at 0 .. K-1-n
     expected = [
         (data.velocities[k + horizon] - data.velocities[k]) / (horizon * DT) for k in starts
@@ -108,7 +110,7 @@ def test_window_accelerations_are_the_long_differences(horizon):
 def test_window_prediction_is_the_mean_of_the_per_pair_predictions(horizon, loss):
     data = hand_data()
     starts = range(data.size - horizon)
-    function = ident.acceleration_loss if loss == "acceleration" else ident.wrench_loss
+    function = acceleration_loss if loss == "acceleration" else wrench_loss
     for params in [PARAMS, (0.013, 2.1e7)]:
         value = function(params, data, spec(horizon, loss)).value
         assert value == pytest.approx(hand_loss(data, params, horizon, starts, loss), rel=1e-9)
@@ -139,7 +141,7 @@ def test_windows_never_straddle_an_unusable_pair():
     dipoles[11] = np.inf  # garbage in an invalid command: pair (11, 12) drops out
     command_valid = np.ones(16, bool)
     command_valid[11] = False
-    broken = ident.IdentificationData(
+    broken = IdentificationData(
         positions,
         data.velocities,
         data.source_positions,
@@ -151,22 +153,22 @@ def test_windows_never_straddle_an_unusable_pair():
     )
     # Usable pairs: 0-4, 7-10, 12-14.  Runs of 3: starting at 0, 1, 2 | 7, 8 | 12.
     starts = [0, 1, 2, 7, 8, 12]
-    batch = ident.prepare_batch(broken, spec(3))
+    batch = prepare_batch(broken, spec(3))
     assert batch.count == len(starts)
     expected = [(data.velocities[k + 3] - data.velocities[k]) / (3 * DT) for k in starts]
     np.testing.assert_allclose(batch.accelerations, expected, rtol=1e-12, atol=1e-15)
-    value = ident.acceleration_loss(PARAMS, broken, spec(3)).value
+    value = acceleration_loss(PARAMS, broken, spec(3)).value
     assert np.isfinite(value)
     assert value == pytest.approx(hand_loss(broken, PARAMS, 3, starts), rel=1e-9)
     # A run of 5 exists only in 0-4: one window.
-    assert ident.prepare_batch(broken, spec(5)).count == 1
+    assert prepare_batch(broken, spec(5)).count == 1
 
 
 def test_a_horizon_longer_than_every_run_gives_an_empty_batch_and_no_step():
     data = hand_data(samples=8)
     valid = np.ones(8, bool)
     valid[4] = False  # runs of usable pairs: 0-2 and 5-6
-    data = ident.IdentificationData(
+    data = IdentificationData(
         data.positions,
         data.velocities,
         data.source_positions,
@@ -175,10 +177,10 @@ def test_a_horizon_longer_than_every_run_gives_an_empty_batch_and_no_step():
         valid,
         DT,
     )
-    assert ident.prepare_batch(data, spec(4)).count == 0
-    assert ident.acceleration_loss(PARAMS, data, spec(4)).value == 0.0
-    params, momentum, info = ident.online_step(
-        np.array(PARAMS), np.zeros(2), data, spec(4), ident.OnlineOptions()
+    assert prepare_batch(data, spec(4)).count == 0
+    assert acceleration_loss(PARAMS, data, spec(4)).value == 0.0
+    params, momentum, info = online_step(
+        np.array(PARAMS), np.zeros(2), data, spec(4), OnlineOptions()
     )
     np.testing.assert_array_equal(params, PARAMS)
     assert info.pairs == 0
@@ -189,7 +191,7 @@ def test_horizon_one_is_eq_20_as_written():
     pairs = range(data.size - 1)
     for one in [
         spec(1),
-        ident.ModelSpec(
+        ModelSpec(
             density=DENSITY,
             added_mass_diagonal=RAFT_MASS_MATRIX_DIAGONAL,
             drag=PAPER_DRAG,
@@ -197,7 +199,7 @@ def test_horizon_one_is_eq_20_as_written():
         ),
     ]:
         assert one.acceleration_horizon == 1
-        batch = ident.prepare_batch(data, one)
+        batch = prepare_batch(data, one)
         np.testing.assert_allclose(
             batch.accelerations, np.diff(data.velocities, axis=0) / DT, rtol=1e-12, atol=1e-15
         )
@@ -215,28 +217,28 @@ def test_horizon_one_is_eq_20_as_written():
             )
             for k in pairs
         )
-        assert ident.acceleration_loss(PARAMS, data, one).value == pytest.approx(eq_20, rel=1e-9)
+        assert acceleration_loss(PARAMS, data, one).value == pytest.approx(eq_20, rel=1e-9)
 
 
 def test_horizon_gradient_matches_finite_differences():
     data = hand_data()
     horizon_spec = spec(3)
-    z = ident.to_scaled(PARAMS)
-    gradient = ident.acceleration_loss(PARAMS, data, horizon_spec).gradient
+    z = to_scaled(PARAMS)
+    gradient = acceleration_loss(PARAMS, data, horizon_spec).gradient
     step = 1e-7
     numeric = []
     for i in range(2):
         offset = np.zeros(2)
         offset[i] = step
-        plus = ident.acceleration_loss(ident.from_scaled(z + offset), data, horizon_spec).value
-        minus = ident.acceleration_loss(ident.from_scaled(z - offset), data, horizon_spec).value
+        plus = acceleration_loss(from_scaled(z + offset), data, horizon_spec).value
+        minus = acceleration_loss(from_scaled(z - offset), data, horizon_spec).value
         numeric.append((plus - minus) / (2 * step))
     np.testing.assert_allclose(gradient, numeric, rtol=1e-5)
 
 
 def test_a_horizon_below_one_is_rejected_by_name():
     with pytest.raises(ValueError, match="acceleration_horizon"):
-        ident.ModelSpec(acceleration_horizon=0)
+        ModelSpec(acceleration_horizon=0)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -294,7 +296,7 @@ def replay_with_counts(estimator, states, commands):
 
 
 def warm_up_estimator(start_time_s, horizon=2, batch_size=8):
-    tank = ident.ModelSpec(
+    tank = ModelSpec(
         density=DENSITY,
         added_mass_diagonal=RAFT_MASS_MATRIX_DIAGONAL,
         drag=PAPER_DRAG,
@@ -304,7 +306,7 @@ def warm_up_estimator(start_time_s, horizon=2, batch_size=8):
     return AdaptiveEstimator(
         SOURCES,
         tank,
-        ident.OnlineOptions(use_prior=False),
+        OnlineOptions(use_prior=False),
         (0.01, 5.8e7),
         period_s=PERIOD,
         batch_size=batch_size,

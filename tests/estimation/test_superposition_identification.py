@@ -11,7 +11,15 @@ import numpy as np
 import pytest
 
 from eddy_drake.common import layouts
-from eddy_drake.estimation import identification
+from eddy_drake.estimation.batch import batch_identify
+from eddy_drake.estimation.buffers import (
+    ROW_COMMAND_VALID,
+    data_from_buffer,
+    empty_sample_buffer,
+    record_sample,
+)
+from eddy_drake.estimation.data import IdentificationData, ModelSpec
+from eddy_drake.estimation.losses import phasor_magnitudes
 from eddy_drake.physics import superposition as sp
 from eddy_drake.physics.objects import single_sphere, sphere_mass_matrix_diagonal
 from eddy_drake.physics.physics_model import polarizability
@@ -35,14 +43,14 @@ def test_basis_reproduces_the_dipole_order_quadratic_form():
 
 
 def test_polarizability_derivatives_match_central_differences():
-    spec = identification.ModelSpec()
+    spec = ModelSpec()
     z = np.array([0.017, 0.041])
-    _, derivative = identification.phasor_magnitudes(z, spec, derivatives=True)
+    _, derivative = phasor_magnitudes(z, spec, derivatives=True)
     for j in range(2):
         h = np.zeros(2)
         h[j] = 1e-6 * z[j]
-        up, _ = identification.phasor_magnitudes(z + h, spec, derivatives=False)
-        down, _ = identification.phasor_magnitudes(z - h, spec, derivatives=False)
+        up, _ = phasor_magnitudes(z + h, spec, derivatives=False)
+        down, _ = phasor_magnitudes(z - h, spec, derivatives=False)
         np.testing.assert_allclose(derivative[:, j], (up - down) / (2 * h[j]), rtol=1e-6)
 
 
@@ -59,7 +67,7 @@ def superposed_log(radius, conductivity, truth, count=40, dt=0.5, seed=1):
         wrench = world.phasor_wrench(positions[k], np.eye(3), phasors[k], 15.0)
         velocities[k + 1] = velocities[k] + dt * wrench / mass
     zeros = np.zeros((count, 3))
-    return identification.IdentificationData(
+    return IdentificationData(
         positions,
         velocities,
         zeros,
@@ -75,8 +83,8 @@ def superposed_log(radius, conductivity, truth, count=40, dt=0.5, seed=1):
 @pytest.mark.parametrize(("radius", "conductivity"), [(0.02, 5.8e7), (0.012, 3.5e7)])
 def test_batch_identification_recovers_r_and_sigma_from_the_physics_world(radius, conductivity):
     data = superposed_log(radius, conductivity, "physics")
-    spec = identification.ModelSpec(density=DENSITY, weights=np.r_[np.ones(3), np.full(3, 1e-3)])
-    result = identification.batch_identify(data, spec, (0.05, 2e7))
+    spec = ModelSpec(density=DENSITY, weights=np.r_[np.ones(3), np.full(3, 1e-3)])
+    result = batch_identify(data, spec, (0.05, 2e7))
     assert result.radius == pytest.approx(radius, rel=1e-5)
     assert result.conductivity == pytest.approx(conductivity, rel=1e-4)
 
@@ -84,19 +92,19 @@ def test_batch_identification_recovers_r_and_sigma_from_the_physics_world(radius
 def test_batch_identification_on_the_exact_world_is_close():
     # The exact world has the multipoles the dipole-order model neglects, ~(r/rho)^2 ~ 1 %.
     data = superposed_log(0.01, 5.8e7, "exact")
-    spec = identification.ModelSpec(density=DENSITY, weights=np.r_[np.ones(3), np.full(3, 1e-3)])
-    result = identification.batch_identify(data, spec, (0.05, 2e7))
+    spec = ModelSpec(density=DENSITY, weights=np.r_[np.ones(3), np.full(3, 1e-3)])
+    result = batch_identify(data, spec, (0.05, 2e7))
     assert result.radius == pytest.approx(0.01, rel=0.03)
     assert result.conductivity == pytest.approx(5.8e7, rel=0.1)
 
 
 def test_sample_buffer_round_trips_superposed_commands():
     rng = np.random.default_rng(2)
-    buffer = identification.empty_sample_buffer(3, source_count=4)
+    buffer = empty_sample_buffer(3, source_count=4)
     phasors = rng.normal(size=(4, 3)) + 1j * rng.normal(size=(4, 3))
     previous = np.nan
     for k, t in enumerate((0.0, 0.5, 1.0)):
-        buffer = identification.record_sample(
+        buffer = record_sample(
             buffer,
             time=t,
             previous_time=previous,
@@ -111,12 +119,12 @@ def test_sample_buffer_round_trips_superposed_commands():
             command_phasors=phasors * (k + 1),
         )
         previous = t
-    data = identification.data_from_buffer(buffer, 0.5, LAYOUT.positions)
+    data = data_from_buffer(buffer, 0.5, LAYOUT.positions)
     # Row j holds the command that acted during [t_j, t_j+1): the one read at t_j+1, stamped t_j.
     np.testing.assert_allclose(data.phasors[0], 2 * phasors)
     np.testing.assert_allclose(data.phasors[1], 3 * phasors)
     assert list(data.usable_pairs()) == [0, 1]
-    bad = identification.record_sample(
+    bad = record_sample(
         buffer,
         time=1.5,
         previous_time=1.0,
@@ -130,6 +138,6 @@ def test_sample_buffer_round_trips_superposed_commands():
         tolerance=1e-6,
         command_phasors=np.full((4, 3), np.nan),
     )
-    assert bad[-2, identification.ROW_COMMAND_VALID] == 0.0
+    assert bad[-2, ROW_COMMAND_VALID] == 0.0
     assert not np.isnan(bad).any()
     assert layouts.PHASOR_WIDTH == 6

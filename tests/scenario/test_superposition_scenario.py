@@ -14,7 +14,7 @@ import pytest
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.estimation import identification
+from eddy_drake.estimation.buffers import ROW_COMMAND_VALID, ROW_WIDTH
 from eddy_drake.physics import superposition as sp
 from eddy_drake.physics.objects import single_sphere
 from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout
@@ -136,5 +136,5 @@ def test_closed_loop_regulation_with_every_source_at_once_converges_within_limit
     estimator = run.sim.stack.estimator
     rows = estimator.sample_buffer(estimator.GetMyContextFromRoot(run.context))
     recorded = rows[:-1]
-    assert recorded[:, identification.ROW_COMMAND_VALID].min() == 1.0
-    assert np.abs(recorded[:, identification.ROW_WIDTH :]).max() > 1.0
+    assert recorded[:, ROW_COMMAND_VALID].min() == 1.0
+    assert np.abs(recorded[:, ROW_WIDTH:]).max() > 1.0
