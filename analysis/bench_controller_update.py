@@ -67,7 +67,7 @@ CASES = [
 
 
 def _load(index: int):
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     _, name, text, _ = CASES[index]
     return load_scenario(name, scenario_text=text or None)
@@ -157,7 +157,7 @@ _REPLAY = """
 import json, sys, time
 import numpy as np
 from eddy_drake.diagrams.simulation import make_simulation
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 records, out, cases = np.load(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
 results = {}
 for key, (name, text) in cases.items():

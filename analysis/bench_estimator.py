@@ -45,7 +45,7 @@ def _simulation(seed: int = 0):
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
     from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     scenario = load_scenario(SCENARIO, scenario_text=OVERRIDE)
     scenario.simulation.seed = seed

@@ -34,7 +34,7 @@ from analysis.experiment import DEFAULT_OUT
 from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.diagrams.simulation import run_simulation
 from eddy_drake.runs.outputs import collect_logs, summarize
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 CASES = [
     ("tank, inverse dynamics (goal)", "square_copper_tank", ""),
@@ -67,7 +67,7 @@ _ONE_TRIAL = """
 import json, sys, time
 from eddy_drake.runs.outputs import collect_logs, summarize
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 name, text, duration, seed = sys.argv[1], sys.argv[2] or None, float(sys.argv[3]), int(sys.argv[4])
 run_simulation(load_scenario(name), duration_s=5.0)  # warm-up: imports, numba caches
 scenario = load_scenario(name, scenario_text=text)

@@ -78,7 +78,7 @@ def scenario_text(configuration: str, spin, duration_s: float, seed: int) -> str
 
 
 def load(configuration: str, spin, duration_s: float, seed: int):
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     return load_scenario(
         SCENARIO, scenario_text=scenario_text(configuration, spin, duration_s, seed)

@@ -82,7 +82,7 @@ def overrides(case: dict, seed: int, duration_s: float) -> dict:
 
 
 def load(blocks: dict):
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     return load_scenario(SCENARIO, scenario_text=json.dumps(blocks))
 

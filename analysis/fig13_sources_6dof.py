@@ -72,7 +72,7 @@ def base_and_text(count: int, seed: int, duration_s: float | None = None) -> tup
 
 def load(count: int, seed: int, duration_s: float | None = None):
     """The §5.6 scenario with ``count`` sources and simulation seed ``seed``."""
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     base, text = base_and_text(count, seed, duration_s)
     return load_scenario(base, scenario_text=text)

@@ -115,7 +115,7 @@ def merged(*blocks: dict) -> dict:
 def load(overrides: dict):
     """The base scenario with ``overrides`` (JSON is YAML flow style; a ``"_tag"`` key picks a
     variant, as Drake's ``yaml_load`` reports a YAML tag)."""
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     return load_scenario(BASE_SCENARIO, scenario_text=json.dumps(overrides))
 

@@ -59,7 +59,8 @@ from eddy_drake.estimation.losses import (
 from eddy_drake.physics.objects import material, sphere_mass_matrix_diagonal
 from eddy_drake.physics.wrench_model import omega_hat_from_angles
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario
 
 NAME = "fig7_loss_landscape"
 SCENARIO = "regulate_6dof_6_sources"

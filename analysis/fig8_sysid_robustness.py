@@ -62,7 +62,8 @@ from analysis.fig7_loss_landscape import (
 from eddy_drake.estimation.batch import BatchResult, batch_identify
 from eddy_drake.estimation.data import IdentificationData
 from eddy_drake.estimation.losses import acceleration_loss, objective, prepare_batch
-from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario
 
 NAME = "fig8_sysid_robustness"
 SCENARIO = "square_copper_tank"

@@ -44,7 +44,7 @@ from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_VALID
 from eddy_drake.physics.objects import material
 from eddy_drake.runs import metrics
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 NAME = "fig9_adaptive_spheres"
 SCENARIO = "square_copper_tank"

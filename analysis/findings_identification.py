@@ -12,7 +12,7 @@ import json
 import math
 from pathlib import Path
 
-from eddy_drake.scenario.config import EstimatorConfig
+from eddy_drake.scenario.schema import EstimatorConfig
 
 RESULTS = Path("analysis") / "results"
 #: A minimum of L_a "at the truth": within this relative distance of the true radius.

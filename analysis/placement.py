@@ -40,7 +40,7 @@ from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text  # noqa: E402
 from eddy_drake.control import placement  # noqa: E402
-from eddy_drake.scenario.config import load_scenario  # noqa: E402
+from eddy_drake.scenario.loading import load_scenario
 
 NAME = "placement"
 TASKS = {"tank_square": "square_copper_tank", "6dof_regulate": "regulate_6dof_4_sources"}

@@ -326,7 +326,7 @@ def main(argv=None) -> dict:
         },
     )
     from eddy_drake.scenario import build as scenario_build
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     results = []
     for trial, record in zip(trials, raw, strict=True):

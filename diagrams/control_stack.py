@@ -32,7 +32,7 @@ from eddy_drake.estimation.data import ModelSpec
 from eddy_drake.estimation.online import OnlineOptions
 from eddy_drake.physics.dynamics import PAPER_DRAG
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.adaptive_estimator import AdaptiveEstimator
 from eddy_drake.systems.excitation_dither import ExcitationDither
 from eddy_drake.systems.omnimagnet_driver import OmnimagnetDriver

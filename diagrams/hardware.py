@@ -78,7 +78,8 @@ from eddy_drake.diagrams import control_stack
 from eddy_drake.diagrams.rig_interface import IN_PROCESS_LCM_URL, LcmChannels, scenario_lcm
 from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake.rig import lcm_messages
-from eddy_drake.scenario.config import Scenario, ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario, ScenarioError
 from eddy_drake.systems.aruco_pose_sensor import ArucoPoseSensor
 from eddy_drake.systems.camera_interlock import CameraInterlock
 from eddy_drake.systems.lcm_image_receiver import LcmImageReceiver

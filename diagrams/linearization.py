@@ -39,7 +39,7 @@ from pydrake.systems.primitives import AffineSystem
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.station import MakeEddyStation, initial_pose_transform
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 
 CLOSED_LOOP_SYSTEMS = ("wrench_inverse_controller", "pose_tracker", "omnimagnet_driver")
 

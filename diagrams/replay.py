@@ -43,7 +43,8 @@ from eddy_drake.common import atomic_io, layouts
 from eddy_drake.diagrams import control_stack
 from eddy_drake.diagrams.rig_interface import scenario_camera, scenario_marker
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.sensing import tracking
 from eddy_drake.sensing.vision import MarkerPoseEstimator, MarkerRenderer
 from eddy_drake.systems.video_capture_source import open_video_capture, to_grey

@@ -61,7 +61,8 @@ from eddy_drake.diagrams.simulation import set_initial_conditions, station_handl
 from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.aruco_camera import ArucoCamera
 from eddy_drake.systems.image_to_lcm_image import ImageToLcmImage
 from eddy_drake.systems.lcm_signal_to_vector import LcmSignalToVector

@@ -26,7 +26,7 @@ import dataclasses
 from dataclasses import dataclass
 
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.sensing.vision import ArucoMarker, PinholeCamera
 
 EDDY_CAMERA_IMAGE = "EDDY_CAMERA_IMAGE"

@@ -21,7 +21,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from eddy_drake.physics import shapes
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 
 # Picture only (module docstring): the tank's depth below and rim above the water, its walls.
 TANK_DEPTH_M = 0.05

@@ -41,7 +41,7 @@ from eddy_drake.diagrams.control_stack import ControlStack, add_control_stack, c
 from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
 from eddy_drake.diagrams.visualization import add_meshcat_overlay
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 
 
 @dataclass

@@ -94,8 +94,8 @@ from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitiv
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario import config
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario import schema
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.aruco_camera import ArucoCamera
 from eddy_drake.systems.aruco_pose_sensor import ArucoPoseSensor
 from eddy_drake.systems.camera_interlock import CameraInterlock
@@ -136,7 +136,7 @@ def uses_superposition(scenario: Scenario) -> bool:
 
 def uses_camera(scenario: Scenario) -> bool:
     """Whether the scenario's pose sensing is the simulated camera (else the noisy pose sensor)."""
-    return isinstance(scenario.sensing.sensor, config.ArucoCamera)
+    return isinstance(scenario.sensing.sensor, schema.ArucoCamera)
 
 
 def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this factory)

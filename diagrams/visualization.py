@@ -22,7 +22,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.meshcat_overlay import MeshcatOverlay
 
 MAX_RECORDED_FRAMES = 2400

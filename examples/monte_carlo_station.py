@@ -26,7 +26,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.diagrams.control_stack import add_control_stack, connect_control_stack
 from eddy_drake.diagrams.station import MakeEddyStation
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 
 def build_closed_loop(scenario, log_period_s: float = 1.0):

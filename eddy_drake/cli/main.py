@@ -24,7 +24,8 @@ from pathlib import Path
 
 from eddy_drake.cli import place
 from eddy_drake.cli import sweep as sweep_cli
-from eddy_drake.scenario.config import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from eddy_drake.scenario.loading import DEFAULT_SCENARIO, load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 
 class UserError(ValueError):

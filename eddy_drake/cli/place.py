@@ -28,7 +28,7 @@ import numpy as np
 
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
-from eddy_drake.scenario.config import dump_scenario, load_scenario
+from eddy_drake.scenario.loading import dump_scenario, load_scenario
 
 
 def add_parser(sub) -> None:

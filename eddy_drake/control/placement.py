@@ -44,7 +44,8 @@ from eddy_drake.control import authority
 from eddy_drake.physics.objects import material
 from eddy_drake.physics.sources import equidistant_layout
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario import config
+from eddy_drake.scenario.checks import validate
+from eddy_drake.scenario.schema import CustomPositions, Sphere
 
 #: Minimum distance between two source centres, m (the Omnimagnet's body; the paper gives no size).
 DEFAULT_MIN_SEPARATION = 0.08
@@ -619,7 +620,7 @@ def problem_from_scenario(
         actuation: default the controller's (``controller.actuation``, else one at a time).
     """
     shape = scenario.object.shape
-    if not isinstance(shape, config.Sphere):
+    if not isinstance(shape, Sphere):
         raise PlacementError(
             f"object.shape: eddy-drake place handles a !Sphere (its authority does not depend on "
             f"its orientation); got !{type(shape).__name__}"
@@ -728,6 +729,6 @@ def override_text(positions, header: str = "") -> str:
 
 def placed_scenario(scenario, positions):
     """The scenario with its sources at ``positions`` (a copy)."""
-    layout = config.CustomPositions(positions=[[float(v) for v in row] for row in positions])
+    layout = CustomPositions(positions=[[float(v) for v in row] for row in positions])
     sources = dataclasses.replace(scenario.sources, layout=layout)
-    return config.validate(dataclasses.replace(scenario, sources=sources))
+    return validate(dataclasses.replace(scenario, sources=sources))

@@ -7,7 +7,7 @@ No lost or fake data (issue 9):
   written last: a folder without ``summary.json`` holds no result (the run was killed or failed),
   and a summary always sits beside the log, plots and scenario of the same run;
 * ``scenario.yaml`` is the resolved scenario (every default filled in, every variant tagged:
-  ``config.dump_scenario``), and the summary names the package version, so a result can be
+  ``loading.dump_scenario``), and the summary names the package version, so a result can be
   reproduced;
 * ``completed`` is true only if the run reached its duration without a failure *and* the
   controller produced at least one valid command (otherwise ``failure_reason`` says why); with
@@ -31,7 +31,8 @@ from eddy_drake.common import atomic_io, layouts, rotations
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.runs import metrics
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario, dump_scenario
+from eddy_drake.scenario.loading import dump_scenario
+from eddy_drake.scenario.schema import Scenario
 
 OUTPUT_FILES = ("summary.json", "log.npz", "scenario.yaml", "trajectory.png", "errors.png")
 COLUMNS_SUFFIX = "__columns"

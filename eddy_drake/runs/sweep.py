@@ -32,7 +32,7 @@ from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.runs.sweep_spec import Trial
-from eddy_drake.scenario.config import ScenarioError
+from eddy_drake.scenario.schema import ScenarioError
 
 EXECUTORS = ("local", "dask", "ray")
 #: A trial file's layout version (bump when its fields change meaning).
@@ -476,7 +476,8 @@ def _fingerprint(trials: list[Trial]) -> str:
 
     from pydrake.common.yaml import yaml_dump_typed
 
-    from eddy_drake.scenario.config import Scenario, scenario_path
+    from eddy_drake.scenario.loading import scenario_path
+    from eddy_drake.scenario.schema import Scenario
 
     digest = hashlib.sha256(yaml_dump_typed(Scenario()).encode())
     for name in sorted({t.scenario for t in trials}):

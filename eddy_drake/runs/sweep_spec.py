@@ -2,7 +2,7 @@
 
 A trial is (base scenario, one YAML override text, seed, trial function, its keyword arguments,
 labels).  The override is merged onto the scenario exactly as ``--scenario-text`` is
-(``config.load_scenario``), so a sweep works with whatever the scenario schema is; the seed is merged
+(``loading.load_scenario``), so a sweep works with whatever the scenario schema is; the seed is merged
 last as ``simulation.seed``.  A trial's key is a hash of the *resolved* scenario (the typed scenario
 dumped back to YAML, so two spellings of the same scenario share a key), the seed, the function and
 its arguments; labels (what the trial is called in a table) are not part of it.
@@ -45,7 +45,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load
 
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 DEFAULT_TRIAL = "eddy_drake.runs.sweep:summary_trial"
 SPEC_FIELDS = {

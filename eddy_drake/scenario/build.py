@@ -1,4 +1,4 @@
-"""Turns a ``config.Scenario`` into the core objects the systems are built from.
+"""Turns a ``schema.Scenario`` into the core objects the systems are built from.
 
 Kept in the core (plain numpy, no systems) so that the simulation and hardware builders, the
 analysis scripts and the tests all interpret a scenario the same way.
@@ -27,8 +27,8 @@ from eddy_drake.physics.sources import (
     equidistant_layout,
     tank_layout,
 )
-from eddy_drake.scenario import config
-from eddy_drake.scenario.config import Scenario, ScenarioError
+from eddy_drake.scenario import schema
+from eddy_drake.scenario.schema import Scenario, ScenarioError
 
 # Share of a square or block-U task's duration per kind of segment (approach, 4 edges, 4 turns):
 # 360 s, 450 s and 60 s of a 2400 s trial.
@@ -41,9 +41,9 @@ def is_planar(scenario: Scenario) -> bool:
 
 def source_layout(scenario: Scenario) -> SourceLayout:
     layout = scenario.sources.layout
-    if isinstance(layout, config.TankCorners):
+    if isinstance(layout, schema.TankCorners):
         return tank_layout(layout.half_spacing, layout.depth)
-    if isinstance(layout, config.Equidistant):
+    if isinstance(layout, schema.Equidistant):
         return equidistant_layout(layout.count, layout.distance)
     return SourceLayout("custom", np.asarray(layout.positions, dtype=float))
 
@@ -76,16 +76,16 @@ def rigid_object(scenario: Scenario) -> RigidObject:
 
 def _sphere_model(shape, where: str) -> RigidObject:
     """``shape`` as the sphere-based truth models see it (module ``objects``)."""
-    if isinstance(shape, config.Sphere):
+    if isinstance(shape, schema.Sphere):
         mat = material(shape.material)
         return RigidObject(
             f"{mat.name}_sphere", (Sphere(shape.radius, mat.conductivity, mat.density),)
         )
-    if isinstance(shape, config.Box):
+    if isinstance(shape, schema.Box):
         return cuboid_of_spheres(shape.material, shape.size, shape.spheres_per_side)
-    if isinstance(shape, config.Library):
+    if isinstance(shape, schema.Library):
         return object_library.library_object(shape.name)
-    if isinstance(shape, config.Assembly):
+    if isinstance(shape, schema.Assembly):
         spheres, diagonal = [], np.zeros(6)
         for k, part in enumerate(shape.parts):
             piece = _sphere_model(part.shape, f"{where}.parts[{k}].shape")
@@ -108,7 +108,7 @@ def _sphere_model(shape, where: str) -> RigidObject:
 def library_name(scenario: Scenario) -> str | None:
     """The ``object_library`` name of a ``!Library`` object, else None."""
     shape = scenario.object.shape
-    return shape.name if isinstance(shape, config.Library) else None
+    return shape.name if isinstance(shape, schema.Library) else None
 
 
 def world_conductor(scenario: Scenario):
@@ -118,7 +118,7 @@ def world_conductor(scenario: Scenario):
     objects get their real shapes by name inside ``ObjectWrenchModel``; spheres are analytic.
     """
     obj = scenario.object
-    if obj.truth_model != "exact" or not isinstance(obj.shape, config.Box):
+    if obj.truth_model != "exact" or not isinstance(obj.shape, schema.Box):
         return None
     return obj.shape.to_shape_spec(), material(obj.shape.material).conductivity
 
@@ -132,7 +132,7 @@ def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
 
 def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
     traj = scenario.trajectory
-    if isinstance(traj, config.Square):
+    if isinstance(traj, schema.Square):
         d = traj.duration_s
         task = trajectories.square_task(
             half_size=traj.half_size,
@@ -140,7 +140,7 @@ def reference_trajectory(scenario: Scenario) -> trajectories.PoseTrajectory:
             turn_time=_SQUARE_SHARES["turn"] * d,
             approach_time=_SQUARE_SHARES["approach"] * d,
         )
-    elif isinstance(traj, config.BlockU):
+    elif isinstance(traj, schema.BlockU):
         # The letter's default timing is proportional to segment length; stretch it to duration_s.
         task = _rescaled(trajectories.block_u_task(scale=traj.scale), traj.duration_s)
     else:
@@ -171,7 +171,7 @@ def _rescaled(trajectory: trajectories.PoseTrajectory, duration: float):
 def initial_pose(scenario: Scenario) -> np.ndarray:
     """Where the object starts: the trajectory's first pose (regulate: the configured pose)."""
     traj = scenario.trajectory
-    if isinstance(traj, config.Regulate):
+    if isinstance(traj, schema.Regulate):
         q = rotations.quaternion_from_rotation_vector(np.asarray(traj.initial_rotation_vector))
         return np.concatenate([np.asarray(traj.initial_position, dtype=float), q])
     first = reference_trajectory(scenario)
@@ -181,25 +181,25 @@ def initial_pose(scenario: Scenario) -> np.ndarray:
 def initial_angular_velocity(scenario: Scenario) -> np.ndarray:
     """World-frame angular velocity at t = 0 (rad/s): a tumbling start (!Regulate only)."""
     traj = scenario.trajectory
-    if isinstance(traj, config.Regulate):
+    if isinstance(traj, schema.Regulate):
         return np.asarray(traj.initial_angular_velocity, dtype=float)
     return np.zeros(3)
 
 
-def camera_sensor(scenario: Scenario) -> config.ArucoCamera:
+def camera_sensor(scenario: Scenario) -> schema.ArucoCamera:
     """The scenario's ``!ArucoCamera``, or the default one when it senses with ``!NoisyPose``.
 
     The rig, the rig emulator and a video replay always look through a camera; a ``!NoisyPose``
     scenario does not describe one, so they use the default (README: choices).
     """
     sensor = scenario.sensing.sensor
-    return sensor if isinstance(sensor, config.ArucoCamera) else config.ArucoCamera()
+    return sensor if isinstance(sensor, schema.ArucoCamera) else schema.ArucoCamera()
 
 
 def with_camera(scenario: Scenario) -> Scenario:
     """The scenario, its sensor ``camera_sensor(scenario)`` (for a simulation asked to render
     frames although it senses with ``!NoisyPose``, as the rig emulator)."""
-    if isinstance(scenario.sensing.sensor, config.ArucoCamera):
+    if isinstance(scenario.sensing.sensor, schema.ArucoCamera):
         return scenario
     sensing = dataclasses.replace(scenario.sensing, sensor=camera_sensor(scenario))
     return dataclasses.replace(scenario, sensing=sensing)

@@ -1,8 +1,8 @@
-"""Scenario checks beyond field ranges: the YAML text itself, and physical nonsense (issue 9).
+"""Scenario checks: the fields' ranges, the YAML text itself, and physical nonsense.
 
-Called from ``config.load_scenario`` (``check_yaml_text`` on every text before it is parsed) and
-from ``config.validate`` (``check_scenario`` after the range checks).  Every failure is a
-``ScenarioError`` naming the field:
+Called from ``loading.merge_scenario_text`` (``check_yaml_text`` on every text before it is
+parsed) and from ``loading.load_scenario`` (``validate``: each block's range ``check``, then
+``check_scenario``).  Every failure is a ``ScenarioError`` naming the field:
 
 * the YAML text: a syntax error (with its line), a key given twice in one mapping (YAML parsers
   silently keep the last one, so a user's first setting would vanish);
@@ -29,18 +29,14 @@ import math
 import numpy as np
 
 from eddy_drake.common.rotations import rotate
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.schema import Scenario, ScenarioError, _check_simulator_config, _one_of
 
 # Reference poses sampled for the enclosure check (the tasks' paths are straight segments and
 # smooth turns between a few waypoints; 400 samples resolve them to well under a sphere radius).
 _REFERENCE_SAMPLES = 400
 #: rho / r below which the Table 1 fits (and the dipole-order model) are not valid (the paper, §3).
 NEAR_FIELD = 1.5
-
-
-def _error(message: str):
-    from eddy_drake.scenario.config import ScenarioError
-
-    return ScenarioError(message)
 
 
 def check_yaml_text(text: str, origin: str) -> None:
@@ -55,7 +51,7 @@ def check_yaml_text(text: str, origin: str) -> None:
         for key_node, _ in node.value:
             key = loader.construct_object(key_node, deep=deep)
             if key in seen:
-                raise _error(
+                raise ScenarioError(
                     f"{origin}: line {key_node.start_mark.line + 1}: duplicate key {key!r} "
                     f"(first on line {seen[key] + 1})"
                 )
@@ -80,7 +76,7 @@ def check_yaml_text(text: str, origin: str) -> None:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}: " if mark is not None else ""
         problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise _error(f"{origin}: {where}not valid YAML ({problem})") from None
+        raise ScenarioError(f"{origin}: {where}not valid YAML ({problem})") from None
 
 
 def _walk_numbers(value, path: str):
@@ -104,12 +100,12 @@ def check_finite(scenario) -> None:
     """Every float field of the scenario (nested, in lists) is finite."""
     for path, value in _walk_numbers(scenario, ""):
         if not math.isfinite(value):
-            raise _error(f"{path}: must be finite (got {value})")
+            raise ScenarioError(f"{path}: must be finite (got {value})")
 
 
 def _positive_finite(where: str, value) -> float:
     if not (math.isfinite(value) and value > 0):
-        raise _error(f"{where}: must be finite and > 0 (got {value!r})")
+        raise ScenarioError(f"{where}: must be finite and > 0 (got {value!r})")
     return float(value)
 
 
@@ -118,7 +114,7 @@ def check_times(scenario) -> None:
     duration = _positive_finite("simulation.duration_s", sim.duration_s)
     log_period = _positive_finite("simulation.log_period_s", sim.log_period_s)
     if log_period > duration:
-        raise _error(
+        raise ScenarioError(
             f"simulation.log_period_s: {log_period} s is longer than the run "
             f"(simulation.duration_s = {duration} s): nothing would be logged after t = 0"
         )
@@ -129,26 +125,24 @@ def check_times(scenario) -> None:
 
 
 def check_sources(scenario) -> None:
-    from eddy_drake.scenario import build as scenario_build
-
     try:
         count = scenario_build.source_layout(scenario).count
     except ValueError as error:
-        raise _error(f"sources: {error}") from None
+        raise ScenarioError(f"sources: {error}") from None
     try:
         scenario_build.omnimagnet_limits(scenario)
     except ValueError as error:  # e.g. max_dipole 0: the limits must be > 0
-        raise _error(f"sources.{error}") from None
+        raise ScenarioError(f"sources.{error}") from None
     failed = list(scenario.sources.failed)
     for k, index in enumerate(failed):
         if not 0 <= index < count:
-            raise _error(
+            raise ScenarioError(
                 f"sources.failed[{k}]: {index} is not a source (this layout has 0..{count - 1})"
             )
     if len(set(failed)) != len(failed):
-        raise _error(f"sources.failed: a source is listed twice ({failed})")
+        raise ScenarioError(f"sources.failed: a source is listed twice ({failed})")
     if len(set(failed)) >= count and scenario.sources.controller_knows_failures:
-        raise _error(
+        raise ScenarioError(
             f"sources.failed: all {count} sources failed and the controller knows it: it has "
             "nothing to command (for an uncontrolled zero-field baseline set "
             "sources.controller_knows_failures: false)"
@@ -157,23 +151,19 @@ def check_sources(scenario) -> None:
 
 def _object_spheres(scenario):
     """(offsets (k, 3) in the body frame, radii (k,)) of the object's conductive spheres."""
-    from eddy_drake.scenario import build as scenario_build
-
     try:
         body = scenario_build.rigid_object(scenario)
     except ValueError as error:
-        raise _error(f"object: {error}") from None
+        raise ScenarioError(f"object: {error}") from None
     return body.offsets, np.array([s.radius for s in body.spheres])
 
 
 def _reference_poses(scenario) -> np.ndarray:
-    from eddy_drake.scenario import build as scenario_build
-
     try:
         poses = [scenario_build.initial_pose(scenario)]
         trajectory = scenario_build.reference_trajectory(scenario)
     except ValueError as error:
-        raise _error(f"trajectory: {error}") from None
+        raise ScenarioError(f"trajectory: {error}") from None
     times = np.linspace(trajectory.start_time, trajectory.end_time, _REFERENCE_SAMPLES)
     poses += [trajectory.evaluate(t)[:7] for t in times]
     return np.array(poses)
@@ -181,15 +171,13 @@ def _reference_poses(scenario) -> np.ndarray:
 
 def check_geometry(scenario) -> None:
     """The object fits in the tank and never encloses a field source."""
-    from eddy_drake.scenario import build as scenario_build
-
     offsets, radii = _object_spheres(scenario)
     extent = float(np.max(np.linalg.norm(offsets, axis=1) + radii))
     if scenario_build.is_planar(scenario):
         tank = scenario.tank
         half_width = min(tank.half_width_x, tank.half_width_y)
         if extent >= half_width:
-            raise _error(
+            raise ScenarioError(
                 f"object: {extent:.3g} m from its centre to its far edge does not fit in the tank "
                 f"(tank.half_width_x/y = {tank.half_width_x}, {tank.half_width_y} m)"
             )
@@ -203,7 +191,7 @@ def check_geometry(scenario) -> None:
     housing = float(scenario.sources.housing_radius)
     if housing > 0.0 and np.min(gaps) <= housing:
         at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
-        raise _error(
+        raise ScenarioError(
             f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) touches the housing of "
             f"source {source} (sources.housing_radius = {housing:.3g} m; surface gap "
             f"{gaps[at, sphere, source]:.3g} m) with the object at "
@@ -211,7 +199,7 @@ def check_geometry(scenario) -> None:
         )
     if np.min(gaps) <= 0.0:
         at, sphere, source = np.unravel_index(np.argmin(gaps), gaps.shape)
-        raise _error(
+        raise ScenarioError(
             f"object: its sphere {sphere} (radius {radii[sphere]:.3g} m) encloses field "
             f"source {source} at {np.round(positions[source], 4).tolist()} with the object at "
             f"{np.round(poses[at, :3], 4).tolist()} (sources.positions / object size)"
@@ -219,7 +207,7 @@ def check_geometry(scenario) -> None:
     ratios = centre_distances / radii[None, :, None]
     if scenario.object.truth_model != "exact" and np.min(ratios) < NEAR_FIELD:
         at, sphere, source = np.unravel_index(np.argmin(ratios), ratios.shape)
-        raise _error(
+        raise ScenarioError(
             f"object.truth_model: {scenario.object.truth_model!r} is not valid closer than "
             f"{NEAR_FIELD} r to a source (the near field; sphere {sphere} comes to "
             f"{ratios[at, sphere, source]:.3g} r of source {source}); use truth_model: exact"
@@ -228,7 +216,7 @@ def check_geometry(scenario) -> None:
 
 def check_controller(scenario) -> None:
     if scenario.controller.coefficients == "exact" and scenario.estimator.enabled:
-        raise _error(
+        raise ScenarioError(
             "controller.coefficients: 'exact' has no identification model (the estimator fits "
             "Eq. 1's Table 1 form); set estimator.enabled: false or use 'fea' / 'experiment'"
         )
@@ -241,3 +229,30 @@ def check_scenario(scenario) -> None:
     check_sources(scenario)
     check_geometry(scenario)
     check_controller(scenario)
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Range checks with messages that name the field; returns the scenario."""
+    _one_of("dof", scenario.dof, {3, 6})
+    scenario.object.check("object")
+    scenario.sources.check("sources")
+    scenario.tank.check("tank")
+    scenario.sensing.check("sensing")
+    scenario.controller.check("controller")
+    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
+        "exact",
+        "physics",
+    ):
+        raise ScenarioError(
+            f"controller.actuation: superposition needs a world in which the sources' fields "
+            f"superpose (object.truth_model exact or physics), got "
+            f"object.truth_model {scenario.object.truth_model!r}"
+        )
+    scenario.estimator.check("estimator")
+    scenario.trajectory.check("trajectory", scenario.dof)
+    scenario.simulation.check("simulation")
+    _check_simulator_config(scenario.simulator_config, "simulator_config")
+    if "default" not in scenario.lcm_buses:
+        raise ScenarioError("lcm_buses: needs the 'default' bus (the rig's)")
+    check_scenario(scenario)  # physical nonsense
+    return scenario

@@ -7,7 +7,8 @@ import pytest
 
 from analysis import faults, fig14_nonspherical, fig21_slower
 from eddy_drake.scenario.build import initial_pose, reference_trajectory
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 
 def test_slower_trajectory_skips_the_approach_and_doubles_every_segment():

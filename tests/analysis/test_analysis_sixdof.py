@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from analysis import detumble, fig6_model_comparison, fig13_sources_6dof
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 
 def test_fig6_tiny_run(tmp_path):

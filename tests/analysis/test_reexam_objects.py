@@ -32,7 +32,7 @@ def test_recovery_time_of_a_step_excursion():
 def test_world_equal_to_the_controllers_model_gives_torque_ratio_one():
     """With the world on the controller's own Table-1 set, every command's torque ratio is 1, and
     the spin then decays at the commanded rate (90 % near ln 10 / K_w)."""
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     spin = detumble.sample_spins(1, 7)[0]
     text = detumble.scenario_text("6_sources", spin, 16.0, 0)
@@ -195,7 +195,8 @@ def test_raft_mass_level_scales_the_worlds_and_the_controllers_raft():
 
 
 def test_raft_mass_scale_out_of_range_names_the_field():
-    from eddy_drake.scenario.config import ScenarioError, load_scenario
+    from eddy_drake.scenario.loading import load_scenario
+    from eddy_drake.scenario.schema import ScenarioError
 
     with pytest.raises(ScenarioError, match="object.raft_mass_scale"):
         load_scenario("square_copper_tank", scenario_text="object: {raft_mass_scale: 0.0}")

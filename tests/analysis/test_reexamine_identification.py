@@ -15,7 +15,8 @@ from eddy_drake.estimation.data import IdentificationData, ModelSpec
 from eddy_drake.estimation.losses import prepare_batch
 from eddy_drake.physics import physics_model, wrench_model
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 FREQUENCY = 15.0
 

@@ -11,7 +11,8 @@ import pytest
 
 from eddy_drake.control import inverse
 from eddy_drake.physics import exact, wrench_model
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 RADIUS, COPPER = 0.02, 5.8e7
 

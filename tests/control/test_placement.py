@@ -12,7 +12,7 @@ import pytest
 from eddy_drake.cli import main as cli
 from eddy_drake.control import authority, placement
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 FAST = {"path_count": 6}
 

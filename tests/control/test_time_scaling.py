@@ -18,7 +18,8 @@ from eddy_drake.control.trajectories import (
     time_scaled_state,
     time_scaling_rate,
 )
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 from eddy_drake.systems.reference_trajectory import TimeScaledReferenceSource
 
 MAX_DIPOLE = 40.0

@@ -18,7 +18,8 @@ from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_
 from eddy_drake.physics import objects, wrench_model
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.runs.outputs import collect_logs
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 from eddy_drake.systems.eddy_wrench_plant import EddyWrenchPlant
 
 SOURCES = np.array([[0.1, 0.1, -0.08], [-0.1, 0.1, -0.08], [-0.1, -0.1, -0.08]])

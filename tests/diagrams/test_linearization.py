@@ -7,7 +7,7 @@ from eddy_drake.diagrams.linearization import linearize_station
 from eddy_drake.diagrams.simulation import make_simulation
 from eddy_drake.physics.dynamics import PAPER_DRAG
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 
 def _command(count, source, strength, axis, frequency=15.0):

@@ -10,7 +10,7 @@ from eddy_drake.diagrams.replay import (
     record_simulated_video,
     replay_video,
 )
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 FRAME_RATE = 30.0
 FRAMES = 90  # 3 s

@@ -16,7 +16,7 @@ from eddy_drake.common.layouts import COMMAND_SIZE, DESIRED_STATE_SIZE, STATE_SI
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_initial_conditions
 from eddy_drake.runs import metrics
 from eddy_drake.runs.outputs import collect_logs, summarize
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 
 def _position_error_after(scenario, offset, duration):

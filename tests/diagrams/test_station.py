@@ -14,7 +14,7 @@ from eddy_drake.diagrams.control_stack import add_control_stack, connect_control
 from eddy_drake.diagrams.rig_interface import IN_PROCESS_LCM_URL
 from eddy_drake.diagrams.station import RIG_ONLY_PORTS, SIMULATION_ONLY_PORTS, MakeEddyStation
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 CAMERA = "sensing: {sensor: !ArucoCamera {}}"
 

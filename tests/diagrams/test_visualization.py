@@ -16,7 +16,7 @@ from eddy_drake.diagrams.replay import record_simulated_video
 from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
 from eddy_drake.diagrams.station import MakeEddyStation
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 CHROMIUM_FLAGS = [
     "--headless",

@@ -327,7 +327,8 @@ def test_excitation_switch_turns_on_below_and_off_at_the_end_of_a_turn():
 def test_scenario_knobs_run_density_and_excitation():
     from eddy_drake.diagrams.simulation import run_simulation
     from eddy_drake.runs.outputs import collect_logs
-    from eddy_drake.scenario.config import ScenarioError, load_scenario
+    from eddy_drake.scenario.loading import load_scenario
+    from eddy_drake.scenario.schema import ScenarioError
 
     overrides = {
         "simulation": {"duration_s": 60.0},

@@ -13,7 +13,7 @@ from eddy_drake.common import rotations
 from eddy_drake.physics import fem, object_library, shapes
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario import config
+from eddy_drake.scenario.loading import load_scenario
 
 SHIPPED = list(shapes.library_shape_names())  # every library object ships its response
 
@@ -146,7 +146,7 @@ def test_world_refuses_a_source_too_close_to_fit():
 
 
 def test_block_u_scenario_uses_the_solid_cube():
-    scenario = config.load_scenario("block_u_cuboid_tank")
+    scenario = load_scenario("block_u_cuboid_tank")
     assert scenario.object.truth_model == "exact"
     shape, sigma = scenario_build.world_conductor(scenario)
     assert shape == {"kind": "box", "size": [0.03, 0.03, 0.03]}

@@ -15,7 +15,8 @@ from eddy_drake.physics import wrench_model
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, RigidObject, Sphere
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario.build import rigid_object
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 CU, AL = 8940.0, 2700.0
 TANK_SOURCES = np.array(

@@ -25,7 +25,7 @@ from eddy_drake.diagrams.simulation import (
 )
 from eddy_drake.diagrams.station import MakeEddyStation
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 DURATION = 90.0
 

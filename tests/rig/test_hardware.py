@@ -25,7 +25,7 @@ from eddy_drake.diagrams.rig_interface import (
 )
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.sensing.vision import MarkerRenderer
 
 STACK_SYSTEMS = [

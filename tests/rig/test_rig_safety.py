@@ -33,7 +33,7 @@ from eddy_drake.diagrams.rig_interface import (
 )
 from eddy_drake.rig import lcm_messages, omnimagnet
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.sensing.vision import MarkerRenderer
 from eddy_drake.systems.camera_interlock import CameraInterlock
 from eddy_drake.systems.lcm_signal_to_vector import LcmSignalToVector

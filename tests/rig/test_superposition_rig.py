@@ -25,7 +25,7 @@ from eddy_drake.diagrams.simulation import set_initial_conditions
 from eddy_drake.physics import superposition as sp
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.systems.phasor_to_rotating_command import rotating_command_for
 
 TEXT = """

@@ -16,7 +16,8 @@ import pytest
 from eddy_drake.cli import main as cli
 from eddy_drake.runs.sweep import load_records, run_sweep, trial_path
 from eddy_drake.runs.sweep_spec import Trial, aggregate, expand, merge_texts
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Tiny trials: 8 s of the tank task (a few tenths of a second of wall time each).

@@ -15,7 +15,8 @@ from eddy_drake.diagrams import hardware as hardware_module
 from eddy_drake.diagrams import rig_emulator
 from eddy_drake.diagrams.rig_interface import check_lcm_url
 from eddy_drake.runs import outputs
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 
 @pytest.fixture()

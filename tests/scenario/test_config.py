@@ -1,5 +1,6 @@
 """Scenario loading: shipped files load, overrides merge, variants are tags, bad fields are named."""
 
+import dataclasses
 import typing
 
 import numpy as np
@@ -7,15 +8,32 @@ import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario import config
-from eddy_drake.scenario.config import (
+from eddy_drake.scenario.loading import (
     SCENARIO_DIR,
-    Scenario,
-    ScenarioError,
     dump_scenario,
     load_scenario,
     merge_scenario_text,
 )
+from eddy_drake.scenario.schema import (
+    ArucoCamera,
+    Assembly,
+    BlockU,
+    Box,
+    Cylinder,
+    Equidistant,
+    FerromagneticInsert,
+    Library,
+    ObjectConfig,
+    Part,
+    Regulate,
+    Scenario,
+    ScenarioError,
+    Sphere,
+    Square,
+    SquareFrame,
+    TankCorners,
+)
+from eddy_drake.scenario.tagged_yaml import _union_args
 
 SHIPPED = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
@@ -48,18 +66,18 @@ def test_every_shipped_scenario_loads_and_round_trips(name):
 
 
 def test_shipped_files_use_the_variants_they_describe():
-    assert isinstance(load_scenario("block_u_cuboid_tank").object.shape, config.Box)
-    assert isinstance(load_scenario("block_u_cuboid_tank").trajectory, config.BlockU)
+    assert isinstance(load_scenario("block_u_cuboid_tank").object.shape, Box)
+    assert isinstance(load_scenario("block_u_cuboid_tank").trajectory, BlockU)
     six = load_scenario("regulate_6dof_6_sources")
-    assert isinstance(six.sources.layout, config.Equidistant) and six.sources.layout.count == 6
-    assert isinstance(six.trajectory, config.Regulate)
-    assert isinstance(load_scenario("square_copper_tank").sources.layout, config.TankCorners)
+    assert isinstance(six.sources.layout, Equidistant) and six.sources.layout.count == 6
+    assert isinstance(six.trajectory, Regulate)
+    assert isinstance(load_scenario("square_copper_tank").sources.layout, TankCorners)
 
 
 def test_default_is_the_copper_square_and_matches_the_embedded_defaults():
     loaded = load_scenario()
     assert loaded.name == "square_copper_tank"
-    assert loaded.object.shape == config.Sphere(radius=0.02, material="copper")
+    assert loaded.object.shape == Sphere(radius=0.02, material="copper")
     assert loaded.sources.max_dipole == 40.0 and loaded.sources.frequency_hz == 15.0
     # The YAML file and the dataclass defaults describe the same scenario.
     assert loaded == Scenario()
@@ -70,14 +88,14 @@ def _unions(schema, seen=None):
     """Every Union-typed field of the schema tree, as (path, args, default value)."""
     seen = set() if seen is None else seen
     found = []
-    for f in config.dataclasses.fields(schema):
+    for f in dataclasses.fields(schema):
         hint = typing.get_type_hints(schema)[f.name]
         default = f.default_factory() if callable(f.default_factory) else f.default
-        args = tuple(a for a in config._union_args(hint) if a is not type(None))
+        args = tuple(a for a in _union_args(hint) if a is not type(None))
         if len(args) > 1:
             found.append((f"{schema.__name__}.{f.name}", args, default))
         for arg in args + typing.get_args(hint) + (hint,):
-            if config.dataclasses.is_dataclass(arg) and arg not in seen:
+            if dataclasses.is_dataclass(arg) and arg not in seen:
                 seen.add(arg)
                 found += _unions(arg, seen)
     return found
@@ -108,7 +126,7 @@ def test_scenario_text_overrides_the_file():
 
 def test_an_untagged_override_updates_the_variant_already_there():
     six = load_scenario("regulate_6dof_4_sources", scenario_text="sources: {layout: {count: 5}}")
-    assert six.sources.layout == config.Equidistant(count=5, distance=0.10)
+    assert six.sources.layout == Equidistant(count=5, distance=0.10)
     camera = load_scenario(
         "square_copper_tank",
         scenario_text=[
@@ -117,13 +135,13 @@ def test_an_untagged_override_updates_the_variant_already_there():
         ],
     )
     sensor = camera.sensing.sensor
-    assert isinstance(sensor, config.ArucoCamera)
+    assert isinstance(sensor, ArucoCamera)
     assert (sensor.height_m, sensor.marker.id, sensor.intrinsics.focal_x) == (0.6, 7, 800.0)
     # The same tag also updates; another tag starts from that type's defaults.
     same = load_scenario("block_u_cuboid_tank", scenario_text="trajectory: !BlockU {scale: 0.04}")
-    assert same.trajectory == config.BlockU(scale=0.04, duration_s=4320.0)
+    assert same.trajectory == BlockU(scale=0.04, duration_s=4320.0)
     other = load_scenario("block_u_cuboid_tank", scenario_text="trajectory: !Square {}")
-    assert other.trajectory == config.Square()
+    assert other.trajectory == Square()
 
 
 def test_drake_s_simulator_config_and_lcm_buses_are_in_the_scenario():
@@ -157,26 +175,24 @@ def test_assembly_of_spheres_is_their_composite():
 def test_object_variants_convert_to_the_shape_specs_of_eddy_drake_shapes():
     from eddy_drake.physics import shapes
 
-    assert config.Sphere(radius=0.02).to_shape_spec() == {"kind": "sphere", "radius": 0.02}
-    assert config.Box(size=[0.04, 0.04, 0.02]).to_shape_spec() == {
+    assert Sphere(radius=0.02).to_shape_spec() == {"kind": "sphere", "radius": 0.02}
+    assert Box(size=[0.04, 0.04, 0.02]).to_shape_spec() == {
         "kind": "box",
         "size": [0.04, 0.04, 0.02],
     }
-    obj = config.ObjectConfig(
-        shape=config.Assembly(
+    obj = ObjectConfig(
+        shape=Assembly(
             parts=[
-                config.Part(config.SquareFrame(side=0.1, bar_width=0.01, bar_height=0.005)),
-                config.Part(
-                    config.Cylinder(radius=0.01, length=0.05, axis="x"),
+                Part(SquareFrame(side=0.1, bar_width=0.01, bar_height=0.005)),
+                Part(
+                    Cylinder(radius=0.01, length=0.05, axis="x"),
                     offset=[0.0, 0.0, 0.01],
                     rpy_deg=[0.0, 0.0, 90.0],
                 ),
             ]
         ),
         inserts=[
-            config.FerromagneticInsert(
-                config.Box(size=[0.01, 0.01, 0.002]), offset=[0.03, 0.0, 0.0], mu_r=500.0
-            )
+            FerromagneticInsert(Box(size=[0.01, 0.01, 0.002]), offset=[0.03, 0.0, 0.0], mu_r=500.0)
         ],
     )
     spec = obj.to_shape_spec()
@@ -196,11 +212,9 @@ def test_object_variants_convert_to_the_shape_specs_of_eddy_drake_shapes():
     assert obj.conductor_material() == "aluminum"
     # Library objects keep their names and give their real shapes.
     for name in ("aluminum_box", "aluminium_extrusions", "copper_scrap_uncalibrated"):
-        library = config.ObjectConfig(shape=config.Library(name=name))
+        library = ObjectConfig(shape=Library(name=name))
         assert library.to_shape_spec() == shapes.library_shape(name)
-    assert config.ObjectConfig(shape=config.Library("copper_cuboid")).conductor_material() == (
-        "copper"
-    )
+    assert ObjectConfig(shape=Library("copper_cuboid")).conductor_material() == ("copper")
 
 
 def test_every_object_variant_validates_its_geometry_with_the_field_path():
@@ -291,4 +305,4 @@ def test_the_camera_variant_sets_the_camera_model_and_marker():
     # A !NoisyPose scenario has no camera; the rig, its emulator and replay use the default one.
     default = scenario_build.pinhole_camera(load_scenario())
     assert (default.width, default.height, default.fx) == (640, 480, 600.0)
-    assert scenario_build.with_camera(load_scenario()).sensing.sensor == config.ArucoCamera()
+    assert scenario_build.with_camera(load_scenario()).sensing.sensor == ArucoCamera()

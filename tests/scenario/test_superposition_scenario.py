@@ -22,7 +22,8 @@ from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import omnimagnet
 from eddy_drake.runs.outputs import write_outputs
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 LAYOUT = equidistant_layout(4, 0.1)
 

@@ -195,7 +195,7 @@ def test_the_systems_render_and_measure_through_the_scenario_s_lens():
     # ArucoCamera renders with the scenario's distortion, ArucoPoseSensor undistorts with it; a
     # sensor assuming an ideal lens is cm off there.
     from eddy_drake.scenario import build as scenario_build
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     lens = load_scenario(
         "square_copper_tank",

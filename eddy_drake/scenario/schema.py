@@ -1,10 +1,11 @@
-"""Typed scenario configuration, loaded with ``pydrake.common.yaml.yaml_load_typed``.
+"""The typed scenario: one dataclass per block, read by ``pydrake.common.yaml.yaml_load_typed``.
 
 One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
 estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and ``lcm_buses`` (the
 ``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig`` takes), as in Drake's
-``examples/hardware_sim/hardware_sim.py``.  Scenario files live in ``eddy_drake/scenario/scenarios/*.yaml``; a
-``--scenario-text`` override is merged on top.
+``examples/hardware_sim/hardware_sim.py``.  The blocks carry the paper's choices: the controller's
+policy (Eq. 17 or 18) and Table 1 coefficient set, the estimator's losses and prior (Eqs. 20-25),
+the tank's drag (Eq. 24), the tasks of §5.2.
 
 Where a block has alternatives, the alternatives are types (``typing.Union`` of dataclasses), chosen
 in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
@@ -15,27 +16,15 @@ in YAML with Drake's type tags, each option's fields and range checks in its own
 * ``sensing.sensor``: ``!NoisyPose``, ``!ArucoCamera`` (intrinsics, image size, distortion, marker);
 * ``trajectory``: ``!Square``, ``!BlockU``, ``!Regulate``.
 
-Merging: a tag of another type replaces the variant (fields not given take that type's defaults);
-the same tag, or none, updates the variant already there (``sensing: {sensor: {height_m: 0.6}}``
-keeps the file's camera).  Drake's loader alone would switch an untagged mapping to the first type;
-``load_scenario`` adds the tag of the current variant before handing the text to Drake.  In every
-Union the first type is the default, so a file written by ``dump_scenario`` or ``yaml_dump_typed``
-(which omits the first type's tag) reads back the same.
-
-Loading first walks the raw YAML against the schema so that a bad field is reported with its full
-path and the allowed values ("controller.policy: must be one of [...]"), then ``validate`` checks
-ranges (each dataclass's ``check``).  Every default below is a choice where the paper is silent; the
-shipped YAML files repeat them with comments.
+In every Union the first type is the default, so a file written by ``loading.dump_scenario`` or
+``yaml_dump_typed`` (which omits the first type's tag) reads back the same.  Each dataclass's
+``check`` tests its ranges with messages that name the field (``checks.validate`` runs them all).
+Every default below is a choice where the paper is silent; the shipped YAML files repeat them with
+comments.
 """
 
-import dataclasses
-import types
-import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -45,6 +34,7 @@ from eddy_drake.physics.shapes import IRON_INSERT_NAMES
 from eddy_drake.physics.world import TRUTH_MODELS as WORLD_TRUTH_MODELS
 from eddy_drake.physics.world import exact_unavailable_reason, fem_only_reason
 from eddy_drake.physics.wrench_model import COEFFICIENT_SETS
+from eddy_drake.scenario.tagged_yaml import dump_tagged
 
 
 class ScenarioError(ValueError):
@@ -876,7 +866,7 @@ def _default_lcm_buses() -> dict[str, DrakeLcmParams]:
 
 @dataclass(eq=False)
 class Scenario:
-    """The whole scenario.  Equality compares the resolved YAML (``dump_scenario``): Drake's bound
+    """The whole scenario.  Equality compares the resolved YAML (``loading.dump_scenario``): Drake's bound
     config structs (``SimulatorConfig``, ``DrakeLcmParams``) have no ``==`` of their own."""
 
     name: str = "square_copper_tank"
@@ -895,264 +885,4 @@ class Scenario:
     def __eq__(self, other) -> bool:
         if not isinstance(other, Scenario):
             return NotImplemented
-        return dump_scenario(self) == dump_scenario(other)
-
-
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
-DEFAULT_SCENARIO = "square_copper_tank"
-
-
-def validate(scenario: Scenario) -> Scenario:
-    """Range checks with messages that name the field; returns the scenario."""
-    _one_of("dof", scenario.dof, {3, 6})
-    scenario.object.check("object")
-    scenario.sources.check("sources")
-    scenario.tank.check("tank")
-    scenario.sensing.check("sensing")
-    scenario.controller.check("controller")
-    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
-        "exact",
-        "physics",
-    ):
-        raise ScenarioError(
-            f"controller.actuation: superposition needs a world in which the sources' fields "
-            f"superpose (object.truth_model exact or physics), got "
-            f"object.truth_model {scenario.object.truth_model!r}"
-        )
-    scenario.estimator.check("estimator")
-    scenario.trajectory.check("trajectory", scenario.dof)
-    scenario.simulation.check("simulation")
-    _check_simulator_config(scenario.simulator_config, "simulator_config")
-    if "default" not in scenario.lcm_buses:
-        raise ScenarioError("lcm_buses: needs the 'default' bus (the rig's)")
-    from eddy_drake.scenario import (
-        checks as scenario_checks,
-    )  # physical nonsense (issue 9); imports this module
-
-    scenario_checks.check_scenario(scenario)
-    return scenario
-
-
-# ---------------------------------------------------------------------------------------------
-# loading: a schema walk (names bad fields, resolves untagged variants), then Drake's loader
-
-
-def _fields(schema) -> dict:
-    """Field name -> type of a dataclass or a Drake-bound config struct (``__fields__``)."""
-    if dataclasses.is_dataclass(schema):
-        hints = typing.get_type_hints(schema)
-        return {f.name: hints[f.name] for f in dataclasses.fields(schema)}
-    return {f.name: f.type for f in schema.__fields__}
-
-
-def _is_struct(hint) -> bool:
-    return isinstance(hint, type) and (
-        dataclasses.is_dataclass(hint) or hasattr(hint, "__fields__")
-    )
-
-
-def _union_args(hint) -> tuple:
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        return typing.get_args(hint)
-    return ()
-
-
-def _tags(variants) -> str:
-    return ", ".join(f"!{v.__name__}" for v in variants)
-
-
-def _normalise(hint, value, current, where: str):
-    """``value`` (raw YAML) checked against ``hint``; returns it with numbers as numbers and every
-    variant mapping tagged (untagged: the variant of ``current``)."""
-    variants = _union_args(hint)
-    if type(None) in variants:
-        if value is None:
-            return None
-        (inner,) = [v for v in variants if v is not type(None)]
-        return _normalise(inner, value, current, where)
-    if variants:
-        return _normalise_variant(variants, value, current, where)
-    if _is_struct(hint):
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where or 'scenario'}: expected a mapping, got {value!r}")
-        if "_tag" in value:
-            raise ScenarioError(f"{where}: a {hint.__name__} takes no type tag ({value['_tag']})")
-        known = _fields(hint)
-        base = current if isinstance(current, hint) else hint()
-        result = {}
-        for key, item in value.items():
-            item_where = f"{where}.{key}" if where else key
-            if key not in known:
-                raise ScenarioError(f"{item_where}: unknown field (known: {sorted(known)})")
-            result[key] = _normalise(known[key], item, getattr(base, key), item_where)
-        return result
-    origin = typing.get_origin(hint)
-    if origin is list:
-        if not isinstance(value, list):
-            raise ScenarioError(f"{where}: expected a list, got {value!r}")
-        (item_hint,) = typing.get_args(hint)
-        return [_normalise(item_hint, v, None, f"{where}[{k}]") for k, v in enumerate(value)]
-    if origin is dict:
-        if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
-        _, item_hint = typing.get_args(hint)
-        current = current or {}
-        return {
-            key: _normalise(item_hint, item, current.get(key), f"{where}.{key}")
-            for key, item in value.items()
-        }
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
-    elif hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{where}: expected an integer, got {value!r}")
-    elif hint is float:
-        if isinstance(value, str):
-            # YAML 1.1 reads "5.8e7" (no sign in the exponent) as text; Drake's loader accepts it.
-            try:
-                return float(value)
-            except ValueError:
-                raise ScenarioError(f"{where}: expected a number, got {value!r}") from None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{where}: expected a number, got {value!r}")
-    elif hint is str:
-        if not isinstance(value, str):
-            raise ScenarioError(f"{where}: expected text, got {value!r}")
-    return value
-
-
-def _normalise_variant(variants, value, current, where: str):
-    if not isinstance(value, dict):
-        raise ScenarioError(
-            f"{where}: expected one of {_tags(variants)} with its fields, e.g. "
-            f"`!{variants[0].__name__} {{}}` (got {value!r})"
-        )
-    body = dict(value)
-    tag = body.pop("_tag", None)
-    if tag is None and "kind" in body:
-        raise ScenarioError(
-            f"{where}.kind: the alternatives are YAML type tags, not `kind`: write "
-            f"`{where.rsplit('.', 1)[-1]}: !{variants[0].__name__} {{...}}` "
-            f"(allowed: {_tags(variants)})"
-        )
-    if tag is None:
-        variant = type(current) if isinstance(current, variants) else variants[0]
-    else:
-        matches = [v for v in variants if f"!{v.__name__}" == tag]
-        if not matches:
-            raise ScenarioError(f"{where}: unknown type {tag} (allowed: {_tags(variants)})")
-        (variant,) = matches
-    base = current if isinstance(current, variant) else variant()
-    result = _normalise(variant, body, base, where)
-    result["_tag"] = f"!{variant.__name__}"
-    return result
-
-
-class _TaggedDumper(yaml.SafeDumper):
-    """Writes ``{"_tag": "!Name", ...}`` mappings as tagged YAML mappings, fields in order."""
-
-
-def _represent_tagged(dumper, data):
-    if "_tag" in data:
-        body = {k: v for k, v in data.items() if k != "_tag"}
-        return dumper.represent_mapping(data["_tag"], body)
-    return dumper.represent_dict(data)
-
-
-_TaggedDumper.add_representer(dict, _represent_tagged)
-
-
-def _to_text(tree) -> str:
-    return yaml.dump(tree, Dumper=_TaggedDumper, sort_keys=False, default_flow_style=False)
-
-
-def scenario_path(name_or_path: str | Path) -> Path:
-    """A scenario file: a path, or the name of one shipped in eddy_drake/scenario/scenarios."""
-    path = Path(name_or_path)
-    if path.is_dir():
-        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
-    if path.exists():
-        return path
-    shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
-    if shipped.exists():
-        return shipped
-    available = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
-    raise ScenarioError(
-        f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
-        f"(shipped: {available})"
-    )
-
-
-def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
-    """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
-    from eddy_drake.scenario import checks as scenario_checks  # syntax and duplicate keys (issue 9)
-
-    scenario_checks.check_yaml_text(text, origin)
-    try:
-        raw = yaml_load(data=text) if text.strip() else {}
-    except yaml.YAMLError as error:
-        raise ScenarioError(
-            f"{origin}: not valid YAML ({error}); a type tag needs a mapping, e.g. `!ArucoCamera {{}}`"
-        ) from None
-    raw = raw or {}
-    try:
-        tree = _normalise(Scenario, raw, scenario, "")
-    except ScenarioError as error:
-        raise ScenarioError(f"{origin}: {error}") from None
-    if not tree:
-        return scenario
-    return yaml_load_typed(schema=Scenario, data=_to_text(tree), defaults=scenario)
-
-
-def load_scenario(
-    filename: str | Path | None = None, *, scenario_text: str | list[str] | None = None
-) -> Scenario:
-    """Loads a scenario file (default: the shipped default) with optional YAML text overrides
-    (one text, or a list merged in order)."""
-    sources = []
-    if filename is not None or not scenario_text:
-        path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        try:
-            sources.append((path.read_text(), str(path)))
-        except (OSError, UnicodeDecodeError) as error:
-            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
-    texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
-    sources += [(text, "--scenario-text") for text in texts]
-    scenario = Scenario()
-    for text, origin in sources:
-        scenario = merge_scenario_text(scenario, text, origin)
-    try:
-        return validate(scenario)
-    except ScenarioError as error:
-        raise ScenarioError(f"{sources[-1][1]}: {error}") from None
-
-
-def dump_scenario(scenario: Scenario) -> str:
-    """The whole scenario as YAML, every variant tagged; ``load_scenario`` reads it back equal."""
-    tree = yaml_load(data=yaml_dump_typed(scenario))
-    return _to_text(_retag(Scenario, tree, scenario))
-
-
-def _retag(hint, tree, value):
-    """Adds the tags that ``yaml_dump_typed`` leaves out (a Union's first type)."""
-    variants = [v for v in _union_args(hint) if v is not type(None)]
-    if value is None or tree is None:
-        return tree
-    if len(variants) == 1:
-        return _retag(variants[0], tree, value)
-    if variants:
-        tree = dict(tree)
-        tree.pop("_tag", None)
-        tree = _retag(type(value), tree, value)
-        return {"_tag": f"!{type(value).__name__}", **tree}
-    if _is_struct(hint):
-        known = _fields(hint)
-        return {k: _retag(known[k], v, getattr(value, k)) for k, v in tree.items()}
-    if typing.get_origin(hint) is list:
-        (item_hint,) = typing.get_args(hint)
-        return [_retag(item_hint, t, v) for t, v in zip(tree, value, strict=True)]
-    if typing.get_origin(hint) is dict:
-        _, item_hint = typing.get_args(hint)
-        return {k: _retag(item_hint, t, value[k]) for k, t in tree.items()}
-    return tree
+        return dump_tagged(self) == dump_tagged(other)
