@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.cli.arguments import UserError, _out_dir
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
 from eddy_drake.scenario.loading import dump_scenario, load_scenario
@@ -69,8 +70,6 @@ def add_parser(sub) -> None:
 
 
 def _check_args(args) -> None:
-    from eddy_drake.cli.main import UserError
-
     if args.starts < 1:
         raise UserError(f"--starts: at least 1 (got {args.starts})")
     if args.iterations < 1:
@@ -83,8 +82,6 @@ def _check_args(args) -> None:
 
 def run(args) -> int:
     """The parsed ``place`` command (exit 0; a bad flag or field raises, the CLI prints it)."""
-    from eddy_drake.cli.main import UserError, _out_dir
-
     _check_args(args)
     out = _out_dir(args.out)
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
