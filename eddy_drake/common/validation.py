@@ -54,14 +54,6 @@ def as_unit_vectors(name: str, value) -> np.ndarray:
     return array / norm
 
 
-def check_in_range(name: str, value: float, low: float, high: float) -> float:
-    """A scalar within [low, high], else ValueError naming ``name`` and the range."""
-    value = float(as_finite_array(name, value))
-    if not (low <= value <= high):
-        raise ValueError(f"{name}: must be in [{low}, {high}] (got {value})")
-    return value
-
-
 # Ranges of the validated core entry points (issue 9): far beyond any object or rig here, and
 # narrow enough that the products and powers in the models (m^2, rho^-7, r^3, ...) stay finite in
 # float64.  A finite value outside them (dipole 1e154, |rho| 1e62) used to give silent NaN or Inf;

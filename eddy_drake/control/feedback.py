@@ -38,12 +38,6 @@ class PdGains:
     orientation_damping: float  # 1/s
 
 
-def pose_errors(state, desired_state) -> tuple[np.ndarray, np.ndarray]:
-    """(pose error (6), velocity error (6)): [position, rotation vector], [linear, angular]."""
-    pose_error, velocity_error = _pose_errors_floats(_floats(state), _floats(desired_state))
-    return np.array(pose_error), np.array(velocity_error)
-
-
 def _floats(vector) -> list[float]:
     return np.asarray(vector, dtype=float).tolist()
 

@@ -257,28 +257,6 @@ def levenberg_marquardt(p, y, x, count, iterations, tolerance):
     return x, f, used
 
 
-@njit(cache=True)
-def solve_multistart(p, y, seeds, count, race_iterations, keep, iterations, tolerance):
-    """Every seed for ``race_iterations``, then the best ``keep`` to convergence; best (x, f)."""
-    starts = seeds.shape[0]
-    size = seeds.shape[1]
-    raced = np.empty((starts, size))
-    costs = np.empty(starts)
-    for s in range(starts):
-        x, f, _ = levenberg_marquardt(p, y, seeds[s], count, race_iterations, tolerance)
-        raced[s] = x
-        costs[s] = f
-    order = np.argsort(costs)
-    best_x = raced[order[0]].copy()
-    best_f = costs[order[0]]
-    for r in range(min(keep, starts)):
-        x, f, _ = levenberg_marquardt(p, y, raced[order[r]], count, iterations, tolerance)
-        if f < best_f:
-            best_f = f
-            best_x = x
-    return best_x, best_f
-
-
 # ---------------------------------------------------------------------------------------------
 # Newton polish: saturated sources on their extreme points (circular dipoles at the cap).
 # ---------------------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ from eddy_drake.estimation.data import DENSITY_SCALE, SIGMA_SCALE, _usable_pair_
 from eddy_drake.physics import wrench_model
 from eddy_drake.physics.dynamics import _drag_rows
 from eddy_drake.physics.objects import sphere_mass_diagonal_one
+from eddy_drake.physics.sphere_dipole import MU0
 from eddy_drake.physics.wrench_kernels import wrench_basis_rows
 
 
@@ -133,13 +134,13 @@ def _pair_rows(positions, velocities, sources, axes, dipoles, pairs, c4, dt, bas
             accelerations[p, i] = (velocities[k + 1, i] - velocities[k, i]) / dt
 
 
-_LOG_MU0 = float(np.log(wrench_model.MU0))
+_LOG_MU0 = float(np.log(MU0))
 
 
 _LN10 = float(wrench_model.LN10)
 
 
-_MU0 = float(wrench_model.MU0)
+_MU0 = float(MU0)
 
 
 _MIN_SKIN_PARAMETER = wrench_model._MIN_SKIN_PARAMETER

@@ -84,7 +84,7 @@ from eddy_drake.common.validation import (
     as_positive_array,
     as_vectors,
 )
-from eddy_drake.physics.wrench_model import MU0, _validated_inputs, perpendicular_basis
+from eddy_drake.physics.sphere_dipole import MU0, _validated_inputs, perpendicular_basis
 
 #: Default relative truncation tolerance of the multipole series.
 DEFAULT_TOLERANCE = 1e-9
@@ -342,7 +342,7 @@ def _pair_block(x_j, x_i, radius, chi, max_degree, tolerance, block, d2, d3):
 @numba.njit(cache=True)
 def _rotating_moment_into(x, y, z, strength, moment):
     """moment (3,) <- strength (u - j v): the phasor of a dipole rotating about the unit axis
-    (x, y, z), with u, v as ``wrench_model.perpendicular_basis`` (helper = least aligned world
+    (x, y, z), with u, v as ``sphere_dipole.perpendicular_basis`` (helper = least aligned world
     axis, u = helper x axis, v = axis x u)."""
     ax, ay, az = abs(x), abs(y), abs(z)
     if ax <= ay and ax <= az:
@@ -1116,7 +1116,7 @@ def canonical_magnitudes_per_dipole_squared(
 ) -> np.ndarray:
     """The exact sphere's values of Eq. 1's five magnitudes for m = 1 A m^2, (..., 5).
 
-    In ``wrench_model.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
+    In ``sphere_dipole.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
     f_phi(90), tau_theta(90) (axis perpendicular to rho), read off the exact wrench as Eqs. 2-16
     define them.  Eqs. 2-16 with these magnitudes are exact at theta = 0 and 90 degrees; in
     between the exact wrench has terms Eqs. 2-16 lack (notes: motion_nearfield.md).

@@ -38,7 +38,7 @@ import numpy as np
 from scipy.special import bernoulli
 
 from eddy_drake.common.validation import LENGTH_RANGE, as_positive_array, check_magnitude
-from eddy_drake.physics.wrench_model import (
+from eddy_drake.physics.sphere_dipole import (
     MU0,
     _checked_parameters,
     _validated_inputs,

@@ -44,7 +44,7 @@ import numpy as np
 
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
-from eddy_drake.physics.wrench_model import MU0
+from eddy_drake.physics.sphere_dipole import MU0
 from eddy_drake.rig.omnimagnet import rotation_plane_basis
 
 # (X_k)_ij = eps_kij: (a x b)_k = a^T X_k b.
@@ -69,12 +69,6 @@ def rotating_phasor(dipole_strength, omega_hat) -> np.ndarray:
     omega_hat = omega_hat / np.linalg.norm(omega_hat, axis=-1, keepdims=True)
     u, v = rotation_plane_basis(omega_hat)
     return np.asarray(dipole_strength, dtype=float)[..., None] * (u - 1j * v)
-
-
-def dipole_at(phasors, frequency_hz, time) -> np.ndarray:
-    """m(t) = Re[M e^{j 2 pi f t}], same shape as ``phasors``."""
-    phase = np.exp(1j * 2.0 * np.pi * float(frequency_hz) * float(time))
-    return np.real(np.asarray(phasors, dtype=complex) * phase)
 
 
 def stack(phasors) -> np.ndarray:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numba
 
-from eddy_drake.physics.wrench_model import F_PHI_90, F_RHO_0, F_RHO_90, TAU_RHO_0, TAU_THETA_90
+from eddy_drake.physics.sphere_dipole import F_PHI_90, F_RHO_0, F_RHO_90, TAU_RHO_0, TAU_THETA_90
 
 
 @numba.njit(cache=True)

@@ -37,25 +37,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.validation import (
-    CONDUCTIVITY_RANGE,
-    FREQUENCY_RANGE,
     LENGTH_RANGE,
-    MAX_DIPOLE_STRENGTH,
     as_finite_array,
-    as_nonnegative_array,
     as_positive_array,
-    as_unit_vectors,
     as_vectors,
     check_magnitude,
-    check_vector_lengths,
+)
+from eddy_drake.physics.sphere_dipole import (
+    COMPONENTS,
+    MU0,
+    _checked_parameters,
+    _validated_inputs,
+    perpendicular_basis,
 )
 
-MU0 = 4e-7 * np.pi  # permeability of free space, N/A^2 (the paper's value)
 LN10 = np.log(10.0)
-
-#: Order of the five canonical magnitudes everywhere in this module (Table 1 rows).
-COMPONENTS = ("f_rho_0", "tau_rho_0", "f_rho_90", "f_phi_90", "tau_theta_90")
-F_RHO_0, TAU_RHO_0, F_RHO_90, F_PHI_90, TAU_THETA_90 = range(5)
 
 
 @dataclass(frozen=True)
@@ -302,15 +298,6 @@ def angles_from_omega_hat(omega_hat) -> tuple[np.ndarray, np.ndarray]:
     return np.arctan2(planar, omega_hat[..., 2]), np.arctan2(omega_hat[..., 1], omega_hat[..., 0])
 
 
-def polar_angle(rho, omega_hat) -> np.ndarray:
-    """Eq. 9: theta = atan2(|omega_hat x rho|, omega_hat . rho), in [0, pi]."""
-    rho = np.asarray(rho, dtype=float)
-    omega_hat = np.asarray(omega_hat, dtype=float)
-    return np.arctan2(
-        np.linalg.norm(np.cross(omega_hat, rho), axis=-1), np.sum(omega_hat * rho, axis=-1)
-    )
-
-
 def spherical_components(theta, magnitudes) -> np.ndarray:
     """Eqs. 2-7: (f_rho, f_theta, f_phi, tau_rho, tau_theta, tau_phi) at polar angle theta.
 
@@ -375,38 +362,6 @@ def wrench_from_magnitudes(rho_hat, omega_hat, magnitudes) -> np.ndarray:
 def _unit_and_norm(rho):
     distance = np.linalg.norm(rho, axis=-1)
     return rho / distance[..., None], distance
-
-
-def _checked_parameters(dipole_strength, radius, conductivity, frequency_hz):
-    """The scalar inputs, finite and within ``validation``'s ranges (else ValueError naming them)."""
-    dipole_strength = as_nonnegative_array("dipole_strength", dipole_strength)
-    check_magnitude("dipole_strength", dipole_strength, MAX_DIPOLE_STRENGTH)
-    radius = as_positive_array("radius", radius)
-    check_magnitude("radius", radius, LENGTH_RANGE[1], LENGTH_RANGE[0])
-    conductivity = as_positive_array("conductivity", conductivity)
-    check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1], CONDUCTIVITY_RANGE[0])
-    frequency_hz = as_positive_array("frequency_hz", frequency_hz)
-    check_magnitude("frequency_hz", frequency_hz, FREQUENCY_RANGE[1], FREQUENCY_RANGE[0])
-    return dipole_strength, radius, conductivity, frequency_hz
-
-
-def _validated_inputs(rho, omega_hat, dipole_strength, radius, conductivity, frequency_hz):
-    rho = check_vector_lengths("rho", rho, None, LENGTH_RANGE[1])
-    omega_hat = as_unit_vectors("omega_hat", omega_hat)
-    dipole_strength, radius, conductivity, frequency_hz = _checked_parameters(
-        dipole_strength, radius, conductivity, frequency_hz
-    )
-    distance = np.linalg.norm(rho, axis=-1)
-    if np.any(distance <= 0.0):
-        raise ValueError("rho: the sphere centre coincides with the source (distance 0)")
-    if np.any(
-        distance <= np.broadcast_to(radius, np.broadcast_shapes(distance.shape, radius.shape))
-    ):
-        raise ValueError(
-            "rho: the source lies inside the sphere (distance <= radius); the model needs rho > r "
-            "and is trustworthy only for rho > 1.5 r"
-        )
-    return rho, omega_hat, dipole_strength, radius, conductivity, frequency_hz
 
 
 def sphere_wrench(
@@ -593,23 +548,6 @@ def parameter_jacobian_unchecked(rho, omega_hat, m, radius, conductivity, freque
 
 #: Canonical polar angles of Pham et al. (2021), in the order used by ``discrete_omega_hat``.
 DISCRETE_THETAS_DEG = (0.0, 90.0, 180.0)
-
-
-def perpendicular_basis(rho_hat) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors (e1, e2) with (e1, e2, rho_hat) right-handed and orthonormal.
-
-    e1 is built from whichever world axis is least aligned with rho_hat, so the basis is well
-    conditioned for every direction (it jumps where the chosen axis changes, which is harmless here:
-    the 90-degree mode sweeps the whole circle).
-    """
-    rho_hat = np.asarray(rho_hat, dtype=float)
-    helper_axis = np.zeros(rho_hat.shape)
-    least = np.argmin(np.abs(rho_hat), axis=-1)
-    np.put_along_axis(helper_axis, least[..., None], 1.0, axis=-1)
-    e1 = np.cross(helper_axis, rho_hat)
-    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    e2 = np.cross(rho_hat, e1)
-    return e1, e2
 
 
 def discrete_omega_hat(rho, mode, azimuth=0.0) -> np.ndarray:

@@ -658,7 +658,8 @@ def test_log_magnitude_offsets_with_cached_table_constants():
     import gc
     import math
 
-    from eddy_drake.physics.wrench_model import MU0, CanonicalCoefficients, log_magnitude_offsets
+    from eddy_drake.physics.sphere_dipole import MU0
+    from eddy_drake.physics.wrench_model import CanonicalCoefficients, log_magnitude_offsets
 
     rng = np.random.default_rng(29)
     for _ in range(20):

@@ -13,7 +13,7 @@ import pytest
 from scipy.special import sph_harm_y, spherical_jn
 
 from eddy_drake.physics import exact, physics_model
-from eddy_drake.physics.wrench_model import MU0, perpendicular_basis
+from eddy_drake.physics.sphere_dipole import MU0, perpendicular_basis
 
 RADIUS = 0.02
 COPPER = 5.8e7
