@@ -1,6 +1,6 @@
 """Computes the FEM responses of the world's shipped objects into eddy_drake/physics/fem_responses/.
 
-For each library object (``shapes.library_shape_names()``) and the block-U scenario's 30 mm copper
+For each library object (``object_library.library_shape_names()``) and the block-U scenario's 30 mm copper
 cube: its response to fields of basis degree ``fem.world_degree`` (the least-squares fit over the
 conductor, ``eddy_drake.physics.fem``) at 15 Hz on ``fem.DEFAULT_MESH`` (the files the exact world loads),
 with the wall-clock and CPU times (process CPU, all threads; the load average beside them: the
@@ -39,7 +39,7 @@ import numpy as np
 from analysis.compact_json import compact
 from eddy_drake.common import rotations
 from eddy_drake.common.atomic_io import atomic_write_json
-from eddy_drake.physics import fem, objects, shapes
+from eddy_drake.physics import fem, object_library, objects
 
 RESULTS = Path(__file__).with_name("results")
 FREQUENCY_HZ = 15.0
@@ -50,7 +50,7 @@ EXTRA = {"copper_cube_30mm": ({"kind": "box", "size": [0.03, 0.03, 0.03]}, "copp
 
 def world_objects() -> dict:
     out = {}
-    for name in shapes.library_shape_names():
+    for name in object_library.library_shape_names():
         shape, sigma = fem.library_conductor(name)
         out[name] = (shape, sigma)
     for name, (shape, material) in EXTRA.items():
@@ -199,7 +199,7 @@ def iron_sensitivity(mesh) -> dict:
     """The iron boxes' wrench at the tank layout's sources for each mu_r (direct solves)."""
     out = {}
     cases = validation_cases()["tank"]
-    for name in shapes.IRON_INSERT_NAMES:
+    for name in object_library.IRON_INSERT_NAMES:
         shape, sigma = fem.library_conductor(name)
         wrenches = {}
         for mu_r in MU_R_VALUES:

@@ -6,7 +6,7 @@ initialised as the paper: r = 0.01 m, copper's conductivity 5.8e7 S/m and densit
 The world is ``truth_model: exact``: every object's real shape (``eddy_drake.physics.shapes``) by its FEM
 response (``eddy_drake.physics.fem``, shipped), including the paper's two boxes with 12 g and 40 g iron
 inserts (Fig. 14(g, h)); the bodies' mass matrices are those of ``eddy_drake.physics.object_library``
-(the iron boxes': ``shapes.library_mass_matrix_diagonal``).  The copper sphere (r = 0.02 m, the same adaptive controller) is the
+(the iron boxes': ``object_library.library_mass_matrix_diagonal``).  The copper sphere (r = 0.02 m, the same adaptive controller) is the
 baseline, as in the paper's comparison with Fig. 10.
 
 The thin-walled box floats without the raft and is larger than it, so (as the paper did) its square
@@ -46,7 +46,7 @@ from analysis.experiment import Trial, add_arguments, run_trials, trial_function
 from eddy_drake.common import rotations  # noqa: E402
 from eddy_drake.common.atomic_io import atomic_write_text  # noqa: E402
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_SOURCE, COMMAND_VALID  # noqa: E402
-from eddy_drake.physics import object_library, shapes  # noqa: E402
+from eddy_drake.physics import object_library  # noqa: E402
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, single_sphere  # noqa: E402
 from eddy_drake.runs import metrics  # noqa: E402
 
@@ -66,7 +66,9 @@ PAPER_INITIALISATION = {
 BOX_HALF_SIZE = 0.035  # (choice) the shrunk square for the box: 0.7 x 0.05 m
 BOX_CLEARANCE = 0.057  # (choice) the 80 mm box's half-diagonal
 
-OBJECTS = ("copper_sphere",) + object_library.LIBRARY_NAMES + tuple(shapes.IRON_INSERT_NAMES)
+OBJECTS = (
+    ("copper_sphere",) + object_library.LIBRARY_NAMES + tuple(object_library.IRON_INSERT_NAMES)
+)
 TRUTH = "exact"  # the world of every object here: analytic sphere, FEM objects
 LABELS = {
     "copper_sphere": "Cu sphere (baseline)",
@@ -502,7 +504,7 @@ def main(argv=None) -> dict:
             }
             for name in objects
             if name not in ("copper_sphere", "copper_scrap")
-            and name not in shapes.IRON_INSERT_NAMES
+            and name not in object_library.IRON_INSERT_NAMES
         ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
     results = run_all(jobs, args)
@@ -522,7 +524,7 @@ def main(argv=None) -> dict:
             "learning_period_s": LEARNING_PERIOD_S,
             "approximations": object_library.APPROXIMATIONS,
             "world": "truth_model exact: the FEM response of each object's real shape "
-            "(eddy_drake.physics.shapes.library_shape); iron inserts mu_r 200, non-conducting",
+            "(eddy_drake.physics.object_library.library_shape); iron inserts mu_r 200, non-conducting",
             "quick": quick,
         },
         "authority_relative_to_copper_sphere": authority_table(),

@@ -61,7 +61,7 @@ from pathlib import Path
 import numpy as np
 
 from eddy_drake.common.atomic_io import atomic_save_npz
-from eddy_drake.physics import shapes
+from eddy_drake.physics import object_library, shapes
 
 MU0 = 4e-7 * np.pi
 #: Bumped whenever the computation changes what a cached response means.
@@ -1091,13 +1091,15 @@ def world_degree(shape) -> int:
 
 
 def library_conductor(name: str):
-    """(shape, conductivity) of a library object (``shapes.library_shape_names()``), or None."""
+    """(shape, conductivity) of a library object (``object_library.library_shape_names()``), or None."""
     from eddy_drake.physics import objects
 
     key = str(name).replace("aluminium", "aluminum")
-    if key not in shapes.library_shape_names():
+    if key not in object_library.library_shape_names():
         return None
-    return shapes.library_shape(key), objects.material(shapes.library_material(key)).conductivity
+    return object_library.library_shape(key), objects.material(
+        object_library.library_material(key)
+    ).conductivity
 
 
 def is_shipped(shape, conductivity, frequency_hz: float = 15.0) -> bool:

@@ -33,12 +33,15 @@ walls at sigma t / (2 r)) for comparison.  The calibration uses the FEA coeffici
 truth until their FEM responses exist: ``truth_model: exact`` refuses them); with ``truth_model: physics`` the magnitudes differ by the model's own ratio (<= 2x here).
 
 Ferromagnetic inserts (the paper's boxes with 12 g and 40 g of iron) exist only in the exact world
-(``shapes.library_shape``, ``fem``: the FEM response includes the magnetisation force);
+(``library_shape``, ``fem``: the FEM response includes the magnetisation force);
 ``library_object`` gives them the plain box's spheres and the mass matrix of box plus iron, and
 the sphere truths refuse them.  Under ``truth_model: exact`` every calibrated object here is its
 real shape by FEM; these lattices remain the other truths' models.
 
-All public functions are pure numpy and validate their arguments (ValueError naming the argument).
+``library_shape(name)`` gives the real shapes (``shapes`` specs) of ``LIBRARY_NAMES`` and of the
+iron-insert boxes (``IRON_INSERT_NAMES``): the exact world's objects, and the mass matrices of the
+iron boxes.  All public functions are pure numpy and validate their arguments (ValueError naming the
+argument).
 """
 
 from __future__ import annotations
@@ -57,6 +60,8 @@ from eddy_drake.physics.objects import (
     cuboid_of_spheres,
     material,
 )
+from eddy_drake.physics.shapes import IRON_DENSITY, IRON_MU_R, mass_properties
+from eddy_drake.physics.sphere_dipole import MU0
 
 #: Objects of Fig. 14 that the sphere-based truth can represent (the iron inserts cannot).
 LIBRARY_NAMES = (
@@ -176,7 +181,7 @@ def _calibration_factor_cached(offsets, radii, conductivity, reference_radius, r
         return np.log(scale) - target
 
     # Eq. 1 increases with sigma while X = sigma mu0 f r^2 < ~46 (where it peaks); stay below.
-    high = np.log(40.0 / (wrench_model.MU0 * _FREQUENCY_HZ * radii.max() ** 2 * conductivity))
+    high = np.log(40.0 / (MU0 * _FREQUENCY_HZ * radii.max() ** 2 * conductivity))
     low = np.log(1e-3)
     if mismatch(high) < 0.0:
         raise ValueError("reference_radius: the lattice cannot match this reference sphere")
@@ -554,19 +559,122 @@ def aluminum_box(
     )
 
 
+# The library's real shapes (the exact world's, and the iron boxes' mass matrices).
+
+#: Objects with an iron insert on the floor of the aluminium box (Fig. 14(g, h)): insert mass, kg.
+IRON_INSERT_NAMES = {"aluminum_box_iron_12g": 0.012, "aluminum_box_iron_40g": 0.040}
+
+
+#: The scrap's spheres are shrunk by this factor so neighbours do not touch: the contacts between
+#: scrap pieces are insulating (object_library's choice) and a point contact cannot be meshed.
+SCRAP_GAP_FACTOR = 0.92
+
+
+def _open_box_com_z(size, t) -> float:
+    spec = {"kind": "open_box", "size": list(size), "wall_thickness": t}
+    return float(mass_properties(spec, 1.0)["com"][2])
+
+
+def _iron_box(insert_mass: float) -> dict:
+    """The library box with a square iron slab of ``insert_mass`` on its floor, origin at the com."""
+    size, t = [0.08, 0.08, 0.04], 0.0015
+    slab_height = 0.006
+    side = float(np.sqrt(insert_mass / (IRON_DENSITY * slab_height)))
+    floor_top = -0.5 * size[2] + t
+    box = {"kind": "open_box", "size": size, "wall_thickness": t}
+    insert = {
+        "shape": {"kind": "box", "size": [side, side, slab_height]},
+        "offset": [0.0, 0.0, floor_top + 0.5 * slab_height],
+        "mu_r": IRON_MU_R,
+        "conductivity": 0.0,
+        "density": IRON_DENSITY,
+    }
+    raw = {"kind": "union", "parts": [{"shape": box}], "inserts": [insert]}
+    com = mass_properties(raw, material("aluminum").density)["com"]
+    insert["offset"] = list(np.array(insert["offset"]) - com)
+    return {"kind": "union", "parts": [{"shape": box, "offset": list(-com)}], "inserts": [insert]}
+
+
+def library_material(name: str) -> str:
+    """The conductor's material name of a library object."""
+    key = str(name).replace("aluminium", "aluminum")
+    return "copper" if key.startswith("copper") else "aluminum"
+
+
+def library_shape_names() -> tuple[str, ...]:
+    """Every name ``library_shape`` accepts."""
+    return tuple(LIBRARY_NAMES) + tuple(IRON_INSERT_NAMES)
+
+
+def library_shape(name: str) -> dict:
+    """The real shape of library object ``name``, body origin at its centre of mass.
+
+    Dimensions are object_library's (its defaults); the cylinder's small axial hole is ignored.
+    """
+    key = str(name).replace("aluminium", "aluminum")
+    if key.endswith(UNCALIBRATED_SUFFIX):
+        key = key[: -len(UNCALIBRATED_SUFFIX)]
+    if key not in library_shape_names():
+        raise ValueError(f"name: must be one of {list(library_shape_names())} (got {name!r})")
+    if key == "copper_cuboid":
+        return {"kind": "box", "size": [0.04, 0.04, 0.02]}
+    if key == "aluminum_cylinder":
+        return {"kind": "cylinder", "radius": 0.015, "length": 0.06, "axis": "x"}
+    if key == "copper_scrap":
+        scrap = copper_scrap()
+        return {
+            "kind": "union",
+            "parts": [
+                {
+                    "shape": {"kind": "sphere", "radius": SCRAP_GAP_FACTOR * s.radius},
+                    "offset": [float(v) for v in s.offset],
+                }
+                for s in scrap.spheres
+            ],
+        }
+    if key == "aluminum_structure":
+        return {"kind": "square_frame", "side": 0.10, "bar_width": 0.01}
+    if key == "aluminum_extrusions":
+        bar = {"kind": "box", "size": [0.06, 0.015, 0.015]}
+        return {
+            "kind": "union",
+            "parts": [{"shape": bar, "offset": [0.0, y, 0.0]} for y in (-0.03, 0.0, 0.03)],
+        }
+    if key == "aluminum_box":
+        size, t = [0.08, 0.08, 0.04], 0.0015
+        return {
+            "kind": "union",
+            "parts": [
+                {
+                    "shape": {"kind": "open_box", "size": size, "wall_thickness": t},
+                    "offset": [0.0, 0.0, -_open_box_com_z(size, t)],
+                }
+            ],
+        }
+    return _iron_box(IRON_INSERT_NAMES[key])
+
+
+def library_mass_matrix_diagonal(name: str) -> np.ndarray:
+    """[m, m, m, Ixx, Iyy, Izz] of the library shape about its centre of mass (body axes).
+
+    The body axes are principal for every library shape except the scrap, whose principal frame
+    object_library chose (its off-diagonal terms are then those of the shrunk spheres, small).
+    """
+    props = mass_properties(library_shape(name), material(library_material(name)).density)
+    return np.concatenate([np.full(3, props["mass"]), np.diag(props["inertia"])])
+
+
 def library_object(name: str, *, calibrated: bool = True) -> RigidObject:
     """The library object ``name`` (one of ``LIBRARY_NAMES``) with its default dimensions.
 
     ``calibrated=False``, or the name with the suffix ``"_uncalibrated"``: the plain lattices of
     isolated spheres (module doc); the scrap is the same either way.
     """
-    from eddy_drake.physics import shapes
-
     key = str(name).replace("aluminium", "aluminum")
-    if key in shapes.IRON_INSERT_NAMES:
+    if key in IRON_INSERT_NAMES:
         # Only the exact (FEM) world models the iron; the body here carries its mass matrix.
         box = aluminum_box(calibrated=calibrated)
-        return RigidObject(key, box.spheres, shapes.library_mass_matrix_diagonal(key))
+        return RigidObject(key, box.spheres, library_mass_matrix_diagonal(key))
     if key.endswith(UNCALIBRATED_SUFFIX):
         key, calibrated = key[: -len(UNCALIBRATED_SUFFIX)], False
     if key not in LIBRARY_NAMES:

@@ -17,10 +17,10 @@ Any shape may carry ``"inserts": [{"shape": {...}, "offset": [...], "rpy_deg": [
 "conductivity": 0.0, "density": 7870}]``: ferromagnetic pieces (they replace conductor where they
 overlap it).  The conductivity of the conductor itself is not part of the shape (``fem`` takes it).
 
-``library_shape(name)`` gives the real shapes of ``object_library.LIBRARY_NAMES`` (plus the
-paper's iron-insert boxes), ``mass_properties`` the mass, centre of mass and inertia (parts and
-inserts must not overlap one another for it), ``visual_primitives`` boxes, cylinders and spheres
-with poses for drawing.  Pure numpy; every error names the offending field.
+``mass_properties`` gives the mass, centre of mass and inertia (parts and inserts must not overlap
+one another for it), ``visual_primitives`` boxes, cylinders and spheres with poses for drawing.  The
+library objects' real shapes are ``object_library.library_shape``.  Pure numpy; every error names
+the offending field.
 """
 
 from __future__ import annotations
@@ -447,115 +447,3 @@ def _visual(shape: dict, rotation: np.ndarray, position: np.ndarray, role: str) 
     for item in items:
         item.pop("sign")
     return items
-
-
-# ---- The library's real shapes. ----
-
-#: Objects with an iron insert on the floor of the aluminium box (Fig. 14(g, h)): insert mass, kg.
-IRON_INSERT_NAMES = {"aluminum_box_iron_12g": 0.012, "aluminum_box_iron_40g": 0.040}
-
-#: The scrap's spheres are shrunk by this factor so neighbours do not touch: the contacts between
-#: scrap pieces are insulating (object_library's choice) and a point contact cannot be meshed.
-SCRAP_GAP_FACTOR = 0.92
-
-
-def _open_box_com_z(size, t) -> float:
-    spec = {"kind": "open_box", "size": list(size), "wall_thickness": t}
-    return float(mass_properties(spec, 1.0)["com"][2])
-
-
-def _iron_box(insert_mass: float) -> dict:
-    """The library box with a square iron slab of ``insert_mass`` on its floor, origin at the com."""
-    from eddy_drake.physics import objects
-
-    size, t = [0.08, 0.08, 0.04], 0.0015
-    slab_height = 0.006
-    side = float(np.sqrt(insert_mass / (IRON_DENSITY * slab_height)))
-    floor_top = -0.5 * size[2] + t
-    box = {"kind": "open_box", "size": size, "wall_thickness": t}
-    insert = {
-        "shape": {"kind": "box", "size": [side, side, slab_height]},
-        "offset": [0.0, 0.0, floor_top + 0.5 * slab_height],
-        "mu_r": IRON_MU_R,
-        "conductivity": 0.0,
-        "density": IRON_DENSITY,
-    }
-    raw = {"kind": "union", "parts": [{"shape": box}], "inserts": [insert]}
-    com = mass_properties(raw, objects.material("aluminum").density)["com"]
-    insert["offset"] = list(np.array(insert["offset"]) - com)
-    return {"kind": "union", "parts": [{"shape": box, "offset": list(-com)}], "inserts": [insert]}
-
-
-def library_material(name: str) -> str:
-    """The conductor's material name of a library object."""
-    key = str(name).replace("aluminium", "aluminum")
-    return "copper" if key.startswith("copper") else "aluminum"
-
-
-def library_shape_names() -> tuple[str, ...]:
-    """Every name ``library_shape`` accepts."""
-    from eddy_drake.physics.object_library import LIBRARY_NAMES
-
-    return tuple(LIBRARY_NAMES) + tuple(IRON_INSERT_NAMES)
-
-
-def library_shape(name: str) -> dict:
-    """The real shape of library object ``name``, body origin at its centre of mass.
-
-    Dimensions are object_library's (its defaults); the cylinder's small axial hole is ignored.
-    """
-    from eddy_drake.physics import object_library
-
-    key = str(name).replace("aluminium", "aluminum")
-    if key.endswith(object_library.UNCALIBRATED_SUFFIX):
-        key = key[: -len(object_library.UNCALIBRATED_SUFFIX)]
-    if key not in library_shape_names():
-        raise ValueError(f"name: must be one of {list(library_shape_names())} (got {name!r})")
-    if key == "copper_cuboid":
-        return {"kind": "box", "size": [0.04, 0.04, 0.02]}
-    if key == "aluminum_cylinder":
-        return {"kind": "cylinder", "radius": 0.015, "length": 0.06, "axis": "x"}
-    if key == "copper_scrap":
-        scrap = object_library.copper_scrap()
-        return {
-            "kind": "union",
-            "parts": [
-                {
-                    "shape": {"kind": "sphere", "radius": SCRAP_GAP_FACTOR * s.radius},
-                    "offset": [float(v) for v in s.offset],
-                }
-                for s in scrap.spheres
-            ],
-        }
-    if key == "aluminum_structure":
-        return {"kind": "square_frame", "side": 0.10, "bar_width": 0.01}
-    if key == "aluminum_extrusions":
-        bar = {"kind": "box", "size": [0.06, 0.015, 0.015]}
-        return {
-            "kind": "union",
-            "parts": [{"shape": bar, "offset": [0.0, y, 0.0]} for y in (-0.03, 0.0, 0.03)],
-        }
-    if key == "aluminum_box":
-        size, t = [0.08, 0.08, 0.04], 0.0015
-        return {
-            "kind": "union",
-            "parts": [
-                {
-                    "shape": {"kind": "open_box", "size": size, "wall_thickness": t},
-                    "offset": [0.0, 0.0, -_open_box_com_z(size, t)],
-                }
-            ],
-        }
-    return _iron_box(IRON_INSERT_NAMES[key])
-
-
-def library_mass_matrix_diagonal(name: str) -> np.ndarray:
-    """[m, m, m, Ixx, Iyy, Izz] of the library shape about its centre of mass (body axes).
-
-    The body axes are principal for every library shape except the scrap, whose principal frame
-    object_library chose (its off-diagonal terms are then those of the shrunk spheres, small).
-    """
-    from eddy_drake.physics import objects
-
-    props = mass_properties(library_shape(name), objects.material(library_material(name)).density)
-    return np.concatenate([np.full(3, props["mass"]), np.diag(props["inertia"])])

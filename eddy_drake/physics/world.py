@@ -57,7 +57,7 @@ def exact_unavailable_reason(object_name: str) -> str | None:
 
 def fem_only_reason(object_name: str, truth_model: str) -> str | None:
     """Why a truth model other than ``exact`` cannot represent ``object_name`` (iron inserts)."""
-    from eddy_drake.physics.shapes import IRON_INSERT_NAMES
+    from eddy_drake.physics.object_library import IRON_INSERT_NAMES
 
     key = str(object_name).replace("aluminium", "aluminum")
     if key in IRON_INSERT_NAMES and truth_model != "exact":

@@ -28,9 +28,14 @@ from dataclasses import dataclass, field
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from eddy_drake.physics.object_library import LIBRARY_NAMES, UNCALIBRATED_SUFFIX
+from eddy_drake.physics.object_library import (
+    IRON_INSERT_NAMES,
+    LIBRARY_NAMES,
+    UNCALIBRATED_SUFFIX,
+    library_material,
+    library_shape,
+)
 from eddy_drake.physics.objects import MATERIALS
-from eddy_drake.physics.shapes import IRON_INSERT_NAMES
 from eddy_drake.physics.world import TRUTH_MODELS as WORLD_TRUTH_MODELS
 from eddy_drake.physics.world import exact_unavailable_reason, fem_only_reason
 from eddy_drake.physics.wrench_model import COEFFICIENT_SETS
@@ -245,10 +250,8 @@ class Library:
         _one_of(f"{where}.name", self.name.replace("aluminium", "aluminum"), library)
 
     def to_shape_spec(self) -> dict:
-        """The object's real shape (``shapes.library_shape``), not the truth model's lattice."""
-        from eddy_drake.physics import shapes
-
-        return shapes.library_shape(self.name)
+        """The object's real shape (``object_library.library_shape``), not the truth model's lattice."""
+        return library_shape(self.name)
 
 
 ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Library
@@ -341,10 +344,8 @@ class ObjectConfig:
 
     def conductor_material(self) -> str:
         """The conductor's material (one per object: the FEM response takes one conductivity)."""
-        from eddy_drake.physics import shapes
-
         if isinstance(self.shape, Library):
-            return shapes.library_material(self.shape.name)
+            return library_material(self.shape.name)
         if isinstance(self.shape, Assembly):
             names = {p.shape.material.replace("aluminium", "aluminum") for p in self.shape.parts}
             if len(names) != 1:

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from eddy_drake.common import rotations
-from eddy_drake.physics import fem, object_library, shapes
+from eddy_drake.physics import fem, object_library
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 
-SHIPPED = list(shapes.library_shape_names())  # every library object ships its response
+SHIPPED = list(object_library.library_shape_names())  # every library object ships its response
 
 
 @pytest.fixture(autouse=True)

@@ -84,26 +84,28 @@ def test_rotated_union_moves_the_inertia():
 def test_library_shapes_match_the_library_mass_matrices(name):
     # object_library computes these solids' mass matrices by closed forms of its own.
     expected = object_library.library_object(name).mass_matrix_diagonal
-    np.testing.assert_allclose(shapes.library_mass_matrix_diagonal(name), expected, rtol=1e-3)
+    np.testing.assert_allclose(
+        object_library.library_mass_matrix_diagonal(name), expected, rtol=1e-3
+    )
 
 
 def test_library_box_com_at_origin_and_iron_inserts():
     for name in ("aluminum_box", "aluminum_box_iron_12g", "aluminum_box_iron_40g"):
-        spec = shapes.library_shape(name)
+        spec = object_library.library_shape(name)
         props = shapes.mass_properties(spec, objects.material("aluminum").density)
         np.testing.assert_allclose(props["com"], 0.0, atol=1e-12)
-    props = shapes.mass_properties(shapes.library_shape("aluminum_box_iron_40g"), 2700.0)
+    props = shapes.mass_properties(object_library.library_shape("aluminum_box_iron_40g"), 2700.0)
     assert props["mass"] - props["conductor_mass"] == pytest.approx(0.040, rel=1e-9)
     # The thin shell: object_library's plate approximation ignores edge overlaps (O(t^2)).
     lib = object_library.library_object("aluminum_box").mass_matrix_diagonal
-    ours = shapes.library_mass_matrix_diagonal("aluminum_box")
+    ours = object_library.library_mass_matrix_diagonal("aluminum_box")
     np.testing.assert_allclose(ours, lib, rtol=0.08)
 
 
 def test_visual_primitives_cover_the_volume():
     # Drawn pieces do not overlap, so their volumes add up to the solid's.
-    for name in shapes.library_shape_names():
-        spec = shapes.library_shape(name)
+    for name in object_library.library_shape_names():
+        spec = object_library.library_shape(name)
         drawn = 0.0
         for item in shapes.visual_primitives(spec):
             if item["role"] != "conductor":
@@ -117,7 +119,7 @@ def test_visual_primitives_cover_the_volume():
             rotation = item["rotation"]
             np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
         assert drawn == pytest.approx(shapes.volume(spec), rel=1e-9), name
-    cylinder = shapes.visual_primitives(shapes.library_shape("aluminum_cylinder"))[0]
+    cylinder = shapes.visual_primitives(object_library.library_shape("aluminum_cylinder"))[0]
     np.testing.assert_allclose(cylinder["rotation"][:, 2], [1, 0, 0], atol=1e-12)  # along x
 
 
@@ -137,7 +139,7 @@ def test_contains_knows_walls_holes_and_inserts():
     cup = {"kind": "open_box", "size": [0.08, 0.08, 0.04], "wall_thickness": 0.002}
     inside = np.array([[0.0, 0.0, -0.0195], [0.0395, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.03]])
     np.testing.assert_array_equal(shapes.contains(cup, inside), [True, True, False, False])
-    iron = shapes.library_shape("aluminum_box_iron_40g")
+    iron = object_library.library_shape("aluminum_box_iron_40g")
     slab = np.array([iron["inserts"][0]["offset"]])
     assert not shapes.contains(iron, slab)[0]
     assert shapes.contains(iron, slab, include_inserts=True)[0]

@@ -173,7 +173,7 @@ def test_assembly_of_spheres_is_their_composite():
 
 
 def test_object_variants_convert_to_the_shape_specs_of_eddy_drake_shapes():
-    from eddy_drake.physics import shapes
+    from eddy_drake.physics import object_library, shapes
 
     assert Sphere(radius=0.02).to_shape_spec() == {"kind": "sphere", "radius": 0.02}
     assert Box(size=[0.04, 0.04, 0.02]).to_shape_spec() == {
@@ -213,7 +213,7 @@ def test_object_variants_convert_to_the_shape_specs_of_eddy_drake_shapes():
     # Library objects keep their names and give their real shapes.
     for name in ("aluminum_box", "aluminium_extrusions", "copper_scrap_uncalibrated"):
         library = ObjectConfig(shape=Library(name=name))
-        assert library.to_shape_spec() == shapes.library_shape(name)
+        assert library.to_shape_spec() == object_library.library_shape(name)
     assert ObjectConfig(shape=Library("copper_cuboid")).conductor_material() == ("copper")
 
 
