@@ -21,7 +21,7 @@ a bad message dropped and counted (zero field), and the same watchdog.  ``rig_ta
 emulates a rig that takes one source at a time: no phasor channel, and a world driven one source
 at a time.
 
-``make_hardware_in_the_loop(scenario)``: the hardware diagram (``eddy_drake.diagrams.hardware``) and the
+``make_hardware_in_the_loop(scenario)``: the hardware diagram (``eddy_drake.diagrams.hardware_diagram``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
 single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
 a message published at time t (a publish event, at the end of the step that reaches t) is dispatched
@@ -50,7 +50,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
-from eddy_drake.diagrams.hardware import HardwareDiagram, make_hardware
+from eddy_drake.diagrams.hardware_diagram import HardwareDiagram, make_hardware
 from eddy_drake.diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,

@@ -11,7 +11,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.diagrams import control_stack, simulation
-from eddy_drake.diagrams.hardware import make_hardware
+from eddy_drake.diagrams.hardware_diagram import make_hardware
 from eddy_drake.diagrams.replay import record_simulated_video
 from eddy_drake.diagrams.rig_emulator import initialise, make_hardware_in_the_loop, simulator_for
 from eddy_drake.diagrams.rig_interface import (
@@ -40,7 +40,7 @@ START_OFFSET = np.array([0.02, -0.015])
 
 
 PUBLISH_OFFSET_S = (
-    1e-3  # eddy_drake.diagrams.hardware / rig_emulator: publishers run 1 ms after the update
+    1e-3  # eddy_drake.diagrams.hardware_diagram / rig_emulator: publishers run 1 ms after the update
 )
 
 

@@ -21,7 +21,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common import layouts
-from eddy_drake.diagrams.hardware import make_hardware, publish_zero_commands, run_hardware
+from eddy_drake.diagrams.hardware_diagram import make_hardware
+from eddy_drake.diagrams.hardware_run import publish_zero_commands, run_hardware
 from eddy_drake.diagrams.rig_emulator import make_rig_emulator
 from eddy_drake.diagrams.rig_interface import (
     EDDY_CAMERA_IMAGE,
