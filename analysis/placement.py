@@ -40,6 +40,7 @@ from analysis.compact_json import compact  # noqa: E402
 from analysis.experiment import Trial, add_arguments, run_trials  # noqa: E402
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text  # noqa: E402
 from eddy_drake.control import placement  # noqa: E402
+from eddy_drake.scenario import placement_problem  # noqa: E402
 from eddy_drake.scenario.loading import load_scenario
 
 NAME = "placement"
@@ -64,7 +65,9 @@ SENSITIVITY_STARTS = 6
 def place(task: str, settings: dict, seed: int = 0, **kwargs) -> dict:
     """The placement of a task: problem, result and the layouts' worst cases (N, N m)."""
     scenario = load_scenario(TASKS[task])
-    problem = placement.problem_from_scenario(scenario, path_count=settings["path_count"], **kwargs)
+    problem = placement_problem.problem_from_scenario(
+        scenario, path_count=settings["path_count"], **kwargs
+    )
     start = time.process_time()
     result = placement.optimise(
         problem,
@@ -261,7 +264,7 @@ def main(argv=None) -> dict:
             f"{s['optimise_cpu_s']:.0f} CPU s; refined {np.round(s['refined_scores'], 3).tolist()}",
             flush=True,
         )
-        text = placement.override_text(
+        text = placement_problem.override_text(
             item["result"].positions,
             f"analysis/placement.py: {TASKS[task]}, worst-case authority x{s['score']:.4g}",
         )

@@ -29,6 +29,7 @@ import numpy as np
 from eddy_drake.cli.arguments import UserError, _out_dir
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
+from eddy_drake.scenario import placement_problem
 from eddy_drake.scenario.loading import dump_scenario, load_scenario
 
 
@@ -86,7 +87,7 @@ def run(args) -> int:
     out = _out_dir(args.out)
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
     try:
-        problem = placement.problem_from_scenario(
+        problem = placement_problem.problem_from_scenario(
             scenario,
             count=args.count,
             margin=args.margin,
@@ -185,8 +186,10 @@ def write_outputs(out: Path, scenario, problem, result, *, source: str = "") -> 
         f'Run: eddy-drake simulate {source or "SCENARIO"} --scenario-text "$(cat placement.yaml)"'
     )
     out = Path(out)
-    atomic_write_text(out / "placement.yaml", placement.override_text(result.positions, header))
-    placed = placement.placed_scenario(scenario, result.positions)
+    atomic_write_text(
+        out / "placement.yaml", placement_problem.override_text(result.positions, header)
+    )
+    placed = placement_problem.placed_scenario(scenario, result.positions)
     atomic_write_text(out / "scenario.yaml", dump_scenario(placed))
     atomic_write_json(out / "placement.json", summary)
     plot(problem, summary, out / "placement.png")

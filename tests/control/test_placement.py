@@ -12,13 +12,16 @@ import pytest
 from eddy_drake.cli import main as cli
 from eddy_drake.control import authority, placement
 from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario import placement_problem
 from eddy_drake.scenario.loading import load_scenario
 
 FAST = {"path_count": 6}
 
 
 def _tank_problem(**kwargs):
-    return placement.problem_from_scenario(load_scenario("square_copper_tank"), **FAST, **kwargs)
+    return placement_problem.problem_from_scenario(
+        load_scenario("square_copper_tank"), **FAST, **kwargs
+    )
 
 
 def test_path_points_follow_the_path_and_keep_its_corners():
@@ -51,7 +54,7 @@ def test_never_worse_than_the_default_and_within_the_mount():
 
 def test_shell_layouts_stay_on_the_shell():
     scenario = load_scenario("regulate_6dof_4_sources")
-    problem = placement.problem_from_scenario(scenario, radii=(0.09, 0.12), **FAST)
+    problem = placement_problem.problem_from_scenario(scenario, radii=(0.09, 0.12), **FAST)
     result = placement.optimise(problem, total_starts=2, max_iterations=3)
     radius = np.linalg.norm(result.positions, axis=1)
     assert np.all((radius >= 0.09 - 1e-6) & (radius <= 0.12 + 1e-6))
@@ -143,8 +146,10 @@ def test_a_mount_flag_that_does_not_fit_is_refused(tmp_path, capsys, scenario, e
 def test_superposition_actuation_never_has_less_authority():
     """Every one-source command is a superposition command (the others at zero)."""
     scenario = load_scenario("regulate_6dof_4_sources")
-    one = placement.problem_from_scenario(scenario, path_count=3)
-    both = placement.problem_from_scenario(scenario, path_count=3, actuation="superposition")
+    one = placement_problem.problem_from_scenario(scenario, path_count=3)
+    both = placement_problem.problem_from_scenario(
+        scenario, path_count=3, actuation="superposition"
+    )
     assert both.actuation == "superposition" and one.actuation == "one_at_a_time"
     a, b = one.table(one.default_positions), both.table(both.default_positions)
     assert np.all(b >= a) and np.any(b > 1.5 * a)
@@ -154,7 +159,7 @@ def test_another_count_and_the_controllers_model():
     """--count 3 under the tank (no default start: rings and random ones) and --model controller
     (the scenario's Table 1 set): the result has 3 sources within the mount."""
     scenario = load_scenario("square_copper_tank")
-    problem = placement.problem_from_scenario(scenario, count=3, model="controller", **FAST)
+    problem = placement_problem.problem_from_scenario(scenario, count=3, model="controller", **FAST)
     assert problem.model == scenario.controller.coefficients == "experiment"
     result = placement.optimise(problem, total_starts=2, max_iterations=3)
     assert result.positions.shape == (3, 3)

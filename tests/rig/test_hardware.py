@@ -39,9 +39,7 @@ STACK_SYSTEMS = [
 START_OFFSET = np.array([0.02, -0.015])
 
 
-PUBLISH_OFFSET_S = (
-    1e-3  # eddy_drake.diagrams.hardware_diagram / rig_emulator: publishers run 1 ms after the update
-)
+PUBLISH_OFFSET_S = 1e-3  # eddy_drake.diagrams.hardware_diagram / rig_emulator: publishers run 1 ms after the update
 
 
 @pytest.fixture(scope="module")
