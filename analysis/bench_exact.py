@@ -122,7 +122,7 @@ def rows_world(repeats: int) -> list[dict]:
 
 def rows_trials(duration: float) -> list[dict]:
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
     from eddy_drake.scenario.loading import load_scenario
 
     run_simulation(load_scenario("square_copper_tank"), duration_s=5.0)  # warm-up

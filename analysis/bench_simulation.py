@@ -33,7 +33,7 @@ from analysis import fig6_model_comparison as fig6
 from analysis.experiment import DEFAULT_OUT
 from eddy_drake.common.atomic_io import atomic_write_text
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.runs.outputs import collect_logs, summarize
+from eddy_drake.runs.summary import collect_logs, summarize
 from eddy_drake.scenario.loading import load_scenario
 
 CASES = [
@@ -65,7 +65,7 @@ CASES = [
 #: summarize), so any earlier commit can be the baseline.  Prints one JSON line.
 _ONE_TRIAL = """
 import json, sys, time
-from eddy_drake.runs.outputs import collect_logs, summarize
+from eddy_drake.runs.summary import collect_logs, summarize
 from eddy_drake.diagrams.simulation import run_simulation
 from eddy_drake.scenario.loading import load_scenario
 name, text, duration, seed = sys.argv[1], sys.argv[2] or None, float(sys.argv[3]), int(sys.argv[4])

@@ -111,7 +111,7 @@ def detumble_metrics(times, states, reduction: float = REDUCTION) -> dict:
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

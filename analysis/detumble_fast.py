@@ -98,7 +98,7 @@ def scenario_text(
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

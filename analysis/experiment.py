@@ -130,7 +130,8 @@ def logs_key(scenario) -> str:
 
 def _simulate_logs(scenario):
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import _json_safe, collect_logs, summarize
+    from eddy_drake.runs.files import _json_safe
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
     # is expected on slow motion.

@@ -95,7 +95,7 @@ def field_off(command) -> np.ndarray:
 def run_trial(scenario, case: dict) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

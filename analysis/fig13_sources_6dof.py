@@ -123,7 +123,7 @@ def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its errors (the sweep runner's trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -146,7 +146,7 @@ def _share(mask) -> float:
 
 def trial_record(scenario, run, logs) -> dict:
     """The numbers of one trial (summary, errors, sources, parameters, a decimated path)."""
-    from eddy_drake.runs.outputs import summarize
+    from eddy_drake.runs.summary import summarize
     from eddy_drake.scenario import build as scenario_build
 
     summary = summarize(scenario, run, logs)
@@ -206,7 +206,7 @@ def trial_record(scenario, run, logs) -> dict:
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

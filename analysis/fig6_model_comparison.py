@@ -154,7 +154,7 @@ def trial_metrics(times, states, hold_s: float = SETTLED_HOLD_S) -> dict:
 def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     """One closed-loop trial (the sweep runner's trial function: runs in a worker)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -72,13 +72,13 @@ SCENARIO = "regulate_6dof_6_sources"
 
 
 def run_logged_trial(scenario: Scenario, duration_s: float | None = None):
-    """Runs ``scenario`` and returns (run, logs) with the logs as arrays (eddy_drake.runs.outputs).
+    """Runs ``scenario`` and returns (run, logs) with the logs as arrays (eddy_drake.runs.summary).
 
     The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that is
     expected on slow motion and is silenced here.
     """
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -230,7 +230,7 @@ def true_translational_mass(scenario) -> float:
 def run_adaptive_trial(scenario, *, sphere: bool) -> dict:
     from eddy_drake.diagrams.simulation import run_simulation
     from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
     from eddy_drake.scenario import build as scenario_build
 
     with warnings.catch_warnings():

@@ -114,9 +114,9 @@ def scenario_text(controller: str, seed: int, duration_s: float) -> str:
 
 
 def run_trial(scenario) -> dict:
-    """One tracking trial: the summary of ``eddy_drake.runs.outputs`` and the path."""
+    """One tracking trial: the summary of ``eddy_drake.runs.summary`` and the path."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -182,7 +182,7 @@ def _quartiles(values) -> dict:
 def detumble_trial(scenario) -> dict:
     """One detumble trial: decay metrics and the torque ratios (sweep trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

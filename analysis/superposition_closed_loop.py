@@ -131,7 +131,7 @@ def phasor_peaks(phasors: np.ndarray) -> np.ndarray:
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its metrics (the sweep runner's trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

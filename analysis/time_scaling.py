@@ -144,7 +144,7 @@ def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process): the log's
     numbers that ``trial_metrics`` needs, at the log period."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

@@ -13,7 +13,7 @@ also hold ``phasor_command`` and the applied ``dipole_phasors``.
 
 ``meshcat`` adds the 3D view (the station's geometry, the reference ghost and the dipole axes).
 ``run_simulation`` advances it with a progress bar and returns the logs and the summary of
-``eddy_drake.runs.outputs``.
+``eddy_drake.runs.summary``.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class SimulationDiagram:
     """The closed loop: ``station`` (``eddy_drake.diagrams.station.MakeEddyStation``) + the control stack.
 
     ``plant``, ``body_index`` and ``planar_joint`` are the station's (for
-    ``set_initial_conditions`` and monitors); ``loggers`` the VectorLogSinks ``outputs`` reads.
+    ``set_initial_conditions`` and monitors); ``loggers`` the VectorLogSinks ``summary.collect_logs`` reads.
     """
 
     diagram: Diagram

@@ -68,7 +68,7 @@ def _close_view(args, meshcat, recording) -> None:
 
 def _simulate(scenario, out, duration=None, args=None):
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import clear_outputs, write_outputs
+    from eddy_drake.runs.files import clear_outputs, write_outputs
 
     clear_outputs(out)  # a run killed from here on leaves no file that looks like a result
     length = scenario.simulation.duration_s if duration is None else duration

@@ -169,12 +169,12 @@ def _jsonable(value):
 
 
 def summary_trial(scenario, log_step: int = 10) -> dict:
-    """The default trial: ``eddy_drake.runs.outputs.summarize`` and a compact log (every ``log_step``-th
+    """The default trial: ``eddy_drake.runs.summary.summarize`` and a compact log (every ``log_step``-th
     logged sample of the true and desired states, rounded to 10 um / 1e-4)."""
     import numpy as np
 
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

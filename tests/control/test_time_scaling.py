@@ -155,7 +155,7 @@ def test_saturation_slows_the_clock_on_the_same_path_never_ahead():
 
 def test_scenario_knob_wires_the_time_scaled_reference():
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     overrides = {
         "trajectory": {"duration_s": 200.0},

@@ -12,7 +12,7 @@ from eddy_drake.common import rotations
 from eddy_drake.common.layouts import DESIRED_STATE_SIZE, STATE_SIZE
 from eddy_drake.control.feedback import PdGains, pd_acceleration
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.runs.outputs import collect_logs
+from eddy_drake.runs.summary import collect_logs
 from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import ScenarioError
 

@@ -17,7 +17,7 @@ from eddy_drake.common.layouts import COMMAND_SOURCE, COMMAND_VALID
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_initial_conditions
 from eddy_drake.physics import objects, wrench_model
 from eddy_drake.physics.world import ObjectWrenchModel
-from eddy_drake.runs.outputs import collect_logs
+from eddy_drake.runs.summary import collect_logs
 from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import ScenarioError
 from eddy_drake.systems.eddy_wrench_plant import EddyWrenchPlant

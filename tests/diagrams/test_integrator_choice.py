@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.runs.outputs import collect_logs
+from eddy_drake.runs.summary import collect_logs
 from eddy_drake.scenario.loading import load_scenario
 
 RK3 = "simulator_config: {integration_scheme: runge_kutta3, use_error_control: true, accuracy: 1.0e-4}"

@@ -15,7 +15,7 @@ from eddy_drake.cli import main as cli
 from eddy_drake.common.layouts import COMMAND_SIZE, DESIRED_STATE_SIZE, STATE_SIZE
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_initial_conditions
 from eddy_drake.runs import metrics
-from eddy_drake.runs.outputs import collect_logs, summarize
+from eddy_drake.runs.summary import collect_logs, summarize
 from eddy_drake.scenario.loading import load_scenario
 
 

@@ -326,7 +326,7 @@ def test_excitation_switch_turns_on_below_and_off_at_the_end_of_a_turn():
 
 def test_scenario_knobs_run_density_and_excitation():
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
     from eddy_drake.scenario.loading import load_scenario
     from eddy_drake.scenario.schema import ScenarioError
 

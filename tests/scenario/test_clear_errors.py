@@ -14,7 +14,8 @@ from eddy_drake.cli import main as cli
 from eddy_drake.diagrams import hardware as hardware_module
 from eddy_drake.diagrams import rig_emulator
 from eddy_drake.diagrams.rig_interface import check_lcm_url
-from eddy_drake.runs import outputs
+from eddy_drake.runs import files as run_files
+from eddy_drake.runs.summary import package_version
 from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import ScenarioError
 
@@ -220,9 +221,7 @@ def test_outputs_carry_the_scenario_version_and_named_columns(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(_simulate("--duration", "5", out=str(out))) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert (
-        summary["completed"] is True and summary["eddy_drake_version"] == outputs.package_version()
-    )
+    assert summary["completed"] is True and summary["eddy_drake_version"] == package_version()
     assert load_scenario(out / "scenario.yaml") == load_scenario("square_copper_tank")
     log = np.load(out / "log.npz")  # no pickle needed
     assert list(log["command__columns"]) == [
@@ -235,7 +234,7 @@ def test_outputs_carry_the_scenario_version_and_named_columns(tmp_path, capsys):
     ]
     assert list(log["true_state__columns"][:3]) == ["x", "y", "z"]
     for name in ("true_state", "desired_state", "command", "object_parameters"):
-        assert log[name].shape[1] == len(log[f"{name}{outputs.COLUMNS_SUFFIX}"])
+        assert log[name].shape[1] == len(log[f"{name}{run_files.COLUMNS_SUFFIX}"])
     assert not list(out.glob(".*.tmp"))  # no temporary files left behind
 
 
@@ -249,7 +248,7 @@ def test_a_run_killed_while_writing_leaves_no_summary(tmp_path, capsys, monkeypa
     def killed(*args, **kwargs):
         raise KeyboardInterrupt  # stands in for a kill while the plots are drawn
 
-    monkeypatch.setattr(outputs, "plot_errors", killed)
+    monkeypatch.setattr(run_files, "plot_errors", killed)
     with pytest.raises(KeyboardInterrupt):
         cli.main(_simulate("--duration", "3", out=str(out)))
     assert not (out / "summary.json").exists()
@@ -260,14 +259,14 @@ def test_a_run_killed_while_writing_leaves_no_summary(tmp_path, capsys, monkeypa
 def test_a_trial_that_never_commands_does_not_report_completed(tmp_path, capsys, monkeypatch):
     """A run whose controller never produced a valid command (here its command log is marked
     invalid throughout) must not say completed, and the CLI exits 3."""
-    original = outputs.collect_logs
+    original = run_files.collect_logs
 
     def never_valid(run):
         logs = original(run)
         logs["command"][:, 4] = 0.0  # layouts.COMMAND_VALID
         return logs
 
-    monkeypatch.setattr(outputs, "collect_logs", never_valid)
+    monkeypatch.setattr(run_files, "collect_logs", never_valid)
     out = tmp_path / "blind"
     assert cli.main(_simulate("--duration", "3", out=str(out))) == 3
     summary = json.loads((out / "summary.json").read_text())

@@ -20,7 +20,7 @@ from eddy_drake.physics.objects import single_sphere
 from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import omnimagnet
-from eddy_drake.runs.outputs import write_outputs
+from eddy_drake.runs.files import write_outputs
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import ScenarioError
