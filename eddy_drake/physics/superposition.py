@@ -43,9 +43,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.physics.phase_reference import rotation_plane_basis
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
 from eddy_drake.physics.sphere_dipole import MU0
-from eddy_drake.rig.omnimagnet import rotation_plane_basis
 
 # (X_k)_ij = eps_kij: (a x b)_k = a^T X_k b.
 _LEVI_CIVITA = np.zeros((3, 3, 3))
@@ -62,7 +62,7 @@ for _k, _i, _j in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 def rotating_phasor(dipole_strength, omega_hat) -> np.ndarray:
     """M = m (u - j v) (..., 3): m(t) = m (u cos wt + v sin wt), right-handed about omega_hat.
 
-    (u, v) is the driver's phase reference (``omnimagnet.rotation_plane_basis``), so the phasor
+    (u, v) is the driver's phase reference (``phase_reference.rotation_plane_basis``), so the phasor
     reproduces the one-source driver's dipole exactly, phase included.
     """
     omega_hat = np.asarray(omega_hat, dtype=float)

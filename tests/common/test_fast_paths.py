@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from eddy_drake.common import layouts
+from eddy_drake.physics import phase_reference
 from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout, tank_layout
 from eddy_drake.rig import omnimagnet
 
@@ -49,9 +50,9 @@ def test_driver_fast_path_matches_the_vectorised_formulas():
 
 def test_driver_fast_path_near_the_singular_axis():
     # omega_hat = -pole: the Gram-Schmidt fallback, the same as rotation_plane_basis's.
-    axis = -omnimagnet.PHASE_POLE
+    axis = -phase_reference.PHASE_POLE
     u, v, cap = omnimagnet._unit_basis_and_cap(axis, np.eye(3).tolist(), OmnimagnetLimits(), 15.0)
-    u_ref, v_ref = omnimagnet.rotation_plane_basis(axis)
+    u_ref, v_ref = phase_reference.rotation_plane_basis(axis)
     np.testing.assert_allclose(u, u_ref, atol=1e-14)
     np.testing.assert_allclose(v, v_ref, atol=1e-14)
     ref_cap = omnimagnet.max_dipole_strength(axis, np.eye(3), OmnimagnetLimits())

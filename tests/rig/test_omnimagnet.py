@@ -5,9 +5,9 @@ import pytest
 
 from eddy_drake.common import layouts
 from eddy_drake.common.rotations import quaternion_to_matrix
+from eddy_drake.physics.phase_reference import PHASE_POLE, rotation_plane_basis
 from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout, tank_layout
 from eddy_drake.rig.omnimagnet import (
-    PHASE_POLE,
     coil_amplitude_limit,
     coil_current_amplitudes,
     coil_currents,
@@ -16,7 +16,6 @@ from eddy_drake.rig.omnimagnet import (
     limited_dipole_strength,
     max_dipole_strength,
     rotating_dipole,
-    rotation_plane_basis,
     supply_current_peak,
 )
 
