@@ -147,12 +147,11 @@ def make_rig_emulator(
     station = builder.AddNamedSystem("station", MakeEddyStation(world, meshcat, render_camera=True))
     plant, body_index, planar_joint = station_handles(station)
 
-    subscriber = builder.AddNamedSystem(
-        "dipole_command_subscriber",
-        make_untrusted_subscriber(channels.dipole_commands, lcmt_drake_signal, lcm),
-    )
-    receiver = builder.AddNamedSystem(
-        "dipole_command_receiver",
+    subscriber, receiver = _add_command_receiver(
+        builder,
+        "dipole_command",
+        channels.dipole_commands,
+        lcm,
         LcmSignalToVector(
             lcm_messages.dipole_command_size(source_count),
             sanitize=lambda values: lcm_messages.sanitize_dipole_commands(values, layout, limits),
@@ -160,16 +159,14 @@ def make_rig_emulator(
             period_s=frame_period,
         ),
     )
-    builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
     builder.Connect(receiver.GetOutputPort("signal"), station.GetInputPort("dipole_commands"))
     phasor_receiver = None
     if superposed:
-        phasor_subscriber = builder.AddNamedSystem(
-            "dipole_phasor_subscriber",
-            make_untrusted_subscriber(channels.dipole_phasors, lcmt_drake_signal, lcm),
-        )
-        phasor_receiver = builder.AddNamedSystem(
-            "dipole_phasor_receiver",
+        _, phasor_receiver = _add_command_receiver(
+            builder,
+            "dipole_phasor",
+            channels.dipole_phasors,
+            lcm,
             LcmSignalToVector(
                 lcm_messages.dipole_phasor_size(source_count),
                 sanitize=lambda values: lcm_messages.sanitize_dipole_phasors(
@@ -180,9 +177,6 @@ def make_rig_emulator(
             ),
         )
         builder.Connect(
-            phasor_subscriber.get_output_port(), phasor_receiver.GetInputPort("message")
-        )
-        builder.Connect(
             phasor_receiver.GetOutputPort("signal"), station.GetInputPort("dipole_phasors")
         )
     # The rig does not report its coil currents back; the emulator's are zero.
@@ -191,30 +185,16 @@ def make_rig_emulator(
     )
     builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
 
-    to_message = builder.AddNamedSystem(
-        "image_to_lcm",
-        ImageToLcmImage(
-            camera_model.width,
-            camera_model.height,
-            frame_period_s=frame_period,
-            compression=image_compression,
-        ),
+    publisher = _add_image_publisher(
+        builder,
+        station,
+        camera_model,
+        channels.camera_image,
+        lcm,
+        frame_period,
+        image_compression,
+        publish_offset_s,
     )
-    builder.Connect(station.GetOutputPort("camera_image"), to_message.GetInputPort("image"))
-    builder.Connect(
-        station.GetOutputPort("camera_image_time"), to_message.GetInputPort("image_time")
-    )
-    publisher = builder.AddNamedSystem(
-        "camera_image_publisher",
-        LcmPublisherSystem.Make(
-            channels.camera_image,
-            lcmt_image,
-            lcm,
-            publish_period=frame_period,
-            publish_offset=publish_offset_s,
-        ),
-    )
-    builder.Connect(to_message.GetOutputPort("lcmt_image"), publisher.get_input_port())
 
     loggers = {}
     for name, port in [
@@ -241,6 +221,48 @@ def make_rig_emulator(
         station=station,
         dipole_phasor_receiver=phasor_receiver,
     )
+
+
+def _add_command_receiver(builder, name: str, channel: str, lcm, receiver_system):
+    """The subscriber of one command channel (untrusted bytes) and its receiver, ``name``_subscriber
+    and ``name``_receiver, connected; returns both."""
+    subscriber = builder.AddNamedSystem(
+        f"{name}_subscriber", make_untrusted_subscriber(channel, lcmt_drake_signal, lcm)
+    )
+    receiver = builder.AddNamedSystem(f"{name}_receiver", receiver_system)
+    builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
+    return subscriber, receiver
+
+
+def _add_image_publisher(
+    builder, station, camera_model, channel, lcm, frame_period, compression, publish_offset_s
+):
+    """The station's rendered frames as ``lcmt_image`` on ``channel``, once per frame."""
+    to_message = builder.AddNamedSystem(
+        "image_to_lcm",
+        ImageToLcmImage(
+            camera_model.width,
+            camera_model.height,
+            frame_period_s=frame_period,
+            compression=compression,
+        ),
+    )
+    builder.Connect(station.GetOutputPort("camera_image"), to_message.GetInputPort("image"))
+    builder.Connect(
+        station.GetOutputPort("camera_image_time"), to_message.GetInputPort("image_time")
+    )
+    publisher = builder.AddNamedSystem(
+        "camera_image_publisher",
+        LcmPublisherSystem.Make(
+            channel,
+            lcmt_image,
+            lcm,
+            publish_period=frame_period,
+            publish_offset=publish_offset_s,
+        ),
+    )
+    builder.Connect(to_message.GetOutputPort("lcmt_image"), publisher.get_input_port())
+    return publisher
 
 
 @dataclass

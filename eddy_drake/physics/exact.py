@@ -180,6 +180,19 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
     rs = math.sqrt(w)
     t = min(max(u / rs, -1.0), 1.0)
     ratio = radius * radius / rs
+    used, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www = _kernel_series(
+        t, ratio, radius, rs, chi, max_degree, tolerance
+    )
+    _kernel_partials_into(
+        r, s, p, q, w, rs, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www, d2, d3
+    )
+    return used
+
+
+@numba.njit(cache=True)
+def _kernel_series(t, ratio, radius, rs, chi, max_degree, tolerance):
+    """The Legendre series of ``_kernel_derivatives``: (degree used or -1, its nine sums, the
+    partials of K in u = r . s and w = |r|^2 |s|^2 up to third order, before scaling)."""
     weight = radius / rs  # a^(2l+1) (rs)^-(l+1) / ratio^l at l = 0
     peak = 6.0 / max(-math.log(ratio), 1e-300)
     # Legendre P_l and derivatives at t for l - 1 and l.
@@ -263,6 +276,15 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
         d3_prev, d3_cur = d3_cur, d3_next
     if used < 0 and tolerance <= 0.0:
         used = max_degree  # a fixed truncation was asked for
+    return used, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www
+
+
+@numba.njit(cache=True)
+def _kernel_partials_into(
+    r, s, p, q, w, rs, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www, d2, d3
+):
+    """D2 and D3 of ``_kernel_derivatives`` from the series' sums, by the chain rule through
+    u = r . s, p = |r|^2 and q = |s|^2."""
     # g(u, w) = K's partials; f(u, p, q) = g(u, p q).
     inv_sqrt_w = 1.0 / rs
     inv_w = 1.0 / w
@@ -311,7 +333,6 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
                 if a == b:
                     value += 2.0 * f_up * r[cc] + 4.0 * f_pq * s[cc]
                 d3[a, b, cc] = value
-    return used
 
 
 @numba.njit(cache=True)
