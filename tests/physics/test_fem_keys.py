@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from analysis import rekey_fem_responses
-from eddy_drake.physics import fem, shapes
+from eddy_drake.physics import fem, object_library
 
 SHIPPED_FILES = sorted(fem.SHIPPED_DIR.glob("*.npz"))
 #: The block-U scenario's cube, shipped beside the library objects (analysis/fem_responses.py).
@@ -27,9 +27,9 @@ EXTRA_OBJECTS = {"copper_cube_30mm": ({"kind": "box", "size": [0.03, 0.03, 0.03]
 # Run in a fresh interpreter: the keys of every object the package ships a response for.
 LOOKUP = """
 import json
-from eddy_drake.physics import fem, shapes
+from eddy_drake.physics import fem, object_library
 extra = json.loads({extra!r})
-objects = {{name: fem.library_conductor(name) for name in shapes.library_shape_names()}}
+objects = {{name: fem.library_conductor(name) for name in object_library.library_shape_names()}}
 objects.update({{name: tuple(value) for name, value in extra.items()}})
 print(json.dumps({{
     name: fem.response_path_for_shipping(shape, sigma, 15.0, fem.world_degree(shape),
@@ -69,7 +69,7 @@ def test_every_shipped_response_is_found_with_this_blas_kernel(coretype):
 
 
 def test_every_library_object_is_shipped_in_this_process():
-    for name in shapes.library_shape_names():
+    for name in object_library.library_shape_names():
         assert fem.is_shipped(*fem.library_conductor(name)), name
 
 
