@@ -32,6 +32,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from eddy_drake.common import layouts
 from eddy_drake.diagrams.command_recorder import CommandRecorder
 from eddy_drake.diagrams.hardware_diagram import HardwareDiagram
 from eddy_drake.rig import lcm_messages
@@ -70,7 +71,9 @@ def hardware_status(hardware: HardwareDiagram, root_context) -> dict:
     """Frames by outcome (received, dropped, rejected, frozen, ...) and the interlock's state."""
     camera_context = hardware.camera.GetMyContextFromRoot(root_context)
     interlock_context = hardware.interlock.GetMyContextFromRoot(root_context)
-    fresh = hardware.interlock.GetOutputPort("camera_fresh").Eval(interlock_context)[0] > 0.5
+    fresh = layouts.is_valid(
+        hardware.interlock.GetOutputPort("camera_fresh").Eval(interlock_context)[0]
+    )
     return {
         "time_s": root_context.get_time(),
         "frames": hardware.camera.counts(camera_context),

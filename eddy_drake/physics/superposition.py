@@ -42,7 +42,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.common.options import SuperpositionModel
 from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.phase_reference import rotation_plane_basis
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
 from eddy_drake.physics.sphere_dipole import MU0
@@ -125,8 +127,8 @@ def field_matrices(source_positions, sphere_position) -> tuple[np.ndarray, np.nd
 
 
 @dataclass(frozen=True)
-class DipoleOrderModel:
-    """H_k of the far-field dipole-order model (``physics_model``): valid for rho >> radius.
+class _SphereModel:
+    """The sources and the sphere of a wrench model, validated (the two models' shared part).
 
     Args:
         source_positions: (n, 3) source centres, m.
@@ -138,7 +140,7 @@ class DipoleOrderModel:
     source_positions: np.ndarray
     radius: float
     conductivity: float
-    frequency_hz: float = 15.0
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
 
     def __post_init__(self):
         object.__setattr__(
@@ -146,12 +148,27 @@ class DipoleOrderModel:
         )
         for name in ("radius", "conductivity", "frequency_hz"):
             object.__setattr__(self, name, float(as_positive_array(name, getattr(self, name))))
-        alpha = complex(polarizability(self.radius, self.conductivity, self.frequency_hz))
-        object.__setattr__(self, "_scale", np.conj(alpha) / (2.0 * MU0))
 
     @property
     def source_count(self) -> int:
         return len(self.source_positions)
+
+
+@dataclass(frozen=True)
+class DipoleOrderModel(_SphereModel):
+    """H_k of the far-field dipole-order model (``physics_model``): valid for rho >> radius.
+
+    Args:
+        source_positions: (n, 3) source centres, m.
+        radius: sphere radius, m.
+        conductivity: S/m.
+        frequency_hz: the common frequency, Hz.
+    """
+
+    def __post_init__(self):
+        super().__post_init__()
+        alpha = complex(polarizability(self.radius, self.conductivity, self.frequency_hz))
+        object.__setattr__(self, "_scale", np.conj(alpha) / (2.0 * MU0))
 
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         """Hermitian H (6, 3n, 3n) at the sphere centre (world frame, wrench about the centre)."""
@@ -169,24 +186,11 @@ class DipoleOrderModel:
 
 
 @dataclass(frozen=True)
-class ExactSphereModel:
-    """H_k of the sphere's exact multipole response (``eddy_drake.physics.exact``), the physical world."""
+class ExactSphereModel(_SphereModel):
+    """H_k of the sphere's exact multipole response (``eddy_drake.physics.exact``), the physical world.
 
-    source_positions: np.ndarray
-    radius: float
-    conductivity: float
-    frequency_hz: float = 15.0
-
-    def __post_init__(self):
-        object.__setattr__(
-            self, "source_positions", _positions("source_positions", self.source_positions)
-        )
-        for name in ("radius", "conductivity", "frequency_hz"):
-            object.__setattr__(self, name, float(as_positive_array(name, getattr(self, name))))
-
-    @property
-    def source_count(self) -> int:
-        return len(self.source_positions)
+    Args: as ``DipoleOrderModel``.
+    """
 
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         from eddy_drake.physics import exact  # the exact world is optional for this module
@@ -224,10 +228,20 @@ def polarizability_basis(source_positions, sphere_positions, phasors) -> np.ndar
     return np.stack((z.real, z.imag), axis=-1)
 
 
-MODELS = {"dipole_order": DipoleOrderModel, "exact": ExactSphereModel}
+MODELS: dict[SuperpositionModel, type] = {
+    "dipole_order": DipoleOrderModel,
+    "exact": ExactSphereModel,
+}
 
 
-def make_model(name: str, source_positions, radius, conductivity, *, frequency_hz=15.0):
+def make_model(
+    name: SuperpositionModel,
+    source_positions,
+    radius,
+    conductivity,
+    *,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+):
     """A wrench model by name ("dipole_order" or "exact")."""
     if name not in MODELS:
         raise ValueError(f"model: expected one of {sorted(MODELS)}, got {name!r}")

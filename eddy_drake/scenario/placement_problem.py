@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from eddy_drake.common.options import Actuation
 from eddy_drake.control import authority
 from eddy_drake.control.placement import (
     DEFAULT_MIN_SEPARATION,
@@ -54,7 +55,7 @@ def problem_from_scenario(
     path_count: int = DEFAULT_PATH_POINTS,
     torque: str = "auto",
     model: str = "world",
-    actuation: str | None = None,
+    actuation: Actuation | None = None,
 ) -> PlacementProblem:
     """The placement problem of a scenario (its object, layout, limits, trajectory, controller).
 
