@@ -88,7 +88,6 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     ctl = scenario.controller
     superposed = ctl.actuation == "superposition"
     est = scenario.estimator
-    sensing = scenario.sensing
     src = scenario.sources
     known_active = (
         scenario_build.active_sources(scenario) if src.controller_knows_failures else None
@@ -96,103 +95,11 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     added_mass = scenario_build.added_mass_for_controller(scenario)
     tank_drag = PAPER_DRAG if (planar and scenario.tank.drag) else None
 
-    trajectory = scenario_build.reference_trajectory(scenario)
     scaling = ctl.time_scaling
-    if scaling.enabled:
-        reference = builder.AddNamedSystem(
-            "reference_trajectory",
-            TimeScaledReferenceSource(
-                trajectory,
-                TimeScalingOptions(scaling.min_rate, scaling.slow_down_s, scaling.speed_up_s),
-                period_s=ctl.period_s,
-                max_dipole=src.max_dipole,
-            ),
-        )
-    else:
-        reference = builder.AddNamedSystem(
-            "reference_trajectory", ReferenceTrajectorySource(trajectory)
-        )
-    # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
-    # ingests samples at the same instants and fits just before the control tick, so the
-    # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
-    # after the tick (diagrams/station.py).
-    position_noise, orientation_noise = sensing.sensor.tracker_noise()
-    tracker = builder.AddNamedSystem(
-        "pose_tracker",
-        PoseTracker(
-            period_s=ctl.period_s,
-            window=int(np.ceil(sensing.tracker_window_s * sensing.rate_hz)) + 4,
-            planar=planar,
-            position_noise_m=position_noise,
-            orientation_noise_rad=orientation_noise,
-            initial_pose=scenario_build.initial_pose(scenario),
-            window_duration_s=sensing.tracker_window_s,
-            method=sensing.tracker_method,
-            ingest_period_s=1.0 / sensing.rate_hz,
-            ingest_offset_s=TRACKER_INGEST_DELAY_S,
-            fit_offset_s=ctl.period_s - TRACKER_FIT_LEAD_S,
-            stale_timeout_s=sensing.stale_timeout_s,
-            warm_start=sensing.tracker_warm_start,
-        ),
-    )
-    controller = builder.AddNamedSystem(
-        "wrench_inverse_controller",
-        WrenchInverseController(
-            layout.positions,
-            policy=ctl.policy,
-            model=ctl.model,
-            gains=scenario_build.pd_gains(scenario),
-            weights=scenario_build.controller_weights(scenario),
-            period_s=ctl.period_s,
-            max_dipole=src.max_dipole,
-            frequency_hz=src.frequency_hz,
-            coefficients=ctl.coefficients,
-            density=est.density,
-            added_mass_diagonal=added_mass,
-            nominal_mass_diagonal=scenario_build.nominal_mass_diagonal(scenario),
-            active=known_active,
-            planar=planar,
-            drag=tank_drag if ctl.compensate_drag else None,
-            orientation_mode=ctl.orientation_mode,
-            motion_induced=ctl.motion_induced,
-            actuation=ctl.actuation,
-            superposition_model=ctl.superposition_model,
-        ),
-    )
-    spec = ModelSpec(
-        density=est.density,
-        frequency_hz=src.frequency_hz,
-        # "exact" has no identification model (scenario_checks: the estimator is then off)
-        coefficients="experiment" if ctl.coefficients == "exact" else ctl.coefficients,
-        added_mass_diagonal=added_mass,
-        drag=tank_drag,
-        weights=scenario_build.identification_weights(scenario),
-        prior_center=(est.prior_radius, est.prior_conductivity),
-        prior_weight=est.prior_weight,
-        acceleration_horizon=est.acceleration_horizon,
-        density_bounds=tuple(est.density_bounds) if est.estimate_density else None,
-    )
-    options = OnlineOptions(
-        method=est.method,
-        momentum=est.momentum,
-        initial_step=est.initial_step,
-        use_prior=est.use_prior,
-    )
-    estimator = builder.AddNamedSystem(
-        "adaptive_estimator",
-        AdaptiveEstimator(
-            layout.positions,
-            spec,
-            options,
-            initial_parameters=(est.initial_radius, est.initial_conductivity),
-            period_s=ctl.period_s,
-            batch_size=est.batch_size,
-            enabled=est.enabled,
-            start_time_s=est.start_time_s,
-            phasor_sources=superposed,
-            frequency_hz=src.frequency_hz,
-        ),
-    )
+    reference = _add_reference(builder, scenario)
+    tracker = _add_tracker(builder, scenario, planar)
+    controller = _add_controller(builder, scenario, layout, added_mass, tank_drag, known_active)
+    estimator = _add_estimator(builder, scenario, layout, added_mass, tank_drag)
     driver = _add_driver(builder, "omnimagnet_driver", OmnimagnetDriver, layout, scenario)
     builder.Connect(
         tracker.GetOutputPort("estimated_state"), controller.GetInputPort("estimated_state")
@@ -201,18 +108,7 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     dither = None
     excitation = est.excitation
     if excitation.enabled:
-        dither = builder.AddNamedSystem(
-            "excitation_dither",
-            ExcitationDither(
-                period_s=ctl.period_s,
-                threshold=excitation.threshold,
-                recover_factor=excitation.recover_factor,
-                amplitude_m=excitation.amplitude_m,
-                angle_rad=excitation.angle_rad,
-                dither_period_s=excitation.period_s,
-                planar=planar,
-            ),
-        )
+        dither = _add_dither(builder, scenario, planar)
         builder.Connect(desired_state, dither.GetInputPort("desired_state"))
         builder.Connect(estimator.GetOutputPort("information"), dither.GetInputPort("information"))
         desired_state = dither.GetOutputPort("desired_state")
@@ -257,6 +153,151 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
         phasor_driver=phasor_driver,
         dipole_phasors_output=(
             None if phasor_driver is None else phasor_driver.GetOutputPort("dipole_phasors")
+        ),
+    )
+
+
+def _add_reference(builder: DiagramBuilder, scenario: Scenario):
+    """The reference: the task's trajectory, on a clock that slows while the command saturates
+    when ``controller.time_scaling`` is on (§6)."""
+    ctl, src = scenario.controller, scenario.sources
+    trajectory = scenario_build.reference_trajectory(scenario)
+    scaling = ctl.time_scaling
+    if scaling.enabled:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory",
+            TimeScaledReferenceSource(
+                trajectory,
+                TimeScalingOptions(scaling.min_rate, scaling.slow_down_s, scaling.speed_up_s),
+                period_s=ctl.period_s,
+                max_dipole=src.max_dipole,
+            ),
+        )
+    else:
+        reference = builder.AddNamedSystem(
+            "reference_trajectory", ReferenceTrajectorySource(trajectory)
+        )
+    return reference
+
+
+def _add_tracker(builder: DiagramBuilder, scenario: Scenario, planar: bool) -> PoseTracker:
+    """The pose tracker on the sensor's samples (smoothing splines, ``sensing``)."""
+    ctl, sensing = scenario.controller, scenario.sensing
+    # Timing within one control period T: the sensor samples every 1/rate (offset 0); the tracker
+    # ingests samples at the same instants and fits just before the control tick, so the
+    # controller at k T acts on an estimate from k T - 2 ms; the world's wrench is resampled 1 ms
+    # after the tick (diagrams/station.py).
+    position_noise, orientation_noise = sensing.sensor.tracker_noise()
+    tracker = builder.AddNamedSystem(
+        "pose_tracker",
+        PoseTracker(
+            period_s=ctl.period_s,
+            window=int(np.ceil(sensing.tracker_window_s * sensing.rate_hz)) + 4,
+            planar=planar,
+            position_noise_m=position_noise,
+            orientation_noise_rad=orientation_noise,
+            initial_pose=scenario_build.initial_pose(scenario),
+            window_duration_s=sensing.tracker_window_s,
+            method=sensing.tracker_method,
+            ingest_period_s=1.0 / sensing.rate_hz,
+            ingest_offset_s=TRACKER_INGEST_DELAY_S,
+            fit_offset_s=ctl.period_s - TRACKER_FIT_LEAD_S,
+            stale_timeout_s=sensing.stale_timeout_s,
+            warm_start=sensing.tracker_warm_start,
+        ),
+    )
+    return tracker
+
+
+def _add_controller(
+    builder: DiagramBuilder, scenario: Scenario, layout, added_mass, tank_drag, known_active
+) -> WrenchInverseController:
+    """The inverse controller (Eq. 17 or 18, one source at a time or superposed)."""
+    planar = scenario_build.is_planar(scenario)
+    ctl, est, src = scenario.controller, scenario.estimator, scenario.sources
+    controller = builder.AddNamedSystem(
+        "wrench_inverse_controller",
+        WrenchInverseController(
+            layout.positions,
+            policy=ctl.policy,
+            model=ctl.model,
+            gains=scenario_build.pd_gains(scenario),
+            weights=scenario_build.controller_weights(scenario),
+            period_s=ctl.period_s,
+            max_dipole=src.max_dipole,
+            frequency_hz=src.frequency_hz,
+            coefficients=ctl.coefficients,
+            density=est.density,
+            added_mass_diagonal=added_mass,
+            nominal_mass_diagonal=scenario_build.nominal_mass_diagonal(scenario),
+            active=known_active,
+            planar=planar,
+            drag=tank_drag if ctl.compensate_drag else None,
+            orientation_mode=ctl.orientation_mode,
+            motion_induced=ctl.motion_induced,
+            actuation=ctl.actuation,
+            superposition_model=ctl.superposition_model,
+        ),
+    )
+    return controller
+
+
+def _add_estimator(
+    builder: DiagramBuilder, scenario: Scenario, layout, added_mass, tank_drag
+) -> AdaptiveEstimator:
+    """The adaptive estimator (Eq. 23 on Eq. 20 or 21, prior Eq. 25) with the controller's model."""
+    ctl, est, src = scenario.controller, scenario.estimator, scenario.sources
+    superposed = ctl.actuation == "superposition"
+    spec = ModelSpec(
+        density=est.density,
+        frequency_hz=src.frequency_hz,
+        # "exact" has no identification model (scenario_checks: the estimator is then off)
+        coefficients="experiment" if ctl.coefficients == "exact" else ctl.coefficients,
+        added_mass_diagonal=added_mass,
+        drag=tank_drag,
+        weights=scenario_build.identification_weights(scenario),
+        prior_center=(est.prior_radius, est.prior_conductivity),
+        prior_weight=est.prior_weight,
+        acceleration_horizon=est.acceleration_horizon,
+        density_bounds=tuple(est.density_bounds) if est.estimate_density else None,
+    )
+    options = OnlineOptions(
+        method=est.method,
+        momentum=est.momentum,
+        initial_step=est.initial_step,
+        use_prior=est.use_prior,
+    )
+    estimator = builder.AddNamedSystem(
+        "adaptive_estimator",
+        AdaptiveEstimator(
+            layout.positions,
+            spec,
+            options,
+            initial_parameters=(est.initial_radius, est.initial_conductivity),
+            period_s=ctl.period_s,
+            batch_size=est.batch_size,
+            enabled=est.enabled,
+            start_time_s=est.start_time_s,
+            phasor_sources=superposed,
+            frequency_hz=src.frequency_hz,
+        ),
+    )
+    return estimator
+
+
+def _add_dither(builder: DiagramBuilder, scenario: Scenario, planar: bool) -> ExcitationDither:
+    """The persistent-excitation dither on the reference (§6, ``estimator.excitation``)."""
+    ctl, excitation = scenario.controller, scenario.estimator.excitation
+    return builder.AddNamedSystem(
+        "excitation_dither",
+        ExcitationDither(
+            period_s=ctl.period_s,
+            threshold=excitation.threshold,
+            recover_factor=excitation.recover_factor,
+            amplitude_m=excitation.amplitude_m,
+            angle_rad=excitation.angle_rad,
+            dither_period_s=excitation.period_s,
+            planar=planar,
         ),
     )
 

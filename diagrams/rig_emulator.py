@@ -136,10 +136,7 @@ def make_rig_emulator(
         command_timeout_s = scenario.controller.period_s + scenario.sources.watchdog_timeout_s
 
     superposed = scenario.controller.actuation == "superposition" and rig_takes_phasors
-    world = scenario
-    if scenario.controller.actuation == "superposition" and not rig_takes_phasors:
-        world = copy.deepcopy(scenario)
-        world.controller.actuation = "one_at_a_time"  # the rig's world: one source at a time
+    world = _rig_world(scenario, rig_takes_phasors)
     builder = DiagramBuilder()
     lcm_interface = None
     if add_lcm_interface:
@@ -179,11 +176,7 @@ def make_rig_emulator(
         builder.Connect(
             phasor_receiver.GetOutputPort("signal"), station.GetInputPort("dipole_phasors")
         )
-    # The rig does not report its coil currents back; the emulator's are zero.
-    no_currents = builder.AddNamedSystem(
-        "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
-    )
-    builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
+    _add_zero_coil_currents(builder, station, source_count)
 
     publisher = _add_image_publisher(
         builder,
@@ -196,15 +189,7 @@ def make_rig_emulator(
         publish_offset_s,
     )
 
-    loggers = {}
-    for name, port in [
-        ("true_state", station.GetOutputPort("true_state")),
-        ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
-    ] + (
-        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
-    ):
-        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
-        loggers[name].set_name(f"log_{name}")
+    loggers = _add_loggers(builder, station, scenario, superposed)
     diagram = builder.Build()
     diagram.set_name(f"rig_emulator_{scenario.name}")
     return RigEmulatorDiagram(
@@ -221,6 +206,38 @@ def make_rig_emulator(
         station=station,
         dipole_phasor_receiver=phasor_receiver,
     )
+
+
+def _rig_world(scenario: Scenario, rig_takes_phasors: bool) -> Scenario:
+    """The scenario of the emulated world: a rig that takes one source at a time is driven one
+    source at a time, whatever the controller does."""
+    world = scenario
+    if scenario.controller.actuation == "superposition" and not rig_takes_phasors:
+        world = copy.deepcopy(scenario)
+        world.controller.actuation = "one_at_a_time"  # the rig's world: one source at a time
+    return world
+
+
+def _add_zero_coil_currents(builder, station, source_count: int) -> None:
+    # The rig does not report its coil currents back; the emulator's are zero.
+    no_currents = builder.AddNamedSystem(
+        "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
+    )
+    builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
+
+
+def _add_loggers(builder, station, scenario: Scenario, superposed: bool) -> dict:
+    """Loggers of the emulated world: the true state and the commands it applied."""
+    loggers = {}
+    for name, port in [
+        ("true_state", station.GetOutputPort("true_state")),
+        ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
+    ] + (
+        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
+    ):
+        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
+        loggers[name].set_name(f"log_{name}")
+    return loggers
 
 
 def _add_command_receiver(builder, name: str, channel: str, lcm, receiver_system):

@@ -238,6 +238,69 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     count = layout.count
     builder = DiagramBuilder()
 
+    plant, scene_graph, body, joint = _add_plant(builder, scenario, body_model, planar)
+
+    superposed = uses_superposition(scenario)
+    eddy, applied_forces = _add_world_forces(builder, scenario, plant, body, body_model, layout)
+
+    dipoles = builder.AddNamedSystem(
+        "dipole_commands", PassThrough(layouts.DIPOLE_COMMAND_WIDTH * count)
+    )
+    builder.Connect(dipoles.get_output_port(), eddy.GetInputPort("dipole_commands"))
+    currents = builder.AddNamedSystem("coil_currents", PassThrough(3 * count))
+    builder.ExportInput(dipoles.get_input_port(), "dipole_commands")
+    builder.ExportInput(currents.get_input_port(), "coil_currents")
+    if superposed:
+        phasors = builder.AddNamedSystem(
+            "dipole_phasors", PassThrough(layouts.PHASOR_WIDTH * count)
+        )
+        builder.Connect(phasors.get_output_port(), eddy.GetInputPort("dipole_phasors"))
+        builder.ExportInput(phasors.get_input_port(), "dipole_phasors")
+        builder.ExportOutput(phasors.get_output_port(), "applied_dipole_phasors")
+
+    # The object's joint coordinates are its world pose and velocity: read them from the plant's
+    # state (no kinematics, no lists of poses; BodyStateReporter is the general form).
+    true_state = builder.AddNamedSystem(
+        "true_state", JointStateReporter(plant, body, joint if planar else None)
+    )
+    builder.Connect(plant.get_state_output_port(), true_state.GetInputPort("plant_state"))
+
+    camera = None
+    if uses_camera(scenario) or render_camera:
+        camera = _add_simulated_camera(builder, scenario_build.with_camera(scenario), plant, body)
+    if uses_camera(scenario):
+        measured_pose = _add_camera_pose_sensor(builder, scenario, camera)
+    else:
+        measured_pose = _add_noisy_pose_sensor(builder, scenario, true_state)
+
+    builder.ExportOutput(measured_pose, "measured_pose")
+    if camera is not None:
+        builder.ExportOutput(camera.GetOutputPort("image"), "camera_image")
+        builder.ExportOutput(camera.GetOutputPort("image_time"), "camera_image_time")
+    builder.ExportOutput(dipoles.get_output_port(), "applied_dipole_commands")
+    builder.ExportOutput(currents.get_output_port(), "applied_coil_currents")
+    builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
+    builder.ExportOutput(applied_forces, "spatial_forces")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+
+    if meshcat is not None:
+        params = MeshcatVisualizerParams()
+        params.publish_period = float(meshcat_period_s)
+        params.role = Role.kIllustration
+        params.prefix = "station"
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
+
+
+def _add_plant(builder, scenario, body_model, planar: bool):
+    """The MultibodyPlant (no gravity) with the object's body, its visuals and the world's, at the
+    initial pose: on a PlanarJoint in the tank, a floating body in 6-DOF.  Returns (plant,
+    scene_graph, body, the planar joint or None)."""
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
@@ -259,7 +322,14 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     plant.Finalize()
     if not planar:
         plant.SetDefaultFloatingBaseBodyPose(body, start)
+    return plant, scene_graph, body, (joint if planar else None)
 
+
+def _add_world_forces(builder, scenario, plant, body, body_model, layout):
+    """The world's wrench on the object (one source at a time, or the superposed fields, §6),
+    the tank's drag (Eq. 24), multiplexed and sampled-and-held into the plant.  Returns (the
+    wrench plant, the held forces' port)."""
+    planar = scenario_build.is_planar(scenario)
     truth = ObjectWrenchModel(
         body_model,
         layout.positions,
@@ -318,59 +388,7 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
         builder.Connect(port, mux.get_input_port(k))
     applied_forces = add_wrench_hold(builder, mux.get_output_port(), hold)
     builder.Connect(applied_forces, plant.get_applied_spatial_force_input_port())
-
-    dipoles = builder.AddNamedSystem(
-        "dipole_commands", PassThrough(layouts.DIPOLE_COMMAND_WIDTH * count)
-    )
-    builder.Connect(dipoles.get_output_port(), eddy.GetInputPort("dipole_commands"))
-    currents = builder.AddNamedSystem("coil_currents", PassThrough(3 * count))
-    builder.ExportInput(dipoles.get_input_port(), "dipole_commands")
-    builder.ExportInput(currents.get_input_port(), "coil_currents")
-    if superposed:
-        phasors = builder.AddNamedSystem(
-            "dipole_phasors", PassThrough(layouts.PHASOR_WIDTH * count)
-        )
-        builder.Connect(phasors.get_output_port(), eddy.GetInputPort("dipole_phasors"))
-        builder.ExportInput(phasors.get_input_port(), "dipole_phasors")
-        builder.ExportOutput(phasors.get_output_port(), "applied_dipole_phasors")
-
-    # The object's joint coordinates are its world pose and velocity: read them from the plant's
-    # state (no kinematics, no lists of poses; BodyStateReporter is the general form).
-    true_state = builder.AddNamedSystem(
-        "true_state", JointStateReporter(plant, body, joint if planar else None)
-    )
-    builder.Connect(plant.get_state_output_port(), true_state.GetInputPort("plant_state"))
-
-    camera = None
-    if uses_camera(scenario) or render_camera:
-        camera = _add_simulated_camera(builder, scenario_build.with_camera(scenario), plant, body)
-    if uses_camera(scenario):
-        measured_pose = _add_camera_pose_sensor(builder, scenario, camera)
-    else:
-        measured_pose = _add_noisy_pose_sensor(builder, scenario, true_state)
-
-    builder.ExportOutput(measured_pose, "measured_pose")
-    if camera is not None:
-        builder.ExportOutput(camera.GetOutputPort("image"), "camera_image")
-        builder.ExportOutput(camera.GetOutputPort("image_time"), "camera_image_time")
-    builder.ExportOutput(dipoles.get_output_port(), "applied_dipole_commands")
-    builder.ExportOutput(currents.get_output_port(), "applied_coil_currents")
-    builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
-    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
-    builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
-    builder.ExportOutput(applied_forces, "spatial_forces")
-    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-
-    if meshcat is not None:
-        params = MeshcatVisualizerParams()
-        params.publish_period = float(meshcat_period_s)
-        params.role = Role.kIllustration
-        params.prefix = "station"
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
-
-    diagram = builder.Build()
-    diagram.set_name("station")
-    return diagram
+    return eddy, applied_forces
 
 
 def add_wrench_hold(builder, spatial_forces: OutputPort, period_s: float | None) -> OutputPort:

@@ -175,6 +175,10 @@ class WrenchInverseController(LeafSystem):
         self._mass_key = None
         self._mass = self._mass_floats = None
 
+        self._declare_ports_and_state(period_s, actuation)
+
+    def _declare_ports_and_state(self, period_s: float, actuation: str) -> None:
+        """The ports, the command held in discrete state and its periodic update."""
         self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
         self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
