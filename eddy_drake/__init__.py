@@ -14,4 +14,14 @@ Subpackages, grouped by concern (lower layers never import higher ones):
 - ``systems`` and ``diagrams``: the Drake LeafSystems and the diagrams built from them;
 - ``runs``: what a run writes, metrics, sweeps;
 - ``cli``: the ``eddy-drake`` command.
+
+Imports point one way, down these layers (a module imports its own layer and those below)::
+
+    common <- physics <- rig <- control, estimation, sensing <- scenario <- systems <- diagrams
+           <- runs <- cli
+
+control, estimation and sensing are siblings that do not import one another (each stands on
+physics and rig alone); no module imports another in a cycle, not even lazily inside a function;
+nothing in the package imports ``analysis/`` (the experiments and benchmarks, not installed).
+``tests/test_layout.py`` checks all of it, and that no function is over 120 lines.
 """
