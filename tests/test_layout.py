@@ -1,5 +1,5 @@
-"""The package's layout, read from the source with ast: imports point one way, no cycles, no function
-is too long.
+"""The package's layout, read from the source with ast: imports point one way, no cycles, nothing
+imports ``analysis``, no function is too long.
 
 The layers, lowest first (``eddy_drake/__init__.py`` says the same):
 
@@ -160,6 +160,17 @@ def test_imports_point_down_the_layers():
             ):
                 wrong.append(f"{module} imports {target}")
     assert wrong == []
+
+
+def test_the_package_does_not_import_analysis():
+    offenders = []
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = _imported(module, node)
+                if any(name == "analysis" or name.startswith("analysis.") for name in names):
+                    offenders.append(module)
+    assert offenders == []
 
 
 @pytest.mark.parametrize("folder", sorted(PACKAGE_FOLDERS))
