@@ -54,7 +54,7 @@ def as_unit_vectors(name: str, value) -> np.ndarray:
     return array / norm
 
 
-# Ranges of the validated core entry points (issue 9): far beyond any object or rig here, and
+# Ranges of the validated core entry points: far beyond any object or rig here, and
 # narrow enough that the products and powers in the models (m^2, rho^-7, r^3, ...) stay finite in
 # float64.  A finite value outside them (dipole 1e154, |rho| 1e62) used to give silent NaN or Inf;
 # now it is a ValueError naming the argument.  tests/test_core_properties.py checks the promise.

@@ -619,7 +619,7 @@ class ControllerConfig:
     position_damping: float = 0.2
     orientation_stiffness: float = 0.01
     orientation_damping: float = 0.2
-    nominal_mass: float = 0.45  # kg, wrench policy only: raft + sphere, §5.1 / DESIGN.md
+    nominal_mass: float = 0.45  # kg, wrench policy only: raft + sphere, §5.1 (a choice)
     nominal_inertia: float = 7.2e-4  # kg m^2, wrench policy only
     force_weight: float = 1.0  # Q for forces (wrench) or linear accelerations (inverse dynamics)
     torque_weight: float = 100.0  # wrench policy: (1/0.1 m)^2 makes 1e-5 N m weigh like 1e-4 N
@@ -635,7 +635,7 @@ class ControllerConfig:
     # §6 saturation-aware reference (default off): the same path on a clock that slows while the
     # dipole is at m_max and catches up (to the nominal speed, never ahead of it) when it is not.
     time_scaling: TimeScalingConfig = field(default_factory=TimeScalingConfig)
-    # one_at_a_time: one rotating source per period (the paper); superposition (§6, issue 12): every
+    # one_at_a_time: one rotating source per period (the paper); superposition (§6): every
     # source's dipole phasor at once (eddy_drake.control.superposition_inverse, the dipole-order model with
     # the estimated r, sigma), the phasor driver, and a world that superposes the fields.
     actuation: str = "one_at_a_time"
