@@ -108,8 +108,8 @@ def scenario_text(controller: str, seed: int, duration_s: float) -> str:
 
 
 def run_trial(scenario) -> dict:
-    """One tracking trial: the summary of ``eddy_drake.runs.outputs`` and the path."""
-    from eddy_drake.runs.outputs import summarize
+    """One tracking trial: the summary of ``eddy_drake.runs.summary`` and the path."""
+    from eddy_drake.runs.summary import summarize
 
     run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)

@@ -36,7 +36,8 @@ from analysis.common.results import compact
 from analysis.common.runner import Trial, experiment_parser, run_trials
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario import placement_problem
+from eddy_drake.scenario.loading import load_scenario
 
 NAME = "placement"
 TASKS = {"tank_square": "square_copper_tank", "6dof_regulate": "regulate_6dof_4_sources"}
@@ -60,7 +61,9 @@ SENSITIVITY_STARTS = 6
 def place(task: str, settings: dict, seed: int = 0, **kwargs) -> dict:
     """The placement of a task: problem, result and the layouts' worst cases (N, N m)."""
     scenario = load_scenario(TASKS[task])
-    problem = placement.problem_from_scenario(scenario, path_count=settings["path_count"], **kwargs)
+    problem = placement_problem.problem_from_scenario(
+        scenario, path_count=settings["path_count"], **kwargs
+    )
     start = time.process_time()
     result = placement.optimise(
         problem,
@@ -258,7 +261,7 @@ def main(argv=None) -> dict:
             f"{s['optimise_cpu_s']:.0f} CPU s; refined {np.round(s['refined_scores'], 3).tolist()}",
             flush=True,
         )
-        text = placement.override_text(
+        text = placement_problem.override_text(
             item["result"].positions,
             f"analysis/beyond/placement.py: {TASKS[task]}, worst-case authority x{s['score']:.4g}",
         )

@@ -196,7 +196,7 @@ def logs_key(scenario) -> str:
     return trial_key(yaml_dump_typed(scenario), scenario.simulation.seed, LOGGED_TRIAL, {})
 
 
-#: The errors a trial's record carries from ``eddy_drake.runs.outputs.summarize``'s summary.
+#: The errors a trial's record carries from ``eddy_drake.runs.summary.summarize``'s summary.
 ERRORS = ("mean_position_error_m", "max_position_error_m", "mean_orientation_error_rad")
 
 
@@ -215,7 +215,7 @@ def closed_loop(scenario):
     """``(run, logs)``: one closed-loop simulation of ``scenario`` and its logs (a trial function's
     first step; the run holds the diagram, so a trial drops it before it returns)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     return run, collect_logs(run)
@@ -263,7 +263,8 @@ def scenario_trials(
 
 
 def _simulate_logs(scenario):
-    from eddy_drake.runs.outputs import _json_safe, summarize
+    from eddy_drake.runs.files import _json_safe
+    from eddy_drake.runs.summary import summarize
 
     # The FITPACK smoothing of the tracker warns when a window is nearly a straight line; that
     # is expected on slow motion.

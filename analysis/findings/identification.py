@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from analysis.common.findings import earlier, load, mm, pct, source, span, weight
-from eddy_drake.scenario.config import EstimatorConfig
+from eddy_drake.scenario.schema import EstimatorConfig
 
 #: A minimum of L_a "at the truth": within this relative distance of the true radius.
 AT_TRUTH = 0.02

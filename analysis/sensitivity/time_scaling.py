@@ -145,7 +145,7 @@ def object_progress(trajectory, positions) -> np.ndarray:
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function; runs in a worker process): the log's
     numbers that ``trial_metrics`` needs, at the log period."""
-    from eddy_drake.runs.outputs import summarize
+    from eddy_drake.runs.summary import summarize
 
     run, logs = closed_loop(scenario)
     summary = summarize(scenario, run, logs)
@@ -318,7 +318,7 @@ def main(argv=None) -> dict:
         },
     )
     from eddy_drake.scenario import build as scenario_build
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     results = []
     for trial, record in zip(trials, raw, strict=True):

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.runs.sweep_spec import Trial
-from eddy_drake.scenario.config import ScenarioError
+from eddy_drake.scenario.schema import ScenarioError
 
 EXECUTORS = ("local", "dask", "ray")
 #: A trial file's layout version (bump when its fields change meaning).
@@ -169,12 +169,12 @@ def _jsonable(value):
 
 
 def summary_trial(scenario, log_step: int = 10) -> dict:
-    """The default trial: ``eddy_drake.runs.outputs.summarize`` and a compact log (every ``log_step``-th
+    """The default trial: ``eddy_drake.runs.summary.summarize`` and a compact log (every ``log_step``-th
     logged sample of the true and desired states, rounded to 10 um / 1e-4)."""
     import numpy as np
 
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs, summarize
+    from eddy_drake.runs.summary import collect_logs, summarize
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -476,7 +476,8 @@ def _fingerprint(trials: list[Trial]) -> str:
 
     from pydrake.common.yaml import yaml_dump_typed
 
-    from eddy_drake.scenario.config import Scenario, scenario_path
+    from eddy_drake.scenario.loading import scenario_path
+    from eddy_drake.scenario.schema import Scenario
 
     digest = hashlib.sha256(yaml_dump_typed(Scenario()).encode())
     for name in sorted({t.scenario for t in trials}):

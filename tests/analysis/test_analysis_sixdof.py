@@ -13,7 +13,7 @@ import pytest
 
 from analysis.beyond import detumble
 from analysis.paper import fig6_model_comparison, fig13_sources_6dof
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 
 
 @pytest.mark.slow

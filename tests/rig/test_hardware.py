@@ -11,7 +11,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.diagrams import control_stack, simulation
-from eddy_drake.diagrams.hardware import make_hardware
+from eddy_drake.diagrams.hardware_diagram import make_hardware
 from eddy_drake.diagrams.replay import record_simulated_video
 from eddy_drake.diagrams.rig_emulator import initialise, make_hardware_in_the_loop, simulator_for
 from eddy_drake.diagrams.rig_interface import (
@@ -25,7 +25,7 @@ from eddy_drake.diagrams.rig_interface import (
 )
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.sensing.vision import MarkerRenderer
 
 STACK_SYSTEMS = [
@@ -39,9 +39,7 @@ STACK_SYSTEMS = [
 START_OFFSET = np.array([0.02, -0.015])
 
 
-PUBLISH_OFFSET_S = (
-    1e-3  # eddy_drake.diagrams.hardware / rig_emulator: publishers run 1 ms after the update
-)
+PUBLISH_OFFSET_S = 1e-3  # eddy_drake.diagrams.hardware_diagram / rig_emulator: publishers run 1 ms after the update
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common import layouts
-from eddy_drake.diagrams.hardware import make_hardware, publish_zero_commands, run_hardware
+from eddy_drake.diagrams.hardware_diagram import make_hardware
+from eddy_drake.diagrams.hardware_run import publish_zero_commands, run_hardware
 from eddy_drake.diagrams.rig_interface import (
     EDDY_CAMERA_IMAGE,
     EDDY_COIL_CURRENTS,
@@ -32,7 +33,7 @@ from eddy_drake.diagrams.rig_interface import (
 )
 from eddy_drake.rig import lcm_messages, omnimagnet
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import load_scenario
+from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.sensing.vision import MarkerRenderer
 from eddy_drake.systems.camera_interlock import CameraInterlock
 from eddy_drake.systems.lcm_signal_to_vector import LcmSignalToVector

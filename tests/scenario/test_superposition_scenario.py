@@ -14,15 +14,16 @@ import pytest
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.estimation import identification
+from eddy_drake.estimation.buffers import ROW_COMMAND_VALID, ROW_WIDTH
 from eddy_drake.physics import superposition as sp
 from eddy_drake.physics.objects import single_sphere
 from eddy_drake.physics.sources import OmnimagnetLimits, equidistant_layout
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import omnimagnet
-from eddy_drake.runs.outputs import write_outputs
+from eddy_drake.runs.files import write_outputs
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 LAYOUT = equidistant_layout(4, 0.1)
 
@@ -137,5 +138,5 @@ def test_closed_loop_regulation_with_every_source_at_once_converges_within_limit
     estimator = run.sim.stack.estimator
     rows = estimator.sample_buffer(estimator.GetMyContextFromRoot(run.context))
     recorded = rows[:-1]
-    assert recorded[:, identification.ROW_COMMAND_VALID].min() == 1.0
-    assert np.abs(recorded[:, identification.ROW_WIDTH :]).max() > 1.0
+    assert recorded[:, ROW_COMMAND_VALID].min() == 1.0
+    assert np.abs(recorded[:, ROW_WIDTH:]).max() > 1.0
