@@ -2,5 +2,7 @@
 
 from eddy_drake.cli.main import main
 
-if __name__ == "__main__":  # importing the module (a docs or API tool walking the package) runs nothing
+if (
+    __name__ == "__main__"
+):  # importing the module (a docs or API tool walking the package) runs nothing
     raise SystemExit(main())
