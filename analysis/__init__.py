@@ -11,7 +11,8 @@
   the findings' helpers).
 
 Each folder keeps its committed results in its ``results/``.  Run a script from the checkout root,
-e.g. ``python -m analysis.paper.fig3_continuous_model [--quick] [--out DIR]`` (a ``--quick`` run
-without ``--out`` writes to ``out/<script>-quick/``); ``eddy-drake reproduce --out DIR`` runs every
-experiment (``analysis.reproduce``).
+e.g. ``python -m analysis.paper.fig3_continuous_model [--quick] [--out DIR]`` (without ``--out`` a
+run writes to the scratch folder ``out/<script>/``, ``out/<script>-quick/`` with ``--quick``: only
+``--out analysis/paper/results`` writes over the committed results); ``eddy-drake reproduce --out
+DIR`` runs every experiment (``analysis.reproduce``).
 """

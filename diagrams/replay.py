@@ -40,6 +40,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
 from eddy_drake.common import atomic_io, layouts
+from eddy_drake.common.output_folder import OutputFolder
 from eddy_drake.diagrams import control_stack
 from eddy_drake.diagrams.rig_interface import scenario_camera, scenario_marker
 from eddy_drake.scenario import build as scenario_build
@@ -86,14 +87,25 @@ def stack_tracker_settings(scenario: Scenario) -> tracking.TrackerSettings:
 
 
 def replay_video(
-    video_path: str | os.PathLike, out_dir: str | os.PathLike, *, scenario: Scenario | None = None
+    video_path: str | os.PathLike,
+    out_dir: str | os.PathLike | OutputFolder,
+    *,
+    scenario: Scenario | None = None,
 ) -> ReplayResult:
     """Tracks the marker through a video and writes the CSV and the PNG (module docstring).
 
+    ``out_dir`` is checked before the video is read (``eddy_drake.common.output_folder``: a file
+    there that eddy-drake did not write is never replaced).
+
     Raises:
         ValueError: if the video cannot be opened, has no frames, or its frames are not the size of
-            the scenario's camera.
+            the scenario's camera; ``OutputPathError`` (a ValueError) for an unusable ``out_dir``.
     """
+    folder = (
+        out_dir
+        if isinstance(out_dir, OutputFolder)
+        else OutputFolder(out_dir, (CSV_NAME, PNG_NAME), inputs=(video_path,))
+    )
     scenario = scenario if scenario is not None else load_scenario()
     camera = scenario_camera(scenario)
     estimator = MarkerPoseEstimator(camera, scenario_marker(scenario))
@@ -144,12 +156,12 @@ def replay_video(
 
     measurements = np.asarray(measurements)
     states = np.asarray(states)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    csv_path = out / CSV_NAME
-    png_path = out / PNG_NAME
+    folder.clear()
+    csv_path = folder / CSV_NAME
+    png_path = folder / PNG_NAME
     _write_csv(csv_path, measurements, states)
     _plot_top_view(png_path, measurements, states, Path(video_path).name)
+    folder.written(CSV_NAME, PNG_NAME)
     return ReplayResult(
         measurements[:, layouts.MEASUREMENT_TIME], measurements, states, csv_path, png_path
     )

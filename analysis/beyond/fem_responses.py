@@ -18,7 +18,8 @@ machine is shared) and mesh sizes, and on the same mesh (so only the fit differs
 ``--iron-sensitivity`` instead solves the iron-insert boxes directly (no response) at the tank
 layout's sources for mu_r in {50, 200, 1000} and records the wrench against mu_r = 200's.
 
-Writes analysis/beyond/results/fem_responses.json.  Run niced; ngsolve required.
+Writes ``fem_responses.json`` into ``--out`` (default the scratch folder ``out/fem_responses/``;
+``--out analysis/beyond/results`` updates the committed records).  Run niced; ngsolve required.
 
     python -m analysis.beyond.fem_responses [NAME ...] [--quick] [--iron-sensitivity] [--out DIR]
 
@@ -36,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.results import compact
+from analysis.common.results import ROOT, compact
+from analysis.common.runner import default_out
 from eddy_drake.common import rotations
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.physics import fem, object_library, objects
@@ -247,8 +249,16 @@ def main(argv=None) -> dict:
     parser.add_argument("names", nargs="*", help="objects to compute (default: all)")
     parser.add_argument("--quick", action="store_true", help="the 30 mm cube, coarse, L = 6")
     parser.add_argument("--iron-sensitivity", action="store_true", help="mu_r study only")
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="default out/fem_responses/ (scratch); --out "
+        f"{RESULTS.relative_to(ROOT)} updates the committed records",
+    )
     args = parser.parse_args(argv)
+    if args.out is None:  # a scratch folder: the committed records only when --out names them
+        args.out = default_out(__file__, args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
     table = world_objects()
     if args.iron_sensitivity:

@@ -3,10 +3,10 @@ trials run through the sweep runner (``eddy_drake.runs.sweep``), so they are cac
 resumable, and can run on Dask or Ray.
 
 Every script takes ``--quick`` (a small version, minutes), ``--out DIR``, ``--workers N``,
-``--executor local|dask|ray`` and ``--address``.  Without ``--out`` a full run writes into the
-script's folder's committed ``results/`` and a ``--quick`` run into the scratch folder
-``out/<script>-quick/`` of the checkout, so that a quick run never overwrites the committed full-size
-results.  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
+``--executor local|dask|ray`` and ``--address``.  Without ``--out`` a run writes into a scratch
+folder of the checkout (git-ignored): ``out/<script>/`` for a full run, ``out/<script>-quick/`` for a
+``--quick`` one, so that no run overwrites the committed results unless ``--out`` names their folder
+(``--out analysis/paper/results`` regenerates them).  The trials' result files go to ``OUT/sweeps/<script>/``; rerunning a script reuses the
 trials already there (delete the folder to recompute), and a trial that another script of the same
 ``OUT`` has already run (the same key: resolved scenario, seed, function and arguments) is copied
 from that script's folder instead of being run again.
@@ -91,10 +91,10 @@ def run_in_tree(tree, code: str, *arguments: str, what: str = "run") -> str:
 
 
 def default_out(script: str | Path, quick: bool) -> Path:
-    """Where a script writes without ``--out``: its folder's committed ``results/``, or for a
-    ``--quick`` run the scratch folder ``out/<script>-quick/`` of the checkout."""
+    """Where a script writes without ``--out``: the scratch folder ``out/<script>/`` of the
+    checkout, or ``out/<script>-quick/`` for a ``--quick`` run; never the committed ``results/``."""
     script = Path(script).resolve()
-    return ROOT / "out" / f"{script.stem}-quick" if quick else script.parent / "results"
+    return ROOT / "out" / (f"{script.stem}-quick" if quick else script.stem)
 
 
 class ExperimentParser(argparse.ArgumentParser):
@@ -126,14 +126,15 @@ def experiment_parser(
 
 def add_arguments(parser: ExperimentParser, executor: bool = True) -> None:
     """Adds ``--out`` (and, for scripts with trials, the executor flags)."""
-    results = default_out(parser.script, quick=False).relative_to(ROOT)
+    scratch = default_out(parser.script, quick=False).relative_to(ROOT)
     quick = default_out(parser.script, quick=True).relative_to(ROOT)
+    committed = (Path(parser.script).resolve().parent / "results").relative_to(ROOT)
     parser.add_argument(
         "--out",
         type=Path,
         default=None,
-        help=f"output folder (default {results}/; with --quick {quick}/, so that a quick run "
-        "does not overwrite the committed results)",
+        help=f"output folder (default the scratch folder {scratch}/, with --quick {quick}/; "
+        f"--out {committed} regenerates the committed results)",
     )
     if executor:
         parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")

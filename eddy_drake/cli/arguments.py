@@ -7,7 +7,11 @@ stderr and exits 2.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterable
 from pathlib import Path
+
+from eddy_drake.common.output_folder import OutputFolder, OutputPathError
 
 
 class UserError(ValueError):
@@ -20,16 +24,20 @@ def _duration(value: float | None) -> float | None:
     return value
 
 
-def _out_dir(out: str) -> Path:
-    """``--out`` as a directory that exists (created) and is not a file."""
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise UserError(f"--out: {out!r} is a file, not a directory")
+def _out_folder(
+    out: str | os.PathLike,
+    names: Iterable[str],
+    *,
+    inputs: Iterable[str | os.PathLike | None] = (),
+    explicit: Iterable[str] = (),
+) -> OutputFolder:
+    """``--out`` checked for the files ``names`` before the run (``OutputFolder``: a file, an
+    unwritable folder, a directory or a user's file in an output's place, the run's own input in
+    it are refused); the problem as a ``UserError``."""
     try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"--out: cannot create {out!r} ({error.strerror})") from None
-    return path
+        return OutputFolder(out, names, inputs=inputs, explicit=explicit)
+    except OutputPathError as error:
+        raise UserError(str(error)) from None
 
 
 def _out_file(out: str) -> Path:
@@ -38,8 +46,4 @@ def _out_file(out: str) -> Path:
         raise UserError(f"--out: {out!r} is a directory, expected FILE.png, FILE.svg or FILE.dot")
     if path.suffix not in (".png", ".svg", ".dot"):
         raise UserError(f"--out: {out!r} must end in .png, .svg or .dot")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"--out: cannot create the folder of {out!r} ({error.strerror})") from None
     return path

@@ -23,7 +23,8 @@ from pathlib import Path
 
 from eddy_drake.cli import place
 from eddy_drake.cli import sweep as sweep_cli
-from eddy_drake.cli.arguments import UserError, _duration, _out_dir, _out_file
+from eddy_drake.cli.arguments import UserError, _duration, _out_file, _out_folder
+from eddy_drake.common.atomic_io import atomic_open, atomic_write_text
 from eddy_drake.common.layouts import FLAG_THRESHOLD, MEASUREMENT_VALID
 from eddy_drake.scenario.loading import DEFAULT_SCENARIO, load_scenario
 from eddy_drake.scenario.schema import ScenarioError
@@ -38,12 +39,22 @@ def _add_view_arguments(parser) -> None:
     )
 
 
+def _check_html(args) -> None:
+    """``--html FILE``: a file (not a directory) in a folder that can be written (before the run)."""
+    if not getattr(args, "html", None):
+        return
+    html = Path(args.html)
+    if html.is_dir():
+        raise UserError(f"--html: {args.html!r} is a directory, expected FILE.html")
+    # The user named the file: it may be replaced, but its folder must take it.
+    _out_folder(html.parent, [html.name], explicit=[html.name])
+
+
 def _open_view(args, scenario, duration_s):
     """(meshcat, recording, period) for --meshcat / --html, or (None, None, None)."""
     if not (args.meshcat or args.html):
         return None, None, None
-    if args.html and Path(args.html).is_dir():
-        raise UserError(f"--html: {args.html!r} is a directory, expected FILE.html")
+    _check_html(args)
     from eddy_drake.diagrams.visualization import MeshcatRecording, frame_camera, new_meshcat
     from eddy_drake.diagrams.visualization import recording_period_s as period_for
 
@@ -67,11 +78,13 @@ def _close_view(args, meshcat, recording) -> None:
         input(f"the recording is in the 3D view at {meshcat.web_url()}; press Enter to quit ")
 
 
-def _simulate(scenario, out, duration=None, args=None):
+def _simulate(scenario, out, duration=None, args=None, inputs=()):
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.files import clear_outputs, write_outputs
+    from eddy_drake.runs.files import OUTPUT_FILES, write_outputs
 
-    clear_outputs(out)  # a run killed from here on leaves no file that looks like a result
+    folder = _out_folder(out, OUTPUT_FILES, inputs=inputs)
+    _check_html(args)
+    folder.clear()  # a run killed from here on leaves no file that looks like a result
     length = scenario.simulation.duration_s if duration is None else duration
     meshcat, recording, period = _open_view(args, scenario, length)
     run = run_simulation(
@@ -81,7 +94,7 @@ def _simulate(scenario, out, duration=None, args=None):
         meshcat=meshcat,
         meshcat_period_s=period,
     )
-    summary = write_outputs(scenario, run, out)
+    summary = write_outputs(scenario, run, folder)
     print(json.dumps(summary, indent=2))
     print(
         f"wrote {out}/log.npz, scenario.yaml, trajectory.png, errors.png, summary.json",
@@ -92,12 +105,13 @@ def _simulate(scenario, out, duration=None, args=None):
 
 
 def _replay(args) -> int:
-    from eddy_drake.diagrams.replay import replay_video
+    from eddy_drake.diagrams.replay import CSV_NAME, PNG_NAME, replay_video
 
-    out = _out_dir(args.out)
+    folder = _out_folder(args.out, (CSV_NAME, PNG_NAME), inputs=(args.video, args.scenario))
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+    _check_html(args)
     try:
-        result = replay_video(args.video, out, scenario=scenario)
+        result = replay_video(args.video, folder, scenario=scenario)
     except ValueError as error:  # documented: the video cannot be used (names it)
         raise UserError(str(error)) from None
     if args.meshcat or args.html:
@@ -149,14 +163,18 @@ def main(argv=None) -> int:
         if args.command == "demo":
             duration = _duration(args.duration)
             scenario = load_scenario(DEFAULT_SCENARIO)
-            return _simulate(scenario, _out_dir(args.out), duration, args)
+            return _simulate(scenario, args.out, duration, args)
         if args.command == "simulate":
             duration = _duration(args.duration)
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _simulate(scenario, _out_dir(args.out), duration, args)
+            return _simulate(scenario, args.out, duration, args, inputs=(args.scenario,))
         if args.command == "diagram":
+            out = _out_file(args.out)
+            folder = _out_folder(
+                out.parent, _diagram_names(out), inputs=(args.scenario,), explicit=[out.name]
+            )
             scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-            return _diagram(scenario, _out_file(args.out))
+            return _diagram(scenario, out, folder)
         if args.command == "replay":
             return _replay(args)
         if args.command in ("sweep", "reproduce"):
@@ -169,28 +187,40 @@ def main(argv=None) -> int:
     return 1
 
 
-def _diagram(scenario, out: Path) -> int:
+def _diagram_names(out: Path) -> list[str]:
+    """The files ``diagram --out FILE`` writes: FILE, and without Graphviz its DOT text beside it
+    (``FILE.dot``, which must not replace a file eddy-drake did not write)."""
+    import shutil
+
+    if out.suffix == ".dot" or shutil.which("dot"):
+        return [out.name]
+    return [out.name, out.with_suffix(".dot").name]
+
+
+def _diagram(scenario, out: Path, folder) -> int:
     import shutil
 
     from eddy_drake.diagrams.simulation import make_simulation
 
     diagram = make_simulation(scenario).diagram
     dot = diagram.GetGraphvizString(max_depth=2)  # the station's contents too
-    out.parent.mkdir(parents=True, exist_ok=True)
+    folder.clear()
     if out.suffix == ".dot":
-        out.write_text(dot)
+        atomic_write_text(out, dot)
     elif shutil.which("dot"):
         import pydot
 
         (graph,) = pydot.graph_from_dot_data(dot)
-        graph.write(str(out), format=out.suffix.lstrip(".") or "png")
+        with atomic_open(out, "wb") as handle:
+            handle.write(graph.create(format=out.suffix.lstrip(".") or "png"))
     else:
         # No Graphviz on this machine: draw the wiring with matplotlib, and keep the DOT text.
         from eddy_drake.diagrams.diagram_plot import plot_diagram
 
         plot_diagram(diagram, out)
-        out.with_suffix(".dot").write_text(dot)
+        atomic_write_text(out.with_suffix(".dot"), dot)
         print("graphviz 'dot' not found: drew the graph with matplotlib", file=sys.stderr)
+    folder.written(*folder.names)
     print(f"wrote {out}", file=sys.stderr)
     return 0
 

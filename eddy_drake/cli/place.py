@@ -26,11 +26,14 @@ from pathlib import Path
 
 import numpy as np
 
-from eddy_drake.cli.arguments import UserError, _out_dir
+from eddy_drake.cli.arguments import UserError, _out_folder
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
 from eddy_drake.scenario import placement_problem
 from eddy_drake.scenario.loading import dump_scenario, load_scenario
+
+#: The files ``place`` writes into its ``--out``.
+OUTPUT_FILES = ("placement.yaml", "scenario.yaml", "placement.json", "placement.png")
 
 
 def add_parser(sub) -> None:
@@ -84,7 +87,8 @@ def _check_args(args) -> None:
 def run(args) -> int:
     """The parsed ``place`` command (exit 0; a bad flag or field raises, the CLI prints it)."""
     _check_args(args)
-    out = _out_dir(args.out)
+    folder = _out_folder(args.out, OUTPUT_FILES, inputs=(args.scenario,))
+    out = folder.path
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
     try:
         problem = placement_problem.problem_from_scenario(
@@ -117,7 +121,9 @@ def run(args) -> int:
         )
     except placement.PlacementError as error:
         raise UserError(str(error)) from None
+    folder.clear()
     summary = write_outputs(out, scenario, problem, result, source=str(args.scenario))
+    folder.written(*OUTPUT_FILES)
     print(
         f"place: worst-case authority x{result.score:.3g} of the default layout's "
         f"(force {summary['placed']['worst_force_N']:.3g} N vs "

@@ -3,9 +3,12 @@
 No lost or fake data:
 * every file goes through ``eddy_drake.common.atomic_io`` (temporary file, fsync, rename): a reader sees
   the old file or the whole new one, never a torn write;
-* ``clear_outputs`` removes a previous run's files before a run starts, and ``summary.json`` is
-  written last: a folder without ``summary.json`` holds no result (the run was killed or failed),
-  and a summary always sits beside the log, plots and scenario of the same run;
+* ``prepare_outputs`` checks the folder before the run (``eddy_drake.common.output_folder``: a file
+  of an output's name that eddy-drake did not write, a directory in its place, the run's own input
+  in the folder, an unwritable folder are refused, one line) and removes a previous run's files
+  (only those its manifest lists); ``summary.json`` is written last: a folder without
+  ``summary.json`` holds no result (the run was killed or failed), and a summary always sits
+  beside the log, plots and scenario of the same run;
 * ``scenario.yaml`` is the resolved scenario (every default filled in, every variant tagged:
   ``loading.dump_scenario``), and the summary names the package version, so a result can be
   reproduced;
@@ -29,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from eddy_drake.common import atomic_io
+from eddy_drake.common.output_folder import OutputFolder
 from eddy_drake.runs.plots import plot_errors, plot_trajectory
 from eddy_drake.runs.summary import collect_logs, summarize
 from eddy_drake.scenario.loading import dump_scenario
@@ -81,11 +85,13 @@ def column_names(name: str, width: int) -> list[str]:
     return [f"{name}_{k}" for k in range(width)]
 
 
-def clear_outputs(out_dir: str | Path) -> None:
-    """Removes a previous run's result files from ``out_dir`` (before a new run starts)."""
-    for name in OUTPUT_FILES:
-        with contextlib.suppress(FileNotFoundError):
-            (Path(out_dir) / name).unlink()
+def prepare_outputs(out_dir: str | Path, inputs=()) -> OutputFolder:
+    """Checks ``out_dir`` for a run's files (``OutputPathError`` naming the problem) and removes a
+    previous run's result files from it (before a new run starts); ``inputs``: the run's input
+    files, refused inside ``out_dir``."""
+    folder = OutputFolder(out_dir, OUTPUT_FILES, inputs=inputs)
+    folder.clear()
+    return folder
 
 
 def _json_safe(value):
@@ -99,11 +105,12 @@ def _json_safe(value):
     return value
 
 
-def write_outputs(scenario: Scenario, run, out_dir: str | Path) -> dict:
+def write_outputs(scenario: Scenario, run, out_dir: str | Path | OutputFolder) -> dict:
     """Writes log.npz, scenario.yaml, the two plots and, last, summary.json; returns the summary
-    (NaN entries as None)."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    (NaN entries as None).  ``out_dir``: a folder from ``prepare_outputs``, or a path (checked and
+    cleared here)."""
+    folder = out_dir if isinstance(out_dir, OutputFolder) else prepare_outputs(out_dir)
+    out = folder.path
     with contextlib.suppress(FileNotFoundError):
         (out / "summary.json").unlink()  # until the new one is written, the folder is no result
     logs = collect_logs(run)
@@ -117,5 +124,7 @@ def write_outputs(scenario: Scenario, run, out_dir: str | Path) -> dict:
     atomic_io.atomic_write_text(out / "scenario.yaml", dump_scenario(scenario))
     plot_trajectory(scenario, logs, out / "trajectory.png", summary)
     plot_errors(logs, out / "errors.png")
+    folder.written("log.npz", "scenario.yaml", "trajectory.png", "errors.png")
     atomic_io.atomic_write_json(out / "summary.json", summary)
+    folder.written("summary.json")
     return summary
