@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_bytes, atomic_write_text
+from eddy_drake.runs.sweep import BAD_RECORD
 from eddy_drake.runs.sweep_spec import aggregate, default_by, expand, flatten, load_spec
 
 #: What the report shows of the default trial (summary_trial) unless the spec's report says.
@@ -125,8 +126,8 @@ def report(out: Path) -> str:
     from eddy_drake.runs.sweep import load_records
 
     out = Path(out)
-    plan = json.loads((out / "sweep.json").read_text()) if (out / "sweep.json").exists() else {}
-    records = load_records(out)
+    records = load_records(out)  # SweepError for a folder without a readable plan
+    plan = json.loads((out / "sweep.json").read_text())
     spec = plan.get("spec")
     by = default_by(records, spec)
     metrics = _metrics(spec, records)
@@ -154,7 +155,7 @@ def _trials_csv(records) -> str:
     for record in records:
         row = {f"label.{k}": v for k, v in record["labels"].items()}
         row["key"] = record["key"]
-        row["status"] = {None: "done", "not run": "not run"}.get(record["error"], "failed")
+        row["status"] = _status(record["error"])
         for k, v in flatten(record.get("result") or {}).items():
             row[k] = v
         if record.get("timing"):
@@ -170,6 +171,13 @@ def _trials_csv(records) -> str:
     return buffer.getvalue()
 
 
+def _status(error: str | None) -> str:
+    """A trial's status in the report: done, not run, bad record (recomputed by a rerun), failed."""
+    if error is None or error == "not run":
+        return "done" if error is None else error
+    return BAD_RECORD if error.startswith(BAD_RECORD) else "failed"
+
+
 def _format(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
@@ -177,9 +185,13 @@ def _format(value) -> str:
 
 
 def _markdown(rows, columns, records) -> str:
-    done = sum(r["error"] is None for r in records)
-    failed = sum(r["error"] not in (None, "not run") for r in records)
-    head = f"{done}/{len(records)} trials done, {failed} failed, {len(records) - done - failed} not run"
+    statuses = [_status(r["error"]) for r in records]
+    done, failed, bad = (statuses.count(s) for s in ("done", "failed", BAD_RECORD))
+    head = (
+        f"{done}/{len(records)} trials done, {failed} failed, {statuses.count('not run')} not run"
+    )
+    if bad:
+        head += f", {bad} bad records (recomputed by a rerun)"
     walls = [r["timing"]["wall_s"] for r in records if (r.get("timing") or {}).get("wall_s")]
     peaks = [r["timing"]["peak_rss_mb"] for r in records if r.get("timing")]
     if walls:

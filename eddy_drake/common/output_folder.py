@@ -128,7 +128,10 @@ class OutputFolder:
 
     def _ensure_folder(self) -> None:
         if self.path.exists() and not self.path.is_dir():
-            raise OutputPathError(f"{self.flag}: {str(self.path)!r} is a file, not a directory")
+            raise OutputPathError(
+                f"{self.flag}: cannot create the folder {str(self.path)!r}: it is a file, not a "
+                "directory"
+            )
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as error:

@@ -6,6 +6,10 @@ trial function, so a rerun skips what is done and a killed sweep resumes where i
 sweep given other sweeps' folders, ``reuse_from``, copies their records of the same keys instead of
 running those trials: the analysis scripts of one output folder share their common trials).  A trial
 that raised is written to ``OUT/failed/<key>.json`` (with its traceback) and retried by the next run.
+Every record carries its key and the SHA-256 of its content (``digest``, over its canonical JSON
+without that field), checked whenever it is read (``read_record``): a truncated, garbage, other
+layout or edited record, or another trial's record under this key's name, is a bad record, reported
+on stderr and recomputed on resume, and listed as such (never a crash) by ``load_records``.
 The results travel back to the process that runs the sweep, which alone writes files: workers on
 other machines need no shared file system.
 
@@ -19,6 +23,7 @@ extras (``pip install eddy_drake[dask]`` / ``[ray]``).
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import importlib
 import json
 import os
@@ -35,8 +40,13 @@ from eddy_drake.runs.sweep_spec import Trial
 from eddy_drake.scenario.schema import ScenarioError
 
 EXECUTORS = ("local", "dask", "ray")
-#: A trial file's layout version (bump when its fields change meaning).
-FORMAT = 1
+#: A trial file's layout version (bump when its fields change meaning); 2: the key and digest are
+#: checked on every read.
+FORMAT = 2
+#: The fields every record has (``read_record`` checks them).
+RECORD_FIELDS = ("format", "key", "trial", "result", "error", "timing", "digest")
+#: What ``load_records`` reports for a bad record, before the reason.
+BAD_RECORD = "bad record"
 
 
 class SweepError(ScenarioError):
@@ -460,6 +470,83 @@ def trial_path(out: Path, key: str) -> Path:
     return out / "trials" / f"{key}.json"
 
 
+def record_digest(record: dict) -> str:
+    """SHA-256 (hex) of a record's canonical JSON (sorted keys, no spaces) without ``digest``.
+
+    The JSON of the values as stored: a float is written and read back exactly (shortest repr), so
+    the digest of a loaded record is the one written, on any machine."""
+    body = {name: value for name, value in record.items() if name != "digest"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def seal_record(record: dict) -> dict:
+    """``record`` as JSON values (tuples as lists) with its ``digest``."""
+    body = json.loads(json.dumps({k: v for k, v in record.items() if k != "digest"}))
+    return body | {"digest": record_digest(body)}
+
+
+def write_record(path: Path, record: dict) -> None:
+    """Writes ``record`` sealed (``seal_record``) to ``path`` atomically."""
+    atomic_write_json(path, seal_record(record))
+
+
+def _record_problem(data, key: str) -> str | None:
+    if not isinstance(data, dict):
+        return f"not a trial record (a JSON {type(data).__name__})"
+    missing = [name for name in RECORD_FIELDS if name not in data]
+    if data.get("format") != FORMAT:
+        return f"layout format {data.get('format')!r}, expected {FORMAT}"
+    if missing:
+        return f"no {missing[0]!r} field"
+    if not isinstance(data["key"], str) or data["key"] != key:
+        return f"it is the record of trial {str(data['key'])[:40]!r}, not of {key!r}"
+    if not isinstance(data["trial"], dict) or not isinstance(data["timing"], dict):
+        return "its 'trial' or 'timing' is not a mapping"
+    if data["error"] is not None and not isinstance(data["error"], str):
+        return "its 'error' is neither null nor text"
+    if not isinstance(data["digest"], str) or data["digest"] != record_digest(data):
+        return "its digest does not match its content (edited or corrupted)"
+    return None
+
+
+def read_record(path: Path, key: str) -> tuple[dict | None, str | None]:
+    """The record of trial ``key`` at ``path``, checked: ``(record, None)``; ``(None, None)`` when
+    there is no file; ``(None, reason)`` for a bad record (unreadable, not JSON, another layout,
+    another trial's record, a digest that does not match).  Never raises for a file's content."""
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        return None, None
+    except OSError as error:
+        return None, f"unreadable ({error.strerror or type(error).__name__})"
+    return parse_record(data, key)
+
+
+def parse_record(data: bytes, key: str) -> tuple[dict | None, str | None]:
+    """``read_record`` of a file's bytes: ``(record, None)`` or ``(None, reason)``."""
+    try:
+        record = json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError):  # UnicodeDecodeError is a ValueError
+        return None, "not JSON (truncated or garbage)"
+    try:
+        problem = _record_problem(record, key)
+    except (TypeError, ValueError, RecursionError):  # e.g. a value JSON cannot write back
+        problem = "not a trial record"
+    return (None, problem) if problem else (record, None)
+
+
+def _good_record(out: Path, key: str, description: str) -> dict | None:
+    """The good finished record of ``key`` under ``out``, or None; a bad one is reported."""
+    path = trial_path(out, key)
+    record, problem = read_record(path, key)
+    if problem is not None:
+        print(f"{description}: {path}: {BAD_RECORD}, {problem}; recomputing it", file=sys.stderr)
+    if record is not None and record["error"] is not None:
+        return None
+    return record
+
+
 def _version() -> str:
     try:
         from importlib.metadata import version
@@ -556,7 +643,7 @@ def run_sweep(
     out = Path(out)
     entries = prepare(trials, out, spec)
     unique = {e["key"]: e for e in entries}
-    todo = [e for key, e in unique.items() if not trial_path(out, key).exists()]
+    todo = [e for key, e in unique.items() if _good_record(out, key, description) is None]
     done_before = len(unique) - len(todo)
     reused = _reuse(out, todo, reuse_from)
     todo = [e for e in todo if e["key"] not in reused]
@@ -598,7 +685,7 @@ def run_sweep(
             runner.close(abort=aborted)
             bar.close()
     stats["wall_s"] = time.perf_counter() - start
-    stats["done"] = sum(trial_path(out, key).exists() for key in unique)
+    stats["done"] = sum(read_record(trial_path(out, key), key)[0] is not None for key in unique)
     stats["keys"] = [e["key"] for e in entries]
     return stats
 
@@ -617,18 +704,12 @@ def _reuse(out: Path, todo: list[dict], folders: Iterable[str | Path]) -> set[st
         if not (folder / "trials").is_dir() or folder.resolve() == out.resolve():
             continue
         for key in sorted(wanted.keys() - reused):
-            path = trial_path(folder, key)
-            if not path.exists():
-                continue
-            try:
-                stored = json.loads(path.read_text())
-            except (OSError, ValueError):  # unreadable: run the trial instead
-                continue
-            if stored.get("key") != key or stored.get("error") is not None:
+            stored, _ = read_record(trial_path(folder, key), key)
+            if stored is None or stored["error"] is not None:  # none, bad or failed: run it here
                 continue
             stored["trial"] = wanted[key]["trial"]
             stored["reused_from"] = str(folder)
-            atomic_write_json(trial_path(out, key), stored)
+            write_record(trial_path(out, key), stored)
             reused.add(key)
     return reused
 
@@ -647,11 +728,11 @@ def _store(out: Path, entry: dict, record: dict) -> None:
     }
     failed = out / "failed" / f"{entry['key']}.json"
     if record["error"] is None:
-        atomic_write_json(trial_path(out, entry["key"]), payload)
+        write_record(trial_path(out, entry["key"]), payload)
         failed.unlink(missing_ok=True)
     else:
         failed.parent.mkdir(exist_ok=True)
-        atomic_write_json(failed, payload)
+        write_record(failed, payload)
         print(
             f"trial {_describe(Trial.from_dict(entry['trial']))} failed: "
             f"{record['error'].strip().splitlines()[-1]}",
@@ -674,22 +755,41 @@ def _bar(total, initial, description, enabled):
     )
 
 
-def load_records(out: str | Path) -> list[dict]:
-    """Every trial of the plan ``OUT/sweep.json`` in order, from the result files on disk:
-    {"key", "labels", "trial", "result", "error", "timing", "code"} (``code``: the commit that
-    computed it, ``code_revision``); a trial not run yet has result None and error "not run"."""
-    out = Path(out)
+def _read_plan(out: Path) -> dict:
+    """``OUT/sweep.json`` checked (SweepError naming it when it is not a sweep's plan)."""
     plan_path = out / "sweep.json"
     if not plan_path.exists():
         raise SweepError(f"{out}: no sweep.json here (not a sweep's output folder)")
-    plan = json.loads(plan_path.read_text())
+    try:
+        plan = json.loads(plan_path.read_bytes().decode("utf-8"))
+        trials = plan["trials"]
+        if not isinstance(trials, list) or not all(
+            isinstance(entry, dict) and isinstance(entry.get("key"), str) for entry in trials
+        ):
+            raise ValueError("trials")
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
+        raise SweepError(
+            f"{plan_path}: not a sweep plan (unreadable, truncated or edited)"
+        ) from None
+    return plan
+
+
+def load_records(out: str | Path) -> list[dict]:
+    """Every trial of the plan ``OUT/sweep.json`` in order, from the result files on disk:
+    {"key", "labels", "trial", "result", "error", "timing", "code"} (``code``: the commit that
+    computed it, ``code_revision``); a trial not run yet has result None and error "not run", a
+    trial whose file is bad (``read_record``) result None and error "bad record: <reason>"."""
+    out = Path(out)
+    plan = _read_plan(out)
     records = []
     for entry in plan["trials"]:
         key = entry["key"]
-        record = {"key": key, "labels": entry.get("labels", {}), "trial": entry}
+        labels = entry.get("labels")
+        record = {"key": key, "labels": labels if isinstance(labels, dict) else {}, "trial": entry}
+        problems = []
         for path in (trial_path(out, key), out / "failed" / f"{key}.json"):
-            if path.exists():
-                stored = json.loads(path.read_text())
+            stored, problem = read_record(path, key)
+            if stored is not None:
                 record.update(
                     result=stored["result"],
                     error=stored["error"],
@@ -697,8 +797,11 @@ def load_records(out: str | Path) -> list[dict]:
                     code=stored.get("code"),
                 )
                 break
+            if problem is not None:
+                problems.append(f"{BAD_RECORD}: {path.name} {problem}")
         else:
-            record.update(result=None, error="not run", timing=None, code=None)
+            error = problems[0] if problems else "not run"
+            record.update(result=None, error=error, timing=None, code=None)
         records.append(record)
     return records
 
@@ -734,9 +837,10 @@ def results(
     )
     entries = {}
     for key in stats["keys"]:
-        path = trial_path(Path(out), key)
-        if key not in entries and path.exists():
-            entries[key] = json.loads(path.read_text())
+        if key not in entries:
+            stored, _ = read_record(trial_path(Path(out), key), key)
+            if stored is not None and stored["error"] is None:
+                entries[key] = stored
     missing = [t for t, key in zip(trials, stats["keys"], strict=True) if key not in entries]
     if missing:
         raise TrialsFailed(
