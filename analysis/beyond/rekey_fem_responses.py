@@ -1,12 +1,14 @@
-"""Renames the shipped FEM responses to their current key (``fem.key_of_inputs``), numbers untouched.
+"""Renames and seals the shipped FEM responses under their current key, numbers untouched.
 
-No equation of the paper.  A response file is named by the key of the inputs it was computed from,
-which its metadata records (shape, conductivity, degree, mesh, code; the frequency is its own
-field).  When the key's definition changes (its floats are now rounded, so that a computed shape
-such as the scrap's has one key on every machine), this rewrites each file whose name is not its
-inputs' key: the ``key`` field of its metadata becomes the new key, the file takes the new name, and
-every array (the response's numbers) is written back as loaded.  It also points the records of
-``analysis/beyond/results/fem_responses.json`` at the renamed files.
+No equation of the paper.  A response file is named by the key of the inputs it was computed from
+(``fem.key_of_inputs``), which its metadata records (shape, conductivity, degree, mesh, code; the
+frequency is its own field), and carries that key and the digest of its arrays (``fem.seal_arrays``,
+checked on every load).  When the key's definition changes (its floats are now rounded, so that a
+computed shape such as the scrap's has one key on every machine), or a file lacks its key and
+digest, this rewrites it: the ``key`` field of its metadata becomes the key, the file takes the
+key's name, every array (the response's numbers) is written back as loaded, and the key and the
+digest are added.  It also points the records of ``analysis/beyond/results/fem_responses.json`` at
+the renamed files.
 
     python -m analysis.beyond.rekey_fem_responses [--check]
 
@@ -41,27 +43,39 @@ def stored_inputs(data) -> dict:
     }
 
 
+def _sealed_as(arrays: dict, key: str) -> bool:
+    if fem.KEY_FIELD not in arrays or fem.DIGEST_FIELD not in arrays:
+        return False
+    return str(arrays[fem.KEY_FIELD]) == key and str(arrays[fem.DIGEST_FIELD]) == (
+        fem.arrays_digest(arrays)
+    )
+
+
 def renames(folder: Path = fem.SHIPPED_DIR) -> dict[Path, str]:
-    """{file: its inputs' current key} of every response file in ``folder`` named otherwise."""
+    """{file: its inputs' current key} of every response file in ``folder`` named otherwise or not
+    sealed with that key."""
     out = {}
     for path in sorted(folder.glob("*.npz")):
         with np.load(path, allow_pickle=False) as data:
-            key = fem.key_of_inputs(stored_inputs(data))
-        if key != path.stem:
+            arrays = {name: data[name] for name in data.files}
+        key = fem.key_of_inputs(stored_inputs(arrays))
+        if key != path.stem or not _sealed_as(arrays, key):
             out[path] = key
     return out
 
 
 def rekey(path: Path, key: str) -> Path:
-    """Writes ``path``'s arrays under ``key`` (metadata's ``key`` field replaced) and removes it."""
+    """Writes ``path``'s arrays under ``key`` (metadata's ``key`` field replaced; the key and the
+    digest added) and removes ``path`` if that is another name."""
     with np.load(path, allow_pickle=False) as data:
         arrays = {name: data[name] for name in data.files}
     metadata = json.loads(str(arrays["metadata"]))
     metadata["key"] = key
     arrays["metadata"] = np.array(json.dumps(metadata, sort_keys=True))
     target = path.with_name(f"{key}.npz")
-    atomic_save_npz(target, **arrays)
-    path.unlink()
+    atomic_save_npz(target, **fem.seal_arrays(arrays, key))
+    if target != path:
+        path.unlink()
     return target
 
 

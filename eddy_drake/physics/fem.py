@@ -48,6 +48,11 @@ version), its floats rounded to ``content_keys.KEY_DIGITS`` significant digits s
 the same on every machine (a computed shape's last bits depend on the BLAS kernel): first the
 files shipped in ``eddy_drake/physics/fem_responses``, then the user cache directory
 (``EDDY_DRAKE_FEM_CACHE`` or ~/.cache/eddy_drake/fem).  ngsolve is imported only to compute.
+Each file carries the key it was stored under (``key``) and the SHA-256 of its stored arrays
+(``digest``: names, dtypes, shapes and bytes as stored, so no float computed at load time enters
+it), checked on load: a shipped file that fails (unreadable, truncated, edited, or another object's
+response under this name) is an error naming it (``ResponseFileError``); a cached one is recomputed
+with a warning (or, without ngsolve, the error names it).
 """
 
 from __future__ import annotations
@@ -57,6 +62,9 @@ import hashlib
 import json
 import os
 import time
+import warnings
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -502,9 +510,66 @@ def cache_dir() -> Path:
     )
 
 
+class ResponseFileError(ValueError):
+    """A response file that cannot be trusted; the message names the file and why."""
+
+
+#: The fields a response file holds besides its numbers.
+KEY_FIELD = "key"
+DIGEST_FIELD = "digest"
+
+
+def arrays_digest(arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of a response file's arrays as stored (each one's name, dtype, shape and
+    bytes, in name order), without ``digest``."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        if name == DIGEST_FIELD:
+            continue
+        array = np.ascontiguousarray(arrays[name])
+        header = f"{name}\0{array.dtype.str}\0{array.shape}\0"
+        digest.update(header.encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def seal_arrays(arrays: dict[str, np.ndarray], key: str) -> dict[str, np.ndarray]:
+    """``arrays`` with the ``key`` they are stored under and their ``digest`` (``arrays_digest``)."""
+    sealed = {name: value for name, value in arrays.items() if name != DIGEST_FIELD}
+    sealed[KEY_FIELD] = np.array(str(key))
+    sealed[DIGEST_FIELD] = np.array(arrays_digest(sealed))
+    return sealed
+
+
+def read_response_arrays(path, key: str | None = None) -> dict[str, np.ndarray]:
+    """The arrays of the response file ``path``, checked: readable, its digest matching, its
+    stored key that of ``key`` (default: the file's name).  Raises ``ResponseFileError``."""
+    path = Path(path)
+    expected = path.stem if key is None else str(key)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as error:
+        raise ResponseFileError(
+            f"FEM response {str(path)!r}: unreadable ({type(error).__name__}: truncated or not "
+            "an .npz file)"
+        ) from None
+    if KEY_FIELD not in arrays or DIGEST_FIELD not in arrays:
+        raise ResponseFileError(f"FEM response {str(path)!r}: carries no key and digest")
+    if str(arrays[DIGEST_FIELD]) != arrays_digest(arrays):
+        raise ResponseFileError(
+            f"FEM response {str(path)!r}: its arrays do not match its digest (edited or corrupted)"
+        )
+    if str(arrays[KEY_FIELD]) != expected:
+        raise ResponseFileError(
+            f"FEM response {str(path)!r}: holds the response of key {str(arrays[KEY_FIELD])!r}, "
+            f"not of {expected!r} (another object's file under this name)"
+        )
+    return arrays
+
+
 def _save(path: Path, response: Response) -> None:
-    atomic_save_npz(
-        path,
+    arrays = dict(
         # float32: the modes are orthonormal over the fit points, so d is of the field's size and
         # the forms' entries need no more than single precision (the files stay small).
         force=_pack_hermitian(response.force).astype(np.float32),
@@ -517,10 +582,15 @@ def _save(path: Path, response: Response) -> None:
         fit_points=response.fit_points,
         modes=response.modes.astype(np.float32),
     )
+    # The file's name is its key (``_cache_key``): the key stored inside is compared on load.
+    atomic_save_npz(path, **seal_arrays(arrays, Path(path).stem))
 
 
-def load_response(path) -> Response:
-    with np.load(path, allow_pickle=False) as data:
+def load_response(path, key: str | None = None) -> Response:
+    """The response stored at ``path`` (checked by ``read_response_arrays`` against ``key``,
+    default the file's name); ``ResponseFileError`` naming the file when it cannot be trusted."""
+    data = read_response_arrays(path, key)
+    try:
         return Response(
             _unpack_hermitian(data["force"].astype(float)),
             _unpack_hermitian(data["torque"].astype(float)),
@@ -532,6 +602,10 @@ def load_response(path) -> Response:
             data["fit_points"].astype(float),
             data["modes"].astype(float),
         )
+    except (KeyError, ValueError, TypeError, IndexError) as error:
+        raise ResponseFileError(
+            f"FEM response {str(path)!r}: not a response ({type(error).__name__}: {error})"
+        ) from None
 
 
 def _check_inputs(conductivity, frequency_hz, degree):
@@ -563,11 +637,25 @@ def response(
     sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
     shapes.normalize_shape(shape)
     key = _cache_key(shape, sigma, f, degree, mesh)
-    for folder in (SHIPPED_DIR, cache_dir()):
-        path = folder / f"{key}.npz"
-        if path.exists():
-            return load_response(path)
-    solver = Solver(shape, sigma, f, mesh, progress=progress)
+    shipped = SHIPPED_DIR / f"{key}.npz"
+    if shipped.exists():
+        return load_response(shipped, key)  # a bad shipped file is an error that names it
+    cached = cache_dir() / f"{key}.npz"
+    bad_cache = None
+    if cached.exists():
+        try:
+            return load_response(cached, key)
+        except ResponseFileError as error:
+            bad_cache = error
+            warnings.warn(f"{error}; recomputing it", RuntimeWarning, stacklevel=2)
+    try:
+        solver = Solver(shape, sigma, f, mesh, progress=progress)
+    except ImportError as error:
+        if bad_cache is None:
+            raise
+        raise ResponseFileError(
+            f"{bad_cache}; recomputing it needs ngsolve (pip install -e '.[fem]')"
+        ) from error
     result = solver.response(degree)
     result.metadata["key"] = key
     if cache:
