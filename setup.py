@@ -7,6 +7,11 @@ digest of the source it was built from; ``eddy_drake.control.inverse`` uses it o
 otherwise, or when this build is skipped or fails (no C compiler, numba without pycc), compiles the
 same source with numba's JIT on the first solve.  EDDY_DRAKE_NO_AOT=1 skips it.
 
+Beside each built module this writes ``<module file>.digest.json``: the SHA-256 of the module's
+bytes and the source digest, which ``inverse`` checks *before* it imports the module (a truncated or
+replaced file would otherwise be mapped and crash the process with SIGBUS), falling back to the JIT
+with a warning when they do not match.
+
 Why ``numba.pycc`` stays although numba deprecates it: from the ahead-of-time module a fresh
 process's first solve is immediate, while numba's JIT compiles the kernel for far longer than the
 solve itself from an empty cache, and still takes noticeably long to load it from a filled one (the docs' choices page has
@@ -17,12 +22,69 @@ it skipped and the install works through the JIT, with only the first solve slow
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import shutil
 import sys
 import tempfile
 
 from setuptools import setup
+
+#: The suffix of a built module's digest record (``eddy_drake.control.inverse`` reads it).
+DIGEST_SUFFIX = ".digest.json"
+
+
+def _sha256(path: str) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _build_ext_with_digest():
+    """``build_ext`` that writes each built module's digest record beside it (in the build folder,
+    and in the source tree for an in-place or editable build when the copy there is this build).
+
+    Made after the extension is: ``CC.distutils_extension`` replaces setuptools' ``build_ext`` by
+    numba's (which compiles the kernel's object files), and this must extend that one."""
+    from setuptools.command import build_ext as build_ext_module
+
+    class BuildExtWithDigest(build_ext_module.build_ext):
+        def run(self):
+            super().run()
+            inplace = self.inplace
+            try:
+                for ext in self.extensions:
+                    self.inplace = 0
+                    regular = self.get_ext_fullpath(ext.name)
+                    self.inplace = 1
+                    in_source = self.get_ext_fullpath(ext.name)
+                    if not os.path.exists(regular):
+                        continue  # an optional extension that failed: the JIT serves
+                    digest = _sha256(regular)
+                    for path in dict.fromkeys((regular, in_source)):
+                        if os.path.exists(path) and _sha256(path) == digest:
+                            self._write_record(path, digest)
+            finally:
+                self.inplace = inplace
+
+        @staticmethod
+        def _write_record(path: str, digest: str) -> None:
+            from eddy_drake.control.inverse import kernel_source_digest
+
+            with open(path + DIGEST_SUFFIX, "w") as handle:
+                json.dump({"sha256": digest, "source_digest": kernel_source_digest()}, handle)
+                handle.write("\n")
+
+        def get_outputs(self):
+            outputs = super().get_outputs()
+            return outputs + [
+                path + DIGEST_SUFFIX for path in outputs if path.endswith((".so", ".pyd"))
+            ]
+
+    return BuildExtWithDigest
 
 
 def _inverse_kernel_extensions(scratch: str) -> list:
@@ -74,7 +136,8 @@ def main() -> None:
     previous = os.environ.get("NUMBA_CACHE_DIR")
     os.environ["NUMBA_CACHE_DIR"] = os.path.join(scratch, "numba_cache")
     try:
-        setup(ext_modules=_inverse_kernel_extensions(scratch))
+        extensions = _inverse_kernel_extensions(scratch)
+        setup(ext_modules=extensions, cmdclass={"build_ext": _build_ext_with_digest()})
     finally:
         if previous is None:
             os.environ.pop("NUMBA_CACHE_DIR", None)

@@ -59,7 +59,9 @@ between omega_hat and rho_hat, restricted to 0, 90 or 180 degrees: the two poles
 and a one-dimensional search on its equator (any axis in the plane orthogonal to rho).
 
 numba is imported, and the kernel compiled or loaded from numba's cache, on the first solve, not at
-import.  Validation (ValueError naming the argument) and the Eq. 1 magnitudes stay in numpy here;
+import.  The ahead-of-time module is imported only after its file's SHA-256 matches the digest
+record setup.py wrote beside it (``aot_extension_problem``): a truncated or replaced build falls
+back to the JIT with a warning instead of crashing the process.  Validation (ValueError naming the argument) and the Eq. 1 magnitudes stay in numpy here;
 measured times are in analysis/notes/inverse.md.
 """
 
@@ -67,8 +69,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.machinery
+import importlib.util
+import json
 import math
 import os
+import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -228,21 +234,86 @@ def kernel_source_digest() -> int:
     return int(hashlib.sha256(source).hexdigest()[:15], 16)
 
 
+#: The ahead-of-time module's name, and the suffix of the digest record setup.py writes beside it.
+AOT_MODULE = "eddy_drake.control._inverse_aot"
+AOT_DIGEST_SUFFIX = ".digest.json"
+
+
+def aot_extension_path() -> Path | None:
+    """The file the import system would load for ``AOT_MODULE`` (None when none is built)."""
+    folder = Path(__file__).parent
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = folder / f"_inverse_aot{suffix}"
+        if path.is_file():
+            return path
+    return None
+
+
+def aot_extension_problem(path: Path) -> str | None:
+    """Why the built module at ``path`` must not be imported, or None: its digest record (written
+    by setup.py) must exist, name the current ``inverse_kernels.py`` and match the file's SHA-256
+    (a truncated or replaced file would be mapped by the import and crash the process, SIGBUS)."""
+    record_path = path.with_name(path.name + AOT_DIGEST_SUFFIX)
+    try:
+        record = json.loads(record_path.read_bytes()[:4096].decode("utf-8"))
+        expected, source = str(record["sha256"]), int(record["source_digest"])
+    except FileNotFoundError:
+        return f"no digest record beside it ({record_path.name})"
+    except (OSError, ValueError, KeyError, TypeError):
+        return f"its digest record {record_path.name} is unreadable"
+    if source != kernel_source_digest():
+        return "it was built from another version of inverse_kernels.py"
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+    except OSError as error:
+        return f"it cannot be read ({error.strerror})"
+    if digest.hexdigest() != expected:
+        return "its content does not match its digest (truncated or replaced)"
+    return None
+
+
+def _verified_aot_module():
+    """``AOT_MODULE`` if it is built and its file passes ``aot_extension_problem`` (checked before
+    the import), else None (with a warning when a built file is refused)."""
+    module = sys.modules.get(AOT_MODULE)
+    if module is not None:  # imported already (checked then): nothing left to map
+        return module
+    path = aot_extension_path()
+    if path is None:  # not built (a plain checkout, or no compiler at install)
+        return None
+    problem = aot_extension_problem(path)
+    if problem is not None:
+        warnings.warn(
+            f"{path.name}: {problem}; compiling with numba instead (reinstall the package to "
+            "rebuild it)",
+            RuntimeWarning,
+            stacklevel=4,
+        )
+        return None
+    try:  # the verified file itself, not whatever the import system would find by name
+        spec = importlib.util.spec_from_file_location(AOT_MODULE, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except ImportError:
+        return None
+    sys.modules[AOT_MODULE] = module
+    return module
+
+
 def _kernel():
-    """The compiled ``inverse_kernels.solve``: the ahead-of-time build where it is present and
-    built from the current source, else numba's JIT (imported and compiled on first use).
-    EDDY_DRAKE_INVERSE_KERNEL=jit forces the JIT (to compare the two)."""
+    """The compiled ``inverse_kernels.solve``: the ahead-of-time build where it is present, its
+    file matches the digest recorded at build and it was built from the current source, else
+    numba's JIT (imported and compiled on first use).  EDDY_DRAKE_INVERSE_KERNEL=jit forces the
+    JIT (to compare the two)."""
     global _KERNEL, kernel_origin
     if _KERNEL is None:
         choice = os.environ.get("EDDY_DRAKE_INVERSE_KERNEL", "auto")
         if choice not in ("auto", "jit"):
             raise ValueError(f"EDDY_DRAKE_INVERSE_KERNEL: 'auto' or 'jit' (got {choice!r})")
-        try:
-            if choice == "jit":
-                raise ImportError("EDDY_DRAKE_INVERSE_KERNEL=jit")
-            from eddy_drake.control import _inverse_aot
-        except ImportError:  # not built (a plain checkout, or no compiler at install)
-            _inverse_aot = None
+        _inverse_aot = None if choice == "jit" else _verified_aot_module()
         if _inverse_aot is not None and _inverse_aot.source_digest() == kernel_source_digest():
             _KERNEL, kernel_origin = _inverse_aot.solve, "ahead-of-time"
         else:

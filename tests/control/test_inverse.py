@@ -12,7 +12,6 @@ import os
 import subprocess
 import sys
 import types
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -731,9 +730,11 @@ def run_kernel(**variables):
 
 @pytest.mark.slow
 def test_the_ahead_of_time_module_is_used_where_built_and_agrees_with_the_jit():
-    # setup.py builds eddy_drake.control._inverse_aot at install; in a plain checkout there is none and
-    # both runs below use the JIT.  Either way the default must equal the forced JIT.
-    built = list(Path(inverse.__file__).parent.glob("_inverse_aot*"))
+    # setup.py builds eddy_drake.control._inverse_aot at install; in a plain checkout there is none
+    # (and a build whose digest record does not match is not used): both runs below use the JIT.
+    # Either way the default must equal the forced JIT.
+    path = inverse.aot_extension_path()
+    built = [path] if path is not None and inverse.aot_extension_problem(path) is None else []
     default = run_kernel()
     jit = run_kernel(EDDY_DRAKE_INVERSE_KERNEL="jit")
     assert jit["origin"] == "jit" and jit["numba"]
