@@ -78,7 +78,7 @@ def _rotation(rotation_vector):
     return Rotation.from_rotvec(rotation_vector).as_matrix()
 
 
-def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
+def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula(object_wrench_by_hand):
     """ObjectWrenchModel's fused exact path against exact.sphere_wrench summed over the spheres,
     torques about the body origin including the lever arms (r x f), several active sources."""
     from eddy_drake.physics import exact
@@ -95,22 +95,9 @@ def test_exact_world_fused_wrench_matches_the_per_sphere_public_formula():
             commands = np.zeros((layout.count, layouts.DIPOLE_COMMAND_WIDTH))
             for source in rng.choice(layout.count, size=2, replace=False):
                 commands[source] = [rng.uniform(1, 60), *rng.normal(size=3), 15.0]
-            expected = np.zeros(6)
-            for sphere in body.spheres:
-                lever = rotation @ np.asarray(sphere.offset)
-                for source in np.flatnonzero(commands[:, 0] > 0):
-                    m, ox, oy, oz, frequency = commands[source]
-                    rho = position + lever - layout.positions[source]
-                    w = exact.sphere_wrench(
-                        rho,
-                        [ox, oy, oz],
-                        m,
-                        sphere.radius,
-                        sphere.conductivity,
-                        frequency_hz=frequency,
-                    )
-                    expected[:3] += w[:3]
-                    expected[3:] += w[3:] + np.cross(lever, w[:3])
+            expected = object_wrench_by_hand(
+                body, position, rotation, commands, layout.positions, exact.sphere_wrench
+            )
             got = model.wrench(position, rotation, commands.reshape(-1))
             scale = np.abs(expected).max()
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * scale)

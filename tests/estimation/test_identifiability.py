@@ -42,40 +42,30 @@ from eddy_drake.systems.adaptive_estimator import (
 DENSITY_BOUNDS = (2000.0, 20000.0)
 
 
-@pytest.fixture(scope="module")
-def space_data():
-    return simulate(1, 50, planar=False)
-
-
-@pytest.fixture(scope="module")
-def tank_data():
-    return simulate(2, 50, planar=True)
+# What the tests' specs carry over from the base spec (the rest keeps ModelSpec's defaults).
+SPEC_FIELDS = ("frequency_hz", "coefficients", "added_mass_diagonal", "drag", "weights", "loss")
 
 
 def with_density(spec, **overrides):
+    """``spec``'s model with gamma identified in ``DENSITY_BOUNDS`` (and ``overrides``)."""
     return ModelSpec(
         **{
-            **{f: getattr(spec, f) for f in ("frequency_hz", "coefficients", "drag", "loss")},
+            **{f: getattr(spec, f) for f in SPEC_FIELDS},
             "density": spec.density,
-            "added_mass_diagonal": spec.added_mass_diagonal,
-            "weights": spec.weights,
             "density_bounds": DENSITY_BOUNDS,
             **overrides,
         }
     )
 
 
+def with_fixed_density(spec, density):
+    """``spec``'s model with gamma fixed at ``density`` (two parameters, r and sigma)."""
+    return ModelSpec(**{f: getattr(spec, f) for f in SPEC_FIELDS}, density=density)
+
+
 def hand_residuals3(params, data, spec, loss):
     radius, conductivity, density = params
-    fixed = ModelSpec(
-        density=density,
-        frequency_hz=spec.frequency_hz,
-        coefficients=spec.coefficients,
-        added_mass_diagonal=spec.added_mass_diagonal,
-        drag=spec.drag,
-        weights=spec.weights,
-    )
-    return hand_residuals((radius, conductivity), data, fixed, loss)
+    return hand_residuals((radius, conductivity), data, with_fixed_density(spec, density), loss)
 
 
 @pytest.mark.parametrize("loss", ["acceleration", "wrench"])
@@ -114,16 +104,7 @@ def test_three_parameter_loss_gradient_and_information(loss, world, space_data, 
     np.testing.assert_allclose(info.eigenvalues, np.linalg.eigvalsh(info.relative))
     np.testing.assert_allclose(info.relative_std, np.sqrt(np.diag(np.linalg.inv(info.relative))))
     # With gamma fixed at 6100 the information is the (r, sigma) block of the three-parameter one.
-    fixed = ModelSpec(
-        density=6100.0,
-        frequency_hz=spec.frequency_hz,
-        coefficients=spec.coefficients,
-        added_mass_diagonal=spec.added_mass_diagonal,
-        drag=spec.drag,
-        weights=spec.weights,
-        loss=loss,
-    )
-    block = information(params[:2], data, fixed).matrix
+    block = information(params[:2], data, with_fixed_density(spec, 6100.0)).matrix
     np.testing.assert_allclose(block, info.matrix[:2, :2], rtol=1e-10)
 
 

@@ -5,6 +5,8 @@ validated ``sphere_wrench`` (semi-implicit Euler at 5 ms, sampled at a 0.1 s con
 identification's factored wrench is checked against the model itself, not against its own output.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -92,16 +94,6 @@ def space_spec(**overrides):
     settings = dict(density=COPPER_DENSITY, weights=SPATIAL_WEIGHTS)
     settings.update(overrides)
     return ModelSpec(**settings)
-
-
-@pytest.fixture(scope="module")
-def space_data():
-    return simulate(1, 50, planar=False)
-
-
-@pytest.fixture(scope="module")
-def tank_data():
-    return simulate(2, 50, planar=True)
 
 
 def hand_residuals(params, data, spec, loss):
@@ -249,15 +241,7 @@ def test_objective_adds_the_weighted_prior_and_its_gradient(space_data):
 
 def test_an_empty_batch_has_zero_loss(space_data):
     spec = space_spec()
-    data = IdentificationData(
-        space_data.positions,
-        space_data.velocities,
-        space_data.source_positions,
-        space_data.omega_hats,
-        space_data.dipole_strengths,
-        np.zeros(space_data.size, bool),
-        PERIOD,
-    )
+    data = dataclasses.replace(space_data, valid=np.zeros(space_data.size, bool))
     evaluation = acceleration_loss([0.02, 5.8e7], data, spec)
     assert evaluation.value == 0.0
     np.testing.assert_array_equal(evaluation.gradient, 0.0)
@@ -462,15 +446,9 @@ def test_online_step_stays_in_the_bounds_when_pushed_outward(space_data):
 
 def test_online_step_without_usable_pairs_changes_nothing(space_data):
     spec = space_spec()
-    blind = IdentificationData(
-        space_data.positions,
-        space_data.velocities,
-        space_data.source_positions,
-        space_data.omega_hats,
-        space_data.dipole_strengths,
-        space_data.valid,
-        PERIOD,
-        np.zeros(space_data.size, bool),  # no command known
+    blind = dataclasses.replace(
+        space_data,
+        command_valid=np.zeros(space_data.size, bool),  # no command known
     )
     params, momentum, info = online_step([0.01, 5.8e7], [1e-3, 0.0], blind, spec, OnlineOptions())
     np.testing.assert_array_equal(params, [0.01, 5.8e7])

@@ -4,6 +4,7 @@ Every expected number is computed here by a formula written out in the test (or,
 an independent loop over the spheres with ``wrench_model.sphere_wrench``).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -156,31 +157,10 @@ def test_copper_scrap_is_a_connected_pile_in_principal_axes():
     assert not np.allclose(lib.copper_scrap(seed=4).offsets, body.offsets)
 
 
-def _wrench_by_hand(body, position, rotation, commands):
-    """Sum over the active sources and the spheres of sphere_wrench, moved to the body origin."""
-    total = np.zeros(6)
-    for source, (m, ox, oy, oz, frequency) in enumerate(commands.reshape(-1, 5)):
-        if m <= 0.0:
-            continue
-        for sphere in body.spheres:
-            lever = rotation @ np.asarray(sphere.offset)
-            rho = position + lever - TANK_SOURCES[source]
-            w = wrench_model.sphere_wrench(
-                rho,
-                [ox, oy, oz],
-                m,
-                sphere.radius,
-                sphere.conductivity,
-                frequency_hz=frequency,
-                coefficients="fea",
-            )
-            total[:3] += w[:3]
-            total[3:] += w[3:] + np.cross(lever, w[:3])
-    return total
-
-
 @pytest.mark.parametrize("name", ["aluminum_extrusions", "copper_scrap", "aluminum_structure"])
-def test_composite_wrench_is_the_sum_of_its_spheres_moved_to_the_origin(name):
+def test_composite_wrench_is_the_sum_of_its_spheres_moved_to_the_origin(
+    name, object_wrench_by_hand
+):
     body = lib.library_object(name)
     model = ObjectWrenchModel(body, TANK_SOURCES, "fea")
     position = np.array([0.03, -0.02, 0.004])
@@ -188,7 +168,10 @@ def test_composite_wrench_is_the_sum_of_its_spheres_moved_to_the_origin(name):
     commands = np.zeros(20)
     commands[0:5] = [31.0, 0.3, -0.5, 0.8, 15.0]
     commands[10:15] = [12.0, -0.9, 0.1, 0.2, 15.0]
-    expected = _wrench_by_hand(body, position, rotation, commands)
+    fea_sphere_wrench = functools.partial(wrench_model.sphere_wrench, coefficients="fea")
+    expected = object_wrench_by_hand(
+        body, position, rotation, commands, TANK_SOURCES, fea_sphere_wrench
+    )
     np.testing.assert_allclose(
         model.wrench(position, rotation, commands), expected, rtol=1e-10, atol=1e-20
     )
