@@ -11,7 +11,8 @@ ReferenceTrajectorySource -> WrenchInverseController <- PoseTracker <- (measured
 caller connects: the tracker's ``measured_pose`` input and the driver's outputs.
 ``connect_control_stack(builder, station, stack)`` connects them to the ports of a station
 (``eddy_drake.diagrams.station.MakeEddyStation``), and to nothing else: nothing here knows whether the station
-simulates the world or talks to the rig.
+simulates the world or talks to the rig.  ``stack_log_ports(stack)`` names the stack's signals that
+both diagrams log, and ``add_loggers`` adds the loggers of such a list.
 
 ``controller.actuation: superposition`` (§6): the controller solves over every source's phasor and
 writes ``phasor_command``, which a ``PhasorOmnimagnetDriver`` turns into limited ``dipole_phasors``
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from eddy_drake.control.trajectories import TimeScalingOptions
 from eddy_drake.estimation.data import ModelSpec
@@ -315,3 +317,28 @@ def connect_control_stack(builder: DiagramBuilder, station: Diagram, stack: Cont
                 "station has no dipole_phasors port (build both from the same scenario)"
             )
         builder.Connect(stack.dipole_phasors_output, station.GetInputPort("dipole_phasors"))
+
+
+def stack_log_ports(stack: ControlStack) -> list[tuple[str, OutputPort]]:
+    """The stack's signals the simulation and the hardware diagrams both log, in their logs' order
+    (the estimate, the reference the controller follows, the estimator's outputs, the command)."""
+    return [
+        ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
+        ("desired_state", stack.desired_state_output),
+        ("reference_time", stack.reference.GetOutputPort("reference_time")),
+        ("object_density", stack.estimator.GetOutputPort("object_density")),
+        ("information", stack.estimator.GetOutputPort("information")),
+        ("command", stack.controller.GetOutputPort("command")),
+    ]
+
+
+def add_loggers(
+    builder: DiagramBuilder, ports: list[tuple[str, OutputPort]], period_s: float
+) -> dict[str, VectorLogSink]:
+    """A ``LogVectorOutput`` named ``log_<name>`` for each (name, port), sampled every
+    ``period_s``; returns them by name, in the order given."""
+    loggers = {}
+    for name, port in ports:
+        loggers[name] = LogVectorOutput(port, builder, period_s)
+        loggers[name].set_name(f"log_{name}")
+    return loggers

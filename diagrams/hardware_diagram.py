@@ -35,7 +35,6 @@ the far side of the same channels, for tests.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
@@ -45,11 +44,11 @@ from pydrake.systems.lcm import (
     LcmPublisherSystem,
     LcmSubscriberSystem,
 )
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
 from eddy_drake.diagrams import control_stack
 from eddy_drake.diagrams.rig_interface import LcmChannels
-from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
+from eddy_drake.diagrams.station import MakeEddyStation
 from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.aruco_pose_sensor import ArucoPoseSensor
 from eddy_drake.systems.camera_interlock import CameraInterlock
@@ -81,34 +80,23 @@ def make_hardware(
     scenario: Scenario,
     *,
     lcm: DrakeLcmInterface | None = None,
-    camera_source: int | str | os.PathLike | None = None,
     channels: LcmChannels | None = None,
-    camera_timeout_s: float | None = None,
-    image_time_stamp: str = "arrival",
-    publish_offset_s: float = DEFAULT_PUBLISH_OFFSET_S,
-    add_lcm_interface: bool = True,
-    rig_takes_phasors: bool = True,
+    **station_options,
 ) -> HardwareDiagram:
     """Builds the hardware diagram of ``scenario``.
 
     Args:
         scenario: the same scenario a simulation runs; ``sensing`` gives the frame rate and the
             camera (``sensing.sensor``, an ``!ArucoCamera``: height, intrinsics, marker).
-        lcm: the LCM bus; default: the scenario's ``lcm_buses["default"]`` (Drake's
-            ``ApplyLcmBusConfig``; its ``lcm_url: ""`` is ``LCM_DEFAULT_URL``, the rig's network).
+        lcm: the LCM bus; default ``DrakeLcm()`` (``LCM_DEFAULT_URL``, the rig's network).
             Tests pass ``DrakeLcm("memq://")``.
-        camera_source: None: frames arrive as ``lcmt_image`` on ``channels.camera_image``; an int:
-            a camera device index; a path: a video file (played one frame per frame period).
         channels: LCM channel names (default ``LcmChannels()``).
-        camera_timeout_s: the interlock's limit on the age of the newest valid marker detection
-            (default: ``scenario.sources.watchdog_timeout_s``).
-        image_time_stamp: LCM frames only: "arrival" (the diagram's clock, any sender) or "header"
-            (the sender's capture time; only when the sender runs on this diagram's clock).
-        publish_offset_s: offset of the LCM publishers after each control update.
-        add_lcm_interface: add an ``LcmInterfaceSystem`` that pumps ``lcm`` while the diagram is
-            simulated.  False when the diagram is a subsystem of one that already pumps ``lcm``.
-        rig_takes_phasors: superposition only: False for a rig that takes one source at a time
-            (module docstring).
+        station_options: the rig station's other keyword arguments, passed to
+            ``MakeEddyStation(scenario, hardware=True, ...)`` and documented there:
+            ``camera_source`` (None: frames as ``lcmt_image`` on ``channels.camera_image``; a
+            device index; a video file), ``camera_timeout_s``, ``image_time_stamp``,
+            ``publish_offset_s``, ``add_lcm_interface`` and ``rig_takes_phasors`` (module
+            docstring).
 
     Raises:
         ValueError: if ``camera_source`` cannot be opened or an argument is out of range.
@@ -118,42 +106,21 @@ def make_hardware(
     builder = DiagramBuilder()
     station = builder.AddNamedSystem(
         "station",
-        MakeEddyStation(
-            scenario,
-            hardware=True,
-            lcm=lcm,
-            camera_source=camera_source,
-            channels=channels,
-            camera_timeout_s=camera_timeout_s,
-            image_time_stamp=image_time_stamp,
-            publish_offset_s=publish_offset_s,
-            add_lcm_interface=add_lcm_interface,
-            rig_takes_phasors=rig_takes_phasors,
-        ),
+        MakeEddyStation(scenario, hardware=True, lcm=lcm, channels=channels, **station_options),
     )
     # Looked up on the module at call time, so a test can spy on it.
     stack = control_stack.add_control_stack(builder, scenario)
     control_stack.connect_control_stack(builder, station, stack)
 
-    loggers = {}
-    for name, port in [
-        ("measured_pose", station.GetOutputPort("measured_pose")),
-        ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
-        ("desired_state", stack.desired_state_output),
-        ("reference_time", stack.reference.GetOutputPort("reference_time")),
-        ("object_density", stack.estimator.GetOutputPort("object_density")),
-        ("information", stack.estimator.GetOutputPort("information")),
-        ("command", stack.controller.GetOutputPort("command")),
+    ports = [("measured_pose", station.GetOutputPort("measured_pose"))]
+    ports += control_stack.stack_log_ports(stack)
+    ports += [
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
         ("camera_fresh", station.GetOutputPort("camera_fresh")),
-    ]:
-        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
-        loggers[name].set_name(f"log_{name}")
+    ]
     if stack.phasor_driver is not None:
-        name = "phasor_command"
-        port = stack.controller.GetOutputPort(name)
-        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
-        loggers[name].set_name(f"log_{name}")
+        ports.append(("phasor_command", stack.controller.GetOutputPort("phasor_command")))
+    loggers = control_stack.add_loggers(builder, ports, scenario.simulation.log_period_s)
     diagram = builder.Build()
     diagram.set_name(f"hardware_{scenario.name}")
 

@@ -48,8 +48,9 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from eddy_drake.diagrams.control_stack import add_loggers
 from eddy_drake.diagrams.hardware_diagram import HardwareDiagram, make_hardware
 from eddy_drake.diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
@@ -228,16 +229,13 @@ def _add_zero_coil_currents(builder, station, source_count: int) -> None:
 
 def _add_loggers(builder, station, scenario: Scenario, superposed: bool) -> dict:
     """Loggers of the emulated world: the true state and the commands it applied."""
-    loggers = {}
-    for name, port in [
+    ports = [
         ("true_state", station.GetOutputPort("true_state")),
         ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
-    ] + (
-        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
-    ):
-        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
-        loggers[name].set_name(f"log_{name}")
-    return loggers
+    ]
+    if superposed:
+        ports.append(("dipole_phasors", station.GetOutputPort("applied_dipole_phasors")))
+    return add_loggers(builder, ports, scenario.simulation.log_period_s)
 
 
 def _add_command_receiver(builder, name: str, channel: str, lcm, receiver_system):

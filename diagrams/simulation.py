@@ -38,9 +38,15 @@ from pydrake.systems.analysis import (
     Simulator,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
-from eddy_drake.diagrams.control_stack import ControlStack, add_control_stack, connect_control_stack
+from eddy_drake.diagrams.control_stack import (
+    ControlStack,
+    add_control_stack,
+    add_loggers,
+    connect_control_stack,
+    stack_log_ports,
+)
 from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
 from eddy_drake.diagrams.visualization import add_meshcat_overlay
 from eddy_drake.scenario import build as scenario_build
@@ -103,33 +109,20 @@ def make_simulation(
     if meshcat is not None:
         add_meshcat_overlay(builder, scenario, meshcat, station, stack, period_s=period_3d)
 
-    loggers = {}
-    period = scenario.simulation.log_period_s
-    for name, port in [
-        ("true_state", station.GetOutputPort("true_state")),
-        ("estimated_state", stack.tracker.GetOutputPort("estimated_state")),
-        ("desired_state", stack.desired_state_output),
-        ("reference_time", stack.reference.GetOutputPort("reference_time")),
-        ("object_density", stack.estimator.GetOutputPort("object_density")),
-        ("information", stack.estimator.GetOutputPort("information")),
-        ("command", stack.controller.GetOutputPort("command")),
+    ports = [("true_state", station.GetOutputPort("true_state"))]
+    ports += stack_log_ports(stack)
+    ports += [
         ("solver_cost", stack.controller.GetOutputPort("solver_cost")),
         ("object_parameters", stack.estimator.GetOutputPort("object_parameters")),
-    ]:
-        loggers[name] = LogVectorOutput(port, builder, period)
-        loggers[name].set_name(f"log_{name}")
+    ]
     if stack.dither is not None:
-        loggers["excitation_active"] = LogVectorOutput(
-            stack.dither.GetOutputPort("excitation_active"), builder, period
-        )
-        loggers["excitation_active"].set_name("log_excitation_active")
+        ports.append(("excitation_active", stack.dither.GetOutputPort("excitation_active")))
     if stack.phasor_driver is not None:  # controller.actuation: superposition
-        for name, port in [
+        ports += [
             ("phasor_command", stack.controller.GetOutputPort("phasor_command")),
             ("dipole_phasors", station.GetOutputPort("applied_dipole_phasors")),
-        ]:
-            loggers[name] = LogVectorOutput(port, builder, period)
-            loggers[name].set_name(f"log_{name}")
+        ]
+    loggers = add_loggers(builder, ports, scenario.simulation.log_period_s)
     diagram = builder.Build()
     diagram.set_name(f"simulation_{scenario.name}")
     return SimulationDiagram(
