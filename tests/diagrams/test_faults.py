@@ -13,7 +13,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
 
-from eddy_drake.common.layouts import COMMAND_SOURCE, COMMAND_VALID
+from eddy_drake.common.layouts import COMMAND_SOURCE, COMMAND_VALID, is_valid
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_initial_conditions
 from eddy_drake.physics import objects, wrench_model
 from eddy_drake.physics.world import ObjectWrenchModel
@@ -66,7 +66,7 @@ def _commanded_sources(text, duration_s=40.0):
     )
     logs = collect_logs(run_simulation(scenario))
     command = logs["command"]
-    valid = command[:, COMMAND_VALID] > 0.5
+    valid = is_valid(command[:, COMMAND_VALID])
     return command[valid, COMMAND_SOURCE].astype(int)
 
 

@@ -116,7 +116,7 @@ def test_a_user_adds_loggers_and_systems_from_python():
     # The controller commands one source at a time (§4) and it reaches the station.
     strengths = applied[:, 0 :: layouts.DIPOLE_COMMAND_WIDTH]
     assert np.all(np.count_nonzero(strengths, axis=1) <= 1) and strengths.max() > 0.0
-    valid = measured[:, layouts.MEASUREMENT_VALID] > 0.5
+    valid = layouts.is_valid(measured[:, layouts.MEASUREMENT_VALID])
     error = measured[valid][:, layouts.MEASUREMENT_POSITION] - true_states[valid, 0:3]
     assert np.abs(error).max() < 10 * scenario.sensing.sensor.position_noise_m
 

@@ -520,7 +520,7 @@ def test_a_warm_start_survives_dropouts_outliers_and_gaps():
             window, measurement(time, position, quaternion_from_yaw(yaw), float(ok))
         )
         estimate = estimate_state(window, time, settings, knots)
-        seen = np.any(window[:, layouts.MEASUREMENT_VALID] > 0.5)
+        seen = np.any(layouts.is_valid(window[:, layouts.MEASUREMENT_VALID]))
         assert (estimate is not None) == seen
         assert estimate is None or all(np.all(np.isfinite(part)) for part in estimate)
         held = knots[np.isfinite(knots)]
