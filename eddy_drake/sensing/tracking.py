@@ -619,7 +619,7 @@ def _gated_samples(window, window_duration, gate, planar):
     count = 0
     if newest > -np.inf:
         for i in range(rows):
-            if window[i, 1] > 0.5 and window[i, 0] >= newest - window_duration:
+            if window[i, 1] > FLAG_THRESHOLD and window[i, 0] >= newest - window_duration:
                 selected[count] = i
                 count += 1
     keep = np.ones(count, dtype=np.bool_)
