@@ -98,7 +98,7 @@ def scenario_text(
 def run_trial(scenario) -> dict:
     """One trial (the sweep runner's trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)
@@ -202,7 +202,7 @@ def translation_term() -> dict:
     """The motion-induced part of a translating sphere's wrench, ~ s * v / (rho w), s = d ln|w| /
     d ln f (a field varying on the scale rho, crossed at v, is seen to change at v / rho)."""
     from eddy_drake.scenario import build as scenario_build
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     rows = []
     for name in (

@@ -72,7 +72,7 @@ def base_and_text(count: int, seed: int, duration_s: float | None = None) -> tup
 
 def load(count: int, seed: int, duration_s: float | None = None):
     """The §5.6 scenario with ``count`` sources and simulation seed ``seed``."""
-    from eddy_drake.scenario.config import load_scenario
+    from eddy_drake.scenario.loading import load_scenario
 
     base, text = base_and_text(count, seed, duration_s)
     return load_scenario(base, scenario_text=text)
@@ -123,7 +123,7 @@ def nominal_trajectory(scenario, times: np.ndarray, step_s: float = NOMINAL_STEP
 def run_trial(scenario) -> dict:
     """One closed-loop trial and its errors (the sweep runner's trial function)."""
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     run = run_simulation(scenario)
     logs = collect_logs(run)

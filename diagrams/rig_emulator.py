@@ -21,7 +21,7 @@ a bad message dropped and counted (zero field), and the same watchdog.  ``rig_ta
 emulates a rig that takes one source at a time: no phasor channel, and a world driven one source
 at a time.
 
-``make_hardware_in_the_loop(scenario)``: the hardware diagram (``eddy_drake.diagrams.hardware``) and the
+``make_hardware_in_the_loop(scenario)``: the hardware diagram (``eddy_drake.diagrams.hardware_diagram``) and the
 emulator as two subsystems of one top-level diagram, on one ``DrakeLcm("memq://")`` pumped by a
 single ``LcmInterfaceSystem``.  One Simulator advances both, so message delivery is deterministic:
 a message published at time t (a publish event, at the end of the step that reaches t) is dispatched
@@ -50,7 +50,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
-from eddy_drake.diagrams.hardware import HardwareDiagram, make_hardware
+from eddy_drake.diagrams.hardware_diagram import HardwareDiagram, make_hardware
 from eddy_drake.diagrams.rig_interface import (
     IN_PROCESS_LCM_URL,
     LcmChannels,
@@ -61,7 +61,8 @@ from eddy_drake.diagrams.simulation import set_initial_conditions, station_handl
 from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
-from eddy_drake.scenario.config import Scenario, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.aruco_camera import ArucoCamera
 from eddy_drake.systems.image_to_lcm_image import ImageToLcmImage
 from eddy_drake.systems.lcm_signal_to_vector import LcmSignalToVector
@@ -135,10 +136,7 @@ def make_rig_emulator(
         command_timeout_s = scenario.controller.period_s + scenario.sources.watchdog_timeout_s
 
     superposed = scenario.controller.actuation == "superposition" and rig_takes_phasors
-    world = scenario
-    if scenario.controller.actuation == "superposition" and not rig_takes_phasors:
-        world = copy.deepcopy(scenario)
-        world.controller.actuation = "one_at_a_time"  # the rig's world: one source at a time
+    world = _rig_world(scenario, rig_takes_phasors)
     builder = DiagramBuilder()
     lcm_interface = None
     if add_lcm_interface:
@@ -146,12 +144,11 @@ def make_rig_emulator(
     station = builder.AddNamedSystem("station", MakeEddyStation(world, meshcat, render_camera=True))
     plant, body_index, planar_joint = station_handles(station)
 
-    subscriber = builder.AddNamedSystem(
-        "dipole_command_subscriber",
-        make_untrusted_subscriber(channels.dipole_commands, lcmt_drake_signal, lcm),
-    )
-    receiver = builder.AddNamedSystem(
-        "dipole_command_receiver",
+    subscriber, receiver = _add_command_receiver(
+        builder,
+        "dipole_command",
+        channels.dipole_commands,
+        lcm,
         LcmSignalToVector(
             lcm_messages.dipole_command_size(source_count),
             sanitize=lambda values: lcm_messages.sanitize_dipole_commands(values, layout, limits),
@@ -159,16 +156,14 @@ def make_rig_emulator(
             period_s=frame_period,
         ),
     )
-    builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
     builder.Connect(receiver.GetOutputPort("signal"), station.GetInputPort("dipole_commands"))
     phasor_receiver = None
     if superposed:
-        phasor_subscriber = builder.AddNamedSystem(
-            "dipole_phasor_subscriber",
-            make_untrusted_subscriber(channels.dipole_phasors, lcmt_drake_signal, lcm),
-        )
-        phasor_receiver = builder.AddNamedSystem(
-            "dipole_phasor_receiver",
+        _, phasor_receiver = _add_command_receiver(
+            builder,
+            "dipole_phasor",
+            channels.dipole_phasors,
+            lcm,
             LcmSignalToVector(
                 lcm_messages.dipole_phasor_size(source_count),
                 sanitize=lambda values: lcm_messages.sanitize_dipole_phasors(
@@ -179,51 +174,22 @@ def make_rig_emulator(
             ),
         )
         builder.Connect(
-            phasor_subscriber.get_output_port(), phasor_receiver.GetInputPort("message")
-        )
-        builder.Connect(
             phasor_receiver.GetOutputPort("signal"), station.GetInputPort("dipole_phasors")
         )
-    # The rig does not report its coil currents back; the emulator's are zero.
-    no_currents = builder.AddNamedSystem(
-        "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
-    )
-    builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
+    _add_zero_coil_currents(builder, station, source_count)
 
-    to_message = builder.AddNamedSystem(
-        "image_to_lcm",
-        ImageToLcmImage(
-            camera_model.width,
-            camera_model.height,
-            frame_period_s=frame_period,
-            compression=image_compression,
-        ),
+    publisher = _add_image_publisher(
+        builder,
+        station,
+        camera_model,
+        channels.camera_image,
+        lcm,
+        frame_period,
+        image_compression,
+        publish_offset_s,
     )
-    builder.Connect(station.GetOutputPort("camera_image"), to_message.GetInputPort("image"))
-    builder.Connect(
-        station.GetOutputPort("camera_image_time"), to_message.GetInputPort("image_time")
-    )
-    publisher = builder.AddNamedSystem(
-        "camera_image_publisher",
-        LcmPublisherSystem.Make(
-            channels.camera_image,
-            lcmt_image,
-            lcm,
-            publish_period=frame_period,
-            publish_offset=publish_offset_s,
-        ),
-    )
-    builder.Connect(to_message.GetOutputPort("lcmt_image"), publisher.get_input_port())
 
-    loggers = {}
-    for name, port in [
-        ("true_state", station.GetOutputPort("true_state")),
-        ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
-    ] + (
-        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
-    ):
-        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
-        loggers[name].set_name(f"log_{name}")
+    loggers = _add_loggers(builder, station, scenario, superposed)
     diagram = builder.Build()
     diagram.set_name(f"rig_emulator_{scenario.name}")
     return RigEmulatorDiagram(
@@ -240,6 +206,80 @@ def make_rig_emulator(
         station=station,
         dipole_phasor_receiver=phasor_receiver,
     )
+
+
+def _rig_world(scenario: Scenario, rig_takes_phasors: bool) -> Scenario:
+    """The scenario of the emulated world: a rig that takes one source at a time is driven one
+    source at a time, whatever the controller does."""
+    world = scenario
+    if scenario.controller.actuation == "superposition" and not rig_takes_phasors:
+        world = copy.deepcopy(scenario)
+        world.controller.actuation = "one_at_a_time"  # the rig's world: one source at a time
+    return world
+
+
+def _add_zero_coil_currents(builder, station, source_count: int) -> None:
+    # The rig does not report its coil currents back; the emulator's are zero.
+    no_currents = builder.AddNamedSystem(
+        "coil_currents_zero", ConstantVectorSource(np.zeros(3 * source_count))
+    )
+    builder.Connect(no_currents.get_output_port(), station.GetInputPort("coil_currents"))
+
+
+def _add_loggers(builder, station, scenario: Scenario, superposed: bool) -> dict:
+    """Loggers of the emulated world: the true state and the commands it applied."""
+    loggers = {}
+    for name, port in [
+        ("true_state", station.GetOutputPort("true_state")),
+        ("dipole_commands", station.GetOutputPort("applied_dipole_commands")),
+    ] + (
+        [("dipole_phasors", station.GetOutputPort("applied_dipole_phasors"))] if superposed else []
+    ):
+        loggers[name] = LogVectorOutput(port, builder, scenario.simulation.log_period_s)
+        loggers[name].set_name(f"log_{name}")
+    return loggers
+
+
+def _add_command_receiver(builder, name: str, channel: str, lcm, receiver_system):
+    """The subscriber of one command channel (untrusted bytes) and its receiver, ``name``_subscriber
+    and ``name``_receiver, connected; returns both."""
+    subscriber = builder.AddNamedSystem(
+        f"{name}_subscriber", make_untrusted_subscriber(channel, lcmt_drake_signal, lcm)
+    )
+    receiver = builder.AddNamedSystem(f"{name}_receiver", receiver_system)
+    builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("message"))
+    return subscriber, receiver
+
+
+def _add_image_publisher(
+    builder, station, camera_model, channel, lcm, frame_period, compression, publish_offset_s
+):
+    """The station's rendered frames as ``lcmt_image`` on ``channel``, once per frame."""
+    to_message = builder.AddNamedSystem(
+        "image_to_lcm",
+        ImageToLcmImage(
+            camera_model.width,
+            camera_model.height,
+            frame_period_s=frame_period,
+            compression=compression,
+        ),
+    )
+    builder.Connect(station.GetOutputPort("camera_image"), to_message.GetInputPort("image"))
+    builder.Connect(
+        station.GetOutputPort("camera_image_time"), to_message.GetInputPort("image_time")
+    )
+    publisher = builder.AddNamedSystem(
+        "camera_image_publisher",
+        LcmPublisherSystem.Make(
+            channel,
+            lcmt_image,
+            lcm,
+            publish_period=frame_period,
+            publish_offset=publish_offset_s,
+        ),
+    )
+    builder.Connect(to_message.GetOutputPort("lcmt_image"), publisher.get_input_port())
+    return publisher
 
 
 @dataclass

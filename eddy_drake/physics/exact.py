@@ -85,7 +85,7 @@ from eddy_drake.common.validation import (
     as_vectors,
 )
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
-from eddy_drake.physics.wrench_model import MU0, _validated_inputs, perpendicular_basis
+from eddy_drake.physics.sphere_dipole import MU0, _validated_inputs, perpendicular_basis
 
 #: Default relative truncation tolerance of the multipole series.
 DEFAULT_TOLERANCE = 1e-9
@@ -183,6 +183,19 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
     rs = math.sqrt(w)
     t = min(max(u / rs, -1.0), 1.0)
     ratio = radius * radius / rs
+    used, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www = _kernel_series(
+        t, ratio, radius, rs, chi, max_degree, tolerance
+    )
+    _kernel_partials_into(
+        r, s, p, q, w, rs, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www, d2, d3
+    )
+    return used
+
+
+@numba.njit(cache=True)
+def _kernel_series(t, ratio, radius, rs, chi, max_degree, tolerance):
+    """The Legendre series of ``_kernel_derivatives``: (degree used or -1, its nine sums, the
+    partials of K in u = r . s and w = |r|^2 |s|^2 up to third order, before scaling)."""
     weight = radius / rs  # a^(2l+1) (rs)^-(l+1) / ratio^l at l = 0
     peak = 6.0 / max(-math.log(ratio), 1e-300)
     # Legendre P_l and derivatives at t for l - 1 and l.
@@ -266,6 +279,15 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
         d3_prev, d3_cur = d3_cur, d3_next
     if used < 0 and tolerance <= 0.0:
         used = max_degree  # a fixed truncation was asked for
+    return used, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www
+
+
+@numba.njit(cache=True)
+def _kernel_partials_into(
+    r, s, p, q, w, rs, s_u, s_uu, s_uuu, s_w, s_uw, s_uuw, s_ww, s_uww, s_www, d2, d3
+):
+    """D2 and D3 of ``_kernel_derivatives`` from the series' sums, by the chain rule through
+    u = r . s, p = |r|^2 and q = |s|^2."""
     # g(u, w) = K's partials; f(u, p, q) = g(u, p q).
     inv_sqrt_w = 1.0 / rs
     inv_w = 1.0 / w
@@ -314,7 +336,6 @@ def _kernel_derivatives(r, s, radius, chi, max_degree, tolerance, d2, d3):
                 if a == b:
                     value += 2.0 * f_up * r[cc] + 4.0 * f_pq * s[cc]
                 d3[a, b, cc] = value
-    return used
 
 
 @numba.njit(cache=True)
@@ -345,7 +366,7 @@ def _pair_block(x_j, x_i, radius, chi, max_degree, tolerance, block, d2, d3):
 @numba.njit(cache=True)
 def _rotating_moment_into(x, y, z, strength, moment):
     """moment (3,) <- strength (u - j v): the phasor of a dipole rotating about the unit axis
-    (x, y, z), with u, v as ``wrench_model.perpendicular_basis`` (helper = least aligned world
+    (x, y, z), with u, v as ``sphere_dipole.perpendicular_basis`` (helper = least aligned world
     axis, u = helper x axis, v = axis x u)."""
     ax, ay, az = abs(x), abs(y), abs(z)
     if ax <= ay and ax <= az:
@@ -1124,7 +1145,7 @@ def canonical_magnitudes_per_dipole_squared(
 ) -> np.ndarray:
     """The exact sphere's values of Eq. 1's five magnitudes for m = 1 A m^2, (..., 5).
 
-    In ``wrench_model.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
+    In ``sphere_dipole.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
     f_phi(90), tau_theta(90) (axis perpendicular to rho), read off the exact wrench as Eqs. 2-16
     define them.  Eqs. 2-16 with these magnitudes are exact at theta = 0 and 90 degrees; in
     between the exact wrench has terms Eqs. 2-16 lack (notes: motion_nearfield.md).

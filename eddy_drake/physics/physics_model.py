@@ -39,7 +39,7 @@ from scipy.special import bernoulli
 
 from eddy_drake.common.validation import LENGTH_RANGE, as_positive_array, check_magnitude
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
-from eddy_drake.physics.wrench_model import (
+from eddy_drake.physics.sphere_dipole import (
     MU0,
     _checked_parameters,
     _validated_inputs,

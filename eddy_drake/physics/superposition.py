@@ -45,9 +45,9 @@ import numpy as np
 from eddy_drake.common.options import SuperpositionModel
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
+from eddy_drake.physics.phase_reference import rotation_plane_basis
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
-from eddy_drake.physics.wrench_model import MU0
-from eddy_drake.rig.omnimagnet import rotation_plane_basis
+from eddy_drake.physics.sphere_dipole import MU0
 
 # (X_k)_ij = eps_kij: (a x b)_k = a^T X_k b.
 _LEVI_CIVITA = np.zeros((3, 3, 3))
@@ -64,19 +64,13 @@ for _k, _i, _j in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 def rotating_phasor(dipole_strength, omega_hat) -> np.ndarray:
     """M = m (u - j v) (..., 3): m(t) = m (u cos wt + v sin wt), right-handed about omega_hat.
 
-    (u, v) is the driver's phase reference (``omnimagnet.rotation_plane_basis``), so the phasor
+    (u, v) is the driver's phase reference (``phase_reference.rotation_plane_basis``), so the phasor
     reproduces the one-source driver's dipole exactly, phase included.
     """
     omega_hat = np.asarray(omega_hat, dtype=float)
     omega_hat = omega_hat / np.linalg.norm(omega_hat, axis=-1, keepdims=True)
     u, v = rotation_plane_basis(omega_hat)
     return np.asarray(dipole_strength, dtype=float)[..., None] * (u - 1j * v)
-
-
-def dipole_at(phasors, frequency_hz, time) -> np.ndarray:
-    """m(t) = Re[M e^{j 2 pi f t}], same shape as ``phasors``."""
-    phase = np.exp(1j * 2.0 * np.pi * float(frequency_hz) * float(time))
-    return np.real(np.asarray(phasors, dtype=complex) * phase)
 
 
 def stack(phasors) -> np.ndarray:

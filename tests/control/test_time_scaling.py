@@ -18,7 +18,8 @@ from eddy_drake.control.trajectories import (
     time_scaled_state,
     time_scaling_rate,
 )
-from eddy_drake.scenario.config import ScenarioError, load_scenario
+from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 from eddy_drake.systems.reference_trajectory import TimeScaledReferenceSource
 
 MAX_DIPOLE = 40.0
@@ -154,7 +155,7 @@ def test_saturation_slows_the_clock_on_the_same_path_never_ahead():
 
 def test_scenario_knob_wires_the_time_scaled_reference():
     from eddy_drake.diagrams.simulation import run_simulation
-    from eddy_drake.runs.outputs import collect_logs
+    from eddy_drake.runs.summary import collect_logs
 
     overrides = {
         "trajectory": {"duration_s": 200.0},
