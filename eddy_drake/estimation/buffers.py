@@ -14,6 +14,7 @@ import math
 import numba
 import numpy as np
 
+from eddy_drake.common.layouts import is_valid
 from eddy_drake.estimation.data import IdentificationData, ModelSpec
 from eddy_drake.estimation.kernels import _prepare_rows
 from eddy_drake.estimation.losses import PreparedBatch, _drag_parameters
@@ -258,9 +259,9 @@ def data_from_buffer(buffer, dt: float, phasor_sources=None) -> IdentificationDa
         buffer[:, ROW_SOURCE_POSITION],
         buffer[:, ROW_OMEGA_HAT],
         buffer[:, ROW_DIPOLE],
-        buffer[:, ROW_STATE_VALID] > 0.5,
+        is_valid(buffer[:, ROW_STATE_VALID]),
         dt,
-        buffer[:, ROW_COMMAND_VALID] > 0.5,
+        is_valid(buffer[:, ROW_COMMAND_VALID]),
         phasors,
         phasor_sources,
     )

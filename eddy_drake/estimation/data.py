@@ -24,8 +24,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from eddy_drake.common.layouts import FLAG_THRESHOLD
+from eddy_drake.common.options import CoefficientSet, IdentificationLoss, choices
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.physics import wrench_model
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.dynamics import DragCoefficients
 
 #: sigma is optimised as sigma * SIGMA_SCALE so that both variables are O(0.01-0.1) (§5.4).
@@ -50,7 +53,7 @@ DEFAULT_RADIUS_BOUNDS = (0.001, 0.1)
 DEFAULT_CONDUCTIVITY_BOUNDS = (2e6, 8e7)
 
 
-LOSSES = ("acceleration", "wrench")
+LOSSES = choices(IdentificationLoss)
 
 
 @dataclass(frozen=True)
@@ -204,12 +207,12 @@ class ModelSpec:
     """
 
     density: float = 8940.0
-    frequency_hz: float = 15.0
-    coefficients: str = "fea"
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ
+    coefficients: CoefficientSet = "fea"
     added_mass_diagonal: np.ndarray = field(default_factory=lambda: np.zeros(6))
     drag: DragCoefficients | None = None
     weights: np.ndarray = field(default_factory=lambda: np.ones(6))
-    loss: str = "acceleration"
+    loss: IdentificationLoss = "acceleration"
     acceleration_horizon: int = 1
     prior_center: tuple[float, float] | None = None
     prior_weight: float = 1e-5
@@ -341,14 +344,16 @@ def _usable_pair_indices(
     count = 0
     previous_good = False
     for k in range(positions.shape[0]):
-        good = valid[k] > 0.5
+        good = valid[k] > FLAG_THRESHOLD
         for a in range(3):
             good = good and math.isfinite(positions[k, a])
         for a in range(6):
             good = good and math.isfinite(velocities[k, a])
         if k > 0 and previous_good and good:
             j = k - 1
-            command_ok = command_valid[j] > 0.5 and finite_extra[j] and math.isfinite(dipoles[j])
+            command_ok = (
+                command_valid[j] > FLAG_THRESHOLD and finite_extra[j] and math.isfinite(dipoles[j])
+            )
             for a in range(3):
                 command_ok = (
                     command_ok and math.isfinite(sources[j, a]) and math.isfinite(axes[j, a])

@@ -10,11 +10,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from eddy_drake.common.options import IdentificationMethod, choices
 from eddy_drake.common.validation import as_positive_array
 from eddy_drake.estimation.data import ModelSpec, from_scaled, to_scaled
 from eddy_drake.estimation.losses import _as_batch, _objective_terms
 
-METHODS = ("gradient", "momentum")
+METHODS = choices(IdentificationMethod)
 
 
 # The online line search stops once the predicted decrease falls below this fraction of the loss.
@@ -41,7 +42,7 @@ class OnlineOptions:
         prior_weight: the weight of Eq. 25 (None: ``spec.prior_weight``).
     """
 
-    method: str = "momentum"
+    method: IdentificationMethod = "momentum"
     momentum: float = 0.9
     initial_step: float = 0.002
     backtracking_factor: float = 0.5

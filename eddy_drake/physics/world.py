@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
-from eddy_drake.common.options import SuperposingTruthModel, TruthModel, choices
+from eddy_drake.common.options import SuperposingTruthModel, Table1Set, TruthModel, choices
 from eddy_drake.physics import exact, wrench_model
 from eddy_drake.physics.objects import RigidObject
 
@@ -120,9 +120,7 @@ class ObjectWrenchModel:
         self.radii = np.array([s.radius for s in rigid_object.spheres])
         self.conductivities = np.array([s.conductivity for s in rigid_object.spheres])
         self._table = (
-            wrench_model.coefficient_set(truth_model)
-            if truth_model in ("fea", "experiment")
-            else None
+            wrench_model.coefficient_set(truth_model) if truth_model in choices(Table1Set) else None
         )
         self._exact = (
             exact.RotatingSourceEvaluator(self.radii, self.conductivities)

@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from eddy_drake.common.options import SuperposingTruthModel, choices
 from eddy_drake.common.rotations import rotate
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario, ScenarioError, _check_simulator_config, _one_of
@@ -239,9 +240,9 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.tank.check("tank")
     scenario.sensing.check("sensing")
     scenario.controller.check("controller")
-    if scenario.controller.actuation == "superposition" and scenario.object.truth_model not in (
-        "exact",
-        "physics",
+    if (
+        scenario.controller.actuation == "superposition"
+        and scenario.object.truth_model not in choices(SuperposingTruthModel)
     ):
         raise ScenarioError(
             f"controller.actuation: superposition needs a world in which the sources' fields "

@@ -28,6 +28,19 @@ from dataclasses import dataclass, field
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
+from eddy_drake.common.options import (
+    Actuation,
+    ControllerCoefficients,
+    ControllerModel,
+    IdentificationMethod,
+    OrientationMode,
+    Policy,
+    SuperpositionModel,
+    TrackerMethod,
+    TruthModel,
+    choices,
+)
+from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ, DEFAULT_MAX_DIPOLE
 from eddy_drake.physics.object_library import (
     IRON_INSERT_NAMES,
     LIBRARY_NAMES,
@@ -36,9 +49,7 @@ from eddy_drake.physics.object_library import (
     library_shape,
 )
 from eddy_drake.physics.objects import MATERIALS
-from eddy_drake.physics.world import TRUTH_MODELS as WORLD_TRUTH_MODELS
 from eddy_drake.physics.world import exact_unavailable_reason, fem_only_reason
-from eddy_drake.physics.wrench_model import COEFFICIENT_SETS
 from eddy_drake.scenario.tagged_yaml import dump_tagged
 
 
@@ -46,6 +57,8 @@ class ScenarioError(ValueError):
     """A scenario that cannot be loaded or is out of range; the message names the field."""
 
 
+# The closed option fields are str (yaml_load_typed reads no Literal), checked against the sets
+# of eddy_drake.common.options.
 def _one_of(where: str, value, allowed) -> None:
     if value not in allowed:
         raise ScenarioError(f"{where}: must be one of {sorted(allowed)} (got {value!r})")
@@ -284,10 +297,6 @@ class FerromagneticInsert:
         }
 
 
-#: Every ``object.truth_model`` (``object_wrench``).
-TRUTH_MODELS = set(WORLD_TRUTH_MODELS)
-
-
 @dataclass
 class ObjectConfig:
     """The manipulated object (the simulator's truth)."""
@@ -310,7 +319,7 @@ class ObjectConfig:
 
     def check(self, where: str) -> None:
         self.shape.check(f"{where}.shape")
-        _one_of(f"{where}.truth_model", self.truth_model, TRUTH_MODELS)
+        _one_of(f"{where}.truth_model", self.truth_model, choices(TruthModel))
         _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
         if isinstance(self.shape, Library):
             reason = fem_only_reason(self.shape.name, self.truth_model)
@@ -412,8 +421,8 @@ SourceLayoutConfig = TankCorners | Equidistant | CustomPositions
 @dataclass
 class SourcesConfig:
     layout: SourceLayoutConfig = field(default_factory=TankCorners)
-    max_dipole: float = 40.0  # A m^2, the paper's m_max
-    frequency_hz: float = 15.0  # the paper's fixed rotation frequency
+    max_dipole: float = DEFAULT_MAX_DIPOLE  # A m^2, the paper's m_max
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ  # the paper's fixed rotation frequency
     watchdog_timeout_s: float = 0.5  # driver zeroes the dipole without a fresh valid command
     failed: list[int] = field(default_factory=list)  # faults: these sources produce no field
     controller_knows_failures: bool = True  # the controller's `active` mask excludes them
@@ -577,11 +586,7 @@ class SensingConfig:
         _in_range(f"{where}.rate_hz", self.rate_hz, 0.1, 1000.0)
         _in_range(f"{where}.tracker_window_s", self.tracker_window_s, 0.1, 600.0)
         _in_range(f"{where}.stale_timeout_s", self.stale_timeout_s, 1e-3, 1e3)
-        _one_of(
-            f"{where}.tracker_method",
-            self.tracker_method,
-            {"spline", "quadratic", "spline_per_coordinate", "finite_difference"},
-        )
+        _one_of(f"{where}.tracker_method", self.tracker_method, choices(TrackerMethod))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -647,18 +652,20 @@ class ControllerConfig:
 
     def check(self, where: str) -> None:
         self.time_scaling.check(f"{where}.time_scaling")
-        _one_of(f"{where}.policy", self.policy, {"wrench", "inverse_dynamics"})
-        _one_of(f"{where}.actuation", self.actuation, {"one_at_a_time", "superposition"})
+        _one_of(f"{where}.policy", self.policy, choices(Policy))
+        _one_of(f"{where}.actuation", self.actuation, choices(Actuation))
         if self.time_scaling.enabled and self.actuation == "superposition":
             # The clock reads the one-source command's dipole; a superposed command has none.
             raise ScenarioError(
                 f"{where}.time_scaling: needs actuation one_at_a_time (it watches the one-source "
                 f"command's dipole for saturation)"
             )
-        _one_of(f"{where}.superposition_model", self.superposition_model, {"exact", "dipole_order"})
-        _one_of(f"{where}.model", self.model, {"continuous", "discrete"})
-        _one_of(f"{where}.coefficients", self.coefficients, set(COEFFICIENT_SETS) | {"exact"})
-        _one_of(f"{where}.orientation_mode", self.orientation_mode, {"track", "detumble"})
+        _one_of(
+            f"{where}.superposition_model", self.superposition_model, choices(SuperpositionModel)
+        )
+        _one_of(f"{where}.model", self.model, choices(ControllerModel))
+        _one_of(f"{where}.coefficients", self.coefficients, choices(ControllerCoefficients))
+        _one_of(f"{where}.orientation_mode", self.orientation_mode, choices(OrientationMode))
         _in_range(f"{where}.period_s", self.period_s, 1e-3, 10.0)
         for name in (
             "position_stiffness",
@@ -745,7 +752,7 @@ class EstimatorConfig:
         _in_range(f"{where}.initial_conductivity", self.initial_conductivity, 2e6, 8e7)
         _positive(f"{where}.density", self.density)
         _in_range(f"{where}.batch_size", self.batch_size, 2, 10000)
-        _one_of(f"{where}.method", self.method, {"momentum", "gradient"})
+        _one_of(f"{where}.method", self.method, choices(IdentificationMethod))
         _in_range(f"{where}.momentum", self.momentum, 0.0, 0.999)
         _in_range(f"{where}.prior_weight", self.prior_weight, 0.0, 1e9)
         _positive(f"{where}.initial_step", self.initial_step)
