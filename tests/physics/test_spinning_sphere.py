@@ -158,6 +158,7 @@ def _joule_loss(coefficients, frequency_hz, spin_rate):
     return 2.0 * total if frequency_hz == 0.0 else total
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spin_rate", [5.0, 60.0, -200.0])
 def test_energy_balance_joule_loss_is_source_work_plus_mechanical_power(spin_rate):
     sources, phasors = _near_sources()
@@ -368,7 +369,7 @@ def test_phasor_plant_feeds_the_body_spin_to_the_exact_spheres():
 
 
 def test_detumble_fast_helpers_against_closed_forms():
-    from analysis import detumble_fast
+    from analysis.beyond import detumble_fast
 
     times = np.linspace(0.0, 10.0, 41)
     decay = 3.0 * np.exp(-0.5 * times)

@@ -1,4 +1,4 @@
-"""Issue 9, the rig path fails safe: bad frames and commands are dropped and counted (never raised
+"""Reliability, the rig path fails safe: bad frames and commands are dropped and counted (never raised
 out of the Simulator), time stamps are checked against the receiver's clock, a frozen image counts
 as no detection, the emulator clamps and has its own watchdog, and every way the hardware process
 ends publishes zero commands (including a real subprocess killed with SIGTERM).
@@ -341,6 +341,7 @@ def test_a_normal_end_and_an_exception_both_publish_zeros(scenario, monkeypatch)
     assert seen[EDDY_DIPOLE_COMMANDS][-1].timestamp == 2_000_000
 
 
+@pytest.mark.slow
 def test_a_hardware_subprocess_killed_with_sigterm_publishes_zeros(tmp_path):
     """``python -m eddy_drake.diagrams.hardware --rig-emulator`` (the hardware diagram against the emulator on
     memq:// in that process) records every command message it publishes; once it sends a field,

@@ -1,4 +1,4 @@
-"""The scenario knob ``controller.actuation`` (issue 12): validation, the superposing world, and a
+"""The scenario knob ``controller.actuation``: validation, the superposing world, and a
 short closed loop through the simulation diagram with every source at once.
 
 Independent checks: the world's superposed wrench of one rotating source equals the one-source
@@ -103,6 +103,7 @@ simulation: {duration_s: 10.0, wrench_update_period_s: 0.05, log_period_s: 0.1}
 """
 
 
+@pytest.mark.slow
 def test_closed_loop_regulation_with_every_source_at_once_converges_within_limits(tmp_path):
     scenario = load_scenario("regulate_6dof_4_sources", scenario_text=REGULATION)
     run = run_simulation(scenario)

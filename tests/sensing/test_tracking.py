@@ -383,6 +383,7 @@ def noisy_spline_data(seed, count=200, dimension=6):
     return tau, clean + rng.standard_normal(clean.shape)
 
 
+@pytest.mark.slow
 def test_a_warm_start_on_the_same_data_is_fitpacks_own_fit():
     # Given the knots FITPACK's cold search found, the continued fit takes the same road to p:
     # splprep's result (an independent reference) to rounding.
@@ -430,7 +431,7 @@ def test_usable_knots_keep_only_knots_on_samples_with_data_between():
 def test_a_warm_started_tracker_is_as_accurate_as_a_cold_one_in_slow_motion(mode):
     # A 20 s window at 10 Hz, a fit every 0.5 s, 0.1 mm noise, 3 mm/s: the knots matter (the cold
     # fits have 1-3), and the warm start's velocity errors against the truth stay the cold ones'
-    # (analysis/tracker_window_study.py shows where they do not: fast motion, tiny noise).
+    # (analysis/sensitivity/tracker_window_study.py shows where they do not: fast motion, tiny noise).
     errors = {}
     for warm in (False, True):
         squared = []
