@@ -246,10 +246,10 @@ def shared_pool_pids() -> list[int]:
 
 class LocalExecutor:
     """A process pool of ``workers`` spawned processes that die with their parent (1: in-process),
-    replaced by fresh ones after ``trials_per_worker`` trials each (a new pool per block of
-    ``workers * trials_per_worker`` trials; ``ProcessPoolExecutor``'s own ``max_tasks_per_child``
-    deadlocks on Python 3.11, cpython gh-115634); inside ``shared_local_pool`` the pool outlives
-    the sweep and serves the next one."""
+    replaced by a fresh pool after each block of ``workers * trials_per_worker`` trials (one worker
+    may take more than its share of a block, since the pool spawns processes on demand;
+    ``ProcessPoolExecutor``'s own ``max_tasks_per_child`` deadlocks on Python 3.11, cpython
+    gh-115634); inside ``shared_local_pool`` the pool outlives the sweep and serves the next one."""
 
     def __init__(self, workers: int, trials_per_worker: int = TRIALS_PER_WORKER):
         self.workers = max(1, int(workers))

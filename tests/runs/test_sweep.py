@@ -361,8 +361,10 @@ def test_script_trials_name_their_module_also_under_python_m(monkeypatch):
 
 @pytest.mark.slow
 def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
-    """pydrake keeps each trial's diagram alive in its worker (~2 MB): the pool is renewed after
-    trials_per_worker trials per worker, and every trial still completes."""
+    """pydrake keeps each trial's diagram alive in its worker: the pool is renewed after each
+    block of workers * trials_per_worker trials, and every trial still completes. Within a block
+    one worker may take more than its share (the pool spawns its processes on demand), so the
+    check is that no process serves two blocks."""
     from eddy_drake.runs.sweep import LocalExecutor, prepare
 
     trials = [
@@ -375,7 +377,8 @@ def test_local_pool_replaces_its_workers_after_a_block_of_trials(tmp_path):
     finally:
         executor.close()
     assert all(r["error"] is None for r in records) and len(records) == 4
-    assert len({r["timing"]["pid"] for r in records}) == 4  # two pools of two fresh workers
+    pids = [r["timing"]["pid"] for r in records]  # blocks run one after the other
+    assert set(pids[:2]).isdisjoint(pids[2:])
 
 
 def test_a_sweep_copies_the_trials_another_sweep_already_ran_instead_of_running_them(tmp_path):
