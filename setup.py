@@ -22,7 +22,6 @@ it skipped and the install works through the JIT, with only the first solve slow
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -35,14 +34,6 @@ from setuptools import setup
 DIGEST_SUFFIX = ".digest.json"
 
 
-def _sha256(path: str) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _build_ext_with_digest():
     """``build_ext`` that writes each built module's digest record beside it (in the build folder,
     and in the source tree for an in-place or editable build when the copy there is this build).
@@ -53,6 +44,8 @@ def _build_ext_with_digest():
 
     class BuildExtWithDigest(build_ext_module.build_ext):
         def run(self):
+            from eddy_drake.common.content_keys import file_sha256
+
             super().run()
             inplace = self.inplace
             try:
@@ -63,9 +56,9 @@ def _build_ext_with_digest():
                     in_source = self.get_ext_fullpath(ext.name)
                     if not os.path.exists(regular):
                         continue  # an optional extension that failed: the JIT serves
-                    digest = _sha256(regular)
+                    digest = file_sha256(regular)
                     for path in dict.fromkeys((regular, in_source)):
-                        if os.path.exists(path) and _sha256(path) == digest:
+                        if os.path.exists(path) and file_sha256(path) == digest:
                             self._write_record(path, digest)
             finally:
                 self.inplace = inplace

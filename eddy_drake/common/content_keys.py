@@ -18,6 +18,8 @@ keeps its key).
 
 from __future__ import annotations
 
+import hashlib
+import os
 import re
 
 import numpy as np
@@ -67,3 +69,12 @@ def key_text(text: str, digits: int = KEY_DIGITS) -> str:
         return token if canonical == value else repr(canonical)
 
     return _FLOAT_TOKEN.sub(rounded, text)
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 (hex) of a file's bytes as stored (the content digest of records and builds)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

@@ -25,7 +25,6 @@ overwritten: the user named it; its companions (``notes.dot``) may not.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import tempfile
@@ -33,6 +32,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_json
+from eddy_drake.common.content_keys import file_sha256
 
 MANIFEST_NAME = ".eddy-drake-manifest.json"
 #: The manifest's layout version.
@@ -41,15 +41,6 @@ MANIFEST_FORMAT = 1
 
 class OutputPathError(ValueError):
     """An output path that cannot be used safely; the message names it (one line)."""
-
-
-def file_digest(path: str | os.PathLike) -> str:
-    """SHA-256 (hex) of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def read_manifest(folder: str | os.PathLike) -> dict[str, str | None]:
@@ -167,7 +158,7 @@ class OutputFolder:
                 "be replaced: move it, or choose another folder"
             )
         recorded = self.manifest[name]
-        if recorded is not None and (target.is_symlink() or file_digest(target) != recorded):
+        if recorded is not None and (target.is_symlink() or file_sha256(target) != recorded):
             raise OutputPathError(
                 f"{self.flag}: {str(target)!r} was changed since eddy-drake wrote it; it would be "
                 "replaced: move it, or choose another folder"
@@ -192,5 +183,5 @@ class OutputFolder:
         for name in names:
             if name not in self.names:
                 raise ValueError(f"name: {name!r} is not one of this folder's outputs")
-            self.manifest[name] = file_digest(self.path / name)
+            self.manifest[name] = file_sha256(self.path / name)
         _write_manifest(self.path, self.manifest)

@@ -81,6 +81,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.common import content_keys
 from eddy_drake.common.options import ControllerCoefficients, Policy, choices
 from eddy_drake.common.validation import (
     CONDUCTIVITY_RANGE,
@@ -263,14 +264,11 @@ def aot_extension_problem(path: Path) -> str | None:
         return f"its digest record {record_path.name} is unreadable"
     if source != kernel_source_digest():
         return "it was built from another version of inverse_kernels.py"
-    digest = hashlib.sha256()
     try:
-        with open(path, "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
+        digest = content_keys.file_sha256(path)
     except OSError as error:
         return f"it cannot be read ({error.strerror})"
-    if digest.hexdigest() != expected:
+    if digest != expected:
         return "its content does not match its digest (truncated or replaced)"
     return None
 

@@ -101,12 +101,12 @@ def test_the_package_never_imports_analysis():
     assert not importers, f"the package imports analysis/: {importers}"
 
 
-def test_a_quick_run_without_out_does_not_write_the_committed_results():
+def test_a_run_without_out_does_not_write_the_committed_results():
     from analysis.common.runner import experiment_parser
     from analysis.paper import fig3_continuous_model as script
 
     parser = experiment_parser(script.__file__, script.__doc__, "small")
-    assert parser.parse_args([]).out == ANALYSIS / "paper" / "results"
+    assert parser.parse_args([]).out == ANALYSIS.parent / "out" / "fig3_continuous_model"
     assert parser.parse_args(["--quick"]).out == ANALYSIS.parent / "out" / (
         "fig3_continuous_model-quick"
     )
