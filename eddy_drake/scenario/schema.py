@@ -770,25 +770,34 @@ class EstimatorConfig:
 # trajectory: the task
 
 
-@dataclass
-class Square:
-    """The paper's square (§5.5), counter-clockwise, centred between the sources."""
+class _DrawnTask:
+    """What the drawn tasks (``Square``, ``BlockU``) share: a size (the field ``_SIZE_FIELD``, m),
+    the whole task's ``duration_s``, and §5.8's ``time_scale`` (every segment's time multiplied by
+    it) and ``skip_approach`` (the first segment, from the centre, dropped: the task starts at its
+    end).  Each subclass declares the fields, so its YAML keeps their order."""
 
-    half_size: float = 0.05  # m
-    duration_s: float = 2400.0  # the whole task
-    # §5.8's slower task: every segment's time multiplied by time_scale; skip_approach drops the
-    # first segment (centre -> first corner), so the task starts there.
-    time_scale: float = 1.0
-    skip_approach: bool = False
+    _SIZE_FIELD = ""
 
     def check(self, where: str, dof: int) -> None:
-        _positive(f"{where}.half_size", self.half_size)
+        _positive(f"{where}.{self._SIZE_FIELD}", getattr(self, self._SIZE_FIELD))
         _positive(f"{where}.duration_s", self.duration_s)
         _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
 
 
 @dataclass
-class BlockU:
+class Square(_DrawnTask):
+    """The paper's square (§5.5), counter-clockwise, centred between the sources."""
+
+    half_size: float = 0.05  # m
+    duration_s: float = 2400.0  # the whole task
+    # §5.8's slower task (``_DrawnTask``); skip_approach drops centre -> first corner.
+    time_scale: float = 1.0
+    skip_approach: bool = False
+    _SIZE_FIELD = "half_size"
+
+
+@dataclass
+class BlockU(_DrawnTask):
     """The block letter U of Figs. 1 and 20."""
 
     scale: float = 0.05  # m, the letter's half-width
@@ -796,11 +805,7 @@ class BlockU:
     # As for the square; skip_approach drops centre -> first serif.
     time_scale: float = 1.0
     skip_approach: bool = False
-
-    def check(self, where: str, dof: int) -> None:
-        _positive(f"{where}.scale", self.scale)
-        _positive(f"{where}.duration_s", self.duration_s)
-        _in_range(f"{where}.time_scale", self.time_scale, 1e-3, 1e3)
+    _SIZE_FIELD = "scale"
 
 
 @dataclass
