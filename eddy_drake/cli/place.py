@@ -86,7 +86,7 @@ def run(args) -> int:
     _check_args(args)
     out = _out_dir(args.out)
     scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
-    try:
+    try:  # a PlacementError names the flag or the scenario field to fix
         problem = placement_problem.problem_from_scenario(
             scenario,
             count=args.count,
@@ -99,15 +99,12 @@ def run(args) -> int:
             model=args.model,
             actuation=args.actuation,
         )
-    except placement.PlacementError as error:
-        raise UserError(str(error)) from None
-    print(
-        f"place: {problem.count} sources, {problem.mount.kind} mount, {len(problem.path)} path "
-        f"points, model {problem.model!r} ({problem.notes['model_from']}), actuation "
-        f"{problem.actuation}, torque {'on' if problem.notes['torque'] else 'off'}",
-        file=sys.stderr,
-    )
-    try:
+        print(
+            f"place: {problem.count} sources, {problem.mount.kind} mount, {len(problem.path)} path "
+            f"points, model {problem.model!r} ({problem.notes['model_from']}), actuation "
+            f"{problem.actuation}, torque {'on' if problem.notes['torque'] else 'off'}",
+            file=sys.stderr,
+        )
         result = placement.optimise(
             problem,
             total_starts=args.starts,
