@@ -21,13 +21,11 @@ class EddyWrenchPlant(WrenchPlantBase):
     """The eddy-current wrench on one body.
 
     Input ports:
-        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
-        body_spatial_velocities: abstract list of SpatialVelocity (m/s, rad/s); the spin enters
-            the exact world's response (``ObjectWrenchModel.motion_induced``), else unused.
+        body_poses, body_spatial_velocities: as ``WrenchPlantBase``; the spin enters the exact
+            world's response (``ObjectWrenchModel.motion_induced``), else it is unused.
         dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
     Output ports:
-        spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
-            at the body origin).
+        spatial_forces: as ``WrenchPlantBase``, the wrench of the commanded rotating dipoles.
     """
 
     def __init__(
@@ -40,10 +38,8 @@ class EddyWrenchPlant(WrenchPlantBase):
         """Args:
         body_index: the object's BodyIndex in the plant.
         wrench_model: the object's spheres, the sources and the truth model.
-        planar: zero the out-of-plane components (fz, tau_x, tau_y); the PlanarJoint ignores them
-            anyway, this only keeps logs honest.
-        failed_sources: boolean mask (n,) of sources that produce no field whatever they are
-            commanded (a fault the controller may or may not know about).
+        planar, failed_sources: as ``WrenchPlantBase`` (a failed source is a fault the
+            controller may or may not know about).
         """
         count = len(wrench_model.source_positions)
         super().__init__(body_index, count, planar, failed_sources)

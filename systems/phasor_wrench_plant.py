@@ -31,15 +31,14 @@ class PhasorWrenchPlant(WrenchPlantBase):
     """The superposed eddy-current wrench of every source's phasor on one body.
 
     Input ports:
-        body_poses: abstract list of RigidTransform (the plant's, by BodyIndex), m.
+        body_poses: as ``WrenchPlantBase``.
         dipole_phasors (6 n): per source [Re M (3), Im M (3)], A m^2 (the phasor driver's output).
         dipole_commands (5 n, only with ``rotating_input``): per source [m A m^2, omega_hat (3),
             frequency Hz].
-        body_spatial_velocities (only for an ``ObjectWrenchModel`` with ``motion_induced``):
-            abstract list of SpatialVelocity; the spin enters the exact spheres' response.
+        body_spatial_velocities (only for an ``ObjectWrenchModel`` with ``motion_induced``): as
+            ``WrenchPlantBase``; the spin enters the exact spheres' response.
     Output ports:
-        spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
-            at the body origin).
+        spatial_forces: as ``WrenchPlantBase``, the wrench of the superposed fields.
     """
 
     def __init__(
@@ -56,10 +55,9 @@ class PhasorWrenchPlant(WrenchPlantBase):
         body_index: the body's BodyIndex in the plant.
         model: a superposition sphere model (``wrench_matrices``, ``source_count``,
             ``frequency_hz``) or an ``ObjectWrenchModel`` (``phasor_wrench``).
-        planar: zero fz, tau_x, tau_y (the tank's PlanarJoint ignores them anyway).
+        planar, failed_sources: as ``WrenchPlantBase``.
         frequency_hz: the common frequency (required for an ``ObjectWrenchModel``).
         rotating_input: also declare ``dipole_commands`` (see the module docstring).
-        failed_sources: (n,) mask of sources that produce no field whatever they are commanded.
         """
         is_object = hasattr(model, "phasor_wrench")
         if is_object:
