@@ -30,12 +30,13 @@ def _out_folder(
     *,
     inputs: Iterable[str | os.PathLike | None] = (),
     explicit: Iterable[str] = (),
+    flag: str = "--out",
 ) -> OutputFolder:
     """``--out`` checked for the files ``names`` before the run (``OutputFolder``: a file, an
     unwritable folder, a directory or a user's file in an output's place, the run's own input in
     it are refused); the problem as a ``UserError``."""
     try:
-        return OutputFolder(out, names, inputs=inputs, explicit=explicit)
+        return OutputFolder(out, names, inputs=inputs, explicit=explicit, flag=flag)
     except OutputPathError as error:
         raise UserError(str(error)) from None
 

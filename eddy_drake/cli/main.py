@@ -47,7 +47,7 @@ def _check_html(args) -> None:
     if html.is_dir():
         raise UserError(f"--html: {args.html!r} is a directory, expected FILE.html")
     # The user named the file: it may be replaced, but its folder must take it.
-    _out_folder(html.parent, [html.name], explicit=[html.name])
+    _out_folder(html.parent, [html.name], explicit=[html.name], flag="--html")
 
 
 def _open_view(args, scenario, duration_s):

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from eddy_drake.common.atomic_io import atomic_write_bytes, atomic_write_text
+from eddy_drake.common.output_folder import OutputFolder, OutputPathError
 from eddy_drake.runs.sweep import BAD_RECORD
 from eddy_drake.runs.sweep_spec import aggregate, default_by, expand, flatten, load_spec
 
@@ -73,11 +74,15 @@ def run(args) -> int:
 
 
 def run_spec(spec_path: Path, out: Path, executor="local", workers=2, address=None) -> int:
-    from eddy_drake.runs.sweep import SweepInterrupted, run_sweep
+    from eddy_drake.runs.sweep import SweepError, SweepInterrupted, run_sweep
 
     spec = load_spec(spec_path)
     trials = expand(spec)
     name = spec.get("name") or spec_path.stem
+    try:  # a file, or a folder that cannot be written: before any trial runs
+        OutputFolder(out, ())
+    except OutputPathError as error:
+        raise SweepError(str(error)) from None
     try:
         stats = run_sweep(
             trials,

@@ -85,12 +85,17 @@ def folders(tmp_path, monkeypatch):
     return shipped, cache
 
 
-@pytest.mark.parametrize("spoil", list(SPOILERS))
-def test_a_bad_shipped_response_is_an_error_that_names_the_file(spoil, folders, monkeypatch):
-    shipped, _ = folders
-    target = shipped / _shipped_path("copper_cuboid").name
+def _spoiled_copy(folder, spoil: str):
+    """The copper cuboid's shipped response copied into ``folder`` and spoiled by ``spoil``."""
+    target = folder / _shipped_path("copper_cuboid").name
     shutil.copyfile(_shipped_path("copper_cuboid"), target)
     SPOILERS[spoil](target, _shipped_path("aluminum_cylinder"))
+    return target
+
+
+@pytest.mark.parametrize("spoil", list(SPOILERS))
+def test_a_bad_shipped_response_is_an_error_that_names_the_file(spoil, folders, monkeypatch):
+    target = _spoiled_copy(folders[0], spoil)
     monkeypatch.setattr(fem, "Solver", _no_solver)
     shape, sigma, degree = _inputs("copper_cuboid")
     with pytest.raises(fem.ResponseFileError, match=target.name):
@@ -127,10 +132,7 @@ class _StubSolver:
 
 @pytest.mark.parametrize("spoil", list(SPOILERS))
 def test_a_bad_cached_response_is_recomputed_and_replaced(spoil, folders, monkeypatch):
-    _, cache = folders
-    target = cache / _shipped_path("copper_cuboid").name
-    shutil.copyfile(_shipped_path("copper_cuboid"), target)
-    SPOILERS[spoil](target, _shipped_path("aluminum_cylinder"))
+    target = _spoiled_copy(folders[1], spoil)
     _StubSolver.calls = 0
     monkeypatch.setattr(fem, "Solver", _StubSolver)
     shape, sigma, degree = _inputs("copper_cuboid")

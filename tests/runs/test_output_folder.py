@@ -201,3 +201,27 @@ def test_analysis_scripts_never_default_to_the_committed_results():
         ["--out", str(committed[0])]
     )
     assert Path(named.out) == committed[0]  # only when --out names them
+
+
+def _spec_file(folder: Path) -> Path:
+    spec = {"name": "tiny", "scenario": "square_copper_tank", "seeds": 1}
+    path = folder / "spec.yaml"
+    path.write_text(json.dumps(spec))  # JSON is YAML
+    return path
+
+
+def test_a_sweep_checks_its_out_before_any_trial_runs(tmp_path, capsys):
+    spec = _spec_file(tmp_path)
+    (tmp_path / "a_file").write_text(USER_TEXT)
+    argv = ["sweep", str(spec), "--out", str(tmp_path / "a_file")]
+    _one_line_exit_2(argv, capsys, "it is a file")
+    assert (tmp_path / "a_file").read_text() == USER_TEXT
+    if Path("/proc/sys").is_dir():
+        _one_line_exit_2(["sweep", str(spec), "--out", "/proc/sys"], capsys, "cannot write into")
+
+
+@pytest.mark.skipif(not Path("/proc/sys").is_dir(), reason="needs Linux's /proc/sys")
+def test_an_unwritable_html_is_refused_before_the_run(tmp_path, capsys):
+    argv = ["simulate", "square_copper_tank", "--out", str(tmp_path / "run")]
+    _one_line_exit_2([*argv, "--html", "/proc/sys/view.html"], capsys, "--html", "cannot write")
+    assert not (tmp_path / "run" / "summary.json").exists()
