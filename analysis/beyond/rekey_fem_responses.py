@@ -2,7 +2,7 @@
 
 No equation of the paper.  A response file is named by the key of the inputs it was computed from
 (``fem.key_of_inputs``), which its metadata records (shape, conductivity, degree, mesh, code; the
-frequency is its own field), and carries that key and the digest of its arrays (``fem.seal_arrays``,
+frequency is its own field), and carries that key and the digest of its arrays (``content_keys.seal_arrays``,
 checked on every load).  When the key's definition changes (its floats are now rounded, so that a
 computed shape such as the scrap's has one key on every machine), or a file lacks its key and
 digest, this rewrites it: the ``key`` field of its metadata becomes the key, the file takes the
@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz, atomic_write_text
 from eddy_drake.physics import fem
 
@@ -43,14 +44,6 @@ def stored_inputs(data) -> dict:
     }
 
 
-def _sealed_as(arrays: dict, key: str) -> bool:
-    if fem.KEY_FIELD not in arrays or fem.DIGEST_FIELD not in arrays:
-        return False
-    return str(arrays[fem.KEY_FIELD]) == key and str(arrays[fem.DIGEST_FIELD]) == (
-        fem.arrays_digest(arrays)
-    )
-
-
 def renames(folder: Path = fem.SHIPPED_DIR) -> dict[Path, str]:
     """{file: its inputs' current key} of every response file in ``folder`` named otherwise or not
     sealed with that key."""
@@ -59,7 +52,7 @@ def renames(folder: Path = fem.SHIPPED_DIR) -> dict[Path, str]:
         with np.load(path, allow_pickle=False) as data:
             arrays = {name: data[name] for name in data.files}
         key = fem.key_of_inputs(stored_inputs(arrays))
-        if key != path.stem or not _sealed_as(arrays, key):
+        if key != path.stem or content_keys.read_sealed_npz(path, key)[1] is not None:
             out[path] = key
     return out
 
@@ -73,7 +66,7 @@ def rekey(path: Path, key: str) -> Path:
     metadata["key"] = key
     arrays["metadata"] = np.array(json.dumps(metadata, sort_keys=True))
     target = path.with_name(f"{key}.npz")
-    atomic_save_npz(target, **fem.seal_arrays(arrays, key))
+    atomic_save_npz(target, **content_keys.seal_arrays(arrays, key))
     if target != path:
         path.unlink()
     return target

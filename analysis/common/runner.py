@@ -15,8 +15,9 @@ Scripts whose trials all analyse one closed-loop run (Figs. 7 and 8: a landscape
 identification starts on one logged trial) run that trial through the runner too (``trial_logs``:
 a one-trial sweep ``OUT/sweeps/<script>_trial/`` whose record carries the logs, so a rerun does
 not simulate again) and their analysis trials read the logs with ``cached_logs``: from this
-machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``),
-else, on a worker that lacks it (another machine), by running the trial once there.
+machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``
+with its key and digest, checked on load: a bad file is recomputed), else, on a worker that lacks
+it (another machine), by running the trial once there.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.results import ROOT
+from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
 from eddy_drake.runs import sweep
 from eddy_drake.runs.sweep_spec import Trial, trial_key
@@ -301,11 +303,33 @@ def trial_logs(name: str, trial: Trial, args: argparse.Namespace) -> tuple[dict,
     trial = Trial(trial.scenario, trial.overrides, trial.seed, LOGGED_TRIAL, {}, trial.labels)
     (record,) = run_trials(f"{name}_trial", [trial], args)
     logs = decode_arrays(record["logs"])
-    path = log_cache_folder() / f"{logs_key(trial.resolve()[0])}.npz"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_save_npz(path, **logs)
+    key = logs_key(trial.resolve()[0])
+    path = log_cache_folder() / f"{key}.npz"
+    if _cached_arrays(path, key) is None:
+        _save_logs(path, logs, key)
     return logs, record["summary"]
+
+
+def _save_logs(path: Path, logs: dict, key: str) -> None:
+    """Caches ``logs`` sealed with their key and digest (``content_keys.seal_arrays``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_save_npz(path, **content_keys.seal_arrays(logs, key))
+
+
+def _cached_arrays(path: Path, key: str) -> dict | None:
+    """The cached logs of ``key`` at ``path`` if the file is there and checks (key and digest),
+    else None (a bad file is named in a warning and will be replaced)."""
+    if not path.exists():
+        return None
+    arrays, problem = content_keys.read_sealed_npz(path, key)
+    if problem is not None:
+        warnings.warn(f"trial log cache {path}: {problem}; recomputing it", stacklevel=3)
+        return None
+    return {
+        name: value
+        for name, value in arrays.items()
+        if name not in (content_keys.KEY_FIELD, content_keys.DIGEST_FIELD)
+    }
 
 
 _LOGS: dict[str, dict] = {}
@@ -318,13 +342,10 @@ def cached_logs(scenario) -> dict[str, np.ndarray]:
     logs = _LOGS.get(key)
     if logs is None:
         path = log_cache_folder() / f"{key}.npz"
-        if path.exists():
-            with np.load(path) as data:
-                logs = {name: data[name] for name in data.files}
-        else:
+        logs = _cached_arrays(path, key)
+        if logs is None:
             logs, _, _ = _simulate_logs(scenario)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_save_npz(path, **logs)
+            _save_logs(path, logs, key)
         _LOGS.clear()  # one trial's logs at a time (they are MBs)
         _LOGS[key] = logs
     return logs

@@ -21,6 +21,8 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import zipfile
+import zlib
 
 import numpy as np
 
@@ -78,3 +80,50 @@ def file_sha256(path: str | os.PathLike) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+#: The fields a sealed ``.npz`` holds besides its arrays: the key it is stored under, its digest.
+KEY_FIELD = "key"
+DIGEST_FIELD = "digest"
+
+
+def arrays_digest(arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 (hex) of arrays as stored (each one's name, dtype, shape and bytes, in name order),
+    without ``digest``: no float computed at load time enters it."""
+    digest = hashlib.sha256()
+    for name in sorted(arrays):
+        if name == DIGEST_FIELD:
+            continue
+        array = np.ascontiguousarray(arrays[name])
+        digest.update(f"{name}\0{array.dtype.str}\0{array.shape}\0".encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+def seal_arrays(arrays: dict[str, np.ndarray], key: str) -> dict[str, np.ndarray]:
+    """``arrays`` with the ``key`` they are stored under and their ``digest`` (``arrays_digest``)."""
+    sealed = {name: value for name, value in arrays.items() if name != DIGEST_FIELD}
+    sealed[KEY_FIELD] = np.array(str(key))
+    sealed[DIGEST_FIELD] = np.array(arrays_digest(sealed))
+    return sealed
+
+
+def read_sealed_npz(path: str | os.PathLike, key: str) -> tuple[dict | None, str | None]:
+    """The arrays of the sealed ``.npz`` at ``path`` (with its key and digest): ``(arrays, None)``
+    when readable, its digest matching and its stored key ``key``; ``(None, reason)`` otherwise.
+    Never raises for a file's content."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {name: data[name] for name in data.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as error:
+        return None, f"unreadable ({type(error).__name__}: truncated or not an .npz file)"
+    if KEY_FIELD not in arrays or DIGEST_FIELD not in arrays:
+        return None, "carries no key and digest"
+    if str(arrays[DIGEST_FIELD]) != arrays_digest(arrays):
+        return None, "its arrays do not match its digest (edited or corrupted)"
+    if str(arrays[KEY_FIELD]) != str(key):
+        return None, (
+            f"holds the arrays of key {str(arrays[KEY_FIELD])[:40]!r}, not of {str(key)!r} "
+            "(another file under this name)"
+        )
+    return arrays, None

@@ -63,8 +63,6 @@ import json
 import os
 import time
 import warnings
-import zipfile
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -514,57 +512,14 @@ class ResponseFileError(ValueError):
     """A response file that cannot be trusted; the message names the file and why."""
 
 
-#: The fields a response file holds besides its numbers.
-KEY_FIELD = "key"
-DIGEST_FIELD = "digest"
-
-
-def arrays_digest(arrays: dict[str, np.ndarray]) -> str:
-    """SHA-256 (hex) of a response file's arrays as stored (each one's name, dtype, shape and
-    bytes, in name order), without ``digest``."""
-    digest = hashlib.sha256()
-    for name in sorted(arrays):
-        if name == DIGEST_FIELD:
-            continue
-        array = np.ascontiguousarray(arrays[name])
-        header = f"{name}\0{array.dtype.str}\0{array.shape}\0"
-        digest.update(header.encode())
-        digest.update(array.tobytes())
-    return digest.hexdigest()
-
-
-def seal_arrays(arrays: dict[str, np.ndarray], key: str) -> dict[str, np.ndarray]:
-    """``arrays`` with the ``key`` they are stored under and their ``digest`` (``arrays_digest``)."""
-    sealed = {name: value for name, value in arrays.items() if name != DIGEST_FIELD}
-    sealed[KEY_FIELD] = np.array(str(key))
-    sealed[DIGEST_FIELD] = np.array(arrays_digest(sealed))
-    return sealed
-
-
 def read_response_arrays(path, key: str | None = None) -> dict[str, np.ndarray]:
-    """The arrays of the response file ``path``, checked: readable, its digest matching, its
-    stored key that of ``key`` (default: the file's name).  Raises ``ResponseFileError``."""
+    """The arrays of the response file ``path``, checked (``content_keys.read_sealed_npz``):
+    readable, its digest matching, its stored key ``key`` (default: the file's name).  Raises
+    ``ResponseFileError`` naming the file."""
     path = Path(path)
-    expected = path.stem if key is None else str(key)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as error:
-        raise ResponseFileError(
-            f"FEM response {str(path)!r}: unreadable ({type(error).__name__}: truncated or not "
-            "an .npz file)"
-        ) from None
-    if KEY_FIELD not in arrays or DIGEST_FIELD not in arrays:
-        raise ResponseFileError(f"FEM response {str(path)!r}: carries no key and digest")
-    if str(arrays[DIGEST_FIELD]) != arrays_digest(arrays):
-        raise ResponseFileError(
-            f"FEM response {str(path)!r}: its arrays do not match its digest (edited or corrupted)"
-        )
-    if str(arrays[KEY_FIELD]) != expected:
-        raise ResponseFileError(
-            f"FEM response {str(path)!r}: holds the response of key {str(arrays[KEY_FIELD])!r}, "
-            f"not of {expected!r} (another object's file under this name)"
-        )
+    arrays, problem = content_keys.read_sealed_npz(path, path.stem if key is None else key)
+    if problem is not None:
+        raise ResponseFileError(f"FEM response {str(path)!r}: {problem}")
     return arrays
 
 
@@ -583,7 +538,7 @@ def _save(path: Path, response: Response) -> None:
         modes=response.modes.astype(np.float32),
     )
     # The file's name is its key (``_cache_key``): the key stored inside is compared on load.
-    atomic_save_npz(path, **seal_arrays(arrays, Path(path).stem))
+    atomic_save_npz(path, **content_keys.seal_arrays(arrays, Path(path).stem))
 
 
 def load_response(path, key: str | None = None) -> Response:

@@ -107,7 +107,7 @@ def test_another_objects_response_under_this_name_is_refused_by_its_stored_key(f
     target = shipped / _shipped_path("copper_cuboid").name
     shutil.copyfile(_shipped_path("aluminum_cylinder"), target)
     shape, sigma, degree = _inputs("copper_cuboid")
-    with pytest.raises(fem.ResponseFileError, match="holds the response of key"):
+    with pytest.raises(fem.ResponseFileError, match="holds the arrays of key"):
         fem.response(shape, sigma, degree=degree)
 
 
