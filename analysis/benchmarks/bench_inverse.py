@@ -50,14 +50,8 @@ from scipy.optimize import least_squares, minimize  # noqa: E402
 
 from analysis.common.runner import experiment_parser  # noqa: E402
 from eddy_drake.common.atomic_io import atomic_write_json  # noqa: E402
-from eddy_drake.control import inverse  # noqa: E402
-from eddy_drake.physics.objects import (  # noqa: E402
-    RAFT_MASS_MATRIX_DIAGONAL,
-    sphere_mass_matrix_diagonal,
-)
-from eddy_drake.physics.sources import equidistant_layout, tank_layout  # noqa: E402
+from eddy_drake.control import inverse, inverse_cases  # noqa: E402
 from eddy_drake.physics.wrench_model import (  # noqa: E402
-    canonical_magnitudes,
     sphere_wrench,
 )
 
@@ -81,65 +75,15 @@ BOUNDS_HIGH = np.array([1.0, np.inf, np.inf])
 # ---------------------------------------------------------------------------------------------
 
 
-def random_unit(rng):
-    v = rng.normal(size=3)
-    return v / np.linalg.norm(v)
-
-
 def random_case(rng, layout):
-    """Object, sphere, policy, weights and a target: reachable, random or two sources' sum."""
-    if layout == "tank":
-        positions = tank_layout().positions
-        obj = np.array([*rng.uniform(-0.06, 0.06, 2), 0.0])
-    else:
-        positions = equidistant_layout(int(layout[2:]), 0.1).positions
-        obj = random_unit(rng) * 0.03 * rng.uniform() ** (1 / 3)
-    radius = rng.uniform(0.01, 0.03)
-    conductivity, density = ((5.8e7, 8940.0), (2.5e7, 2700.0))[rng.integers(2)]
-    magnitudes = canonical_magnitudes(
-        MAX_DIPOLE,
-        np.linalg.norm(obj - positions, axis=1),
-        radius,
-        conductivity,
-        coefficients=COEFFICIENTS,
+    """Object, sphere, policy, weights and a target (reachable, random or two sources' sum), with
+    the solvers' models of it."""
+    state = inverse_cases.random_case(rng, layout, max_dipole=MAX_DIPOLE, coefficients=COEFFICIENTS)
+    positions, obj, target, weights = (
+        state[key] for key in ("source_positions", "object_position", "target", "weights")
     )
-    force_scale, torque_scale = magnitudes[:, [0, 2, 3]].max(), magnitudes[:, [1, 4]].max()
-    policy = ("wrench", "acceleration")[rng.integers(2)]
-    mass = sphere_mass_matrix_diagonal(radius, density)
-    if layout == "tank":
-        mass = mass + RAFT_MASS_MATRIX_DIAGONAL
-
-    def commanded(source):
-        return sphere_wrench(
-            obj - positions[source],
-            random_unit(rng),
-            rng.uniform(0.0, MAX_DIPOLE),
-            radius,
-            conductivity,
-            coefficients=COEFFICIENTS,
-        )
-
-    kind = ("reachable", "random", "pair")[rng.integers(3)]
-    if kind == "reachable":
-        wrench = commanded(rng.integers(len(positions)))
-    elif kind == "pair":
-        first, second = rng.choice(len(positions), 2, replace=False)
-        wrench = commanded(first) + commanded(second)
-    else:
-        scales = np.r_[np.full(3, force_scale), np.full(3, torque_scale)]
-        wrench = rng.normal(size=6) * scales * 10 ** rng.uniform(-1.5, 0.5)
-    weights = np.r_[np.full(3, force_scale**-2), np.full(3, torque_scale**-2)]
-    weights = weights * 10 ** rng.uniform(-1.0, 1.0, 6)
-    if layout == "tank":
-        weights[[2, 3, 4]] = 0.0
-    if policy == "acceleration":
-        target = wrench / mass
-        weights = (
-            weights * np.r_[np.full(3, mass[:3].mean() ** 2), np.full(3, mass[3:].mean() ** 2)]
-        )
-    else:
-        target = wrench
-    mass_matrix = mass if policy == "acceleration" else None
+    radius, conductivity, mass_matrix = state["radius"], state["conductivity"], state["mass_matrix"]
+    policy = state["policy"]
     models = {
         discrete: inverse.InverseModel(
             positions,
@@ -158,7 +102,7 @@ def random_case(rng, layout):
         "mass_matrix": mass_matrix,
         "policy": policy,
         "layout": layout,
-        "kind": kind,
+        "kind": state["kind"],
     }
 
 
@@ -205,42 +149,46 @@ def objective(problem, position):
     return value_and_gradient
 
 
-def lbfgsb(case, starts_of=paper_starts):
+def best_of_starts(case, polish, starts_of=paper_starts):
+    """The lowest cost (original units) of ``polish(problem, position, x0)``, the scaled x a method
+    reaches from each start; 0 for a zero target (nothing to do)."""
     problem = prepare(case)
     if problem.target_norm == 0.0:
         return 0.0
     best = math.inf
     for position, x0 in starts_of(problem):
-        solution = minimize(
+        best = min(best, scaled_cost(problem, position, polish(problem, position, x0)))
+    return best
+
+
+def lbfgsb(case, starts_of=paper_starts):
+    def polish(problem, position, x0):
+        return minimize(
             objective(problem, position),
             x0,
             jac=True,
             method="L-BFGS-B",
             bounds=[(0.0, 1.0), (None, None), (None, None)],
             options={"ftol": 1e-13, "gtol": 1e-10, "maxiter": 500},
-        )
-        best = min(best, scaled_cost(problem, position, solution.x))
-    return best
+        ).x
+
+    return best_of_starts(case, polish, starts_of)
 
 
 def least_squares_trf(case):
-    problem = prepare(case)
-    if problem.target_norm == 0.0:
-        return 0.0
-    best = math.inf
-    for position, x0 in paper_starts(problem):
-        solution = least_squares(
-            lambda x, position=position: problem.scaled_residual(position, x)[0],
+    def polish(problem, position, x0):
+        return least_squares(
+            lambda x: problem.scaled_residual(position, x)[0],
             x0,
-            jac=lambda x, position=position: problem.scaled_residual(position, x)[1],
+            jac=lambda x: problem.scaled_residual(position, x)[1],
             bounds=(BOUNDS_LOW, BOUNDS_HIGH),
             method="trf",
             xtol=1e-12,
             ftol=1e-12,
             gtol=1e-12,
-        )
-        best = min(best, scaled_cost(problem, position, solution.x))
-    return best
+        ).x
+
+    return best_of_starts(case, polish)
 
 
 def drake_multistart(case, solver, options=None):
@@ -248,17 +196,14 @@ def drake_multistart(case, solver, options=None):
     from pydrake.autodiffutils import AutoDiffXd, ExtractGradient, ExtractValue
     from pydrake.solvers import MathematicalProgram
 
-    problem = prepare(case)
-    if problem.target_norm == 0.0:
-        return 0.0
     programs = {}
-    best = math.inf
-    for position, x0 in paper_starts(problem):
+
+    def polish(problem, position, x0):
         if position not in programs:
             program = MathematicalProgram()
             x = program.NewContinuousVariables(3, "x")
 
-            def cost(z, position=position):
+            def cost(z):
                 if z.dtype == object:
                     value = ExtractValue(z).ravel()
                     residual, jacobian = problem.scaled_residual(position, value)
@@ -271,9 +216,9 @@ def drake_multistart(case, solver, options=None):
             program.AddBoundingBoxConstraint(BOUNDS_LOW, BOUNDS_HIGH, x)
             programs[position] = (program, x)
         program, x = programs[position]
-        result = solver.Solve(program, x0, options)
-        best = min(best, scaled_cost(problem, position, result.GetSolution(x)))
-    return best
+        return solver.Solve(program, x0, options).GetSolution(x)
+
+    return best_of_starts(case, polish)
 
 
 def dense_reference(case, grid=20000, keep=3):

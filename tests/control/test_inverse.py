@@ -17,18 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from eddy_drake.control import inverse, inverse_kernels
-from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, sphere_mass_matrix_diagonal
-from eddy_drake.physics.sources import equidistant_layout, tank_layout
-from eddy_drake.physics.wrench_model import (
-    canonical_magnitudes,
-    omega_hat_from_angles,
-    sphere_wrench,
-)
+from eddy_drake.control import inverse, inverse_cases, inverse_kernels
+from eddy_drake.control.inverse_cases import LAYOUTS, random_unit
+from eddy_drake.physics.sources import equidistant_layout
+from eddy_drake.physics.wrench_model import omega_hat_from_angles, sphere_wrench
 
 MAX_DIPOLE = 40.0
 COEFFICIENTS = "experiment"
-LAYOUTS = ("tank", "eq2", "eq3", "eq4", "eq5", "eq6")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -36,87 +31,18 @@ LAYOUTS = ("tank", "eq2", "eq3", "eq4", "eq5", "eq6")
 # ---------------------------------------------------------------------------------------------
 
 
-def random_unit(rng, count=None):
-    v = rng.normal(size=(3,) if count is None else (count, 3))
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
 def random_case(rng, layout=None, policy=None, kind=None):
     """A random state: layout, object, target (reachable or not), weights, mass matrix."""
     layout = layout or LAYOUTS[rng.integers(len(LAYOUTS))]
-    if layout == "tank":
-        positions = tank_layout().positions
-        obj = np.array([*rng.uniform(-0.06, 0.06, 2), 0.0])
-    else:
-        positions = equidistant_layout(int(layout[2:]), 0.1).positions
-        obj = random_unit(rng) * 0.03 * rng.uniform() ** (1 / 3)
-    radius = rng.uniform(0.01, 0.03)
-    conductivity, density = ((5.8e7, 8940.0), (2.5e7, 2700.0))[rng.integers(2)]
-    magnitudes = canonical_magnitudes(
-        MAX_DIPOLE,
-        np.linalg.norm(obj - positions, axis=1),
-        radius,
-        conductivity,
+    return inverse_cases.random_case(
+        rng,
+        layout,
+        max_dipole=MAX_DIPOLE,
         coefficients=COEFFICIENTS,
+        policy=policy,
+        kind=kind,
+        full_mass_probability=0.3,
     )
-    force_scale, torque_scale = magnitudes[:, [0, 2, 3]].max(), magnitudes[:, [1, 4]].max()
-    policy = policy or ("wrench", "acceleration")[rng.integers(2)]
-    mass = sphere_mass_matrix_diagonal(radius, density)
-    if layout == "tank":
-        mass = mass + RAFT_MASS_MATRIX_DIAGONAL
-    mass_matrix = mass
-    if policy == "acceleration" and rng.uniform() < 0.3:
-        # A full symmetric positive definite matrix (products of inertia, coupling).
-        basis = np.linalg.qr(rng.normal(size=(6, 6)))[0]
-        coupling = basis @ np.diag(rng.uniform(-1.0, 1.0, 6)) @ basis.T
-        mass_matrix = np.diag(mass) + 0.2 * np.sqrt(np.outer(mass, mass)) * coupling
-        mass_matrix = 0.5 * (mass_matrix + mass_matrix.T)
-        if np.linalg.eigvalsh(mass_matrix).min() <= 0.0:
-            mass_matrix = mass
-
-    def commanded_wrench(source):
-        return sphere_wrench(
-            obj - positions[source],
-            random_unit(rng),
-            rng.uniform(0.0, MAX_DIPOLE),
-            radius,
-            conductivity,
-            coefficients=COEFFICIENTS,
-        )
-
-    kind = kind or ("reachable", "random", "pair")[rng.integers(3)]
-    if kind == "reachable":
-        wrench = commanded_wrench(rng.integers(len(positions)))
-    elif kind == "pair":  # what two sources would do together: rarely reachable by one
-        first, second = rng.choice(len(positions), 2, replace=False)
-        wrench = commanded_wrench(first) + commanded_wrench(second)
-    else:
-        scales = np.r_[np.full(3, force_scale), np.full(3, torque_scale)]
-        wrench = rng.normal(size=6) * scales * 10 ** rng.uniform(-1.5, 0.5)
-    weights = np.r_[np.full(3, force_scale**-2), np.full(3, torque_scale**-2)]
-    weights = weights * 10 ** rng.uniform(-1.0, 1.0, 6)
-    if layout == "tank":
-        weights[[2, 3, 4]] = 0.0  # 3-DOF: fx, fy, tau_z only
-    if policy == "acceleration":
-        matrix = mass_matrix if np.ndim(mass_matrix) == 2 else np.diag(mass_matrix)
-        target = np.linalg.solve(matrix, wrench)
-        weights = (
-            weights * np.r_[np.full(3, mass[:3].mean() ** 2), np.full(3, mass[3:].mean() ** 2)]
-        )
-    else:
-        target = wrench
-    return {
-        "source_positions": positions,
-        "object_position": obj,
-        "target": target,
-        "weights": weights,
-        "radius": radius,
-        "conductivity": conductivity,
-        "mass_matrix": mass_matrix if policy == "acceleration" else None,
-        "policy": policy,
-        "layout": layout,
-        "kind": kind,
-    }
 
 
 def model_of(case, discrete=False, **options):
