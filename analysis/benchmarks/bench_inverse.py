@@ -226,11 +226,7 @@ def dense_reference(case, grid=20000, keep=3):
     problem = prepare(case)
     if problem.target_norm == 0.0:
         return 0.0
-    k = np.arange(grid) + 0.5
-    z = 1.0 - 2.0 * k / grid
-    azimuth = np.pi * (1.0 + np.sqrt(5.0)) * k
-    planar = np.sqrt(1.0 - z * z)
-    axes = np.column_stack([planar * np.cos(azimuth), planar * np.sin(azimuth), z])
+    axes = inverse.fibonacci_sphere(grid)
     positions, obj, target, weights, radius, conductivity = case["args"]
     y = np.sqrt(weights) * target
     starts = []
@@ -248,12 +244,7 @@ def dense_reference(case, grid=20000, keep=3):
         g = np.sqrt(weights) * wrench
         s = np.clip((g @ y) / np.maximum(np.sum(g * g, axis=1), 1e-300), 0.0, MAX_DIPOLE**2)
         costs = np.sum((y - s[:, None] * g) ** 2, axis=1)
-        chosen = []
-        for index in np.argsort(costs):
-            if all(axes[index] @ axes[other] < math.cos(0.3) for other in chosen):
-                chosen.append(index)
-            if len(chosen) == keep:
-                break
+        chosen = inverse_cases.separated_best(costs, axes, keep)
         for index in chosen:
             omega = axes[index]
             x0 = np.array(

@@ -175,22 +175,16 @@ def main(argv=None) -> Path:
 
 def canonical_ratios(setup=SETUP) -> dict[str, dict[str, float]]:
     """physics / Eq. 1 for the five Table 1 rows, per coefficient set."""
-    physics = physics_model.canonical_magnitudes(
-        setup["dipole_strength_A_m2"],
-        setup["distance_m"],
-        setup["radius_m"],
-        setup["conductivity_S_per_m"],
-        frequency_hz=setup["frequency_hz"],
-    )
+    # The same sphere, source and drive for both models.
+    arguments = [
+        setup[key]
+        for key in ("dipole_strength_A_m2", "distance_m", "radius_m", "conductivity_S_per_m")
+    ]
+    physics = physics_model.canonical_magnitudes(*arguments, frequency_hz=setup["frequency_hz"])
     ratios = {}
     for name in ("fea", "experiment"):
         empirical = wrench_model.canonical_magnitudes(
-            setup["dipole_strength_A_m2"],
-            setup["distance_m"],
-            setup["radius_m"],
-            setup["conductivity_S_per_m"],
-            frequency_hz=setup["frequency_hz"],
-            coefficients=name,
+            *arguments, frequency_hz=setup["frequency_hz"], coefficients=name
         )
         ratios[name] = {
             c: float(p / e)

@@ -270,6 +270,24 @@ def clusters(final, r_tol=1e-3, sigma_tol=2e6) -> list[dict]:
     ]
 
 
+def _at_bound(values: np.ndarray, bounds) -> np.ndarray:
+    """Which of ``values`` sit on (within 1e-9 relative of) a bound of ``bounds`` (low, high)."""
+    return (values <= bounds[0] * (1 + 1e-9)) | (values >= bounds[1] * (1 - 1e-9))
+
+
+def _spread(values: np.ndarray, in_region: np.ndarray) -> dict:
+    """Median, 5th and 95th percentiles of ``values``, and their range within the global minimum's
+    region (None where no start ends there)."""
+    inside = values[in_region]
+    return {
+        "median": float(np.median(values)),
+        "p5": float(np.percentile(values, 5)),
+        "p95": float(np.percentile(values, 95)),
+        "in_region_min": float(inside.min()) if inside.size else None,
+        "in_region_max": float(inside.max()) if inside.size else None,
+    }
+
+
 def panel_report(results, full_batch, clean_batch, spec, reference, full_best_loss) -> dict:
     final = np.array([r.params for r in results])
     full_loss = np.array([acceleration_loss(p, full_batch, spec).value for p in final])
@@ -277,31 +295,15 @@ def panel_report(results, full_batch, clean_batch, spec, reference, full_best_lo
         [prediction_metrics(p, reference, full_batch, clean_batch, spec) for p in final]
     )
     in_region = metrics[:, 0] <= EQUIVALENT_PREDICTION
-    r_bound = (final[:, 0] <= spec.radius_bounds[0] * (1 + 1e-9)) | (
-        final[:, 0] >= spec.radius_bounds[1] * (1 - 1e-9)
-    )
-    s_bound = (final[:, 1] <= spec.conductivity_bounds[0] * (1 + 1e-9)) | (
-        final[:, 1] >= spec.conductivity_bounds[1] * (1 - 1e-9)
-    )
+    r_bound = _at_bound(final[:, 0], spec.radius_bounds)
+    s_bound = _at_bound(final[:, 1], spec.conductivity_bounds)
     return {
         "fraction_in_global_minimum_region": float(np.mean(in_region)),
         "fraction_at_a_bound": float(np.mean(r_bound | s_bound)),
         "fraction_converged": float(np.mean([r.converged for r in results])),
         "median_iterations": float(np.median([r.iterations for r in results])),
-        "final_radius_m": {
-            "median": float(np.median(final[:, 0])),
-            "p5": float(np.percentile(final[:, 0], 5)),
-            "p95": float(np.percentile(final[:, 0], 95)),
-            "in_region_min": float(final[in_region, 0].min()) if in_region.any() else None,
-            "in_region_max": float(final[in_region, 0].max()) if in_region.any() else None,
-        },
-        "final_conductivity": {
-            "median": float(np.median(final[:, 1])),
-            "p5": float(np.percentile(final[:, 1], 5)),
-            "p95": float(np.percentile(final[:, 1], 95)),
-            "in_region_min": float(final[in_region, 1].min()) if in_region.any() else None,
-            "in_region_max": float(final[in_region, 1].max()) if in_region.any() else None,
-        },
+        "final_radius_m": _spread(final[:, 0], in_region),
+        "final_conductivity": _spread(final[:, 1], in_region),
         "full_batch_loss_over_best": {
             "median": float(np.median(full_loss / full_best_loss)),
             "max": float(np.max(full_loss / full_best_loss)),

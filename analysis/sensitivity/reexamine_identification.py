@@ -388,21 +388,21 @@ def basin_trials(quick: bool) -> list[Trial]:
     duration = QUICK_DURATION_S if quick else DURATION_S
     starts = random_starts(4 if quick else 24)
     full = [v.key for v in BASIN_VARIANTS if v.key != "clean_fea"]
-    settings = [("default", {}, full)]
+    settings = [("default", full)]
     if not quick:
         settings += [
-            ("no_raft_world", {"in_raft": False}, [*BASIN_SHORT, "no_raft_in_model"]),
-            ("noise_free_sensor", {"position_noise_m": 0.0}, list(BASIN_SHORT)),
-            ("noise_x3", {"position_noise_m": 0.0015}, list(BASIN_SHORT)),
-            ("world_physics", {"world": "physics"}, list(BASIN_SHORT)),
-            ("world_fea", {"world": "fea"}, [*BASIN_SHORT, "clean_fea"]),
+            ("no_raft_world", [*BASIN_SHORT, "no_raft_in_model"]),
+            ("noise_free_sensor", list(BASIN_SHORT)),
+            ("noise_x3", list(BASIN_SHORT)),
+            ("world_physics", list(BASIN_SHORT)),
+            ("world_fea", [*BASIN_SHORT, "clean_fea"]),
         ]
     trials = []
-    for key, options, variants in settings:
+    for key, variants in settings:
         trials.append(
             _trial(
                 TANK,
-                tank_text(duration_s=duration, **options),
+                tank_text(duration_s=duration, **SETTINGS[key]),
                 "basin_trial",
                 {"setting": key},
                 starts=starts,
@@ -412,19 +412,43 @@ def basin_trials(quick: bool) -> list[Trial]:
     return trials
 
 
-def known_cases(quick: bool) -> list[tuple[str, dict]]:
-    """(setting, tank_text options) of the known-object study, default first."""
-    if quick:
-        return [("default", {})]
-    return [
-        ("default", {}),
-        ("controller_fea", {"coefficients": "fea"}),
-        ("controller_physics_fit", {"coefficients": "physics_fit"}),
-        ("world_physics", {"world": "physics"}),
-        ("world_fea", {"world": "fea"}),
-        ("gains_soft", {"gains": GAINS["soft"]}),
-        ("gains_stiff", {"gains": GAINS["stiff"]}),
-    ]
+#: The settings the tank studies vary, by name: ``tank_text`` options (default: none).
+SETTINGS = {
+    "default": {},
+    "controller_fea": {"coefficients": "fea"},
+    "controller_physics_fit": {"coefficients": "physics_fit"},
+    "world_physics": {"world": "physics"},
+    "world_fea": {"world": "fea"},
+    "world_experiment": {"world": "experiment"},
+    "gains_soft": {"gains": GAINS["soft"]},
+    "gains_stiff": {"gains": GAINS["stiff"]},
+    "no_raft_world": {"in_raft": False},
+    "noise_free_sensor": {"position_noise_m": 0.0},
+    "noise_x3": {"position_noise_m": 0.0015},
+}
+#: The known-object study's and the low-X study's settings, default first (a quick run runs the
+#: default only).
+KNOWN_SETTINGS = (
+    "default",
+    "controller_fea",
+    "controller_physics_fit",
+    "world_physics",
+    "world_fea",
+    "gains_soft",
+    "gains_stiff",
+)
+LOW_X_SETTINGS = (
+    "default",
+    "world_physics",
+    "world_fea",
+    "world_experiment",
+    "controller_physics_fit",
+)
+
+
+def _cases(settings, quick: bool) -> list[tuple[str, dict]]:
+    """(setting, tank_text options) of ``settings``, the first only when ``quick``."""
+    return [(name, SETTINGS[name]) for name in (settings[:1] if quick else settings)]
 
 
 def known_trials(quick: bool) -> list[Trial]:
@@ -436,7 +460,7 @@ def known_trials(quick: bool) -> list[Trial]:
             "control_trial",
             {"setting": setting, "model": model},
         )
-        for setting, options in known_cases(quick)
+        for setting, options in _cases(KNOWN_SETTINGS, quick)
         for model in ("continuous", "discrete")
     ]
 
@@ -457,18 +481,6 @@ def prior_trials(quick: bool) -> list[Trial]:
     ]
 
 
-def low_x_cases(quick: bool) -> list[tuple[str, dict]]:
-    if quick:
-        return [("default", {})]
-    return [
-        ("default", {}),
-        ("world_physics", {"world": "physics"}),
-        ("world_fea", {"world": "fea"}),
-        ("world_experiment", {"world": "experiment"}),
-        ("controller_physics_fit", {"coefficients": "physics_fit"}),
-    ]
-
-
 def low_x_trials(quick: bool) -> list[Trial]:
     duration = QUICK_DURATION_S if quick else DURATION_S
     return [
@@ -483,7 +495,7 @@ def low_x_trials(quick: bool) -> list[Trial]:
             "control_trial",
             {"setting": setting},
         )
-        for setting, options in low_x_cases(quick)
+        for setting, options in _cases(LOW_X_SETTINGS, quick)
     ]
 
 

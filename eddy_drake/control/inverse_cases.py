@@ -13,13 +13,23 @@ raft's in the tank), optionally with a full symmetric positive definite M.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from eddy_drake.physics.objects import RAFT_MASS_MATRIX_DIAGONAL, sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import equidistant_layout, tank_layout
 from eddy_drake.physics.wrench_model import canonical_magnitudes, sphere_wrench
 
-__all__ = ["KINDS", "LAYOUTS", "MATERIALS", "POLICIES", "random_case", "random_unit"]
+__all__ = [
+    "KINDS",
+    "LAYOUTS",
+    "MATERIALS",
+    "POLICIES",
+    "random_case",
+    "random_unit",
+    "separated_best",
+]
 
 #: "tank" (4 sources, 3-DOF) or "eqN" (N equidistant sources, 6-DOF).
 LAYOUTS = ("tank", "eq2", "eq3", "eq4", "eq5", "eq6")
@@ -135,3 +145,18 @@ def random_case(
         "layout": layout,
         "kind": kind,
     }
+
+
+def separated_best(
+    costs: np.ndarray, directions: np.ndarray, count: int, min_angle_rad: float = 0.3
+) -> list[int]:
+    """The indices of up to ``count`` lowest ``costs`` whose ``directions`` (G, 3; unit) are
+    pairwise more than ``min_angle_rad`` apart, best first: the starts of a reference optimum over a
+    dense grid of axes, one per basin rather than several in the same one."""
+    chosen: list[int] = []
+    for index in np.argsort(costs):
+        if all(directions[index] @ directions[other] < math.cos(min_angle_rad) for other in chosen):
+            chosen.append(index)
+        if len(chosen) == count:
+            break
+    return chosen

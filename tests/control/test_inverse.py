@@ -129,12 +129,7 @@ def reference_optimum(case, grid=3000, starts=4, rounds=9):
     best = np.inf
     for source in range(len(case["source_positions"])):
         costs = best_over_strength(case, source, axes)
-        chosen = []
-        for index in np.argsort(costs):
-            if all(axes[index] @ axes[other] < np.cos(0.3) for other in chosen):
-                chosen.append(index)
-            if len(chosen) == starts:
-                break
+        chosen = inverse_cases.separated_best(costs, axes, starts)
         centres, centre_costs = axes[chosen], costs[chosen]
         half_width = 0.08
         ticks = np.linspace(-1.0, 1.0, 11)
