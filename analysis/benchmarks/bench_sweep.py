@@ -98,14 +98,12 @@ def paper_trial_cost(count: int, seed: int) -> dict:
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, None, executor=False)
     parser.add_argument("--quick", action="store_true", help="4 trials of 30 s, 2 paper trials")
-    parser.add_argument("--trials", type=int, default=None, help="trials per engine row (8)")
-    parser.add_argument("--duration", type=float, default=None, help="s per trial (120)")
-    parser.add_argument("--paper-trials", type=int, default=None, help="600 s trials timed (4)")
+    parser.add_size("--trials", 4, 8, "trials per engine row")
+    parser.add_size("--duration", 30.0, 120.0, "s per trial")
+    parser.add_size("--paper-trials", 2, 4, "600 s trials timed")
     parser.add_argument("--engines", nargs="+", default=list(ENGINES), choices=ENGINES)
     args = parser.parse_args(argv)
-    count = args.trials or (4 if args.quick else 8)
-    duration = args.duration or (30.0 if args.quick else 120.0)
-    paper_count = args.paper_trials or (2 if args.quick else 4)
+    count, duration, paper_count = args.trials, args.duration, args.paper_trials
     load_before = os.getloadavg()
     poses = count // 4 + (count % 4 > 0)
     trials = fig6.make_trials(poses, duration, 11, min(fig6.SETTLED_HOLD_S, duration / 3))[:count]

@@ -209,12 +209,11 @@ def plot(results: list[dict], damping: float, path: Path) -> None:
 
 def main(argv=None) -> Path:
     parser = experiment_parser(__file__, __doc__, "2 tumbles, 40 s")
-    parser.add_argument("--trials", type=int, default=None, help="random tumbles")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--trials", 2, 8, "random tumbles")
+    parser.add_size("--duration", 40.0, 120.0, "trial length, s")
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args(argv)
-    trials = args.trials or (2 if args.quick else 8)
-    duration = args.duration or (40.0 if args.quick else 120.0)
+    trials, duration = args.trials, args.duration
     spins = sample_spins(trials, args.seed)
     jobs = [
         {

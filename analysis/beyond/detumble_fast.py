@@ -367,12 +367,12 @@ def main(argv=None) -> Path:
     parser = experiment_parser(
         __file__, __doc__, "one tumble (5 rad/s) three ways at each drive frequency, 4 s"
     )
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--duration", 4.0, 10.0, "trial length, s")
     parser.add_argument("--seed", type=int, default=11)
     args = parser.parse_args(argv)
     spins = (5.0,) if args.quick else SPINS_RAD_S
     per_spin = 1 if args.quick else AXES_PER_SPIN
-    duration = args.duration or (4.0 if args.quick else 10.0)
+    duration = args.duration
     axes = sample_axes(len(SPINS_RAD_S) * AXES_PER_SPIN, args.seed)
     jobs = []
     for frequency in FREQUENCIES_HZ:

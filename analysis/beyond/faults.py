@@ -367,12 +367,11 @@ def plot(results: list[dict], sources: list[int], path: Path) -> None:
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "source 0 and one burst, 1 seed")
-    parser.add_argument("--seeds", type=int, default=None, help="trials per case (default 3)")
-    parser.add_argument("--duration", type=float, default=None, help="s per trial (2400)")
+    parser.add_size("--seeds", 1, 3, "trials per case")
+    parser.add_size("--duration", 1060.0, 2400.0, "s per trial")
     parser.add_argument("--burst-start", type=float, default=BURST_START_S, help="s")
     args = parser.parse_args(argv)
-    seeds = args.seeds or (1 if args.quick else 3)
-    duration = args.duration or (1060.0 if args.quick else 2400.0)
+    seeds, duration = args.seeds, args.duration
     sources = [0] if args.quick else [0, 1, 2, 3]
     bursts = BURSTS[:1] if args.quick else BURSTS
 

@@ -246,10 +246,10 @@ def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "a short path, 2 starts, 1 seed, a 200 s tank trial"
     )
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per layout (default 2)")
+    parser.add_size("--seeds", 1, 2, "seeds per layout")
     args = parser.parse_args(argv)
     settings = QUICK if args.quick else FULL
-    seeds = list(range(args.seeds if args.seeds else (1 if args.quick else 2)))
+    seeds = list(range(args.seeds))
     args.out.mkdir(parents=True, exist_ok=True)
     placements, all_trials = {}, []
     for task in TASKS:

@@ -208,12 +208,11 @@ def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "the copper square and the 4-source regulation, 120 s each"
     )
-    parser.add_argument("--cases", nargs="+", default=None, choices=sorted(CASES))
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--cases", QUICK_CASES, list(CASES), "cases", nargs="+", choices=sorted(CASES))
+    parser.add_size("--duration", QUICK_DURATION_S, None, "trial length, s")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    cases = tuple(args.cases or (QUICK_CASES if args.quick else CASES))
-    duration = args.duration or (QUICK_DURATION_S if args.quick else None)
+    cases, duration = tuple(args.cases), args.duration
     trials = []
     for case in cases:
         length = duration

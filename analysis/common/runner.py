@@ -97,17 +97,44 @@ def default_out(script: str | Path, quick: bool) -> Path:
     return ROOT / "out" / f"{script.stem}-quick" if quick else script.parent / "results"
 
 
+def _shown(value) -> str:
+    if value is None:
+        return "the scenario's"
+    if isinstance(value, list | tuple):
+        return " ".join(str(item) for item in value)
+    return str(value)
+
+
 class ExperimentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose ``--out``, when not given, is ``default_out`` of its script."""
+    """An ``ArgumentParser`` whose defaults may depend on ``--quick``: ``--out`` (``default_out``
+    of its script) and the options added by ``add_size``."""
 
     def __init__(self, script: str | Path, **kwargs):
         super().__init__(**kwargs)
         self.script = Path(script)
+        self.sizes: dict[str, tuple] = {}
+
+    def add_size(self, flag: str, quick, full, help: str, **kwargs) -> argparse.Action:
+        """An option that sizes the run (a trial length, a count, what it covers): when not given,
+        ``quick`` with ``--quick`` and ``full`` without (None: e.g. the scenario's own length).
+        A number's type is the defaults' unless ``type`` or ``nargs`` is given."""
+        example = quick if full is None else full
+        if "type" not in kwargs and "nargs" not in kwargs and isinstance(example, int | float):
+            kwargs["type"] = type(example)
+        shown = f"default {_shown(full)}; with --quick {_shown(quick)}".replace("%", "%%")
+        action = self.add_argument(flag, default=None, help=f"{help} ({shown})", **kwargs)
+        self.sizes[action.dest] = (quick, full)
+        return action
 
     def parse_known_args(self, args=None, namespace=None):
         namespace, extra = super().parse_known_args(args, namespace)
+        quick = bool(getattr(namespace, "quick", False))
         if getattr(namespace, "out", False) is None:
-            namespace.out = default_out(self.script, bool(getattr(namespace, "quick", False)))
+            namespace.out = default_out(self.script, quick)
+        for dest, (small, full) in self.sizes.items():
+            if getattr(namespace, dest, None) is None:
+                value = small if quick else full
+                setattr(namespace, dest, list(value) if isinstance(value, list | tuple) else value)
         return namespace, extra
 
 

@@ -229,13 +229,11 @@ def plot(results: list[dict], counts, path: Path) -> None:
 
 def main(argv=None) -> Path:
     parser = experiment_parser(__file__, __doc__, "2 and 6 sources, 1 seed, 60 s")
-    parser.add_argument("--seeds", type=int, default=None, help="seeds per source count")
-    parser.add_argument("--counts", type=int, nargs="+", default=None)
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--seeds", 1, 3, "seeds per source count")
+    parser.add_size("--counts", QUICK_COUNTS, FULL_COUNTS, "source counts", type=int, nargs="+")
+    parser.add_size("--duration", 60.0, None, "trial length, s")
     args = parser.parse_args(argv)
-    counts = tuple(args.counts or (QUICK_COUNTS if args.quick else FULL_COUNTS))
-    seeds = args.seeds or (1 if args.quick else 3)
-    duration = args.duration or (60.0 if args.quick else None)
+    counts, seeds, duration = tuple(args.counts), args.seeds, args.duration
     jobs = [
         {"count": count, "seed": seed, "duration_s": duration}
         for count in counts

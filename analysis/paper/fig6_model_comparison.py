@@ -439,8 +439,8 @@ def report(summary: dict) -> None:
 
 def main(argv=None) -> Path:
     parser = experiment_parser(__file__, __doc__, "3 poses, 200 s trials")
-    parser.add_argument("--trials", type=int, default=None, help="poses per configuration")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--trials", 3, 100, "poses per configuration")
+    parser.add_size("--duration", QUICK_TRIAL_S, FULL_TRIAL_S, "trial length, s")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument(
         "--world",
@@ -464,8 +464,7 @@ def main(argv=None) -> Path:
         return replot(args.out)
     if args.partial:
         return partial(args.out)
-    trials = args.trials or (3 if args.quick else 100)
-    duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
+    trials, duration = args.trials, args.duration
     hold = min(SETTLED_HOLD_S, duration / 3.0)
     jobs = make_trials(trials, duration, args.seed, hold, args.world)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)

@@ -330,14 +330,13 @@ def plot(path, radii, cases, true_radius):
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "a 120 s trial and a coarse grid")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
+    parser.add_size("--duration", 120.0, 600.0, "trial length, s")
+    parser.add_size("--points", 61, 241, "radii in the sweep")
     parser.add_argument(
         "--world", default="exact", choices=sorted(WORLD_MODEL_SET), help="object.truth_model"
     )
     args = parser.parse_args(argv)
-    duration = args.duration or (120.0 if args.quick else 600.0)
-    points = args.points or (61 if args.quick else 241)
+    duration, points = args.duration, args.points
     scenario = landscape_scenario(duration, args.world)
     true_radius, conductivity = true_parameters(scenario)
     start = time.perf_counter()

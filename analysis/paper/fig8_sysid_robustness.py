@@ -428,9 +428,9 @@ def _grid_minimum(values, grid_axes) -> dict:
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "a 300 s trial, 12 starts, coarse map")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--starts", type=int, default=None, help="random initialisations")
-    parser.add_argument("--grid", type=int, default=None, help="heat-map points per axis")
+    parser.add_size("--duration", 300.0, 2400.0, "trial length, s")
+    parser.add_size("--starts", 12, 100, "random initialisations")
+    parser.add_size("--grid", 30, 120, "heat-map points per axis")
     parser.add_argument("--minibatch-time", type=float, default=None, help="mini-batch start, s")
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     parser.add_argument("--seed", type=int, default=0, help="of the random starts")
@@ -438,9 +438,7 @@ def main(argv=None) -> dict:
         "--world", default="exact", choices=sorted(WORLD_MODEL_SET), help="object.truth_model"
     )
     args = parser.parse_args(argv)
-    duration = args.duration or (300.0 if args.quick else 2400.0)
-    starts_count = args.starts or (12 if args.quick else 100)
-    grid = args.grid or (30 if args.quick else 120)
+    duration, starts_count, grid = args.duration, args.starts, args.grid
     minibatch_time = (
         args.minibatch_time if args.minibatch_time is not None else min(1200.0, 0.5 * duration)
     )

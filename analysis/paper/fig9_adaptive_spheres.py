@@ -387,14 +387,13 @@ def plot_parameters(path, trials, truth):
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "one seed, 200 s trials")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--seeds", type=int, default=None, help="trials per group")
+    parser.add_size("--duration", 200.0, 2400.0, "trial length, s")
+    parser.add_size("--seeds", 1, 3, "trials per group")
     parser.add_argument("--configurations", default=",".join(BY_KEY), help="comma-separated keys")
     parser.add_argument("--materials", default=",".join(MATERIALS))
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     args = parser.parse_args(argv)
-    duration = args.duration or (200.0 if args.quick else 2400.0)
-    seeds = args.seeds or (1 if args.quick else 3)
+    duration, seeds = args.duration, args.seeds
     wanted_materials = [m for m in args.materials.split(",") if m]
     for key in args.configurations.split(","):
         if key not in BY_KEY:

@@ -374,13 +374,11 @@ def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "an 80 s record, 6 starts, 80 s adaptive trials of the sphere only"
     )
-    parser.add_argument("--record", type=float, default=None, help="basin record length, s")
-    parser.add_argument("--duration", type=float, default=None, help="adaptive trial length, s")
-    parser.add_argument("--starts", type=int, default=None, help="random starts per panel")
+    parser.add_size("--record", 80.0, 400.0, "basin record length, s")
+    parser.add_size("--duration", 80.0, 600.0, "adaptive trial length, s")
+    parser.add_size("--starts", 6, 40, "random starts per panel")
     args = parser.parse_args(argv)
-    record_s = args.record or (80.0 if args.quick else 400.0)
-    duration = args.duration or (80.0 if args.quick else 600.0)
-    starts = args.starts or (6 if args.quick else 40)
+    record_s, duration, starts = args.record, args.duration, args.starts
     minibatch_start = 0.5 * record_s
     trials = [
         Trial(

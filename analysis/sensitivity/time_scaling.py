@@ -289,12 +289,13 @@ def plot(path: Path, results, table) -> None:
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "one object (the box), a 120 s square")
-    parser.add_argument("--square", type=float, default=None, help="nominal square length, s")
+    parser.add_size("--square", 120.0, 400.0, "nominal square length, s")
     parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--objects", nargs="+", default=None, choices=list(OBJECTS))
+    parser.add_size(
+        "--objects", ["aluminum_box"], list(OBJECTS), "objects", nargs="+", choices=list(OBJECTS)
+    )
     args = parser.parse_args(argv)
-    square_s = args.square or (120.0 if args.quick else 400.0)
-    objects = args.objects or (["aluminum_box"] if args.quick else list(OBJECTS))
+    square_s, objects = args.square, args.objects
     trials = []
     for name in objects:
         for timing in TIMINGS:

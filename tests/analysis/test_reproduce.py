@@ -113,6 +113,21 @@ def test_a_quick_run_without_out_does_not_write_the_committed_results():
     assert parser.parse_args(["--quick", "--out", "x"]).out == Path("x")
 
 
+def test_a_size_option_defaults_to_its_quick_or_full_value_unless_given():
+    from analysis.common.runner import experiment_parser
+    from analysis.paper import fig3_continuous_model as script
+
+    parser = experiment_parser(script.__file__, script.__doc__, "small")
+    parser.add_size("--duration", 40.0, 120.0, "trial length, s")
+    parser.add_size("--counts", [2, 6], [2, 3, 4], "source counts", type=int, nargs="+")
+    parser.add_size("--length", 60.0, None, "s")
+    full, quick = parser.parse_args([]), parser.parse_args(["--quick"])
+    assert (full.duration, full.counts, full.length) == (120.0, [2, 3, 4], None)
+    assert (quick.duration, quick.counts, quick.length) == (40.0, [2, 6], 60.0)
+    given = parser.parse_args(["--quick", "--duration", "7", "--counts", "5"])
+    assert given.duration == 7.0 and isinstance(given.duration, float) and given.counts == [5]
+
+
 def test_the_cli_runs_the_checkouts_runner_and_says_when_there_is_none(tmp_path):
     from eddy_drake.cli import sweep as cli_sweep
 
