@@ -1,16 +1,33 @@
 """What the findings modules (``analysis/findings/``) share: reading a result JSON of a results
-folder (the committed tree or a run's flat folder, ``analysis.common.results``), naming it as a
-row's source, and writing numbers the same way in every row (a missing value as "n/a")."""
+folder (the committed tree or a run's flat folder, ``analysis.common.results``) and the rows of
+the files a folder lacks (none: ``from_results``), naming it as a row's source, adding the earlier
+world's and a sensitivity study's numbers to a row, and writing numbers the same way in every row
+(a missing value as "n/a")."""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
 
 from analysis.common.results import ROOT, committed_path, result_path
 
-__all__ = ["EARLIER", "earlier", "load", "mm", "num", "p_value", "pct", "source", "span", "weight"]
+__all__ = [
+    "EARLIER",
+    "earlier",
+    "earlier_text",
+    "from_results",
+    "load",
+    "mm",
+    "num",
+    "p_value",
+    "pct",
+    "source",
+    "span",
+    "study_text",
+    "weight",
+]
 
 #: The folder of the same experiments' JSON from before the exact world (Table 1's "fea" set
 #: was the world then), in each results folder.
@@ -26,12 +43,47 @@ def load(results_dir: Path, name: str):
         return json.load(f)
 
 
+def from_results(*names: str):
+    """Decorator of a findings function ``rows(results_dir, *data)`` that reads the JSON files
+    ``names``: called as ``rows(results_dir)``, it is given their data, or gives no rows when the
+    folder lacks one of them (e.g. a quick run that did not make it)."""
+
+    def decorate(rows):
+        @functools.wraps(rows)
+        def rows_of(results_dir: Path) -> list[dict]:
+            data = [load(results_dir, name) for name in names]
+            if any(item is None for item in data):
+                return []
+            return rows(results_dir, *data)
+
+        return rows_of
+
+    return decorate
+
+
 def earlier(results_dir: Path, name: str, sources: list[str]):
     """The earlier world's run of ``name`` (or None); its source is added to ``sources``."""
     data = load(results_dir, f"{EARLIER}/{name}")
     if data is not None:
         sources.append(source(f"{EARLIER}/{name}"))
     return data
+
+
+def earlier_text(results_dir: Path, name: str, sources: list[str], describe) -> str:
+    """``describe(data)`` of the earlier world's run of ``name``, its source added to ``sources``;
+    "" where the folder holds none."""
+    data = earlier(results_dir, name, sources)
+    return "" if data is None else describe(data)
+
+
+def study_text(results_dir: Path, part: str, sources: list[str]) -> dict | None:
+    """The part ``part`` of the object sensitivity study (``reexam_objects.json``), its source
+    added to ``sources``; None where the folder or the study lacks it."""
+    study = load(results_dir, "reexam_objects.json")
+    if not study or part not in study:
+        return None
+    sources.append(source("reexam_objects.json"))
+    return study[part]
 
 
 def source(name: str) -> str:

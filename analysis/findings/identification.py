@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from analysis.common.findings import earlier, load, mm, pct, source, span, weight
+from analysis.common.findings import earlier_text, from_results, mm, pct, source, span, weight
 from eddy_drake.scenario.schema import EstimatorConfig
 
 #: A minimum of L_a "at the truth": within this relative distance of the true radius.
@@ -24,11 +24,8 @@ __all__ = ["findings"]
 # ---------------------------------------------------------------------------------------------
 
 
-def _fig7(results_dir: Path) -> list[dict]:
-    fig7 = load(results_dir, "fig7_loss_landscape.json")
-    study = load(results_dir, "reexam_landscape.json")
-    if fig7 is None or study is None:
-        return []
+@from_results("fig7_loss_landscape.json", "reexam_landscape.json")
+def _fig7(results_dir: Path, fig7: dict, study: dict) -> list[dict]:
     truth = fig7["settings"]["true_radius_m"]
     controller = fig7["data"]["true_state"]["controller_table_1_set"]
     tracker = fig7["data"]["tracker"]["controller_table_1_set"]
@@ -70,17 +67,19 @@ def _fig7(results_dir: Path) -> list[dict]:
         f"{'every' if wrench_at_bound else 'not every'} case"
     )
     sources = [source("fig7_loss_landscape.json"), source("reexam_landscape.json")]
-    old = earlier(results_dir, "fig7_loss_landscape.json", sources)
-    if old is not None:
+
+    def earlier_minima(old):
         world_set = old["data"]["true_state"]["world_table_1_set"]
         old_controller = old["data"]["true_state"]["controller_table_1_set"]
-        ours += (
+        return (
             f"; earlier {old['earlier_world']['truth_model']} world (Fig. 7's run before the exact "
             f"one): L_a's minimum at {mm(old_controller['acceleration_global_minimum_m'])} with "
             f"the controller's {old_controller['coefficients']} set, "
             f"{mm(world_set['acceleration_global_minimum_m'])} with the world's own "
             f"{world_set['coefficients']} set ({len(world_set['acceleration_minima'])} minima)"
         )
+
+    ours += earlier_text(results_dir, "fig7_loss_landscape.json", sources, earlier_minima)
     verdict = "agrees" if len(at_truth) == len(cases) and wrench_at_bound else "partly"
     exact_experiment = study["worlds"]["exact"]["cases"]["true_state/experiment"]
     return [
@@ -106,11 +105,8 @@ def _fig7(results_dir: Path) -> list[dict]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _fig8(results_dir: Path) -> list[dict]:
-    fig8 = load(results_dir, "fig8_sysid_robustness.json")
-    study = load(results_dir, "reexam_basin.json")
-    if fig8 is None or study is None:
-        return []
+@from_results("fig8_sysid_robustness.json", "reexam_basin.json")
+def _fig8(results_dir: Path, fig8: dict, study: dict) -> list[dict]:
     estimator = fig8["cases"]["estimator"]["panels"]["full"]
     ideal = fig8["cases"]["ideal"]["panels"]["full"]
     cases = study["cases"]
@@ -164,16 +160,18 @@ def _fig8(results_dir: Path) -> list[dict]:
         else f"; with the prior (Fig. 8c) {len(prior)} clusters remain"
     )
     sources = [source("fig8_sysid_robustness.json"), source("reexam_basin.json")]
-    old = earlier(results_dir, "fig8_sysid_robustness.json", sources)
-    if old is not None:
+
+    def earlier_regions(old):
         panels = {k: v["panels"] for k, v in old["cases"].items()}
-        ours += (
+        return (
             f"; earlier {old['earlier_world']['truth_model']} world (Fig. 8's run before the exact "
             f"one): {pct(panels['estimator']['full']['fraction_in_global_minimum_region'])} "
             f"(tracker), {pct(panels['ideal']['full']['fraction_in_global_minimum_region'])} "
             f"(noise-free, the world's own {old['cases']['ideal']['coefficients']} set), "
             f"{len(panels['estimator']['minibatch_prior']['clusters'])} clusters with the prior"
         )
+
+    ours += earlier_text(results_dir, "fig8_sysid_robustness.json", sources, earlier_regions)
     reproduced = estimator["fraction_in_global_minimum_region"] >= 1.0
     return [
         {
@@ -205,10 +203,8 @@ def _cell(group: dict) -> str:
     return f"{group['mean_position_error_mm']:.2f} mm / {group['mean_orientation_error_deg']:.2f}°"
 
 
-def _fig9(results_dir: Path) -> list[dict]:
-    fig9 = load(results_dir, "fig9_adaptive_spheres.json")
-    if fig9 is None:
-        return []
+@from_results("fig9_adaptive_spheres.json")
+def _fig9(results_dir: Path, fig9: dict) -> list[dict]:
     g = fig9["groups"]
     adaptive = [k for k in g if not k.startswith(("pham", "continuous_known"))]
     best = min(adaptive, key=lambda k: g[k]["mean_position_error_mm"])
@@ -241,11 +237,8 @@ def _fig9(results_dir: Path) -> list[dict]:
     ]
 
 
-def _fig10(results_dir: Path) -> list[dict]:
-    fig9 = load(results_dir, "fig9_adaptive_spheres.json")
-    study = load(results_dir, "reexam_known.json")
-    if fig9 is None or study is None:
-        return []
+@from_results("fig9_adaptive_spheres.json", "reexam_known.json")
+def _fig10(results_dir: Path, fig9: dict, study: dict) -> list[dict]:
     g = fig9["groups"]
     cont, pham = g["continuous_known/copper"], g["pham_discrete_known/copper"]
     cases = study["cases"]
@@ -304,10 +297,8 @@ def _fig10(results_dir: Path) -> list[dict]:
     ]
 
 
-def _prior(results_dir: Path) -> list[dict]:
-    study = load(results_dir, "reexam_prior.json")
-    if study is None:
-        return []
+@from_results("reexam_prior.json")
+def _prior(results_dir: Path, study: dict) -> list[dict]:
     cases = study["cases"]
 
     def series(policy):
@@ -358,10 +349,8 @@ def _prior(results_dir: Path) -> list[dict]:
     ]
 
 
-def _low_x(results_dir: Path) -> list[dict]:
-    study = load(results_dir, "reexam_low_x.json")
-    if study is None:
-        return []
+@from_results("reexam_low_x.json")
+def _low_x(results_dir: Path, study: dict) -> list[dict]:
     cases = study["cases"]
     default = cases["default"]
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.findings import load, source
+from analysis.common.findings import from_results, source
 
 SOURCE = "fig3_continuous_model.json"
 #: Components whose sign is compared; f_θ and τ_φ are zero in Eq. 1 up to the fits' round-off.
@@ -22,10 +22,8 @@ def findings(results_dir: Path) -> list[dict]:
     return _fig3(results_dir)
 
 
-def _fig3(results_dir: Path) -> list[dict]:
-    data = load(results_dir, SOURCE)
-    if data is None:
-        return []
+@from_results(SOURCE)
+def _fig3(results_dir: Path, data: dict) -> list[dict]:
     models = data["models"]
     agree = total = 0
     for component in SIGNED:

@@ -13,7 +13,18 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from analysis.common.findings import earlier, load, mm, num, p_value, pct, source
+from analysis.common.findings import (
+    earlier,
+    earlier_text,
+    from_results,
+    load,
+    mm,
+    num,
+    p_value,
+    pct,
+    source,
+    study_text,
+)
 
 __all__ = ["findings"]
 
@@ -143,10 +154,8 @@ def _fig6(results_dir: Path) -> list[dict]:
     ]
 
 
-def _fig13(results_dir: Path) -> list[dict]:
-    data = load(results_dir, "fig13_sources_6dof.json")
-    if data is None:
-        return []
+@from_results("fig13_sources_6dof.json")
+def _fig13(results_dir: Path, data: dict) -> list[dict]:
     s = data["summary"]
     counts = sorted(int(k.split("_")[0]) for k in s)
     lo, hi = s[f"{counts[0]}_sources"], s[f"{counts[-1]}_sources"]
@@ -160,21 +169,26 @@ def _fig13(results_dir: Path) -> list[dict]:
         f"(true {1e3 * data['settings']['truth']['radius']:.0f})"
     )
     sources = [source("fig13_sources_6dof.json")]
-    old = earlier(results_dir, "fig13_sources_6dof.json", sources)
-    if old is not None:
-        so = old["summary"]
-        ours += (
-            f"; earlier fea world: {mm(so[f'{counts[0]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
-            f" → {mm(so[f'{counts[-1]}_sources']['trajectory_position_error_m']['time_mean_mean'])}"
-        )
+
+    def error(summary, count):
+        return mm(summary[f"{count}_sources"]["trajectory_position_error_m"]["time_mean_mean"])
+
+    ours += earlier_text(
+        results_dir,
+        "fig13_sources_6dof.json",
+        sources,
+        lambda old: (
+            f"; earlier fea world: {error(old['summary'], counts[0])}"
+            f" → {error(old['summary'], counts[-1])}"
+        ),
+    )
     why = (
         "the trend and the 2-source task agree; six sources are not negligible because the "
         "radius estimate keeps wandering (an estimator limit, not authority)"
     )
-    study = load(results_dir, "reexam_objects.json")
-    if study and "fig13_known" in study:
-        ours += "; " + study["fig13_known"]["summary_text"]
-        sources.append(source("reexam_objects.json"))
+    known = study_text(results_dir, "fig13_known", sources)
+    if known is not None:
+        ours += "; " + known["summary_text"]
         why = (
             "the trend and the 2-source task agree; six sources are not negligible: the "
             "estimator's wandering radius and the sensing noise (the scenarios' 0.5 mm / 5 mrad, "
@@ -205,10 +219,8 @@ def _obj_text(o: dict) -> str:
     )
 
 
-def _fig14(results_dir: Path) -> list[dict]:
-    data = load(results_dir, "fig14_nonspherical.json")
-    if data is None:
-        return []
+@from_results("fig14_nonspherical.json")
+def _fig14(results_dir: Path, data: dict) -> list[dict]:
     src = [source("fig14_nonspherical.json")]
     old = earlier(results_dir, "fig14_nonspherical.json", src)
     study = load(results_dir, "reexam_objects.json")
@@ -359,20 +371,22 @@ def _change(case: dict) -> tuple[str, float]:
     return ("worse" if ratio >= 1.0 / IMPROVED else "same"), ratio
 
 
-def _fig21(results_dir: Path) -> list[dict]:
-    data = load(results_dir, "fig21_slower.json")
-    if data is None:
-        return []
+@from_results("fig21_slower.json")
+def _fig21(results_dir: Path, data: dict) -> list[dict]:
     cases = data["cases"]
     parts = [_case_text(k, v) for k, v in cases.items()]
     seeds = data["settings"]["seeds"]
     ours = f"exact (FEM) world, {seeds} seed{'s' if seeds != 1 else ''}: " + "; ".join(parts)
     sources = [source("fig21_slower.json")]
-    old = earlier(results_dir, "fig21_slower.json", sources)
-    if old is not None:
-        ours += f"; earlier fea world ({old['settings']['seeds']} seeds): " + "; ".join(
-            _case_text(k, v) for k, v in old["cases"].items()
-        )
+    ours += earlier_text(
+        results_dir,
+        "fig21_slower.json",
+        sources,
+        lambda old: (
+            f"; earlier fea world ({old['settings']['seeds']} seeds): "
+            + "; ".join(_case_text(k, v) for k, v in old["cases"].items())
+        ),
+    )
     change = {k: _change(v) for k, v in cases.items()}
     slow = {k.split("/", 1)[1]: c for k, c in change.items() if k.startswith("slow/")}
 
@@ -427,10 +441,8 @@ def _fig21(results_dir: Path) -> list[dict]:
     ]
 
 
-def _detumble(results_dir: Path) -> list[dict]:
-    data = load(results_dir, "detumble.json")
-    if data is None:
-        return []
+@from_results("detumble.json")
+def _detumble(results_dir: Path, data: dict) -> list[dict]:
     st, s = data["settings"], data["summary"]
     ours = (
         f"{st['truth_model']} world, controller on {st['controller_coefficients']}, {st['trials']} "
@@ -439,20 +451,21 @@ def _detumble(results_dir: Path) -> list[dict]:
         f"damping law's ln 10 / K_ω = {st['ideal_time_to_90_percent_s']:.1f} s"
     )
     sources = [source("detumble.json")]
-    old = earlier(results_dir, "detumble.json", sources)
-    if old is not None:
-        ow = old["settings"]
-        ours += (
-            f"; earlier {ow.get('truth_model', 'fea')} world (controller on "
-            f"{ow.get('controller_coefficients', 'experiment')}): "
+    ours += earlier_text(
+        results_dir,
+        "detumble.json",
+        sources,
+        lambda old: (
+            f"; earlier {old['settings'].get('truth_model', 'fea')} world (controller on "
+            f"{old['settings'].get('controller_coefficients', 'experiment')}): "
             f"{old['summary']['6_sources']['time_to_90_percent_s']['mean']:.1f} s"
-        )
-    study = load(results_dir, "reexam_objects.json")
+        ),
+    )
     why = "the world gives more torque than the controller's model, so the commanded damping is exceeded"
-    if study and "detumble_torque" in study:
-        ours += "; " + study["detumble_torque"]["summary_text"]
-        why = study["detumble_torque"]["why"]
-        sources.append(source("reexam_objects.json"))
+    torque = study_text(results_dir, "detumble_torque", sources)
+    if torque is not None:
+        ours += "; " + torque["summary_text"]
+        why = torque["why"]
     return [
         {
             "section": "§6 (beyond) / detumbling",
@@ -465,10 +478,8 @@ def _detumble(results_dir: Path) -> list[dict]:
     ]
 
 
-def _faults(results_dir: Path) -> list[dict]:
-    data = load(results_dir, "faults.json")
-    if data is None:
-        return []
+@from_results("faults.json")
+def _faults(results_dir: Path, data: dict) -> list[dict]:
     s = data["summary"]
     knows = [v["mean_position_error_mm"] for k, v in s.items() if k.endswith("controller knows")]
     unaware = [
@@ -480,10 +491,9 @@ def _faults(results_dir: Path) -> list[dict]:
         f"{s['no fault']['mean_position_error_mm']:.1f} mm), {min(unaware):.0f}–{max(unaware):.0f} mm if not"
     )
     sources = [source("faults.json")]
-    study = load(results_dir, "reexam_objects.json")
-    if study and "blackout_recovery" in study:
-        ours += "; camera blackouts: " + study["blackout_recovery"]["summary_text"]
-        sources.append(source("reexam_objects.json"))
+    blackouts = study_text(results_dir, "blackout_recovery", sources)
+    if blackouts is not None:
+        ours += "; camera blackouts: " + blackouts["summary_text"]
     else:
         ours += "; camera blackouts: mean recovery " + ", ".join(
             f"{v['recovery_time_s']:.0f} s ({k.split(': ')[1]})"
