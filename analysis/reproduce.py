@@ -188,15 +188,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--executor", default="local", choices=["local", "dask", "ray"])
     parser.add_argument("--address", default=None)
-    args = parser.parse_args(argv)
-    return reproduce(
-        args.out,
-        quick=args.quick,
-        only=args.only,
-        executor=args.executor,
-        workers=args.workers,
-        address=args.address,
-    )
+    # The options are reproduce's parameters, by name.
+    return reproduce(**vars(parser.parse_args(argv)))
 
 
 if __name__ == "__main__":

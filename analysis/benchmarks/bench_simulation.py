@@ -27,7 +27,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from analysis.common.results import ROOT, write_json
+from analysis.common.results import ROOT, write_json, write_outputs
 from analysis.common.runner import experiment_parser, run_in_tree
 from analysis.paper import fig6_model_comparison as fig6
 from eddy_drake.diagrams.simulation import run_simulation
@@ -218,8 +218,6 @@ def main(argv=None) -> dict:
             f"err {rows[-1]['mean_position_error_mm']:.2f} mm",
             flush=True,
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     result = {
         "duration_s": duration,
         "cases": rows,
@@ -227,8 +225,8 @@ def main(argv=None) -> dict:
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),
     }
-    write_json(out / "bench_simulation.json", result, indent=2)
-    print(f"\nwrote {out / 'bench_simulation.json'} (load average {load_before[0]:.1f})")
+    write_outputs(args.out, "bench_simulation", result, indent=2)
+    print(f"load average before {load_before[0]:.1f}")
     for label, row, target in [
         ("first goal: first row >= 200x", rows[0], 200),
         ("second goal: first row >= 400x", rows[0], 400),

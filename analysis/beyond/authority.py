@@ -35,7 +35,7 @@ import numpy as np
 
 from analysis.common.figures import save_figure
 from analysis.common.results import compact
-from analysis.common.runner import experiment_parser
+from analysis.common.runner import experiment_parser, print_table
 from eddy_drake.common.atomic_io import atomic_write_json
 from eddy_drake.control import authority
 from eddy_drake.physics import superposition as sp
@@ -165,15 +165,28 @@ def main(argv=None):
     grid = 3 if args.quick else args.grid
     maps = run_maps(run_map, grid, args.quick)
     summary = summarise(maps)
-    print(
-        f"\n{'map':10s} {'n':>2s} {'F one mN':>9s} {'F sup mN':>9s} {'F ratio':>8s} {'T ratio':>8s}"
+    columns = [
+        ("map", "10s"),
+        ("n", "2d"),
+        ("F one mN", "9.3f"),
+        ("F sup mN", "9.3f"),
+        ("F ratio", "8.2f"),
+        ("T ratio", "8.2f"),
+    ]
+    print_table(
+        columns,
+        [
+            (
+                name,
+                row["sources"],
+                1e3 * row["guaranteed_planar_force_one_median_N"],
+                1e3 * row["guaranteed_planar_force_sup_median_N"],
+                row["guaranteed_force_ratio_median"],
+                row["guaranteed_torque_ratio_median"],
+            )
+            for name, row in summary.items()
+        ],
     )
-    for name, row in summary.items():
-        print(
-            f"{name:10s} {row['sources']:2d} {1e3 * row['guaranteed_planar_force_one_median_N']:9.3f}"
-            f" {1e3 * row['guaranteed_planar_force_sup_median_N']:9.3f}"
-            f" {row['guaranteed_force_ratio_median']:8.2f} {row['guaranteed_torque_ratio_median']:8.2f}"
-        )
     args.out.mkdir(parents=True, exist_ok=True)
     serialisable = {
         name: {

@@ -40,7 +40,7 @@ import numpy as np
 from analysis.beyond import authority as authority_maps
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import write_outputs
-from analysis.common.runner import experiment_parser
+from analysis.common.runner import experiment_parser, print_table
 from eddy_drake.control import authority
 from eddy_drake.physics import superposition as sp
 from eddy_drake.physics.sources import OmnimagnetLimits
@@ -177,6 +177,10 @@ def plot(summary: dict, path: Path) -> None:
     save_figure(figure, path, dpi=110)
 
 
+#: The wrench kinds whose guaranteed ratios the table prints.
+KINDS = ("force", "torque")
+
+
 def main(argv=None) -> dict:
     parser = experiment_parser(
         __file__, __doc__, "a 2 x 2 grid, the tank and 2 sources", executor=False
@@ -185,14 +189,14 @@ def main(argv=None) -> dict:
     args = parser.parse_args(argv)
     grid = 2 if args.quick else args.grid
     summary = authority_maps.run_maps(run_map, grid, args.quick)
-    print(f"\n{'map':8s} {'supply':20s} {'force ratio':>11s} {'torque ratio':>12s}")
-    for name, block in summary.items():
-        for supply in SUPPLIES:
-            row = block[supply]
-            print(
-                f"{name:8s} {supply:20s} {row['guaranteed_force_ratio_median']:11.3g} "
-                f"{row['guaranteed_torque_ratio_median']:12.3g}"
-            )
+    print_table(
+        [("map", "8s"), ("supply", "20s"), ("force ratio", "11.3g"), ("torque ratio", "12.3g")],
+        [
+            (name, supply, *(block[supply][f"guaranteed_{kind}_ratio_median"] for kind in KINDS))
+            for name, block in summary.items()
+            for supply in SUPPLIES
+        ],
+    )
     record = {
         "quick": bool(args.quick),
         "radius_m": RADIUS,

@@ -43,7 +43,13 @@ import numpy as np
 
 from analysis.common.figures import plt, save_figure
 from analysis.common.results import write_outputs
-from analysis.common.runner import closed_loop, experiment_parser, module_trial, run_trials
+from analysis.common.runner import (
+    closed_loop,
+    experiment_parser,
+    module_trial,
+    print_table,
+    run_trials,
+)
 from analysis.paper.fig14_nonspherical import (
     BOX_CLEARANCE,
     BOX_HALF_SIZE,
@@ -240,20 +246,33 @@ def main(argv=None) -> dict:
         summary.setdefault(row["case"], {})[row["actuation"]] = {
             key: value for key, value in row.items() if key not in ("case", "actuation")
         }
-    print(
-        f"\n{'case':18s} {'actuation':14s} {'mean err mm':>11s} {'final mm':>9s} "
-        f"{'orient deg':>10s} {'sat %':>6s} {'sources':>7s} {'E A^2 s':>9s}"
+    columns = [
+        ("case", "18s"),
+        ("actuation", "14s"),
+        ("mean err mm", "11.2f"),
+        ("final mm", "9.2f"),
+        ("orient deg", "10.2f"),
+        ("sat %", "6.1f"),
+        ("sources", "7.2f"),
+        ("E A^2 s", "9.3g"),
+    ]
+
+    def cells(case, actuation, r):
+        return (
+            case,
+            actuation,
+            1e3 * r["mean_position_error_m"],
+            1e3 * r["final_position_error_m"],
+            np.degrees(r["mean_orientation_error_rad"]),
+            100 * r["saturation_fraction"],
+            r["mean_active_sources"],
+            r["energy_A2s"],
+        )
+
+    print_table(
+        columns,
+        [cells(case, a, block[a]) for case, block in summary.items() for a in ACTUATIONS],
     )
-    for case, block in summary.items():
-        for actuation in ACTUATIONS:
-            r = block[actuation]
-            print(
-                f"{case:18s} {actuation:14s} {1e3 * r['mean_position_error_m']:11.2f} "
-                f"{1e3 * r['final_position_error_m']:9.2f} "
-                f"{np.degrees(r['mean_orientation_error_rad']):10.2f} "
-                f"{100 * r['saturation_fraction']:6.1f} {r['mean_active_sources']:7.2f} "
-                f"{r['energy_A2s']:9.3g}"
-            )
     record = {
         "quick": bool(args.quick),
         "seed": args.seed,

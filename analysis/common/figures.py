@@ -1,5 +1,6 @@
 """The figures' shared pieces: the Agg backend, writing a figure, the tank seen from above (its
-walls, where the object touches them, the axes in metres)."""
+walls, as a run's own plot draws them in ``eddy_drake.runs.plots``, where the object touches
+them, the axes in metres)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,24 @@ import numpy as np
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 
-__all__ = ["draw_tank", "plt", "point_handle", "save_figure", "tank_axes", "trials_range"]
+from eddy_drake.runs import plots
+
+__all__ = [
+    "ERROR_PANELS",
+    "draw_tank",
+    "error_panels",
+    "plt",
+    "point_handle",
+    "save_figure",
+    "tank_axes",
+    "trials_range",
+]
+
+#: A trial record's two tracking errors: (key, scale to the plotted unit, axis label).
+ERROR_PANELS = (
+    ("mean_position_error_m", 1e3, "mean position error (mm)"),
+    ("mean_orientation_error_rad", np.degrees(1.0), "mean orientation error (deg)"),
+)
 
 
 def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> Path:
@@ -26,16 +44,7 @@ def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> Path:
 def draw_tank(ax, tank, *, lw: float = 2.0, contact_label: str | None = None) -> None:
     """The tank's walls and, dotted, the wall contact: where the object's centre touches a wall
     (the walls less the object's clearance)."""
-    ax.add_patch(
-        plt.Rectangle(
-            (-tank.half_width_x, -tank.half_width_y),
-            2 * tank.half_width_x,
-            2 * tank.half_width_y,
-            fill=False,
-            lw=lw,
-            color="0.3",
-        )
-    )
+    plots.draw_tank_walls(ax, tank, lw=lw, label=None)
     lx, ly = tank.half_width_x - tank.object_clearance, tank.half_width_y - tank.object_clearance
     ax.add_patch(
         plt.Rectangle(
@@ -71,6 +80,19 @@ def trials_range(
         ax.vlines(x, values.min(), values.max(), color=bar or colour, lw=2)
         ax.scatter(np.full(values.size, x), values, c=np.where(failed, wall, colour), **points)
     return values
+
+
+def error_panels(axes, ticks: list[str], draw, **ticklabels) -> None:
+    """One of ``ERROR_PANELS`` per axis of ``axes``, on a log scale over the categories ``ticks``
+    (their labels drawn with ``ticklabels``, e.g. rotation): ``draw(ax, key, scale)`` puts each
+    category's trials at x = 0, 1, ..."""
+    for ax, (key, scale, label) in zip(axes, ERROR_PANELS, strict=True):
+        draw(ax, key, scale)
+        ax.set_xticks(range(len(ticks)))
+        ax.set_xticklabels(ticks, ha="right", **ticklabels)
+        ax.set_ylabel(label)
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
 
 
 def point_handle(colour, label: str, marker: str = "o"):

@@ -27,6 +27,7 @@ import gc
 import io
 import json
 import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -46,6 +47,7 @@ __all__ = [
     "default_out",
     "experiment_parser",
     "module_trial",
+    "print_table",
     "cached_logs",
     "run_in_tree",
     "run_trials",
@@ -166,6 +168,21 @@ def add_arguments(parser: ExperimentParser, executor: bool = True) -> None:
         parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")
         parser.add_argument("--executor", default="local", choices=list(sweep.EXECUTORS))
         parser.add_argument("--address", default=None, help="a Dask scheduler or Ray cluster")
+
+
+def print_table(columns: list[tuple[str, str]], rows) -> None:
+    """Prints ``rows`` (each a sequence of values) as a table after a blank line: ``columns`` are
+    (header, format spec), e.g. ("map", "8s") (text: the header left-aligned) or
+    ("force ratio", "11.3g") (a number: the header right-aligned to the spec's width)."""
+
+    def header(title: str, spec: str) -> str:
+        if spec.endswith("s"):
+            return f"{title:{spec}}"
+        return f"{title:>{re.match(r'[0-9]*', spec).group()}s}"
+
+    print("\n" + " ".join(header(title, spec) for title, spec in columns))
+    for row in rows:
+        print(" ".join(f"{value:{spec}}" for value, (_, spec) in zip(row, columns, strict=True)))
 
 
 def sweep_folder(out: Path, name: str) -> Path:

@@ -39,6 +39,7 @@ import numpy as np
 
 from analysis.common.figures import (
     draw_tank,
+    error_panels,
     plt,
     point_handle,
     save_figure,
@@ -351,20 +352,16 @@ def plot_paths(grouped: dict, objects, path: Path) -> None:
 def plot_errors(grouped: dict, objects, path: Path, extra: dict | None = None) -> None:
     """Fig. 15: mean absolute position and orientation error per trial, bars = range."""
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    keys = (("mean_position_error_m", 1e3, "mean position error (mm)"),)
-    keys += (("mean_orientation_error_rad", np.degrees(1.0), "mean orientation error (deg)"),)
-    for ax, (key, scale, label) in zip(axes, keys, strict=True):
+
+    def draw(ax, key, scale):
         for i, name in enumerate(objects):
             if not trials_range(ax, i, grouped.get(name, []), key, scale, bar="0.4").size:
                 continue
             if extra and name in extra:
                 value = extra[name][key] * scale
                 ax.scatter([i + 0.2], [value], marker="D", c="tab:olive", s=30)
-        ax.set_xticks(range(len(objects)))
-        ax.set_xticklabels([LABELS.get(n, n) for n in objects], rotation=30, ha="right")
-        ax.set_ylabel(label)
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3, which="both")
+
+    error_panels(axes, [LABELS.get(n, n) for n in objects], draw, rotation=30)
     handles = [
         point_handle("tab:blue", "trial"),
         point_handle("tab:red", "trial, hit a wall"),

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.common.figures import plt, point_handle, save_figure, tank_axes, trials_range
+from analysis.common import figures
 from analysis.common.results import committed_path, write_json
 from analysis.common.runner import experiment_parser
 from analysis.paper import fig14_nonspherical as fig14
@@ -143,28 +143,22 @@ CASE_LABELS = {
 
 def plot_comparison(cases: list[tuple[str, list, list]], path: Path) -> None:
     """Fig. 21: per case, the original §5.7 trials next to the new ones (points, range bars)."""
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
-    keys = (
-        ("mean_position_error_m", 1e3, "mean position error (mm)"),
-        ("mean_orientation_error_rad", np.degrees(1.0), "mean orientation error (deg)"),
-    )
-    for ax, (key, scale, label) in zip(axes, keys, strict=True):
+    fig, axes = figures.plt.subplots(1, 2, figsize=(12, 4.8))
+
+    def draw(ax, key, scale):
         for i, (_, original, new) in enumerate(cases):
             for offset, trials, colour in ((-0.15, original, "0.5"), (0.15, new, "tab:blue")):
-                trials_range(ax, i + offset, trials, key, scale, colour, zorder=3)
-        ax.set_xticks(range(len(cases)))
-        ax.set_xticklabels([c[0] for c in cases], rotation=20, ha="right", fontsize=8)
-        ax.set_ylabel(label)
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3, which="both")
+                figures.trials_range(ax, i + offset, trials, key, scale, colour, zorder=3)
+
+    figures.error_panels(axes, [c[0] for c in cases], draw, rotation=20, fontsize=8)
     handles = [
-        point_handle("0.5", "original (§5.7 square)"),
-        point_handle("tab:blue", "new (§5.8)"),
-        point_handle("tab:red", "hit a wall"),
+        figures.point_handle("0.5", "original (§5.7 square)"),
+        figures.point_handle("tab:blue", "new (§5.8)"),
+        figures.point_handle("tab:red", "hit a wall"),
     ]
     axes[0].legend(handles=handles, fontsize=8)
     fig.suptitle("Fig. 21 (sim): tracking error, original §5.7 runs vs the §5.8 remedies")
-    save_figure(fig, path, dpi=110)
+    figures.save_figure(fig, path, dpi=110)
 
 
 def plot_paths(new_results: list[dict], path: Path) -> None:
@@ -172,7 +166,9 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
     panels: dict[tuple[str, str], list[dict]] = {}
     for r in new_results:
         panels.setdefault((r["group"], r["object"]), []).append(r)
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.3 * len(panels), 4.6), squeeze=False)
+    fig, axes = figures.plt.subplots(
+        1, len(panels), figsize=(4.3 * len(panels), 4.6), squeeze=False
+    )
     for ax, ((group, name), trials) in zip(axes.flat, panels.items(), strict=True):
         scenario = fig14.load(fig14.object_overrides(name))
         sources = fig14._draw_tank(ax, scenario)
@@ -186,9 +182,9 @@ def plot_paths(new_results: list[dict], path: Path) -> None:
             if not trial["completed"]:
                 ax.plot(p["x"][-1], p["y"][-1], "rx", ms=10, mew=2)
         ax.set_title(f"{fig14.LABELS.get(name, name)}\n{CASE_LABELS[group]}", fontsize=10)
-        tank_axes(ax)
+        figures.tank_axes(ax)
         ax.legend(fontsize=7, loc="center")
-    save_figure(fig, path, dpi=110)
+    figures.save_figure(fig, path, dpi=110)
 
 
 def main(argv=None) -> dict:

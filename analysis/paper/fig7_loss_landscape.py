@@ -28,15 +28,14 @@ from __future__ import annotations
 
 import dataclasses
 import gc
-import json
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from analysis.common.figures import save_figure
+from analysis.common.results import write_outputs
 from analysis.common.runner import experiment_parser, scenario_trial, trial_logs
 from eddy_drake.common.layouts import (
     COMMAND_DIPOLE,
@@ -400,9 +399,6 @@ def main(argv=None) -> dict:
             f"{world['wrench_gradient_toward_zero_up_to_m']} m",
             flush=True,
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(out / f"{NAME}.png", radii, cases, true_radius)
     result = {
         "settings": {
             "scenario": SCENARIO,
@@ -424,9 +420,9 @@ def main(argv=None) -> dict:
         },
         "data": report,
     }
-    (out / f"{NAME}.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {out / NAME}.png and .json")
-    return result
+    return write_outputs(
+        args.out, NAME, result, lambda path: plot(path, radii, cases, true_radius), indent=2
+    )
 
 
 if __name__ == "__main__":

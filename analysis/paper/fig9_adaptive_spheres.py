@@ -41,7 +41,7 @@ from analysis.common.runner import experiment_parser, module_trial, run_trials
 from analysis.paper.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_VALID
 from eddy_drake.physics.objects import material
-from eddy_drake.runs import metrics
+from eddy_drake.runs import metrics, plots
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 
@@ -233,16 +233,8 @@ def _draw_tank(ax, scenario):
     from analysis.common.figures import draw_tank
 
     draw_tank(ax, scenario.tank, contact_label="wall contact")
-    sources = scenario_build.source_layout(scenario).positions
-    ax.scatter(
-        sources[:, 0],
-        sources[:, 1],
-        marker="s",
-        s=90,
-        c="tab:orange",
-        edgecolors="k",
-        label="sources",
-        zorder=3,
+    plots.draw_sources(
+        ax, scenario_build.source_layout(scenario).positions, size=90, label="sources"
     )
 
 

@@ -1,4 +1,5 @@
-"""A run's two plots: the top view of the paths (the paper's Fig. 9 style) and the errors over time.
+"""A run's two plots: the top view of the paths (the paper's Fig. 9 style) and the errors over time,
+and the top view's pieces (the tank's walls, the field sources) for other figures.
 
 Written atomically (``atomic_io``) with Matplotlib's Agg backend.
 """
@@ -22,6 +23,42 @@ def _save_figure(fig, path, dpi) -> None:
         fig.savefig(handle, dpi=dpi, format=path.suffix.lstrip(".") or "png")
 
 
+def draw_tank_walls(ax, tank, *, lw: float = 2.0, label: str | None = "tank wall") -> None:
+    """The tank's walls seen from above (``tank``: the scenario's tank block), on axes in metres."""
+    from matplotlib.patches import Rectangle
+
+    ax.add_patch(
+        Rectangle(
+            (-tank.half_width_x, -tank.half_width_y),
+            2 * tank.half_width_x,
+            2 * tank.half_width_y,
+            fill=False,
+            lw=lw,
+            color="0.3",
+            label=label,
+        )
+    )
+
+
+def draw_sources(
+    ax, positions, *, size: float = 120, label: str = "field sources", numbered: bool = False
+) -> None:
+    """The field sources seen from above (``positions`` (n, 3), m), numbered if ``numbered``."""
+    ax.scatter(
+        positions[:, 0],
+        positions[:, 1],
+        marker="s",
+        s=size,
+        c="tab:orange",
+        edgecolors="k",
+        label=label,
+        zorder=3,
+    )
+    if numbered:
+        for k, p in enumerate(positions):
+            ax.annotate(f"{k}", p[:2], textcoords="offset points", xytext=(8, 8))
+
+
 def plot_trajectory(scenario: Scenario, logs, path, summary=None):
     """Top view (the paper's Fig. 9 style): sources, tank walls, desired and actual paths."""
     import matplotlib
@@ -32,30 +69,8 @@ def plot_trajectory(scenario: Scenario, logs, path, summary=None):
     layout = scenario_build.source_layout(scenario)
     fig, ax = plt.subplots(figsize=(6, 6))
     if scenario_build.is_planar(scenario):
-        tank = scenario.tank
-        ax.add_patch(
-            plt.Rectangle(
-                (-tank.half_width_x, -tank.half_width_y),
-                2 * tank.half_width_x,
-                2 * tank.half_width_y,
-                fill=False,
-                lw=2,
-                color="0.3",
-                label="tank wall",
-            )
-        )
-    ax.scatter(
-        layout.positions[:, 0],
-        layout.positions[:, 1],
-        marker="s",
-        s=120,
-        c="tab:orange",
-        edgecolors="k",
-        label="field sources",
-        zorder=3,
-    )
-    for k, p in enumerate(layout.positions):
-        ax.annotate(f"{k}", p[:2], textcoords="offset points", xytext=(8, 8))
+        draw_tank_walls(ax, scenario.tank)
+    draw_sources(ax, layout.positions, numbered=True)
     desired = logs["desired_state"]
     actual = logs["true_state"]
     ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1.2, label="desired")
