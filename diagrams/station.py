@@ -91,7 +91,6 @@ from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
 from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
-from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario import schema
@@ -330,13 +329,8 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     the tank's drag (Eq. 24), multiplexed and sampled-and-held into the plant.  Returns (the
     wrench plant, the held forces' port)."""
     planar = scenario_build.is_planar(scenario)
-    truth = ObjectWrenchModel(
-        body_model,
-        layout.positions,
-        scenario.object.truth_model,
-        conductor=scenario_build.world_conductor(scenario),
-        library_name=scenario_build.library_name(scenario),
-        motion_induced=scenario.object.motion_induced,
+    truth = scenario_build.world_wrench_model(
+        scenario, body_model, layout.positions, motion_induced=scenario.object.motion_induced
     )
     hold = scenario.simulation.wrench_update_period_s or None
     superposed = uses_superposition(scenario)

@@ -34,6 +34,7 @@ import numpy as np
 from analysis.common.figures import plt
 from analysis.common.results import compact
 from analysis.common.runner import Trial, experiment_parser, run_trials
+from eddy_drake.cli.place import draw_layouts
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_json, atomic_write_text
 from eddy_drake.control import placement
 from eddy_drake.scenario import placement_problem
@@ -178,35 +179,7 @@ def plot(placements: dict, loops: dict, path: Path) -> None:
         problem, s = item["problem"], item["summary"]
         default = np.asarray(s["default_positions_m"])
         placed = np.asarray(s["placed_positions_m"])
-        route = problem.path
-        if problem.mount.kind == "plane":
-            ax = figure.add_subplot(2, 3, 3 * row + 1)
-            m = problem.mount
-            ax.add_patch(
-                plt.Rectangle(
-                    (-100 * m.half_x, -100 * m.half_y),
-                    200 * m.half_x,
-                    200 * m.half_y,
-                    fill=False,
-                    ls="--",
-                    color="0.5",
-                    label="mount",
-                )
-            )
-            ax.plot(100 * route[:, 0], 100 * route[:, 1], "-", color="0.3", lw=1, label="path")
-            ax.plot(100 * default[:, 0], 100 * default[:, 1], "x", ms=9, mew=2, label="default")
-            ax.plot(100 * placed[:, 0], 100 * placed[:, 1], "o", ms=8, label="placed")
-            ax.set_aspect("equal")
-            ax.set_xlabel("x, cm")
-            ax.set_ylabel("y, cm")
-        else:
-            ax = figure.add_subplot(2, 3, 3 * row + 1, projection="3d")
-            ax.plot(*(100 * route.T), "-", color="0.3", lw=1.5, label="path")
-            ax.scatter(*(100 * default.T), marker="x", s=60, label="default")
-            ax.scatter(*(100 * placed.T), marker="o", s=50, label="placed")
-            ax.set_xlabel("x, cm")
-            ax.set_ylabel("y, cm")
-            ax.set_zlabel("z, cm")
+        ax = draw_layouts(figure, (2, 3, 3 * row + 1), problem, default, placed)
         ax.set_title(f"{task}: sources ({s['mount']['kind']} mount)", fontsize=9)
         ax.legend(fontsize=7)
         ax = figure.add_subplot(2, 3, 3 * row + 2)

@@ -135,13 +135,7 @@ def torque_ratios(scenario, logs) -> dict:
     layout = scenario_build.source_layout(scenario)
     limits = scenario_build.omnimagnet_limits(scenario)
     body = scenario_build.rigid_object(scenario)
-    world = ObjectWrenchModel(
-        body,
-        layout.positions,
-        scenario.object.truth_model,
-        conductor=scenario_build.world_conductor(scenario),
-        library_name=scenario_build.library_name(scenario),
-    )
+    world = scenario_build.world_wrench_model(scenario, body, layout.positions)
     model = ObjectWrenchModel(body, layout.positions, scenario.controller.coefficients)
     states, commands, t = logs["true_state"], logs["command"], logs["time"]
     spin = np.linalg.norm(states[:, 10:13], axis=1)

@@ -196,22 +196,18 @@ def write_outputs(out: Path, scenario, problem, result, *, source: str = "") -> 
     return summary
 
 
-def plot(problem, summary: dict, path: Path) -> None:
-    import matplotlib
+def draw_layouts(figure, subplot: tuple, problem, default, placed):
+    """The mount, the path and the ``default`` and ``placed`` source positions ((n, 3), m) in cm,
+    in the subplot ``subplot`` of ``figure``: a top view for a plane mount (the tank's), 3-D
+    within the spherical mount's outer sphere otherwise.  Returns the axes."""
+    from matplotlib.patches import Rectangle
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure = plt.figure(figsize=(10, 4.2))
-    default = np.asarray(summary["default"]["positions_m"])
-    placed = np.asarray(summary["placed"]["positions_m"])
-    route = problem.path
-    mount = problem.mount
+    route, mount = problem.path, problem.mount
     if mount.kind == "plane":
-        ax = figure.add_subplot(1, 2, 1)
+        ax = figure.add_subplot(*subplot)
         cx, cy = mount.center
         ax.add_patch(
-            plt.Rectangle(
+            Rectangle(
                 (100 * (cx - mount.half_x), 100 * (cy - mount.half_y)),
                 200 * mount.half_x,
                 200 * mount.half_y,
@@ -227,24 +223,36 @@ def plot(problem, summary: dict, path: Path) -> None:
         ax.set_aspect("equal")
         ax.set_xlabel("x, cm")
         ax.set_ylabel("y, cm")
+        return ax
+    ax = figure.add_subplot(*subplot, projection="3d")
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+    r = 100 * mount.r_max
+    ax.plot_wireframe(
+        r * np.cos(u) * np.sin(v), r * np.sin(u) * np.sin(v), r * np.cos(v), color="0.85", lw=0.5
+    )
+    ax.plot(*(100 * route.T), "-", color="0.3", lw=1.5, label="path")
+    ax.scatter(*(100 * default.T), marker="x", s=60, label="default")
+    ax.scatter(*(100 * placed.T), marker="o", s=50, label="placed")
+    ax.set_xlabel("x, cm")
+    ax.set_ylabel("y, cm")
+    ax.set_zlabel("z, cm")
+    return ax
+
+
+def plot(problem, summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure = plt.figure(figsize=(10, 4.2))
+    default = np.asarray(summary["default"]["positions_m"])
+    placed = np.asarray(summary["placed"]["positions_m"])
+    route = problem.path
+    ax = draw_layouts(figure, (1, 2, 1), problem, default, placed)
+    if problem.mount.kind == "plane":
         ax.set_title("sources under the tank (top view)", fontsize=9)
     else:
-        ax = figure.add_subplot(1, 2, 1, projection="3d")
-        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
-        r = 100 * mount.r_max
-        ax.plot_wireframe(
-            r * np.cos(u) * np.sin(v),
-            r * np.sin(u) * np.sin(v),
-            r * np.cos(v),
-            color="0.85",
-            lw=0.5,
-        )
-        ax.plot(*(100 * route.T), "-", color="0.3", lw=1.5, label="path")
-        ax.scatter(*(100 * default.T), marker="x", s=60, label="default")
-        ax.scatter(*(100 * placed.T), marker="o", s=50, label="placed")
-        ax.set_xlabel("x, cm")
-        ax.set_ylabel("y, cm")
-        ax.set_zlabel("z, cm")
         ax.set_title("sources around the workspace", fontsize=9)
     ax.legend(fontsize=7, loc="best")
     ax = figure.add_subplot(1, 2, 2)

@@ -27,6 +27,7 @@ from eddy_drake.physics.sources import (
     equidistant_layout,
     tank_layout,
 )
+from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario import schema
 from eddy_drake.scenario.schema import Scenario, ScenarioError
 
@@ -121,6 +122,23 @@ def world_conductor(scenario: Scenario):
     if obj.truth_model != "exact" or not isinstance(obj.shape, schema.Box):
         return None
     return obj.shape.to_shape_spec(), material(obj.shape.material).conductivity
+
+
+def world_wrench_model(
+    scenario: Scenario, body: RigidObject, source_positions, *, motion_induced: bool = False
+) -> ObjectWrenchModel:
+    """The world's wrench on ``body`` (the scenario's object as ``rigid_object`` models it) from
+    sources at ``source_positions``: ``object.truth_model`` with the object's FEM conductor or
+    library shape (``world_conductor``, ``library_name``); ``motion_induced`` as in
+    ``ObjectWrenchModel``."""
+    return ObjectWrenchModel(
+        body,
+        source_positions,
+        scenario.object.truth_model,
+        conductor=world_conductor(scenario),
+        library_name=library_name(scenario),
+        motion_induced=motion_induced,
+    )
 
 
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
