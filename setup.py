@@ -10,7 +10,7 @@ same source with numba's JIT on the first solve.  EDDY_DRAKE_NO_AOT=1 skips it.
 Why ``numba.pycc`` stays although numba deprecates it: from the ahead-of-time module a fresh
 process's first solve is immediate, while numba's JIT compiles the kernel for far longer than the
 solve itself from an empty cache, and still takes noticeably long to load it from a filled one (the docs' choices page has
-the measurement, ``analysis/bench_first_solve.py`` repeats it).  A new user's first run is exactly
+the measurement, ``analysis/benchmarks/bench_first_solve.py`` repeats it).  A new user's first run is exactly
 the empty-cache case.  pycc is optional here: once a numba without it arrives, this build says why
 it skipped and the install works through the JIT, with only the first solve slower.
 """

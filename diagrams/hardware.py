@@ -33,7 +33,7 @@ def _error(message: str) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m eddy_drake.diagrams.hardware",
-        description="Run the control stack against the rig over LCM (see notes/hardware.md).",
+        description="Run the control stack against the rig over LCM (see analysis/notes/hardware.md).",
     )
     parser.add_argument("scenario", help="a YAML file, or the name of a shipped scenario")
     parser.add_argument("--scenario-text", default=None)

@@ -6,7 +6,7 @@ q = [qw, qx, qy, qz, x, y, z], v = [omega, v], both in the world frame).  Either
 and spatial velocity are the joint coordinates themselves, so this reads them from
 ``plant.get_state_output_port()`` in plain floats instead of evaluating the kinematics and
 converting the plant's lists of poses and velocities (``BodyStateReporter``, the general form, gives
-the same numbers; tests/test_fast_paths.py).  A simulation-only "cheat" port, as BodyStateReporter.
+the same numbers; tests/common/test_fast_paths.py).  A simulation-only "cheat" port, as BodyStateReporter.
 """
 
 from __future__ import annotations

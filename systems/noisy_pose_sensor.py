@@ -60,7 +60,7 @@ class NoisyPoseSensor(LeafSystem):
     def _sample(self, context, discrete_state):
         # Plain floats: this runs at every frame, where numpy's per-call cost on 3- and 4-vectors
         # was most of the sample's; the noise is exp(rotation_vector) * q
-        # (tests/test_fast_paths.py checks it against eddy_drake.common.rotations).
+        # (tests/common/test_fast_paths.py checks it against eddy_drake.common.rotations).
         x, y, z, qw, qx, qy, qz = self._true_state.Eval(context)[0:7].tolist()
         g = self._gaussian.Eval(context).tolist()
         uniform = float(self._uniform.Eval(context)[0])

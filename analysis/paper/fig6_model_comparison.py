@@ -75,7 +75,7 @@ QUICK_TRIAL_S = 200.0
 SETTLED_HOLD_S = 100.0
 #: (choice) The tracker's window for this near-perfect sensor (10 um, 1e-4 rad): 5 s, the most
 #: accurate of the windows tried on a recorded trial and far cheaper than the base scenario's 20 s,
-#: which suits its 0.5 mm noise (analysis/sensitivity/tracker_window_study.py; numbers in notes/sweeps.md).
+#: which suits its 0.5 mm noise (analysis/sensitivity/tracker_window_study.py; numbers in analysis/notes/sweeps.md).
 TRACKER_WINDOW_S = 5.0
 #: Eq. 17's Q on torques relative to forces, (1 / 0.0316 m)^2 (see the module docstring).
 TORQUE_WEIGHT = 1000.0
@@ -164,7 +164,7 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     result = trial_metrics(logs["time"], logs["true_state"], hold_s)
     result["timing"] = {"wall_s": run.wall_time_s}
     # No gc.collect() here: it freed nothing and a full collection of a worker's heap is a
-    # noticeable part of a trial (notes/sweeps.md).
+    # noticeable part of a trial (analysis/notes/sweeps.md).
     return result
 
 

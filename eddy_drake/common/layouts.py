@@ -76,7 +76,7 @@ def is_valid(flag):
 
 # Named views (Drake's ``namedview``) of the same layouts: ``StateView(vector).qw`` reads and
 # writes entry 3 of ``vector`` in place.  The slices above address blocks, the views single
-# entries; tests/test_layouts.py checks that both describe the same layout.
+# entries; tests/common/test_layouts.py checks that both describe the same layout.
 _POSE_FIELDS = ["x", "y", "z", "qw", "qx", "qy", "qz"]
 StateView = namedview("StateView", _POSE_FIELDS + ["vx", "vy", "vz", "wx", "wy", "wz"])
 DesiredStateView = namedview(

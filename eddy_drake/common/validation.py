@@ -57,7 +57,7 @@ def as_unit_vectors(name: str, value) -> np.ndarray:
 # Ranges of the validated core entry points: far beyond any object or rig here, and
 # narrow enough that the products and powers in the models (m^2, rho^-7, r^3, ...) stay finite in
 # float64.  A finite value outside them (dipole 1e154, |rho| 1e62) used to give silent NaN or Inf;
-# now it is a ValueError naming the argument.  tests/test_core_properties.py checks the promise.
+# now it is a ValueError naming the argument.  tests/common/test_core_properties.py checks the promise.
 MAX_DIPOLE_STRENGTH = 1e6  # A m^2 (the Omnimagnet's m_max is 40)
 LENGTH_RANGE = (1e-6, 1e3)  # m: radii, distances, |positions|
 CONDUCTIVITY_RANGE = (None, 1e14)  # S/m (copper 5.8e7; fitted library objects reach 4e10)

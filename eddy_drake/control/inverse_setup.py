@@ -7,7 +7,7 @@ numbers).  numpy's per-call overhead on these few numbers was much of the call's
 solver.  Eq. 1's magnitudes stay with ``wrench_model.magnitudes_from_log_offsets``: numpy's exp
 differs from the C library's in the last bit in a few percent of arguments, and the solver's
 stopping test turns such a bit into a visibly different command (a relative 1e-7 in m).  Kept apart from ``inverse`` so that
-importing it (and its ahead-of-time solver) does not import numba; tests/test_fast_paths.py checks
+importing it (and its ahead-of-time solver) does not import numba; tests/common/test_fast_paths.py checks
 the result against ``inverse.solve``.
 """
 

@@ -1148,7 +1148,7 @@ def canonical_magnitudes_per_dipole_squared(
     In ``sphere_dipole.COMPONENTS`` order: f_rho(0), tau_rho(0) (axis along rho), f_rho(90),
     f_phi(90), tau_theta(90) (axis perpendicular to rho), read off the exact wrench as Eqs. 2-16
     define them.  Eqs. 2-16 with these magnitudes are exact at theta = 0 and 90 degrees; in
-    between the exact wrench has terms Eqs. 2-16 lack (notes: motion_nearfield.md).
+    between the exact wrench has terms Eqs. 2-16 lack (analysis/notes/motion_nearfield.md).
     Preconditions (not checked): positive, finite inputs, distance > radius.
     """
     distance = np.asarray(distance, dtype=float)

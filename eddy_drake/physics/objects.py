@@ -78,7 +78,7 @@ def sphere_mass_matrix_diagonal_derivative(radius, density) -> np.ndarray:
 @numba.njit(cache=True)
 def sphere_mass_diagonal_one(radius, density, mass_out, derivative_out):
     """One sphere's ``sphere_mass_matrix_diagonal`` and its d/dr into (6,) outputs, compiled (the
-    estimator's loss kernel); a scalar fast path, tests/test_fast_paths.py checks that it agrees."""
+    estimator's loss kernel); a scalar fast path, tests/common/test_fast_paths.py checks that it agrees."""
     volume = math.pi * radius**3 * density
     mass, inertia = (4.0 / 3.0) * volume, (8.0 / 15.0) * volume * radius**2
     area = math.pi * radius**2 * density

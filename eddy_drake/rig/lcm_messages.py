@@ -1,7 +1,7 @@
 """Packing the rig's signals into Drake's LCM message types, and back (no LeafSystems here).
 
 The hardware diagram and the rig (or its emulator) talk over three LCM channels (see
-``diagrams/lcm_channels.py``):
+``diagrams/rig_interface.py``):
 
 * camera frames as ``drake.lcmt_image``: 8-bit grey (or BGR/RGB/BGRA/RGBA from a colour camera,
   converted to grey on arrival), raw, zlib, PNG or JPEG;

@@ -209,7 +209,7 @@ def _watch_parent(parent_pid: int) -> None:
 
 #: The local pool replaces its workers after this many trials each: pydrake keeps a closed-loop
 #: diagram with Python systems alive after its run (its reference cycles pass through C++), ~2 MB
-#: per trial, so a worker that ran 2000 trials of a long sweep would hold GBs (notes/sweeps.md).
+#: per trial, so a worker that ran 2000 trials of a long sweep would hold GBs (analysis/notes/sweeps.md).
 TRIALS_PER_WORKER = 25
 
 

@@ -578,7 +578,7 @@ class SensingConfig:
     # (choice) off: every spline fit searches its knots from none (FITPACK's iopt = 0).  On: each
     # fit continues from the last fit's knots (iopt = 1): cheaper per fit and as accurate in the
     # slow motion of the shipped scenarios, less accurate in fast motion (measured in
-    # analysis/tracker_window_study.py; numbers in notes/sweeps.md)
+    # analysis/sensitivity/tracker_window_study.py; numbers in analysis/notes/sweeps.md)
     tracker_warm_start: bool = False
 
     def check(self, where: str) -> None:
@@ -716,7 +716,7 @@ class EstimatorConfig:
     use_prior: bool = True
     # Eq. 25's weight in the scaled variables (r, sigma * 1e-9) against Eq. 20 in acceleration_scale
     # units; 1e4 is a prior "std" of 0.01 (1 cm, 1e7 S/m), firm because the tracker's errors are
-    # correlated over its window (analysis/fig9_adaptive_spheres.py measured 1e-5 ... 1e4).
+    # correlated over its window (analysis/paper/fig9_adaptive_spheres.py measured 1e-5 ... 1e4).
     prior_weight: float = 1e4
     prior_radius: float = 0.0505  # Eq. 25's lambda_p: the middle of r in [0.001, 0.1] m
     prior_conductivity: float = 4.1e7  # the middle of sigma in [2e6, 8e7] S/m
@@ -848,7 +848,7 @@ class SimulationConfig:
 
 def _default_simulator_config() -> SimulatorConfig:
     # The default scenario is the tank: there the held forces make the planar motion piecewise
-    # quadratic, which the fixed-step RK2 integrates exactly (tests/test_integrator_choice.py).
+    # quadratic, which the fixed-step RK2 integrates exactly (tests/diagrams/test_integrator_choice.py).
     # The 6-DOF scenarios' rotation is not polynomial: their YAML sets the error-controlled RK3.
     return SimulatorConfig(
         integration_scheme="runge_kutta2",

@@ -20,7 +20,7 @@ Coordinates fitted:
   stays below pi).  The fitted r(t) maps back as q = exp(r) q_N, and the world angular velocity is
   omega = J_l(r) dr/dt with J_l the left Jacobian of SO(3).
 
-Methods (measured by analysis/benchmarks/bench_vision.py; numbers in notes/vision.md):
+Methods (measured by analysis/benchmarks/bench_vision.py; numbers in analysis/notes/vision.md):
 
 * ``"spline"`` (default): one FITPACK parametric smoothing spline (scipy ``splprep``, Dierckx's
   parcur) through all coordinates at once, cubic, knots shared, each coordinate divided by its
@@ -29,7 +29,7 @@ Methods (measured by analysis/benchmarks/bench_vision.py; numbers in notes/visio
   expected residual s = n sigma^2; the default margin 1 is the upper end of the range Dierckx
   recommends, m +- sqrt(2 m).  With margin 0 the fit adds knots whenever the noise happens to exceed
   its mean (about half of the time), and a spline with a short last knot interval has a noisy
-  endpoint slope: the endpoint velocity error was several times larger (notes/vision.md).  One
+  endpoint slope: the endpoint velocity error was several times larger (analysis/notes/vision.md).  One
   FITPACK call for all coordinates is also what keeps an update cheap.
   Warm start (``estimate_state(..., knots=...)``, the ``PoseTracker``'s default): the fit continues
   from the previous fit's knots, as Dierckx's parcur does with iopt = 1 ("continue with the knots
@@ -42,7 +42,7 @@ Methods (measured by analysis/benchmarks/bench_vision.py; numbers in notes/visio
   (iopt = 0), as before.
 * ``"spline_per_coordinate"``: independent ``splrep`` per coordinate (the paper's "independent
   cubic splines"), same smoothing rule per coordinate; slower and noisier at the end (each
-  coordinate's own chi-square decides its knots; notes/vision.md).
+  coordinate's own chi-square decides its knots; analysis/notes/vision.md).
 * ``"quadratic"``: degree-2 least squares over the window: the best for slow motion with a long
   window, biased for fast motion (the spline adapts its knots to the motion instead).
 * ``"finite_difference"``: the two newest samples (the baseline).
@@ -429,7 +429,7 @@ def _smoothing_spline(tau, normalised, smoothing, start=None):
     continued from the interior knots ``start`` (tau coordinates) where possible, else cold.
 
     The cold fit is splprep's own parcur call without splprep's argument handling (the same
-    numbers; tests/test_tracking.py).  Raises ValueError where parcur rejects the data."""
+    numbers; tests/sensing/test_tracking.py).  Raises ValueError where parcur rejects the data."""
     if start is not None:
         fit = _continued_spline(tau, normalised, smoothing, *_usable_knots(tau, start))
         if fit is not None:
@@ -529,8 +529,8 @@ def left_jacobian(rotation_vector) -> np.ndarray:
 
 
 # The hot path below inlines a few quaternion formulas of eddy_drake.common.rotations for speed (its
-# general, validated functions cost more per call than the whole update may; notes/vision.md).
-# tests/test_tracking.py checks these against eddy_drake.common.rotations.
+# general, validated functions cost more per call than the whole update may; analysis/notes/vision.md).
+# tests/sensing/test_tracking.py checks these against eddy_drake.common.rotations.
 
 
 def _yaws(quaternions: np.ndarray) -> np.ndarray:
@@ -608,7 +608,7 @@ def _gated_samples(window, window_duration, gate, planar):
     path: (times (n,), positions (n, 3), quaternions (n, 4), unwrapped yaws (n,), planar only).
 
     The same arithmetic as the numpy functions (the median of 5 is the middle of the sorted 5;
-    the norm sqrt of the sum of squares in index order); tests/test_tracking.py compares them.
+    the norm sqrt of the sum of squares in index order); tests/sensing/test_tracking.py compares them.
     """
     rows = window.shape[0]
     newest = -np.inf

@@ -23,7 +23,7 @@ usable both in simulation (render the marker at the true pose, add image noise) 
   undistort the image, not only the corners), then ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)``;
   returns the body's world pose7 [p, q], or None for a missed detection.
 
-Choices (measured in analysis/benchmarks/bench_vision.py, see notes/vision.md):
+Choices (measured in analysis/benchmarks/bench_vision.py, see analysis/notes/vision.md):
 
 * Rendering warps only the marker's bounding box, supersampled so that the texture is never
   minified (point samples of a minified texture alias: edges snap to the pixel grid by up to
@@ -34,7 +34,7 @@ Choices (measured in analysis/benchmarks/bench_vision.py, see notes/vision.md):
   before adding is exact for integer images, so a frame is exactly "true image + Gaussian noise,
   rounded, saturated".  Windows at different offsets are pixelwise uncorrelated (white noise) but not
   independent; ``fresh_noise=True`` draws a new field per frame instead (much slower; the cost is
-  in notes/implementation_measurements.md).
+  in analysis/notes/implementation_measurements.md).
 * ``cornerSubPix`` (CORNER_REFINE_SUBPIX) is biased towards the inside of the blurred L-shaped
   corners of a marker by 0.1-0.3 px, which shrinks the marker and puts it ~1.5-2 mm too far away at
   0.5 m.  ``refine_corners_by_edges`` re-estimates each corner as the intersection of straight lines
@@ -661,7 +661,7 @@ class MarkerPoseEstimator:
         subpixel: refine corners with ``CORNER_REFINE_SUBPIX`` (without it the depth is biased by
             millimetres at 0.5 m; the docs' benchmark page has the numbers).
         edge_refinement: then re-estimate the corners from lines fitted to the marker's sides
-            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, notes/vision.md).
+            (``refine_corners_by_edges``; removes cornerSubPix's inward bias, analysis/notes/vision.md).
         max_reprojection_error: a detection whose PnP solution reprojects the corners worse than
             this (px, RMS) is rejected as a miss.
     """

@@ -21,7 +21,7 @@ from analysis.beyond import rekey_fem_responses
 from eddy_drake.physics import fem, object_library
 
 SHIPPED_FILES = sorted(fem.SHIPPED_DIR.glob("*.npz"))
-#: The block-U scenario's cube, shipped beside the library objects (analysis/fem_responses.py).
+#: The block-U scenario's cube, shipped beside the library objects (analysis/beyond/fem_responses.py).
 EXTRA_OBJECTS = {"copper_cube_30mm": ({"kind": "box", "size": [0.03, 0.03, 0.03]}, 5.8e7)}
 
 # Run in a fresh interpreter: the keys of every object the package ships a response for.

@@ -316,7 +316,7 @@ def test_scaling_batching_zero_and_validation():
 # physics / empirical ratio bounds at the canonical positions.  Measured (FEA set): f_rho(0) 0.72,
 # tau_rho(0) 0.59, f_rho(90) 1.29, f_phi(90) 0.97, tau_theta(90) 1.01.  Experiment set: 4.14, 1.29,
 # 1.84, 1.38, 1.15 -- its f_rho(0) is 5.7 times smaller than the FEA set's at this X = 1.82, so the
-# honest bound for that one component is a factor of five (see notes/physics.md).
+# honest bound for that one component is a factor of five (see analysis/notes/physics.md).
 RATIO_BOUNDS = {
     "fea": {name: (0.5, 2.0) for name in wrench_model.COMPONENTS},
     "experiment": {name: (0.5, 2.0) for name in wrench_model.COMPONENTS} | {"f_rho_0": (0.2, 5.0)},
