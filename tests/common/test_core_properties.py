@@ -395,7 +395,7 @@ def test_the_issue_examples_of_frames_and_tracker_outliers():
     for k in range(40):
         measurement = np.array([0.1 * k, 1.0, 0.01, -0.02, 0.0, 1.0, 0.0, 0.0, 0.0])
         if k == 20:
-            measurement[2] = 1e6  # the issue's one 1e6 m outlier
+            measurement[2] = 1e6  # one outlier of 1e6 m
         window, _ = tracking.append_measurement(window, measurement)
     pose, velocity = tracking.estimate_state(window, 3.9, settings_)
     np.testing.assert_allclose(pose[:2], [0.01, -0.02], atol=1e-9)

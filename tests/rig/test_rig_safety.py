@@ -158,7 +158,7 @@ def test_malformed_frames_are_dropped_and_counted_never_raised(scenario):
 
 
 def test_header_stamps_reject_future_and_far_past_frames(scenario):
-    """Header time stamps: a frame stamped 30 s in the future (the issue's bug: it was taken as the
+    """Header time stamps: a frame stamped 30 s in the future (the bug guarded against: taken as the
     newest, every later frame rejected as older, and the field stayed on 31 s after the camera
     stopped) and one 100 s old are rejected; the real frames after them are used, and the field goes
     off within the timeout of the last real frame."""
