@@ -35,6 +35,7 @@ from eddy_drake.common.rotations import (
     quaternion_from_yaw,
     yaw_from_quaternion,
 )
+from eddy_drake.sensing.synthetic import planar_circle
 from eddy_drake.sensing.tracking import (
     TrackerSettings,
     append_measurement,
@@ -139,14 +140,7 @@ def vision_benchmark(frames: int, seed: int = 0) -> dict:
 
 
 def planar_truth(times, period):
-    w = 2 * np.pi / period
-    positions = np.column_stack(
-        [RADIUS * np.cos(w * times), RADIUS * np.sin(w * times), np.zeros_like(times)]
-    )
-    velocities = np.column_stack(
-        [-RADIUS * w * np.sin(w * times), RADIUS * w * np.cos(w * times), np.zeros_like(times)]
-    )
-    return positions, velocities, YAW_RATE * times
+    return planar_circle(times, RADIUS, period, YAW_RATE)
 
 
 def sample_times(rng, duration):

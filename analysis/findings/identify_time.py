@@ -50,7 +50,6 @@ def _time_scaling_row(data: dict) -> dict:
         "for a fraction of its time) but not saturation caused by a wrong model or too little "
         "authority (the box from the weak initialisation, the 10 mm titanium sphere), where the "
         "clock sits at its floor (min_rate, a choice)",
-        "sources": [source("time_scaling.json")],
     }
 
 
@@ -73,7 +72,6 @@ def _density_row(data: dict) -> dict:
         "why": "it helps a hollow object whose equivalent density is no metal's (and depends on the "
         "density bounds, a choice); for the sphere a mini-batch pins the density down only to "
         "tens of percent (its Cramer-Rao relative std), looser than Eq. 25's prior, which keeps it",
-        "sources": [source("identifiability.json")],
     }
 
 
@@ -96,7 +94,6 @@ def _excitation_row(data: dict) -> dict:
         "verdict": "agrees",
         "why": "the acceleration loss's information grows with the commands the dither makes the "
         "controller give; the estimate stops sliding along the (r, sigma) ridge",
-        "sources": [source("identifiability.json")],
     }
 
 
@@ -104,9 +101,11 @@ def findings(results_dir: Path) -> list[dict]:
     rows = []
     scaling = load(results_dir, "time_scaling.json")
     if scaling is not None and "copper_cuboid" in scaling["summary"]:
-        rows.append(_time_scaling_row(scaling))
+        rows.append(_time_scaling_row(scaling) | {"sources": [source("time_scaling.json")]})
     identifiability = load(results_dir, "identifiability.json")
     if identifiability is not None and len(identifiability["adaptive"]) >= 8:
-        rows.append(_density_row(identifiability))
-        rows.append(_excitation_row(identifiability))
+        rows += [
+            row(identifiability) | {"sources": [source("identifiability.json")]}
+            for row in (_density_row, _excitation_row)
+        ]
     return rows

@@ -156,7 +156,7 @@ def separated_best(
     chosen: list[int] = []
     for index in np.argsort(costs):
         if all(directions[index] @ directions[other] < math.cos(min_angle_rad) for other in chosen):
-            chosen.append(index)
+            chosen.append(int(index))
         if len(chosen) == count:
             break
     return chosen

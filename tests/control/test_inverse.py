@@ -44,6 +44,15 @@ def random_case(rng, layout=None, policy=None, kind=None):
     )
 
 
+def test_the_reference_starts_are_the_best_axes_apart_from_each_other():
+    near = [np.cos(0.1), np.sin(0.1), 0.0]
+    directions = np.array([[1.0, 0.0, 0.0], near, [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    costs = np.array([1.0, 0.0, 2.0, 3.0])
+    # axis 0 is 0.1 rad from the best (axis 1): the same basin, skipped
+    assert inverse_cases.separated_best(costs, directions, 2) == [1, 2]
+    assert inverse_cases.separated_best(costs, directions, 2, min_angle_rad=0.05) == [1, 0]
+
+
 def model_of(case, discrete=False, **options):
     """The InverseModel of a case (options: InverseModel fields such as max_dipole, active)."""
     return inverse.InverseModel(

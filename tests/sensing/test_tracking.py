@@ -13,6 +13,7 @@ from eddy_drake.common.rotations import (
     quaternion_to_matrix,
     yaw_from_quaternion,
 )
+from eddy_drake.sensing.synthetic import planar_circle
 from eddy_drake.sensing.tracking import (
     METHODS,
     TrackerSettings,
@@ -43,14 +44,7 @@ def measurement(time, position, quaternion, valid=1.0):
 
 def circle(times, radius=0.05, period=20.0, yaw_rate=0.2):
     """Planar truth: a circle at constant speed with a constant yaw rate."""
-    w = 2 * np.pi / period
-    positions = np.column_stack(
-        [radius * np.cos(w * times), radius * np.sin(w * times), np.zeros_like(times)]
-    )
-    velocities = np.column_stack(
-        [-radius * w * np.sin(w * times), radius * w * np.cos(w * times), np.zeros_like(times)]
-    )
-    return positions, velocities, yaw_rate * times
+    return planar_circle(times, radius, period, yaw_rate)
 
 
 def run_tracker(settings, times, positions, yaws, valid=None, query_lag=0.0, fit_every=1):
