@@ -3,16 +3,16 @@ ended safely however it ends, with a status line.
 
 Fail safe (when in doubt, zero field):
 * every frame is validated where it enters (``LcmImageReceiver``, ``VideoCaptureSource``): a bad,
-  mis-stamped or frozen frame is dropped and counted, never raised out of ``AdvanceTo``; the
-  ``CameraInterlock`` zeroes the outputs once the newest valid detection is ``camera_timeout_s``
-  old, and for any non-finite command;
+  mis-stamped, oversized or replayed (frozen) frame is dropped and counted, never raised out of
+  ``AdvanceTo``; the ``CameraInterlock`` zeroes the outputs once the newest valid detection is
+  ``camera_timeout_s`` old, and for any non-finite command;
 * every way ``run_hardware`` ends (the duration reached, an exception, SIGINT, SIGTERM, SIGHUP)
   publishes zero dipole commands and zero coil currents first (``publish_zero_commands``): a
   signal sets a flag that the Simulator's monitor turns into a clean termination, and a
   ``finally`` publishes the zeros.  Only SIGKILL or a power cut can skip that; the rig's own
   watchdog (the emulator's ``command_timeout_s``) covers those;
 * a status line on stderr (every ``status_period_s`` and at the end) reports the frames received,
-  dropped, rejected (time stamp) and frozen, and the interlock's state;
+  dropped, rejected (time stamp) and replayed, and the interlock's state;
 * ``record_commands``: every message seen on the two command channels, including the final
   zeros, is appended to a JSON-lines file and fsynced (what the SIGTERM test reads: tests use
   ``memq://`` only, so the test process cannot listen to a subprocess's bus).
@@ -68,7 +68,7 @@ def publish_zero_commands(hardware: HardwareDiagram, time_s: float = 0.0) -> Non
 
 
 def hardware_status(hardware: HardwareDiagram, root_context) -> dict:
-    """Frames by outcome (received, dropped, rejected, frozen, ...) and the interlock's state."""
+    """Frames by outcome (received, dropped, rejected, replayed, ...) and the interlock's state."""
     camera_context = hardware.camera.GetMyContextFromRoot(root_context)
     interlock_context = hardware.interlock.GetMyContextFromRoot(root_context)
     fresh = layouts.is_valid(

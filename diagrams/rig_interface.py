@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from eddy_drake.rig.lcm_url import check_lcm_url
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
 from eddy_drake.sensing.vision import ArucoMarker, PinholeCamera
@@ -63,12 +64,10 @@ def scenario_marker(scenario: Scenario) -> ArucoMarker:
     return scenario_build.aruco_marker(scenario)
 
 
-LCM_PROVIDERS = ("udpm", "mpudpm", "memq", "file", "tcpq")
-
-
 def scenario_lcm(scenario: Scenario):
     """A ``DrakeLcm`` on the scenario's ``lcm_buses["default"]`` (Drake's ``DrakeLcmParams``), its
-    URL checked by ``check_lcm_url``; an empty URL is ``LCM_DEFAULT_URL`` (checked too), else LCM's
+    URL checked by ``eddy_drake.rig.lcm_url.check_lcm_url`` (udpm, tcpq, memq only; the scenario's
+    own URLs are checked at load too); an empty URL is ``LCM_DEFAULT_URL`` (checked too), else LCM's
     default.  ValueError names the field."""
     import os
 
@@ -83,41 +82,3 @@ def scenario_lcm(scenario: Scenario):
             where = "lcm_buses.default.lcm_url" + ("" if params.lcm_url else " (LCM_DEFAULT_URL)")
             raise ValueError(f"{where}: {error}") from None
     return DrakeLcm(params)
-
-
-def check_lcm_url(url: str) -> str:
-    """``url`` if LCM can open it, else ValueError naming it.
-
-    LCM itself only prints "invalid URL" and leaves a dead bus behind (a hardware process would run
-    deaf and mute, and exit 0).  Checked here: a known provider; for udpm/mpudpm a multicast IPv4
-    address (224.0.0.0/4) and a port in 1..65535; for file:// an existing log to read (mode=r, the default) or folder to write in.
-    """
-    import ipaddress
-    from urllib.parse import urlsplit
-
-    provider, separator, rest = url.partition("://")
-    if not separator or provider not in LCM_PROVIDERS:
-        raise ValueError(f"lcm url {url!r}: expected one of {[p + '://' for p in LCM_PROVIDERS]}")
-    if provider in ("udpm", "mpudpm"):
-        parts = urlsplit(url)
-        try:
-            address = ipaddress.IPv4Address(parts.hostname or "")
-            port = parts.port
-        except ValueError as error:
-            raise ValueError(f"lcm url {url!r}: {error}") from None
-        if not address.is_multicast:
-            raise ValueError(f"lcm url {url!r}: {address} is not a multicast address")
-        if port is not None and not 0 < port < 65536:
-            raise ValueError(f"lcm url {url!r}: port must be in 1..65535")
-    if provider == "file":
-        from pathlib import Path
-        from urllib.parse import parse_qs
-
-        parts = urlsplit(url)
-        path = Path(parts.path)
-        reading = parse_qs(parts.query).get("mode", ["r"])[0] == "r"  # LCM's default mode
-        if reading and not path.is_file():
-            raise ValueError(f"lcm url {url!r}: no log file {str(path)!r} to read")
-        if not reading and not path.parent.is_dir():
-            raise ValueError(f"lcm url {url!r}: no folder {str(path.parent)!r} to write in")
-    return url

@@ -526,6 +526,8 @@ def _make_rig_station(
                 period_s=frame_period,
                 time_stamp=image_time_stamp,
                 max_age_s=timeout,
+                change_floor=sensing.frame_change_floor,
+                memory_s=sensing.frame_memory_s,
             ),
         )
         builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
@@ -533,7 +535,12 @@ def _make_rig_station(
         camera = builder.AddNamedSystem(
             "video_capture_source",
             VideoCaptureSource(
-                camera_source, camera_model.width, camera_model.height, period_s=frame_period
+                camera_source,
+                camera_model.width,
+                camera_model.height,
+                period_s=frame_period,
+                change_floor=sensing.frame_change_floor,
+                memory_s=sensing.frame_memory_s,
             ),
         )
     measured_pose = _add_camera_pose_sensor(builder, scenario, camera, offset_s=0.0)

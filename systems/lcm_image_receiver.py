@@ -24,9 +24,15 @@ is dropped and counted, never raised out of the Simulator:
 * ``rejected``: its time stamp is in the receiver's future (more than ``clock_tolerance_s`` ahead),
   older than ``max_age_s``, or not newer than the frame held (header stamps only; one
   future-stamped frame must not make every later real frame look old);
-* ``frozen``: its pixels are identical to the frame held.  A real sensor's noise changes every
-  frame, so an identical frame under a new sequence number is a stuck camera or driver: it is not
-  passed on as a new frame, the pose sensor sees no detection, and the interlock times out.
+* ``replayed``: its pixels are within the noise floor (``change_floor``, grey levels of mean
+  absolute difference) of a frame accepted in the last ``memory_s`` seconds
+  (``eddy_drake.sensing.frame_freshness``).  A real sensor's noise changes every frame, so a frozen
+  frame, a frozen frame with a bit toggled, or a ring of old frames re-sent under new sequence
+  numbers is a stuck or hostile sender: it is not passed on as a new frame, the pose sensor sees no
+  detection, and the interlock times out.
+Declared sizes are checked before anything is decompressed: a header that is not the camera
+model's size, or a PNG/JPEG whose own header disagrees with it, is dropped undecoded, and zlib
+inflates at most one frame (``lcm_messages.unpack_grey_image``'s ``expected_size``).
 The counts are in the discrete state (``counts``) for the hardware's status line.
 """
 
@@ -40,13 +46,14 @@ from pydrake.systems.sensors import ImageGrey8U
 
 from eddy_drake.common.validation import as_nonnegative_array, as_positive_array
 from eddy_drake.rig import lcm_messages
+from eddy_drake.sensing.frame_freshness import FrameHistory
 
 TIME_STAMPS = ("arrival", "header")
 
 # Discrete state: [stamp of the held frame (-inf: none), seq and utime of the newest message seen,
 # then the counts].
 _STAMP, _SEEN_SEQ, _SEEN_UTIME = 0, 1, 2
-COUNT_NAMES = ("received", "dropped", "rejected", "frozen")
+COUNT_NAMES = ("received", "dropped", "rejected", "replayed")
 _COUNTS = slice(3, 3 + len(COUNT_NAMES))
 
 
@@ -66,6 +73,9 @@ class LcmImageReceiver(LeafSystem):
         time_stamp: "arrival" or "header" (see the module docstring).
         max_age_s: header stamps: oldest accepted frame, s before the receiver's clock.
         clock_tolerance_s: header stamps: largest accepted lead over the receiver's clock, s.
+        change_floor: a frame within this mean absolute difference (grey levels) of a frame of
+            the last ``memory_s`` is replayed (``frame_freshness.FrameHistory``).
+        memory_s: how long an accepted frame is remembered, s.
     """
 
     def __init__(
@@ -78,6 +88,8 @@ class LcmImageReceiver(LeafSystem):
         time_stamp: str = "arrival",
         max_age_s: float = 1.0,
         clock_tolerance_s: float = 1e-3,
+        change_floor: float = 0.25,
+        memory_s: float = 10.0,
     ):
         super().__init__()
         if time_stamp not in TIME_STAMPS:
@@ -95,6 +107,9 @@ class LcmImageReceiver(LeafSystem):
         self._image_index = self.DeclareAbstractState(
             AbstractValue.Make(ImageGrey8U(self._width, self._height))
         )
+        self._history_index = self.DeclareAbstractState(
+            AbstractValue.Make(FrameHistory(change_floor, memory_s, period_s))
+        )
         initial = np.zeros(3 + len(COUNT_NAMES))
         initial[[_STAMP, _SEEN_SEQ, _SEEN_UTIME]] = [-np.inf, np.nan, np.nan]
         self._status_index = self.DeclareDiscreteState(BasicVector(initial))
@@ -109,7 +124,7 @@ class LcmImageReceiver(LeafSystem):
 
     def counts(self, context) -> dict[str, int]:
         """Messages by outcome so far in ``context`` (this system's context): received (accepted
-        as new frames), dropped, rejected, frozen (see the module docstring)."""
+        as new frames), dropped, rejected, replayed (see the module docstring)."""
         values = context.get_discrete_state(self._status_index).value()[_COUNTS]
         return dict(zip(COUNT_NAMES, (int(v) for v in values), strict=True))
 
@@ -128,10 +143,12 @@ class LcmImageReceiver(LeafSystem):
         status[_SEEN_SEQ] = float(message.header.seq)
         status[_SEEN_UTIME] = float(message.header.utime)
         outcome, grey, stamp = self._classify(context, message, status[_STAMP])
-        held = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
-        if outcome == "received" and np.array_equal(held.data[:, :, 0], grey):
-            outcome = "frozen"
         if outcome == "received":
+            history = state.get_mutable_abstract_state(self._history_index).get_mutable_value()
+            if not history.admit(grey, context.get_time()):
+                outcome = "replayed"
+        if outcome == "received":
+            held = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
             held.mutable_data[:, :, 0] = grey
             status[_STAMP] = stamp
         status[3 + COUNT_NAMES.index(outcome)] += 1.0
@@ -139,7 +156,9 @@ class LcmImageReceiver(LeafSystem):
 
     def _classify(self, context, message, held_stamp):
         try:
-            grey = lcm_messages.unpack_grey_image(message)
+            grey = lcm_messages.unpack_grey_image(
+                message, expected_size=(self._width, self._height)
+            )
         except ValueError:
             return "dropped", None, None
         if grey is None or grey.shape != (self._height, self._width):

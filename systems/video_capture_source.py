@@ -9,8 +9,9 @@ state.  This is the hardware diagram's only camera I/O (hardware I/O lives only 
   so the pose sensor sees no new frame and the hardware's camera interlock times out: stale frames
   are never passed on as fresh.
 * Fail safe: a frame of the wrong size or type is dropped and counted (``dropped``), never
-  raised out of the Simulator; a frame whose pixels are identical to the held one (a stuck driver
-  resending its buffer: a real sensor's noise changes every frame) is counted ``frozen`` and not
+  raised out of the Simulator; a frame within the noise floor of a frame grabbed in the last
+  ``memory_s`` seconds (a stuck driver resending its buffer, a looping file: a real sensor's noise
+  changes every frame; ``eddy_drake.sensing.frame_freshness``) is counted ``replayed`` and not
   passed on as new, so it counts as no detection.
 * The ``cv2.VideoCapture`` handle is an external resource, deliberately outside the Context (like a
   visualiser's window); the frames and time stamps live in the Context.  An initialization event
@@ -31,6 +32,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageGrey8U
 
 from eddy_drake.common.validation import as_positive_array
+from eddy_drake.sensing.frame_freshness import FrameHistory
+
+COUNT_NAMES = ("received", "failed", "dropped", "replayed")
 
 
 def open_video_capture(source: int | str | os.PathLike) -> cv2.VideoCapture:
@@ -83,6 +87,9 @@ class VideoCaptureSource(LeafSystem):
             frame of another size raises ValueError (the intrinsics would not apply).
         period_s: grab period (the camera's frame period).
         offset_s: time of the first grab.
+        change_floor: a frame within this mean absolute difference (grey levels) of a frame of
+            the last ``memory_s`` is replayed (``frame_freshness.FrameHistory``).
+        memory_s: how long a grabbed frame is remembered, s.
     """
 
     def __init__(
@@ -93,6 +100,8 @@ class VideoCaptureSource(LeafSystem):
         *,
         period_s: float = 1.0 / 30.0,
         offset_s: float = 0.0,
+        change_floor: float = 0.25,
+        memory_s: float = 10.0,
     ):
         super().__init__()
         self._source = source
@@ -100,6 +109,8 @@ class VideoCaptureSource(LeafSystem):
         if self._width < 1 or self._height < 1:
             raise ValueError(f"width, height: must be positive (got {width}x{height})")
         period_s = float(as_positive_array("period_s", period_s))
+        self._new_history = lambda: FrameHistory(change_floor, memory_s, period_s)
+        self._new_history()  # the arguments are checked here, not at the first frame
         self._is_file = not isinstance(source, (int, np.integer))
         self._capture = open_video_capture(source)
         if not self._is_file:
@@ -110,8 +121,9 @@ class VideoCaptureSource(LeafSystem):
             AbstractValue.Make(ImageGrey8U(self._width, self._height))
         )
         # [capture time of the held frame (-inf: none yet), frames grabbed, failed reads, dropped
-        # (wrong size or type), frozen (identical to the held frame)]
+        # (wrong size or type), replayed (within the floor of a recent frame)]
         self._status_index = self.DeclareDiscreteState(BasicVector([-np.inf, 0.0, 0.0, 0.0, 0.0]))
+        self._history_index = self.DeclareAbstractState(AbstractValue.Make(self._new_history()))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._rewind)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, float(offset_s), self._grab)
         self.DeclareVectorOutputPort(
@@ -130,11 +142,9 @@ class VideoCaptureSource(LeafSystem):
         return int(context.get_discrete_state(self._status_index).GetAtIndex(2))
 
     def counts(self, context) -> dict[str, int]:
-        """Frames by outcome so far: received (grabbed), failed (reads), dropped, frozen."""
+        """Frames by outcome so far: received (grabbed), failed (reads), dropped, replayed."""
         values = context.get_discrete_state(self._status_index).value()[1:]
-        return dict(
-            zip(("received", "failed", "dropped", "frozen"), (int(v) for v in values), strict=True)
-        )
+        return dict(zip(COUNT_NAMES, (int(v) for v in values), strict=True))
 
     def release(self) -> None:
         """Releases the device or file (the system grabs nothing afterwards)."""
@@ -146,6 +156,7 @@ class VideoCaptureSource(LeafSystem):
         state.get_mutable_discrete_state(self._status_index).SetFromVector(
             [-np.inf, 0.0, 0.0, 0.0, 0.0]
         )
+        state.get_mutable_abstract_state(self._history_index).set_value(self._new_history())
 
     def _grab(self, context, state):
         status = state.get_mutable_discrete_state(self._status_index)
@@ -160,10 +171,11 @@ class VideoCaptureSource(LeafSystem):
         if grey is None or grey.shape != (self._height, self._width):
             status.SetAtIndex(3, status.GetAtIndex(3) + 1.0)
             return
-        image = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
-        if np.array_equal(image.data[:, :, 0], grey):
+        history = state.get_mutable_abstract_state(self._history_index).get_mutable_value()
+        if not history.admit(grey, context.get_time()):
             status.SetAtIndex(4, status.GetAtIndex(4) + 1.0)
             return
+        image = state.get_mutable_abstract_state(self._image_index).get_mutable_value()
         image.mutable_data[:, :, 0] = grey
         status.SetAtIndex(0, context.get_time())
         status.SetAtIndex(1, status.GetAtIndex(1) + 1.0)

@@ -16,8 +16,8 @@ The hardware diagram and the rig (or its emulator) talk over three LCM channels 
 Only the message layout lives here; the systems in ``systems/`` are thin adapters around it.
 
 Everything that arrives from the bus is untrusted: ``unpack_grey_image`` and ``unpack_signal``
-raise only ``ValueError`` (never a zlib or OpenCV error, never a decompression larger than the
-header's frame), so a receiver can drop and count a bad message with one ``except``;
+raise only ``ValueError`` (never a zlib or OpenCV error, never a decompression larger than one
+frame of the header's size, which must be the camera's), so a receiver can drop and count a bad message with one ``except``;
 ``sanitize_dipole_commands`` clips a received dipole command to the rig's limits.
 """
 
@@ -132,22 +132,36 @@ def is_empty_image(message: lcmt_image) -> bool:
     return message.width == 0 and message.height == 0 and message.size == 0
 
 
-def unpack_grey_image(message: lcmt_image) -> np.ndarray | None:
+def unpack_grey_image(
+    message: lcmt_image, *, expected_size: tuple[int, int] | None = None
+) -> np.ndarray | None:
     """The (height, width) uint8 grey frame of an ``lcmt_image``; None for an empty message.
 
     An empty message (``is_empty_image``) is what an LCM subscriber holds before the first frame
     arrives.  Colour frames are converted to grey (OpenCV's luma weights).
 
+    Every size is checked before anything is decompressed, so memory and time stay bounded by one
+    frame of the header's size: the header against ``expected_size`` (the camera model's (width,
+    height); a receiver always passes it), the row stride (at most twice a packed row), a PNG's
+    own IHDR and a JPEG's own SOF segment against the header (``encoded_image_size``) before
+    ``cv2.imdecode`` sees them, and zlib inflates at most one frame plus one byte (more: the
+    payload is not that frame).
+
     Raises:
-        ValueError: (only) for a negative or huge size, a channel type other than uint8, an
-            unknown pixel format or compression, a payload that does not decode, or a data size
-            that does not match the header.
+        ValueError: (only) for a negative, huge or unexpected size, a channel type other than
+            uint8, an unknown pixel format or compression, a payload that does not decode, or a
+            data size that does not match the header.
     """
     if is_empty_image(message):
         return None
     if not (0 < message.width and 0 < message.height):
         raise ValueError(
             f"message.width/height: must be > 0 (got {message.width}x{message.height})"
+        )
+    if expected_size is not None and (message.width, message.height) != tuple(expected_size):
+        raise ValueError(
+            f"message.width/height: {message.width}x{message.height}, the camera model's frames "
+            f"are {expected_size[0]}x{expected_size[1]}"
         )
     if message.width * message.height > MAX_IMAGE_PIXELS:
         raise ValueError(
@@ -163,6 +177,54 @@ def unpack_grey_image(message: lcmt_image) -> np.ndarray | None:
         ) from None
 
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+# JPEG start-of-frame markers (SOF0-SOF15 but DHT, JPG and DAC, which share the range).
+_JPEG_FRAME_MARKERS = frozenset(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+_JPEG_STANDALONE_MARKERS = frozenset(range(0xD0, 0xD9)) | {0x01}  # RSTn, SOI, TEM: no length
+
+
+def encoded_image_size(data: bytes, method: int) -> tuple[int, int]:
+    """(width, height) that a PNG's IHDR or a JPEG's SOF segment declares, read without decoding.
+
+    Raises:
+        ValueError: if ``data`` is not a PNG (JPEG) of 8-bit samples, or its header is cut short.
+    """
+    if method == lcmt_image.COMPRESSION_METHOD_PNG:
+        # Signature, then IHDR first (PNG requires it): length 13, "IHDR", width, height, depth.
+        if len(data) < 33 or data[:8] != _PNG_SIGNATURE or data[8:16] != b"\x00\x00\x00\rIHDR":
+            raise ValueError("message.data: not a PNG (no signature and IHDR)")
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        if data[24] != 8:
+            raise ValueError(f"message.data: a PNG of {data[24]}-bit samples (only 8)")
+        return width, height
+    if data[:2] != b"\xff\xd8":
+        raise ValueError("message.data: not a JPEG (no start-of-image marker)")
+    position = 2
+    while position + 4 <= len(data):
+        if data[position] != 0xFF:
+            raise ValueError("message.data: a JPEG segment does not start with a marker")
+        marker = data[position + 1]
+        if marker == 0xFF:  # fill byte
+            position += 1
+            continue
+        if marker in _JPEG_STANDALONE_MARKERS:
+            position += 2
+            continue
+        length = int.from_bytes(data[position + 2 : position + 4], "big")
+        if marker in _JPEG_FRAME_MARKERS:
+            if length < 8 or position + 9 > len(data):
+                break
+            if data[position + 4] != 8:
+                raise ValueError(f"message.data: a JPEG of {data[position + 4]}-bit samples")
+            height = int.from_bytes(data[position + 5 : position + 7], "big")
+            width = int.from_bytes(data[position + 7 : position + 9], "big")
+            return width, height
+        if marker == 0xDA or length < 2:  # start of scan before any frame header
+            break
+        position += 2 + length
+    raise ValueError("message.data: a JPEG without a frame header")
+
+
 def _unpack_grey_image(message: lcmt_image) -> np.ndarray:
     if message.channel_type != lcmt_image.CHANNEL_TYPE_UINT8:
         raise ValueError(f"message.channel_type: only uint8 frames (got {message.channel_type})")
@@ -172,29 +234,44 @@ def _unpack_grey_image(message: lcmt_image) -> np.ndarray:
             f"(got {message.pixel_format})"
         )
     channels, to_grey = _TO_GREY[message.pixel_format]
+    packed_row = message.width * channels
+    if not (message.row_stride == 0 or packed_row <= message.row_stride <= 2 * packed_row):
+        raise ValueError(
+            f"message.row_stride: {message.row_stride} for rows of {packed_row} bytes "
+            f"(0, or {packed_row} to {2 * packed_row})"
+        )
+    stride = message.row_stride if message.row_stride > 0 else packed_row
     data = bytes(message.data[: message.size])
     method = message.compression_method
     if method == lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED:
         raw = np.frombuffer(data, dtype=np.uint8)
     elif method == lcmt_image.COMPRESSION_METHOD_ZLIB:
         # Bounded: a corrupt or hostile payload cannot inflate past one frame of the header's size.
-        limit = message.height * max(message.row_stride, message.width * channels)
-        raw = np.frombuffer(zlib.decompressobj().decompress(data, limit), dtype=np.uint8)
+        limit = message.height * stride
+        inflated = zlib.decompressobj().decompress(data, limit + 1)
+        if len(inflated) > limit:
+            raise ValueError(f"message.data: inflates past one frame ({limit} bytes)")
+        raw = np.frombuffer(inflated, dtype=np.uint8)
     elif method in (lcmt_image.COMPRESSION_METHOD_PNG, lcmt_image.COMPRESSION_METHOD_JPEG):
+        declared = encoded_image_size(data, method)
+        if declared != (message.width, message.height):
+            raise ValueError(
+                f"message.data: the image inside is {declared[0]}x{declared[1]}, the header "
+                f"says {message.width}x{message.height}"
+            )
         decoded = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
         if decoded is None:
             raise ValueError("message.data: the PNG/JPEG payload does not decode")
         return _to_grey(decoded, channels, to_grey, message)
     else:
         raise ValueError(f"message.compression_method: unknown ({method})")
-    stride = message.row_stride if message.row_stride > 0 else message.width * channels
-    if raw.size < stride * message.height or stride < message.width * channels:
+    if raw.size < stride * message.height:
         raise ValueError(
             f"message.data: {raw.size} bytes do not hold {message.height} rows of "
             f"{message.width} x {channels} (row_stride {message.row_stride})"
         )
     rows = raw[: stride * message.height].reshape(message.height, stride)
-    pixels = rows[:, : message.width * channels].reshape(message.height, message.width, channels)
+    pixels = rows[:, :packed_row].reshape(message.height, message.width, channels)
     return _to_grey(pixels, channels, to_grey, message)
 
 

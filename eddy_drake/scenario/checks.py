@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from eddy_drake.common.rotations import rotate
+from eddy_drake.rig.lcm_url import check_lcm_url
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario, ScenarioError, _check_simulator_config, _one_of
 
@@ -254,5 +255,11 @@ def validate(scenario: Scenario) -> Scenario:
     _check_simulator_config(scenario.simulator_config, "simulator_config")
     if "default" not in scenario.lcm_buses:
         raise ScenarioError("lcm_buses: needs the 'default' bus (the rig's)")
+    for bus, params in scenario.lcm_buses.items():
+        if params.lcm_url:  # "": LCM_DEFAULT_URL, checked where the bus is opened
+            try:
+                check_lcm_url(params.lcm_url)
+            except ValueError as error:
+                raise ScenarioError(f"lcm_buses.{bus}.lcm_url: {error}") from None
     check_scenario(scenario)  # physical nonsense
     return scenario

@@ -565,6 +565,12 @@ class SensingConfig:
         20.0  # smoothing-spline window: ~0.1 mm/s velocity noise at 1 mm, 10 Hz
     )
     stale_timeout_s: float = 1.0  # no valid pose for this long: NaN estimate -> zero field
+    # (choice) rig cameras: a frame within this mean absolute difference (grey levels) of a frame
+    # of the last frame_memory_s is a replay, no detection (sensing.frame_freshness).  Sensor noise
+    # sigma alone gives 2 sigma / sqrt(pi) between frames of a still scene: this floor needs
+    # sigma >= ~0.3 grey levels; one flipped bit or a replayed frame gives ~0.
+    frame_change_floor: float = 0.25
+    frame_memory_s: float = 10.0  # (choice) how long a rig camera's frame is remembered, s
     tracker_method: str = "spline"  # spline (FITPACK, the paper's) | quadratic | spline_per_coordinate | finite_difference
     # (choice) off: every spline fit searches its knots from none (FITPACK's iopt = 0).  On: each
     # fit continues from the last fit's knots (iopt = 1): cheaper per fit and as accurate in the
@@ -577,6 +583,8 @@ class SensingConfig:
         _in_range(f"{where}.rate_hz", self.rate_hz, 0.1, 1000.0)
         _in_range(f"{where}.tracker_window_s", self.tracker_window_s, 0.1, 600.0)
         _in_range(f"{where}.stale_timeout_s", self.stale_timeout_s, 1e-3, 1e3)
+        _in_range(f"{where}.frame_change_floor", self.frame_change_floor, 0.0, 64.0)
+        _in_range(f"{where}.frame_memory_s", self.frame_memory_s, 0.1, 60.0)
         _one_of(
             f"{where}.tracker_method",
             self.tracker_method,

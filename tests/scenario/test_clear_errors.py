@@ -13,7 +13,7 @@ import pytest
 from eddy_drake.cli import main as cli
 from eddy_drake.diagrams import hardware as hardware_module
 from eddy_drake.diagrams import rig_emulator
-from eddy_drake.diagrams.rig_interface import check_lcm_url
+from eddy_drake.rig.lcm_url import check_lcm_url
 from eddy_drake.runs import files as run_files
 from eddy_drake.runs.summary import package_version
 from eddy_drake.scenario.loading import load_scenario
@@ -198,7 +198,14 @@ def test_a_real_subprocess_prints_no_traceback(files):
 def test_lcm_urls_are_checked():
     for good in ["memq://", "udpm://239.255.76.67:7667?ttl=0", "tcpq://localhost:7700"]:
         assert check_lcm_url(good) == good
-    for bad in ["", "memq", "udp://239.255.76.67:7667", "udpm://239.255.76.67:99999"]:
+    for bad in [
+        "",
+        "memq",
+        "udp://239.255.76.67:7667",
+        "udpm://239.255.76.67:99999",
+        "file:///tmp/log.lcm?mode=w",
+        "mpudpm://239.255.76.67:7667",
+    ]:
         with pytest.raises(ValueError, match="lcm url"):
             check_lcm_url(bad)
 

@@ -35,6 +35,8 @@ sensing:
   rate_hz: 10.0          # (choice) pose rate = tracker rate (the tracker sees only the newest sample)
   tracker_window_s: 20.0 # (choice) spline window: velocity noise ~0.1 mm/s (analysis/benchmarks/bench_vision.py)
   stale_timeout_s: 1.0   # (choice) no pose for 1 s: NaN estimate, invalid command, zero field
+  frame_change_floor: 0.25 # (choice) rig camera: a frame within 0.25 grey levels (mean abs. difference) of one of the last 10 s is a replay, no detection; noise of std s gives 1.13 s (docs: The rig)
+  frame_memory_s: 10.0   # (choice) rig camera: how long a frame is remembered
 controller:
   policy: inverse_dynamics   # Eq. 18 (the paper's best); "wrench" is Eq. 17
   model: continuous          # Eqs. 2-16; "discrete" is the Pham-2021 baseline
