@@ -163,6 +163,7 @@ def _decompression_bombs() -> dict[str, lcmt_image]:
     frame = np.zeros((480, 640), np.uint8)
     zlib_bomb = lcm_messages.pack_grey_image(frame, time_s=0.0, compression="zlib")
     zlib_bomb.data = _zeros_zlib(1 << 20, 512)
+    zlib_bomb.size = len(zlib_bomb.data)
     side = 20000
     header = side.to_bytes(4, "big") * 2 + bytes([8, 0, 0, 0, 0])  # 8-bit grey
     png = (
