@@ -479,6 +479,35 @@ def _add_camera_pose_sensor(builder, scenario, camera, *, offset_s=DETECTION_DEL
     return sensor.GetOutputPort("measured_pose")
 
 
+def _add_rig_camera(
+    builder, scenario, lcm, camera_source, channels, image_time_stamp, *, max_age_s
+):
+    """The rig's camera frames: ``lcmt_image`` on the camera channel (camera_source None) or a
+    device / video file; either way only fresh frames (``sensing.frame_change_floor``)."""
+    sensing = scenario.sensing
+    camera_model = scenario_camera(scenario)
+    size = (camera_model.width, camera_model.height)
+    options = dict(
+        period_s=1.0 / sensing.rate_hz,
+        change_floor=sensing.frame_change_floor,
+        memory_s=sensing.frame_memory_s,
+    )
+    if camera_source is not None:
+        return builder.AddNamedSystem(
+            "video_capture_source", VideoCaptureSource(camera_source, *size, **options)
+        )
+    subscriber = builder.AddNamedSystem(
+        "camera_image_subscriber",
+        make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
+    )
+    camera = builder.AddNamedSystem(
+        "camera_image_receiver",
+        LcmImageReceiver(*size, time_stamp=image_time_stamp, max_age_s=max_age_s, **options),
+    )
+    builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
+    return camera
+
+
 def _make_rig_station(
     scenario,
     *,
@@ -496,7 +525,6 @@ def _make_rig_station(
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
     frame_period = 1.0 / sensing.rate_hz
-    camera_model = scenario_camera(scenario)
     count = scenario_build.source_layout(scenario).count
     timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
     if not 0.0 < publish_offset_s < scenario.controller.period_s:
@@ -513,36 +541,9 @@ def _make_rig_station(
         lcm = DrakeLcm(scenario.lcm_buses["default"])
     elif add_lcm_interface:
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    if camera_source is None:
-        subscriber = builder.AddNamedSystem(
-            "camera_image_subscriber",
-            make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
-        )
-        camera = builder.AddNamedSystem(
-            "camera_image_receiver",
-            LcmImageReceiver(
-                camera_model.width,
-                camera_model.height,
-                period_s=frame_period,
-                time_stamp=image_time_stamp,
-                max_age_s=timeout,
-                change_floor=sensing.frame_change_floor,
-                memory_s=sensing.frame_memory_s,
-            ),
-        )
-        builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
-    else:
-        camera = builder.AddNamedSystem(
-            "video_capture_source",
-            VideoCaptureSource(
-                camera_source,
-                camera_model.width,
-                camera_model.height,
-                period_s=frame_period,
-                change_floor=sensing.frame_change_floor,
-                memory_s=sensing.frame_memory_s,
-            ),
-        )
+    camera = _add_rig_camera(
+        builder, scenario, lcm, camera_source, channels, image_time_stamp, max_age_s=timeout
+    )
     measured_pose = _add_camera_pose_sensor(builder, scenario, camera, offset_s=0.0)
 
     superposed = uses_superposition(scenario)
