@@ -276,7 +276,7 @@ def test_a_header_that_is_not_the_camera_size_is_refused_before_decoding():
 
 
 def test_header_stamps_reject_future_and_far_past_frames(scenario):
-    """Header time stamps: a frame stamped 30 s in the future (the issue's bug: it was taken as the
+    """Header time stamps: a frame stamped 30 s in the future (the bug guarded against: taken as the
     newest, every later frame rejected as older, and the field stayed on 31 s after the camera
     stopped) and one 100 s old are rejected; the real frames after them are used, and the field goes
     off within the timeout of the last real frame."""
