@@ -61,6 +61,7 @@ from eddy_drake.diagrams.simulation import set_initial_conditions, station_handl
 from eddy_drake.diagrams.station import DEFAULT_PUBLISH_OFFSET_S, MakeEddyStation
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.checks import check_pose
 from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.aruco_camera import ArucoCamera
@@ -386,6 +387,10 @@ def main(argv=None) -> int:
         )
     try:
         scenario = load_scenario(args.scenario, scenario_text=args.scenario_text)
+        pose = scenario_build.initial_pose(scenario)
+        pose[0:2] += np.asarray(args.offset)
+        # The start must be a pose the scenario's own checks accept (inside the walls).
+        check_pose(scenario, pose, f"--offset {args.offset[0]:g} {args.offset[1]:g}")
         lcm = scenario_lcm(scenario)
         emulator = make_rig_emulator(
             scenario,
@@ -395,8 +400,6 @@ def main(argv=None) -> int:
         )
     except ValueError as problem:  # ScenarioError, a bad URL or option: named in the message
         return error(str(problem))
-    pose = scenario_build.initial_pose(scenario)
-    pose[0:2] += np.asarray(args.offset)
     simulator = simulator_for(emulator.diagram, scenario, realtime_rate=1.0)
     initialise(simulator, emulator, scenario, pose)
     simulator.AdvanceTo(args.duration)

@@ -37,6 +37,7 @@ from analysis.common.results import ROOT
 from eddy_drake.common.atomic_io import atomic_save_npz
 from eddy_drake.runs import sweep
 from eddy_drake.runs.sweep_spec import Trial, trial_key
+from eddy_drake.runs.trial_registry import function_path, register_path
 
 __all__ = [
     "Trial",
@@ -63,12 +64,9 @@ def trial_function(module: str, name: str) -> str:
     """``"module:name"`` that any worker can import: the module's real name also when the script
     runs as ``python -m analysis.X`` (where ``__name__`` is ``"__main__"``, which a Dask or Ray
     worker would resolve to its own main module, and which would give other trial keys than the
-    same trials run through ``eddy-drake reproduce``)."""
-    if module == "__main__":
-        spec = getattr(sys.modules.get("__main__"), "__spec__", None)
-        if spec is not None and spec.name:
-            module = spec.name
-    return f"{module}:{name}"
+    same trials run through ``eddy-drake reproduce``).  The function is registered as a trial
+    function (``eddy_drake.runs.trial_registry``), so a spec expanded here may name it."""
+    return register_path(function_path(module, name))
 
 
 def run_in_tree(tree, code: str, *arguments: str, what: str = "run") -> str:

@@ -340,11 +340,74 @@ class LocalExecutor:
         self.pool = None
 
 
+#: Seconds a Dask scheduler or Ray cluster given by ``--address`` has to accept the connection.
+#: A cluster that is up answers at once; a wrong address otherwise waits in the engine's own
+#: retries (Ray's for minutes, Dask's for ever behind a port that accepts but never answers).
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or type(error).__name__
+    return text if len(text) <= 200 else text[:200] + "..."
+
+
+def _check_reachable(engine: str, address: str, timeout_s: float) -> None:
+    """A TCP connection to ``address``'s host:port (any ``scheme://``) within ``timeout_s``, else
+    SweepError: a refused or unroutable address fails here, in one line, before the engine tries.
+    Addresses without a port (Ray's ``auto``) are left to the engine."""
+    import socket
+
+    host, separator, port = address.split("://", 1)[-1].rpartition(":")
+    if not separator or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as error:
+        reason = error.strerror or _one_line(error)
+        raise SweepError(
+            f"--address: cannot reach the {engine} at {address!r} ({reason})"
+        ) from None
+
+
+def _connect(engine: str, address: str, connect, timeout_s: float = CONNECT_TIMEOUT_S):
+    """``connect()`` (the engine's connection to ``address``) within ``timeout_s``, else SweepError.
+
+    The engines' own timeouts do not cover every case (Ray retries for minutes; a Dask client
+    waits for ever on a port that accepts but never answers), so the attempt runs in a daemon
+    thread that is abandoned at the deadline: the sweep fails with one line (exit 2) and the
+    process can exit.
+    """
+    _check_reachable(engine, address, timeout_s)
+    outcome = {}
+
+    def attempt():
+        try:
+            outcome["client"] = connect()
+        except BaseException as error:  # reported to the caller below
+            outcome["error"] = error
+
+    thread = threading.Thread(target=attempt, name=f"connect to {address}", daemon=True)
+    thread.start()
+    thread.join(timeout_s)
+    if thread.is_alive():
+        raise SweepError(
+            f"--address: no answer from the {engine} at {address!r} within {timeout_s:g} s"
+        )
+    if "error" in outcome:
+        raise SweepError(
+            f"--address: cannot connect to the {engine} at {address!r} "
+            f"({_one_line(outcome['error'])})"
+        )
+    return outcome["client"]
+
+
 class DaskExecutor:
     """``distributed``: a LocalCluster of single-threaded worker processes on 127.0.0.1, or the
     scheduler at ``address``."""
 
-    def __init__(self, workers: int, address: str | None = None):
+    def __init__(
+        self, workers: int, address: str | None = None, timeout_s: float = CONNECT_TIMEOUT_S
+    ):
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -353,7 +416,9 @@ class DaskExecutor:
             ) from None
         self.cluster = None
         if address:
-            self.client = Client(address)
+            self.client = _connect(
+                "Dask scheduler", address, lambda: Client(address, timeout=timeout_s), timeout_s
+            )
         else:
             self.cluster = LocalCluster(
                 n_workers=max(1, int(workers)),
@@ -389,7 +454,9 @@ class RayExecutor:
     """Ray: a local instance (``workers`` CPUs, 127.0.0.1, no dashboard, its own temporary folder)
     or the cluster at ``address``."""
 
-    def __init__(self, workers: int, address: str | None = None):
+    def __init__(
+        self, workers: int, address: str | None = None, timeout_s: float = CONNECT_TIMEOUT_S
+    ):
         try:
             import ray
         except ImportError:
@@ -401,7 +468,12 @@ class RayExecutor:
         self.temp_dir = None
         if self.started:
             if address:
-                ray.init(address=address, log_to_driver=False)
+                _connect(
+                    "Ray cluster",
+                    address,
+                    lambda: ray.init(address=address, log_to_driver=False),
+                    timeout_s,
+                )
             else:
                 import tempfile
 
@@ -441,15 +513,18 @@ class RayExecutor:
                 shutil.rmtree(self.temp_dir, ignore_errors=True)
 
 
-def make_executor(executor: str, workers: int, address: str | None = None):
+def make_executor(
+    executor: str, workers: int, address: str | None = None, timeout_s: float = CONNECT_TIMEOUT_S
+):
+    """The executor; with ``address``, connected within ``timeout_s`` (else SweepError)."""
     if executor == "local":
         if address:
             raise SweepError("--address: only for --executor dask or ray")
         return LocalExecutor(workers)
     if executor == "dask":
-        return DaskExecutor(workers, address)
+        return DaskExecutor(workers, address, timeout_s)
     if executor == "ray":
-        return RayExecutor(workers, address)
+        return RayExecutor(workers, address, timeout_s)
     raise SweepError(f"--executor: must be one of {list(EXECUTORS)} (got {executor!r})")
 
 
@@ -567,6 +642,9 @@ def run_sweep(
         "ran": 0,
         "failed": 0,
     }
+    start = time.perf_counter()
+    # Connected first: an address that does not answer is one line, before any progress output.
+    runner = make_executor(executor, workers if len(todo) > 1 else 1, address) if todo else None
     if progress:
         print(
             f"{description}: {len(unique)} trials, {done_before} already done"
@@ -574,10 +652,8 @@ def run_sweep(
             + f"; {len(todo)} to run on {executor} ({workers} workers)",
             file=sys.stderr,
         )
-    start = time.perf_counter()
     if todo:
         bar = _bar(len(unique), done_before, description, progress)
-        runner = make_executor(executor, workers if len(todo) > 1 else 1, address)
         # SIGTERM stops the sweep cleanly (finished trials stay, workers are stopped), as Ctrl-C does.
         previous = None
         if threading.current_thread() is threading.main_thread():

@@ -26,11 +26,17 @@ Spec (YAML; every block but ``scenario`` optional)::
         object.shape.radius: {log_uniform: [0.01, 0.03]}
         sources.layout.count: {choice: [2, 4]}
         controller.force_weight: {normal: [1.0, 0.1]}
-    trial: eddy_drake.runs.sweep:summary_trial  # module:function(scenario, **trial_kwargs) -> dict
+    trial: summary_trial                # a registered trial function (runs.trial_registry)
     trial_kwargs: {}
     report: {by: [controller.model], metrics: [mean_position_error_m]}
 
 Trials are ordered grid point x draw x seed.  Pure data: no Drake system is built here.
+
+A spec is checked whole before it expands (``check_spec``), each error a ``SpecError`` naming the
+field: it is read as scenarios are (``bounded_yaml``: a size limit, no duplicate keys, strict
+numbers), its distributions' bounds are finite, seeds are integers in the scenario's seed range,
+``report`` is a mapping of field lists, ``trial`` a registered trial function (never an arbitrary
+``module:function``), and the trials number at most ``MAX_TRIALS``.
 """
 
 from __future__ import annotations
@@ -44,11 +50,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed
 
 from eddy_drake.common import content_keys
+from eddy_drake.runs.trial_registry import trial_path
+from eddy_drake.scenario.bounded_yaml import load_text, read_text_file, shown, shown_key
 from eddy_drake.scenario.loading import load_scenario
-from eddy_drake.scenario.schema import ScenarioError
+from eddy_drake.scenario.schema import SEED_RANGE, ScenarioError
 
 DEFAULT_TRIAL = "eddy_drake.runs.sweep:summary_trial"
 SPEC_FIELDS = {
@@ -63,6 +71,9 @@ SPEC_FIELDS = {
     "report",
 }
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "choice", "rotation")
+#: Trials a spec may expand to: every trial is resolved (its scenario loaded and checked) before
+#: any runs, so a spec of millions would stall there; larger studies are several specs.
+MAX_TRIALS = 10_000
 
 
 class SpecError(ScenarioError):
@@ -143,16 +154,16 @@ def _jsonable(value):
 def _load_mapping(text_or_mapping, where: str) -> dict:
     if isinstance(text_or_mapping, dict):
         return copy.deepcopy(text_or_mapping)
-    if not text_or_mapping or not str(text_or_mapping).strip():
+    if not text_or_mapping:
         return {}
-    try:
-        data = yaml_load(data=text_or_mapping, private=True)
-    except Exception as error:  # yaml's own errors are many classes
-        raise SpecError(f"{where}: not valid YAML ({str(error).splitlines()[0]})") from None
+    if not isinstance(text_or_mapping, str):
+        raise SpecError(f"{where}: expected YAML text or a mapping, got {shown(text_or_mapping)}")
+    data = load_text(text_or_mapping, where, private=True, error=SpecError)
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise SpecError(f"{where}: expected a YAML mapping, got {data!r}")
+        kind = {str: "text", list: "a list"}.get(type(data), f"a {type(data).__name__}")
+        raise SpecError(f"{where}: expected a YAML mapping, got {kind}")
     return data
 
 
@@ -200,11 +211,7 @@ def dotted(path: str, value) -> dict:
 def load_spec(path: str | Path) -> dict:
     """Reads a spec file; relative scenario paths are taken from the spec's folder."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise SpecError(f"sweep spec: cannot read {str(path)!r} ({error.strerror})") from None
-    spec = _load_mapping(text, str(path))
+    spec = _load_mapping(read_text_file(path, "sweep spec", error=SpecError), str(path))
     scenario = spec.get("scenario")
     if isinstance(scenario, str) and not Path(scenario).is_absolute():
         candidate = path.parent / scenario
@@ -213,114 +220,228 @@ def load_spec(path: str | Path) -> dict:
     return spec
 
 
+def _is_int(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
 def _seeds(spec: dict) -> list[int]:
     seeds = spec.get("seeds", 1)
-    if isinstance(seeds, bool):
-        raise SpecError(f"seeds: expected a count or a list of integers, got {seeds!r}")
-    if isinstance(seeds, int):
-        if seeds < 1:
-            raise SpecError(f"seeds: must be >= 1 (got {seeds})")
+    low, high = SEED_RANGE
+    if _is_int(seeds):
+        if not 1 <= seeds <= MAX_TRIALS:
+            raise SpecError(
+                f"seeds: a count must be in [1, {MAX_TRIALS}] (got {seeds}; the cap on a spec's "
+                "trials)"
+            )
         return list(range(seeds))
-    if isinstance(seeds, list) and seeds and all(isinstance(s, int) for s in seeds):
+    if isinstance(seeds, list) and 0 < len(seeds) <= MAX_TRIALS:
+        for k, seed in enumerate(seeds):
+            if not (_is_int(seed) and low <= seed <= high):
+                raise SpecError(
+                    f"seeds[{k}]: must be an integer in [{low}, {high}] (got {shown(seed)})"
+                )
         return [int(s) for s in seeds]
-    raise SpecError(f"seeds: expected a count or a list of integers, got {seeds!r}")
+    raise SpecError(
+        f"seeds: expected a count or a list of at most {MAX_TRIALS} integers, got {shown(seeds)}"
+    )
+
+
+def _field_path(where: str, path) -> str:
+    if not isinstance(path, str):
+        raise SpecError(
+            f"{where}: {shown(path)} is not a dotted scenario field such as controller.model"
+        )
+    dotted(path, None)
+    return path
 
 
 def _grid(spec: dict) -> list[dict]:
     grid = spec.get("grid") or {}
     if not isinstance(grid, dict):
-        raise SpecError(f"grid: expected a mapping of field: [values], got {grid!r}")
+        raise SpecError(f"grid: expected a mapping of field: [values], got {shown(grid)}")
     axes = []
     for path, values in grid.items():
+        _field_path("grid", path)
         if not isinstance(values, list) or not values:
-            raise SpecError(f"grid.{path}: expected a non-empty list of values, got {values!r}")
-        dotted(path, None)
+            raise SpecError(
+                f"grid.{path}: expected a non-empty list of values, got {shown(values)}"
+            )
         axes.append([(path, v) for v in values])
+    _cap(math.prod(len(axis) for axis in axes), "grid points")
     return [dict(point) for point in itertools.product(*axes)]
 
 
-def _draw(rng: np.random.Generator, where: str, distribution):
+def _cap(count: int, what: str) -> None:
+    if count > MAX_TRIALS:
+        raise SpecError(
+            f"{what}: the spec expands to {count} trials, more than the {MAX_TRIALS} a spec may "
+            "hold (split it into several specs)"
+        )
+
+
+def _bounds(where: str, kind: str, args):
+    if not isinstance(args, list) or len(args) != 2:
+        raise SpecError(f"{where}.{kind}: expected [low, high] (normal: [mean, std])")
+    try:
+        a, b = (np.asarray(v, dtype=float) for v in args)
+    except (TypeError, ValueError):
+        raise SpecError(f"{where}.{kind}: expected numbers, got {shown(args)}") from None
+    if a.shape != b.shape or a.ndim > 1:
+        raise SpecError(f"{where}.{kind}: the two bounds must be numbers or lists of one length")
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise SpecError(f"{where}.{kind}: the bounds must be finite numbers (got {shown(args)})")
+    return a, b
+
+
+def _check_distribution(where: str, distribution) -> None:
+    """Refuses a malformed ``{kind: args}`` before anything is drawn."""
     if not isinstance(distribution, dict) or len(distribution) != 1:
         raise SpecError(f"{where}: expected one of {list(DISTRIBUTIONS)}: ARGS")
     ((kind, args),) = distribution.items()
     if kind == "choice":
         if not isinstance(args, list) or not args:
             raise SpecError(f"{where}.choice: expected a non-empty list")
-        return copy.deepcopy(args[int(rng.integers(len(args)))])
+        return
     if kind == "rotation":
         if args != "uniform":
             raise SpecError(f"{where}.rotation: only 'uniform' (on SO(3))")
+        return
+    if kind not in ("uniform", "log_uniform", "normal"):
+        raise SpecError(
+            f"{where}: unknown distribution {shown(kind)} (known: {list(DISTRIBUTIONS)})"
+        )
+    a, b = _bounds(where, kind, args)
+    if kind == "uniform" and np.any(b < a):
+        raise SpecError(f"{where}.uniform: high < low")
+    if kind == "log_uniform" and (np.any(a <= 0) or np.any(b < a)):
+        raise SpecError(f"{where}.log_uniform: needs 0 < low <= high")
+    if kind == "normal" and np.any(b < 0):
+        raise SpecError(f"{where}.normal: std < 0")
+
+
+def _draw(rng: np.random.Generator, where: str, distribution):
+    _check_distribution(where, distribution)
+    ((kind, args),) = distribution.items()
+    if kind == "choice":
+        return copy.deepcopy(args[int(rng.integers(len(args)))])
+    if kind == "rotation":
         from scipy.spatial.transform import Rotation
 
         return [float(v) for v in Rotation.random(random_state=rng).as_rotvec()]
-    if kind not in ("uniform", "log_uniform", "normal"):
-        raise SpecError(f"{where}: unknown distribution {kind!r} (known: {list(DISTRIBUTIONS)})")
-    if not isinstance(args, list) or len(args) != 2:
-        raise SpecError(f"{where}.{kind}: expected [low, high] (normal: [mean, std])")
-    try:
-        a, b = (np.asarray(v, dtype=float) for v in args)
-    except (TypeError, ValueError):
-        raise SpecError(f"{where}.{kind}: expected numbers, got {args!r}") from None
-    if a.shape != b.shape:
-        raise SpecError(f"{where}.{kind}: the two bounds differ in shape")
+    a, b = _bounds(where, kind, args)
     if kind == "uniform":
-        if np.any(b < a):
-            raise SpecError(f"{where}.uniform: high < low")
         value = rng.uniform(a, b)
     elif kind == "log_uniform":
-        if np.any(a <= 0) or np.any(b < a):
-            raise SpecError(f"{where}.log_uniform: needs 0 < low <= high")
         value = np.exp(rng.uniform(np.log(a), np.log(b)))
     else:
-        if np.any(b < 0):
-            raise SpecError(f"{where}.normal: std < 0")
         value = rng.normal(a, b)
     # 12 significant digits: the YAML text round-trips and the key does not depend on repr noise.
     rounded = np.vectorize(lambda v: float(f"{v:.12g}"))(value)
     return rounded.tolist() if rounded.ndim else float(rounded)
 
 
-def _random(spec: dict) -> list[dict]:
+def _random_block(spec: dict) -> dict | None:
+    """The checked ``random`` block ({draws, seed, fields}), or None."""
     block = spec.get("random")
     if not block:
-        return [{}]
+        return None
     if not isinstance(block, dict):
         raise SpecError("random: expected {draws: N, seed: S, fields: {...}}")
     unknown = set(block) - {"draws", "seed", "fields"}
     if unknown:
-        raise SpecError(f"random.{sorted(unknown)[0]}: unknown field (known: draws, seed, fields)")
+        raise SpecError(
+            f"random.{shown_key(sorted(map(str, unknown))[0])}: unknown field (known: draws, seed, fields)"
+        )
     draws = block.get("draws")
-    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
-        raise SpecError(f"random.draws: expected an integer >= 1, got {draws!r}")
+    if not (_is_int(draws) and 1 <= draws <= MAX_TRIALS):
+        raise SpecError(
+            f"random.draws: expected an integer in [1, {MAX_TRIALS}], got {shown(draws)}"
+        )
     seed = block.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int):
-        raise SpecError(f"random.seed: expected an integer, got {seed!r}")
+    low, high = SEED_RANGE
+    if not (_is_int(seed) and low <= seed <= high):
+        raise SpecError(f"random.seed: must be an integer in [{low}, {high}] (got {shown(seed)})")
     fields = block.get("fields") or {}
     if not isinstance(fields, dict) or not fields:
         raise SpecError("random.fields: expected a mapping of field: {distribution: args}")
-    rng = np.random.default_rng(seed)
+    for path, distribution in fields.items():
+        _field_path("random.fields", path)
+        _check_distribution(f"random.fields.{path}", distribution)
+    return block
+
+
+def _random(spec: dict) -> list[dict]:
+    block = _random_block(spec)
+    if block is None:
+        return [{}]
+    rng = np.random.default_rng(block.get("seed", 0))
+    fields = block["fields"]
     return [
         {path: _draw(rng, f"random.fields.{path}", dist) for path, dist in fields.items()}
-        for _ in range(draws)
+        for _ in range(block["draws"])
     ]
 
 
-def expand(spec: dict) -> list[Trial]:
-    """The trials of a spec, grid point x draw x seed.  Raises SpecError naming the bad field."""
+def _names(where: str, value) -> None:
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        raise SpecError(f"{where}: expected a list of field names, got {shown(value)}")
+
+
+def check_report(report) -> None:
+    """``report``: {by: [labels], metrics: [result fields]} (either optional)."""
+    if report is None:
+        return
+    if not isinstance(report, dict):
+        raise SpecError(
+            f"report: expected a mapping {{by: [...], metrics: [...]}}, got {shown(report)}"
+        )
+    unknown = set(report) - {"by", "metrics"}
+    if unknown:
+        raise SpecError(
+            f"report.{shown_key(sorted(map(str, unknown))[0])}: unknown field (known: by, metrics)"
+        )
+    for name in ("by", "metrics"):
+        if report.get(name) is not None:
+            _names(f"report.{name}", report[name])
+
+
+def check_spec(spec) -> None:
+    """The spec's fields and the number of its trials (at most MAX_TRIALS), before expansion;
+    SpecError names the field."""
     if not isinstance(spec, dict):
         raise SpecError("sweep spec: expected a YAML mapping")
     unknown = set(spec) - SPEC_FIELDS
     if unknown:
-        raise SpecError(f"{sorted(unknown)[0]}: unknown field (known: {sorted(SPEC_FIELDS)})")
+        first = shown_key(sorted(map(str, unknown))[0])
+        raise SpecError(f"{first}: unknown field (known: {sorted(SPEC_FIELDS)})")
+    if spec.get("name") is not None and not isinstance(spec["name"], str):
+        raise SpecError(f"name: expected text, got {shown(spec['name'])}")
     scenario = spec.get("scenario")
     if not isinstance(scenario, str) or not scenario:
         raise SpecError("scenario: expected a shipped scenario name or a path")
-    function = spec.get("trial", DEFAULT_TRIAL)
-    if not isinstance(function, str) or ":" not in function:
-        raise SpecError(f"trial: expected 'module:function', got {function!r}")
+    text = spec.get("scenario_text")
+    if text is not None and not isinstance(text, (str, dict)):
+        raise SpecError(f"scenario_text: expected YAML text or a mapping, got {shown(text)}")
+    trial_path(spec.get("trial", DEFAULT_TRIAL), SpecError)
     kwargs = spec.get("trial_kwargs") or {}
-    if not isinstance(kwargs, dict):
-        raise SpecError("trial_kwargs: expected a mapping")
+    if not isinstance(kwargs, dict) or not all(
+        isinstance(k, str) and k.isidentifier() for k in kwargs
+    ):
+        raise SpecError("trial_kwargs: expected a mapping of argument names to values")
+    check_report(spec.get("report"))
+    seeds = len(_seeds(spec))
+    block = _random_block(spec)
+    draws = block["draws"] if block else 1
+    points = len(_grid(spec)) if spec.get("grid") else 1
+    _cap(points * draws * seeds, "seeds")
+
+
+def expand(spec: dict) -> list[Trial]:
+    """The trials of a spec, grid point x draw x seed.  Raises SpecError naming the bad field."""
+    check_spec(spec)
+    scenario = spec["scenario"]
+    function = trial_path(spec.get("trial", DEFAULT_TRIAL), SpecError)
+    kwargs = spec.get("trial_kwargs") or {}
     base = _load_mapping(spec.get("scenario_text") or "", "scenario_text")
     trials = []
     for point in _grid(spec):

@@ -1,11 +1,9 @@
-"""Scenario checks: the fields' ranges, the YAML text itself, and physical nonsense.
+"""Scenario checks: the fields' ranges and physical nonsense.
 
-Called from ``loading.merge_scenario_text`` (``check_yaml_text`` on every text before it is
-parsed) and from ``loading.load_scenario`` (``validate``: each block's range ``check``, then
-``check_scenario``).  Every failure is a ``ScenarioError`` naming the field:
+Called from ``loading.load_scenario`` (``validate``: each block's range ``check``, then
+``check_scenario``); the YAML text itself (syntax, duplicate keys, size, strict numbers) is
+checked as it is read (``bounded_yaml``).  Every failure is a ``ScenarioError`` naming the field:
 
-* the YAML text: a syntax error (with its line), a key given twice in one mapping (YAML parsers
-  silently keep the last one, so a user's first setting would vanish);
 * every number in the scenario is finite (``.inf`` and ``.nan`` are YAML numbers; a range check
   with only a lower bound would let ``.inf`` through);
 * durations and periods are finite and > 0, the log period no longer than the run (a log period
@@ -14,10 +12,14 @@ parsed) and from ``loading.load_scenario`` (``validate``: each block's range ``c
   (unless ``controller_knows_failures: false``: the deliberate zero-field baseline of
   ``analysis/beyond/detumble.py``, where the controller commands sources that give no field);
 * the object fits: in the tank, its bounding circle (spheres' offsets + radii) plus nothing else is
-  inside the tank walls; it never encloses a field source, nor touches a source's housing
-  (``sources.housing_radius``), at its initial pose or anywhere along the reference (the dipole
-  model has no meaning for a source inside the conductor); closer than 1.5 r to a source (the near
-  field, the paper's §3 and §6) only the exact world is valid: the other truth models refuse it;
+  inside the tank walls, and its centre stays within the walls' limit (``wall_limits``: the run
+  stops there) at its initial pose and along the whole reference, so a path outside the tank is
+  refused at load, not found at run time; it never encloses a field source, nor touches a
+  source's housing (``sources.housing_radius``), at its initial pose or anywhere along the
+  reference (the dipole model has no meaning for a source inside the conductor); closer than
+  1.5 r to a source (the near field, the paper's §3 and §6) only the exact world is valid: the
+  other truth models refuse it.  ``check_pose`` applies the same to one pose (the rig emulator's
+  ``--offset`` start);
 * ``controller.coefficients: exact`` has no identification model: the estimator must be off.
 """
 
@@ -35,48 +37,11 @@ from eddy_drake.scenario.schema import Scenario, ScenarioError, _check_simulator
 # Reference poses sampled for the enclosure check (the tasks' paths are straight segments and
 # smooth turns between a few waypoints; 400 samples resolve them to well under a sphere radius).
 _REFERENCE_SAMPLES = 400
+#: A reference exactly at the walls' limit is allowed (a limit computed as 0.15 - 0.04 falls short
+#: of 0.11 in the last bit).
+_WALL_TOLERANCE_M = 1e-9
 #: rho / r below which the Table 1 fits (and the dipole-order model) are not valid (the paper, §3).
 NEAR_FIELD = 1.5
-
-
-def check_yaml_text(text: str, origin: str) -> None:
-    """Raises ScenarioError for a YAML syntax error or a key repeated within one mapping."""
-    import yaml
-
-    class _UniqueKeyLoader(yaml.SafeLoader):
-        pass
-
-    def construct_mapping(loader, node, deep=False):
-        seen = {}
-        for key_node, _ in node.value:
-            key = loader.construct_object(key_node, deep=deep)
-            if key in seen:
-                raise ScenarioError(
-                    f"{origin}: line {key_node.start_mark.line + 1}: duplicate key {key!r} "
-                    f"(first on line {seen[key] + 1})"
-                )
-            seen[key] = key_node.start_mark.line
-        return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-    _UniqueKeyLoader.add_constructor(
-        yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping
-    )
-
-    def construct_tagged(loader, suffix, node):
-        # Drake's type tags (``!ArucoCamera {...}``) select a scenario variant; config names a
-        # tag that is unknown or not on a mapping.
-        if isinstance(node, yaml.MappingNode):
-            return construct_mapping(loader, node)
-        return None
-
-    _UniqueKeyLoader.add_multi_constructor("!", construct_tagged)
-    try:
-        yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}: " if mark is not None else ""
-        problem = getattr(error, "problem", None) or str(error).splitlines()[0]
-        raise ScenarioError(f"{origin}: {where}not valid YAML ({problem})") from None
 
 
 def _walk_numbers(value, path: str):
@@ -158,19 +123,69 @@ def _object_spheres(scenario):
     return body.offsets, np.array([s.radius for s in body.spheres])
 
 
-def _reference_poses(scenario) -> np.ndarray:
+def _reference_poses(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(poses (n, 7), their times (n,)): the initial pose (at the trajectory's start), the
+    reference's waypoints and ``_REFERENCE_SAMPLES`` samples between them."""
     try:
-        poses = [scenario_build.initial_pose(scenario)]
+        initial = scenario_build.initial_pose(scenario)
         trajectory = scenario_build.reference_trajectory(scenario)
     except ValueError as error:
         raise ScenarioError(f"trajectory: {error}") from None
-    times = np.linspace(trajectory.start_time, trajectory.end_time, _REFERENCE_SAMPLES)
-    poses += [trajectory.evaluate(t)[:7] for t in times]
-    return np.array(poses)
+    samples = np.linspace(trajectory.start_time, trajectory.end_time, _REFERENCE_SAMPLES)
+    times = np.concatenate([[trajectory.start_time], np.asarray(trajectory.times, float), samples])
+    times = np.clip(times, trajectory.start_time, trajectory.end_time)
+    poses = [initial] + [trajectory.evaluate(t)[:7] for t in times[1:]]
+    return np.array(poses), times
+
+
+def wall_limits(scenario) -> np.ndarray:
+    """(x, y) bounds of a tank object's centre: the walls less the raft's radius (the run stops at
+    a wall beyond them: ``diagrams.simulation.wall_violation``)."""
+    tank = scenario.tank
+    return np.array([tank.half_width_x, tank.half_width_y]) - tank.object_clearance
+
+
+def _check_walls(scenario, positions: np.ndarray, describe) -> None:
+    """Planar: every position (n, 3) within ``wall_limits``; ``describe(k)`` names position k."""
+    limits = wall_limits(scenario)
+    if np.any(limits <= 0.0):
+        raise ScenarioError(
+            f"tank.object_clearance: {scenario.tank.object_clearance} m leaves the raft no room "
+            f"in the tank (tank.half_width_x/y = {scenario.tank.half_width_x}, "
+            f"{scenario.tank.half_width_y} m)"
+        )
+    excess = np.abs(positions[:, :2]) - limits
+    if np.max(excess) > _WALL_TOLERANCE_M:
+        at, axis = np.unravel_index(np.argmax(excess), excess.shape)
+        raise ScenarioError(
+            f"{describe(at)} puts the raft's centre at {'xy'[axis]} = "
+            f"{positions[at, axis]:+.4g} m, beyond the walls' limit +-{limits[axis]:.4g} m "
+            "(tank.half_width_x/y - tank.object_clearance)"
+        )
 
 
 def check_geometry(scenario) -> None:
-    """The object fits in the tank and never encloses a field source."""
+    """The object fits in the tank, stays inside its walls and never encloses a field source."""
+    poses, times = _reference_poses(scenario)
+
+    def describe(k):
+        if k == 0:
+            return "trajectory: the initial pose"
+        return f"trajectory: the reference at t = {times[k]:.4g} s"
+
+    _check_poses(scenario, poses, describe)
+
+
+def check_pose(scenario, pose, where: str) -> None:
+    """The object at ``pose`` (x, y, z, quaternion) fits where the scenario's checks require:
+    inside the tank's walls (planar), clear of every source; ScenarioError naming ``where``."""
+    pose = np.asarray(pose, dtype=float).reshape(1, 7)
+    if not np.all(np.isfinite(pose)):
+        raise ScenarioError(f"{where}: the pose must be finite (got {pose[0].tolist()})")
+    _check_poses(scenario, pose, lambda k: f"{where}: the pose {np.round(pose[0, :3], 4).tolist()}")
+
+
+def _check_poses(scenario, poses: np.ndarray, describe) -> None:
     offsets, radii = _object_spheres(scenario)
     extent = float(np.max(np.linalg.norm(offsets, axis=1) + radii))
     if scenario_build.is_planar(scenario):
@@ -181,8 +196,8 @@ def check_geometry(scenario) -> None:
                 f"object: {extent:.3g} m from its centre to its far edge does not fit in the tank "
                 f"(tank.half_width_x/y = {tank.half_width_x}, {tank.half_width_y} m)"
             )
+        _check_walls(scenario, poses[:, :3], describe)
     positions = scenario_build.source_layout(scenario).positions
-    poses = _reference_poses(scenario)
     # (poses, spheres, 3) centres, then (poses, spheres, sources) gaps between surface and source.
     centres = poses[:, None, :3] + rotate(poses[:, None, 3:7], offsets[None, :, :])
     gaps = np.linalg.norm(centres[:, :, None, :] - positions[None, None], axis=3)

@@ -9,19 +9,30 @@ the same tag, or none, updates the variant already there (``sensing: {sensor: {h
 keeps the file's camera).  Drake's loader alone would switch an untagged mapping to the first type;
 ``load_scenario`` adds the tag of the current variant before handing the text to Drake.
 
-Loading first walks the raw YAML against the schema (``_normalise``) so that a bad field is reported
-with its full path and the allowed values ("controller.policy: must be one of [...]"), then
-``checks.validate`` checks ranges (each dataclass's ``check``) and physical sense.
+Every text is read by ``bounded_yaml`` (a size limit, a bound on nesting and aliases, strict numbers,
+no duplicate keys).  Loading then walks the raw YAML against the schema (``_normalise``) so that a bad
+field is reported with its full path and the allowed values ("controller.policy: must be one of
+[...]"), then ``checks.validate`` checks ranges (each dataclass's ``check``) and physical sense.
+
+A scenario is a file that exists or, given as a bare name (no folder, no suffix), a shipped one:
+``mycnof/square_copper_tank.yaml`` is a missing file, never the shipped scenario of that stem.
 """
 
 import typing
 from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_load_typed
 
-from eddy_drake.scenario.checks import check_yaml_text, validate
-from eddy_drake.scenario.schema import Scenario, ScenarioError
+from eddy_drake.scenario.bounded_yaml import (
+    is_strict_number,
+    load_text,
+    read_text_file,
+    shown,
+    shown_key,
+    strict_float,
+)
+from eddy_drake.scenario.checks import validate
+from eddy_drake.scenario.schema import INTEGER_RANGES, Scenario, ScenarioError
 from eddy_drake.scenario.tagged_yaml import _fields, _is_struct, _to_text, _union_args, dump_tagged
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -47,7 +58,7 @@ def _normalise(hint, value, current, where: str):
         return _normalise_variant(variants, value, current, where)
     if _is_struct(hint):
         if not isinstance(value, dict):
-            raise ScenarioError(f"{where or 'scenario'}: expected a mapping, got {value!r}")
+            raise ScenarioError(f"{where or 'scenario'}: expected a mapping, got {shown(value)}")
         if "_tag" in value:
             raise ScenarioError(f"{where}: a {hint.__name__} takes no type tag ({value['_tag']})")
         known = _fields(hint)
@@ -56,18 +67,19 @@ def _normalise(hint, value, current, where: str):
         for key, item in value.items():
             item_where = f"{where}.{key}" if where else key
             if key not in known:
+                item_where = f"{where}.{shown_key(key)}" if where else shown_key(key)
                 raise ScenarioError(f"{item_where}: unknown field (known: {sorted(known)})")
             result[key] = _normalise(known[key], item, getattr(base, key), item_where)
         return result
     origin = typing.get_origin(hint)
     if origin is list:
         if not isinstance(value, list):
-            raise ScenarioError(f"{where}: expected a list, got {value!r}")
+            raise ScenarioError(f"{where}: expected a list, got {shown(value)}")
         (item_hint,) = typing.get_args(hint)
         return [_normalise(item_hint, v, None, f"{where}[{k}]") for k, v in enumerate(value)]
     if origin is dict:
         if not isinstance(value, dict):
-            raise ScenarioError(f"{where}: expected a mapping, got {value!r}")
+            raise ScenarioError(f"{where}: expected a mapping, got {shown(value)}")
         _, item_hint = typing.get_args(hint)
         current = current or {}
         return {
@@ -76,22 +88,24 @@ def _normalise(hint, value, current, where: str):
         }
     if hint is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(f"{where}: expected true or false, got {value!r}")
+            raise ScenarioError(f"{where}: expected true or false, got {shown(value)}")
     elif hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{where}: expected an integer, got {value!r}")
+            bounds = INTEGER_RANGES.get(where)
+            allowed = f" in [{bounds[0]}, {bounds[1]}]" if bounds else ""
+            raise ScenarioError(f"{where}: expected an integer{allowed}, got {shown(value)}")
     elif hint is float:
         if isinstance(value, str):
-            # YAML 1.1 reads "5.8e7" (no sign in the exponent) as text; Drake's loader accepts it.
-            try:
-                return float(value)
-            except ValueError:
-                raise ScenarioError(f"{where}: expected a number, got {value!r}") from None
+            # A quoted number ("0.05") is read as Drake's loader does, but only in plain decimal:
+            # Python's float() would take "0_05" as 5.0.
+            if not is_strict_number(value):
+                raise ScenarioError(f"{where}: expected a number, got {shown(value)}")
+            return strict_float(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{where}: expected a number, got {value!r}")
+            raise ScenarioError(f"{where}: expected a number, got {shown(value)}")
     elif hint is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{where}: expected text, got {value!r}")
+            raise ScenarioError(f"{where}: expected text, got {shown(value)}")
     return value
 
 
@@ -99,7 +113,7 @@ def _normalise_variant(variants, value, current, where: str):
     if not isinstance(value, dict):
         raise ScenarioError(
             f"{where}: expected one of {_tags(variants)} with its fields, e.g. "
-            f"`!{variants[0].__name__} {{}}` (got {value!r})"
+            f"`!{variants[0].__name__} {{}}` (got {shown(value)})"
         )
     body = dict(value)
     tag = body.pop("_tag", None)
@@ -123,32 +137,47 @@ def _normalise_variant(variants, value, current, where: str):
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
-    """A scenario file: a path, or the name of one shipped in eddy_drake/scenario/scenarios."""
+    """A scenario file: a path that exists, or the bare name (no folder, no suffix) of one shipped
+    in eddy_drake/scenario/scenarios.  A missing path is an error, whatever its stem."""
+    text = str(name_or_path)
     path = Path(name_or_path)
     if path.is_dir():
-        raise ScenarioError(f"scenario: {str(name_or_path)!r} is a directory, not a YAML file")
+        raise ScenarioError(f"scenario: {text!r} is a directory, not a YAML file")
     if path.exists():
         return path
-    shipped = SCENARIO_DIR / f"{Path(name_or_path).stem}.yaml"
-    if shipped.exists():
-        return shipped
     available = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
-    raise ScenarioError(
-        f"scenario: no file {name_or_path!r} and no shipped scenario of that name "
-        f"(shipped: {available})"
-    )
+    if path.name == text and not path.suffix:
+        shipped = SCENARIO_DIR / f"{text}.yaml"
+        if shipped.is_file():
+            return shipped
+        raise ScenarioError(
+            f"scenario: no file {text!r} and no shipped scenario of that name "
+            f"(shipped: {available})"
+        )
+    hint = ""
+    if path.stem in available:
+        hint = (
+            f" (the shipped scenario of that name is given without folder or suffix: {path.stem})"
+        )
+    raise ScenarioError(f"scenario: no file {text!r}{hint}")
+
+
+def _scenario_mapping(raw, origin: str) -> dict:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        # Never the value itself: a text file that is not YAML parses as one long text.
+        kind = {str: "text", list: "a list"}.get(type(raw), f"a {type(raw).__name__}")
+        raise ScenarioError(
+            f"{origin}: expected a YAML mapping of the scenario's blocks (name, object, sources, "
+            f"...), got {kind}"
+        )
+    return raw
 
 
 def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
     """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
-    check_yaml_text(text, origin)  # syntax and duplicate keys
-    try:
-        raw = yaml_load(data=text) if text.strip() else {}
-    except yaml.YAMLError as error:
-        raise ScenarioError(
-            f"{origin}: not valid YAML ({error}); a type tag needs a mapping, e.g. `!ArucoCamera {{}}`"
-        ) from None
-    raw = raw or {}
+    raw = _scenario_mapping(load_text(text, origin), origin)
     try:
         tree = _normalise(Scenario, raw, scenario, "")
     except ScenarioError as error:
@@ -166,10 +195,7 @@ def load_scenario(
     sources = []
     if filename is not None or not scenario_text:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        try:
-            sources.append((path.read_text(), str(path)))
-        except (OSError, UnicodeDecodeError) as error:
-            raise ScenarioError(f"scenario: cannot read {str(path)!r} ({error})") from None
+        sources.append((read_text_file(path, "scenario"), str(path)))
     texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
     sources += [(text, "--scenario-text") for text in texts]
     scenario = Scenario()

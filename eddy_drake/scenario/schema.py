@@ -61,6 +61,18 @@ def _in_range(where: str, value, low, high) -> None:
         raise ScenarioError(f"{where}: must be in [{low}, {high}] (got {value!r})")
 
 
+#: Seeds: Drake's RandomGenerator takes a seed modulo 2^32 (2^32 draws what 0 draws).
+SEED_RANGE = (0, 2**32 - 1)
+#: Integer fields with a range the loader states when it refuses a value (``loading._normalise``).
+INTEGER_RANGES = {"simulation.seed": SEED_RANGE}
+
+
+def check_seed(where: str, value) -> None:
+    low, high = SEED_RANGE
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ScenarioError(f"{where}: must be an integer in [{low}, {high}] (got {value!r})")
+
+
 def _vector3(where: str, value) -> None:
     if len(value) != 3:
         raise ScenarioError(f"{where}: expected 3 numbers (got {value!r})")
@@ -221,9 +233,38 @@ class Part:
         }
 
 
+def _parts_overlap(a: Part, b: Part) -> bool:
+    """Whether two parts share volume (touching is not overlapping): exact for spheres and
+    unrotated boxes; any other two parts overlap here only when they are the same part at the same
+    place."""
+    tolerance = 1e-9  # m: parts placed to touch exactly stay apart despite rounding
+    gap = [abs(float(x) - float(y)) for x, y in zip(a.offset, b.offset, strict=True)]
+
+    def simple(part):
+        return isinstance(part.shape, Sphere) or (
+            isinstance(part.shape, Box) and not any(part.rpy_deg)
+        )
+
+    if not (simple(a) and simple(b)):
+        return a == b
+    spheres = [p.shape for p in (a, b) if isinstance(p.shape, Sphere)]
+    boxes = [p.shape for p in (a, b) if isinstance(p.shape, Box)]
+    if len(spheres) == 2:
+        return sum(g * g for g in gap) ** 0.5 < spheres[0].radius + spheres[1].radius - tolerance
+    if len(spheres) == 1:  # the distance from the sphere's centre to the box
+        outside = [max(g - size / 2.0, 0.0) for g, size in zip(gap, boxes[0].size, strict=True)]
+        return sum(o * o for o in outside) ** 0.5 < spheres[0].radius - tolerance
+    return all(
+        g < (size_a + size_b) / 2.0 - tolerance
+        for g, size_a, size_b in zip(gap, boxes[0].size, boxes[1].size, strict=True)
+    )
+
+
 @dataclass
 class Assembly:
-    """Conductors rigidly joined: parts that touch or overlap conduct into each other."""
+    """Conductors rigidly joined: parts that touch conduct into each other.  Parts may not overlap
+    (the sphere-based truth models add up the parts' responses and masses: a shared volume would
+    count twice)."""
 
     parts: list[Part] = field(default_factory=list)
 
@@ -232,6 +273,13 @@ class Assembly:
             raise ScenarioError(f"{where}.parts: an assembly needs at least one part")
         for k, part in enumerate(self.parts):
             part.check(f"{where}.parts[{k}]")
+        for k, part in enumerate(self.parts):
+            for j in range(k):
+                if _parts_overlap(self.parts[j], part):
+                    raise ScenarioError(
+                        f"{where}.parts[{k}]: overlaps parts[{j}] (offsets {part.offset} and "
+                        f"{self.parts[j].offset}); parts may touch, not share volume"
+                    )
 
     def to_shape_spec(self) -> dict:
         return {"kind": "union", "parts": [part.to_shape_spec() for part in self.parts]}
@@ -836,6 +884,7 @@ class SimulationConfig:
     def check(self, where: str) -> None:
         _positive(f"{where}.duration_s", self.duration_s)
         _positive(f"{where}.log_period_s", self.log_period_s)
+        check_seed(f"{where}.seed", self.seed)
         _in_range(f"{where}.wrench_update_period_s", self.wrench_update_period_s, 0.0, 10.0)
 
 
