@@ -118,7 +118,10 @@ def test_a_spec_file_is_bounded_like_a_scenario(tmp_path):
     bomb = tmp_path / "bomb.yaml"
     bomb.write_text(
         "a: &a [x, x, x, x, x, x, x, x, x]\n"
-        + "".join(f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n" for p, n in zip("abcdefg", "bcdefgh", strict=False))
+        + "".join(
+            f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n"
+            for p, n in zip("abcdefg", "bcdefgh", strict=False)
+        )
     )
     with pytest.raises(SpecError, match="more than"):
         load_spec(bomb)
