@@ -267,7 +267,7 @@ def _grid(spec: dict) -> list[dict]:
                 f"grid.{path}: expected a non-empty list of values, got {shown(values)}"
             )
         axes.append([(path, v) for v in values])
-    _cap(math.prod(len(axis) for axis in axes), "grid points")
+    _cap(math.prod(len(axis) for axis in axes), "grid")
     return [dict(point) for point in itertools.product(*axes)]
 
 
@@ -433,7 +433,7 @@ def check_spec(spec) -> None:
     block = _random_block(spec)
     draws = block["draws"] if block else 1
     points = len(_grid(spec)) if spec.get("grid") else 1
-    _cap(points * draws * seeds, "seeds")
+    _cap(points * draws * seeds, "sweep spec")
 
 
 def expand(spec: dict) -> list[Trial]:
