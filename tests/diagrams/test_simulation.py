@@ -17,6 +17,7 @@ from eddy_drake.diagrams.simulation import make_simulation, run_simulation, set_
 from eddy_drake.runs import metrics
 from eddy_drake.runs.summary import collect_logs, summarize
 from eddy_drake.scenario.loading import load_scenario
+from eddy_drake.scenario.schema import ScenarioError
 
 
 def _position_error_after(scenario, offset, duration):
@@ -101,11 +102,13 @@ def test_run_summary_has_every_documented_key_and_sane_values():
 
 
 def test_hitting_a_wall_ends_the_trial_as_a_failure_with_the_reason():
-    # A tank so small that the square's first corner is outside it.
-    scenario = load_scenario(
-        "square_copper_tank",
-        scenario_text="tank: {half_width_x: 0.06, half_width_y: 0.06, object_clearance: 0.04}",
-    )
+    # A tank so small that the square's first corner is outside it.  Loading refuses that path
+    # (scenario.checks); the run's own wall monitor is the backstop for a scenario built in code.
+    text = "tank: {half_width_x: 0.06, half_width_y: 0.06, object_clearance: 0.04}"
+    with pytest.raises(ScenarioError, match="beyond the walls' limit"):
+        load_scenario("square_copper_tank", scenario_text=text)
+    scenario = load_scenario("square_copper_tank")
+    scenario.tank.half_width_x = scenario.tank.half_width_y = 0.06
     run = run_simulation(scenario, duration_s=600.0)
     assert not run.completed
     assert "wall" in run.failure_reason
