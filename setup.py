@@ -15,7 +15,7 @@ with a warning when they do not match.
 Why ``numba.pycc`` stays although numba deprecates it: from the ahead-of-time module a fresh
 process's first solve is immediate, while numba's JIT compiles the kernel for far longer than the
 solve itself from an empty cache, and still takes noticeably long to load it from a filled one (the docs' choices page has
-the measurement, ``analysis/bench_first_solve.py`` repeats it).  A new user's first run is exactly
+the measurement, ``analysis/benchmarks/bench_first_solve.py`` repeats it).  A new user's first run is exactly
 the empty-cache case.  pycc is optional here: once a numba without it arrives, this build says why
 it skipped and the install works through the JIT, with only the first solve slower.
 """

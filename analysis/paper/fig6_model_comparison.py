@@ -75,7 +75,7 @@ QUICK_TRIAL_S = 200.0
 SETTLED_HOLD_S = 100.0
 #: (choice) The tracker's window for this near-perfect sensor (10 um, 1e-4 rad): 5 s, the most
 #: accurate of the windows tried on a recorded trial and far cheaper than the base scenario's 20 s,
-#: which suits its 0.5 mm noise (analysis/sensitivity/tracker_window_study.py; numbers in notes/sweeps.md).
+#: which suits its 0.5 mm noise (analysis/sensitivity/tracker_window_study.py; numbers in analysis/notes/sweeps.md).
 TRACKER_WINDOW_S = 5.0
 #: Eq. 17's Q on torques relative to forces, (1 / 0.0316 m)^2 (see the module docstring).
 TORQUE_WEIGHT = 1000.0
@@ -164,7 +164,7 @@ def trial(scenario, hold_s: float = SETTLED_HOLD_S) -> dict:
     result = trial_metrics(logs["time"], logs["true_state"], hold_s)
     result["timing"] = {"wall_s": run.wall_time_s}
     # No gc.collect() here: it freed nothing and a full collection of a worker's heap is a
-    # noticeable part of a trial (notes/sweeps.md).
+    # noticeable part of a trial (analysis/notes/sweeps.md).
     return result
 
 
@@ -439,8 +439,8 @@ def report(summary: dict) -> None:
 
 def main(argv=None) -> Path:
     parser = experiment_parser(__file__, __doc__, "3 poses, 200 s trials")
-    parser.add_argument("--trials", type=int, default=None, help="poses per configuration")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
+    parser.add_size("--trials", 3, 100, "poses per configuration")
+    parser.add_size("--duration", QUICK_TRIAL_S, FULL_TRIAL_S, "trial length, s")
     parser.add_argument("--seed", type=int, default=2024)
     parser.add_argument(
         "--world",
@@ -464,8 +464,7 @@ def main(argv=None) -> Path:
         return replot(args.out)
     if args.partial:
         return partial(args.out)
-    trials = args.trials or (3 if args.quick else 100)
-    duration = args.duration or (QUICK_TRIAL_S if args.quick else FULL_TRIAL_S)
+    trials, duration = args.trials, args.duration
     hold = min(SETTLED_HOLD_S, duration / 3.0)
     jobs = make_trials(trials, duration, args.seed, hold, args.world)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
