@@ -25,3 +25,19 @@ physics and rig alone); no module imports another in a cycle, not even lazily in
 nothing in the package imports ``analysis/`` (the experiments and benchmarks, not installed).
 ``tests/test_layout.py`` checks all of it, and that no function is over 120 lines.
 """
+
+import os as _os
+import sys as _sys
+from pathlib import Path as _Path
+
+# numba writes its compiled-kernel cache beside the source by default, which for a non-editable
+# install is site-packages: pip does not remove those files on uninstall, and the folders they
+# leave behind shadow a later editable install as a namespace package (``cannot import name ...
+# (unknown location)``). The cache goes to the user's cache folder instead; NUMBA_CACHE_DIR, when
+# set, wins. Numba reads the variable when it is imported, so an already imported numba is told too.
+_NUMBA_CACHE = _Path(_os.environ.get("XDG_CACHE_HOME") or _Path.home() / ".cache") / "eddy_drake"
+_os.environ.setdefault("NUMBA_CACHE_DIR", str(_NUMBA_CACHE / "numba"))
+if "numba" in _sys.modules:
+    _numba_config = _sys.modules["numba"].config
+    if not _numba_config.CACHE_DIR:
+        _numba_config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
