@@ -91,7 +91,6 @@ from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
 from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
-from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario import schema
@@ -330,13 +329,8 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     the tank's drag (Eq. 24), multiplexed and sampled-and-held into the plant.  Returns (the
     wrench plant, the held forces' port)."""
     planar = scenario_build.is_planar(scenario)
-    truth = ObjectWrenchModel(
-        body_model,
-        layout.positions,
-        scenario.object.truth_model,
-        conductor=scenario_build.world_conductor(scenario),
-        library_name=scenario_build.library_name(scenario),
-        motion_induced=scenario.object.motion_induced,
+    truth = scenario_build.world_wrench_model(
+        scenario, body_model, layout.positions, motion_induced=scenario.object.motion_induced
     )
     hold = scenario.simulation.wrench_update_period_s or None
     superposed = uses_superposition(scenario)
@@ -479,6 +473,35 @@ def _add_camera_pose_sensor(builder, scenario, camera, *, offset_s=DETECTION_DEL
     return sensor.GetOutputPort("measured_pose")
 
 
+def _add_rig_camera(
+    builder, scenario, lcm, camera_source, channels, image_time_stamp, *, max_age_s
+):
+    """The rig's camera frames: ``lcmt_image`` on the camera channel (camera_source None) or a
+    device / video file; either way only fresh frames (``sensing.frame_change_floor``)."""
+    sensing = scenario.sensing
+    camera_model = scenario_camera(scenario)
+    size = (camera_model.width, camera_model.height)
+    options = dict(
+        period_s=1.0 / sensing.rate_hz,
+        change_floor=sensing.frame_change_floor,
+        memory_s=sensing.frame_memory_s,
+    )
+    if camera_source is not None:
+        return builder.AddNamedSystem(
+            "video_capture_source", VideoCaptureSource(camera_source, *size, **options)
+        )
+    subscriber = builder.AddNamedSystem(
+        "camera_image_subscriber",
+        make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
+    )
+    camera = builder.AddNamedSystem(
+        "camera_image_receiver",
+        LcmImageReceiver(*size, time_stamp=image_time_stamp, max_age_s=max_age_s, **options),
+    )
+    builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
+    return camera
+
+
 def _make_rig_station(
     scenario,
     *,
@@ -496,7 +519,6 @@ def _make_rig_station(
     channels = channels if channels is not None else LcmChannels()
     sensing = scenario.sensing
     frame_period = 1.0 / sensing.rate_hz
-    camera_model = scenario_camera(scenario)
     count = scenario_build.source_layout(scenario).count
     timeout = scenario.sources.watchdog_timeout_s if camera_timeout_s is None else camera_timeout_s
     if not 0.0 < publish_offset_s < scenario.controller.period_s:
@@ -513,29 +535,9 @@ def _make_rig_station(
         lcm = DrakeLcm(scenario.lcm_buses["default"])
     elif add_lcm_interface:
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
-    if camera_source is None:
-        subscriber = builder.AddNamedSystem(
-            "camera_image_subscriber",
-            make_untrusted_subscriber(channels.camera_image, lcmt_image, lcm),
-        )
-        camera = builder.AddNamedSystem(
-            "camera_image_receiver",
-            LcmImageReceiver(
-                camera_model.width,
-                camera_model.height,
-                period_s=frame_period,
-                time_stamp=image_time_stamp,
-                max_age_s=timeout,
-            ),
-        )
-        builder.Connect(subscriber.get_output_port(), camera.GetInputPort("lcmt_image"))
-    else:
-        camera = builder.AddNamedSystem(
-            "video_capture_source",
-            VideoCaptureSource(
-                camera_source, camera_model.width, camera_model.height, period_s=frame_period
-            ),
-        )
+    camera = _add_rig_camera(
+        builder, scenario, lcm, camera_source, channels, image_time_stamp, max_age_s=timeout
+    )
     measured_pose = _add_camera_pose_sensor(builder, scenario, camera, offset_s=0.0)
 
     superposed = uses_superposition(scenario)
