@@ -3,6 +3,7 @@ duplicate keys), ``trial:`` names only registered trial functions, and a Dask or
 that does not answer is one line and exit 2 within the connection timeout."""
 
 import socket
+import subprocess
 import sys
 import threading
 
@@ -220,3 +221,26 @@ def test_fuzzed_specs_raise_only_spec_errors(text, tmp_path_factory):
         check_spec(load_spec(path))
     except SpecError as error:
         assert "\n" not in str(error), str(error)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", ["dask", "ray"])
+def test_a_cluster_that_never_answers_ends_the_command_with_exit_2(executor, tmp_path):
+    pytest.importorskip("distributed" if executor == "dask" else "ray")
+    server, accepted = _silent_server()
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(f"scenario: square_copper_tank\nscenario_text: '{TINY}'\n")
+    address = f"127.0.0.1:{server.getsockname()[1]}"
+    command = [sys.executable, "-m", "eddy_drake.cli.main", "sweep", str(spec)]
+    command += ["--out", str(tmp_path / "out"), "--executor", executor, "--address", address]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=180)
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+    assert done.returncode == 2, done.stderr
+    # Ray's own threads log their retries around it; the command's verdict is one line of its own.
+    (verdict,) = [line for line in done.stderr.splitlines() if line.startswith("eddy-drake: ")]
+    assert verdict.startswith("eddy-drake: --address: no answer from the") and address in verdict
+    assert "Traceback" not in done.stderr
