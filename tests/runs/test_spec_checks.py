@@ -178,6 +178,15 @@ def test_a_refused_address_is_one_line_and_exit_2(executor, tmp_path, capsys):
     assert "--address: cannot reach the" in err and f"127.0.0.1:{port}" in err
 
 
+def test_a_malformed_dask_address_is_one_line():
+    pytest.importorskip("distributed")
+    with pytest.raises(
+        SweepError, match="--address: cannot connect to the Dask scheduler"
+    ) as error:
+        make_executor("dask", 1, "no port here", timeout_s=5.0)
+    assert "\n" not in str(error.value)
+
+
 def test_a_dask_scheduler_that_never_answers_times_out_with_one_line():
     pytest.importorskip("distributed")
     server, accepted = _silent_server()
