@@ -27,6 +27,7 @@ import gc
 import io
 import json
 import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -47,6 +48,7 @@ __all__ = [
     "default_out",
     "experiment_parser",
     "module_trial",
+    "print_table",
     "cached_logs",
     "run_in_tree",
     "run_trials",
@@ -95,17 +97,44 @@ def default_out(script: str | Path, quick: bool) -> Path:
     return ROOT / "out" / (f"{script.stem}-quick" if quick else script.stem)
 
 
+def _shown(value) -> str:
+    if value is None:
+        return "the scenario's"
+    if isinstance(value, list | tuple):
+        return " ".join(str(item) for item in value)
+    return str(value)
+
+
 class ExperimentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose ``--out``, when not given, is ``default_out`` of its script."""
+    """An ``ArgumentParser`` whose defaults may depend on ``--quick``: ``--out`` (``default_out``
+    of its script) and the options added by ``add_size``."""
 
     def __init__(self, script: str | Path, **kwargs):
         super().__init__(**kwargs)
         self.script = Path(script)
+        self.sizes: dict[str, tuple] = {}
+
+    def add_size(self, flag: str, quick, full, help: str, **kwargs) -> argparse.Action:
+        """An option that sizes the run (a trial length, a count, what it covers): when not given,
+        ``quick`` with ``--quick`` and ``full`` without (None: e.g. the scenario's own length).
+        A number's type is the defaults' unless ``type`` or ``nargs`` is given."""
+        example = quick if full is None else full
+        if "type" not in kwargs and "nargs" not in kwargs and isinstance(example, int | float):
+            kwargs["type"] = type(example)
+        shown = f"default {_shown(full)}; with --quick {_shown(quick)}".replace("%", "%%")
+        action = self.add_argument(flag, default=None, help=f"{help} ({shown})", **kwargs)
+        self.sizes[action.dest] = (quick, full)
+        return action
 
     def parse_known_args(self, args=None, namespace=None):
         namespace, extra = super().parse_known_args(args, namespace)
+        quick = bool(getattr(namespace, "quick", False))
         if getattr(namespace, "out", False) is None:
-            namespace.out = default_out(self.script, bool(getattr(namespace, "quick", False)))
+            namespace.out = default_out(self.script, quick)
+        for dest, (small, full) in self.sizes.items():
+            if getattr(namespace, dest, None) is None:
+                value = small if quick else full
+                setattr(namespace, dest, list(value) if isinstance(value, list | tuple) else value)
         return namespace, extra
 
 
@@ -138,6 +167,21 @@ def add_arguments(parser: ExperimentParser, executor: bool = True) -> None:
         parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")
         parser.add_argument("--executor", default="local", choices=list(sweep.EXECUTORS))
         parser.add_argument("--address", default=None, help="a Dask scheduler or Ray cluster")
+
+
+def print_table(columns: list[tuple[str, str]], rows) -> None:
+    """Prints ``rows`` (each a sequence of values) as a table after a blank line: ``columns`` are
+    (header, format spec), e.g. ("map", "8s") (text: the header left-aligned) or
+    ("force ratio", "11.3g") (a number: the header right-aligned to the spec's width)."""
+
+    def header(title: str, spec: str) -> str:
+        if spec.endswith("s"):
+            return f"{title:{spec}}"
+        return f"{title:>{re.match(r'[0-9]*', spec).group()}s}"
+
+    print("\n" + " ".join(header(title, spec) for title, spec in columns))
+    for row in rows:
+        print(" ".join(f"{value:{spec}}" for value, (_, spec) in zip(row, columns, strict=True)))
 
 
 def sweep_folder(out: Path, name: str) -> Path:
