@@ -662,10 +662,8 @@ def prepare(trials: list[Trial], out: str | Path, spec: dict | None = None) -> l
     known = {}
     plan_path = out / "sweep.json"
     if plan_path.exists():
-        try:
-            old = json.loads(plan_path.read_text())
-        except ValueError:  # unreadable: resolve everything
-            old = {}
+        # Not a plan (a user's file of this name, or damaged): refused, never overwritten.
+        old = _read_plan(out)
         if old.get("fingerprint") == fingerprint:
             for entry in old.get("trials", []):
                 entry = dict(entry)

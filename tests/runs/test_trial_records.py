@@ -169,3 +169,15 @@ def test_a_sealed_record_with_one_byte_changed_is_bad_or_still_the_same_record(d
     text[where] = data.draw(st.integers(0, 255).filter(lambda b: b != text[where]))
     parsed, problem = parse_record(bytes(text), KEY)
     assert (parsed is None and problem) or (parsed == record and problem is None)
+
+
+def test_a_sweep_json_that_is_not_a_plan_is_never_overwritten(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / "sweep.json").write_text('{"my": "notes"}')
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(json.dumps({"name": "tiny", "scenario": "square_copper_tank", "seeds": 1}))
+    assert cli.main(["sweep", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "not a sweep plan" in err and "\n" not in err
+    assert (out / "sweep.json").read_text() == '{"my": "notes"}'
