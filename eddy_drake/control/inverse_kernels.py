@@ -71,6 +71,16 @@ def _cost(stacked, j, x, y, z, floor):
     return 1.0 + s * (s * q - 2.0 * p), s
 
 
+@numba.njit(inline="always", **_OPTIONS)
+def _first_minimum(values, j):
+    """Index of the first smallest entry of row j of ``values``."""
+    best = 0
+    for g in range(1, values.shape[1]):
+        if values[j, g] < values[j, best]:
+            best = g
+    return best
+
+
 # fastmath (reassociation; the inputs are finite) lets the loop over the grid vectorise.
 @numba.njit(cache=True, error_model="numpy", fastmath=True)
 def _grid_costs(stacked, features_t, pairs_t, grid_f, grid_s):
@@ -404,10 +414,7 @@ def _search_continuous(stacked, grid, grid_features, grid_pairs, grid_tangents, 
     seeds = np.empty(2 * count, dtype=np.int64)
     lowest_first = np.inf
     for j in range(count):
-        best = 0
-        for g in range(1, points):
-            if grid_f[j, g] < grid_f[j, best]:
-                best = g
+        best = _first_minimum(grid_f, j)
         owners[j] = j
         seeds[j] = best
         lowest_first = min(lowest_first, grid_f[j, best])
@@ -474,10 +481,7 @@ def _search_discrete(stacked, equator, equator_features, equator_pairs, equator_
     v = np.empty((count, 3))
     tangents = np.empty((count, 3, 1))
     for j in range(count):
-        seed = 0
-        for g in range(1, points):
-            if equator_f[j, g] < equator_f[j, seed]:
-                seed = g
+        seed = _first_minimum(equator_f, j)
         owners[j] = j
         for a in range(3):
             v[j, a] = equator[seed, a]

@@ -33,7 +33,7 @@ not certified.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.optimize import minimize
@@ -63,6 +63,16 @@ class PlacementError(ValueError):
 
 # ---------------------------------------------------------------------------------------------
 # Mounts.
+
+
+def _described(mount) -> dict:
+    """A mount for the JSON results: its kind, then each field (every one a length, m) as
+    ``<field>_m`` in the field order, the centre as a list."""
+    described = {"kind": mount.kind}
+    for mount_field in fields(mount):
+        value = getattr(mount, mount_field.name)
+        described[f"{mount_field.name}_m"] = list(value) if np.ndim(value) else value
+    return described
 
 
 @dataclass(frozen=True)
@@ -112,14 +122,7 @@ class PlaneMount:
         return max(out, _separation_shortfall(p, self.min_separation), 0.0)
 
     def describe(self) -> dict:
-        return {
-            "kind": "plane",
-            "depth_m": self.depth,
-            "half_x_m": self.half_x,
-            "half_y_m": self.half_y,
-            "center_m": list(self.center),
-            "min_separation_m": self.min_separation,
-        }
+        return _described(self)
 
 
 @dataclass(frozen=True)
@@ -170,13 +173,7 @@ class ShellMount:
         return max(out, _separation_shortfall(p, self.min_separation), 0.0)
 
     def describe(self) -> dict:
-        return {
-            "kind": "shell",
-            "r_min_m": self.r_min,
-            "r_max_m": self.r_max,
-            "center_m": list(self.center),
-            "min_separation_m": self.min_separation,
-        }
+        return _described(self)
 
 
 Mount = PlaneMount | ShellMount

@@ -50,14 +50,20 @@ def _block_svd(block):
 
 
 @njit(cache=True)
+def _source_block(x, i, block):
+    """Source i's 3 x 2 block X_i = [Re M_i, Im M_i] of x (N,) into ``block``."""
+    for r in range(3):
+        block[r, 0] = x[6 * i + r]
+        block[r, 1] = x[6 * i + 3 + r]
+
+
+@njit(cache=True)
 def project(x, count):
     """Euclidean projection onto ||X_i||_2 <= 1 for every source (singular values clipped)."""
     out = x.copy()
     block = np.empty((3, 2))
     for i in range(count):
-        for r in range(3):
-            block[r, 0] = x[6 * i + r]
-            block[r, 1] = x[6 * i + 3 + r]
+        _source_block(x, i, block)
         sigma, v = _block_svd(block)
         if sigma[0] <= 1.0:
             continue
@@ -78,9 +84,7 @@ def largest_singular_value(x, count):
     worst = 0.0
     block = np.empty((3, 2))
     for i in range(count):
-        for r in range(3):
-            block[r, 0] = x[6 * i + r]
-            block[r, 1] = x[6 * i + 3 + r]
+        _source_block(x, i, block)
         sigma, _ = _block_svd(block)
         worst = max(worst, sigma[0])
     return worst
@@ -136,11 +140,8 @@ def _outward_normals(x, direction, count, normals, normal_count, held):
     for i in range(count):
         if held[i]:
             continue
-        for r in range(3):
-            block[r, 0] = x[6 * i + r]
-            block[r, 1] = x[6 * i + 3 + r]
-            step[r, 0] = direction[6 * i + r]
-            step[r, 1] = direction[6 * i + 3 + r]
+        _source_block(x, i, block)
+        _source_block(direction, i, step)
         sigma, v = _block_svd(block)
         if sigma[0] < _ACTIVE:
             continue
@@ -436,9 +437,7 @@ def solve_hybrid(
         block = np.empty((3, 2))
         circular = np.zeros(count, dtype=np.bool_)
         for i in range(count):
-            for rr in range(3):
-                block[rr, 0] = x[6 * i + rr]
-                block[rr, 1] = x[6 * i + 3 + rr]
+            _source_block(x, i, block)
             sigma, _ = _block_svd(block)
             circular[i] = sigma[0] > 0.999
         for _attempt in range(2):

@@ -62,6 +62,27 @@ def test_shell_layouts_stay_on_the_shell():
     assert result.score >= placement.score(problem, problem.default_positions)
 
 
+def test_mounts_describe_themselves_in_metres():
+    plane = placement.PlaneMount(depth=-0.1, half_x=0.2, half_y=0.3, center=(0.01, 0.02))
+    assert plane.describe() == {
+        "kind": "plane",
+        "depth_m": -0.1,
+        "half_x_m": 0.2,
+        "half_y_m": 0.3,
+        "center_m": [0.01, 0.02],
+        "min_separation_m": placement.DEFAULT_MIN_SEPARATION,
+    }
+    shell = placement.ShellMount(r_min=0.09, r_max=0.12, min_separation=0.05)
+    assert shell.describe() == {
+        "kind": "shell",
+        "r_min_m": 0.09,
+        "r_max_m": 0.12,
+        "center_m": [0.0, 0.0, 0.0],
+        "min_separation_m": 0.05,
+    }
+    assert json.loads(json.dumps(shell.describe())) == shell.describe()
+
+
 @pytest.mark.slow
 def test_a_mirror_symmetric_task_scores_the_mirror_image_alike():
     """The square task with every path point's image under x <-> y added (the square maps onto
