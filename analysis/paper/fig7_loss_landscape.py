@@ -28,15 +28,14 @@ from __future__ import annotations
 
 import dataclasses
 import gc
-import json
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize_scalar
 
 from analysis.common.figures import save_figure
+from analysis.common.results import write_outputs
 from analysis.common.runner import experiment_parser, scenario_trial, trial_logs
 from eddy_drake.common.layouts import (
     COMMAND_DIPOLE,
@@ -330,14 +329,13 @@ def plot(path, radii, cases, true_radius):
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "a 120 s trial and a coarse grid")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--points", type=int, default=None, help="radii in the sweep")
+    parser.add_size("--duration", 120.0, 600.0, "trial length, s")
+    parser.add_size("--points", 61, 241, "radii in the sweep")
     parser.add_argument(
         "--world", default="exact", choices=sorted(WORLD_MODEL_SET), help="object.truth_model"
     )
     args = parser.parse_args(argv)
-    duration = args.duration or (120.0 if args.quick else 600.0)
-    points = args.points or (61 if args.quick else 241)
+    duration, points = args.duration, args.points
     scenario = landscape_scenario(duration, args.world)
     true_radius, conductivity = true_parameters(scenario)
     start = time.perf_counter()
@@ -401,9 +399,6 @@ def main(argv=None) -> dict:
             f"{world['wrench_gradient_toward_zero_up_to_m']} m",
             flush=True,
         )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    plot(out / f"{NAME}.png", radii, cases, true_radius)
     result = {
         "settings": {
             "scenario": SCENARIO,
@@ -425,9 +420,9 @@ def main(argv=None) -> dict:
         },
         "data": report,
     }
-    (out / f"{NAME}.json").write_text(json.dumps(result, indent=2) + "\n")
-    print(f"wrote {out / NAME}.png and .json")
-    return result
+    return write_outputs(
+        args.out, NAME, result, lambda path: plot(path, radii, cases, true_radius), indent=2
+    )
 
 
 if __name__ == "__main__":

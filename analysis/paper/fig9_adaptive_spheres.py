@@ -41,7 +41,7 @@ from analysis.common.runner import experiment_parser, module_trial, run_trials
 from analysis.paper.fig8_sysid_robustness import DEFAULT_PRIOR_WEIGHT
 from eddy_drake.common.layouts import COMMAND_DIPOLE, COMMAND_VALID
 from eddy_drake.physics.objects import material
-from eddy_drake.runs import metrics
+from eddy_drake.runs import metrics, plots
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 
@@ -233,16 +233,8 @@ def _draw_tank(ax, scenario):
     from analysis.common.figures import draw_tank
 
     draw_tank(ax, scenario.tank, contact_label="wall contact")
-    sources = scenario_build.source_layout(scenario).positions
-    ax.scatter(
-        sources[:, 0],
-        sources[:, 1],
-        marker="s",
-        s=90,
-        c="tab:orange",
-        edgecolors="k",
-        label="sources",
-        zorder=3,
+    plots.draw_sources(
+        ax, scenario_build.source_layout(scenario).positions, size=90, label="sources"
     )
 
 
@@ -387,14 +379,13 @@ def plot_parameters(path, trials, truth):
 
 def main(argv=None) -> dict:
     parser = experiment_parser(__file__, __doc__, "one seed, 200 s trials")
-    parser.add_argument("--duration", type=float, default=None, help="trial length, s")
-    parser.add_argument("--seeds", type=int, default=None, help="trials per group")
+    parser.add_size("--duration", 200.0, 2400.0, "trial length, s")
+    parser.add_size("--seeds", 1, 3, "trials per group")
     parser.add_argument("--configurations", default=",".join(BY_KEY), help="comma-separated keys")
     parser.add_argument("--materials", default=",".join(MATERIALS))
     parser.add_argument("--prior-weight", type=float, default=DEFAULT_PRIOR_WEIGHT)
     args = parser.parse_args(argv)
-    duration = args.duration or (200.0 if args.quick else 2400.0)
-    seeds = args.seeds or (1 if args.quick else 3)
+    duration, seeds = args.duration, args.seeds
     wanted_materials = [m for m in args.materials.split(",") if m]
     for key in args.configurations.split(","):
         if key not in BY_KEY:
