@@ -17,7 +17,12 @@ import numpy as np
 from eddy_drake.common.layouts import is_valid
 from eddy_drake.estimation.data import IdentificationData, ModelSpec
 from eddy_drake.estimation.kernels import _prepare_rows
-from eddy_drake.estimation.losses import PreparedBatch, _drag_parameters
+from eddy_drake.estimation.losses import (
+    PreparedBatch,
+    _batch_arrays,
+    _filled_batch,
+    _row_settings,
+)
 
 #: Columns of one buffer row.
 ROW_POSITION = slice(0, 3)
@@ -194,35 +199,18 @@ class BufferBatch:
     """
 
     def __init__(self, capacity: int, spec: ModelSpec):
-        rows = int(capacity) - 1
-        self._basis, self._accelerations = np.empty((rows, 6, 5)), np.empty((rows, 6))
-        self._drag, self._pairs = np.empty((rows, 6)), np.empty(rows, dtype=np.int64)
+        self._arrays = _batch_arrays(int(capacity) - 1)
         self._finite = np.ones(int(capacity), dtype=bool)
-        self._c4 = np.ascontiguousarray(spec.table.c4, dtype=float)
-        self._drag_parameters = _drag_parameters(spec)
-        self._horizon = int(spec.acceleration_horizon)
+        self._settings = _row_settings(spec)
 
     def prepare(self, buffer: np.ndarray, dt: float) -> PreparedBatch:
         """``buffer``: (capacity, ROW_WIDTH) from ``record_sample``; ``dt`` > 0 (not checked)."""
-        count = _prepare_buffer_rows(
-            buffer,
-            self._finite,
-            self._c4,
-            dt,
-            self._drag_parameters,
-            self._horizon,
-            self._pairs,
-            self._basis,
-            self._accelerations,
-            self._drag,
-        )
-        return PreparedBatch(self._basis[:count], self._accelerations[:count], self._drag[:count])
+        count = _prepare_buffer_rows(buffer, self._finite, dt, self._settings, self._arrays)
+        return _filled_batch(self._arrays, count)
 
 
 @numba.njit(cache=True)
-def _prepare_buffer_rows(
-    buffer, finite, c4, dt, drag_parameters, horizon, pairs, basis, accelerations, drag
-):
+def _prepare_buffer_rows(buffer, finite, dt, settings, arrays):
     """``_prepare_rows`` of a buffer's columns (one dispatch from Python instead of seven views)."""
     p, v, c = ROW_POSITION_START, ROW_VELOCITY_START, ROW_COMMAND_START
     return _prepare_rows(
@@ -234,14 +222,9 @@ def _prepare_buffer_rows(
         buffer[:, ROW_STATE_VALID],
         buffer[:, ROW_COMMAND_VALID],
         finite,
-        c4,
         dt,
-        drag_parameters,
-        horizon,
-        pairs,
-        basis,
-        accelerations,
-        drag,
+        settings,
+        arrays,
     )
 
 

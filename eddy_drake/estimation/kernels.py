@@ -50,17 +50,15 @@ def _prepare_rows(
     valid,
     command_valid,
     finite_extra,
-    c4,
     dt,
-    drag_parameters,
-    horizon,
-    pairs,
-    basis,
-    accelerations,
-    drag,
+    settings,
+    arrays,
 ):
-    """``prepare_batch`` of one-source commands into basis (>= P, 6, 5), accelerations and drag
-    (>= P, 6); returns P, the rows filled (pairs: scratch of K - 1 indices)."""
+    """``prepare_batch`` of one-source commands into ``arrays`` (``losses._batch_arrays``: scratch
+    pairs of K - 1 indices, basis (>= P, 6, 5), accelerations and drag (>= P, 6)); returns P, the
+    rows filled.  ``settings``: ``losses._row_settings`` of the spec (c4, drag, horizon)."""
+    c4, drag_parameters, horizon = settings
+    pairs, basis, accelerations, drag = arrays
     count = _usable_pair_indices(
         positions, velocities, sources, axes, dipoles, valid, command_valid, finite_extra, pairs
     )
@@ -207,51 +205,26 @@ def _mass_diagonal(z, added_mass, fixed_density, mass, d_mass):
 
 
 @numba.njit(cache=True)
-def _unit_loss(
-    z,
-    basis,
-    accelerations,
-    drag,
-    weights,
-    added_mass,
-    fixed_density,
-    rows,
-    frequency_hz,
-    acceleration_loss,
-    derivatives,
-    gradient,
-    hessian,
-):
+def _unit_loss(z, fit, sphere, derivatives, gradient, hessian):
     """``_evaluate`` of a one-source batch in one compiled call: the value, and with
-    ``derivatives`` the gradient and Gauss-Newton Hessian into the outputs."""
+    ``derivatives`` the gradient and Gauss-Newton Hessian into the outputs.  ``fit``:
+    ``losses._fit_inputs``; ``sphere``: ``losses._sphere_inputs``."""
+    added_mass, fixed_density, rows, frequency_hz = sphere
     n = z.shape[0]
     magnitudes, d_magnitudes = np.empty(5), np.empty((5, n))
     _unit_magnitudes_into(z, rows, frequency_hz, magnitudes, d_magnitudes)
     mass, d_mass = np.empty(6), np.empty((n, 6))
     _mass_diagonal(z, added_mass, fixed_density, mass, d_mass)
     if not derivatives:
-        return _loss_value(basis, accelerations, drag, weights, magnitudes, mass, acceleration_loss)
-    return _loss_derivatives(
-        basis,
-        accelerations,
-        drag,
-        weights,
-        magnitudes,
-        d_magnitudes,
-        mass,
-        d_mass,
-        acceleration_loss,
-        gradient,
-        hessian,
-    )
+        return _loss_value(fit, magnitudes, mass)
+    return _loss_derivatives(fit, magnitudes, d_magnitudes, mass, d_mass, gradient, hessian)
 
 
 @numba.njit(cache=True)
-def _residual_row(
-    basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
-):
+def _residual_row(fit, magnitudes, mass, p, residual, total):
     """residual (6,) of pair p (Eq. 20: a - (w + drag) / M; Eq. 21: M a - (w + drag)) and
     total (6,) = w + drag, with w = basis[p] @ magnitudes."""
+    basis, accelerations, drag, _, acceleration_loss = fit
     for i in range(6):
         wrench = 0.0
         for j in range(basis.shape[2]):
@@ -264,37 +237,25 @@ def _residual_row(
 
 
 @numba.njit(cache=True)
-def _loss_value(basis, accelerations, drag, weights, magnitudes, mass, acceleration_loss):
+def _loss_value(fit, magnitudes, mass):
     """sum_p residual_p^T W residual_p (``_residual_row``)."""
+    basis, _, _, weights, _ = fit
     residual = np.empty(6)
     total = np.empty(6)
     value = 0.0
     for p in range(basis.shape[0]):
-        _residual_row(
-            basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
-        )
+        _residual_row(fit, magnitudes, mass, p, residual, total)
         for i in range(6):
             value += weights[i] * residual[i] * residual[i]
     return value
 
 
 @numba.njit(cache=True)
-def _loss_derivatives(
-    basis,
-    accelerations,
-    drag,
-    weights,
-    magnitudes,
-    d_magnitudes,
-    mass,
-    d_mass,
-    acceleration_loss,
-    gradient,
-    hessian,
-):
+def _loss_derivatives(fit, magnitudes, d_magnitudes, mass, d_mass, gradient, hessian):
     """The loss, its gradient (n,) and Gauss-Newton Hessian (n, n) w.r.t. z into the outputs:
     d residual / d z = -(basis @ dE/dz) (/ M) plus the mass's own dependence (d_mass (n, 6), rows
     of zeros for the parameters M does not depend on)."""
+    basis, accelerations, _, weights, acceleration_loss = fit
     n = gradient.shape[0]
     residual = np.empty(6)
     total = np.empty(6)
@@ -303,9 +264,7 @@ def _loss_derivatives(
     hessian[:] = 0.0
     value = 0.0
     for p in range(basis.shape[0]):
-        _residual_row(
-            basis, accelerations, drag, magnitudes, mass, acceleration_loss, p, residual, total
-        )
+        _residual_row(fit, magnitudes, mass, p, residual, total)
         for i in range(6):
             for c in range(n):
                 d_wrench = 0.0
@@ -345,38 +304,8 @@ def _add_prior(z, center, weight, value, gradient, hessian):
 
 
 @numba.njit(cache=True)
-def _unit_objective(
-    z,
-    basis,
-    accelerations,
-    drag,
-    weights,
-    added_mass,
-    fixed_density,
-    rows,
-    frequency_hz,
-    acceleration_loss,
-    center,
-    prior_weight,
-    gradient,
-    hessian,
-    data_hessian,
-):
+def _unit_objective(z, fit, sphere, center, prior_weight, gradient, hessian, data_hessian):
     """``_objective_terms`` of a one-source batch: the data loss (``_unit_loss``) plus the prior."""
-    value = _unit_loss(
-        z,
-        basis,
-        accelerations,
-        drag,
-        weights,
-        added_mass,
-        fixed_density,
-        rows,
-        frequency_hz,
-        acceleration_loss,
-        True,
-        gradient,
-        data_hessian,
-    )
+    value = _unit_loss(z, fit, sphere, True, gradient, data_hessian)
     hessian[:, :] = data_hessian
     return _add_prior(z, center, prior_weight, value, gradient, hessian)

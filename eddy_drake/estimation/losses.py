@@ -89,14 +89,8 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
     fixed lambda).  n = 1 is Eq. 20 as written.  A longer baseline raises the acceleration's
     signal-to-noise ratio n-fold when velocities come from a smoothing tracker (beyond the paper).
     """
-    horizon = int(spec.acceleration_horizon)
     if data.phasors is None:
-        rows = max(data.size - 1, 0)
-        basis, accelerations, drag = (
-            np.empty((rows, 6, 5)),
-            np.empty((rows, 6)),
-            np.empty((rows, 6)),
-        )
+        arrays = _batch_arrays(max(data.size - 1, 0))
         count = _prepare_rows(
             data.positions,
             data.velocities,
@@ -106,16 +100,12 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
             data.valid,
             data.command_valid,
             np.ones(data.size, dtype=bool),
-            np.ascontiguousarray(spec.table.c4, dtype=float),
             float(data.dt),
-            _drag_parameters(spec),
-            horizon,
-            np.empty(rows, dtype=np.int64),
-            basis,
-            accelerations,
-            drag,
+            _row_settings(spec),
+            arrays,
         )
-        return PreparedBatch(basis[:count], accelerations[:count], drag[:count])
+        return _filled_batch(arrays, count)
+    horizon = int(spec.acceleration_horizon)
     pairs = data.usable_pairs()
     batch = _prepare_phasor_pairs(data, spec, pairs)
     if horizon <= 1 or batch.count == 0:
@@ -139,6 +129,30 @@ def prepare_batch(data: IdentificationData, spec: ModelSpec) -> PreparedBatch:
         window_mean(batch.drag),
         batch.superposed,
     )
+
+
+def _row_settings(spec: ModelSpec) -> tuple:
+    """What ``kernels._prepare_rows`` takes from the spec: (Eq. 1's c4, ``_drag_parameters``, the
+    acceleration horizon)."""
+    c4 = np.ascontiguousarray(spec.table.c4, dtype=float)
+    return c4, _drag_parameters(spec), int(spec.acceleration_horizon)
+
+
+def _batch_arrays(count: int) -> tuple:
+    """The arrays ``kernels._prepare_rows`` fills for up to ``count`` pairs: (pair indices
+    (scratch), basis (count, 6, 5), accelerations and drag (count, 6))."""
+    return (
+        np.empty(count, dtype=np.int64),
+        np.empty((count, 6, 5)),
+        np.empty((count, 6)),
+        np.empty((count, 6)),
+    )
+
+
+def _filled_batch(arrays: tuple, count: int) -> PreparedBatch:
+    """The PreparedBatch of the first ``count`` rows of ``_batch_arrays``' arrays (views)."""
+    _, basis, accelerations, drag = arrays
+    return PreparedBatch(basis[:count], accelerations[:count], drag[:count])
 
 
 def _drag_parameters(spec: ModelSpec) -> np.ndarray:
@@ -211,29 +225,28 @@ def phasor_magnitudes(z, spec: ModelSpec, *, derivatives: bool):
     return values, d_values
 
 
+def _fit_inputs(batch: PreparedBatch, spec: ModelSpec, acceleration_loss: bool) -> tuple:
+    """What the compiled losses take from a batch and its spec: (basis, accelerations, drag, the
+    weights Q, Eq. 20 (True) or Eq. 21)."""
+    return batch.basis, batch.accelerations, batch.drag, spec.weights, acceleration_loss
+
+
+def _sphere_inputs(spec: ModelSpec) -> tuple:
+    """What the compiled one-source model takes from the spec: (the added mass, the fixed density,
+    ``data._unit_log_magnitude_rows``, the frequency)."""
+    return spec.added_mass_diagonal, spec.density, spec._unit_rows, spec.frequency_hz
+
+
 def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: bool):
     """Eq. 20 or 21 summed over the batch: (value, gradient, Gauss-Newton Hessian) or value only."""
     n = len(z)
     if batch.count == 0:
         return (0.0, np.zeros(n), np.zeros((n, n))) if derivatives else 0.0
-    acceleration_loss = loss == "acceleration"
+    fit = _fit_inputs(batch, spec, loss == "acceleration")
     gradient, hessian = np.empty(n), np.empty((n, n))
     if not batch.superposed:
-        value = _unit_loss(
-            np.asarray(z, dtype=float),
-            batch.basis,
-            batch.accelerations,
-            batch.drag,
-            spec.weights,
-            spec.added_mass_diagonal,
-            spec.density,
-            spec._unit_rows,
-            spec.frequency_hz,
-            acceleration_loss,
-            derivatives,
-            gradient,
-            hessian,
-        )
+        z = np.asarray(z, dtype=float)
+        value = _unit_loss(z, fit, _sphere_inputs(spec), derivatives, gradient, hessian)
         return (value, gradient, hessian) if derivatives else value
     magnitudes, d_magnitudes = phasor_magnitudes(z, spec, derivatives=derivatives)
     if d_magnitudes is not None and d_magnitudes.shape[1] < n:  # the wrench ignores gamma
@@ -241,28 +254,9 @@ def _evaluate(z, batch: PreparedBatch, spec: ModelSpec, loss: str, derivatives: 
     mass, d_mass = np.empty(6), np.empty((n, 6))
     _mass_diagonal(np.asarray(z, dtype=float), spec.added_mass_diagonal, spec.density, mass, d_mass)
     if not derivatives:
-        return _loss_value(
-            batch.basis,
-            batch.accelerations,
-            batch.drag,
-            spec.weights,
-            magnitudes,
-            mass,
-            acceleration_loss,
-        )
-    value = _loss_derivatives(
-        batch.basis,
-        batch.accelerations,
-        batch.drag,
-        spec.weights,
-        magnitudes,
-        np.ascontiguousarray(d_magnitudes),
-        mass,
-        d_mass,
-        acceleration_loss,
-        gradient,
-        hessian,
-    )
+        return _loss_value(fit, magnitudes, mass)
+    d_magnitudes = np.ascontiguousarray(d_magnitudes)
+    value = _loss_derivatives(fit, magnitudes, d_magnitudes, mass, d_mass, gradient, hessian)
     return value, gradient, hessian
 
 
@@ -347,15 +341,8 @@ def _objective_terms(z, batch: PreparedBatch, spec: ModelSpec, prior_weight: flo
         )
     value = _unit_objective(
         z,
-        batch.basis,
-        batch.accelerations,
-        batch.drag,
-        spec.weights,
-        spec.added_mass_diagonal,
-        spec.density,
-        spec._unit_rows,
-        spec.frequency_hz,
-        spec.loss == "acceleration",
+        _fit_inputs(batch, spec, spec.loss == "acceleration"),
+        _sphere_inputs(spec),
         spec.scaled_prior_center,
         prior_weight,
         gradient,
