@@ -111,20 +111,16 @@ def _grid_costs(stacked, features_t, pairs_t, grid_f, grid_s):
 
 
 @numba.njit(**_OPTIONS)
-def _refine(stacked, owners, v, tangents, stencil, f, s):
-    """Best point of the pattern ``stencil`` (S, k) of tangent offsets around each seed, in place
-    in v (N, 3), with its f and s in ``f``, ``s`` (N,)."""
-    dimension = stencil.shape[1]
-    for i in range(v.shape[0]):
+def _move_to_best_trials(stacked, owners, trials, v, f, s):
+    """Moves each candidate i to the best of its trial points ``trials[i]`` (T, 3) projected onto
+    the unit sphere (the first on a tie), in place in v (N, 3), with its reduced cost and optimal s
+    in ``f``, ``s`` (N,)."""
+    for i in range(trials.shape[0]):
         best_f = np.inf
         best_s = 0.0
         bx = by = bz = 0.0
-        for o in range(stencil.shape[0]):
-            x, y, z = v[i, 0], v[i, 1], v[i, 2]
-            for d in range(dimension):
-                x += tangents[i, 0, d] * stencil[o, d]
-                y += tangents[i, 1, d] * stencil[o, d]
-                z += tangents[i, 2, d] * stencil[o, d]
+        for t in range(trials.shape[1]):
+            x, y, z = trials[i, t, 0], trials[i, t, 1], trials[i, t, 2]
             norm = math.sqrt(x * x + y * y + z * z)
             x, y, z = x / norm, y / norm, z / norm
             trial_f, trial_s = _cost(stacked, owners[i], x, y, z, 0.0)
@@ -133,6 +129,23 @@ def _refine(stacked, owners, v, tangents, stencil, f, s):
         v[i, 0], v[i, 1], v[i, 2] = bx, by, bz
         f[i] = best_f
         s[i] = best_s
+
+
+@numba.njit(**_OPTIONS)
+def _refine(stacked, owners, v, tangents, stencil, f, s):
+    """Best point of the pattern ``stencil`` (S, k) of tangent offsets around each seed, in place
+    in v (N, 3), with its f and s in ``f``, ``s`` (N,)."""
+    dimension = stencil.shape[1]
+    trials = np.empty((v.shape[0], stencil.shape[0], 3))
+    for i in range(v.shape[0]):
+        for o in range(stencil.shape[0]):
+            x, y, z = v[i, 0], v[i, 1], v[i, 2]
+            for d in range(dimension):
+                x += tangents[i, 0, d] * stencil[o, d]
+                y += tangents[i, 1, d] * stencil[o, d]
+                z += tangents[i, 2, d] * stencil[o, d]
+            trials[i, o, 0], trials[i, o, 1], trials[i, o, 2] = x, y, z
+    _move_to_best_trials(stacked, owners, trials, v, f, s)
 
 
 @numba.njit(**_OPTIONS)
@@ -254,6 +267,8 @@ def _polish(stacked, owners, v, tangents0, f, strength):
     work = np.empty((6, 5))
     b = np.empty((5, dimension))
     steps = np.empty((count, 2, 3))  # the two pieces' steps in the local frame
+    trials = np.empty((count, 2 * _TRIAL_LENGTHS, 3))  # the line search's points
+    f_before = np.empty(count)
     half_inverse_curvature = np.empty(count)  # 1 / (2 lambda_min) at the last point
     have_curvature = False
     # Flags as runtime values: a constant argument would make numba compile _row once per value.
@@ -311,27 +326,18 @@ def _polish(stacked, owners, v, tangents0, f, strength):
         have_curvature = True
         if converged:
             break
-        moved = False
         for i in range(count):
-            f_before = f[i]
-            best_trial = np.inf
-            best_s = 0.0
-            bx = by = bz = 0.0
+            f_before[i] = f[i]
             for piece in range(2):
                 for t in range(_TRIAL_LENGTHS):
                     length = 0.0 if t == 0 else 2.0 ** (1 - t)
-                    x = v[i, 0] + length * steps[i, piece, 0]
-                    y = v[i, 1] + length * steps[i, piece, 1]
-                    z = v[i, 2] + length * steps[i, piece, 2]
-                    norm = math.sqrt(x * x + y * y + z * z)
-                    x, y, z = x / norm, y / norm, z / norm
-                    trial_f, trial_s = _cost(stacked, owners[i], x, y, z, 0.0)
-                    if trial_f < best_trial:
-                        best_trial, best_s, bx, by, bz = trial_f, trial_s, x, y, z
-            v[i, 0], v[i, 1], v[i, 2] = bx, by, bz
-            f[i] = best_trial
-            strength[i] = best_s
-            if not (f_before - best_trial < 1e-14):
+                    for axis in range(3):
+                        point = v[i, axis] + length * steps[i, piece, axis]
+                        trials[i, piece * _TRIAL_LENGTHS + t, axis] = point
+        _move_to_best_trials(stacked, owners, trials, v, f, strength)
+        moved = False
+        for i in range(count):
+            if not (f_before[i] - f[i] < 1e-14):
                 moved = True
         if not moved:
             break
