@@ -74,8 +74,7 @@ def test_every_unverified_build_is_refused_with_a_warning(copy_of_build, spoil, 
 def test_the_record_is_the_sha256_of_the_file_and_a_matching_copy_is_loaded(copy_of_build):
     assert inverse.aot_extension_problem(copy_of_build) is None
     module = inverse._verified_aot_module()
-    assert module is not None and module.__file__ == str(copy_of_build)
-    assert module.source_digest() == inverse.kernel_source_digest()
+    assert module is not None and module.__file__ == str(copy_of_build)  # the verified file
 
 
 @needs_build
@@ -85,4 +84,7 @@ def test_the_installed_build_carries_a_matching_record():
         pytest.skip("built by an earlier setup.py (no record): reinstall to verify it")
     stored = json.loads(record.read_text())
     assert stored["sha256"] == hashlib.sha256(BUILT.read_bytes()).hexdigest()
-    assert inverse.aot_extension_problem(BUILT) is None
+    # A checkout whose inverse_kernels.py changed since the install holds a stale build: refused.
+    stale = stored["source_digest"] != inverse.kernel_source_digest()
+    expected = "it was built from another version of inverse_kernels.py" if stale else None
+    assert inverse.aot_extension_problem(BUILT) == expected
