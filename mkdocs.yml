@@ -69,6 +69,7 @@ nav:
   - Physics: physics.md
   - Control and identification: control.md
   - The rig and its safety: rig.md
+  - Reliability: reliability.md
   - Sweeps and experiments: sweeps.md
   - Results:
       - Experiments: results/experiments.md
