@@ -38,6 +38,7 @@ def _ratio_to_physics(coefficients, skin, radius=0.02, ratio=5.0):
 
 
 @pytest.mark.parametrize("skin", [0.018, 0.19, 0.44])  # titanium, aluminium, copper at 2 cm, 15 Hz
+@pytest.mark.slow
 @pytest.mark.parametrize("ratio", [3.0, 10.0])
 def test_physics_fit_follows_the_physics_model_at_the_tanks_spheres(skin, ratio):
     fitted = _ratio_to_physics("physics_fit", skin, ratio=ratio)

@@ -128,6 +128,7 @@ def test_a_size_option_defaults_to_its_quick_or_full_value_unless_given():
     assert given.duration == 7.0 and isinstance(given.duration, float) and given.counts == [5]
 
 
+@pytest.mark.slow  # two CLI subprocesses
 def test_the_cli_runs_the_checkouts_runner_and_says_when_there_is_none(tmp_path):
     from eddy_drake.cli import sweep as cli_sweep
 

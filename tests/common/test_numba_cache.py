@@ -13,21 +13,23 @@ import eddy_drake
 PACKAGE = Path(eddy_drake.__file__).resolve().parent
 
 PROBE = """
+import sys
 import numpy as np
 import numba
 from eddy_drake.physics import exact
-out = np.empty(4, dtype=np.complex128)
-exact._response_factors_into(0.7 + 0.7j, out)
 print(numba.config.CACHE_DIR)
-print(repr(complex(out[1])))
+if sys.argv[1] == "compile":
+    out = np.empty(4, dtype=np.complex128)
+    exact._response_factors_into(0.7 + 0.7j, out)
+    print(repr(complex(out[1])))
 """
 
 
-def _run(tmp_path, environment_update):
+def _run(tmp_path, environment_update, action="compile"):
     environment = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     environment.update(environment_update)
     return subprocess.run(
-        [sys.executable, "-c", PROBE],
+        [sys.executable, "-c", PROBE, action],
         cwd=tmp_path,
         env=environment,
         capture_output=True,
@@ -55,5 +57,5 @@ def test_the_kernel_cache_goes_to_the_users_cache_folder(tmp_path):
 
 def test_a_users_numba_cache_dir_wins(tmp_path):
     chosen = tmp_path / "mine"
-    cache_dir = _run(tmp_path, {"NUMBA_CACHE_DIR": str(chosen)})[0]
+    cache_dir = _run(tmp_path, {"NUMBA_CACHE_DIR": str(chosen)}, action="import")[0]
     assert Path(cache_dir) == chosen

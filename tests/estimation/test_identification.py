@@ -398,8 +398,16 @@ def test_online_step_is_deterministic_and_pure(tank_data):
     np.testing.assert_array_equal(momentum, [1e-4, -2e-4])
 
 
-@pytest.mark.parametrize("method", ["gradient", "momentum"])
-@pytest.mark.parametrize("use_prior", [False, True])
+# The default (momentum, no prior) in the fast tier, the other three in the full suite.
+@pytest.mark.parametrize(
+    ("use_prior", "method"),
+    [
+        (False, "momentum"),
+        pytest.param(False, "gradient", marks=pytest.mark.slow),
+        pytest.param(True, "momentum", marks=pytest.mark.slow),
+        pytest.param(True, "gradient", marks=pytest.mark.slow),
+    ],
+)
 def test_online_steps_from_r_001_descend_and_approach_a_predictive_fit(method, use_prior):
     data = simulate(4, 160, planar=True)
     spec = tank_spec()

@@ -138,6 +138,7 @@ def test_dipole_order_equals_the_analytic_polarizability(sphere):
     assert scale > 0
 
 
+@pytest.mark.slow  # the coarse sphere's solve and three responses (the module fixture)
 def test_fit_converges_to_the_direct_solve(sphere):
     solver, _, _, responses = sphere
     _, _, sources, phasors = _source(3.0)
