@@ -48,10 +48,14 @@ def as_vectors(name: str, value, size: int = 3) -> np.ndarray:
 def as_unit_vectors(name: str, value) -> np.ndarray:
     """Normalised 3-vectors; a zero vector has no direction and is rejected."""
     array = as_vectors(name, value)
-    norm = np.linalg.norm(array, axis=-1, keepdims=True)
-    if np.any(norm <= 1e-12):
+    # Scaled by the largest entry first: |v|^2 of a finite vector overflows from |v| ~ 1e154 on,
+    # and v / inf = 0 would turn a huge axis into a zero one (then NaN downstream).
+    scale = np.max(np.abs(array), axis=-1, keepdims=True)
+    scaled = np.divide(array, scale, out=np.zeros_like(array), where=scale > 0.0)
+    norm = np.linalg.norm(scaled, axis=-1, keepdims=True)
+    if np.any(scale * norm <= 1e-12):
         raise ValueError(f"{name}: a direction must be a nonzero vector (got {array!r})")
-    return array / norm
+    return scaled / norm
 
 
 # Ranges of the validated core entry points: far beyond any object or rig here, and

@@ -79,10 +79,17 @@ import numba
 import numpy as np
 
 from eddy_drake.common.validation import (
+    CONDUCTIVITY_RANGE,
+    FREQUENCY_RANGE,
+    LENGTH_RANGE,
+    MAX_DIPOLE_STRENGTH,
     as_finite_array,
     as_nonnegative_array,
     as_positive_array,
+    as_unit_vectors,
     as_vectors,
+    check_magnitude,
+    check_vector_lengths,
 )
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.sphere_dipole import MU0, _validated_inputs, perpendicular_basis
@@ -93,6 +100,8 @@ DEFAULT_TOLERANCE = 1e-9
 #: in m Omega, error ~ SLOW_SPIN^4 / 24); faster spins take the exact 2L + 1 turned kernels.
 SLOW_SPIN = 1e-2
 #: Hard cap on the degree (rho / r = 1.001 needs ~2e4 at 1e-9; nothing physical is closer).
+#: Closer sources are a ValueError naming the argument, up front where the series cannot
+#: converge (``_check_reach``).
 MAX_DEGREE = 50_000
 _FORCE_SCALE = MU0 / (8.0 * np.pi)
 
@@ -632,7 +641,7 @@ class RotatingSourceEvaluator:
                 < 0
             ):
                 if self._degree >= MAX_DEGREE:
-                    _not_converged()
+                    _not_converged("position")
                 self._degree = min(2 * self._degree, MAX_DEGREE)
             return True
         return (
@@ -676,7 +685,7 @@ class RotatingSourceEvaluator:
             if status == 0:
                 return out
             if self._degree >= MAX_DEGREE:
-                _not_converged()
+                _not_converged("rho")
             self._degree = min(2 * self._degree, MAX_DEGREE)
 
     def _spinning_wrenches(self, rho, omega_hat, dipole_strength, frequency_hz, angular_velocity):
@@ -1052,14 +1061,65 @@ def _check_tolerance(tolerance, degree):
 def _angular_velocity(angular_velocity):
     if angular_velocity is None:
         return None
-    return as_vectors("angular_velocity", angular_velocity).reshape(3).astype(float)
+    spin = as_vectors("angular_velocity", angular_velocity).reshape(3).astype(float)
+    return check_magnitude("angular_velocity", spin, 2.0 * np.pi * FREQUENCY_RANGE[1])
 
 
-def _not_converged():
-    raise RuntimeError(
-        f"exact: the multipole series did not converge below degree {MAX_DEGREE}; a source is "
-        "closer to the sphere than rho / r = 1.001"
+def _checked_phasors(dipole_phasors, shape) -> np.ndarray:
+    """Complex phasors reshaped to ``shape``, finite and within ``MAX_DIPOLE_STRENGTH`` (their
+    squares enter the wrench), else ValueError naming ``dipole_phasors``."""
+    try:
+        phasors = np.asarray(dipole_phasors, dtype=complex)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"dipole_phasors: expected complex numbers (got {dipole_phasors!r})"
+        ) from None
+    if not np.all(np.isfinite(phasors)):
+        raise ValueError("dipole_phasors: must be finite")
+    if phasors.size != math.prod(shape):
+        raise ValueError(
+            f"dipole_phasors: expected shape {shape} (one phasor per source), got {phasors.shape}"
+        )
+    phasors = phasors.reshape(shape)
+    check_magnitude("dipole_phasors", np.abs(phasors), MAX_DIPOLE_STRENGTH)
+    return phasors
+
+
+#: Degree cap of a spinning sphere's series: its weights are (2L + 1, L + 1) complex numbers,
+#: 128 MB at this cap (which the default tolerance reaches at rho / r ~ 1.02).
+MAX_SPIN_DEGREE = 2000
+
+
+def _not_converged(name: str):
+    raise ValueError(
+        f"{name}: the multipole series did not converge below degree {MAX_DEGREE}: a source is "
+        "too close to the sphere's surface"
     )
+
+
+def _check_reach(name: str, q_max: float, tolerance: float, degree, *, spinning=False) -> int:
+    """The series' degree cap for the closest source (q_max = (r / rho)^2 there), or ValueError
+    naming ``name`` up front where the series cannot converge: where even its geometric factor
+    q^l at the largest degree, times the tail 1 / (1 - q), is above the tolerance (each term is
+    at least that large a fraction of the sum), or a spinning sphere's cap exceeds
+    ``MAX_SPIN_DEGREE``.  With a fixed ``degree`` there is nothing to converge."""
+    if degree is not None:
+        return degree
+    if not q_max < 1.0:
+        raise ValueError(f"{name}: a source on or inside the sphere (rho / r <= 1)")
+    largest = MAX_SPIN_DEGREE if spinning else MAX_DEGREE
+    if largest * math.log(q_max) - math.log1p(-q_max) > math.log(tolerance):
+        raise ValueError(
+            f"{name}: a source at rho / r = {q_max**-0.5:.10g} is too close to the sphere's "
+            f"surface for the multipole series below degree {largest} at tolerance {tolerance:g}"
+        )
+    cap = _degree_cap(q_max, tolerance)
+    if spinning and cap > MAX_SPIN_DEGREE:
+        raise ValueError(
+            f"{name}: a source at rho / r = {q_max**-0.5:.10g} needs degree {cap} of the spinning "
+            f"sphere's series (at most {MAX_SPIN_DEGREE}: its weights grow as the square)"
+        )
+    return cap
 
 
 def sphere_wrench(
@@ -1112,6 +1172,8 @@ def sphere_wrench(
     u, v = perpendicular_basis(omega_hat)
     kas = wavenumber_radius(radius, conductivity, frequency_hz).astype(np.complex128)
     q = np.square(radius) / np.einsum("ij,ij->i", rho, rho)
+    if degree is None and q.size:
+        _check_reach("rho", float(q.max()), tolerance, degree)
     if degree is None:
         distinct, where = np.unique(q, return_inverse=True)
         caps = np.array([_degree_cap(float(x), tolerance) for x in distinct], dtype=np.int64)
@@ -1131,7 +1193,7 @@ def sphere_wrench(
         out,
     )
     if status < 0:
-        _not_converged()
+        _not_converged("rho")
     return out.reshape(leading + (6,))
 
 
@@ -1166,17 +1228,24 @@ def canonical_magnitudes_per_dipole_squared(
     return np.stack([w0[..., 2], w0[..., 5], w90[..., 2], -w90[..., 1], -w90[..., 3]], axis=-1)
 
 
+_RADIUS = (LENGTH_RANGE[1], LENGTH_RANGE[0])  # check_magnitude's (high, low)
+
+
 def _phasor_inputs(
     sphere_position, source_positions, radius, conductivity, frequency_hz, angular_velocity=None
 ):
-    centre = as_vectors("sphere_position", sphere_position).reshape(3)
-    sources = as_vectors("source_positions", source_positions).reshape(-1, 3)
-    radius = float(as_positive_array("radius", radius))
-    conductivity = float(as_positive_array("conductivity", conductivity))
+    centre = check_vector_lengths("sphere_position", sphere_position, None, LENGTH_RANGE[1])
+    centre = centre.reshape(3)
+    sources = check_vector_lengths("source_positions", source_positions, None, LENGTH_RANGE[1])
+    sources = sources.reshape(-1, 3)
+    radius = float(check_magnitude("radius", as_positive_array("radius", radius), *_RADIUS))
+    conductivity = as_positive_array("conductivity", conductivity)
+    conductivity = float(check_magnitude("conductivity", conductivity, CONDUCTIVITY_RANGE[1]))
     if angular_velocity is None:
-        frequency_hz = float(as_positive_array("frequency_hz", frequency_hz))
+        frequency_hz = as_positive_array("frequency_hz", frequency_hz)
     else:  # a static field (0 Hz) acts on a spinning sphere
-        frequency_hz = float(as_nonnegative_array("frequency_hz", frequency_hz))
+        frequency_hz = as_nonnegative_array("frequency_hz", frequency_hz)
+    frequency_hz = float(check_magnitude("frequency_hz", frequency_hz, FREQUENCY_RANGE[1]))
     relative = sources - centre
     distance = np.sqrt(np.einsum("ij,ij->i", relative, relative))
     if np.any(distance <= radius):
@@ -1230,17 +1299,20 @@ def phasor_wrench_matrices(
         sphere_position, source_positions, radius, conductivity, frequency_hz, spin
     )
     n = relative.shape[0]
-    if degree is None:
-        cap = _degree_cap(float((radius / distance.min()) ** 2), tolerance)
-    else:
-        cap = degree
+    cap = _check_reach(
+        "source_positions",
+        float((radius / distance.min()) ** 2),
+        tolerance,
+        degree,
+        spinning=spin is not None,
+    )
     if spin is not None:
         matrices = _spinning_matrices(relative, radius, conductivity, frequency_hz, spin, cap)
         return 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
     chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
     matrices = np.empty((6, 3 * n, 3 * n), dtype=np.complex128)
     if _all_blocks(np.ascontiguousarray(relative), radius, chi, cap, tolerance, matrices) < 0:
-        _not_converged()
+        _not_converged("source_positions")
     return 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
 
 
@@ -1263,15 +1335,8 @@ def sphere_wrench_from_phasors(
     quadratic in them, does not.  About the sphere centre, world frame, N and N m.
     ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``).
     """
-    phasors = np.asarray(dipole_phasors, dtype=complex)
-    if not np.all(np.isfinite(phasors)):
-        raise ValueError("dipole_phasors: must be finite")
     sources = as_vectors("source_positions", source_positions).reshape(-1, 3)
-    if phasors.shape != sources.shape:
-        raise ValueError(
-            f"dipole_phasors: expected shape {sources.shape} (one phasor per source), "
-            f"got {phasors.shape}"
-        )
+    phasors = _checked_phasors(dipole_phasors, sources.shape)
     matrices = phasor_wrench_matrices(
         sphere_position,
         sources,
@@ -1292,8 +1357,7 @@ def rotating_phasor(dipole_strength, omega_hat) -> np.ndarray:
     The same u, v as ``physics_model.rotating_dipole_field`` (another choice is a phase shift, which
     no time average sees).
     """
-    axis = as_vectors("omega_hat", omega_hat)
-    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    axis = as_unit_vectors("omega_hat", omega_hat)
     u, v = perpendicular_basis(axis)
     m = as_finite_array("dipole_strength", dipole_strength)[..., None]
     return m * (u - 1.0j * v)
@@ -1350,12 +1414,9 @@ def induced_field(
     point_distance = np.sqrt(np.einsum("ij,ij->i", field_points, field_points))
     if np.any(point_distance < radius):
         raise ValueError("points: every field point must lie outside the sphere")
-    phasors = np.asarray(dipole_phasors, dtype=complex).reshape(relative.shape)
-    if degree is None:
-        q_max = float(radius**2 / (distance.min() * point_distance.min()))
-        cap = _degree_cap(q_max, tolerance)
-    else:
-        cap = degree
+    phasors = _checked_phasors(dipole_phasors, relative.shape)
+    q_max = float(radius**2 / (distance.min() * point_distance.min()))
+    cap = _check_reach("points", q_max, tolerance, degree, spinning=spin is not None)
     if spin is not None:
         weights, rotations = spin_kernel_weights(cap, radius, conductivity, frequency_hz, spin)
         d2 = np.empty((len(field_points), len(relative), 3, 3), dtype=np.complex128)
@@ -1372,5 +1433,5 @@ def induced_field(
     chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
     out = np.empty(field_points.shape, dtype=np.complex128)
     if _induced_fields(field_points, relative, phasors, radius, chi, cap, tolerance, out) < 0:
-        _not_converged()
+        _not_converged("points")
     return out

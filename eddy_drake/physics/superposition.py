@@ -43,7 +43,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.options import SuperpositionModel
-from eddy_drake.common.validation import as_finite_array, as_positive_array
+from eddy_drake.common.validation import (
+    CONDUCTIVITY_RANGE,
+    FREQUENCY_RANGE,
+    LENGTH_RANGE,
+    as_finite_array,
+    as_positive_array,
+    as_unit_vectors,
+    check_magnitude,
+    check_vector_lengths,
+)
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 from eddy_drake.physics.phase_reference import rotation_plane_basis
 from eddy_drake.physics.physics_model import dipole_field_and_gradient, polarizability
@@ -67,10 +76,9 @@ def rotating_phasor(dipole_strength, omega_hat) -> np.ndarray:
     (u, v) is the driver's phase reference (``phase_reference.rotation_plane_basis``), so the phasor
     reproduces the one-source driver's dipole exactly, phase included.
     """
-    omega_hat = np.asarray(omega_hat, dtype=float)
-    omega_hat = omega_hat / np.linalg.norm(omega_hat, axis=-1, keepdims=True)
+    omega_hat = as_unit_vectors("omega_hat", omega_hat)
     u, v = rotation_plane_basis(omega_hat)
-    return np.asarray(dipole_strength, dtype=float)[..., None] * (u - 1j * v)
+    return as_finite_array("dipole_strength", dipole_strength)[..., None] * (u - 1j * v)
 
 
 def stack(phasors) -> np.ndarray:
@@ -146,8 +154,18 @@ class _SphereModel:
         object.__setattr__(
             self, "source_positions", _positions("source_positions", self.source_positions)
         )
-        for name in ("radius", "conductivity", "frequency_hz"):
-            object.__setattr__(self, name, float(as_positive_array(name, getattr(self, name))))
+        ranges = {"radius": LENGTH_RANGE, "conductivity": CONDUCTIVITY_RANGE}
+        ranges["frequency_hz"] = FREQUENCY_RANGE
+        for name, (low, high) in ranges.items():
+            value = as_positive_array(name, getattr(self, name))
+            object.__setattr__(self, name, float(check_magnitude(name, value, high, low)))
+        check_magnitude("source_positions", self.source_positions, LENGTH_RANGE[1])
+
+    def _checked_position(self, sphere_position) -> np.ndarray:
+        """The sphere centre (3,), finite and within ``validation.LENGTH_RANGE`` of the origin."""
+        return check_vector_lengths(
+            "sphere_position", sphere_position, None, LENGTH_RANGE[1]
+        ).reshape(3)
 
     @property
     def source_count(self) -> int:
@@ -172,7 +190,7 @@ class DipoleOrderModel(_SphereModel):
 
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         """Hermitian H (6, 3n, 3n) at the sphere centre (world frame, wrench about the centre)."""
-        sphere_position = as_finite_array("sphere_position", sphere_position).reshape(3)
+        sphere_position = self._checked_position(sphere_position)
         distance = np.linalg.norm(sphere_position - self.source_positions, axis=1)
         if (distance <= self.radius).any():
             raise ValueError(
@@ -195,7 +213,7 @@ class ExactSphereModel(_SphereModel):
     def wrench_matrices(self, sphere_position) -> np.ndarray:
         from eddy_drake.physics import exact  # the exact world is optional for this module
 
-        sphere_position = as_finite_array("sphere_position", sphere_position).reshape(3)
+        sphere_position = self._checked_position(sphere_position)
         return exact.phasor_wrench_matrices(
             sphere_position,
             self.source_positions,

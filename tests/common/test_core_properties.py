@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from eddy_drake.common.validation import MAX_DIPOLE_STRENGTH
 from eddy_drake.control import inverse
-from eddy_drake.physics import physics_model, wrench_model
+from eddy_drake.physics import exact, physics_model, superposition, wrench_model
 from eddy_drake.physics.sources import OmnimagnetLimits, tank_layout
 from eddy_drake.rig import lcm_messages, omnimagnet
 from eddy_drake.sensing import tracking
@@ -38,6 +38,11 @@ EXAMPLES = {
     "signal": (300, 1),
     "tracker": (200, 1),
     "limits": (300, 1),
+    "exact": (150, 1),
+    "axis_scale": (60, 1),
+    "near_surface": (60, 1),
+    "superposition": (300, 1),
+    "phasors": (300, 1),
 }
 BATCH = 32
 
@@ -93,10 +98,35 @@ def _finite_or_named_error(function, *args, **kwargs):
     return value
 
 
+def _finite_or_error_naming(names, function, *args, **kwargs):
+    """The output if finite; None for a ValueError whose message starts with one of ``names``."""
+    try:
+        value = function(*args, **kwargs)
+    except ValueError as error:
+        assert str(error).split(":")[0].split("[")[0] in names, str(error)
+        return None
+    assert np.all(np.isfinite(value)), f"{function.__name__} gave {value} for {args}"
+    return value
+
+
+WRENCH_ARGUMENTS = {
+    "rho",
+    "omega_hat",
+    "dipole_strength",
+    "radius",
+    "conductivity",
+    "frequency_hz",
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("model", [wrench_model, physics_model], ids=["empirical", "physics"])
-def test_sphere_wrench_is_finite_or_a_named_error_for_any_input(model):
-    @_settings("wrench_model" if model is wrench_model else "physics_model")
+@pytest.mark.parametrize(
+    ("model", "key"),
+    [(wrench_model, "wrench_model"), (physics_model, "physics_model"), (exact, "exact")],
+    ids=["empirical", "physics", "exact"],
+)
+def test_sphere_wrench_is_finite_or_a_named_error_for_any_input(model, key):
+    @_settings(key)
     @given(
         rho=_vector(any_float),
         omega=_vector(any_float),
@@ -106,7 +136,9 @@ def test_sphere_wrench_is_finite_or_a_named_error_for_any_input(model):
         f=any_float,
     )
     def check(rho, omega, m, r, sigma, f):
-        _finite_or_named_error(model.sphere_wrench, rho, omega, m, r, sigma, frequency_hz=f)
+        _finite_or_error_naming(
+            WRENCH_ARGUMENTS, model.sphere_wrench, rho, omega, m, r, sigma, frequency_hz=f
+        )
 
     check()
 
@@ -400,3 +432,165 @@ def test_the_issue_examples_of_frames_and_tracker_outliers():
     pose, velocity = tracking.estimate_state(window, 3.9, settings_)
     np.testing.assert_allclose(pose[:2], [0.01, -0.02], atol=1e-9)
     np.testing.assert_allclose(velocity, 0.0, atol=1e-9)
+
+
+# --- the exact sphere and the superposition models -----------------------------------------------
+
+
+@_settings("axis_scale")
+@given(axis=unit_axis, exponent=st.floats(-10.0, 300.0), model=st.sampled_from([0, 1, 2]))
+def test_a_rotation_axis_of_any_size_gives_the_wrench_of_its_direction(axis, exponent, model):
+    """omega_hat is a direction: scaled by 1e-10 ... 1e300 the wrench is the unit axis's (before,
+    |axis|^2 overflowed from 1e154 on and the axis became zero: NaN, or a wrong finite wrench)."""
+    function = [wrench_model, physics_model, exact][model].sphere_wrench
+    direction = np.asarray(axis) / np.linalg.norm(axis)
+    rho, arguments = [0.03, -0.04, 0.1], (30.0, 0.02, 5.8e7)
+    scaled = function(rho, direction * 10.0**exponent, *arguments)
+    np.testing.assert_allclose(scaled, function(rho, direction, *arguments), rtol=1e-12, atol=0)
+
+
+@_settings("near_surface")
+@given(gap=_log_uniform(1e-12, 1e-1), spin=st.booleans(), which=st.sampled_from([0, 1, 2]))
+def test_a_source_at_the_sphere_surface_is_a_named_error_or_finite(gap, spin, which):
+    """A source at rho = (1 + gap) r, gap down to 1e-12: finite, or a ValueError naming the
+    position argument (before: a RuntimeError after a long series, or for a spinning sphere
+    weights of (2L + 1)(L + 1) complex numbers, gigabytes)."""
+    radius = 0.02
+    source = np.array([[0.0, 0.0, radius * (1.0 + gap)]])
+    omega = [0.0, 0.0, 3.0] if spin else None
+    if which == 0:
+        _finite_or_error_naming(
+            {"rho"}, exact.sphere_wrench, source[0], [1, 0, 0], 1.0, radius, 5.8e7
+        )
+    elif which == 1:
+        matrices = _finite_or_error_naming(
+            {"source_positions"},
+            exact.phasor_wrench_matrices,
+            np.zeros(3),
+            source,
+            radius,
+            5.8e7,
+            angular_velocity=omega,
+        )
+        if matrices is not None:
+            assert matrices.shape == (6, 3, 3)
+    else:
+        _finite_or_error_naming(
+            {"points", "source_positions"},
+            exact.induced_field,
+            [[0.0, radius * 2.0, 0.0]],
+            np.zeros(3),
+            source,
+            [[1.0, -1.0j, 0.0]],
+            radius,
+            5.8e7,
+            angular_velocity=omega,
+        )
+
+
+@pytest.mark.slow
+@_settings("superposition")
+@given(
+    position=_vector(st.one_of(st.floats(-0.08, 0.08), any_float)),
+    phasor=_vector(any_float, 6),
+    r=st.one_of(st.sampled_from([0.005, 0.02]), any_float),
+    sigma=st.one_of(st.just(5.8e7), any_float),
+    f=st.one_of(st.just(15.0), any_float),
+    name=st.sampled_from(sorted(superposition.MODELS)),
+)
+def test_the_superposition_models_are_finite_or_a_named_error(position, phasor, r, sigma, f, name):
+    names = {"source_positions", "radius", "conductivity", "frequency_hz", "sphere_position"}
+    try:
+        model = superposition.make_model(name, SOURCES, r, sigma, frequency_hz=f)
+    except ValueError as error:
+        assert str(error).split(":")[0] in names, str(error)
+        return
+    matrices = _finite_or_error_naming(names, model.wrench_matrices, position)
+    if matrices is None:
+        return
+    np.testing.assert_allclose(matrices, np.conj(np.swapaxes(matrices, -1, -2)))  # Hermitian
+    one_source = np.zeros(3 * len(SOURCES), dtype=complex)
+    one_source[:3] = np.asarray(phasor[:3]) + 1j * np.asarray(phasor[3:])
+    if np.all(np.isfinite(one_source)) and np.max(np.abs(one_source)) <= MAX_DIPOLE_STRENGTH:
+        wrench = superposition.quadratic_wrench(matrices, one_source)
+        assert np.all(np.isfinite(wrench))
+
+
+PHASOR_ARGUMENTS = {
+    "sphere_position",
+    "source_positions",
+    "dipole_phasors",
+    "points",
+    "radius",
+    "conductivity",
+    "frequency_hz",
+    "angular_velocity",
+}
+
+
+@pytest.mark.slow
+@_settings("phasors")
+@given(
+    centre=_vector(st.one_of(st.floats(-0.05, 0.05), any_float)),
+    source=_vector(st.one_of(st.sampled_from([0.1, -0.2, 0.0]), any_float)),
+    phasor=_vector(st.one_of(st.floats(-40.0, 40.0), any_float), 6),
+    r=st.one_of(st.sampled_from([0.005, 0.02]), any_float),
+    sigma=st.one_of(st.just(5.8e7), any_float),
+    f=st.one_of(st.just(15.0), any_float),
+    spin=st.one_of(st.none(), _vector(st.one_of(st.floats(-10.0, 10.0), any_float))),
+    which=st.sampled_from([0, 1]),
+)
+def test_the_exact_phasor_entry_points_are_finite_or_a_named_error(
+    centre, source, phasor, r, sigma, f, spin, which
+):
+    phasors = [np.asarray(phasor[:3]) + 1j * np.asarray(phasor[3:])]
+    if which == 0:
+        _finite_or_error_naming(
+            PHASOR_ARGUMENTS,
+            exact.sphere_wrench_from_phasors,
+            centre,
+            [source],
+            phasors,
+            r,
+            sigma,
+            frequency_hz=f,
+            angular_velocity=spin,
+        )
+    else:
+        point = np.asarray(centre, dtype=float) + [0.0, 0.0, 0.05]
+        _finite_or_error_naming(
+            PHASOR_ARGUMENTS,
+            exact.induced_field,
+            [point],
+            centre,
+            [source],
+            phasors,
+            r,
+            sigma,
+            frequency_hz=f,
+            angular_velocity=spin,
+        )
+
+
+def test_a_huge_axis_a_grazing_source_and_bad_phasors_are_right_or_named():
+    """A rotation axis of size 1e300 gives the unit axis's wrench (it was NaN), and a radius that
+    almost reaches the source is a ValueError naming rho at once (it was a RuntimeError after
+    the whole series)."""
+    unit = exact.sphere_wrench([0, 0, 0.1], [1.0, 0, 0], 1.0, 0.02, 5.8e7)
+    huge = exact.sphere_wrench([0, 0, 0.1], [1e300, 0, 0], 1.0, 0.02, 5.8e7)
+    assert np.all(np.isfinite(unit)) and np.any(unit != 0.0)
+    np.testing.assert_allclose(huge, unit, rtol=1e-12)
+    with pytest.raises(ValueError, match="rho: a source at rho / r = 1.0000000"):
+        exact.sphere_wrench([0, 0, 0.02 * (1 + 1e-9)], [1.0, 0, 0], 1.0, 0.02, 5.8e7)
+    sources, centre = [[0.0, 0.0, 0.1]], np.zeros(3)
+    for phasors in ([[math.nan, 0.0, 0.0]], [[1e200, 0.0, 0.0]]):  # NaN out, or |M|^2 overflowing
+        with pytest.raises(ValueError, match="dipole_phasors"):
+            exact.induced_field([[0.0, 0.0, 0.05]], centre, sources, phasors, 0.02, 5.8e7)
+        with pytest.raises(ValueError, match="dipole_phasors"):
+            exact.sphere_wrench_from_phasors(centre, sources, phasors, 0.02, 5.8e7)
+    with pytest.raises(ValueError, match="conductivity"):
+        exact.phasor_wrench_matrices(centre, sources, 0.02, 1e300)
+    with pytest.raises(ValueError, match="source_positions: a source at rho / r = 1.005"):
+        exact.phasor_wrench_matrices(
+            centre, [[0, 0, 0.0201]], 0.02, 5.8e7, angular_velocity=[0, 0, 1]
+        )
