@@ -15,8 +15,9 @@ Scripts whose trials all analyse one closed-loop run (Figs. 7 and 8: a landscape
 identification starts on one logged trial) run that trial through the runner too (``trial_logs``:
 a one-trial sweep ``OUT/sweeps/<script>_trial/`` whose record carries the logs, so a rerun does
 not simulate again) and their analysis trials read the logs with ``cached_logs``: from this
-machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``),
-else, on a worker that lacks it (another machine), by running the trial once there.
+machine's cache (``$XDG_CACHE_HOME/eddy_drake/trial_logs/<key>.npz``, written by ``trial_logs``
+with its key and digest, checked on load: a bad file is recomputed), else, on a worker that lacks
+it (another machine), by running the trial once there.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import gc
 import io
 import json
 import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -34,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.common.results import ROOT
+from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
 from eddy_drake.runs import sweep
 from eddy_drake.runs.sweep_spec import Trial, trial_key
@@ -47,6 +50,7 @@ __all__ = [
     "default_out",
     "experiment_parser",
     "module_trial",
+    "print_table",
     "cached_logs",
     "run_in_tree",
     "run_trials",
@@ -95,17 +99,44 @@ def default_out(script: str | Path, quick: bool) -> Path:
     return ROOT / "out" / (f"{script.stem}-quick" if quick else script.stem)
 
 
+def _shown(value) -> str:
+    if value is None:
+        return "the scenario's"
+    if isinstance(value, list | tuple):
+        return " ".join(str(item) for item in value)
+    return str(value)
+
+
 class ExperimentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose ``--out``, when not given, is ``default_out`` of its script."""
+    """An ``ArgumentParser`` whose defaults may depend on ``--quick``: ``--out`` (``default_out``
+    of its script) and the options added by ``add_size``."""
 
     def __init__(self, script: str | Path, **kwargs):
         super().__init__(**kwargs)
         self.script = Path(script)
+        self.sizes: dict[str, tuple] = {}
+
+    def add_size(self, flag: str, quick, full, help: str, **kwargs) -> argparse.Action:
+        """An option that sizes the run (a trial length, a count, what it covers): when not given,
+        ``quick`` with ``--quick`` and ``full`` without (None: e.g. the scenario's own length).
+        A number's type is the defaults' unless ``type`` or ``nargs`` is given."""
+        example = quick if full is None else full
+        if "type" not in kwargs and "nargs" not in kwargs and isinstance(example, int | float):
+            kwargs["type"] = type(example)
+        shown = f"default {_shown(full)}; with --quick {_shown(quick)}".replace("%", "%%")
+        action = self.add_argument(flag, default=None, help=f"{help} ({shown})", **kwargs)
+        self.sizes[action.dest] = (quick, full)
+        return action
 
     def parse_known_args(self, args=None, namespace=None):
         namespace, extra = super().parse_known_args(args, namespace)
+        quick = bool(getattr(namespace, "quick", False))
         if getattr(namespace, "out", False) is None:
-            namespace.out = default_out(self.script, bool(getattr(namespace, "quick", False)))
+            namespace.out = default_out(self.script, quick)
+        for dest, (small, full) in self.sizes.items():
+            if getattr(namespace, dest, None) is None:
+                value = small if quick else full
+                setattr(namespace, dest, list(value) if isinstance(value, list | tuple) else value)
         return namespace, extra
 
 
@@ -138,6 +169,21 @@ def add_arguments(parser: ExperimentParser, executor: bool = True) -> None:
         parser.add_argument("--workers", type=int, default=2, help="parallel trials (default 2)")
         parser.add_argument("--executor", default="local", choices=list(sweep.EXECUTORS))
         parser.add_argument("--address", default=None, help="a Dask scheduler or Ray cluster")
+
+
+def print_table(columns: list[tuple[str, str]], rows) -> None:
+    """Prints ``rows`` (each a sequence of values) as a table after a blank line: ``columns`` are
+    (header, format spec), e.g. ("map", "8s") (text: the header left-aligned) or
+    ("force ratio", "11.3g") (a number: the header right-aligned to the spec's width)."""
+
+    def header(title: str, spec: str) -> str:
+        if spec.endswith("s"):
+            return f"{title:{spec}}"
+        return f"{title:>{re.match(r'[0-9]*', spec).group()}s}"
+
+    print("\n" + " ".join(header(title, spec) for title, spec in columns))
+    for row in rows:
+        print(" ".join(f"{value:{spec}}" for value, (_, spec) in zip(row, columns, strict=True)))
 
 
 def sweep_folder(out: Path, name: str) -> Path:
@@ -299,11 +345,33 @@ def trial_logs(name: str, trial: Trial, args: argparse.Namespace) -> tuple[dict,
     trial = Trial(trial.scenario, trial.overrides, trial.seed, LOGGED_TRIAL, {}, trial.labels)
     (record,) = run_trials(f"{name}_trial", [trial], args)
     logs = decode_arrays(record["logs"])
-    path = log_cache_folder() / f"{logs_key(trial.resolve()[0])}.npz"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_save_npz(path, **logs)
+    key = logs_key(trial.resolve()[0])
+    path = log_cache_folder() / f"{key}.npz"
+    if _cached_arrays(path, key) is None:
+        _save_logs(path, logs, key)
     return logs, record["summary"]
+
+
+def _save_logs(path: Path, logs: dict, key: str) -> None:
+    """Caches ``logs`` sealed with their key and digest (``content_keys.seal_arrays``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_save_npz(path, **content_keys.seal_arrays(logs, key))
+
+
+def _cached_arrays(path: Path, key: str) -> dict | None:
+    """The cached logs of ``key`` at ``path`` if the file is there and checks (key and digest),
+    else None (a bad file is named in a warning and will be replaced)."""
+    if not path.exists():
+        return None
+    arrays, problem = content_keys.read_sealed_npz(path, key)
+    if problem is not None:
+        warnings.warn(f"trial log cache {path}: {problem}; recomputing it", stacklevel=3)
+        return None
+    return {
+        name: value
+        for name, value in arrays.items()
+        if name not in (content_keys.KEY_FIELD, content_keys.DIGEST_FIELD)
+    }
 
 
 _LOGS: dict[str, dict] = {}
@@ -316,13 +384,10 @@ def cached_logs(scenario) -> dict[str, np.ndarray]:
     logs = _LOGS.get(key)
     if logs is None:
         path = log_cache_folder() / f"{key}.npz"
-        if path.exists():
-            with np.load(path) as data:
-                logs = {name: data[name] for name in data.files}
-        else:
+        logs = _cached_arrays(path, key)
+        if logs is None:
             logs, _, _ = _simulate_logs(scenario)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_save_npz(path, **logs)
+            _save_logs(path, logs, key)
         _LOGS.clear()  # one trial's logs at a time (they are MBs)
         _LOGS[key] = logs
     return logs
