@@ -545,31 +545,22 @@ def test_the_exact_phasor_entry_points_are_finite_or_a_named_error(
 ):
     phasors = [np.asarray(phasor[:3]) + 1j * np.asarray(phasor[3:])]
     if which == 0:
-        _finite_or_error_naming(
-            PHASOR_ARGUMENTS,
-            exact.sphere_wrench_from_phasors,
-            centre,
-            [source],
-            phasors,
-            r,
-            sigma,
-            frequency_hz=f,
-            angular_velocity=spin,
-        )
-    else:
-        point = np.asarray(centre, dtype=float) + [0.0, 0.0, 0.05]
-        _finite_or_error_naming(
-            PHASOR_ARGUMENTS,
-            exact.induced_field,
-            [point],
-            centre,
-            [source],
-            phasors,
-            r,
-            sigma,
-            frequency_hz=f,
-            angular_velocity=spin,
-        )
+        entry_point, leading = exact.sphere_wrench_from_phasors, ()
+    else:  # the field at a point 5 cm above the centre
+        entry_point = exact.induced_field
+        leading = ([np.asarray(centre, dtype=float) + [0.0, 0.0, 0.05]],)
+    _finite_or_error_naming(
+        PHASOR_ARGUMENTS,
+        entry_point,
+        *leading,
+        centre,
+        [source],
+        phasors,
+        r,
+        sigma,
+        frequency_hz=f,
+        angular_velocity=spin,
+    )
 
 
 def test_a_huge_axis_a_grazing_source_and_bad_phasors_are_right_or_named():
