@@ -33,6 +33,11 @@ DEFAULT_METRICS = (
 )
 
 
+#: The report files a sweep writes into its folder (under the folder's manifest: a user's file of
+#: one of these names is never replaced).
+REPORT_FILES = ("report.csv", "trials.csv", "report.md", "report.png", "trajectories.png")
+
+
 def add_parsers(sub) -> None:
     sweep = sub.add_parser(
         "sweep",
@@ -79,8 +84,8 @@ def run_spec(spec_path: Path, out: Path, executor="local", workers=2, address=No
     spec = load_spec(spec_path)
     trials = expand(spec)
     name = spec.get("name") or spec_path.stem
-    try:  # a file, or a folder that cannot be written: before any trial runs
-        OutputFolder(out, ())
+    try:  # a file, a folder that cannot be written, a user's report file: before any trial runs
+        OutputFolder(out, REPORT_FILES)
     except OutputPathError as error:
         raise SweepError(str(error)) from None
     try:
@@ -128,7 +133,7 @@ def _metrics(spec: dict | None, records: list[dict]) -> list[str]:
 def report(out: Path) -> str:
     """Writes the report files of the sweep folder ``out`` from its result files; returns the table
     (Markdown)."""
-    from eddy_drake.runs.sweep import load_records
+    from eddy_drake.runs.sweep import SweepError, load_records
 
     out = Path(out)
     records = load_records(out)  # SweepError for a folder without a readable plan
@@ -138,12 +143,18 @@ def report(out: Path) -> str:
     metrics = _metrics(spec, records)
     rows = aggregate(records, by=by, metrics=metrics)
     columns = [*by, "trials", "failed"] + [f"{m}.{s}" for m in metrics for s in ("mean", "std")]
+    try:
+        folder = OutputFolder(out, REPORT_FILES)
+    except OutputPathError as error:
+        raise SweepError(str(error)) from None
+    folder.clear()
     atomic_write_text(out / "report.csv", _csv(rows, columns))
     atomic_write_text(out / "trials.csv", _trials_csv(records))
     table = _markdown(rows, columns, records)
     atomic_write_text(out / "report.md", table + "\n")
     _plot_metrics(records, by, metrics, out / "report.png")
-    _plot_trajectories(records, out / "trajectories.png")
+    _plot_trajectories(records, out / "trajectories.png")  # only for trials with a compact log
+    folder.written(*(name for name in REPORT_FILES if (out / name).exists()))
     return table
 
 

@@ -220,6 +220,19 @@ def test_a_sweep_checks_its_out_before_any_trial_runs(tmp_path, capsys):
         _one_line_exit_2(["sweep", str(spec), "--out", "/proc/sys"], capsys, "cannot write into")
 
 
+@pytest.mark.parametrize("name", ["report.csv", "trials.csv", "report.md", "report.png"])
+def test_a_sweep_never_replaces_a_users_report_file(name, tmp_path, capsys):
+    """A user's file of a report file's name in a sweep's folder: refused before any trial runs
+    (nothing else is written there), and it is left as it was."""
+    spec = _spec_file(tmp_path)
+    out = tmp_path / "sweep"
+    out.mkdir()
+    (out / name).write_text(USER_TEXT)
+    _one_line_exit_2(["sweep", str(spec), "--out", str(out)], capsys, name, "not written by")
+    assert (out / name).read_text() == USER_TEXT
+    assert sorted(p.name for p in out.iterdir()) == [name]
+
+
 @pytest.mark.skipif(not Path("/proc/sys").is_dir(), reason="needs Linux's /proc/sys")
 def test_an_unwritable_html_is_refused_before_the_run(tmp_path, capsys):
     argv = ["simulate", "square_copper_tank", "--out", str(tmp_path / "run")]
