@@ -80,8 +80,9 @@ def test_the_record_is_the_sha256_of_the_file_and_a_matching_copy_is_loaded(copy
 @needs_build
 def test_the_installed_build_carries_a_matching_record():
     record = BUILT.with_name(BUILT.name + inverse.AOT_DIGEST_SUFFIX)
-    if not record.exists():
-        pytest.skip("built by an earlier setup.py (no record): reinstall to verify it")
+    assert record.exists(), (
+        f"{BUILT.name} has no digest record beside it: reinstall (pip install -e .)"
+    )
     stored = json.loads(record.read_text())
     assert stored["sha256"] == hashlib.sha256(BUILT.read_bytes()).hexdigest()
     # A checkout whose inverse_kernels.py changed since the install holds a stale build: refused.
