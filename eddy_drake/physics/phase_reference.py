@@ -52,7 +52,8 @@ def rotation_plane_basis(omega_hat, pole=PHASE_POLE, reference=PHASE_REFERENCE):
     # Re-orthogonalise and normalise: removes rounding drift (u is exactly unit in exact arithmetic).
     u = u - np.sum(u * omega_hat, axis=-1, keepdims=True) * omega_hat
     u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    # omega_hat x u written out (np.cross costs ~20 us on small arrays; this runs per command).
+    # omega_hat x u written out: np.cross has a large fixed cost on small arrays, and this runs per
+    # command.
     v = np.stack(
         [
             omega_hat[..., 1] * u[..., 2] - omega_hat[..., 2] * u[..., 1],

@@ -20,7 +20,7 @@ from eddy_drake.scenario.loading import load_scenario
 from eddy_drake.scenario.schema import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
-#: Tiny trials: 8 s of the tank task (a few tenths of a second of wall time each).
+#: Tiny trials: 8 s of the tank task, so a sweep of several runs quickly.
 TINY = "simulation: {duration_s: 8.0, log_period_s: 0.5}"
 
 

@@ -28,7 +28,7 @@ from eddy_drake.runs.sweep import (
 )
 from eddy_drake.runs.sweep_spec import Trial
 
-#: Tiny trials: 8 s of the tank task (a few tenths of a second of wall time each).
+#: Tiny trials: 8 s of the tank task, so a sweep of several runs quickly.
 TINY = "simulation: {duration_s: 8.0, log_period_s: 0.5}"
 KEY = "0123456789abcdef0123"
 
