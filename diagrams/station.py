@@ -217,10 +217,13 @@ def MakeEddyStation(  # noqa: N802 (Drake's and manipulation's naming for this f
     )
 
 
-def _body_inertia(mass_matrix_diagonal: np.ndarray) -> SpatialInertia:
-    mass = float(mass_matrix_diagonal[0])
-    inertia = mass_matrix_diagonal[3:] / mass
-    return SpatialInertia(mass, np.zeros(3), UnitInertia(*inertia, 0.0, 0.0, 0.0))
+def _body_inertia(body_model) -> SpatialInertia:
+    """The body's spatial inertia about its origin: the mass, the centre of mass and the inertia
+    tensor about the origin (diagonal and products) of the ``RigidObject``."""
+    diagonal = body_model.mass_matrix_diagonal
+    mass = float(diagonal[0])
+    unit = np.concatenate([diagonal[3:], body_model.products_of_inertia]) / mass
+    return SpatialInertia(mass, np.asarray(body_model.center_of_mass), UnitInertia(*unit))
 
 
 def initial_pose_transform(scenario: Scenario, pose=None) -> RigidTransform:
@@ -303,7 +306,7 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
-    body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
+    body = plant.AddRigidBody("object", _body_inertia(body_model))
     for prim in object_primitives(scenario):
         plant.RegisterVisualGeometry(body, prim.pose, prim.shape, prim.name, prim.color.rgba)
     for prim in world_primitives(scenario):

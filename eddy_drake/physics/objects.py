@@ -128,12 +128,17 @@ class RigidObject:
     """What the simulator manipulates: conductive spheres on one body, plus inert mass.
 
     ``spheres`` carry the eddy currents; ``mass_matrix_diagonal`` is the whole body's (about its
-    origin, principal axes along the body axes), including inert parts such as the raft.
+    origin, along the body axes), including inert parts such as the raft.  ``center_of_mass``
+    (body frame) and ``products_of_inertia`` (the inertia tensor's off-diagonal entries about the
+    origin, [Ixy, Ixz, Iyz]) default to zero: the sphere lattices are symmetric about their
+    origin; a shape solved by FEM carries its own (``shapes.mass_properties``).
     """
 
     name: str
     spheres: tuple[Sphere, ...]
     mass_matrix_diagonal: np.ndarray = field(default=None)  # type: ignore[assignment]
+    center_of_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    products_of_inertia: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
         if not self.spheres:
@@ -143,6 +148,9 @@ class RigidObject:
             diagonal = composite_mass_matrix_diagonal(self.spheres)
         diagonal = as_positive_array("mass_matrix_diagonal", diagonal).reshape(6)
         object.__setattr__(self, "mass_matrix_diagonal", diagonal)
+        for name in ("center_of_mass", "products_of_inertia"):
+            values = as_finite_array(name, getattr(self, name)).reshape(3)
+            object.__setattr__(self, name, tuple(float(v) for v in values))
         offsets = np.array([s.offset for s in self.spheres], dtype=float)
         object.__setattr__(self, "_offsets", offsets)
 
@@ -151,10 +159,12 @@ class RigidObject:
         return self._offsets  # type: ignore[attr-defined]
 
     def with_added_mass(self, diagonal) -> RigidObject:
-        """The same object with extra mass (e.g. the raft) added to its mass matrix."""
-        return RigidObject(
-            self.name, self.spheres, self.mass_matrix_diagonal + np.asarray(diagonal)
-        )
+        """The same object with extra mass centred on the body origin (e.g. the raft) added to
+        its mass matrix (the centre of mass moves toward the origin)."""
+        diagonal = np.asarray(diagonal, dtype=float)
+        total = self.mass_matrix_diagonal + diagonal
+        com = np.asarray(self.center_of_mass) * (self.mass_matrix_diagonal[0] / total[0])
+        return RigidObject(self.name, self.spheres, total, tuple(com), self.products_of_inertia)
 
 
 def composite_mass_matrix_diagonal(spheres) -> np.ndarray:

@@ -15,9 +15,11 @@ or the FEM object's quadratic form in the field's coefficients (``fem.WorldObjec
 Table 1 sets (``fea``, ``experiment``) are fits of one rotating source and have no such form.
 
 ``exact`` is exact for spheres and for composites of isolated spheres.  For connected conductors
-(the §5.7 library objects, the iron-insert boxes, a solid cuboid) it uses the object's real shape
+(the §5.7 library objects, the iron-insert boxes, and every other scenario shape: box, cylinder,
+open box, square frame, assemblies with rotated parts) it uses the object's real shape
 (``shapes``) and its finite-element response (``fem``: the wrench as a quadratic form in the
-coefficients of the field's least-squares fit over the conductor, shipped precomputed): each active
+coefficients of the field's least-squares fit over the conductor, shipped precomputed or computed
+on first use and cached): each active
 source's rotating dipole M = m (u - j v) is fitted in the body frame; a source too close for the
 fit raises ``fem.FitError`` naming the object and the distance.  The sphere
 lattices of ``object_library`` stay the bodies of the other truth models and of the dynamics.
@@ -89,13 +91,15 @@ class ObjectWrenchModel:
         conductor=None,
         library_name: str | None = None,
         motion_induced: bool = False,
+        name: str | None = None,
     ):
         """``library_name``: the ``object_library`` name when ``rigid_object`` stands in for one
         (the exact world then solves its real shape by FEM; the cuboid lattice shares the name
         copper_cuboid, so the name is passed, not read); ``conductor``: optional (shape dict,
         conductivity) the exact world solves by FEM instead of the object's spheres;
         ``motion_induced``: the exact spheres respond to the body's spin (``wrench``'s
-        ``angular_velocity``; ``exact`` module docstring), the other truths ignore it."""
+        ``angular_velocity``; ``exact`` module docstring), the other truths ignore it; ``name``:
+        what a ``fem.FitError`` calls the object (default the library name)."""
         if truth_model not in TRUTH_MODELS:
             raise ValueError(f"truth_model: must be one of {TRUTH_MODELS} (got {truth_model!r})")
         if library_name is not None:
@@ -112,7 +116,7 @@ class ObjectWrenchModel:
             if conductor is not None:
                 from eddy_drake.physics import fem
 
-                self._fem = fem.WorldObject(*conductor, name=library_name)
+                self._fem = fem.WorldObject(*conductor, name=library_name or name)
         self.truth_model = truth_model
         self.motion_induced = bool(motion_induced) and truth_model == "exact" and self._fem is None
         self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)

@@ -13,7 +13,7 @@ import numpy as np
 from eddy_drake.common import rotations
 from eddy_drake.control import trajectories
 from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
-from eddy_drake.physics import object_library
+from eddy_drake.physics import object_library, shapes
 from eddy_drake.physics.objects import (
     RAFT_MASS_MATRIX_DIAGONAL,
     RigidObject,
@@ -67,12 +67,52 @@ def active_sources(scenario: Scenario) -> np.ndarray:
 
 
 def rigid_object(scenario: Scenario) -> RigidObject:
-    """The simulated object, including the raft's mass in the tank (§5.1)."""
+    """The simulated object, including the raft's mass in the tank (§5.1).
+
+    A shape the exact world solves by FEM (``schema.solved_by_fem``; a ``!Box`` keeps its sphere
+    lattice, which has the solid's mass matrix) is the body of its geometry's mass, centre of mass
+    and inertia (``ObjectConfig.mass_properties``), its one sphere the bounding sphere about the
+    origin: the extent the scenario checks keep clear of the sources, as the FEM world does.
+    """
     obj = scenario.object
-    body = _sphere_model(obj.shape, "object.shape")
+    if fem_body(scenario):
+        body = _fem_body(obj)
+    else:
+        body = _sphere_model(obj.shape, "object.shape")
     if is_planar(scenario) and obj.in_raft:
         body = body.with_added_mass(obj.raft_mass_scale * RAFT_MASS_MATRIX_DIAGONAL)
     return body
+
+
+def fem_body(scenario: Scenario) -> bool:
+    """Whether ``rigid_object`` is the body of the object's geometry (``_fem_body``)."""
+    shape = scenario.object.shape
+    return (
+        scenario.object.truth_model == "exact"
+        and schema.solved_by_fem(shape)
+        and not isinstance(shape, schema.Box)
+    )
+
+
+def _fem_body(obj: schema.ObjectConfig) -> RigidObject:
+    props = obj.mass_properties()
+    mass, com = props["mass"], np.asarray(props["com"], dtype=float)
+    about_origin = props["inertia"] + mass * ((com @ com) * np.eye(3) - np.outer(com, com))
+    diagonal = np.concatenate([np.full(3, mass), np.diag(about_origin)])
+    products = (about_origin[0, 1], about_origin[0, 2], about_origin[1, 2])
+    mat = material(obj.conductor_material())
+    radius = shapes.bounding_radius(obj.to_shape_spec())
+    name = f"{mat.name}_{obj.to_shape_spec()['kind']}"
+    return RigidObject(
+        name, (Sphere(radius, mat.conductivity, mat.density),), diagonal, tuple(com), products
+    )
+
+
+def equivalent_sphere_radius(scenario: Scenario) -> float:
+    """The radius of the sphere of the object's conductor volume (``object_library.equal_volume_radius``):
+    the controller's sphere, the estimator's start, for a shape that is not a sphere."""
+    spec = {k: v for k, v in scenario.object.to_shape_spec().items() if k != "inserts"}
+    return object_library.equal_volume_radius(shapes.volume(spec))
 
 
 def _sphere_model(shape, where: str) -> RigidObject:
@@ -115,13 +155,14 @@ def library_name(scenario: Scenario) -> str | None:
 def world_conductor(scenario: Scenario):
     """(shape, conductivity) the ``exact`` world solves by FEM for this object, or None.
 
-    A ``!Box`` is one solid block (its sphere lattice stays the other truths' model); library
-    objects get their real shapes by name inside ``ObjectWrenchModel``; spheres are analytic.
+    Every shape ``schema.solved_by_fem`` (a ``!Box`` is one solid block; its sphere lattice stays
+    the other truths' model); library objects get their real shapes by name inside
+    ``ObjectWrenchModel``; spheres and assemblies of spheres are analytic.
     """
     obj = scenario.object
-    if obj.truth_model != "exact" or not isinstance(obj.shape, schema.Box):
+    if obj.truth_model != "exact" or not schema.solved_by_fem(obj.shape):
         return None
-    return obj.shape.to_shape_spec(), material(obj.shape.material).conductivity
+    return obj.to_shape_spec(), material(obj.conductor_material()).conductivity
 
 
 def world_wrench_model(
@@ -137,6 +178,7 @@ def world_wrench_model(
         scenario.object.truth_model,
         conductor=world_conductor(scenario),
         library_name=library_name(scenario),
+        name=scenario.name,
         motion_induced=motion_induced,
     )
 

@@ -25,6 +25,7 @@ comments.
 
 from dataclasses import dataclass, field
 
+import numpy as np
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -48,7 +49,7 @@ from eddy_drake.physics.object_library import (
     library_material,
     library_shape,
 )
-from eddy_drake.physics.objects import MATERIALS
+from eddy_drake.physics.objects import MATERIALS, material
 from eddy_drake.physics.world import exact_unavailable_reason, fem_only_reason
 from eddy_drake.scenario.tagged_yaml import dump_tagged
 
@@ -248,8 +249,7 @@ class Part:
 
 def _parts_overlap(a: Part, b: Part) -> bool:
     """Whether two parts share volume (touching is not overlapping): exact for spheres and
-    unrotated boxes; any other two parts overlap here only when they are the same part at the same
-    place."""
+    unrotated boxes, sampled for any other pair (``_sampled_overlap``)."""
     tolerance = 1e-9  # m: parts placed to touch exactly stay apart despite rounding
     gap = [abs(float(x) - float(y)) for x, y in zip(a.offset, b.offset, strict=True)]
 
@@ -259,7 +259,7 @@ def _parts_overlap(a: Part, b: Part) -> bool:
         )
 
     if not (simple(a) and simple(b)):
-        return a == b
+        return _sampled_overlap(a, b)
     spheres = [p.shape for p in (a, b) if isinstance(p.shape, Sphere)]
     boxes = [p.shape for p in (a, b) if isinstance(p.shape, Box)]
     if len(spheres) == 2:
@@ -271,6 +271,26 @@ def _parts_overlap(a: Part, b: Part) -> bool:
         g < (size_a + size_b) / 2.0 - tolerance
         for g, size_a, size_b in zip(gap, boxes[0].size, boxes[1].size, strict=True)
     )
+
+
+#: Random points in a part's bounding cube for ``_sampled_overlap``: a shared volume of more than
+#: ~1e-3 of the cube is found (a touching face, of zero volume, never is).
+_OVERLAP_SAMPLES = 20000
+
+
+def _sampled_overlap(a: Part, b: Part) -> bool:
+    """Whether any of ``_OVERLAP_SAMPLES`` seeded points inside part ``a`` lies inside ``b``."""
+    from eddy_drake.physics import shapes
+
+    spec_a = {"kind": "union", "parts": [a.to_shape_spec()]}
+    spec_b = {"kind": "union", "parts": [b.to_shape_spec()]}
+    centre = np.asarray(a.offset, dtype=float)
+    reach = shapes.bounding_radius(
+        {"kind": "union", "parts": [{**a.to_shape_spec(), "offset": [0.0, 0.0, 0.0]}]}
+    )
+    points = centre + reach * np.random.default_rng(0).uniform(-1.0, 1.0, (_OVERLAP_SAMPLES, 3))
+    inside_a = points[shapes.contains(spec_a, points)]
+    return bool(np.any(shapes.contains(spec_b, inside_a)))
 
 
 @dataclass
@@ -385,12 +405,15 @@ class ObjectConfig:
                 f"{where}.inserts: no truth model simulates a new iron insert yet; the library's "
                 f"{sorted(IRON_INSERT_NAMES)} have theirs (truth_model: exact)"
             )
-        if not _sphere_representable(self.shape):
+        if self.truth_model != "exact" and not _sphere_representable(self.shape):
             raise ScenarioError(
-                f"{where}.shape: a !{type(self.shape).__name__} has no world model yet: the truth "
-                "models simulate !Sphere, !Box, !Library and assemblies of unrotated spheres and "
-                "boxes (the others load, convert to_shape_spec and draw)"
+                f"{where}.truth_model: {self.truth_model!r} (a sphere-based truth model) cannot "
+                f"represent a !{type(self.shape).__name__}: it simulates !Sphere, !Box, !Library "
+                "and assemblies of unrotated spheres and boxes; use truth_model: exact (the "
+                "object's FEM response)"
             )
+        if self.truth_model == "exact" and solved_by_fem(self.shape):
+            self.conductor_material()  # the FEM response takes one conductivity
 
     def to_shape_spec(self) -> dict:
         """The object's geometry as ``eddy_drake.physics.shapes``' dict (``kind`` + dimensions, inserts)."""
@@ -411,6 +434,54 @@ class ObjectConfig:
                 )
             return names.pop()
         return self.shape.material.replace("aluminium", "aluminum")
+
+    def mass_properties(self) -> dict:
+        """``shapes.mass_properties`` of the object's geometry (``to_shape_spec``): mass (kg),
+        ``com`` (3,) and ``inertia`` (3, 3) about it, body axes, each part of its own material's
+        density and each insert of its own."""
+        from eddy_drake.physics import shapes
+
+        spec = self.to_shape_spec()
+        if isinstance(self.shape, Library):
+            return shapes.mass_properties(spec, material(library_material(self.shape.name)).density)
+        if isinstance(self.shape, Assembly):
+            pieces = [
+                shapes.mass_properties(
+                    {"kind": "union", "parts": [placed]}, material(part.shape.material).density
+                )
+                for placed, part in zip(spec["parts"], self.shape.parts, strict=True)
+            ]
+        else:
+            conductor = {k: v for k, v in spec.items() if k != "inserts"}
+            pieces = [shapes.mass_properties(conductor, material(self.shape.material).density)]
+        for insert in spec.get("inserts", []):
+            placed = {k: insert[k] for k in ("shape", "offset", "rpy_deg")}
+            pieces.append(
+                shapes.mass_properties({"kind": "union", "parts": [placed]}, insert["density"])
+            )
+        return combined_mass_properties(pieces)
+
+
+def combined_mass_properties(pieces) -> dict:
+    """Mass, centre of mass and inertia about it of rigidly joined pieces (each a
+    ``shapes.mass_properties`` dict): masses add, the inertias by the parallel-axis theorem."""
+    mass = sum(piece["mass"] for piece in pieces)
+    com = sum(piece["mass"] * np.asarray(piece["com"]) for piece in pieces) / mass
+    inertia = np.zeros((3, 3))
+    for piece in pieces:
+        d = np.asarray(piece["com"]) - com
+        inertia += piece["inertia"] + piece["mass"] * ((d @ d) * np.eye(3) - np.outer(d, d))
+    return {"mass": float(mass), "com": com, "inertia": 0.5 * (inertia + inertia.T)}
+
+
+def solved_by_fem(shape) -> bool:
+    """Whether the ``exact`` world solves ``shape`` by its FEM response (a connected conductor,
+    ``eddy_drake.physics.fem``) rather than each sphere's multipole solution: every shape but a
+    sphere and an assembly of spheres only (isolated spheres, each exact).  Library objects have
+    their own rule (``physics.world.library_conductor``)."""
+    if isinstance(shape, Assembly):
+        return not all(isinstance(part.shape, Sphere) for part in shape.parts)
+    return isinstance(shape, (Box, Cylinder, OpenBox, SquareFrame))
 
 
 def _sphere_representable(shape) -> bool:

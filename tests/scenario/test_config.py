@@ -240,7 +240,10 @@ def test_every_object_variant_validates_its_geometry_with_the_field_path():
         ("object: {shape: {radius: -0.02}}", "object.shape.radius"),
         ("object: {shape: !Sphere {material: wood}}", "object.shape.material: must be one of"),
         ("object: {shape: !Potato {}}", "object.shape: unknown type !Potato (allowed: !Sphere"),
-        ("object: {shape: !Cylinder {}}", "object.shape: a !Cylinder has no world model yet"),
+        (
+            "object: {shape: !Cylinder {}, truth_model: fea}",
+            "object.truth_model: 'fea' (a sphere-based truth model) cannot represent a !Cylinder",
+        ),
         ("object: {inserts: [{}]}", "object.inserts: no truth model simulates a new iron"),
         ("object: {inserts: [{mu_r: 0.5}]}", "object.inserts[0].mu_r"),
         (
