@@ -14,7 +14,8 @@ one back-substitution per field):
     int nu curl A_r . curl v + j w int_body sigma A_r . v + eps int_air A_r . v
         = -j w int_body sigma a_k . v - int_iron (nu_iron - nu_0) b_k . curl v,
 
-J_k = -j w sigma (A_r + a_k) in the conductor (the gradient part of the space in the conductor
+sigma piecewise constant (one mesh region per conductivity, ``shapes.conductor_pieces``; touching
+regions share their interface, so the current crosses it), J_k = -j w sigma (A_r + a_k) in the conductor (the gradient part of the space in the conductor
 carries the electric scalar potential; eps = 1e-6 / mu0 regularises the air), and in an insert the
 magnetisation M_k = (nu_0 - nu_iron)(b_k + curl A_r).  The time-averaged wrench of the field
 sum_k c_k b_k (phasors, m(t) = Re[M e^{j w t}]) is the external field's force on the body's free
@@ -708,6 +709,36 @@ def _occ_solid(spec: dict):
     return solid
 
 
+def _conductor_regions(conductor_spec: dict, conductivity: float) -> list:
+    """[(region name, sigma, OCC solid)]: one region per conductivity (``shapes.conductor_pieces``).
+
+    One conductivity gives the single region "body" (the whole solid as ``_occ_solid`` builds it).
+    Regions are disjoint: where conductors of different sigma overlap, the one whose sigma comes
+    later (by first appearance) keeps the shared volume.
+    """
+    pieces = shapes.conductor_pieces(conductor_spec, conductivity)
+    sigmas = list(dict.fromkeys(sigma for sigma, _, _ in pieces))
+    if len(sigmas) == 1:
+        return [("body", sigmas[0], _occ_solid(conductor_spec))]
+    groups = []
+    for sigma in sigmas:
+        group = None
+        for piece_sigma, leaf, chain in pieces:
+            if piece_sigma != sigma:
+                continue
+            solid = _occ_solid(leaf)
+            for part in chain:
+                solid = _placed(solid, part)
+            group = solid if group is None else group + solid
+        groups.append(group)
+    regions = []
+    for k, (sigma, group) in enumerate(zip(sigmas, groups, strict=True)):
+        for later in groups[k + 1 :]:
+            group = group - later
+        regions.append(("body" if k == 0 else f"body{k}", sigma, group))
+    return regions
+
+
 def _placed(solid, part: dict):
     from netgen import occ
 
@@ -757,20 +788,26 @@ class Solver:
 
         ell = self.scale
         conductor_spec = {k: v for k, v in self.shape.items() if k != "inserts"}
-        body = _occ_solid(conductor_spec)
         feature = _thinnest_feature(conductor_spec)
         body_h = min(mesh.body_h * ell, mesh.feature_h * feature)
+        regions = _conductor_regions(conductor_spec, self.sigma)
         inserts = []
         self.mu_r = []
         for k, insert in enumerate(self.shape.get("inserts", [])):
             piece = _placed(_occ_solid(insert["shape"]), insert)
-            body = body - piece
+            regions = [(name, sigma, solid - piece) for name, sigma, solid in regions]
             piece.mat(f"iron{k}")
             piece.maxh = min(body_h, mesh.feature_h * _thinnest_feature(insert["shape"]))
             inserts.append(piece)
             self.mu_r.append(insert["mu_r"])
-        body.mat("body")
-        body.maxh = body_h
+        bodies = []
+        for name, _, solid in regions:
+            solid.mat(name)
+            solid.maxh = body_h
+            bodies.append(solid)
+        #: The conductors' regions (a regex of their names) and each one's conductivity.
+        self._conductor = "|".join(name for name, _, _ in regions)
+        self._sigma_values = {name: sigma for name, sigma, _ in regions}
         half = mesh.box * ell
         box = occ.Box(occ.Pnt(-half, -half, -half), occ.Pnt(half, half, half))
         box.faces.name = "outer"
@@ -786,29 +823,30 @@ class Solver:
             far = box - outer
             far.mat("air")
             far.maxh = mesh.air_h * ell
-            air = inner - body
+            air = inner
             solids += [far, shell]
         else:
-            air = box - body
-        for piece in inserts:
+            air = box
+        for piece in [*bodies, *inserts]:
             air = air - piece
         air.mat("air")
         air.maxh = mesh.air_h * ell
-        geometry = occ.OCCGeometry(occ.Glue([*solids, air, body, *inserts]))
+        geometry = occ.OCCGeometry(occ.Glue([*solids, air, *bodies, *inserts]))
         ngmesh = geometry.GenerateMesh(maxh=mesh.air_h * ell, grading=mesh.grading)
         self.mesh = ng.Mesh(ngmesh)
         self.mesh.Curve(mesh.curve)
         self.iron = "|".join(f"iron{k}" for k in range(len(inserts)))
         nu0 = 1.0 / MU0
-        nu_values = {"air": nu0, "body": nu0}
-        for k, mu_r in enumerate(self.mu_r):
-            nu_values[f"iron{k}"] = nu0 / mu_r
+        nu_values = {f"iron{k}": nu0 / mu_r for k, mu_r in enumerate(self.mu_r)}
         nu = self.mesh.MaterialCF(nu_values, default=nu0)
-        sigma_cf = self.mesh.MaterialCF({"body": self.sigma}, default=0.0)
-        eps = self.mesh.MaterialCF({"body": 0.0}, default=1e-6 * nu0)
-        # High-order gradients only in the conductor (its electric scalar potential); the air
+        # One coefficient over all conductors: touching regions of different sigma share their
+        # faces' tangential dofs, so the current flows from one into the other.
+        sigma_cf = self.mesh.MaterialCF(self._sigma_values, default=0.0)
+        eps = self.mesh.MaterialCF({name: 0.0 for name in self._sigma_values}, default=1e-6 * nu0)
+        self._sigma_cf = sigma_cf
+        # High-order gradients only in the conductors (their electric scalar potential); the air
         # needs none (the regularisation keeps its lowest-order gradients in check).
-        gradient_domains = [name == "body" for name in self.mesh.GetMaterials()]
+        gradient_domains = [name in self._sigma_values for name in self.mesh.GetMaterials()]
         self.fes = ng.HCurl(
             self.mesh,
             order=mesh.order,
@@ -872,7 +910,12 @@ class Solver:
         v = self._v
         f = ng.LinearForm(self.fes)
         f += (
-            -1j * self.omega * self.sigma * a_ext * v * ng.dx(definedon=self.mesh.Materials("body"))
+            -1j
+            * self.omega
+            * self._sigma_cf
+            * a_ext
+            * v
+            * ng.dx(definedon=self.mesh.Materials(self._conductor))
         )
         if self.iron:
             f += (
@@ -897,13 +940,14 @@ class Solver:
         jacobian = ng.specialcf.JacobianMatrix(3)
         X = ng.CF((ng.x, ng.y, ng.z))
         out = {}
-        for name, region in (("body", "body"), ("iron", self.iron)):
+        for name, region in (("body", self._conductor), ("iron", self.iron)):
             if not region:
                 continue
             mips = self.mesh.MapToAllElements(rule, self.mesh.Materials(region))
             det = np.abs(np.linalg.det(np.asarray(jacobian(mips)).reshape(-1, 3, 3)))
             weights = np.tile(reference, len(mips) // len(reference)) * det
             out[name] = (mips, np.asarray(X(mips)), weights)
+        out["sigma"] = np.asarray(self._sigma_cf(out["body"][0])).reshape(-1)
         if self.iron:
             mips = out["iron"][0]
             out["nu_iron"] = np.asarray(self._nu(mips)).reshape(-1)
@@ -938,18 +982,22 @@ class Solver:
         _, points, weights = quadrature["body"]
         for chunk in self._chunks(len(points)):
             x, w = points[chunk], weights[chunk]
+            sigma = quadrature["sigma"][chunk]
             b = basis_fields(x, degree, self.scale)  # (C, N, 3)
             a = basis_potentials(x, degree, self.scale, fields=b)
             current = np.empty((n, len(x), 3), dtype=complex)
             for k in range(n):
                 gf.vec.FV().NumPy()[:] = solutions[k]
                 current[k] = (
-                    -1j * self.omega * self.sigma * (self._fields_at(gf, "body", chunk) + a[:, k])
+                    -1j
+                    * self.omega
+                    * sigma[:, None]
+                    * (self._fields_at(gf, "body", chunk) + a[:, k])
                 )
-            f, t, q = _current_forms(current, b, x, w)
+            f, t, q = _current_forms(current, b, x, w, resistivity=1.0 / sigma)
             force += f
             torque += t
-            loss += q / self.sigma
+            loss += q
         if self.iron:
             _, points, weights = quadrature["iron"]
             for chunk in self._chunks(len(points)):
@@ -1082,7 +1130,8 @@ class Solver:
         for chunk in self._chunks(len(points)):
             x, w = points[chunk], weights[chunk]
             b, a = dipole_fields(x, s, m)
-            current = -1j * self.omega * self.sigma * (self._fields_at(gf, "body", chunk) + a)
+            sigma = quadrature["sigma"][chunk][:, None]
+            current = -1j * self.omega * sigma * (self._fields_at(gf, "body", chunk) + a)
             f, t, _ = _current_forms(current[None], b[:, None, :], x, w)
             total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
         if self.iron:
@@ -1097,9 +1146,10 @@ class Solver:
         return total
 
 
-def _current_forms(current, fields, x, w):
-    """Sums over points of J_k x conj(b_l), x x (J_k x conj(b_l)) (3, K, L) and J_k . conj(J_l)
-    (K, K): current (K, P, 3) complex, fields (P, L, 3) (complex for a direct solve), x (P, 3)."""
+def _current_forms(current, fields, x, w, resistivity=None):
+    """Sums over points of J_k x conj(b_l), x x (J_k x conj(b_l)) (3, K, L) and J_k . conj(J_l) / sigma
+    (K, K): current (K, P, 3) complex, fields (P, L, 3) (complex for a direct solve), x (P, 3),
+    ``resistivity`` 1 / sigma (P,) (None: 1)."""
     jw = current * w[None, :, None]
     bc = np.conj(np.moveaxis(fields, 1, 0))  # (L, P, 3)
     force = np.empty((3, current.shape[0], bc.shape[0]), dtype=complex)
@@ -1109,7 +1159,8 @@ def _current_forms(current, fields, x, w):
     xb = np.einsum("pi,lpi->lp", x, bc)
     xj = np.einsum("pi,kpi->kp", x, jw)
     torque = np.stack([jw[:, :, i] @ xb.T - xj @ bc[:, :, i].T for i in range(3)])
-    loss = sum(jw[:, :, i] @ np.conj(current[:, :, i]).T for i in range(3))
+    jr = jw if resistivity is None else jw * np.asarray(resistivity)[None, :, None]
+    loss = sum(jr[:, :, i] @ np.conj(current[:, :, i]).T for i in range(3))
     return force, torque, loss
 
 

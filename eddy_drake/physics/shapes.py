@@ -15,7 +15,9 @@ A shape is a dict with a ``kind``; lengths in metres, body frame, the body origi
 
 Any shape may carry ``"inserts": [{"shape": {...}, "offset": [...], "rpy_deg": [...], "mu_r": 200,
 "conductivity": 0.0, "density": 7870}]``: ferromagnetic pieces (they replace conductor where they
-overlap it).  The conductivity of the conductor itself is not part of the shape (``fem`` takes it).
+overlap it).  The conductivity of the conductor is ``fem``'s argument; any shape (a union's part, a
+primitive, a union) may carry its own ``"conductivity": sigma`` (S/m), which its pieces take instead
+(``conductor_pieces``): one object of several materials, touching pieces conducting into each other.
 
 ``mass_properties`` gives the mass, centre of mass and inertia (parts and inserts must not overlap
 one another for it), ``visual_primitives`` boxes, cylinders and spheres with poses for drawing.  The
@@ -77,7 +79,7 @@ def normalize_shape(spec, name: str = "shape") -> dict:
     if kind not in KINDS:
         raise ValueError(f"{name}.kind: must be one of {list(KINDS)} (got {kind!r})")
     out: dict = {"kind": kind}
-    common = {"kind", "inserts"}
+    common = {"kind", "inserts", "conductivity"}
     if kind == "sphere":
         _allowed_keys(name, spec, common | {"radius"})
         out["radius"] = _positive(f"{name}.radius", spec.get("radius"))
@@ -124,6 +126,8 @@ def normalize_shape(spec, name: str = "shape") -> dict:
         if not isinstance(parts, (list, tuple)) or len(parts) == 0:
             raise ValueError(f"{name}.parts: must be a non-empty list (got {parts!r})")
         out["parts"] = [_normalize_placed(f"{name}.parts[{k}]", p) for k, p in enumerate(parts)]
+    if "conductivity" in spec:
+        out["conductivity"] = _positive(f"{name}.conductivity", spec["conductivity"])
     inserts = spec.get("inserts", [])
     if not isinstance(inserts, (list, tuple)):
         raise ValueError(f"{name}.inserts: must be a list (got {inserts!r})")
@@ -150,6 +154,11 @@ def _normalize_insert(name: str, insert) -> dict:
     out = _normalize_placed(name, insert, frozenset({"mu_r", "conductivity", "density"}))
     if "inserts" in out["shape"]:
         raise ValueError(f"{name}.shape.inserts: an insert cannot carry inserts")
+    if _carries_conductivity(out["shape"]):
+        raise ValueError(
+            f"{name}.shape.conductivity: an insert's conductivity is the insert's own field "
+            f"({name}.conductivity), not its shape's"
+        )
     mu_r = insert.get("mu_r", IRON_MU_R)
     out["mu_r"] = _positive(f"{name}.mu_r", mu_r)
     sigma = insert.get("conductivity", 0.0)
@@ -166,6 +175,37 @@ def _normalize_insert(name: str, insert) -> dict:
         )
     out["conductivity"] = 0.0
     out["density"] = _positive(f"{name}.density", insert.get("density", IRON_DENSITY))
+    return out
+
+
+def _carries_conductivity(shape: dict) -> bool:
+    if "conductivity" in shape:
+        return True
+    return shape["kind"] == "union" and any(
+        _carries_conductivity(p["shape"]) for p in shape["parts"]
+    )
+
+
+def conductor_pieces(spec, conductivity: float) -> list[tuple[float, dict, list[dict]]]:
+    """The conductor as leaf shapes with their conductivity: ``[(sigma, leaf, placements), ...]``.
+
+    ``leaf`` is a non-union shape without its ``conductivity``; ``placements`` the chain of parts
+    (``offset``/``rpy_deg``, innermost first) that put it in the body frame.  A shape without its
+    own ``conductivity`` takes its enclosing union's, the outermost one ``conductivity``.
+    """
+    shape = normalize_shape(spec)
+    out: list[tuple[float, dict, list[dict]]] = []
+
+    def walk(node: dict, sigma: float, chain: list[dict]) -> None:
+        sigma = node.get("conductivity", sigma)
+        if node["kind"] == "union":
+            for part in node["parts"]:
+                walk(part["shape"], sigma, [part, *chain])
+            return
+        leaf = {k: v for k, v in node.items() if k not in ("conductivity", "inserts")}
+        out.append((float(sigma), leaf, chain))
+
+    walk({k: v for k, v in shape.items() if k != "inserts"}, float(conductivity), [])
     return out
 
 
