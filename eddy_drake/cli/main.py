@@ -8,9 +8,12 @@
     eddy-drake sweep DIR --report
     eddy-drake reproduce [--quick] --out DIR
     eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
+    eddy-drake fem SCENARIO.yaml|SHAPE.yaml [--frequency F ...] [--quiet]
+    eddy-drake fem --list
 
-Exit status: 0 done; 2 a user error (a bad scenario, argument or file), reported as one line on
-stderr naming the field or file, without a traceback; 3 the run did not complete (a wall, or the
+Exit status: 0 done; 2 a user error (a bad scenario, argument or file, or an FEM response that
+must be computed without ngsolve), reported as one line on stderr naming the field or file, without
+a traceback; 3 the run did not complete (a wall, or the
 controller never produced a valid command: see summary.json's failure_reason).
 """
 
@@ -21,11 +24,12 @@ import json
 import sys
 from pathlib import Path
 
-from eddy_drake.cli import place
+from eddy_drake.cli import fem_responses, place
 from eddy_drake.cli import sweep as sweep_cli
 from eddy_drake.cli.arguments import UserError, _duration, _out_file, _out_folder
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_text
 from eddy_drake.common.layouts import FLAG_THRESHOLD, MEASUREMENT_VALID
+from eddy_drake.physics.fem import FemUnavailableError
 from eddy_drake.scenario.loading import DEFAULT_SCENARIO, load_scenario
 from eddy_drake.scenario.schema import ScenarioError
 
@@ -157,6 +161,7 @@ def main(argv=None) -> int:
     _add_view_arguments(replay)
     sweep_cli.add_parsers(sub)
     place.add_parser(sub)
+    fem_responses.add_parser(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -181,7 +186,9 @@ def main(argv=None) -> int:
             return sweep_cli.run(args)
         if args.command == "place":
             return place.run(args)
-    except (ScenarioError, UserError) as error:
+        if args.command == "fem":
+            return fem_responses.run(args)
+    except (ScenarioError, UserError, FemUnavailableError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
     return 1

@@ -71,6 +71,7 @@ import numpy as np
 
 from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.common.progress import ProgressLine
 from eddy_drake.physics import object_library, shapes
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
@@ -144,6 +145,14 @@ def _tasks(ng):
 
 class FitError(ValueError):
     """The sources' field cannot be fitted over the conductor to the world's tolerance."""
+
+
+class FemUnavailableError(RuntimeError):
+    """A response is neither shipped nor cached and ngsolve, which computes it, is missing."""
+
+
+#: Install hint of ``FemUnavailableError``.
+INSTALL_HINT = "pip install -e '.[fem]'"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -495,6 +504,12 @@ def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) 
     )
 
 
+def response_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters = DEFAULT_MESH):
+    """The file key (name) of the response of these inputs: the same on every machine."""
+    sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
+    return _cache_key(shape, sigma, f, degree, mesh)
+
+
 def key_of_inputs(inputs: dict) -> str:
     """The 20-hex-digit file key of a response's inputs (shape, conductivity, frequency_hz, degree,
     mesh, code), its floats rounded first (``content_keys``): a computed shape such as the scrap's
@@ -588,11 +603,24 @@ def response(
     mesh: MeshParameters = DEFAULT_MESH,
     cache: bool = True,
     progress=None,
+    name: str | None = None,
 ) -> Response:
-    """The object's response (cached on disk; computed with NGSolve when missing)."""
+    """The object's response: shipped, cached, or computed with NGSolve on first use and cached.
+
+    ``progress``: None (a one-line bar with an ETA on stderr when it is a terminal:
+    ``common.progress.ProgressLine``), False (quiet), a ``ProgressLine``, or a callable taking
+    one message; ``name`` names the object in the bar and the errors.  A computed response is
+    written once it is whole (``atomic_save_npz``: an interrupted solve leaves no file) and sealed
+    with its key and digest (a damaged cache file is recomputed, module docstring).
+
+    Raises:
+        FemUnavailableError: the response must be computed and ngsolve is not installed.
+        ValueError: an input out of range, or a feature thinner than the mesh resolves
+            (``check_resolvable``, naming it).
+    """
     sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
-    shapes.normalize_shape(shape)
-    key = _cache_key(shape, sigma, f, degree, mesh)
+    spec = shapes.normalize_shape(shape)
+    key = _cache_key(spec, sigma, f, degree, mesh)
     shipped = SHIPPED_DIR / f"{key}.npz"
     if shipped.exists():
         return load_response(shipped, key)  # a bad shipped file is an error that names it
@@ -604,18 +632,27 @@ def response(
         except ResponseFileError as error:
             bad_cache = error
             warnings.warn(f"{error}; recomputing it", RuntimeWarning, stacklevel=2)
+    label = name or f"{spec['kind']} (sigma {sigma:.3g} S/m)"
+    check_resolvable(spec)
+    if progress is None:
+        progress = ProgressLine(f"FEM response of {label} at {f:g} Hz")
     try:
-        solver = Solver(shape, sigma, f, mesh, progress=progress)
+        solver = Solver(spec, sigma, f, mesh, progress=progress or None)
     except ImportError as error:
-        if bad_cache is None:
-            raise
-        raise ResponseFileError(
-            f"{bad_cache}; recomputing it needs ngsolve (pip install -e '.[fem]')"
+        if bad_cache is not None:
+            raise ResponseFileError(
+                f"{bad_cache}; recomputing it needs ngsolve ({INSTALL_HINT})"
+            ) from error
+        raise FemUnavailableError(
+            f"the FEM response of {label} at {f:g} Hz is neither shipped nor cached, and "
+            f"computing it needs ngsolve, which is not installed: {INSTALL_HINT}"
         ) from error
     result = solver.response(degree)
     result.metadata["key"] = key
     if cache:
-        _save(cache_dir() / f"{key}.npz", result)
+        _save(cached, result)
+    if isinstance(progress, ProgressLine):
+        progress.finish(f"computed ({result.metadata.get('dofs', '?')} dofs)")
     return result
 
 
@@ -767,6 +804,55 @@ def _thinnest_feature(spec: dict) -> float:
     return min(_thinnest_feature(p["shape"]) for p in spec["parts"])
 
 
+#: The thinnest feature (bar, wall, sphere, ...) the mesh resolves, as a share of the bounding
+#: radius ell: the elements along a thin wall or bar number ~ (ell / feature)^2, so a thinner one
+#: makes a mesh of hundreds of thousands of unknowns (the library's thinnest wall is ell / 40).
+MIN_FEATURE_SHARE = 1.0 / 100.0
+
+
+def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
+    """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``."""
+    kind = spec["kind"]
+    if kind == "sphere":
+        return 2.0 * spec["radius"], f"{name}.radius"
+    if kind == "box":
+        k = int(np.argmin(spec["size"]))
+        return spec["size"][k], f"{name}.size[{k}]"
+    if kind == "cylinder":
+        if 2.0 * spec["radius"] <= spec["length"]:
+            return 2.0 * spec["radius"], f"{name}.radius"
+        return spec["length"], f"{name}.length"
+    if kind == "open_box":
+        return spec["wall_thickness"], f"{name}.wall_thickness"
+    if kind == "square_frame":
+        if spec["bar_width"] <= spec["bar_height"]:
+            return spec["bar_width"], f"{name}.bar_width"
+        return spec["bar_height"], f"{name}.bar_height"
+    features = [
+        thinnest_feature(part["shape"], f"{name}.parts[{k}].shape")
+        for k, part in enumerate(spec["parts"])
+    ]
+    features += [
+        thinnest_feature(insert["shape"], f"{name}.inserts[{k}].shape")
+        for k, insert in enumerate(spec.get("inserts", []))
+    ]
+    return min(features)
+
+
+def check_resolvable(spec) -> None:
+    """ValueError naming the feature when one is thinner than ``MIN_FEATURE_SHARE`` x ell."""
+    spec = shapes.normalize_shape(spec)
+    ell = shapes.bounding_radius(spec)
+    size, field_name = thinnest_feature(spec)
+    floor = MIN_FEATURE_SHARE * ell
+    if size < floor:
+        raise ValueError(
+            f"{field_name}: {size * 1e3:.3g} mm is thinner than the FEM mesh resolves for an "
+            f"object of bounding radius {ell * 1e3:.3g} mm (at least {floor * 1e3:.3g} mm, "
+            f"fem.MIN_FEATURE_SHARE x ell); thicken it or model the object without it"
+        )
+
+
 class Solver:
     """One mesh and one factorised system for an object at one frequency."""
 
@@ -785,6 +871,7 @@ class Solver:
         self.scale = shapes.bounding_radius(self.shape)
         self._progress = progress or (lambda message: None)
         t0 = time.perf_counter()
+        self._report("meshing")
 
         ell = self.scale
         conductor_spec = {k: v for k, v in self.shape.items() if k != "inserts"}
@@ -858,8 +945,9 @@ class Solver:
         a = ng.BilinearForm(self.fes, symmetric=True)
         a += nu * ng.curl(u) * ng.curl(v) * ng.dx
         a += (1j * self.omega * sigma_cf + eps) * u * v * ng.dx
-        self._progress(
-            f"mesh: {self.mesh.ne} elements, {self.fes.ndof} dofs, body h {body_h * 1e3:.1f} mm"
+        self._report(
+            f"mesh: {self.mesh.ne} elements, {self.fes.ndof} dofs, body h {body_h * 1e3:.1f} mm; "
+            "factorising"
         )
         inverse = inverse or SPARSE_SOLVER
         if inverse == "bddc":
@@ -876,7 +964,18 @@ class Solver:
         self._nu = nu
         self._nu0 = nu0
         self.setup_seconds = time.perf_counter() - t0
-        self._progress(f"assembled and factorised in {self.setup_seconds:.1f} s")
+        self._report(f"assembled and factorised in {self.setup_seconds:.1f} s")
+
+    def _report(self, message: str, step: tuple[int, int] | None = None) -> None:
+        """A stage (or the ``step`` = (done, total) of the basis fields) to the progress: a
+        ``ProgressLine`` draws its bar, any other callable gets the message."""
+        if isinstance(self._progress, ProgressLine):
+            if step is None:
+                self._progress.stage(message)
+            else:
+                self._progress.step(*step, message)
+        else:
+            self._progress(message)
 
     # -- coefficient functions of the analytic fields --
     def _basis_cf(self, degree: int):
@@ -972,9 +1071,10 @@ class Solver:
         n = len(fields)
         gf = ng.GridFunction(self.fes)
         solutions = np.zeros((n, self.fes.ndof), dtype=complex)
+        self._report(f"basis field 0/{n}", step=(0, n))
         for k in range(n):
             solutions[k] = self._solve(potentials[k], fields[k]).vec.FV().NumPy()
-            self._progress(f"basis field {k + 1}/{n} solved")
+            self._report(f"basis field {k + 1}/{n} solved", step=(k + 1, n))
         force = np.zeros((3, n, n), dtype=complex)
         torque = np.zeros_like(force)
         loss = np.zeros((n, n), dtype=complex)
@@ -1012,7 +1112,7 @@ class Solver:
                 f, t = _magnetisation_forms(magnetisation, b, grad, x, w)
                 force += f
                 torque += t
-        self._progress(f"quadratic forms of {n} basis fields integrated")
+        self._report(f"quadratic forms of {n} basis fields integrated")
         return force, torque, loss
 
     def response(self, degree: int, *, forms=None, fit_points_=None) -> Response:
@@ -1220,7 +1320,8 @@ class WorldObject:
     """The simulated world's wrench on one FEM object from rotating-dipole commands.
 
     Responses are loaded (shipped files, then the cache) per frequency on first use; a frequency
-    without a response is computed with NGSolve (an error says how to install it when missing).
+    without a response is computed with NGSolve, with a progress bar on a terminal
+    (``FemUnavailableError`` says how to install it when missing).
     """
 
     def __init__(
@@ -1249,19 +1350,14 @@ class WorldObject:
     def response_at(self, frequency_hz: float) -> Response:
         key = round(float(frequency_hz), 9)
         if key not in self._responses:
-            try:
-                self._responses[key] = response(
-                    self.shape,
-                    self.conductivity,
-                    frequency_hz=key,
-                    degree=self.degree,
-                    mesh=self.mesh,
-                )
-            except ImportError as error:
-                raise RuntimeError(
-                    f"frequency_hz: no FEM response of this object at {key} Hz is shipped or "
-                    "cached, and computing one needs ngsolve (pip install -e '.[fem]')"
-                ) from error
+            self._responses[key] = response(
+                self.shape,
+                self.conductivity,
+                frequency_hz=key,
+                degree=self.degree,
+                mesh=self.mesh,
+                name=self.name,
+            )
         return self._responses[key]
 
     def wrench(self, body_position, body_rotation, source_positions, dipole_phasors, frequency_hz):

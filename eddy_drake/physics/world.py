@@ -132,6 +132,12 @@ class ObjectWrenchModel:
             else None
         )
 
+    def prepare(self, frequency_hz: float) -> None:
+        """Loads the FEM response at ``frequency_hz`` now (computing it on first use, with its
+        progress bar) rather than at the first wrench; nothing for the analytic models."""
+        if self._fem is not None:
+            self._fem.response_at(frequency_hz)
+
     def wrench(
         self, body_position, body_rotation, dipole_commands, angular_velocity=None
     ) -> np.ndarray:

@@ -170,9 +170,9 @@ def world_wrench_model(
 ) -> ObjectWrenchModel:
     """The world's wrench on ``body`` (the scenario's object as ``rigid_object`` models it) from
     sources at ``source_positions``: ``object.truth_model`` with the object's FEM conductor or
-    library shape (``world_conductor``, ``library_name``); ``motion_induced`` as in
-    ``ObjectWrenchModel``."""
-    return ObjectWrenchModel(
+    library shape (``world_conductor``, ``library_name``), its response at the scenario's
+    frequency loaded (computed on first use); ``motion_induced`` as in ``ObjectWrenchModel``."""
+    model = ObjectWrenchModel(
         body,
         source_positions,
         scenario.object.truth_model,
@@ -181,6 +181,9 @@ def world_wrench_model(
         name=scenario.name,
         motion_induced=motion_induced,
     )
+    # A response missing from the package and the cache is computed here, before the run.
+    model.prepare(scenario.sources.frequency_hz)
+    return model
 
 
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:
