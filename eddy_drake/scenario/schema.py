@@ -315,7 +315,14 @@ class Assembly:
                     )
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "union", "parts": [part.to_shape_spec() for part in self.parts]}
+        """The union of the parts; when they are of several materials each part's shape carries
+        its material's ``conductivity`` (the FEM meshes one region per sigma; touching regions
+        conduct into each other).  One material: no per-part key, the object's conductivity."""
+        parts = [part.to_shape_spec() for part in self.parts]
+        if len({_material_key(part.shape.material) for part in self.parts}) > 1:
+            for spec, part in zip(parts, self.parts, strict=True):
+                spec["shape"]["conductivity"] = material(part.shape.material).conductivity
+        return {"kind": "union", "parts": parts}
 
 
 @dataclass
@@ -412,8 +419,6 @@ class ObjectConfig:
                 "and assemblies of unrotated spheres and boxes; use truth_model: exact (the "
                 "object's FEM response)"
             )
-        if self.truth_model == "exact" and solved_by_fem(self.shape):
-            self.conductor_material()  # the FEM response takes one conductivity
 
     def to_shape_spec(self) -> dict:
         """The object's geometry as ``eddy_drake.physics.shapes``' dict (``kind`` + dimensions, inserts)."""
@@ -423,17 +428,13 @@ class ObjectConfig:
         return spec
 
     def conductor_material(self) -> str:
-        """The conductor's material (one per object: the FEM response takes one conductivity)."""
+        """The conductor's material: an assembly's first part's (the others' conductivities,
+        when they differ, are in ``to_shape_spec``); its conductivity is the FEM's default."""
         if isinstance(self.shape, Library):
             return library_material(self.shape.name)
         if isinstance(self.shape, Assembly):
-            names = {p.shape.material.replace("aluminium", "aluminum") for p in self.shape.parts}
-            if len(names) != 1:
-                raise ScenarioError(
-                    f"object.shape.parts: one conductor material per object (got {sorted(names)})"
-                )
-            return names.pop()
-        return self.shape.material.replace("aluminium", "aluminum")
+            return _material_key(self.shape.parts[0].shape.material)
+        return _material_key(self.shape.material)
 
     def mass_properties(self) -> dict:
         """``shapes.mass_properties`` of the object's geometry (``to_shape_spec``): mass (kg),
@@ -482,6 +483,10 @@ def solved_by_fem(shape) -> bool:
     if isinstance(shape, Assembly):
         return not all(isinstance(part.shape, Sphere) for part in shape.parts)
     return isinstance(shape, (Box, Cylinder, OpenBox, SquareFrame))
+
+
+def _material_key(name: str) -> str:
+    return name.replace("aluminium", "aluminum")
 
 
 def _sphere_representable(shape) -> bool:

@@ -162,3 +162,29 @@ def test_a_crossed_bars_station_carries_the_products_of_inertia():
     rotational = inertia.CalcRotationalInertia().CopyToFullMatrix3()
     assert rotational[0, 1] == pytest.approx(body_model.products_of_inertia[0], rel=1e-12)
     assert inertia.get_mass() == pytest.approx(body_model.mass_matrix_diagonal[0])
+
+
+def test_an_assembly_of_two_materials_gives_each_part_its_conductivity():
+    text = (
+        "object: {shape: !Assembly {parts: ["
+        "{shape: !Box {size: [0.03, 0.03, 0.01], material: copper}, offset: [0, 0, -0.005]},"
+        "{shape: !Cylinder {radius: 0.01, length: 0.03, axis: x, material: aluminum},"
+        " offset: [0, 0, 0.01], rpy_deg: [0, 0, 45]}]}}"
+    )
+    scenario = _six_dof(text)
+    shape, _ = scenario_build.world_conductor(scenario)
+    sigmas = [part["shape"]["conductivity"] for part in shape["parts"]]
+    assert sigmas == [MATERIALS["copper"].conductivity, ALUMINUM.conductivity]
+    # Each part weighs its own material's density (the box below, the cylinder above the origin).
+    copper = MATERIALS["copper"].density * 0.03 * 0.03 * 0.01
+    aluminum = ALUMINUM.density * np.pi * 0.01**2 * 0.03
+    body = scenario_build.rigid_object(scenario)
+    assert body.mass_matrix_diagonal[0] == pytest.approx(copper + aluminum, rel=1e-12)
+    com_z = (copper * -0.005 + aluminum * 0.01) / (copper + aluminum)
+    np.testing.assert_allclose(body.center_of_mass, [0.0, 0.0, com_z], atol=1e-15)
+    # One material: no per-part key (the crossed bars keep the key of their shipped response).
+    single, sigma = scenario_build.world_conductor(_six_dof(CROSSED_BARS))
+    assert all("conductivity" not in part["shape"] for part in single["parts"])
+    from eddy_drake.physics import fem
+
+    assert fem.is_shipped(single, sigma)

@@ -1,0 +1,67 @@
+"""The shipped scenarios of each shape kind (cylinder, open box, square frame, an assembly with a
+rotated part) in the tank with the adaptive estimator: their responses ship (no FEM run), the
+estimator starts at the sphere of the conductor's volume, and a few simulated seconds from a pose
+off a held reference move the object toward it."""
+
+import numpy as np
+import pytest
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import Simulator
+
+from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
+from eddy_drake.physics import fem
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.loading import load_scenario
+
+SHAPE_SCENARIOS = {
+    "square_cylinder_tank": "cylinder",
+    "square_open_box_tank": "open_box",
+    "square_frame_tank": "square_frame",
+    "square_crossed_bars_tank": "union",
+}
+
+
+@pytest.fixture(autouse=True)
+def no_fem_runs(monkeypatch, tmp_path):
+    monkeypatch.setenv("EDDY_DRAKE_FEM_CACHE", str(tmp_path))
+
+    def no_solver(*args, **kwargs):
+        raise AssertionError("a shipped scenario's response was missing: the world ran the FEM")
+
+    monkeypatch.setattr(fem, "Solver", no_solver)
+
+
+@pytest.mark.parametrize("name", sorted(SHAPE_SCENARIOS))
+def test_each_shape_scenario_ships_its_response_and_starts_at_its_volume_sphere(name):
+    scenario = load_scenario(name)
+    shape, sigma = scenario_build.world_conductor(scenario)
+    assert shape["kind"] == SHAPE_SCENARIOS[name]
+    assert fem.is_shipped(shape, sigma, scenario.sources.frequency_hz)
+    assert scenario.estimator.enabled and scenario.dof == 3
+    radius = scenario_build.equivalent_sphere_radius(scenario)
+    assert scenario.estimator.initial_radius == pytest.approx(radius, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(SHAPE_SCENARIOS))
+def test_a_few_seconds_move_each_shape_toward_a_held_reference(name):
+    scenario = load_scenario(name, scenario_text="trajectory: {duration_s: 1.0e6}")
+    sim = make_simulation(scenario)
+    simulator = Simulator(sim.diagram)
+    context = simulator.get_mutable_context()
+    sim.diagram.SetRandomContext(context, RandomGenerator(scenario.simulation.seed))
+    start = scenario_build.initial_pose(scenario)
+    offset = np.array([0.015, -0.015, 0.0])  # 21 mm off the reference, which stays at the centre
+    start[0:3] += offset
+    set_initial_conditions(sim, context, scenario, pose=start)
+    simulator.Initialize()
+    simulator.AdvanceTo(10.0)  # the world raises FitError on a field it cannot fit: none here
+    plant_context = sim.plant.GetMyContextFromRoot(context)
+    position = sim.plant.EvalBodyPoseInWorld(
+        plant_context, sim.plant.get_body(sim.body_index)
+    ).translation()
+    moved = position - start[0:3]
+    toward = -offset / np.linalg.norm(offset)
+    # Pushed toward the centre: at least 0.5 mm along it, and more along it than across it.
+    assert moved @ toward > 5e-4
+    assert moved @ toward > np.linalg.norm(moved - (moved @ toward) * toward)
+    assert np.linalg.norm(position[0:2]) < np.linalg.norm(start[0:2])
