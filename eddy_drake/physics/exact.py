@@ -64,6 +64,66 @@ Y_lm(r^) Y_lm^*(s^), so
 the source position and moment are turned, the field point is not.  With w = 0 the phasors are
 the static moments themselves (no 1/2 of the time average): the matrices are doubled.
 
+A hollow sphere (a conducting shell, inner radius a, outer b, mu0 everywhere; Youngquist et al.
+2016 treat the slowly rotating hollow sphere).  In every region B = curl curl (r u_l(r) Y_lm)
+(curl curl (r psi) = grad d_r(r psi) - r lap psi): in the insulators lap psi = 0 and B is a
+gradient, in the conductor lap psi = -k^2 psi.  Its components are
+
+    B_r = l (l+1) u_l / r Y_lm,   B_tangential = (1/r) (r u_l)' r grad_s Y_lm          (S1)
+
+so continuity of B_r and of H_tangential (mu0 on both sides) at r = a and r = b is continuity of
+u_l and u_l'.  The regions' radial functions are
+
+    r < a:  u = C r^l;   a < r < b:  u = E i_l(kappa r) + F k_l(kappa r);   r > b:  u = A r^l + D r^-(l+1)  (S2)
+
+with kappa = j k = (1 + j)/delta (kappa^2 = j w mu0 sigma) and i_l, k_l the modified spherical
+Bessel functions (i_l = sqrt(pi / 2z) I_(l+1/2), k_l = sqrt(pi / 2z) K_(l+1/2)).  Outside,
+B = grad[(l+1) A r^l - l D r^-(l+1)] Y_lm, so chi_l b^(2l+1) = -(l / (l+1)) D / A.  With
+beta = r u'/u at r = b from inside, the outer match gives
+
+    chi_l = -(l / (l+1)) (l - beta) / (l + 1 + beta)                                   (S3)
+
+By z i_l' = l i_l + z i_(l+1) = z i_(l-1) - (l+1) i_l and z k_l' = l k_l - z k_(l+1) =
+-z k_(l-1) - (l+1) k_l, the inner match (r u'/u = l at r = a) is E i_(l+1)(kappa a) =
+F k_(l+1)(kappa a), and S3 becomes a ratio of cross products,
+
+    chi_l = (l / (l+1)) [i_(l+1)(kb) k_(l+1)(ka) - k_(l+1)(kb) i_(l+1)(ka)]
+                      / [i_(l-1)(kb) k_(l+1)(ka) - k_(l-1)(kb) i_(l+1)(ka)]            (S4)
+
+(ka, kb short for kappa a, kappa b here).  a -> 0 (k_(l+1)(kappa a) -> infinity) leaves
+(l / (l+1)) i_(l+1)(kb) / i_(l-1)(kb), the solid sphere's Q_l.  Evaluated as written S4
+cancels: for a thin wall the two products of each bracket agree to ~ (2l+1) t / b, and the i_l
+and k_l themselves overflow for a thick one.  Dividing the numerator by i_(l+1)(kb) k_(l+1)(ka)
+and the denominator by i_(l-1)(kb) k_(l+1)(ka) leaves ratios only:
+
+    rho_l = [k_(l+1)(kb) / k_(l+1)(ka)] [i_(l+1)(ka) / i_(l+1)(kb)],
+    Q_l = i_(l+1)(kb) / i_(l-1)(kb),   S_l = k_(l+1)(kb) / k_(l-1)(kb),
+    chi_l = (l / (l+1)) Q_l (1 - rho_l) / (1 - rho_l Q_l / S_l)                         (S5)
+
+where the recurrences i_(n-1) - i_(n+1) = (2n+1)/z i_n (i_n / i_(n-1) backward, from far above
+n and |z|) and k_(n+1) = k_(n-1) + (2n+1)/z k_n (k_(n+1) / k_n forward from
+k_1 / k_0 = 1 + 1/z) give Q_l and S_l to rounding.  rho_l itself is near 1 for a thin wall, so
+its logarithm is computed directly, by d ln i_n(z) / dz = n/z + i_(n+1)/i_n and
+d ln k_n(z) / dz = n/z - k_(n+1)/k_n (the n/z cancel):
+
+    ln rho_l = -int_(kappa a)^(kappa b) [i_(n+1)(z) / i_n(z) + k_(n+1)(z) / k_n(z)] dz,   n = l + 1  (S6)
+
+along the ray z = kappa r, by Gauss-Legendre panels in ln r (the integrand is smooth; its
+k-ratio part ~ (2n+1)/z near 0, constant in ln r); then 1 - rho_l = -expm1(ln rho_l) and
+1 - rho_l Q_l / S_l = -expm1(ln rho_l + ln Q_l - ln S_l), so
+
+    chi_l = (l / (l+1)) Q_l expm1(ln rho_l) / expm1(ln rho_l + ln Q_l - ln S_l)          (S7)
+
+has no cancellation for any wall (thin: ln rho_l is an integral over the wall alone, to full
+relative precision;
+thick: rho_l -> 0, the solid sphere of radius b, the shell's cavity unseen: a perfectly
+diamagnetic shell, t >> delta, is the solid sphere).  Limits, the tests' independent checks: the
+thin shell (t << delta, t << b) at degree 1 is chi_1 ~ (1/2) j w tau / (1 + j w tau),
+tau = mu0 sigma b t / 3, i.e. the uniform-field polarisability alpha = -4 pi b^3 chi_1 ~
+-2 pi b^3 j w tau / (1 + j w tau) (the induced moment per applied H); and S4 in extended
+precision.  Everything downstream (the kernel K, the wrench, the spin) takes chi_l as given, so
+every public function takes ``inner_radius`` (0: the solid sphere, the same code path).
+
 Truncation.  The degree-l term of every derivative is chi_l q^l times a polynomial of degree <= 6 in
 l, q = a^2 / (|r||s|) < 1 (so the series converges for every source outside the sphere and, at a
 source distance rho, like (r/rho)^(2l)).  The sum stops at the first degree past the polynomial's
@@ -132,31 +192,147 @@ def _response_factors_into(ka, out):
         out[l] = -(l / (l + 1.0)) * ratios[l] * ratios[l + 1]
 
 
+#: Gauss-Legendre nodes and weights on [-1, 1] of each panel of the shell's log-ratio integral.
+_PANEL_NODES, _PANEL_WEIGHTS = np.polynomial.legendre.leggauss(16)
+#: Re(kappa t) above which the shell's inner surface is invisible from outside: rho_l (Eq. S4) is
+#: below e^(-2 * this) and the shell is the solid sphere to rounding.
+_OPAQUE_WALL = 400.0
+
+
+@numba.njit(cache=True)
+def _expm1_complex(w):
+    """e^w - 1 without the cancellation of exp(w) - 1 at small |w| (numba has no complex expm1)."""
+    if abs(w) > 0.5:
+        return np.exp(w) - 1.0
+    x, y = w.real, w.imag
+    half = math.sin(0.5 * y)
+    return complex(math.expm1(x) * math.cos(y) - 2.0 * half * half, math.exp(x) * math.sin(y))
+
+
+@numba.njit(cache=True)
+def _modified_ratios_into(z, ratios_i, ratios_k):
+    """ratios_i[n] = i_n(z) / i_(n-1)(z) (n >= 1, backward recurrence from far above max(n, |z|),
+    where the ratio of the minimal solution converges) and ratios_k[n] = k_(n+1)(z) / k_n(z)
+    (n >= 0, forward: k_n is the dominant solution), modified spherical Bessel functions
+    (Eqs. S5)."""
+    top = ratios_i.shape[0] + 40 + int(2.0 * abs(z))
+    ratio = 0.0j
+    for n in range(top, 0, -1):
+        ratio = z / ((2 * n + 1) + z * ratio)
+        if n < ratios_i.shape[0]:
+            ratios_i[n] = ratio
+    ratios_i[0] = 0.0
+    ratios_k[0] = 1.0 + 1.0 / z
+    for n in range(1, ratios_k.shape[0]):
+        ratios_k[n] = 1.0 / ratios_k[n - 1] + (2 * n + 1) / z
+
+
+@numba.njit(cache=True)
+def _shell_log_ratios_into(kappa_b, inner_fraction, out):
+    """out[n] = ln rho_n = -int_(kappa a)^(kappa b) [i_(n+1)/i_n + k_(n+1)/k_n](z) dz (Eq. S6) for
+    n = 0 .. len(out) - 1, along the ray z = kappa_b e^s, s in [ln(a/b), 0]: Gauss-Legendre
+    panels at most 0.5 wide in s and 1 long in |z|, so the integrand is smooth on each.  Stops
+    early (the remaining terms only lower Re ln rho) once every Re ln rho_n < -2 _OPAQUE_WALL."""
+    count = out.shape[0]
+    ratios_i = np.empty(count + 1, dtype=np.complex128)
+    ratios_k = np.empty(count, dtype=np.complex128)
+    out[:] = 0.0
+    low = math.log(inner_fraction)
+    high = 0.0
+    size = abs(kappa_b)
+    while high > low:
+        width = min(0.5, 1.0 / (size * math.exp(high)))
+        start = max(low, high - width)
+        half = 0.5 * (high - start)
+        for q in range(_PANEL_NODES.shape[0]):
+            z = kappa_b * math.exp(0.5 * (high + start) + half * _PANEL_NODES[q])
+            _modified_ratios_into(z, ratios_i, ratios_k)
+            weight = half * _PANEL_WEIGHTS[q]
+            for n in range(count):
+                out[n] -= weight * z * (ratios_i[n + 1] + ratios_k[n])
+        high = start
+        opaque = True
+        for n in range(count):
+            if out[n].real > -2.0 * _OPAQUE_WALL:
+                opaque = False
+                break
+        if opaque:
+            return
+
+
+@numba.njit(cache=True)
+def _sphere_factors_into(ka, inner_fraction, out):
+    """chi_l (l = 0 .. len(out) - 1, chi_0 = 0) into ``out`` of a sphere (inner_fraction = 0:
+    ``_response_factors_into``) or of a shell with inner radius inner_fraction * b (Eq. S7).
+
+    ka = (1 - j) b / delta as for the solid sphere; kappa b = j ka.
+    """
+    wall = ka.real * (1.0 - inner_fraction)  # Re(kappa t) = t / delta
+    if inner_fraction <= 0.0 or wall > _OPAQUE_WALL:
+        _response_factors_into(ka, out)
+        return
+    count = out.shape[0]
+    kappa_b = 1.0j * ka
+    logs = np.empty(count + 1, dtype=np.complex128)
+    _shell_log_ratios_into(kappa_b, inner_fraction, logs)
+    ratios_i = np.empty(count + 2, dtype=np.complex128)
+    ratios_k = np.empty(count + 1, dtype=np.complex128)
+    _modified_ratios_into(kappa_b, ratios_i, ratios_k)
+    out[0] = 0.0
+    for l in range(1, count):
+        log_rho = logs[l + 1]
+        solid = ratios_i[l] * ratios_i[l + 1]  # i_(l+1) / i_(l-1) at kappa b
+        cross = log_rho + np.log(solid) - np.log(ratios_k[l - 1] * ratios_k[l])
+        out[l] = (l / (l + 1.0)) * solid * _expm1_complex(log_rho) / _expm1_complex(cross)
+
+
 def wavenumber_radius(radius, conductivity, frequency_hz):
     """ka = (1 - j) a / delta, e^{+j w t} convention."""
     delta = np.sqrt(2.0 / (MU0 * np.asarray(conductivity) * 2.0 * np.pi * np.asarray(frequency_hz)))
     return (1.0 - 1.0j) * np.asarray(radius) / delta
 
 
+def inner_fractions(inner_radius, radius) -> np.ndarray:
+    """a / b of shells (inner radius a, outer b; a = 0 a solid sphere), broadcast; ValueError
+    naming ``inner_radius`` unless 0 <= a < b."""
+    inner = as_nonnegative_array("inner_radius", inner_radius)
+    outer = np.asarray(radius, dtype=float)
+    if np.any(inner >= outer):
+        raise ValueError(
+            f"inner_radius: must be smaller than the radius (got inner_radius {inner} >= "
+            f"radius {outer})"
+        )
+    return inner / outer
+
+
 def response_factors(
-    max_degree: int, radius, conductivity, frequency_hz=DEFAULT_FREQUENCY_HZ
+    max_degree: int,
+    radius,
+    conductivity,
+    frequency_hz=DEFAULT_FREQUENCY_HZ,
+    *,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """chi_l, l = 0 .. max_degree (chi_0 = 0), of a sphere; complex, e^{+j w t} convention.
 
     The induced potential of the degree-l external term A r^l Y_lm is chi_l A a^(2l+1) r^-(l+1) Y_lm.
+    With ``inner_radius`` > 0 the conductor is a shell (cavity of that radius; ``radius`` is its
+    outer radius, the a of that formula): Eq. S7.
     """
     max_degree = int(max_degree)
     if max_degree < 1:
         raise ValueError(f"max_degree: must be >= 1 (got {max_degree})")
+    radius = float(as_positive_array("radius", radius))
     ka = complex(
         wavenumber_radius(
-            float(as_positive_array("radius", radius)),
+            radius,
             float(as_positive_array("conductivity", conductivity)),
             float(as_positive_array("frequency_hz", frequency_hz)),
         )
     )
+    fraction = float(inner_fractions(inner_radius, radius))
     out = np.empty(max_degree + 1, dtype=np.complex128)
-    _response_factors_into(ka, out)
+    _sphere_factors_into(ka, fraction, out)
     return out
 
 
@@ -405,8 +581,11 @@ def _moment_form(block, k, moment):
 
 
 @numba.njit(cache=True)
-def _rotating_wrenches(sources, axes_u, axes_v, strengths, kas, radii, max_degrees, tolerance, out):
-    """One rotating source per row: the wrench on a sphere at the origin from a source at x."""
+def _rotating_wrenches(
+    sources, axes_u, axes_v, strengths, kas, fractions, radii, max_degrees, tolerance, out
+):
+    """One rotating source per row: the wrench on a sphere (a shell: fractions = a / b > 0) at
+    the origin from a source at x."""
     count = sources.shape[0]
     block = np.empty((6, 3, 3), dtype=np.complex128)
     d2 = np.empty((3, 3), dtype=np.complex128)
@@ -417,13 +596,15 @@ def _rotating_wrenches(sources, axes_u, axes_v, strengths, kas, radii, max_degre
     chi = np.empty(cap + 2, dtype=np.complex128)
     moment = np.empty(3, dtype=np.complex128)
     last_ka = np.nan + 0.0j
+    last_fraction = np.nan
     last_len = 0
     worst = 0
     for n in range(count):
         needed = max_degrees[n] + 2
-        if kas[n] != last_ka or needed > last_len:
-            _response_factors_into(kas[n], chi[:needed])
+        if kas[n] != last_ka or fractions[n] != last_fraction or needed > last_len:
+            _sphere_factors_into(kas[n], fractions[n], chi[:needed])
             last_ka = kas[n]
+            last_fraction = fractions[n]
             last_len = needed
         used = _pair_block(
             sources[n], sources[n], radii[n], chi, max_degrees[n], tolerance, block, d2, d3
@@ -571,10 +752,23 @@ class RotatingSourceEvaluator:
     closer than its length resolves.
     """
 
-    def __init__(self, radii, conductivities, *, tolerance: float = DEFAULT_TOLERANCE, degree=32):
+    def __init__(
+        self,
+        radii,
+        conductivities,
+        *,
+        tolerance: float = DEFAULT_TOLERANCE,
+        degree=32,
+        inner_radii=0.0,
+    ):
         self.radii = np.ascontiguousarray(np.atleast_1d(np.asarray(radii, dtype=float)))
         self.conductivities = np.broadcast_to(
             np.asarray(conductivities, dtype=float), self.radii.shape
+        ).copy()
+        #: a / b of each sphere (0: solid; a shell's cavity otherwise).
+        self.inner_fractions = np.broadcast_to(
+            inner_fractions(np.broadcast_to(inner_radii, self.radii.shape), self.radii),
+            self.radii.shape,
         ).copy()
         self.tolerance = float(tolerance)
         self._degree = int(degree)
@@ -586,7 +780,8 @@ class RotatingSourceEvaluator:
         if table is None or table.shape[1] < self._degree + 2:
             table = np.empty((self.radii.size, self._degree + 2), dtype=np.complex128)
             for n, (a, sigma) in enumerate(zip(self.radii, self.conductivities, strict=True)):
-                _response_factors_into(complex(wavenumber_radius(a, sigma, frequency_hz)), table[n])
+                ka = complex(wavenumber_radius(a, sigma, frequency_hz))
+                _sphere_factors_into(ka, self.inner_fractions[n], table[n])
             self._tables[frequency_hz] = table
         return table
 
@@ -596,7 +791,10 @@ class RotatingSourceEvaluator:
         if table is None or table.shape[2] < self._degree + 2:
             table = np.empty((self.radii.size, 5, self._degree + 2), dtype=np.complex128)
             for n, (a, sigma) in enumerate(zip(self.radii, self.conductivities, strict=True)):
-                _five_frequency_factors_into(float(a), float(sigma), frequency_hz, table[n])
+                fraction = self.inner_fractions[n]
+                _five_frequency_factors_into(
+                    float(a), fraction, float(sigma), frequency_hz, table[n]
+                )
             self._five_tables[frequency_hz] = table
         return table
 
@@ -627,6 +825,7 @@ class RotatingSourceEvaluator:
                     rotation,
                     offsets,
                     self.radii,
+                    self.inner_fractions,
                     self.conductivities,
                     source,
                     axis,
@@ -704,6 +903,7 @@ class RotatingSourceEvaluator:
             np.ascontiguousarray(omega_hat, dtype=float),
             float(dipole_strength),
             self.radii,
+            self.inner_fractions,
             self.conductivities,
             float(frequency_hz),
             spin,
@@ -719,7 +919,7 @@ class RotatingSourceEvaluator:
 # ---------------------------------------------------------------------------------------------
 
 
-def _shifted_factors(max_degree, radius, conductivity, frequency_hz, spin_rate):
+def _shifted_factors(max_degree, radius, conductivity, frequency_hz, spin_rate, fraction=0.0):
     """(2L+1, L+1) chi_l(w + m Omega) for m = -L..L (rows) and l = 0..L (columns)."""
     count = 2 * max_degree + 1
     out = np.zeros((count, max_degree + 1), dtype=np.complex128)
@@ -728,7 +928,8 @@ def _shifted_factors(max_degree, radius, conductivity, frequency_hz, spin_rate):
     for index, f in enumerate(shifted):
         if abs(f) <= 1e-12 * max(abs(frequency_hz), spin_rate / (2.0 * np.pi)):
             continue  # a field at rest in the body: no eddy current
-        _response_factors_into(complex(wavenumber_radius(radius, conductivity, abs(f))), row)
+        ka = complex(wavenumber_radius(radius, conductivity, abs(f)))
+        _sphere_factors_into(ka, fraction, row)
         out[index] = row if f > 0.0 else np.conj(row)
     return out
 
@@ -740,11 +941,14 @@ def _rodrigues(axis, angles) -> np.ndarray:
     return np.eye(3) + s * k + (1.0 - c) * (k @ k)
 
 
-def spin_kernel_weights(max_degree, radius, conductivity, frequency_hz, angular_velocity):
+def spin_kernel_weights(
+    max_degree, radius, conductivity, frequency_hz, angular_velocity, *, inner_fraction=0.0
+):
     """The rotated kernels of a spinning sphere: (chi~ (N, L+1), R (N, 3, 3)).
 
     `sum_k K[chi~_k](r, R_k s)` is the reflected kernel with chi_l(w + m Omega) (module docstring);
-    a sphere at rest (or Omega = 0) gives N = 1, chi~_0 = chi_l, R_0 = I.
+    a sphere at rest (or Omega = 0) gives N = 1, chi~_0 = chi_l, R_0 = I.  ``inner_fraction``:
+    a shell's a / b (0: solid).
     """
     max_degree = int(max_degree)
     omega = np.asarray(angular_velocity, dtype=float).reshape(3)
@@ -752,12 +956,11 @@ def spin_kernel_weights(max_degree, radius, conductivity, frequency_hz, angular_
     if rate == 0.0:
         chi = np.zeros((1, max_degree + 1), dtype=np.complex128)
         if frequency_hz > 0.0:
-            _response_factors_into(
-                complex(wavenumber_radius(radius, conductivity, frequency_hz)), chi[0]
-            )
+            ka = complex(wavenumber_radius(radius, conductivity, frequency_hz))
+            _sphere_factors_into(ka, inner_fraction, chi[0])
         return chi, np.eye(3)[None]
     count = 2 * max_degree + 1
-    shifted = _shifted_factors(max_degree, radius, conductivity, frequency_hz, rate)
+    shifted = _shifted_factors(max_degree, radius, conductivity, frequency_hz, rate, inner_fraction)
     m = np.arange(-max_degree, max_degree + 1)
     shifted[np.abs(m)[:, None] > np.arange(max_degree + 1)[None, :]] = 0.0  # |m| <= l
     alphas = 2.0 * np.pi * np.arange(count) / count
@@ -825,7 +1028,9 @@ def _spinning_d2(field_points, sources, radius, weights, rotations, max_degree, 
 
 
 @numba.njit(cache=True)
-def _spin_weights_into(max_degree, radius, conductivity, frequency_hz, spin, weights, rotations):
+def _spin_weights_into(
+    max_degree, radius, fraction, conductivity, frequency_hz, spin, weights, rotations
+):
     """``spin_kernel_weights`` compiled, for Omega > 0: chi~ (2L+1, L+1) and R (2L+1, 3, 3)."""
     count = 2 * max_degree + 1
     rate = math.sqrt(spin[0] * spin[0] + spin[1] * spin[1] + spin[2] * spin[2])
@@ -846,7 +1051,7 @@ def _spin_weights_into(max_degree, radius, conductivity, frequency_hz, spin, wei
         if abs(f) <= floor:
             continue
         delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * abs(f)))
-        _response_factors_into((1.0 - 1.0j) * radius / delta, row)
+        _sphere_factors_into((1.0 - 1.0j) * radius / delta, fraction, row)
         for l in range(abs(m), max_degree + 1):
             chi = row[l] if f > 0.0 else row[l].conjugate()
             for k in range(count):
@@ -873,13 +1078,13 @@ _SLOW_SPIN_ETA = 1e-3
 
 
 @numba.njit(cache=True)
-def _five_frequency_factors_into(radius, conductivity, frequency_hz, chis):
+def _five_frequency_factors_into(radius, fraction, conductivity, frequency_hz, chis):
     """chis (5, L+1) <- chi_l at w (1 + (k - 2) eta), k = 0..4: the slow-spin expansion's
     differences in w (they depend on the sphere and the frequency only, so the world caches them)."""
     for k in range(5):
         f = frequency_hz * (1.0 + (k - 2) * _SLOW_SPIN_ETA)
         delta = math.sqrt(2.0 / (MU0 * conductivity * 2.0 * math.pi * f))
-        _response_factors_into((1.0 - 1.0j) * radius / delta, chis[k])
+        _sphere_factors_into((1.0 - 1.0j) * radius / delta, fraction, chis[k])
 
 
 @numba.njit(cache=True)
@@ -916,7 +1121,7 @@ def _slow_spin_weights_into(max_degree, frequency_hz, spin, chis, weights, rotat
 
 @numba.njit(cache=True)
 def _spinning_sphere_wrench_into(
-    x, moment, radius, conductivity, frequency_hz, spin, cap, tolerance, rest, five, out
+    x, moment, radius, fraction, conductivity, frequency_hz, spin, cap, tolerance, rest, five, out
 ):
     """out (6,) <- the wrench on a sphere at the origin spinning at ``spin`` from a source at x
     with phasor ``moment``; the degree is where the sphere at rest converges (same q^l), at most
@@ -932,7 +1137,7 @@ def _spinning_sphere_wrench_into(
     if degree * rate <= SLOW_SPIN * 2.0 * math.pi * frequency_hz:
         if five.shape[1] == 0:
             five = np.empty((5, degree + 1), dtype=np.complex128)
-            _five_frequency_factors_into(radius, conductivity, frequency_hz, five)
+            _five_frequency_factors_into(radius, fraction, conductivity, frequency_hz, five)
         weights = np.empty((5, degree + 1), dtype=np.complex128)
         rotations = np.empty((5, 3, 3))
         _slow_spin_weights_into(degree, frequency_hz, spin, five, weights, rotations)
@@ -940,7 +1145,9 @@ def _spinning_sphere_wrench_into(
         count = 2 * degree + 1
         weights = np.empty((count, degree + 1), dtype=np.complex128)
         rotations = np.empty((count, 3, 3))
-        _spin_weights_into(degree, radius, conductivity, frequency_hz, spin, weights, rotations)
+        _spin_weights_into(
+            degree, radius, fraction, conductivity, frequency_hz, spin, weights, rotations
+        )
     for a in range(3):
         one[0, a] = x[a]
     _spinning_blocks(one, one, radius, weights, rotations, degree, spins)
@@ -950,7 +1157,17 @@ def _spinning_sphere_wrench_into(
 
 @numba.njit(cache=True)
 def _spinning_self_wrenches(
-    sources, axis, strength, radii, conductivities, frequency_hz, spin, caps, tolerance, out
+    sources,
+    axis,
+    strength,
+    radii,
+    fractions,
+    conductivities,
+    frequency_hz,
+    spin,
+    caps,
+    tolerance,
+    out,
 ):
     """The world's general path with spin: sphere n at the origin, the source rotating about the
     unit ``axis`` at sources[n] (``_spinning_sphere_wrench_into`` per sphere)."""
@@ -960,11 +1177,12 @@ def _spinning_self_wrenches(
     for n in range(sources.shape[0]):
         rest = np.empty(caps[n] + 2, dtype=np.complex128)
         delta = math.sqrt(2.0 / (MU0 * conductivities[n] * 2.0 * math.pi * frequency_hz))
-        _response_factors_into((1.0 - 1.0j) * radii[n] / delta, rest)
+        _sphere_factors_into((1.0 - 1.0j) * radii[n] / delta, fractions[n], rest)
         _spinning_sphere_wrench_into(
             sources[n],
             moment,
             radii[n],
+            fractions[n],
             conductivities[n],
             frequency_hz,
             spin,
@@ -982,6 +1200,7 @@ def _object_wrench_spinning_from_source(
     rotation,
     offsets,
     radii,
+    fractions,
     conductivities,
     source,
     axis,
@@ -1016,6 +1235,7 @@ def _object_wrench_spinning_from_source(
             relative,
             moment,
             radii[n],
+            fractions[n],
             conductivities[n],
             frequency_hz,
             spin,
@@ -1029,10 +1249,12 @@ def _object_wrench_spinning_from_source(
     return 0
 
 
-def _spinning_matrices(relative, radius, conductivity, frequency_hz, angular_velocity, cap):
+def _spinning_matrices(
+    relative, radius, conductivity, frequency_hz, angular_velocity, cap, inner_fraction
+):
     """Unsymmetrised (6, 3n, 3n) blocks of a spinning sphere; doubled for a static field."""
     weights, rotations = spin_kernel_weights(
-        cap, radius, conductivity, frequency_hz, angular_velocity
+        cap, radius, conductivity, frequency_hz, angular_velocity, inner_fraction=inner_fraction
     )
     n = relative.shape[0]
     out = np.empty((6, 3 * n, 3 * n), dtype=np.complex128)
@@ -1132,6 +1354,7 @@ def sphere_wrench(
     frequency_hz=DEFAULT_FREQUENCY_HZ,
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """Exact time-averaged wrench on a sphere from one rotating dipole, broadcasting.
 
@@ -1148,6 +1371,8 @@ def sphere_wrench(
         frequency_hz: rotation frequency f, Hz.
         tolerance: relative truncation tolerance of the multipole series.
         degree: if given, sum exactly the degrees 1 .. degree instead (tolerance ignored).
+        inner_radius: a shell's cavity radius, m (0: a solid sphere; else < radius, which is then
+            the outer radius; Eq. S7).
 
     Returns:
         (..., 6) [fx, fy, fz, tau_x, tau_y, tau_z] (N, N m) at the sphere centre, in the frame of rho.
@@ -1160,13 +1385,15 @@ def sphere_wrench(
     rho, omega_hat, m, radius, conductivity, frequency_hz = _validated_inputs(
         rho, omega_hat, dipole_strength, radius, conductivity, frequency_hz
     )
+    inner = as_nonnegative_array("inner_radius", inner_radius)
     leading = np.broadcast_shapes(
-        rho.shape[:-1], m.shape, radius.shape, conductivity.shape, frequency_hz.shape
+        rho.shape[:-1], m.shape, radius.shape, conductivity.shape, frequency_hz.shape, inner.shape
     )
     rho = np.broadcast_to(rho, leading + (3,)).reshape(-1, 3)
     omega_hat = np.broadcast_to(omega_hat, leading + (3,)).reshape(-1, 3)
     m = np.broadcast_to(m, leading).ravel()
     radius = np.broadcast_to(radius, leading).ravel().astype(float)
+    fractions = inner_fractions(np.broadcast_to(inner, leading).ravel(), radius)
     conductivity = np.broadcast_to(conductivity, leading).ravel()
     frequency_hz = np.broadcast_to(frequency_hz, leading).ravel()
     u, v = perpendicular_basis(omega_hat)
@@ -1187,6 +1414,7 @@ def sphere_wrench(
         np.ascontiguousarray(v),
         np.ascontiguousarray(m, dtype=float),
         np.ascontiguousarray(kas),
+        np.ascontiguousarray(fractions, dtype=float),
         np.ascontiguousarray(radius),
         max_degrees,
         tolerance,
@@ -1204,6 +1432,7 @@ def canonical_magnitudes_per_dipole_squared(
     frequency_hz=DEFAULT_FREQUENCY_HZ,
     *,
     tolerance: float = DEFAULT_TOLERANCE,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """The exact sphere's values of Eq. 1's five magnitudes for m = 1 A m^2, (..., 5).
 
@@ -1211,18 +1440,26 @@ def canonical_magnitudes_per_dipole_squared(
     f_phi(90), tau_theta(90) (axis perpendicular to rho), read off the exact wrench as Eqs. 2-16
     define them.  Eqs. 2-16 with these magnitudes are exact at theta = 0 and 90 degrees; in
     between the exact wrench has terms Eqs. 2-16 lack (analysis/notes/motion_nearfield.md).
-    Preconditions (not checked): positive, finite inputs, distance > radius.
+    Preconditions (not checked): positive, finite inputs, distance > radius.  ``inner_radius``:
+    a shell's cavity (as in ``sphere_wrench``).
     """
     distance = np.asarray(distance, dtype=float)
     along = np.zeros(distance.shape + (3,))
     along[..., 2] = distance
     e3 = np.array([0.0, 0.0, 1.0])
     e1 = np.array([1.0, 0.0, 0.0])
-    w0 = sphere_wrench(
-        along, e3, 1.0, radius, conductivity, frequency_hz=frequency_hz, tolerance=tolerance
-    )
-    w90 = sphere_wrench(
-        along, e1, 1.0, radius, conductivity, frequency_hz=frequency_hz, tolerance=tolerance
+    w0, w90 = (
+        sphere_wrench(
+            along,
+            axis,
+            1.0,
+            radius,
+            conductivity,
+            frequency_hz=frequency_hz,
+            tolerance=tolerance,
+            inner_radius=inner_radius,
+        )
+        for axis in (e3, e1)
     )
     # axis e1 _|_ rho_hat = e3: force f90 rho_hat + fphi (e1 x e3 = -e2), torque -ttheta e1
     return np.stack([w0[..., 2], w0[..., 5], w90[..., 2], -w90[..., 1], -w90[..., 3]], axis=-1)
@@ -1267,6 +1504,7 @@ def phasor_wrench_matrices(
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """The quadratic form of the wrench in the sources' dipole phasors: complex (6, 3n, 3n).
 
@@ -1289,6 +1527,7 @@ def phasor_wrench_matrices(
         angular_velocity: (3,) the sphere's spin, rad/s, same frame (None: at rest).  Each
             azimuthal component about it answers at w + m Omega (module docstring).  With it,
             frequency_hz may be 0: then M are the static moments and w = M^H H M exactly.
+        inner_radius: a shell's cavity radius, m (0: solid; as in ``sphere_wrench``).
 
     Raises:
         ValueError: naming the argument, for bad values or a source inside the sphere.
@@ -1298,6 +1537,7 @@ def phasor_wrench_matrices(
     relative, radius, conductivity, frequency_hz, distance = _phasor_inputs(
         sphere_position, source_positions, radius, conductivity, frequency_hz, spin
     )
+    fraction = float(inner_fractions(inner_radius, radius))
     n = relative.shape[0]
     cap = _check_reach(
         "source_positions",
@@ -1307,9 +1547,11 @@ def phasor_wrench_matrices(
         spinning=spin is not None,
     )
     if spin is not None:
-        matrices = _spinning_matrices(relative, radius, conductivity, frequency_hz, spin, cap)
+        matrices = _spinning_matrices(
+            relative, radius, conductivity, frequency_hz, spin, cap, fraction
+        )
         return 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
-    chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
+    chi = response_factors(cap + 1, radius, conductivity, frequency_hz, inner_radius=inner_radius)
     matrices = np.empty((6, 3 * n, 3 * n), dtype=np.complex128)
     if _all_blocks(np.ascontiguousarray(relative), radius, chi, cap, tolerance, matrices) < 0:
         _not_converged("source_positions")
@@ -1327,13 +1569,15 @@ def sphere_wrench_from_phasors(
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """Exact time-averaged wrench (6,) [f, tau] on a sphere from several sources driven at once.
 
     ``dipole_phasors`` (n, 3) complex: m_i(t) = Re[M_i e^{j w t}] (see ``phasor_wrench_matrices``,
     whose quadratic form this evaluates: w_k = Re(M^H H_k M)).  The fields superpose; the wrench,
     quadratic in them, does not.  About the sphere centre, world frame, N and N m.
-    ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``).
+    ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``);
+    ``inner_radius``: a shell's cavity (m; 0: solid).
     """
     sources = as_vectors("source_positions", source_positions).reshape(-1, 3)
     phasors = _checked_phasors(dipole_phasors, sources.shape)
@@ -1346,6 +1590,7 @@ def sphere_wrench_from_phasors(
         tolerance=tolerance,
         degree=degree,
         angular_velocity=angular_velocity,
+        inner_radius=inner_radius,
     )
     stacked = phasors.reshape(-1)
     return np.einsum("i,kij,j->k", np.conj(stacked), matrices, stacked).real
@@ -1396,19 +1641,21 @@ def induced_field(
     tolerance: float = DEFAULT_TOLERANCE,
     degree: int | None = None,
     angular_velocity=None,
+    inner_radius=0.0,
 ) -> np.ndarray:
     """Phasor B_ind (P, 3) of the sphere's eddy currents at field points outside it, T.
 
     B_ind(r) = -(mu0 / 4 pi) sum_i D2(r - c, x_i) M_i (module docstring); add the sources' own
     (point-dipole) field for the total.  Each point must lie outside the sphere.
     ``angular_velocity``: the sphere's spin (rad/s; see ``phasor_wrench_matrices``; at 0 Hz the
-    field is the static one).
+    field is the static one); ``inner_radius``: a shell's cavity (m; 0: solid).
     """
     tolerance, degree = _check_tolerance(tolerance, degree)
     spin = _angular_velocity(angular_velocity)
     relative, radius, conductivity, frequency_hz, distance = _phasor_inputs(
         sphere_position, source_positions, radius, conductivity, frequency_hz, spin
     )
+    fraction = float(inner_fractions(inner_radius, radius))
     centre = np.asarray(sphere_position, dtype=float).reshape(3)
     field_points = as_vectors("points", points).reshape(-1, 3) - centre
     point_distance = np.sqrt(np.einsum("ij,ij->i", field_points, field_points))
@@ -1418,7 +1665,9 @@ def induced_field(
     q_max = float(radius**2 / (distance.min() * point_distance.min()))
     cap = _check_reach("points", q_max, tolerance, degree, spinning=spin is not None)
     if spin is not None:
-        weights, rotations = spin_kernel_weights(cap, radius, conductivity, frequency_hz, spin)
+        weights, rotations = spin_kernel_weights(
+            cap, radius, conductivity, frequency_hz, spin, inner_fraction=fraction
+        )
         d2 = np.empty((len(field_points), len(relative), 3, 3), dtype=np.complex128)
         _spinning_d2(
             np.ascontiguousarray(field_points),
@@ -1430,7 +1679,7 @@ def induced_field(
             d2,
         )
         return -MU0 / (4.0 * np.pi) * np.einsum("piac,ic->pa", d2, phasors)
-    chi = response_factors(cap + 1, radius, conductivity, frequency_hz)
+    chi = response_factors(cap + 1, radius, conductivity, frequency_hz, inner_radius=inner_radius)
     out = np.empty(field_points.shape, dtype=np.complex128)
     if _induced_fields(field_points, relative, phasors, radius, chi, cap, tolerance, out) < 0:
         _not_converged("points")
