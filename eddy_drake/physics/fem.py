@@ -426,6 +426,7 @@ class Response:
     modes: np.ndarray
     _projector: np.ndarray | None = field(default=None, repr=False)
     _forms: np.ndarray | None = field(default=None, repr=False)
+    _modes_at_points: tuple | None = field(default=None, repr=False)
 
     @property
     def projector(self) -> np.ndarray:
@@ -474,7 +475,36 @@ class Response:
 
     def wrench_and_residual(self, body_position, body_rotation, source_positions, dipole_phasors):
         """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame), and
-        the fit's relative residual."""
+        the fit's relative residual (compiled: ``fem_kernels.response_wrench``, the arithmetic of
+        ``numpy_wrench_and_residual`` in one pass)."""
+        from eddy_drake.physics import fem_kernels
+
+        if self._modes_at_points is None:
+            forms = np.concatenate([self.force, self.torque])
+            self._modes_at_points = (
+                np.ascontiguousarray(self.projector.T),
+                np.ascontiguousarray(forms.real),
+                np.ascontiguousarray(forms.imag),
+            )
+        modes_at_points, forms_real, forms_imag = self._modes_at_points
+        out = np.empty(6)
+        residual = fem_kernels.response_wrench(
+            np.ascontiguousarray(body_position, dtype=float).reshape(3),
+            np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
+            np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(dipole_phasors, dtype=complex).reshape(-1, 3),
+            np.ascontiguousarray(self.fit_points, dtype=float),
+            modes_at_points,
+            forms_real,
+            forms_imag,
+            out,
+        )
+        return out, float(residual)
+
+    def numpy_wrench_and_residual(
+        self, body_position, body_rotation, source_positions, dipole_phasors
+    ):
+        """``wrench_and_residual`` in numpy (the reference the compiled kernel is tested against)."""
         rotation = np.asarray(body_rotation, dtype=float).reshape(3, 3)
         lever = np.asarray(source_positions, dtype=float).reshape(-1, 3) - body_position
         s = np.einsum("si,ij->sj", lever, rotation)

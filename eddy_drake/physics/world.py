@@ -292,12 +292,13 @@ class ObjectWrenchModel:
         return total
 
     def _fem_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray:
-        from eddy_drake.physics import fem
+        from eddy_drake.physics import fem_kernels
 
         total = np.zeros(6)
+        phasor = np.empty((1, 3), dtype=complex)
         for source in active:  # one source at a time, as the driver activates them (module doc)
-            m, ox, oy, oz, frequency = commands[source]
-            phasor = fem.phasors_from_rotating([ox, oy, oz], m)
+            m, frequency = commands[source, 0], commands[source, 4]
+            fem_kernels.rotating_phasor(commands[source, 1:4], m, phasor[0])
             total += self._fem.wrench(
                 body_position,
                 body_rotation,
