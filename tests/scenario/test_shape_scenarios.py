@@ -22,13 +22,11 @@ SHAPE_SCENARIOS = {
 
 
 @pytest.fixture(autouse=True)
-def no_fem_runs(monkeypatch, tmp_path):
+def empty_cache(monkeypatch, tmp_path):
+    """A user cache that must stay empty: the shipped responses serve every run, none computed."""
     monkeypatch.setenv("EDDY_DRAKE_FEM_CACHE", str(tmp_path))
-
-    def no_solver(*args, **kwargs):
-        raise AssertionError("a shipped scenario's response was missing: the world ran the FEM")
-
-    monkeypatch.setattr(fem, "Solver", no_solver)
+    yield
+    assert list(tmp_path.iterdir()) == [], "a shipped scenario's response was computed"
 
 
 @pytest.mark.parametrize("name", sorted(SHAPE_SCENARIOS))
