@@ -477,6 +477,17 @@ class Response:
         """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame), and
         the fit's relative residual (compiled: ``fem_kernels.response_wrench``, the arithmetic of
         ``numpy_wrench_and_residual`` in one pass)."""
+        out = np.empty(6)
+        residual, _ = self.compiled_wrench(
+            body_position, body_rotation, source_positions, dipole_phasors, 0.0, out
+        )
+        return out, residual
+
+    def compiled_wrench(
+        self, body_position, body_rotation, source_positions, dipole_phasors, floor, out
+    ) -> tuple[float, float]:
+        """``fem_kernels.response_wrench`` into ``out`` (6,): (residual, nearest source's
+        distance), sources nearer than ``floor`` moved out to it."""
         from eddy_drake.physics import fem_kernels
 
         if self._modes_at_points is None:
@@ -487,8 +498,7 @@ class Response:
                 np.ascontiguousarray(forms.imag),
             )
         modes_at_points, forms_real, forms_imag = self._modes_at_points
-        out = np.empty(6)
-        residual = fem_kernels.response_wrench(
+        residual, nearest = fem_kernels.response_wrench(
             np.ascontiguousarray(body_position, dtype=float).reshape(3),
             np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
             np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3),
@@ -497,9 +507,10 @@ class Response:
             modes_at_points,
             forms_real,
             forms_imag,
+            float(floor),
             out,
         )
-        return out, float(residual)
+        return float(residual), float(nearest)
 
     def numpy_wrench_and_residual(
         self, body_position, body_rotation, source_positions, dipole_phasors
@@ -1400,21 +1411,19 @@ class WorldObject:
         response represents (and, within centimetres of a real coil, outside what a point dipole
         means).
         """
-        position = np.asarray(body_position, dtype=float)
-        sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
-        lever = sources - position
-        distance = np.sqrt(np.einsum("ij,ij->i", lever, lever))
-        floor = 1.05 * self.scale
-        if np.any(distance < floor):
-            stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
-            sources = position + lever * stretch[:, None]
-        result, residual = self.response_at(frequency_hz).wrench_and_residual(
-            position, body_rotation, sources, dipole_phasors
+        result = np.empty(6)
+        residual, nearest = self.response_at(frequency_hz).compiled_wrench(
+            body_position,
+            body_rotation,
+            source_positions,
+            dipole_phasors,
+            1.05 * self.scale,
+            result,
         )
         self.last_residual = residual
         if residual > self.residual_limit:
             raise FitError(
-                f"object {self.name}: a source {distance.min():.3f} m from the body origin "
+                f"object {self.name}: a source {nearest:.3f} m from the body origin "
                 f"(bounding radius {self.scale:.3f} m) makes a field the FEM response fits only to "
                 f"{100 * residual:.1f} % over the conductor (limit "
                 f"{100 * self.residual_limit:.0f} %): the world's wrench would be wrong; keep the "

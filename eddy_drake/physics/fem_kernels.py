@@ -39,9 +39,21 @@ def rotating_phasor(omega_hat, dipole_strength, out):
 
 @numba.njit(cache=True, fastmath=True)
 def response_wrench(
-    position, rotation, sources, phasors, points, modes_at_points, forms_real, forms_imag, out
+    position,
+    rotation,
+    sources,
+    phasors,
+    points,
+    modes_at_points,
+    forms_real,
+    forms_imag,
+    floor,
+    out,
 ):
-    """World-frame [f, tau about the body origin] into ``out`` (6,); returns the fit residual.
+    """World-frame [f, tau about the body origin] into ``out`` (6,); returns (the fit residual,
+    the nearest source's distance from the body origin).
+
+    A source closer to the origin than ``floor`` (m) is moved out radially to it (0: none is).
 
     position (3,), rotation (3, 3) world_R_body, sources (S, 3) world positions, phasors (S, 3)
     complex world dipole phasors, points (Q, 3) the fit points (body frame), modes_at_points
@@ -53,13 +65,21 @@ def response_wrench(
     body_sources = np.empty((count, 3))
     moments_real = np.empty((count, 3))
     moments_imag = np.empty((count, 3))
+    nearest = np.inf
     for s in range(count):
+        lx = sources[s, 0] - position[0]
+        ly = sources[s, 1] - position[1]
+        lz = sources[s, 2] - position[2]
+        distance = math.sqrt(lx * lx + ly * ly + lz * lz)
+        nearest = min(nearest, distance)
+        stretch = floor / max(distance, 1e-12 * floor) if distance < floor else 1.0
+        world_lever = (lx * stretch, ly * stretch, lz * stretch)
         for j in range(3):
             lever = 0.0
             real = 0.0
             imag = 0.0
             for i in range(3):
-                lever += (sources[s, i] - position[i]) * rotation[i, j]
+                lever += world_lever[i] * rotation[i, j]
                 real += phasors[s, i].real * rotation[i, j]
                 imag += phasors[s, i].imag * rotation[i, j]
             body_sources[s, j] = lever
@@ -121,4 +141,4 @@ def response_wrench(
             torque += rotation[i, j] * body[3 + j]
         out[i] = force
         out[3 + i] = torque
-    return residual
+    return residual, nearest
