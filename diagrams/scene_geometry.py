@@ -3,7 +3,8 @@
 ``object_primitives(scenario)`` are the object's real shape (``eddy_drake.physics.shapes``: the library's
 solids, not the sphere lattices the truth model integrates) in its body frame (the raft in the
 tank); ``world_primitives(scenario)`` the fixed scene (tank walls and water surface in 3-DOF, one
-box per Omnimagnet).  The station registers both as SceneGraph illustration geometry on its
+box per Omnimagnet; they ride on the servicer when there is one, ``servicer_primitives`` its bus).
+The station registers both as SceneGraph illustration geometry on its
 MultibodyPlant, and ``eddy_drake.systems.meshcat_overlay`` draws the same object shapes as the reference's
 ghost, so the two always agree.
 
@@ -42,6 +43,7 @@ WALL_COLOR = Rgba(0.45, 0.65, 0.90, 0.35)
 WATER_COLOR = Rgba(0.30, 0.55, 0.95, 0.15)
 SOURCE_COLOR = Rgba(0.35, 0.10, 0.10, 1.0)
 FAILED_SOURCE_COLOR = Rgba(0.40, 0.40, 0.40, 1.0)
+SERVICER_COLOR = Rgba(0.85, 0.75, 0.30, 0.6)
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,17 @@ def object_primitives(scenario: Scenario) -> list[VisualPrimitive]:
         raft = Cylinder(scenario.tank.object_clearance, RAFT_THICKNESS_M)
         prims.append(VisualPrimitive("raft", raft, RigidTransform(), RAFT_COLOR))
     return prims
+
+
+def servicer_primitives(scenario: Scenario) -> list[VisualPrimitive]:
+    """The servicer's bus, a box at its centre of mass (servicer frame; none without one).  The
+    sources' cubes (``world_primitives``) ride on the servicer too."""
+    config = scenario.servicer
+    if config is None:
+        return []
+    box = Box(*[float(side) for side in config.size])
+    pose = RigidTransform(np.asarray(config.center_of_mass, float))
+    return [VisualPrimitive("servicer_bus", box, pose, SERVICER_COLOR)]
 
 
 def world_primitives(scenario: Scenario) -> list[VisualPrimitive]:

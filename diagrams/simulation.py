@@ -110,6 +110,8 @@ def make_simulation(
         add_meshcat_overlay(builder, scenario, meshcat, station, stack, period_s=period_3d)
 
     ports = [("true_state", station.GetOutputPort("true_state"))]
+    if station.HasOutputPort("servicer_state"):
+        ports.append(("servicer_state", station.GetOutputPort("servicer_state")))
     ports += stack_log_ports(stack)
     ports += [
         ("solver_cost", stack.controller.GetOutputPort("solver_cost")),
@@ -132,7 +134,8 @@ def make_simulation(
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
     """Puts the object at ``pose`` (7: [p, q]; default: the scenario's initial pose), at rest
-    unless the 6-DOF ``!Regulate`` task sets ``trajectory.initial_angular_velocity``.
+    unless the 6-DOF ``!Regulate`` task sets ``trajectory.initial_angular_velocity``; the servicer
+    (when there is one) at the world frame with its ``initial_velocity`` and angular velocity.
 
     ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
     """
@@ -150,6 +153,15 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
             sim.plant.SetFreeBodySpatialVelocity(
                 plant_context, body, SpatialVelocity(spin, np.zeros(3))
             )
+        if scenario.servicer is not None and sim.plant.HasBodyNamed("servicer"):
+            # The servicer's frame is the world's at t = 0 (schema.ServicerConfig).
+            servicer = sim.plant.GetBodyByName("servicer")
+            sim.plant.SetFreeBodyPose(plant_context, servicer, RigidTransform())
+            velocity = SpatialVelocity(
+                np.asarray(scenario.servicer.initial_angular_velocity, float),
+                np.asarray(scenario.servicer.initial_velocity, float),
+            )
+            sim.plant.SetFreeBodySpatialVelocity(plant_context, servicer, velocity)
 
 
 def simulator_for(

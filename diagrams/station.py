@@ -17,6 +17,7 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/common/layouts.py
 | ``applied_dipole_commands`` | out | 5 n  | what reaches the sources (rig: after the CameraInterlock)| both       |
 | ``applied_coil_currents``   | out | 3 n  | the same for the coil currents                           | both       |
 | ``true_state``              | out | 13   | the body's true [p, q, v, omega] (world frame)           | simulation |
+| ``servicer_state``          | out | 13   | the servicer's true [p, q, v, omega] (with ``servicer``)  | simulation |
 | ``body_poses``              | out | abs. | the plant's body poses (``RigidTransform`` list)         | simulation |
 | ``body_spatial_velocities`` | out | abs. | the plant's body spatial velocities                      | simulation |
 | ``spatial_forces``          | out | abs. | the applied ``ExternallyAppliedSpatialForce`` list       | simulation |
@@ -51,6 +52,11 @@ starts; Drake's ``RandomSimulation`` / ``MonteCarloSimulation`` need nothing els
 ``trajectory.initial_angular_velocity`` is not part of the default state: MultibodyPlant has no
 default velocities; ``eddy_drake.diagrams.simulation.set_initial_conditions`` applies it.)
 
+In orbit (``servicer:``, 6-DOF): the sources ride on a second floating body, ``servicer``, whose
+frame is the world frame at t = 0; the wrench plant takes its pose too and applies the field's
+reaction to it (``eddy_drake.physics.reaction``), the sources' cubes and the servicer's bus (a box)
+are drawn on it, and ``servicer_state`` reports its state.
+
 Rig (``hardware=True``): the camera (``VideoCaptureSource``, or ``lcmt_image`` frames received by
 ``LcmImageReceiver``) -> ``ArucoPoseSensor``; the commands pass the ``CameraInterlock`` (zero field
 when the marker has not been seen for ``camera_timeout_s``) and go out as ``lcmt_drake_signal``
@@ -83,14 +89,18 @@ from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     ExternallyAppliedSpatialForceMultiplexer,
 )
-from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import PlanarJoint, RotationalInertia, SpatialInertia, UnitInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmInterfaceSystem, LcmPublisherSystem
 from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
-from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
+from eddy_drake.diagrams.scene_geometry import (
+    object_primitives,
+    servicer_primitives,
+    world_primitives,
+)
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario import schema
@@ -126,6 +136,8 @@ SIMULATION_ONLY_PORTS = (
     "query_object",
 )
 RIG_ONLY_PORTS = ("camera_fresh",)
+#: The simulation-only ports a station with a ``servicer:`` adds.
+SERVICER_PORTS = ("servicer_state",)
 
 
 def uses_superposition(scenario: Scenario) -> bool:
@@ -279,6 +291,12 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     builder.ExportOutput(dipoles.get_output_port(), "applied_dipole_commands")
     builder.ExportOutput(currents.get_output_port(), "applied_coil_currents")
     builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
+    if scenario.servicer is not None:
+        servicer_state = builder.AddNamedSystem(
+            "servicer_state", JointStateReporter(plant, plant.GetBodyByName("servicer"))
+        )
+        builder.Connect(plant.get_state_output_port(), servicer_state.GetInputPort("plant_state"))
+        builder.ExportOutput(servicer_state.GetOutputPort("state"), "servicer_state")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
     builder.ExportOutput(applied_forces, "spatial_forces")
@@ -306,10 +324,10 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
     for prim in object_primitives(scenario):
         plant.RegisterVisualGeometry(body, prim.pose, prim.shape, prim.name, prim.color.rgba)
+    # The sources ride on the servicer when there is one (its frame is the world's at t = 0).
+    carrier = plant.world_body() if scenario.servicer is None else _add_servicer(plant, scenario)
     for prim in world_primitives(scenario):
-        plant.RegisterVisualGeometry(
-            plant.world_body(), prim.pose, prim.shape, prim.name, prim.color.rgba
-        )
+        plant.RegisterVisualGeometry(carrier, prim.pose, prim.shape, prim.name, prim.color.rgba)
     start = initial_pose_transform(scenario)
     if planar:
         joint = plant.AddJoint(
@@ -324,6 +342,24 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     return plant, scene_graph, body, (joint if planar else None)
 
 
+def _add_servicer(plant, scenario):
+    """The servicer's floating body (``scenario.servicer``), its bus drawn as a box."""
+    config = scenario.servicer
+    inertia = config.inertia_matrix()
+    rotational = RotationalInertia(
+        inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    )
+    servicer = plant.AddRigidBody(
+        "servicer",
+        SpatialInertia.MakeFromCentralInertia(
+            config.mass, np.asarray(config.center_of_mass, float), rotational
+        ),
+    )
+    for prim in servicer_primitives(scenario):
+        plant.RegisterVisualGeometry(servicer, prim.pose, prim.shape, prim.name, prim.color.rgba)
+    return servicer
+
+
 def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     """The world's wrench on the object (one source at a time, or the superposed fields, §6),
     the tank's drag (Eq. 24), multiplexed and sampled-and-held into the plant.  Returns (the
@@ -334,6 +370,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     )
     hold = scenario.simulation.wrench_update_period_s or None
     superposed = uses_superposition(scenario)
+    servicer = plant.GetBodyByName("servicer").index() if plant.HasBodyNamed("servicer") else None
     if superposed:
         # Every source at once (§6): the fields superpose before the wrench is taken; the
         # one-source commands enter the same world as their rotating phasors.
@@ -346,6 +383,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
                 frequency_hz=scenario.sources.frequency_hz,
                 rotating_input=True,
                 failed_sources=~scenario_build.active_sources(scenario),
+                servicer_index=servicer,
             ),
         )
     else:
@@ -356,6 +394,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
                 truth,
                 planar=planar,
                 failed_sources=~scenario_build.active_sources(scenario),
+                servicer_index=servicer,
             ),
         )
     if eddy.HasInputPort("body_spatial_velocities"):

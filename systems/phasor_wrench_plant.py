@@ -15,7 +15,8 @@ of either
 Rotating commands at a frequency other than the common one do not interfere with it on average
 (the cross terms of two frequencies average to zero), so their wrench is added separately.
 Stateless, direct feedthrough of the pose and the inputs (a sample-and-hold is the station's
-``ZeroOrderHold``, as for ``EddyWrenchPlant``).
+``ZeroOrderHold``, as for ``EddyWrenchPlant``).  With a servicer the phasors are taken in its
+frame and it feels the reaction (``WrenchPlantBase``).
 """
 
 from __future__ import annotations
@@ -50,12 +51,14 @@ class PhasorWrenchPlant(WrenchPlantBase):
         frequency_hz: float | None = None,
         rotating_input: bool = False,
         failed_sources=None,
+        servicer_index=None,
     ):
         """Args:
         body_index: the body's BodyIndex in the plant.
         model: a superposition sphere model (``wrench_matrices``, ``source_count``,
             ``frequency_hz``) or an ``ObjectWrenchModel`` (``phasor_wrench``).
-        planar, failed_sources: as ``WrenchPlantBase``.
+        planar, failed_sources, servicer_index: as ``WrenchPlantBase`` (with a servicer, the
+            model's sources are at their positions in its frame).
         frequency_hz: the common frequency (required for an ``ObjectWrenchModel``).
         rotating_input: also declare ``dipole_commands`` (see the module docstring).
         """
@@ -67,7 +70,7 @@ class PhasorWrenchPlant(WrenchPlantBase):
         else:
             count = model.source_count
             frequency_hz = model.frequency_hz if frequency_hz is None else frequency_hz
-        super().__init__(body_index, count, planar, failed_sources)
+        super().__init__(body_index, count, planar, failed_sources, servicer_index)
         self._model = model
         self._object = is_object
         self._count = count
@@ -110,9 +113,12 @@ class PhasorWrenchPlant(WrenchPlantBase):
                 else:
                     group = others.setdefault(float(frequency), np.zeros_like(phasors))
                     group[k] = rotating
-        phasors = phasors * self._working
+        phasors = self._in_source_frame(context, phasors * self._working)
         spin = None if self._velocities is None else self._body_spin(context)
+        if spin is not None:
+            spin = self._in_source_frame(context, spin)
         wrench = self._superposed_wrench(pose, phasors, self._frequency, spin)
         for frequency, group in others.items():
-            wrench = wrench + self._superposed_wrench(pose, group * self._working, frequency, spin)
+            group = self._in_source_frame(context, group * self._working)
+            wrench = wrench + self._superposed_wrench(pose, group, frequency, spin)
         return wrench

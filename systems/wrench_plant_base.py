@@ -6,6 +6,13 @@ from the MultibodyPlant, optionally its spin, mask the sources that failed, and 
 out-of-plane components for the planar tank.  What differs is the dipole input and the wrench
 numerics: a subclass declares its inputs (in the order of its port list) and passes its wrench
 function to ``_declare_wrench_output``.  Stateless, direct feedthrough, as ``SpatialForceSource``.
+
+With a servicer (``servicer_index``: the sources ride on a second free body, in orbit) the wrench is
+taken in the servicer's frame, where the sources sit at their mounting positions: the body's pose
+seen from the servicer (``_body_pose``), the command's world-frame vectors turned into that frame
+(``_in_source_frame``), the result turned back (``eddy_drake.physics.reaction``); and the output
+list holds a second force, the reaction on the servicer about its origin
+(``reaction.reaction_wrench``: -f and -(tau_B + (p_B - p_S) x f)).
 """
 
 from __future__ import annotations
@@ -13,8 +20,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
+from eddy_drake.physics import reaction
 from eddy_drake.systems.spatial_force_source import SpatialForceSource
 
 
@@ -27,7 +36,8 @@ class WrenchPlantBase(SpatialForceSource):
             (m/s, rad/s).
     Output ports:
         spatial_forces: abstract list of one ExternallyAppliedSpatialForce (N, N m; world frame,
-            at the body origin).
+            at the body origin), and with a servicer a second one: the reaction on the servicer,
+            at its origin.
 
     Args:
         body_index: the body's BodyIndex in the plant.
@@ -35,10 +45,22 @@ class WrenchPlantBase(SpatialForceSource):
         planar: zero fz, tau_x, tau_y (the tank's PlanarJoint ignores them anyway; this only keeps
             logs honest).
         failed_sources: (n,) mask of sources that produce no field whatever they are commanded.
+        servicer_index: the BodyIndex of the servicer that carries the sources (their positions
+            are then in its frame, and it feels the reaction), or None: sources fixed in the world.
     """
 
-    def __init__(self, body_index, source_count: int, planar: bool, failed_sources):
+    def __init__(
+        self, body_index, source_count: int, planar: bool, failed_sources, servicer_index=None
+    ):
         super().__init__(body_index)
+        self._servicer_index = None if servicer_index is None else int(servicer_index)
+        if servicer_index is not None:
+            if planar:
+                raise ValueError("servicer_index: a servicer is a free body; the tank is planar")
+            self._reaction = ExternallyAppliedSpatialForce()
+            self._reaction.body_index = servicer_index
+            self._reaction.p_BoBq_B = np.zeros(3)
+            self._forces = [self._force, self._reaction]
         self._planar = planar
         # A (n, 1) column of ones and zeros, multiplied into each source's row of the commands.
         self._working = np.ones((source_count, 1))
@@ -61,7 +83,22 @@ class WrenchPlantBase(SpatialForceSource):
         return self._velocities
 
     def _body_pose(self, context) -> RigidTransform:
-        return self._poses.Eval(context)[int(self._body_index)]
+        """The body's pose in the sources' frame: the world's, or the servicer's."""
+        poses = self._poses.Eval(context)
+        pose = poses[int(self._body_index)]
+        if self._servicer_index is None:
+            return pose
+        return poses[self._servicer_index].InvertAndCompose(pose)
+
+    def _servicer_rotation(self, context) -> np.ndarray:
+        """world_R_servicer (3, 3)."""
+        return self._poses.Eval(context)[self._servicer_index].rotation().matrix()
+
+    def _in_source_frame(self, context, vectors):
+        """World-frame vectors (..., 3) (dipole axes, phasors, spin) in the sources' frame."""
+        if self._servicer_index is None:
+            return vectors
+        return reaction.vectors_in_frame(self._servicer_rotation(context), vectors)
 
     def _body_spin(self, context):
         """The body's angular velocity (3,), rad/s, world frame."""
@@ -72,8 +109,23 @@ class WrenchPlantBase(SpatialForceSource):
 
         def in_plane(context):
             value = wrench(context)
+            if self._servicer_index is not None:
+                value = reaction.wrench_in_world(self._servicer_rotation(context), value)
             if self._planar:
                 value[2:5] = 0.0
             return value
 
         self._declare_spatial_forces_output(in_plane, prerequisites)
+
+    def _calc_spatial_forces(self, context, output):
+        wrench = self._wrench(context)
+        self._force.F_Bq_W = SpatialForce(tau=wrench[3:], f=wrench[:3])
+        if self._servicer_index is not None:
+            poses = self._poses.Eval(context)
+            opposite = reaction.reaction_wrench(
+                wrench,
+                poses[int(self._body_index)].translation(),
+                poses[self._servicer_index].translation(),
+            )
+            self._reaction.F_Bq_W = SpatialForce(tau=opposite[3:], f=opposite[:3])
+        output.set_value(self._forces)

@@ -59,6 +59,7 @@ _DESIRED_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx
 
 SIGNAL_COLUMNS = {
     "true_state": _STATE_COLUMNS,
+    "servicer_state": _STATE_COLUMNS,
     "estimated_state": _STATE_COLUMNS,
     "desired_state": _DESIRED_COLUMNS,
     "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],

@@ -253,6 +253,8 @@ def validate(scenario: Scenario) -> Scenario:
     _one_of("dof", scenario.dof, {3, 6})
     scenario.object.check("object")
     scenario.sources.check("sources")
+    if scenario.servicer is not None:
+        scenario.servicer.check("servicer", scenario.dof)
     scenario.tank.check("tank")
     scenario.sensing.check("sensing")
     scenario.controller.check("controller")

@@ -1,11 +1,11 @@
 """The typed scenario: one dataclass per block, read by ``pydrake.common.yaml.yaml_load_typed``.
 
-One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
-estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and ``lcm_buses`` (the
-``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig`` takes), as in Drake's
-``examples/hardware_sim/hardware_sim.py``.  The blocks carry the paper's choices: the controller's
-policy (Eq. 17 or 18) and Table 1 coefficient set, the estimator's losses and prior (Eqs. 20-25),
-the tank's drag (Eq. 24), the tasks of §5.2.
+One ``Scenario`` dataclass holds a block per concern (object, sources, the optional servicer, tank,
+sensing, controller, estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and
+``lcm_buses`` (the ``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig``
+takes), as in Drake's ``examples/hardware_sim/hardware_sim.py``.  The blocks carry the paper's
+choices: the controller's policy (Eq. 17 or 18) and Table 1 coefficient set, the estimator's
+losses and prior (Eqs. 20-25), the tank's drag (Eq. 24), the tasks of §5.2.
 
 Where a block has alternatives, the alternatives are types (``typing.Union`` of dataclasses), chosen
 in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
@@ -25,6 +25,7 @@ comments.
 
 from dataclasses import dataclass, field
 
+import numpy as np
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -488,6 +489,58 @@ class SourcesConfig:
 
 
 @dataclass
+class ServicerConfig:
+    """The servicer that carries the sources in orbit (6-DOF only; absent: the sources are fixed in
+    the world, as the tank's, which is an infinitely heavy servicer).
+
+    A second free body (no gravity).  Its frame is the sources' frame: ``sources.layout``'s
+    positions are body-frame mounting positions, and at t = 0 the servicer frame is the world
+    frame (the initial pose is the identity; place the debris with ``trajectory`` instead), so
+    every check and picture of the layout holds at the start.  The controller keeps commanding
+    the dipole axes in the world frame, for the sources at their initial positions (station
+    keeping holds the servicer there).
+    """
+
+    mass: float = 12.0  # kg
+    # Inertia about the centre of mass, servicer axes, kg m^2: 3 numbers (principal moments
+    # Ixx, Iyy, Izz) or 6 (Ixx, Iyy, Izz, Ixy, Ixz, Iyz).  Default: a 12 kg cube of 0.3 m.
+    inertia: list[float] = field(default_factory=lambda: [0.18, 0.18, 0.18])
+    # The centre of mass in the servicer frame, m: the bus sits beside the sources' cage.
+    center_of_mass: list[float] = field(default_factory=lambda: [0.0, 0.0, -0.25])
+    initial_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m/s, world
+    initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
+    size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
+
+    def inertia_matrix(self) -> np.ndarray:
+        """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
+        values = [float(v) for v in self.inertia]
+        if len(values) == 3:
+            return np.diag(values)
+        ixx, iyy, izz, ixy, ixz, iyz = values
+        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+    def check(self, where: str, dof: int) -> None:
+        if dof != 6:
+            raise ScenarioError(f"{where}: a servicer is a free body in orbit: needs dof: 6")
+        _in_range(f"{where}.mass", self.mass, 1e-6, 1e15)
+        if len(self.inertia) not in (3, 6):
+            raise ScenarioError(
+                f"{where}.inertia: expected 3 principal moments or 6 numbers "
+                f"(Ixx, Iyy, Izz, Ixy, Ixz, Iyz), got {self.inertia!r}"
+            )
+        moments = sorted(np.linalg.eigvalsh(self.inertia_matrix()))
+        if not moments[0] > 0.0 or moments[0] + moments[1] < moments[2] * (1.0 - 1e-12):
+            raise ScenarioError(
+                f"{where}.inertia: the principal moments must be > 0 and obey the triangle "
+                f"inequality (got {self.inertia!r})"
+            )
+        for name in ("center_of_mass", "initial_velocity", "initial_angular_velocity", "size"):
+            _vector3(f"{where}.{name}", getattr(self, name))
+        for k, side in enumerate(self.size):
+            _positive(f"{where}.size[{k}]", side)
+
+
+@dataclass
 class TankConfig:
     """The 3-DOF water tank (§5.1); its geometry is not in the paper."""
 
@@ -943,6 +996,8 @@ class Scenario:
     dof: int = 3  # 3: planar tank (x, y, yaw); 6: microgravity
     object: ObjectConfig = field(default_factory=ObjectConfig)
     sources: SourcesConfig = field(default_factory=SourcesConfig)
+    # The servicer carrying the sources (6-DOF); None: the sources are fixed in the world.
+    servicer: ServicerConfig | None = None
     tank: TankConfig = field(default_factory=TankConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
