@@ -9,9 +9,12 @@ Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Prints
 FEM object's modes K and fit points Q, which set its cost) and writes
 analysis/benchmarks/results/bench_fem_world.json.
 
-``--first-use NAME ...`` also computes the named objects' responses (library names or shipped
-scenario names) from scratch into a temporary cache, as a first use does, and reports the wall
-time, the CPU time and the mesh size of each (minutes of CPU each: run it on a quiet machine).
+The numpy path that the compiled kernel replaced (``Response.numpy_wrench_and_residual`` after
+``fem.phasors_from_rotating``) runs as a peer for the library objects.
+
+``--first-use NAME ...`` instead computes the named objects' responses (library names or shipped
+scenario names) from scratch, as a first use does, and writes the wall time, the CPU time and the
+mesh size of each to analysis/benchmarks/results/bench_fem_first_use.json (minutes of CPU each).
 
     python -m analysis.benchmarks.bench_fem_world [--repeats N] [--first-use NAME ...]
 """
@@ -33,6 +36,7 @@ from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 
 RESULTS = Path(__file__).with_name("results") / "bench_fem_world.json"
+FIRST_USE_RESULTS = RESULTS.with_name("bench_fem_first_use.json")
 #: The shipped scenarios of each shape kind: their objects are FEM peers of the library's.
 SHAPE_SCENARIOS = (
     "square_cylinder_tank",
@@ -95,6 +99,24 @@ def _first_use(name: str) -> dict:
     }
 
 
+class _NumpyPath:
+    """The world's FEM wrench through the numpy evaluation (the compiled kernel's peer)."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def wrench(self, position, rotation, commands):
+        world = self.model._fem
+        total = np.zeros(6)
+        rows = commands.reshape(-1, 5)
+        for source in np.flatnonzero(rows[:, 0] > 0.0):
+            phasor = fem.phasors_from_rotating(rows[source, 1:4], rows[source, 0])
+            total += world.response_at(rows[source, 4]).numpy_wrench_and_residual(
+                position, rotation, SOURCES[source : source + 1], phasor
+            )[0]
+        return total
+
+
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=500)
@@ -102,6 +124,18 @@ def main(argv=None) -> dict:
         "--first-use", nargs="+", default=[], metavar="NAME", help="library or scenario names"
     )
     args = parser.parse_args(argv)
+    if args.first_use:
+        first_use = {}
+        for name in args.first_use:
+            first_use[name] = _first_use(name)
+            print(f"first use {name:30s} {first_use[name]}")
+        result = {
+            "first_use": first_use,
+            "load_average_1min": round(os.getloadavg()[0], 2),
+            "cpu_count": os.cpu_count(),
+        }
+        atomic_write_json(FIRST_USE_RESULTS, result)
+        return result
     rows = {}
     sizes = {}
     sphere = objects.single_sphere("copper", 0.02)
@@ -110,6 +144,7 @@ def main(argv=None) -> dict:
         body = object_library.library_object(name)
         model = ObjectWrenchModel(body, SOURCES, "exact", library_name=name)
         rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
+        rows[f"{name} exact (FEM, numpy path)"] = _time(_NumpyPath(model), args.repeats)
         result = model._fem.response_at(15.0)
         sizes[name] = {"modes": int(result.force.shape[1]), "fit_points": len(result.fit_points)}
         rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
@@ -120,23 +155,17 @@ def main(argv=None) -> dict:
         rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
         result = model._fem.response_at(15.0)
         sizes[name] = {"modes": int(result.force.shape[1]), "fit_points": len(result.fit_points)}
-    print(f"{'world model':40s} {'us / evaluation':>16s}")
+    print(f"{'world model':48s} {'us / evaluation':>16s}")
     for key, seconds in rows.items():
-        print(f"{key:40s} {seconds * 1e6:16.1f}")
+        print(f"{key:48s} {seconds * 1e6:16.1f}")
     for name, size in sizes.items():
         print(f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}")
-    first_use = {}
-    for name in args.first_use:
-        first_use[name] = _first_use(name)
-        print(f"first use {name:30s} {first_use[name]}")
     result = {
         "microseconds_per_evaluation": {k: round(v * 1e6, 2) for k, v in rows.items()},
         "fem_sizes": sizes,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpu_count": os.cpu_count(),
     }
-    if first_use:
-        result["first_use"] = first_use
     atomic_write_json(RESULTS, result)
     return result
 
