@@ -16,7 +16,7 @@ other machines need no shared file system.
 Executors: ``local`` (default), a process pool whose workers exit when the sweep's process dies
 (each watches its parent), so killing a sweep leaves no orphans; ``dask`` (``distributed``: a
 ``LocalCluster`` on 127.0.0.1, or ``--address`` of a running scheduler); ``ray`` (a local Ray on
-127.0.0.1 with its own temporary folder, or ``--address`` of a cluster).  Dask and Ray are optional
+127.0.0.1 only, with its own temporary folder, or ``--address`` of a cluster).  Dask and Ray are optional
 extras (``pip install eddy_drake[dask]`` / ``[ray]``).
 """
 
@@ -361,25 +361,78 @@ def _one_line(error: BaseException) -> str:
     return text if len(text) <= 200 else text[:200] + "..."
 
 
-def _check_reachable(engine: str, address: str, timeout_s: float) -> None:
+#: The HTTP/2 client preface and an empty SETTINGS frame (RFC 9113, section 3.4).  A Ray
+#: cluster's address is its GCS, a gRPC server, which answers them with a SETTINGS frame at once.
+_HTTP2_PREFACE = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+_HTTP2_FRAME_HEADER_BYTES = 9
+_HTTP2_SETTINGS = 0x04
+
+
+def _check_reachable(engine: str, address: str, timeout_s: float, *, http2: bool = False) -> None:
     """A TCP connection to ``address``'s host:port (any ``scheme://``) within ``timeout_s``, else
     SweepError: a refused or unroutable address fails here, in one line, before the engine tries.
-    Addresses without a port (Ray's ``auto``) are left to the engine."""
+    With ``http2`` the peer must also answer the HTTP/2 preface with a SETTINGS frame within the
+    same time (Ray: its own client would retry a silent or foreign port for minutes, logging from
+    its threads).  Addresses without a port (Ray's ``auto``) are left to the engine."""
     import socket
 
     host, separator, port = address.split("://", 1)[-1].rpartition(":")
     if not separator or not port.isdigit():
         return
+    deadline = time.monotonic() + timeout_s
     try:
-        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+        connection = socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s)
     except OSError as error:
         reason = error.strerror or _one_line(error)
         raise SweepError(
             f"--address: cannot reach the {engine} at {address!r} ({reason})"
         ) from None
+    with connection:
+        if not http2:
+            return
+        reply = b""
+        try:
+            connection.sendall(_HTTP2_PREFACE)
+            while len(reply) < _HTTP2_FRAME_HEADER_BYTES:
+                connection.settimeout(max(deadline - time.monotonic(), 1e-3))
+                chunk = connection.recv(_HTTP2_FRAME_HEADER_BYTES - len(reply))
+                if not chunk:
+                    break
+                reply += chunk
+        except TimeoutError:
+            raise SweepError(
+                f"--address: no answer from the {engine} at {address!r} within {timeout_s:g} s"
+            ) from None
+        except OSError as error:
+            reason = error.strerror or _one_line(error)
+            raise SweepError(
+                f"--address: cannot reach the {engine} at {address!r} ({reason})"
+            ) from None
+        if len(reply) < _HTTP2_FRAME_HEADER_BYTES or reply[3] != _HTTP2_SETTINGS:
+            raise SweepError(
+                f"--address: {address!r} does not answer as a {engine} (no gRPC/HTTP/2 reply)"
+            )
 
 
-def _connect(engine: str, address: str, connect, timeout_s: float = CONNECT_TIMEOUT_S):
+def _is_loopback(address: str | None) -> bool:
+    """Whether ``address`` (host:port, any ``scheme://``; None: a local instance) is on this host's
+    loopback interface."""
+    import ipaddress
+
+    if address is None:
+        return True
+    host = address.split("://", 1)[-1].rpartition(":")[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _connect(
+    engine: str, address: str, connect, timeout_s: float = CONNECT_TIMEOUT_S, *, http2=False
+):
     """``connect()`` (the engine's connection to ``address``) within ``timeout_s``, else SweepError.
 
     The engines' own timeouts do not cover every case (Ray retries for minutes; a Dask client
@@ -387,7 +440,7 @@ def _connect(engine: str, address: str, connect, timeout_s: float = CONNECT_TIME
     thread that is abandoned at the deadline: the sweep fails with one line (exit 2) and the
     process can exit.
     """
-    _check_reachable(engine, address, timeout_s)
+    _check_reachable(engine, address, timeout_s, http2=http2)
     outcome = {}
 
     def attempt():
@@ -461,8 +514,16 @@ class DaskExecutor:
 
 
 class RayExecutor:
-    """Ray: a local instance (``workers`` CPUs, 127.0.0.1, no dashboard, its own temporary folder)
-    or the cluster at ``address``."""
+    """Ray: a local instance (``workers`` CPUs, on 127.0.0.1 only, no dashboard, its own temporary
+    folder) or the cluster at ``address``.
+
+    Ray replaces a loopback address, the one given for its local instance and a user's
+    ``--address 127.0.0.1:port`` alike, by the host's outward IP, and its servers then listen on
+    every interface (a known Ray behaviour); its switch for hosts without multi-machine clusters
+    (``ray_constants.ENABLE_RAY_CLUSTER``) keeps every address on the loopback interface, and is
+    set for as long as the executor runs on a loopback address.  Ray's Python log lines below
+    ERROR stay off the sweep's stderr.
+    """
 
     def __init__(
         self, workers: int, address: str | None = None, timeout_s: float = CONNECT_TIMEOUT_S
@@ -476,29 +537,54 @@ class RayExecutor:
         self.ray = ray
         self.started = not ray.is_initialized()
         self.temp_dir = None
+        self._cluster_switch = None
+        # Internal to Ray: absent in another version, the local instance is as Ray makes it (the
+        # tests check that it listens on loopback only).
+        ray_constants = getattr(getattr(ray, "_private", None), "ray_constants", None)
         if self.started:
-            if address:
-                _connect(
-                    "Ray cluster",
-                    address,
-                    lambda: ray.init(address=address, log_to_driver=False),
-                    timeout_s,
-                )
-            else:
-                import tempfile
-
-                # Short: Ray's socket paths under it must fit in 107 characters.
-                self.temp_dir = tempfile.mkdtemp(prefix="ray", dir="/tmp")
-                ray.init(
-                    num_cpus=max(1, int(workers)),
-                    include_dashboard=False,
-                    _node_ip_address="127.0.0.1",
-                    _temp_dir=self.temp_dir,
-                    log_to_driver=False,
-                    runtime_env={"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}},
-                )
+            if _is_loopback(address) and hasattr(ray_constants, "ENABLE_RAY_CLUSTER"):
+                self._cluster_switch = (ray_constants, ray_constants.ENABLE_RAY_CLUSTER)
+                ray_constants.ENABLE_RAY_CLUSTER = False
+            try:
+                self._start(workers, address, timeout_s)
+            except BaseException:
+                self._restore_cluster_switch()
+                raise
         # max_calls: Ray replaces a worker process after that many trials (see TRIALS_PER_WORKER).
         self.remote = ray.remote(num_cpus=1, max_retries=0, max_calls=TRIALS_PER_WORKER)(execute)
+
+    def _start(self, workers: int, address: str | None, timeout_s: float) -> None:
+        import logging
+
+        ray = self.ray
+        if address:
+            _connect(
+                "Ray cluster",
+                address,
+                lambda: ray.init(address=address, log_to_driver=False, logging_level=logging.ERROR),
+                timeout_s,
+                http2=True,
+            )
+            return
+        import tempfile
+
+        # Short: Ray's socket paths under it must fit in 107 characters.
+        self.temp_dir = tempfile.mkdtemp(prefix="ray", dir="/tmp")
+        ray.init(
+            num_cpus=max(1, int(workers)),
+            include_dashboard=False,
+            _node_ip_address="127.0.0.1",
+            _temp_dir=self.temp_dir,
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+            runtime_env={"env_vars": {"PYTHONPATH": os.environ.get("PYTHONPATH", "")}},
+        )
+
+    def _restore_cluster_switch(self) -> None:
+        if self._cluster_switch is not None:
+            constants, value = self._cluster_switch
+            constants.ENABLE_RAY_CLUSTER = value
+            self._cluster_switch = None
 
     def run(self, payloads: list[dict]) -> Iterator[dict]:
         refs = {self.remote.remote(p): p for p in payloads}
@@ -517,6 +603,7 @@ class RayExecutor:
     def close(self, abort: bool = False) -> None:
         if self.started:
             self.ray.shutdown()
+            self._restore_cluster_switch()
             if self.temp_dir is not None:
                 import shutil
 

@@ -249,7 +249,6 @@ def test_a_cluster_that_never_answers_ends_the_command_with_exit_2(executor, tmp
         for connection in accepted:
             connection.close()
     assert done.returncode == 2, done.stderr
-    # Ray's own threads log their retries around it; the command's verdict is one line of its own.
-    (verdict,) = [line for line in done.stderr.splitlines() if line.startswith("eddy-drake: ")]
+    # One line and nothing else: no log line of the engine around the verdict.
+    (verdict,) = done.stderr.splitlines()
     assert verdict.startswith("eddy-drake: --address: no answer from the") and address in verdict
-    assert "Traceback" not in done.stderr

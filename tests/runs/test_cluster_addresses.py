@@ -1,0 +1,120 @@
+"""Where the cluster engines listen and what a --address must answer.
+
+The tests may bind and reach 127.0.0.1 only: every server a local Dask or Ray instance starts
+must listen on the loopback interface, and a Ray address is probed (HTTP/2, as Ray's gRPC GCS
+speaks it) before Ray's own client, which retries a silent port for minutes, is let near it.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import socket
+import threading
+
+import pytest
+
+from eddy_drake.runs.sweep import SweepError, _check_reachable, make_executor
+
+#: The server preface of an HTTP/2 peer: an empty SETTINGS frame (RFC 9113, section 3.5).
+SETTINGS_FRAME = bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def _server(reply: bytes | None):
+    """A 127.0.0.1 port that answers every connection with ``reply`` (None: never answers; empty:
+    closes it)."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    accepted = []
+
+    def serve():
+        while True:
+            try:
+                connection = server.accept()[0]
+            except OSError:  # closed
+                return
+            accepted.append(connection)
+            if reply is not None:
+                connection.recv(64)
+                connection.sendall(reply)
+                if not reply:
+                    connection.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, accepted
+
+
+def _address(server) -> str:
+    return f"127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.mark.parametrize(
+    ("reply", "message"),
+    [
+        (None, r"no answer from the Ray cluster at '127\.0\.0\.1:\d+' within 1 s"),
+        (b"HTTP/1.1 400 Bad Request\r\n\r\n", r"does not answer as a Ray cluster"),
+        (b"", r"does not answer as a Ray cluster"),  # accepts, then closes
+    ],
+)
+def test_a_ray_address_that_is_not_a_gcs_fails_in_one_line_within_the_timeout(reply, message):
+    pytest.importorskip("ray")
+    server, accepted = _server(reply)
+    try:
+        with pytest.raises(SweepError, match=message) as error:
+            make_executor("ray", 1, _address(server), timeout_s=1.0)
+        assert "\n" not in str(error.value)
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+
+
+def test_the_http2_probe_accepts_a_settings_frame():
+    server, accepted = _server(SETTINGS_FRAME)
+    try:
+        _check_reachable("Ray cluster", _address(server), 2.0, http2=True)
+        # Without the probe the port only has to accept.
+        _check_reachable("Dask scheduler", _address(server), 2.0)
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+
+
+def _listening_addresses() -> set[tuple[str, str]]:
+    """(process name, address) of every listening TCP socket of this process and its children."""
+    import psutil
+
+    found = set()
+    for process in [psutil.Process(), *psutil.Process().children(recursive=True)]:
+        try:
+            for connection in process.net_connections(kind="tcp"):
+                if connection.status == psutil.CONN_LISTEN:
+                    found.add((process.name(), connection.laddr.ip))
+        except psutil.Error:  # exited meanwhile
+            continue
+    return found
+
+
+def _is_loopback(address: str) -> bool:
+    ip = ipaddress.ip_address(address)
+    mapped = getattr(ip, "ipv4_mapped", None)  # [::ffff:127.0.0.1]
+    return (mapped or ip).is_loopback
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["dask", "ray"])
+def test_a_local_instance_listens_on_loopback_only(engine):
+    pytest.importorskip("distributed" if engine == "dask" else "ray")
+    executor = make_executor(engine, 1)
+    try:
+        listening = _listening_addresses()
+        if engine == "ray":
+            # Its own GCS answers the probe a --address gets.
+            gcs = executor.ray._private.worker._global_node.gcs_address
+            _check_reachable("Ray cluster", gcs, 10.0, http2=True)
+    finally:
+        executor.close()
+    assert listening, "the engine started no server"
+    public = sorted(item for item in listening if not _is_loopback(item[1]))
+    assert not public, f"{engine} listens beyond the loopback interface: {public}"
