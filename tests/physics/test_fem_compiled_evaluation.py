@@ -41,3 +41,17 @@ def test_the_rotating_phasor_turns_about_its_axis(axis):
     direction = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
     np.testing.assert_allclose(np.cross(u, v) / 40.0**2, direction, atol=1e-12)
     np.testing.assert_allclose(phasor, fem.phasors_from_rotating(axis, 40.0)[0], atol=1e-12)
+
+
+def test_a_source_inside_the_floor_acts_from_the_floor():
+    # The world moves a source nearer than 1.05 x the bounding radius out to it, radially.
+    shape, sigma = fem.library_conductor("copper_cuboid")
+    world = fem.WorldObject(shape, sigma, residual_limit=1.0)
+    floor = 1.05 * world.scale
+    direction = np.array([0.6, 0.0, -0.8])
+    phasor = fem.phasors_from_rotating([0.0, 0.0, 1.0], 40.0)
+    inside = world.wrench(np.zeros(3), np.eye(3), [0.5 * floor * direction], phasor, 15.0)
+    at_floor = world.wrench(np.zeros(3), np.eye(3), [floor * direction], phasor, 15.0)
+    np.testing.assert_allclose(inside, at_floor, rtol=1e-12)
+    beyond = world.wrench(np.zeros(3), np.eye(3), [1.5 * floor * direction], phasor, 15.0)
+    assert np.linalg.norm(beyond[:3]) < np.linalg.norm(at_floor[:3])  # farther: weaker
