@@ -19,10 +19,22 @@ import pytest
 
 from analysis.beyond import rekey_fem_responses
 from eddy_drake.physics import fem, object_library
+from eddy_drake.scenario import build as scenario_build
+from eddy_drake.scenario.loading import load_scenario
 
 SHIPPED_FILES = sorted(fem.SHIPPED_DIR.glob("*.npz"))
-#: The block-U scenario's cube, shipped beside the library objects (analysis/beyond/fem_responses.py).
+#: The block-U scenario's cube, shipped beside the library objects (analysis/beyond/fem_responses.py),
+#: and the shape scenarios' objects (their world conductors).
 EXTRA_OBJECTS = {"copper_cube_30mm": ({"kind": "box", "size": [0.03, 0.03, 0.03]}, 5.8e7)}
+SHAPE_SCENARIOS = (
+    "square_cylinder_tank",
+    "square_open_box_tank",
+    "square_frame_tank",
+    "square_crossed_bars_tank",
+)
+EXTRA_OBJECTS.update(
+    {name: scenario_build.world_conductor(load_scenario(name)) for name in SHAPE_SCENARIOS}
+)
 
 # Run in a fresh interpreter: the keys of every object the package ships a response for.
 LOOKUP = """
