@@ -676,7 +676,10 @@ def _occ_solid(spec: dict):
 
     kind = spec["kind"]
     if kind == "sphere":
-        return occ.Sphere(occ.Pnt(0, 0, 0), spec["radius"])
+        solid = occ.Sphere(occ.Pnt(0, 0, 0), spec["radius"])
+        if "inner_radius" in spec:  # a hollow sphere
+            return solid - occ.Sphere(occ.Pnt(0, 0, 0), spec["inner_radius"])
+        return solid
     if kind == "box":
         a, b, c = (0.5 * s for s in spec["size"])
         return occ.Box(occ.Pnt(-a, -b, -c), occ.Pnt(a, b, c))
@@ -753,6 +756,8 @@ def _placed(solid, part: dict):
 def _thinnest_feature(spec: dict) -> float:
     kind = spec["kind"]
     if kind == "sphere":
+        if "inner_radius" in spec:  # a thin wall, as the open box's
+            return min(2.0 * spec["radius"], 6.0 * (spec["radius"] - spec["inner_radius"]))
         return 2.0 * spec["radius"]
     if kind in ("box",):
         return min(spec["size"])

@@ -97,18 +97,25 @@ def sphere_mass_matrix(radius: float, density: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Sphere:
-    """A solid conductive sphere, centred at ``offset`` in the body frame."""
+    """A conductive sphere, centred at ``offset`` in the body frame: solid, or with
+    ``inner_radius`` > 0 a hollow sphere (a shell from inner_radius to radius; only the ``exact``
+    truth has its response, ``exact``'s Eq. S7)."""
 
     radius: float
     conductivity: float
     density: float
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inner_radius: float = 0.0
 
     def __post_init__(self):
         as_positive_array("radius", self.radius)
         as_positive_array("conductivity", self.conductivity)
         as_positive_array("density", self.density)
         as_finite_array("offset", self.offset)
+        if not 0.0 <= float(self.inner_radius) < float(self.radius):
+            raise ValueError(
+                f"inner_radius: must be in [0, radius {self.radius}) (got {self.inner_radius})"
+            )
 
     @classmethod
     def of(cls, material_name: str, radius: float, offset=(0.0, 0.0, 0.0)) -> Sphere:
@@ -117,10 +124,14 @@ class Sphere:
 
     @property
     def mass(self) -> float:
-        return (4.0 / 3.0) * np.pi * self.radius**3 * self.density
+        return (4.0 / 3.0) * np.pi * (self.radius**3 - self.inner_radius**3) * self.density
 
     def mass_matrix_diagonal(self) -> np.ndarray:
-        return sphere_mass_matrix_diagonal(self.radius, self.density)
+        """Eq. 19's diagonal; a shell's is the solid sphere's minus its cavity's."""
+        solid = sphere_mass_matrix_diagonal(self.radius, self.density)
+        if self.inner_radius == 0.0:
+            return solid
+        return solid - sphere_mass_matrix_diagonal(self.inner_radius, self.density)
 
 
 @dataclass(frozen=True)

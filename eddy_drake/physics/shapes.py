@@ -2,7 +2,9 @@
 
 A shape is a dict with a ``kind``; lengths in metres, body frame, the body origin at (0, 0, 0):
 
-* ``{"kind": "sphere", "radius": r}`` centred on the origin;
+* ``{"kind": "sphere", "radius": r}`` centred on the origin; ``"inner_radius": a`` (0 < a < r)
+  makes it a hollow sphere, a shell of wall r - a (the key is absent for a solid sphere, whose
+  content key is unchanged);
 * ``{"kind": "box", "size": [a, b, c]}`` centred, edges along the body axes;
 * ``{"kind": "cylinder", "radius": r, "length": l, "axis": "x" | "y" | "z"}`` centred (axis z default);
 * ``{"kind": "open_box", "size": [a, b, c], "wall_thickness": t}``: five plates of thickness t
@@ -81,8 +83,16 @@ def normalize_shape(spec, name: str = "shape") -> dict:
     out: dict = {"kind": kind}
     common = {"kind", "inserts", "conductivity"}
     if kind == "sphere":
-        _allowed_keys(name, spec, common | {"radius"})
+        _allowed_keys(name, spec, common | {"radius", "inner_radius"})
         out["radius"] = _positive(f"{name}.radius", spec.get("radius"))
+        inner = spec.get("inner_radius", 0.0)
+        if inner != 0.0:
+            inner = _positive(f"{name}.inner_radius", inner)
+            if inner >= out["radius"]:
+                raise ValueError(
+                    f"{name}.inner_radius: must be smaller than radius {out['radius']} (got {inner})"
+                )
+            out["inner_radius"] = inner
     elif kind == "box":
         _allowed_keys(name, spec, common | {"size"})
         size = _vector(f"{name}.size", spec.get("size"))
@@ -276,7 +286,10 @@ def _primitives(shape: dict, rotation: np.ndarray, position: np.ndarray, role: s
         }
 
     if kind == "sphere":
-        return [item("sphere", radius=shape["radius"])]
+        solid = [item("sphere", radius=shape["radius"])]
+        if "inner_radius" in shape:  # a shell: the sphere minus its cavity
+            solid.append(item("sphere", sign=-1.0, radius=shape["inner_radius"]))
+        return solid
     if kind == "box":
         return [item("box", size=list(shape["size"]))]
     if kind == "cylinder":
@@ -488,7 +501,7 @@ def _visual(shape: dict, rotation: np.ndarray, position: np.ndarray, role: str) 
                 )
             )
         return out
-    items = _primitives(shape, rotation, position, role)
-    for item in items:
+    items = [item for item in _primitives(shape, rotation, position, role) if item["sign"] > 0]
+    for item in items:  # a hollow sphere draws as its outer surface
         item.pop("sign")
     return items

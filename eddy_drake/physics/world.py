@@ -119,11 +119,20 @@ class ObjectWrenchModel:
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
         self.radii = np.array([s.radius for s in rigid_object.spheres])
         self.conductivities = np.array([s.conductivity for s in rigid_object.spheres])
+        #: Each sphere's cavity radius (0: solid); a hollow sphere has only the exact response.
+        self.inner_radii = np.array([s.inner_radius for s in rigid_object.spheres])
+        if truth_model != "exact" and np.any(self.inner_radii > 0.0):
+            raise ValueError(
+                f"truth_model: {truth_model!r} models solid spheres; a hollow sphere "
+                "(inner_radius > 0) is simulated by truth_model 'exact'"
+            )
         self._table = (
             wrench_model.coefficient_set(truth_model) if truth_model in choices(Table1Set) else None
         )
         self._exact = (
-            exact.RotatingSourceEvaluator(self.radii, self.conductivities)
+            exact.RotatingSourceEvaluator(
+                self.radii, self.conductivities, inner_radii=self.inner_radii
+            )
             if truth_model == "exact"
             else None
         )
@@ -269,6 +278,7 @@ class ObjectWrenchModel:
                     placed,
                     self.radii[k],
                     self.conductivities[k],
+                    inner_radius=self.inner_radii[k],
                     frequency_hz=frequency_hz,
                     angular_velocity=angular_velocity if self.motion_induced else None,
                 )

@@ -80,7 +80,8 @@ def _sphere_model(shape, where: str) -> RigidObject:
     if isinstance(shape, schema.Sphere):
         mat = material(shape.material)
         return RigidObject(
-            f"{mat.name}_sphere", (Sphere(shape.radius, mat.conductivity, mat.density),)
+            f"{mat.name}_sphere",
+            (Sphere(shape.radius, mat.conductivity, mat.density, inner_radius=shape.inner_radius),),
         )
     if isinstance(shape, schema.Box):
         return cuboid_of_spheres(shape.material, shape.size, shape.spheres_per_side)
@@ -93,7 +94,7 @@ def _sphere_model(shape, where: str) -> RigidObject:
             offset = np.asarray(part.offset, dtype=float)
             # Only rotation-invariant parts here (ObjectConfig.check): a sphere turns into itself.
             spheres += [
-                Sphere(s.radius, s.conductivity, s.density, tuple(np.add(s.offset, offset)))
+                dataclasses.replace(s, offset=tuple(np.add(s.offset, offset)))
                 for s in piece.spheres
             ]
             mass = piece.mass_matrix_diagonal[0]

@@ -77,6 +77,10 @@ def problem_from_scenario(
             f"object.shape: eddy-drake place handles a !Sphere (its authority does not depend on "
             f"its orientation); got !{type(shape).__name__}"
         )
+    if shape.inner_radius > 0.0:
+        raise PlacementError(
+            "object.shape: eddy-drake place handles a solid !Sphere (no inner_radius)"
+        )
     if torque not in ("auto", "yes", "no"):
         raise PlacementError(f"--torque: expected auto, yes or no, got {torque!r}")
     if model not in MODEL_CHOICES:

@@ -112,17 +112,26 @@ def _check_geometry(where: str, spec: dict) -> None:
 
 @dataclass
 class Sphere:
-    """A solid sphere of ``radius`` m."""
+    """A sphere of ``radius`` m: solid, or hollow (a shell) with ``inner_radius`` > 0 m."""
 
     radius: float = 0.02
     material: str = "copper"
+    inner_radius: float = 0.0
 
     def check(self, where: str) -> None:
         _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        if not 0.0 <= self.inner_radius < self.radius:
+            raise ScenarioError(
+                f"{where}.inner_radius: must be in [0, radius {self.radius}) "
+                f"(got {self.inner_radius!r})"
+            )
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "sphere", "radius": float(self.radius)}
+        spec = {"kind": "sphere", "radius": float(self.radius)}
+        if self.inner_radius > 0.0:
+            spec["inner_radius"] = float(self.inner_radius)
+        return spec
 
 
 @dataclass
@@ -369,6 +378,11 @@ class ObjectConfig:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, choices(TruthModel))
         _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
+        if self.truth_model != "exact" and _has_hollow_sphere(self.shape):
+            raise ScenarioError(
+                f"{where}.truth_model: a hollow !Sphere (inner_radius > 0) is simulated by "
+                f"truth_model: exact only (got {self.truth_model!r})"
+            )
         if isinstance(self.shape, Library):
             reason = fem_only_reason(self.shape.name, self.truth_model)
             if reason is None and self.truth_model == "exact":
@@ -411,6 +425,12 @@ class ObjectConfig:
                 )
             return names.pop()
         return self.shape.material.replace("aluminium", "aluminum")
+
+
+def _has_hollow_sphere(shape) -> bool:
+    if isinstance(shape, Assembly):
+        return any(_has_hollow_sphere(part.shape) for part in shape.parts)
+    return isinstance(shape, Sphere) and shape.inner_radius > 0.0
 
 
 def _sphere_representable(shape) -> bool:

@@ -177,3 +177,84 @@ def test_an_inner_radius_not_below_the_radius_is_an_error_naming_it():
         exact.sphere_wrench([0, 0, 0.1], [0, 0, 1], 1.0, 0.02, COPPER, inner_radius=-0.001)
     with pytest.raises(ValueError, match="inner_radius"):
         exact.RotatingSourceEvaluator([0.02], [COPPER], inner_radii=[0.03])
+
+
+# ---------------------------------------------------------------------------------------------
+# The hollow sphere as a shape, a body and a scenario object.
+# ---------------------------------------------------------------------------------------------
+
+
+def test_shape_spec_of_a_hollow_sphere_keeps_solid_spheres_keys_and_has_the_shell_mass():
+    from eddy_drake.physics import shapes
+
+    assert shapes.normalize_shape({"kind": "sphere", "radius": 0.02}) == {
+        "kind": "sphere",
+        "radius": 0.02,
+    }
+    assert "inner_radius" not in shapes.normalize_shape(
+        {"kind": "sphere", "radius": 0.02, "inner_radius": 0.0}
+    )
+    spec = {"kind": "sphere", "radius": 0.025, "inner_radius": 0.023}
+    volume = 4.0 / 3.0 * np.pi * (0.025**3 - 0.023**3)
+    assert shapes.volume(spec) == pytest.approx(volume, rel=1e-12)
+    properties = shapes.mass_properties(spec, 2700.0)
+    # a thin shell's moment of inertia -> (2/3) m b^2; exactly (2/5) m (b^5 - a^5) / (b^3 - a^3)
+    inertia = 0.4 * 2700.0 * volume * (0.025**5 - 0.023**5) / (0.025**3 - 0.023**3)
+    np.testing.assert_allclose(properties["inertia"], inertia * np.eye(3), rtol=1e-12)
+    inside = shapes.contains(spec, [[0.0, 0.0, 0.0], [0.024, 0.0, 0.0], [0.0, 0.026, 0.0]])
+    assert inside.tolist() == [False, True, False]
+    assert len(shapes.visual_primitives(spec)) == 1
+    for bad in (0.025, 0.03, -0.01):
+        with pytest.raises(ValueError, match=r"shape\.inner_radius"):
+            shapes.normalize_shape({"kind": "sphere", "radius": 0.025, "inner_radius": bad})
+
+
+def test_the_exact_world_simulates_a_hollow_sphere_by_its_closed_form():
+    from eddy_drake.physics.objects import RigidObject, Sphere
+    from eddy_drake.physics.world import ObjectWrenchModel
+
+    shell = Sphere(0.025, ALUMINIUM, 2700.0, (0.01, 0.0, 0.0), inner_radius=0.0235)
+    body = RigidObject("shell", (shell,))
+    mass = 4.0 / 3.0 * np.pi * 2700.0 * (0.025**3 - 0.0235**3)
+    assert body.mass_matrix_diagonal[0] == pytest.approx(mass, rel=1e-12)
+    sources = np.array([[0.0, 0.0, -0.08]])
+    model = ObjectWrenchModel(body, sources, "exact")
+    axis = np.array([1.0, 0.0, 0.0])
+    ours = model.wrench(np.zeros(3), np.eye(3), np.array([30.0, *axis, 15.0]))
+    w = exact.sphere_wrench(
+        np.array([0.01, 0.0, 0.0]) - sources[0], axis, 30.0, 0.025, ALUMINIUM, inner_radius=0.0235
+    )
+    expected = np.concatenate([w[:3], w[3:] + np.cross([0.01, 0.0, 0.0], w[:3])])
+    np.testing.assert_allclose(ours, expected, rtol=1e-9, atol=1e-15)
+    solid = ObjectWrenchModel(RigidObject("solid", (Sphere.of("aluminum", 0.025),)), sources)
+    assert not np.allclose(solid.wrench(np.zeros(3), np.eye(3), [30.0, *axis, 15.0]), ours)
+    with pytest.raises(ValueError, match="truth_model"):
+        ObjectWrenchModel(body, sources, "physics")
+
+
+def test_a_scenario_sphere_with_an_inner_radius_is_hollow_and_a_bad_one_is_one_line():
+    from eddy_drake.scenario import build
+    from eddy_drake.scenario.loading import load_scenario
+    from eddy_drake.scenario.schema import ScenarioError
+
+    scenario = load_scenario(
+        scenario_text="object: {shape: !Sphere {radius: 0.025, inner_radius: 0.023, "
+        "material: aluminium}}"
+    )
+    assert scenario.object.to_shape_spec() == {
+        "kind": "sphere",
+        "radius": 0.025,
+        "inner_radius": 0.023,
+    }
+    (sphere,) = build.rigid_object(scenario).spheres
+    assert sphere.inner_radius == 0.023
+    for text, field in (
+        ("{shape: !Sphere {radius: 0.025, inner_radius: 0.025}}", "object.shape.inner_radius"),
+        (
+            "{shape: !Sphere {radius: 0.025, inner_radius: 0.02}, truth_model: physics}",
+            "object.truth_model",
+        ),
+    ):
+        with pytest.raises(ScenarioError, match=field) as error:
+            load_scenario(scenario_text=f"object: {text}")
+        assert "\n" not in str(error.value)
