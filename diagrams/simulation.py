@@ -38,8 +38,9 @@ from pydrake.systems.analysis import (
     Simulator,
 )
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from eddy_drake.control.station_keeping import StationKeepingGains
 from eddy_drake.diagrams.control_stack import (
     ControlStack,
     add_control_stack,
@@ -51,6 +52,7 @@ from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStatio
 from eddy_drake.diagrams.visualization import add_meshcat_overlay
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
+from eddy_drake.systems.station_keeping import StationKeeping
 
 
 @dataclass
@@ -112,6 +114,8 @@ def make_simulation(
     ports = [("true_state", station.GetOutputPort("true_state"))]
     if station.HasOutputPort("servicer_state"):
         ports.append(("servicer_state", station.GetOutputPort("servicer_state")))
+    if station.HasInputPort("thruster_command"):
+        ports += _add_station_keeping(builder, scenario, station, stack)
     ports += stack_log_ports(stack)
     ports += [
         ("solver_cost", stack.controller.GetOutputPort("solver_cost")),
@@ -130,6 +134,51 @@ def make_simulation(
     return SimulationDiagram(
         diagram, plant, body_index, stack, loggers, planar_joint, station=station
     )
+
+
+def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlStack):
+    """The servicer's station keeping (``StationKeeping``) on the station's ``thruster_command``
+    (no ``servicer.station_keeping``: a zero command, the thrusters idle).  Returns the ports to
+    log."""
+    config = scenario.servicer
+    keeping = config.station_keeping
+    if keeping is None:
+        idle = builder.AddNamedSystem("idle_thrusters", ConstantVectorSource(np.zeros(6)))
+        builder.Connect(idle.get_output_port(), station.GetInputPort("thruster_command"))
+        command = idle.get_output_port()
+    else:
+        debris_start = scenario_build.initial_pose(scenario)[0:3]
+        controller = builder.AddNamedSystem(
+            "station_keeping",
+            StationKeeping(
+                keeping.mode,
+                StationKeepingGains(
+                    keeping.position_stiffness,
+                    keeping.position_damping,
+                    keeping.orientation_stiffness,
+                    keeping.orientation_damping,
+                ),
+                mass=config.mass,
+                inertia_body=config.inertia_matrix(),
+                period_s=config.thrusters.period_s,
+                # The servicer starts at the world origin (schema.ServicerConfig).
+                standoff=-np.asarray(debris_start, float),
+            ),
+        )
+        builder.Connect(
+            station.GetOutputPort("servicer_state"), controller.GetInputPort("servicer_state")
+        )
+        builder.Connect(
+            stack.tracker.GetOutputPort("estimated_state"), controller.GetInputPort("debris_state")
+        )
+        command = controller.GetOutputPort("thruster_command")
+        builder.Connect(command, station.GetInputPort("thruster_command"))
+    return [
+        ("thruster_command", command),
+        ("thruster_wrench", station.GetOutputPort("thruster_wrench")),
+        ("delta_v", station.GetOutputPort("delta_v")),
+        ("propellant_used", station.GetOutputPort("propellant_used")),
+    ]
 
 
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:

@@ -55,7 +55,10 @@ default velocities; ``eddy_drake.diagrams.simulation.set_initial_conditions`` ap
 In orbit (``servicer:``, 6-DOF): the sources ride on a second floating body, ``servicer``, whose
 frame is the world frame at t = 0; the wrench plant takes its pose too and applies the field's
 reaction to it (``eddy_drake.physics.reaction``), the sources' cubes and the servicer's bus (a box)
-are drawn on it, and ``servicer_state`` reports its state.
+are drawn on it, and ``servicer_state`` reports its state.  With ``servicer.thrusters`` the station
+also takes ``thruster_command`` (6: the body-frame [f, tau], N and N m) and reports the delivered
+``thruster_wrench`` (6), ``delta_v`` (1, m/s) and ``propellant_used`` (1, kg) (``Thrusters``;
+their force bypasses the wrench's sample-and-hold: they hold their own command).
 
 Rig (``hardware=True``): the camera (``VideoCaptureSource``, or ``lcmt_image`` frames received by
 ``LcmImageReceiver``) -> ``ArucoPoseSensor``; the commands pass the ``CameraInterlock`` (zero field
@@ -115,6 +118,7 @@ from eddy_drake.systems.noisy_pose_sensor import NoisyPoseSensor
 from eddy_drake.systems.phasor_to_rotating_command import PhasorToRotatingCommand
 from eddy_drake.systems.phasor_wrench_plant import PhasorWrenchPlant
 from eddy_drake.systems.tank_drag import TankDrag
+from eddy_drake.systems.thrusters import Thrusters
 from eddy_drake.systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 from eddy_drake.systems.vector_to_lcm_signal import VectorToLcmSignal
 from eddy_drake.systems.video_capture_source import VideoCaptureSource
@@ -138,6 +142,8 @@ SIMULATION_ONLY_PORTS = (
 RIG_ONLY_PORTS = ("camera_fresh",)
 #: The simulation-only ports a station with a ``servicer:`` adds.
 SERVICER_PORTS = ("servicer_state",)
+#: And with ``servicer.thrusters`` (the first is an input).
+THRUSTER_PORTS = ("thruster_command", "thruster_wrench", "delta_v", "propellant_used")
 
 
 def uses_superposition(scenario: Scenario) -> bool:
@@ -420,8 +426,40 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     for k, port in enumerate(force_sources):
         builder.Connect(port, mux.get_input_port(k))
     applied_forces = add_wrench_hold(builder, mux.get_output_port(), hold)
+    if servicer is not None and scenario.servicer.thrusters is not None:
+        # The thrusters hold their own command (their valve period), outside the wrench's hold.
+        applied_forces = _add_thrusters(builder, scenario, plant, servicer, applied_forces)
     builder.Connect(applied_forces, plant.get_applied_spatial_force_input_port())
     return eddy, applied_forces
+
+
+def _add_thrusters(builder, scenario, plant, servicer_index, world_forces: OutputPort):
+    """The servicer's thrusters (``Thrusters``), their command and outputs exported, their force
+    multiplexed with ``world_forces``.  Returns the multiplexed forces' port."""
+    config = scenario.servicer
+    # Sampled just after each station-keeping tick, so a new command acts at once.
+    thrusters = builder.AddNamedSystem(
+        "thrusters",
+        Thrusters(
+            servicer_index,
+            scenario_build.thruster_model(scenario),
+            mass=config.mass,
+            center_of_mass=config.center_of_mass,
+            period_s=config.thrusters.period_s,
+            offset_s=WRENCH_SAMPLE_DELAY_S,
+        ),
+    )
+    builder.Connect(plant.get_body_poses_output_port(), thrusters.GetInputPort("body_poses"))
+    builder.ExportInput(thrusters.GetInputPort("thruster_command"), "thruster_command")
+    builder.ExportOutput(thrusters.GetOutputPort("applied_wrench"), "thruster_wrench")
+    builder.ExportOutput(thrusters.GetOutputPort("delta_v"), "delta_v")
+    builder.ExportOutput(thrusters.GetOutputPort("propellant_used"), "propellant_used")
+    mux = builder.AddNamedSystem(
+        "thruster_force_multiplexer", ExternallyAppliedSpatialForceMultiplexer(2)
+    )
+    builder.Connect(world_forces, mux.get_input_port(0))
+    builder.Connect(thrusters.GetOutputPort("spatial_forces"), mux.get_input_port(1))
+    return mux.get_output_port()
 
 
 def add_wrench_hold(builder, spatial_forces: OutputPort, period_s: float | None) -> OutputPort:

@@ -44,6 +44,7 @@ OUTPUT_FILES = ("summary.json", "log.npz", "scenario.yaml", "trajectory.png", "e
 COLUMNS_SUFFIX = "__columns"
 
 
+_WRENCH_COLUMNS = ["fx", "fy", "fz", "tx", "ty", "tz"]
 _STATE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
 
 
@@ -60,6 +61,10 @@ _DESIRED_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx
 SIGNAL_COLUMNS = {
     "true_state": _STATE_COLUMNS,
     "servicer_state": _STATE_COLUMNS,
+    "thruster_command": _WRENCH_COLUMNS,
+    "thruster_wrench": _WRENCH_COLUMNS,
+    "delta_v": ["delta_v"],
+    "propellant_used": ["propellant_kg"],
     "estimated_state": _STATE_COLUMNS,
     "desired_state": _DESIRED_COLUMNS,
     "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],

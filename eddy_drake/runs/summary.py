@@ -94,7 +94,48 @@ def summarize(scenario: Scenario, run, logs) -> dict:
         ),
         "actuation": scenario.controller.actuation,
     }
+    if scenario.servicer is not None and "servicer_state" in logs:
+        summary["servicer"] = servicer_summary(scenario, logs, dipoles)
     return summary
+
+
+#: |omega| reduced to this fraction of its start counts as detumbled (the detumble study's 90 %).
+DETUMBLED_FRACTION = 0.1
+
+
+def servicer_summary(scenario: Scenario, logs, dipoles) -> dict:
+    """The mission's numbers with a servicer: both masses, time to detumble (first |omega| <=
+    ``DETUMBLED_FRACTION`` of its start), the servicer's drift from its start (position, m, and
+    attitude, rad), delta-V and propellant (with thrusters), and the coil energy
+    E = R / alpha^2 int sum_sources m^2 dt (the cycle average of sum i^2 R of a rotating dipole of
+    strength m = alpha i; the logged commands held between samples; None with superposed
+    phasors)."""
+    times, debris, servicer = logs["time"], logs["true_state"], logs["servicer_state"]
+    spin = np.linalg.norm(debris[:, layouts.ANGULAR_VELOCITY], axis=1)
+    below = np.flatnonzero(spin <= DETUMBLED_FRACTION * spin[0]) if len(spin) else []
+    drift = np.linalg.norm(servicer[:, layouts.POSITION] - servicer[0, layouts.POSITION], axis=1)
+    tilt = 2.0 * np.arccos(np.clip(np.abs(servicer[:, 3]), 0.0, 1.0))  # from the identity
+    energy = None  # superposed phasors: not a rotating dipole per source (see the docstring)
+    if np.ndim(dipoles) == 1 and len(times):
+        limits = scenario_build.omnimagnet_limits(scenario)
+        held = np.diff(times, append=times[-1])
+        squared = np.asarray(dipoles, dtype=float) ** 2
+        energy = limits.coil_resistance_ohm / limits.dipole_per_current**2 * float(squared @ held)
+    result = {
+        "servicer_mass_kg": float(scenario.servicer.mass),
+        "debris_mass_kg": float(scenario_build.rigid_object(scenario).mass_matrix_diagonal[0]),
+        "initial_spin_rad_s": float(spin[0]) if len(spin) else None,
+        "final_spin_rad_s": float(spin[-1]) if len(spin) else None,
+        "time_to_detumble_s": float(times[below[0]]) if len(below) else None,
+        "max_servicer_drift_m": float(drift.max()) if len(drift) else 0.0,
+        "final_servicer_drift_m": float(drift[-1]) if len(drift) else 0.0,
+        "max_servicer_attitude_drift_rad": float(tilt.max()) if len(tilt) else 0.0,
+        "coil_energy_j": energy,
+    }
+    if "delta_v" in logs:
+        result["delta_v_m_s"] = float(logs["delta_v"][-1, 0]) if len(times) else 0.0
+        result["propellant_kg"] = float(logs["propellant_used"][-1, 0]) if len(times) else 0.0
+    return result
 
 
 def _source_use(command, valid, scenario):

@@ -27,6 +27,7 @@ from eddy_drake.physics.sources import (
     equidistant_layout,
     tank_layout,
 )
+from eddy_drake.physics.thrusters import ThrusterModel
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario import schema
 from eddy_drake.scenario.schema import Scenario, ScenarioError
@@ -47,6 +48,18 @@ def source_layout(scenario: Scenario) -> SourceLayout:
     if isinstance(layout, schema.Equidistant):
         return equidistant_layout(layout.count, layout.distance)
     return SourceLayout("custom", np.asarray(layout.positions, dtype=float))
+
+
+def thruster_model(scenario: Scenario) -> ThrusterModel:
+    """The servicer's thrusters (``servicer.thrusters``; the scenario must have them)."""
+    thrust = scenario.servicer.thrusters
+    return ThrusterModel(
+        max_force=tuple(thrust.max_force),
+        max_torque=tuple(thrust.max_torque),
+        torque_arm=thrust.torque_arm,
+        specific_impulse=thrust.specific_impulse,
+        minimum_impulse_bit=thrust.minimum_impulse_bit,
+    )
 
 
 def omnimagnet_limits(scenario: Scenario) -> OmnimagnetLimits:

@@ -36,6 +36,7 @@ from eddy_drake.common.options import (
     IdentificationMethod,
     OrientationMode,
     Policy,
+    StationKeepingMode,
     SuperpositionModel,
     TrackerMethod,
     TruthModel,
@@ -489,6 +490,59 @@ class SourcesConfig:
 
 
 @dataclass
+class ThrustersConfig:
+    """The servicer's gas thrusters, per axis (``eddy_drake.physics.thrusters``: a pair of opposed
+    thrusters through the centre of mass per force axis, a couple at +-``torque_arm`` per torque
+    axis).  Defaults: a cold-gas micro-propulsion set (not the paper's)."""
+
+    max_force: list[float] = field(default_factory=lambda: [0.02, 0.02, 0.02])  # N per axis
+    max_torque: list[float] = field(default_factory=lambda: [0.005, 0.005, 0.005])  # N m
+    torque_arm: float = 0.15  # m, half the spacing of a couple's two thrusters
+    specific_impulse: float = 65.0  # s (cold nitrogen)
+    # N s: an axis whose thrusters' impulse over the period is below it is not fired that period.
+    minimum_impulse_bit: float = 1.0e-5
+    period_s: float = 0.5  # s, the valves' command period (the station keeping's too)
+
+    def check(self, where: str) -> None:
+        for name in ("max_force", "max_torque"):
+            values = getattr(self, name)
+            _vector3(f"{where}.{name}", values)
+            for k, value in enumerate(values):
+                _in_range(f"{where}.{name}[{k}]", value, 0.0, 1e6)
+        _in_range(f"{where}.torque_arm", self.torque_arm, 1e-4, 100.0)
+        _in_range(f"{where}.specific_impulse", self.specific_impulse, 1.0, 1e5)
+        _in_range(f"{where}.minimum_impulse_bit", self.minimum_impulse_bit, 0.0, 1e3)
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 100.0)
+
+
+@dataclass
+class StationKeepingConfig:
+    """The servicer's station keeping: a PD law on its pose, out through the thrusters
+    (``eddy_drake.control.station_keeping``).  The gains are accelerations per unit error (they are
+    multiplied by the servicer's mass and inertia), as the controller's."""
+
+    # relative: hold the servicer's offset from the debris (the standoff at t = 0) and its
+    # attitude; inertial: hold its initial pose in the world.
+    mode: str = "relative"
+    # (choice) critically damped at 0.1 rad/s: slower than the thrusters' period, faster than the
+    # drift the sources' reaction causes.
+    position_stiffness: float = 0.01  # 1/s^2
+    position_damping: float = 0.2  # 1/s
+    orientation_stiffness: float = 0.01  # 1/s^2
+    orientation_damping: float = 0.2  # 1/s
+
+    def check(self, where: str) -> None:
+        _one_of(f"{where}.mode", self.mode, set(choices(StationKeepingMode)))
+        for name in (
+            "position_stiffness",
+            "position_damping",
+            "orientation_stiffness",
+            "orientation_damping",
+        ):
+            _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e6)
+
+
+@dataclass
 class ServicerConfig:
     """The servicer that carries the sources in orbit (6-DOF only; absent: the sources are fixed in
     the world, as the tank's, which is an infinitely heavy servicer).
@@ -510,6 +564,8 @@ class ServicerConfig:
     initial_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m/s, world
     initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
     size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
+    thrusters: ThrustersConfig | None = None  # None: no thrusters (the servicer drifts freely)
+    station_keeping: StationKeepingConfig | None = None  # needs thrusters
 
     def inertia_matrix(self) -> np.ndarray:
         """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
@@ -538,6 +594,12 @@ class ServicerConfig:
             _vector3(f"{where}.{name}", getattr(self, name))
         for k, side in enumerate(self.size):
             _positive(f"{where}.size[{k}]", side)
+        if self.thrusters is not None:
+            self.thrusters.check(f"{where}.thrusters")
+        if self.station_keeping is not None:
+            if self.thrusters is None:
+                raise ScenarioError(f"{where}.station_keeping: needs {where}.thrusters")
+            self.station_keeping.check(f"{where}.station_keeping")
 
 
 @dataclass

@@ -1,0 +1,96 @@
+"""StationKeeping: the servicer's pose held by its thrusters (``eddy_drake.control.station_keeping``).
+
+Sample and hold, as the object's controller: every ``period_s`` a periodic discrete update reads the
+servicer's state and the debris's estimate and stores the body-frame wrench command; no
+feedthrough.  The servicer's state is its own navigation, taken as exact here (the station's
+``servicer_state``); the debris's is the control stack's tracker estimate, as the object's
+controller sees it.  In ``relative`` mode a debris estimate that is not finite holds the servicer
+inertially instead (the safe choice: it does not chase a bad estimate).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from eddy_drake.common import layouts
+from eddy_drake.common.layouts import STATE_SIZE
+from eddy_drake.common.options import StationKeepingMode, choices
+from eddy_drake.control.station_keeping import StationKeepingGains, station_keeping_wrench
+
+
+class StationKeeping(LeafSystem):
+    """The servicer's station-keeping PD law.
+
+    Input ports:
+        servicer_state (13): the servicer's [p, q, v, omega], world frame.
+        debris_state (13): the debris's estimated state, world frame (used in ``relative`` mode).
+    Output ports:
+        thruster_command (6): [f (3) N, tau (3) N m], servicer body frame.
+    """
+
+    def __init__(
+        self,
+        mode: StationKeepingMode,
+        gains: StationKeepingGains,
+        *,
+        mass: float,
+        inertia_body,
+        period_s: float,
+        standoff,
+        home_position=(0.0, 0.0, 0.0),
+        home_quaternion=(1.0, 0.0, 0.0, 0.0),
+    ):
+        """Args:
+        mode: ``relative`` (hold the standoff from the debris) or ``inertial`` (hold home).
+        gains: the PD gains (accelerations per unit error).
+        mass, inertia_body: the servicer's mass (kg) and inertia about its centre of mass
+            (3, 3), body axes, kg m^2.
+        period_s: the command period, s (the thrusters').
+        standoff: (3,) the servicer's offset from the debris to hold in ``relative`` mode, m.
+        home_position, home_quaternion: the pose held in ``inertial`` mode (and its attitude in
+            both modes).
+        """
+        super().__init__()
+        if mode not in choices(StationKeepingMode):
+            raise ValueError(f"mode: must be one of {choices(StationKeepingMode)} (got {mode!r})")
+        self._mode = mode
+        self._gains = gains
+        self._mass = float(mass)
+        self._inertia = np.asarray(inertia_body, dtype=float).reshape(3, 3)
+        self._standoff = np.asarray(standoff, dtype=float).reshape(3)
+        self._home = np.asarray(home_position, dtype=float).reshape(3)
+        self._home_quaternion = np.asarray(home_quaternion, dtype=float).reshape(4)
+        self._servicer = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
+        self._debris = self.DeclareVectorInputPort("debris_state", STATE_SIZE)
+        command = self.DeclareDiscreteState(BasicVector(np.zeros(6)))
+        self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
+        self.DeclareStateOutputPort("thruster_command", command)
+
+    def _target(self, context):
+        """(p*, v*) of the mode (module docstring)."""
+        if self._mode == "relative":
+            debris = self._debris.Eval(context)
+            if np.all(np.isfinite(debris)):
+                return (
+                    debris[layouts.POSITION] + self._standoff,
+                    debris[layouts.LINEAR_VELOCITY],
+                )
+        return self._home, np.zeros(3)
+
+    def _update(self, context, discrete_state):
+        state = self._servicer.Eval(context)
+        target_position, target_velocity = self._target(context)
+        wrench = station_keeping_wrench(
+            state[layouts.POSITION],
+            state[layouts.QUATERNION],
+            state[layouts.LINEAR_VELOCITY],
+            state[layouts.ANGULAR_VELOCITY],
+            target_position,
+            target_velocity,
+            self._home_quaternion,
+            self._gains,
+            self._mass,
+            self._inertia,
+        )
+        discrete_state.get_mutable_vector(0).SetFromVector(wrench)
