@@ -112,11 +112,14 @@ def test_hand_made_form_closed_form_strength_and_saturation():
     source = np.array([[0.1, 0.0, 0.0]])
     model = inverse.InverseModel(source, WEIGHTS, policy="wrench", max_dipole=50.0)
     quadratic, linear = single_form(2e-6)  # fx = 2e-6 m^2 N at w = e_x
+    # Reachable: any axis with e_x . w > 1e-3 / (2e-6 m_max^2) meets it (m in closed form).
     reachable = response_inverse.solve(model, quadratic, linear, [1e-3, 0, 0, 0, 0, 0])
-    assert np.allclose(reachable.omega_hat, [1.0, 0.0, 0.0], atol=1e-6)
-    assert reachable.dipole_strength == pytest.approx(np.sqrt(1e-3 / 2e-6), rel=1e-9)
+    strength_needed = reachable.dipole_strength**2 * 2e-6 * reachable.omega_hat[0]
+    assert strength_needed == pytest.approx(1e-3, rel=1e-9)
+    np.testing.assert_allclose(reachable.wrench, [1e-3, 0, 0, 0, 0, 0], atol=1e-12)
     assert reachable.cost == pytest.approx(0.0, abs=1e-15)
     assert not reachable.saturated
+    # Beyond reach: the one best command, the reversed axis at m_max.
     beyond = response_inverse.solve(model, quadratic, linear, [-1e-2, 0, 0, 0, 0, 0])
     assert np.allclose(beyond.omega_hat, [-1.0, 0.0, 0.0], atol=1e-6)  # the reversed rotation
     assert beyond.saturated and beyond.dipole_strength == pytest.approx(50.0)
