@@ -19,6 +19,11 @@ writes ``phasor_command``, which a ``PhasorOmnimagnetDriver`` turns into limited
 (to the station's port of that name) and the coil currents; the estimator identifies from the same
 phasors.  The one-source driver stays wired to the controller's ``command``, which is then always
 invalid, so the station's ``dipole_commands`` carry zero field.
+
+``controller.object_model: response``: the controller models the known shape's FEM response
+(``scenario.build.controller_response``: ``controller.object_shape`` or the scenario's object) and
+that shape's mass (``scenario.build.known_mass_diagonal``); the estimator stays wired but is off
+(the scenario checks refuse it on), so its ``object_parameters`` hold their initial values unused.
 """
 
 from __future__ import annotations
@@ -239,9 +244,21 @@ def _add_controller(
             motion_induced=ctl.motion_induced,
             actuation=ctl.actuation,
             superposition_model=ctl.superposition_model,
+            **_known_shape(scenario),
         ),
     )
     return controller
+
+
+def _known_shape(scenario: Scenario) -> dict:
+    """The controller's known-shape arguments (``controller.object_model: response``), or none."""
+    if scenario.controller.object_model != "response":
+        return {}
+    return {
+        "object_model": "response",
+        "object_response": scenario_build.controller_response(scenario),
+        "known_mass_diagonal": scenario_build.known_mass_diagonal(scenario),
+    }
 
 
 def _add_estimator(

@@ -14,6 +14,11 @@ sphere, ``superposition.ExactSphereModel``, or the dipole-order model, with the 
 and conductivity) and writes an extra output ``phasor_command`` (6 n + 2,
 layouts.py) for ``PhasorOmnimagnetDriver``; ``command`` then stays invalid (zero field from the
 one-source driver), so a diagram wired for one source at a time stays safe.
+
+``object_model="response"`` replaces the equivalent sphere with a known shape's FEM response at the
+estimated pose (``eddy_drake.control.response_inverse.KnownShapeInverse``, one source at a time or
+superposed); ``object_parameters`` and ``object_density`` are then unused, and Eq. 18's mass is the
+given ``known_mass_diagonal`` (plus the raft).
 """
 
 from __future__ import annotations
@@ -24,13 +29,14 @@ import time
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from eddy_drake.common import layouts
+from eddy_drake.common import layouts, rotations
 from eddy_drake.common.layouts import (
     ANGULAR_VELOCITY,
     COMMAND_SIZE,
     DESIRED_STATE_SIZE,
     PARAMETER_SIZE,
     POSITION,
+    QUATERNION,
     STATE_SIZE,
     VELOCITY,
 )
@@ -38,6 +44,7 @@ from eddy_drake.common.options import (
     Actuation,
     ControllerCoefficients,
     ControllerModel,
+    ObjectModel,
     OrientationMode,
     Policy,
     SuperpositionModel,
@@ -45,6 +52,7 @@ from eddy_drake.common.options import (
 )
 from eddy_drake.control import inverse, superposition_inverse
 from eddy_drake.control.feedback import PdGains, pd_acceleration_floats
+from eddy_drake.control.response_inverse import KnownShapeInverse
 from eddy_drake.physics import superposition
 from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
@@ -89,6 +97,9 @@ class WrenchInverseController(LeafSystem):
         actuation: Actuation = "one_at_a_time",
         motion_induced: bool = False,
         superposition_model: SuperpositionModel = "exact",
+        object_model: ObjectModel = "sphere",
+        object_response=None,
+        known_mass_diagonal=None,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -111,6 +122,10 @@ class WrenchInverseController(LeafSystem):
             turning against its spin at that frequency (``eddy_drake.physics.exact``), the braking axis
             of detumble; other axes see shifts between -|omega| and +|omega|.
         superposition_model: "exact" or "dipole_order" (``eddy_drake.physics.superposition``).
+        object_model: "sphere" (the estimated r, sigma) or "response" (module docstring).
+        object_response: the known shape's ``fem.Response`` (object_model "response").
+        known_mass_diagonal: (6,) the known shape's mass matrix diagonal for Eq. 18, without the
+            raft (object_model "response", policy "inverse_dynamics").
         """
         super().__init__()
         if actuation not in choices(Actuation):
@@ -155,6 +170,9 @@ class WrenchInverseController(LeafSystem):
             active=None if active is None else np.asarray(active, dtype=bool),
             planar=planar,
         )
+        self._known_shape = self._known_shape_inverse(
+            object_model, object_response, known_mass_diagonal, added_mass_diagonal
+        )
         self._gains = gains
         self._density = float(density)
         self._added_mass = (
@@ -176,6 +194,24 @@ class WrenchInverseController(LeafSystem):
         self._mass = self._mass_floats = None
 
         self._declare_ports_and_state(period_s, actuation)
+
+    def _known_shape_inverse(self, object_model, response, known_mass, added_mass):
+        """The known-shape inverse (object_model "response"), or None; its Eq. 19 replacement."""
+        if object_model not in choices(ObjectModel):
+            raise ValueError(
+                f"object_model: must be one of {list(choices(ObjectModel))} (got {object_model!r})"
+            )
+        self._known_mass = None
+        if object_model == "sphere":
+            return None
+        if response is None:
+            raise ValueError("object_response: object_model 'response' needs the shape's response")
+        if self._policy == "inverse_dynamics":
+            if known_mass is None:
+                raise ValueError("known_mass_diagonal: Eq. 18 on a known shape needs its mass")
+            extra = np.zeros(6) if added_mass is None else np.asarray(added_mass, dtype=float)
+            self._known_mass = np.asarray(known_mass, dtype=float).reshape(6) + extra
+        return KnownShapeInverse(response, self._inverse_model, self._limits)
 
     def _declare_ports_and_state(self, period_s: float, actuation: str) -> None:
         """The ports, the command held in discrete state and its periodic update."""
@@ -236,6 +272,7 @@ class WrenchInverseController(LeafSystem):
                     context,
                     discrete_state,
                     np.array(position),
+                    state,
                     np.array(acceleration),
                     None if drag is None else np.array(drag),
                     radius,
@@ -253,26 +290,29 @@ class WrenchInverseController(LeafSystem):
                         target = [t - d for t, d in zip(target, drag, strict=True)]
                     mass = None
                 else:
-                    if (radius, density) != self._mass_key:  # Eq. 19 changes only when estimated
-                        self._mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
-                        self._mass_floats = self._mass.tolist()
-                        self._mass_key = (radius, density)
-                    mass = self._mass
+                    mass = self._eq19_mass(radius, density)
                     target = acceleration
                     if drag is not None:
                         target = [
                             a - d / m
                             for a, d, m in zip(acceleration, drag, self._mass_floats, strict=True)
                         ]
-                source, dipole, psi, xi, cost = inverse.solve_command(
-                    self._inverse_model,
-                    position,
-                    target,
-                    radius,
-                    conductivity,
-                    mass,
-                    frequency_hz,
-                )
+                if self._known_shape is not None:
+                    result = self._known_shape.one_source(
+                        np.array(position), self._rotation(state), np.array(target), mass
+                    )
+                    source, dipole = result.source_index, result.dipole_strength
+                    psi, xi, cost = result.psi, result.xi, result.cost
+                else:
+                    source, dipole, psi, xi, cost = inverse.solve_command(
+                        self._inverse_model,
+                        position,
+                        target,
+                        radius,
+                        conductivity,
+                        mass,
+                        frequency_hz,
+                    )
                 command[0:5] = (source, dipole, psi, xi, 1.0)
                 self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
             except ValueError:
@@ -282,8 +322,35 @@ class WrenchInverseController(LeafSystem):
         discrete_state.set_value(self._command_index, np.array(command))
         discrete_state.set_value(self._cost_index, np.array([cost]))
 
+    def _eq19_mass(self, radius, density):
+        """Eq. 19 (+ the raft) of the last (radius, density), or the known shape's mass; keeps
+        ``_mass_floats`` (the drag feed-forward's divisor) in step."""
+        if self._known_mass is not None:
+            self._mass_floats = self._known_mass.tolist()
+            return self._known_mass
+        if (radius, density) != self._mass_key:  # Eq. 19 changes only when estimated
+            self._mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
+            self._mass_floats = self._mass.tolist()
+            self._mass_key = (radius, density)
+        return self._mass
+
+    @staticmethod
+    def _rotation(state) -> np.ndarray:
+        """world_R_body of the estimated state's quaternion (normalised)."""
+        quaternion = np.array(state[QUATERNION])
+        return rotations.quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+
     def _update_superposition(
-        self, context, discrete_state, position, acceleration, drag, radius, conductivity, density
+        self,
+        context,
+        discrete_state,
+        position,
+        state,
+        acceleration,
+        drag,
+        radius,
+        conductivity,
+        density,
     ):
         count = len(self._source_positions)
         phasor_command = np.zeros(layouts.phasor_command_size(count))
@@ -291,33 +358,38 @@ class WrenchInverseController(LeafSystem):
         cost = np.nan
         started = time.perf_counter()
         try:
-            model = superposition.make_model(
-                self._superposition_model,
-                self._source_positions,
-                radius,
-                conductivity,
-                frequency_hz=self._frequency_hz,
-            )
-            weights = self._inverse_model.weights
             if self._policy == "wrench":
                 target = self._nominal_mass * acceleration
                 if drag is not None:
                     target = target - drag
-                result = superposition_inverse.solve_wrench(
-                    model, position, target, weights, active=self._active, limits=self._limits
-                )
+                mass = None
             else:
-                mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
-                if drag is not None:
-                    acceleration = acceleration - drag / mass
-                result = superposition_inverse.solve_acceleration(
-                    model,
-                    position,
-                    acceleration,
-                    weights,
-                    mass,
-                    active=self._active,
-                    limits=self._limits,
+                if self._known_mass is not None:
+                    mass = self._known_mass
+                else:
+                    mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
+                target = acceleration if drag is None else acceleration - drag / mass
+            if self._known_shape is not None:
+                rotation = self._rotation(state)
+                result = self._known_shape.superposed(position, rotation, target, mass)
+            else:
+                model = superposition.make_model(
+                    self._superposition_model,
+                    self._source_positions,
+                    radius,
+                    conductivity,
+                    frequency_hz=self._frequency_hz,
+                )
+                matrices = model.wrench_matrices(position)
+                result = superposition_inverse.solve(
+                    superposition_inverse.prepare(
+                        matrices,
+                        target,
+                        self._inverse_model.weights,
+                        mass_matrix=mass,
+                        active=self._active,
+                        limits=self._limits,
+                    )
                 )
             phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
             phasor_command[layouts.phasor_command_valid(count)] = 1.0

@@ -14,6 +14,8 @@ The sets and the paper's names for them:
   (``"continuous"``) or Pham et al. 2021's three positions (``"discrete"``).
 * ``Actuation``: one source at a time (the paper's control) or every source's phasor at once (§6).
 * ``SuperpositionModel``: the superposed wrench's sphere model, dipole-order or exact.
+* ``ObjectModel``: the controller's model of the object, the paper's equivalent sphere of the
+  estimated (r, sigma) (``"sphere"``) or a known shape's FEM response (``"response"``).
 * ``Table1Set``: Table 1's coefficient sets of Eq. 1; ``CoefficientSet`` adds Eq. 1 fitted to the
   physics model; ``ControllerCoefficients`` adds ``"exact"`` (the exact sphere's magnitudes).
 * ``OneSourceModel``: the one-source wrench models of the authority and placement computations.
@@ -33,6 +35,7 @@ Policy = Literal["wrench", "inverse_dynamics"]
 ControllerModel = Literal["continuous", "discrete"]
 Actuation = Literal["one_at_a_time", "superposition"]
 SuperpositionModel = Literal["dipole_order", "exact"]
+ObjectModel = Literal["sphere", "response"]
 Table1Set = Literal["fea", "experiment"]
 CoefficientSet = Literal[Table1Set, "physics_fit"]
 ControllerCoefficients = Literal[CoefficientSet, "exact"]

@@ -18,7 +18,9 @@ winning axis, as the one-source driver takes them.
 
 What the sphere inverse's model needs from the estimator (r, sigma, and Eq. 19's mass) the known
 shape replaces: the forms come from the response, and the mass matrix for Eq. 18 is the caller's
-(the known body's, ``scenario.build.known_mass_diagonal``).
+(the known body's, ``scenario.build.known_mass_diagonal``).  ``KnownShapeInverse`` is one control
+step on it, one source at a time (``solve``) or superposed (the same forms H_k given to
+``superposition_inverse``, §6).
 """
 
 from __future__ import annotations
@@ -28,8 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from eddy_drake.control import superposition_inverse
 from eddy_drake.control.inverse import InverseModel, _axis_angles, fibonacci_sphere
 from eddy_drake.control.superposition_inverse import _transform
+from eddy_drake.physics import fem
+from eddy_drake.physics.response_wrench import ResponseWrenchModel, rotating_forms
+from eddy_drake.physics.sources import OmnimagnetLimits
 
 #: Directions of the seeding grid (Fibonacci lattice, mean spacing ~0.16 rad).
 GRID_DIRECTIONS = 512
@@ -140,3 +146,41 @@ def solve(model: InverseModel, quadratic, linear, desired, mass_matrix=None) -> 
         saturated=s >= 1.0,
         wrench=wrench,
     )
+
+
+class KnownShapeInverse:
+    """One control step of Eq. 17/18 on a known shape's FEM response (the controller's core).
+
+    Args:
+        response: the shape's ``fem.Response`` at the drive frequency.
+        model: the sources, weights, policy, m_max and usable sources (``inverse.InverseModel``;
+            its Table 1 set, frequency, discrete and planar settings play no part here but the
+            planar weights).
+        limits: the hardware limits of the superposed command (``superposition_inverse``).
+    """
+
+    def __init__(
+        self, response: fem.Response, model: InverseModel, limits: OmnimagnetLimits | None = None
+    ):
+        self.inverse_model = model
+        self.wrench_model = ResponseWrenchModel(response, model.source_positions)
+        self.limits = limits if limits is not None else OmnimagnetLimits()
+
+    def one_source(self, position, rotation, desired, mass_diagonal=None) -> ResponseResult:
+        """The one-source command at the object's pose (``rotation``: world_R_body)."""
+        blocks = self.wrench_model.source_blocks(position, rotation)
+        quadratic, linear = rotating_forms(blocks)
+        return solve(self.inverse_model, quadratic, linear, desired, mass_diagonal)
+
+    def superposed(self, position, rotation, desired, mass_diagonal=None):
+        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``)."""
+        matrices = self.wrench_model.wrench_matrices(position, rotation)
+        problem = superposition_inverse.prepare(
+            matrices,
+            desired,
+            self.inverse_model.weights,
+            mass_matrix=mass_diagonal,
+            limits=self.limits,
+            active=self.inverse_model.active,
+        )
+        return superposition_inverse.solve(problem)

@@ -13,7 +13,7 @@ import numpy as np
 from eddy_drake.common import rotations
 from eddy_drake.control import trajectories
 from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
-from eddy_drake.physics import object_library
+from eddy_drake.physics import fem, object_library, response_wrench, shapes
 from eddy_drake.physics.objects import (
     RAFT_MASS_MATRIX_DIAGONAL,
     RigidObject,
@@ -139,6 +139,54 @@ def world_wrench_model(
         library_name=library_name(scenario),
         motion_induced=motion_induced,
     )
+
+
+def _controller_shape(scenario: Scenario):
+    """The shape ``controller.object_model: response`` knows: ``controller.object_shape``, or the
+    scenario's object."""
+    given = scenario.controller.object_shape
+    return scenario.object.shape if given is None else given
+
+
+def controller_conductor(scenario: Scenario) -> tuple[dict, float]:
+    """(shape spec, conductivity) of the FEM response ``controller.object_model: response`` uses:
+    a library object's real shape, else the shape (with the object's inserts when it is the
+    scenario's own) and its material's conductivity."""
+    ctl = scenario.controller
+    shape = _controller_shape(scenario)
+    where = "controller.object_shape" if ctl.object_shape is not None else "object.shape"
+    if isinstance(shape, schema.Library):
+        conductor = fem.library_conductor(shape.name)
+        if conductor is None:
+            raise ScenarioError(
+                f"{where}: {shape.name!r} is a lattice of isolated spheres with no FEM conductor "
+                "(controller.object_model response models a connected conductor)"
+            )
+        return conductor
+    spec = scenario.object.to_shape_spec() if ctl.object_shape is None else shape.to_shape_spec()
+    conductor = schema.ObjectConfig(shape=shape).conductor_material()
+    return spec, material(conductor).conductivity
+
+
+def controller_response(scenario: Scenario) -> fem.Response:
+    """The FEM response of ``controller_conductor`` at the sources' frequency (shipped, cached, or
+    computed with NGSolve)."""
+    spec, conductivity = controller_conductor(scenario)
+    return response_wrench.shape_response(spec, conductivity, scenario.sources.frequency_hz)
+
+
+def known_mass_diagonal(scenario: Scenario) -> np.ndarray:
+    """Eq. 19's diagonal (6,) for ``controller.object_model: response`` (the raft not included):
+    the known shape's body as the world builds it (``rigid_object``), else the solid shape's mass
+    and its inertia's diagonal about its centre of mass (``shapes.mass_properties``)."""
+    shape = _controller_shape(scenario)
+    try:
+        return _sphere_model(shape, "controller.object_shape").mass_matrix_diagonal.copy()
+    except ScenarioError:  # a shape with no sphere model: its solid's mass properties
+        density = material(schema.ObjectConfig(shape=shape).conductor_material()).density
+        spec = controller_conductor(scenario)[0]
+        properties = shapes.mass_properties(spec, density)
+        return np.concatenate([np.full(3, properties["mass"]), np.diag(properties["inertia"])])
 
 
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:

@@ -20,7 +20,9 @@ checked as it is read (``bounded_yaml``).  Every failure is a ``ScenarioError`` 
   1.5 r to a source (the near field, the paper's §3 and §6) only the exact world is valid: the
   other truth models refuse it.  ``check_pose`` applies the same to one pose (the rig emulator's
   ``--offset`` start);
-* ``controller.coefficients: exact`` has no identification model: the estimator must be off.
+* ``controller.coefficients: exact`` has no identification model: the estimator must be off;
+  nor has ``controller.object_model: response`` (nor a discrete or motion-induced model), and its
+  ``object_shape`` must be a conductor the FEM can model.
 """
 
 from __future__ import annotations
@@ -232,11 +234,27 @@ def _check_poses(scenario, poses: np.ndarray, describe) -> None:
 
 
 def check_controller(scenario) -> None:
-    if scenario.controller.coefficients == "exact" and scenario.estimator.enabled:
+    ctl = scenario.controller
+    if ctl.coefficients == "exact" and scenario.estimator.enabled:
         raise ScenarioError(
             "controller.coefficients: 'exact' has no identification model (the estimator fits "
             "Eq. 1's Table 1 form); set estimator.enabled: false or use 'fea' / 'experiment'"
         )
+    if ctl.object_model != "response":
+        if ctl.object_shape is not None:
+            raise ScenarioError(
+                "controller.object_shape: only object_model 'response' models a shape (the "
+                "sphere model's is the estimated r, sigma); remove it or set object_model: response"
+            )
+        return
+    for name, wrong, why in (
+        ("estimator.enabled", scenario.estimator.enabled, "the known shape needs no r, sigma"),
+        ("controller.model", ctl.model == "discrete", "the discrete baseline is Eq. 1's"),
+        ("controller.motion_induced", ctl.motion_induced, "the FEM response is of a body at rest"),
+    ):
+        if wrong:
+            raise ScenarioError(f"{name}: not with controller.object_model 'response' ({why})")
+    scenario_build.controller_conductor(scenario)  # a shape the FEM can model, named if not
 
 
 def check_scenario(scenario) -> None:

@@ -52,8 +52,10 @@ def _normalise(hint, value, current, where: str):
     if type(None) in variants:
         if value is None:
             return None
-        (inner,) = [v for v in variants if v is not type(None)]
-        return _normalise(inner, value, current, where)
+        inner = [v for v in variants if v is not type(None)]
+        if len(inner) > 1:  # an optional union of variants (None or one of the tagged types)
+            return _normalise_variant(tuple(inner), value, current, where)
+        return _normalise(inner[0], value, current, where)
     if variants:
         return _normalise_variant(variants, value, current, where)
     if _is_struct(hint):

@@ -33,6 +33,7 @@ from eddy_drake.common.options import (
     ControllerCoefficients,
     ControllerModel,
     IdentificationMethod,
+    ObjectModel,
     OrientationMode,
     Policy,
     SuperpositionModel,
@@ -705,9 +706,20 @@ class ControllerConfig:
     # term).  Many phasor sets give one wrench; the dipole-order model's choice can rely on
     # cancellations the real field does not make (torque errors ~100 % at rho / r = 5).
     superposition_model: str = "exact"
+    # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
+    # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response
+    # at the estimated pose, eddy_drake.physics.response_wrench, one source at a time and
+    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false).
+    object_model: str = "sphere"
+    # object_model response only: the shape the controller knows (null: the scenario's object,
+    # the world's own response); a !Library name or a shape tag, which may differ from the truth.
+    object_shape: ObjectShape | None = None
 
     def check(self, where: str) -> None:
         self.time_scaling.check(f"{where}.time_scaling")
+        _one_of(f"{where}.object_model", self.object_model, choices(ObjectModel))
+        if self.object_shape is not None:
+            self.object_shape.check(f"{where}.object_shape")
         _one_of(f"{where}.policy", self.policy, choices(Policy))
         _one_of(f"{where}.actuation", self.actuation, choices(Actuation))
         if self.time_scaling.enabled and self.actuation == "superposition":
