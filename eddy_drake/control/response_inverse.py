@@ -116,6 +116,17 @@ def scaled_forms(model: InverseModel, quadratic, linear, desired, mass_matrix=No
     )
 
 
+def dense_search_cost(scaled_quadratic, scaled_linear, unit_target, directions) -> float:
+    """The least scaled cost over the unit axes ``directions`` (G, 3) of every source, s in closed
+    form per axis (``scaled_forms``' arrays): a brute-force reference for the solver."""
+    g = np.einsum("ga,jkab,gb->jgk", directions, scaled_quadratic, directions)
+    g += np.einsum("jka,ga->jgk", scaled_linear, directions)
+    p = g @ unit_target
+    q = np.sum(g * g, axis=-1)
+    s = np.clip(p / np.maximum(q, 1e-300), 0.0, 1.0)
+    return float(np.min(1.0 - 2.0 * s * p + s * s * q))
+
+
 def solve(model: InverseModel, quadratic, linear, desired, mass_matrix=None) -> ResponseResult:
     """Eq. 17 (``model.policy`` "wrench", ``desired`` a wrench) or Eq. 18 ("inverse_dynamics",
     ``desired`` an acceleration, ``mass_matrix`` (6,) or (6, 6)) on the forms g_i (unscaled, per

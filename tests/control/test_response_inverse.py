@@ -138,16 +138,6 @@ def test_inactive_sources_are_never_chosen(library_world):
         assert mask[result.source_index]
 
 
-def brute_force_cost(scaled_quadratic, scaled_linear, target, directions):
-    """The least scaled cost over the given unit axes (every source, s in closed form)."""
-    g = np.einsum("ga,jkab,gb->jgk", directions, scaled_quadratic, directions)
-    g += np.einsum("jka,ga->jgk", scaled_linear, directions)
-    p = g @ target
-    q = np.sum(g * g, axis=-1)
-    s = np.clip(p / np.maximum(q, 1e-300), 0.0, 1.0)
-    return float(np.min(1.0 - 2.0 * s * p + s * s * q))
-
-
 @pytest.mark.parametrize("policy", ["wrench", "inverse_dynamics"])
 def test_solver_reaches_the_dense_search_optimum(library_world, policy):
     world, model = library_world
@@ -168,7 +158,7 @@ def test_solver_reaches_the_dense_search_optimum(library_world, policy):
         sq, sb, unit, norm, transform = response_inverse.scaled_forms(
             controller, quadratic, linear, desired, mass
         )
-        reference = brute_force_cost(sq, sb, unit, dense)
+        reference = response_inverse.dense_search_cost(sq, sb, unit, dense)
         assert result.cost / norm**2 <= reference + 1e-9
         # The command's cost in the FEM world itself (the rotating dipole the driver makes).
         phasor = fem.phasors_from_rotating(result.omega_hat, result.dipole_strength)
