@@ -65,6 +65,10 @@ def run_trial(scenario) -> dict:
     times = run.sim.stack.controller.solve_times_ms()
     record["solve_ms_median"] = float(np.median(times)) if len(times) else None
     del record["path"]  # the figures of fig14 are not redrawn here
+    # A superposed run has no one-source command: fig14's share of the nearest sources is NaN.
+    record = {
+        k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in record.items()
+    }
     del run, logs
     gc.collect()
     return record

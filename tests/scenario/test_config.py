@@ -112,7 +112,8 @@ def test_every_union_s_default_is_its_first_type():
         "Part.shape",
     }
     for path, args, default in unions:
-        assert type(default) is args[0], path
+        # An optional union (controller.object_shape) defaults to None, dumped as null.
+        assert type(default) is args[0] or default is None, path
 
 
 def test_scenario_text_overrides_the_file():
