@@ -12,6 +12,7 @@ from pydrake.systems.analysis import Simulator
 
 from eddy_drake.common import layouts, rotations
 from eddy_drake.control.feedback import PdGains
+from eddy_drake.diagrams.simulation import run_simulation
 from eddy_drake.physics import fem, object_library
 from eddy_drake.physics.sources import tank_layout
 from eddy_drake.scenario import build as scenario_build
@@ -162,3 +163,32 @@ def test_superposed_command_has_the_cost_it_reports_in_the_fem_world():
     cost = system.GetOutputPort("solver_cost").Eval(context)[0]
     assert residual @ residual == pytest.approx(cost, rel=1e-6)
     assert cost < np.sum((np.sqrt(weights) * target) ** 2)
+
+
+IRON_BOX = (
+    "object: {shape: !Library {name: aluminum_box_iron_40g}, truth_model: exact, in_raft: false}\n"
+    "tank: {object_clearance: 0.057}\n"
+    "trajectory: !Square {half_size: 0.035}\n"
+    "simulation: {duration_s: 30.0, seed: 0}\n"
+)
+MODELS = {
+    # The paper's adaptive start (r = 1 cm, copper), and the known shape.
+    "sphere": "estimator: {enabled: true, initial_radius: 0.01, initial_conductivity: 5.8e7, "
+    "density: 8940.0, use_prior: true}",
+    "response": "estimator: {enabled: false}\ncontroller: {object_model: response}",
+}
+
+
+@pytest.mark.slow  # two closed loops on the FEM world (tens of seconds)
+def test_the_iron_box_completes_with_its_response_and_not_with_the_sphere():
+    # The 40 g iron's pull toward the active source: the sphere model loses the box to the wall
+    # within seconds, the known shape's response (the magnetisation force in it) holds it.
+    outcomes = {}
+    for model, text in MODELS.items():
+        scenario = load_scenario("square_copper_tank", scenario_text=[IRON_BOX, text])
+        run = run_simulation(scenario)
+        logs = {name: log.FindLog(run.context).data().T for name, log in run.sim.loggers.items()}
+        error = np.linalg.norm(logs["true_state"][:, :3] - logs["desired_state"][:, :3], axis=1)
+        outcomes[model] = (run.completed, error.max())
+    assert not outcomes["sphere"][0]
+    assert outcomes["response"][0] and outcomes["response"][1] < 0.02
