@@ -11,14 +11,17 @@ source), on the square task of §5.7 (the box's shrunk square and clearance), in
 * ``response``: ``controller.object_model: response``, the object's own FEM response at the
   estimated pose (the world's response: the upper bound of what modelling the shape buys), Eq. 18
   with the object's mass matrix, the estimator off; one source at a time;
-* ``response_superposed`` (``--superposed``): the same model with every source's phasor at once.
+* ``response_superposed`` (``--superposed``): the same model with every source's phasor at once;
+* ``response_without_iron`` (``--mismatch``, the iron boxes only): the controller knows a shape
+  that differs from the truth, the plain box (``controller.object_shape: !Library
+  {name: aluminum_box}``, its response and mass), while the world's box carries the iron.
 
 Per trial the numbers of ``fig14_nonspherical.trial_record``: mean position and orientation error
 (to the end or the wall hit), the saturation fraction, completion (no wall hit), and the median
 wall-clock time per controller solve.
 
 Usage: ``python -m analysis.beyond.known_shape [--quick] [--duration S] [--objects ...]
-[--superposed] [--out DIR] [--workers N]``; writes ``known_shape.json``.
+[--superposed] [--mismatch] [--out DIR] [--workers N]``; writes ``known_shape.json``.
 """
 
 from __future__ import annotations
@@ -34,7 +37,9 @@ from analysis.paper import fig14_nonspherical as fig14
 NAME = "known_shape"
 BASE_SCENARIO = fig14.BASE_SCENARIO
 OBJECTS = ("aluminum_structure", "aluminum_box", "aluminum_box_iron_12g", "aluminum_box_iron_40g")
-MODELS = ("sphere", "response", "response_superposed")
+MODELS = ("sphere", "response", "response_superposed", "response_without_iron")
+#: The objects ``response_without_iron`` applies to (the boxes with an iron insert).
+IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
 DURATION_S = 900.0
 QUICK_DURATION_S = 60.0
 
@@ -46,6 +51,8 @@ def model_overrides(model: str) -> dict:
     controller = {"object_model": "response"}
     if model == "response_superposed":
         controller["actuation"] = "superposition"
+    if model == "response_without_iron":
+        controller["object_shape"] = {"_tag": "!Library", "name": "aluminum_box"}
     return {"estimator": {"enabled": False}, "controller": controller}
 
 
@@ -79,10 +86,15 @@ def main(argv=None) -> dict:
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS), choices=OBJECTS)
     parser.add_argument("--duration", type=float, default=None, help=f"s ({DURATION_S:.0f})")
     parser.add_argument("--superposed", action="store_true", help="also response_superposed")
+    parser.add_argument(
+        "--mismatch", action="store_true", help="also response_without_iron (the iron boxes)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     duration = args.duration or (QUICK_DURATION_S if args.quick else DURATION_S)
-    models = MODELS if args.superposed else MODELS[:2]
+    models = list(MODELS[:3] if args.superposed else MODELS[:2])
+    if args.mismatch:
+        models.append("response_without_iron")
     jobs = [
         {
             "object": name,
@@ -92,6 +104,7 @@ def main(argv=None) -> dict:
         }
         for name in args.objects
         for model in models
+        if model != "response_without_iron" or name in IRON_BOXES
     ]
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
     results = scenario_trials(

@@ -174,7 +174,10 @@ class KnownShapeInverse:
         self, response: fem.Response, model: InverseModel, limits: OmnimagnetLimits | None = None
     ):
         self.inverse_model = model
-        self.wrench_model = ResponseWrenchModel(response, model.source_positions)
+        # Single precision: the forms are stored so; the fit's products are the step's cost.
+        self.wrench_model = ResponseWrenchModel(
+            response, model.source_positions, single_precision=True
+        )
         self.limits = limits if limits is not None else OmnimagnetLimits()
 
     def one_source(self, position, rotation, desired, mass_diagonal=None) -> ResponseResult:

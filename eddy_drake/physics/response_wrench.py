@@ -52,9 +52,13 @@ class ResponseWrenchModel:
     Args:
         response: the object's ``fem.Response`` at the drive frequency.
         source_positions: (n, 3) world positions of the sources, m.
+        single_precision: the fit's products in float32 (the stored forms are float32 already;
+            the fields' coefficients then carry a relative error of order 1e-6): half the work
+            of the products, for the controller; float64 (default) reproduces the FEM world to
+            rounding.
     """
 
-    def __init__(self, response: fem.Response, source_positions):
+    def __init__(self, response: fem.Response, source_positions, single_precision: bool = False):
         positions = np.asarray(source_positions, dtype=float)
         if positions.ndim != 2 or positions.shape[1] != 3 or len(positions) == 0:
             raise ValueError(f"source_positions: expected shape (n, 3), got {positions.shape}")
@@ -64,14 +68,16 @@ class ResponseWrenchModel:
         self.source_positions = positions
         self.scale = float(response.scale)
         self.frequency_hz = float(response.frequency_hz)
-        self._points = np.ascontiguousarray(response.fit_points)
-        self._projector = response.projector
+        self._dtype = np.float32 if single_precision else np.float64
+        self._points = np.ascontiguousarray(response.fit_points, dtype=float)
+        self._projector = np.ascontiguousarray(response.projector, dtype=self._dtype)
         forms = np.concatenate([response.force, response.torque]).conj()  # conj(F_k), (6, K, K)
         modes = forms.shape[1]
         self._modes = modes
         # conj(F) C as two real products (C is real): (6K, K) blocks of the real and imaginary parts.
-        self._forms_real = np.ascontiguousarray(forms.real.reshape(6 * modes, modes))
-        self._forms_imag = np.ascontiguousarray(forms.imag.reshape(6 * modes, modes))
+        self._forms_real = np.ascontiguousarray(forms.real.reshape(6 * modes, modes), self._dtype)
+        self._forms_imag = np.ascontiguousarray(forms.imag.reshape(6 * modes, modes), self._dtype)
+        self._fields = np.empty((3 * len(self._points), 3 * len(positions)), dtype=self._dtype)
 
     @property
     def source_count(self) -> int:
@@ -87,24 +93,19 @@ class ResponseWrenchModel:
         if np.any(distance < floor):
             stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
             lever = lever * stretch[:, None]
-        body_sources = lever @ rotation  # R^T (s - p) per row
-        d = self._points[None, :, :] - body_sources[:, None, :]  # (n, Q, 3)
-        r2 = np.einsum("nqi,nqi->nq", d, d)
-        inv_r3 = 1.0 / (r2 * np.sqrt(r2))
-        # Body field of a unit body dipole along c: k (3 d_a d_c / r^5 - delta_ac / r^3).
-        field = (3.0 * inv_r3 / r2)[..., None, None] * d[..., :, None] * d[..., None, :]
-        for axis in range(3):
-            field[..., axis, axis] -= inv_r3
-        # A world moment M has body moment R^T M: column (i, c_world) = sum_c G[..., c] R[c_world, c].
-        world = np.einsum("nqac,wc->qanw", field, rotation)
-        world = world.reshape(3 * len(self._points), 3 * self.source_count)
-        return _DIPOLE_CONSTANT * (self._projector @ world)
+        body_sources = np.ascontiguousarray(lever @ rotation)  # R^T (s - p) per row
+        from eddy_drake.physics.response_field_kernel import unit_fields  # numba, on first use
+
+        unit_fields(self._points, body_sources, np.ascontiguousarray(rotation), self._fields)
+        coefficients = self._projector @ self._fields
+        return _DIPOLE_CONSTANT * coefficients.astype(float)
 
     def _body_forms(self, coefficients, columns=None) -> np.ndarray:
         """Hb (6, 3n, 3n) or, for ``columns`` (n, 3) index rows, the diagonal blocks (n, 6, 3, 3)."""
         modes = self._modes
-        real = (self._forms_real @ coefficients).reshape(6, modes, -1)
-        imag = (self._forms_imag @ coefficients).reshape(6, modes, -1)
+        native = coefficients.astype(self._dtype, copy=False)
+        real = (self._forms_real @ native).astype(float).reshape(6, modes, -1)
+        imag = (self._forms_imag @ native).astype(float).reshape(6, modes, -1)
         if columns is None:
             return 0.5 * (
                 np.einsum("ka,jkb->jab", coefficients, real)

@@ -48,6 +48,15 @@ def test_forms_reproduce_the_fem_world_for_random_phasors(library_world):
         assert np.allclose(got, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
 
 
+def test_single_precision_forms_are_the_double_ones_to_float32_rounding(library_world):
+    world, model = library_world
+    single = response_wrench.ResponseWrenchModel(world.response_at(15.0), SOURCES, True)
+    position, rotation = random_pose(np.random.default_rng(5))
+    double = model.wrench_matrices(position, rotation)
+    error = np.abs(single.wrench_matrices(position, rotation) - double).max()
+    assert error <= 1e-5 * np.abs(double).max()
+
+
 def test_source_blocks_are_the_diagonal_blocks(library_world):
     _, model = library_world
     position, rotation = random_pose(np.random.default_rng(1))
