@@ -37,6 +37,7 @@ from eddy_drake.common.options import (
     ObjectModel,
     OrientationMode,
     Policy,
+    StationKeepingMode,
     SuperpositionModel,
     TrackerMethod,
     TruthModel,
@@ -114,17 +115,26 @@ def _check_geometry(where: str, spec: dict) -> None:
 
 @dataclass
 class Sphere:
-    """A solid sphere of ``radius`` m."""
+    """A sphere of ``radius`` m: solid, or hollow (a shell) with ``inner_radius`` > 0 m."""
 
     radius: float = 0.02
     material: str = "copper"
+    inner_radius: float = 0.0
 
     def check(self, where: str) -> None:
         _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        if not 0.0 <= self.inner_radius < self.radius:
+            raise ScenarioError(
+                f"{where}.inner_radius: must be in [0, radius {self.radius}) "
+                f"(got {self.inner_radius!r})"
+            )
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "sphere", "radius": float(self.radius)}
+        spec = {"kind": "sphere", "radius": float(self.radius)}
+        if self.inner_radius > 0.0:
+            spec["inner_radius"] = float(self.inner_radius)
+        return spec
 
 
 @dataclass
@@ -371,6 +381,11 @@ class ObjectConfig:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, choices(TruthModel))
         _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
+        if self.truth_model != "exact" and _has_hollow_sphere(self.shape):
+            raise ScenarioError(
+                f"{where}.truth_model: a hollow !Sphere (inner_radius > 0) is simulated by "
+                f"truth_model: exact only (got {self.truth_model!r})"
+            )
         if isinstance(self.shape, Library):
             reason = fem_only_reason(self.shape.name, self.truth_model)
             if reason is None and self.truth_model == "exact":
@@ -413,6 +428,12 @@ class ObjectConfig:
                 )
             return names.pop()
         return self.shape.material.replace("aluminium", "aluminum")
+
+
+def _has_hollow_sphere(shape) -> bool:
+    if isinstance(shape, Assembly):
+        return any(_has_hollow_sphere(part.shape) for part in shape.parts)
+    return isinstance(shape, Sphere) and shape.inner_radius > 0.0
 
 
 def _sphere_representable(shape) -> bool:
@@ -490,6 +511,59 @@ class SourcesConfig:
 
 
 @dataclass
+class ThrustersConfig:
+    """The servicer's gas thrusters, per axis (``eddy_drake.physics.thrusters``: a pair of opposed
+    thrusters through the centre of mass per force axis, a couple at +-``torque_arm`` per torque
+    axis).  Defaults: a cold-gas micro-propulsion set (not the paper's)."""
+
+    max_force: list[float] = field(default_factory=lambda: [0.02, 0.02, 0.02])  # N per axis
+    max_torque: list[float] = field(default_factory=lambda: [0.005, 0.005, 0.005])  # N m
+    torque_arm: float = 0.15  # m, half the spacing of a couple's two thrusters
+    specific_impulse: float = 65.0  # s (cold nitrogen)
+    # N s: an axis whose thrusters' impulse over the period is below it is not fired that period.
+    minimum_impulse_bit: float = 1.0e-5
+    period_s: float = 0.5  # s, the valves' command period (the station keeping's too)
+
+    def check(self, where: str) -> None:
+        for name in ("max_force", "max_torque"):
+            values = getattr(self, name)
+            _vector3(f"{where}.{name}", values)
+            for k, value in enumerate(values):
+                _in_range(f"{where}.{name}[{k}]", value, 0.0, 1e6)
+        _in_range(f"{where}.torque_arm", self.torque_arm, 1e-4, 100.0)
+        _in_range(f"{where}.specific_impulse", self.specific_impulse, 1.0, 1e5)
+        _in_range(f"{where}.minimum_impulse_bit", self.minimum_impulse_bit, 0.0, 1e3)
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 100.0)
+
+
+@dataclass
+class StationKeepingConfig:
+    """The servicer's station keeping: a PD law on its pose, out through the thrusters
+    (``eddy_drake.control.station_keeping``).  The gains are accelerations per unit error (they are
+    multiplied by the servicer's mass and inertia), as the controller's."""
+
+    # relative: hold the servicer's offset from the debris (the standoff at t = 0) and its
+    # attitude; inertial: hold its initial pose in the world.
+    mode: str = "relative"
+    # (choice) critically damped at 0.1 rad/s: slower than the thrusters' period, faster than the
+    # drift the sources' reaction causes.
+    position_stiffness: float = 0.01  # 1/s^2
+    position_damping: float = 0.2  # 1/s
+    orientation_stiffness: float = 0.01  # 1/s^2
+    orientation_damping: float = 0.2  # 1/s
+
+    def check(self, where: str) -> None:
+        _one_of(f"{where}.mode", self.mode, set(choices(StationKeepingMode)))
+        for name in (
+            "position_stiffness",
+            "position_damping",
+            "orientation_stiffness",
+            "orientation_damping",
+        ):
+            _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e6)
+
+
+@dataclass
 class ServicerConfig:
     """The servicer that carries the sources in orbit (6-DOF only; absent: the sources are fixed in
     the world, as the tank's, which is an infinitely heavy servicer).
@@ -511,6 +585,8 @@ class ServicerConfig:
     initial_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m/s, world
     initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
     size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
+    thrusters: ThrustersConfig | None = None  # None: no thrusters (the servicer drifts freely)
+    station_keeping: StationKeepingConfig | None = None  # needs thrusters
 
     def inertia_matrix(self) -> np.ndarray:
         """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
@@ -539,6 +615,12 @@ class ServicerConfig:
             _vector3(f"{where}.{name}", getattr(self, name))
         for k, side in enumerate(self.size):
             _positive(f"{where}.size[{k}]", side)
+        if self.thrusters is not None:
+            self.thrusters.check(f"{where}.thrusters")
+        if self.station_keeping is not None:
+            if self.thrusters is None:
+                raise ScenarioError(f"{where}.station_keeping: needs {where}.thrusters")
+            self.station_keeping.check(f"{where}.station_keeping")
 
 
 @dataclass
