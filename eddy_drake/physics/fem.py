@@ -860,6 +860,8 @@ def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
     """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``."""
     kind = spec["kind"]
     if kind == "sphere":
+        if spec.get("inner_radius", 0.0) > 0.0:  # a shell: its wall
+            return spec["radius"] - spec["inner_radius"], f"{name}.inner_radius"
         return 2.0 * spec["radius"], f"{name}.radius"
     if kind == "box":
         k = int(np.argmin(spec["size"]))
