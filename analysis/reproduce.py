@@ -34,6 +34,8 @@ SCRIPTS = (
     ("paper.model_comparison_table", False, []),
     ("beyond.exact_sphere_comparison", False, []),
     ("beyond.exact_validation", False, []),
+    ("beyond.fem_validation", False, []),
+    ("beyond.close_sources", False, []),
     ("sensitivity.frame_loop_study", False, []),
     ("sensitivity.tracker_window_study", True, []),
     ("paper.fig6_model_comparison", True, []),

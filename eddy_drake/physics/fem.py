@@ -1129,16 +1129,29 @@ class Solver:
             return 0.5 * np.real(np.asarray(values, dtype=complex))
         if method != "volume":
             raise ValueError(f"method: must be 'volume' or 'stress' (got {method!r})")
+        return self._volume_wrench_and_loss(gf, s, m)[0]
+
+    def direct_wrench_and_loss(self, source_positions, dipole_phasors) -> tuple[np.ndarray, float]:
+        """``direct_wrench`` (method "volume") and the time-averaged Joule loss
+        1/2 int |J|^2 / sigma (W) of the same solve, for the energy balance."""
+        s = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3)
+        a_ext, b_ext, _ = self._dipole_cf(s, m)
+        return self._volume_wrench_and_loss(self._solve(a_ext, b_ext), s, m)
+
+    def _volume_wrench_and_loss(self, gf, s, m) -> tuple[np.ndarray, float]:
         quadrature = self._quadrature
         total = np.zeros(6)
+        joule = 0.0
         _, points, weights = quadrature["body"]
         for chunk in self._chunks(len(points)):
             x, w = points[chunk], weights[chunk]
             b, a = dipole_fields(x, s, m)
-            sigma = quadrature["sigma"][chunk][:, None]
-            current = -1j * self.omega * sigma * (self._fields_at(gf, "body", chunk) + a)
-            f, t, _ = _current_forms(current[None], b[:, None, :], x, w)
+            sigma = quadrature["sigma"][chunk]
+            current = -1j * self.omega * sigma[:, None] * (self._fields_at(gf, "body", chunk) + a)
+            f, t, loss = _current_forms(current[None], b[:, None, :], x, w, 1.0 / sigma)
             total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
+            joule += 0.5 * float(np.real(loss[0, 0]))
         if self.iron:
             _, points, weights = quadrature["iron"]
             for chunk in self._chunks(len(points)):
@@ -1148,7 +1161,7 @@ class Solver:
                 magnetisation = factor * (self._fields_at(gf, "iron", chunk) + b)
                 f, t = _magnetisation_forms(magnetisation[None], b[:, None], grad[:, None], x, w)
                 total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
-        return total
+        return total, joule
 
 
 def _current_forms(current, fields, x, w, resistivity=None):
@@ -1190,9 +1203,37 @@ def _magnetisation_forms(magnetisation, fields, gradients, x, w):
 #: Basis degree L of the shipped responses by bounding radius ell (error against L:
 #: analysis/beyond/fem_responses.py): the fit over the conductor must hold for sources ~0.1 m away.
 WORLD_DEGREES = ((0.035, 6), (0.055, 8), (0.065, 10), (float("inf"), 12))
-#: The world refuses a field whose fit residual over the conductor exceeds this (``FitError``):
-#: beyond it the wrench error exceeds ~3 % (analysis/beyond/fem_responses.py, residual against error).
+#: The world refuses a field whose fit residual over the conductor exceeds the object's limit
+#: (``FitError``), at most this.
 FIT_RESIDUAL_LIMIT = 0.02
+#: Per shipped object: 3 % over the largest wrench error per unit fit residual measured for
+#: sources close to it (fitted against direct solves on the same mesh, 1.06-1.6 bounding radii
+#: along 26 directions: analysis/beyond/close_sources.py, whose record a test holds these to),
+#: rounded down, capped at ``FIT_RESIDUAL_LIMIT``: every measured case they answer is within 3 %.
+FIT_RESIDUAL_LIMITS = {
+    "aluminum_box": 0.014,
+    "aluminum_box_iron_12g": 0.0037,
+    "aluminum_box_iron_40g": 0.010,
+    "aluminum_cylinder": 0.02,
+    "aluminum_extrusions": 0.015,
+    "aluminum_structure": 0.02,
+    "copper_cuboid": 0.02,
+    "copper_scrap": 0.017,
+}
+#: Other objects: the smallest measured limit of the conductors, and of the objects with iron
+#: inserts (the magnetisation force answers the field's gradient, which the fit misses more).
+CONDUCTOR_FIT_RESIDUAL_LIMIT = 0.014
+INSERT_FIT_RESIDUAL_LIMIT = 0.0037
+
+
+def fit_residual_limit(shape, name: str | None = None) -> float:
+    """The fit residual above which the world refuses an object's wrench (``FitError``):
+    ``FIT_RESIDUAL_LIMITS[name]`` for a measured library object, else the default of its kind."""
+    if name in FIT_RESIDUAL_LIMITS:
+        return FIT_RESIDUAL_LIMITS[name]
+    if shapes.normalize_shape(shape).get("inserts"):
+        return INSERT_FIT_RESIDUAL_LIMIT
+    return CONDUCTOR_FIT_RESIDUAL_LIMIT
 
 
 def world_degree(shape) -> int:
@@ -1247,7 +1288,9 @@ class WorldObject:
         self.mesh = mesh
         self.scale = shapes.bounding_radius(self.shape)
         self.name = name or f"{self.shape['kind']} (sigma {self.conductivity:.3g} S/m)"
-        self.residual_limit = FIT_RESIDUAL_LIMIT if residual_limit is None else residual_limit
+        self.residual_limit = (
+            fit_residual_limit(self.shape, name) if residual_limit is None else residual_limit
+        )
         self.last_residual = 0.0
         self._responses: dict[float, Response] = {}
 
@@ -1275,9 +1318,9 @@ class WorldObject:
         A source closer to the body origin than 1.05 x its bounding radius (where no real source
         fits) is moved out radially to that distance.  Raises ``FitError`` (naming the object and
         the source's distance) when the sources' field cannot be fitted over the conductor within
-        ``FIT_RESIDUAL_LIMIT``: a point dipole that close to the body is outside what the
-        response represents (and, within centimetres of a real coil, outside what a point dipole
-        means).
+        its ``residual_limit`` (``fit_residual_limit``): a point dipole that close to the body is
+        outside what the response represents (and, within centimetres of a real coil, outside
+        what a point dipole means).
         """
         position = np.asarray(body_position, dtype=float)
         sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
@@ -1296,7 +1339,7 @@ class WorldObject:
                 f"object {self.name}: a source {distance.min():.3f} m from the body origin "
                 f"(bounding radius {self.scale:.3f} m) makes a field the FEM response fits only to "
                 f"{100 * residual:.1f} % over the conductor (limit "
-                f"{100 * self.residual_limit:.0f} %): the world's wrench would be wrong; keep the "
-                "object farther from the sources (or raise fem.FIT_RESIDUAL_LIMIT knowingly)"
+                f"{100 * self.residual_limit:.2g} %): the world's wrench would be wrong; keep the "
+                "object farther from the sources (or pass a residual_limit knowingly)"
             )
         return result
