@@ -239,6 +239,7 @@ def _add_controller(
             motion_induced=ctl.motion_induced,
             actuation=ctl.actuation,
             superposition_model=ctl.superposition_model,
+            power_weight=ctl.power_weight,
         ),
     )
     return controller

@@ -117,6 +117,8 @@ def make_simulation(
     ]
     if stack.dither is not None:
         ports.append(("excitation_active", stack.dither.GetOutputPort("excitation_active")))
+    driver = stack.driver if stack.phasor_driver is None else stack.phasor_driver
+    ports.append(("coil_power", driver.GetOutputPort("coil_power")))
     if stack.phasor_driver is not None:  # controller.actuation: superposition
         ports += [
             ("phasor_command", stack.controller.GetOutputPort("phasor_command")),

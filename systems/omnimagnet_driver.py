@@ -15,7 +15,10 @@ Stateless, with the ports, the limits cache and the watchdog of ``OmnimagnetDriv
 
 from __future__ import annotations
 
+import numpy as np
+
 from eddy_drake.common import layouts
+from eddy_drake.physics.superposition import rotating_phasor
 from eddy_drake.rig.omnimagnet import drive_outputs
 from eddy_drake.systems.omnimagnet_driver_base import OmnimagnetDriverBase
 
@@ -28,6 +31,7 @@ class OmnimagnetDriver(OmnimagnetDriverBase):
     Output ports:
         dipole_commands (5 n): per source [m A m^2, omega_hat (3), frequency Hz].
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
+        coil_power (1): their cycle-averaged power sum_coils R_c |I_c|^2 / 2, W.
 
     Args: as ``OmnimagnetDriverBase`` (layout, limits, watchdog_timeout_s).
     """
@@ -50,3 +54,11 @@ class OmnimagnetDriver(OmnimagnetDriverBase):
 
     def _coil_currents(self, command, time):
         return self._drive(command, time, with_currents=True)[1]
+
+    def _phasors_of(self, limited):
+        # Per source [m, omega_hat, f]: the rotating phasor m (u - j v) (zero for m = 0).
+        rows = np.asarray(limited).reshape(-1, layouts.DIPOLE_COMMAND_WIDTH)
+        phasors = np.zeros((len(rows), 3), dtype=complex)
+        for i in np.flatnonzero(rows[:, 0] > 0.0):
+            phasors[i] = rotating_phasor(rows[i, 0], rows[i, 1:4])
+        return phasors

@@ -11,6 +11,10 @@ phase); their declared prerequisites are exactly those two.  The limited command
 command alone (time enters only through the watchdog), so it is a Drake cache entry
 (``DeclareCacheEntry``, prerequisite: the command input) computed once per new command however
 often the integrator evaluates the output.
+
+``coil_power`` (1) is the cycle-averaged Joule heat of the limited command's coil currents,
+sum_coils R_c |I_c|^2 / 2 (``eddy_drake.rig.phasor_drive.coil_power``, R_c the limits' coil
+resistance), zero when the command is stale: what the run spends, logged as its own column.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from eddy_drake.common.validation import as_positive_array
 from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
+from eddy_drake.rig.phasor_drive import coil_power
 
 
 class OmnimagnetDriverBase(LeafSystem):
@@ -32,10 +37,12 @@ class OmnimagnetDriverBase(LeafSystem):
     Output ports:
         the limited command (named by the subclass), zero when the command is stale.
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
+        coil_power (1): the cycle-averaged power of the limited command's coil currents, W.
 
     A subclass sets ``_COMMAND_PORT``, ``_LIMITED_PORT`` (the two names) and ``_LIMITED_NOUN``
     (what the command holds, for the cache entry's name) and defines ``_sizes``,
-    ``_limited_command`` and ``_coil_currents``.
+    ``_limited_command``, ``_coil_currents`` and ``_phasors_of`` (the limited command's dipole
+    phasors, for the power).
 
     Args:
         layout: the sources (their orientations world_R_magnet set the coil axes).
@@ -81,6 +88,9 @@ class OmnimagnetDriverBase(LeafSystem):
             self._calc_coil_currents,
             prerequisites_of_calc=prerequisites,
         )
+        self.DeclareVectorOutputPort(
+            "coil_power", BasicVector(1), self._calc_coil_power, prerequisites_of_calc=prerequisites
+        )
 
     @property
     def layout(self) -> SourceLayout:
@@ -103,20 +113,33 @@ class OmnimagnetDriverBase(LeafSystem):
         """The 3 n coil currents for ``command`` at ``time`` (zeros when rejected)."""
         raise NotImplementedError
 
+    def _phasors_of(self, limited) -> np.ndarray:
+        """The (n, 3) complex dipole phasors of a limited command."""
+        raise NotImplementedError
+
     def _calc_limited(self, context, value):
         # Evaluated at the command's own time stamp, so the watchdog passes a valid command here
         # and the output applies it against the context time.
         command = self._command.Eval(context)
         value.set_value(self._limited_command(command, command[self._command_time_index]))
 
-    def _calc_limited_output(self, context, output):
+    def _fresh(self, context) -> bool:
         command = self._command.Eval(context)
         age = context.get_time() - command[self._command_time_index]
-        fresh = np.isfinite(age) and abs(age) <= self._timeout
-        if fresh:
+        return bool(np.isfinite(age) and abs(age) <= self._timeout)
+
+    def _calc_limited_output(self, context, output):
+        if self._fresh(context):
             output.SetFromVector(self._limited.Eval(context))
         else:
             output.SetFromVector(np.zeros(output.size()))
+
+    def _calc_coil_power(self, context, output):
+        power = 0.0
+        if self._fresh(context):
+            phasors = self._phasors_of(self._limited.Eval(context))
+            power = float(np.sum(coil_power(phasors, self._layout.orientations, self._limits)))
+        output.SetFromVector([power])
 
     def _calc_coil_currents(self, context, output):
         output.SetFromVector(self._coil_currents(self._command.Eval(context), context.get_time()))

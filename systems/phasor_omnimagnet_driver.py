@@ -28,6 +28,7 @@ class PhasorOmnimagnetDriver(OmnimagnetDriverBase):
     Output ports:
         dipole_phasors (6 n): the phasors scaled per source into every limit, A m^2.
         coil_currents (3 n): per source the x, y, z coil currents at the context time, A.
+        coil_power (1): their cycle-averaged power sum_coils R_c |I_c|^2 / 2, W.
 
     Args: as ``OmnimagnetDriverBase`` (layout, limits, watchdog_timeout_s).
     """
@@ -48,3 +49,6 @@ class PhasorOmnimagnetDriver(OmnimagnetDriverBase):
 
     def _coil_currents(self, command, time):
         return drive_phasor_outputs(command, time, self._layout, self._limits, self._timeout)[1]
+
+    def _phasors_of(self, limited):
+        return layouts.unpack_phasors(limited)

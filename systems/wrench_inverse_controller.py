@@ -89,6 +89,7 @@ class WrenchInverseController(LeafSystem):
         actuation: Actuation = "one_at_a_time",
         motion_induced: bool = False,
         superposition_model: SuperpositionModel = "exact",
+        power_weight: float = 0.0,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -111,6 +112,8 @@ class WrenchInverseController(LeafSystem):
             turning against its spin at that frequency (``eddy_drake.physics.exact``), the braking axis
             of detumble; other axes see shifts between -|omega| and +|omega|.
         superposition_model: "exact" or "dipole_order" (``eddy_drake.physics.superposition``).
+        power_weight: superposition only, lambda of the coil power term
+            (``eddy_drake.control.superposition_inverse``; 0: none).
         """
         super().__init__()
         if actuation not in choices(Actuation):
@@ -124,6 +127,7 @@ class WrenchInverseController(LeafSystem):
                 f"(got {superposition_model!r})"
             )
         self._superposition_model = superposition_model
+        self._power_weight = float(power_weight)
         self._source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self._frequency_hz = float(frequency_hz)
         self._active = None if active is None else np.asarray(active, dtype=bool)
@@ -304,7 +308,13 @@ class WrenchInverseController(LeafSystem):
                 if drag is not None:
                     target = target - drag
                 result = superposition_inverse.solve_wrench(
-                    model, position, target, weights, active=self._active, limits=self._limits
+                    model,
+                    position,
+                    target,
+                    weights,
+                    active=self._active,
+                    limits=self._limits,
+                    power_weight=self._power_weight,
                 )
             else:
                 mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
@@ -318,6 +328,7 @@ class WrenchInverseController(LeafSystem):
                     mass,
                     active=self._active,
                     limits=self._limits,
+                    power_weight=self._power_weight,
                 )
             phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
             phasor_command[layouts.phasor_command_valid(count)] = 1.0

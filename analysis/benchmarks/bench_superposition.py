@@ -18,8 +18,13 @@ cost of doing nothing).  States: a third reachable (the wrench of random feasibl
 optimum is 0), the rest random wrenches of 10^U(-1.5, 1.5) times the largest one-source wrench
 (mostly unreachable: every source saturates).
 
+With ``--power-weights L1 L2 ...`` it measures instead the cost of the power term (the policy's
+``power_weight`` lambda): ours on the same states without it (lambda = 0) and with each lambda, and,
+per lambda, the dense multistart reference on the same objective (|yhat - q|^2 + lambda x^T W_s x).
+
 Usage: python analysis/benchmarks/bench_superposition.py [--cases N] [--sources n] [--starts S] [--seed S]
-Writes analysis/benchmarks/results/bench_superposition.json and prints a table.
+[--power-weights L ...].  Writes analysis/benchmarks/results/bench_superposition.json (with
+``--power-weights``: bench_superposition_power.json) and prints a table.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from eddy_drake.rig import phasor_drive  # noqa: E402
 
 TOLERANCE = 1e-4
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_superposition.json"
+POWER_RESULTS = RESULTS.with_name("bench_superposition_power.json")
 LIMITS = OmnimagnetLimits()
 
 
@@ -98,12 +104,22 @@ def random_case(rng, count):
 
 
 def prepare(case):
-    return si.prepare(case["matrices"], case["desired"], case["weights"], mass_matrix=case["mass"])
+    return si.prepare(
+        case["matrices"],
+        case["desired"],
+        case["weights"],
+        mass_matrix=case["mass"],
+        power_weight=case.get("power_weight", 0.0),
+    )
 
 
 def ours(case):
-    result = si.solve(prepare(case))
-    return result.cost / result.target_cost
+    """Our scaled cost f (tracking in units of |y|^2, plus the power term with a power weight)."""
+    problem = prepare(case)
+    result = si.solve(problem)
+    if problem.power_weight == 0.0:
+        return result.cost / result.target_cost
+    return problem.scaled_cost(problem.variables(result.phasors))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -115,11 +131,16 @@ def scaled_functions(problem):
     p = problem.real_matrices
     y = problem.target / problem.target_norm
     count = p.shape[1] // 6
+    weight, power = problem.power_weight, problem.scaled_power
 
     def cost(x):
         px = np.einsum("kab,b->ka", p, x)
         residual = y - px @ x
-        return float(residual @ residual), -4.0 * residual @ px
+        value, gradient = float(residual @ residual), -4.0 * residual @ px
+        if weight > 0.0:
+            value += weight * float(x @ power @ x)
+            gradient = gradient + 2.0 * weight * (power @ x)
+        return value, gradient
 
     def constraints(x):
         blocks = x.reshape(count, 2, 3)
@@ -228,6 +249,66 @@ def method_table(starts, reference_starts):
     return methods
 
 
+def best_time(function, repeats=3):
+    """(value, the least wall time of ``repeats`` calls, s)."""
+    elapsed = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        value = function()
+        elapsed = min(elapsed, time.perf_counter() - start)
+    return value, elapsed
+
+
+def power_benchmark(cases, weights, reference_starts, seed, output):
+    """Ours with and without the power term on the same states, and the reference per weight."""
+    ours(cases[0])  # compile or load the kernels outside the timing
+    for weight in weights:
+        ours(dict(cases[0], power_weight=weight))
+    rows = {}
+    for weight in (0.0, *weights):
+        times, gaps = [], []
+        for index, case in enumerate(cases):
+            weighted = dict(case, power_weight=weight)
+            value, elapsed = best_time(lambda weighted=weighted: ours(weighted))
+            times.append(elapsed)
+            gaps.append(value - slsqp(weighted, reference_starts, seed + index))
+        gaps = np.array(gaps)
+        rows[weight] = {
+            "median_ms": float(1e3 * np.median(times)),
+            "p90_ms": float(1e3 * np.percentile(times, 90)),
+            "within_1e-4_of_reference": float(np.mean(gaps <= TOLERANCE)),
+            "worst_gap_to_reference": float(gaps.max()),
+            "best_gap_to_reference": float(gaps.min()),
+        }
+        print(f"power weight {weight:g}: done", flush=True)
+    base = rows[0.0]["median_ms"]
+    print(f"\n{len(cases)} states; ours against a {reference_starts}-start SLSQP on each objective")
+    print(
+        f"{'power weight':>12s} {'median ms':>10s} {'p90 ms':>8s} {'x lambda=0':>11s} "
+        f"{'within 1e-4':>12s} {'worst gap':>10s}"
+    )
+    for weight, row in rows.items():
+        print(
+            f"{weight:12g} {row['median_ms']:10.2f} {row['p90_ms']:8.1f} "
+            f"{row['median_ms'] / base:11.1f} {100 * row['within_1e-4_of_reference']:11.0f}% "
+            f"{row['worst_gap_to_reference']:10.1e}"
+        )
+    atomic_write_json(
+        output,
+        compact(
+            {
+                "cases": len(cases),
+                "seed": seed,
+                "reference_starts": reference_starts,
+                "tolerance": TOLERANCE,
+                "python": platform.python_version(),
+                "power_weights": {f"{weight:g}": row for weight, row in rows.items()},
+            }
+        ),
+    )
+    print(f"wrote {output}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=30)
@@ -235,10 +316,16 @@ def main(argv=None):
     parser.add_argument("--starts", type=int, default=4)
     parser.add_argument("--reference-starts", type=int, default=24)
     parser.add_argument("--seed", type=int, default=12)
-    parser.add_argument("--output", type=Path, default=RESULTS)
+    parser.add_argument("--output", type=Path, default=None)
+    parser.add_argument("--power-weights", type=float, nargs="+", default=None)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     cases = [random_case(rng, args.sources) for _ in range(args.cases)]
+    if args.power_weights:
+        output = args.output or POWER_RESULTS
+        power_benchmark(cases, args.power_weights, args.reference_starts, args.seed, output)
+        return
+    args.output = args.output or RESULTS
     methods = method_table(args.starts, args.reference_starts)
     ours(cases[0])  # compile or load the kernels outside the timing
     costs = {name: [] for name in methods}

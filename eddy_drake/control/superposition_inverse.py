@@ -6,7 +6,15 @@ minimises, as Eq. 17 (wrench) or Eq. 18 (inverse dynamics),
 
     ||y - A w(M)||^2,   y = Q^1/2 w_des, A = Q^1/2   or   y = Q^1/2 a_des, A = Q^1/2 M_b^-1,
 
-subject to every hardware limit (``eddy_drake.rig.phasor_drive``).  With the default hardware the dipole
+subject to every hardware limit (``eddy_drake.rig.phasor_drive``), plus, with a power weight
+lambda > 0 (``controller.power_weight``), the coil power as a cost:
+
+    ||y - A w(M)||^2 + lambda |y|^2 P(M) / P_ref,   P(M) = Re(M^H W M) = sum_coils R_c |I_c|^2 / 2,
+
+W the driver's current mapping (``phasor_drive.power_matrix``) and P_ref the power of one source's
+rotating dipole at the cap (``phasor_drive.reference_power``).  lambda is dimensionless: at lambda = 1
+spending one source's full power costs as much as missing the whole target (the cost of M = 0);
+the scaled problem below is then |yhat - q(x)|^2 + lambda x^T W_s x.  With the default hardware the dipole
 cap implies the others, so the limits are exactly ||[Re M_i, Im M_i]||_2 <= m_max per source (the
 peak dipole over the cycle; the largest singular value of the 3 x 2 block): a convex, compact set.
 With other limits the cap is replaced by ``phasor_drive.effective_dipole_cap``, a conservative inner
@@ -15,7 +23,9 @@ quadratic form of quadratic forms): a nonconvex QCQP.
 
 Scaled problem.  x = (per source Re M_i, Im M_i) / c in R^{6n} (c the cap), the scaled wrench
 q_k(x) = x^T P_k x with P_k the real form of (c^2 / |y|) sum_l A_kl H_l, and f(x) = |y/|y| - q(x)|^2,
-the cost in units of |y|^2 (the cost of M = 0); the bound is ||X_i||_2 <= 1.
+the cost in units of |y|^2 (the cost of M = 0); the bound is ||X_i||_2 <= 1.  The power term is
+lambda x^T W_s x with W_s = (c^2 / P_ref) times the real form of W (for equal coil resistances
+W_s = I / 2: one circular dipole at the cap, X_i^T X_i = I, has x^T W_s x = 1).
 
 Algorithm (``superposition_kernels``, compiled):
 
@@ -56,7 +66,12 @@ import numpy as np
 
 from eddy_drake.common.validation import as_finite_array
 from eddy_drake.physics.sources import OmnimagnetLimits
-from eddy_drake.rig.phasor_drive import effective_dipole_cap
+from eddy_drake.rig.phasor_drive import (
+    coil_power,
+    effective_dipole_cap,
+    power_matrix,
+    reference_power,
+)
 
 #: Seeds raced for ``RACE_ITERATIONS`` steps each; the best ``KEEP`` continue.
 RACE_ITERATIONS = 8
@@ -87,6 +102,8 @@ class SuperpositionProblem:
         target: (6,) y.  transform: A, (6,) diagonal or (6, 6).
         target_norm: |y|.  cap: c, A m^2.  sources: (k,) active source indices.
         source_count: n.  matrices: (6, 3n, 3n) H_k of the model (all sources).
+        power_weight: lambda (0: no power term).  scaled_power: (6k, 6k) W_s ((1, 1) zeros when
+        lambda = 0).  orientations: (n, 3, 3) world_R_magnet.  limits: the hardware limits.
     """
 
     real_matrices: np.ndarray
@@ -97,6 +114,10 @@ class SuperpositionProblem:
     sources: np.ndarray
     source_count: int
     matrices: np.ndarray
+    power_weight: float = 0.0
+    scaled_power: np.ndarray = None  # type: ignore[assignment]
+    orientations: np.ndarray = None  # type: ignore[assignment]
+    limits: OmnimagnetLimits = None  # type: ignore[assignment]
 
     def phasors(self, x) -> np.ndarray:
         """Scaled variables (6k,) -> phasors (n, 3) complex (zero for inactive sources)."""
@@ -122,11 +143,24 @@ class SuperpositionProblem:
         return float(residual @ residual)
 
     def scaled_cost(self, x) -> float:
-        """f(x) = cost / |y|^2 (no feasibility check)."""
+        """f(x) = cost / |y|^2, plus lambda x^T W_s x with a power weight (no feasibility check)."""
         x = np.asarray(x, dtype=float)
         q = np.einsum("a,kab,b->k", x, self.real_matrices, x)
         residual = self.target / self.target_norm - q
-        return float(residual @ residual)
+        value = float(residual @ residual)
+        if self.power_weight > 0.0:
+            value += self.power_weight * float(x @ self.scaled_power @ x)
+        return value
+
+    def power(self, phasors) -> float:
+        """The coil power of the phasors, W (``phasor_drive.coil_power``)."""
+        limits = self.limits if self.limits is not None else OmnimagnetLimits()
+        orientations = (
+            self.orientations
+            if self.orientations is not None
+            else np.broadcast_to(np.eye(3), (self.source_count, 3, 3))
+        )
+        return float(np.sum(coil_power(np.reshape(phasors, (-1, 3)), orientations, limits)))
 
 
 @dataclass(frozen=True)
@@ -139,6 +173,7 @@ class SuperpositionResult:
         cost: ||y - A w||^2.  target_cost: ||y||^2 (the cost of doing nothing).
         dipole_peaks: (n,) peak |m_i(t)| over the cycle, A m^2.
         saturated: (n,) True where a source is at its cap.
+        power: the coil power sum_coils R_c |I_c|^2 / 2 of the phasors, W.
     """
 
     phasors: np.ndarray
@@ -147,17 +182,18 @@ class SuperpositionResult:
     target_cost: float
     dipole_peaks: np.ndarray
     saturated: np.ndarray
+    power: float = 0.0
 
 
 def _real_block_form(matrices: np.ndarray) -> np.ndarray:
-    """Real P (6, 6n, 6n) with Re(M^H H M) = x^T P x, x = per source (Re M_i, Im M_i)."""
+    """Real P (k, 6n, 6n) with Re(M^H H M) = x^T P x, x = per source (Re M_i, Im M_i)."""
     h = 0.5 * (matrices + np.conj(np.swapaxes(matrices, -1, -2)))
-    count = h.shape[-1] // 3
-    blocks = h.reshape(6, count, 3, count, 3)
+    forms, count = h.shape[0], h.shape[-1] // 3
+    blocks = h.reshape(forms, count, 3, count, 3)
     re, im = blocks.real, blocks.imag
     top = np.concatenate((re, -im), axis=4)
     bottom = np.concatenate((im, re), axis=4)
-    return np.concatenate((top, bottom), axis=2).reshape(6, 6 * count, 6 * count)
+    return np.concatenate((top, bottom), axis=2).reshape(forms, 6 * count, 6 * count)
 
 
 def _transform(weights, mass_matrix):
@@ -185,6 +221,9 @@ def prepare(
     mass_matrix=None,
     limits: OmnimagnetLimits | None = None,
     active=None,
+    power_weight: float = 0.0,
+    orientations=None,
+    coil_resistances=None,
 ) -> SuperpositionProblem:
     """The validated, scaled problem for model matrices H (6, 3n, 3n) at the object's pose.
 
@@ -195,6 +234,10 @@ def prepare(
         mass_matrix: (6,) or (6, 6) for Eq. 18, None for Eq. 17.
         limits: hardware limits (default ``OmnimagnetLimits()``).
         active: optional (n,) boolean mask of usable sources.
+        power_weight: lambda >= 0 of the power term (module docstring; 0: none).
+        orientations: (n, 3, 3) world_R_magnet of the sources (default identity; with equal coil
+            resistances the power does not depend on them).
+        coil_resistances: optional (3,) or (n, 3) ohm (default ``limits.coil_resistance_ohm``).
     """
     matrices = np.asarray(matrices, dtype=complex)
     if matrices.ndim != 3 or matrices.shape[0] != 6 or matrices.shape[1] != matrices.shape[2]:
@@ -227,6 +270,21 @@ def prepare(
         else np.einsum("kl,lab->kab", transform, reduced)
     )
     scale = cap * cap / target_norm if target_norm > 0.0 else 0.0
+    power_weight = float(power_weight)
+    if not np.isfinite(power_weight) or power_weight < 0.0:
+        raise ValueError(f"power_weight: expected a finite value >= 0, got {power_weight!r}")
+    orientations = (
+        np.broadcast_to(np.eye(3), (count, 3, 3)).copy()
+        if orientations is None
+        else as_finite_array("orientations", orientations).reshape(count, 3, 3)
+    )
+    scaled_power = np.zeros((1, 1))
+    if power_weight > 0.0:
+        form = power_matrix(orientations, limits, coil_resistances=coil_resistances)
+        reduced_form = form[index][:, index] * (
+            cap * cap / reference_power(limits, coil_resistances=coil_resistances)
+        )
+        scaled_power = np.ascontiguousarray(_real_block_form(reduced_form[None])[0])
     return SuperpositionProblem(
         real_matrices=np.ascontiguousarray(_real_block_form(applied * scale)),
         target=target,
@@ -236,6 +294,10 @@ def prepare(
         sources=sources,
         source_count=count,
         matrices=matrices,
+        power_weight=power_weight,
+        scaled_power=scaled_power,
+        orientations=orientations,
+        limits=limits,
     )
 
 
@@ -271,7 +333,7 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
     if problem.target_norm == 0.0:
         x = np.zeros(6 * count)
     else:
-        x, _ = kernels.solve_hybrid(
+        x, _ = kernels.solve_hybrid_with_power(
             problem.real_matrices,
             problem.target / problem.target_norm,
             seeds(problem),
@@ -281,6 +343,8 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
             ITERATIONS,
             NEWTON_ITERATIONS,
             TOLERANCE,
+            problem.scaled_power,
+            problem.power_weight,
         )
         x = kernels.project(x, count)  # exact feasibility (the kernel's points already are)
         y = problem.target / problem.target_norm
@@ -296,6 +360,8 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
                 BARRIER_SHRINK,
                 BARRIER_ITERATIONS,
                 BARRIER_STAGE_TOLERANCE,
+                problem.scaled_power,
+                problem.power_weight,
             )
             polished = kernels.project(polished, count)
             if problem.scaled_cost(polished) < f:
@@ -311,6 +377,7 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
         target_cost=problem.target_norm**2,
         dipole_peaks=peaks,
         saturated=peaks >= problem.cap * (1.0 - 1e-6),
+        power=problem.power(phasors),
     )
 
 

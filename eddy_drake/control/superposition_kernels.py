@@ -12,6 +12,14 @@ sigma = 1 that the unconstrained step would push outward), and the new point is 
 projection onto the bounds (singular values clipped at 1).  After every accepted step the common
 scale of x takes its closed-form optimum: q(t x) = t^2 q(x), so s = t^2 enters linearly and the best
 s is clip(y . q / q . q, 0, 1 / max_i sigma_1(X_i)^2).
+
+Power term (``power_weight`` lambda > 0): f(x) = |y - q(x)|^2 + lambda x^T W x with W the scaled coil
+power form (symmetric, positive semidefinite).  Its gradient 2 lambda W x and Hessian 2 lambda W enter
+every stage: the LM step becomes the N x N Gauss-Newton system T (J^T J + lambda W + mu I) T d =
+T (J^T e - lambda W x) on the free directions (for lambda = 0 the same step as the 6 x 6 form, by the
+push-through identity), the closed-form scale s = (y . q - lambda x^T W x / 2) / q . q, and the
+Newton and barrier Hessians.  With lambda = 0 every stage skips the term and runs exactly the
+arithmetic of the problem without it.
 """
 
 from __future__ import annotations
@@ -115,11 +123,22 @@ def _cost(y, q):
 
 
 @njit(cache=True)
-def best_scale(p, y, x, count):
+def _objective(y, q, x, power, power_weight):
+    """|y - q|^2 + lambda x^T W x (the tracking cost alone when lambda = 0)."""
+    total = _cost(y, q)
+    if power_weight > 0.0:
+        total += power_weight * np.dot(x, power @ x)
+    return total
+
+
+@njit(cache=True)
+def best_scale(p, y, x, count, power, power_weight):
     """x scaled by the optimal common factor (closed form in s = t^2, clipped to the bounds)."""
     q, _ = evaluate(p, x)
     qq = np.dot(q, q)
     yq = np.dot(y, q)
+    if power_weight > 0.0:
+        yq -= 0.5 * power_weight * np.dot(x, power @ x)  # d/ds of s lambda x^T W x
     worst = largest_singular_value(x, count)
     if worst <= 0.0 or qq <= 0.0:
         return x
@@ -206,12 +225,37 @@ def _step(jac, e, mu, normals, normal_count):
 
 
 @njit(cache=True)
-def levenberg_marquardt(p, y, x, count, iterations, tolerance):
+def _step_with_power(jac, e, mu, normals, normal_count, x, power, power_weight):
+    """The Gauss-Newton step of |e - J d|^2 + lambda (x + d)^T W (x + d) + mu |d|^2 over d = T d:
+    (T H T + I - T) d = T g, H = J^T J + lambda W + mu I, g = J^T e - lambda W x (N x N)."""
+    size = jac.shape[1]
+    hess = jac.T @ jac + power_weight * power
+    grad = jac.T @ e - power_weight * (power @ x)
+    for a in range(size):
+        hess[a, a] += mu
+    if normal_count > 0:
+        projector = np.eye(size)
+        for c in range(normal_count):
+            projector -= np.outer(normals[c], normals[c])
+        hess = projector @ hess @ projector + (np.eye(size) - projector)
+        grad = projector @ grad
+    return np.linalg.solve(hess, grad)
+
+
+@njit(cache=True)
+def _lm_step(jac, e, mu, normals, normal_count, x, power, power_weight):
+    if power_weight > 0.0:
+        return _step_with_power(jac, e, mu, normals, normal_count, x, power, power_weight)
+    return _step(jac, e, mu, normals, normal_count)
+
+
+@njit(cache=True)
+def levenberg_marquardt(p, y, x, count, iterations, tolerance, power, power_weight):
     """Projected, active-set LM from x; returns (x, f, iterations used)."""
     size = x.shape[0]
-    x = best_scale(p, y, project(x, count), count)
+    x = best_scale(p, y, project(x, count), count, power, power_weight)
     q, px = evaluate(p, x)
-    f = _cost(y, q)
+    f = _objective(y, q, x, power, power_weight)
     mu = 1e-3
     normals = np.zeros((2 * count, size))
     used = 0
@@ -226,20 +270,20 @@ def levenberg_marquardt(p, y, x, count, iterations, tolerance):
         # reduced step can push against a bound the first one did not).
         held = np.zeros(count, dtype=np.bool_)
         normal_count = 0
-        d = _step(jac, e, mu, normals, 0)
+        d = _lm_step(jac, e, mu, normals, 0, x, power, power_weight)
         for _ in range(2):
             added = _outward_normals(x, d, count, normals, normal_count, held)
             if added == normal_count:
                 break
             normal_count = added
-            d = _step(jac, e, mu, normals, normal_count)
+            d = _lm_step(jac, e, mu, normals, normal_count, x, power, power_weight)
         candidate = project(x + d, count)
         q_new, px_new = evaluate(p, candidate)
-        f_new = _cost(y, q_new)
+        f_new = _objective(y, q_new, candidate, power, power_weight)
         if f_new < f:
-            scaled = best_scale(p, y, candidate, count)
+            scaled = best_scale(p, y, candidate, count, power, power_weight)
             q_s, px_s = evaluate(p, scaled)
-            f_s = _cost(y, q_s)
+            f_s = _objective(y, q_s, scaled, power, power_weight)
             if f_s < f_new:
                 candidate, q_new, px_new, f_new = scaled, q_s, px_s, f_s
             decrease = f - f_new
@@ -317,14 +361,14 @@ def orthonormalize(x, count, circular):
 
 
 @njit(cache=True)
-def newton_polish(p, y, x, count, circular, iterations, tolerance):
+def newton_polish(p, y, x, count, circular, iterations, tolerance, power, power_weight):
     """Newton with the exact Hessian; ``circular`` sources move on X^T X = I (rotations, 3 dof),
     the others freely (6 dof, projected onto their bound).  Returns (x, f)."""
     size = x.shape[0]
     x = orthonormalize(x, count, circular)
     x = project(x, count)
     q, px = evaluate(p, x)
-    f = _cost(y, q)
+    f = _objective(y, q, x, power, power_weight)
     offsets = np.zeros(count + 1, dtype=np.int64)
     for i in range(count):
         offsets[i + 1] = offsets[i] + (3 if circular[i] else 6)
@@ -338,6 +382,9 @@ def newton_polish(p, y, x, count, circular, iterations, tolerance):
                 grad_x[a] -= 4.0 * e[k] * px[k, a]
                 for b in range(size):
                     hess_x[a, b] += 8.0 * px[k, a] * px[k, b] - 4.0 * e[k] * p[k, a, b]
+        if power_weight > 0.0:
+            grad_x += 2.0 * power_weight * (power @ x)
+            hess_x += 2.0 * power_weight * power
         tangent = np.zeros((size, dof))
         for i in range(count):
             col = offsets[i]
@@ -383,7 +430,7 @@ def newton_polish(p, y, x, count, circular, iterations, tolerance):
                         candidate[6 * i + r] += length * step[col + r]
             candidate = project(orthonormalize(candidate, count, circular), count)
             q_new, px_new = evaluate(p, candidate)
-            f_new = _cost(y, q_new)
+            f_new = _objective(y, q_new, candidate, power, power_weight)
             if f_new < f:
                 x, q, px, f = candidate, q_new, px_new, f_new
                 improved = True
@@ -395,18 +442,22 @@ def newton_polish(p, y, x, count, circular, iterations, tolerance):
 
 
 @njit(cache=True)
-def wants_more(p, y, x, count):
+def wants_more(p, y, x, count, power, power_weight):
     """Per source: True when scaling that source up would lower the cost (d f / d t < 0)."""
     q, px = evaluate(p, x)
     e = y - q
     out = np.zeros(count, dtype=np.bool_)
+    wx = power @ x if power_weight > 0.0 else x
     for i in range(count):
-        # d/dt f(x with x_i -> (1 + t) x_i) at 0 = -4 sum_k e_k (P_k x) . x_i
+        # d/dt f(x with x_i -> (1 + t) x_i) at 0 = -4 sum_k e_k (P_k x) . x_i (+ 2 lambda x_i . (W x)_i)
         total = 0.0
         for k in range(6):
             for r in range(6):
                 total += e[k] * px[k, 6 * i + r] * x[6 * i + r]
-        out[i] = -4.0 * total < 0.0
+        slope = -4.0 * total
+        if power_weight > 0.0:
+            slope += 2.0 * power_weight * np.dot(x[6 * i : 6 * i + 6], wx[6 * i : 6 * i + 6])
+        out[i] = slope < 0.0
     return out
 
 
@@ -414,22 +465,57 @@ def wants_more(p, y, x, count):
 def solve_hybrid(
     p, y, seeds, count, race_iterations, keep, lm_iterations, newton_iterations, tolerance
 ):
+    """``solve_hybrid_with_power`` without the power term (lambda = 0)."""
+    return solve_hybrid_with_power(
+        p,
+        y,
+        seeds,
+        count,
+        race_iterations,
+        keep,
+        lm_iterations,
+        newton_iterations,
+        tolerance,
+        np.zeros((1, 1)),
+        0.0,
+    )
+
+
+@njit(cache=True)
+def solve_hybrid_with_power(
+    p,
+    y,
+    seeds,
+    count,
+    race_iterations,
+    keep,
+    lm_iterations,
+    newton_iterations,
+    tolerance,
+    power,
+    power_weight,
+):
     """Race the seeds with LM; the best ``keep`` continue with LM, then each is polished by Newton
     with its saturated sources on circular dipoles at the cap (and once more after releasing the
-    sources that would rather shrink).  Returns the best (x, f)."""
+    sources that would rather shrink).  ``power`` W (N, N) with weight lambda (0: unused, any
+    shape).  Returns the best (x, f)."""
     starts = seeds.shape[0]
     size = seeds.shape[1]
     raced = np.empty((starts, size))
     costs = np.empty(starts)
     for s in range(starts):
-        x, f, _ = levenberg_marquardt(p, y, seeds[s], count, race_iterations, tolerance)
+        x, f, _ = levenberg_marquardt(
+            p, y, seeds[s], count, race_iterations, tolerance, power, power_weight
+        )
         raced[s] = x
         costs[s] = f
     order = np.argsort(costs)
     best_x = raced[order[0]].copy()
     best_f = costs[order[0]]
     for r in range(min(keep, starts)):
-        x, f, _ = levenberg_marquardt(p, y, raced[order[r]], count, lm_iterations, tolerance)
+        x, f, _ = levenberg_marquardt(
+            p, y, raced[order[r]], count, lm_iterations, tolerance, power, power_weight
+        )
         if f < best_f:
             best_f, best_x = f, x
         if f < 1e-14:
@@ -441,12 +527,16 @@ def solve_hybrid(
             sigma, _ = _block_svd(block)
             circular[i] = sigma[0] > 0.999
         for _attempt in range(2):
-            if not circular.any():
+            # With a power term the optimum is often inside the caps with a nonzero residual,
+            # where Gauss-Newton converges only linearly: polish it by Newton too.
+            if not circular.any() and power_weight <= 0.0:
                 break
-            xp, fp = newton_polish(p, y, x, count, circular, newton_iterations, tolerance)
+            xp, fp = newton_polish(
+                p, y, x, count, circular, newton_iterations, tolerance, power, power_weight
+            )
             if fp < best_f:
                 best_f, best_x = fp, xp
-            more = wants_more(p, y, xp, count)
+            more = wants_more(p, y, xp, count, power, power_weight)
             changed = False
             for i in range(count):
                 if circular[i] and not more[i]:
@@ -530,7 +620,9 @@ def _barrier_parts(x, count, want_hessian, grad, hess):
 
 
 @njit(cache=True)
-def barrier_newton(p, y, x, count, mu_start, mu_end, shrink, iterations, stage_tolerance):
+def barrier_newton(
+    p, y, x, count, mu_start, mu_end, shrink, iterations, stage_tolerance, power, power_weight
+):
     """Log-barrier path f(x) + mu phi(x), mu from ``mu_start`` down by ``shrink`` to ``mu_end``,
     each stage by Newton with the exact Hessian (eigenvalues replaced by their absolute values,
     a trust in the curvature of the cap that the active-set LM lacks) and a backtracking line
@@ -546,13 +638,16 @@ def barrier_newton(p, y, x, count, mu_start, mu_end, shrink, iterations, stage_t
             phi = _barrier_parts(x, count, True, grad, hess)
             grad *= mu
             hess *= mu
-            f = _cost(y, q)
+            f = _objective(y, q, x, power, power_weight)
             value = f + mu * phi
             for k in range(6):
                 for a in range(size):
                     grad[a] -= 4.0 * e[k] * px[k, a]
                     for b in range(size):
                         hess[a, b] += 8.0 * px[k, a] * px[k, b] - 4.0 * e[k] * p[k, a, b]
+            if power_weight > 0.0:
+                grad += 2.0 * power_weight * (power @ x)
+                hess += 2.0 * power_weight * power
             w, v = np.linalg.eigh(hess)
             floor = 1e-10 * max(1.0, abs(w[-1]))
             coeff = -(v.T @ grad) / np.maximum(np.abs(w), floor)
@@ -569,7 +664,7 @@ def barrier_newton(p, y, x, count, mu_start, mu_end, shrink, iterations, stage_t
                 phi_c = _barrier_parts(cand, count, False, dummy_g, dummy_h)
                 if np.isfinite(phi_c):
                     qc, _ = evaluate(p, cand)
-                    vc = _cost(y, qc) + mu * phi_c
+                    vc = _objective(y, qc, cand, power, power_weight) + mu * phi_c
                     if vc <= value + 1e-4 * t * slope:
                         x = cand
                         accepted = True
@@ -581,4 +676,4 @@ def barrier_newton(p, y, x, count, mu_start, mu_end, shrink, iterations, stage_t
             break
         mu = mu * shrink
     q, _ = evaluate(p, x)
-    return x, _cost(y, q)
+    return x, _objective(y, q, x, power, power_weight)

@@ -25,6 +25,14 @@ a phasor of dipole peak m has coil peaks <= m / alpha (|I_c|^2 is a Rayleigh quo
 matrix) and supply peak <= sqrt(3) m / alpha (|s| = sqrt 3), and 40 / 7 = 5.7 A is below the coil
 limit min(8 A, 80 V / |Z|) while sqrt(3) 40 / 7 = 9.9 A is below 10 A.
 
+Coil power: coil c of source i carries i_c(t) = Re(I_c e^{jwt}), so its Joule heat averaged over a
+cycle is R_c <i_c^2> = R_c |I_c|^2 / 2, and the command's power P = sum_i sum_c R_c |I_ic|^2 / 2 is
+the Hermitian quadratic form P = Re(M^H W M) with W block diagonal, W_i = R_i diag(R_c) R_i^T /
+(2 alpha^2) (``coil_power``, ``power_matrix``).  With equal coil resistances R_coil, W_i =
+R_coil I / (2 alpha^2) (rotations keep |M|), and a rotating dipole of strength m (|M|^2 = 2 m^2)
+spends R_coil m^2 / alpha^2: at the cap, ``reference_power``, the scale of the superposition
+policy's power term.
+
 ``drive_phasor_outputs`` is the driver: watchdog and zero-on-invalid as in ``omnimagnet.drive_outputs``
 (a non-finite entry, an invalid flag, a stale or future time stamp: all sources zero), each source
 scaled into its limits, then the instantaneous currents, with the same last line of defence.
@@ -53,6 +61,70 @@ def coil_current_phasors(phasors, orientations, dipole_per_current) -> np.ndarra
     m = _per_source(phasors)
     rotations = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
     return np.einsum("nji,nj->ni", rotations, m) / dipole_per_current
+
+
+def _checked_resistances(coil_resistances) -> np.ndarray:
+    values = np.asarray(coil_resistances, dtype=float)
+    if not np.all(np.isfinite(values)) or np.any(values < 0.0):
+        raise ValueError(f"coil_resistances: expected finite values >= 0, got {values!r}")
+    return values
+
+
+def _coil_resistances(limits: OmnimagnetLimits, coil_resistances, count: int) -> np.ndarray:
+    """Per source and coil R_c, (n, 3) ohm: ``limits.coil_resistance_ohm`` unless given (3,) or
+    (n, 3)."""
+    if coil_resistances is None:
+        return np.full((count, 3), limits.coil_resistance_ohm)
+    values = _checked_resistances(coil_resistances)
+    if values.shape not in ((3,), (count, 3)):
+        raise ValueError(
+            f"coil_resistances: expected shape (3,) or ({count}, 3), got {values.shape}"
+        )
+    return np.broadcast_to(values, (count, 3)).copy()
+
+
+def coil_power(
+    phasors, orientations, limits: OmnimagnetLimits, *, coil_resistances=None
+) -> np.ndarray:
+    """Cycle-averaged Joule heat of each source's coils, sum_c R_c |I_c|^2 / 2, (n,) W.
+
+    Args:
+        phasors: (n, 3) complex dipole phasors, A m^2 (world frame).
+        orientations: (n, 3, 3) world_R_magnet.
+        limits: alpha and the default coil resistance (``coil_resistance_ohm``).
+        coil_resistances: optional R_c, (3,) for every source or (n, 3), ohm.
+    """
+    currents = coil_current_phasors(phasors, orientations, limits.dipole_per_current)
+    resistances = _coil_resistances(limits, coil_resistances, len(currents))
+    return 0.5 * np.sum(resistances * np.abs(currents) ** 2, axis=-1)
+
+
+def power_matrix(orientations, limits: OmnimagnetLimits, *, coil_resistances=None) -> np.ndarray:
+    """W (3n, 3n) real symmetric, block diagonal, with sum(coil_power) = Re(M^H W M), M stacked.
+
+    W_i = R_i diag(R_c) R_i^T / (2 alpha^2) (module docstring).
+    """
+    rotations = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
+    count = len(rotations)
+    resistances = _coil_resistances(limits, coil_resistances, count)
+    blocks = np.einsum("nac,nc,nbc->nab", rotations, resistances, rotations)
+    blocks /= 2.0 * limits.dipole_per_current**2
+    out = np.zeros((3 * count, 3 * count))
+    for i in range(count):
+        out[3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = blocks[i]
+    return out
+
+
+def reference_power(limits: OmnimagnetLimits, *, coil_resistances=None) -> float:
+    """P_ref = mean(R_c) m_cap^2 / alpha^2, W: one source's rotating dipole at the cap
+    (``effective_dipole_cap``), its coils' mean resistance (exact for equal coils)."""
+    resistance = (
+        limits.coil_resistance_ohm
+        if coil_resistances is None
+        else float(np.mean(_checked_resistances(coil_resistances)))
+    )
+    cap = effective_dipole_cap(limits)
+    return float(resistance * cap**2 / limits.dipole_per_current**2)
 
 
 def coil_peaks(currents) -> np.ndarray:

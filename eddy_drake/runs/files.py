@@ -63,6 +63,7 @@ SIGNAL_COLUMNS = {
     "desired_state": _DESIRED_COLUMNS,
     "command": ["source_index", "dipole_strength", "psi", "xi", "valid", "time"],
     "object_parameters": ["radius", "conductivity"],
+    "coil_power": ["coil_power_w"],
     "reference_time": ["tau", "rate"],
     "object_density": ["density"],
     "information": [
