@@ -303,32 +303,24 @@ class WrenchInverseController(LeafSystem):
                 frequency_hz=self._frequency_hz,
             )
             weights = self._inverse_model.weights
+            options = {
+                "active": self._active,
+                "limits": self._limits,
+                "power_weight": self._power_weight,
+            }
             if self._policy == "wrench":
                 target = self._nominal_mass * acceleration
                 if drag is not None:
                     target = target - drag
                 result = superposition_inverse.solve_wrench(
-                    model,
-                    position,
-                    target,
-                    weights,
-                    active=self._active,
-                    limits=self._limits,
-                    power_weight=self._power_weight,
+                    model, position, target, weights, **options
                 )
             else:
                 mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 if drag is not None:
                     acceleration = acceleration - drag / mass
                 result = superposition_inverse.solve_acceleration(
-                    model,
-                    position,
-                    acceleration,
-                    weights,
-                    mass,
-                    active=self._active,
-                    limits=self._limits,
-                    power_weight=self._power_weight,
+                    model, position, acceleration, weights, mass, **options
                 )
             phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
             phasor_command[layouts.phasor_command_valid(count)] = 1.0

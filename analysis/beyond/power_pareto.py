@@ -56,6 +56,24 @@ QUICK_DURATION_S = 120.0
 ANGLE_LENGTH_M = 0.03  # sqrt of controller.angular_acceleration_weight's 1e-3 (module docstring)
 
 
+#: The printed table: (column, format, value of (case, point, one source at a time's point)).
+TABLE = (
+    ("case", "16s", lambda case, point, one: case),
+    ("actuation", "14s", lambda case, point, one: point["actuation"]),
+    ("lambda", "7.0e", lambda case, point, one: point["power_weight"]),
+    ("pos mm", "7.2f", lambda case, point, one: 1e3 * point["mean_position_error_m"]),
+    (
+        "orient deg",
+        "10.2f",
+        lambda case, point, one: np.degrees(point["mean_orientation_error_rad"]),
+    ),
+    ("pose mm", "8.2f", lambda case, point, one: 1e3 * point["mean_pose_error_m"]),
+    ("E J", "9.3g", lambda case, point, one: point["energy_J"]),
+    ("E / one", "8.2f", lambda case, point, one: point["energy_J"] / one["energy_J"]),
+    ("solve ms", "8.2f", lambda case, point, one: point["solve_ms_median"] or 0.0),
+)
+
+
 def overrides(case: str, actuation: str, weight: float, seed: int, duration_s) -> tuple[str, str]:
     """(base scenario, YAML override text) of one trial: ``superposition_closed_loop``'s, plus the
     power weight."""
@@ -186,15 +204,11 @@ def main(argv=None) -> dict:
             labels = {"case": case, "actuation": actuation, "power_weight": weight}
             trials.append(module_trial(__name__, base, text, args.seed, labels))
     print(f"{NAME}: {len(trials)} trials on {args.workers} workers", flush=True)
-    results = run_trials(
-        NAME,
-        trials,
-        args,
-        report={
-            "by": ["case", "actuation", "power_weight"],
-            "metrics": ["mean_pose_error_m", "energy_J"],
-        },
-    )
+    report = {
+        "by": ["case", "actuation", "power_weight"],
+        "metrics": ["mean_pose_error_m", "energy_J"],
+    }
+    results = run_trials(NAME, trials, args, report=report)
     summary: dict = {}
     for row in results:
         block = summary.setdefault(row["case"], {"superposition": []})
@@ -205,53 +219,26 @@ def main(argv=None) -> dict:
     for block in summary.values():
         block["superposition"].sort(key=lambda point: point["power_weight"])
         block["goal"] = goal(block["one_at_a_time"], block["superposition"])
-    columns = [
-        ("case", "16s"),
-        ("actuation", "14s"),
-        ("lambda", "7.0e"),
-        ("pos mm", "7.2f"),
-        ("orient deg", "10.2f"),
-        ("pose mm", "8.2f"),
-        ("E J", "9.3g"),
-        ("E / one", "8.2f"),
-        ("solve ms", "8.2f"),
+    rows = [
+        [get(case, point, block["one_at_a_time"]) for _, _, get in TABLE]
+        for case, block in summary.items()
+        for point in [block["one_at_a_time"], *block["superposition"]]
     ]
-
-    def cells(case, point, one):
-        return (
-            case,
-            point["actuation"],
-            point["power_weight"],
-            1e3 * point["mean_position_error_m"],
-            np.degrees(point["mean_orientation_error_rad"]),
-            1e3 * point["mean_pose_error_m"],
-            point["energy_J"],
-            point["energy_J"] / one["energy_J"],
-            point["solve_ms_median"] or 0.0,
-        )
-
-    print_table(
-        columns,
-        [
-            cells(case, point, block["one_at_a_time"])
-            for case, block in summary.items()
-            for point in [block["one_at_a_time"], *block["superposition"]]
-        ],
-    )
+    print_table([(name, style) for name, style, _ in TABLE], rows)
     for case, block in summary.items():
         print(case, block["goal"])
     record = {
+        "cases": summary,
+        "world": "truth_model exact (the sphere's multipoles)",
+        "reference_power_W": reference_power(OmnimagnetLimits()),
+        "angle_length_m": ANGLE_LENGTH_M,
         "quick": bool(args.quick),
         "seed": args.seed,
         "duration_s": args.duration,
         "log_period_s": LOG_PERIOD_S,
-        "reference_power_W": reference_power(OmnimagnetLimits()),
-        "angle_length_m": ANGLE_LENGTH_M,
-        "world": "truth_model exact (the sphere's multipoles)",
-        "cases": summary,
     }
-    draw = functools.partial(plot, summary)
-    return write_outputs(args.out, NAME, record, draw, rounded=True, indent=2, strict=True)
+    plot_summary = functools.partial(plot, summary)
+    return write_outputs(args.out, NAME, record, plot_summary, rounded=True, indent=2, strict=True)
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 _ACTIVE = 1.0 - 1e-7  # a singular value this close to the bound counts as at the bound
+_NONE = np.zeros((1, 1))  # the power matrix where the power weight is 0 (never read)
 
 
 @njit(cache=True)
@@ -462,22 +463,10 @@ def wants_more(p, y, x, count, power, power_weight):
 
 
 @njit(cache=True)
-def solve_hybrid(
-    p, y, seeds, count, race_iterations, keep, lm_iterations, newton_iterations, tolerance
-):
+def solve_hybrid(p, y, seeds, count, race, keep, lm, newton, tolerance):
     """``solve_hybrid_with_power`` without the power term (lambda = 0)."""
     return solve_hybrid_with_power(
-        p,
-        y,
-        seeds,
-        count,
-        race_iterations,
-        keep,
-        lm_iterations,
-        newton_iterations,
-        tolerance,
-        np.zeros((1, 1)),
-        0.0,
+        p, y, seeds, count, race, keep, lm, newton, tolerance, _NONE, 0.0
     )
 
 
