@@ -17,6 +17,7 @@ Exported ports (n = number of sources; layouts in ``eddy_drake/common/layouts.py
 | ``applied_dipole_commands`` | out | 5 n  | what reaches the sources (rig: after the CameraInterlock)| both       |
 | ``applied_coil_currents``   | out | 3 n  | the same for the coil currents                           | both       |
 | ``true_state``              | out | 13   | the body's true [p, q, v, omega] (world frame)           | simulation |
+| ``servicer_state``          | out | 13   | the servicer's true [p, q, v, omega] (with ``servicer``)  | simulation |
 | ``body_poses``              | out | abs. | the plant's body poses (``RigidTransform`` list)         | simulation |
 | ``body_spatial_velocities`` | out | abs. | the plant's body spatial velocities                      | simulation |
 | ``spatial_forces``          | out | abs. | the applied ``ExternallyAppliedSpatialForce`` list       | simulation |
@@ -51,6 +52,14 @@ starts; Drake's ``RandomSimulation`` / ``MonteCarloSimulation`` need nothing els
 ``trajectory.initial_angular_velocity`` is not part of the default state: MultibodyPlant has no
 default velocities; ``eddy_drake.diagrams.simulation.set_initial_conditions`` applies it.)
 
+In orbit (``servicer:``, 6-DOF): the sources ride on a second floating body, ``servicer``, whose
+frame is the world frame at t = 0; the wrench plant takes its pose too and applies the field's
+reaction to it (``eddy_drake.physics.reaction``), the sources' cubes and the servicer's bus (a box)
+are drawn on it, and ``servicer_state`` reports its state.  With ``servicer.thrusters`` the station
+also takes ``thruster_command`` (6: the body-frame [f, tau], N and N m) and reports the delivered
+``thruster_wrench`` (6), ``delta_v`` (1, m/s) and ``propellant_used`` (1, kg) (``Thrusters``;
+their force bypasses the wrench's sample-and-hold: they hold their own command).
+
 Rig (``hardware=True``): the camera (``VideoCaptureSource``, or ``lcmt_image`` frames received by
 ``LcmImageReceiver``) -> ``ArucoPoseSensor``; the commands pass the ``CameraInterlock`` (zero field
 when the marker has not been seen for ``camera_timeout_s``) and go out as ``lcmt_drake_signal``
@@ -83,14 +92,18 @@ from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     ExternallyAppliedSpatialForceMultiplexer,
 )
-from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
+from pydrake.multibody.tree import PlanarJoint, RotationalInertia, SpatialInertia, UnitInertia
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmInterfaceSystem, LcmPublisherSystem
 from pydrake.systems.primitives import PassThrough, RandomSource, ZeroOrderHold
 
 from eddy_drake.common import layouts
 from eddy_drake.diagrams.rig_interface import LcmChannels, scenario_camera, scenario_marker
-from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitives
+from eddy_drake.diagrams.scene_geometry import (
+    object_primitives,
+    servicer_primitives,
+    world_primitives,
+)
 from eddy_drake.rig import lcm_messages
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario import schema
@@ -105,6 +118,7 @@ from eddy_drake.systems.noisy_pose_sensor import NoisyPoseSensor
 from eddy_drake.systems.phasor_to_rotating_command import PhasorToRotatingCommand
 from eddy_drake.systems.phasor_wrench_plant import PhasorWrenchPlant
 from eddy_drake.systems.tank_drag import TankDrag
+from eddy_drake.systems.thrusters import Thrusters
 from eddy_drake.systems.untrusted_lcm_subscriber import make_untrusted_subscriber
 from eddy_drake.systems.vector_to_lcm_signal import VectorToLcmSignal
 from eddy_drake.systems.video_capture_source import VideoCaptureSource
@@ -126,6 +140,10 @@ SIMULATION_ONLY_PORTS = (
     "query_object",
 )
 RIG_ONLY_PORTS = ("camera_fresh",)
+#: The simulation-only ports a station with a ``servicer:`` adds.
+SERVICER_PORTS = ("servicer_state",)
+#: And with ``servicer.thrusters`` (the first is an input).
+THRUSTER_PORTS = ("thruster_command", "thruster_wrench", "delta_v", "propellant_used")
 
 
 def uses_superposition(scenario: Scenario) -> bool:
@@ -279,6 +297,12 @@ def _make_simulated_station(scenario, meshcat, *, render_camera, meshcat_period_
     builder.ExportOutput(dipoles.get_output_port(), "applied_dipole_commands")
     builder.ExportOutput(currents.get_output_port(), "applied_coil_currents")
     builder.ExportOutput(true_state.GetOutputPort("state"), "true_state")
+    if scenario.servicer is not None:
+        servicer_state = builder.AddNamedSystem(
+            "servicer_state", JointStateReporter(plant, plant.GetBodyByName("servicer"))
+        )
+        builder.Connect(plant.get_state_output_port(), servicer_state.GetInputPort("plant_state"))
+        builder.ExportOutput(servicer_state.GetOutputPort("state"), "servicer_state")
     builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(plant.get_body_spatial_velocities_output_port(), "body_spatial_velocities")
     builder.ExportOutput(applied_forces, "spatial_forces")
@@ -306,10 +330,10 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     body = plant.AddRigidBody("object", _body_inertia(body_model.mass_matrix_diagonal))
     for prim in object_primitives(scenario):
         plant.RegisterVisualGeometry(body, prim.pose, prim.shape, prim.name, prim.color.rgba)
+    # The sources ride on the servicer when there is one (its frame is the world's at t = 0).
+    carrier = plant.world_body() if scenario.servicer is None else _add_servicer(plant, scenario)
     for prim in world_primitives(scenario):
-        plant.RegisterVisualGeometry(
-            plant.world_body(), prim.pose, prim.shape, prim.name, prim.color.rgba
-        )
+        plant.RegisterVisualGeometry(carrier, prim.pose, prim.shape, prim.name, prim.color.rgba)
     start = initial_pose_transform(scenario)
     if planar:
         joint = plant.AddJoint(
@@ -324,6 +348,24 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     return plant, scene_graph, body, (joint if planar else None)
 
 
+def _add_servicer(plant, scenario):
+    """The servicer's floating body (``scenario.servicer``), its bus drawn as a box."""
+    config = scenario.servicer
+    inertia = config.inertia_matrix()
+    rotational = RotationalInertia(
+        inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]
+    )
+    servicer = plant.AddRigidBody(
+        "servicer",
+        SpatialInertia.MakeFromCentralInertia(
+            config.mass, np.asarray(config.center_of_mass, float), rotational
+        ),
+    )
+    for prim in servicer_primitives(scenario):
+        plant.RegisterVisualGeometry(servicer, prim.pose, prim.shape, prim.name, prim.color.rgba)
+    return servicer
+
+
 def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     """The world's wrench on the object (one source at a time, or the superposed fields, §6),
     the tank's drag (Eq. 24), multiplexed and sampled-and-held into the plant.  Returns (the
@@ -334,6 +376,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     )
     hold = scenario.simulation.wrench_update_period_s or None
     superposed = uses_superposition(scenario)
+    servicer = plant.GetBodyByName("servicer").index() if plant.HasBodyNamed("servicer") else None
     if superposed:
         # Every source at once (§6): the fields superpose before the wrench is taken; the
         # one-source commands enter the same world as their rotating phasors.
@@ -346,6 +389,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
                 frequency_hz=scenario.sources.frequency_hz,
                 rotating_input=True,
                 failed_sources=~scenario_build.active_sources(scenario),
+                servicer_index=servicer,
             ),
         )
     else:
@@ -356,6 +400,7 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
                 truth,
                 planar=planar,
                 failed_sources=~scenario_build.active_sources(scenario),
+                servicer_index=servicer,
             ),
         )
     if eddy.HasInputPort("body_spatial_velocities"):
@@ -381,8 +426,40 @@ def _add_world_forces(builder, scenario, plant, body, body_model, layout):
     for k, port in enumerate(force_sources):
         builder.Connect(port, mux.get_input_port(k))
     applied_forces = add_wrench_hold(builder, mux.get_output_port(), hold)
+    if servicer is not None and scenario.servicer.thrusters is not None:
+        # The thrusters hold their own command (their valve period), outside the wrench's hold.
+        applied_forces = _add_thrusters(builder, scenario, plant, servicer, applied_forces)
     builder.Connect(applied_forces, plant.get_applied_spatial_force_input_port())
     return eddy, applied_forces
+
+
+def _add_thrusters(builder, scenario, plant, servicer_index, world_forces: OutputPort):
+    """The servicer's thrusters (``Thrusters``), their command and outputs exported, their force
+    multiplexed with ``world_forces``.  Returns the multiplexed forces' port."""
+    config = scenario.servicer
+    # Sampled just after each station-keeping tick, so a new command acts at once.
+    thrusters = builder.AddNamedSystem(
+        "thrusters",
+        Thrusters(
+            servicer_index,
+            scenario_build.thruster_model(scenario),
+            mass=config.mass,
+            center_of_mass=config.center_of_mass,
+            period_s=config.thrusters.period_s,
+            offset_s=WRENCH_SAMPLE_DELAY_S,
+        ),
+    )
+    builder.Connect(plant.get_body_poses_output_port(), thrusters.GetInputPort("body_poses"))
+    builder.ExportInput(thrusters.GetInputPort("thruster_command"), "thruster_command")
+    builder.ExportOutput(thrusters.GetOutputPort("applied_wrench"), "thruster_wrench")
+    builder.ExportOutput(thrusters.GetOutputPort("delta_v"), "delta_v")
+    builder.ExportOutput(thrusters.GetOutputPort("propellant_used"), "propellant_used")
+    mux = builder.AddNamedSystem(
+        "thruster_force_multiplexer", ExternallyAppliedSpatialForceMultiplexer(2)
+    )
+    builder.Connect(world_forces, mux.get_input_port(0))
+    builder.Connect(thrusters.GetOutputPort("spatial_forces"), mux.get_input_port(1))
+    return mux.get_output_port()
 
 
 def add_wrench_hold(builder, spatial_forces: OutputPort, period_s: float | None) -> OutputPort:

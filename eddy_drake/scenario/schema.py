@@ -1,11 +1,11 @@
 """The typed scenario: one dataclass per block, read by ``pydrake.common.yaml.yaml_load_typed``.
 
-One ``Scenario`` dataclass holds a block per concern (object, sources, tank, sensing, controller,
-estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and ``lcm_buses`` (the
-``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig`` takes), as in Drake's
-``examples/hardware_sim/hardware_sim.py``.  The blocks carry the paper's choices: the controller's
-policy (Eq. 17 or 18) and Table 1 coefficient set, the estimator's losses and prior (Eqs. 20-25),
-the tank's drag (Eq. 24), the tasks of §5.2.
+One ``Scenario`` dataclass holds a block per concern (object, sources, the optional servicer, tank,
+sensing, controller, estimator, trajectory, simulation) plus Drake's own ``SimulatorConfig`` and
+``lcm_buses`` (the ``DrakeLcmParams`` per bus that ``pydrake.systems.lcm.ApplyLcmBusConfig``
+takes), as in Drake's ``examples/hardware_sim/hardware_sim.py``.  The blocks carry the paper's
+choices: the controller's policy (Eq. 17 or 18) and Table 1 coefficient set, the estimator's
+losses and prior (Eqs. 20-25), the tank's drag (Eq. 24), the tasks of §5.2.
 
 Where a block has alternatives, the alternatives are types (``typing.Union`` of dataclasses), chosen
 in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
@@ -25,6 +25,7 @@ comments.
 
 from dataclasses import dataclass, field
 
+import numpy as np
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -33,8 +34,10 @@ from eddy_drake.common.options import (
     ControllerCoefficients,
     ControllerModel,
     IdentificationMethod,
+    ObjectModel,
     OrientationMode,
     Policy,
+    StationKeepingMode,
     SuperpositionModel,
     TrackerMethod,
     TruthModel,
@@ -112,17 +115,26 @@ def _check_geometry(where: str, spec: dict) -> None:
 
 @dataclass
 class Sphere:
-    """A solid sphere of ``radius`` m."""
+    """A sphere of ``radius`` m: solid, or hollow (a shell) with ``inner_radius`` > 0 m."""
 
     radius: float = 0.02
     material: str = "copper"
+    inner_radius: float = 0.0
 
     def check(self, where: str) -> None:
         _in_range(f"{where}.radius", self.radius, 1e-4, 0.5)
         _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        if not 0.0 <= self.inner_radius < self.radius:
+            raise ScenarioError(
+                f"{where}.inner_radius: must be in [0, radius {self.radius}) "
+                f"(got {self.inner_radius!r})"
+            )
 
     def to_shape_spec(self) -> dict:
-        return {"kind": "sphere", "radius": float(self.radius)}
+        spec = {"kind": "sphere", "radius": float(self.radius)}
+        if self.inner_radius > 0.0:
+            spec["inner_radius"] = float(self.inner_radius)
+        return spec
 
 
 @dataclass
@@ -369,6 +381,11 @@ class ObjectConfig:
         self.shape.check(f"{where}.shape")
         _one_of(f"{where}.truth_model", self.truth_model, choices(TruthModel))
         _in_range(f"{where}.raft_mass_scale", self.raft_mass_scale, 0.01, 100.0)
+        if self.truth_model != "exact" and _has_hollow_sphere(self.shape):
+            raise ScenarioError(
+                f"{where}.truth_model: a hollow !Sphere (inner_radius > 0) is simulated by "
+                f"truth_model: exact only (got {self.truth_model!r})"
+            )
         if isinstance(self.shape, Library):
             reason = fem_only_reason(self.shape.name, self.truth_model)
             if reason is None and self.truth_model == "exact":
@@ -411,6 +428,12 @@ class ObjectConfig:
                 )
             return names.pop()
         return self.shape.material.replace("aluminium", "aluminum")
+
+
+def _has_hollow_sphere(shape) -> bool:
+    if isinstance(shape, Assembly):
+        return any(_has_hollow_sphere(part.shape) for part in shape.parts)
+    return isinstance(shape, Sphere) and shape.inner_radius > 0.0
 
 
 def _sphere_representable(shape) -> bool:
@@ -485,6 +508,119 @@ class SourcesConfig:
         _in_range(f"{where}.max_dipole", self.max_dipole, 0.0, 1e4)
         _in_range(f"{where}.frequency_hz", self.frequency_hz, 0.1, 1000.0)
         _positive(f"{where}.watchdog_timeout_s", self.watchdog_timeout_s)
+
+
+@dataclass
+class ThrustersConfig:
+    """The servicer's gas thrusters, per axis (``eddy_drake.physics.thrusters``: a pair of opposed
+    thrusters through the centre of mass per force axis, a couple at +-``torque_arm`` per torque
+    axis).  Defaults: a cold-gas micro-propulsion set (not the paper's)."""
+
+    max_force: list[float] = field(default_factory=lambda: [0.02, 0.02, 0.02])  # N per axis
+    max_torque: list[float] = field(default_factory=lambda: [0.005, 0.005, 0.005])  # N m
+    torque_arm: float = 0.15  # m, half the spacing of a couple's two thrusters
+    specific_impulse: float = 65.0  # s (cold nitrogen)
+    # N s: an axis whose thrusters' impulse over the period is below it is not fired that period.
+    minimum_impulse_bit: float = 1.0e-5
+    period_s: float = 0.5  # s, the valves' command period (the station keeping's too)
+
+    def check(self, where: str) -> None:
+        for name in ("max_force", "max_torque"):
+            values = getattr(self, name)
+            _vector3(f"{where}.{name}", values)
+            for k, value in enumerate(values):
+                _in_range(f"{where}.{name}[{k}]", value, 0.0, 1e6)
+        _in_range(f"{where}.torque_arm", self.torque_arm, 1e-4, 100.0)
+        _in_range(f"{where}.specific_impulse", self.specific_impulse, 1.0, 1e5)
+        _in_range(f"{where}.minimum_impulse_bit", self.minimum_impulse_bit, 0.0, 1e3)
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 100.0)
+
+
+@dataclass
+class StationKeepingConfig:
+    """The servicer's station keeping: a PD law on its pose, out through the thrusters
+    (``eddy_drake.control.station_keeping``).  The gains are accelerations per unit error (they are
+    multiplied by the servicer's mass and inertia), as the controller's."""
+
+    # relative: hold the servicer's offset from the debris (the standoff at t = 0) and its
+    # attitude; inertial: hold its initial pose in the world.
+    mode: str = "relative"
+    # (choice) critically damped at 0.1 rad/s: slower than the thrusters' period, faster than the
+    # drift the sources' reaction causes.
+    position_stiffness: float = 0.01  # 1/s^2
+    position_damping: float = 0.2  # 1/s
+    orientation_stiffness: float = 0.01  # 1/s^2
+    orientation_damping: float = 0.2  # 1/s
+
+    def check(self, where: str) -> None:
+        _one_of(f"{where}.mode", self.mode, set(choices(StationKeepingMode)))
+        for name in (
+            "position_stiffness",
+            "position_damping",
+            "orientation_stiffness",
+            "orientation_damping",
+        ):
+            _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e6)
+
+
+@dataclass
+class ServicerConfig:
+    """The servicer that carries the sources in orbit (6-DOF only; absent: the sources are fixed in
+    the world, as the tank's, which is an infinitely heavy servicer).
+
+    A second free body (no gravity).  Its frame is the sources' frame: ``sources.layout``'s
+    positions are body-frame mounting positions, and at t = 0 the servicer frame is the world
+    frame (the initial pose is the identity; place the debris with ``trajectory`` instead), so
+    every check and picture of the layout holds at the start.  The controller keeps commanding
+    the dipole axes in the world frame, for the sources at their initial positions (station
+    keeping holds the servicer there).
+    """
+
+    mass: float = 12.0  # kg
+    # Inertia about the centre of mass, servicer axes, kg m^2: 3 numbers (principal moments
+    # Ixx, Iyy, Izz) or 6 (Ixx, Iyy, Izz, Ixy, Ixz, Iyz).  Default: a 12 kg cube of 0.3 m.
+    inertia: list[float] = field(default_factory=lambda: [0.18, 0.18, 0.18])
+    # The centre of mass in the servicer frame, m: the bus sits beside the sources' cage.
+    center_of_mass: list[float] = field(default_factory=lambda: [0.0, 0.0, -0.25])
+    initial_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m/s, world
+    initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
+    size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
+    thrusters: ThrustersConfig | None = None  # None: no thrusters (the servicer drifts freely)
+    station_keeping: StationKeepingConfig | None = None  # needs thrusters
+
+    def inertia_matrix(self) -> np.ndarray:
+        """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
+        values = [float(v) for v in self.inertia]
+        if len(values) == 3:
+            return np.diag(values)
+        ixx, iyy, izz, ixy, ixz, iyz = values
+        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+    def check(self, where: str, dof: int) -> None:
+        if dof != 6:
+            raise ScenarioError(f"{where}: a servicer is a free body in orbit: needs dof: 6")
+        _in_range(f"{where}.mass", self.mass, 1e-6, 1e15)
+        if len(self.inertia) not in (3, 6):
+            raise ScenarioError(
+                f"{where}.inertia: expected 3 principal moments or 6 numbers "
+                f"(Ixx, Iyy, Izz, Ixy, Ixz, Iyz), got {self.inertia!r}"
+            )
+        moments = sorted(np.linalg.eigvalsh(self.inertia_matrix()))
+        if not moments[0] > 0.0 or moments[0] + moments[1] < moments[2] * (1.0 - 1e-12):
+            raise ScenarioError(
+                f"{where}.inertia: the principal moments must be > 0 and obey the triangle "
+                f"inequality (got {self.inertia!r})"
+            )
+        for name in ("center_of_mass", "initial_velocity", "initial_angular_velocity", "size"):
+            _vector3(f"{where}.{name}", getattr(self, name))
+        for k, side in enumerate(self.size):
+            _positive(f"{where}.size[{k}]", side)
+        if self.thrusters is not None:
+            self.thrusters.check(f"{where}.thrusters")
+        if self.station_keeping is not None:
+            if self.thrusters is None:
+                raise ScenarioError(f"{where}.station_keeping: needs {where}.thrusters")
+            self.station_keeping.check(f"{where}.station_keeping")
 
 
 @dataclass
@@ -708,9 +844,20 @@ class ControllerConfig:
     # superposition only: lambda of the coil power term, ||y - A w||^2 + lambda |y|^2 P / P_ref (P_ref:
     # one source's rotating dipole at the cap; eddy_drake.control.superposition_inverse).  0: none.
     power_weight: float = 0.0
+    # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
+    # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response
+    # at the estimated pose, eddy_drake.physics.response_wrench, one source at a time and
+    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false).
+    object_model: str = "sphere"
+    # object_model response only: the shape the controller knows (null: the scenario's object,
+    # the world's own response); a !Library name or a shape tag, which may differ from the truth.
+    object_shape: ObjectShape | None = None
 
     def check(self, where: str) -> None:
         self.time_scaling.check(f"{where}.time_scaling")
+        _one_of(f"{where}.object_model", self.object_model, choices(ObjectModel))
+        if self.object_shape is not None:
+            self.object_shape.check(f"{where}.object_shape")
         _one_of(f"{where}.policy", self.policy, choices(Policy))
         _one_of(f"{where}.actuation", self.actuation, choices(Actuation))
         if self.time_scaling.enabled and self.actuation == "superposition":
@@ -949,6 +1096,8 @@ class Scenario:
     dof: int = 3  # 3: planar tank (x, y, yaw); 6: microgravity
     object: ObjectConfig = field(default_factory=ObjectConfig)
     sources: SourcesConfig = field(default_factory=SourcesConfig)
+    # The servicer carrying the sources (6-DOF); None: the sources are fixed in the world.
+    servicer: ServicerConfig | None = None
     tank: TankConfig = field(default_factory=TankConfig)
     sensing: SensingConfig = field(default_factory=SensingConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
