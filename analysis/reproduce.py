@@ -54,6 +54,7 @@ SCRIPTS = (
     ("beyond.detumble_fast", True, []),
     ("beyond.near_field", True, []),
     ("beyond.superposition_closed_loop", True, []),
+    ("beyond.power_pareto", True, []),
     ("beyond.known_shape", True, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
