@@ -14,10 +14,10 @@ applied: the limited command, zero while stale), for either driver.  The pose er
 |p err| + L |theta err| with L = 0.03 m, the length that weighs angular against linear
 accelerations in the controller's Q (``controller.angular_acceleration_weight`` = L^2).
 
-Goal: at equal tracking error, no more energy than one source at a time.  Per case the energy ratio
-at equal pose error: the superposition curve interpolated (log-log, between the two lambdas that
-bracket one source at a time's pose error) at that error, divided by one source at a time's energy;
-and the least energy of a lambda that is no worse in both position and orientation.
+Goal: at equal tracking error, no more energy than one source at a time.  Per case, on measured
+points only (the curve has a cliff where the controller stops pushing, so no interpolation): the
+cheapest weight whose pose error is no worse than one source at a time's, and the cheapest whose
+position and orientation errors both are, each with its energy over one source at a time's.
 
 Usage: ``python -m analysis.beyond.power_pareto [--quick] [--out DIR] [--workers N]``.
 ``--quick``: the 4-source regulation, 120 s, three weights.  Writes ``power_pareto.json`` and ``.png``.
@@ -49,7 +49,7 @@ from eddy_drake.scenario import build as scenario_build
 
 NAME = "power_pareto"
 SIX_DOF_CASES = ("regulate_6dof_2", "regulate_6dof_4", "regulate_6dof_6")
-POWER_WEIGHTS = (0.0, 1e-2, 1.0, 10.0, 100.0, 1e3, 1e4)
+POWER_WEIGHTS = (0.0, 1e-2, 1.0, 10.0, 100.0, 300.0, 1e3, 3e3, 1e4)
 QUICK_CASES = ("regulate_6dof_4",)
 QUICK_WEIGHTS = (0.0, 10.0, 1e3)
 QUICK_DURATION_S = 120.0
@@ -114,36 +114,27 @@ def run_trial(scenario) -> dict:
     return result
 
 
-def equal_error_ratio(one: dict, curve: list[dict]) -> float | None:
-    """E_sup / E_one at one source at a time's pose error: the curve (ordered by lambda)
-    interpolated in log-log between the two points that bracket it; None when none brackets it."""
-    target = one["mean_pose_error_m"]
-    for a, b in zip(curve, curve[1:], strict=False):
-        low, high = sorted((a["mean_pose_error_m"], b["mean_pose_error_m"]))
-        if low <= target <= high and high > low:
-            t = (np.log(target) - np.log(a["mean_pose_error_m"])) / (
-                np.log(b["mean_pose_error_m"]) - np.log(a["mean_pose_error_m"])
-            )
-            energy = np.exp((1 - t) * np.log(a["energy_J"]) + t * np.log(b["energy_J"]))
-            return float(energy / one["energy_J"])
-    return None
+def cheapest(points: list[dict], *keys: str, within: dict) -> dict | None:
+    """The point of least energy whose ``keys`` are all at most ``within``'s (None: no point)."""
+    good = [p for p in points if all(p[key] <= within[key] for key in keys)]
+    return min(good, key=lambda point: point["energy_J"]) if good else None
 
 
 def goal(one: dict, curve: list[dict]) -> dict:
-    """The case's verdict (module docstring)."""
-    no_worse = [
-        point
-        for point in curve
-        if point["mean_position_error_m"] <= one["mean_position_error_m"]
-        and point["mean_orientation_error_rad"] <= one["mean_orientation_error_rad"]
-    ]
-    best = min(no_worse, key=lambda point: point["energy_J"]) if no_worse else None
-    return {
-        "equal_pose_error_energy_ratio": equal_error_ratio(one, curve),
-        "no_worse_weight": None if best is None else best["power_weight"],
-        "no_worse_energy_ratio": None if best is None else best["energy_J"] / one["energy_J"],
-        "lowest_energy_ratio": min(point["energy_J"] for point in curve) / one["energy_J"],
-    }
+    """The case's verdict on measured points (module docstring): the cheapest weight no worse in
+    pose error, and the cheapest no worse in both position and orientation, with their energy
+    ratios to one source at a time."""
+    out = {"lowest_energy_ratio": min(point["energy_J"] for point in curve) / one["energy_J"]}
+    for name, keys in (
+        ("pose", ("mean_pose_error_m",)),
+        ("position_and_orientation", ("mean_position_error_m", "mean_orientation_error_rad")),
+    ):
+        best = cheapest(curve, *keys, within=one)
+        out[f"no_worse_{name}_weight"] = None if best is None else best["power_weight"]
+        out[f"no_worse_{name}_energy_ratio"] = (
+            None if best is None else best["energy_J"] / one["energy_J"]
+        )
+    return out
 
 
 def plot(summary: dict, path) -> None:
