@@ -162,6 +162,7 @@ def plot(summary: dict, path) -> None:
             label="one source at a time",
         )
         ax.set_xscale("log")
+        ax.set_yscale("log")
         ax.set_xlabel("coil energy  int P dt, J")
         ax.set_ylabel("mean pose error |p| + 0.03 m |theta|, mm")
         ax.set_title(case.replace("regulate_", "").replace("_", " ") + " sources", fontsize=10)
