@@ -244,6 +244,7 @@ def _add_controller(
             motion_induced=ctl.motion_induced,
             actuation=ctl.actuation,
             superposition_model=ctl.superposition_model,
+            power_weight=ctl.power_weight,
             **_known_shape(scenario),
         ),
     )

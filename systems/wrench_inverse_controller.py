@@ -97,6 +97,7 @@ class WrenchInverseController(LeafSystem):
         actuation: Actuation = "one_at_a_time",
         motion_induced: bool = False,
         superposition_model: SuperpositionModel = "exact",
+        power_weight: float = 0.0,
         object_model: ObjectModel = "sphere",
         object_response=None,
         known_mass_diagonal=None,
@@ -122,6 +123,8 @@ class WrenchInverseController(LeafSystem):
             turning against its spin at that frequency (``eddy_drake.physics.exact``), the braking axis
             of detumble; other axes see shifts between -|omega| and +|omega|.
         superposition_model: "exact" or "dipole_order" (``eddy_drake.physics.superposition``).
+        power_weight: superposition only, lambda of the coil power term
+            (``eddy_drake.control.superposition_inverse``; 0: none).
         object_model: "sphere" (the estimated r, sigma) or "response" (module docstring).
         object_response: the known shape's ``fem.Response`` (object_model "response").
         known_mass_diagonal: (6,) the known shape's mass matrix diagonal for Eq. 18, without the
@@ -139,6 +142,7 @@ class WrenchInverseController(LeafSystem):
                 f"(got {superposition_model!r})"
             )
         self._superposition_model = superposition_model
+        self._power_weight = float(power_weight)
         self._source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
         self._frequency_hz = float(frequency_hz)
         self._active = None if active is None else np.asarray(active, dtype=bool)
@@ -389,6 +393,7 @@ class WrenchInverseController(LeafSystem):
                         mass_matrix=mass,
                         active=self._active,
                         limits=self._limits,
+                        power_weight=self._power_weight,
                     )
                 )
             phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
