@@ -68,6 +68,7 @@ nav:
   - The station and Drake: station.md
   - Physics: physics.md
   - Control and identification: control.md
+  - In orbit, the servicer: servicer.md
   - The rig and its safety: rig.md
   - Reliability: reliability.md
   - Sweeps and experiments: sweeps.md

@@ -24,6 +24,7 @@ from eddy_drake.diagrams.scene_geometry import object_primitives, world_primitiv
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
 from eddy_drake.systems.meshcat_overlay import MeshcatOverlay
+from eddy_drake.systems.thrust_arrow import ThrustArrow
 
 MAX_RECORDED_FRAMES = 2400
 
@@ -34,7 +35,8 @@ def recording_period_s(duration_s: float, *, fastest_s: float = 0.1) -> float:
 
 
 def add_meshcat_overlay(builder, scenario: Scenario, meshcat: Meshcat, station, stack, *, period_s):
-    """Adds the ghost of the reference and the dipole axes, fed by the stack and the station."""
+    """Adds the ghost of the reference and the dipole axes, fed by the stack and the station
+    (and, with a servicer's thrusters, the thrust arrow: ``ThrustArrow``)."""
     shapes = [(p.name, p.shape, p.pose, p.color) for p in object_primitives(scenario)]
     overlay = builder.AddNamedSystem(
         "meshcat_overlay",
@@ -52,6 +54,22 @@ def add_meshcat_overlay(builder, scenario: Scenario, meshcat: Meshcat, station, 
     builder.Connect(
         station.GetOutputPort("applied_dipole_commands"), overlay.GetInputPort("dipole_commands")
     )
+    if station.HasOutputPort("thruster_wrench"):  # a servicer with thrusters: draw the thrust
+        arrow = builder.AddNamedSystem(
+            "thrust_arrow",
+            ThrustArrow(
+                meshcat,
+                scenario.servicer.center_of_mass,
+                float(np.linalg.norm(scenario.servicer.thrusters.max_force)),
+                period_s=period_s,
+            ),
+        )
+        builder.Connect(
+            station.GetOutputPort("thruster_wrench"), arrow.GetInputPort("thruster_wrench")
+        )
+        builder.Connect(
+            station.GetOutputPort("servicer_state"), arrow.GetInputPort("servicer_state")
+        )
     return overlay
 
 

@@ -83,14 +83,7 @@ class MeshcatOverlay(LeafSystem):
             meshcat.SetObject(path, shape, Rgba(color.r(), color.g(), color.b(), self._alpha))
             meshcat.SetTransform(path, pose)
         for k in range(len(self._positions)):
-            axis = f"{prefix}/dipole_axis_{k}"
-            meshcat.SetObject(f"{axis}/shaft/body", Cylinder(_ARROW_RADIUS_M, 1.0), _ARROW_COLOR)
-            meshcat.SetTransform(f"{axis}/shaft/body", RigidTransform([0.0, 0.0, 0.5]))
-            meshcat.SetObject(
-                f"{axis}/head",
-                MeshcatCone(_HEAD_LENGTH_M, 2 * _ARROW_RADIUS_M, 2 * _ARROW_RADIUS_M),
-                _ARROW_COLOR,
-            )
+            add_arrow(meshcat, f"{prefix}/dipole_axis_{k}", _ARROW_COLOR)
         return self._publish(context)
 
     def _publish(self, context):
@@ -111,14 +104,28 @@ class MeshcatOverlay(LeafSystem):
             if not visible:
                 continue
             length = ARROW_BASE_M + ARROW_SPAN_M * min(strength / self._max_dipole, 1.0)
-            rotation = RotationMatrix.MakeFromOneVector(axis / norm, 2)
-            meshcat.SetTransform(
-                path, RigidTransform(rotation, self._positions[k]), time_in_recording=time
-            )
-            meshcat.SetProperty(f"{path}/shaft", "scale", [1.0, 1.0, length], time)
-            meshcat.SetTransform(
-                f"{path}/head",
-                RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length]),
-                time_in_recording=time,
-            )
+            set_arrow(meshcat, path, self._positions[k], axis, length, time)
         return EventStatus.Succeeded()
+
+
+def add_arrow(
+    meshcat: Meshcat, path: str, color: Rgba, *, radius=_ARROW_RADIUS_M, head=_HEAD_LENGTH_M
+) -> None:
+    """An arrow at ``path`` along its +z: a unit shaft (``set_arrow`` scales it) and a cone head."""
+    meshcat.SetObject(f"{path}/shaft/body", Cylinder(radius, 1.0), color)
+    meshcat.SetTransform(f"{path}/shaft/body", RigidTransform([0.0, 0.0, 0.5]))
+    meshcat.SetObject(f"{path}/head", MeshcatCone(head, 2 * radius, 2 * radius), color)
+
+
+def set_arrow(meshcat: Meshcat, path: str, origin, direction, length: float, time: float) -> None:
+    """Points the arrow at ``path`` from ``origin`` along ``direction`` (nonzero), ``length`` m
+    long, recorded at ``time``."""
+    direction = np.asarray(direction, dtype=float)
+    rotation = RotationMatrix.MakeFromOneVector(direction / np.linalg.norm(direction), 2)
+    meshcat.SetTransform(path, RigidTransform(rotation, origin), time_in_recording=time)
+    meshcat.SetProperty(f"{path}/shaft", "scale", [1.0, 1.0, length], time)
+    meshcat.SetTransform(
+        f"{path}/head",
+        RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.0, 0.0, length]),
+        time_in_recording=time,
+    )

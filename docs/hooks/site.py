@@ -220,8 +220,12 @@ def scenario_reference() -> str:
             annotation = hints_of[cls][item.name]
             inner = typing.get_args(annotation) if typing.get_origin(annotation) is list else ()
             for candidate in (annotation, *inner):
-                for variant in _variants(candidate):
-                    queue.append((variant, f"{path}.{item.name}: !{variant.__name__}"))
+                variants = _variants(candidate)
+                # ``Block | None`` (an optional block) is a block, not a tagged choice.
+                optional = len(variants) == 1 and type(None) in typing.get_args(candidate)
+                for variant in variants:
+                    tag = "" if optional else f": !{variant.__name__}"
+                    queue.append((variant, f"{path}.{item.name}{tag}"))
                 if dataclasses.is_dataclass(candidate) and _is_block(candidate):
                     queue.append((candidate, f"{path}.{item.name}"))
     lines = [

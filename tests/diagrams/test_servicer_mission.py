@@ -4,8 +4,9 @@ with named columns, the summary's servicer numbers against hand values and physi
 import json
 
 import numpy as np
+from pydrake.geometry import Meshcat, Role
 
-from eddy_drake.diagrams.simulation import run_simulation
+from eddy_drake.diagrams.simulation import make_simulation, run_simulation, simulator_for
 from eddy_drake.physics.thrusters import STANDARD_GRAVITY
 from eddy_drake.runs.files import write_outputs
 from eddy_drake.scenario.loading import load_scenario
@@ -36,3 +37,21 @@ def test_mission_scenario_logs_both_bodies_and_reports_the_servicer(tmp_path):
     assert servicer["coil_energy_j"] > 0.0
     assert servicer["max_servicer_drift_m"] < 1e-3
     assert servicer["final_spin_rad_s"] < servicer["initial_spin_rad_s"]
+
+
+def test_the_sources_and_the_bus_ride_on_the_servicer_and_the_thrust_is_drawn():
+    scenario = load_scenario("servicer_detumble", scenario_text="simulation:\n  duration_s: 2.0\n")
+    meshcat = Meshcat()
+    sim = make_simulation(scenario, meshcat)
+    context = sim.station.CreateDefaultContext()
+    inspector = sim.station.GetOutputPort("query_object").Eval(context).inspector()
+    servicer_frame = sim.plant.GetBodyFrameIdOrThrow(sim.plant.GetBodyByName("servicer").index())
+    on_servicer = {
+        inspector.GetName(g).split("::")[-1]
+        for g in inspector.GetGeometries(servicer_frame, Role.kIllustration)
+    }
+    assert on_servicer == {"servicer_bus"} | {f"source_{k}" for k in range(6)}
+    simulator = simulator_for(scenario, sim.diagram)
+    simulator.AdvanceTo(1.0)
+    assert meshcat.HasPath("/overlay/thrust/shaft/body")
+    assert meshcat.HasPath("/overlay/thrust/head")
