@@ -48,6 +48,15 @@ def test_forms_reproduce_the_fem_world_for_random_phasors(library_world):
         assert np.allclose(got, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
 
 
+def test_single_precision_forms_are_the_double_ones_to_float32_rounding(library_world):
+    world, model = library_world
+    single = response_wrench.ResponseWrenchModel(world.response_at(15.0), SOURCES, True)
+    position, rotation = random_pose(np.random.default_rng(5))
+    double = model.wrench_matrices(position, rotation)
+    error = np.abs(single.wrench_matrices(position, rotation) - double).max()
+    assert error <= 1e-5 * np.abs(double).max()
+
+
 def test_source_blocks_are_the_diagonal_blocks(library_world):
     _, model = library_world
     position, rotation = random_pose(np.random.default_rng(1))
@@ -138,16 +147,6 @@ def test_inactive_sources_are_never_chosen(library_world):
         assert mask[result.source_index]
 
 
-def brute_force_cost(scaled_quadratic, scaled_linear, target, directions):
-    """The least scaled cost over the given unit axes (every source, s in closed form)."""
-    g = np.einsum("ga,jkab,gb->jgk", directions, scaled_quadratic, directions)
-    g += np.einsum("jka,ga->jgk", scaled_linear, directions)
-    p = g @ target
-    q = np.sum(g * g, axis=-1)
-    s = np.clip(p / np.maximum(q, 1e-300), 0.0, 1.0)
-    return float(np.min(1.0 - 2.0 * s * p + s * s * q))
-
-
 @pytest.mark.parametrize("policy", ["wrench", "inverse_dynamics"])
 def test_solver_reaches_the_dense_search_optimum(library_world, policy):
     world, model = library_world
@@ -168,7 +167,7 @@ def test_solver_reaches_the_dense_search_optimum(library_world, policy):
         sq, sb, unit, norm, transform = response_inverse.scaled_forms(
             controller, quadratic, linear, desired, mass
         )
-        reference = brute_force_cost(sq, sb, unit, dense)
+        reference = response_inverse.dense_search_cost(sq, sb, unit, dense)
         assert result.cost / norm**2 <= reference + 1e-9
         # The command's cost in the FEM world itself (the rotating dipole the driver makes).
         phasor = fem.phasors_from_rotating(result.omega_hat, result.dipole_strength)
