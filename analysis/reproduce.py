@@ -54,6 +54,7 @@ SCRIPTS = (
     # The sensitivity studies of the objects (read the faults.json written just above).
     ("sensitivity.reexam_objects", True, []),
     ("beyond.detumble_fast", True, []),
+    ("beyond.servicer", True, []),
     ("beyond.near_field", True, []),
     ("beyond.superposition_closed_loop", True, []),
     ("beyond.known_shape", True, []),
