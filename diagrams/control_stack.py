@@ -267,6 +267,7 @@ def _add_estimator(
     """The adaptive estimator (Eq. 23 on Eq. 20 or 21, prior Eq. 25) with the controller's model."""
     ctl, est, src = scenario.controller, scenario.estimator, scenario.sources
     superposed = ctl.actuation == "superposition"
+    initial, prior_center, prior_weight = scenario_build.estimator_start(scenario)
     spec = ModelSpec(
         density=est.density,
         frequency_hz=src.frequency_hz,
@@ -275,8 +276,8 @@ def _add_estimator(
         added_mass_diagonal=added_mass,
         drag=tank_drag,
         weights=scenario_build.identification_weights(scenario),
-        prior_center=(est.prior_radius, est.prior_conductivity),
-        prior_weight=est.prior_weight,
+        prior_center=prior_center,
+        prior_weight=prior_weight,
         acceleration_horizon=est.acceleration_horizon,
         density_bounds=tuple(est.density_bounds) if est.estimate_density else None,
     )
@@ -292,7 +293,7 @@ def _add_estimator(
             layout.positions,
             spec,
             options,
-            initial_parameters=(est.initial_radius, est.initial_conductivity),
+            initial_parameters=initial,
             period_s=ctl.period_s,
             batch_size=est.batch_size,
             enabled=est.enabled,

@@ -21,7 +21,7 @@ import json
 import sys
 from pathlib import Path
 
-from eddy_drake.cli import place
+from eddy_drake.cli import place, seed
 from eddy_drake.cli import sweep as sweep_cli
 from eddy_drake.cli.arguments import UserError, _duration, _out_file, _out_folder
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_text
@@ -157,6 +157,7 @@ def main(argv=None) -> int:
     _add_view_arguments(replay)
     sweep_cli.add_parsers(sub)
     place.add_parser(sub)
+    seed.add_parser(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -181,6 +182,8 @@ def main(argv=None) -> int:
             return sweep_cli.run(args)
         if args.command == "place":
             return place.run(args)
+        if args.command == "seed":
+            return seed.run(args)
     except (ScenarioError, UserError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2

@@ -25,6 +25,8 @@ The sets and the paper's names for them:
 * ``TrackerMethod``: the pose tracker's smoother.
 * ``IdentificationLoss``: L_a (Eq. 20) or L_w (Eq. 21); ``IdentificationMethod``: the online step
   of Eq. 23 with or without momentum.
+* ``EstimatorSeed``: the estimator's start and prior as configured (``"none"``) or from the sphere
+  that best fits a shape's response (``"shape"``, §6's better initialisation).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ StationKeepingMode = Literal["relative", "inertial"]
 TrackerMethod = Literal["spline", "spline_per_coordinate", "quadratic", "finite_difference"]
 IdentificationLoss = Literal["acceleration", "wrench"]
 IdentificationMethod = Literal["gradient", "momentum"]
+EstimatorSeed = Literal["none", "shape"]
 
 
 def choices(option_set) -> tuple[str, ...]:

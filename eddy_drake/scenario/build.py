@@ -13,6 +13,7 @@ import numpy as np
 from eddy_drake.common import rotations
 from eddy_drake.control import trajectories
 from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
+from eddy_drake.estimation import shape_seed
 from eddy_drake.physics import fem, object_library, response_wrench, shapes
 from eddy_drake.physics.objects import (
     RAFT_MASS_MATRIX_DIAGONAL,
@@ -167,19 +168,80 @@ def controller_conductor(scenario: Scenario) -> tuple[dict, float]:
     a library object's real shape, else the shape (with the object's inserts when it is the
     scenario's own) and its material's conductivity."""
     ctl = scenario.controller
-    shape = _controller_shape(scenario)
     where = "controller.object_shape" if ctl.object_shape is not None else "object.shape"
+    return _conductor(scenario, ctl.object_shape, where, "controller.object_model response")
+
+
+def _conductor(scenario: Scenario, shape, where: str, user: str) -> tuple[dict, float]:
+    """(shape spec, conductivity) of ``shape`` (None: the scenario's object, with its inserts)."""
+    own = shape is None
+    shape = scenario.object.shape if own else shape
     if isinstance(shape, schema.Library):
         conductor = fem.library_conductor(shape.name)
         if conductor is None:
             raise ScenarioError(
                 f"{where}: {shape.name!r} is a lattice of isolated spheres with no FEM conductor "
-                "(controller.object_model response models a connected conductor)"
+                f"({user} models a connected conductor)"
             )
         return conductor
-    spec = scenario.object.to_shape_spec() if ctl.object_shape is None else shape.to_shape_spec()
+    spec = scenario.object.to_shape_spec() if own else shape.to_shape_spec()
     conductor = schema.ObjectConfig(shape=shape).conductor_material()
     return spec, material(conductor).conductivity
+
+
+#: The seed's workspace: the reference path's bounding box grown by this much on every side, m.
+SEED_WORKSPACE_MARGIN = 0.01
+
+
+def seed_workspace(scenario: Scenario) -> shape_seed.Workspace:
+    """Where ``estimator.seed: shape`` samples: the sources, the reference path's box grown by
+    ``SEED_WORKSPACE_MARGIN`` (in the plane only, for the tank), orientations about z in the tank."""
+    positions = np.asarray(reference_trajectory(scenario).positions, dtype=float)
+    planar = is_planar(scenario)
+    margin = np.array([1.0, 1.0, 0.0 if planar else 1.0]) * SEED_WORKSPACE_MARGIN
+    return shape_seed.Workspace(
+        source_layout(scenario).positions,
+        positions.min(axis=0) - margin,
+        positions.max(axis=0) + margin,
+        planar=planar,
+    )
+
+
+def seed_coefficients(scenario: Scenario) -> str:
+    """The sphere model's coefficient set the estimator identifies with (the controller's; its
+    "exact" has no identification model, so "experiment", as the estimator does)."""
+    coefficients = scenario.controller.coefficients
+    return "experiment" if coefficients == "exact" else coefficients
+
+
+def estimator_seed(scenario: Scenario) -> shape_seed.ShapeSeed:
+    """The shape seed of ``estimator.seed_shape`` (None: the scenario's object) over the
+    scenario's workspace (``seed_workspace``), cached."""
+    est = scenario.estimator
+    where = "estimator.seed_shape" if est.seed_shape is not None else "object.shape"
+    spec, conductivity = _conductor(scenario, est.seed_shape, where, "estimator.seed shape")
+    return shape_seed.cached_shape_seed(
+        spec,
+        conductivity,
+        seed_workspace(scenario),
+        shape_seed.SeedOptions(seed_coefficients(scenario), scenario.sources.frequency_hz),
+    )
+
+
+def estimator_start(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float], float]:
+    """(initial (r, sigma), the prior's centre, the prior's weight) of the estimator: as
+    configured with ``estimator.seed: none``; with ``shape``, the seed's (r, sigma) for both and
+    ``shape_seed.prior_weight`` (the fit's information) for the weight."""
+    est = scenario.estimator
+    if est.seed == "none":
+        return (
+            (est.initial_radius, est.initial_conductivity),
+            (est.prior_radius, est.prior_conductivity),
+            est.prior_weight,
+        )
+    seed = estimator_seed(scenario)
+    params = (seed.radius, seed.conductivity)
+    return params, params, shape_seed.prior_weight(seed)
 
 
 def controller_response(scenario: Scenario) -> fem.Response:

@@ -33,6 +33,7 @@ from eddy_drake.common.options import (
     Actuation,
     ControllerCoefficients,
     ControllerModel,
+    EstimatorSeed,
     IdentificationMethod,
     ObjectModel,
     OrientationMode,
@@ -938,9 +939,20 @@ class EstimatorConfig:
     # (choice) aluminium 2700 ... tungsten 19300 kg/m^3
     density_bounds: list[float] = field(default_factory=lambda: [2000.0, 20000.0])
     excitation: ExcitationConfig = field(default_factory=ExcitationConfig)
+    # none: initial_* and prior_* as given | shape: the start, the prior's centre and its weight
+    # from the sphere that best fits the FEM response of seed_shape over the workspace (§6,
+    # eddy_drake.estimation.shape_seed); initial_*, prior_radius/conductivity and prior_weight
+    # are then unused.
+    seed: str = "none"
+    # seed shape only: the geometry estimate (null: the scenario's object); a !Library name or a
+    # shape tag, which may differ from the truth.
+    seed_shape: ObjectShape | None = None
 
     def check(self, where: str) -> None:
         self.excitation.check(f"{where}.excitation")
+        _one_of(f"{where}.seed", self.seed, choices(EstimatorSeed))
+        if self.seed_shape is not None:
+            self.seed_shape.check(f"{where}.seed_shape")
         if (
             len(self.density_bounds) != 2
             or not 0.0 < self.density_bounds[0] < self.density_bounds[1]
