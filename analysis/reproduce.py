@@ -55,6 +55,7 @@ SCRIPTS = (
     ("beyond.near_field", True, []),
     ("beyond.superposition_closed_loop", True, []),
     ("beyond.known_shape", True, []),
+    ("beyond.shape_seed", True, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
     ("beyond.placement", True, []),
