@@ -59,6 +59,7 @@ SCRIPTS = (
     ("beyond.superposition_closed_loop", True, []),
     ("beyond.power_pareto", True, []),
     ("beyond.known_shape", True, []),
+    ("beyond.shape_seed", True, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
     ("beyond.placement", True, []),

@@ -10,6 +10,7 @@
     eddy-drake place SCENARIO [--out DIR] [--count N] [--starts S] [--margin M | --radii RMIN RMAX] ...
     eddy-drake fem SCENARIO.yaml|SHAPE.yaml [--frequency F ...] [--quiet]
     eddy-drake fem --list
+    eddy-drake seed SHAPE.yaml|SCENARIO.yaml|LIBRARY_NAME [--coefficients SET]
 
 Exit status: 0 done; 2 a user error (a bad scenario, argument or file, or an FEM response that
 must be computed without ngsolve), reported as one line on stderr naming the field or file, without
@@ -24,7 +25,7 @@ import json
 import sys
 from pathlib import Path
 
-from eddy_drake.cli import fem_responses, place
+from eddy_drake.cli import fem_responses, place, seed
 from eddy_drake.cli import sweep as sweep_cli
 from eddy_drake.cli.arguments import UserError, _duration, _out_file, _out_folder
 from eddy_drake.common.atomic_io import atomic_open, atomic_write_text
@@ -162,6 +163,7 @@ def main(argv=None) -> int:
     sweep_cli.add_parsers(sub)
     place.add_parser(sub)
     fem_responses.add_parser(sub)
+    seed.add_parser(sub)
     args = parser.parse_args(argv)
 
     try:
@@ -188,6 +190,8 @@ def main(argv=None) -> int:
             return place.run(args)
         if args.command == "fem":
             return fem_responses.run(args)
+        if args.command == "seed":
+            return seed.run(args)
     except (ScenarioError, UserError, FemUnavailableError) as error:
         print(f"eddy-drake: {error}", file=sys.stderr)
         return 2
