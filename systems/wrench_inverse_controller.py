@@ -59,6 +59,12 @@ from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import OmnimagnetLimits
 
 
+def _require_one_of(name: str, value, option_set) -> None:
+    """ValueError naming ``name`` unless ``value`` is one of ``option_set``'s choices."""
+    if value not in choices(option_set):
+        raise ValueError(f"{name}: must be one of {list(choices(option_set))} (got {value!r})")
+
+
 class WrenchInverseController(LeafSystem):
     """WrenchInverseController.
 
@@ -131,16 +137,9 @@ class WrenchInverseController(LeafSystem):
             raft (object_model "response", policy "inverse_dynamics").
         """
         super().__init__()
-        if actuation not in choices(Actuation):
-            raise ValueError(
-                f"actuation: must be one of {list(choices(Actuation))} (got {actuation!r})"
-            )
+        _require_one_of("actuation", actuation, Actuation)
         self._actuation = actuation
-        if superposition_model not in choices(SuperpositionModel):
-            raise ValueError(
-                f"superposition_model: must be one of {sorted(choices(SuperpositionModel))} "
-                f"(got {superposition_model!r})"
-            )
+        _require_one_of("superposition_model", superposition_model, SuperpositionModel)
         self._superposition_model = superposition_model
         self._power_weight = float(power_weight)
         self._source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
@@ -154,11 +153,7 @@ class WrenchInverseController(LeafSystem):
                 f"policy/model: expected policy in {sorted(choices(Policy))} and model in "
                 f"{list(choices(ControllerModel))} (got {policy!r}, {model!r})"
             )
-        if orientation_mode not in choices(OrientationMode):
-            raise ValueError(
-                f"orientation_mode: must be one of {list(choices(OrientationMode))} "
-                f"(got {orientation_mode!r})"
-            )
+        _require_one_of("orientation_mode", orientation_mode, OrientationMode)
         self._orientation_mode = orientation_mode
         self._motion_induced = bool(motion_induced)
         self._policy = policy
