@@ -16,10 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, Rgba, Shape, Sphere
+from pydrake.geometry import Box, Cylinder, Mesh, Rgba, Shape, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
-from eddy_drake.physics import shapes
+from eddy_drake.physics import mesh_files, shapes
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
 
@@ -69,6 +69,11 @@ def _object_material(scenario: Scenario) -> str:
 
 
 def _drake_shape(item: dict) -> Shape:
+    if item["kind"] == "mesh":
+        # Drake's Mesh reads OBJ: the body-frame surface, written once into the cache.
+        return Mesh(
+            str(mesh_files.obj_for_drawing(item["geometry"], mesh_files.drawing_cache_dir()))
+        )
     if item["kind"] == "sphere":
         return Sphere(item["radius"])
     if item["kind"] == "cylinder":

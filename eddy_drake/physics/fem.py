@@ -71,7 +71,7 @@ import numpy as np
 
 from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
-from eddy_drake.physics import object_library, shapes
+from eddy_drake.physics import mesh_files, object_library, shapes
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 MU0 = 4e-7 * np.pi
@@ -485,7 +485,7 @@ class Response:
 def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) -> str:
     return key_of_inputs(
         {
-            "shape": shapes.normalize_shape(shape),
+            "shape": shapes.content_form(shape),
             "conductivity": float(conductivity),
             "frequency_hz": float(frequency_hz),
             "degree": int(degree),
@@ -693,6 +693,8 @@ def _occ_solid(spec: dict):
             occ.Pnt(-a / 2 + t, -b / 2 + t, -c / 2 + t), occ.Pnt(a / 2 - t, b / 2 - t, c)
         )
         return outer - cavity
+    if kind == "mesh":
+        return mesh_files.occ_solid(shapes.mesh_geometry(spec))
     if kind == "square_frame":
         s, w, h = spec["side"], spec["bar_width"], spec["bar_height"]
         outer = occ.Box(
@@ -764,6 +766,10 @@ def _thinnest_feature(spec: dict) -> float:
         return 6.0 * spec["wall_thickness"]
     if kind == "square_frame":
         return min(spec["bar_width"], spec["bar_height"])
+    if kind == "mesh":
+        # A mean thickness, 2 V / A: a plate's thickness, a third of a cube's side.
+        geometry = shapes.mesh_geometry(spec)
+        return 2.0 * geometry.volume / geometry.area
     return min(_thinnest_feature(p["shape"]) for p in spec["parts"])
 
 
@@ -1034,7 +1040,7 @@ class Solver:
         transform = lambda f: _hermitian_part(modes.T @ f @ modes)  # noqa: E731
         seconds = time.perf_counter() - t0
         metadata = {
-            "shape": self.shape,
+            "shape": shapes.content_form(self.shape),
             "conductivity": self.sigma,
             "mesh": self.params.key(),
             "elements": int(self.mesh.ne),

@@ -9,6 +9,10 @@ A shape is a dict with a ``kind``; lengths in metres, body frame, the body origi
   filling the outer box ``size`` (centred), open at +z;
 * ``{"kind": "square_frame", "side": s, "bar_width": w, "bar_height": h}``: four w x h bars on the
   centre-line square of side s in the plane z = 0, one closed conducting loop (h defaults to w);
+* ``{"kind": "mesh", "file": path, "scale": s}``: the closed solid of an STL, OBJ or STEP file
+  (``mesh_files``), its coordinates times s, the body origin at its centre of mass; normalised, it
+  carries the file's absolute path and ``digest`` (SHA-256 of its bytes, what ``content_form`` and
+  so the cache keys keep of it);
 * ``{"kind": "union", "parts": [{"shape": {...}, "offset": [x, y, z], "rpy_deg": [r, p, y]}, ...]}``:
   parts placed by a roll-pitch-yaw rotation (R = Rz(y) Ry(p) Rx(r), as Drake's RollPitchYaw) then
   the offset; parts that touch or overlap conduct into each other, separated parts are isolated.
@@ -33,8 +37,9 @@ import json
 import numpy as np
 
 from eddy_drake.common import content_keys
+from eddy_drake.physics import mesh_files
 
-KINDS = ("sphere", "box", "cylinder", "open_box", "square_frame", "union")
+KINDS = ("sphere", "box", "cylinder", "open_box", "square_frame", "mesh", "union")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 #: Iron (a soft steel) for the inserts: density kg/m^3.  Its relative permeability is a choice
@@ -120,6 +125,11 @@ def normalize_shape(spec, name: str = "shape") -> dict:
                 f"(got {width})"
             )
         out.update(side=side, bar_width=width, bar_height=height)
+    elif kind == "mesh":
+        # "digest" is what a normalised mesh carries; it is recomputed from the file's bytes.
+        _allowed_keys(name, spec, common | {"file", "scale", "digest"})
+        geometry = mesh_files.load(spec.get("file"), spec.get("scale", 1.0), name)
+        out.update(file=geometry.path, scale=geometry.scale, digest=geometry.digest)
     else:  # union
         _allowed_keys(name, spec, common | {"parts"})
         parts = spec.get("parts")
@@ -209,11 +219,31 @@ def conductor_pieces(spec, conductivity: float) -> list[tuple[float, dict, list[
     return out
 
 
+def mesh_geometry(shape: dict) -> mesh_files.MeshGeometry:
+    """The body-frame geometry of a normalised ``mesh`` shape (read once per file content)."""
+    return mesh_files.load(shape["file"], shape["scale"])
+
+
+def content_form(spec) -> dict:
+    """The normalised shape as cache keys see it: a mesh by its file's digest, not its path (the
+    same bytes anywhere give the same key); every other shape as ``normalize_shape`` gives it."""
+
+    def strip(node: dict) -> dict:
+        node = {k: v for k, v in node.items() if not (node["kind"] == "mesh" and k == "file")}
+        if node["kind"] == "union":
+            node["parts"] = [{**p, "shape": strip(p["shape"])} for p in node["parts"]]
+        if "inserts" in node:
+            node["inserts"] = [{**p, "shape": strip(p["shape"])} for p in node["inserts"]]
+        return node
+
+    return strip(normalize_shape(spec))
+
+
 def shape_hash(spec) -> str:
-    """A stable hex digest of the normalised shape (for cache keys), its floats rounded first
-    (``content_keys``) so that a computed shape has the same digest on every machine."""
+    """A stable hex digest of the shape's ``content_form`` (for cache keys), its floats rounded
+    first (``content_keys``) so that a computed shape has the same digest on every machine."""
     text = json.dumps(
-        content_keys.key_data(normalize_shape(spec)), sort_keys=True, separators=(",", ":")
+        content_keys.key_data(content_form(spec)), sort_keys=True, separators=(",", ":")
     )
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -243,7 +273,8 @@ def _axis_rotation(axis: str) -> np.ndarray:
 def signed_primitives(spec, *, include_inserts: bool = False) -> list[dict]:
     """The conductor (or, with ``include_inserts``, also the inserts) as signed primitives.
 
-    Each item: ``{"kind": "box"|"cylinder"|"sphere", "size"|"radius"/"length", "rotation" (3, 3)
+    Each item: ``{"kind": "box"|"cylinder"|"sphere"|"mesh", "size"|"radius"/"length"|"geometry",
+    "rotation" (3, 3)
     body_R_primitive, "position" (3,), "sign": +1 or -1, "role": "conductor"|"insert",
     "density_key"}``; the cylinder's own axis is its z.  Subtracting the negative items from the
     positive ones gives the solid (an open box is the outer box minus the cavity).
@@ -279,6 +310,8 @@ def _primitives(shape: dict, rotation: np.ndarray, position: np.ndarray, role: s
         return [item("sphere", radius=shape["radius"])]
     if kind == "box":
         return [item("box", size=list(shape["size"]))]
+    if kind == "mesh":
+        return [item("mesh", geometry=mesh_geometry(shape))]
     if kind == "cylinder":
         return [
             item(
@@ -321,6 +354,8 @@ def _primitive_volume_and_inertia(item: dict) -> tuple[float, np.ndarray]:
         volume = np.pi * r * r * length
         transverse = volume * (3.0 * r * r + length * length) / 12.0
         return volume, np.diag([transverse, transverse, 0.5 * volume * r * r])
+    if item["kind"] == "mesh":
+        return item["geometry"].volume, item["geometry"].inertia
     r = item["radius"]
     volume = 4.0 / 3.0 * np.pi * r**3
     return volume, 0.4 * volume * r * r * np.eye(3)
@@ -378,6 +413,8 @@ def bounding_radius(spec) -> float:
             extent = 0.5 * np.linalg.norm(item["size"])
         elif item["kind"] == "cylinder":
             extent = np.hypot(item["radius"], 0.5 * item["length"])
+        elif item["kind"] == "mesh":
+            extent = item["geometry"].bounding_radius
         else:
             extent = item["radius"]
         radius = max(radius, float(np.linalg.norm(item["position"]) + extent))
@@ -403,6 +440,8 @@ def _inside_primitive(item: dict, points: np.ndarray) -> np.ndarray:
     if item["kind"] == "cylinder":
         radial = local[:, 0] ** 2 + local[:, 1] ** 2 <= item["radius"] ** 2
         return radial & (np.abs(local[:, 2]) <= 0.5 * item["length"])
+    if item["kind"] == "mesh":
+        return item["geometry"].contains(local)
     return np.einsum("ij,ij->i", local, local) <= item["radius"] ** 2
 
 
@@ -433,8 +472,10 @@ def visual_primitives(spec) -> list[dict]:
     """Solid boxes, cylinders and spheres that draw the shape (no boolean subtraction needed).
 
     Each item: ``{"kind", "size" | "radius" (+ "length"), "rotation" (3, 3) body_R_geometry,
-    "position" (3,), "role": "conductor" | "insert"}``.  Cylinders lie along their own z (as
-    Drake's ``Cylinder``); open boxes are drawn as five plates, frames as four bars.
+    "position" (3,), "role": "conductor" | "insert"}``, a mesh as ``{"kind": "mesh", "geometry":
+    mesh_files.MeshGeometry, ...}`` (``mesh_files.obj_for_drawing`` writes it for Drake's ``Mesh``).
+    Cylinders lie along their own z (as Drake's ``Cylinder``); open boxes are drawn as five plates,
+    frames as four bars.
     """
     shape = normalize_shape(spec)
     out = _visual(shape, np.eye(3), np.zeros(3), "conductor")

@@ -175,13 +175,29 @@ def _scenario_mapping(raw, origin: str) -> dict:
     return raw
 
 
-def merge_scenario_text(scenario: Scenario, text: str, origin: str = "--scenario-text") -> Scenario:
-    """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge)."""
+def _anchor_mesh_files(tree, base: Path):
+    """Every ``!Mesh`` file of ``tree`` made absolute, a relative one taken relative to ``base``."""
+    if isinstance(tree, list):
+        return [_anchor_mesh_files(item, base) for item in tree]
+    if not isinstance(tree, dict):
+        return tree
+    out = {key: _anchor_mesh_files(value, base) for key, value in tree.items()}
+    if out.get("_tag") == "!Mesh" and isinstance(out.get("file"), str) and out["file"]:
+        out["file"] = str((base / Path(out["file"]).expanduser()).resolve())
+    return out
+
+
+def merge_scenario_text(
+    scenario: Scenario, text: str, origin: str = "--scenario-text", base_dir=None
+) -> Scenario:
+    """``scenario`` with the YAML ``text`` merged over it (module docstring: how variants merge);
+    a ``!Mesh`` file is relative to ``base_dir`` (default: the working directory)."""
     raw = _scenario_mapping(load_text(text, origin), origin)
     try:
         tree = _normalise(Scenario, raw, scenario, "")
     except ScenarioError as error:
         raise ScenarioError(f"{origin}: {error}") from None
+    tree = _anchor_mesh_files(tree, Path(base_dir) if base_dir is not None else Path.cwd())
     if not tree:
         return scenario
     return yaml_load_typed(schema=Scenario, data=_to_text(tree), defaults=scenario)
@@ -195,12 +211,12 @@ def load_scenario(
     sources = []
     if filename is not None or not scenario_text:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        sources.append((read_text_file(path, "scenario"), str(path)))
+        sources.append((read_text_file(path, "scenario"), str(path), Path(path).resolve().parent))
     texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
-    sources += [(text, "--scenario-text") for text in texts]
+    sources += [(text, "--scenario-text", None) for text in texts]
     scenario = Scenario()
-    for text, origin in sources:
-        scenario = merge_scenario_text(scenario, text, origin)
+    for text, origin, base_dir in sources:
+        scenario = merge_scenario_text(scenario, text, origin, base_dir)
     try:
         return validate(scenario)
     except ScenarioError as error:

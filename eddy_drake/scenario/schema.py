@@ -11,7 +11,7 @@ Where a block has alternatives, the alternatives are types (``typing.Union`` of 
 in YAML with Drake's type tags, each option's fields and range checks in its own dataclass:
 
 * ``object.shape``: ``!Sphere``, ``!Box``, ``!Cylinder``, ``!OpenBox``, ``!SquareFrame``,
-  ``!Assembly`` (parts at offsets), ``!Library`` (a §5.7 object by name);
+  ``!Mesh`` (an STL, OBJ or STEP file), ``!Assembly`` (parts at offsets), ``!Library`` (a §5.7 object by name);
 * ``sources.layout``: ``!TankCorners``, ``!Equidistant``, ``!CustomPositions``;
 * ``sensing.sensor``: ``!NoisyPose``, ``!ArucoCamera`` (intrinsics, image size, distortion, marker);
 * ``trajectory``: ``!Square``, ``!BlockU``, ``!Regulate``.
@@ -216,8 +216,28 @@ class SquareFrame:
         return spec
 
 
+@dataclass
+class Mesh:
+    """The closed solid of an STL, OBJ or STEP ``file`` (``eddy_drake.physics.mesh_files``), its
+    coordinates times ``scale`` (a file in millimetres: 0.001), the body origin at its centre of
+    mass.  A relative ``file`` is relative to the scenario file (to the working directory in a
+    ``--scenario-text``)."""
+
+    file: str = ""
+    scale: float = 1.0
+    material: str = "copper"
+
+    def check(self, where: str) -> None:
+        _positive(f"{where}.scale", self.scale)
+        _one_of(f"{where}.material", self.material, _MATERIAL_NAMES)
+        _check_geometry(where, self.to_shape_spec())
+
+    def to_shape_spec(self) -> dict:
+        return {"kind": "mesh", "file": self.file, "scale": float(self.scale)}
+
+
 #: The shapes an ``Assembly`` part (or an insert) may be.
-Solid = Sphere | Box | Cylinder | OpenBox | SquareFrame
+Solid = Sphere | Box | Cylinder | OpenBox | SquareFrame | Mesh
 
 
 def _placement(where: str, offset, rpy_deg) -> None:
@@ -315,7 +335,7 @@ class Library:
         return library_shape(self.name)
 
 
-ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Assembly | Library
+ObjectShape = Sphere | Box | Cylinder | OpenBox | SquareFrame | Mesh | Assembly | Library
 
 
 @dataclass

@@ -1,0 +1,158 @@
+"""Conductors from mesh files (``shapes`` kind "mesh", ``mesh_files``), against independent numbers.
+
+* a box written as STL, OBJ and STEP: mass, centre of mass and inertia equal the analytic box's
+  (the body origin moves to the centre of mass whatever the file's origin);
+* the inside test (winding number) and the bounding radius of the box;
+* the cache key follows the file's bytes, not its name;
+* each bad input is one error naming the field or the file;
+* the FEM: the box STL gives the box kind's wrench, and a faceted sphere the wrench of the sphere
+  of equal volume (the faceting's error, not the reader's, is what remains).
+"""
+
+import numpy as np
+import pytest
+
+from eddy_drake.physics import fem, mesh_files, shapes
+
+trimesh = pytest.importorskip("trimesh")
+
+SIZE = [0.03, 0.02, 0.012]
+FILE_ORIGIN = [0.01, 0.002, -0.003]  # the box's centre in the file: not at the file's origin
+COPPER = 5.8e7
+DENSITY = 8960.0
+
+
+def _box_inertia(mass, size):
+    a, b, c = size
+    return mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+def _assert_box_properties(properties, rtol):
+    mass = DENSITY * np.prod(SIZE)
+    assert properties["mass"] == pytest.approx(mass, rel=rtol)
+    np.testing.assert_allclose(properties["com"], 0.0, atol=rtol * max(SIZE))
+    inertia = _box_inertia(mass, SIZE)
+    np.testing.assert_allclose(properties["inertia"], inertia, atol=rtol * inertia.max())
+
+
+@pytest.fixture(scope="module")
+def box_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("meshes")
+    box = trimesh.creation.box(extents=SIZE)
+    box.apply_translation(FILE_ORIGIN)
+    paths = {suffix: folder / f"box{suffix}" for suffix in (".stl", ".obj")}
+    for path in paths.values():
+        box.export(path)
+    return paths
+
+
+@pytest.mark.parametrize("suffix", [".stl", ".obj"])
+def test_box_file_mass_properties_equal_the_analytic_box(box_files, suffix):
+    spec = {"kind": "mesh", "file": str(box_files[suffix])}
+    properties = shapes.mass_properties(spec, DENSITY)
+    _assert_box_properties(properties, rtol=1e-6)
+    assert mesh_files.load(spec["file"]).file_com == pytest.approx(FILE_ORIGIN, abs=1e-9)
+    assert shapes.bounding_radius(spec) == pytest.approx(0.5 * np.linalg.norm(SIZE), rel=1e-6)
+    inside = shapes.contains(
+        spec, [[0, 0, 0], [0.0149, 0.0099, 0.0059], [0.0151, 0, 0], [0, 0, 0.007]]
+    )
+    assert inside.tolist() == [True, True, False, False]
+
+
+def test_scale_multiplies_the_file_coordinates(box_files):
+    spec = {"kind": "mesh", "file": str(box_files[".stl"]), "scale": 2.0}
+    assert shapes.volume(spec) == pytest.approx(8.0 * np.prod(SIZE), rel=1e-6)
+
+
+def test_step_box_mass_properties_equal_the_analytic_box(tmp_path):
+    occ = pytest.importorskip("netgen.occ")
+    half = 0.5 * np.array(SIZE)
+    low, high = np.array(FILE_ORIGIN) - half, np.array(FILE_ORIGIN) + half
+    path = tmp_path / "box.step"
+    occ.Box(occ.Pnt(*low), occ.Pnt(*high)).WriteStep(str(path))
+    spec = {"kind": "mesh", "file": str(path)}
+    properties = shapes.mass_properties(spec, DENSITY)
+    _assert_box_properties(properties, rtol=1e-9)
+    assert shapes.contains(spec, [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0061]]).tolist() == [True, False]
+
+
+def test_the_key_follows_the_bytes_not_the_name(box_files, tmp_path):
+    original = box_files[".stl"]
+    copy = tmp_path / "renamed.stl"
+    copy.write_bytes(original.read_bytes())
+    key = fem._cache_key({"kind": "mesh", "file": str(original)}, COPPER, 15.0, 4, fem.DEFAULT_MESH)
+    assert key == fem._cache_key(
+        {"kind": "mesh", "file": str(copy)}, COPPER, 15.0, 4, fem.DEFAULT_MESH
+    )
+    longer = trimesh.creation.box(extents=[0.031, 0.02, 0.012])
+    longer.export(copy)
+    assert key != fem._cache_key(
+        {"kind": "mesh", "file": str(copy)}, COPPER, 15.0, 4, fem.DEFAULT_MESH
+    )
+
+
+def test_bad_mesh_input_is_one_error_naming_the_field_or_file(box_files, tmp_path):
+    def error(spec):
+        with pytest.raises(ValueError) as info:
+            shapes.normalize_shape(spec)
+        return str(info.value)
+
+    missing = tmp_path / "missing.stl"
+    assert error({"kind": "mesh", "file": str(missing)}).startswith(
+        f"shape.file: no such file '{missing}'"
+    )
+    (tmp_path / "part.ply").write_text("ply\n")
+    assert "shape.file" in error({"kind": "mesh", "file": str(tmp_path / "part.ply")})
+    assert ".ply" in error({"kind": "mesh", "file": str(tmp_path / "part.ply")})
+    assert error({"kind": "mesh", "file": str(box_files[".stl"]), "scale": 0}).startswith(
+        "shape.scale"
+    )
+    assert error({"kind": "mesh", "file": str(box_files[".stl"]), "scale": -1}).startswith(
+        "shape.scale"
+    )
+    opened = trimesh.creation.box(extents=SIZE)
+    opened.update_faces(np.arange(len(opened.faces)) != 0)
+    opened.export(tmp_path / "open.stl")
+    assert "not watertight" in error({"kind": "mesh", "file": str(tmp_path / "open.stl")})
+    # A closed surface with no inside: two copies of a triangle, wound opposite ways.
+    flat = tmp_path / "flat.obj"
+    flat.write_text(
+        "v 0 0 0\nv 0.01 0 0\nv 0 0.01 0\nv 0.003 0.003 0\nf 1 2 4\nf 2 3 4\nf 3 1 4\nf 1 3 2\n"
+    )
+    message = error({"kind": "mesh", "file": str(flat)})
+    assert message.startswith("shape.file") and ("no volume" in message or "watertight" in message)
+    garbage = tmp_path / "garbage.stl"
+    garbage.write_bytes(b"\x00" * 7)
+    assert error({"kind": "mesh", "file": str(garbage)}).startswith("shape.file")
+    assert error({"kind": "mesh"}).startswith("shape.file")
+
+
+@pytest.mark.slow  # two meshes and factorisations
+def test_box_stl_gives_the_box_kinds_wrench(box_files):
+    pytest.importorskip("ngsolve")
+    sources = np.array([[0.004, -0.045, 0.006]])
+    phasors = fem.phasors_from_rotating([0.3, 0.0, 1.0], 40.0)
+    mesh = fem.Solver(
+        {"kind": "mesh", "file": str(box_files[".stl"])}, COPPER, 15.0, fem.COARSE_MESH
+    )
+    box = fem.Solver({"kind": "box", "size": SIZE}, COPPER, 15.0, fem.COARSE_MESH)
+    expected = box.direct_wrench(sources, phasors)
+    np.testing.assert_allclose(
+        mesh.direct_wrench(sources, phasors), expected, atol=0.01 * np.abs(expected).max()
+    )
+
+
+@pytest.mark.slow  # two meshes and factorisations
+def test_faceted_sphere_gives_the_wrench_of_the_sphere_of_equal_volume(tmp_path):
+    pytest.importorskip("ngsolve")
+    radius = 0.02
+    faceted = trimesh.creation.icosphere(subdivisions=2, radius=radius)  # 320 triangles
+    faceted.export(tmp_path / "sphere.stl")
+    equal_volume_radius = (3.0 * faceted.volume / (4.0 * np.pi)) ** (1.0 / 3.0)
+    sources = np.array([[-0.06, 0.0, 0.0]])
+    phasors = fem.phasors_from_rotating([0.3, 0.2, 1.0], 40.0)
+    spec = {"kind": "mesh", "file": str(tmp_path / "sphere.stl")}
+    ours = fem.Solver(spec, COPPER, 15.0, fem.COARSE_MESH).direct_wrench(sources, phasors)
+    sphere = {"kind": "sphere", "radius": equal_volume_radius}
+    expected = fem.Solver(sphere, COPPER, 15.0, fem.COARSE_MESH).direct_wrench(sources, phasors)
+    np.testing.assert_allclose(ours, expected, atol=0.01 * np.abs(expected).max())
