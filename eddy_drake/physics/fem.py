@@ -833,6 +833,36 @@ def _placed(solid, part: dict):
     return solid.Move(tuple(part["offset"]))
 
 
+#: A conducting insert is meshed to resolve its skin: elements of at most delta divided by this
+#: (a third: the conducting permeable sphere's torque, the skin's loss, converges to within 1 %
+#: there at order 2; half is not enough); one that would need more than MAX_SKIN_ELEMENTS
+#: tetrahedra so is refused (``_skin_element_size``).
+SKIN_ELEMENTS_PER_DEPTH = 3.0
+MAX_SKIN_ELEMENTS = 200_000
+
+
+def skin_depth(omega: float, mu_r: float, conductivity: float) -> float:
+    """delta = sqrt(2 / (w mu0 mu_r sigma)), m."""
+    return float(np.sqrt(2.0 / (omega * MU0 * mu_r * conductivity)))
+
+
+def _skin_element_size(name: str, insert: dict, omega: float) -> float:
+    """The element size that resolves a conducting insert's skin (``SKIN_ELEMENTS_PER_DEPTH``); ValueError naming the
+    insert and delta when that many elements (a regular tetrahedron of edge h holds h^3 / (6 sqrt 2))
+    exceed ``MAX_SKIN_ELEMENTS``."""
+    delta = skin_depth(omega, insert["mu_r"], insert["conductivity"])
+    size = delta / SKIN_ELEMENTS_PER_DEPTH
+    count = shapes.volume(insert["shape"]) / (size**3 / (6.0 * np.sqrt(2.0)))
+    if count > MAX_SKIN_ELEMENTS:
+        raise ValueError(
+            f"{name}: its skin depth delta = {delta * 1e3:.3g} mm (sigma {insert['conductivity']:.3g} "
+            f"S/m, mu_r {insert['mu_r']:.3g}) needs elements of {size * 1e3:.3g} mm, "
+            f"about {count:.3g} in the insert (more than the {MAX_SKIN_ELEMENTS} the FEM takes); "
+            "lower its conductivity or make it smaller"
+        )
+    return size
+
+
 def _thinnest_feature(spec: dict) -> float:
     kind = spec["kind"]
     if kind == "sphere":
@@ -934,11 +964,17 @@ class Solver:
         regions = _conductor_regions(conductor_spec, self.sigma)
         inserts = []
         self.mu_r = []
+        conducting_iron = {}
         for k, insert in enumerate(self.shape.get("inserts", [])):
             piece = _placed(_occ_solid(insert["shape"]), insert)
             regions = [(name, sigma, solid - piece) for name, sigma, solid in regions]
             piece.mat(f"iron{k}")
             piece.maxh = min(body_h, mesh.feature_h * _thinnest_feature(insert["shape"]))
+            if insert["conductivity"] > 0.0:
+                piece.maxh = min(
+                    piece.maxh, _skin_element_size(f"shape.inserts[{k}]", insert, self.omega)
+                )
+                conducting_iron[f"iron{k}"] = insert["conductivity"]
             inserts.append(piece)
             self.mu_r.append(insert["mu_r"])
         bodies = []
@@ -946,9 +982,10 @@ class Solver:
             solid.mat(name)
             solid.maxh = body_h
             bodies.append(solid)
-        #: The conductors' regions (a regex of their names) and each one's conductivity.
-        self._conductor = "|".join(name for name, _, _ in regions)
-        self._sigma_values = {name: sigma for name, sigma, _ in regions}
+        #: The conductors' regions (a regex of their names: conducting inserts too) and each one's
+        #: conductivity.
+        self._sigma_values = {name: sigma for name, sigma, _ in regions} | conducting_iron
+        self._conductor = "|".join(self._sigma_values)
         half = mesh.box * ell
         box = occ.Box(occ.Pnt(-half, -half, -half), occ.Pnt(half, half, half))
         box.faces.name = "outer"

@@ -251,7 +251,9 @@ def occ_solid(geometry: MeshGeometry):
         p = [occ.Pnt(*map(float, corner)) for corner in triangle]
         wire = occ.Wire([occ.Segment(p[0], p[1]), occ.Segment(p[1], p[2]), occ.Segment(p[2], p[0])])
         faces.append(occ.Face(wire))
-    return occ.Solid(occ.Sew(faces))
+    # Coplanar neighbours merged into one face: the mesher then sees a box's six faces, not its
+    # twelve triangles (fewer, better-shaped elements where a file splits a plane).
+    return occ.Solid(occ.Sew(faces)).UnifySameDomain()
 
 
 def drawing_cache_dir() -> Path:

@@ -45,11 +45,13 @@ KINDS = ("sphere", "box", "cylinder", "open_box", "square_frame", "mesh", "union
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 #: Iron (a soft steel) for the inserts: density kg/m^3.  Its relative permeability is a choice
-#: (unsaturated soft iron at low field; the docs' Choices page lists it) and its conductivity is set to 0 in the
-#: library's inserts: the eddy currents in iron at 15 Hz live in a ~1 mm skin the coarse FEM mesh
-#: does not resolve, so the inserts act by magnetisation only.
+#: (unsaturated soft iron at low field; the docs' Choices page lists it).  An insert conducts when
+#: it carries ``conductivity`` > 0 (the FEM then meshes its skin, ``fem.skin_depth``); the
+#: library's inserts keep 0 (magnetisation only), and IRON_CONDUCTIVITY is the choice for soft
+#: iron where an insert is to conduct.
 IRON_DENSITY = 7870.0
 IRON_MU_R = 200.0
+IRON_CONDUCTIVITY = 1.0e7
 
 
 def _positive(name: str, value) -> float:
@@ -188,12 +190,7 @@ def _normalize_insert(name: str, insert) -> dict:
         raise ValueError(f"{name}.conductivity: must be a number >= 0 (got {sigma!r})") from None
     if not np.isfinite(sigma) or sigma < 0.0:
         raise ValueError(f"{name}.conductivity: must be a number >= 0 (got {sigma!r})")
-    if sigma > 0.0:
-        raise ValueError(
-            f"{name}.conductivity: conducting inserts are not supported (the skin depth in iron "
-            f"is not resolved); use 0 (got {sigma})"
-        )
-    out["conductivity"] = 0.0
+    out["conductivity"] = sigma
     out["density"] = _positive(f"{name}.density", insert.get("density", IRON_DENSITY))
     return out
 

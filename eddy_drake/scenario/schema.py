@@ -518,7 +518,7 @@ def solved_by_fem(shape) -> bool:
     their own rule (``physics.world.library_conductor``)."""
     if isinstance(shape, Assembly):
         return not all(isinstance(part.shape, Sphere) for part in shape.parts)
-    return isinstance(shape, (Box, Cylinder, OpenBox, SquareFrame))
+    return isinstance(shape, (Box, Cylinder, OpenBox, SquareFrame, Mesh))
 
 
 def _material_key(name: str) -> str:

@@ -31,6 +31,7 @@ SHAPE_SCENARIOS = (
     "square_open_box_tank",
     "square_frame_tank",
     "square_crossed_bars_tank",
+    "mesh_bracket_tank",
 )
 EXTRA_OBJECTS.update(
     {name: scenario_build.world_conductor(load_scenario(name)) for name in SHAPE_SCENARIOS}

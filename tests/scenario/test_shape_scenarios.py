@@ -18,6 +18,7 @@ SHAPE_SCENARIOS = {
     "square_open_box_tank": "open_box",
     "square_frame_tank": "square_frame",
     "square_crossed_bars_tank": "union",
+    "mesh_bracket_tank": "mesh",
 }
 
 
