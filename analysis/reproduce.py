@@ -77,6 +77,9 @@ NOT_RUN = {
     "path is exercised by exact_validation --quick",
     "beyond.rekey_fem_responses": "renames the shipped FEM files when the definition of their "
     "key changes (the numbers stay); it computes nothing",
+    "beyond.make_bracket_mesh": "writes the shipped bracket mesh (eddy_drake/scenario/meshes/) "
+    "that mesh_bracket_tank loads; it measures nothing (tests/scenario/test_mesh_scenario.py "
+    "checks the shipped file against it)",
 }
 
 
