@@ -71,6 +71,7 @@ import numpy as np
 
 from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.common.progress import ProgressLine
 from eddy_drake.physics import object_library, shapes
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
@@ -144,6 +145,14 @@ def _tasks(ng):
 
 class FitError(ValueError):
     """The sources' field cannot be fitted over the conductor to the world's tolerance."""
+
+
+class FemUnavailableError(RuntimeError):
+    """A response is neither shipped nor cached and ngsolve, which computes it, is missing."""
+
+
+#: Install hint of ``FemUnavailableError``.
+INSTALL_HINT = "pip install -e '.[fem]'"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -417,6 +426,7 @@ class Response:
     modes: np.ndarray
     _projector: np.ndarray | None = field(default=None, repr=False)
     _forms: np.ndarray | None = field(default=None, repr=False)
+    _modes_at_points: tuple | None = field(default=None, repr=False)
 
     @property
     def projector(self) -> np.ndarray:
@@ -465,7 +475,47 @@ class Response:
 
     def wrench_and_residual(self, body_position, body_rotation, source_positions, dipole_phasors):
         """(6,) [f, tau about the body origin], world frame, from point dipoles (world frame), and
-        the fit's relative residual."""
+        the fit's relative residual (compiled: ``fem_kernels.response_wrench``, the arithmetic of
+        ``numpy_wrench_and_residual`` in one pass)."""
+        out = np.empty(6)
+        residual, _ = self.compiled_wrench(
+            body_position, body_rotation, source_positions, dipole_phasors, 0.0, out
+        )
+        return out, residual
+
+    def compiled_wrench(
+        self, body_position, body_rotation, source_positions, dipole_phasors, floor, out
+    ) -> tuple[float, float]:
+        """``fem_kernels.response_wrench`` into ``out`` (6,): (residual, nearest source's
+        distance), sources nearer than ``floor`` moved out to it."""
+        from eddy_drake.physics import fem_kernels
+
+        if self._modes_at_points is None:
+            forms = np.concatenate([self.force, self.torque])
+            self._modes_at_points = (
+                np.ascontiguousarray(self.projector.T),
+                np.ascontiguousarray(forms.real),
+                np.ascontiguousarray(forms.imag),
+            )
+        modes_at_points, forms_real, forms_imag = self._modes_at_points
+        residual, nearest = fem_kernels.response_wrench(
+            np.ascontiguousarray(body_position, dtype=float).reshape(3),
+            np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
+            np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(dipole_phasors, dtype=complex).reshape(-1, 3),
+            np.ascontiguousarray(self.fit_points, dtype=float),
+            modes_at_points,
+            forms_real,
+            forms_imag,
+            float(floor),
+            out,
+        )
+        return float(residual), float(nearest)
+
+    def numpy_wrench_and_residual(
+        self, body_position, body_rotation, source_positions, dipole_phasors
+    ):
+        """``wrench_and_residual`` in numpy (the reference the compiled kernel is tested against)."""
         rotation = np.asarray(body_rotation, dtype=float).reshape(3, 3)
         lever = np.asarray(source_positions, dtype=float).reshape(-1, 3) - body_position
         s = np.einsum("si,ij->sj", lever, rotation)
@@ -493,6 +543,12 @@ def _cache_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters) 
             "code": CODE_VERSION,
         }
     )
+
+
+def response_key(shape, conductivity, frequency_hz, degree, mesh: MeshParameters = DEFAULT_MESH):
+    """The file key (name) of the response of these inputs: the same on every machine."""
+    sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
+    return _cache_key(shape, sigma, f, degree, mesh)
 
 
 def key_of_inputs(inputs: dict) -> str:
@@ -588,11 +644,24 @@ def response(
     mesh: MeshParameters = DEFAULT_MESH,
     cache: bool = True,
     progress=None,
+    name: str | None = None,
 ) -> Response:
-    """The object's response (cached on disk; computed with NGSolve when missing)."""
+    """The object's response: shipped, cached, or computed with NGSolve on first use and cached.
+
+    ``progress``: None (a one-line bar with an ETA on stderr when it is a terminal:
+    ``common.progress.ProgressLine``), False (quiet), a ``ProgressLine``, or a callable taking
+    one message; ``name`` names the object in the bar and the errors.  A computed response is
+    written once it is whole (``atomic_save_npz``: an interrupted solve leaves no file) and sealed
+    with its key and digest (a damaged cache file is recomputed, module docstring).
+
+    Raises:
+        FemUnavailableError: the response must be computed and ngsolve is not installed.
+        ValueError: an input out of range, or a feature thinner than the mesh resolves
+            (``check_resolvable``, naming it).
+    """
     sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
-    shapes.normalize_shape(shape)
-    key = _cache_key(shape, sigma, f, degree, mesh)
+    spec = shapes.normalize_shape(shape)
+    key = _cache_key(spec, sigma, f, degree, mesh)
     shipped = SHIPPED_DIR / f"{key}.npz"
     if shipped.exists():
         return load_response(shipped, key)  # a bad shipped file is an error that names it
@@ -604,18 +673,27 @@ def response(
         except ResponseFileError as error:
             bad_cache = error
             warnings.warn(f"{error}; recomputing it", RuntimeWarning, stacklevel=2)
+    label = name or f"{spec['kind']} (sigma {sigma:.3g} S/m)"
+    check_resolvable(spec)
+    if progress is None:
+        progress = ProgressLine(f"FEM response of {label} at {f:g} Hz")
     try:
-        solver = Solver(shape, sigma, f, mesh, progress=progress)
+        solver = Solver(spec, sigma, f, mesh, progress=progress or None)
     except ImportError as error:
-        if bad_cache is None:
-            raise
-        raise ResponseFileError(
-            f"{bad_cache}; recomputing it needs ngsolve (pip install -e '.[fem]')"
+        if bad_cache is not None:
+            raise ResponseFileError(
+                f"{bad_cache}; recomputing it needs ngsolve ({INSTALL_HINT})"
+            ) from error
+        raise FemUnavailableError(
+            f"the FEM response of {label} at {f:g} Hz is neither shipped nor cached, and "
+            f"computing it needs ngsolve, which is not installed: {INSTALL_HINT}"
         ) from error
     result = solver.response(degree)
     result.metadata["key"] = key
     if cache:
-        _save(cache_dir() / f"{key}.npz", result)
+        _save(cached, result)
+    if isinstance(progress, ProgressLine):
+        progress.finish(f"computed ({result.metadata.get('dofs', '?')} dofs)")
     return result
 
 
@@ -772,6 +850,57 @@ def _thinnest_feature(spec: dict) -> float:
     return min(_thinnest_feature(p["shape"]) for p in spec["parts"])
 
 
+#: The thinnest feature (bar, wall, sphere, ...) the mesh resolves, as a share of the bounding
+#: radius ell: the elements along a thin wall or bar number ~ (ell / feature)^2, so a thinner one
+#: makes a mesh of hundreds of thousands of unknowns (the library's thinnest wall is ell / 40).
+MIN_FEATURE_SHARE = 1.0 / 100.0
+
+
+def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
+    """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``."""
+    kind = spec["kind"]
+    if kind == "sphere":
+        if spec.get("inner_radius", 0.0) > 0.0:  # a shell: its wall
+            return spec["radius"] - spec["inner_radius"], f"{name}.inner_radius"
+        return 2.0 * spec["radius"], f"{name}.radius"
+    if kind == "box":
+        k = int(np.argmin(spec["size"]))
+        return spec["size"][k], f"{name}.size[{k}]"
+    if kind == "cylinder":
+        if 2.0 * spec["radius"] <= spec["length"]:
+            return 2.0 * spec["radius"], f"{name}.radius"
+        return spec["length"], f"{name}.length"
+    if kind == "open_box":
+        return spec["wall_thickness"], f"{name}.wall_thickness"
+    if kind == "square_frame":
+        if spec["bar_width"] <= spec["bar_height"]:
+            return spec["bar_width"], f"{name}.bar_width"
+        return spec["bar_height"], f"{name}.bar_height"
+    features = [
+        thinnest_feature(part["shape"], f"{name}.parts[{k}].shape")
+        for k, part in enumerate(spec["parts"])
+    ]
+    features += [
+        thinnest_feature(insert["shape"], f"{name}.inserts[{k}].shape")
+        for k, insert in enumerate(spec.get("inserts", []))
+    ]
+    return min(features)
+
+
+def check_resolvable(spec) -> None:
+    """ValueError naming the feature when one is thinner than ``MIN_FEATURE_SHARE`` x ell."""
+    spec = shapes.normalize_shape(spec)
+    ell = shapes.bounding_radius(spec)
+    size, field_name = thinnest_feature(spec)
+    floor = MIN_FEATURE_SHARE * ell
+    if size < floor:
+        raise ValueError(
+            f"{field_name}: {size * 1e3:.3g} mm is thinner than the FEM mesh resolves for an "
+            f"object of bounding radius {ell * 1e3:.3g} mm (at least {floor * 1e3:.3g} mm, "
+            f"fem.MIN_FEATURE_SHARE x ell); thicken it or model the object without it"
+        )
+
+
 class Solver:
     """One mesh and one factorised system for an object at one frequency."""
 
@@ -790,6 +919,7 @@ class Solver:
         self.scale = shapes.bounding_radius(self.shape)
         self._progress = progress or (lambda message: None)
         t0 = time.perf_counter()
+        self._report("meshing")
 
         ell = self.scale
         conductor_spec = {k: v for k, v in self.shape.items() if k != "inserts"}
@@ -863,8 +993,9 @@ class Solver:
         a = ng.BilinearForm(self.fes, symmetric=True)
         a += nu * ng.curl(u) * ng.curl(v) * ng.dx
         a += (1j * self.omega * sigma_cf + eps) * u * v * ng.dx
-        self._progress(
-            f"mesh: {self.mesh.ne} elements, {self.fes.ndof} dofs, body h {body_h * 1e3:.1f} mm"
+        self._report(
+            f"mesh: {self.mesh.ne} elements, {self.fes.ndof} dofs, body h {body_h * 1e3:.1f} mm; "
+            "factorising"
         )
         inverse = inverse or SPARSE_SOLVER
         if inverse == "bddc":
@@ -881,7 +1012,18 @@ class Solver:
         self._nu = nu
         self._nu0 = nu0
         self.setup_seconds = time.perf_counter() - t0
-        self._progress(f"assembled and factorised in {self.setup_seconds:.1f} s")
+        self._report(f"assembled and factorised in {self.setup_seconds:.1f} s")
+
+    def _report(self, message: str, step: tuple[int, int] | None = None) -> None:
+        """A stage (or the ``step`` = (done, total) of the basis fields) to the progress: a
+        ``ProgressLine`` draws its bar, any other callable gets the message."""
+        if isinstance(self._progress, ProgressLine):
+            if step is None:
+                self._progress.stage(message)
+            else:
+                self._progress.step(*step, message)
+        else:
+            self._progress(message)
 
     # -- coefficient functions of the analytic fields --
     def _basis_cf(self, degree: int):
@@ -977,9 +1119,10 @@ class Solver:
         n = len(fields)
         gf = ng.GridFunction(self.fes)
         solutions = np.zeros((n, self.fes.ndof), dtype=complex)
+        self._report(f"basis field 0/{n}", step=(0, n))
         for k in range(n):
             solutions[k] = self._solve(potentials[k], fields[k]).vec.FV().NumPy()
-            self._progress(f"basis field {k + 1}/{n} solved")
+            self._report(f"basis field {k + 1}/{n} solved", step=(k + 1, n))
         force = np.zeros((3, n, n), dtype=complex)
         torque = np.zeros_like(force)
         loss = np.zeros((n, n), dtype=complex)
@@ -1017,7 +1160,7 @@ class Solver:
                 f, t = _magnetisation_forms(magnetisation, b, grad, x, w)
                 force += f
                 torque += t
-        self._progress(f"quadratic forms of {n} basis fields integrated")
+        self._report(f"quadratic forms of {n} basis fields integrated")
         return force, torque, loss
 
     def response(self, degree: int, *, forms=None, fit_points_=None) -> Response:
@@ -1129,16 +1272,29 @@ class Solver:
             return 0.5 * np.real(np.asarray(values, dtype=complex))
         if method != "volume":
             raise ValueError(f"method: must be 'volume' or 'stress' (got {method!r})")
+        return self._volume_wrench_and_loss(gf, s, m)[0]
+
+    def direct_wrench_and_loss(self, source_positions, dipole_phasors) -> tuple[np.ndarray, float]:
+        """``direct_wrench`` (method "volume") and the time-averaged Joule loss
+        1/2 int |J|^2 / sigma (W) of the same solve, for the energy balance."""
+        s = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        m = np.asarray(dipole_phasors, dtype=complex).reshape(-1, 3)
+        a_ext, b_ext, _ = self._dipole_cf(s, m)
+        return self._volume_wrench_and_loss(self._solve(a_ext, b_ext), s, m)
+
+    def _volume_wrench_and_loss(self, gf, s, m) -> tuple[np.ndarray, float]:
         quadrature = self._quadrature
         total = np.zeros(6)
+        joule = 0.0
         _, points, weights = quadrature["body"]
         for chunk in self._chunks(len(points)):
             x, w = points[chunk], weights[chunk]
             b, a = dipole_fields(x, s, m)
-            sigma = quadrature["sigma"][chunk][:, None]
-            current = -1j * self.omega * sigma * (self._fields_at(gf, "body", chunk) + a)
-            f, t, _ = _current_forms(current[None], b[:, None, :], x, w)
+            sigma = quadrature["sigma"][chunk]
+            current = -1j * self.omega * sigma[:, None] * (self._fields_at(gf, "body", chunk) + a)
+            f, t, loss = _current_forms(current[None], b[:, None, :], x, w, 1.0 / sigma)
             total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
+            joule += 0.5 * float(np.real(loss[0, 0]))
         if self.iron:
             _, points, weights = quadrature["iron"]
             for chunk in self._chunks(len(points)):
@@ -1148,7 +1304,7 @@ class Solver:
                 magnetisation = factor * (self._fields_at(gf, "iron", chunk) + b)
                 f, t = _magnetisation_forms(magnetisation[None], b[:, None], grad[:, None], x, w)
                 total += 0.5 * np.real(np.concatenate([f[:, 0, 0], t[:, 0, 0]]))
-        return total
+        return total, joule
 
 
 def _current_forms(current, fields, x, w, resistivity=None):
@@ -1190,9 +1346,37 @@ def _magnetisation_forms(magnetisation, fields, gradients, x, w):
 #: Basis degree L of the shipped responses by bounding radius ell (error against L:
 #: analysis/beyond/fem_responses.py): the fit over the conductor must hold for sources ~0.1 m away.
 WORLD_DEGREES = ((0.035, 6), (0.055, 8), (0.065, 10), (float("inf"), 12))
-#: The world refuses a field whose fit residual over the conductor exceeds this (``FitError``):
-#: beyond it the wrench error exceeds ~3 % (analysis/beyond/fem_responses.py, residual against error).
+#: The world refuses a field whose fit residual over the conductor exceeds the object's limit
+#: (``FitError``), at most this.
 FIT_RESIDUAL_LIMIT = 0.02
+#: Per shipped object: 3 % over the largest wrench error per unit fit residual measured for
+#: sources close to it (fitted against direct solves on the same mesh, 1.06-1.6 bounding radii
+#: along 26 directions: analysis/beyond/close_sources.py, whose record a test holds these to),
+#: rounded down, capped at ``FIT_RESIDUAL_LIMIT``: every measured case they answer is within 3 %.
+FIT_RESIDUAL_LIMITS = {
+    "aluminum_box": 0.014,
+    "aluminum_box_iron_12g": 0.0037,
+    "aluminum_box_iron_40g": 0.010,
+    "aluminum_cylinder": 0.02,
+    "aluminum_extrusions": 0.015,
+    "aluminum_structure": 0.02,
+    "copper_cuboid": 0.02,
+    "copper_scrap": 0.017,
+}
+#: Other objects: the smallest measured limit of the conductors, and of the objects with iron
+#: inserts (the magnetisation force answers the field's gradient, which the fit misses more).
+CONDUCTOR_FIT_RESIDUAL_LIMIT = 0.014
+INSERT_FIT_RESIDUAL_LIMIT = 0.0037
+
+
+def fit_residual_limit(shape, name: str | None = None) -> float:
+    """The fit residual above which the world refuses an object's wrench (``FitError``):
+    ``FIT_RESIDUAL_LIMITS[name]`` for a measured library object, else the default of its kind."""
+    if name in FIT_RESIDUAL_LIMITS:
+        return FIT_RESIDUAL_LIMITS[name]
+    if shapes.normalize_shape(shape).get("inserts"):
+        return INSERT_FIT_RESIDUAL_LIMIT
+    return CONDUCTOR_FIT_RESIDUAL_LIMIT
 
 
 def world_degree(shape) -> int:
@@ -1225,7 +1409,8 @@ class WorldObject:
     """The simulated world's wrench on one FEM object from rotating-dipole commands.
 
     Responses are loaded (shipped files, then the cache) per frequency on first use; a frequency
-    without a response is computed with NGSolve (an error says how to install it when missing).
+    without a response is computed with NGSolve, with a progress bar on a terminal
+    (``FemUnavailableError`` says how to install it when missing).
     """
 
     def __init__(
@@ -1247,26 +1432,23 @@ class WorldObject:
         self.mesh = mesh
         self.scale = shapes.bounding_radius(self.shape)
         self.name = name or f"{self.shape['kind']} (sigma {self.conductivity:.3g} S/m)"
-        self.residual_limit = FIT_RESIDUAL_LIMIT if residual_limit is None else residual_limit
+        self.residual_limit = (
+            fit_residual_limit(self.shape, name) if residual_limit is None else residual_limit
+        )
         self.last_residual = 0.0
         self._responses: dict[float, Response] = {}
 
     def response_at(self, frequency_hz: float) -> Response:
         key = round(float(frequency_hz), 9)
         if key not in self._responses:
-            try:
-                self._responses[key] = response(
-                    self.shape,
-                    self.conductivity,
-                    frequency_hz=key,
-                    degree=self.degree,
-                    mesh=self.mesh,
-                )
-            except ImportError as error:
-                raise RuntimeError(
-                    f"frequency_hz: no FEM response of this object at {key} Hz is shipped or "
-                    "cached, and computing one needs ngsolve (pip install -e '.[fem]')"
-                ) from error
+            self._responses[key] = response(
+                self.shape,
+                self.conductivity,
+                frequency_hz=key,
+                degree=self.degree,
+                mesh=self.mesh,
+                name=self.name,
+            )
         return self._responses[key]
 
     def wrench(self, body_position, body_rotation, source_positions, dipole_phasors, frequency_hz):
@@ -1275,28 +1457,26 @@ class WorldObject:
         A source closer to the body origin than 1.05 x its bounding radius (where no real source
         fits) is moved out radially to that distance.  Raises ``FitError`` (naming the object and
         the source's distance) when the sources' field cannot be fitted over the conductor within
-        ``FIT_RESIDUAL_LIMIT``: a point dipole that close to the body is outside what the
-        response represents (and, within centimetres of a real coil, outside what a point dipole
-        means).
+        its ``residual_limit`` (``fit_residual_limit``): a point dipole that close to the body is
+        outside what the response represents (and, within centimetres of a real coil, outside
+        what a point dipole means).
         """
-        position = np.asarray(body_position, dtype=float)
-        sources = np.asarray(source_positions, dtype=float).reshape(-1, 3)
-        lever = sources - position
-        distance = np.sqrt(np.einsum("ij,ij->i", lever, lever))
-        floor = 1.05 * self.scale
-        if np.any(distance < floor):
-            stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
-            sources = position + lever * stretch[:, None]
-        result, residual = self.response_at(frequency_hz).wrench_and_residual(
-            position, body_rotation, sources, dipole_phasors
+        result = np.empty(6)
+        residual, nearest = self.response_at(frequency_hz).compiled_wrench(
+            body_position,
+            body_rotation,
+            source_positions,
+            dipole_phasors,
+            1.05 * self.scale,
+            result,
         )
         self.last_residual = residual
         if residual > self.residual_limit:
             raise FitError(
-                f"object {self.name}: a source {distance.min():.3f} m from the body origin "
+                f"object {self.name}: a source {nearest:.3f} m from the body origin "
                 f"(bounding radius {self.scale:.3f} m) makes a field the FEM response fits only to "
                 f"{100 * residual:.1f} % over the conductor (limit "
-                f"{100 * self.residual_limit:.0f} %): the world's wrench would be wrong; keep the "
-                "object farther from the sources (or raise fem.FIT_RESIDUAL_LIMIT knowingly)"
+                f"{100 * self.residual_limit:.2g} %): the world's wrench would be wrong; keep the "
+                "object farther from the sources (or pass a residual_limit knowingly)"
             )
         return result
