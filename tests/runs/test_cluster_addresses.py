@@ -81,8 +81,9 @@ def test_the_http2_probe_accepts_a_settings_frame():
             connection.close()
 
 
-def _listening_addresses() -> set[tuple[str, str]]:
-    """(process name, address) of every listening TCP socket of this process and its children."""
+def _listening_sockets() -> set[tuple[int, str, str, int]]:
+    """(pid, process name, address, port) of every listening TCP socket of this process and its
+    children."""
     import psutil
 
     found = set()
@@ -90,7 +91,8 @@ def _listening_addresses() -> set[tuple[str, str]]:
         try:
             for connection in process.net_connections(kind="tcp"):
                 if connection.status == psutil.CONN_LISTEN:
-                    found.add((process.name(), connection.laddr.ip))
+                    address = connection.laddr
+                    found.add((process.pid, process.name(), address.ip, address.port))
         except psutil.Error:  # exited meanwhile
             continue
     return found
@@ -106,9 +108,11 @@ def _is_loopback(address: str) -> bool:
 @pytest.mark.parametrize("engine", ["dask", "ray"])
 def test_a_local_instance_listens_on_loopback_only(engine):
     pytest.importorskip("distributed" if engine == "dask" else "ray")
+    # Only what the engine opens: an earlier test in this worker may have left its own listeners.
+    before = _listening_sockets()
     executor = make_executor(engine, 1)
     try:
-        listening = _listening_addresses()
+        listening = _listening_sockets() - before
         if engine == "ray":
             # Its own GCS answers the probe a --address gets.
             gcs = executor.ray._private.worker._global_node.gcs_address
@@ -116,5 +120,5 @@ def test_a_local_instance_listens_on_loopback_only(engine):
     finally:
         executor.close()
     assert listening, "the engine started no server"
-    public = sorted(item for item in listening if not _is_loopback(item[1]))
+    public = sorted(item[1:] for item in listening if not _is_loopback(item[2]))
     assert not public, f"{engine} listens beyond the loopback interface: {public}"
