@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
-from pydrake.geometry import Meshcat, Rgba
+from pydrake.geometry import Meshcat, MeshcatParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 
 from eddy_drake.common.atomic_io import atomic_write_text
@@ -73,9 +73,16 @@ def add_meshcat_overlay(builder, scenario: Scenario, meshcat: Meshcat, station, 
     return overlay
 
 
+#: The interface Meshcat's server listens on: loopback only.  Drake's default host, "localhost",
+#: listens on every interface ("::"); open the page from another machine through an SSH tunnel.
+MESHCAT_HOST = "127.0.0.1"
+
+
 def new_meshcat() -> Meshcat:
-    """A Meshcat server on a free local port (prints its URL)."""
-    return Meshcat()
+    """A Meshcat server on a free local port of the loopback interface (prints its URL)."""
+    params = MeshcatParams()
+    params.host = MESHCAT_HOST
+    return Meshcat(params)
 
 
 def frame_camera(meshcat: Meshcat, scenario: Scenario) -> None:

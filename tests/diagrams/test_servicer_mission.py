@@ -4,9 +4,10 @@ with named columns, the summary's servicer numbers against hand values and physi
 import json
 
 import numpy as np
-from pydrake.geometry import Meshcat, Role
+from pydrake.geometry import Role
 
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, simulator_for
+from eddy_drake.diagrams.visualization import new_meshcat
 from eddy_drake.physics.thrusters import STANDARD_GRAVITY
 from eddy_drake.runs.files import write_outputs
 from eddy_drake.scenario.loading import load_scenario
@@ -41,7 +42,7 @@ def test_mission_scenario_logs_both_bodies_and_reports_the_servicer(tmp_path):
 
 def test_the_sources_and_the_bus_ride_on_the_servicer_and_the_thrust_is_drawn():
     scenario = load_scenario("servicer_detumble", scenario_text="simulation:\n  duration_s: 2.0\n")
-    meshcat = Meshcat()
+    meshcat = new_meshcat()
     sim = make_simulation(scenario, meshcat)
     context = sim.station.CreateDefaultContext()
     inspector = sim.station.GetOutputPort("query_object").Eval(context).inspector()

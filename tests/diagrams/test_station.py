@@ -59,12 +59,12 @@ def test_rig_arguments_without_hardware_are_an_error():
     with pytest.raises(ValueError, match="camera_source"):
         MakeEddyStation(load_scenario("square_copper_tank"), camera_source=0)
     # The rig has no geometry to draw: an error, not a silently ignored view.
-    from pydrake.geometry import Meshcat
+    from eddy_drake.diagrams.visualization import new_meshcat
 
     with pytest.raises(ValueError, match="meshcat"):
         MakeEddyStation(
             load_scenario("square_copper_tank"),
-            Meshcat(),
+            new_meshcat(),
             hardware=True,
             lcm=DrakeLcm(IN_PROCESS_LCM_URL),
         )
@@ -175,3 +175,17 @@ def test_random_and_monte_carlo_simulation_run_on_the_closed_loop():
     assert max(outputs) < 0.03
     again = RandomSimulation(make_simulator, output, 15.0, results[1].generator_snapshot)
     assert again == outputs[1]
+
+
+def test_the_meshcat_server_listens_on_loopback_only():
+    psutil = pytest.importorskip("psutil")
+    from eddy_drake.diagrams.visualization import new_meshcat
+
+    meshcat = new_meshcat()
+    port = int(meshcat.port())
+    (address,) = [
+        c.laddr.ip
+        for c in psutil.Process().net_connections(kind="tcp")
+        if c.status == psutil.CONN_LISTEN and c.laddr.port == port
+    ]
+    assert address == "127.0.0.1" and meshcat.web_url().startswith("http://127.0.0.1:")
