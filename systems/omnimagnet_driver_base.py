@@ -27,6 +27,9 @@ from eddy_drake.common.validation import as_positive_array
 from eddy_drake.physics.sources import OmnimagnetLimits, SourceLayout
 from eddy_drake.rig.phasor_drive import coil_power
 
+#: What a driver subclass defines (the class docstring).
+_SUBCLASS_HOOKS = ("_sizes", "_limited_command", "_coil_currents", "_phasors_of")
+
 
 class OmnimagnetDriverBase(LeafSystem):
     """The base of the Omnimagnet drivers: a limited command and coil currents for n sources.
@@ -40,9 +43,13 @@ class OmnimagnetDriverBase(LeafSystem):
         coil_power (1): the cycle-averaged power of the limited command's coil currents, W.
 
     A subclass sets ``_COMMAND_PORT``, ``_LIMITED_PORT`` (the two names) and ``_LIMITED_NOUN``
-    (what the command holds, for the cache entry's name) and defines ``_sizes``,
-    ``_limited_command``, ``_coil_currents`` and ``_phasors_of`` (the limited command's dipole
-    phasors, for the power).
+    (what the command holds, for the cache entry's name) and defines (checked on construction):
+
+    * ``_sizes(count)`` (static): (command size, limited output size, index of the command's time
+      stamp) for n sources;
+    * ``_limited_command(command, time)``: the limited output (zeros when the watchdog rejects it);
+    * ``_coil_currents(command, time)``: the 3 n coil currents (zeros when rejected);
+    * ``_phasors_of(limited)``: the (n, 3) complex dipole phasors of a limited command, for the power.
 
     Args:
         layout: the sources (their orientations world_R_magnet set the coil axes).
@@ -62,6 +69,9 @@ class OmnimagnetDriverBase(LeafSystem):
         watchdog_timeout_s: float = 0.5,
     ):
         super().__init__()
+        missing = [name for name in _SUBCLASS_HOOKS if not hasattr(self, name)]
+        if missing:
+            raise TypeError(f"{type(self).__name__}: a driver must define {missing}")
         self._layout = layout
         self._limits = limits if limits is not None else OmnimagnetLimits()
         self._timeout = float(as_positive_array("watchdog_timeout_s", watchdog_timeout_s))
@@ -99,23 +109,6 @@ class OmnimagnetDriverBase(LeafSystem):
     @property
     def limits(self) -> OmnimagnetLimits:
         return self._limits
-
-    @staticmethod
-    def _sizes(count: int) -> tuple[int, int, int]:
-        """(command size, limited output size, index of the command's time stamp) for n sources."""
-        raise NotImplementedError
-
-    def _limited_command(self, command, time):
-        """The limited output for ``command`` at ``time`` (zeros when the watchdog rejects it)."""
-        raise NotImplementedError
-
-    def _coil_currents(self, command, time):
-        """The 3 n coil currents for ``command`` at ``time`` (zeros when rejected)."""
-        raise NotImplementedError
-
-    def _phasors_of(self, limited) -> np.ndarray:
-        """The (n, 3) complex dipole phasors of a limited command."""
-        raise NotImplementedError
 
     def _calc_limited(self, context, value):
         # Evaluated at the command's own time stamp, so the watchdog passes a valid command here
