@@ -834,8 +834,8 @@ def _placed(solid, part: dict):
 
 
 #: A conducting insert is meshed to resolve its skin: elements of at most delta divided by this
-#: (a third: the conducting permeable sphere's torque, the skin's loss, converges to within 1 %
-#: there at order 2; half is not enough); one that would need more than MAX_SKIN_ELEMENTS
+#: (a third: chosen from the conducting permeable sphere's convergence against its closed form,
+#: on the docs' Meshes page, where half was not enough); one that would need more than MAX_SKIN_ELEMENTS
 #: tetrahedra so is refused (``_skin_element_size``).
 SKIN_ELEMENTS_PER_DEPTH = 3.0
 MAX_SKIN_ELEMENTS = 200_000
