@@ -70,6 +70,12 @@ def measure(name, shape, sigma, mesh, distances, extra=()) -> dict:
         result = fem.response(shape, sigma, frequency_hz=FREQUENCY_HZ, degree=degree, mesh=mesh)
     else:
         result = solver.response(degree)
+    return measured_record(name, solver, result, distances, extra, start=start, shipped=shipped)
+
+
+def measured_record(name, solver, result, distances, extra=(), *, start, shipped) -> dict:
+    """The record of one object: the fitted ``result`` against ``solver``'s direct solves at
+    every placement (``measure`` without the solver's set-up, for a caller that has one)."""
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     rows = []
     for source in placements(solver.shape, distances, extra):
@@ -90,8 +96,8 @@ def measure(name, shape, sigma, mesh, distances, extra=()) -> dict:
     return compact(
         {
             "shape": solver.shape,
-            "conductivity": sigma,
-            "degree": degree,
+            "conductivity": solver.sigma,
+            "degree": result.degree,
             "shipped_response": bool(shipped),
             "elements": int(solver.mesh.ne),
             "response_elements": result.metadata.get("elements"),
@@ -100,6 +106,15 @@ def measure(name, shape, sigma, mesh, distances, extra=()) -> dict:
             "rows": rows,
         }
     )
+
+
+def merge_record(path: Path, name: str, data: dict, mesh) -> dict:
+    """Writes ``data`` as object ``name`` of the record at ``path`` (re-read first), with the
+    summary over every object; returns the merged objects."""
+    record = json.loads(path.read_text())["objects"] if path.exists() else {}
+    record[name] = data
+    atomic_write_json(path, {"mesh": mesh.key(), "summary": summary(record), "objects": record})
+    return record
 
 
 def safe_limit(rows, target: float = TARGET) -> float | None:
@@ -175,8 +190,7 @@ def main(argv=None) -> dict:
     for name in names:
         shape, sigma = cases[name]
         extra = [FRAME_CORNER_SOURCE] if name == "copper_square_frame_50mm" else []
-        record[name] = measure(name, shape, sigma, mesh, distances, extra)
-        atomic_write_json(path, {"mesh": mesh.key(), "summary": summary(record), "objects": record})
+        record = merge_record(path, name, measure(name, shape, sigma, mesh, distances, extra), mesh)
     print(json.dumps(summary(record), indent=1))
     return record
 

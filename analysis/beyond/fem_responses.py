@@ -157,7 +157,9 @@ def _since(start) -> dict:
     }
 
 
-def compute(name, shape, sigma, mesh, degree, *, ship: bool) -> dict:
+def compute(name, shape, sigma, mesh, degree, *, ship: bool, more_checks=None) -> dict:
+    """The response of one object (shipped when ``ship``) and its record; ``more_checks(solver,
+    response)``, when given, runs further direct solves on the same factorisation."""
     say = lambda m, n=name: print(n, m, flush=True)  # noqa: E731
     start = _clock()
     solver = fem.Solver(shape, sigma, FREQUENCY_HZ, mesh, progress=say)
@@ -193,6 +195,8 @@ def compute(name, shape, sigma, mesh, degree, *, ship: bool) -> dict:
     start = _clock()
     record["fit"] = fit_check(solver, responses, validation_cases())
     record["energy_balance"] = energy_balance(result)
+    if more_checks is not None:
+        more_checks(solver, result)
     record["validation"] = _since(start)
     return compact(record)
 
@@ -237,7 +241,7 @@ def iron_sensitivity(mesh) -> dict:
     return compact(out)
 
 
-def _merge(path: Path, key: str, value) -> None:
+def merge(path: Path, key: str, value) -> None:
     # Re-read first: several processes may be computing different objects at once.
     latest = json.loads(path.read_text()) if path.exists() else {}
     latest[key] = value
@@ -264,13 +268,13 @@ def main(argv=None) -> dict:
     if args.iron_sensitivity:
         path = args.out / "fem_responses.json"
         result = iron_sensitivity(fem.DEFAULT_MESH)
-        _merge(path, "iron_mu_r_sensitivity", result)
+        merge(path, "iron_mu_r_sensitivity", result)
         return result
     if args.quick:
         path = args.out / "fem_responses_quick.json"
         shape, sigma = table["copper_cube_30mm"]
         record = compute("copper_cube_30mm", shape, sigma, fem.COARSE_MESH, 6, ship=False)
-        _merge(path, "copper_cube_30mm", record)
+        merge(path, "copper_cube_30mm", record)
         return record
     path = args.out / "fem_responses.json"
     unknown = sorted(set(args.names) - set(table))
@@ -282,7 +286,7 @@ def main(argv=None) -> dict:
         out[name] = compute(
             name, shape, sigma, fem.DEFAULT_MESH, fem.world_degree(shape), ship=True
         )
-        _merge(path, name, out[name])
+        merge(path, name, out[name])
     return out
 
 

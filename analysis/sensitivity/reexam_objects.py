@@ -454,7 +454,8 @@ IRON_AXES = 40
 IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
 
 
-def iron_pull_study() -> dict:
+def iron_pull_study(names=IRON_BOXES) -> dict:
+    """The extra force of each iron box ``names`` over the plain box's, per source and axis."""
     from eddy_drake.common.rotations import quaternion_to_matrix
     from eddy_drake.control.inverse import fibonacci_sphere
     from eddy_drake.physics import fem
@@ -463,7 +464,7 @@ def iron_pull_study() -> dict:
     axes = fibonacci_sphere(IRON_AXES)
     plain = fem.WorldObject(*fem.library_conductor("aluminum_box"))
     boxes = {}
-    for name in IRON_BOXES:
+    for name in names:
         scenario = fig14_nonspherical.load(fig14_nonspherical.trial_overrides(name, 0, 2400.0))
         pose = scenario_build.initial_pose(scenario)
         half = scenario.trajectory.half_size
@@ -502,7 +503,8 @@ def iron_pull_study() -> dict:
     ]
     return {
         "axes": IRON_AXES,
-        "world": "FEM responses of the shipped shapes (iron mu_r 200, non-conducting)",
+        "world": "FEM responses of the shipped shapes (iron mu_r 200; non-conducting, or "
+        "sigma 1e7 S/m for the names ending _conducting)",
         "boxes": boxes,
         "summary_text": "measured in the FEM world (full dipole, every source, "
         f"{IRON_AXES} axes): " + "; ".join(parts),

@@ -14,7 +14,9 @@ rounded), the same on every machine: a cache folder can be copied to another mac
 there as it is; each file is checked against its stored key and digest on load.
 
 ``--list`` prints the shipped responses and the user cache, one line each: object kind,
-conductivity, frequency, basis degree, file size, key and path (a file that fails its check says so).
+conductivity, frequency, basis degree, file size, key, the object (``library/NAME`` for a library
+object, ``scenario/NAME`` for a shipped scenario's, else the name it was computed under) and path
+(a file that fails its check says so).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from eddy_drake.scenario.loading import DEFAULT_SCENARIO, load_scenario, scenari
 from eddy_drake.scenario.schema import ScenarioError
 
 #: The world's basis degree and mesh are the package's (``fem.world_degree``, ``fem.DEFAULT_MESH``).
-LIST_COLUMNS = ("kind", "sigma S/m", "f Hz", "degree", "size", "key", "path")
+LIST_COLUMNS = ("kind", "sigma S/m", "f Hz", "degree", "size", "key", "object", "path")
 
 
 def add_parser(sub) -> None:
@@ -178,9 +180,10 @@ def list_responses(stream=None) -> int:
 
     stream = sys.stdout if stream is None else stream
     rows = []
+    names = _KnownObjects()
     for folder, origin in ((fem.SHIPPED_DIR, "shipped"), (fem.cache_dir(), "cache")):
         for path in sorted(Path(folder).glob("*.npz")) if Path(folder).is_dir() else []:
-            rows.append(_row(path, origin))
+            rows.append(_row(path, origin, names))
     widths = [max(len(str(r[k])) for r in [LIST_COLUMNS, *rows]) for k in range(len(LIST_COLUMNS))]
     for row in [LIST_COLUMNS, *rows]:
         print(
@@ -191,7 +194,50 @@ def list_responses(stream=None) -> int:
     return 0
 
 
-def _row(path: Path, origin: str) -> tuple:
+class _KnownObjects:
+    """The object of a response key: the library's objects and the shipped scenarios' (their keys
+    at each frequency asked for, computed once per frequency)."""
+
+    def __init__(self):
+        self._by_frequency: dict[float, dict[str, str]] = {}
+
+    def _objects(self):
+        from eddy_drake.physics import fem, object_library
+        from eddy_drake.scenario.loading import SCENARIO_DIR
+
+        for name in object_library.library_shape_names():
+            yield f"library/{name}", fem.library_conductor(name)
+        for path in sorted(SCENARIO_DIR.glob("*.yaml")):
+            try:
+                conductor = object_conductor(load_scenario(path))
+            except (ScenarioError, ValueError, OSError):
+                continue  # a scenario that does not load names nothing here
+            if conductor is not None and _library_name(conductor) is None:
+                yield f"scenario/{path.stem}", conductor[:2]
+
+    def name(self, key: str, frequency_hz: float) -> str | None:
+        from eddy_drake.physics import fem
+
+        frequency_hz = round(float(frequency_hz), 9)
+        if frequency_hz not in self._by_frequency:
+            known: dict[str, str] = {}
+            for name, (shape, sigma) in self._objects():  # the first name of a shared key
+                key_ = fem.response_key(shape, sigma, frequency_hz, fem.world_degree(shape))
+                known.setdefault(key_, name)
+            self._by_frequency[frequency_hz] = known
+        return self._by_frequency[frequency_hz].get(key)
+
+
+def _library_name(conductor) -> str | None:
+    """The library name ``object_conductor`` returned (its third item), or None for a scenario's
+    own shape (named by the scenario)."""
+    from eddy_drake.physics import object_library
+
+    name = conductor[2]
+    return name if name in object_library.library_shape_names() else None
+
+
+def _row(path: Path, origin: str, names: _KnownObjects) -> tuple:
     from eddy_drake.physics import fem
 
     size = f"{path.stat().st_size / 1024:.0f} KiB"
@@ -199,10 +245,13 @@ def _row(path: Path, origin: str) -> tuple:
         result = fem.load_response(path)
     except fem.ResponseFileError as error:
         reason = str(error).split(": ", 1)[-1]
-        return ("?", "?", "?", "?", size, path.stem, f"{path} ({origin}; unusable: {reason})")
+        unusable = f"{path} ({origin}; unusable: {reason})"
+        return ("?", "?", "?", "?", size, path.stem, "?", unusable)
     kind = result.metadata.get("shape", {}).get("kind", "?")
     sigma = result.metadata.get("conductivity")
     sigma = "?" if sigma is None else f"{float(sigma):.3g}"
+    known = names.name(path.stem, result.frequency_hz)
+    label = known or result.metadata.get("name") or "-"
     return (
         kind,
         sigma,
@@ -210,5 +259,6 @@ def _row(path: Path, origin: str) -> tuple:
         str(result.degree),
         size,
         path.stem,
+        str(label).replace(" ", "_"),  # one column
         f"{path} ({origin})",
     )

@@ -690,6 +690,8 @@ def response(
         ) from error
     result = solver.response(degree)
     result.metadata["key"] = key
+    if name is not None:  # ``eddy-drake fem --list`` shows it
+        result.metadata["name"] = str(name)
     if cache:
         _save(cached, result)
     if isinstance(progress, ProgressLine):
@@ -893,7 +895,17 @@ MIN_FEATURE_SHARE = 1.0 / 100.0
 
 
 def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
-    """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``."""
+    """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``, its
+    inserts included (of any kind)."""
+    features = [_own_thinnest_feature(spec, name)]
+    features += [
+        thinnest_feature(insert["shape"], f"{name}.inserts[{k}].shape")
+        for k, insert in enumerate(spec.get("inserts", []))
+    ]
+    return min(features)
+
+
+def _own_thinnest_feature(spec: dict, name: str) -> tuple[float, str]:
     kind = spec["kind"]
     if kind == "sphere":
         if spec.get("inner_radius", 0.0) > 0.0:  # a shell: its wall
@@ -912,15 +924,12 @@ def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
         if spec["bar_width"] <= spec["bar_height"]:
             return spec["bar_width"], f"{name}.bar_width"
         return spec["bar_height"], f"{name}.bar_height"
-    features = [
+    if kind == "mesh":  # the mean thickness the mesher resolves (``_thinnest_feature``)
+        return _thinnest_feature(spec), f"{name}.file"
+    return min(
         thinnest_feature(part["shape"], f"{name}.parts[{k}].shape")
         for k, part in enumerate(spec["parts"])
-    ]
-    features += [
-        thinnest_feature(insert["shape"], f"{name}.inserts[{k}].shape")
-        for k, insert in enumerate(spec.get("inserts", []))
-    ]
-    return min(features)
+    )
 
 
 def check_resolvable(spec) -> None:
