@@ -4,50 +4,12 @@ refuse bad input with one line and exit 2.  A stub stands in for the NGSolve sol
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 from eddy_drake.cli import main as cli
 from eddy_drake.physics import fem
 
 CYLINDER = "shape: !Cylinder {radius: 0.012, length: 0.05, axis: z, material: copper}\n"
-
-
-@pytest.fixture
-def cache(monkeypatch, tmp_path):
-    folder = tmp_path / "cache"
-    monkeypatch.setenv("EDDY_DRAKE_FEM_CACHE", str(folder))
-    return folder
-
-
-class _StubSolver:
-    calls: list = []
-
-    def __init__(self, shape, sigma, frequency_hz, mesh, progress=None):
-        type(self).calls.append((shape["kind"], sigma, frequency_hz))
-        self.shape, self.sigma, self.frequency_hz = shape, sigma, frequency_hz
-
-    def response(self, degree):
-        eye = np.eye(3)[None].repeat(3, axis=0)
-        metadata = {"shape": self.shape, "conductivity": self.sigma}
-        return fem.Response(
-            eye,
-            eye,
-            np.eye(3),
-            degree,
-            0.05,
-            self.frequency_hz,
-            metadata,
-            np.zeros((4, 3)),
-            np.eye(12, 3),
-        )
-
-
-@pytest.fixture
-def stub(monkeypatch):
-    _StubSolver.calls = []
-    monkeypatch.setattr(fem, "Solver", _StubSolver)
-    return _StubSolver
 
 
 def _run(argv, capsys):

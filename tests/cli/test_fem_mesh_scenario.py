@@ -9,7 +9,6 @@ under.
 
 import numpy as np
 import pytest
-from test_fem_command import _StubSolver
 
 from eddy_drake.cli import main as cli
 from eddy_drake.physics import fem, object_library
@@ -18,20 +17,6 @@ from eddy_drake.scenario.loading import load_scenario
 trimesh = pytest.importorskip("trimesh")
 
 ALUMINIUM = 2.5e7
-
-
-@pytest.fixture
-def cache(monkeypatch, tmp_path):
-    folder = tmp_path / "cache"
-    monkeypatch.setenv("EDDY_DRAKE_FEM_CACHE", str(folder))
-    return folder
-
-
-@pytest.fixture
-def stub(monkeypatch):
-    _StubSolver.calls = []
-    monkeypatch.setattr(fem, "Solver", _StubSolver)
-    return _StubSolver
 
 
 def _run(argv, capsys):
