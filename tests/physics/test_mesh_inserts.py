@@ -39,7 +39,9 @@ def test_a_mesh_insert_is_named_by_its_file_field_and_refused_when_too_thin(slab
     spec = shapes.normalize_shape(_with_insert({"kind": "mesh", "file": slab_file}))
     size, field = fem.thinnest_feature(spec)
     a, b, c = SLAB
-    assert size == pytest.approx(2 * a * b * c / (2 * (a * b + b * c + a * c)), rel=1e-6)  # float32 STL
+    assert size == pytest.approx(
+        2 * a * b * c / (2 * (a * b + b * c + a * c)), rel=1e-6
+    )  # float32 STL
     assert field == "shape.inserts[0].shape.file"
     foil = tmp_path / "foil.stl"
     trimesh.creation.box(extents=[0.02, 0.02, 0.0001]).export(foil)
