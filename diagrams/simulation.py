@@ -114,6 +114,11 @@ def make_simulation(
     ports = [("true_state", station.GetOutputPort("true_state"))]
     if station.HasOutputPort("servicer_state"):
         ports.append(("servicer_state", station.GetOutputPort("servicer_state")))
+        # The controller's navigation of the servicer: exact, as the station keeping's.
+        builder.Connect(
+            station.GetOutputPort("servicer_state"),
+            stack.controller.GetInputPort("servicer_state"),
+        )
     if station.HasInputPort("thruster_command"):
         ports += _add_station_keeping(builder, scenario, station, stack)
     ports += stack_log_ports(stack)
@@ -150,6 +155,7 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
         command = idle.get_output_port()
     else:
         debris_start = scenario_build.initial_pose(scenario)[0:3]
+        servicer_start = scenario_build.servicer_initial_pose(scenario)
         controller = builder.AddNamedSystem(
             "station_keeping",
             StationKeeping(
@@ -163,8 +169,9 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
                 mass=config.mass,
                 inertia_body=config.inertia_matrix(),
                 period_s=config.thrusters.period_s,
-                # The servicer starts at the world origin (schema.ServicerConfig).
-                standoff=-np.asarray(debris_start, float),
+                standoff=servicer_start[0:3] - np.asarray(debris_start, float),
+                home_position=servicer_start[0:3],
+                home_quaternion=servicer_start[3:7],
             ),
         )
         builder.Connect(
@@ -186,7 +193,8 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
 def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, pose=None) -> None:
     """Puts the object at ``pose`` (7: [p, q]; default: the scenario's initial pose), at rest
     unless the 6-DOF ``!Regulate`` task sets ``trajectory.initial_angular_velocity``; the servicer
-    (when there is one) at the world frame with its ``initial_velocity`` and angular velocity.
+    (when there is one) at its initial pose (``servicer.initial_position``, ``initial_rotation_vector``)
+    with its ``initial_velocity`` and angular velocity.
 
     ``sim`` needs only ``plant``, ``body_index`` and ``planar_joint`` (the rig emulator has them too).
     """
@@ -205,9 +213,11 @@ def set_initial_conditions(sim: SimulationDiagram, context, scenario: Scenario, 
                 plant_context, body, SpatialVelocity(spin, np.zeros(3))
             )
         if scenario.servicer is not None and sim.plant.HasBodyNamed("servicer"):
-            # The servicer's frame is the world's at t = 0 (schema.ServicerConfig).
             servicer = sim.plant.GetBodyByName("servicer")
-            sim.plant.SetFreeBodyPose(plant_context, servicer, RigidTransform())
+            start = scenario_build.servicer_initial_pose(scenario)
+            sim.plant.SetFreeBodyPose(
+                plant_context, servicer, RigidTransform(Quaternion(start[3:7]), start[0:3])
+            )
             velocity = SpatialVelocity(
                 np.asarray(scenario.servicer.initial_angular_velocity, float),
                 np.asarray(scenario.servicer.initial_velocity, float),

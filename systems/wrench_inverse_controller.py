@@ -19,6 +19,12 @@ one-source driver), so a diagram wired for one source at a time stays safe.
 estimated pose (``eddy_drake.control.response_inverse.KnownShapeInverse``, one source at a time or
 superposed); ``object_parameters`` and ``object_density`` are then unused, and Eq. 18's mass is the
 given ``known_mass_diagonal`` (plus the raft).
+
+In orbit the sources ride on the servicer: with ``servicer_state`` connected (its navigation) the
+controller's model holds the sources at their mounting positions in the servicer's frame and solves
+there (``eddy_drake.physics.reaction``, identity 3.): the debris estimate seen from the servicer, the
+PD's world-frame target turned into its frame, the chosen axis or phasors turned back into the
+world for the command.  A servicer state with NaN yields an invalid command (zero field).
 """
 
 from __future__ import annotations
@@ -53,7 +59,7 @@ from eddy_drake.common.options import (
 from eddy_drake.control import inverse, superposition_inverse
 from eddy_drake.control.feedback import PdGains, pd_acceleration_floats
 from eddy_drake.control.response_inverse import KnownShapeInverse
-from eddy_drake.physics import superposition
+from eddy_drake.physics import reaction, superposition
 from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import OmnimagnetLimits
@@ -74,6 +80,8 @@ class WrenchInverseController(LeafSystem):
         object_parameters (2): [radius m, conductivity S/m]
         object_density (1, optional): kg/m^3 for Eq. 19 (the estimator's, §6); unconnected: the
             fixed ``density``
+        servicer_state (13, optional): the servicer's [p, q, v, omega] that carries the sources
+            (module docstring); unconnected: the sources are fixed in the world
     Output ports:
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
         solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
@@ -109,7 +117,8 @@ class WrenchInverseController(LeafSystem):
         known_mass_diagonal=None,
     ):
         """Args:
-        source_positions: (n, 3) world positions of the field sources.
+        source_positions: (n, 3) positions of the field sources: world, or the servicer's frame
+            when ``servicer_state`` is connected.
         policy, model: see the module docstring.
         gains: PD gains (accelerations).
         weights: diagonal of Q (6).
@@ -218,6 +227,7 @@ class WrenchInverseController(LeafSystem):
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
         self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
         self._density_input = self.DeclareVectorInputPort("object_density", 1)
+        self._servicer_input = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
         command_index = self.DeclareDiscreteState(BasicVector(np.zeros(COMMAND_SIZE)))
         cost_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
         self._command_index = command_index
@@ -251,12 +261,20 @@ class WrenchInverseController(LeafSystem):
         )
         command = [0.0, 0.0, 0.0, 0.0, 0.0, context.get_time()]
         cost = math.nan
-        if all(map(math.isfinite, state)) and all(map(math.isfinite, desired)):
+        servicer = self._servicer_pose(context)
+        if (
+            all(map(math.isfinite, state))
+            and all(map(math.isfinite, desired))
+            and (servicer is None or np.all(np.isfinite(servicer[0])))
+        ):
             acceleration = pd_acceleration_floats(
                 state, desired, self._gains, self._planar, self._orientation_mode
             )
             position = state[POSITION]
             velocity = state[VELOCITY]
+            if servicer is not None:  # the model's sources sit at their mounts in its frame
+                position = reaction.pose_in_frame(*servicer, position)[0].tolist()
+                acceleration = reaction.wrench_in_frame(servicer[1], acceleration).tolist()
             drag = None if self._drag is None else drag_wrench(velocity, self._drag).tolist()
             if self._planar and drag is not None:
                 drag[2:5] = [0.0, 0.0, 0.0]
@@ -271,12 +289,13 @@ class WrenchInverseController(LeafSystem):
                     context,
                     discrete_state,
                     np.array(position),
-                    state,
+                    self._rotation(state, servicer),
                     np.array(acceleration),
                     None if drag is None else np.array(drag),
                     radius,
                     conductivity,
                     density,
+                    servicer,
                 )
                 discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
                 return
@@ -298,7 +317,7 @@ class WrenchInverseController(LeafSystem):
                         ]
                 if self._known_shape is not None:
                     result = self._known_shape.one_source(
-                        np.array(position), self._rotation(state), np.array(target), mass
+                        np.array(position), self._rotation(state, servicer), np.array(target), mass
                     )
                     source, dipole = result.source_index, result.dipole_strength
                     psi, xi, cost = result.psi, result.xi, result.cost
@@ -312,6 +331,8 @@ class WrenchInverseController(LeafSystem):
                         mass,
                         frequency_hz,
                     )
+                if servicer is not None:
+                    psi, xi = reaction.axis_angles_in_world(servicer[1], psi, xi)
                 command[0:5] = (source, dipole, psi, xi, 1.0)
                 self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
             except ValueError:
@@ -334,22 +355,36 @@ class WrenchInverseController(LeafSystem):
         return self._mass
 
     @staticmethod
-    def _rotation(state) -> np.ndarray:
-        """world_R_body of the estimated state's quaternion (normalised)."""
+    def _rotation(state, servicer=None) -> np.ndarray:
+        """world_R_body of the estimated state's quaternion (normalised), or servicer_R_body."""
         quaternion = np.array(state[QUATERNION])
-        return rotations.quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+        rotation = rotations.quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+        return rotation if servicer is None else servicer[1].T @ rotation
+
+    def _servicer_pose(self, context):
+        """(p_S, world_R_S) of ``servicer_state``, or None when unconnected; a pose with NaN
+        gives a NaN position (the caller's invalid command)."""
+        if not self._servicer_input.HasValue(context):
+            return None
+        servicer = self._servicer_input.Eval(context)
+        quaternion = servicer[QUATERNION]
+        norm = np.linalg.norm(quaternion)
+        if not (np.all(np.isfinite(servicer[: QUATERNION.stop])) and norm > 0.0):
+            return np.full(3, np.nan), np.eye(3)
+        return servicer[POSITION], rotations.quaternion_to_matrix(quaternion / norm)
 
     def _update_superposition(
         self,
         context,
         discrete_state,
         position,
-        state,
+        rotation,
         acceleration,
         drag,
         radius,
         conductivity,
         density,
+        servicer,
     ):
         count = len(self._source_positions)
         phasor_command = np.zeros(layouts.phasor_command_size(count))
@@ -369,7 +404,6 @@ class WrenchInverseController(LeafSystem):
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
             if self._known_shape is not None:
-                rotation = self._rotation(state)
                 result = self._known_shape.superposed(position, rotation, target, mass)
             else:
                 model = superposition.make_model(
@@ -391,7 +425,10 @@ class WrenchInverseController(LeafSystem):
                         power_weight=self._power_weight,
                     )
                 )
-            phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
+            phasors = result.phasors
+            if servicer is not None:
+                phasors = reaction.vectors_in_world(servicer[1], phasors)
+            phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(phasors)
             phasor_command[layouts.phasor_command_valid(count)] = 1.0
             cost = result.cost
             self._solve_times_ms.append(1e3 * (time.perf_counter() - started))

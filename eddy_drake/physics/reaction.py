@@ -28,16 +28,59 @@ make the servicer's world exact with the fixed-source wrench models unchanged:
    point P is tau_B + (p_B - P) x f + tau_S + (p_S - P) x f_S = 0: servicer and debris together
    conserve linear and angular momentum (tests/systems/test_servicer.py checks it in a closed-loop
    detumble from the MultibodyPlant's own momentum).
+
+3. **The controller's model in the servicer's frame.**  By (1) a controller that knows the sources
+   at their mounting positions s_i solves the same inverse problem in S: the debris estimate seen
+   from S (``pose_in_frame``), the desired world-frame [f; tau] (or acceleration) turned by R_S^T
+   (``wrench_in_frame``), and the chosen dipole axis (Eq. 8's psi, xi: ``axis_angles_in_world``)
+   or phasors (``vectors_in_world``) turned back by R_S for the world-frame command.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from eddy_drake.physics.wrench_model import angles_from_omega_hat, omega_hat_from_angles
+
 
 def vectors_in_frame(servicer_rotation, vectors) -> np.ndarray:
     """World-frame vectors (..., 3), real or complex, expressed in the servicer frame: R_S^T v."""
     return np.asarray(vectors) @ np.asarray(servicer_rotation, dtype=float)
+
+
+def vectors_in_world(servicer_rotation, vectors) -> np.ndarray:
+    """Servicer-frame vectors (..., 3), real or complex, expressed in the world frame: R_S v."""
+    return np.asarray(vectors) @ np.asarray(servicer_rotation, dtype=float).T
+
+
+def pose_in_frame(servicer_position, servicer_rotation, body_position, body_rotation=None):
+    """The body's pose seen from the servicer (identity 1.): (p_SB, R_SB or None).
+
+    p_SB = R_S^T (p_B - p_S), R_SB = R_S^T R_B (None when ``body_rotation`` is None).
+
+    >>> quarter = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # 90 deg about z
+    >>> pose_in_frame([1.0, 0.0, 0.0], quarter, [1.0, 2.0, 0.0])[0].tolist()
+    [2.0, 0.0, 0.0]
+    """
+    rotation = np.asarray(servicer_rotation, dtype=float)
+    offset = np.asarray(body_position, dtype=float) - np.asarray(servicer_position, dtype=float)
+    body_in_frame = None if body_rotation is None else rotation.T @ np.asarray(body_rotation)
+    return rotation.T @ offset, body_in_frame
+
+
+def wrench_in_frame(servicer_rotation, wrench_in_world_frame) -> np.ndarray:
+    """[f; tau] (6,) (or an acceleration [a; alpha]) in the world frame, turned into the servicer
+    frame by R_S^T (the inverse of ``wrench_in_world``)."""
+    rotation = np.asarray(servicer_rotation, dtype=float)
+    wrench = np.asarray(wrench_in_world_frame, dtype=float)
+    return np.concatenate([rotation.T @ wrench[:3], rotation.T @ wrench[3:]])
+
+
+def axis_angles_in_world(servicer_rotation, psi: float, xi: float) -> tuple[float, float]:
+    """Eq. 8's (psi, xi) of a servicer-frame dipole axis, of the same axis in the world frame."""
+    axis = np.asarray(servicer_rotation, dtype=float) @ omega_hat_from_angles(psi, xi)
+    world_psi, world_xi = angles_from_omega_hat(axis)
+    return float(world_psi), float(world_xi)
 
 
 def wrench_in_world(servicer_rotation, wrench_in_servicer) -> np.ndarray:

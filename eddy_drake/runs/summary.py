@@ -114,7 +114,9 @@ def servicer_summary(scenario: Scenario, logs, dipoles) -> dict:
     spin = np.linalg.norm(debris[:, layouts.ANGULAR_VELOCITY], axis=1)
     below = np.flatnonzero(spin <= DETUMBLED_FRACTION * spin[0]) if len(spin) else []
     drift = np.linalg.norm(servicer[:, layouts.POSITION] - servicer[0, layouts.POSITION], axis=1)
-    tilt = 2.0 * np.arccos(np.clip(np.abs(servicer[:, 3]), 0.0, 1.0))  # from the identity
+    # The angle from the initial attitude: 2 acos |q_0 . q|.
+    alignment = np.abs(servicer[:, layouts.QUATERNION] @ servicer[0, layouts.QUATERNION])
+    tilt = 2.0 * np.arccos(np.clip(alignment, 0.0, 1.0))
     energy = None  # superposed phasors: not a rotating dipole per source (see the docstring)
     if np.ndim(dipoles) == 1 and len(times):
         limits = scenario_build.omnimagnet_limits(scenario)

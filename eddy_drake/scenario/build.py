@@ -365,6 +365,14 @@ def initial_pose(scenario: Scenario) -> np.ndarray:
     return np.concatenate([first.positions[0], first.quaternions[0]])
 
 
+def servicer_initial_pose(scenario: Scenario) -> np.ndarray:
+    """The servicer's pose at t = 0 (7: [p, q]; ``servicer.initial_position`` and
+    ``initial_rotation_vector``; the scenario must have a servicer)."""
+    config = scenario.servicer
+    q = rotations.quaternion_from_rotation_vector(np.asarray(config.initial_rotation_vector, float))
+    return np.concatenate([np.asarray(config.initial_position, dtype=float), q])
+
+
 def initial_angular_velocity(scenario: Scenario) -> np.ndarray:
     """World-frame angular velocity at t = 0 (rad/s): a tumbling start (!Regulate only)."""
     traj = scenario.trajectory

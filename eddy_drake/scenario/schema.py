@@ -665,11 +665,10 @@ class ServicerConfig:
     the world, as the tank's, which is an infinitely heavy servicer).
 
     A second free body (no gravity).  Its frame is the sources' frame: ``sources.layout``'s
-    positions are body-frame mounting positions, and at t = 0 the servicer frame is the world
-    frame (the initial pose is the identity; place the debris with ``trajectory`` instead), so
-    every check and picture of the layout holds at the start.  The controller keeps commanding
-    the dipole axes in the world frame, for the sources at their initial positions (station
-    keeping holds the servicer there).
+    positions are body-frame mounting positions.  At t = 0 the servicer frame is at
+    ``initial_position``, turned by ``initial_rotation_vector`` (default: the world frame, where
+    every check and picture of the layout holds at the start).  The controller sees the servicer's
+    pose (its navigation) and solves in its frame, so the sources may drift and turn with it.
     """
 
     mass: float = 12.0  # kg
@@ -678,6 +677,9 @@ class ServicerConfig:
     inertia: list[float] = field(default_factory=lambda: [0.18, 0.18, 0.18])
     # The centre of mass in the servicer frame, m: the bus sits beside the sources' cage.
     center_of_mass: list[float] = field(default_factory=lambda: [0.0, 0.0, -0.25])
+    initial_position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m, world
+    # world_R_servicer at t = 0 as a rotation vector, rad.
+    initial_rotation_vector: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     initial_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # m/s, world
     initial_angular_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
     size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
@@ -707,7 +709,14 @@ class ServicerConfig:
                 f"{where}.inertia: the principal moments must be > 0 and obey the triangle "
                 f"inequality (got {self.inertia!r})"
             )
-        for name in ("center_of_mass", "initial_velocity", "initial_angular_velocity", "size"):
+        for name in (
+            "center_of_mass",
+            "initial_position",
+            "initial_rotation_vector",
+            "initial_velocity",
+            "initial_angular_velocity",
+            "size",
+        ):
             _vector3(f"{where}.{name}", getattr(self, name))
         for k, side in enumerate(self.size):
             _positive(f"{where}.size[{k}]", side)
