@@ -21,6 +21,7 @@ from pydrake.geometry import Box, Cylinder, Mesh, Rgba, Shape, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 
 from eddy_drake.physics import mesh_files, shapes
+from eddy_drake.physics.objects import MATERIALS
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
 
@@ -35,8 +36,16 @@ _MATERIAL_COLORS = {
     "copper": Rgba(0.80, 0.45, 0.20, 1.0),
     "aluminum": Rgba(0.78, 0.80, 0.83, 1.0),
     "aluminium": Rgba(0.78, 0.80, 0.83, 1.0),
+    "brass": Rgba(0.85, 0.70, 0.25, 1.0),
+    "titanium": Rgba(0.50, 0.52, 0.60, 1.0),
 }
 _DEFAULT_COLOR = Rgba(0.6, 0.6, 0.65, 1.0)
+#: Pieces of a conductivity that is no named material's, one colour per distinct sigma.
+_OTHER_CONDUCTOR_COLORS = (
+    Rgba(0.30, 0.60, 0.35, 1.0),
+    Rgba(0.55, 0.35, 0.65, 1.0),
+    Rgba(0.20, 0.55, 0.60, 1.0),
+)
 INSERT_COLOR = Rgba(0.25, 0.25, 0.28, 1.0)
 RAFT_COLOR = Rgba(0.95, 0.95, 0.90, 1.0)
 WALL_COLOR = Rgba(0.45, 0.65, 0.90, 0.35)
@@ -83,20 +92,36 @@ def _drake_shape(item: dict) -> Shape:
     return Box(*item["size"])
 
 
+def _piece_colors(items, object_color: Rgba) -> list[Rgba]:
+    """One colour per material: a piece without its own conductivity takes the object's, one with
+    a named material's sigma that material's, any other sigma one of ``_OTHER_CONDUCTOR_COLORS``
+    (in order of first appearance); inserts are iron."""
+    by_sigma = {m.conductivity: _color(name) for name, m in MATERIALS.items()}
+    others: dict[float, Rgba] = {}
+    colors = []
+    for item in items:
+        sigma = item.get("conductivity")
+        if item["role"] == "insert":
+            colors.append(INSERT_COLOR)
+        elif sigma is None:
+            colors.append(object_color)
+        elif sigma in by_sigma:
+            colors.append(by_sigma[sigma])
+        else:
+            palette = _OTHER_CONDUCTOR_COLORS
+            colors.append(others.setdefault(sigma, palette[len(others) % len(palette)]))
+    return colors
+
+
 def object_primitives(scenario: Scenario) -> list[VisualPrimitive]:
-    """The object's visual shapes in its body frame (plus the raft when it floats in one)."""
-    color = _color(_object_material(scenario))
+    """The object's visual shapes in its body frame (plus the raft when it floats in one), each
+    piece in its material's colour (``_piece_colors``)."""
+    items = shapes.visual_primitives(object_shape_spec(scenario))
+    colors = _piece_colors(items, _color(_object_material(scenario)))
     prims: list[VisualPrimitive] = []
-    for k, item in enumerate(shapes.visual_primitives(object_shape_spec(scenario))):
+    for k, (item, color) in enumerate(zip(items, colors, strict=True)):
         pose = RigidTransform(RotationMatrix(np.asarray(item["rotation"])), item["position"])
-        prims.append(
-            VisualPrimitive(
-                f"{item['kind']}_{k}",
-                _drake_shape(item),
-                pose,
-                INSERT_COLOR if item["role"] == "insert" else color,
-            )
-        )
+        prims.append(VisualPrimitive(f"{item['kind']}_{k}", _drake_shape(item), pose, color))
     obj = scenario.object
     if scenario_build.is_planar(scenario) and obj.in_raft:
         raft = Cylinder(scenario.tank.object_clearance, RAFT_THICKNESS_M)

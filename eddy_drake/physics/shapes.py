@@ -482,13 +482,13 @@ def visual_primitives(spec) -> list[dict]:
     """Solid boxes, cylinders and spheres that draw the shape (no boolean subtraction needed).
 
     Each item: ``{"kind", "size" | "radius" (+ "length"), "rotation" (3, 3) body_R_geometry,
-    "position" (3,), "role": "conductor" | "insert"}``, a mesh as ``{"kind": "mesh", "geometry":
-    mesh_files.MeshGeometry, ...}`` (``mesh_files.obj_for_drawing`` writes it for Drake's ``Mesh``).
-    Cylinders lie along their own z (as Drake's ``Cylinder``); open boxes are drawn as five plates,
-    frames as four bars.
+    "position" (3,), "role": "conductor" | "insert", "conductivity": the piece's own sigma or None
+    (the object's)}``, a mesh as ``{"kind": "mesh", "geometry": mesh_files.MeshGeometry, ...}``
+    (``mesh_files.obj_for_drawing`` writes it for Drake's ``Mesh``).  Cylinders lie along their own
+    z (as Drake's ``Cylinder``); open boxes are drawn as five plates, frames as four bars.
     """
     shape = normalize_shape(spec)
-    out = _visual(shape, np.eye(3), np.zeros(3), "conductor")
+    out = _visual(shape, np.eye(3), np.zeros(3), "conductor", shape.get("conductivity"))
     for insert in shape.get("inserts", []):
         out.extend(
             _visual(
@@ -498,7 +498,11 @@ def visual_primitives(spec) -> list[dict]:
     return out
 
 
-def _visual(shape: dict, rotation: np.ndarray, position: np.ndarray, role: str) -> list[dict]:
+def _visual(
+    shape: dict, rotation: np.ndarray, position: np.ndarray, role: str, conductivity=None
+) -> list[dict]:
+    conductivity = shape.get("conductivity", conductivity)  # a piece's own sigma wins
+
     def box(size, local=(0.0, 0.0, 0.0)):
         return {
             "kind": "box",
@@ -506,6 +510,7 @@ def _visual(shape: dict, rotation: np.ndarray, position: np.ndarray, role: str) 
             "rotation": rotation.copy(),
             "position": position + rotation @ np.asarray(local, dtype=float),
             "role": role,
+            "conductivity": conductivity,
         }
 
     kind = shape["kind"]
@@ -536,10 +541,12 @@ def _visual(shape: dict, rotation: np.ndarray, position: np.ndarray, role: str) 
                     rotation @ rpy_matrix(part["rpy_deg"]),
                     position + rotation @ np.array(part["offset"]),
                     role,
+                    conductivity,
                 )
             )
         return out
     items = [item for item in _primitives(shape, rotation, position, role) if item["sign"] > 0]
     for item in items:  # a hollow sphere draws as its outer surface
         item.pop("sign")
+        item["conductivity"] = conductivity
     return items

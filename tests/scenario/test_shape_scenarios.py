@@ -41,7 +41,39 @@ def test_each_shape_scenario_ships_its_response_and_starts_at_its_volume_sphere(
     assert scenario.estimator.initial_radius == pytest.approx(radius, rel=1e-3)
 
 
-@pytest.mark.parametrize("name", sorted(SHAPE_SCENARIOS))
+#: Also moved: the hollow sphere (the exact world's closed form, no FEM).
+MOVING_SCENARIOS = sorted(SHAPE_SCENARIOS) + ["square_hollow_sphere_tank"]
+
+
+def test_the_hollow_sphere_and_the_6dof_frame_scenarios():
+    hollow = load_scenario("square_hollow_sphere_tank")
+    assert scenario_build.world_conductor(hollow) is None  # analytic: nothing to compute
+    (sphere,) = scenario_build.rigid_object(hollow).spheres
+    assert (sphere.radius, sphere.inner_radius) == (0.025, 0.023)
+    shell = 4.0 / 3.0 * np.pi * (0.025**3 - 0.023**3)
+    assert hollow.estimator.initial_radius == pytest.approx(
+        (3 * shell / (4 * np.pi)) ** (1 / 3), rel=1e-3
+    )
+    frame = load_scenario("regulate_6dof_frame")
+    shape, sigma = scenario_build.world_conductor(frame)
+    assert frame.dof == 6 and len(scenario_build.source_layout(frame).positions) == 6
+    assert shape["kind"] == "square_frame" and fem.is_shipped(shape, sigma, 15.0)
+
+
+def test_the_6dof_frame_follows_its_reference_for_20_seconds():
+    """The frame in 6-DOF on its own response model: no FitError from the world, the run
+    completes, and the position stays within a centimetre of the moving reference."""
+    from eddy_drake.diagrams.simulation import run_simulation
+    from eddy_drake.runs.summary import collect_logs, summarize
+
+    scenario = load_scenario("regulate_6dof_frame", scenario_text="simulation: {duration_s: 20.0}")
+    run = run_simulation(scenario)
+    summary = summarize(scenario, run, collect_logs(run))
+    assert summary["completed"] and summary["duration_s"] == pytest.approx(20.0)
+    assert summary["max_position_error_m"] < 0.01
+
+
+@pytest.mark.parametrize("name", MOVING_SCENARIOS)
 def test_a_few_seconds_move_each_shape_toward_a_held_reference(name):
     scenario = load_scenario(name, scenario_text="trajectory: {duration_s: 1.0e6}")
     sim = make_simulation(scenario)
