@@ -8,8 +8,6 @@ speaks it) before Ray's own client, which retries a silent port for minutes, is 
 from __future__ import annotations
 
 import ipaddress
-import socket
-import threading
 
 import pytest
 
@@ -17,35 +15,6 @@ from eddy_drake.runs.sweep import SweepError, _check_reachable, make_executor
 
 #: The server preface of an HTTP/2 peer: an empty SETTINGS frame (RFC 9113, section 3.5).
 SETTINGS_FRAME = bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
-
-
-def _server(reply: bytes | None):
-    """A 127.0.0.1 port that answers every connection with ``reply`` (None: never answers; empty:
-    closes it)."""
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(8)
-    accepted = []
-
-    def serve():
-        while True:
-            try:
-                connection = server.accept()[0]
-            except OSError:  # closed
-                return
-            accepted.append(connection)
-            if reply is not None:
-                connection.recv(64)
-                connection.sendall(reply)
-                if not reply:
-                    connection.close()
-
-    threading.Thread(target=serve, daemon=True).start()
-    return server, accepted
-
-
-def _address(server) -> str:
-    return f"127.0.0.1:{server.getsockname()[1]}"
 
 
 @pytest.mark.parametrize(
@@ -56,29 +25,20 @@ def _address(server) -> str:
         (b"", r"does not answer as a Ray cluster"),  # accepts, then closes
     ],
 )
-def test_a_ray_address_that_is_not_a_gcs_fails_in_one_line_within_the_timeout(reply, message):
+def test_a_ray_address_that_is_not_a_gcs_fails_in_one_line_within_the_timeout(
+    reply, message, loopback_server
+):
     pytest.importorskip("ray")
-    server, accepted = _server(reply)
-    try:
-        with pytest.raises(SweepError, match=message) as error:
-            make_executor("ray", 1, _address(server), timeout_s=1.0)
-        assert "\n" not in str(error.value)
-    finally:
-        server.close()
-        for connection in accepted:
-            connection.close()
+    with pytest.raises(SweepError, match=message) as error:
+        make_executor("ray", 1, loopback_server(reply), timeout_s=1.0)
+    assert "\n" not in str(error.value)
 
 
-def test_the_http2_probe_accepts_a_settings_frame():
-    server, accepted = _server(SETTINGS_FRAME)
-    try:
-        _check_reachable("Ray cluster", _address(server), 2.0, http2=True)
-        # Without the probe the port only has to accept.
-        _check_reachable("Dask scheduler", _address(server), 2.0)
-    finally:
-        server.close()
-        for connection in accepted:
-            connection.close()
+def test_the_http2_probe_accepts_a_settings_frame(loopback_server):
+    address = loopback_server(SETTINGS_FRAME)
+    _check_reachable("Ray cluster", address, 2.0, http2=True)
+    # Without the probe the port only has to accept.
+    _check_reachable("Dask scheduler", address, 2.0)
 
 
 def _listening_sockets() -> set[tuple[int, str, str, int]]:

@@ -5,7 +5,6 @@ that does not answer is one line and exit 2 within the connection timeout."""
 import socket
 import subprocess
 import sys
-import threading
 
 import pytest
 from hypothesis import given, settings
@@ -146,24 +145,6 @@ def test_trial_names_only_registered_functions_and_never_imports_another(tmp_pat
     assert expand(_spec(trial=path))[0].function == path
 
 
-def _silent_server():
-    """A 127.0.0.1 port that accepts connections and never answers."""
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(8)
-    accepted = []
-
-    def accept():
-        while True:
-            try:
-                accepted.append(server.accept()[0])
-            except OSError:  # closed
-                return
-
-    threading.Thread(target=accept, daemon=True).start()
-    return server, accepted
-
-
 @pytest.mark.parametrize("executor", ["dask", "ray"])
 def test_a_refused_address_is_one_line_and_exit_2(executor, tmp_path, capsys):
     pytest.importorskip("distributed" if executor == "dask" else "ray")
@@ -187,17 +168,11 @@ def test_a_malformed_dask_address_is_one_line():
     assert "\n" not in str(error.value)
 
 
-def test_a_dask_scheduler_that_never_answers_times_out_with_one_line():
+def test_a_dask_scheduler_that_never_answers_times_out_with_one_line(loopback_server):
     pytest.importorskip("distributed")
-    server, accepted = _silent_server()
-    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    try:
-        with pytest.raises(SweepError, match=r"no answer from the Dask scheduler .* within 1 s"):
-            make_executor("dask", 1, address, timeout_s=1.0)
-    finally:
-        server.close()
-        for connection in accepted:
-            connection.close()
+    address = f"tcp://{loopback_server()}"
+    with pytest.raises(SweepError, match=r"no answer from the Dask scheduler .* within 1 s"):
+        make_executor("dask", 1, address, timeout_s=1.0)
 
 
 SPEC_TOKENS = list("[]{}:,-&*!|'\"#\n 0123456789.-") + [
@@ -234,20 +209,16 @@ def test_fuzzed_specs_raise_only_spec_errors(text, tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("executor", ["dask", "ray"])
-def test_a_cluster_that_never_answers_ends_the_command_with_exit_2(executor, tmp_path):
+def test_a_cluster_that_never_answers_ends_the_command_with_exit_2(
+    executor, tmp_path, loopback_server
+):
     pytest.importorskip("distributed" if executor == "dask" else "ray")
-    server, accepted = _silent_server()
+    address = loopback_server()
     spec = tmp_path / "spec.yaml"
     spec.write_text(f"scenario: square_copper_tank\nscenario_text: '{TINY}'\n")
-    address = f"127.0.0.1:{server.getsockname()[1]}"
     command = [sys.executable, "-m", "eddy_drake.cli.main", "sweep", str(spec)]
     command += ["--out", str(tmp_path / "out"), "--executor", executor, "--address", address]
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, timeout=180)
-    finally:
-        server.close()
-        for connection in accepted:
-            connection.close()
+    done = subprocess.run(command, capture_output=True, text=True, timeout=180)
     assert done.returncode == 2, done.stderr
     # One line and nothing else: no log line of the engine around the verdict.
     (verdict,) = done.stderr.splitlines()
