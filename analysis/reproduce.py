@@ -60,6 +60,8 @@ SCRIPTS = (
     ("beyond.power_pareto", True, []),
     ("beyond.known_shape", True, []),
     ("beyond.shape_seed", True, []),
+    # Every library object under every model of the object (reuses the two scripts' trials).
+    ("beyond.model_grid", True, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
     ("beyond.placement", True, []),

@@ -1,0 +1,112 @@
+"""The grid of models of the object: its order, its summary against hand-made trials, a tiny run
+that resumes and a ``--partial`` summary of it."""
+
+import json
+
+import pytest
+
+from analysis.beyond import known_shape, model_grid
+from analysis.findings import object_models
+from eddy_drake.scenario.loading import load_scenario
+
+
+def test_the_goals_trials_come_first_and_the_baseline_has_the_papers_model_only():
+    objects = ["copper_sphere", "copper_cuboid", "aluminum_structure"]
+    models = ["sphere", "response"]
+    order = model_grid.trial_order(objects, models, ["one_at_a_time", "superposition"], range(2))
+    # 2 seeds x (the baseline's sphere + 2 objects x 2 models) x 2 actuations
+    assert len(order) == 2 * (1 + 2 * 2) * 2
+    assert not [k for k in order if k[0] == "copper_sphere" and k[1] != "sphere"]
+    # Seed 0 one at a time first: the hard object, then the baseline, then the compact object.
+    assert order[:4] == [
+        ("aluminum_structure", "sphere", "one_at_a_time", 0),
+        ("aluminum_structure", "response", "one_at_a_time", 0),
+        ("copper_sphere", "sphere", "one_at_a_time", 0),
+        ("copper_cuboid", "sphere", "one_at_a_time", 0),
+    ]
+    assert all(k[3] == 0 for k in order[:10]) and all(k[3] == 1 for k in order[10:])
+
+
+def test_each_model_and_actuation_resolves_to_the_scenario_it_names():
+    base = model_grid.fig14.BASE_SCENARIO
+
+    def scenario(model, actuation):
+        overrides = model_grid.fig14.merged(
+            model_grid.fig14.object_overrides("aluminum_box"),
+            model_grid.model_overrides(model, actuation),
+        )
+        return load_scenario(base, scenario_text=json.dumps(overrides))
+
+    sphere = scenario("sphere", "one_at_a_time")
+    assert sphere.controller.object_model == "sphere" and sphere.estimator.enabled
+    assert sphere.estimator.initial_radius == 0.01 and sphere.estimator.seed == "none"
+    assert scenario("seeded", "one_at_a_time").estimator.seed == "shape"
+    response = scenario("response", "superposition")
+    assert response.controller.object_model == "response"
+    assert response.controller.actuation == "superposition" and not response.estimator.enabled
+    # The blocks are copies: a grid's change never leaks into the scripts it borrows them from.
+    assert "actuation" not in known_shape.model_overrides("response")["controller"]
+
+
+def _trial(name, model, seed, error_mm, completed=True, actuation="one_at_a_time"):
+    return {
+        "object": name,
+        "model": model,
+        "actuation": actuation,
+        "seed": seed,
+        "mean_position_error_m": error_mm * 1e-3,
+        "completed": completed,
+        "end_time_s": 2400.0 if completed else 300.0,
+        "saturation_fraction": 0.5,
+    }
+
+
+def test_the_summary_averages_the_seeds_and_judges_the_goals():
+    results = [
+        _trial("copper_sphere", "sphere", 0, 1.0),
+        _trial("copper_sphere", "sphere", 1, 3.0),  # the baseline: 2 mm
+        _trial("aluminum_structure", "response", 0, 3.0),
+        _trial("aluminum_structure", "response", 1, 5.0),  # 4 mm: 2x, within the goal
+        _trial("aluminum_box", "sphere", 0, 20.0),
+        _trial("aluminum_box", "sphere", 1, 30.0, completed=False),
+    ]
+    summary = model_grid.summarise(results)
+    assert summary["copper_sphere_error_m"] == pytest.approx(2e-3)
+    cells = {(c["object"], c["model"]): c for c in summary["cells"]}
+    frame = cells["aluminum_structure", "response"]
+    assert frame["mean_position_error_m"] == pytest.approx(4e-3)
+    assert frame["error_over_copper_sphere"] == pytest.approx(2.0)
+    box = cells["aluminum_box", "sphere"]
+    assert box["completed"] == 1 and box["earliest_wall_hit_s"] == 300.0
+    assert box["max_seed_position_error_m"] == pytest.approx(30e-3)
+    goals = {(g["object"], g["model"]): g for g in summary["goals"]}
+    assert goals["aluminum_structure", "response"] == {
+        "object": "aluminum_structure",
+        "model": "response",
+        "actuation": "one_at_a_time",
+        "no_wall_hit": True,
+        "within_ratio": True,
+        "ratio": pytest.approx(2.0),
+    }
+    assert goals["aluminum_box", "sphere"]["no_wall_hit"] is False
+    assert goals["aluminum_box", "sphere"]["within_ratio"] is False
+
+
+@pytest.mark.slow
+def test_a_tiny_grid_runs_resumes_and_summarises_its_finished_trials(tmp_path, capsys):
+    argv = ["--objects", "copper_sphere", "aluminum_structure", "--models", "sphere", "response"]
+    argv += ["--actuations", "one_at_a_time", "--duration", "3", "--seeds", "1"]
+    argv += ["--workers", "1", "--out", str(tmp_path)]
+    payload = model_grid.main(argv)
+    assert payload["trials_done"] == payload["planned_trials"] == 3
+    assert (tmp_path / "model_grid.png").stat().st_size > 0
+    capsys.readouterr()
+    again = model_grid.main(argv)  # resumes: every trial reused, none run
+    assert "0 trials run, 3 reused" in capsys.readouterr().err
+    assert again["trials"] == payload["trials"]
+    partial = model_grid.main([*argv, "--partial"])
+    assert partial["partial"] and partial["trials_done"] == 3
+    assert partial["summary"] == payload["summary"]
+    rows = object_models.findings(tmp_path)
+    (row,) = rows
+    assert row["section"].startswith("§6 (beyond)") and "3 of 3 planned trials" in row["ours"]
