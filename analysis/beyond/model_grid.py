@@ -254,11 +254,15 @@ def settings(args, duration: float, models) -> dict:
 
 def partial_results(out) -> list[dict]:
     """The finished trials of this script's sweep folder (no simulation)."""
-    from eddy_drake.runs.sweep import load_records
+    from eddy_drake.runs.sweep import SweepError, load_records
 
+    try:
+        records = load_records(sweep_folder(out, NAME))
+    except SweepError as error:
+        raise SystemExit(f"{NAME} --partial: {error}") from None
     return [
         r["labels"] | r["result"]
-        for r in load_records(sweep_folder(out, NAME))
+        for r in records
         if r["error"] is None and r.get("result") is not None
     ]
 

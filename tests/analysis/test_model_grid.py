@@ -110,3 +110,9 @@ def test_a_tiny_grid_runs_resumes_and_summarises_its_finished_trials(tmp_path, c
     rows = object_models.findings(tmp_path)
     (row,) = rows
     assert row["section"].startswith("§6 (beyond)") and "3 of 3 planned trials" in row["ours"]
+
+
+def test_a_partial_summary_of_a_folder_without_the_grid_is_one_line(tmp_path):
+    with pytest.raises(SystemExit, match=r"^model_grid --partial: .*no sweep\.json here") as stop:
+        model_grid.main(["--partial", "--out", str(tmp_path)])
+    assert "\n" not in str(stop.value)
