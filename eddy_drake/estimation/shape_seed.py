@@ -19,6 +19,16 @@ The fit's residual is reported per component, relative: ||w_true,k - w_k|| / ||w
 samples.  The information at the optimum (``information.information``) is that of the same loss;
 ``prior_weight`` turns it into Eq. 25's weight (its docstring says how).
 
+The tensor seed (``fit_tensor``): the identified anisotropic response of
+``physics.tensor_response`` is linear in its unknowns, w_p = G_p theta, so the same configurations
+and the same Q give theta by weighted linear least squares,
+
+    theta* = argmin_theta sum_p || w_true,p - G_p theta ||_Q^2,
+
+solved by the SVD with the singular values below ``TENSOR_RCOND`` of the largest dropped: the
+minimum-norm theta, zero along what the workspace does not excite (yaw-only orientations in the
+tank leave part of the tensor unseen).  Its residual is reported as the sphere's.
+
 A seed costs FEM evaluations: ``cached_shape_seed`` stores it under the content key of its inputs
 (``common.content_keys``), written atomically and sealed with its digest, verified on load (a file
 that fails is recomputed and replaced).
@@ -42,7 +52,7 @@ from eddy_drake.estimation.batch import batch_identify
 from eddy_drake.estimation.data import IdentificationData, ModelSpec, from_scaled, to_scaled
 from eddy_drake.estimation.information import Information, information, information_from_hessian
 from eddy_drake.estimation.losses import prepare_batch, unit_magnitudes
-from eddy_drake.physics import fem, shapes
+from eddy_drake.physics import fem, shapes, tensor_response
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 #: Source-object configurations the seed samples (one wrench of 6 components each).
@@ -56,6 +66,9 @@ CODE_VERSION = "seed-1"
 
 #: The largest Eq. 25 weight a seed gives (the scenario's bound on ``estimator.prior_weight``).
 MAX_PRIOR_WEIGHT = 1e9
+
+#: The tensor fit's relative singular-value floor (directions below it are left at zero).
+TENSOR_RCOND = 1e-8
 
 #: The dipole strength of the sampled commands, A m^2: the sphere model's wrench and the
 #: response's are both quadratic in it, so it only sets the wrenches' unit.
@@ -248,9 +261,7 @@ def fit_sphere(
     params = best.params
     z = to_scaled(params)
     predicted = np.einsum("pij,j->pi", batch.basis, _magnitudes(z, spec))
-    error = np.sqrt(np.sum((wrenches - predicted) ** 2, axis=0))
-    size = np.sqrt(np.sum(wrenches**2, axis=0))
-    residual = np.where(size > 0.0, error / np.maximum(size, 1e-300), 0.0)
+    residual = relative_residual(wrenches, predicted)
     return ShapeSeed(
         float(params[0]),
         float(params[1]),
@@ -258,6 +269,77 @@ def fit_sphere(
         information(params, batch, spec),
         configurations.count,
         best.converged,
+    )
+
+
+@dataclass(frozen=True)
+class TensorSeed:
+    """The anisotropic response (``physics.tensor_response``) that best fits a shape's response.
+
+    Attributes:
+        order: the response's order (1 or 2); symmetric: R~ symmetric (reciprocity).
+        theta: the fitted parameters (``tensor_response`` layout).
+        residual: (6,) relative residual per wrench component [f, tau] (module docstring).
+        information: G^T Q G (P, P) of the fit, Q the component weights.
+        rank: the directions of theta the configurations determine (``TENSOR_RCOND``).
+        samples: the configurations that entered the fit.
+    """
+
+    order: int
+    symmetric: bool
+    theta: np.ndarray
+    residual: np.ndarray
+    information: np.ndarray
+    rank: int
+    samples: int
+
+
+def tensor_basis(configurations: Configurations, order: int, symmetric: bool = True) -> np.ndarray:
+    """(N, 6, P): the world wrench basis G_p of each configuration (one source rotating at
+    ``SAMPLE_DIPOLE``), w_p = G_p theta."""
+    phasors = fem.phasors_from_rotating(configurations.omega_hats, SAMPLE_DIPOLE)
+    rows = []
+    for i in range(configurations.count):
+        model = tensor_response.TensorResponseModel(
+            configurations.sources[i : i + 1], order, symmetric
+        )
+        rows.append(
+            model.basis(configurations.positions[i], configurations.rotations[i], phasors[i])
+        )
+    return np.stack(rows)
+
+
+def relative_residual(wrenches, predicted) -> np.ndarray:
+    """(6,) ||w_true,k - w_k|| / ||w_true,k|| over the samples (0 for a component that is zero)."""
+    error = np.sqrt(np.sum((np.asarray(wrenches) - predicted) ** 2, axis=0))
+    size = np.sqrt(np.sum(np.asarray(wrenches) ** 2, axis=0))
+    return np.where(size > 0.0, error / np.maximum(size, 1e-300), 0.0)
+
+
+def fit_tensor(
+    configurations: Configurations, wrenches, order: int = 1, symmetric: bool = True
+) -> TensorSeed:
+    """theta of ``order`` fitted to ``wrenches`` (N, 6) at ``configurations`` by weighted linear
+    least squares (module docstring)."""
+    wrenches = np.asarray(wrenches, dtype=float)
+    if wrenches.shape != (configurations.count, 6) or not np.isfinite(wrenches).all():
+        raise ValueError(f"wrenches: expected finite (N, 6) with N = {configurations.count}")
+    if not np.any(wrenches != 0.0):
+        raise ValueError("wrenches: all zero (the shape gives no wrench to fit)")
+    basis = tensor_basis(configurations, order, symmetric)
+    root = np.sqrt(_component_weights(wrenches))
+    matrix = (root[None, :, None] * basis).reshape(-1, basis.shape[-1])
+    target = (root[None, :] * wrenches).reshape(-1)
+    theta, _, rank, _ = np.linalg.lstsq(matrix, target, rcond=TENSOR_RCOND)
+    predicted = np.einsum("pkj,j->pk", basis, theta)
+    return TensorSeed(
+        order,
+        symmetric,
+        theta,
+        relative_residual(wrenches, predicted),
+        matrix.T @ matrix,
+        int(rank),
+        configurations.count,
     )
 
 
@@ -276,14 +358,12 @@ class SeedOptions:
     seed: int = SEED
 
 
-def shape_seed(
+def fem_samples(
     shape, conductivity: float, workspace: Workspace, options: SeedOptions = SeedOptions()
-) -> ShapeSeed:
-    """The seed of ``shape`` (a shape spec) of ``conductivity`` over ``workspace``: the FEM world's
-    wrenches at ``options.count`` sampled configurations, fitted by ``fit_sphere``."""
-    coefficients, frequency_hz = options.coefficients, options.frequency_hz
+) -> tuple[Configurations, np.ndarray]:
+    """The configurations of ``workspace`` the FEM world answers and its wrenches there (N, 6)."""
     configurations = sample_configurations(workspace, options.count, options.seed)
-    wrenches, kept = fem_wrenches(shape, conductivity, configurations, frequency_hz)
+    wrenches, kept = fem_wrenches(shape, conductivity, configurations, options.frequency_hz)
     if np.count_nonzero(kept) < 2:
         raise ValueError(
             "workspace: the FEM world refuses nearly every sampled configuration (sources too "
@@ -295,13 +375,41 @@ def shape_seed(
         configurations.sources[kept],
         configurations.omega_hats[kept],
     )
+    return configurations, wrenches[kept]
+
+
+def shape_seed(
+    shape, conductivity: float, workspace: Workspace, options: SeedOptions = SeedOptions()
+) -> ShapeSeed:
+    """The seed of ``shape`` (a shape spec) of ``conductivity`` over ``workspace``: the FEM world's
+    wrenches at ``options.count`` sampled configurations, fitted by ``fit_sphere``."""
+    configurations, wrenches = fem_samples(shape, conductivity, workspace, options)
+    return fit_shape_sphere(shape, conductivity, configurations, wrenches, options)
+
+
+def fit_shape_sphere(
+    shape, conductivity: float, configurations: Configurations, wrenches, options: SeedOptions
+) -> ShapeSeed:
+    """``fit_sphere`` of ``shape``'s wrenches from the seed's starts (the equivalent-volume sphere
+    of the material and the box's middle)."""
+    coefficients, frequency_hz = options.coefficients, options.frequency_hz
     return fit_sphere(
         configurations,
-        wrenches[kept],
+        wrenches,
         coefficients=coefficients,
         frequency_hz=frequency_hz,
-        starts=_starts(shape, conductivity, _fit_spec(wrenches[kept], coefficients, frequency_hz)),
+        starts=_starts(shape, conductivity, _fit_spec(wrenches, coefficients, frequency_hz)),
     )
+
+
+def sphere_wrenches(
+    params, configurations: Configurations, options: SeedOptions = SeedOptions()
+) -> np.ndarray:
+    """(N, 6) the sphere model's wrenches (Eq. 1's magnitudes, ``options.coefficients``) of
+    (r, sigma) ``params`` at ``configurations``: what ``fit_sphere`` predicts."""
+    spec = _fit_spec(np.ones((1, 6)), options.coefficients, options.frequency_hz)
+    batch = _wrench_batch(configurations, np.zeros((configurations.count, 6)), spec)
+    return np.einsum("pij,j->pi", batch.basis, _magnitudes(to_scaled(params), spec))
 
 
 def prior_weight(seed: ShapeSeed) -> float:

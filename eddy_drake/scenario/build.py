@@ -259,12 +259,18 @@ def seed_coefficients(scenario: Scenario) -> str:
     return "experiment" if coefficients == "exact" else coefficients
 
 
+def estimator_conductor(scenario: Scenario) -> tuple[dict, float]:
+    """(shape spec, conductivity) of the geometry ``estimator.seed: shape`` fits:
+    ``estimator.seed_shape``, else the scenario's object."""
+    est = scenario.estimator
+    where = "estimator.seed_shape" if est.seed_shape is not None else "object.shape"
+    return _conductor(scenario, est.seed_shape, where, "estimator.seed shape")
+
+
 def estimator_seed(scenario: Scenario) -> shape_seed.ShapeSeed:
     """The shape seed of ``estimator.seed_shape`` (None: the scenario's object) over the
     scenario's workspace (``seed_workspace``), cached."""
-    est = scenario.estimator
-    where = "estimator.seed_shape" if est.seed_shape is not None else "object.shape"
-    spec, conductivity = _conductor(scenario, est.seed_shape, where, "estimator.seed shape")
+    spec, conductivity = estimator_conductor(scenario)
     return shape_seed.cached_shape_seed(
         spec,
         conductivity,

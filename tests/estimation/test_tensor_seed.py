@@ -1,0 +1,75 @@
+"""The tensor seed (``shape_seed.fit_tensor``) against independent numbers.
+
+* Wrenches of the dipole-order sphere (``superposition.DipoleOrderModel``'s forms, another code
+  path): the order-1 fit is the isotropic tensor conj(alpha) / ell^3 I with a zero residual.
+* Wrenches of a chosen anisotropic tensor (order 2) over a spatial workspace are fitted back.
+* The exact sphere (``physics.exact``, the full multipole response) is fitted better at order 2
+  (its quadrupole response is in the model) than at order 1.
+"""
+
+import numpy as np
+import pytest
+
+from eddy_drake.estimation import shape_seed
+from eddy_drake.physics import exact, fem, sources, tensor_response
+from eddy_drake.physics.physics_model import polarizability
+from eddy_drake.physics.superposition import DipoleOrderModel, quadratic_wrench
+
+FREQUENCY_HZ = 20.0
+
+
+@pytest.fixture(scope="module")
+def spatial_configurations():
+    workspace = shape_seed.Workspace(
+        sources.tank_layout().positions, [-0.05, -0.05, -0.01], [0.05, 0.05, 0.01], planar=False
+    )
+    return shape_seed.sample_configurations(workspace, 150)
+
+
+def _dipole_order_wrenches(configurations, radius, conductivity):
+    phasors = fem.phasors_from_rotating(configurations.omega_hats, shape_seed.SAMPLE_DIPOLE)
+    wrenches = []
+    for i in range(configurations.count):
+        model = DipoleOrderModel(configurations.sources[i : i + 1], radius, conductivity, 20.0)
+        forms = model.wrench_matrices(configurations.positions[i])
+        wrenches.append(quadratic_wrench(forms, phasors[i]))
+    return np.array(wrenches)
+
+
+def test_dipole_order_sphere_is_the_isotropic_tensor(spatial_configurations):
+    radius, conductivity = 0.015, 3.5e7
+    wrenches = _dipole_order_wrenches(spatial_configurations, radius, conductivity)
+    seed = shape_seed.fit_tensor(spatial_configurations, wrenches, order=1)
+    expected = tensor_response.sphere_parameters(polarizability(radius, conductivity, FREQUENCY_HZ))
+    np.testing.assert_allclose(seed.theta, expected, atol=1e-8 * np.abs(expected).max())
+    assert seed.residual.max() < 1e-8
+    assert seed.rank == 12 and seed.samples == spatial_configurations.count
+
+
+def test_anisotropic_tensor_is_fitted_back(spatial_configurations):
+    theta = np.random.default_rng(5).standard_normal(tensor_response.parameter_count(2))
+    basis = shape_seed.tensor_basis(spatial_configurations, 2)
+    wrenches = np.einsum("pkj,j->pk", basis, theta)
+    seed = shape_seed.fit_tensor(spatial_configurations, wrenches, order=2)
+    assert seed.rank == 72
+    np.testing.assert_allclose(seed.theta, theta, atol=1e-6)
+    assert seed.residual.max() < 1e-8
+
+
+def test_exact_sphere_fits_better_at_order_two(spatial_configurations):
+    configurations = spatial_configurations
+    wrenches = exact.sphere_wrench(
+        configurations.positions - configurations.sources,
+        configurations.omega_hats,
+        shape_seed.SAMPLE_DIPOLE,
+        0.03,
+        5.8e7,
+    )
+    first = shape_seed.fit_tensor(configurations, wrenches, order=1)
+    second = shape_seed.fit_tensor(configurations, wrenches, order=2)
+    assert np.all(second.residual < first.residual)
+
+
+def test_all_zero_wrenches_are_refused(spatial_configurations):
+    with pytest.raises(ValueError, match="all zero"):
+        shape_seed.fit_tensor(spatial_configurations, np.zeros((spatial_configurations.count, 6)))
