@@ -24,6 +24,10 @@ invalid, so the station's ``dipole_commands`` carry zero field.
 (``scenario.build.controller_response``: ``controller.object_shape`` or the scenario's object) and
 that shape's mass (``scenario.build.known_mass_diagonal``); the estimator stays wired but is off
 (the scenario checks refuse it on), so its ``object_parameters`` hold their initial values unused.
+
+``estimator.model: tensor`` (§6): a ``TensorEstimator`` (``scenario.build.tensor_spec``) takes the
+adaptive estimator's place and ports; with ``controller.object_model: tensor`` its
+``tensor_parameters`` (the identified response and mass) feed the controller's input of that name.
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ from eddy_drake.systems.reference_trajectory import (
     ReferenceTrajectorySource,
     TimeScaledReferenceSource,
 )
+from eddy_drake.systems.tensor_estimator import TensorEstimator
 from eddy_drake.systems.wrench_inverse_controller import WrenchInverseController
 
 # The ingest runs at the sensor's instants (so the integrator is interrupted once, not twice, per
@@ -63,7 +68,7 @@ class ControlStack:
     reference: ReferenceTrajectorySource | TimeScaledReferenceSource
     tracker: PoseTracker
     controller: WrenchInverseController
-    estimator: AdaptiveEstimator
+    estimator: AdaptiveEstimator | TensorEstimator
     driver: OmnimagnetDriver
     measured_pose_input: InputPort
     dipole_commands_output: OutputPort
@@ -131,6 +136,11 @@ def add_control_stack(builder: DiagramBuilder, scenario: Scenario) -> ControlSta
     )
     builder.Connect(controller.GetOutputPort("command"), estimator.GetInputPort("command"))
     builder.Connect(controller.GetOutputPort("command"), driver.GetInputPort("command"))
+    if ctl.object_model == "tensor":
+        builder.Connect(
+            estimator.GetOutputPort("tensor_parameters"),
+            controller.GetInputPort("tensor_parameters"),
+        )
     if scaling.enabled:
         builder.Connect(controller.GetOutputPort("command"), reference.GetInputPort("command"))
     phasor_driver = None
@@ -252,7 +262,10 @@ def _add_controller(
 
 
 def _known_shape(scenario: Scenario) -> dict:
-    """The controller's known-shape arguments (``controller.object_model: response``), or none."""
+    """The controller's known-shape arguments (``controller.object_model: response``), the
+    tensor's order (``tensor``), or none."""
+    if scenario.controller.object_model == "tensor":
+        return {"object_model": "tensor", "tensor_order": scenario.estimator.tensor_order}
     if scenario.controller.object_model != "response":
         return {}
     return {
@@ -264,10 +277,25 @@ def _known_shape(scenario: Scenario) -> dict:
 
 def _add_estimator(
     builder: DiagramBuilder, scenario: Scenario, layout, added_mass, tank_drag
-) -> AdaptiveEstimator:
-    """The adaptive estimator (Eq. 23 on Eq. 20 or 21, prior Eq. 25) with the controller's model."""
+) -> AdaptiveEstimator | TensorEstimator:
+    """The adaptive estimator (Eq. 23 on Eq. 20 or 21, prior Eq. 25) with the controller's model,
+    or the tensor estimator (``estimator.model: tensor``)."""
     ctl, est, src = scenario.controller, scenario.estimator, scenario.sources
     superposed = ctl.actuation == "superposition"
+    if est.model == "tensor":
+        return builder.AddNamedSystem(
+            "tensor_estimator",
+            TensorEstimator(
+                layout.positions,
+                scenario_build.tensor_spec(scenario, tank_drag),
+                period_s=ctl.period_s,
+                enabled=est.enabled,
+                start_time_s=est.start_time_s,
+                phasor_sources=superposed,
+                sphere_parameters=(est.initial_radius, est.initial_conductivity),
+                density=est.density,
+            ),
+        )
     initial, prior_center, prior_weight = scenario_build.estimator_start(scenario)
     spec = ModelSpec(
         density=est.density,

@@ -19,6 +19,12 @@ one-source driver), so a diagram wired for one source at a time stays safe.
 estimated pose (``eddy_drake.control.response_inverse.KnownShapeInverse``, one source at a time or
 superposed); ``object_parameters`` and ``object_density`` are then unused, and Eq. 18's mass is the
 given ``known_mass_diagonal`` (plus the raft).
+
+``object_model="tensor"`` (§6) inverts the identified anisotropic response at the estimated pose
+(``eddy_drake.control.tensor_inverse``, one source at a time or superposed), read every period from
+the extra input ``tensor_parameters`` (``layouts.tensor_parameters_size``: theta, then the
+estimated mass (m, I_x, I_y, I_z), Eq. 18's mass with the raft added); a non-finite or
+non-positive mass there yields an invalid command.
 """
 
 from __future__ import annotations
@@ -53,6 +59,8 @@ from eddy_drake.common.options import (
 from eddy_drake.control import inverse, superposition_inverse
 from eddy_drake.control.feedback import PdGains, pd_acceleration_floats
 from eddy_drake.control.response_inverse import KnownShapeInverse
+from eddy_drake.control.tensor_inverse import TensorInverse
+from eddy_drake.estimation.tensor_identification import mass_diagonal
 from eddy_drake.physics import superposition
 from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
@@ -63,6 +71,12 @@ def _require_one_of(name: str, value, option_set) -> None:
     """ValueError naming ``name`` unless ``value`` is one of ``option_set``'s choices."""
     if value not in choices(option_set):
         raise ValueError(f"{name}: must be one of {list(choices(option_set))} (got {value!r})")
+
+
+def _check_tensor(tensor) -> None:
+    """ValueError (an invalid command) for ``tensor_parameters`` that are not usable."""
+    if tensor is not None and tensor[0] is None:
+        raise ValueError("tensor_parameters: not finite, or a mass not > 0")
 
 
 class WrenchInverseController(LeafSystem):
@@ -107,6 +121,7 @@ class WrenchInverseController(LeafSystem):
         object_model: ObjectModel = "sphere",
         object_response=None,
         known_mass_diagonal=None,
+        tensor_order: int = 1,
     ):
         """Args:
         source_positions: (n, 3) world positions of the field sources.
@@ -135,6 +150,7 @@ class WrenchInverseController(LeafSystem):
         object_response: the known shape's ``fem.Response`` (object_model "response").
         known_mass_diagonal: (6,) the known shape's mass matrix diagonal for Eq. 18, without the
             raft (object_model "response", policy "inverse_dynamics").
+        tensor_order: the identified response's order (object_model "tensor").
         """
         super().__init__()
         _require_one_of("actuation", actuation, Actuation)
@@ -172,6 +188,11 @@ class WrenchInverseController(LeafSystem):
         self._known_shape = self._known_shape_inverse(
             object_model, object_response, known_mass_diagonal, added_mass_diagonal
         )
+        self._tensor = (
+            TensorInverse(self._inverse_model, tensor_order, self._limits)
+            if object_model == "tensor"
+            else None
+        )
         self._gains = gains
         self._density = float(density)
         self._added_mass = (
@@ -201,7 +222,7 @@ class WrenchInverseController(LeafSystem):
                 f"object_model: must be one of {list(choices(ObjectModel))} (got {object_model!r})"
             )
         self._known_mass = None
-        if object_model == "sphere":
+        if object_model in ("sphere", "tensor"):
             return None
         if response is None:
             raise ValueError("object_response: object_model 'response' needs the shape's response")
@@ -218,6 +239,12 @@ class WrenchInverseController(LeafSystem):
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
         self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
         self._density_input = self.DeclareVectorInputPort("object_density", 1)
+        self._tensor_input = None
+        if self._tensor is not None:
+            theta_count = self._tensor.wrench_model.parameter_count
+            self._tensor_input = self.DeclareVectorInputPort(
+                "tensor_parameters", layouts.tensor_parameters_size(theta_count)
+            )
         command_index = self.DeclareDiscreteState(BasicVector(np.zeros(COMMAND_SIZE)))
         cost_index = self.DeclareDiscreteState(BasicVector(np.zeros(1)))
         self._command_index = command_index
@@ -266,6 +293,7 @@ class WrenchInverseController(LeafSystem):
                 wx, wy, wz = state[ANGULAR_VELOCITY]
                 spin = math.sqrt(wx * wx + wy * wy + wz * wz)
                 frequency_hz = self._frequency_hz + spin / (2.0 * math.pi)
+            tensor = self._tensor_parameters(context)
             if self._actuation == "superposition":
                 self._update_superposition(
                     context,
@@ -277,10 +305,12 @@ class WrenchInverseController(LeafSystem):
                     radius,
                     conductivity,
                     density,
+                    tensor,
                 )
                 discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
                 return
             try:
+                _check_tensor(tensor)
                 if self._policy == "wrench":
                     target = [
                         n * a for n, a in zip(self._nominal_mass_floats, acceleration, strict=True)
@@ -289,14 +319,21 @@ class WrenchInverseController(LeafSystem):
                         target = [t - d for t, d in zip(target, drag, strict=True)]
                     mass = None
                 else:
-                    mass = self._eq19_mass(radius, density)
+                    mass = self._eq19_mass(radius, density) if tensor is None else tensor[1]
+                    mass_floats = self._mass_floats if tensor is None else mass.tolist()
                     target = acceleration
                     if drag is not None:
                         target = [
                             a - d / m
-                            for a, d, m in zip(acceleration, drag, self._mass_floats, strict=True)
+                            for a, d, m in zip(acceleration, drag, mass_floats, strict=True)
                         ]
-                if self._known_shape is not None:
+                if tensor is not None:
+                    result = self._tensor.one_source(
+                        np.array(position), self._rotation(state), tensor[0], np.array(target), mass
+                    )
+                    source, dipole = result.source_index, result.dipole_strength
+                    psi, xi, cost = result.psi, result.xi, result.cost
+                elif self._known_shape is not None:
                     result = self._known_shape.one_source(
                         np.array(position), self._rotation(state), np.array(target), mass
                     )
@@ -320,6 +357,18 @@ class WrenchInverseController(LeafSystem):
                 cost = math.nan
         discrete_state.set_value(self._command_index, np.array(command))
         discrete_state.set_value(self._cost_index, np.array([cost]))
+
+    def _tensor_parameters(self, context):
+        """(theta, Eq. 18's mass (6,) with the raft) of ``tensor_parameters``, or None (no tensor);
+        ValueError for a non-finite input or a non-positive mass (an invalid command)."""
+        if self._tensor_input is None:
+            return None
+        values = self._tensor_input.Eval(context)
+        theta_count = self._tensor.wrench_model.parameter_count
+        mass = values[layouts.tensor_mass(theta_count)]
+        if not (np.all(np.isfinite(values)) and np.all(mass > 0.0)):
+            return (None, None)
+        return values[layouts.tensor_theta(theta_count)], mass_diagonal(mass) + self._added_mass
 
     def _eq19_mass(self, radius, density):
         """Eq. 19 (+ the raft) of the last (radius, density), or the known shape's mass; keeps
@@ -350,6 +399,7 @@ class WrenchInverseController(LeafSystem):
         radius,
         conductivity,
         density,
+        tensor=None,
     ):
         count = len(self._source_positions)
         phasor_command = np.zeros(layouts.phasor_command_size(count))
@@ -357,18 +407,25 @@ class WrenchInverseController(LeafSystem):
         cost = np.nan
         started = time.perf_counter()
         try:
+            _check_tensor(tensor)
             if self._policy == "wrench":
                 target = self._nominal_mass * acceleration
                 if drag is not None:
                     target = target - drag
                 mass = None
             else:
-                if self._known_mass is not None:
+                if tensor is not None:
+                    mass = tensor[1]
+                elif self._known_mass is not None:
                     mass = self._known_mass
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
-            if self._known_shape is not None:
+            if tensor is not None:
+                result = self._tensor.superposed(
+                    position, self._rotation(state), tensor[0], target, mass
+                )
+            elif self._known_shape is not None:
                 rotation = self._rotation(state)
                 result = self._known_shape.superposed(position, rotation, target, mass)
             else:

@@ -14,30 +14,45 @@ source), on the square task of §5.7 (the box's shrunk square and clearance), in
 * ``response_superposed`` (``--superposed``): the same model with every source's phasor at once;
 * ``response_without_iron`` (``--mismatch``, the iron boxes only): the controller knows a shape
   that differs from the truth, the plain box (``controller.object_shape: !Library
-  {name: aluminum_box}``, its response and mass), while the world's box carries the iron.
+  {name: aluminum_box}``, its response and mass), while the world's box carries the iron;
+* ``tensor`` (``--tensor``): the unknown object, ``estimator.model: tensor`` with
+  ``controller.object_model: tensor``: the identified anisotropic response and mass, started
+  from the isotropic tensor of the sphere model's start (r = 0.01 m, copper's sigma and density);
+* ``tensor_seeded`` (``--tensor``): the same started and centred on the least-squares tensor of
+  the object's geometry (``estimator.seed: shape``) and its mass.
 
 Per trial the numbers of ``fig14_nonspherical.trial_record``: mean position and orientation error
 (to the end or the wall hit), the saturation fraction, completion (no wall hit), and the median
 wall-clock time per controller solve.
 
 Usage: ``python -m analysis.beyond.known_shape [--quick] [--duration S] [--objects ...]
-[--superposed] [--mismatch] [--out DIR] [--workers N]``; writes ``known_shape.json``.
+[--superposed] [--mismatch] [--tensor | --only-tensor] [--keep] [--out DIR] [--workers N]``; writes ``known_shape.json``.
 """
 
 from __future__ import annotations
 
 import gc
+import json
 
 import numpy as np
 
 from analysis.common.results import write_json
 from analysis.common.runner import closed_loop, experiment_parser, print_table, scenario_trials
 from analysis.paper import fig14_nonspherical as fig14
+from eddy_drake.common import layouts
 
 NAME = "known_shape"
 BASE_SCENARIO = fig14.BASE_SCENARIO
 OBJECTS = ("aluminum_structure", "aluminum_box", "aluminum_box_iron_12g", "aluminum_box_iron_40g")
-MODELS = ("sphere", "response", "response_superposed", "response_without_iron")
+MODELS = (
+    "sphere",
+    "response",
+    "response_superposed",
+    "response_without_iron",
+    "tensor",
+    "tensor_seeded",
+)
+TENSOR_MODELS = ("tensor", "tensor_seeded")
 #: The objects ``response_without_iron`` applies to (the boxes with an iron insert).
 IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
 DURATION_S = 900.0
@@ -48,6 +63,11 @@ def model_overrides(model: str) -> dict:
     """The controller and estimator blocks of one model (module docstring)."""
     if model == "sphere":
         return {"estimator": dict(fig14.PAPER_INITIALISATION)}
+    if model in TENSOR_MODELS:
+        estimator = dict(fig14.PAPER_INITIALISATION, model="tensor")
+        if model == "tensor_seeded":
+            estimator["seed"] = "shape"
+        return {"estimator": estimator, "controller": {"object_model": "tensor"}}
     controller = {"object_model": "response"}
     if model == "response_superposed":
         controller["actuation"] = "superposition"
@@ -72,6 +92,8 @@ def run_trial(scenario) -> dict:
     times = run.sim.stack.controller.solve_times_ms()
     record["solve_ms_median"] = float(np.median(times)) if len(times) else None
     del record["path"]  # the figures of fig14 are not redrawn here
+    if scenario.estimator.model == "tensor":
+        record["final_tensor"] = _final_tensor(run)
     # A superposed run has no one-source command: fig14's share of the nearest sources is NaN.
     record = {
         k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in record.items()
@@ -79,6 +101,22 @@ def run_trial(scenario) -> dict:
     del run, logs
     gc.collect()
     return record
+
+
+def _final_tensor(run) -> dict:
+    """The tensor estimator's last estimate: the mass (m, I_z) and theta."""
+    estimator = run.sim.stack.estimator
+    values = estimator.GetOutputPort("tensor_parameters").Eval(
+        estimator.GetMyContextFromRoot(run.context)
+    )
+    count = estimator.spec.theta_count
+    mass = values[layouts.tensor_mass(count)]
+    return {
+        "mass_kg": float(mass[0]),
+        "inertia_z_kg_m2": float(mass[3]),
+        "prior_mass_kg": float(estimator.spec.prior_mass[0]),
+        "theta": values[layouts.tensor_theta(count)].tolist(),
+    }
 
 
 def main(argv=None) -> dict:
@@ -89,12 +127,23 @@ def main(argv=None) -> dict:
     parser.add_argument(
         "--mismatch", action="store_true", help="also response_without_iron (the iron boxes)"
     )
+    parser.add_argument(
+        "--tensor", action="store_true", help="also tensor and tensor_seeded (the unknown object)"
+    )
+    parser.add_argument("--only-tensor", action="store_true", help="tensor and tensor_seeded only")
+    parser.add_argument(
+        "--keep", action="store_true", help="keep the other trials of an earlier known_shape.json"
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     duration = args.duration or (QUICK_DURATION_S if args.quick else DURATION_S)
     models = list(MODELS[:3] if args.superposed else MODELS[:2])
     if args.mismatch:
         models.append("response_without_iron")
+    if args.tensor or args.only_tensor:
+        models.extend(TENSOR_MODELS)
+    if args.only_tensor:
+        models = list(TENSOR_MODELS)
     jobs = [
         {
             "object": name,
@@ -147,8 +196,24 @@ def main(argv=None) -> dict:
         },
         "trials": results,
     }
-    write_json(args.out / f"{NAME}.json", report)
+    path = args.out / f"{NAME}.json"
+    if args.keep:
+        report = _with_kept_trials(path, report)
+    write_json(path, report)
     return report
+
+
+def _with_kept_trials(path, report: dict) -> dict:
+    """``report`` plus the trials (and their settings) of an earlier ``path`` it did not rerun."""
+    if not path.exists():
+        return report
+    earlier = json.loads(path.read_text())
+    keys = {(t["object"], t["model"], t["seed"]) for t in report["trials"]}
+    kept = [t for t in earlier["trials"] if (t["object"], t["model"], t["seed"]) not in keys]
+    settings = dict(report["settings"])
+    for block in ("models", "objects"):
+        settings[block] = earlier["settings"][block] | report["settings"][block]
+    return report | {"settings": settings, "trials": kept + report["trials"]}
 
 
 if __name__ == "__main__":

@@ -131,3 +131,23 @@ def unpack_phasors(vector) -> np.ndarray:
     """(6 n,) -> (n, 3) complex; the inverse of ``pack_phasors``."""
     entries = np.asarray(vector, dtype=float).reshape(-1, PHASOR_WIDTH)
     return entries[:, :3] + 1j * entries[:, 3:]
+
+
+# ``tensor_parameters`` of the tensor estimator (``systems.tensor_estimator``): the response's
+# theta (P, ``physics.tensor_response`` layout), then mu = (m, I_x, I_y, I_z), kg and kg m^2.
+TENSOR_MASS_WIDTH = 4
+
+
+def tensor_parameters_size(theta_count: int) -> int:
+    """Length of ``tensor_parameters`` for a response of ``theta_count`` unknowns."""
+    return theta_count + TENSOR_MASS_WIDTH
+
+
+def tensor_theta(theta_count: int) -> slice:
+    """The response's theta in ``tensor_parameters``."""
+    return slice(0, theta_count)
+
+
+def tensor_mass(theta_count: int) -> slice:
+    """mu = (m, I_x, I_y, I_z) in ``tensor_parameters``."""
+    return slice(theta_count, theta_count + TENSOR_MASS_WIDTH)

@@ -15,7 +15,10 @@ The sets and the paper's names for them:
 * ``Actuation``: one source at a time (the paper's control) or every source's phasor at once (§6).
 * ``SuperpositionModel``: the superposed wrench's sphere model, dipole-order or exact.
 * ``ObjectModel``: the controller's model of the object, the paper's equivalent sphere of the
-  estimated (r, sigma) (``"sphere"``) or a known shape's FEM response (``"response"``).
+  estimated (r, sigma) (``"sphere"``), a known shape's FEM response (``"response"``) or the
+  identified anisotropic response (``"tensor"``, §6).
+* ``EstimatorModel``: what the estimator identifies, the sphere's (r, sigma) (``"sphere"``, the
+  paper's) or the anisotropic response and the mass (``"tensor"``).
 * ``Table1Set``: Table 1's coefficient sets of Eq. 1; ``CoefficientSet`` adds Eq. 1 fitted to the
   physics model; ``ControllerCoefficients`` adds ``"exact"`` (the exact sphere's magnitudes).
 * ``OneSourceModel``: the one-source wrench models of the authority and placement computations.
@@ -38,7 +41,8 @@ Policy = Literal["wrench", "inverse_dynamics"]
 ControllerModel = Literal["continuous", "discrete"]
 Actuation = Literal["one_at_a_time", "superposition"]
 SuperpositionModel = Literal["dipole_order", "exact"]
-ObjectModel = Literal["sphere", "response"]
+ObjectModel = Literal["sphere", "response", "tensor"]
+EstimatorModel = Literal["sphere", "tensor"]
 Table1Set = Literal["fea", "experiment"]
 CoefficientSet = Literal[Table1Set, "physics_fit"]
 ControllerCoefficients = Literal[CoefficientSet, "exact"]

@@ -67,6 +67,9 @@ CODE_VERSION = "seed-1"
 #: The largest Eq. 25 weight a seed gives (the scenario's bound on ``estimator.prior_weight``).
 MAX_PRIOR_WEIGHT = 1e9
 
+#: The tensor seed's cache version (with ``CODE_VERSION``): bump it when its fit changes.
+TENSOR_CODE_VERSION = "tensor-1"
+
 #: The tensor fit's relative singular-value floor (directions below it are left at zero).
 TENSOR_RCOND = 1e-8
 
@@ -471,15 +474,71 @@ def cached_shape_seed(
     """``shape_seed``, loaded from the cache (``cache_dir``, default ``seed_cache_dir()``) when a
     verified file of its inputs' key exists, else computed and stored (atomically, sealed)."""
     key = seed_key(shape, conductivity, workspace, options)
+    return _cached(
+        key,
+        lambda: shape_seed(shape, conductivity, workspace, options),
+        _seed_arrays,
+        _seed_from_arrays,
+        cache_dir,
+    )
+
+
+def cached_tensor_seed(
+    shape,
+    conductivity: float,
+    workspace: Workspace,
+    options: SeedOptions = SeedOptions(),
+    order: int = 1,
+    *,
+    cache_dir=None,
+) -> TensorSeed:
+    """``fit_tensor`` of ``shape``'s FEM wrenches over ``workspace`` (``fem_samples``), cached as
+    ``cached_shape_seed`` under its inputs' key with the order."""
+    base = seed_key(shape, conductivity, workspace, options)
+    key = hashlib.sha256(f"{base}:{TENSOR_CODE_VERSION}:{int(order)}".encode()).hexdigest()[:20]
+
+    def compute() -> TensorSeed:
+        configurations, wrenches = fem_samples(shape, conductivity, workspace, options)
+        return fit_tensor(configurations, wrenches, order)
+
+    return _cached(key, compute, _tensor_arrays, _tensor_from_arrays, cache_dir)
+
+
+def _cached(key: str, compute, to_arrays, from_arrays, cache_dir):
+    """The seed stored under ``key`` if its file verifies, else ``compute()`` stored there."""
     path = Path(seed_cache_dir() if cache_dir is None else cache_dir) / f"{key}.npz"
     if path.exists():
         arrays, _ = content_keys.read_sealed_npz(path, key)
         if arrays is not None:
-            return _seed_from_arrays(arrays)
-    result = shape_seed(shape, conductivity, workspace, options)
+            return from_arrays(arrays)
+    result = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_save_npz(path, **content_keys.seal_arrays(_seed_arrays(result), key))
+    atomic_save_npz(path, **content_keys.seal_arrays(to_arrays(result), key))
     return result
+
+
+def _tensor_arrays(result: TensorSeed) -> dict[str, np.ndarray]:
+    return {
+        "order": np.array(result.order),
+        "symmetric": np.array(result.symmetric),
+        "theta": np.asarray(result.theta, dtype=float),
+        "residual": np.asarray(result.residual, dtype=float),
+        "information": np.asarray(result.information, dtype=float),
+        "rank": np.array(result.rank),
+        "samples": np.array(result.samples),
+    }
+
+
+def _tensor_from_arrays(arrays: dict) -> TensorSeed:
+    return TensorSeed(
+        int(arrays["order"]),
+        bool(arrays["symmetric"]),
+        np.asarray(arrays["theta"], dtype=float),
+        np.asarray(arrays["residual"], dtype=float),
+        np.asarray(arrays["information"], dtype=float),
+        int(arrays["rank"]),
+        int(arrays["samples"]),
+    )
 
 
 def _seed_arrays(result: ShapeSeed) -> dict[str, np.ndarray]:

@@ -13,15 +13,17 @@ import numpy as np
 from eddy_drake.common import rotations
 from eddy_drake.control import trajectories
 from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
-from eddy_drake.estimation import shape_seed
-from eddy_drake.physics import fem, object_library, response_wrench, shapes
+from eddy_drake.estimation import shape_seed, tensor_identification
+from eddy_drake.physics import fem, object_library, response_wrench, shapes, tensor_response
 from eddy_drake.physics.objects import (
     RAFT_MASS_MATRIX_DIAGONAL,
     RigidObject,
     Sphere,
     cuboid_of_spheres,
     material,
+    sphere_mass_matrix_diagonal,
 )
+from eddy_drake.physics.physics_model import polarizability
 from eddy_drake.physics.sources import (
     OmnimagnetLimits,
     SourceLayout,
@@ -307,13 +309,71 @@ def known_mass_diagonal(scenario: Scenario) -> np.ndarray:
     the known shape's body as the world builds it (``rigid_object``), else the solid shape's mass
     and its inertia's diagonal about its centre of mass (``shapes.mass_properties``)."""
     shape = _controller_shape(scenario)
+    return _shape_mass_diagonal(shape, "controller.object_shape", controller_conductor(scenario)[0])
+
+
+def _shape_mass_diagonal(shape, where: str, conductor_spec: dict) -> np.ndarray:
+    """The mass matrix diagonal (6,) of ``shape`` (``known_mass_diagonal``)."""
     try:
-        return _sphere_model(shape, "controller.object_shape").mass_matrix_diagonal.copy()
+        return _sphere_model(shape, where).mass_matrix_diagonal.copy()
     except ScenarioError:  # a shape with no sphere model: its solid's mass properties
         density = material(schema.ObjectConfig(shape=shape).conductor_material()).density
-        spec = controller_conductor(scenario)[0]
-        properties = shapes.mass_properties(spec, density)
+        properties = shapes.mass_properties(conductor_spec, density)
         return np.concatenate([np.full(3, properties["mass"]), np.diag(properties["inertia"])])
+
+
+def tensor_seed(scenario: Scenario) -> shape_seed.TensorSeed:
+    """The least-squares tensor of ``estimator.tensor_order`` of the seed's geometry
+    (``estimator_conductor``) over ``seed_workspace``, cached."""
+    spec, conductivity = estimator_conductor(scenario)
+    return shape_seed.cached_tensor_seed(
+        spec,
+        conductivity,
+        seed_workspace(scenario),
+        shape_seed.SeedOptions(seed_coefficients(scenario), scenario.sources.frequency_hz),
+        scenario.estimator.tensor_order,
+    )
+
+
+def tensor_prior(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(theta_p, mu_p) of ``estimator.model: tensor``: with ``estimator.seed: none`` the isotropic
+    tensor of the sphere (initial_radius, initial_conductivity) and that sphere's Eq. 19 mass at
+    ``density``; with ``shape`` the seed geometry's least-squares tensor and its mass."""
+    est = scenario.estimator
+    if est.seed == "shape":
+        theta = tensor_seed(scenario).theta
+        shape = scenario.object.shape if est.seed_shape is None else est.seed_shape
+        diagonal = _shape_mass_diagonal(
+            shape, "estimator.seed_shape", estimator_conductor(scenario)[0]
+        )
+    else:
+        alpha = polarizability(
+            est.initial_radius, est.initial_conductivity, scenario.sources.frequency_hz
+        )
+        theta = tensor_response.sphere_parameters(alpha, est.tensor_order)
+        diagonal = sphere_mass_matrix_diagonal(est.initial_radius, est.density)
+    return theta, diagonal[[0, 3, 4, 5]]
+
+
+def tensor_spec(scenario: Scenario, drag=None) -> tensor_identification.TensorSpec:
+    """The tensor estimator's ``TensorSpec`` (prior ``tensor_prior``, the raft, the world's
+    ``drag`` as the sphere estimator's, Eq. 20's weights, the memory in control periods)."""
+    est, period = scenario.estimator, scenario.controller.period_s
+    theta, mass = tensor_prior(scenario)
+    return tensor_identification.TensorSpec(
+        order=est.tensor_order,
+        prior_theta=theta,
+        prior_mass=mass,
+        added_mass_diagonal=added_mass_for_controller(scenario),
+        drag=drag,
+        weights=identification_weights(scenario),
+        prior_weight=est.tensor_prior_weight,
+        mass_prior_weight=est.tensor_mass_prior_weight,
+        estimate_mass=est.tensor_estimate_mass,
+        memory_samples=max(est.tensor_memory_s / period, 1.0),
+        batch_size=est.batch_size,
+        acceleration_horizon=est.acceleration_horizon,
+    )
 
 
 def added_mass_for_controller(scenario: Scenario) -> np.ndarray:

@@ -20,9 +20,10 @@ checked as it is read (``bounded_yaml``).  Every failure is a ``ScenarioError`` 
   1.5 r to a source (the near field, the paper's §3 and §6) only the exact world is valid: the
   other truth models refuse it.  ``check_pose`` applies the same to one pose (the rig emulator's
   ``--offset`` start);
-* ``controller.coefficients: exact`` has no identification model: the estimator must be off;
-  nor has ``controller.object_model: response`` (nor a discrete or motion-induced model), and its
-  ``object_shape`` must be a conductor the FEM can model.
+* ``controller.coefficients: exact`` has no identification model: the sphere estimator must be
+  off; nor has ``controller.object_model: response`` (nor a discrete or motion-induced model), and
+  its ``object_shape`` must be a conductor the FEM can model; ``controller.object_model: tensor``
+  and ``estimator.model: tensor`` go together (the controller reads that estimator's response).
 """
 
 from __future__ import annotations
@@ -234,12 +235,20 @@ def _check_poses(scenario, poses: np.ndarray, describe) -> None:
 
 
 def check_controller(scenario) -> None:
-    ctl = scenario.controller
-    if ctl.coefficients == "exact" and scenario.estimator.enabled:
+    ctl, est = scenario.controller, scenario.estimator
+    if ctl.coefficients == "exact" and est.enabled and est.model == "sphere":
         raise ScenarioError(
             "controller.coefficients: 'exact' has no identification model (the estimator fits "
             "Eq. 1's Table 1 form); set estimator.enabled: false or use 'fea' / 'experiment'"
         )
+    if (ctl.object_model == "tensor") != (est.model == "tensor"):
+        raise ScenarioError(
+            f"controller.object_model: {ctl.object_model!r} with estimator.model {est.model!r}: "
+            "the tensor controller reads the tensor estimator's response (set both to tensor)"
+        )
+    if ctl.object_model == "tensor":
+        _check_tensor_controller(scenario)
+        return
     if ctl.object_model != "response":
         if ctl.object_shape is not None:
             raise ScenarioError(
@@ -255,6 +264,20 @@ def check_controller(scenario) -> None:
         if wrong:
             raise ScenarioError(f"{name}: not with controller.object_model 'response' ({why})")
     scenario_build.controller_conductor(scenario)  # a shape the FEM can model, named if not
+
+
+def _check_tensor_controller(scenario) -> None:
+    """``controller.object_model: tensor``: the identified response replaces the sphere's model."""
+    ctl = scenario.controller
+    for name, wrong, why in (
+        ("controller.object_shape", ctl.object_shape is not None, "the tensor is identified"),
+        ("controller.model", ctl.model == "discrete", "the discrete baseline is Eq. 1's"),
+        ("controller.motion_induced", ctl.motion_induced, "the tensor is of a body at rest"),
+    ):
+        if wrong:
+            raise ScenarioError(f"{name}: not with controller.object_model 'tensor' ({why})")
+    if scenario.estimator.seed == "shape":
+        scenario_build.estimator_conductor(scenario)  # a shape the FEM can model, named if not
 
 
 def check_scenario(scenario) -> None:

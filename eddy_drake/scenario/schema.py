@@ -33,6 +33,7 @@ from eddy_drake.common.options import (
     Actuation,
     ControllerCoefficients,
     ControllerModel,
+    EstimatorModel,
     EstimatorSeed,
     IdentificationMethod,
     ObjectModel,
@@ -943,7 +944,8 @@ class ControllerConfig:
     # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
     # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response
     # at the estimated pose, eddy_drake.physics.response_wrench, one source at a time and
-    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false).
+    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false) | tensor (the
+    # identified anisotropic response and mass of estimator.model tensor, at the estimated pose).
     object_model: str = "sphere"
     # object_model response only: the shape the controller knows (null: the scenario's object,
     # the world's own response); a !Library name or a shape tag, which may differ from the truth.
@@ -1048,10 +1050,30 @@ class EstimatorConfig:
     # seed shape only: the geometry estimate (null: the scenario's object); a !Library name or a
     # shape tag, which may differ from the truth.
     seed_shape: ObjectShape | None = None
+    # sphere: the paper's (r, sigma) | tensor (§6): the body-frame anisotropic response of
+    # tensor_order (eddy_drake.physics.tensor_response) and the mass, by regularised recursive
+    # least squares (eddy_drake.estimation.tensor_identification); with seed shape started and
+    # centred on the geometry's least-squares tensor and mass.
+    model: str = "sphere"
+    tensor_order: int = 1  # 1: the induced dipole tensor (12 unknowns); 2: with the gradient's (72)
+    # (choice) Eq. 25's weight on the relative deviation from the prior (1 / relative std^2)
+    # against Eq. 20 in acceleration_scale units: 1 is a relative std of 1, a weak pull.
+    tensor_prior_weight: float = 1.0
+    # (choice) identify the mass (m, I_x, I_y, I_z) too (§6); off: held at the prior (the noisy
+    # accelerations multiply it in Eq. 21 and bias it toward zero; docs: Control).
+    tensor_estimate_mass: bool = False
+    # the prior's weight on the mass when identified: 100 is a relative std of 0.1.
+    tensor_mass_prior_weight: float = 100.0
+    tensor_memory_s: float = 120.0  # (choice) the forgetting's memory
 
     def check(self, where: str) -> None:
         self.excitation.check(f"{where}.excitation")
         _one_of(f"{where}.seed", self.seed, choices(EstimatorSeed))
+        _one_of(f"{where}.model", self.model, choices(EstimatorModel))
+        _one_of(f"{where}.tensor_order", self.tensor_order, {1, 2})
+        _in_range(f"{where}.tensor_prior_weight", self.tensor_prior_weight, 0.0, 1e12)
+        _in_range(f"{where}.tensor_mass_prior_weight", self.tensor_mass_prior_weight, 0.0, 1e12)
+        _in_range(f"{where}.tensor_memory_s", self.tensor_memory_s, 1e-3, 1e7)
         if self.seed_shape is not None:
             self.seed_shape.check(f"{where}.seed_shape")
         if (

@@ -36,8 +36,8 @@ def test_default_is_the_sphere_model_and_round_trips():
 
 
 def test_an_unknown_object_model_is_refused_naming_the_field():
-    with pytest.raises(ScenarioError, match=r"controller\.object_model.*tensor"):
-        load_scenario("square_copper_tank", scenario_text="controller: {object_model: tensor}")
+    with pytest.raises(ScenarioError, match=r"controller\.object_model.*polyhedron"):
+        load_scenario("square_copper_tank", scenario_text="controller: {object_model: polyhedron}")
 
 
 @pytest.mark.parametrize(
