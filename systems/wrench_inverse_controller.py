@@ -20,10 +20,16 @@ estimated pose (``eddy_drake.control.response_inverse.KnownShapeInverse``, one s
 superposed); ``object_parameters`` and ``object_density`` are then unused, and Eq. 18's mass is the
 given ``known_mass_diagonal`` (plus the raft).
 
+In orbit the sources ride on the servicer: with ``servicer_state`` connected (its navigation) the
+controller's model holds the sources at their mounting positions in the servicer's frame and solves
+there (``eddy_drake.physics.reaction``, identity 3.): the debris estimate seen from the servicer, the
+PD's world-frame target turned into its frame, the chosen axis or phasors turned back into the
+world for the command.  A servicer state with NaN yields an invalid command (zero field).
+
 ``object_model="tensor"`` (§6) inverts the identified anisotropic response at the estimated pose
 (``eddy_drake.control.tensor_inverse``, one source at a time or superposed), read every period from
 the extra input ``tensor_parameters`` (``layouts.tensor_parameters_size``: theta, then the
-estimated mass (m, I_x, I_y, I_z), Eq. 18's mass with the raft added); a non-finite or
+estimated mass (m, I_x, I_y, I_z), Eq. 18's mass with the raft added); a non-finite input or a
 non-positive mass there yields an invalid command.
 """
 
@@ -61,7 +67,7 @@ from eddy_drake.control.feedback import PdGains, pd_acceleration_floats
 from eddy_drake.control.response_inverse import KnownShapeInverse
 from eddy_drake.control.tensor_inverse import TensorInverse
 from eddy_drake.estimation.tensor_identification import mass_diagonal
-from eddy_drake.physics import superposition
+from eddy_drake.physics import reaction, superposition
 from eddy_drake.physics.dynamics import DragCoefficients, drag_wrench
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal
 from eddy_drake.physics.sources import OmnimagnetLimits
@@ -88,6 +94,8 @@ class WrenchInverseController(LeafSystem):
         object_parameters (2): [radius m, conductivity S/m]
         object_density (1, optional): kg/m^3 for Eq. 19 (the estimator's, §6); unconnected: the
             fixed ``density``
+        servicer_state (13, optional): the servicer's [p, q, v, omega] that carries the sources
+            (module docstring); unconnected: the sources are fixed in the world
     Output ports:
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
         solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
@@ -124,7 +132,8 @@ class WrenchInverseController(LeafSystem):
         tensor_order: int = 1,
     ):
         """Args:
-        source_positions: (n, 3) world positions of the field sources.
+        source_positions: (n, 3) positions of the field sources: world, or the servicer's frame
+            when ``servicer_state`` is connected.
         policy, model: see the module docstring.
         gains: PD gains (accelerations).
         weights: diagonal of Q (6).
@@ -239,6 +248,7 @@ class WrenchInverseController(LeafSystem):
         self._desired = self.DeclareVectorInputPort("desired_state", DESIRED_STATE_SIZE)
         self._parameters = self.DeclareVectorInputPort("object_parameters", PARAMETER_SIZE)
         self._density_input = self.DeclareVectorInputPort("object_density", 1)
+        self._servicer_input = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
         self._tensor_input = None
         if self._tensor is not None:
             theta_count = self._tensor.wrench_model.parameter_count
@@ -278,12 +288,20 @@ class WrenchInverseController(LeafSystem):
         )
         command = [0.0, 0.0, 0.0, 0.0, 0.0, context.get_time()]
         cost = math.nan
-        if all(map(math.isfinite, state)) and all(map(math.isfinite, desired)):
+        servicer = self._servicer_pose(context)
+        if (
+            all(map(math.isfinite, state))
+            and all(map(math.isfinite, desired))
+            and (servicer is None or np.all(np.isfinite(servicer[0])))
+        ):
             acceleration = pd_acceleration_floats(
                 state, desired, self._gains, self._planar, self._orientation_mode
             )
             position = state[POSITION]
             velocity = state[VELOCITY]
+            if servicer is not None:  # the model's sources sit at their mounts in its frame
+                position = reaction.pose_in_frame(*servicer, position)[0].tolist()
+                acceleration = reaction.wrench_in_frame(servicer[1], acceleration).tolist()
             drag = None if self._drag is None else drag_wrench(velocity, self._drag).tolist()
             if self._planar and drag is not None:
                 drag[2:5] = [0.0, 0.0, 0.0]
@@ -299,12 +317,13 @@ class WrenchInverseController(LeafSystem):
                     context,
                     discrete_state,
                     np.array(position),
-                    state,
+                    self._rotation(state, servicer),
                     np.array(acceleration),
                     None if drag is None else np.array(drag),
                     radius,
                     conductivity,
                     density,
+                    servicer,
                     tensor,
                 )
                 discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
@@ -329,13 +348,17 @@ class WrenchInverseController(LeafSystem):
                         ]
                 if tensor is not None:
                     result = self._tensor.one_source(
-                        np.array(position), self._rotation(state), tensor[0], np.array(target), mass
+                        np.array(position),
+                        self._rotation(state, servicer),
+                        tensor[0],
+                        np.array(target),
+                        mass,
                     )
                     source, dipole = result.source_index, result.dipole_strength
                     psi, xi, cost = result.psi, result.xi, result.cost
                 elif self._known_shape is not None:
                     result = self._known_shape.one_source(
-                        np.array(position), self._rotation(state), np.array(target), mass
+                        np.array(position), self._rotation(state, servicer), np.array(target), mass
                     )
                     source, dipole = result.source_index, result.dipole_strength
                     psi, xi, cost = result.psi, result.xi, result.cost
@@ -349,6 +372,8 @@ class WrenchInverseController(LeafSystem):
                         mass,
                         frequency_hz,
                     )
+                if servicer is not None:
+                    psi, xi = reaction.axis_angles_in_world(servicer[1], psi, xi)
                 command[0:5] = (source, dipole, psi, xi, 1.0)
                 self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
             except ValueError:
@@ -359,8 +384,8 @@ class WrenchInverseController(LeafSystem):
         discrete_state.set_value(self._cost_index, np.array([cost]))
 
     def _tensor_parameters(self, context):
-        """(theta, Eq. 18's mass (6,) with the raft) of ``tensor_parameters``, or None (no tensor);
-        ValueError for a non-finite input or a non-positive mass (an invalid command)."""
+        """(theta, Eq. 18's mass (6,) with the raft) of ``tensor_parameters``, None without the
+        tensor, or (None, None) for a non-finite input or a mass not > 0 (``_check_tensor``)."""
         if self._tensor_input is None:
             return None
         values = self._tensor_input.Eval(context)
@@ -383,22 +408,36 @@ class WrenchInverseController(LeafSystem):
         return self._mass
 
     @staticmethod
-    def _rotation(state) -> np.ndarray:
-        """world_R_body of the estimated state's quaternion (normalised)."""
+    def _rotation(state, servicer=None) -> np.ndarray:
+        """world_R_body of the estimated state's quaternion (normalised), or servicer_R_body."""
         quaternion = np.array(state[QUATERNION])
-        return rotations.quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+        rotation = rotations.quaternion_to_matrix(quaternion / np.linalg.norm(quaternion))
+        return rotation if servicer is None else servicer[1].T @ rotation
+
+    def _servicer_pose(self, context):
+        """(p_S, world_R_S) of ``servicer_state``, or None when unconnected; a pose with NaN
+        gives a NaN position (the caller's invalid command)."""
+        if not self._servicer_input.HasValue(context):
+            return None
+        servicer = self._servicer_input.Eval(context)
+        quaternion = servicer[QUATERNION]
+        norm = np.linalg.norm(quaternion)
+        if not (np.all(np.isfinite(servicer[: QUATERNION.stop])) and norm > 0.0):
+            return np.full(3, np.nan), np.eye(3)
+        return servicer[POSITION], rotations.quaternion_to_matrix(quaternion / norm)
 
     def _update_superposition(
         self,
         context,
         discrete_state,
         position,
-        state,
+        rotation,
         acceleration,
         drag,
         radius,
         conductivity,
         density,
+        servicer,
         tensor=None,
     ):
         count = len(self._source_positions)
@@ -422,11 +461,8 @@ class WrenchInverseController(LeafSystem):
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
             if tensor is not None:
-                result = self._tensor.superposed(
-                    position, self._rotation(state), tensor[0], target, mass
-                )
+                result = self._tensor.superposed(position, rotation, tensor[0], target, mass)
             elif self._known_shape is not None:
-                rotation = self._rotation(state)
                 result = self._known_shape.superposed(position, rotation, target, mass)
             else:
                 model = superposition.make_model(
@@ -448,7 +484,10 @@ class WrenchInverseController(LeafSystem):
                         power_weight=self._power_weight,
                     )
                 )
-            phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(result.phasors)
+            phasors = result.phasors
+            if servicer is not None:
+                phasors = reaction.vectors_in_world(servicer[1], phasors)
+            phasor_command[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(phasors)
             phasor_command[layouts.phasor_command_valid(count)] = 1.0
             cost = result.cost
             self._solve_times_ms.append(1e3 * (time.perf_counter() - started))
