@@ -35,19 +35,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake.common import layouts, rotations
-from eddy_drake.common.layouts import (
-    COMMAND_DIPOLE,
-    COMMAND_PSI,
-    COMMAND_SIZE,
-    COMMAND_SOURCE,
-    COMMAND_TIME,
-    COMMAND_VALID,
-    COMMAND_XI,
-    POSITION,
-    QUATERNION,
-    STATE_SIZE,
-    VELOCITY,
-)
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.estimation import tensor_identification as ti
 from eddy_drake.physics.superposition import rotating_phasor
@@ -118,8 +105,8 @@ class TensorEstimator(LeafSystem):
         theta_count = spec.theta_count
         self._ring_width = 13 + 6 * theta_count
 
-        self._state = self.DeclareVectorInputPort("estimated_state", STATE_SIZE)
-        self._command = self.DeclareVectorInputPort("command", COMMAND_SIZE)
+        self._state = self.DeclareVectorInputPort("estimated_state", layouts.STATE_SIZE)
+        self._command = self.DeclareVectorInputPort("command", layouts.COMMAND_SIZE)
         count = len(self._sources)
         self._phasor_command = None
         if self._superposed:
@@ -171,18 +158,18 @@ class TensorEstimator(LeafSystem):
             finite = np.isfinite(phasors.real).all() and np.isfinite(phasors.imag).all()
             return phasors.reshape(-1), stamp, bool(valid and finite)
         command = self._command.Eval(context).tolist()
-        index = command[COMMAND_SOURCE]
+        index = command[layouts.COMMAND_SOURCE]
         phasors = np.zeros((count, 3), dtype=complex)
         usable = (
-            layouts.is_valid(command[COMMAND_VALID])
+            layouts.is_valid(command[layouts.COMMAND_VALID])
             and all(map(math.isfinite, command))
             and index == round(index)
             and 0 <= index < count
         )
         if usable:
-            axis = omega_hat_from_angles(command[COMMAND_PSI], command[COMMAND_XI])
-            phasors[int(index)] = rotating_phasor(command[COMMAND_DIPOLE], axis)
-        return phasors.reshape(-1), float(command[COMMAND_TIME]), bool(usable)
+            axis = omega_hat_from_angles(command[layouts.COMMAND_PSI], command[layouts.COMMAND_XI])
+            phasors[int(index)] = rotating_phasor(command[layouts.COMMAND_DIPOLE], axis)
+        return phasors.reshape(-1), float(command[layouts.COMMAND_TIME]), bool(usable)
 
     def _update(self, context, discrete_state):
         time = context.get_time()
@@ -216,13 +203,13 @@ class TensorEstimator(LeafSystem):
         current = np.zeros(_PREVIOUS_SIZE)
         current[_PREVIOUS_VALID] = 1.0 if state_ok else 0.0
         current[_PREVIOUS_TIME] = time
-        current[_PREVIOUS_POSITION] = state[POSITION]
-        current[_PREVIOUS_QUATERNION] = state[QUATERNION]
-        current[_PREVIOUS_VELOCITY] = state[VELOCITY]
+        current[_PREVIOUS_POSITION] = state[layouts.POSITION]
+        current[_PREVIOUS_QUATERNION] = state[layouts.QUATERNION]
+        current[_PREVIOUS_VELOCITY] = state[layouts.VELOCITY]
         discrete_state.get_mutable_vector(self._previous_index).SetFromVector(current)
         if time < self._start_time or not np.all(new_ring[:, 0] > layouts.FLAG_THRESHOLD):
             return
-        self._step(context, discrete_state, new_ring, np.asarray(state[VELOCITY]))
+        self._step(context, discrete_state, new_ring, np.asarray(state[layouts.VELOCITY]))
 
     def _step(self, context, discrete_state, ring, velocity):
         """Accumulate the horizon's sample and solve (module docstring)."""

@@ -174,8 +174,8 @@ def main(argv=None) -> dict:
             "length_scale_m": tensor_response.LENGTH_SCALE,
             "quick": args.quick,
         },
-        "objects": records,
     }
+    report["objects"] = records
     write_json(args.out / f"{NAME}.json", report)
     return report
 

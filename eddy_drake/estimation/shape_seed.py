@@ -195,6 +195,16 @@ def fem_wrenches(shape, conductivity: float, configurations: Configurations, fre
     return wrenches, kept
 
 
+def _checked_wrenches(wrenches, configurations: Configurations) -> np.ndarray:
+    """The wrenches to fit, (N, 6) finite and not all zero (ValueError naming them if not)."""
+    wrenches = np.asarray(wrenches, dtype=float)
+    if wrenches.shape != (configurations.count, 6) or not np.isfinite(wrenches).all():
+        raise ValueError(f"wrenches: expected finite (N, 6) with N = {configurations.count}")
+    if not np.any(wrenches != 0.0):
+        raise ValueError("wrenches: all zero (the shape gives no wrench to fit)")
+    return wrenches
+
+
 def _component_weights(wrenches: np.ndarray) -> np.ndarray:
     """Q (6,): 1 / mean square of each component (0 for a component that is zero throughout)."""
     mean_square = np.mean(wrenches**2, axis=0)
@@ -252,11 +262,7 @@ def fit_sphere(
 ) -> ShapeSeed:
     """The sphere model's (r, sigma) fitted to ``wrenches`` (N, 6) at ``configurations`` by Eq. 22
     on Eq. 21 (module docstring) from each of ``starts`` ((r, sigma) pairs); the lowest loss wins."""
-    wrenches = np.asarray(wrenches, dtype=float)
-    if wrenches.shape != (configurations.count, 6) or not np.isfinite(wrenches).all():
-        raise ValueError(f"wrenches: expected finite (N, 6) with N = {configurations.count}")
-    if not np.any(wrenches != 0.0):
-        raise ValueError("wrenches: all zero (the shape gives no wrench to fit)")
+    wrenches = _checked_wrenches(wrenches, configurations)
     spec = _fit_spec(wrenches, coefficients, frequency_hz)
     batch = _wrench_batch(configurations, wrenches, spec)
     results = [batch_identify(batch, spec, spec.clip(start)) for start in starts]
@@ -324,11 +330,7 @@ def fit_tensor(
 ) -> TensorSeed:
     """theta of ``order`` fitted to ``wrenches`` (N, 6) at ``configurations`` by weighted linear
     least squares (module docstring)."""
-    wrenches = np.asarray(wrenches, dtype=float)
-    if wrenches.shape != (configurations.count, 6) or not np.isfinite(wrenches).all():
-        raise ValueError(f"wrenches: expected finite (N, 6) with N = {configurations.count}")
-    if not np.any(wrenches != 0.0):
-        raise ValueError("wrenches: all zero (the shape gives no wrench to fit)")
+    wrenches = _checked_wrenches(wrenches, configurations)
     basis = tensor_basis(configurations, order, symmetric)
     root = np.sqrt(_component_weights(wrenches))
     matrix = (root[None, :, None] * basis).reshape(-1, basis.shape[-1])

@@ -272,13 +272,7 @@ def estimator_conductor(scenario: Scenario) -> tuple[dict, float]:
 def estimator_seed(scenario: Scenario) -> shape_seed.ShapeSeed:
     """The shape seed of ``estimator.seed_shape`` (None: the scenario's object) over the
     scenario's workspace (``seed_workspace``), cached."""
-    spec, conductivity = estimator_conductor(scenario)
-    return shape_seed.cached_shape_seed(
-        spec,
-        conductivity,
-        seed_workspace(scenario),
-        shape_seed.SeedOptions(seed_coefficients(scenario), scenario.sources.frequency_hz),
-    )
+    return shape_seed.cached_shape_seed(*_seed_inputs(scenario))
 
 
 def estimator_start(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float], float]:
@@ -325,14 +319,14 @@ def _shape_mass_diagonal(shape, where: str, conductor_spec: dict) -> np.ndarray:
 def tensor_seed(scenario: Scenario) -> shape_seed.TensorSeed:
     """The least-squares tensor of ``estimator.tensor_order`` of the seed's geometry
     (``estimator_conductor``) over ``seed_workspace``, cached."""
+    return shape_seed.cached_tensor_seed(*_seed_inputs(scenario), scenario.estimator.tensor_order)
+
+
+def _seed_inputs(scenario: Scenario) -> tuple:
+    """(shape spec, conductivity, workspace, options) of the scenario's seeds."""
     spec, conductivity = estimator_conductor(scenario)
-    return shape_seed.cached_tensor_seed(
-        spec,
-        conductivity,
-        seed_workspace(scenario),
-        shape_seed.SeedOptions(seed_coefficients(scenario), scenario.sources.frequency_hz),
-        scenario.estimator.tensor_order,
-    )
+    options = shape_seed.SeedOptions(seed_coefficients(scenario), scenario.sources.frequency_hz)
+    return spec, conductivity, seed_workspace(scenario), options
 
 
 def tensor_prior(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:

@@ -53,11 +53,11 @@ def simulate(seed, samples, drag):
     mass = added + ti.mass_diagonal(TRUE_MASS)
     position, yaw, velocity = np.array([0.004, -0.006, 0.0]), 0.3, np.zeros(6)
     states, commands = [], []
-    for k in range(samples):
-        source = int(rng.integers(len(SOURCES)))
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        dipole = rng.uniform(20.0, 40.0)
+    axes = rng.normal(size=(samples, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    sources = rng.integers(len(SOURCES), size=samples)
+    draws = zip(sources, axes, rng.uniform(20.0, 40.0, samples), strict=True)
+    for k, (source, axis, dipole) in enumerate(draws):
         state = np.zeros(STATE_SIZE)
         state[0:3], state[7:13] = position, velocity
         state[3:7] = rotations.quaternion_from_yaw(yaw)
