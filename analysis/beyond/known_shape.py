@@ -19,7 +19,8 @@ source), on the square task of §5.7 (the box's shrunk square and clearance), in
   ``controller.object_model: tensor``: the identified anisotropic response and mass, started
   from the isotropic tensor of the sphere model's start (r = 0.01 m, copper's sigma and density);
 * ``tensor_seeded`` (``--tensor``): the same started and centred on the least-squares tensor of
-  the object's geometry (``estimator.seed: shape``) and its mass.
+  the object's geometry (``estimator.seed: shape``) and its mass;
+* ``tensor_order_2``, ``tensor_seeded_order_2`` (``--tensor``): the same at order 2.
 
 Per trial the numbers of ``fig14_nonspherical.trial_record``: mean position and orientation error
 (to the end or the wall hit), the saturation fraction, completion (no wall hit), and the median
@@ -51,8 +52,10 @@ MODELS = (
     "response_without_iron",
     "tensor",
     "tensor_seeded",
+    "tensor_order_2",
+    "tensor_seeded_order_2",
 )
-TENSOR_MODELS = ("tensor", "tensor_seeded")
+TENSOR_MODELS = MODELS[4:]
 #: The objects ``response_without_iron`` applies to (the boxes with an iron insert).
 IRON_BOXES = ("aluminum_box_iron_12g", "aluminum_box_iron_40g")
 DURATION_S = 900.0
@@ -65,8 +68,10 @@ def model_overrides(model: str) -> dict:
         return {"estimator": dict(fig14.PAPER_INITIALISATION)}
     if model in TENSOR_MODELS:
         estimator = dict(fig14.PAPER_INITIALISATION, model="tensor")
-        if model == "tensor_seeded":
+        if model.startswith("tensor_seeded"):
             estimator["seed"] = "shape"
+        if model.endswith("order_2"):
+            estimator["tensor_order"] = 2
         return {"estimator": estimator, "controller": {"object_model": "tensor"}}
     controller = {"object_model": "response"}
     if model == "response_superposed":
@@ -128,9 +133,9 @@ def main(argv=None) -> dict:
         "--mismatch", action="store_true", help="also response_without_iron (the iron boxes)"
     )
     parser.add_argument(
-        "--tensor", action="store_true", help="also tensor and tensor_seeded (the unknown object)"
+        "--tensor", action="store_true", help="also the tensor models (the unknown object)"
     )
-    parser.add_argument("--only-tensor", action="store_true", help="tensor and tensor_seeded only")
+    parser.add_argument("--only-tensor", action="store_true", help="the tensor models only")
     parser.add_argument(
         "--keep", action="store_true", help="keep the other trials of an earlier known_shape.json"
     )
