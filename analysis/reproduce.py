@@ -60,6 +60,7 @@ SCRIPTS = (
     ("beyond.power_pareto", True, []),
     ("beyond.known_shape", True, []),
     ("beyond.shape_seed", True, []),
+    ("beyond.tensor_order", False, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
     ("beyond.placement", True, []),
