@@ -96,6 +96,8 @@ class WrenchInverseController(LeafSystem):
             fixed ``density``
         servicer_state (13, optional): the servicer's [p, q, v, omega] that carries the sources
             (module docstring); unconnected: the sources are fixed in the world
+        tensor_parameters (P + 4, only with object_model="tensor"): the identified response's
+            theta, then m kg, I_x, I_y, I_z kg m^2 (``layouts.tensor_parameters_size``)
     Output ports:
         command (6): [source index, dipole strength A m^2, psi rad, xi rad (Eq. 8), valid, time s]
         solver_cost (1): the Eq. 17 / 18 objective at the chosen command (weighted units)
