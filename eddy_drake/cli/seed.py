@@ -106,4 +106,4 @@ def _print_tensor(seed: shape_seed.TensorSeed) -> None:
     print(f"R~_11 (body frame, x ell^3 / mu0, ell = {ell:g} mm):")
     block = tensor_response.response_matrix(seed.theta, seed.order)[:3, :3]
     for row in block:
-        print("  " + "  ".join(f"{v.real:+9.3f}{v.imag:+9.3f}j" for v in row))
+        print("  " + "  ".join(f"{format(v, '+.3f'):>15}" for v in row))

@@ -73,3 +73,39 @@ def test_exact_sphere_fits_better_at_order_two(spatial_configurations):
 def test_all_zero_wrenches_are_refused(spatial_configurations):
     with pytest.raises(ValueError, match="all zero"):
         shape_seed.fit_tensor(spatial_configurations, np.zeros((spatial_configurations.count, 6)))
+
+
+def test_the_tensor_cache_stores_and_reloads(tmp_path, monkeypatch):
+    workspace = shape_seed.Workspace(
+        sources.tank_layout().positions, [-0.06, -0.06, 0.0], [0.06, 0.06, 0.0], planar=True
+    )
+    shape, conductivity = fem.library_conductor("copper_cuboid")
+    options = shape_seed.SeedOptions(count=40)
+    arguments = dict(options=options, order=1, cache_dir=tmp_path)
+    first = shape_seed.cached_tensor_seed(shape, conductivity, workspace, **arguments)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+    calls = []
+    real = shape_seed.fit_tensor
+    monkeypatch.setattr(shape_seed, "fit_tensor", lambda *a, **k: calls.append(1) or real(*a, **k))
+    again = shape_seed.cached_tensor_seed(shape, conductivity, workspace, **arguments)
+    assert calls == []
+    np.testing.assert_array_equal(again.theta, first.theta)
+    assert (again.order, again.rank, again.samples) == (first.order, first.rank, first.samples)
+    # Another order, another key (and a new fit).
+    shape_seed.cached_tensor_seed(shape, conductivity, workspace, options, 2, cache_dir=tmp_path)
+    assert calls == [1] and len(list(tmp_path.glob("*.npz"))) == 2
+
+
+def test_cli_prints_the_tensor(tmp_path, monkeypatch, capsys):
+    from eddy_drake.cli import main as cli
+
+    monkeypatch.setenv("EDDY_DRAKE_SEED_CACHE", str(tmp_path))
+    assert cli.main(["seed", "copper_cuboid", "--order", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "tensor (order 1, 12 unknowns, 12 determined)" in out
+    assert "R~_11 (body frame" in out
+    # The cuboid conducts and screens: the induced dipole's diagonal is negative in its real part.
+    rows = [line for line in out.splitlines() if line.startswith("  ") and "j" in line]
+    assert len(rows) == 3
+    values = [[complex(v) for v in row.split()] for row in rows]
+    assert all(values[i][i].real < 0.0 for i in range(3))
