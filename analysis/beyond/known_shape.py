@@ -20,7 +20,8 @@ source), on the square task of §5.7 (the box's shrunk square and clearance), in
   from the isotropic tensor of the sphere model's start (r = 0.01 m, copper's sigma and density);
 * ``tensor_seeded`` (``--tensor``): the same started and centred on the least-squares tensor of
   the object's geometry (``estimator.seed: shape``) and its mass;
-* ``tensor_order_2``, ``tensor_seeded_order_2`` (``--tensor``): the same at order 2.
+* ``tensor_order_2``, ``tensor_seeded_order_2`` (``--tensor``): the same at order 2;
+  ``tensor_seeded_superposed`` (``--tensor``): the seeded one with every source's phasor at once.
 
 Per trial the numbers of ``fig14_nonspherical.trial_record``: mean position and orientation error
 (to the end or the wall hit), the saturation fraction, completion (no wall hit), and the median
@@ -54,6 +55,7 @@ MODELS = (
     "tensor_seeded",
     "tensor_order_2",
     "tensor_seeded_order_2",
+    "tensor_seeded_superposed",
 )
 TENSOR_MODELS = MODELS[4:]
 #: The objects ``response_without_iron`` applies to (the boxes with an iron insert).
@@ -72,7 +74,10 @@ def model_overrides(model: str) -> dict:
             estimator["seed"] = "shape"
         if model.endswith("order_2"):
             estimator["tensor_order"] = 2
-        return {"estimator": estimator, "controller": {"object_model": "tensor"}}
+        controller = {"object_model": "tensor"}
+        if model.endswith("superposed"):
+            controller["actuation"] = "superposition"
+        return {"estimator": estimator, "controller": controller}
     controller = {"object_model": "response"}
     if model == "response_superposed":
         controller["actuation"] = "superposition"
