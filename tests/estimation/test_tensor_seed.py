@@ -84,16 +84,20 @@ def test_the_tensor_cache_stores_and_reloads(tmp_path, monkeypatch):
     arguments = dict(options=options, order=1, cache_dir=tmp_path)
     first = shape_seed.cached_tensor_seed(shape, conductivity, workspace, **arguments)
     assert len(list(tmp_path.glob("*.npz"))) == 1
-    calls = []
-    real = shape_seed.fit_tensor
-    monkeypatch.setattr(shape_seed, "fit_tensor", lambda *a, **k: calls.append(1) or real(*a, **k))
-    again = shape_seed.cached_tensor_seed(shape, conductivity, workspace, **arguments)
-    assert calls == []
+
+    def no_fem(*args, **kwargs):
+        raise AssertionError("the cached seed was recomputed")
+
+    with monkeypatch.context() as patch:  # a stored seed needs no FEM evaluation
+        patch.setattr(shape_seed, "fem_samples", no_fem)
+        again = shape_seed.cached_tensor_seed(shape, conductivity, workspace, **arguments)
     np.testing.assert_array_equal(again.theta, first.theta)
     assert (again.order, again.rank, again.samples) == (first.order, first.rank, first.samples)
-    # Another order, another key (and a new fit).
-    shape_seed.cached_tensor_seed(shape, conductivity, workspace, options, 2, cache_dir=tmp_path)
-    assert calls == [1] and len(list(tmp_path.glob("*.npz"))) == 2
+    # Another order, another key and file.
+    second = shape_seed.cached_tensor_seed(
+        shape, conductivity, workspace, options, 2, cache_dir=tmp_path
+    )
+    assert second.order == 2 and len(list(tmp_path.glob("*.npz"))) == 2
 
 
 def test_cli_prints_the_tensor(tmp_path, monkeypatch, capsys):
