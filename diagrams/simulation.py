@@ -52,6 +52,7 @@ from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStatio
 from eddy_drake.diagrams.visualization import add_meshcat_overlay
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
+from eddy_drake.systems.servicer_planner import ServicerPlanner
 from eddy_drake.systems.station_keeping import StationKeeping
 
 
@@ -149,6 +150,7 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
     log."""
     config = scenario.servicer
     keeping = config.station_keeping
+    planned = []
     if keeping is None:
         idle = builder.AddNamedSystem("idle_thrusters", ConstantVectorSource(np.zeros(6)))
         builder.Connect(idle.get_output_port(), station.GetInputPort("thruster_command"))
@@ -182,11 +184,44 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
         )
         command = controller.GetOutputPort("thruster_command")
         builder.Connect(command, station.GetInputPort("thruster_command"))
-    return [
+        if config.planner is not None:
+            planned = _add_planner(builder, scenario, stack, controller, servicer_start)
+    return planned + [
         ("thruster_command", command),
         ("thruster_wrench", station.GetOutputPort("thruster_wrench")),
         ("delta_v", station.GetOutputPort("delta_v")),
         ("propellant_used", station.GetOutputPort("propellant_used")),
+    ]
+
+
+def _add_planner(builder, scenario: Scenario, stack: ControlStack, keeping, servicer_start):
+    """The online placement of the servicer (``ServicerPlanner``) into the station keeping's
+    ``servicer_target``; returns its ports to log."""
+    plan = scenario.servicer.planner
+    planner = builder.AddNamedSystem(
+        "servicer_planner",
+        ServicerPlanner(
+            scenario_build.reference_trajectory(scenario),
+            scenario_build.planner_task(scenario),
+            scenario_build.planner_bounds(scenario),
+            period_s=plan.period_s,
+            horizon_s=plan.horizon_s,
+            horizon_points=plan.horizon_points,
+            initial_pose=servicer_start,
+        ),
+    )
+    builder.Connect(
+        stack.tracker.GetOutputPort("estimated_state"), planner.GetInputPort("debris_state")
+    )
+    builder.Connect(
+        stack.reference.GetOutputPort("reference_time"), planner.GetInputPort("reference_time")
+    )
+    builder.Connect(
+        planner.GetOutputPort("servicer_target"), keeping.GetInputPort("servicer_target")
+    )
+    return [
+        ("servicer_target", planner.GetOutputPort("servicer_target")),
+        ("planner_score", planner.GetOutputPort("planner_score")),
     ]
 
 

@@ -5,7 +5,10 @@ servicer's state and the debris's estimate and stores the body-frame wrench comm
 feedthrough.  The servicer's state is its own navigation, taken as exact here (the station's
 ``servicer_state``); the debris's is the control stack's tracker estimate, as the object's
 controller sees it.  In ``relative`` mode a debris estimate that is not finite holds the servicer
-inertially instead (the safe choice: it does not chase a bad estimate).
+inertially instead (the safe choice: it does not chase a bad estimate).  In ``planned`` mode the
+target pose and velocity come from ``servicer_target`` (``ServicerPlanner``: the sources moved for
+authority); a target that is not finite holds the servicer still where it is (zero velocity, its
+current attitude).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ class StationKeeping(LeafSystem):
     Input ports:
         servicer_state (13): the servicer's [p, q, v, omega], world frame.
         debris_state (13): the debris's estimated state, world frame (used in ``relative`` mode).
+        servicer_target (10): [p* (3), q* (4), v* (3)], world frame (used in ``planned`` mode).
     Output ports:
         thruster_command (6): [f (3) N, tau (3) N m], servicer body frame.
     """
@@ -63,24 +67,31 @@ class StationKeeping(LeafSystem):
         self._home_quaternion = np.asarray(home_quaternion, dtype=float).reshape(4)
         self._servicer = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
         self._debris = self.DeclareVectorInputPort("debris_state", STATE_SIZE)
+        self._planned = self.DeclareVectorInputPort("servicer_target", 10)
         command = self.DeclareDiscreteState(BasicVector(np.zeros(6)))
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
         self.DeclareStateOutputPort("thruster_command", command)
 
-    def _target(self, context):
-        """(p*, v*) of the mode (module docstring)."""
+    def _target(self, context, state):
+        """(p*, v*, q*) of the mode (module docstring)."""
+        if self._mode == "planned":
+            target = self._planned.Eval(context)
+            if np.all(np.isfinite(target)) and np.linalg.norm(target[3:7]) > 0.0:
+                return target[0:3], target[7:10], target[3:7] / np.linalg.norm(target[3:7])
+            return state[layouts.POSITION], np.zeros(3), state[layouts.QUATERNION]
         if self._mode == "relative":
             debris = self._debris.Eval(context)
             if np.all(np.isfinite(debris)):
                 return (
                     debris[layouts.POSITION] + self._standoff,
                     debris[layouts.LINEAR_VELOCITY],
+                    self._home_quaternion,
                 )
-        return self._home, np.zeros(3)
+        return self._home, np.zeros(3), self._home_quaternion
 
     def _update(self, context, discrete_state):
         state = self._servicer.Eval(context)
-        target_position, target_velocity = self._target(context)
+        target_position, target_velocity, target_quaternion = self._target(context, state)
         wrench = station_keeping_wrench(
             state[layouts.POSITION],
             state[layouts.QUATERNION],
@@ -88,7 +99,7 @@ class StationKeeping(LeafSystem):
             state[layouts.ANGULAR_VELOCITY],
             target_position,
             target_velocity,
-            self._home_quaternion,
+            target_quaternion,
             self._gains,
             self._mass,
             self._inertia,

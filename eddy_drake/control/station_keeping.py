@@ -18,7 +18,8 @@ inertia about the centre of mass):
 Targets (``StationKeepingMode``): ``inertial`` holds the initial pose (p* = p_0, v* = 0);
 ``relative`` holds the standoff s = p_0 - p_debris(0) from the debris, p* = p_debris + s and
 v* = v_debris (the debris's estimate), with the attitude held inertially (a tumbling debris must
-not drag the servicer's attitude along).
+not drag the servicer's attitude along); ``planned`` follows the online placement's target
+(p*, v*, q*: ``eddy_drake.control.online_placement``, sources that move).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ import dataclasses
 import numpy as np
 
 from eddy_drake.common import rotations
-from eddy_drake.control import trajectories
+from eddy_drake.control import online_placement, trajectories
 from eddy_drake.control.feedback import PLANAR_MASK, PdGains, task_weights
 from eddy_drake.estimation import shape_seed
 from eddy_drake.physics import fem, object_library, response_wrench, shapes
@@ -371,6 +371,31 @@ def servicer_initial_pose(scenario: Scenario) -> np.ndarray:
     config = scenario.servicer
     q = rotations.quaternion_from_rotation_vector(np.asarray(config.initial_rotation_vector, float))
     return np.concatenate([np.asarray(config.initial_position, dtype=float), q])
+
+
+def planner_task(scenario: Scenario) -> online_placement.AuthorityTask:
+    """The online placement's authority model (``servicer.planner``): the mounted sources, the
+    controller's sphere (the estimator's initial radius and conductivity) and its one-source model
+    (its Table 1 set; the dipole-order model for ``physics_fit``)."""
+    ctl, est, src = scenario.controller, scenario.estimator, scenario.sources
+    model = {"physics_fit": "dipole_order"}.get(ctl.coefficients, ctl.coefficients)
+    return online_placement.AuthorityTask(
+        mounts=np.asarray(source_layout(scenario).positions, dtype=float),
+        radius=float(est.initial_radius),
+        conductivity=float(est.initial_conductivity),
+        max_dipole=float(src.max_dipole),
+        frequency_hz=float(src.frequency_hz),
+        model=model,
+        torque=bool(scenario.servicer.planner.torque),
+    )
+
+
+def planner_bounds(scenario: Scenario) -> online_placement.PoseBounds:
+    """The online placement's limits (``servicer.planner``)."""
+    plan = scenario.servicer.planner
+    return online_placement.PoseBounds(
+        plan.step_m, plan.step_rad, plan.min_standoff_m, plan.max_standoff_m
+    )
 
 
 def initial_angular_velocity(scenario: Scenario) -> np.ndarray:

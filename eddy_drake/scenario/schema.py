@@ -660,6 +660,32 @@ class StationKeepingConfig:
 
 
 @dataclass
+class PlannerConfig:
+    """Sources that move: the servicer's pose chosen online for the worst-case authority over the
+    next stretch of the task (``eddy_drake.control.online_placement``), the target of the station
+    keeping's ``planned`` mode."""
+
+    period_s: float = 5.0  # s between plans
+    horizon_s: float = 20.0  # s of the reference planned over
+    horizon_points: int = 4  # reference samples over the horizon (the debris estimate is added)
+    step_m: float = 0.01  # the largest move per plan along each world axis, m
+    step_rad: float = 0.05  # the largest turn per plan about each axis, rad
+    # The cage centre's distance from the debris estimate, m.
+    min_standoff_m: float = 0.0
+    max_standoff_m: float = 0.05
+    torque: bool = False  # plan for torque directions too (a task that turns or detumbles)
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 1e6)
+        _in_range(f"{where}.horizon_s", self.horizon_s, 0.0, 1e6)
+        _in_range(f"{where}.horizon_points", self.horizon_points, 1, 100)
+        _in_range(f"{where}.step_m", self.step_m, 0.0, 10.0)
+        _in_range(f"{where}.step_rad", self.step_rad, 0.0, 3.0)
+        _in_range(f"{where}.min_standoff_m", self.min_standoff_m, 0.0, 100.0)
+        _in_range(f"{where}.max_standoff_m", self.max_standoff_m, self.min_standoff_m, 100.0)
+
+
+@dataclass
 class ServicerConfig:
     """The servicer that carries the sources in orbit (6-DOF only; absent: the sources are fixed in
     the world, as the tank's, which is an infinitely heavy servicer).
@@ -685,6 +711,7 @@ class ServicerConfig:
     size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
     thrusters: ThrustersConfig | None = None  # None: no thrusters (the servicer drifts freely)
     station_keeping: StationKeepingConfig | None = None  # needs thrusters
+    planner: PlannerConfig | None = None  # sources that move; needs station_keeping.mode planned
 
     def inertia_matrix(self) -> np.ndarray:
         """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
@@ -726,6 +753,15 @@ class ServicerConfig:
             if self.thrusters is None:
                 raise ScenarioError(f"{where}.station_keeping: needs {where}.thrusters")
             self.station_keeping.check(f"{where}.station_keeping")
+        planned = self.station_keeping is not None and self.station_keeping.mode == "planned"
+        if planned != (self.planner is not None):
+            raise ScenarioError(
+                f"{where}.planner: the station keeping's mode planned and a planner go together "
+                f"(mode {None if self.station_keeping is None else self.station_keeping.mode!r}, "
+                f"planner {'set' if self.planner is not None else 'absent'})"
+            )
+        if self.planner is not None:
+            self.planner.check(f"{where}.planner")
 
 
 @dataclass
