@@ -52,6 +52,7 @@ from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStatio
 from eddy_drake.diagrams.visualization import add_meshcat_overlay
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.schema import Scenario
+from eddy_drake.systems.reaction_predictor import ReactionPredictor
 from eddy_drake.systems.servicer_planner import ServicerPlanner
 from eddy_drake.systems.station_keeping import StationKeeping
 
@@ -174,8 +175,11 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
                 standoff=servicer_start[0:3] - np.asarray(debris_start, float),
                 home_position=servicer_start[0:3],
                 home_quaternion=servicer_start[3:7],
+                allocation=keeping.allocation,
             ),
         )
+        if keeping.allocation != "none":
+            _add_reaction_predictor(builder, scenario, station, stack, controller)
         builder.Connect(
             station.GetOutputPort("servicer_state"), controller.GetInputPort("servicer_state")
         )
@@ -192,6 +196,32 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
         ("delta_v", station.GetOutputPort("delta_v")),
         ("propellant_used", station.GetOutputPort("propellant_used")),
     ]
+
+
+def _add_reaction_predictor(builder, scenario: Scenario, station, stack: ControlStack, keeping):
+    """The field's reaction predicted from the applied command (``ReactionPredictor``, the
+    controller's sphere and model) into the station keeping's ``predicted_reaction``."""
+    est = scenario.estimator
+    predictor = builder.AddNamedSystem(
+        "reaction_predictor",
+        ReactionPredictor(
+            scenario_build.source_layout(scenario).positions,
+            scenario.servicer.center_of_mass,
+            radius=est.initial_radius,
+            conductivity=est.initial_conductivity,
+            coefficients=scenario.controller.coefficients,
+        ),
+    )
+    builder.Connect(stack.dipole_commands_output, predictor.GetInputPort("dipole_commands"))
+    builder.Connect(
+        stack.tracker.GetOutputPort("estimated_state"), predictor.GetInputPort("debris_state")
+    )
+    builder.Connect(
+        station.GetOutputPort("servicer_state"), predictor.GetInputPort("servicer_state")
+    )
+    builder.Connect(
+        predictor.GetOutputPort("predicted_reaction"), keeping.GetInputPort("predicted_reaction")
+    )
 
 
 def _add_planner(builder, scenario: Scenario, stack: ControlStack, keeping, servicer_start):

@@ -55,12 +55,17 @@ def add_meshcat_overlay(builder, scenario: Scenario, meshcat: Meshcat, station, 
         station.GetOutputPort("applied_dipole_commands"), overlay.GetInputPort("dipole_commands")
     )
     if station.HasOutputPort("thruster_wrench"):  # a servicer with thrusters: draw the thrust
+        thrusters = scenario.servicer.thrusters
+        max_force = float(np.linalg.norm(thrusters.max_force))
+        # The smallest force a thruster fires: its minimum impulse bit over the period.
+        smallest = thrusters.minimum_impulse_bit / thrusters.period_s
         arrow = builder.AddNamedSystem(
             "thrust_arrow",
             ThrustArrow(
                 meshcat,
                 scenario.servicer.center_of_mass,
-                float(np.linalg.norm(scenario.servicer.thrusters.max_force)),
+                max_force,
+                min_force=smallest if 0.0 < smallest < max_force else None,
                 period_s=period_s,
             ),
         )

@@ -9,6 +9,10 @@ inertially instead (the safe choice: it does not chase a bad estimate).  In ``pl
 target pose and velocity come from ``servicer_target`` (``ServicerPlanner``: the sources moved for
 authority); a target that is not finite holds the servicer still where it is (zero velocity, its
 current attitude).
+
+Allocation (``allocation``, ``eddy_drake.control.station_keeping.allocated_thrust``): with
+``predicted_reaction`` connected (``ReactionPredictor``) the thrust is the PD's wrench less the
+reaction's share (``cancel`` or ``assist``); ``none`` or unconnected: the PD's wrench.
 """
 
 from __future__ import annotations
@@ -18,8 +22,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from eddy_drake.common import layouts
 from eddy_drake.common.layouts import STATE_SIZE
-from eddy_drake.common.options import StationKeepingMode, choices
-from eddy_drake.control.station_keeping import StationKeepingGains, station_keeping_wrench
+from eddy_drake.common.options import StationKeepingAllocation, StationKeepingMode, choices
+from eddy_drake.control.station_keeping import (
+    StationKeepingGains,
+    allocated_thrust,
+    station_keeping_wrench,
+)
 
 
 class StationKeeping(LeafSystem):
@@ -29,6 +37,7 @@ class StationKeeping(LeafSystem):
         servicer_state (13): the servicer's [p, q, v, omega], world frame.
         debris_state (13): the debris's estimated state, world frame (used in ``relative`` mode).
         servicer_target (10): [p* (3), q* (4), v* (3)], world frame (used in ``planned`` mode).
+        predicted_reaction (6, optional): the field's reaction about the centre of mass, body frame.
     Output ports:
         thruster_command (6): [f (3) N, tau (3) N m], servicer body frame.
     """
@@ -44,6 +53,7 @@ class StationKeeping(LeafSystem):
         standoff,
         home_position=(0.0, 0.0, 0.0),
         home_quaternion=(1.0, 0.0, 0.0, 0.0),
+        allocation: StationKeepingAllocation = "none",
     ):
         """Args:
         mode: ``relative`` (hold the standoff from the debris) or ``inertial`` (hold home).
@@ -54,11 +64,17 @@ class StationKeeping(LeafSystem):
         standoff: (3,) the servicer's offset from the debris to hold in ``relative`` mode, m.
         home_position, home_quaternion: the pose held in ``inertial`` mode (and its attitude in
             both modes).
+        allocation: the thrust's share against the predicted reaction (module docstring).
         """
         super().__init__()
         if mode not in choices(StationKeepingMode):
             raise ValueError(f"mode: must be one of {choices(StationKeepingMode)} (got {mode!r})")
         self._mode = mode
+        if allocation not in choices(StationKeepingAllocation):
+            raise ValueError(
+                f"allocation: must be one of {choices(StationKeepingAllocation)} (got {allocation!r})"
+            )
+        self._allocation = allocation
         self._gains = gains
         self._mass = float(mass)
         self._inertia = np.asarray(inertia_body, dtype=float).reshape(3, 3)
@@ -68,6 +84,7 @@ class StationKeeping(LeafSystem):
         self._servicer = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
         self._debris = self.DeclareVectorInputPort("debris_state", STATE_SIZE)
         self._planned = self.DeclareVectorInputPort("servicer_target", 10)
+        self._reaction = self.DeclareVectorInputPort("predicted_reaction", 6)
         command = self.DeclareDiscreteState(BasicVector(np.zeros(6)))
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
         self.DeclareStateOutputPort("thruster_command", command)
@@ -104,4 +121,6 @@ class StationKeeping(LeafSystem):
             self._mass,
             self._inertia,
         )
+        if self._allocation != "none" and self._reaction.HasValue(context):
+            wrench = allocated_thrust(wrench, self._reaction.Eval(context), self._allocation)
         discrete_state.get_mutable_vector(0).SetFromVector(wrench)

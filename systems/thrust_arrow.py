@@ -1,8 +1,11 @@
 """ThrustArrow: the servicer's delivered thrust as an arrow in Meshcat (a visualiser).
 
 The force the thrusters put on the servicer (``Thrusters``' ``applied_wrench``, body frame), drawn
-from its centre of mass along the force in the world frame, its length growing with |f| against
-the largest force the thrusters can deliver; hidden while they do not fire.  Updates are recorded
+from its centre of mass along the force in the world frame, its length growing with the logarithm
+of |f| between the smallest force the thrusters fire (``min_force``: the minimum impulse bit over
+their period) and the largest they deliver (``thrust_arrow_length``): station keeping fires
+microthrust, decades below the limit, which a linear scale would draw all at the shortest length;
+hidden while they do not fire.  Updates are recorded
 as ``MeshcatOverlay``'s (``time_in_recording``), so a static HTML page replays them.
 """
 
@@ -21,6 +24,19 @@ THRUST_SPAN_M = 0.25  # added at the largest deliverable force
 _THRUST_COLOR = Rgba(0.10, 0.55, 0.95, 1.0)
 
 
+def thrust_arrow_length(magnitude: float, min_force: float, max_force: float) -> float:
+    """The arrow's length, m: THRUST_BASE_M at ``min_force`` and below, THRUST_BASE_M +
+    THRUST_SPAN_M at ``max_force`` and above, logarithmic between.
+
+    >>> thrust_arrow_length(1e-4, 1e-6, 1e-2)  # half the decades
+    0.175
+    """
+    if not magnitude > min_force:
+        return THRUST_BASE_M
+    share = np.log(magnitude / min_force) / np.log(max_force / min_force)
+    return float(THRUST_BASE_M + THRUST_SPAN_M * min(share, 1.0))
+
+
 class ThrustArrow(LeafSystem):
     """Draws the servicer's thrust.
 
@@ -35,6 +51,8 @@ class ThrustArrow(LeafSystem):
         meshcat: the Meshcat to draw in.
         center_of_mass: (3,) the servicer's centre of mass in its frame, m (the arrow's origin).
         max_force: the force of a full-length arrow, N (> 0).
+        min_force: the force of the shortest arrow, N (0 < min_force < max_force; default
+            max_force / 1000).
         period_s: the publish period, s.
         path: the arrow's Meshcat path.
     """
@@ -45,12 +63,17 @@ class ThrustArrow(LeafSystem):
         center_of_mass,
         max_force: float,
         *,
+        min_force: float | None = None,
         period_s: float = 0.1,
         path: str = "/overlay/thrust",
     ):
         super().__init__()
         if not max_force > 0.0:
             raise ValueError(f"max_force: must be > 0 (got {max_force!r})")
+        min_force = 1e-3 * max_force if min_force is None else float(min_force)
+        if not 0.0 < min_force < max_force:
+            raise ValueError(f"min_force: must be in (0, max_force) (got {min_force!r})")
+        self._min_force = min_force
         self._meshcat = meshcat
         self._center = np.asarray(center_of_mass, dtype=float).reshape(3)
         self._max_force = float(max_force)
@@ -74,6 +97,6 @@ class ThrustArrow(LeafSystem):
         if visible:
             rotation = rotations.quaternion_to_matrix(state[layouts.QUATERNION])
             origin = state[layouts.POSITION] + rotation @ self._center
-            length = THRUST_BASE_M + THRUST_SPAN_M * min(magnitude / self._max_force, 1.0)
+            length = thrust_arrow_length(magnitude, self._min_force, self._max_force)
             set_arrow(self._meshcat, self._path, origin, rotation @ force, length, time)
         return EventStatus.Succeeded()

@@ -22,7 +22,8 @@ The sets and the paper's names for them:
 * ``TruthModel``: the simulated world's wrench; ``SuperposingTruthModel`` those that superpose.
 * ``OrientationMode``: the PD law on the whole pose (``"track"``) or damping only the spin (§6).
 * ``StationKeepingMode``: the servicer holds its pose relative to the debris, in the world, or
-  follows the online placement's target (§6).
+  follows the online placement's target (§6); ``StationKeepingAllocation``: how its thrust shares
+  the work with the field's predicted reaction.
 * ``TrackerMethod``: the pose tracker's smoother.
 * ``IdentificationLoss``: L_a (Eq. 20) or L_w (Eq. 21); ``IdentificationMethod``: the online step
   of Eq. 23 with or without momentum.
@@ -48,6 +49,7 @@ TruthModel = Literal["exact", "fea", "experiment", "physics"]
 SuperposingTruthModel = Literal["exact", "physics"]
 OrientationMode = Literal["track", "detumble"]
 StationKeepingMode = Literal["relative", "inertial", "planned"]
+StationKeepingAllocation = Literal["none", "cancel", "assist"]
 TrackerMethod = Literal["spline", "spline_per_coordinate", "quadratic", "finite_difference"]
 IdentificationLoss = Literal["acceleration", "wrench"]
 IdentificationMethod = Literal["gradient", "momentum"]

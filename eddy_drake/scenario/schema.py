@@ -38,6 +38,7 @@ from eddy_drake.common.options import (
     ObjectModel,
     OrientationMode,
     Policy,
+    StationKeepingAllocation,
     StationKeepingMode,
     SuperpositionModel,
     TrackerMethod,
@@ -647,9 +648,13 @@ class StationKeepingConfig:
     position_damping: float = 0.2  # 1/s
     orientation_stiffness: float = 0.01  # 1/s^2
     orientation_damping: float = 0.2  # 1/s
+    # The thrust's share against the field's reaction predicted from the command: none (the
+    # feedback alone), cancel (T = W - R) or assist (the reaction does what it pushes the PD's way).
+    allocation: str = "none"
 
     def check(self, where: str) -> None:
         _one_of(f"{where}.mode", self.mode, set(choices(StationKeepingMode)))
+        _one_of(f"{where}.allocation", self.allocation, set(choices(StationKeepingAllocation)))
         for name in (
             "position_stiffness",
             "position_damping",
