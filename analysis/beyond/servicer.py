@@ -17,14 +17,24 @@ centre; every choice is commented there.  Configurations (one trial each):
 * ``inertial`` (the scenario): station keeping holds the servicer's initial pose;
 * ``relative``: station keeping holds the standoff from the debris's *estimate*;
 * ``fixed`` and ``immovable``: the sources fixed in the world, and a servicer of 1e12 kg: the
-  debris's trajectories must agree (an independent check of the servicer's frame change).
+  debris's trajectories must agree (an independent check of the servicer's frame change);
+* ``inertial_cancel``, ``inertial_assist``: the scenario with the station keeping's allocation
+  (``station_keeping.allocation``: the field's reaction predicted from the command, cancelled, or
+  counted where it pushes the PD's way).
+
+The tow (``servicer_tow.yaml``: the debris towed 0.28 m, longer than the 0.1 m source cage):
+``tow_fixed`` (station keeping ``inertial``: the sources stay where they started), ``tow_moving``
+(the scenario: the servicer's pose planned online, ``servicer.planner``), and ``tow_moving_cancel``,
+``tow_moving_assist`` (with the allocation).  Per tow trial also: the tracking error (max, RMS) and
+the saturation fraction.
 
 Per trial: time to detumble (|omega| <= 10 % of the start), the servicer's drift (position and
 attitude), delta-V, propellant, coil energy (``eddy_drake.runs.summary.servicer_summary``), the
 momentum drift series.
 
-Usage: ``python -m analysis.beyond.servicer [--quick] [--out DIR]``.  Writes ``servicer.json`` and
-``servicer.png`` (the momentum check and the servicer's drift).
+Usage: ``python -m analysis.beyond.servicer [--quick] [--out DIR]``.  Writes ``servicer.json``,
+``servicer.png`` (the momentum check and the servicer's drift) and ``servicer_allocation.png``
+(propellant against the allocation, and the tow's tracking error, fixed against moving sources).
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from analysis.common.runner import closed_loop, experiment_parser, scenario_tria
 
 NAME = "servicer"
 SCENARIO = "servicer_detumble"
+TOW = "servicer_tow"
 NO_THRUSTERS = "servicer: {thrusters: null, station_keeping: null}\n"
 UNHELD = "wrench_update_period_s: 0.0, "  # the wrench evaluated at every integrator step
 #: name -> (YAML overrides, more simulation fields); the trial's duration is added to the latter.
@@ -55,6 +66,19 @@ CONFIGURATIONS = {
         "inertia: [1.0e12, 1.0e12, 1.0e12]}\n",
         "",
     ),
+    "inertial_cancel": ("servicer: {station_keeping: {allocation: cancel}}\n", ""),
+    "inertial_assist": ("servicer: {station_keeping: {allocation: assist}}\n", ""),
+}
+#: The tow's configurations (YAML overrides of servicer_tow.yaml).
+TOW_CONFIGURATIONS = {
+    "tow_fixed": "servicer: {planner: null, station_keeping: {mode: inertial}}\n",
+    "tow_moving": "",
+    "tow_moving_cancel": "servicer: {station_keeping: {allocation: cancel}}\n",
+    "tow_moving_assist": "servicer: {station_keeping: {allocation: assist}}\n",
+}
+ALLOCATIONS = {
+    "mission": ("inertial", "inertial_cancel", "inertial_assist"),
+    "tow": ("tow_moving", "tow_moving_cancel", "tow_moving_assist"),
 }
 MOMENTUM_CHECKS = ("conserving", "default_integrator", "free")
 MISSIONS = ("free", "inertial", "relative")
@@ -69,6 +93,8 @@ COLOURS = {
     "free": "tab:red",
     "inertial": "tab:blue",
     "relative": "tab:green",
+    "tow_fixed": "tab:red",
+    "tow_moving": "tab:blue",
 }
 
 
@@ -111,20 +137,33 @@ def run_trial(scenario) -> dict:
         "timing": {"wall_s": run.wall_time_s},
     }
     if scenario.servicer is not None:
+        from eddy_drake.runs import metrics
+
         servicer = logs["servicer_state"]
-        dipoles = np.where(logs["command"][:, 4] > 0.5, logs["command"][:, 1], 0.0)
+        valid = logs["command"][:, 4] > 0.5
+        dipoles = np.where(valid, logs["command"][:, 1], 0.0)
         result["summary"] = servicer_summary(scenario, logs, dipoles)
+        error = np.linalg.norm(debris[:, 0:3] - logs["desired_state"][:, 0:3], axis=1)
+        result["tracking_error_m"] = error.tolist()
+        result["summary"]["max_tracking_error_m"] = float(error.max())
+        result["summary"]["rms_tracking_error_m"] = float(np.sqrt(np.mean(error**2)))
+        result["summary"]["saturation_fraction"] = float(
+            metrics.saturation_fraction(dipoles[valid], scenario.sources.max_dipole)
+        )
         linear, angular = total_momentum(scenario, debris, servicer)
         # The debris's own momentum sets the scales: its initial spin momentum, and the largest
-        # linear momentum it reached (both bodies start at rest: the total is zero).
-        result["angular_momentum_drift"] = (
-            np.linalg.norm(angular - angular[0], axis=1) / np.linalg.norm(angular[0])
-        ).tolist()
+        # linear momentum it reached (both bodies start at rest: the total is zero).  A task
+        # without a spin (the tow) has no angular scale: no drift series.
+        spin_momentum = np.linalg.norm(angular[0])
         debris_mass = float(result["summary"]["debris_mass_kg"])
         exchanged = debris_mass * np.linalg.norm(debris[:, 7:10], axis=1).max()
-        result["linear_momentum_drift"] = (
-            np.linalg.norm(linear - linear[0], axis=1) / exchanged
-        ).tolist()
+        if spin_momentum > 0.0 and exchanged > 0.0:
+            result["angular_momentum_drift"] = (
+                np.linalg.norm(angular - angular[0], axis=1) / spin_momentum
+            ).tolist()
+            result["linear_momentum_drift"] = (
+                np.linalg.norm(linear - linear[0], axis=1) / exchanged
+            ).tolist()
         result["servicer_drift_m"] = np.linalg.norm(
             servicer[:, 0:3] - servicer[0, 0:3], axis=1
         ).tolist()
@@ -189,31 +228,86 @@ def plot(results: dict[str, dict], path: Path) -> None:
     save_figure(fig, path)
 
 
+def plot_allocation(results: dict[str, dict], path: Path) -> None:
+    """Propellant against the allocation (mission and tow), and the tow's tracking error."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    width = 0.38
+    for offset, (task, names) in zip((-width / 2, width / 2), ALLOCATIONS.items(), strict=True):
+        propellant = [1e6 * results[n]["summary"].get("propellant_kg", 0.0) for n in names]
+        x = np.arange(len(names)) + offset
+        bars = axes[0].bar(x, propellant, width, label=task)
+        axes[0].bar_label(bars, fmt="%.3g", fontsize=7)
+    axes[0].set_xticks(np.arange(3), ["none", "cancel", "assist"])
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("propellant (mg)")
+    axes[0].set_xlabel("station keeping's allocation")
+    axes[0].set_title("propellant vs allocation")
+    axes[0].legend(fontsize=8)
+    for name in ("tow_fixed", "tow_moving"):
+        result = results[name]
+        block = result["summary"]
+        label = (
+            f"{name}: max {1e3 * block['max_tracking_error_m']:.3g} mm, "
+            f"{1e6 * block.get('propellant_kg', 0.0):.3g} mg"
+        )
+        axes[1].semilogy(
+            result["time"],
+            1e3 * np.maximum(np.asarray(result["tracking_error_m"]), 1e-6),
+            color=COLOURS[name],
+            lw=1.4,
+            label=label,
+        )
+    axes[1].set_xlabel("time (s)")
+    axes[1].set_ylabel("debris position error (mm)")
+    axes[1].set_title("the tow: fixed sources against sources that move")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    axes[1].legend(fontsize=7, loc="lower right")
+    save_figure(fig, path)
+
+
 def main(argv=None) -> Path:
     parser = experiment_parser(__file__, __doc__, "20 s trials")
     parser.add_size("--duration", 20.0, 120.0, "trial length, s")
+    parser.add_size("--tow-duration", 40.0, 360.0, "tow trial length, s")
     args = parser.parse_args(argv)
-    duration = args.duration
+    duration, tow_duration = args.duration, args.tow_duration
     jobs = [
         {
             "configuration": name,
+            "scenario": SCENARIO,
             "overrides": text + f"simulation: {{{simulation}duration_s: {duration}}}\n",
             "seed": 0,
         }
         for name, (text, simulation) in CONFIGURATIONS.items()
     ]
-    print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
-    rows = scenario_trials(NAME, __name__, jobs, args, SCENARIO, ("configuration",))
+    jobs += [
+        {
+            "configuration": name,
+            "scenario": TOW,
+            "overrides": text + f"simulation: {{duration_s: {tow_duration}}}\n",
+            "seed": 0,
+        }
+        for name, text in TOW_CONFIGURATIONS.items()
+    ]
+    print(f"{NAME}: {len(jobs)} trials on {args.workers} workers", flush=True)
+    rows = scenario_trials(NAME, __name__, jobs, args, None, ("configuration",))
     results = {row["configuration"]: row for row in rows}
     summary = summarise(results)
     args.out.mkdir(parents=True, exist_ok=True)
     png = args.out / f"{NAME}.png"
     plot(results, png)
+    plot_allocation(results, args.out / f"{NAME}_allocation.png")
     for result in results.values():
         result.pop("debris_state", None)  # used above; the JSON keeps the series it plots
     payload = {
         "name": NAME,
-        "settings": {"scenario": SCENARIO, "trial_length_s": duration},
+        "settings": {
+            "scenario": SCENARIO,
+            "trial_length_s": duration,
+            "tow_scenario": TOW,
+            "tow_trial_length_s": tow_duration,
+        },
         "summary": summary,
         "trials": results,
     }
