@@ -190,6 +190,19 @@ def summarise(results: dict[str, dict]) -> dict:
     return summary
 
 
+def _millimetre_series(ax, results, names, key, label_of, floor_m) -> None:
+    """Each trial's series ``key`` (m) in mm on a log axis, labelled ``label_of(name, summary)``."""
+    for name in names:
+        result = results[name]
+        ax.semilogy(
+            result["time"],
+            1e3 * np.maximum(np.asarray(result[key]), floor_m),
+            color=COLOURS[name],
+            lw=1.4,
+            label=label_of(name, result["summary"]),
+        )
+
+
 def plot(results: dict[str, dict], path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     for name in MOMENTUM_CHECKS:
@@ -203,19 +216,14 @@ def plot(results: dict[str, dict], path: Path) -> None:
     axes[0].axhline(1e-9, color="0.4", ls=":", lw=1.0, label="1e-9 (the test's bound)")
     axes[0].set_ylabel("|momentum - start| / scale")
     axes[0].set_title("total momentum of servicer + debris, thrusters off")
-    for name in MISSIONS:
-        result = results[name]
-        block = result["summary"]
+
+    def drift_label(name, block):
         label = f"{name}: dV {block.get('delta_v_m_s', 0.0):.2g} m/s"
         if "propellant_kg" in block:
             label += f", {1e6 * block['propellant_kg']:.3g} mg"
-        axes[1].semilogy(
-            result["time"],
-            1e3 * np.maximum(np.asarray(result["servicer_drift_m"]), 1e-9),
-            color=COLOURS[name],
-            lw=1.4,
-            label=label,
-        )
+        return label
+
+    _millimetre_series(axes[1], results, MISSIONS, "servicer_drift_m", drift_label, 1e-9)
     axes[1].set_ylabel("servicer's distance from its start (mm)")
     axes[1].set_title("servicer drift: free, and station kept by thrusters")
     for ax in axes:
@@ -243,20 +251,15 @@ def plot_allocation(results: dict[str, dict], path: Path) -> None:
     axes[0].set_xlabel("station keeping's allocation")
     axes[0].set_title("propellant vs allocation")
     axes[0].legend(fontsize=8)
-    for name in ("tow_fixed", "tow_moving"):
-        result = results[name]
-        block = result["summary"]
-        label = (
+
+    def error_label(name, block):
+        return (
             f"{name}: max {1e3 * block['max_tracking_error_m']:.3g} mm, "
             f"{1e6 * block.get('propellant_kg', 0.0):.3g} mg"
         )
-        axes[1].semilogy(
-            result["time"],
-            1e3 * np.maximum(np.asarray(result["tracking_error_m"]), 1e-6),
-            color=COLOURS[name],
-            lw=1.4,
-            label=label,
-        )
+
+    tows = ("tow_fixed", "tow_moving")
+    _millimetre_series(axes[1], results, tows, "tracking_error_m", error_label, 1e-6)
     axes[1].set_xlabel("time (s)")
     axes[1].set_ylabel("debris position error (mm)")
     axes[1].set_title("the tow: fixed sources against sources that move")
