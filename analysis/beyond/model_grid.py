@@ -7,8 +7,9 @@ each model the controller can hold:
 
 * ``sphere``: the paper's adaptive controller (``fig14``'s start r = 0.01 m, copper's sigma);
 * ``seeded``: the same from the shape-seeded start (``estimator.seed: shape``, §6);
-* ``tensor``: the identified anisotropic response (``estimator.model: tensor``), when the code
-  has it (``known_shape.MODELS`` lists it);
+* ``tensor``: the identified anisotropic response (``estimator.model: tensor``, the unknown
+  object: its prior is the configured sphere's isotropic tensor);
+* ``tensor_seeded``: the same from the shape-seeded tensor (``estimator.seed: shape``);
 * ``response``: the object's own FEM response (``controller.object_model: response``, the upper
   bound of what modelling buys);
 
@@ -52,7 +53,7 @@ HARD_OBJECTS = (
 RATIO_OBJECTS = ("aluminum_structure", "aluminum_box")
 GOAL_RATIO = 2.0
 OBJECTS = tuple(fig14.OBJECTS)
-MODELS = ("sphere", "seeded", "tensor", "response")
+MODELS = ("sphere", "seeded", "tensor", "tensor_seeded", "response")
 ACTUATIONS = ("one_at_a_time", "superposition")
 DURATION_S = 2400.0
 QUICK_DURATION_S = 60.0
@@ -61,8 +62,8 @@ LABELS = ("object", "model", "actuation", "seed")
 
 
 def available_models() -> tuple[str, ...]:
-    """The models this code can run (``tensor`` only where ``known_shape`` has it)."""
-    return tuple(m for m in MODELS if m != "tensor" or "tensor" in known_shape.MODELS)
+    """The models this code can run (the tensor's where ``known_shape`` has them)."""
+    return tuple(m for m in MODELS if not m.startswith("tensor") or m in known_shape.MODELS)
 
 
 def model_overrides(model: str, actuation: str) -> dict:
@@ -165,7 +166,9 @@ def plot(summary: dict, path) -> None:
     variants = [(m, a) for a in ACTUATIONS for m in MODELS]
     variants = [v for v in variants if any((c["model"], c["actuation"]) == v for c in cells)]
     width = 0.8 / max(len(variants), 1)
-    colours = dict(zip(MODELS, ("tab:blue", "tab:orange", "tab:green", "tab:purple"), strict=True))
+    colours = dict(
+        zip(MODELS, ("tab:blue", "tab:orange", "tab:green", "tab:olive", "tab:purple"), strict=True)
+    )
     figure, axes = plt.subplots(figsize=(11, 4.5))
     for i, (model, actuation) in enumerate(variants):
         for j, name in enumerate(objects):

@@ -41,6 +41,10 @@ def test_each_model_and_actuation_resolves_to_the_scenario_it_names():
     assert sphere.controller.object_model == "sphere" and sphere.estimator.enabled
     assert sphere.estimator.initial_radius == 0.01 and sphere.estimator.seed == "none"
     assert scenario("seeded", "one_at_a_time").estimator.seed == "shape"
+    tensor = scenario("tensor", "superposition")
+    assert (tensor.estimator.model, tensor.controller.object_model) == ("tensor", "tensor")
+    assert tensor.estimator.seed == "none" and tensor.controller.actuation == "superposition"
+    assert scenario("tensor_seeded", "one_at_a_time").estimator.seed == "shape"
     response = scenario("response", "superposition")
     assert response.controller.object_model == "response"
     assert response.controller.actuation == "superposition" and not response.estimator.enabled
