@@ -404,7 +404,9 @@ class WrenchInverseController(LeafSystem):
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
             if self._known_shape is not None:
-                result = self._known_shape.superposed(position, rotation, target, mass)
+                result = self._known_shape.superposed(
+                    position, rotation, target, mass, power_weight=self._power_weight
+                )
             else:
                 model = superposition.make_model(
                     self._superposition_model,

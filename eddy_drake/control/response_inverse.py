@@ -186,8 +186,9 @@ class KnownShapeInverse:
         quadratic, linear = rotating_forms(blocks)
         return solve(self.inverse_model, quadratic, linear, desired, mass_diagonal)
 
-    def superposed(self, position, rotation, desired, mass_diagonal=None):
-        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``)."""
+    def superposed(self, position, rotation, desired, mass_diagonal=None, power_weight=0.0):
+        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``), with the
+        coil power term of weight ``power_weight`` (``superposition_inverse.prepare``; 0: none)."""
         matrices = self.wrench_model.wrench_matrices(position, rotation)
         problem = superposition_inverse.prepare(
             matrices,
@@ -196,5 +197,6 @@ class KnownShapeInverse:
             mass_matrix=mass_diagonal,
             limits=self.limits,
             active=self.inverse_model.active,
+            power_weight=power_weight,
         )
         return superposition_inverse.solve(problem)
