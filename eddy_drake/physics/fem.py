@@ -426,7 +426,7 @@ class Response:
     modes: np.ndarray
     _projector: np.ndarray | None = field(default=None, repr=False)
     _forms: np.ndarray | None = field(default=None, repr=False)
-    _modes_at_points: tuple | None = field(default=None, repr=False)
+    _kernel_arrays: tuple | None = field(default=None, repr=False)
 
     @property
     def projector(self) -> np.ndarray:
@@ -490,27 +490,33 @@ class Response:
         distance), sources nearer than ``floor`` moved out to it."""
         from eddy_drake.physics import fem_kernels
 
-        if self._modes_at_points is None:
-            forms = np.concatenate([self.force, self.torque])
-            self._modes_at_points = (
-                np.ascontiguousarray(self.projector.T),
-                np.ascontiguousarray(forms.real),
-                np.ascontiguousarray(forms.imag),
-            )
-        modes_at_points, forms_real, forms_imag = self._modes_at_points
+        if self._kernel_arrays is None:
+            self._kernel_arrays = self.kernel_arrays()
+        points, projector, forms = self._kernel_arrays
         residual, nearest = fem_kernels.response_wrench(
             np.ascontiguousarray(body_position, dtype=float).reshape(3),
             np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
             np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3),
             np.ascontiguousarray(dipole_phasors, dtype=complex).reshape(-1, 3),
-            np.ascontiguousarray(self.fit_points, dtype=float),
-            modes_at_points,
-            forms_real,
-            forms_imag,
+            points,
+            projector,
+            forms,
             float(floor),
             out,
         )
         return float(residual), float(nearest)
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(fit points (Q, 3), U^T (K, 3Q), T (6, K, K)) for ``fem_kernels.response_wrench``: the
+        projector and T_i = Re F_i + Im F_i of the force and torque forms (``fem_kernels``
+        docstring), float64 and contiguous, made once in memory (the stored file and its digest
+        stay as they are)."""
+        forms = np.concatenate([self.force, self.torque])
+        return (
+            np.ascontiguousarray(self.fit_points, dtype=float),
+            np.ascontiguousarray(self.projector, dtype=float),
+            np.ascontiguousarray(forms.real + forms.imag),
+        )
 
     def numpy_wrench_and_residual(
         self, body_position, body_rotation, source_positions, dipole_phasors

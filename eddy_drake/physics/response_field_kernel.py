@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numba
 
+from eddy_drake.physics.fem_kernels import dipole_terms
+
 
 @numba.njit(cache=True, error_model="numpy")
 def unit_fields(points, body_sources, rotation, out):
@@ -21,12 +23,7 @@ def unit_fields(points, body_sources, rotation, out):
     rotation (3, 3) world_R_body."""
     for i in range(body_sources.shape[0]):
         for q in range(points.shape[0]):
-            dx = points[q, 0] - body_sources[i, 0]
-            dy = points[q, 1] - body_sources[i, 1]
-            dz = points[q, 2] - body_sources[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
-            inv_r3 = 1.0 / (r2 * r2**0.5)
-            three = 3.0 * inv_r3 / r2
+            dx, dy, dz, inv_r3, three = dipole_terms(points, q, body_sources, i)
             d = (dx, dy, dz)
             for a in range(3):
                 # Row a of the body-frame dipole kernel, contracted with R^T's columns.

@@ -1,12 +1,14 @@
 """The compiled evaluation of an FEM response (``fem_kernels``) against independent numbers: the
-numpy path it fuses (a separate implementation of the same formulas), and the rotating dipole's
-phasor against its definition (|Re M| = |Im M| = m, Re M . Im M = 0, Re M x (-Im M) along the axis).
+numpy path it fuses (a separate implementation of the same formulas) on every library object and
+on hand-made responses whose mode counts exercise the kernel's blocked and remainder loops, a
+hand-made form with a closed-form wrench, and the rotating dipole's phasor against its definition
+(|Re M| = |Im M| = m, Re M . Im M = 0, Re M x (-Im M) along the axis).
 """
 
 import numpy as np
 import pytest
 
-from eddy_drake.physics import fem, fem_kernels, object_library
+from eddy_drake.physics import fem, fem_kernels, object_library, shapes
 
 
 @pytest.mark.parametrize("name", object_library.library_shape_names())
@@ -29,6 +31,65 @@ def test_the_compiled_wrench_equals_the_numpy_one(name):
         )
         # sqrt(|b|^2 - |d|^2) cancels: both agree to ~1e-16 |b|^2 / residual^2 (the limit is 0.02).
         assert residual == pytest.approx(expected, abs=1e-7)
+
+
+def _hand_made(modes_kept: int, rng, forms=None):
+    """A response on a box's fit points with the first ``modes_kept`` orthonormal modes of the
+    degree-2 basis (8 fields) and random Hermitian forms (or ``forms`` (6, K, K))."""
+    shape = {"kind": "box", "size": [0.04, 0.03, 0.02]}
+    scale = shapes.bounding_radius(shape)
+    points = fem.fit_points(shape, 60)
+    modes = fem.fit_modes(points, 2, scale)[:, :modes_kept]
+    if forms is None:
+        raw = rng.normal(size=(6, modes_kept, modes_kept))
+        raw = raw + 1j * rng.normal(size=(6, modes_kept, modes_kept))
+        forms = 0.5 * (raw + np.conj(np.swapaxes(raw, -1, -2)))
+    loss = np.eye(modes_kept, dtype=complex)
+    return fem.Response(forms[:3], forms[3:], loss, 2, scale, 15.0, {}, points, modes)
+
+
+@pytest.mark.parametrize("modes_kept", [1, 2, 3, 5, 6, 7, 8])
+def test_any_mode_count_evaluates_as_the_numpy_path(modes_kept):
+    # K = 1..8 covers the four-row projection blocks and the two-row form blocks with every
+    # remainder (the shipped responses all have K divisible by 8).
+    rng = np.random.default_rng(modes_kept)
+    response = _hand_made(modes_kept, rng)
+    position = np.array([0.003, -0.002, 0.001])
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    sources = np.array([[0.07, 0.02, -0.05], [-0.03, 0.08, 0.04]])
+    phasors = rng.normal(size=(2, 3)) + 1j * rng.normal(size=(2, 3))
+    compiled, residual = response.wrench_and_residual(position, rotation, sources, phasors)
+    reference, expected = response.numpy_wrench_and_residual(position, rotation, sources, phasors)
+    np.testing.assert_allclose(
+        compiled, reference, rtol=1e-10, atol=1e-14 * np.abs(reference).max()
+    )
+    assert residual == pytest.approx(expected, abs=1e-9)
+
+
+def test_a_hand_made_form_gives_its_closed_form_wrench():
+    # F_x = I, F_y = j (E_12 - E_21), tau_z = diag(1, 2, 0, ...): at the identity pose
+    # f_x = 1/2 |d|^2, f_y = 1/2 Re(j (d_1 conj d_2 - d_2 conj d_1)) = Im(d_2 conj d_1),
+    # tau_z = 1/2 (|d_1|^2 + 2 |d_2|^2), with d the numpy fit of the dipole's field.
+    k = 5
+    forms = np.zeros((6, k, k), dtype=complex)
+    forms[0] = np.eye(k)
+    forms[1, 0, 1], forms[1, 1, 0] = 1j, -1j
+    forms[5, 0, 0], forms[5, 1, 1] = 1.0, 2.0
+    response = _hand_made(k, None, forms)
+    sources = np.array([[0.06, -0.01, 0.03]])
+    phasors = fem.phasors_from_rotating([0.3, -0.2, 1.0], 40.0)
+    field, _ = fem.dipole_fields(response.fit_points, sources, phasors)
+    d, _ = response.fit(field)
+    wrench, _ = response.wrench_and_residual(np.zeros(3), np.eye(3), sources, phasors)
+    expected = [
+        0.5 * np.vdot(d, d).real,
+        (d[1] * np.conj(d[0])).imag,
+        0.0,
+        0.0,
+        0.0,
+        0.5 * (abs(d[0]) ** 2 + 2.0 * abs(d[1]) ** 2),
+    ]
+    np.testing.assert_allclose(wrench, expected, rtol=1e-12, atol=1e-15 * abs(expected[0]))
 
 
 @pytest.mark.parametrize("axis", [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.95, 0.3, -0.1], [1, 2, 3]])
