@@ -34,7 +34,7 @@ from eddy_drake.control import superposition_inverse
 from eddy_drake.control.inverse import InverseModel, _axis_angles, fibonacci_sphere
 from eddy_drake.control.superposition_inverse import _transform
 from eddy_drake.physics import fem
-from eddy_drake.physics.response_wrench import ResponseWrenchModel, rotating_forms
+from eddy_drake.physics.response_wrench import ResponseWrenchModel
 from eddy_drake.physics.sources import OmnimagnetLimits
 
 #: Directions of the seeding grid (Fibonacci lattice, mean spacing ~0.16 rad).
@@ -182,8 +182,7 @@ class KnownShapeInverse:
 
     def one_source(self, position, rotation, desired, mass_diagonal=None) -> ResponseResult:
         """The one-source command at the object's pose (``rotation``: world_R_body)."""
-        blocks = self.wrench_model.source_blocks(position, rotation)
-        quadratic, linear = rotating_forms(blocks)
+        quadratic, linear = self.wrench_model.rotating_forms(position, rotation)
         return solve(self.inverse_model, quadratic, linear, desired, mass_diagonal)
 
     def superposed(self, position, rotation, desired, mass_diagonal=None):

@@ -7,12 +7,16 @@ x_q of a unit world-frame dipole along world axis w at source i, seen in the bod
 
 (the body moment of a world moment M is R^T M; the factor mu0 / 4 pi is the caller's): the matrix
 whose product with the response's projector is the fit's C (``response_wrench``'s docstring).
-Written as scalar loops (no numpy array expressions) for a short compile; ``cache=True``.
+From C and the products T_k C (T_k = Re F_k + Im F_k), ``source_blocks`` forms each source's
+diagonal block H_ii,k = R [1/2 (sym Z - j antisym Z)], Z = C_i^T (T_k C)_i, and
+``source_rotating_forms`` its rotating-dipole quadratic tr S I - S and linear term -2 a (A x = a x x)
+directly.  Written as scalar loops (no numpy array expressions) for a short compile; ``cache=True``.
 """
 
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 from eddy_drake.physics.fem_kernels import dipole_terms
 
@@ -40,3 +44,76 @@ def unit_fields(points, body_sources, rotation, out):
                     out[3 * q + a, 3 * i + w] = (
                         k0 * rotation[w, 0] + k1 * rotation[w, 1] + k2 * rotation[w, 2]
                     )
+
+
+@numba.njit(cache=True)
+def _source_body_forms(coefficients, products, i, symmetric, antisymmetric):
+    """Re Hb_ii and Im Hb_ii (6, 3, 3) of source i from Z_k = C_i^T (T_k C)_i:
+    Hb = 1/2 (sym Z - j antisym Z) (``response_wrench`` docstring)."""
+    modes = coefficients.shape[0]
+    for k in range(6):
+        for a in range(3):
+            for b in range(3):
+                z = 0.0
+                for m in range(modes):
+                    z += coefficients[m, 3 * i + a] * products[k, m, 3 * i + b]
+                symmetric[k, a, b] = 0.25 * z
+                antisymmetric[k, a, b] = -0.25 * z
+        for a in range(3):
+            for b in range(a, 3):
+                # Z's entries hold 1/4 z_ab; sym and antisym parts from the (a, b), (b, a) pair.
+                zab = symmetric[k, a, b]
+                zba = symmetric[k, b, a]
+                symmetric[k, a, b] = zab + zba
+                symmetric[k, b, a] = zab + zba
+                antisymmetric[k, a, b] = -(zab - zba)
+                antisymmetric[k, b, a] = zab - zba
+
+
+@numba.njit(cache=True)
+def _to_world(rotation, body, world):
+    """world[3g + r] = sum_j R[r, j] body[3g + j] for the force (g = 0) and torque (g = 1) rows
+    of (6, ...) arrays: the world frame's components of body-frame vectors of forms."""
+    for group in range(2):
+        for row in range(3):
+            world[3 * group + row] = (
+                rotation[row, 0] * body[3 * group]
+                + rotation[row, 1] * body[3 * group + 1]
+                + rotation[row, 2] * body[3 * group + 2]
+            )
+
+
+@numba.njit(cache=True)
+def source_blocks(coefficients, products, rotation, out):
+    """H_ii (n, 6, 3, 3) complex world-frame blocks into ``out``: coefficients C (K, 3n), products
+    T C (6, K, 3n) (``ResponseWrenchModel``), rotation (3, 3) world_R_body."""
+    symmetric = np.empty((6, 3, 3))
+    antisymmetric = np.empty((6, 3, 3))
+    world_real = np.empty((6, 3, 3))
+    world_imag = np.empty((6, 3, 3))
+    for i in range(out.shape[0]):
+        _source_body_forms(coefficients, products, i, symmetric, antisymmetric)
+        _to_world(rotation, symmetric, world_real)
+        _to_world(rotation, antisymmetric, world_imag)
+        out[i] = world_real + 1j * world_imag
+
+
+@numba.njit(cache=True)
+def source_rotating_forms(coefficients, products, rotation, quadratic, linear):
+    """``response_wrench.rotating_forms`` of ``source_blocks``: quadratic (n, 6, 3, 3) tr S I - S,
+    linear (n, 6, 3) -2 a (A x = a x x), world frame, into the outputs."""
+    symmetric = np.empty((6, 3, 3))
+    antisymmetric = np.empty((6, 3, 3))
+    body_quadratic = np.empty((6, 3, 3))
+    body_linear = np.empty((6, 3))
+    for i in range(quadratic.shape[0]):
+        _source_body_forms(coefficients, products, i, symmetric, antisymmetric)
+        for k in range(6):
+            trace = symmetric[k, 0, 0] + symmetric[k, 1, 1] + symmetric[k, 2, 2]
+            body_quadratic[k] = -symmetric[k]
+            for a in range(3):
+                body_quadratic[k, a, a] += trace
+                # The axial vector (A_21, A_02, A_10).
+                body_linear[k, a] = -2.0 * antisymmetric[k, (a + 2) % 3, (a + 1) % 3]
+        _to_world(rotation, body_quadratic, quadratic[i])
+        _to_world(rotation, body_linear, linear[i])

@@ -11,7 +11,10 @@ So, for a fixed pose and fixed source positions,
     w_body,k = Re(M^H Hb_k M),   Hb_k = 1/2 C^T conj(F_k) C   (Hermitian: F_k is, C is real),
 
 (M^T X conj(M) is a scalar, equal to its transpose conj(M)^T X^T M, and F_k^T = conj(F_k)), and
-the world-frame forms are H_f = R Hb_f, H_tau = R Hb_tau component-wise: the superposition
+the world-frame forms are H_f = R Hb_f, H_tau = R Hb_tau component-wise.  With F_k = A_k + j B_k
+(A_k symmetric, B_k antisymmetric) and T_k = A_k + B_k one real product gives both parts:
+Z_k = C^T T_k C has symmetric part C^T A_k C and antisymmetric part C^T B_k C, so
+Hb_k = 1/2 (sym Z_k - j antisym Z_k).  These forms are the superposition
 model of ``eddy_drake.physics.superposition`` (w_k = Re(M^H H_k M), §6) for an object of any
 shape, including the iron inserts' pull (the response carries their magnetisation force).
 
@@ -25,7 +28,8 @@ A_k antisymmetric, A_k x = a_k x x):
 
 since u^T S u + v^T S v = tr S - omega_hat^T S omega_hat for the orthonormal triple and
 u^T (a x v) = a . (v x u) = -a . omega_hat.  On the unit sphere this is the quadratic
-g_k(omega_hat) = omega_hat^T (tr S_k I - S_k) omega_hat - 2 a_k . omega_hat (``rotating_forms``),
+g_k(omega_hat) = omega_hat^T (tr S_k I - S_k) omega_hat - 2 a_k . omega_hat (``rotating_forms``;
+``ResponseWrenchModel.rotating_forms`` computes them at a pose without forming the blocks),
 the known-shape counterpart of Eqs. 2-16 (``eddy_drake.control.response_inverse`` inverts it).
 
 A source closer to the body origin than 1.05 x the bounding radius is moved out radially to that
@@ -71,12 +75,14 @@ class ResponseWrenchModel:
         self._dtype = np.float32 if single_precision else np.float64
         self._points = np.ascontiguousarray(response.fit_points, dtype=float)
         self._projector = np.ascontiguousarray(response.projector, dtype=self._dtype)
-        forms = np.concatenate([response.force, response.torque]).conj()  # conj(F_k), (6, K, K)
+        forms = np.concatenate([response.force, response.torque])  # F_k, (6, K, K)
         modes = forms.shape[1]
         self._modes = modes
-        # conj(F) C as two real products (C is real): (6K, K) blocks of the real and imaginary parts.
-        self._forms_real = np.ascontiguousarray(forms.real.reshape(6 * modes, modes), self._dtype)
-        self._forms_imag = np.ascontiguousarray(forms.imag.reshape(6 * modes, modes), self._dtype)
+        # T_k = Re F_k + Im F_k (6K, K): C^T T_k C = C^T A_k C + C^T B_k C splits into its
+        # symmetric and antisymmetric parts (module docstring): one real product, not two.
+        self._forms_sum = np.ascontiguousarray(
+            (forms.real + forms.imag).reshape(6 * modes, modes), self._dtype
+        )
         self._fields = np.empty((3 * len(self._points), 3 * len(positions)), dtype=self._dtype)
 
     @property
@@ -94,29 +100,25 @@ class ResponseWrenchModel:
             stretch = np.where(distance < floor, floor / np.maximum(distance, 1e-12 * floor), 1.0)
             lever = lever * stretch[:, None]
         body_sources = np.ascontiguousarray(lever @ rotation)  # R^T (s - p) per row
-        from eddy_drake.physics.response_field_kernel import unit_fields  # numba, on first use
+        from eddy_drake.physics import response_field_kernel  # numba, on first use
 
-        unit_fields(self._points, body_sources, np.ascontiguousarray(rotation), self._fields)
+        response_field_kernel.unit_fields(
+            self._points, body_sources, np.ascontiguousarray(rotation), self._fields
+        )
         coefficients = self._projector @ self._fields
         return _DIPOLE_CONSTANT * coefficients.astype(float)
 
-    def _body_forms(self, coefficients, columns=None) -> np.ndarray:
-        """Hb (6, 3n, 3n) or, for ``columns`` (n, 3) index rows, the diagonal blocks (n, 6, 3, 3)."""
-        modes = self._modes
+    def _form_products(self, coefficients) -> np.ndarray:
+        """Y = T C (6, K, 3n) for C = ``coefficients`` (K, 3n), float64."""
         native = coefficients.astype(self._dtype, copy=False)
-        real = (self._forms_real @ native).astype(float).reshape(6, modes, -1)
-        imag = (self._forms_imag @ native).astype(float).reshape(6, modes, -1)
-        if columns is None:
-            return 0.5 * (
-                np.einsum("ka,jkb->jab", coefficients, real)
-                + 1j * np.einsum("ka,jkb->jab", coefficients, imag)
-            )
-        c = coefficients[:, columns]  # (K, n, 3)
-        real = real[:, :, columns]  # (6, K, n, 3)
-        imag = imag[:, :, columns]
-        return 0.5 * (
-            np.einsum("kna,jknb->njab", c, real) + 1j * np.einsum("kna,jknb->njab", c, imag)
-        )
+        return (self._forms_sum @ native).astype(float).reshape(6, self._modes, -1)
+
+    def _body_forms(self, coefficients) -> np.ndarray:
+        """Hb (6, 3n, 3n) from Z = C^T T C: Hb = 1/2 (sym Z - j antisym Z) (module docstring)."""
+        products = self._form_products(coefficients)
+        z = coefficients.T @ products  # (6, 3n, 3n)
+        z_transposed = np.swapaxes(z, -1, -2)
+        return 0.25 * ((z + z_transposed) - 1j * (z - z_transposed))
 
     def wrench_matrices(self, object_position, object_rotation) -> np.ndarray:
         """Hermitian H (6, 3n, 3n): world-frame [f, tau about the body origin] = Re(M^H H_k M)."""
@@ -133,15 +135,28 @@ class ResponseWrenchModel:
     def source_blocks(self, object_position, object_rotation) -> np.ndarray:
         """The diagonal blocks H_ii (n, 6, 3, 3) of ``wrench_matrices`` (each source on its own)."""
         rotation = np.asarray(object_rotation, dtype=float).reshape(3, 3)
-        columns = 3 * np.arange(self.source_count)[:, None] + np.arange(3)
-        body = self._body_forms(self.field_coefficients(object_position, rotation), columns)
-        return np.concatenate(
-            [
-                np.einsum("ij,njab->niab", rotation, body[:, :3]),
-                np.einsum("ij,njab->niab", rotation, body[:, 3:]),
-            ],
-            axis=1,
+        coefficients = self.field_coefficients(object_position, rotation)
+        blocks = np.empty((self.source_count, 6, 3, 3), dtype=complex)
+        from eddy_drake.physics import response_field_kernel
+
+        response_field_kernel.source_blocks(
+            coefficients, self._form_products(coefficients), rotation, blocks
         )
+        return blocks
+
+    def rotating_forms(self, object_position, object_rotation) -> tuple[np.ndarray, np.ndarray]:
+        """``rotating_forms(self.source_blocks(...))`` (quadratic (n, 6, 3, 3), linear (n, 6, 3))
+        without the blocks: the one-source controller's forms at the pose."""
+        rotation = np.asarray(object_rotation, dtype=float).reshape(3, 3)
+        coefficients = self.field_coefficients(object_position, rotation)
+        quadratic = np.empty((self.source_count, 6, 3, 3))
+        linear = np.empty((self.source_count, 6, 3))
+        from eddy_drake.physics import response_field_kernel
+
+        response_field_kernel.source_rotating_forms(
+            coefficients, self._form_products(coefficients), rotation, quadratic, linear
+        )
+        return quadratic, linear
 
 
 def rotating_forms(source_blocks) -> tuple[np.ndarray, np.ndarray]:

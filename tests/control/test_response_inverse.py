@@ -67,13 +67,17 @@ def test_source_blocks_are_the_diagonal_blocks(library_world):
         assert np.allclose(blocks[i], diagonal, rtol=1e-12, atol=1e-12 * np.abs(diagonal).max())
 
 
-def test_rotating_forms_give_the_rotating_dipoles_wrench(library_world):
+@pytest.mark.parametrize("path", ["from the blocks", "compiled at the pose"])
+def test_rotating_forms_give_the_rotating_dipoles_wrench(library_world, path):
     # g(w) = tr S - w^T S w - 2 a . w with A x = a x x: the sign of the a term is what this checks
     # (a dipole turning the other way, -w, flips only that term).
     world, model = library_world
     rng = np.random.default_rng(2)
     position, rotation = random_pose(rng)
-    quadratic, linear = response_wrench.rotating_forms(model.source_blocks(position, rotation))
+    if path == "from the blocks":
+        quadratic, linear = response_wrench.rotating_forms(model.source_blocks(position, rotation))
+    else:
+        quadratic, linear = model.rotating_forms(position, rotation)
     for i in range(4):
         for sign in (1.0, -1.0):
             axis = sign * np.array([0.3, -0.5, 0.81])
