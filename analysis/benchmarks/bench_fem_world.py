@@ -5,12 +5,16 @@ Peers in the same run: the FEM objects of the exact world (``fem.WorldObject`` t
 ``ObjectWrenchModel``: sample the dipole's field at the fit points, project on the modes, evaluate
 the quadratic forms) for the library objects and the shipped shape scenarios' objects (cylinder,
 open box, square frame, crossed bars), the exact copper sphere, and the same library objects as
-Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Prints a table (with each
-FEM object's modes K and fit points Q, which set its cost) and writes
+Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Each row gives the wall
+time and the process's CPU time per evaluation (on a shared machine the CPU time moves less).
+Prints a table (with each FEM object's modes K, fit points Q and the compiled kernel's
+multiply-adds 2 K 3Q + 12 K^2, which set its cost) and writes
 analysis/benchmarks/results/bench_fem_world.json.
 
-The numpy path that the compiled kernel replaced (``Response.numpy_wrench_and_residual`` after
-``fem.phasors_from_rotating``) runs as a peer for the library objects.
+Peers of the compiled path for the library objects: the numpy path it replaced
+(``Response.numpy_wrench_and_residual`` after ``fem.phasors_from_rotating``: the reference the
+kernel is tested against), and the kernel alone (``Response.compiled_wrench``, without the
+world model's per-call Python).
 
 ``--first-use NAME ...`` instead computes the named objects' responses (library names or shipped
 scenario names) from scratch, as a first use does, and writes the wall time, the CPU time and the
@@ -49,17 +53,24 @@ SOURCES = np.array(
 )
 
 
-def _time(model, repeats: int) -> float:
+POSITION = np.array([0.01, -0.02, 0.0])
+
+
+def _time(model, repeats: int) -> tuple[float, float]:
+    """(wall s, CPU s) per ``model.wrench`` call: the best of three runs of ``repeats`` calls."""
     commands = np.zeros(20)
     commands[4::5] = 15.0
     commands[3::5] = 1.0
     commands[0] = 40.0
-    position = np.array([0.01, -0.02, 0.0])
-    model.wrench(position, np.eye(3), commands)  # loads the response
-    start = time.perf_counter()
-    for _ in range(repeats):
-        model.wrench(position, np.eye(3), commands)
-    return (time.perf_counter() - start) / repeats
+    model.wrench(POSITION, np.eye(3), commands)  # loads the response
+    best = (np.inf, np.inf)
+    for _ in range(3):
+        wall, cpu = time.perf_counter(), time.process_time()
+        for _ in range(repeats):
+            model.wrench(POSITION, np.eye(3), commands)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        best = (min(best[0], wall / repeats), min(best[1], cpu / repeats))
+    return best
 
 
 def _conductor(name: str):
@@ -99,6 +110,15 @@ def _first_use(name: str) -> dict:
     }
 
 
+def _size(response) -> dict:
+    modes, points = int(response.force.shape[1]), len(response.fit_points)
+    return {
+        "modes": modes,
+        "fit_points": points,
+        "kernel_multiply_adds": 2 * modes * 3 * points + 12 * modes * modes,
+    }
+
+
 class _NumpyPath:
     """The world's FEM wrench through the numpy evaluation (the compiled kernel's peer)."""
 
@@ -115,6 +135,19 @@ class _NumpyPath:
                 position, rotation, SOURCES[source : source + 1], phasor
             )[0]
         return total
+
+
+class _KernelOnly:
+    """``Response.compiled_wrench`` of the first source alone (no world-model Python around it)."""
+
+    def __init__(self, model):
+        self.response = model._fem.response_at(15.0)
+        self.phasor = fem.phasors_from_rotating([0.0, 0.0, 1.0], 40.0)
+        self.out = np.empty(6)
+
+    def wrench(self, position, rotation, commands):
+        self.response.compiled_wrench(position, rotation, SOURCES[:1], self.phasor, 0.0, self.out)
+        return self.out
 
 
 def main(argv=None) -> dict:
@@ -145,23 +178,26 @@ def main(argv=None) -> dict:
         model = ObjectWrenchModel(body, SOURCES, "exact", library_name=name)
         rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
         rows[f"{name} exact (FEM, numpy path)"] = _time(_NumpyPath(model), args.repeats)
-        result = model._fem.response_at(15.0)
-        sizes[name] = {"modes": int(result.force.shape[1]), "fit_points": len(result.fit_points)}
+        rows[f"{name} exact (FEM, kernel alone)"] = _time(_KernelOnly(model), args.repeats)
+        sizes[name] = _size(model._fem.response_at(15.0))
         rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
     for name in SHAPE_SCENARIOS:
         scenario = load_scenario(name)
         body = scenario_build.rigid_object(scenario)
         model = scenario_build.world_wrench_model(scenario, body, SOURCES)
         rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
-        result = model._fem.response_at(15.0)
-        sizes[name] = {"modes": int(result.force.shape[1]), "fit_points": len(result.fit_points)}
-    print(f"{'world model':48s} {'us / evaluation':>16s}")
-    for key, seconds in rows.items():
-        print(f"{key:48s} {seconds * 1e6:16.1f}")
+        sizes[name] = _size(model._fem.response_at(15.0))
+    print(f"{'world model':48s} {'us wall':>10s} {'us CPU':>10s}")
+    for key, (wall, cpu) in rows.items():
+        print(f"{key:48s} {wall * 1e6:10.1f} {cpu * 1e6:10.1f}")
     for name, size in sizes.items():
-        print(f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}")
+        print(
+            f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}, "
+            f"{size['kernel_multiply_adds']} multiply-adds"
+        )
     result = {
-        "microseconds_per_evaluation": {k: round(v * 1e6, 2) for k, v in rows.items()},
+        "microseconds_per_evaluation": {k: round(v[0] * 1e6, 2) for k, v in rows.items()},
+        "cpu_microseconds_per_evaluation": {k: round(v[1] * 1e6, 2) for k, v in rows.items()},
         "fem_sizes": sizes,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "cpu_count": os.cpu_count(),

@@ -9,8 +9,8 @@ policy of the square task, desired accelerations from reachable to far beyond), 
 * sphere, superposed: ``superposition_inverse`` on ``superposition.ExactSphereModel`` (forms
   included);
 * response, one at a time: ``response_inverse.KnownShapeInverse.one_source``, split into the
-  model (``ResponseWrenchModel.source_blocks`` + ``rotating_forms``: the forms at the pose) and
-  the solve (``response_inverse.solve``);
+  model (``ResponseWrenchModel.rotating_forms``: the forms at the pose) and the solve
+  (``response_inverse.solve``);
 * response, superposed: ``KnownShapeInverse.superposed`` (``wrench_matrices`` + the superposition
   inverse), split the same way;
 
@@ -39,7 +39,7 @@ from analysis.common.results import write_json  # noqa: E402
 from analysis.common.runner import experiment_parser, print_table  # noqa: E402
 from eddy_drake.common import rotations  # noqa: E402
 from eddy_drake.control import inverse, response_inverse, superposition_inverse  # noqa: E402
-from eddy_drake.physics import fem, object_library, response_wrench, superposition  # noqa: E402
+from eddy_drake.physics import fem, object_library, superposition  # noqa: E402
 from eddy_drake.physics.objects import sphere_mass_matrix_diagonal  # noqa: E402
 from eddy_drake.physics.sources import OmnimagnetLimits, tank_layout  # noqa: E402
 
@@ -93,8 +93,7 @@ def superposed_solve(matrices, position, acceleration, mass, limits):
 
 def forms(known, position, rotation):
     """The rotating sources' quadratics at the pose (the one-source model's work per step)."""
-    blocks = known.wrench_model.source_blocks(position, rotation)
-    return response_wrench.rotating_forms(blocks)
+    return known.wrench_model.rotating_forms(position, rotation)
 
 
 def bench_object(name, states, limits):

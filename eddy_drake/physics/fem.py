@@ -71,6 +71,7 @@ import numpy as np
 
 from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.common.progress import ProgressLine
 from eddy_drake.physics import mesh_files, object_library, shapes
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
@@ -490,9 +491,7 @@ class Response:
         distance), sources nearer than ``floor`` moved out to it."""
         from eddy_drake.physics import fem_kernels
 
-        if self._kernel_arrays is None:
-            self._kernel_arrays = self.kernel_arrays()
-        points, projector, forms = self._kernel_arrays
+        points, projector, forms = self.compiled_arrays()
         residual, nearest = fem_kernels.response_wrench(
             np.ascontiguousarray(body_position, dtype=float).reshape(3),
             np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
@@ -506,17 +505,19 @@ class Response:
         )
         return float(residual), float(nearest)
 
-    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def compiled_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(fit points (Q, 3), U^T (K, 3Q), T (6, K, K)) for ``fem_kernels.response_wrench``: the
         projector and T_i = Re F_i + Im F_i of the force and torque forms (``fem_kernels``
-        docstring), float64 and contiguous, made once in memory (the stored file and its digest
-        stay as they are)."""
-        forms = np.concatenate([self.force, self.torque])
-        return (
-            np.ascontiguousarray(self.fit_points, dtype=float),
-            np.ascontiguousarray(self.projector, dtype=float),
-            np.ascontiguousarray(forms.real + forms.imag),
-        )
+        docstring), float64 and contiguous, made once in memory on first use (the stored file
+        and its digest stay as they are)."""
+        if self._kernel_arrays is None:
+            forms = np.concatenate([self.force, self.torque])
+            self._kernel_arrays = (
+                np.ascontiguousarray(self.fit_points, dtype=float),
+                np.ascontiguousarray(self.projector, dtype=float),
+                np.ascontiguousarray(forms.real + forms.imag),
+            )
+        return self._kernel_arrays
 
     def numpy_wrench_and_residual(
         self, body_position, body_rotation, source_positions, dipole_phasors
@@ -1519,6 +1520,44 @@ class WorldObject:
             1.05 * self.scale,
             result,
         )
+        self._check_fit(residual, nearest)
+        return result
+
+    def commands_wrench(self, body_position, body_rotation, source_positions, commands):
+        """(6,) world-frame [f, tau] of rotating sources, each on its own (the driver activates
+        one at a time), summed: ``commands`` (S x 5,) rows [m, omega_hat (3), frequency_hz] of the
+        sources at ``source_positions`` (S, 3), m > 0 active; ``wrench`` of each source's
+        phasor (``phasors_from_rotating``) in one compiled pass per frequency, the frequencies
+        in increasing order (``fem_kernels.commands_wrench``), with the same floor and
+        ``FitError``."""
+        from eddy_drake.physics import fem_kernels
+
+        position = np.ascontiguousarray(body_position, dtype=float).reshape(3)
+        rotation = np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3)
+        positions = np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3)
+        commands = np.ascontiguousarray(commands, dtype=float).reshape(-1, DIPOLE_COMMAND_WIDTH)
+        total = np.zeros(6)
+        found, frequency = fem_kernels.next_frequency(commands, -np.inf)
+        while found:
+            points, projector, forms = self.response_at(frequency).compiled_arrays()
+            residual, nearest = fem_kernels.commands_wrench(
+                position,
+                rotation,
+                positions,
+                commands,
+                frequency,
+                points,
+                projector,
+                forms,
+                1.05 * self.scale,
+                self.residual_limit,
+                total,
+            )
+            self._check_fit(residual, nearest)
+            found, frequency = fem_kernels.next_frequency(commands, frequency)
+        return total
+
+    def _check_fit(self, residual: float, nearest: float) -> None:
         self.last_residual = residual
         if residual > self.residual_limit:
             raise FitError(
@@ -1528,4 +1567,3 @@ class WorldObject:
                 f"{100 * self.residual_limit:.2g} %): the world's wrench would be wrong; keep the "
                 "object farther from the sources (or pass a residual_limit knowingly)"
             )
-        return result

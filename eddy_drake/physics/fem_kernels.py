@@ -119,6 +119,74 @@ def response_wrench(
 
 
 @numba.njit(cache=True)
+def commands_wrench(
+    position,
+    rotation,
+    source_positions,
+    commands,
+    frequency,
+    points,
+    projector,
+    forms,
+    floor,
+    limit,
+    out,
+):
+    """The world's wrench of the rotating sources at ``frequency`` added into ``out`` (6,), one
+    source at a time: every active source (``commands`` (S, 5) rows [m, omega_hat, f_hz], m > 0)
+    whose f_hz equals ``frequency``, its phasor (``rotating_phasor``) through ``response_wrench``
+    (sources nearer than ``floor`` moved out to it).
+
+    Returns (the last evaluated source's fit residual, its distance from the body origin); at the
+    first source whose residual exceeds ``limit`` it stops, that source's wrench not added.
+    (``next_frequency`` gives the frequencies to call it with.)
+    """
+    phasor = np.empty((1, 3), dtype=np.complex128)
+    single = np.empty(6)
+    residual = 0.0
+    nearest = np.inf
+    for s in range(commands.shape[0]):
+        if not commands[s, 0] > 0.0 or commands[s, 4] != frequency:
+            continue
+        rotating_phasor(commands[s, 1:4], commands[s, 0], phasor[0])
+        residual, nearest = response_wrench(
+            position,
+            rotation,
+            source_positions[s : s + 1],
+            phasor,
+            points,
+            projector,
+            forms,
+            floor,
+            single,
+        )
+        if residual > limit:
+            break
+        for i in range(6):
+            out[i] += single[i]
+    return residual, nearest
+
+
+@numba.njit(cache=True)
+def next_frequency(commands, below):
+    """(found, f): the least frequency above ``below`` of the active sources (``commands``
+    rows [m, omega_hat, f_hz], m > 0), or the first active one that is not a positive finite
+    number (the caller's checks name it); (False, 0.0) when there is none."""
+    found = False
+    least = 0.0
+    for s in range(commands.shape[0]):
+        if not commands[s, 0] > 0.0:
+            continue
+        frequency = commands[s, 4]
+        if not (frequency > 0.0 and frequency < np.inf):
+            return True, frequency
+        if frequency > below and (not found or frequency < least):
+            found = True
+            least = frequency
+    return found, least
+
+
+@numba.njit(cache=True)
 def dipole_terms(points, q, sources, s):
     """(d = x_q - s_s (3 scalars), 1 / |d|^3, 3 / |d|^5): the point dipole's kernel
     3 d (m . d) / |d|^5 - m / |d|^3 at fit point q of source s."""

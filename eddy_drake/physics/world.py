@@ -160,14 +160,16 @@ class ObjectWrenchModel:
                 ``motion_induced`` (every sphere spins about its own centre at it; the spheres'
                 translation, omega x offset, is left out: v / (rho w) is tiny, notes).
         """
+        if self._fem is not None:  # one source at a time, as the driver activates them (module doc)
+            return self._fem.commands_wrench(
+                body_position, body_rotation, self.source_positions, dipole_commands
+            )
         spin = angular_velocity if self.motion_induced else None
         commands = np.asarray(dipole_commands, dtype=float).reshape(-1, DIPOLE_COMMAND_WIDTH)
         active = np.flatnonzero(commands[:, 0] > 0.0)
         total = np.zeros(6)
         if active.size == 0:
             return total
-        if self._fem is not None:
-            return self._fem_wrench(body_position, body_rotation, commands, active)
         # The fused path covers the exact spheres, at rest or spinning; the general loop below
         # grows the chi_l tables when a source comes closer than they resolve.
         if self._exact is not None:
@@ -299,21 +301,4 @@ class ObjectWrenchModel:
             wrench = superposition.quadratic_wrench(matrices, stacked)
             total[:3] += wrench[:3]
             total[3:] += wrench[3:] + np.cross(lever[k], wrench[:3])
-        return total
-
-    def _fem_wrench(self, body_position, body_rotation, commands, active) -> np.ndarray:
-        from eddy_drake.physics import fem_kernels
-
-        total = np.zeros(6)
-        phasor = np.empty((1, 3), dtype=complex)
-        for source in active:  # one source at a time, as the driver activates them (module doc)
-            m, frequency = commands[source, 0], commands[source, 4]
-            fem_kernels.rotating_phasor(commands[source, 1:4], m, phasor[0])
-            total += self._fem.wrench(
-                body_position,
-                body_rotation,
-                self.source_positions[source : source + 1],
-                phasor,
-                frequency,
-            )
         return total

@@ -116,3 +116,47 @@ def test_a_source_inside_the_floor_acts_from_the_floor():
     np.testing.assert_allclose(inside, at_floor, rtol=1e-12)
     beyond = world.wrench(np.zeros(3), np.eye(3), [1.5 * floor * direction], phasor, 15.0)
     assert np.linalg.norm(beyond[:3]) < np.linalg.norm(at_floor[:3])  # farther: weaker
+
+
+def _numpy_commands_wrench(world, position, rotation, sources, commands):
+    """The sum over active sources of the numpy path's wrench of each rotating dipole alone."""
+    total = np.zeros(6)
+    for row, source in zip(commands.reshape(-1, 5), sources, strict=True):
+        if row[0] > 0.0:
+            phasor = fem.phasors_from_rotating(row[1:4], row[0])
+            response = world.response_at(row[4])
+            total += response.numpy_wrench_and_residual(position, rotation, [source], phasor)[0]
+    return total
+
+
+def test_the_commands_wrench_is_the_sum_of_each_active_source_alone():
+    shape, sigma = fem.library_conductor("aluminum_cylinder")
+    world = fem.WorldObject(shape, sigma)
+    # A second frequency served by the same response (hand-placed): the sum runs over both.
+    world._responses[20.0] = world.response_at(15.0)
+    rng = np.random.default_rng(11)
+    sources = np.array(
+        [[0.1, 0.1, -0.08], [-0.1, 0.1, -0.08], [-0.1, -0.1, -0.08], [0.1, -0.1, -0.08]]
+    )
+    rotation = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    position = np.array([0.01, -0.015, 0.005])
+    commands = np.zeros((4, 5))
+    commands[:, 1:4] = rng.normal(size=(4, 3))
+    commands[:, 0] = [30.0, 0.0, 25.0, 40.0]  # source 1 inactive
+    commands[:, 4] = [15.0, 15.0, 20.0, 15.0]
+    got = world.commands_wrench(position, rotation, sources, commands.reshape(-1))
+    expected = _numpy_commands_wrench(world, position, rotation, sources, commands)
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-13 * np.abs(expected).max())
+    commands[:, 0] = 0.0
+    assert not world.commands_wrench(position, rotation, sources, commands).any()
+
+
+@pytest.mark.parametrize("bad", [np.nan, 0.0, -15.0, np.inf])
+def test_an_active_source_at_a_bad_frequency_is_an_error_naming_it(bad):
+    shape, sigma = fem.library_conductor("copper_cuboid")
+    world = fem.WorldObject(shape, sigma)
+    commands = np.array([[40.0, 0.0, 0.0, 1.0, 15.0], [30.0, 1.0, 0.0, 0.0, bad]])
+    with pytest.raises(ValueError, match="frequency_hz"):
+        world.commands_wrench(
+            np.zeros(3), np.eye(3), [[0.1, 0.0, -0.1], [0.0, 0.1, -0.1]], commands
+        )
