@@ -8,7 +8,8 @@ open box, square frame, crossed bars), the exact copper sphere, and the same lib
 Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Each row gives the wall
 time and the process's CPU time per evaluation (on a shared machine the CPU time moves less).
 Prints a table (with each FEM object's modes K, fit points Q and the compiled kernel's
-multiply-adds 2 K 3Q + 12 K^2, which set its cost) and writes
+multiply-adds 2 K 3Q + 12 K^2, which set its cost, and the rank its forms F_k would need in a
+truncated eigen-decomposition, ``_form_ranks``) and writes
 analysis/benchmarks/results/bench_fem_world.json.
 
 Peers of the compiled path for the library objects: the numpy path it replaced
@@ -110,12 +111,33 @@ def _first_use(name: str) -> dict:
     }
 
 
+#: Relative tolerance of the rank count: eigenvalues of F_k dropped while the sum of their |l|
+#: stays within this share of the largest |l| (a wrench moves by at most |d|^2 x that sum).
+RANK_TOLERANCES = (1e-2, 1e-3)
+
+
+def _form_ranks(response) -> dict:
+    """Per tolerance, the fewest eigenpairs of each Hermitian form F_k (force, torque) whose
+    dropped |eigenvalues| sum to at most the tolerance x the largest: the rank a truncated
+    eigen-decomposition w_k = sum_r l_r |u_r^H d|^2 would need (the largest over the six)."""
+    ranks = {}
+    for tolerance in RANK_TOLERANCES:
+        needed = []
+        for form in np.concatenate([response.force, response.torque]):
+            magnitudes = np.sort(np.abs(np.linalg.eigvalsh(form)))  # ascending
+            dropped = np.cumsum(magnitudes) <= tolerance * magnitudes[-1]
+            needed.append(int(len(magnitudes) - dropped.sum()))
+        ranks[f"{tolerance:g}"] = max(needed)
+    return ranks
+
+
 def _size(response) -> dict:
     modes, points = int(response.force.shape[1]), len(response.fit_points)
     return {
         "modes": modes,
         "fit_points": points,
         "kernel_multiply_adds": 2 * modes * 3 * points + 12 * modes * modes,
+        "form_rank": _form_ranks(response),
     }
 
 
@@ -193,7 +215,7 @@ def main(argv=None) -> dict:
     for name, size in sizes.items():
         print(
             f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}, "
-            f"{size['kernel_multiply_adds']} multiply-adds"
+            f"{size['kernel_multiply_adds']} multiply-adds, form rank {size['form_rank']}"
         )
     result = {
         "microseconds_per_evaluation": {k: round(v[0] * 1e6, 2) for k, v in rows.items()},
