@@ -60,6 +60,7 @@ SCRIPTS = (
     ("beyond.power_pareto", True, []),
     ("beyond.known_shape", True, []),
     ("beyond.shape_seed", True, []),
+    ("beyond.tensor_order", False, []),
     # Every library object under every model of the object (reuses the two scripts' trials).
     ("beyond.model_grid", True, []),
     ("beyond.authority", False, []),
