@@ -5,7 +5,7 @@ anisotropic body (a chosen tensor, not a sphere), with drag, pushed by random he
 * With drag the response and the mass are identified (the drag sets the scale).
 * Without drag only the response over the mass is: theta / m matches, theta alone need not.
 * The system files each interval with the command that drove it, refuses invalid commands, and with
-  ``enabled=False`` outputs its prior.
+  ``enabled=False`` outputs its prior; the same commands as superposed phasors give the same estimate.
 """
 
 import numpy as np
@@ -249,3 +249,32 @@ def test_spec_errors_name_the_field():
         ti.TensorSpec(order=1, prior_theta=np.zeros(5), prior_mass=np.ones(4))
     with pytest.raises(ValueError, match="prior_mass"):
         ti.TensorSpec(order=1, prior_theta=np.zeros(12), prior_mass=[1.0, 0.0, 1.0, 1.0])
+
+
+def test_superposed_commands_identify_as_one_source_ones(tank_run):
+    """The same run fed as ``phasor_command`` (each one-source command as its phasors): the
+    estimate is the one-source estimate to rounding (the basis sees the same phasors)."""
+    states, commands = tank_run
+    spec = make_spec(drag=True)
+    one_source, _ = replay(TensorEstimator(SOURCES, spec, period_s=PERIOD), states, commands)
+    estimator = TensorEstimator(SOURCES, spec, period_s=PERIOD, phasor_sources=True)
+    simulator = Simulator(estimator)
+    context = simulator.get_mutable_context()
+    count = len(SOURCES)
+    for k in range(len(states)):
+        command = commands[k - 1] if k > 0 else commands[0]
+        phasors = np.zeros((count, 3), dtype=complex)
+        axis = omega_hat_from_angles(command[2], command[3])
+        phasors[int(command[0])] = rotating_phasor(command[1], axis)
+        vector = np.zeros(layouts.phasor_command_size(count))
+        vector[: layouts.PHASOR_WIDTH * count] = layouts.pack_phasors(phasors)
+        vector[layouts.phasor_command_valid(count)] = 1.0
+        vector[layouts.phasor_command_time(count)] = command[5]
+        estimator.GetInputPort("estimated_state").FixValue(context, states[k])
+        estimator.GetInputPort("command").FixValue(context, np.zeros(layouts.COMMAND_SIZE))
+        estimator.GetInputPort("phasor_command").FixValue(context, vector)
+        if k == 0:
+            simulator.Initialize()
+        simulator.AdvanceTo((k + 1) * PERIOD)
+    superposed = estimator.GetOutputPort("tensor_parameters").Eval(context)
+    np.testing.assert_allclose(superposed, one_source, rtol=1e-9, atol=1e-12)
