@@ -465,7 +465,9 @@ class WrenchInverseController(LeafSystem):
             if tensor is not None:
                 result = self._tensor.superposed(position, rotation, tensor[0], target, mass)
             elif self._known_shape is not None:
-                result = self._known_shape.superposed(position, rotation, target, mass)
+                result = self._known_shape.superposed(
+                    position, rotation, target, mass, power_weight=self._power_weight
+                )
             else:
                 model = superposition.make_model(
                     self._superposition_model,
