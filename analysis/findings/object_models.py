@@ -21,6 +21,9 @@ OBJECTS = {
     "aluminum_box_iron_40g": "box + 40 g iron",
 }
 
+#: The models in the row's order: the paper's, the seeded sphere, the tensor, the known response.
+MODEL_ORDER = ("sphere", "seeded", "tensor", "tensor_seeded", "response")
+
 
 def findings(results_dir: Path) -> list[dict]:
     return _grid(results_dir)
@@ -44,6 +47,7 @@ def _grid(results_dir: Path, data: dict) -> list[dict]:
     parts = []
     for name, label in OBJECTS.items():
         own = [c for c in cells if c["object"] == name and c["actuation"] == "one_at_a_time"]
+        own.sort(key=lambda c: MODEL_ORDER.index(c["model"]) if c["model"] in MODEL_ORDER else 99)
         if own:
             parts.append(f"{label}: " + ", ".join(_cell_text(c) for c in own))
     if not parts:
@@ -68,10 +72,12 @@ def _grid(results_dir: Path, data: dict) -> list[dict]:
             "(not tried)",
             "ours": ours,
             "verdict": "partly" if met else "differs",
-            "why": "the known response carries what the sphere cannot (the frame's loop current, "
-            "the box's thin walls, the iron's pull): the upper bound of modelling; the seeded "
-            "sphere starts closer but no sphere fits these objects' response; the identified "
-            "tensor's rows say how much an online low-order model recovers",
+            "why": "the known response is the world's own at the tracker's pose (the upper bound "
+            "of modelling); the seeded sphere starts at the sphere that best fits a response no "
+            "sphere fits (the seed's residuals) and holds it there with its prior; the identified "
+            "tensor carries the anisotropic induced dipole and the iron's pull, and seeded from "
+            "the shape it starts near them; one seed and one source at a time until the grid "
+            "is complete",
             "sources": [source(SOURCE)],
         }
     ]
