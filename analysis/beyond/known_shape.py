@@ -196,14 +196,14 @@ def main(argv=None) -> dict:
     report = {
         "description": "closed loop on the FEM world, square task: the equivalent-sphere "
         "controller (adaptive) against the known-shape response controller",
-        "settings": {
-            "base_scenario": BASE_SCENARIO,
-            "duration_s": duration,
-            "seed": args.seed,
-            "models": {model: model_overrides(model) for model in models},
-            "objects": {name: fig14.object_overrides(name) for name in args.objects},
-            "quick": args.quick,
-        },
+        "settings": fig14.square_task_settings(
+            BASE_SCENARIO,
+            duration,
+            args.seed,
+            ("models", {model: model_overrides(model) for model in models}),
+            args.objects,
+            args.quick,
+        ),
         "trials": results,
     }
     path = args.out / f"{NAME}.json"

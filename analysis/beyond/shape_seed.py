@@ -93,14 +93,14 @@ def main(argv=None) -> dict:
     report = {
         "description": "closed loop on the FEM world, square task: the sphere model's adaptive "
         "controller from the default start against the shape-seeded start",
-        "settings": {
-            "base_scenario": fig14.BASE_SCENARIO,
-            "duration_s": duration,
-            "seed": args.seed,
-            "starts": {start: start_overrides(start) for start in STARTS},
-            "objects": {name: fig14.object_overrides(name) for name in args.objects},
-            "quick": args.quick,
-        },
+        "settings": fig14.square_task_settings(
+            fig14.BASE_SCENARIO,
+            duration,
+            args.seed,
+            ("starts", {start: start_overrides(start) for start in STARTS}),
+            args.objects,
+            args.quick,
+        ),
         "trials": results,
     }
     write_json(args.out / f"{NAME}.json", report)

@@ -106,6 +106,22 @@ def object_overrides(name: str) -> dict:
     return blocks
 
 
+def square_task_settings(
+    base: str, duration_s: float, seed: int, variants: tuple[str, dict], objects, quick: bool
+) -> dict:
+    """The ``settings`` block of a script's JSON that runs objects on this square task under
+    several variants (``variants``: its key in the JSON and {name: overrides})."""
+    key, blocks = variants
+    return {
+        "base_scenario": base,
+        "duration_s": duration_s,
+        "seed": seed,
+        key: blocks,
+        "objects": {name: object_overrides(name) for name in objects},
+        "quick": quick,
+    }
+
+
 def merged(*blocks: dict) -> dict:
     """Scenario override blocks merged one level deep (later blocks win)."""
     result: dict = {}
