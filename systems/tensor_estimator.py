@@ -40,8 +40,8 @@ from eddy_drake.estimation import tensor_identification as ti
 from eddy_drake.physics.superposition import rotating_phasor
 from eddy_drake.physics.tensor_response import TensorResponseModel
 from eddy_drake.physics.wrench_model import omega_hat_from_angles
+from eddy_drake.systems.adaptive_estimator import INFORMATION_SIZE  # the same information layout
 
-INFORMATION_SIZE = 6  # the AdaptiveEstimator's ``information`` layout
 # The previous sample (group 3).
 _PREVIOUS_VALID, _PREVIOUS_TIME = 0, 1
 _PREVIOUS_POSITION, _PREVIOUS_QUATERNION, _PREVIOUS_VELOCITY = (

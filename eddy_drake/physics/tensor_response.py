@@ -88,9 +88,10 @@ for _k, _i, _j in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _CROSS[_k, _i, _j] = -1.0
 
 
-def inverse_distance_derivatives(rho) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def inverse_distance_derivatives(rho, highest: int = 4) -> tuple:
     """The derivatives of 1 / |x| of orders 2, 3 and 4 at x = ``rho`` (n, 3): (n, 3, 3),
-    (n, 3, 3, 3), (n, 3, 3, 3, 3), each fully symmetric and traceless.  Preconditions: rho != 0."""
+    (n, 3, 3, 3), (n, 3, 3, 3, 3), each fully symmetric and traceless (``highest=3``: the fourth
+    is None, not computed).  Preconditions: rho != 0."""
     x = np.asarray(rho, dtype=float).reshape(-1, 3)
     r2 = np.einsum("ni,ni->n", x, x)
     r = np.sqrt(r2)
@@ -105,6 +106,8 @@ def inverse_distance_derivatives(rho) -> tuple[np.ndarray, np.ndarray, np.ndarra
     third = (
         -(15.0 * xxx - 3.0 * r2[:, None, None, None] * sym_x_delta) / r[:, None, None, None] ** 7
     )
+    if highest < 4:
+        return second, third, None
     xxxx = np.einsum("nij,nkl->nijkl", xx, xx)
     xx_delta = np.einsum("nij,kl->nijkl", xx, eye)
     sym_xx_delta = sum(
@@ -234,7 +237,10 @@ class TensorResponseModel:
         Preconditions: no source at the body origin."""
         position = np.asarray(object_position, dtype=float).reshape(3)
         rotation = np.asarray(object_rotation, dtype=float).reshape(3, 3)
-        second, third, fourth = inverse_distance_derivatives(position - self.source_positions)
+        # Order 1 needs the field and its gradient only: no fourth derivative.
+        second, third, fourth = inverse_distance_derivatives(
+            position - self.source_positions, highest=3 if self.order == 1 else 4
+        )
         ell = LENGTH_SCALE
         count = self.source_count
         # Unit moment along world axis a at source s: B_j = K T2_aj, G_ij = K T3_aij, H = K T4_a...
