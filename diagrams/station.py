@@ -333,7 +333,7 @@ def _add_plant(builder, scenario, body_model, planar: bool):
     body = plant.AddRigidBody("object", _body_inertia(body_model))
     for prim in object_primitives(scenario):
         plant.RegisterVisualGeometry(body, prim.pose, prim.shape, prim.name, prim.color.rgba)
-    # The sources ride on the servicer when there is one (its frame is the world's at t = 0).
+    # The sources ride on the servicer when there is one (their mounts are in its body frame).
     carrier = plant.world_body() if scenario.servicer is None else _add_servicer(plant, scenario)
     for prim in world_primitives(scenario):
         plant.RegisterVisualGeometry(carrier, prim.pose, prim.shape, prim.name, prim.color.rgba)

@@ -28,6 +28,12 @@ from eddy_drake.control.station_keeping import (
     allocated_thrust,
     station_keeping_wrench,
 )
+from eddy_drake.systems.servicer_planner import (
+    TARGET_POSITION,
+    TARGET_QUATERNION,
+    TARGET_SIZE,
+    TARGET_VELOCITY,
+)
 
 
 class StationKeeping(LeafSystem):
@@ -83,7 +89,7 @@ class StationKeeping(LeafSystem):
         self._home_quaternion = np.asarray(home_quaternion, dtype=float).reshape(4)
         self._servicer = self.DeclareVectorInputPort("servicer_state", STATE_SIZE)
         self._debris = self.DeclareVectorInputPort("debris_state", STATE_SIZE)
-        self._planned = self.DeclareVectorInputPort("servicer_target", 10)
+        self._planned = self.DeclareVectorInputPort("servicer_target", TARGET_SIZE)
         self._reaction = self.DeclareVectorInputPort("predicted_reaction", 6)
         command = self.DeclareDiscreteState(BasicVector(np.zeros(6)))
         self.DeclarePeriodicDiscreteUpdateEvent(float(period_s), 0.0, self._update)
@@ -93,8 +99,13 @@ class StationKeeping(LeafSystem):
         """(p*, v*, q*) of the mode (module docstring)."""
         if self._mode == "planned":
             target = self._planned.Eval(context)
-            if np.all(np.isfinite(target)) and np.linalg.norm(target[3:7]) > 0.0:
-                return target[0:3], target[7:10], target[3:7] / np.linalg.norm(target[3:7])
+            norm = np.linalg.norm(target[TARGET_QUATERNION])
+            if np.all(np.isfinite(target)) and norm > 0.0:
+                return (
+                    target[TARGET_POSITION],
+                    target[TARGET_VELOCITY],
+                    target[TARGET_QUATERNION] / norm,
+                )
             return state[layouts.POSITION], np.zeros(3), state[layouts.QUATERNION]
         if self._mode == "relative":
             debris = self._debris.Eval(context)

@@ -18,7 +18,7 @@ simulation seeds (sensor noise and dropouts) of 2400 s, as ``fig14``.  The model
 of ``known_shape`` and ``shape_seed``; the trial function is ``known_shape.run_trial``, so a trial
 that one of those scripts ran with the same scenario and seed in the same ``--out`` is reused.
 
-The full grid is hours of CPU: its trials are ordered so that the comparison the goals need comes
+The full grid is long: its trials are ordered so that the comparison the goals need comes
 first (seed 0 of the objects the sphere model fails on, then the baseline, then the compact
 objects, then the other seeds), the sweep is resumable (rerun to continue), and ``--partial``
 summarises whatever is finished without simulating.  Goals (the JSON's ``goals``): every object
