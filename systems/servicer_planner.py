@@ -8,7 +8,8 @@ station keeping (``StationKeeping`` in ``planned`` mode).  The target's velocity
 the period, a feed-forward so the station keeping does not lag a moving target.
 
 Fail safe: a debris estimate or reference time that is not finite holds the previous target with
-zero velocity (the servicer stays where it was told to be, and brakes to it).
+zero velocity (the servicer stays where it was told to be, and brakes to it) and logs a NaN
+score (no plan was made).
 """
 
 from __future__ import annotations
@@ -34,7 +35,8 @@ class ServicerPlanner(LeafSystem):
         reference_time (2): [tau s, s_dot], the reference's own time (``ReferenceTrajectorySource``).
     Output ports:
         servicer_target (10): [p* (3) m, q* (4), v* (3) m/s], world frame.
-        planner_score (1): J of the target (``online_placement``; NaN before the first plan).
+        planner_score (1): J of the target (``online_placement``; NaN before the first plan and
+            while a non-finite input holds the target).
     """
 
     def __init__(
@@ -85,6 +87,7 @@ class ServicerPlanner(LeafSystem):
         held[TARGET_VELOCITY] = 0.0
         if not (np.all(np.isfinite(debris)) and np.isfinite(tau)):
             discrete_state.set_value(self._target_index, held)
+            discrete_state.set_value(self._score_index, np.array([np.nan]))
             return
         upcoming = self._trajectory.evaluate_many(tau + self._offsets)[:, layouts.POSITION]
         current = np.r_[

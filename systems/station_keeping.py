@@ -8,7 +8,8 @@ controller sees it.  In ``relative`` mode a debris estimate that is not finite h
 inertially instead (the safe choice: it does not chase a bad estimate).  In ``planned`` mode the
 target pose and velocity come from ``servicer_target`` (``ServicerPlanner``: the sources moved for
 authority); a target that is not finite holds the servicer still where it is (zero velocity, its
-current attitude).
+current attitude).  A servicer state that is not finite (or whose quaternion is zero) commands
+zero thrust: the law has nothing to act on, and a NaN must not reach the thrusters.
 
 Allocation (``allocation``, ``eddy_drake.control.station_keeping.allocated_thrust``): with
 ``predicted_reaction`` connected (``ReactionPredictor``) the thrust is the PD's wrench less the
@@ -119,6 +120,9 @@ class StationKeeping(LeafSystem):
 
     def _update(self, context, discrete_state):
         state = self._servicer.Eval(context)
+        if not (np.all(np.isfinite(state)) and np.linalg.norm(state[layouts.QUATERNION]) > 0.0):
+            discrete_state.get_mutable_vector(0).SetFromVector(np.zeros(6))
+            return
         target_position, target_velocity, target_quaternion = self._target(context, state)
         wrench = station_keeping_wrench(
             state[layouts.POSITION],

@@ -93,11 +93,15 @@ def test_the_planner_steps_within_its_bounds_and_holds_on_a_nan_estimate():
     planned = online_placement.pose_score(TASK, np.r_[target[0:3], turn], path, references)
     assert planned >= stay and (planned > stay or not np.any(moved) and not np.any(turn))
     np.testing.assert_allclose(target[7:10], moved / 5.0, atol=1e-15)  # the step over the period
+    score = planner.GetOutputPort("planner_score").Eval(context)[0]
+    np.testing.assert_allclose(score, planned, rtol=1e-12)
     lost = debris.copy()
     lost[0] = np.nan
     held = _advance(planner, context, lost, 105.0)
     np.testing.assert_array_equal(held[0:7], target[0:7])
     np.testing.assert_array_equal(held[7:10], np.zeros(3))
+    # No plan on the NaN estimate: the logged score is NaN, not the last plan's J.
+    assert np.isnan(planner.GetOutputPort("planner_score").Eval(context)[0])
 
 
 def test_planned_station_keeping_brakes_still_on_a_nan_target():

@@ -76,6 +76,35 @@ def test_relative_mode_holds_the_standoff_and_falls_back_inertially():
     np.testing.assert_array_equal(update.get_vector().CopyToVector(), np.zeros(6))
 
 
+def test_a_non_finite_servicer_state_commands_zero_thrust_through_every_thruster():
+    keeping = StationKeeping(
+        "inertial", GAINS, mass=5.0, inertia_body=INERTIA, period_s=0.5, standoff=np.zeros(3)
+    )
+    context = keeping.CreateDefaultContext()
+    keeping.GetInputPort("debris_state").FixValue(context, np.full(13, np.nan))
+    servicer = np.r_[0.01, 0, 0, 1.0, 0, 0, 0, 0, 0.002, 0, 0, 0, 0]
+    keeping.GetInputPort("servicer_state").FixValue(context, servicer)
+    update = keeping.EvalUniquePeriodicDiscreteUpdate(context)
+    # Finite: f = m (Kp (0 - p) + Kd (0 - v)) = 5 (-1e-4, -4e-4, 0), as by hand above.
+    np.testing.assert_allclose(update.get_vector().CopyToVector()[:3], [-5e-4, -2e-3, 0])
+    # Thrusters that fire every command (no minimum impulse bit) would pass a NaN on.
+    model = ThrusterModel((1.0, 1.0, 1.0), (0.1, 0.1, 0.1), 0.2, 70.0, 0.0)
+    for broken in (np.nan, np.inf):
+        for index in (0, 3, 8, 12):  # position, quaternion, velocity, angular velocity
+            state = servicer.copy()
+            state[index] = broken
+            keeping.GetInputPort("servicer_state").FixValue(context, state)
+            command = keeping.EvalUniquePeriodicDiscreteUpdate(context).get_vector()
+            np.testing.assert_array_equal(command.CopyToVector(), np.zeros(6))
+            delivered = model.delivered_wrench(command.CopyToVector(), 0.5)
+            np.testing.assert_array_equal(delivered, np.zeros(6))
+    zero_quaternion = servicer.copy()
+    zero_quaternion[3] = 0.0
+    keeping.GetInputPort("servicer_state").FixValue(context, zero_quaternion)
+    command = keeping.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
+    np.testing.assert_array_equal(command, np.zeros(6))
+
+
 def test_a_lone_servicer_is_brought_home_by_its_thrusters():
     mass, offset, duration = 10.0, np.array([0.05, -0.03, 0.02]), 60.0
     builder = DiagramBuilder()
