@@ -1,9 +1,10 @@
 """Tracking error against coil energy: the power weight of the superposition policy (§6).
 
 The superposition inverse (Eq. 18 over every source's phasor) with the power term
-lambda |y|^2 P(M) / P_ref (``eddy_drake.control.superposition_inverse``; P = sum_coils R_c |I_c|^2 / 2,
-P_ref the power of one source's rotating dipole at the cap), swept over ``controller.power_weight``
-lambda in closed loop, against one source at a time (the paper's actuation) on the same axes.
+lambda |y|^2 P(M) / P_min(y) (``eddy_drake.control.superposition_inverse``; P = sum_coils R_c |I_c|^2 / 2,
+P_min(y) the least power whose wrench reaches the target's size along it: lambda >= 2 pushes
+nothing), swept over ``controller.power_weight`` lambda in closed loop, against one source at a
+time (the paper's actuation) on the same axes.
 The runs are the 6-DOF regulations of ``superposition_closed_loop`` (``regulate_6dof_{2,4,6}_sources``:
 copper r = 2 cm from the offset pose to the origin frame in 300 s, 600 s trials, known sphere, the
 exact world).
@@ -60,7 +61,7 @@ ANGLE_LENGTH_M = 0.03  # sqrt of controller.angular_acceleration_weight's 1e-3 (
 TABLE = (
     ("case", "16s", lambda case, point, one: case),
     ("actuation", "14s", lambda case, point, one: point["actuation"]),
-    ("lambda", "7.0e", lambda case, point, one: point["power_weight"]),
+    ("lambda", "7.2g", lambda case, point, one: point["power_weight"]),
     ("pos mm", "7.2f", lambda case, point, one: 1e3 * point["mean_position_error_m"]),
     (
         "orient deg",

@@ -9,12 +9,20 @@ minimises, as Eq. 17 (wrench) or Eq. 18 (inverse dynamics),
 subject to every hardware limit (``eddy_drake.rig.phasor_drive``), plus, with a power weight
 lambda > 0 (``controller.power_weight``), the coil power as a cost:
 
-    ||y - A w(M)||^2 + lambda |y|^2 P(M) / P_ref,   P(M) = Re(M^H W M) = sum_coils R_c |I_c|^2 / 2,
+    ||y - A w(M)||^2 + lambda |y|^2 P(M) / P_min(y),   P(M) = Re(M^H W M) = sum_coils R_c |I_c|^2 / 2,
 
-W the driver's current mapping (``phasor_drive.power_matrix``) and P_ref the power of one source's
-rotating dipole at the cap (``phasor_drive.reference_power``).  lambda is dimensionless: at lambda = 1
-spending one source's full power costs as much as missing the whole target (the cost of M = 0);
-the scaled problem below is then |yhat - q(x)|^2 + lambda x^T W_s x.  With the default hardware the dipole
+W the driver's current mapping (``phasor_drive.power_matrix``) and P_min(y) the least power whose
+wrench reaches the target's size along it, min {P(M) : yhat . A w(M) = |y|} (``least_power``).
+lambda is dimensionless and means the same for every target: spending the least power that could
+reach the target costs lambda times missing it.  Pushing with that least-power shape scaled to a
+fraction s of the target costs (1 - s)^2 + lambda s, so the push is 1 - lambda / 2 of the target:
+lambda >= 2 pushes nothing, for a small target as for a large one.  (Priced against a fixed power
+instead, the power's share of the cost grows with |y|, as the power a target needs does: a weight
+that leaves the small targets near the goal untouched stops pushing on large ones, and an object
+that drifts grows its targets and stops being pushed at all.)  Where no command pushes along the
+target (P_min infinite) the power is priced against P_ref, the power of one source's rotating
+dipole at the cap (``phasor_drive.reference_power``); the best command there is none.
+With the default hardware the dipole
 cap implies the others, so the limits are exactly ||[Re M_i, Im M_i]||_2 <= m_max per source (the
 peak dipole over the cycle; the largest singular value of the 3 x 2 block): a convex, compact set.
 With other limits the cap is replaced by ``phasor_drive.effective_dipole_cap``, a conservative inner
@@ -24,8 +32,10 @@ quadratic form of quadratic forms): a nonconvex QCQP.
 Scaled problem.  x = (per source Re M_i, Im M_i) / c in R^{6n} (c the cap), the scaled wrench
 q_k(x) = x^T P_k x with P_k the real form of (c^2 / |y|) sum_l A_kl H_l, and f(x) = |y/|y| - q(x)|^2,
 the cost in units of |y|^2 (the cost of M = 0); the bound is ||X_i||_2 <= 1.  The power term is
-lambda x^T W_s x with W_s = (c^2 / P_ref) times the real form of W (for equal coil resistances
-W_s = I / 2: one circular dipole at the cap, X_i^T X_i = I, has x^T W_s x = 1).
+lambda x^T W_s x with W_s = (c^2 / P_min) times the real form of W.  With S = sum_k yhat_k P_k,
+yhat . q(x) = x^T S x, so P_min / P_ref = 1 / mu_max of S v = mu W_r v (W_r = (c^2 / P_ref) times
+the real form of W; for equal coil resistances W_r = I / 2: one circular dipole at the cap,
+X_i^T X_i = I, has x^T W_r x = 1).
 
 Algorithm (``superposition_kernels``, compiled):
 
@@ -33,8 +43,8 @@ Algorithm (``superposition_kernels``, compiled):
    target, so the leading eigenvectors of S are the shapes that push hardest towards it.  Seeds are
    the three leading eigenvectors of S (one of each phase-rotated pair), the leading eigenvector of
    each source's own block S_ii (the one-at-a-time commands), the first eigenvector with every
-   source scaled to its bound, and ``RANDOM_SEEDS`` fixed pseudo-random points; each is projected
-   and scaled.
+   source scaled to its bound, the command one source at a time would pick (``one_at_a_time``)
+   and ``RANDOM_SEEDS`` fixed pseudo-random points; each is projected and scaled.
 2. Every seed takes a few projected Levenberg-Marquardt steps (6 x 6 solves: six residuals, 6n
    unknowns); the best few continue.  Each step holds the sources at their bound whose outward
    normal the step pushes against (an active set), projects onto the bounds, and then sets the
@@ -53,6 +63,9 @@ Algorithm (``superposition_kernels``, compiled):
    were saturated states whose optimum has a source on a face of its cap (sigma_1 = 1 > sigma_2)
    or that the active-set LM stalls short of; the barrier sees the cap's curvature and reaches
    them from the best point found.  The better of the two points wins.
+5. Never worse than one source at a time on its own objective: if the one-source command (its
+   strength rescaled in closed form for the power term, as in step 2) costs less than the point
+   found, it is the answer.
 
 Measured numbers (time, agreement with a dense multistart reference) are in README and
 analysis/notes/superposition.md (analysis/benchmarks/bench_superposition.py).
@@ -65,6 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.validation import as_finite_array
+from eddy_drake.physics.response_wrench import rotating_forms
 from eddy_drake.physics.sources import OmnimagnetLimits
 from eddy_drake.rig.phasor_drive import (
     coil_power,
@@ -278,15 +292,21 @@ def prepare(
         if orientations is None
         else as_finite_array("orientations", orientations).reshape(count, 3, 3)
     )
+    real_matrices = np.ascontiguousarray(_real_block_form(applied * scale))
     scaled_power = np.zeros((1, 1))
     if power_weight > 0.0:
         form = power_matrix(orientations, limits, coil_resistances=coil_resistances)
         reduced_form = form[index][:, index] * (
             cap * cap / reference_power(limits, coil_resistances=coil_resistances)
         )
-        scaled_power = np.ascontiguousarray(_real_block_form(reduced_form[None])[0])
+        scaled_power = _real_block_form(reduced_form[None])[0]
+        if target_norm > 0.0:
+            least = least_power(real_matrices, target / target_norm, scaled_power)
+            if np.isfinite(least):
+                scaled_power = scaled_power / least
+        scaled_power = np.ascontiguousarray(scaled_power)
     return SuperpositionProblem(
-        real_matrices=np.ascontiguousarray(_real_block_form(applied * scale)),
+        real_matrices=real_matrices,
         target=target,
         transform=transform,
         target_norm=target_norm,
@@ -301,8 +321,24 @@ def prepare(
     )
 
 
-def seeds(problem: SuperpositionProblem) -> np.ndarray:
-    """The starts of step 1 of the module docstring, (s, 6k)."""
+def least_power(real_matrices, unit_target, scaled_power) -> float:
+    """min x^T W x subject to yhat . q(x) = 1 (module docstring: P_min in the units of W), inf when
+    no x pushes along yhat (x^T S x <= 0 for every x).
+
+    Args:
+        real_matrices: (6, N, N) P_k of the scaled problem.  unit_target: (6,) yhat.
+        scaled_power: (N, N) W, symmetric positive definite.
+    """
+    s = np.einsum("k,kab->ab", unit_target, real_matrices)
+    factor = np.linalg.cholesky(scaled_power)  # W = L L^T: x = L^-T z turns it into eigh(S')
+    inverse = np.linalg.inv(factor)
+    largest = float(np.linalg.eigvalsh(inverse @ (0.5 * (s + s.T)) @ inverse.T)[-1])
+    return 1.0 / largest if largest > 0.0 else np.inf
+
+
+def seeds(problem: SuperpositionProblem, single=None) -> np.ndarray:
+    """The starts of step 1 of the module docstring, (s, 6k); ``single``: the one-source command
+    (``one_at_a_time``, computed when not given)."""
     p = problem.real_matrices
     count = p.shape[1] // 6
     yhat = problem.target / problem.target_norm
@@ -320,9 +356,44 @@ def seeds(problem: SuperpositionProblem) -> np.ndarray:
         start = np.zeros(6 * count)
         start[6 * i : 6 * i + 6] = local[:, -1]
         starts.append(start)
+    starts.append(one_at_a_time(problem) if single is None else single)
     rng = np.random.default_rng(12345)
     starts.extend(rng.normal(size=(RANDOM_SEEDS, 6 * count)))
     return np.ascontiguousarray(np.array(starts))
+
+
+def one_at_a_time(problem: SuperpositionProblem) -> np.ndarray:
+    """The one-source command of Eqs. 17-18 on the problem's own model, as scaled variables (6k,).
+
+    Source i rotating about the unit axis w at s = m^2 / c^2 has the scaled phasor
+    sqrt(s) (u - j v), u x v = w, and the scaled wrench s G_i(w) with G_i the quadratic of its
+    diagonal block (``response_wrench.rotating_forms``); the best source, axis and s of the
+    tracking residual alone (no power term: the command one source at a time would pick) come
+    from the known-shape inverse's kernel (``response_kernels.solve``).
+    """
+    from eddy_drake.control import response_inverse, response_kernels  # compiled on first use
+
+    p = problem.real_matrices
+    count = p.shape[1] // 6
+    blocks = np.empty((count, 6, 3, 3), dtype=complex)
+    for i in range(count):
+        rows = slice(6 * i, 6 * i + 3)
+        blocks[i] = p[:, rows, rows] + 1j * p[:, 6 * i + 3 : 6 * i + 6, rows]
+    quadratic, linear = rotating_forms(blocks)
+    j, s, _, axis = response_kernels.solve(
+        quadratic,
+        linear,
+        problem.target / problem.target_norm,
+        response_inverse._GRID,
+        response_inverse._NEIGHBOURS,
+    )
+    axis = np.asarray(axis) / np.linalg.norm(axis)
+    u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(axis, u)
+    x = np.zeros(6 * count)
+    x[6 * j : 6 * j + 6] = np.sqrt(s) * np.concatenate((u, -v))
+    return x
 
 
 def solve(problem: SuperpositionProblem) -> SuperpositionResult:
@@ -333,10 +404,11 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
     if problem.target_norm == 0.0:
         x = np.zeros(6 * count)
     else:
+        single = one_at_a_time(problem)
         x, _ = kernels.solve_hybrid_with_power(
             problem.real_matrices,
             problem.target / problem.target_norm,
-            seeds(problem),
+            seeds(problem, single),
             count,
             RACE_ITERATIONS,
             KEEP,
@@ -366,6 +438,17 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
             polished = kernels.project(polished, count)
             if problem.scaled_cost(polished) < f:
                 x = polished
+        # Step 5: never worse than the one-source command on this objective.
+        single = kernels.best_scale(
+            problem.real_matrices,
+            y,
+            single,
+            count,
+            problem.scaled_power,
+            problem.power_weight,
+        )
+        if problem.scaled_cost(single) < problem.scaled_cost(x):
+            x = single
     phasors = problem.phasors(x)
     m = phasors
     norm_squared = np.sum(np.abs(m) ** 2, axis=1)

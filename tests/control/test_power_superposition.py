@@ -121,7 +121,7 @@ def test_power_weight_trades_tracking_for_power_within_every_limit():
     for reachable in (True, False):
         seed = rng.integers(1 << 30)
         powers, costs = [], []
-        for weight in (0.0, 1e-3, 1e-1, 1.0):
+        for weight in (0.0, 1e-2, 0.3, 1.5):
             problem = problem_with(np.random.default_rng(seed), weight, reachable=reachable)
             result = si.solve(problem)
             assert phasor_drive.within_limits(result.phasors, problem.orientations, problem.limits)
@@ -133,7 +133,9 @@ def test_power_weight_trades_tracking_for_power_within_every_limit():
         # Optimal trade-off: a larger weight never buys more power nor better tracking.
         assert all(b <= a * (1 + 1e-6) + 1e-9 for a, b in zip(powers, powers[1:], strict=False))
         assert all(b >= a - 1e-6 for a, b in zip(costs, costs[1:], strict=False))
-        assert powers[-1] < 0.9 * powers[0]
+        # lambda = 1.5 pushes a quarter of the way along the least-power shape: a reachable
+        # target costs much less power; one 30x beyond reach still saturates every source.
+        assert powers[-1] < (0.9 if reachable else 1.0 + 1e-6) * powers[0]
 
 
 def test_interior_optimum_is_stationary_with_a_positive_semidefinite_hessian():
