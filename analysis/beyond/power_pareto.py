@@ -50,9 +50,9 @@ from eddy_drake.scenario import build as scenario_build
 
 NAME = "power_pareto"
 SIX_DOF_CASES = ("regulate_6dof_2", "regulate_6dof_4", "regulate_6dof_6")
-POWER_WEIGHTS = (0.0, 1e-2, 1.0, 10.0, 100.0, 300.0, 1e3, 3e3, 1e4)
+POWER_WEIGHTS = (0.0, 1e-2, 0.1, 0.3, 0.6, 1.0, 1.5)
 QUICK_CASES = ("regulate_6dof_4",)
-QUICK_WEIGHTS = (0.0, 10.0, 1e3)
+QUICK_WEIGHTS = (0.0, 0.3, 1.0)
 QUICK_DURATION_S = 120.0
 ANGLE_LENGTH_M = 0.03  # sqrt of controller.angular_acceleration_weight's 1e-3 (module docstring)
 
