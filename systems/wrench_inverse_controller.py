@@ -428,6 +428,22 @@ class WrenchInverseController(LeafSystem):
             return np.full(3, np.nan), np.eye(3)
         return servicer[POSITION], rotations.quaternion_to_matrix(quaternion / norm)
 
+    def _superposed_forms(self, position, rotation, radius, conductivity, tensor):
+        """H_k (6, 3n, 3n) of the object model at the pose: the one input of every model into the
+        shared superposition solve (its weights, limits and power weight)."""
+        if tensor is not None:
+            return self._tensor.wrench_model.wrench_matrices(position, rotation, tensor[0])
+        if self._known_shape is not None:
+            return self._known_shape.wrench_model.wrench_matrices(position, rotation)
+        model = superposition.make_model(
+            self._superposition_model,
+            self._source_positions,
+            radius,
+            conductivity,
+            frequency_hz=self._frequency_hz,
+        )
+        return model.wrench_matrices(position)
+
     def _update_superposition(
         self,
         context,
@@ -462,32 +478,17 @@ class WrenchInverseController(LeafSystem):
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
-            if tensor is not None:
-                result = self._tensor.superposed(position, rotation, tensor[0], target, mass)
-            elif self._known_shape is not None:
-                result = self._known_shape.superposed(
-                    position, rotation, target, mass, power_weight=self._power_weight
+            result = superposition_inverse.solve(
+                superposition_inverse.prepare(
+                    self._superposed_forms(position, rotation, radius, conductivity, tensor),
+                    target,
+                    self._inverse_model.weights,
+                    mass_matrix=mass,
+                    active=self._active,
+                    limits=self._limits,
+                    power_weight=self._power_weight,
                 )
-            else:
-                model = superposition.make_model(
-                    self._superposition_model,
-                    self._source_positions,
-                    radius,
-                    conductivity,
-                    frequency_hz=self._frequency_hz,
-                )
-                matrices = model.wrench_matrices(position)
-                result = superposition_inverse.solve(
-                    superposition_inverse.prepare(
-                        matrices,
-                        target,
-                        self._inverse_model.weights,
-                        mass_matrix=mass,
-                        active=self._active,
-                        limits=self._limits,
-                        power_weight=self._power_weight,
-                    )
-                )
+            )
             phasors = result.phasors
             if servicer is not None:
                 phasors = reaction.vectors_in_world(servicer[1], phasors)

@@ -41,8 +41,9 @@ class TensorInverse:
         quadratic, linear = rotating_forms(blocks)
         return response_inverse.solve(self.inverse_model, quadratic, linear, desired, mass_diagonal)
 
-    def superposed(self, position, rotation, theta, desired, mass_diagonal=None):
-        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``)."""
+    def superposed(self, position, rotation, theta, desired, mass_diagonal=None, power_weight=0.0):
+        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``), with the
+        coil power term of weight ``power_weight`` (``superposition_inverse.prepare``; 0: none)."""
         matrices = self.wrench_model.wrench_matrices(position, rotation, theta)
         problem = superposition_inverse.prepare(
             matrices,
@@ -51,5 +52,6 @@ class TensorInverse:
             mass_matrix=None if mass_diagonal is None else np.asarray(mass_diagonal, float),
             limits=self.limits,
             active=self.inverse_model.active,
+            power_weight=power_weight,
         )
         return superposition_inverse.solve(problem)

@@ -11,10 +11,10 @@ keep the two runs the same up to round-off.
 
 import numpy as np
 
-from eddy_drake.common import rotations
+from eddy_drake.common import layouts, rotations
 from eddy_drake.control.feedback import PdGains
 from eddy_drake.diagrams.simulation import run_simulation
-from eddy_drake.physics import wrench_model
+from eddy_drake.physics import superposition, wrench_model
 from eddy_drake.physics.sources import equidistant_layout
 from eddy_drake.runs.summary import collect_logs
 from eddy_drake.scenario.loading import load_scenario
@@ -150,6 +150,47 @@ def test_the_controller_commands_the_turned_axis_for_a_turned_servicer():
     axis_a = wrench_model.omega_hat_from_angles(a[2], a[3])
     axis_b = wrench_model.omega_hat_from_angles(b[2], b[3])
     np.testing.assert_allclose(axis_b, turn @ axis_a, atol=1e-9)
+
+
+def test_the_superposed_phasors_of_a_turned_servicer_are_turned_and_give_the_turned_wrench():
+    # As above with every phasor at once: the controller solves in the servicer's frame, where the
+    # turned problem is the plain one, and turns the phasors back: M_world = R M_plain, defined up
+    # to a common phase; the wrench they give in the world (the model at the turned mounts) is
+    # the plain wrench turned, [R f; R tau].
+    turn = _matrix(TURN)
+    debris = np.r_[DEBRIS_START, 1.0, 0, 0, 0, 1e-4, -2e-4, 0.0, SPIN]
+    servicer = np.r_[np.zeros(3), 1.0, np.zeros(9)]
+    mounts = equidistant_layout(6, 0.1).positions
+    count = len(mounts)
+    phasors = []
+    for state, frame in (
+        (debris, servicer),
+        (_turned(debris, turn, 0.0), _turned(servicer, turn, 0.0)),
+    ):
+        system, context = _solve(_controller("superposition"), state, frame)
+        command = system.GetOutputPort("phasor_command").Eval(context)
+        assert command[layouts.phasor_command_valid(count)] == 1.0
+        phasors.append(layouts.unpack_phasors(command[: layouts.PHASOR_WIDTH * count]))
+    plain, turned = phasors
+    expected = plain @ turn.T
+    phase = np.vdot(expected.reshape(-1), turned.reshape(-1))
+    phase /= abs(phase)
+    np.testing.assert_allclose(turned, phase * expected, atol=1e-9 * np.abs(plain).max())
+    world = superposition.make_model("exact", mounts, 0.02, 5.8e7, frequency_hz=15.0)
+    turned_world = superposition.make_model(
+        "exact", mounts @ turn.T, 0.02, 5.8e7, frequency_hz=15.0
+    )
+    wrench = superposition.quadratic_wrench(world.wrench_matrices(DEBRIS_START), plain.reshape(-1))
+    turned_wrench = superposition.quadratic_wrench(
+        turned_world.wrench_matrices(turn @ DEBRIS_START), turned.reshape(-1)
+    )
+    assert np.linalg.norm(wrench[:3]) > 0.0
+    np.testing.assert_allclose(
+        turned_wrench[:3], turn @ wrench[:3], atol=1e-9 * np.abs(wrench[:3]).max()
+    )
+    np.testing.assert_allclose(
+        turned_wrench[3:], turn @ wrench[3:], atol=1e-9 * np.abs(wrench[3:]).max()
+    )
 
 
 def test_a_servicer_state_with_nan_gives_an_invalid_command():
