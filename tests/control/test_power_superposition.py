@@ -211,9 +211,12 @@ def test_scenario_power_weight_defaults_to_zero_and_is_validated():
     )
     with pytest.raises(ScenarioError, match=r"controller\.power_weight.*superposition"):
         load_scenario("regulate_6dof_4_sources", scenario_text="controller: {power_weight: 0.01}")
-    text = "controller: {actuation: superposition, power_weight: -1.0}"
-    with pytest.raises(ScenarioError, match=r"controller\.power_weight"):
-        load_scenario("regulate_6dof_4_sources", scenario_text=text)
+    for weight in (-1.0, 2.5):  # from 2 on the policy pushes nothing (the push is 1 - lambda/2)
+        text = f"controller: {{actuation: superposition, power_weight: {weight}}}"
+        with pytest.raises(
+            ScenarioError, match=r"controller\.power_weight: must be in \[0.0, 2.0\]"
+        ):
+            load_scenario("regulate_6dof_4_sources", scenario_text=text)
 
 
 def test_both_drivers_output_the_power_of_what_they_apply():
