@@ -27,7 +27,12 @@ from pathlib import Path
 
 from eddy_drake.cli.arguments import UserError
 from eddy_drake.scenario.bounded_yaml import load_text, read_text_file
-from eddy_drake.scenario.loading import DEFAULT_SCENARIO, load_scenario, scenario_path
+from eddy_drake.scenario.loading import (
+    DEFAULT_SCENARIO,
+    load_scenario,
+    mesh_folder,
+    scenario_path,
+)
 from eddy_drake.scenario.schema import ScenarioError
 
 #: The world's basis degree and mesh are the package's (``fem.world_degree``, ``fem.DEFAULT_MESH``).
@@ -107,7 +112,7 @@ def _load(source: str, scenario_text: str | None):
         indented = "object:\n" + "".join(f"  {line}\n" for line in text.splitlines())
         scenario = load_scenario(DEFAULT_SCENARIO)
         try:
-            scenario = merge_scenario_text(scenario, indented, str(path))
+            scenario = merge_scenario_text(scenario, indented, str(path), mesh_folder(path))
             if scenario_text:
                 scenario = merge_scenario_text(scenario, scenario_text)
             scenario.object.check("object")

@@ -24,7 +24,7 @@ from eddy_drake.common.options import CoefficientSet, choices
 from eddy_drake.estimation import shape_seed
 from eddy_drake.physics import object_library, tensor_response
 from eddy_drake.scenario import build
-from eddy_drake.scenario.loading import load_scenario, read_text_file
+from eddy_drake.scenario.loading import load_scenario, mesh_folder, read_text_file
 
 #: The subcommand's one-line help.
 SEED_HELP = "the sphere parameters that best fit a shape's response (the estimator's seed)"
@@ -66,7 +66,7 @@ def _scenario(argument: str, coefficients: str | None, order: int | None = None)
     text = read_text_file(path, "shape")
     if text.lstrip().startswith("!"):  # one shape tag: seeded over the default scenario
         shape = "estimator:\n  seed_shape:\n" + textwrap.indent(text, "    ")
-        return load_scenario(scenario_text=[shape, *texts])
+        return load_scenario(scenario_text=[shape, *texts], text_folder=mesh_folder(path))
     return load_scenario(path, scenario_text=texts)
 
 

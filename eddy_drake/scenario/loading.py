@@ -177,6 +177,12 @@ def _scenario_mapping(raw, origin: str) -> dict:
     return raw
 
 
+def mesh_folder(path: str | Path) -> Path:
+    """The folder a relative ``!Mesh`` file written in the file ``path`` is taken from: that
+    file's own folder (whatever the working directory)."""
+    return Path(path).resolve().parent
+
+
 def _anchor_mesh_files(tree, base: Path):
     """Every ``!Mesh`` file of ``tree`` made absolute, a relative one taken relative to ``base``."""
     if isinstance(tree, list):
@@ -206,16 +212,21 @@ def merge_scenario_text(
 
 
 def load_scenario(
-    filename: str | Path | None = None, *, scenario_text: str | list[str] | None = None
+    filename: str | Path | None = None,
+    *,
+    scenario_text: str | list[str] | None = None,
+    text_folder: str | Path | None = None,
 ) -> Scenario:
     """Loads a scenario file (default: the shipped default) with optional YAML text overrides
-    (one text, or a list merged in order)."""
+    (one text, or a list merged in order).  A relative ``!Mesh`` file of the scenario file is
+    taken from that file's folder (``mesh_folder``), one of ``scenario_text`` from ``text_folder``
+    (default: the working directory)."""
     sources = []
     if filename is not None or not scenario_text:
         path = scenario_path(filename if filename is not None else DEFAULT_SCENARIO)
-        sources.append((read_text_file(path, "scenario"), str(path), Path(path).resolve().parent))
+        sources.append((read_text_file(path, "scenario"), str(path), mesh_folder(path)))
     texts = [scenario_text] if isinstance(scenario_text, str) else list(scenario_text or [])
-    sources += [(text, "--scenario-text", None) for text in texts]
+    sources += [(text, "--scenario-text", text_folder) for text in texts]
     scenario = Scenario()
     for text, origin, base_dir in sources:
         scenario = merge_scenario_text(scenario, text, origin, base_dir)

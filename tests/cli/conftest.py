@@ -16,9 +16,11 @@ def cache(monkeypatch, tmp_path):
 
 class _StubSolver:
     calls: list = []
+    shapes: list = []
 
     def __init__(self, shape, sigma, frequency_hz, mesh, progress=None):
         type(self).calls.append((shape["kind"], sigma, frequency_hz))
+        type(self).shapes.append(shape)
         self.shape, self.sigma, self.frequency_hz = shape, sigma, frequency_hz
 
     def response(self, degree):
@@ -40,5 +42,6 @@ class _StubSolver:
 @pytest.fixture
 def stub(monkeypatch):
     _StubSolver.calls = []
+    _StubSolver.shapes = []
     monkeypatch.setattr(fem, "Solver", _StubSolver)
     return _StubSolver
