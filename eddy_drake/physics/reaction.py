@@ -70,10 +70,9 @@ def pose_in_frame(servicer_position, servicer_rotation, body_position, body_rota
 
 def wrench_in_frame(servicer_rotation, wrench_in_world_frame) -> np.ndarray:
     """[f; tau] (6,) (or an acceleration [a; alpha]) in the world frame, turned into the servicer
-    frame by R_S^T (the inverse of ``wrench_in_world``)."""
-    rotation = np.asarray(servicer_rotation, dtype=float)
-    wrench = np.asarray(wrench_in_world_frame, dtype=float)
-    return np.concatenate([rotation.T @ wrench[:3], rotation.T @ wrench[3:]])
+    frame by R_S^T (the inverse of ``wrench_in_world``): ``vectors_in_frame`` of its two halves."""
+    halves = np.asarray(wrench_in_world_frame, dtype=float).reshape(2, 3)
+    return vectors_in_frame(servicer_rotation, halves).reshape(6)
 
 
 def axis_angles_in_world(servicer_rotation, psi: float, xi: float) -> tuple[float, float]:
@@ -86,10 +85,10 @@ def axis_angles_in_world(servicer_rotation, psi: float, xi: float) -> tuple[floa
 def wrench_in_world(servicer_rotation, wrench_in_servicer) -> np.ndarray:
     """[f; tau] (6,) expressed in the servicer frame, turned into the world frame by R_S.
 
-    The torque stays about the same point (the debris origin): only its components change."""
-    rotation = np.asarray(servicer_rotation, dtype=float)
-    wrench = np.asarray(wrench_in_servicer, dtype=float)
-    return np.concatenate([rotation @ wrench[:3], rotation @ wrench[3:]])
+    The torque stays about the same point (the debris origin): only its components change
+    (``vectors_in_world`` of its two halves)."""
+    halves = np.asarray(wrench_in_servicer, dtype=float).reshape(2, 3)
+    return vectors_in_world(servicer_rotation, halves).reshape(6)
 
 
 def reaction_wrench(wrench_on_body, body_position, servicer_position) -> np.ndarray:
