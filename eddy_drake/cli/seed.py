@@ -22,7 +22,7 @@ from pathlib import Path
 from eddy_drake.cli.arguments import UserError
 from eddy_drake.common.options import CoefficientSet, choices
 from eddy_drake.estimation import shape_seed
-from eddy_drake.physics import object_library, tensor_response
+from eddy_drake.physics import object_library, shapes, tensor_response
 from eddy_drake.scenario import build
 from eddy_drake.scenario.loading import load_scenario, mesh_folder, read_text_file
 
@@ -72,16 +72,18 @@ def _scenario(argument: str, coefficients: str | None, order: int | None = None)
 
 def run(args) -> int:
     scenario = _scenario(args.shape, args.coefficients, args.order)
-    est = scenario.estimator
-    where = "estimator.seed_shape" if est.seed_shape is not None else "object.shape"
-    spec, conductivity = build._conductor(scenario, est.seed_shape, where, "seed")
+    spec, conductivity = build.estimator_conductor(scenario)
     try:
         seed = build.estimator_seed(scenario)
     except ValueError as error:  # the workspace gives nothing to fit (names why)
         raise UserError(str(error)) from None
     rows = [
         ("seed (fit)", seed.radius, seed.conductivity),
-        ("equivalent volume", shape_seed.equivalent_volume_radius(spec), conductivity),
+        (
+            "equivalent volume",
+            object_library.equal_volume_radius(shapes.volume(spec)),
+            conductivity,
+        ),
     ]
     print(f"coefficients {build.seed_coefficients(scenario)}, {seed.samples} configurations")
     print(f"{'sphere':<18} {'r (mm)':>8} {'sigma (MS/m)':>13}")

@@ -52,7 +52,7 @@ from eddy_drake.estimation.batch import batch_identify
 from eddy_drake.estimation.data import IdentificationData, ModelSpec, from_scaled, to_scaled
 from eddy_drake.estimation.information import Information, information, information_from_hessian
 from eddy_drake.estimation.losses import prepare_batch, unit_magnitudes
-from eddy_drake.physics import fem, shapes, tensor_response
+from eddy_drake.physics import fem, object_library, shapes, tensor_response
 from eddy_drake.physics.constants import DEFAULT_FREQUENCY_HZ
 
 #: Source-object configurations the seed samples (one wrench of 6 components each).
@@ -243,13 +243,8 @@ def _wrench_batch(configurations: Configurations, wrenches: np.ndarray, spec: Mo
 
 def _starts(shape, conductivity: float, spec: ModelSpec) -> list[np.ndarray]:
     """The fit's starts: the equivalent-volume sphere of the material, and the box's middle."""
-    radius = equivalent_volume_radius(shape)
+    radius = object_library.equal_volume_radius(shapes.volume(shape))
     return [spec.clip([radius, conductivity]), from_scaled(0.5 * (spec.lower + spec.upper))]
-
-
-def equivalent_volume_radius(shape) -> float:
-    """The radius of the sphere of the shape's volume, m (the naive seed, for comparison)."""
-    return float((3.0 * shapes.volume(shapes.normalize_shape(shape)) / (4.0 * np.pi)) ** (1 / 3))
 
 
 def fit_sphere(

@@ -124,13 +124,6 @@ def _fem_body(obj: schema.ObjectConfig) -> RigidObject:
     )
 
 
-def equivalent_sphere_radius(scenario: Scenario) -> float:
-    """The radius of the sphere of the object's conductor volume (``object_library.equal_volume_radius``):
-    the controller's sphere, the estimator's start, for a shape that is not a sphere."""
-    spec = {k: v for k, v in scenario.object.to_shape_spec().items() if k != "inserts"}
-    return object_library.equal_volume_radius(shapes.volume(spec))
-
-
 def _sphere_model(shape, where: str) -> RigidObject:
     """``shape`` as the sphere-based truth models see it (module ``objects``)."""
     if isinstance(shape, schema.Sphere):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from analysis.beyond import make_bracket_mesh as bracket
-from eddy_drake.physics import fem, shapes
+from eddy_drake.physics import fem, object_library, shapes
 from eddy_drake.physics.objects import MATERIALS
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
@@ -42,7 +42,7 @@ def test_the_shipped_bracket_is_the_generated_one_with_its_mass_and_response():
     body = scenario_build.rigid_object(scenario)
     mass = MATERIALS["aluminum"].density * geometry.volume
     assert body.mass_matrix_diagonal[:3] == pytest.approx(np.full(3, mass), rel=1e-9)
-    radius = scenario_build.equivalent_sphere_radius(scenario)
+    radius = object_library.equal_volume_radius(shapes.volume(scenario.object.to_shape_spec()))
     assert scenario.estimator.initial_radius == pytest.approx(radius, rel=1e-3)
 
 

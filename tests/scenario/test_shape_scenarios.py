@@ -9,7 +9,7 @@ from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
 from eddy_drake.diagrams.simulation import make_simulation, set_initial_conditions
-from eddy_drake.physics import fem
+from eddy_drake.physics import fem, object_library, shapes
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
 
@@ -37,7 +37,7 @@ def test_each_shape_scenario_ships_its_response_and_starts_at_its_volume_sphere(
     assert shape["kind"] == SHAPE_SCENARIOS[name]
     assert fem.is_shipped(shape, sigma, scenario.sources.frequency_hz)
     assert scenario.estimator.enabled and scenario.dof == 3
-    radius = scenario_build.equivalent_sphere_radius(scenario)
+    radius = object_library.equal_volume_radius(shapes.volume(scenario.object.to_shape_spec()))
     assert scenario.estimator.initial_radius == pytest.approx(radius, rel=1e-3)
 
 

@@ -8,6 +8,7 @@ The mass properties are checked against hand-written solid-body formulas, not th
 import numpy as np
 import pytest
 
+from eddy_drake.physics import object_library, shapes
 from eddy_drake.physics.objects import MATERIALS
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
@@ -121,7 +122,9 @@ def test_open_box_centre_of_mass_is_below_its_centre_and_the_raft_pulls_it_in():
 def test_the_equivalent_sphere_has_the_conductor_volume():
     scenario = _six_dof(SHAPE_TAGS["cylinder"])
     radius = (3.0 / 4.0 * 0.015**2 * 0.04) ** (1.0 / 3.0)  # pi r^2 l = 4/3 pi R^3
-    assert scenario_build.equivalent_sphere_radius(scenario) == pytest.approx(radius, rel=1e-12)
+    assert object_library.equal_volume_radius(
+        shapes.volume(scenario.object.to_shape_spec())
+    ) == pytest.approx(radius, rel=1e-12)
 
 
 @pytest.mark.parametrize(
