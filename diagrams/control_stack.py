@@ -255,15 +255,16 @@ def _add_controller(
             actuation=ctl.actuation,
             superposition_model=ctl.superposition_model,
             power_weight=ctl.power_weight,
-            **_known_shape(scenario),
+            **controller_object_model(scenario),
         ),
     )
     return controller
 
 
-def _known_shape(scenario: Scenario) -> dict:
-    """The controller's known-shape arguments (``controller.object_model: response``), the
-    tensor's order (``tensor``), or none."""
+def controller_object_model(scenario: Scenario) -> dict:
+    """The controller's object-model arguments (``WrenchInverseController``, also the
+    ``ReactionPredictor``'s): the known shape's (``controller.object_model: response``), the
+    tensor's order (``tensor``), or none (the sphere)."""
     if scenario.controller.object_model == "tensor":
         return {"object_model": "tensor", "tensor_order": scenario.estimator.tensor_order}
     if scenario.controller.object_model != "response":

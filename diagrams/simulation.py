@@ -46,6 +46,7 @@ from eddy_drake.diagrams.control_stack import (
     add_control_stack,
     add_loggers,
     connect_control_stack,
+    controller_object_model,
     stack_log_ports,
 )
 from eddy_drake.diagrams.station import DEFAULT_MESHCAT_PERIOD_S, MakeEddyStation
@@ -199,19 +200,30 @@ def _add_station_keeping(builder, scenario: Scenario, station, stack: ControlSta
 
 
 def _add_reaction_predictor(builder, scenario: Scenario, station, stack: ControlStack, keeping):
-    """The field's reaction predicted from the applied command (``ReactionPredictor``, the
-    controller's sphere and model) into the station keeping's ``predicted_reaction``."""
-    est = scenario.estimator
+    """The field's reaction predicted from the applied command (``ReactionPredictor`` on the
+    controller's object model: ``controller_object_model``, the estimator's (r, sigma) or tensor
+    as the controller reads them) into the station keeping's ``predicted_reaction``."""
+    (start_radius, start_conductivity), _, _ = scenario_build.estimator_start(scenario)
     predictor = builder.AddNamedSystem(
         "reaction_predictor",
         ReactionPredictor(
             scenario_build.source_layout(scenario).positions,
             scenario.servicer.center_of_mass,
-            radius=est.initial_radius,
-            conductivity=est.initial_conductivity,
+            radius=start_radius,
+            conductivity=start_conductivity,
             coefficients=scenario.controller.coefficients,
+            **controller_object_model(scenario),
         ),
     )
+    estimator = stack.estimator
+    builder.Connect(
+        estimator.GetOutputPort("object_parameters"), predictor.GetInputPort("object_parameters")
+    )
+    if predictor.HasInputPort("tensor_parameters"):
+        builder.Connect(
+            estimator.GetOutputPort("tensor_parameters"),
+            predictor.GetInputPort("tensor_parameters"),
+        )
     builder.Connect(stack.dipole_commands_output, predictor.GetInputPort("dipole_commands"))
     builder.Connect(
         stack.tracker.GetOutputPort("estimated_state"), predictor.GetInputPort("debris_state")

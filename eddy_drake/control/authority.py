@@ -33,7 +33,7 @@ import math
 import numba
 import numpy as np
 
-from eddy_drake.common.options import OneSourceModel, Table1Set, choices
+from eddy_drake.common.options import CoefficientSet, OneSourceModel, choices
 from eddy_drake.common.validation import as_finite_array, as_positive_array
 from eddy_drake.control import superposition_kernels
 from eddy_drake.control.inverse import fibonacci_sphere
@@ -85,8 +85,10 @@ def wrench_directions(setting: str, count: int = PLANAR_DIRECTIONS):
     return planar_force_directions(count), torque_directions(setting)
 
 
-def _one_source_wrench(model, rho, axes, radius, conductivity, frequency_hz):
-    """Unit-dipole wrench (..., 6) of one source at rho (source -> sphere) for axes (..., 3)."""
+def one_source_wrench(model, rho, axes, radius, conductivity, frequency_hz):
+    """Unit-dipole wrench (..., 6) of one source at rho (source -> sphere) for axes (..., 3):
+    ``model`` one of ``ONE_SOURCE_MODELS`` or ``physics_fit`` (Eq. 1 fitted to the dipole-order
+    model, a controller's coefficient set)."""
     if model == "dipole_order":
         return physics_model.sphere_wrench(
             rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz
@@ -96,11 +98,11 @@ def _one_source_wrench(model, rho, axes, radius, conductivity, frequency_hz):
 
         rho, axes = np.broadcast_arrays(rho, axes)  # its leading shape is rho's
         return exact.sphere_wrench(rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz)
-    if model in choices(Table1Set):
+    if model in choices(CoefficientSet):
         return wrench_model.sphere_wrench(
             rho, axes, 1.0, radius, conductivity, frequency_hz=frequency_hz, coefficients=model
         )
-    raise ValueError(f"model: expected one of {ONE_SOURCE_MODELS}, got {model!r}")
+    raise ValueError(f"model: expected one of {(*ONE_SOURCE_MODELS, 'physics_fit')}, got {model!r}")
 
 
 def _checked(source_positions, spheres, directions, radius, conductivity, max_dipole, model):
@@ -151,7 +153,7 @@ def one_at_a_time(
     for start in range(0, len(points), step):
         chunk = points[start : start + step]
         rho = chunk[:, None, None, :] - sources[None, :, None, :]  # (p, n, 1, 3)
-        unit = _one_source_wrench(model, rho, grid, radius, conductivity, frequency_hz)
+        unit = one_source_wrench(model, rho, grid, radius, conductivity, frequency_hz)
         best[start : start + step] = (unit @ directions.T).max(axis=(1, 2))
     return (max_dipole**2 * best).reshape(spheres.shape[:-1] + (len(directions),))
 
@@ -302,7 +304,7 @@ def one_source_quadratics(
         source_positions, spheres, directions, radius, conductivity, 1.0, model
     )
     rho = spheres[..., None, None, :] - sources[:, None, :]  # (..., n, 1, 3)
-    unit = _one_source_wrench(model, rho, _FIT_AXES, radius, conductivity, frequency_hz)
+    unit = one_source_wrench(model, rho, _FIT_AXES, radius, conductivity, frequency_hz)
     values = unit @ directions.T  # (..., n, 12, d)
     coefficients = np.einsum("fa,...ad->...df", _FIT, values)  # (..., n, d, 9)
     return _quadratic_of(coefficients)

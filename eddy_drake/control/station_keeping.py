@@ -23,7 +23,8 @@ not drag the servicer's attitude along); ``planned`` follows the online placemen
 
 **Allocation** (§6: "station keeping using the magnetic field sources").  The reaction of the
 field on the servicer is known from the command (``eddy_drake.physics.reaction``): the controller's
-own model of the wrench it commands, turned into its opposite (``predicted_reaction``).  The field's
+own model of the object (``CommandedWrenchModel``) and of the wrench it commands, turned into its
+opposite (``predicted_reaction``).  The field's
 authority goes to the task (the object controller's cost is unchanged); the station keeping takes
 the predicted reaction R as a known force on the servicer, m a = T + R, and splits
 (``allocated_thrust``): ``cancel`` fires T = W - R, so the servicer moves as the PD asks, and
@@ -39,7 +40,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common import rotations
-from eddy_drake.physics import reaction, wrench_model
+from eddy_drake.common.options import ObjectModel, choices
+from eddy_drake.control import authority
+from eddy_drake.physics import reaction, response_wrench
+from eddy_drake.physics.tensor_response import TensorResponseModel
 
 
 @dataclass(frozen=True)
@@ -91,59 +95,132 @@ def station_keeping_wrench(
     return np.concatenate([mass * (rotation.T @ acceleration), torque])
 
 
+class CommandedWrenchModel:
+    """The controller's model of the wrench its one-source commands put on the object.
+
+    The object model of ``systems.wrench_inverse_controller`` (``object_model`` and its
+    arguments are the controller's), for the commands applied one source at a time, each source
+    on its own (Eqs. 17-18's actuation), summed over the active sources (m > 0):
+
+    * ``sphere``: m^2 g_i(omega_hat) of the sphere (r, sigma) given at each call (the
+      estimator's estimate), Eqs. 1-16 of ``coefficients`` or the exact sphere
+      (``authority.one_source_wrench``), at each command's frequency;
+    * ``response``: m^2 (w^T Q_i w + b_i . w) of the known shape's rotating forms at the pose
+      (``ResponseWrenchModel.rotating_forms``; the response's frequency);
+    * ``tensor``: the same forms of the identified response ``theta`` given at each call
+      (``TensorResponseModel.source_blocks``, ``response_wrench.rotating_forms``).
+
+    Args:
+        mounts: (n, 3) the sources' positions, m (in the frame the poses are given in).
+        coefficients: the sphere's one-source model (a ``CoefficientSet`` or ``exact``).
+        object_model: ``ObjectModel``.
+        object_response: the known shape's ``fem.Response`` (``response`` only).
+        tensor_order: the identified response's order (``tensor`` only).
+    """
+
+    def __init__(
+        self,
+        mounts,
+        *,
+        coefficients: str,
+        object_model: str = "sphere",
+        object_response=None,
+        tensor_order: int = 1,
+    ):
+        if object_model not in choices(ObjectModel):
+            raise ValueError(
+                f"object_model: must be one of {list(choices(ObjectModel))} (got {object_model!r})"
+            )
+        self.mounts = np.asarray(mounts, dtype=float).reshape(-1, 3)
+        self.coefficients = coefficients
+        self.object_model = object_model
+        self._response = None
+        self._tensor = None
+        if object_model == "response":
+            if object_response is None:
+                raise ValueError("object_response: object_model 'response' needs the response")
+            self._response = response_wrench.ResponseWrenchModel(object_response, self.mounts)
+        elif object_model == "tensor":
+            self._tensor = TensorResponseModel(self.mounts, tensor_order)
+
+    @property
+    def tensor_parameter_count(self) -> int | None:
+        """theta's length (``tensor`` only; else None)."""
+        return None if self._tensor is None else self._tensor.parameter_count
+
+    def wrench(self, position, rotation, dipole_rows, *, sphere=None, theta=None) -> np.ndarray:
+        """[f (3) N, tau (3) N m] (6,) on the object at ``position`` (3,), ``rotation`` (3, 3)
+        (R_B in the mounts' frame), torque about its origin, of ``dipole_rows`` (n, 5) per source
+        [m A m^2, omega_hat (3), frequency Hz] in the mounts' frame; ``sphere`` the (r, sigma)
+        of ``sphere``, ``theta`` the response of ``tensor``."""
+        rows = np.asarray(dipole_rows, dtype=float).reshape(-1, 5)
+        active = np.flatnonzero(rows[:, 0] > 0.0)
+        total = np.zeros(6)
+        if len(active) == 0:
+            return total
+        if self.object_model == "sphere":
+            radius, conductivity = sphere
+            for frequency in np.unique(rows[active, 4]):
+                chosen = active[rows[active, 4] == frequency]
+                unit = authority.one_source_wrench(
+                    self.coefficients,
+                    np.asarray(position, dtype=float) - self.mounts[chosen],
+                    rows[chosen, 1:4],
+                    radius,
+                    conductivity,
+                    float(frequency),
+                )
+                total += np.square(rows[chosen, 0]) @ unit
+            return total
+        if self._response is not None:
+            quadratic, linear = self._response.rotating_forms(position, rotation)
+        else:
+            blocks = self._tensor.source_blocks(position, rotation, theta)
+            quadratic, linear = response_wrench.rotating_forms(blocks)
+        axes = rows[active, 1:4] / np.linalg.norm(rows[active, 1:4], axis=1, keepdims=True)
+        per_source = np.einsum("kcij,ki,kj->kc", quadratic[active], axes, axes) + np.einsum(
+            "kci,ki->kc", linear[active], axes
+        )
+        return np.square(rows[active, 0]) @ per_source
+
+
 def predicted_reaction(
-    mounts,
+    model: CommandedWrenchModel,
     dipole_rows,
     debris_position,
+    debris_rotation,
     servicer_position,
     servicer_rotation,
     center_of_mass,
     *,
-    radius: float,
-    conductivity: float,
-    coefficients: str,
+    sphere=None,
+    theta=None,
 ) -> np.ndarray:
     """The reaction the commanded dipoles put on the servicer, predicted by the controller's model:
     [f (3) N, tau (3) N m] about its centre of mass, body frame (the thrusters' frame).
 
-    The wrench on the debris of each source i with m_i > 0 (Eqs. 1-16 of the chosen coefficient set,
-    or the exact sphere) at rho_i = p_SB - s_i in the servicer frame (``reaction.pose_in_frame``,
-    the axis turned in by R_S^T), summed; the reaction is its opposite about the servicer's origin
+    The wrench on the debris (``model``, the mounts in the servicer frame) at its pose seen from
+    the servicer (``reaction.pose_in_frame``: p_SB = R_S^T (p_B - p_S), R_SB = R_S^T R_B), the
+    axes turned in by R_S^T; the reaction is its opposite about the servicer's origin
     (``reaction.reaction_wrench``, in the servicer frame), moved to the centre of mass c:
     tau_c = tau_S - c x f_S.
 
     Args:
-        mounts: (n, 3) the sources' positions in the servicer frame, m.
+        model: the controller's object model (``CommandedWrenchModel``).
         dipole_rows: (n, 5) per source [m A m^2, omega_hat (3) world frame, frequency Hz].
-        debris_position: p_B (3,), world, m.  servicer_position, servicer_rotation: p_S, R_S.
+        debris_position, debris_rotation: p_B (3,) and R_B (3, 3), world (the rotation matters
+            to the ``response`` and ``tensor`` models only).
+        servicer_position, servicer_rotation: p_S, R_S.
         center_of_mass: c (3,) in the servicer frame, m.
-        radius, conductivity, coefficients: the controller's sphere and its one-source model
-            (a Table 1 set, ``physics_fit``, or ``exact``).
+        sphere, theta: the model's (r, sigma) or response (``CommandedWrenchModel.wrench``).
     """
     rotation = np.asarray(servicer_rotation, dtype=float)
-    seen, _ = reaction.pose_in_frame(servicer_position, rotation, debris_position)
-    rows = np.asarray(dipole_rows, dtype=float).reshape(-1, 5)
-    on_debris = np.zeros(6)
-    for index in np.flatnonzero(rows[:, 0] > 0.0):
-        rho = seen - np.asarray(mounts, dtype=float)[index]
-        axis = reaction.vectors_in_frame(rotation, rows[index, 1:4])
-        strength, frequency = rows[index, 0], rows[index, 4]
-        if coefficients == "exact":
-            from eddy_drake.physics import exact  # numba-compiled; only when asked
-
-            on_debris += exact.sphere_wrench(
-                rho, axis, strength, radius, conductivity, frequency_hz=frequency
-            )
-        else:
-            on_debris += wrench_model.sphere_wrench(
-                rho,
-                axis,
-                strength,
-                radius,
-                conductivity,
-                frequency_hz=frequency,
-                coefficients=coefficients,
-            )
+    seen, seen_rotation = reaction.pose_in_frame(
+        servicer_position, rotation, debris_position, debris_rotation
+    )
+    rows = np.array(dipole_rows, dtype=float).reshape(-1, 5)
+    rows[:, 1:4] = reaction.vectors_in_frame(rotation, rows[:, 1:4])
+    on_debris = model.wrench(seen, seen_rotation, rows, sphere=sphere, theta=theta)
     opposite = reaction.reaction_wrench(on_debris, seen, np.zeros(3))
     center = np.asarray(center_of_mass, dtype=float)
     return np.concatenate([opposite[:3], opposite[3:] - np.cross(center, opposite[:3])])

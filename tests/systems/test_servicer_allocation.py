@@ -2,7 +2,10 @@
 
 Independent numbers: the predicted reaction against the world's own wrench plant (its second
 force, the reaction about the servicer's origin, in the world frame) for a turned and offset
-servicer, moved to the centre of mass by hand; the split rules on hand-made wrenches.
+servicer, moved to the centre of mass by hand; with a known shape's response as the controller's
+model, against the FEM world's own evaluation of that response (``fem.WorldObject``, the compiled
+kernel), and with the identified tensor against its linear basis (``TensorResponseModel.wrench``
+of each source's phasor); the split rules on hand-made wrenches.
 """
 
 import numpy as np
@@ -13,7 +16,7 @@ from pydrake.multibody.tree import BodyIndex
 
 from eddy_drake.common import rotations
 from eddy_drake.control.station_keeping import allocated_thrust
-from eddy_drake.physics import objects
+from eddy_drake.physics import fem, objects, tensor_response
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.systems.eddy_wrench_plant import EddyWrenchPlant
 from eddy_drake.systems.reaction_predictor import ReactionPredictor
@@ -66,6 +69,62 @@ def test_the_predicted_reaction_is_the_world_plants_reaction_in_the_body_frame()
     predictor.GetInputPort("debris_state").FixValue(predictor_context, np.full(13, np.nan))
     lost = predictor.GetOutputPort("predicted_reaction").Eval(predictor_context)
     np.testing.assert_array_equal(lost, np.zeros(6))
+    # The estimator's (r, sigma), when connected, is the sphere: a predictor built with another.
+    other = ReactionPredictor(
+        MOUNTS, CENTER, radius=0.01, conductivity=1.0e7, coefficients="experiment"
+    )
+    other_context = other.CreateDefaultContext()
+    other.GetInputPort("dipole_commands").FixValue(other_context, commands)
+    other.GetInputPort("debris_state").FixValue(other_context, _state(DEBRIS_POSE))
+    other.GetInputPort("servicer_state").FixValue(other_context, _state(SERVICER_POSE))
+    other.GetInputPort("object_parameters").FixValue(other_context, [0.02, 5.8e7])
+    estimated = other.GetOutputPort("predicted_reaction").Eval(other_context)
+    np.testing.assert_allclose(estimated, predicted, rtol=1e-12, atol=1e-15 * scale)
+
+
+def _reaction_in_body(wrench, debris_pose, servicer_pose, center):
+    """The reaction on the servicer of ``wrench`` [f; tau about the debris origin] (world) on
+    the debris, about the servicer's centre of mass ``center``, body frame (by hand)."""
+    rotation = servicer_pose.rotation().matrix()
+    lever = debris_pose.translation() - servicer_pose.translation()
+    force = -rotation.T @ wrench[:3]
+    torque = -rotation.T @ (wrench[3:] + np.cross(lever, wrench[:3]))
+    return np.r_[force, torque - np.cross(center, force)]
+
+
+def test_a_known_response_predicts_minus_the_responses_wrench():
+    shape, sigma = fem.library_conductor("aluminum_cylinder")
+    world = fem.WorldObject(shape, sigma, name="aluminum_cylinder")
+    response = world.response_at(15.0)
+    mounts = 4.0 * world.scale * np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.3]])
+    servicer_pose = RigidTransform(RollPitchYaw(0.4, -0.3, 1.1), [0.03, -0.02, 0.01])
+    offset = np.array([0.004, -0.003, 0.002])
+    debris_pose = RigidTransform(RollPitchYaw(0.2, 0.5, -0.7), servicer_pose.translation() + offset)
+    axes = np.array([[0.3, -0.5, 0.8], [-0.6, 0.2, 0.4]])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    commands = np.r_[20.0, axes[0], 15.0, 35.0, axes[1], 15.0]
+    sources = servicer_pose.translation() + mounts @ servicer_pose.rotation().matrix().T
+    wrench = world.commands_wrench(
+        debris_pose.translation(), debris_pose.rotation().matrix(), sources, commands
+    )
+    expected = _reaction_in_body(wrench, debris_pose, servicer_pose, CENTER)
+    predictor = ReactionPredictor(
+        mounts,
+        CENTER,
+        radius=0.02,
+        conductivity=5.8e7,
+        coefficients="experiment",
+        object_model="response",
+        object_response=response,
+    )
+    context = predictor.CreateDefaultContext()
+    predictor.GetInputPort("dipole_commands").FixValue(context, commands)
+    predictor.GetInputPort("debris_state").FixValue(context, _state(debris_pose))
+    predictor.GetInputPort("servicer_state").FixValue(context, _state(servicer_pose))
+    predicted = predictor.GetOutputPort("predicted_reaction").Eval(context)
+    scale = np.abs(expected).max()
+    assert scale > 0.0
+    np.testing.assert_allclose(predicted, expected, rtol=1e-9, atol=1e-10 * scale)
 
 
 def test_the_split_rules():
@@ -77,3 +136,40 @@ def test_the_split_rules():
     np.testing.assert_allclose(
         allocated_thrust(pd, reaction, "assist"), [1.0, -2.0, 0.0, 0.0, -0.6, 0.5]
     )
+
+
+def test_the_identified_tensor_predicts_minus_its_wrench():
+    order = 2
+    model = tensor_response.TensorResponseModel(MOUNTS, order)
+    rng = np.random.default_rng(3)
+    theta = 1e-6 * rng.standard_normal(model.parameter_count)
+    axes = np.array([[0.3, -0.5, 0.8], [-0.6, 0.2, 0.4]])
+    commands = np.r_[20.0, axes[0], 15.0, 35.0, axes[1], 15.0]
+    rotation = SERVICER_POSE.rotation().matrix()
+    seen = rotation.T @ (DEBRIS_POSE.translation() - SERVICER_POSE.translation())
+    seen_rotation = rotation.T @ DEBRIS_POSE.rotation().matrix()
+    wrench = np.zeros(6)  # in the servicer frame, one source at a time
+    for index, strength in ((0, 20.0), (1, 35.0)):
+        phasors = np.zeros((2, 3), dtype=complex)
+        phasors[index] = fem.phasors_from_rotating(rotation.T @ axes[index], strength)[0]
+        wrench += model.wrench(seen, seen_rotation, phasors.ravel(), theta)
+    world = np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]
+    expected = _reaction_in_body(world, DEBRIS_POSE, SERVICER_POSE, CENTER)
+    predictor = ReactionPredictor(
+        MOUNTS,
+        CENTER,
+        radius=0.02,
+        conductivity=5.8e7,
+        coefficients="experiment",
+        object_model="tensor",
+        tensor_order=order,
+    )
+    context = predictor.CreateDefaultContext()
+    predictor.GetInputPort("dipole_commands").FixValue(context, commands)
+    predictor.GetInputPort("debris_state").FixValue(context, _state(DEBRIS_POSE))
+    predictor.GetInputPort("servicer_state").FixValue(context, _state(SERVICER_POSE))
+    predictor.GetInputPort("tensor_parameters").FixValue(context, np.r_[theta, 1.0, 1.0, 1.0, 1.0])
+    predicted = predictor.GetOutputPort("predicted_reaction").Eval(context)
+    scale = np.abs(expected).max()
+    assert scale > 0.0
+    np.testing.assert_allclose(predicted, expected, rtol=1e-9, atol=1e-10 * scale)
