@@ -151,20 +151,11 @@ def precompute(shape, sigma: float, frequency_hz: float, *, name: str, quiet: bo
     from eddy_drake.physics import fem
 
     degree = fem.world_degree(shape)
-    key = fem.response_key(shape, sigma, frequency_hz, degree)
-    shipped = fem.SHIPPED_DIR / f"{key}.npz"
-    cached = fem.cache_dir() / f"{key}.npz"
-    where = f"{name} at {frequency_hz:g} Hz (degree {degree}, key {key})"
-    if shipped.exists():
-        fem.load_response(shipped, key)  # a bad shipped file is an error naming it
-        return f"{where}: shipped, {shipped}"
-    if cached.exists():
-        try:
-            fem.load_response(cached, key)
-            return f"{where}: cached, {cached}"
-        except fem.ResponseFileError:
-            pass  # response() warns and recomputes it
-    try:
+    stored = fem.stored_response(shape, sigma, frequency_hz=frequency_hz, degree=degree)
+    where = f"{name} at {frequency_hz:g} Hz (degree {degree}, key {stored.key})"
+    if stored.response is not None:
+        return f"{where}: {stored.origin}, {stored.path}"
+    try:  # missing, or a damaged cache file (response() warns and recomputes it)
         fem.check_resolvable(shape)
     except ValueError as error:  # the feature, named as in the object block
         raise UserError(f"object.{error}") from None
@@ -176,7 +167,7 @@ def precompute(shape, sigma: float, frequency_hz: float, *, name: str, quiet: bo
     except fem.ResponseFileError as error:
         raise UserError(str(error)) from None
     seconds = result.metadata.get("setup_seconds", 0.0) + result.metadata.get("solve_seconds", 0.0)
-    return f"{where}: computed in {seconds:.0f} s, {cached}"
+    return f"{where}: computed in {seconds:.0f} s, {stored.path}"
 
 
 def list_responses(stream=None) -> int:

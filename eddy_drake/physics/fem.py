@@ -642,6 +642,45 @@ def _check_inputs(conductivity, frequency_hz, degree):
 MAX_DEGREE = 14
 
 
+@dataclass(frozen=True)
+class StoredResponse:
+    """Where the response of some inputs is stored (``stored_response``).
+
+    ``response`` is None unless ``origin`` is ``shipped`` or ``cached``; ``path`` is the file
+    found, else the user cache's file to write; ``problem`` the error of a ``damaged`` cache file.
+    """
+
+    key: str
+    response: Response | None
+    path: Path
+    origin: str  # "shipped", "cached", "damaged" (a cache file that fails its check), "missing"
+    problem: ResponseFileError | None = None
+
+
+def stored_response(
+    shape,
+    conductivity: float,
+    *,
+    frequency_hz: float = DEFAULT_FREQUENCY_HZ,
+    degree: int = 4,
+    mesh: MeshParameters = DEFAULT_MESH,
+) -> StoredResponse:
+    """The response of these inputs as the package ships it, else the user cache holds it (each
+    file checked against its key and digest; a bad shipped file is an error naming it)."""
+    sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
+    key = _cache_key(shapes.normalize_shape(shape), sigma, f, degree, mesh)
+    shipped = SHIPPED_DIR / f"{key}.npz"
+    if shipped.exists():
+        return StoredResponse(key, load_response(shipped, key), shipped, "shipped")
+    cached = cache_dir() / f"{key}.npz"
+    if cached.exists():
+        try:
+            return StoredResponse(key, load_response(cached, key), cached, "cached")
+        except ResponseFileError as error:
+            return StoredResponse(key, None, cached, "damaged", error)
+    return StoredResponse(key, None, cached, "missing")
+
+
 def response(
     shape,
     conductivity: float,
@@ -668,18 +707,12 @@ def response(
     """
     sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
     spec = shapes.normalize_shape(shape)
-    key = _cache_key(spec, sigma, f, degree, mesh)
-    shipped = SHIPPED_DIR / f"{key}.npz"
-    if shipped.exists():
-        return load_response(shipped, key)  # a bad shipped file is an error that names it
-    cached = cache_dir() / f"{key}.npz"
-    bad_cache = None
-    if cached.exists():
-        try:
-            return load_response(cached, key)
-        except ResponseFileError as error:
-            bad_cache = error
-            warnings.warn(f"{error}; recomputing it", RuntimeWarning, stacklevel=2)
+    stored = stored_response(spec, sigma, frequency_hz=f, degree=degree, mesh=mesh)
+    if stored.response is not None:
+        return stored.response
+    key, cached, bad_cache = stored.key, stored.path, stored.problem
+    if bad_cache is not None:
+        warnings.warn(f"{bad_cache}; recomputing it", RuntimeWarning, stacklevel=2)
     label = name or f"{spec['kind']} (sigma {sigma:.3g} S/m)"
     check_resolvable(spec)
     if progress is None:
@@ -872,27 +905,67 @@ def _skin_element_size(name: str, insert: dict, omega: float) -> float:
     return size
 
 
-def _thinnest_feature(spec: dict) -> float:
+#: Thin walls carry in-plane currents: flat elements of about this many wall thicknesses resolve
+#: them (a finer rule fills the cavity with small elements: 387k dofs for the library box).
+WALL_ELEMENT_THICKNESSES = 6.0
+
+
+def _features(spec: dict, name: str, inserts: bool = False) -> list[tuple[float, str, bool]]:
+    """The dimensions of the normalised ``spec`` that can be thin (with ``inserts``: its inserts'
+    and its parts' inserts' too), by kind: (size m, the field that sets it, a wall).  A wall (a
+    shell's, an open box's) is its thickness; a mesh's is its mean thickness 2 V / A (a plate's
+    thickness, a third of a cube's side); an assembly's are its parts'."""
+    features = _own_features(spec, name, inserts)
+    if inserts:
+        features += [
+            feature
+            for k, insert in enumerate(spec.get("inserts", []))
+            for feature in _features(insert["shape"], f"{name}.inserts[{k}].shape", True)
+        ]
+    return features
+
+
+def _own_features(spec: dict, name: str, inserts: bool) -> list[tuple[float, str, bool]]:
+    """``_features`` of the conductor itself (its parts' with their inserts when ``inserts``)."""
     kind = spec["kind"]
     if kind == "sphere":
-        if "inner_radius" in spec:  # a thin wall, as the open box's
-            return min(2.0 * spec["radius"], 6.0 * (spec["radius"] - spec["inner_radius"]))
-        return 2.0 * spec["radius"]
-    if kind in ("box",):
-        return min(spec["size"])
+        features = [(2.0 * spec["radius"], f"{name}.radius", False)]
+        if spec.get("inner_radius", 0.0) > 0.0:  # a shell: its wall
+            wall = spec["radius"] - spec["inner_radius"]
+            features.append((wall, f"{name}.inner_radius", True))
+        return features
+    if kind == "box":
+        return [(size, f"{name}.size[{k}]", False) for k, size in enumerate(spec["size"])]
     if kind == "cylinder":
-        return min(2.0 * spec["radius"], spec["length"])
+        return [
+            (2.0 * spec["radius"], f"{name}.radius", False),
+            (spec["length"], f"{name}.length", False),
+        ]
     if kind == "open_box":
-        # Thin walls carry in-plane currents: flat elements of about six thicknesses resolve them
-        # (a finer rule fills the cavity with small elements: 387k dofs for the library box).
-        return 6.0 * spec["wall_thickness"]
+        return [(spec["wall_thickness"], f"{name}.wall_thickness", True)]
     if kind == "square_frame":
-        return min(spec["bar_width"], spec["bar_height"])
+        return [
+            (spec["bar_width"], f"{name}.bar_width", False),
+            (spec["bar_height"], f"{name}.bar_height", False),
+        ]
     if kind == "mesh":
-        # A mean thickness, 2 V / A: a plate's thickness, a third of a cube's side.
         geometry = shapes.mesh_geometry(spec)
-        return 2.0 * geometry.volume / geometry.area
-    return min(_thinnest_feature(p["shape"]) for p in spec["parts"])
+        return [(2.0 * geometry.volume / geometry.area, f"{name}.file", False)]
+    return [
+        feature
+        for k, part in enumerate(spec["parts"])
+        for feature in _features(part["shape"], f"{name}.parts[{k}].shape", inserts)
+    ]
+
+
+def _element_feature(spec: dict) -> float:
+    """The size the mesher's elements follow (x ``MeshParameters.feature_h``) in the conductor of
+    ``spec`` (inserts not included): its thinnest feature, a wall counted as
+    ``WALL_ELEMENT_THICKNESSES`` thicknesses."""
+    return min(
+        size * (WALL_ELEMENT_THICKNESSES if wall else 1.0)
+        for size, _, wall in _features(spec, "shape")
+    )
 
 
 #: The thinnest feature (bar, wall, sphere, ...) the mesh resolves, as a share of the bounding
@@ -903,40 +976,9 @@ MIN_FEATURE_SHARE = 1.0 / 100.0
 
 def thinnest_feature(spec: dict, name: str = "shape") -> tuple[float, str]:
     """(size m, the field that sets it) of the thinnest feature of the normalised ``spec``, its
-    inserts included (of any kind)."""
-    features = [_own_thinnest_feature(spec, name)]
-    features += [
-        thinnest_feature(insert["shape"], f"{name}.inserts[{k}].shape")
-        for k, insert in enumerate(spec.get("inserts", []))
-    ]
-    return min(features)
-
-
-def _own_thinnest_feature(spec: dict, name: str) -> tuple[float, str]:
-    kind = spec["kind"]
-    if kind == "sphere":
-        if spec.get("inner_radius", 0.0) > 0.0:  # a shell: its wall
-            return spec["radius"] - spec["inner_radius"], f"{name}.inner_radius"
-        return 2.0 * spec["radius"], f"{name}.radius"
-    if kind == "box":
-        k = int(np.argmin(spec["size"]))
-        return spec["size"][k], f"{name}.size[{k}]"
-    if kind == "cylinder":
-        if 2.0 * spec["radius"] <= spec["length"]:
-            return 2.0 * spec["radius"], f"{name}.radius"
-        return spec["length"], f"{name}.length"
-    if kind == "open_box":
-        return spec["wall_thickness"], f"{name}.wall_thickness"
-    if kind == "square_frame":
-        if spec["bar_width"] <= spec["bar_height"]:
-            return spec["bar_width"], f"{name}.bar_width"
-        return spec["bar_height"], f"{name}.bar_height"
-    if kind == "mesh":  # the mean thickness the mesher resolves (``_thinnest_feature``)
-        return _thinnest_feature(spec), f"{name}.file"
-    return min(
-        thinnest_feature(part["shape"], f"{name}.parts[{k}].shape")
-        for k, part in enumerate(spec["parts"])
-    )
+    inserts (of any kind) and its parts' inserts included; the first named on a tie."""
+    size, field_name, _ = min(_features(spec, name, inserts=True), key=lambda item: item[0])
+    return size, field_name
 
 
 def check_resolvable(spec) -> None:
@@ -975,8 +1017,7 @@ class Solver:
 
         ell = self.scale
         conductor_spec = {k: v for k, v in self.shape.items() if k != "inserts"}
-        feature = _thinnest_feature(conductor_spec)
-        body_h = min(mesh.body_h * ell, mesh.feature_h * feature)
+        body_h = min(mesh.body_h * ell, mesh.feature_h * _element_feature(conductor_spec))
         regions = _conductor_regions(conductor_spec, self.sigma)
         inserts = []
         self.mu_r = []
@@ -985,7 +1026,7 @@ class Solver:
             piece = _placed(_occ_solid(insert["shape"]), insert)
             regions = [(name, sigma, solid - piece) for name, sigma, solid in regions]
             piece.mat(f"iron{k}")
-            piece.maxh = min(body_h, mesh.feature_h * _thinnest_feature(insert["shape"]))
+            piece.maxh = min(body_h, mesh.feature_h * _element_feature(insert["shape"]))
             if insert["conductivity"] > 0.0:
                 piece.maxh = min(
                     piece.maxh, _skin_element_size(f"shape.inserts[{k}]", insert, self.omega)
