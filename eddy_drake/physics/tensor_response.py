@@ -292,10 +292,24 @@ class TensorResponseModel:
         )
 
     def source_blocks(self, object_position, object_rotation, theta) -> np.ndarray:
-        """The diagonal blocks H_ii (n, 6, 3, 3) of ``wrench_matrices`` (each source on its own)."""
-        forms = self.wrench_matrices(object_position, object_rotation, theta)
-        columns = 3 * np.arange(self.source_count)[:, None] + np.arange(3)
-        return np.stack([forms[:, c][:, :, c] for c in columns])
+        """The diagonal blocks H_ii (n, 6, 3, 3) of ``wrench_matrices`` (each source on its own),
+        built alone: the pairing and coefficient columns of source i only (column 3 i + a)."""
+        rotation = np.asarray(object_rotation, dtype=float).reshape(3, 3)
+        jet = self.jet(object_position, rotation)
+        count = self.source_count
+        mixed = response_matrix(theta, self.order, self.symmetric) @ jet.coefficients
+        pairing = jet.pairing.reshape(6, -1, count, 3)
+        scale = 0.5 * LENGTH_SCALE**3 / MU0
+        body = scale * np.einsum("klsa,lsb->skab", pairing, mixed.reshape(-1, count, 3))
+        body[:, :3] /= LENGTH_SCALE
+        body = 0.5 * (body + np.conj(np.swapaxes(body, -1, -2)))
+        return np.concatenate(
+            [
+                np.einsum("ij,sjab->siab", rotation, body[:, :3]),
+                np.einsum("ij,sjab->siab", rotation, body[:, 3:]),
+            ],
+            axis=1,
+        )
 
     def basis(self, object_position, object_rotation, phasors) -> np.ndarray:
         """G (6, P) with the world wrench w = G theta for the stacked phasors M (3n,)."""

@@ -108,6 +108,11 @@ def test_forms_and_basis_give_the_same_wrench(order):
     alone = np.zeros_like(phasors)
     alone[3:6] = phasors[3:6]
     assert np.allclose(quadratic_wrench(blocks[1], phasors[3:6]), quadratic_wrench(forms, alone))
+    # Built alone, the blocks are the full forms' diagonal blocks (the full matrices' formula).
+    columns = 3 * np.arange(model.source_count)[:, None] + np.arange(3)
+    diagonal = np.stack([forms[:, c][:, :, c] for c in columns])
+    scale = np.abs(diagonal).max()
+    np.testing.assert_allclose(blocks, diagonal, rtol=1e-12, atol=1e-14 * scale)
 
 
 @pytest.mark.parametrize("order", tr.ORDERS)
