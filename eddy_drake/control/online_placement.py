@@ -116,13 +116,19 @@ def nominal_references(task: AuthorityTask) -> np.ndarray:
 def pose_score(task: AuthorityTask, pose, path, references) -> float:
     """J of a servicer pose (6,) over ``path`` (k, 3) relative to ``references`` (module
     docstring); -inf when a source is within the clearance of a path point."""
+    return _pose_score(problem(task, path, task.mounts), task, pose, references)
+
+
+def _pose_score(placement_problem, task: AuthorityTask, pose, references) -> float:
+    """``pose_score`` over the path of ``placement_problem`` (built once per plan: the score
+    reads its path and directions, not its default layout, when ``references`` are given)."""
     pose = np.asarray(pose, dtype=float)
     positions = source_positions(pose[:3], pose[3:], task.mounts)
-    path = np.asarray(path, dtype=float).reshape(-1, 3)
+    path = placement_problem.path
     gaps = np.linalg.norm(path[:, None, :] - positions[None, :, :], axis=-1)
     if gaps.min() <= CLEARANCE_RADII * task.radius:
         return -math.inf
-    return placement.score(problem(task, path, positions), positions, references)
+    return placement.score(placement_problem, positions, references)
 
 
 def _within(pose, current, debris, centroid, bounds: PoseBounds) -> np.ndarray:
@@ -174,15 +180,17 @@ def plan_pose(
     mounts = np.asarray(task.mounts, dtype=float)
     centroid = mounts.mean(axis=0)
     references = nominal_references(task) if references is None else references
+    placement_problem = problem(task, path, mounts)
 
     def score(pose):
-        return pose_score(task, pose, path, references)
+        return _pose_score(placement_problem, task, pose, references)
 
     best_pose, best = current, score(current)
     toward = current.copy()
     toward[:3] += path.mean(axis=0) - source_positions(current[:3], current[3:], centroid[None])[0]
-    for start in (current, _within(toward, current, debris, centroid, bounds)):
-        pose, value = start, score(start)
+    starts = ((current, best), (_within(toward, current, debris, centroid, bounds), None))
+    for start, start_value in starts:  # the current pose scored once
+        pose, value = start, score(start) if start_value is None else start_value
         steps = np.r_[np.full(3, bounds.step_m), np.full(3, bounds.step_rad)] / 2.0
         for _ in range(int(rounds)):
             trials = []
