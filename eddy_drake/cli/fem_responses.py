@@ -151,7 +151,7 @@ def precompute(shape, sigma: float, frequency_hz: float, *, name: str, quiet: bo
     from eddy_drake.physics import fem
 
     degree = fem.world_degree(shape)
-    stored = fem.stored_response(shape, sigma, frequency_hz=frequency_hz, degree=degree)
+    stored = fem.stored_response(shape, sigma, frequency_hz, degree)
     where = f"{name} at {frequency_hz:g} Hz (degree {degree}, key {stored.key})"
     if stored.response is not None:
         return f"{where}: {stored.origin}, {stored.path}"

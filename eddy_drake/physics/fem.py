@@ -658,12 +658,7 @@ class StoredResponse:
 
 
 def stored_response(
-    shape,
-    conductivity: float,
-    *,
-    frequency_hz: float = DEFAULT_FREQUENCY_HZ,
-    degree: int = 4,
-    mesh: MeshParameters = DEFAULT_MESH,
+    shape, conductivity, frequency_hz, degree, mesh: MeshParameters = DEFAULT_MESH
 ) -> StoredResponse:
     """The response of these inputs as the package ships it, else the user cache holds it (each
     file checked against its key and digest; a bad shipped file is an error naming it)."""
@@ -707,7 +702,7 @@ def response(
     """
     sigma, f, degree = _check_inputs(conductivity, frequency_hz, degree)
     spec = shapes.normalize_shape(shape)
-    stored = stored_response(spec, sigma, frequency_hz=f, degree=degree, mesh=mesh)
+    stored = stored_response(spec, sigma, f, degree, mesh)
     if stored.response is not None:
         return stored.response
     key, cached, bad_cache = stored.key, stored.path, stored.problem

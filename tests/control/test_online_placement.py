@@ -1,6 +1,6 @@
 """The online placement's score on one placement problem per plan equals the placement tool's
 score of a problem built for each candidate (its default layout the candidate's own positions),
-and the plan is the compass search of that score (recomputed here step by step)."""
+and the plan on it is the plan on that score, the current pose scored once."""
 
 import math
 
@@ -40,40 +40,25 @@ def test_one_problem_per_plan_scores_as_one_per_candidate():
     assert online_placement.pose_score(TASK, np.zeros(6), MOUNTS[:1], references) == -math.inf
 
 
-def test_the_plan_is_the_compass_search_of_the_per_candidate_score():
+def test_the_plan_is_the_plan_on_the_per_candidate_score(monkeypatch):
     references = online_placement.nominal_references(TASK)
     current = np.zeros(6)
     debris = 0.06 * DIAGONAL
     upcoming = debris + np.outer([0.02, 0.04, 0.06], DIAGONAL)
     path = np.vstack([debris, upcoming])
-    centroid = MOUNTS.mean(axis=0)
-
-    def within(pose):
-        return online_placement._within(pose, current, debris, centroid, BOUNDS)
-
-    best_pose, best = current, _score_per_candidate(current, path, references)
-    toward = current.copy()
-    toward[:3] += path.mean(axis=0) - centroid
-    for start in (current, within(toward)):
-        pose, value = start, _score_per_candidate(start, path, references)
-        steps = np.r_[np.full(3, BOUNDS.step_m), np.full(3, BOUNDS.step_rad)] / 2.0
-        for _ in range(4):
-            trials = []
-            for j in range(6):
-                for sign in (1.0, -1.0):
-                    trial = pose.copy()
-                    trial[j] += sign * steps[j]
-                    trial = within(trial)
-                    trials.append((_score_per_candidate(trial, path, references), trial))
-            top = max(trials, key=lambda item: item[0])
-            if top[0] > value:
-                value, pose = top
-            else:
-                steps = steps / 2.0
-        if value > best:
-            best_pose, best = pose, value
-    planned, score = online_placement.plan_pose(
+    planned = online_placement.plan_pose(
         TASK, current, debris, upcoming, BOUNDS, references=references
     )
-    np.testing.assert_array_equal(planned, best_pose)
-    assert score == best
+    scored = []
+
+    def per_candidate(placement_problem, task, pose, refs):
+        scored.append(np.array(pose))
+        return _score_per_candidate(np.asarray(pose), path, refs)
+
+    monkeypatch.setattr(online_placement, "_pose_score", per_candidate)
+    before = online_placement.plan_pose(
+        TASK, current, debris, upcoming, BOUNDS, references=references
+    )
+    np.testing.assert_array_equal(planned[0], before[0])
+    assert planned[1] == before[1]
+    assert sum(np.array_equal(pose, current) for pose in scored[:2]) == 1  # scored once

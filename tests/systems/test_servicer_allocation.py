@@ -70,16 +70,54 @@ def test_the_predicted_reaction_is_the_world_plants_reaction_in_the_body_frame()
     lost = predictor.GetOutputPort("predicted_reaction").Eval(predictor_context)
     np.testing.assert_array_equal(lost, np.zeros(6))
     # The estimator's (r, sigma), when connected, is the sphere: a predictor built with another.
-    other = ReactionPredictor(
-        MOUNTS, CENTER, radius=0.01, conductivity=1.0e7, coefficients="experiment"
+    estimated = _predicted(
+        MOUNTS,
+        commands,
+        DEBRIS_POSE,
+        SERVICER_POSE,
+        {"object_parameters": [0.02, 5.8e7]},
+        radius=0.01,
+        conductivity=1.0e7,
     )
-    other_context = other.CreateDefaultContext()
-    other.GetInputPort("dipole_commands").FixValue(other_context, commands)
-    other.GetInputPort("debris_state").FixValue(other_context, _state(DEBRIS_POSE))
-    other.GetInputPort("servicer_state").FixValue(other_context, _state(SERVICER_POSE))
-    other.GetInputPort("object_parameters").FixValue(other_context, [0.02, 5.8e7])
-    estimated = other.GetOutputPort("predicted_reaction").Eval(other_context)
     np.testing.assert_allclose(estimated, predicted, rtol=1e-12, atol=1e-15 * scale)
+
+
+def _predicted(mounts, commands, debris_pose, servicer_pose, fixed=None, **model):
+    """The ReactionPredictor's output (a sphere of r = 20 mm copper unless ``model`` says)
+    with ``fixed`` ({port: value}) fixed too."""
+    arguments = {"radius": 0.02, "conductivity": 5.8e7, "coefficients": "experiment"} | model
+    predictor = ReactionPredictor(mounts, CENTER, **arguments)
+    context = predictor.CreateDefaultContext()
+    values = {
+        "dipole_commands": commands,
+        "debris_state": _state(debris_pose),
+        "servicer_state": _state(servicer_pose),
+    }
+    for port, value in (values | (fixed or {})).items():
+        predictor.GetInputPort(port).FixValue(context, value)
+    return predictor.GetOutputPort("predicted_reaction").Eval(context)
+
+
+def _assert_predicts_the_reaction_of(
+    wrench,
+    mounts,
+    commands,
+    debris_pose,
+    servicer_pose,
+    fixed,
+    object_model,
+    *,
+    response=None,
+    order=1,
+):
+    """The predictor on ``object_model`` gives the reaction of ``wrench`` (world, on the debris
+    about its origin) on the servicer, by hand (``_reaction_in_body``)."""
+    expected = _reaction_in_body(wrench, debris_pose, servicer_pose, CENTER)
+    model = {"object_model": object_model, "object_response": response, "tensor_order": order}
+    predicted = _predicted(mounts, commands, debris_pose, servicer_pose, fixed, **model)
+    scale = np.abs(expected).max()
+    assert scale > 0.0
+    np.testing.assert_allclose(predicted, expected, rtol=1e-9, atol=1e-10 * scale)
 
 
 def _reaction_in_body(wrench, debris_pose, servicer_pose, center):
@@ -107,24 +145,9 @@ def test_a_known_response_predicts_minus_the_responses_wrench():
     wrench = world.commands_wrench(
         debris_pose.translation(), debris_pose.rotation().matrix(), sources, commands
     )
-    expected = _reaction_in_body(wrench, debris_pose, servicer_pose, CENTER)
-    predictor = ReactionPredictor(
-        mounts,
-        CENTER,
-        radius=0.02,
-        conductivity=5.8e7,
-        coefficients="experiment",
-        object_model="response",
-        object_response=response,
+    _assert_predicts_the_reaction_of(
+        wrench, mounts, commands, debris_pose, servicer_pose, None, "response", response=response
     )
-    context = predictor.CreateDefaultContext()
-    predictor.GetInputPort("dipole_commands").FixValue(context, commands)
-    predictor.GetInputPort("debris_state").FixValue(context, _state(debris_pose))
-    predictor.GetInputPort("servicer_state").FixValue(context, _state(servicer_pose))
-    predicted = predictor.GetOutputPort("predicted_reaction").Eval(context)
-    scale = np.abs(expected).max()
-    assert scale > 0.0
-    np.testing.assert_allclose(predicted, expected, rtol=1e-9, atol=1e-10 * scale)
 
 
 def test_the_split_rules():
@@ -154,22 +177,7 @@ def test_the_identified_tensor_predicts_minus_its_wrench():
         phasors[index] = fem.phasors_from_rotating(rotation.T @ axes[index], strength)[0]
         wrench += model.wrench(seen, seen_rotation, phasors.ravel(), theta)
     world = np.r_[rotation @ wrench[:3], rotation @ wrench[3:]]
-    expected = _reaction_in_body(world, DEBRIS_POSE, SERVICER_POSE, CENTER)
-    predictor = ReactionPredictor(
-        MOUNTS,
-        CENTER,
-        radius=0.02,
-        conductivity=5.8e7,
-        coefficients="experiment",
-        object_model="tensor",
-        tensor_order=order,
+    fixed = {"tensor_parameters": np.r_[theta, 1.0, 1.0, 1.0, 1.0]}
+    _assert_predicts_the_reaction_of(
+        world, MOUNTS, commands, DEBRIS_POSE, SERVICER_POSE, fixed, "tensor", order=order
     )
-    context = predictor.CreateDefaultContext()
-    predictor.GetInputPort("dipole_commands").FixValue(context, commands)
-    predictor.GetInputPort("debris_state").FixValue(context, _state(DEBRIS_POSE))
-    predictor.GetInputPort("servicer_state").FixValue(context, _state(SERVICER_POSE))
-    predictor.GetInputPort("tensor_parameters").FixValue(context, np.r_[theta, 1.0, 1.0, 1.0, 1.0])
-    predicted = predictor.GetOutputPort("predicted_reaction").Eval(context)
-    scale = np.abs(expected).max()
-    assert scale > 0.0
-    np.testing.assert_allclose(predicted, expected, rtol=1e-9, atol=1e-10 * scale)
