@@ -96,6 +96,16 @@ def winding_numbers(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def file_digest(path) -> str:
+    """The SHA-256 of the file's bytes, read once per version of the file: memoised on its path,
+    size, inode and modification and change times (a rewritten file has a new one of them)."""
+    path = Path(path)
+    status = path.stat()
+    version = (status.st_size, status.st_ino, status.st_mtime_ns, status.st_ctime_ns)
+    return _digest_of_version(str(path), *version)
+
+
+@functools.lru_cache(maxsize=256)
+def _digest_of_version(path: str, size: int, inode: int, modified_ns: int, changed_ns: int):
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 

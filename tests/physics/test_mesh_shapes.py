@@ -3,7 +3,7 @@
 * a box written as STL, OBJ and STEP: mass, centre of mass and inertia equal the analytic box's
   (the body origin moves to the centre of mass whatever the file's origin);
 * the inside test (winding number) and the bounding radius of the box;
-* the cache key follows the file's bytes, not its name;
+* the cache key follows the file's bytes, not its name; an unchanged file is hashed once;
 * each bad input is one error naming the field or the file;
 * the FEM: the box STL gives the box kind's wrench, and a faceted sphere the wrench of the sphere
   of equal volume (the faceting's error, not the reader's, is what remains).
@@ -89,6 +89,27 @@ def test_the_key_follows_the_bytes_not_the_name(box_files, tmp_path):
     assert key != fem._cache_key(
         {"kind": "mesh", "file": str(copy)}, COPPER, 15.0, 4, fem.DEFAULT_MESH
     )
+
+
+def test_an_unchanged_file_is_hashed_once_a_rewritten_one_again(tmp_path, monkeypatch):
+    import hashlib
+
+    path = tmp_path / "plate.stl"
+    trimesh.creation.box(extents=SIZE).export(path)
+    first = mesh_files.load(str(path))
+    assert first.digest == hashlib.sha256(path.read_bytes()).hexdigest()
+
+    class Unread:
+        @staticmethod
+        def sha256(data):
+            raise AssertionError("the unchanged file was read and hashed again")
+
+    with monkeypatch.context() as patched:
+        patched.setattr(mesh_files, "hashlib", Unread)
+        assert mesh_files.load(str(path)) is first  # the cached geometry, no read
+    trimesh.creation.box(extents=[0.031, 0.02, 0.012]).export(path)  # same size in bytes
+    rewritten = mesh_files.load(str(path))
+    assert rewritten.digest == hashlib.sha256(path.read_bytes()).hexdigest() != first.digest
 
 
 def test_bad_mesh_input_is_one_error_naming_the_field_or_file(box_files, tmp_path):
