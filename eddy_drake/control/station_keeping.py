@@ -104,7 +104,8 @@ class CommandedWrenchModel:
 
     * ``sphere``: m^2 g_i(omega_hat) of the sphere (r, sigma) given at each call (the
       estimator's estimate), Eqs. 1-16 of ``coefficients`` or the exact sphere
-      (``authority.one_source_wrench``), at each command's frequency;
+      (``authority.one_source_wrench``), at each command's frequency (the controller's
+      ``motion_induced`` spin shift of that frequency is not applied here);
     * ``response``: m^2 (w^T Q_i w + b_i . w) of the known shape's rotating forms at the pose
       (``ResponseWrenchModel.rotating_forms``; the response's frequency);
     * ``tensor``: the same forms of the identified response ``theta`` given at each call
