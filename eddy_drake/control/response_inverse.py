@@ -43,13 +43,26 @@ GRID_DIRECTIONS = 512
 NEIGHBOURS = 8
 
 
-def _grid() -> tuple[np.ndarray, np.ndarray]:
+def grid_features(grid) -> np.ndarray:
+    """phi(w) (G, 9) of unit directions ``grid`` (G, 3): g_jk(w) = phi(w) . c_jk (``response_kernels`` step 1)."""
+    w = np.asarray(grid, dtype=float)
+    x, y, z = w[:, 0], w[:, 1], w[:, 2]
+    return np.ascontiguousarray(
+        np.column_stack([x * x, y * y, z * z, x * y, x * z, y * z, x, y, z])
+    )
+
+
+def _grid() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     grid = fibonacci_sphere(GRID_DIRECTIONS)
     neighbours = np.argsort(-(grid @ grid.T), axis=1)[:, 1 : NEIGHBOURS + 1]
-    return np.ascontiguousarray(grid), np.ascontiguousarray(neighbours.astype(np.int64))
+    return (
+        np.ascontiguousarray(grid),
+        grid_features(grid),
+        np.ascontiguousarray(neighbours.astype(np.int64)),
+    )
 
 
-_GRID, _NEIGHBOURS = _grid()
+_GRID, _GRID_FEATURES, _NEIGHBOURS = _grid()
 
 
 @dataclass(frozen=True)
@@ -99,13 +112,20 @@ def scaled_forms(model: InverseModel, quadratic, linear, desired, mass_matrix=No
         )
     desired = np.asarray(desired, dtype=float).reshape(6)
     transform = _transform(model.weights, mass_matrix)
-    matrix = np.diag(transform) if transform.ndim == 1 else transform
     target = np.sqrt(model.weights) * desired
-    target_norm = float(np.linalg.norm(target))
-    sources = np.arange(count) if model.active is None else np.flatnonzero(model.active)
+    target_norm = math.sqrt(float(target @ target))
+    if model.active is not None:
+        sources = np.flatnonzero(model.active)
+        quadratic, linear = quadratic[sources], linear[sources]
     factor = model.max_dipole**2 / target_norm if target_norm > 0.0 else 0.0
-    scaled_quadratic = factor * np.einsum("kl,jlab->jkab", matrix, quadratic[sources])
-    scaled_linear = factor * np.einsum("kl,jla->jka", matrix, linear[sources])
+    if transform.ndim == 1:  # a diagonal A: scale the wrench components (no matrix product)
+        matrix = np.diag(transform)
+        scaled_quadratic = (factor * transform)[None, :, None, None] * quadratic
+        scaled_linear = (factor * transform)[None, :, None] * linear
+    else:
+        matrix = transform
+        scaled_quadratic = factor * np.einsum("kl,jlab->jkab", matrix, quadratic)
+        scaled_linear = factor * np.einsum("kl,jla->jka", matrix, linear)
     unit = target / target_norm if target_norm > 0.0 else target
     return (
         np.ascontiguousarray(scaled_quadratic),
@@ -140,7 +160,9 @@ def solve(model: InverseModel, quadratic, linear, desired, mass_matrix=None) -> 
     if target_norm == 0.0:
         position, s, relative_cost, axis = 0, 0.0, 1.0, np.array([0.0, 0.0, 1.0])
     else:
-        position, s, relative_cost, axis = _kernel()(scaled_q, scaled_b, unit, _GRID, _NEIGHBOURS)
+        position, s, relative_cost, axis = _kernel()(
+            scaled_q, scaled_b, unit, _GRID, _GRID_FEATURES, _NEIGHBOURS
+        )
     source = int(sources[position])
     dipole = model.max_dipole * math.sqrt(s)
     q, b = np.asarray(quadratic, dtype=float)[source], np.asarray(linear, dtype=float)[source]

@@ -8,7 +8,11 @@ the unit axis w is the quadratic g_j(w) (6,), g_jk(w) = w^T Q_jk w + b_jk . w, a
 with s = m^2 / m_max^2 in [0, 1], its best value s*(w) = clip(p / q, 0, 1) for each axis.  ``solve``
 
 1. evaluates f(s*(w), w) of every source on a fixed direction grid and seeds each source at its
-   best ``SEEDS_PER_SOURCE`` local minima of the grid (a grid point no worse than its neighbours);
+   best ``SEEDS_PER_SOURCE`` local minima of the grid (a grid point no worse than its neighbours).
+   On the grid g_jk is linear in nine coefficients of the forms: with the grid's features
+   phi(w) = (w0^2, w1^2, w2^2, w0 w1, w0 w2, w1 w2, w0, w1, w2) (``response_inverse.grid_features``),
+   g_jk(w) = phi(w) . c_jk, c_jk = (Q_00, Q_11, Q_22, Q_01 + Q_10, Q_02 + Q_20, Q_12 + Q_21, b), so
+   every grid point of every source is one matrix product (``grid_costs``);
 2. polishes every seed by Newton steps on the sphere in tangent coordinates d (retraction
    w <- (w + T d) / |w + T d|), with the exact Hessian of the reduced cost (the envelope term
    -H_sd H_ds / H_ss where s* is inside (0, 1)) and, as a second trial, that of f at s fixed (the
@@ -205,22 +209,50 @@ def _polish(quadratic, linear, target, j, w):
 
 
 @numba.njit(**_OPTIONS)
-def solve(quadratic, linear, target, grid, neighbours):
+def grid_costs(quadratic, linear, target, features):
+    """f(s*(w), w) (k, G) of every source at every grid direction (step 1): features (G, 9)."""
+    count = quadratic.shape[0]
+    coefficients = np.empty((9, 6 * count))
+    for j in range(count):
+        for k in range(6):
+            column = 6 * j + k
+            q = quadratic[j, k]
+            coefficients[0, column] = q[0, 0]
+            coefficients[1, column] = q[1, 1]
+            coefficients[2, column] = q[2, 2]
+            coefficients[3, column] = q[0, 1] + q[1, 0]
+            coefficients[4, column] = q[0, 2] + q[2, 0]
+            coefficients[5, column] = q[1, 2] + q[2, 1]
+            for a in range(3):
+                coefficients[6 + a, column] = linear[j, k, a]
+    values = features @ coefficients  # (G, 6k)
+    size = features.shape[0]
+    costs = np.empty((count, size))
+    for i in range(size):
+        for j in range(count):
+            p = 0.0
+            q = 0.0
+            for k in range(6):
+                g = values[i, 6 * j + k]
+                p += target[k] * g
+                q += g * g
+            s = min(max(p / (q + _TINY), 0.0), 1.0)
+            costs[j, i] = 1.0 + s * (s * q - 2.0 * p)
+    return costs
+
+
+@numba.njit(**_OPTIONS)
+def solve(quadratic, linear, target, grid, features, neighbours):
     """(source position, s, cost, axis (3,)) of the best command over the k sources.
 
     quadratic (k, 6, 3, 3), linear (k, 6, 3): the scaled g_j; target (6,) unit; grid (G, 3) unit
-    directions; neighbours (G, N) indices of each grid point's nearest grid points.
+    directions, features (G, 9) their ``grid_features``; neighbours (G, N) indices of each grid
+    point's nearest grid points.
     """
     count = quadratic.shape[0]
     size = grid.shape[0]
-    costs = np.empty((count, size))
-    g = np.empty(6)
+    costs = grid_costs(quadratic, linear, target, features)
     w = np.empty(3)
-    for j in range(count):
-        for i in range(size):
-            for a in range(3):
-                w[a] = grid[i, a]
-            costs[j, i], _ = _reduced_cost(quadratic, linear, target, j, w, g)
     best_source = 0
     best_cost = math.inf
     best_s = 0.0

@@ -180,3 +180,39 @@ def test_solver_reaches_the_dense_search_optimum(library_world, policy):
         residual = np.sqrt(WEIGHTS) * desired - transform @ applied
         assert residual @ residual == pytest.approx(result.cost, rel=1e-8, abs=1e-12 * norm**2)
         assert 0.0 <= result.dipole_strength <= 60.0
+
+
+def test_grid_costs_are_the_reduced_cost_at_each_direction():
+    """The grid step's matrix product against g(w) = w^T Q w + b . w evaluated per direction."""
+    from eddy_drake.control import response_kernels
+
+    rng = np.random.default_rng(11)
+    quadratic = rng.normal(size=(3, 6, 3, 3))
+    linear = rng.normal(size=(3, 6, 3))
+    target = rng.normal(size=6)
+    target /= np.linalg.norm(target)
+    grid = inverse.fibonacci_sphere(200)
+    costs = response_kernels.grid_costs(
+        quadratic, linear, target, response_inverse.grid_features(grid)
+    )
+    g = np.einsum("ga,jkab,gb->jgk", grid, quadratic, grid) + np.einsum("jka,ga->jgk", linear, grid)
+    p, q = g @ target, np.sum(g * g, axis=-1)
+    s = np.clip(p / q, 0.0, 1.0)
+    np.testing.assert_allclose(costs, 1.0 - 2.0 * s * p + s * s * q, rtol=1e-12, atol=1e-12)
+
+
+def test_scaled_forms_take_a_diagonal_mass_as_vector_or_matrix(library_world):
+    _, model = library_world
+    position, rotation = random_pose(np.random.default_rng(5))
+    quadratic, linear = model.rotating_forms(position, rotation)
+    controller = inverse.InverseModel(SOURCES, WEIGHTS, policy="inverse_dynamics", max_dipole=60.0)
+    mass = np.array([0.3, 0.3, 0.3, 5e-4, 5e-4, 8e-4])
+    desired = np.array([1e-4, -2e-4, 0.0, 1e-3, 0.0, -2e-3])
+    vector = response_inverse.scaled_forms(controller, quadratic, linear, desired, mass)
+    matrix = response_inverse.scaled_forms(controller, quadratic, linear, desired, np.diag(mass))
+    for a, b in zip(vector, matrix, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=0.0)
+    # By hand: G = (m_max^2 / |y|) Q^1/2 M^-1 g on the first source's force x.
+    y = np.sqrt(WEIGHTS) * desired
+    expected = 60.0**2 / np.linalg.norm(y) * 1.0 / 0.3 * quadratic[0, 0]
+    np.testing.assert_allclose(vector[0][0, 0], expected, rtol=1e-12)
