@@ -19,8 +19,8 @@ of ``known_shape`` and ``shape_seed``; the trial function is ``known_shape.run_t
 that one of those scripts ran with the same scenario and seed in the same ``--out`` is reused.
 
 The full grid is long: its trials are ordered so that the comparison the goals need comes
-first (seed 0 of the objects the sphere model fails on, then the baseline, then the compact
-objects, then the other seeds), the sweep is resumable (rerun to continue), and ``--partial``
+first (every seed of the objects the sphere model fails on and of the baseline, seed by seed, then
+the compact objects), the sweep is resumable (rerun to continue), and ``--partial``
 summarises whatever is finished without simulating.  Goals (the JSON's ``goals``): every object
 completes without a wall hit; the frame and the thin box track within 2x the copper sphere's error
 (the paper: "about double"); the iron boxes complete.
@@ -86,7 +86,15 @@ def trial_order(objects, models, actuations, seeds) -> list[tuple[str, str, str,
     def rank(key):
         name, model, actuation, seed = key
         group = 0 if name in HARD_OBJECTS else 1 if name == BASELINE else 2
-        return (seed, actuation != "one_at_a_time", group, models.index(model), objects.index(name))
+        # The goals' objects (and the baseline) over every seed first, then the compact objects.
+        return (
+            group == 2,
+            seed,
+            actuation != "one_at_a_time",
+            group,
+            models.index(model),
+            objects.index(name),
+        )
 
     keys = [(o, m, a, s) for o in objects for m in models for a in actuations for s in seeds]
     # The baseline is the copper sphere under the paper's model: other models of it add nothing.

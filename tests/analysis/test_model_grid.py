@@ -10,21 +10,24 @@ from analysis.findings import object_models
 from eddy_drake.scenario.loading import load_scenario
 
 
-def test_the_goals_trials_come_first_and_the_baseline_has_the_papers_model_only():
+def test_the_goals_trials_come_first_over_every_seed_and_the_baseline_has_the_papers_model_only():
     objects = ["copper_sphere", "copper_cuboid", "aluminum_structure"]
     models = ["sphere", "response"]
     order = model_grid.trial_order(objects, models, ["one_at_a_time", "superposition"], range(2))
     # 2 seeds x (the baseline's sphere + 2 objects x 2 models) x 2 actuations
     assert len(order) == 2 * (1 + 2 * 2) * 2
     assert not [k for k in order if k[0] == "copper_sphere" and k[1] != "sphere"]
-    # Seed 0 one at a time first: the hard object, then the baseline, then the compact object.
-    assert order[:4] == [
+    # The hard object and the baseline over both seeds first (seed 0 one at a time leading),
+    # then the compact object.
+    assert order[:3] == [
         ("aluminum_structure", "sphere", "one_at_a_time", 0),
         ("aluminum_structure", "response", "one_at_a_time", 0),
         ("copper_sphere", "sphere", "one_at_a_time", 0),
-        ("copper_cuboid", "sphere", "one_at_a_time", 0),
     ]
-    assert all(k[3] == 0 for k in order[:10]) and all(k[3] == 1 for k in order[10:])
+    goal_objects = 2 * (1 + 2) * 2  # 2 seeds x (the baseline + the hard object's 2 models) x 2
+    assert all(k[0] != "copper_cuboid" for k in order[:goal_objects])
+    assert all(k[0] == "copper_cuboid" for k in order[goal_objects:])
+    assert [k[3] for k in order[:goal_objects]] == sorted(k[3] for k in order[:goal_objects])
 
 
 def test_each_model_and_actuation_resolves_to_the_scenario_it_names():
