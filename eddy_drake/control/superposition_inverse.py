@@ -385,6 +385,7 @@ def one_at_a_time(problem: SuperpositionProblem) -> np.ndarray:
         linear,
         problem.target / problem.target_norm,
         response_inverse._GRID,
+        response_inverse._GRID_FEATURES,
         response_inverse._NEIGHBOURS,
     )
     axis = np.asarray(axis) / np.linalg.norm(axis)
