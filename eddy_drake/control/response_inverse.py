@@ -31,38 +31,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.control import superposition_inverse
-from eddy_drake.control.inverse import InverseModel, _axis_angles, fibonacci_sphere
+from eddy_drake.control.direction_grid import (  # noqa: F401 (grid_features: re-exported)
+    GRID,
+    GRID_FEATURES,
+    GRID_NEIGHBOURS,
+    grid_features,
+)
+from eddy_drake.control.inverse import InverseModel, _axis_angles
 from eddy_drake.control.superposition_inverse import _transform
 from eddy_drake.physics import fem
 from eddy_drake.physics.response_wrench import ResponseWrenchModel
 from eddy_drake.physics.sources import OmnimagnetLimits
 
-#: Directions of the seeding grid (Fibonacci lattice, mean spacing ~0.16 rad).
-GRID_DIRECTIONS = 512
-#: Each grid point's neighbours for recognising the grid's local minima.
-NEIGHBOURS = 8
-
-
-def grid_features(grid) -> np.ndarray:
-    """phi(w) (G, 9) of unit directions ``grid`` (G, 3): g_jk(w) = phi(w) . c_jk (``response_kernels`` step 1)."""
-    w = np.asarray(grid, dtype=float)
-    x, y, z = w[:, 0], w[:, 1], w[:, 2]
-    return np.ascontiguousarray(
-        np.column_stack([x * x, y * y, z * z, x * y, x * z, y * z, x, y, z])
-    )
-
-
-def _grid() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    grid = fibonacci_sphere(GRID_DIRECTIONS)
-    neighbours = np.argsort(-(grid @ grid.T), axis=1)[:, 1 : NEIGHBOURS + 1]
-    return (
-        np.ascontiguousarray(grid),
-        grid_features(grid),
-        np.ascontiguousarray(neighbours.astype(np.int64)),
-    )
-
-
-_GRID, _GRID_FEATURES, _NEIGHBOURS = _grid()
+# The seeding grid lives in ``direction_grid`` (shared with ``superposition_inverse``).
+_GRID, _GRID_FEATURES, _NEIGHBOURS = GRID, GRID_FEATURES, GRID_NEIGHBOURS
 
 
 @dataclass(frozen=True)

@@ -78,6 +78,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from eddy_drake.common.validation import as_finite_array
+from eddy_drake.control import direction_grid
 from eddy_drake.physics.response_wrench import rotating_forms
 from eddy_drake.physics.sources import OmnimagnetLimits
 from eddy_drake.rig.phasor_drive import (
@@ -371,7 +372,7 @@ def one_at_a_time(problem: SuperpositionProblem) -> np.ndarray:
     tracking residual alone (no power term: the command one source at a time would pick) come
     from the known-shape inverse's kernel (``response_kernels.solve``).
     """
-    from eddy_drake.control import response_inverse, response_kernels  # compiled on first use
+    from eddy_drake.control import response_kernels  # compiled on first use
 
     p = problem.real_matrices
     count = p.shape[1] // 6
@@ -384,9 +385,9 @@ def one_at_a_time(problem: SuperpositionProblem) -> np.ndarray:
         quadratic,
         linear,
         problem.target / problem.target_norm,
-        response_inverse._GRID,
-        response_inverse._GRID_FEATURES,
-        response_inverse._NEIGHBOURS,
+        direction_grid.GRID,
+        direction_grid.GRID_FEATURES,
+        direction_grid.GRID_NEIGHBOURS,
     )
     axis = np.asarray(axis) / np.linalg.norm(axis)
     u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])

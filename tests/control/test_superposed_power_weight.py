@@ -3,7 +3,9 @@ response, identified tensor) through the controller's one path into ``superposit
 
 Independent numbers: each model's own forms H_k at the pose (built here from the physics modules,
 not taken from the controller) solved directly with and without the weight; the coil power of
-the commanded phasors from the drive's current mapping (``phasor_drive.coil_power``).
+the commanded phasors from the drive's current mapping (``phasor_drive.coil_power``); on the known
+shape the tracking cost recomputed in the FEM world (the weighted command buys its lower power
+with tracking).
 """
 
 import numpy as np
@@ -39,13 +41,17 @@ def _tensor_prior():
     return scenario_build.tensor_prior(load_scenario("square_copper_tank", scenario_text=text))
 
 
+def _frame_response():
+    return fem.WorldObject(*fem.library_conductor(FRAME), name=FRAME).response_at(15.0)
+
+
 def _forms_and_options(object_model):
     """(H_k from the model itself, the controller's keyword arguments, its tensor input)."""
     if object_model == "sphere":
         model = superposition.make_model("exact", SOURCES, RADIUS, COPPER, frequency_hz=15.0)
         return model.wrench_matrices(POSITION), {}, None
     if object_model == "response":
-        response = fem.WorldObject(*fem.library_conductor(FRAME), name=FRAME).response_at(15.0)
+        response = _frame_response()
         model = ResponseWrenchModel(response, SOURCES, single_precision=True)
         options = {
             "object_response": response,
@@ -110,3 +116,20 @@ def test_every_object_model_honours_the_power_weight(object_model):
         powers[weight] = phasor_drive.coil_power(phasors, orientations, LIMITS).sum()
         assert powers[weight] == pytest.approx(direct.power, rel=1e-5)
     assert powers[1.0] < 0.9 * powers[0.0]
+
+
+def test_the_known_shapes_lower_power_is_bought_with_tracking_in_the_fem_world():
+    _, options, _ = _forms_and_options("response")
+    world = fem.WorldObject(*fem.library_conductor(FRAME), name=FRAME)
+    target = NOMINAL * np.r_[-0.01 * POSITION, np.zeros(3)]
+    orientations = np.repeat(np.eye(3)[None], len(SOURCES), axis=0)
+    results = {}
+    for weight in (0.0, 1.0):
+        phasors = _command("response", weight, options, None)
+        power = phasor_drive.coil_power(phasors, orientations, LIMITS).sum()
+        wrench = world.wrench(POSITION, np.eye(3), SOURCES, phasors, 15.0)
+        residual = np.sqrt(WEIGHTS) * (target - wrench)
+        results[weight] = (power, residual @ residual)
+    (power_0, cost_0), (power_1, cost_1) = results[0.0], results[1.0]
+    assert power_1 < power_0
+    assert cost_1 >= cost_0 * (1.0 - 1e-6)  # the power is bought with tracking, not for free
