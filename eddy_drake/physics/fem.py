@@ -334,6 +334,8 @@ HOLE_SHARE = 0.25
 def _has_loops(spec: dict) -> bool:
     if spec["kind"] == "square_frame":
         return True
+    if spec["kind"] == "mesh":
+        return shapes.mesh_geometry(spec).loops > 0
     return spec["kind"] == "union" and any(_has_loops(p["shape"]) for p in spec["parts"])
 
 

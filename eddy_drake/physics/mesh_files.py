@@ -80,6 +80,41 @@ class MeshGeometry:
             out[chosen] = winding_numbers(triangles, points[chosen]) > 0.5
         return out
 
+    @functools.cached_property
+    def loops(self) -> int:
+        """The number of through-holes (handles) of the surface, summed over its closed pieces:
+        per piece the genus g = 1 - chi / 2 from the Euler characteristic chi = V - E + F (a
+        closed triangulation has E = 3F / 2), so sum g = pieces - chi / 2."""
+        faces = np.asarray(self.faces)
+        used = np.unique(faces)
+        chi = len(used) - 3 * len(faces) // 2 + len(faces)
+        return int(round(_pieces(faces) - chi / 2))
+
+    def contains_filled(self, points) -> np.ndarray:
+        """(P,) bool: which ``points`` lie in the solid's convex hull: the solid with its loops'
+        holes filled (the flux a loop's current answers to passes through them; the hull also
+        fills concave pockets, where the source-free field is fitted no less correctly)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        return self._hull.find_simplex(points) >= 0
+
+    @functools.cached_property
+    def _hull(self):
+        from scipy.spatial import Delaunay
+
+        return Delaunay(np.asarray(self.vertices, dtype=float))
+
+
+def _pieces(faces: np.ndarray) -> int:
+    """The connected pieces of a triangulation (faces sharing a vertex are connected)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    size = int(faces.max()) + 1
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(size, size))
+    count, labels = connected_components(graph, directed=False)
+    return len(np.unique(labels[np.unique(faces)]))
+
 
 def winding_numbers(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(P,) the winding number of the closed surface ``triangles`` (F, 3, 3) about each point."""

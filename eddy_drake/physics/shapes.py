@@ -321,7 +321,8 @@ def _primitives(shape: dict, rotation: np.ndarray, position: np.ndarray, role: s
     if kind == "box":
         return [item("box", size=list(shape["size"]))]
     if kind == "mesh":
-        return [item("mesh", geometry=mesh_geometry(shape))]
+        # "filled": ``_filled``'s mark (never in a user's spec): the hull stands for the solid.
+        return [item("mesh_hull" if shape.get("filled") else "mesh", geometry=mesh_geometry(shape))]
     if kind == "cylinder":
         return [
             item(
@@ -432,11 +433,14 @@ def bounding_radius(spec) -> float:
 
 
 def _filled(shape: dict) -> dict:
-    """``shape`` with every square frame's hole filled (a loop's flux lives in its hole)."""
+    """``shape`` with every loop's hole filled (a loop's flux lives in its hole): a square frame's
+    and a mesh's with through-holes (its convex hull, ``MeshGeometry.contains_filled``)."""
     kind = shape["kind"]
     if kind == "square_frame":
         s, w, h = shape["side"], shape["bar_width"], shape["bar_height"]
         return {"kind": "box", "size": [s + w, s + w, h]}
+    if kind == "mesh" and mesh_geometry(shape).loops > 0:
+        return {**shape, "filled": True}
     if kind == "union":
         parts = [{**part, "shape": _filled(part["shape"])} for part in shape["parts"]]
         return {**shape, "parts": parts}
@@ -452,6 +456,8 @@ def _inside_primitive(item: dict, points: np.ndarray) -> np.ndarray:
         return radial & (np.abs(local[:, 2]) <= 0.5 * item["length"])
     if item["kind"] == "mesh":
         return item["geometry"].contains(local)
+    if item["kind"] == "mesh_hull":
+        return item["geometry"].contains_filled(local)
     return np.einsum("ij,ij->i", local, local) <= item["radius"] ** 2
 
 
@@ -459,7 +465,7 @@ def contains(
     spec, points, *, include_inserts: bool = False, fill_loops: bool = False
 ) -> np.ndarray:
     """(P,) bool: which ``points`` (P, 3), body frame, lie in the conductor (or in an insert, with
-    ``include_inserts``; or in a square frame's hole, with ``fill_loops``)."""
+    ``include_inserts``; or in a loop's hole, with ``fill_loops``: ``_filled``)."""
     shape = normalize_shape(spec)
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     conductor = _filled(shape) if fill_loops else shape

@@ -156,3 +156,68 @@ def test_faceted_sphere_gives_the_wrench_of_the_sphere_of_equal_volume(tmp_path)
     sphere = {"kind": "sphere", "radius": equal_volume_radius}
     expected = fem.Solver(sphere, COPPER, 15.0, fem.COARSE_MESH).direct_wrench(sources, phasors)
     np.testing.assert_allclose(ours, expected, atol=0.01 * np.abs(expected).max())
+
+
+@pytest.fixture(scope="module")
+def ring_file(tmp_path_factory):
+    """An STL ring (a loop with one through-hole): inner radius 15 mm, outer 22 mm, 6 mm tall."""
+    path = tmp_path_factory.mktemp("ring") / "ring.stl"
+    trimesh.creation.annulus(r_min=0.015, r_max=0.022, height=0.006, sections=48).export(path)
+    return path
+
+
+def test_loops_count_the_through_holes(box_files, ring_file, tmp_path):
+    assert mesh_files.load(box_files[".stl"]).loops == 0
+    assert mesh_files.load(ring_file).loops == 1
+    ring = trimesh.creation.annulus(r_min=0.015, r_max=0.022, height=0.006, sections=48)
+    stacked = trimesh.util.concatenate([ring, ring.copy().apply_translation([0.0, 0.0, 0.02])])
+    stacked.export(tmp_path / "two_rings.stl")
+    assert mesh_files.load(tmp_path / "two_rings.stl").loops == 2
+    torus = trimesh.creation.torus(major_radius=0.02, minor_radius=0.004)
+    torus.export(tmp_path / "torus.stl")
+    assert mesh_files.load(tmp_path / "torus.stl").loops == 1
+
+
+def test_a_rings_hole_is_filled_and_sampled_by_the_fit(ring_file):
+    spec = shapes.normalize_shape({"kind": "mesh", "file": str(ring_file)})
+    centre, wall, outside = [0.0, 0.0, 0.0], [0.0185, 0.0, 0.0], [0.03, 0.0, 0.0]
+    assert shapes.contains(spec, [centre, wall, outside]).tolist() == [False, True, False]
+    filled = shapes.contains(spec, [centre, wall, outside], fill_loops=True)
+    assert filled.tolist() == [True, True, False]
+    count = 400
+    points = fem.fit_points(spec, count)
+    in_wall = shapes.contains(spec, points)
+    assert in_wall.sum() == count
+    hole = points[~in_wall]
+    assert len(hole) == round(fem.HOLE_SHARE * count)
+    # In the hole: inside the inner radius, within the ring's height.
+    assert np.all(np.hypot(hole[:, 0], hole[:, 1]) < 0.015 + 1e-12)
+    assert np.all(np.abs(hole[:, 2]) <= 0.003 + 1e-12)
+
+
+@pytest.mark.slow  # a mesh, a factorisation and 48 basis solves
+def test_a_rings_fitted_response_holds_over_its_hole(ring_file):
+    """Against direct solves, sources above the hole: the fit with the hole's points is within
+    3 %; the conductor's points alone miss the loop's flux (several times worse)."""
+    pytest.importorskip("ngsolve")
+    spec = shapes.normalize_shape({"kind": "mesh", "file": str(ring_file)})
+    solver = fem.Solver(spec, 3.5e7, 15.0, fem.COARSE_MESH)
+    degree = 6
+    forms = solver.basis_forms(degree)
+    points = fem.fit_points(spec, fem.fit_count(degree))
+    in_wall = shapes.contains(spec, points)
+    with_hole = solver.response(degree, forms=forms, fit_points_=points)
+    wall_only = solver.response(degree, forms=forms, fit_points_=points[in_wall])
+    ell = shapes.bounding_radius(spec)
+    phasors = fem.phasors_from_rotating([1.0, 0.3, 0.2], 40.0)
+    for source in ([0.0, 0.0, 1.3 * ell], [0.5 * ell, 0.0, 1.2 * ell]):
+        sources = np.array([source])
+        direct = solver.direct_wrench(sources, phasors)
+        scale = np.abs(direct).max()
+
+        def error(response, sources=sources, direct=direct, scale=scale):
+            wrench, _ = response.wrench_and_residual(np.zeros(3), np.eye(3), sources, phasors)
+            return np.abs(wrench - direct).max() / scale
+
+        assert error(with_hole) <= 0.03
+        assert error(wall_only) > 3.0 * error(with_hole)
