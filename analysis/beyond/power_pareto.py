@@ -1,10 +1,11 @@
 """Tracking error against coil energy: the power weight of the superposition policy (§6).
 
 The superposition inverse (Eq. 18 over every source's phasor) with the power term
-lambda |y|^2 P(M) / P_min(y) (``eddy_drake.control.superposition_inverse``; P = sum_coils R_c |I_c|^2 / 2,
-P_min(y) the least power whose wrench reaches the target's size along it: lambda >= 2 pushes
-nothing), swept over ``controller.power_weight`` lambda in closed loop, against one source at a
-time (the paper's actuation) on the same axes.
+|y|^2 P(M) min(lambda / P_ref, 1 / P_min(y)) (``eddy_drake.control.superposition_inverse``;
+P = sum_coils R_c |I_c|^2 / 2, P_ref the power of one source's rotating dipole at the cap, P_min(y)
+the least power whose wrench reaches the target's size along it), swept over
+``controller.power_weight`` lambda in closed loop, against one source at a time (the paper's
+actuation) on the same axes.
 The runs are the 6-DOF regulations of ``superposition_closed_loop`` (``regulate_6dof_{2,4,6}_sources``:
 copper r = 2 cm from the offset pose to the origin frame in 300 s, 600 s trials, known sphere, the
 exact world).
@@ -50,9 +51,9 @@ from eddy_drake.scenario import build as scenario_build
 
 NAME = "power_pareto"
 SIX_DOF_CASES = ("regulate_6dof_2", "regulate_6dof_4", "regulate_6dof_6")
-POWER_WEIGHTS = (0.0, 1e-2, 0.1, 0.3, 0.6, 1.0, 1.5)
+POWER_WEIGHTS = (0.0, 1e-2, 10.0, 100.0, 300.0, 500.0, 1e3, 1e4)
 QUICK_CASES = ("regulate_6dof_4",)
-QUICK_WEIGHTS = (0.0, 0.3, 1.0)
+QUICK_WEIGHTS = (0.0, 100.0, 1e3)
 QUICK_DURATION_S = 120.0
 ANGLE_LENGTH_M = 0.03  # sqrt of controller.angular_acceleration_weight's 1e-3 (module docstring)
 

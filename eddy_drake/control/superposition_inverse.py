@@ -9,21 +9,23 @@ minimises, as Eq. 17 (wrench) or Eq. 18 (inverse dynamics),
 subject to every hardware limit (``eddy_drake.rig.phasor_drive``), plus, with a power weight
 lambda > 0 (``controller.power_weight``), the coil power as a cost:
 
-    ||y - A w(M)||^2 + lambda |y|^2 P(M) / P_min(y),   P(M) = Re(M^H W M) = sum_coils R_c |I_c|^2 / 2,
+    ||y - A w(M)||^2 + |y|^2 P(M) min(lambda / P_ref, PRICE_CAP / P_min(y)),
+    P(M) = Re(M^H W M) = sum_coils R_c |I_c|^2 / 2,
 
-W the driver's current mapping (``phasor_drive.power_matrix``) and P_min(y) the least power whose
+W the driver's current mapping (``phasor_drive.power_matrix``), P_ref the power of one source's
+rotating dipole at the cap (``phasor_drive.reference_power``) and P_min(y) the least power whose
 wrench reaches the target's size along it, min {P(M) : yhat . A w(M) = |y|} (``least_power``).
-lambda is dimensionless and means the same for every target: spending the least power that could
-reach the target costs lambda times missing it.  Pushing with that least-power shape scaled to a
-fraction s of the target costs (1 - s)^2 + lambda s, so the push is 1 - lambda / 2 of the target:
-lambda >= 2 pushes nothing, for a small target as for a large one.  (Priced against a fixed power
-instead, the power's share of the cost grows with |y|, as the power a target needs does: a weight
-that leaves the small targets near the goal untouched stops pushing on large ones, and an object
-that drifts grows its targets and stops being pushed at all.)  Where no command pushes along the
-target (P_min infinite) the power is priced against P_ref, the power of one source's rotating
-dipole at the cap (``phasor_drive.reference_power``); the best command there is none.
-With the default hardware the dipole
-cap implies the others, so the limits are exactly ||[Re M_i, Im M_i]||_2 <= m_max per source (the
+lambda is dimensionless: at lambda = 1 spending one source's full power costs as much as missing
+the whole target (the cost of M = 0).  The cap: pushing with the least-power shape a fraction s of
+the way to the target costs (1 - s)^2 + mu s, mu = lambda P_min / P_ref, so the push is 1 - mu / 2
+and none from mu = 2 on.  P_min grows with |y| (the power a target needs does), so against P_ref
+alone a weight that leaves the small targets near the goal untouched stops pushing on large ones,
+and an object that drifts grows its targets until it is not pushed at all.  Priced at most
+PRICE_CAP / P_min (mu <= 1), the push is never less than half the least-power one.  Where no
+command pushes along the target (P_min infinite) the term stays lambda P / P_ref; the best
+command there is none.
+
+With the default hardware the dipole cap implies the others, so the limits are exactly ||[Re M_i, Im M_i]||_2 <= m_max per source (the
 peak dipole over the cycle; the largest singular value of the 3 x 2 block): a convex, compact set.
 With other limits the cap is replaced by ``phasor_drive.effective_dipole_cap``, a conservative inner
 bound, and the driver's ``limit_phasors`` stays the authority.  The cost is a quartic in M (a
@@ -32,10 +34,10 @@ quadratic form of quadratic forms): a nonconvex QCQP.
 Scaled problem.  x = (per source Re M_i, Im M_i) / c in R^{6n} (c the cap), the scaled wrench
 q_k(x) = x^T P_k x with P_k the real form of (c^2 / |y|) sum_l A_kl H_l, and f(x) = |y/|y| - q(x)|^2,
 the cost in units of |y|^2 (the cost of M = 0); the bound is ||X_i||_2 <= 1.  The power term is
-lambda x^T W_s x with W_s = (c^2 / P_min) times the real form of W.  With S = sum_k yhat_k P_k,
-yhat . q(x) = x^T S x, so P_min / P_ref = 1 / mu_max of S v = mu W_r v (W_r = (c^2 / P_ref) times
-the real form of W; for equal coil resistances W_r = I / 2: one circular dipole at the cap,
-X_i^T X_i = I, has x^T W_r x = 1).
+lambda x^T W_s x with W_s = (c^2 / P_ref) times the real form of W (for equal coil resistances
+W_s = I / 2: one circular dipole at the cap, X_i^T X_i = I, has x^T W_s x = 1), scaled by
+PRICE_CAP / mu where mu = lambda p_min > PRICE_CAP.  With S = sum_k yhat_k P_k, yhat . q(x) =
+x^T S x, so p_min = P_min / P_ref = 1 / nu_max, nu_max the largest eigenvalue of S v = nu W_s v.
 
 Algorithm (``superposition_kernels``, compiled):
 
@@ -106,6 +108,9 @@ BARRIER_END = 1e-9
 BARRIER_SHRINK = 1e-2
 BARRIER_ITERATIONS = 20
 BARRIER_STAGE_TOLERANCE = 1e-8
+#: The most the power term charges for the least power that reaches the target, in units of the
+#: cost of missing it (module docstring: 1 keeps every push at least half the least-power one).
+PRICE_CAP = 1.0
 
 
 @dataclass(frozen=True)
@@ -303,8 +308,8 @@ def prepare(
         scaled_power = _real_block_form(reduced_form[None])[0]
         if target_norm > 0.0:
             least = least_power(real_matrices, target / target_norm, scaled_power)
-            if np.isfinite(least):
-                scaled_power = scaled_power / least
+            if np.isfinite(least) and power_weight * least > PRICE_CAP:
+                scaled_power = scaled_power * (PRICE_CAP / (power_weight * least))
         scaled_power = np.ascontiguousarray(scaled_power)
     return SuperpositionProblem(
         real_matrices=real_matrices,

@@ -988,9 +988,10 @@ class ControllerConfig:
     # term).  Many phasor sets give one wrench; the dipole-order model's choice can rely on
     # cancellations the real field does not make (torque errors ~100 % at rho / r = 5).
     superposition_model: str = "exact"
-    # superposition only: lambda of the coil power term, ||y - A w||^2 + lambda |y|^2 P / P_min
-    # (P_min: the least power that reaches the target's size along it; the push is 1 - lambda / 2
-    # of the target, none for lambda >= 2; eddy_drake.control.superposition_inverse).  0: none.
+    # superposition only: lambda of the coil power term, ||y - A w||^2 + |y|^2 P min(lambda / P_ref,
+    # 1 / P_min) (P_ref: one source's rotating dipole at the cap; P_min: the least power that
+    # reaches the target's size along it, a cap that keeps every push at least half of that;
+    # eddy_drake.control.superposition_inverse).  0: none.
     power_weight: float = 0.0
     # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
     # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response
@@ -1034,7 +1035,7 @@ class ControllerConfig:
             _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e9)
         _positive(f"{where}.nominal_mass", self.nominal_mass)
         _positive(f"{where}.nominal_inertia", self.nominal_inertia)
-        _in_range(f"{where}.power_weight", self.power_weight, 0.0, 2.0)  # 2: pushes nothing
+        _in_range(f"{where}.power_weight", self.power_weight, 0.0, 1e6)
         if self.power_weight > 0.0 and self.actuation != "superposition":
             raise ScenarioError(f"{where}.power_weight: needs actuation superposition")
 

@@ -1,11 +1,12 @@
-"""The superposition policy's power term priced against the least power the target needs, and the
+"""The superposition policy's power term capped at the least power the target needs, and the
 one-source command as its floor.
 
-Independent references: a hand-made model whose wrench is |M|^2 along x, where the cost
-(1 - s)^2 + lambda s of a push s = |M|^2 / a has its minimum at s = 1 - lambda / 2 (none for
-lambda >= 2) for every target size a; a brute-force search over every source and a grid of axes
-of the one-source command's cost, computed from the phasors' wrench; random commands that push
-along the target never using less than the least power.
+Independent references: a hand-made model whose wrench is |M|^2 along x, where the least power that
+reaches a target a is that of |M|^2 = a (p_min = a / (2 c^2) of one source's dipole at the cap c),
+and the cost (1 - s)^2 + mu s of a push s = |M|^2 / a, mu = min(lambda p_min, 1), has its minimum
+at s = 1 - mu / 2; a brute-force search over every source and a grid of axes of the one-source
+command's cost, computed from the phasors' wrench; random commands that push along the target
+never using less than the least power.
 """
 
 import numpy as np
@@ -28,13 +29,18 @@ def force_along_x_problem(size, power_weight):
 
 
 @pytest.mark.parametrize("size", [1.0, 100.0])
-def test_the_push_is_one_minus_half_the_weight_for_every_target_size(size):
-    # |M|^2 <= 100 keeps the peak dipole (<= 10 A m^2) inside the 40 A m^2 cap.
-    for weight, push in ((0.0, 1.0), (0.5, 0.75), (1.0, 0.5), (1.5, 0.25), (2.5, 0.0)):
+def test_the_push_is_one_minus_half_the_capped_price_for_every_target_size(size):
+    # |M|^2 <= 100 keeps the peak dipole (<= 10 A m^2) inside the cap.
+    cap = force_along_x_problem(size, 0.0).cap
+    least = size / (2.0 * cap * cap)  # P_min / P_ref: |M|^2 = size, P_ref at |M|^2 = 2 c^2
+    for weight in (0.0, 0.5 / least, 1.0 / least, 1e4, 1e6):
+        price = min(weight * least, 1.0)
         result = si.solve(force_along_x_problem(size, weight))
         reached = float(np.sum(np.abs(result.phasors) ** 2)) / size
-        assert reached == pytest.approx(push, abs=1e-6)
-        np.testing.assert_allclose(result.wrench, [size * push, 0, 0, 0, 0, 0], atol=1e-6 * size)
+        assert reached == pytest.approx(1.0 - price / 2.0, abs=1e-6)
+        np.testing.assert_allclose(
+            result.wrench, [size * (1.0 - price / 2.0), 0, 0, 0, 0, 0], atol=1e-6 * size
+        )
 
 
 def test_least_power_is_never_undercut_by_a_command_that_pushes_along_the_target():
@@ -46,7 +52,11 @@ def test_least_power_is_never_undercut_by_a_command_that_pushes_along_the_target
     # Equal coil resistances: P / P_ref = x^T x / 2 (one circular dipole at the cap has P_ref).
     reference = 0.5 * np.eye(problem.real_matrices.shape[1])
     least = si.least_power(problem.real_matrices, unit, reference)
-    np.testing.assert_allclose(problem.scaled_power, reference / least, rtol=1e-9, atol=1e-12)
+    # Below the cap the term is lambda P / P_ref; above it, P / P_min.
+    for weight in (0.1 / least, 1e3 / least):
+        weighted = si.prepare(matrices, problem.target, np.ones(6), power_weight=weight)
+        expected = reference * min(weight, 1.0 / least)
+        np.testing.assert_allclose(weight * weighted.scaled_power, expected, rtol=1e-9)
     pushes, ratios = 0, []
     for _ in range(4000):
         x = rng.normal(size=problem.real_matrices.shape[1])

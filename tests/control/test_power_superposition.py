@@ -121,7 +121,7 @@ def test_power_weight_trades_tracking_for_power_within_every_limit():
     for reachable in (True, False):
         seed = rng.integers(1 << 30)
         powers, costs = [], []
-        for weight in (0.0, 1e-2, 0.3, 1.5):
+        for weight in (0.0, 1e-3, 1e-1, 1.0):
             problem = problem_with(np.random.default_rng(seed), weight, reachable=reachable)
             result = si.solve(problem)
             assert phasor_drive.within_limits(result.phasors, problem.orientations, problem.limits)
@@ -133,8 +133,9 @@ def test_power_weight_trades_tracking_for_power_within_every_limit():
         # Optimal trade-off: a larger weight never buys more power nor better tracking.
         assert all(b <= a * (1 + 1e-6) + 1e-9 for a, b in zip(powers, powers[1:], strict=False))
         assert all(b >= a - 1e-6 for a, b in zip(costs, costs[1:], strict=False))
-        # lambda = 1.5 pushes a quarter of the way along the least-power shape: a reachable
-        # target costs much less power; one 30x beyond reach still saturates every source.
+        # A reachable target costs much less power at lambda = 1; one 30x beyond reach is priced
+        # at the cap (its least power is many P_ref: pushed at least half of it), so every
+        # source still saturates.
         assert powers[-1] < (0.9 if reachable else 1.0 + 1e-6) * powers[0]
 
 
@@ -211,12 +212,9 @@ def test_scenario_power_weight_defaults_to_zero_and_is_validated():
     )
     with pytest.raises(ScenarioError, match=r"controller\.power_weight.*superposition"):
         load_scenario("regulate_6dof_4_sources", scenario_text="controller: {power_weight: 0.01}")
-    for weight in (-1.0, 2.5):  # from 2 on the policy pushes nothing (the push is 1 - lambda/2)
-        text = f"controller: {{actuation: superposition, power_weight: {weight}}}"
-        with pytest.raises(
-            ScenarioError, match=r"controller\.power_weight: must be in \[0.0, 2.0\]"
-        ):
-            load_scenario("regulate_6dof_4_sources", scenario_text=text)
+    text = "controller: {actuation: superposition, power_weight: -1.0}"
+    with pytest.raises(ScenarioError, match=r"controller\.power_weight"):
+        load_scenario("regulate_6dof_4_sources", scenario_text=text)
 
 
 def test_both_drivers_output_the_power_of_what_they_apply():
