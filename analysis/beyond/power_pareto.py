@@ -62,7 +62,7 @@ ANGLE_LENGTH_M = 0.03  # sqrt of controller.angular_acceleration_weight's 1e-3 (
 TABLE = (
     ("case", "16s", lambda case, point, one: case),
     ("actuation", "14s", lambda case, point, one: point["actuation"]),
-    ("lambda", "7.2g", lambda case, point, one: point["power_weight"]),
+    ("lambda", "7g", lambda case, point, one: point["power_weight"]),
     ("pos mm", "7.2f", lambda case, point, one: 1e3 * point["mean_position_error_m"]),
     (
         "orient deg",
