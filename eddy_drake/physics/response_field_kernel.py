@@ -7,6 +7,8 @@ x_q of a unit world-frame dipole along world axis w at source i, seen in the bod
 
 (the body moment of a world moment M is R^T M; the factor mu0 / 4 pi is the caller's): the matrix
 whose product with the response's projector is the fit's C (``response_wrench``'s docstring).
+``unit_fields`` writes its body-frame part G_body (the sum without R); the caller applies R to the
+projection's columns, C_i = (P G_body)_i R^T, which is the same product in a cheaper order.
 From C and the products T_k C (T_k = Re F_k + Im F_k), ``source_blocks`` forms each source's
 diagonal block H_ii,k = R [1/2 (sym Z - j antisym Z)], Z = C_i^T (T_k C)_i, and
 ``source_rotating_forms`` its rotating-dipole quadratic tr S I - S and linear term -2 a (A x = a x x)
@@ -22,28 +24,31 @@ from eddy_drake.physics.fem_kernels import dipole_terms
 
 
 @numba.njit(cache=True, error_model="numpy")
-def unit_fields(points, body_sources, rotation, out):
-    """G (3Q, 3n) into ``out`` (float64 or float32): points (Q, 3), body_sources (n, 3),
-    rotation (3, 3) world_R_body."""
+def unit_fields(points, body_sources, out):
+    """G_body (3Q, 3n) into ``out`` (float64 or float32): the field at x_q of a unit dipole along
+    body axis c at source i, 3 d_a d_c / r^5 - delta_ac / r^3 (symmetric in a, c); points (Q, 3),
+    body_sources (n, 3).  G = G_body blockdiag(R^T): the caller turns the projection P G_body's
+    columns instead (3 x 3 per source, not per point)."""
     for i in range(body_sources.shape[0]):
         for q in range(points.shape[0]):
             dx, dy, dz, inv_r3, three = dipole_terms(points, q, body_sources, i)
-            d = (dx, dy, dz)
-            for a in range(3):
-                # Row a of the body-frame dipole kernel, contracted with R^T's columns.
-                k0 = three * d[a] * dx
-                k1 = three * d[a] * dy
-                k2 = three * d[a] * dz
-                if a == 0:
-                    k0 -= inv_r3
-                elif a == 1:
-                    k1 -= inv_r3
-                else:
-                    k2 -= inv_r3
-                for w in range(3):
-                    out[3 * q + a, 3 * i + w] = (
-                        k0 * rotation[w, 0] + k1 * rotation[w, 1] + k2 * rotation[w, 2]
-                    )
+            xx = three * dx * dx - inv_r3
+            yy = three * dy * dy - inv_r3
+            zz = three * dz * dz - inv_r3
+            xy = three * dx * dy
+            xz = three * dx * dz
+            yz = three * dy * dz
+            row = 3 * q
+            column = 3 * i
+            out[row, column] = xx
+            out[row, column + 1] = xy
+            out[row, column + 2] = xz
+            out[row + 1, column] = xy
+            out[row + 1, column + 1] = yy
+            out[row + 1, column + 2] = yz
+            out[row + 2, column] = xz
+            out[row + 2, column + 1] = yz
+            out[row + 2, column + 2] = zz
 
 
 @numba.njit(cache=True)

@@ -102,11 +102,11 @@ class ResponseWrenchModel:
         body_sources = np.ascontiguousarray(lever @ rotation)  # R^T (s - p) per row
         from eddy_drake.physics import response_field_kernel  # numba, on first use
 
-        response_field_kernel.unit_fields(
-            self._points, body_sources, np.ascontiguousarray(rotation), self._fields
-        )
-        coefficients = self._projector @ self._fields
-        return _DIPOLE_CONSTANT * coefficients.astype(float)
+        response_field_kernel.unit_fields(self._points, body_sources, self._fields)
+        body = (self._projector @ self._fields).astype(float)  # (K, 3n), body-axis dipoles
+        # C_i = (P G_body)_i R^T per source: world-axis dipoles (``response_field_kernel``).
+        coefficients = (body.reshape(self._modes, -1, 3) @ rotation.T).reshape(self._modes, -1)
+        return _DIPOLE_CONSTANT * coefficients
 
     def _form_products(self, coefficients) -> np.ndarray:
         """Y = T C (6, K, 3n) for C = ``coefficients`` (K, 3n), float64."""
