@@ -326,8 +326,8 @@ def dipole_fields(points, source_positions, dipole_phasors, *, gradient: bool = 
 
 #: Fit points in a closed loop's hole per point in the conductor: the hole carries the flux that
 #: drives the loop current (without it a frame's wrench is off by order one), but only its mean
-#: normal field matters there, so the conductor gets most of the points (the frame at the 6-DOF
-#: layout: 5.7 % worst error with the hole sampled like the bars, 1.7 % at this share).
+#: normal field matters there, so the conductor gets most of the points (chosen on the frame's
+#: worst error against direct solves at the 6-DOF layout: analysis/notes/fem.md).
 HOLE_SHARE = 0.25
 
 
