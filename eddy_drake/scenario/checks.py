@@ -309,6 +309,12 @@ def validate(scenario: Scenario) -> Scenario:
             f"object.truth_model {scenario.object.truth_model!r}"
         )
     scenario.estimator.check("estimator")
+    if scenario.servicer is not None and scenario.estimator.enabled:
+        # The estimator's model holds the sources at their world positions; a servicer moves them.
+        raise ScenarioError(
+            "estimator.enabled: the estimator models the sources fixed in the world, and the "
+            "servicer carries them; set estimator.enabled: false with a servicer block"
+        )
     scenario.trajectory.check("trajectory", scenario.dof)
     scenario.simulation.check("simulation")
     _check_simulator_config(scenario.simulator_config, "simulator_config")

@@ -217,8 +217,12 @@ def test_scenario_errors_from_the_python_api_name_the_field():
         )
     with pytest.raises(ScenarioError, match="duplicate key 'object'"):
         load_scenario(scenario_text="object: {radius: 0.01}\nobject: {radius: 0.02}\n")
+    with pytest.raises(ScenarioError, match="estimator.enabled: the estimator models .*servicer"):
+        load_scenario("servicer_detumble", scenario_text="estimator: {enabled: true}")
     for name in ("square_copper_tank", "regulate_6dof_6_sources", "block_u_cuboid_tank"):
         load_scenario(name)  # the shipped scenarios pass every check
+    for name in ("servicer_detumble", "servicer_tow"):
+        load_scenario(name)
 
 
 # --- outputs -------------------------------------------------------------------------------------
