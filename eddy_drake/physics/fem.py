@@ -1422,16 +1422,26 @@ def _current_forms(current, fields, x, w, resistivity=None):
     return force, torque, loss
 
 
+def _contract_points(mw, g):
+    """sum_{p, j} mw[k, p, j] g[p, l, i, j] as (i, k, l): one matrix product over the points and
+    the component (``einsum("kpj,plij->ikl")``, which does not use BLAS)."""
+    count, points, _ = mw.shape
+    modes = g.shape[1]
+    left = mw.reshape(count, points * 3)
+    right = np.ascontiguousarray(np.transpose(g, (0, 3, 1, 2))).reshape(points * 3, modes * 3)
+    return np.moveaxis((left @ right).reshape(count, modes, 3), 2, 0)
+
+
 def _magnetisation_forms(magnetisation, fields, gradients, x, w):
     """Sums over points of conj(grad b_l) M_k and x x (conj(grad b_l) M_k) + M_k x conj(b_l),
     (3, K, L): magnetisation (K, P, 3), fields (P, L, 3), gradients (P, L, 3, 3) d_j b_i."""
     mw = magnetisation * w[None, :, None]
     g = np.conj(gradients)
     bc = np.conj(fields)
-    force = np.einsum("kpj,plij->ikl", mw, g)
+    force = _contract_points(mw, g)
     # x x (G M): (x x G)_{i j} = eps_ipq x_p G_qj
     xg = np.cross(x[:, None, :, None], g, axis=2)
-    torque = np.einsum("kpj,plij->ikl", mw, xg)
+    torque = _contract_points(mw, xg)
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         torque[i] += mw[:, :, j] @ bc[:, :, k] - mw[:, :, k] @ bc[:, :, j]
     return force, torque

@@ -111,3 +111,20 @@ def test_a_conducting_permeable_sphere_matches_the_closed_form():
     np.testing.assert_allclose(torque[:2], 0.0, atol=0.01 * expected_torque)
     omega = 2 * np.pi * FREQUENCY
     assert response.joule_loss(c) == pytest.approx(expected_torque * omega, rel=0.01)
+
+
+def test_the_magnetisation_contraction_is_the_sum_over_points_and_components():
+    """``_contract_points`` (one matrix product) against the explicit sum it stands for."""
+    from eddy_drake.physics.fem import _contract_points
+
+    rng = np.random.default_rng(2)
+    mw = rng.normal(size=(4, 7, 3)) + 1j * rng.normal(size=(4, 7, 3))
+    g = rng.normal(size=(7, 5, 3, 3)) + 1j * rng.normal(size=(7, 5, 3, 3))
+    expected = np.zeros((3, 4, 5), dtype=complex)
+    for i in range(3):
+        for k in range(4):
+            for m in range(5):
+                expected[i, k, m] = sum(
+                    mw[k, p, j] * g[p, m, i, j] for p in range(7) for j in range(3)
+                )
+    np.testing.assert_allclose(_contract_points(mw, g), expected, rtol=1e-13, atol=1e-13)
