@@ -326,9 +326,13 @@ def _fig14(results_dir: Path, data: dict) -> list[dict]:
             "the FEM world's iron (μr 200, non-conducting) is magnetised by the field, a "
             "time-averaged pull the controller does not model"
         )
+        conducting = load(results_dir, "iron_conducting.json")
         if study and "iron_pull" in study:
             ours += "; " + study["iron_pull"]["summary_text"]
             box_sources = box_sources + [source("reexam_objects.json")]
+        if conducting:
+            ours += "; with a conducting insert (σ 1e7 S/m): " + conducting["summary_text"]
+            box_sources = box_sources + [source("iron_conducting.json")]
             why = (
                 "a soft-magnetic insert feels ∇⟨B²⟩, always toward the source: not net-zero. It "
                 "grows as m² like the eddy force, so neither slower paths nor distance change the "

@@ -70,8 +70,16 @@ PAPER_INITIALISATION = {
 BOX_HALF_SIZE = 0.035  # (choice) the shrunk square for the box: 0.7 x 0.05 m
 BOX_CLEARANCE = 0.057  # (choice) the 80 mm box's half-diagonal
 
+#: The paper's objects: its iron boxes as the library computed them first, the insert magnetised
+#: but not conducting (their conducting twins: analysis.beyond.iron_conducting).
 OBJECTS = (
-    ("copper_sphere",) + object_library.LIBRARY_NAMES + tuple(object_library.IRON_INSERT_NAMES)
+    ("copper_sphere",)
+    + object_library.LIBRARY_NAMES
+    + tuple(
+        name
+        for name in object_library.IRON_INSERT_NAMES
+        if not name.endswith(object_library.CONDUCTING_IRON_SUFFIX)
+    )
 )
 TRUTH = "exact"  # the world of every object here: analytic sphere, FEM objects
 LABELS = {

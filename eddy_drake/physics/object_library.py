@@ -61,7 +61,12 @@ from eddy_drake.physics.objects import (
     cuboid_of_spheres,
     material,
 )
-from eddy_drake.physics.shapes import IRON_DENSITY, IRON_MU_R, mass_properties
+from eddy_drake.physics.shapes import (
+    IRON_CONDUCTIVITY,
+    IRON_DENSITY,
+    IRON_MU_R,
+    mass_properties,
+)
 from eddy_drake.physics.sphere_dipole import MU0
 
 #: Objects of Fig. 14 that the sphere-based truth can represent (the iron inserts cannot).
@@ -567,8 +572,18 @@ def aluminum_box(
 
 # The library's real shapes (the exact world's, and the iron boxes' mass matrices).
 
+#: The name suffix of an iron box whose insert conducts (soft iron's ``shapes.IRON_CONDUCTIVITY``).
+CONDUCTING_IRON_SUFFIX = "_conducting"
+
 #: Objects with an iron insert on the floor of the aluminium box (Fig. 14(g, h)): insert mass, kg.
-IRON_INSERT_NAMES = {"aluminum_box_iron_12g": 0.012, "aluminum_box_iron_40g": 0.040}
+#: The plain names keep the non-conducting insert (mu_r only) their results were computed with;
+#: a ``CONDUCTING_IRON_SUFFIX`` name is the same box with soft iron's conductivity (the 12 g box
+#: only: the 40 g slab's skin mesh is about three times larger, not computed yet).
+IRON_INSERT_NAMES = {
+    "aluminum_box_iron_12g": 0.012,
+    "aluminum_box_iron_40g": 0.040,
+    "aluminum_box_iron_12g" + CONDUCTING_IRON_SUFFIX: 0.012,
+}
 
 
 #: The scrap's spheres are shrunk by this factor so neighbours do not touch: the contacts between
@@ -581,8 +596,9 @@ def _open_box_com_z(size, t) -> float:
     return float(mass_properties(spec, 1.0)["com"][2])
 
 
-def _iron_box(insert_mass: float) -> dict:
-    """The library box with a square iron slab of ``insert_mass`` on its floor, origin at the com."""
+def _iron_box(insert_mass: float, conductivity: float) -> dict:
+    """The library box with a square iron slab of ``insert_mass`` and ``conductivity`` (0: it only
+    magnetises) on its floor, origin at the com."""
     size, t = [0.08, 0.08, 0.04], 0.0015
     slab_height = 0.006
     side = float(np.sqrt(insert_mass / (IRON_DENSITY * slab_height)))
@@ -592,7 +608,7 @@ def _iron_box(insert_mass: float) -> dict:
         "shape": {"kind": "box", "size": [side, side, slab_height]},
         "offset": [0.0, 0.0, floor_top + 0.5 * slab_height],
         "mu_r": IRON_MU_R,
-        "conductivity": 0.0,
+        "conductivity": float(conductivity),
         "density": IRON_DENSITY,
     }
     raw = {"kind": "union", "parts": [{"shape": box}], "inserts": [insert]}
@@ -657,7 +673,8 @@ def library_shape(name: str) -> dict:
                 }
             ],
         }
-    return _iron_box(IRON_INSERT_NAMES[key])
+    conducts = key.endswith(CONDUCTING_IRON_SUFFIX)
+    return _iron_box(IRON_INSERT_NAMES[key], IRON_CONDUCTIVITY if conducts else 0.0)
 
 
 def library_mass_matrix_diagonal(name: str) -> np.ndarray:
