@@ -7,8 +7,9 @@ each model the controller can hold:
 
 * ``sphere``: the paper's adaptive controller (``fig14``'s start r = 0.01 m, copper's sigma);
 * ``seeded``: the same from the shape-seeded start (``estimator.seed: shape``, §6);
-* ``tensor``: the identified anisotropic response (``estimator.model: tensor``), when the code
-  has it (``known_shape.MODELS`` lists it);
+* ``tensor``: the identified anisotropic response (``estimator.model: tensor``, the unknown
+  object: its prior is the configured sphere's isotropic tensor);
+* ``tensor_seeded``: the same from the shape-seeded tensor (``estimator.seed: shape``);
 * ``response``: the object's own FEM response (``controller.object_model: response``, the upper
   bound of what modelling buys);
 
@@ -17,7 +18,7 @@ simulation seeds (sensor noise and dropouts) of 2400 s, as ``fig14``.  The model
 of ``known_shape`` and ``shape_seed``; the trial function is ``known_shape.run_trial``, so a trial
 that one of those scripts ran with the same scenario and seed in the same ``--out`` is reused.
 
-The full grid is hours of CPU: its trials are ordered so that the comparison the goals need comes
+The full grid is long: its trials are ordered so that the comparison the goals need comes
 first (seed 0 of the objects the sphere model fails on, then the baseline, then the compact
 objects, then the other seeds), the sweep is resumable (rerun to continue), and ``--partial``
 summarises whatever is finished without simulating.  Goals (the JSON's ``goals``): every object
@@ -52,7 +53,7 @@ HARD_OBJECTS = (
 RATIO_OBJECTS = ("aluminum_structure", "aluminum_box")
 GOAL_RATIO = 2.0
 OBJECTS = tuple(fig14.OBJECTS)
-MODELS = ("sphere", "seeded", "tensor", "response")
+MODELS = ("sphere", "seeded", "tensor", "tensor_seeded", "response")
 ACTUATIONS = ("one_at_a_time", "superposition")
 DURATION_S = 2400.0
 QUICK_DURATION_S = 60.0
@@ -61,8 +62,8 @@ LABELS = ("object", "model", "actuation", "seed")
 
 
 def available_models() -> tuple[str, ...]:
-    """The models this code can run (``tensor`` only where ``known_shape`` has it)."""
-    return tuple(m for m in MODELS if m != "tensor" or "tensor" in known_shape.MODELS)
+    """The models this code can run (the tensor's where ``known_shape`` has them)."""
+    return tuple(m for m in MODELS if not m.startswith("tensor") or m in known_shape.MODELS)
 
 
 def model_overrides(model: str, actuation: str) -> dict:
@@ -165,7 +166,9 @@ def plot(summary: dict, path) -> None:
     variants = [(m, a) for a in ACTUATIONS for m in MODELS]
     variants = [v for v in variants if any((c["model"], c["actuation"]) == v for c in cells)]
     width = 0.8 / max(len(variants), 1)
-    colours = dict(zip(MODELS, ("tab:blue", "tab:orange", "tab:green", "tab:purple"), strict=True))
+    colours = dict(
+        zip(MODELS, ("tab:blue", "tab:orange", "tab:green", "tab:olive", "tab:purple"), strict=True)
+    )
     figure, axes = plt.subplots(figsize=(11, 4.5))
     for i, (model, actuation) in enumerate(variants):
         for j, name in enumerate(objects):
@@ -254,11 +257,15 @@ def settings(args, duration: float, models) -> dict:
 
 def partial_results(out) -> list[dict]:
     """The finished trials of this script's sweep folder (no simulation)."""
-    from eddy_drake.runs.sweep import load_records
+    from eddy_drake.runs.sweep import SweepError, load_records
 
+    try:
+        records = load_records(sweep_folder(out, NAME))
+    except SweepError as error:
+        raise SystemExit(f"{NAME} --partial: {error}") from None
     return [
         r["labels"] | r["result"]
-        for r in load_records(sweep_folder(out, NAME))
+        for r in records
         if r["error"] is None and r.get("result") is not None
     ]
 

@@ -34,7 +34,7 @@ from eddy_drake.control import superposition_inverse
 from eddy_drake.control.inverse import InverseModel, _axis_angles, fibonacci_sphere
 from eddy_drake.control.superposition_inverse import _transform
 from eddy_drake.physics import fem
-from eddy_drake.physics.response_wrench import ResponseWrenchModel, rotating_forms
+from eddy_drake.physics.response_wrench import ResponseWrenchModel
 from eddy_drake.physics.sources import OmnimagnetLimits
 
 #: Directions of the seeding grid (Fibonacci lattice, mean spacing ~0.16 rad).
@@ -182,12 +182,12 @@ class KnownShapeInverse:
 
     def one_source(self, position, rotation, desired, mass_diagonal=None) -> ResponseResult:
         """The one-source command at the object's pose (``rotation``: world_R_body)."""
-        blocks = self.wrench_model.source_blocks(position, rotation)
-        quadratic, linear = rotating_forms(blocks)
+        quadratic, linear = self.wrench_model.rotating_forms(position, rotation)
         return solve(self.inverse_model, quadratic, linear, desired, mass_diagonal)
 
-    def superposed(self, position, rotation, desired, mass_diagonal=None):
-        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``)."""
+    def superposed(self, position, rotation, desired, mass_diagonal=None, power_weight=0.0):
+        """Every source's phasor at once (``superposition_inverse.SuperpositionResult``), with the
+        coil power term of weight ``power_weight`` (``superposition_inverse.prepare``; 0: none)."""
         matrices = self.wrench_model.wrench_matrices(position, rotation)
         problem = superposition_inverse.prepare(
             matrices,
@@ -196,5 +196,6 @@ class KnownShapeInverse:
             mass_matrix=mass_diagonal,
             limits=self.limits,
             active=self.inverse_model.active,
+            power_weight=power_weight,
         )
         return superposition_inverse.solve(problem)

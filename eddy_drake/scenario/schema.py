@@ -33,11 +33,13 @@ from eddy_drake.common.options import (
     Actuation,
     ControllerCoefficients,
     ControllerModel,
+    EstimatorModel,
     EstimatorSeed,
     IdentificationMethod,
     ObjectModel,
     OrientationMode,
     Policy,
+    StationKeepingAllocation,
     StationKeepingMode,
     SuperpositionModel,
     TrackerMethod,
@@ -647,9 +649,13 @@ class StationKeepingConfig:
     position_damping: float = 0.2  # 1/s
     orientation_stiffness: float = 0.01  # 1/s^2
     orientation_damping: float = 0.2  # 1/s
+    # The thrust's share against the field's reaction predicted from the command: none (the
+    # feedback alone), cancel (T = W - R) or assist (the reaction does what it pushes the PD's way).
+    allocation: str = "none"
 
     def check(self, where: str) -> None:
         _one_of(f"{where}.mode", self.mode, set(choices(StationKeepingMode)))
+        _one_of(f"{where}.allocation", self.allocation, set(choices(StationKeepingAllocation)))
         for name in (
             "position_stiffness",
             "position_damping",
@@ -657,6 +663,32 @@ class StationKeepingConfig:
             "orientation_damping",
         ):
             _in_range(f"{where}.{name}", getattr(self, name), 0.0, 1e6)
+
+
+@dataclass
+class PlannerConfig:
+    """Sources that move: the servicer's pose chosen online for the worst-case authority over the
+    next stretch of the task (``eddy_drake.control.online_placement``), the target of the station
+    keeping's ``planned`` mode."""
+
+    period_s: float = 5.0  # s between plans
+    horizon_s: float = 20.0  # s of the reference planned over
+    horizon_points: int = 4  # reference samples over the horizon (the debris estimate is added)
+    step_m: float = 0.01  # the largest move per plan along each world axis, m
+    step_rad: float = 0.05  # the largest turn per plan about each axis, rad
+    # The cage centre's distance from the debris estimate, m.
+    min_standoff_m: float = 0.0
+    max_standoff_m: float = 0.05
+    torque: bool = False  # plan for torque directions too (a task that turns or detumbles)
+
+    def check(self, where: str) -> None:
+        _in_range(f"{where}.period_s", self.period_s, 1e-3, 1e6)
+        _in_range(f"{where}.horizon_s", self.horizon_s, 0.0, 1e6)
+        _in_range(f"{where}.horizon_points", self.horizon_points, 1, 100)
+        _in_range(f"{where}.step_m", self.step_m, 0.0, 10.0)
+        _in_range(f"{where}.step_rad", self.step_rad, 0.0, 3.0)
+        _in_range(f"{where}.min_standoff_m", self.min_standoff_m, 0.0, 100.0)
+        _in_range(f"{where}.max_standoff_m", self.max_standoff_m, self.min_standoff_m, 100.0)
 
 
 @dataclass
@@ -685,6 +717,7 @@ class ServicerConfig:
     size: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # m, the box drawn
     thrusters: ThrustersConfig | None = None  # None: no thrusters (the servicer drifts freely)
     station_keeping: StationKeepingConfig | None = None  # needs thrusters
+    planner: PlannerConfig | None = None  # sources that move; needs station_keeping.mode planned
 
     def inertia_matrix(self) -> np.ndarray:
         """The (3, 3) inertia about the centre of mass, servicer axes, kg m^2."""
@@ -726,6 +759,15 @@ class ServicerConfig:
             if self.thrusters is None:
                 raise ScenarioError(f"{where}.station_keeping: needs {where}.thrusters")
             self.station_keeping.check(f"{where}.station_keeping")
+        planned = self.station_keeping is not None and self.station_keeping.mode == "planned"
+        if planned != (self.planner is not None):
+            raise ScenarioError(
+                f"{where}.planner: the station keeping's mode planned and a planner go together "
+                f"(mode {None if self.station_keeping is None else self.station_keeping.mode!r}, "
+                f"planner {'set' if self.planner is not None else 'absent'})"
+            )
+        if self.planner is not None:
+            self.planner.check(f"{where}.planner")
 
 
 @dataclass
@@ -952,7 +994,8 @@ class ControllerConfig:
     # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
     # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response
     # at the estimated pose, eddy_drake.physics.response_wrench, one source at a time and
-    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false).
+    # superposed; Eq. 19's mass is that shape's; needs estimator.enabled false) | tensor (the
+    # identified anisotropic response and mass of estimator.model tensor, at the estimated pose).
     object_model: str = "sphere"
     # object_model response only: the shape the controller knows (null: the scenario's object,
     # the world's own response); a !Library name or a shape tag, which may differ from the truth.
@@ -1057,10 +1100,30 @@ class EstimatorConfig:
     # seed shape only: the geometry estimate (null: the scenario's object); a !Library name or a
     # shape tag, which may differ from the truth.
     seed_shape: ObjectShape | None = None
+    # sphere: the paper's (r, sigma) | tensor (§6): the body-frame anisotropic response of
+    # tensor_order (eddy_drake.physics.tensor_response) and the mass, by regularised recursive
+    # least squares (eddy_drake.estimation.tensor_identification); with seed shape started and
+    # centred on the geometry's least-squares tensor and mass.
+    model: str = "sphere"
+    tensor_order: int = 1  # 1: the induced dipole tensor (12 unknowns); 2: with the gradient's (72)
+    # (choice) Eq. 25's weight on the relative deviation from the prior (1 / relative std^2)
+    # against Eq. 20 in acceleration_scale units: 1 is a relative std of 1, a weak pull.
+    tensor_prior_weight: float = 1.0
+    # (choice) identify the mass (m, I_x, I_y, I_z) too (§6); off: held at the prior (the noisy
+    # accelerations multiply it in Eq. 21 and bias it toward zero; docs: Control).
+    tensor_estimate_mass: bool = False
+    # the prior's weight on the mass when identified: 100 is a relative std of 0.1.
+    tensor_mass_prior_weight: float = 100.0
+    tensor_memory_s: float = 120.0  # (choice) the forgetting's memory
 
     def check(self, where: str) -> None:
         self.excitation.check(f"{where}.excitation")
         _one_of(f"{where}.seed", self.seed, choices(EstimatorSeed))
+        _one_of(f"{where}.model", self.model, choices(EstimatorModel))
+        _one_of(f"{where}.tensor_order", self.tensor_order, {1, 2})
+        _in_range(f"{where}.tensor_prior_weight", self.tensor_prior_weight, 0.0, 1e12)
+        _in_range(f"{where}.tensor_mass_prior_weight", self.tensor_mass_prior_weight, 0.0, 1e12)
+        _in_range(f"{where}.tensor_memory_s", self.tensor_memory_s, 1e-3, 1e7)
         if self.seed_shape is not None:
             self.seed_shape.check(f"{where}.seed_shape")
         if (

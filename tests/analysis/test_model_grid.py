@@ -41,6 +41,10 @@ def test_each_model_and_actuation_resolves_to_the_scenario_it_names():
     assert sphere.controller.object_model == "sphere" and sphere.estimator.enabled
     assert sphere.estimator.initial_radius == 0.01 and sphere.estimator.seed == "none"
     assert scenario("seeded", "one_at_a_time").estimator.seed == "shape"
+    tensor = scenario("tensor", "superposition")
+    assert (tensor.estimator.model, tensor.controller.object_model) == ("tensor", "tensor")
+    assert tensor.estimator.seed == "none" and tensor.controller.actuation == "superposition"
+    assert scenario("tensor_seeded", "one_at_a_time").estimator.seed == "shape"
     response = scenario("response", "superposition")
     assert response.controller.object_model == "response"
     assert response.controller.actuation == "superposition" and not response.estimator.enabled
@@ -110,3 +114,9 @@ def test_a_tiny_grid_runs_resumes_and_summarises_its_finished_trials(tmp_path, c
     rows = object_models.findings(tmp_path)
     (row,) = rows
     assert row["section"].startswith("§6 (beyond)") and "3 of 3 planned trials" in row["ours"]
+
+
+def test_a_partial_summary_of_a_folder_without_the_grid_is_one_line(tmp_path):
+    with pytest.raises(SystemExit, match=r"^model_grid --partial: .*no sweep\.json here") as stop:
+        model_grid.main(["--partial", "--out", str(tmp_path)])
+    assert "\n" not in str(stop.value)
