@@ -988,8 +988,10 @@ class ControllerConfig:
     # term).  Many phasor sets give one wrench; the dipole-order model's choice can rely on
     # cancellations the real field does not make (torque errors ~100 % at rho / r = 5).
     superposition_model: str = "exact"
-    # superposition only: lambda of the coil power term, ||y - A w||^2 + lambda |y|^2 P / P_ref (P_ref:
-    # one source's rotating dipole at the cap; eddy_drake.control.superposition_inverse).  0: none.
+    # superposition only: lambda of the coil power term, ||y - A w||^2 + |y|^2 P min(lambda / P_ref,
+    # 1 / P_min) (P_ref: one source's rotating dipole at the cap; P_min: the least power that
+    # reaches the target's size along it, a cap that keeps every push at least half of that;
+    # eddy_drake.control.superposition_inverse).  0: none.
     power_weight: float = 0.0
     # The controller's model of the object: sphere (the paper's equivalent sphere of the estimated
     # r, sigma: Eqs. 2-16 above, or superposition_model) | response (a known shape's FEM response

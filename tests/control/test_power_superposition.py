@@ -133,7 +133,10 @@ def test_power_weight_trades_tracking_for_power_within_every_limit():
         # Optimal trade-off: a larger weight never buys more power nor better tracking.
         assert all(b <= a * (1 + 1e-6) + 1e-9 for a, b in zip(powers, powers[1:], strict=False))
         assert all(b >= a - 1e-6 for a, b in zip(costs, costs[1:], strict=False))
-        assert powers[-1] < 0.9 * powers[0]
+        # A reachable target costs much less power at lambda = 1; one 30x beyond reach is priced
+        # at the cap (its least power is many P_ref: pushed at least half of it), so every
+        # source still saturates.
+        assert powers[-1] < (0.9 if reachable else 1.0 + 1e-6) * powers[0]
 
 
 def test_interior_optimum_is_stationary_with_a_positive_semidefinite_hessian():
