@@ -53,6 +53,8 @@ SCRIPTS = (
     ("sensitivity.time_scaling", True, []),
     # The sensitivity studies of the objects (read the faults.json written just above).
     ("sensitivity.reexam_objects", True, []),
+    # The iron boxes with a conducting insert (its shipped response; --solve recomputes it).
+    ("beyond.iron_conducting", True, []),
     ("beyond.detumble_fast", True, []),
     ("beyond.servicer", True, []),
     ("beyond.near_field", True, []),
