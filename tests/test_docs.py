@@ -33,6 +33,7 @@ def test_every_leaf_system_docstring_lists_its_ports(cls):
     assert not missing, f"{cls.__name__}: ports not documented: {missing}"
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_the_monte_carlo_example_runs_from_any_directory(tmp_path):
     import json
     import os

@@ -52,6 +52,7 @@ def test_fig6_settling_needs_a_hold():
     assert not late["settled"] and late["position_path_length"] is None
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_fig13_nominal_matches_the_critically_damped_response():
     # A pure setpoint: with Kp = 0.01, Kd = 0.2 the ideal loop is e(t) = e0 (1 + w t) exp(-w t),
     # w = 0.1 rad/s; the 0.5 s sample-and-hold perturbs it by a few percent of e0.

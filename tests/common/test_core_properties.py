@@ -202,6 +202,7 @@ def test_the_physics_model_in_range_is_finite(directions, omegas, ms, rs, sigmas
     assert np.all(np.isfinite(wrench))
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 @_settings("canonical")
 @given(m=any_float, distance=any_float, r=any_float, sigma=any_float, f=any_float)
 def test_canonical_magnitudes_are_finite_and_nonnegative_or_a_named_error(m, distance, r, sigma, f):
@@ -335,6 +336,7 @@ def test_any_image_message_decodes_to_a_grey_frame_or_a_value_error(data):
         assert frame.dtype == np.uint8 and frame.shape == (message.height, message.width)
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 @_settings("signal")
 @given(values=st.lists(any_float, max_size=30), dim=st.integers(-3, 30))
 def test_any_signal_message_unpacks_to_a_finite_vector_or_a_value_error(values, dim):

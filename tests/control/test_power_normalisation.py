@@ -90,6 +90,7 @@ def brute_force_one_source_cost(problem) -> float:
     return best
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_the_one_source_command_and_the_policy_never_worse_than_it():
     rng = np.random.default_rng(11)
     model = sp.DipoleOrderModel(equidistant_layout(3, 0.1).positions, 0.02, COPPER)

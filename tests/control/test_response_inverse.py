@@ -151,6 +151,7 @@ def test_inactive_sources_are_never_chosen(library_world):
         assert mask[result.source_index]
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 @pytest.mark.parametrize("policy", ["wrench", "inverse_dynamics"])
 def test_solver_reaches_the_dense_search_optimum(library_world, policy):
     world, model = library_world

@@ -60,6 +60,7 @@ def test_every_frame_is_replayed_at_the_file_s_frame_rate(replayed):
     assert result.detection_rate == pytest.approx(85 / 90)
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_raw_poses_match_the_known_path_to_a_millimetre(replayed):
     result, _, _ = replayed
     _, positions, _, yaw, _ = known_path()
@@ -106,6 +107,7 @@ def test_the_csv_holds_every_frame_and_the_png_is_written(replayed):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_the_cli_replays_a_video(replayed, tmp_path):
     _, _, video = replayed
     assert cli.main(["replay", str(video), "--out", str(tmp_path / "cli")]) == 0

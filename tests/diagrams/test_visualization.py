@@ -111,6 +111,7 @@ def recorded_page(tmp_path_factory):
     return html
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_the_html_recording_is_self_contained_and_holds_the_frames(recorded_page):
     html = recorded_page.read_text()
     # No external scripts, styles or fetches: it plays from a file without a network.

@@ -408,6 +408,7 @@ def test_online_step_is_deterministic_and_pure(tank_data):
         pytest.param(True, "gradient", marks=pytest.mark.slow),
     ],
 )
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_online_steps_from_r_001_descend_and_approach_a_predictive_fit(method, use_prior):
     data = simulate(4, 160, planar=True)
     spec = tank_spec()

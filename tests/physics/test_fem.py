@@ -191,6 +191,7 @@ def test_two_piece_union_fits_where_a_single_centre_expansion_cannot():
         assert np.linalg.norm(w - direct) < np.linalg.norm(w4 - direct)
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_maxwell_stress_agrees_with_lorentz_force(sphere):
     solver, _, _, _ = sphere
     _, _, sources, phasors = _source(4.0)

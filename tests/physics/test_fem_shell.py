@@ -27,6 +27,7 @@ def shell():
     return fem.Solver(shape, ALUMINIUM, 15.0, fem.COARSE_MESH)
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_coarse_fem_shell_meets_the_closed_form_in_dipole_and_uniform_fields(shell):
     """A 2 mm aluminium wall (t / delta ~ 0.1) on the coarse mesh.  The tolerances (1 % for the
     dipole's wrench at 3 b, 0.3 % for the uniform-field loss) are about ten times the coarse mesh's

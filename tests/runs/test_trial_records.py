@@ -155,6 +155,7 @@ def test_random_bytes_are_always_a_bad_record(data):
 @given(st.recursive(st.none() | st.booleans() | st.floats() | st.text(max_size=8), lambda c: (
     st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=8), c, max_size=4)
 )))  # fmt: skip
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 def test_random_json_values_are_always_a_bad_record(value):
     record, problem = parse_record(json.dumps(value).encode(), KEY)
     assert record is None and problem

@@ -261,6 +261,7 @@ TOKENS = list("[]{}:,-&*!|>'\"#?%@ \n\t0123456789.eE+_~") + [
 YAMLISH = st.lists(st.sampled_from(TOKENS), max_size=60).map("".join)
 
 
+@pytest.mark.slow  # seconds of CPU: the full suite runs it, the fast tier stays short
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(text=YAMLISH)
 def test_fuzzed_scenario_texts_raise_only_scenario_errors(text):
