@@ -88,7 +88,7 @@ class MeshGeometry:
         faces = np.asarray(self.faces)
         used = np.unique(faces)
         chi = len(used) - 3 * len(faces) // 2 + len(faces)
-        return int(round(_pieces(faces) - chi / 2))
+        return int(round(_pieces(faces, used) - chi / 2))
 
     def contains_filled(self, points) -> np.ndarray:
         """(P,) bool: which ``points`` lie in the solid's convex hull: the solid with its loops'
@@ -104,16 +104,17 @@ class MeshGeometry:
         return Delaunay(np.asarray(self.vertices, dtype=float))
 
 
-def _pieces(faces: np.ndarray) -> int:
-    """The connected pieces of a triangulation (faces sharing a vertex are connected)."""
+def _pieces(faces: np.ndarray, used: np.ndarray) -> int:
+    """The connected pieces of a triangulation (faces sharing a vertex are connected); ``used``:
+    the vertices the faces name."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     size = int(faces.max()) + 1
     graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(size, size))
-    count, labels = connected_components(graph, directed=False)
-    return len(np.unique(labels[np.unique(faces)]))
+    _, labels = connected_components(graph, directed=False)
+    return len(np.unique(labels[used]))
 
 
 def winding_numbers(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
