@@ -102,16 +102,17 @@ def scaled_forms(model: InverseModel, quadratic, linear, desired, mass_matrix=No
     factor = model.max_dipole**2 / target_norm if target_norm > 0.0 else 0.0
     if transform.ndim == 1:  # a diagonal A: scale the wrench components (no matrix product)
         matrix = np.diag(transform)
-        scaled_quadratic = (factor * transform)[None, :, None, None] * quadratic
-        scaled_linear = (factor * transform)[None, :, None] * linear
+        scale = (factor * transform)[:, None]
+        scaled_quadratic = scale[:, :, None] * quadratic
+        scaled_linear = scale * linear
     else:
         matrix = transform
         scaled_quadratic = factor * np.einsum("kl,jlab->jkab", matrix, quadratic)
         scaled_linear = factor * np.einsum("kl,jla->jka", matrix, linear)
     unit = target / target_norm if target_norm > 0.0 else target
     return (
-        np.ascontiguousarray(scaled_quadratic),
-        np.ascontiguousarray(scaled_linear),
+        scaled_quadratic,  # contiguous: products of contiguous arrays
+        scaled_linear,
         unit,
         target_norm,
         matrix,
@@ -148,7 +149,7 @@ def solve(model: InverseModel, quadratic, linear, desired, mass_matrix=None) -> 
     source = int(sources[position])
     dipole = model.max_dipole * math.sqrt(s)
     q, b = np.asarray(quadratic, dtype=float)[source], np.asarray(linear, dtype=float)[source]
-    wrench = dipole**2 * (np.einsum("a,kab,b->k", axis, q, axis) + b @ axis)
+    wrench = dipole**2 * ((q @ axis + b) @ axis)  # w^T Q_k w + b_k . w
     psi, xi = _axis_angles(axis)
     return ResponseResult(
         source_index=source,

@@ -103,10 +103,11 @@ class ResponseWrenchModel:
         from eddy_drake.physics import response_field_kernel  # numba, on first use
 
         response_field_kernel.unit_fields(self._points, body_sources, self._fields)
-        body = (self._projector @ self._fields).astype(float)  # (K, 3n), body-axis dipoles
-        # C_i = (P G_body)_i R^T per source: world-axis dipoles (``response_field_kernel``).
-        coefficients = (body.reshape(self._modes, -1, 3) @ rotation.T).reshape(self._modes, -1)
-        return _DIPOLE_CONSTANT * coefficients
+        body = self._projector @ self._fields  # (K, 3n), body-axis dipoles
+        # C_i = (P G_body)_i R^T per source: world-axis dipoles (``response_field_kernel``), as
+        # one (K n, 3) x (3, 3) product (a batched one over the K rows costs several times more).
+        coefficients = body.reshape(-1, 3).astype(float) @ (_DIPOLE_CONSTANT * rotation.T)
+        return coefficients.reshape(self._modes, -1)
 
     def _form_products(self, coefficients) -> np.ndarray:
         """Y = T C (6, K, 3n) for C = ``coefficients`` (K, 3n), float64."""

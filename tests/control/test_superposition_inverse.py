@@ -105,6 +105,14 @@ def test_acceleration_policy_inactive_sources_and_zero_target():
         si.solve_wrench(model, sphere, target, -np.ones(6))
     with pytest.raises(ValueError, match="active"):
         si.solve_wrench(model, sphere, target, np.ones(6), active=np.zeros(4, bool))
+    # Non-finite or non-numeric weights and masses are refused, naming the field.
+    for bad in (np.r_[np.ones(5), np.nan], np.r_[np.ones(5), np.inf], "heavy"):
+        with pytest.raises(ValueError, match="weights"):
+            si.solve_wrench(model, sphere, target, bad)
+        with pytest.raises(ValueError, match="mass_matrix"):
+            si.solve_acceleration(model, sphere, target, np.ones(6), bad)
+    with pytest.raises(ValueError, match="mass_matrix: diagonal entries must be > 0"):
+        si.solve_acceleration(model, sphere, target, np.ones(6), np.r_[mass[:5], 0.0])
 
 
 def test_cap_barrier_derivatives_match_central_differences():
