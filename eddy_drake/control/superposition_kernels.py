@@ -28,7 +28,6 @@ import numpy as np
 from numba import njit
 
 _ACTIVE = 1.0 - 1e-7  # a singular value this close to the bound counts as at the bound
-_NONE = np.zeros((1, 1))  # the power matrix where the power weight is 0 (never read)
 
 
 @njit(cache=True)
@@ -270,8 +269,10 @@ def levenberg_marquardt(p, y, x, count, iterations, tolerance, power, power_weig
         # Unconstrained step first; the normals it pushes against are then held fixed (twice: a
         # reduced step can push against a bound the first one did not).
         held = np.zeros(count, dtype=np.bool_)
-        normal_count = 0
-        d = _lm_step(jac, e, mu, normals, 0, x, power, power_weight)
+        # np.int64(0), not 0: numba types a literal argument as its own specialisation and would
+        # compile the step and everything it calls twice.
+        normal_count = np.int64(0)
+        d = _lm_step(jac, e, mu, normals, normal_count, x, power, power_weight)
         for _ in range(2):
             added = _outward_normals(x, d, count, normals, normal_count, held)
             if added == normal_count:
@@ -465,8 +466,10 @@ def wants_more(p, y, x, count, power, power_weight):
 @njit(cache=True)
 def solve_hybrid(p, y, seeds, count, race, keep, lm, newton, tolerance):
     """``solve_hybrid_with_power`` without the power term (lambda = 0)."""
+    # A (1, 1) power matrix made here, never read: a module-level array would reach the kernel
+    # as a read-only global, a second specialisation of the whole solver to compile.
     return solve_hybrid_with_power(
-        p, y, seeds, count, race, keep, lm, newton, tolerance, _NONE, 0.0
+        p, y, seeds, count, race, keep, lm, newton, tolerance, np.zeros((1, 1)), 0.0
     )
 
 
@@ -624,7 +627,7 @@ def barrier_newton(
             e = y - q
             grad = np.zeros(size)
             hess = np.zeros((size, size))
-            phi = _barrier_parts(x, count, True, grad, hess)
+            phi = _barrier_parts(x, count, np.bool_(True), grad, hess)  # not literal (above)
             grad *= mu
             hess *= mu
             f = _objective(y, q, x, power, power_weight)
@@ -650,7 +653,7 @@ def barrier_newton(
                 cand = x + t * step
                 dummy_g = np.zeros(size)
                 dummy_h = np.zeros((1, 1))
-                phi_c = _barrier_parts(cand, count, False, dummy_g, dummy_h)
+                phi_c = _barrier_parts(cand, count, np.bool_(False), dummy_g, dummy_h)
                 if np.isfinite(phi_c):
                     qc, _ = evaluate(p, cand)
                     vc = _objective(y, qc, cand, power, power_weight) + mu * phi_c

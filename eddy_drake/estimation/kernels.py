@@ -306,6 +306,7 @@ def _add_prior(z, center, weight, value, gradient, hessian):
 @numba.njit(cache=True)
 def _unit_objective(z, fit, sphere, center, prior_weight, gradient, hessian, data_hessian):
     """``_objective_terms`` of a one-source batch: the data loss (``_unit_loss``) plus the prior."""
-    value = _unit_loss(z, fit, sphere, True, gradient, data_hessian)
+    # np.bool_: a literal True would be a second specialisation (numba types literals apart).
+    value = _unit_loss(z, fit, sphere, np.bool_(True), gradient, data_hessian)
     hessian[:, :] = data_hessian
     return _add_prior(z, center, prior_weight, value, gradient, hessian)

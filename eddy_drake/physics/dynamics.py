@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from eddy_drake.common.kernel_arrays import kernel_array
+
 
 @dataclass(frozen=True)
 class DragCoefficients:
@@ -44,7 +46,7 @@ def drag_wrench(velocity, coefficients: DragCoefficients = PAPER_DRAG) -> np.nda
     out = np.empty(velocity.shape)
     c = coefficients
     _drag_rows(
-        velocity.reshape(-1, 6),
+        kernel_array(velocity).reshape(-1, 6),
         c.linear_translational,
         c.quadratic_translational,
         c.linear_rotational,

@@ -138,6 +138,7 @@ import math
 import numba
 import numpy as np
 
+from eddy_drake.common.kernel_arrays import kernel_array
 from eddy_drake.common.validation import (
     CONDUCTIVITY_RANGE,
     FREQUENCY_RANGE,
@@ -818,7 +819,7 @@ class RotatingSourceEvaluator:
             angular_velocity[0] != 0.0 or angular_velocity[1] != 0.0 or angular_velocity[2] != 0.0
         ):
             frequency_hz = float(frequency_hz)
-            spin = np.ascontiguousarray(angular_velocity, dtype=float)
+            spin = kernel_array(angular_velocity)
             while (
                 _object_wrench_spinning_from_source(
                     position,
@@ -873,7 +874,7 @@ class RotatingSourceEvaluator:
                 rho, omega_hat, dipole_strength, frequency_hz, angular_velocity
             )
         sources = np.ascontiguousarray(-rho)
-        axes = np.ascontiguousarray(np.broadcast_to(omega_hat, rho.shape), dtype=float)
+        axes = kernel_array(np.broadcast_to(omega_hat, rho.shape))
         strengths = np.full(rho.shape[0], float(dipole_strength))
         out = np.empty((rho.shape[0], 6))
         while True:
@@ -888,7 +889,7 @@ class RotatingSourceEvaluator:
             self._degree = min(2 * self._degree, MAX_DEGREE)
 
     def _spinning_wrenches(self, rho, omega_hat, dipole_strength, frequency_hz, angular_velocity):
-        spin = np.ascontiguousarray(angular_velocity, dtype=float).reshape(3)
+        spin = kernel_array(angular_velocity).reshape(3)
         sources = np.ascontiguousarray(-rho)
         out = np.empty((rho.shape[0], 6))
         caps = np.array(
@@ -1412,7 +1413,7 @@ def sphere_wrench(
         np.ascontiguousarray(-rho),  # the source relative to the sphere centre
         np.ascontiguousarray(u),
         np.ascontiguousarray(v),
-        np.ascontiguousarray(m, dtype=float),
+        kernel_array(m),
         np.ascontiguousarray(kas),
         np.ascontiguousarray(fractions, dtype=float),
         np.ascontiguousarray(radius),

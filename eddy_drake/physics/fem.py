@@ -71,6 +71,7 @@ import numpy as np
 
 from eddy_drake.common import content_keys
 from eddy_drake.common.atomic_io import atomic_save_npz
+from eddy_drake.common.kernel_arrays import kernel_array
 from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.common.progress import ProgressLine
 from eddy_drake.physics import mesh_files, object_library, shapes
@@ -495,10 +496,10 @@ class Response:
 
         points, projector, forms = self.compiled_arrays()
         residual, nearest = fem_kernels.response_wrench(
-            np.ascontiguousarray(body_position, dtype=float).reshape(3),
-            np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3),
-            np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3),
-            np.ascontiguousarray(dipole_phasors, dtype=complex).reshape(-1, 3),
+            kernel_array(body_position).reshape(3),
+            kernel_array(body_rotation).reshape(3, 3),
+            kernel_array(source_positions).reshape(-1, 3),
+            kernel_array(dipole_phasors, complex).reshape(-1, 3),
             points,
             projector,
             forms,
@@ -1589,10 +1590,10 @@ class WorldObject:
         ``FitError``."""
         from eddy_drake.physics import fem_kernels
 
-        position = np.ascontiguousarray(body_position, dtype=float).reshape(3)
-        rotation = np.ascontiguousarray(body_rotation, dtype=float).reshape(3, 3)
-        positions = np.ascontiguousarray(source_positions, dtype=float).reshape(-1, 3)
-        commands = np.ascontiguousarray(commands, dtype=float).reshape(-1, DIPOLE_COMMAND_WIDTH)
+        position = kernel_array(body_position).reshape(3)
+        rotation = kernel_array(body_rotation).reshape(3, 3)
+        positions = kernel_array(source_positions).reshape(-1, 3)
+        commands = kernel_array(commands).reshape(-1, DIPOLE_COMMAND_WIDTH)
         total = np.zeros(6)
         found, frequency = fem_kernels.next_frequency(commands, -np.inf)
         while found:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from eddy_drake.common.kernel_arrays import kernel_array
 from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
 from eddy_drake.common.options import SuperposingTruthModel, Table1Set, TruthModel, choices
 from eddy_drake.physics import exact, wrench_model
@@ -219,10 +220,12 @@ class ObjectWrenchModel:
         """The exact world's fused path (``exact.RotatingSourceEvaluator.object_wrench``), or None
         when a source is so close that the series needs a longer table (the general loop below
         grows it)."""
-        position = np.ascontiguousarray(body_position, dtype=float)
-        rotation = np.ascontiguousarray(body_rotation, dtype=float)
+        position = kernel_array(body_position)
+        rotation = kernel_array(body_rotation)
         if spin is not None:
-            spin = np.ascontiguousarray(spin, dtype=float).reshape(3)
+            spin = kernel_array(spin).reshape(3)
+        commands = kernel_array(commands)
+        source_positions = kernel_array(self.source_positions)
         total = np.zeros(6)
         part = np.empty(6)
         for source in active:
@@ -231,7 +234,7 @@ class ObjectWrenchModel:
                 position,
                 rotation,
                 self.offsets,
-                self.source_positions[source],
+                source_positions[source],
                 row[1:4],
                 row[0],
                 row[4],
