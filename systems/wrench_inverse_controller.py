@@ -478,16 +478,14 @@ class WrenchInverseController(LeafSystem):
                 else:
                     mass = sphere_mass_matrix_diagonal(radius, density) + self._added_mass
                 target = acceleration if drag is None else acceleration - drag / mass
-            result = superposition_inverse.solve(
-                superposition_inverse.prepare(
-                    self._superposed_forms(position, rotation, radius, conductivity, tensor),
-                    target,
-                    self._inverse_model.weights,
-                    mass_matrix=mass,
-                    active=self._active,
-                    limits=self._limits,
-                    power_weight=self._power_weight,
-                )
+            result = superposition_inverse.solve_forms(
+                self._superposed_forms(position, rotation, radius, conductivity, tensor),
+                target,
+                self._inverse_model.weights,
+                mass_matrix=mass,
+                active=self._active,
+                limits=self._limits,
+                power_weight=self._power_weight,
             )
             phasors = result.phasors
             if servicer is not None:

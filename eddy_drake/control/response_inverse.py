@@ -193,9 +193,8 @@ class KnownShapeInverse:
     def superposed(self, position, rotation, desired, mass_diagonal=None, power_weight=0.0):
         """Every source's phasor at once (``superposition_inverse.SuperpositionResult``), with the
         coil power term of weight ``power_weight`` (``superposition_inverse.prepare``; 0: none)."""
-        matrices = self.wrench_model.wrench_matrices(position, rotation)
-        problem = superposition_inverse.prepare(
-            matrices,
+        return superposition_inverse.solve_forms(
+            self.wrench_model.wrench_matrices(position, rotation),
             desired,
             self.inverse_model.weights,
             mass_matrix=mass_diagonal,
@@ -203,4 +202,3 @@ class KnownShapeInverse:
             active=self.inverse_model.active,
             power_weight=power_weight,
         )
-        return superposition_inverse.solve(problem)

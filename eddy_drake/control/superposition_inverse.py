@@ -486,11 +486,16 @@ def solve(problem: SuperpositionProblem) -> SuperpositionResult:
     )
 
 
+def solve_forms(matrices, desired, weights, **options) -> SuperpositionResult:
+    """``solve(prepare(matrices, desired, weights, **options))``: the superposed step on the forms
+    H_k (6, 3n, 3n) an object model gives at its pose, the one path of every model (the
+    controller's, ``response_inverse.KnownShapeInverse``, ``tensor_inverse.TensorInverse``)."""
+    return solve(prepare(matrices, desired, weights, **options))
+
+
 def solve_wrench(model, object_position, desired_wrench, weights, **options):
     """Eq. 17 over every source at once for a wrench model at ``object_position``."""
-    return solve(
-        prepare(model.wrench_matrices(object_position), desired_wrench, weights, **options)
-    )
+    return solve_forms(model.wrench_matrices(object_position), desired_wrench, weights, **options)
 
 
 def solve_acceleration(
@@ -499,12 +504,10 @@ def solve_acceleration(
     """Eq. 18 over every source at once for a wrench model at ``object_position``."""
     if mass_matrix is None:
         raise ValueError("mass_matrix: required for the inverse-dynamics policy (Eq. 18)")
-    return solve(
-        prepare(
-            model.wrench_matrices(object_position),
-            desired_acceleration,
-            weights,
-            mass_matrix=mass_matrix,
-            **options,
-        )
+    return solve_forms(
+        model.wrench_matrices(object_position),
+        desired_acceleration,
+        weights,
+        mass_matrix=mass_matrix,
+        **options,
     )

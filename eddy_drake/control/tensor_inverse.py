@@ -11,8 +11,6 @@ mass matrix is the estimator's mu (``tensor_identification.mass_diagonal``) plus
 
 from __future__ import annotations
 
-import numpy as np
-
 from eddy_drake.control import response_inverse, superposition_inverse
 from eddy_drake.control.inverse import InverseModel
 from eddy_drake.physics.response_wrench import rotating_forms
@@ -44,14 +42,12 @@ class TensorInverse:
     def superposed(self, position, rotation, theta, desired, mass_diagonal=None, power_weight=0.0):
         """Every source's phasor at once (``superposition_inverse.SuperpositionResult``), with the
         coil power term of weight ``power_weight`` (``superposition_inverse.prepare``; 0: none)."""
-        matrices = self.wrench_model.wrench_matrices(position, rotation, theta)
-        problem = superposition_inverse.prepare(
-            matrices,
+        return superposition_inverse.solve_forms(
+            self.wrench_model.wrench_matrices(position, rotation, theta),
             desired,
             self.inverse_model.weights,
-            mass_matrix=None if mass_diagonal is None else np.asarray(mass_diagonal, float),
+            mass_matrix=mass_diagonal,
             limits=self.limits,
             active=self.inverse_model.active,
             power_weight=power_weight,
         )
-        return superposition_inverse.solve(problem)
