@@ -65,6 +65,8 @@ SCRIPTS = (
     ("beyond.tensor_order", False, []),
     # Every library object under every model of the object (reuses the two scripts' trials).
     ("beyond.model_grid", True, []),
+    # Its superposed seeded tensor at order 2, where order 1 misses the goals.
+    ("beyond.superposed_tensor_order", True, []),
     ("beyond.authority", False, []),
     ("beyond.authority_supply", False, []),
     ("beyond.placement", True, []),

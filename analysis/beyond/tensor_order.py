@@ -19,6 +19,14 @@ Rows per object: the equivalent sphere (``shape_seed.fit_sphere``, the controlle
 for comparison), the tensor of order 1 (12 unknowns), the same with R~ unconstrained (18: the
 reciprocity check, its antisymmetric part relative to the whole), and order 2 (72).
 
+Superposed commands (``superposed``, the planar workspace): every source's phasor at once, each a
+random complex vector (Gaussian real and imaginary parts, its norm uniform in [0, 1] x the sampled
+dipole), at held-out poses; the FEM world's wrench (``fem.WorldObject.wrench`` of all the phasors)
+against each order's tensor (``TensorResponseModel.basis``): fitted to one source at a time (the
+seed the controller starts from) and refitted to superposed commands (``shape_seed.fit_tensor_basis``,
+the best that order can do for them).  Superposition drives the cross terms between sources,
+which one source at a time never shows the fit.
+
 Usage: ``python -m analysis.beyond.tensor_order [--quick] [--objects ...] [--out DIR]``; writes
 ``tensor_order.json``.
 """
@@ -33,7 +41,7 @@ from analysis.common.results import write_json
 from analysis.common.runner import experiment_parser, print_table
 from analysis.paper import fig14_nonspherical as fig14
 from eddy_drake.estimation import shape_seed
-from eddy_drake.physics import tensor_response
+from eddy_drake.physics import fem, shapes, tensor_response
 from eddy_drake.scenario import build
 
 NAME = "tensor_order"
@@ -52,6 +60,10 @@ QUICK_COUNT = 120
 #: The spatial workspace's half-height, m.
 SPATIAL_HALF_HEIGHT = 0.01
 MODELS = ("sphere", "order_1", "order_1_full", "order_2")
+#: Superposed commands fitted and held out (poses of the planar workspace), and their seeds.
+SUPERPOSED_COUNT = 200
+SUPERPOSED_SEED = 2
+TENSOR_ORDERS = {"order_1": 1, "order_2": 2}
 
 
 def workspaces(name: str) -> dict[str, shape_seed.Workspace]:
@@ -83,6 +95,66 @@ def median_errors(wrenches, guess) -> dict[str, float]:
     return errors
 
 
+def superposed_samples(spec, conductivity, workspace, frequency_hz, count, seed):
+    """(positions (N, 3), rotations (N, 3, 3), phasors (N, n, 3), FEM wrenches (N, 6)) of random
+    superposed commands at poses of ``workspace`` (module docstring); poses the FEM world refuses
+    (a source too close for its fit) are dropped."""
+    poses = shape_seed.sample_configurations(workspace, count, seed)
+    rng = np.random.default_rng(seed)
+    sources = workspace.source_positions
+    phasors = rng.standard_normal((count, len(sources), 3)) + 1j * rng.standard_normal(
+        (count, len(sources), 3)
+    )
+    scale = shape_seed.SAMPLE_DIPOLE * rng.random((count, len(sources), 1))
+    phasors *= scale / np.linalg.norm(phasors, axis=2, keepdims=True)
+    world = fem.WorldObject(shapes.normalize_shape(spec), conductivity)
+    wrenches = np.zeros((count, 6))
+    kept = np.zeros(count, dtype=bool)
+    for i in range(count):
+        try:
+            wrenches[i] = world.wrench(
+                poses.positions[i], poses.rotations[i], sources, phasors[i], frequency_hz
+            )
+        except fem.FitError:
+            continue
+        kept[i] = True
+    return poses.positions[kept], poses.rotations[kept], phasors[kept], wrenches[kept]
+
+
+def superposed_basis(sources, order: int, samples) -> np.ndarray:
+    """(N, 6, P) the order's wrench basis of each superposed sample (``superposed_samples``)."""
+    model = tensor_response.TensorResponseModel(sources, order)
+    positions, rotations, phasors, _ = samples
+    return np.stack(
+        [model.basis(p, r, m) for p, r, m in zip(positions, rotations, phasors, strict=True)]
+    )
+
+
+def superposed_errors(spec, conductivity, workspace, frequency_hz, one_source_fits, count):
+    """Per order: held-out superposed errors of the one-source fit and of a superposed refit."""
+    train = superposed_samples(spec, conductivity, workspace, frequency_hz, count, SUPERPOSED_SEED)
+    test = superposed_samples(
+        spec, conductivity, workspace, frequency_hz, count, SUPERPOSED_SEED + 1
+    )
+    rows = {}
+    for model, order in TENSOR_ORDERS.items():
+        test_basis = superposed_basis(workspace.source_positions, order, test)
+        refit = shape_seed.fit_tensor_basis(
+            superposed_basis(workspace.source_positions, order, train), train[3], order
+        )
+        rows[model] = {}
+        for label, theta in (
+            ("one_source_fit", one_source_fits[model]),
+            ("superposed_fit", refit.theta),
+        ):
+            guess = np.einsum("pkj,j->pk", test_basis, theta)
+            rows[model][label] = {
+                "held_out_residual": shape_seed.relative_residual(test[3], guess).tolist(),
+                "held_out_median_error": median_errors(test[3], guess),
+            }
+    return {"samples": len(train[3]), "held_out_samples": len(test[3]), "models": rows}
+
+
 def fit_object(name: str, count: int, held_out: int) -> dict:
     """Every model's residuals for object ``name`` in both workspaces."""
     scenario = fig14.load(fig14.object_overrides(name))
@@ -97,6 +169,7 @@ def fit_object(name: str, count: int, held_out: int) -> dict:
             spec, conductivity, workspace, test_options
         )
         rows = {}
+        thetas = {}
         for model in MODELS:
             if model == "sphere":
                 fitted = shape_seed.fit_shape_sphere(
@@ -110,6 +183,7 @@ def fit_object(name: str, count: int, held_out: int) -> dict:
                 )
                 residual, rank = fitted.residual, fitted.rank
                 unknowns = tensor_response.parameter_count(order, fitted.symmetric)
+                thetas[model] = fitted.theta
             guess = predicted(fitted, test_configurations, options)
             held = shape_seed.relative_residual(test_wrenches, guess)
             rows[model] = {
@@ -129,7 +203,15 @@ def fit_object(name: str, count: int, held_out: int) -> dict:
             "held_out_samples": test_configurations.count,
             "models": rows,
         }
+        if workspace.planar:
+            record["superposed"] = superposed_errors(
+                spec, conductivity, workspace, frequency_hz, thetas, held_out
+            )
     return record
+
+
+def _one_source_median(record, model) -> dict:
+    return record["workspaces"]["planar"]["models"][model]["held_out_median_error"]
 
 
 def main(argv=None) -> dict:
@@ -163,6 +245,26 @@ def main(argv=None) -> dict:
         + [("median |df|/|f|", "15.3f"), ("median |dt|/|t|", "15.3f")],
         table,
     )
+    superposed_table = [
+        (record["object"], model, label, errors["force"], errors["torque"])
+        for record in records
+        for model, fits in record["superposed"]["models"].items()
+        for label, errors in (
+            ("one source: held out", _one_source_median(record, model)),
+            ("superposed, one-source fit", fits["one_source_fit"]["held_out_median_error"]),
+            ("superposed, superposed fit", fits["superposed_fit"]["held_out_median_error"]),
+        )
+    ]
+    print_table(
+        [
+            ("object", "22s"),
+            ("model", "8s"),
+            ("commands, fit", "28s"),
+            ("median |df|/|f|", "15.3f"),
+            ("median |dt|/|t|", "15.3f"),
+        ],
+        superposed_table,
+    )
     report = {
         "description": "relative residual per wrench component of the identified anisotropic "
         "response at each order, fitted by linear least squares to the FEM world's wrenches",
@@ -171,6 +273,8 @@ def main(argv=None) -> dict:
             "held_out_count": held_out,
             "held_out_seed": HELD_OUT_SEED,
             "spatial_half_height_m": SPATIAL_HALF_HEIGHT,
+            "superposed_held_out_count": held_out,
+            "superposed_seeds": [SUPERPOSED_SEED, SUPERPOSED_SEED + 1],
             "length_scale_m": tensor_response.LENGTH_SCALE,
             "quick": args.quick,
         },

@@ -327,6 +327,15 @@ def fit_tensor(
     least squares (module docstring)."""
     wrenches = _checked_wrenches(wrenches, configurations)
     basis = tensor_basis(configurations, order, symmetric)
+    return fit_tensor_basis(basis, wrenches, order, symmetric)
+
+
+def fit_tensor_basis(basis, wrenches, order: int = 1, symmetric: bool = True) -> TensorSeed:
+    """``fit_tensor`` on the wrench bases G_p (N, 6, P) of any commands (one source rotating, or
+    superposed phasors: ``TensorResponseModel.basis``) and the wrenches w_p (N, 6) there, each
+    component weighted by 1 / its mean square."""
+    basis = np.asarray(basis, dtype=float)
+    wrenches = np.asarray(wrenches, dtype=float)
     root = np.sqrt(_component_weights(wrenches))
     matrix = (root[None, :, None] * basis).reshape(-1, basis.shape[-1])
     target = (root[None, :] * wrenches).reshape(-1)
@@ -339,7 +348,7 @@ def fit_tensor(
         relative_residual(wrenches, predicted),
         matrix.T @ matrix,
         int(rank),
-        configurations.count,
+        len(wrenches),
     )
 
 

@@ -123,3 +123,22 @@ def test_a_partial_summary_of_a_folder_without_the_grid_is_one_line(tmp_path):
     with pytest.raises(SystemExit, match=r"^model_grid --partial: .*no sweep\.json here") as stop:
         model_grid.main(["--partial", "--out", str(tmp_path)])
     assert "\n" not in str(stop.value)
+
+
+def test_the_order_2_runs_are_the_grids_superposed_seeded_tensor_at_order_2():
+    from analysis.beyond import superposed_tensor_order as order_runs
+
+    jobs = order_runs.jobs_for(["aluminum_box_iron_40g"], range(2), 2400.0)
+    grid = model_grid.jobs_for(
+        ["aluminum_box_iron_40g"], ["tensor_seeded"], ["superposition"], range(2), 2400.0
+    )
+    assert [j["seed"] for j in jobs] == [g["seed"] for g in grid] == [0, 1]
+    for job, twin in zip(jobs, grid, strict=True):
+        changed = json.loads(json.dumps(job["overrides"]))
+        assert changed["estimator"].pop("tensor_order") == 2
+        assert changed == json.loads(json.dumps(twin["overrides"]))  # nothing else differs
+        scenario = load_scenario(
+            model_grid.fig14.BASE_SCENARIO, scenario_text=json.dumps(job["overrides"])
+        )
+        assert scenario.estimator.tensor_order == 2 and scenario.estimator.seed == "shape"
+        assert scenario.controller.actuation == "superposition"

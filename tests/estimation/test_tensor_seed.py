@@ -113,3 +113,25 @@ def test_cli_prints_the_tensor(tmp_path, monkeypatch, capsys):
     assert len(rows) == 3
     values = [[complex(v) for v in row.split()] for row in rows]
     assert all(values[i][i].real < 0.0 for i in range(3))
+
+
+def test_superposed_commands_of_the_dipole_order_sphere_are_the_isotropic_tensor():
+    # Every source's phasor at once (``fit_tensor_basis`` on ``TensorResponseModel.basis``): the
+    # dipole-order sphere's forms (another code path) give the same isotropic tensor.
+    rng = np.random.default_rng(7)
+    radius, conductivity = 0.015, 3.5e7
+    positions = sources.tank_layout().positions
+    model = tensor_response.TensorResponseModel(positions, 1)
+    bases, wrenches = [], []
+    for _ in range(60):
+        position = np.r_[rng.uniform(-0.04, 0.04, 2), rng.uniform(-0.01, 0.01)]
+        phasors = rng.standard_normal((4, 3)) + 1j * rng.standard_normal((4, 3))
+        forms = DipoleOrderModel(positions, radius, conductivity, FREQUENCY_HZ).wrench_matrices(
+            position
+        )
+        wrenches.append(quadratic_wrench(forms, phasors.reshape(-1)))
+        bases.append(model.basis(position, np.eye(3), phasors))
+    seed = shape_seed.fit_tensor_basis(np.array(bases), np.array(wrenches), order=1)
+    expected = tensor_response.sphere_parameters(polarizability(radius, conductivity, FREQUENCY_HZ))
+    np.testing.assert_allclose(seed.theta, expected, atol=1e-8 * np.abs(expected).max())
+    assert seed.residual.max() < 1e-8 and seed.samples == 60
