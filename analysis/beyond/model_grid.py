@@ -178,6 +178,7 @@ def plot(summary: dict, path) -> None:
         zip(MODELS, ("tab:blue", "tab:orange", "tab:green", "tab:olive", "tab:purple"), strict=True)
     )
     figure, axes = plt.subplots(figsize=(11, 4.5))
+    labelled = set()  # each variant named once, at the first object that has it
     for i, (model, actuation) in enumerate(variants):
         for j, name in enumerate(objects):
             cell = next(
@@ -199,10 +200,11 @@ def plot(summary: dict, path) -> None:
                 color=colours[model],
                 hatch="//" if actuation == "superposition" else None,
                 edgecolor="white" if actuation == "superposition" else None,
-                label=f"{model}, {actuation.replace('_', ' ')}"
-                if j == 0 or name == objects[0]
-                else None,
+                label=None
+                if (model, actuation) in labelled
+                else f"{model}, {actuation.replace('_', ' ')}",
             )
+            labelled.add((model, actuation))
             if cell["completed"] < len(cell["seeds"]):
                 axes.plot(x, height, "x", color="red", markersize=9, mew=2)
     if summary["copper_sphere_error_m"] is not None:

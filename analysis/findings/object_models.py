@@ -61,6 +61,7 @@ def _grid(results_dir: Path, data: dict) -> list[dict]:
         "n/a" if reference is None else f"{1e3 * reference:.2f} mm"
     )
     ours += "; " + "; ".join(parts)
+    complete = data["trials_done"] >= data["planned_trials"]
     goals = summary["goals"]
     met = [g for g in goals if g["no_wall_hit"] and g.get("within_ratio", True)]
     return [
@@ -76,8 +77,9 @@ def _grid(results_dir: Path, data: dict) -> list[dict]:
             "of modelling); the seeded sphere starts at the sphere that best fits a response no "
             "sphere fits (the seed's residuals) and holds it there with its prior; the identified "
             "tensor carries the anisotropic induced dipole and the iron's pull, and seeded from "
-            "the shape it starts near them; one seed and one source at a time until the grid "
-            "is complete",
+            "the shape it starts near them; the row is one source at a time (the superposed "
+            "cells, and the order-2 tensor where superposed order 1 misses, are in the JSON and "
+            "the results page)" + ("" if complete else "; the grid is not complete"),
             "sources": [source(SOURCE)],
         }
     ]

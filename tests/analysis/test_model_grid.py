@@ -142,3 +142,21 @@ def test_the_order_2_runs_are_the_grids_superposed_seeded_tensor_at_order_2():
         )
         assert scenario.estimator.tensor_order == 2 and scenario.estimator.seed == "shape"
         assert scenario.controller.actuation == "superposition"
+
+
+def test_the_figure_names_every_model_even_when_the_first_object_has_only_one(
+    monkeypatch, tmp_path
+):
+    results = [
+        _trial("copper_sphere", "sphere", 0, 2.0),
+        _trial("aluminum_box", "sphere", 0, 20.0),
+        _trial("aluminum_box", "response", 0, 2.0),
+        _trial("aluminum_box", "response", 0, 2.0, actuation="superposition"),
+    ]
+    figures = []
+    monkeypatch.setattr(model_grid, "save_figure", lambda figure, path: figures.append(figure))
+    model_grid.plot(model_grid.summarise(results), tmp_path / "grid.png")
+    labels = [text.get_text() for text in figures[0].axes[0].get_legend().get_texts()]
+    assert {"sphere, one at a time", "response, one at a time", "response, superposition"} <= set(
+        labels
+    )
