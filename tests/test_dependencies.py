@@ -54,6 +54,7 @@ def _conditional_imports() -> dict[str, str]:
     return modules
 
 
+@pytest.mark.slow
 def test_every_conditionally_imported_test_module_is_declared():
     modules = _conditional_imports()
     assert {"ngsolve", "trimesh", "mpmath"} <= set(modules), "the scan found no importorskip"

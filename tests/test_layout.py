@@ -162,6 +162,7 @@ def test_imports_point_down_the_layers():
     assert wrong == []
 
 
+@pytest.mark.slow
 def test_the_package_does_not_import_analysis():
     offenders = []
     for module, path in MODULES.items():
@@ -173,6 +174,7 @@ def test_the_package_does_not_import_analysis():
     assert offenders == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("folder", sorted(PACKAGE_FOLDERS))
 def test_no_function_is_longer_than_the_limit(folder):
     long = []

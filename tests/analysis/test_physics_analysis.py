@@ -19,6 +19,7 @@ def load(name):
     return module
 
 
+@pytest.mark.slow
 def test_fig3_main_writes_png_and_json_with_13_angles(tmp_path):
     png = load("fig3_continuous_model").main(["--out", str(tmp_path)])
     assert png == tmp_path / "fig3_continuous_model.png"

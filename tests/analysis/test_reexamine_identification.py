@@ -48,6 +48,7 @@ def test_physics_fit_follows_the_physics_model_at_the_tanks_spheres(skin, ratio)
     assert np.max(np.abs(np.log(fitted))) < np.max(np.abs(np.log(experiment)))
 
 
+@pytest.mark.slow
 def test_physics_fit_is_a_controller_and_estimator_choice_and_bad_names_name_the_field():
     scenario = load_scenario(
         "square_copper_tank", scenario_text="controller: {coefficients: physics_fit}"

@@ -85,6 +85,7 @@ def test_the_record_has_wall_and_cpu_time_and_load_and_a_failure_does_not_stop_t
     assert (tmp_path / "model_comparison_table.json").exists()
 
 
+@pytest.mark.slow
 def test_the_package_never_imports_analysis():
     root = ANALYSIS.parent
     importers = []

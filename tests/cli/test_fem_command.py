@@ -113,6 +113,7 @@ def test_missing_ngsolve_exits_2_with_the_install_hint(tmp_path, cache, monkeypa
     assert "pip install -e '.[fem]'" in err
 
 
+@pytest.mark.slow
 def test_help_names_the_options():
     result = subprocess.run(
         [sys.executable, "-m", "eddy_drake.cli", "fem", "--help"],

@@ -23,6 +23,7 @@ def _reference_drive(command, time, layout, limits):
     return strength, currents
 
 
+@pytest.mark.slow
 def test_driver_fast_path_matches_the_vectorised_formulas():
     rng = np.random.default_rng(3)
     limits = OmnimagnetLimits()

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import eddy_drake
 
@@ -38,6 +39,7 @@ def _run(tmp_path, environment_update, action="compile"):
     ).stdout.split("\n")
 
 
+@pytest.mark.slow
 def test_the_kernel_cache_goes_to_the_users_cache_folder(tmp_path):
     cache_home = tmp_path / "xdg"
     before = set(PACKAGE.rglob("*.nbi"))
@@ -55,6 +57,7 @@ def test_the_kernel_cache_goes_to_the_users_cache_folder(tmp_path):
     np.testing.assert_allclose(complex(chi_1), expected, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_a_users_numba_cache_dir_wins(tmp_path):
     chosen = tmp_path / "mine"
     cache_dir = _run(tmp_path, {"NUMBA_CACHE_DIR": str(chosen)}, action="import")[0]

@@ -53,6 +53,7 @@ def test_never_worse_than_the_default_and_within_the_mount():
             assert start["refined_score"] <= result.score
 
 
+@pytest.mark.slow
 def test_shell_layouts_stay_on_the_shell():
     scenario = load_scenario("regulate_6dof_4_sources")
     problem = placement_problem.problem_from_scenario(scenario, radii=(0.09, 0.12), **FAST)
@@ -179,6 +180,7 @@ def test_superposition_actuation_never_has_less_authority():
     assert np.all(b >= a) and np.any(b > 1.5 * a)
 
 
+@pytest.mark.slow
 def test_another_count_and_the_controllers_model():
     """--count 3 under the tank (no default start: rings and random ones) and --model controller
     (the scenario's Table 1 set): the result has 3 sources within the mount."""

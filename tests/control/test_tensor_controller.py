@@ -64,6 +64,7 @@ def test_the_unseeded_prior_is_the_configured_sphere():
     np.testing.assert_allclose(spec.added_mass_diagonal, RAFT_MASS_MATRIX_DIAGONAL)
 
 
+@pytest.mark.slow
 def test_the_seeded_prior_is_the_library_objects_mass():
     text = [
         TENSOR,

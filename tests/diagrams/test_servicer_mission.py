@@ -4,6 +4,7 @@ with named columns, the summary's servicer numbers against hand values and physi
 import json
 
 import numpy as np
+import pytest
 from pydrake.geometry import Role
 
 from eddy_drake.diagrams.simulation import make_simulation, run_simulation, simulator_for
@@ -15,6 +16,7 @@ from eddy_drake.scenario.loading import load_scenario
 STATE_COLUMNS = ["x", "y", "z", "qw", "qx", "qy", "qz", "vx", "vy", "vz", "wx", "wy", "wz"]
 
 
+@pytest.mark.slow
 def test_mission_scenario_logs_both_bodies_and_reports_the_servicer(tmp_path):
     scenario = load_scenario("servicer_detumble", scenario_text="simulation:\n  duration_s: 6.0\n")
     summary = write_outputs(scenario, run_simulation(scenario), tmp_path)

@@ -101,6 +101,7 @@ def test_run_summary_has_every_documented_key_and_sane_values():
     np.testing.assert_allclose(logs["true_state"][:, 2], 0.0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_hitting_a_wall_ends_the_trial_as_a_failure_with_the_reason():
     # A tank so small that the square's first corner is outside it.  Loading refuses that path
     # (scenario.checks); the run's own wall monitor is the backstop for a scenario built in code.
@@ -138,6 +139,7 @@ def test_ports_follow_the_design():
         assert sim.station.HasSubsystemNamed(name)
 
 
+@pytest.mark.slow
 def test_cli_simulate_writes_the_outputs(tmp_path, capsys):
     out = tmp_path / "run"
     code = cli.main(
@@ -201,6 +203,7 @@ def test_diagram_layers_put_the_loop_in_order_and_break_only_feedback_edges():
             assert layer[sink] > layer[source]
 
 
+@pytest.mark.slow
 def test_cli_diagram_renders_an_image_without_graphviz(tmp_path):
     out = tmp_path / "diagram.png"
     assert cli.main(["diagram", "square_copper_tank", "--out", str(out)]) == 0

@@ -161,6 +161,7 @@ def test_the_recording_renders_in_headless_chromium(recorded_page, tmp_path):
     assert copper.sum() > 200
 
 
+@pytest.mark.slow
 def test_replay_writes_a_recording_of_the_tracked_video(tmp_path):
     scenario = load_scenario("square_copper_tank")
     frames = 20

@@ -77,6 +77,7 @@ def test_the_api_reference_shows_the_station_and_the_ports(built_site):
     assert "dipole_commands" in systems and "estimated_state" in systems
 
 
+@pytest.mark.slow
 def test_the_scenario_reference_lists_every_tag():
     site_hook = importlib.util.spec_from_file_location("site_hook", DOCS / "hooks" / "site.py")
     hook = importlib.util.module_from_spec(site_hook)
@@ -112,6 +113,7 @@ def test_the_readme_snippet_ends_where_the_cli_does_to_the_last_digit(tmp_path):
     assert (namespace["x"], namespace["y"]) == (cli_x, cli_y)
 
 
+@pytest.mark.slow
 def test_the_readme_is_short_and_its_commands_table_matches_the_cli():
     text = README.read_text()
     assert len(text.splitlines()) <= 150

@@ -5,6 +5,8 @@ import ast
 import re
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[2]
 PAGE = ROOT / "docs" / "reliability.md"
 CITATION = re.compile(r"`(tests/[\w/]+\.py)::(\w+)`")
@@ -19,6 +21,7 @@ def _test_functions(path: Path) -> set[str]:
     }
 
 
+@pytest.mark.slow
 def test_every_test_the_reliability_page_names_exists():
     citations = CITATION.findall(PAGE.read_text())
     assert len(citations) >= 30  # one table row per guarantee, each with its test

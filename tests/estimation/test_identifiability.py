@@ -306,6 +306,7 @@ def test_excitation_switch_turns_on_below_and_off_at_the_end_of_a_turn():
     assert excitation_switch(stopping, 130.0, 5.0, **kw)[0] == 0.0
 
 
+@pytest.mark.slow
 def test_scenario_knobs_run_density_and_excitation():
     from eddy_drake.diagrams.simulation import run_simulation
     from eddy_drake.runs.summary import collect_logs

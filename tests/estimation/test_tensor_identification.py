@@ -121,6 +121,7 @@ def tank_run():
     return simulate(1, 400, drag=True)
 
 
+@pytest.mark.slow
 def test_with_drag_the_response_and_the_mass_are_identified(tank_run):
     states, commands = tank_run
     spec = make_spec(drag=True)
@@ -146,6 +147,7 @@ def test_with_drag_the_response_and_the_mass_are_identified(tank_run):
         assert np.linalg.norm(fitted - true) < 5e-3 * np.linalg.norm(true)
 
 
+@pytest.mark.slow
 def test_with_the_mass_held_the_response_is_identified(tank_run):
     states, commands = tank_run
     spec = make_spec(drag=True, estimate_mass=False, prior_mass=TRUE_MASS)
@@ -251,6 +253,7 @@ def test_spec_errors_name_the_field():
         ti.TensorSpec(order=1, prior_theta=np.zeros(12), prior_mass=[1.0, 0.0, 1.0, 1.0])
 
 
+@pytest.mark.slow
 def test_superposed_commands_identify_as_one_source_ones(tank_run):
     """The same run fed as ``phasor_command`` (each one-source command as its phasors): the
     estimate is the one-source estimate to rounding (the basis sees the same phasors)."""

@@ -53,6 +53,7 @@ def _fit_only(shape, degree):
     return fem.Response(zero, zero, zero[0], degree, scale, 15.0, {}, points, modes)
 
 
+@pytest.mark.slow
 def test_fit_reproduces_a_basis_field_and_the_dipole_field():
     shape = {"kind": "box", "size": [0.04, 0.03, 0.02]}
     fit = _fit_only(shape, 8)
@@ -201,6 +202,7 @@ def test_maxwell_stress_agrees_with_lorentz_force(sphere):
     np.testing.assert_allclose(stress[3:], lorentz[3:], atol=0.01 * np.abs(lorentz[3:]).max())
 
 
+@pytest.mark.slow
 def test_energy_balance_in_a_rotating_uniform_field(sphere):
     # A uniform field rotating at w about z drags the body: Joule loss = tau_z w.
     _, result, _, _ = sphere

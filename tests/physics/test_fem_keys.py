@@ -76,6 +76,7 @@ def _keys_in_subprocess(coretype: str | None) -> dict:
         ),
     ],
 )
+@pytest.mark.slow
 def test_every_shipped_response_is_found_with_this_blas_kernel(coretype):
     keys = _keys_in_subprocess(coretype)
     assert sorted(keys.values()) == sorted(path.stem for path in SHIPPED_FILES), keys

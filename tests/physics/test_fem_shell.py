@@ -48,6 +48,7 @@ def test_coarse_fem_shell_meets_the_closed_form_in_dipole_and_uniform_fields(she
     assert loss == pytest.approx(closed_form, rel=3e-3)
 
 
+@pytest.mark.slow
 def test_energy_balance_of_the_coarse_shell(shell):
     """Joule loss 1/2 int |J|^2 / sigma against w axis . tau_source (the body's torque about the
     rotating dipole): equal in the continuum (``analysis.beyond.fem_validation``'s docstring

@@ -139,6 +139,7 @@ def test_rerun_skips_finished_trials_and_the_report_is_rebuilt_from_files(tmp_pa
     assert record["timing"]["peak_rss_mb"] > 0 and "controller:" in record["scenario_yaml"]
 
 
+@pytest.mark.slow
 def test_a_rerun_reuses_the_plan_keys_unless_a_base_scenario_changed(tmp_path, monkeypatch):
     base = tmp_path / "base.yaml"
     base.write_text((ROOT / "eddy_drake/scenario/scenarios/square_copper_tank.yaml").read_text())

@@ -69,6 +69,7 @@ SPOILERS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spoil", list(SPOILERS))
 def test_a_bad_record_is_listed_reported_and_recomputed(spoil, finished, tmp_path, capsys):
     source, keys = finished

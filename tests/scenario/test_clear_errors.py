@@ -176,6 +176,7 @@ def test_the_python_m_entry_points_exit_2_with_one_line(main, argv, expected, fi
     assert expected in err, err
 
 
+@pytest.mark.slow
 def test_a_real_subprocess_prints_no_traceback(files):
     result = subprocess.run(
         [
@@ -228,6 +229,7 @@ def test_scenario_errors_from_the_python_api_name_the_field():
 # --- outputs -------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_outputs_carry_the_scenario_version_and_named_columns(tmp_path, capsys):
     out = tmp_path / "run"
     assert cli.main(_simulate("--duration", "5", out=str(out))) == 0

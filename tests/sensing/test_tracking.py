@@ -421,6 +421,7 @@ def test_usable_knots_keep_only_knots_on_samples_with_data_between():
     assert inside.sum() + kept.size + 2 == tau.size
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["planar", "6dof"])
 def test_a_warm_started_tracker_is_as_accurate_as_a_cold_one_in_slow_motion(mode):
     # A 20 s window at 10 Hz, a fit every 0.5 s, 0.1 mm noise, 3 mm/s: the knots matter (the cold

@@ -177,6 +177,7 @@ simulator_config:
 """
 
 
+@pytest.mark.slow
 def test_closed_loop_detumble_conserves_total_momentum():
     scenario = load_scenario("detumble_6dof_6_sources", scenario_text=CONSERVING)
     sim = make_simulation(scenario)

@@ -2,6 +2,7 @@
 thrusters (critically damped: the error after t is (1 + w t) e^{-w t} of the start)."""
 
 import numpy as np
+import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -105,6 +106,7 @@ def test_a_non_finite_servicer_state_commands_zero_thrust_through_every_thruster
     np.testing.assert_array_equal(command, np.zeros(6))
 
 
+@pytest.mark.slow
 def test_a_lone_servicer_is_brought_home_by_its_thrusters():
     mass, offset, duration = 10.0, np.array([0.05, -0.03, 0.02]), 60.0
     builder = DiagramBuilder()

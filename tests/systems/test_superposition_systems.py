@@ -7,6 +7,7 @@ the position error falling, and by every coil current staying within its limits 
 """
 
 import numpy as np
+import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
@@ -111,6 +112,7 @@ def build(start, duration_check=False):
     return diagram, context, driver
 
 
+@pytest.mark.slow
 def test_six_dof_regulation_converges_with_every_source_at_once():
     start = np.array([0.012, -0.008, 0.006])
     diagram, context, driver = build(start)
