@@ -4,8 +4,9 @@
 on every library object; there it loses the 40 g iron box to the wall in one seed and tracks the
 frame at several times the copper sphere's error, while one source at a time it meets every goal.
 ``tensor_order``'s superposed rows measure why: for random superposed commands the order-1
-tensor's wrench error is 2-2.5x its one-source error on the boxes (the cross terms between
-sources), and refitting order 1 to superposed commands barely helps, while order 2 does.  This
+tensor's wrench error on the boxes is several times its one-source error (the cross terms between
+sources), and refitting order 1 to superposed commands recovers little of it, while order 2 does
+(the numbers are on the Control page).  This
 runs the same trials as the grid's (``model_grid.jobs_for``'s scenario, overrides and seeds) with
 ``estimator.tensor_order: 2`` and sets them beside the grid's order-1 cells
 (``model_grid.json``).

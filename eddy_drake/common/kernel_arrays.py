@@ -4,7 +4,7 @@ numba compiles one machine-code specialisation of a kernel (and of every kernel 
 argument type, and an array's type includes its layout (C-contiguous or not) and whether it is
 read-only.  A read-only array (a broadcast view, a model's frozen array, a Drake output) or a
 strided view reaching a kernel that is otherwise called with fresh C arrays costs a second full
-compile on first use, which for the larger kernels is tens of seconds.  Python wrappers pass their
+compile on first use, as long as the first for the larger solvers.  Python wrappers pass their
 array arguments through ``kernel_array``; it copies only when the array is not already so.
 """
 

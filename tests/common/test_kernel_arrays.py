@@ -1,6 +1,6 @@
 """Kernels compile one specialisation per use, whatever the caller's arrays: numba compiles again
-for a read-only array, a strided view or a literal argument, and for the solvers that is tens of
-seconds on a new machine's first run (``eddy_drake.common.kernel_arrays``)."""
+for a read-only array, a strided view or a literal argument, and for the solvers that is a long
+compile on a new machine's first run (``eddy_drake.common.kernel_arrays``)."""
 
 from __future__ import annotations
 
