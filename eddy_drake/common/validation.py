@@ -16,6 +16,10 @@ def as_finite_array(name: str, value, *, dtype=float) -> np.ndarray:
         array = np.asarray(value, dtype=dtype)
     except (TypeError, ValueError) as error:
         raise ValueError(f"{name}: expected a number or array of numbers, got {value!r}") from error
+    # One reduction first (these checks run on per-step paths): a NaN or Inf entry makes the sum
+    # non-finite; a sum that overflows from finite entries falls through to the entrywise check.
+    if array.dtype.kind in "fc" and np.isfinite(array.sum()):
+        return array
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name}: must be finite (got NaN or Inf in {array!r})")
     return array

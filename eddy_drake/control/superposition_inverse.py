@@ -75,7 +75,6 @@ analysis/notes/superposition.md (analysis/benchmarks/bench_superposition.py).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,15 +218,14 @@ def _real_block_form(matrices: np.ndarray) -> np.ndarray:
 
 def _transform(weights, mass_matrix):
     """A = Q^1/2 (the wrench policy, ``mass_matrix`` None) or Q^1/2 M^-1 (Eq. 18): (6,) for a
-    diagonal mass, else (6, 6).  Validated with plain comparisons (this runs every control step;
-    the validation helpers' generality costs more than the arithmetic)."""
-    weights = _finite_floats("weights", weights).reshape(-1)
+    diagonal mass, else (6, 6)."""
+    weights = as_finite_array("weights", weights).reshape(-1)
     if weights.shape != (6,) or not (weights >= 0.0).all():
         raise ValueError(f"weights: expected 6 entries >= 0, got {weights!r}")
     root = np.sqrt(weights)
     if mass_matrix is None:
         return root
-    mass = _finite_floats("mass_matrix", mass_matrix)
+    mass = as_finite_array("mass_matrix", mass_matrix)
     if mass.shape == (6,):
         if not (mass > 0.0).all():
             raise ValueError(f"mass_matrix: diagonal entries must be > 0 (got {mass!r})")
@@ -235,17 +233,6 @@ def _transform(weights, mass_matrix):
     if mass.shape != (6, 6):
         raise ValueError(f"mass_matrix: expected shape (6,) or (6, 6), got {mass.shape}")
     return root[:, None] * np.linalg.inv(mass)
-
-
-def _finite_floats(name, value) -> np.ndarray:
-    """``as_finite_array`` for the per-step path: the same errors, checked with one reduction."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        return as_finite_array(name, value)  # raises, naming the field
-    if not math.isfinite(float(array.sum())):
-        return as_finite_array(name, array)  # raises (an Inf or NaN entry), naming the field
-    return array
 
 
 def prepare(

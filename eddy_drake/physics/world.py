@@ -120,7 +120,8 @@ class ObjectWrenchModel:
                 self._fem = fem.WorldObject(*conductor, name=library_name or name)
         self.truth_model = truth_model
         self.motion_induced = bool(motion_induced) and truth_model == "exact" and self._fem is None
-        self.source_positions = np.asarray(source_positions, dtype=float).reshape(-1, 3)
+        # Contiguous and writeable once here: the kernels take rows of it every step.
+        self.source_positions = kernel_array(source_positions).reshape(-1, 3)
         self.offsets = np.array([s.offset for s in rigid_object.spheres], dtype=float)
         self.radii = np.array([s.radius for s in rigid_object.spheres])
         self.conductivities = np.array([s.conductivity for s in rigid_object.spheres])
@@ -225,7 +226,6 @@ class ObjectWrenchModel:
         if spin is not None:
             spin = kernel_array(spin).reshape(3)
         commands = kernel_array(commands)
-        source_positions = kernel_array(self.source_positions)
         total = np.zeros(6)
         part = np.empty(6)
         for source in active:
@@ -234,7 +234,7 @@ class ObjectWrenchModel:
                 position,
                 rotation,
                 self.offsets,
-                source_positions[source],
+                self.source_positions[source],
                 row[1:4],
                 row[0],
                 row[4],
