@@ -509,16 +509,27 @@ class Response:
         return float(residual), float(nearest)
 
     def compiled_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(fit points (Q, 3), U^T (K, 3Q), T (6, K, K)) for ``fem_kernels.response_wrench``: the
-        projector and T_i = Re F_i + Im F_i of the force and torque forms (``fem_kernels``
-        docstring), float64 and contiguous, made once in memory on first use (the stored file
-        and its digest stay as they are)."""
+        """(fit points (3, Q), U^T (K, 3Q), T (6K, K)) for ``fem_kernels.response_wrench``, made
+        once in memory on first use (the stored file and its digest stay as they are).
+
+        The points are float64 and component-major, and the projector's columns are permuted to
+        match (column c Q + q: component c at point q); the projector and the stacked forms
+        T_i = Re F_i + Im F_i (``fem_kernels`` docstring) are float32.  The evaluation streams
+        both once per source, so their size sets its cost; float32 halves it, and its rounding
+        (a relative 6e-8 per entry, accumulated in float64) is far below the response's own
+        error against a direct solve.
+        """
         if self._kernel_arrays is None:
+            count = len(self.fit_points)
             forms = np.concatenate([self.force, self.torque])
+            modes = forms.shape[1]
+            permuted = np.asarray(self.projector).reshape(modes, count, 3).transpose(0, 2, 1)
             self._kernel_arrays = (
-                np.ascontiguousarray(self.fit_points, dtype=float),
-                np.ascontiguousarray(self.projector, dtype=float),
-                np.ascontiguousarray(forms.real + forms.imag),
+                np.ascontiguousarray(np.asarray(self.fit_points, dtype=float).T),
+                np.ascontiguousarray(permuted.reshape(modes, 3 * count), dtype=np.float32),
+                np.ascontiguousarray(
+                    (forms.real + forms.imag).reshape(6 * modes, modes), dtype=np.float32
+                ),
             )
         return self._kernel_arrays
 
@@ -1513,6 +1524,11 @@ def is_shipped(shape, conductivity, frequency_hz: float = DEFAULT_FREQUENCY_HZ) 
     ).exists()
 
 
+def _shaped(array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``array`` reshaped to ``shape`` (a view), skipping the call when it already is."""
+    return array if array.shape == shape else array.reshape(shape)
+
+
 class WorldObject:
     """The simulated world's wrench on one FEM object from rotating-dipole commands.
 
@@ -1590,15 +1606,25 @@ class WorldObject:
         ``FitError``."""
         from eddy_drake.physics import fem_kernels
 
-        position = kernel_array(body_position).reshape(3)
-        rotation = kernel_array(body_rotation).reshape(3, 3)
-        positions = kernel_array(source_positions).reshape(-1, 3)
-        commands = kernel_array(commands).reshape(-1, DIPOLE_COMMAND_WIDTH)
+        # Reshaped only when needed: this runs at every evaluation of the world.
+        position = _shaped(kernel_array(body_position), (3,))
+        rotation = _shaped(kernel_array(body_rotation), (3, 3))
+        positions = kernel_array(source_positions)
+        if positions.ndim != 2:
+            positions = positions.reshape(-1, 3)
+        commands = kernel_array(commands)
+        if commands.ndim != 1:
+            commands = commands.reshape(-1)
+        if positions.shape[0] * DIPOLE_COMMAND_WIDTH != commands.shape[0]:
+            raise ValueError(
+                f"commands: {commands.shape[0]} values for {positions.shape[0]} sources (each "
+                f"source takes {DIPOLE_COMMAND_WIDTH}: m, omega_hat, frequency_hz)"
+            )
         total = np.zeros(6)
         found, frequency = fem_kernels.next_frequency(commands, -np.inf)
         while found:
             points, projector, forms = self.response_at(frequency).compiled_arrays()
-            residual, nearest = fem_kernels.commands_wrench(
+            residual, nearest, found, frequency = fem_kernels.commands_wrench(
                 position,
                 rotation,
                 positions,
@@ -1612,7 +1638,6 @@ class WorldObject:
                 total,
             )
             self._check_fit(residual, nearest)
-            found, frequency = fem_kernels.next_frequency(commands, frequency)
         return total
 
     def _check_fit(self, residual: float, nearest: float) -> None:

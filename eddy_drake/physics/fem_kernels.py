@@ -16,8 +16,11 @@ B antisymmetric, F Hermitian) and d = x + j y,
 
 since x^T B x = y^T B y = 0 and x^T B y = -y^T B x: two multiply-adds per entry of one K x K
 matrix (instead of three over two), no triangle to split (the loops stay vectorisable).  The
-projection d = U^T b and the products T x, T y read their matrix row by row, four rows at a
-time (each vector entry loaded once for four rows).
+projection d = U^T b and the products T x, T y (the six T_i stacked, one pass) read their
+matrix row by row, four rows at a time (each vector entry loaded once for four rows).  The
+evaluation's cost is the streaming of U^T and T once per source: they may be stored in float32
+(the products and sums stay float64), and the fit points and U^T's columns are component-major
+so that the field's loop runs with unit stride.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ import math
 
 import numba
 import numpy as np
+
+from eddy_drake.common.layouts import DIPOLE_COMMAND_WIDTH
 
 _FIELD_CONSTANT = 1e-7  # mu0 / (4 pi), T m / A
 
@@ -65,9 +70,10 @@ def response_wrench(
     A source closer to the origin than ``floor`` (m) is moved out radially to it (0: none is).
 
     position (3,), rotation (3, 3) world_R_body, sources (S, 3) world positions, phasors (S, 3)
-    complex world dipole phasors, points (Q, 3) the fit points (body frame), projector (K, 3Q)
-    U^T (column 3q + i: component i at point q), forms (6, K, K) T_i = Re F_i + Im F_i of the
-    Hermitian forms [F; T] (module docstring).
+    complex world dipole phasors, points (3, Q) the fit points (body frame), projector (K, 3Q)
+    U^T (column i Q + q: component i at point q), forms (6K, K) the stacked
+    T_i = Re F_i + Im F_i of the Hermitian forms [F; T] (module docstring); the projector and the
+    forms float64 or float32 (``fem.Response.compiled_arrays``), the sums float64 either way.
     """
     count = sources.shape[0]
     body_sources = np.empty((count, 3))
@@ -93,20 +99,30 @@ def response_wrench(
             body_sources[s, j] = lever
             moments_real[s, j] = real
             moments_imag[s, j] = imag
-    field_real, field_imag, total = _dipole_field(points, body_sources, moments_real, moments_imag)
+    count = points.shape[1]
+    field_real = np.empty(3 * count, dtype=projector.dtype)
+    field_imag = np.empty(3 * count, dtype=projector.dtype)
+    total = _dipole_field(points, body_sources, moments_real, moments_imag, field_real, field_imag)
     modes = projector.shape[0]
-    x = np.empty(modes)
-    y = np.empty(modes)
-    _project(projector, field_real, field_imag, x, y)
+    x = np.empty(modes, dtype=projector.dtype)
+    y = np.empty(modes, dtype=projector.dtype)
+    _rows_times(projector, field_real, field_imag, x, y)
     fitted = 0.0
     for k in range(modes):
-        fitted += x[k] * x[k] + y[k] * y[k]
+        fitted += float(x[k]) * float(x[k]) + float(y[k]) * float(y[k])
     residual = math.sqrt(max(total - fitted, 0.0) / total) if total > 0.0 else 0.0
+    # T x and T y of all six forms in one pass over their stacked rows.
+    form_x = np.empty(6 * modes, dtype=forms.dtype)
+    form_y = np.empty(6 * modes, dtype=forms.dtype)
+    _rows_times(forms, x, y, form_x, form_y)
     body = np.empty(6)
-    form_x = np.empty(modes)
-    form_y = np.empty(modes)
     for i in range(6):
-        body[i] = 0.5 * _form(forms[i], x, y, form_x, form_y)
+        acc = 0.0
+        for k in range(modes):
+            tx = float(form_x[i * modes + k])
+            ty = float(form_y[i * modes + k])
+            acc += float(x[k]) * (tx + ty) + float(y[k]) * (ty - tx)
+        body[i] = 0.5 * acc
     for i in range(3):
         force = 0.0
         torque = 0.0
@@ -133,22 +149,23 @@ def commands_wrench(
     out,
 ):
     """The world's wrench of the rotating sources at ``frequency`` added into ``out`` (6,), one
-    source at a time: every active source (``commands`` (S, 5) rows [m, omega_hat, f_hz], m > 0)
-    whose f_hz equals ``frequency``, its phasor (``rotating_phasor``) through ``response_wrench``
-    (sources nearer than ``floor`` moved out to it).
+    source at a time: every active source (``commands`` (S * 5,) rows [m, omega_hat, f_hz],
+    m > 0) whose f_hz equals ``frequency``, its phasor (``rotating_phasor``) through
+    ``response_wrench`` (sources nearer than ``floor`` moved out to it).
 
-    Returns (the last evaluated source's fit residual, its distance from the body origin); at the
-    first source whose residual exceeds ``limit`` it stops, that source's wrench not added.
-    (``next_frequency`` gives the frequencies to call it with.)
+    Returns (the last evaluated source's fit residual, its distance from the body origin, and
+    ``next_frequency(commands, frequency)``: whether another frequency follows, and which); at
+    the first source whose residual exceeds ``limit`` it stops, that source's wrench not added.
     """
+    rows = commands.reshape(-1, DIPOLE_COMMAND_WIDTH)
     phasor = np.empty((1, 3), dtype=np.complex128)
     single = np.empty(6)
     residual = 0.0
     nearest = np.inf
-    for s in range(commands.shape[0]):
-        if not commands[s, 0] > 0.0 or commands[s, 4] != frequency:
+    for s in range(rows.shape[0]):
+        if not rows[s, 0] > 0.0 or rows[s, 4] != frequency:
             continue
-        rotating_phasor(commands[s, 1:4], commands[s, 0], phasor[0])
+        rotating_phasor(rows[s, 1:4], rows[s, 0], phasor[0])
         residual, nearest = response_wrench(
             position,
             rotation,
@@ -164,14 +181,16 @@ def commands_wrench(
             break
         for i in range(6):
             out[i] += single[i]
-    return residual, nearest
+    found, following = next_frequency(commands, frequency)
+    return residual, nearest, found, following
 
 
 @numba.njit(cache=True)
 def next_frequency(commands, below):
     """(found, f): the least frequency above ``below`` of the active sources (``commands``
-    rows [m, omega_hat, f_hz], m > 0), or the first active one that is not a positive finite
-    number (the caller's checks name it); (False, 0.0) when there is none."""
+    (S * 5,) or (S, 5) rows [m, omega_hat, f_hz], m > 0), or the first active one that is not a
+    positive finite number (the caller's checks name it); (False, 0.0) when there is none."""
+    commands = commands.reshape(-1, DIPOLE_COMMAND_WIDTH)
     found = False
     least = 0.0
     for s in range(commands.shape[0]):
@@ -186,94 +205,78 @@ def next_frequency(commands, below):
     return found, least
 
 
-@numba.njit(cache=True)
-def dipole_terms(points, q, sources, s):
-    """(d = x_q - s_s (3 scalars), 1 / |d|^3, 3 / |d|^5): the point dipole's kernel
-    3 d (m . d) / |d|^5 - m / |d|^3 at fit point q of source s."""
-    dx = points[q, 0] - sources[s, 0]
-    dy = points[q, 1] - sources[s, 1]
-    dz = points[q, 2] - sources[s, 2]
+@numba.njit(cache=True, error_model="numpy")
+def dipole_terms(x, y, z, sx, sy, sz):
+    """(d = x - s (3 scalars), 1 / |d|^3, 3 / |d|^5): the point dipole's kernel
+    3 d (m . d) / |d|^5 - m / |d|^3 at the point (x, y, z) of a source at (sx, sy, sz)."""
+    dx = x - sx
+    dy = y - sy
+    dz = z - sz
     r2 = dx * dx + dy * dy + dz * dz
     inv_r3 = 1.0 / (r2 * math.sqrt(r2))
     return dx, dy, dz, inv_r3, 3.0 * inv_r3 / r2
 
 
-@numba.njit(cache=True, fastmath=True)
-def _dipole_field(points, body_sources, moments_real, moments_imag):
-    """(Re b (3Q,), Im b (3Q,), |b|^2) of the dipoles at ``body_sources`` at the fit points."""
-    field_real = np.zeros(3 * points.shape[0])
-    field_imag = np.zeros(3 * points.shape[0])
-    for q in range(points.shape[0]):
-        for s in range(body_sources.shape[0]):
-            dx, dy, dz, inv_r3, scale = dipole_terms(points, q, body_sources, s)
-            inv_r3 *= _FIELD_CONSTANT
-            scale *= _FIELD_CONSTANT
-            for moments, field in ((moments_real, field_real), (moments_imag, field_imag)):
-                md = (moments[s, 0] * dx + moments[s, 1] * dy + moments[s, 2] * dz) * scale
-                field[3 * q] += dx * md - moments[s, 0] * inv_r3
-                field[3 * q + 1] += dy * md - moments[s, 1] * inv_r3
-                field[3 * q + 2] += dz * md - moments[s, 2] * inv_r3
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _dipole_field(points, body_sources, moments_real, moments_imag, field_real, field_imag):
+    """Re b and Im b (3Q,) of the dipoles at ``body_sources`` at the fit points ``points``
+    (3, Q) into ``field_real``, ``field_imag`` (component-major: b[c Q + q] is component c at
+    point q; float64 or float32); returns |b|^2 (summed in float64)."""
+    count = points.shape[1]
+    field_real[:] = 0.0
+    field_imag[:] = 0.0
+    for s in range(body_sources.shape[0]):
+        _add_dipole_field(
+            points[0],
+            points[1],
+            points[2],
+            body_sources[s],
+            moments_real[s],
+            moments_imag[s],
+            field_real[:count],
+            field_real[count : 2 * count],
+            field_real[2 * count :],
+            field_imag[:count],
+            field_imag[count : 2 * count],
+            field_imag[2 * count :],
+        )
     total = 0.0
     for p in range(field_real.shape[0]):
-        total += field_real[p] * field_real[p] + field_imag[p] * field_imag[p]
-    return field_real, field_imag, total
+        total += float(field_real[p]) ** 2 + float(field_imag[p]) ** 2
+    return total
+
+
+@numba.njit(cache=True, fastmath=True, error_model="numpy")
+def _add_dipole_field(px, py, pz, source, real, imag, bx, by, bz, cx, cy, cz):
+    """Adds one dipole's field at the points (px, py, pz) to (bx, by, bz) (moment ``real``) and
+    (cx, cy, cz) (moment ``imag``): one unit-stride pass (it vectorises)."""
+    sx, sy, sz = source[0], source[1], source[2]
+    rx, ry, rz = real[0], real[1], real[2]
+    ix, iy, iz = imag[0], imag[1], imag[2]
+    for q in range(px.shape[0]):
+        dx, dy, dz, inv_r3, scale = dipole_terms(px[q], py[q], pz[q], sx, sy, sz)
+        inv_r3 *= _FIELD_CONSTANT
+        scale *= _FIELD_CONSTANT
+        md = (rx * dx + ry * dy + rz * dz) * scale
+        bx[q] += dx * md - rx * inv_r3
+        by[q] += dy * md - ry * inv_r3
+        bz[q] += dz * md - rz * inv_r3
+        md = (ix * dx + iy * dy + iz * dz) * scale
+        cx[q] += dx * md - ix * inv_r3
+        cy[q] += dy * md - iy * inv_r3
+        cz[q] += dz * md - iz * inv_r3
 
 
 @numba.njit(cache=True, fastmath=True)
-def _project(projector, field_real, field_imag, x, y):
-    """x = U^T Re b, y = U^T Im b: four rows of U^T per pass over the field (also T x, T y of
-    a form)."""
-    modes = projector.shape[0]
-    rows = projector.shape[1]
-    blocked = modes - modes % 4
-    for k in range(0, blocked, 4):
-        x0 = 0.0
-        y0 = 0.0
-        x1 = 0.0
-        y1 = 0.0
-        x2 = 0.0
-        y2 = 0.0
-        x3 = 0.0
-        y3 = 0.0
-        for p in range(rows):
-            fr = field_real[p]
-            fi = field_imag[p]
-            u = projector[k, p]
-            x0 += u * fr
-            y0 += u * fi
-            u = projector[k + 1, p]
-            x1 += u * fr
-            y1 += u * fi
-            u = projector[k + 2, p]
-            x2 += u * fr
-            y2 += u * fi
-            u = projector[k + 3, p]
-            x3 += u * fr
-            y3 += u * fi
-        x[k] = x0
-        y[k] = y0
-        x[k + 1] = x1
-        y[k + 1] = y1
-        x[k + 2] = x2
-        y[k + 2] = y2
-        x[k + 3] = x3
-        y[k + 3] = y3
-    for k in range(blocked, modes):
-        sx = 0.0
-        sy = 0.0
-        for p in range(rows):
-            sx += projector[k, p] * field_real[p]
-            sy += projector[k, p] * field_imag[p]
-        x[k] = sx
-        y[k] = sy
-
-
-@numba.njit(cache=True, fastmath=True)
-def _form(form, x, y, form_x, form_y):
-    """Re(d^T F conj(d)) = x^T T (x + y) + y^T T (y - x) for T (K, K) (module docstring);
-    ``form_x``, ``form_y`` (K,) take T x and T y."""
-    _project(form, x, y, form_x, form_y)
-    acc = 0.0
-    for k in range(x.shape[0]):
-        acc += x[k] * (form_x[k] + form_y[k]) + y[k] * (form_y[k] - form_x[k])
-    return acc
+def _rows_times(matrix, first, second, first_out, second_out):
+    """first_out = M first, second_out = M second, row by row (each row's two dot products in
+    one pass; the sums in the matrix's precision, their lanes reassociated)."""
+    for k in range(matrix.shape[0]):
+        a = np.float32(0.0)  # float32 sums for float32 operands (numba widens them otherwise)
+        b = np.float32(0.0)
+        for p in range(matrix.shape[1]):
+            u = matrix[k, p]
+            a += u * first[p]
+            b += u * second[p]
+        first_out[k] = a
+        second_out[k] = b

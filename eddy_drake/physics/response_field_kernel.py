@@ -31,7 +31,14 @@ def unit_fields(points, body_sources, out):
     columns instead (3 x 3 per source, not per point)."""
     for i in range(body_sources.shape[0]):
         for q in range(points.shape[0]):
-            dx, dy, dz, inv_r3, three = dipole_terms(points, q, body_sources, i)
+            dx, dy, dz, inv_r3, three = dipole_terms(
+                points[q, 0],
+                points[q, 1],
+                points[q, 2],
+                body_sources[i, 0],
+                body_sources[i, 1],
+                body_sources[i, 2],
+            )
             xx = three * dx * dx - inv_r3
             yy = three * dy * dy - inv_r3
             zz = three * dz * dz - inv_r3

@@ -45,7 +45,8 @@ def test_forms_reproduce_the_fem_world_for_random_phasors(library_world):
         expected = world.wrench(position, rotation, SOURCES, phasors, 15.0)
         stacked = phasors.reshape(-1)
         got = np.real(np.einsum("a,kab,b->k", stacked.conj(), matrices, stacked))
-        assert np.allclose(got, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
+        # The world's kernel stores its arrays in float32: ~1e-7 of the largest component.
+        assert np.allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
 
 
 def test_single_precision_forms_are_the_double_ones_to_float32_rounding(library_world):
@@ -88,7 +89,8 @@ def test_rotating_forms_give_the_rotating_dipoles_wrench(library_world, path):
             got = strength**2 * (
                 np.einsum("a,kab,b->k", axis, quadratic[i], axis) + linear[i] @ axis
             )
-            assert np.allclose(got, expected, rtol=1e-10, atol=1e-12 * np.abs(expected).max())
+            # float32 kernel arrays in the world (above)
+            assert np.allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
 
 
 @pytest.mark.slow  # a coarse FEM sphere (NGSolve, tens of seconds)

@@ -1,5 +1,6 @@
 """The compiled evaluation of an FEM response (``fem_kernels``) against independent numbers: the
-numpy path it fuses (a separate implementation of the same formulas) on every library object and
+numpy path it fuses (a separate implementation of the same formulas, in float64 throughout) on
+every library object and
 on hand-made responses whose mode counts exercise the kernel's blocked and remainder loops, a
 hand-made form with a closed-form wrench, and the rotating dipole's phasor against its definition
 (|Re M| = |Im M| = m, Re M . Im M = 0, Re M x (-Im M) along the axis).
@@ -26,11 +27,17 @@ def test_the_compiled_wrench_equals_the_numpy_one(name):
         reference, expected = response.numpy_wrench_and_residual(
             position, rotation, placed, phasors
         )
-        np.testing.assert_allclose(
-            compiled, reference, rtol=1e-9, atol=1e-12 * np.abs(reference).max()
-        )
-        # sqrt(|b|^2 - |d|^2) cancels: both agree to ~1e-16 |b|^2 / residual^2 (the limit is 0.02).
-        assert residual == pytest.approx(expected, abs=1e-7)
+        _assert_float32_close(compiled, reference, residual, expected)
+
+
+def _assert_float32_close(compiled, reference, residual, expected):
+    """The kernel stores U^T and the forms in float32 (relative rounding 6e-8 per entry, summed
+    over K or 3Q terms): each wrench component within 1e-6 of the largest, and the squared
+    residual 1 - |d|^2 / |b|^2 (what the rounding moves; the residual itself is its square root,
+    steep near 0) within 1e-7 (the smallest limit squared is above 1e-5)."""
+    scale = np.abs(reference).max()
+    np.testing.assert_allclose(compiled, reference, rtol=1e-6, atol=1e-6 * scale)
+    assert residual**2 == pytest.approx(expected**2, abs=1e-7)
 
 
 def _hand_made(modes_kept: int, rng, forms=None):
@@ -60,10 +67,7 @@ def test_any_mode_count_evaluates_as_the_numpy_path(modes_kept):
     phasors = rng.normal(size=(2, 3)) + 1j * rng.normal(size=(2, 3))
     compiled, residual = response.wrench_and_residual(position, rotation, sources, phasors)
     reference, expected = response.numpy_wrench_and_residual(position, rotation, sources, phasors)
-    np.testing.assert_allclose(
-        compiled, reference, rtol=1e-10, atol=1e-14 * np.abs(reference).max()
-    )
-    assert residual == pytest.approx(expected, abs=1e-9)
+    _assert_float32_close(compiled, reference, residual, expected)
 
 
 def test_a_hand_made_form_gives_its_closed_form_wrench():
@@ -89,7 +93,7 @@ def test_a_hand_made_form_gives_its_closed_form_wrench():
         0.0,
         0.5 * (abs(d[0]) ** 2 + 2.0 * abs(d[1]) ** 2),
     ]
-    np.testing.assert_allclose(wrench, expected, rtol=1e-12, atol=1e-15 * abs(expected[0]))
+    np.testing.assert_allclose(wrench, expected, rtol=1e-6, atol=1e-6 * abs(expected[0]))
 
 
 @pytest.mark.parametrize("axis", [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.95, 0.3, -0.1], [1, 2, 3]])
@@ -146,7 +150,7 @@ def test_the_commands_wrench_is_the_sum_of_each_active_source_alone():
     commands[:, 4] = [15.0, 15.0, 20.0, 15.0]
     got = world.commands_wrench(position, rotation, sources, commands.reshape(-1))
     expected = _numpy_commands_wrench(world, position, rotation, sources, commands)
-    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-13 * np.abs(expected).max())
+    np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
     commands[:, 0] = 0.0
     assert not world.commands_wrench(position, rotation, sources, commands).any()
 
