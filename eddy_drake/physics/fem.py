@@ -515,9 +515,9 @@ class Response:
         The points are float64 and component-major, and the projector's columns are permuted to
         match (column c Q + q: component c at point q); the projector and the stacked forms
         T_i = Re F_i + Im F_i (``fem_kernels`` docstring) are float32.  The evaluation streams
-        both once per source, so their size sets its cost; float32 halves it, and its rounding
-        (a relative 6e-8 per entry, accumulated in float64) is far below the response's own
-        error against a direct solve.
+        both once per source, so their size sets its cost; float32 halves it (and doubles the
+        lanes of each multiply-add), and its rounding moves the wrench by float32's relative
+        precision, orders of magnitude below the response's own error against a direct solve.
         """
         if self._kernel_arrays is None:
             count = len(self.fit_points)

@@ -19,7 +19,9 @@ matrix (instead of three over two), no triangle to split (the loops stay vectori
 projection d = U^T b and the products T x, T y (the six T_i stacked, one pass) read their
 matrix row by row, four rows at a time (each vector entry loaded once for four rows).  The
 evaluation's cost is the streaming of U^T and T once per source: they may be stored in float32
-(the products and sums stay float64), and the fit points and U^T's columns are component-major
+(``fem.Response.compiled_arrays`` does), and then the field is rounded to float32 and the
+products U^T b, T x, T y are summed in float32 lanes; |b|^2, |d|^2 (the residual) and the
+quadratic forms' final sums stay float64.  The fit points and U^T's columns are component-major
 so that the field's loop runs with unit stride.
 """
 
@@ -73,7 +75,7 @@ def response_wrench(
     complex world dipole phasors, points (3, Q) the fit points (body frame), projector (K, 3Q)
     U^T (column i Q + q: component i at point q), forms (6K, K) the stacked
     T_i = Re F_i + Im F_i of the Hermitian forms [F; T] (module docstring); the projector and the
-    forms float64 or float32 (``fem.Response.compiled_arrays``), the sums float64 either way.
+    forms float64 or float32 (``fem.Response.compiled_arrays``; module docstring).
     """
     count = sources.shape[0]
     body_sources = np.empty((count, 3))

@@ -45,8 +45,9 @@ def test_forms_reproduce_the_fem_world_for_random_phasors(library_world):
         expected = world.wrench(position, rotation, SOURCES, phasors, 15.0)
         stacked = phasors.reshape(-1)
         got = np.real(np.einsum("a,kab,b->k", stacked.conj(), matrices, stacked))
-        # The world's kernel stores its arrays in float32: ~1e-7 of the largest component.
-        assert np.allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+        # The world's kernel stores its arrays in float32 (sums in float32 lanes): 1e-5 of the
+        # largest component leaves room for a CPU with fewer lanes (more terms in each sum).
+        assert np.allclose(got, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max())
 
 
 def test_single_precision_forms_are_the_double_ones_to_float32_rounding(library_world):
@@ -90,7 +91,7 @@ def test_rotating_forms_give_the_rotating_dipoles_wrench(library_world, path):
                 np.einsum("a,kab,b->k", axis, quadratic[i], axis) + linear[i] @ axis
             )
             # float32 kernel arrays in the world (above)
-            assert np.allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+            assert np.allclose(got, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max())
 
 
 @pytest.mark.slow  # a coarse FEM sphere (NGSolve, tens of seconds)

@@ -31,12 +31,12 @@ def test_the_compiled_wrench_equals_the_numpy_one(name):
 
 
 def _assert_float32_close(compiled, reference, residual, expected):
-    """The kernel stores U^T and the forms in float32 (relative rounding 6e-8 per entry, summed
-    over K or 3Q terms): each wrench component within 1e-6 of the largest, and the squared
-    residual 1 - |d|^2 / |b|^2 (what the rounding moves; the residual itself is its square root,
-    steep near 0) within 1e-7 (the smallest limit squared is above 1e-5)."""
+    """The kernel stores U^T and the forms in float32 (relative rounding 6e-8 per entry, sums in
+    float32 lanes): each wrench component within 1e-5 of the largest (room for a CPU with fewer
+    lanes), and the squared residual 1 - |d|^2 / |b|^2 (what the rounding moves; the residual is
+    its square root, steep near 0) within 1e-7 (the smallest limit squared is above 1e-5)."""
     scale = np.abs(reference).max()
-    np.testing.assert_allclose(compiled, reference, rtol=1e-6, atol=1e-6 * scale)
+    np.testing.assert_allclose(compiled, reference, rtol=1e-5, atol=1e-5 * scale)
     assert residual**2 == pytest.approx(expected**2, abs=1e-7)
 
 
@@ -93,7 +93,7 @@ def test_a_hand_made_form_gives_its_closed_form_wrench():
         0.0,
         0.5 * (abs(d[0]) ** 2 + 2.0 * abs(d[1]) ** 2),
     ]
-    np.testing.assert_allclose(wrench, expected, rtol=1e-6, atol=1e-6 * abs(expected[0]))
+    np.testing.assert_allclose(wrench, expected, rtol=1e-5, atol=1e-5 * abs(expected[0]))
 
 
 @pytest.mark.parametrize("axis", [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.95, 0.3, -0.1], [1, 2, 3]])
@@ -150,7 +150,7 @@ def test_the_commands_wrench_is_the_sum_of_each_active_source_alone():
     commands[:, 4] = [15.0, 15.0, 20.0, 15.0]
     got = world.commands_wrench(position, rotation, sources, commands.reshape(-1))
     expected = _numpy_commands_wrench(world, position, rotation, sources, commands)
-    np.testing.assert_allclose(got, expected, rtol=1e-6, atol=1e-6 * np.abs(expected).max())
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max())
     commands[:, 0] = 0.0
     assert not world.commands_wrench(position, rotation, sources, commands).any()
 

@@ -117,8 +117,9 @@ def _assert_predicts_the_reaction_of(
     predicted = _predicted(mounts, commands, debris_pose, servicer_pose, fixed, **model)
     scale = np.abs(expected).max()
     assert scale > 0.0
-    # A wrench from the FEM world's kernel (float32 arrays) holds to ~1e-7 of its largest part.
-    rtol, atol = (1e-9, 1e-10) if response is None else (1e-6, 1e-6)
+    # A wrench from the FEM world's kernel (float32 arrays, float32 lanes) holds to float32's
+    # precision, with room for a CPU with fewer lanes.
+    rtol, atol = (1e-9, 1e-10) if response is None else (1e-5, 1e-5)
     np.testing.assert_allclose(predicted, expected, rtol=rtol, atol=atol * scale)
 
 
