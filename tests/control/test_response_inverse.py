@@ -182,7 +182,9 @@ def test_solver_reaches_the_dense_search_optimum(library_world, policy):
         source = result.source_index
         applied = world.wrench(position, rotation, SOURCES[source : source + 1], phasor, 15.0)
         residual = np.sqrt(WEIGHTS) * desired - transform @ applied
-        assert residual @ residual == pytest.approx(result.cost, rel=1e-8, abs=1e-12 * norm**2)
+        # The world's wrench holds to 1e-5 of its size (float32 kernel arrays, above): the cost
+        # |r|^2 moves by at most 2 |r| |T dw|, within 2e-5 norm^2.
+        assert residual @ residual == pytest.approx(result.cost, rel=1e-8, abs=2e-5 * norm**2)
         assert 0.0 <= result.dipole_strength <= 60.0
 
 
