@@ -7,15 +7,17 @@ the quadratic forms) for the library objects and the shipped shape scenarios' ob
 open box, square frame, crossed bars), the exact copper sphere, and the same library objects as
 Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Each row gives the wall
 time and the process's CPU time per evaluation (on a shared machine the CPU time moves less).
-Prints a table (with each FEM object's modes K, fit points Q and the compiled kernel's
-multiply-adds 2 K 3Q + 12 K^2, which set its cost, and the rank its forms F_k would need in a
-truncated eigen-decomposition, ``_form_ranks``) and writes
+Prints a table (with each FEM object's modes K, fit points Q, the compiled kernel's
+multiply-adds 2 K 3Q + 12 K^2 and the bytes of its two matrices, which set its cost, and the rank
+its forms F_k would need in a truncated eigen-decomposition, ``_form_ranks``) and writes
 analysis/benchmarks/results/bench_fem_world.json.
 
 Peers of the compiled path for the library objects: the numpy path it replaced
 (``Response.numpy_wrench_and_residual`` after ``fem.phasors_from_rotating``: the reference the
-kernel is tested against), and the kernel alone (``Response.compiled_wrench``, without the
-world model's per-call Python).
+kernel is tested against); the kernel alone (``fem_kernels.response_wrench``, without the world
+model's per-call Python) on its float32 arrays and on the same arrays in float64; and the two
+matrices read once and summed, the memory-traffic floor no evaluation that uses every entry can
+go below.
 
 ``--first-use NAME ...`` instead computes the named objects' responses (library names or shipped
 scenario names) from scratch, as a first use does, and writes the wall time, the CPU time and the
@@ -32,10 +34,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from eddy_drake.common.atomic_io import atomic_write_json
-from eddy_drake.physics import fem, object_library, objects, shapes
+from eddy_drake.physics import fem, fem_kernels, object_library, objects, shapes
 from eddy_drake.physics.world import ObjectWrenchModel
 from eddy_drake.scenario import build as scenario_build
 from eddy_drake.scenario.loading import load_scenario
@@ -133,10 +136,12 @@ def _form_ranks(response) -> dict:
 
 def _size(response) -> dict:
     modes, points = int(response.force.shape[1]), len(response.fit_points)
+    _, projector, forms = response.compiled_arrays()
     return {
         "modes": modes,
         "fit_points": points,
         "kernel_multiply_adds": 2 * modes * 3 * points + 12 * modes * modes,
+        "kernel_array_bytes": int(projector.nbytes + forms.nbytes),
         "form_rank": _form_ranks(response),
     }
 
@@ -160,16 +165,45 @@ class _NumpyPath:
 
 
 class _KernelOnly:
-    """``Response.compiled_wrench`` of the first source alone (no world-model Python around it)."""
+    """``fem_kernels.response_wrench`` of the first source alone (no world-model Python around
+    it), on the response's kernel arrays (float32), or with ``float64`` on the same arrays in
+    float64 (the arithmetic before the kernel stored them in float32)."""
 
-    def __init__(self, model):
-        self.response = model._fem.response_at(15.0)
+    def __init__(self, model, float64: bool = False):
+        arrays = model._fem.response_at(15.0).compiled_arrays()
+        self.arrays = (
+            tuple(np.ascontiguousarray(a, dtype=float) for a in arrays) if float64 else arrays
+        )
         self.phasor = fem.phasors_from_rotating([0.0, 0.0, 1.0], 40.0)
+        self.sources = np.ascontiguousarray(SOURCES[:1])
         self.out = np.empty(6)
 
     def wrench(self, position, rotation, commands):
-        self.response.compiled_wrench(position, rotation, SOURCES[:1], self.phasor, 0.0, self.out)
+        fem_kernels.response_wrench(
+            position, rotation, self.sources, self.phasor, *self.arrays, 0.0, self.out
+        )
         return self.out
+
+
+@numba.njit(cache=True, fastmath=True)
+def _read_once(projector, forms):
+    """Every entry of the kernel's two matrices read once (summed): no evaluation reads less."""
+    total = np.float32(0.0)
+    for matrix in (projector, forms):
+        for k in range(matrix.shape[0]):
+            for p in range(matrix.shape[1]):
+                total += matrix[k, p]
+    return total
+
+
+class _StreamFloor:
+    """The kernel arrays read once and nothing else: the memory-traffic floor of an evaluation."""
+
+    def __init__(self, model):
+        _, self.projector, self.forms = model._fem.response_at(15.0).compiled_arrays()
+
+    def wrench(self, position, rotation, commands):
+        return _read_once(self.projector, self.forms)
 
 
 def main(argv=None) -> dict:
@@ -201,6 +235,10 @@ def main(argv=None) -> dict:
         rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
         rows[f"{name} exact (FEM, numpy path)"] = _time(_NumpyPath(model), args.repeats)
         rows[f"{name} exact (FEM, kernel alone)"] = _time(_KernelOnly(model), args.repeats)
+        rows[f"{name} exact (FEM, kernel alone, float64)"] = _time(
+            _KernelOnly(model, float64=True), args.repeats
+        )
+        rows[f"{name} exact (FEM, arrays read once)"] = _time(_StreamFloor(model), args.repeats)
         sizes[name] = _size(model._fem.response_at(15.0))
         rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
     for name in SHAPE_SCENARIOS:
@@ -215,7 +253,8 @@ def main(argv=None) -> dict:
     for name, size in sizes.items():
         print(
             f"{name:40s} K = {size['modes']}, Q = {size['fit_points']}, "
-            f"{size['kernel_multiply_adds']} multiply-adds, form rank {size['form_rank']}"
+            f"{size['kernel_multiply_adds']} multiply-adds, "
+            f"{size['kernel_array_bytes'] / 1e6:.2f} MB of arrays, form rank {size['form_rank']}"
         )
     result = {
         "microseconds_per_evaluation": {k: round(v[0] * 1e6, 2) for k, v in rows.items()},

@@ -271,12 +271,49 @@ def _add_dipole_field(px, py, pz, source, real, imag, bx, by, bz, cx, cy, cz):
 
 @numba.njit(cache=True, fastmath=True)
 def _rows_times(matrix, first, second, first_out, second_out):
-    """first_out = M first, second_out = M second, row by row (each row's two dot products in
-    one pass; the sums in the matrix's precision, their lanes reassociated)."""
-    for k in range(matrix.shape[0]):
-        a = np.float32(0.0)  # float32 sums for float32 operands (numba widens them otherwise)
-        b = np.float32(0.0)
-        for p in range(matrix.shape[1]):
+    """first_out = M first, second_out = M second: four rows of M per pass over the vectors
+    (each vector entry loaded once for four rows, eight independent sums), the sums in the
+    matrix's precision, their lanes reassociated."""
+    rows = matrix.shape[0]
+    columns = matrix.shape[1]
+    blocked = rows - rows % 4
+    zero = np.float32(0.0)  # float32 sums for float32 operands (numba widens a 0.0 literal)
+    for k in range(0, blocked, 4):
+        a0 = zero
+        b0 = zero
+        a1 = zero
+        b1 = zero
+        a2 = zero
+        b2 = zero
+        a3 = zero
+        b3 = zero
+        for p in range(columns):
+            f = first[p]
+            g = second[p]
+            u = matrix[k, p]
+            a0 += u * f
+            b0 += u * g
+            u = matrix[k + 1, p]
+            a1 += u * f
+            b1 += u * g
+            u = matrix[k + 2, p]
+            a2 += u * f
+            b2 += u * g
+            u = matrix[k + 3, p]
+            a3 += u * f
+            b3 += u * g
+        first_out[k] = a0
+        second_out[k] = b0
+        first_out[k + 1] = a1
+        second_out[k + 1] = b1
+        first_out[k + 2] = a2
+        second_out[k + 2] = b2
+        first_out[k + 3] = a3
+        second_out[k + 3] = b3
+    for k in range(blocked, rows):
+        a = zero
+        b = zero
+        for p in range(columns):
             u = matrix[k, p]
             a += u * first[p]
             b += u * second[p]
