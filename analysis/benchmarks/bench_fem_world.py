@@ -6,7 +6,8 @@ Peers in the same run: the FEM objects of the exact world (``fem.WorldObject`` t
 the quadratic forms) for the library objects and the shipped shape scenarios' objects (cylinder,
 open box, square frame, crossed bars), the exact copper sphere, and the same library objects as
 Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Each row gives the wall
-time and the process's CPU time per evaluation (on a shared machine the CPU time moves less).
+time and the process's CPU time per evaluation (on a shared machine the CPU time moves less),
+each timed after a pause that lets BLAS's threads, woken by the loading, go idle.
 Prints a table (with each FEM object's modes K, fit points Q, the compiled kernel's
 multiply-adds 2 K 3Q + 12 K^2 and the bytes of its two matrices, which set its cost, and the rank
 its forms F_k would need in a truncated eigen-decomposition, ``_form_ranks``) and writes
@@ -58,6 +59,8 @@ SOURCES = np.array(
 
 
 POSITION = np.array([0.01, -0.02, 0.0])
+#: Seconds to wait after loading a model before timing it (``_time``).
+BLAS_SPIN_WAIT_S = 0.5
 
 
 def _time(model, repeats: int) -> tuple[float, float]:
@@ -67,6 +70,9 @@ def _time(model, repeats: int) -> tuple[float, float]:
     commands[3::5] = 1.0
     commands[0] = 40.0
     model.wrench(POSITION, np.eye(3), commands)  # loads the response
+    # Loading ran BLAS: its idle threads spin on the other core for a while after, and would be
+    # counted (CPU) and compete (wall).  The evaluation itself is single-threaded.
+    time.sleep(BLAS_SPIN_WAIT_S)
     best = (np.inf, np.inf)
     for _ in range(3):
         wall, cpu = time.perf_counter(), time.process_time()
@@ -186,14 +192,18 @@ class _KernelOnly:
 
 
 @numba.njit(cache=True, fastmath=True)
+def _sum_entries(matrix):
+    total = np.float32(0.0)
+    for k in range(matrix.shape[0]):
+        for p in range(matrix.shape[1]):
+            total += matrix[k, p]
+    return total
+
+
+@numba.njit(cache=True)
 def _read_once(projector, forms):
     """Every entry of the kernel's two matrices read once (summed): no evaluation reads less."""
-    total = np.float32(0.0)
-    for matrix in (projector, forms):
-        for k in range(matrix.shape[0]):
-            for p in range(matrix.shape[1]):
-                total += matrix[k, p]
-    return total
+    return _sum_entries(projector) + _sum_entries(forms)
 
 
 class _StreamFloor:
