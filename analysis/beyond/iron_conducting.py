@@ -2,8 +2,8 @@
 
 The library's iron boxes (``aluminum_box_iron_12g``, ``_40g``: a 6 mm square slab of mu_r = 200 on
 the floor of the thin-walled aluminium box) were computed with a non-conducting insert (the
-magnetisation only).  A ``_conducting`` twin (``object_library.CONDUCTING_IRON_SUFFIX``; the 12 g
-box's so far) gives the slab soft iron's ``shapes.IRON_CONDUCTIVITY``: it carries eddy currents in its skin
+magnetisation only).  A ``_conducting`` twin of each (``object_library.CONDUCTING_IRON_SUFFIX``)
+gives the slab soft iron's ``shapes.IRON_CONDUCTIVITY``: it carries eddy currents in its skin
 delta = sqrt(2 / (w mu0 mu_r sigma)) as well as its magnetisation, and the FEM meshes it with
 elements of delta / ``fem.SKIN_ELEMENTS_PER_DEPTH``.
 

@@ -336,8 +336,9 @@ def _fig14(results_dir: Path, data: dict) -> list[dict]:
             why = (
                 "a soft-magnetic insert feels ∇⟨B²⟩, always toward the source: not net-zero. It "
                 "grows as m² like the eddy force, so neither slower paths nor distance change the "
-                "ratio; decided by the world's choice of a non-conducting iron (a conducting one, "
-                "skin depth ~3 mm at 15 Hz, would screen part of it; not solved here)"
+                "ratio; with soft iron's conductivity (skin depth ~3 mm at 15 Hz, resolved by the "
+                "mesh) the pull stays, slightly larger against the box's eddy force, and the "
+                "finding with it"
             )
         rows.append(
             {

@@ -1476,6 +1476,7 @@ FIT_RESIDUAL_LIMITS = {
     "aluminum_box": 0.014,
     "aluminum_box_iron_12g": 0.0037,
     "aluminum_box_iron_40g": 0.010,
+    "aluminum_box_iron_40g_conducting": 0.010,
     "aluminum_cylinder": 0.02,
     "aluminum_extrusions": 0.015,
     "aluminum_structure": 0.02,

@@ -577,12 +577,12 @@ CONDUCTING_IRON_SUFFIX = "_conducting"
 
 #: Objects with an iron insert on the floor of the aluminium box (Fig. 14(g, h)): insert mass, kg.
 #: The plain names keep the non-conducting insert (mu_r only) their results were computed with;
-#: a ``CONDUCTING_IRON_SUFFIX`` name is the same box with soft iron's conductivity (the 12 g box
-#: only: the 40 g slab's skin mesh is about three times larger, not computed yet).
+#: a ``CONDUCTING_IRON_SUFFIX`` name is the same box with soft iron's conductivity.
 IRON_INSERT_NAMES = {
     "aluminum_box_iron_12g": 0.012,
     "aluminum_box_iron_40g": 0.040,
     "aluminum_box_iron_12g" + CONDUCTING_IRON_SUFFIX: 0.012,
+    "aluminum_box_iron_40g" + CONDUCTING_IRON_SUFFIX: 0.040,
 }
 
 

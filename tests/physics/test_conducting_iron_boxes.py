@@ -1,4 +1,5 @@
-"""The library's iron box with a conducting insert (``aluminum_box_iron_12g_conducting``).
+"""The library's iron boxes with a conducting insert (``aluminum_box_iron_12g_conducting``,
+``aluminum_box_iron_40g_conducting``), each against its non-conducting twin:
 
 * the same geometry, mass and inertia as the non-conducting box, the insert with soft iron's
   ``shapes.IRON_CONDUCTIVITY`` and ``IRON_MU_R``; the non-conducting names keep their shipped
@@ -16,8 +17,7 @@ import pytest
 from eddy_drake.physics import fem, object_library, shapes
 from eddy_drake.physics.world import ObjectWrenchModel
 
-NAME = "aluminum_box_iron_12g_conducting"
-PLAIN = "aluminum_box_iron_12g"
+CONDUCTING = ("aluminum_box_iron_12g_conducting", "aluminum_box_iron_40g_conducting")
 
 
 def _uniform_loss_and_torque(name: str, axis: np.ndarray) -> tuple[float, float]:
@@ -27,9 +27,14 @@ def _uniform_loss_and_torque(name: str, axis: np.ndarray) -> tuple[float, float]
     return result.joule_loss(d), result.wrench_from_coefficients(d)[3:] @ axis
 
 
-def test_the_conducting_box_is_the_plain_box_with_a_conducting_insert():
-    conducting = object_library.library_shape(NAME)
-    plain = object_library.library_shape(PLAIN)
+def _plain(name: str) -> str:
+    return name.removesuffix(object_library.CONDUCTING_IRON_SUFFIX)
+
+
+@pytest.mark.parametrize("name", CONDUCTING)
+def test_the_conducting_box_is_the_plain_box_with_a_conducting_insert(name):
+    conducting = object_library.library_shape(name)
+    plain = object_library.library_shape(_plain(name))
     (insert,) = conducting["inserts"]
     assert insert["conductivity"] == shapes.IRON_CONDUCTIVITY == 1.0e7
     assert insert["mu_r"] == shapes.IRON_MU_R
@@ -37,8 +42,8 @@ def test_the_conducting_box_is_the_plain_box_with_a_conducting_insert():
     assert {**insert, "conductivity": 0.0} == plain["inserts"][0]
     assert conducting["parts"] == plain["parts"]
     np.testing.assert_array_equal(
-        object_library.library_mass_matrix_diagonal(NAME),
-        object_library.library_mass_matrix_diagonal(PLAIN),
+        object_library.library_mass_matrix_diagonal(name),
+        object_library.library_mass_matrix_diagonal(_plain(name)),
     )
     # The non-conducting boxes' responses are the files their results were computed with.
     for name, key in (
@@ -48,22 +53,24 @@ def test_the_conducting_box_is_the_plain_box_with_a_conducting_insert():
         shape, sigma = fem.library_conductor(name)
         assert fem.response_key(shape, sigma, 15.0, fem.world_degree(shape)) == key
         assert (fem.SHIPPED_DIR / f"{key}.npz").is_file()
-    shape, sigma = fem.library_conductor(NAME)
+    shape, sigma = fem.library_conductor(name)
     assert fem.is_shipped(shape, sigma)
 
 
+@pytest.mark.parametrize("name", CONDUCTING)
 @pytest.mark.parametrize("axis", np.eye(3).tolist())
-def test_the_conducting_box_balances_energy_and_dissipates_more(axis):
+def test_the_conducting_box_balances_energy_and_dissipates_more(name, axis):
     axis = np.asarray(axis)
     omega = 2.0 * np.pi * 15.0
-    loss, torque = _uniform_loss_and_torque(NAME, axis)
+    loss, torque = _uniform_loss_and_torque(name, axis)
     assert loss > 0.0
     assert loss == pytest.approx(torque * omega, rel=0.02)
-    plain_loss, plain_torque = _uniform_loss_and_torque(PLAIN, axis)
+    plain_loss, plain_torque = _uniform_loss_and_torque(_plain(name), axis)
     assert loss > plain_loss and torque > plain_torque
 
 
-def test_only_the_exact_world_takes_the_conducting_box():
-    body = object_library.library_object(NAME)
+@pytest.mark.parametrize("name", CONDUCTING)
+def test_only_the_exact_world_takes_the_conducting_box(name):
+    body = object_library.library_object(name)
     with pytest.raises(ValueError, match="truth_model"):
-        ObjectWrenchModel(body, [[0.0, 0.0, -0.1]], "fea", library_name=NAME)
+        ObjectWrenchModel(body, [[0.0, 0.0, -0.1]], "fea", library_name=name)
