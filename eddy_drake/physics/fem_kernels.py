@@ -101,9 +101,8 @@ def response_wrench(
             body_sources[s, j] = lever
             moments_real[s, j] = real
             moments_imag[s, j] = imag
-    count = points.shape[1]
-    field_real = np.empty(3 * count, dtype=projector.dtype)
-    field_imag = np.empty(3 * count, dtype=projector.dtype)
+    field_real = np.empty(3 * points.shape[1], dtype=projector.dtype)
+    field_imag = np.empty(3 * points.shape[1], dtype=projector.dtype)
     total = _dipole_field(points, body_sources, moments_real, moments_imag, field_real, field_imag)
     modes = projector.shape[0]
     x = np.empty(modes, dtype=projector.dtype)

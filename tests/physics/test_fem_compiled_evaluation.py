@@ -57,8 +57,8 @@ def _hand_made(modes_kept: int, rng, forms=None):
 
 @pytest.mark.parametrize("modes_kept", [1, 2, 3, 5, 6, 7, 8])
 def test_any_mode_count_evaluates_as_the_numpy_path(modes_kept):
-    # K = 1..8 covers the four-row projection blocks and the two-row form blocks with every
-    # remainder (the shipped responses all have K divisible by 8).
+    # K = 1..8 covers the four-row blocks of the projection with every remainder and of the
+    # stacked forms (6K rows: remainder 0 or 2; the shipped responses all have K divisible by 8).
     rng = np.random.default_rng(modes_kept)
     response = _hand_made(modes_kept, rng)
     position = np.array([0.003, -0.002, 0.001])
@@ -164,3 +164,15 @@ def test_an_active_source_at_a_bad_frequency_is_an_error_naming_it(bad):
         world.commands_wrench(
             np.zeros(3), np.eye(3), [[0.1, 0.0, -0.1], [0.0, 0.1, -0.1]], commands
         )
+
+
+@pytest.mark.parametrize("sources", [1, 3])
+def test_commands_for_another_number_of_sources_are_an_error_naming_them(sources):
+    # The kernel reads one position per command row, without bounds checks: a mismatch must not
+    # reach it.
+    shape, sigma = fem.library_conductor("copper_cuboid")
+    world = fem.WorldObject(shape, sigma)
+    commands = np.array([40.0, 0.0, 0.0, 1.0, 15.0] * 2)
+    positions = np.tile([0.1, 0.0, -0.1], (sources, 1))
+    with pytest.raises(ValueError, match="commands: 10 values for"):
+        world.commands_wrench(np.zeros(3), np.eye(3), positions, commands)
