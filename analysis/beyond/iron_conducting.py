@@ -16,7 +16,7 @@ rotating dipole's work w a . (tau - s x f)); merged into ``fem_responses.json`` 
 ``close_sources.json`` of ``--out``.  ngsolve required; run niced, one object at a time.
 
 Without ``--solve`` (the responses shipped): the closed loops that made the finding, for each
-conducting box and its non-conducting twin, seed 0:
+conducting box and its non-conducting twin, seeds ``SEEDS`` (the summary: their mean and range):
 
 * ``known_shape``'s rows: the adaptive sphere model and the response model, 900 s;
 * ``fig14``'s row: the paper's adaptive controller (Fig. 14 g, h), 2400 s (the conducting boxes: the
@@ -55,6 +55,9 @@ CONDUCTING = tuple(
 PLAIN = tuple(name.removesuffix(object_library.CONDUCTING_IRON_SUFFIX) for name in CONDUCTING)
 BOXES = PLAIN + CONDUCTING
 MODELS = ("sphere", "response")
+#: Seeds of every closed loop (the model grid's three): a failing run's error and the time it hits
+#: the wall move from seed to seed (a run-away loop), its outcome should not.
+SEEDS = (0, 1, 2)
 FIG14_DURATION_S = 2400.0
 QUICK_DURATION_S = 60.0
 
@@ -111,16 +114,17 @@ def solve(names, out) -> dict:
     return records
 
 
-def jobs(duration_s: float) -> list[dict]:
-    """known_shape's two models at ``duration_s`` and fig14's adaptive row, per box, seed 0."""
+def jobs(duration_s: float, seeds=SEEDS) -> list[dict]:
+    """known_shape's two models at ``duration_s`` and fig14's adaptive row, per box and seed."""
     out = [
         {
             "object": name,
             "model": model,
             "group": "known_shape",
-            "seed": 0,
-            "overrides": known_shape.trial_overrides(name, model, 0, duration_s),
+            "seed": seed,
+            "overrides": known_shape.trial_overrides(name, model, seed, duration_s),
         }
+        for seed in seeds
         for name in BOXES
         for model in MODELS
     ]
@@ -130,9 +134,10 @@ def jobs(duration_s: float) -> list[dict]:
             "object": name,
             "model": "fig14_adaptive",
             "group": "fig14",
-            "seed": 0,
-            "overrides": fig14.trial_overrides(name, 0, fig14_duration),
+            "seed": seed,
+            "overrides": fig14.trial_overrides(name, seed, fig14_duration),
         }
+        for seed in seeds
         for name in CONDUCTING
     ]
     return out
@@ -180,9 +185,26 @@ def run_trial(scenario) -> dict:
     return known_shape.run_trial(scenario)
 
 
+def _runs_text(runs: list[dict]) -> str:
+    """The seeds' mean position error (its range) and how many completed or hit the wall (when)."""
+    errors = [1e3 * r["mean_position_error_m"] for r in runs]
+    text = f"{np.mean(errors):.1f} mm"
+    if len(runs) > 1:
+        text += f" ({min(errors):.1f}-{max(errors):.1f})"
+    walls = [r["end_time_s"] for r in runs if not r["completed"]]
+    if not walls:
+        return text + (", completed" if len(runs) == 1 else f", {len(runs)}/{len(runs)} completed")
+    when = f"{min(walls):.0f}" + (f"-{max(walls):.0f}" if len(walls) > 1 else "")
+    count = "" if len(runs) == 1 else f" {len(walls)}/{len(runs)}"
+    return text + f", wall{count} at {when} s"
+
+
 def summary_text(results: list[dict], pull: dict | None) -> str:
-    """One sentence per box pair: the pull and the closed loops without and with conduction."""
-    by_key = {(r["object"], r["model"]): r for r in results}
+    """One sentence per box pair: the pull and the closed loops (over the seeds) without and with
+    conduction."""
+    by_key: dict[tuple[str, str], list[dict]] = {}
+    for r in results:
+        by_key.setdefault((r["object"], r["model"]), []).append(r)
     parts = []
     for plain, conducting in zip(PLAIN, CONDUCTING, strict=True):
         label = plain.split("_")[-1]
@@ -199,14 +221,12 @@ def summary_text(results: list[dict], pull: dict | None) -> str:
             pair = [by_key.get((n, model)) for n in (plain, conducting)]
             if None in pair:
                 continue
-            cells = [
-                f"{1e3 * r['mean_position_error_m']:.1f} mm, "
-                + ("completed" if r["completed"] else f"wall at {r['end_time_s']:.0f} s")
-                for r in pair
-            ]
+            cells = [_runs_text(runs) for runs in pair]
             text.append(f"{model}: {cells[0]} -> {cells[1]} conducting")
         parts.append("; ".join(text))
-    return ". ".join(parts)
+    seeds = sorted({r["seed"] for r in results})
+    suffix = f" (mean over seeds {', '.join(map(str, seeds))})" if len(seeds) > 1 else ""
+    return ". ".join(parts) + suffix
 
 
 def main(argv=None) -> dict:
@@ -235,6 +255,7 @@ def main(argv=None) -> dict:
         [
             ("object", "34s"),
             ("model", "15s"),
+            ("seed", "4d"),
             ("position mm", "11.1f"),
             ("saturated %", "11.0f"),
             ("completed", "16s"),
@@ -243,6 +264,7 @@ def main(argv=None) -> dict:
             (
                 r["object"],
                 r["model"],
+                r["seed"],
                 1e3 * r["mean_position_error_m"],
                 100.0 * r["saturation_fraction"],
                 "yes" if r["completed"] else f"wall at {r['end_time_s']:.0f} s",
@@ -256,7 +278,7 @@ def main(argv=None) -> dict:
             "base_scenario": known_shape.BASE_SCENARIO,
             "duration_s": duration,
             "fig14_duration_s": max(j["overrides"]["simulation"]["duration_s"] for j in items),
-            "seed": 0,
+            "seeds": sorted({j["seed"] for j in items}),
             "iron_conductivity": shapes.IRON_CONDUCTIVITY,
             "iron_mu_r": shapes.IRON_MU_R,
             "quick": args.quick,
