@@ -172,8 +172,8 @@ class _NumpyPath:
 
 class _KernelOnly:
     """``fem_kernels.response_wrench`` of the first source alone (no world-model Python around
-    it), on the response's kernel arrays (float32), or with ``float64`` on the same arrays in
-    float64 (the arithmetic before the kernel stored them in float32)."""
+    it), on the response's kernel arrays (float32), or with ``float64`` the same kernel on those
+    arrays in float64 (what float32 storage saves)."""
 
     def __init__(self, model, float64: bool = False):
         arrays = model._fem.response_at(15.0).compiled_arrays()

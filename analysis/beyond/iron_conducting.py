@@ -114,8 +114,9 @@ def solve(names, out) -> dict:
     return records
 
 
-def jobs(duration_s: float, seeds=SEEDS) -> list[dict]:
-    """known_shape's two models at ``duration_s`` and fig14's adaptive row, per box and seed."""
+def jobs(duration_s: float) -> list[dict]:
+    """known_shape's two models at ``duration_s`` and fig14's adaptive row, per box and seed
+    (``SEEDS``)."""
     out = [
         {
             "object": name,
@@ -124,7 +125,7 @@ def jobs(duration_s: float, seeds=SEEDS) -> list[dict]:
             "seed": seed,
             "overrides": known_shape.trial_overrides(name, model, seed, duration_s),
         }
-        for seed in seeds
+        for seed in SEEDS
         for name in BOXES
         for model in MODELS
     ]
@@ -137,7 +138,7 @@ def jobs(duration_s: float, seeds=SEEDS) -> list[dict]:
             "seed": seed,
             "overrides": fig14.trial_overrides(name, seed, fig14_duration),
         }
-        for seed in seeds
+        for seed in SEEDS
         for name in CONDUCTING
     ]
     return out
