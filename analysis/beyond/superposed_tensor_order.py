@@ -8,8 +8,10 @@ tensor's wrench error on the boxes is several times its one-source error (the cr
 sources), and refitting order 1 to superposed commands recovers little of it, while order 2 does
 (the numbers are on the Control page).  This
 runs the same trials as the grid's (``model_grid.jobs_for``'s scenario, overrides and seeds) with
-``estimator.tensor_order: 2`` and sets them beside the grid's order-1 cells
-(``model_grid.json``).
+``estimator.tensor_order: 2`` and sets them beside the grid's order-1 cells: those of the
+``model_grid.json`` in the same ``--out`` folder when there is one (a ``--quick`` grid beside a
+``--quick`` run), else the committed grid's; the record names the file and says when its duration
+or seeds differ from this run's.
 
 Usage: ``python -m analysis.beyond.superposed_tensor_order [--quick] [--objects ...] [--seeds N]
 [--out DIR] [--workers N]``; writes ``superposed_tensor_order.json``.
@@ -23,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.beyond import known_shape, model_grid
-from analysis.common.results import write_json
+from analysis.common.results import ROOT, committed_path, result_path, write_json
 from analysis.common.runner import experiment_parser, print_table, scenario_trials
 from analysis.paper import fig14_nonspherical as fig14
 
@@ -32,7 +34,7 @@ NAME = "superposed_tensor_order"
 OBJECTS = ("aluminum_structure", "aluminum_box_iron_40g")
 MODEL, ACTUATION, ORDER = "tensor_seeded", "superposition", 2
 LABELS = ("object", "seed")
-GRID_RESULTS = Path(model_grid.__file__).with_name("results") / "model_grid.json"
+GRID_NAME = "model_grid.json"
 
 
 def jobs_for(objects, seeds, duration_s: float) -> list[dict]:
@@ -44,16 +46,30 @@ def jobs_for(objects, seeds, duration_s: float) -> list[dict]:
     ]
 
 
-def grid_cells() -> dict:
-    """The grid's order-1 cells of the same model and actuation, by object (empty if absent)."""
-    if not GRID_RESULTS.exists():
-        return {}
-    cells = json.loads(GRID_RESULTS.read_text())["summary"]["cells"]
-    return {
+def grid_file(out) -> Path:
+    """The grid record beside this run's (``OUT/model_grid.json``), else the committed one."""
+    beside = result_path(Path(out), GRID_NAME)
+    return beside if beside.is_file() else committed_path(GRID_NAME)
+
+
+def grid_cells(path: Path) -> tuple[dict, dict]:
+    """(the grid's order-1 cells of the same model and actuation by object, the grid's
+    settings), both empty when ``path`` does not exist."""
+    if not path.is_file():
+        return {}, {}
+    record = json.loads(path.read_text())
+    cells = record["summary"]["cells"]
+    matching = {
         c["object"]: c
         for c in cells
         if (c["model"], c["actuation"]) == (MODEL, ACTUATION) or c["object"] == model_grid.BASELINE
     }
+    return matching, record.get("settings", {})
+
+
+def _shown(path: Path) -> str:
+    path = path.resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def main(argv=None) -> dict:
@@ -66,7 +82,21 @@ def main(argv=None) -> dict:
     jobs = jobs_for(args.objects, range(seeds), duration)
     print(f"{NAME}: {len(jobs)} trials of {duration:.0f} s on {args.workers} workers", flush=True)
     results = scenario_trials(NAME, known_shape.__name__, jobs, args, fig14.BASE_SCENARIO, LABELS)
-    grid = grid_cells()
+    grid_path = grid_file(args.out)
+    grid, grid_settings = grid_cells(grid_path)
+    differs = [
+        key
+        for key, value in (("duration_s", duration), ("seeds", seeds))
+        if grid_settings and grid_settings.get(key) != value
+    ]
+    if not grid:
+        print(f"{NAME}: no grid record at {_shown(grid_path)}: the order-1 columns stay empty")
+    elif differs:
+        print(
+            f"{NAME}: the order-1 cells come from {_shown(grid_path)}, whose "
+            + ", ".join(f"{key} {grid_settings.get(key)}" for key in differs)
+            + " differ from this run's"
+        )
     reference = grid.get(model_grid.BASELINE, {}).get("mean_position_error_m")
     rows, objects = [], {}
     for name in args.objects:
@@ -107,6 +137,7 @@ def main(argv=None) -> dict:
         "description": "the shape-seeded tensor superposed at order 2 against the grid's order 1, "
         "on the FEM world's square task",
         "settings": {"duration_s": duration, "seeds": seeds, "order": ORDER, "quick": args.quick},
+        "order_1_grid": {"file": _shown(grid_path), "settings_that_differ": differs},
         "copper_sphere_error_m": reference,
         "objects": objects,
         "trials": results,

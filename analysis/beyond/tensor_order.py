@@ -95,10 +95,10 @@ def median_errors(wrenches, guess) -> dict[str, float]:
     return errors
 
 
-def superposed_samples(spec, conductivity, workspace, frequency_hz, count, seed):
+def superposed_samples(world, workspace, frequency_hz, count, seed):
     """(positions (N, 3), rotations (N, 3, 3), phasors (N, n, 3), FEM wrenches (N, 6)) of random
-    superposed commands at poses of ``workspace`` (module docstring); poses the FEM world refuses
-    (a source too close for its fit) are dropped."""
+    superposed commands at poses of ``workspace`` (module docstring) in the FEM ``world``
+    (``fem.WorldObject``); poses it refuses (a source too close for its fit) are dropped."""
     poses = shape_seed.sample_configurations(workspace, count, seed)
     rng = np.random.default_rng(seed)
     sources = workspace.source_positions
@@ -107,7 +107,6 @@ def superposed_samples(spec, conductivity, workspace, frequency_hz, count, seed)
     )
     scale = shape_seed.SAMPLE_DIPOLE * rng.random((count, len(sources), 1))
     phasors *= scale / np.linalg.norm(phasors, axis=2, keepdims=True)
-    world = fem.WorldObject(shapes.normalize_shape(spec), conductivity)
     wrenches = np.zeros((count, 6))
     kept = np.zeros(count, dtype=bool)
     for i in range(count):
@@ -132,10 +131,9 @@ def superposed_basis(sources, order: int, samples) -> np.ndarray:
 
 def superposed_errors(spec, conductivity, workspace, frequency_hz, one_source_fits, count):
     """Per order: held-out superposed errors of the one-source fit and of a superposed refit."""
-    train = superposed_samples(spec, conductivity, workspace, frequency_hz, count, SUPERPOSED_SEED)
-    test = superposed_samples(
-        spec, conductivity, workspace, frequency_hz, count, SUPERPOSED_SEED + 1
-    )
+    world = fem.WorldObject(shapes.normalize_shape(spec), conductivity)  # one load for both sets
+    train = superposed_samples(world, workspace, frequency_hz, count, SUPERPOSED_SEED)
+    test = superposed_samples(world, workspace, frequency_hz, count, SUPERPOSED_SEED + 1)
     rows = {}
     for model, order in TENSOR_ORDERS.items():
         test_basis = superposed_basis(workspace.source_positions, order, test)

@@ -160,3 +160,27 @@ def test_the_figure_names_every_model_even_when_the_first_object_has_only_one(
     assert {"sphere, one at a time", "response, one at a time", "response, superposition"} <= set(
         labels
     )
+
+
+def test_the_order_2_runs_read_the_grid_beside_them_before_the_committed_one(tmp_path):
+    from analysis.beyond import superposed_tensor_order as order_runs
+    from analysis.common.results import committed_path
+
+    assert order_runs.grid_file(tmp_path) == committed_path("model_grid.json")
+    cell = {"object": "aluminum_box_iron_40g", "model": "tensor_seeded"}
+    cells = [
+        dict(cell, actuation="superposition", mean_position_error_m=0.004),
+        dict(cell, actuation="one_at_a_time", mean_position_error_m=0.002),
+        {"object": model_grid.BASELINE, "model": "sphere", "actuation": "one_at_a_time"},
+    ]
+    settings = {"duration_s": 60.0, "seeds": 1, "quick": True}
+    (tmp_path / "model_grid.json").write_text(
+        json.dumps({"settings": settings, "summary": {"cells": cells}})
+    )
+    path = order_runs.grid_file(tmp_path)
+    assert path == tmp_path / "model_grid.json"
+    found, found_settings = order_runs.grid_cells(path)
+    assert found_settings == settings
+    assert found["aluminum_box_iron_40g"]["mean_position_error_m"] == 0.004  # superposed only
+    assert set(found) == {"aluminum_box_iron_40g", model_grid.BASELINE}
+    assert order_runs.grid_cells(tmp_path / "missing.json") == ({}, {})
