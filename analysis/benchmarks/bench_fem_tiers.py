@@ -98,7 +98,7 @@ class NestedResponse:
         samples = samples.transpose(0, 2, 1).reshape(-1, basis_count)  # row 3 q + c
         if response.modes.shape[1] != basis_count:
             raise ValueError("nested modes need the fit's SVD untruncated (K = N)")
-        self.modes, self.triangle = np.linalg.qr(samples)
+        self.modes, _ = np.linalg.qr(samples)
         turn = response.projector @ self.modes  # O = U^T Q: d_svd = O d_nested
         forms = np.concatenate([response.force, response.torque])
         self.forms = np.einsum("kl,ikm,mn->iln", turn, forms, turn)
@@ -257,7 +257,7 @@ def study(name: str, pairs: int, repeats: int, seed: int = 0) -> dict:
     basis_count = fem.basis_size(degree)
     samples = fem.basis_fields(response.fit_points, degree, response.scale)
     samples = samples.transpose(0, 2, 1).reshape(-1, basis_count)
-    triangle = response.projector @ samples  # d = (U^T Phi) c for a field Phi c
+    coefficient_map = response.projector @ samples  # d = (U^T Phi) c for a field Phi c
     far = {}
     for ratio in FAR_DISTANCES:
         differences = []
@@ -267,7 +267,7 @@ def study(name: str, pairs: int, repeats: int, seed: int = 0) -> dict:
             body_phasor = fem.phasors_from_rotating(rng.normal(size=3), STRENGTH)[0]
             world, _ = response.body_wrench(body_source[None], body_phasor[None])
             c = harmonic_coefficients(body_source, body_phasor, degree, response.scale)
-            wrench = response.wrench_from_coefficients(triangle @ c)
+            wrench = response.wrench_from_coefficients(coefficient_map @ c)
             differences.append(_relative(wrench, world))
         far[f"{ratio:g}"] = _summary(differences)
     record["harmonic_far_path_difference_by_distance_over_rho"] = far
