@@ -7,13 +7,16 @@ the quadratic forms) for the library objects and the shipped shape scenarios' ob
 open box, square frame, crossed bars), the exact copper sphere, and the same library objects as
 Table 1 "fea" sphere lattices.  One evaluation = one object-source pair.  Each row gives the wall
 time and the process's CPU time per evaluation (on a shared machine the CPU time moves less),
-each timed after a pause that lets BLAS's threads, woken by the loading, go idle.
+each timed after a pause that lets BLAS's threads, woken by the loading, go idle, and
+one object's peers interleaved round by round (``_time_peers``).
 Prints a table (with each FEM object's modes K, fit points Q, the compiled kernel's
 multiply-adds 2 K 3Q + 12 K^2 and the bytes of its two matrices, which set its cost, and the rank
 its forms F_k would need in a truncated eigen-decomposition, ``_form_ranks``) and writes
 analysis/benchmarks/results/bench_fem_world.json.
 
-Peers of the compiled path for the library objects: the numpy path it replaced
+Peers of the compiled path for the library objects: the world of superposition (all four
+sources' phasors in one evaluation, ``ObjectWrenchModel.phasor_wrench``: the fields add before
+they are projected, so the arrays are read once for four pairs; its time per pair); the numpy path it replaced
 (``Response.numpy_wrench_and_residual`` after ``fem.phasors_from_rotating``: the reference the
 kernel is tested against); the kernel alone (``fem_kernels.response_wrench``, without the world
 model's per-call Python) on its float32 arrays and on the same arrays in float64; and the two
@@ -63,23 +66,32 @@ POSITION = np.array([0.01, -0.02, 0.0])
 BLAS_SPIN_WAIT_S = 0.5
 
 
-def _time(model, repeats: int) -> tuple[float, float]:
-    """(wall s, CPU s) per ``model.wrench`` call: the best of three runs of ``repeats`` calls."""
+#: Rounds of ``_time_peers``: each peer's time is its best round.
+ROUNDS = 5
+
+
+def _time_peers(peers: dict, repeats: int) -> dict[str, tuple[float, float]]:
+    """(wall s, CPU s) per ``model.wrench`` call of each peer: the best of ``ROUNDS`` rounds of
+    ``repeats`` calls, the peers interleaved round by round (the host's speed drifts between
+    rows; interleaved, the peers of one object see the same drift)."""
     commands = np.zeros(20)
     commands[4::5] = 15.0
     commands[3::5] = 1.0
     commands[0] = 40.0
-    model.wrench(POSITION, np.eye(3), commands)  # loads the response
+    for model in peers.values():
+        model.wrench(POSITION, np.eye(3), commands)  # loads the response
     # Loading ran BLAS: its idle threads spin on the other core for a while after, and would be
     # counted (CPU) and compete (wall).  The evaluation itself is single-threaded.
     time.sleep(BLAS_SPIN_WAIT_S)
-    best = (np.inf, np.inf)
-    for _ in range(3):
-        wall, cpu = time.perf_counter(), time.process_time()
-        for _ in range(repeats):
-            model.wrench(POSITION, np.eye(3), commands)
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        best = (min(best[0], wall / repeats), min(best[1], cpu / repeats))
+    best = dict.fromkeys(peers, (np.inf, np.inf))
+    for _ in range(ROUNDS):
+        for key, model in peers.items():
+            wall, cpu = time.perf_counter(), time.process_time()
+            for _ in range(repeats):
+                model.wrench(POSITION, np.eye(3), commands)
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+            best[key] = (min(best[key][0], wall / repeats), min(best[key][1], cpu / repeats))
+        time.sleep(BLAS_SPIN_WAIT_S)  # the numpy path (last) woke BLAS's threads
     return best
 
 
@@ -170,6 +182,22 @@ class _NumpyPath:
         return total
 
 
+class _SuperposedPerPair:
+    """The FEM world of superposition (``ObjectWrenchModel.phasor_wrench``): all four sources'
+    phasors at once, so one evaluation serves four object-source pairs (the fields add before
+    the projection); timed per call, reported per pair."""
+
+    SOURCES = 4
+
+    def __init__(self, model):
+        self.model = model
+        rng = np.random.default_rng(0)
+        self.phasors = 10.0 * (rng.standard_normal((4, 3)) + 1j * rng.standard_normal((4, 3)))
+
+    def wrench(self, position, rotation, commands):
+        return self.model.phasor_wrench(position, rotation, self.phasors, 15.0)
+
+
 class _KernelOnly:
     """``fem_kernels.response_wrench`` of the first source alone (no world-model Python around
     it), on the response's kernel arrays (float32), or with ``float64`` the same kernel on those
@@ -238,25 +266,37 @@ def main(argv=None) -> dict:
     rows = {}
     sizes = {}
     sphere = objects.single_sphere("copper", 0.02)
-    rows["copper_sphere exact"] = _time(ObjectWrenchModel(sphere, SOURCES, "exact"), args.repeats)
+    rows.update(
+        _time_peers(
+            {"copper_sphere exact": ObjectWrenchModel(sphere, SOURCES, "exact")}, args.repeats
+        )
+    )
     for name in object_library.LIBRARY_NAMES:
         body = object_library.library_object(name)
         model = ObjectWrenchModel(body, SOURCES, "exact", library_name=name)
-        rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
-        rows[f"{name} exact (FEM, numpy path)"] = _time(_NumpyPath(model), args.repeats)
-        rows[f"{name} exact (FEM, kernel alone)"] = _time(_KernelOnly(model), args.repeats)
-        rows[f"{name} exact (FEM, kernel alone, float64)"] = _time(
-            _KernelOnly(model, float64=True), args.repeats
-        )
-        rows[f"{name} exact (FEM, arrays read once)"] = _time(_StreamFloor(model), args.repeats)
+        peers = {
+            f"{name} exact (FEM)": model,
+            f"{name} exact (FEM, superposed, per pair)": _SuperposedPerPair(model),
+            f"{name} exact (FEM, kernel alone)": _KernelOnly(model),
+            f"{name} exact (FEM, kernel alone, float64)": _KernelOnly(model, float64=True),
+            f"{name} exact (FEM, arrays read once)": _StreamFloor(model),
+            f"{name} fea lattice": ObjectWrenchModel(body, SOURCES, "fea"),
+            # Last in each round: its BLAS products wake threads that spin on the other core.
+            f"{name} exact (FEM, numpy path)": _NumpyPath(model),
+        }
+        timed = _time_peers(peers, args.repeats)
+        superposed = f"{name} exact (FEM, superposed, per pair)"
+        timed[superposed] = tuple(t / _SuperposedPerPair.SOURCES for t in timed[superposed])
+        rows.update(timed)
         sizes[name] = _size(model._fem.response_at(15.0))
-        rows[f"{name} fea lattice"] = _time(ObjectWrenchModel(body, SOURCES, "fea"), args.repeats)
+    shape_peers = {}
     for name in SHAPE_SCENARIOS:
         scenario = load_scenario(name)
         body = scenario_build.rigid_object(scenario)
         model = scenario_build.world_wrench_model(scenario, body, SOURCES)
-        rows[f"{name} exact (FEM)"] = _time(model, args.repeats)
+        shape_peers[f"{name} exact (FEM)"] = model
         sizes[name] = _size(model._fem.response_at(15.0))
+    rows.update(_time_peers(shape_peers, args.repeats))
     print(f"{'world model':48s} {'us wall':>10s} {'us CPU':>10s}")
     for key, (wall, cpu) in rows.items():
         print(f"{key:48s} {wall * 1e6:10.1f} {cpu * 1e6:10.1f}")
