@@ -691,9 +691,15 @@ def test_a_stale_ahead_of_time_module_is_not_used(monkeypatch):
     monkeypatch.setattr(eddy_drake.control, "_inverse_aot", stale, raising=False)
     monkeypatch.setattr(inverse, "_KERNEL", None)
     monkeypatch.setattr(inverse, "kernel_origin", None)
+    # The decision is under test, not numba's compile of the fallback (the slow test above runs
+    # the compiled JIT against the default): a stand-in keeps this test free of a cold compile.
+    from eddy_drake.control import inverse_kernels
+
+    compiled = object()
+    monkeypatch.setattr(inverse_kernels, "jit_solve", lambda: compiled)
     with pytest.warns(RuntimeWarning, match="another version of inverse_kernels.py"):
         kernel = inverse._kernel()
-    assert inverse.kernel_origin == "jit" and kernel is not None
+    assert inverse.kernel_origin == "jit" and kernel is compiled
     monkeypatch.setenv("EDDY_DRAKE_INVERSE_KERNEL", "fortran")
     monkeypatch.setattr(inverse, "_KERNEL", None)
     with pytest.raises(ValueError, match="EDDY_DRAKE_INVERSE_KERNEL"):
