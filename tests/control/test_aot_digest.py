@@ -40,12 +40,18 @@ def copy_of_build(tmp_path, monkeypatch):
 
 
 @needs_build
-def test_a_truncated_build_is_refused_before_import_and_the_jit_serves(copy_of_build):
+def test_a_truncated_build_is_refused_before_import_and_the_jit_serves(copy_of_build, monkeypatch):
     copy_of_build.write_bytes(copy_of_build.read_bytes()[: 64 * 1024])  # record: the whole file
     assert "does not match its digest" in inverse.aot_extension_problem(copy_of_build)
+    # The loader's decision is under test, not numba's compile of the fallback (the slow test in
+    # test_inverse runs the compiled JIT against the default): a stand-in for the compile.
+    from eddy_drake.control import inverse_kernels
+
+    compiled = object()
+    monkeypatch.setattr(inverse_kernels, "jit_solve", lambda: compiled)
     with pytest.warns(RuntimeWarning, match="does not match its digest"):
         kernel = inverse._kernel()
-    assert inverse.kernel_origin == "jit" and kernel is not None
+    assert inverse.kernel_origin == "jit" and kernel is compiled
     assert inverse.AOT_MODULE not in sys.modules  # never mapped
 
 
