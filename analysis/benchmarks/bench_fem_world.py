@@ -16,8 +16,8 @@ analysis/benchmarks/results/bench_fem_world.json.
 
 Peers of the compiled path for the library objects: the world of superposition (all four
 sources' phasors in one evaluation, ``ObjectWrenchModel.phasor_wrench``: the fields add before
-they are projected, so the arrays are read once for four pairs; its time per pair); the numpy path it replaced
-(``Response.numpy_wrench_and_residual`` after ``fem.phasors_from_rotating``: the reference the
+they are projected, so the arrays are read once for four pairs; its time per pair); the numpy
+path it replaced (``Response.numpy_wrench_and_residual`` after ``fem.phasors_from_rotating``: the reference the
 kernel is tested against); the kernel alone (``fem_kernels.response_wrench``, without the world
 model's per-call Python) on its float32 arrays and on the same arrays in float64; and the two
 matrices read once and summed, the memory-traffic floor no evaluation that uses every entry can
@@ -187,12 +187,13 @@ class _SuperposedPerPair:
     phasors at once, so one evaluation serves four object-source pairs (the fields add before
     the projection); timed per call, reported per pair."""
 
-    SOURCES = 4
+    PAIRS = len(SOURCES)
 
     def __init__(self, model):
         self.model = model
         rng = np.random.default_rng(0)
-        self.phasors = 10.0 * (rng.standard_normal((4, 3)) + 1j * rng.standard_normal((4, 3)))
+        shape = (self.PAIRS, 3)
+        self.phasors = 10.0 * (rng.standard_normal(shape) + 1j * rng.standard_normal(shape))
 
     def wrench(self, position, rotation, commands):
         return self.model.phasor_wrench(position, rotation, self.phasors, 15.0)
@@ -286,7 +287,7 @@ def main(argv=None) -> dict:
         }
         timed = _time_peers(peers, args.repeats)
         superposed = f"{name} exact (FEM, superposed, per pair)"
-        timed[superposed] = tuple(t / _SuperposedPerPair.SOURCES for t in timed[superposed])
+        timed[superposed] = tuple(t / _SuperposedPerPair.PAIRS for t in timed[superposed])
         rows.update(timed)
         sizes[name] = _size(model._fem.response_at(15.0))
     shape_peers = {}
