@@ -98,6 +98,7 @@ class NestedResponse:
         samples = samples.transpose(0, 2, 1).reshape(-1, basis_count)  # row 3 q + c
         if response.modes.shape[1] != basis_count:
             raise ValueError("nested modes need the fit's SVD untruncated (K = N)")
+        self.samples = samples
         self.modes, _ = np.linalg.qr(samples)
         turn = response.projector @ self.modes  # O = U^T Q: d_svd = O d_nested
         forms = np.concatenate([response.force, response.torque])
@@ -108,10 +109,14 @@ class NestedResponse:
         )
         self.points_cm = np.ascontiguousarray(points.T)
 
-    def tier(self, degree: int, body_source, phasor) -> tuple[np.ndarray, float]:
-        """(body wrench (6,), fit residual) of the degree-``degree`` tier (float64)."""
+    def field(self, body_source, phasor) -> np.ndarray:
+        """(3Q,) the dipole's field at the fit points (row 3 q + c, as the modes)."""
         field, _ = fem.dipole_fields(self.response.fit_points, body_source[None], phasor[None])
-        values = field.reshape(-1)
+        return field.reshape(-1)
+
+    def tier(self, degree: int, values) -> tuple[np.ndarray, float]:
+        """(body wrench (6,), fit residual) of the degree-``degree`` tier (float64) for the field
+        ``values`` at the fit points (``field``)."""
         coefficients = self.modes[:, : fem.basis_size(degree)].T @ values
         total = np.vdot(values, values).real
         residual = np.sqrt(max(total - np.vdot(coefficients, coefficients).real, 0.0) / total)
@@ -222,9 +227,10 @@ def study(name: str, pairs: int, repeats: int, seed: int = 0) -> dict:
             body_source = (source - position) @ rotation
             body_phasor = phasor @ rotation
             distances.append(np.linalg.norm(body_source) / rho)
-            world, _ = response.body_wrench(body_source[None], body_phasor[None])
+            values = nested.field(body_source, body_phasor)
+            world = response.wrench_from_coefficients(response.fit(values.reshape(-1, 3))[0])
             for d in tiers:
-                wrench, residual = nested.tier(d, body_source, body_phasor)
+                wrench, residual = nested.tier(d, values)
                 rows[d]["residual"].append(residual)
                 rows[d]["difference"].append(_relative(wrench, world))
             nested_difference.append(rows[degree]["difference"][-1])
@@ -255,9 +261,7 @@ def study(name: str, pairs: int, repeats: int, seed: int = 0) -> dict:
     )
     # The harmonic far path (no projector): its difference by distance, random directions.
     basis_count = fem.basis_size(degree)
-    samples = fem.basis_fields(response.fit_points, degree, response.scale)
-    samples = samples.transpose(0, 2, 1).reshape(-1, basis_count)
-    coefficient_map = response.projector @ samples  # d = (U^T Phi) c for a field Phi c
+    coefficient_map = response.projector @ nested.samples  # d = (U^T Phi) c for a field Phi c
     far = {}
     for ratio in FAR_DISTANCES:
         differences = []

@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from analysis.beyond import close_sources, fem_responses, known_shape
+from analysis.beyond import close_sources, fem_responses, known_shape, model_grid
 from analysis.common.results import compact, write_json
 from analysis.common.runner import experiment_parser, print_table, scenario_trials
 from analysis.paper import fig14_nonspherical as fig14
@@ -55,9 +55,9 @@ CONDUCTING = tuple(
 PLAIN = tuple(name.removesuffix(object_library.CONDUCTING_IRON_SUFFIX) for name in CONDUCTING)
 BOXES = PLAIN + CONDUCTING
 MODELS = ("sphere", "response")
-#: Seeds of every closed loop (the model grid's three): a failing run's error and the time it hits
-#: the wall move from seed to seed (a run-away loop), its outcome should not.
-SEEDS = (0, 1, 2)
+#: Seeds of every closed loop (the model grid's): a failing run's error and the time it hits the
+#: wall move from seed to seed (a run-away loop), its outcome should not.
+SEEDS = tuple(range(model_grid.SEEDS))
 FIG14_DURATION_S = 2400.0
 QUICK_DURATION_S = 60.0
 

@@ -24,7 +24,7 @@ def _pair():
 def test_the_full_degree_tier_is_the_world_s_wrench_and_residual(cuboid):
     nested = bench_fem_tiers.NestedResponse(cuboid)
     source, phasor = _pair()
-    wrench, residual = nested.tier(cuboid.degree, source, phasor)
+    wrench, residual = nested.tier(cuboid.degree, nested.field(source, phasor))
     world, world_residual = cuboid.body_wrench(source[None], phasor[None])
     assert np.abs(wrench - world).max() <= 1e-10 * np.abs(world).max()
     # The world's residual has a floor from its modes' orthonormality; the nested one does not.
@@ -34,7 +34,7 @@ def test_the_full_degree_tier_is_the_world_s_wrench_and_residual(cuboid):
 def test_a_lower_tier_is_the_lower_degree_least_squares_fit(cuboid):
     nested = bench_fem_tiers.NestedResponse(cuboid)
     source, phasor = _pair()
-    _, residual = nested.tier(4, source, phasor)
+    _, residual = nested.tier(4, nested.field(source, phasor))
     # Independent: least squares of the sampled field on the degree-4 basis fields.
     basis = fem.basis_fields(cuboid.fit_points, 4, cuboid.scale)
     basis = basis.transpose(0, 2, 1).reshape(-1, fem.basis_size(4))

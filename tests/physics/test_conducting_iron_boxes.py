@@ -46,11 +46,11 @@ def test_the_conducting_box_is_the_plain_box_with_a_conducting_insert(name):
         object_library.library_mass_matrix_diagonal(_plain(name)),
     )
     # The non-conducting boxes' responses are the files their results were computed with.
-    for name, key in (
+    for plain_name, key in (
         ("aluminum_box_iron_12g", "8db72f19444ad129164f"),
         ("aluminum_box_iron_40g", "067ea6c43f4a0f340f6d"),
     ):
-        shape, sigma = fem.library_conductor(name)
+        shape, sigma = fem.library_conductor(plain_name)
         assert fem.response_key(shape, sigma, 15.0, fem.world_degree(shape)) == key
         assert (fem.SHIPPED_DIR / f"{key}.npz").is_file()
     shape, sigma = fem.library_conductor(name)
